@@ -1,0 +1,30 @@
+"""mechsyn: design and synthesis of planar parallel mechanisms.
+
+Library API (no printing, no files): `load_spec`, then the analyses, e.g. `dof(spec)` (mobility),
+`equilibria(spec)`.  Heavy modules are imported lazily so that the CLI starts fast.
+"""
+
+from __future__ import annotations
+
+__version__ = "0.1.0"
+
+_LAZY = {
+    "load_spec": ("mechsyn.spec.loader", "load_spec"),
+    "dump_spec": ("mechsyn.spec.loader", "dump_spec"),
+    "Spec": ("mechsyn.spec.models", "Spec"),
+    "SpecError": ("mechsyn.errors", "SpecError"),
+    "AnalysisError": ("mechsyn.errors", "AnalysisError"),
+    "dof": ("mechsyn.mobility", "mobility"),
+    "equilibria": ("mechsyn.statics.equilibria", "equilibria"),
+}
+
+__all__ = sorted(_LAZY) + ["__version__"]
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        mod, attr = _LAZY[name]
+        return getattr(importlib.import_module(mod), attr)
+    raise AttributeError(f"module 'mechsyn' has no attribute {name!r}")

@@ -1,0 +1,3 @@
+from mechsyn.cli.app import main
+
+main()

@@ -1,0 +1,46 @@
+"""Error types of mechsyn.
+
+`SpecError` carries located problems of a spec: the file, the YAML path, the line and a one-line
+reason for each.  The CLI renders it on stderr and exits with code 2; the library never prints.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Problem:
+    """One located problem: `path` is a YAML path such as ``mechanism.springs[1].stiffness``."""
+
+    path: str
+    reason: str
+    line: int | None = None
+    column: int | None = None
+
+    def render(self, source: str) -> str:
+        where = source if self.line is None else f"{source}:{self.line}"
+        if self.line is not None and self.column is not None:
+            where += f":{self.column}"
+        at = f" {self.path}:" if self.path else ""
+        return f"{where}:{at} {self.reason}"
+
+
+class MechsynError(Exception):
+    """Base class of the errors mechsyn raises on purpose (bad input, unreachable poses...)."""
+
+
+class SpecError(MechsynError):
+    """A spec that cannot be loaded: one or more located problems."""
+
+    def __init__(self, source: str, problems: list[Problem]):
+        self.source = source
+        self.problems = list(problems)
+        super().__init__(self.render())
+
+    def render(self) -> str:
+        return "\n".join(p.render(self.source) for p in self.problems)
+
+
+class AnalysisError(MechsynError):
+    """A well-formed request that cannot be carried out (unreachable pose, singular configuration)."""

@@ -1,0 +1,1 @@
+"""Immutable numeric models built from validated specs (numpy arrays, SI units, radians)."""

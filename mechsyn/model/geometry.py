@@ -1,0 +1,38 @@
+"""Small planar geometry helpers shared by the models (vectorised over leading axes)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def rot(phi: np.ndarray | float) -> np.ndarray:
+    """Rotation matrix R(phi), shape (..., 2, 2)."""
+    c, s = np.cos(phi), np.sin(phi)
+    return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
+
+
+def perp(v: np.ndarray) -> np.ndarray:
+    """v rotated by +90 degrees: (x, y) -> (-y, x)."""
+    return np.stack([-v[..., 1], v[..., 0]], -1)
+
+
+def cross2(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """z-component of a x b for planar vectors."""
+    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+
+
+def triangle_inertia(points: np.ndarray, mass: float) -> tuple[float, np.ndarray]:
+    """(inertia about the centroid, centroid) of a thin uniform triangular plate with these vertices.
+
+    I_G = m (a^2 + b^2 + c^2) / 36 with a, b, c the side lengths (equilateral side s: m s^2 / 12).
+    """
+    p = np.asarray(points, float)
+    sides2 = np.sum((p - np.roll(p, -1, axis=0)) ** 2)
+    return float(mass * sides2 / 36.0), p.mean(axis=0)
+
+
+def frozen(a) -> np.ndarray:
+    """A read-only float copy."""
+    out = np.array(a, dtype=float)
+    out.setflags(write=False)
+    return out

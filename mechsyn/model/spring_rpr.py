@@ -1,0 +1,67 @@
+"""Numeric model of the spring 3-RPR platform.
+
+Frames: world frame for base anchors A_i; platform frame for P_i and the COM.  Pose
+q = (x, y, phi): B_i = (x, y) + R(phi) P_i.  Spring i joins A_i and B_i with stiffness k_i (N/m),
+free length L_i (m), damping c_i (N s/m).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from mechsyn.model.geometry import frozen, rot, triangle_inertia
+from mechsyn.spec.models import Spec, SpringRPR
+
+
+@dataclass(frozen=True)
+class SpringRPRModel:
+    name: str
+    base: np.ndarray  # (3, 2) A_i, world frame (m)
+    platform: np.ndarray  # (3, 2) P_i, platform frame (m)
+    stiffness: np.ndarray  # (3,) N/m
+    free_length: np.ndarray  # (3,) m
+    damping: np.ndarray  # (3,) N s/m
+    mass: float  # kg
+    inertia: float  # kg m^2 about the COM
+    com: np.ndarray  # (2,) platform frame (m)
+    home: np.ndarray  # (3,) pose (m, m, rad)
+
+    @classmethod
+    def from_spec(cls, spec: Spec) -> "SpringRPRModel":
+        mech = spec.mechanism
+        if not isinstance(mech, SpringRPR):
+            raise TypeError("not a spring-3rpr spec")
+        springs = mech.spring_list()
+        plate_inertia, centroid = triangle_inertia(np.array(mech.platform.anchors), mech.platform.mass)
+        inertia = mech.platform.inertia if mech.platform.inertia is not None else plate_inertia
+        com = np.array(mech.platform.com) if mech.platform.com is not None else centroid
+        base = np.array(mech.base.anchors, float)
+        if mech.home is not None:
+            home = np.array([mech.home.x, mech.home.y, mech.home.phi])
+        else:
+            home = np.array([*(base.mean(axis=0) - centroid), 0.0])
+        return cls(
+            name=spec.name,
+            base=frozen(base),
+            platform=frozen(mech.platform.anchors),
+            stiffness=frozen([s.stiffness for s in springs]),
+            free_length=frozen([s.free_length for s in springs]),
+            damping=frozen([s.damping for s in springs]),
+            mass=float(mech.platform.mass),
+            inertia=float(inertia),
+            com=frozen(com),
+            home=frozen(home),
+        )
+
+    def points(self, q: np.ndarray) -> np.ndarray:
+        """Platform joints B_i in the world frame for pose(s) q (..., 3) -> (..., 3, 2)."""
+        q = np.asarray(q, float)
+        R = rot(q[..., 2])
+        return q[..., None, :2] + np.einsum("...ij,kj->...ki", R, self.platform)
+
+    def com_world(self, q: np.ndarray) -> np.ndarray:
+        """Platform COM in the world frame, (..., 2)."""
+        q = np.asarray(q, float)
+        return q[..., :2] + np.einsum("...ij,j->...i", rot(q[..., 2]), self.com)

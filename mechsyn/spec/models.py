@@ -1,0 +1,180 @@
+"""Pydantic (v2) models of a mechsyn spec.
+
+Conventions: SI units (m, kg, kg m^2, N/m, N s/m, s); angles in radians.  A pose ``(x, y, phi)``
+is the origin and rotation of the platform frame in the world frame: B_i = (x, y) + R(phi) P_i.
+Unknown keys are rejected; numbers must be finite.  Geometric checks that need several fields
+at once (collinear anchors, reachable home pose...) live in `mechsyn.spec.checks`.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal, Union
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+Real = Annotated[float, Field(strict=True)]
+Positive = Annotated[float, Field(strict=True, gt=0)]
+NonNegative = Annotated[float, Field(strict=True, ge=0)]
+Point = tuple[Real, Real]
+Triangle = tuple[Point, Point, Point]
+
+
+class Model(BaseModel):
+    """Base: unknown keys rejected, immutable, finite numbers only."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False, populate_by_name=True)
+
+
+class Pose(Model):
+    """Platform pose: frame origin (m) and rotation (rad) in the world frame."""
+
+    x: Real = Field(0.0, description="platform frame origin x (m)")
+    y: Real = Field(0.0, description="platform frame origin y (m)")
+    phi: Real = Field(0.0, description="platform rotation (rad, counter-clockwise)")
+
+
+class Base(Model):
+    anchors: Triangle = Field(description="base joints A1, A2, A3 (m, world frame)")
+
+
+class Platform(Model):
+    anchors: Triangle = Field(description="platform joints P1, P2, P3 (m, platform frame)")
+    mass: Positive = Field(description="platform mass (kg)")
+    inertia: NonNegative | None = Field(
+        None, description="inertia about the platform COM (kg m^2); default: uniform triangular plate"
+    )
+    com: Point | None = Field(None, description="COM in the platform frame (m); default: centroid of the anchors")
+
+
+class Spring(Model):
+    stiffness: Positive = Field(description="spring rate k (N/m)")
+    free_length: Positive = Field(description="free (unloaded) length L (m)")
+    damping: NonNegative = Field(0.0, description="viscous damping along the spring (N s/m)")
+
+
+Interval = tuple[Real, Real]
+
+
+class Bounds(Model):
+    """Pose box that filters the reported equilibria; omitted intervals are unbounded."""
+
+    x: Interval | None = Field(None, description="[min, max] of x (m)")
+    y: Interval | None = Field(None, description="[min, max] of y (m)")
+    phi: Interval | None = Field(None, description="[min, max] of phi (rad)")
+
+    @model_validator(mode="after")
+    def _ordered(self) -> "Bounds":
+        for name in ("x", "y", "phi"):
+            iv = getattr(self, name)
+            if iv is not None and not iv[0] < iv[1]:
+                raise ValueError(f"bounds.{name}: the interval [{iv[0]}, {iv[1]}] is empty (need min < max)")
+        return self
+
+
+class EquilibriaSettings(Model):
+    bounds: Bounds | None = Field(None, description="keep only equilibria inside this pose box")
+
+
+class Analysis(Model):
+    equilibria: EquilibriaSettings | None = None
+
+
+class SpringRPR(Model):
+    """Triangular platform on three compression springs of non-zero free length (3-RPR)."""
+
+    type: Literal["spring-3rpr"]
+    base: Base
+    platform: Platform
+    springs: Spring | tuple[Spring, Spring, Spring] = Field(description="one spring for all legs, or three")
+    home: Pose | None = Field(None, description="pose for the mobility check; default: platform centroid on base centroid")
+
+    def spring_list(self) -> tuple[Spring, Spring, Spring]:
+        return self.springs if isinstance(self.springs, tuple) else (self.springs,) * 3
+
+
+class Link(Model):
+    length: Positive = Field(description="joint-to-joint length (m)")
+    mass: Positive = Field(description="link mass (kg)")
+    com: Real | None = Field(None, description="COM distance from the link's first joint (m); default length/2")
+    inertia: NonNegative | None = Field(None, description="inertia about the COM (kg m^2); default uniform bar m l^2/12")
+
+
+class Leg(Model):
+    proximal: Link = Field(description="link O_i -> O_{i+3}")
+    distal: Link = Field(description="link O_{i+3} -> O_{i+6}")
+    elbow: Literal[1, -1] = Field(1, description="assembly branch: +1 elbow to the left of A->B, -1 to the right")
+
+
+class ThreeRRR(Model):
+    """3-RRR planar parallel mechanism (three revolute-revolute-revolute legs)."""
+
+    type: Literal["3rrr"]
+    base: Base
+    platform: Platform
+    legs: Leg | tuple[Leg, Leg, Leg] = Field(description="one leg description for all legs, or three")
+    home: Pose = Field(description="a reachable pose (m, rad)")
+
+    def leg_list(self) -> tuple[Leg, Leg, Leg]:
+        return self.legs if isinstance(self.legs, tuple) else (self.legs,) * 3
+
+
+class Joint(Model):
+    """A joint of a general planar linkage, at the configuration given by the spec."""
+
+    kind: Literal["revolute", "prismatic", "spring-prismatic", "gear"]
+    links: tuple[str, str] = Field(description="the two link names it joins")
+    at: Point | None = Field(None, description="joint position (m, world frame); revolute and prismatic")
+    axis: Point | None = Field(None, description="sliding direction (prismatic)")
+    ratio: Real | None = Field(None, description="gear ratio: omega_a = ratio * omega_b relative to the carrier")
+    carrier: str | None = Field(None, description="link carrying both gear axles (gear); default: the ground link")
+
+
+class Linkage(Model):
+    """General planar linkage: links by name and joints between them, at one configuration."""
+
+    type: Literal["linkage"]
+    ground: str = Field(description="name of the fixed link")
+    links: list[str] = Field(min_length=2, description="link names, ground included")
+    joints: list[Joint] = Field(min_length=1)
+
+
+class ParallelogramDesign(Model):
+    m4: Positive = Field(description="mass of the auxiliary link 4 (kg)")
+    a1: Positive = Field(description="free COM-placement parameter of link 1")
+    a2: Positive = Field(description="free COM-placement parameter of link 2")
+
+
+class CounterRotation(Model):
+    gear_ratio: Real = Field(-1.0, description="rotor angular velocity / geared link's angular velocity")
+
+    @model_validator(mode="after")
+    def _nonzero(self) -> "CounterRotation":
+        if self.gear_ratio == 0:
+            raise ValueError("gear_ratio must be non-zero")
+        return self
+
+
+class Trajectory(Model):
+    from_: Point = Field(alias="from", description="start position of the platform frame origin (m)")
+    to: Point = Field(description="end position (m)")
+    waypoints: list[Point] | None = Field(None, description="intermediate positions (m) for a polyline path")
+    phi: Real | tuple[Real, Real] | None = Field(None, description="platform angle: start, or [start, end] (rad)")
+    duration: Positive = Field(description="duration of the motion (s)")
+
+
+class Balance(Model):
+    parallelogram: ParallelogramDesign | None = None
+    counterrotation: CounterRotation | None = None
+    trajectory: Trajectory | None = None
+
+
+Mechanism = Annotated[Union[SpringRPR, ThreeRRR, Linkage], Field(discriminator="type")]
+
+
+class Spec(Model):
+    """A mechsyn spec: a named mechanism plus optional analysis and balancing settings."""
+
+    name: str = Field(min_length=1, max_length=200, description="name of the design")
+    mechanism: Mechanism
+    analysis: Analysis | None = None
+    balance: Balance | None = None

@@ -1,0 +1,27 @@
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SPECS = ROOT / "specs"
+
+
+@pytest.fixture
+def rpr_text() -> str:
+    return (SPECS / "spring-3rpr.yaml").read_text()
+
+
+@pytest.fixture
+def rrr_text() -> str:
+    return (SPECS / "reactionless-3rrr.yaml").read_text()
+
+
+def run_cli(*args: str, input: str | bytes | None = None):
+    """Invoke the CLI in-process; returns click's Result (exit_code, stdout, stderr)."""
+    from typer.testing import CliRunner
+
+    from mechsyn.cli.app import app
+
+    return CliRunner().invoke(app, list(args), input=input, catch_exceptions=False)

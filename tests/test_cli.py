@@ -1,0 +1,87 @@
+"""CLI plumbing: schema, output folders, determinism, lazy imports."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+from mechsyn.spec import load_spec
+from tests.conftest import ROOT, SPECS, run_cli
+
+
+def test_schema_is_json_schema_that_names_the_fields():
+    r = run_cli("schema")
+    assert r.exit_code == 0
+    doc = json.loads(r.stdout)
+    assert doc["title"] == "mechsyn spec"
+    assert {"name", "mechanism"} <= set(doc["required"])
+    text = json.dumps(doc)
+    for field in ("stiffness", "free_length", "gear_ratio", "elbow", "waypoints", '"from"'):
+        assert field in text
+
+
+def test_out_folder_written_and_replaced(tmp_path):
+    out = tmp_path / "res"
+    r = run_cli("dof", str(SPECS / "spring-3rpr.yaml"), "--out", str(out))
+    assert r.exit_code == 0, r.stderr
+    assert json.loads((out / "result.json").read_text())["numeric"] == 3
+    assert "Gruebler" in (out / "report.md").read_text()
+    (out / "stale.txt").write_text("old")
+    assert run_cli("dof", str(SPECS / "spring-3rpr.yaml"), "--out", str(out)).exit_code == 0
+    assert not (out / "stale.txt").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["res"]  # no temporary folders left
+
+
+def test_failed_run_leaves_no_folder(tmp_path):
+    out = tmp_path / "res"
+    r = run_cli("dof", str(SPECS / "reactionless-3rrr.yaml"), "--pose", "3,0,0", "--out", str(out))
+    assert r.exit_code == 2
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_write_folder_cleans_up_on_error(tmp_path):
+    from mechsyn.report.output import write_folder
+
+    def boom(path):
+        path.write_text("half")
+        raise RuntimeError("disk on fire")
+
+    target = tmp_path / "x"
+    target.mkdir()
+    (target / "keep.txt").write_text("previous result")
+    try:
+        write_folder(target, {"a.json": "{}", "b.png": boom})
+    except RuntimeError:
+        pass
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["x"]
+    assert (target / "keep.txt").read_text() == "previous result"
+
+
+def test_json_is_deterministic():
+    a = run_cli("dof", str(SPECS / "reactionless-3rrr.yaml"), "--format", "json").stdout
+    b = run_cli("dof", str(SPECS / "reactionless-3rrr.yaml"), "--format", "json").stdout
+    assert a == b and a.endswith("\n")
+
+
+def test_python_api_matches_cli():
+    import mechsyn
+
+    r = mechsyn.dof(mechsyn.load_spec(SPECS / "spring-3rpr.yaml"))
+    assert (r.gruebler, r.numeric) == (3, 3)
+    assert mechsyn.load_spec(str(SPECS / "spring-3rpr.yaml")) == load_spec((SPECS / "spring-3rpr.yaml").read_text())
+
+
+def test_help_imports_no_heavy_modules():
+    code = ("import sys; from mechsyn.cli.app import app\n"
+            "heavy = [m for m in ('numpy', 'scipy', 'pydantic', 'matplotlib', 'yaml') if m in sys.modules]\n"
+            "print(','.join(heavy))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True)
+    assert out.stdout.strip() == ""
+
+
+def test_console_script_runs_without_traceback(tmp_path):
+    bad = tmp_path / "b.yaml"
+    bad.write_bytes(b"\x00\x00")
+    out = subprocess.run([sys.executable, "-m", "mechsyn", "validate", str(bad)], capture_output=True, text=True)
+    assert out.returncode == 2 and "binary" in out.stderr and "Traceback" not in out.stderr
