@@ -105,6 +105,8 @@ def test_balance_only_for_3rrr(rpr_text):
         ("[" * 5000 + "]" * 5000 + "\n", "nesting"),
         ("---\nname: a\n---\nname: b\n", "YAML syntax error"),
     ],
+    ids=["empty", "comment-only", "syntax", "duplicate-key", "not-a-mapping", "python-tag", "binary-tag",
+         "merge-key", "deep-nesting", "two-documents"],
 )
 def test_hostile_and_broken_yaml(text, words):
     found = problems(text)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import typer
 
-from mechsyn.cli import dof, schema, validate
+from mechsyn.cli import dof, equilibria, schema, validate
 
 app = typer.Typer(
     name="mechsyn",
@@ -18,6 +18,7 @@ app = typer.Typer(
 app.command("validate")(validate.validate)
 app.command("schema")(schema.schema)
 app.command("dof")(dof.dof)
+app.command("equilibria")(equilibria.equilibria)
 
 
 def main() -> None:

@@ -89,3 +89,27 @@ def write_out(out: Path | None, files: Callable[[], dict[str, Any]]) -> None:
     except OSError as exc:
         raise fail(f"cannot write {out}: {exc.strerror or exc}") from None
     stderr_console().print(f"wrote {out}/")
+
+
+class progress_bar:
+    """Context manager yielding `advance(fraction)`: a rich progress bar on stderr (terminals only)."""
+
+    def __init__(self, what: str):
+        self.what = what
+        self._progress = None
+
+    def __enter__(self):
+        console = stderr_console()
+        if not console.is_terminal:
+            return lambda fraction: None
+        from rich.progress import Progress
+
+        self._progress = Progress(console=console, transient=True)
+        self._progress.start()
+        task = self._progress.add_task(self.what, total=1.0)
+        return lambda fraction: self._progress.update(task, completed=min(1.0, fraction))
+
+    def __exit__(self, *exc):
+        if self._progress is not None:
+            self._progress.stop()
+        return False

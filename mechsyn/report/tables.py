@@ -50,3 +50,49 @@ def mobility_table(results: list[dict[str, Any]]) -> Table:
         t.add_row(r["mechanism"], r["type"], str(r["links"]), joints, str(r["gruebler"]), str(r["numeric"]),
                   agree, r["configuration"])
     return t
+
+
+def equilibria_table(result: dict[str, Any]):
+    """Equilibria as a rich table, then the singular configurations and the search facts."""
+    from rich.console import Group
+    from rich.text import Text
+
+    from rich import box
+
+    t = Table(title=f"{result['mechanism']}: {len(result['equilibria'])} equilibria ({result['method']}), by energy",
+              caption="pose of the platform frame (m, rad); spring forces F (N): + compressed, - tension; "
+                      "no (k): unstable with Morse index k",
+              box=box.SIMPLE_HEAD, padding=(0, 1), collapse_padding=True, show_edge=False)
+    for col in ("#", "x", "y", "phi", "V (J)", "F1", "F2", "F3", "min eig", "stable"):
+        t.add_column(col, justify="right", no_wrap=True)
+    for i, e in enumerate(result["equilibria"]):
+        p, f = e["pose"], e["spring_forces"]
+        t.add_row(str(i), f"{p['x']:.4f}", f"{p['y']:.4f}", f"{p['phi']:.4f}", f"{e['energy']:.4g}",
+                  f"{f[0]:+.2f}", f"{f[1]:+.2f}", f"{f[2]:+.2f}", f"{e['hessian_eigenvalues'][0]:.3g}",
+                  "[green]yes[/]" if e["stable"] else f"[red]no[/] ({e['index']})")
+    parts: list[Any] = [t]
+    if result["singular"]:
+        s = Table(title="Singular configurations: a collapsed spring (l = 0) holding the others",
+                  box=box.SIMPLE_HEAD)
+        for col in ("leg", "x (m)", "y (m)", "phi (rad)", "other force (N)", "capacity kL (N)"):
+            s.add_column(col, justify="right")
+        for c in result["singular"]:
+            p = c["pose"]
+            s.add_row(str(c["leg"]), f"{p['x']:.6f}", f"{p['y']:.6f}", f"{p['phi']:.6f}", f"{c['other_force']:.4g}",
+                      f"{c['capacity']:.4g}")
+        parts.append(s)
+    parts.append(Text(search_summary(result)))
+    return Group(*parts)
+
+
+def search_summary(result: dict[str, Any]) -> str:
+    s = result["search"]
+    if result["method"] == "sqp":
+        return (f"SQP: {s['starts']} starts, {s['function_evaluations']} function evaluations; found {s['found']} of "
+                f"the {s['complete_set_size']} equilibria of the complete set, missed {len(s['missed'])}, "
+                f"spurious {s['spurious']}.")
+    check = "balances" if s["index_check"] else "DOES NOT balance: the set may be incomplete"
+    worst = max((e["residual"] for e in result["equilibria"]), default=0.0)
+    return (f"Largest |grad V| {worst:.1e}. Newton multistart: {s['starts']} starts in {s['rounds']} round(s), region |t - a0| <= "
+            f"{s['region']['radius']:.4g} m around a0 = ({s['region']['center'][0]:.4g}, {s['region']['center'][1]:.4g}); "
+            f"index sum {s['index_sum']} vs singular-curve sum {s['singular_index_sum']}: {check}.")

@@ -73,6 +73,8 @@ class Bounds(Model):
 
 class EquilibriaSettings(Model):
     bounds: Bounds | None = Field(None, description="keep only equilibria inside this pose box")
+    starts: int = Field(1000, ge=100, le=1_000_000, strict=True,
+                        description="about how many Newton starts cover the search region")
 
 
 class Analysis(Model):

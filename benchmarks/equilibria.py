@@ -1,0 +1,112 @@
+"""Benchmark: complete equilibrium sets of the spring 3-RPR, Newton multistart versus SQP.
+
+Prints the median in-process time of `mechsyn.statics.equilibria.equilibria` on the shipped spec
+and on 100 seeded random geometries, and what the paper's SQP baseline needs (starts, time) to
+find the same set.  Run: python benchmarks/equilibria.py [--geometries N] [--repeat R]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from mechsyn.spec import load_spec
+from mechsyn.statics.equilibria import equilibria
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def random_spec(rng: np.random.Generator):
+    """A random non-degenerate geometry: base in [-3, 3]^2, platform in [-1, 1]^2, k in [1, 20] N/m,
+    L in [0.5, 5] m."""
+    def area2(p):
+        return abs((p[1, 0] - p[0, 0]) * (p[2, 1] - p[0, 1]) - (p[1, 1] - p[0, 1]) * (p[2, 0] - p[0, 0]))
+
+    while True:
+        base, plat = rng.uniform(-3, 3, (3, 2)), rng.uniform(-1, 1, (3, 2))
+        if area2(base) > 1 and area2(plat) > 0.2:
+            break
+    springs = [{"stiffness": float(rng.uniform(1, 20)), "free_length": float(rng.uniform(0.5, 5))} for _ in range(3)]
+    return load_spec(yaml.safe_dump({"name": "random", "mechanism": {
+        "type": "spring-3rpr", "base": {"anchors": base.tolist()},
+        "platform": {"anchors": plat.tolist(), "mass": 1.0}, "springs": springs}}))
+
+
+def median_time(fn, repeat: int) -> float:
+    times = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return statistics.median(times)
+
+
+def sqp_to_match(spec, target: int, max_starts: int = 3200):
+    """Smallest power-of-two number of SQP starts that finds all `target` equilibria."""
+    n = 25
+    while n <= max_starts:
+        t = time.perf_counter()
+        r = equilibria(spec, method="sqp", starts=n)
+        dt = time.perf_counter() - t
+        if r.search["matched"] == target:
+            return n, dt, r.search["matched"]
+        n *= 2
+    return None, dt, r.search["matched"]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--geometries", type=int, default=100)
+    ap.add_argument("--repeat", type=int, default=7)
+    ap.add_argument("--sqp-geometries", type=int, default=5)
+    args = ap.parse_args()
+
+    spec = load_spec(ROOT / "specs" / "spring-3rpr.yaml")
+    equilibria(spec)  # warm-up (imports)
+    r = equilibria(spec)
+    t_example = median_time(lambda: equilibria(spec), args.repeat)
+    print(f"shipped spec: {len(r.equilibria)} equilibria ({sum(e.stable for e in r.equilibria)} stable), "
+          f"index check {'ok' if r.search['index_check'] else 'FAILED'}, median {t_example * 1e3:.1f} ms")
+
+    rng = np.random.default_rng(2026)
+    specs = [random_spec(rng) for _ in range(args.geometries)]
+    times, counts, checks, rounds = [], [], 0, []
+    for s in specs:
+        t = time.perf_counter()
+        res = equilibria(s)
+        times.append(time.perf_counter() - t)
+        counts.append(len(res.equilibria))
+        checks += res.search["index_check"]
+        rounds.append(res.search["rounds"])
+    print(f"{args.geometries} random geometries (seed 2026): median {statistics.median(times) * 1e3:.1f} ms, "
+          f"p90 {np.percentile(times, 90) * 1e3:.1f} ms, max {max(times) * 1e3:.1f} ms per complete set; "
+          f"{min(counts)}-{max(counts)} equilibria; index check passed {checks}/{args.geometries}; "
+          f"extra rounds needed {sum(k > 1 for k in rounds)}")
+
+    n, dt, matched = sqp_to_match(spec, len(r.equilibria))
+    if n is None:
+        print(f"SQP on the shipped spec: did not find all {len(r.equilibria)} within 3200 starts "
+              f"(found {matched}); last run {dt:.2f} s")
+    else:
+        sqp = dt - t_example  # the sqp run also computes the complete set it is compared with
+        print(f"SQP on the shipped spec: {n} starts to find all {len(r.equilibria)}, {sqp * 1e3:.0f} ms "
+              f"(without the reference set) -> Newton is {sqp / t_example:.0f}x faster")
+    ratios = []
+    for s in specs[:args.sqp_geometries]:
+        target = len(equilibria(s).equilibria)
+        t_n = median_time(lambda: equilibria(s), 3)
+        n, dt, matched = sqp_to_match(s, target)
+        label = f"{n} starts" if n else f"not all within 3200 starts ({matched}/{target})"
+        sqp = dt - t_n
+        print(f"  random geometry: {target} equilibria; SQP {label}, {sqp * 1e3:.0f} ms vs Newton {t_n * 1e3:.1f} ms")
+        ratios.append(sqp / t_n)
+    print(f"SQP / Newton time at equal completeness (or SQP's 3200-start cap): median {statistics.median(ratios):.0f}x")
+
+
+if __name__ == "__main__":
+    main()

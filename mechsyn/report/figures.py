@@ -1,0 +1,149 @@
+"""matplotlib figures (Agg backend, imported lazily).  Each `*_figure` function returns a writer
+``f(path)`` that draws and saves one PNG, for `mechsyn.report.output.write_folder`."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+COMPRESSED, TENSION, NEUTRAL = "#c0392b", "#2471a3", "#7f8c8d"
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _zigzag(a: np.ndarray, b: np.ndarray, turns: int = 8, amp: float = 0.06) -> np.ndarray:
+    """Polyline of a coil spring from a to b (straight ends, zigzag middle)."""
+    d = b - a
+    length = float(np.hypot(*d))
+    if length == 0:
+        return np.array([a, b])
+    u = d / length
+    n = np.array([-u[1], u[0]])
+    s = np.concatenate([[0, 0.15], 0.15 + 0.7 * (np.arange(1, 2 * turns) / (2 * turns)), [0.85, 1.0]])
+    off = np.zeros_like(s)
+    off[2:-2] = amp * np.where(np.arange(len(s) - 4) % 2 == 0, 1, -1)
+    return a + np.outer(s * length, u) + np.outer(off, n)
+
+
+def _spring_colour(force: float, scale: float) -> str:
+    if abs(force) <= 1e-9 * max(scale, 1.0):
+        return NEUTRAL
+    return COMPRESSED if force > 0 else TENSION
+
+
+def draw_platform(ax, base: np.ndarray, points: np.ndarray, forces: list[float], com: np.ndarray,
+                  labels: bool = True, alpha: float = 1.0) -> None:
+    """Base anchors, springs coloured by compression/tension with force labels, platform and COM."""
+    span = float(np.ptp(np.vstack([base, points]), axis=0).max()) or 1.0
+    scale = max(abs(f) for f in forces) if forces else 1.0
+    for i in range(3):
+        z = _zigzag(base[i], points[i], amp=0.015 * span)
+        ax.plot(z[:, 0], z[:, 1], color=_spring_colour(forces[i], scale), lw=1.6, alpha=alpha, zorder=2)
+        if labels:
+            mid = 0.5 * (base[i] + points[i])
+            ax.annotate(f"{forces[i]:+.2f} N", mid, textcoords="offset points", xytext=(6, 6), fontsize=8,
+                        color=_spring_colour(forces[i], scale))
+    ax.fill(points[:, 0], points[:, 1], facecolor="#f5cba7", edgecolor="#6e2c00", lw=1.5, alpha=0.85 * alpha, zorder=3)
+    ax.plot(base[:, 0], base[:, 1], "k^", ms=9, zorder=4, alpha=alpha)
+    ax.plot(points[:, 0], points[:, 1], "o", color="#6e2c00", ms=5, zorder=4, alpha=alpha)
+    ax.plot(*com, marker="P", color="k", ms=8, zorder=5, alpha=alpha)
+    if labels:
+        for i in range(3):
+            ax.annotate(f"A{i + 1}", base[i], textcoords="offset points", xytext=(-14, -12), fontsize=9)
+            ax.annotate(f"B{i + 1}", points[i], textcoords="offset points", xytext=(4, -12), fontsize=9)
+    ax.set_aspect("equal")
+    ax.grid(True, lw=0.3, alpha=0.5)
+
+
+def _com(model, pose: dict[str, float]) -> np.ndarray:
+    return model.com_world(np.array([pose["x"], pose["y"], pose["phi"]]))
+
+
+def equilibrium_figure(model, eq: dict[str, Any], number: int) -> Callable[[Path], None]:
+    def write(path: Path) -> None:
+        plt = _plt()
+        fig, ax = plt.subplots(figsize=(6.4, 5.6))
+        draw_platform(ax, model.base, np.array(eq["platform_points"]), eq["spring_forces"], _com(model, eq["pose"]))
+        p = eq["pose"]
+        kind = "stable" if eq["stable"] else f"unstable, index {eq['index']}"
+        ax.set_title(f"Equilibrium {number} ({kind}): x = {p['x']:.4f} m, y = {p['y']:.4f} m, "
+                     f"phi = {p['phi']:.4f} rad", fontsize=9)
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        fig.text(0.01, 0.01, "springs: red compressed, blue tension; + COM", fontsize=7, color="0.3")
+        fig.tight_layout()
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+
+    return write
+
+
+def stable_overview_figure(model, eqs: list[dict[str, Any]], numbers: list[int]) -> Callable[[Path], None]:
+    def write(path: Path) -> None:
+        plt = _plt()
+        n = max(1, len(eqs))
+        cols = min(n, 3)
+        rows = math.ceil(n / cols)
+        fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.9 * rows), squeeze=False)
+        for ax in axes.flat[n:]:
+            ax.axis("off")
+        if not eqs:
+            axes[0, 0].text(0.5, 0.5, "no stable equilibrium", ha="center", va="center")
+        for ax, eq, k in zip(axes.flat, eqs, numbers):
+            draw_platform(ax, model.base, np.array(eq["platform_points"]), eq["spring_forces"], _com(model, eq["pose"]),
+                          labels=False)
+            p = eq["pose"]
+            ax.set_title(f"#{k}: ({p['x']:.3f}, {p['y']:.3f}, {p['phi']:.3f}), V = {eq['energy']:.3g} J", fontsize=8)
+        fig.suptitle("Stable equilibria (pose x m, y m, phi rad)", fontsize=10)
+        fig.tight_layout()
+        fig.savefig(path, dpi=100)
+        plt.close(fig)
+
+    return write
+
+
+def energy_map_figure(model, result: dict[str, Any], phi: float) -> Callable[[Path], None]:
+    """V over (x, y) at fixed phi, with the equilibria marked (filled: on this slice)."""
+    from mechsyn.statics.energy import energy
+
+    def write(path: Path) -> None:
+        plt = _plt()
+        c, R = np.array(result["search"]["region"].get("center", model.base.mean(0))), result["search"]["region"].get("radius", 5.0)
+        xs = np.linspace(c[0] - R, c[0] + R, 241)
+        ys = np.linspace(c[1] - R, c[1] + R, 241)
+        X, Y = np.meshgrid(xs, ys)
+        V = energy(model, np.stack([X, Y, np.full_like(X, phi)], -1))
+        fig, ax = plt.subplots(figsize=(6.6, 5.6))
+        cs = ax.contourf(X, Y, np.log10(V + 1e-3 * max(float(V.min()), 1e-12) + 1e-12), levels=40, cmap="viridis")
+        ax.contour(X, Y, V, levels=25, colors="w", linewidths=0.3, alpha=0.5)
+        fig.colorbar(cs, ax=ax, label="log10 V (J)")
+        marks = {0: ("o", "minimum"), 1: ("^", "saddle (index 1)"), 2: ("v", "saddle (index 2)"), 3: ("X", "maximum")}
+        shown = set()
+        for e in result["equilibria"]:
+            p = e["pose"]
+            on = abs(math.remainder(p["phi"] - phi, 2 * math.pi)) < 1e-6
+            m, label = marks.get(e["index"], ("s", "degenerate"))
+            ax.plot(p["x"], p["y"], m, ms=8, mfc="w" if on else "none", mec="r" if on else "w",
+                    label=label if (label, on) not in shown and on else None)
+            shown.add((label, on))
+        ax.plot(model.base[:, 0], model.base[:, 1], "k^", ms=8, label="base anchors")
+        ax.set_title(f"Spring energy V(x, y) at phi = {phi:.4f} rad (hollow: equilibria at other phi)", fontsize=9)
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        ax.set_aspect("equal")
+        ax.legend(fontsize=7, loc="upper right")
+        fig.tight_layout()
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+
+    return write

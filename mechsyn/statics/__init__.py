@@ -1,0 +1,1 @@
+"""Statics of the spring 3-RPR platform: potential energy and its equilibria."""

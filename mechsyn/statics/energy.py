@@ -1,0 +1,119 @@
+"""Spring potential of the 3-RPR platform with its analytic gradient and Hessian.
+
+Pose q = (x, y, phi); B_i = t + r_i with t = (x, y), r_i = R(phi) P_i; d_i = B_i - A_i,
+l_i = |d_i|, u_i = d_i / l_i, e_i = l_i - L_i.
+
+  V      = 1/2 sum k_i e_i^2
+  dl_i   = g_i = [u_i ; r_i x u_i]                           (x = planar cross product, z-part)
+  grad V = sum k_i e_i g_i
+  D_i    = dd_i/dq = [I_2 | perp(r_i)],  d2d_i/dphi2 = -r_i
+  d2l_i  = D_i^T (I - u_i u_i^T) D_i / l_i - (u_i . r_i) E_phiphi
+  hess V = sum k_i (g_i g_i^T + e_i d2l_i)
+
+Spring force F_i = k_i (L_i - l_i): positive = compressed (pushing B_i away from A_i).
+All functions are vectorised over leading axes of q: q (..., 3).  Undefined where some l_i = 0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from mechsyn.model.spring_rpr import SpringRPRModel
+
+
+@dataclass(frozen=True)
+class Terms:
+    """Per-spring quantities at poses q (..., 3): arrays with a trailing spring axis of 3."""
+
+    r: np.ndarray  # (..., 3, 2) R(phi) P_i
+    d: np.ndarray  # (..., 3, 2) B_i - A_i
+    l: np.ndarray  # (..., 3)
+    u: np.ndarray  # (..., 3, 2)
+    e: np.ndarray  # (..., 3) l - L
+
+
+def terms(model: SpringRPRModel, q: np.ndarray) -> Terms:
+    q = np.asarray(q, float)
+    c, s = np.cos(q[..., 2])[..., None], np.sin(q[..., 2])[..., None]
+    px, py = model.platform[:, 0], model.platform[:, 1]
+    r = np.stack([c * px - s * py, s * px + c * py], -1)
+    d = q[..., None, :2] + r - model.base
+    l = np.sqrt(d[..., 0] ** 2 + d[..., 1] ** 2)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        u = d / l[..., None]
+    return Terms(r, d, l, u, l - model.free_length)
+
+
+def energy(model: SpringRPRModel, q: np.ndarray) -> np.ndarray:
+    t = terms(model, q)
+    return 0.5 * np.sum(model.stiffness * t.e**2, axis=-1)
+
+
+def _g(t: Terms) -> np.ndarray:
+    """dl_i/dq, (..., 3 springs, 3 coords)."""
+    cr = t.r[..., 0] * t.u[..., 1] - t.r[..., 1] * t.u[..., 0]
+    return np.concatenate([t.u, cr[..., None]], -1)
+
+
+def gradient(model: SpringRPRModel, q: np.ndarray) -> np.ndarray:
+    t = terms(model, q)
+    return np.einsum("...i,...ij->...j", model.stiffness * t.e, _g(t))
+
+
+def energy_gradient_hessian(model: SpringRPRModel, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(V (...), grad V (..., 3), hess V (..., 3, 3)) in one pass."""
+    t = terms(model, q)
+    k = model.stiffness
+    g = _g(t)
+    V = 0.5 * np.sum(k * t.e**2, axis=-1)
+    grad = np.einsum("...i,...ij->...j", k * t.e, g)
+    # D_i^T (I - u u^T) D_i = w w^T with w = D_i^T n_i, n_i = perp(u_i) (unit normal): rank one in 2-D.
+    n = np.stack([-t.u[..., 1], t.u[..., 0]], -1)
+    pr = np.stack([-t.r[..., 1], t.r[..., 0]], -1)  # perp(r_i) = dB_i/dphi
+    w = np.concatenate([n, np.sum(n * pr, -1)[..., None]], -1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        curv = np.einsum("...i,...ij,...ik->...jk", k * t.e / t.l, w, w)
+    H = np.einsum("...i,...ij,...ik->...jk", k, g, g) + curv
+    H[..., 2, 2] -= np.sum(k * t.e * np.sum(t.u * t.r, -1), -1)
+    return V, grad, H
+
+
+def hessian(model: SpringRPRModel, q: np.ndarray) -> np.ndarray:
+    return energy_gradient_hessian(model, q)[2]
+
+
+def spring_forces(model: SpringRPRModel, q: np.ndarray) -> np.ndarray:
+    """F_i = k_i (L_i - l_i) (N): positive = compressed, pushing."""
+    t = terms(model, q)
+    return model.stiffness * (model.free_length - t.l)
+
+
+def gradient_hessian_flat(model: SpringRPRModel, q: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Fast path for Newton on many poses q (N, 3): (gx, gy, gp, hxx, hxy, hxp, hyy, hyp, hpp).
+
+    The same formulas as `energy_gradient_hessian`, written out entry by entry on (N, 3-spring)
+    arrays (about four times faster than the einsum form for thousands of poses)."""
+    x, y, phi = q[:, 0:1], q[:, 1:2], q[:, 2:3]
+    c, s = np.cos(phi), np.sin(phi)
+    px, py = model.platform[:, 0], model.platform[:, 1]
+    rx = c * px - s * py
+    ry = s * px + c * py
+    dx = x + rx - model.base[:, 0]
+    dy = y + ry - model.base[:, 1]
+    l = np.sqrt(dx * dx + dy * dy)
+    ux, uy = dx / l, dy / l
+    k = model.stiffness
+    ke = k * (l - model.free_length)
+    kel = ke / l
+    gp = rx * uy - ry * ux  # r x u
+    ur = ux * rx + uy * ry  # u . r = w_phi (w = [-uy, ux, u.r])
+    gx, gy, gpp = (ke * ux).sum(1), (ke * uy).sum(1), (ke * gp).sum(1)
+    hxx = (k * ux * ux + kel * uy * uy).sum(1)
+    hxy = (k * ux * uy - kel * ux * uy).sum(1)
+    hxp = (k * ux * gp - kel * uy * ur).sum(1)
+    hyy = (k * uy * uy + kel * ux * ux).sum(1)
+    hyp = (k * uy * gp + kel * ux * ur).sum(1)
+    hpp = (k * gp * gp + kel * ur * ur - ke * ur).sum(1)
+    return gx, gy, gpp, hxx, hxy, hxp, hyy, hyp, hpp

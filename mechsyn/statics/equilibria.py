@@ -1,0 +1,543 @@
+"""All static equilibria of the spring 3-RPR platform.
+
+Method (``newton``, default): every equilibrium lies in a bounded region, which is searched by a
+dense, vectorised Newton multistart on the analytic gradient and Hessian of V.
+
+* Region.  Let a0 be the centroid of the base anchors, rho_b = max |A_i - a0|, rho_p = max |P_i|
+  and L_max = max L_i.  If |t - a0| > R = rho_p + rho_b + L_max then, with w = (t - a0)/|t - a0|,
+  (B_i - A_i).w >= |t - a0| - rho_p - rho_b > L_i for every spring: all springs are stretched
+  (e_i > 0) and all pull along directions with u_i.w > 0, so w . grad_t V = sum k_i e_i u_i.w > 0
+  and no equilibrium exists there.  Equilibria therefore lie in the solid torus
+  D = {|t - a0| <= R} x S^1 (phi modulo 2 pi), on whose boundary grad V points outwards.
+* Search.  Newton's method for grad V = 0 (which converges to minima, saddles and maxima alike)
+  from a grid of starts covering D, with bounded steps, all starts advanced together in numpy.
+  Converged points are polished, deduplicated modulo 2 pi and classified by the Hessian.
+* Consistency check (Poincare-Hopf).  For a gradient field pointing outwards on the boundary of
+  D, the indices of its zeros sum to chi(D) = chi(disk) chi(circle) = 0; a non-degenerate critical
+  point of Morse index m has index (-1)^m.  V is not smooth on the curves l_i = 0; when each such
+  curve repels (k_i L_i exceeds the other springs' force all along it, so grad V points into a thin
+  tube around it) the same sum holds on D minus the tubes.  The result reports
+  sum (-1)^m and whether it equals the expected 0: a missing equilibrium changes the sum by one.
+* Singular configurations (some l_i = 0) are found separately: on the curve B_i = A_i, parametrised
+  by phi, the platform is in (Clarke) equilibrium iff the other springs' moment about B_i vanishes
+  and their force does not exceed k_i L_i.
+
+Method ``sqp`` reproduces the baseline of the spring 3-RPR paper: SLSQP on J = |grad V|^2 from N
+seeded random starts in the bounds box, keeping minima with J < 1e-3.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from mechsyn.model.spring_rpr import SpringRPRModel
+from mechsyn.spec.models import Bounds, Spec
+from mechsyn.statics.energy import energy_gradient_hessian, gradient, gradient_hessian_flat, spring_forces, terms
+
+TWO_PI = 2.0 * math.pi
+Progress = Callable[[float], None]  # called with the fraction done, 0..1
+
+
+@dataclass(frozen=True)
+class Equilibrium:
+    """One isolated equilibrium (SI units, rad)."""
+
+    pose: dict[str, float]
+    platform_points: list[list[float]]
+    spring_lengths: list[float]
+    spring_forces: list[float]  # N, positive = compressed
+    energy: float  # J
+    hessian_eigenvalues: list[float]  # ascending; units mix N/m, N, N m (q = x, y, phi)
+    stable: bool
+    index: int  # Morse index: number of negative Hessian eigenvalues
+    residual: float  # |grad V| (N and N m combined)
+    degenerate: bool = False  # a zero Hessian eigenvalue: not a Morse critical point
+
+
+@dataclass(frozen=True)
+class SingularConfiguration:
+    """A pose with spring `leg` at zero length in which the others balance about B_leg."""
+
+    leg: int  # 1-based
+    pose: dict[str, float]
+    platform_points: list[list[float]]
+    spring_lengths: list[float]
+    other_force: float  # N: force of the other springs, which spring `leg` would have to take
+    capacity: float  # N: k L of the collapsed spring (the largest force it can push with)
+    balanced: bool  # other_force <= capacity: a (Clarke) equilibrium of the non-smooth V
+    moment_residual: float  # N m: moment of the other springs about B_leg
+    moment_slope: int = 0  # sign of d(moment)/dphi along the curve (enters the index sum)
+
+
+@dataclass(frozen=True)
+class EquilibriaResult:
+    mechanism: str
+    method: str
+    equilibria: list[Equilibrium]
+    singular: list[SingularConfiguration]
+    search: dict = field(default_factory=dict)
+
+
+# --- region and starts -----------------------------------------------------------------------
+
+
+def search_region(model: SpringRPRModel) -> tuple[np.ndarray, float]:
+    """(a0, R): every equilibrium has |t - a0| <= R (see the module docstring)."""
+    a0 = model.base.mean(axis=0)
+    rho_b = float(np.max(np.linalg.norm(model.base - a0, axis=1)))
+    rho_p = float(np.max(np.linalg.norm(model.platform, axis=1)))
+    return a0, rho_p + rho_b + float(np.max(model.free_length))
+
+
+def grid_starts(a0: np.ndarray, R: float, starts: int, shift: int = 0) -> np.ndarray:
+    """About `starts` poses on a regular grid covering the disk |t - a0| <= R times [-pi, pi).
+
+    `shift` > 0 offsets the grid (golden-ratio fractions of a cell) so later rounds add new points."""
+    n = max(4, math.ceil((starts * 4 / math.pi) ** (1 / 3)))
+    off = (0.5 + 0.618033988749895 * shift) % 1.0
+    s = (np.arange(n) + off) / n * 2 - 1  # cell positions in (-1, 1)
+    X, Y = np.meshgrid(s, s, indexing="ij")
+    keep = X**2 + Y**2 <= 1.0 + 1.0 / n
+    pts = a0 + R * np.column_stack([X[keep], Y[keep]])
+    phis = -math.pi + (np.arange(n) + off) * TWO_PI / n
+    return np.column_stack([np.repeat(pts, n, axis=0), np.tile(phis, len(pts))])
+
+
+def tube_starts(model: SpringRPRModel, per_leg: int, level: int = 0) -> np.ndarray:
+    """Starts close around the singular curves B_i = A_i, where Newton basins are small.
+
+    For each leg: `n` angles phi, three radii (m) that are fractions of the shortest free length
+    (shrinking by 4 with each `level`), 8 directions around the curve point in the t-plane."""
+    n = max(8, int(round((per_leg / 24) ** 0.5 * 2)))
+    phis = -math.pi + (np.arange(n) + 0.25 + 0.618033988749895 * level) * TWO_PI / n
+    radii = float(np.min(model.free_length)) * np.array([0.03, 0.12, 0.4]) * 0.25**level
+    psi = (np.arange(8) + 0.5) * TWO_PI / 8
+    ring = np.concatenate([r * np.column_stack([np.cos(psi), np.sin(psi)]) for r in radii])  # (24, 2)
+    out = []
+    for leg in range(3):
+        curve = _singular_curve(model, leg, phis)  # (n, 3)
+        pts = curve[:, None, :2] + ring[None, :, :]
+        out.append(np.concatenate([pts.reshape(-1, 2), np.repeat(curve[:, 2], len(ring))[:, None]], axis=1))
+    return np.concatenate(out)
+
+
+def pair_starts(model: SpringRPRModel, level: int = 0) -> np.ndarray:
+    """Starts around the poses where two springs are shortest together (segment P_i P_j laid on
+    A_i A_j, midpoints matched), where equilibria with two nearly collapsed springs hide."""
+    rng_r = float(np.min(model.free_length)) * np.array([0.01, 0.04, 0.15]) * 0.25**level
+    dirs = np.array([[sx, sy, sp] for sx in (-1, 0, 1) for sy in (-1, 0, 1) for sp in (-1, 0, 1)
+                     if (sx, sy, sp) != (0, 0, 0)], float)
+    dirs /= np.linalg.norm(dirs, axis=1)[:, None]
+    out = []
+    for i, j in ((0, 1), (0, 2), (1, 2)):
+        a, p = model.base[j] - model.base[i], model.platform[j] - model.platform[i]
+        phi = math.atan2(a[1], a[0]) - math.atan2(p[1], p[0])
+        c, s = math.cos(phi), math.sin(phi)
+        mid_p = 0.5 * (model.platform[i] + model.platform[j])
+        t = 0.5 * (model.base[i] + model.base[j]) - np.array([c * mid_p[0] - s * mid_p[1], s * mid_p[0] + c * mid_p[1]])
+        centre = np.array([t[0], t[1], phi])
+        scale = np.array([1.0, 1.0, 1.0 / max(float(np.linalg.norm(p)), 1e-12)])
+        out.append(centre + (rng_r[:, None, None] * dirs[None] * scale).reshape(-1, 3))
+    return np.concatenate(out)
+
+
+def wrap(phi: np.ndarray | float) -> np.ndarray:
+    """phi modulo 2 pi into [-pi, pi)."""
+    return (np.asarray(phi) + math.pi) % TWO_PI - math.pi
+
+
+# --- Newton multistart ----------------------------------------------------------------------
+
+
+def _scales(model: SpringRPRModel, R: float) -> np.ndarray:
+    f0 = float(np.max(model.stiffness * model.free_length))
+    return np.array([f0, f0, f0 * R])
+
+
+def _solve_sym3(hxx, hxy, hxp, hyy, hyp, hpp, bx, by, bp):
+    """Solve H s = b for many symmetric 3x3 H by the adjugate (elementwise, no batched LAPACK)."""
+    c00 = hyy * hpp - hyp * hyp
+    c01 = hxp * hyp - hxy * hpp
+    c02 = hxy * hyp - hxp * hyy
+    c11 = hxx * hpp - hxp * hxp
+    c12 = hxp * hxy - hxx * hyp
+    c22 = hxx * hyy - hxy * hxy
+    det = hxx * c00 + hxy * c01 + hxp * c02
+    with np.errstate(divide="ignore", invalid="ignore"):
+        sx = (c00 * bx + c01 * by + c02 * bp) / det
+        sy = (c01 * bx + c11 * by + c12 * bp) / det
+        sp = (c02 * bx + c12 * by + c22 * bp) / det
+    return sx, sy, sp, det
+
+
+def newton(model: SpringRPRModel, q0: np.ndarray, R: float, a0: np.ndarray, maxit: int = 40,
+           tol: float = 1e-13, progress: Progress | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Vectorised Newton on grad V = 0 from starts q0 (N, 3); returns (q, converged mask).
+
+    Steps are capped (R/4 in t, 0.5 rad in phi); a pose whose Hessian is numerically singular
+    takes a short scaled gradient step; a pose leaving |t - a0| <= 1.5 R or reaching l_i = 0 is
+    dropped (no equilibrium lies there).  Convergence: every gradient component below `tol`
+    relative to the force scale max k_i L_i (and max k_i L_i * R for the moment)."""
+    q = np.array(q0, float)
+    f0 = float(np.max(model.stiffness * model.free_length))
+    sx_, sp_ = 1.0 / f0, 1.0 / (f0 * R)
+    idx = np.arange(len(q))
+    done = np.zeros(len(q), bool)
+    max_t, max_phi = 0.25 * R, 0.5
+    for it in range(maxit):
+        if idx.size == 0:
+            break
+        with np.errstate(divide="ignore", invalid="ignore"):
+            gx, gy, gp, hxx, hxy, hxp, hyy, hyp, hpp = gradient_hessian_flat(model, q[idx])
+        res = np.maximum(np.maximum(np.abs(gx), np.abs(gy)) * sx_, np.abs(gp) * sp_)
+        finite = np.isfinite(res) & np.isfinite(hpp) & np.isfinite(hxx) & np.isfinite(hyy)
+        conv = finite & (res < tol)
+        done[idx[conv]] = True
+        keep = finite & ~conv
+        idx = idx[keep]
+        if idx.size == 0:
+            break
+        gx, gy, gp = gx[keep], gy[keep], gp[keep]
+        sx, sy, sp, det = _solve_sym3(hxx[keep], hxy[keep], hxp[keep], hyy[keep], hyp[keep], hpp[keep], -gx, -gy, -gp)
+        bad = ~np.isfinite(det) | (np.abs(det) * (sx_**2 * sp_ * R**3) < 1e-14)
+        if np.any(bad):  # (nearly) singular Hessian: a short gradient step instead
+            sx[bad] = -gx[bad] * sx_ * 0.05 * R
+            sy[bad] = -gy[bad] * sx_ * 0.05 * R
+            sp[bad] = -gp[bad] * sp_ * 0.05
+        nt = np.sqrt(sx * sx + sy * sy)
+        with np.errstate(divide="ignore"):
+            f = np.minimum(1.0, np.minimum(max_t / nt, max_phi / np.abs(sp)))
+        q[idx, 0] += sx * f
+        q[idx, 1] += sy * f
+        q[idx, 2] += sp * f
+        near = np.hypot(q[idx, 0] - a0[0], q[idx, 1] - a0[1]) <= 1.5 * R
+        idx = idx[near]
+        if progress is not None:
+            progress((it + 1) / maxit)
+    return q, done
+
+
+def _dedupe(q: np.ndarray, R: float, tol: float = 1e-7) -> np.ndarray:
+    """Distinct poses modulo 2 pi in phi (greedy clustering after an exact-key pre-pass)."""
+    if len(q) == 0:
+        return q
+    q = q.copy()
+    q[:, 2] = wrap(q[:, 2])
+    keys = np.column_stack([np.round(q[:, :2] / (tol * R * 10)), np.round(q[:, 2] / (tol * 10))])
+    _, first = np.unique(keys, axis=0, return_index=True)
+    cand = q[np.sort(first)]
+    out: list[np.ndarray] = []
+    for p in cand:
+        if not any(np.linalg.norm(p[:2] - o[:2]) <= 100 * tol * R and abs(wrap(p[2] - o[2])) <= 100 * tol for o in out):
+            out.append(p)
+    return np.array(out)
+
+
+def describe(model: SpringRPRModel, roots: np.ndarray) -> list[Equilibrium]:
+    """Equilibrium records for poses (n, 3): forces, energy, Hessian spectrum, stability."""
+    roots = np.asarray(roots, float).reshape(-1, 3)
+    if len(roots) == 0:
+        return []
+    V, g, H = energy_gradient_hessian(model, roots)
+    lam = np.linalg.eigvalsh(H)
+    t = terms(model, roots)
+    F = spring_forces(model, roots)
+    out = []
+    for n, q in enumerate(roots):
+        tol = 1e-9 * max(1.0, float(np.max(np.abs(lam[n]))))
+        out.append(Equilibrium(
+            pose={"x": float(q[0]), "y": float(q[1]), "phi": float(q[2])},
+            platform_points=(t.d[n] + model.base).tolist(),
+            spring_lengths=t.l[n].tolist(),
+            spring_forces=F[n].tolist(),
+            energy=float(V[n]),
+            hessian_eigenvalues=lam[n].tolist(),
+            stable=bool(np.all(lam[n] > tol)),
+            index=int(np.sum(lam[n] < -tol)),
+            residual=float(np.linalg.norm(g[n])),
+            degenerate=bool(np.any(np.abs(lam[n]) <= tol)),
+        ))
+    return out
+
+
+def _polish(model: SpringRPRModel, q: np.ndarray, steps: int = 3) -> np.ndarray:
+    """A few full Newton steps on distinct roots: the last digits of the pose."""
+    q = q.copy()
+    for _ in range(steps):
+        _, g, H = energy_gradient_hessian(model, q)
+        ok = np.abs(np.linalg.det(H)) > 0
+        if np.any(ok):
+            q[ok] -= np.linalg.solve(H[ok], g[ok][..., None])[..., 0]
+    return q
+
+
+# --- singular configurations (l_i = 0) ---------------------------------------------------------
+
+
+def _singular_curve(model: SpringRPRModel, leg: int, phi: np.ndarray) -> np.ndarray:
+    """Poses with B_leg = A_leg, (n, 3)."""
+    c, s = np.cos(phi), np.sin(phi)
+    p = model.platform[leg]
+    t = model.base[leg] - np.column_stack([c * p[0] - s * p[1], s * p[0] + c * p[1]])
+    return np.column_stack([t, phi])
+
+
+_OTHERS = np.array([[1, 2], [0, 2], [0, 1]])
+
+
+def _moment_about_b(model: SpringRPRModel, leg: np.ndarray, phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Moment h (n,) about B_leg and force F (n, 2) of the other two springs, with B_leg = A_leg.
+
+    On that curve d_j = a_j + rho_j with a_j = A_leg - A_j and rho_j = R(phi)(P_j - P_leg), so
+    F = -sum f_j d_j and h = sum f_j rho_j x a_j with f_j = k_j (1 - L_j / l_j) (the rho_j x rho_j
+    term vanishes).  `leg` and `phi` broadcast together."""
+    leg = np.asarray(leg)
+    j = _OTHERS[leg]  # (n, 2)
+    a = model.base[leg][:, None, :] - model.base[j]  # (n, 2, 2)
+    dp = model.platform[j] - model.platform[leg][:, None, :]
+    c, s = np.cos(phi)[:, None], np.sin(phi)[:, None]
+    rho = np.stack([c * dp[..., 0] - s * dp[..., 1], s * dp[..., 0] + c * dp[..., 1]], -1)
+    d = a + rho
+    l = np.sqrt(d[..., 0] ** 2 + d[..., 1] ** 2)
+    f = model.stiffness[j] * (1.0 - model.free_length[j] / l)
+    h = np.sum(f * (rho[..., 0] * a[..., 1] - rho[..., 1] * a[..., 0]), axis=1)
+    return h, -np.sum(f[..., None] * d, axis=1)
+
+
+def _bisect(f: Callable[[np.ndarray], np.ndarray], a: np.ndarray, b: np.ndarray, fa: np.ndarray,
+            iterations: int = 52) -> np.ndarray:
+    """Vectorised bisection of sign-changing brackets [a, b] of f (fa = f(a)), to (b - a) / 2^52.
+
+    Hand-written because scipy's brentq takes one bracket per call (a Python loop of many calls)."""
+    for _ in range(iterations):
+        m = 0.5 * (a + b)
+        fm = f(m)
+        left = np.sign(fm) == np.sign(fa)
+        a = np.where(left, m, a)
+        fa = np.where(left, fm, fa)
+        b = np.where(left, b, m)
+    return 0.5 * (a + b)
+
+
+def singular_configurations(model: SpringRPRModel, samples: int = 720) -> tuple[list[SingularConfiguration], int]:
+    """Poses with a collapsed spring where the others' moment about it vanishes (balanced or not).
+
+    The moment h(phi) along each curve is sampled at `samples` angles; every sign change is
+    bisected to machine precision.  Returns the configurations and `samples`."""
+    # A grid offset by an irrational fraction of a step, so that roots at symmetric angles
+    # (0, pi) never sit on a sample where round-off could hide their sign change; periodic.
+    phi = -math.pi + (np.arange(samples + 1) + 0.381966011250105) * TWO_PI / samples
+    legs = np.repeat(np.arange(3), samples + 1)
+    h, _ = _moment_about_b(model, legs, np.tile(phi, 3))
+    h = h.reshape(3, samples + 1)
+    li, ki = np.nonzero((h[:, :-1] * h[:, 1:] < 0) | (h[:, :-1] == 0))
+    if li.size == 0:
+        return [], samples
+    roots = _bisect(lambda x: _moment_about_b(model, li, x)[0], phi[ki], phi[ki + 1], h[li, ki])
+    roots = np.where(h[li, ki] == 0, phi[ki], roots)
+    hval, F = _moment_about_b(model, li, roots)
+    dphi = 1e-6
+    slope = np.sign(_moment_about_b(model, li, roots + dphi)[0] - _moment_about_b(model, li, roots - dphi)[0])
+    out: list[SingularConfiguration] = []
+    for n in range(len(roots)):
+        leg = int(li[n])
+        q = _singular_curve(model, leg, roots[n:n + 1])[0]
+        t = terms(model, q)
+        force = float(np.linalg.norm(F[n]))
+        cap = float(model.stiffness[leg] * model.free_length[leg])
+        out.append(SingularConfiguration(
+            leg=leg + 1,
+            pose={"x": float(q[0]), "y": float(q[1]), "phi": float(wrap(q[2]))},
+            platform_points=(t.d + model.base).tolist(),
+            spring_lengths=t.l.tolist(),
+            other_force=force,
+            capacity=cap,
+            balanced=force <= cap,
+            moment_residual=float(abs(hval[n])),
+            moment_slope=int(slope[n]),
+        ))
+    return out, samples
+
+
+# --- bounds -----------------------------------------------------------------------------------
+
+
+def in_bounds(q: np.ndarray, bounds: Bounds | None) -> tuple[bool, float]:
+    """Whether pose q lies in the box (phi taken modulo 2 pi); returns the phi representative."""
+    phi = float(wrap(q[2]))
+    if bounds is None:
+        return True, phi
+    if bounds.x is not None and not bounds.x[0] <= q[0] <= bounds.x[1]:
+        return False, phi
+    if bounds.y is not None and not bounds.y[0] <= q[1] <= bounds.y[1]:
+        return False, phi
+    if bounds.phi is not None:
+        lo, hi = bounds.phi
+        rep = lo + (phi - lo) % TWO_PI
+        if rep > hi:
+            return False, phi
+        phi = rep
+    return True, phi
+
+
+def _bounds_of(spec: Spec) -> Bounds | None:
+    a = spec.analysis
+    return a.equilibria.bounds if a is not None and a.equilibria is not None else None
+
+
+def _starts_of(spec: Spec) -> int:
+    a = spec.analysis
+    return a.equilibria.starts if a is not None and a.equilibria is not None else DEFAULT_STARTS
+
+
+DEFAULT_STARTS = 1000
+
+
+# --- the analysis -----------------------------------------------------------------------------
+
+
+def index_balance(found: list[Equilibrium], singular: list[SingularConfiguration]) -> tuple[int, int]:
+    """(sum over equilibria of (-1)^index, sum over unbalanced singular points of the moment slope).
+
+    Poincare-Hopf-Morse on D minus thin tubes around the curves l_i = 0 (module docstring): the
+    two are equal when the set is complete and every equilibrium is non-degenerate."""
+    smooth = sum((-1) ** e.index for e in found if not e.degenerate)
+    boundary = sum(s.moment_slope for s in singular if not s.balanced)
+    return smooth, boundary
+
+
+def complete_set(model: SpringRPRModel, starts: int = DEFAULT_STARTS, progress: Progress | None = None,
+                 rounds: int = 3):
+    """All isolated equilibria in the region D (unfiltered), as poses (n, 3), plus search facts.
+
+    Round 1 starts from a grid over D plus rings around the singular curves; while the index sum
+    does not balance, another round with four times the starts (a shifted grid) is added."""
+    a0, R = search_region(model)
+    singular, _ = singular_configurations(model)
+    roots = np.zeros((0, 3))
+    total = converged = 0
+    smooth = boundary = 0
+    for k in range(rounds):
+        n = starts * 4**k
+        q0 = np.concatenate([grid_starts(a0, R, n, shift=k), tube_starts(model, n // 2, level=k),
+                             pair_starts(model, level=k)])
+        q, ok = newton(model, q0, R, a0, progress=None if progress is None else (lambda f, k=k: progress((k + f) / rounds)))
+        total += len(q0)
+        converged += int(ok.sum())
+        roots = _dedupe(np.concatenate([roots, q[ok]]), R)
+        roots = _dedupe(_polish(model, roots), R) if len(roots) else roots
+        smooth, boundary = index_balance(describe(model, roots), singular)
+        if smooth == boundary:
+            break
+    if progress is not None:
+        progress(1.0)
+    facts = {"region": {"center": a0.tolist(), "radius": R, "phi": [-math.pi, math.pi]},
+             "starts": total, "converged": converged, "rounds": k + 1,
+             "index_sum": smooth, "singular_index_sum": boundary, "index_check": smooth == boundary}
+    return roots.reshape(-1, 3), singular, facts
+
+
+def equilibria(spec: Spec, method: str = "newton", starts: int | None = None, seed: int = 0,
+               progress: Progress | None = None) -> EquilibriaResult:
+    """Equilibria of a spring-3rpr spec, sorted by energy (see the module docstring for `method`).
+
+    `starts`: Newton starts of the first round (default: the spec's analysis.equilibria.starts,
+    1000) or, for ``sqp``, the number of random starts (default 100).  With ``sqp`` the complete
+    set is computed too, and `search` lists what SQP found and missed."""
+    if method not in ("newton", "sqp"):
+        raise ValueError(f"unknown method {method!r} (newton or sqp)")
+    model = SpringRPRModel.from_spec(spec)
+    bounds = _bounds_of(spec)
+    n_starts = starts if starts is not None else _starts_of(spec)
+    split = (lambda lo, hi: None if progress is None else (lambda f: progress(lo + (hi - lo) * f)))
+    roots, singular, facts = complete_set(model, n_starts if method == "newton" else DEFAULT_STARTS,
+                                          split(0.0, 1.0 if method == "newton" else 0.1))
+    complete = _filter(describe(model, roots), bounds)
+    if method == "sqp":
+        sqp_roots, sqp_facts = sqp_search(model, bounds, starts if starts is not None else 100, seed, split(0.1, 1.0))
+        found = _filter(describe(model, sqp_roots), bounds)
+        matched = [any(_same(e, c) for e in found) for c in complete]
+        sqp_facts.update(
+            complete_set_size=len(complete),
+            found=len(found),
+            matched=sum(matched),
+            missed=[c.pose for c, m in zip(complete, matched) if not m],
+            spurious=sum(not any(_same(e, c) for c in complete) for e in found),
+            reference={"method": "newton", "index_check": facts["index_check"]},
+        )
+        facts = sqp_facts
+        kept = found
+    else:
+        kept = complete
+        facts.update(found=len(roots), kept=len(kept), outside_bounds=len(roots) - len(kept),
+                     degenerate=sum(e.degenerate for e in kept), stable=sum(e.stable for e in kept))
+    facts["method"] = method
+    facts["bounds"] = None if bounds is None else bounds.model_dump(mode="json")
+    facts["singular_unbalanced"] = sum(not s.balanced for s in singular)
+    sing_kept = [s for s in singular if s.balanced and in_bounds(np.array(list(s.pose.values())), bounds)[0]]
+    return EquilibriaResult(mechanism=spec.name, method=method, equilibria=kept, singular=sing_kept, search=facts)
+
+
+def _filter(found: list[Equilibrium], bounds: Bounds | None) -> list[Equilibrium]:
+    """Sorted by energy, inside the bounds (phi re-expressed in the bounds' window)."""
+    out = []
+    for e in sorted(found, key=lambda e: (round(e.energy, 12), e.pose["x"], e.pose["y"], e.pose["phi"])):
+        inside, phi = in_bounds(np.array([e.pose["x"], e.pose["y"], e.pose["phi"]]), bounds)
+        if inside:
+            out.append(_with_phi(e, phi))
+    return out
+
+
+def _same(a: Equilibrium, b: Equilibrium, tol: float = 1e-4) -> bool:
+    pa, pb = a.pose, b.pose
+    return math.hypot(pa["x"] - pb["x"], pa["y"] - pb["y"]) < tol and abs(float(wrap(pa["phi"] - pb["phi"]))) < tol
+
+
+def _with_phi(e: Equilibrium, phi: float) -> Equilibrium:
+    if phi == e.pose["phi"]:
+        return e
+    from dataclasses import replace
+
+    return replace(e, pose={**e.pose, "phi": phi})
+
+
+# --- SQP baseline -----------------------------------------------------------------------------
+
+
+def sqp_search(model: SpringRPRModel, bounds: Bounds | None, starts: int, seed: int,
+               progress: Progress | None = None, threshold: float = 1e-3):
+    """SLSQP on J = |grad V|^2 from `starts` seeded random poses in the bounds box."""
+    from scipy.optimize import minimize
+
+    from mechsyn.statics.energy import hessian
+
+    a0, R = search_region(model)
+    box = np.array([
+        bounds.x if bounds is not None and bounds.x is not None else (a0[0] - R, a0[0] + R),
+        bounds.y if bounds is not None and bounds.y is not None else (a0[1] - R, a0[1] + R),
+        bounds.phi if bounds is not None and bounds.phi is not None else (-math.pi, math.pi),
+    ], float)
+    rng = np.random.default_rng(seed)
+    q0 = box[:, 0] + rng.random((starts, 3)) * (box[:, 1] - box[:, 0])
+
+    def J(q):
+        g = gradient(model, q)
+        return float(g @ g), 2.0 * hessian(model, q) @ g
+
+    hits = []
+    evals = 0
+    for i, q in enumerate(q0):
+        with np.errstate(all="ignore"):
+            res = minimize(J, q, jac=True, method="SLSQP", bounds=box, options={"maxiter": 200, "ftol": 1e-12})
+        evals += int(res.nfev)
+        if np.isfinite(res.fun) and res.fun < threshold:
+            hits.append(res.x)
+        if progress is not None:
+            progress((i + 1) / starts)
+    roots = _dedupe(np.array(hits).reshape(-1, 3), R, tol=1e-5)
+    return roots, {"region": {"box": box.tolist()}, "starts": starts, "converged": len(hits),
+                   "function_evaluations": evals, "threshold": threshold, "seed": seed}
