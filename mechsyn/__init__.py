@@ -16,6 +16,8 @@ _LAZY = {
     "AnalysisError": ("mechsyn.errors", "AnalysisError"),
     "dof": ("mechsyn.mobility", "mobility"),
     "equilibria": ("mechsyn.statics.equilibria", "equilibria"),
+    "counterrotation": ("mechsyn.balance.counterrotation", "counterrotation"),
+    "plan_trajectory": ("mechsyn.balance.trajectory", "plan"),
 }
 
 __all__ = sorted(_LAZY) + ["__version__"]

@@ -3,9 +3,9 @@ name: reactionless-3rrr
 mechanism:
   type: 3rrr
   base:
-    anchors: [[-0.5196152, -0.3], [0.5196152, -0.3], [0.0, 0.6]]   # O1, O2, O3 (m)
+    anchors: [[-0.5196152422706632, -0.3], [0.5196152422706632, -0.3], [0.0, 0.6]]   # O1, O2, O3 (m)
   platform:
-    anchors: [[-0.1299038, -0.075], [0.1299038, -0.075], [0.0, 0.15]]  # O7, O8, O9 in platform frame (m)
+    anchors: [[-0.1299038105676658, -0.075], [0.1299038105676658, -0.075], [0.0, 0.15]]  # O7, O8, O9 (platform frame, m)
     mass: 0.6
     inertia: 0.0135                           # kg m^2 = mass * r^2: mass concentrated at the three joints
   legs:                                       # one mapping for all legs, or a list of three

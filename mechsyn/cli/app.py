@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import typer
 
-from mechsyn.cli import dof, equilibria, schema, validate
+from mechsyn.cli import balance, dof, equilibria, schema, validate
 
 app = typer.Typer(
     name="mechsyn",
@@ -19,6 +19,7 @@ app.command("validate")(validate.validate)
 app.command("schema")(schema.schema)
 app.command("dof")(dof.dof)
 app.command("equilibria")(equilibria.equilibria)
+app.command("balance")(balance.balance)
 
 
 def main() -> None:

@@ -57,14 +57,16 @@ def load(spec_arg: str):
         raise typer.Exit(2) from None
 
 
-def guard(fn: Callable[[], Any]) -> Any:
-    """Run library work; an AnalysisError (unreachable, singular...) becomes exit code 2."""
+def guard(fn: Callable[[], Any], source: str | None = None) -> Any:
+    """Run library work; an AnalysisError (unreachable, singular, infeasible...) becomes exit code 2,
+    its message prefixed with the spec's name (`source`)."""
     from mechsyn.errors import AnalysisError
 
     try:
         return fn()
     except AnalysisError as exc:
-        raise fail(str(exc)) from None
+        where = "<stdin>" if source == "-" else source
+        raise fail(f"{where}: {exc}" if where else str(exc)) from None
 
 
 def emit(fmt: Format, data: Any, table: Callable[[], Any]) -> None:

@@ -25,6 +25,8 @@ def _pose(text: str | None):
 def dof(
     specs: list[str] = typer.Argument(..., help="Spec files (YAML), or - for stdin."),
     pose: Optional[str] = typer.Option(None, help="Pose X,Y,PHI (m, m, rad) for spring-3rpr / 3rrr; default: the spec's home."),
+    balanced: bool = typer.Option(False, "--balanced", help="3rrr: the balanced mechanism (auxiliary parallelograms "
+                                  "from balance.parallelogram and counter-rotation gear pairs) instead of the plain one."),
     check: bool = typer.Option(False, "--check", help="Exit 1 when the numeric mobility differs from Gruebler-Kutzbach."),
     fmt: Format = FORMAT_OPTION,
     out: Optional[Path] = OUT_OPTION,
@@ -37,7 +39,16 @@ def dof(
     from mechsyn.report.jsonify import plain
 
     q = _pose(pose)
-    results = [plain(guard(lambda s=s: mobility(load(s), q))) for s in specs]
+
+    def one(path: str):
+        spec = load(path)
+        if balanced:
+            from mechsyn.balance.counterrotation import balanced_mobility
+
+            return balanced_mobility(spec)
+        return mobility(spec, q)
+
+    results = [plain(guard(lambda s=s: one(s), s)) for s in specs]
     data = results[0] if len(results) == 1 else results
 
     def files():

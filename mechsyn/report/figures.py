@@ -147,3 +147,114 @@ def energy_map_figure(model, result: dict[str, Any], phi: float) -> Callable[[Pa
         plt.close(fig)
 
     return write
+
+
+def _leg_points(base, leg: dict[str, Any], th1: float, th2: float) -> dict[str, np.ndarray]:
+    """World points of a balanced leg at joint angles th1 (absolute), th2 (relative)."""
+    b1 = np.array([math.cos(th1), math.sin(th1)])
+    b2 = np.array([math.cos(th1 + th2), math.sin(th1 + th2)])
+    o = np.asarray(base, float)
+    lp, ld = leg["tip"]
+    d1, d2 = leg["d1"], leg["d2"]
+
+    def at(a, b):
+        return o + a * b1 + b * b2
+
+    return {"O": at(0, 0), "E": at(lp, 0), "B": at(lp, ld), "O1'": at(0, d2), "O4'": at(lp, d2),
+            "P1'": at(-d1, d2), "P4'": at(0, -d1), **{b["name"]: at(*b["com"]) for b in leg["bodies"]}}
+
+
+def draw_balanced_leg(ax, base, leg: dict[str, Any], th1: float, th2: float, labels: bool = True) -> None:
+    p = _leg_points(base, leg, th1, th2)
+    seg = [("O", "E", "#1f4e79", 3.0, "proximal"), ("E", "B", "#1f4e79", 3.0, "distal"),
+           ("P1'", "O4'", "#b9770e", 2.0, "link 1"), ("P4'", "O1'", "#117a65", 2.0, "link 4")]
+    for a, b, col, lw, name in seg:
+        ax.plot([p[a][0], p[b][0]], [p[a][1], p[b][1]], color=col, lw=lw, solid_capstyle="round",
+                label=name if labels else None)
+    cw = leg["counterweights"]
+    total = max(sum(b["mass"] for b in leg["bodies"]), 1e-12)
+    for end, name in (("P1'", "link 1"), ("P4'", "link 4")):
+        if cw.get(name, 0.0) > 0:
+            ax.plot(*p[end], "o", color="0.25", ms=6 + 30 * math.sqrt(cw[name] / total), alpha=0.8)
+    for j in ("O", "E", "O1'", "O4'", "B"):
+        ax.plot(*p[j], "o", mfc="w", mec="k", ms=5, zorder=5)
+    for r, rad in zip(leg.get("rotors", []), (0.3, 0.2)):
+        ax.add_patch(__import__("matplotlib.patches", fromlist=["Circle"]).Circle(
+            p["O"], rad * max(leg["tip"]), fill=False, ec="#922b21", lw=1.5, ls="--"))
+    if labels:
+        for j, txt in (("O", "O_i"), ("E", "O_i+3"), ("B", "O_i+6"), ("O1'", "O'_1"), ("O4'", "O'_4")):
+            ax.annotate(txt, p[j], textcoords="offset points", xytext=(5, 5), fontsize=8)
+    ax.plot(*p["O"], "k^", ms=10, zorder=6)
+
+
+def balanced_leg_figure(model, result: dict[str, Any], th: np.ndarray) -> Callable[[Path], None]:
+    def write(path: Path) -> None:
+        plt = _plt()
+        fig, ax = plt.subplots(figsize=(6.6, 5.6))
+        leg = result["legs"][0]
+        draw_balanced_leg(ax, leg["base"], leg, float(th[0]), float(th[3]))
+        ax.set_aspect("equal")
+        ax.grid(True, lw=0.3, alpha=0.5)
+        ax.legend(fontsize=8, loc="best")
+        ax.set_title(f"Balanced leg 1 at home (to scale): d1 = {leg['d1']:.4f} m, d2 = {leg['d2']:.4f} m, "
+                     f"m1 = {leg['m1']:.4f} kg", fontsize=9)
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        fig.text(0.01, 0.01, "grey discs: counterweights (area ~ mass); dashed circles: counter-rotations at O_i",
+                 fontsize=7, color="0.3")
+        fig.tight_layout()
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+
+    return write
+
+
+def balanced_mechanism_figure(model, result: dict[str, Any], q: np.ndarray, th: np.ndarray) -> Callable[[Path], None]:
+    def write(path: Path) -> None:
+        plt = _plt()
+        fig, ax = plt.subplots(figsize=(6.6, 6.0))
+        for i, leg in enumerate(result["legs"]):
+            draw_balanced_leg(ax, leg["base"], leg, float(th[i]), float(th[3 + i]), labels=(i == 0))
+        B = model.points(q)
+        ax.fill(B[:, 0], B[:, 1], facecolor="#f5cba7", edgecolor="#6e2c00", lw=1.5, alpha=0.8, zorder=4)
+        ax.plot(*model.com_world(q) if hasattr(model, "com_world") else (q[0], q[1]), marker="P", color="k", ms=7)
+        ax.set_aspect("equal")
+        ax.grid(True, lw=0.3, alpha=0.5)
+        ax.set_title(f"Reactionless 3-RRR at home (x = {q[0]:.3f} m, y = {q[1]:.3f} m, phi = {q[2]:.3f} rad)",
+                     fontsize=9)
+        ax.legend(fontsize=7, loc="best")
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        fig.tight_layout()
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+
+    return write
+
+
+def shaking_figure(samples: dict[str, Any], title: str, keys=None) -> Callable[[Path], None]:
+    """Shaking force and moment against time, balanced (or planned) versus unbalanced, log scale."""
+    keys = keys or (("shaking_force", "unbalanced_shaking_force", "balanced", "unbalanced"),
+                    ("shaking_moment", "unbalanced_shaking_moment", "balanced", "unbalanced"))
+
+    def write(path: Path) -> None:
+        plt = _plt()
+        t = np.asarray(samples["t"])
+        fig, axes = plt.subplots(len(keys), 1, figsize=(6.8, 2.8 * len(keys)), sharex=True, squeeze=False)
+        for ax, (k_bal, k_ref, lab_bal, lab_ref), unit in zip(axes[:, 0], keys, ("N", "N m")):
+            if k_bal not in samples:
+                ax.axis("off")
+                continue
+            floor = 1e-18
+            ax.semilogy(t, np.maximum(np.asarray(samples[k_ref]), floor), color="#c0392b", label=lab_ref)
+            ax.semilogy(t, np.maximum(np.asarray(samples[k_bal]), floor), color="#2471a3", label=lab_bal)
+            ax.set_ylabel(f"|{k_bal.replace('_', ' ')}| ({unit})", fontsize=8)
+            ax.grid(True, which="both", lw=0.3, alpha=0.5)
+            ax.legend(fontsize=8)
+        axes[-1, 0].set_xlabel("t (s)")
+        axes[0, 0].set_title(title, fontsize=9)
+        fig.tight_layout()
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+
+    return write

@@ -51,3 +51,49 @@ def equilibria_report(result: dict[str, Any], figures: list[tuple[str, str]]) ->
         for name, caption in figures:
             lines += [f"![{caption}]({name})", "", f"*{caption}*", ""]
     return "\n".join(lines) + "\n"
+
+
+def balance_report(result: dict[str, Any], figures: list[tuple[str, str]]) -> str:
+    """report.md for `mechsyn balance --method counterrotation`: the workshop's design table."""
+    v, pr = result["verification"], result["platform_replacement"]
+    lines = [f"# Reactionless design of {result['mechanism']} (counter-rotations)", "",
+             f"Layout: {result['layout']}.", "",
+             "Positions of bodies are given as (alpha, beta): COM = O_i + alpha b1 + beta b2, with b1 along the "
+             "proximal link and b2 along the distal link (m). Inertias about each body's COM.", "",
+             "## Legs", ""]
+    for i, leg in enumerate(result["legs"]):
+        c = leg["coefficients"]
+        lines += [f"### Leg {i + 1} (base O{i + 1} at ({leg['base'][0]:.6g}, {leg['base'][1]:.6g}) m)", "",
+                  f"- scaled lengths: d1 = {leg['d1']:.6g} m (counterweight arms), d2 = {leg['d2']:.6g} m "
+                  f"(parallelogram offset); m1 = {leg['m1']:.6g} kg, m4 = {leg['m4']:.6g} kg",
+                  f"- link lengths: " + ", ".join(f"{k} {v_:.6g} m" for k, v_ in leg["link_lengths"].items()),
+                  f"- counterweights at the far ends: " + ", ".join(f"{k} {v_:.6g} kg" for k, v_ in leg["counterweights"].items()),
+                  f"- H_O coefficients: A = {c['A']:.6g}, B = {c['B']:.3g}, D = {c['D']:.6g}, E = {c['E']:.3g} (kg m^2)",
+                  "", "| body | mass (kg) | inertia (kg m^2) | frame | alpha (m) | beta (m) |", "|---|---|---|---|---|---|"]
+        for b in leg["bodies"]:
+            lines.append(f"| {b['name']} | {b['mass']:.6g} | {b['inertia']:.6g} | {b['frame']} | {b['com'][0]:.6g} | "
+                         f"{b['com'][1]:.6g} |")
+        lines += ["", "| rotor at O_i | inertia (kg m^2) | geared to | gear ratio |", "|---|---|---|---|"]
+        for r in leg["rotors"]:
+            lines.append(f"| {r['name']} | {r['inertia']:.6g} | {r['geared_to']} | {r['gear_ratio']:g} |")
+        lines.append("")
+    lines += ["## Cost", "", f"- added mass (links 1 and 4 of all legs): {result['added_mass']:.6g} kg",
+              f"- added inertia (all rotors): {result['added_inertia']:.6g} kg m^2", "",
+              "## Platform replacement by three point masses", "",
+              f"- point mass m_P/3 = {pr['point_mass']:.6g} kg at each joint; COM offset "
+              f"({pr['com_offset'][0]:.3g}, {pr['com_offset'][1]:.3g}) m",
+              f"- inertia: platform {pr['inertia_platform']:.6g}, point masses {pr['inertia_point_masses']:.6g}, "
+              f"mismatch {pr['inertia_mismatch']:.3g} kg m^2 -> {'satisfied' if pr['satisfied'] else '**not satisfied**: expect a residual shaking moment'}",
+              "", "## Verification (inverse dynamics along balance.trajectory)", "",
+              "| | balanced | original | ratio |", "|---|---|---|---|",
+              f"| max shaking force (N) | {v['shaking_force_max']:.3e} | {v['unbalanced_shaking_force_max']:.3e} | {v['force_ratio']:.3e} |",
+              f"| max shaking moment (N m) | {v['shaking_moment_max']:.3e} | {v['unbalanced_shaking_moment_max']:.3e} | {v['moment_ratio']:.3e} |",
+              "", f"Mobility of the balanced mechanism: Gruebler {result['mobility']['gruebler']}, numeric "
+              f"{result['mobility']['numeric']}.", ""]
+    for name, caption in figures:
+        lines += [f"![{caption}]({name})", "", f"*{caption}*", ""]
+    return "\n".join(lines) + "\n"
+
+
+def trajectory_report(result: dict[str, Any], figures: list[tuple[str, str]]) -> str:  # filled in by issue 5
+    raise NotImplementedError

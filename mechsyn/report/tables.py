@@ -96,3 +96,30 @@ def search_summary(result: dict[str, Any]) -> str:
     return (f"Largest |grad V| {worst:.1e}. Newton multistart: {s['starts']} starts in {s['rounds']} round(s), region |t - a0| <= "
             f"{s['region']['radius']:.4g} m around a0 = ({s['region']['center'][0]:.4g}, {s['region']['center'][1]:.4g}); "
             f"index sum {s['index_sum']} vs singular-curve sum {s['singular_index_sum']}: {check}.")
+
+
+def balance_table(result: dict[str, Any]):
+    from rich import box
+    from rich.console import Group
+    from rich.text import Text
+
+    t = Table(title=f"{result['mechanism']}: reactionless design ({result['method']})", box=box.SIMPLE_HEAD,
+              padding=(0, 1), collapse_padding=True, show_edge=False,
+              caption="A, D, E in kg m^2; rotor a geared to the proximal link, b to link 4 (kg m^2)")
+    for col in ("leg", "d1 m", "d2 m", "m1 kg", "m4 kg", "A", "D", "E", "rotor a", "rotor b"):
+        t.add_column(col, justify="right", no_wrap=True)
+    for i, leg in enumerate(result["legs"]):
+        c = leg["coefficients"]
+        rot_ = [f"{r['inertia']:.4g}" for r in leg.get("rotors", [])] or ["-", "-"]
+        t.add_row(str(i + 1), f"{leg['d1']:.4f}", f"{leg['d2']:.4f}", f"{leg['m1']:.4f}", f"{leg['m4']:.4f}",
+                  f"{c['A']:.4g}", f"{c['D']:.4g}", f"{c['E']:.0e}", *rot_)
+    v = result["verification"]
+    pr = result["platform_replacement"]
+    lines = [f"added mass {result['added_mass']:.4g} kg, added rotor inertia {result.get('added_inertia', 0.0):.4g} kg m^2",
+             f"platform replacement: {'satisfied' if pr['satisfied'] else 'NOT satisfied'} (inertia mismatch "
+             f"{pr['inertia_mismatch']:.3g} kg m^2)"]
+    if "unbalanced_shaking_force_max" in v:
+        lines.append(f"max shaking force {v['shaking_force_max']:.3e} N (original {v['unbalanced_shaking_force_max']:.3e}), "
+                     f"moment {v['shaking_moment_max']:.3e} N m (original {v['unbalanced_shaking_moment_max']:.3e}); "
+                     f"ratio {v['ratio']:.3e}")
+    return Group(t, Text("\n".join(lines)))

@@ -1,0 +1,1 @@
+"""Reactionless 3-RRR: auxiliary-parallelogram leg design, counter-rotations, verification."""

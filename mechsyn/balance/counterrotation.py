@@ -1,0 +1,192 @@
+"""Reactionless 3-RRR by auxiliary parallelograms and counter-rotations, verified by inverse dynamics.
+
+Pipeline: (1) each leg gets the parallelogram design of `mechsyn.balance.design` (COM at O_i,
+E_i = 0, so B_i = 2 E_i = 0 too); (2) two rotors at O_i cancel what is left of
+H_O = A_i dth_i + D_i dth_{i+3}: a rotor geared to the distal-frame link 4 (angular velocity
+w2 = dth_i + dth_{i+3}) with inertia I_b and one geared to the proximal link (w1 = dth_i) with
+inertia I_a add k (I_a + I_b) dth_i + k I_b dth_{i+3}, so I_b = -D_i / k and I_a = -(A_i - D_i) / k
+for the gear ratio k (k < 0 gives positive inertias: the rotors counter-rotate);
+(3) the platform's three-point-mass replacement is checked; (4) the real mechanism (real platform,
+not the point masses) is driven along `balance.trajectory` by closed-loop inverse kinematics and
+its shaking force and moment are computed from explicit bodies, balanced versus original.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from mechsyn.balance.bodies import Body, Rotor
+from mechsyn.balance.design import Infeasible, LegDesign, design_leg, original_bodies, platform_replacement
+from mechsyn.balance.shaking import shaking
+from mechsyn.errors import AnalysisError
+from mechsyn.kinematics import PoseTrajectory, leg_motion, straight_trajectory
+from mechsyn.mobility import JointDef, Topology, analyse
+from mechsyn.model.three_rrr import ThreeRRRModel
+from mechsyn.spec.models import Spec, ThreeRRR
+
+LAYOUT = ("platform-side parallelogram: O'1 = O_i + d2 b2, O'4 = O_(i+3) + d2 b2 on the distal link; "
+          "link 1 (parallel to the proximal link) and link 4 (parallel to the distal link, through O_i) "
+          "carry counterweights d1 beyond the parallelogram")
+
+
+@dataclass(frozen=True)
+class LegResult:
+    base: tuple[float, float]
+    d1: float
+    d2: float
+    m1: float
+    m4: float
+    coefficients: dict[str, float]
+    bodies: list[Body]
+    rotors: list[Rotor]
+    tip: tuple[float, float]
+    link_lengths: dict[str, float]
+    counterweights: dict[str, float]
+
+
+@dataclass(frozen=True)
+class CounterRotationResult:
+    mechanism: str
+    method: str
+    layout: str
+    legs: list[LegResult]
+    platform_replacement: dict
+    added_mass: float
+    added_inertia: float
+    verification: dict
+    mobility: dict
+    samples: dict = field(default_factory=dict)
+
+
+def _require(spec: Spec):
+    mech = spec.mechanism
+    if not isinstance(mech, ThreeRRR):
+        raise AnalysisError(f"mechanism.type: balancing needs type 3rrr (got {mech.type})")
+    bal = spec.balance
+    if bal is None or bal.parallelogram is None:
+        raise AnalysisError("balance.parallelogram: missing: give {m4, a1, a2} for the auxiliary parallelograms")
+    return bal
+
+
+def designs(spec: Spec) -> tuple[ThreeRRRModel, list[LegDesign]]:
+    """The model and the three balanced leg designs of a 3rrr spec with balance.parallelogram."""
+    bal = _require(spec)
+    model = ThreeRRRModel.from_spec(spec)
+    p = bal.parallelogram
+    return model, [design_leg(model, i, p.m4, p.a1, p.a2) for i in range(3)]
+
+
+def rotors_for(leg: LegDesign, k: float) -> list[Rotor]:
+    if k >= 0:
+        raise Infeasible(f"gear_ratio {k:g} >= 0: the rotors must counter-rotate (a negative gear ratio) "
+                         "to cancel a positive angular momentum")
+    A, D = leg.coefficients["A"], leg.coefficients["D"]
+    return [Rotor("rotor on proximal", -(A - D) / k, "proximal", k), Rotor("rotor on link 4", -D / k, "distal", k)]
+
+
+def trajectory_of(spec: Spec, model: ThreeRRRModel, samples: int) -> PoseTrajectory:
+    tr = spec.balance.trajectory if spec.balance is not None else None
+    if tr is None:
+        raise AnalysisError("balance.trajectory: missing: give {from, to, phi, duration} for the verification motion")
+    if tr.waypoints:
+        raise AnalysisError("balance.trajectory.waypoints: the counter-rotation verification uses a straight path; "
+                            "remove the waypoints or use --method trajectory")
+    phi0, phi1 = _phis(tr.phi, float(model.home[2]))
+    return straight_trajectory([*tr.from_, phi0], [*tr.to, phi1], tr.duration, samples)
+
+
+def _phis(phi, home_phi: float) -> tuple[float, float]:
+    if phi is None:
+        return home_phi, home_phi
+    if isinstance(phi, tuple):
+        return float(phi[0]), float(phi[1])
+    return float(phi), float(phi)
+
+
+def balanced_topology(model: ThreeRRRModel, legs: list[LegDesign], q: np.ndarray, with_rotors: bool) -> Topology:
+    """3-RRR + parallelograms (+ two geared rotors per leg) at pose q, for the mobility check."""
+    E, B = model.elbows(q), model.points(q)
+    links = ["ground", "platform"]
+    joints: list[JointDef] = []
+
+    def add(name: str) -> int:
+        links.append(name)
+        return len(links) - 1
+
+    for i, leg in enumerate(legs):
+        o = model.base[i]
+        b2 = (B[i] - E[i]) / np.linalg.norm(B[i] - E[i])
+        p, d, l1, l4 = add(f"proximal{i + 1}"), add(f"distal{i + 1}"), add(f"link1_{i + 1}"), add(f"link4_{i + 1}")
+        o1, o4 = o + leg.d2 * b2, E[i] + leg.d2 * b2
+        joints += [JointDef("revolute", 0, p, tuple(o)), JointDef("revolute", p, d, tuple(E[i])),
+                   JointDef("revolute", d, 1, tuple(B[i])), JointDef("revolute", p, l4, tuple(o)),
+                   JointDef("revolute", l4, l1, tuple(o1)), JointDef("revolute", l1, d, tuple(o4))]
+        if with_rotors:
+            for geared in (p, l4):
+                r = add(f"rotor{len(links)}")
+                joints += [JointDef("revolute", 0, r, tuple(o)), JointDef("gear", r, geared, ratio=-1.0)]
+    return Topology(tuple(links), 0, tuple(joints))
+
+
+def balanced_mobility(spec: Spec, with_rotors: bool = True):
+    """MobilityResult of the balanced mechanism (parallelograms, and gear pairs) at home."""
+    model, legs = designs(spec)
+    top = balanced_topology(model, legs, model.home, with_rotors)
+    what = "parallelograms and counter-rotation gears" if with_rotors else "parallelograms"
+    return analyse(top, spec.name, "3rrr (balanced)", f"home pose, with {what}")
+
+
+def verify(model: ThreeRRRModel, legs: list[LegDesign], rotors: list[list[Rotor]], traj: PoseTrajectory) -> tuple[dict, dict]:
+    """Shaking of the balanced and the original mechanism along `traj`: summary and time series."""
+    motion = leg_motion(model, traj)
+    physical = [[b for b in leg.bodies if b.name != "platform share"] for leg in legs]
+    F, M = shaking(model, physical, rotors, traj, motion)
+    F0, M0 = shaking(model, [original_bodies(model, i) for i in range(3)], [[], [], []], traj, motion)
+    f, m = np.linalg.norm(F, axis=1), np.abs(M)
+    f0, m0 = np.linalg.norm(F0, axis=1), np.abs(M0)
+    ratio_f = float(f.max() / f0.max()) if f0.max() > 0 else 0.0
+    ratio_m = float(m.max() / m0.max()) if m0.max() > 0 else 0.0
+    summary = {
+        "shaking_force_max": float(f.max()),
+        "shaking_moment_max": float(m.max()),
+        "unbalanced_shaking_force_max": float(f0.max()),
+        "unbalanced_shaking_moment_max": float(m0.max()),
+        "force_ratio": ratio_f,
+        "moment_ratio": ratio_m,
+        "ratio": max(ratio_f, ratio_m),
+        "samples": len(traj.t),
+        "moment_point": "world origin",
+    }
+    series = {"t": traj.t, "shaking_force": f, "shaking_moment": m, "unbalanced_shaking_force": f0,
+              "unbalanced_shaking_moment": m0}
+    return summary, series
+
+
+def counterrotation(spec: Spec, samples: int = 401) -> CounterRotationResult:
+    """Design and verify the counter-rotation balancing of a 3rrr spec (see the module docstring)."""
+    bal = _require(spec)
+    model, legs = designs(spec)
+    k = bal.counterrotation.gear_ratio if bal.counterrotation is not None else -1.0
+    rotors = [rotors_for(leg, k) for leg in legs]
+    traj = trajectory_of(spec, model, samples)
+    summary, series = verify(model, legs, rotors, traj)
+    mob = analyse(balanced_topology(model, legs, model.home, True), spec.name, "3rrr (balanced)", "home")
+    results = [LegResult(base=leg.base, d1=leg.d1, d2=leg.d2, m1=leg.m1, m4=leg.m4, coefficients=leg.coefficients,
+                         bodies=leg.bodies, rotors=r, tip=leg.tip, link_lengths=leg.link_lengths,
+                         counterweights=leg.counterweights)
+               for leg, r in zip(legs, rotors)]
+    return CounterRotationResult(
+        mechanism=spec.name,
+        method="counterrotation",
+        layout=LAYOUT,
+        legs=results,
+        platform_replacement=platform_replacement(model),
+        added_mass=float(sum(leg.m1 + leg.m4 for leg in legs)),
+        added_inertia=float(sum(r.inertia for rs in rotors for r in rs)),
+        verification=summary,
+        mobility={"gruebler": mob.gruebler, "numeric": mob.numeric, "agree": mob.agree},
+        samples={key: np.asarray(v).tolist() for key, v in series.items()},
+    )

@@ -1,0 +1,144 @@
+"""Auxiliary-parallelogram design of a 3-RRR leg that puts the leg's COM at its base joint and
+makes E_i = 0, and the check of the platform's three-point-mass replacement.
+
+Derivation (alpha, beta coordinates of `mechsyn.balance.bodies`).  The original leg: proximal link
+(m3, COM (c3, 0)), distal body = distal link + platform share m_P/3 at the tip (m2, COM (l_p, b2)),
+with l_p the proximal length.  The parallelogram adds link 1 (frame proximal) at beta = delta and
+link 4 (frame distal) at alpha = 0.  The COM at O_i needs
+  (a) sum m alpha = 0:  m1 alpha1 = -(m3 c3 + m2 l_p),
+  (b) sum m beta  = 0:  m2 b2 + m1 delta + m4 beta4 = 0,
+and then E = sum m alpha beta = m2 l_p b2 + m1 alpha1 delta = m2 l_p b2 - delta (m3 c3 + m2 l_p).
+So E = 0 fixes the offset:  delta = d2 = m2 l_p b2 / (m3 c3 + m2 l_p)  -- the same sign as b2,
+i.e. on the platform side of the proximal link when the distal body's COM lies beyond the elbow.
+With the offset behind the elbow (delta < 0, as the paper's Fig. 3 sketch reads) E > 0 for every
+choice of positive masses: the E_i = 0 condition cannot be met there, and m1 cannot help because
+(a) already fixes m1 alpha1.  (b) then needs m4 beta4 = -(m2 b2 + m1 d2) < 0: link 4 must carry
+its mass beyond O_i, on the side away from link 1.
+
+Adopted layout (documented in the README): O'1 = O_i + d2 b2 and O'4 = O_{i+3} + d2 b2 (a pin on
+the distal link), link 4 runs from O'1 through O_i to a counterweight end at beta = -d1, link 1
+runs from O'4 past O'1 to a counterweight end at alpha = -d1 (both arms reach d1 beyond the
+parallelogram).  Each added link is a uniform bar plus a point counterweight at its far end, its
+COM at 1/a of its length from that end (a1 for link 1, a2 for link 4; a >= 2, a = 2 a plain bar).
+Given m4, a1, a2, conditions (a) and (b) give a quadratic in d1 and then m1 > 0.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from mechsyn.balance.bodies import Body, coefficients, leg_com
+from mechsyn.errors import AnalysisError
+from mechsyn.model.three_rrr import ThreeRRRModel
+
+
+class Infeasible(AnalysisError):
+    """The requested balancing design needs a negative mass, length or inertia."""
+
+
+@dataclass(frozen=True)
+class LegDesign:
+    base: tuple[float, float]
+    d1: float  # m: counterweight arm of links 1 and 4 beyond the parallelogram
+    d2: float  # m: parallelogram offset along the distal line (platform side)
+    m1: float  # kg
+    m4: float  # kg
+    bodies: list[Body]  # every body of the balanced leg, platform share included
+    tip: tuple[float, float]  # (l_p, l_d): the platform joint
+    coefficients: dict[str, float]
+    link_lengths: dict[str, float]
+    counterweights: dict[str, float]  # kg at the far ends of links 1 and 4
+
+
+def bar_with_end_mass(mass: float, length: float, a: float) -> tuple[float, float, float]:
+    """(bar mass, end mass, inertia about the COM) of a uniform bar plus a point mass at one end,
+    with the COM at length/a from that end (a >= 2)."""
+    bar = 2.0 * mass / a
+    end = mass - bar
+    x = length / a  # COM from the weighted end
+    inertia = bar * length**2 / 12 + bar * (length / 2 - x) ** 2 + end * x**2
+    return bar, end, inertia
+
+
+def design_leg(model: ThreeRRRModel, i: int, m4: float, a1: float, a2: float) -> LegDesign:
+    """Balanced leg i (0-based); Infeasible when no positive design exists for these choices."""
+    for name, a in (("a1", a1), ("a2", a2)):
+        if a < 2.0:
+            raise Infeasible(f"leg {i + 1}: {name} = {a:g} < 2 would put the added link's COM past its middle, "
+                             "which a bar with a counterweight at its far end cannot do")
+    lp, ld = float(model.l1[i]), float(model.l2[i])
+    m3, c3, I3 = float(model.m1[i]), float(model.c1[i]), float(model.I1[i])
+    md, cd, Id = float(model.m2[i]), float(model.c2[i]), float(model.I2[i])
+    share = model.platform_mass / 3.0
+    m2 = md + share
+    b2 = (md * cd + share * ld) / m2
+    S = m3 * c3 + m2 * lp
+    if S <= 0:
+        raise Infeasible(f"leg {i + 1}: m3 c3 + m2 l_p = {S:.4g} <= 0, the COM cannot be brought to the base")
+    d2 = m2 * lp * b2 / S
+    if d2 <= 0:
+        raise Infeasible(f"leg {i + 1}: the distal body's COM is not beyond the elbow (offset {d2:.4g} m), "
+                         "this layout needs it there")
+    # (a) m1 ((d + lp)/a1 - d) = -S  and  (b) m4 ((d + d2)/a2 - d) = -(m2 b2 + m1 d2), m1 eliminated:
+    c2q = (m4 / a2) * (a2 - 1) * (a1 - 1)
+    c1q = -(m4 / a2) * ((a2 - 1) * lp + d2 * (a1 - 1)) - m2 * b2 * (a1 - 1)
+    c0q = (m4 / a2) * d2 * lp + m2 * b2 * lp - a1 * S * d2
+    roots = np.roots([c2q, c1q, c0q]) if c2q != 0 else np.array([-c0q / c1q])
+    valid = sorted(float(r.real) for r in np.atleast_1d(roots)
+                   if abs(r.imag) < 1e-12 and (a1 - 1) * r.real > lp and (a2 - 1) * r.real > d2)
+    if not valid:
+        raise Infeasible(f"leg {i + 1}: no positive link-1 mass balances the leg with m4 = {m4:g} kg, "
+                         f"a1 = {a1:g}, a2 = {a2:g}")
+    d1 = valid[0]  # the most compact design
+    m1 = a1 * S / ((a1 - 1) * d1 - lp)
+    L1, L4 = d1 + lp, d1 + d2
+    alpha1 = L1 / a1 - d1
+    beta4 = L4 / a2 - d1
+    _, end1, I_1 = bar_with_end_mass(m1, L1, a1)
+    _, end4, I_4 = bar_with_end_mass(m4, L4, a2)
+    bodies = [
+        Body("proximal", m3, I3, "proximal", (0.0 + c3, 0.0)),
+        Body("distal", md, Id, "distal", (lp, cd)),
+        Body("platform share", share, 0.0, "distal", (lp, ld)),
+        Body("link 1", m1, I_1, "proximal", (alpha1, d2)),
+        Body("link 4", m4, I_4, "distal", (0.0, beta4)),
+    ]
+    _, ca, cb = leg_com(bodies)
+    scale = max(lp, ld)
+    if abs(ca) > 1e-12 * scale or abs(cb) > 1e-12 * scale:  # pragma: no cover - guards the algebra
+        raise AssertionError(f"leg COM not at the base: ({ca}, {cb})")
+    return LegDesign(
+        base=(float(model.base[i, 0]), float(model.base[i, 1])), d1=d1, d2=d2, m1=m1, m4=m4, bodies=bodies,
+        tip=(lp, ld), coefficients=coefficients(bodies),
+        link_lengths={"link 1": L1, "link 4": L4, "proximal": lp, "distal": ld},
+        counterweights={"link 1": end1, "link 4": end4},
+    )
+
+
+def original_bodies(model: ThreeRRRModel, i: int) -> list[Body]:
+    """The unbalanced leg i: proximal and distal links only."""
+    return [Body("proximal", float(model.m1[i]), float(model.I1[i]), "proximal", (float(model.c1[i]), 0.0)),
+            Body("distal", float(model.m2[i]), float(model.I2[i]), "distal", (float(model.l1[i]), float(model.c2[i])))]
+
+
+def platform_replacement(model: ThreeRRRModel) -> dict:
+    """Three point masses m_P/3 at the platform joints versus the platform: mass, COM, inertia."""
+    m = model.platform_mass
+    pts = np.asarray(model.platform)
+    com_pts = pts.mean(axis=0)
+    offset = com_pts - model.platform_com
+    inertia_pts = float(np.sum(m / 3 * np.sum((pts - model.platform_com) ** 2, axis=1)))
+    inertia_mismatch = model.platform_inertia - inertia_pts
+    scale = m * float(np.max(np.sum((pts - com_pts) ** 2, axis=1)))
+    return {
+        "mass": m,
+        "point_mass": m / 3,
+        "com_offset": offset.tolist(),
+        "inertia_platform": model.platform_inertia,
+        "inertia_point_masses": inertia_pts,
+        "inertia_mismatch": inertia_mismatch,
+        "satisfied": bool(math.hypot(*offset) <= 1e-9 * math.sqrt(scale / m) and abs(inertia_mismatch) <= 1e-9 * scale),
+    }

@@ -1,0 +1,73 @@
+"""`mechsyn balance`: reactionless 3-RRR design and its verification."""
+
+from __future__ import annotations
+
+import enum
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from mechsyn.cli.common import FORMAT_OPTION, OUT_OPTION, SPEC_ARGUMENT, Format, emit, fail, guard, load, write_out
+
+
+class Method(str, enum.Enum):
+    counterrotation = "counterrotation"
+    trajectory = "trajectory"
+
+
+def balance(
+    spec: str = SPEC_ARGUMENT,
+    method: Method = typer.Option(Method.counterrotation, help="counterrotation: parallelograms plus rotors; "
+                                  "trajectory: parallelograms, no rotors, a momentum-preserving phi(t)."),
+    samples: int = typer.Option(401, min=11, max=200_001, help="Time samples of the verification motion."),
+    tol: float = typer.Option(1e-9, help="--check threshold on the balanced/unbalanced shaking ratio."),
+    check: bool = typer.Option(False, "--check", help="Exit 1 when the shaking ratio exceeds --tol."),
+    fmt: Format = FORMAT_OPTION,
+    out: Optional[Path] = OUT_OPTION,
+) -> None:
+    """Make a 3rrr spec reactionless (no shaking force or moment on the base) and verify it by inverse
+    dynamics along balance.trajectory. Lengths m, masses kg, inertias kg m^2, angles rad."""
+    from mechsyn.report.jsonify import plain
+
+    s = load(spec)
+    if method is Method.counterrotation:
+        from mechsyn.balance.counterrotation import counterrotation
+
+        result = plain(guard(lambda: counterrotation(s, samples=samples), spec))
+    else:
+        from mechsyn.balance.trajectory import plan
+
+        result = plain(guard(lambda: plan(s, samples=samples), spec))
+
+    def files():
+        from mechsyn.model.three_rrr import ThreeRRRModel
+        from mechsyn.report import figures
+        from mechsyn.report.jsonify import dumps
+        from mechsyn.report.markdown import balance_report, trajectory_report
+
+        model = ThreeRRRModel.from_spec(s)
+        th = model.joint_angles(model.home)
+        out_files: dict = {"result.json": dumps(result)}
+        if method is Method.counterrotation:
+            out_files["leg.png"] = figures.balanced_leg_figure(model, result, th)
+            out_files["mechanism.png"] = figures.balanced_mechanism_figure(model, result, model.home, th)
+            out_files["shaking.png"] = figures.shaking_figure(result["samples"], "Shaking on the base: balanced vs original")
+            caps = [("leg.png", "Balanced leg 1 to scale"), ("mechanism.png", "Whole mechanism"),
+                    ("shaking.png", "Shaking force and moment against time")]
+            out_files["report.md"] = balance_report(result, caps)
+        else:
+            out_files.update(figures.trajectory_figures(model, result))
+            out_files["report.md"] = trajectory_report(result, [(k, k) for k in out_files if k.endswith(".png")])
+        return out_files
+
+    write_out(out, files)
+
+    def table():
+        from mechsyn.report.tables import balance_table
+
+        return balance_table(result)
+
+    emit(fmt, result, table)
+    if check and not result["verification"]["ratio"] <= tol:
+        raise typer.Exit(1)

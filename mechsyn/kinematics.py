@@ -1,0 +1,114 @@
+"""Kinematics of the 3-RRR along a platform trajectory: closed-loop inverse kinematics with joint
+rates and accelerations from the loop-closure Jacobians (no finite differences).
+
+Leg i: B_i = A_i + l1 b1 + l2 b2 with b1 = (cos th1, sin th1), b2 = (cos(th1 + th2), sin(th1 + th2));
+th1 = theta_i (absolute), th2 = theta_{i+3} (relative to the proximal link).  Differentiating,
+  dB = J [dth1, dth2],  J = [l1 perp(b1) + l2 perp(b2),  l2 perp(b2)],  det J = l1 l2 sin th2,
+  ddB = J [ddth1, ddth2] - l1 dth1^2 b1 - l2 (dth1 + dth2)^2 b2.
+Platform: B_i = t + R(phi) P_i, dB_i = dt + dphi perp(r_i), ddB_i = ddt + ddphi perp(r_i) - dphi^2 r_i.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from mechsyn.errors import AnalysisError
+from mechsyn.model.geometry import perp, rot
+from mechsyn.model.three_rrr import ThreeRRRModel
+
+SINGULAR_SIN = 1e-3  # |sin th2| below this: a leg is (nearly) stretched or folded
+
+
+def quintic(t: np.ndarray, T: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rest-to-rest time law s(t) = 10 u^3 - 15 u^4 + 6 u^5 (u = t/T) and its first two derivatives."""
+    u = np.clip(np.asarray(t, float) / T, 0.0, 1.0)
+    s = u**3 * (10 - 15 * u + 6 * u * u)
+    ds = 30 * u**2 * (1 - u) ** 2 / T
+    dds = 60 * u * (1 - u) * (1 - 2 * u) / T**2
+    return s, ds, dds
+
+
+@dataclass(frozen=True)
+class PoseTrajectory:
+    """Platform pose q = (x, y, phi) and its time derivatives at times t."""
+
+    t: np.ndarray  # (N,)
+    q: np.ndarray  # (N, 3)
+    qd: np.ndarray
+    qdd: np.ndarray
+
+
+def straight_trajectory(q0, q1, duration: float, samples: int) -> PoseTrajectory:
+    """From pose q0 to q1 (x, y, phi all interpolated) with the quintic time law."""
+    q0, q1 = np.asarray(q0, float), np.asarray(q1, float)
+    t = np.linspace(0.0, duration, samples)
+    s, ds, dds = quintic(t, duration)
+    dq = q1 - q0
+    return PoseTrajectory(t, q0 + s[:, None] * dq, ds[:, None] * dq, dds[:, None] * dq)
+
+
+@dataclass(frozen=True)
+class LegMotion:
+    """Joint angles, rates and accelerations (N, 3) of the three legs, plus the unit vectors."""
+
+    th1: np.ndarray
+    th2: np.ndarray
+    dth1: np.ndarray
+    dth2: np.ndarray
+    ddth1: np.ndarray
+    ddth2: np.ndarray
+
+    def vectors(self) -> tuple[np.ndarray, np.ndarray]:
+        """b1, b2: (N, 3, 2)."""
+        a2 = self.th1 + self.th2
+        return (np.stack([np.cos(self.th1), np.sin(self.th1)], -1), np.stack([np.cos(a2), np.sin(a2)], -1))
+
+
+def leg_motion(model: ThreeRRRModel, traj: PoseTrajectory) -> LegMotion:
+    """Closed-loop inverse kinematics along `traj`; AnalysisError where a leg cannot reach or is singular."""
+    try:
+        theta = model.joint_angles(traj.q)
+    except AnalysisError as exc:
+        bad = _first_unreachable(model, traj.q)
+        raise AnalysisError(f"{exc} at t = {traj.t[bad]:.6g} s, pose {_pose(traj.q[bad])}") from None
+    th1, th2 = theta[:, :3], theta[:, 3:]
+    sin2 = np.abs(np.sin(th2))
+    if np.any(sin2 < SINGULAR_SIN):
+        n, leg = np.argwhere(sin2 < SINGULAR_SIN)[0]
+        raise AnalysisError(f"leg {leg + 1} is singular (stretched or folded: |sin theta_{leg + 4}| = "
+                            f"{sin2[n, leg]:.2e}) at t = {traj.t[n]:.6g} s, pose {_pose(traj.q[n])}")
+    l1, l2 = model.l1, model.l2
+    b1 = np.stack([np.cos(th1), np.sin(th1)], -1)
+    b2 = np.stack([np.cos(th1 + th2), np.sin(th1 + th2)], -1)
+    r = np.einsum("nij,kj->nki", rot(traj.q[:, 2]), model.platform)  # (N, 3, 2)
+    dB = traj.qd[:, None, :2] + traj.qd[:, None, 2:3] * perp(r)
+    c1 = l1[:, None] * perp(b1) + l2[:, None] * perp(b2)  # column of dth1
+    c2 = l2[:, None] * perp(b2)  # column of dth2
+    dth1, dth2 = _solve2(c1, c2, dB)
+    w2 = dth1 + dth2
+    ddB = traj.qdd[:, None, :2] + traj.qdd[:, None, 2:3] * perp(r) - traj.qd[:, None, 2:3] ** 2 * r
+    rhs = ddB + (l1[:, None] * dth1[..., None] ** 2) * b1 + (l2[:, None] * w2[..., None] ** 2) * b2
+    ddth1, ddth2 = _solve2(c1, c2, rhs)
+    return LegMotion(th1, th2, dth1, dth2, ddth1, ddth2)
+
+
+def _solve2(c1: np.ndarray, c2: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Solve [c1 c2] x = b for (..., 2) columns by Cramer's rule."""
+    det = c1[..., 0] * c2[..., 1] - c1[..., 1] * c2[..., 0]
+    x1 = (b[..., 0] * c2[..., 1] - b[..., 1] * c2[..., 0]) / det
+    x2 = (c1[..., 0] * b[..., 1] - c1[..., 1] * b[..., 0]) / det
+    return x1, x2
+
+
+def _first_unreachable(model: ThreeRRRModel, q: np.ndarray) -> int:
+    B = model.points(q)
+    d = np.linalg.norm(B - model.base, axis=-1)
+    bad = (d > model.l1 + model.l2) | (d < np.abs(model.l1 - model.l2))
+    idx = np.flatnonzero(bad.any(axis=1))
+    return int(idx[0]) if idx.size else 0
+
+
+def _pose(q: np.ndarray) -> str:
+    return f"(x = {q[0]:.6g} m, y = {q[1]:.6g} m, phi = {q[2]:.6g} rad)"
