@@ -112,3 +112,39 @@ def _first_unreachable(model: ThreeRRRModel, q: np.ndarray) -> int:
 
 def _pose(q: np.ndarray) -> str:
     return f"(x = {q[0]:.6g} m, y = {q[1]:.6g} m, phi = {q[2]:.6g} rad)"
+
+
+def path_functions(points: np.ndarray):
+    """Platform position path through `points` (n, 2), parametrised by u in [0, 1].
+
+    Two points: the straight segment.  More: a C2 cubic spline (scipy, not-a-knot) through them,
+    parametrised by normalised chord length, so that position, tangent and curvature are exact.
+    Returns f(u) -> (p, dp/du, d2p/du2), each (len(u), 2)."""
+    pts = np.asarray(points, float)
+    if len(pts) == 2:
+        d = pts[1] - pts[0]
+        return lambda u: (pts[0] + np.asarray(u)[:, None] * d, np.tile(d, (len(u), 1)), np.zeros((len(u), 2)))
+    from scipy.interpolate import CubicSpline
+
+    chord = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+    if np.any(np.diff(chord) <= 0):
+        raise AnalysisError("balance.trajectory.waypoints: two consecutive path points coincide")
+    spline = CubicSpline(chord / chord[-1], pts, axis=0)
+    d1, d2 = spline.derivative(1), spline.derivative(2)
+    return lambda u: (spline(u), d1(u), d2(u))
+
+
+def joint_pose_jacobian(model: ThreeRRRModel, q: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """d(theta_1..6)/d(x, y, phi), (N, 6, 3), from the leg Jacobians: dB_i = [e_x, e_y, perp(r_i)] dq."""
+    th1, th2 = theta[:, :3], theta[:, 3:]
+    b1 = np.stack([np.cos(th1), np.sin(th1)], -1)
+    b2 = np.stack([np.cos(th1 + th2), np.sin(th1 + th2)], -1)
+    c1 = model.l1[:, None] * perp(b1) + model.l2[:, None] * perp(b2)
+    c2 = model.l2[:, None] * perp(b2)
+    r = np.einsum("nij,kj->nki", rot(q[:, 2]), model.platform)
+    out = np.zeros((len(q), 6, 3))
+    for col, dB in enumerate((np.broadcast_to([1.0, 0.0], r.shape), np.broadcast_to([0.0, 1.0], r.shape), perp(r))):
+        x1, x2 = _solve2(c1, c2, dB)
+        out[:, :3, col] = x1
+        out[:, 3:, col] = x2
+    return out

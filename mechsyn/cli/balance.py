@@ -23,6 +23,7 @@ def balance(
     samples: int = typer.Option(401, min=11, max=200_001, help="Time samples of the verification motion."),
     tol: float = typer.Option(1e-9, help="--check threshold on the balanced/unbalanced shaking ratio."),
     check: bool = typer.Option(False, "--check", help="Exit 1 when the shaking ratio exceeds --tol."),
+    animate: bool = typer.Option(False, "--animate", help="trajectory: also write motion.gif to --out."),
     fmt: Format = FORMAT_OPTION,
     out: Optional[Path] = OUT_OPTION,
 ) -> None:
@@ -31,6 +32,8 @@ def balance(
     from mechsyn.report.jsonify import plain
 
     s = load(spec)
+    if animate and (method is not Method.trajectory or out is None):
+        raise fail("--animate needs --method trajectory and --out DIR")
     if method is Method.counterrotation:
         from mechsyn.balance.counterrotation import counterrotation
 
@@ -57,7 +60,7 @@ def balance(
                     ("shaking.png", "Shaking force and moment against time")]
             out_files["report.md"] = balance_report(result, caps)
         else:
-            out_files.update(figures.trajectory_figures(model, result))
+            out_files.update(figures.trajectory_figures(model, result, animate=animate))
             out_files["report.md"] = trajectory_report(result, [(k, k) for k in out_files if k.endswith(".png")])
         return out_files
 

@@ -69,6 +69,11 @@ class ThreeRRRModel:
         q = np.asarray(q, float)
         return q[..., None, :2] + np.einsum("...ij,kj->...ki", rot(q[..., 2]), self.platform)
 
+    def com_world(self, q: np.ndarray) -> np.ndarray:
+        """Platform COM in the world frame, (..., 2)."""
+        q = np.asarray(q, float)
+        return q[..., :2] + np.einsum("...ij,j->...i", rot(q[..., 2]), self.platform_com)
+
     def elbows(self, q: np.ndarray) -> np.ndarray:
         """Elbow points E_i (..., 3, 2) by leg inverse kinematics; AnalysisError where unreachable."""
         B = self.points(q)

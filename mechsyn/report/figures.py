@@ -217,7 +217,7 @@ def balanced_mechanism_figure(model, result: dict[str, Any], q: np.ndarray, th: 
             draw_balanced_leg(ax, leg["base"], leg, float(th[i]), float(th[3 + i]), labels=(i == 0))
         B = model.points(q)
         ax.fill(B[:, 0], B[:, 1], facecolor="#f5cba7", edgecolor="#6e2c00", lw=1.5, alpha=0.8, zorder=4)
-        ax.plot(*model.com_world(q) if hasattr(model, "com_world") else (q[0], q[1]), marker="P", color="k", ms=7)
+        ax.plot(*model.com_world(q), marker="P", color="k", ms=7)
         ax.set_aspect("equal")
         ax.grid(True, lw=0.3, alpha=0.5)
         ax.set_title(f"Reactionless 3-RRR at home (x = {q[0]:.3f} m, y = {q[1]:.3f} m, phi = {q[2]:.3f} rad)",
@@ -255,6 +255,84 @@ def shaking_figure(samples: dict[str, Any], title: str, keys=None) -> Callable[[
         axes[0, 0].set_title(title, fontsize=9)
         fig.tight_layout()
         fig.savefig(path, dpi=110)
+        plt.close(fig)
+
+    return write
+
+
+def trajectory_figures(model, result: dict[str, Any], animate: bool = False) -> dict[str, Callable[[Path], None]]:
+    """phi(x), joint angles and rates (t), shaking moment planned vs normal, and optionally a GIF."""
+    s = {k: np.asarray(v) for k, v in result["samples"].items()}
+
+    def phi_x(path: Path) -> None:
+        plt = _plt()
+        fig, ax = plt.subplots(figsize=(6.0, 4.0))
+        xe = model.com_world(np.column_stack([s["x"], s["y"], s["phi"]]))[:, 0]
+        ax.plot(xe, s["phi"], label="planned (momentum-preserving)")
+        ax.plot(xe, s["phi_normal"], "--", label="normal (interpolated)")
+        ax.set_xlabel("x_e (m)")
+        ax.set_ylabel("phi (rad)")
+        ax.grid(True, lw=0.3)
+        ax.legend(fontsize=8)
+        ax.set_title("Platform orientation along the path", fontsize=9)
+        fig.tight_layout()
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+
+    def joints(path: Path) -> None:
+        plt = _plt()
+        fig, axes = plt.subplots(2, 1, figsize=(6.6, 5.4), sharex=True)
+        for j in range(6):
+            axes[0].plot(s["t"], s["theta"][j], label=f"theta_{j + 1}")
+            axes[1].plot(s["t"], s["theta_rate"][j], label=f"theta_{j + 1}")
+        axes[0].set_ylabel("angle (rad)")
+        axes[1].set_ylabel("rate (rad/s)")
+        axes[1].set_xlabel("t (s)")
+        for ax in axes:
+            ax.grid(True, lw=0.3)
+        axes[0].legend(fontsize=7, ncol=3)
+        axes[0].set_title("Joint angles and rates of the planned motion", fontsize=9)
+        fig.tight_layout()
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+
+    out = {"phi-x.png": phi_x, "joints.png": joints,
+           "shaking.png": shaking_figure(result["samples"], "Shaking on the base: planned vs normal motion",
+                                         keys=(("shaking_moment", "normal_shaking_moment", "planned", "normal"),
+                                               ("shaking_force", "normal_shaking_force", "planned", "normal")))}
+    if animate:
+        out["motion.gif"] = animation_writer(model, result)
+    return out
+
+
+def animation_writer(model, result: dict[str, Any], frames: int = 40) -> Callable[[Path], None]:
+    """GIF of the planned motion (matplotlib's Pillow writer)."""
+    s = {k: np.asarray(v) for k, v in result["samples"].items()}
+
+    def write(path: Path) -> None:
+        plt = _plt()
+        from matplotlib.animation import FuncAnimation, PillowWriter
+
+        fig, ax = plt.subplots(figsize=(5.0, 5.0))
+        idx = np.linspace(0, len(s["t"]) - 1, frames).round().astype(int)
+        span = float(np.max(np.abs(model.base))) * 1.8
+
+        def draw(k):
+            ax.clear()
+            n = idx[k]
+            th = s["theta"][:, n]
+            for i, leg in enumerate(result["legs"]):
+                draw_balanced_leg(ax, leg["base"], leg, float(th[i]), float(th[3 + i]), labels=False)
+            q = np.array([s["x"][n], s["y"][n], s["phi"][n]])
+            B = model.points(q)
+            ax.fill(B[:, 0], B[:, 1], facecolor="#f5cba7", edgecolor="#6e2c00", zorder=4)
+            ax.set_xlim(-span, span)
+            ax.set_ylim(-span, span)
+            ax.set_aspect("equal")
+            ax.set_title(f"t = {s['t'][n]:.3f} s, phi = {q[2]:.4f} rad", fontsize=9)
+
+        anim = FuncAnimation(fig, draw, frames=frames)
+        anim.save(path, writer=PillowWriter(fps=10))
         plt.close(fig)
 
     return write

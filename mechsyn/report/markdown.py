@@ -95,5 +95,28 @@ def balance_report(result: dict[str, Any], figures: list[tuple[str, str]]) -> st
     return "\n".join(lines) + "\n"
 
 
-def trajectory_report(result: dict[str, Any], figures: list[tuple[str, str]]) -> str:  # filled in by issue 5
-    raise NotImplementedError
+def trajectory_report(result: dict[str, Any], figures: list[tuple[str, str]]) -> str:
+    """report.md for `mechsyn balance --method trajectory`."""
+    v, inv = result["verification"], result["invariant"]
+    s = result["samples"]
+    lines = [f"# Momentum-preserving motion of {result['mechanism']} (no counter-rotations)", "",
+             f"Layout of the balanced legs: {result['layout']}.", "",
+             "The orientation phi holds G = sum_i (A_i theta_i + D_i theta_(i+3)) + dI phi at its start value, "
+             f"C = {inv['C']:.12g}, with dI = {inv['platform_inertia_correction']:.6g} kg m^2 (platform inertia "
+             "minus that of its three point masses).", "",
+             f"- path from ({s['x'][0]:.6g}, {s['y'][0]:.6g}) m to ({s['x'][-1]:.6g}, {s['y'][-1]:.6g}) m in "
+             f"{s['t'][-1]:.6g} s; phi from {s['phi'][0]:.6g} to {result['phi_end']:.6g} rad",
+             f"- invariant drift: {result['invariant_drift']:.3e}",
+             "", "| | planned | normal (phi interpolated) |", "|---|---|---|",
+             f"| max shaking moment (N m) | {v['shaking_moment_max']:.3e} | {v['normal_shaking_moment_max']:.3e} |",
+             f"| max shaking force (N) | {v['shaking_force_max']:.3e} | {v['normal_shaking_force_max']:.3e} |",
+             "", f"Ratio planned / normal shaking moment: {v['ratio']:.3e}.", "", "## Legs", "",
+             "| leg | d1 (m) | d2 (m) | m1 (kg) | m4 (kg) | A (kg m^2) | D (kg m^2) |", "|---|---|---|---|---|---|---|"]
+    for i, leg in enumerate(result["legs"]):
+        c = leg["coefficients"]
+        lines.append(f"| {i + 1} | {leg['d1']:.6g} | {leg['d2']:.6g} | {leg['m1']:.6g} | {leg['m4']:.6g} | "
+                     f"{c['A']:.6g} | {c['D']:.6g} |")
+    lines.append("")
+    for name, caption in figures:
+        lines += [f"![{caption}]({name})", "", f"*{caption}*", ""]
+    return "\n".join(lines) + "\n"

@@ -122,4 +122,10 @@ def balance_table(result: dict[str, Any]):
         lines.append(f"max shaking force {v['shaking_force_max']:.3e} N (original {v['unbalanced_shaking_force_max']:.3e}), "
                      f"moment {v['shaking_moment_max']:.3e} N m (original {v['unbalanced_shaking_moment_max']:.3e}); "
                      f"ratio {v['ratio']:.3e}")
+    else:
+        lines.append(f"phi from {result['samples']['phi'][0]:.6g} to {result['phi_end']:.6g} rad; invariant drift "
+                     f"{result['invariant_drift']:.2e}")
+        lines.append(f"max shaking moment {v['shaking_moment_max']:.3e} N m (normal motion "
+                     f"{v['normal_shaking_moment_max']:.3e}); ratio {v['ratio']:.3e}; max shaking force "
+                     f"{v['shaking_force_max']:.3e} N")
     return Group(t, Text("\n".join(lines)))

@@ -1,0 +1,192 @@
+"""Reactionless motion without counter-rotations: a momentum-preserving platform orientation.
+
+With each leg's COM at its base and E_i = 0 (the parallelogram design, no rotors), the angular
+momentum about any fixed point is
+  H = sum_i (A_i dth_i + D_i dth_{i+3}) + dI dphi,
+where dI = I_P - I_pts corrects for a platform that is not dynamically equivalent to its three
+point masses (same mass and COM assumed): the real platform carries m_P r_c x v_c + I_P dphi, the
+point masses m_P r_c x v_c + I_pts dphi.  So H = dG/dt with the invariant
+  G(x, y, phi) = sum_i (A_i th_i + D_i th_{i+3}) + dI phi,
+and H = 0 along a motion iff G stays at its start value C.
+
+Planning: the platform position follows the path p(u) (straight, or a spline through waypoints);
+for every u the orientation phi(u) solves G(p(u), phi) = C by continuation from the previous
+sample (tangent predictor, Newton corrector; a sequential loop by nature).  Derivatives are exact:
+phi' = -G_p . p' / G_phi from the joint Jacobians, and phi'' = -G0'' / G_phi where G0'' is the
+second derivative of G along the path with phi'' = 0 (from the loop-closure acceleration formula).
+The time law u(t) (quintic) then gives q(t), q'(t), q''(t) for the inverse dynamics.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from mechsyn.balance.counterrotation import LAYOUT, _phis, designs
+from mechsyn.balance.design import LegDesign, original_bodies, platform_replacement
+from mechsyn.balance.shaking import shaking
+from mechsyn.errors import AnalysisError
+from mechsyn.kinematics import (SINGULAR_SIN, PoseTrajectory, joint_pose_jacobian, leg_motion, path_functions,
+                                quintic)
+from mechsyn.model.three_rrr import ThreeRRRModel
+from mechsyn.spec.models import Spec
+
+COND_LIMIT = 1e-6  # |G_phi| relative to its scale below which phi cannot hold the invariant
+
+
+@dataclass(frozen=True)
+class TrajectoryResult:
+    mechanism: str
+    method: str
+    layout: str
+    legs: list[dict]
+    platform_replacement: dict
+    added_mass: float
+    invariant: dict
+    invariant_drift: float
+    phi_end: float
+    verification: dict
+    samples: dict = field(default_factory=dict)
+
+
+def _angles(model: ThreeRRRModel, q: np.ndarray, prev: np.ndarray | None) -> np.ndarray:
+    th = model.joint_angles(q[None])[0]
+    if prev is not None:  # continuous branch: the 2 pi representative nearest the previous sample
+        th = prev + np.angle(np.exp(1j * (th - prev)))
+    return th
+
+
+def _pose_text(t: float, q) -> str:
+    return f"t = {t:.6g} s, pose (x = {q[0]:.6g} m, y = {q[1]:.6g} m, phi = {q[2]:.6g} rad)"
+
+
+def continuation(model: ThreeRRRModel, weights: np.ndarray, dI: float, u: np.ndarray, t: np.ndarray,
+                 path, phi0: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """phi(u_k) holding G = C (C at u_0, phi0); returns (phi (N,), theta (N, 6), C)."""
+    p, dp, _ = path(u)
+    N = len(u)
+    phi = np.empty(N)
+    theta = np.empty((N, 6))
+    scale = float(np.sum(np.abs(weights))) + abs(dI)
+    prev, slope, C = None, 0.0, 0.0
+    for k in range(N):
+        guess = phi0 if k == 0 else phi[k - 1] + slope * (u[k] - u[k - 1])
+        q = np.array([p[k, 0], p[k, 1], guess])
+        for it in range(30):
+            try:
+                th = _angles(model, q, prev)
+            except AnalysisError as exc:
+                raise AnalysisError(f"the planned motion leaves the workspace: {exc}; at {_pose_text(t[k], q)}") from None
+            sins = np.abs(np.sin(th[3:]))
+            if np.any(sins < SINGULAR_SIN):
+                leg = int(np.argmin(sins))
+                raise AnalysisError(f"the planned motion reaches a singularity (leg {leg + 1} stretched or folded, "
+                                    f"|sin theta_{leg + 4}| = {sins[leg]:.2e}) at {_pose_text(t[k], q)}")
+            J = joint_pose_jacobian(model, q[None], th[None])[0]
+            grad = weights @ J + np.array([0.0, 0.0, dI])
+            G = float(weights @ th + dI * q[2])
+            if k == 0:
+                C = G
+                break
+            if abs(grad[2]) < COND_LIMIT * scale:
+                raise AnalysisError(f"the invariant can no longer be held by turning the platform (dG/dphi = "
+                                    f"{grad[2]:.2e}) at {_pose_text(t[k], q)}")
+            if abs(G - C) <= 1e-14 * scale * (1.0 + float(np.max(np.abs(th)))):
+                break  # the invariant holds to round-off
+            q[2] -= (G - C) / grad[2]
+        else:
+            raise AnalysisError(f"phi did not converge along the path at {_pose_text(t[k], q)}")
+        if k > 0:
+            th = _angles(model, q, prev)
+        phi[k], theta[k], prev = q[2], th, th
+        J = joint_pose_jacobian(model, q[None], th[None])[0]
+        grad = weights @ J + np.array([0.0, 0.0, dI])
+        slope = -float(grad[:2] @ dp[k]) / grad[2]
+    return phi, theta, C
+
+
+def plan(spec: Spec, samples: int = 401) -> TrajectoryResult:
+    """Momentum-preserving phi along balance.trajectory, verified by inverse dynamics (module docstring)."""
+    model, legs = designs(spec)
+    tr = spec.balance.trajectory
+    if tr is None:
+        raise AnalysisError("balance.trajectory: missing: give {from, to, phi, duration} (and optional waypoints)")
+    pr = platform_replacement(model)
+    size = float(np.max(np.abs(model.platform)))
+    if math.hypot(*pr["com_offset"]) > 1e-9 * size:
+        raise AnalysisError(f"mechanism.platform.com: the platform COM is {math.hypot(*pr['com_offset']):.3g} m from the "
+                            "centroid of its joints, so the mechanism's COM moves and no orientation law removes "
+                            "the shaking force")
+    weights = np.array([leg.coefficients["A"] for leg in legs] + [leg.coefficients["D"] for leg in legs])
+    dI = model.platform_inertia - pr["inertia_point_masses"]
+    points = np.array([tr.from_, *(tr.waypoints or []), tr.to], float)
+    path = path_functions(points)
+    phi_start, phi_normal_end = _phis(tr.phi, float(model.home[2]))
+    t = np.linspace(0.0, tr.duration, samples)
+    u, du, ddu = quintic(t, tr.duration)
+    phi_u, theta, C = continuation(model, weights, dI, u, t, path, phi_start)
+
+    p, dp, ddp = path(u)
+    q = np.column_stack([p, phi_u])
+    J = joint_pose_jacobian(model, q, theta)
+    G_q = np.einsum("j,njk->nk", weights, J) + np.array([0.0, 0.0, dI])
+    dphi = -np.einsum("nk,nk->n", G_q[:, :2], dp) / G_q[:, 2]
+    # second derivative of G along u with phi'' = 0, from the loop-closure acceleration formula
+    probe = leg_motion(model, PoseTrajectory(u, q, np.column_stack([dp, dphi]), np.column_stack([ddp, np.zeros_like(u)])))
+    G0 = probe.ddth1 @ weights[:3] + probe.ddth2 @ weights[3:]
+    ddphi = -G0 / G_q[:, 2]
+    planned = PoseTrajectory(t, q, np.column_stack([dp, dphi]) * du[:, None],
+                             np.column_stack([ddp, ddphi]) * du[:, None] ** 2 + np.column_stack([dp, dphi]) * ddu[:, None])
+    phi_n = phi_start + u * (phi_normal_end - phi_start)
+    normal = PoseTrajectory(t, np.column_stack([p, phi_n]),
+                            np.column_stack([dp, np.full_like(u, phi_normal_end - phi_start)]) * du[:, None],
+                            np.column_stack([ddp, np.zeros_like(u)]) * du[:, None] ** 2
+                            + np.column_stack([dp, np.full_like(u, phi_normal_end - phi_start)]) * ddu[:, None])
+    physical = [[b for b in leg.bodies if b.name != "platform share"] for leg in legs]
+    motion = leg_motion(model, planned)
+    F, M = shaking(model, physical, [[], [], []], planned, motion)
+    try:
+        motion_n = leg_motion(model, normal)
+    except AnalysisError as exc:
+        raise AnalysisError(f"the normal comparison motion (phi interpolated) fails: {exc}") from None
+    Fn, Mn = shaking(model, physical, [[], [], []], normal, motion_n)
+    F0, M0 = shaking(model, [original_bodies(model, i) for i in range(3)], [[], [], []], planned, motion)
+    theta_all = np.column_stack([motion.th1, motion.th2])
+    G_all = theta_all @ weights + dI * q[:, 2]
+    m, mn = np.abs(M), np.abs(Mn)
+    verification = {
+        "shaking_moment_max": float(m.max()),
+        "normal_shaking_moment_max": float(mn.max()),
+        "ratio": float(m.max() / mn.max()) if mn.max() > 0 else 0.0,
+        "shaking_force_max": float(np.linalg.norm(F, axis=1).max()),
+        "normal_shaking_force_max": float(np.linalg.norm(Fn, axis=1).max()),
+        "unbalanced_shaking_moment_max": float(np.abs(M0).max()),
+        "samples": samples,
+    }
+    rates = np.column_stack([motion.dth1, motion.dth2])
+    return TrajectoryResult(
+        mechanism=spec.name,
+        method="trajectory",
+        layout=LAYOUT,
+        legs=[_leg_dict(leg) for leg in legs],
+        platform_replacement=pr,
+        added_mass=float(sum(leg.m1 + leg.m4 for leg in legs)),
+        invariant={"C": C, "weights_A": weights[:3].tolist(), "weights_D": weights[3:].tolist(),
+                   "platform_inertia_correction": dI},
+        invariant_drift=float(np.max(np.abs(G_all - C))),
+        phi_end=float(q[-1, 2]),
+        verification=verification,
+        samples={"t": t.tolist(), "x": q[:, 0].tolist(), "y": q[:, 1].tolist(), "phi": q[:, 2].tolist(),
+                 "phi_normal": phi_n.tolist(), "theta": theta_all.T.tolist(), "theta_rate": rates.T.tolist(),
+                 "shaking_moment": m.tolist(), "normal_shaking_moment": mn.tolist(),
+                 "shaking_force": np.linalg.norm(F, axis=1).tolist(),
+                 "normal_shaking_force": np.linalg.norm(Fn, axis=1).tolist()},
+    )
+
+
+def _leg_dict(leg: LegDesign) -> dict:
+    return {"base": leg.base, "d1": leg.d1, "d2": leg.d2, "m1": leg.m1, "m4": leg.m4,
+            "coefficients": leg.coefficients, "bodies": leg.bodies, "rotors": [], "tip": leg.tip,
+            "link_lengths": leg.link_lengths, "counterweights": leg.counterweights}
