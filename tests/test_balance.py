@@ -8,9 +8,9 @@ import math
 import numpy as np
 import pytest
 
-from mechsyn.balance.bodies import Body, Rotor, angular_momentum, coefficients
-from mechsyn.balance.counterrotation import counterrotation, designs
-from mechsyn.balance.design import bar_with_end_mass, design_leg, original_bodies
+from mechsyn.balance.bodies import Body, angular_momentum, coefficients
+from mechsyn.balance.counterrotation import counterrotation
+from mechsyn.balance.design import bar_with_end_mass, original_bodies
 from mechsyn.kinematics import leg_motion, straight_trajectory
 from mechsyn.model.three_rrr import ThreeRRRModel
 from mechsyn.spec import load_spec

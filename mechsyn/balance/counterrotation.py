@@ -13,7 +13,6 @@ its shaking force and moment are computed from explicit bodies, balanced versus 
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import typer
 
-from mechsyn.cli import balance, dof, equilibria, schema, validate
+from mechsyn.cli import balance, dof, dynamics, equilibria, schema, validate
 
 app = typer.Typer(
     name="mechsyn",
@@ -20,6 +20,8 @@ app.command("schema")(schema.schema)
 app.command("dof")(dof.dof)
 app.command("equilibria")(equilibria.equilibria)
 app.command("balance")(balance.balance)
+app.command("simulate")(dynamics.simulate)
+app.command("control")(dynamics.control)
 
 
 def main() -> None:

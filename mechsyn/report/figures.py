@@ -336,3 +336,81 @@ def animation_writer(model, result: dict[str, Any], frames: int = 40) -> Callabl
         plt.close(fig)
 
     return write
+
+
+def time_series_figure(result: dict[str, Any], title: str) -> Callable[[Path], None]:
+    def write(path: Path) -> None:
+        plt = _plt()
+        t, q = np.asarray(result["t"]), np.asarray(result["q"])
+        fig, axes = plt.subplots(3, 1, figsize=(6.6, 6.6), sharex=True)
+        axes[0].plot(t, q[:, 0], label="x (m)")
+        axes[0].plot(t, q[:, 1], label="y (m)")
+        axes[1].plot(t, q[:, 2], label="phi (rad)", color="C2")
+        E = np.asarray(result["energy"])
+        axes[2].plot(t, E - E[0], color="C3", label="E(t) - E(0) (J)")
+        for ax in axes:
+            ax.grid(True, lw=0.3)
+            ax.legend(fontsize=8)
+        axes[2].set_xlabel("t (s)")
+        axes[0].set_title(title, fontsize=9)
+        fig.tight_layout()
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+
+    return write
+
+
+def platform_path_figure(model, result: dict[str, Any]) -> Callable[[Path], None]:
+    """The COM path in the plane with the base and the platform at start and end."""
+    def write(path: Path) -> None:
+        plt = _plt()
+        q = np.asarray(result["q"])
+        com = model.com_world(q)
+        fig, ax = plt.subplots(figsize=(6.0, 5.6))
+        from mechsyn.statics.energy import spring_forces
+
+        for k, alpha in ((0, 0.35), (len(q) - 1, 1.0)):
+            draw_platform(ax, model.base, model.points(q[k]), spring_forces(model, q[k]).tolist(), com[k],
+                          labels=(k == len(q) - 1), alpha=alpha)
+        ax.plot(com[:, 0], com[:, 1], "k-", lw=1, label="COM path")
+        if "target" in result:
+            tgt = model.com_world(np.asarray(result["target"]))
+            ax.plot(*tgt, "g*", ms=14, label="target COM")
+        ax.legend(fontsize=8)
+        ax.set_title("Platform path (faint: start)", fontsize=9)
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        fig.tight_layout()
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+
+    return write
+
+
+def control_angles_figure(model, result: dict[str, Any]) -> Callable[[Path], None]:
+    """theta_1 and phi against time with their targets (the paper's Fig. 5), and the torques."""
+    def write(path: Path) -> None:
+        plt = _plt()
+        t, q = np.asarray(result["t"]), np.asarray(result["q"])
+        B1 = model.points(q)[:, 0]
+        theta1 = np.unwrap(np.arctan2(B1[:, 1] - model.base[0, 1], B1[:, 0] - model.base[0, 0]))
+        fig, axes = plt.subplots(2, 1, figsize=(6.6, 5.4), sharex=True)
+        axes[0].plot(t, theta1, label="theta1 (rad)")
+        axes[0].plot(t, q[:, 2], label="phi (rad)")
+        desired = result["table"][1]
+        axes[0].axhline(desired["theta1"], color="C0", ls=":", lw=1, label="theta1 desired")
+        axes[0].axhline(desired["phi"], color="C1", ls=":", lw=1, label="phi desired")
+        u = np.asarray(result["u"])
+        for i, name in enumerate(("A1", "A2", "A3")):
+            if name in result["actuators"]:
+                axes[1].plot(t, u[:, i], label=f"torque {name} (N m)")
+        for ax in axes:
+            ax.grid(True, lw=0.3)
+            ax.legend(fontsize=7)
+        axes[1].set_xlabel("t (s)")
+        axes[0].set_title(f"Computed-torque control with {', '.join(result['actuators'])}", fontsize=9)
+        fig.tight_layout()
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+
+    return write

@@ -66,8 +66,8 @@ def balance_report(result: dict[str, Any], figures: list[tuple[str, str]]) -> st
         lines += [f"### Leg {i + 1} (base O{i + 1} at ({leg['base'][0]:.6g}, {leg['base'][1]:.6g}) m)", "",
                   f"- scaled lengths: d1 = {leg['d1']:.6g} m (counterweight arms), d2 = {leg['d2']:.6g} m "
                   f"(parallelogram offset); m1 = {leg['m1']:.6g} kg, m4 = {leg['m4']:.6g} kg",
-                  f"- link lengths: " + ", ".join(f"{k} {v_:.6g} m" for k, v_ in leg["link_lengths"].items()),
-                  f"- counterweights at the far ends: " + ", ".join(f"{k} {v_:.6g} kg" for k, v_ in leg["counterweights"].items()),
+                  "- link lengths: " + ", ".join(f"{k} {v_:.6g} m" for k, v_ in leg["link_lengths"].items()),
+                  "- counterweights at the far ends: " + ", ".join(f"{k} {v_:.6g} kg" for k, v_ in leg["counterweights"].items()),
                   f"- H_O coefficients: A = {c['A']:.6g}, B = {c['B']:.3g}, D = {c['D']:.6g}, E = {c['E']:.3g} (kg m^2)",
                   "", "| body | mass (kg) | inertia (kg m^2) | frame | alpha (m) | beta (m) |", "|---|---|---|---|---|---|"]
         for b in leg["bodies"]:
@@ -116,6 +116,40 @@ def trajectory_report(result: dict[str, Any], figures: list[tuple[str, str]]) ->
         c = leg["coefficients"]
         lines.append(f"| {i + 1} | {leg['d1']:.6g} | {leg['d2']:.6g} | {leg['m1']:.6g} | {leg['m4']:.6g} | "
                      f"{c['A']:.6g} | {c['D']:.6g} |")
+    lines.append("")
+    for name, caption in figures:
+        lines += [f"![{caption}]({name})", "", f"*{caption}*", ""]
+    return "\n".join(lines) + "\n"
+
+
+def simulation_report(result: dict[str, Any], figures: list[tuple[str, str]]) -> str:
+    st = result["settings"]
+    lines = [f"# Simulation of {result['mechanism']}", "",
+             f"- start pose {result['start']['pose']} (m, m, rad), velocity {result['start']['velocity']} (m/s, m/s, rad/s)",
+             f"- torques at A1..A3: {st['torques']} N m; spring damping {st['damping']} N s/m",
+             f"- {st['method']}, rtol {st['rtol']:g}, atol {st['atol']:g}, duration {st['duration']:g} s: {result['status']}",
+             f"- energy balance drift: {result['energy_drift']:.3e} (relative to {result['energy_scale']:.6g} J)", ""]
+    for name, caption in figures:
+        lines += [f"![{caption}]({name})", "", f"*{caption}*", ""]
+    return "\n".join(lines) + "\n"
+
+
+def control_report(result: dict[str, Any], figures: list[tuple[str, str]]) -> str:
+    e = result["final_error"]
+    lines = [f"# Computed-torque control of {result['mechanism']}", "",
+             f"Actuators {', '.join(result['actuators'])}, outputs `{result['outputs']}`, from {result['start_label']} "
+             f"to {result['target_label']}; {result['status']}.", "",
+             "| state | COM x | COM y | B1 x | B1 y | theta1 | phi |", "|---|---|---|---|---|---|---|"]
+    for r in result["table"]:
+        lines.append(f"| {r['state']} | {r['com'][0]:.5f} | {r['com'][1]:.5f} | {r['B1'][0]:.5f} | {r['B1'][1]:.5f} | "
+                     f"{r['theta1']:.5f} | {r['phi']:.5f} |")
+    lines += ["", f"Final error: COM {e['position']:.3e} m, phi {e['angle']:.3e} rad. Peak torques (N m): "
+              + ", ".join(f"A{i + 1} {v:.4g}" for i, v in enumerate(result["peak_torques"])) + ".", "",
+              "## Linearised controllability", "", "| equilibrium | actuators | rank | sigma_min | PBH margin | controllable |",
+              "|---|---|---|---|---|---|"]
+    for r in result["controllability"]:
+        lines.append(f"| {r['equilibrium']} | {','.join(r['actuators'])} | {r['rank']} | {r['sigma_min']:.2e} | "
+                     f"{r['pbh_margin']:.2e} | {'yes' if r['controllable'] else 'no'} |")
     lines.append("")
     for name, caption in figures:
         lines += [f"![{caption}]({name})", "", f"*{caption}*", ""]

@@ -129,3 +129,43 @@ def balance_table(result: dict[str, Any]):
                      f"{v['normal_shaking_moment_max']:.3e}); ratio {v['ratio']:.3e}; max shaking force "
                      f"{v['shaking_force_max']:.3e} N")
     return Group(t, Text("\n".join(lines)))
+
+
+def simulation_table(result: dict[str, Any]):
+    from rich import box
+    from rich.console import Group
+    from rich.text import Text
+
+    t = Table(title=f"{result['mechanism']}: simulation ({result['status']})", box=box.SIMPLE_HEAD)
+    for col in ("t (s)", "x (m)", "y (m)", "phi (rad)", "energy (J)"):
+        t.add_column(col, justify="right")
+    n = len(result["t"])
+    for k in sorted({0, n // 4, n // 2, 3 * n // 4, n - 1}):
+        q = result["q"][k]
+        t.add_row(f"{result['t'][k]:.4g}", f"{q[0]:.6f}", f"{q[1]:.6f}", f"{q[2]:.6f}", f"{result['energy'][k]:.10g}")
+    return Group(t, Text(f"energy balance drift {result['energy_drift']:.2e} (relative to {result['energy_scale']:.4g} J); "
+                         f"rtol {result['settings']['rtol']:g}, atol {result['settings']['atol']:g}"))
+
+
+def control_table(result: dict[str, Any]):
+    from rich import box
+    from rich.console import Group
+    from rich.text import Text
+
+    t = Table(title=f"{result['mechanism']}: computed-torque control with {', '.join(result['actuators'])} "
+                    f"(outputs: {result['outputs']})", box=box.SIMPLE_HEAD)
+    for col in ("", "COM x (m)", "COM y (m)", "B1 x (m)", "B1 y (m)", "theta1 (rad)", "phi (rad)"):
+        t.add_column(col, justify="right")
+    for row in result["table"]:
+        t.add_row(row["state"], f"{row['com'][0]:.5f}", f"{row['com'][1]:.5f}", f"{row['B1'][0]:.5f}",
+                  f"{row['B1'][1]:.5f}", f"{row['theta1']:.5f}", f"{row['phi']:.5f}")
+    e = result["final_error"]
+    c = Table(title="Linearised controllability at the stable equilibria", box=box.SIMPLE_HEAD)
+    for col in ("equilibrium", "actuators", "rank (of 6)", "sigma_min", "PBH margin", "controllable"):
+        c.add_column(col, justify="right")
+    for row in result["controllability"]:
+        c.add_row(str(row["equilibrium"]), ",".join(row["actuators"]), str(row["rank"]), f"{row['sigma_min']:.2e}",
+                  f"{row['pbh_margin']:.2e}", "[green]yes[/]" if row["controllable"] else "[red]no[/]")
+    text = (f"{result['status']}; final error: COM {e['position']:.3e} m, phi {e['angle']:.3e} rad; peak torques "
+            + ", ".join(f"{a} {v:.4g} N m" for a, v in zip(("A1", "A2", "A3"), result["peak_torques"]) if a in result["actuators"]))
+    return Group(t, Text(text), c)

@@ -77,8 +77,14 @@ class EquilibriaSettings(Model):
                         description="about how many Newton starts cover the search region")
 
 
+class SimulationSettings(Model):
+    rtol: Positive = Field(1e-10, description="relative tolerance of the integrator")
+    atol: Positive = Field(1e-12, description="absolute tolerance of the integrator")
+
+
 class Analysis(Model):
     equilibria: EquilibriaSettings | None = None
+    simulation: SimulationSettings | None = None
 
 
 class SpringRPR(Model):

@@ -1,0 +1,166 @@
+"""`mechsyn simulate` and `mechsyn control` for the spring 3-RPR."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from mechsyn.cli.common import FORMAT_OPTION, OUT_OPTION, SPEC_ARGUMENT, Format, emit, fail, guard, load, write_out
+
+
+def _numbers(text: str, n: int, what: str) -> tuple[float, ...]:
+    try:
+        vals = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        vals = ()
+    if len(vals) != n or not all(abs(v) < float("inf") for v in vals):
+        raise fail(f"{what} takes {n} comma-separated finite numbers, got {text!r}")
+    return vals
+
+
+def _spring_spec(spec_arg: str):
+    from mechsyn.spec.models import SpringRPR
+
+    s = load(spec_arg)
+    if not isinstance(s.mechanism, SpringRPR):
+        raise fail(f"{spec_arg}: mechanism.type: this command needs type spring-3rpr (got {s.mechanism.type})")
+    return s
+
+
+def _equilibria(s):
+    from mechsyn.statics.equilibria import equilibria
+
+    return equilibria(s).equilibria
+
+
+def _pose_of(text: str, eqs, what: str) -> list[float]:
+    """An equilibrium index of the `equilibria` result, or a pose X,Y,PHI."""
+    if "," in text:
+        return list(_numbers(text, 3, what))
+    try:
+        i = int(text)
+    except ValueError:
+        raise fail(f"{what} takes an equilibrium index or a pose X,Y,PHI, got {text!r}") from None
+    if not 0 <= i < len(eqs):
+        raise fail(f"{what}: equilibrium {i} does not exist (the equilibria result has {len(eqs)}: 0..{len(eqs) - 1})")
+    p = eqs[i].pose
+    return [p["x"], p["y"], p["phi"]]
+
+
+def simulate(
+    spec: str = SPEC_ARGUMENT,
+    from_equilibrium: Optional[int] = typer.Option(None, "--from-equilibrium", help="Start at equilibrium N (index in the `equilibria` result)."),
+    pose: Optional[str] = typer.Option(None, help="Start pose X,Y,PHI (m, m, rad) instead of an equilibrium."),
+    velocity: str = typer.Option("0,0,0", help="Initial VX,VY,OMEGA: platform-frame origin velocity (m/s) and phi rate (rad/s)."),
+    torque: str = typer.Option("0,0,0", help="Constant torques T1,T2,T3 at the base joints A1..A3 (N m)."),
+    duration: float = typer.Option(5.0, help="Simulated time (s)."),
+    samples: int = typer.Option(501, min=2, max=1_000_001, help="Output samples."),
+    rtol: Optional[float] = typer.Option(None, help="Integrator relative tolerance (default: spec analysis.simulation.rtol, 1e-10)."),
+    atol: Optional[float] = typer.Option(None, help="Integrator absolute tolerance (default: spec analysis.simulation.atol, 1e-12)."),
+    check: bool = typer.Option(False, "--check", help="Exit 1 when the energy balance drifts by more than 1e-8 (relative)."),
+    fmt: Format = FORMAT_OPTION,
+    out: Optional[Path] = OUT_OPTION,
+) -> None:
+    """Integrate the free or actuated motion of a spring-3rpr platform (SI units, rad)."""
+    from mechsyn.dynamics.simulate import simulate as run
+    from mechsyn.report.jsonify import plain
+
+    s = _spring_spec(spec)
+    if (from_equilibrium is None) == (pose is None):
+        raise fail("give exactly one of --from-equilibrium N and --pose X,Y,PHI")
+    q0 = _pose_of(str(from_equilibrium), _equilibria(s), "--from-equilibrium") if pose is None else list(_numbers(pose, 3, "--pose"))
+    qd0, tau = _numbers(velocity, 3, "--velocity"), _numbers(torque, 3, "--torque")
+    for name, v in (("--rtol", rtol), ("--atol", atol)):
+        if v is not None and not v > 0:
+            raise fail(f"{name} must be > 0")
+    result = plain(guard(lambda: run(s, q0, qd0, duration, tau, rtol, atol, samples), spec))
+    if from_equilibrium is not None:
+        result["start"]["equilibrium"] = from_equilibrium
+
+    def files():
+        from mechsyn.model.spring_rpr import SpringRPRModel
+        from mechsyn.report import figures
+        from mechsyn.report.jsonify import dumps
+        from mechsyn.report.markdown import simulation_report
+
+        model = SpringRPRModel.from_spec(s)
+        f = {"result.json": dumps(result), "motion.png": figures.time_series_figure(result, "Free motion" if not any(tau) else "Actuated motion"),
+             "path.png": figures.platform_path_figure(model, result)}
+        f["report.md"] = simulation_report(result, [("motion.png", "Pose and energy against time"), ("path.png", "Platform path")])
+        return f
+
+    write_out(out, files)
+
+    def table():
+        from mechsyn.report.tables import simulation_table
+
+        return simulation_table(result)
+
+    emit(fmt, result, table)
+    if check and not result["energy_drift"] <= 1e-8:
+        raise typer.Exit(1)
+
+
+def control(
+    spec: str = SPEC_ARGUMENT,
+    from_: str = typer.Option(..., "--from", help="Start: equilibrium index (of the `equilibria` result) or pose X,Y,PHI."),
+    to: str = typer.Option(..., help="Target: equilibrium index or pose X,Y,PHI."),
+    actuators: str = typer.Option("A1,A2,A3", help="Actuated base joints, e.g. A1 or A1,A3."),
+    duration: float = typer.Option(2.0, help="Duration T of the reference motion (s)."),
+    settle: Optional[float] = typer.Option(None, help="Time simulated after T (s); default T."),
+    outputs: Optional[str] = typer.Option(None, help="Controlled outputs: pose (3 actuators), com or origin (2), "
+                                          "theta (the actuated legs' angles; default for 1)."),
+    bandwidth: Optional[float] = typer.Option(None, help="Closed-loop natural frequency (rad/s); default 8/T."),
+    rtol: Optional[float] = typer.Option(None, help="Integrator relative tolerance."),
+    atol: Optional[float] = typer.Option(None, help="Integrator absolute tolerance."),
+    samples: int = typer.Option(501, min=2, max=1_000_001, help="Output samples."),
+    tol: float = typer.Option(1e-6, help="--check threshold on the final position (m) and angle (rad) errors."),
+    check: bool = typer.Option(False, "--check", help="Exit 1 when the target is missed by more than --tol."),
+    fmt: Format = FORMAT_OPTION,
+    out: Optional[Path] = OUT_OPTION,
+) -> None:
+    """Computed-torque control between equilibria with 1, 2 or 3 base actuators, plus the linearised
+    controllability of every stable equilibrium for every actuator set."""
+    from mechsyn.dynamics.control import control as run
+    from mechsyn.dynamics.control import controllability_table
+    from mechsyn.model.spring_rpr import SpringRPRModel
+    from mechsyn.report.jsonify import plain
+
+    s = _spring_spec(spec)
+    names = [a.strip().upper() for a in actuators.split(",") if a.strip()]
+    if not names or any(n not in ("A1", "A2", "A3") for n in names) or len(set(names)) != len(names):
+        raise fail(f"--actuators takes distinct names among A1, A2, A3, got {actuators!r}")
+    legs = [int(n[1]) - 1 for n in names]
+    eqs = _equilibria(s)
+    q0, q1 = _pose_of(from_, eqs, "--from"), _pose_of(to, eqs, "--to")
+    import numpy as np
+
+    model = SpringRPRModel.from_spec(s)
+    stable = [(i, np.array([e.pose["x"], e.pose["y"], e.pose["phi"]])) for i, e in enumerate(eqs) if e.stable]
+    table_c = controllability_table(model, stable)
+    result = plain(guard(lambda: run(s, q0, q1, legs, duration, settle, outputs, bandwidth, rtol, atol, samples, table_c), spec))
+    result["start_label"], result["target_label"] = from_, to
+
+    def files():
+        from mechsyn.report import figures
+        from mechsyn.report.jsonify import dumps
+        from mechsyn.report.markdown import control_report
+
+        f = {"result.json": dumps(result), "angles.png": figures.control_angles_figure(model, result),
+             "path.png": figures.platform_path_figure(model, result)}
+        f["report.md"] = control_report(result, [("angles.png", "Angles against time"), ("path.png", "Platform path")])
+        return f
+
+    write_out(out, files)
+
+    def table():
+        from mechsyn.report.tables import control_table
+
+        return control_table(result)
+
+    emit(fmt, result, table)
+    err = result["final_error"]
+    if check and not (err["position"] <= tol and err["angle"] <= tol):
+        raise typer.Exit(1)

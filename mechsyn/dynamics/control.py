@@ -1,0 +1,275 @@
+"""Computed-torque control of the spring 3-RPR with 1, 2 or 3 actuators at the base joints,
+and the linearised controllability of every stable equilibrium.
+
+Control (input-output linearisation).  For outputs y = h(q) (p of them, p = number of actuators):
+  y'' = Dh q'' + kappa(q, q'),  q'' = M^-1 (Q - C + H_S u),
+so with the decoupling matrix L = Dh M^-1 H_S (p x p) the law
+  u = L^-1 (v - Dh M^-1 (Q - C) - kappa),  v = y_d'' + Kd (y_d' - y') + Kp (y_d - y)
+gives y'' = v: the outputs follow the reference exactly while L is invertible.  With three
+actuators the outputs are the pose (x, y, phi) and the whole state is controlled.  With fewer, the
+remaining (zero) dynamics run free, and the target pose is reached only if they happen to settle
+there: the reached state is reported as it is.
+Outputs: "pose" (x, y, phi); "com" (COM x, y: Dh = J_c, kappa = -phi'^2 R c); "origin" (x, y);
+"theta" (the angles of the actuated legs: theta_i = atan2 of B_i - A_i, whose gradient is the
+column of H; kappa_i = (d x d'')/|d|^2 with phi'' = 0 terms, minus 2 (d x d')(d . d')/|d|^4).
+Reference: y_d = y_from + s(t) (y_to - y_from) with the quintic rest-to-rest s over `duration`,
+then held; angle differences are wrapped to (-pi, pi].
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from mechsyn.dynamics.equations import bias, input_matrix, mass_matrix, passive_forces
+from mechsyn.dynamics.simulate import collapse_event, tolerances
+from mechsyn.errors import AnalysisError
+from mechsyn.kinematics import quintic
+from mechsyn.model.spring_rpr import SpringRPRModel
+from mechsyn.spec.models import Spec
+from mechsyn.statics.energy import energy_gradient_hessian, terms
+
+OUTPUT_SIZE = {"pose": 3, "com": 2, "origin": 2}
+
+
+def default_outputs(n_actuators: int) -> str:
+    return {1: "theta", 2: "com", 3: "pose"}[n_actuators]
+
+
+def output(model: SpringRPRModel, kind: str, legs: list[int], q: np.ndarray, qd: np.ndarray):
+    """(y, Dh, kappa, angular mask) of an output kind at state (q, q')."""
+    if kind == "pose":
+        return q.copy(), np.eye(3), np.zeros(3), np.array([False, False, True])
+    if kind == "origin":
+        return q[:2].copy(), np.eye(3)[:2], np.zeros(2), np.array([False, False])
+    if kind == "com":
+        c, s = math.cos(q[2]), math.sin(q[2])
+        sc = np.array([c * model.com[0] - s * model.com[1], s * model.com[0] + c * model.com[1]])
+        Dh = np.array([[1.0, 0.0, -sc[1]], [0.0, 1.0, sc[0]]])
+        return q[:2] + sc, Dh, -qd[2] ** 2 * sc, np.array([False, False])
+    if kind == "theta":
+        t = terms(model, q)
+        d, r = t.d[legs], t.r[legs]
+        l2 = np.sum(d * d, -1)
+        perp_r = np.stack([-r[:, 1], r[:, 0]], -1)
+        dd = qd[:2] + qd[2] * perp_r  # d' = B'
+        acc0 = -qd[2] ** 2 * r  # d'' without the q'' part
+        cross = lambda a, b: a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+        kappa = cross(d, acc0) / l2 - 2 * cross(d, dd) * np.sum(d * dd, -1) / l2**2
+        Dh = input_matrix(model, q)[:, legs].T
+        return np.arctan2(d[:, 1], d[:, 0]), Dh, kappa, np.ones(len(legs), bool)
+    raise ValueError(f"unknown output {kind!r}")
+
+
+def _wrap(v: np.ndarray, angular: np.ndarray) -> np.ndarray:
+    return np.where(angular, (v + math.pi) % (2 * math.pi) - math.pi, v)
+
+
+@dataclass(frozen=True)
+class ControlResult:
+    mechanism: str
+    actuators: list[str]
+    outputs: str
+    start: list[float]
+    target: list[float]
+    t: list[float]
+    q: list[list[float]]
+    qdot: list[list[float]]
+    u: list[list[float]]  # (N, 3): torques at A1..A3, 0 where there is no actuator (N m)
+    final_error: dict
+    peak_torques: list[float]
+    table: list[dict]
+    controllability: list[dict]
+    status: str
+    settings: dict = field(default_factory=dict)
+
+
+class _Singular(Exception):
+    pass
+
+
+def control_law(model, kind, legs, H_cols, y0, y1, angular, duration, kp, kd):
+    def law(t, q, qd):
+        M = mass_matrix(model, q)
+        Q = passive_forces(model, q, qd) - bias(model, q, qd)
+        y, Dh, kappa, _ = output(model, kind, legs, q, qd)
+        Minv_H = np.linalg.solve(M, input_matrix(model, q)[:, H_cols])
+        L = Dh @ Minv_H
+        if np.linalg.cond(L) > 1e12:
+            raise _Singular(t)
+        s, ds, dds = quintic(np.array([t]), duration)
+        dy = _wrap(y1 - y0, angular)
+        yd, ydd, yddd = y0 + s[0] * dy, ds[0] * dy, dds[0] * dy
+        v = yddd + kd * (ydd - Dh @ qd) + kp * _wrap(yd - y, angular)
+        return np.linalg.solve(L, v - Dh @ np.linalg.solve(M, Q) - kappa)
+
+    return law
+
+
+def control(spec: Spec, q_from, q_to, actuators: list[int], duration: float, settle: float | None = None,
+            outputs: str | None = None, bandwidth: float | None = None, rtol: float | None = None,
+            atol: float | None = None, samples: int = 501, controllability_table: list[dict] | None = None) -> ControlResult:
+    """Computed-torque transfer from pose q_from to q_to with the actuators `actuators` (0-based)."""
+    from scipy.integrate import solve_ivp
+
+    model = SpringRPRModel.from_spec(spec)
+    rtol, atol = tolerances(spec, rtol, atol)
+    legs = sorted(set(actuators))
+    if not legs or any(a not in (0, 1, 2) for a in legs):
+        raise AnalysisError("actuators must be a non-empty subset of A1, A2, A3")
+    kind = outputs or default_outputs(len(legs))
+    size = len(legs) if kind == "theta" else OUTPUT_SIZE.get(kind)
+    if size is None:
+        raise AnalysisError(f"unknown outputs {kind!r} (pose, com, origin, theta)")
+    if size != len(legs):
+        raise AnalysisError(f"outputs {kind!r} has {size} components but {len(legs)} actuator(s) are given: "
+                            "input-output linearisation needs as many outputs as actuators")
+    if not duration > 0:
+        raise AnalysisError(f"duration must be > 0 s (got {duration})")
+    settle = duration if settle is None else settle
+    omega = bandwidth if bandwidth is not None else 8.0 / duration
+    kp, kd = omega**2, 2.0 * omega
+    q0, q1 = np.asarray(q_from, float), np.asarray(q_to, float)
+    zero = np.zeros(3)
+    y0, _, _, angular = output(model, kind, legs, q0, zero)
+    y1, _, _, _ = output(model, kind, legs, q1, zero)
+    law = control_law(model, kind, legs, legs, y0, y1, angular, duration, kp, kd)
+    a0 = model.base.mean(axis=0)
+    reach = float(np.max(np.linalg.norm(model.base - a0, axis=1)) + np.max(model.free_length)) * 3
+
+    def rhs(t, y):
+        q, qd = y[:3], y[3:]
+        u = law(t, q, qd)
+        full = np.zeros(3)
+        full[legs] = u
+        from mechsyn.dynamics.equations import accelerations
+
+        return np.concatenate([qd, accelerations(model, q, qd, full)])
+
+    def diverged(t, y):
+        return reach - float(np.hypot(*(y[:2] - a0)))
+
+    diverged.terminal = True
+    T = duration + settle
+    t_eval = np.linspace(0.0, T, samples)
+    status = "completed"
+    try:
+        sol = solve_ivp(rhs, (0.0, T), np.concatenate([q0, zero]), method="DOP853", t_eval=t_eval, rtol=rtol,
+                        atol=atol, events=[collapse_event(model), diverged])
+    except _Singular as exc:
+        raise AnalysisError(f"the decoupling matrix of outputs {kind!r} became singular at t = {exc.args[0]:.6g} s: "
+                            "these actuators cannot steer these outputs there") from None
+    if sol.status < 0:
+        if len(sol.t) < 2:
+            raise AnalysisError(f"integration failed at the start: {sol.message}")
+        status = (f"integration failed after t = {sol.t[-1]:.6g} s ({sol.message}): the uncontrolled dynamics "
+                  "ran away; the state reached by then is reported")
+    elif sol.status == 1:
+        which = "a spring collapsed" if len(sol.t_events[0]) else "the platform diverged"
+        t_stop = (sol.t_events[0] if len(sol.t_events[0]) else sol.t_events[1])[0]
+        status = f"stopped at t = {t_stop:.6g} s: {which}"
+    q, qd = sol.y[:3].T, sol.y[3:].T
+    u = np.zeros((len(sol.t), 3))
+    for n, (tn, qn, qdn) in enumerate(zip(sol.t, q, qd)):
+        u[n, legs] = law(tn, qn, qdn)
+    com = lambda p: p[:2] + np.array([math.cos(p[2]) * model.com[0] - math.sin(p[2]) * model.com[1],
+                                      math.sin(p[2]) * model.com[0] + math.cos(p[2]) * model.com[1]])
+    end = q[-1]
+    err = {"position": float(np.linalg.norm(com(end) - com(q1))),
+           "angle": float(abs((end[2] - q1[2] + math.pi) % (2 * math.pi) - math.pi)),
+           "origin": float(np.linalg.norm(end[:2] - q1[:2]))}
+    return ControlResult(
+        mechanism=spec.name, actuators=[f"A{i + 1}" for i in legs], outputs=kind, start=q0.tolist(),
+        target=q1.tolist(), t=sol.t.tolist(), q=q.tolist(), qdot=qd.tolist(), u=u.tolist(), final_error=err,
+        peak_torques=np.max(np.abs(u), axis=0).tolist(), table=summary_table(model, q0, q1, end),
+        controllability=controllability_table or [], status=status,
+        settings={"duration": duration, "settle": settle, "bandwidth": omega, "kp": kp, "kd": kd, "rtol": rtol,
+                  "atol": atol, "method": "DOP853"},
+    )
+
+
+def summary_table(model: SpringRPRModel, q0, q1, q_end) -> list[dict]:
+    """Rows like the paper's Table 1: initial, desired, reached COM, B_1, theta_1, phi."""
+    def row(q):
+        q = np.asarray(q, float)
+        t = terms(model, q)
+        c, s = math.cos(q[2]), math.sin(q[2])
+        com = q[:2] + np.array([c * model.com[0] - s * model.com[1], s * model.com[0] + c * model.com[1]])
+        B1 = t.d[0] + model.base[0]
+        return {"com": com.tolist(), "B1": B1.tolist(), "theta1": float(math.atan2(t.d[0, 1], t.d[0, 0])),
+                "phi": float(q[2])}
+
+    return [{"state": name, **row(q)} for name, q in (("initial", q0), ("desired", q1), ("reached", q_end))]
+
+
+# --- linearised controllability ---------------------------------------------------------------
+
+
+def linearisation(model: SpringRPRModel, q: np.ndarray, legs: list[int]) -> tuple[np.ndarray, np.ndarray]:
+    """x' = A x + B u about the equilibrium q (x = (dq, dq')): A = [[0, I], [-M^-1 K, -M^-1 Dc]],
+    B = [[0], [M^-1 H_S]] with K the Hessian of V and Dc = sum c_i g_i g_i^T the damping matrix."""
+    _, _, K = energy_gradient_hessian(model, q)
+    t = terms(model, q)
+    cr = t.r[..., 0] * t.u[..., 1] - t.r[..., 1] * t.u[..., 0]
+    g = np.concatenate([t.u, cr[..., None]], -1)
+    Dc = np.einsum("i,ij,ik->jk", model.damping, g, g)
+    M = mass_matrix(model, q)
+    A = np.block([[np.zeros((3, 3)), np.eye(3)], [-np.linalg.solve(M, K), -np.linalg.solve(M, Dc)]])
+    B = np.vstack([np.zeros((3, len(legs))), np.linalg.solve(M, input_matrix(model, q)[:, legs])])
+    return A, B
+
+
+def krylov_rank(A: np.ndarray, B: np.ndarray, rtol: float = 1e-9) -> int:
+    """Dimension of the controllable subspace span{B, AB, A^2 B, ...}, built with an orthonormal
+    basis (the controllability staircase): robust where the raw matrix [B, AB, ...] is graded."""
+    n = A.shape[0]
+    scale = max(np.linalg.norm(A, 2), 1e-300)
+    basis = np.zeros((n, 0))
+    new = B / np.linalg.norm(B, axis=0)
+    while basis.shape[1] < n and new.shape[1]:
+        for _ in range(2):  # Gram-Schmidt twice
+            new = new - basis @ (basis.T @ new)
+        U, sv, _ = np.linalg.svd(new, full_matrices=False)
+        keep = sv > rtol * max(1.0, float(np.max(sv)) if sv.size else 1.0)
+        if not np.any(keep):
+            break
+        add = U[:, keep]
+        basis = np.hstack([basis, add])
+        new = (A / scale) @ add
+    return basis.shape[1]
+
+
+def controllability(model: SpringRPRModel, q: np.ndarray, legs: list[int], rtol: float = 1e-9) -> tuple[int, float, float]:
+    """(rank, sigma_min, pbh_margin) of the linearisation about q with actuators `legs`.
+
+    rank: dimension of the controllable subspace (orthonormal Krylov basis); sigma_min: smallest
+    singular value of [B, A'B, ..., A'^5 B] with A' = A / |A| and unit columns of B (graded, so
+    small even when controllable); pbh_margin: min over the eigenvalues l of A of
+    sigma_min([A - l I, B]) / |[A, B]| (the PBH test; 0 means uncontrollable)."""
+    A, B = linearisation(model, q, legs)
+    As = A / np.linalg.norm(A, 2)
+    Bs = B / np.linalg.norm(B, axis=0)
+    blocks, P = [], Bs
+    for _ in range(6):
+        blocks.append(P)
+        P = As @ P
+    sv = np.linalg.svd(np.hstack(blocks), compute_uv=False)
+    norm = np.linalg.norm(np.hstack([A, B]), 2)
+    margin = min(float(np.linalg.svd(np.hstack([A - lam * np.eye(6), B]), compute_uv=False)[-1])
+                 for lam in np.linalg.eigvals(A)) / norm
+    return krylov_rank(A, B, rtol), float(sv[5]), float(margin)
+
+
+def controllability_table(model: SpringRPRModel, stable: list[tuple[int, np.ndarray]]) -> list[dict]:
+    """Rank and sigma_min for every stable equilibrium (index, pose) and every actuator set."""
+    out = []
+    for idx, q in stable:
+        for n in (1, 2, 3):
+            for legs in itertools.combinations(range(3), n):
+                rank, smin, margin = controllability(model, q, list(legs))
+                out.append({"equilibrium": idx, "actuators": [f"A{i + 1}" for i in legs], "rank": rank,
+                            "sigma_min": smin, "pbh_margin": margin, "controllable": rank == 6})
+    return out

@@ -1,0 +1,94 @@
+"""Equations of motion of the spring 3-RPR platform: M(q) q'' + C(q, q') = Q(q, q') + H(q) u.
+
+Coordinates q = (x, y, phi) of the platform frame (origin t, rotation phi).  The COM is
+r_c = t + R(phi) c, with J_c = dr_c/dq = [I_2 | perp(R c)], so the kinetic energy is
+T = 1/2 m |J_c q'|^2 + 1/2 I phi'^2 and
+  M = m J_c^T J_c + I e_phi e_phi^T
+    = [[m, 0, -m s_y], [0, m, m s_x], [-m s_y, m s_x, I + m |c|^2]],  s = R(phi) c,
+  C = m J_c^T (-phi'^2 s) = (-m phi'^2 s_x, -m phi'^2 s_y, 0)       (from r_c'' = J_c q'' - phi'^2 s).
+Forces: springs -grad V (mechsyn.statics.energy); viscous damping along each spring,
+-c_i l_i' dl_i/dq with l_i' = dl_i/dq . q'; an actuator at base joint A_i applies a torque tau_i to
+its massless leg, which pushes the platform at B_i with tau_i / l_i along perp(u_i): by virtual
+work its column of H is dtheta_i/dq = [perp(u_i); r_i . u_i] / l_i (theta_i = angle of leg i).
+Power balance: dE/dt = q'^T (Q_damping + H u), E = T + V.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mechsyn.model.spring_rpr import SpringRPRModel
+from mechsyn.statics.energy import energy, gradient, terms
+
+
+def com_offset(model: SpringRPRModel, q: np.ndarray) -> np.ndarray:
+    """s = R(phi) c, (..., 2)."""
+    q = np.asarray(q, float)
+    c, s = np.cos(q[..., 2]), np.sin(q[..., 2])
+    return np.stack([c * model.com[0] - s * model.com[1], s * model.com[0] + c * model.com[1]], -1)
+
+
+def mass_matrix(model: SpringRPRModel, q: np.ndarray) -> np.ndarray:
+    s = com_offset(model, q)
+    m, I = model.mass, model.inertia
+    M = np.zeros(np.shape(q)[:-1] + (3, 3))
+    M[..., 0, 0] = M[..., 1, 1] = m
+    M[..., 0, 2] = M[..., 2, 0] = -m * s[..., 1]
+    M[..., 1, 2] = M[..., 2, 1] = m * s[..., 0]
+    M[..., 2, 2] = I + m * float(model.com @ model.com)
+    return M
+
+
+def bias(model: SpringRPRModel, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+    """C(q, q'): centripetal terms."""
+    s = com_offset(model, q)
+    w2 = np.asarray(qd)[..., 2] ** 2
+    return np.stack([-model.mass * w2 * s[..., 0], -model.mass * w2 * s[..., 1], np.zeros_like(w2)], -1)
+
+
+def input_matrix(model: SpringRPRModel, q: np.ndarray) -> np.ndarray:
+    """H(q), (..., 3, 3): column i is the generalised force of a unit torque at A_i (1/m, 1/m, -)."""
+    t = terms(model, q)
+    n = np.stack([-t.u[..., 1], t.u[..., 0]], -1)
+    ur = np.sum(t.u * t.r, -1)
+    cols = np.concatenate([n, ur[..., None]], -1) / t.l[..., None]  # (..., 3 legs, 3 coords)
+    return np.swapaxes(cols, -1, -2)
+
+
+def passive_forces(model: SpringRPRModel, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+    """-grad V plus spring damping, (..., 3)."""
+    Q = -gradient(model, q)
+    if np.any(model.damping > 0):
+        t = terms(model, q)
+        cr = t.r[..., 0] * t.u[..., 1] - t.r[..., 1] * t.u[..., 0]
+        g = np.concatenate([t.u, cr[..., None]], -1)  # dl_i/dq
+        ldot = np.einsum("...ij,...j->...i", g, qd)
+        Q = Q - np.einsum("...i,...ij->...j", model.damping * ldot, g)
+    return Q
+
+
+def damping_power(model: SpringRPRModel, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+    """Power of the damping forces (W, <= 0)."""
+    return np.einsum("...j,...j->...", passive_forces(model, q, qd) + gradient(model, q), qd)
+
+
+def accelerations(model: SpringRPRModel, q: np.ndarray, qd: np.ndarray, u: np.ndarray | None = None) -> np.ndarray:
+    """q'' = M^-1 (Q + H u - C)."""
+    rhs = passive_forces(model, q, qd) - bias(model, q, qd)
+    if u is not None:
+        rhs = rhs + np.einsum("...ij,...j->...i", input_matrix(model, q), u)
+    return np.linalg.solve(mass_matrix(model, q), rhs[..., None])[..., 0]
+
+
+def kinetic_energy(model: SpringRPRModel, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+    return 0.5 * np.einsum("...i,...ij,...j->...", qd, mass_matrix(model, q), qd)
+
+
+def total_energy(model: SpringRPRModel, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+    return kinetic_energy(model, q, qd) + energy(model, q)
+
+
+def leg_angle(model: SpringRPRModel, q: np.ndarray) -> np.ndarray:
+    """theta_i: angle of leg i (A_i -> B_i) from the x axis, (..., 3)."""
+    t = terms(model, q)
+    return np.arctan2(t.d[..., 1], t.d[..., 0])

@@ -1,0 +1,97 @@
+"""Free or actuated motion of the spring 3-RPR platform (scipy solve_ivp).
+
+The state is (q, q', W) with W' = q'^T (Q_damping + H u) the work of damping and actuators, so
+the energy balance E(t) - E(0) - W(t) = 0 can be checked at every sample; for undamped free motion
+W = 0 and this is the energy drift.  Integration stops (reported, not crashed) if a spring
+collapses to zero length.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from mechsyn.dynamics.equations import accelerations, damping_power, input_matrix, total_energy
+from mechsyn.errors import AnalysisError
+from mechsyn.model.spring_rpr import SpringRPRModel
+from mechsyn.spec.models import Spec
+from mechsyn.statics.energy import terms
+
+DEFAULT_RTOL, DEFAULT_ATOL = 1e-10, 1e-12
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    mechanism: str
+    start: dict
+    t: list[float]
+    q: list[list[float]]  # (N, 3) x, y, phi
+    qdot: list[list[float]]
+    u: list[list[float]]  # (N, 3) torques at A1..A3 (N m)
+    energy: list[float]  # J
+    energy_drift: float  # max |E - E0 - W| / E-scale
+    energy_scale: float
+    status: str
+    settings: dict = field(default_factory=dict)
+
+
+def tolerances(spec: Spec, rtol: float | None, atol: float | None) -> tuple[float, float]:
+    sim = spec.analysis.simulation if spec.analysis is not None else None
+    r = rtol if rtol is not None else (sim.rtol if sim is not None else DEFAULT_RTOL)
+    a = atol if atol is not None else (sim.atol if sim is not None else DEFAULT_ATOL)
+    return r, a
+
+
+def collapse_event(model: SpringRPRModel):
+    floor = 1e-9 * float(np.min(model.free_length))
+
+    def event(t, y):
+        return float(np.min(terms(model, y[:3]).l)) - floor
+
+    event.terminal = True
+    return event
+
+
+def simulate(spec: Spec, q0, qd0, duration: float, torques=(0.0, 0.0, 0.0), rtol: float | None = None,
+             atol: float | None = None, samples: int = 501) -> SimulationResult:
+    """Integrate from pose q0 (m, m, rad) with velocity qd0 (m/s, m/s, rad/s) under constant torques (N m)."""
+    from scipy.integrate import solve_ivp
+
+    model = SpringRPRModel.from_spec(spec)
+    rtol, atol = tolerances(spec, rtol, atol)
+    if not duration > 0:
+        raise AnalysisError(f"duration must be > 0 s (got {duration})")
+    u = np.asarray(torques, float)
+    q0, qd0 = np.asarray(q0, float), np.asarray(qd0, float)
+    if np.min(terms(model, q0).l) <= 0:
+        raise AnalysisError("the start pose puts a spring at zero length")
+
+    def rhs(t, y):
+        q, qd = y[:3], y[3:6]
+        qdd = accelerations(model, q, qd, u)
+        power = damping_power(model, q, qd) + float(qd @ (input_matrix(model, q) @ u))
+        return np.concatenate([qd, qdd, [power]])
+
+    t_eval = np.linspace(0.0, duration, samples)
+    sol = solve_ivp(rhs, (0.0, duration), np.concatenate([q0, qd0, [0.0]]), method="DOP853", t_eval=t_eval,
+                    rtol=rtol, atol=atol, events=collapse_event(model))
+    if sol.status < 0:
+        raise AnalysisError(f"integration failed: {sol.message}")
+    status = "completed"
+    if sol.status == 1:
+        status = f"stopped at t = {sol.t_events[0][0]:.6g} s: a spring collapsed to zero length"
+    q, qd, W = sol.y[:3].T, sol.y[3:6].T, sol.y[6]
+    E = total_energy(model, q, qd)
+    from mechsyn.dynamics.equations import kinetic_energy
+
+    scale = float(max(abs(E[0]), np.max(kinetic_energy(model, q, qd)), 1e-300))
+    drift = float(np.max(np.abs(E - E[0] - W)) / scale)
+    return SimulationResult(
+        mechanism=spec.name,
+        start={"pose": q0.tolist(), "velocity": qd0.tolist()},
+        t=sol.t.tolist(), q=q.tolist(), qdot=qd.tolist(), u=np.tile(u, (len(sol.t), 1)).tolist(),
+        energy=E.tolist(), energy_drift=drift, energy_scale=scale, status=status,
+        settings={"method": "DOP853", "rtol": rtol, "atol": atol, "duration": duration, "torques": u.tolist(),
+                  "damping": model.damping.tolist()},
+    )
