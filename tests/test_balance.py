@@ -204,3 +204,9 @@ def test_dof_of_balanced_mechanism():
     r = run_cli("dof", str(RRR), "--balanced", "--format", "json")
     d = json.loads(r.stdout)
     assert (d["gruebler"], d["numeric"]) == (3, 3) and d["joints"] == {"revolute": 24, "gear": 6}
+
+
+def test_balance_json_is_deterministic():
+    a = run_cli("balance", str(RRR), "--format", "json", "--samples", "51").stdout
+    b = run_cli("balance", str(RRR), "--format", "json", "--samples", "51").stdout
+    assert a == b and json.loads(a)["verification"]["samples"] == 51

@@ -73,6 +73,21 @@ def test_physical_and_schema_checks(rpr_text, old, new, path, words):
     assert any(p.path == path and words in p.reason and p.line for p in found), found
 
 
+@pytest.mark.parametrize("old,new,path,words", [
+    ("proximal: {length: 0.4, mass: 0.5}", "proximal: {length: 0.0, mass: 0.5}", "mechanism.legs.proximal.length",
+     "greater than 0"),
+    ("distal:   {length: 0.4, mass: 0.5}", "distal:   {length: 0.4, mass: 0.5, inertia: -0.1}",
+     "mechanism.legs.distal.inertia", "greater than or equal to 0"),
+    ("elbow: 1 ", "elbow: 2 ", "mechanism.legs.elbow", "1 or -1"),
+    ("gear_ratio: -1.0", "gear_ratio: 0.0", "balance.counterrotation", "non-zero"),
+    ("duration: 1.0", "duration: -1.0", "balance.trajectory.duration", "greater than 0"),
+])
+def test_3rrr_field_checks(rrr_text, old, new, path, words):
+    assert old in rrr_text
+    found = problems(rrr_text.replace(old, new, 1))
+    assert any(p.path == path and words in p.reason and p.line for p in found), found
+
+
 def test_unreachable_home_names_leg_and_shortfall(rrr_text):
     [p] = problems(rrr_text.replace("home: {x: 0.0, y: 0.0, phi: 0.0}", "home: {x: 0.5, y: 0.0, phi: 0.0}"))
     assert p.path == "mechanism.home"

@@ -48,7 +48,7 @@ def load(spec_arg: str):
 
     try:
         if spec_arg == "-":
-            return load_spec(sys.stdin.buffer.read(1 << 20 + 1), source="<stdin>")
+            return load_spec(sys.stdin.buffer.read((1 << 20) + 1), source="<stdin>")
         return load_spec(Path(spec_arg))
     except SpecError as exc:
         console = stderr_console()

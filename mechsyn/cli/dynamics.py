@@ -7,7 +7,8 @@ from typing import Optional
 
 import typer
 
-from mechsyn.cli.common import FORMAT_OPTION, OUT_OPTION, SPEC_ARGUMENT, Format, emit, fail, guard, load, write_out
+from mechsyn.cli.common import (FORMAT_OPTION, OUT_OPTION, SPEC_ARGUMENT, Format, emit, fail, guard, load,
+                                progress_bar, write_out)
 
 
 def _numbers(text: str, n: int, what: str) -> tuple[float, ...]:
@@ -75,7 +76,8 @@ def simulate(
     for name, v in (("--rtol", rtol), ("--atol", atol)):
         if v is not None and not v > 0:
             raise fail(f"{name} must be > 0")
-    result = plain(guard(lambda: run(s, q0, qd0, duration, tau, rtol, atol, samples), spec))
+    with progress_bar("simulating") as advance:
+        result = plain(guard(lambda: run(s, q0, qd0, duration, tau, rtol, atol, samples, progress=advance), spec))
     if from_equilibrium is not None:
         result["start"]["equilibrium"] = from_equilibrium
 
@@ -140,7 +142,9 @@ def control(
     model = SpringRPRModel.from_spec(s)
     stable = [(i, np.array([e.pose["x"], e.pose["y"], e.pose["phi"]])) for i, e in enumerate(eqs) if e.stable]
     table_c = controllability_table(model, stable)
-    result = plain(guard(lambda: run(s, q0, q1, legs, duration, settle, outputs, bandwidth, rtol, atol, samples, table_c), spec))
+    with progress_bar("controlling") as advance:
+        result = plain(guard(lambda: run(s, q0, q1, legs, duration, settle, outputs, bandwidth, rtol, atol, samples,
+                                         table_c, progress=advance), spec))
     result["start_label"], result["target_label"] = from_, to
 
     def files():

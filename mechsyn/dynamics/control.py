@@ -111,8 +111,10 @@ def control_law(model, kind, legs, H_cols, y0, y1, angular, duration, kp, kd):
 
 def control(spec: Spec, q_from, q_to, actuators: list[int], duration: float, settle: float | None = None,
             outputs: str | None = None, bandwidth: float | None = None, rtol: float | None = None,
-            atol: float | None = None, samples: int = 501, controllability_table: list[dict] | None = None) -> ControlResult:
-    """Computed-torque transfer from pose q_from to q_to with the actuators `actuators` (0-based)."""
+            atol: float | None = None, samples: int = 501, controllability_table: list[dict] | None = None,
+            progress=None) -> ControlResult:
+    """Computed-torque transfer from pose q_from to q_to with the actuators `actuators` (0-based);
+    `progress(fraction)` is called with the simulated fraction of the time span."""
     from scipy.integrate import solve_ivp
 
     model = SpringRPRModel.from_spec(spec)
@@ -141,6 +143,8 @@ def control(spec: Spec, q_from, q_to, actuators: list[int], duration: float, set
     reach = float(np.max(np.linalg.norm(model.base - a0, axis=1)) + np.max(model.free_length)) * 3
 
     def rhs(t, y):
+        if progress is not None:
+            progress(t / T)
         q, qd = y[:3], y[3:]
         u = law(t, q, qd)
         full = np.zeros(3)

@@ -54,8 +54,10 @@ def collapse_event(model: SpringRPRModel):
 
 
 def simulate(spec: Spec, q0, qd0, duration: float, torques=(0.0, 0.0, 0.0), rtol: float | None = None,
-             atol: float | None = None, samples: int = 501) -> SimulationResult:
-    """Integrate from pose q0 (m, m, rad) with velocity qd0 (m/s, m/s, rad/s) under constant torques (N m)."""
+             atol: float | None = None, samples: int = 501, progress=None) -> SimulationResult:
+    """Integrate from pose q0 (m, m, rad) with velocity qd0 (m/s, m/s, rad/s) under constant torques (N m).
+
+    `progress(fraction)` is called with the integrated fraction of `duration`."""
     from scipy.integrate import solve_ivp
 
     model = SpringRPRModel.from_spec(spec)
@@ -68,6 +70,8 @@ def simulate(spec: Spec, q0, qd0, duration: float, torques=(0.0, 0.0, 0.0), rtol
         raise AnalysisError("the start pose puts a spring at zero length")
 
     def rhs(t, y):
+        if progress is not None:
+            progress(t / duration)
         q, qd = y[:3], y[3:6]
         qdd = accelerations(model, q, qd, u)
         power = damping_power(model, q, qd) + float(qd @ (input_matrix(model, q) @ u))

@@ -92,8 +92,9 @@ def search_summary(result: dict[str, Any]) -> str:
                 f"the {s['complete_set_size']} equilibria of the complete set, missed {len(s['missed'])}, "
                 f"spurious {s['spurious']}.")
     check = "balances" if s["index_check"] else "DOES NOT balance: the set may be incomplete"
+    kept = f"{s['kept']} of {s['found']} equilibria inside the bounds. " if s.get("bounds") else ""
     worst = max((e["residual"] for e in result["equilibria"]), default=0.0)
-    return (f"Largest |grad V| {worst:.1e}. Newton multistart: {s['starts']} starts in {s['rounds']} round(s), region |t - a0| <= "
+    return (f"{kept}Largest |grad V| {worst:.1e}. Newton multistart: {s['starts']} starts in {s['rounds']} round(s), region |t - a0| <= "
             f"{s['region']['radius']:.4g} m around a0 = ({s['region']['center'][0]:.4g}, {s['region']['center'][1]:.4g}); "
             f"index sum {s['index_sum']} vs singular-curve sum {s['singular_index_sum']}: {check}.")
 
