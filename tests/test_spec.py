@@ -68,8 +68,13 @@ def test_unknown_key_did_you_mean(rpr_text):
     ],
 )
 def test_physical_and_schema_checks(rpr_text, old, new, path, words):
-    assert old in rpr_text
-    found = problems(rpr_text.replace(old, new, 1))
+    assert_problem(rpr_text, old, new, path, words)
+
+
+def assert_problem(text, old, new, path, words):
+    """Editing `old` into `new` gives a located problem at `path` whose reason contains `words`."""
+    assert old in text
+    found = problems(text.replace(old, new, 1))
     assert any(p.path == path and words in p.reason and p.line for p in found), found
 
 
@@ -83,9 +88,7 @@ def test_physical_and_schema_checks(rpr_text, old, new, path, words):
     ("duration: 1.0", "duration: -1.0", "balance.trajectory.duration", "greater than 0"),
 ])
 def test_3rrr_field_checks(rrr_text, old, new, path, words):
-    assert old in rrr_text
-    found = problems(rrr_text.replace(old, new, 1))
-    assert any(p.path == path and words in p.reason and p.line for p in found), found
+    assert_problem(rrr_text, old, new, path, words)
 
 
 def test_unreachable_home_names_leg_and_shortfall(rrr_text):
