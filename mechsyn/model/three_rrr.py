@@ -83,8 +83,10 @@ class ThreeRRRModel:
         h2 = self.l1**2 - a**2
         bad = (h2 < -1e-12 * self.l1**2) | (d == 0)
         if np.any(bad):
-            leg = int(np.argwhere(bad)[0][-1])
-            raise AnalysisError(f"leg {leg + 1} cannot reach its platform joint (|A B| = {float(np.ravel(d[..., leg])[0]):.6g} m)")
+            where = tuple(np.argwhere(bad)[0])
+            leg = int(where[-1])
+            raise AnalysisError(f"leg {leg + 1} cannot reach its platform joint (|A B| = {float(d[where]):.6g} m, "
+                                f"reach {float(abs(self.l1[leg] - self.l2[leg])):.6g} to {float(self.l1[leg] + self.l2[leg]):.6g} m)")
         u = d_vec / d[..., None]
         h = np.sqrt(np.clip(h2, 0.0, None))
         return self.base + a[..., None] * u + (self.elbow * h)[..., None] * perp(u)

@@ -12,12 +12,18 @@ dense, vectorised Newton multistart on the analytic gradient and Hessian of V.
 * Search.  Newton's method for grad V = 0 (which converges to minima, saddles and maxima alike)
   from a grid of starts covering D, with bounded steps, all starts advanced together in numpy.
   Converged points are polished, deduplicated modulo 2 pi and classified by the Hessian.
-* Consistency check (Poincare-Hopf).  For a gradient field pointing outwards on the boundary of
-  D, the indices of its zeros sum to chi(D) = chi(disk) chi(circle) = 0; a non-degenerate critical
-  point of Morse index m has index (-1)^m.  V is not smooth on the curves l_i = 0; when each such
-  curve repels (k_i L_i exceeds the other springs' force all along it, so grad V points into a thin
-  tube around it) the same sum holds on D minus the tubes.  The result reports
-  sum (-1)^m and whether it equals the expected 0: a missing equilibrium changes the sum by one.
+* Completeness check (Poincare-Hopf-Morse).  For a gradient field pointing outwards on the
+  boundary of a compact 3-manifold, the indices of its zeros sum to the Euler characteristic;
+  a non-degenerate critical point of Morse index m has index (-1)^m.  V is not smooth on the
+  curves Gamma_i = {l_i = 0} (closed loops, one per leg, parametrised by phi), so they are cut out
+  with thin tubes: chi(D minus tubes) = 0.  Near Gamma_i, grad V ~ G - k_i L_i [u; r_i x u] (G the
+  other springs' gradient, u the direction from the curve), so it points into the tube, i.e. out
+  of the domain, except where u . G_t > k_i L_i.  By Morse's theorem for such boundaries the
+  zeros of the tangential field on that inward part count too: they are the roots of the other
+  springs' moment h(phi) about B_i = A_i where their force exceeds k_i L_i, each of index
+  sign(h'(phi)).  Hence sum_equilibria (-1)^m = sum_(unbalanced roots of h) sign(h'), which the
+  result reports (index_sum, singular_index_sum, index_check); a missed equilibrium breaks it.
+  While it fails, the search adds rounds with four times the starts.
 * Singular configurations (some l_i = 0) are found separately: on the curve B_i = A_i, parametrised
   by phi, the platform is in (Clarke) equilibrium iff the other springs' moment about B_i vanishes
   and their force does not exceed k_i L_i.
