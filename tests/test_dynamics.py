@@ -166,3 +166,29 @@ def test_cli_bad_input(args, words):
 def test_cli_wrong_type():
     r = run_cli("simulate", str(SPECS / "reactionless-3rrr.yaml"), "--pose", "0,0,0")
     assert r.exit_code == 2 and "spring-3rpr" in r.stderr
+
+
+def test_torque_profile_work_balances_energy(spec, eqs, tmp_path):
+    """An actuated run: the energy gained equals the actuator work (an independent trapezoid of
+    u . (H^T q') over the samples), and the profile is interpolated as written."""
+    prof = tmp_path / "p.csv"
+    prof.write_text("t,T1,T2,T3\n0,0,0,0\n0.5,2.0,0,-1.0\n1.0,0,0,0\n")
+    r = run_cli("simulate", str(RPR), "--from-equilibrium", "0", "--torque-profile", str(prof), "--duration", "1.5",
+                "--samples", "3001", "--format", "json", "--check")
+    assert r.exit_code == 0, r.stderr
+    d = json.loads(r.stdout)
+    t, q, qd, u = (np.array(d[k]) for k in ("t", "q", "qdot", "u"))
+    assert np.allclose(u[np.searchsorted(t, 0.25)], [1.0, 0.0, -0.5], atol=1e-3)
+    model = SpringRPRModel.from_spec(spec)
+    power = np.einsum("ni,nij,nj->n", qd, input_matrix(model, q), u)  # q' . (H u)
+    work = np.concatenate([[0.0], np.cumsum(0.5 * (power[1:] + power[:-1]) * np.diff(t))])
+    E = np.array(d["energy"])
+    assert np.max(np.abs(E - E[0] - work)) < 1e-5 * max(1.0, np.ptp(E))
+    assert np.ptp(E) > 1e-3  # the actuators did work
+
+
+def test_bad_torque_profile(tmp_path):
+    prof = tmp_path / "p.csv"
+    prof.write_text("0,0,0,0\n0.5,1,0\n")
+    r = run_cli("simulate", str(RPR), "--from-equilibrium", "0", "--torque-profile", str(prof))
+    assert r.exit_code == 2 and "p.csv:2:" in r.stderr

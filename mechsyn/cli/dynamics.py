@@ -50,12 +50,46 @@ def _pose_of(text: str, eqs, what: str) -> list[float]:
     return [p["x"], p["y"], p["phi"]]
 
 
+def _read_profile(path: Path):
+    """Read a torque profile CSV (optional header line); bad rows -> exit 2 naming file and line."""
+    import numpy as np
+
+    try:
+        lines = path.read_text(encoding="utf-8").splitlines()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise fail(f"{path}: cannot read the torque profile: {exc}") from None
+    rows = []
+    for n, line in enumerate(lines, 1):
+        text = line.split("#", 1)[0].strip()
+        if not text:
+            continue
+        parts = [p.strip() for p in text.split(",")]
+        try:
+            vals = [float(p) for p in parts]
+        except ValueError:
+            if not rows and n == 1:
+                continue  # header
+            raise fail(f"{path}:{n}: expected numbers t,T1,T2,T3, got {line.strip()!r}") from None
+        if len(vals) != 4 or not all(abs(v) < float("inf") for v in vals):
+            raise fail(f"{path}:{n}: expected 4 finite numbers t,T1,T2,T3, got {len(vals)}")
+        if rows and vals[0] <= rows[-1][0]:
+            raise fail(f"{path}:{n}: times must increase strictly ({vals[0]} after {rows[-1][0]})")
+        rows.append(vals)
+    if not rows:
+        raise fail(f"{path}: the torque profile has no rows")
+    a = np.array(rows)
+    return a[:, 0], a[:, 1:]
+
+
 def simulate(
     spec: str = SPEC_ARGUMENT,
     from_equilibrium: Optional[int] = typer.Option(None, "--from-equilibrium", help="Start at equilibrium N (index in the `equilibria` result)."),
     pose: Optional[str] = typer.Option(None, help="Start pose X,Y,PHI (m, m, rad) instead of an equilibrium."),
     velocity: str = typer.Option("0,0,0", help="Initial VX,VY,OMEGA: platform-frame origin velocity (m/s) and phi rate (rad/s)."),
     torque: str = typer.Option("0,0,0", help="Constant torques T1,T2,T3 at the base joints A1..A3 (N m)."),
+    torque_profile: Optional[Path] = typer.Option(None, "--torque-profile", dir_okay=False,
+                                                  help="CSV of t,T1,T2,T3 rows (s, N m), linearly interpolated "
+                                                  "and held outside its span; replaces --torque."),
     duration: float = typer.Option(5.0, help="Simulated time (s)."),
     samples: int = typer.Option(501, min=2, max=1_000_001, help="Output samples."),
     rtol: Optional[float] = typer.Option(None, help="Integrator relative tolerance (default: spec analysis.simulation.rtol, 1e-10)."),
@@ -76,8 +110,10 @@ def simulate(
     for name, v in (("--rtol", rtol), ("--atol", atol)):
         if v is not None and not v > 0:
             raise fail(f"{name} must be > 0")
+    profile = _read_profile(torque_profile) if torque_profile is not None else None
     with progress_bar("simulating") as advance:
-        result = plain(guard(lambda: run(s, q0, qd0, duration, tau, rtol, atol, samples, progress=advance), spec))
+        result = plain(guard(lambda: run(s, q0, qd0, duration, tau, rtol, atol, samples, progress=advance,
+                                         profile=profile), spec))
     if from_equilibrium is not None:
         result["start"]["equilibrium"] = from_equilibrium
 

@@ -53,9 +53,25 @@ def collapse_event(model: SpringRPRModel):
     return event
 
 
+def torque_function(torques=(0.0, 0.0, 0.0), profile: tuple[np.ndarray, np.ndarray] | None = None):
+    """u(t) (N m at A1..A3): constant `torques`, or `profile` = (times (n,), torques (n, 3)) linearly
+    interpolated and held constant outside its time span."""
+    if profile is None:
+        u = np.asarray(torques, float)
+        return lambda t: u
+    times, values = (np.asarray(a, float) for a in profile)
+    if times.ndim != 1 or values.shape != (len(times), 3) or len(times) < 1:
+        raise AnalysisError("a torque profile needs times (n,) and torques (n, 3)")
+    if np.any(np.diff(times) <= 0):
+        raise AnalysisError("the torque profile's times must increase strictly")
+    return lambda t: np.array([np.interp(t, times, values[:, i]) for i in range(3)])
+
+
 def simulate(spec: Spec, q0, qd0, duration: float, torques=(0.0, 0.0, 0.0), rtol: float | None = None,
-             atol: float | None = None, samples: int = 501, progress=None) -> SimulationResult:
-    """Integrate from pose q0 (m, m, rad) with velocity qd0 (m/s, m/s, rad/s) under constant torques (N m).
+             atol: float | None = None, samples: int = 501, progress=None,
+             profile: tuple[np.ndarray, np.ndarray] | None = None) -> SimulationResult:
+    """Integrate from pose q0 (m, m, rad) with velocity qd0 (m/s, m/s, rad/s) under torques at A1..A3
+    (N m): constant `torques`, or a `profile` (see `torque_function`).
 
     `progress(fraction)` is called with the integrated fraction of `duration`."""
     from scipy.integrate import solve_ivp
@@ -64,7 +80,7 @@ def simulate(spec: Spec, q0, qd0, duration: float, torques=(0.0, 0.0, 0.0), rtol
     rtol, atol = tolerances(spec, rtol, atol)
     if not duration > 0:
         raise AnalysisError(f"duration must be > 0 s (got {duration})")
-    u = np.asarray(torques, float)
+    u_of = torque_function(torques, profile)
     q0, qd0 = np.asarray(q0, float), np.asarray(qd0, float)
     if np.min(terms(model, q0).l) <= 0:
         raise AnalysisError("the start pose puts a spring at zero length")
@@ -73,13 +89,16 @@ def simulate(spec: Spec, q0, qd0, duration: float, torques=(0.0, 0.0, 0.0), rtol
         if progress is not None:
             progress(t / duration)
         q, qd = y[:3], y[3:6]
+        u = u_of(t)
         qdd = accelerations(model, q, qd, u)
         power = damping_power(model, q, qd) + float(qd @ (input_matrix(model, q) @ u))
         return np.concatenate([qd, qdd, [power]])
 
     t_eval = np.linspace(0.0, duration, samples)
+    # a profile's corners are not smooth: limit the step to its spacing so none is stepped over
+    max_step = float(np.min(np.diff(profile[0]))) if profile is not None and len(profile[0]) > 1 else np.inf
     sol = solve_ivp(rhs, (0.0, duration), np.concatenate([q0, qd0, [0.0]]), method="DOP853", t_eval=t_eval,
-                    rtol=rtol, atol=atol, events=collapse_event(model))
+                    rtol=rtol, atol=atol, events=collapse_event(model), max_step=max_step)
     if sol.status < 0:
         raise AnalysisError(f"integration failed: {sol.message}")
     status = "completed"
@@ -94,8 +113,9 @@ def simulate(spec: Spec, q0, qd0, duration: float, torques=(0.0, 0.0, 0.0), rtol
     return SimulationResult(
         mechanism=spec.name,
         start={"pose": q0.tolist(), "velocity": qd0.tolist()},
-        t=sol.t.tolist(), q=q.tolist(), qdot=qd.tolist(), u=np.tile(u, (len(sol.t), 1)).tolist(),
+        t=sol.t.tolist(), q=q.tolist(), qdot=qd.tolist(), u=np.array([u_of(tk) for tk in sol.t]).tolist(),
         energy=E.tolist(), energy_drift=drift, energy_scale=scale, status=status,
-        settings={"method": "DOP853", "rtol": rtol, "atol": atol, "duration": duration, "torques": u.tolist(),
+        settings={"method": "DOP853", "rtol": rtol, "atol": atol, "duration": duration,
+                  "torques": "profile" if profile is not None else np.asarray(torques, float).tolist(),
                   "damping": model.damping.tolist()},
     )
