@@ -100,7 +100,7 @@ def design_leg(model: ThreeRRRModel, i: int, m4: float, a1: float, a2: float) ->
     _, end1, I_1 = bar_with_end_mass(m1, L1, a1)
     _, end4, I_4 = bar_with_end_mass(m4, L4, a2)
     bodies = [
-        Body("proximal", m3, I3, "proximal", (0.0 + c3, 0.0)),
+        Body("proximal", m3, I3, "proximal", (c3, 0.0)),
         Body("distal", md, Id, "distal", (lp, cd)),
         Body("platform share", share, 0.0, "distal", (lp, ld)),
         Body("link 1", m1, I_1, "proximal", (alpha1, d2)),

@@ -178,9 +178,10 @@ def draw_balanced_leg(ax, base, leg: dict[str, Any], th1: float, th2: float, lab
             ax.plot(*p[end], "o", color="0.25", ms=6 + 30 * math.sqrt(cw[name] / total), alpha=0.8)
     for j in ("O", "E", "O1'", "O4'", "B"):
         ax.plot(*p[j], "o", mfc="w", mec="k", ms=5, zorder=5)
+    from matplotlib.patches import Circle
+
     for r, rad in zip(leg.get("rotors", []), (0.3, 0.2)):
-        ax.add_patch(__import__("matplotlib.patches", fromlist=["Circle"]).Circle(
-            p["O"], rad * max(leg["tip"]), fill=False, ec="#922b21", lw=1.5, ls="--"))
+        ax.add_patch(Circle(p["O"], rad * max(leg["tip"]), fill=False, ec="#922b21", lw=1.5, ls="--"))
     if labels:
         for j, txt in (("O", "O_i"), ("E", "O_i+3"), ("B", "O_i+6"), ("O1'", "O'_1"), ("O4'", "O'_4")):
             ax.annotate(txt, p[j], textcoords="offset points", xytext=(5, 5), fontsize=8)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import difflib
 import os
+import types
 import typing
 from pathlib import Path
 from typing import Any, Union
@@ -200,7 +201,7 @@ def _pick(tp: Any, cur: Any) -> Any:
     """Resolve Annotated/Union types to the member that fits the data `cur`."""
     while typing.get_origin(tp) is typing.Annotated:
         tp = typing.get_args(tp)[0]
-    if typing.get_origin(tp) in (Union, getattr(__import__("types"), "UnionType")):
+    if typing.get_origin(tp) in (Union, types.UnionType):
         members = [m for m in typing.get_args(tp) if m is not type(None)]
         models = [m for m in members if isinstance(m, type) and issubclass(m, BaseModel)]
         if isinstance(cur, dict) and models:
