@@ -296,3 +296,19 @@ def test_cli_bad_input(tmp_path, rpr_text, edit, words):
 def test_cli_wrong_mechanism_type():
     r = run_cli("equilibria", str(SPECS / "reactionless-3rrr.yaml"))
     assert r.exit_code == 2 and "spring-3rpr" in r.stderr
+
+
+@pytest.mark.parametrize("lam,kf", [(1e-3, 1e6), (1e3, 1e-4)])
+def test_scaling_lengths_scales_the_equilibria(example, lam, kf):
+    """Lengths times lam (and any stiffness): the same set, positions times lam, phi unchanged."""
+    _, model, result = example
+    text = rpr_spec(np.array(model.base) * lam, np.array(model.platform) * lam,
+                    {"stiffness": 10.0 * kf, "free_length": 4.0 * lam})
+    scaled = equilibria(load_spec(text))
+    expected = poses(result) * [lam, lam, 1.0]
+    got = poses(scaled)
+    assert len(got) == len(expected)
+    for a in expected:
+        d = np.hypot(*(got[:, :2] - a[:2]).T) / lam + np.abs(wrap(got[:, 2] - a[2]))
+        assert d.min() < 1e-6
+    assert scaled.search["index_check"]
