@@ -88,15 +88,18 @@ class ControlResult:
 
 
 class _Singular(Exception):
-    pass
+    """The decoupling matrix became singular at time args[0] (s)."""
 
 
-def control_law(model, kind, legs, H_cols, y0, y1, angular, duration, kp, kd):
+def control_law(model: SpringRPRModel, kind: str, legs: list[int], y0: np.ndarray, y1: np.ndarray,
+                angular: np.ndarray, duration: float, kp: float, kd: float):
+    """u(t, q, q') (torques of the actuators `legs`) of the computed-torque law (module docstring)."""
+
     def law(t, q, qd):
         M = mass_matrix(model, q)
         Q = passive_forces(model, q, qd) - bias(model, q, qd)
         y, Dh, kappa, _ = output(model, kind, legs, q, qd)
-        Minv_H = np.linalg.solve(M, input_matrix(model, q)[:, H_cols])
+        Minv_H = np.linalg.solve(M, input_matrix(model, q)[:, legs])
         L = Dh @ Minv_H
         if np.linalg.cond(L) > 1e12:
             raise _Singular(t)
@@ -138,7 +141,7 @@ def control(spec: Spec, q_from, q_to, actuators: list[int], duration: float, set
     zero = np.zeros(3)
     y0, _, _, angular = output(model, kind, legs, q0, zero)
     y1, _, _, _ = output(model, kind, legs, q1, zero)
-    law = control_law(model, kind, legs, legs, y0, y1, angular, duration, kp, kd)
+    law = control_law(model, kind, legs, y0, y1, angular, duration, kp, kd)
     a0 = model.base.mean(axis=0)
     reach = float(np.max(np.linalg.norm(model.base - a0, axis=1)) + np.max(model.free_length)) * 3
 
