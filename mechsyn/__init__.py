@@ -18,6 +18,8 @@ _LAZY = {
     "equilibria": ("mechsyn.statics.equilibria", "equilibria"),
     "counterrotation": ("mechsyn.balance.counterrotation", "counterrotation"),
     "plan_trajectory": ("mechsyn.balance.trajectory", "plan"),
+    "simulate": ("mechsyn.dynamics.simulate", "simulate"),
+    "control": ("mechsyn.dynamics.control", "control"),
 }
 
 __all__ = sorted(_LAZY) + ["__version__"]

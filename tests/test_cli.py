@@ -85,3 +85,13 @@ def test_console_script_runs_without_traceback(tmp_path):
     bad.write_bytes(b"\x00\x00")
     out = subprocess.run([sys.executable, "-m", "mechsyn", "validate", str(bad)], capture_output=True, text=True)
     assert out.returncode == 2 and "binary" in out.stderr and "Traceback" not in out.stderr
+
+
+def test_readme_python_example_runs(monkeypatch):
+    """The README's Python API block stays true: run it as written, from the project folder."""
+    text = (ROOT / "README.md").read_text()
+    block = text.split("## Python API", 1)[1].split("```python", 1)[1].split("```", 1)[0]
+    monkeypatch.chdir(ROOT)
+    namespace: dict = {}
+    exec(compile(block, "README.md", "exec"), namespace)
+    assert namespace["result"].numeric == 3 and namespace["ctl"].final_error["position"] < 1e-6
