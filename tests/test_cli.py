@@ -95,3 +95,23 @@ def test_readme_python_example_runs(monkeypatch):
     namespace: dict = {}
     exec(compile(block, "README.md", "exec"), namespace)
     assert namespace["result"].numeric == 3 and namespace["ctl"].final_error["position"] < 1e-6
+
+
+def test_every_spec_field_is_documented():
+    """Each field name of the spec models appears, as a word, in the README's spec reference."""
+    import re
+
+    from pydantic import BaseModel
+
+    from mechsyn.spec import models
+
+    reference = (ROOT / "README.md").read_text().split("## Spec reference", 1)[1]
+    missing = []
+    for name in dir(models):
+        cls = getattr(models, name)
+        if isinstance(cls, type) and issubclass(cls, BaseModel) and cls.__module__ == models.__name__:
+            for fname, f in cls.model_fields.items():
+                key = f.alias or fname
+                if not re.search(rf"(?<![\w-]){re.escape(key)}(?![\w-])", reference):
+                    missing.append(f"{cls.__name__}.{key}")
+    assert not missing, missing

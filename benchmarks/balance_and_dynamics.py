@@ -1,0 +1,45 @@
+"""Benchmark: in-process times of the 3-RRR balancing and the spring 3-RPR dynamics on the shipped
+specs, with the figures that say how good the results are. Run: python benchmarks/balance_and_dynamics.py
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+from pathlib import Path
+
+import mechsyn
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def timed(fn, repeat: int = 3):
+    times, out = [], None
+    for _ in range(repeat):
+        t = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t)
+    return statistics.median(times), out
+
+
+def main() -> None:
+    rrr = mechsyn.load_spec(ROOT / "specs" / "reactionless-3rrr.yaml")
+    rpr = mechsyn.load_spec(ROOT / "specs" / "spring-3rpr.yaml")
+    t, r = timed(lambda: mechsyn.counterrotation(rrr))
+    print(f"balance --method counterrotation (401 samples): {t * 1e3:.0f} ms; shaking ratio {r.verification['ratio']:.2e}")
+    t, r = timed(lambda: mechsyn.plan_trajectory(rrr))
+    print(f"balance --method trajectory (401 samples): {t * 1e3:.0f} ms; moment ratio {r.verification['ratio']:.2e}, "
+          f"invariant drift {r.invariant_drift:.1e}")
+    eqs = mechsyn.equilibria(rpr).equilibria
+    pose = lambda e: [e.pose["x"], e.pose["y"], e.pose["phi"]]
+    t, r = timed(lambda: mechsyn.simulate(rpr, pose(eqs[0]), [0.3, 0.1, 0.5], 10.0), 1)
+    print(f"simulate 10 s free motion (DOP853, rtol 1e-10): {t * 1e3:.0f} ms; energy drift {r.energy_drift:.1e}")
+    for legs in ([0, 1, 2], [0, 1], [0]):
+        t, r = timed(lambda: mechsyn.control(rpr, pose(eqs[0]), pose(eqs[2]), legs, 2.0), 1)
+        names = ",".join(f"A{i + 1}" for i in legs)
+        print(f"control {names} eq 0 -> 2 over 2 s: {t * 1e3:.0f} ms; final error {r.final_error['position']:.2e} m, "
+              f"{r.final_error['angle']:.2e} rad ({r.status})")
+
+
+if __name__ == "__main__":
+    main()
