@@ -64,6 +64,7 @@ def main() -> None:
     ap.add_argument("--geometries", type=int, default=100)
     ap.add_argument("--repeat", type=int, default=7)
     ap.add_argument("--sqp-geometries", type=int, default=5)
+    ap.add_argument("--certify-geometries", type=int, default=20)
     args = ap.parse_args()
 
     spec = load_spec(ROOT / "specs" / "spring-3rpr.yaml")
@@ -87,6 +88,19 @@ def main() -> None:
           f"p90 {np.percentile(times, 90) * 1e3:.1f} ms, max {max(times) * 1e3:.1f} ms per complete set; "
           f"{min(counts)}-{max(counts)} equilibria; index check passed {checks}/{args.geometries}; "
           f"extra rounds needed {sum(k > 1 for k in rounds)}")
+
+    t_cert = median_time(lambda: equilibria(spec, certify=True), 3) - t_example
+    c = equilibria(spec, certify=True).search["certificate"]
+    print(f"--certify on the shipped spec: {'proven complete' if c['certified'] else 'NOT proven'} with {c['boxes']} "
+          f"boxes, {t_cert * 1e3:.0f} ms on top of the search")
+    certs = []
+    for s_ in specs[:args.certify_geometries]:
+        t = time.perf_counter()
+        ok = equilibria(s_, certify=True).search["certificate"]["certified"]
+        certs.append((time.perf_counter() - t, ok))
+    if certs:
+        print(f"--certify on {len(certs)} random geometries: proven {sum(ok for _, ok in certs)}/{len(certs)}, "
+              f"median {statistics.median(t for t, _ in certs):.2f} s, max {max(t for t, _ in certs):.2f} s")
 
     n, dt, matched = sqp_to_match(spec, len(r.equilibria))
     if n is None:

@@ -23,8 +23,10 @@ def equilibria(
     starts: Optional[int] = typer.Option(None, min=1, help="newton: starts of the first round (default: spec's "
                                          "analysis.equilibria.starts, 1000); sqp: random starts (default 100)."),
     seed: int = typer.Option(0, help="Seed of the sqp random starts."),
+    certify: bool = typer.Option(False, "--certify", help="Also prove the set complete by interval arithmetic "
+                                 "(Krawczyk; about a second); the result goes to search.certificate."),
     check: bool = typer.Option(False, "--check", help="Exit 1 when the completeness (index) check fails, or, with "
-                               "sqp, when SQP missed an equilibrium."),
+                               "sqp, when SQP missed an equilibrium, or with --certify when the proof fails."),
     fmt: Format = FORMAT_OPTION,
     out: Optional[Path] = OUT_OPTION,
 ) -> None:
@@ -39,7 +41,7 @@ def equilibria(
     if not isinstance(s.mechanism, SpringRPR):
         raise fail(f"{spec}: mechanism.type: equilibria needs type spring-3rpr (got {s.mechanism.type})")
     with progress_bar("equilibria") as advance:
-        result = plain(solve(s, method=method.value, starts=starts, seed=seed, progress=advance))
+        result = plain(solve(s, method=method.value, starts=starts, seed=seed, progress=advance, certify=certify))
 
     def files():
         from mechsyn.model.spring_rpr import SpringRPRModel
@@ -73,5 +75,7 @@ def equilibria(
     emit(fmt, result, table)
     if check:
         ok = result["search"]["index_check"] if method is Method.newton else not result["search"]["missed"]
+        if certify:
+            ok = ok and result["search"]["certificate"]["certified"]
         if not ok:
             raise typer.Exit(1)

@@ -94,9 +94,16 @@ def search_summary(result: dict[str, Any]) -> str:
     check = "balances" if s["index_check"] else "DOES NOT balance: the set may be incomplete"
     kept = f"{s['kept']} of {s['found']} equilibria inside the bounds. " if s.get("bounds") else ""
     worst = max((e["residual"] for e in result["equilibria"]), default=0.0)
+    cert = ""
+    if "certificate" in s:
+        c = s["certificate"]
+        cert = (f" Interval certificate: {'PROVEN complete' if c['certified'] else 'not proven'} "
+                f"({c['boxes']} boxes, {c['proven_unique']} of {c['roots']} roots proven unique"
+                + (f", {c['added_by_certificate']} added by the proof" if c["added_by_certificate"] else "")
+                + (f", {c['unresolved_boxes']} boxes unresolved" if c["unresolved_boxes"] else "") + ").")
     return (f"{kept}Largest |grad V| {worst:.1e}. Newton multistart: {s['starts']} starts in {s['rounds']} round(s), region |t - a0| <= "
             f"{s['region']['radius']:.4g} m around a0 = ({s['region']['center'][0]:.4g}, {s['region']['center'][1]:.4g}); "
-            f"index sum {s['index_sum']} vs singular-curve sum {s['singular_index_sum']}: {check}.")
+            f"index sum {s['index_sum']} vs singular-curve sum {s['singular_index_sum']}: {check}.{cert}")
 
 
 def balance_table(result: dict[str, Any]):

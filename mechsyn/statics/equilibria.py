@@ -447,13 +447,37 @@ def complete_set(model: SpringRPRModel, starts: int = DEFAULT_STARTS, progress: 
     return roots.reshape(-1, 3), singular, facts
 
 
+def certified_set(model: SpringRPRModel, roots: np.ndarray) -> tuple[np.ndarray, dict]:
+    """Run the interval certificate (`mechsyn.statics.certify`) on the roots found; a root it
+    proves to exist but that the search missed is solved for (Newton from its box) and added,
+    and the proof is run again."""
+    from mechsyn.statics.certify import certify
+
+    a0, R = search_region(model)
+    cert = certify(model, roots, a0, R)
+    added = 0
+    if cert.unmatched_root_boxes:
+        centres = np.array([0.5 * (np.array(lo) + np.array(hi)) for lo, hi in cert.unmatched_root_boxes])
+        q, ok = newton(model, centres, R, a0)
+        if np.any(ok):
+            new = _dedupe(np.concatenate([roots, q[ok]]), R)
+            added = len(new) - len(roots)
+            roots = new
+            cert = certify(model, roots, a0, R)
+    facts = {"certified": cert.certified, "boxes": cert.boxes, "proven_unique": cert.roots_matched,
+             "roots": cert.roots_given, "added_by_certificate": added, "unresolved_boxes": len(cert.unresolved),
+             "unmatched_root_boxes": len(cert.unmatched_root_boxes)}
+    return roots, facts
+
+
 def equilibria(spec: Spec, method: str = "newton", starts: int | None = None, seed: int = 0,
-               progress: Progress | None = None) -> EquilibriaResult:
+               progress: Progress | None = None, certify: bool = False) -> EquilibriaResult:
     """Equilibria of a spring-3rpr spec, sorted by energy (see the module docstring for `method`).
 
     `starts`: Newton starts of the first round (default: the spec's analysis.equilibria.starts,
     1000) or, for ``sqp``, the number of random starts (default 100).  With ``sqp`` the complete
-    set is computed too, and `search` lists what SQP found and missed."""
+    set is computed too, and `search` lists what SQP found and missed.  `certify` adds the
+    interval proof of completeness (`search.certificate`)."""
     if method not in ("newton", "sqp"):
         raise ValueError(f"unknown method {method!r} (newton or sqp)")
     model = SpringRPRModel.from_spec(spec)
@@ -462,6 +486,8 @@ def equilibria(spec: Spec, method: str = "newton", starts: int | None = None, se
     split = (lambda lo, hi: None if progress is None else (lambda f: progress(lo + (hi - lo) * f)))
     roots, singular, facts = complete_set(model, n_starts if method == "newton" else DEFAULT_STARTS,
                                           split(0.0, 1.0 if method == "newton" else 0.1))
+    if certify:
+        roots, facts["certificate"] = certified_set(model, roots)
     complete = _filter(describe(model, roots), bounds)
     if method == "sqp":
         sqp_roots, sqp_facts = sqp_search(model, bounds, starts if starts is not None else 100, seed, split(0.1, 1.0))

@@ -1,0 +1,265 @@
+"""A computer-assisted proof that a set of spring 3-RPR equilibria is complete (interval Krawczyk).
+
+The region D = {|t - a0| <= R} x [-pi, pi] that must hold every equilibrium (see
+`mechsyn.statics.equilibria`) is covered by boxes, each of which is resolved by interval
+arithmetic with outward rounding (`mechsyn.statics.interval`):
+
+* outside the disk: no equilibrium (the region bound);
+* exclusion: the centred form g(B) in g(c) + H(B) [-h, h] (H(B) an interval enclosure of the
+  Hessian over the box) has a component that cannot vanish;
+* Krawczyk: with Y = H(c)^-1, K = c - Y g(c) + (I - Y H(B)) [-h, h]; K inside B proves exactly
+  one equilibrium in B, K disjoint from B proves none;
+* near a collapsing spring i (its length can be small in B, where H is unbounded) two necessary
+  conditions of a smooth equilibrium that do not involve spring i are tested: the other springs'
+  moment about B_i, m = G_phi - r_i x G_t, must vanish, and their force |G_t| must equal spring i's
+  k_i |l_i - L_i|;
+* otherwise the box is bisected along its widest side (phi scaled by the platform radius).
+Boxes still unresolved at 1e-10 R are reported; the certificate holds when none are left and
+every box proven to hold a root contains one of the given equilibria.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from mechsyn.model.spring_rpr import SpringRPRModel
+from mechsyn.statics.interval import Iv, cos, sin
+
+NEAR = 0.05  # a spring is "near collapse" in a box when its length can be below NEAR * L
+
+
+@dataclass(frozen=True)
+class Certificate:
+    certified: bool
+    boxes: int  # boxes examined
+    unique_root_boxes: int
+    roots_matched: int
+    roots_given: int
+    unmatched_root_boxes: list[list[list[float]]]  # boxes proven to hold a root none of the given ones is in
+    unresolved: list[list[list[float]]]  # [[lo, hi] per coordinate] of boxes left undecided
+    max_depth: int
+
+
+def _spring_terms(model: SpringRPRModel, X: Iv, Y: Iv, P: Iv):
+    """Interval r, d, l per spring over boxes: lists of Iv of shape (n,)."""
+    c, s = cos(P), sin(P)
+    out = []
+    for i in range(3):
+        px, py = model.platform[i]
+        rx = c * px - s * py
+        ry = s * px + c * py
+        dx = X + rx - model.base[i, 0]
+        dy = Y + ry - model.base[i, 1]
+        l = (dx.sqr() + dy.sqr()).sqrt()
+        out.append((rx, ry, dx, dy, l))
+    return out
+
+
+def _grad_hess(model: SpringRPRModel, terms, springs):
+    """Interval gradient (3 Iv) and Hessian (3x3 Iv) summed over `springs` (l > 0 assumed there)."""
+    g = [Iv(0.0), Iv(0.0), Iv(0.0)]
+    H = [[Iv(0.0)] * 3 for _ in range(3)]
+    for i in springs:
+        rx, ry, dx, dy, l = terms[i]
+        k, L = float(model.stiffness[i]), float(model.free_length[i])
+        inv = l.recip()
+        ux, uy = (dx * inv).clip(-1, 1), (dy * inv).clip(-1, 1)
+        e = l - L
+        ke = e * k
+        kel = ke * inv
+        gp = rx * uy - ry * ux
+        ur = ux * rx + uy * ry
+        gv, wv = (ux, uy, gp), (-uy, ux, ur)
+        g = [g[0] + ke * ux, g[1] + ke * uy, g[2] + ke * gp]
+        for a in range(3):
+            for b in range(a, 3):
+                term = (gv[a] * gv[b]) * k + kel * (wv[a] * wv[b])
+                if a == b == 2:
+                    term = term - ke * ur
+                H[a][b] = H[a][b] + term
+    for a in range(3):
+        for b in range(a):
+            H[a][b] = H[b][a]
+    return g, H
+
+
+def _matvec(Hm, v):
+    """Interval matrix (3x3 of Iv) times interval vector."""
+    return [Hm[a][0] * v[0] + Hm[a][1] * v[1] + Hm[a][2] * v[2] for a in range(3)]
+
+
+def _regular(model: SpringRPRModel, lo: np.ndarray, hi: np.ndarray, T, Tc) -> tuple[np.ndarray, np.ndarray]:
+    """(excluded, one root proven) for boxes whose springs all stay long (finite Hessian bounds)."""
+    c, h = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    hs = [Iv(-h[:, k], h[:, k]) for k in range(3)]
+    g_c, _ = _grad_hess(model, Tc, range(3))
+    _, HB = _grad_hess(model, T, range(3))
+    G = [g_c[a] + _matvec(HB, hs)[a] for a in range(3)]
+    excl = ~(G[0].contains_zero() & G[1].contains_zero() & G[2].contains_zero())
+    Hc = np.stack([np.stack([0.5 * (HB[a][b].lo + HB[a][b].hi) for b in range(3)], -1) for a in range(3)], -2)
+    ok = np.isfinite(Hc).all(axis=(1, 2))
+    ok[ok] = np.abs(np.linalg.det(Hc[ok])) > 1e-300
+    Yinv = np.zeros_like(Hc)
+    Yinv[ok] = np.linalg.inv(Hc[ok])
+    Yg = [sum((g_c[b] * Yinv[:, a, b] for b in range(3)), Iv(0.0)) for a in range(3)]
+    M = [[Iv(float(a == b)) - sum((HB[m][b] * Yinv[:, a, m] for m in range(3)), Iv(0.0)) for b in range(3)]
+         for a in range(3)]
+    Mh = _matvec(M, hs)
+    K = [Iv(c[:, a]) - Yg[a] + Mh[a] for a in range(3)]
+    inside, disjoint = ok.copy(), np.zeros(len(lo), bool)
+    for a in range(3):
+        inside &= (K[a].lo > lo[:, a]) & (K[a].hi < hi[:, a])
+        disjoint |= ok & ((K[a].hi < lo[:, a]) | (K[a].lo > hi[:, a]))
+    return excl | disjoint, ~excl & ~disjoint & inside
+
+
+def _terms_of(model: SpringRPRModel, lo: np.ndarray, hi: np.ndarray):
+    c = 0.5 * (lo + hi)
+    T = _spring_terms(model, Iv(lo[:, 0], hi[:, 0]), Iv(lo[:, 1], hi[:, 1]), Iv(lo[:, 2], hi[:, 2]))
+    Tc = _spring_terms(model, Iv.point(c[:, 0]), Iv.point(c[:, 1]), Iv.point(c[:, 2]))
+    return T, Tc
+
+
+def root_boxes(model: SpringRPRModel, roots: np.ndarray, R: float, rho: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For each root, the largest of a few boxes q* +- eps (eps = 1e-2 ... 1e-7 of the region size)
+    in which Krawczyk proves it the only equilibrium; (lo, hi, verified mask)."""
+    n = len(roots)
+    lo, hi = np.zeros((n, 3)), np.zeros((n, 3))
+    done = np.zeros(n, bool)
+    for eps in (1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10):
+        todo = np.flatnonzero(~done)
+        if todo.size == 0:
+            break
+        half = eps * np.array([R, R, R / rho])
+        half[2] = min(half[2], 0.5)
+        blo, bhi = roots[todo] - half, roots[todo] + half
+        T, Tc = _terms_of(model, blo, bhi)
+        fine = np.all(np.stack([t[4].lo for t in T], 1) > 0, axis=1)
+        _, one = _regular(model, blo, bhi, T, Tc)
+        ok = fine & one
+        lo[todo[ok]], hi[todo[ok]], done[todo[ok]] = blo[ok], bhi[ok], True
+    return lo, hi, done
+
+
+def certify(model: SpringRPRModel, roots: np.ndarray, a0: np.ndarray, R: float, initial: int = 8,
+            max_boxes: int = 2_000_000) -> Certificate:
+    """Prove (or fail to prove) that `roots` (n, 3) are all the equilibria in the region.
+
+    Overflowing or undefined interval bounds (inf, NaN) only ever make a test fail, so the box is
+    split, never wrongly discarded."""
+    with np.errstate(all="ignore"):
+        return _certify(model, roots, a0, R, initial, max_boxes)
+
+
+def _certify(model, roots, a0, R, initial, max_boxes) -> Certificate:
+    rho = max(float(np.max(np.linalg.norm(model.platform, axis=1))), 1e-12)
+    scale = np.array([1.0, 1.0, rho])
+    roots = np.asarray(roots, float).reshape(-1, 3)
+    # phi window offset by an irrational amount so no root sits on the period's edge
+    phi0 = -math.pi + 0.1234567891
+    roots = roots.copy()
+    roots[:, 2] = phi0 + (roots[:, 2] - phi0) % (2 * math.pi)
+    rb_lo, rb_hi, rb_ok = root_boxes(model, roots, R, rho)
+    rb_lo, rb_hi = rb_lo[rb_ok], rb_hi[rb_ok]
+    n = initial
+    ex = np.linspace(-1, 1, n + 1) * (1 + 1e-9)
+    ep = np.linspace(phi0, phi0 + 2 * math.pi, n + 1)
+    gx, gy, gp = np.meshgrid(np.arange(n), np.arange(n), np.arange(n), indexing="ij")
+    lo = np.column_stack([a0[0] + R * ex[gx.ravel()], a0[1] + R * ex[gy.ravel()], ep[gp.ravel()]])
+    hi = np.column_stack([a0[0] + R * ex[gx.ravel() + 1], a0[1] + R * ex[gy.ravel() + 1], ep[gp.ravel() + 1]])
+    matched = rb_ok.copy()
+    unmatched: list = []
+    unresolved: list = []
+    examined = unique = depth = 0
+    min_width = 1e-10 * R
+    while len(lo) and examined < max_boxes:
+        examined += len(lo)
+        depth += 1
+        # outside the disk that holds every equilibrium
+        near_pt = np.clip(a0, lo[:, :2], hi[:, :2])
+        alive = np.hypot(*(near_pt - a0).T) <= R
+        T, Tc = _terms_of(model, lo, hi)
+        h = 0.5 * (hi - lo)
+        lmin = np.stack([t[4].lo for t in T], 1)
+        hv = [Iv(-h[:, k], h[:, k]) for k in range(3)]
+        decided = ~alive
+        proven_one = np.zeros(len(lo), bool)
+        # --- inside a box proven to hold exactly one of the given roots
+        for rlo, rhi in zip(rb_lo, rb_hi):
+            decided |= alive & np.all(lo >= rlo, axis=1) & np.all(hi <= rhi, axis=1)
+        # --- regular boxes: every spring long enough for finite Hessian bounds
+        reg = alive & ~decided & np.all(lmin > 0, axis=1)  # finite (if large) Hessian bounds
+        if np.any(reg):
+            idx = np.flatnonzero(reg)
+            sub = lambda ts: [tuple(q[idx] for q in t) for t in ts]
+            out, one = _regular(model, lo[idx], hi[idx], sub(T), sub(Tc))
+            decided[idx[out | one]] = True
+            proven_one[idx[one]] = True
+        # --- boxes where one spring may be short (the shortest; the others must stay > 0)
+        rel = lmin / model.free_length
+        shortest = np.argmin(rel, axis=1)
+        others_ok = np.sort(lmin, axis=1)[:, 1] > 0  # the second shortest length stays positive
+        single = alive & ~decided & others_ok & (np.min(rel, axis=1) < NEAR)
+        if np.any(single):
+            for i in range(3):
+                idx = np.flatnonzero(single & (shortest == i))
+                if idx.size == 0:
+                    continue
+                others = [j for j in range(3) if j != i]
+                sub = lambda ts: [tuple(q[idx] for q in t) for t in ts]
+                Ts, Tcs = sub(T), sub(Tc)
+                g_c, _ = _grad_hess(model, Tcs, others)
+                _, HB = _grad_hess(model, Ts, others)
+                hs = [v[idx] for v in hv]
+                G = [g_c[a] + _matvec(HB, hs)[a] for a in range(3)]
+                rx, ry = Ts[i][0], Ts[i][1]
+                m = G[2] - (rx * G[1] - ry * G[0])
+                excl = ~m.contains_zero()
+                # |G_t| against spring i's force range k |l - L|
+                dist = lambda v: np.maximum(0.0, np.maximum(v.lo, -v.hi))
+                g_lo = np.hypot(dist(G[0]), dist(G[1]))
+                g_hi = np.hypot(G[0].mag(), G[1].mag())
+                l = Ts[i][4]
+                k, L = float(model.stiffness[i]), float(model.free_length[i])
+                short = l.hi < L
+                f_lo = k * (L - l.hi)
+                f_hi = k * (L - np.maximum(l.lo, 0.0))
+                excl |= short & ((g_hi < f_lo) | (g_lo > f_hi))
+                decided[idx[excl]] = True
+        # --- proven single-root boxes: match a given root (phi modulo 2 pi)
+        for b in np.flatnonzero(proven_one):
+            unique += 1
+            hit = False
+            for r_i, r in enumerate(roots):
+                for shift in (-2 * math.pi, 0.0, 2 * math.pi):
+                    p = r + [0.0, 0.0, shift]
+                    if np.all(p >= lo[b] - 1e-12) and np.all(p <= hi[b] + 1e-12):
+                        matched[r_i] = hit = True
+            if not hit:
+                unmatched.append([lo[b].tolist(), hi[b].tolist()])
+        # --- split the rest
+        rest = np.flatnonzero(~decided)
+        if rest.size == 0:
+            break
+        w = (hi[rest] - lo[rest]) * scale
+        tiny = w.max(1) < min_width
+        for b in rest[tiny]:
+            unresolved.append([lo[b].tolist(), hi[b].tolist()])
+        rest = rest[~tiny]
+        axis = np.argmax((hi[rest] - lo[rest]) * scale, axis=1)
+        mid = 0.5 * (lo[rest, axis] + hi[rest, axis])
+        lo1, hi1 = lo[rest].copy(), hi[rest].copy()
+        lo2, hi2 = lo[rest].copy(), hi[rest].copy()
+        hi1[np.arange(len(rest)), axis] = mid
+        lo2[np.arange(len(rest)), axis] = mid
+        lo, hi = np.vstack([lo1, lo2]), np.vstack([hi1, hi2])
+    if len(lo) and examined >= max_boxes:
+        unresolved += [[a.tolist(), b.tolist()] for a, b in zip(lo, hi)]
+    return Certificate(
+        certified=not unresolved and not unmatched and bool(np.all(matched)),
+        boxes=int(examined), unique_root_boxes=int(unique), roots_matched=int(matched.sum()),
+        roots_given=len(roots), unmatched_root_boxes=unmatched, unresolved=unresolved[:20], max_depth=depth,
+    )

@@ -1,0 +1,105 @@
+"""Minimal vectorised interval arithmetic with outward rounding (for the equilibrium certificate).
+
+Hand-written because no maintained numpy interval library is available on PyPI that vectorises
+over many boxes; only the few operations the spring potential needs are provided.  Every result is
+widened by one ulp (np.nextafter) after each arithmetic operation, and transcendental results by a
+further 4e-16 absolute, so the true value of any expression evaluated on points of the inputs lies
+inside the computed interval.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+_TWO_PI = 2.0 * math.pi
+
+
+def _out(lo: np.ndarray, hi: np.ndarray) -> "Iv":
+    return Iv(np.nextafter(lo, -np.inf), np.nextafter(hi, np.inf))
+
+
+class Iv:
+    """Arrays of closed intervals [lo, hi]."""
+
+    __slots__ = ("lo", "hi")
+
+    def __init__(self, lo, hi=None):
+        self.lo = np.asarray(lo, float)
+        self.hi = self.lo if hi is None else np.asarray(hi, float)
+
+    @staticmethod
+    def point(x) -> "Iv":
+        return Iv(x, x)
+
+    def __add__(self, o):
+        o = o if isinstance(o, Iv) else Iv(o)
+        return _out(self.lo + o.lo, self.hi + o.hi)
+
+    __radd__ = __add__
+
+    def __sub__(self, o):
+        o = o if isinstance(o, Iv) else Iv(o)
+        return _out(self.lo - o.hi, self.hi - o.lo)
+
+    def __rsub__(self, o):
+        return Iv(o) - self
+
+    def __neg__(self):
+        return Iv(-self.hi, -self.lo)
+
+    def __mul__(self, o):
+        if not isinstance(o, Iv):
+            o = np.asarray(o, float)
+            a, b = self.lo * o, self.hi * o
+            return _out(np.minimum(a, b), np.maximum(a, b))
+        p = np.stack([self.lo * o.lo, self.lo * o.hi, self.hi * o.lo, self.hi * o.hi])
+        return _out(p.min(axis=0), p.max(axis=0))
+
+    __rmul__ = __mul__
+
+    def recip(self) -> "Iv":
+        """1 / self; the caller guarantees 0 is not inside."""
+        return _out(1.0 / self.hi, 1.0 / self.lo)
+
+    def __truediv__(self, o):
+        return self * (o.recip() if isinstance(o, Iv) else 1.0 / np.asarray(o, float))
+
+    def sqr(self) -> "Iv":
+        a, b = self.lo * self.lo, self.hi * self.hi
+        lo = np.where((self.lo <= 0) & (self.hi >= 0), 0.0, np.minimum(a, b))
+        return _out(lo, np.maximum(a, b))
+
+    def sqrt(self) -> "Iv":
+        return _out(np.sqrt(np.maximum(self.lo, 0.0)), np.sqrt(np.maximum(self.hi, 0.0)))
+
+    def clip(self, lo: float, hi: float) -> "Iv":
+        return Iv(np.clip(self.lo, lo, hi), np.clip(self.hi, lo, hi))
+
+    def contains_zero(self) -> np.ndarray:
+        """True unless the interval provably excludes 0 (NaN bounds count as containing it)."""
+        return ~((self.lo > 0) | (self.hi < 0))
+
+    def mag(self) -> np.ndarray:
+        """max |x| over the interval."""
+        return np.maximum(np.abs(self.lo), np.abs(self.hi))
+
+    def __getitem__(self, k):
+        return Iv(self.lo[k], self.hi[k])
+
+
+def cos(x: Iv) -> Iv:
+    a, b = x.lo, x.hi
+    ca, cb = np.cos(a), np.cos(b)
+    lo, hi = np.minimum(ca, cb), np.maximum(ca, cb)
+    has_max = np.floor(b / _TWO_PI) >= np.ceil(a / _TWO_PI)
+    has_min = np.floor((b - math.pi) / _TWO_PI) >= np.ceil((a - math.pi) / _TWO_PI)
+    wide = (b - a) >= _TWO_PI
+    hi = np.where(has_max | wide, 1.0, hi + 4e-16)
+    lo = np.where(has_min | wide, -1.0, lo - 4e-16)
+    return Iv(np.maximum(lo, -1.0), np.minimum(hi, 1.0))
+
+
+def sin(x: Iv) -> Iv:
+    return cos(x - math.pi / 2)
