@@ -28,6 +28,9 @@ dense, vectorised Newton multistart on the analytic gradient and Hessian of V.
   by phi, the platform is in (Clarke) equilibrium iff the other springs' moment about B_i vanishes
   and their force does not exceed k_i L_i.
 
+On request (`certify=True`) `mechsyn.statics.certify` turns this into a proof by interval
+arithmetic, and adds any root the proof finds that the search missed.
+
 Method ``sqp`` reproduces the baseline of the spring 3-RPR paper: SLSQP on J = |grad V|^2 from N
 seeded random starts in the bounds box, keeping minima with J < 1e-3.
 """
