@@ -192,3 +192,19 @@ def test_bad_torque_profile(tmp_path):
     prof.write_text("0,0,0,0\n0.5,1,0\n")
     r = run_cli("simulate", str(RPR), "--from-equilibrium", "0", "--torque-profile", str(prof))
     assert r.exit_code == 2 and "p.csv:2:" in r.stderr
+
+
+def test_scalar_rhs_equals_the_matrix_equations():
+    """The float fast path of simulate against M q'' = Q + H u - C and the power q'^T (Q_d + H u)."""
+    from mechsyn.dynamics.equations import accelerations, damping_power, scalar_rhs
+
+    text = OFFSET.replace("free_length: 4.0}", "free_length: 4.0, damping: 0.7}")
+    model = SpringRPRModel.from_spec(load_spec(text))
+    rng = np.random.default_rng(9)
+    for _ in range(20):
+        q, qd, u = rng.normal(size=3) + [1.5, 0.8, 0], rng.normal(size=3), rng.normal(size=3)
+        f = np.array(scalar_rhs(model, lambda t: u)(0.0, np.concatenate([q, qd, [0.0]])))
+        assert np.allclose(f[:3], qd)
+        assert np.allclose(f[3:6], accelerations(model, q, qd, u), rtol=1e-12, atol=1e-12)
+        power = damping_power(model, q, qd) + qd @ (input_matrix(model, q) @ u)
+        assert np.isclose(f[6], power, rtol=1e-12, atol=1e-12)

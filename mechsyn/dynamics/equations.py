@@ -92,3 +92,54 @@ def leg_angle(model: SpringRPRModel, q: np.ndarray) -> np.ndarray:
     """theta_i: angle of leg i (A_i -> B_i) from the x axis, (..., 3)."""
     t = terms(model, q)
     return np.arctan2(t.d[..., 1], t.d[..., 0])
+
+
+def scalar_rhs(model: SpringRPRModel, torque_of):
+    """Right-hand side f(t, y) for solve_ivp with y = (q, q', W), W the work of damping and actuators.
+
+    The same equations as `accelerations`, written out with floats for one state: solve_ivp calls it
+    thousands of times on a single state, where numpy's per-call overhead would dominate.  The mass
+    matrix is inverted in closed form: with F = Q + H u - C,
+    phi'' = (F_phi + s_y F_x - s_x F_y) / I, x'' = F_x / m + s_y phi'', y'' = F_y / m - s_x phi''."""
+    import math
+
+    m, I = model.mass, model.inertia
+    cx, cy = float(model.com[0]), float(model.com[1])
+    legs = [(float(model.platform[i, 0]), float(model.platform[i, 1]), float(model.base[i, 0]), float(model.base[i, 1]),
+             float(model.stiffness[i]), float(model.free_length[i]), float(model.damping[i])) for i in range(3)]
+
+    def f(t, y):
+        x, yy, phi, vx, vy, w = y[0], y[1], y[2], y[3], y[4], y[5]
+        tau = torque_of(t)
+        c, s = math.cos(phi), math.sin(phi)
+        Fx = Fy = Fp = 0.0
+        power = 0.0
+        for i, (px, py, ax, ay, k, L, cd) in enumerate(legs):
+            rx, ry = c * px - s * py, s * px + c * py
+            dx, dy = x + rx - ax, yy + ry - ay
+            l = math.hypot(dx, dy)
+            ux, uy = dx / l, dy / l
+            gp = rx * uy - ry * ux
+            f_spring = -k * (l - L)
+            if cd:
+                ldot = ux * vx + uy * vy + gp * w
+                f_d = -cd * ldot
+                f_spring += f_d
+                power += f_d * ldot
+            Fx += f_spring * ux
+            Fy += f_spring * uy
+            Fp += f_spring * gp
+            ti = float(tau[i])
+            if ti:
+                hx, hy, hp = -uy / l, ux / l, (ux * rx + uy * ry) / l
+                Fx += ti * hx
+                Fy += ti * hy
+                Fp += ti * hp
+                power += ti * (hx * vx + hy * vy + hp * w)
+        sx, sy = c * cx - s * cy, s * cx + c * cy
+        Fx += m * w * w * sx  # - C
+        Fy += m * w * w * sy
+        alpha = (Fp + sy * Fx - sx * Fy) / I
+        return [vx, vy, w, Fx / m + sy * alpha, Fy / m - sx * alpha, alpha, power]
+
+    return f

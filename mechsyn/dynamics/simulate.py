@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mechsyn.dynamics.equations import accelerations, damping_power, input_matrix, total_energy
+from mechsyn.dynamics.equations import scalar_rhs, total_energy
 from mechsyn.errors import AnalysisError
 from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.spec.models import Spec
@@ -85,14 +85,12 @@ def simulate(spec: Spec, q0, qd0, duration: float, torques=(0.0, 0.0, 0.0), rtol
     if np.min(terms(model, q0).l) <= 0:
         raise AnalysisError("the start pose puts a spring at zero length")
 
+    fast = scalar_rhs(model, u_of)
+
     def rhs(t, y):
         if progress is not None:
             progress(t / duration)
-        q, qd = y[:3], y[3:6]
-        u = u_of(t)
-        qdd = accelerations(model, q, qd, u)
-        power = damping_power(model, q, qd) + float(qd @ (input_matrix(model, q) @ u))
-        return np.concatenate([qd, qdd, [power]])
+        return fast(t, y)
 
     t_eval = np.linspace(0.0, duration, samples)
     # a profile's corners are not smooth: limit the step to its spacing so none is stepped over
