@@ -21,6 +21,12 @@ def _plt():
     return plt
 
 
+def _save(plt, fig, path: Path, dpi: int = 110) -> None:
+    fig.tight_layout()
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+
+
 def _zigzag(a: np.ndarray, b: np.ndarray, turns: int = 8, amp: float = 0.06) -> np.ndarray:
     """Polyline of a coil spring from a to b (straight ends, zigzag middle)."""
     d = b - a
@@ -81,9 +87,7 @@ def equilibrium_figure(model, eq: dict[str, Any], number: int) -> Callable[[Path
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
         fig.text(0.01, 0.01, "springs: red compressed, blue tension; + COM", fontsize=7, color="0.3")
-        fig.tight_layout()
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
+        _save(plt, fig, path, 110)
 
     return write
 
@@ -105,9 +109,7 @@ def stable_overview_figure(model, eqs: list[dict[str, Any]], numbers: list[int])
             p = eq["pose"]
             ax.set_title(f"#{k}: ({p['x']:.3f}, {p['y']:.3f}, {p['phi']:.3f}), V = {eq['energy']:.3g} J", fontsize=8)
         fig.suptitle("Stable equilibria (pose x m, y m, phi rad)", fontsize=10)
-        fig.tight_layout()
-        fig.savefig(path, dpi=100)
-        plt.close(fig)
+        _save(plt, fig, path, 100)
 
     return write
 
@@ -142,9 +144,7 @@ def energy_map_figure(model, result: dict[str, Any], phi: float) -> Callable[[Pa
         ax.set_ylabel("y (m)")
         ax.set_aspect("equal")
         ax.legend(fontsize=7, loc="upper right")
-        fig.tight_layout()
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
+        _save(plt, fig, path, 110)
 
     return write
 
@@ -203,9 +203,7 @@ def balanced_leg_figure(model, result: dict[str, Any], th: np.ndarray) -> Callab
         ax.set_ylabel("y (m)")
         fig.text(0.01, 0.01, "grey discs: counterweights (area ~ mass); dashed circles: counter-rotations at O_i",
                  fontsize=7, color="0.3")
-        fig.tight_layout()
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
+        _save(plt, fig, path, 110)
 
     return write
 
@@ -226,9 +224,7 @@ def balanced_mechanism_figure(model, result: dict[str, Any], q: np.ndarray, th: 
         ax.legend(fontsize=7, loc="best")
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
-        fig.tight_layout()
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
+        _save(plt, fig, path, 110)
 
     return write
 
@@ -254,9 +250,7 @@ def shaking_figure(samples: dict[str, Any], title: str, keys=None) -> Callable[[
             ax.legend(fontsize=8)
         axes[-1, 0].set_xlabel("t (s)")
         axes[0, 0].set_title(title, fontsize=9)
-        fig.tight_layout()
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
+        _save(plt, fig, path, 110)
 
     return write
 
@@ -276,9 +270,7 @@ def trajectory_figures(model, result: dict[str, Any], animate: bool = False) -> 
         ax.grid(True, lw=0.3)
         ax.legend(fontsize=8)
         ax.set_title("Platform orientation along the path", fontsize=9)
-        fig.tight_layout()
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
+        _save(plt, fig, path, 110)
 
     def joints(path: Path) -> None:
         plt = _plt()
@@ -293,9 +285,7 @@ def trajectory_figures(model, result: dict[str, Any], animate: bool = False) -> 
             ax.grid(True, lw=0.3)
         axes[0].legend(fontsize=7, ncol=3)
         axes[0].set_title("Joint angles and rates of the planned motion", fontsize=9)
-        fig.tight_layout()
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
+        _save(plt, fig, path, 110)
 
     out = {"phi-x.png": phi_x, "joints.png": joints,
            "shaking.png": shaking_figure(result["samples"], "Shaking on the base: planned vs normal motion",
@@ -354,9 +344,7 @@ def time_series_figure(result: dict[str, Any], title: str) -> Callable[[Path], N
             ax.legend(fontsize=8)
         axes[2].set_xlabel("t (s)")
         axes[0].set_title(title, fontsize=9)
-        fig.tight_layout()
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
+        _save(plt, fig, path, 110)
 
     return write
 
@@ -381,9 +369,7 @@ def platform_path_figure(model, result: dict[str, Any]) -> Callable[[Path], None
         ax.set_title("Platform path (faint: start)", fontsize=9)
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
-        fig.tight_layout()
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
+        _save(plt, fig, path, 110)
 
     return write
 
@@ -410,8 +396,6 @@ def control_angles_figure(model, result: dict[str, Any]) -> Callable[[Path], Non
             ax.legend(fontsize=7)
         axes[1].set_xlabel("t (s)")
         axes[0].set_title(f"Computed-torque control with {', '.join(result['actuators'])}", fontsize=9)
-        fig.tight_layout()
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
+        _save(plt, fig, path, 110)
 
     return write

@@ -5,6 +5,14 @@ from __future__ import annotations
 from typing import Any
 
 
+def figure_lines(figures: list[tuple[str, str]]) -> list[str]:
+    """Markdown image lines with captions for (file name, caption) pairs."""
+    out: list[str] = []
+    for name, caption in figures:
+        out += [f"![{caption}]({name})", "", f"*{caption}*", ""]
+    return out
+
+
 def mobility_report(results: list[dict[str, Any]]) -> str:
     lines = ["# Mobility report", "",
              "Gruebler-Kutzbach M = 3(n - 1 - j) + sum f against the nullity of the closure-constraint Jacobian.", "",
@@ -48,8 +56,7 @@ def equilibria_report(result: dict[str, Any], figures: list[tuple[str, str]]) ->
         lines += [f"- x = {p['x']:.6f}, y = {p['y']:.6f}, phi = {p['phi']:.6f}" for p in result["search"]["missed"]]
     if figures:
         lines += ["", "## Figures", ""]
-        for name, caption in figures:
-            lines += [f"![{caption}]({name})", "", f"*{caption}*", ""]
+        lines += figure_lines(figures)
     return "\n".join(lines) + "\n"
 
 
@@ -90,8 +97,7 @@ def balance_report(result: dict[str, Any], figures: list[tuple[str, str]]) -> st
               f"| max shaking moment (N m) | {v['shaking_moment_max']:.3e} | {v['unbalanced_shaking_moment_max']:.3e} | {v['moment_ratio']:.3e} |",
               "", f"Mobility of the balanced mechanism: Gruebler {result['mobility']['gruebler']}, numeric "
               f"{result['mobility']['numeric']}.", ""]
-    for name, caption in figures:
-        lines += [f"![{caption}]({name})", "", f"*{caption}*", ""]
+    lines += figure_lines(figures)
     return "\n".join(lines) + "\n"
 
 
@@ -117,8 +123,7 @@ def trajectory_report(result: dict[str, Any], figures: list[tuple[str, str]]) ->
         lines.append(f"| {i + 1} | {leg['d1']:.6g} | {leg['d2']:.6g} | {leg['m1']:.6g} | {leg['m4']:.6g} | "
                      f"{c['A']:.6g} | {c['D']:.6g} |")
     lines.append("")
-    for name, caption in figures:
-        lines += [f"![{caption}]({name})", "", f"*{caption}*", ""]
+    lines += figure_lines(figures)
     return "\n".join(lines) + "\n"
 
 
@@ -129,8 +134,7 @@ def simulation_report(result: dict[str, Any], figures: list[tuple[str, str]]) ->
              f"- torques at A1..A3: {st['torques']} N m; spring damping {st['damping']} N s/m",
              f"- {st['method']}, rtol {st['rtol']:g}, atol {st['atol']:g}, duration {st['duration']:g} s: {result['status']}",
              f"- energy balance drift: {result['energy_drift']:.3e} (relative to {result['energy_scale']:.6g} J)", ""]
-    for name, caption in figures:
-        lines += [f"![{caption}]({name})", "", f"*{caption}*", ""]
+    lines += figure_lines(figures)
     return "\n".join(lines) + "\n"
 
 
@@ -151,6 +155,5 @@ def control_report(result: dict[str, Any], figures: list[tuple[str, str]]) -> st
         lines.append(f"| {r['equilibrium']} | {','.join(r['actuators'])} | {r['rank']} | {r['sigma_min']:.2e} | "
                      f"{r['pbh_margin']:.2e} | {'yes' if r['controllable'] else 'no'} |")
     lines.append("")
-    for name, caption in figures:
-        lines += [f"![{caption}]({name})", "", f"*{caption}*", ""]
+    lines += figure_lines(figures)
     return "\n".join(lines) + "\n"
