@@ -40,15 +40,6 @@ class PoseTrajectory:
     qdd: np.ndarray
 
 
-def straight_trajectory(q0, q1, duration: float, samples: int) -> PoseTrajectory:
-    """From pose q0 to q1 (x, y, phi all interpolated) with the quintic time law."""
-    q0, q1 = np.asarray(q0, float), np.asarray(q1, float)
-    t = np.linspace(0.0, duration, samples)
-    s, ds, dds = quintic(t, duration)
-    dq = q1 - q0
-    return PoseTrajectory(t, q0 + s[:, None] * dq, ds[:, None] * dq, dds[:, None] * dq)
-
-
 @dataclass(frozen=True)
 class LegMotion:
     """Joint angles, rates and accelerations (N, 3) of the three legs, plus the unit vectors."""
@@ -114,24 +105,66 @@ def _pose(q: np.ndarray) -> str:
     return f"(x = {q[0]:.6g} m, y = {q[1]:.6g} m, phi = {q[2]:.6g} rad)"
 
 
-def path_functions(points: np.ndarray):
-    """Platform position path through `points` (n, 2), parametrised by u in [0, 1].
+@dataclass(frozen=True)
+class Path:
+    """Platform position path through `points` (n, 2), parametrised by u in [0, 1] (normalised
+    chord length), with its time law u(t).
 
-    Two points: the straight segment.  More: a C2 cubic spline (scipy, not-a-knot) through them,
-    parametrised by normalised chord length, so that position, tangent and curvature are exact.
-    Returns f(u) -> (p, dp/du, d2p/du2), each (len(u), 2)."""
-    pts = np.asarray(points, float)
-    if len(pts) == 2:
-        d = pts[1] - pts[0]
-        return lambda u: (pts[0] + np.asarray(u)[:, None] * d, np.tile(d, (len(u), 1)), np.zeros((len(u), 2)))
-    from scipy.interpolate import CubicSpline
+    kind "spline": two points give the straight segment, more a C2 cubic spline (scipy,
+    not-a-knot) through them, travelled with one quintic rest-to-rest law.  kind "polyline": straight
+    segments, each travelled rest-to-rest with its own quintic law over a time share proportional to
+    its length, so the platform stops at every corner (velocity and acceleration vanish there)."""
 
-    chord = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
-    if np.any(np.diff(chord) <= 0):
-        raise AnalysisError("balance.trajectory.waypoints: two consecutive path points coincide")
-    spline = CubicSpline(chord / chord[-1], pts, axis=0)
-    d1, d2 = spline.derivative(1), spline.derivative(2)
-    return lambda u: (spline(u), d1(u), d2(u))
+    points: np.ndarray
+    kind: str = "spline"
+
+    def __post_init__(self):
+        pts = np.asarray(self.points, float)
+        if len(pts) < 2:
+            raise AnalysisError("a path needs at least two points")
+        chord = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+        if np.any(np.diff(chord) <= 0):
+            raise AnalysisError("balance.trajectory.waypoints: two consecutive path points coincide")
+        object.__setattr__(self, "points", pts)
+        object.__setattr__(self, "_u", chord / chord[-1])
+
+    def at(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(p, dp/du, d2p/du2), each (len(u), 2)."""
+        u = np.asarray(u, float)
+        pts, knots = self.points, self._u
+        if len(pts) == 2 or self.kind == "polyline":
+            k = np.clip(np.searchsorted(knots, u, side="right") - 1, 0, len(pts) - 2)
+            du = knots[k + 1] - knots[k]
+            d = (pts[k + 1] - pts[k]) / du[:, None]
+            return pts[k] + (u - knots[k])[:, None] * d, d, np.zeros((len(u), 2))
+        from scipy.interpolate import CubicSpline
+
+        spline = CubicSpline(knots, pts, axis=0)
+        return spline(u), spline.derivative(1)(u), spline.derivative(2)(u)
+
+    def time_law(self, t: np.ndarray, T: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(u, du/dt, d2u/dt2) at times t for a total duration T."""
+        if self.kind != "polyline" or len(self.points) == 2:
+            return quintic(t, T)
+        t = np.asarray(t, float)
+        knots = self._u
+        k = np.clip(np.searchsorted(knots * T, t, side="right") - 1, 0, len(knots) - 2)
+        span = knots[k + 1] - knots[k]
+        s, ds, dds = quintic((t - knots[k] * T) / (span * T), 1.0)
+        return knots[k] + span * s, ds / T, dds / (T * T * span)
+
+
+def pose_trajectory(path: Path, phi0: float, phi1: float, duration: float, samples: int) -> PoseTrajectory:
+    """Positions along `path` with phi interpolated from phi0 to phi1 in step with the path
+    parameter u, and exact first and second time derivatives."""
+    t = np.linspace(0.0, duration, samples)
+    u, du, ddu = path.time_law(t, duration)
+    p, dp, ddp = path.at(u)
+    dphi = phi1 - phi0
+    q = np.column_stack([p, phi0 + u * dphi])
+    qu = np.column_stack([dp, np.full_like(u, dphi)])
+    quu = np.column_stack([ddp, np.zeros_like(u)])
+    return PoseTrajectory(t, q, qu * du[:, None], quu * du[:, None] ** 2 + qu * ddu[:, None])
 
 
 def joint_pose_jacobian(model: ThreeRRRModel, q: np.ndarray, theta: np.ndarray) -> np.ndarray:

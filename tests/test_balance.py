@@ -11,7 +11,7 @@ import pytest
 from mechsyn.balance.bodies import Body, angular_momentum, coefficients
 from mechsyn.balance.counterrotation import counterrotation
 from mechsyn.balance.design import bar_with_end_mass, original_bodies
-from mechsyn.kinematics import leg_motion, straight_trajectory
+from mechsyn.kinematics import Path, leg_motion, pose_trajectory
 from mechsyn.model.three_rrr import ThreeRRRModel
 from mechsyn.spec import load_spec
 from tests.conftest import SPECS, run_cli
@@ -124,7 +124,7 @@ def test_shaking_matches_finite_differences_of_momentum(spec):
     from mechsyn.balance.shaking import shaking
 
     model = ThreeRRRModel.from_spec(spec)
-    traj = straight_trajectory([0, 0, 0], [0.1, 0.05, 0.2], 1.0, 2001)
+    traj = pose_trajectory(Path(np.array([[0.0, 0.0], [0.1, 0.05]])), 0.0, 0.2, 1.0, 2001)
     motion = leg_motion(model, traj)
     legs = [original_bodies(model, i) for i in range(3)]
     F, M = shaking(model, legs, [[], [], []], traj, motion)

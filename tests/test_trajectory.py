@@ -123,3 +123,33 @@ def test_cli_json_structure(tmp_path):
     assert run_cli("balance", str(RRR), "--method", "trajectory", "--out", str(out), "--samples", "101").exit_code == 0
     assert {"phi-x.png", "joints.png", "shaking.png", "report.md", "result.json"} <= {p.name for p in out.iterdir()}
     assert run_cli("balance", str(RRR), "--animate").exit_code == 2
+
+
+@pytest.mark.parametrize("kind", ["spline", "polyline"])
+def test_path_time_law_derivatives_by_finite_differences(kind):
+    from mechsyn.kinematics import Path, pose_trajectory
+
+    path = Path(np.array([[0.0, 0.0], [0.04, 0.06], [0.08, 0.0], [0.1, 0.05]]), kind)
+    tr = pose_trajectory(path, 0.1, -0.3, 2.0, 20001)
+    dt = tr.t[1] - tr.t[0]
+    # away from the ends and, for a polyline, from the corners (where the jerk jumps)
+    corners = path._u * 2.0 if kind == "polyline" else np.array([0.0, 2.0])
+    inner = np.min(np.abs(tr.t[:, None] - corners[None]), axis=1) > 5 * dt
+    assert np.allclose(np.gradient(tr.q, dt, axis=0)[inner], tr.qd[inner], atol=1e-6)
+    assert np.allclose(np.gradient(tr.qd, dt, axis=0)[inner], tr.qdd[inner], atol=2e-5)
+    if kind == "polyline":  # the platform stops at every corner
+        for corner in path.points[1:-1]:
+            k = int(np.argmin(np.hypot(*(tr.q[:, :2] - corner).T)))
+            assert np.hypot(*(tr.q[k, :2] - corner)) < 1e-6
+            assert np.linalg.norm(tr.qd[k, :2]) < 1e-3
+
+
+def test_polyline_plan_and_counterrotation_with_waypoints():
+    from mechsyn.balance.counterrotation import counterrotation
+
+    text = RRR.read_text().replace("to: [0.1, 0.05],", "to: [0.1, 0.05], waypoints: [[0.04, 0.06], [0.08, 0.0]], path: polyline,")
+    spec = load_spec(text)
+    r = plan(spec)
+    assert r.verification["ratio"] <= 1e-9 and r.invariant_drift < 1e-12
+    c = counterrotation(spec)
+    assert c.verification["ratio"] <= 1e-9

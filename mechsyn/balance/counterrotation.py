@@ -21,7 +21,7 @@ from mechsyn.balance.bodies import Body, Rotor
 from mechsyn.balance.design import Infeasible, LegDesign, design_leg, original_bodies, platform_replacement
 from mechsyn.balance.shaking import shaking
 from mechsyn.errors import AnalysisError
-from mechsyn.kinematics import PoseTrajectory, leg_motion, straight_trajectory
+from mechsyn.kinematics import Path, PoseTrajectory, leg_motion, pose_trajectory
 from mechsyn.mobility import JointDef, Topology, analyse
 from mechsyn.model.three_rrr import ThreeRRRModel
 from mechsyn.spec.models import Spec, ThreeRRR
@@ -90,11 +90,9 @@ def trajectory_of(spec: Spec, model: ThreeRRRModel, samples: int) -> PoseTraject
     tr = spec.balance.trajectory if spec.balance is not None else None
     if tr is None:
         raise AnalysisError("balance.trajectory: missing: give {from, to, phi, duration} for the verification motion")
-    if tr.waypoints:
-        raise AnalysisError("balance.trajectory.waypoints: the counter-rotation verification uses a straight path; "
-                            "remove the waypoints or use --method trajectory")
     phi0, phi1 = _phis(tr.phi, float(model.home[2]))
-    return straight_trajectory([*tr.from_, phi0], [*tr.to, phi1], tr.duration, samples)
+    path = Path(np.array([tr.from_, *(tr.waypoints or []), tr.to], float), tr.path)
+    return pose_trajectory(path, phi0, phi1, tr.duration, samples)
 
 
 def _phis(phi, home_phi: float) -> tuple[float, float]:

@@ -14,7 +14,7 @@ for every u the orientation phi(u) solves G(p(u), phi) = C by continuation from 
 sample (tangent predictor, Newton corrector; a sequential loop by nature).  Derivatives are exact:
 phi' = -G_p . p' / G_phi from the joint Jacobians, and phi'' = -G0'' / G_phi where G0'' is the
 second derivative of G along the path with phi'' = 0 (from the loop-closure acceleration formula).
-The time law u(t) (quintic) then gives q(t), q'(t), q''(t) for the inverse dynamics.
+The time law u(t) (quintic; per segment for a polyline) then gives q(t), q'(t), q''(t) for the inverse dynamics.
 """
 
 from __future__ import annotations
@@ -28,8 +28,7 @@ from mechsyn.balance.counterrotation import LAYOUT, _phis, designs
 from mechsyn.balance.design import LegDesign, original_bodies, platform_replacement
 from mechsyn.balance.shaking import shaking
 from mechsyn.errors import AnalysisError
-from mechsyn.kinematics import (SINGULAR_SIN, PoseTrajectory, joint_pose_jacobian, leg_motion, path_functions,
-                                quintic)
+from mechsyn.kinematics import SINGULAR_SIN, Path, PoseTrajectory, joint_pose_jacobian, leg_motion, pose_trajectory
 from mechsyn.model.three_rrr import ThreeRRRModel
 from mechsyn.spec.models import Spec
 
@@ -63,9 +62,9 @@ def _pose_text(t: float, q) -> str:
 
 
 def continuation(model: ThreeRRRModel, weights: np.ndarray, dI: float, u: np.ndarray, t: np.ndarray,
-                 path, phi0: float) -> tuple[np.ndarray, np.ndarray, float]:
+                 path: Path, phi0: float) -> tuple[np.ndarray, np.ndarray, float]:
     """phi(u_k) holding G = C (C at u_0, phi0); returns (phi (N,), theta (N, 6), C)."""
-    p, dp, _ = path(u)
+    p, dp, _ = path.at(u)
     N = len(u)
     phi = np.empty(N)
     theta = np.empty((N, 6))
@@ -121,14 +120,13 @@ def plan(spec: Spec, samples: int = 401) -> TrajectoryResult:
                             "the shaking force")
     weights = np.array([leg.coefficients["A"] for leg in legs] + [leg.coefficients["D"] for leg in legs])
     dI = model.platform_inertia - pr["inertia_point_masses"]
-    points = np.array([tr.from_, *(tr.waypoints or []), tr.to], float)
-    path = path_functions(points)
+    path = Path(np.array([tr.from_, *(tr.waypoints or []), tr.to], float), tr.path)
     phi_start, phi_normal_end = _phis(tr.phi, float(model.home[2]))
     t = np.linspace(0.0, tr.duration, samples)
-    u, du, ddu = quintic(t, tr.duration)
+    u, du, ddu = path.time_law(t, tr.duration)
     phi_u, theta, C = continuation(model, weights, dI, u, t, path, phi_start)
 
-    p, dp, ddp = path(u)
+    p, dp, ddp = path.at(u)
     q = np.column_stack([p, phi_u])
     J = joint_pose_jacobian(model, q, theta)
     G_q = np.einsum("j,njk->nk", weights, J) + np.array([0.0, 0.0, dI])
@@ -139,11 +137,8 @@ def plan(spec: Spec, samples: int = 401) -> TrajectoryResult:
     ddphi = -G0 / G_q[:, 2]
     planned = PoseTrajectory(t, q, np.column_stack([dp, dphi]) * du[:, None],
                              np.column_stack([ddp, ddphi]) * du[:, None] ** 2 + np.column_stack([dp, dphi]) * ddu[:, None])
-    phi_n = phi_start + u * (phi_normal_end - phi_start)
-    normal = PoseTrajectory(t, np.column_stack([p, phi_n]),
-                            np.column_stack([dp, np.full_like(u, phi_normal_end - phi_start)]) * du[:, None],
-                            np.column_stack([ddp, np.zeros_like(u)]) * du[:, None] ** 2
-                            + np.column_stack([dp, np.full_like(u, phi_normal_end - phi_start)]) * ddu[:, None])
+    normal = pose_trajectory(path, phi_start, phi_normal_end, tr.duration, samples)
+    phi_n = normal.q[:, 2]
     physical = [[b for b in leg.bodies if b.name != "platform share"] for leg in legs]
     motion = leg_motion(model, planned)
     F, M = shaking(model, physical, [[], [], []], planned, motion)

@@ -165,7 +165,9 @@ class CounterRotation(Model):
 class Trajectory(Model):
     from_: Point = Field(alias="from", description="start position of the platform frame origin (m)")
     to: Point = Field(description="end position (m)")
-    waypoints: list[Point] | None = Field(None, description="intermediate positions (m) for a polyline path")
+    waypoints: list[Point] | None = Field(None, description="intermediate positions (m) the path passes through")
+    path: Literal["spline", "polyline"] = Field("spline", description="through the waypoints: a C2 spline, or "
+                                                "straight segments with a stop at each corner")
     phi: Real | tuple[Real, Real] | None = Field(None, description="platform angle: start, or [start, end] (rad)")
     duration: Positive = Field(description="duration of the motion (s)")
 
