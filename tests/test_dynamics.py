@@ -157,6 +157,10 @@ def test_cli_simulate_and_control(tmp_path):
     (("simulate",), "exactly one"),
     (("control", "--from", "0", "--to", "1", "--actuators", "A4"), "--actuators"),
     (("control", "--from", "0", "--to", "1", "--actuators", "A1", "--outputs", "pose"), "as many outputs"),
+    (("control", "--from", "0", "--to", "1", "--bandwidth", "-2"), "bandwidth"),
+    (("control", "--from", "0", "--to", "1", "--settle", "-1"), "settle"),
+    (("control", "--from", "0", "--to", "1,2"), "--to"),
+    (("simulate", "--pose", "1,1,0", "--duration", "-1"), "duration"),
 ])
 def test_cli_bad_input(args, words):
     r = run_cli(args[0], str(RPR), *args[1:])

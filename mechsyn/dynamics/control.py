@@ -135,7 +135,11 @@ def control(spec: Spec, q_from, q_to, actuators: list[int], duration: float, set
     if not duration > 0:
         raise AnalysisError(f"duration must be > 0 s (got {duration})")
     settle = duration if settle is None else settle
+    if not settle >= 0:
+        raise AnalysisError(f"settle must be >= 0 s (got {settle})")
     omega = bandwidth if bandwidth is not None else 8.0 / duration
+    if not omega > 0:
+        raise AnalysisError(f"bandwidth must be > 0 rad/s (got {omega})")
     kp, kd = omega**2, 2.0 * omega
     q0, q1 = np.asarray(q_from, float), np.asarray(q_to, float)
     zero = np.zeros(3)
