@@ -15,6 +15,16 @@ def fmt(v: Any, digits: int = 6) -> str:
     return str(v)
 
 
+def _flat(prefix: str, value: Any) -> list[str]:
+    """key=value strings of a nested mapping, numbers formatted."""
+    if isinstance(value, dict):
+        out: list[str] = []
+        for k, v in value.items():
+            out += _flat(f"{prefix}.{k}" if prefix else str(k), v)
+        return out
+    return [f"{prefix}={fmt(_tolist(value))}"]
+
+
 def summary_table(summary: dict[str, Any]) -> Table:
     t = Table(title=f"{summary['name']} ({summary['type']})", show_header=True)
     t.add_column("field")
@@ -24,9 +34,9 @@ def summary_table(summary: dict[str, Any]) -> Table:
             continue
         if key in ("springs", "legs"):
             for i, item in enumerate(value):
-                t.add_row(f"{key}[{i}]", ", ".join(f"{k}={fmt(_tolist(v))}" for k, v in item.items()))
+                t.add_row(f"{key}[{i}]", ", ".join(_flat("", item)))
         elif isinstance(value, dict):
-            t.add_row(key, ", ".join(f"{k}={fmt(_tolist(v))}" for k, v in value.items()))
+            t.add_row(key, ", ".join(_flat("", value)))
         else:
             t.add_row(key, fmt(_tolist(value)))
     return t
