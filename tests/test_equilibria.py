@@ -312,3 +312,37 @@ def test_scaling_lengths_scales_the_equilibria(example, lam, kf):
         d = np.hypot(*(got[:, :2] - a[:2]).T) / lam + np.abs(wrap(got[:, 2] - a[2]))
         assert d.min() < 1e-6
     assert scaled.search["index_check"]
+
+
+RING = np.column_stack([np.cos(np.deg2rad([90, 210, 330])), np.sin(np.deg2rad([90, 210, 330]))])
+
+
+def test_tiny_free_length_still_complete():
+    """Nearly zero-length springs: the force scale must not collapse with L (a regression)."""
+    r = equilibria(load_spec(rpr_spec(2 * RING, 0.5 * RING, {"stiffness": 5.0, "free_length": 1e-3})))
+    found = poses(r)
+    for phi in (0.0, math.pi):  # the symmetric closed form: t = 0, phi = 0 and pi
+        assert np.min(np.hypot(found[:, 0], found[:, 1]) + np.abs(wrap(found[:, 2] - phi))) < 1e-9
+    assert r.search["index_check"]
+
+
+def test_continuum_of_equilibria_is_summarised_not_listed(tmp_path):
+    """A platform congruent to its base has a circle of equilibria (|t| = L at phi = 0)."""
+    text = rpr_spec(2 * RING, 2 * RING, {"stiffness": 5.0, "free_length": 1.0})
+    r = equilibria(load_spec(text))
+    fam = r.search["non_isolated"]
+    assert fam["count"] > 50 and all(not e.degenerate for e in r.equilibria)
+    for p in fam["samples"]:
+        if abs(wrap(p["phi"])) < 1e-9:
+            assert math.isclose(math.hypot(p["x"], p["y"]), 1.0, rel_tol=1e-9)
+    assert r.search["index_check"] is None
+    f = tmp_path / "c.yaml"
+    f.write_text(text)
+    res = run_cli("equilibria", str(f), "--check")
+    assert res.exit_code == 1 and "continuous family" in res.stdout
+
+
+def test_degenerate_equilibrium_makes_the_index_check_not_applicable():
+    # a - b = L: the phi = 0 and cos(phi) = (a^2 + b^2 - L^2) / 2ab roots merge (a double root)
+    r = equilibria(load_spec(rpr_spec(2 * RING, 0.5 * RING, {"stiffness": 5.0, "free_length": 1.5})))
+    assert any(e.degenerate for e in r.equilibria) and r.search["index_check"] is None

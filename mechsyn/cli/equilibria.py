@@ -11,6 +11,9 @@ import typer
 from mechsyn.cli.common import FORMAT_OPTION, OUT_OPTION, SPEC_ARGUMENT, Format, emit, fail, load, progress_bar, write_out
 
 
+MAX_FIGURES = 60  # drawings of single equilibria written with --out (the table lists them all)
+
+
 class Method(str, enum.Enum):
     newton = "newton"
     sqp = "sqp"
@@ -53,7 +56,7 @@ def equilibria(
         eqs = result["equilibria"]
         out_files: dict = {"result.json": dumps(result)}
         captions = []
-        for i, e in enumerate(eqs):
+        for i, e in enumerate(eqs[:MAX_FIGURES]):
             out_files[f"equilibrium-{i}.png"] = figures.equilibrium_figure(model, e, i)
             captions.append((f"equilibrium-{i}.png", f"Equilibrium {i}"))
         stable = [(i, e) for i, e in enumerate(eqs) if e["stable"]]

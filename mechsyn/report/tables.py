@@ -101,10 +101,16 @@ def search_summary(result: dict[str, Any]) -> str:
         return (f"SQP: {s['starts']} starts, {s['function_evaluations']} function evaluations; found {s['found']} of "
                 f"the {s['complete_set_size']} equilibria of the complete set, missed {len(s['missed'])}, "
                 f"spurious {s['spurious']}.")
-    check = "balances" if s["index_check"] else "DOES NOT balance: the set may be incomplete"
+    if s["index_check"] is None:
+        check = "not applicable: degenerate equilibria (a zero Hessian eigenvalue) have no Morse index"
+    else:
+        check = "balances" if s["index_check"] else "DOES NOT balance: the set may be incomplete"
     kept = f"{s['kept']} of {s['found']} equilibria inside the bounds. " if s.get("bounds") else ""
     worst = max((e["residual"] for e in result["equilibria"]), default=0.0)
     cert = ""
+    if "non_isolated" in s:
+        cert += (f" A continuous family of equilibria was found ({s['non_isolated']['count']} samples, in "
+                 "search.non_isolated); only isolated equilibria are listed.")
     if "certificate" in s:
         c = s["certificate"]
         cert = (f" Interval certificate: {'PROVEN complete' if c['certified'] else 'not proven'} "

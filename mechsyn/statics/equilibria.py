@@ -162,9 +162,10 @@ def wrap(phi: np.ndarray | float) -> np.ndarray:
 # --- Newton multistart ----------------------------------------------------------------------
 
 
-def _scales(model: SpringRPRModel, R: float) -> np.ndarray:
-    f0 = float(np.max(model.stiffness * model.free_length))
-    return np.array([f0, f0, f0 * R])
+def force_scale(model: SpringRPRModel, R: float) -> float:
+    """A force typical of the region (N): the stiffest spring stretched by the region's radius R
+    (R >= every free length, so this never vanishes when free lengths are tiny)."""
+    return float(np.max(model.stiffness)) * R
 
 
 def _solve_sym3(hxx, hxy, hxp, hyy, hyp, hpp, bx, by, bp):
@@ -190,9 +191,9 @@ def newton(model: SpringRPRModel, q0: np.ndarray, R: float, a0: np.ndarray, maxi
     Steps are capped (R/4 in t, 0.5 rad in phi); a pose whose Hessian is numerically singular
     takes a short scaled gradient step; a pose leaving |t - a0| <= 1.5 R or reaching l_i = 0 is
     dropped (no equilibrium lies there).  Convergence: every gradient component below `tol`
-    relative to the force scale max k_i L_i (and max k_i L_i * R for the moment)."""
+    relative to the force scale f0 = max k_i * R (and f0 R for the moment)."""
     q = np.array(q0, float)
-    f0 = float(np.max(model.stiffness * model.free_length))
+    f0 = force_scale(model, R)
     sx_, sp_ = 1.0 / f0, 1.0 / (f0 * R)
     idx = np.arange(len(q))
     done = np.zeros(len(q), bool)
@@ -212,7 +213,8 @@ def newton(model: SpringRPRModel, q0: np.ndarray, R: float, a0: np.ndarray, maxi
             break
         gx, gy, gp = gx[keep], gy[keep], gp[keep]
         sx, sy, sp, det = _solve_sym3(hxx[keep], hxy[keep], hxp[keep], hyy[keep], hyp[keep], hpp[keep], -gx, -gy, -gp)
-        bad = ~np.isfinite(det) | (np.abs(det) * (sx_**2 * sp_ * R**3) < 1e-14)
+        # det relative to its scale (f0/R)^2 (f0 R): H_xx ~ f0/R, H_phiphi ~ f0 R
+        bad = ~np.isfinite(det) | (np.abs(det) * R / f0**3 < 1e-14)
         if np.any(bad):  # (nearly) singular Hessian: a short gradient step instead
             sx[bad] = -gx[bad] * sx_ * 0.05 * R
             sy[bad] = -gy[bad] * sx_ * 0.05 * R
@@ -239,11 +241,16 @@ def _dedupe(q: np.ndarray, R: float, tol: float = 1e-7) -> np.ndarray:
     keys = np.column_stack([np.round(q[:, :2] / (tol * R * 10)), np.round(q[:, 2] / (tol * 10))])
     _, first = np.unique(keys, axis=0, return_index=True)
     cand = q[np.sort(first)]
-    out: list[np.ndarray] = []
-    for p in cand:
-        if not any(np.linalg.norm(p[:2] - o[:2]) <= 100 * tol * R and abs(wrap(p[2] - o[2])) <= 100 * tol for o in out):
-            out.append(p)
-    return np.array(out)
+    out = np.empty_like(cand)
+    n = 0
+    for p in cand:  # greedy; each test is one vectorised comparison with the poses kept so far
+        kept = out[:n]
+        near = (np.hypot(kept[:, 0] - p[0], kept[:, 1] - p[1]) <= 100 * tol * R) & (
+            np.abs(wrap(kept[:, 2] - p[2])) <= 100 * tol)
+        if not near.any():
+            out[n] = p
+            n += 1
+    return out[:n].copy()
 
 
 def describe(model: SpringRPRModel, roots: np.ndarray) -> list[Equilibrium]:
@@ -312,9 +319,10 @@ def _moment_about_b(model: SpringRPRModel, leg: np.ndarray, phi: np.ndarray) -> 
     rho = np.stack([c * dp[..., 0] - s * dp[..., 1], s * dp[..., 0] + c * dp[..., 1]], -1)
     d = a + rho
     l = np.sqrt(d[..., 0] ** 2 + d[..., 1] ** 2)
-    f = model.stiffness[j] * (1.0 - model.free_length[j] / l)
-    h = np.sum(f * (rho[..., 0] * a[..., 1] - rho[..., 1] * a[..., 0]), axis=1)
-    return h, -np.sum(f[..., None] * d, axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):  # NaN where another spring collapses too
+        f = model.stiffness[j] * (1.0 - model.free_length[j] / l)
+        h = np.sum(f * (rho[..., 0] * a[..., 1] - rho[..., 1] * a[..., 0]), axis=1)
+        return h, -np.sum(f[..., None] * d, axis=1)
 
 
 def _bisect(f: Callable[[np.ndarray], np.ndarray], a: np.ndarray, b: np.ndarray, fa: np.ndarray,
@@ -349,6 +357,8 @@ def singular_configurations(model: SpringRPRModel, samples: int = 720) -> tuple[
     roots = _bisect(lambda x: _moment_about_b(model, li, x)[0], phi[ki], phi[ki + 1], h[li, ki])
     roots = np.where(h[li, ki] == 0, phi[ki], roots)
     hval, F = _moment_about_b(model, li, roots)
+    finite = np.isfinite(hval) & np.all(np.isfinite(F), axis=1)  # skip points where two springs collapse
+    li, roots, hval, F = li[finite], roots[finite], hval[finite], F[finite]
     dphi = 1e-6
     slope = np.sign(_moment_about_b(model, li, roots + dphi)[0] - _moment_about_b(model, li, roots - dphi)[0])
     out: list[SingularConfiguration] = []
@@ -404,6 +414,7 @@ def _starts_of(spec: Spec) -> int:
 
 
 DEFAULT_STARTS = 1000
+MAX_DEGENERATE_LISTED = 50
 
 
 # --- the analysis -----------------------------------------------------------------------------
@@ -439,14 +450,17 @@ def complete_set(model: SpringRPRModel, starts: int = DEFAULT_STARTS, progress: 
         converged += int(ok.sum())
         roots = _dedupe(np.concatenate([roots, q[ok]]), R)
         roots = _dedupe(_polish(model, roots), R) if len(roots) else roots
-        smooth, boundary = index_balance(describe(model, roots), singular)
-        if smooth == boundary:
-            break
+        found = describe(model, roots)
+        smooth, boundary = index_balance(found, singular)
+        degenerate = sum(e.degenerate for e in found)
+        if smooth == boundary or degenerate:
+            break  # balanced, or not applicable: a degenerate equilibrium has no Morse index
     if progress is not None:
         progress(1.0)
     facts = {"region": {"center": a0.tolist(), "radius": R, "phi": [-math.pi, math.pi]},
              "starts": total, "converged": converged, "rounds": k + 1,
-             "index_sum": smooth, "singular_index_sum": boundary, "index_check": smooth == boundary}
+             "index_sum": smooth, "singular_index_sum": boundary,
+             "index_check": (smooth == boundary) if not degenerate else None}
     return roots.reshape(-1, 3), singular, facts
 
 
@@ -508,8 +522,16 @@ def equilibria(spec: Spec, method: str = "newton", starts: int | None = None, se
         kept = found
     else:
         kept = complete
-        facts.update(found=len(roots), kept=len(kept), outside_bounds=len(roots) - len(kept),
-                     degenerate=sum(e.degenerate for e in kept), stable=sum(e.stable for e in kept))
+        degenerate = [e for e in kept if e.degenerate]
+        if len(degenerate) > MAX_DEGENERATE_LISTED:
+            # a continuum of equilibria (e.g. a platform congruent to its base): not isolated, so
+            # summarised with samples instead of listing every point Newton happened to land on
+            kept = [e for e in kept if not e.degenerate]
+            facts["non_isolated"] = {"count": len(degenerate), "samples": [e.pose for e in degenerate[:20]],
+                                     "note": "a continuous family of equilibria (zero Hessian eigenvalue); only "
+                                             "isolated equilibria are listed"}
+        facts.update(found=len(roots), kept=len(kept), outside_bounds=len(roots) - len(complete),
+                     degenerate=len(degenerate), stable=sum(e.stable for e in kept))
     facts["method"] = method
     facts["bounds"] = None if bounds is None else bounds.model_dump(mode="json")
     facts["singular_unbalanced"] = sum(not s.balanced for s in singular)
