@@ -63,13 +63,13 @@ def leg_motion(model: ThreeRRRModel, traj: PoseTrajectory) -> LegMotion:
         theta = model.joint_angles(traj.q)
     except AnalysisError as exc:
         bad = _first_unreachable(model, traj.q)
-        raise AnalysisError(f"{exc} at t = {traj.t[bad]:.6g} s, pose {_pose(traj.q[bad])}") from None
+        raise AnalysisError(f"{exc} at t = {traj.t[bad]:.6g} s, pose {pose_text(traj.q[bad])}") from None
     th1, th2 = theta[:, :3], theta[:, 3:]
     sin2 = np.abs(np.sin(th2))
     if np.any(sin2 < SINGULAR_SIN):
         n, leg = np.argwhere(sin2 < SINGULAR_SIN)[0]
         raise AnalysisError(f"leg {leg + 1} is singular (stretched or folded: |sin theta_{leg + 4}| = "
-                            f"{sin2[n, leg]:.2e}) at t = {traj.t[n]:.6g} s, pose {_pose(traj.q[n])}")
+                            f"{sin2[n, leg]:.2e}) at t = {traj.t[n]:.6g} s, pose {pose_text(traj.q[n])}")
     l1, l2 = model.l1, model.l2
     b1 = np.stack([np.cos(th1), np.sin(th1)], -1)
     b2 = np.stack([np.cos(th1 + th2), np.sin(th1 + th2)], -1)
@@ -101,7 +101,7 @@ def _first_unreachable(model: ThreeRRRModel, q: np.ndarray) -> int:
     return int(idx[0]) if idx.size else 0
 
 
-def _pose(q: np.ndarray) -> str:
+def pose_text(q: np.ndarray) -> str:
     return f"(x = {q[0]:.6g} m, y = {q[1]:.6g} m, phi = {q[2]:.6g} rad)"
 
 

@@ -90,17 +90,20 @@ def trajectory_of(spec: Spec, model: ThreeRRRModel, samples: int) -> PoseTraject
     tr = spec.balance.trajectory if spec.balance is not None else None
     if tr is None:
         raise AnalysisError("balance.trajectory: missing: give {from, to, phi, duration} for the verification motion")
-    phi0, phi1 = _phis(tr.phi, float(model.home[2]))
-    path = Path(np.array([tr.from_, *(tr.waypoints or []), tr.to], float), tr.path)
+    path, phi0, phi1 = path_of(tr, float(model.home[2]))
     return pose_trajectory(path, phi0, phi1, tr.duration, samples)
 
 
-def _phis(phi, home_phi: float) -> tuple[float, float]:
+def path_of(tr, home_phi: float) -> tuple[Path, float, float]:
+    """The position path of `balance.trajectory` and its phi at start and end (rad): `phi` as
+    [start, end], a single value held, or the home phi when absent."""
+    path = Path(np.array([tr.from_, *(tr.waypoints or []), tr.to], float), tr.path)
+    phi = tr.phi
     if phi is None:
-        return home_phi, home_phi
+        return path, home_phi, home_phi
     if isinstance(phi, tuple):
-        return float(phi[0]), float(phi[1])
-    return float(phi), float(phi)
+        return path, float(phi[0]), float(phi[1])
+    return path, float(phi), float(phi)
 
 
 def balanced_topology(model: ThreeRRRModel, legs: list[LegDesign], q: np.ndarray, with_rotors: bool) -> Topology:

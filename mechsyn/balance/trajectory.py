@@ -24,11 +24,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mechsyn.balance.counterrotation import LAYOUT, _phis, designs
+from mechsyn.balance.counterrotation import LAYOUT, designs, path_of
 from mechsyn.balance.design import LegDesign, original_bodies, platform_replacement
 from mechsyn.balance.shaking import shaking
 from mechsyn.errors import AnalysisError
-from mechsyn.kinematics import SINGULAR_SIN, Path, PoseTrajectory, joint_pose_jacobian, leg_motion, pose_trajectory
+from mechsyn.kinematics import (SINGULAR_SIN, Path, PoseTrajectory, joint_pose_jacobian, leg_motion, pose_text,
+                                pose_trajectory)
 from mechsyn.model.three_rrr import ThreeRRRModel
 from mechsyn.spec.models import Spec
 
@@ -58,7 +59,7 @@ def _angles(model: ThreeRRRModel, q: np.ndarray, prev: np.ndarray | None) -> np.
 
 
 def _pose_text(t: float, q) -> str:
-    return f"t = {t:.6g} s, pose (x = {q[0]:.6g} m, y = {q[1]:.6g} m, phi = {q[2]:.6g} rad)"
+    return f"t = {t:.6g} s, pose {pose_text(q)}"
 
 
 def continuation(model: ThreeRRRModel, weights: np.ndarray, dI: float, u: np.ndarray, t: np.ndarray,
@@ -120,8 +121,7 @@ def plan(spec: Spec, samples: int = 401) -> TrajectoryResult:
                             "the shaking force")
     weights = np.array([leg.coefficients["A"] for leg in legs] + [leg.coefficients["D"] for leg in legs])
     dI = model.platform_inertia - pr["inertia_point_masses"]
-    path = Path(np.array([tr.from_, *(tr.waypoints or []), tr.to], float), tr.path)
-    phi_start, phi_normal_end = _phis(tr.phi, float(model.home[2]))
+    path, phi_start, phi_normal_end = path_of(tr, float(model.home[2]))
     t = np.linspace(0.0, tr.duration, samples)
     u, du, ddu = path.time_law(t, tr.duration)
     phi_u, theta, C = continuation(model, weights, dI, u, t, path, phi_start)

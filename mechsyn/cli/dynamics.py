@@ -124,7 +124,7 @@ def simulate(
         from mechsyn.report.markdown import simulation_report
 
         model = SpringRPRModel.from_spec(s)
-        f = {"result.json": dumps(result), "motion.png": figures.time_series_figure(result, "Free motion" if not any(tau) else "Actuated motion"),
+        f = {"result.json": dumps(result), "motion.png": figures.time_series_figure(result, "Free motion" if profile is None and not any(tau) else "Actuated motion"),
              "path.png": figures.platform_path_figure(model, result)}
         f["report.md"] = simulation_report(result, [("motion.png", "Pose and energy against time"), ("path.png", "Platform path")])
         return f

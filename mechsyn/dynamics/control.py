@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mechsyn.dynamics.equations import bias, input_matrix, mass_matrix, passive_forces
+from mechsyn.dynamics.equations import bias, com_offset, input_matrix, mass_matrix, passive_forces
 from mechsyn.dynamics.simulate import collapse_event, tolerances
 from mechsyn.errors import AnalysisError
 from mechsyn.kinematics import quintic
@@ -46,8 +46,7 @@ def output(model: SpringRPRModel, kind: str, legs: list[int], q: np.ndarray, qd:
     if kind == "origin":
         return q[:2].copy(), np.eye(3)[:2], np.zeros(2), np.array([False, False])
     if kind == "com":
-        c, s = math.cos(q[2]), math.sin(q[2])
-        sc = np.array([c * model.com[0] - s * model.com[1], s * model.com[0] + c * model.com[1]])
+        sc = com_offset(model, q)
         Dh = np.array([[1.0, 0.0, -sc[1]], [0.0, 1.0, sc[0]]])
         return q[:2] + sc, Dh, -qd[2] ** 2 * sc, np.array([False, False])
     if kind == "theta":
@@ -186,10 +185,8 @@ def control(spec: Spec, q_from, q_to, actuators: list[int], duration: float, set
     u = np.zeros((len(sol.t), 3))
     for n, (tn, qn, qdn) in enumerate(zip(sol.t, q, qd)):
         u[n, legs] = law(tn, qn, qdn)
-    com = lambda p: p[:2] + np.array([math.cos(p[2]) * model.com[0] - math.sin(p[2]) * model.com[1],
-                                      math.sin(p[2]) * model.com[0] + math.cos(p[2]) * model.com[1]])
     end = q[-1]
-    err = {"position": float(np.linalg.norm(com(end) - com(q1))),
+    err = {"position": float(np.linalg.norm(model.com_world(end) - model.com_world(q1))),
            "angle": float(abs((end[2] - q1[2] + math.pi) % (2 * math.pi) - math.pi)),
            "origin": float(np.linalg.norm(end[:2] - q1[:2]))}
     return ControlResult(
@@ -207,10 +204,8 @@ def summary_table(model: SpringRPRModel, q0, q1, q_end) -> list[dict]:
     def row(q):
         q = np.asarray(q, float)
         t = terms(model, q)
-        c, s = math.cos(q[2]), math.sin(q[2])
-        com = q[:2] + np.array([c * model.com[0] - s * model.com[1], s * model.com[0] + c * model.com[1]])
         B1 = t.d[0] + model.base[0]
-        return {"com": com.tolist(), "B1": B1.tolist(), "theta1": float(math.atan2(t.d[0, 1], t.d[0, 0])),
+        return {"com": model.com_world(q).tolist(), "B1": B1.tolist(), "theta1": float(math.atan2(t.d[0, 1], t.d[0, 0])),
                 "phi": float(q[2])}
 
     return [{"state": name, **row(q)} for name, q in (("initial", q0), ("desired", q1), ("reached", q_end))]
