@@ -44,3 +44,12 @@ class SpecError(MechsynError):
 
 class AnalysisError(MechsynError):
     """A well-formed request that cannot be carried out (unreachable pose, singular configuration)."""
+
+
+def require_spec(spec: object):
+    """`spec` itself when it is a loaded Spec; AnalysisError otherwise (e.g. a path or a dict)."""
+    from mechsyn.spec.models import Spec
+
+    if not isinstance(spec, Spec):
+        raise AnalysisError(f"expected a spec loaded by mechsyn.load_spec, got {type(spec).__name__}")
+    return spec

@@ -226,14 +226,19 @@ def three_rrr_topology(base: np.ndarray, E: np.ndarray, B: np.ndarray) -> Topolo
     return Topology(tuple(links), 0, tuple(joints))
 
 
-def _pose_text(q: np.ndarray) -> str:
+def configuration_text(q: np.ndarray) -> str:
+    """The pose of a mobility result's `configuration` (m, m, rad)."""
     return f"x={q[0]:.6g} m, y={q[1]:.6g} m, phi={q[2]:.6g} rad"
 
 
 def mobility(spec: Spec, pose: tuple[float, float, float] | None = None) -> MobilityResult:
-    """Mobility of the spec's mechanism at `pose` (default: its home pose; ignored for linkages)."""
+    """Mobility of the spec's mechanism at `pose` (m, m, rad; default: its home pose). A linkage is
+    analysed at the configuration its spec gives: a pose is refused (AnalysisError)."""
     mech = spec.mechanism
     if isinstance(mech, Linkage):
+        if pose is not None:
+            raise AnalysisError("a linkage spec is analysed at the configuration its joints give; a pose "
+                                "(--pose) applies to spring-3rpr and 3rrr specs only")
         return analyse(linkage_topology(mech), spec.name, mech.type, "as given in the spec")
     if isinstance(mech, SpringRPR):
         from mechsyn.model.spring_rpr import SpringRPRModel
@@ -241,12 +246,12 @@ def mobility(spec: Spec, pose: tuple[float, float, float] | None = None) -> Mobi
         model = SpringRPRModel.from_spec(spec)
         q = np.asarray(pose if pose is not None else model.home, float)
         top = spring_rpr_topology(model.base, model.points(q))
-        return analyse(top, spec.name, mech.type, _pose_text(q))
+        return analyse(top, spec.name, mech.type, configuration_text(q))
     if isinstance(mech, ThreeRRR):
         from mechsyn.model.three_rrr import ThreeRRRModel
 
         model = ThreeRRRModel.from_spec(spec)
         q = np.asarray(pose if pose is not None else model.home, float)
         top = three_rrr_topology(model.base, model.elbows(q), model.points(q))
-        return analyse(top, spec.name, mech.type, _pose_text(q))
+        return analyse(top, spec.name, mech.type, configuration_text(q))
     raise TypeError(type(mech))  # pragma: no cover

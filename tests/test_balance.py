@@ -202,7 +202,7 @@ def test_cli_json_and_out(tmp_path):
 
 def test_dof_of_balanced_mechanism():
     r = run_cli("dof", str(RRR), "--balanced", "--format", "json")
-    d = json.loads(r.stdout)
+    d = json.loads(r.stdout)[0]
     assert (d["gruebler"], d["numeric"]) == (3, 3) and d["joints"] == {"revolute": 24, "gear": 6}
 
 

@@ -25,11 +25,11 @@ def test_out_folder_written_and_replaced(tmp_path):
     out = tmp_path / "res"
     r = run_cli("dof", str(SPECS / "spring-3rpr.yaml"), "--out", str(out))
     assert r.exit_code == 0, r.stderr
-    assert json.loads((out / "result.json").read_text())["numeric"] == 3
+    assert json.loads((out / "result.json").read_text())[0]["numeric"] == 3
     assert "Gruebler" in (out / "report.md").read_text()
-    (out / "stale.txt").write_text("old")
+    (out / "report.md").write_text("an old report")  # a file mechsyn wrote: replaced
     assert run_cli("dof", str(SPECS / "spring-3rpr.yaml"), "--out", str(out)).exit_code == 0
-    assert not (out / "stale.txt").exists()
+    assert "Gruebler" in (out / "report.md").read_text()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["res"]  # no temporary folders left
 
 
@@ -48,8 +48,7 @@ def test_write_folder_cleans_up_on_error(tmp_path):
         raise RuntimeError("disk on fire")
 
     target = tmp_path / "x"
-    target.mkdir()
-    (target / "keep.txt").write_text("previous result")
+    write_folder(target, {"keep.txt": "previous result"})
     try:
         write_folder(target, {"a.json": "{}", "b.png": boom})
     except RuntimeError:

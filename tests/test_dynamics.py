@@ -133,7 +133,7 @@ def test_controllability_table_matches_direct_rank(spec, eqs):
 
 
 def test_cli_simulate_and_control(tmp_path):
-    r = run_cli("simulate", str(RPR), "--from-equilibrium", "0", "--velocity", "0.1,0,0.2", "--duration", "2",
+    r = run_cli("simulate", str(RPR), "--from", "0", "--velocity", "0.1,0,0.2", "--duration", "2",
                 "--format", "json", "--check")
     assert r.exit_code == 0, r.stderr
     d = json.loads(r.stdout)
@@ -152,15 +152,15 @@ def test_cli_simulate_and_control(tmp_path):
 
 
 @pytest.mark.parametrize("args,words", [
-    (("simulate", "--from-equilibrium", "99"), "does not exist"),
-    (("simulate", "--pose", "1,2"), "--pose"),
-    (("simulate",), "exactly one"),
+    (("simulate", "--from", "99"), "does not exist"),
+    (("simulate", "--from", "1,2"), "--from"),
+    (("simulate",), "give the start with --from"),
     (("control", "--from", "0", "--to", "1", "--actuators", "A4"), "--actuators"),
     (("control", "--from", "0", "--to", "1", "--actuators", "A1", "--outputs", "pose"), "as many outputs"),
     (("control", "--from", "0", "--to", "1", "--bandwidth", "-2"), "bandwidth"),
     (("control", "--from", "0", "--to", "1", "--settle", "-1"), "settle"),
     (("control", "--from", "0", "--to", "1,2"), "--to"),
-    (("simulate", "--pose", "1,1,0", "--duration", "-1"), "duration"),
+    (("simulate", "--from", "1,1,0", "--duration", "-1"), "duration"),
 ])
 def test_cli_bad_input(args, words):
     r = run_cli(args[0], str(RPR), *args[1:])
@@ -168,7 +168,7 @@ def test_cli_bad_input(args, words):
 
 
 def test_cli_wrong_type():
-    r = run_cli("simulate", str(SPECS / "reactionless-3rrr.yaml"), "--pose", "0,0,0")
+    r = run_cli("simulate", str(SPECS / "reactionless-3rrr.yaml"), "--from", "0,0,0")
     assert r.exit_code == 2 and "spring-3rpr" in r.stderr
 
 
@@ -177,7 +177,7 @@ def test_torque_profile_work_balances_energy(spec, eqs, tmp_path):
     u . (H^T q') over the samples), and the profile is interpolated as written."""
     prof = tmp_path / "p.csv"
     prof.write_text("t,T1,T2,T3\n0,0,0,0\n0.5,2.0,0,-1.0\n1.0,0,0,0\n")
-    r = run_cli("simulate", str(RPR), "--from-equilibrium", "0", "--torque-profile", str(prof), "--duration", "1.5",
+    r = run_cli("simulate", str(RPR), "--from", "0", "--torque-profile", str(prof), "--duration", "1.5",
                 "--samples", "3001", "--format", "json", "--check")
     assert r.exit_code == 0, r.stderr
     d = json.loads(r.stdout)
@@ -194,7 +194,7 @@ def test_torque_profile_work_balances_energy(spec, eqs, tmp_path):
 def test_bad_torque_profile(tmp_path):
     prof = tmp_path / "p.csv"
     prof.write_text("0,0,0,0\n0.5,1,0\n")
-    r = run_cli("simulate", str(RPR), "--from-equilibrium", "0", "--torque-profile", str(prof))
+    r = run_cli("simulate", str(RPR), "--from", "0", "--torque-profile", str(prof))
     assert r.exit_code == 2 and "p.csv:2:" in r.stderr
 
 

@@ -266,8 +266,8 @@ def test_cli_out_folder(tmp_path):
     r = run_cli("equilibria", str(SPECS / "spring-3rpr.yaml"), "--out", str(out), "--check")
     assert r.exit_code == 0, r.stderr
     names = {p.name for p in out.iterdir()}
-    assert {"result.json", "report.md", "stable.png", "energy-map.png", "equilibrium-0.png", "equilibrium-19.png"} <= names
-    assert (out / "equilibrium-0.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert {"result.json", "report.md", "stable.png", "energy-map.png", "equilibrium-00.png", "equilibrium-19.png"} <= names
+    assert (out / "equilibrium-00.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "| 19 |" in (out / "report.md").read_text()
 
 

@@ -80,13 +80,14 @@ def test_example_specs_dof_json():
     data = json.loads(r.stdout)
     assert [(d["gruebler"], d["numeric"]) for d in data] == [(3, 3), (3, 3)]
     single = json.loads(run_cli("dof", str(SPECS / "spring-3rpr.yaml"), "--format", "json").stdout)
-    assert single["gruebler"] == 3 and single["numeric"] == 3
+    assert isinstance(single, list) and single[0]["gruebler"] == 3 and single[0]["numeric"] == 3
 
 
 def test_check_flag_exits_1_on_disagreement():
     assert run_cli("dof", str(SPECS / "linkages" / "four-bar.yaml"), "--check").exit_code == 0
     r = run_cli("dof", str(SPECS / "linkages" / "four-bar-flattened.yaml"), "--check", "--format", "json")
-    assert r.exit_code == 1 and json.loads(r.stdout)["numeric"] == 2
+    assert r.exit_code == 1 and json.loads(r.stdout)[0]["numeric"] == 2
+    assert "numeric 2 != Gruebler-Kutzbach 1" in r.stderr
 
 
 def _rrr_linkage(parallelogram: bool, rotors: bool, ext: float = 0.15) -> dict:

@@ -172,7 +172,7 @@ def test_cli_bad_spec_exit_2_no_traceback(tmp_path, rpr_text):
 def test_cli_stdin(rpr_text):
     r = run_cli("validate", "-", "--format", "json", input=rpr_text)
     assert r.exit_code == 0, r.stderr
-    assert yaml.safe_load(r.stdout)["type"] == "spring-3rpr"
+    assert yaml.safe_load(r.stdout)[0]["type"] == "spring-3rpr"
     r = run_cli("validate", "-", input="name: [")
     assert r.exit_code == 2 and "<stdin>:" in r.stderr
 

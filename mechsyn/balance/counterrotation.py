@@ -18,11 +18,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mechsyn.balance.bodies import Body, Rotor
-from mechsyn.balance.design import Infeasible, LegDesign, design_leg, original_bodies, platform_replacement
+from mechsyn.balance.design import (Infeasible, LegDesign, arm_warnings, design_leg, original_bodies,
+                                    platform_replacement)
 from mechsyn.balance.shaking import shaking
-from mechsyn.errors import AnalysisError
+from mechsyn.errors import AnalysisError, require_spec
 from mechsyn.kinematics import Path, PoseTrajectory, leg_motion, pose_trajectory
-from mechsyn.mobility import JointDef, Topology, analyse
+from mechsyn.mobility import JointDef, Topology, analyse, configuration_text
 from mechsyn.model.three_rrr import ThreeRRRModel
 from mechsyn.spec.models import Spec, ThreeRRR
 
@@ -57,11 +58,12 @@ class CounterRotationResult:
     added_inertia: float
     verification: dict
     mobility: dict
+    warnings: list[str] = field(default_factory=list)
     samples: dict = field(default_factory=dict)
 
 
 def _require(spec: Spec):
-    mech = spec.mechanism
+    mech = require_spec(spec).mechanism
     if not isinstance(mech, ThreeRRR):
         raise AnalysisError(f"mechanism.type: balancing needs type 3rrr (got {mech.type})")
     bal = spec.balance
@@ -131,12 +133,15 @@ def balanced_topology(model: ThreeRRRModel, legs: list[LegDesign], q: np.ndarray
     return Topology(tuple(links), 0, tuple(joints))
 
 
-def balanced_mobility(spec: Spec, with_rotors: bool = True):
-    """MobilityResult of the balanced mechanism (parallelograms, and gear pairs) at home."""
+def balanced_mobility(spec: Spec, with_rotors: bool = True, pose: tuple[float, float, float] | None = None):
+    """MobilityResult of the balanced mechanism (parallelograms, and gear pairs) at `pose` (default home;
+    m, m, rad)."""
     model, legs = designs(spec)
-    top = balanced_topology(model, legs, model.home, with_rotors)
+    q = np.asarray(pose if pose is not None else model.home, float)
+    top = balanced_topology(model, legs, q, with_rotors)
     what = "parallelograms and counter-rotation gears" if with_rotors else "parallelograms"
-    return analyse(top, spec.name, "3rrr (balanced)", f"home pose, with {what}")
+    where = "home pose" if pose is None else configuration_text(q)
+    return analyse(top, spec.name, "3rrr (balanced)", f"{where}, with {what}")
 
 
 def verify(model: ThreeRRRModel, legs: list[LegDesign], rotors: list[list[Rotor]], traj: PoseTrajectory) -> tuple[dict, dict]:
@@ -188,5 +193,6 @@ def counterrotation(spec: Spec, samples: int = 401) -> CounterRotationResult:
         added_inertia=float(sum(r.inertia for rs in rotors for r in rs)),
         verification=summary,
         mobility={"gruebler": mob.gruebler, "numeric": mob.numeric, "agree": mob.agree},
+        warnings=arm_warnings(model, legs),
         samples={key: np.asarray(v).tolist() for key, v in series.items()},
     )

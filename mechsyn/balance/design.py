@@ -142,3 +142,19 @@ def platform_replacement(model: ThreeRRRModel) -> dict:
         "inertia_mismatch": inertia_mismatch,
         "satisfied": bool(math.hypot(*offset) <= 1e-9 * math.sqrt(scale / m) and abs(inertia_mismatch) <= 1e-9 * scale),
     }
+
+
+ARM_WARNING = 3.0  # warn when a counterweight link is longer than this many times the leg's longest link
+
+
+def arm_warnings(model: ThreeRRRModel, legs: list[LegDesign]) -> list[str]:
+    """Engineering warnings: counterweight links far longer than the leg they balance."""
+    out = []
+    for i, leg in enumerate(legs):
+        longest = max(float(model.l1[i]), float(model.l2[i]))
+        name, arm = max(((k, v) for k, v in leg.link_lengths.items() if k in ("link 1", "link 4")), key=lambda kv: kv[1])
+        if arm > ARM_WARNING * longest:
+            out.append(f"leg {i + 1}: the counterweight {name} is {arm:.3g} m long, {arm / longest:.2g} times the "
+                       f"leg's longest link ({longest:.3g} m); a larger balance.parallelogram.m4 "
+                       "shortens it, at the cost of added mass")
+    return out

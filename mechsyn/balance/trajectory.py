@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mechsyn.balance.counterrotation import LAYOUT, designs, path_of
-from mechsyn.balance.design import LegDesign, original_bodies, platform_replacement
+from mechsyn.balance.design import LegDesign, arm_warnings, original_bodies, platform_replacement
 from mechsyn.balance.shaking import shaking
 from mechsyn.errors import AnalysisError
 from mechsyn.kinematics import (SINGULAR_SIN, Path, PoseTrajectory, joint_pose_jacobian, leg_motion, pose_text,
@@ -48,6 +48,7 @@ class TrajectoryResult:
     invariant_drift: float
     phi_end: float
     verification: dict
+    warnings: list[str] = field(default_factory=list)
     samples: dict = field(default_factory=dict)
 
 
@@ -173,6 +174,7 @@ def plan(spec: Spec, samples: int = 401) -> TrajectoryResult:
         invariant_drift=float(np.max(np.abs(G_all - C))),
         phi_end=float(q[-1, 2]),
         verification=verification,
+        warnings=arm_warnings(model, legs),
         samples={"t": t.tolist(), "x": q[:, 0].tolist(), "y": q[:, 1].tolist(), "phi": q[:, 2].tolist(),
                  "phi_normal": phi_n.tolist(), "theta": theta_all.T.tolist(), "theta_rate": rates.T.tolist(),
                  "shaking_moment": m.tolist(), "normal_shaking_moment": mn.tolist(),

@@ -2,19 +2,58 @@
 
 from __future__ import annotations
 
+from typing import Optional
+
 import typer
+from typer.core import TyperArgument
 
 from mechsyn.cli import balance, dof, dynamics, equilibria, schema, validate
+
+
+# Typer 0.29 writes an argument as "{SPEC}..." with its Python type ("<list[str]>") in the help;
+# our arguments carry metavars that say more, so show those alone.
+def _argument_usage(self) -> str:
+    name = self.display_name_raw
+    return name if self.metavar is not None or self.nargs == 1 else f"{name}..."
+
+
+TyperArgument._usage_display_name = _argument_usage
+TyperArgument.display_type_rich = lambda self, ctx: None
 
 app = typer.Typer(
     name="mechsyn",
     help="Design and synthesis of planar parallel mechanisms. SI units throughout; angles in radians.\n\n"
     "Exit codes: 0 success, 1 a requested --check failed, 2 bad input or usage.",
-    no_args_is_help=True,
+    invoke_without_command=True,
     pretty_exceptions_enable=False,
-    add_completion=False,
+    add_completion=True,
     rich_markup_mode=None,
+    context_settings={"help_option_names": ["-h", "--help"]},
 )
+
+
+def _version(value: bool) -> None:
+    if value:
+        from mechsyn import __version__
+
+        typer.echo(f"mechsyn {__version__}")
+        raise typer.Exit(0)
+
+
+@app.callback()
+def _root(
+    ctx: typer.Context,
+    version: Optional[bool] = typer.Option(None, "--version", "-V", callback=_version, is_eager=True,
+                                           help="Print mechsyn's version and exit."),
+) -> None:
+    """Design and synthesis of planar parallel mechanisms. SI units throughout; angles in radians.
+
+    Exit codes: 0 success, 1 a requested --check failed, 2 bad input or usage."""
+    if ctx.invoked_subcommand is None:  # bare `mechsyn`: the help, exit 0
+        typer.echo(ctx.get_help())
+        raise typer.Exit(0)
+
+
 app.command("validate")(validate.validate)
 app.command("schema")(schema.schema)
 app.command("dof")(dof.dof)

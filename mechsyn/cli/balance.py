@@ -8,7 +8,8 @@ from typing import Optional
 
 import typer
 
-from mechsyn.cli.common import FORMAT_OPTION, OUT_OPTION, SPEC_ARGUMENT, Format, emit, fail, guard, load, write_out
+from mechsyn.cli.common import (FORCE_OPTION, FORMAT_OPTION, OUT_OPTION, SPEC_ARGUMENT, Format, check_failed, check_out,
+                                emit, fail, guard, load, warn, write_out)
 
 
 class Method(str, enum.Enum):
@@ -21,11 +22,13 @@ def balance(
     method: Method = typer.Option(Method.counterrotation, help="counterrotation: parallelograms plus rotors; "
                                   "trajectory: parallelograms, no rotors, a momentum-preserving phi(t)."),
     samples: int = typer.Option(401, min=11, max=200_001, help="Time samples of the verification motion."),
-    tol: float = typer.Option(1e-9, help="--check threshold on the balanced/unbalanced shaking ratio."),
+    tol: float = typer.Option(1e-9, min=0.0, max=1.0, help="--check threshold on the balanced/unbalanced shaking ratio."),
     check: bool = typer.Option(False, "--check", help="Exit 1 when the shaking ratio exceeds --tol."),
-    animate: bool = typer.Option(False, "--animate", help="trajectory: also write motion.gif to --out."),
+    animate: bool = typer.Option(False, "--animate", help="trajectory: also write motion.gif (the planned motion, "
+                                 "to scale, counterweights included) to --out."),
     fmt: Format = FORMAT_OPTION,
     out: Optional[Path] = OUT_OPTION,
+    force: bool = FORCE_OPTION,
 ) -> None:
     """Make a 3rrr spec reactionless (no shaking force or moment on the base) and verify it by inverse
     dynamics along balance.trajectory. Lengths m, masses kg, inertias kg m^2, angles rad."""
@@ -34,6 +37,7 @@ def balance(
     s = load(spec)
     if animate and (method is not Method.trajectory or out is None):
         raise fail("--animate needs --method trajectory and --out DIR")
+    check_out(out, force)
     if method is Method.counterrotation:
         from mechsyn.balance.counterrotation import counterrotation
 
@@ -61,10 +65,15 @@ def balance(
             out_files["report.md"] = balance_report(result, caps)
         else:
             out_files.update(figures.trajectory_figures(model, result, animate=animate))
-            out_files["report.md"] = trajectory_report(result, [(k, k) for k in out_files if k.endswith(".png")])
+            caps = [("phi-x.png", "Platform orientation phi along the path: momentum-preserving plan vs linear interpolation"),
+                    ("joints.png", "Joint angles and rates of the planned motion"),
+                    ("shaking.png", "Shaking moment and force on the base: planned vs normal motion")]
+            out_files["report.md"] = trajectory_report(result, caps, animation="motion.gif" if animate else None)
         return out_files
 
-    write_out(out, files)
+    for w in result.get("warnings", []):
+        warn(w)
+    write_out(out, files, force)
 
     def table():
         from mechsyn.report.tables import balance_table
@@ -72,5 +81,11 @@ def balance(
         return balance_table(result)
 
     emit(fmt, result, table)
-    if check and not result["verification"]["ratio"] <= tol:
-        raise typer.Exit(1)
+    v = result["verification"]
+    if check and not v["ratio"] <= tol:
+        if "force_ratio" in v:
+            what = "shaking ratio balanced/original, worst of force and moment: " + (
+                "force" if v["force_ratio"] >= v["moment_ratio"] else "moment")
+        else:
+            what = "shaking moment ratio planned/normal motion"
+        raise check_failed(what, f"{v['ratio']:.3e}", f"--tol {tol:g}")

@@ -19,26 +19,57 @@ class Format(str, enum.Enum):
 
 
 FORMAT_OPTION = typer.Option(Format.table, "--format", "-f", help="table (rich, human) or json (one JSON document on stdout).")
-OUT_OPTION = typer.Option(None, "--out", "-o", help="Write result.json, report.md and figures to this folder (replaced atomically).", file_okay=False)
-SPEC_ARGUMENT = typer.Argument(..., help="Spec file (YAML), or - for stdin.", show_default=False)
+OUT_OPTION = typer.Option(None, "--out", "-o", help="Write result.json, report.md and figures to this folder. A folder "
+                          "mechsyn wrote is replaced atomically; any other existing folder is refused unless --force.",
+                          file_okay=False, show_default=False)
+FORCE_OPTION = typer.Option(False, "--force", help="With --out: write into an existing folder that holds other files "
+                            "(files of the same names are replaced; all other files are kept).")
+SPEC_ARGUMENT = typer.Argument(..., help="Spec file (YAML), or - for stdin.", show_default=False, metavar="SPEC")
+SPECS_ARGUMENT = typer.Argument(..., help="Spec files (YAML), or - for stdin.", show_default=False, metavar="SPEC...")
+
+
+WIDE = 10_000  # console width when not a terminal: tables keep their natural width, nothing is cut
+
+
+def _console(stderr: bool):
+    from rich.console import Console
+
+    c = Console(stderr=stderr, highlight=False)
+    if not c.is_terminal:
+        c = Console(stderr=stderr, highlight=False, width=WIDE)
+    return c
 
 
 def stderr_console():
-    from rich.console import Console
-
-    return Console(stderr=True, highlight=False)
+    return _console(True)
 
 
 def stdout_console():
-    from rich.console import Console
-
-    return Console(highlight=False)
+    return _console(False)
 
 
 def fail(message: str, code: int = 2) -> "typer.Exit":
-    """Print `message` in red on stderr and return the Exit to raise."""
-    stderr_console().print(f"[bold red]error:[/] {message}", soft_wrap=True)
+    """Print `message` (plain text, never rich markup) in red on stderr and return the Exit to raise."""
+    from rich.markup import escape
+
+    stderr_console().print(f"[bold red]error:[/] {escape(message)}", soft_wrap=True)
     return typer.Exit(code)
+
+
+def warn(message: str) -> None:
+    """One engineering warning on stderr (the result's JSON carries it too)."""
+    from rich.markup import escape
+
+    stderr_console().print(f"[bold yellow]warning:[/] {escape(message)}", soft_wrap=True)
+
+
+def check_failed(what: str, measured: str, limit: str) -> "typer.Exit":
+    """The one stderr line of a failed --check (the check, the measured value, the limit) and exit 1."""
+    from rich.markup import escape
+
+    stderr_console().print(f"[bold red]check failed:[/] {escape(what)}: {escape(measured)} (limit {escape(limit)})",
+                           soft_wrap=True)
+    return typer.Exit(1)
 
 
 def load(spec_arg: str):
@@ -51,10 +82,42 @@ def load(spec_arg: str):
             return load_spec(sys.stdin.buffer.read((1 << 20) + 1), source="<stdin>")
         return load_spec(Path(spec_arg))
     except SpecError as exc:
-        console = stderr_console()
-        for p in exc.problems:
-            console.print(f"[bold red]error:[/] {p.render(exc.source)}", markup=True, soft_wrap=True, highlight=False)
+        _print_problems(exc.source, exc.problems)
         raise typer.Exit(2) from None
+
+
+def _print_problems(source: str, problems) -> None:
+    from rich.markup import escape
+
+    console = stderr_console()
+    for p in problems:
+        console.print(f"[bold red]error:[/] {escape(p.render(source))}", soft_wrap=True)
+
+
+def load_each(spec_args: list[str], analyse: Callable[[Any], Any]) -> tuple[list[dict[str, Any]], bool]:
+    """For commands taking several SPECs: load and analyse each one; (one plain object per spec, any failed).
+
+    Each object starts with "spec" (the argument as given); a spec that failed is {"spec", "error": [...]},
+    every problem {"path", "line", "column", "reason"} (line and column when known; also printed on stderr)."""
+    from mechsyn.errors import AnalysisError, Problem, SpecError
+    from mechsyn.report.jsonify import plain
+    from mechsyn.spec.loader import load_spec
+
+    out, failed = [], False
+    for arg in spec_args:
+        source = "<stdin>" if arg == "-" else arg
+        try:
+            spec = load_spec(sys.stdin.buffer.read((1 << 20) + 1), source="<stdin>") if arg == "-" else load_spec(Path(arg))
+            result = plain(analyse(spec))
+            out.append({"spec": arg, **result})
+        except (SpecError, AnalysisError) as exc:
+            problems = exc.problems if isinstance(exc, SpecError) else [Problem("", str(exc))]
+            _print_problems(source, problems)
+            out.append({"spec": arg, "error": [{k: v for k, v in (("path", p.path), ("line", p.line),
+                                                ("column", p.column), ("reason", p.reason)) if v is not None}
+                                               for p in problems]})
+            failed = True
+    return out, failed
 
 
 def guard(fn: Callable[[], Any], source: str | None = None) -> Any:
@@ -80,21 +143,70 @@ def emit(fmt: Format, data: Any, table: Callable[[], Any]) -> None:
         stdout_console().print(table())
 
 
-def write_out(out: Path | None, files: Callable[[], dict[str, Any]]) -> None:
-    """Write the output folder atomically; report where on stderr."""
+def check_out(out: Path | None, force: bool) -> None:
+    """Refuse an --out folder that cannot be written safely, before any work is done (exit 2)."""
     if out is None:
         return
-    from mechsyn.report.output import write_folder
+    from mechsyn.report.output import OutputError, check_target
 
     try:
-        write_folder(out, files())
+        check_target(out, force)
+    except OutputError as exc:
+        raise fail(str(exc)) from None
+
+
+def _terminate(signum, frame):  # SIGTERM -> an exception, so the temporary folder is removed
+    raise SystemExit(128 + signum)
+
+
+def write_out(out: Path | None, files: Callable[[], dict[str, Any]], force: bool = False) -> None:
+    """Write the output folder atomically (see mechsyn.report.output); report where on stderr."""
+    if out is None:
+        return
+    import signal
+    import threading
+
+    from mechsyn.report.output import OutputError, write_folder
+
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _terminate) if main else None
+    try:
+        with progress_bar("writing figures") as advance:
+            write_folder(out, _counting(files(), advance), force)
+    except OutputError as exc:
+        raise fail(str(exc)) from None
     except OSError as exc:
         raise fail(f"cannot write {out}: {exc.strerror or exc}") from None
+    finally:
+        if main:
+            signal.signal(signal.SIGTERM, previous)
     stderr_console().print(f"wrote {out}/")
 
 
+def _counting(files: dict[str, Any], advance: Callable[[float], None]) -> dict[str, Any]:
+    """Wrap the writers of `files` so that each file written advances the progress bar."""
+    total = max(len(files), 1)
+    done = [0]
+
+    def wrap(name, content):
+        def write(path):
+            advance(done[0] / total, f"writing {name}")
+            if callable(content):
+                content(path)
+            elif isinstance(content, bytes):
+                path.write_bytes(content)
+            else:
+                path.write_text(content, encoding="utf-8")
+            done[0] += 1
+            advance(done[0] / total)
+        return write
+
+    return {name: wrap(name, c) for name, c in files.items()}
+
+
 class progress_bar:
-    """Context manager yielding `advance(fraction)`: a rich progress bar on stderr (terminals only)."""
+    """Context manager yielding `advance(fraction, what=None)`: a rich progress bar with a spinner on stderr
+    (terminals only); `what` replaces the bar's description."""
 
     def __init__(self, what: str):
         self.what = what
@@ -103,13 +215,18 @@ class progress_bar:
     def __enter__(self):
         console = stderr_console()
         if not console.is_terminal:
-            return lambda fraction: None
-        from rich.progress import Progress
+            return lambda fraction, what=None: None
+        from rich.progress import BarColumn, Progress, SpinnerColumn, TaskProgressColumn, TextColumn, TimeElapsedColumn
 
-        self._progress = Progress(console=console, transient=True)
+        self._progress = Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(), TaskProgressColumn(),
+                                  TimeElapsedColumn(), console=console, transient=True)
         self._progress.start()
         task = self._progress.add_task(self.what, total=1.0)
-        return lambda fraction: self._progress.update(task, completed=min(1.0, fraction))
+
+        def advance(fraction: float, what: str | None = None) -> None:
+            self._progress.update(task, completed=min(1.0, fraction), **({"description": what} if what else {}))
+
+        return advance
 
     def __exit__(self, *exc):
         if self._progress is not None:

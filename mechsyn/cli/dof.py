@@ -7,7 +7,8 @@ from typing import Optional
 
 import typer
 
-from mechsyn.cli.common import FORMAT_OPTION, OUT_OPTION, Format, emit, fail, guard, load, write_out
+from mechsyn.cli.common import (FORCE_OPTION, FORMAT_OPTION, OUT_OPTION, SPECS_ARGUMENT, Format, check_failed,
+                                check_out, emit, fail, load_each, write_out)
 
 
 def _pose(text: str | None):
@@ -23,33 +24,34 @@ def _pose(text: str | None):
 
 
 def dof(
-    specs: list[str] = typer.Argument(..., help="Spec files (YAML), or - for stdin."),
+    specs: list[str] = SPECS_ARGUMENT,
     pose: Optional[str] = typer.Option(None, help="Pose X,Y,PHI (m, m, rad) for spring-3rpr / 3rrr; default: the spec's home."),
     balanced: bool = typer.Option(False, "--balanced", help="3rrr: the balanced mechanism (auxiliary parallelograms "
                                   "from balance.parallelogram and counter-rotation gear pairs) instead of the plain one."),
     check: bool = typer.Option(False, "--check", help="Exit 1 when the numeric mobility differs from Gruebler-Kutzbach."),
     fmt: Format = FORMAT_OPTION,
     out: Optional[Path] = OUT_OPTION,
+    force: bool = FORCE_OPTION,
 ) -> None:
     """Mobility: Gruebler-Kutzbach count versus the rank of the closure-constraint Jacobian.
 
-    JSON: one object per spec ({"gruebler", "numeric", "agree", ...}); a list when several specs are given.
+    JSON: a list with one object per SPEC, in the order given ({"spec", "gruebler", "numeric", "agree", ...}),
+    or {"spec", "error"} for a spec that could not be analysed (then the exit code is 2).
     """
     from mechsyn.mobility import mobility
-    from mechsyn.report.jsonify import plain
 
     q = _pose(pose)
+    check_out(out, force)
 
-    def one(path: str):
-        spec = load(path)
+    def one(spec):
         if balanced:
             from mechsyn.balance.counterrotation import balanced_mobility
 
-            return balanced_mobility(spec)
+            return balanced_mobility(spec, pose=q)
         return mobility(spec, q)
 
-    results = [plain(guard(lambda s=s: one(s), s)) for s in specs]
-    data = results[0] if len(results) == 1 else results
+    data, failed = load_each(specs, one)
+    results = [r for r in data if "error" not in r]
 
     def files():
         from mechsyn.report.jsonify import dumps
@@ -57,13 +59,21 @@ def dof(
 
         return {"result.json": dumps(data), "report.md": mobility_report(results)}
 
-    write_out(out, files)
+    if results:
+        write_out(out, files, force)
 
     def table():
         from mechsyn.report.tables import mobility_table
 
         return mobility_table(results)
 
-    emit(fmt, data, table)
-    if check and not all(r["agree"] for r in results):
-        raise typer.Exit(1)
+    if results or fmt is Format.json:
+        emit(fmt, data, table)
+    if failed:
+        raise typer.Exit(2)
+    disagree = [r for r in results if not r["agree"]]
+    if check and disagree:
+        r = disagree[0]
+        raise check_failed(f"mobility of {r['spec']}", f"numeric {r['numeric']} != Gruebler-Kutzbach {r['gruebler']}"
+                           + (f" ({len(disagree)} of {len(results)} specs disagree)" if len(results) > 1 else ""),
+                           "equal counts")

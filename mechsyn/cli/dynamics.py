@@ -7,8 +7,8 @@ from typing import Optional
 
 import typer
 
-from mechsyn.cli.common import (FORMAT_OPTION, OUT_OPTION, SPEC_ARGUMENT, Format, emit, fail, guard, load,
-                                progress_bar, write_out)
+from mechsyn.cli.common import (FORCE_OPTION, FORMAT_OPTION, OUT_OPTION, SPEC_ARGUMENT, Format, check_failed, check_out,
+                                emit, fail, guard, load, progress_bar, warn, write_out)
 
 
 def _numbers(text: str, n: int, what: str) -> tuple[float, ...]:
@@ -83,39 +83,43 @@ def _read_profile(path: Path):
 
 def simulate(
     spec: str = SPEC_ARGUMENT,
-    from_equilibrium: Optional[int] = typer.Option(None, "--from-equilibrium", help="Start at equilibrium N (index in the `equilibria` result)."),
-    pose: Optional[str] = typer.Option(None, help="Start pose X,Y,PHI (m, m, rad) instead of an equilibrium."),
-    velocity: str = typer.Option("0,0,0", help="Initial VX,VY,OMEGA: platform-frame origin velocity (m/s) and phi rate (rad/s)."),
-    torque: str = typer.Option("0,0,0", help="Constant torques T1,T2,T3 at the base joints A1..A3 (N m)."),
-    torque_profile: Optional[Path] = typer.Option(None, "--torque-profile", dir_okay=False,
+    from_: Optional[str] = typer.Option(None, "--from", metavar="I|X,Y,PHI",
+                                        help="Start: equilibrium index (of the `equilibria` result) or pose X,Y,PHI "
+                                        "(m, m, rad), as in `control`."),
+    velocity: str = typer.Option("0,0,0", metavar="VX,VY,OMEGA",
+                                 help="Initial platform-frame origin velocity (m/s) and phi rate (rad/s)."),
+    torque: str = typer.Option("0,0,0", metavar="T1,T2,T3", help="Constant torques at the base joints A1..A3 (N m)."),
+    torque_profile: Optional[Path] = typer.Option(None, "--torque-profile", dir_okay=False, metavar="CSV",
                                                   help="CSV of t,T1,T2,T3 rows (s, N m), linearly interpolated "
                                                   "and held outside its span; replaces --torque."),
-    duration: float = typer.Option(5.0, help="Simulated time (s)."),
+    duration: float = typer.Option(5.0, min=1e-6, max=1e6, help="Simulated time (s)."),
     samples: int = typer.Option(501, min=2, max=1_000_001, help="Output samples."),
     rtol: Optional[float] = typer.Option(None, help="Integrator relative tolerance (default: spec analysis.simulation.rtol, 1e-10)."),
     atol: Optional[float] = typer.Option(None, help="Integrator absolute tolerance (default: spec analysis.simulation.atol, 1e-12)."),
-    check: bool = typer.Option(False, "--check", help="Exit 1 when the energy balance drifts by more than 1e-8 (relative)."),
+    tol: float = typer.Option(1e-8, min=0.0, help="--check threshold on the relative energy-balance drift."),
+    check: bool = typer.Option(False, "--check", help="Exit 1 when the energy balance drifts by more than --tol (relative)."),
     fmt: Format = FORMAT_OPTION,
     out: Optional[Path] = OUT_OPTION,
+    force: bool = FORCE_OPTION,
 ) -> None:
     """Integrate the free or actuated motion of a spring-3rpr platform (SI units, rad)."""
     from mechsyn.dynamics.simulate import simulate as run
     from mechsyn.report.jsonify import plain
 
     s = _spring_spec(spec)
-    if (from_equilibrium is None) == (pose is None):
-        raise fail("give exactly one of --from-equilibrium N and --pose X,Y,PHI")
-    q0 = _pose_of(str(from_equilibrium), _equilibria(s), "--from-equilibrium") if pose is None else list(_numbers(pose, 3, "--pose"))
+    if from_ is None:
+        raise fail("give the start with --from I (an equilibrium index) or --from X,Y,PHI (a pose)")
+    start = from_
+    q0 = _pose_of(start, _equilibria(s) if "," not in start else [], "--from")
     qd0, tau = _numbers(velocity, 3, "--velocity"), _numbers(torque, 3, "--torque")
-    for name, v in (("--rtol", rtol), ("--atol", atol)):
-        if v is not None and not v > 0:
-            raise fail(f"{name} must be > 0")
+    _tolerances(rtol, atol)
+    check_out(out, force)
     profile = _read_profile(torque_profile) if torque_profile is not None else None
     with progress_bar("simulating") as advance:
         result = plain(guard(lambda: run(s, q0, qd0, duration, tau, rtol, atol, samples, progress=advance,
                                          profile=profile), spec))
-    if from_equilibrium is not None:
-        result["start"]["equilibrium"] = from_equilibrium
+    if "," not in start:
+        result["start"]["equilibrium"] = int(start)
 
     def files():
         from mechsyn.model.spring_rpr import SpringRPRModel
@@ -129,7 +133,7 @@ def simulate(
         f["report.md"] = simulation_report(result, [("motion.png", "Pose and energy against time"), ("path.png", "Platform path")])
         return f
 
-    write_out(out, files)
+    write_out(out, files, force)
 
     def table():
         from mechsyn.report.tables import simulation_table
@@ -137,27 +141,39 @@ def simulate(
         return simulation_table(result)
 
     emit(fmt, result, table)
-    if check and not result["energy_drift"] <= 1e-8:
-        raise typer.Exit(1)
+    if check and not result["energy_drift"] <= tol:
+        raise check_failed("energy balance (E - E0 - work, relative to the energy scale)",
+                           f"drift {result['energy_drift']:.3e}", f"--tol {tol:g}")
+
+
+def _tolerances(rtol: float | None, atol: float | None) -> None:
+    """Integrator tolerances: finite, in (0, 1]; rtol at least 1e-14 (below that DOP853 cannot step)."""
+    for name, v, lo in (("--rtol", rtol, 1e-14), ("--atol", atol, 1e-300)):
+        if v is not None and not lo <= v <= 1.0:
+            raise fail(f"{name} must be a number in [{lo:g}, 1] (got {v:g})")
 
 
 def control(
     spec: str = SPEC_ARGUMENT,
-    from_: str = typer.Option(..., "--from", help="Start: equilibrium index (of the `equilibria` result) or pose X,Y,PHI."),
-    to: str = typer.Option(..., help="Target: equilibrium index or pose X,Y,PHI."),
-    actuators: str = typer.Option("A1,A2,A3", help="Actuated base joints, e.g. A1 or A1,A3."),
-    duration: float = typer.Option(2.0, help="Duration T of the reference motion (s)."),
-    settle: Optional[float] = typer.Option(None, help="Time simulated after T (s); default T."),
-    outputs: Optional[str] = typer.Option(None, help="Controlled outputs: pose (3 actuators), com or origin (2), "
+    from_: str = typer.Option(..., "--from", metavar="I|X,Y,PHI",
+                              help="Start: equilibrium index (of the `equilibria` result) or pose X,Y,PHI (m, m, rad)."),
+    to: str = typer.Option(..., metavar="J|X,Y,PHI", help="Target: equilibrium index or pose X,Y,PHI (m, m, rad)."),
+    actuators: str = typer.Option("A1,A2,A3", metavar="A1[,A2,A3]", help="Actuated base joints, e.g. A1 or A1,A3."),
+    duration: float = typer.Option(2.0, min=1e-6, max=1e6, help="Duration T of the reference motion (s)."),
+    settle: Optional[float] = typer.Option(None, min=0.0, max=1e6, help="Time simulated after T (s); default T."),
+    outputs: Optional[str] = typer.Option(None, metavar="pose|com|origin|theta",
+                                          help="Controlled outputs: pose (3 actuators), com or origin (2), "
                                           "theta (the actuated legs' angles; default for 1)."),
-    bandwidth: Optional[float] = typer.Option(None, help="Closed-loop natural frequency (rad/s); default 8/T."),
+    bandwidth: Optional[float] = typer.Option(None, min=1e-6, max=1e6,
+                                              help="Closed-loop natural frequency (rad/s); default 8/T."),
     rtol: Optional[float] = typer.Option(None, help="Integrator relative tolerance."),
     atol: Optional[float] = typer.Option(None, help="Integrator absolute tolerance."),
     samples: int = typer.Option(501, min=2, max=1_000_001, help="Output samples."),
-    tol: float = typer.Option(1e-6, help="--check threshold on the final position (m) and angle (rad) errors."),
+    tol: float = typer.Option(1e-6, min=0.0, help="--check threshold on the final position (m) and angle (rad) errors."),
     check: bool = typer.Option(False, "--check", help="Exit 1 when the target is missed by more than --tol."),
     fmt: Format = FORMAT_OPTION,
     out: Optional[Path] = OUT_OPTION,
+    force: bool = FORCE_OPTION,
 ) -> None:
     """Computed-torque control between equilibria with 1, 2 or 3 base actuators, plus the linearised
     controllability of every stable equilibrium for every actuator set."""
@@ -171,6 +187,8 @@ def control(
     if not names or any(n not in ("A1", "A2", "A3") for n in names) or len(set(names)) != len(names):
         raise fail(f"--actuators takes distinct names among A1, A2, A3, got {actuators!r}")
     legs = [int(n[1]) - 1 for n in names]
+    _tolerances(rtol, atol)
+    check_out(out, force)
     eqs = _equilibria(s)
     q0, q1 = _pose_of(from_, eqs, "--from"), _pose_of(to, eqs, "--to")
     import numpy as np
@@ -193,7 +211,9 @@ def control(
         f["report.md"] = control_report(result, [("angles.png", "Angles against time"), ("path.png", "Platform path")])
         return f
 
-    write_out(out, files)
+    for w in result["warnings"]:
+        warn(w)
+    write_out(out, files, force)
 
     def table():
         from mechsyn.report.tables import control_table
@@ -203,4 +223,6 @@ def control(
     emit(fmt, result, table)
     err = result["final_error"]
     if check and not (err["position"] <= tol and err["angle"] <= tol):
-        raise typer.Exit(1)
+        what, value = ("position (COM)", f"{err['position']:.3e} m") if not err["position"] <= tol else \
+            ("angle (phi)", f"{err['angle']:.3e} rad")
+        raise check_failed(f"final {what} error at the target", value, f"--tol {tol:g}")

@@ -8,9 +8,11 @@ from typing import Optional
 
 import typer
 
-from mechsyn.cli.common import FORMAT_OPTION, OUT_OPTION, SPEC_ARGUMENT, Format, emit, fail, load, progress_bar, write_out
+from mechsyn.cli.common import (FORCE_OPTION, FORMAT_OPTION, OUT_OPTION, SPEC_ARGUMENT, Format, check_failed, check_out,
+                                emit, fail, guard, load, progress_bar, warn, write_out)
 
 
+MAX_SQP_STARTS = 2000  # SLSQP runs one start at a time: about 2.5 ms each
 MAX_FIGURES = 60  # drawings of single equilibria written with --out (the table lists them all)
 
 
@@ -23,15 +25,17 @@ def equilibria(
     spec: str = SPEC_ARGUMENT,
     method: Method = typer.Option(Method.newton, help="newton: the complete set (bounded region, Newton multistart, "
                                   "index check); sqp: the paper's SLSQP baseline, compared with the complete set."),
-    starts: Optional[int] = typer.Option(None, min=1, help="newton: starts of the first round (default: spec's "
-                                         "analysis.equilibria.starts, 1000); sqp: random starts (default 100)."),
-    seed: int = typer.Option(0, help="Seed of the sqp random starts."),
+    starts: Optional[int] = typer.Option(None, help="newton: starts of the first round, 100..1,000,000 like the spec's "
+                                         "analysis.equilibria.starts (default there, 1000); sqp: random starts, "
+                                         f"1..{MAX_SQP_STARTS} (default 100)."),
+    seed: int = typer.Option(0, min=0, max=2**32 - 1, help="Seed of the sqp random starts (0..2^32-1)."),
     certify: bool = typer.Option(False, "--certify", help="Also prove the set complete by interval arithmetic "
                                  "(Krawczyk; about a second); the result goes to search.certificate."),
     check: bool = typer.Option(False, "--check", help="Exit 1 when the completeness (index) check fails, or, with "
                                "sqp, when SQP missed an equilibrium, or with --certify when the proof fails."),
     fmt: Format = FORMAT_OPTION,
     out: Optional[Path] = OUT_OPTION,
+    force: bool = FORCE_OPTION,
 ) -> None:
     """Static equilibria of a spring-3rpr spec: pose (m, rad), spring forces (N, + compressed), energy,
     Hessian eigenvalues, stability, Morse index; sorted by energy. Singular poses (a spring at zero
@@ -40,14 +44,23 @@ def equilibria(
     from mechsyn.spec.models import SpringRPR
     from mechsyn.statics.equilibria import equilibria as solve
 
+    if starts is not None:
+        lo, hi = (100, 1_000_000) if method is Method.newton else (1, MAX_SQP_STARTS)
+        if not lo <= starts <= hi:
+            raise fail(f"--starts: {starts} is outside {lo}..{hi:,} for --method {method.value}")
     s = load(spec)
     if not isinstance(s.mechanism, SpringRPR):
         raise fail(f"{spec}: mechanism.type: equilibria needs type spring-3rpr (got {s.mechanism.type})")
-    with progress_bar("equilibria") as advance:
-        result = plain(solve(s, method=method.value, starts=starts, seed=seed, progress=advance, certify=certify))
+    check_out(out, force)
+    with progress_bar("certifying" if certify else "equilibria") as advance:
+        result = plain(guard(lambda: solve(s, method=method.value, starts=starts, seed=seed, progress=advance,
+                                           certify=certify), spec))
+    for w in result["warnings"]:
+        warn(w)
 
     def files():
         from mechsyn.model.spring_rpr import SpringRPRModel
+        from mechsyn.model.summary import summarize
         from mechsyn.report import figures
         from mechsyn.report.jsonify import dumps
         from mechsyn.report.markdown import equilibria_report
@@ -57,18 +70,20 @@ def equilibria(
         out_files: dict = {"result.json": dumps(result)}
         captions = []
         for i, e in enumerate(eqs[:MAX_FIGURES]):
-            out_files[f"equilibrium-{i}.png"] = figures.equilibrium_figure(model, e, i)
-            captions.append((f"equilibrium-{i}.png", f"Equilibrium {i}"))
+            name = figures.figure_name("equilibrium", i, len(eqs[:MAX_FIGURES]))
+            out_files[name] = figures.equilibrium_figure(model, e, i)
+            kind = "stable" if e["stable"] else f"unstable, Morse index {e['index']}"
+            captions.append((name, f"Equilibrium {i} ({kind}), energy {e['energy']:.4g} J"))
         stable = [(i, e) for i, e in enumerate(eqs) if e["stable"]]
         out_files["stable.png"] = figures.stable_overview_figure(model, [e for _, e in stable], [i for i, _ in stable])
-        captions.insert(0, ("stable.png", "All stable equilibria"))
+        captions.insert(0, ("stable.png", f"All {len(stable)} stable equilibria, to one scale"))
         phi = eqs[0]["pose"]["phi"] if eqs else 0.0
         out_files["energy-map.png"] = figures.energy_map_figure(model, result, phi)
         captions.insert(1, ("energy-map.png", f"Energy over (x, y) at phi = {phi:.4f} rad"))
-        out_files["report.md"] = equilibria_report(result, captions)
+        out_files["report.md"] = equilibria_report(result, captions, summarize(s))
         return out_files
 
-    write_out(out, files)
+    write_out(out, files, force)
 
     def table():
         from mechsyn.report.tables import equilibria_table
@@ -77,8 +92,26 @@ def equilibria(
 
     emit(fmt, result, table)
     if check:
-        ok = result["search"]["index_check"] if method is Method.newton else not result["search"]["missed"]
-        if certify:
-            ok = ok and result["search"]["certificate"]["certified"]
-        if not ok:
-            raise typer.Exit(1)
+        failure = check_failure(result, certify)
+        if failure:
+            raise check_failed(*failure)
+
+
+def check_failure(result: dict, certify: bool) -> tuple[str, str, str] | None:
+    """(check, measured, limit) of the first completeness evidence that is missing, or None."""
+    s = result["search"]
+    if result["method"] == "sqp":
+        if s["missed"]:
+            return ("SQP against the complete set", f"missed {len(s['missed'])} of {s['complete_set_size']} equilibria",
+                    "none missed")
+    elif s["index_check"] is None:
+        return ("completeness (index) check", f"not applicable: {s['degenerate']} degenerate equilibria "
+                "(a zero Hessian eigenvalue) have no Morse index", "every equilibrium non-degenerate")
+    elif not s["index_check"]:
+        return ("completeness (index) check", f"index sum {s['index_sum']} != singular-curve sum "
+                f"{s['singular_index_sum']}", "equal sums")
+    if certify and not s["certificate"]["certified"]:
+        c = s["certificate"]
+        return ("interval certificate", f"not proven ({c['unresolved_boxes']} boxes unresolved, "
+                f"{c['unmatched_root_boxes']} proven roots not in the set)", "proven complete")
+    return None

@@ -4,31 +4,30 @@ from __future__ import annotations
 
 import typer
 
-from mechsyn.cli.common import FORMAT_OPTION, Format, emit, load
+from mechsyn.cli.common import FORMAT_OPTION, SPECS_ARGUMENT, Format, emit, load_each
 
 
 def validate(
-    specs: list[str] = typer.Argument(..., help="Spec files (YAML), or - for stdin."),
+    specs: list[str] = SPECS_ARGUMENT,
     fmt: Format = FORMAT_OPTION,
 ) -> None:
-    """Validate spec files and summarise each mechanism (SI units, angles in rad). Exit 2 on any bad spec."""
-    from mechsyn.model.summary import summarize
-    from mechsyn.report.jsonify import plain
+    """Validate spec files and summarise each mechanism with every default resolved (SI units, angles in rad).
 
-    loaded, failed = [], False
-    for s in specs:
-        try:
-            loaded.append(plain(summarize(load(s))))
-        except typer.Exit:
-            failed = True
-    if loaded:
+    JSON: a list with one object per SPEC ({"spec", "name", "type", ...}, or {"spec", "error"}). Exit 2 when any
+    spec is bad."""
+    from mechsyn.model.summary import summarize
+
+    data, failed = load_each(specs, summarize)
+    loaded = [x for x in data if "error" not in x]
+
+    def tables():
+        from rich.console import Group
+
         from mechsyn.report.tables import summary_table
 
-        def tables():
-            from rich.console import Group
+        return Group(*[summary_table(x) for x in loaded])
 
-            return Group(*[summary_table(x) for x in loaded])
-
-        emit(fmt, loaded[0] if len(specs) == 1 else loaded, tables)
+    if loaded or fmt is Format.json:
+        emit(fmt, data, tables)
     if failed:
         raise typer.Exit(2)

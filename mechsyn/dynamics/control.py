@@ -84,6 +84,23 @@ class ControlResult:
     controllability: list[dict]
     status: str
     settings: dict = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+
+
+SQUEEZE_WARNING = 0.1  # warn when a spring is compressed below this fraction of its free length
+
+
+def squeeze_warnings(model: SpringRPRModel, t: np.ndarray, q: np.ndarray) -> list[str]:
+    """Engineering warnings: springs squeezed below SQUEEZE_WARNING of their free length along a motion."""
+    ratio = model.lengths(q) / model.free_length  # (N, 3)
+    out = []
+    for i in range(3):
+        k = int(np.argmin(ratio[:, i]))
+        if ratio[k, i] < SQUEEZE_WARNING:
+            out.append(f"spring {i + 1} is squeezed to {ratio[k, i] * model.free_length[i]:.3g} m at t = {t[k]:.4g} s, "
+                       f"{100 * ratio[k, i]:.2g} % of its free length {model.free_length[i]:.3g} m (a real spring "
+                       "would be solid or buckle)")
+    return out
 
 
 class _Singular(Exception):
@@ -196,6 +213,7 @@ def control(spec: Spec, q_from, q_to, actuators: list[int], duration: float, set
         controllability=controllability_table or [], status=status,
         settings={"duration": duration, "settle": settle, "bandwidth": omega, "kp": kp, "kd": kd, "rtol": rtol,
                   "atol": atol, "method": "DOP853"},
+        warnings=squeeze_warnings(model, sol.t, q),
     )
 
 

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mechsyn.errors import AnalysisError, require_spec
 from mechsyn.model.geometry import frozen, rot, triangle_inertia
 from mechsyn.spec.models import Spec, SpringRPR
 
@@ -30,9 +31,9 @@ class SpringRPRModel:
 
     @classmethod
     def from_spec(cls, spec: Spec) -> "SpringRPRModel":
-        mech = spec.mechanism
+        mech = require_spec(spec).mechanism
         if not isinstance(mech, SpringRPR):
-            raise TypeError("not a spring-3rpr spec")
+            raise AnalysisError(f"mechanism.type: this analysis needs type spring-3rpr (got {mech.type})")
         springs = mech.spring_list()
         plate_inertia, centroid = triangle_inertia(np.array(mech.platform.anchors), mech.platform.mass)
         inertia = mech.platform.inertia if mech.platform.inertia is not None else plate_inertia
@@ -60,6 +61,10 @@ class SpringRPRModel:
         q = np.asarray(q, float)
         R = rot(q[..., 2])
         return q[..., None, :2] + np.einsum("...ij,kj->...ki", R, self.platform)
+
+    def lengths(self, q: np.ndarray) -> np.ndarray:
+        """Spring lengths |B_i - A_i| (m) for pose(s) q (..., 3) -> (..., 3)."""
+        return np.linalg.norm(self.points(q) - self.base, axis=-1)
 
     def com_world(self, q: np.ndarray) -> np.ndarray:
         """Platform COM in the world frame, (..., 2)."""

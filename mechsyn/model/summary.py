@@ -4,7 +4,29 @@ from __future__ import annotations
 
 from typing import Any
 
-from mechsyn.spec.models import Linkage, Spec, SpringRPR, ThreeRRR
+from mechsyn.spec.models import (Analysis, Balance, CounterRotation, EquilibriaSettings, Linkage, SimulationSettings, Spec,
+                                 SpringRPR, ThreeRRR)
+
+
+def _dump(model) -> dict[str, Any]:
+    return model.model_dump(mode="json", by_alias=True, exclude_none=True)
+
+
+def resolved_analysis(spec: Spec) -> dict[str, Any]:
+    """The spring-3rpr analysis settings with every default filled in (no bounds = unbounded)."""
+    a = spec.analysis or Analysis()
+    return {"equilibria": _dump(a.equilibria or EquilibriaSettings()),
+            "simulation": _dump(a.simulation or SimulationSettings())}
+
+
+def resolved_balance(spec: Spec) -> dict[str, Any] | None:
+    """The 3rrr balance section with the default gear ratio filled in (None when the spec has none)."""
+    if spec.balance is None:
+        return None
+    b: Balance = spec.balance
+    out = _dump(b)
+    out["counterrotation"] = _dump(b.counterrotation or CounterRotation())
+    return out
 
 
 def summarize(spec: Spec) -> dict[str, Any]:
@@ -20,6 +42,7 @@ def summarize(spec: Spec) -> dict[str, Any]:
             springs=[{"stiffness": k, "free_length": L, "damping": c}
                      for k, L, c in zip(m.stiffness, m.free_length, m.damping)],
             home={"x": m.home[0], "y": m.home[1], "phi": m.home[2]},
+            analysis=resolved_analysis(spec),
         )
     elif isinstance(mech, ThreeRRR):
         from mechsyn.model.three_rrr import ThreeRRRModel
@@ -37,7 +60,7 @@ def summarize(spec: Spec) -> dict[str, Any]:
                 for i, d, lo, hi in leg_reach(mech)
             ],
             home={"x": m.home[0], "y": m.home[1], "phi": m.home[2]},
-            balance=spec.balance.model_dump(mode="json", by_alias=True, exclude_none=True) if spec.balance else None,
+            balance=resolved_balance(spec),
         )
     elif isinstance(mech, Linkage):
         kinds: dict[str, int] = {}

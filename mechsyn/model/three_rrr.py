@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mechsyn.errors import AnalysisError, require_spec
 from mechsyn.errors import AnalysisError
 from mechsyn.model.geometry import frozen, perp, rot, triangle_inertia
 from mechsyn.spec.models import Link, Spec, ThreeRRR
@@ -44,9 +45,9 @@ class ThreeRRRModel:
 
     @classmethod
     def from_spec(cls, spec: Spec) -> "ThreeRRRModel":
-        mech = spec.mechanism
+        mech = require_spec(spec).mechanism
         if not isinstance(mech, ThreeRRR):
-            raise TypeError("not a 3rrr spec")
+            raise AnalysisError(f"mechanism.type: this analysis needs type 3rrr (got {mech.type})")
         legs = mech.leg_list()
         prox = np.array([_link_props(leg.proximal) for leg in legs])
         dist = np.array([_link_props(leg.distal) for leg in legs])

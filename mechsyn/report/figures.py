@@ -9,6 +9,8 @@ from typing import Any, Callable
 
 import numpy as np
 
+from mechsyn.report.numbers import num
+
 COMPRESSED, TENSION, NEUTRAL = "#c0392b", "#2471a3", "#7f8c8d"
 
 
@@ -18,7 +20,14 @@ def _plt():
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    plt.rcParams.update({"font.size": 10, "axes.titlesize": 10, "axes.labelsize": 10, "legend.fontsize": 9,
+                         "xtick.labelsize": 9, "ytick.labelsize": 9})
     return plt
+
+
+def figure_name(stem: str, number: int, count: int) -> str:
+    """`stem-NN.png`, zero-padded to the width of the largest number (at least 2 digits), so files sort."""
+    return f"{stem}-{number:0{max(2, len(str(max(count - 1, 0))))}d}.png"
 
 
 def _save(plt, fig, path: Path, dpi: int = 110) -> None:
@@ -47,26 +56,40 @@ def _spring_colour(force: float, scale: float) -> str:
     return COMPRESSED if force > 0 else TENSION
 
 
+def _away(point: np.ndarray, centre: np.ndarray, dist: float = 11.0) -> tuple[float, float]:
+    """Text offset (points) pointing from `centre` through `point`, so a label sits outside the drawing."""
+    d = np.asarray(point, float) - np.asarray(centre, float)
+    n = float(np.hypot(*d))
+    u = d / n if n > 0 else np.array([0.0, -1.0])
+    return float(dist * u[0]), float(dist * u[1])
+
+
 def draw_platform(ax, base: np.ndarray, points: np.ndarray, forces: list[float], com: np.ndarray,
-                  labels: bool = True, alpha: float = 1.0) -> None:
-    """Base anchors, springs coloured by compression/tension with force labels, platform and COM."""
+                  labels: bool = True, alpha: float = 1.0, legend: bool = True) -> None:
+    """Base anchors, springs coloured by compression/tension, platform and COM.
+
+    With `labels`, A_i and B_i are named (placed outside the drawing) and each spring's force is given in
+    the legend, so no text lies on a spring or on the platform."""
     span = float(np.ptp(np.vstack([base, points]), axis=0).max()) or 1.0
     scale = max(abs(f) for f in forces) if forces else 1.0
     for i in range(3):
         z = _zigzag(base[i], points[i], amp=0.015 * span)
-        ax.plot(z[:, 0], z[:, 1], color=_spring_colour(forces[i], scale), lw=1.6, alpha=alpha, zorder=2)
-        if labels:
-            mid = 0.5 * (base[i] + points[i])
-            ax.annotate(f"{forces[i]:+.2f} N", mid, textcoords="offset points", xytext=(6, 6), fontsize=8,
-                        color=_spring_colour(forces[i], scale))
+        state = "compressed" if forces[i] > 0 else "tension" if forces[i] < 0 else "free"
+        ax.plot(z[:, 0], z[:, 1], color=_spring_colour(forces[i], scale), lw=1.6, alpha=alpha, zorder=2,
+                label=f"spring {i + 1}: {forces[i]:+.2f} N ({state})" if labels and legend else None)
     ax.fill(points[:, 0], points[:, 1], facecolor="#f5cba7", edgecolor="#6e2c00", lw=1.5, alpha=0.85 * alpha, zorder=3)
     ax.plot(base[:, 0], base[:, 1], "k^", ms=9, zorder=4, alpha=alpha)
     ax.plot(points[:, 0], points[:, 1], "o", color="#6e2c00", ms=5, zorder=4, alpha=alpha)
-    ax.plot(*com, marker="P", color="k", ms=8, zorder=5, alpha=alpha)
+    ax.plot(*com, marker="P", color="k", ms=8, zorder=5, alpha=alpha, ls="none",
+            label="platform COM" if labels and legend else None)
     if labels:
+        centre = np.vstack([base, points]).mean(axis=0)
+        pc = points.mean(axis=0)
         for i in range(3):
-            ax.annotate(f"A{i + 1}", base[i], textcoords="offset points", xytext=(-14, -12), fontsize=9)
-            ax.annotate(f"B{i + 1}", points[i], textcoords="offset points", xytext=(4, -12), fontsize=9)
+            ax.annotate(f"A{i + 1}", base[i], textcoords="offset points", xytext=_away(base[i], centre),
+                        ha="center", va="center", fontsize=9)
+            ax.annotate(f"B{i + 1}", points[i], textcoords="offset points", xytext=_away(points[i], pc),
+                        ha="center", va="center", fontsize=9, color="#6e2c00")
     ax.set_aspect("equal")
     ax.grid(True, lw=0.3, alpha=0.5)
 
@@ -78,37 +101,47 @@ def _com(model, pose: dict[str, float]) -> np.ndarray:
 def equilibrium_figure(model, eq: dict[str, Any], number: int) -> Callable[[Path], None]:
     def write(path: Path) -> None:
         plt = _plt()
-        fig, ax = plt.subplots(figsize=(6.4, 5.6))
+        fig, ax = plt.subplots(figsize=(9.0, 5.6))
         draw_platform(ax, model.base, np.array(eq["platform_points"]), eq["spring_forces"], _com(model, eq["pose"]))
         p = eq["pose"]
         kind = "stable" if eq["stable"] else f"unstable, index {eq['index']}"
-        ax.set_title(f"Equilibrium {number} ({kind}): x = {p['x']:.4f} m, y = {p['y']:.4f} m, "
-                     f"phi = {p['phi']:.4f} rad", fontsize=9)
+        ax.set_title(f"Equilibrium {number} ({kind}): x = {num(p['x'], '.4f')} m, y = {num(p['y'], '.4f')} m, "
+                     f"phi = {num(p['phi'], '.4f')} rad")
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
-        fig.text(0.01, 0.01, "springs: red compressed, blue tension; + COM", fontsize=7, color="0.3")
+        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0,
+                  title="spring forces (+ compressed)")
         _save(plt, fig, path, 110)
 
     return write
 
 
 def stable_overview_figure(model, eqs: list[dict[str, Any]], numbers: list[int]) -> Callable[[Path], None]:
+    """Every stable equilibrium in its own panel, all panels on one scale (shared axes), no empty cells."""
     def write(path: Path) -> None:
         plt = _plt()
         n = max(1, len(eqs))
-        cols = min(n, 3)
+        cols = n if n <= 3 else (2 if n == 4 else 3)
         rows = math.ceil(n / cols)
-        fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.9 * rows), squeeze=False)
+        fig, axes = plt.subplots(rows, cols, figsize=(4.4 * cols, 4.2 * rows + 0.6), squeeze=False,
+                                 sharex=True, sharey=True)
         for ax in axes.flat[n:]:
-            ax.axis("off")
+            fig.delaxes(ax)
         if not eqs:
-            axes[0, 0].text(0.5, 0.5, "no stable equilibrium", ha="center", va="center")
+            axes[0, 0].text(0.5, 0.5, "no stable equilibrium", ha="center", va="center", transform=axes[0, 0].transAxes)
+            axes[0, 0].plot(model.base[:, 0], model.base[:, 1], "k^", ms=9)
         for ax, eq, k in zip(axes.flat, eqs, numbers):
             draw_platform(ax, model.base, np.array(eq["platform_points"]), eq["spring_forces"], _com(model, eq["pose"]),
                           labels=False)
             p = eq["pose"]
-            ax.set_title(f"#{k}: ({p['x']:.3f}, {p['y']:.3f}, {p['phi']:.3f}), V = {eq['energy']:.3g} J", fontsize=8)
-        fig.suptitle("Stable equilibria (pose x m, y m, phi rad)", fontsize=10)
+            ax.set_title(f"#{k}: x {num(p['x'], '.3f')} m, y {num(p['y'], '.3f')} m, phi {num(p['phi'], '.3f')} rad\n"
+                         f"V = {num(eq['energy'], '.4g')} J", fontsize=9)
+        for r in range(rows):
+            axes[r, 0].set_ylabel("y (m)")
+        for ax in axes.flat[:n]:
+            ax.set_xlabel("x (m)")
+            ax.tick_params(labelbottom=True)
+        fig.suptitle("Stable equilibria, to one scale (springs: red compressed, blue tension; + COM)")
         _save(plt, fig, path, 100)
 
     return write
@@ -125,7 +158,7 @@ def energy_map_figure(model, result: dict[str, Any], phi: float) -> Callable[[Pa
         ys = np.linspace(c[1] - R, c[1] + R, 241)
         X, Y = np.meshgrid(xs, ys)
         V = energy(model, np.stack([X, Y, np.full_like(X, phi)], -1))
-        fig, ax = plt.subplots(figsize=(6.6, 5.6))
+        fig, ax = plt.subplots(figsize=(9.2, 5.6))
         cs = ax.contourf(X, Y, np.log10(V + 1e-3 * max(float(V.min()), 1e-12) + 1e-12), levels=40, cmap="viridis")
         ax.contour(X, Y, V, levels=25, colors="w", linewidths=0.3, alpha=0.5)
         fig.colorbar(cs, ax=ax, label="log10 V (J)")
@@ -139,11 +172,11 @@ def energy_map_figure(model, result: dict[str, Any], phi: float) -> Callable[[Pa
                     label=label if (label, on) not in shown and on else None)
             shown.add((label, on))
         ax.plot(model.base[:, 0], model.base[:, 1], "k^", ms=8, label="base anchors")
-        ax.set_title(f"Spring energy V(x, y) at phi = {phi:.4f} rad (hollow: equilibria at other phi)", fontsize=9)
+        ax.set_title(f"Spring energy V(x, y) at phi = {num(phi, '.4f')} rad\n(hollow markers: equilibria at other phi)")
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
         ax.set_aspect("equal")
-        ax.legend(fontsize=7, loc="upper right")
+        ax.legend(loc="upper left", bbox_to_anchor=(1.25, 1.0), borderaxespad=0.0)
         _save(plt, fig, path, 110)
 
     return write
@@ -178,31 +211,35 @@ def draw_balanced_leg(ax, base, leg: dict[str, Any], th1: float, th2: float, lab
             ax.plot(*p[end], "o", color="0.25", ms=6 + 30 * math.sqrt(cw[name] / total), alpha=0.8)
     for j in ("O", "E", "O1'", "O4'", "B"):
         ax.plot(*p[j], "o", mfc="w", mec="k", ms=5, zorder=5)
-    from matplotlib.patches import Circle
-
-    for r, rad in zip(leg.get("rotors", []), (0.3, 0.2)):
-        ax.add_patch(Circle(p["O"], rad * max(leg["tip"]), fill=False, ec="#922b21", lw=1.5, ls="--"))
+    if leg.get("rotors"):  # a symbol, not to scale: a rotor's size is not designed, only its inertia
+        ax.plot(*p["O"], "o", ms=20, mfc="none", mec="#922b21", mew=1.5, ls="none", zorder=5,
+                label=("counter-rotations at O_i (symbol)" if labels else None))
     if labels:
         for j, txt in (("O", "O_i"), ("E", "O_i+3"), ("B", "O_i+6"), ("O1'", "O'_1"), ("O4'", "O'_4")):
-            ax.annotate(txt, p[j], textcoords="offset points", xytext=(5, 5), fontsize=8)
+            ax.annotate(txt, p[j], textcoords="offset points", xytext=(5, 5), fontsize=9)
+        ax.margins(0.12)
     ax.plot(*p["O"], "k^", ms=10, zorder=6)
 
 
 def balanced_leg_figure(model, result: dict[str, Any], th: np.ndarray) -> Callable[[Path], None]:
     def write(path: Path) -> None:
         plt = _plt()
-        fig, ax = plt.subplots(figsize=(6.6, 5.6))
+        fig, ax = plt.subplots(figsize=(9.0, 5.8))
         leg = result["legs"][0]
         draw_balanced_leg(ax, leg["base"], leg, float(th[0]), float(th[3]))
         ax.set_aspect("equal")
         ax.grid(True, lw=0.3, alpha=0.5)
-        ax.legend(fontsize=8, loc="best")
-        ax.set_title(f"Balanced leg 1 at home (to scale): d1 = {leg['d1']:.4f} m, d2 = {leg['d2']:.4f} m, "
-                     f"m1 = {leg['m1']:.4f} kg", fontsize=9)
+        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
+        ax.set_title(f"Balanced leg 1 at home, links to scale: d1 = {num(leg['d1'], '.4f')} m, "
+                     f"d2 = {num(leg['d2'], '.4f')} m, m1 = {num(leg['m1'], '.4f')} kg")
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
-        fig.text(0.01, 0.01, "grey discs: counterweights (area ~ mass); dashed circles: counter-rotations at O_i",
-                 fontsize=7, color="0.3")
+        rot = leg.get("rotors", [])
+        note = "grey discs: counterweights (area ~ mass)"
+        if rot:
+            note += "; rotor symbol not to scale: " + ", ".join(
+                f"{r['name']} {num(r['inertia'], '.4g')} kg m^2" for r in rot)
+        fig.text(0.01, 0.01, note, fontsize=8, color="0.3")
         _save(plt, fig, path, 110)
 
     return write
@@ -211,7 +248,7 @@ def balanced_leg_figure(model, result: dict[str, Any], th: np.ndarray) -> Callab
 def balanced_mechanism_figure(model, result: dict[str, Any], q: np.ndarray, th: np.ndarray) -> Callable[[Path], None]:
     def write(path: Path) -> None:
         plt = _plt()
-        fig, ax = plt.subplots(figsize=(6.6, 6.0))
+        fig, ax = plt.subplots(figsize=(9.2, 6.0))
         for i, leg in enumerate(result["legs"]):
             draw_balanced_leg(ax, leg["base"], leg, float(th[i]), float(th[3 + i]), labels=(i == 0))
         B = model.points(q)
@@ -219,9 +256,9 @@ def balanced_mechanism_figure(model, result: dict[str, Any], q: np.ndarray, th: 
         ax.plot(*model.com_world(q), marker="P", color="k", ms=7)
         ax.set_aspect("equal")
         ax.grid(True, lw=0.3, alpha=0.5)
-        ax.set_title(f"Reactionless 3-RRR at home (x = {q[0]:.3f} m, y = {q[1]:.3f} m, phi = {q[2]:.3f} rad)",
-                     fontsize=9)
-        ax.legend(fontsize=7, loc="best")
+        ax.set_title(f"Reactionless 3-RRR at home (x = {num(q[0], '.3f')} m, y = {num(q[1], '.3f')} m, "
+                     f"phi = {num(q[2], '.3f')} rad), links to scale")
+        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
         _save(plt, fig, path, 110)
@@ -230,26 +267,31 @@ def balanced_mechanism_figure(model, result: dict[str, Any], q: np.ndarray, th: 
 
 
 def shaking_figure(samples: dict[str, Any], title: str, keys=None) -> Callable[[Path], None]:
-    """Shaking force and moment against time, balanced (or planned) versus unbalanced, log scale."""
+    """Shaking force and moment against time, balanced (or planned) versus unbalanced, log scale.
+
+    Units follow the quantity (force N, moment N m). Exact zeros have no logarithm: they are left out
+    (gaps), never drawn as dips to an arbitrary floor."""
     keys = keys or (("shaking_force", "unbalanced_shaking_force", "balanced", "unbalanced"),
                     ("shaking_moment", "unbalanced_shaking_moment", "balanced", "unbalanced"))
 
     def write(path: Path) -> None:
         plt = _plt()
         t = np.asarray(samples["t"])
-        fig, axes = plt.subplots(len(keys), 1, figsize=(6.8, 2.8 * len(keys)), sharex=True, squeeze=False)
-        for ax, (k_bal, k_ref, lab_bal, lab_ref), unit in zip(axes[:, 0], keys, ("N", "N m")):
+        fig, axes = plt.subplots(len(keys), 1, figsize=(7.4, 3.0 * len(keys)), sharex=True, squeeze=False)
+        for ax, (k_bal, k_ref, lab_bal, lab_ref) in zip(axes[:, 0], keys):
             if k_bal not in samples:
                 ax.axis("off")
                 continue
-            floor = 1e-18
-            ax.semilogy(t, np.maximum(np.asarray(samples[k_ref]), floor), color="#c0392b", label=lab_ref)
-            ax.semilogy(t, np.maximum(np.asarray(samples[k_bal]), floor), color="#2471a3", label=lab_bal)
-            ax.set_ylabel(f"|{k_bal.replace('_', ' ')}| ({unit})", fontsize=8)
+            unit = "N m" if "moment" in k_bal else "N"
+            ref, bal = np.asarray(samples[k_ref], float), np.asarray(samples[k_bal], float)
+            ax.semilogy(t, np.where(ref > 0, ref, np.nan), color="#c0392b", label=lab_ref)
+            ax.semilogy(t, np.where(bal > 0, bal, np.nan), color="#2471a3", label=lab_bal)
+            what = "moment" if "moment" in k_bal else "force"
+            ax.set_ylabel(f"shaking {what} ({unit})")
             ax.grid(True, which="both", lw=0.3, alpha=0.5)
-            ax.legend(fontsize=8)
+            ax.legend(loc="center right")
         axes[-1, 0].set_xlabel("t (s)")
-        axes[0, 0].set_title(title, fontsize=9)
+        axes[0, 0].set_title(title)
         _save(plt, fig, path, 110)
 
     return write
@@ -265,26 +307,28 @@ def trajectory_figures(model, result: dict[str, Any], animate: bool = False) -> 
         xe = model.com_world(np.column_stack([s["x"], s["y"], s["phi"]]))[:, 0]
         ax.plot(xe, s["phi"], label="planned (momentum-preserving)")
         ax.plot(xe, s["phi_normal"], "--", label="normal (interpolated)")
-        ax.set_xlabel("x_e (m)")
+        ax.set_xlabel("platform COM x (m)")
         ax.set_ylabel("phi (rad)")
         ax.grid(True, lw=0.3)
-        ax.legend(fontsize=8)
-        ax.set_title("Platform orientation along the path", fontsize=9)
+        ax.legend()
+        ax.set_title("Platform orientation along the path")
         _save(plt, fig, path, 110)
 
     def joints(path: Path) -> None:
         plt = _plt()
-        fig, axes = plt.subplots(2, 1, figsize=(6.6, 5.4), sharex=True)
+        fig, axes = plt.subplots(2, 1, figsize=(9.4, 5.6), sharex=True)
+        names = [f"theta_{j + 1} ({'proximal' if j < 3 else 'distal'}, leg {j % 3 + 1})" for j in range(6)]
         for j in range(6):
-            axes[0].plot(s["t"], s["theta"][j], label=f"theta_{j + 1}")
-            axes[1].plot(s["t"], s["theta_rate"][j], label=f"theta_{j + 1}")
-        axes[0].set_ylabel("angle (rad)")
-        axes[1].set_ylabel("rate (rad/s)")
+            ls = "-" if j < 3 else "--"
+            axes[0].plot(s["t"], s["theta"][j], ls, color=f"C{j % 3}", label=names[j])
+            axes[1].plot(s["t"], s["theta_rate"][j], ls, color=f"C{j % 3}")
+        axes[0].set_ylabel("joint angle (rad)")
+        axes[1].set_ylabel("joint rate (rad/s)")
         axes[1].set_xlabel("t (s)")
         for ax in axes:
             ax.grid(True, lw=0.3)
-        axes[0].legend(fontsize=7, ncol=3)
-        axes[0].set_title("Joint angles and rates of the planned motion", fontsize=9)
+        axes[0].legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
+        axes[0].set_title("Joint angles and rates of the planned motion")
         _save(plt, fig, path, 110)
 
     out = {"phi-x.png": phi_x, "joints.png": joints,
@@ -296,17 +340,26 @@ def trajectory_figures(model, result: dict[str, Any], animate: bool = False) -> 
     return out
 
 
-def animation_writer(model, result: dict[str, Any], frames: int = 40) -> Callable[[Path], None]:
-    """GIF of the planned motion (matplotlib's Pillow writer)."""
+def animation_writer(model, result: dict[str, Any], frames: int = 40,
+                     progress: Callable[[float], None] | None = None) -> Callable[[Path], None]:
+    """GIF of the planned motion (matplotlib's Pillow writer), to scale with axes in m; the view holds
+    every point of every leg (counterweights included) over the whole motion."""
     s = {k: np.asarray(v) for k, v in result["samples"].items()}
+    idx = np.linspace(0, len(s["t"]) - 1, frames).round().astype(int)
 
     def write(path: Path) -> None:
         plt = _plt()
         from matplotlib.animation import FuncAnimation, PillowWriter
 
-        fig, ax = plt.subplots(figsize=(5.0, 5.0))
-        idx = np.linspace(0, len(s["t"]) - 1, frames).round().astype(int)
-        span = float(np.max(np.abs(model.base))) * 1.8
+        pts = [model.points(np.array([s["x"][n], s["y"][n], s["phi"][n]])) for n in idx]
+        for n in idx:
+            th = s["theta"][:, n]
+            for i, leg in enumerate(result["legs"]):
+                pts.append(np.array(list(_leg_points(leg["base"], leg, float(th[i]), float(th[3 + i])).values())))
+        allp = np.vstack(pts)
+        lo, hi = allp.min(axis=0), allp.max(axis=0)
+        pad = 0.08 * float(np.max(hi - lo))
+        fig, ax = plt.subplots(figsize=(5.6, 5.6))
 
         def draw(k):
             ax.clear()
@@ -317,10 +370,15 @@ def animation_writer(model, result: dict[str, Any], frames: int = 40) -> Callabl
             q = np.array([s["x"][n], s["y"][n], s["phi"][n]])
             B = model.points(q)
             ax.fill(B[:, 0], B[:, 1], facecolor="#f5cba7", edgecolor="#6e2c00", zorder=4)
-            ax.set_xlim(-span, span)
-            ax.set_ylim(-span, span)
+            ax.set_xlim(lo[0] - pad, hi[0] + pad)
+            ax.set_ylim(lo[1] - pad, hi[1] + pad)
             ax.set_aspect("equal")
-            ax.set_title(f"t = {s['t'][n]:.3f} s, phi = {q[2]:.4f} rad", fontsize=9)
+            ax.set_xlabel("x (m)")
+            ax.set_ylabel("y (m)")
+            ax.grid(True, lw=0.3, alpha=0.5)
+            ax.set_title(f"t = {s['t'][n]:.3f} s, phi = {num(q[2], '.4f')} rad")
+            if progress is not None:
+                progress((k + 1) / frames)
 
         anim = FuncAnimation(fig, draw, frames=frames)
         anim.save(path, writer=PillowWriter(fps=10))
@@ -330,20 +388,21 @@ def animation_writer(model, result: dict[str, Any], frames: int = 40) -> Callabl
 
 
 def time_series_figure(result: dict[str, Any], title: str) -> Callable[[Path], None]:
+    """x, y, phi and the energy balance against time, one quantity per panel (each on its own scale)."""
     def write(path: Path) -> None:
         plt = _plt()
         t, q = np.asarray(result["t"]), np.asarray(result["q"])
-        fig, axes = plt.subplots(3, 1, figsize=(6.6, 6.6), sharex=True)
-        axes[0].plot(t, q[:, 0], label="x (m)")
-        axes[0].plot(t, q[:, 1], label="y (m)")
-        axes[1].plot(t, q[:, 2], label="phi (rad)", color="C2")
+        fig, axes = plt.subplots(4, 1, figsize=(7.0, 8.4), sharex=True)
+        for ax, k, label, colour in zip(axes, range(3), ("x (m)", "y (m)", "phi (rad)"), ("C0", "C1", "C2")):
+            ax.plot(t, q[:, k], color=colour)
+            ax.set_ylabel(label)
         E = np.asarray(result["energy"])
-        axes[2].plot(t, E - E[0], color="C3", label="E(t) - E(0) (J)")
+        axes[3].plot(t, E - E[0], color="C3")
+        axes[3].set_ylabel("E(t) - E(0) (J)")
         for ax in axes:
             ax.grid(True, lw=0.3)
-            ax.legend(fontsize=8)
-        axes[2].set_xlabel("t (s)")
-        axes[0].set_title(title, fontsize=9)
+        axes[3].set_xlabel("t (s)")
+        axes[0].set_title(f"{title}: platform-frame origin and rotation; total energy E = T + V")
         _save(plt, fig, path, 110)
 
     return write
@@ -355,18 +414,18 @@ def platform_path_figure(model, result: dict[str, Any]) -> Callable[[Path], None
         plt = _plt()
         q = np.asarray(result["q"])
         com = model.com_world(q)
-        fig, ax = plt.subplots(figsize=(6.0, 5.6))
+        fig, ax = plt.subplots(figsize=(9.0, 5.6))
         from mechsyn.statics.energy import spring_forces
 
         for k, alpha in ((0, 0.35), (len(q) - 1, 1.0)):
             draw_platform(ax, model.base, model.points(q[k]), spring_forces(model, q[k]).tolist(), com[k],
-                          labels=(k == len(q) - 1), alpha=alpha)
+                          labels=(k == len(q) - 1), alpha=alpha, legend=False)
         ax.plot(com[:, 0], com[:, 1], "k-", lw=1, label="COM path")
         if "target" in result:
             tgt = model.com_world(np.asarray(result["target"]))
             ax.plot(*tgt, "g*", ms=14, label="target COM")
-        ax.legend(fontsize=8)
-        ax.set_title("Platform path (faint: start)", fontsize=9)
+        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
+        ax.set_title("Platform path (faint: start, solid: end)")
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
         _save(plt, fig, path, 110)
@@ -381,21 +440,31 @@ def control_angles_figure(model, result: dict[str, Any]) -> Callable[[Path], Non
         t, q = np.asarray(result["t"]), np.asarray(result["q"])
         B1 = model.points(q)[:, 0]
         theta1 = np.unwrap(np.arctan2(B1[:, 1] - model.base[0, 1], B1[:, 0] - model.base[0, 0]))
-        fig, axes = plt.subplots(2, 1, figsize=(6.6, 5.4), sharex=True)
+        fig, axes = plt.subplots(2, 1, figsize=(9.0, 5.6), sharex=True)
         axes[0].plot(t, theta1, label="theta1 (rad)")
         axes[0].plot(t, q[:, 2], label="phi (rad)")
         desired = result["table"][1]
-        axes[0].axhline(desired["theta1"], color="C0", ls=":", lw=1, label="theta1 desired")
-        axes[0].axhline(desired["phi"], color="C1", ls=":", lw=1, label="phi desired")
+        # the targets are angles modulo 2 pi: draw each on the turn where the curve ends
+        th_goal = nearest_turn(desired["theta1"], float(theta1[-1]))
+        phi_goal = nearest_turn(desired["phi"], float(q[-1, 2]))
+        axes[0].axhline(th_goal, color="C0", ls=":", lw=1.2, label="theta1 desired")
+        axes[0].axhline(phi_goal, color="C1", ls=":", lw=1.2, label="phi desired")
         u = np.asarray(result["u"])
         for i, name in enumerate(("A1", "A2", "A3")):
             if name in result["actuators"]:
-                axes[1].plot(t, u[:, i], label=f"torque {name} (N m)")
+                axes[1].plot(t, u[:, i], label=f"torque at {name}")
+        axes[0].set_ylabel("angle (rad)")
+        axes[1].set_ylabel("torque (N m)")
         for ax in axes:
             ax.grid(True, lw=0.3)
-            ax.legend(fontsize=7)
+            ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
         axes[1].set_xlabel("t (s)")
-        axes[0].set_title(f"Computed-torque control with {', '.join(result['actuators'])}", fontsize=9)
+        axes[0].set_title(f"Computed-torque control with {', '.join(result['actuators'])}")
         _save(plt, fig, path, 110)
 
     return write
+
+
+def nearest_turn(angle: float, reference: float) -> float:
+    """`angle` + 2 pi k closest to `reference` (rad)."""
+    return angle + 2 * math.pi * round((reference - angle) / (2 * math.pi))

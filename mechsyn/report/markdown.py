@@ -4,6 +4,14 @@ from __future__ import annotations
 
 from typing import Any
 
+from mechsyn.report.numbers import column, num
+
+
+def warning_lines(result: dict[str, Any]) -> list[str]:
+    """The result's engineering warnings as a Markdown list (nothing when there are none)."""
+    w = result.get("warnings", [])
+    return (["## Warnings", ""] + [f"- {x}" for x in w] + [""]) if w else []
+
 
 def figure_lines(figures: list[tuple[str, str]]) -> list[str]:
     """Markdown image lines with captions for (file name, caption) pairs."""
@@ -29,31 +37,57 @@ def mobility_report(results: list[dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def equilibria_report(result: dict[str, Any], figures: list[tuple[str, str]]) -> str:
-    """report.md for `mechsyn equilibria`; `figures` are (file name, caption)."""
+def spring_parameters(summary: dict[str, Any]) -> list[str]:
+    """The mechanism's parameters (a `mechsyn.model.summary` of a spring-3rpr spec) as Markdown lines."""
+    pt = lambda p: f"({num(p[0], '.6g')}, {num(p[1], '.6g')})"
+    lines = ["## Mechanism", "",
+             "| quantity | value |", "|---|---|",
+             "| base anchors A1, A2, A3 (m, world frame) | " + ", ".join(pt(p) for p in summary["base_anchors"]) + " |",
+             "| platform anchors P1, P2, P3 (m, platform frame) | " + ", ".join(pt(p) for p in summary["platform_anchors"]) + " |",
+             f"| platform mass (kg) | {num(summary['mass'], '.6g')} |",
+             f"| platform inertia about its COM (kg m^2) | {num(summary['inertia'], '.6g')}"
+             + (" (uniform plate)" if summary.get("inertia_default") else "") + " |",
+             f"| platform COM (m, platform frame) | {pt(summary['com'])} |", "",
+             "| spring | stiffness k (N/m) | free length L (m) | damping (N s/m) |", "|---|---|---|---|"]
+    for i, sp in enumerate(summary["springs"]):
+        lines.append(f"| {i + 1} | {num(sp['stiffness'], '.6g')} | {num(sp['free_length'], '.6g')} | "
+                     f"{num(sp['damping'], '.6g')} |")
+    return lines + [""]
+
+
+def equilibria_report(result: dict[str, Any], figures: list[tuple[str, str]], summary: dict[str, Any] | None = None) -> str:
+    """report.md for `mechsyn equilibria`; `figures` are (file name, caption); `summary` the spec's parameters."""
     from mechsyn.report.tables import search_summary
 
-    lines = [f"# Equilibria of {result['mechanism']}", "",
-             f"Method: `{result['method']}`. {search_summary(result)}", "",
-             "Pose (x, y, phi) of the platform frame in m and rad; spring forces in N, positive = compressed.", "",
-             "| # | x | y | phi | energy (J) | F1 | F2 | F3 | Hessian eigenvalues | stable | index | abs(grad V) |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = [f"# Equilibria of {result['mechanism']}", ""]
+    if summary is not None:
+        lines += spring_parameters(summary)
+    lines += ["## Equilibria", "", f"Method: `{result['method']}`. {search_summary(result)}", "",
+              "Pose (x, y, phi) of the platform frame in m and rad; spring forces F in N, positive = compressed; "
+              "Hessian eigenvalues of V in the coordinates (x, y, phi), units N/m (translation), N m/rad "
+              "(rotation) mixed; |grad V| in N and N m combined.", ""]
+    for w in result.get("warnings", []):
+        lines.append(f"- **warning**: {w}")
+    if result.get("warnings"):
+        lines.append("")
+    lines += ["| # | x (m) | y (m) | phi (rad) | energy (J) | F1 (N) | F2 (N) | F3 (N) | Hessian eigenvalues | stable | index | abs(grad V) |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for i, e in enumerate(result["equilibria"]):
         p, f = e["pose"], e["spring_forces"]
-        eig = ", ".join(f"{v:.4g}" for v in e["hessian_eigenvalues"])
-        lines.append(f"| {i} | {p['x']:.6f} | {p['y']:.6f} | {p['phi']:.6f} | {e['energy']:.6g} | {f[0]:+.4f} | "
-                     f"{f[1]:+.4f} | {f[2]:+.4f} | {eig} | {'yes' if e['stable'] else 'no'} | {e['index']} | "
-                     f"{e['residual']:.2e} |")
+        eig = ", ".join(f"{num(v, '.4g')}" for v in e["hessian_eigenvalues"])
+        lines.append(f"| {i} | {num(p['x'], '.6f')} | {num(p['y'], '.6f')} | {num(p['phi'], '.6f')} | {num(e['energy'], '.6g')} | {num(f[0], '+.4f')} | "
+                     f"{num(f[1], '+.4f')} | {num(f[2], '+.4f')} | {eig} | {'yes' if e['stable'] else 'no'} | {e['index']} | "
+                     f"{num(e['residual'], '.2e')} |")
     if result["singular"]:
         lines += ["", "## Singular configurations (a spring at zero length)", "",
-                  "| leg | x | y | phi | other springs' force (N) | capacity k L (N) |", "|---|---|---|---|---|---|"]
+                  "| leg | x (m) | y (m) | phi (rad) | other springs' force (N) | capacity k L (N) |", "|---|---|---|---|---|---|"]
         for c in result["singular"]:
             p = c["pose"]
-            lines.append(f"| {c['leg']} | {p['x']:.6f} | {p['y']:.6f} | {p['phi']:.6f} | {c['other_force']:.4g} | "
-                         f"{c['capacity']:.4g} |")
+            lines.append(f"| {c['leg']} | {num(p['x'], '.6f')} | {num(p['y'], '.6f')} | {num(p['phi'], '.6f')} | {num(c['other_force'], '.4g')} | "
+                         f"{num(c['capacity'], '.4g')} |")
     if result["method"] == "sqp" and result["search"]["missed"]:
         lines += ["", "## Missed by SQP", ""]
-        lines += [f"- x = {p['x']:.6f}, y = {p['y']:.6f}, phi = {p['phi']:.6f}" for p in result["search"]["missed"]]
+        lines += [f"- x = {num(p['x'], '.6f')}, y = {num(p['y'], '.6f')}, phi = {num(p['phi'], '.6f')}" for p in result["search"]["missed"]]
     if figures:
         lines += ["", "## Figures", ""]
         lines += figure_lines(figures)
@@ -70,60 +104,64 @@ def balance_report(result: dict[str, Any], figures: list[tuple[str, str]]) -> st
              "## Legs", ""]
     for i, leg in enumerate(result["legs"]):
         c = leg["coefficients"]
-        lines += [f"### Leg {i + 1} (base O{i + 1} at ({leg['base'][0]:.6g}, {leg['base'][1]:.6g}) m)", "",
-                  f"- scaled lengths: d1 = {leg['d1']:.6g} m (counterweight arms), d2 = {leg['d2']:.6g} m "
-                  f"(parallelogram offset); m1 = {leg['m1']:.6g} kg, m4 = {leg['m4']:.6g} kg",
-                  "- link lengths: " + ", ".join(f"{k} {v_:.6g} m" for k, v_ in leg["link_lengths"].items()),
-                  "- counterweights at the far ends: " + ", ".join(f"{k} {v_:.6g} kg" for k, v_ in leg["counterweights"].items()),
-                  f"- H_O coefficients: A = {c['A']:.6g}, B = {c['B']:.3g}, D = {c['D']:.6g}, E = {c['E']:.3g} (kg m^2)",
+        lines += [f"### Leg {i + 1} (base O{i + 1} at ({num(leg['base'][0], '.6g')}, {num(leg['base'][1], '.6g')}) m)", "",
+                  f"- scaled lengths: d1 = {num(leg['d1'], '.6g')} m (counterweight arms), d2 = {num(leg['d2'], '.6g')} m "
+                  f"(parallelogram offset); m1 = {num(leg['m1'], '.6g')} kg, m4 = {num(leg['m4'], '.6g')} kg",
+                  "- link lengths: " + ", ".join(f"{k} {num(v_, '.6g')} m" for k, v_ in leg["link_lengths"].items()),
+                  "- counterweights at the far ends: " + ", ".join(f"{k} {num(v_, '.6g')} kg" for k, v_ in leg["counterweights"].items()),
+                  f"- H_O coefficients: A = {num(c['A'], '.6g')}, B = {num(c['B'], '.3g')}, D = {num(c['D'], '.6g')}, E = {num(c['E'], '.3g')} (kg m^2)",
                   "", "| body | mass (kg) | inertia (kg m^2) | frame | alpha (m) | beta (m) |", "|---|---|---|---|---|---|"]
         for b in leg["bodies"]:
-            lines.append(f"| {b['name']} | {b['mass']:.6g} | {b['inertia']:.6g} | {b['frame']} | {b['com'][0]:.6g} | "
-                         f"{b['com'][1]:.6g} |")
+            lines.append(f"| {b['name']} | {num(b['mass'], '.6g')} | {num(b['inertia'], '.6g')} | {b['frame']} | {num(b['com'][0], '.6g')} | "
+                         f"{num(b['com'][1], '.6g')} |")
         lines += ["", "| rotor at O_i | inertia (kg m^2) | geared to | gear ratio |", "|---|---|---|---|"]
         for r in leg["rotors"]:
-            lines.append(f"| {r['name']} | {r['inertia']:.6g} | {r['geared_to']} | {r['gear_ratio']:g} |")
+            lines.append(f"| {r['name']} | {num(r['inertia'], '.6g')} | {r['geared_to']} | {r['gear_ratio']:g} |")
         lines.append("")
-    lines += ["## Cost", "", f"- added mass (links 1 and 4 of all legs): {result['added_mass']:.6g} kg",
-              f"- added inertia (all rotors): {result['added_inertia']:.6g} kg m^2", "",
+    lines += ["## Cost", "", f"- added mass (links 1 and 4 of all legs): {num(result['added_mass'], '.6g')} kg",
+              f"- added inertia (all rotors): {num(result['added_inertia'], '.6g')} kg m^2", "",
               "## Platform replacement by three point masses", "",
-              f"- point mass m_P/3 = {pr['point_mass']:.6g} kg at each joint; COM offset "
-              f"({pr['com_offset'][0]:.3g}, {pr['com_offset'][1]:.3g}) m",
-              f"- inertia: platform {pr['inertia_platform']:.6g}, point masses {pr['inertia_point_masses']:.6g}, "
-              f"mismatch {pr['inertia_mismatch']:.3g} kg m^2 -> {'satisfied' if pr['satisfied'] else '**not satisfied**: expect a residual shaking moment'}",
+              f"- point mass m_P/3 = {num(pr['point_mass'], '.6g')} kg at each joint; COM offset "
+              f"({num(pr['com_offset'][0], '.3g')}, {num(pr['com_offset'][1], '.3g')}) m",
+              f"- inertia: platform {num(pr['inertia_platform'], '.6g')}, point masses {num(pr['inertia_point_masses'], '.6g')}, "
+              f"mismatch {num(pr['inertia_mismatch'], '.3g', tiny=1e-12 * abs(pr['inertia_platform']))} kg m^2 -> {'satisfied' if pr['satisfied'] else '**not satisfied**: expect a residual shaking moment'}",
               "", "## Verification (inverse dynamics along balance.trajectory)", "",
               "| | balanced | original | ratio |", "|---|---|---|---|",
-              f"| max shaking force (N) | {v['shaking_force_max']:.3e} | {v['unbalanced_shaking_force_max']:.3e} | {v['force_ratio']:.3e} |",
-              f"| max shaking moment (N m) | {v['shaking_moment_max']:.3e} | {v['unbalanced_shaking_moment_max']:.3e} | {v['moment_ratio']:.3e} |",
+              f"| max shaking force (N) | {num(v['shaking_force_max'], '.3e')} | {num(v['unbalanced_shaking_force_max'], '.3e')} | {num(v['force_ratio'], '.3e')} |",
+              f"| max shaking moment (N m) | {num(v['shaking_moment_max'], '.3e')} | {num(v['unbalanced_shaking_moment_max'], '.3e')} | {num(v['moment_ratio'], '.3e')} |",
               "", f"Mobility of the balanced mechanism: Gruebler {result['mobility']['gruebler']}, numeric "
               f"{result['mobility']['numeric']}.", ""]
+    lines += warning_lines(result)
     lines += figure_lines(figures)
     return "\n".join(lines) + "\n"
 
 
-def trajectory_report(result: dict[str, Any], figures: list[tuple[str, str]]) -> str:
-    """report.md for `mechsyn balance --method trajectory`."""
+def trajectory_report(result: dict[str, Any], figures: list[tuple[str, str]], animation: str | None = None) -> str:
+    """report.md for `mechsyn balance --method trajectory`; `animation`: the GIF's file name, linked."""
     v, inv = result["verification"], result["invariant"]
     s = result["samples"]
     lines = [f"# Momentum-preserving motion of {result['mechanism']} (no counter-rotations)", "",
              f"Layout of the balanced legs: {result['layout']}.", "",
              "The orientation phi holds G = sum_i (A_i theta_i + D_i theta_(i+3)) + dI phi at its start value, "
-             f"C = {inv['C']:.12g}, with dI = {inv['platform_inertia_correction']:.6g} kg m^2 (platform inertia "
+             f"C = {num(inv['C'], '.12g')}, with dI = {num(inv['platform_inertia_correction'], '.6g')} kg m^2 (platform inertia "
              "minus that of its three point masses).", "",
-             f"- path from ({s['x'][0]:.6g}, {s['y'][0]:.6g}) m to ({s['x'][-1]:.6g}, {s['y'][-1]:.6g}) m in "
-             f"{s['t'][-1]:.6g} s; phi from {s['phi'][0]:.6g} to {result['phi_end']:.6g} rad",
-             f"- invariant drift: {result['invariant_drift']:.3e}",
+             f"- path from ({num(s['x'][0], '.6g')}, {num(s['y'][0], '.6g')}) m to ({num(s['x'][-1], '.6g')}, {num(s['y'][-1], '.6g')}) m in "
+             f"{num(s['t'][-1], '.6g')} s; phi from {num(s['phi'][0], '.6g')} to {num(result['phi_end'], '.6g')} rad",
+             f"- invariant drift: {num(result['invariant_drift'], '.3e')}",
              "", "| | planned | normal (phi interpolated) |", "|---|---|---|",
-             f"| max shaking moment (N m) | {v['shaking_moment_max']:.3e} | {v['normal_shaking_moment_max']:.3e} |",
-             f"| max shaking force (N) | {v['shaking_force_max']:.3e} | {v['normal_shaking_force_max']:.3e} |",
-             "", f"Ratio planned / normal shaking moment: {v['ratio']:.3e}.", "", "## Legs", "",
+             f"| max shaking moment (N m) | {num(v['shaking_moment_max'], '.3e')} | {num(v['normal_shaking_moment_max'], '.3e')} |",
+             f"| max shaking force (N) | {num(v['shaking_force_max'], '.3e')} | {num(v['normal_shaking_force_max'], '.3e')} |",
+             "", f"Ratio planned / normal shaking moment: {num(v['ratio'], '.3e')}.", "", "## Legs", "",
              "| leg | d1 (m) | d2 (m) | m1 (kg) | m4 (kg) | A (kg m^2) | D (kg m^2) |", "|---|---|---|---|---|---|---|"]
     for i, leg in enumerate(result["legs"]):
         c = leg["coefficients"]
-        lines.append(f"| {i + 1} | {leg['d1']:.6g} | {leg['d2']:.6g} | {leg['m1']:.6g} | {leg['m4']:.6g} | "
-                     f"{c['A']:.6g} | {c['D']:.6g} |")
+        lines.append(f"| {i + 1} | {num(leg['d1'], '.6g')} | {num(leg['d2'], '.6g')} | {num(leg['m1'], '.6g')} | {num(leg['m4'], '.6g')} | "
+                     f"{num(c['A'], '.6g')} | {num(c['D'], '.6g')} |")
     lines.append("")
+    lines += warning_lines(result)
     lines += figure_lines(figures)
+    if animation:
+        lines += [f"Animation of the planned motion: [{animation}]({animation})", "", f"![Planned motion]({animation})", ""]
     return "\n".join(lines) + "\n"
 
 
@@ -133,7 +171,7 @@ def simulation_report(result: dict[str, Any], figures: list[tuple[str, str]]) ->
              f"- start pose {result['start']['pose']} (m, m, rad), velocity {result['start']['velocity']} (m/s, m/s, rad/s)",
              f"- torques at A1..A3: {st['torques']} N m; spring damping {st['damping']} N s/m",
              f"- {st['method']}, rtol {st['rtol']:g}, atol {st['atol']:g}, duration {st['duration']:g} s: {result['status']}",
-             f"- energy balance drift: {result['energy_drift']:.3e} (relative to {result['energy_scale']:.6g} J)", ""]
+             f"- energy balance drift: {num(result['energy_drift'], '.3e')} (relative to {num(result['energy_scale'], '.6g')} J)", ""]
     lines += figure_lines(figures)
     return "\n".join(lines) + "\n"
 
@@ -143,17 +181,18 @@ def control_report(result: dict[str, Any], figures: list[tuple[str, str]]) -> st
     lines = [f"# Computed-torque control of {result['mechanism']}", "",
              f"Actuators {', '.join(result['actuators'])}, outputs `{result['outputs']}`, from {result['start_label']} "
              f"to {result['target_label']}; {result['status']}.", "",
-             "| state | COM x | COM y | B1 x | B1 y | theta1 | phi |", "|---|---|---|---|---|---|---|"]
+             "| state | COM x (m) | COM y (m) | B1 x (m) | B1 y (m) | theta1 (rad) | phi (rad) |", "|---|---|---|---|---|---|---|"]
     for r in result["table"]:
-        lines.append(f"| {r['state']} | {r['com'][0]:.5f} | {r['com'][1]:.5f} | {r['B1'][0]:.5f} | {r['B1'][1]:.5f} | "
-                     f"{r['theta1']:.5f} | {r['phi']:.5f} |")
-    lines += ["", f"Final error: COM {e['position']:.3e} m, phi {e['angle']:.3e} rad. Peak torques (N m): "
-              + ", ".join(f"A{i + 1} {v:.4g}" for i, v in enumerate(result["peak_torques"])) + ".", "",
+        lines.append(f"| {r['state']} | {num(r['com'][0], '.5f')} | {num(r['com'][1], '.5f')} | {num(r['B1'][0], '.5f')} | {num(r['B1'][1], '.5f')} | "
+                     f"{num(r['theta1'], '.5f')} | {num(r['phi'], '.5f')} |")
+    lines += ["", f"Final error: COM {num(e['position'], '.3e')} m, phi {num(e['angle'], '.3e')} rad. Peak torques (N m): "
+              + ", ".join(f"A{i + 1} {num(v, '.4g')}" for i, v in enumerate(result["peak_torques"])) + ".", "",
               "## Linearised controllability", "", "| equilibrium | actuators | rank | sigma_min | PBH margin | controllable |",
               "|---|---|---|---|---|---|"]
     for r in result["controllability"]:
-        lines.append(f"| {r['equilibrium']} | {','.join(r['actuators'])} | {r['rank']} | {r['sigma_min']:.2e} | "
-                     f"{r['pbh_margin']:.2e} | {'yes' if r['controllable'] else 'no'} |")
+        lines.append(f"| {r['equilibrium']} | {','.join(r['actuators'])} | {r['rank']} | {num(r['sigma_min'], '.2e')} | "
+                     f"{num(r['pbh_margin'], '.2e')} | {'yes' if r['controllable'] else 'no'} |")
     lines.append("")
+    lines += warning_lines(result)
     lines += figure_lines(figures)
     return "\n".join(lines) + "\n"

@@ -4,7 +4,19 @@ from __future__ import annotations
 
 from typing import Any
 
+from mechsyn.report.numbers import column, num
+
+from rich.markup import escape
 from rich.table import Table
+from rich.text import Text
+
+_CONTROL = {c: None for c in range(32) if c not in (9, 10)} | {127: None} | {c: None for c in range(0x80, 0xA0)}
+
+
+def user(text: Any) -> str:
+    """User-supplied text (names, paths) made safe for a rich renderable: control characters (ANSI
+    escapes, bells...) removed and rich markup escaped. JSON keeps the text exact."""
+    return escape(str(text).translate(_CONTROL))
 
 
 def fmt(v: Any, digits: int = 6) -> str:
@@ -26,7 +38,7 @@ def _flat(prefix: str, value: Any) -> list[str]:
 
 
 def summary_table(summary: dict[str, Any]) -> Table:
-    t = Table(title=f"{summary['name']} ({summary['type']})", show_header=True)
+    t = Table(title=f"{user(summary['name'])} ({summary['type']})", show_header=True)
     t.add_column("field")
     t.add_column("value (SI units, rad)")
     for key, value in summary.items():
@@ -34,11 +46,11 @@ def summary_table(summary: dict[str, Any]) -> Table:
             continue
         if key in ("springs", "legs"):
             for i, item in enumerate(value):
-                t.add_row(f"{key}[{i}]", ", ".join(_flat("", item)))
+                t.add_row(f"{key}[{i}]", "\n".join(_flat("", item)))
         elif isinstance(value, dict):
-            t.add_row(key, ", ".join(_flat("", value)))
+            t.add_row(key, "\n".join(_flat("", value)))
         else:
-            t.add_row(key, fmt(_tolist(value)))
+            t.add_row(key, user(fmt(_tolist(value))))
     return t
 
 
@@ -49,7 +61,10 @@ def _tolist(v: Any) -> Any:
 JOINT_LETTER = {"revolute": "R", "prismatic": "P", "spring-prismatic": "S", "gear": "G"}
 
 
-def mobility_table(results: list[dict[str, Any]]) -> Table:
+def mobility_table(results: list[dict[str, Any]]):
+    """The mobility table, then the diagnosis of every spec whose counts disagree."""
+    from rich.console import Group
+
     t = Table(title="Mobility: Gruebler-Kutzbach versus numeric rank",
               caption="joints: R revolute, P prismatic, S spring-prismatic, G gear pair")
     for col in ("mechanism", "type", "links", "joints", "gruebler", "numeric", "agree", "configuration"):
@@ -57,9 +72,10 @@ def mobility_table(results: list[dict[str, Any]]) -> Table:
     for r in results:
         joints = " ".join(f"{n}{JOINT_LETTER[k]}" for k, n in r["joints"].items())
         agree = "[green]yes[/]" if r["agree"] else "[red]NO[/]"
-        t.add_row(r["mechanism"], r["type"], str(r["links"]), joints, str(r["gruebler"]), str(r["numeric"]),
+        t.add_row(user(r["mechanism"]), r["type"], str(r["links"]), joints, str(r["gruebler"]), str(r["numeric"]),
                   agree, r["configuration"])
-    return t
+    notes = [Text(f"{r['mechanism']}: {r['diagnosis']}".translate(_CONTROL)) for r in results if not r["agree"]]
+    return Group(t, *notes)
 
 
 def equilibria_table(result: dict[str, Any]):
@@ -69,16 +85,19 @@ def equilibria_table(result: dict[str, Any]):
 
     from rich import box
 
-    t = Table(title=f"{result['mechanism']}: {len(result['equilibria'])} equilibria ({result['method']}), by energy",
+    t = Table(title=f"{user(result['mechanism'])}: {len(result['equilibria'])} equilibria ({result['method']}), by energy",
               caption="pose of the platform frame (m, rad); spring forces F (N): + compressed, - tension; "
                       "no (k): unstable with Morse index k",
               box=box.SIMPLE_HEAD, padding=(0, 1), collapse_padding=True, show_edge=False)
     for col in ("#", "x", "y", "phi", "V (J)", "F1", "F2", "F3", "min eig", "stable"):
         t.add_column(col, justify="right", no_wrap=True)
-    for i, e in enumerate(result["equilibria"]):
+    eqs = result["equilibria"]
+    energy = column([e["energy"] for e in eqs])
+    eig = column([e["hessian_eigenvalues"][0] for e in eqs], sig=3)
+    for i, e in enumerate(eqs):
         p, f = e["pose"], e["spring_forces"]
-        t.add_row(str(i), f"{p['x']:.4f}", f"{p['y']:.4f}", f"{p['phi']:.4f}", f"{e['energy']:.4g}",
-                  f"{f[0]:+.2f}", f"{f[1]:+.2f}", f"{f[2]:+.2f}", f"{e['hessian_eigenvalues'][0]:.3g}",
+        t.add_row(str(i), num(p["x"], ".4f"), num(p["y"], ".4f"), num(p["phi"], ".4f"), energy[i],
+                  num(f[0], "+.2f"), num(f[1], "+.2f"), num(f[2], "+.2f"), eig[i],
                   "[green]yes[/]" if e["stable"] else f"[red]no[/] ({e['index']})")
     parts: list[Any] = [t]
     if result["singular"]:
@@ -88,8 +107,8 @@ def equilibria_table(result: dict[str, Any]):
             s.add_column(col, justify="right")
         for c in result["singular"]:
             p = c["pose"]
-            s.add_row(str(c["leg"]), f"{p['x']:.6f}", f"{p['y']:.6f}", f"{p['phi']:.6f}", f"{c['other_force']:.4g}",
-                      f"{c['capacity']:.4g}")
+            s.add_row(str(c["leg"]), f"{num(p['x'], '.6f')}", f"{num(p['y'], '.6f')}", f"{num(p['phi'], '.6f')}", f"{num(c['other_force'], '.4g')}",
+                      f"{num(c['capacity'], '.4g')}")
         parts.append(s)
     parts.append(Text(search_summary(result)))
     return Group(*parts)
@@ -117,8 +136,8 @@ def search_summary(result: dict[str, Any]) -> str:
                 f"({c['boxes']} boxes, {c['proven_unique']} of {c['roots']} roots proven unique"
                 + (f", {c['added_by_certificate']} added by the proof" if c["added_by_certificate"] else "")
                 + (f", {c['unresolved_boxes']} boxes unresolved" if c["unresolved_boxes"] else "") + ").")
-    return (f"{kept}Largest |grad V| {worst:.1e}. Newton multistart: {s['starts']} starts in {s['rounds']} round(s), region |t - a0| <= "
-            f"{s['region']['radius']:.4g} m around a0 = ({s['region']['center'][0]:.4g}, {s['region']['center'][1]:.4g}); "
+    return (f"{kept}Largest |grad V| {num(worst, '.1e')}. Newton multistart: {s['starts']} starts in {s['rounds']} round(s), region |t - a0| <= "
+            f"{num(s['region']['radius'], '.4g')} m around a0 = ({num(s['region']['center'][0], '.4g')}, {num(s['region']['center'][1], '.4g')}); "
             f"index sum {s['index_sum']} vs singular-curve sum {s['singular_index_sum']}: {check}.{cert}")
 
 
@@ -127,31 +146,41 @@ def balance_table(result: dict[str, Any]):
     from rich.console import Group
     from rich.text import Text
 
-    t = Table(title=f"{result['mechanism']}: reactionless design ({result['method']})", box=box.SIMPLE_HEAD,
-              padding=(0, 1), collapse_padding=True, show_edge=False,
-              caption="A, D, E in kg m^2; rotor a geared to the proximal link, b to link 4 (kg m^2)")
-    for col in ("leg", "d1 m", "d2 m", "m1 kg", "m4 kg", "A", "D", "E", "rotor a", "rotor b"):
+    rotors = all(leg.get("rotors") for leg in result["legs"])
+    caption = "A, D, E: angular-momentum coefficients (kg m^2)" + (
+        "; rotor a geared to the proximal link, rotor b to link 4 (kg m^2)" if rotors else "")
+    t = Table(title=f"{user(result['mechanism'])}: reactionless design ({result['method']})", box=box.SIMPLE_HEAD,
+              padding=(0, 1), collapse_padding=True, show_edge=False, caption=caption)
+    cols = ["leg", "d1 (m)", "d2 (m)", "m1 (kg)", "m4 (kg)", "A", "D", "E"] + (["rotor a", "rotor b"] if rotors else [])
+    for col in cols:
         t.add_column(col, justify="right", no_wrap=True)
-    for i, leg in enumerate(result["legs"]):
-        c = leg["coefficients"]
-        rot_ = [f"{r['inertia']:.4g}" for r in leg.get("rotors", [])] or ["-", "-"]
-        t.add_row(str(i + 1), f"{leg['d1']:.4f}", f"{leg['d2']:.4f}", f"{leg['m1']:.4f}", f"{leg['m4']:.4f}",
-                  f"{c['A']:.4g}", f"{c['D']:.4g}", f"{c['E']:.0e}", *rot_)
+    legs = result["legs"]
+    coef = [leg["coefficients"] for leg in legs]
+    scale = max(abs(c["A"]) + abs(c["D"]) for c in coef)
+    A, D = column([c["A"] for c in coef]), column([c["D"] for c in coef])
+    E = column([c["E"] for c in coef], tiny=1e-12 * scale)  # zero by design; round-off shown as 0
+    ra = column([leg["rotors"][0]["inertia"] for leg in legs]) if rotors else []
+    rb = column([leg["rotors"][1]["inertia"] for leg in legs]) if rotors else []
+    for i, leg in enumerate(legs):
+        row = [str(i + 1), num(leg["d1"], ".4f"), num(leg["d2"], ".4f"), num(leg["m1"], ".4f"), num(leg["m4"], ".4f"),
+               A[i], D[i], E[i]] + ([ra[i], rb[i]] if rotors else [])
+        t.add_row(*row)
     v = result["verification"]
     pr = result["platform_replacement"]
-    lines = [f"added mass {result['added_mass']:.4g} kg, added rotor inertia {result.get('added_inertia', 0.0):.4g} kg m^2",
+    lines = [f"added mass {num(result['added_mass'], '.4g')} kg"
+             + (f", added rotor inertia {num(result['added_inertia'], '.4g')} kg m^2" if rotors else " (no rotors)"),
              f"platform replacement: {'satisfied' if pr['satisfied'] else 'NOT satisfied'} (inertia mismatch "
-             f"{pr['inertia_mismatch']:.3g} kg m^2)"]
+             f"{num(pr['inertia_mismatch'], '.3g', tiny=1e-12 * abs(pr['inertia_platform']))} kg m^2)"]
     if "unbalanced_shaking_force_max" in v:
-        lines.append(f"max shaking force {v['shaking_force_max']:.3e} N (original {v['unbalanced_shaking_force_max']:.3e}), "
-                     f"moment {v['shaking_moment_max']:.3e} N m (original {v['unbalanced_shaking_moment_max']:.3e}); "
-                     f"ratio {v['ratio']:.3e}")
+        lines.append(f"max shaking force {num(v['shaking_force_max'], '.3e')} N (original {num(v['unbalanced_shaking_force_max'], '.3e')}), "
+                     f"moment {num(v['shaking_moment_max'], '.3e')} N m (original {num(v['unbalanced_shaking_moment_max'], '.3e')}); "
+                     f"ratio {num(v['ratio'], '.3e')}")
     else:
-        lines.append(f"phi from {result['samples']['phi'][0]:.6g} to {result['phi_end']:.6g} rad; invariant drift "
-                     f"{result['invariant_drift']:.2e}")
-        lines.append(f"max shaking moment {v['shaking_moment_max']:.3e} N m (normal motion "
-                     f"{v['normal_shaking_moment_max']:.3e}); ratio {v['ratio']:.3e}; max shaking force "
-                     f"{v['shaking_force_max']:.3e} N")
+        lines.append(f"phi from {num(result['samples']['phi'][0], '.6g')} to {num(result['phi_end'], '.6g')} rad; invariant drift "
+                     f"{num(result['invariant_drift'], '.2e')}")
+        lines.append(f"max shaking moment {num(v['shaking_moment_max'], '.3e')} N m (normal motion "
+                     f"{num(v['normal_shaking_moment_max'], '.3e')}); ratio {num(v['ratio'], '.3e')}; max shaking force "
+                     f"{num(v['shaking_force_max'], '.3e')} N")
     return Group(t, Text("\n".join(lines)))
 
 
@@ -160,14 +189,14 @@ def simulation_table(result: dict[str, Any]):
     from rich.console import Group
     from rich.text import Text
 
-    t = Table(title=f"{result['mechanism']}: simulation ({result['status']})", box=box.SIMPLE_HEAD)
+    t = Table(title=f"{user(result['mechanism'])}: simulation ({result['status']})", box=box.SIMPLE_HEAD)
     for col in ("t (s)", "x (m)", "y (m)", "phi (rad)", "energy (J)"):
         t.add_column(col, justify="right")
     n = len(result["t"])
     for k in sorted({0, n // 4, n // 2, 3 * n // 4, n - 1}):
         q = result["q"][k]
-        t.add_row(f"{result['t'][k]:.4g}", f"{q[0]:.6f}", f"{q[1]:.6f}", f"{q[2]:.6f}", f"{result['energy'][k]:.10g}")
-    return Group(t, Text(f"energy balance drift {result['energy_drift']:.2e} (relative to {result['energy_scale']:.4g} J); "
+        t.add_row(f"{num(result['t'][k], '.4g')}", f"{num(q[0], '.6f')}", f"{num(q[1], '.6f')}", f"{num(q[2], '.6f')}", f"{num(result['energy'][k], '.10g')}")
+    return Group(t, Text(f"energy balance drift {num(result['energy_drift'], '.2e')} (relative to {num(result['energy_scale'], '.4g')} J); "
                          f"rtol {result['settings']['rtol']:g}, atol {result['settings']['atol']:g}"))
 
 
@@ -176,20 +205,20 @@ def control_table(result: dict[str, Any]):
     from rich.console import Group
     from rich.text import Text
 
-    t = Table(title=f"{result['mechanism']}: computed-torque control with {', '.join(result['actuators'])} "
+    t = Table(title=f"{user(result['mechanism'])}: computed-torque control with {', '.join(result['actuators'])} "
                     f"(outputs: {result['outputs']})", box=box.SIMPLE_HEAD)
     for col in ("", "COM x (m)", "COM y (m)", "B1 x (m)", "B1 y (m)", "theta1 (rad)", "phi (rad)"):
         t.add_column(col, justify="right")
     for row in result["table"]:
-        t.add_row(row["state"], f"{row['com'][0]:.5f}", f"{row['com'][1]:.5f}", f"{row['B1'][0]:.5f}",
-                  f"{row['B1'][1]:.5f}", f"{row['theta1']:.5f}", f"{row['phi']:.5f}")
+        t.add_row(row["state"], f"{num(row['com'][0], '.5f')}", f"{num(row['com'][1], '.5f')}", f"{num(row['B1'][0], '.5f')}",
+                  f"{num(row['B1'][1], '.5f')}", f"{num(row['theta1'], '.5f')}", f"{num(row['phi'], '.5f')}")
     e = result["final_error"]
     c = Table(title="Linearised controllability at the stable equilibria", box=box.SIMPLE_HEAD)
     for col in ("equilibrium", "actuators", "rank (of 6)", "sigma_min", "PBH margin", "controllable"):
         c.add_column(col, justify="right")
     for row in result["controllability"]:
-        c.add_row(str(row["equilibrium"]), ",".join(row["actuators"]), str(row["rank"]), f"{row['sigma_min']:.2e}",
-                  f"{row['pbh_margin']:.2e}", "[green]yes[/]" if row["controllable"] else "[red]no[/]")
-    text = (f"{result['status']}; final error: COM {e['position']:.3e} m, phi {e['angle']:.3e} rad; peak torques "
-            + ", ".join(f"{a} {v:.4g} N m" for a, v in zip(("A1", "A2", "A3"), result["peak_torques"]) if a in result["actuators"]))
+        c.add_row(str(row["equilibrium"]), ",".join(row["actuators"]), str(row["rank"]), f"{num(row['sigma_min'], '.2e')}",
+                  f"{num(row['pbh_margin'], '.2e')}", "[green]yes[/]" if row["controllable"] else "[red]no[/]")
+    text = (f"{result['status']}; final error: COM {num(e['position'], '.3e')} m, phi {num(e['angle'], '.3e')} rad; peak torques "
+            + ", ".join(f"{a} {num(v, '.4g')} N m" for a, v in zip(("A1", "A2", "A3"), result["peak_torques"]) if a in result["actuators"]))
     return Group(t, Text(text), c)

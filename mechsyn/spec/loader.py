@@ -174,7 +174,14 @@ def _describe(path: PathT, err: dict, data: Any) -> tuple[PathT, str, bool]:
         return path + ("type",), f"unknown mechanism type {err['input'].get('type')!r} (one of: spring-3rpr, 3rrr, linkage)", False
     if msg.startswith("Value error, "):
         msg = msg[len("Value error, "):]
+    bound = (err.get("ctx") or {}).get("le" if kind == "less_than_equal" else "ge")
     value = err.get("input")
+    if (kind == "greater_than_equal" and isinstance(bound, (int, float)) and bound > 0
+            and isinstance(value, (int, float)) and value <= 0):
+        msg = "Input should be greater than 0"
+    elif kind in ("less_than_equal", "greater_than_equal") and isinstance(bound, (int, float)) and bound != 0:
+        msg = (f"outside mechsyn's supported range: must be {'<=' if kind == 'less_than_equal' else '>='} {bound:g} "
+               "(SI units; see 'Supported ranges' in the README)")
     if isinstance(value, (int, float, str, bool)) and kind not in ("string_too_long",):
         shown = repr(value) if not isinstance(value, str) or len(value) <= 40 else repr(value[:40] + "...")
         msg += f" (got {shown})"

@@ -12,10 +12,30 @@ from typing import Annotated, Literal, Union
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+# Supported physical ranges (SI). They keep every intermediate of the analyses finite in double
+# precision (squares of coordinates, k L^2, m l^2...) and are documented in the README.
+MAX_COORDINATE = 1e9      # |x|, |y| of any point (m)
+LENGTH_RANGE = (1e-9, 1e9)  # lengths, free lengths (m)
+MASS_RANGE = (1e-12, 1e9)   # kg
+MAX_INERTIA = 1e12        # kg m^2
+STIFFNESS_RANGE = (1e-9, 1e12)  # N/m
+MAX_DAMPING = 1e12        # N s/m
+MAX_ANGLE = 1e6           # |phi| (rad)
+DURATION_RANGE = (1e-6, 1e6)  # s
+MAX_RATIO = 1e6           # |gear ratio|, design parameters a1, a2
+
 Real = Annotated[float, Field(strict=True)]
-Positive = Annotated[float, Field(strict=True, gt=0)]
-NonNegative = Annotated[float, Field(strict=True, ge=0)]
-Point = tuple[Real, Real]
+Coordinate = Annotated[float, Field(strict=True, ge=-MAX_COORDINATE, le=MAX_COORDINATE)]
+Angle = Annotated[float, Field(strict=True, ge=-MAX_ANGLE, le=MAX_ANGLE)]
+Length = Annotated[float, Field(strict=True, ge=LENGTH_RANGE[0], le=LENGTH_RANGE[1])]
+Mass = Annotated[float, Field(strict=True, ge=MASS_RANGE[0], le=MASS_RANGE[1])]
+Inertia = Annotated[float, Field(strict=True, ge=0, le=MAX_INERTIA)]
+Stiffness = Annotated[float, Field(strict=True, ge=STIFFNESS_RANGE[0], le=STIFFNESS_RANGE[1])]
+Damping = Annotated[float, Field(strict=True, ge=0, le=MAX_DAMPING)]
+Duration = Annotated[float, Field(strict=True, ge=DURATION_RANGE[0], le=DURATION_RANGE[1])]
+Ratio = Annotated[float, Field(strict=True, ge=-MAX_RATIO, le=MAX_RATIO)]
+Tolerance = Annotated[float, Field(strict=True, ge=1e-300, le=1.0)]
+Point = tuple[Coordinate, Coordinate]
 Triangle = tuple[Point, Point, Point]
 
 
@@ -28,9 +48,9 @@ class Model(BaseModel):
 class Pose(Model):
     """Platform pose: frame origin (m) and rotation (rad) in the world frame."""
 
-    x: Real = Field(0.0, description="platform frame origin x (m)")
-    y: Real = Field(0.0, description="platform frame origin y (m)")
-    phi: Real = Field(0.0, description="platform rotation (rad, counter-clockwise)")
+    x: Coordinate = Field(0.0, description="platform frame origin x (m)")
+    y: Coordinate = Field(0.0, description="platform frame origin y (m)")
+    phi: Angle = Field(0.0, description="platform rotation (rad, counter-clockwise)")
 
 
 class Base(Model):
@@ -39,20 +59,20 @@ class Base(Model):
 
 class Platform(Model):
     anchors: Triangle = Field(description="platform joints P1, P2, P3 (m, platform frame)")
-    mass: Positive = Field(description="platform mass (kg)")
-    inertia: NonNegative | None = Field(
+    mass: Mass = Field(description="platform mass (kg)")
+    inertia: Inertia | None = Field(
         None, description="inertia about the platform COM (kg m^2); default: uniform triangular plate"
     )
     com: Point | None = Field(None, description="COM in the platform frame (m); default: centroid of the anchors")
 
 
 class Spring(Model):
-    stiffness: Positive = Field(description="spring rate k (N/m)")
-    free_length: Positive = Field(description="free (unloaded) length L (m)")
-    damping: NonNegative = Field(0.0, description="viscous damping along the spring (N s/m)")
+    stiffness: Stiffness = Field(description="spring rate k (N/m)")
+    free_length: Length = Field(description="free (unloaded) length L (m)")
+    damping: Damping = Field(0.0, description="viscous damping along the spring (N s/m)")
 
 
-Interval = tuple[Real, Real]
+Interval = tuple[Coordinate, Coordinate]
 
 
 class Bounds(Model):
@@ -78,8 +98,8 @@ class EquilibriaSettings(Model):
 
 
 class SimulationSettings(Model):
-    rtol: Positive = Field(1e-10, description="relative tolerance of the integrator")
-    atol: Positive = Field(1e-12, description="absolute tolerance of the integrator")
+    rtol: Tolerance = Field(1e-10, description="relative tolerance of the integrator")
+    atol: Tolerance = Field(1e-12, description="absolute tolerance of the integrator")
 
 
 class Analysis(Model):
@@ -101,10 +121,10 @@ class SpringRPR(Model):
 
 
 class Link(Model):
-    length: Positive = Field(description="joint-to-joint length (m)")
-    mass: Positive = Field(description="link mass (kg)")
-    com: Real | None = Field(None, description="COM distance from the link's first joint (m); default length/2")
-    inertia: NonNegative | None = Field(None, description="inertia about the COM (kg m^2); default uniform bar m l^2/12")
+    length: Length = Field(description="joint-to-joint length (m)")
+    mass: Mass = Field(description="link mass (kg)")
+    com: Coordinate | None = Field(None, description="COM distance from the link's first joint (m); default length/2")
+    inertia: Inertia | None = Field(None, description="inertia about the COM (kg m^2); default uniform bar m l^2/12")
 
 
 class Leg(Model):
@@ -133,7 +153,7 @@ class Joint(Model):
     links: tuple[str, str] = Field(description="the two link names it joins")
     at: Point | None = Field(None, description="joint position (m, world frame); revolute and prismatic")
     axis: Point | None = Field(None, description="sliding direction (prismatic)")
-    ratio: Real | None = Field(None, description="gear ratio: omega_a = ratio * omega_b relative to the carrier")
+    ratio: Ratio | None = Field(None, description="gear ratio: omega_a = ratio * omega_b relative to the carrier")
     carrier: str | None = Field(None, description="link carrying both gear axles (gear); default: the ground link")
 
 
@@ -147,13 +167,13 @@ class Linkage(Model):
 
 
 class ParallelogramDesign(Model):
-    m4: Positive = Field(description="mass of the auxiliary link 4 (kg)")
-    a1: Positive = Field(description="free COM-placement parameter of link 1")
-    a2: Positive = Field(description="free COM-placement parameter of link 2")
+    m4: Mass = Field(description="mass of the auxiliary link 4 (kg)")
+    a1: Annotated[float, Field(strict=True, gt=0, le=MAX_RATIO)] = Field(description="free COM-placement parameter of link 1")
+    a2: Annotated[float, Field(strict=True, gt=0, le=MAX_RATIO)] = Field(description="free COM-placement parameter of link 2")
 
 
 class CounterRotation(Model):
-    gear_ratio: Real = Field(-1.0, description="rotor angular velocity / geared link's angular velocity")
+    gear_ratio: Ratio = Field(-1.0, description="rotor angular velocity / geared link's angular velocity")
 
     @model_validator(mode="after")
     def _nonzero(self) -> "CounterRotation":
@@ -168,8 +188,8 @@ class Trajectory(Model):
     waypoints: list[Point] | None = Field(None, description="intermediate positions (m) the path passes through")
     path: Literal["spline", "polyline"] = Field("spline", description="through the waypoints: a C2 spline, or "
                                                 "straight segments with a stop at each corner")
-    phi: Real | tuple[Real, Real] | None = Field(None, description="platform angle: start, or [start, end] (rad)")
-    duration: Positive = Field(description="duration of the motion (s)")
+    phi: Angle | tuple[Angle, Angle] | None = Field(None, description="platform angle: start, or [start, end] (rad)")
+    duration: Duration = Field(description="duration of the motion (s)")
 
 
 class Balance(Model):

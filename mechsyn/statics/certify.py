@@ -145,16 +145,17 @@ def root_boxes(model: SpringRPRModel, roots: np.ndarray, R: float, rho: float) -
 
 
 def certify(model: SpringRPRModel, roots: np.ndarray, a0: np.ndarray, R: float, initial: int = 8,
-            max_boxes: int = 2_000_000) -> Certificate:
+            max_boxes: int = 2_000_000, progress=None) -> Certificate:
     """Prove (or fail to prove) that `roots` (n, 3) are all the equilibria in the region.
 
     Overflowing or undefined interval bounds (inf, NaN) only ever make a test fail, so the box is
-    split, never wrongly discarded."""
+    split, never wrongly discarded. `progress(fraction)` gets the share of the region's volume
+    resolved so far."""
     with np.errstate(all="ignore"):
-        return _certify(model, roots, a0, R, initial, max_boxes)
+        return _certify(model, roots, a0, R, initial, max_boxes, progress)
 
 
-def _certify(model, roots, a0, R, initial, max_boxes) -> Certificate:
+def _certify(model, roots, a0, R, initial, max_boxes, progress=None) -> Certificate:
     rho = max(float(np.max(np.linalg.norm(model.platform, axis=1))), 1e-12)
     scale = np.array([1.0, 1.0, rho])
     roots = np.asarray(roots, float).reshape(-1, 3)
@@ -175,6 +176,7 @@ def _certify(model, roots, a0, R, initial, max_boxes) -> Certificate:
     unresolved: list = []
     examined = unique = depth = 0
     min_width = 1e-10 * R
+    total_volume, resolved = float(np.prod(hi - lo, axis=1).sum()), 0.0
     while len(lo) and examined < max_boxes:
         examined += len(lo)
         depth += 1
@@ -240,6 +242,10 @@ def _certify(model, roots, a0, R, initial, max_boxes) -> Certificate:
                         matched[r_i] = hit = True
             if not hit:
                 unmatched.append([lo[b].tolist(), hi[b].tolist()])
+        if progress is not None:
+            volume = np.prod(hi - lo, axis=1)
+            resolved += float(volume[decided].sum())
+            progress(resolved / total_volume)
         # --- split the rest
         rest = np.flatnonzero(~decided)
         if rest.size == 0:

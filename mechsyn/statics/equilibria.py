@@ -89,6 +89,7 @@ class EquilibriaResult:
     equilibria: list[Equilibrium]
     singular: list[SingularConfiguration]
     search: dict = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
 
 
 # --- region and starts -----------------------------------------------------------------------
@@ -464,14 +465,14 @@ def complete_set(model: SpringRPRModel, starts: int = DEFAULT_STARTS, progress: 
     return roots.reshape(-1, 3), singular, facts
 
 
-def certified_set(model: SpringRPRModel, roots: np.ndarray) -> tuple[np.ndarray, dict]:
+def certified_set(model: SpringRPRModel, roots: np.ndarray, progress: Progress | None = None) -> tuple[np.ndarray, dict]:
     """Run the interval certificate (`mechsyn.statics.certify`) on the roots found; a root it
     proves to exist but that the search missed is solved for (Newton from its box) and added,
     and the proof is run again."""
     from mechsyn.statics.certify import certify
 
     a0, R = search_region(model)
-    cert = certify(model, roots, a0, R)
+    cert = certify(model, roots, a0, R, progress=progress)
     added = 0
     if cert.unmatched_root_boxes:
         centres = np.array([0.5 * (np.array(lo) + np.array(hi)) for lo, hi in cert.unmatched_root_boxes])
@@ -501,10 +502,11 @@ def equilibria(spec: Spec, method: str = "newton", starts: int | None = None, se
     bounds = _bounds_of(spec)
     n_starts = starts if starts is not None else _starts_of(spec)
     split = (lambda lo, hi: None if progress is None else (lambda f: progress(lo + (hi - lo) * f)))
+    search_share = 0.1 if method == "sqp" else (0.3 if certify else 1.0)
     roots, singular, facts = complete_set(model, n_starts if method == "newton" else DEFAULT_STARTS,
-                                          split(0.0, 1.0 if method == "newton" else 0.1))
+                                          split(0.0, search_share))
     if certify:
-        roots, facts["certificate"] = certified_set(model, roots)
+        roots, facts["certificate"] = certified_set(model, roots, split(search_share, 1.0))
     complete = _filter(describe(model, roots), bounds)
     if method == "sqp":
         sqp_roots, sqp_facts = sqp_search(model, bounds, starts if starts is not None else 100, seed, split(0.1, 1.0))
@@ -536,7 +538,10 @@ def equilibria(spec: Spec, method: str = "newton", starts: int | None = None, se
     facts["bounds"] = None if bounds is None else bounds.model_dump(mode="json")
     facts["singular_unbalanced"] = sum(not s.balanced for s in singular)
     sing_kept = [s for s in singular if s.balanced and in_bounds(np.array(list(s.pose.values())), bounds)[0]]
-    return EquilibriaResult(mechanism=spec.name, method=method, equilibria=kept, singular=sing_kept, search=facts)
+    from mechsyn.statics.interference import crossing_warnings
+
+    return EquilibriaResult(mechanism=spec.name, method=method, equilibria=kept, singular=sing_kept, search=facts,
+                            warnings=crossing_warnings(model.base, kept))
 
 
 def _filter(found: list[Equilibrium], bounds: Bounds | None) -> list[Equilibrium]:

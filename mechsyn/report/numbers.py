@@ -1,0 +1,32 @@
+"""Number formatting for tables and reports: no negative zeros, one format per column."""
+
+from __future__ import annotations
+
+import math
+from typing import Iterable
+
+
+def num(v: float, spec: str, tiny: float | None = None) -> str:
+    """`format(v, spec)` without a negative zero ("-0.000" -> "0.000"); |v| <= tiny prints as 0 in that
+    format (for quantities that are zero up to round-off)."""
+    if tiny is not None and abs(v) <= tiny:
+        v = 0.0
+    text = format(v, spec)
+    if text.startswith("-") and not any(ch in "123456789" for ch in text.split("e")[0]):
+        text = ("+" if spec.startswith("+") else "") + text[1:]
+    return text
+
+
+def column(values: Iterable[float], sig: int = 4, tiny: float | None = None) -> list[str]:
+    """Strings for one table column: the same number of decimals in every row, chosen so the largest
+    magnitude shows `sig` significant digits; scientific notation for every row when the column spans
+    magnitudes that fixed decimals cannot show (largest >= 1e6, or below 1e-3)."""
+    vals = [0.0 if tiny is not None and abs(v) <= tiny else float(v) for v in values]
+    finite = [abs(v) for v in vals if math.isfinite(v)]
+    big = max(finite, default=0.0)
+    if big == 0.0:
+        return [num(v, ".0f") for v in vals]
+    if big >= 1e6 or big < 1e-3:
+        return [num(v, f".{sig - 1}e") for v in vals]
+    decimals = max(0, sig - 1 - math.floor(math.log10(big)))
+    return [num(v, f".{decimals}f") for v in vals]

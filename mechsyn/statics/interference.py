@@ -1,0 +1,41 @@
+"""Geometric interference of the spring 3-RPR: does a spring pass through the platform?
+
+Spring i runs from the base anchor A_i to the platform vertex B_i.  The platform triangle is
+convex and B_i is one of its vertices, so the segment meets the triangle's interior exactly when
+the direction d = A_i - B_i points into the triangle's angle at B_i: d = a (B_j - B_i) + b (B_k - B_i)
+with a > 0 and b > 0 (any ray from a vertex outside that angle never meets the triangle again).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def crossing_springs(base: np.ndarray, points: np.ndarray, rel_tol: float = 1e-9) -> list[int]:
+    """0-based indices of the springs A_i B_i that pass through the interior of the triangle `points`."""
+    out = []
+    for i in range(3):
+        j, k = (i + 1) % 3, (i + 2) % 3
+        u, v = points[j] - points[i], points[k] - points[i]
+        d = base[i] - points[i]
+        det = u[0] * v[1] - u[1] * v[0]
+        if det == 0.0 or not np.any(d):
+            continue
+        a = (d[0] * v[1] - d[1] * v[0]) / det
+        b = (u[0] * d[1] - u[1] * d[0]) / det
+        scale = rel_tol * max(abs(a), abs(b), 1e-300)
+        if a > scale and b > scale:
+            out.append(i)
+    return out
+
+
+def crossing_warnings(base: np.ndarray, equilibria: list) -> list[str]:
+    """Warnings for the equilibria (with `platform_points`) at which a spring passes through the platform."""
+    out = []
+    for n, e in enumerate(equilibria):
+        legs = crossing_springs(np.asarray(base, float), np.asarray(e.platform_points, float))
+        if legs:
+            names = ", ".join(f"{i + 1}" for i in legs)
+            out.append(f"equilibrium {n}: spring{'s' if len(legs) > 1 else ''} {names} pass{'' if len(legs) > 1 else 'es'} "
+                       "through the platform (the legs would collide with it in a real build)")
+    return out
