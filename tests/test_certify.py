@@ -62,8 +62,8 @@ def test_a_missing_root_is_detected_and_recovered(example, monkeypatch):
     original = eqmod.complete_set
 
     def lossy(*args, **kw):
-        roots, singular, facts = original(*args, **kw)
-        return roots[1:], singular, facts
+        roots, proven, singular, facts = original(*args, **kw)
+        return roots[1:], proven[1:], singular, facts
 
     monkeypatch.setattr(eqmod, "complete_set", lossy)
     repaired = equilibria(spec, certify=True)

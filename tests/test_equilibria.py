@@ -332,9 +332,11 @@ def test_continuum_of_equilibria_is_summarised_not_listed(tmp_path):
     r = equilibria(load_spec(text))
     fam = r.search["non_isolated"]
     assert fam["count"] > 50 and all(not e.degenerate for e in r.equilibria)
-    for p in fam["samples"]:
-        if abs(wrap(p["phi"])) < 1e-9:
-            assert math.isclose(math.hypot(p["x"], p["y"]), 1.0, rel_tol=1e-9)
+    # the family, by its parameters: at phi = 0 the platform centroid runs on the circle |c| = L = 1
+    circle = [f for f in fam["families"] if f["kind"] == "circle" and abs(wrap(f["phi"])) < 1e-6]
+    assert len(circle) == 1 and circle[0]["points"] > 50
+    assert np.allclose(circle[0]["centre"], [0, 0], atol=1e-9) and math.isclose(circle[0]["radius"], 1.0, rel_tol=1e-9)
+    assert sum(f["points"] for f in fam["families"]) == fam["count"]
     assert r.search["index_check"] is None
     f = tmp_path / "c.yaml"
     f.write_text(text)

@@ -472,11 +472,12 @@ def test_options_are_bounded(args, words):
 def test_certificate_reports_progress():
     from mechsyn.model.spring_rpr import SpringRPRModel
     from mechsyn.statics.equilibria import certified_set, complete_set
+    from mechsyn.statics.normalize import normalized
 
-    model = SpringRPRModel.from_spec(mechsyn.load_spec(RPR))
-    roots, _, _ = complete_set(model)
+    model, _ = normalized(SpringRPRModel.from_spec(mechsyn.load_spec(RPR)))
+    roots, *_ = complete_set(model)
     seen: list[float] = []
-    _, facts = certified_set(model, roots, progress=seen.append)
+    *_, facts = certified_set(model, roots, progress=seen.append)
     assert facts["certified"] and len(seen) > 5
     assert all(b >= a for a, b in zip(seen, seen[1:])) and seen[-1] == pytest.approx(1.0)
 

@@ -124,23 +124,28 @@ def _terms_of(model: SpringRPRModel, lo: np.ndarray, hi: np.ndarray):
 
 
 def root_boxes(model: SpringRPRModel, roots: np.ndarray, R: float, rho: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """For each root, the largest of a few boxes q* +- eps (eps = 1e-2 ... 1e-7 of the region size)
-    in which Krawczyk proves it the only equilibrium; (lo, hi, verified mask)."""
+    """For each root, the largest of a few boxes q* +- eps (eps = 1e-2 ... 1e-10 of the region size)
+    in which Krawczyk proves it the only equilibrium; (lo, hi, verified mask). All boxes of all roots
+    are tested in one vectorised pass."""
+    roots = np.asarray(roots, float).reshape(-1, 3)
     n = len(roots)
     lo, hi = np.zeros((n, 3)), np.zeros((n, 3))
     done = np.zeros(n, bool)
-    for eps in (1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10):
-        todo = np.flatnonzero(~done)
-        if todo.size == 0:
-            break
-        half = eps * np.array([R, R, R / rho])
-        half[2] = min(half[2], 0.5)
-        blo, bhi = roots[todo] - half, roots[todo] + half
-        T, Tc = _terms_of(model, blo, bhi)
-        fine = np.all(np.stack([t[4].lo for t in T], 1) > 0, axis=1)
-        _, one = _regular(model, blo, bhi, T, Tc)
-        ok = fine & one
-        lo[todo[ok]], hi[todo[ok]], done[todo[ok]] = blo[ok], bhi[ok], True
+    if n == 0:
+        return lo, hi, done
+    eps = np.array([1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10])
+    half = eps[:, None] * np.array([R, R, R / rho])
+    half[:, 2] = np.minimum(half[:, 2], 0.5)
+    blo = (roots[None] - half[:, None]).reshape(-1, 3)  # (levels * n, 3), level-major
+    bhi = (roots[None] + half[:, None]).reshape(-1, 3)
+    T, Tc = _terms_of(model, blo, bhi)
+    fine = np.all(np.stack([t[4].lo for t in T], 1) > 0, axis=1)
+    _, one = _regular(model, blo, bhi, T, Tc)
+    ok = (fine & one).reshape(len(eps), n)
+    first = np.argmax(ok, axis=0)  # the largest proven box of each root
+    done = ok.any(axis=0)
+    pick = first * n + np.arange(n)
+    lo[done], hi[done] = blo[pick[done]], bhi[pick[done]]
     return lo, hi, done
 
 
@@ -166,7 +171,9 @@ def _certify(model, roots, a0, R, initial, max_boxes, progress=None) -> Certific
     rb_lo, rb_hi, rb_ok = root_boxes(model, roots, R, rho)
     rb_lo, rb_hi = rb_lo[rb_ok], rb_hi[rb_ok]
     n = initial
-    ex = np.linspace(-1, 1, n + 1) * (1 + 1e-9)
+    # the (x, y) grid too is offset by an irrational fraction of a cell (and widened to cover the disk), so
+    # that roots on a symmetry axis through a0 never sit on a box edge, where no box could prove them
+    ex = np.linspace(-1, 1, n + 1) * (1 + 2.0 / n) + 0.2360679774997897 / n
     ep = np.linspace(phi0, phi0 + 2 * math.pi, n + 1)
     gx, gy, gp = np.meshgrid(np.arange(n), np.arange(n), np.arange(n), indexing="ij")
     lo = np.column_stack([a0[0] + R * ex[gx.ravel()], a0[1] + R * ex[gy.ravel()], ep[gp.ravel()]])

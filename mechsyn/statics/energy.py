@@ -90,11 +90,13 @@ def spring_forces(model: SpringRPRModel, q: np.ndarray) -> np.ndarray:
     return model.stiffness * (model.free_length - t.l)
 
 
-def gradient_hessian_flat(model: SpringRPRModel, q: np.ndarray) -> tuple[np.ndarray, ...]:
+def gradient_hessian_flat(model: SpringRPRModel, q: np.ndarray, exclude: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
     """Fast path for Newton on many poses q (N, 3): (gx, gy, gp, hxx, hxy, hxp, hyy, hyp, hpp).
 
     The same formulas as `energy_gradient_hessian`, written out entry by entry on (N, 3-spring)
-    arrays (about four times faster than the einsum form for thousands of poses)."""
+    arrays (about four times faster than the einsum form for thousands of poses). `exclude` (N,):
+    per pose, a spring left out (the derivatives of the other springs' energy; defined even where the
+    excluded spring has collapsed)."""
     x, y, phi = q[:, 0:1], q[:, 1:2], q[:, 2:3]
     c, s = np.cos(phi), np.sin(phi)
     px, py = model.platform[:, 0], model.platform[:, 1]
@@ -103,8 +105,14 @@ def gradient_hessian_flat(model: SpringRPRModel, q: np.ndarray) -> tuple[np.ndar
     dx = x + rx - model.base[:, 0]
     dy = y + ry - model.base[:, 1]
     l = np.sqrt(dx * dx + dy * dy)
-    ux, uy = dx / l, dy / l
     k = model.stiffness
+    if exclude is not None:
+        out = np.arange(len(q))[:, None], np.asarray(exclude)[:, None]
+        k = np.broadcast_to(k, l.shape).copy()
+        k[out] = 0.0
+        l = l.copy()
+        l[out] = 1.0  # any length: its stiffness is zero, and u = d / l stays finite
+    ux, uy = dx / l, dy / l
     ke = k * (l - model.free_length)
     kel = ke / l
     gp = rx * uy - ry * ux  # r x u

@@ -45,7 +45,8 @@ import numpy as np
 
 from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.spec.models import Bounds, Spec
-from mechsyn.statics.energy import energy_gradient_hessian, gradient, gradient_hessian_flat, spring_forces, terms
+from mechsyn.statics.energy import energy_gradient_hessian, gradient, gradient_hessian_flat, terms
+from mechsyn.statics.normalize import Frame, from_normal, normalized, spec_derivatives, to_normal
 
 TWO_PI = 2.0 * math.pi
 Progress = Callable[[float], None]  # called with the fraction done, 0..1
@@ -61,9 +62,12 @@ class Equilibrium:
     spring_forces: list[float]  # N, positive = compressed
     energy: float  # J
     hessian_eigenvalues: list[float]  # ascending; units mix N/m, N, N m (q = x, y, phi)
+    hessian_eigenvalues_normalized: list[float]  # ascending, dimensionless (mechsyn.statics.normalize)
     stable: bool
     index: int  # Morse index: number of negative Hessian eigenvalues
     residual: float  # |grad V| (N and N m combined)
+    relative_residual: float  # max |grad V^|: per k_ref ell (N) and k_ref ell^2 (N m)
+    proven: bool  # a Krawczyk box proves this the only equilibrium near it
     degenerate: bool = False  # a zero Hessian eigenvalue: not a Morse critical point
 
 
@@ -169,7 +173,7 @@ def force_scale(model: SpringRPRModel, R: float) -> float:
     return float(np.max(model.stiffness)) * R
 
 
-def _solve_sym3(hxx, hxy, hxp, hyy, hyp, hpp, bx, by, bp):
+def solve_sym3(hxx, hxy, hxp, hyy, hyp, hpp, bx, by, bp):
     """Solve H s = b for many symmetric 3x3 H by the adjugate (elementwise, no batched LAPACK)."""
     c00 = hyy * hpp - hyp * hyp
     c01 = hxp * hyp - hxy * hpp
@@ -213,7 +217,7 @@ def newton(model: SpringRPRModel, q0: np.ndarray, R: float, a0: np.ndarray, maxi
         if idx.size == 0:
             break
         gx, gy, gp = gx[keep], gy[keep], gp[keep]
-        sx, sy, sp, det = _solve_sym3(hxx[keep], hxy[keep], hxp[keep], hyy[keep], hyp[keep], hpp[keep], -gx, -gy, -gp)
+        sx, sy, sp, det = solve_sym3(hxx[keep], hxy[keep], hxp[keep], hyy[keep], hyp[keep], hpp[keep], -gx, -gy, -gp)
         # det relative to its scale (f0/R)^2 (f0 R): H_xx ~ f0/R, H_phiphi ~ f0 R
         bad = ~np.isfinite(det) | (np.abs(det) * R / f0**3 < 1e-14)
         if np.any(bad):  # (nearly) singular Hessian: a short gradient step instead
@@ -254,42 +258,42 @@ def _dedupe(q: np.ndarray, R: float, tol: float = 1e-7) -> np.ndarray:
     return out[:n].copy()
 
 
-def describe(model: SpringRPRModel, roots: np.ndarray) -> list[Equilibrium]:
-    """Equilibrium records for poses (n, 3): forces, energy, Hessian spectrum, stability."""
+DEGENERATE_TOL = 1e-9  # |eigenvalue| of the normalised Hessian, relative to its largest, counted as zero
+
+
+def describe(model: SpringRPRModel, fr: Frame, roots: np.ndarray, proven: np.ndarray | None = None) -> list[Equilibrium]:
+    """Equilibrium records (SI, the spec's pose coordinates) for normalised poses `roots` (n, 3) of the
+    normalised model `model` with frame `fr`. Stability, index and degeneracy are read from the
+    dimensionless Hessian (same inertia as the SI one, see `mechsyn.statics.normalize`)."""
     roots = np.asarray(roots, float).reshape(-1, 3)
     if len(roots) == 0:
         return []
-    V, g, H = energy_gradient_hessian(model, roots)
+    Vn, gn, Hn = energy_gradient_hessian(model, roots)
+    lam_n, index, degenerate, stable = classify(model, roots)
+    g, H = spec_derivatives(fr, roots, gn, Hn)
     lam = np.linalg.eigvalsh(H)
     t = terms(model, roots)
-    F = spring_forces(model, roots)
+    pose = from_normal(fr, roots)
+    pose[:, 2] = wrap(pose[:, 2])
+    proven = np.zeros(len(roots), bool) if proven is None else proven
     out = []
-    for n, q in enumerate(roots):
-        tol = 1e-9 * max(1.0, float(np.max(np.abs(lam[n]))))
+    for n, q in enumerate(pose):
         out.append(Equilibrium(
             pose={"x": float(q[0]), "y": float(q[1]), "phi": float(q[2])},
-            platform_points=(t.d[n] + model.base).tolist(),
-            spring_lengths=t.l[n].tolist(),
-            spring_forces=F[n].tolist(),
-            energy=float(V[n]),
+            platform_points=(fr.a0 + fr.ell * (t.d[n] + model.base)).tolist(),
+            spring_lengths=(fr.ell * t.l[n]).tolist(),
+            spring_forces=(fr.force * model.stiffness * (model.free_length - t.l[n])).tolist(),
+            energy=float(fr.energy * Vn[n]),
             hessian_eigenvalues=lam[n].tolist(),
-            stable=bool(np.all(lam[n] > tol)),
-            index=int(np.sum(lam[n] < -tol)),
+            hessian_eigenvalues_normalized=lam_n[n].tolist(),
+            stable=bool(stable[n]),
+            index=int(index[n]),
             residual=float(np.linalg.norm(g[n])),
-            degenerate=bool(np.any(np.abs(lam[n]) <= tol)),
+            relative_residual=float(np.max(np.abs(gn[n]))),
+            proven=bool(proven[n]),
+            degenerate=bool(degenerate[n]),
         ))
     return out
-
-
-def _polish(model: SpringRPRModel, q: np.ndarray, steps: int = 3) -> np.ndarray:
-    """A few full Newton steps on distinct roots: the last digits of the pose."""
-    q = q.copy()
-    for _ in range(steps):
-        _, g, H = energy_gradient_hessian(model, q)
-        ok = np.abs(np.linalg.det(H)) > 0
-        if np.any(ok):
-            q[ok] -= np.linalg.solve(H[ok], g[ok][..., None])[..., 0]
-    return q
 
 
 # --- singular configurations (l_i = 0) ---------------------------------------------------------
@@ -431,17 +435,46 @@ def index_balance(found: list[Equilibrium], singular: list[SingularConfiguration
     return smooth, boundary
 
 
+def classify(model: SpringRPRModel, roots: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(normalised Hessian eigenvalues (n, 3) ascending, Morse index (n,), degenerate (n,), stable (n,)) of
+    poses (n, 3) of a normalised model; an eigenvalue within DEGENERATE_TOL of zero (relative to the
+    largest, or to 1) counts as zero."""
+    roots = np.asarray(roots, float).reshape(-1, 3)
+    if len(roots) == 0:
+        return np.zeros((0, 3)), np.zeros(0, int), np.zeros(0, bool), np.zeros(0, bool)
+    _, _, Hn = energy_gradient_hessian(model, roots)
+    lam = np.linalg.eigvalsh(Hn)
+    tol = (DEGENERATE_TOL * np.maximum(1.0, np.max(np.abs(lam), axis=1)))[:, None]
+    return lam, np.sum(lam < -tol, axis=1), np.any(np.abs(lam) <= tol, axis=1), np.all(lam > tol, axis=1)
+
+
+def index_sums(model: SpringRPRModel, roots: np.ndarray, singular: list[SingularConfiguration]) -> tuple[int, int, bool | None]:
+    """(sum of (-1)^index over the equilibria, singular-curve sum, index check or None when a degenerate
+    equilibrium makes it inapplicable); see `index_balance`."""
+    _, index, degenerate, _ = classify(model, roots)
+    smooth = int(sum((-1) ** int(m) for m, d in zip(index, degenerate) if not d))
+    boundary = sum(s.moment_slope for s in singular if not s.balanced)
+    return smooth, boundary, (smooth == boundary) if not np.any(degenerate) else None
+
+
 def complete_set(model: SpringRPRModel, starts: int = DEFAULT_STARTS, progress: Progress | None = None,
                  rounds: int = 3):
-    """All isolated equilibria in the region D (unfiltered), as poses (n, 3), plus search facts.
+    """All isolated equilibria of a *normalised* model (`mechsyn.statics.normalize`) in the region D,
+    as normalised poses (n, 3), with their proof mask, the singular configurations and search facts.
 
-    Round 1 starts from a grid over D plus rings around the singular curves; while the index sum
-    does not balance, another round with four times the starts (a shifted grid) is added."""
+    Candidates: Newton in collapse coordinates about each spring (`mechsyn.statics.collapse`, for
+    equilibria with a nearly collapsed spring), then Cartesian Newton from a grid over D plus rings around
+    the singular curves and pair starts; every candidate is verified (`mechsyn.statics.verify`). While the
+    index sum does not balance, another round with four times the starts (a shifted grid) is added."""
+    from mechsyn.statics.collapse import collapse_search
+    from mechsyn.statics.verify import verified
+
     a0, R = search_region(model)
     singular, _ = singular_configurations(model)
-    roots = np.zeros((0, 3))
+    roots = collapse_search(model, [(c.leg - 1, c.pose["phi"]) for c in singular])
     total = converged = 0
-    smooth = boundary = 0
+    proven = np.zeros(0, bool)
+    vfacts: dict = {}
     for k in range(rounds):
         n = starts * 4**k
         q0 = np.concatenate([grid_starts(a0, R, n, shift=k), tube_starts(model, n // 2, level=k),
@@ -449,75 +482,81 @@ def complete_set(model: SpringRPRModel, starts: int = DEFAULT_STARTS, progress: 
         q, ok = newton(model, q0, R, a0, progress=None if progress is None else (lambda f, k=k: progress((k + f) / rounds)))
         total += len(q0)
         converged += int(ok.sum())
-        roots = _dedupe(np.concatenate([roots, q[ok]]), R)
-        roots = _dedupe(_polish(model, roots), R) if len(roots) else roots
-        found = describe(model, roots)
-        smooth, boundary = index_balance(found, singular)
-        degenerate = sum(e.degenerate for e in found)
-        if smooth == boundary or degenerate:
+        roots, proven, vfacts = verified(model, np.concatenate([roots, q[ok]]))
+        smooth, boundary, check = index_sums(model, roots, singular)
+        if check is not False:
             break  # balanced, or not applicable: a degenerate equilibrium has no Morse index
     if progress is not None:
         progress(1.0)
-    facts = {"region": {"center": a0.tolist(), "radius": R, "phi": [-math.pi, math.pi]},
-             "starts": total, "converged": converged, "rounds": k + 1,
-             "index_sum": smooth, "singular_index_sum": boundary,
-             "index_check": (smooth == boundary) if not degenerate else None}
-    return roots.reshape(-1, 3), singular, facts
+    facts = {"starts": total, "converged": converged, "rounds": k + 1,
+             "index_sum": smooth, "singular_index_sum": boundary, "index_check": check,
+             "verification": vfacts}
+    return roots.reshape(-1, 3), proven, singular, facts
 
 
-def certified_set(model: SpringRPRModel, roots: np.ndarray, progress: Progress | None = None) -> tuple[np.ndarray, dict]:
-    """Run the interval certificate (`mechsyn.statics.certify`) on the roots found; a root it
-    proves to exist but that the search missed is solved for (Newton from its box) and added,
-    and the proof is run again."""
+def certified_set(model: SpringRPRModel, roots: np.ndarray, progress: Progress | None = None) -> tuple[np.ndarray, np.ndarray, dict]:
+    """Run the interval certificate (`mechsyn.statics.certify`) on the roots of a normalised model; a
+    root it proves to exist but that the search missed is solved for (Newton from its box), verified
+    and added, and the proof is run again. Returns (roots, proof mask, certificate facts)."""
     from mechsyn.statics.certify import certify
+    from mechsyn.statics.verify import verified
 
     a0, R = search_region(model)
     cert = certify(model, roots, a0, R, progress=progress)
     added = 0
+    roots, proven, _ = verified(model, roots)
     if cert.unmatched_root_boxes:
         centres = np.array([0.5 * (np.array(lo) + np.array(hi)) for lo, hi in cert.unmatched_root_boxes])
         q, ok = newton(model, centres, R, a0)
         if np.any(ok):
-            new = _dedupe(np.concatenate([roots, q[ok]]), R)
-            added = len(new) - len(roots)
-            roots = new
+            before = len(roots)
+            roots, proven, _ = verified(model, np.concatenate([roots, q[ok]]))
+            added = len(roots) - before
             cert = certify(model, roots, a0, R)
     facts = {"certified": cert.certified, "boxes": cert.boxes, "proven_unique": cert.roots_matched,
              "roots": cert.roots_given, "added_by_certificate": added, "unresolved_boxes": len(cert.unresolved),
              "unmatched_root_boxes": len(cert.unmatched_root_boxes)}
-    return roots, facts
+    return roots, proven, facts
 
 
 def equilibria(spec: Spec, method: str = "newton", starts: int | None = None, seed: int = 0,
                progress: Progress | None = None, certify: bool = False) -> EquilibriaResult:
     """Equilibria of a spring-3rpr spec, sorted by energy (see the module docstring for `method`).
 
-    `starts`: Newton starts of the first round (default: the spec's analysis.equilibria.starts,
-    1000) or, for ``sqp``, the number of random starts (default 100).  With ``sqp`` the complete
-    set is computed too, and `search` lists what SQP found and missed.  `certify` adds the
-    interval proof of completeness (`search.certificate`)."""
+    The search runs on the dimensionless model of `mechsyn.statics.normalize`, so a translated,
+    rotated or scaled spec gives the transformed set. `starts`: Newton starts of the first round
+    (default: the spec's analysis.equilibria.starts, 1000) or, for ``sqp``, the number of random starts
+    (default 100).  With ``sqp`` the complete set is computed too, and `search` lists what SQP found
+    and missed.  `certify` adds the interval proof of completeness (`search.certificate`); the index
+    check is then recomputed on the final set."""
     if method not in ("newton", "sqp"):
         raise ValueError(f"unknown method {method!r} (newton or sqp)")
     model = SpringRPRModel.from_spec(spec)
+    mn, fr = normalized(model)
     bounds = _bounds_of(spec)
     n_starts = starts if starts is not None else _starts_of(spec)
     split = (lambda lo, hi: None if progress is None else (lambda f: progress(lo + (hi - lo) * f)))
     search_share = 0.1 if method == "sqp" else (0.3 if certify else 1.0)
-    roots, singular, facts = complete_set(model, n_starts if method == "newton" else DEFAULT_STARTS,
-                                          split(0.0, search_share))
+    roots, proven, singular_n, facts = complete_set(mn, n_starts if method == "newton" else DEFAULT_STARTS,
+                                                    split(0.0, search_share))
     if certify:
-        roots, facts["certificate"] = certified_set(model, roots, split(search_share, 1.0))
-    complete = _filter(describe(model, roots), bounds)
+        roots, proven, facts["certificate"] = certified_set(mn, roots, split(search_share, 1.0))
+        facts["index_sum"], facts["singular_index_sum"], facts["index_check"] = index_sums(mn, roots, singular_n)
+    facts = {"region": {"center": fr.a0.tolist(), "radius": fr.ell, "phi": [-math.pi, math.pi],
+                        "point": "centroid of the platform anchors"}, **facts}
+    singular = [_singular_in_spec(c, mn, fr) for c in singular_n]
+    complete = _filter(describe(mn, fr, roots, proven), bounds, fr)
     if method == "sqp":
         sqp_roots, sqp_facts = sqp_search(model, bounds, starts if starts is not None else 100, seed, split(0.1, 1.0))
-        found = _filter(describe(model, sqp_roots), bounds)
-        matched = [any(_same(e, c) for e in found) for c in complete]
+        found = _filter(describe(mn, fr, to_normal(fr, sqp_roots)), bounds, fr)
+        same = lambda a, b: _same(a, b, 1e-4 * fr.ell)  # noqa: E731
+        matched = [any(same(e, c) for e in found) for c in complete]
         sqp_facts.update(
             complete_set_size=len(complete),
             found=len(found),
             matched=sum(matched),
             missed=[c.pose for c, m in zip(complete, matched) if not m],
-            spurious=sum(not any(_same(e, c) for c in complete) for e in found),
+            spurious=sum(not any(same(e, c) for c in complete) for e in found),
             reference={"method": "newton", "index_check": facts["index_check"]},
         )
         facts = sqp_facts
@@ -527,13 +566,17 @@ def equilibria(spec: Spec, method: str = "newton", starts: int | None = None, se
         degenerate = [e for e in kept if e.degenerate]
         if len(degenerate) > MAX_DEGENERATE_LISTED:
             # a continuum of equilibria (e.g. a platform congruent to its base): not isolated, so
-            # summarised with samples instead of listing every point Newton happened to land on
+            # summarised by its family parameters instead of listing every point Newton landed on
             kept = [e for e in kept if not e.degenerate]
-            facts["non_isolated"] = {"count": len(degenerate), "samples": [e.pose for e in degenerate[:20]],
-                                     "note": "a continuous family of equilibria (zero Hessian eigenvalue); only "
-                                             "isolated equilibria are listed"}
+            facts["non_isolated"] = families(degenerate, fr)
         facts.update(found=len(roots), kept=len(kept), outside_bounds=len(roots) - len(complete),
-                     degenerate=len(degenerate), stable=sum(e.stable for e in kept))
+                     degenerate=len(degenerate), stable=sum(e.stable for e in kept),
+                     proven=sum(e.proven for e in kept))
+        if degenerate:
+            facts["degenerate_note"] = (
+                "an equilibrium with a zero eigenvalue of the dimensionless Hessian (relative 1e-9) is not a "
+                "Morse critical point: it has no index, so the index check does not apply (null), and it may be "
+                "where two equilibria merge as a parameter varies, or part of a continuous family")
     facts["method"] = method
     facts["bounds"] = None if bounds is None else bounds.model_dump(mode="json")
     facts["singular_unbalanced"] = sum(not s.balanced for s in singular)
@@ -544,10 +587,54 @@ def equilibria(spec: Spec, method: str = "newton", starts: int | None = None, se
                             warnings=crossing_warnings(model.base, kept))
 
 
-def _filter(found: list[Equilibrium], bounds: Bounds | None) -> list[Equilibrium]:
-    """Sorted by energy, inside the bounds (phi re-expressed in the bounds' window)."""
+def families(points: list[Equilibrium], fr: Frame) -> dict:
+    """A continuum of degenerate equilibria summarised by its parameters: the points grouped by phi
+    (1e-6 rad), each group's platform-anchor centroids fitted by a circle (centre, radius, the largest
+    deviation; least squares) or, when no circle fits to 1e-6 of the region radius, their extent."""
+    pose = np.array([[e.pose["x"], e.pose["y"], e.pose["phi"]] for e in points])
+    c = to_normal(fr, pose)[:, :2] * fr.ell + fr.a0  # platform-anchor centroids (m)
+    groups = []
+    keys = np.round(wrap(pose[:, 2]) / 1e-6)
+    for key in np.unique(keys):
+        sel = keys == key
+        pts = c[sel]
+        phi = float(np.mean(pose[sel, 2]))
+        entry: dict = {"phi": phi, "points": int(sel.sum())}
+        if len(pts) >= 4:
+            A = np.column_stack([2 * pts, np.ones(len(pts))])
+            b = np.sum(pts**2, axis=1)
+            sol, *_ = np.linalg.lstsq(A, b, rcond=None)
+            centre = sol[:2]
+            radius = math.sqrt(max(sol[2] + centre @ centre, 0.0))
+            dev = float(np.max(np.abs(np.linalg.norm(pts - centre, axis=1) - radius)))
+            if dev <= 1e-6 * fr.ell:
+                entry.update(kind="circle", centre=centre.tolist(), radius=radius, max_deviation=dev)
+        if "kind" not in entry:
+            entry.update(kind="points", lower=pts.min(axis=0).tolist(), upper=pts.max(axis=0).tolist())
+        groups.append(entry)
+    return {"count": len(points), "families": groups,
+            "note": "a continuous family of equilibria (a zero Hessian eigenvalue along it); circles are traced by "
+                    "the centroid of the platform anchors at fixed phi; only isolated equilibria are listed"}
+
+
+def _singular_in_spec(c: SingularConfiguration, mn: SpringRPRModel, fr: Frame) -> SingularConfiguration:
+    """A singular configuration of the normalised model in the spec's coordinates and SI units."""
+    from dataclasses import replace
+
+    q = from_normal(fr, np.array([[c.pose["x"], c.pose["y"], c.pose["phi"]]]))[0]
+    return replace(c, pose={"x": float(q[0]), "y": float(q[1]), "phi": float(wrap(q[2]))},
+                   platform_points=(fr.a0 + fr.ell * np.asarray(c.platform_points)).tolist(),
+                   spring_lengths=(fr.ell * np.asarray(c.spring_lengths)).tolist(),
+                   other_force=c.other_force * fr.force, capacity=c.capacity * fr.force,
+                   moment_residual=c.moment_residual * fr.energy)
+
+
+def _filter(found: list[Equilibrium], bounds: Bounds | None, fr: Frame) -> list[Equilibrium]:
+    """Sorted by energy (relative to the frame's energy scale), inside the bounds (phi re-expressed in
+    the bounds' window)."""
     out = []
-    for e in sorted(found, key=lambda e: (round(e.energy, 12), e.pose["x"], e.pose["y"], e.pose["phi"])):
+    key = lambda e: (round(e.energy / fr.energy, 12), e.pose["x"], e.pose["y"], e.pose["phi"])  # noqa: E731
+    for e in sorted(found, key=key):
         inside, phi = in_bounds(np.array([e.pose["x"], e.pose["y"], e.pose["phi"]]), bounds)
         if inside:
             out.append(_with_phi(e, phi))

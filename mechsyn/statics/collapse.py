@@ -1,0 +1,139 @@
+"""Equilibria near a collapsing spring, found in coordinates centred on the collapse curve.
+
+Near l_i = 0 the potential's curvature grows like 1/l_i and Cartesian Newton basins shrink to
+nothing, so equilibria with a spring 1e-6 of the scale long are missed by any grid.  Centred on the
+curve B_i = A_i, write the pose through spring i's vector d_i = B_i - A_i = rho e(psi),
+e = (cos psi, sin psi), and phi:
+
+    t = A_i + rho e(psi) - R(phi) P_i,    l_i = |rho|.
+
+With W the energy of the two other springs and g = grad W, n1 = (e, 0), n2 = (e_perp, 0),
+n3 = (s, 1), s = dt/dphi = -perp(R(phi) P_i), the reduced system
+
+    F1 = k_i (rho - L_i) + g . n1     (dV/drho)
+    F2 = g . n2                        (dV/dpsi / rho)
+    F3 = g . n3                        (dV/dphi at fixed d_i: the others' moment about B_i)
+
+is smooth, with no 1/l_i anywhere, and for rho != 0 its roots are exactly the equilibria
+(the coordinate change is a local diffeomorphism there; rho < 0 is the same point as -rho, psi + pi).
+Its Jacobian is assembled from W's analytic Hessian H:
+J_ab = n_a^T H m_b + (g . dn_a/dv_b) + k_i [a = b = rho], with m = (n1, rho n2, n3) the pose
+derivatives by (rho, psi, phi), dn1/dpsi = n2, dn2/dpsi = -n1, dn3/dphi = (R(phi) P_i, 0).
+
+Starts: the singular configurations' angles (where the others' moment about A_i vanishes) with the
+direction and length that F1, F2 predict, plus a coarse (phi, psi) grid at rho = 0.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from mechsyn.model.spring_rpr import SpringRPRModel
+from mechsyn.statics.energy import gradient_hessian_flat
+
+
+def _pose(model: SpringRPRModel, leg: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Poses (n, 3) of collapse coordinates v = (rho, psi, phi) (n, 3) about the springs `leg` (n,)."""
+    rho, psi, phi = v[:, 0], v[:, 1], v[:, 2]
+    c, s = np.cos(phi), np.sin(phi)
+    px, py = model.platform[leg, 0], model.platform[leg, 1]
+    rx, ry = c * px - s * py, s * px + c * py
+    return np.column_stack([model.base[leg, 0] + rho * np.cos(psi) - rx, model.base[leg, 1] + rho * np.sin(psi) - ry, phi])
+
+
+def residual_jacobian(model: SpringRPRModel, leg, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(F (n, 3), dF/dv (n, 3, 3)) of the reduced system (module docstring) at v = (rho, psi, phi) about
+    the springs `leg` (an int, or one per row)."""
+    leg = np.broadcast_to(np.asarray(leg, int), (len(v),))
+    q = _pose(model, leg, v)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        gx, gy, gp, hxx, hxy, hxp, hyy, hyp, hpp = gradient_hessian_flat(model, q, exclude=leg)
+    g = np.column_stack([gx, gy, gp])
+    H = np.stack([np.stack([hxx, hxy, hxp], -1), np.stack([hxy, hyy, hyp], -1), np.stack([hxp, hyp, hpp], -1)], -2)
+    rho, psi, phi = v[:, 0], v[:, 1], v[:, 2]
+    ce, se = np.cos(psi), np.sin(psi)
+    c, s = np.cos(phi), np.sin(phi)
+    px, py = model.platform[leg, 0], model.platform[leg, 1]
+    rx, ry = c * px - s * py, s * px + c * py  # R(phi) P_i
+    zero, one = np.zeros_like(rho), np.ones_like(rho)
+    n1 = np.column_stack([ce, se, zero])
+    n2 = np.column_stack([-se, ce, zero])
+    n3 = np.column_stack([ry, -rx, one])  # s = -perp(R P_i) = (ry, -rx)
+    k, L = model.stiffness[leg], model.free_length[leg]
+    N = np.stack([n1, n2, n3], 1)  # (n, 3 rows a, 3)
+    Mv = np.stack([n1, rho[:, None] * n2, n3], 2)  # (n, 3, 3 columns b)
+    F = np.einsum("naj,nj->na", N, g)
+    F[:, 0] += k * (rho - L)
+    Jm = np.einsum("naj,njk,nkb->nab", N, H, Mv)
+    Jm[:, 0, 0] += k
+    Jm[:, 0, 1] += np.sum(g * n2, 1)
+    Jm[:, 1, 1] -= np.sum(g * n1, 1)
+    Jm[:, 2, 2] += g[:, 0] * rx + g[:, 1] * ry
+    return F, Jm
+
+
+def targeted_starts(model: SpringRPRModel, leg: np.ndarray, phis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Starts (legs (2n,), v (2n, 3)) in collapse coordinates at the singular angles `phis` of the springs
+    `leg` (n,), with the direction and length of d_i that F1 = F2 = 0 predict from the other springs'
+    gradient there."""
+    zero = np.column_stack([np.zeros_like(phis), np.zeros_like(phis), phis])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        gx, gy = gradient_hessian_flat(model, _pose(model, leg, zero), exclude=leg)[:2]
+    k, L = model.stiffness[leg], model.free_length[leg]
+    psi = np.arctan2(gy, gx)
+    G = np.hypot(gx, gy)
+    # F2 = 0: e parallel to g; F1 = 0: rho = L - g.e / k, with e = +g/|g| or -g/|g|
+    v = np.concatenate([np.column_stack([L - G / k, psi, phis]), np.column_stack([L + G / k, psi + math.pi, phis])])
+    legs = np.concatenate([leg, leg])
+    ok = np.all(np.isfinite(v), axis=1)
+    return legs[ok], v[ok]
+
+
+def collapse_search(model: SpringRPRModel, singular: list[tuple[int, float]], grid_phi: int = 16,
+                    grid_psi: int = 4, maxit: int = 30, tol: float = 1e-13) -> np.ndarray:
+    """Equilibrium poses (n, 3) found by Newton on the reduced systems of all three springs at once.
+
+    `singular`: (0-based spring, phi) of the singular configurations (targeted starts), plus a coarse
+    (phi, psi) grid at rho = 0 for every spring. Only roots with a spring length |rho| above 1e-300 are
+    returned; they still have to be verified and deduplicated by the caller (in Cartesian coordinates)."""
+    phi_grid = -math.pi + (np.arange(grid_phi) + 0.3090169943749474) * 2 * math.pi / grid_phi
+    psi_grid = (np.arange(grid_psi) + 0.5) * 2 * math.pi / grid_psi
+    P, S = np.meshgrid(phi_grid, psi_grid, indexing="ij")
+    grid = np.column_stack([np.zeros(P.size), S.ravel(), P.ravel()])
+    s_leg = np.array([i for i, _ in singular], int)
+    s_phi = np.array([p for _, p in singular], float)
+    t_leg, t_v = targeted_starts(model, s_leg, s_phi)
+    legs = np.concatenate([t_leg, np.repeat(np.arange(3), len(grid))])
+    v = np.concatenate([t_v, np.tile(grid, (3, 1))])
+    L_max = float(np.max(model.free_length))
+    done = np.zeros(len(v), bool)
+    alive = np.ones(len(v), bool)
+    for _ in range(maxit):
+        idx = np.flatnonzero(alive & ~done)
+        if idx.size == 0:
+            break
+        F, Jm = residual_jacobian(model, legs[idx], v[idx])
+        with np.errstate(all="ignore"):
+            det = np.linalg.det(Jm)
+        ok = np.all(np.isfinite(F), 1) & np.isfinite(det) & (np.abs(det) > 1e-300)
+        conv = ok & (np.max(np.abs(F), 1) < tol)
+        done[idx[conv]] = True
+        alive[idx[~ok]] = False
+        step = ok & ~conv
+        if not np.any(step):
+            continue
+        dv = np.linalg.solve(Jm[step], -F[step][..., None])[..., 0]
+        # capped steps: rho by a quarter of the largest free length, angles by 0.3 rad
+        f = np.minimum(1.0, np.minimum(0.25 * L_max / np.maximum(np.abs(dv[:, 0]), 1e-300),
+                                       0.3 / np.maximum(np.max(np.abs(dv[:, 1:]), 1), 1e-300)))
+        sidx = idx[step]
+        v[sidx] += dv * f[:, None]
+        alive[sidx] &= np.abs(v[sidx, 0]) < 4.0  # left the region (|d_i| > 4 region radii)
+    keep = done & (np.abs(v[:, 0]) > 1e-300)
+    roots, legs = v[keep].copy(), legs[keep]
+    neg = roots[:, 0] < 0
+    roots[neg, 0] *= -1
+    roots[neg, 1] += math.pi
+    return _pose(model, legs, roots)

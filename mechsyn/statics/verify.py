@@ -1,0 +1,170 @@
+"""Every reported equilibrium is verified, and two roots are one only when a proof says so.
+
+On the normalised model (`mechsyn.statics.normalize`; all tolerances dimensionless):
+
+* polish: guarded Newton steps (a step is kept only where it lowers |grad V^|), so a polish can
+  never walk a root away;
+* proof: for each root, the largest of a few boxes q* +- eps in which the interval Krawczyk operator
+  maps the box into itself, which proves that the box holds exactly one equilibrium
+  (`mechsyn.statics.certify.root_boxes`, outward-rounded interval arithmetic);
+* acceptance: a root is kept when it is proven, or when its relative residual max |grad V^| is below
+  RESIDUAL_TOL; anything else is rejected (never reported);
+* identity: a root inside another's proven box *is* that root (the box holds only one); two roots in
+  disjoint proven boxes are proven distinct, however close.
+* unproven roots (Krawczyk fails: the Hessian is nearly singular, e.g. within 1e-9 of a fold or
+  pitchfork, where double-precision Newton stalls anywhere within ~(1e-16)^(1/3) of the root) are
+  polished further in extended precision (numpy longdouble: 64-bit mantissa on x86-64) until the
+  Newton steps stop shrinking, which carries the stalled copies onto the root they belong to; then they
+  merge with any root within UNPROVEN_TOL. Their number is reported (`unproven`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mechsyn.model.spring_rpr import SpringRPRModel
+from mechsyn.statics.energy import energy_gradient_hessian
+from mechsyn.statics.normalize import wrap
+
+RESIDUAL_TOL = 1e-9  # max |grad V^| of an unproven root (normalised forces: k_ref ell = 1)
+SAME_TOL = 1e-9  # normalised distance (x, y in region radii, phi in rad): proven roots this close are one
+UNPROVEN_TOL = 1e-6  # normalised distance under which unproven roots merge after extended-precision polish
+
+
+def residuals(model: SpringRPRModel, q: np.ndarray) -> np.ndarray:
+    """max |grad V^| per pose (inf where undefined)."""
+    if len(q) == 0:
+        return np.zeros(0)
+    with np.errstate(all="ignore"):
+        _, g, _ = energy_gradient_hessian(model, q)
+    r = np.max(np.abs(g), axis=1)
+    return np.where(np.isfinite(r), r, np.inf)
+
+
+def polish(model: SpringRPRModel, q: np.ndarray, steps: int = 4) -> tuple[np.ndarray, np.ndarray]:
+    """Guarded full Newton steps on poses (n, 3); returns (poses, residuals)."""
+    q = np.array(q, float).reshape(-1, 3)
+    res = residuals(model, q)
+    for _ in range(steps):
+        if len(q) == 0:
+            break
+        with np.errstate(all="ignore"):
+            _, g, H = energy_gradient_hessian(model, q)
+            det = np.linalg.det(H)
+        ok = np.isfinite(det) & (det != 0) & np.all(np.isfinite(g), axis=1)
+        if not np.any(ok):
+            break
+        trial = q.copy()
+        trial[ok] -= np.linalg.solve(H[ok], g[ok][..., None])[..., 0]
+        r_new = residuals(model, trial)
+        better = r_new < res
+        q[better], res[better] = trial[better], r_new[better]
+        if not np.any(better):
+            break
+    q[:, 2] = wrap(q[:, 2])
+    return q, res
+
+
+def _extended_polish(model: SpringRPRModel, q: np.ndarray, steps: int = 200) -> np.ndarray:
+    """Newton in numpy longdouble on poses (n, 3) (the flat kernel and an adjugate 3x3 solve: numpy's
+    LAPACK has no long double), until every step is below 1e-15 or `steps` are done."""
+    from dataclasses import replace
+
+    from mechsyn.statics.energy import gradient_hessian_flat
+    from mechsyn.statics.equilibria import solve_sym3
+
+    ld = np.longdouble
+    m = replace(model, base=model.base.astype(ld), platform=model.platform.astype(ld),
+                stiffness=model.stiffness.astype(ld), free_length=model.free_length.astype(ld))
+    x = np.asarray(q, ld).copy()
+    active = np.ones(len(x), bool)
+    for _ in range(steps):
+        if not active.any():
+            break
+        with np.errstate(all="ignore"):
+            gx, gy, gp, hxx, hxy, hxp, hyy, hyp, hpp = gradient_hessian_flat(m, x[active])
+            sx, sy, sp, det = solve_sym3(hxx, hxy, hxp, hyy, hyp, hpp, -gx, -gy, -gp)
+        step = np.column_stack([sx, sy, sp])
+        ok = np.all(np.isfinite(step), axis=1) & (np.max(np.abs(step), axis=1) < 1e-2)
+        idx = np.flatnonzero(active)
+        x[idx[ok]] += step[ok]
+        small = ~ok | (np.max(np.abs(step), axis=1) < 1e-15)
+        active[idx[small]] = False
+    return x.astype(float)
+
+
+def _cluster(q: np.ndarray, tol: float) -> np.ndarray:
+    """Indices of representatives of poses closer than `tol` (phi modulo 2 pi), the first one kept.
+
+    An exact-key pre-pass (cells of `tol`) reduces thousands of converged starts to a few candidates;
+    the greedy pass then merges neighbours across cell edges."""
+    if len(q) == 0:
+        return np.zeros(0, int)
+    keys = np.round(np.column_stack([q[:, :2], wrap(q[:, 2])]) / tol)
+    _, first = np.unique(keys, axis=0, return_index=True)
+    cand = np.sort(first)
+    kept = np.empty((len(cand), 3))
+    keep: list[int] = []
+    for i in cand:
+        p = q[i]
+        k = kept[:len(keep)]
+        if len(keep) and np.any((np.max(np.abs(k[:, :2] - p[:2]), axis=1) <= tol) & (np.abs(wrap(k[:, 2] - p[2])) <= tol)):
+            continue
+        kept[len(keep)] = p
+        keep.append(int(i))
+    return np.array(keep, int)
+
+
+def verified(model: SpringRPRModel, candidates: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict]:
+    """Distinct verified equilibria (n, 3) among `candidates` (normalised poses), their proof mask, and facts:
+    {"proven": roots with a uniqueness box, "rejected": candidates that are no equilibrium,
+    "merged_unproven": unproven roots merged by distance}."""
+    from mechsyn.statics.certify import root_boxes
+
+    q = np.asarray(candidates, float).reshape(-1, 3)
+    q = q[np.all(np.isfinite(q), axis=1)]
+    # the same root reached from many starts: one representative (converged to 1e-13, copies agree to
+    # ~1e-13 / smallest eigenvalue), then polished, then the copies that polishing brought together
+    q = q[_cluster(q, SAME_TOL)]
+    q, res = polish(model, q)
+    order = np.argsort(res, kind="stable")
+    q, res = q[order], res[order]
+    rep = _cluster(q, SAME_TOL * 1e-3)
+    q, res = q[rep], res[rep]
+    rho = max(float(np.max(np.linalg.norm(model.platform, axis=1))), 1e-12)
+    with np.errstate(all="ignore"):
+        lo, hi, proven = root_boxes(model, q, 1.0, rho) if len(q) else (np.zeros((0, 3)),) * 2 + (np.zeros(0, bool),)
+    accept = proven | (res < RESIDUAL_TOL)
+    rejected = int(np.sum(~accept))
+    q, res, lo, hi, proven = q[accept], res[accept], lo[accept], hi[accept], proven[accept]
+    if np.any(~proven):
+        q[~proven] = _extended_polish(model, q[~proven])
+        res[~proven] = residuals(model, q[~proven])
+    # identity: proven roots first (best residual first), then unproven ones
+    order = np.lexsort((res, ~proven))
+    keep: list[int] = []
+    merged = 0
+    for i in order:
+        p = q[i]
+        same = False
+        for j in keep:
+            d = max(float(np.max(np.abs(q[j, :2] - p[:2]))), abs(float(wrap(q[j, 2] - p[2]))))
+            if (proven[j] and _inside(p, lo[j], hi[j])) or d <= SAME_TOL \
+                    or (not (proven[i] and proven[j]) and d <= UNPROVEN_TOL):
+                same = True
+                merged += int(not proven[i])
+                break
+        if not same:
+            keep.append(i)
+    keep_arr = np.array(sorted(keep), int)
+    mask = proven[keep_arr] if len(keep_arr) else np.zeros(0, bool)
+    return q[keep_arr].reshape(-1, 3), mask, {"proven": int(mask.sum()), "unproven": int((~mask).sum()),
+                                              "rejected": rejected, "merged_unproven": merged}
+
+
+def _inside(p: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> bool:
+    for shift in (-2 * np.pi, 0.0, 2 * np.pi):
+        r = p + np.array([0.0, 0.0, shift])
+        if np.all(r >= lo) and np.all(r <= hi):
+            return True
+    return False
