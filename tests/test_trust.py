@@ -4,7 +4,6 @@ checks that say why, pipeline-safe output, honest figures and the CLI convention
 from __future__ import annotations
 
 import json
-import os
 import signal
 import subprocess
 import sys

@@ -49,6 +49,11 @@ def _root(
     """Design and synthesis of planar parallel mechanisms. SI units throughout; angles in radians.
 
     Exit codes: 0 success, 1 a requested --check failed, 2 bad input or usage."""
+    import warnings
+
+    # numerical RuntimeWarnings (overflow in an intermediate...) are not messages for the user: every
+    # result is checked for finiteness instead (mechsyn.report.jsonify.plain)
+    warnings.simplefilter("ignore", RuntimeWarning)
     if ctx.invoked_subcommand is None:  # bare `mechsyn`: the help, exit 0
         typer.echo(ctx.get_help())
         raise typer.Exit(0)

@@ -32,7 +32,6 @@ def balance(
 ) -> None:
     """Make a 3rrr spec reactionless (no shaking force or moment on the base) and verify it by inverse
     dynamics along balance.trajectory. Lengths m, masses kg, inertias kg m^2, angles rad."""
-    from mechsyn.report.jsonify import plain
 
     s = load(spec)
     if animate and (method is not Method.trajectory or out is None):
@@ -41,11 +40,11 @@ def balance(
     if method is Method.counterrotation:
         from mechsyn.balance.counterrotation import counterrotation
 
-        result = plain(guard(lambda: counterrotation(s, samples=samples), spec))
+        result = guard(lambda: counterrotation(s, samples=samples), spec)
     else:
         from mechsyn.balance.trajectory import plan
 
-        result = plain(guard(lambda: plan(s, samples=samples), spec))
+        result = guard(lambda: plan(s, samples=samples), spec)
 
     def files():
         from mechsyn.model.three_rrr import ThreeRRRModel

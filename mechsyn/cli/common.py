@@ -121,26 +121,44 @@ def load_each(spec_args: list[str], analyse: Callable[[Any], Any]) -> tuple[list
 
 
 def guard(fn: Callable[[], Any], source: str | None = None) -> Any:
-    """Run library work; an AnalysisError (unreachable, singular, infeasible...) becomes exit code 2,
-    its message prefixed with the spec's name (`source`)."""
+    """Run library work and return its result as plain data; an AnalysisError (unreachable, singular,
+    infeasible, a non-finite number in the result...) becomes exit code 2, its message prefixed with the
+    spec's name (`source`)."""
     from mechsyn.errors import AnalysisError
+    from mechsyn.report.jsonify import plain
 
     try:
-        return fn()
+        return plain(fn())
     except AnalysisError as exc:
         where = "<stdin>" if source == "-" else source
         raise fail(f"{where}: {exc}" if where else str(exc)) from None
 
 
 def emit(fmt: Format, data: Any, table: Callable[[], Any]) -> None:
-    """JSON on stdout (exactly one document), or the rich table."""
-    if fmt is Format.json:
-        from mechsyn.report.jsonify import dumps
+    """JSON on stdout (exactly one document), or the rich table. A stdout that cannot be written (closed,
+    a full disk) is one line on stderr and exit code 2."""
+    try:
+        if fmt is Format.json:
+            from mechsyn.report.jsonify import dumps
 
-        sys.stdout.write(dumps(data))
+            sys.stdout.write(dumps(data))
+        else:
+            stdout_console().print(table())
         sys.stdout.flush()
-    else:
-        stdout_console().print(table())
+    except OSError as exc:
+        _silence_stdout()
+        raise fail(f"cannot write the result to stdout: {exc.strerror or exc}") from None
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null, so the interpreter's final flush does not fail again."""
+    import os
+
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):
+        pass
 
 
 def check_out(out: Path | None, force: bool) -> None:

@@ -50,12 +50,21 @@ def _pose_of(text: str, eqs, what: str) -> list[float]:
     return [p["x"], p["y"], p["phi"]]
 
 
+MAX_PROFILE_BYTES = 16 * 2**20  # a torque profile of about 400,000 rows
+
+
 def _read_profile(path: Path):
     """Read a torque profile CSV (optional header line); bad rows -> exit 2 naming file and line."""
     import numpy as np
 
+    if path.exists() and not path.is_file():
+        raise fail(f"{path}: the torque profile is not a regular file (a FIFO, device or socket)")
     try:
-        lines = path.read_text(encoding="utf-8").splitlines()
+        with path.open("rb") as fh:
+            raw = fh.read(MAX_PROFILE_BYTES + 1)
+        if len(raw) > MAX_PROFILE_BYTES:
+            raise fail(f"{path}: the torque profile is larger than {MAX_PROFILE_BYTES // 2**20} MiB")
+        lines = raw.decode("utf-8").splitlines()
     except (OSError, UnicodeDecodeError) as exc:
         raise fail(f"{path}: cannot read the torque profile: {exc}") from None
     rows = []
@@ -104,7 +113,6 @@ def simulate(
 ) -> None:
     """Integrate the free or actuated motion of a spring-3rpr platform (SI units, rad)."""
     from mechsyn.dynamics.simulate import simulate as run
-    from mechsyn.report.jsonify import plain
 
     s = _spring_spec(spec)
     if from_ is None:
@@ -116,8 +124,8 @@ def simulate(
     check_out(out, force)
     profile = _read_profile(torque_profile) if torque_profile is not None else None
     with progress_bar("simulating") as advance:
-        result = plain(guard(lambda: run(s, q0, qd0, duration, tau, rtol, atol, samples, progress=advance,
-                                         profile=profile), spec))
+        result = guard(lambda: run(s, q0, qd0, duration, tau, rtol, atol, samples, progress=advance,
+                                         profile=profile), spec)
     if "," not in start:
         result["start"]["equilibrium"] = int(start)
 
@@ -180,7 +188,6 @@ def control(
     from mechsyn.dynamics.control import control as run
     from mechsyn.dynamics.control import controllability_table
     from mechsyn.model.spring_rpr import SpringRPRModel
-    from mechsyn.report.jsonify import plain
 
     s = _spring_spec(spec)
     names = [a.strip().upper() for a in actuators.split(",") if a.strip()]
@@ -197,8 +204,8 @@ def control(
     stable = [(i, np.array([e.pose["x"], e.pose["y"], e.pose["phi"]])) for i, e in enumerate(eqs) if e.stable]
     table_c = controllability_table(model, stable)
     with progress_bar("controlling") as advance:
-        result = plain(guard(lambda: run(s, q0, q1, legs, duration, settle, outputs, bandwidth, rtol, atol, samples,
-                                         table_c, progress=advance), spec))
+        result = guard(lambda: run(s, q0, q1, legs, duration, settle, outputs, bandwidth, rtol, atol, samples,
+                                         table_c, progress=advance), spec)
     result["start_label"], result["target_label"] = from_, to
 
     def files():

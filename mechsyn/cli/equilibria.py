@@ -31,6 +31,9 @@ def equilibria(
     seed: int = typer.Option(0, min=0, max=2**32 - 1, help="Seed of the sqp random starts (0..2^32-1)."),
     certify: bool = typer.Option(False, "--certify", help="Also prove the set complete by interval arithmetic "
                                  "(Krawczyk; about a second); the result goes to search.certificate."),
+    certify_boxes: int = typer.Option(500_000, "--certify-boxes", min=1_000, max=50_000_000,
+                                      help="Budget of the proof: boxes examined at most (about 20,000 a second); "
+                                      "when it runs out the proof says so."),
     check: bool = typer.Option(False, "--check", help="Exit 1 when the completeness (index) check fails, or, with "
                                "sqp, when SQP missed an equilibrium, or with --certify when the proof fails."),
     fmt: Format = FORMAT_OPTION,
@@ -40,7 +43,6 @@ def equilibria(
     """Static equilibria of a spring-3rpr spec: pose (m, rad), spring forces (N, + compressed), energy,
     Hessian eigenvalues, stability, Morse index; sorted by energy. Singular poses (a spring at zero
     length) are listed separately."""
-    from mechsyn.report.jsonify import plain
     from mechsyn.spec.models import SpringRPR
     from mechsyn.statics.equilibria import equilibria as solve
 
@@ -53,8 +55,8 @@ def equilibria(
         raise fail(f"{spec}: mechanism.type: equilibria needs type spring-3rpr (got {s.mechanism.type})")
     check_out(out, force)
     with progress_bar("certifying" if certify else "equilibria") as advance:
-        result = plain(guard(lambda: solve(s, method=method.value, starts=starts, seed=seed, progress=advance,
-                                           certify=certify), spec))
+        result = guard(lambda: solve(s, method=method.value, starts=starts, seed=seed, progress=advance,
+                                           certify=certify, certify_boxes=certify_boxes), spec)
     for w in result["warnings"]:
         warn(w)
 
@@ -112,6 +114,7 @@ def check_failure(result: dict, certify: bool) -> tuple[str, str, str] | None:
                 f"{s['singular_index_sum']}", "equal sums")
     if certify and not s["certificate"]["certified"]:
         c = s["certificate"]
-        return ("interval certificate", f"not proven ({c['unresolved_boxes']} boxes unresolved, "
-                f"{c['unmatched_root_boxes']} proven roots not in the set)", "proven complete")
+        why = (f"the budget of {c['max_boxes']:,} boxes ran out (raise --certify-boxes)" if c.get("exhausted")
+               else f"{c['unresolved_boxes']} boxes unresolved, {c['unmatched_root_boxes']} proven roots not in the set")
+        return ("interval certificate", f"not proven ({why})", "proven complete")
     return None

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mechsyn.dynamics.equations import bias, com_offset, input_matrix, mass_matrix, passive_forces
-from mechsyn.dynamics.simulate import collapse_event, tolerances
+from mechsyn.dynamics.simulate import BudgetExceeded, budget_message, budgeted, collapse_event, tolerances
 from mechsyn.errors import AnalysisError
 from mechsyn.kinematics import quintic
 from mechsyn.model.spring_rpr import SpringRPRModel
@@ -184,8 +184,10 @@ def control(spec: Spec, q_from, q_to, actuators: list[int], duration: float, set
     t_eval = np.linspace(0.0, T, samples)
     status = "completed"
     try:
-        sol = solve_ivp(rhs, (0.0, T), np.concatenate([q0, zero]), method="DOP853", t_eval=t_eval, rtol=rtol,
-                        atol=atol, events=[collapse_event(model), diverged])
+        sol = solve_ivp(budgeted(rhs), (0.0, T), np.concatenate([q0, zero]), method="DOP853", t_eval=t_eval,
+                        rtol=rtol, atol=atol, events=[collapse_event(model), diverged])
+    except BudgetExceeded as exc:
+        raise AnalysisError(budget_message(exc.args[0], T)) from None
     except _Singular as exc:
         raise AnalysisError(f"the decoupling matrix of outputs {kind!r} became singular at t = {exc.args[0]:.6g} s: "
                             "these actuators cannot steer these outputs there") from None

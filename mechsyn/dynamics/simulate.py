@@ -67,6 +67,32 @@ def torque_function(torques=(0.0, 0.0, 0.0), profile: tuple[np.ndarray, np.ndarr
     return lambda t: np.array([np.interp(t, times, values[:, i]) for i in range(3)])
 
 
+MAX_EVALUATIONS = 1_000_000  # right-hand-side evaluations of one integration (about 10 s of work)
+
+
+class BudgetExceeded(Exception):
+    """The integrator used up its evaluation budget at time args[0] (s)."""
+
+
+def budgeted(rhs, limit: int = MAX_EVALUATIONS):
+    """`rhs` that raises BudgetExceeded(t) on its `limit`-th evaluation."""
+    count = [0]
+
+    def f(t, y):
+        count[0] += 1
+        if count[0] > limit:
+            raise BudgetExceeded(t)
+        return rhs(t, y)
+
+    return f
+
+
+def budget_message(t: float, duration: float, limit: int = MAX_EVALUATIONS) -> str:
+    return (f"the integration used its budget of {limit:,} evaluations by t = {t:.4g} s of {duration:g} s: the "
+            "motion is too stiff for an explicit integrator (very large damping or stiffness against a tiny mass "
+            "or inertia); shorten --duration or loosen --rtol/--atol")
+
+
 def simulate(spec: Spec, q0, qd0, duration: float, torques=(0.0, 0.0, 0.0), rtol: float | None = None,
              atol: float | None = None, samples: int = 501, progress=None,
              profile: tuple[np.ndarray, np.ndarray] | None = None) -> SimulationResult:
@@ -92,11 +118,16 @@ def simulate(spec: Spec, q0, qd0, duration: float, torques=(0.0, 0.0, 0.0), rtol
             progress(t / duration)
         return fast(t, y)
 
+    rhs = budgeted(rhs)
+
     t_eval = np.linspace(0.0, duration, samples)
     # a profile's corners are not smooth: limit the step to its spacing so none is stepped over
     max_step = float(np.min(np.diff(profile[0]))) if profile is not None and len(profile[0]) > 1 else np.inf
-    sol = solve_ivp(rhs, (0.0, duration), np.concatenate([q0, qd0, [0.0]]), method="DOP853", t_eval=t_eval,
-                    rtol=rtol, atol=atol, events=collapse_event(model), max_step=max_step)
+    try:
+        sol = solve_ivp(rhs, (0.0, duration), np.concatenate([q0, qd0, [0.0]]), method="DOP853", t_eval=t_eval,
+                        rtol=rtol, atol=atol, events=collapse_event(model), max_step=max_step)
+    except BudgetExceeded as exc:
+        raise AnalysisError(budget_message(exc.args[0], duration)) from None
     if sol.status < 0:
         raise AnalysisError(f"integration failed: {sol.message}")
     status = "completed"

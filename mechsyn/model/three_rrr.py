@@ -13,7 +13,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from mechsyn.errors import AnalysisError, require_spec
-from mechsyn.errors import AnalysisError
 from mechsyn.model.geometry import frozen, perp, rot, triangle_inertia
 from mechsyn.spec.models import Link, Spec, ThreeRRR
 

@@ -153,7 +153,12 @@ def energy_map_figure(model, result: dict[str, Any], phi: float) -> Callable[[Pa
 
     def write(path: Path) -> None:
         plt = _plt()
-        c, R = np.array(result["search"]["region"].get("center", model.base.mean(0))), result["search"]["region"].get("radius", 5.0)
+        # the region bounds the platform-anchor centroid; at this phi the frame origin is that point - R(phi) pbar
+        region = result["search"]["region"]
+        pbar = model.platform.mean(axis=0)
+        shift = np.array([math.cos(phi) * pbar[0] - math.sin(phi) * pbar[1], math.sin(phi) * pbar[0] + math.cos(phi) * pbar[1]])
+        c = np.array(region.get("center", model.base.mean(0))) - shift
+        R = region.get("radius", 5.0)
         xs = np.linspace(c[0] - R, c[0] + R, 241)
         ys = np.linspace(c[1] - R, c[1] + R, 241)
         X, Y = np.meshgrid(xs, ys)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from mechsyn.report.numbers import column, num
+from mechsyn.report.numbers import num
 
 
 def warning_lines(result: dict[str, Any]) -> list[str]:

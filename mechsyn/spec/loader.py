@@ -54,6 +54,8 @@ def _read(path_or_text: str | bytes | os.PathLike[str], source: str | None) -> t
     try:
         if path.is_dir():
             raise SpecError(name, [Problem("", "is a directory, not a spec file")])
+        if path.exists() and not path.is_file():  # a FIFO or a device would block or never end
+            raise SpecError(name, [Problem("", "is not a regular file (a FIFO, device or socket); use - for stdin")])
         with path.open("rb") as fh:
             raw = fh.read(_LIMIT + 1)
     except FileNotFoundError:
@@ -183,11 +185,28 @@ def _describe(path: PathT, err: dict, data: Any) -> tuple[PathT, str, bool]:
         msg = (f"outside mechsyn's supported range: must be {'<=' if kind == 'less_than_equal' else '>='} {bound:g} "
                "(SI units; see 'Supported ranges' in the README)")
     if isinstance(value, (int, float, str, bool)) and kind not in ("string_too_long",):
-        shown = repr(value) if not isinstance(value, str) or len(value) <= 40 else repr(value[:40] + "...")
+        shown = _shown(value)
         msg += f" (got {shown})"
     elif isinstance(value, list) and kind.startswith("too_"):
         msg += f" (got {len(value)})"
     return path, msg, False
+
+
+def _shown(value: Any) -> str:
+    """A short, readable rendering of an offending value (long text cut, huge integers in e-notation)."""
+    if isinstance(value, bool):
+        return repr(value)
+    if isinstance(value, int):
+        digits = value.bit_length() * 0.30103
+        if digits > 15:
+            try:
+                return f"{float(value):.6g}"
+            except OverflowError:
+                return f"an integer of about {int(digits) + 1} digits"
+        return repr(value)
+    if isinstance(value, str) and len(value) > 40:
+        return repr(value[:40] + "...")
+    return repr(value)
 
 
 def _allowed_keys(path: PathT, data: Any) -> list[str]:

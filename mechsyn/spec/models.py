@@ -23,6 +23,7 @@ MAX_DAMPING = 1e12        # N s/m
 MAX_ANGLE = 1e6           # |phi| (rad)
 DURATION_RANGE = (1e-6, 1e6)  # s
 MAX_RATIO = 1e6           # |gear ratio|, design parameters a1, a2
+MAX_LINKAGE = 500         # links and joints of a general linkage (the rank test is dense: cubic in the size)
 
 Real = Annotated[float, Field(strict=True)]
 Coordinate = Annotated[float, Field(strict=True, ge=-MAX_COORDINATE, le=MAX_COORDINATE)]
@@ -162,8 +163,8 @@ class Linkage(Model):
 
     type: Literal["linkage"]
     ground: str = Field(description="name of the fixed link")
-    links: list[str] = Field(min_length=2, description="link names, ground included")
-    joints: list[Joint] = Field(min_length=1)
+    links: list[str] = Field(min_length=2, max_length=MAX_LINKAGE, description="link names, ground included")
+    joints: list[Joint] = Field(min_length=1, max_length=MAX_LINKAGE)
 
 
 class ParallelogramDesign(Model):

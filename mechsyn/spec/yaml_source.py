@@ -30,19 +30,32 @@ class _Loader(yaml.SafeLoader):
     """SafeLoader whose float resolver also accepts YAML 1.2 floats such as ``1e3`` and ``2E-4``."""
 
 
+# YAML 1.2 numbers only: decimal integers without leading zeros, decimal floats (no underscores).
 _FLOAT_RE = re.compile(
-    r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
-    |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
-    |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+    r"""^(?:[-+]?(?:[0-9]+)\.[0-9]*(?:[eE][-+]?[0-9]+)?
+    |[-+]?(?:[0-9]+)(?:[eE][-+]?[0-9]+)
+    |[-+]?\.[0-9]+(?:[eE][-+]?[0-9]+)?
     |[-+]?\.(?:inf|Inf|INF)
     |\.(?:nan|NaN|NAN))$""",
     re.X,
 )
+_INT_RE = re.compile(r"^[-+]?(?:0|[1-9][0-9]*)$")
+# what YAML 1.1 reads as a number with a surprising value (1:30 = 90, 010 = 8, 0b11 = 3, 1_000) or
+# another base: refused with a located error instead of silently becoming a number or a string
+_YAML11_NUMBER = re.compile(
+    r"""^[-+]?(?:0[0-9]+(?:\.[0-9]*)?
+    |0[bBoOxX][0-9a-fA-F_]+
+    |[0-9][0-9_]*(?::[0-5]?[0-9])+(?:\.[0-9_]*)?
+    |[0-9]*_[0-9_]*(?:\.[0-9_]*)?(?:[eE][-+]?[0-9]+)?
+    |[0-9]+\.[0-9]*_[0-9_]*)$""",
+    re.X,
+)
 _Loader.yaml_implicit_resolvers = {
-    k: [(tag, rx) for tag, rx in v if tag != _STD + "float"]
+    k: [(tag, rx) for tag, rx in v if tag not in (_STD + "float", _STD + "int")]
     for k, v in yaml.SafeLoader.yaml_implicit_resolvers.items()
 }
 _Loader.add_implicit_resolver(_STD + "float", _FLOAT_RE, list("-+0123456789."))
+_Loader.add_implicit_resolver(_STD + "int", _INT_RE, list("-+0123456789"))
 
 
 @dataclass
@@ -108,8 +121,13 @@ def parse(raw: bytes | str, source: str) -> Located:
         line = mark.line + 1 if mark else None
         col = mark.column + 1 if mark else None
         raise SpecError(source, [Problem("", reason, line, col)]) from None
+    except yaml.reader.ReaderError as exc:  # a control character: locate it
+        line = text.count("\n", 0, exc.position) + 1
+        col = exc.position - (text.rfind("\n", 0, exc.position) + 1) + 1
+        raise SpecError(source, [Problem("", f"control character U+{exc.character:04X} is not allowed in YAML "
+                                             "(write it as an escape in a double-quoted string)", line, col)]) from None
     except yaml.YAMLError as exc:
-        raise SpecError(source, [Problem("", f"YAML error: {exc}")]) from None
+        raise SpecError(source, [Problem("", f"YAML error: {' '.join(str(exc).split())}")]) from None
     except RecursionError:
         raise SpecError(source, [Problem("", "YAML nesting is too deep")]) from None
     if node is None:
@@ -173,8 +191,13 @@ def _scalar(node: yaml.ScalarNode, path: PathT, source: str) -> Any:
             return int(yaml.SafeLoader.construct_yaml_int(_DUMMY, node))
         if tag == _STD + "float":
             return float(yaml.SafeLoader.construct_yaml_float(_DUMMY, node))
-    except (ValueError, KeyError, OverflowError) as exc:
-        raise _fail(source, path, node, f"bad number {value[:40]!r}: {exc}") from None
+    except (ValueError, KeyError, OverflowError):
+        shown = repr(value) if len(value) <= 40 else f"{value[:20]!r}... ({len(value)} characters)"
+        raise _fail(source, path, node, f"bad number {shown}: not a number double precision can hold") from None
+    if tag == _STD + "str" and node.style is None and _YAML11_NUMBER.match(value):
+        raise _fail(source, path, node, f"{value[:40]!r} is a YAML 1.1 number form (sexagesimal, octal, binary, "
+                                        "hexadecimal or with underscores): write the number in decimal, or quote it "
+                                        "if it is text")
     return value  # str and timestamp: kept as text
 
 

@@ -41,6 +41,7 @@ class Certificate:
     unmatched_root_boxes: list[list[list[float]]]  # boxes proven to hold a root none of the given ones is in
     unresolved: list[list[list[float]]]  # [[lo, hi] per coordinate] of boxes left undecided
     max_depth: int
+    exhausted: bool = False  # the box budget ran out before every box was resolved
 
 
 def _spring_terms(model: SpringRPRModel, X: Iv, Y: Iv, P: Iv):
@@ -275,4 +276,5 @@ def _certify(model, roots, a0, R, initial, max_boxes, progress=None) -> Certific
         certified=not unresolved and not unmatched and bool(np.all(matched)),
         boxes=int(examined), unique_root_boxes=int(unique), roots_matched=int(matched.sum()),
         roots_given=len(roots), unmatched_root_boxes=unmatched, unresolved=unresolved[:20], max_depth=depth,
+        exhausted=bool(len(lo) and examined >= max_boxes),
     )

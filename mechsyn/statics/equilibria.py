@@ -494,7 +494,11 @@ def complete_set(model: SpringRPRModel, starts: int = DEFAULT_STARTS, progress: 
     return roots.reshape(-1, 3), proven, singular, facts
 
 
-def certified_set(model: SpringRPRModel, roots: np.ndarray, progress: Progress | None = None) -> tuple[np.ndarray, np.ndarray, dict]:
+CERTIFY_BOXES = 500_000  # default box budget of the certificate (about 25 s on one core)
+
+
+def certified_set(model: SpringRPRModel, roots: np.ndarray, progress: Progress | None = None,
+                  max_boxes: int = CERTIFY_BOXES) -> tuple[np.ndarray, np.ndarray, dict]:
     """Run the interval certificate (`mechsyn.statics.certify`) on the roots of a normalised model; a
     root it proves to exist but that the search missed is solved for (Newton from its box), verified
     and added, and the proof is run again. Returns (roots, proof mask, certificate facts)."""
@@ -502,7 +506,7 @@ def certified_set(model: SpringRPRModel, roots: np.ndarray, progress: Progress |
     from mechsyn.statics.verify import verified
 
     a0, R = search_region(model)
-    cert = certify(model, roots, a0, R, progress=progress)
+    cert = certify(model, roots, a0, R, progress=progress, max_boxes=max_boxes)
     added = 0
     roots, proven, _ = verified(model, roots)
     if cert.unmatched_root_boxes:
@@ -512,23 +516,24 @@ def certified_set(model: SpringRPRModel, roots: np.ndarray, progress: Progress |
             before = len(roots)
             roots, proven, _ = verified(model, np.concatenate([roots, q[ok]]))
             added = len(roots) - before
-            cert = certify(model, roots, a0, R)
-    facts = {"certified": cert.certified, "boxes": cert.boxes, "proven_unique": cert.roots_matched,
+            cert = certify(model, roots, a0, R, max_boxes=max_boxes)
+    facts = {"certified": cert.certified, "boxes": cert.boxes, "max_boxes": max_boxes, "exhausted": cert.exhausted, "proven_unique": cert.roots_matched,
              "roots": cert.roots_given, "added_by_certificate": added, "unresolved_boxes": len(cert.unresolved),
              "unmatched_root_boxes": len(cert.unmatched_root_boxes)}
     return roots, proven, facts
 
 
 def equilibria(spec: Spec, method: str = "newton", starts: int | None = None, seed: int = 0,
-               progress: Progress | None = None, certify: bool = False) -> EquilibriaResult:
+               progress: Progress | None = None, certify: bool = False,
+               certify_boxes: int = CERTIFY_BOXES) -> EquilibriaResult:
     """Equilibria of a spring-3rpr spec, sorted by energy (see the module docstring for `method`).
 
     The search runs on the dimensionless model of `mechsyn.statics.normalize`, so a translated,
     rotated or scaled spec gives the transformed set. `starts`: Newton starts of the first round
     (default: the spec's analysis.equilibria.starts, 1000) or, for ``sqp``, the number of random starts
     (default 100).  With ``sqp`` the complete set is computed too, and `search` lists what SQP found
-    and missed.  `certify` adds the interval proof of completeness (`search.certificate`); the index
-    check is then recomputed on the final set."""
+    and missed.  `certify` adds the interval proof of completeness (`search.certificate`), within a
+    budget of `certify_boxes` boxes; the index check is then recomputed on the final set."""
     if method not in ("newton", "sqp"):
         raise ValueError(f"unknown method {method!r} (newton or sqp)")
     model = SpringRPRModel.from_spec(spec)
@@ -540,7 +545,7 @@ def equilibria(spec: Spec, method: str = "newton", starts: int | None = None, se
     roots, proven, singular_n, facts = complete_set(mn, n_starts if method == "newton" else DEFAULT_STARTS,
                                                     split(0.0, search_share))
     if certify:
-        roots, proven, facts["certificate"] = certified_set(mn, roots, split(search_share, 1.0))
+        roots, proven, facts["certificate"] = certified_set(mn, roots, split(search_share, 1.0), certify_boxes)
         facts["index_sum"], facts["singular_index_sum"], facts["index_check"] = index_sums(mn, roots, singular_n)
     facts = {"region": {"center": fr.a0.tolist(), "radius": fr.ell, "phi": [-math.pi, math.pi],
                         "point": "centroid of the platform anchors"}, **facts}
