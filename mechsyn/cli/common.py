@@ -137,6 +137,8 @@ def guard(fn: Callable[[], Any], source: str | None = None) -> Any:
 def emit(fmt: Format, data: Any, table: Callable[[], Any]) -> None:
     """JSON on stdout (exactly one document), or the rich table. A stdout that cannot be written (closed,
     a full disk) is one line on stderr and exit code 2."""
+    if sys.stdout is None:  # started with stdout closed
+        raise fail("cannot write the result to stdout: it is closed")
     try:
         if fmt is Format.json:
             from mechsyn.report.jsonify import dumps

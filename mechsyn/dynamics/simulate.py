@@ -67,15 +67,16 @@ def torque_function(torques=(0.0, 0.0, 0.0), profile: tuple[np.ndarray, np.ndarr
     return lambda t: np.array([np.interp(t, times, values[:, i]) for i in range(3)])
 
 
-MAX_EVALUATIONS = 1_000_000  # right-hand-side evaluations of one integration (about 10 s of work)
+MAX_EVALUATIONS = 400_000  # right-hand-side evaluations of one integration (about 10 s of work)
 
 
 class BudgetExceeded(Exception):
     """The integrator used up its evaluation budget at time args[0] (s)."""
 
 
-def budgeted(rhs, limit: int = MAX_EVALUATIONS):
-    """`rhs` that raises BudgetExceeded(t) on its `limit`-th evaluation."""
+def budgeted(rhs, limit: int | None = None):
+    """`rhs` that raises BudgetExceeded(t) on its `limit`-th evaluation (default MAX_EVALUATIONS)."""
+    limit = MAX_EVALUATIONS if limit is None else limit
     count = [0]
 
     def f(t, y):
@@ -87,7 +88,8 @@ def budgeted(rhs, limit: int = MAX_EVALUATIONS):
     return f
 
 
-def budget_message(t: float, duration: float, limit: int = MAX_EVALUATIONS) -> str:
+def budget_message(t: float, duration: float, limit: int | None = None) -> str:
+    limit = MAX_EVALUATIONS if limit is None else limit
     return (f"the integration used its budget of {limit:,} evaluations by t = {t:.4g} s of {duration:g} s: the "
             "motion is too stiff for an explicit integrator (very large damping or stiffness against a tiny mass "
             "or inertia); shorten --duration or loosen --rtol/--atol")
