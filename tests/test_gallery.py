@@ -1,0 +1,45 @@
+"""The committed gallery (`outputs/`) matches what the code computes now (issue 18)."""
+
+from __future__ import annotations
+
+import copy
+import json
+
+from tests.conftest import ROOT
+from tools.gallery import OUTPUTS, RUNS, command, differences, stale
+
+
+def test_every_run_is_committed_with_its_command_in_the_index():
+    index = (OUTPUTS / "README.md").read_text()
+    for run in RUNS:
+        folder = OUTPUTS / run.folder
+        assert (folder / "result.json").exists() and (folder / "report.md").exists() and (folder / ".mechsyn-output").exists()
+        assert command(run) in index
+        for name, _ in run.figures:
+            assert (folder / name).exists() and f"({run.folder}/{name})" in index
+    size = sum(p.stat().st_size for p in OUTPUTS.rglob("*") if p.is_file())
+    assert size < 10 * 2**20, size
+
+
+def test_gallery_is_not_stale():
+    problems = stale()
+    assert not problems, "outputs/ is stale; run python tools/gallery.py:\n" + "\n".join(problems)
+
+
+def test_the_comparison_catches_a_changed_result():
+    doc = json.loads((OUTPUTS / "spring-3rpr" / "result.json").read_text())
+    changed = copy.deepcopy(doc)
+    changed["equilibria"][3]["energy"] *= 1 + 1e-4
+    assert differences(doc, copy.deepcopy(doc)) == []
+    diff = differences(doc, changed)
+    assert len(diff) == 1 and diff[0].startswith("equilibria[3].energy")
+    changed["equilibria"].pop()
+    assert differences(doc, changed) == ["equilibria: 20 items against 19"]
+
+
+def test_readme_shows_gallery_figures():
+    text = (ROOT / "README.md").read_text()
+    shown = [line for line in text.splitlines() if line.startswith("![") and "(outputs/" in line]
+    assert len(shown) >= 2
+    for line in shown:
+        assert (ROOT / line.split("(", 1)[1].rstrip(")")).exists()
