@@ -78,11 +78,14 @@ def gruebler(top: Topology) -> int:
     return 3 * (n - 1 - j) + sum(FREEDOM[jt.kind] for jt in top.joints)
 
 
-def constraint_jacobian(top: Topology, length_scale: float = 1.0) -> np.ndarray:
+def constraint_jacobian(top: Topology, length_scale: float = 1.0, origin=(0.0, 0.0)) -> np.ndarray:
     """Jacobian of the closure constraints w.r.t. (x, y, theta) of every moving link.
 
-    Positions are divided by `length_scale` so the theta columns are commensurate with x, y.
+    Each link's position is that of its point at `origin` (an invertible change of coordinates per link,
+    so the nullity does not depend on it); positions are taken relative to `origin` and divided by
+    `length_scale`, so the theta columns are commensurate with x, y whatever the linkage's placement.
     """
+    origin = np.asarray(origin, float)
     moving = [i for i in range(len(top.links)) if i != top.ground]
     col = {link: 3 * k for k, link in enumerate(moving)}
     rows: list[np.ndarray] = []
@@ -102,7 +105,7 @@ def constraint_jacobian(top: Topology, length_scale: float = 1.0) -> np.ndarray:
 
     for jt in top.joints:
         if jt.kind in ("revolute", "prismatic", "spring-prismatic"):
-            s = np.asarray(jt.at, float) / length_scale
+            s = (np.asarray(jt.at, float) - origin) / length_scale
         if jt.kind == "revolute":
             for e in np.eye(2):
                 r = np.zeros(ncol)
@@ -132,17 +135,18 @@ def constraint_jacobian(top: Topology, length_scale: float = 1.0) -> np.ndarray:
     return np.array(rows).reshape(len(rows), ncol)
 
 
-def _length_scale(top: Topology) -> float:
+def _placement(top: Topology) -> tuple[float, np.ndarray]:
+    """(span, centroid) of the joint positions: the linkage's size and where it stands."""
     pts = np.array([j.at for j in top.joints if j.at is not None], float).reshape(-1, 2)
     if len(pts) < 2:
-        return 1.0
+        return 1.0, (pts[0] if len(pts) else np.zeros(2))
     span = float(np.max(np.ptp(pts, axis=0)))
-    return span if span > 0 else 1.0
+    return (span if span > 0 else 1.0), pts.mean(axis=0)
 
 
 def analyse(top: Topology, mechanism: str, type_: str, configuration: str) -> MobilityResult:
     """Gruebler count and numeric rank for one topology at its configuration."""
-    J = constraint_jacobian(top, _length_scale(top))
+    J = constraint_jacobian(top, *_placement(top))
     ncoord = J.shape[1]
     sv = np.linalg.svd(J, compute_uv=False) if J.size else np.zeros(0)
     rank = int(np.sum(sv > RANK_RTOL * sv[0])) if sv.size and sv[0] > 0 else 0

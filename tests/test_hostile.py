@@ -4,13 +4,11 @@ stdout, YAML 1.1 number forms, message quality, and a seeded mutation fuzzer."""
 from __future__ import annotations
 
 import json
-import math
 import os
 import random
 import subprocess
 import sys
 
-import numpy as np
 import pytest
 
 import mechsyn
@@ -291,3 +289,18 @@ def test_fuzz_analyses_100_mutants_each(cmd, tmp_path):
         else:
             assert r.stderr.startswith("error:") and r.stdout == ""
     assert ran > 5
+
+
+@pytest.mark.parametrize("offset", [1e3, 1e6, 1e8])
+def test_far_offset_linkage_keeps_its_mobility(offset, tmp_path):
+    """A linkage placed far from the origin: same counts and diagnosis (positions taken about its centroid)."""
+    import yaml
+
+    for name in ("four-bar", "five-bar", "double-parallelogram"):
+        d = yaml.safe_load((SPECS / "linkages" / f"{name}.yaml").read_text())
+        ref = mechsyn.dof(mechsyn.load_spec(yaml.safe_dump(d)))
+        for j in d["mechanism"]["joints"]:
+            if "at" in j:
+                j["at"] = [j["at"][0] + offset, j["at"][1] - offset]
+        moved = mechsyn.dof(mechsyn.load_spec(yaml.safe_dump(d)))
+        assert (moved.gruebler, moved.numeric, moved.diagnosis) == (ref.gruebler, ref.numeric, ref.diagnosis)

@@ -9,7 +9,7 @@ from typing import Optional
 import typer
 
 from mechsyn.cli.common import (FORCE_OPTION, FORMAT_OPTION, OUT_OPTION, SPEC_ARGUMENT, Format, check_failed, check_out,
-                                emit, fail, guard, load, warn, write_out)
+                                emit, fail, guard, load, warn_all, write_out)
 
 
 class Method(str, enum.Enum):
@@ -70,8 +70,7 @@ def balance(
             out_files["report.md"] = trajectory_report(result, caps, animation="motion.gif" if animate else None)
         return out_files
 
-    for w in result.get("warnings", []):
-        warn(w)
+    warn_all(result["warnings"])
     write_out(out, files, force)
 
     def table():

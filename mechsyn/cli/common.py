@@ -63,6 +63,14 @@ def warn(message: str) -> None:
     stderr_console().print(f"[bold yellow]warning:[/] {escape(message)}", soft_wrap=True)
 
 
+def warn_all(messages: list[str], most: int = 3) -> None:
+    """The result's warnings on stderr: the first `most`, then how many more the JSON and report hold."""
+    for m in messages[:most]:
+        warn(m)
+    if len(messages) > most:
+        warn(f"... and {len(messages) - most} more (all in the result's \"warnings\" and in report.md)")
+
+
 def check_failed(what: str, measured: str, limit: str) -> "typer.Exit":
     """The one stderr line of a failed --check (the check, the measured value, the limit) and exit 1."""
     from rich.markup import escape

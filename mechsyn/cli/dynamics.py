@@ -8,7 +8,7 @@ from typing import Optional
 import typer
 
 from mechsyn.cli.common import (FORCE_OPTION, FORMAT_OPTION, OUT_OPTION, SPEC_ARGUMENT, Format, check_failed, check_out,
-                                emit, fail, guard, load, progress_bar, warn, write_out)
+                                emit, fail, guard, load, progress_bar, warn_all, write_out)
 
 
 def _numbers(text: str, n: int, what: str) -> tuple[float, ...]:
@@ -102,7 +102,7 @@ def simulate(
                                                   help="CSV of t,T1,T2,T3 rows (s, N m), linearly interpolated "
                                                   "and held outside its span; replaces --torque."),
     duration: float = typer.Option(5.0, min=1e-6, max=1e6, help="Simulated time (s)."),
-    samples: int = typer.Option(501, min=2, max=1_000_001, help="Output samples."),
+    samples: int = typer.Option(501, min=2, max=100_001, help="Output samples (2 to 100,001)."),
     rtol: Optional[float] = typer.Option(None, help="Integrator relative tolerance (default: spec analysis.simulation.rtol, 1e-10)."),
     atol: Optional[float] = typer.Option(None, help="Integrator absolute tolerance (default: spec analysis.simulation.atol, 1e-12)."),
     tol: float = typer.Option(1e-8, min=0.0, help="--check threshold on the relative energy-balance drift."),
@@ -176,7 +176,7 @@ def control(
                                               help="Closed-loop natural frequency (rad/s); default 8/T."),
     rtol: Optional[float] = typer.Option(None, help="Integrator relative tolerance."),
     atol: Optional[float] = typer.Option(None, help="Integrator absolute tolerance."),
-    samples: int = typer.Option(501, min=2, max=1_000_001, help="Output samples."),
+    samples: int = typer.Option(501, min=2, max=100_001, help="Output samples (2 to 100,001)."),
     tol: float = typer.Option(1e-6, min=0.0, help="--check threshold on the final position (m) and angle (rad) errors."),
     check: bool = typer.Option(False, "--check", help="Exit 1 when the target is missed by more than --tol."),
     fmt: Format = FORMAT_OPTION,
@@ -218,8 +218,7 @@ def control(
         f["report.md"] = control_report(result, [("angles.png", "Angles against time"), ("path.png", "Platform path")])
         return f
 
-    for w in result["warnings"]:
-        warn(w)
+    warn_all(result["warnings"])
     write_out(out, files, force)
 
     def table():

@@ -9,7 +9,7 @@ from typing import Optional
 import typer
 
 from mechsyn.cli.common import (FORCE_OPTION, FORMAT_OPTION, OUT_OPTION, SPEC_ARGUMENT, Format, check_failed, check_out,
-                                emit, fail, guard, load, progress_bar, warn, write_out)
+                                emit, fail, guard, load, progress_bar, warn_all, write_out)
 
 
 MAX_SQP_STARTS = 2000  # SLSQP runs one start at a time: about 2.5 ms each
@@ -57,8 +57,7 @@ def equilibria(
     with progress_bar("certifying" if certify else "equilibria") as advance:
         result = guard(lambda: solve(s, method=method.value, starts=starts, seed=seed, progress=advance,
                                            certify=certify, certify_boxes=certify_boxes), spec)
-    for w in result["warnings"]:
-        warn(w)
+    warn_all(result["warnings"])
 
     def files():
         from mechsyn.model.spring_rpr import SpringRPRModel
