@@ -87,13 +87,14 @@ def equilibria_table(result: dict[str, Any]):
 
     t = Table(title=f"{user(result['mechanism'])}: {len(result['equilibria'])} equilibria ({result['method']}), by energy",
               caption="pose of the platform frame (m, rad); spring forces F (N): + compressed, - tension; "
-                      "no (k): unstable with Morse index k",
+                      "min eig: smallest eigenvalue of the dimensionless Hessian (V / (k_max l^2) over the platform "
+                      "centroid / l and phi); no (k): unstable with Morse index k",
               box=box.SIMPLE_HEAD, padding=(0, 1), collapse_padding=True, show_edge=False)
     for col in ("#", "x", "y", "phi", "V (J)", "F1", "F2", "F3", "min eig", "stable"):
         t.add_column(col, justify="right", no_wrap=True)
     eqs = result["equilibria"]
     energy = column([e["energy"] for e in eqs])
-    eig = column([e["hessian_eigenvalues"][0] for e in eqs], sig=3)
+    eig = column([e["hessian_eigenvalues_normalized"][0] for e in eqs], sig=3)
     for i, e in enumerate(eqs):
         p, f = e["pose"], e["spring_forces"]
         t.add_row(str(i), num(p["x"], ".4f"), num(p["y"], ".4f"), num(p["phi"], ".4f"), energy[i],
