@@ -23,7 +23,6 @@ from __future__ import annotations
 import numpy as np
 
 from mechsyn.model.spring_rpr import SpringRPRModel
-from mechsyn.statics.energy import energy_gradient_hessian
 from mechsyn.statics.normalize import wrap
 
 RESIDUAL_TOL = 1e-9  # max |grad V^| of an unproven root (normalised forces: k_ref ell = 1)
@@ -31,32 +30,38 @@ SAME_TOL = 1e-9  # normalised distance (x, y in region radii, phi in rad): prove
 UNPROVEN_TOL = 1e-6  # normalised distance under which unproven roots merge after extended-precision polish
 
 
+def _flat(model: SpringRPRModel, q: np.ndarray):
+    from mechsyn.statics.energy import gradient_hessian_flat
+
+    with np.errstate(all="ignore"):
+        return gradient_hessian_flat(model, q)
+
+
 def residuals(model: SpringRPRModel, q: np.ndarray) -> np.ndarray:
     """max |grad V^| per pose (inf where undefined)."""
     if len(q) == 0:
         return np.zeros(0)
-    with np.errstate(all="ignore"):
-        _, g, _ = energy_gradient_hessian(model, q)
-    r = np.max(np.abs(g), axis=1)
+    gx, gy, gp = _flat(model, q)[:3]
+    r = np.maximum(np.maximum(np.abs(gx), np.abs(gy)), np.abs(gp))
     return np.where(np.isfinite(r), r, np.inf)
 
 
 def polish(model: SpringRPRModel, q: np.ndarray, steps: int = 4) -> tuple[np.ndarray, np.ndarray]:
     """Guarded full Newton steps on poses (n, 3); returns (poses, residuals)."""
+    from mechsyn.statics.equilibria import solve_sym3
+
     q = np.array(q, float).reshape(-1, 3)
     res = residuals(model, q)
     for _ in range(steps):
         if len(q) == 0:
             break
+        gx, gy, gp, hxx, hxy, hxp, hyy, hyp, hpp = _flat(model, q)
         with np.errstate(all="ignore"):
-            _, g, H = energy_gradient_hessian(model, q)
-            det = np.linalg.det(H)
-        ok = np.isfinite(det) & (det != 0) & np.all(np.isfinite(g), axis=1)
-        if not np.any(ok):
-            break
-        trial = q.copy()
-        trial[ok] -= np.linalg.solve(H[ok], g[ok][..., None])[..., 0]
-        r_new = residuals(model, trial)
+            sx, sy, sp, det = solve_sym3(hxx, hxy, hxp, hyy, hyp, hpp, -gx, -gy, -gp)
+        trial = q + np.column_stack([sx, sy, sp])
+        ok = np.all(np.isfinite(trial), axis=1)
+        r_new = np.full(len(q), np.inf)
+        r_new[ok] = residuals(model, trial[ok])
         better = r_new < res
         q[better], res[better] = trial[better], r_new[better]
         if not np.any(better):
