@@ -34,11 +34,38 @@ def main() -> None:
     pose = lambda e: [e.pose["x"], e.pose["y"], e.pose["phi"]]
     t, r = timed(lambda: mechsyn.simulate(rpr, pose(eqs[0]), [0.3, 0.1, 0.5], 10.0), 1)
     print(f"simulate 10 s free motion (DOP853, rtol 1e-10): {t * 1e3:.0f} ms; energy drift {r.energy_drift:.1e}")
+    mechsyn.control(rpr, pose(eqs[0]), pose(eqs[2]), [0, 1, 2], 0.5)  # warm: the first call imports scipy.integrate
     for legs in ([0, 1, 2], [0, 1], [0]):
-        t, r = timed(lambda: mechsyn.control(rpr, pose(eqs[0]), pose(eqs[2]), legs, 2.0), 1)
+        t, r = timed(lambda: mechsyn.control(rpr, pose(eqs[0]), pose(eqs[2]), legs, 2.0), 3)
+        t0, _ = timed(lambda: matrix_law_control(rpr, pose(eqs[0]), pose(eqs[2]), legs), 1)
         names = ",".join(f"A{i + 1}" for i in legs)
-        print(f"control {names} eq 0 -> 2 over 2 s: {t * 1e3:.0f} ms; final error {r.final_error['position']:.2e} m, "
+        print(f"control {names} eq 0 -> 2 over 2 s: {t * 1e3:.0f} ms (matrix-form law, the previous implementation: "
+              f"{t0 * 1e3:.0f} ms, {t0 / t:.1f}x); final error {r.final_error['position']:.2e} m, "
               f"{r.final_error['angle']:.2e} rad ({r.status})")
+
+
+def matrix_law_control(spec, q0, q1, legs):
+    """The same run with the numpy matrix-form law (control_law + accelerations) in the integrator."""
+    import numpy as np
+
+    from mechsyn.dynamics import control as ctl
+    from mechsyn.dynamics.equations import accelerations
+
+    def matrix_law(model, kind, legs_, y0, y1, angular, duration, kp, kd):
+        law = ctl.control_law(model, kind, legs_, y0, y1, angular, duration, kp, kd)
+
+        def f(t, q, qd):
+            u = law(t, np.asarray(q), np.asarray(qd))
+            full = np.zeros(3)
+            full[legs_] = u
+            return u, accelerations(model, np.asarray(q), np.asarray(qd), full).tolist()
+        return f
+
+    fast, ctl.fast_law = ctl.fast_law, matrix_law
+    try:
+        return mechsyn.control(spec, q0, q1, legs, 2.0)
+    finally:
+        ctl.fast_law = fast
 
 
 if __name__ == "__main__":

@@ -212,3 +212,32 @@ def test_scalar_rhs_equals_the_matrix_equations():
         assert np.allclose(f[3:6], accelerations(model, q, qd, u), rtol=1e-12, atol=1e-12)
         power = damping_power(model, q, qd) + qd @ (input_matrix(model, q) @ u)
         assert np.isclose(f[6], power, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("kind,legs", [("pose", [0, 1, 2]), ("com", [0, 2]), ("origin", [1, 2]), ("theta", [0]),
+                                       ("theta", [1, 2]), ("theta", [0, 1, 2])])
+def test_fast_control_law_equals_the_matrix_form(kind, legs, spec):
+    """The float law (solve_ivp's hot path) against control_law + accelerations at random states."""
+    from mechsyn.dynamics.control import control_law, fast_law, output
+    from mechsyn.dynamics.equations import accelerations
+
+    model = SpringRPRModel.from_spec(spec)
+    damped = SpringRPRModel(**{**model.__dict__, "damping": np.array([0.3, 0.0, 1.2])})
+    rng = np.random.default_rng(11)
+    for m in (model, damped):
+        q0, q1 = np.array([1.5, -2.8, 0.1]), np.array([-1.6, 2.7, -0.2])
+        zero = np.zeros(3)
+        y0, _, _, ang = output(m, kind, legs, q0, zero)
+        y1 = output(m, kind, legs, q1, zero)[0]
+        ref = control_law(m, kind, legs, y0, y1, ang, 2.0, 4.0, 4.0)
+        fast = fast_law(m, kind, legs, y0, y1, ang, 2.0, 4.0, 4.0)
+        for _ in range(20):
+            q = q0 + rng.normal(0, 0.3, 3)
+            qd = rng.normal(0, 0.5, 3)
+            t = float(rng.uniform(0, 2.5))
+            u_ref = ref(t, q, qd)
+            full = np.zeros(3)
+            full[legs] = u_ref
+            u, qdd = fast(t, q, qd)
+            assert np.allclose(u, u_ref, rtol=1e-9, atol=1e-9 * max(1.0, np.max(np.abs(u_ref))))
+            assert np.allclose(qdd, accelerations(m, q, qd, full), rtol=1e-9, atol=1e-8)

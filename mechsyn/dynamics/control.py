@@ -128,6 +128,121 @@ def control_law(model: SpringRPRModel, kind: str, legs: list[int], y0: np.ndarra
     return law
 
 
+def fast_law(model: SpringRPRModel, kind: str, legs: list[int], y0: np.ndarray, y1: np.ndarray,
+             angular: np.ndarray, duration: float, kp: float, kd: float):
+    """The law of `control_law` with the closed-loop accelerations, written out with floats for one state:
+    f(t, q, q') -> (u, q''), u the torques of `legs` (N m), q'' = M^-1 (Q - C + H u).
+
+    solve_ivp calls it thousands of times on a single state, where numpy's per-call overhead dominated
+    (0.4-2.7 s a run). Same equations: M^-1 in closed form (see `mechsyn.dynamics.equations.scalar_rhs`),
+    the p x p decoupling matrix solved by Cramer's rule; its conditioning is checked as in `control_law`
+    (for p = 3 by the Frobenius condition number, which bounds the 2-norm one from above).
+    `tests/test_dynamics.py` checks it against `control_law` and `accelerations` at random states."""
+    m, I = model.mass, model.inertia
+    cx, cy = float(model.com[0]), float(model.com[1])
+    springs = [(float(model.platform[i, 0]), float(model.platform[i, 1]), float(model.base[i, 0]),
+                float(model.base[i, 1]), float(model.stiffness[i]), float(model.free_length[i]),
+                float(model.damping[i])) for i in range(3)]
+    p = len(legs)
+    dy_goal = [float(v) for v in _wrap(np.asarray(y1, float) - y0, angular)]
+    y0f, ang = [float(v) for v in y0], [bool(a) for a in angular]
+    two_pi = 2 * math.pi
+
+    def minv(fx, fy, fp, sx, sy):  # M^-1 (fx, fy, fp)
+        alpha = (fp + sy * fx - sx * fy) / I
+        return fx / m + sy * alpha, fy / m - sx * alpha, alpha
+
+    def f(t, q, qd):
+        x, y, phi = float(q[0]), float(q[1]), float(q[2])
+        vx, vy, w = float(qd[0]), float(qd[1]), float(qd[2])
+        c, s = math.cos(phi), math.sin(phi)
+        sx, sy = c * cx - s * cy, s * cx + c * cy
+        Fx, Fy, Fp = m * w * w * sx, m * w * w * sy, 0.0  # -C
+        H, geo = [], []
+        for px, py, ax, ay, k, L, cd in springs:
+            rx, ry = c * px - s * py, s * px + c * py
+            dx, dy = x + rx - ax, y + ry - ay
+            l = math.hypot(dx, dy)
+            ux, uy = dx / l, dy / l
+            gp = rx * uy - ry * ux
+            fs = -k * (l - L)
+            if cd:
+                fs -= cd * (ux * vx + uy * vy + gp * w)
+            Fx += fs * ux
+            Fy += fs * uy
+            Fp += fs * gp
+            H.append((-uy / l, ux / l, (ux * rx + uy * ry) / l))
+            geo.append((dx, dy, rx, ry, l))
+        a = minv(Fx, Fy, Fp, sx, sy)
+        B = [minv(*H[i], sx, sy) for i in legs]  # M^-1 H columns of the actuated legs
+        if kind == "pose":
+            yv, Dh, kap = [x, y, phi], [(1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)], [0.0, 0.0, 0.0]
+        elif kind == "origin":
+            yv, Dh, kap = [x, y], [(1.0, 0.0, 0.0), (0.0, 1.0, 0.0)], [0.0, 0.0]
+        elif kind == "com":
+            yv, Dh, kap = [x + sx, y + sy], [(1.0, 0.0, -sy), (0.0, 1.0, sx)], [-w * w * sx, -w * w * sy]
+        else:  # theta
+            yv, Dh, kap = [], [], []
+            for i in legs:
+                dx, dy, rx, ry, l = geo[i]
+                l2 = l * l
+                ddx, ddy = vx - w * ry, vy + w * rx
+                a0x, a0y = -w * w * rx, -w * w * ry
+                yv.append(math.atan2(dy, dx))
+                Dh.append(H[i])
+                kap.append((dx * a0y - dy * a0x) / l2 - 2 * (dx * ddy - dy * ddx) * (dx * ddx + dy * ddy) / (l2 * l2))
+        u_ = min(max(t / duration, 0.0), 1.0)
+        sv = u_**3 * (10 - 15 * u_ + 6 * u_ * u_)
+        ds = 30 * u_**2 * (1 - u_) ** 2 / duration
+        dds = 60 * u_ * (1 - u_) * (1 - 2 * u_) / duration**2
+        rhs, Lm = [], []
+        for r in range(p):
+            dh = Dh[r]
+            e = y0f[r] + sv * dy_goal[r] - yv[r]
+            if ang[r]:
+                e = (e + math.pi) % two_pi - math.pi
+            vel = dh[0] * vx + dh[1] * vy + dh[2] * w
+            v = dds * dy_goal[r] + kd * (ds * dy_goal[r] - vel) + kp * e
+            rhs.append(v - (dh[0] * a[0] + dh[1] * a[1] + dh[2] * a[2]) - kap[r])
+            Lm.append([dh[0] * b[0] + dh[1] * b[1] + dh[2] * b[2] for b in B])
+        u = _solve_small(Lm, rhs, t)
+        qdd = [a[j] + sum(B[k][j] * u[k] for k in range(p)) for j in range(3)]
+        return u, qdd
+
+    return f
+
+
+def _solve_small(A: list[list[float]], b: list[float], t: float) -> list[float]:
+    """Solve the p x p system (p <= 3) by Cramer's rule; _Singular(t) when cond(A) > 1e12 (2-norm)."""
+    p = len(b)
+    if p == 1:
+        if A[0][0] == 0.0 or not math.isfinite(A[0][0]):
+            raise _Singular(t)
+        return [b[0] / A[0][0]]
+    if p == 2:
+        (a, bb), (c, d) = A
+        det = a * d - bb * c
+        fro2 = a * a + bb * bb + c * c + d * d  # sigma1^2 + sigma2^2; det = sigma1 sigma2
+        disc = math.sqrt(max(fro2 * fro2 - 4 * det * det, 0.0))
+        s2min = 0.5 * (fro2 - disc)
+        if det == 0.0 or s2min <= 0.0 or math.sqrt(max(0.5 * (fro2 + disc), 0.0) / s2min) > 1e12:
+            raise _Singular(t)
+        return [(b[0] * d - bb * b[1]) / det, (a * b[1] - c * b[0]) / det]
+    (a, bb, c), (d, e, f), (g, h, i) = A
+    co = [[e * i - f * h, c * h - bb * i, bb * f - c * e],
+          [f * g - d * i, a * i - c * g, c * d - a * f],
+          [d * h - e * g, bb * g - a * h, a * e - bb * d]]  # adjugate
+    det = a * co[0][0] + bb * co[1][0] + c * co[2][0]
+    if det == 0.0 or not math.isfinite(det):
+        raise _Singular(t)
+    # Frobenius condition number: >= the 2-norm one and at most 3 times it (a conservative test)
+    fro = math.sqrt(sum(v * v for row in A for v in row))
+    fro_inv = math.sqrt(sum(v * v for row in co for v in row)) / abs(det)
+    if fro * fro_inv > 1e12:
+        raise _Singular(t)
+    return [(co[r][0] * b[0] + co[r][1] * b[1] + co[r][2] * b[2]) / det for r in range(3)]
+
+
 def control(spec: Spec, q_from, q_to, actuators: list[int], duration: float, settle: float | None = None,
             outputs: str | None = None, bandwidth: float | None = None, rtol: float | None = None,
             atol: float | None = None, samples: int = 501, controllability_table: list[dict] | None = None,
@@ -161,20 +276,15 @@ def control(spec: Spec, q_from, q_to, actuators: list[int], duration: float, set
     zero = np.zeros(3)
     y0, _, _, angular = output(model, kind, legs, q0, zero)
     y1, _, _, _ = output(model, kind, legs, q1, zero)
-    law = control_law(model, kind, legs, y0, y1, angular, duration, kp, kd)
+    law = fast_law(model, kind, legs, y0, y1, angular, duration, kp, kd)
     a0 = model.base.mean(axis=0)
     reach = float(np.max(np.linalg.norm(model.base - a0, axis=1)) + np.max(model.free_length)) * 3
 
     def rhs(t, y):
         if progress is not None:
             progress(t / T)
-        q, qd = y[:3], y[3:]
-        u = law(t, q, qd)
-        full = np.zeros(3)
-        full[legs] = u
-        from mechsyn.dynamics.equations import accelerations
-
-        return np.concatenate([qd, accelerations(model, q, qd, full)])
+        _, qdd = law(t, y[:3], y[3:])
+        return [y[3], y[4], y[5], *qdd]
 
     def diverged(t, y):
         return reach - float(np.hypot(*(y[:2] - a0)))
@@ -203,7 +313,7 @@ def control(spec: Spec, q_from, q_to, actuators: list[int], duration: float, set
     q, qd = sol.y[:3].T, sol.y[3:].T
     u = np.zeros((len(sol.t), 3))
     for n, (tn, qn, qdn) in enumerate(zip(sol.t, q, qd)):
-        u[n, legs] = law(tn, qn, qdn)
+        u[n, legs] = law(tn, qn, qdn)[0]
     end = q[-1]
     err = {"position": float(np.linalg.norm(model.com_world(end) - model.com_world(q1))),
            "angle": float(abs((end[2] - q1[2] + math.pi) % (2 * math.pi) - math.pi)),
