@@ -560,3 +560,24 @@ def test_control_squeeze_warning():
     close = np.array([[0.01 - r[0], -r[1], 0.0]])
     w = squeeze_warnings(model, np.array([0.7]), close)
     assert len(w) == 1 and w[0].startswith("spring 1 is squeezed to 0.01 m at t = 0.7 s")
+
+
+def test_parallel_figure_writers_write_everything_or_nothing(tmp_path):
+    """Several writers run in forked workers: all files appear; a failing one leaves no folder behind."""
+    from mechsyn.report.output import write_folder
+
+    def writer(text):
+        return lambda path: path.write_text(text)
+
+    files = {f"f{i}.txt": writer(str(i)) for i in range(6)}
+    seen = []
+    write_folder(tmp_path / "ok", {**files, "a.json": "{}"}, progress=lambda f, what: seen.append(what))
+    assert sorted(p.name for p in (tmp_path / "ok").iterdir()) == sorted([*files, "a.json", ".mechsyn-output"])
+    assert (tmp_path / "ok" / "f4.txt").read_text() == "4" and len(seen) == 6
+
+    def boom(path):
+        raise RuntimeError("no ink")
+
+    with pytest.raises(RuntimeError, match="no ink"):
+        write_folder(tmp_path / "bad", {**files, "f9.txt": boom})
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ok"]

@@ -200,7 +200,7 @@ def write_out(out: Path | None, files: Callable[[], dict[str, Any]], force: bool
     previous = signal.signal(signal.SIGTERM, _terminate) if main else None
     try:
         with progress_bar("writing figures") as advance:
-            write_folder(out, _counting(files(), advance), force)
+            write_folder(out, files(), force, progress=advance)
     except OutputError as exc:
         raise fail(str(exc)) from None
     except OSError as exc:
@@ -209,27 +209,6 @@ def write_out(out: Path | None, files: Callable[[], dict[str, Any]], force: bool
         if main:
             signal.signal(signal.SIGTERM, previous)
     stderr_console().print(f"wrote {out}/")
-
-
-def _counting(files: dict[str, Any], advance: Callable[[float], None]) -> dict[str, Any]:
-    """Wrap the writers of `files` so that each file written advances the progress bar."""
-    total = max(len(files), 1)
-    done = [0]
-
-    def wrap(name, content):
-        def write(path):
-            advance(done[0] / total, f"writing {name}")
-            if callable(content):
-                content(path)
-            elif isinstance(content, bytes):
-                path.write_bytes(content)
-            else:
-                path.write_text(content, encoding="utf-8")
-            done[0] += 1
-            advance(done[0] / total)
-        return write
-
-    return {name: wrap(name, c) for name, c in files.items()}
 
 
 class progress_bar:

@@ -27,6 +27,7 @@ from pathlib import Path
 from mechsyn.errors import MechsynError
 
 Writer = Callable[[Path], None]  # writes one file at the given path
+Progress = Callable[[float, str], None]  # fraction done, what is being written
 
 MARKER = ".mechsyn-output"
 TMP_PREFIX = ".mechsyn-tmp-"
@@ -120,16 +121,53 @@ def _exchange(a: Path, b: Path) -> bool:
     return rc == 0
 
 
-def _write_files(folder: Path, files: dict[str, bytes | str | Writer]) -> None:
+def _write_one(folder: Path, name: str, content: bytes | str | Writer) -> str:
+    path = folder / name
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if isinstance(content, bytes):
+        path.write_bytes(content)
+    elif isinstance(content, str):
+        path.write_text(content, encoding="utf-8")
+    else:
+        content(path)
+    return name
+
+
+_JOBS: list = []  # (folder, name, writer) for the forked workers (closures cannot be pickled; fork shares them)
+
+
+def _run_job(i: int) -> str:
+    return _write_one(*_JOBS[i])
+
+
+def _write_files(folder: Path, files: dict[str, bytes | str | Writer], progress: Progress | None = None) -> None:
+    """Write every file; figure writers run in parallel worker processes (fork) when there are several
+    and more than one core, since each takes a few tenths of a second in matplotlib."""
+    done, total = 0, max(len(files), 1)
+    writers = [(n, c) for n, c in files.items() if callable(c)]
     for name, content in files.items():
-        path = folder / name
-        path.parent.mkdir(parents=True, exist_ok=True)
-        if isinstance(content, bytes):
-            path.write_bytes(content)
-        elif isinstance(content, str):
-            path.write_text(content, encoding="utf-8")
-        else:
-            content(path)
+        if not callable(content):
+            _write_one(folder, name, content)
+            done += 1
+    workers = min(os.cpu_count() or 1, len(writers))
+    if workers > 1 and len(writers) >= 4 and hasattr(os, "fork"):
+        import multiprocessing
+
+        _JOBS[:] = [(folder, n, c) for n, c in writers]
+        try:
+            with multiprocessing.get_context("fork").Pool(workers) as pool:
+                for name in pool.imap_unordered(_run_job, range(len(_JOBS))):
+                    done += 1
+                    if progress is not None:
+                        progress(done / total, f"wrote {name}")
+        finally:
+            _JOBS.clear()
+        return
+    for name, content in writers:
+        if progress is not None:
+            progress(done / total, f"writing {name}")
+        _write_one(folder, name, content)
+        done += 1
 
 
 def _marker_text(names: list[str]) -> str:
@@ -140,8 +178,10 @@ def _marker_text(names: list[str]) -> str:
     return json.dumps(doc, indent=2) + "\n"
 
 
-def write_folder(target: Path, files: dict[str, bytes | str | Writer], force: bool = False) -> None:
-    """Write `files` (name -> content or writer) into the folder `target` (see the module docstring)."""
+def write_folder(target: Path, files: dict[str, bytes | str | Writer], force: bool = False,
+                 progress: Progress | None = None) -> None:
+    """Write `files` (name -> content or writer) into the folder `target` (see the module docstring);
+    `progress(fraction, text)` is told of every file written."""
     target = Path(target)
     check_target(target, force)
     final = target.resolve()  # through a symlink: write where it points, keep the link
@@ -151,7 +191,7 @@ def write_folder(target: Path, files: dict[str, bytes | str | Writer], force: bo
     tmp = parent / f"{TMP_PREFIX}{os.getpid()}-{secrets.token_hex(4)}"
     tmp.mkdir()
     try:
-        _write_files(tmp, files)
+        _write_files(tmp, files, progress)
         names = list(files)
         if final.is_dir() and _foreign(final):  # force: merge, keeping the user's files
             previous = _marker_files(final) or set()
