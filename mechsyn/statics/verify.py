@@ -26,7 +26,7 @@ from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.statics.normalize import wrap
 
 RESIDUAL_TOL = 1e-9  # max |grad V^| of an unproven root (normalised forces: k_ref ell = 1)
-SAME_TOL = 1e-9  # normalised distance (x, y in region radii, phi in rad): proven roots this close are one
+SAME_TOL = 1e-9  # normalised distance (x, y in region radii, phi in rad): copies of one root from many starts
 UNPROVEN_TOL = 1e-6  # normalised distance under which unproven roots merge after extended-precision polish
 
 
@@ -154,8 +154,8 @@ def verified(model: SpringRPRModel, candidates: np.ndarray) -> tuple[np.ndarray,
         same = False
         for j in keep:
             d = max(float(np.max(np.abs(q[j, :2] - p[:2]))), abs(float(wrap(q[j, 2] - p[2]))))
-            if (proven[j] and _inside(p, lo[j], hi[j])) or d <= SAME_TOL \
-                    or (not (proven[i] and proven[j]) and d <= UNPROVEN_TOL):
+            # a proven box holds exactly one root; two roots in each other's exclusion are proven distinct
+            if (proven[j] and _inside(p, lo[j], hi[j])) or (not (proven[i] and proven[j]) and d <= UNPROVEN_TOL):
                 same = True
                 merged += int(not proven[i])
                 break
