@@ -304,3 +304,20 @@ def test_far_offset_linkage_keeps_its_mobility(offset, tmp_path):
                 j["at"] = [j["at"][0] + offset, j["at"][1] - offset]
         moved = mechsyn.dof(mechsyn.load_spec(yaml.safe_dump(d)))
         assert (moved.gruebler, moved.numeric, moved.diagnosis) == (ref.gruebler, ref.numeric, ref.diagnosis)
+
+
+def test_zero_platform_inertia_is_refused_by_the_dynamics(rpr_text, tmp_path):
+    f = tmp_path / "i0.yaml"
+    f.write_text(rpr_text.replace("inertia: 0.0833333", "inertia: 0.0"))
+    for args in (("simulate", "--from", "0"), ("control", "--from", "0", "--to", "1")):
+        r = run_cli(args[0], str(f), *args[1:])
+        assert r.exit_code == 2 and "inertia" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_undefined_state_is_reported_not_integrated_forever():
+    from mechsyn.dynamics.simulate import UndefinedState, budgeted
+
+    f = budgeted(lambda t, y: y)
+    assert f(0.0, [1.0, 2.0]) == [1.0, 2.0]
+    with pytest.raises(UndefinedState):
+        f(0.5, [1.0, float("nan")])

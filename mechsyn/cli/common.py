@@ -208,7 +208,9 @@ def write_out(out: Path | None, files: Callable[[], dict[str, Any]], force: bool
     finally:
         if main:
             signal.signal(signal.SIGTERM, previous)
-    stderr_console().print(f"wrote {out}/")
+    from rich.markup import escape
+
+    stderr_console().print(escape(f"wrote {out}/"), soft_wrap=True)
 
 
 class progress_bar:

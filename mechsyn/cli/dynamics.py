@@ -202,7 +202,7 @@ def control(
 
     model = SpringRPRModel.from_spec(s)
     stable = [(i, np.array([e.pose["x"], e.pose["y"], e.pose["phi"]])) for i, e in enumerate(eqs) if e.stable]
-    table_c = controllability_table(model, stable)
+    table_c = guard(lambda: controllability_table(model, stable), spec)
     with progress_bar("controlling") as advance:
         result = guard(lambda: run(s, q0, q1, legs, duration, settle, outputs, bandwidth, rtol, atol, samples,
                                          table_c, progress=advance), spec)

@@ -25,7 +25,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mechsyn.dynamics.equations import bias, com_offset, input_matrix, mass_matrix, passive_forces
-from mechsyn.dynamics.simulate import BudgetExceeded, budget_message, budgeted, collapse_event, tolerances
+from mechsyn.dynamics.simulate import (BudgetExceeded, UndefinedState, budget_message, budgeted, check_inertia,
+                                      collapse_event, tolerances, undefined_message)
 from mechsyn.errors import AnalysisError
 from mechsyn.kinematics import quintic
 from mechsyn.model.spring_rpr import SpringRPRModel
@@ -252,6 +253,7 @@ def control(spec: Spec, q_from, q_to, actuators: list[int], duration: float, set
     from scipy.integrate import solve_ivp
 
     model = SpringRPRModel.from_spec(spec)
+    check_inertia(model)
     rtol, atol = tolerances(spec, rtol, atol)
     legs = sorted(set(actuators))
     if not legs or any(a not in (0, 1, 2) for a in legs):
@@ -298,6 +300,8 @@ def control(spec: Spec, q_from, q_to, actuators: list[int], duration: float, set
                         rtol=rtol, atol=atol, events=[collapse_event(model), diverged])
     except BudgetExceeded as exc:
         raise AnalysisError(budget_message(exc.args[0], T)) from None
+    except UndefinedState as exc:
+        raise AnalysisError(undefined_message(exc.args[0])) from None
     except _Singular as exc:
         raise AnalysisError(f"the decoupling matrix of outputs {kind!r} became singular at t = {exc.args[0]:.6g} s: "
                             "these actuators cannot steer these outputs there") from None
@@ -401,6 +405,7 @@ def controllability(model: SpringRPRModel, q: np.ndarray, legs: list[int], rtol:
 
 def controllability_table(model: SpringRPRModel, stable: list[tuple[int, np.ndarray]]) -> list[dict]:
     """Rank and sigma_min for every stable equilibrium (index, pose) and every actuator set."""
+    check_inertia(model)
     out = []
     for idx, q in stable:
         for n in (1, 2, 3):

@@ -8,6 +8,8 @@ collapses to zero length.
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -83,9 +85,29 @@ def budgeted(rhs, limit: int | None = None):
         count[0] += 1
         if count[0] > limit:
             raise BudgetExceeded(t)
+        total = math.fsum(y) if len(y) < 16 else float(np.sum(y))
+        if not math.isfinite(total):  # the state became undefined: no step size can fix that
+            raise UndefinedState(t)
         return rhs(t, y)
 
     return f
+
+
+class UndefinedState(Exception):
+    """The integrated state became infinite or NaN at time args[0] (s)."""
+
+
+def undefined_message(t: float) -> str:
+    return (f"the motion became undefined (an infinite or NaN state) near t = {t:.4g} s: the spec's masses, "
+            "inertias and stiffnesses are too far apart for the equations of motion in double precision")
+
+
+def check_inertia(model: SpringRPRModel) -> None:
+    """Refuse a platform whose rotation has no inertia: the equations of motion divide by it."""
+    if not model.inertia > 0:
+        raise AnalysisError("mechanism.platform.inertia: the platform's inertia about its COM is 0 kg m^2, so its "
+                            "rotation has no inertia and the equations of motion are undefined; give it a positive "
+                            "inertia (or leave it out for a uniform plate)")
 
 
 def budget_message(t: float, duration: float, limit: int | None = None) -> str:
@@ -105,6 +127,7 @@ def simulate(spec: Spec, q0, qd0, duration: float, torques=(0.0, 0.0, 0.0), rtol
     from scipy.integrate import solve_ivp
 
     model = SpringRPRModel.from_spec(spec)
+    check_inertia(model)
     rtol, atol = tolerances(spec, rtol, atol)
     if not duration > 0:
         raise AnalysisError(f"duration must be > 0 s (got {duration})")
@@ -130,6 +153,8 @@ def simulate(spec: Spec, q0, qd0, duration: float, torques=(0.0, 0.0, 0.0), rtol
                         rtol=rtol, atol=atol, events=collapse_event(model), max_step=max_step)
     except BudgetExceeded as exc:
         raise AnalysisError(budget_message(exc.args[0], duration)) from None
+    except UndefinedState as exc:
+        raise AnalysisError(undefined_message(exc.args[0])) from None
     if sol.status < 0:
         raise AnalysisError(f"integration failed: {sol.message}")
     status = "completed"
