@@ -155,11 +155,18 @@ def test_replacement_is_one_atomic_exchange(tmp_path, monkeypatch):
 
     calls = []
     real = output._exchange
-    monkeypatch.setattr(output, "_exchange", lambda a, b: calls.append((a, b)) or real(a, b))
+    def spy(a, b):
+        ok = real(a, b)
+        calls.append(ok)
+        return ok
+
+    monkeypatch.setattr(output, "_exchange", spy)
     target = tmp_path / "x"
     output.write_folder(target, {"a.txt": "1"})
     output.write_folder(target, {"a.txt": "2"})
     assert len(calls) == 1 and (target / "a.txt").read_text() == "2"
+    if sys.platform.startswith("linux"):
+        assert calls == [True]  # renameat2 RENAME_EXCHANGE did the swap
     assert sorted(p.name for p in tmp_path.iterdir()) == ["x"]
 
 
