@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mechsyn.dynamics.equations import bias, com_offset, input_matrix, mass_matrix, passive_forces
+from mechsyn.dynamics.equations import bias, com_offset, input_matrix, leg_params, leg_state, mass_matrix, passive_forces
 from mechsyn.dynamics.simulate import (BudgetExceeded, UndefinedState, budget_message, budgeted, check_inertia,
                                       collapse_event, tolerances, undefined_message)
 from mechsyn.errors import AnalysisError
@@ -141,9 +141,7 @@ def fast_law(model: SpringRPRModel, kind: str, legs: list[int], y0: np.ndarray, 
     `tests/test_dynamics.py` checks it against `control_law` and `accelerations` at random states."""
     m, I = model.mass, model.inertia
     cx, cy = float(model.com[0]), float(model.com[1])
-    springs = [(float(model.platform[i, 0]), float(model.platform[i, 1]), float(model.base[i, 0]),
-                float(model.base[i, 1]), float(model.stiffness[i]), float(model.free_length[i]),
-                float(model.damping[i])) for i in range(3)]
+    springs = leg_params(model)
     p = len(legs)
     dy_goal = [float(v) for v in _wrap(np.asarray(y1, float) - y0, angular)]
     y0f, ang = [float(v) for v in y0], [bool(a) for a in angular]
@@ -160,20 +158,13 @@ def fast_law(model: SpringRPRModel, kind: str, legs: list[int], y0: np.ndarray, 
         sx, sy = c * cx - s * cy, s * cx + c * cy
         Fx, Fy, Fp = m * w * w * sx, m * w * w * sy, 0.0  # -C
         H, geo = [], []
-        for px, py, ax, ay, k, L, cd in springs:
-            rx, ry = c * px - s * py, s * px + c * py
-            dx, dy = x + rx - ax, y + ry - ay
-            l = math.hypot(dx, dy)
-            ux, uy = dx / l, dy / l
-            gp = rx * uy - ry * ux
-            fs = -k * (l - L)
-            if cd:
-                fs -= cd * (ux * vx + uy * vy + gp * w)
+        for leg in springs:
+            rx, ry, l, ux, uy, gp, fs, _, _ = leg_state(leg, x, y, c, s, vx, vy, w)
             Fx += fs * ux
             Fy += fs * uy
             Fp += fs * gp
             H.append((-uy / l, ux / l, (ux * rx + uy * ry) / l))
-            geo.append((dx, dy, rx, ry, l))
+            geo.append((ux * l, uy * l, rx, ry, l))
         a = minv(Fx, Fy, Fp, sx, sy)
         B = [minv(*H[i], sx, sy) for i in legs]  # M^-1 H columns of the actuated legs
         if kind == "pose":

@@ -15,6 +15,8 @@ Power balance: dE/dt = q'^T (Q_damping + H u), E = T + V.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from mechsyn.model.spring_rpr import SpringRPRModel
@@ -94,6 +96,27 @@ def leg_angle(model: SpringRPRModel, q: np.ndarray) -> np.ndarray:
     return np.arctan2(t.d[..., 1], t.d[..., 0])
 
 
+def leg_params(model: SpringRPRModel) -> list[tuple[float, ...]]:
+    """(px, py, ax, ay, k, L, c_d) of each spring as floats, for the float right-hand sides."""
+    return [(float(model.platform[i, 0]), float(model.platform[i, 1]), float(model.base[i, 0]), float(model.base[i, 1]),
+             float(model.stiffness[i]), float(model.free_length[i]), float(model.damping[i])) for i in range(3)]
+
+
+def leg_state(leg: tuple, x: float, y: float, c: float, s: float, vx: float, vy: float, w: float) -> tuple:
+    """One spring of the float right-hand sides: leg = (px, py, ax, ay, k, L, c_d) at pose (x, y) with
+    cos/sin phi = c, s and velocity (vx, vy, w). Returns (rx, ry, l, ux, uy, r x u, the force along u of
+    spring and damper (N, + pushing B away from A), the damper's share, dl/dt)."""
+    px, py, ax, ay, k, L, cd = leg
+    rx, ry = c * px - s * py, s * px + c * py
+    dx, dy = x + rx - ax, y + ry - ay
+    l = math.hypot(dx, dy)
+    ux, uy = dx / l, dy / l
+    gp = rx * uy - ry * ux
+    ldot = ux * vx + uy * vy + gp * w if cd else 0.0
+    f_d = -cd * ldot
+    return rx, ry, l, ux, uy, gp, -k * (l - L) + f_d, f_d, ldot
+
+
 def scalar_rhs(model: SpringRPRModel, torque_of):
     """Right-hand side f(t, y) for solve_ivp with y = (q, q', W), W the work of damping and actuators.
 
@@ -101,12 +124,9 @@ def scalar_rhs(model: SpringRPRModel, torque_of):
     thousands of times on a single state, where numpy's per-call overhead would dominate.  The mass
     matrix is inverted in closed form: with F = Q + H u - C,
     phi'' = (F_phi + s_y F_x - s_x F_y) / I, x'' = F_x / m + s_y phi'', y'' = F_y / m - s_x phi''."""
-    import math
-
     m, I = model.mass, model.inertia
     cx, cy = float(model.com[0]), float(model.com[1])
-    legs = [(float(model.platform[i, 0]), float(model.platform[i, 1]), float(model.base[i, 0]), float(model.base[i, 1]),
-             float(model.stiffness[i]), float(model.free_length[i]), float(model.damping[i])) for i in range(3)]
+    legs = leg_params(model)
 
     def f(t, y):
         x, yy, phi, vx, vy, w = y[0], y[1], y[2], y[3], y[4], y[5]
@@ -114,18 +134,9 @@ def scalar_rhs(model: SpringRPRModel, torque_of):
         c, s = math.cos(phi), math.sin(phi)
         Fx = Fy = Fp = 0.0
         power = 0.0
-        for i, (px, py, ax, ay, k, L, cd) in enumerate(legs):
-            rx, ry = c * px - s * py, s * px + c * py
-            dx, dy = x + rx - ax, yy + ry - ay
-            l = math.hypot(dx, dy)
-            ux, uy = dx / l, dy / l
-            gp = rx * uy - ry * ux
-            f_spring = -k * (l - L)
-            if cd:
-                ldot = ux * vx + uy * vy + gp * w
-                f_d = -cd * ldot
-                f_spring += f_d
-                power += f_d * ldot
+        for i, leg in enumerate(legs):
+            rx, ry, l, ux, uy, gp, f_spring, f_d, ldot = leg_state(leg, x, yy, c, s, vx, vy, w)
+            power += f_d * ldot
             Fx += f_spring * ux
             Fy += f_spring * uy
             Fp += f_spring * gp
