@@ -48,19 +48,33 @@ def stdout_console():
     return _console(False)
 
 
-def fail(message: str, code: int = 2) -> "typer.Exit":
-    """Print `message` (plain text, never rich markup) in red on stderr and return the Exit to raise."""
-    from rich.markup import escape
+_CONTROL = {c: None for c in range(32) if c not in (9,)} | {127: None} | {c: None for c in range(0x80, 0xA0)}
 
-    stderr_console().print(f"[bold red]error:[/] {escape(message)}", soft_wrap=True)
+
+def say(label: str, style: str, message: str) -> None:
+    """One message line on stderr: `label: message`, control characters removed. On a terminal the label
+    is coloured with rich (the message escaped, never read as markup); elsewhere (a pipe, a log file) it is
+    written as plain text, without importing rich."""
+    text = str(message).translate(_CONTROL)
+    if sys.stderr is not None and sys.stderr.isatty():
+        from rich.markup import escape
+
+        label_part = f"[{style}]{label}:[/] " if label else ""
+        stderr_console().print(f"{label_part}{escape(text)}", soft_wrap=True)
+    elif sys.stderr is not None:
+        sys.stderr.write(f"{label}: {text}\n" if label else f"{text}\n")
+        sys.stderr.flush()
+
+
+def fail(message: str, code: int = 2) -> "typer.Exit":
+    """Print `message` (plain text, never rich markup) as an error on stderr and return the Exit to raise."""
+    say("error", "bold red", message)
     return typer.Exit(code)
 
 
 def warn(message: str) -> None:
     """One engineering warning on stderr (the result's JSON carries it too)."""
-    from rich.markup import escape
-
-    stderr_console().print(f"[bold yellow]warning:[/] {escape(message)}", soft_wrap=True)
+    say("warning", "bold yellow", message)
 
 
 def warn_all(messages: list[str], most: int = 3) -> None:
@@ -73,10 +87,7 @@ def warn_all(messages: list[str], most: int = 3) -> None:
 
 def check_failed(what: str, measured: str, limit: str) -> "typer.Exit":
     """The one stderr line of a failed --check (the check, the measured value, the limit) and exit 1."""
-    from rich.markup import escape
-
-    stderr_console().print(f"[bold red]check failed:[/] {escape(what)}: {escape(measured)} (limit {escape(limit)})",
-                           soft_wrap=True)
+    say("check failed", "bold red", f"{what}: {measured} (limit {limit})")
     return typer.Exit(1)
 
 
@@ -95,11 +106,8 @@ def load(spec_arg: str):
 
 
 def _print_problems(source: str, problems) -> None:
-    from rich.markup import escape
-
-    console = stderr_console()
     for p in problems:
-        console.print(f"[bold red]error:[/] {escape(p.render(source))}", soft_wrap=True)
+        say("error", "bold red", p.render(source))
 
 
 def load_each(spec_args: list[str], analyse: Callable[[Any], Any]) -> tuple[list[dict[str, Any]], bool]:
@@ -208,9 +216,7 @@ def write_out(out: Path | None, files: Callable[[], dict[str, Any]], force: bool
     finally:
         if main:
             signal.signal(signal.SIGTERM, previous)
-    from rich.markup import escape
-
-    stderr_console().print(escape(f"wrote {out}/"), soft_wrap=True)
+    say("", "", f"wrote {out}/")
 
 
 class progress_bar:
@@ -222,6 +228,8 @@ class progress_bar:
         self._progress = None
 
     def __enter__(self):
+        if sys.stderr is None or not sys.stderr.isatty():  # no bar (and no rich import) off a terminal
+            return lambda fraction, what=None: None
         console = stderr_console()
         if not console.is_terminal:
             return lambda fraction, what=None: None
