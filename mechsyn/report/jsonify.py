@@ -16,20 +16,43 @@ class NonFiniteResult(AnalysisError):
     """A result holds an infinite or undefined number: it is refused, never written as null or NaN."""
 
 
-def plain(obj: Any, path: str = "") -> Any:
+class _Bad(Exception):
+    """A non-finite float; `path` is filled in while the recursion unwinds (no cost when all is finite)."""
+
+    def __init__(self, value: float):
+        self.value = value
+        self.path: list[str] = []
+
+
+def plain(obj: Any) -> Any:
     """Dataclasses, numpy arrays and scalars, tuples -> dicts, lists, floats, ints.
 
     A non-finite float raises NonFiniteResult naming its place (e.g. ``samples.torque[3][1]``):
     JSON has no inf or NaN, and null would hide an overflow."""
+    try:
+        return _plain(obj)
+    except _Bad as bad:
+        where = "".join(bad.path).lstrip(".") or "value"
+        raise NonFiniteResult(f"the result's {where} is {bad.value} (an overflow or an undefined quantity): the "
+                              "spec's numbers are beyond what this analysis can compute in double precision") from None
+
+
+def _plain(obj: Any) -> Any:
     if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
-        return {f.name: plain(getattr(obj, f.name), _join(path, f.name)) for f in dataclasses.fields(obj)
-                if not f.name.startswith("_")}
+        return _plain_items([(f.name, getattr(obj, f.name)) for f in dataclasses.fields(obj) if not f.name.startswith("_")])
     if isinstance(obj, dict):
-        return {str(k): plain(v, _join(path, str(k))) for k, v in obj.items()}
+        return _plain_items([(str(k), v) for k, v in obj.items()])
     if isinstance(obj, (list, tuple)):
-        return [plain(v, f"{path}[{i}]") for i, v in enumerate(obj)]
+        out = []
+        for i, v in enumerate(obj):
+            try:
+                out.append(_plain(v))
+            except _Bad as bad:
+                bad.path.insert(0, f"[{i}]")
+                raise
+        return out
     if isinstance(obj, np.ndarray):
-        return plain(obj.tolist(), path)
+        return _plain(obj.tolist())
     if isinstance(obj, (bool, np.bool_)):
         return bool(obj)
     if isinstance(obj, (int, np.integer)):
@@ -37,14 +60,20 @@ def plain(obj: Any, path: str = "") -> Any:
     if isinstance(obj, (float, np.floating)):
         v = float(obj)
         if not math.isfinite(v):
-            raise NonFiniteResult(f"the result's {path or 'value'} is {v} (an overflow or an undefined quantity): the "
-                                  "spec's numbers are beyond what this analysis can compute in double precision")
+            raise _Bad(v)
         return 0.0 if v == 0.0 else v  # no "-0.0": the same result prints the same bytes
     return obj
 
 
-def _join(path: str, key: str) -> str:
-    return f"{path}.{key}" if path else key
+def _plain_items(items: list[tuple[str, Any]]) -> dict[str, Any]:
+    out = {}
+    for k, v in items:
+        try:
+            out[k] = _plain(v)
+        except _Bad as bad:
+            bad.path.insert(0, f".{k}")
+            raise
+    return out
 
 
 def dumps(obj: Any) -> str:

@@ -125,3 +125,19 @@ def gradient_hessian_flat(model: SpringRPRModel, q: np.ndarray, exclude: np.ndar
     hyp = (k * uy * gp + kel * ux * ur).sum(1)
     hpp = (k * gp * gp + kel * ur * ur - ke * ur).sum(1)
     return gx, gy, gpp, hxx, hxy, hxp, hyy, hyp, hpp
+
+
+def solve_sym3(hxx, hxy, hxp, hyy, hyp, hpp, bx, by, bp):
+    """Solve H s = b for many symmetric 3x3 H by the adjugate (elementwise, no batched LAPACK)."""
+    c00 = hyy * hpp - hyp * hyp
+    c01 = hxp * hyp - hxy * hpp
+    c02 = hxy * hyp - hxp * hyy
+    c11 = hxx * hpp - hxp * hxp
+    c12 = hxp * hxy - hxx * hyp
+    c22 = hxx * hyy - hxy * hxy
+    det = hxx * c00 + hxy * c01 + hxp * c02
+    with np.errstate(divide="ignore", invalid="ignore"):
+        sx = (c00 * bx + c01 * by + c02 * bp) / det
+        sy = (c01 * bx + c11 * by + c12 * bp) / det
+        sp = (c02 * bx + c12 * by + c22 * bp) / det
+    return sx, sy, sp, det

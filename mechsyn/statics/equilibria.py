@@ -45,8 +45,8 @@ import numpy as np
 
 from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.spec.models import Bounds, Spec
-from mechsyn.statics.energy import energy_gradient_hessian, gradient, gradient_hessian_flat, terms
-from mechsyn.statics.normalize import Frame, from_normal, normalized, spec_derivatives, to_normal
+from mechsyn.statics.energy import energy_gradient_hessian, gradient, gradient_hessian_flat, solve_sym3, terms
+from mechsyn.statics.normalize import Frame, from_normal, normalized, spec_derivatives, to_normal, wrap
 
 TWO_PI = 2.0 * math.pi
 Progress = Callable[[float], None]  # called with the fraction done, 0..1
@@ -159,11 +159,6 @@ def pair_starts(model: SpringRPRModel, level: int = 0) -> np.ndarray:
     return np.concatenate(out)
 
 
-def wrap(phi: np.ndarray | float) -> np.ndarray:
-    """phi modulo 2 pi into [-pi, pi)."""
-    return (np.asarray(phi) + math.pi) % TWO_PI - math.pi
-
-
 # --- Newton multistart ----------------------------------------------------------------------
 
 
@@ -171,22 +166,6 @@ def force_scale(model: SpringRPRModel, R: float) -> float:
     """A force typical of the region (N): the stiffest spring stretched by the region's radius R
     (R >= every free length, so this never vanishes when free lengths are tiny)."""
     return float(np.max(model.stiffness)) * R
-
-
-def solve_sym3(hxx, hxy, hxp, hyy, hyp, hpp, bx, by, bp):
-    """Solve H s = b for many symmetric 3x3 H by the adjugate (elementwise, no batched LAPACK)."""
-    c00 = hyy * hpp - hyp * hyp
-    c01 = hxp * hyp - hxy * hpp
-    c02 = hxy * hyp - hxp * hyy
-    c11 = hxx * hpp - hxp * hxp
-    c12 = hxp * hxy - hxx * hyp
-    c22 = hxx * hyy - hxy * hxy
-    det = hxx * c00 + hxy * c01 + hxp * c02
-    with np.errstate(divide="ignore", invalid="ignore"):
-        sx = (c00 * bx + c01 * by + c02 * bp) / det
-        sy = (c01 * bx + c11 * by + c12 * bp) / det
-        sp = (c02 * bx + c12 * by + c22 * bp) / det
-    return sx, sy, sp, det
 
 
 def newton(model: SpringRPRModel, q0: np.ndarray, R: float, a0: np.ndarray, maxit: int = 40,
@@ -237,27 +216,6 @@ def newton(model: SpringRPRModel, q0: np.ndarray, R: float, a0: np.ndarray, maxi
     return q, done
 
 
-def _dedupe(q: np.ndarray, R: float, tol: float = 1e-7) -> np.ndarray:
-    """Distinct poses modulo 2 pi in phi (greedy clustering after an exact-key pre-pass)."""
-    if len(q) == 0:
-        return q
-    q = q.copy()
-    q[:, 2] = wrap(q[:, 2])
-    keys = np.column_stack([np.round(q[:, :2] / (tol * R * 10)), np.round(q[:, 2] / (tol * 10))])
-    _, first = np.unique(keys, axis=0, return_index=True)
-    cand = q[np.sort(first)]
-    out = np.empty_like(cand)
-    n = 0
-    for p in cand:  # greedy; each test is one vectorised comparison with the poses kept so far
-        kept = out[:n]
-        near = (np.hypot(kept[:, 0] - p[0], kept[:, 1] - p[1]) <= 100 * tol * R) & (
-            np.abs(wrap(kept[:, 2] - p[2])) <= 100 * tol)
-        if not near.any():
-            out[n] = p
-            n += 1
-    return out[:n].copy()
-
-
 DEGENERATE_TOL = 1e-9  # |eigenvalue| of the normalised Hessian, relative to its largest, counted as zero
 
 
@@ -269,7 +227,7 @@ def describe(model: SpringRPRModel, fr: Frame, roots: np.ndarray, proven: np.nda
     if len(roots) == 0:
         return []
     Vn, gn, Hn = energy_gradient_hessian(model, roots)
-    lam_n, index, degenerate, stable = classify(model, roots)
+    lam_n, index, degenerate, stable = classify_hessians(Hn)
     g, H = spec_derivatives(fr, roots, gn, Hn)
     lam = np.linalg.eigvalsh(H)
     t = terms(model, roots)
@@ -425,16 +383,6 @@ MAX_DEGENERATE_LISTED = 50
 # --- the analysis -----------------------------------------------------------------------------
 
 
-def index_balance(found: list[Equilibrium], singular: list[SingularConfiguration]) -> tuple[int, int]:
-    """(sum over equilibria of (-1)^index, sum over unbalanced singular points of the moment slope).
-
-    Poincare-Hopf-Morse on D minus thin tubes around the curves l_i = 0 (module docstring): the
-    two are equal when the set is complete and every equilibrium is non-degenerate."""
-    smooth = sum((-1) ** e.index for e in found if not e.degenerate)
-    boundary = sum(s.moment_slope for s in singular if not s.balanced)
-    return smooth, boundary
-
-
 def classify(model: SpringRPRModel, roots: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(normalised Hessian eigenvalues (n, 3) ascending, Morse index (n,), degenerate (n,), stable (n,)) of
     poses (n, 3) of a normalised model; an eigenvalue within DEGENERATE_TOL of zero (relative to the
@@ -442,15 +390,23 @@ def classify(model: SpringRPRModel, roots: np.ndarray) -> tuple[np.ndarray, np.n
     roots = np.asarray(roots, float).reshape(-1, 3)
     if len(roots) == 0:
         return np.zeros((0, 3)), np.zeros(0, int), np.zeros(0, bool), np.zeros(0, bool)
-    _, _, Hn = energy_gradient_hessian(model, roots)
+    return classify_hessians(energy_gradient_hessian(model, roots)[2])
+
+
+def classify_hessians(Hn: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """`classify` for given normalised Hessians (n, 3, 3)."""
     lam = np.linalg.eigvalsh(Hn)
     tol = (DEGENERATE_TOL * np.maximum(1.0, np.max(np.abs(lam), axis=1)))[:, None]
     return lam, np.sum(lam < -tol, axis=1), np.any(np.abs(lam) <= tol, axis=1), np.all(lam > tol, axis=1)
 
 
 def index_sums(model: SpringRPRModel, roots: np.ndarray, singular: list[SingularConfiguration]) -> tuple[int, int, bool | None]:
-    """(sum of (-1)^index over the equilibria, singular-curve sum, index check or None when a degenerate
-    equilibrium makes it inapplicable); see `index_balance`."""
+    """(sum over the equilibria of (-1)^index, sum over the unbalanced singular points of the moment
+    slope, index check), for normalised poses `roots` of a normalised model.
+
+    Poincare-Hopf-Morse on D minus thin tubes around the curves l_i = 0 (module docstring): the two
+    sums are equal when the set is complete and every equilibrium is non-degenerate; the check is None
+    (not applicable) when one is degenerate."""
     _, index, degenerate, _ = classify(model, roots)
     smooth = int(sum((-1) ** int(m) for m, d in zip(index, degenerate) if not d))
     boundary = sum(s.moment_slope for s in singular if not s.balanced)
@@ -692,6 +648,8 @@ def sqp_search(model: SpringRPRModel, bounds: Bounds | None, starts: int, seed: 
             hits.append(res.x)
         if progress is not None:
             progress((i + 1) / starts)
-    roots = _dedupe(np.array(hits).reshape(-1, 3), R, tol=1e-5)
+    from mechsyn.statics.verify import distinct
+
+    roots = distinct(np.array(hits).reshape(-1, 3), np.array([R, R, 1.0]), 1e-3)  # 1e-3 of R (x, y), 1e-3 rad
     return roots, {"region": {"box": box.tolist()}, "starts": starts, "converged": len(hits),
                    "function_evaluations": evals, "threshold": threshold, "seed": seed}

@@ -20,9 +20,13 @@ On the normalised model (`mechsyn.statics.normalize`; all tolerances dimensionle
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from mechsyn.model.spring_rpr import SpringRPRModel
+from mechsyn.statics.certify import root_boxes
+from mechsyn.statics.energy import gradient_hessian_flat, solve_sym3
 from mechsyn.statics.normalize import wrap
 
 RESIDUAL_TOL = 1e-9  # max |grad V^| of an unproven root (normalised forces: k_ref ell = 1)
@@ -31,8 +35,6 @@ UNPROVEN_TOL = 1e-6  # normalised distance under which unproven roots merge afte
 
 
 def _flat(model: SpringRPRModel, q: np.ndarray):
-    from mechsyn.statics.energy import gradient_hessian_flat
-
     with np.errstate(all="ignore"):
         return gradient_hessian_flat(model, q)
 
@@ -48,8 +50,6 @@ def residuals(model: SpringRPRModel, q: np.ndarray) -> np.ndarray:
 
 def polish(model: SpringRPRModel, q: np.ndarray, steps: int = 4) -> tuple[np.ndarray, np.ndarray]:
     """Guarded full Newton steps on poses (n, 3); returns (poses, residuals)."""
-    from mechsyn.statics.equilibria import solve_sym3
-
     q = np.array(q, float).reshape(-1, 3)
     res = residuals(model, q)
     for _ in range(steps):
@@ -73,11 +73,6 @@ def polish(model: SpringRPRModel, q: np.ndarray, steps: int = 4) -> tuple[np.nda
 def _extended_polish(model: SpringRPRModel, q: np.ndarray, steps: int = 200) -> np.ndarray:
     """Newton in numpy longdouble on poses (n, 3) (the flat kernel and an adjugate 3x3 solve: numpy's
     LAPACK has no long double), until every step is below 1e-15 or `steps` are done."""
-    from dataclasses import replace
-
-    from mechsyn.statics.energy import gradient_hessian_flat
-    from mechsyn.statics.equilibria import solve_sym3
-
     ld = np.longdouble
     m = replace(model, base=model.base.astype(ld), platform=model.platform.astype(ld),
                 stiffness=model.stiffness.astype(ld), free_length=model.free_length.astype(ld))
@@ -120,12 +115,17 @@ def _cluster(q: np.ndarray, tol: float) -> np.ndarray:
     return np.array(keep, int)
 
 
+def distinct(q: np.ndarray, scale: np.ndarray, tol: float) -> np.ndarray:
+    """The poses (n, 3) that stay once copies closer than `tol` (in units of `scale` per coordinate; phi
+    modulo 2 pi) are dropped, the first of each kept."""
+    q = np.asarray(q, float).reshape(-1, 3)
+    return q[_cluster(q / scale, tol)]
+
+
 def verified(model: SpringRPRModel, candidates: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict]:
     """Distinct verified equilibria (n, 3) among `candidates` (normalised poses), their proof mask, and facts:
     {"proven": roots with a uniqueness box, "rejected": candidates that are no equilibrium,
     "merged_unproven": unproven roots merged by distance}."""
-    from mechsyn.statics.certify import root_boxes
-
     q = np.asarray(candidates, float).reshape(-1, 3)
     q = q[np.all(np.isfinite(q), axis=1)]
     # the same root reached from many starts: one representative (converged to 1e-13, copies agree to
