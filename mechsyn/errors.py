@@ -18,6 +18,11 @@ class Problem:
     line: int | None = None
     column: int | None = None
 
+    def as_dict(self) -> dict:
+        """{"path", "line", "column", "reason"}, without the location keys that are not known."""
+        return {k: v for k, v in (("path", self.path), ("line", self.line), ("column", self.column),
+                                  ("reason", self.reason)) if v is not None}
+
     def render(self, source: str) -> str:
         where = source if self.line is None else f"{source}:{self.line}"
         if self.line is not None and self.column is not None:

@@ -48,14 +48,13 @@ def stdout_console():
     return _console(False)
 
 
-_CONTROL = {c: None for c in range(32) if c not in (9,)} | {127: None} | {c: None for c in range(0x80, 0xA0)}
-
-
 def say(label: str, style: str, message: str) -> None:
     """One message line on stderr: `label: message`, control characters removed. On a terminal the label
     is coloured with rich (the message escaped, never read as markup); elsewhere (a pipe, a log file) it is
     written as plain text, without importing rich."""
-    text = str(message).translate(_CONTROL)
+    from mechsyn.report.text import clean
+
+    text = clean(message)
     if sys.stderr is not None and sys.stderr.isatty():
         from rich.markup import escape
 
@@ -94,15 +93,21 @@ def check_failed(what: str, measured: str, limit: str) -> "typer.Exit":
 def load(spec_arg: str):
     """Load a spec from a path or '-' (stdin); bad input -> message on stderr, exit code 2."""
     from mechsyn.errors import SpecError
-    from mechsyn.spec.loader import load_spec
 
     try:
-        if spec_arg == "-":
-            return load_spec(sys.stdin.buffer.read((1 << 20) + 1), source="<stdin>")
-        return load_spec(Path(spec_arg))
+        return _read_spec(spec_arg)
     except SpecError as exc:
         _print_problems(exc.source, exc.problems)
         raise typer.Exit(2) from None
+
+
+def _read_spec(spec_arg: str):
+    """The spec named by a SPEC argument: a path, or '-' for stdin (read up to the 1 MiB cap plus one byte)."""
+    from mechsyn.spec.loader import load_spec
+
+    if spec_arg == "-":
+        return load_spec(sys.stdin.buffer.read((1 << 20) + 1), source="<stdin>")
+    return load_spec(Path(spec_arg))
 
 
 def _print_problems(source: str, problems) -> None:
@@ -117,21 +122,17 @@ def load_each(spec_args: list[str], analyse: Callable[[Any], Any]) -> tuple[list
     every problem {"path", "line", "column", "reason"} (line and column when known; also printed on stderr)."""
     from mechsyn.errors import AnalysisError, Problem, SpecError
     from mechsyn.report.jsonify import plain
-    from mechsyn.spec.loader import load_spec
 
     out, failed = [], False
     for arg in spec_args:
         source = "<stdin>" if arg == "-" else arg
         try:
-            spec = load_spec(sys.stdin.buffer.read((1 << 20) + 1), source="<stdin>") if arg == "-" else load_spec(Path(arg))
-            result = plain(analyse(spec))
+            result = plain(analyse(_read_spec(arg)))
             out.append({"spec": arg, **result})
         except (SpecError, AnalysisError) as exc:
             problems = exc.problems if isinstance(exc, SpecError) else [Problem("", str(exc))]
             _print_problems(source, problems)
-            out.append({"spec": arg, "error": [{k: v for k, v in (("path", p.path), ("line", p.line),
-                                                ("column", p.column), ("reason", p.reason)) if v is not None}
-                                               for p in problems]})
+            out.append({"spec": arg, "error": [p.as_dict() for p in problems]})
             failed = True
     return out, failed
 

@@ -9,6 +9,7 @@ import typer
 
 from mechsyn.cli.common import (FORCE_OPTION, FORMAT_OPTION, OUT_OPTION, SPEC_ARGUMENT, Format, check_failed, check_out,
                                 emit, fail, guard, load, progress_bar, warn_all, write_out)
+from mechsyn.limits import DURATION_RANGE
 
 
 def _numbers(text: str, n: int, what: str) -> tuple[float, ...]:
@@ -101,7 +102,7 @@ def simulate(
     torque_profile: Optional[Path] = typer.Option(None, "--torque-profile", dir_okay=False, metavar="CSV",
                                                   help="CSV of t,T1,T2,T3 rows (s, N m), linearly interpolated "
                                                   "and held outside its span; replaces --torque."),
-    duration: float = typer.Option(5.0, min=1e-6, max=1e6, help="Simulated time (s)."),
+    duration: float = typer.Option(5.0, min=DURATION_RANGE[0], max=DURATION_RANGE[1], help="Simulated time (s)."),
     samples: int = typer.Option(501, min=2, max=100_001, help="Output samples (2 to 100,001)."),
     rtol: Optional[float] = typer.Option(None, help="Integrator relative tolerance (default: spec analysis.simulation.rtol, 1e-10)."),
     atol: Optional[float] = typer.Option(None, help="Integrator absolute tolerance (default: spec analysis.simulation.atol, 1e-12)."),
@@ -117,8 +118,7 @@ def simulate(
     s = _spring_spec(spec)
     if from_ is None:
         raise fail("give the start with --from I (an equilibrium index) or --from X,Y,PHI (a pose)")
-    start = from_
-    q0 = _pose_of(start, _equilibria(s) if "," not in start else [], "--from")
+    q0 = _pose_of(from_, _equilibria(s) if "," not in from_ else [], "--from")
     qd0, tau = _numbers(velocity, 3, "--velocity"), _numbers(torque, 3, "--torque")
     _tolerances(rtol, atol)
     check_out(out, force)
@@ -126,8 +126,8 @@ def simulate(
     with progress_bar("simulating") as advance:
         result = guard(lambda: run(s, q0, qd0, duration, tau, rtol, atol, samples, progress=advance,
                                          profile=profile), spec)
-    if "," not in start:
-        result["start"]["equilibrium"] = int(start)
+    if "," not in from_:
+        result["start"]["equilibrium"] = int(from_)
 
     def files():
         from mechsyn.model.spring_rpr import SpringRPRModel
@@ -167,7 +167,7 @@ def control(
                               help="Start: equilibrium index (of the `equilibria` result) or pose X,Y,PHI (m, m, rad)."),
     to: str = typer.Option(..., metavar="J|X,Y,PHI", help="Target: equilibrium index or pose X,Y,PHI (m, m, rad)."),
     actuators: str = typer.Option("A1,A2,A3", metavar="A1[,A2,A3]", help="Actuated base joints, e.g. A1 or A1,A3."),
-    duration: float = typer.Option(2.0, min=1e-6, max=1e6, help="Duration T of the reference motion (s)."),
+    duration: float = typer.Option(2.0, min=DURATION_RANGE[0], max=DURATION_RANGE[1], help="Duration T of the reference motion (s)."),
     settle: Optional[float] = typer.Option(None, min=0.0, max=1e6, help="Time simulated after T (s); default T."),
     outputs: Optional[str] = typer.Option(None, metavar="pose|com|origin|theta",
                                           help="Controlled outputs: pose (3 actuators), com or origin (2), "

@@ -10,9 +10,9 @@ import typer
 
 from mechsyn.cli.common import (FORCE_OPTION, FORMAT_OPTION, OUT_OPTION, SPEC_ARGUMENT, Format, check_failed, check_out,
                                 emit, fail, guard, load, progress_bar, warn_all, write_out)
+from mechsyn.limits import MAX_SQP_STARTS, STARTS_RANGE
 
 
-MAX_SQP_STARTS = 2000  # SLSQP runs one start at a time: about 2.5 ms each
 MAX_FIGURES = 60  # drawings of single equilibria written with --out (the table lists them all)
 
 
@@ -47,7 +47,7 @@ def equilibria(
     from mechsyn.statics.equilibria import equilibria as solve
 
     if starts is not None:
-        lo, hi = (100, 1_000_000) if method is Method.newton else (1, MAX_SQP_STARTS)
+        lo, hi = STARTS_RANGE if method is Method.newton else (1, MAX_SQP_STARTS)
         if not lo <= starts <= hi:
             raise fail(f"--starts: {starts} is outside {lo}..{hi:,} for --method {method.value}")
     s = load(spec)

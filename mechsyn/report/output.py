@@ -178,6 +178,11 @@ def _marker_text(names: list[str]) -> str:
     return json.dumps(doc, indent=2) + "\n"
 
 
+def _temporary(parent: Path) -> Path:
+    """A fresh temporary name in `parent` that `clean_stale` recognises (prefix, this process's pid)."""
+    return parent / f"{TMP_PREFIX}{os.getpid()}-{secrets.token_hex(4)}"
+
+
 def write_folder(target: Path, files: dict[str, bytes | str | Writer], force: bool = False,
                  progress: Progress | None = None) -> None:
     """Write `files` (name -> content or writer) into the folder `target` (see the module docstring);
@@ -188,7 +193,7 @@ def write_folder(target: Path, files: dict[str, bytes | str | Writer], force: bo
     parent = final.parent
     parent.mkdir(parents=True, exist_ok=True)
     clean_stale(parent)
-    tmp = parent / f"{TMP_PREFIX}{os.getpid()}-{secrets.token_hex(4)}"
+    tmp = _temporary(parent)
     tmp.mkdir()
     try:
         _write_files(tmp, files, progress)
@@ -210,7 +215,7 @@ def write_folder(target: Path, files: dict[str, bytes | str | Writer], force: bo
         os.chmod(tmp, 0o755)
         if final.exists():
             if not _exchange(tmp, final):
-                old = parent / f"{TMP_PREFIX}{os.getpid()}-{secrets.token_hex(4)}"
+                old = _temporary(parent)
                 os.rename(final, old)
                 os.rename(tmp, final)
                 tmp = old

@@ -5,18 +5,16 @@ from __future__ import annotations
 from typing import Any
 
 from mechsyn.report.numbers import column, num
+from mechsyn.report.text import clean
 
 from rich.markup import escape
 from rich.table import Table
 from rich.text import Text
 
-_CONTROL = {c: None for c in range(32) if c not in (9, 10)} | {127: None} | {c: None for c in range(0x80, 0xA0)}
-
-
 def user(text: Any) -> str:
     """User-supplied text (names, paths) made safe for a rich renderable: control characters (ANSI
     escapes, bells...) removed and rich markup escaped. JSON keeps the text exact."""
-    return escape(str(text).translate(_CONTROL))
+    return escape(clean(text, newlines=True))
 
 
 def fmt(v: Any, digits: int = 6) -> str:
@@ -74,7 +72,7 @@ def mobility_table(results: list[dict[str, Any]]):
         agree = "[green]yes[/]" if r["agree"] else "[red]NO[/]"
         t.add_row(user(r["mechanism"]), r["type"], str(r["links"]), joints, str(r["gruebler"]), str(r["numeric"]),
                   agree, r["configuration"])
-    notes = [Text(f"{r['mechanism']}: {r['diagnosis']}".translate(_CONTROL)) for r in results if not r["agree"]]
+    notes = [Text(clean(f"{r['mechanism']}: {r['diagnosis']}", newlines=True)) for r in results if not r["agree"]]
     return Group(t, *notes)
 
 

@@ -12,18 +12,8 @@ from typing import Annotated, Literal, Union
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-# Supported physical ranges (SI). They keep every intermediate of the analyses finite in double
-# precision (squares of coordinates, k L^2, m l^2...) and are documented in the README.
-MAX_COORDINATE = 1e9      # |x|, |y| of any point (m)
-LENGTH_RANGE = (1e-9, 1e9)  # lengths, free lengths (m)
-MASS_RANGE = (1e-12, 1e9)   # kg
-MAX_INERTIA = 1e12        # kg m^2
-STIFFNESS_RANGE = (1e-9, 1e12)  # N/m
-MAX_DAMPING = 1e12        # N s/m
-MAX_ANGLE = 1e6           # |phi| (rad)
-DURATION_RANGE = (1e-6, 1e6)  # s
-MAX_RATIO = 1e6           # |gear ratio|, design parameters a1, a2
-MAX_LINKAGE = 500         # links and joints of a general linkage (the rank test is dense: cubic in the size)
+from mechsyn.limits import (DURATION_RANGE, LENGTH_RANGE, MASS_RANGE, MAX_ANGLE, MAX_COORDINATE,
+                            MAX_DAMPING, MAX_INERTIA, MAX_LINKAGE, MAX_RATIO, STARTS_RANGE, STIFFNESS_RANGE)
 
 Real = Annotated[float, Field(strict=True)]
 Coordinate = Annotated[float, Field(strict=True, ge=-MAX_COORDINATE, le=MAX_COORDINATE)]
@@ -94,7 +84,7 @@ class Bounds(Model):
 
 class EquilibriaSettings(Model):
     bounds: Bounds | None = Field(None, description="keep only equilibria inside this pose box")
-    starts: int = Field(1000, ge=100, le=1_000_000, strict=True,
+    starts: int = Field(1000, ge=STARTS_RANGE[0], le=STARTS_RANGE[1], strict=True,
                         description="about how many Newton starts cover the search region")
 
 
