@@ -25,3 +25,11 @@ def run_cli(*args: str, input: str | bytes | None = None):
     from mechsyn.cli.app import app
 
     return CliRunner().invoke(app, list(args), input=input, catch_exceptions=False)
+
+
+def edited_spec(tmp_path: Path, text: str, old: str, new: str) -> Path:
+    """A spec file in tmp_path: `text` with its first `old` replaced by `new` (which must be there)."""
+    assert old in text, old
+    f = tmp_path / "edited.yaml"
+    f.write_text(text.replace(old, new, 1))
+    return f

@@ -12,7 +12,7 @@ import sys
 import pytest
 
 import mechsyn
-from tests.conftest import ROOT, SPECS, run_cli
+from tests.conftest import ROOT, SPECS, edited_spec, run_cli
 
 RPR = SPECS / "spring-3rpr.yaml"
 RRR = SPECS / "reactionless-3rrr.yaml"
@@ -73,10 +73,7 @@ def test_non_finite_results_are_refused_with_their_place():
     ("proximal: {length: 0.4, mass: 0.5}", "proximal: {length: 0.4, mass: 1.0e+300}", "mechanism.legs.proximal.mass"),
 ])
 def test_absurd_3rrr_values_are_located(rrr_text, tmp_path, old, new, path):
-    assert old in rrr_text
-    f = tmp_path / "b.yaml"
-    f.write_text(rrr_text.replace(old, new, 1))
-    r = run_cli("balance", str(f))
+    r = run_cli("balance", str(edited_spec(tmp_path, rrr_text, old, new)))
     assert r.exit_code == 2 and path in r.stderr and "Traceback" not in r.stderr
 
 

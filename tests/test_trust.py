@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import mechsyn
-from tests.conftest import ROOT, SPECS, run_cli
+from tests.conftest import ROOT, SPECS, edited_spec, run_cli
 
 RPR = SPECS / "spring-3rpr.yaml"
 RRR = SPECS / "reactionless-3rrr.yaml"
@@ -181,13 +181,11 @@ def test_replacement_is_one_atomic_exchange(tmp_path, monkeypatch):
     ("[4.0, 0.0]", "[1.4e+154, 0.0]", "mechanism.base.anchors[2][0]"),
 ])
 def test_absurd_magnitudes_are_located_errors(rpr_text, tmp_path, old, new, path):
-    assert old in rpr_text
-    bad = tmp_path / "bad.yaml"
-    bad.write_text(rpr_text.replace(old, new, 1))
+    bad = edited_spec(tmp_path, rpr_text, old, new)
     for cmd in ("validate", "equilibria"):
         r = run_cli(cmd, str(bad))
         assert r.exit_code == 2 and "Traceback" not in r.stderr
-        assert f"{path}:" in r.stderr and "supported range" in r.stderr and "bad.yaml:" in r.stderr
+        assert f"{path}:" in r.stderr and "supported range" in r.stderr and "edited.yaml:" in r.stderr
 
 
 def test_absurd_3rrr_link_is_a_located_error(rrr_text, tmp_path):
