@@ -18,6 +18,7 @@ _LAZY = {
     "equilibria": ("mechsyn.statics.equilibria", "equilibria"),
     "counterrotation": ("mechsyn.balance.counterrotation", "counterrotation"),
     "plan_trajectory": ("mechsyn.balance.trajectory", "plan"),
+    "optimize_balance": ("mechsyn.balance.optimize", "optimize"),
     "simulate": ("mechsyn.dynamics.simulate", "simulate"),
     "control": ("mechsyn.dynamics.control", "control"),
 }

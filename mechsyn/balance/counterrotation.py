@@ -22,7 +22,9 @@ from mechsyn.balance.design import (Infeasible, LegDesign, arm_warnings, design_
                                     platform_replacement)
 from mechsyn.balance.shaking import shaking
 from mechsyn.errors import AnalysisError, require_spec
-from mechsyn.kinematics import Path, PoseTrajectory, leg_motion, pose_trajectory
+from mechsyn.balance.cost import cost
+from mechsyn.balance.torques import torque_basis
+from mechsyn.kinematics import LegMotion, Path, PoseTrajectory, leg_motion, pose_trajectory
 from mechsyn.mobility import JointDef, Topology, analyse, configuration_text
 from mechsyn.model.three_rrr import ThreeRRRModel
 from mechsyn.spec.models import Spec, ThreeRRR
@@ -58,6 +60,7 @@ class CounterRotationResult:
     added_inertia: float
     verification: dict
     mobility: dict
+    cost: dict = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
     samples: dict = field(default_factory=dict)
 
@@ -68,7 +71,8 @@ def _require(spec: Spec):
         raise AnalysisError(f"mechanism.type: balancing needs type 3rrr (got {mech.type})")
     bal = spec.balance
     if bal is None or bal.parallelogram is None:
-        raise AnalysisError("balance.parallelogram: missing: give {m4, a1, a2} for the auxiliary parallelograms")
+        raise AnalysisError("balance.parallelogram: missing: give {m4, a1, a2} for the auxiliary parallelograms, "
+                            "or let --optimize choose them")
     return bal
 
 
@@ -144,11 +148,12 @@ def balanced_mobility(spec: Spec, with_rotors: bool = True, pose: tuple[float, f
     return analyse(top, spec.name, "3rrr (balanced)", f"{where}, with {what}")
 
 
-def verify(model: ThreeRRRModel, legs: list[LegDesign], rotors: list[list[Rotor]], traj: PoseTrajectory) -> tuple[dict, dict]:
+def verify(model: ThreeRRRModel, legs: list[LegDesign], rotors: list[list[Rotor]], traj: PoseTrajectory,
+           motion: LegMotion | None = None) -> tuple[dict, dict]:
     """Shaking of the balanced and the original mechanism along `traj`: summary and time series."""
-    motion = leg_motion(model, traj)
-    physical = [[b for b in leg.bodies if b.name != "platform share"] for leg in legs]
-    F, M = shaking(model, physical, rotors, traj, motion)
+    if motion is None:
+        motion = leg_motion(model, traj)
+    F, M = shaking(model, [leg.physical for leg in legs], rotors, traj, motion)
     F0, M0 = shaking(model, [original_bodies(model, i) for i in range(3)], [[], [], []], traj, motion)
     f, m = np.linalg.norm(F, axis=1), np.abs(M)
     f0, m0 = np.linalg.norm(F0, axis=1), np.abs(M0)
@@ -177,7 +182,10 @@ def counterrotation(spec: Spec, samples: int = 401) -> CounterRotationResult:
     k = bal.counterrotation.gear_ratio if bal.counterrotation is not None else -1.0
     rotors = [rotors_for(leg, k) for leg in legs]
     traj = trajectory_of(spec, model, samples)
-    summary, series = verify(model, legs, rotors, traj)
+    motion = leg_motion(model, traj)
+    summary, series = verify(model, legs, rotors, traj, motion)
+    costs, tau, tau0 = cost(model, legs, rotors, torque_basis(model, traj, motion))
+    series.update(torque=tau.T, torque_original=tau0.T)
     mob = analyse(balanced_topology(model, legs, model.home, True), spec.name, "3rrr (balanced)", "home")
     results = [LegResult(base=leg.base, d1=leg.d1, d2=leg.d2, m1=leg.m1, m4=leg.m4, coefficients=leg.coefficients,
                          bodies=leg.bodies, rotors=r, tip=leg.tip, link_lengths=leg.link_lengths,
@@ -193,6 +201,7 @@ def counterrotation(spec: Spec, samples: int = 401) -> CounterRotationResult:
         added_inertia=float(sum(r.inertia for rs in rotors for r in rs)),
         verification=summary,
         mobility={"gruebler": mob.gruebler, "numeric": mob.numeric, "agree": mob.agree},
+        cost=costs,
         warnings=arm_warnings(model, legs),
         samples={key: np.asarray(v).tolist() for key, v in series.items()},
     )

@@ -52,6 +52,11 @@ class LegDesign:
     link_lengths: dict[str, float]
     counterweights: dict[str, float]  # kg at the far ends of links 1 and 4
 
+    @property
+    def physical(self) -> list[Body]:
+        """The leg's own bodies (the platform share belongs to the real platform, added separately)."""
+        return [b for b in self.bodies if b.name != "platform share"]
+
 
 def bar_with_end_mass(mass: float, length: float, a: float) -> tuple[float, float, float]:
     """(bar mass, end mass, inertia about the COM) of a uniform bar plus a point mass at one end,
@@ -63,12 +68,26 @@ def bar_with_end_mass(mass: float, length: float, a: float) -> tuple[float, floa
     return bar, end, inertia
 
 
-def design_leg(model: ThreeRRRModel, i: int, m4: float, a1: float, a2: float) -> LegDesign:
-    """Balanced leg i (0-based); Infeasible when no positive design exists for these choices."""
-    for name, a in (("a1", a1), ("a2", a2)):
-        if a < 2.0:
-            raise Infeasible(f"leg {i + 1}: {name} = {a:g} < 2 would put the added link's COM past its middle, "
-                             "which a bar with a counterweight at its far end cannot do")
+@dataclass(frozen=True)
+class LegTerms:
+    """The original leg i's terms that the design needs (module docstring's notation)."""
+
+    lp: float  # proximal length (m)
+    ld: float  # distal length (m)
+    m3: float  # proximal link mass, COM c3, inertia I3
+    c3: float
+    I3: float
+    md: float  # distal link mass, COM cd, inertia Id
+    cd: float
+    Id: float
+    share: float  # platform share m_P / 3 at the tip
+    m2: float  # distal body = distal link + share
+    b2: float  # its COM along b2
+    S: float  # m3 c3 + m2 lp
+    d2: float  # parallelogram offset that makes E = 0
+
+
+def leg_terms(model: ThreeRRRModel, i: int) -> LegTerms:
     lp, ld = float(model.l1[i]), float(model.l2[i])
     m3, c3, I3 = float(model.m1[i]), float(model.c1[i]), float(model.I1[i])
     md, cd, Id = float(model.m2[i]), float(model.c2[i]), float(model.I2[i])
@@ -82,27 +101,54 @@ def design_leg(model: ThreeRRRModel, i: int, m4: float, a1: float, a2: float) ->
     if d2 <= 0:
         raise Infeasible(f"leg {i + 1}: the distal body's COM is not beyond the elbow (offset {d2:.4g} m), "
                          "this layout needs it there")
-    # (a) m1 ((d + lp)/a1 - d) = -S  and  (b) m4 ((d + d2)/a2 - d) = -(m2 b2 + m1 d2), m1 eliminated:
-    c2q = (m4 / a2) * (a2 - 1) * (a1 - 1)
-    c1q = -(m4 / a2) * ((a2 - 1) * lp + d2 * (a1 - 1)) - m2 * b2 * (a1 - 1)
-    c0q = (m4 / a2) * d2 * lp + m2 * b2 * lp - a1 * S * d2
-    roots = np.roots([c2q, c1q, c0q]) if c2q != 0 else np.array([-c0q / c1q])
-    valid = sorted(float(r.real) for r in np.atleast_1d(roots)
-                   if abs(r.imag) < 1e-12 and (a1 - 1) * r.real > lp and (a2 - 1) * r.real > d2)
-    if not valid:
+    return LegTerms(lp, ld, m3, c3, I3, md, cd, Id, share, m2, b2, S, d2)
+
+
+def arm_and_mass(t: LegTerms, m4, a1, a2):
+    """(d1, m1) of the most compact design for free choices m4, a1, a2 (scalars or arrays); NaN where no
+    positive link-1 mass balances the leg.
+
+    (a) m1 ((d + lp)/a1 - d) = -S and (b) m4 ((d + d2)/a2 - d) = -(m2 b2 + m1 d2), m1 eliminated, give
+    c2 d^2 + c1 d + c0 = 0; a root is valid when both arms end beyond the parallelogram,
+    (a1 - 1) d > lp and (a2 - 1) d > d2, and the smallest valid root is taken."""
+    m4, a1, a2 = (np.asarray(v, float) for v in (m4, a1, a2))
+    lp, d2, m2b2, S = t.lp, t.d2, t.m2 * t.b2, t.S
+    c2 = (m4 / a2) * (a2 - 1) * (a1 - 1)
+    c1 = -(m4 / a2) * ((a2 - 1) * lp + d2 * (a1 - 1)) - m2b2 * (a1 - 1)
+    c0 = (m4 / a2) * d2 * lp + m2b2 * lp - a1 * S * d2
+    disc = c1 * c1 - 4 * c2 * c0
+    with np.errstate(invalid="ignore", divide="ignore"):
+        root = np.sqrt(disc)
+        q = -0.5 * (c1 + np.copysign(root, c1))  # the stable quadratic formula
+        r1, r2 = q / c2, c0 / q
+        lo, hi = np.minimum(r1, r2), np.maximum(r1, r2)
+        need = np.maximum(lp / (a1 - 1), d2 / (a2 - 1))
+        d1 = np.where(lo > need, lo, np.where(hi > need, hi, np.nan))
+        m1 = a1 * S / ((a1 - 1) * d1 - lp)
+    return d1, m1
+
+
+def design_leg(model: ThreeRRRModel, i: int, m4: float, a1: float, a2: float) -> LegDesign:
+    """Balanced leg i (0-based); Infeasible when no positive design exists for these choices."""
+    for name, a in (("a1", a1), ("a2", a2)):
+        if a < 2.0:
+            raise Infeasible(f"leg {i + 1}: {name} = {a:g} < 2 would put the added link's COM past its middle, "
+                             "which a bar with a counterweight at its far end cannot do")
+    t = leg_terms(model, i)
+    d1, m1 = (float(v) for v in arm_and_mass(t, m4, a1, a2))
+    if not math.isfinite(d1):
         raise Infeasible(f"leg {i + 1}: no positive link-1 mass balances the leg with m4 = {m4:g} kg, "
                          f"a1 = {a1:g}, a2 = {a2:g}")
-    d1 = valid[0]  # the most compact design
-    m1 = a1 * S / ((a1 - 1) * d1 - lp)
+    lp, ld, d2 = t.lp, t.ld, t.d2
     L1, L4 = d1 + lp, d1 + d2
     alpha1 = L1 / a1 - d1
     beta4 = L4 / a2 - d1
     _, end1, I_1 = bar_with_end_mass(m1, L1, a1)
     _, end4, I_4 = bar_with_end_mass(m4, L4, a2)
     bodies = [
-        Body("proximal", m3, I3, "proximal", (c3, 0.0)),
-        Body("distal", md, Id, "distal", (lp, cd)),
-        Body("platform share", share, 0.0, "distal", (lp, ld)),
+        Body("proximal", t.m3, t.I3, "proximal", (t.c3, 0.0)),
+        Body("distal", t.md, t.Id, "distal", (lp, t.cd)),
+        Body("platform share", t.share, 0.0, "distal", (lp, ld)),
         Body("link 1", m1, I_1, "proximal", (alpha1, d2)),
         Body("link 4", m4, I_4, "distal", (0.0, beta4)),
     ]

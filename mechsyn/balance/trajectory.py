@@ -26,7 +26,9 @@ import numpy as np
 
 from mechsyn.balance.counterrotation import LAYOUT, designs, path_of
 from mechsyn.balance.design import LegDesign, arm_warnings, original_bodies, platform_replacement
+from mechsyn.balance.cost import cost
 from mechsyn.balance.shaking import shaking
+from mechsyn.balance.torques import torque_basis
 from mechsyn.errors import AnalysisError
 from mechsyn.kinematics import (SINGULAR_SIN, Path, PoseTrajectory, joint_pose_jacobian, leg_motion, pose_text,
                                 pose_trajectory)
@@ -48,6 +50,7 @@ class TrajectoryResult:
     invariant_drift: float
     phi_end: float
     verification: dict
+    cost: dict = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
     samples: dict = field(default_factory=dict)
 
@@ -140,7 +143,7 @@ def plan(spec: Spec, samples: int = 401) -> TrajectoryResult:
                              np.column_stack([ddp, ddphi]) * du[:, None] ** 2 + np.column_stack([dp, dphi]) * ddu[:, None])
     normal = pose_trajectory(path, phi_start, phi_normal_end, tr.duration, samples)
     phi_n = normal.q[:, 2]
-    physical = [[b for b in leg.bodies if b.name != "platform share"] for leg in legs]
+    physical = [leg.physical for leg in legs]
     motion = leg_motion(model, planned)
     F, M = shaking(model, physical, [[], [], []], planned, motion)
     try:
@@ -162,6 +165,7 @@ def plan(spec: Spec, samples: int = 401) -> TrajectoryResult:
         "samples": samples,
     }
     rates = np.column_stack([motion.dth1, motion.dth2])
+    costs, tau, tau0 = cost(model, legs, [[], [], []], torque_basis(model, planned, motion))
     return TrajectoryResult(
         mechanism=spec.name,
         method="trajectory",
@@ -174,12 +178,14 @@ def plan(spec: Spec, samples: int = 401) -> TrajectoryResult:
         invariant_drift=float(np.max(np.abs(G_all - C))),
         phi_end=float(q[-1, 2]),
         verification=verification,
+        cost=costs,
         warnings=arm_warnings(model, legs),
         samples={"t": t.tolist(), "x": q[:, 0].tolist(), "y": q[:, 1].tolist(), "phi": q[:, 2].tolist(),
                  "phi_normal": phi_n.tolist(), "theta": theta_all.T.tolist(), "theta_rate": rates.T.tolist(),
                  "shaking_moment": m.tolist(), "normal_shaking_moment": mn.tolist(),
                  "shaking_force": np.linalg.norm(F, axis=1).tolist(),
-                 "normal_shaking_force": np.linalg.norm(Fn, axis=1).tolist()},
+                 "normal_shaking_force": np.linalg.norm(Fn, axis=1).tolist(),
+                 "torque": tau.T.tolist(), "torque_original": tau0.T.tolist()},
     )
 
 

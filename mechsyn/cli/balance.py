@@ -9,12 +9,22 @@ from typing import Optional
 import typer
 
 from mechsyn.cli.common import (FORCE_OPTION, FORMAT_OPTION, OUT_OPTION, SPEC_ARGUMENT, Format, check_failed, check_out,
-                                emit, fail, guard, load, warn_all, write_out)
+                                emit, fail, guard, load, progress_bar, warn_all, write_out)
+
+
+TORQUE_TITLE = "Base actuator torques along the verification motion (no gravity)"
 
 
 class Method(str, enum.Enum):
     counterrotation = "counterrotation"
     trajectory = "trajectory"
+
+
+class Objective(str, enum.Enum):
+    mass = "mass"
+    inertia = "inertia"
+    torque = "torque"
+    pareto = "pareto"
 
 
 def balance(
@@ -26,6 +36,13 @@ def balance(
     check: bool = typer.Option(False, "--check", help="Exit 1 when the shaking ratio exceeds --tol."),
     animate: bool = typer.Option(False, "--animate", help="trajectory: also write motion.gif (the planned motion, "
                                  "to scale, counterweights included) to --out."),
+    optimize: bool = typer.Option(False, "--optimize", help="Search the free parameters (m4, a1, a2, and the gear "
+                                  "ratio for counterrotation) within balance.optimize.bounds for the cheapest "
+                                  "reactionless design; with --out also writes balanced.yaml, the chosen design."),
+    objective: Optional[Objective] = typer.Option(None, help="With --optimize: minimise the added mass (kg), the "
+                                                  "added inertia (kg m^2) or the peak actuator torque (N m), or return "
+                                                  "the Pareto front of all three. Default: balance.optimize.objective, "
+                                                  "else mass.", show_default=False),
     fmt: Format = FORMAT_OPTION,
     out: Optional[Path] = OUT_OPTION,
     force: bool = FORCE_OPTION,
@@ -36,8 +53,18 @@ def balance(
     s = load(spec)
     if animate and (method is not Method.trajectory or out is None):
         raise fail("--animate needs --method trajectory and --out DIR")
+    if objective is not None and not optimize:
+        raise fail("--objective needs --optimize")
     check_out(out, force)
-    if method is Method.counterrotation:
+    chosen_yaml = None
+    if optimize:
+        from mechsyn.balance.optimize import optimized
+
+        with progress_bar("optimising") as advance:
+            done = guard(lambda: optimized(s, method.value, objective.value if objective else None, samples, advance), spec)
+        result, chosen_yaml = done["result"], done["spec"]
+        result["optimization"] = done["optimization"]
+    elif method is Method.counterrotation:
         from mechsyn.balance.counterrotation import counterrotation
 
         result = guard(lambda: counterrotation(s, samples=samples), spec)
@@ -55,19 +82,29 @@ def balance(
         model = ThreeRRRModel.from_spec(s)
         th = model.joint_angles(model.home)
         out_files: dict = {"result.json": dumps(result)}
+        if chosen_yaml is not None:
+            out_files["balanced.yaml"] = chosen_yaml
+        opt_caps = []
+        if result.get("optimization", {}).get("objective") == "pareto":
+            out_files["pareto.png"] = figures.pareto_figure(result["optimization"])
+            opt_caps = [("pareto.png", "Pareto front of the reactionless designs: added mass, added inertia, peak torque")]
         if method is Method.counterrotation:
             out_files["leg.png"] = figures.balanced_leg_figure(model, result, th)
             out_files["mechanism.png"] = figures.balanced_mechanism_figure(model, result, model.home, th)
             out_files["shaking.png"] = figures.shaking_figure(result["samples"], "Shaking on the base: balanced vs original")
+            out_files["torques.png"] = figures.torque_figure(result["samples"], TORQUE_TITLE)
             caps = [("leg.png", "Balanced leg 1 to scale"), ("mechanism.png", "Whole mechanism"),
-                    ("shaking.png", "Shaking force and moment against time")]
-            out_files["report.md"] = balance_report(result, caps)
+                    ("shaking.png", "Shaking force and moment against time"),
+                    ("torques.png", "Actuator torques, balanced vs original")]
+            out_files["report.md"] = balance_report(result, caps + opt_caps)
         else:
             out_files.update(figures.trajectory_figures(model, result, animate=animate))
+            out_files["torques.png"] = figures.torque_figure(result["samples"], TORQUE_TITLE)
             caps = [("phi-x.png", "Platform orientation phi along the path: momentum-preserving plan vs linear interpolation"),
                     ("joints.png", "Joint angles and rates of the planned motion"),
-                    ("shaking.png", "Shaking moment and force on the base: planned vs normal motion")]
-            out_files["report.md"] = trajectory_report(result, caps, animation="motion.gif" if animate else None)
+                    ("shaking.png", "Shaking moment and force on the base: planned vs normal motion"),
+                    ("torques.png", "Actuator torques along the planned motion, balanced vs original")]
+            out_files["report.md"] = trajectory_report(result, caps + opt_caps, animation="motion.gif" if animate else None)
         return out_files
 
     warn_all(result["warnings"])

@@ -302,6 +302,59 @@ def shaking_figure(samples: dict[str, Any], title: str, keys=None) -> Callable[[
     return write
 
 
+def torque_figure(samples: dict[str, Any], title: str) -> Callable[[Path], None]:
+    """Actuator torques at A1..A3 against time, balanced (solid) versus original (dashed), one panel each."""
+
+    def write(path: Path) -> None:
+        plt = _plt()
+        t = np.asarray(samples["t"])
+        tau, tau0 = np.asarray(samples["torque"]), np.asarray(samples["torque_original"])
+        fig, axes = plt.subplots(3, 1, figsize=(7.4, 7.2), sharex=True)
+        for i, ax in enumerate(axes):
+            ax.plot(t, tau[i], color="#2471a3", label="balanced")
+            ax.plot(t, tau0[i], color="#c0392b", ls="--", label="original")
+            ax.axhline(0.0, color="0.6", lw=0.6)
+            ax.set_ylabel(f"torque at A{i + 1} (N m)")
+            ax.grid(True, lw=0.3, alpha=0.5)
+        axes[0].legend(loc="best")
+        axes[-1].set_xlabel("t (s)")
+        axes[0].set_title(title)
+        _save(plt, fig, path, 110)
+
+    return write
+
+
+def pareto_figure(opt: dict[str, Any]) -> Callable[[Path], None]:
+    """The Pareto front, pairwise: added mass, added inertia, peak actuator torque; the chosen design and the
+    spec's own design marked."""
+    axes_of = (("added_mass", "added mass (kg)"), ("added_inertia", "added inertia (kg m$^2$)"),
+               ("peak_torque", "peak actuator torque (N m)"))
+
+    def write(path: Path) -> None:
+        plt = _plt()
+        pts = np.array([[d["cost"][k] for k, _ in axes_of] for d in opt["front"]])
+        chosen = [opt["chosen"]["cost"][k] for k, _ in axes_of]
+        default = opt.get("default")
+        fig, axes = plt.subplots(1, 3, figsize=(12.6, 4.2))
+        for ax, (i, j) in zip(axes, ((0, 1), (0, 2), (1, 2))):
+            ax.scatter(pts[:, i], pts[:, j], s=9, color="#5d8aa8", alpha=0.7, lw=0, label=f"front ({len(pts)} designs)")
+            ax.scatter([chosen[i]], [chosen[j]], s=110, marker="*", color="#c0392b", zorder=3, label="chosen")
+            if default is not None:
+                d = [default["cost"][k] for k, _ in axes_of]
+                arm = default["cost"]["arm_ratio"]
+                note = "" if arm <= opt["max_arm_ratio"] else f" (arm ratio {arm:.3g} > {opt['max_arm_ratio']:g})"
+                ax.scatter([d[i]], [d[j]], s=60, marker="X", color="black", zorder=3, label=f"spec's design{note}")
+            ax.set_xlabel(axes_of[i][1])
+            ax.set_ylabel(axes_of[j][1])
+            ax.grid(True, lw=0.3, alpha=0.5)
+        axes[0].legend(loc="upper right", fontsize=8)
+        fig.suptitle(f"Reactionless designs ({opt['method']}): Pareto front, counterweight links at most "
+                     f"{opt['max_arm_ratio']:g} x the leg's longest link")
+        _save(plt, fig, path, 110)
+
+    return write
+
+
 def trajectory_figures(model, result: dict[str, Any], animate: bool = False) -> dict[str, Callable[[Path], None]]:
     """phi(x), joint angles and rates (t), shaking moment planned vs normal, and optionally a GIF."""
     s = {k: np.asarray(v) for k, v in result["samples"].items()}

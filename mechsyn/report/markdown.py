@@ -118,9 +118,9 @@ def balance_report(result: dict[str, Any], figures: list[tuple[str, str]]) -> st
         for r in leg["rotors"]:
             lines.append(f"| {r['name']} | {num(r['inertia'], '.6g')} | {r['geared_to']} | {r['gear_ratio']:g} |")
         lines.append("")
-    lines += ["## Cost", "", f"- added mass (links 1 and 4 of all legs): {num(result['added_mass'], '.6g')} kg",
-              f"- added inertia (all rotors): {num(result['added_inertia'], '.6g')} kg m^2", "",
-              "## Platform replacement by three point masses", "",
+    lines += cost_lines(result)
+    lines += optimization_lines(result)
+    lines += ["## Platform replacement by three point masses", "",
               f"- point mass m_P/3 = {num(pr['point_mass'], '.6g')} kg at each joint; COM offset "
               f"({num(pr['com_offset'][0], '.3g')}, {num(pr['com_offset'][1], '.3g')}) m",
               f"- inertia: platform {num(pr['inertia_platform'], '.6g')}, point masses {num(pr['inertia_point_masses'], '.6g')}, "
@@ -134,6 +134,62 @@ def balance_report(result: dict[str, Any], figures: list[tuple[str, str]]) -> st
     lines += warning_lines(result)
     lines += figure_lines(figures)
     return "\n".join(lines) + "\n"
+
+
+def cost_lines(result: dict[str, Any]) -> list[str]:
+    """The cost table of a balanced design against the original (`mechsyn.balance.cost`)."""
+    c = result["cost"]
+    a = c["per_actuator"]
+    rotors = " (rotors and" if result["method"] == "counterrotation" else " (the"
+    lines = ["## Cost", "", "| | balanced | original | ratio |", "|---|---|---|---|",
+             f"| added mass (kg) | {num(c['added_mass'], '.4g')} | | {num(c['added_mass_ratio'], '.3g')} of the moving mass |",
+             f"| added inertia (kg m^2){rotors} added links about their joints) | {num(c['added_inertia'], '.4g')} | | "
+             f"{num(c['added_inertia_ratio'], '.3g')} of the original's |",
+             f"| peak actuator torque (N m) | {num(c['peak_torque'], '.4g')} | {num(c['peak_torque_original'], '.4g')} | "
+             f"{num(c['torque_ratio'], '.3g')} |",
+             f"| largest RMS actuator torque (N m) | {num(c['rms_torque'], '.4g')} | {num(c['rms_torque_original'], '.4g')} | "
+             f"{num(c['rms_torque'] / c['rms_torque_original'], '.3g') if c['rms_torque_original'] > 0 else ''} |",
+             f"| peak kinetic energy | | | {num(c['kinetic_energy_ratio'], '.3g')} |",
+             f"| longest counterweight link / longest leg link | {num(c['arm_ratio'], '.3g')} | | |", "",
+             "| actuator | peak (N m) | peak original (N m) | RMS (N m) | RMS original (N m) |", "|---|---|---|---|---|"]
+    for i in range(3):
+        lines.append(f"| A{i + 1} | {num(a['peak'][i], '.4g')} | {num(a['peak_original'][i], '.4g')} | {num(a['rms'][i], '.4g')} | "
+                     f"{num(a['rms_original'][i], '.4g')} |")
+    return lines + ["", "Torques: inverse dynamics with the three base joints actuated, no gravity, along the "
+                    "verification motion (positive counter-clockwise on the proximal link).", ""]
+
+
+def optimization_lines(result: dict[str, Any]) -> list[str]:
+    """How the design was chosen (`mechsyn balance --optimize`): objective, bounds, the chosen design
+    against the spec's own, and the front."""
+    opt = result.get("optimization")
+    if not opt:
+        return []
+    keys = (("added_mass", "added mass (kg)"), ("added_inertia", "added inertia (kg m^2)"),
+            ("peak_torque", "peak torque (N m)"), ("arm_ratio", "arm ratio"))
+    names = list(opt["bounds"])
+    lines = ["## Optimisation", "", f"Objective: **{opt['objective']}**; {opt['optimizer']}; {opt['evaluations']} "
+             f"designs evaluated. Counterweight links at most {opt['max_arm_ratio']:g} times the leg's longest link.", "",
+             "| parameter | lower bound | upper bound | chosen | spec's design |", "|---|---|---|---|---|"]
+    default = opt.get("default")
+    for n in names:
+        lo, hi = opt["bounds"][n]
+        d = num(default["parameters"][n], ".6g") if default else ""
+        lines.append(f"| {n} | {num(lo, '.6g')} | {num(hi, '.6g')} | {num(opt['chosen']['parameters'][n], '.6g')} | {d} |")
+    lines += ["", "| | chosen | spec's design |", "|---|---|---|"]
+    for k, label in keys:
+        d = num(default["cost"][k], ".4g") if default else "(none)"
+        lines.append(f"| {label} | {num(opt['chosen']['cost'][k], '.4g')} | {d} |")
+    lines.append("")
+    if len(opt["front"]) > 1:
+        lines += [f"The Pareto front holds {len(opt['front'])} non-dominated designs (all in result.json, each verified: "
+                  f"largest shaking ratio {num(max(d['shaking_ratio'] for d in opt['front']), '.2e')}); the chosen one "
+                  "is nearest the ideal point with each objective scaled to [0, 1] over the front. balanced.yaml is the "
+                  "chosen design as a spec: `mechsyn balance balanced.yaml` reproduces it.", ""]
+    else:
+        lines += [f"Shaking ratio of the optimum: {num(opt['chosen']['shaking_ratio'], '.2e')}. balanced.yaml is the chosen "
+                  "design as a spec: `mechsyn balance balanced.yaml` reproduces it.", ""]
+    return lines
 
 
 def trajectory_report(result: dict[str, Any], figures: list[tuple[str, str]], animation: str | None = None) -> str:
@@ -158,6 +214,8 @@ def trajectory_report(result: dict[str, Any], figures: list[tuple[str, str]], an
         lines.append(f"| {i + 1} | {num(leg['d1'], '.6g')} | {num(leg['d2'], '.6g')} | {num(leg['m1'], '.6g')} | {num(leg['m4'], '.6g')} | "
                      f"{num(c['A'], '.6g')} | {num(c['D'], '.6g')} |")
     lines.append("")
+    lines += cost_lines(result)
+    lines += optimization_lines(result)
     lines += warning_lines(result)
     lines += figure_lines(figures)
     if animation:

@@ -172,6 +172,21 @@ def balance_table(result: dict[str, Any]):
              + (f", added rotor inertia {num(result['added_inertia'], '.4g')} kg m^2" if rotors else " (no rotors)"),
              f"platform replacement: {'satisfied' if pr['satisfied'] else 'NOT satisfied'} (inertia mismatch "
              f"{num(pr['inertia_mismatch'], '.3g', tiny=1e-12 * abs(pr['inertia_platform']))} kg m^2)"]
+    c = result["cost"]
+    lines.append(f"cost: added mass {num(c['added_mass_ratio'] * 100, '.3g')} % of the moving mass, added inertia "
+                 f"{num(c['added_inertia_ratio'], '.3g')} x the original's, peak torque {num(c['peak_torque'], '.4g')} N m "
+                 f"({num(c['torque_ratio'], '.3g')} x the original's), arm ratio {num(c['arm_ratio'], '.3g')}")
+    opt = result.get("optimization")
+    if opt:
+        ch = opt["chosen"]
+        params = ", ".join(f"{k} = {num(x, '.4g')}" for k, x in ch["parameters"].items())
+        what = (f"chosen from a front of {len(opt['front'])}" if len(opt["front"]) > 1 else "optimum")
+        lines.append(f"optimised ({opt['objective']}, {opt['evaluations']} designs evaluated): {what}: {params}")
+        if opt.get("default"):
+            d = opt["default"]["cost"]
+            lines.append(f"the spec's own design: added mass {num(d['added_mass'], '.4g')} kg, added inertia "
+                         f"{num(d['added_inertia'], '.4g')} kg m^2, peak torque {num(d['peak_torque'], '.4g') if 'peak_torque' in d else 'n/a'} N m, "
+                         f"arm ratio {num(d['arm_ratio'], '.3g')}")
     if "unbalanced_shaking_force_max" in v:
         lines.append(f"max shaking force {num(v['shaking_force_max'], '.3e')} N (original {num(v['unbalanced_shaking_force_max'], '.3e')}), "
                      f"moment {num(v['shaking_moment_max'], '.3e')} N m (original {num(v['unbalanced_shaking_moment_max'], '.3e')}); "

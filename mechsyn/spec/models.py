@@ -183,10 +183,47 @@ class Trajectory(Model):
     duration: Duration = Field(description="duration of the motion (s)")
 
 
+class OptimizeBounds(Model):
+    """Search box of the balancing optimiser; each [low, high]. Defaults in `mechsyn.balance.optimize`."""
+
+    m4: tuple[Mass, Mass] | None = Field(None, description="mass of link 4 (kg); default 0.1 to 10 times the "
+                                         "mean mass of the original links")
+    a1: tuple[Ratio, Ratio] | None = Field(None, description="COM placement of link 1 (>= 2); default [2, 10]")
+    a2: tuple[Ratio, Ratio] | None = Field(None, description="COM placement of link 4 (>= 2); default [2, 10]")
+    gear_ratio: tuple[Ratio, Ratio] | None = Field(None, description="counter-rotation gear ratio (< 0); "
+                                                   "default [-10, -1]")
+
+    @model_validator(mode="after")
+    def _ordered(self) -> "OptimizeBounds":
+        for name in ("m4", "a1", "a2", "gear_ratio"):
+            b = getattr(self, name)
+            if b is not None and not b[0] < b[1]:
+                raise ValueError(f"{name}: the lower bound {b[0]:g} must be below the upper bound {b[1]:g}")
+        for name in ("a1", "a2"):
+            b = getattr(self, name)
+            if b is not None and b[0] < 2:
+                raise ValueError(f"{name}: the lower bound {b[0]:g} is below 2 (a bar with a counterweight at its far "
+                                 "end has its COM at most half-way)")
+        if self.gear_ratio is not None and self.gear_ratio[1] >= 0:
+            raise ValueError(f"gear_ratio: the upper bound {self.gear_ratio[1]:g} must be negative (the rotors "
+                             "counter-rotate)")
+        return self
+
+
+class Optimize(Model):
+    objective: Literal["mass", "inertia", "torque", "pareto"] = Field(
+        "mass", description="what the optimiser minimises: added mass, added inertia, peak actuator torque, or "
+        "the Pareto front over all three")
+    bounds: OptimizeBounds = Field(default_factory=OptimizeBounds)
+    max_arm_ratio: Annotated[float, Field(strict=True, gt=1, le=MAX_RATIO)] = Field(
+        3.0, description="longest counterweight link / the leg's longest link, at most")
+
+
 class Balance(Model):
     parallelogram: ParallelogramDesign | None = None
     counterrotation: CounterRotation | None = None
     trajectory: Trajectory | None = None
+    optimize: Optimize | None = None
 
 
 Mechanism = Annotated[Union[SpringRPR, ThreeRRR, Linkage], Field(discriminator="type")]

@@ -1,0 +1,84 @@
+"""What a reactionless design costs, with the original mechanism as the reference.
+
+- added mass: links 1 and 4 of the three parallelograms (counterweights included), and its ratio to
+  the original moving mass (proximal and distal links plus the platform);
+- added inertia: the rotors plus each added link's own inertia about its joint (link 4 about the base
+  joint O_i it turns on, link 1 about its pin O'1 on link 4), and its ratio to the original links'
+  inertias about their joints (proximal about O_i, distal about the elbow) plus the platform's about
+  its COM (kg m^2);
+- actuator torques along the verification motion (`mechsyn.balance.torques`): peak |tau| and RMS per
+  actuator, the largest of each, and torque_ratio = peak balanced / peak original;
+- arm_ratio: the longest counterweight link over the leg's longest link (worst leg);
+- kinetic_energy_ratio: the largest kinetic energy along the motion, balanced / original.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mechsyn.balance.bodies import Rotor
+from mechsyn.balance.design import LegDesign, original_bodies
+from mechsyn.balance.torques import TorqueBasis, leg_parameters
+from mechsyn.model.three_rrr import ThreeRRRModel
+
+
+def original_parameters(model: ThreeRRRModel) -> np.ndarray:
+    return np.array([leg_parameters(original_bodies(model, i), []) for i in range(3)])
+
+
+def balanced_parameters(legs: list[LegDesign], rotors: list[list[Rotor]]) -> np.ndarray:
+    return np.array([leg_parameters(leg.physical, r) for leg, r in zip(legs, rotors)])
+
+
+def added_link_inertia(leg: LegDesign) -> float:
+    """Links 1 and 4 about their joints (module docstring), kg m^2."""
+    by = {b.name: b for b in leg.bodies}
+    l1, l4 = by["link 1"], by["link 4"]
+    return l1.inertia + l1.mass * l1.com[0] ** 2 + l4.inertia + l4.mass * l4.com[1] ** 2
+
+
+def original_inertia(model: ThreeRRRModel) -> float:
+    prox = model.I1 + model.m1 * model.c1**2
+    dist = model.I2 + model.m2 * model.c2**2
+    return float(np.sum(prox + dist) + model.platform_inertia)
+
+
+def arm_ratio(model: ThreeRRRModel, legs: list[LegDesign]) -> float:
+    return max(max(leg.link_lengths["link 1"], leg.link_lengths["link 4"]) / max(float(model.l1[i]), float(model.l2[i]))
+               for i, leg in enumerate(legs))
+
+
+def static_cost(model: ThreeRRRModel, legs: list[LegDesign], rotors: list[list[Rotor]]) -> dict[str, float]:
+    """The trajectory-free part of the cost: added mass and inertia, their ratios, the arm ratio."""
+    moving = float(np.sum(model.m1 + model.m2) + model.platform_mass)
+    added_mass = float(sum(leg.m1 + leg.m4 for leg in legs))
+    added_inertia = float(sum(added_link_inertia(leg) for leg in legs) + sum(r.inertia for rs in rotors for r in rs))
+    return {"added_mass": added_mass, "added_mass_ratio": added_mass / moving,
+            "added_inertia": added_inertia, "added_inertia_ratio": added_inertia / original_inertia(model),
+            "arm_ratio": arm_ratio(model, legs)}
+
+
+def cost(model: ThreeRRRModel, legs: list[LegDesign], rotors: list[list[Rotor]], basis: TorqueBasis,
+         reference: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[dict, np.ndarray, np.ndarray]:
+    """(cost dict, balanced torques (N, 3), original torques (N, 3)) along the basis's motion.
+
+    `reference`: the original's (torques, kinetic energy) when already computed."""
+    P = balanced_parameters(legs, rotors)
+    tau = basis.torques(P)
+    if reference is None:
+        P0 = original_parameters(model)
+        reference = (basis.torques(P0), basis.kinetic_energy(P0))
+    tau0, T0 = reference
+    peak, peak0 = np.max(np.abs(tau), axis=0), np.max(np.abs(tau0), axis=0)
+    rms, rms0 = np.sqrt(np.mean(tau**2, axis=0)), np.sqrt(np.mean(tau0**2, axis=0))
+    T = basis.kinetic_energy(P)
+    out = static_cost(model, legs, rotors)
+    out.update({
+        "peak_torque": float(peak.max()), "peak_torque_original": float(peak0.max()),
+        "rms_torque": float(rms.max()), "rms_torque_original": float(rms0.max()),
+        "torque_ratio": float(peak.max() / peak0.max()) if peak0.max() > 0 else 0.0,
+        "kinetic_energy_ratio": float(T.max() / T0.max()) if T0.max() > 0 else 0.0,
+        "per_actuator": {"peak": peak.tolist(), "peak_original": peak0.tolist(), "rms": rms.tolist(),
+                         "rms_original": rms0.tolist()},
+    })
+    return out, tau, tau0

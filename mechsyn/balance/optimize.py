@@ -1,0 +1,367 @@
+"""The cheapest reactionless design: the free parameters (m4, a1, a2 and, with counter-rotations, the gear
+ratio k) searched within bounds for the least added mass, added inertia or peak actuator torque, or the
+Pareto front over all three (`mechsyn.balance.cost` defines them).
+
+Constraint: the longest counterweight link at most `max_arm_ratio` times the leg's longest link
+(without it the added mass falls towards zero as the arms grow without bound).
+
+Optimiser (scipy): every candidate is a closed-form design (`design_leg`) and, for the torque, one
+small product with the torque basis of the verification motion (`mechsyn.balance.torques`, computed
+once: with counter-rotations the motion does not depend on the design), about 0.1 ms each. So a
+global, derivative-free search is affordable and robust to the infeasible pockets of the box (no
+positive m1): `scipy.optimize.differential_evolution` (seeded, hence deterministic) for one objective,
+followed by its L-BFGS-B/trust-constr polish. For the Pareto front, a scrambled Sobol sample of the box
+(`scipy.stats.qmc`, seeded) plus the three single-objective optima is filtered to its non-dominated
+set; a dedicated multi-objective library (pymoo) would add a dependency for a front that this dense
+sample of a cheap 4-parameter problem already resolves. The chosen front member is the one nearest
+the ideal point with each objective scaled to [0, 1] over the front.
+
+The trajectory method replans phi(t) for every design (about 0.4 s each), so it optimises mass and
+inertia only (neither depends on the motion); the chosen design is then planned and verified in full.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+from typing import Callable, Optional
+
+import numpy as np
+
+from mechsyn.balance.cost import cost, original_parameters, static_cost
+from mechsyn.balance.counterrotation import rotors_for, trajectory_of, verify
+from mechsyn.balance.design import Infeasible, arm_and_mass, bar_with_end_mass, design_leg, leg_terms
+from mechsyn.balance.torques import TorqueBasis, torque_basis
+from mechsyn.errors import AnalysisError, require_spec
+from mechsyn.kinematics import leg_motion
+from mechsyn.model.three_rrr import ThreeRRRModel
+from mechsyn.spec.models import (Balance, CounterRotation, Optimize, ParallelogramDesign, Spec, ThreeRRR)
+
+Progress = Optional[Callable[..., None]]
+OBJECTIVES = {"mass": "added_mass", "inertia": "added_inertia", "torque": "peak_torque"}
+DEFAULT_A = (2.0, 20.0)
+DEFAULT_GEAR = (-10.0, -1.0)
+DEFAULT_M4 = (0.1, 10.0)  # times the mean mass of the original links
+PARETO_SAMPLES = 4096  # Sobol points of the box (a power of two)
+SEED = 20261215
+OPTIMIZER = {
+    **{name: "scipy.optimize.differential_evolution (seeded, Sobol initialisation, trust-constr polish) under the "
+       "arm constraint" for name in ("mass", "inertia", "torque")},
+    "pareto": f"non-dominated set of a scrambled Sobol sample ({PARETO_SAMPLES} designs, seeded) plus the "
+              "differential-evolution optimum of each objective",
+}
+SHAKING_LIMIT = 1e-9  # every returned design is verified to this balanced/original shaking ratio
+
+
+@dataclass(frozen=True)
+class Problem:
+    """The search: parameter names, bounds and the evaluation context."""
+
+    method: str
+    objective: str
+    names: tuple[str, ...]
+    bounds: dict[str, tuple[float, float]]
+    max_arm_ratio: float
+    model: ThreeRRRModel
+    basis: TorqueBasis | None
+    reference: tuple[np.ndarray, np.ndarray] | None
+    spec_gear_ratio: float = -1.0
+
+
+def problem(spec: Spec, method: str, objective: str | None = None) -> Problem:
+    """The optimisation problem of a 3rrr spec (`balance.optimize`, or the defaults) for `method`."""
+    mech = require_spec(spec).mechanism
+    if not isinstance(mech, ThreeRRR):
+        raise AnalysisError(f"mechanism.type: balancing needs type 3rrr (got {mech.type})")
+    bal = spec.balance or Balance()
+    opt = bal.optimize or Optimize()
+    objective = objective or opt.objective
+    if method == "trajectory" and objective in ("torque", "pareto"):
+        raise AnalysisError(f"balance.optimize.objective: {objective} needs --method counterrotation (the trajectory "
+                            "method replans the motion for every design; it optimises mass or inertia)")
+    model = ThreeRRRModel.from_spec(spec)
+    mean_link = float(np.mean(np.concatenate([model.m1, model.m2])))
+    b = opt.bounds
+    bounds = {"m4": tuple(b.m4) if b.m4 else (DEFAULT_M4[0] * mean_link, DEFAULT_M4[1] * mean_link),
+              "a1": tuple(b.a1) if b.a1 else DEFAULT_A, "a2": tuple(b.a2) if b.a2 else DEFAULT_A}
+    names = ("m4", "a1", "a2")
+    if method == "counterrotation":
+        bounds["gear_ratio"] = tuple(b.gear_ratio) if b.gear_ratio else DEFAULT_GEAR
+        names += ("gear_ratio",)
+    basis = reference = None
+    if method == "counterrotation":
+        traj = trajectory_of(spec, model, 401)
+        basis = torque_basis(model, traj, leg_motion(model, traj))
+        P0 = original_parameters(model)
+        reference = (basis.torques(P0), basis.kinetic_energy(P0))
+    elif bal.trajectory is None:
+        raise AnalysisError("balance.trajectory: missing: give {from, to, phi, duration} for the verification motion")
+    gear = bal.counterrotation.gear_ratio if bal.counterrotation is not None else -1.0
+    return Problem(method, objective, names, {k: (float(v[0]), float(v[1])) for k, v in bounds.items()},
+                   opt.max_arm_ratio, model, basis, reference, gear)
+
+
+def evaluate(pb: Problem, x: np.ndarray) -> dict | None:
+    """The full cost of the design with parameters x (in `pb.names` order) from its explicit bodies
+    (`mechsyn.balance.cost`); None when it is infeasible."""
+    p = parameters(pb, x)
+    try:
+        legs = [design_leg(pb.model, i, p["m4"], p["a1"], p["a2"]) for i in range(3)]
+        rotors = [rotors_for(leg, p["gear_ratio"]) for leg in legs] if "gear_ratio" in p else [[], [], []]
+    except Infeasible:
+        return None
+    if pb.basis is None:
+        return static_cost(pb.model, legs, rotors)
+    return cost(pb.model, legs, rotors, pb.basis, pb.reference)[0]
+
+
+def parameters(pb: Problem, x) -> dict[str, float]:
+    return dict(zip(pb.names, (float(v) for v in x)))
+
+
+def batch(pb: Problem, X: np.ndarray) -> dict[str, np.ndarray]:
+    """The search objectives of many designs at once, X (S, len(names)): added_mass, added_inertia,
+    peak_torque (with a torque basis), arm_ratio; NaN where a design is infeasible.
+
+    The same closed forms as `design_leg` + `mechsyn.balance.cost`, restated over arrays for the
+    optimiser (the tests check the two agree): per leg the physical parameters (P11, P22, P12) of
+    `mechsyn.balance.torques`, with the rotors I_a = -(A - D)/k, I_b = -D/k adding -k (A - D) and -k D."""
+    X = np.atleast_2d(np.asarray(X, float))
+    m4, a1, a2 = X[:, 0], X[:, 1], X[:, 2]
+    k = X[:, 3] if X.shape[1] > 3 else None
+    S = len(X)
+    mass, inertia, arm = np.zeros(S), np.zeros(S), np.zeros(S)
+    P = np.zeros((S, 3, 3))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        for i in range(3):
+            t = leg_terms(pb.model, i)
+            d1, m1 = arm_and_mass(t, m4, a1, a2)
+            L1, L4 = d1 + t.lp, d1 + t.d2
+            al1, be4 = L1 / a1 - d1, L4 / a2 - d1
+            I_1 = bar_with_end_mass(m1, L1, a1)[2]
+            I_4 = bar_with_end_mass(m4, L4, a2)[2]
+            P11 = t.m3 * t.c3**2 + t.I3 + t.md * t.lp**2 + m1 * al1**2 + I_1
+            P22 = t.md * t.cd**2 + t.Id + m1 * t.d2**2 + m4 * be4**2 + I_4
+            P12 = t.md * t.lp * t.cd + m1 * al1 * t.d2
+            links = I_1 + m1 * al1**2 + I_4 + m4 * be4**2
+            if k is not None:  # A - D and D include the platform share at the tip
+                A_D, D = P11 + t.share * t.lp**2, P22 + t.share * t.ld**2
+                P11, P22 = P11 - k * A_D, P22 - k * D
+                links = links - (A_D + D) / k
+            P[:, i] = np.column_stack([P11, P22, P12])
+            mass += m1 + m4
+            inertia += links
+            arm = np.maximum(arm, np.maximum(L1, L4) / max(t.lp, t.ld))
+    out = {"added_mass": mass, "added_inertia": inertia, "arm_ratio": np.where(np.isfinite(mass), arm, np.nan)}
+    if pb.basis is not None:
+        peak = np.full(S, np.nan)
+        ok = np.isfinite(mass)
+        for lo in range(0, S, 256):  # chunks keep the (S, N, 3) torques small
+            sel = np.flatnonzero(ok[lo:lo + 256]) + lo
+            if sel.size:
+                tau = pb.basis.platform[None] + np.einsum("naik,sik->sna", pb.basis.legs, P[sel])
+                peak[sel] = np.max(np.abs(tau), axis=(1, 2))
+        out["peak_torque"] = peak
+    return out
+
+
+def _scaled(pb: Problem, u: np.ndarray) -> np.ndarray:
+    lo = np.array([pb.bounds[n][0] for n in pb.names])
+    hi = np.array([pb.bounds[n][1] for n in pb.names])
+    return lo + u * (hi - lo)
+
+
+def _single(pb: Problem, key: str) -> tuple[np.ndarray | None, int]:
+    """Differential evolution on one objective under the arm constraint; (best x or None, evaluations).
+
+    The added mass does not depend on the gear ratio: it is searched over (m4, a1, a2) with the spec's
+    gear ratio (default -1) clipped to its bounds."""
+    from scipy.optimize import NonlinearConstraint, differential_evolution
+
+    dims = [n for n in pb.names if not (key == "added_mass" and n == "gear_ratio")]
+    fixed = _fixed_gear(pb) if len(dims) < len(pb.names) else None
+    count = [0]
+
+    def full(xT):
+        X = np.atleast_2d(np.asarray(xT, float).T) if np.ndim(xT) > 1 else np.asarray(xT, float)[None]
+        if fixed is not None:
+            X = np.column_stack([X, np.full(len(X), fixed)])
+        count[0] += len(X)
+        return batch(pb, X)
+
+    big = 1e300
+
+    def f(xT):
+        v = full(xT)[key]
+        v = np.where(np.isfinite(v), v, big)
+        return v if np.ndim(xT) > 1 else float(v[0])
+
+    def arm(xT):
+        v = full(xT)["arm_ratio"]
+        v = np.where(np.isfinite(v), v, big)
+        return v[None] if np.ndim(xT) > 1 else float(v[0])
+
+    with warnings.catch_warnings():  # trust-constr's polish reports flat or singular steps; the result is checked below
+        warnings.simplefilter("ignore")
+        res = differential_evolution(f, [pb.bounds[n] for n in dims], seed=SEED, tol=1e-9, atol=0, maxiter=1000,
+                                     popsize=20, polish=True, init="sobol", vectorized=True, updating="deferred",
+                                     constraints=NonlinearConstraint(arm, -np.inf, pb.max_arm_ratio))
+    x = np.append(res.x, fixed) if fixed is not None else res.x
+    c = batch(pb, x[None])
+    ok = bool(np.isfinite(c[key][0])) and c["arm_ratio"][0] <= pb.max_arm_ratio * (1 + 1e-12)
+    return (x if ok else None), count[0]
+
+
+def _fixed_gear(pb: Problem) -> float:
+    lo, hi = pb.bounds["gear_ratio"]
+    return float(min(max(pb.spec_gear_ratio, lo), hi))
+
+
+def nondominated(points: np.ndarray) -> np.ndarray:
+    """Indices of the rows of `points` (n, m) not dominated by any other (minimisation), in input order."""
+    keep = []
+    for i, p in enumerate(points):
+        dominated = np.any(np.all(points <= p, axis=1) & np.any(points < p, axis=1))
+        if not dominated:
+            keep.append(i)
+    return np.array(keep, int)
+
+
+def search(pb: Problem, progress: Progress = None) -> tuple[list[np.ndarray], int]:
+    """(designs: the optimum, or the Pareto front sorted by added mass; evaluations)."""
+    progress = progress or (lambda fraction, what=None: None)
+    if pb.objective != "pareto":
+        progress(0.0, f"minimising {pb.objective}")
+        x, n = _single(pb, OBJECTIVES[pb.objective])
+        if x is None:
+            raise _no_design(pb)
+        return [x], n
+    from scipy.stats import qmc
+
+    u = qmc.Sobol(len(pb.names), scramble=True, seed=SEED).random(PARETO_SAMPLES)
+    xs = list(_scaled(pb, u))
+    evaluations = len(xs)
+    for j, (name, key) in enumerate(OBJECTIVES.items()):
+        progress(0.15 * j, f"front: minimising {name}")
+        x, n = _single(pb, key)
+        evaluations += n
+        if x is not None:
+            xs.append(x)
+    X = np.array(xs)
+    c = batch(pb, X)
+    pts = np.column_stack([c[k] for k in OBJECTIVES.values()])
+    ok = np.all(np.isfinite(pts), axis=1) & (c["arm_ratio"] <= pb.max_arm_ratio)
+    if not ok.any():
+        raise _no_design(pb)
+    X, pts = X[ok], pts[ok]
+    front = nondominated(pts)
+    order = front[np.lexsort(pts[front].T[::-1])]
+    return [X[i] for i in order], evaluations
+
+
+def _no_design(pb: Problem) -> AnalysisError:
+    """Which bound makes the box infeasible: the shortest arm reachable, or no positive design at all."""
+    from scipy.stats import qmc
+
+    xs = _scaled(pb, qmc.Sobol(len(pb.names), scramble=True, seed=SEED).random(4096))
+    arms = batch(pb, xs)["arm_ratio"]
+    box = ", ".join(f"{n} in [{pb.bounds[n][0]:g}, {pb.bounds[n][1]:g}]" for n in pb.names)
+    if not np.isfinite(arms).any():
+        return AnalysisError(f"balance.optimize.bounds: no design with {box} balances the legs (every one needs a "
+                             "negative mass or length); widen the bounds")
+    j = int(np.nanargmin(arms))
+    best, x = float(arms[j]), xs[j]
+    at = ", ".join(f"{n} = {v:.4g}" for n, v in zip(pb.names, x))
+    return AnalysisError(f"balance.optimize.max_arm_ratio: no design with {box} keeps the counterweight links within "
+                         f"{pb.max_arm_ratio:g} times the leg's longest link (the shortest found: {best:.3g} times, at "
+                         f"{at}); raise max_arm_ratio or the upper bound of m4")
+
+
+def chosen_index(pb: Problem, costs: list[dict]) -> int:
+    """The front member nearest the ideal point, objectives scaled to [0, 1] over the front."""
+    if len(costs) == 1:
+        return 0
+    pts = np.array([[c[k] for k in OBJECTIVES.values()] for c in costs])
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    span = np.where(hi > lo, hi - lo, 1.0)
+    return int(np.argmin(np.linalg.norm((pts - lo) / span, axis=1)))
+
+
+def with_parameters(spec: Spec, params: dict[str, float]) -> Spec:
+    """The spec with these free parameters and without `balance.optimize`: `balance` reproduces the design."""
+    bal = spec.balance or Balance()
+    new = bal.model_copy(update={
+        "parallelogram": ParallelogramDesign(m4=params["m4"], a1=params["a1"], a2=params["a2"]),
+        "counterrotation": (CounterRotation(gear_ratio=params["gear_ratio"]) if "gear_ratio" in params
+                            else bal.counterrotation),
+        "optimize": None})
+    return spec.model_copy(update={"balance": new})
+
+
+def optimize(spec: Spec, method: str = "counterrotation", objective: str | None = None,
+             progress: Progress = None) -> tuple[Spec, dict]:
+    """(the chosen design's spec, the `optimization` block: objective, bounds, evaluations, the front with
+    each design's parameters, cost and verified shaking ratio, the chosen one, and the spec's own design).
+
+    `progress(fraction, what)` is called as the search and the verification advance."""
+    pb = problem(spec, method, objective)
+    progress = progress or (lambda fraction, what=None: None)
+    xs, evaluations = search(pb, lambda f, what=None: progress(0.6 * f, what))
+    front = []
+    for j, x in enumerate(xs):
+        progress(0.5 + 0.5 * j / len(xs), f"verifying design {j + 1} of {len(xs)}")
+        params = parameters(pb, x)
+        c = evaluate(pb, x)
+        ratio = _verified_ratio(pb, spec, params)
+        if not ratio <= SHAKING_LIMIT:  # pragma: no cover - guards the construction
+            raise AnalysisError(f"design {params} fails the shaking verification (ratio {ratio:.3e})")
+        front.append({"parameters": params, "cost": {k: v for k, v in c.items() if k != "per_actuator"},
+                      "shaking_ratio": ratio})
+    k = chosen_index(pb, [d["cost"] for d in front])
+    block = {"objective": pb.objective, "method": method, "optimizer": OPTIMIZER[pb.objective],
+             "bounds": {n: list(pb.bounds[n]) for n in pb.names}, "max_arm_ratio": pb.max_arm_ratio,
+             "evaluations": evaluations, "front": front, "chosen": front[k], "chosen_index": k,
+             "default": _default(pb, spec)}
+    return with_parameters(spec, front[k]["parameters"]), block
+
+
+def optimized(spec: Spec, method: str = "counterrotation", objective: str | None = None, samples: int = 401,
+              progress: Progress = None) -> dict:
+    """Optimise, then design and verify the chosen parameters exactly as `mechsyn balance` does:
+    {"result": the CounterRotationResult or TrajectoryResult, "optimization": ..., "spec": the chosen
+    design as YAML text (no balance.optimize section)}."""
+    from mechsyn.balance.counterrotation import counterrotation
+    from mechsyn.balance.trajectory import plan
+    from mechsyn.spec.loader import dump_spec
+
+    chosen, block = optimize(spec, method, objective, progress)
+    result = counterrotation(chosen, samples=samples) if method == "counterrotation" else plan(chosen, samples=samples)
+    return {"result": result, "optimization": block, "spec": dump_spec(chosen)}
+
+
+def _verified_ratio(pb: Problem, spec: Spec, params: dict[str, float]) -> float:
+    """Shaking ratio balanced/original along the verification motion, from explicit bodies."""
+    legs = [design_leg(pb.model, i, params["m4"], params["a1"], params["a2"]) for i in range(3)]
+    if pb.method == "counterrotation":
+        rotors = [rotors_for(leg, params["gear_ratio"]) for leg in legs]
+        traj = trajectory_of(spec, pb.model, 401)
+        return verify(pb.model, legs, rotors, traj)[0]["ratio"]
+    # trajectory method: the COM condition is what the design guarantees along any motion (the moment
+    # needs the planned phi, verified when the chosen design is planned)
+    traj = trajectory_of(spec, pb.model, 401)
+    summary = verify(pb.model, legs, [[], [], []], traj)[0]
+    return summary["force_ratio"]
+
+
+def _default(pb: Problem, spec: Spec) -> dict | None:
+    """The spec's own design (its balance.parallelogram and gear ratio), for comparison; None without one."""
+    bal = spec.balance
+    if bal is None or bal.parallelogram is None:
+        return None
+    p = bal.parallelogram
+    params = {"m4": p.m4, "a1": p.a1, "a2": p.a2}
+    if "gear_ratio" in pb.names:
+        params["gear_ratio"] = bal.counterrotation.gear_ratio if bal.counterrotation else -1.0
+    c = evaluate(pb, np.array([params[n] for n in pb.names]))
+    return None if c is None else {"parameters": params, "cost": c}
+
