@@ -177,3 +177,13 @@ def test_objective_without_optimize_and_trajectory_torque_are_refused():
     assert r.exit_code == 2 and "--objective needs --optimize" in r.stderr
     r = run_cli("balance", str(RRR), "--optimize", "--objective", "torque", "--method", "trajectory")
     assert r.exit_code == 2 and "needs --method counterrotation" in r.stderr
+
+
+def test_trajectory_method_optimises_and_writes_its_report(tmp_path):
+    out = tmp_path / "tr"
+    r = run_cli("balance", str(RRR), "--optimize", "--method", "trajectory", "--out", str(out))
+    assert r.exit_code == 0, r.stderr
+    report = (out / "report.md").read_text()
+    assert report.count("## Optimisation") == 1 and "## Cost" in report
+    again = run_cli("balance", str(out / "balanced.yaml"), "--method", "trajectory", "--check")
+    assert again.exit_code == 0, again.stderr

@@ -178,6 +178,8 @@ def optimization_lines(result: dict[str, Any]) -> list[str]:
         lines.append(f"| {n} | {num(lo, '.6g')} | {num(hi, '.6g')} | {num(opt['chosen']['parameters'][n], '.6g')} | {d} |")
     lines += ["", "| | chosen | spec's design |", "|---|---|---|"]
     for k, label in keys:
+        if k not in opt["chosen"]["cost"]:
+            continue  # the trajectory method's search leaves the torque out (the chosen design's is under Cost)
         d = num(default["cost"][k], ".4g") if default else "(none)"
         lines.append(f"| {label} | {num(opt['chosen']['cost'][k], '.4g')} | {d} |")
     lines.append("")
