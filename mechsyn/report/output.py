@@ -58,8 +58,8 @@ def _foreign(folder: Path) -> list[str]:
     return [n for n in names if n != MARKER and n not in listed]
 
 
-def check_target(target: Path, force: bool = False) -> None:
-    """Raise OutputError when `target` cannot be written (before any work is done)."""
+def check_place(target: Path) -> None:
+    """Raise OutputError when `target` is the current folder, one of its parents, the root or home."""
     target = Path(target)
     resolved = target.resolve()
     here = Path.cwd().resolve()
@@ -68,6 +68,12 @@ def check_target(target: Path, force: bool = False) -> None:
                           "name a new folder, e.g. --out outputs/run")
     if resolved == Path(resolved.anchor) or resolved == Path.home().resolve():
         raise OutputError(f"{target}: refusing to write over the root or home folder; name a new folder")
+
+
+def check_target(target: Path, force: bool = False) -> None:
+    """Raise OutputError when `target` cannot be written (before any work is done)."""
+    target = Path(target)
+    check_place(target)
     if target.exists() and not target.is_dir():
         raise OutputError(f"{target} exists and is not a folder; name a folder for --out")
     if target.is_dir() and not force:
@@ -77,6 +83,20 @@ def check_target(target: Path, force: bool = False) -> None:
             raise OutputError(f"{target} already exists and holds files mechsyn did not write ({shown}); nothing "
                               "was written. Choose a new folder, or add --force to write mechsyn's files into it "
                               "(the other files are kept)")
+
+
+def write_each(folder: Path, files: dict[str, bytes | str | Writer]) -> None:
+    """Write files into an existing folder one by one, each atomically (a temporary name, then a rename):
+    for folders that grow over runs (a sweep's), where replacing the whole folder would drop results."""
+    for name, content in files.items():
+        final = folder / name
+        tmp = folder / f".tmp-{os.getpid()}-{name}"  # keeps the suffix (matplotlib picks the format by it)
+        try:
+            _write_one(folder, tmp.name, content)
+            os.replace(tmp, final)
+        finally:
+            if tmp.exists():
+                tmp.unlink()
 
 
 def _alive(pid: int) -> bool:

@@ -36,6 +36,13 @@ def load_spec(path_or_text: str | bytes | os.PathLike[str], *, source: str | Non
     return validate_data(located, name)
 
 
+def load_located(path_or_text: str | bytes | os.PathLike[str], *, source: str | None = None) -> tuple[Located, Spec]:
+    """As `load_spec`, and also the parsed YAML data with its marks (for tools that edit a spec's values)."""
+    raw, name = _read(path_or_text, source)
+    located = parse(raw, name)
+    return located, validate_data(located, name)
+
+
 def _is_text(s: str) -> bool:
     if "\n" in s or not s.strip():
         return True

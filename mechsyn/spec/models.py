@@ -13,7 +13,8 @@ from typing import Annotated, Literal, Union
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from mechsyn.limits import (DURATION_RANGE, LENGTH_RANGE, MASS_RANGE, MAX_ANGLE, MAX_COORDINATE,
-                            MAX_DAMPING, MAX_INERTIA, MAX_LINKAGE, MAX_RATIO, STARTS_RANGE, STIFFNESS_RANGE)
+                            MAX_DAMPING, MAX_INERTIA, MAX_LINKAGE, MAX_RATIO, MAX_SWEEP_DESIGNS, STARTS_RANGE,
+                            STIFFNESS_RANGE)
 
 Real = Annotated[float, Field(strict=True)]
 Coordinate = Annotated[float, Field(strict=True, ge=-MAX_COORDINATE, le=MAX_COORDINATE)]
@@ -226,6 +227,25 @@ class Balance(Model):
     optimize: Optimize | None = None
 
 
+class SweepVary(Model):
+    field: str = Field(min_length=1, max_length=300, description="YAML path of a number in this spec, e.g. "
+                       "mechanism.springs.free_length or mechanism.base.anchors[1][1]")
+    low: Real = Field(description="lowest value (the field's unit)")
+    high: Real = Field(description="highest value")
+    count: Annotated[int, Field(strict=True, ge=1, le=MAX_SWEEP_DESIGNS)] | None = Field(
+        None, description="grid points from low to high (a grid sweep); leave out with random")
+
+
+class Sweep(Model):
+    """Settings of `mechsyn sweep` (the command line's --vary, --random, --seed and --analysis override them)."""
+
+    vary: list[SweepVary] = Field(min_length=1, max_length=20)
+    random: Annotated[int, Field(strict=True, ge=1, le=MAX_SWEEP_DESIGNS)] | None = Field(
+        None, description="draw this many designs uniformly in the ranges instead of a grid")
+    seed: Annotated[int, Field(strict=True, ge=0, le=2**63 - 1)] = Field(0, description="seed of the random designs")
+    analysis: Literal["equilibria", "counterrotation", "trajectory", "dof"] = "equilibria"
+
+
 Mechanism = Annotated[Union[SpringRPR, ThreeRRR, Linkage], Field(discriminator="type")]
 
 
@@ -236,3 +256,4 @@ class Spec(Model):
     mechanism: Mechanism
     analysis: Analysis | None = None
     balance: Balance | None = None
+    sweep: Sweep | None = None

@@ -1,0 +1,92 @@
+"""The analysis of one sweep design and its key figures (one table row), and a batch of rows.
+
+Runs on the Dask workers: plain functions of plain data (no Dask here). Every design is validated as a
+spec file would be; an invalid design or an analysis that cannot be carried out is a row with status
+"error" and its message, never a failed task.
+
+Key figures (SI units):
+- equilibria: count, stable, index_check, min_stable_eigenvalue (smallest Hessian eigenvalue over the
+  stable equilibria, dimensionless in the frame of `mechsyn.statics.normalize`), lowest_energy (J);
+- counterrotation: d1, d2 (largest over the legs, m), added_mass (kg), added_inertia (kg m^2, rotors and
+  added links about their joints), shaking_ratio, torque_ratio;
+- trajectory: phi_end (rad), invariant_drift, ratio (planned / normal shaking moment);
+- dof: gruebler, numeric, agree.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from mechsyn.errors import AnalysisError, SpecError
+from mechsyn.spec.loader import validate_data
+from mechsyn.spec.yaml_source import Located
+from mechsyn.sweep.designs import PathT, design_data
+
+COLUMNS: dict[str, list[tuple[str, str]]] = {
+    "equilibria": [("count", "int64"), ("stable", "int64"), ("index_check", "bool"),
+                   ("min_stable_eigenvalue", "float64"), ("lowest_energy", "float64")],
+    "counterrotation": [("d1", "float64"), ("d2", "float64"), ("added_mass", "float64"), ("added_inertia", "float64"),
+                        ("shaking_ratio", "float64"), ("torque_ratio", "float64")],
+    "trajectory": [("phi_end", "float64"), ("invariant_drift", "float64"), ("ratio", "float64")],
+    "dof": [("gruebler", "int64"), ("numeric", "int64"), ("agree", "bool")],
+}
+
+
+def key_figures(analysis: str, spec) -> dict[str, Any]:
+    """The analysis's key figures for one validated spec (AnalysisError when it cannot be done)."""
+    if analysis == "equilibria":
+        from mechsyn.statics.equilibria import equilibria
+
+        r = equilibria(spec)
+        stable = [e for e in r.equilibria if e.stable]
+        return {"count": len(r.equilibria), "stable": len(stable), "index_check": bool(r.search.get("index_check")),
+                "min_stable_eigenvalue": min((e.hessian_eigenvalues_normalized[0] for e in stable), default=None),
+                "lowest_energy": min((e.energy for e in r.equilibria), default=None)}
+    if analysis == "counterrotation":
+        from mechsyn.balance.counterrotation import counterrotation
+
+        r = counterrotation(spec)
+        return {"d1": max(leg.d1 for leg in r.legs), "d2": max(leg.d2 for leg in r.legs),
+                "added_mass": r.cost["added_mass"], "added_inertia": r.cost["added_inertia"],
+                "shaking_ratio": r.verification["ratio"], "torque_ratio": r.cost["torque_ratio"]}
+    if analysis == "trajectory":
+        from mechsyn.balance.trajectory import plan
+
+        r = plan(spec)
+        return {"phi_end": r.phi_end, "invariant_drift": r.invariant_drift, "ratio": r.verification["ratio"]}
+    if analysis == "dof":
+        from mechsyn.mobility import mobility
+
+        r = mobility(spec)
+        return {"gruebler": r.gruebler, "numeric": r.numeric, "agree": r.agree}
+    raise ValueError(analysis)
+
+
+def _finite(row: dict[str, Any]) -> dict[str, Any]:
+    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in row.items()}
+
+
+def rows(base: dict, paths: list[PathT], fields: list[str], values, start: int, analysis: str,
+         source: str) -> list[dict[str, Any]]:
+    """Rows of designs start, start + 1, ...: {"design", <fields>, "status", "error", <key figures>}."""
+    out = []
+    empty = {name: None for name, _ in COLUMNS[analysis]}
+    for j, row in enumerate(values):
+        index = start + j
+        record: dict[str, Any] = {"design": index, **{f: float(v) for f, v in zip(fields, row)}}
+        name = f"{source} design {index}"
+        try:
+            spec = validate_data(Located(design_data(base, paths, row)), name)
+            figures = key_figures(analysis, spec)
+            record.update(status="ok", error=None, **empty)
+            record.update(_finite(figures))
+        except SpecError as exc:
+            reason = "; ".join(f"{p.path}: {p.reason}" if p.path else p.reason for p in exc.problems)
+            record.update(status="error", error=f"invalid design: {reason}", **empty)
+        except AnalysisError as exc:
+            record.update(status="error", error=str(exc), **empty)
+        except Exception as exc:  # noqa: BLE001 - one design must not lose a sweep; the row says what happened
+            record.update(status="error", error=f"unexpected {type(exc).__name__} (please report it): {exc}", **empty)
+        out.append(record)
+    return out
