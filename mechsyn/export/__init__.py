@@ -1,0 +1,1 @@
+"""Exports of mechsyn designs to other tools (MuJoCo MJCF)."""

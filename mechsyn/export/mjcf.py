@@ -1,0 +1,306 @@
+"""MuJoCo MJCF models of mechsyn's mechanisms (text only: no MuJoCo import here).
+
+Conventions: the mechanism lies in the world's x-y plane, every hinge turns about z, SI units, angles in
+radians (`<compiler angle="radian">`), no gravity (mechsyn's planar models have none) and no contacts
+(geoms are visual only: contype = conaffinity = 0, their mass ignored: every body carries an explicit
+`<inertial>`). Planar inertias are written as diaginertia "I I I" (only the z entry acts; the other two
+keep MuJoCo's triangle inequality). Every hinge has `ref` set to its angle in the reference pose, so
+qpos is mechsyn's angle itself: theta_i absolute proximal angles, theta_(i+3) distal angles relative to
+the proximal link, the spring legs' absolute angles and lengths, the platform's x, y, phi.
+
+3-RRR (`three_rrr`): body `base` (fixed, or with `--base free` a free joint `base_free` and the mass
+`base_mass`, a disc of the base's circumradius, so the base feels the shaking); per leg i = 1..3 the
+tree `leg{i}_proximal` (hinge `theta{i}` at O_i) > `leg{i}_distal` (hinge `theta{i+3}`), the platform
+`platform` a child of leg 1's distal link (hinge `platform_hinge`), the loops of legs 2 and 3 closed
+by `equality/connect` at the platform joints. The balanced designs add `leg{i}_link4` (hinge at O_i on
+the base, parallel to the distal link), its child `leg{i}_link1` (parallel to the proximal link, pinned
+to the distal link at O'4 by a connect), and with counter-rotations `leg{i}_rotor_a` and
+`leg{i}_rotor_b` on the base at O_i, coupled by `equality/joint` (rotor angle = gear ratio x the geared
+joint's angle; the joints are relative to the base, as a gear train mounted on the base is: the ratio is
+relative to the base, which matters only on a moving base). Position actuators `servo{i}` drive
+theta_1..3 (absolute angles, rad).
+
+Spring 3-RPR (`spring_rpr`): body `platform` with slide joints `x`, `y` and hinge `phi` (the pose
+itself); the springs are spatial tendons `spring{i}` from the world site `A{i}` to the platform site
+`P{i}` (stiffness, springlength = free length, damping: linear both ways, exactly mechsyn's springs).
+Motors `motor{i}` act where `mechsyn simulate` puts its torques: each leg is a body `leg{i}` with a
+hinge `leg{i}_angle` at A_i and a child `leg{i}_slider` on a slide joint `leg{i}_length` along it,
+pinned to the platform at P_i by a connect; the leg bodies carry LEG_MASS_RATIO of the platform's
+mass (MuJoCo needs mass on a moving body), the springs are the tendons, so a motor's torque reaches
+the platform as tau / l at B_i, perpendicular to the leg.
+
+Constraints are made stiff: MuJoCo's default `solref`/`solimp` are soft enough to fake a 1e-4 m loop
+error, so every equality gets SOLREF (time constant 2 time steps, critical damping) and SOLIMP (impedance
+0.9999 at any violation).
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+
+import numpy as np
+
+from mechsyn.errors import AnalysisError
+
+SOLIMP = "0.9999 0.9999 0.001 0.5 2"
+LEG_MASS_RATIO = 1e-6
+INERTIA_FLOOR = 1e-12  # relative: MuJoCo needs positive inertia on moving bodies (point masses get this)
+SERVO_HZ = 20.0  # position servos: natural frequency (Hz), critically damped, for the inertia each joint drives
+TIMESTEP_RRR = 1e-4
+TIMESTEP_RPR = 1e-3
+
+
+def fmt(*values: float) -> str:
+    return " ".join(repr(float(v)) for v in values)
+
+
+@dataclass(frozen=True)
+class Exported:
+    xml: str
+    timestep: float
+    joints: list[str]  # qpos order, for the reader
+    actuated: list[str]
+
+
+def _root(name: str, timestep: float) -> tuple[ET.Element, ET.Element]:
+    root = ET.Element("mujoco", model=name)
+    ET.SubElement(root, "compiler", angle="radian", inertiafromgeom="false", autolimits="true")
+    ET.SubElement(root, "option", timestep=repr(timestep), gravity="0 0 0", integrator="implicitfast")
+    default = ET.SubElement(root, "default")
+    ET.SubElement(default, "geom", contype="0", conaffinity="0", rgba="0.45 0.6 0.8 1")
+    ET.SubElement(default, "equality", solref=fmt(2 * timestep, 1.0), solimp=SOLIMP)
+    world = ET.SubElement(root, "worldbody")
+    return root, world
+
+
+def _inertial(body: ET.Element, pos: tuple[float, float], mass: float, inertia: float, scale: float) -> None:
+    I = max(inertia, INERTIA_FLOOR * scale)
+    ET.SubElement(body, "inertial", pos=fmt(pos[0], pos[1], 0.0), mass=repr(float(mass)), diaginertia=fmt(I, I, I))
+
+
+def _hinge(body: ET.Element, name: str, ref: float) -> None:
+    ET.SubElement(body, "joint", name=name, type="hinge", axis="0 0 1", ref=repr(float(ref)))
+
+
+def _bar(body: ET.Element, length: float, width: float, rgba: str | None = None) -> None:
+    attrs = {"type": "capsule", "fromto": fmt(0, 0, 0, length, 0, 0), "size": repr(width)}
+    if rgba:
+        attrs["rgba"] = rgba
+    ET.SubElement(body, "geom", **attrs)
+
+
+def _text(root: ET.Element) -> str:
+    ET.indent(root)
+    return ET.tostring(root, encoding="unicode") + "\n"
+
+
+# --- 3-RRR -----------------------------------------------------------------------------------------
+
+
+def three_rrr(spec, design: str = "counterrotation", base: str = "fixed", base_mass: float | None = None) -> Exported:
+    """The 3-RRR of `spec` as MJCF: design "original", "counterrotation" (parallelograms and rotors) or
+    "trajectory" (parallelograms only); base "fixed" or "free" (module docstring)."""
+    from mechsyn.balance.counterrotation import designs, rotors_for
+    from mechsyn.model.three_rrr import ThreeRRRModel
+
+    model = ThreeRRRModel.from_spec(spec)
+    legs = rotors = None
+    if design != "original":
+        model, legs = designs(spec)
+        if design == "counterrotation":
+            bal = spec.balance
+            k = bal.counterrotation.gear_ratio if bal.counterrotation is not None else -1.0
+            rotors = [rotors_for(leg, k) for leg in legs]
+    q = np.asarray(model.home, float)
+    th = model.joint_angles(q)
+    size = float(np.max(np.abs(model.base)) + np.max(model.l1 + model.l2))
+    moving = float(np.sum(model.m1 + model.m2) + model.platform_mass)
+    scale = moving * size**2
+    root, world = _root(f"{spec.name} ({design})", TIMESTEP_RRR)
+    centre = model.base.mean(axis=0)
+    b = ET.SubElement(world, "body", name="base", pos="0 0 0")
+    radius = float(np.max(np.linalg.norm(model.base - centre, axis=1)))
+    if base == "free":
+        ET.SubElement(b, "freejoint", name="base_free")
+        mb = base_mass if base_mass is not None else 10.0 * moving
+        _inertial(b, tuple(centre), mb, mb * radius**2 / 2, scale)
+    elif base != "fixed":
+        raise AnalysisError(f"--base {base}: fixed or free")
+    for i in range(3):
+        ET.SubElement(b, "geom", type="cylinder", pos=fmt(*model.base[i], -0.01), size=fmt(0.02 * size, 0.005),
+                      rgba="0.3 0.3 0.3 1")
+    joints, servos = [], []
+    distal_bodies = []
+    for i in range(3):
+        t1, t2 = float(th[i]), float(th[3 + i])
+        prox = ET.SubElement(b, "body", name=f"leg{i + 1}_proximal", pos=fmt(*model.base[i], 0), euler=fmt(0, 0, t1))
+        _hinge(prox, f"theta{i + 1}", t1)
+        _inertial(prox, (float(model.c1[i]), 0.0), float(model.m1[i]), float(model.I1[i]), scale)
+        _bar(prox, float(model.l1[i]), 0.01 * size)
+        dist = ET.SubElement(prox, "body", name=f"leg{i + 1}_distal", pos=fmt(float(model.l1[i]), 0, 0), euler=fmt(0, 0, t2))
+        _hinge(dist, f"theta{i + 4}", t2)
+        _inertial(dist, (float(model.c2[i]), 0.0), float(model.m2[i]), float(model.I2[i]), scale)
+        _bar(dist, float(model.l2[i]), 0.01 * size)
+        distal_bodies.append(dist)
+        joints += [f"theta{i + 1}", f"theta{i + 4}"]
+        servos.append(f"theta{i + 1}")
+    # the platform on leg 1's distal link; its frame origin at B_1, rotated by phi in the world
+    psi = float(q[2] - th[0] - th[3])
+    plat = ET.SubElement(distal_bodies[0], "body", name="platform", pos=fmt(float(model.l2[0]), 0, 0), euler=fmt(0, 0, psi))
+    _hinge(plat, "platform_hinge", psi)
+    p1 = model.platform[0]
+    com = model.platform_com - p1
+    _inertial(plat, (float(com[0]), float(com[1])), model.platform_mass, model.platform_inertia, scale)
+    pts = model.platform - p1
+    for j in range(3):
+        ET.SubElement(plat, "site", name=f"platform_joint{j + 1}", pos=fmt(*pts[j], 0), size=repr(0.015 * size))
+        a, c = pts[j], pts[(j + 1) % 3]
+        ET.SubElement(plat, "geom", type="capsule", fromto=fmt(a[0], a[1], 0, c[0], c[1], 0), size=repr(0.008 * size),
+                      rgba="0.85 0.5 0.2 1")
+    joints.append("platform_hinge")
+    equality = ET.SubElement(root, "equality")
+    for i in (1, 2):
+        ET.SubElement(equality, "connect", name=f"close_leg{i + 1}", body1=f"leg{i + 1}_distal", body2="platform",
+                      anchor=fmt(float(model.l2[i]), 0, 0))
+    if legs is not None:
+        for i, leg in enumerate(legs):
+            t1, t2 = float(th[i]), float(th[3 + i])
+            by = {x.name: x for x in leg.bodies}
+            l4, l1 = by["link 4"], by["link 1"]
+            lp = float(model.l1[i])
+            b4 = ET.SubElement(b, "body", name=f"leg{i + 1}_link4", pos=fmt(*model.base[i], 0), euler=fmt(0, 0, t1 + t2))
+            _hinge(b4, f"leg{i + 1}_link4_hinge", t1 + t2)
+            _inertial(b4, (l4.com[1], 0.0), l4.mass, l4.inertia, scale)
+            ET.SubElement(b4, "geom", type="capsule", fromto=fmt(-leg.d1, 0, 0, leg.d2, 0, 0), size=repr(0.007 * size),
+                          rgba="0.4 0.7 0.4 1")
+            b1 = ET.SubElement(b4, "body", name=f"leg{i + 1}_link1", pos=fmt(leg.d2, 0, 0), euler=fmt(0, 0, -t2))
+            _hinge(b1, f"leg{i + 1}_link1_hinge", -t2)
+            _inertial(b1, (l1.com[0], 0.0), l1.mass, l1.inertia, scale)
+            ET.SubElement(b1, "geom", type="capsule", fromto=fmt(-leg.d1, 0, 0, lp, 0, 0), size=repr(0.007 * size),
+                          rgba="0.4 0.7 0.4 1")
+            ET.SubElement(equality, "connect", name=f"parallelogram{i + 1}", body1=f"leg{i + 1}_link1",
+                          body2=f"leg{i + 1}_distal", anchor=fmt(lp, 0, 0))
+            joints += [f"leg{i + 1}_link4_hinge", f"leg{i + 1}_link1_hinge"]
+            if rotors is not None:
+                for r, tag, geared in zip(rotors[i], ("a", "b"), (f"theta{i + 1}", f"leg{i + 1}_link4_hinge")):
+                    br = ET.SubElement(b, "body", name=f"leg{i + 1}_rotor_{tag}", pos=fmt(*model.base[i], 0.02 * size))
+                    _hinge(br, f"leg{i + 1}_rotor_{tag}_hinge", 0.0)
+                    _inertial(br, (0.0, 0.0), LEG_MASS_RATIO * moving, r.inertia, scale)
+                    ET.SubElement(br, "geom", type="cylinder", size=fmt(0.05 * size, 0.004), rgba="0.7 0.3 0.3 0.6")
+                    ET.SubElement(equality, "joint", name=f"gear_leg{i + 1}_{tag}", joint1=f"leg{i + 1}_rotor_{tag}_hinge",
+                                  joint2=geared, polycoef=fmt(0, r.gear_ratio, 0, 0, 0))
+                    joints.append(f"leg{i + 1}_rotor_{tag}_hinge")
+    actuator = ET.SubElement(root, "actuator")
+    inertia = _driven_inertia(model, legs, rotors)
+    w = 2 * math.pi * SERVO_HZ
+    for i, j in enumerate(servos):
+        ET.SubElement(actuator, "position", name=f"servo{i + 1}", joint=j, kp=repr(inertia[i] * w * w),
+                      kv=repr(2 * inertia[i] * w))
+    return Exported(_text(root), TIMESTEP_RRR, (["base_free"] if base == "free" else []) + joints,
+                    [f"servo{i + 1}" for i in range(3)])
+
+
+def _driven_inertia(model, legs, rotors) -> list[float]:
+    """The inertia each base servo drives, about O_i: the leg's P11 + P22 + 2|P12| plus a third of the platform's
+    inertia about the base joints (for the servo gains only)."""
+    from mechsyn.balance.design import original_bodies
+    from mechsyn.balance.torques import leg_parameters
+
+    out = []
+    for i in range(3):
+        bodies = legs[i].physical if legs is not None else original_bodies(model, i)
+        P = leg_parameters(bodies, rotors[i] if rotors is not None else [])
+        reach = float(model.l1[i] + model.l2[i])
+        out.append(float(P[0] + P[1] + 2 * abs(P[2]) + model.platform_mass / 3 * reach**2 + model.platform_inertia / 3))
+    return out
+
+
+def start_qpos(model, legs, rotors, q: np.ndarray, free: bool) -> dict[str, float]:
+    """Joint values (by name) of a consistent configuration at platform pose q (rotors at k x their gear)."""
+    th = model.joint_angles(np.asarray(q, float))
+    home = model.joint_angles(np.asarray(model.home, float))
+    out = {}
+    for i in range(3):
+        out[f"theta{i + 1}"] = float(th[i])
+        out[f"theta{i + 4}"] = float(th[3 + i])
+        if legs is not None:
+            out[f"leg{i + 1}_link4_hinge"] = float(th[i] + th[3 + i])
+            out[f"leg{i + 1}_link1_hinge"] = float(-th[3 + i])
+            if rotors is not None:
+                k = rotors[i][0].gear_ratio
+                out[f"leg{i + 1}_rotor_a_hinge"] = k * float(th[i] - home[i])
+                out[f"leg{i + 1}_rotor_b_hinge"] = k * float(th[i] + th[3 + i] - home[i] - home[3 + i])
+    out["platform_hinge"] = float(q[2] - th[0] - th[3])
+    return out
+
+
+# --- spring 3-RPR ----------------------------------------------------------------------------------
+
+
+def spring_rpr(spec, damping: list[float] | None = None) -> Exported:
+    """The spring 3-RPR of `spec` as MJCF (module docstring); `damping` (N s/m per spring) overrides the spec's."""
+    from mechsyn.model.spring_rpr import SpringRPRModel
+
+    model = SpringRPRModel.from_spec(spec)
+    c = np.asarray(damping if damping is not None else model.damping, float)
+    q = np.asarray(model.home, float)
+    size = float(np.max(np.abs(model.base)) + np.max(model.free_length))
+    scale = model.mass * size**2
+    root, world = _root(spec.name, TIMESTEP_RPR)
+    legs_at = spring_legs(model, q)
+    for i in range(3):
+        ET.SubElement(world, "site", name=f"A{i + 1}", pos=fmt(*model.base[i], 0), size=repr(0.02 * size))
+    # the body sits at the reference pose unrotated (its slides then run along the world axes), so its
+    # geometry is the platform's turned by the reference phi: at qpos (x, y, phi) a point P of the
+    # platform frame is at (x, y) + R(phi - phi_ref) R(phi_ref) P = (x, y) + R(phi) P
+    R0 = np.array([[math.cos(q[2]), -math.sin(q[2])], [math.sin(q[2]), math.cos(q[2])]])
+    pts, com = model.platform @ R0.T, R0 @ model.com
+    plat = ET.SubElement(world, "body", name="platform", pos=fmt(q[0], q[1], 0))
+    ET.SubElement(plat, "joint", name="x", type="slide", axis="1 0 0", ref=repr(float(q[0])))
+    ET.SubElement(plat, "joint", name="y", type="slide", axis="0 1 0", ref=repr(float(q[1])))
+    ET.SubElement(plat, "joint", name="phi", type="hinge", axis="0 0 1", ref=repr(float(q[2])))
+    _inertial(plat, tuple(com), model.mass, model.inertia, scale)
+    for j in range(3):
+        ET.SubElement(plat, "site", name=f"P{j + 1}", pos=fmt(*pts[j], 0), size=repr(0.015 * size))
+        a, b = pts[j], pts[(j + 1) % 3]
+        ET.SubElement(plat, "geom", type="capsule", fromto=fmt(a[0], a[1], 0, b[0], b[1], 0), size=repr(0.01 * size),
+                      rgba="0.85 0.5 0.2 1")
+    legs_mass = LEG_MASS_RATIO * model.mass
+    for i in range(3):
+        angle, length = legs_at[f"leg{i + 1}_angle"], legs_at[f"leg{i + 1}_length"]
+        leg = ET.SubElement(world, "body", name=f"leg{i + 1}", pos=fmt(*model.base[i], 0), euler=fmt(0, 0, angle))
+        _hinge(leg, f"leg{i + 1}_angle", angle)
+        _inertial(leg, (0.0, 0.0), legs_mass, legs_mass * size**2, scale)
+        slider = ET.SubElement(leg, "body", name=f"leg{i + 1}_slider", pos=fmt(length, 0, 0))
+        ET.SubElement(slider, "joint", name=f"leg{i + 1}_length", type="slide", axis="1 0 0", ref=repr(length))
+        _inertial(slider, (0.0, 0.0), legs_mass, legs_mass * size**2, scale)
+    tendon = ET.SubElement(root, "tendon")
+    for i in range(3):
+        sp = ET.SubElement(tendon, "spatial", name=f"spring{i + 1}", stiffness=repr(float(model.stiffness[i])),
+                           springlength=repr(float(model.free_length[i])), damping=repr(float(c[i])),
+                           width=repr(0.006 * size), rgba="0.3 0.5 0.9 1")
+        ET.SubElement(sp, "site", site=f"A{i + 1}")
+        ET.SubElement(sp, "site", site=f"P{i + 1}")
+    equality = ET.SubElement(root, "equality")
+    for i in range(3):
+        ET.SubElement(equality, "connect", name=f"pin{i + 1}", body1=f"leg{i + 1}_slider", body2="platform", anchor="0 0 0")
+    actuator = ET.SubElement(root, "actuator")
+    for i in range(3):
+        ET.SubElement(actuator, "motor", name=f"motor{i + 1}", joint=f"leg{i + 1}_angle", gear="1")
+    joints = ["x", "y", "phi"] + [n for i in range(3) for n in (f"leg{i + 1}_angle", f"leg{i + 1}_length")]
+    return Exported(_text(root), TIMESTEP_RPR, joints, [f"motor{i + 1}" for i in range(3)])
+
+
+def spring_legs(model, q: np.ndarray) -> dict[str, float]:
+    """Leg angles and lengths (by joint name) consistent with platform pose q."""
+    q = np.asarray(q, float)
+    R = np.array([[math.cos(q[2]), -math.sin(q[2])], [math.sin(q[2]), math.cos(q[2])]])
+    B = (q[:2] + (R @ model.platform.T).T)
+    out = {"x": float(q[0]), "y": float(q[1]), "phi": float(q[2])}
+    for i in range(3):
+        d = B[i] - model.base[i]
+        out[f"leg{i + 1}_angle"] = math.atan2(d[1], d[0])
+        out[f"leg{i + 1}_length"] = float(np.hypot(*d))
+    return out

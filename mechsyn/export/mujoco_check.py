@@ -1,0 +1,276 @@
+"""A second opinion from MuJoCo, an engine nobody here wrote (the only module that imports mujoco).
+
+3-RRR: the exported model on a free base (mass `base_mass`, default 10 x the moving mass) in zero
+gravity, its servos following the verification motion (`balance.trajectory`, phi interpolated; for the
+trajectory design the momentum-preserving plan), for the balanced design and for the original over the
+same motion: the base's largest displacement (m) and rotation (rad), and the largest loop-closure
+violation of the connect constraints (m). Servo targets are the motion's joint angles, linearly
+interpolated between `mechsyn.export.trajectory.SAMPLES` samples. The run lasts the motion plus SETTLE s.
+
+Spring 3-RPR: for every equilibrium mechsyn finds, a damped MuJoCo run from the equilibrium displaced by
+PERTURBATION frame lengths (stable: along (1, 1, 1) in the normalised coordinates; saddle: along its
+most unstable eigenvector); a stable one has `settled` when the run ends within TOLERANCE of it, a saddle
+when it has left (moved 100 times the perturbation away). The distance is sqrt(dx^2 + dy^2 + (l dphi)^2)
+in m, l the frame length of `mechsyn.statics.normalize`. The damping is the spec's springs' when it has
+any. Without, this check (only) damps the platform's pose joints x, y, phi with D = beta diag(m, m,
+I + m |c|^2) (springs alone cannot damp every mode: where the three spring lines meet in a point, turning
+about it changes no length to first order), beta chosen per stable equilibrium to make its slowest mode
+decay fastest (the linearised M q'' + D q' + H q = 0, scanned over beta on a log grid); saddles get
+beta = sqrt(k / m). A run lasts until it settles (or leaves), at most 15 of its slowest time constants
+(capped at MAX_TIME).
+
+Every run is repeated at half the time step (`refined`), to show the figures do not depend on it.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+
+import numpy as np
+
+from mechsyn.errors import AnalysisError
+
+EXTRA = "pip install 'mechsyn[mujoco]'"
+SETTLE = 0.2  # s after the motion
+PERTURBATION = 1e-3  # frame lengths
+TOLERANCE = 1e-6  # frame lengths
+LEAVE = 100.0  # a saddle has left when it is this many perturbations away
+MAX_TIME = 600.0  # s of simulated time per equilibrium, at most
+
+
+def require_mujoco() -> None:
+    if importlib.util.find_spec("mujoco") is None:
+        raise AnalysisError(f"check-mujoco needs MuJoCo, the optional extra: {EXTRA}")
+
+
+def _settings(m, extra: dict) -> dict:
+    import mujoco
+
+    return {"timestep": float(m.opt.timestep), "integrator": mujoco.mjtIntegrator(m.opt.integrator).name,
+            "solref": m.eq_solref[0].tolist() if m.neq else None, "solimp": m.eq_solimp[0].tolist() if m.neq else None,
+            "gravity": m.opt.gravity.tolist(), "mujoco": mujoco.__version__, **extra}
+
+
+def _set_qpos(m, d, values: dict[str, float]) -> None:
+    import mujoco
+
+    for name, v in values.items():
+        j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)
+        d.qpos[m.jnt_qposadr[j]] = v
+
+
+# --- 3-RRR -----------------------------------------------------------------------------------------
+
+
+def _run_rrr(spec, design: str, motion, timestep: float, base_mass: float | None) -> dict:
+    import mujoco
+
+    from mechsyn.balance.counterrotation import designs, rotors_for
+    from mechsyn.export.mjcf import start_qpos, three_rrr
+    from mechsyn.export.trajectory import base_angles
+    from mechsyn.model.three_rrr import ThreeRRRModel
+
+    exported = three_rrr(spec, design, "free", base_mass)
+    m = mujoco.MjModel.from_xml_string(exported.xml)
+    m.opt.timestep = timestep
+    for k in range(m.neq):  # keep the constraints' time constant at two steps
+        m.eq_solref[k, 0] = 2 * timestep
+    d = mujoco.MjData(m)
+    model = ThreeRRRModel.from_spec(spec)
+    legs = rotors = None
+    if design != "original":
+        model, legs = designs(spec)
+        if design == "counterrotation":
+            k = spec.balance.counterrotation.gear_ratio if spec.balance.counterrotation else -1.0
+            rotors = [rotors_for(leg, k) for leg in legs]
+    t, q = motion
+    theta = base_angles(spec, q)
+    _set_qpos(m, d, start_qpos(model, legs, rotors, q[0], True))
+    mujoco.mj_forward(m, d)
+    base0 = d.qpos[:3].copy()
+    connect = [k for k in range(m.neq) if m.eq_type[k] == mujoco.mjtEq.mjEQ_CONNECT]
+    # no contacts or limits: the constraint rows are the equalities', the same at every step
+    rows = np.flatnonzero(np.isin(d.efc_id[:d.nefc], connect) & (d.efc_type[:d.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY))
+    steps = int(round((t[-1] + SETTLE) / timestep))
+    times = np.arange(steps) * timestep
+    targets = np.column_stack([np.interp(times, t, theta[:, i]) for i in range(3)])
+    base = np.empty((steps, 4))
+    viol = np.zeros(steps)
+    for n in range(steps):
+        d.ctrl[:] = targets[n]
+        mujoco.mj_step(m, d)
+        base[n] = d.qpos[[0, 1, 3, 6]]
+        if rows.size:
+            viol[n] = np.max(np.abs(d.efc_pos[rows]))
+    disp = float(np.max(np.hypot(base[:, 0] - base0[0], base[:, 1] - base0[1])))
+    rot = float(np.max(np.abs(2.0 * np.arctan2(base[:, 3], base[:, 2]))))
+    return {"max_base_displacement": disp, "max_base_rotation": rot, "loop_violation": float(viol.max())}
+
+
+def check_three_rrr(spec, design: str = "counterrotation", base_mass: float | None = None,
+                    timestep: float | None = None) -> dict:
+    """Free-base MuJoCo runs of the balanced design and the original over the same motion (module docstring)."""
+    require_mujoco()
+    from mechsyn.export.mjcf import TIMESTEP_RRR
+
+    if design not in ("counterrotation", "trajectory"):
+        raise AnalysisError(f"--design {design}: the check compares a balanced design (counterrotation or "
+                            "trajectory) with the original")
+    from mechsyn.export.trajectory import SAMPLES, motion as planned
+
+    dt = timestep or TIMESTEP_RRR
+    motion = planned(spec, design)
+    out = {}
+    for step, key in ((dt, None), (dt / 2, "refined")):
+        orig = _run_rrr(spec, "original", motion, step, base_mass)
+        bal = _run_rrr(spec, design, motion, step, base_mass)
+        r = {"original": {k: orig[k] for k in ("max_base_displacement", "max_base_rotation")},
+             "balanced": {k: bal[k] for k in ("max_base_displacement", "max_base_rotation")},
+             "loop_violation": max(orig["loop_violation"], bal["loop_violation"]),
+             "displacement_ratio": bal["max_base_displacement"] / orig["max_base_displacement"]
+             if orig["max_base_displacement"] > 0 else 0.0,
+             "rotation_ratio": bal["max_base_rotation"] / orig["max_base_rotation"]
+             if orig["max_base_rotation"] > 0 else 0.0,
+             "timestep": step}
+        if key is None:
+            out.update(r)
+        else:
+            out[key] = r
+    import mujoco
+
+    from mechsyn.export.mjcf import three_rrr
+
+    m = mujoco.MjModel.from_xml_string(three_rrr(spec, design, "free", base_mass).xml)
+    out["settings"] = _settings(m, {"duration": float(motion[0][-1] + SETTLE), "servo_targets": "joint angles of the "
+                                    f"motion, {SAMPLES} samples, linear interpolation",
+                                    "base_mass": float(m.body_mass[1])})
+    return {"design": design, "mechanism": spec.name, **out}
+
+
+# --- spring 3-RPR ----------------------------------------------------------------------------------
+
+
+def check_spring(spec, timestep: float | None = None) -> dict:
+    """Damped MuJoCo runs from near every equilibrium (module docstring)."""
+    require_mujoco()
+    import mujoco
+
+    from mechsyn.export.mjcf import TIMESTEP_RPR, spring_legs, spring_rpr
+    from mechsyn.model.spring_rpr import SpringRPRModel
+    from mechsyn.statics.equilibria import equilibria
+    from mechsyn.statics.normalize import normalized
+
+    model = SpringRPRModel.from_spec(spec)
+    _, frame = normalized(model)
+    ell = float(frame.ell)
+    from_spec = bool(np.any(model.damping > 0))
+    result = equilibria(spec)
+    dt = timestep or TIMESTEP_RPR
+    xml = spring_rpr(spec, damping=list(model.damping)).xml
+    plans = []
+    for e in result.equilibria:
+        q_eq = np.array([e.pose["x"], e.pose["y"], e.pose["phi"]])
+        if from_spec:
+            D = _spring_damping(model, q_eq, model.damping)
+            c, rate = np.zeros(3), _slowest_rate(model, q_eq, D)
+        elif e.stable:
+            c, rate = _best_damping(model, q_eq)
+        else:
+            c, rate = _pose_damping(model, math.sqrt(float(np.mean(model.stiffness)) / model.mass)), None
+        plans.append((q_eq, c, min(MAX_TIME, 15.0 / rate) if rate and rate > 0 else MAX_TIME))
+    runs = {}
+    for step, key in ((dt, "equilibria"), (dt / 2, "refined")):
+        m = mujoco.MjModel.from_xml_string(xml)
+        m.opt.timestep = step
+        for k in range(m.neq):
+            m.eq_solref[k, 0] = 2 * step
+        rows = []
+        for i, (e, (q_eq, c, limit)) in enumerate(zip(result.equilibria, plans)):
+            m.dof_damping[:3] = c  # the pose joints x, y, phi come first
+            direction = _direction(model, q_eq, e.stable, ell)
+            start = q_eq + PERTURBATION * ell * direction
+            d = mujoco.MjData(m)
+            _set_qpos(m, d, spring_legs(model, start))
+            mujoco.mj_forward(m, d)
+            eps = PERTURBATION * ell
+            dist, t_done = _distance(d, q_eq, ell), None
+            while d.time < limit:
+                mujoco.mj_step(m, d, 100)
+                dist = _distance(d, q_eq, ell)
+                if e.stable and dist <= TOLERANCE * ell and np.max(np.abs(d.qvel[:3])) <= TOLERANCE * ell:
+                    t_done = d.time
+                    break
+                if not e.stable and dist >= LEAVE * eps:
+                    t_done = d.time
+                    break
+            rows.append({"index": i, "stable": bool(e.stable), "settled": t_done is not None, "distance": dist,
+                         "time": float(d.time), "pose_damping": [float(v) for v in c]})
+        runs[key] = rows
+    m = mujoco.MjModel.from_xml_string(xml)
+    settings = _settings(m, {"spring_damping": [float(c) for c in model.damping],
+                             "damping_source": "the spec's springs" if from_spec else
+                             "the pose joints, per equilibrium (pose_damping: N s/m, N s/m, N m s), for this check only",
+                             "perturbation": PERTURBATION * ell, "tolerance": TOLERANCE * ell, "max_time": MAX_TIME,
+                             "distance": "sqrt(dx^2 + dy^2 + (l dphi)^2), m", "frame_length": ell})
+    return {"mechanism": spec.name, "equilibria": runs["equilibria"], "settings": settings,
+            "refined": {"equilibria": runs["refined"], "timestep": dt / 2}}
+
+
+def _distance(d, q_eq: np.ndarray, ell: float) -> float:
+    dq = d.qpos[:3] - q_eq
+    dq[2] = math.remainder(dq[2], 2 * math.pi)
+    return float(math.sqrt(dq[0] ** 2 + dq[1] ** 2 + (ell * dq[2]) ** 2))
+
+
+def _direction(model, q: np.ndarray, stable: bool, ell: float) -> np.ndarray:
+    """Unit direction of the start's displacement, in (m/ell, m/ell, rad) scaled back to pose units."""
+    from mechsyn.statics.energy import energy_gradient_hessian
+
+    if stable:
+        v = np.array([1.0, 1.0, 1.0]) / math.sqrt(3.0)
+    else:
+        _, _, H = energy_gradient_hessian(model, q)
+        S = np.diag([1.0, 1.0, ell])  # normalised coordinates: phi in lengths
+        Hn = S @ H @ S
+        w, V = np.linalg.eigh(Hn)
+        v = V[:, 0]
+    return np.array([v[0], v[1], v[2] / ell])
+
+
+def _spring_gradients(model, q: np.ndarray) -> np.ndarray:
+    """d l_i / d q, (3 springs, 3): [u_i, perp(R P_i) . u_i]."""
+    c, s = math.cos(q[2]), math.sin(q[2])
+    r = model.platform @ np.array([[c, s], [-s, c]])
+    d = q[:2] + r - model.base
+    u = d / np.linalg.norm(d, axis=1)[:, None]
+    return np.column_stack([u, -r[:, 1] * u[:, 0] + r[:, 0] * u[:, 1]])
+
+
+def _spring_damping(model, q: np.ndarray, c: np.ndarray) -> np.ndarray:
+    G = _spring_gradients(model, q)
+    return G.T @ (np.asarray(c, float)[:, None] * G)
+
+
+def _pose_damping(model, beta: float) -> np.ndarray:
+    return beta * np.array([model.mass, model.mass, model.inertia + model.mass * float(model.com @ model.com)])
+
+
+def _slowest_rate(model, q: np.ndarray, D: np.ndarray) -> float:
+    """The slowest decay rate (1/s) of the linearised damped motion about equilibrium q (damping matrix D)."""
+    from mechsyn.dynamics.equations import mass_matrix
+    from mechsyn.statics.energy import energy_gradient_hessian
+
+    M = mass_matrix(model, q)
+    H = energy_gradient_hessian(model, q)[2]
+    A = np.block([[np.zeros((3, 3)), np.eye(3)], [-np.linalg.solve(M, H), -np.linalg.solve(M, D)]])
+    return float(-np.max(np.linalg.eigvals(A).real))
+
+
+def _best_damping(model, q: np.ndarray) -> tuple[np.ndarray, float]:
+    """The pose-joint damping that makes the slowest mode decay fastest, and that rate (1/s)."""
+    ref = math.sqrt(float(np.mean(model.stiffness)) / model.mass)
+    grid = ref * np.logspace(-5, 1, 61)
+    rates = [_slowest_rate(model, q, np.diag(_pose_damping(model, b))) for b in grid]
+    k = int(np.argmax(rates))
+    return _pose_damping(model, grid[k]), rates[k]

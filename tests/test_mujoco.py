@@ -1,0 +1,180 @@
+"""MuJoCo export and the engine's second opinion (issue 14): the exported bodies reproduce mechsyn's
+balancing from MuJoCo's own body data, the free base of the balanced design barely moves, the spring
+tendons give mechsyn's forces, and every equilibrium of the shipped spring spec is confirmed."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mechsyn.balance.counterrotation import designs
+from mechsyn.export.mjcf import spring_legs, spring_rpr, start_qpos, three_rrr
+from mechsyn.model.spring_rpr import SpringRPRModel
+from mechsyn.spec import load_spec
+from mechsyn.statics.energy import gradient
+from tests.conftest import SPECS, run_cli
+
+mujoco = pytest.importorskip("mujoco")
+
+RRR = SPECS / "reactionless-3rrr.yaml"
+RPR = SPECS / "spring-3rpr.yaml"
+
+
+def _compiled(xml: str):
+    m = mujoco.MjModel.from_xml_string(xml)
+    return m, mujoco.MjData(m)
+
+
+def _body(m, name):
+    return mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name)
+
+
+@pytest.mark.parametrize("design", ["original", "counterrotation", "trajectory"])
+@pytest.mark.parametrize("base", ["fixed", "free"])
+def test_every_design_compiles_and_starts_closed(design, base):
+    spec = load_spec(RRR)
+    m, d = _compiled(three_rrr(spec, design, base).xml)
+    mujoco.mj_forward(m, d)
+    eq = d.efc_type[:d.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY
+    assert eq.any() and np.max(np.abs(d.efc_pos[:d.nefc][eq])) < 1e-12  # the reference pose closes every loop
+    assert m.nu == 3 and m.opt.gravity.tolist() == [0.0, 0.0, 0.0]
+
+
+def test_mujoco_bodies_reproduce_the_leg_com_and_momentum_coefficients():
+    """From MuJoCo's own body data (masses, world COMs, inertias at the home pose): each balanced leg's COM is
+    at its base joint and A, D, E equal mechsyn's."""
+    spec = load_spec(RRR)
+    model, legs = designs(spec)
+    m, d = _compiled(three_rrr(spec, "counterrotation", "fixed").xml)
+    mujoco.mj_forward(m, d)
+    th = model.joint_angles(model.home)
+    share = model.platform_mass / 3
+    for i, leg in enumerate(legs):
+        o = model.base[i]
+        b1 = np.array([np.cos(th[i]), np.sin(th[i])])
+        b2 = np.array([np.cos(th[i] + th[3 + i]), np.sin(th[i] + th[3 + i])])
+        basis = np.column_stack([b1, b2])
+        A = D = E = 0.0
+        mass, moment = share, share * (o + model.l1[i] * b1 + model.l2[i] * b2)  # the platform share at the tip
+        alpha, beta = model.l1[i], model.l2[i]
+        A, D, E = share * (alpha**2 + beta**2), share * beta**2, share * alpha * beta
+        for part, frame in (("proximal", 1), ("distal", 2), ("link4", 2), ("link1", 1)):
+            b = _body(m, f"leg{i + 1}_{part}")
+            mb, c, I = m.body_mass[b], d.xipos[b][:2], m.body_inertia[b][2]
+            al, be = np.linalg.solve(basis, c - o)
+            mass += mb
+            moment = moment + mb * c
+            A += mb * (al**2 + be**2) + I
+            D += mb * be**2 + (I if frame == 2 else 0.0)
+            E += mb * al * be
+        scale = max(model.l1[i], model.l2[i])
+        assert np.allclose(moment / mass, o, rtol=0, atol=1e-12 * scale)
+        c = leg.coefficients
+        assert A == pytest.approx(c["A"], rel=1e-12) and D == pytest.approx(c["D"], rel=1e-12)
+        assert abs(E) <= 1e-12 * c["A"]
+        # the rotors: their inertias and gear ratios
+        for tag, r in zip(("a", "b"), rotors_of(spec)[i]):
+            assert m.body_inertia[_body(m, f"leg{i + 1}_rotor_{tag}")][2] == pytest.approx(r.inertia, rel=1e-12)
+
+
+def rotors_of(spec):
+    from mechsyn.balance.counterrotation import counterrotation
+
+    return [leg.rotors for leg in counterrotation(spec).legs]
+
+
+def test_free_base_of_the_balanced_design_moves_1e5_times_less():
+    from mechsyn.export.mujoco_check import check_three_rrr
+
+    r = check_three_rrr(load_spec(RRR), "counterrotation")
+    assert r["original"]["max_base_displacement"] > 1e-3 and r["original"]["max_base_rotation"] > 1e-4
+    for run in (r, r["refined"]):
+        assert run["displacement_ratio"] <= 1e-5 and run["rotation_ratio"] <= 1e-5, run
+        assert run["loop_violation"] < 1e-7
+    assert r["refined"]["timestep"] == r["settings"]["timestep"] / 2
+
+
+def test_spring_tendons_give_mechsyns_forces():
+    """MuJoCo's passive generalised force on (x, y, phi) is -grad V at any pose (the tendons are the springs)."""
+    spec = load_spec(RPR)
+    model = SpringRPRModel.from_spec(spec)
+    m, d = _compiled(spring_rpr(spec).xml)
+    rng = np.random.default_rng(11)
+    for _ in range(10):
+        q = model.home + rng.uniform(-0.5, 0.5, 3)
+        for name, v in spring_legs(model, q).items():
+            d.qpos[m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)]] = v
+        d.qvel[:] = 0
+        mujoco.mj_forward(m, d)
+        g = gradient(model, q)
+        assert np.allclose(d.qfrc_passive[:3], -g, rtol=1e-9, atol=1e-9 * np.max(np.abs(g)))
+
+
+def test_every_equilibrium_of_the_shipped_spring_spec_is_confirmed():
+    from mechsyn.export.mujoco_check import check_spring
+
+    r = check_spring(load_spec(RPR))
+    assert len(r["equilibria"]) == 20 and sum(e["stable"] for e in r["equilibria"]) == 4
+    for run in (r["equilibria"], r["refined"]["equilibria"]):
+        assert all(e["settled"] for e in run), run
+        for e in run:
+            if e["stable"]:
+                assert e["distance"] <= r["settings"]["tolerance"]
+            else:
+                assert e["distance"] >= 100 * r["settings"]["perturbation"]
+
+
+def test_cli_export_and_trajectory_csv(tmp_path):
+    out, csv = tmp_path / "model.xml", tmp_path / "servo.csv"
+    r = run_cli("export", str(RRR), "--design", "trajectory", "--base", "free", "-o", str(out), "--trajectory", str(csv))
+    assert r.exit_code == 0, r.stderr
+    m = mujoco.MjModel.from_xml_string(out.read_text())
+    assert m.nu == 3
+    rows = np.loadtxt(csv, delimiter=",", skiprows=1)
+    assert rows.shape == (2001, 4) and rows[0, 0] == 0.0 and rows[-1, 0] == pytest.approx(1.0)
+    spec = load_spec(RRR)
+    model, _ = designs(spec)
+    assert np.allclose(rows[0, 1:], model.joint_angles(model.home)[:3], atol=1e-12)
+    assert run_cli("export", str(RPR), "-o", str(tmp_path / "spring.xml")).exit_code == 0
+
+
+@pytest.mark.parametrize("args, words", [
+    (["export", str(SPECS / "linkages" / "four-bar.yaml"), "-o", "/tmp/never.xml"], "export needs spring-3rpr or 3rrr"),
+    (["export", str(RRR), "--design", "nonsense", "-o", "/tmp/never.xml"], "nonsense"),
+    (["export", str(RPR), "--base", "free", "-o", "/tmp/never.xml"], "--base free is for a 3rrr"),
+    (["export", str(RRR), "--base-mass", "5", "-o", "/tmp/never.xml"], "--base-mass needs --base free"),
+    (["check-mujoco", str(RRR), "--design", "original"], "compares a balanced design"),
+    (["check-mujoco", str(SPECS / "linkages" / "four-bar.yaml")], "check-mujoco needs spring-3rpr or 3rrr"),
+])
+def test_bad_input_exits_2_cleanly(args, words):
+    r = run_cli(*args)
+    assert r.exit_code == 2 and words in r.stderr, r.stderr
+    assert "Traceback" not in r.stderr
+
+
+def test_without_mujoco_export_works_and_the_check_names_the_extra(monkeypatch, tmp_path):
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "mujoco" else real(name, *a))
+    assert run_cli("export", str(RRR), "-o", str(tmp_path / "m.xml")).exit_code == 0
+    r = run_cli("check-mujoco", str(RPR))
+    assert r.exit_code == 2 and "pip install 'mechsyn[mujoco]'" in r.stderr
+
+
+def test_start_configuration_closes_the_loops_away_from_home():
+    spec = load_spec(RRR)
+    model, legs = designs(spec)
+    from mechsyn.balance.counterrotation import rotors_for
+
+    rotors = [rotors_for(leg, -1.0) for leg in legs]
+    m, d = _compiled(three_rrr(spec, "counterrotation", "fixed").xml)
+    q = model.home + np.array([0.05, -0.03, 0.1])
+    for name, v in start_qpos(model, legs, rotors, q, False).items():
+        d.qpos[m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)]] = v
+    mujoco.mj_forward(m, d)
+    eq = d.efc_type[:d.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY
+    assert np.max(np.abs(d.efc_pos[:d.nefc][eq])) < 1e-12
+    # the platform is where mechsyn puts it
+    site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "platform_joint2")
+    assert np.allclose(d.site_xpos[site][:2], model.points(q)[1], atol=1e-12)
