@@ -19,6 +19,7 @@ _LAZY = {
     "counterrotation": ("mechsyn.balance.counterrotation", "counterrotation"),
     "plan_trajectory": ("mechsyn.balance.trajectory", "plan"),
     "optimize_balance": ("mechsyn.balance.optimize", "optimize"),
+    "synthesize": ("mechsyn.synthesis.stable_states", "synthesize"),
     "simulate": ("mechsyn.dynamics.simulate", "simulate"),
     "control": ("mechsyn.dynamics.control", "control"),
 }

@@ -116,7 +116,8 @@ def equilibrium_figure(model, eq: dict[str, Any], number: int) -> Callable[[Path
     return write
 
 
-def stable_overview_figure(model, eqs: list[dict[str, Any]], numbers: list[int]) -> Callable[[Path], None]:
+def stable_overview_figure(model, eqs: list[dict[str, Any]], numbers: list[int],
+                           title: str = "Stable equilibria") -> Callable[[Path], None]:
     """Every stable equilibrium in its own panel, all panels on one scale (shared axes), no empty cells."""
     def write(path: Path) -> None:
         plt = _plt()
@@ -141,14 +142,14 @@ def stable_overview_figure(model, eqs: list[dict[str, Any]], numbers: list[int])
         for ax in axes.flat[:n]:
             ax.set_xlabel("x (m)")
             ax.tick_params(labelbottom=True)
-        fig.suptitle("Stable equilibria, to one scale (springs: red compressed, blue tension; + COM)")
+        fig.suptitle(f"{title}, to one scale\n(springs: red compressed, blue tension; + COM)")
         _save(plt, fig, path, 100)
 
     return write
 
 
-def energy_map_figure(model, result: dict[str, Any], phi: float) -> Callable[[Path], None]:
-    """V over (x, y) at fixed phi, with the equilibria marked (filled: on this slice)."""
+def energy_map_figure(model, result: dict[str, Any], phi: float, targets: list | None = None) -> Callable[[Path], None]:
+    """V over (x, y) at fixed phi, with the equilibria marked (filled: on this slice) and optional target poses."""
     from mechsyn.statics.energy import energy
 
     def write(path: Path) -> None:
@@ -177,6 +178,8 @@ def energy_map_figure(model, result: dict[str, Any], phi: float) -> Callable[[Pa
                     label=label if (label, on) not in shown and on else None)
             shown.add((label, on))
         ax.plot(model.base[:, 0], model.base[:, 1], "k^", ms=8, label="base anchors")
+        for j, t in enumerate(targets or []):
+            ax.plot(t[0], t[1], "*", ms=16, mfc="none", mec="#ff7f0e", mew=1.6, label="target" if j == 0 else None)
         ax.set_title(f"Spring energy V(x, y) at phi = {num(phi, '.4f')} rad\n(hollow markers: equilibria at other phi)")
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")

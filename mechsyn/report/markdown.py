@@ -194,6 +194,41 @@ def optimization_lines(result: dict[str, Any]) -> list[str]:
     return lines
 
 
+def synthesis_report(result: dict[str, Any], figures: list[tuple[str, str]]) -> str:
+    """report.md of `mechsyn synthesize`: targets, the design, the whole equilibrium set, robustness."""
+    lines = [f"# Synthesis of {result['mechanism']}: {result['status']}", "",
+             f"Varied: {result['vary']}; margin {num(result['margin'], '.4g')} N/m (least eigenvalue of the Hessian, "
+             f"rotations scaled by the frame length); only the targets stable: {'yes' if result['only'] else 'no'}; "
+             f"{result['iterations']} optimiser iterations.", ""]
+    if result["miss"]:
+        lines += [f"**Not met**: {result['miss']}. The design below is the closest found.", ""]
+    lines += ["| target | x (m) | y (m) | phi (rad) | distance to the equilibrium (m) | least eigenvalue (N/m) |",
+              "|---|---|---|---|---|---|"]
+    for j, a in enumerate(result["achieved"]):
+        x, y, p = a["target"]
+        lines.append(f"| {j + 1} | {num(x, '.6g')} | {num(y, '.6g')} | {num(p, '.6g')} | {num(a['distance'], '.2e')} | "
+                     f"{num(a['min_eigenvalue'], '.4g')} |")
+    eqs = result["equilibria"]["equilibria"]
+    lines += ["", f"## The whole equilibrium set of the design ({len(eqs)}, {sum(e['stable'] for e in eqs)} stable)", "",
+              "| # | x (m) | y (m) | phi (rad) | energy (J) | stable |", "|---|---|---|---|---|---|"]
+    for i, e in enumerate(eqs):
+        p = e["pose"]
+        lines.append(f"| {i} | {num(p['x'], '.6f')} | {num(p['y'], '.6f')} | {num(p['phi'], '.6f')} | "
+                     f"{num(e['energy'], '.6g')} | {'yes' if e['stable'] else 'no'} |")
+    lines += ["", "## Robustness", "", "The relative change of one spring parameter (the others held) at which each "
+              "target state stops being stable (its nearest fold), searched down to 0.1 x (free lengths 0.01 x) and up "
+              "to 10 x.", "", "| target | parameter | value | decrease | increase |", "|---|---|---|---|---|"]
+    for j, r in enumerate(result["robustness"]):
+        for row in r["parameters"]:
+            dec = num(100 * row["decrease"], "+.4g") + " %" if row["decrease"] is not None else "none"
+            inc = num(100 * row["increase"], "+.4g") + " %" if row["increase"] is not None else "none"
+            lines.append(f"| {j + 1} | {row['parameter']} | {num(row['value'], '.6g')} | {dec} | {inc} |")
+    lines += ["", "The design as a spec: [synthesized.yaml](synthesized.yaml) (`mechsyn equilibria synthesized.yaml` "
+              "confirms it).", ""]
+    lines += figure_lines(figures)
+    return "\n".join(lines) + "\n"
+
+
 def trajectory_report(result: dict[str, Any], figures: list[tuple[str, str]], animation: str | None = None) -> str:
     """report.md for `mechsyn balance --method trajectory`; `animation`: the GIF's file name, linked."""
     v, inv = result["verification"], result["invariant"]

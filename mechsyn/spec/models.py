@@ -227,6 +227,37 @@ class Balance(Model):
     optimize: Optimize | None = None
 
 
+class SynthesisBounds(Model):
+    stiffness: tuple[Stiffness, Stiffness] | None = Field(None, description="range of every spring's stiffness "
+                                                         "(N/m); default 0.1 x the smallest to 10 x the largest given")
+    free_length: tuple[Length, Length] | None = Field(None, description="range of every free length (m); default "
+                                                      "0.1 x the smallest to 10 x the largest given")
+    anchor_box: Annotated[float, Field(strict=True, gt=0, le=MAX_COORDINATE)] | None = Field(
+        None, description="each anchor coordinate (base and platform) within this of its given value (m); default "
+        "half the frame length")
+
+    @model_validator(mode="after")
+    def _ordered(self) -> "SynthesisBounds":
+        for name in ("stiffness", "free_length"):
+            b = getattr(self, name)
+            if b is not None and not b[0] < b[1]:
+                raise ValueError(f"{name}: the lower bound {b[0]:g} must be below the upper bound {b[1]:g}")
+        return self
+
+
+class Synthesis(Model):
+    """Settings of `mechsyn synthesize` (the command line's --stable, --vary, --margin and --only override them)."""
+
+    stable: list[tuple[Coordinate, Coordinate, Angle]] = Field(min_length=1, max_length=6, description="target "
+                                                               "poses [x, y, phi] (m, m, rad) to make stable")
+    vary: Literal["springs", "anchors", "all"] = Field("anchors", description="what may change")
+    margin: Annotated[float, Field(strict=True, gt=0, le=STIFFNESS_RANGE[1])] | None = Field(
+        None, description="least eigenvalue of the scaled Hessian at every target (N/m); default 0.01 x the largest "
+        "stiffness")
+    only: bool = Field(False, description="no stable equilibrium besides the targets")
+    bounds: SynthesisBounds = Field(default_factory=SynthesisBounds)
+
+
 class SweepVary(Model):
     field: str = Field(min_length=1, max_length=300, description="YAML path of a number in this spec, e.g. "
                        "mechanism.springs.free_length or mechanism.base.anchors[1][1]")
@@ -257,3 +288,4 @@ class Spec(Model):
     analysis: Analysis | None = None
     balance: Balance | None = None
     sweep: Sweep | None = None
+    synthesis: Synthesis | None = None

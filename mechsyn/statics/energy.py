@@ -37,7 +37,7 @@ class Terms:
 def terms(model: SpringRPRModel, q: np.ndarray) -> Terms:
     q = np.asarray(q, float)
     c, s = np.cos(q[..., 2])[..., None], np.sin(q[..., 2])[..., None]
-    px, py = model.platform[:, 0], model.platform[:, 1]
+    px, py = model.platform[..., 0], model.platform[..., 1]  # [..., k]: a batch of models broadcasts
     r = np.stack([c * px - s * py, s * px + c * py], -1)
     d = q[..., None, :2] + r - model.base
     l = np.sqrt(d[..., 0] ** 2 + d[..., 1] ** 2)
@@ -62,21 +62,27 @@ def gradient(model: SpringRPRModel, q: np.ndarray) -> np.ndarray:
     return np.einsum("...i,...ij->...j", model.stiffness * t.e, _g(t))
 
 
-def energy_gradient_hessian(model: SpringRPRModel, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(V (...), grad V (..., 3), hess V (..., 3, 3)) in one pass."""
+def length_derivatives(model: SpringRPRModel, q: np.ndarray) -> tuple[Terms, np.ndarray, np.ndarray]:
+    """(terms, dl_i/dq (..., 3, 3), d2l_i/dq2 (..., 3 springs, 3, 3)) of every spring length."""
     t = terms(model, q)
-    k = model.stiffness
     g = _g(t)
-    V = 0.5 * np.sum(k * t.e**2, axis=-1)
-    grad = np.einsum("...i,...ij->...j", k * t.e, g)
     # D_i^T (I - u u^T) D_i = w w^T with w = D_i^T n_i, n_i = perp(u_i) (unit normal): rank one in 2-D.
     n = np.stack([-t.u[..., 1], t.u[..., 0]], -1)
     pr = np.stack([-t.r[..., 1], t.r[..., 0]], -1)  # perp(r_i) = dB_i/dphi
     w = np.concatenate([n, np.sum(n * pr, -1)[..., None]], -1)
     with np.errstate(invalid="ignore", divide="ignore"):
-        curv = np.einsum("...i,...ij,...ik->...jk", k * t.e / t.l, w, w)
-    H = np.einsum("...i,...ij,...ik->...jk", k, g, g) + curv
-    H[..., 2, 2] -= np.sum(k * t.e * np.sum(t.u * t.r, -1), -1)
+        C = np.einsum("...ij,...ik->...ijk", w, w) / t.l[..., None, None]
+    C[..., 2, 2] -= np.sum(t.u * t.r, -1)
+    return t, g, C
+
+
+def energy_gradient_hessian(model: SpringRPRModel, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(V (...), grad V (..., 3), hess V (..., 3, 3)) in one pass: hess V = sum k_i (g_i g_i^T + e_i d2l_i)."""
+    t, g, C = length_derivatives(model, q)
+    k = model.stiffness
+    V = 0.5 * np.sum(k * t.e**2, axis=-1)
+    grad = np.einsum("...i,...ij->...j", k * t.e, g)
+    H = np.einsum("...i,...ij,...ik->...jk", k, g, g) + np.einsum("...i,...ijk->...jk", k * t.e, C)
     return V, grad, H
 
 

@@ -1,0 +1,150 @@
+"""`mechsyn synthesize`: springs and anchors that make target poses stable equilibria."""
+
+from __future__ import annotations
+
+import enum
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from mechsyn.cli.common import FORCE_OPTION, OUT_OPTION, SPEC_ARGUMENT, check_out, emit, fail, guard, load, say, write_out
+
+
+class Vary(str, enum.Enum):
+    springs = "springs"
+    anchors = "anchors"
+    all = "all"
+
+
+class OutFormat(str, enum.Enum):
+    table = "table"
+    json = "json"
+    yaml = "yaml"
+
+
+def _pose(text: str) -> list[float]:
+    import math
+
+    try:
+        v = [float(p) for p in text.split(",")]
+    except ValueError:
+        v = []
+    if len(v) != 3 or not all(math.isfinite(x) for x in v):
+        raise fail(f"--stable {text!r}: give a pose as X,Y,PHI (m, m, rad)")
+    return v
+
+
+def synthesize(
+    spec: str = SPEC_ARGUMENT,
+    stable: Optional[list[str]] = typer.Option(None, "--stable", metavar="X,Y,PHI", show_default=False,
+                                               help="A target pose (m, m, rad) to make a stable equilibrium; repeat "
+                                               "for several. Default: the spec's synthesis.stable."),
+    vary: Optional[Vary] = typer.Option(None, show_default=False, help="What may change: the springs' stiffness and "
+                                        "free length, the anchors (base and platform), or all. Default: "
+                                        "synthesis.vary, else anchors."),
+    margin: Optional[float] = typer.Option(None, min=1e-300, max=1e12, show_default=False,
+                                           help="Least eigenvalue of the Hessian at every target, rotations scaled by "
+                                           "the frame length (N/m). Default: synthesis.margin, else 0.01 x the "
+                                           "largest stiffness."),
+    only: Optional[bool] = typer.Option(None, "--only/--not-only", show_default=False,
+                                        help="No stable equilibrium besides the targets (checked with the complete "
+                                        "equilibrium set)."),
+    fmt: OutFormat = typer.Option(OutFormat.table, "--format", "-f", help="table, json, or yaml (the synthesised spec "
+                                  "alone on stdout)."),
+    out: Optional[Path] = OUT_OPTION,
+    force: bool = FORCE_OPTION,
+) -> None:
+    """Synthesise a spring-3rpr: springs and/or anchors that make the target poses stable equilibria. Writes the
+    design as a spec (synthesized.yaml with --out). Exit 1 when the request is not met (the closest design
+    is given with its miss), 2 when it cannot be (the reason is said)."""
+    s = load(spec)
+    targets = [_pose(t) for t in stable] if stable else None
+    check_out(out, force)
+
+    def work():
+        from mechsyn.synthesis.stable_states import synthesize as run
+
+        r = run(s, targets, vary.value if vary else None, margin, only)
+        return {"result": r, "spec": r.spec}
+
+    from mechsyn.report.jsonify import plain
+
+    raw = _guarded(work, spec)
+    synth_spec = raw["spec"]
+    result = guard(lambda: {k: v for k, v in raw["result"].__dict__.items() if k != "spec"}, spec)
+    result["result_spec"] = raw["result"].result_spec
+
+    def files():
+        from mechsyn.model.spring_rpr import SpringRPRModel
+        from mechsyn.report import figures
+        from mechsyn.report.jsonify import dumps
+        from mechsyn.report.markdown import synthesis_report
+
+        model = SpringRPRModel.from_spec(synth_spec)
+        eqs = result["equilibria"]["equilibria"]
+        chosen = [_closest(eqs, a["pose"]) for a in result["achieved"] if a["pose"] is not None]
+        phi = result["targets"][0][2]
+        caps = [("targets.png", "The synthesised platform at each target stable state"),
+                ("energy-map.png", f"Spring energy at phi = {phi:g} rad, the targets marked (stars)")]
+        return {"result.json": dumps(result), "synthesized.yaml": result["result_spec"],
+                "targets.png": figures.stable_overview_figure(model, chosen, list(range(1, len(chosen) + 1)),
+                                                              title="Target stable states of the synthesised design"),
+                "energy-map.png": figures.energy_map_figure(model, result["equilibria"], phi, result["targets"]),
+                "report.md": synthesis_report(result, caps)}
+
+    write_out(out, files, force)
+    if fmt is OutFormat.yaml:
+        import sys
+
+        sys.stdout.write(result["result_spec"])
+    else:
+        from mechsyn.cli.common import Format
+
+        emit(Format(fmt.value), result, lambda: _table(result))
+    if result["status"] != "ok":
+        say("not met", "bold red", result["miss"])
+        raise typer.Exit(1)
+    _ = plain
+
+
+def _guarded(fn, spec: str):
+    from mechsyn.errors import AnalysisError
+
+    try:
+        return fn()
+    except AnalysisError as exc:
+        raise fail(f"{spec}: {exc}") from None
+
+
+def _closest(eqs: list[dict], pose: list[float]) -> dict:
+    import math
+
+    return min(eqs, key=lambda e: math.hypot(e["pose"]["x"] - pose[0], e["pose"]["y"] - pose[1])
+               + abs(math.remainder(e["pose"]["phi"] - pose[2], 2 * math.pi)))
+
+
+def _table(result: dict):
+    from rich.console import Group
+    from rich.table import Table
+    from rich.text import Text
+
+    from mechsyn.report.numbers import num
+    from mechsyn.report.tables import user
+
+    t = Table(title=f"{user(result['mechanism'])}: synthesis ({result['vary']} varied): {result['status']}")
+    for col in ("target", "x (m)", "y (m)", "phi (rad)", "distance (m)", "min eigenvalue (N/m)", "nearest fold"):
+        t.add_column(col, justify="right")
+    rob = {tuple(r["pose"]): r for r in result["robustness"]}
+    for j, a in enumerate(result["achieved"]):
+        r = rob.get(tuple(a["pose"])) if a["pose"] else None
+        near = r["nearest"] if r else None
+        fold = (f"{near['parameter']} {num(100 * near['relative_change'], '+.3g')} %" if near else "none within range")
+        t.add_row(str(j + 1), *(num(v, ".6f") for v in a["target"]), num(a["distance"], ".1e"),
+                  num(a["min_eigenvalue"], ".4g"), fold)
+    eqs = result["equilibria"]["equilibria"]
+    lines = [f"the design has {len(eqs)} equilibria, {sum(e['stable'] for e in eqs)} stable; margin asked "
+             f"{num(result['margin'], '.4g')} N/m; {result['iterations']} optimiser iterations"]
+    if result["miss"]:
+        lines.append(f"miss: {result['miss']}")
+    return Group(t, Text("\n".join(lines)))

@@ -1,0 +1,1 @@
+"""Synthesis: designs that meet goals (stable states where the designer wants them)."""

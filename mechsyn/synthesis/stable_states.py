@@ -1,0 +1,549 @@
+"""Synthesis of a spring 3-RPR: springs and anchors that make given poses stable equilibria.
+
+Unknowns: the varied spring parameters k_i, L_i ("springs"), anchor positions A_i, P_i ("anchors"), or
+both ("all"). Conditions at every target pose q_j: grad V(q_j) = 0, and every eigenvalue of the scaled
+Hessian S H(q_j) S, S = diag(1, 1, 1/l) (N/m; l the frame length of the given spec, so a rotation counts
+as the arc it moves a point at distance l) at least `margin`; every value within its bounds.
+
+Springs only: with u_i = k_i and w_i = k_i L_i, grad V = sum_i (u_i l_i - w_i) g_i and
+H = sum_i u_i g_i g_i^T + (u_i l_i - w_i) C_i are linear in (u, w) (l_i, g_i = dl_i/dq, C_i =
+d2l_i/dq2 at the targets). The equilibrium conditions are a homogeneous linear system G z = 0 in
+z = (u, w) (3 rows per target, 6 columns): its null space is the whole family of solutions (none but
+z = 0 when G has full rank 6, e.g. two generic targets: then the anchors must vary). The bounds are
+linear (k_lo <= u <= k_hi, L_lo u <= w <= L_hi u) and the margin conditions are concave in z, so the
+best margin is a convex problem, solved by SLSQP over the null-space coordinates.
+
+Anchors (or all): nonlinear. SLSQP from the given design and seeded random starts in the bounds
+minimises the scaled change from the given design under grad V(q_j) = 0, the margins and spring lengths
+at the targets of at least MIN_LENGTH frame lengths; then a minimum-norm Gauss-Newton polish makes
+grad V = 0 hold to round-off.
+
+With `only`, a candidate must have no stable equilibrium but the targets (the complete equilibrium set,
+`mechsyn.statics.equilibria`); further candidates come from further starts, or for springs from other
+points of the feasible family.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from mechsyn.errors import AnalysisError
+from mechsyn.model.geometry import frozen
+from mechsyn.model.spring_rpr import SpringRPRModel
+from mechsyn.statics.energy import energy_gradient_hessian, length_derivatives
+from mechsyn.statics.normalize import frame_of
+
+MIN_LENGTH = 1e-3  # spring length at a target, at least, in frame lengths
+STARTS = 24  # nonlinear starts (the given design first)
+CANDIDATES = 16  # spring-family points tried for `only`
+SEED = 12
+
+
+class Infeasible(AnalysisError):
+    """The request cannot be met; the message says why."""
+
+
+@dataclass(frozen=True)
+class Request:
+    targets: np.ndarray  # (n, 3) poses (m, m, rad)
+    vary: str  # springs, anchors, all
+    margin: float  # N/m, on S H S
+    only: bool
+    stiffness: tuple[float, float]  # N/m, for every spring
+    free_length: tuple[float, float]  # m
+    anchor_box: float  # m: each anchor coordinate within this of its given value
+
+
+@dataclass
+class Outcome:
+    model: SpringRPRModel
+    status: str  # "ok" or "not met"
+    iterations: int
+    miss: str = ""
+    margins: list[float] = field(default_factory=list)
+    extra_stable: int = 0
+
+
+def defaults(model: SpringRPRModel) -> dict:
+    f = frame_of(model)
+    return {"margin": 0.01 * f.k_ref, "stiffness": (0.1 * float(model.stiffness.min()), 10.0 * float(model.stiffness.max())),
+            "free_length": (0.1 * float(model.free_length.min()), 10.0 * float(model.free_length.max())),
+            "anchor_box": 0.5 * f.ell}
+
+
+def _scaled_hessians(model: SpringRPRModel, Q: np.ndarray, ell: float) -> np.ndarray:
+    H = energy_gradient_hessian(model, Q)[2]
+    S = np.diag([1.0, 1.0, 1.0 / ell])
+    return S @ H @ S
+
+
+def margins(model: SpringRPRModel, Q: np.ndarray, ell: float) -> np.ndarray:
+    """Smallest eigenvalue of S H S at each target (N/m)."""
+    return np.linalg.eigvalsh(_scaled_hessians(model, Q, ell))[:, 0]
+
+
+# --- springs: the linear structure -------------------------------------------------------------------
+
+
+def linear_system(model: SpringRPRModel, Q: np.ndarray, ell: float) -> tuple[np.ndarray, np.ndarray]:
+    """(G (3n, 6): grad V at the targets = G z; Hs (n, 6, 3, 3): S H S at target j = sum_c z_c Hs[j, c])."""
+    t, g, C = length_derivatives(model, Q)  # g (n, 3 springs, 3), C (n, 3, 3, 3)
+    n = len(Q)
+    G = np.zeros((n, 3, 6))
+    Hs = np.zeros((n, 6, 3, 3))
+    S = np.diag([1.0, 1.0, 1.0 / ell])
+    for i in range(3):
+        G[:, :, i] = t.l[:, i, None] * g[:, i]
+        G[:, :, 3 + i] = -g[:, i]
+        Hu = np.einsum("nj,nk->njk", g[:, i], g[:, i]) + t.l[:, i, None, None] * C[:, i]
+        Hs[:, i] = S @ Hu @ S
+        Hs[:, 3 + i] = -(S @ C[:, i] @ S)
+    return G.reshape(3 * n, 6), Hs
+
+
+def null_space(G: np.ndarray, tol: float = 1e-10) -> np.ndarray:
+    _, sv, Vt = np.linalg.svd(G)
+    rank = int(np.sum(sv > tol * (sv[0] if sv.size else 1.0)))
+    return Vt[rank:].T
+
+
+def springs_family(model: SpringRPRModel, req: Request, ell: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(N: null-space basis (6, d), G, Hs); Infeasible when only z = 0 solves the equilibrium conditions."""
+    G, Hs = linear_system(model, req.targets, ell)
+    N = null_space(G)
+    if N.shape[1] == 0:
+        raise Infeasible(f"with the anchors fixed, grad V at the targets is linear and homogeneous in (k_i, k_i L_i): "
+                         f"{G.shape[0]} equations in 6 unknowns of full rank, so only k = 0 makes every target an "
+                         "equilibrium; let the anchors vary (--vary anchors or all)")
+    return N, G, Hs
+
+
+def _spring_solve(N, Hs, req: Request, objective: np.ndarray | None, z0: np.ndarray):
+    """max t (or max objective . z with t >= margin) over z = N y within the bounds; (z, t)."""
+    from scipy.optimize import minimize
+
+    d = N.shape[1]
+    klo, khi = req.stiffness
+    llo, lhi = req.free_length
+    scale = max(abs(khi), 1.0)
+
+    def z_of(x):
+        return N @ x[:d]
+
+    def lam(x):
+        z = z_of(x)
+        return np.linalg.eigvalsh(np.einsum("c,ncjk->njk", z, Hs))[:, 0]
+
+    cons = [{"type": "ineq", "fun": lambda x: np.concatenate([z_of(x)[:3] - klo, khi - z_of(x)[:3]]) / scale},
+            {"type": "ineq", "fun": lambda x: np.concatenate([z_of(x)[3:] - llo * z_of(x)[:3],
+                                                               lhi * z_of(x)[:3] - z_of(x)[3:]]) / scale}]
+    if objective is None:
+        cons.append({"type": "ineq", "fun": lambda x: (lam(x) - x[d]) / scale})
+        fun = lambda x: -x[d] / scale  # noqa: E731
+    else:
+        cons.append({"type": "ineq", "fun": lambda x: (lam(x) - req.margin) / scale})
+        fun = lambda x: -float(objective @ z_of(x)) / scale  # noqa: E731
+    y0 = np.linalg.lstsq(N, z0, rcond=None)[0]
+    x0 = np.append(y0, float(np.min(lam(np.append(y0, 0.0)))))
+    res = minimize(fun, x0, method="SLSQP", constraints=cons, options={"maxiter": 500, "ftol": 1e-14})
+    z = z_of(res.x)
+    return z, float(np.min(lam(res.x))), res.nit
+
+
+def _feasible_z(z: np.ndarray, req: Request, tol: float = 1e-9) -> bool:
+    k, w = z[:3], z[3:]
+    klo, khi = req.stiffness
+    llo, lhi = req.free_length
+    return bool(np.all(k >= klo * (1 - tol)) and np.all(k <= khi * (1 + tol)) and np.all(w >= llo * k * (1 - tol))
+                and np.all(w <= lhi * k * (1 + tol)))
+
+
+def _with_springs(model: SpringRPRModel, z: np.ndarray) -> SpringRPRModel:
+    k = np.clip(z[:3], 1e-300, None)
+    return replace(model, stiffness=frozen(k), free_length=frozen(z[3:] / k))
+
+
+def synthesize_springs(model: SpringRPRModel, req: Request, ell: float, accept) -> Outcome:
+    N, G, Hs = springs_family(model, req, ell)
+    z0 = np.concatenate([model.stiffness, model.stiffness * model.free_length])
+    z, t, it = _spring_solve(N, Hs, req, None, z0)
+    if not _feasible_z(z, req) or t < req.margin:
+        raise Infeasible(f"with the anchors fixed, the best the springs can do within the bounds is a smallest "
+                         f"scaled Hessian eigenvalue of {t:.4g} N/m at the targets, below the margin {req.margin:.4g} "
+                         "N/m (or no positive stiffness and free length fits the bounds); let the anchors vary, widen "
+                         "the bounds or lower --margin")
+    candidates = [z]
+    rng = np.random.default_rng(SEED)
+    if not req.only:
+        m = _with_springs(model, z)
+        return Outcome(m, "ok", it, margins=margins(m, req.targets, ell).tolist())
+    if req.only:
+        for _ in range(CANDIDATES):
+            zc, tc, n = _spring_solve(N, Hs, req, rng.normal(size=6), z)
+            it += n
+            if _feasible_z(zc, req) and tc >= req.margin * (1 - 1e-9):
+                candidates.append(zc)
+    best = None
+    for zc in candidates:
+        m = _with_springs(model, zc)
+        extra = accept(m)
+        if extra == 0:
+            return Outcome(m, "ok", it, margins=margins(m, req.targets, ell).tolist())
+        if best is None or extra < best[1]:
+            best = (m, extra)
+    m, extra = best
+    return Outcome(m, "not met", it, miss=f"{extra} stable equilibria besides the targets remain in the closest design",
+                   margins=margins(m, req.targets, ell).tolist(), extra_stable=extra)
+
+
+# --- anchors (and springs): nonlinear ----------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Which entries of (k (3), L (3), A (3, 2), P (3, 2)) vary: a flat parameter vector and its bounds."""
+
+    names: tuple[str, ...]
+    lower: np.ndarray
+    upper: np.ndarray
+    x0: np.ndarray
+    scale: np.ndarray
+
+
+def layout(model: SpringRPRModel, req: Request) -> Layout:
+    names, lo, hi, x0, sc = [], [], [], [], []
+    if req.vary in ("springs", "all"):
+        for i in range(3):
+            names.append(f"k{i}"), lo.append(req.stiffness[0]), hi.append(req.stiffness[1])
+            x0.append(float(np.clip(model.stiffness[i], *req.stiffness))), sc.append(float(model.stiffness.max()))
+        for i in range(3):
+            names.append(f"L{i}"), lo.append(req.free_length[0]), hi.append(req.free_length[1])
+            x0.append(float(np.clip(model.free_length[i], *req.free_length))), sc.append(float(model.free_length.max()))
+    if req.vary in ("anchors", "all"):
+        for arr, tag in ((model.base, "A"), (model.platform, "P")):
+            for i in range(3):
+                for c in range(2):
+                    v = float(arr[i, c])
+                    names.append(f"{tag}{i}{c}"), lo.append(v - req.anchor_box), hi.append(v + req.anchor_box)
+                    x0.append(v), sc.append(req.anchor_box)
+    return Layout(tuple(names), np.array(lo), np.array(hi), np.array(x0), np.array(sc))
+
+
+def apply(model: SpringRPRModel, lay: Layout, x: np.ndarray) -> SpringRPRModel:
+    k, L = np.array(model.stiffness, float), np.array(model.free_length, float)
+    A, P = np.array(model.base, float), np.array(model.platform, float)
+    for name, v in zip(lay.names, x):
+        if name[0] == "k":
+            k[int(name[1])] = v
+        elif name[0] == "L":
+            L[int(name[1])] = v
+        elif name[0] == "A":
+            A[int(name[1]), int(name[2])] = v
+        else:
+            P[int(name[1]), int(name[2])] = v
+    return replace(model, stiffness=frozen(k), free_length=frozen(L), base=frozen(A), platform=frozen(P))
+
+
+def _residual(model: SpringRPRModel, Q: np.ndarray, k_ref: float, ell: float) -> np.ndarray:
+    g = energy_gradient_hessian(model, Q)[1]
+    return (g * np.array([1.0, 1.0, 1.0 / ell])).ravel() / (k_ref * ell)
+
+
+@dataclass(frozen=True)
+class _Batch:
+    """Many models at once, as the energy functions accept them: arrays with leading axes (m, 1)."""
+
+    base: np.ndarray
+    platform: np.ndarray
+    stiffness: np.ndarray
+    free_length: np.ndarray
+
+
+def _batch(model: SpringRPRModel, lay: Layout, X: np.ndarray) -> _Batch:
+    m = len(X)
+    k = np.tile(np.asarray(model.stiffness, float), (m, 1))
+    L = np.tile(np.asarray(model.free_length, float), (m, 1))
+    A = np.tile(np.asarray(model.base, float), (m, 1, 1))
+    P = np.tile(np.asarray(model.platform, float), (m, 1, 1))
+    for c, name in enumerate(lay.names):
+        if name[0] == "k":
+            k[:, int(name[1])] = X[:, c]
+        elif name[0] == "L":
+            L[:, int(name[1])] = X[:, c]
+        elif name[0] == "A":
+            A[:, int(name[1]), int(name[2])] = X[:, c]
+        else:
+            P[:, int(name[1]), int(name[2])] = X[:, c]
+    return _Batch(A[:, None], P[:, None], k[:, None], L[:, None])
+
+
+class _Constraints:
+    """grad V at the targets (scaled), margins and spring lengths of many parameter vectors per call; the
+    Jacobians by central differences, every perturbed vector in one batched evaluation."""
+
+    def __init__(self, model: SpringRPRModel, lay: Layout, Q: np.ndarray, req: Request, ell: float):
+        self.model, self.lay, self.Q, self.req, self.ell = model, lay, Q, req, ell
+        self.k_ref = float(model.stiffness.max())
+        self.S = np.array([1.0, 1.0, 1.0 / ell])
+        self._cache: dict[bytes, tuple] = {}
+
+    def values(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        b = _batch(self.model, self.lay, X)
+        with np.errstate(all="ignore"):
+            t, g, C = length_derivatives(b, self.Q)
+            k = b.stiffness
+            grad = np.einsum("...i,...ij->...j", k * t.e, g)
+            H = np.einsum("...i,...ij,...ik->...jk", k, g, g) + np.einsum("...i,...ijk->...jk", k * t.e, C)
+            Hs = H * self.S[:, None] * self.S[None, :]
+            lam = np.linalg.eigvalsh(np.where(np.isfinite(Hs), Hs, 0.0))[..., 0]
+        res = (grad * self.S).reshape(len(X), -1) / (self.k_ref * self.ell)
+        margin = (lam - self.req.margin) / self.k_ref
+        length = t.l.reshape(len(X), -1) / self.ell - MIN_LENGTH
+        return res, margin, length
+
+    def _at(self, x: np.ndarray) -> tuple:
+        key = x.tobytes()
+        if key not in self._cache:
+            if len(self._cache) > 64:
+                self._cache.clear()
+            n = len(x)
+            h = 1e-7 * self.lay.scale
+            X = np.vstack([x[None], x + np.diag(h), x - np.diag(h)])
+            vals = self.values(X)
+            jac = tuple((v[1:n + 1] - v[n + 1:]).T / (2 * h) for v in vals)
+            self._cache[key] = (tuple(v[0] for v in vals), jac)
+        return self._cache[key]
+
+    def scipy(self) -> list[dict]:
+        return [{"type": "eq", "fun": lambda x: self._at(x)[0][0], "jac": lambda x: self._at(x)[1][0]},
+                {"type": "ineq", "fun": lambda x: self._at(x)[0][1], "jac": lambda x: self._at(x)[1][1]},
+                {"type": "ineq", "fun": lambda x: self._at(x)[0][2], "jac": lambda x: self._at(x)[1][2]}]
+
+
+def _polish(model: SpringRPRModel, lay: Layout, x: np.ndarray, cons: _Constraints) -> np.ndarray:
+    """Minimum-norm Gauss-Newton on grad V(q_j) = 0."""
+    for _ in range(20):
+        r = cons.values(x[None])[0][0]
+        if not np.all(np.isfinite(r)) or np.max(np.abs(r)) <= 1e-15:
+            break
+        J = cons._at(x)[1][0]
+        x = x - np.linalg.lstsq(J, r, rcond=None)[0]
+    return x
+
+
+def synthesize_nonlinear(model: SpringRPRModel, req: Request, ell: float, accept) -> Outcome:
+    from scipy.optimize import minimize
+
+    lay = layout(model, req)
+    Q = req.targets
+    k_ref = float(model.stiffness.max())
+    rng = np.random.default_rng(SEED)
+    starts = [lay.x0] + [lay.lower + rng.random(len(lay.x0)) * (lay.upper - lay.lower) for _ in range(STARTS - 1)]
+    bounds = list(zip(lay.lower, lay.upper))
+    best, iterations, found = None, 0, []
+    cons = _Constraints(model, lay, Q, req, ell)
+
+    def obj(x):
+        return float(np.sum(((x - lay.x0) / lay.scale) ** 2))
+
+    def obj_jac(x):
+        return 2 * (x - lay.x0) / lay.scale**2
+
+    for x0 in starts:
+        with np.errstate(all="ignore"):
+            res = minimize(obj, x0, jac=obj_jac, method="SLSQP", bounds=bounds, constraints=cons.scipy(),
+                           options={"maxiter": 200, "ftol": 1e-12})
+        iterations += res.nit
+        x = _polish(model, lay, np.clip(res.x, lay.lower, lay.upper), cons)
+        m = apply(model, lay, x)
+        r = np.max(np.abs(_residual(m, Q, k_ref, ell)))
+        inside = bool(np.all(x >= lay.lower - 1e-12 * lay.scale) and np.all(x <= lay.upper + 1e-12 * lay.scale))
+        lengths_ok = bool(np.all(m.lengths(Q) >= MIN_LENGTH * ell * (1 - 1e-9)))
+        mg = margins(m, Q, ell)
+        if not (r <= 1e-12 and inside and lengths_ok and np.all(np.isfinite(mg))):
+            continue
+        if np.min(mg) < req.margin * (1 - 1e-9):
+            if best is None or np.min(mg) > best[1]:
+                best = (m, float(np.min(mg)), None)
+            continue
+        extra = accept(m) if req.only else 0
+        found.append((m, extra, mg))
+        if extra == 0:
+            return Outcome(m, "ok", iterations, margins=mg.tolist())
+    if found:
+        m, extra, mg = min(found, key=lambda t: t[1])
+        return Outcome(m, "not met", iterations, miss=f"{extra} stable equilibria besides the targets remain in the "
+                       f"closest design (of {len(found)} found)", margins=mg.tolist(), extra_stable=extra)
+    if best is not None:
+        m, mg, _ = best
+        return Outcome(m, "not met", iterations, miss=f"the targets are equilibria but the smallest scaled Hessian "
+                       f"eigenvalue reached is {mg:.4g} N/m, below the margin {req.margin:.4g}",
+                       margins=margins(m, Q, ell).tolist())
+    raise Infeasible(f"no design within the bounds makes every target an equilibrium ({STARTS} starts); widen "
+                     "synthesis.bounds (anchor_box, stiffness, free_length) or move the targets")
+
+
+# --- robustness ----------------------------------------------------------------------------------
+
+
+def robustness(model: SpringRPRModel, q: np.ndarray, ell: float) -> dict:
+    """For one stable equilibrium: for every stiffness and free length, the relative change (each sign) at
+    which it stops being stable (`mechsyn.statics.continuation`), within a factor 10 (free lengths: down to
+    1 %); the smallest of them."""
+    from mechsyn.statics.continuation import stability_limit
+
+    rows, nearest = [], None
+    for kind in ("stiffness", "free_length"):
+        for i in range(3):
+            p0 = float(getattr(model, kind)[i])
+            row = {"parameter": f"springs[{i}].{kind}", "value": p0}
+            for sign, factor in (("decrease", 0.01 if kind == "free_length" else 0.1), ("increase", 10.0)):
+                limit = stability_limit(model, q, kind, i, factor, ell)
+                rel = None if limit is None else (limit - p0) / p0
+                row[sign] = rel
+                if rel is not None and (nearest is None or abs(rel) < abs(nearest[1])):
+                    nearest = (row["parameter"], rel)
+            rows.append(row)
+    return {"pose": q.tolist(), "parameters": rows,
+            "nearest": None if nearest is None else {"parameter": nearest[0], "relative_change": nearest[1]}}
+
+
+def request_of(model: SpringRPRModel, targets, vary: str, margin: float | None, only: bool,
+               stiffness=None, free_length=None, anchor_box=None) -> Request:
+    """A checked request (defaults from the given model); Infeasible for targets where a spring has no length."""
+    d = defaults(model)
+    Q = np.atleast_2d(np.asarray(targets, float))
+    if Q.shape[1] != 3 or len(Q) == 0:
+        raise Infeasible("give each target pose as X,Y,PHI (m, m, rad)")
+    req = Request(Q, vary, d["margin"] if margin is None else float(margin), only,
+                  tuple(stiffness) if stiffness else d["stiffness"], tuple(free_length) if free_length else d["free_length"],
+                  d["anchor_box"] if anchor_box is None else float(anchor_box))
+    if vary == "springs":
+        l = model.lengths(Q)
+        ell = frame_of(model).ell
+        bad = np.argwhere(l < MIN_LENGTH * ell)
+        if bad.size:
+            j, i = bad[0]
+            raise Infeasible(f"target {j + 1}: spring {i + 1} would have length {l[j, i]:.3g} m (its anchors meet): "
+                             "no spring can hold a platform there; move the target or let the anchors vary")
+    for name, (lo, hi) in (("stiffness", req.stiffness), ("free_length", req.free_length)):
+        if not 0 < lo < hi:
+            raise Infeasible(f"synthesis.bounds.{name}: need 0 < low < high (got [{lo:g}, {hi:g}])")
+    if not req.anchor_box > 0:
+        raise Infeasible("synthesis.bounds.anchor_box: must be positive")
+    if not req.margin > 0:
+        raise Infeasible("synthesis.margin: must be positive (N/m)")
+    for j in range(len(Q)):
+        for k in range(j):
+            if np.allclose(Q[j], Q[k], rtol=0, atol=1e-9):
+                raise Infeasible(f"targets {k + 1} and {j + 1} are the same pose")
+    return req
+
+
+def run(model: SpringRPRModel, req: Request, accept) -> Outcome:
+    ell = frame_of(model).ell
+    if req.vary == "springs":
+        return synthesize_springs(model, req, ell, accept)
+    return synthesize_nonlinear(model, req, ell, accept)
+
+
+
+# --- the spec in, the spec out ------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class SynthesisResult:
+    mechanism: str
+    targets: list[list[float]]
+    vary: str
+    margin: float
+    bounds: dict
+    only: bool
+    status: str  # "ok", or "not met" (the closest design, with its miss)
+    miss: str
+    iterations: int
+    result_spec: str  # YAML of the synthesised design
+    achieved: list[dict]
+    equilibria: object  # EquilibriaResult of the synthesised design
+    robustness: list[dict]
+    spec: object = None  # the synthesised Spec (not in the JSON)
+
+
+def spec_with(spec, model: SpringRPRModel):
+    """`spec` with the model's springs and anchors (three springs listed) and without `synthesis`."""
+    from mechsyn.spec.models import Spring
+
+    mech = spec.mechanism
+    springs = tuple(Spring(stiffness=float(k), free_length=float(L), damping=float(s.damping))
+                    for k, L, s in zip(model.stiffness, model.free_length, mech.spring_list()))
+    new = mech.model_copy(update={
+        "base": mech.base.model_copy(update={"anchors": tuple(tuple(float(v) for v in a) for a in model.base)}),
+        "platform": mech.platform.model_copy(update={"anchors": tuple(tuple(float(v) for v in p) for p in model.platform)}),
+        "springs": springs})
+    return spec.model_copy(update={"mechanism": new, "synthesis": None})
+
+
+def synthesize(spec, targets=None, vary: str | None = None, margin: float | None = None, only: bool | None = None,
+               with_robustness: bool = True) -> SynthesisResult:
+    """Synthesise springs and/or anchors of a spring-3rpr spec so the targets are stable equilibria (module
+    docstring); the command line's values override the spec's `synthesis` section."""
+    from mechsyn.errors import require_spec
+    from mechsyn.spec.loader import dump_spec, load_spec
+    from mechsyn.spec.models import SpringRPR
+    from mechsyn.statics.equilibria import equilibria
+
+    spec = require_spec(spec)
+    if not isinstance(spec.mechanism, SpringRPR):
+        raise AnalysisError(f"mechanism.type: synthesis needs type spring-3rpr (got {spec.mechanism.type})")
+    sec = spec.synthesis
+    if targets is None:
+        if sec is None:
+            raise AnalysisError("give target poses with --stable X,Y,PHI (or a synthesis section in the spec)")
+        targets = [list(t) for t in sec.stable]
+    b = sec.bounds if sec is not None else None
+    model = SpringRPRModel.from_spec(spec)
+    req = request_of(model, targets, vary or (sec.vary if sec else "anchors"),
+                     margin if margin is not None else (sec.margin if sec else None),
+                     bool(only if only is not None else (sec.only if sec else False)),
+                     b.stiffness if b else None, b.free_length if b else None, b.anchor_box if b else None)
+    ell = frame_of(model).ell
+
+    def extra_stable(m: SpringRPRModel) -> int:
+        r = equilibria(spec_with(spec, m))
+        return sum(1 for e in r.equilibria if e.stable and _nearest(req.targets, e.pose, ell)[1] > 1e-6 * ell)
+
+    out = run(model, req, extra_stable)
+    final = load_spec(dump_spec(spec_with(spec, out.model)))  # exactly what synthesized.yaml will hold
+    result = equilibria(final)
+    fm = SpringRPRModel.from_spec(final)
+    achieved = []
+    for j, q in enumerate(req.targets):
+        stable = [e for e in result.equilibria if e.stable]
+        if stable:
+            e, dist = min(((e, _nearest(q[None], e.pose, ell)[1]) for e in stable), key=lambda t: t[1])
+            pose = [e.pose["x"], e.pose["y"], e.pose["phi"]]
+        else:
+            pose, dist = None, math.inf
+        achieved.append({"target": q.tolist(), "pose": pose, "distance": dist,
+                         "min_eigenvalue": float(margins(fm, q[None], ell)[0])})
+    status = out.status
+    miss = out.miss
+    if any(a["distance"] > 1e-9 * max(1.0, ell) for a in achieved) and status == "ok":
+        status, miss = "not met", "a target is not among the synthesised design's stable equilibria to round-off"
+    rob = [robustness(fm, np.array(a["pose"]), ell) for a in achieved if a["pose"] is not None] if with_robustness else []
+    return SynthesisResult(
+        mechanism=spec.name, targets=req.targets.tolist(), vary=req.vary, margin=req.margin,
+        bounds={"stiffness": list(req.stiffness), "free_length": list(req.free_length), "anchor_box": req.anchor_box},
+        only=req.only, status=status, miss=miss, iterations=out.iterations, result_spec=dump_spec(final),
+        achieved=achieved, equilibria=result, robustness=rob, spec=final)
+
+
+def _nearest(Q: np.ndarray, pose: dict, ell: float) -> tuple[int, float]:
+    q = np.array([pose["x"], pose["y"], pose["phi"]])
+    d = [math.sqrt((q[0] - t[0]) ** 2 + (q[1] - t[1]) ** 2 + (ell * math.remainder(q[2] - t[2], 2 * math.pi)) ** 2)
+         for t in np.atleast_2d(Q)]
+    j = int(np.argmin(d))
+    return j, float(d[j])
