@@ -1,0 +1,392 @@
+"""Equilibrium branches of the spring 3-RPR under one parameter, by pseudo-arclength continuation, with
+their folds (LP) and branch points (BP).
+
+The parameter p is a constant torque tau at base joint A_i (the quasi-static model of `simulate`: the
+potential V(q) - tau theta_i(q), theta_i the absolute angle of leg i, N m) or a spring/anchor value of
+the spec (`mechanism.springs.stiffness`, `mechanism.springs[1].free_length`, `mechanism.base.anchors[2][1]`,
+...; a shared spring mapping changes all three springs). Equilibria solve F(q, p) = grad V = 0.
+
+Continuation works in scaled coordinates Y = (x / l, y / l, phi, p / P) (l the frame length, P the
+parameter's scale): the tangent is the null vector of [F_q F_p] (oriented along the previous one), a
+step of arclength h predicts, Newton on (F = 0, t . (Y - Y_pred) = 0) corrects, and h adapts (halved on a
+failed corrector, grown after an easy one). Events between two points:
+- LP (fold): the tangent's p-component changes sign; located by Newton on the extended system
+  (grad V = 0, H v = 0, |v| = 1; 7 unknowns q, v, p) to round-off;
+- BP (branch point): det [F_q F_p; t^T] changes sign while the tangent's p-component does not; located by
+  bisection along the branch; the branch through it in the other direction of the two-dimensional null
+  space of [F_q F_p] is followed too.
+Derivatives: grad and Hessian of V analytic (`mechsyn.statics.energy`); of the torque term analytic
+(grad theta = w / l, w = D^T perp(u), D = [I | perp(r)]; its Hessian from that of atan2);
+dF/dp analytic for torques, stiffnesses and free lengths, central differences for anchor coordinates.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field, replace
+from typing import Callable
+
+import numpy as np
+
+from mechsyn.errors import AnalysisError
+from mechsyn.model.geometry import frozen
+from mechsyn.model.spring_rpr import SpringRPRModel
+from mechsyn.statics.energy import energy_gradient_hessian, terms
+from mechsyn.statics.normalize import frame_of
+
+MAX_POINTS = 4000  # per branch direction
+COLLAPSE = 1e-4  # frame lengths: a spring this short ends a branch (V is not smooth there)
+
+
+# --- the parameter ------------------------------------------------------------------------------
+
+
+def torque_terms(model: SpringRPRModel, q: np.ndarray, i: int) -> tuple[float, np.ndarray, np.ndarray]:
+    """(theta_i, grad theta_i, hess theta_i) of leg i's absolute angle at pose q."""
+    t = terms(model, q)
+    d, l, u, r = t.d[i], t.l[i], t.u[i], t.r[i]
+    n = np.array([-u[1], u[0]])
+    D = np.array([[1.0, 0.0, -r[1]], [0.0, 1.0, r[0]]])  # dd/dq
+    grad = D.T @ n / l
+    Hd = -(np.outer(n, u) + np.outer(u, n)) / l**2  # hessian of atan2(d_y, d_x) in d
+    H = D.T @ Hd @ D
+    H[2, 2] += float(n @ (-r)) / l  # d2d/dphi2 = -r
+    return math.atan2(d[1], d[0]), grad, H
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """What varies: a torque at one base joint, or one value (or a shared spring value) of the model."""
+
+    name: str  # "torque A1" or the field path
+    kind: str  # "torque", "stiffness", "free_length", "base", "platform"
+    index: tuple  # torque: (leg,); springs: legs changed; anchors: (anchor, coordinate)
+    nominal: float
+    unit: str
+
+    def model_at(self, model: SpringRPRModel, p: float) -> SpringRPRModel:
+        if self.kind == "torque":
+            return model
+        if self.kind in ("stiffness", "free_length"):
+            arr = np.array(getattr(model, self.kind), float)
+            arr[list(self.index)] = p
+            return replace(model, **{self.kind: frozen(arr)})
+        arr = np.array(model.base if self.kind == "base" else model.platform, float)
+        arr[self.index] = p
+        return replace(model, **{self.kind: frozen(arr)})
+
+    def fgh(self, model: SpringRPRModel, q: np.ndarray, p: float) -> tuple[float, np.ndarray, np.ndarray]:
+        """(V, F = grad V, H) of the parametrised potential."""
+        m = self.model_at(model, p)
+        V, g, H = energy_gradient_hessian(m, q)
+        if self.kind == "torque":
+            th, gt, Ht = torque_terms(m, q, self.index[0])
+            return V - p * th, g - p * gt, H - p * Ht
+        return V, g, H
+
+    def dF(self, model: SpringRPRModel, q: np.ndarray, p: float, scale: float) -> np.ndarray:
+        """dF/dp at (q, p)."""
+        if self.kind == "torque":
+            return -torque_terms(model, q, self.index[0])[1]
+        m = self.model_at(model, p)
+        if self.kind in ("stiffness", "free_length"):
+            from mechsyn.statics.energy import _g
+
+            t = terms(m, q)
+            g = _g(t)
+            out = np.zeros(3)
+            for i in self.index:
+                out += t.e[i] * g[i] if self.kind == "stiffness" else -m.stiffness[i] * g[i]
+            return out
+        h = 1e-6 * scale
+        return (self.fgh(model, q, p + h)[1] - self.fgh(model, q, p - h)[1]) / (2 * h)
+
+
+_FIELD = re.compile(r"mechanism\.(springs(?:\[(\d)\])?\.(stiffness|free_length)|(base|platform)\.anchors\[(\d)\]\[(\d)\])$")
+
+
+def parameter_of(spec, model: SpringRPRModel, actuator: str | None, field_path: str | None) -> Parameter:
+    """The continuation parameter: `actuator` ("A1".."A3", a torque) or a spec field path."""
+    if field_path is None:
+        m = re.fullmatch(r"A([123])", actuator or "")
+        if not m:
+            raise AnalysisError(f"--actuator {actuator}: one of A1, A2, A3 (the base joints)")
+        i = int(m.group(1)) - 1
+        return Parameter(f"torque A{i + 1}", "torque", (i,), 0.0, "N m")
+    m = _FIELD.fullmatch(field_path)
+    if not m:
+        raise AnalysisError(f"--parameter {field_path}: not a value the equilibria depend on; use "
+                            "mechanism.springs.stiffness / .free_length (all springs, or springs[i] when the spec "
+                            "lists them), mechanism.base.anchors[i][c] or mechanism.platform.anchors[i][c]")
+    mech = spec.mechanism
+    if m.group(3):
+        kind = m.group(3)
+        listed = isinstance(mech.springs, tuple)
+        if m.group(2) is not None:
+            if not listed:
+                raise AnalysisError(f"--parameter {field_path}: the spec has one spring mapping for all legs; use "
+                                    f"mechanism.springs.{kind}")
+            legs = (int(m.group(2)),)
+            if legs[0] > 2:
+                raise AnalysisError(f"--parameter {field_path}: springs are springs[0] to springs[2]")
+        else:
+            if listed:
+                raise AnalysisError(f"--parameter {field_path}: the spec lists three springs; name one, e.g. "
+                                    f"mechanism.springs[0].{kind}")
+            legs = (0, 1, 2)
+        value = float(getattr(model, kind)[legs[0]])
+        return Parameter(field_path, kind, legs, value, "N/m" if kind == "stiffness" else "m")
+    kind, a, c = m.group(4), int(m.group(5)), int(m.group(6))
+    if a > 2 or c > 1:
+        raise AnalysisError(f"--parameter {field_path}: anchors are [0..2][0..1]")
+    arr = model.base if kind == "base" else model.platform
+    return Parameter(field_path, kind, (a, c), float(arr[a, c]), "m")
+
+
+# --- continuation --------------------------------------------------------------------------------
+
+
+@dataclass
+class Point:
+    p: float
+    q: np.ndarray
+    tangent: np.ndarray  # scaled
+    eig: np.ndarray  # Hessian eigenvalues (ascending)
+
+
+@dataclass
+class Branch:
+    points: list[Point] = field(default_factory=list)
+    end: str = ""
+    closed: bool = False
+
+
+@dataclass(frozen=True)
+class Event:
+    kind: str  # "LP" or "BP"
+    p: float
+    q: np.ndarray
+    branch: int
+    residual: float
+
+
+class Tracer:
+    def __init__(self, model: SpringRPRModel, par: Parameter, lo: float, hi: float):
+        self.model, self.par, self.lo, self.hi = model, par, lo, hi
+        f = frame_of(model)
+        self.ell = f.ell
+        self.k_ref = f.k_ref
+        span = hi - lo
+        self.P = span if span > 0 else 1.0
+        self.S = np.array([self.ell, self.ell, 1.0, self.P])  # Y = y / S
+        self.fscale = np.array([self.k_ref * self.ell, self.k_ref * self.ell, self.k_ref * self.ell**2])
+
+    def F(self, y: np.ndarray) -> np.ndarray:
+        return self.par.fgh(self.model, y[:3], y[3])[1] / self.fscale
+
+    def J(self, y: np.ndarray) -> np.ndarray:
+        """dF/dY (3, 4) in scaled units."""
+        _, _, H = self.par.fgh(self.model, y[:3], y[3])
+        dp = self.par.dF(self.model, y[:3], y[3], self.ell)
+        return np.column_stack([H, dp]) * self.S[None, :] / self.fscale[:, None]
+
+    def tangent(self, y: np.ndarray, prev: np.ndarray | None) -> np.ndarray:
+        _, _, Vt = np.linalg.svd(self.J(y))
+        t = Vt[-1]
+        if prev is not None and t @ prev < 0:
+            t = -t
+        return t
+
+    def correct(self, y_pred: np.ndarray, t: np.ndarray) -> tuple[np.ndarray | None, int]:
+        y = y_pred.copy()
+        for it in range(12):
+            r = np.append(self.F(y), t @ ((y - y_pred) / self.S))
+            A = np.vstack([self.J(y), t])  # the last row acts on the scaled coordinates
+            try:
+                dY = np.linalg.solve(A, -r)
+            except np.linalg.LinAlgError:
+                return None, it
+            y = y + dY * self.S
+            if not np.all(np.isfinite(y)):
+                return None, it
+            if np.max(np.abs(dY)) < 1e-13:
+                return y, it
+        return (y, 12) if np.max(np.abs(self.F(y))) < 1e-11 else (None, 12)
+
+    def info(self, y: np.ndarray, t: np.ndarray) -> Point:
+        _, _, H = self.par.fgh(self.model, y[:3], y[3])
+        return Point(float(y[3]), y[:3].copy(), t, np.linalg.eigvalsh(H))
+
+    def short_spring(self, y: np.ndarray) -> int | None:
+        l = self.par.model_at(self.model, y[3]).lengths(y[:3])
+        bad = np.flatnonzero(l < COLLAPSE * self.ell)
+        return int(bad[0]) if bad.size else None
+
+    def trace(self, y0: np.ndarray, direction: float, stop: Callable[[np.ndarray], bool] | None = None) -> Branch:
+        """One direction from the equilibrium y0 (q, p) until the range ends, a collapse or MAX_POINTS."""
+        t = self.tangent(y0, None)
+        if t[3] * direction < 0 or (t[3] == 0 and direction < 0):
+            t = -t
+        br = Branch([self.info(y0, t)])
+        h, y = 0.02, y0
+        travelled = 0.0
+        hmin, hmax = 1e-7, 0.05
+        for _ in range(MAX_POINTS):
+            y_new, its = self.correct(y + h * t * self.S, t)
+            if y_new is None or np.linalg.norm((y_new - y) / self.S) > 2.5 * h:
+                h /= 2
+                if h < hmin:
+                    br.end = "the corrector failed (the branch could not be continued)"
+                    return br
+                continue
+            t_new = self.tangent(y_new, t)
+            y, t = y_new, t_new
+            if not self.lo <= y[3] <= self.hi:
+                br.end = "left the parameter range"
+                br.points.append(self.info(y, t))
+                return br
+            leg = self.short_spring(y)
+            if leg is not None:
+                br.end = f"spring {leg + 1} collapses (zero length)"
+                return br
+            br.points.append(self.info(y, t))
+            travelled += h
+            if travelled > 10 * h and np.linalg.norm((y - y0) / self.S) < 1.5 * h:
+                br.end = "closed on itself (a loop)"
+                br.closed = True
+                return br
+            h = min(hmax, h * 1.4) if its <= 3 else (h * 0.7 if its > 6 else h)
+        br.end = "point limit"
+        return br
+
+    def augmented_det(self, pt: Point) -> float:
+        y = np.append(pt.q, pt.p)
+        return float(np.linalg.det(np.vstack([self.J(y), pt.tangent])))
+
+    def locate_fold(self, a: Point, b: Point) -> tuple[np.ndarray, float]:
+        """Newton on (F = 0, H v = 0, v.v = 1) from the midpoint of a fold-bracketing step; ((q, p), residual)."""
+        y = np.append((a.q + b.q) / 2, (a.p + b.p) / 2)
+        _, _, H = self.par.fgh(self.model, y[:3], y[3])
+        w, V = np.linalg.eigh(H / self.fscale[:, None] * np.array([self.ell, self.ell, 1.0]))
+        v = V[:, np.argmin(np.abs(w))]
+        x = np.concatenate([y[:3] / self.S[:3], v, [y[3] / self.P]])
+
+        def G(x):
+            q = x[:3] * self.S[:3]
+            p = x[6] * self.P
+            _, g, H = self.par.fgh(self.model, q, p)
+            Hs = H * self.S[None, :3] / self.fscale[:, None]
+            return np.concatenate([g / self.fscale, Hs @ x[3:6], [x[3:6] @ x[3:6] - 1.0]])
+
+        for _ in range(40):
+            r = G(x)
+            if np.max(np.abs(r)) < 1e-14:
+                break
+            Jx = np.empty((7, 7))
+            for c in range(7):
+                e = np.zeros(7)
+                e[c] = 1e-7
+                Jx[:, c] = (G(x + e) - G(x - e)) / 2e-7
+            try:
+                x = x - np.linalg.solve(Jx, r)
+            except np.linalg.LinAlgError:
+                break
+        res = float(np.max(np.abs(G(x))))
+        return np.append(x[:3] * self.S[:3], x[6] * self.P), res
+
+
+def trace_all(spec, model: SpringRPRModel, par: Parameter, lo: float, hi: float,
+              starts: list[np.ndarray]) -> tuple[list[Branch], list[Event], Tracer]:
+    """Every branch through the starting equilibria (at the nominal parameter), both ways, with events; the
+    branches born at branch points are followed too."""
+    tr = Tracer(model, par, lo, hi)
+    branches: list[Branch] = []
+    events: list[Event] = []
+
+    def covered(y: np.ndarray) -> bool:
+        for b in branches:
+            for a, c in zip(b.points[:-1], b.points[1:]):
+                if min(a.p, c.p) - 1e-12 <= y[3] <= max(a.p, c.p) + 1e-12:
+                    s = 0.0 if c.p == a.p else (y[3] - a.p) / (c.p - a.p)
+                    qi = a.q + s * (c.q - a.q)
+                    if np.linalg.norm((qi - y[:3]) / tr.S[:3]) < 1e-3:
+                        return True
+        return False
+
+    queue = [np.append(q, par.nominal) for q in starts]
+    bp_seeds: list[tuple[np.ndarray, np.ndarray]] = []
+    while queue or bp_seeds:
+        if queue:
+            y0 = queue.pop(0)
+            if covered(y0):
+                continue
+            fwd = tr.trace(y0, +1.0)
+            back = tr.trace(y0, -1.0) if not fwd.closed else Branch([fwd.points[0]], "")
+        else:
+            y0, t0 = bp_seeds.pop(0)
+            probe = y0 + 1e-3 * t0 * tr.S
+            corr, _ = tr.correct(probe, t0)
+            if corr is None or covered(corr):
+                continue
+            fwd = tr.trace(corr, +1.0)
+            back = tr.trace(corr, -1.0) if not fwd.closed else Branch([fwd.points[0]], "")
+        pts = list(reversed(back.points)) + fwd.points[1:]
+        b = Branch(pts, end=fwd.end if fwd.closed else f"{back.end}; {fwd.end}", closed=fwd.closed)
+        bid = len(branches)
+        branches.append(b)
+        for a, c in zip(pts[:-1], pts[1:]):
+            if a.tangent[3] * c.tangent[3] < 0 and a.tangent @ c.tangent > 0:
+                y, res = tr.locate_fold(a, c)
+                sv = np.linalg.svd(tr.J(y), compute_uv=False)
+                if np.max(np.abs(y[:3] - (a.q + c.q) / 2) / tr.S[:3]) < 0.5 and sv[-1] > 1e-8 * sv[0]:
+                    events.append(Event("LP", float(y[3]), y[:3], bid, res))
+            elif tr.augmented_det(a) * tr.augmented_det(c) < 0:
+                y, res = _locate_bp(tr, a, c)
+                events.append(Event("BP", float(y[3]), y[:3], bid, res))
+                J = tr.J(y)
+                _, _, Vt = np.linalg.svd(J)
+                basis = Vt[-2:]
+                tc = a.tangent / np.linalg.norm(a.tangent)
+                other = basis[0] - (basis[0] @ tc) * tc
+                if np.linalg.norm(basis[1] - (basis[1] @ tc) * tc) > np.linalg.norm(other):
+                    other = basis[1] - (basis[1] @ tc) * tc
+                if np.linalg.norm(other) > 1e-6:
+                    other /= np.linalg.norm(other)
+                    bp_seeds += [(y, other), (y, -other)]
+    return branches, _dedupe(events, tr), tr
+
+
+def _locate_bp(tr: Tracer, a: Point, c: Point) -> tuple[np.ndarray, float]:
+    """Bisection of det [J; t] along the step from a to c (each trial point corrected onto the branch)."""
+    ya, yc = np.append(a.q, a.p), np.append(c.q, c.p)
+    da = tr.augmented_det(a)
+    ta = a.tangent
+    lo, hi = 0.0, 1.0
+    best = ya
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        guess = ya + mid * (yc - ya)
+        t = ta
+        y, _ = tr.correct(guess, t)
+        if y is None:
+            break
+        pt = tr.info(y, tr.tangent(y, ta))
+        d = tr.augmented_det(pt)
+        best = y
+        if d * da > 0:
+            lo = mid
+        else:
+            hi = mid
+    return best, float(np.max(np.abs(tr.F(best))))
+
+
+def _dedupe(events: list[Event], tr: Tracer) -> list[Event]:
+    out: list[Event] = []
+    for e in sorted(events, key=lambda e: (e.kind, e.p)):
+        if any(o.kind == e.kind and abs(o.p - e.p) <= 1e-8 * tr.P and np.linalg.norm((o.q - e.q) / tr.S[:3]) < 1e-6
+               for o in out):
+            continue
+        out.append(e)
+    return out
+
