@@ -20,6 +20,7 @@ _LAZY = {
     "plan_trajectory": ("mechsyn.balance.trajectory", "plan"),
     "optimize_balance": ("mechsyn.balance.optimize", "optimize"),
     "synthesize": ("mechsyn.synthesis.stable_states", "synthesize"),
+    "branches": ("mechsyn.statics.branches", "branches"),
     "simulate": ("mechsyn.dynamics.simulate", "simulate"),
     "control": ("mechsyn.dynamics.control", "control"),
 }

@@ -7,7 +7,7 @@ from typing import Optional
 import typer
 from typer.core import TyperArgument
 
-from mechsyn.cli import balance, dof, dynamics, equilibria, export, schema, sweep, synthesize, validate
+from mechsyn.cli import balance, branches, dof, dynamics, equilibria, export, schema, sweep, synthesize, validate
 
 
 # Typer 0.29 writes an argument as "{SPEC}..." with its Python type ("<list[str]>") in the help;
@@ -66,6 +66,7 @@ app.command("equilibria")(equilibria.equilibria)
 app.command("balance")(balance.balance)
 app.command("simulate")(dynamics.simulate)
 app.command("control")(dynamics.control)
+app.command("branches")(branches.branches)
 app.command("synthesize")(synthesize.synthesize)
 app.command("export")(export.export)
 app.command("check-mujoco")(export.check_mujoco)

@@ -358,6 +358,44 @@ def pareto_figure(opt: dict[str, Any]) -> Callable[[Path], None]:
     return write
 
 
+def bifurcation_figure(result: dict[str, Any]) -> Callable[[Path], None]:
+    """The parameter against the platform's x and y along every branch: stable solid, unstable dashed, LP and
+    BP marked and labelled."""
+    par = result["parameter"]
+
+    def write(path: Path) -> None:
+        plt = _plt()
+        fig, axes = plt.subplots(2, 1, figsize=(8.4, 7.4), sharex=True)
+        colours = plt.get_cmap("tab10")
+        for ax, key in zip(axes, ("x", "y")):
+            for b in result["branches"]:
+                p = np.array([pt["parameter"] for pt in b["points"]])
+                v = np.array([pt["pose"][key] for pt in b["points"]])
+                st = np.array([pt["stable"] for pt in b["points"]])
+                c = colours(b["id"] % 10)
+                for mask, ls in ((st, "-"), (~st, "--")):
+                    ax.plot(p, np.where(mask, v, np.nan), ls=ls, color=c, lw=1.4 if ls == "-" else 1.0)
+            for e in result["events"]:
+                ax.plot(e["parameter"], e["pose"][key], "o" if e["kind"] == "LP" else "s", ms=6, mfc="white",
+                        mec="black" if e["kind"] == "LP" else "#c0392b", zorder=5)
+                ax.annotate(e["kind"], (e["parameter"], e["pose"][key]), textcoords="offset points", xytext=(5, 4),
+                            fontsize=7)
+            ax.axvline(par["nominal"], color="0.6", lw=0.6)
+            ax.set_ylabel(f"platform {key} (m)")
+            ax.grid(True, lw=0.3, alpha=0.5)
+        axes[0].plot([], [], "k-", label="stable")
+        axes[0].plot([], [], "k--", lw=1.0, label="unstable")
+        axes[0].plot([], [], "o", mfc="white", mec="black", label="LP (fold)")
+        axes[0].plot([], [], "s", mfc="white", mec="#c0392b", label="BP (branch point)")
+        axes[0].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
+        axes[-1].set_xlabel(f"{par['name']} ({par['unit']})")
+        axes[0].set_title(f"Equilibrium branches of {result['mechanism']} under {par['name']} "
+                          f"({len(result['branches'])} branches)")
+        _save(plt, fig, path, 110)
+
+    return write
+
+
 def trajectory_figures(model, result: dict[str, Any], animate: bool = False) -> dict[str, Callable[[Path], None]]:
     """phi(x), joint angles and rates (t), shaking moment planned vs normal, and optionally a GIF."""
     s = {k: np.asarray(v) for k, v in result["samples"].items()}

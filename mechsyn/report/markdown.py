@@ -229,6 +229,25 @@ def synthesis_report(result: dict[str, Any], figures: list[tuple[str, str]]) -> 
     return "\n".join(lines) + "\n"
 
 
+def branches_report(result: dict[str, Any], figures: list[tuple[str, str]]) -> str:
+    """report.md of `mechsyn branches`: the parameter, the events, the branches."""
+    par = result["parameter"]
+    lines = [f"# Equilibrium branches of {result['mechanism']} under {par['name']}", "",
+             f"Range [{num(par['range'][0], '.6g')}, {num(par['range'][1], '.6g')}] {par['unit']}, from the "
+             f"{result['search']['starts']} equilibria at the spec's value {num(par['nominal'], '.6g')} {par['unit']}.", "",
+             "| event | parameter | x (m) | y (m) | phi (rad) | branch | residual |", "|---|---|---|---|---|---|---|"]
+    for e in sorted(result["events"], key=lambda e: e["parameter"]):
+        p = e["pose"]
+        lines.append(f"| {e['kind']} | {num(e['parameter'], '.10g')} | {num(p['x'], '.6f')} | {num(p['y'], '.6f')} | "
+                     f"{num(p['phi'], '.6f')} | {', '.join(map(str, e['branches']))} | {num(e['residual'], '.1e')} |")
+    lines += ["", "| branch | points | stable points | ends |", "|---|---|---|---|"]
+    for b in result["branches"]:
+        lines.append(f"| {b['id']} | {len(b['points'])} | {sum(pt['stable'] for pt in b['points'])} | {b['end']} |")
+    lines.append("")
+    lines += figure_lines(figures)
+    return "\n".join(lines) + "\n"
+
+
 def trajectory_report(result: dict[str, Any], figures: list[tuple[str, str]], animation: str | None = None) -> str:
     """report.md for `mechsyn balance --method trajectory`; `animation`: the GIF's file name, linked."""
     v, inv = result["verification"], result["invariant"]

@@ -230,17 +230,33 @@ class Tracer:
             t = -t
         br = Branch([self.info(y0, t)])
         h, y = 0.02, y0
-        travelled = 0.0
+        travelled, tiny = 0.0, 0
         hmin, hmax = 1e-7, 0.05
         for _ in range(MAX_POINTS):
-            y_new, its = self.correct(y + h * t * self.S, t)
-            if y_new is None or np.linalg.norm((y_new - y) / self.S) > 2.5 * h:
+            y_pred = y + h * t * self.S
+            y_new, its = self.correct(y_pred, t)
+            # a corrector that moves far from the predictor may land on another branch: a smaller step
+            if y_new is None or np.linalg.norm((y_new - y_pred) / self.S) > 0.05 * h + 1e-9:
                 h /= 2
                 if h < hmin:
                     br.end = "the corrector failed (the branch could not be continued)"
                     return br
                 continue
+            tiny = tiny + 1 if h < 1e-5 else 0
+            if tiny > 50:
+                br.end = "a degenerate point (the branch cannot be continued: a continuum of equilibria?)"
+                return br
             t_new = self.tangent(y_new, t)
+            if t_new @ t < 0.9 and h > hmin * 4:  # a sharp turn: the step may have jumped to a nearby branch
+                h /= 2
+                continue
+            new = self.info(y_new, t_new)
+            old = br.points[-1]
+            if np.sum(new.eig < 0) != np.sum(old.eig < 0) and new.tangent[3] * old.tangent[3] > 0 and h > 1e-4:
+                # the Morse index changed with no fold between: a branch point, or a jump to another branch;
+                # shrink the step until no jump is possible (branches farther apart than it)
+                h /= 2
+                continue
             y, t = y_new, t_new
             if not self.lo <= y[3] <= self.hi:
                 br.end = "left the parameter range"
@@ -305,21 +321,49 @@ def trace_all(spec, model: SpringRPRModel, par: Parameter, lo: float, hi: float,
     events: list[Event] = []
 
     def covered(y: np.ndarray) -> bool:
+        """y lies on a traced branch: within 1e-3 (scaled) of one of its segments."""
+        Y = y / tr.S
         for b in branches:
-            for a, c in zip(b.points[:-1], b.points[1:]):
-                if min(a.p, c.p) - 1e-12 <= y[3] <= max(a.p, c.p) + 1e-12:
-                    s = 0.0 if c.p == a.p else (y[3] - a.p) / (c.p - a.p)
-                    qi = a.q + s * (c.q - a.q)
-                    if np.linalg.norm((qi - y[:3]) / tr.S[:3]) < 1e-3:
-                        return True
+            P = np.array([np.append(pt.q, pt.p) for pt in b.points]) / tr.S
+            P[:, 2] = Y[2] + np.remainder(P[:, 2] - Y[2] + np.pi, 2 * np.pi) - np.pi  # phi modulo 2 pi
+            A, C = P[:-1], P[1:]
+            d = C - A
+            s = np.clip(np.einsum("ij,ij->i", Y - A, d) / np.maximum(np.einsum("ij,ij->i", d, d), 1e-300), 0, 1)
+            if len(P) == 1:
+                if np.linalg.norm(P[0] - Y) < 1e-3:
+                    return True
+            elif np.min(np.linalg.norm(A + s[:, None] * d - Y, axis=1)) < 1e-3:
+                return True
         return False
 
     queue = [np.append(q, par.nominal) for q in starts]
+    passed: list[np.ndarray] = []  # where traced branches cross the nominal value (exact equilibria there)
+
+    def mark_crossings(pts: list[Point]) -> None:
+        from mechsyn.statics.continuation import _newton
+
+        m0 = par.model_at(model, par.nominal)
+        for a, c in zip(pts[:-1], pts[1:]):
+            if (a.p - par.nominal) * (c.p - par.nominal) <= 0 and a.p != c.p:
+                s = (par.nominal - a.p) / (c.p - a.p)
+                guess = a.q + s * (c.q - a.q)
+                if par.kind == "torque":
+                    q = guess
+                    for _ in range(30):
+                        _, g, H = par.fgh(model, q, par.nominal)
+                        q = q - np.linalg.solve(H, g)
+                else:
+                    q = _newton(m0, guess, tr.ell)
+                if q is not None and np.all(np.isfinite(q)):
+                    passed.append(q)
+
+    def started(y: np.ndarray) -> bool:
+        return any(_qdist(q, y[:3], tr) < 1e-6 for q in passed)
     bp_seeds: list[tuple[np.ndarray, np.ndarray]] = []
     while queue or bp_seeds:
         if queue:
             y0 = queue.pop(0)
-            if covered(y0):
+            if started(y0) or covered(y0):
                 continue
             fwd = tr.trace(y0, +1.0)
             back = tr.trace(y0, -1.0) if not fwd.closed else Branch([fwd.points[0]], "")
@@ -332,6 +376,7 @@ def trace_all(spec, model: SpringRPRModel, par: Parameter, lo: float, hi: float,
             fwd = tr.trace(corr, +1.0)
             back = tr.trace(corr, -1.0) if not fwd.closed else Branch([fwd.points[0]], "")
         pts = list(reversed(back.points)) + fwd.points[1:]
+        mark_crossings(pts)
         b = Branch(pts, end=fwd.end if fwd.closed else f"{back.end}; {fwd.end}", closed=fwd.closed)
         bid = len(branches)
         branches.append(b)
@@ -339,13 +384,16 @@ def trace_all(spec, model: SpringRPRModel, par: Parameter, lo: float, hi: float,
             if a.tangent[3] * c.tangent[3] < 0 and a.tangent @ c.tangent > 0:
                 y, res = tr.locate_fold(a, c)
                 sv = np.linalg.svd(tr.J(y), compute_uv=False)
-                if np.max(np.abs(y[:3] - (a.q + c.q) / 2) / tr.S[:3]) < 0.5 and sv[-1] > 1e-8 * sv[0]:
-                    events.append(Event("LP", float(y[3]), y[:3], bid, res))
-            elif tr.augmented_det(a) * tr.augmented_det(c) < 0:
+                if np.max(np.abs(y[:3] - (a.q + c.q) / 2) / tr.S[:3]) < 0.5:
+                    # rank 3: a fold; rank 2: the branch turns at a branch point (a pitchfork's side branches)
+                    events.append(Event("LP" if sv[-1] > 1e-6 * sv[0] else "BP", float(y[3]), y[:3], bid, res))
+            elif a.tangent @ c.tangent > 0.9 and tr.augmented_det(a) * tr.augmented_det(c) < 0:
                 y, res = _locate_bp(tr, a, c)
-                events.append(Event("BP", float(y[3]), y[:3], bid, res))
                 J = tr.J(y)
-                _, _, Vt = np.linalg.svd(J)
+                _, sv, Vt = np.linalg.svd(J)
+                if sv[1] > 1e-6 * sv[0]:  # [F_q F_p] keeps rank 3: no branch point (a jump of the tangent)
+                    continue
+                events.append(Event("BP", float(y[3]), y[:3], bid, res))
                 basis = Vt[-2:]
                 tc = a.tangent / np.linalg.norm(a.tangent)
                 other = basis[0] - (basis[0] @ tc) * tc
@@ -381,12 +429,78 @@ def _locate_bp(tr: Tracer, a: Point, c: Point) -> tuple[np.ndarray, float]:
     return best, float(np.max(np.abs(tr.F(best))))
 
 
+def _qdist(a: np.ndarray, b: np.ndarray, tr: Tracer) -> float:
+    d = (a - b) / tr.S[:3]
+    d[2] = math.remainder(d[2], 2 * math.pi)
+    return float(np.linalg.norm(d))
+
+
 def _dedupe(events: list[Event], tr: Tracer) -> list[Event]:
     out: list[Event] = []
     for e in sorted(events, key=lambda e: (e.kind, e.p)):
-        if any(o.kind == e.kind and abs(o.p - e.p) <= 1e-8 * tr.P and np.linalg.norm((o.q - e.q) / tr.S[:3]) < 1e-6
-               for o in out):
+        if any(o.kind == e.kind and abs(o.p - e.p) <= 1e-8 * tr.P and _qdist(o.q, e.q, tr) < 1e-4 for o in out):
             continue
         out.append(e)
     return out
 
+
+
+# --- the result --------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class BranchesResult:
+    mechanism: str
+    parameter: dict  # name, unit, nominal, range
+    branches: list[dict]  # id, end, closed, points: [{parameter, pose, energy, eigenvalues, index, stable}]
+    events: list[dict]  # kind, parameter, pose, branches, residual
+    search: dict
+
+
+def default_range(par: Parameter, model: SpringRPRModel) -> tuple[float, float]:
+    """Torque: +-k_ref l^2 / 4 (N m); a length or stiffness: 0.5 to 1.5 times it; a coordinate: +-l / 4."""
+    f = frame_of(model)
+    if par.kind == "torque":
+        t = f.k_ref * f.ell**2 / 4
+        return -t, t
+    if par.kind in ("stiffness", "free_length"):
+        return 0.5 * par.nominal, 1.5 * par.nominal
+    return par.nominal - f.ell / 4, par.nominal + f.ell / 4
+
+
+def branches(spec, actuator: str | None = None, parameter: str | None = None,
+             value_range: tuple[float, float] | None = None) -> BranchesResult:
+    """Every equilibrium branch through the nominal equilibria over the range of a torque at base joint
+    `actuator` ("A1".."A3") or of the spec value `parameter` (module docstring)."""
+    from mechsyn.errors import require_spec
+    from mechsyn.spec.models import SpringRPR
+    from mechsyn.statics.equilibria import equilibria
+
+    spec = require_spec(spec)
+    if not isinstance(spec.mechanism, SpringRPR):
+        raise AnalysisError(f"mechanism.type: branches need type spring-3rpr (got {spec.mechanism.type})")
+    model = SpringRPRModel.from_spec(spec)
+    par = parameter_of(spec, model, actuator, parameter)
+    lo, hi = value_range if value_range is not None else default_range(par, model)
+    if not lo < hi:
+        raise AnalysisError(f"--range {lo:g}:{hi:g}: LO must be below HI")
+    if not lo <= par.nominal <= hi:
+        raise AnalysisError(f"--range {lo:g}:{hi:g}: must contain the spec's value {par.nominal:g} {par.unit} "
+                            "(the branches start from its equilibria)")
+    nominal = equilibria(spec)
+    starts = [np.array([e.pose["x"], e.pose["y"], e.pose["phi"]]) for e in nominal.equilibria]
+    found, events, tr = trace_all(spec, model, par, lo, hi, starts)
+    out = []
+    for k, b in enumerate(found):
+        pts = []
+        for pt in b.points:
+            V = par.fgh(model, pt.q, pt.p)[0]
+            index = int(np.sum(pt.eig < 0))
+            pts.append({"parameter": pt.p, "pose": {"x": float(pt.q[0]), "y": float(pt.q[1]), "phi": float(pt.q[2])},
+                        "energy": float(V), "eigenvalues": pt.eig.tolist(), "index": index, "stable": index == 0})
+        out.append({"id": k, "end": b.end, "closed": b.closed, "points": pts})
+    ev = [{"kind": e.kind, "parameter": e.p, "pose": {"x": float(e.q[0]), "y": float(e.q[1]), "phi": float(e.q[2])},
+           "branches": [e.branch], "residual": e.residual} for e in events]
+    return BranchesResult(spec.name, {"name": par.name, "unit": par.unit, "nominal": par.nominal, "range": [lo, hi]},
+                          out, ev, {"starts": len(starts), "nominal_equilibria": len(nominal.equilibria),
+                                    "energy": "V - tau theta_i (theta_i in (-pi, pi]) for a torque, else V"})

@@ -1,0 +1,91 @@
+"""`mechsyn branches`: equilibrium branches under a base torque or a spec value, with folds and branch points."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from mechsyn.cli.common import (FORCE_OPTION, FORMAT_OPTION, OUT_OPTION, SPEC_ARGUMENT, Format, check_out, emit, fail,
+                                guard, load, write_out)
+
+
+def _range(text: Optional[str]) -> Optional[tuple[float, float]]:
+    import math
+
+    if text is None:
+        return None
+    parts = text.split(":")
+    try:
+        lo, hi = (float(p) for p in parts) if len(parts) == 2 else (None, None)
+    except ValueError:
+        lo = hi = None
+    if lo is None or not (math.isfinite(lo) and math.isfinite(hi)):
+        raise fail(f"--range {text!r}: give LO:HI (numbers)")
+    if not lo < hi:
+        raise fail(f"--range {text!r}: LO must be below HI (an empty range)")
+    return lo, hi
+
+
+def branches(
+    spec: str = SPEC_ARGUMENT,
+    actuator: Optional[str] = typer.Option(None, metavar="A1|A2|A3", show_default=False,
+                                           help="The parameter is a constant torque at this base joint (N m, "
+                                           "counter-clockwise on the leg)."),
+    parameter: Optional[str] = typer.Option(None, metavar="FIELD", show_default=False,
+                                            help="The parameter is this spec value instead: "
+                                            "mechanism.springs.stiffness / .free_length (springs[i] when listed), "
+                                            "mechanism.base.anchors[i][c], mechanism.platform.anchors[i][c]."),
+    value_range: Optional[str] = typer.Option(None, "--range", metavar="LO:HI", show_default=False,
+                                              help="Range of the parameter, containing its spec value (torque: "
+                                              "default +-k l^2/4; a length or stiffness: 0.5 to 1.5 times it; a "
+                                              "coordinate: +-l/4; l the frame length)."),
+    fmt: Format = FORMAT_OPTION,
+    out: Optional[Path] = OUT_OPTION,
+    force: bool = FORCE_OPTION,
+) -> None:
+    """Equilibrium branches of a spring-3rpr by pseudo-arclength continuation in a base torque or a spec value,
+    with folds (LP) and branch points (BP) located to round-off. SI units; angles in rad."""
+    if (actuator is None) == (parameter is None):
+        raise fail("give exactly one of --actuator A1|A2|A3 and --parameter FIELD")
+    s = load(spec)
+    rng = _range(value_range)
+    check_out(out, force)
+    from mechsyn.statics.branches import branches as run
+
+    result = guard(lambda: run(s, actuator, parameter, rng), spec)
+
+    def files():
+        from mechsyn.report import figures
+        from mechsyn.report.jsonify import dumps
+        from mechsyn.report.markdown import branches_report
+
+        caps = [("branches.png", "Bifurcation diagram: the parameter against the platform's x and y")]
+        return {"result.json": dumps(result), "branches.png": figures.bifurcation_figure(result),
+                "report.md": branches_report(result, caps)}
+
+    write_out(out, files, force)
+    emit(fmt, result, lambda: _table(result))
+
+
+def _table(result: dict):
+    from rich.console import Group
+    from rich.table import Table
+    from rich.text import Text
+
+    from mechsyn.report.numbers import num
+    from mechsyn.report.tables import user
+
+    par = result["parameter"]
+    t = Table(title=f"{user(result['mechanism'])}: folds and branch points under {par['name']} "
+                    f"[{num(par['range'][0], '.4g')}, {num(par['range'][1], '.4g')}] {par['unit']}")
+    for col in ("event", f"parameter ({par['unit']})", "x (m)", "y (m)", "phi (rad)", "branch"):
+        t.add_column(col, justify="right")
+    for e in sorted(result["events"], key=lambda e: e["parameter"]):
+        p = e["pose"]
+        t.add_row(e["kind"], num(e["parameter"], ".8g"), num(p["x"], ".6f"), num(p["y"], ".6f"), num(p["phi"], ".6f"),
+                  ",".join(str(b) for b in e["branches"]))
+    pts = sum(len(b["points"]) for b in result["branches"])
+    return Group(t, Text(f"{len(result['branches'])} branches ({pts} points) from {result['search']['starts']} "
+                         "equilibria at the spec's value"))

@@ -1,0 +1,167 @@
+"""Equilibrium branches (issue 10, first part): checked independently of the continuation code against the
+complete equilibrium sets, finite differences, and the symmetry of the shipped geometry."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from mechsyn.model.spring_rpr import SpringRPRModel
+from mechsyn.spec import load_spec
+from mechsyn.statics.branches import branches, torque_terms
+from mechsyn.statics.equilibria import equilibria
+from tests.conftest import SPECS, run_cli
+
+RPR = SPECS / "spring-3rpr.yaml"
+TEXT = RPR.read_text()
+ANCHOR = "[4.0, 0.0]]   # A1"
+
+
+def _count(text: str) -> int:
+    return len(equilibria(load_spec(text)).equilibria)
+
+
+def test_torque_terms_match_finite_differences():
+    model = SpringRPRModel.from_spec(load_spec(RPR))
+    q = np.array([1.3, 0.7, 0.2])
+    h, E = 1e-6, np.eye(3)
+    for i in range(3):
+        _, g, H = torque_terms(model, q, i)
+        gfd = np.array([(torque_terms(model, q + h * e, i)[0] - torque_terms(model, q - h * e, i)[0]) / (2 * h) for e in E])
+        Hfd = np.array([(torque_terms(model, q + h * e, i)[1] - torque_terms(model, q - h * e, i)[1]) / (2 * h) for e in E])
+        assert np.allclose(g, gfd, atol=1e-8) and np.allclose(H, Hfd, atol=1e-7)
+
+
+@pytest.fixture(scope="module")
+def anchor_run():
+    return branches(load_spec(RPR), parameter="mechanism.base.anchors[2][1]", value_range=(-0.5, 0.5))
+
+
+def test_every_fold_changes_the_complete_set_by_two(anchor_run):
+    lps = [e for e in anchor_run.events if e["kind"] == "LP"]
+    assert len(lps) == 2
+    for e in lps:
+        p = e["parameter"]
+        below, above = (TEXT.replace(ANCHOR, f"[4.0, {p + d!r}]]   # A1") for d in (-1e-4, 1e-4))
+        assert abs(_count(below) - _count(above)) == 2
+
+
+def test_branch_points_count_the_equilibria_at_any_value(anchor_run):
+    """The number of branch crossings at a parameter value equals the size of the complete set there."""
+    for p in (-0.4, -0.1, 0.05, 0.3):
+        crossings = 0
+        for b in anchor_run.branches:
+            ps = np.array([pt["parameter"] for pt in b["points"]])
+            crossings += int(np.sum((ps[:-1] - p) * (ps[1:] - p) < 0))
+        assert crossings == _count(TEXT.replace(ANCHOR, f"[4.0, {p!r}]]   # A1")), p
+
+
+def test_tracing_from_another_value_finds_the_same_folds(anchor_run):
+    """Branches started from the complete set at a different spec value (both directions) meet the same folds."""
+    other = load_spec(TEXT.replace(ANCHOR, "[4.0, 0.3]]   # A1"))
+    r = branches(other, parameter="mechanism.base.anchors[2][1]", value_range=(-0.5, 0.5))
+    a = sorted(e["parameter"] for e in anchor_run.events if e["kind"] == "LP")
+    b = sorted(e["parameter"] for e in r.events if e["kind"] == "LP")
+    assert np.allclose(a, b, rtol=0, atol=1e-9)
+
+
+def test_symmetric_geometry_has_pitchforks_on_its_mirror_lines():
+    """The shipped platform and base are equilateral: equilibria on a mirror line lose stability to
+    symmetry-breaking pairs, branch points (not folds) that sit on the mirror lines."""
+    # (3.8, 5): below 3.47 the D3-symmetric centre has a double zero eigenvalue at L = 2 sqrt 3, a degenerate
+    # point this test leaves out
+    r = branches(load_spec(RPR), parameter="mechanism.springs.free_length", value_range=(3.8, 5.0))
+    bps = [e for e in r.events if e["kind"] == "BP"]
+    assert len(bps) == 3 and not [e for e in r.events if e["kind"] == "LP"]
+    p = bps[0]["parameter"]
+    assert all(abs(e["parameter"] - p) < 1e-7 for e in bps)  # a pitchfork is ill-conditioned: ~1e-9 here
+    model = SpringRPRModel.from_spec(load_spec(RPR))
+    c = model.base.mean(axis=0)
+    for e in bps:
+        q = e["pose"]
+        # mirrored about the line through the base centroid and one base anchor, the pose is itself
+        onto = []
+        for a in model.base:
+            u = (a - c) / np.linalg.norm(a - c)
+            R = 2 * np.outer(u, u) - np.eye(2)
+            centroid = np.array([q["x"], q["y"]]) + model.platform.mean(axis=0) @ np.array(
+                [[math.cos(q["phi"]), math.sin(q["phi"])], [-math.sin(q["phi"]), math.cos(q["phi"])]])
+            onto.append(np.linalg.norm(R @ (centroid - c) + c - centroid))
+        assert min(onto) < 1e-4  # the pose of a pitchfork is known to ~1e-5 m only (ill-conditioned)
+    # each pitchfork removes two equilibria: 3 of them, 6 equilibria
+    below, above = (TEXT.replace("free_length: 4.0", f"free_length: {p + d!r}") for d in (-1e-4, 1e-4))
+    assert _count(below) - _count(above) == 6
+
+
+def test_torque_folds_are_singular_equilibria():
+    """At every LP under a torque: grad (V - tau theta) ~ 0 and the Hessian is singular, by finite differences
+    of an energy written here."""
+    spec = load_spec(RPR)
+    model = SpringRPRModel.from_spec(spec)
+    r = branches(spec, actuator="A1", value_range=(-60.0, 60.0))
+    lps = [e for e in r.events if e["kind"] == "LP"]
+    assert len(lps) >= 4
+
+    def U(q, tau):
+        c, s = math.cos(q[2]), math.sin(q[2])
+        tot = 0.0
+        for i in range(3):
+            b = q[:2] + np.array([c * model.platform[i, 0] - s * model.platform[i, 1],
+                                  s * model.platform[i, 0] + c * model.platform[i, 1]])
+            tot += 0.5 * model.stiffness[i] * (np.linalg.norm(b - model.base[i]) - model.free_length[i]) ** 2
+        b = q[:2] + np.array([c * model.platform[0, 0] - s * model.platform[0, 1], s * model.platform[0, 0] + c * model.platform[0, 1]])
+        d = b - model.base[0]
+        return tot - tau * math.atan2(d[1], d[0])
+
+    E = np.eye(3)
+    for e in lps:
+        q = np.array([e["pose"]["x"], e["pose"]["y"], e["pose"]["phi"]])
+        h = 1e-5
+        g = np.array([(U(q + h * v, e["parameter"]) - U(q - h * v, e["parameter"])) / (2 * h) for v in E])
+        H = np.array([[(U(q + h * a + h * b, e["parameter"]) - U(q + h * a - h * b, e["parameter"])
+                        - U(q - h * a + h * b, e["parameter"]) + U(q - h * a - h * b, e["parameter"])) / (4 * h * h)
+                       for b in E] for a in E])
+        assert np.max(np.abs(g)) < 1e-6
+        w = np.linalg.eigvalsh(H)
+        assert np.min(np.abs(w)) < 1e-4 * np.max(np.abs(w))
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--parameter", "mechanism.springs.free_lenght"], "not a value the equilibria depend on"),
+    (["--parameter", "mechanism.platform.mass"], "not a value the equilibria depend on"),
+    (["--actuator", "A4"], "one of A1, A2, A3"),
+    (["--actuator", "A1", "--range", "5:1"], "LO must be below HI"),
+    (["--actuator", "A1", "--range", "5:9"], "must contain the spec's value"),
+    ([], "exactly one of"),
+])
+def test_bad_input_exits_2(args, words):
+    r = run_cli("branches", str(RPR), *args)
+    assert r.exit_code == 2 and words in r.stderr and "Traceback" not in r.stderr, r.stderr
+
+
+def test_cli_json_and_out(tmp_path):
+    import json
+
+    out = tmp_path / "b"
+    r = run_cli("branches", str(RPR), "--actuator", "A2", "--range=-30:30", "-f", "json", "--out", str(out))
+    assert r.exit_code == 0, r.stderr
+    doc = json.loads(r.stdout)
+    assert {"mechanism", "parameter", "branches", "events"} <= set(doc)
+    pt = doc["branches"][0]["points"][0]
+    assert {"parameter", "pose", "energy", "eigenvalues", "index", "stable"} <= set(pt)
+    assert (out / "branches.png").exists() and (out / "report.md").exists()
+
+
+def test_the_three_actuators_of_the_symmetric_spec_fold_alike():
+    """The shipped base and platform are equilateral and the springs equal: a rotation by 120 degrees maps
+    A1 to A2 to A3, so each actuator must meet the same fold torques."""
+    spec = load_spec(RPR)
+    sets = []
+    for a in ("A1", "A2", "A3"):
+        r = branches(spec, actuator=a)
+        sets.append(sorted(e["parameter"] for e in r.events if e["kind"] == "LP"))
+    assert len(sets[0]) >= 10 and len(sets[0]) == len(sets[1]) == len(sets[2])
+    assert np.allclose(sets[0], sets[1], atol=1e-6) and np.allclose(sets[0], sets[2], atol=1e-6)
+    assert np.allclose(sets[0], -np.array(sets[0][::-1]), atol=1e-6)  # and the mirror: tau -> -tau
