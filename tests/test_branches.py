@@ -135,6 +135,8 @@ def test_torque_folds_are_singular_equilibria():
     (["--actuator", "A1", "--range", "5:1"], "LO must be below HI"),
     (["--actuator", "A1", "--range", "5:9"], "must contain the spec's value"),
     ([], "exactly one of"),
+    (["--actuator", "A1", "--range=-1e308:1e308"], "outside mechsyn's supported range"),
+    (["--parameter", "mechanism.springs.stiffness", "--range=-1:20"], "must stay positive"),
 ])
 def test_bad_input_exits_2(args, words):
     r = run_cli("branches", str(RPR), *args)

@@ -158,6 +158,7 @@ def test_cli_yaml_out_and_exit_codes(tmp_path):
 @pytest.mark.parametrize("args, words", [
     (["--stable", "0,0,0", "--vary", "springs"], "would have length"),
     (["--stable", "1.5,1.0", "--vary", "springs"], "X,Y,PHI"),
+    (["--stable", "1e308,0,0", "--vary", "springs"], "outside mechsyn's supported range"),
     (["--stable", "1.4,1.1,0.1", "--stable", "2.2,1.7,0.4", "--vary", "springs"], "let the anchors vary"),
 ])
 def test_bad_requests_exit_2_saying_why(args, words):

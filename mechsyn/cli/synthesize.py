@@ -32,6 +32,11 @@ def _pose(text: str) -> list[float]:
         v = []
     if len(v) != 3 or not all(math.isfinite(x) for x in v):
         raise fail(f"--stable {text!r}: give a pose as X,Y,PHI (m, m, rad)")
+    from mechsyn.limits import MAX_ANGLE, MAX_COORDINATE
+
+    if max(abs(v[0]), abs(v[1])) > MAX_COORDINATE or abs(v[2]) > MAX_ANGLE:
+        raise fail(f"--stable {text!r}: outside mechsyn's supported range (|x|, |y| <= {MAX_COORDINATE:g} m, "
+                   f"|phi| <= {MAX_ANGLE:g} rad)")
     return v
 
 

@@ -224,7 +224,16 @@ class Tracer:
         return int(bad[0]) if bad.size else None
 
     def trace(self, y0: np.ndarray, direction: float, stop: Callable[[np.ndarray], bool] | None = None) -> Branch:
-        """One direction from the equilibrium y0 (q, p) until the range ends, a collapse or MAX_POINTS."""
+        """One direction from the equilibrium y0 (q, p) until the range ends, a collapse or MAX_POINTS; a
+        numerical failure (non-finite values) ends the branch there."""
+        try:
+            with np.errstate(all="ignore"):
+                return self._trace(y0, direction, stop)
+        except np.linalg.LinAlgError:
+            return Branch([self.info(y0, self.tangent(y0, None))] if np.all(np.isfinite(y0)) else [],
+                          "a numerical failure (singular or non-finite Jacobian)")
+
+    def _trace(self, y0: np.ndarray, direction: float, stop: Callable[[np.ndarray], bool] | None = None) -> Branch:
         t = self.tangent(y0, None)
         if t[3] * direction < 0 or (t[3] == 0 and direction < 0):
             t = -t
@@ -484,6 +493,13 @@ def branches(spec, actuator: str | None = None, parameter: str | None = None,
     lo, hi = value_range if value_range is not None else default_range(par, model)
     if not lo < hi:
         raise AnalysisError(f"--range {lo:g}:{hi:g}: LO must be below HI")
+    from mechsyn.limits import MAX_COORDINATE, MAX_INERTIA
+
+    bound = MAX_INERTIA if par.kind in ("torque", "stiffness") else MAX_COORDINATE
+    if max(abs(lo), abs(hi)) > bound:
+        raise AnalysisError(f"--range {lo:g}:{hi:g}: outside mechsyn's supported range (|value| <= {bound:g} {par.unit})")
+    if par.kind in ("stiffness", "free_length") and lo <= 0:
+        raise AnalysisError(f"--range {lo:g}:{hi:g}: a {par.kind.replace('_', ' ')} must stay positive")
     if not lo <= par.nominal <= hi:
         raise AnalysisError(f"--range {lo:g}:{hi:g}: must contain the spec's value {par.nominal:g} {par.unit} "
                             "(the branches start from its equilibria)")

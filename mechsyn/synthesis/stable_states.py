@@ -113,6 +113,8 @@ def null_space(G: np.ndarray, tol: float = 1e-10) -> np.ndarray:
 def springs_family(model: SpringRPRModel, req: Request, ell: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(N: null-space basis (6, d), G, Hs); Infeasible when only z = 0 solves the equilibrium conditions."""
     G, Hs = linear_system(model, req.targets, ell)
+    if not (np.all(np.isfinite(G)) and np.all(np.isfinite(Hs))):
+        raise Infeasible("a target is too far from the anchors for the spring terms to be computed in double precision")
     N = null_space(G)
     if N.shape[1] == 0:
         raise Infeasible(f"with the anchors fixed, grad V at the targets is linear and homogeneous in (k_i, k_i L_i): "
