@@ -85,6 +85,15 @@ class Parameter:
             return V - p * th, g - p * gt, H - p * Ht
         return V, g, H
 
+    def everything(self, model: SpringRPRModel, q: np.ndarray, p: float, scale: float):
+        """(V, F, H, dF/dp) in one pass (the torque terms computed once)."""
+        if self.kind == "torque":
+            V, g, H = energy_gradient_hessian(model, q)
+            th, gt, Ht = torque_terms(model, q, self.index[0])
+            return V - p * th, g - p * gt, H - p * Ht, -gt
+        V, g, H = self.fgh(model, q, p)
+        return V, g, H, self.dF(model, q, p, scale)
+
     def dF(self, model: SpringRPRModel, q: np.ndarray, p: float, scale: float) -> np.ndarray:
         """dF/dp at (q, p)."""
         if self.kind == "torque":
@@ -181,15 +190,28 @@ class Tracer:
         self.P = span if span > 0 else 1.0
         self.S = np.array([self.ell, self.ell, 1.0, self.P])  # Y = y / S
         self.fscale = np.array([self.k_ref * self.ell, self.k_ref * self.ell, self.k_ref * self.ell**2])
+        self._cache: dict[bytes, tuple] = {}
+
+    def _eval(self, y: np.ndarray):
+        """(F scaled, J scaled, H) at y, remembered for the last few points (the corrector, the tangent and
+        the point's data all ask for the same ones)."""
+        key = y.tobytes()
+        hit = self._cache.get(key)
+        if hit is None:
+            _, g, H, dp = self.par.everything(self.model, y[:3], y[3], self.ell)
+            J = np.column_stack([H, dp]) * self.S[None, :] / self.fscale[:, None]
+            hit = (g / self.fscale, J, H)
+            if len(self._cache) > 16:
+                self._cache.clear()
+            self._cache[key] = hit
+        return hit
 
     def F(self, y: np.ndarray) -> np.ndarray:
-        return self.par.fgh(self.model, y[:3], y[3])[1] / self.fscale
+        return self._eval(y)[0]
 
     def J(self, y: np.ndarray) -> np.ndarray:
         """dF/dY (3, 4) in scaled units."""
-        _, _, H = self.par.fgh(self.model, y[:3], y[3])
-        dp = self.par.dF(self.model, y[:3], y[3], self.ell)
-        return np.column_stack([H, dp]) * self.S[None, :] / self.fscale[:, None]
+        return self._eval(y)[1]
 
     def tangent(self, y: np.ndarray, prev: np.ndarray | None) -> np.ndarray:
         _, _, Vt = np.linalg.svd(self.J(y))
@@ -215,7 +237,7 @@ class Tracer:
         return (y, 12) if np.max(np.abs(self.F(y))) < 1e-11 else (None, 12)
 
     def info(self, y: np.ndarray, t: np.ndarray) -> Point:
-        _, _, H = self.par.fgh(self.model, y[:3], y[3])
+        H = self._eval(y)[2]
         return Point(float(y[3]), y[:3].copy(), t, np.linalg.eigvalsh(H))
 
     def short_spring(self, y: np.ndarray) -> int | None:
