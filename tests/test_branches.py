@@ -167,3 +167,20 @@ def test_the_three_actuators_of_the_symmetric_spec_fold_alike():
     assert len(sets[0]) >= 10 and len(sets[0]) == len(sets[1]) == len(sets[2])
     assert np.allclose(sets[0], sets[1], atol=1e-6) and np.allclose(sets[0], sets[2], atol=1e-6)
     assert np.allclose(sets[0], -np.array(sets[0][::-1]), atol=1e-6)  # and the mirror: tau -> -tau
+
+
+def test_scalar_kernel_equals_the_array_functions():
+    """The continuation's scalar kernel gives the energy functions' V, grad, Hessian and torque terms."""
+    from mechsyn.statics.branches import _scalar
+    from mechsyn.statics.energy import energy_gradient_hessian
+
+    model = SpringRPRModel.from_spec(load_spec(RPR))
+    rng = np.random.default_rng(9)
+    for _ in range(20):
+        q = np.array([rng.uniform(-1, 5), rng.uniform(-2, 4), rng.uniform(-4, 4)])
+        leg = int(rng.integers(3))
+        V, g, H, _, th = _scalar(model, q, leg)
+        V0, g0, H0 = energy_gradient_hessian(model, q)
+        t0 = torque_terms(model, q, leg)
+        assert V == pytest.approx(V0, rel=1e-13) and np.allclose(g, g0, atol=1e-12) and np.allclose(H, H0, atol=1e-12)
+        assert th[0] == pytest.approx(t0[0]) and np.allclose(th[1], t0[1], atol=1e-14) and np.allclose(th[2], t0[2], atol=1e-13)

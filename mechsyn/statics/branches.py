@@ -55,6 +55,44 @@ def torque_terms(model: SpringRPRModel, q: np.ndarray, i: int) -> tuple[float, n
     return math.atan2(d[1], d[0]), grad, H
 
 
+def _scalar(model: SpringRPRModel, q: np.ndarray, torque_leg: int | None):
+    """V, grad V, hess V at one pose with Python floats (the array functions pay numpy's call overhead
+    dozens of times per point on 3 x 3 arrays; continuation evaluates one pose at a time), the per-spring
+    (k, e, dl/dq), and for `torque_leg` (theta, grad theta, hess theta). The same formulas as
+    `mechsyn.statics.energy` and `torque_terms`; the tests compare them."""
+    x, y, phi = float(q[0]), float(q[1]), float(q[2])
+    c, s = math.cos(phi), math.sin(phi)
+    V = 0.0
+    g = [0.0, 0.0, 0.0]
+    H = [[0.0] * 3 for _ in range(3)]
+    per = []
+    th = None
+    for i in range(3):
+        px, py = float(model.platform[i, 0]), float(model.platform[i, 1])
+        rx, ry = c * px - s * py, s * px + c * py
+        dx, dy = x + rx - float(model.base[i, 0]), y + ry - float(model.base[i, 1])
+        l = math.hypot(dx, dy)
+        ux, uy = dx / l, dy / l
+        k, e = float(model.stiffness[i]), l - float(model.free_length[i])
+        gi = (ux, uy, rx * uy - ry * ux)
+        nx, ny = -uy, ux
+        w = (nx, ny, nx * (-ry) + ny * rx)
+        ur = ux * rx + uy * ry
+        V += 0.5 * k * e * e
+        for a in range(3):
+            g[a] += k * e * gi[a]
+            for b in range(3):
+                H[a][b] += k * (gi[a] * gi[b] + e * w[a] * w[b] / l)
+        H[2][2] -= k * e * ur
+        per.append((k, e, np.array(gi)))
+        if i == torque_leg:
+            bv = (ux, uy, ux * (-ry) + uy * rx)
+            Ht = [[-(w[a] * bv[b] + bv[a] * w[b]) / (l * l) for b in range(3)] for a in range(3)]
+            Ht[2][2] += -(nx * rx + ny * ry) / l
+            th = (math.atan2(dy, dx), np.array([w[0] / l, w[1] / l, w[2] / l]), np.array(Ht))
+    return V, np.array(g), np.array(H), per, th
+
+
 @dataclass(frozen=True)
 class Parameter:
     """What varies: a torque at one base joint, or one value (or a shared spring value) of the model."""
@@ -86,11 +124,19 @@ class Parameter:
         return V, g, H
 
     def everything(self, model: SpringRPRModel, q: np.ndarray, p: float, scale: float):
-        """(V, F, H, dF/dp) in one pass (the torque terms computed once)."""
-        if self.kind == "torque":
-            V, g, H = energy_gradient_hessian(model, q)
-            th, gt, Ht = torque_terms(model, q, self.index[0])
-            return V - p * th, g - p * gt, H - p * Ht, -gt
+        """(V, F, H, dF/dp) in one pass, by the scalar kernel (`_scalar`) for torques, stiffnesses and free
+        lengths; anchors by the array functions and central differences."""
+        if self.kind in ("torque", "stiffness", "free_length"):
+            m = self.model_at(model, p)
+            V, g, H, per, th = _scalar(m, q, self.index[0] if self.kind == "torque" else None)
+            if self.kind == "torque":
+                V, gt, Ht = V - p * th[0], th[1], th[2]
+                return V, g - p * gt, H - p * Ht, -gt
+            dF = np.zeros(3)
+            for i in self.index:
+                k, e, gi = per[i]
+                dF += e * gi if self.kind == "stiffness" else -k * gi
+            return V, g, H, dF
         V, g, H = self.fgh(model, q, p)
         return V, g, H, self.dF(model, q, p, scale)
 
