@@ -101,13 +101,33 @@ def load(spec_arg: str):
         raise typer.Exit(2) from None
 
 
+def _spec_input(spec_arg: str) -> tuple[Any, str | None]:
+    """(what to load, its name) for a SPEC argument: a path, or '-' for stdin (read up to the 1 MiB cap plus
+    one byte)."""
+    if spec_arg == "-":
+        return sys.stdin.buffer.read((1 << 20) + 1), "<stdin>"
+    return Path(spec_arg), None
+
+
 def _read_spec(spec_arg: str):
-    """The spec named by a SPEC argument: a path, or '-' for stdin (read up to the 1 MiB cap plus one byte)."""
+    """The spec named by a SPEC argument."""
     from mechsyn.spec.loader import load_spec
 
-    if spec_arg == "-":
-        return load_spec(sys.stdin.buffer.read((1 << 20) + 1), source="<stdin>")
-    return load_spec(Path(spec_arg))
+    what, source = _spec_input(spec_arg)
+    return load_spec(what, source=source)
+
+
+def load_with_data(spec_arg: str):
+    """As `load`, and also the parsed YAML data with its marks: (Located, Spec)."""
+    from mechsyn.errors import SpecError
+    from mechsyn.spec.loader import load_located
+
+    what, source = _spec_input(spec_arg)
+    try:
+        return load_located(what, source=source)
+    except SpecError as exc:
+        _print_problems(exc.source, exc.problems)
+        raise typer.Exit(2) from None
 
 
 def _print_problems(source: str, problems) -> None:

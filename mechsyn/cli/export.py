@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import enum
-import os
 from pathlib import Path
 from typing import Optional
 
@@ -33,21 +32,18 @@ DESIGN_HELP = ("3rrr: original (no balancing), counterrotation (parallelograms a
 
 
 def _write(path: Path, text: str) -> None:
-    """Write one file atomically (a temporary name in the same folder, then a rename)."""
+    """Write one file atomically (`mechsyn.report.output.write_each`: a temporary name, then a rename)."""
+    from mechsyn.report.output import write_each
+
     path = Path(path)
     if path.is_dir():
         raise fail(f"{path}: is a folder; give a file name, e.g. -o model.xml")
     if not path.parent.is_dir():
         raise fail(f"{path}: the folder {path.parent} does not exist")
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
     try:
-        tmp.write_text(text, encoding="utf-8")
-        os.replace(tmp, path)
+        write_each(path.parent, {path.name: text})
     except OSError as exc:
         raise fail(f"cannot write {path}: {exc.strerror or exc}") from None
-    finally:
-        if tmp.exists():
-            tmp.unlink()
 
 
 def export(

@@ -10,7 +10,7 @@ from typing import Optional
 
 import typer
 
-from mechsyn.cli.common import FORMAT_OPTION, SPEC_ARGUMENT, Format, emit, fail, say, stderr_console
+from mechsyn.cli.common import FORMAT_OPTION, SPEC_ARGUMENT, Format, emit, fail, load_with_data, say, stderr_console
 from mechsyn.limits import MAX_SWEEP_BATCH, MAX_SWEEP_DESIGNS
 
 
@@ -51,17 +51,15 @@ def sweep(
     """Analyse many variants of SPEC: a grid or random sample of some of its numbers, on Dask
     distributed (a local cluster by default). One row per design in results.parquet; designs that are
     invalid are rows with their error. Needs the extra: pip install 'mechsyn[sweep]'."""
-    from mechsyn.errors import AnalysisError, SpecError
+    from mechsyn.errors import AnalysisError
     from mechsyn.report.output import OutputError, check_place
-    from mechsyn.spec.loader import load_located
     from mechsyn.sweep import designs
     from mechsyn.sweep.engine import require_extra
 
     try:
         require_extra()
         check_place(out)
-        located, s = load_located(Path(spec) if spec != "-" else sys.stdin.buffer.read((1 << 20) + 1),
-                                  source="<stdin>" if spec == "-" else None)
+        located, s = load_with_data(spec)
         settings = s.sweep
         is_random = random is not None or (not vary and settings is not None and settings.random is not None)
         if vary:
@@ -74,10 +72,6 @@ def sweep(
         what = analysis.value if analysis else (settings.analysis if settings else "equilibria")
         the_seed = seed if seed is not None else (settings.seed if settings else 0)
         plan = designs.plan(located.data, spec, varies, what, n_random, the_seed if is_random else None, batch_size)
-    except SpecError as exc:
-        for p in exc.problems:
-            say("error", "bold red", p.render(exc.source))
-        raise typer.Exit(2) from None
     except (AnalysisError, OutputError) as exc:
         raise fail(str(exc)) from None
     summary = _run(plan, out, workers, scheduler, resume)

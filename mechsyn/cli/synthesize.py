@@ -67,26 +67,18 @@ def synthesize(
     targets = [_pose(t) for t in stable] if stable else None
     check_out(out, force)
 
-    def work():
-        from mechsyn.synthesis.stable_states import synthesize as run
+    from mechsyn.synthesis.stable_states import synthesize as run
 
-        r = run(s, targets, vary.value if vary else None, margin, only)
-        return {"result": r, "spec": r.spec}
-
-    from mechsyn.report.jsonify import plain
-
-    raw = _guarded(work, spec)
-    synth_spec = raw["spec"]
-    result = guard(lambda: {k: v for k, v in raw["result"].__dict__.items() if k != "spec"}, spec)
-    result["result_spec"] = raw["result"].result_spec
+    result = guard(lambda: run(s, targets, vary.value if vary else None, margin, only), spec)
 
     def files():
         from mechsyn.model.spring_rpr import SpringRPRModel
         from mechsyn.report import figures
         from mechsyn.report.jsonify import dumps
         from mechsyn.report.markdown import synthesis_report
+        from mechsyn.spec.loader import load_spec
 
-        model = SpringRPRModel.from_spec(synth_spec)
+        model = SpringRPRModel.from_spec(load_spec(result["result_spec"]))  # the design, as the user gets it
         eqs = result["equilibria"]["equilibria"]
         chosen = [_closest(eqs, a["pose"]) for a in result["achieved"] if a["pose"] is not None]
         phi = result["targets"][0][2]
@@ -110,16 +102,6 @@ def synthesize(
     if result["status"] != "ok":
         say("not met", "bold red", result["miss"])
         raise typer.Exit(1)
-    _ = plain
-
-
-def _guarded(fn, spec: str):
-    from mechsyn.errors import AnalysisError
-
-    try:
-        return fn()
-    except AnalysisError as exc:
-        raise fail(f"{spec}: {exc}") from None
 
 
 def _closest(eqs: list[dict], pose: list[float]) -> dict:

@@ -9,7 +9,7 @@ against each field (`scatter-<figure>.png`). Designs whose row is an error are m
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, Callable
+from typing import Callable
 
 import numpy as np
 

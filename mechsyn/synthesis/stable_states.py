@@ -471,7 +471,6 @@ class SynthesisResult:
     achieved: list[dict]
     equilibria: object  # EquilibriaResult of the synthesised design
     robustness: list[dict]
-    spec: object = None  # the synthesised Spec (not in the JSON)
 
 
 def spec_with(spec, model: SpringRPRModel):
@@ -540,7 +539,7 @@ def synthesize(spec, targets=None, vary: str | None = None, margin: float | None
         mechanism=spec.name, targets=req.targets.tolist(), vary=req.vary, margin=req.margin,
         bounds={"stiffness": list(req.stiffness), "free_length": list(req.free_length), "anchor_box": req.anchor_box},
         only=req.only, status=status, miss=miss, iterations=out.iterations, result_spec=dump_spec(final),
-        achieved=achieved, equilibria=result, robustness=rob, spec=final)
+        achieved=achieved, equilibria=result, robustness=rob)
 
 
 def _nearest(Q: np.ndarray, pose: dict, ell: float) -> tuple[int, float]:
