@@ -66,6 +66,7 @@ class Problem:
     basis: TorqueBasis | None
     reference: tuple[np.ndarray, np.ndarray] | None
     spec_gear_ratio: float = -1.0
+    motion: tuple | None = None  # (trajectory, leg motion) of the verification: the same for every design
 
 
 def problem(spec: Spec, method: str, objective: str | None = None) -> Problem:
@@ -89,16 +90,15 @@ def problem(spec: Spec, method: str, objective: str | None = None) -> Problem:
         bounds["gear_ratio"] = tuple(b.gear_ratio) if b.gear_ratio else DEFAULT_GEAR
         names += ("gear_ratio",)
     basis = reference = None
+    traj = trajectory_of(spec, model, 401)  # AnalysisError when balance.trajectory is missing
+    motion = leg_motion(model, traj)
     if method == "counterrotation":
-        traj = trajectory_of(spec, model, 401)
-        basis = torque_basis(model, traj, leg_motion(model, traj))
+        basis = torque_basis(model, traj, motion)
         P0 = original_parameters(model)
         reference = (basis.torques(P0), basis.kinetic_energy(P0))
-    elif bal.trajectory is None:
-        raise AnalysisError("balance.trajectory: missing: give {from, to, phi, duration} for the verification motion")
     gear = bal.counterrotation.gear_ratio if bal.counterrotation is not None else -1.0
     return Problem(method, objective, names, {k: (float(v[0]), float(v[1])) for k, v in bounds.items()},
-                   opt.max_arm_ratio, model, basis, reference, gear)
+                   opt.max_arm_ratio, model, basis, reference, gear, (traj, motion))
 
 
 def evaluate(pb: Problem, x: np.ndarray) -> dict | None:
@@ -342,15 +342,13 @@ def optimized(spec: Spec, method: str = "counterrotation", objective: str | None
 def _verified_ratio(pb: Problem, spec: Spec, params: dict[str, float]) -> float:
     """Shaking ratio balanced/original along the verification motion, from explicit bodies."""
     legs = [design_leg(pb.model, i, params["m4"], params["a1"], params["a2"]) for i in range(3)]
+    traj, motion = pb.motion
     if pb.method == "counterrotation":
         rotors = [rotors_for(leg, params["gear_ratio"]) for leg in legs]
-        traj = trajectory_of(spec, pb.model, 401)
-        return verify(pb.model, legs, rotors, traj)[0]["ratio"]
+        return verify(pb.model, legs, rotors, traj, motion)[0]["ratio"]
     # trajectory method: the COM condition is what the design guarantees along any motion (the moment
     # needs the planned phi, verified when the chosen design is planned)
-    traj = trajectory_of(spec, pb.model, 401)
-    summary = verify(pb.model, legs, [[], [], []], traj)[0]
-    return summary["force_ratio"]
+    return verify(pb.model, legs, [[], [], []], traj, motion)[0]["force_ratio"]
 
 
 def _default(pb: Problem, spec: Spec) -> dict | None:

@@ -25,7 +25,6 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass, field, replace
-from typing import Callable
 
 import numpy as np
 
@@ -291,17 +290,17 @@ class Tracer:
         bad = np.flatnonzero(l < COLLAPSE * self.ell)
         return int(bad[0]) if bad.size else None
 
-    def trace(self, y0: np.ndarray, direction: float, stop: Callable[[np.ndarray], bool] | None = None) -> Branch:
+    def trace(self, y0: np.ndarray, direction: float) -> Branch:
         """One direction from the equilibrium y0 (q, p) until the range ends, a collapse or MAX_POINTS; a
         numerical failure (non-finite values) ends the branch there."""
         try:
             with np.errstate(all="ignore"):
-                return self._trace(y0, direction, stop)
+                return self._trace(y0, direction)
         except np.linalg.LinAlgError:
             return Branch([self.info(y0, self.tangent(y0, None))] if np.all(np.isfinite(y0)) else [],
                           "a numerical failure (singular or non-finite Jacobian)")
 
-    def _trace(self, y0: np.ndarray, direction: float, stop: Callable[[np.ndarray], bool] | None = None) -> Branch:
+    def _trace(self, y0: np.ndarray, direction: float) -> Branch:
         t = self.tangent(y0, None)
         if t[3] * direction < 0 or (t[3] == 0 and direction < 0):
             t = -t

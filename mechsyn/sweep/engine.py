@@ -43,14 +43,14 @@ def run(plan: Plan, folder: Path, workers: int = 2, scheduler: Optional[str] = N
     report = progress or (lambda done, total: None)
     report(done_designs, len(plan.values))
     if todo:
-        _compute(plan, folder, todo, sch, workers, scheduler, done_designs, report)
+        _compute(plan, folder, todo, sch, workers, scheduler, done_designs, report, manifest["values_sha256"][:12])
     out = store.combine(folder, len(batches), sch)
     return {"designs": len(plan.values), "batches": len(batches), "skipped": len(batches) - len(todo),
             "results": str(out)}
 
 
 def _compute(plan: Plan, folder: Path, todo: list[int], sch, workers: int, scheduler: Optional[str],
-             done: int, report: Callable[[int, int], None]) -> None:
+             done: int, report: Callable[[int, int], None], tag: str) -> None:
     from distributed import Client, LocalCluster, as_completed
 
     logging.getLogger("distributed").setLevel(logging.ERROR)  # Dask's own chatter is not the user's business
@@ -73,7 +73,6 @@ def _compute(plan: Plan, folder: Path, todo: list[int], sch, workers: int, sched
             client = Client(cluster)
         with client:
             base = client.scatter(plan.base, broadcast=True)
-            tag = plan.manifest()["values_sha256"][:12]
             futures = {}
             for k in todo:
                 lo, hi = batches[k]
