@@ -8,7 +8,7 @@ from typing import Optional
 import typer
 
 from mechsyn.cli.common import (FORCE_OPTION, FORMAT_OPTION, OUT_OPTION, SPEC_ARGUMENT, Format, check_out, emit, fail,
-                                guard, load, write_out)
+                                guard, load, progress_bar, write_out)
 
 
 def _range(text: Optional[str]) -> Optional[tuple[float, float]]:
@@ -41,6 +41,10 @@ def branches(
                                               help="Range of the parameter, containing its spec value (torque: "
                                               "default +-k l^2/4; a length or stiffness: 0.5 to 1.5 times it; a "
                                               "coordinate: +-l/4; l the frame length)."),
+    switching: str = typer.Option("this", "--switching", metavar="this|all|none",
+                                  help="With --actuator: the switching table (fold torque of every stable state "
+                                  "each way, where the platform lands and rests after the release, by damped "
+                                  "simulation) for this actuator, for all three, or none."),
     fmt: Format = FORMAT_OPTION,
     out: Optional[Path] = OUT_OPTION,
     force: bool = FORCE_OPTION,
@@ -49,12 +53,24 @@ def branches(
     with folds (LP) and branch points (BP) located to round-off. SI units; angles in rad."""
     if (actuator is None) == (parameter is None):
         raise fail("give exactly one of --actuator A1|A2|A3 and --parameter FIELD")
+    if switching not in ("this", "all", "none"):
+        raise fail(f"--switching {switching}: one of this, all, none")
     s = load(spec)
     rng = _range(value_range)
     check_out(out, force)
     from mechsyn.statics.branches import branches as run
 
-    result = guard(lambda: run(s, actuator, parameter, rng), spec)
+    def work():
+        result = run(s, actuator, parameter, rng)
+        if parameter is not None or switching == "none":
+            return result
+        from mechsyn.dynamics.switching import attach, switching as table
+
+        with progress_bar("switching") as advance:
+            return attach(result, table(s, ["A1", "A2", "A3"] if switching == "all" else [actuator],
+                                        rng, progress=advance))
+
+    result = guard(work, spec)
 
     def files():
         from mechsyn.report import figures
@@ -62,8 +78,12 @@ def branches(
         from mechsyn.report.markdown import branches_report
 
         caps = [("branches.png", "Bifurcation diagram: the parameter against the platform's x and y")]
-        return {"result.json": dumps(result), "branches.png": figures.bifurcation_figure(result),
-                "report.md": branches_report(result, caps)}
+        out_files = {"result.json": dumps(result), "branches.png": figures.bifurcation_figure(result)}
+        if result.get("switching") is not None:
+            caps.append(("switching.png", "Switching graph: which stable state one actuator takes to which"))
+            out_files["switching.png"] = figures.switching_figure(result)
+        out_files["report.md"] = branches_report(result, caps)
+        return out_files
 
     write_out(out, files, force)
     emit(fmt, result, lambda: _table(result))
@@ -87,5 +107,19 @@ def _table(result: dict):
         t.add_row(e["kind"], num(e["parameter"], ".8g"), num(p["x"], ".6f"), num(p["y"], ".6f"), num(p["phi"], ".6f"),
                   ",".join(str(b) for b in e["branches"]))
     pts = sum(len(b["points"]) for b in result["branches"])
-    return Group(t, Text(f"{len(result['branches'])} branches ({pts} points) from {result['search']['starts']} "
-                         "equilibria at the spec's value"))
+    parts = [t, Text(f"{len(result['branches'])} branches ({pts} points) from {result['search']['starts']} "
+                     "equilibria at the spec's value")]
+    if result.get("switching") is not None:
+        s = Table(title="Switching: hold just past the fold torque, then release")
+        for col in ("actuator", "from", "fold torque (N m)", "event", "under the torque", "rests in after release"):
+            s.add_column(col, justify="right")
+        for r in result["switching"]:
+            under = ("-" if r["outcome"] != "rests" else
+                     f"rests (branch of {r['lands_in']['branch_of']})" if r["lands_in"]["branch_of"] is not None
+                     else "rests")
+            s.add_row(r["actuator"], str(r["from"]), num(r["fold_torque"], ".6g") if r["fold_torque"] is not None else
+                      f"none {r['sign']}", r["event"] or "-", under if r["outcome"] != "turns" else "turns about its joint",
+                      "-" if r["after_release"] is None else str(r["after_release"]))
+        d = result["switching_setup"]["damping"]
+        parts += [s, Text(f"damping {', '.join(num(c, '.4g') for c in d['values'])} N s/m ({d['source']})")]
+    return Group(*parts)

@@ -396,6 +396,69 @@ def bifurcation_figure(result: dict[str, Any]) -> Callable[[Path], None]:
     return write
 
 
+def switching_figure(result: dict[str, Any]) -> Callable[[Path], None]:
+    """The switching graph drawn over the mechanism, one panel per actuator: each stable state's platform where
+    it rests, and an arrow from state i to state j for every torque sign that takes i to j (labelled with the
+    fold torque); states that no single push leaves are named."""
+    setup, edges = result["switching_setup"], result["switching_graph"]
+    actuators = sorted({r["actuator"] for r in result["switching"]})
+    colours = {"A1": "#c0392b", "A2": "#27ae60", "A3": "#8e44ad"}
+
+    def panel(ax, actuator: str) -> None:
+        from matplotlib.patches import FancyArrowPatch, Polygon
+
+        base = np.asarray(setup["protocol"]["base"])
+        ax.add_patch(Polygon(base, closed=True, fill=False, ls=":", ec="0.55", lw=0.8))
+        for i, a in enumerate(base):
+            ax.plot(*a, "^", color=colours.get(actuator, "k") if f"A{i + 1}" == actuator else "0.45", ms=9)
+            ax.annotate(f"A{i + 1}", a, textcoords="offset points", xytext=_away(a, base.mean(0), 13), ha="center",
+                        va="center", color="0.3", weight="bold" if f"A{i + 1}" == actuator else "normal", zorder=6,
+                        bbox={"boxstyle": "round,pad=0.1", "fc": "white", "ec": "none", "alpha": 0.9})
+        centre = {}
+        for st in setup["stable_states"]:
+            pts = np.asarray(st["platform_points"])
+            centre[st["index"]] = c = pts.mean(0)
+            ax.add_patch(Polygon(pts, closed=True, fc="#d6eaf8", ec="#2471a3", lw=1.0, alpha=0.8))
+            ax.annotate(str(st["index"]), c, ha="center", va="center", fontsize=11, weight="bold", color="#1b4f72")
+        rows = {(r["from"], r["after_release"]): r for r in result["switching"] if r["actuator"] == actuator}
+        mine = [e for e in edges if e["actuator"] == actuator]
+        colour = colours.get(actuator, "k")
+        for e in mine:
+            a, b = centre[e["from"]], centre[e["to"]]
+            rad = 0.22
+            ax.add_patch(FancyArrowPatch(a, b, connectionstyle=f"arc3,rad={rad}", arrowstyle="-|>", mutation_scale=16,
+                                         color=colour, lw=1.4, shrinkA=14, shrinkB=14))
+            mid = (a + b) / 2 + rad * np.array([(b - a)[1], -(b - a)[0]]) / 2  # matplotlib's arc3 midpoint
+            ax.annotate(f"{num(rows[(e['from'], e['to'])]['fold_torque'], '+.3g')} N m", mid, ha="center", va="center",
+                        fontsize=8, color=colour,
+                        bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.85})
+        stuck = [st["index"] for st in setup["stable_states"] if not any(e["from"] == st["index"] for e in mine)]
+        allp = np.vstack([base] + [np.asarray(st["platform_points"]) for st in setup["stable_states"]])
+        lo, hi = allp.min(0), allp.max(0)
+        pad = 0.12 * float(np.max(hi - lo))
+        ax.set_xlim(lo[0] - pad, hi[0] + pad)
+        ax.set_ylim(lo[1] - pad, hi[1] + pad)
+        ax.set_aspect("equal")
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        ax.grid(True, lw=0.3, alpha=0.5)
+        note = f"; no push leaves {', '.join(map(str, stuck))}" if stuck else ""
+        ax.set_title(f"torque at {actuator}: {len(mine)} transfers{note}")
+
+    def write(path: Path) -> None:
+        plt = _plt()
+        n = len(actuators)
+        fig, axes = plt.subplots(1, n, figsize=(6.4 * n, 6.4), squeeze=False)
+        for ax, a in zip(axes[0], actuators):
+            panel(ax, a)
+        fig.suptitle(f"Switching graph of {result['mechanism']}: stable state i -> the state it rests in after one "
+                     f"push (arrow label: the fold torque; held at {setup['protocol']['jump']:g} x it, then released)",
+                     fontsize=10)
+        _save(plt, fig, path, 110)
+
+    return write
+
+
 def trajectory_figures(model, result: dict[str, Any], animate: bool = False) -> dict[str, Callable[[Path], None]]:
     """phi(x), joint angles and rates (t), shaking moment planned vs normal, and optionally a GIF."""
     s = {k: np.asarray(v) for k, v in result["samples"].items()}

@@ -244,8 +244,38 @@ def branches_report(result: dict[str, Any], figures: list[tuple[str, str]]) -> s
     for b in result["branches"]:
         lines.append(f"| {b['id']} | {len(b['points'])} | {sum(pt['stable'] for pt in b['points'])} | {b['end']} |")
     lines.append("")
+    if result.get("switching") is not None:
+        lines += switching_lines(result)
     lines += figure_lines(figures)
     return "\n".join(lines) + "\n"
+
+
+def switching_lines(result: dict[str, Any]) -> list[str]:
+    """The switching table of `mechsyn branches --actuator` as Markdown."""
+    setup = result["switching_setup"]
+    pr, d = setup["protocol"], setup["damping"]
+    lines = ["## Switching with one actuator", "",
+             f"Each stable state is held at {pr['jump']:g} x its fold torque from the fold pose at rest, until the "
+             f"platform rests (or, when it keeps turning about the actuated joint, until the end of its first swing), "
+             f"then the torque is released and the damped platform comes to rest. Damping "
+             f"{', '.join(num(c, '.4g') for c in d['values'])} N s/m: {d['source']}.", "",
+             "| actuator | from | sign | fold torque (N m) | event | under the torque | rests in |",
+             "|---|---|---|---|---|---|---|"]
+    for r in result["switching"]:
+        if r["outcome"] == "rests":
+            b = r["lands_in"]["branch_of"]
+            p = r["lands_in"]["pose"]
+            under = f"rests at ({num(p['x'], '.4f')}, {num(p['y'], '.4f')}, {num(p['phi'], '.4f')})" + \
+                (f" on the branch of {b}" if b is not None else "")
+        else:
+            under = "turns about its joint" if r["outcome"] == "turns" else r["outcome"]
+        fold = num(r["fold_torque"], ".8g") if r["fold_torque"] is not None else "-"
+        lines.append(f"| {r['actuator']} | {r['from']} | {r['sign']} | {fold} | {r['event'] or '-'} | {under} | "
+                     f"{'-' if r['after_release'] is None else r['after_release']} |")
+    edges = result["switching_graph"]
+    lines += ["", "Reachable with one actuator: " + (", ".join(f"{e['from']} -> {e['to']} ({e['actuator']})" for e in edges)
+                                                  if edges else "none") + ".", ""]
+    return lines
 
 
 def trajectory_report(result: dict[str, Any], figures: list[tuple[str, str]], animation: str | None = None) -> str:

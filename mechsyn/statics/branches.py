@@ -531,6 +531,11 @@ class BranchesResult:
     branches: list[dict]  # id, end, closed, points: [{parameter, pose, energy, eigenvalues, index, stable}]
     events: list[dict]  # kind, parameter, pose, branches, residual
     search: dict
+    # the switching table of `mechsyn.dynamics.switching` (torque parameters; None when not computed): its rows,
+    # the edges of its graph and how it was made (stable states, damping, protocol)
+    switching: list[dict] | None = None
+    switching_graph: list[dict] | None = None
+    switching_setup: dict | None = None
 
 
 def default_range(par: Parameter, model: SpringRPRModel) -> tuple[float, float]:

@@ -1,0 +1,344 @@
+"""One-actuator switching of the spring 3-RPR: which stable state a constant base torque snaps the platform
+into, and where it rests once the torque is released.
+
+For actuator A_i, each stable state s at zero torque and each sign of the torque:
+
+1. **Fold** (quasi-static): s's branch under tau (`mechsyn.statics.branches`) is followed from tau = 0
+   until it stops being stable: at a fold (LP, located on the extended system) s ceases to exist; at a
+   branch point (BP) it becomes unstable. That |tau| is the smallest constant torque of this sign that
+   removes s. No such point inside the torque range: the row says so (`fold_torque` null).
+2. **Jump** (dynamic, `mechsyn.dynamics.simulate`): from the fold pose at rest under the held torque
+   tau = JUMP x the fold torque, the damped platform snaps. `lands_in`: the stable equilibrium of
+   V - tau theta_i in which it comes to rest, or null when it does not: under a held torque the
+   potential falls by 2 pi |tau| per turn of leg i, so past some folds the platform keeps turning about
+   A_i (`outcome` "turns": leg i turned more than TURNS times).
+3. **Release**: the torque drops to zero, from rest in the landing state, or, when the platform turns,
+   at the end of the jump's first swing (the first local minimum of the kinetic energy after it has left
+   the fold). `after_release`: the stable state at zero torque (its index in the `equilibria` list) in
+   which the free damped platform rests.
+
+Damping: the spec's spring damping, or, when it has none, for this check only c_i = sqrt(k_i m) on every
+spring (N s/m; the critical damping of a mass m on one spring k_i).
+
+When is a motion over? Under the held torque: when the platform is nearly at rest (speed below REST
+frame lengths per second) and Newton, started there, lands within 1 % of a frame length on a stable
+equilibrium. After the release, sooner, by energy: the total energy E = T + V only decreases, so once
+E is below every saddle of V (all critical points of index >= 1 of the complete set, and every pose with
+a collapsed spring) the platform can no longer leave the component of {V < E} it is in, and that
+component holds exactly one minimum (Morse theory); the gradient flow of V from the current pose,
+which stays in it, finds that minimum. If the flow does not end on a stable state, the simulation
+continues instead.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from mechsyn.errors import AnalysisError
+from mechsyn.model.spring_rpr import SpringRPRModel
+
+JUMP = 1.01  # the held torque, as a multiple of the fold torque
+REST = 1e-3  # frame lengths per second: nearly at rest (then Newton must confirm a stable equilibrium)
+TURNS = 2  # turns of the actuated leg beyond which a platform under a held torque "turns"
+MAX_TIME = 400.0  # s of simulated motion per phase
+CHUNK = 5.0  # s per simulation chunk
+SAMPLES = 101  # samples per chunk (the kinetic energy's first minimum is read from them)
+
+
+@dataclass(frozen=True)
+class SwitchingResult:
+    """The switching table of one or more actuators (module docstring). Poses (m, m, rad); torques N m."""
+
+    mechanism: str
+    stable_states: list[dict]  # {"index", "pose", "energy"} at zero torque; "index" as in `equilibria`
+    damping: dict  # {"values": [c1, c2, c3] N s/m, "source"}
+    protocol: dict
+    rows: list[dict]  # actuator, from, sign, fold_torque, event, held_torque, outcome, lands_in, after_release
+    graph: list[dict] = field(default_factory=list)  # {"actuator", "from", "to"} edges, from != to
+
+
+def damped_spec(spec):
+    """(the spec with its spring damping, or sqrt(k m) on every spring when it has none; the damping used
+    (N s/m); where it came from)."""
+    mech = spec.mechanism
+    springs = mech.spring_list()
+    if any(s.damping > 0 for s in springs):
+        return spec, [float(s.damping) for s in springs], "the spec's springs.damping"
+    m = mech.platform.mass
+    values = [math.sqrt(s.stiffness * m) for s in springs]
+    new = tuple(s.model_copy(update={"damping": c}) for s, c in zip(springs, values))
+    return (spec.model_copy(update={"mechanism": mech.model_copy(update={"springs": new})}), values,
+            "sqrt(k_i m) on every spring, for this check only (the spec has no damping)")
+
+
+def _leg_angles(model: SpringRPRModel, q: np.ndarray, leg: int) -> np.ndarray:
+    """Unwrapped absolute angle of leg `leg` along poses q (n, 3)."""
+    from mechsyn.statics.energy import terms
+
+    d = terms(model, q).d[:, leg]
+    return np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
+
+
+def _newton(par, model: SpringRPRModel, q: np.ndarray, tau: float) -> np.ndarray | None:
+    """Newton on grad (V - tau theta) = 0 from q; None when it does not converge."""
+    q = np.asarray(q, float).copy()
+    for _ in range(40):
+        _, g, H = par.fgh(model, q, tau)
+        try:
+            step = np.linalg.solve(H, g)
+        except np.linalg.LinAlgError:
+            return None
+        q = q - step
+        if not np.all(np.isfinite(q)):
+            return None
+        if np.max(np.abs(step)) < 1e-14 * (1 + np.max(np.abs(q))):
+            return q
+    return q if np.max(np.abs(par.fgh(model, q, tau)[1])) < 1e-9 * float(np.max(model.stiffness)) else None
+
+
+def _dist(a: np.ndarray, b: np.ndarray, ell: float) -> float:
+    return math.hypot(a[0] - b[0], a[1] - b[1]) + ell * abs(math.remainder(a[2] - b[2], 2 * math.pi))
+
+
+class _Runner:
+    """The damped motions of one spec (module docstring)."""
+
+    def __init__(self, spec, model: SpringRPRModel, par_of, ell: float, barrier: float,
+                 stable: list[tuple[int, np.ndarray]]):
+        self.spec, self.model, self.par_of, self.ell = spec, model, par_of, ell
+        self.barrier = barrier  # J: the lowest saddle energy of V at zero torque
+        self.stable = stable
+        self.simulated = 0.0  # s of motion integrated, for the report
+
+    def _chunk(self, q, v, torques):
+        from mechsyn.dynamics.simulate import simulate
+
+        r = simulate(self.spec, q, v, CHUNK, torques=torques, samples=SAMPLES)
+        self.simulated += float(r.t[-1])
+        if r.status != "completed":
+            raise AnalysisError(f"the switching simulation stopped: {r.status}")
+        return np.array(r.t), np.array(r.q), np.array(r.qdot)
+
+    def _kinetic(self, q, v):
+        from mechsyn.dynamics.equations import kinetic_energy
+
+        return kinetic_energy(self.model, q, v)
+
+    def hold(self, q0: np.ndarray, leg: int, tau: float) -> tuple[str, np.ndarray, float]:
+        """Motion from q0 at rest under the torque tau at A_leg: ("rests", equilibrium of V - tau theta, t)
+        or ("turns", pose at the end of the first swing, t of that swing)."""
+        par = self.par_of(leg)
+        torques = [0.0, 0.0, 0.0]
+        torques[leg] = tau
+        q, v, t = np.asarray(q0, float), np.zeros(3), 0.0
+        th0 = th_start = float(_leg_angles(self.model, q[None], leg)[0])
+        qs, ks, ts = [], [], []  # the samples, kept until the first swing is known
+        swing = None
+        while t < MAX_TIME:
+            tt, Q, Qd = self._chunk(q, v, torques)
+            if swing is None:
+                qs.append(Q), ks.append(self._kinetic(Q, Qd)), ts.append(t + tt)
+            th = _leg_angles(self.model, Q, leg)
+            th += th0 - th[0]
+            q, v, t, th0 = Q[-1], Qd[-1], t + tt[-1], float(th[-1])
+            if abs(th[-1] - th_start) > 2 * math.pi * TURNS:
+                if swing is None:
+                    swing = _first_swing(np.concatenate(ts), np.concatenate(qs), np.concatenate(ks))
+                return "turns", swing[1], swing[0]
+            if math.hypot(v[0], v[1]) + self.ell * abs(v[2]) < REST * self.ell:
+                qe = _newton(par, self.model, q, tau)
+                if qe is not None and np.linalg.eigvalsh(par.fgh(self.model, qe, tau)[2])[0] > 0 and \
+                        _dist(qe, q, self.ell) < 1e-2 * self.ell:
+                    return "rests", qe, t
+        raise AnalysisError(f"under the held torque {tau:.6g} N m at A{leg + 1} the platform neither came to rest "
+                            f"nor turned within {MAX_TIME:g} s")
+
+    def release(self, q0: np.ndarray) -> tuple[int | None, np.ndarray, float]:
+        """The free damped motion from q0 at rest: (index of the stable state it rests in, or None; its
+        pose; the time after which it was known)."""
+        from mechsyn.dynamics.equations import total_energy
+
+        q, v, t = np.asarray(q0, float), np.zeros(3), 0.0
+        while True:
+            if float(total_energy(self.model, q[None], v[None])[0]) < self.barrier:
+                end = self._flow(q)
+                if end is not None:
+                    return self._which(end), end, t
+            if t >= MAX_TIME:
+                raise AnalysisError(f"after the release the platform did not come to rest within {MAX_TIME:g} s")
+            tt, Q, Qd = self._chunk(q, v, (0.0, 0.0, 0.0))
+            E = total_energy(self.model, Q, Qd)
+            below = np.flatnonzero(E < self.barrier)
+            if below.size:  # continue from the first sample below every saddle
+                k = int(below[0])
+                q, v, t = Q[k], Qd[k], t + float(tt[k])
+                if k == 0:
+                    q, v, t = Q[-1], Qd[-1], t + float(tt[-1])
+            else:
+                q, v, t = Q[-1], Qd[-1], t + float(tt[-1])
+            if math.hypot(v[0], v[1]) + self.ell * abs(v[2]) < REST * self.ell:
+                qe = _newton(self.par_of(0), self.model, q, 0.0)
+                if qe is not None and _dist(qe, q, self.ell) < 1e-2 * self.ell and self._which(qe) is not None:
+                    return self._which(qe), qe, t
+
+    def _flow(self, q0: np.ndarray) -> np.ndarray | None:
+        """The end of the gradient flow q' = -W grad V (W = diag(1, 1, 1/ell^2) / k_ref) from q0, polished by
+        Newton; None unless it is one of the stable states."""
+        from scipy.integrate import solve_ivp
+
+        from mechsyn.statics.energy import gradient
+
+        k = float(np.max(self.model.stiffness))
+        W = np.array([1.0, 1.0, 1.0 / self.ell**2]) / k
+
+        def f(s, q):
+            return -W * gradient(self.model, q)
+
+        def small(s, q):
+            g = gradient(self.model, q) / (k * np.array([self.ell, self.ell, self.ell**2]))
+            return float(np.max(np.abs(g))) - 1e-6
+
+        small.terminal = True
+        sol = solve_ivp(f, (0.0, 1e5), np.asarray(q0, float), method="LSODA", rtol=1e-8, atol=1e-10 * self.ell,
+                        events=small)
+        qe = _newton(self.par_of(0), self.model, sol.y[:, -1], 0.0)
+        if qe is None or self._which(qe) is None:
+            return None
+        return qe
+
+    def _which(self, q: np.ndarray) -> int | None:
+        best = min(self.stable, key=lambda s: _dist(s[1], q, self.ell))
+        return best[0] if _dist(best[1], q, self.ell) < 1e-6 * self.ell else None
+
+
+def _first_swing(t: np.ndarray, q: np.ndarray, T: np.ndarray) -> tuple[float, np.ndarray]:
+    """(time, pose) of the first local minimum of the kinetic energy T after it first exceeds half its
+    largest value so far (the end of the jump's first swing); the last sample when there is none."""
+    peak = np.flatnonzero(T > 0.5 * np.max(T))
+    start = int(peak[0]) if peak.size else 0
+    for k in range(max(start, 1), len(T) - 1):
+        if T[k] <= T[k - 1] and T[k] < T[k + 1]:
+            return float(t[k]), q[k]
+    return float(t[-1]), q[-1]
+
+
+def _fold(tracer, q_s: np.ndarray, sign: float):
+    """The first point where the branch of the stable state q_s at zero torque stops being stable in the
+    direction `sign` of the torque: (kind "LP" | "BP", torque, pose), or None inside the range."""
+    br = tracer.trace(np.append(q_s, 0.0), sign)
+    for a, c in zip(br.points[:-1], br.points[1:]):
+        if np.any(c.eig < 0):
+            if a.tangent[3] * c.tangent[3] < 0:
+                y, _ = tracer.locate_fold(a, c)
+                return "LP", float(y[3]), y[:3]
+            return "BP", float(c.p), c.q
+    return None
+
+
+def _branch_at_zero(tracer, runner: "_Runner", q: np.ndarray, tau: float) -> int | None:
+    """The stable state at zero torque that the branch through the equilibrium (q, tau) reaches when the torque
+    is lowered quasi-statically, staying stable all the way; None when it folds or leaves the range first."""
+    br = tracer.trace(np.append(q, tau), -math.copysign(1.0, tau))
+    for a, c in zip(br.points[:-1], br.points[1:]):
+        if np.any(c.eig < 0):
+            return None
+        if a.p * c.p <= 0:
+            w = a.p / (a.p - c.p) if a.p != c.p else 0.0
+            qe = _newton(runner.par_of(0), runner.model, a.q + w * (c.q - a.q), 0.0)
+            return None if qe is None else runner._which(qe)
+    return None
+
+
+def _barrier(model: SpringRPRModel) -> float:
+    """The lowest energy (J) of a saddle of V: a critical point of index >= 1 of the complete set, or a pose
+    with a collapsed spring (module docstring)."""
+    from mechsyn.statics.energy import energy
+    from mechsyn.statics.equilibria import classify, complete_set
+    from mechsyn.statics.normalize import normalized
+
+    mn, fr = normalized(model)
+    roots, _, singular, _ = complete_set(mn)
+    _, index, _, _ = classify(mn, roots)
+    values = list(energy(mn, roots[index >= 1])) if len(roots) else []
+    values += [float(energy(mn, np.array([c.pose["x"], c.pose["y"], c.pose["phi"]]))) for c in singular]
+    return fr.energy * min(values) if values else math.inf
+
+
+def switching(spec, actuators: list[str] | None = None, value_range: tuple[float, float] | None = None,
+              progress=None) -> SwitchingResult:
+    """The switching table of the spring-3rpr `spec` for `actuators` (default A1, A2, A3) over the torque
+    range (default that of `mechsyn.statics.branches.default_range`); see the module docstring.
+    `progress(fraction)` is called after each row."""
+    from mechsyn.errors import require_spec
+    from mechsyn.spec.models import SpringRPR
+    from mechsyn.statics.branches import Tracer, default_range, parameter_of
+    from mechsyn.statics.equilibria import equilibria
+    from mechsyn.statics.normalize import frame_of
+
+    spec = require_spec(spec)
+    if not isinstance(spec.mechanism, SpringRPR):
+        raise AnalysisError(f"mechanism.type: switching needs type spring-3rpr (got {spec.mechanism.type})")
+    model = SpringRPRModel.from_spec(spec)
+    actuators = actuators or ["A1", "A2", "A3"]
+    pars = {a: parameter_of(spec, model, a, None) for a in actuators}
+    ell = frame_of(model).ell
+    nominal = equilibria(spec)
+    stable = [(k, np.array([e.pose["x"], e.pose["y"], e.pose["phi"]])) for k, e in enumerate(nominal.equilibria)
+              if e.stable]
+    damped, damping, source = damped_spec(spec)
+    runner = _Runner(damped, model, lambda leg: pars.get(f"A{leg + 1}") or parameter_of(spec, model, f"A{leg + 1}", None),
+                     ell, _barrier(model), stable)
+    rows = []
+    total = len(actuators) * len(stable) * 2
+    for a in actuators:
+        par = pars[a]
+        leg = par.index[0]
+        lo, hi = value_range if value_range is not None else default_range(par, model)
+        tracer = Tracer(model, par, lo, hi)
+        for k, q_s in stable:
+            for sign in (+1.0, -1.0):
+                row = {"actuator": a, "from": k, "sign": "+" if sign > 0 else "-", "fold_torque": None, "event": None,
+                       "held_torque": None, "outcome": "no fold in the torque range", "hold_time": None,
+                       "lands_in": None, "after_release": None, "rest_pose": None}
+                found = _fold(tracer, q_s, sign)
+                if found is not None:
+                    kind, tau_f, q_f = found
+                    held = JUMP * tau_f
+                    outcome, q_l, t_hold = runner.hold(q_f, leg, held)
+                    after, q_r, _ = runner.release(q_l)
+                    lands = None
+                    if outcome == "rests":
+                        lands = {"pose": _pose(q_l), "torque": held,
+                                 "branch_of": _branch_at_zero(tracer, runner, q_l, held)}
+                    row.update(fold_torque=tau_f, event=kind, held_torque=held, outcome=outcome, hold_time=float(t_hold),
+                               lands_in=lands, after_release=after, rest_pose=_pose(q_r))
+                rows.append(row)
+                if progress is not None:
+                    progress(len(rows) / total)
+    graph = sorted({(r["actuator"], r["from"], r["after_release"]) for r in rows
+                    if r["after_release"] is not None and r["after_release"] != r["from"]})
+    states = [{"index": k, "pose": _pose(q), "energy": nominal.equilibria[k].energy,
+               "platform_points": nominal.equilibria[k].platform_points} for k, q in stable]
+    protocol = {"jump": JUMP, "rest_speed": REST, "turns": TURNS, "max_time": MAX_TIME, "barrier_energy": runner.barrier,
+                "simulated_time": runner.simulated,
+                "summary": "hold JUMP x the fold torque from the fold pose at rest until the platform rests (or turns: "
+                           "then release at the end of the first swing); release to zero torque; rest"}
+    protocol["base"] = model.base.tolist()
+    return SwitchingResult(spec.name, states, {"values": damping, "source": source}, protocol, rows,
+                           [{"actuator": a, "from": f, "to": t} for a, f, t in graph])
+
+
+def _pose(q: np.ndarray) -> dict:
+    return {"x": float(q[0]), "y": float(q[1]), "phi": float(math.remainder(q[2], 2 * math.pi))}
+
+
+def attach(result, table: SwitchingResult):
+    """The branches result with the switching table's rows, graph and setup."""
+    from dataclasses import replace
+
+    return replace(result, switching=table.rows, switching_graph=table.graph,
+                   switching_setup={"stable_states": table.stable_states, "damping": table.damping,
+                                    "protocol": table.protocol})
