@@ -7,7 +7,7 @@ from typing import Optional
 import typer
 from typer.core import TyperArgument
 
-from mechsyn.cli import balance, branches, dof, dynamics, equilibria, export, schema, sweep, synthesize, validate
+from mechsyn.cli import balance, branches, dof, dynamics, equilibria, export, schema, sweep, switch, synthesize, validate
 
 
 # Typer 0.29 writes an argument as "{SPEC}..." with its Python type ("<list[str]>") in the help;
@@ -67,6 +67,7 @@ app.command("balance")(balance.balance)
 app.command("simulate")(dynamics.simulate)
 app.command("control")(dynamics.control)
 app.command("branches")(branches.branches)
+app.command("switch")(switch.switch)
 app.command("synthesize")(synthesize.synthesize)
 app.command("export")(export.export)
 app.command("check-mujoco")(export.check_mujoco)

@@ -82,6 +82,37 @@ def accelerations(model: SpringRPRModel, q: np.ndarray, qd: np.ndarray, u: np.nd
     return np.linalg.solve(mass_matrix(model, q), rhs[..., None])[..., 0]
 
 
+def batch_accelerations(model: SpringRPRModel, q: np.ndarray, qd: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """`accelerations` for a batch of states (B, 3) and torques (B, 3), in closed form (`scalar_rhs`'s
+    formulas on arrays: one pass over the springs, the mass matrix inverted by hand). Many short batched
+    integrations (multiple shooting) call it; the general function pays numpy's overhead several times over."""
+    m, I = model.mass, model.inertia
+    c, s = np.cos(q[:, 2]), np.sin(q[:, 2])
+    x, y, vx, vy, w = q[:, 0], q[:, 1], qd[:, 0], qd[:, 1], qd[:, 2]
+    Fx = np.zeros_like(x)
+    Fy = np.zeros_like(x)
+    Fp = np.zeros_like(x)
+    for i in range(3):
+        px, py = model.platform[i]
+        rx, ry = c * px - s * py, s * px + c * py
+        dx, dy = x + rx - model.base[i, 0], y + ry - model.base[i, 1]
+        l = np.sqrt(dx * dx + dy * dy)
+        ux, uy = dx / l, dy / l
+        gp = rx * uy - ry * ux
+        f = -model.stiffness[i] * (l - model.free_length[i])
+        if model.damping[i]:
+            f = f - model.damping[i] * (ux * vx + uy * vy + gp * w)
+        ti = u[:, i]
+        Fx += f * ux - ti * uy / l
+        Fy += f * uy + ti * ux / l
+        Fp += f * gp + ti * (ux * rx + uy * ry) / l
+    sx, sy = c * model.com[0] - s * model.com[1], s * model.com[0] + c * model.com[1]
+    Fx += m * w * w * sx
+    Fy += m * w * w * sy
+    alpha = (Fp + sy * Fx - sx * Fy) / I
+    return np.stack([Fx / m + sy * alpha, Fy / m - sx * alpha, alpha], -1)
+
+
 def kinetic_energy(model: SpringRPRModel, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
     return 0.5 * np.einsum("...i,...ij,...j->...", qd, mass_matrix(model, q), qd)
 

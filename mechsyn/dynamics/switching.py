@@ -268,10 +268,10 @@ def _barrier(model: SpringRPRModel) -> float:
 
 
 def switching(spec, actuators: list[str] | None = None, value_range: tuple[float, float] | None = None,
-              progress=None) -> SwitchingResult:
+              progress=None, states: list[int] | None = None) -> SwitchingResult:
     """The switching table of the spring-3rpr `spec` for `actuators` (default A1, A2, A3) over the torque
     range (default that of `mechsyn.statics.branches.default_range`); see the module docstring.
-    `progress(fraction)` is called after each row."""
+    `progress(fraction)` is called after each row; `states`: rows only for these stable states."""
     from mechsyn.errors import require_spec
     from mechsyn.spec.models import SpringRPR
     from mechsyn.statics.branches import Tracer, default_range, parameter_of
@@ -288,17 +288,18 @@ def switching(spec, actuators: list[str] | None = None, value_range: tuple[float
     nominal = equilibria(spec)
     stable = [(k, np.array([e.pose["x"], e.pose["y"], e.pose["phi"]])) for k, e in enumerate(nominal.equilibria)
               if e.stable]
+    rows_of = [(k, q) for k, q in stable if states is None or k in states]  # the rows' starting states
     damped, damping, source = damped_spec(spec)
     runner = _Runner(damped, model, lambda leg: pars.get(f"A{leg + 1}") or parameter_of(spec, model, f"A{leg + 1}", None),
                      ell, _barrier(model), stable)
     rows = []
-    total = len(actuators) * len(stable) * 2
+    total = len(actuators) * len(rows_of) * 2
     for a in actuators:
         par = pars[a]
         leg = par.index[0]
         lo, hi = value_range if value_range is not None else default_range(par, model)
         tracer = Tracer(model, par, lo, hi)
-        for k, q_s in stable:
+        for k, q_s in rows_of:
             for sign in (+1.0, -1.0):
                 row = {"actuator": a, "from": k, "sign": "+" if sign > 0 else "-", "fold_torque": None, "event": None,
                        "held_torque": None, "outcome": "no fold in the torque range", "hold_time": None,

@@ -459,6 +459,50 @@ def switching_figure(result: dict[str, Any]) -> Callable[[Path], None]:
     return write
 
 
+def switch_figure(result: dict[str, Any]) -> Callable[[Path], None]:
+    """`mechsyn switch`: the torque profile with its bound, and the simulated x, y, phi against time with the
+    target equilibrium's values and the end of the profile marked."""
+
+    def write(path: Path) -> None:
+        plt = _plt()
+        fig, axes = plt.subplots(4, 1, figsize=(8.4, 8.6), sharex=True)
+        t, u = np.asarray(result["t"]), np.asarray(result["torque"])
+        U, T = result["bounds"]["max_torque"], result["bounds"]["duration"]
+        ax = axes[0]
+        ax.plot(t, u, "-o", ms=3, color="#c0392b", label=f"torque at {result['actuator']}")
+        ax.axhline(U, color="0.5", ls="--", lw=0.8, label=f"bound +-{num(U, '.4g')} N m")
+        ax.axhline(-U, color="0.5", ls="--", lw=0.8)
+        qs = result["quasi_static"]["comparison"]["quasi_static"]
+        if qs is not None:
+            ax.axhline(qs["peak_torque"], color="#2471a3", ls=":", lw=1.0,
+                       label=f"quasi-static push {num(qs['peak_torque'], '.4g')} N m")
+            ax.axhline(-qs["peak_torque"], color="#2471a3", ls=":", lw=1.0)
+        ax.set_ylabel("torque (N m)")
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
+        sim = result["verification"]
+        ts, q = np.asarray(sim["t"]), np.asarray(sim["q"])
+        target = result["target_pose"]
+        for ax, k, key, unit in zip(axes[1:], range(3), ("x", "y", "phi"), ("m", "m", "rad")):
+            ax.plot(ts, q[:, k], color="#1b4f72", lw=1.2, label="simulated (DOP853)")
+            ax.plot(t, np.asarray(result["q"])[:, k], "o", ms=2.5, color="#e67e22", label="optimiser's nodes")
+            ax.axhline(target[key], color="#27ae60", ls="--", lw=1.0, label=f"target {result['to']}")
+            ax.axhline(result["start_pose"][key], color="0.6", ls=":", lw=1.0, label=f"start {result['from']}")
+            ax.set_ylabel(f"{key} ({unit})")
+            if k == 0:
+                ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
+        for ax in axes:
+            ax.axvline(T, color="0.3", lw=0.6)
+            ax.grid(True, lw=0.3, alpha=0.5)
+        axes[-1].set_xlabel("t (s); the vertical line: end of the profile, free settling after it")
+        e = result["final_error"]
+        axes[0].set_title(f"{result['mechanism']}: equilibrium {result['from']} -> {result['to']} with one actuator, "
+                          f"{result['actuator']} ({result['status']})\nend of the profile: {num(e['position'], '.1e')} m, "
+                          f"{num(e['angle'], '.1e')} rad from the target")
+        _save(plt, fig, path, 110)
+
+    return write
+
+
 def trajectory_figures(model, result: dict[str, Any], animate: bool = False) -> dict[str, Callable[[Path], None]]:
     """phi(x), joint angles and rates (t), shaking moment planned vs normal, and optionally a GIF."""
     s = {k: np.asarray(v) for k, v in result["samples"].items()}

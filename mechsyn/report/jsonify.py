@@ -39,7 +39,9 @@ def plain(obj: Any) -> Any:
 
 def _plain(obj: Any) -> Any:
     if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
-        return _plain_items([(f.name, getattr(obj, f.name)) for f in dataclasses.fields(obj) if not f.name.startswith("_")])
+        # a field may name its JSON key in its metadata (e.g. "from", a Python keyword)
+        return _plain_items([(f.metadata.get("json", f.name), getattr(obj, f.name)) for f in dataclasses.fields(obj)
+                             if not f.name.startswith("_")])
     if isinstance(obj, dict):
         return _plain_items([(str(k), v) for k, v in obj.items()])
     if isinstance(obj, (list, tuple)):

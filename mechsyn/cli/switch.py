@@ -1,0 +1,86 @@
+"""`mechsyn switch`: a one-actuator rest-to-rest transfer between two stable equilibria, by optimal control."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from mechsyn.cli.common import (FORCE_OPTION, FORMAT_OPTION, OUT_OPTION, SPEC_ARGUMENT, Format, check_out, emit, guard,
+                                load, progress_bar, say, write_out)
+from mechsyn.limits import DURATION_RANGE
+
+
+def switch(
+    spec: str = SPEC_ARGUMENT,
+    from_: int = typer.Option(..., "--from", metavar="I", help="Start: a stable equilibrium (index of `equilibria`)."),
+    to: int = typer.Option(..., "--to", metavar="J", help="Target: another stable equilibrium (index of `equilibria`)."),
+    actuator: str = typer.Option(..., metavar="A1|A2|A3", help="The one actuated base joint."),
+    max_torque: Optional[float] = typer.Option(None, metavar="N_M", show_default=False,
+                                               help="Bound on |torque| (N m); default: the smallest fold torque of "
+                                               "I under this actuator (what a quasi-static push needs)."),
+    duration: Optional[float] = typer.Option(None, min=DURATION_RANGE[0], max=DURATION_RANGE[1], show_default=False,
+                                             help="Duration of the profile (s); default three periods of the slowest "
+                                             "mode at I, then twice that if no profile is found."),
+    fmt: Format = FORMAT_OPTION,
+    out: Optional[Path] = OUT_OPTION,
+    force: bool = FORCE_OPTION,
+) -> None:
+    """Find a torque profile at one base joint that takes a spring-3rpr from rest at stable equilibrium I to rest
+    at J (least effort, multiple shooting), verify it by simulation, and with --out write it as profile.csv for
+    `mechsyn simulate --torque-profile`. Exit 1 when none is found within the bounds. SI units; angles in rad."""
+    s = load(spec)
+    check_out(out, force)
+    from mechsyn.dynamics.transfer import transfer
+
+    with progress_bar("optimal control") as advance:
+        result = guard(lambda: transfer(s, from_, to, actuator, max_torque, duration, progress=advance), spec)
+
+    def files():
+        from mechsyn.dynamics.transfer import profile_csv
+        from mechsyn.report import figures
+        from mechsyn.report.jsonify import dumps
+        from mechsyn.report.markdown import switch_report
+
+        caps = [("switch.png", "Torque at the actuator and the simulated pose against time, with the target")]
+        return {"result.json": dumps(result), "profile.csv": profile_csv(result),
+                "switch.png": figures.switch_figure(result), "report.md": switch_report(result, caps)}
+
+    write_out(out, files, force)
+    emit(fmt, result, lambda: _table(result))
+    if result["status"] != "reached":
+        e = result["final_error"]
+        folds = ", ".join(f"{r['fold_torque']:.6g}" for r in result["quasi_static"]["rows"] if r["fold_torque"] is not None)
+        say("not found", "bold red", f"no profile within |torque| <= {result['bounds']['max_torque']:.6g} N m over "
+            f"{result['bounds']['duration']:.4g} s reaches equilibrium {result['to']}: the best attempt ends "
+            f"{e['position']:.3g} m and {e['angle']:.3g} rad from it; the quasi-static fold torques of "
+            f"{result['from']} are {folds or 'outside the torque range'} N m; try a larger --max-torque or --duration")
+        raise typer.Exit(1)
+
+
+def _table(result: dict):
+    from rich.console import Group
+    from rich.table import Table
+    from rich.text import Text
+
+    from mechsyn.report.numbers import num
+    from mechsyn.report.tables import user
+
+    t = Table(title=f"{user(result['mechanism'])}: equilibrium {result['from']} -> {result['to']} with {result['actuator']}")
+    t.add_column("", justify="left")
+    t.add_column("dynamic (this profile)", justify="right")
+    t.add_column("quasi-static (switching table)", justify="right")
+    comp = result["quasi_static"]["comparison"]
+    qs = comp["quasi_static"]
+    t.add_row("peak torque (N m)", num(comp["dynamic"]["peak_torque"], ".4g"), "no route" if qs is None else num(qs["peak_torque"], ".4g"))
+    t.add_row("time (s)", num(comp["dynamic"]["time"], ".4g"), "-" if qs is None else num(qs["time"], ".4g"))
+    e = result["final_error"]
+    t.add_row("end: distance to J (m, rad)", f"{num(e['position'], '.2e')}, {num(e['angle'], '.2e')}", "")
+    t.add_row("after settling (largest)", f"{num(e['position_after'], '.2e')}, {num(e['angle_after'], '.2e')}", "")
+    t.add_row("effort (N^2 m^2 s)", num(result["effort"], ".4g"), "")
+    folds = ", ".join(f"{r['sign']}{num(abs(r['fold_torque']), '.4g')} -> {r['after_release']}"
+                      for r in result["quasi_static"]["rows"] if r["fold_torque"] is not None)
+    return Group(t, Text(f"status: {result['status']}; bound {num(result['bounds']['max_torque'], '.4g')} N m "
+                         f"({result['bounds']['max_torque_source']}); fold torques of {result['from']} (N m -> rests in): "
+                         f"{folds or 'none in range'}"))
