@@ -1,6 +1,8 @@
 """Benchmark: `mechsyn branches` on the shipped spring spec, in-process: every branch under a torque at each
 actuator over the default range (+-k l^2/4, wide enough to pass a fold of every stable state both ways;
-goal <= 1 s), and under the free length over [3.8, 5] m (three pitchforks).
+goal <= 1 s), and under the free length over [3.8, 5] m (three pitchforks); the switching table of A1 (damped
+simulations of every stable state's snap-through), and `mechsyn switch` from 0 to 1 and from 2 to 0 with A1 alone
+(goal <= 30 s each).
 Run: python benchmarks/branches.py
 """
 
@@ -28,6 +30,23 @@ def main() -> None:
         print(f"{label:22s} {dt:5.2f} s: {len(r.branches)} branches, {sum(len(b['points']) for b in r.branches)} points, "
               f"{kinds.count('LP')} LP, {kinds.count('BP')} BP (range {r.parameter['range'][0]:.4g} to "
               f"{r.parameter['range'][1]:.4g} {r.parameter['unit']})")
+
+
+    from mechsyn.dynamics.switching import switching
+    from mechsyn.dynamics.transfer import transfer
+
+    t = time.perf_counter()
+    table = switching(spec, ["A1"])
+    print(f"switching table A1     {time.perf_counter() - t:5.2f} s: {len(table.rows)} rows, {len(table.graph)} transfers, "
+          f"{table.protocol['simulated_time']:.0f} s simulated")
+    for a, b in ((0, 1), (2, 0)):
+        t = time.perf_counter()
+        r = transfer(spec, a, b, "A1")
+        dt = time.perf_counter() - t
+        qs = r.quasi_static["comparison"]["quasi_static"]
+        print(f"switch {a} -> {b} with A1    {dt:5.2f} s: {r.status}, peak {r.peak_torque:.4g} N m (bound "
+              f"{r.bounds['max_torque']:.4g}; quasi-static {'no route' if qs is None else format(qs['peak_torque'], '.4g')}), "
+              f"{r.bounds['duration']:.4g} s, end {r.final_error['position']:.1e} m")
 
 
 if __name__ == "__main__":
