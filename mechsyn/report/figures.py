@@ -94,6 +94,16 @@ def draw_platform(ax, base: np.ndarray, points: np.ndarray, forces: list[float],
     ax.grid(True, lw=0.3, alpha=0.5)
 
 
+def _plan(ax, lo: np.ndarray, hi: np.ndarray, pad: float) -> None:
+    """A to-scale plan view of the box [lo, hi] (m) with `pad` around it: equal axes, x/y labels, light grid."""
+    ax.set_xlim(lo[0] - pad, hi[0] + pad)
+    ax.set_ylim(lo[1] - pad, hi[1] + pad)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.grid(True, lw=0.3, alpha=0.5)
+
+
 def _com(model, pose: dict[str, float]) -> np.ndarray:
     return model.com_world(np.array([pose["x"], pose["y"], pose["phi"]]))
 
@@ -411,7 +421,7 @@ def switching_figure(result: dict[str, Any]) -> Callable[[Path], None]:
         ax.add_patch(Polygon(base, closed=True, fill=False, ls=":", ec="0.55", lw=0.8))
         for i, a in enumerate(base):
             ax.plot(*a, "^", color=colours.get(actuator, "k") if f"A{i + 1}" == actuator else "0.45", ms=9)
-            ax.annotate(f"A{i + 1}", a, textcoords="offset points", xytext=_away(a, base.mean(0), 13), ha="center",
+            ax.annotate(f"A{i + 1}", a, textcoords="offset points", xytext=_away(a, base.mean(0), 24), ha="center",
                         va="center", color="0.3", weight="bold" if f"A{i + 1}" == actuator else "normal", zorder=6,
                         bbox={"boxstyle": "round,pad=0.1", "fc": "white", "ec": "none", "alpha": 0.9})
         centre = {}
@@ -435,13 +445,7 @@ def switching_figure(result: dict[str, Any]) -> Callable[[Path], None]:
         stuck = [st["index"] for st in setup["stable_states"] if not any(e["from"] == st["index"] for e in mine)]
         allp = np.vstack([base] + [np.asarray(st["platform_points"]) for st in setup["stable_states"]])
         lo, hi = allp.min(0), allp.max(0)
-        pad = 0.12 * float(np.max(hi - lo))
-        ax.set_xlim(lo[0] - pad, hi[0] + pad)
-        ax.set_ylim(lo[1] - pad, hi[1] + pad)
-        ax.set_aspect("equal")
-        ax.set_xlabel("x (m)")
-        ax.set_ylabel("y (m)")
-        ax.grid(True, lw=0.3, alpha=0.5)
+        _plan(ax, lo, hi, 0.12 * float(np.max(hi - lo)))
         note = f"; no push leaves {', '.join(map(str, stuck))}" if stuck else ""
         ax.set_title(f"torque at {actuator}: {len(mine)} transfers{note}")
 
@@ -576,12 +580,7 @@ def animation_writer(model, result: dict[str, Any], frames: int = 40,
             q = np.array([s["x"][n], s["y"][n], s["phi"][n]])
             B = model.points(q)
             ax.fill(B[:, 0], B[:, 1], facecolor="#f5cba7", edgecolor="#6e2c00", zorder=4)
-            ax.set_xlim(lo[0] - pad, hi[0] + pad)
-            ax.set_ylim(lo[1] - pad, hi[1] + pad)
-            ax.set_aspect("equal")
-            ax.set_xlabel("x (m)")
-            ax.set_ylabel("y (m)")
-            ax.grid(True, lw=0.3, alpha=0.5)
+            _plan(ax, lo, hi, pad)
             ax.set_title(f"t = {s['t'][n]:.3f} s, phi = {num(q[2], '.4f')} rad")
             if progress is not None:
                 progress((k + 1) / frames)
