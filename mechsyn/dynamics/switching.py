@@ -175,7 +175,7 @@ class _Runner:
             if below.size:  # continue from the first sample below every saddle
                 k = int(below[0])
                 q, v, t = Q[k], Qd[k], t + float(tt[k])
-                if k == 0:
+                if k == 0:  # the start was below already and its flow failed: go on to the chunk's end
                     q, v, t = Q[-1], Qd[-1], t + float(tt[-1])
             else:
                 q, v, t = Q[-1], Qd[-1], t + float(tt[-1])

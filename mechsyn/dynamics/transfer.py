@@ -10,17 +10,20 @@ under its torque ramp lands on the next state (6 S equations). Each segment is i
 Runge-Kutta (RK4) with a fixed step of at most 0.1 / omega_max (omega_max the highest natural frequency at I and
 J), for all segments and all finite-difference perturbations at once, as one numpy batch: a constraint
 Jacobian costs one short batched integration instead of dozens of sequential ones (why RK4 by hand
-and not solve_ivp: solve_ivp integrates one state at a time). scipy's SLSQP solves the problem.
-The equations of motion are `mechsyn.dynamics.equations.accelerations` with the spec's own damping, the
-model `mechsyn simulate --torque-profile` integrates, and the profile is verified by exactly that
-simulation (DOP853) with a free settling time after it.
+and not solve_ivp: solve_ivp integrates one state at a time). Start guesses come from a batched
+cross-entropy search over random profiles (`_search`); minimum-norm Newton makes one feasible, then a
+feasible descent lowers its effort (`_Shooting.minimise`). The equations of motion are those of
+`mechsyn.dynamics.equations` (`batch_accelerations`) with the spec's own damping, the model
+`mechsyn simulate --torque-profile` integrates, and the profile is verified by exactly that simulation
+(DOP853) with a free settling time after it.
 
-Units: SI; angles in rad. Initial guesses: the straight line from I to J in pose space, several
-durations' worth being tried in turn, and the best feasible result kept.
+Units: SI; angles in rad. Without a given duration a second, twice as long one is tried when the first
+finds nothing; the first feasible profile is kept.
 """
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass, field
 
@@ -100,11 +103,7 @@ class _Shooting:
         return np.hstack([q, v])
 
     def defects(self, z: np.ndarray) -> np.ndarray:
-        X, u = self.unpack(z)
-        with np.errstate(all="ignore"):
-            end = self.flow(X[:-1], u[:-1], u[1:])
-        d = ((end - X[1:]) / self.scale).ravel()
-        return np.where(np.isfinite(d), d, 1e6)
+        return self.defects_many(z[None])[0]
 
     def jacobian(self, z: np.ndarray) -> np.ndarray:
         """d defects / dz by central differences, every segment's perturbations in one batch."""
@@ -139,12 +138,6 @@ class _Shooting:
         """Integral of u^2 over the piecewise-linear profile, / (U^2 T)."""
         w = np.concatenate([[0.0], z[6 * self.n:], [0.0]])
         return float(np.sum(w[:-1] ** 2 + w[:-1] * w[1:] + w[1:] ** 2) / (3 * self.S))
-
-    def effort_grad(self, z: np.ndarray) -> np.ndarray:
-        w = np.concatenate([[0.0], z[6 * self.n:], [0.0]])
-        g = np.zeros_like(z)
-        g[6 * self.n:] = (2 * w[1:-1] + w[:-2] + 2 * w[1:-1] + w[2:]) / (3 * self.S)
-        return g
 
     def defects_many(self, Z: np.ndarray) -> np.ndarray:
         """`defects` of several unknown vectors (k, n_z) in one batched integration, (k, 6 S)."""
@@ -226,8 +219,7 @@ def _search(sh: "_Shooting", w_max: float, rng: np.random.Generator, rounds: int
     """Starting unknowns (best first) from the random torque profiles whose motions from I end nearest rest
     at J: a cross-entropy search, every profile of a round simulated together as one batch with coarse RK4
     steps (omega_max dt = 0.25); the states at the segment boundaries of those motions are the start nodes."""
-    coarse = _Shooting.__new__(_Shooting)
-    coarse.__dict__.update(sh.__dict__)
+    coarse = copy.copy(sh)
     coarse.sub = max(1, int(math.ceil(sh.h * w_max / 0.25)))
     mean, sd = np.zeros(sh.n), np.ones(sh.n)
     pool: list[tuple[float, np.ndarray]] = []
