@@ -315,6 +315,8 @@ class _Captured:
             writer(path)
         finally:
             matplotlib.figure.Figure.savefig = orig
+        if self.fig is None:  # a blitted writer (no savefig) keeps its figure
+            self.fig = writer.figure
 
 
 def test_trajectory_shaking_figure_units_follow_the_quantity(tmp_path):
@@ -586,3 +588,30 @@ def test_parallel_figure_writers_write_everything_or_nothing(tmp_path):
     with pytest.raises(RuntimeError, match="no ink"):
         write_folder(tmp_path / "bad", {**files, "f9.txt": boom})
     assert sorted(p.name for p in tmp_path.iterdir()) == ["ok"]
+
+
+def test_blitted_equilibrium_figures_equal_a_full_redraw_and_share_one_scale(tmp_path):
+    """The equilibrium figures are blitted onto one shared figure: each PNG must equal a full redraw of that
+    figure in that state, and all of them share the axes limits."""
+    from PIL import Image
+
+    from mechsyn.model.spring_rpr import SpringRPRModel
+    from mechsyn.report import figures
+    from mechsyn.report.jsonify import plain
+
+    spec = mechsyn.load_spec(RPR)
+    model = SpringRPRModel.from_spec(spec)
+    eqs = plain(mechsyn.equilibria(spec))["equilibria"][:4]
+    writers = figures.equilibrium_figures(model, eqs, [0, 1, 2, 3])
+    limits = set()
+    for k, w in enumerate(writers):
+        w(tmp_path / f"e{k}.png")
+        ax = w.figure.axes[0]
+        limits.add((ax.get_xlim(), ax.get_ylim()))
+        assert ax.get_title().startswith(f"Equilibrium {k} (")
+        w.figure.savefig(tmp_path / f"full{k}.png", dpi=110)
+        blit = np.asarray(Image.open(tmp_path / f"e{k}.png").convert("RGBA"), dtype=int)
+        full = np.asarray(Image.open(tmp_path / f"full{k}.png").convert("RGBA"), dtype=int)
+        assert blit.shape == full.shape
+        assert np.mean(np.abs(blit - full) > 8) < 1e-3  # the same picture (antialiasing aside)
+    assert len(limits) == 1

@@ -70,9 +70,10 @@ def equilibria(
         eqs = result["equilibria"]
         out_files: dict = {"result.json": dumps(result)}
         captions = []
-        for i, e in enumerate(eqs[:MAX_FIGURES]):
-            name = figures.figure_name("equilibrium", i, len(eqs[:MAX_FIGURES]))
-            out_files[name] = figures.equilibrium_figure(model, e, i)
+        shown = eqs[:MAX_FIGURES]
+        for i, (e, writer) in enumerate(zip(shown, figures.equilibrium_figures(model, shown, list(range(len(shown)))))):
+            name = figures.figure_name("equilibrium", i, len(shown))
+            out_files[name] = writer
             kind = "stable" if e["stable"] else f"unstable, Morse index {e['index']}"
             captions.append((name, f"Equilibrium {i} ({kind}), energy {e['energy']:.4g} J"))
         stable = [(i, e) for i, e in enumerate(eqs) if e["stable"]]

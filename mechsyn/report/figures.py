@@ -108,22 +108,103 @@ def _com(model, pose: dict[str, float]) -> np.ndarray:
     return model.com_world(np.array([pose["x"], pose["y"], pose["phi"]]))
 
 
-def equilibrium_figure(model, eq: dict[str, Any], number: int) -> Callable[[Path], None]:
-    def write(path: Path) -> None:
-        plt = _plt()
-        fig, ax = plt.subplots(figsize=(9.0, 5.6))
-        draw_platform(ax, model.base, np.array(eq["platform_points"]), eq["spring_forces"], _com(model, eq["pose"]))
-        p = eq["pose"]
-        kind = "stable" if eq["stable"] else f"unstable, index {eq['index']}"
-        ax.set_title(f"Equilibrium {number} ({kind}): x = {num(p['x'], '.4f')} m, y = {num(p['y'], '.4f')} m, "
-                     f"phi = {num(p['phi'], '.4f')} rad")
-        ax.set_xlabel("x (m)")
-        ax.set_ylabel("y (m)")
-        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0,
-                  title="spring forces (+ compressed)")
-        _save(plt, fig, path, 110)
+class _EquilibriumCanvas:
+    """The figures of several equilibria, to one scale, drawn on one shared figure by blitting: the axes, ticks,
+    grid and labels are rendered once into a background; each equilibrium restores it, draws only its own
+    artists (springs, platform, labels, legend, title) and writes the pixels as PNG. A full redraw per figure
+    (tick and legend text layout, tight layout) cost about 0.2 s; this costs about 0.06 s. In the worker
+    processes of `mechsyn.report.output` each process builds its own canvas on first use. The figure is not
+    registered with pyplot, so nothing is left open."""
 
-    return write
+    def __init__(self, model, eqs: list[dict[str, Any]], numbers: list[int]):
+        self.model, self.eqs, self.numbers = model, eqs, numbers
+        self.figure = None
+        self._background = None
+        self._shown: list = []  # the artists of the last equilibrium written (left in place for inspection)
+
+    def _title(self, k: int) -> str:
+        eq, p = self.eqs[k], self.eqs[k]["pose"]
+        kind = "stable" if eq["stable"] else f"unstable, index {eq['index']}"
+        return (f"Equilibrium {self.numbers[k]} ({kind}): x = {num(p['x'], '.4f')} m, y = {num(p['y'], '.4f')} m, "
+                f"phi = {num(p['phi'], '.4f')} rad")
+
+    def _draw(self, k: int) -> list:
+        """Draw equilibrium k; the artists added."""
+        ax = self.figure.axes[0]
+        before = set(ax.get_children())
+        eq = self.eqs[k]
+        draw_platform(ax, self.model.base, np.array(eq["platform_points"]), eq["spring_forces"],
+                      _com(self.model, eq["pose"]))
+        ax.set_title(self._title(k))
+        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, title="spring forces (+ compressed)")
+        return [a for a in ax.get_children() if a not in before]
+
+    def _setup(self) -> None:
+        _plt()  # the Agg backend and the fonts
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+
+        fig = Figure(figsize=(9.0, 5.6), dpi=110)
+        FigureCanvasAgg(fig)
+        ax = fig.add_subplot()
+        self.figure = fig
+        pts = np.vstack([self.model.base] + [np.asarray(e["platform_points"]) for e in self.eqs])
+        lo, hi = pts.min(0), pts.max(0)
+        _plan(ax, lo, hi, 0.08 * float(np.max(hi - lo)))
+        # lay out with the widest legend and title, then render the background without them
+        widest = max(range(len(self.eqs)), key=lambda k: (len(self._title(k)),
+                                                          sum(len(f"{f:+.2f}") for f in self.eqs[k]["spring_forces"])))
+        added = self._draw(widest)
+        fig.tight_layout()
+        self._clear(added)
+        fig.canvas.draw()
+        self._background = fig.canvas.copy_from_bbox(fig.bbox)
+
+    def _clear(self, artists: list) -> None:
+        ax = self.figure.axes[0]
+        for a in artists:
+            a.remove()
+        ax.set_title("")
+
+    def write(self, k: int, path: Path) -> None:
+        from PIL import Image
+
+        if self.figure is None:
+            self._setup()
+        canvas, ax = self.figure.canvas, self.figure.axes[0]
+        canvas.restore_region(self._background)
+        self._clear(self._shown)
+        added = self._shown = self._draw(k)
+        for a in sorted(added, key=lambda a: a.get_zorder()):
+            ax.draw_artist(a)
+        ax.draw_artist(ax.title)
+        Image.fromarray(np.asarray(canvas.buffer_rgba())).save(path, format="png", dpi=(110, 110))
+
+
+class _CanvasWriter:
+    """A writer f(path) for one equilibrium of an `_EquilibriumCanvas` (its `figure` kept for inspection)."""
+
+    def __init__(self, canvas: _EquilibriumCanvas, k: int):
+        self.canvas, self.k = canvas, k
+
+    def __call__(self, path: Path) -> None:
+        self.canvas.write(self.k, path)
+
+    @property
+    def figure(self):
+        return self.canvas.figure
+
+
+def equilibrium_figures(model, eqs: list[dict[str, Any]], numbers: list[int]) -> list[Callable[[Path], None]]:
+    """One writer per equilibrium (`eqs[k]` is equilibrium `numbers[k]`), all drawn to one scale (the base and
+    every platform fit): the pose in the title, springs coloured by their force, forces in the legend."""
+    canvas = _EquilibriumCanvas(model, eqs, numbers)
+    return [_CanvasWriter(canvas, k) for k in range(len(eqs))]
+
+
+def equilibrium_figure(model, eq: dict[str, Any], number: int) -> Callable[[Path], None]:
+    """The figure of one equilibrium (see `equilibrium_figures`)."""
+    return equilibrium_figures(model, [eq], [number])[0]
 
 
 def stable_overview_figure(model, eqs: list[dict[str, Any]], numbers: list[int],
