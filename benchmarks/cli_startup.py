@@ -1,4 +1,8 @@
-"""Benchmark: wall time of `mechsyn --help` (lazy imports keep it fast). Prints the median of 7 runs."""
+"""Benchmark: whole-process wall times. `mechsyn --help` (lazy imports keep it fast), `mechsyn equilibria
+specs/spring-3rpr.yaml --format json`, and what each dependency costs to import on its own (a fresh
+interpreter each, against `python -c pass`), so a reader sees what remains of the whole-process time.
+Medians of 7 runs. Run: python benchmarks/cli_startup.py
+"""
 
 from __future__ import annotations
 
@@ -6,15 +10,30 @@ import statistics
 import subprocess
 import sys
 import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def median_wall(args: list[str], runs: int = 7) -> float:
+    times = []
+    for _ in range(runs):
+        t = time.perf_counter()
+        subprocess.run(args, check=True, capture_output=True)
+        times.append(time.perf_counter() - t)
+    return statistics.median(times)
 
 
 def main() -> None:
-    times = []
-    for _ in range(7):
-        t = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "mechsyn", "--help"], check=True, capture_output=True)
-        times.append(time.perf_counter() - t)
-    print(f"mechsyn --help: median {statistics.median(times) * 1e3:.0f} ms over 7 runs (target < 500 ms)")
+    py = sys.executable
+    print(f"mechsyn --help: median {median_wall([py, '-m', 'mechsyn', '--help']) * 1e3:.0f} ms (target < 500 ms)")
+    eq = median_wall([py, "-m", "mechsyn", "equilibria", str(ROOT / "specs" / "spring-3rpr.yaml"), "--format", "json"])
+    print(f"mechsyn equilibria specs/spring-3rpr.yaml --format json: median {eq * 1e3:.0f} ms (goal <= 400 ms)")
+    base = median_wall([py, "-c", "pass"])
+    print(f"  python -c pass: {base * 1e3:.0f} ms")
+    for module in ("numpy", "pydantic", "yaml", "typer", "mechsyn.spec", "mechsyn.cli.app", "mechsyn.statics.equilibria"):
+        t = median_wall([py, "-c", f"import {module}"])
+        print(f"  import {module}: +{(t - base) * 1e3:.0f} ms")
 
 
 if __name__ == "__main__":

@@ -1,0 +1,70 @@
+"""Benchmark: the figures of `mechsyn equilibria --out` on the shipped spec (20 equilibria).
+
+In-process, one core: the blitted equilibrium figures (`mechsyn.report.figures.equilibrium_figures`) against the
+way they were drawn before (a new figure per equilibrium, its own tight layout, savefig), then the whole `mechsyn equilibria specs/spring-3rpr.yaml --out DIR` process (figures in two
+worker processes). Run: python benchmarks/figures.py
+"""
+
+from __future__ import annotations
+
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _full_redraw(model, eq: dict, number: int, path: Path) -> None:
+    """The baseline: the figure drawn as before blitting, a new figure with its own layout per equilibrium."""
+    import numpy as np
+
+    from mechsyn.report.figures import _com, _plt, _save, draw_platform
+
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(9.0, 5.6))
+    draw_platform(ax, model.base, np.array(eq["platform_points"]), eq["spring_forces"], _com(model, eq["pose"]))
+    ax.set_title(f"Equilibrium {number}")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, title="spring forces (+ compressed)")
+    _save(plt, fig, path, 110)
+
+
+def main() -> None:
+    from mechsyn.model.spring_rpr import SpringRPRModel
+    from mechsyn.report import figures
+    from mechsyn.report.jsonify import plain
+    from mechsyn.spec import load_spec
+    from mechsyn.statics.equilibria import equilibria
+
+    spec = load_spec(ROOT / "specs" / "spring-3rpr.yaml")
+    model = SpringRPRModel.from_spec(spec)
+    eqs = plain(equilibria(spec))["equilibria"]
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        figures.equilibrium_figure(model, eqs[0], 0)(tmp / "warm.png")  # imports, fonts
+        t = time.perf_counter()
+        writers = figures.equilibrium_figures(model, eqs, list(range(len(eqs))))
+        for k, w in enumerate(writers):
+            w(tmp / f"b{k}.png")
+        blit = time.perf_counter() - t
+        t = time.perf_counter()
+        for k, e in enumerate(eqs):
+            _full_redraw(model, e, k, tmp / f"f{k}.png")
+        full = time.perf_counter() - t
+        print(f"{len(eqs)} equilibrium figures: blitted {blit:.2f} s ({blit / len(eqs) * 1e3:.0f} ms each), full redraw "
+              f"{full:.2f} s ({full / len(eqs) * 1e3:.0f} ms each): {full / blit:.1f}x")
+        times = []
+        for n in range(3):
+            t = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "mechsyn", "equilibria", str(ROOT / "specs" / "spring-3rpr.yaml"),
+                            "-f", "json", "--out", str(tmp / f"out{n}")], check=True, capture_output=True)
+            times.append(time.perf_counter() - t)
+        print(f"mechsyn equilibria --out (24 files): median {statistics.median(times):.2f} s over 3 runs (goal <= 1.5 s)")
+
+
+if __name__ == "__main__":
+    main()
