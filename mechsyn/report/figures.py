@@ -64,6 +64,12 @@ def _away(point: np.ndarray, centre: np.ndarray, dist: float = 11.0) -> tuple[fl
     return float(dist * u[0]), float(dist * u[1])
 
 
+def _spring_label(i: int, force: float) -> str:
+    """Legend entry of spring i (0-based): its force (N, + compressed) and state."""
+    state = "compressed" if force > 0 else "tension" if force < 0 else "free"
+    return f"spring {i + 1}: {force:+.2f} N ({state})"
+
+
 def draw_platform(ax, base: np.ndarray, points: np.ndarray, forces: list[float], com: np.ndarray,
                   labels: bool = True, alpha: float = 1.0, legend: bool = True) -> None:
     """Base anchors, springs coloured by compression/tension, platform and COM.
@@ -74,9 +80,8 @@ def draw_platform(ax, base: np.ndarray, points: np.ndarray, forces: list[float],
     scale = max(abs(f) for f in forces) if forces else 1.0
     for i in range(3):
         z = _zigzag(base[i], points[i], amp=0.015 * span)
-        state = "compressed" if forces[i] > 0 else "tension" if forces[i] < 0 else "free"
         ax.plot(z[:, 0], z[:, 1], color=_spring_colour(forces[i], scale), lw=1.6, alpha=alpha, zorder=2,
-                label=f"spring {i + 1}: {forces[i]:+.2f} N ({state})" if labels and legend else None)
+                label=_spring_label(i, forces[i]) if labels and legend else None)
     ax.fill(points[:, 0], points[:, 1], facecolor="#f5cba7", edgecolor="#6e2c00", lw=1.5, alpha=0.85 * alpha, zorder=3)
     ax.plot(base[:, 0], base[:, 1], "k^", ms=9, zorder=4, alpha=alpha)
     ax.plot(points[:, 0], points[:, 1], "o", color="#6e2c00", ms=5, zorder=4, alpha=alpha)
@@ -152,8 +157,8 @@ class _EquilibriumCanvas:
         lo, hi = pts.min(0), pts.max(0)
         _plan(ax, lo, hi, 0.08 * float(np.max(hi - lo)))
         # lay out with the widest legend and title, then render the background without them
-        widest = max(range(len(self.eqs)), key=lambda k: (len(self._title(k)),
-                                                          sum(len(f"{f:+.2f}") for f in self.eqs[k]["spring_forces"])))
+        widest = max(range(len(self.eqs)), key=lambda k: (
+            max(len(_spring_label(i, f)) for i, f in enumerate(self.eqs[k]["spring_forces"])), len(self._title(k))))
         added = self._draw(widest)
         fig.tight_layout()
         self._clear(added)
