@@ -80,6 +80,27 @@ def test_flat_kernel_equals_matrix_form():
     assert np.allclose(np.column_stack(flat[3:]), H[:, [0, 0, 0, 1, 1, 2], [0, 1, 2, 1, 2, 2]], rtol=1e-13, atol=1e-12)
 
 
+def test_collapse_coordinates_residual_and_jacobian_by_finite_differences():
+    """The reduced system about a collapsing spring is (dV/drho, dV/dpsi / rho, dV/dphi) of the energy
+    at the pose t = A_i + rho e(psi) - R(phi) P_i, and its Jacobian equals central differences of it."""
+    from mechsyn.statics.collapse import _pose, residual_jacobian
+
+    rng = np.random.default_rng(5)
+    model = SpringRPRModel.from_spec(load_spec(random_geometry(rng)))
+    n = 12
+    v = np.column_stack([rng.uniform(0.05, 1.0, n), rng.uniform(-3, 3, n), rng.uniform(-3, 3, n)])
+    leg = np.arange(n) % 3
+    F, J = residual_jacobian(model, leg, v)
+    F, J = np.column_stack(F), np.stack([np.column_stack(r) for r in J], 1)
+    h = 1e-6
+    Vof = lambda w: energy(model, _pose(model, leg, w))  # noqa: E731
+    dV = np.column_stack([(Vof(v + h * e) - Vof(v - h * e)) / (2 * h) for e in np.eye(3)])
+    assert np.allclose(F, dV * np.column_stack([np.ones(n), 1 / v[:, 0], np.ones(n)]), rtol=1e-6, atol=1e-6)
+    fd = np.stack([(np.column_stack(residual_jacobian(model, leg, v + h * e)[0])
+                    - np.column_stack(residual_jacobian(model, leg, v - h * e)[0])) / (2 * h) for e in np.eye(3)], 2)
+    assert np.allclose(J, fd, rtol=1e-6, atol=1e-6)
+
+
 def test_energy_by_explicit_geometry(example):
     _, model, result = example
     for e in result.equilibria:
@@ -235,6 +256,34 @@ def test_singular_configurations_balance(example):
         assert abs(moment) < 1e-9
         assert math.isclose(s.other_force, float(np.linalg.norm(sum(F))), rel_tol=1e-9, abs_tol=1e-9)
         assert s.other_force <= s.capacity
+
+
+def test_singular_moment_slope_and_bracketed_roots():
+    """The analytic dh/dphi along a collapse curve equals central differences of h, and the
+    bracketed Newton refinement lands on every sign change of h as finely as bisection does."""
+    from mechsyn.statics.singular import bracketed_newton, moment_about_b
+
+    model = SpringRPRModel.from_spec(load_spec(SPECS / "spring-3rpr.yaml"))
+    phi = np.linspace(-3.0, 3.0, 37)
+    legs = np.arange(37) % 3
+    h, _, dh = moment_about_b(model, legs, phi, slope=True)
+    e = 1e-6
+    fd = (moment_about_b(model, legs, phi + e)[0] - moment_about_b(model, legs, phi - e)[0]) / (2 * e)
+    assert np.allclose(dh, fd, rtol=1e-7, atol=1e-7 * np.max(np.abs(h)))
+    grid = np.linspace(-math.pi, math.pi, 721) + 0.01
+    for leg in range(3):
+        hh = moment_about_b(model, np.full(721, leg), grid)[0]
+        k = np.flatnonzero(hh[:-1] * hh[1:] < 0)
+        lo, hi = grid[k].copy(), grid[k + 1].copy()
+        flo = hh[k].copy()
+        for _ in range(60):  # plain bisection, independently
+            mid = 0.5 * (lo + hi)
+            fm = moment_about_b(model, np.full(len(k), leg), mid)[0]
+            left = np.sign(fm) == np.sign(flo)
+            lo, flo, hi = np.where(left, mid, lo), np.where(left, fm, flo), np.where(left, hi, mid)
+        roots = bracketed_newton(lambda x, act: moment_about_b(model, np.full(len(act), leg), x, slope=True)[::2],
+                                 grid[k], grid[k + 1], hh[k])
+        assert np.allclose(roots, 0.5 * (lo + hi), rtol=0, atol=1e-13)
 
 
 def test_bounds_filter_and_phi_window(rpr_text):

@@ -59,22 +59,30 @@ def _spring_terms(model: SpringRPRModel, X: Iv, Y: Iv, P: Iv):
     return out
 
 
-def _grad_hess(model: SpringRPRModel, terms, springs):
-    """Interval gradient (3 Iv) and Hessian (3x3 Iv) summed over `springs` (l > 0 assumed there)."""
+def _grad(model: SpringRPRModel, terms, springs) -> list:
+    """Interval gradient (3 Iv) summed over `springs`: sum k_i e_i dl_i/dq."""
     g = [Iv(0.0), Iv(0.0), Iv(0.0)]
+    for i in springs:
+        rx, ry, dx, dy, l = terms[i]
+        inv = l.recip()
+        ux, uy = (dx * inv).clip(-1, 1), (dy * inv).clip(-1, 1)
+        ke = (l - float(model.free_length[i])) * float(model.stiffness[i])
+        g = [g[0] + ke * ux, g[1] + ke * uy, g[2] + ke * (rx * uy - ry * ux)]
+    return g
+
+
+def _hess(model: SpringRPRModel, terms, springs) -> list:
+    """Interval Hessian (3x3 Iv) summed over `springs`: sum k_i (g_i g_i^T + e_i d2l_i)."""
     H = [[Iv(0.0)] * 3 for _ in range(3)]
     for i in springs:
         rx, ry, dx, dy, l = terms[i]
-        k, L = float(model.stiffness[i]), float(model.free_length[i])
+        k = float(model.stiffness[i])
         inv = l.recip()
         ux, uy = (dx * inv).clip(-1, 1), (dy * inv).clip(-1, 1)
-        e = l - L
-        ke = e * k
+        ke = (l - float(model.free_length[i])) * k
         kel = ke * inv
-        gp = rx * uy - ry * ux
         ur = ux * rx + uy * ry
-        gv, wv = (ux, uy, gp), (-uy, ux, ur)
-        g = [g[0] + ke * ux, g[1] + ke * uy, g[2] + ke * gp]
+        gv, wv = (ux, uy, rx * uy - ry * ux), (-uy, ux, ur)
         for a in range(3):
             for b in range(a, 3):
                 term = (gv[a] * gv[b]) * k + kel * (wv[a] * wv[b])
@@ -84,7 +92,7 @@ def _grad_hess(model: SpringRPRModel, terms, springs):
     for a in range(3):
         for b in range(a):
             H[a][b] = H[b][a]
-    return g, H
+    return H
 
 
 def _matvec(Hm, v):
@@ -96,8 +104,8 @@ def _regular(model: SpringRPRModel, lo: np.ndarray, hi: np.ndarray, T, Tc) -> tu
     """(excluded, one root proven) for boxes whose springs all stay long (finite Hessian bounds)."""
     c, h = 0.5 * (lo + hi), 0.5 * (hi - lo)
     hs = [Iv(-h[:, k], h[:, k]) for k in range(3)]
-    g_c, _ = _grad_hess(model, Tc, range(3))
-    _, HB = _grad_hess(model, T, range(3))
+    g_c = _grad(model, Tc, range(3))
+    HB = _hess(model, T, range(3))
     G = [g_c[a] + _matvec(HB, hs)[a] for a in range(3)]
     excl = ~(G[0].contains_zero() & G[1].contains_zero() & G[2].contains_zero())
     Hc = np.stack([np.stack([0.5 * (HB[a][b].lo + HB[a][b].hi) for b in range(3)], -1) for a in range(3)], -2)
@@ -221,8 +229,8 @@ def _certify(model, roots, a0, R, initial, max_boxes, progress=None) -> Certific
                 others = [j for j in range(3) if j != i]
                 sub = lambda ts: [tuple(q[idx] for q in t) for t in ts]
                 Ts, Tcs = sub(T), sub(Tc)
-                g_c, _ = _grad_hess(model, Tcs, others)
-                _, HB = _grad_hess(model, Ts, others)
+                g_c = _grad(model, Tcs, others)
+                HB = _hess(model, Ts, others)
                 hs = [v[idx] for v in hv]
                 G = [g_c[a] + _matvec(HB, hs)[a] for a in range(3)]
                 rx, ry = Ts[i][0], Ts[i][1]

@@ -43,35 +43,53 @@ def _pose(model: SpringRPRModel, leg: np.ndarray, v: np.ndarray) -> np.ndarray:
     return np.column_stack([model.base[leg, 0] + rho * np.cos(psi) - rx, model.base[leg, 1] + rho * np.sin(psi) - ry, phi])
 
 
-def residual_jacobian(model: SpringRPRModel, leg, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(F (n, 3), dF/dv (n, 3, 3)) of the reduced system (module docstring) at v = (rho, psi, phi) about
-    the springs `leg` (an int, or one per row)."""
-    leg = np.broadcast_to(np.asarray(leg, int), (len(v),))
+def residual_jacobian(model: SpringRPRModel, leg: np.ndarray, v: np.ndarray):
+    """(F, dF/dv) of the reduced system (module docstring) at v = (rho, psi, phi) (n, 3) about the springs
+    `leg` (n,), entry by entry: F as three (n,) arrays, dF/dv as three rows of three (n,) arrays."""
     q = _pose(model, leg, v)
     with np.errstate(divide="ignore", invalid="ignore"):
         gx, gy, gp, hxx, hxy, hxp, hyy, hyp, hpp = gradient_hessian_flat(model, q, exclude=leg)
-    g = np.column_stack([gx, gy, gp])
-    H = np.stack([np.stack([hxx, hxy, hxp], -1), np.stack([hxy, hyy, hyp], -1), np.stack([hxp, hyp, hpp], -1)], -2)
     rho, psi, phi = v[:, 0], v[:, 1], v[:, 2]
     ce, se = np.cos(psi), np.sin(psi)
     c, s = np.cos(phi), np.sin(phi)
     px, py = model.platform[leg, 0], model.platform[leg, 1]
-    rx, ry = c * px - s * py, s * px + c * py  # R(phi) P_i
-    zero, one = np.zeros_like(rho), np.ones_like(rho)
-    n1 = np.column_stack([ce, se, zero])
-    n2 = np.column_stack([-se, ce, zero])
-    n3 = np.column_stack([ry, -rx, one])  # s = -perp(R P_i) = (ry, -rx)
+    rx, ry = c * px - s * py, s * px + c * py  # R(phi) P_i; n3 = (ry, -rx, 1)
     k, L = model.stiffness[leg], model.free_length[leg]
-    N = np.stack([n1, n2, n3], 1)  # (n, 3 rows a, 3)
-    Mv = np.stack([n1, rho[:, None] * n2, n3], 2)  # (n, 3, 3 columns b)
-    F = np.einsum("naj,nj->na", N, g)
-    F[:, 0] += k * (rho - L)
-    Jm = np.einsum("naj,njk,nkb->nab", N, H, Mv)
-    Jm[:, 0, 0] += k
-    Jm[:, 0, 1] += np.sum(g * n2, 1)
-    Jm[:, 1, 1] -= np.sum(g * n1, 1)
-    Jm[:, 2, 2] += g[:, 0] * rx + g[:, 1] * ry
-    return F, Jm
+
+    def n1(v0, v1, v2):
+        return ce * v0 + se * v1
+
+    def n2(v0, v1, v2):
+        return ce * v1 - se * v0
+
+    def n3(v0, v1, v2):
+        return ry * v0 - rx * v1 + v2
+
+    # H m_b for m = (n1, rho n2, n3)
+    h1 = (hxx * ce + hxy * se, hxy * ce + hyy * se, hxp * ce + hyp * se)
+    h2 = (hxy * ce - hxx * se, hyy * ce - hxy * se, hyp * ce - hxp * se)
+    h3 = (hxx * ry - hxy * rx + hxp, hxy * ry - hyy * rx + hyp, hxp * ry - hyp * rx + hpp)
+    g1, g2 = n1(gx, gy, gp), n2(gx, gy, gp)
+    F = (g1 + k * (rho - L), g2, n3(gx, gy, gp))
+    J = [[n(*h1), rho * n(*h2), n(*h3)] for n in (n1, n2, n3)]
+    J[0][0] = J[0][0] + k
+    J[0][1] = J[0][1] + g2
+    J[1][1] = J[1][1] - g1
+    J[2][2] = J[2][2] + gx * rx + gy * ry
+    return F, J
+
+
+def _solve3(J, F):
+    """(dv, det) of J dv = -F for many general 3x3 J (rows of (n,) arrays) by the adjugate."""
+    (a, b, c), (d, e, f), (g, h, i) = J
+    A, B, C = e * i - f * h, f * g - d * i, d * h - e * g
+    det = a * A + b * B + c * C
+    r0, r1, r2 = -F[0], -F[1], -F[2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x0 = (A * r0 + (c * h - b * i) * r1 + (b * f - c * e) * r2) / det
+        x1 = (B * r0 + (a * i - c * g) * r1 + (c * d - a * f) * r2) / det
+        x2 = (C * r0 + (b * g - a * h) * r1 + (a * e - b * d) * r2) / det
+    return np.column_stack([x0, x1, x2]), det
 
 
 def targeted_starts(model: SpringRPRModel, leg: np.ndarray, phis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -114,17 +132,17 @@ def collapse_search(model: SpringRPRModel, singular: list[tuple[int, float]], gr
         idx = np.flatnonzero(alive & ~done)
         if idx.size == 0:
             break
-        F, Jm = residual_jacobian(model, legs[idx], v[idx])
-        with np.errstate(all="ignore"):
-            det = np.linalg.det(Jm)
-        ok = np.all(np.isfinite(F), 1) & np.isfinite(det) & (np.abs(det) > 1e-300)
-        conv = ok & (np.max(np.abs(F), 1) < tol)
+        F, J = residual_jacobian(model, legs[idx], v[idx])
+        dv, det = _solve3(J, F)
+        Fmax = np.maximum(np.maximum(np.abs(F[0]), np.abs(F[1])), np.abs(F[2]))
+        ok = np.isfinite(Fmax) & np.isfinite(det) & (np.abs(det) > 1e-300)
+        conv = ok & (Fmax < tol)
         done[idx[conv]] = True
         alive[idx[~ok]] = False
         step = ok & ~conv
         if not np.any(step):
             continue
-        dv = np.linalg.solve(Jm[step], -F[step][..., None])[..., 0]
+        dv = dv[step]
         # capped steps: rho by a quarter of the largest free length, angles by 0.3 rad
         f = np.minimum(1.0, np.minimum(0.25 * L_max / np.maximum(np.abs(dv[:, 0]), 1e-300),
                                        0.3 / np.maximum(np.max(np.abs(dv[:, 1:]), 1), 1e-300)))

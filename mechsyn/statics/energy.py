@@ -99,37 +99,40 @@ def spring_forces(model: SpringRPRModel, q: np.ndarray) -> np.ndarray:
 def gradient_hessian_flat(model: SpringRPRModel, q: np.ndarray, exclude: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
     """Fast path for Newton on many poses q (N, 3): (gx, gy, gp, hxx, hxy, hxp, hyy, hyp, hpp).
 
-    The same formulas as `energy_gradient_hessian`, written out entry by entry on (N, 3-spring)
-    arrays (about four times faster than the einsum form for thousands of poses). `exclude` (N,):
-    per pose, a spring left out (the derivatives of the other springs' energy; defined even where the
-    excluded spring has collapsed)."""
-    x, y, phi = q[:, 0:1], q[:, 1:2], q[:, 2:3]
+    The same formulas as `energy_gradient_hessian`, written out entry by entry on spring-major (3, N)
+    arrays, so that each sum over the springs adds three contiguous rows (about six times faster than
+    the einsum form for thousands of poses). `exclude` (N,): per pose, a spring left out (the
+    derivatives of the other springs' energy; defined even where the excluded spring has collapsed)."""
+    x, y, phi = q[:, 0], q[:, 1], q[:, 2]
     c, s = np.cos(phi), np.sin(phi)
-    px, py = model.platform[:, 0], model.platform[:, 1]
+    px, py = model.platform[:, 0:1], model.platform[:, 1:2]
     rx = c * px - s * py
     ry = s * px + c * py
-    dx = x + rx - model.base[:, 0]
-    dy = y + ry - model.base[:, 1]
+    dx = x + rx - model.base[:, 0:1]
+    dy = y + ry - model.base[:, 1:2]
     l = np.sqrt(dx * dx + dy * dy)
-    k = model.stiffness
+    k = model.stiffness[:, None]
     if exclude is not None:
-        out = np.arange(len(q))[:, None], np.asarray(exclude)[:, None]
+        out = np.asarray(exclude), np.arange(len(q))
         k = np.broadcast_to(k, l.shape).copy()
         k[out] = 0.0
-        l = l.copy()
         l[out] = 1.0  # any length: its stiffness is zero, and u = d / l stays finite
     ux, uy = dx / l, dy / l
-    ke = k * (l - model.free_length)
+    ke = k * (l - model.free_length[:, None])
     kel = ke / l
     gp = rx * uy - ry * ux  # r x u
     ur = ux * rx + uy * ry  # u . r = w_phi (w = [-uy, ux, u.r])
-    gx, gy, gpp = (ke * ux).sum(1), (ke * uy).sum(1), (ke * gp).sum(1)
-    hxx = (k * ux * ux + kel * uy * uy).sum(1)
-    hxy = (k * ux * uy - kel * ux * uy).sum(1)
-    hxp = (k * ux * gp - kel * uy * ur).sum(1)
-    hyy = (k * uy * uy + kel * ux * ux).sum(1)
-    hyp = (k * uy * gp + kel * ux * ur).sum(1)
-    hpp = (k * gp * gp + kel * ur * ur - ke * ur).sum(1)
+
+    def total(v: np.ndarray) -> np.ndarray:
+        return v[0] + v[1] + v[2]
+
+    gx, gy, gpp = total(ke * ux), total(ke * uy), total(ke * gp)
+    hxx = total(k * ux * ux + kel * uy * uy)
+    hxy = total(k * ux * uy - kel * ux * uy)
+    hxp = total(k * ux * gp - kel * uy * ur)
+    hyy = total(k * uy * uy + kel * ux * ux)
+    hyp = total(k * uy * gp + kel * ux * ur)
+    hpp = total(k * gp * gp + kel * ur * ur - ke * ur)
     return gx, gy, gpp, hxx, hxy, hxp, hyy, hyp, hpp
 
 

@@ -47,6 +47,7 @@ from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.spec.models import Bounds, Spec
 from mechsyn.statics.energy import energy_gradient_hessian, gradient, gradient_hessian_flat, solve_sym3, terms
 from mechsyn.statics.normalize import Frame, from_normal, normalized, spec_derivatives, to_normal, wrap
+from mechsyn.statics.singular import SingularConfiguration, singular_configurations, singular_curve
 
 TWO_PI = 2.0 * math.pi
 Progress = Callable[[float], None]  # called with the fraction done, 0..1
@@ -69,21 +70,6 @@ class Equilibrium:
     relative_residual: float  # max |grad V^|: per k_ref ell (N) and k_ref ell^2 (N m)
     proven: bool  # a Krawczyk box proves this the only equilibrium near it
     degenerate: bool = False  # a zero Hessian eigenvalue: not a Morse critical point
-
-
-@dataclass(frozen=True)
-class SingularConfiguration:
-    """A pose with spring `leg` at zero length in which the others balance about B_leg."""
-
-    leg: int  # 1-based
-    pose: dict[str, float]
-    platform_points: list[list[float]]
-    spring_lengths: list[float]
-    other_force: float  # N: force of the other springs, which spring `leg` would have to take
-    capacity: float  # N: k L of the collapsed spring (the largest force it can push with)
-    balanced: bool  # other_force <= capacity: a (Clarke) equilibrium of the non-smooth V
-    moment_residual: float  # N m: moment of the other springs about B_leg
-    moment_slope: int = 0  # sign of d(moment)/dphi along the curve (enters the index sum)
 
 
 @dataclass(frozen=True)
@@ -133,7 +119,7 @@ def tube_starts(model: SpringRPRModel, per_leg: int, level: int = 0) -> np.ndarr
     ring = np.concatenate([r * np.column_stack([np.cos(psi), np.sin(psi)]) for r in radii])  # (24, 2)
     out = []
     for leg in range(3):
-        curve = _singular_curve(model, leg, phis)  # (n, 3)
+        curve = singular_curve(model, leg, phis)  # (n, 3)
         pts = curve[:, None, :2] + ring[None, :, :]
         out.append(np.concatenate([pts.reshape(-1, 2), np.repeat(curve[:, 2], len(ring))[:, None]], axis=1))
     return np.concatenate(out)
@@ -255,94 +241,6 @@ def describe(model: SpringRPRModel, fr: Frame, roots: np.ndarray, proven: np.nda
 
 
 # --- singular configurations (l_i = 0) ---------------------------------------------------------
-
-
-def _singular_curve(model: SpringRPRModel, leg: int, phi: np.ndarray) -> np.ndarray:
-    """Poses with B_leg = A_leg, (n, 3)."""
-    c, s = np.cos(phi), np.sin(phi)
-    p = model.platform[leg]
-    t = model.base[leg] - np.column_stack([c * p[0] - s * p[1], s * p[0] + c * p[1]])
-    return np.column_stack([t, phi])
-
-
-_OTHERS = np.array([[1, 2], [0, 2], [0, 1]])
-
-
-def _moment_about_b(model: SpringRPRModel, leg: np.ndarray, phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Moment h (n,) about B_leg and force F (n, 2) of the other two springs, with B_leg = A_leg.
-
-    On that curve d_j = a_j + rho_j with a_j = A_leg - A_j and rho_j = R(phi)(P_j - P_leg), so
-    F = -sum f_j d_j and h = sum f_j rho_j x a_j with f_j = k_j (1 - L_j / l_j) (the rho_j x rho_j
-    term vanishes).  `leg` and `phi` broadcast together."""
-    leg = np.asarray(leg)
-    j = _OTHERS[leg]  # (n, 2)
-    a = model.base[leg][:, None, :] - model.base[j]  # (n, 2, 2)
-    dp = model.platform[j] - model.platform[leg][:, None, :]
-    c, s = np.cos(phi)[:, None], np.sin(phi)[:, None]
-    rho = np.stack([c * dp[..., 0] - s * dp[..., 1], s * dp[..., 0] + c * dp[..., 1]], -1)
-    d = a + rho
-    l = np.sqrt(d[..., 0] ** 2 + d[..., 1] ** 2)
-    with np.errstate(divide="ignore", invalid="ignore"):  # NaN where another spring collapses too
-        f = model.stiffness[j] * (1.0 - model.free_length[j] / l)
-        h = np.sum(f * (rho[..., 0] * a[..., 1] - rho[..., 1] * a[..., 0]), axis=1)
-        return h, -np.sum(f[..., None] * d, axis=1)
-
-
-def _bisect(f: Callable[[np.ndarray], np.ndarray], a: np.ndarray, b: np.ndarray, fa: np.ndarray,
-            iterations: int = 52) -> np.ndarray:
-    """Vectorised bisection of sign-changing brackets [a, b] of f (fa = f(a)), to (b - a) / 2^52.
-
-    Hand-written because scipy's brentq takes one bracket per call (a Python loop of many calls)."""
-    for _ in range(iterations):
-        m = 0.5 * (a + b)
-        fm = f(m)
-        left = np.sign(fm) == np.sign(fa)
-        a = np.where(left, m, a)
-        fa = np.where(left, fm, fa)
-        b = np.where(left, b, m)
-    return 0.5 * (a + b)
-
-
-def singular_configurations(model: SpringRPRModel, samples: int = 720) -> tuple[list[SingularConfiguration], int]:
-    """Poses with a collapsed spring where the others' moment about it vanishes (balanced or not).
-
-    The moment h(phi) along each curve is sampled at `samples` angles; every sign change is
-    bisected to machine precision.  Returns the configurations and `samples`."""
-    # A grid offset by an irrational fraction of a step, so that roots at symmetric angles
-    # (0, pi) never sit on a sample where round-off could hide their sign change; periodic.
-    phi = -math.pi + (np.arange(samples + 1) + 0.381966011250105) * TWO_PI / samples
-    legs = np.repeat(np.arange(3), samples + 1)
-    h, _ = _moment_about_b(model, legs, np.tile(phi, 3))
-    h = h.reshape(3, samples + 1)
-    li, ki = np.nonzero((h[:, :-1] * h[:, 1:] < 0) | (h[:, :-1] == 0))
-    if li.size == 0:
-        return [], samples
-    roots = _bisect(lambda x: _moment_about_b(model, li, x)[0], phi[ki], phi[ki + 1], h[li, ki])
-    roots = np.where(h[li, ki] == 0, phi[ki], roots)
-    hval, F = _moment_about_b(model, li, roots)
-    finite = np.isfinite(hval) & np.all(np.isfinite(F), axis=1)  # skip points where two springs collapse
-    li, roots, hval, F = li[finite], roots[finite], hval[finite], F[finite]
-    dphi = 1e-6
-    slope = np.sign(_moment_about_b(model, li, roots + dphi)[0] - _moment_about_b(model, li, roots - dphi)[0])
-    out: list[SingularConfiguration] = []
-    for n in range(len(roots)):
-        leg = int(li[n])
-        q = _singular_curve(model, leg, roots[n:n + 1])[0]
-        t = terms(model, q)
-        force = float(np.linalg.norm(F[n]))
-        cap = float(model.stiffness[leg] * model.free_length[leg])
-        out.append(SingularConfiguration(
-            leg=leg + 1,
-            pose={"x": float(q[0]), "y": float(q[1]), "phi": float(wrap(q[2]))},
-            platform_points=(t.d + model.base).tolist(),
-            spring_lengths=t.l.tolist(),
-            other_force=force,
-            capacity=cap,
-            balanced=force <= cap,
-            moment_residual=float(abs(hval[n])),
-            moment_slope=int(slope[n]),
-        ))
-    return out, samples
 
 
 # --- bounds -----------------------------------------------------------------------------------

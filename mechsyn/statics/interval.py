@@ -54,8 +54,8 @@ class Iv:
             o = np.asarray(o, float)
             a, b = self.lo * o, self.hi * o
             return _out(np.minimum(a, b), np.maximum(a, b))
-        p = np.stack([self.lo * o.lo, self.lo * o.hi, self.hi * o.lo, self.hi * o.hi])
-        return _out(p.min(axis=0), p.max(axis=0))
+        a, b, c, d = self.lo * o.lo, self.lo * o.hi, self.hi * o.lo, self.hi * o.hi
+        return _out(np.minimum(np.minimum(a, b), np.minimum(c, d)), np.maximum(np.maximum(a, b), np.maximum(c, d)))
 
     __rmul__ = __mul__
 

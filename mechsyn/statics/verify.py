@@ -147,29 +147,27 @@ def verified(model: SpringRPRModel, candidates: np.ndarray) -> tuple[np.ndarray,
         res[~proven] = residuals(model, q[~proven])
     # identity: proven roots first (best residual first), then unproven ones
     order = np.lexsort((res, ~proven))
+    # same[i, j]: root i is root j. A proven box holds exactly one root; two roots in each other's
+    # exclusion are proven distinct; unproven ones are one root within UNPROVEN_TOL.
+    d = np.maximum(np.max(np.abs(q[:, None, :2] - q[None, :, :2]), axis=2), np.abs(wrap(q[:, None, 2] - q[None, :, 2])))
+    same = (proven[None, :] & _inside(q, lo, hi)) | (~(proven[:, None] & proven[None, :]) & (d <= UNPROVEN_TOL))
     keep: list[int] = []
     merged = 0
     for i in order:
-        p = q[i]
-        same = False
-        for j in keep:
-            d = max(float(np.max(np.abs(q[j, :2] - p[:2]))), abs(float(wrap(q[j, 2] - p[2]))))
-            # a proven box holds exactly one root; two roots in each other's exclusion are proven distinct
-            if (proven[j] and _inside(p, lo[j], hi[j])) or (not (proven[i] and proven[j]) and d <= UNPROVEN_TOL):
-                same = True
-                merged += int(not proven[i])
-                break
-        if not same:
-            keep.append(i)
+        if keep and same[i, keep].any():
+            merged += int(not proven[i])
+        else:
+            keep.append(int(i))
     keep_arr = np.array(sorted(keep), int)
     mask = proven[keep_arr] if len(keep_arr) else np.zeros(0, bool)
     return q[keep_arr].reshape(-1, 3), mask, {"proven": int(mask.sum()), "unproven": int((~mask).sum()),
                                               "rejected": rejected, "merged_unproven": merged}
 
 
-def _inside(p: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> bool:
+def _inside(p: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """inside[i, j]: pose p_i (phi modulo 2 pi) lies in the box [lo_j, hi_j]."""
+    out = np.zeros((len(p), len(lo)), bool)
     for shift in (-2 * np.pi, 0.0, 2 * np.pi):
         r = p + np.array([0.0, 0.0, shift])
-        if np.all(r >= lo) and np.all(r <= hi):
-            return True
-    return False
+        out |= np.all((r[:, None, :] >= lo[None]) & (r[:, None, :] <= hi[None]), axis=2)
+    return out

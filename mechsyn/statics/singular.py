@@ -1,0 +1,174 @@
+"""Singular configurations of the spring 3-RPR: poses with one spring at zero length (B_i = A_i).
+
+On the curve B_i = A_i, parametrised by phi, the platform turns about B_i and the other two springs
+j pull along d_j = a_j + rho_j with a_j = A_i - A_j and rho_j = R(phi)(P_j - P_i).  Their force is
+F = -sum f_j d_j and their moment about B_i is h(phi) = sum f_j rho_j x a_j, with
+f_j = k_j (1 - L_j / l_j) (the rho_j x rho_j term vanishes).  The pose is a (Clarke) equilibrium of
+the non-smooth potential iff h = 0 and |F| <= k_i L_i, the largest force the collapsed spring can push
+with.  The roots of h, balanced or not, also enter the index check of `mechsyn.statics.equilibria`
+through the sign of h' (module docstring there).
+
+Roots: h is sampled on a periodic grid in phi; every sign change is refined by bracketed Newton steps
+on the analytic h', vectorised over all brackets, to a few ulp.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from mechsyn.model.spring_rpr import SpringRPRModel
+from mechsyn.statics.energy import terms
+from mechsyn.statics.normalize import wrap
+
+TWO_PI = 2.0 * math.pi
+SAMPLES = 720  # samples of h per curve
+_OTHERS = np.array([[1, 2], [0, 2], [0, 1]])
+
+
+@dataclass(frozen=True)
+class SingularConfiguration:
+    """A pose with spring `leg` at zero length in which the others balance about B_leg."""
+
+    leg: int  # 1-based
+    pose: dict[str, float]
+    platform_points: list[list[float]]
+    spring_lengths: list[float]
+    other_force: float  # N: force of the other springs, which spring `leg` would have to take
+    capacity: float  # N: k L of the collapsed spring (the largest force it can push with)
+    balanced: bool  # other_force <= capacity: a (Clarke) equilibrium of the non-smooth V
+    moment_residual: float  # N m: moment of the other springs about B_leg
+    moment_slope: int = 0  # sign of d(moment)/dphi along the curve (enters the index sum)
+
+
+def singular_curve(model: SpringRPRModel, leg: int, phi: np.ndarray) -> np.ndarray:
+    """Poses with B_leg = A_leg, (n, 3)."""
+    c, s = np.cos(phi), np.sin(phi)
+    p = model.platform[leg]
+    t = model.base[leg] - np.column_stack([c * p[0] - s * p[1], s * p[0] + c * p[1]])
+    return np.column_stack([t, phi])
+
+
+def moment_about_b(model: SpringRPRModel, leg: np.ndarray, phi: np.ndarray,
+                   slope: bool = False) -> tuple[np.ndarray, ...]:
+    """Moment h (n,) about B_leg and force F (n, 2) of the other two springs, with B_leg = A_leg
+    (module docstring); `leg` and `phi` broadcast together.  NaN where another spring collapses too.
+
+    With `slope`, also dh/dphi (n,): d rho_j/dphi = perp(rho_j), so d(rho_j x a_j)/dphi = -rho_j . a_j,
+    dl_j/dphi = d_j . perp(rho_j) / l_j and df_j/dphi = k_j L_j / l_j^2 dl_j/dphi."""
+    leg = np.asarray(leg)
+    j = _OTHERS[leg]  # (n, 2)
+    a = model.base[leg][:, None, :] - model.base[j]  # (n, 2, 2)
+    dp = model.platform[j] - model.platform[leg][:, None, :]
+    c, s = np.cos(phi)[:, None], np.sin(phi)[:, None]
+    rx, ry = c * dp[..., 0] - s * dp[..., 1], s * dp[..., 0] + c * dp[..., 1]
+    dx, dy = a[..., 0] + rx, a[..., 1] + ry
+    l = np.sqrt(dx * dx + dy * dy)
+    k, L = model.stiffness[j], model.free_length[j]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        f = k * (1.0 - L / l)
+        cross = rx * a[..., 1] - ry * a[..., 0]
+        h = np.sum(f * cross, axis=1)
+        F = -np.column_stack([np.sum(f * dx, axis=1), np.sum(f * dy, axis=1)])
+        if not slope:
+            return h, F
+        dl = (dy * rx - dx * ry) / l  # d . perp(rho), perp(rho) = (-ry, rx)
+        dh = np.sum(k * L / (l * l) * dl * cross - f * (rx * a[..., 0] + ry * a[..., 1]), axis=1)
+        return h, F, dh
+
+
+def _sampled_moments(model: SpringRPRModel, phi: np.ndarray) -> np.ndarray:
+    """h (3, len(phi)) on every curve at the angles `phi`: `moment_about_b` on a shared grid, with
+    the per-leg constants laid out once (a (3, 2) layout of the two other springs of each leg)."""
+    j = _OTHERS
+    a = model.base[:, None, :] - model.base[j]  # (3, 2, 2)
+    dp = model.platform[j] - model.platform[:, None, :]
+    c, s = np.cos(phi), np.sin(phi)
+    rx = dp[..., 0, None] * c - dp[..., 1, None] * s  # (3, 2, S)
+    ry = dp[..., 0, None] * s + dp[..., 1, None] * c
+    ax, ay = a[..., 0, None], a[..., 1, None]
+    l = np.hypot(ax + rx, ay + ry)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        f = model.stiffness[j][..., None] * (1.0 - model.free_length[j][..., None] / l)
+    return np.sum(f * (rx * ay - ry * ax), axis=1)
+
+
+def bracketed_newton(f: Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]], a: np.ndarray,
+                     b: np.ndarray, fa: np.ndarray, iterations: int = 60) -> np.ndarray:
+    """Roots of sign-changing brackets [a, b] (fa = f(a), f(b) of the other sign), all at once.
+
+    `f(x, active)` returns (value, derivative) of the brackets `active` (indices) at x.  Newton steps
+    from the midpoint, kept inside the bracket (a bisection step whenever Newton would leave it), the
+    bracket shrinking with every sign; stops when a step is at most 2 ulp, the bracket is 4 ulp wide,
+    or f is 0 (quadratic convergence: the last step bounds the error).  Hand-written because scipy's
+    vectorised bracketing solver (scipy.optimize.elementwise.find_root) has about 1.4 ms of overhead
+    per call, more than this whole stage."""
+    a, b, fa = (np.array(v, float) for v in (a, b, fa))
+    x = 0.5 * (a + b)
+    act = np.arange(len(a))
+    for _ in range(iterations):
+        if act.size == 0:
+            break
+        X = x[act]
+        fx, dfx = f(X, act)
+        left = np.sign(fx) == np.sign(fa[act])  # the root lies in [X, b]
+        a[act] = np.where(left, X, a[act])
+        fa[act] = np.where(left, fx, fa[act])
+        b[act] = np.where(left, b[act], X)
+        A, B = a[act], b[act]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            xn = X - fx / dfx
+        spacing = np.spacing(np.maximum(np.abs(A), np.abs(B)))
+        done = (fx == 0) | (np.abs(xn - X) <= 2 * spacing) | (B - A <= 4 * spacing)
+        outside = ~((xn >= A) & (xn <= B))
+        xn = np.where(done, X, np.where(outside, 0.5 * (A + B), xn))
+        x[act] = xn
+        act = act[~done]
+    return x
+
+
+def singular_configurations(model: SpringRPRModel, samples: int = SAMPLES) -> tuple[list[SingularConfiguration], int]:
+    """Poses with a collapsed spring where the others' moment about it vanishes (balanced or not).
+
+    The moment h(phi) along each curve is sampled at `samples` angles; every sign change is refined
+    to a few ulp (`bracketed_newton`); the slope sign is that of the bracket.  Returns the configurations and
+    `samples`."""
+    # A grid offset by an irrational fraction of a step, so that roots at symmetric angles
+    # (0, pi) never sit on a sample where round-off could hide their sign change; periodic.
+    phi = -math.pi + (np.arange(samples + 1) + 0.381966011250105) * TWO_PI / samples
+    h = _sampled_moments(model, phi)
+    li, ki = np.nonzero((h[:, :-1] * h[:, 1:] < 0) | (h[:, :-1] == 0))
+    if li.size == 0:
+        return [], samples
+    h0, h1 = h[li, ki], h[li, ki + 1]
+    exact = h0 == 0
+    roots = bracketed_newton(lambda x, act: moment_about_b(model, li[act], x, slope=True)[::2], phi[ki], phi[ki + 1], h0)
+    roots = np.where(exact, phi[ki], roots)
+    # the sign of h' at a simple root is the sign change across its bracket; at an exact zero on a
+    # sample, that across the neighbouring samples
+    prev = h[li, (ki - 1) % samples]  # periodic: sample `samples` is the angle of sample 0
+    slope = np.sign(np.where(exact, h1 - prev, h1 - h0)).astype(int)
+    hval, F = moment_about_b(model, li, roots)
+    finite = np.isfinite(hval) & np.all(np.isfinite(F), axis=1)  # skip points where two springs collapse
+    li, roots, hval, F, slope = li[finite], roots[finite], hval[finite], F[finite], slope[finite]
+    c, s = np.cos(roots), np.sin(roots)
+    p = model.platform[li]
+    q = np.column_stack([model.base[li] - np.column_stack([c * p[:, 0] - s * p[:, 1], s * p[:, 0] + c * p[:, 1]]), roots])
+    t = terms(model, q)
+    force = np.linalg.norm(F, axis=1)
+    cap = model.stiffness[li] * model.free_length[li]
+    out = [SingularConfiguration(
+        leg=int(li[n]) + 1,
+        pose={"x": float(q[n, 0]), "y": float(q[n, 1]), "phi": float(wrap(q[n, 2]))},
+        platform_points=(t.d[n] + model.base).tolist(),
+        spring_lengths=t.l[n].tolist(),
+        other_force=float(force[n]),
+        capacity=float(cap[n]),
+        balanced=bool(force[n] <= cap[n]),
+        moment_residual=float(abs(hval[n])),
+        moment_slope=int(slope[n]),
+    ) for n in range(len(roots))]
+    return out, samples
