@@ -16,6 +16,7 @@ DURATION_RANGE = (1e-6, 1e6)  # s
 MAX_RATIO = 1e6           # |gear ratio|, design parameters a1, a2
 MAX_LINKAGE = 500         # links and joints of a general linkage (the rank test is dense: cubic in the size)
 STARTS_RANGE = (100, 1_000_000)  # Newton starts of the first equilibria round (spec and --starts)
+DEFAULT_STARTS = 200  # Newton grid starts of the first round of the equilibria search
 MAX_SQP_STARTS = 2000     # --method sqp: SLSQP runs one start at a time, about 2.5 ms each
 MAX_SWEEP_DESIGNS = 10_000_000  # designs of one sweep (grid product or --random N)
 MAX_SWEEP_BATCH = 100_000  # designs per Dask task

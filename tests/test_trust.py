@@ -288,7 +288,7 @@ def test_multi_spec_json_is_always_a_list_with_error_objects(tmp_path, cmd):
 
 def test_validate_resolves_the_analysis_defaults():
     doc = json.loads(run_cli("validate", str(RPR), "-f", "json").stdout)[0]
-    assert doc["analysis"] == {"equilibria": {"starts": 1000}, "simulation": {"rtol": 1e-10, "atol": 1e-12}}
+    assert doc["analysis"] == {"equilibria": {"starts": 200}, "simulation": {"rtol": 1e-10, "atol": 1e-12}}
     rrr = json.loads(run_cli("validate", str(RRR), "-f", "json").stdout)[0]
     assert rrr["balance"]["counterrotation"] == {"gear_ratio": -1.0}
     assert rrr["balance"]["trajectory"]["path"] == "spline"

@@ -26,7 +26,7 @@ def equilibria(
     method: Method = typer.Option(Method.newton, help="newton: the complete set (bounded region, Newton multistart, "
                                   "index check); sqp: the paper's SLSQP baseline, compared with the complete set."),
     starts: Optional[int] = typer.Option(None, help="newton: starts of the first round, 100..1,000,000 like the spec's "
-                                         "analysis.equilibria.starts (default there, 1000); sqp: random starts, "
+                                         "analysis.equilibria.starts (default there, 200); sqp: random starts, "
                                          f"1..{MAX_SQP_STARTS} (default 100)."),
     seed: int = typer.Option(0, min=0, max=2**32 - 1, help="Seed of the sqp random starts (0..2^32-1)."),
     certify: bool = typer.Option(False, "--certify", help="Also prove the set complete by interval arithmetic "

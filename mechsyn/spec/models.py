@@ -12,7 +12,7 @@ from typing import Annotated, Literal, Union
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from mechsyn.limits import (DURATION_RANGE, LENGTH_RANGE, MASS_RANGE, MAX_ANGLE, MAX_COORDINATE,
+from mechsyn.limits import (DEFAULT_STARTS, DURATION_RANGE, LENGTH_RANGE, MASS_RANGE, MAX_ANGLE, MAX_COORDINATE,
                             MAX_DAMPING, MAX_INERTIA, MAX_LINKAGE, MAX_RATIO, MAX_SWEEP_DESIGNS, STARTS_RANGE,
                             STIFFNESS_RANGE)
 
@@ -85,7 +85,7 @@ class Bounds(Model):
 
 class EquilibriaSettings(Model):
     bounds: Bounds | None = Field(None, description="keep only equilibria inside this pose box")
-    starts: int = Field(1000, ge=STARTS_RANGE[0], le=STARTS_RANGE[1], strict=True,
+    starts: int = Field(DEFAULT_STARTS, ge=STARTS_RANGE[0], le=STARTS_RANGE[1], strict=True,
                         description="about how many Newton starts cover the search region")
 
 

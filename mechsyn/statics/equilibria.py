@@ -44,6 +44,7 @@ from typing import Callable
 import numpy as np
 
 from mechsyn.model.spring_rpr import SpringRPRModel
+from mechsyn.limits import DEFAULT_STARTS
 from mechsyn.spec.models import Bounds, Spec
 from mechsyn.statics.energy import energy_gradient_hessian, gradient, gradient_hessian_flat, solve_sym3, terms
 from mechsyn.statics.normalize import Frame, from_normal, normalized, spec_derivatives, to_normal, wrap
@@ -110,13 +111,14 @@ def grid_starts(a0: np.ndarray, R: float, starts: int, shift: int = 0) -> np.nda
 def tube_starts(model: SpringRPRModel, per_leg: int, level: int = 0) -> np.ndarray:
     """Starts close around the singular curves B_i = A_i, where Newton basins are small.
 
-    For each leg: `n` angles phi, three radii (m) that are fractions of the shortest free length
-    (shrinking by 4 with each `level`), 8 directions around the curve point in the t-plane."""
-    n = max(8, int(round((per_leg / 24) ** 0.5 * 2)))
+    For each leg: `n` angles phi (about sqrt(per_leg / 3), at least 6), two radii (m) that are
+    fractions of the shortest free length (shrinking by 4 with each `level`), 6 directions around the
+    curve point in the t-plane."""
+    n = max(6, int(round((per_leg / 12) ** 0.5 * 2)))
     phis = -math.pi + (np.arange(n) + 0.25 + 0.618033988749895 * level) * TWO_PI / n
-    radii = float(np.min(model.free_length)) * np.array([0.03, 0.12, 0.4]) * 0.25**level
-    psi = (np.arange(8) + 0.5) * TWO_PI / 8
-    ring = np.concatenate([r * np.column_stack([np.cos(psi), np.sin(psi)]) for r in radii])  # (24, 2)
+    radii = float(np.min(model.free_length)) * np.array([0.05, 0.3]) * 0.25**level
+    psi = (np.arange(6) + 0.5) * TWO_PI / 6
+    ring = np.concatenate([r * np.column_stack([np.cos(psi), np.sin(psi)]) for r in radii])  # (12, 2)
     out = []
     for leg in range(3):
         curve = singular_curve(model, leg, phis)  # (n, 3)
@@ -154,7 +156,10 @@ def force_scale(model: SpringRPRModel, R: float) -> float:
     return float(np.max(model.stiffness)) * R
 
 
-def newton(model: SpringRPRModel, q0: np.ndarray, R: float, a0: np.ndarray, maxit: int = 40,
+NEWTON_MAXIT = 20  # iterations of the search's Newton (a start still moving then is dropped)
+
+
+def newton(model: SpringRPRModel, q0: np.ndarray, R: float, a0: np.ndarray, maxit: int = NEWTON_MAXIT,
            tol: float = 1e-13, progress: Progress | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Vectorised Newton on grad V = 0 from starts q0 (N, 3); returns (q, converged mask).
 
@@ -274,7 +279,6 @@ def _starts_of(spec: Spec) -> int:
     return a.equilibria.starts if a is not None and a.equilibria is not None else DEFAULT_STARTS
 
 
-DEFAULT_STARTS = 1000
 MAX_DEGENERATE_LISTED = 50
 
 
@@ -365,7 +369,7 @@ def certified_set(model: SpringRPRModel, roots: np.ndarray, progress: Progress |
     roots, proven, _ = verified(model, roots)
     if cert.unmatched_root_boxes:
         centres = np.array([0.5 * (np.array(lo) + np.array(hi)) for lo, hi in cert.unmatched_root_boxes])
-        q, ok = newton(model, centres, R, a0)
+        q, ok = newton(model, centres, R, a0, maxit=2 * NEWTON_MAXIT)
         if np.any(ok):
             before = len(roots)
             roots, proven, _ = verified(model, np.concatenate([roots, q[ok]]))
@@ -384,7 +388,7 @@ def equilibria(spec: Spec, method: str = "newton", starts: int | None = None, se
 
     The search runs on the dimensionless model of `mechsyn.statics.normalize`, so a translated,
     rotated or scaled spec gives the transformed set. `starts`: Newton starts of the first round
-    (default: the spec's analysis.equilibria.starts, 1000) or, for ``sqp``, the number of random starts
+    (default: the spec's analysis.equilibria.starts, 200) or, for ``sqp``, the number of random starts
     (default 100).  With ``sqp`` the complete set is computed too, and `search` lists what SQP found
     and missed.  `certify` adds the interval proof of completeness (`search.certificate`), within a
     budget of `certify_boxes` boxes; the index check is then recomputed on the final set."""

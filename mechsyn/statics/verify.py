@@ -101,8 +101,11 @@ def _cluster(q: np.ndarray, tol: float) -> np.ndarray:
     if len(q) == 0:
         return np.zeros(0, int)
     keys = np.round(np.column_stack([q[:, :2], wrap(q[:, 2])]) / tol)
-    _, first = np.unique(keys, axis=0, return_index=True)
-    cand = np.sort(first)
+    # the first index of each distinct key row (np.unique(axis=0) does this several times slower)
+    order = np.lexsort(keys.T[::-1])
+    k = keys[order]
+    starts = np.flatnonzero(np.concatenate([[True], np.any(k[1:] != k[:-1], axis=1)]))
+    cand = np.sort(np.minimum.reduceat(order, starts))
     kept = np.empty((len(cand), 3))
     keep: list[int] = []
     for i in cand:
