@@ -1,8 +1,10 @@
 """Benchmark: complete equilibrium sets of the spring 3-RPR, Newton multistart versus SQP.
 
 Prints the median in-process time of `mechsyn.statics.equilibria.equilibria` on the shipped spec
-and on 100 seeded random geometries, and what the paper's SQP baseline needs (starts, time) to
-find the same set.  Run: python benchmarks/equilibria.py [--geometries N] [--repeat R]
+and on 100 seeded random geometries, each against the previous start design (`PREVIOUS_SEARCH`, 1000
+grid starts) measured in the same run on the same kernels, with the sets compared; the flat
+gradient/Hessian kernel against the matrix (einsum) form; the proof; and what the paper's SQP baseline
+needs (starts, time) to find the same set.  Run: python benchmarks/equilibria.py [--geometries N] [--repeat R]
 """
 
 from __future__ import annotations
@@ -15,8 +17,11 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.spec import load_spec
-from mechsyn.statics.equilibria import equilibria
+from mechsyn.statics.energy import energy_gradient_hessian, gradient_hessian_flat
+from mechsyn.statics.equilibria import PREVIOUS_SEARCH, PREVIOUS_STARTS, complete_set, equilibria
+from mechsyn.statics.normalize import normalized, wrap
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -46,6 +51,15 @@ def median_time(fn, repeat: int) -> float:
     return statistics.median(times)
 
 
+def same_set(a: np.ndarray, b: np.ndarray, tol: float = 1e-7) -> bool:
+    """Two sets of normalised poses are the same (each pose of one within tol of one of the other)."""
+    if len(a) != len(b):
+        return False
+    d = np.abs(a[:, None, :] - b[None, :, :])
+    d[..., 2] = np.abs(wrap(a[:, None, 2] - b[None, :, 2]))
+    return bool(np.all(np.any(np.max(d, axis=2) < tol, axis=1)))
+
+
 def sqp_to_match(spec, target: int, max_starts: int = 3200):
     """Smallest power-of-two number of SQP starts that finds all `target` equilibria."""
     n = 25
@@ -71,12 +85,23 @@ def main() -> None:
     equilibria(spec)  # warm-up (imports)
     r = equilibria(spec)
     t_example = median_time(lambda: equilibria(spec), args.repeat)
+    mn = normalized(SpringRPRModel.from_spec(spec))[0]
+    t_prev = median_time(lambda: complete_set(mn, PREVIOUS_STARTS, design=PREVIOUS_SEARCH), args.repeat)
+    t_core = median_time(lambda: complete_set(mn), args.repeat)
     print(f"shipped spec: {len(r.equilibria)} equilibria ({sum(e.stable for e in r.equilibria)} stable), "
-          f"index check {'ok' if r.search['index_check'] else 'FAILED'}, median {t_example * 1e3:.1f} ms")
+          f"index check {'ok' if r.search['index_check'] else 'FAILED'}, median {t_example * 1e3:.1f} ms "
+          f"(search core {t_core * 1e3:.1f} ms against {t_prev * 1e3:.1f} ms with the previous start design: "
+          f"{t_prev / t_core:.1f}x)")
+
+    q = np.random.default_rng(1).uniform(-1, 1, (r.search["starts"], 3))
+    t_flat = median_time(lambda: gradient_hessian_flat(mn, q), 50)
+    t_matrix = median_time(lambda: energy_gradient_hessian(mn, q), 50)
+    print(f"gradient and Hessian at {len(q)} poses: flat spring-major kernel {t_flat * 1e6:.0f} us, "
+          f"matrix (einsum) form {t_matrix * 1e6:.0f} us ({t_matrix / t_flat:.1f}x)")
 
     rng = np.random.default_rng(2026)
     specs = [random_spec(rng) for _ in range(args.geometries)]
-    times, counts, checks, rounds = [], [], 0, []
+    times, counts, checks, rounds, prev_times, differ = [], [], 0, [], [], 0
     for s in specs:
         t = time.perf_counter()
         res = equilibria(s)
@@ -84,10 +109,18 @@ def main() -> None:
         counts.append(len(res.equilibria))
         checks += res.search["index_check"]
         rounds.append(res.search["rounds"])
+        m = normalized(SpringRPRModel.from_spec(s))[0]
+        now = complete_set(m)[0]
+        t = time.perf_counter()
+        before = complete_set(m, PREVIOUS_STARTS, design=PREVIOUS_SEARCH)[0]
+        prev_times.append(time.perf_counter() - t)
+        differ += not same_set(now, before)
     print(f"{args.geometries} random geometries (seed 2026): median {statistics.median(times) * 1e3:.1f} ms, "
           f"p90 {np.percentile(times, 90) * 1e3:.1f} ms, max {max(times) * 1e3:.1f} ms per complete set; "
           f"{min(counts)}-{max(counts)} equilibria; index check passed {checks}/{args.geometries}; "
           f"extra rounds needed {sum(k > 1 for k in rounds)}")
+    print(f"  previous start design on the same geometries: median {statistics.median(prev_times) * 1e3:.1f} ms "
+          f"({statistics.median(prev_times) / statistics.median(times):.1f}x the whole call); sets differ on {differ}")
 
     t_cert = median_time(lambda: equilibria(spec, certify=True), 3) - t_example
     c = equilibria(spec, certify=True).search["certificate"]

@@ -44,84 +44,95 @@ class Certificate:
     exhausted: bool = False  # the box budget ran out before every box was resolved
 
 
-def _spring_terms(model: SpringRPRModel, X: Iv, Y: Iv, P: Iv):
-    """Interval r, d, l per spring over boxes: lists of Iv of shape (n,)."""
+# The interval quantities are stacked: a per-spring quantity is one Iv of shape (3 springs, n boxes), a
+# vector (3 components, n), a matrix (3, 3, n), so each interval operation runs once on all springs and
+# entries (the per-element arithmetic and its order are those of the scalar formulas). Sums over springs
+# or products run term by term, each addition outward-rounded.
+
+
+def _spring_terms(model: SpringRPRModel, X: Iv, Y: Iv, P: Iv) -> tuple[Iv, Iv, Iv, Iv, Iv]:
+    """Interval (rx, ry, dx, dy, l) of every spring over boxes, each of shape (3, n)."""
     c, s = cos(P), sin(P)
-    out = []
-    for i in range(3):
-        px, py = model.platform[i]
-        rx = c * px - s * py
-        ry = s * px + c * py
-        dx = X + rx - model.base[i, 0]
-        dy = Y + ry - model.base[i, 1]
-        l = (dx.sqr() + dy.sqr()).sqrt()
-        out.append((rx, ry, dx, dy, l))
+    px, py = model.platform[:, 0:1], model.platform[:, 1:2]
+    rx = c * px - s * py
+    ry = s * px + c * py
+    dx = X + rx - model.base[:, 0:1]
+    dy = Y + ry - model.base[:, 1:2]
+    l = (dx.sqr() + dy.sqr()).sqrt()
+    return rx, ry, dx, dy, l
+
+
+def _total(v: Iv, axis: int = 0) -> Iv:
+    """Sum over `axis`, term by term from zero (outward-rounded at every addition)."""
+    lo, hi = np.moveaxis(v.lo, axis, 0), np.moveaxis(v.hi, axis, 0)
+    out = Iv(0.0)
+    for k in range(lo.shape[0]):
+        out = out + Iv(lo[k], hi[k])
     return out
 
 
-def _grad(model: SpringRPRModel, terms, springs) -> list:
-    """Interval gradient (3 Iv) summed over `springs`: sum k_i e_i dl_i/dq."""
-    g = [Iv(0.0), Iv(0.0), Iv(0.0)]
-    for i in springs:
-        rx, ry, dx, dy, l = terms[i]
-        inv = l.recip()
-        ux, uy = (dx * inv).clip(-1, 1), (dy * inv).clip(-1, 1)
-        ke = (l - float(model.free_length[i])) * float(model.stiffness[i])
-        g = [g[0] + ke * ux, g[1] + ke * uy, g[2] + ke * (rx * uy - ry * ux)]
-    return g
+def _grad(model: SpringRPRModel, terms, springs) -> Iv:
+    """Interval gradient (3, n) summed over `springs`: sum k_i e_i dl_i/dq."""
+    S = list(springs)
+    rx, ry, dx, dy, l = (t[S] for t in terms)
+    inv = l.recip()
+    ux, uy = (dx * inv).clip(-1, 1), (dy * inv).clip(-1, 1)
+    ke = (l - model.free_length[S, None]) * model.stiffness[S, None]
+    return _total(_stack([ke * ux, ke * uy, ke * (rx * uy - ry * ux)]), axis=1)  # over the springs
 
 
-def _hess(model: SpringRPRModel, terms, springs) -> list:
-    """Interval Hessian (3x3 Iv) summed over `springs`: sum k_i (g_i g_i^T + e_i d2l_i)."""
-    H = [[Iv(0.0)] * 3 for _ in range(3)]
-    for i in springs:
-        rx, ry, dx, dy, l = terms[i]
-        k = float(model.stiffness[i])
-        inv = l.recip()
-        ux, uy = (dx * inv).clip(-1, 1), (dy * inv).clip(-1, 1)
-        ke = (l - float(model.free_length[i])) * k
-        kel = ke * inv
-        ur = ux * rx + uy * ry
-        gv, wv = (ux, uy, rx * uy - ry * ux), (-uy, ux, ur)
-        for a in range(3):
-            for b in range(a, 3):
-                term = (gv[a] * gv[b]) * k + kel * (wv[a] * wv[b])
-                if a == b == 2:
-                    term = term - ke * ur
-                H[a][b] = H[a][b] + term
-    for a in range(3):
-        for b in range(a):
-            H[a][b] = H[b][a]
-    return H
+_PAIRS = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))  # the upper triangle of a symmetric 3x3
 
 
-def _matvec(Hm, v):
-    """Interval matrix (3x3 of Iv) times interval vector."""
-    return [Hm[a][0] * v[0] + Hm[a][1] * v[1] + Hm[a][2] * v[2] for a in range(3)]
+def _hess(model: SpringRPRModel, terms, springs) -> Iv:
+    """Interval Hessian (3, 3, n) summed over `springs`: sum k_i (g_i g_i^T + e_i d2l_i)."""
+    S = list(springs)
+    rx, ry, dx, dy, l = (t[S] for t in terms)
+    k = model.stiffness[S, None]
+    inv = l.recip()
+    ux, uy = (dx * inv).clip(-1, 1), (dy * inv).clip(-1, 1)
+    ke = (l - model.free_length[S, None]) * k
+    kel = ke * inv
+    ur = ux * rx + uy * ry
+    gv, wv = _stack([ux, uy, rx * uy - ry * ux]), _stack([-uy, ux, ur])
+    A, B = [p[0] for p in _PAIRS], [p[1] for p in _PAIRS]
+    term = (gv[A] * gv[B]) * k + kel * (wv[A] * wv[B])  # (6 entries, springs, n)
+    last = term[5] - ke * ur  # the (phi, phi) entry's curvature term
+    entries = _total(Iv(np.concatenate([term.lo[:5], last.lo[None]]), np.concatenate([term.hi[:5], last.hi[None]])), axis=1)
+    full = [_PAIRS.index((min(a, b), max(a, b))) for a in range(3) for b in range(3)]
+    return Iv(entries.lo[full].reshape(3, 3, -1), entries.hi[full].reshape(3, 3, -1))
+
+
+def _stack(items: list[Iv]) -> Iv:
+    """Iv arrays of one shape stacked along a new first axis."""
+    return Iv(np.stack([v.lo for v in items]), np.stack([v.hi for v in items]))
+
+
+def _matvec(Hm: Iv, v: Iv) -> Iv:
+    """Interval matrix (3, 3, n) times interval vector (3, n), term by term."""
+    return Hm[:, 0] * v[0] + Hm[:, 1] * v[1] + Hm[:, 2] * v[2]
 
 
 def _regular(model: SpringRPRModel, lo: np.ndarray, hi: np.ndarray, T, Tc) -> tuple[np.ndarray, np.ndarray]:
     """(excluded, one root proven) for boxes whose springs all stay long (finite Hessian bounds)."""
     c, h = 0.5 * (lo + hi), 0.5 * (hi - lo)
-    hs = [Iv(-h[:, k], h[:, k]) for k in range(3)]
+    hs = Iv(-h.T, h.T)  # (3, n)
     g_c = _grad(model, Tc, range(3))
     HB = _hess(model, T, range(3))
-    G = [g_c[a] + _matvec(HB, hs)[a] for a in range(3)]
-    excl = ~(G[0].contains_zero() & G[1].contains_zero() & G[2].contains_zero())
-    Hc = np.stack([np.stack([0.5 * (HB[a][b].lo + HB[a][b].hi) for b in range(3)], -1) for a in range(3)], -2)
+    G = g_c + _matvec(HB, hs)
+    excl = ~(G.contains_zero().all(axis=0))
+    Hc = np.moveaxis(0.5 * (HB.lo + HB.hi), -1, 0)  # (n, 3, 3)
     ok = np.isfinite(Hc).all(axis=(1, 2))
     ok[ok] = np.abs(np.linalg.det(Hc[ok])) > 1e-300
     Yinv = np.zeros_like(Hc)
     Yinv[ok] = np.linalg.inv(Hc[ok])
-    Yg = [sum((g_c[b] * Yinv[:, a, b] for b in range(3)), Iv(0.0)) for a in range(3)]
-    M = [[Iv(float(a == b)) - sum((HB[m][b] * Yinv[:, a, m] for m in range(3)), Iv(0.0)) for b in range(3)]
-         for a in range(3)]
-    Mh = _matvec(M, hs)
-    K = [Iv(c[:, a]) - Yg[a] + Mh[a] for a in range(3)]
-    inside, disjoint = ok.copy(), np.zeros(len(lo), bool)
-    for a in range(3):
-        inside &= (K[a].lo > lo[:, a]) & (K[a].hi < hi[:, a])
-        disjoint |= ok & ((K[a].hi < lo[:, a]) | (K[a].lo > hi[:, a]))
+    Y = np.moveaxis(Yinv, 0, -1)  # (3 a, 3 b, n)
+    Yg = _total(g_c * Y, axis=1)  # (a, n): sum_b g_c[b] Y[a, b]
+    # M[a, b] = delta_ab - sum_m HB[m, b] Y[a, m]
+    M = Iv(np.eye(3)[:, :, None]) - _total(HB * Y[:, :, None, :], axis=1)
+    K = Iv(c.T) - Yg + _matvec(M, hs)
+    inside = ok & np.all((K.lo > lo.T) & (K.hi < hi.T), axis=0)
+    disjoint = ok & np.any((K.hi < lo.T) | (K.lo > hi.T), axis=0)
     return excl | disjoint, ~excl & ~disjoint & inside
 
 
@@ -148,7 +159,7 @@ def root_boxes(model: SpringRPRModel, roots: np.ndarray, R: float, rho: float) -
     blo = (roots[None] - half[:, None]).reshape(-1, 3)  # (levels * n, 3), level-major
     bhi = (roots[None] + half[:, None]).reshape(-1, 3)
     T, Tc = _terms_of(model, blo, bhi)
-    fine = np.all(np.stack([t[4].lo for t in T], 1) > 0, axis=1)
+    fine = np.all(T[4].lo > 0, axis=0)
     _, one = _regular(model, blo, bhi, T, Tc)
     ok = (fine & one).reshape(len(eps), n)
     first = np.argmax(ok, axis=0)  # the largest proven box of each root
@@ -201,8 +212,8 @@ def _certify(model, roots, a0, R, initial, max_boxes, progress=None) -> Certific
         alive = np.hypot(*(near_pt - a0).T) <= R
         T, Tc = _terms_of(model, lo, hi)
         h = 0.5 * (hi - lo)
-        lmin = np.stack([t[4].lo for t in T], 1)
-        hv = [Iv(-h[:, k], h[:, k]) for k in range(3)]
+        lmin = T[4].lo.T  # (n, 3)
+        hv = Iv(-h.T, h.T)
         decided = ~alive
         proven_one = np.zeros(len(lo), bool)
         # --- inside a box proven to hold exactly one of the given roots
@@ -212,7 +223,7 @@ def _certify(model, roots, a0, R, initial, max_boxes, progress=None) -> Certific
         reg = alive & ~decided & np.all(lmin > 0, axis=1)  # finite (if large) Hessian bounds
         if np.any(reg):
             idx = np.flatnonzero(reg)
-            sub = lambda ts: [tuple(q[idx] for q in t) for t in ts]
+            sub = lambda ts: tuple(q[:, idx] for q in ts)  # noqa: E731
             out, one = _regular(model, lo[idx], hi[idx], sub(T), sub(Tc))
             decided[idx[out | one]] = True
             proven_one[idx[one]] = True
@@ -227,20 +238,20 @@ def _certify(model, roots, a0, R, initial, max_boxes, progress=None) -> Certific
                 if idx.size == 0:
                     continue
                 others = [j for j in range(3) if j != i]
-                sub = lambda ts: [tuple(q[idx] for q in t) for t in ts]
+                sub = lambda ts: tuple(q[:, idx] for q in ts)  # noqa: E731
                 Ts, Tcs = sub(T), sub(Tc)
                 g_c = _grad(model, Tcs, others)
                 HB = _hess(model, Ts, others)
-                hs = [v[idx] for v in hv]
-                G = [g_c[a] + _matvec(HB, hs)[a] for a in range(3)]
-                rx, ry = Ts[i][0], Ts[i][1]
+                G = g_c + _matvec(HB, hv[:, idx])
+                G = [G[0], G[1], G[2]]
+                rx, ry = Ts[0][i], Ts[1][i]
                 m = G[2] - (rx * G[1] - ry * G[0])
                 excl = ~m.contains_zero()
                 # |G_t| against spring i's force range k |l - L|
                 dist = lambda v: np.maximum(0.0, np.maximum(v.lo, -v.hi))
                 g_lo = np.hypot(dist(G[0]), dist(G[1]))
                 g_hi = np.hypot(G[0].mag(), G[1].mag())
-                l = Ts[i][4]
+                l = Ts[4][i]
                 k, L = float(model.stiffness[i]), float(model.free_length[i])
                 short = l.hi < L
                 f_lo = k * (L - l.hi)

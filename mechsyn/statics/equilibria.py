@@ -108,17 +108,43 @@ def grid_starts(a0: np.ndarray, R: float, starts: int, shift: int = 0) -> np.nda
     return np.column_stack([np.repeat(pts, n, axis=0), np.tile(phis, len(pts))])
 
 
-def tube_starts(model: SpringRPRModel, per_leg: int, level: int = 0) -> np.ndarray:
+@dataclass(frozen=True)
+class SearchDesign:
+    """Where the search starts besides its grid, and how long each Newton run lasts.
+
+    The default was chosen by measurement (`benchmarks/equilibria.py`): on 301 seeded random geometries
+    it finds every equilibrium of a search with 20 times the starts, and on the hard families of
+    `benchmarks/hard_geometry.py` the exact sets; a missed odd number still shows in the index check,
+    which then adds rounds with four times the starts."""
+
+    ring_directions: int = 6  # starts around each point of a collapse curve, in the t-plane
+    ring_radii: tuple[float, ...] = (0.05, 0.3)  # their distances, in shortest free lengths (round 1)
+    ring_min_angles: int = 6  # points per collapse curve, at least
+    pair_radii: tuple[float, ...] = (0.01, 0.04, 0.15)  # around two-spring collapse poses, shortest free lengths
+    collapse_grid: tuple[int, int] = (8, 2)  # (phi, psi) starts per spring at rho = 0, collapse coordinates
+    newton_iterations: int = 20  # Cartesian Newton; a start still moving then is dropped
+    collapse_iterations: int = 15  # Newton in collapse coordinates
+
+
+SEARCH = SearchDesign()
+# The design up to session 4 (with 1000 grid starts): the baseline `benchmarks/equilibria.py` measures against.
+PREVIOUS_SEARCH = SearchDesign(ring_directions=8, ring_radii=(0.03, 0.12, 0.4), ring_min_angles=8,
+                               collapse_grid=(16, 4), newton_iterations=40, collapse_iterations=25)
+PREVIOUS_STARTS = 1000
+
+
+def tube_starts(model: SpringRPRModel, per_leg: int, level: int = 0, design: SearchDesign = SEARCH) -> np.ndarray:
     """Starts close around the singular curves B_i = A_i, where Newton basins are small.
 
-    For each leg: `n` angles phi (about sqrt(per_leg / 3), at least 6), two radii (m) that are
-    fractions of the shortest free length (shrinking by 4 with each `level`), 6 directions around the
-    curve point in the t-plane."""
-    n = max(6, int(round((per_leg / 12) ** 0.5 * 2)))
+    For each leg: `n` angles phi (about 2 sqrt(per_leg / ring size)), at each a ring of
+    `design.ring_directions` directions in the t-plane at `design.ring_radii` shortest free lengths
+    (shrinking by 4 with each `level`)."""
+    ring_size = design.ring_directions * len(design.ring_radii)
+    n = max(design.ring_min_angles, int(round((per_leg / ring_size) ** 0.5 * 2)))
     phis = -math.pi + (np.arange(n) + 0.25 + 0.618033988749895 * level) * TWO_PI / n
-    radii = float(np.min(model.free_length)) * np.array([0.05, 0.3]) * 0.25**level
-    psi = (np.arange(6) + 0.5) * TWO_PI / 6
-    ring = np.concatenate([r * np.column_stack([np.cos(psi), np.sin(psi)]) for r in radii])  # (12, 2)
+    radii = float(np.min(model.free_length)) * np.array(design.ring_radii) * 0.25**level
+    psi = (np.arange(design.ring_directions) + 0.5) * TWO_PI / design.ring_directions
+    ring = np.concatenate([r * np.column_stack([np.cos(psi), np.sin(psi)]) for r in radii])  # (ring_size, 2)
     out = []
     for leg in range(3):
         curve = singular_curve(model, leg, phis)  # (n, 3)
@@ -127,10 +153,11 @@ def tube_starts(model: SpringRPRModel, per_leg: int, level: int = 0) -> np.ndarr
     return np.concatenate(out)
 
 
-def pair_starts(model: SpringRPRModel, level: int = 0) -> np.ndarray:
+def pair_starts(model: SpringRPRModel, level: int = 0, design: SearchDesign = SEARCH) -> np.ndarray:
     """Starts around the poses where two springs are shortest together (segment P_i P_j laid on
-    A_i A_j, midpoints matched), where equilibria with two nearly collapsed springs hide."""
-    rng_r = float(np.min(model.free_length)) * np.array([0.01, 0.04, 0.15]) * 0.25**level
+    A_i A_j, midpoints matched), where equilibria with two nearly collapsed springs hide: 26 directions
+    at `design.pair_radii` shortest free lengths (shrinking by 4 with each `level`)."""
+    rng_r = float(np.min(model.free_length)) * np.array(design.pair_radii) * 0.25**level
     dirs = np.array([[sx, sy, sp] for sx in (-1, 0, 1) for sy in (-1, 0, 1) for sp in (-1, 0, 1)
                      if (sx, sy, sp) != (0, 0, 0)], float)
     dirs /= np.linalg.norm(dirs, axis=1)[:, None]
@@ -156,10 +183,7 @@ def force_scale(model: SpringRPRModel, R: float) -> float:
     return float(np.max(model.stiffness)) * R
 
 
-NEWTON_MAXIT = 20  # iterations of the search's Newton (a start still moving then is dropped)
-
-
-def newton(model: SpringRPRModel, q0: np.ndarray, R: float, a0: np.ndarray, maxit: int = NEWTON_MAXIT,
+def newton(model: SpringRPRModel, q0: np.ndarray, R: float, a0: np.ndarray, maxit: int = SEARCH.newton_iterations,
            tol: float = 1e-13, progress: Progress | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Vectorised Newton on grad V = 0 from starts q0 (N, 3); returns (q, converged mask).
 
@@ -316,28 +340,31 @@ def index_sums(model: SpringRPRModel, roots: np.ndarray, singular: list[Singular
 
 
 def complete_set(model: SpringRPRModel, starts: int = DEFAULT_STARTS, progress: Progress | None = None,
-                 rounds: int = 3):
+                 rounds: int = 3, design: SearchDesign = SEARCH):
     """All isolated equilibria of a *normalised* model (`mechsyn.statics.normalize`) in the region D,
     as normalised poses (n, 3), with their proof mask, the singular configurations and search facts.
 
     Candidates: Newton in collapse coordinates about each spring (`mechsyn.statics.collapse`, for
     equilibria with a nearly collapsed spring), then Cartesian Newton from a grid over D plus rings around
     the singular curves and pair starts; every candidate is verified (`mechsyn.statics.verify`). While the
-    index sum does not balance, another round with four times the starts (a shifted grid) is added."""
+    index sum does not balance, another round with four times the starts (a shifted grid) is added.
+    `design`: the rings, the collapse grid and the iteration limits (`SearchDesign`)."""
     from mechsyn.statics.collapse import collapse_search
     from mechsyn.statics.verify import verified
 
     a0, R = search_region(model)
     singular, _ = singular_configurations(model)
-    roots = collapse_search(model, [(c.leg - 1, c.pose["phi"]) for c in singular])
+    roots = collapse_search(model, [(c.leg - 1, c.pose["phi"]) for c in singular], *design.collapse_grid,
+                            maxit=design.collapse_iterations)
     total = converged = 0
     proven = np.zeros(0, bool)
     vfacts: dict = {}
     for k in range(rounds):
         n = starts * 4**k
-        q0 = np.concatenate([grid_starts(a0, R, n, shift=k), tube_starts(model, n // 2, level=k),
-                             pair_starts(model, level=k)])
-        q, ok = newton(model, q0, R, a0, progress=None if progress is None else (lambda f, k=k: progress((k + f) / rounds)))
+        q0 = np.concatenate([grid_starts(a0, R, n, shift=k), tube_starts(model, n // 2, level=k, design=design),
+                             pair_starts(model, level=k, design=design)])
+        q, ok = newton(model, q0, R, a0, maxit=design.newton_iterations,
+                       progress=None if progress is None else (lambda f, k=k: progress((k + f) / rounds)))
         total += len(q0)
         converged += int(ok.sum())
         roots, proven, vfacts = verified(model, np.concatenate([roots, q[ok]]))
@@ -369,7 +396,7 @@ def certified_set(model: SpringRPRModel, roots: np.ndarray, progress: Progress |
     roots, proven, _ = verified(model, roots)
     if cert.unmatched_root_boxes:
         centres = np.array([0.5 * (np.array(lo) + np.array(hi)) for lo, hi in cert.unmatched_root_boxes])
-        q, ok = newton(model, centres, R, a0, maxit=2 * NEWTON_MAXIT)
+        q, ok = newton(model, centres, R, a0, maxit=2 * SEARCH.newton_iterations)
         if np.any(ok):
             before = len(roots)
             roots, proven, _ = verified(model, np.concatenate([roots, q[ok]]))

@@ -2,8 +2,8 @@
 
 Hand-written because no maintained numpy interval library is available on PyPI that vectorises
 over many boxes; only the few operations the spring potential needs are provided.  Every result is
-widened by one ulp (np.nextafter) after each arithmetic operation, and transcendental results by a
-further 4e-16 absolute, so the true value of any expression evaluated on points of the inputs lies
+widened outwards by one to four ulp after each arithmetic operation (`_out`), and transcendental results
+by a further 4e-16 absolute, so the true value of any expression evaluated on points of the inputs lies
 inside the computed interval.
 """
 
@@ -16,8 +16,19 @@ import numpy as np
 _TWO_PI = 2.0 * math.pi
 
 
+_WIDEN = 2.0**-51  # |x| * 2^-51 is 2 to 4 ulp of a normal x, exactly (a power-of-two scaling)
+_TINY = 5e-324  # the smallest subnormal: the step below 0 and in the subnormal range
+
+
 def _out(lo: np.ndarray, hi: np.ndarray) -> "Iv":
-    return Iv(np.nextafter(lo, -np.inf), np.nextafter(hi, np.inf))
+    """[lo, hi] of round-to-nearest results widened outwards so that they hold the exact values.
+
+    A rounded result is within half an ulp of the exact one. x - |x| 2^-51 is at least 2 ulp below x exactly,
+    so its rounding (monotonic, and x - 2 ulp is representable) is at least 1 ulp below x; where |x| 2^-51
+    underflows (|x| < 2^-970), it rounds to at least 1.5 ulp, and x - _TINY covers x = 0 and subnormals.
+    NaN stays NaN (every test treats it as undecided); -inf stays -inf. Four array operations instead
+    of np.nextafter, which costs about six times as much per element."""
+    return Iv(lo - np.abs(lo) * _WIDEN - _TINY, hi + np.abs(hi) * _WIDEN + _TINY)
 
 
 class Iv:
