@@ -2,8 +2,14 @@
 
 The region D = {|t - a0| <= R} x [-pi, pi] that must hold every equilibrium (see
 `mechsyn.statics.equilibria`) is covered by boxes, each of which is resolved by interval
-arithmetic with outward rounding (`mechsyn.statics.interval`):
+arithmetic with outward rounding (`mechsyn.statics.interval`). The core |t - a0| <= R/2 is covered by
+Cartesian boxes (x, y, phi), the annulus by polar boxes (rho, theta, phi) about a0 (with overlap); a polar
+box is tested through the Cartesian box that holds it, and first by its own test:
 
+* polar exclusion: a component of the gradient in (rho, theta, phi), evaluated in the frame that turns
+  with theta (directly and by its centred form), cannot vanish. For springs much longer than the
+  mechanism, the near-equilibria crowd a ring about a0 that Cartesian boxes could only follow at the
+  ring's thickness (a million boxes for 100 m springs on a 4 m base, against 220,000 polar ones);
 * outside the disk: no equilibrium (the region bound);
 * exclusion: the centred form g(B) in g(c) + H(B) [-h, h] (H(B) an interval enclosure of the
   Hessian over the box) has a component that cannot vanish;
@@ -143,6 +149,97 @@ def _terms_of(model: SpringRPRModel, lo: np.ndarray, hi: np.ndarray):
     return T, Tc
 
 
+# --- polar boxes (rho, theta, phi) about a0, for the outer part of the region ----------------------------
+# With t = a0 + rho e(theta), e = (cos, sin), e_perp = (-sin, cos), spring i's vector in the frame (e, e_perp)
+# is (d_r, d_t) = (rho + e.b_i, e_perp.b_i), b_i = a0 + R(phi) P_i - A_i, and r_i = R(phi) P_i has
+# components (r_r, r_t). Then, with f_i = k_i (1 - L_i / l_i),
+#   dV/drho = sum f_i d_r,   dV/dtheta = rho sum f_i d_t,   dV/dphi = sum f_i (r_r d_t - r_t d_r),
+# and (d(d_r), d(d_t)) by (rho, theta, phi) = (1, 0), (d_t, -(d_r - rho)), (-r_t, r_r); dl = (d_r dd_r + d_t dd_t)/l,
+# df = k L / l^2 dl; d(r x d) by (rho, theta, phi) = (-r_t, rho r_r, |r|^2 - (r_r d_r + r_t d_t)).
+# Every quantity is computed in the rotating frame, so its interval over a box long in theta stays as
+# narrow as the springs' offsets b_i make it: for springs much longer than the mechanism, the
+# near-equilibria lie along a ring about a0 that Cartesian boxes could only follow at its thickness.
+
+
+def _polar_terms(model: SpringRPRModel, a0: np.ndarray, P: Iv, Th: Iv, Ph: Iv):
+    """Interval (d_r, d_t, r_r, r_t, l) of every spring, each (3, n), over polar boxes."""
+    ct, st = cos(Th), sin(Th)
+    cp, sp = cos(Ph), sin(Ph)
+    px, py = model.platform[:, 0:1], model.platform[:, 1:2]
+    rx = cp * px - sp * py
+    ry = sp * px + cp * py
+    bx = rx + (a0[0] - model.base[:, 0:1])
+    by = ry + (a0[1] - model.base[:, 1:2])
+    d_r = P + (ct * bx + st * by)
+    d_t = ct * by - st * bx
+    r_r = ct * rx + st * ry
+    r_t = ct * ry - st * rx
+    l = (d_r.sqr() + d_t.sqr()).sqrt()
+    return d_r, d_t, r_r, r_t, l
+
+
+def _polar_gradient(model: SpringRPRModel, terms) -> Iv:
+    """(dV/drho, dV/dtheta / rho, dV/dphi) (3, n) from `_polar_terms` (every l > 0 assumed)."""
+    d_r, d_t, r_r, r_t, l = terms
+    f = (l - model.free_length[:, None]) * model.stiffness[:, None] * l.recip()
+    return _total(_stack([f * d_r, f * d_t, f * (r_r * d_t - r_t * d_r)]), axis=1)
+
+
+def _polar_jacobian(model: SpringRPRModel, terms, P: Iv) -> Iv:
+    """Derivatives (3 components, 3 variables, n) of `_polar_gradient` by (rho, theta, phi) (every l > 0)."""
+    d_r, d_t, r_r, r_t, l = terms
+    k, L = model.stiffness[:, None], model.free_length[:, None]
+    inv = l.recip()
+    f = (l - L) * k * inv
+    kLl2 = (inv * inv) * (k * L)
+    cross = r_r * d_t - r_t * d_r
+    df = [kLl2 * (inv * d_r), kLl2 * ((inv * d_t) * P), kLl2 * (inv * cross)]  # by rho, theta, phi
+    rows = [
+        [df[0] * d_r + f, df[1] * d_r + f * d_t, df[2] * d_r - f * r_t],
+        [df[0] * d_t, df[1] * d_t - f * (d_r - P), df[2] * d_t + f * r_r],
+        [df[0] * cross - f * r_t, df[1] * cross + f * (r_r * P),
+         df[2] * cross + f * ((r_r.sqr() + r_t.sqr()) - (r_r * d_r + r_t * d_t))],
+    ]
+    return _stack([_stack([_total(e) for e in row]) for row in rows])
+
+
+def _polar_excluded(model: SpringRPRModel, a0: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Polar boxes (rho, theta, phi) (n, 3), rho > 0, that hold no equilibrium: every spring stays long and a
+    component of the polar gradient cannot vanish, by its direct enclosure or by the centred form
+    G(c) + G'(B) [-h, h] (each valid, so their intersection is)."""
+    B = [Iv(lo[:, k], hi[:, k]) for k in range(3)]
+    c, h = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    TB = _polar_terms(model, a0, *B)
+    ok = np.all(TB[4].lo > 0, axis=0) & (lo[:, 0] > 0)
+    out = np.zeros(len(lo), bool)
+    if not ok.any():
+        return out
+    direct = _polar_gradient(model, tuple(t[:, ok] for t in TB))
+    out[ok] = np.any((direct.lo > 0) | (direct.hi < 0), axis=0)
+    # the centred form where the direct enclosure does not decide (intersected with it: both hold)
+    idx = np.flatnonzero(ok & ~out)
+    if idx.size == 0:
+        return out
+    keep = ~out[ok]
+    direct = direct[:, keep]
+    TB = tuple(t[:, idx] for t in TB)
+    Tc = _polar_terms(model, a0, *[Iv.point(c[idx, k]) for k in range(3)])
+    Jb = _polar_jacobian(model, TB, B[0][idx])
+    hs = Iv(-h[idx].T, h[idx].T)
+    centred = _polar_gradient(model, Tc) + _matvec(Jb, hs)
+    glo = np.maximum(direct.lo, centred.lo)
+    ghi = np.minimum(direct.hi, centred.hi)
+    out[idx] = np.any((glo > 0) | (ghi < 0), axis=0)
+    return out
+
+
+def _polar_hull(a0: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The Cartesian box (x, y, phi) holding each polar box (outward-rounded)."""
+    P, Th = Iv(lo[:, 0], hi[:, 0]), Iv(lo[:, 1], hi[:, 1])
+    X, Y = P * cos(Th) + a0[0], P * sin(Th) + a0[1]
+    return (np.column_stack([X.lo, Y.lo, lo[:, 2]]), np.column_stack([X.hi, Y.hi, hi[:, 2]]))
+
+
 def root_boxes(model: SpringRPRModel, roots: np.ndarray, R: float, rho: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """For each root, the largest of a few boxes q* +- eps (eps = 1e-2 ... 1e-10 of the region size)
     in which Krawczyk proves it the only equilibrium; (lo, hi, verified mask). All boxes of all roots
@@ -191,40 +288,66 @@ def _certify(model, roots, a0, R, initial, max_boxes, progress=None) -> Certific
     rb_lo, rb_hi, rb_ok = root_boxes(model, roots, R, rho)
     rb_lo, rb_hi = rb_lo[rb_ok], rb_hi[rb_ok]
     n = initial
-    # the (x, y) grid too is offset by an irrational fraction of a cell (and widened to cover the disk), so
-    # that roots on a symmetry axis through a0 never sit on a box edge, where no box could prove them
+    # the core |t - a0| <= R/2 is covered by Cartesian boxes, the annulus R/2 <= |t - a0| <= R by polar ones
+    # (rho, theta, phi), with some overlap. The grids are offset by irrational fractions of a cell (the
+    # Cartesian one widened to cover its disk), so that roots on a symmetry axis through a0 never sit on a
+    # box edge, where no box could prove them.
+    core = 0.5 * R
     ex = np.linspace(-1, 1, n + 1) * (1 + 2.0 / n) + 0.2360679774997897 / n
     ep = np.linspace(phi0, phi0 + 2 * math.pi, n + 1)
     gx, gy, gp = np.meshgrid(np.arange(n), np.arange(n), np.arange(n), indexing="ij")
-    lo = np.column_stack([a0[0] + R * ex[gx.ravel()], a0[1] + R * ex[gy.ravel()], ep[gp.ravel()]])
-    hi = np.column_stack([a0[0] + R * ex[gx.ravel() + 1], a0[1] + R * ex[gy.ravel() + 1], ep[gp.ravel() + 1]])
+    lo = np.column_stack([a0[0] + core * ex[gx.ravel()], a0[1] + core * ex[gy.ravel()], ep[gp.ravel()]])
+    hi = np.column_stack([a0[0] + core * ex[gx.ravel() + 1], a0[1] + core * ex[gy.ravel() + 1], ep[gp.ravel() + 1]])
+    n_r, n_t = max(2, n // 2), 2 * n
+    er = np.linspace(0.95 * core, R * (1 + 1e-9), n_r + 1)
+    th0 = 0.1 * 0.6180339887498949
+    et = np.linspace(th0, th0 + 2 * math.pi, n_t + 1)
+    pr, pt, pp = (g.ravel() for g in np.meshgrid(np.arange(n_r), np.arange(n_t), np.arange(n), indexing="ij"))
+    lo = np.vstack([lo, np.column_stack([er[pr], et[pt], ep[pp]])])
+    hi = np.vstack([hi, np.column_stack([er[pr + 1], et[pt + 1], ep[pp + 1]])])
+    polar = np.repeat([False, True], [n**3, len(pr)])
     matched = rb_ok.copy()
     unmatched: list = []
     unresolved: list = []
     examined = unique = depth = 0
     min_width = 1e-10 * R
-    total_volume, resolved = float(np.prod(hi - lo, axis=1).sum()), 0.0
+
+    def volume(lo, hi, polar):  # of the boxes in their own coordinates (rho dr dtheta dphi for polar ones)
+        v = np.prod(hi - lo, axis=1)
+        return np.where(polar, v * 0.5 * (lo[:, 0] + hi[:, 0]), v)
+
+    total_volume, resolved = float(volume(lo, hi, polar).sum()), 0.0
     while len(lo) and examined < max_boxes:
         examined += len(lo)
         depth += 1
+        # the boxes' coordinates stay in (lo, hi) (polar or Cartesian); every test below runs on the
+        # Cartesian box (clo, chi) that holds each, except the polar gradient test
+        clo, chi = lo.copy(), hi.copy()
+        if polar.any():
+            clo[polar], chi[polar] = _polar_hull(a0, lo[polar], hi[polar])
         # outside the disk that holds every equilibrium
-        near_pt = np.clip(a0, lo[:, :2], hi[:, :2])
+        near_pt = np.clip(a0, clo[:, :2], chi[:, :2])
         alive = np.hypot(*(near_pt - a0).T) <= R
-        T, Tc = _terms_of(model, lo, hi)
-        h = 0.5 * (hi - lo)
+        alive[polar] = lo[polar, 0] <= R
+        T, Tc = _terms_of(model, clo, chi)
+        h = 0.5 * (chi - clo)
         lmin = T[4].lo.T  # (n, 3)
         hv = Iv(-h.T, h.T)
         decided = ~alive
         proven_one = np.zeros(len(lo), bool)
         # --- inside a box proven to hold exactly one of the given roots
         for rlo, rhi in zip(rb_lo, rb_hi):
-            decided |= alive & np.all(lo >= rlo, axis=1) & np.all(hi <= rhi, axis=1)
+            decided |= alive & np.all(clo >= rlo, axis=1) & np.all(chi <= rhi, axis=1)
+        # --- polar boxes: a component of the gradient in (rho, theta, phi) cannot vanish
+        pol = np.flatnonzero(alive & ~decided & polar)
+        if pol.size:
+            decided[pol[_polar_excluded(model, a0, lo[pol], hi[pol])]] = True
         # --- regular boxes: every spring long enough for finite Hessian bounds
         reg = alive & ~decided & np.all(lmin > 0, axis=1)  # finite (if large) Hessian bounds
         if np.any(reg):
             idx = np.flatnonzero(reg)
             sub = lambda ts: tuple(q[:, idx] for q in ts)  # noqa: E731
-            out, one = _regular(model, lo[idx], hi[idx], sub(T), sub(Tc))
+            out, one = _regular(model, clo[idx], chi[idx], sub(T), sub(Tc))
             decided[idx[out | one]] = True
             proven_one[idx[one]] = True
         # --- boxes where one spring may be short (the shortest; the others must stay > 0)
@@ -265,31 +388,36 @@ def _certify(model, roots, a0, R, initial, max_boxes, progress=None) -> Certific
             for r_i, r in enumerate(roots):
                 for shift in (-2 * math.pi, 0.0, 2 * math.pi):
                     p = r + [0.0, 0.0, shift]
-                    if np.all(p >= lo[b] - 1e-12) and np.all(p <= hi[b] + 1e-12):
+                    if np.all(p >= clo[b] - 1e-12) and np.all(p <= chi[b] + 1e-12):
                         matched[r_i] = hit = True
             if not hit:
-                unmatched.append([lo[b].tolist(), hi[b].tolist()])
+                unmatched.append([clo[b].tolist(), chi[b].tolist()])
         if progress is not None:
-            volume = np.prod(hi - lo, axis=1)
-            resolved += float(volume[decided].sum())
+            resolved += float(volume(lo[decided], hi[decided], polar[decided]).sum())
             progress(resolved / total_volume)
-        # --- split the rest
+        # --- split the rest, along the widest side (theta scaled by rho, phi by the platform radius)
         rest = np.flatnonzero(~decided)
         if rest.size == 0:
             break
         w = (hi[rest] - lo[rest]) * scale
+        pr_ = polar[rest]
+        w[pr_, 1] *= hi[rest[pr_], 0]
         tiny = w.max(1) < min_width
         for b in rest[tiny]:
-            unresolved.append([lo[b].tolist(), hi[b].tolist()])
-        rest = rest[~tiny]
-        axis = np.argmax((hi[rest] - lo[rest]) * scale, axis=1)
+            unresolved.append([clo[b].tolist(), chi[b].tolist()])
+        rest, w = rest[~tiny], w[~tiny]
+        axis = np.argmax(w, axis=1)
         mid = 0.5 * (lo[rest, axis] + hi[rest, axis])
         lo1, hi1 = lo[rest].copy(), hi[rest].copy()
         lo2, hi2 = lo[rest].copy(), hi[rest].copy()
         hi1[np.arange(len(rest)), axis] = mid
         lo2[np.arange(len(rest)), axis] = mid
         lo, hi = np.vstack([lo1, lo2]), np.vstack([hi1, hi2])
+        polar = np.concatenate([polar[rest], polar[rest]])
     if len(lo) and examined >= max_boxes:
+        if polar.any():
+            lo, hi = lo.copy(), hi.copy()
+            lo[polar], hi[polar] = _polar_hull(a0, lo[polar], hi[polar])
         unresolved += [[a.tolist(), b.tolist()] for a, b in zip(lo, hi)]
     return Certificate(
         certified=not unresolved and not unmatched and bool(np.all(matched)),

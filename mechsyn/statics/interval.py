@@ -28,7 +28,19 @@ def _out(lo: np.ndarray, hi: np.ndarray) -> "Iv":
     underflows (|x| < 2^-970), it rounds to at least 1.5 ulp, and x - _TINY covers x = 0 and subnormals.
     NaN stays NaN (every test treats it as undecided); -inf stays -inf. Four array operations instead
     of np.nextafter, which costs about six times as much per element."""
-    return Iv(lo - np.abs(lo) * _WIDEN - _TINY, hi + np.abs(hi) * _WIDEN + _TINY)
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    if lo.ndim == 0 or hi.ndim == 0 or lo.shape != hi.shape:
+        return Iv(lo - np.abs(lo) * _WIDEN - _TINY, hi + np.abs(hi) * _WIDEN + _TINY)
+    # in place: every caller passes fresh result arrays
+    t = np.abs(lo)
+    t *= _WIDEN
+    t += _TINY
+    lo -= t
+    np.abs(hi, out=t)
+    t *= _WIDEN
+    t += _TINY
+    hi += t
+    return Iv(lo, hi)
 
 
 class Iv:
@@ -66,7 +78,15 @@ class Iv:
             a, b = self.lo * o, self.hi * o
             return _out(np.minimum(a, b), np.maximum(a, b))
         a, b, c, d = self.lo * o.lo, self.lo * o.hi, self.hi * o.lo, self.hi * o.hi
-        return _out(np.minimum(np.minimum(a, b), np.minimum(c, d)), np.maximum(np.maximum(a, b), np.maximum(c, d)))
+        if np.ndim(a) == 0 or not (np.shape(a) == np.shape(b) == np.shape(c) == np.shape(d)):
+            return _out(np.minimum(np.minimum(a, b), np.minimum(c, d)), np.maximum(np.maximum(a, b), np.maximum(c, d)))
+        lo = np.minimum(a, b)
+        hi = np.maximum(a, b, out=a)
+        np.minimum(lo, c, out=lo)
+        np.minimum(lo, d, out=lo)
+        np.maximum(hi, c, out=hi)
+        np.maximum(hi, d, out=hi)
+        return _out(lo, hi)
 
     __rmul__ = __mul__
 
