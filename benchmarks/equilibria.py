@@ -3,8 +3,10 @@
 Prints the median in-process time of `mechsyn.statics.equilibria.equilibria` on the shipped spec
 and on 100 seeded random geometries, each against the previous start design (`PREVIOUS_SEARCH`, 1000
 grid starts) measured in the same run on the same kernels, with the sets compared; the flat
-gradient/Hessian kernel against the matrix (einsum) form; the proof; and what the paper's SQP baseline
-needs (starts, time) to find the same set.  Run: python benchmarks/equilibria.py [--geometries N] [--repeat R]
+gradient/Hessian kernel against the matrix (einsum) form; the proof (`--certify`) with its polar annulus
+against the previous Cartesian-only cover, on the shipped spec, on its geometry with 100 m springs and on
+random geometries; and what the paper's SQP baseline needs (starts, time) to find the same set.
+Run: python benchmarks/equilibria.py [--geometries N] [--repeat R]
 """
 
 from __future__ import annotations
@@ -20,7 +22,9 @@ import yaml
 from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.spec import load_spec
 from mechsyn.statics.energy import energy_gradient_hessian, gradient_hessian_flat
-from mechsyn.statics.equilibria import PREVIOUS_SEARCH, PREVIOUS_STARTS, complete_set, equilibria
+from mechsyn.statics.certify import certify, polar_by_default
+from mechsyn.statics.equilibria import (CERTIFY_BOXES, PREVIOUS_SEARCH, PREVIOUS_STARTS, complete_set, equilibria,
+                                        search_region)
 from mechsyn.statics.normalize import normalized, wrap
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -49,6 +53,11 @@ def median_time(fn, repeat: int) -> float:
         fn()
         times.append(time.perf_counter() - t)
     return statistics.median(times)
+
+
+def long_spring_spec():
+    """The shipped geometry with springs 100 m long (25 times the base): near-equilibria crowd a ring."""
+    return load_spec((ROOT / "specs" / "spring-3rpr.yaml").read_text().replace("free_length: 4.0", "free_length: 100.0"))
 
 
 def same_set(a: np.ndarray, b: np.ndarray, tol: float = 1e-7) -> bool:
@@ -122,18 +131,39 @@ def main() -> None:
     print(f"  previous start design on the same geometries: median {statistics.median(prev_times) * 1e3:.1f} ms "
           f"({statistics.median(prev_times) / statistics.median(times):.1f}x the whole call); sets differ on {differ}")
 
-    t_cert = median_time(lambda: equilibria(spec, certify=True), 3) - t_example
-    c = equilibria(spec, certify=True).search["certificate"]
-    print(f"--certify on the shipped spec: {'proven complete' if c['certified'] else 'NOT proven'} with {c['boxes']} "
-          f"boxes, {t_cert * 1e3:.0f} ms on top of the search")
-    certs = []
-    for s_ in specs[:args.certify_geometries]:
+    # the proof alone (certify on the normalised model and the found set), polar annulus against the previous
+    # Cartesian-only cover, in the same run
+    def proof(s_, polar):
+        m = normalized(SpringRPRModel.from_spec(s_))[0]
+        roots = complete_set(m)[0]
+        a0, R = search_region(m)
         t = time.perf_counter()
-        ok = equilibria(s_, certify=True).search["certificate"]["certified"]
-        certs.append((time.perf_counter() - t, ok))
+        c = certify(m, roots, a0, R, max_boxes=CERTIFY_BOXES, polar=polar)
+        return time.perf_counter() - t, c
+
+    def describe_proof(t, c):
+        state = "proven complete" if c.certified else ("NOT proven (budget exhausted)" if c.exhausted else "NOT proven")
+        return f"{state}, {c.boxes} boxes, {t:.2f} s"
+
+    for label, s_ in (("shipped spec", spec), ("shipped geometry with L = 100 m", long_spring_spec())):
+        (tp, cp), (tc, cc) = proof(s_, True), proof(s_, False)
+        m = normalized(SpringRPRModel.from_spec(s_))[0]
+        default = "polar" if polar_by_default(m, search_region(m)[1]) else "Cartesian"
+        print(f"--certify proof on the {label}: with the polar annulus {describe_proof(tp, cp)}; Cartesian boxes only "
+              f"(previous) {describe_proof(tc, cc)} ({tc / tp:.1f}x the time); the default here: {default}")
+    certs = [(proof(s_, True), proof(s_, False)) for s_ in specs[:args.certify_geometries]]
+    n_polar = 0
+    for s_ in specs[:args.certify_geometries]:
+        m = normalized(SpringRPRModel.from_spec(s_))[0]
+        n_polar += polar_by_default(m, search_region(m)[1])
     if certs:
-        print(f"--certify on {len(certs)} random geometries: proven {sum(ok for _, ok in certs)}/{len(certs)}, "
-              f"median {statistics.median(t for t, _ in certs):.2f} s, max {max(t for t, _ in certs):.2f} s")
+        tp = [p[0] for p, _ in certs]
+        tc = [c[0] for _, c in certs]
+        print(f"--certify proof on {len(certs)} random geometries: proven {sum(p[1].certified for p, _ in certs)}/{len(certs)}, "
+              f"median {statistics.median(tp):.2f} s, max {max(tp):.2f} s with the polar annulus; Cartesian only (the "
+              f"default for all {len(certs)}): median {statistics.median(tc):.2f} s, max {max(tc):.2f} s")
+    t_cert = median_time(lambda: equilibria(spec, certify=True), 3) - t_example
+    print(f"equilibria(spec, certify=True) on the shipped spec: {t_cert * 1e3:.0f} ms on top of the search")
 
     n, dt, matched = sqp_to_match(spec, len(r.equilibria))
     if n is None:

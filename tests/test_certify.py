@@ -50,13 +50,15 @@ def test_example_is_proven_complete(example):
     assert not cert.unresolved and not cert.unmatched_root_boxes
 
 
-def test_a_missing_root_is_detected_and_recovered(example, monkeypatch):
+@pytest.mark.parametrize("polar", [False, True])
+def test_a_missing_root_is_detected_and_recovered(example, monkeypatch, polar):
     spec, model, result, a0, R = example
     full = poses(result)
-    cert = certify(model, full[1:], a0, R)
-    # boxes overlap (the polar annulus and the Cartesian core, neighbouring polar hulls), so one missed
-    # root may show in more than one proven box; every such box holds the missed root
-    assert not cert.certified and len(cert.unmatched_root_boxes) >= 1
+    assert certify(model, full, a0, R, polar=polar).certified
+    cert = certify(model, full[1:], a0, R, polar=polar)
+    # with the polar annulus, boxes overlap (the annulus and the Cartesian core, neighbouring polar hulls), so
+    # one missed root may show in more than one proven box; every such box holds the missed root
+    assert not cert.certified and (len(cert.unmatched_root_boxes) >= 1 if polar else len(cert.unmatched_root_boxes) == 1)
     for lo, hi in np.array(cert.unmatched_root_boxes):
         assert np.all(full[0] >= lo - 1e-9) and np.all(full[0] <= hi + 1e-9) or np.all(
             full[0] + [0, 0, 2 * math.pi] >= lo - 1e-9) and np.all(full[0] + [0, 0, 2 * math.pi] <= hi + 1e-9)
@@ -173,3 +175,4 @@ def test_springs_much_longer_than_the_mechanism_are_proven_within_the_default_bu
     r = equilibria(spec, certify=True)
     c = r.search["certificate"]
     assert c["certified"] and not c["exhausted"] and c["proven_unique"] == len(r.equilibria) == 14, c
+    assert c["cover"] == "polar annulus"

@@ -30,9 +30,9 @@ def equilibria(
                                          f"1..{MAX_SQP_STARTS} (default 100)."),
     seed: int = typer.Option(0, min=0, max=2**32 - 1, help="Seed of the sqp random starts (0..2^32-1)."),
     certify: bool = typer.Option(False, "--certify", help="Also prove the set complete by interval arithmetic "
-                                 "(Krawczyk; one to two seconds, within --certify-boxes); the result goes to search.certificate."),
+                                 "(Krawczyk; under a second on the shipped spec, within --certify-boxes); the result goes to search.certificate."),
     certify_boxes: int = typer.Option(500_000, "--certify-boxes", min=1_000, max=50_000_000,
-                                      help="Budget of the proof: boxes examined at most (about 20,000 a second); "
+                                      help="Budget of the proof: boxes examined at most (about 100,000 a second); "
                                       "when it runs out the proof says so."),
     check: bool = typer.Option(False, "--check", help="Exit 1 when the completeness (index) check fails, or, with "
                                "sqp, when SQP missed an equilibrium, or with --certify when the proof fails."),

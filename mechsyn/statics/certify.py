@@ -48,6 +48,7 @@ class Certificate:
     unresolved: list[list[list[float]]]  # [[lo, hi] per coordinate] of boxes left undecided
     max_depth: int
     exhausted: bool = False  # the box budget ran out before every box was resolved
+    cover: str = "cartesian"  # "cartesian", or "polar annulus" (a Cartesian core and polar boxes around it)
 
 
 # The interval quantities are stacked: a per-spring quantity is one Iv of shape (3 springs, n boxes), a
@@ -266,18 +267,32 @@ def root_boxes(model: SpringRPRModel, roots: np.ndarray, R: float, rho: float) -
     return lo, hi, done
 
 
+POLAR_RATIO = 10.0  # the polar annulus is used when max L_i >= POLAR_RATIO (rho_b + rho_p)
+
+
+def polar_by_default(model: SpringRPRModel, R: float) -> bool:
+    """Whether `certify` covers the annulus with polar boxes by default (springs >= POLAR_RATIO x the size)."""
+    L = float(np.max(model.free_length))
+    return L >= POLAR_RATIO * (R - L)
+
+
 def certify(model: SpringRPRModel, roots: np.ndarray, a0: np.ndarray, R: float, initial: int = 8,
-            max_boxes: int = 2_000_000, progress=None) -> Certificate:
+            max_boxes: int = 2_000_000, progress=None, polar: bool | None = None) -> Certificate:
     """Prove (or fail to prove) that `roots` (n, 3) are all the equilibria in the region.
 
     Overflowing or undefined interval bounds (inf, NaN) only ever make a test fail, so the box is
     split, never wrongly discarded. `progress(fraction)` gets the share of the region's volume
-    resolved so far."""
+    resolved so far. `polar`: cover the annulus with polar boxes (True), the whole disk with Cartesian
+    ones (False), or (None) polar only for springs at least POLAR_RATIO times longer than the
+    mechanism's size R - max L (measured on the shipped geometry: polar is up to 2.5x slower below 7, about
+    as fast at 14, and alone proves 100 m springs within the budget at 35)."""
+    if polar is None:
+        polar = polar_by_default(model, R)
     with np.errstate(all="ignore"):
-        return _certify(model, roots, a0, R, initial, max_boxes, progress)
+        return _certify(model, roots, a0, R, initial, max_boxes, progress, polar)
 
 
-def _certify(model, roots, a0, R, initial, max_boxes, progress=None) -> Certificate:
+def _certify(model, roots, a0, R, initial, max_boxes, progress=None, use_polar=True) -> Certificate:
     rho = max(float(np.max(np.linalg.norm(model.platform, axis=1))), 1e-12)
     scale = np.array([1.0, 1.0, rho])
     roots = np.asarray(roots, float).reshape(-1, 3)
@@ -292,13 +307,13 @@ def _certify(model, roots, a0, R, initial, max_boxes, progress=None) -> Certific
     # (rho, theta, phi), with some overlap. The grids are offset by irrational fractions of a cell (the
     # Cartesian one widened to cover its disk), so that roots on a symmetry axis through a0 never sit on a
     # box edge, where no box could prove them.
-    core = 0.5 * R
+    core = 0.5 * R if use_polar else R
     ex = np.linspace(-1, 1, n + 1) * (1 + 2.0 / n) + 0.2360679774997897 / n
     ep = np.linspace(phi0, phi0 + 2 * math.pi, n + 1)
     gx, gy, gp = np.meshgrid(np.arange(n), np.arange(n), np.arange(n), indexing="ij")
     lo = np.column_stack([a0[0] + core * ex[gx.ravel()], a0[1] + core * ex[gy.ravel()], ep[gp.ravel()]])
     hi = np.column_stack([a0[0] + core * ex[gx.ravel() + 1], a0[1] + core * ex[gy.ravel() + 1], ep[gp.ravel() + 1]])
-    n_r, n_t = max(2, n // 2), 2 * n
+    n_r, n_t = (max(2, n // 2), 2 * n) if use_polar else (0, 0)
     er = np.linspace(0.95 * core, R * (1 + 1e-9), n_r + 1)
     th0 = 0.1 * 0.6180339887498949
     et = np.linspace(th0, th0 + 2 * math.pi, n_t + 1)
@@ -423,5 +438,5 @@ def _certify(model, roots, a0, R, initial, max_boxes, progress=None) -> Certific
         certified=not unresolved and not unmatched and bool(np.all(matched)),
         boxes=int(examined), unique_root_boxes=int(unique), roots_matched=int(matched.sum()),
         roots_given=len(roots), unmatched_root_boxes=unmatched, unresolved=unresolved[:20], max_depth=depth,
-        exhausted=bool(len(lo) and examined >= max_boxes),
+        exhausted=bool(len(lo) and examined >= max_boxes), cover="polar annulus" if use_polar else "cartesian",
     )

@@ -379,7 +379,7 @@ def complete_set(model: SpringRPRModel, starts: int = DEFAULT_STARTS, progress: 
     return roots.reshape(-1, 3), proven, singular, facts
 
 
-CERTIFY_BOXES = 500_000  # default box budget of the certificate (about 25 s on one core)
+CERTIFY_BOXES = 500_000  # default box budget of the certificate (about 5 s on one core)
 
 
 def certified_set(model: SpringRPRModel, roots: np.ndarray, progress: Progress | None = None,
@@ -404,7 +404,7 @@ def certified_set(model: SpringRPRModel, roots: np.ndarray, progress: Progress |
             cert = certify(model, roots, a0, R, max_boxes=max_boxes)
     facts = {"certified": cert.certified, "boxes": cert.boxes, "max_boxes": max_boxes, "exhausted": cert.exhausted, "proven_unique": cert.roots_matched,
              "roots": cert.roots_given, "added_by_certificate": added, "unresolved_boxes": len(cert.unresolved),
-             "unmatched_root_boxes": len(cert.unmatched_root_boxes)}
+             "unmatched_root_boxes": len(cert.unmatched_root_boxes), "cover": cert.cover}
     return roots, proven, facts
 
 
