@@ -43,8 +43,8 @@ from typing import Callable
 
 import numpy as np
 
-from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.limits import DEFAULT_STARTS
+from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.spec.models import Bounds, Spec
 from mechsyn.statics.energy import energy_gradient_hessian, gradient, gradient_hessian_flat, solve_sym3, terms
 from mechsyn.statics.normalize import Frame, from_normal, normalized, spec_derivatives, to_normal, wrap
@@ -267,9 +267,6 @@ def describe(model: SpringRPRModel, fr: Frame, roots: np.ndarray, proven: np.nda
             degenerate=bool(degenerate[n]),
         ))
     return out
-
-
-# --- singular configurations (l_i = 0) ---------------------------------------------------------
 
 
 # --- bounds -----------------------------------------------------------------------------------
