@@ -183,11 +183,15 @@ class _EquilibriumCanvas:
         for a in sorted(added, key=lambda a: a.get_zorder()):
             ax.draw_artist(a)
         ax.draw_artist(ax.title)
-        Image.fromarray(np.asarray(canvas.buffer_rgba())).save(path, format="png", dpi=(110, 110))
+        # the figure is opaque: RGB at zlib level 3 encodes in 12 ms against 20 ms for RGBA at the default 6
+        rgb = np.ascontiguousarray(np.asarray(canvas.buffer_rgba())[..., :3])
+        Image.fromarray(rgb).save(path, format="png", dpi=(110, 110), compress_level=3)
 
 
 class _CanvasWriter:
     """A writer f(path) for one equilibrium of an `_EquilibriumCanvas` (its `figure` kept for inspection)."""
+
+    cost = 0.07  # s, about (`mechsyn.report.output` schedules long writers first)
 
     def __init__(self, canvas: _EquilibriumCanvas, k: int):
         self.canvas, self.k = canvas, k
@@ -241,6 +245,7 @@ def stable_overview_figure(model, eqs: list[dict[str, Any]], numbers: list[int],
         fig.suptitle(f"{title}, to one scale\n(springs: red compressed, blue tension; + COM)")
         _save(plt, fig, path, 100)
 
+    write.cost = 0.5  # s, about (mechsyn.report.output schedules long writers first)
     return write
 
 
@@ -283,6 +288,7 @@ def energy_map_figure(model, result: dict[str, Any], phi: float, targets: list |
         ax.legend(loc="upper left", bbox_to_anchor=(1.25, 1.0), borderaxespad=0.0)
         _save(plt, fig, path, 110)
 
+    write.cost = 0.3  # s, about
     return write
 
 

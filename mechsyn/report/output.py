@@ -164,7 +164,8 @@ def _write_files(folder: Path, files: dict[str, bytes | str | Writer], progress:
     """Write every file; figure writers run in parallel worker processes (fork) when there are several
     and more than one core, since each takes a few tenths of a second in matplotlib."""
     done, total = 0, max(len(files), 1)
-    writers = [(n, c) for n, c in files.items() if callable(c)]
+    # longest first (a writer may state its `cost` in seconds), so the pool does not end on one long figure
+    writers = sorted(((n, c) for n, c in files.items() if callable(c)), key=lambda w: -getattr(w[1], "cost", 0.0))
     for name, content in files.items():
         if not callable(content):
             _write_one(folder, name, content)
