@@ -119,6 +119,25 @@ def test_springs_near_collapse():
     assert r.search["index_check"] is True
 
 
+def test_a_saddle_near_collapse_that_needs_the_denser_collapse_grid():
+    """A seeded wide-range geometry (stiffness ratio 220, spring 1 at 6 % of its free length in an index-2
+    saddle): the first round misses that saddle and the index sum says so; the later rounds' denser
+    collapse-coordinate grid finds it (8 equilibria, the count a 4000-start search finds)."""
+    text = spec_text(
+        base=[[2.1895311833593176, -2.9382743671993135], [0.9418305846987955, 1.7090112290026358],
+              [1.7722862357772868, 0.392597416720577]],
+        platform=[[-0.9458046197468879, -0.6760090442265224], [0.015470342436678441, -0.9887630422546154],
+                  [1.3425281157014013, 0.860088108791407]],
+        springs=[{"stiffness": 1.4970793247998337, "free_length": 0.11528316623777195},
+                 {"stiffness": 0.1661187530220998, "free_length": 0.21944354597830132},
+                 {"stiffness": 36.5379728713906, "free_length": 0.6395147316399254}])
+    r = equilibria(load_spec(text))
+    assert_verified_set(text, r, count=8)
+    assert r.search["index_check"] is True and r.search["rounds"] > 1
+    near = [e for e in r.equilibria if e.spring_lengths[0] < 0.1 * 0.11528316623777195]
+    assert len(near) == 1 and near[0].index == 2
+
+
 def test_fold_pairs_are_kept_apart():
     """1e-11 below a symmetric double fold: 17 equilibria, two pairs a few 1e-6 m apart, each proven distinct."""
     text = spec_text(base=[[0, 0], [2, 5.357754957140401], [4, 0]])

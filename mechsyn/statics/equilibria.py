@@ -344,7 +344,8 @@ def complete_set(model: SpringRPRModel, starts: int = DEFAULT_STARTS, progress: 
     Candidates: Newton in collapse coordinates about each spring (`mechsyn.statics.collapse`, for
     equilibria with a nearly collapsed spring), then Cartesian Newton from a grid over D plus rings around
     the singular curves and pair starts; every candidate is verified (`mechsyn.statics.verify`). While the
-    index sum does not balance, another round with four times the starts (a shifted grid) is added.
+    index sum does not balance, another round with four times the starts (a shifted grid, tighter rings, a
+    collapse-coordinate grid twice as dense each way) is added.
     `design`: the rings, the collapse grid and the iteration limits (`SearchDesign`)."""
     from mechsyn.statics.collapse import collapse_search
     from mechsyn.statics.verify import verified
@@ -358,6 +359,10 @@ def complete_set(model: SpringRPRModel, starts: int = DEFAULT_STARTS, progress: 
     vfacts: dict = {}
     for k in range(rounds):
         n = starts * 4**k
+        if k:  # a denser collapse-coordinate grid too (twice the angles each way)
+            gp, gs = design.collapse_grid
+            roots = np.concatenate([roots, collapse_search(model, [(c.leg - 1, c.pose["phi"]) for c in singular],
+                                                           gp * 2**k, gs * 2**k, maxit=design.collapse_iterations)])
         q0 = np.concatenate([grid_starts(a0, R, n, shift=k), tube_starts(model, n // 2, level=k, design=design),
                              pair_starts(model, level=k, design=design)])
         q, ok = newton(model, q0, R, a0, maxit=design.newton_iterations,
