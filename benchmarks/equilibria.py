@@ -55,6 +55,24 @@ def median_time(fn, repeat: int) -> float:
     return statistics.median(times)
 
 
+def wide_spec(rng: np.random.Generator):
+    """A geometry from a wider range than `random_spec`: base half-size 0.3..5 m, platform 0.1..3 m, k 0.1..100
+    N/m and L 0.05..10 m (log-uniform), triangles at least 5 % of their box."""
+    def area2(p):
+        return abs((p[1, 0] - p[0, 0]) * (p[2, 1] - p[0, 1]) - (p[1, 1] - p[0, 1]) * (p[2, 0] - p[0, 0]))
+
+    while True:
+        sb, sp = 10 ** rng.uniform(-0.5, 0.7), 10 ** rng.uniform(-1, 0.5)
+        base, plat = rng.uniform(-sb, sb, (3, 2)), rng.uniform(-sp, sp, (3, 2))
+        if area2(base) > 0.05 * sb * sb and area2(plat) > 0.05 * sp * sp:
+            break
+    springs = [{"stiffness": float(10 ** rng.uniform(-1, 2)), "free_length": float(10 ** rng.uniform(-1.3, 1))}
+               for _ in range(3)]
+    return load_spec(yaml.safe_dump({"name": "wide", "mechanism": {
+        "type": "spring-3rpr", "base": {"anchors": base.tolist()},
+        "platform": {"anchors": plat.tolist(), "mass": 1.0}, "springs": springs}}))
+
+
 def long_spring_spec():
     """The shipped geometry with springs 100 m long (25 times the base): near-equilibria crowd a ring."""
     return load_spec((ROOT / "specs" / "spring-3rpr.yaml").read_text().replace("free_length: 4.0", "free_length: 100.0"))
@@ -88,6 +106,8 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=7)
     ap.add_argument("--sqp-geometries", type=int, default=5)
     ap.add_argument("--certify-geometries", type=int, default=20)
+    ap.add_argument("--wide", type=int, default=150, help="wide-range geometries checked against a 4000-start search")
+    ap.add_argument("--wide-seed", type=int, default=5)
     args = ap.parse_args()
 
     spec = load_spec(ROOT / "specs" / "spring-3rpr.yaml")
@@ -130,6 +150,17 @@ def main() -> None:
           f"extra rounds needed {sum(k > 1 for k in rounds)}")
     print(f"  previous start design on the same geometries: median {statistics.median(prev_times) * 1e3:.1f} ms "
           f"({statistics.median(prev_times) / statistics.median(times):.1f}x the whole call); sets differ on {differ}")
+
+    # completeness on a wider range of geometries, against 4000 grid starts of the previous design
+    rng_w = np.random.default_rng(args.wide_seed)
+    differ_w = failed_w = 0
+    for _ in range(args.wide):
+        m = normalized(SpringRPRModel.from_spec(wide_spec(rng_w)))[0]
+        now, _, _, f = complete_set(m)
+        differ_w += not same_set(now, complete_set(m, 4000, design=PREVIOUS_SEARCH)[0])
+        failed_w += f["index_check"] is False
+    print(f"{args.wide} wide-range geometries (seed {args.wide_seed}): sets differ from a 4000-start search of the previous "
+          f"design on {differ_w}; index check failed on {failed_w}")
 
     # the proof alone (certify on the normalised model and the found set), polar annulus against the previous
     # Cartesian-only cover, in the same run
@@ -182,7 +213,8 @@ def main() -> None:
         sqp = dt - t_n
         print(f"  random geometry: {target} equilibria; SQP {label}, {sqp * 1e3:.0f} ms vs Newton {t_n * 1e3:.1f} ms")
         ratios.append(sqp / t_n)
-    print(f"SQP / Newton time at equal completeness (or SQP's 3200-start cap): median {statistics.median(ratios):.0f}x")
+    if ratios:
+        print(f"SQP / Newton time at equal completeness (or SQP's 3200-start cap): median {statistics.median(ratios):.0f}x")
 
 
 if __name__ == "__main__":
