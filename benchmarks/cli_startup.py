@@ -26,6 +26,9 @@ def median_wall(args: list[str], runs: int = 7) -> float:
 
 def main() -> None:
     py = sys.executable
+    # bytecode first, as an installed package has it: with PYTHONDONTWRITEBYTECODE set (as on this machine) a
+    # checkout would otherwise recompile every module changed since its last .pyc on every run
+    subprocess.run([py, "-m", "compileall", "-q", str(ROOT / "mechsyn")], check=True, capture_output=True)
     print(f"mechsyn --help: median {median_wall([py, '-m', 'mechsyn', '--help']) * 1e3:.0f} ms (target < 500 ms)")
     eq = median_wall([py, "-m", "mechsyn", "equilibria", str(ROOT / "specs" / "spring-3rpr.yaml"), "--format", "json"])
     print(f"mechsyn equilibria specs/spring-3rpr.yaml --format json: median {eq * 1e3:.0f} ms (goal <= 400 ms)")
