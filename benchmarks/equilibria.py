@@ -164,35 +164,35 @@ def main() -> None:
 
     # the proof alone (certify on the normalised model and the found set), polar annulus against the previous
     # Cartesian-only cover, in the same run
-    def proof(s_, polar):
+    def proofs(s_):
+        """((time, certificate) with the polar annulus, the same with Cartesian boxes only, the default cover)."""
         m = normalized(SpringRPRModel.from_spec(s_))[0]
         roots = complete_set(m)[0]
         a0, R = search_region(m)
-        t = time.perf_counter()
-        c = certify(m, roots, a0, R, max_boxes=CERTIFY_BOXES, polar=polar)
-        return time.perf_counter() - t, c
+        out = []
+        for polar in (True, False):
+            t = time.perf_counter()
+            c = certify(m, roots, a0, R, max_boxes=CERTIFY_BOXES, polar=polar)
+            out.append((time.perf_counter() - t, c))
+        return out[0], out[1], "polar" if polar_by_default(m, R) else "Cartesian"
 
     def describe_proof(t, c):
         state = "proven complete" if c.certified else ("NOT proven (budget exhausted)" if c.exhausted else "NOT proven")
         return f"{state}, {c.boxes} boxes, {t:.2f} s"
 
     for label, s_ in (("shipped spec", spec), ("shipped geometry with L = 100 m", long_spring_spec())):
-        (tp, cp), (tc, cc) = proof(s_, True), proof(s_, False)
-        m = normalized(SpringRPRModel.from_spec(s_))[0]
-        default = "polar" if polar_by_default(m, search_region(m)[1]) else "Cartesian"
+        (tp, cp), (tc, cc), default = proofs(s_)
         print(f"--certify proof on the {label}: with the polar annulus {describe_proof(tp, cp)}; Cartesian boxes only "
               f"(previous) {describe_proof(tc, cc)} ({tc / tp:.1f}x the time); the default here: {default}")
-    certs = [(proof(s_, True), proof(s_, False)) for s_ in specs[:args.certify_geometries]]
-    n_polar = 0
-    for s_ in specs[:args.certify_geometries]:
-        m = normalized(SpringRPRModel.from_spec(s_))[0]
-        n_polar += polar_by_default(m, search_region(m)[1])
+    certs = [proofs(s_) for s_ in specs[:args.certify_geometries]]
     if certs:
-        tp = [p[0] for p, _ in certs]
-        tc = [c[0] for _, c in certs]
-        print(f"--certify proof on {len(certs)} random geometries: proven {sum(p[1].certified for p, _ in certs)}/{len(certs)}, "
-              f"median {statistics.median(tp):.2f} s, max {max(tp):.2f} s with the polar annulus; Cartesian only (the "
-              f"default for all {len(certs)}): median {statistics.median(tc):.2f} s, max {max(tc):.2f} s")
+        tp = [p[0] for p, _, _ in certs]
+        tc = [c[0] for _, c, _ in certs]
+        n_cart = sum(d == "Cartesian" for _, _, d in certs)
+        print(f"--certify proof on {len(certs)} random geometries: proven {sum(p[1].certified for p, _, _ in certs)}/"
+              f"{len(certs)}, median {statistics.median(tp):.2f} s, max {max(tp):.2f} s with the polar annulus; "
+              f"Cartesian only (the default for {n_cart} of them): median {statistics.median(tc):.2f} s, "
+              f"max {max(tc):.2f} s")
     t_cert = median_time(lambda: equilibria(spec, certify=True), 3) - t_example
     print(f"equilibria(spec, certify=True) on the shipped spec: {t_cert * 1e3:.0f} ms on top of the search")
 

@@ -78,27 +78,29 @@ def _total(v: Iv, axis: int = 0) -> Iv:
     return out
 
 
-def _grad(model: SpringRPRModel, terms, springs) -> Iv:
-    """Interval gradient (3, n) summed over `springs`: sum k_i e_i dl_i/dq."""
-    S = list(springs)
-    rx, ry, dx, dy, l = (t[S] for t in terms)
-    inv = l.recip()
-    ux, uy = (dx * inv).clip(-1, 1), (dy * inv).clip(-1, 1)
-    ke = (l - model.free_length[S, None]) * model.stiffness[S, None]
-    return _total(_stack([ke * ux, ke * uy, ke * (rx * uy - ry * ux)]), axis=1)  # over the springs
-
-
-_PAIRS = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))  # the upper triangle of a symmetric 3x3
-
-
-def _hess(model: SpringRPRModel, terms, springs) -> Iv:
-    """Interval Hessian (3, 3, n) summed over `springs`: sum k_i (g_i g_i^T + e_i d2l_i)."""
+def _unit_terms(model: SpringRPRModel, terms, springs):
+    """(rx, ry, 1/l, ux, uy, k e, k) of the `springs` (l > 0 assumed), each (springs, n)."""
     S = list(springs)
     rx, ry, dx, dy, l = (t[S] for t in terms)
     k = model.stiffness[S, None]
     inv = l.recip()
     ux, uy = (dx * inv).clip(-1, 1), (dy * inv).clip(-1, 1)
-    ke = (l - model.free_length[S, None]) * k
+    return rx, ry, inv, ux, uy, (l - model.free_length[S, None]) * k, k
+
+
+def _grad(model: SpringRPRModel, terms, springs) -> Iv:
+    """Interval gradient (3, n) summed over `springs`: sum k_i e_i dl_i/dq."""
+    rx, ry, _, ux, uy, ke, _ = _unit_terms(model, terms, springs)
+    return _total(_stack([ke * ux, ke * uy, ke * (rx * uy - ry * ux)]), axis=1)  # over the springs
+
+
+_PAIRS = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))  # the upper triangle of a symmetric 3x3
+_FULL = [_PAIRS.index((min(a, b), max(a, b))) for a in range(3) for b in range(3)]  # 3x3 entry -> pair
+
+
+def _hess(model: SpringRPRModel, terms, springs) -> Iv:
+    """Interval Hessian (3, 3, n) summed over `springs`: sum k_i (g_i g_i^T + e_i d2l_i)."""
+    rx, ry, inv, ux, uy, ke, k = _unit_terms(model, terms, springs)
     kel = ke * inv
     ur = ux * rx + uy * ry
     gv, wv = _stack([ux, uy, rx * uy - ry * ux]), _stack([-uy, ux, ur])
@@ -106,8 +108,7 @@ def _hess(model: SpringRPRModel, terms, springs) -> Iv:
     term = (gv[A] * gv[B]) * k + kel * (wv[A] * wv[B])  # (6 entries, springs, n)
     last = term[5] - ke * ur  # the (phi, phi) entry's curvature term
     entries = _total(Iv(np.concatenate([term.lo[:5], last.lo[None]]), np.concatenate([term.hi[:5], last.hi[None]])), axis=1)
-    full = [_PAIRS.index((min(a, b), max(a, b))) for a in range(3) for b in range(3)]
-    return Iv(entries.lo[full].reshape(3, 3, -1), entries.hi[full].reshape(3, 3, -1))
+    return Iv(entries.lo[_FULL].reshape(3, 3, -1), entries.hi[_FULL].reshape(3, 3, -1))
 
 
 def _stack(items: list[Iv]) -> Iv:

@@ -52,6 +52,24 @@ def singular_curve(model: SpringRPRModel, leg: int, phi: np.ndarray) -> np.ndarr
     return np.column_stack([t, phi])
 
 
+def _moments(a: np.ndarray, dp: np.ndarray, k: np.ndarray, L: np.ndarray, c: np.ndarray, s: np.ndarray,
+             slope: bool) -> tuple[np.ndarray, ...]:
+    """(h, F_x, F_y[, dh/dphi]) from the other springs' a_j, P_j - P_leg (..., 2 others, 2 components), k_j,
+    L_j (..., 2) and cos, sin of phi, all broadcasting together with the other springs on axis 1; the sums
+    run over that axis (formulas in `moment_about_b`)."""
+    rx, ry = c * dp[..., 0] - s * dp[..., 1], s * dp[..., 0] + c * dp[..., 1]
+    dx, dy = a[..., 0] + rx, a[..., 1] + ry
+    l = np.sqrt(dx * dx + dy * dy)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        f = k * (1.0 - L / l)
+        cross = rx * a[..., 1] - ry * a[..., 0]
+        out = np.sum(f * cross, axis=1), -np.sum(f * dx, axis=1), -np.sum(f * dy, axis=1)
+        if not slope:
+            return out
+        dl = (dy * rx - dx * ry) / l  # d . perp(rho), perp(rho) = (-ry, rx)
+        return (*out, np.sum(k * L / (l * l) * dl * cross - f * (rx * a[..., 0] + ry * a[..., 1]), axis=1))
+
+
 def moment_about_b(model: SpringRPRModel, leg: np.ndarray, phi: np.ndarray,
                    slope: bool = False) -> tuple[np.ndarray, ...]:
     """Moment h (n,) about B_leg and force F (n, 2) of the other two springs, with B_leg = A_leg
@@ -63,37 +81,19 @@ def moment_about_b(model: SpringRPRModel, leg: np.ndarray, phi: np.ndarray,
     j = _OTHERS[leg]  # (n, 2)
     a = model.base[leg][:, None, :] - model.base[j]  # (n, 2, 2)
     dp = model.platform[j] - model.platform[leg][:, None, :]
-    c, s = np.cos(phi)[:, None], np.sin(phi)[:, None]
-    rx, ry = c * dp[..., 0] - s * dp[..., 1], s * dp[..., 0] + c * dp[..., 1]
-    dx, dy = a[..., 0] + rx, a[..., 1] + ry
-    l = np.sqrt(dx * dx + dy * dy)
-    k, L = model.stiffness[j], model.free_length[j]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        f = k * (1.0 - L / l)
-        cross = rx * a[..., 1] - ry * a[..., 0]
-        h = np.sum(f * cross, axis=1)
-        F = -np.column_stack([np.sum(f * dx, axis=1), np.sum(f * dy, axis=1)])
-        if not slope:
-            return h, F
-        dl = (dy * rx - dx * ry) / l  # d . perp(rho), perp(rho) = (-ry, rx)
-        dh = np.sum(k * L / (l * l) * dl * cross - f * (rx * a[..., 0] + ry * a[..., 1]), axis=1)
-        return h, F, dh
+    h, fx, fy, *dh = _moments(a, dp, model.stiffness[j], model.free_length[j], np.cos(phi)[:, None],
+                              np.sin(phi)[:, None], slope)
+    return (h, np.column_stack([fx, fy]), *dh)
 
 
 def _sampled_moments(model: SpringRPRModel, phi: np.ndarray) -> np.ndarray:
-    """h (3, len(phi)) on every curve at the angles `phi`: `moment_about_b` on a shared grid, with
-    the per-leg constants laid out once (a (3, 2) layout of the two other springs of each leg)."""
+    """h (3, len(phi)) on every curve at the angles `phi`: `moment_about_b` on a shared grid, the per-leg
+    constants laid out once as (3 legs, 2 others, 1 angle) against the angles' (S,)."""
     j = _OTHERS
-    a = model.base[:, None, :] - model.base[j]  # (3, 2, 2)
-    dp = model.platform[j] - model.platform[:, None, :]
-    c, s = np.cos(phi), np.sin(phi)
-    rx = dp[..., 0, None] * c - dp[..., 1, None] * s  # (3, 2, S)
-    ry = dp[..., 0, None] * s + dp[..., 1, None] * c
-    ax, ay = a[..., 0, None], a[..., 1, None]
-    l = np.hypot(ax + rx, ay + ry)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        f = model.stiffness[j][..., None] * (1.0 - model.free_length[j][..., None] / l)
-    return np.sum(f * (rx * ay - ry * ax), axis=1)
+    a = (model.base[:, None, :] - model.base[j])[:, :, None, :]  # (3, 2, 1, 2)
+    dp = (model.platform[j] - model.platform[:, None, :])[:, :, None, :]
+    return _moments(a, dp, model.stiffness[j][..., None], model.free_length[j][..., None], np.cos(phi),
+                    np.sin(phi), False)[0]
 
 
 def bracketed_newton(f: Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]], a: np.ndarray,
