@@ -615,3 +615,25 @@ def test_blitted_equilibrium_figures_equal_a_full_redraw_and_share_one_scale(tmp
         assert blit.shape == full.shape
         assert np.mean(np.abs(blit - full) > 8) < 1e-3  # the same picture (antialiasing aside)
     assert len(limits) == 1
+
+
+def test_figure_workers_end_on_sigterm_and_leave_ctrl_c_to_the_parent(tmp_path):
+    """A forked figure worker must not inherit the CLI's Python SIGTERM handler: one that arrives while it
+    blocks on the pool's queue is then never run and the run hangs. Workers get the default SIGTERM and
+    ignore SIGINT (the parent handles Ctrl-C and ends them)."""
+    import signal
+
+    from mechsyn.cli.common import _terminate
+    from mechsyn.report.output import write_folder
+
+    def record(path):
+        path.write_text(f"{signal.getsignal(signal.SIGTERM) is signal.SIG_DFL} "
+                        f"{signal.getsignal(signal.SIGINT) is signal.SIG_IGN}")
+
+    previous = signal.signal(signal.SIGTERM, _terminate)  # as `write_out` does
+    try:
+        write_folder(tmp_path / "o", {f"f{i}.txt": record for i in range(4)})
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    assert {(tmp_path / "o" / f"f{i}.txt").read_text() for i in range(4)} == {"True True"}
+    assert signal.getsignal(signal.SIGINT) is not signal.SIG_IGN  # the parent's own handlers are untouched

@@ -160,6 +160,19 @@ def _run_job(i: int) -> str:
     return _write_one(*_JOBS[i])
 
 
+def _worker_signals() -> None:
+    """In a forked worker: the default SIGTERM (the kernel ends the process at once) and no SIGINT.
+
+    A worker inherits the parent's Python handlers. A Python handler runs only between bytecodes, so a
+    SIGTERM from `Pool.terminate` that arrives just before the worker blocks on the pool's queue lock is
+    never acted on, and the parent's join waits for ever (seen once in a `--out` run). Ctrl-C reaches the
+    whole process group: the parent alone handles it, and ends the workers."""
+    import signal
+
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def _write_files(folder: Path, files: dict[str, bytes | str | Writer], progress: Progress | None = None) -> None:
     """Write every file; figure writers run in parallel worker processes (fork) when there are several
     and more than one core, since each takes a few tenths of a second in matplotlib."""
@@ -176,11 +189,13 @@ def _write_files(folder: Path, files: dict[str, bytes | str | Writer], progress:
 
         _JOBS[:] = [(folder, n, c) for n, c in writers]
         try:
-            with multiprocessing.get_context("fork").Pool(workers) as pool:
+            with multiprocessing.get_context("fork").Pool(workers, initializer=_worker_signals) as pool:
                 for name in pool.imap_unordered(_run_job, range(len(_JOBS))):
                     done += 1
                     if progress is not None:
                         progress(done / total, f"wrote {name}")
+                pool.close()  # workers end on their own; terminate (the with's exit) is left for errors
+                pool.join()
         finally:
             _JOBS.clear()
         return
