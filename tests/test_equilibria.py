@@ -78,6 +78,15 @@ def test_flat_kernel_equals_matrix_form():
     flat = gradient_hessian_flat(model, q)
     assert np.allclose(np.column_stack(flat[:3]), g, rtol=1e-13, atol=1e-12)
     assert np.allclose(np.column_stack(flat[3:]), H[:, [0, 0, 0, 1, 1, 2], [0, 1, 2, 1, 2, 2]], rtol=1e-13, atol=1e-12)
+    # in long double (verify's extended polish) it stays in long double
+    from dataclasses import replace
+
+    ld = np.longdouble
+    mld = replace(model, base=model.base.astype(ld), platform=model.platform.astype(ld),
+                  stiffness=model.stiffness.astype(ld), free_length=model.free_length.astype(ld))
+    flat_ld = gradient_hessian_flat(mld, q.astype(ld))
+    assert all(v.dtype == ld for v in flat_ld)
+    assert np.allclose(np.column_stack(flat_ld).astype(float), np.column_stack(flat), rtol=1e-13, atol=1e-12)
 
 
 def test_collapse_coordinates_residual_and_jacobian_by_finite_differences():

@@ -100,8 +100,8 @@ def gradient_hessian_flat(model: SpringRPRModel, q: np.ndarray, exclude: np.ndar
     """Fast path for Newton on many poses q (N, 3): (gx, gy, gp, hxx, hxy, hxp, hyy, hyp, hpp).
 
     The same formulas as `energy_gradient_hessian`, written out entry by entry on spring-major (3, N)
-    arrays, so that each sum over the springs adds three contiguous rows (about six times faster than
-    the einsum form for thousands of poses). `exclude` (N,): per pose, a spring left out (the
+    arrays, each sum over the springs adding three contiguous rows in order (4-5 times faster than the
+    einsum form at a few hundred poses). `exclude` (N,): per pose, a spring left out (the
     derivatives of the other springs' energy; defined even where the excluded spring has collapsed)."""
     x, y, phi = q[:, 0], q[:, 1], q[:, 2]
     c, s = np.cos(phi), np.sin(phi)
@@ -122,18 +122,21 @@ def gradient_hessian_flat(model: SpringRPRModel, q: np.ndarray, exclude: np.ndar
     kel = ke / l
     gp = rx * uy - ry * ux  # r x u
     ur = ux * rx + uy * ry  # u . r = w_phi (w = [-uy, ux, u.r])
-
-    def total(v: np.ndarray) -> np.ndarray:
-        return v[0] + v[1] + v[2]
-
-    gx, gy, gpp = total(ke * ux), total(ke * uy), total(ke * gp)
-    hxx = total(k * ux * ux + kel * uy * uy)
-    hxy = total(k * ux * uy - kel * ux * uy)
-    hxp = total(k * ux * gp - kel * uy * ur)
-    hyy = total(k * uy * uy + kel * ux * ux)
-    hyp = total(k * uy * gp + kel * ux * ur)
-    hpp = total(k * gp * gp + kel * ur * ur - ke * ur)
-    return gx, gy, gpp, hxx, hxy, hxp, hyy, hyp, hpp
+    # the nine per-spring terms into one buffer, summed over the springs by one reduction (the fewest numpy
+    # calls: at a few hundred poses each call costs more in overhead than in arithmetic)
+    b = np.empty((9,) + l.shape, dtype=l.dtype)  # float64, or longdouble for verify's extended polish
+    np.multiply(ke, ux, out=b[0])
+    np.multiply(ke, uy, out=b[1])
+    np.multiply(ke, gp, out=b[2])
+    kux, kuy, kgp = k * ux, k * uy, k * gp
+    kelx, kely, kelr = kel * ux, kel * uy, kel * ur
+    np.add(kux * ux, kely * uy, out=b[3])  # hxx
+    np.subtract(kux * uy, kelx * uy, out=b[4])  # hxy
+    np.subtract(kux * gp, kely * ur, out=b[5])  # hxp
+    np.add(kuy * uy, kelx * ux, out=b[6])  # hyy
+    np.add(kuy * gp, kelx * ur, out=b[7])  # hyp
+    np.subtract(kgp * gp + kelr * ur, ke * ur, out=b[8])  # hpp
+    return tuple(np.add.reduce(b, axis=1))
 
 
 def solve_sym3(hxx, hxy, hxp, hyy, hyp, hpp, bx, by, bp):
