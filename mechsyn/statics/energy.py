@@ -96,8 +96,9 @@ def spring_forces(model: SpringRPRModel, q: np.ndarray) -> np.ndarray:
     return model.stiffness * (model.free_length - t.l)
 
 
-def gradient_hessian_flat(model: SpringRPRModel, q: np.ndarray, exclude: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
-    """Fast path for Newton on many poses q (N, 3): (gx, gy, gp, hxx, hxy, hxp, hyy, hyp, hpp).
+def gradient_hessian_flat(model: SpringRPRModel, q: np.ndarray, exclude: np.ndarray | None = None) -> np.ndarray:
+    """Fast path for Newton on many poses q (N, 3): the rows (gx, gy, gp, hxx, hxy, hxp, hyy, hyp, hpp) of one
+    (9, N) array (q may be the transpose of a (3, N) array: its columns are then contiguous).
 
     The same formulas as `energy_gradient_hessian`, written out entry by entry on spring-major (3, N)
     arrays, each sum over the springs adding three contiguous rows in order (4-5 times faster than the
@@ -136,7 +137,7 @@ def gradient_hessian_flat(model: SpringRPRModel, q: np.ndarray, exclude: np.ndar
     np.add(kuy * uy, kelx * ux, out=b[6])  # hyy
     np.add(kuy * gp, kelx * ur, out=b[7])  # hyp
     np.subtract(kgp * gp + kelr * ur, ke * ur, out=b[8])  # hpp
-    return tuple(np.add.reduce(b, axis=1))
+    return np.add.reduce(b, axis=1)
 
 
 def solve_sym3(hxx, hxy, hxp, hyy, hyp, hpp, bx, by, bp):

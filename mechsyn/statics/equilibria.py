@@ -46,7 +46,7 @@ import numpy as np
 from mechsyn.limits import DEFAULT_STARTS
 from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.spec.models import Bounds, Spec
-from mechsyn.statics.energy import energy_gradient_hessian, gradient, gradient_hessian_flat, solve_sym3, terms
+from mechsyn.statics.energy import energy_gradient_hessian, gradient, gradient_hessian_flat, terms
 from mechsyn.statics.normalize import Frame, from_normal, normalized, spec_derivatives, to_normal, wrap
 from mechsyn.statics.singular import SingularConfiguration, singular_configurations, singular_curve
 
@@ -193,42 +193,57 @@ def newton(model: SpringRPRModel, q0: np.ndarray, R: float, a0: np.ndarray, maxi
     relative to the force scale f0 = max k_i * R (and f0 R for the moment)."""
     q = np.array(q0, float)
     f0 = force_scale(model, R)
-    sx_, sp_ = 1.0 / f0, 1.0 / (f0 * R)
-    idx = np.arange(len(q))
+    sx_, sp_, det_scale = 1.0 / f0, 1.0 / (f0 * R), R / f0**3  # det relative to its scale (f0/R)^2 (f0 R)
     done = np.zeros(len(q), bool)
-    max_t, max_phi = 0.25 * R, 0.5
+    # the poses still running, as rows x, y, phi of one (3, n) array compacted once per iteration: the loop
+    # runs a fixed number of numpy calls per iteration, whatever the number of poses
+    idx = np.arange(len(q))
+    cur = q.T.copy()
+    max_t, max_phi, far = 0.25 * R, 0.5, (1.5 * R) ** 2
     for it in range(maxit):
         if idx.size == 0:
             break
-        with np.errstate(divide="ignore", invalid="ignore"):
-            gx, gy, gp, hxx, hxy, hxp, hyy, hyp, hpp = gradient_hessian_flat(model, q[idx])
-        res = np.maximum(np.maximum(np.abs(gx), np.abs(gy)) * sx_, np.abs(gp) * sp_)
-        finite = np.isfinite(res) & np.isfinite(hpp) & np.isfinite(hxx) & np.isfinite(hyy)
-        conv = finite & (res < tol)
-        done[idx[conv]] = True
-        keep = finite & ~conv
-        idx = idx[keep]
-        if idx.size == 0:
-            break
-        gx, gy, gp = gx[keep], gy[keep], gp[keep]
-        sx, sy, sp, det = solve_sym3(hxx[keep], hxy[keep], hxp[keep], hyy[keep], hyp[keep], hpp[keep], -gx, -gy, -gp)
-        # det relative to its scale (f0/R)^2 (f0 R): H_xx ~ f0/R, H_phiphi ~ f0 R
-        bad = ~np.isfinite(det) | (np.abs(det) * R / f0**3 < 1e-14)
-        if np.any(bad):  # (nearly) singular Hessian: a short gradient step instead
-            sx[bad] = -gx[bad] * sx_ * 0.05 * R
-            sy[bad] = -gy[bad] * sx_ * 0.05 * R
-            sp[bad] = -gp[bad] * sp_ * 0.05
-        nt = np.sqrt(sx * sx + sy * sy)
-        with np.errstate(divide="ignore"):
-            f = np.minimum(1.0, np.minimum(max_t / nt, max_phi / np.abs(sp)))
-        q[idx, 0] += sx * f
-        q[idx, 1] += sy * f
-        q[idx, 2] += sp * f
-        near = np.hypot(q[idx, 0] - a0[0], q[idx, 1] - a0[1]) <= 1.5 * R
-        idx = idx[near]
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            K = gradient_hessian_flat(model, cur.T)
+            gx, gy, gp, hxx, hxy, hxp, hyy, hyp, hpp = K
+            res = np.maximum(np.maximum(np.abs(gx), np.abs(gy)) * sx_, np.abs(gp) * sp_)
+            finite = np.isfinite(res + hpp + hxx + hyy)
+            conv = res < tol  # False where res is NaN
+            if conv.any():
+                done[idx[conv]] = True
+                q[idx[conv]] = cur[:, conv].T
+            step, det = newton_steps(K)  # H step = grad V: the Newton step is -step
+            bad = ~(np.abs(det) * det_scale >= 1e-14)  # (nearly) singular Hessian, or not finite
+            if bad.any():  # a short gradient step instead
+                step[:2, bad] = K[:2, bad] * (sx_ * 0.05 * R)
+                step[2, bad] = gp[bad] * (sp_ * 0.05)
+            sx, sy, sp = step
+            f = np.minimum(1.0, np.minimum(max_t / np.sqrt(sx * sx + sy * sy), max_phi / np.abs(sp)))
+            cur -= step * f
+            dx, dy = cur[0] - a0[0], cur[1] - a0[1]
+            keep = finite & ~conv & (dx * dx + dy * dy <= far)
+        idx, cur = idx[keep], cur[:, keep]
         if progress is not None:
             progress((it + 1) / maxit)
     return q, done
+
+
+def newton_steps(K: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(s (3, n), det (n,)): H s = g for the rows (g, H) of `gradient_hessian_flat`, by the adjugate of the
+    symmetric 3x3 H (elementwise: no batched LAPACK for thousands of tiny systems)."""
+    gx, gy, gp, hxx, hxy, hxp, hyy, hyp, hpp = K
+    c00 = hyy * hpp - hyp * hyp
+    c01 = hxp * hyp - hxy * hpp
+    c02 = hxy * hyp - hxp * hyy
+    c11 = hxx * hpp - hxp * hxp
+    c12 = hxp * hxy - hxx * hyp
+    c22 = hxx * hyy - hxy * hxy
+    det = hxx * c00 + hxy * c01 + hxp * c02
+    s = np.empty((3, len(det)))
+    np.divide(c00 * gx + c01 * gy + c02 * gp, det, out=s[0])
+    np.divide(c01 * gx + c11 * gy + c12 * gp, det, out=s[1])
+    np.divide(c02 * gx + c12 * gy + c22 * gp, det, out=s[2])
+    return s, det
 
 
 DEGENERATE_TOL = 1e-9  # |eigenvalue| of the normalised Hessian, relative to its largest, counted as zero
