@@ -40,7 +40,8 @@ def _pose(model: SpringRPRModel, leg: np.ndarray, v: np.ndarray) -> np.ndarray:
     c, s = np.cos(phi), np.sin(phi)
     px, py = model.platform[leg, 0], model.platform[leg, 1]
     rx, ry = c * px - s * py, s * px + c * py
-    return np.column_stack([model.base[leg, 0] + rho * np.cos(psi) - rx, model.base[leg, 1] + rho * np.sin(psi) - ry, phi])
+    # built as rows (3, n) and returned transposed: the kernel then reads contiguous columns
+    return np.stack([model.base[leg, 0] + rho * np.cos(psi) - rx, model.base[leg, 1] + rho * np.sin(psi) - ry, phi]).T
 
 
 def residual_jacobian(model: SpringRPRModel, leg: np.ndarray, v: np.ndarray):
@@ -80,16 +81,17 @@ def residual_jacobian(model: SpringRPRModel, leg: np.ndarray, v: np.ndarray):
 
 
 def _solve3(J, F):
-    """(dv, det) of J dv = -F for many general 3x3 J (rows of (n,) arrays) by the adjugate."""
+    """(dv (3, n), det) of J dv = -F for many general 3x3 J (rows of (n,) arrays) by the adjugate."""
     (a, b, c), (d, e, f), (g, h, i) = J
     A, B, C = e * i - f * h, f * g - d * i, d * h - e * g
     det = a * A + b * B + c * C
     r0, r1, r2 = -F[0], -F[1], -F[2]
+    x = np.empty((3, len(det)))
     with np.errstate(divide="ignore", invalid="ignore"):
-        x0 = (A * r0 + (c * h - b * i) * r1 + (b * f - c * e) * r2) / det
-        x1 = (B * r0 + (a * i - c * g) * r1 + (c * d - a * f) * r2) / det
-        x2 = (C * r0 + (b * g - a * h) * r1 + (a * e - b * d) * r2) / det
-    return np.column_stack([x0, x1, x2]), det
+        np.divide(A * r0 + (c * h - b * i) * r1 + (b * f - c * e) * r2, det, out=x[0])
+        np.divide(B * r0 + (a * i - c * g) * r1 + (c * d - a * f) * r2, det, out=x[1])
+        np.divide(C * r0 + (b * g - a * h) * r1 + (a * e - b * d) * r2, det, out=x[2])
+    return x, det
 
 
 def targeted_starts(model: SpringRPRModel, leg: np.ndarray, phis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -127,28 +129,27 @@ def collapse_search(model: SpringRPRModel, singular: list[tuple[int, float]], gr
     v = np.concatenate([t_v, np.tile(grid, (3, 1))])
     L_max = float(np.max(model.free_length))
     done = np.zeros(len(v), bool)
-    alive = np.ones(len(v), bool)
+    # the starts still running as one compacted (3, n) array (rho, psi, phi rows), as in the Cartesian Newton
+    idx = np.arange(len(v))
+    cur, leg = v.T.copy(), legs
     for _ in range(maxit):
-        idx = np.flatnonzero(alive & ~done)
         if idx.size == 0:
             break
-        F, J = residual_jacobian(model, legs[idx], v[idx])
-        dv, det = _solve3(J, F)
-        Fmax = np.maximum(np.maximum(np.abs(F[0]), np.abs(F[1])), np.abs(F[2]))
-        ok = np.isfinite(Fmax) & np.isfinite(det) & (np.abs(det) > 1e-300)
-        conv = ok & (Fmax < tol)
-        done[idx[conv]] = True
-        alive[idx[~ok]] = False
-        step = ok & ~conv
-        if not np.any(step):
-            continue
-        dv = dv[step]
-        # capped steps: rho by a quarter of the largest free length, angles by 0.3 rad
-        f = np.minimum(1.0, np.minimum(0.25 * L_max / np.maximum(np.abs(dv[:, 0]), 1e-300),
-                                       0.3 / np.maximum(np.max(np.abs(dv[:, 1:]), 1), 1e-300)))
-        sidx = idx[step]
-        v[sidx] += dv * f[:, None]
-        alive[sidx] &= np.abs(v[sidx, 0]) < 4.0  # left the region (|d_i| > 4 region radii)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            F, J = residual_jacobian(model, leg, cur.T)
+            dv, det = _solve3(J, F)
+            Fmax = np.maximum(np.maximum(np.abs(F[0]), np.abs(F[1])), np.abs(F[2]))
+            ok = np.isfinite(Fmax + det) & (np.abs(det) > 1e-300)
+            conv = ok & (Fmax < tol)
+            if conv.any():
+                done[idx[conv]] = True
+                v[idx[conv]] = cur[:, conv].T
+            # capped steps: rho by a quarter of the largest free length, angles by 0.3 rad
+            f = np.minimum(1.0, np.minimum(0.25 * L_max / np.maximum(np.abs(dv[0]), 1e-300),
+                                           0.3 / np.maximum(np.maximum(np.abs(dv[1]), np.abs(dv[2])), 1e-300)))
+            cur += dv * f
+            keep = ok & ~conv & (np.abs(cur[0]) < 4.0)  # dropped once it left the region (|d_i| > 4 region radii)
+        idx, cur, leg = idx[keep], cur[:, keep], leg[keep]
     keep = done & (np.abs(v[:, 0]) > 1e-300)
     roots, legs = v[keep].copy(), legs[keep]
     neg = roots[:, 0] < 0
