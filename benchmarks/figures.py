@@ -1,8 +1,8 @@
 """Benchmark: the figures of `mechsyn equilibria --out` on the shipped spec (20 equilibria).
 
 In-process, one core: the blitted equilibrium figures (`mechsyn.report.figures.equilibrium_figures`) against the
-way they were drawn before (a new figure per equilibrium, its own tight layout, savefig), then the whole `mechsyn equilibria specs/spring-3rpr.yaml --out DIR` process (figures in two
-worker processes). Run: python benchmarks/figures.py
+way they were drawn before (a new figure per equilibrium, its own tight layout, savefig), then the whole `mechsyn equilibria specs/spring-3rpr.yaml --out DIR` process with the figure renderer forked at
+start-up (`mechsyn.report.renderer`) against the same process without it, alternated run by run. Run: python benchmarks/figures.py
 """
 
 from __future__ import annotations
@@ -57,14 +57,25 @@ def main() -> None:
         full = time.perf_counter() - t
         print(f"{len(eqs)} equilibrium figures: blitted {blit:.2f} s ({blit / len(eqs) * 1e3:.0f} ms each), full redraw "
               f"{full:.2f} s ({full / len(eqs) * 1e3:.0f} ms each): {full / blit:.1f}x")
-        times = []
-        for n in range(3):
-            t = time.perf_counter()
-            subprocess.run([sys.executable, "-m", "mechsyn", "equilibria", str(ROOT / "specs" / "spring-3rpr.yaml"),
-                            "-f", "json", "--out", str(tmp / f"out{n}")], check=True, capture_output=True)
-            times.append(time.perf_counter() - t)
-        print(f"mechsyn equilibria --out (24 files): median {statistics.median(times):.2f} s over 3 runs (goal <= 1.5 s)")
-
+        # the whole process, with the renderer forked at start-up (the `mechsyn` entry point) and, as the same-run
+        # baseline, without it (the Typer application called directly: figure workers forked after the analysis)
+        spec_path = str(ROOT / "specs" / "spring-3rpr.yaml")
+        runs = {"with the renderer": [sys.executable, "-m", "mechsyn"],
+                "without (workers forked after the analysis)": [sys.executable, "-c",
+                                                                "from mechsyn.cli.app import main; main()"]}
+        times: dict[str, list[float]] = {k: [] for k in runs}
+        for n in range(5):
+            for label, cmd in runs.items():
+                out = tmp / f"out-{len(times[label])}-{label[:4]}"
+                t = time.perf_counter()
+                subprocess.run([*cmd, "equilibria", spec_path, "-f", "json", "--out", str(out)], check=True,
+                               capture_output=True)
+                times[label].append(time.perf_counter() - t)
+        med = {k: statistics.median(v) for k, v in times.items()}
+        for label, m in med.items():
+            print(f"mechsyn equilibria --out (24 files), {label}: median {m:.2f} s over 5 runs")
+        a, b = med.values()
+        print(f"  renderer: {b / a:.2f}x faster (goal <= 1.5 s)")
 
 if __name__ == "__main__":
     main()

@@ -1,3 +1,3 @@
-from mechsyn.cli.app import main
+from mechsyn.cli.main import main
 
 main()

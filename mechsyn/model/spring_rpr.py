@@ -8,12 +8,15 @@ free length L_i (m), damping c_i (N s/m).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from mechsyn.errors import AnalysisError, require_spec
 from mechsyn.model.geometry import frozen, rot, triangle_inertia
-from mechsyn.spec.models import Spec, SpringRPR
+
+if TYPE_CHECKING:  # the spec models (pydantic, ~0.1 s) are imported by from_spec only: a process that unpickles
+    from mechsyn.spec.models import Spec  # a model to draw it (mechsyn.report.renderer) does not need them
 
 
 @dataclass(frozen=True)
@@ -31,6 +34,8 @@ class SpringRPRModel:
 
     @classmethod
     def from_spec(cls, spec: Spec) -> "SpringRPRModel":
+        from mechsyn.spec.models import SpringRPR
+
         mech = require_spec(spec).mechanism
         if not isinstance(mech, SpringRPR):
             raise AnalysisError(f"mechanism.type: this analysis needs type spring-3rpr (got {mech.type})")

@@ -219,7 +219,19 @@ def equilibrium_figure(model, eq: dict[str, Any], number: int) -> Callable[[Path
 def stable_overview_figure(model, eqs: list[dict[str, Any]], numbers: list[int],
                            title: str = "Stable equilibria") -> Callable[[Path], None]:
     """Every stable equilibrium in its own panel, all panels on one scale (shared axes), no empty cells."""
-    def write(path: Path) -> None:
+    return _StableOverview(model, eqs, numbers, title)
+
+
+class _StableOverview:
+    """The writer of `stable_overview_figure` (a class, so that `mechsyn.report.renderer` can pickle it)."""
+
+    cost = 0.5  # s, about (mechsyn.report.output schedules long writers first)
+
+    def __init__(self, model, eqs: list[dict[str, Any]], numbers: list[int], title: str):
+        self.model, self.eqs, self.numbers, self.title = model, eqs, numbers, title
+
+    def __call__(self, path: Path) -> None:
+        model, eqs, numbers = self.model, self.eqs, self.numbers
         plt = _plt()
         n = max(1, len(eqs))
         cols = n if n <= 3 else (2 if n == 4 else 3)
@@ -242,18 +254,27 @@ def stable_overview_figure(model, eqs: list[dict[str, Any]], numbers: list[int],
         for ax in axes.flat[:n]:
             ax.set_xlabel("x (m)")
             ax.tick_params(labelbottom=True)
-        fig.suptitle(f"{title}, to one scale\n(springs: red compressed, blue tension; + COM)")
+        fig.suptitle(f"{self.title}, to one scale\n(springs: red compressed, blue tension; + COM)")
         _save(plt, fig, path, 100)
-
-    write.cost = 0.5  # s, about (mechsyn.report.output schedules long writers first)
-    return write
 
 
 def energy_map_figure(model, result: dict[str, Any], phi: float, targets: list | None = None) -> Callable[[Path], None]:
     """V over (x, y) at fixed phi, with the equilibria marked (filled: on this slice) and optional target poses."""
-    from mechsyn.statics.energy import energy
+    return _EnergyMap(model, result, phi, targets)
 
-    def write(path: Path) -> None:
+
+class _EnergyMap:
+    """The writer of `energy_map_figure` (a class, so that `mechsyn.report.renderer` can pickle it)."""
+
+    cost = 0.3  # s, about
+
+    def __init__(self, model, result: dict[str, Any], phi: float, targets: list | None):
+        self.model, self.result, self.phi, self.targets = model, result, phi, targets
+
+    def __call__(self, path: Path) -> None:
+        from mechsyn.statics.energy import energy
+
+        model, result, phi, targets = self.model, self.result, self.phi, self.targets
         plt = _plt()
         # the region bounds the platform-anchor centroid; at this phi the frame origin is that point - R(phi) pbar
         region = result["search"]["region"]
@@ -287,9 +308,6 @@ def energy_map_figure(model, result: dict[str, Any], phi: float, targets: list |
         ax.set_aspect("equal")
         ax.legend(loc="upper left", bbox_to_anchor=(1.25, 1.0), borderaxespad=0.0)
         _save(plt, fig, path, 110)
-
-    write.cost = 0.3  # s, about
-    return write
 
 
 def _leg_points(base, leg: dict[str, Any], th1: float, th2: float) -> dict[str, np.ndarray]:

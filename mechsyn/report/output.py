@@ -174,36 +174,54 @@ def _worker_signals() -> None:
 
 
 def _write_files(folder: Path, files: dict[str, bytes | str | Writer], progress: Progress | None = None) -> None:
-    """Write every file; figure writers run in parallel worker processes (fork) when there are several
-    and more than one core, since each takes a few tenths of a second in matplotlib."""
-    done, total = 0, max(len(files), 1)
+    """Write every file: contents directly, writers (figures) by the renderer forked at start-up when one
+    runs (`mechsyn.report.renderer`), else by `run_writers`."""
+    from mechsyn.report import renderer
+
+    count, total = 0, max(len(files), 1)
+
+    def wrote(name: str) -> None:
+        nonlocal count
+        count += 1
+        if progress is not None:
+            progress(count / total, f"wrote {name}")
+
     # longest first (a writer may state its `cost` in seconds), so the pool does not end on one long figure
     writers = sorted(((n, c) for n, c in files.items() if callable(c)), key=lambda w: -getattr(w[1], "cost", 0.0))
     for name, content in files.items():
         if not callable(content):
             _write_one(folder, name, content)
-            done += 1
-    workers = min(os.cpu_count() or 1, len(writers))
-    if workers > 1 and len(writers) >= 4 and hasattr(os, "fork"):
+            count += 1
+    jobs = [(folder, n, c) for n, c in writers]
+    try:
+        if renderer.render(jobs, wrote):
+            return
+    except renderer.RendererLost as lost:  # it died (killed?): draw what it did not report
+        jobs = [j for j in jobs if j[1] not in lost.written]
+    run_writers(jobs, wrote)
+
+
+def run_writers(jobs: list[tuple[Path, str, Writer]], wrote: Callable[[str], None]) -> None:
+    """Run the writers of `jobs` ((folder, name, writer), in the order given; `wrote(name)` after each): in
+    parallel worker processes (fork) when there are several and more than one core, since each figure takes
+    tenths of a second in matplotlib, else in turn."""
+    workers = min(os.cpu_count() or 1, len(jobs))
+    if workers > 1 and len(jobs) >= 4 and hasattr(os, "fork"):
         import multiprocessing
 
-        _JOBS[:] = [(folder, n, c) for n, c in writers]
+        _JOBS[:] = jobs
         try:
             with multiprocessing.get_context("fork").Pool(workers, initializer=_worker_signals) as pool:
                 for name in pool.imap_unordered(_run_job, range(len(_JOBS))):
-                    done += 1
-                    if progress is not None:
-                        progress(done / total, f"wrote {name}")
+                    wrote(name)
                 pool.close()  # workers end on their own; terminate (the with's exit) is left for errors
                 pool.join()
         finally:
             _JOBS.clear()
         return
-    for name, content in writers:
-        if progress is not None:
-            progress(done / total, f"writing {name}")
+    for folder, name, content in jobs:
         _write_one(folder, name, content)
-        done += 1
+        wrote(name)
 
 
 def _marker_text(names: list[str]) -> str:
