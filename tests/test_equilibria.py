@@ -406,3 +406,30 @@ def test_degenerate_equilibrium_makes_the_index_check_not_applicable():
     # a - b = L: the phi = 0 and cos(phi) = (a^2 + b^2 - L^2) / 2ab roots merge (a double root)
     r = equilibria(load_spec(rpr_spec(2 * RING, 0.5 * RING, {"stiffness": 5.0, "free_length": 1.5})))
     assert any(e.degenerate for e in r.equilibria) and r.search["index_check"] is None
+
+
+def test_clustering_of_converged_starts_is_the_plain_greedy_pass():
+    """`verify._cluster` (key cells, then a blocked pairwise greedy pass) keeps exactly what the plain greedy
+    pass keeps: each pose unless an earlier kept one is within tol (phi modulo 2 pi), on clustered points
+    across cell edges, more candidates than one block, and phi near +-pi."""
+    from mechsyn.statics.verify import _cluster
+
+    def greedy(q, tol):
+        keys = np.round(np.column_stack([q[:, :2], wrap(q[:, 2])]) / tol)
+        _, first = np.unique(keys, axis=0, return_index=True)
+        keep = []
+        for i in np.sort(first):
+            p = q[i]
+            if not any(max(abs(q[j, 0] - p[0]), abs(q[j, 1] - p[1])) <= tol and abs(wrap(q[j, 2] - p[2])) <= tol
+                       for j in keep):
+                keep.append(int(i))
+        return np.array(keep, int)
+
+    rng = np.random.default_rng(3)
+    for n in (10, 300, 700):
+        c = rng.uniform(-1, 1, (n // 3, 3)) * [1, 1, 3.1416]
+        q = np.repeat(c, 3, axis=0) + rng.normal(0, 0.3, (len(c) * 3, 3)) * 1e-3
+        for tol in (1e-3, 3e-4):
+            kept = _cluster(q, tol)
+            assert np.array_equal(kept, greedy(q, tol))
+            assert 0 < len(kept) < len(q)

@@ -132,10 +132,10 @@ def collapse_search(model: SpringRPRModel, singular: list[tuple[int, float]], gr
     # the starts still running as one compacted (3, n) array (rho, psi, phi rows), as in the Cartesian Newton
     idx = np.arange(len(v))
     cur, leg = v.T.copy(), legs
-    for _ in range(maxit):
-        if idx.size == 0:
-            break
-        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        for _ in range(maxit):
+            if idx.size == 0:
+                break
             F, J = residual_jacobian(model, leg, cur.T)
             dv, det = _solve3(J, F)
             Fmax = np.maximum(np.maximum(np.abs(F[0]), np.abs(F[1])), np.abs(F[2]))
@@ -149,7 +149,7 @@ def collapse_search(model: SpringRPRModel, singular: list[tuple[int, float]], gr
                                            0.3 / np.maximum(np.maximum(np.abs(dv[1]), np.abs(dv[2])), 1e-300)))
             cur += dv * f
             keep = ok & ~conv & (np.abs(cur[0]) < 4.0)  # dropped once it left the region (|d_i| > 4 region radii)
-        idx, cur, leg = idx[keep], cur[:, keep], leg[keep]
+            idx, cur, leg = idx[keep], cur[:, keep], leg[keep]
     keep = done & (np.abs(v[:, 0]) > 1e-300)
     roots, legs = v[keep].copy(), legs[keep]
     neg = roots[:, 0] < 0

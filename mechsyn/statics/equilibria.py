@@ -200,10 +200,10 @@ def newton(model: SpringRPRModel, q0: np.ndarray, R: float, a0: np.ndarray, maxi
     idx = np.arange(len(q))
     cur = q.T.copy()
     max_t, max_phi, far = 0.25 * R, 0.5, (1.5 * R) ** 2
-    for it in range(maxit):
-        if idx.size == 0:
-            break
-        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        for it in range(maxit):
+            if idx.size == 0:
+                break
             K = gradient_hessian_flat(model, cur.T)
             gx, gy, gp, hxx, hxy, hxp, hyy, hyp, hpp = K
             res = np.maximum(np.maximum(np.abs(gx), np.abs(gy)) * sx_, np.abs(gp) * sp_)
@@ -222,9 +222,9 @@ def newton(model: SpringRPRModel, q0: np.ndarray, R: float, a0: np.ndarray, maxi
             cur -= step * f
             dx, dy = cur[0] - a0[0], cur[1] - a0[1]
             keep = finite & ~conv & (dx * dx + dy * dy <= far)
-        idx, cur = idx[keep], cur[:, keep]
-        if progress is not None:
-            progress((it + 1) / maxit)
+            idx, cur = idx[keep], cur[:, keep]
+            if progress is not None:
+                progress((it + 1) / maxit)
     return q, done
 
 
@@ -264,22 +264,31 @@ def describe(model: SpringRPRModel, fr: Frame, roots: np.ndarray, proven: np.nda
     pose = from_normal(fr, roots)
     pose[:, 2] = wrap(pose[:, 2])
     proven = np.zeros(len(roots), bool) if proven is None else proven
+    # every array converted to Python lists at once (per-record conversions dominated the cost)
+    points = (fr.a0 + fr.ell * (t.d + model.base)).tolist()
+    lengths = (fr.ell * t.l).tolist()
+    forces = (fr.force * model.stiffness * (model.free_length - t.l)).tolist()
+    energies = (fr.energy * Vn).tolist()
+    lam_l, lam_n_l = lam.tolist(), lam_n.tolist()
+    resid = [float(np.linalg.norm(v)) for v in g]  # per row, as a vector norm (not the axis form's sum order)
+    rel = np.max(np.abs(gn), axis=1).tolist()
+    stable_l, index_l, degenerate_l, proven_l = stable.tolist(), index.tolist(), degenerate.tolist(), proven.tolist()
     out = []
-    for n, q in enumerate(pose):
+    for n, (x, y, phi) in enumerate(pose.tolist()):
         out.append(Equilibrium(
-            pose={"x": float(q[0]), "y": float(q[1]), "phi": float(q[2])},
-            platform_points=(fr.a0 + fr.ell * (t.d[n] + model.base)).tolist(),
-            spring_lengths=(fr.ell * t.l[n]).tolist(),
-            spring_forces=(fr.force * model.stiffness * (model.free_length - t.l[n])).tolist(),
-            energy=float(fr.energy * Vn[n]),
-            hessian_eigenvalues=lam[n].tolist(),
-            hessian_eigenvalues_normalized=lam_n[n].tolist(),
-            stable=bool(stable[n]),
-            index=int(index[n]),
-            residual=float(np.linalg.norm(g[n])),
-            relative_residual=float(np.max(np.abs(gn[n]))),
-            proven=bool(proven[n]),
-            degenerate=bool(degenerate[n]),
+            pose={"x": x, "y": y, "phi": phi},
+            platform_points=points[n],
+            spring_lengths=lengths[n],
+            spring_forces=forces[n],
+            energy=energies[n],
+            hessian_eigenvalues=lam_l[n],
+            hessian_eigenvalues_normalized=lam_n_l[n],
+            stable=bool(stable_l[n]),
+            index=int(index_l[n]),
+            residual=resid[n],
+            relative_residual=rel[n],
+            proven=bool(proven_l[n]),
+            degenerate=bool(degenerate_l[n]),
         ))
     return out
 
@@ -451,7 +460,7 @@ def equilibria(spec: Spec, method: str = "newton", starts: int | None = None, se
         facts["index_sum"], facts["singular_index_sum"], facts["index_check"] = index_sums(mn, roots, singular_n)
     facts = {"region": {"center": fr.a0.tolist(), "radius": fr.ell, "phi": [-math.pi, math.pi],
                         "point": "centroid of the platform anchors"}, **facts}
-    singular = [_singular_in_spec(c, mn, fr) for c in singular_n]
+    singular = _singular_in_spec(singular_n, fr)
     complete = _filter(describe(mn, fr, roots, proven), bounds, fr)
     if method == "sqp":
         sqp_roots, sqp_facts = sqp_search(model, bounds, starts if starts is not None else 100, seed, split(0.1, 1.0))
@@ -524,16 +533,20 @@ def families(points: list[Equilibrium], fr: Frame) -> dict:
                     "the centroid of the platform anchors at fixed phi; only isolated equilibria are listed"}
 
 
-def _singular_in_spec(c: SingularConfiguration, mn: SpringRPRModel, fr: Frame) -> SingularConfiguration:
-    """A singular configuration of the normalised model in the spec's coordinates and SI units."""
+def _singular_in_spec(configs: list[SingularConfiguration], fr: Frame) -> list[SingularConfiguration]:
+    """Singular configurations of the normalised model in the spec's coordinates and SI units (all at once)."""
     from dataclasses import replace
 
-    q = from_normal(fr, np.array([[c.pose["x"], c.pose["y"], c.pose["phi"]]]))[0]
-    return replace(c, pose={"x": float(q[0]), "y": float(q[1]), "phi": float(wrap(q[2]))},
-                   platform_points=(fr.a0 + fr.ell * np.asarray(c.platform_points)).tolist(),
-                   spring_lengths=(fr.ell * np.asarray(c.spring_lengths)).tolist(),
-                   other_force=c.other_force * fr.force, capacity=c.capacity * fr.force,
-                   moment_residual=c.moment_residual * fr.energy)
+    if not configs:
+        return []
+    q = from_normal(fr, np.array([[c.pose["x"], c.pose["y"], c.pose["phi"]] for c in configs]))
+    q[:, 2] = wrap(q[:, 2])
+    points = (fr.a0 + fr.ell * np.array([c.platform_points for c in configs])).tolist()
+    lengths = (fr.ell * np.array([c.spring_lengths for c in configs])).tolist()
+    return [replace(c, pose={"x": x, "y": y, "phi": phi}, platform_points=points[n], spring_lengths=lengths[n],
+                    other_force=c.other_force * fr.force, capacity=c.capacity * fr.force,
+                    moment_residual=c.moment_residual * fr.energy)
+            for n, (c, (x, y, phi)) in enumerate(zip(configs, q.tolist()))]
 
 
 def _filter(found: list[Equilibrium], bounds: Bounds | None, fr: Frame) -> list[Equilibrium]:

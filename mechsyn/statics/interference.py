@@ -13,16 +13,20 @@ import numpy as np
 
 def crossing_springs(base: np.ndarray, points: np.ndarray, rel_tol: float = 1e-9) -> list[int]:
     """0-based indices of the springs A_i B_i that pass through the interior of the triangle `points`."""
+    # on Python floats (the same IEEE double arithmetic): a dozen scalar operations per spring cost a few
+    # microseconds each as numpy scalars
+    A, P = np.asarray(base, float).tolist(), np.asarray(points, float).tolist()
     out = []
     for i in range(3):
         j, k = (i + 1) % 3, (i + 2) % 3
-        u, v = points[j] - points[i], points[k] - points[i]
-        d = base[i] - points[i]
-        det = u[0] * v[1] - u[1] * v[0]
-        if det == 0.0 or not np.any(d):
+        u0, u1 = P[j][0] - P[i][0], P[j][1] - P[i][1]
+        v0, v1 = P[k][0] - P[i][0], P[k][1] - P[i][1]
+        d0, d1 = A[i][0] - P[i][0], A[i][1] - P[i][1]
+        det = u0 * v1 - u1 * v0
+        if det == 0.0 or (d0 == 0.0 and d1 == 0.0):
             continue
-        a = (d[0] * v[1] - d[1] * v[0]) / det
-        b = (u[0] * d[1] - u[1] * d[0]) / det
+        a = (d0 * v1 - d1 * v0) / det
+        b = (u0 * d1 - u1 * d0) / det
         scale = rel_tol * max(abs(a), abs(b), 1e-300)
         if a > scale and b > scale:
             out.append(i)
@@ -33,7 +37,7 @@ def crossing_warnings(base: np.ndarray, equilibria: list) -> list[str]:
     """Warnings for the equilibria (with `platform_points`) at which a spring passes through the platform."""
     out = []
     for n, e in enumerate(equilibria):
-        legs = crossing_springs(np.asarray(base, float), np.asarray(e.platform_points, float))
+        legs = crossing_springs(base, e.platform_points)
         if legs:
             names = ", ".join(f"{i + 1}" for i in legs)
             out.append(f"equilibrium {n}: spring{'s' if len(legs) > 1 else ''} {names} pass{'' if len(legs) > 1 else 'es'} "

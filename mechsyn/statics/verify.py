@@ -39,33 +39,38 @@ def _flat(model: SpringRPRModel, q: np.ndarray):
         return gradient_hessian_flat(model, q)
 
 
+def _residuals_of(K: np.ndarray) -> np.ndarray:
+    """max |grad V^| per pose from the rows of `gradient_hessian_flat` (inf where undefined)."""
+    r = np.maximum(np.maximum(np.abs(K[0]), np.abs(K[1])), np.abs(K[2]))
+    return np.where(np.isfinite(r), r, np.inf)
+
+
 def residuals(model: SpringRPRModel, q: np.ndarray) -> np.ndarray:
     """max |grad V^| per pose (inf where undefined)."""
     if len(q) == 0:
         return np.zeros(0)
-    gx, gy, gp = _flat(model, q)[:3]
-    r = np.maximum(np.maximum(np.abs(gx), np.abs(gy)), np.abs(gp))
-    return np.where(np.isfinite(r), r, np.inf)
+    return _residuals_of(_flat(model, q))
 
 
 def polish(model: SpringRPRModel, q: np.ndarray, steps: int = 4) -> tuple[np.ndarray, np.ndarray]:
-    """Guarded full Newton steps on poses (n, 3); returns (poses, residuals)."""
+    """Guarded full Newton steps on poses (n, 3); returns (poses, residuals). One kernel evaluation per step:
+    the trial poses' gradient decides the guard, and their Hessian gives the next step where they are kept."""
     q = np.array(q, float).reshape(-1, 3)
-    res = residuals(model, q)
+    if len(q) == 0:
+        return q, np.zeros(0)
+    K = _flat(model, q)
+    res = _residuals_of(K)
     for _ in range(steps):
-        if len(q) == 0:
-            break
-        gx, gy, gp, hxx, hxy, hxp, hyy, hyp, hpp = _flat(model, q)
+        gx, gy, gp, hxx, hxy, hxp, hyy, hyp, hpp = K
         with np.errstate(all="ignore"):
             sx, sy, sp, det = solve_sym3(hxx, hxy, hxp, hyy, hyp, hpp, -gx, -gy, -gp)
         trial = q + np.column_stack([sx, sy, sp])
-        ok = np.all(np.isfinite(trial), axis=1)
-        r_new = np.full(len(q), np.inf)
-        r_new[ok] = residuals(model, trial[ok])
+        Kt = _flat(model, trial)
+        r_new = _residuals_of(Kt)
         better = r_new < res
-        q[better], res[better] = trial[better], r_new[better]
         if not np.any(better):
             break
+        q[better], res[better], K[:, better] = trial[better], r_new[better], Kt[:, better]
     q[:, 2] = wrap(q[:, 2])
     return q, res
 
@@ -106,16 +111,19 @@ def _cluster(q: np.ndarray, tol: float) -> np.ndarray:
     k = keys[order]
     starts = np.flatnonzero(np.concatenate([[True], np.any(k[1:] != k[:-1], axis=1)]))
     cand = np.sort(np.minimum.reduceat(order, starts))
-    kept = np.empty((len(cand), 3))
-    keep: list[int] = []
-    for i in cand:
-        p = q[i]
-        k = kept[:len(keep)]
-        if len(keep) and np.any((np.max(np.abs(k[:, :2] - p[:2]), axis=1) <= tol) & (np.abs(wrap(k[:, 2] - p[2])) <= tol)):
-            continue
-        kept[len(keep)] = p
-        keep.append(int(i))
-    return np.array(keep, int)
+    # greedy over the candidates in order (a candidate within `tol` of an earlier kept one is dropped), on their
+    # pairwise nearness near[i, j], j < i, in blocks of rows (memory); copies across cell edges are rare, so the
+    # loop over rows with a near predecessor is usually empty
+    Q = q[cand]
+    kept = np.ones(len(cand), bool)
+    for a in range(0, len(cand), 256):
+        b = min(len(cand), a + 256)
+        Qb, Qe = Q[a:b, None], Q[None, :b]
+        near = (np.max(np.abs(Qe[..., :2] - Qb[..., :2]), axis=2) <= tol) & (np.abs(wrap(Qe[..., 2] - Qb[..., 2])) <= tol)
+        near &= np.tri(b - a, b, k=a - 1, dtype=bool)
+        for r in np.flatnonzero(near.any(axis=1)):
+            kept[a + r] = not np.any(near[r, :a + r] & kept[:a + r])
+    return cand[kept]
 
 
 def distinct(q: np.ndarray, scale: np.ndarray, tol: float) -> np.ndarray:
