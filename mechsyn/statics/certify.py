@@ -129,12 +129,16 @@ def _regular(model: SpringRPRModel, lo: np.ndarray, hi: np.ndarray, T, Tc) -> tu
     HB = _hess(model, T, range(3))
     G = g_c + _matvec(HB, hs)
     excl = ~(G.contains_zero().all(axis=0))
-    Hc = np.moveaxis(0.5 * (HB.lo + HB.hi), -1, 0)  # (n, 3, 3)
-    ok = np.isfinite(Hc).all(axis=(1, 2))
-    ok[ok] = np.abs(np.linalg.det(Hc[ok])) > 1e-300
-    Yinv = np.zeros_like(Hc)
-    Yinv[ok] = np.linalg.inv(Hc[ok])
-    Y = np.moveaxis(Yinv, 0, -1)  # (3 a, 3 b, n)
+    # Y ~ inverse of the midpoint Hessian (any Y gives a valid Krawczyk test; a good one makes it decide), by the
+    # adjugate of the symmetric 3x3 on (n,) arrays: batched LAPACK costs more for thousands of tiny matrices
+    Hc = 0.5 * (HB.lo + HB.hi)  # (3, 3, n)
+    hxx, hxy, hxp, hyy, hyp, hpp = Hc[0, 0], Hc[0, 1], Hc[0, 2], Hc[1, 1], Hc[1, 2], Hc[2, 2]
+    cof = np.stack([hyy * hpp - hyp * hyp, hxp * hyp - hxy * hpp, hxy * hyp - hxp * hyy,
+                    hxx * hpp - hxp * hxp, hxp * hxy - hxx * hyp, hxx * hyy - hxy * hxy])
+    det = hxx * cof[0] + hxy * cof[1] + hxp * cof[2]
+    ok = np.isfinite(det) & np.isfinite(cof).all(axis=0) & (np.abs(det) > 1e-300)
+    Y = np.zeros_like(Hc)
+    Y[:, :, ok] = cof[_FULL][:, ok].reshape(3, 3, -1) / det[ok]  # (3 a, 3 b, n)
     Yg = _total(g_c * Y, axis=1)  # (a, n): sum_b g_c[b] Y[a, b]
     # M[a, b] = delta_ab - sum_m HB[m, b] Y[a, m]
     M = Iv(np.eye(3)[:, :, None]) - _total(HB * Y[:, :, None, :], axis=1)
