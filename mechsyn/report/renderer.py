@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import atexit
 import os
-import pickle
 from collections.abc import Callable
 from pathlib import Path
 
@@ -99,6 +98,8 @@ def render(jobs: list[tuple[Path, str, Callable[[Path], None]]], wrote: Callable
     early. The renderer ends after one job list."""
     if not _state:
         return False
+    import pickle
+
     try:
         payload = pickle.dumps(jobs, protocol=pickle.HIGHEST_PROTOCOL)
     except Exception:  # a closure or another unpicklable writer: the caller draws them
@@ -125,6 +126,7 @@ def render(jobs: list[tuple[Path, str, Callable[[Path], None]]], wrote: Callable
 
 def _serve(conn) -> None:
     """The renderer's life (in the forked child): import matplotlib, await one job list, draw it, exit."""
+    import pickle
     import signal
 
     try:
