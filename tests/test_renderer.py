@@ -72,7 +72,9 @@ def _figures(tmp_path: Path) -> dict:
     (["--version"], False),
     (["equilibria", "s.yaml"], False),
     (["equilibria", "s.yaml", "--out", "d", "--help"], False),
-    (["balance", "s.yaml", "--out", "d"], False),  # its figure writers are not picklable: drawn as before
+    (["balance", "s.yaml", "--out", "d"], True),
+    (["sweep", "s.yaml", "--out", "d"], False),  # no figure writers of mechsyn.report.figures
+    (["export", "s.yaml", "--out", "m.xml"], False),
 ])
 def test_the_renderer_starts_only_for_figures_it_can_draw(argv, wanted):
     assert renderer.wanted(argv) is wanted
@@ -92,6 +94,31 @@ def test_renderer_draws_the_same_bytes_as_the_main_process(tmp_path, started):
     for name in files:
         assert (tmp_path / "rendered" / name).read_bytes() == (tmp_path / "local" / name).read_bytes(), name
     assert sorted(seen) == sorted(f"wrote {n}" for n in files)
+
+
+def test_factory_made_writers_pickle_and_draw_the_same_bytes(tmp_path, started):
+    """The closures of the other commands' figure factories travel as recipes (factory and arguments): a balance
+    result's figures, drawn by the renderer, equal the main process's, and a recipe survives pickling."""
+    import pickle
+
+    from mechsyn.model.three_rrr import ThreeRRRModel
+    from mechsyn.report import figures
+    from mechsyn.report.jsonify import plain
+
+    spec = mechsyn.load_spec(ROOT / "specs" / "reactionless-3rrr.yaml")
+    model = ThreeRRRModel.from_spec(spec)
+    result = plain(mechsyn.counterrotation(spec, samples=201))
+    th = model.joint_angles(model.home)
+    files = {"shaking.png": figures.shaking_figure(result["samples"], "Shaking"),
+             "torques.png": figures.torque_figure(result["samples"], "Torques"),
+             "leg.png": figures.balanced_leg_figure(model, result, th),
+             "mechanism.png": figures.balanced_mechanism_figure(model, result, model.home, th)}
+    assert all(callable(pickle.loads(pickle.dumps(w))) for w in files.values())
+    write_folder(tmp_path / "rendered", files)
+    assert not renderer.running()
+    write_folder(tmp_path / "local", files)
+    for name in files:
+        assert (tmp_path / "rendered" / name).read_bytes() == (tmp_path / "local" / name).read_bytes(), name
 
 
 def test_renderer_passes_a_writers_error_back_and_nothing_is_left(tmp_path, started):

@@ -9,12 +9,15 @@ directed line A_i -> B_i.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from mechsyn.errors import AnalysisError, require_spec
 from mechsyn.model.geometry import frozen, perp, rot, triangle_inertia
-from mechsyn.spec.models import Link, Spec, ThreeRRR
+
+if TYPE_CHECKING:  # the spec models (pydantic) only for from_spec: unpickling a model (the renderer) needs none
+    from mechsyn.spec.models import Link, Spec
 
 
 def _link_props(link: Link) -> tuple[float, float, float, float]:
@@ -45,6 +48,8 @@ class ThreeRRRModel:
     @classmethod
     def from_spec(cls, spec: Spec) -> "ThreeRRRModel":
         mech = require_spec(spec).mechanism
+        from mechsyn.spec.models import ThreeRRR
+
         if not isinstance(mech, ThreeRRR):
             raise AnalysisError(f"mechanism.type: this analysis needs type 3rrr (got {mech.type})")
         legs = mech.leg_list()

@@ -25,6 +25,52 @@ def _plt():
     return plt
 
 
+
+class _Recipe:
+    """A figure writer made by a module-level factory from picklable arguments (model, plain results), that
+    pickles as the factory and its arguments, so that the renderer (`mechsyn.report.renderer`) rebuilds it
+    by calling the factory again; `key` picks one writer of a factory that returns several (a dict)."""
+
+    def __init__(self, factory: Callable, args: tuple, kwargs: dict, key: str | None = None):
+        self.factory, self.args, self.kwargs, self.key = factory, args, kwargs, key
+        self._writer = None
+
+    def writer(self) -> Callable[[Path], None]:
+        if self._writer is None:
+            made = self.factory.__wrapped__(*self.args, **self.kwargs)
+            self._writer = made if self.key is None else made[self.key]
+        return self._writer
+
+    def __call__(self, path: Path) -> None:
+        self.writer()(path)
+
+    def __getattr__(self, name: str):  # the writer's own attributes (cost, figure)
+        if name.startswith("__") or "_writer" not in self.__dict__:
+            raise AttributeError(name)
+        return getattr(self.writer(), name)
+
+    def __getstate__(self) -> dict:
+        return {"factory": self.factory, "args": self.args, "kwargs": self.kwargs, "key": self.key}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state, _writer=None)
+
+
+def _picklable(factory: Callable) -> Callable:
+    """Decorate a factory of closures so that it returns `_Recipe`s: writers the renderer can be sent (a
+    factory that returns a dict of writers gets one recipe per key)."""
+    import functools
+
+    @functools.wraps(factory)
+    def make(*args, **kwargs):
+        made = factory(*args, **kwargs)
+        if isinstance(made, dict):
+            return {k: _Recipe(make, args, kwargs, k) for k in made}
+        return _Recipe(make, args, kwargs)
+
+    return make
+
+
 def figure_name(stem: str, number: int, count: int) -> str:
     """`stem-NN.png`, zero-padded to the width of the largest number (at least 2 digits), so files sort."""
     return f"{stem}-{number:0{max(2, len(str(max(count - 1, 0))))}d}.png"
@@ -349,6 +395,7 @@ def draw_balanced_leg(ax, base, leg: dict[str, Any], th1: float, th2: float, lab
     ax.plot(*p["O"], "k^", ms=10, zorder=6)
 
 
+@_picklable
 def balanced_leg_figure(model, result: dict[str, Any], th: np.ndarray) -> Callable[[Path], None]:
     def write(path: Path) -> None:
         plt = _plt()
@@ -373,6 +420,7 @@ def balanced_leg_figure(model, result: dict[str, Any], th: np.ndarray) -> Callab
     return write
 
 
+@_picklable
 def balanced_mechanism_figure(model, result: dict[str, Any], q: np.ndarray, th: np.ndarray) -> Callable[[Path], None]:
     def write(path: Path) -> None:
         plt = _plt()
@@ -394,6 +442,7 @@ def balanced_mechanism_figure(model, result: dict[str, Any], q: np.ndarray, th: 
     return write
 
 
+@_picklable
 def shaking_figure(samples: dict[str, Any], title: str, keys=None) -> Callable[[Path], None]:
     """Shaking force and moment against time, balanced (or planned) versus unbalanced, log scale.
 
@@ -425,6 +474,7 @@ def shaking_figure(samples: dict[str, Any], title: str, keys=None) -> Callable[[
     return write
 
 
+@_picklable
 def torque_figure(samples: dict[str, Any], title: str) -> Callable[[Path], None]:
     """Actuator torques at A1..A3 against time, balanced (solid) versus original (dashed), one panel each."""
 
@@ -447,6 +497,7 @@ def torque_figure(samples: dict[str, Any], title: str) -> Callable[[Path], None]
     return write
 
 
+@_picklable
 def pareto_figure(opt: dict[str, Any]) -> Callable[[Path], None]:
     """The Pareto front, pairwise: added mass, added inertia, peak actuator torque; the chosen design and the
     spec's own design marked."""
@@ -478,6 +529,7 @@ def pareto_figure(opt: dict[str, Any]) -> Callable[[Path], None]:
     return write
 
 
+@_picklable
 def bifurcation_figure(result: dict[str, Any]) -> Callable[[Path], None]:
     """The parameter against the platform's x and y along every branch: stable solid, unstable dashed, LP and
     BP marked and labelled."""
@@ -516,6 +568,7 @@ def bifurcation_figure(result: dict[str, Any]) -> Callable[[Path], None]:
     return write
 
 
+@_picklable
 def switching_figure(result: dict[str, Any]) -> Callable[[Path], None]:
     """The switching graph drawn over the mechanism, one panel per actuator: each stable state's platform where
     it rests, and an arrow from state i to state j for every torque sign that takes i to j (labelled with the
@@ -573,6 +626,7 @@ def switching_figure(result: dict[str, Any]) -> Callable[[Path], None]:
     return write
 
 
+@_picklable
 def switch_figure(result: dict[str, Any]) -> Callable[[Path], None]:
     """`mechsyn switch`: the torque profile with its bound, and the simulated x, y, phi against time with the
     target equilibrium's values and the end of the profile marked."""
@@ -617,6 +671,7 @@ def switch_figure(result: dict[str, Any]) -> Callable[[Path], None]:
     return write
 
 
+@_picklable
 def trajectory_figures(model, result: dict[str, Any], animate: bool = False) -> dict[str, Callable[[Path], None]]:
     """phi(x), joint angles and rates (t), shaking moment planned vs normal, and optionally a GIF."""
     s = {k: np.asarray(v) for k, v in result["samples"].items()}
@@ -660,6 +715,7 @@ def trajectory_figures(model, result: dict[str, Any], animate: bool = False) -> 
     return out
 
 
+@_picklable
 def animation_writer(model, result: dict[str, Any], frames: int = 40,
                      progress: Callable[[float], None] | None = None) -> Callable[[Path], None]:
     """GIF of the planned motion (matplotlib's Pillow writer), to scale with axes in m; the view holds
@@ -702,6 +758,7 @@ def animation_writer(model, result: dict[str, Any], frames: int = 40,
     return write
 
 
+@_picklable
 def time_series_figure(result: dict[str, Any], title: str) -> Callable[[Path], None]:
     """x, y, phi and the energy balance against time, one quantity per panel (each on its own scale)."""
     def write(path: Path) -> None:
@@ -723,6 +780,7 @@ def time_series_figure(result: dict[str, Any], title: str) -> Callable[[Path], N
     return write
 
 
+@_picklable
 def platform_path_figure(model, result: dict[str, Any]) -> Callable[[Path], None]:
     """The COM path in the plane with the base and the platform at start and end."""
     def write(path: Path) -> None:
@@ -748,6 +806,7 @@ def platform_path_figure(model, result: dict[str, Any]) -> Callable[[Path], None
     return write
 
 
+@_picklable
 def control_angles_figure(model, result: dict[str, Any]) -> Callable[[Path], None]:
     """theta_1 and phi against time with their targets (the paper's Fig. 5), and the torques."""
     def write(path: Path) -> None:

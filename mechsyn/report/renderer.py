@@ -24,8 +24,8 @@ import os
 from collections.abc import Callable
 from pathlib import Path
 
-# commands whose --out figure writers are picklable, so that the renderer can draw them
-COMMANDS = frozenset({"equilibria"})
+# the commands that draw figures with --out (their writers are picklable: `mechsyn.report.figures`)
+COMMANDS = frozenset({"equilibria", "balance", "simulate", "control", "branches", "switch", "synthesize"})
 
 _state: dict = {}  # "pid", "conn" of the running renderer
 
