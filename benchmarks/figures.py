@@ -1,7 +1,7 @@
 """Benchmark: the figures of `mechsyn equilibria --out` on the shipped spec (20 equilibria).
 
 In-process, one core: the blitted equilibrium figures (`mechsyn.report.figures.equilibrium_figures`) against the
-way they were drawn before (a new figure per equilibrium, its own tight layout, savefig), then the whole `mechsyn equilibria specs/spring-3rpr.yaml --out DIR` process with the figure renderer forked at
+way they were drawn before (a new figure per equilibrium, its own tight layout, savefig), then whole `mechsyn ... --out DIR` processes (equilibria, balance, simulate) with the figure renderer forked at
 start-up (`mechsyn.report.renderer`) against the same process without it, alternated run by run. Run: python benchmarks/figures.py
 """
 
@@ -59,23 +59,25 @@ def main() -> None:
               f"{full:.2f} s ({full / len(eqs) * 1e3:.0f} ms each): {full / blit:.1f}x")
         # the whole process, with the renderer forked at start-up (the `mechsyn` entry point) and, as the same-run
         # baseline, without it (the Typer application called directly: figure workers forked after the analysis)
-        spec_path = str(ROOT / "specs" / "spring-3rpr.yaml")
+        commands = {"equilibria --out (24 files)": ["equilibria", str(ROOT / "specs" / "spring-3rpr.yaml")],
+                    "balance --out (6 files)": ["balance", str(ROOT / "specs" / "reactionless-3rrr.yaml")],
+                    "simulate --from 3 --duration 2 --out (4 files)": ["simulate", str(ROOT / "specs" / "spring-3rpr.yaml"),
+                                                                     "--from", "3", "--duration", "2"]}
         runs = {"with the renderer": [sys.executable, "-m", "mechsyn"],
                 "without (workers forked after the analysis)": [sys.executable, "-c",
                                                                 "from mechsyn.cli.app import main; main()"]}
-        times: dict[str, list[float]] = {k: [] for k in runs}
-        for n in range(5):
-            for label, cmd in runs.items():
-                out = tmp / f"out-{len(times[label])}-{label[:4]}"
-                t = time.perf_counter()
-                subprocess.run([*cmd, "equilibria", spec_path, "-f", "json", "--out", str(out)], check=True,
-                               capture_output=True)
-                times[label].append(time.perf_counter() - t)
-        med = {k: statistics.median(v) for k, v in times.items()}
-        for label, m in med.items():
-            print(f"mechsyn equilibria --out (24 files), {label}: median {m:.2f} s over 5 runs")
-        a, b = med.values()
-        print(f"  renderer: {b / a:.2f}x faster (goal <= 1.5 s)")
+        for what, args in commands.items():
+            times: dict[str, list[float]] = {k: [] for k in runs}
+            for n in range(5):
+                for label, cmd in runs.items():
+                    out = tmp / f"out-{args[0]}-{n}-{label[:4]}"
+                    t = time.perf_counter()
+                    subprocess.run([*cmd, *args, "-f", "json", "--out", str(out)], check=True, capture_output=True)
+                    times[label].append(time.perf_counter() - t)
+            med = {k: statistics.median(v) for k, v in times.items()}
+            a, b = med.values()
+            print(f"mechsyn {what}: median {a:.2f} s with the renderer, {b:.2f} s without ({b / a:.2f}x), 5 runs each"
+                  + (" (goal <= 1.5 s)" if args[0] == "equilibria" else ""))
 
 if __name__ == "__main__":
     main()
