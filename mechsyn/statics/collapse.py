@@ -112,7 +112,7 @@ def targeted_starts(model: SpringRPRModel, leg: np.ndarray, phis: np.ndarray) ->
 
 
 def collapse_search(model: SpringRPRModel, singular: list[tuple[int, float]], grid_phi: int = 8,
-                    grid_psi: int = 2, maxit: int = 15, tol: float = 1e-13) -> np.ndarray:
+                    grid_psi: int = 2, maxit: int = 10, tol: float = 1e-13) -> np.ndarray:
     """Equilibrium poses (n, 3) found by Newton on the reduced systems of all three springs at once.
 
     `singular`: (0-based spring, phi) of the singular configurations (targeted starts), plus a coarse

@@ -123,7 +123,7 @@ class SearchDesign:
     pair_radii: tuple[float, ...] = (0.01, 0.04, 0.15)  # around two-spring collapse poses, shortest free lengths
     collapse_grid: tuple[int, int] = (8, 2)  # (phi, psi) starts per spring at rho = 0, collapse coordinates
     newton_iterations: int = 20  # Cartesian Newton; a start still moving then is dropped
-    collapse_iterations: int = 15  # Newton in collapse coordinates
+    collapse_iterations: int = 10  # Newton in collapse coordinates
 
 
 SEARCH = SearchDesign()
