@@ -183,3 +183,13 @@ def test_the_renderer_never_outlives_the_command_nor_holds_its_output(tmp_path, 
         assert len(list((tmp_path / "out").glob("equilibrium-*.png"))) == 20
     time.sleep(0.1)
     assert _processes_tagged(tag) == []
+
+
+def test_stopping_a_renderer_just_started_does_not_wait_for_its_import():
+    """A run that fails at once (a bad spec) stops the renderer while it still imports matplotlib: the kill must
+    reach it at once (its process group is set from both sides of the fork), not after the import."""
+    renderer.start(["equilibria", "spec.yaml", "--out", "x"])
+    t = time.perf_counter()
+    renderer.stop()
+    assert time.perf_counter() - t < 0.3
+    assert not renderer.running()

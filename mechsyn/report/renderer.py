@@ -56,6 +56,10 @@ def start(argv: list[str]) -> None:
         parent_end.close()
         _serve(child_end)  # never returns
     child_end.close()
+    try:  # its own process group, set from both sides so that `stop` never races the child's own setpgid
+        os.setpgid(pid, pid)
+    except OSError:
+        pass
     _state.update(pid=pid, conn=parent_end)
     atexit.register(stop)
 
