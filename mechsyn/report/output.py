@@ -201,12 +201,13 @@ def _write_files(folder: Path, files: dict[str, bytes | str | Writer], progress:
     run_writers(jobs, wrote)
 
 
-def run_writers(jobs: list[tuple[Path, str, Writer]], wrote: Callable[[str], None]) -> None:
+def run_writers(jobs: list[tuple[Path, str, Writer]], wrote: Callable[[str], None], parallel_from: int = 4) -> None:
     """Run the writers of `jobs` ((folder, name, writer), in the order given; `wrote(name)` after each): in
-    parallel worker processes (fork) when there are several and more than one core, since each figure takes
-    tenths of a second in matplotlib, else in turn."""
+    parallel worker processes (fork) when there are at least `parallel_from` and more than one core, since each
+    figure takes tenths of a second in matplotlib, else in turn. (A fresh worker pays the matplotlib import
+    unless the forking process has it, as the renderer does: it asks from 2.)"""
     workers = min(os.cpu_count() or 1, len(jobs))
-    if workers > 1 and len(jobs) >= 4 and hasattr(os, "fork"):
+    if workers > 1 and len(jobs) >= parallel_from and hasattr(os, "fork"):
         import multiprocessing
 
         _JOBS[:] = jobs

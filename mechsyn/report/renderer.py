@@ -153,7 +153,7 @@ def _serve(conn) -> None:
         try:
             from mechsyn.report.output import run_writers
 
-            run_writers(pickle.loads(payload), lambda name: conn.send(("wrote", name)))
+            run_writers(pickle.loads(payload), lambda name: conn.send(("wrote", name)), parallel_from=2)
             conn.send(("done", None))
         except BaseException as exc:  # noqa: BLE001 - every failure goes back to the parent
             try:
