@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mechsyn.model.spring_rpr import SpringRPRModel
+from mechsyn.statics.energy import sym3_cofactors
 from mechsyn.statics.interval import Iv, cos, sin
 
 NEAR = 0.05  # a spring is "near collapse" in a box when its length can be below NEAR * L
@@ -133,9 +134,8 @@ def _regular(model: SpringRPRModel, lo: np.ndarray, hi: np.ndarray, T, Tc) -> tu
     # adjugate of the symmetric 3x3 on (n,) arrays: batched LAPACK costs more for thousands of tiny matrices
     Hc = 0.5 * (HB.lo + HB.hi)  # (3, 3, n)
     hxx, hxy, hxp, hyy, hyp, hpp = Hc[0, 0], Hc[0, 1], Hc[0, 2], Hc[1, 1], Hc[1, 2], Hc[2, 2]
-    cof = np.stack([hyy * hpp - hyp * hyp, hxp * hyp - hxy * hpp, hxy * hyp - hxp * hyy,
-                    hxx * hpp - hxp * hxp, hxp * hxy - hxx * hyp, hxx * hyy - hxy * hxy])
-    det = hxx * cof[0] + hxy * cof[1] + hxp * cof[2]
+    *cofactors, det = sym3_cofactors(hxx, hxy, hxp, hyy, hyp, hpp)
+    cof = np.stack(cofactors)  # (6 upper-triangle entries, n)
     ok = np.isfinite(det) & np.isfinite(cof).all(axis=0) & (np.abs(det) > 1e-300)
     Y = np.zeros_like(Hc)
     Y[:, :, ok] = cof[_FULL][:, ok].reshape(3, 3, -1) / det[ok]  # (3 a, 3 b, n)

@@ -140,17 +140,25 @@ def gradient_hessian_flat(model: SpringRPRModel, q: np.ndarray, exclude: np.ndar
     return np.add.reduce(b, axis=1)
 
 
-def solve_sym3(hxx, hxy, hxp, hyy, hyp, hpp, bx, by, bp):
-    """Solve H s = b for many symmetric 3x3 H by the adjugate (elementwise, no batched LAPACK)."""
+def sym3_cofactors(hxx, hxy, hxp, hyy, hyp, hpp):
+    """(c00, c01, c02, c11, c12, c22, det) of many symmetric 3x3 matrices given by their upper triangle
+    (elementwise: the adjugate is H^-1 det)."""
     c00 = hyy * hpp - hyp * hyp
     c01 = hxp * hyp - hxy * hpp
     c02 = hxy * hyp - hxp * hyy
     c11 = hxx * hpp - hxp * hxp
     c12 = hxp * hxy - hxx * hyp
     c22 = hxx * hyy - hxy * hxy
-    det = hxx * c00 + hxy * c01 + hxp * c02
+    return c00, c01, c02, c11, c12, c22, hxx * c00 + hxy * c01 + hxp * c02
+
+
+def solve_sym3(hxx, hxy, hxp, hyy, hyp, hpp, bx, by, bp) -> tuple[np.ndarray, np.ndarray]:
+    """(s (3, n), det (n,)): H s = b for many symmetric 3x3 H by the adjugate (elementwise, no batched LAPACK
+    for thousands of tiny systems), in the inputs' precision (float64, or long double)."""
+    c00, c01, c02, c11, c12, c22, det = sym3_cofactors(hxx, hxy, hxp, hyy, hyp, hpp)
+    s = np.empty((3,) + np.shape(det), dtype=np.result_type(det, bx))
     with np.errstate(divide="ignore", invalid="ignore"):
-        sx = (c00 * bx + c01 * by + c02 * bp) / det
-        sy = (c01 * bx + c11 * by + c12 * bp) / det
-        sp = (c02 * bx + c12 * by + c22 * bp) / det
-    return sx, sy, sp, det
+        np.divide(c00 * bx + c01 * by + c02 * bp, det, out=s[0])
+        np.divide(c01 * bx + c11 * by + c12 * bp, det, out=s[1])
+        np.divide(c02 * bx + c12 * by + c22 * bp, det, out=s[2])
+    return s, det

@@ -46,7 +46,7 @@ import numpy as np
 from mechsyn.limits import DEFAULT_STARTS
 from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.spec.models import Bounds, Spec
-from mechsyn.statics.energy import energy_gradient_hessian, gradient, gradient_hessian_flat, terms
+from mechsyn.statics.energy import energy_gradient_hessian, gradient, gradient_hessian_flat, solve_sym3, terms
 from mechsyn.statics.normalize import Frame, from_normal, normalized, spec_derivatives, to_normal, wrap
 from mechsyn.statics.singular import SingularConfiguration, singular_configurations, singular_curve
 
@@ -212,7 +212,7 @@ def newton(model: SpringRPRModel, q0: np.ndarray, R: float, a0: np.ndarray, maxi
             if conv.any():
                 done[idx[conv]] = True
                 q[idx[conv]] = cur[:, conv].T
-            step, det = newton_steps(K)  # H step = grad V: the Newton step is -step
+            step, det = solve_sym3(*K[3:], *K[:3])  # H step = grad V: the Newton step is -step
             bad = ~(np.abs(det) * det_scale >= 1e-14)  # (nearly) singular Hessian, or not finite
             if bad.any():  # a short gradient step instead
                 step[:2, bad] = K[:2, bad] * (sx_ * 0.05 * R)
@@ -226,24 +226,6 @@ def newton(model: SpringRPRModel, q0: np.ndarray, R: float, a0: np.ndarray, maxi
             if progress is not None:
                 progress((it + 1) / maxit)
     return q, done
-
-
-def newton_steps(K: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(s (3, n), det (n,)): H s = g for the rows (g, H) of `gradient_hessian_flat`, by the adjugate of the
-    symmetric 3x3 H (elementwise: no batched LAPACK for thousands of tiny systems)."""
-    gx, gy, gp, hxx, hxy, hxp, hyy, hyp, hpp = K
-    c00 = hyy * hpp - hyp * hyp
-    c01 = hxp * hyp - hxy * hpp
-    c02 = hxy * hyp - hxp * hyy
-    c11 = hxx * hpp - hxp * hxp
-    c12 = hxp * hxy - hxx * hyp
-    c22 = hxx * hyy - hxy * hxy
-    det = hxx * c00 + hxy * c01 + hxp * c02
-    s = np.empty((3, len(det)))
-    np.divide(c00 * gx + c01 * gy + c02 * gp, det, out=s[0])
-    np.divide(c01 * gx + c11 * gy + c12 * gp, det, out=s[1])
-    np.divide(c02 * gx + c12 * gy + c22 * gp, det, out=s[2])
-    return s, det
 
 
 DEGENERATE_TOL = 1e-9  # |eigenvalue| of the normalised Hessian, relative to its largest, counted as zero

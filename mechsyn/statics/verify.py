@@ -63,8 +63,8 @@ def polish(model: SpringRPRModel, q: np.ndarray, steps: int = 4) -> tuple[np.nda
     for _ in range(steps):
         gx, gy, gp, hxx, hxy, hxp, hyy, hyp, hpp = K
         with np.errstate(all="ignore"):
-            sx, sy, sp, det = solve_sym3(hxx, hxy, hxp, hyy, hyp, hpp, -gx, -gy, -gp)
-        trial = q + np.column_stack([sx, sy, sp])
+            step, _ = solve_sym3(hxx, hxy, hxp, hyy, hyp, hpp, -gx, -gy, -gp)
+        trial = q + step.T
         Kt = _flat(model, trial)
         r_new = _residuals_of(Kt)
         better = r_new < res
@@ -88,8 +88,7 @@ def _extended_polish(model: SpringRPRModel, q: np.ndarray, steps: int = 200) -> 
             break
         with np.errstate(all="ignore"):
             gx, gy, gp, hxx, hxy, hxp, hyy, hyp, hpp = gradient_hessian_flat(m, x[active])
-            sx, sy, sp, det = solve_sym3(hxx, hxy, hxp, hyy, hyp, hpp, -gx, -gy, -gp)
-        step = np.column_stack([sx, sy, sp])
+            step = solve_sym3(hxx, hxy, hxp, hyy, hyp, hpp, -gx, -gy, -gp)[0].T
         ok = np.all(np.isfinite(step), axis=1) & (np.max(np.abs(step), axis=1) < 1e-2)
         idx = np.flatnonzero(active)
         x[idx[ok]] += step[ok]
