@@ -31,9 +31,10 @@ class _Recipe:
     pickles as the factory and its arguments, so that the renderer (`mechsyn.report.renderer`) rebuilds it
     by calling the factory again; `key` picks one writer of a factory that returns several (a dict)."""
 
-    def __init__(self, factory: Callable, args: tuple, kwargs: dict, key: str | None = None):
+    def __init__(self, factory: Callable, args: tuple, kwargs: dict, key: str | None = None,
+                 writer: Callable[[Path], None] | None = None):
         self.factory, self.args, self.kwargs, self.key = factory, args, kwargs, key
-        self._writer = None
+        self._writer = writer  # the closure already made in this process (not pickled)
 
     def writer(self) -> Callable[[Path], None]:
         if self._writer is None:
@@ -63,10 +64,10 @@ def _picklable(factory: Callable) -> Callable:
 
     @functools.wraps(factory)
     def make(*args, **kwargs):
-        made = factory(*args, **kwargs)
+        made = factory(*args, **kwargs)  # kept: this process draws with it; only the renderer makes it again
         if isinstance(made, dict):
-            return {k: _Recipe(make, args, kwargs, k) for k in made}
-        return _Recipe(make, args, kwargs)
+            return {k: _Recipe(make, args, kwargs, k, w) for k, w in made.items()}
+        return _Recipe(make, args, kwargs, writer=made)
 
     return make
 
