@@ -1,4 +1,4 @@
-"""Equilibrium branches (issue 10, first part): checked independently of the continuation code against the
+"""Equilibrium branches: checked independently of the continuation code against the
 complete equilibrium sets, finite differences, and the symmetry of the shipped geometry."""
 
 from __future__ import annotations
@@ -67,32 +67,66 @@ def test_tracing_from_another_value_finds_the_same_folds(anchor_run):
     assert np.allclose(a, b, rtol=0, atol=1e-9)
 
 
-def test_symmetric_geometry_has_pitchforks_on_its_mirror_lines():
-    """The shipped platform and base are equilateral: equilibria on a mirror line lose stability to
-    symmetry-breaking pairs, branch points (not folds) that sit on the mirror lines."""
-    # (3.8, 5): below 3.47 the D3-symmetric centre has a double zero eigenvalue at L = 2 sqrt 3, a degenerate
-    # point this test leaves out
-    r = branches(load_spec(RPR), parameter="mechanism.springs.free_length", value_range=(3.8, 5.0))
+EXACT = TEXT.replace("3.4641016", repr(2 * math.sqrt(3))).replace("0.8660254", repr(math.sqrt(3) / 2))
+FREE = "mechanism.springs.free_length"
+
+
+def _mirror_distance(model: SpringRPRModel, q: dict) -> float:
+    """How far the platform centroid at pose q lies from the nearest mirror line of the base (m)."""
+    c = model.base.mean(axis=0)
+    rot = np.array([[math.cos(q["phi"]), -math.sin(q["phi"])], [math.sin(q["phi"]), math.cos(q["phi"])]])
+    centroid = np.array([q["x"], q["y"]]) + rot @ model.platform.mean(axis=0)
+    onto = []
+    for a in model.base:
+        u = (a - c) / np.linalg.norm(a - c)
+        R = 2 * np.outer(u, u) - np.eye(2)
+        onto.append(np.linalg.norm(R @ (centroid - c) + c - centroid))
+    return min(onto)
+
+
+def test_a_geometry_symmetric_to_the_last_bit_has_three_pitchforks():
+    """sqrt 3 in full precision: three branch points on the three mirror lines, no fold; each removes two
+    equilibria, six in all (counted by the complete set on both sides)."""
+    r = branches(load_spec(EXACT), parameter=FREE, value_range=(3.8, 5.0))
     bps = [e for e in r.events if e["kind"] == "BP"]
     assert len(bps) == 3 and not [e for e in r.events if e["kind"] == "LP"]
+    assert sorted(e["pitchfork"]["mirror_leg"] for e in bps) == [1, 2, 3]
     p = bps[0]["parameter"]
-    assert all(abs(e["parameter"] - p) < 1e-7 for e in bps)  # a pitchfork is ill-conditioned: ~1e-9 here
-    model = SpringRPRModel.from_spec(load_spec(RPR))
-    c = model.base.mean(axis=0)
+    assert all(abs(e["parameter"] - p) < 1e-7 for e in bps)
+    model = SpringRPRModel.from_spec(load_spec(EXACT))
     for e in bps:
-        q = e["pose"]
-        # mirrored about the line through the base centroid and one base anchor, the pose is itself
-        onto = []
-        for a in model.base:
-            u = (a - c) / np.linalg.norm(a - c)
-            R = 2 * np.outer(u, u) - np.eye(2)
-            centroid = np.array([q["x"], q["y"]]) + model.platform.mean(axis=0) @ np.array(
-                [[math.cos(q["phi"]), math.sin(q["phi"])], [-math.sin(q["phi"]), math.cos(q["phi"])]])
-            onto.append(np.linalg.norm(R @ (centroid - c) + c - centroid))
-        assert min(onto) < 1e-4  # the pose of a pitchfork is known to ~1e-5 m only (ill-conditioned)
-    # each pitchfork removes two equilibria: 3 of them, 6 equilibria
-    below, above = (TEXT.replace("free_length: 4.0", f"free_length: {p + d!r}") for d in (-1e-4, 1e-4))
+        assert e["pitchfork"]["asymmetry"] < 1e-15 and not e["pitchfork"]["unfolded"]
+        assert _mirror_distance(model, e["pose"]) < 1e-4
+    below, above = (EXACT.replace("free_length: 4.0", f"free_length: {p + d!r}") for d in (-1e-4, 1e-4))
     assert _count(below) - _count(above) == 6
+
+
+def test_breaking_the_symmetry_unfolds_each_pitchfork_into_a_fold():
+    """A1 moved by ~1e-6 of the frame length breaks the three mirrors: each pitchfork becomes a smooth branch
+    and a fold (LP) whose fold test is far above its round-off bound, marked with the mirror it unfolds."""
+    text = EXACT.replace("[[0.0, 0.0], [2.0", "[[3e-6, 5e-6], [2.0")
+    r = branches(load_spec(text), parameter=FREE, value_range=(3.8, 5.0))
+    lps = [e for e in r.events if e["kind"] == "LP"]
+    assert len(lps) == 3 and not [e for e in r.events if e["kind"] == "BP"]
+    assert sorted(e["pitchfork"]["mirror_leg"] for e in lps) == [1, 2, 3]
+    for e in lps:
+        assert e["pitchfork"]["unfolded"] and 1e-7 < e["pitchfork"]["asymmetry"] < 1e-5
+        assert e["fold_test"]["value"] > 1e6 * e["fold_test"]["roundoff_bound"]
+    ps = [e["parameter"] for e in lps]
+    below, above = (text.replace("free_length: 4.0", f"free_length: {p!r}") for p in (min(ps) - 1e-4, max(ps) + 1e-4))
+    assert _count(below) - _count(above) == 6
+
+
+def test_the_shipped_spec_labels_its_near_pitchforks_by_its_own_asymmetry():
+    """The shipped spec writes sqrt 3 to 8 digits: the mirror through leg 2 (the line x = 2) stays exact, a
+    branch point; the other two are broken by ~2e-9 of the frame length, folds marked as their unfolding."""
+    r = branches(load_spec(RPR), parameter=FREE, value_range=(3.8, 5.0))
+    labels = sorted((e["kind"], e["pitchfork"]["mirror_leg"]) for e in r.events)
+    assert labels == [("BP", 2), ("LP", 1), ("LP", 3)]
+    for e in r.events:
+        assert e["fold_test"]["value"] > 1e3 * e["fold_test"]["roundoff_bound"]
+        if e["kind"] == "LP":
+            assert 1e-9 < e["pitchfork"]["asymmetry"] < 1e-8
 
 
 def test_torque_folds_are_singular_equilibria():

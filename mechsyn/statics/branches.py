@@ -31,6 +31,7 @@ import numpy as np
 from mechsyn.errors import AnalysisError
 from mechsyn.model.geometry import frozen
 from mechsyn.model.spring_rpr import SpringRPRModel
+from mechsyn.statics import symmetry
 from mechsyn.statics.energy import energy_gradient_hessian, terms
 from mechsyn.statics.normalize import frame_of
 
@@ -101,6 +102,10 @@ class Parameter:
     index: tuple  # torque: (leg,); springs: legs changed; anchors: (anchor, coordinate)
     nominal: float
     unit: str
+
+    def keeps(self, leg: int) -> bool:
+        """The parameter keeps the mirror through `leg` (0-based): a spring value of all legs, or of that leg."""
+        return self.kind in ("stiffness", "free_length") and self.index in ((0, 1, 2), (leg,))
 
     def model_at(self, model: SpringRPRModel, p: float) -> SpringRPRModel:
         if self.kind == "torque":
@@ -223,6 +228,10 @@ class Event:
     q: np.ndarray
     branch: int
     residual: float
+    test: float  # |v . dF/dp| in scaled units, v the unit null vector of the Hessian: 0 at a BP
+    bound: float  # the round-off bound of `test`
+    mirror: int | None = None  # the leg on the mirror line of the pitchfork this event is (or unfolds)
+    asymmetry: float | None = None  # that mirror's asymmetry of the geometry (dimensionless)
 
 
 class Tracer:
@@ -358,7 +367,10 @@ class Tracer:
 
     def locate_fold(self, a: Point, b: Point) -> tuple[np.ndarray, float]:
         """Newton on (F = 0, H v = 0, v.v = 1) from the midpoint of a fold-bracketing step; ((q, p), residual)."""
-        y = np.append((a.q + b.q) / 2, (a.p + b.p) / 2)
+        return self.refine_fold(np.append((a.q + b.q) / 2, (a.p + b.p) / 2))
+
+    def refine_fold(self, y: np.ndarray) -> tuple[np.ndarray, float]:
+        """Newton on (F = 0, H v = 0, v.v = 1) from (q, p) = y; ((q, p), residual)."""
         _, _, H = self.par.fgh(self.model, y[:3], y[3])
         w, V = np.linalg.eigh(H / self.fscale[:, None] * np.array([self.ell, self.ell, 1.0]))
         v = V[:, np.argmin(np.abs(w))]
@@ -395,6 +407,7 @@ def trace_all(spec, model: SpringRPRModel, par: Parameter, lo: float, hi: float,
     tr = Tracer(model, par, lo, hi)
     branches: list[Branch] = []
     events: list[Event] = []
+    mirrors = [m for m in symmetry.mirrors(model) if par.keeps(m.leg)]
 
     def covered(y: np.ndarray) -> bool:
         """y lies on a traced branch: within 1e-3 (scaled) of one of its segments."""
@@ -459,17 +472,18 @@ def trace_all(spec, model: SpringRPRModel, par: Parameter, lo: float, hi: float,
         for a, c in zip(pts[:-1], pts[1:]):
             if a.tangent[3] * c.tangent[3] < 0 and a.tangent @ c.tangent > 0:
                 y, res = tr.locate_fold(a, c)
-                sv = np.linalg.svd(tr.J(y), compute_uv=False)
                 if np.max(np.abs(y[:3] - (a.q + c.q) / 2) / tr.S[:3]) < 0.5:
-                    # rank 3: a fold; rank 2: the branch turns at a branch point (a pitchfork's side branches)
-                    events.append(Event("LP" if sv[-1] > 1e-6 * sv[0] else "BP", float(y[3]), y[:3], bid, res))
+                    # a fold, or the branch turning at a branch point (a pitchfork's side branches)
+                    events.append(_classified(tr, y, res, bid, mirrors))
             elif a.tangent @ c.tangent > 0.9 and tr.augmented_det(a) * tr.augmented_det(c) < 0:
                 y, res = _locate_bp(tr, a, c)
-                J = tr.J(y)
-                _, sv, Vt = np.linalg.svd(J)
-                if sv[1] > 1e-6 * sv[0]:  # [F_q F_p] keeps rank 3: no branch point (a jump of the tangent)
-                    continue
-                events.append(Event("BP", float(y[3]), y[:3], bid, res))
+                ev = _classified(tr, y, res, bid, mirrors)
+                if ev.kind == "LP" and ev.mirror is None:
+                    continue  # [F_q F_p] keeps rank 3 and no symmetry is near: a jump of the tangent
+                events.append(ev)
+                if ev.kind == "LP":
+                    continue  # the unfolding of a pitchfork: its fold, no second branch to follow
+                _, _, Vt = np.linalg.svd(tr.J(y))
                 basis = Vt[-2:]
                 tc = a.tangent / np.linalg.norm(a.tangent)
                 other = basis[0] - (basis[0] @ tc) * tc
@@ -479,6 +493,47 @@ def trace_all(spec, model: SpringRPRModel, par: Parameter, lo: float, hi: float,
                     other /= np.linalg.norm(other)
                     bp_seeds += [(y, other), (y, -other)]
     return branches, _dedupe(events, tr), tr
+
+
+# The fold test |v . dF/dp| (scaled, v the unit null vector of the Hessian) is decided against this multiple of
+# eps times the scale of [F_q F_p]: below it the event is a branch point to round-off.
+FOLD_TEST_ULPS = 64
+
+
+def _classified(tr: Tracer, y: np.ndarray, residual: float, bid: int, mirrors: list[symmetry.Mirror]) -> Event:
+    """The event at the singular point y = (q, p), labelled with a stated margin (theory: branches.md).
+
+    - the fold test |v . dF/dp| within its round-off bound: a branch point;
+    - else, when y and v are mirror-symmetric and antisymmetric under a near-symmetry of the geometry (to
+      within what its asymmetry delta can unfold, ~ delta^(1/3) by the imperfect pitchfork's normal form):
+      a branch point when the geometry is symmetric to round-off (`symmetry.ROUNDOFF_ASYMMETRY`), otherwise
+      the fold that pitchfork unfolds into (refined as a fold), marked with the mirror and its asymmetry;
+    - else a fold."""
+    J = tr.J(y)
+    lam, W = np.linalg.eigh(J[:, :3])  # the scaled Hessian is symmetric
+    w = W[:, int(np.argmin(np.abs(lam)))]
+    test = float(abs(w @ J[:, 3]))
+    bound = FOLD_TEST_ULPS * float(np.finfo(float).eps) * max(1.0, float(np.linalg.norm(J, 2)))
+    if test <= bound:
+        return Event("BP", float(y[3]), y[:3].copy(), bid, residual, test, bound)
+    S3 = tr.S[:3]
+    for m in mirrors:
+        tol = min(0.05, 20.0 * max(m.asymmetry, symmetry.ROUNDOFF_ASYMMETRY) ** (1.0 / 3.0))
+        dq = (m.pose(y[:3]) - y[:3]) / S3
+        dq[2] = math.remainder(dq[2], 2 * math.pi)
+        anti = np.linalg.norm((m.jacobian(y[:3]) * S3[None, :] / S3[:, None]) @ w + w)
+        if np.linalg.norm(dq) > tol or anti > tol:
+            continue
+        if m.asymmetry <= symmetry.ROUNDOFF_ASYMMETRY:
+            return Event("BP", float(y[3]), y[:3].copy(), bid, residual, test, bound, m.leg, m.asymmetry)
+        yf, res = tr.refine_fold(y)
+        if np.linalg.norm((yf - y) / tr.S) > tol:  # Newton left the neighbourhood: keep the point found
+            yf, res = y, residual
+        Jf = tr.J(yf)
+        lam, W = np.linalg.eigh(Jf[:, :3])
+        tf = float(abs(W[:, int(np.argmin(np.abs(lam)))] @ Jf[:, 3]))
+        return Event("LP", float(yf[3]), yf[:3].copy(), bid, res, tf, bound, m.leg, m.asymmetry)
+    return Event("LP", float(y[3]), y[:3].copy(), bid, residual, test, bound)
 
 
 def _locate_bp(tr: Tracer, a: Point, c: Point) -> tuple[np.ndarray, float]:
@@ -538,6 +593,16 @@ class BranchesResult:
     switching_setup: dict | None = None
 
 
+def _event_doc(e: Event) -> dict:
+    """One event for the JSON: the fold test and its bound always, the pitchfork's mirror when there is one."""
+    doc = {"kind": e.kind, "parameter": e.p, "pose": {"x": float(e.q[0]), "y": float(e.q[1]), "phi": float(e.q[2])},
+           "branches": [e.branch], "residual": e.residual, "fold_test": {"value": e.test, "roundoff_bound": e.bound}}
+    if e.mirror is not None:
+        doc["pitchfork"] = {"mirror_leg": e.mirror + 1, "asymmetry": e.asymmetry,
+                            "unfolded": e.kind == "LP"}
+    return doc
+
+
 def default_range(par: Parameter, model: SpringRPRModel) -> tuple[float, float]:
     """Torque: +-k_ref l^2 / 4 (N m); a length or stiffness: 0.5 to 1.5 times it; a coordinate: +-l / 4."""
     f = frame_of(model)
@@ -587,8 +652,7 @@ def branches(spec, actuator: str | None = None, parameter: str | None = None,
             pts.append({"parameter": pt.p, "pose": {"x": float(pt.q[0]), "y": float(pt.q[1]), "phi": float(pt.q[2])},
                         "energy": float(V), "eigenvalues": pt.eig.tolist(), "index": index, "stable": index == 0})
         out.append({"id": k, "end": b.end, "closed": b.closed, "points": pts})
-    ev = [{"kind": e.kind, "parameter": e.p, "pose": {"x": float(e.q[0]), "y": float(e.q[1]), "phi": float(e.q[2])},
-           "branches": [e.branch], "residual": e.residual} for e in events]
+    ev = [_event_doc(e) for e in events]
     return BranchesResult(spec.name, {"name": par.name, "unit": par.unit, "nominal": par.nominal, "range": [lo, hi]},
                           out, ev, {"starts": len(starts), "nominal_equilibria": len(nominal.equilibria),
                                     "energy": "V - tau theta_i (theta_i in (-pi, pi]) for a torque, else V"})
