@@ -7,7 +7,7 @@ from typing import Optional
 import typer
 from typer.core import TyperArgument
 
-from mechsyn.cli import balance, branches, dof, dynamics, equilibria, export, schema, sweep, switch, synthesize, validate
+from mechsyn.cli import balance, branches, common, dof, dynamics, equilibria, export, schema, sweep, switch, synthesize, validate
 
 
 # Typer 0.29 writes an argument as "{SPEC}..." with its Python type ("<list[str]>") in the help;
@@ -54,6 +54,7 @@ def _root(
     # numerical RuntimeWarnings (overflow in an intermediate...) are not messages for the user: every
     # result is checked for finiteness instead (mechsyn.report.jsonify.plain)
     warnings.simplefilter("ignore", RuntimeWarning)
+    common.RUNNING.command = ctx.invoked_subcommand
     if ctx.invoked_subcommand is None:  # bare `mechsyn`: the help, exit 0
         typer.echo(ctx.get_help())
         raise typer.Exit(0)

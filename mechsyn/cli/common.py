@@ -207,9 +207,19 @@ def check_out(out: Path | None, force: bool) -> None:
     from mechsyn.report.output import OutputError, check_target
 
     try:
-        check_target(out, force)
+        check_target(out, force, _command())
     except OutputError as exc:
         raise fail(str(exc)) from None
+
+
+class RUNNING:
+    """The mechsyn command being run (set by the application's callback; recorded in an output marker)."""
+
+    command: str | None = None
+
+
+def _command() -> str | None:
+    return RUNNING.command
 
 
 def _terminate(signum, frame):  # SIGTERM -> an exception, so the temporary folder is removed
@@ -229,7 +239,7 @@ def write_out(out: Path | None, files: Callable[[], dict[str, Any]], force: bool
     previous = signal.signal(signal.SIGTERM, _terminate) if main else None
     try:
         with progress_bar("writing figures") as advance:
-            write_folder(out, files(), force, progress=advance)
+            replaced = write_folder(out, files(), force, progress=advance, command=_command())
     except OutputError as exc:
         raise fail(str(exc)) from None
     except OSError as exc:
@@ -237,7 +247,7 @@ def write_out(out: Path | None, files: Callable[[], dict[str, Any]], force: bool
     finally:
         if main:
             signal.signal(signal.SIGTERM, previous)
-    say("", "", f"wrote {out}/")
+    say("", "", f"wrote {out}/" + (f" (replaced {replaced})" if replaced else ""))
 
 
 class progress_bar:

@@ -31,19 +31,17 @@ DESIGN_HELP = ("3rrr: original (no balancing), counterrotation (parallelograms a
                "(parallelograms only); ignored for spring-3rpr.")
 
 
-def _write(path: Path, text: str) -> None:
-    """Write one file atomically (`mechsyn.report.output.write_each`: a temporary name, then a rename)."""
-    from mechsyn.report.output import write_each
+def _write(files: list[tuple[Path, str]], spec: str) -> None:
+    """Write the exported files as one unit (`mechsyn.report.output.write_files`), never over the spec."""
+    from mechsyn.report.output import OutputError, write_files
 
-    path = Path(path)
-    if path.is_dir():
-        raise fail(f"{path}: is a folder; give a file name, e.g. -o model.xml")
-    if not path.parent.is_dir():
-        raise fail(f"{path}: the folder {path.parent} does not exist")
+    inputs = [] if spec == "-" else [Path(spec)]
     try:
-        write_each(path.parent, {path.name: text})
+        write_files(files, inputs)
+    except OutputError as exc:
+        raise fail(str(exc)) from None
     except OSError as exc:
-        raise fail(f"cannot write {path}: {exc.strerror or exc}") from None
+        raise fail(f"cannot write {', '.join(str(p) for p, _ in files)}: {exc.strerror or exc}; nothing was written") from None
 
 
 def export(
@@ -88,11 +86,10 @@ def export(
         from mechsyn.export.trajectory import joint_csv
 
         csv = guard(lambda: joint_csv(s, design.value), spec)
-    _write(out, exported["xml"])
+    _write([(out, exported["xml"])] + ([(trajectory, csv)] if csv is not None else []), spec)
     say("", "", f"wrote {out} ({len(exported['joints'])} joints, actuators {', '.join(exported['actuated'])}; open it "
         f"with: python -m mujoco.viewer --mjcf={out})")
     if csv is not None:
-        _write(trajectory, csv)
         say("", "", f"wrote {trajectory}")
 
 
