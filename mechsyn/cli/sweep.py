@@ -75,7 +75,11 @@ def sweep(
     except (AnalysisError, OutputError) as exc:
         raise fail(str(exc)) from None
     summary = _run(plan, out, workers, scheduler, resume)
-    files = _report(out)
+    try:
+        files = _report(out)
+    except (AnalysisError, OSError) as exc:
+        raise fail(str(exc) if isinstance(exc, AnalysisError) else f"cannot write the report in {out}: "
+                   f"{exc.strerror or exc}") from None
     emit(fmt, {**summary, "report": str(out / "report.md"), "figures": sorted(files)}, lambda: _table(summary))
 
 
@@ -88,6 +92,9 @@ def _run(plan, out: Path, workers: int, scheduler: Optional[str], resume: bool) 
             summary = run(plan, out, workers, scheduler, resume, advance)
     except AnalysisError as exc:
         raise fail(str(exc)) from None
+    except OSError as exc:
+        raise fail(f"cannot write the sweep folder {out}: {exc.strerror or exc}"
+                   + (f" ({exc.filename})" if exc.filename else "")) from None
     except KeyboardInterrupt:
         raise fail(f"interrupted; the finished batches are in {out}/parts: add --resume to continue", 130) from None
     from mechsyn.sweep.store import read_results
@@ -127,6 +134,8 @@ def sweep_report(
         names = _report(folder)
     except AnalysisError as exc:
         raise fail(str(exc)) from None
+    except OSError as exc:
+        raise fail(f"cannot write the report in {folder}: {exc.strerror or exc}") from None
     say("", "", f"wrote {folder}/report.md and {len(names)} figures")
 
 

@@ -30,20 +30,83 @@ def require_extra() -> None:
         raise SweepError(f"sweeps need {' and '.join(missing)}, the optional extra: {EXTRA}")
 
 
+SCHEDULER_TIMEOUT = 10.0  # s: the whole exchange with a --scheduler before any work (connect and handshake)
+
+
+def check_scheduler(address: str, timeout: float | None = None) -> dict:
+    """The identity of the Dask scheduler at `address` (tcp:// or tls://), asked with one bounded call.
+
+    Dask's Client bounds the TCP connect only: a server that accepts and never speaks would hold it for
+    ever. This asks the scheduler its identity under one asyncio deadline. SweepError names the address and
+    the cause: a malformed address, no answer in `timeout` s, not a Dask scheduler, no workers."""
+    import asyncio
+    from urllib.parse import urlsplit
+
+    try:
+        parts = urlsplit(address)
+        ok = parts.scheme in ("tcp", "tls") and parts.hostname and parts.port is not None and not parts.path
+    except ValueError:
+        ok = False
+    if not ok:
+        raise SweepError(f"--scheduler {address}: not a scheduler address; give tcp://HOST:PORT (or tls://HOST:PORT)")
+
+    async def identity() -> dict:
+        from distributed.core import rpc
+
+        r = rpc(address)
+        try:
+            return await r.identity()
+        finally:
+            await r.close_rpc()
+
+    try:
+        timeout = SCHEDULER_TIMEOUT if timeout is None else timeout
+        ident = asyncio.run(asyncio.wait_for(identity(), timeout))
+    except (TimeoutError, asyncio.TimeoutError):
+        raise SweepError(f"--scheduler {address}: no answer as a Dask scheduler within {timeout:g} s (nothing "
+                         "listening, or a server that is not Dask's)") from None
+    except OSError as exc:
+        raise SweepError(f"--scheduler {address}: cannot connect ({exc.strerror or exc})") from None
+    except Exception as exc:  # noqa: BLE001 - whatever a foreign server's bytes make of Dask's decoder
+        raise SweepError(f"--scheduler {address}: the server there does not speak Dask's protocol "
+                         f"({type(exc).__name__})") from None
+    if not isinstance(ident, dict) or ident.get("type") != "Scheduler":
+        raise SweepError(f"--scheduler {address}: the server there is not a Dask scheduler")
+    if not ident.get("workers"):
+        raise SweepError(f"--scheduler {address}: the scheduler has no workers; start some with "
+                         f"`dask worker {address}` (each needs mechsyn installed)")
+    return ident
+
+
 def run(plan: Plan, folder: Path, workers: int = 2, scheduler: Optional[str] = None, resume: bool = False,
         progress: Optional[Callable[[int, int], None]] = None) -> dict:
     """Run (or resume) the sweep into `folder`; {"designs", "batches", "skipped", "errors", "results"}."""
     require_extra()
     manifest = plan.manifest()
+    created = not folder.exists() or (folder.is_dir() and not any(folder.iterdir()))
     store.prepare(folder, manifest, resume)
+    with store.Lock(folder):  # a second writer is refused here, before anything of the first is touched
+        try:
+            store.prepare(folder, manifest, True)  # again under the lock: the folder is this sweep's
+            return _run_locked(plan, folder, manifest, workers, scheduler, progress)
+        except BaseException:
+            store.discard_if_empty(folder, created)
+            raise
+
+
+def _run_locked(plan: Plan, folder: Path, manifest: dict, workers: int, scheduler: Optional[str],
+                progress: Optional[Callable[[int, int], None]]) -> dict:
     sch = store.schema(plan.fields, COLUMNS[plan.analysis], manifest)
     batches = plan.batches()
-    todo = [k for k, (lo, hi) in enumerate(batches) if not store.part_done(folder, k, hi - lo)]
-    done_designs = sum(hi - lo for k, (lo, hi) in enumerate(batches) if k not in set(todo))
+    tag = manifest["values_sha256"]
+    done = {k for k, (lo, hi) in enumerate(batches)
+            if store.part_done(folder, k, lo, hi, tag, plan.values[lo:hi], plan.fields)}
+    todo = [k for k in range(len(batches)) if k not in done]
+    done_designs = sum(hi - lo for k, (lo, hi) in enumerate(batches) if k in done)
     report = progress or (lambda done, total: None)
     report(done_designs, len(plan.values))
     if todo:
-        _compute(plan, folder, todo, sch, workers, scheduler, done_designs, report, manifest["values_sha256"][:12])
+        _compute(plan, folder, todo, sch, workers, scheduler, done_designs, report, tag)
     out = store.combine(folder, len(batches), sch)
     return {"designs": len(plan.values), "batches": len(batches), "skipped": len(batches) - len(todo),
             "results": str(out)}
@@ -59,8 +122,9 @@ def _compute(plan: Plan, folder: Path, todo: list[int], sch, workers: int, sched
     batches = plan.batches()
     try:
         if scheduler:
+            check_scheduler(scheduler)
             try:
-                client = Client(scheduler, timeout="10s")
+                client = Client(scheduler, timeout=f"{SCHEDULER_TIMEOUT:g}s")
             except (OSError, TimeoutError) as exc:
                 raise SweepError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
         else:
@@ -77,11 +141,17 @@ def _compute(plan: Plan, folder: Path, todo: list[int], sch, workers: int, sched
             for k in todo:
                 lo, hi = batches[k]
                 fut = client.submit(rows, base, paths, plan.fields, plan.values[lo:hi], lo, plan.analysis,
-                                    plan.source, key=f"mechsyn-sweep-{tag}-{k:06d}", pure=False)
+                                    plan.source, key=f"mechsyn-sweep-{tag[:12]}-{k:06d}", pure=False)
                 futures[fut] = k
             for fut in as_completed(futures):
                 k = futures[fut]
-                store.write_part(folder, k, fut.result(), sch)
+                try:
+                    part = fut.result()
+                except Exception as exc:  # noqa: BLE001 - a task that fails on the cluster (rows() never raises)
+                    where = f"--scheduler {scheduler}" if scheduler else "the local Dask cluster"
+                    raise SweepError(f"{where}: batch {k} failed on a worker ({type(exc).__name__}: {exc}); do the "
+                                     f"workers have mechsyn installed ({EXTRA})?") from None
+                store.write_part(folder, k, part, sch, tag)
                 done += batches[k][1] - batches[k][0]
                 report(done, len(plan.values))
     finally:
