@@ -221,3 +221,68 @@ def test_write_folder_swap_is_not_fooled_by_a_slow_racer(tmp_path):
         write_folder(target, {"result.json": "{}", "slow.png": lambda p: (time.sleep(0.3), p.write_text("f"))})
     th.join()
     assert sorted(p.name for p in target.iterdir()) == ["theirs.txt"]
+
+
+# --- hostile but valid input: clear errors, well-formed files, no log in the working folder -------------
+
+
+def _variant(tmp_path, src, old, new, name="v.yaml"):
+    text = src.read_text()
+    assert old in text, old
+    p = tmp_path / name
+    p.write_text(text.replace(old, new))
+    return p
+
+
+def test_export_strips_characters_xml_cannot_hold(tmp_path):
+    import xml.etree.ElementTree as ET
+
+    spec = _variant(tmp_path, RRR, "name: reactionless-3rrr", 'name: "a\\x01b\\u0000c\\ufffed\\x85e\\x1b[31m"')
+    out = tmp_path / "m.xml"
+    assert run_cli("export", str(spec), "-o", str(out)).exit_code == 0
+    assert ET.parse(out).getroot().get("model").startswith("abcde")
+
+
+def test_pose_outside_the_supported_range_is_refused():
+    r = run_cli("dof", str(RPR), "--pose", "1e308,1e308,0")
+    assert r.exit_code == 2 and "supported range" in r.stderr and "Traceback" not in r.output
+
+
+def test_synthesis_target_on_a_zero_length_spring_is_refused_for_every_vary():
+    for vary in ("springs", "anchors", "all"):
+        r = run_cli("synthesize", str(RPR), "--stable", "0,0,0", "--stable", "2.5,1.0,0", "--vary", vary)
+        assert r.exit_code == 2 and "length" in r.stderr and "Traceback" not in r.output, (vary, r.output)
+
+
+@pytest.mark.parametrize("old, new, words", [
+    ("inertia: 0.0833333", "inertia: 0.0", "inertia > 0"),
+    ("stiffness: 10.0", "stiffness: 1.0e12", "unstable"),
+])
+def test_check_mujoco_on_extreme_spring_specs_ends_clearly_and_writes_no_log(tmp_path, monkeypatch, old, new, words):
+    pytest.importorskip("mujoco")
+    spec = _variant(tmp_path, RPR, old, new)
+    monkeypatch.chdir(tmp_path)
+    r = run_cli("check-mujoco", str(spec), "--check")
+    assert r.exit_code == 2 and words in r.stderr and "Traceback" not in r.output, r.output
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
+
+
+def test_check_mujoco_work_is_bounded(tmp_path, monkeypatch):
+    pytest.importorskip("mujoco")
+    from mechsyn.export import mujoco_check
+
+    monkeypatch.setattr(mujoco_check, "MAX_STEPS", 20_000)
+    spec = _variant(tmp_path, RPR, "stiffness: 10.0", "stiffness: 1.0e-9")
+    r = run_cli("check-mujoco", str(spec))
+    assert r.exit_code == 2 and "MuJoCo steps" in r.stderr
+
+
+def test_check_mujoco_with_masses_mujoco_cannot_integrate(tmp_path, monkeypatch):
+    pytest.importorskip("mujoco")
+    text = RRR.read_text().replace("mass: 0.5}", "mass: 1.0e-12}").replace("mass: 0.6", "mass: 1.0e-12")
+    spec = tmp_path / "light.yaml"
+    spec.write_text(text)
+    monkeypatch.chdir(tmp_path)
+    r = run_cli("check-mujoco", str(spec), "--check")
+    assert r.exit_code == 2 and "MuJoCo" in r.stderr and "Traceback" not in r.output
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()

@@ -7,6 +7,7 @@ from typing import Optional
 
 import typer
 
+from mechsyn.limits import MAX_ANGLE, MAX_COORDINATE
 from mechsyn.cli.common import (FORCE_OPTION, FORMAT_OPTION, OUT_OPTION, SPECS_ARGUMENT, Format, check_failed,
                                 check_out, emit, fail, load_each, write_out)
 
@@ -20,6 +21,9 @@ def _pose(text: str | None):
         vals = ()
     if len(vals) != 3 or not all(abs(v) < float("inf") for v in vals):
         raise fail(f"--pose takes three finite numbers X,Y,PHI (m, m, rad), got {text!r}")
+    if max(abs(vals[0]), abs(vals[1])) > MAX_COORDINATE or abs(vals[2]) > MAX_ANGLE:
+        raise fail(f"--pose {text}: outside mechsyn's supported range (|x|, |y| <= {MAX_COORDINATE:g} m, "
+                   f"|phi| <= {MAX_ANGLE:g} rad)")
     return vals
 
 

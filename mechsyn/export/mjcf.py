@@ -37,6 +37,7 @@ error, so every equality gets SOLREF (time constant 2 time steps, critical dampi
 from __future__ import annotations
 
 import math
+import re
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 
@@ -64,8 +65,20 @@ class Exported:
     actuated: list[str]
 
 
+# Characters XML 1.0 cannot hold at all (C0 controls but tab and newlines, surrogates, U+FFFE, U+FFFF);
+# ElementTree writes them raw, which makes the file not well-formed.
+_NOT_XML = re.compile("[^\t\n\r\x20-\ud7ff\ue000-\ufffd\U00010000-\U0010ffff]")
+
+
+def xml_text(text: str) -> str:
+    """`text` fit for an XML attribute: control characters (C0 and C1) and non-characters removed."""
+    from mechsyn.report.text import clean
+
+    return _NOT_XML.sub("", clean(text))
+
+
 def _root(name: str, timestep: float) -> tuple[ET.Element, ET.Element]:
-    root = ET.Element("mujoco", model=name)
+    root = ET.Element("mujoco", model=xml_text(name))
     ET.SubElement(root, "compiler", angle="radian", inertiafromgeom="false", autolimits="true")
     ET.SubElement(root, "option", timestep=repr(timestep), gravity="0 0 0", integrator="implicitfast")
     default = ET.SubElement(root, "default")

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import importlib.util
 import math
+from contextlib import contextmanager
 
 import numpy as np
 
@@ -37,6 +38,59 @@ PERTURBATION = 1e-3  # frame lengths
 TOLERANCE = 1e-6  # frame lengths
 LEAVE = 100.0  # a saddle has left when it is this many perturbations away
 MAX_TIME = 600.0  # s of simulated time per equilibrium, at most
+
+
+MAX_STEPS = 1_000_000  # MuJoCo steps per check, all runs together: a bound on the work of extreme specs
+
+
+class _Budget:
+    """Counts MuJoCo steps against MAX_STEPS (AnalysisError past it)."""
+
+    def __init__(self) -> None:
+        self.steps = 0
+
+    def take(self, n: int) -> None:
+        self.steps += n
+        if self.steps > MAX_STEPS:
+            raise AnalysisError(f"check-mujoco: more than {MAX_STEPS:,} MuJoCo steps; the model's time scales are "
+                                "too far apart for its fixed time step (extreme masses, inertias or stiffnesses)")
+
+
+@contextmanager
+def _mujoco_warnings():
+    """MuJoCo's warnings collected in a list, instead of appended to MUJOCO_LOG.TXT in the working folder."""
+    import mujoco
+
+    seen: list[str] = []
+    previous = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(seen.append)
+    try:
+        yield seen
+    finally:
+        mujoco.set_mju_user_warning(previous)
+
+
+def _model(xml: str):
+    """MjModel of exported XML; AnalysisError with MuJoCo's reason when MuJoCo refuses it."""
+    import mujoco
+
+    try:
+        return mujoco.MjModel.from_xml_string(xml)
+    except ValueError as exc:
+        reason = (str(exc).strip().splitlines() or ["no reason given"])[0]
+        hint = " (masses or inertias below MuJoCo's minimum?)" if "mass" in reason or "inertia" in reason else ""
+        raise AnalysisError(f"MuJoCo refuses the exported model: {reason}{hint}") from None
+
+
+def _stable(m, d, what: str) -> None:
+    """AnalysisError when MuJoCo flagged the run unstable (Nan, Inf or huge accelerations)."""
+    import mujoco
+
+    bad = d.warning[mujoco.mjtWarning.mjWARN_BADQACC]
+    if bad.number > 0:
+        raise AnalysisError(f"MuJoCo: the {what} run is unstable (Nan, Inf or huge value in the accelerations, "
+                            f"{bad.number} times, at t = {d.time:.4g} s with time step {m.opt.timestep:g} s); no check "
+                            "can be made of this spec at that step")
 
 
 def require_mujoco() -> None:
@@ -63,7 +117,7 @@ def _set_qpos(m, d, values: dict[str, float]) -> None:
 # --- 3-RRR -----------------------------------------------------------------------------------------
 
 
-def _run_rrr(spec, design: str, motion, timestep: float, base_mass: float | None) -> dict:
+def _run_rrr(spec, design: str, motion, timestep: float, base_mass: float | None, budget: _Budget) -> dict:
     import mujoco
 
     from mechsyn.balance.counterrotation import designs, rotors_for
@@ -72,7 +126,7 @@ def _run_rrr(spec, design: str, motion, timestep: float, base_mass: float | None
     from mechsyn.model.three_rrr import ThreeRRRModel
 
     exported = three_rrr(spec, design, "free", base_mass)
-    m = mujoco.MjModel.from_xml_string(exported.xml)
+    m = _model(exported.xml)
     m.opt.timestep = timestep
     for k in range(m.neq):  # keep the constraints' time constant at two steps
         m.eq_solref[k, 0] = 2 * timestep
@@ -93,6 +147,7 @@ def _run_rrr(spec, design: str, motion, timestep: float, base_mass: float | None
     # no contacts or limits: the constraint rows are the equalities', the same at every step
     rows = np.flatnonzero(np.isin(d.efc_id[:d.nefc], connect) & (d.efc_type[:d.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY))
     steps = int(round((t[-1] + SETTLE) / timestep))
+    budget.take(steps)
     times = np.arange(steps) * timestep
     targets = np.column_stack([np.interp(times, t, theta[:, i]) for i in range(3)])
     base = np.empty((steps, 4))
@@ -103,6 +158,7 @@ def _run_rrr(spec, design: str, motion, timestep: float, base_mass: float | None
         base[n] = d.qpos[[0, 1, 3, 6]]
         if rows.size:
             viol[n] = np.max(np.abs(d.efc_pos[rows]))
+    _stable(m, d, design)
     disp = float(np.max(np.hypot(base[:, 0] - base0[0], base[:, 1] - base0[1])))
     rot = float(np.max(np.abs(2.0 * np.arctan2(base[:, 3], base[:, 2]))))
     return {"max_base_displacement": disp, "max_base_rotation": rot, "loop_violation": float(viol.max())}
@@ -117,31 +173,41 @@ def check_three_rrr(spec, design: str = "counterrotation", base_mass: float | No
     if design not in ("counterrotation", "trajectory"):
         raise AnalysisError(f"--design {design}: the check compares a balanced design (counterrotation or "
                             "trajectory) with the original")
-    from mechsyn.export.trajectory import SAMPLES, motion as planned
+    from mechsyn.export.trajectory import motion as planned
 
     dt = timestep or TIMESTEP_RRR
     motion = planned(spec, design)
     out = {}
-    for step, key in ((dt, None), (dt / 2, "refined")):
-        orig = _run_rrr(spec, "original", motion, step, base_mass)
-        bal = _run_rrr(spec, design, motion, step, base_mass)
-        r = {"original": {k: orig[k] for k in ("max_base_displacement", "max_base_rotation")},
-             "balanced": {k: bal[k] for k in ("max_base_displacement", "max_base_rotation")},
-             "loop_violation": max(orig["loop_violation"], bal["loop_violation"]),
-             "displacement_ratio": bal["max_base_displacement"] / orig["max_base_displacement"]
-             if orig["max_base_displacement"] > 0 else 0.0,
-             "rotation_ratio": bal["max_base_rotation"] / orig["max_base_rotation"]
-             if orig["max_base_rotation"] > 0 else 0.0,
-             "timestep": step}
-        if key is None:
-            out.update(r)
-        else:
-            out[key] = r
-    import mujoco
+    budget = _Budget()
+    with _mujoco_warnings() as seen:
+        for step, key in ((dt, None), (dt / 2, "refined")):
+            orig = _run_rrr(spec, "original", motion, step, base_mass, budget)
+            bal = _run_rrr(spec, design, motion, step, base_mass, budget)
+            _collect(out, key, orig, bal, step)
+    out["mujoco_warnings"] = seen
+    return _finish_rrr(spec, design, base_mass, motion, out)
 
+
+def _collect(out: dict, key: str | None, orig: dict, bal: dict, step: float) -> None:
+    r = {"original": {k: orig[k] for k in ("max_base_displacement", "max_base_rotation")},
+         "balanced": {k: bal[k] for k in ("max_base_displacement", "max_base_rotation")},
+         "loop_violation": max(orig["loop_violation"], bal["loop_violation"]),
+         "displacement_ratio": bal["max_base_displacement"] / orig["max_base_displacement"]
+         if orig["max_base_displacement"] > 0 else 0.0,
+         "rotation_ratio": bal["max_base_rotation"] / orig["max_base_rotation"]
+         if orig["max_base_rotation"] > 0 else 0.0,
+         "timestep": step}
+    if key is None:
+        out.update(r)
+    else:
+        out[key] = r
+
+
+def _finish_rrr(spec, design: str, base_mass: float | None, motion, out: dict) -> dict:
     from mechsyn.export.mjcf import three_rrr
+    from mechsyn.export.trajectory import SAMPLES
 
-    m = mujoco.MjModel.from_xml_string(three_rrr(spec, design, "free", base_mass).xml)
+    m = _model(three_rrr(spec, design, "free", base_mass).xml)
     out["settings"] = _settings(m, {"duration": float(motion[0][-1] + SETTLE), "servo_targets": "joint angles of the "
                                     f"motion, {SAMPLES} samples, linear interpolation",
                                     "base_mass": float(m.body_mass[1])})
@@ -154,14 +220,15 @@ def check_three_rrr(spec, design: str = "counterrotation", base_mass: float | No
 def check_spring(spec, timestep: float | None = None) -> dict:
     """Damped MuJoCo runs from near every equilibrium (module docstring)."""
     require_mujoco()
-    import mujoco
-
-    from mechsyn.export.mjcf import TIMESTEP_RPR, spring_legs, spring_rpr
+    from mechsyn.export.mjcf import TIMESTEP_RPR, spring_rpr
     from mechsyn.model.spring_rpr import SpringRPRModel
     from mechsyn.statics.equilibria import equilibria
     from mechsyn.statics.normalize import normalized
 
     model = SpringRPRModel.from_spec(spec)
+    if not model.inertia > 0:
+        raise AnalysisError("mechanism.platform.inertia: check-mujoco needs a platform inertia > 0 (with none the "
+                            "platform's rotation has no dynamics for MuJoCo to integrate)")
     _, frame = normalized(model)
     ell = float(frame.ell)
     from_spec = bool(np.any(model.damping > 0))
@@ -180,41 +247,54 @@ def check_spring(spec, timestep: float | None = None) -> dict:
             c, rate = _pose_damping(model, math.sqrt(float(np.mean(model.stiffness)) / model.mass)), None
         plans.append((q_eq, c, min(MAX_TIME, 15.0 / rate) if rate and rate > 0 else MAX_TIME))
     runs = {}
-    for step, key in ((dt, "equilibria"), (dt / 2, "refined")):
-        m = mujoco.MjModel.from_xml_string(xml)
-        m.opt.timestep = step
-        for k in range(m.neq):
-            m.eq_solref[k, 0] = 2 * step
-        rows = []
-        for i, (e, (q_eq, c, limit)) in enumerate(zip(result.equilibria, plans)):
-            m.dof_damping[:3] = c  # the pose joints x, y, phi come first
-            direction = _direction(model, q_eq, e.stable, ell)
-            start = q_eq + PERTURBATION * ell * direction
-            d = mujoco.MjData(m)
-            _set_qpos(m, d, spring_legs(model, start))
-            mujoco.mj_forward(m, d)
-            eps = PERTURBATION * ell
-            dist, t_done = _distance(d, q_eq, ell), None
-            while d.time < limit:
-                mujoco.mj_step(m, d, 100)
-                dist = _distance(d, q_eq, ell)
-                if e.stable and dist <= TOLERANCE * ell and np.max(np.abs(d.qvel[:3])) <= TOLERANCE * ell:
-                    t_done = d.time
-                    break
-                if not e.stable and dist >= LEAVE * eps:
-                    t_done = d.time
-                    break
-            rows.append({"index": i, "stable": bool(e.stable), "settled": t_done is not None, "distance": dist,
-                         "time": float(d.time), "pose_damping": [float(v) for v in c]})
-        runs[key] = rows
-    m = mujoco.MjModel.from_xml_string(xml)
+    budget = _Budget()
+    with _mujoco_warnings() as seen:
+        for step, key in ((dt, "equilibria"), (dt / 2, "refined")):
+            runs[key] = _spring_runs(model, result, plans, xml, step, ell, budget)
+    m = _model(xml)
     settings = _settings(m, {"spring_damping": [float(c) for c in model.damping],
                              "damping_source": "the spec's springs" if from_spec else
                              "the pose joints, per equilibrium (pose_damping: N s/m, N s/m, N m s), for this check only",
                              "perturbation": PERTURBATION * ell, "tolerance": TOLERANCE * ell, "max_time": MAX_TIME,
                              "distance": "sqrt(dx^2 + dy^2 + (l dphi)^2), m", "frame_length": ell})
     return {"mechanism": spec.name, "equilibria": runs["equilibria"], "settings": settings,
-            "refined": {"equilibria": runs["refined"], "timestep": dt / 2}}
+            "refined": {"equilibria": runs["refined"], "timestep": dt / 2}, "mujoco_warnings": seen}
+
+
+def _spring_runs(model, result, plans, xml: str, step: float, ell: float, budget: _Budget) -> list[dict]:
+    """One damped run from near each equilibrium at time step `step`."""
+    import mujoco
+
+    from mechsyn.export.mjcf import spring_legs
+
+    m = _model(xml)
+    m.opt.timestep = step
+    for k in range(m.neq):
+        m.eq_solref[k, 0] = 2 * step
+    rows = []
+    for i, (e, (q_eq, c, limit)) in enumerate(zip(result.equilibria, plans)):
+        m.dof_damping[:3] = c  # the pose joints x, y, phi come first
+        direction = _direction(model, q_eq, e.stable, ell)
+        start = q_eq + PERTURBATION * ell * direction
+        d = mujoco.MjData(m)
+        _set_qpos(m, d, spring_legs(model, start))
+        mujoco.mj_forward(m, d)
+        eps = PERTURBATION * ell
+        dist, t_done = _distance(d, q_eq, ell), None
+        while d.time < limit:
+            budget.take(100)
+            mujoco.mj_step(m, d, 100)
+            dist = _distance(d, q_eq, ell)
+            if e.stable and dist <= TOLERANCE * ell and np.max(np.abs(d.qvel[:3])) <= TOLERANCE * ell:
+                t_done = d.time
+                break
+            if not e.stable and dist >= LEAVE * eps:
+                t_done = d.time
+                break
+        _stable(m, d, f"equilibrium {i}")
+        rows.append({"index": i, "stable": bool(e.stable), "settled": t_done is not None, "distance": dist,
+                     "time": float(d.time), "pose_damping": [float(v) for v in c]})
+    return rows
 
 
 def _distance(d, q_eq: np.ndarray, ell: float) -> float:

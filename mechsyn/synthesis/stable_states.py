@@ -423,14 +423,16 @@ def request_of(model: SpringRPRModel, targets, vary: str, margin: float | None, 
     req = Request(Q, vary, d["margin"] if margin is None else float(margin), only,
                   tuple(stiffness) if stiffness else d["stiffness"], tuple(free_length) if free_length else d["free_length"],
                   d["anchor_box"] if anchor_box is None else float(anchor_box))
-    if vary == "springs":
-        l = model.lengths(Q)
-        ell = frame_of(model).ell
-        bad = np.argwhere(l < MIN_LENGTH * ell)
-        if bad.size:
-            j, i = bad[0]
+    l = model.lengths(Q)
+    bad = np.argwhere(~(l >= MIN_LENGTH * frame_of(model).ell))
+    if bad.size:
+        j, i = bad[0]
+        if vary == "springs":
             raise Infeasible(f"target {j + 1}: spring {i + 1} would have length {l[j, i]:.3g} m (its anchors meet): "
                              "no spring can hold a platform there; move the target or let the anchors vary")
+        raise Infeasible(f"target {j + 1}: spring {i + 1} has length {l[j, i]:.3g} m there with the spec's anchors, "
+                         "where the search starts (the potential is not smooth at a zero-length spring); move the "
+                         "target, or start from other anchors in the spec")
     for name, (lo, hi) in (("stiffness", req.stiffness), ("free_length", req.free_length)):
         if not 0 < lo < hi:
             raise Infeasible(f"synthesis.bounds.{name}: need 0 < low < high (got [{lo:g}, {hi:g}])")
@@ -447,9 +449,13 @@ def request_of(model: SpringRPRModel, targets, vary: str, margin: float | None, 
 
 def run(model: SpringRPRModel, req: Request, accept) -> Outcome:
     ell = frame_of(model).ell
-    if req.vary == "springs":
-        return synthesize_springs(model, req, ell, accept)
-    return synthesize_nonlinear(model, req, ell, accept)
+    try:
+        if req.vary == "springs":
+            return synthesize_springs(model, req, ell, accept)
+        return synthesize_nonlinear(model, req, ell, accept)
+    except np.linalg.LinAlgError as exc:  # a design the search reached where the Hessian is not finite
+        raise Infeasible(f"the search met a design it cannot evaluate ({exc}: a spring of zero length at a "
+                         "target?); narrow synthesis.bounds or move the targets") from None
 
 
 
