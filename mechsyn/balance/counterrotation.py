@@ -19,7 +19,7 @@ import numpy as np
 
 from mechsyn.balance.bodies import Body, Rotor
 from mechsyn.balance.design import (Infeasible, LegDesign, arm_warnings, design_leg, original_bodies,
-                                    platform_replacement)
+                                    platform_replacement, verdict)
 from mechsyn.balance.shaking import shaking
 from mechsyn.errors import AnalysisError, require_spec
 from mechsyn.balance.cost import cost
@@ -56,6 +56,7 @@ class CounterRotationResult:
     layout: str
     legs: list[LegResult]
     platform_replacement: dict
+    verdict: dict  # reactionless or not, and why (`mechsyn.balance.design.verdict`)
     added_mass: float
     added_inertia: float
     verification: dict
@@ -187,6 +188,9 @@ def counterrotation(spec: Spec, samples: int = 401) -> CounterRotationResult:
     costs, tau, tau0 = cost(model, legs, rotors, torque_basis(model, traj, motion))
     series.update(torque=tau.T, torque_original=tau0.T)
     mob = analyse(balanced_topology(model, legs, model.home, True), spec.name, "3rrr (balanced)", "home")
+    pr = platform_replacement(model)
+    judged = verdict(pr, summary["ratio"], "shaking force and moment, balanced/original")
+    warnings = ([] if judged["reactionless"] else [f"not reactionless: {judged['reason']}"]) + arm_warnings(model, legs)
     results = [LegResult(base=leg.base, d1=leg.d1, d2=leg.d2, m1=leg.m1, m4=leg.m4, coefficients=leg.coefficients,
                          bodies=leg.bodies, rotors=r, tip=leg.tip, link_lengths=leg.link_lengths,
                          counterweights=leg.counterweights)
@@ -196,12 +200,13 @@ def counterrotation(spec: Spec, samples: int = 401) -> CounterRotationResult:
         method="counterrotation",
         layout=LAYOUT,
         legs=results,
-        platform_replacement=platform_replacement(model),
+        platform_replacement=pr,
+        verdict=judged,
         added_mass=float(sum(leg.m1 + leg.m4 for leg in legs)),
         added_inertia=float(sum(r.inertia for rs in rotors for r in rs)),
         verification=summary,
         mobility={"gruebler": mob.gruebler, "numeric": mob.numeric, "agree": mob.agree},
         cost=costs,
-        warnings=arm_warnings(model, legs),
+        warnings=warnings,
         samples={key: np.asarray(v).tolist() for key, v in series.items()},
     )

@@ -190,6 +190,45 @@ def platform_replacement(model: ThreeRRRModel) -> dict:
     }
 
 
+# A design is reactionless when its own verification (explicit bodies, the real platform) leaves at most this
+# ratio of the original's shaking: a satisfied design leaves round-off (~1e-16 to 1e-13 on the shipped
+# specs); a platform that is not three point masses at its joints leaves 1e-3 or more.
+REACTIONLESS_RATIO = 1e-9
+
+
+def verdict(pr: dict | None, ratio: float, what: str) -> dict:
+    """{"reactionless", "reason", "limit"}: the design is reactionless, or why not (platform replacement `pr`
+    when it matters, None when the method accounts for the platform; `ratio` of the verification, `what`
+    names it)."""
+    reasons = []
+    if pr is not None and not pr["satisfied"]:
+        offset = math.hypot(*pr["com_offset"])
+        parts = ([f"COM {offset:.3g} m from their centroid"] if offset > 0 else []) + (
+            [f"inertia {pr['inertia_platform']:.4g} kg m^2 against {pr['inertia_point_masses']:.4g} for the point "
+             "masses"] if pr["inertia_mismatch"] != 0 else [])
+        reasons.append("the platform is not equivalent to three point masses at its joints (" + "; ".join(parts) + ")")
+    if not ratio <= REACTIONLESS_RATIO:
+        reasons.append(f"its own verification leaves {ratio:.3g} times the original's shaking ({what}; limit "
+                       f"{REACTIONLESS_RATIO:g})")
+    return {"reactionless": not reasons, "reason": "; ".join(reasons), "limit": REACTIONLESS_RATIO}
+
+
+def require_replaceable(model: ThreeRRRModel, method: str) -> None:
+    """AnalysisError when no choice of the free parameters can make `method` reactionless for this platform
+    (asked before an optimisation searches)."""
+    from mechsyn.errors import AnalysisError
+
+    pr = platform_replacement(model)
+    offset = math.hypot(*pr["com_offset"])
+    if method == "counterrotation" and not pr["satisfied"]:
+        raise AnalysisError(f"mechanism.platform: {verdict(pr, 0.0, '')['reason']}, so no counterrotation design is "
+                            "reactionless; make the platform's mass sit at its joints (inertia m r^2, COM at their "
+                            "centroid) or use --method trajectory")
+    if method == "trajectory" and offset > 1e-9 * float(np.max(np.abs(model.platform))):
+        raise AnalysisError(f"mechanism.platform.com: the platform COM is {offset:.3g} m from the centroid of its "
+                            "joints, so the mechanism's COM moves and no orientation law removes the shaking force")
+
+
 ARM_WARNING = 3.0  # warn when a counterweight link is longer than this many times the leg's longest link
 
 

@@ -334,6 +334,10 @@ def optimized(spec: Spec, method: str = "counterrotation", objective: str | None
     from mechsyn.balance.trajectory import plan
     from mechsyn.spec.loader import dump_spec
 
+    from mechsyn.balance.design import require_replaceable
+    from mechsyn.model.three_rrr import ThreeRRRModel
+
+    require_replaceable(ThreeRRRModel.from_spec(spec), method)  # before any search
     chosen, block = optimize(spec, method, objective, progress)
     result = counterrotation(chosen, samples=samples) if method == "counterrotation" else plan(chosen, samples=samples)
     return {"result": result, "optimization": block, "spec": dump_spec(chosen)}

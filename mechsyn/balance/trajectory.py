@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mechsyn.balance.counterrotation import LAYOUT, designs, path_of
-from mechsyn.balance.design import LegDesign, arm_warnings, original_bodies, platform_replacement
+from mechsyn.balance.design import LegDesign, arm_warnings, original_bodies, platform_replacement, verdict
 from mechsyn.balance.cost import cost
 from mechsyn.balance.shaking import shaking
 from mechsyn.balance.torques import torque_basis
@@ -45,6 +45,7 @@ class TrajectoryResult:
     layout: str
     legs: list[dict]
     platform_replacement: dict
+    verdict: dict  # reactionless or not, and why (`mechsyn.balance.design.verdict`)
     added_mass: float
     invariant: dict
     invariant_drift: float
@@ -166,12 +167,16 @@ def plan(spec: Spec, samples: int = 401) -> TrajectoryResult:
     }
     rates = np.column_stack([motion.dth1, motion.dth2])
     costs, tau, tau0 = cost(model, legs, [[], [], []], torque_basis(model, planned, motion))
+    # the plan accounts for the platform's inertia; its COM offset was refused above
+    judged = verdict(None, verification["ratio"], "shaking moment, planned/normal motion")
+    warnings = ([] if judged["reactionless"] else [f"not reactionless: {judged['reason']}"]) + arm_warnings(model, legs)
     return TrajectoryResult(
         mechanism=spec.name,
         method="trajectory",
         layout=LAYOUT,
         legs=[_leg_dict(leg) for leg in legs],
         platform_replacement=pr,
+        verdict=judged,
         added_mass=float(sum(leg.m1 + leg.m4 for leg in legs)),
         invariant={"C": C, "weights_A": weights[:3].tolist(), "weights_D": weights[3:].tolist(),
                    "platform_inertia_correction": dI},
@@ -179,7 +184,7 @@ def plan(spec: Spec, samples: int = 401) -> TrajectoryResult:
         phi_end=float(q[-1, 2]),
         verification=verification,
         cost=costs,
-        warnings=arm_warnings(model, legs),
+        warnings=warnings,
         samples={"t": t.tolist(), "x": q[:, 0].tolist(), "y": q[:, 1].tolist(), "phi": q[:, 2].tolist(),
                  "phi_normal": phi_n.tolist(), "theta": theta_all.T.tolist(), "theta_rate": rates.T.tolist(),
                  "shaking_moment": m.tolist(), "normal_shaking_moment": mn.tolist(),

@@ -94,10 +94,20 @@ def equilibria_report(result: dict[str, Any], figures: list[tuple[str, str]], su
     return "\n".join(lines) + "\n"
 
 
+def _verdict_lines(result: dict[str, Any]) -> list[str]:
+    """The design's verdict first: reactionless, or not and why."""
+    v = result["verdict"]
+    if v["reactionless"]:
+        return [f"**Reactionless**: its own verification leaves {result['verification']['ratio']:.3g} times the "
+                f"original's shaking (limit {v['limit']:g}).", ""]
+    return [f"**Not reactionless**: {v['reason']}.", ""]
+
+
 def balance_report(result: dict[str, Any], figures: list[tuple[str, str]]) -> str:
     """report.md for `mechsyn balance --method counterrotation`: the workshop's design table."""
     v, pr = result["verification"], result["platform_replacement"]
     lines = [f"# Reactionless design of {result['mechanism']} (counter-rotations)", "",
+             *_verdict_lines(result),
              f"Layout: {result['layout']}.", "",
              "Positions of bodies are given as (alpha, beta): COM = O_i + alpha b1 + beta b2, with b1 along the "
              "proximal link and b2 along the distal link (m). Inertias about each body's COM.", "",
@@ -305,6 +315,7 @@ def trajectory_report(result: dict[str, Any], figures: list[tuple[str, str]], an
     v, inv = result["verification"], result["invariant"]
     s = result["samples"]
     lines = [f"# Momentum-preserving motion of {result['mechanism']} (no counter-rotations)", "",
+             *_verdict_lines(result),
              f"Layout of the balanced legs: {result['layout']}.", "",
              "The orientation phi holds G = sum_i (A_i theta_i + D_i theta_(i+3)) + dI phi at its start value, "
              f"C = {num(inv['C'], '.12g')}, with dI = {num(inv['platform_inertia_correction'], '.6g')} kg m^2 (platform inertia "

@@ -151,7 +151,8 @@ def balance_table(result: dict[str, Any]):
     rotors = all(leg.get("rotors") for leg in result["legs"])
     caption = "A, D, E: angular-momentum coefficients (kg m^2)" + (
         "; rotor a geared to the proximal link, rotor b to link 4 (kg m^2)" if rotors else "")
-    t = Table(title=f"{user(result['mechanism'])}: reactionless design ({result['method']})", box=box.SIMPLE_HEAD,
+    title = "reactionless design" if result["verdict"]["reactionless"] else "NOT reactionless"
+    t = Table(title=f"{user(result['mechanism'])}: {title} ({result['method']})", box=box.SIMPLE_HEAD,
               padding=(0, 1), collapse_padding=True, show_edge=False, caption=caption)
     cols = ["leg", "d1 (m)", "d2 (m)", "m1 (kg)", "m4 (kg)", "A", "D", "E"] + (["rotor a", "rotor b"] if rotors else [])
     for col in cols:
