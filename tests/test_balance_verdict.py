@@ -70,3 +70,16 @@ def test_a_design_that_shakes_more_than_the_original_is_flagged(tmp_path):
     else:
         out = run_cli("balance", str(spec))
         assert "NOT reactionless" in out.stdout and "not reactionless" in out.stderr
+
+
+def test_optimize_with_the_smallest_supported_masses_stays_in_the_supported_range(tmp_path):
+    text = (TEXT.replace("mass: 0.5}", "mass: 1.0e-12}").replace("    mass: 0.6\n", "    mass: 3.0e-12\n")
+            .replace(INERTIA, "    inertia: 6.75e-14").replace("m4: 0.6,", "m4: 1.0e-12,"))
+    spec = tmp_path / "light.yaml"
+    spec.write_text(text)
+    out = tmp_path / "out"
+    r = run_cli("balance", str(spec), "--optimize", "--out", str(out), "-f", "json")
+    assert r.exit_code == 0, r.output
+    doc = json.loads(r.stdout)
+    assert doc["optimization"]["bounds"]["m4"][0] >= 1e-12
+    assert run_cli("validate", str(out / "balanced.yaml")).exit_code == 0

@@ -124,3 +124,18 @@ def test_json_in_a_pipeline_does_not_import_rich():
             "sys.stdout.write('RICH=' + str('rich' in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True)
     assert out.stdout.endswith("RICH=False") and "warning: equilibrium 3" in out.stderr
+
+
+def test_json_does_not_depend_on_the_blas_thread_count():
+    """The documented promise: the default analyses give the same bytes with one BLAS thread or the default."""
+    import os
+    import subprocess
+    import sys
+
+    def run(extra: dict) -> str:
+        env = {k: v for k, v in os.environ.items() if k not in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS")}
+        return subprocess.run([sys.executable, "-m", "mechsyn", "equilibria", str(SPECS / "spring-3rpr.yaml"), "-f",
+                               "json"], capture_output=True, text=True, env={**env, **extra}, check=True,
+                              timeout=120).stdout
+
+    assert run({}) == run({"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"})

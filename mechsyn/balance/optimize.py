@@ -33,6 +33,7 @@ from mechsyn.balance.counterrotation import rotors_for, trajectory_of, verify
 from mechsyn.balance.design import Infeasible, arm_and_mass, bar_with_end_mass, design_leg, leg_terms
 from mechsyn.balance.torques import TorqueBasis, torque_basis
 from mechsyn.errors import AnalysisError, require_spec
+from mechsyn.limits import MASS_RANGE
 from mechsyn.kinematics import leg_motion
 from mechsyn.model.three_rrr import ThreeRRRModel
 from mechsyn.spec.models import (Balance, CounterRotation, Optimize, ParallelogramDesign, Spec, ThreeRRR)
@@ -83,7 +84,9 @@ def problem(spec: Spec, method: str, objective: str | None = None) -> Problem:
     model = ThreeRRRModel.from_spec(spec)
     mean_link = float(np.mean(np.concatenate([model.m1, model.m2])))
     b = opt.bounds
-    bounds = {"m4": tuple(b.m4) if b.m4 else (DEFAULT_M4[0] * mean_link, DEFAULT_M4[1] * mean_link),
+    # the default m4 range, kept within the supported masses (a chosen design must be a valid spec)
+    default_m4 = (max(MASS_RANGE[0], DEFAULT_M4[0] * mean_link), min(MASS_RANGE[1], DEFAULT_M4[1] * mean_link))
+    bounds = {"m4": tuple(b.m4) if b.m4 else default_m4,
               "a1": tuple(b.a1) if b.a1 else DEFAULT_A, "a2": tuple(b.a2) if b.a2 else DEFAULT_A}
     names = ("m4", "a1", "a2")
     if method == "counterrotation":

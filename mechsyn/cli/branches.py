@@ -85,6 +85,10 @@ def branches(
         out_files["report.md"] = branches_report(result, caps)
         return out_files
 
+    if result["search"].get("stopped_by"):
+        from mechsyn.cli.common import warn
+
+        warn(f"incomplete: {result['search']['stopped_by']} (narrow --range)")
     write_out(out, files, force)
     emit(fmt, result, lambda: _table(result))
 

@@ -114,7 +114,9 @@ def check_failure(result: dict, certify: bool) -> tuple[str, str, str] | None:
                 f"{s['singular_index_sum']}", "equal sums")
     if certify and not s["certificate"]["certified"]:
         c = s["certificate"]
-        why = (f"the budget of {c['max_boxes']:,} boxes ran out (raise --certify-boxes)" if c.get("exhausted")
+        why = ((f"the budget of {c['max_boxes']:,} boxes ran out (raise --certify-boxes)"
+                if c.get("stopped_by", "the box budget") == "the box budget" else f"it stopped at {c['stopped_by']}")
+               if c.get("exhausted")
                else f"{c['unresolved_boxes']} boxes unresolved, {c['unmatched_root_boxes']} proven roots not in the set")
         return ("interval certificate", f"not proven ({why})", "proven complete")
     return None

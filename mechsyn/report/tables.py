@@ -136,7 +136,9 @@ def search_summary(result: dict[str, Any]) -> str:
                  f"({c['boxes']} boxes{cover}, {c['proven_unique']} of {c['roots']} roots proven unique"
                  + (f", {c['added_by_certificate']} added by the proof" if c["added_by_certificate"] else "")
                  + (f", {c['unresolved_boxes']} boxes unresolved" if c["unresolved_boxes"] else "")
-                 + (f"; the budget of {c['max_boxes']:,} boxes ran out (--certify-boxes)" if c.get("exhausted") else "")
+                 + ((f"; the budget of {c['max_boxes']:,} boxes ran out (--certify-boxes)"
+                    if c.get("stopped_by", "the box budget") == "the box budget" else f"; stopped at {c['stopped_by']}")
+                   if c.get("exhausted") else "")
                  + ").")
     return (f"{kept}Largest |grad V| {num(worst, '.1e')}. Newton multistart: {s['starts']} starts in {s['rounds']} round(s), region |t - a0| <= "
             f"{num(s['region']['radius'], '.4g')} m around a0 = ({num(s['region']['center'][0], '.4g')}, {num(s['region']['center'][1], '.4g')}); "

@@ -36,6 +36,7 @@ from mechsyn.statics.energy import energy_gradient_hessian, terms
 from mechsyn.statics.normalize import frame_of
 
 MAX_POINTS = 4000  # per branch direction
+MAX_TOTAL_POINTS = 40_000  # over all branches: past it no further branch is started (the result says so)
 COLLAPSE = 1e-4  # frame lengths: a spring this short ends a branch (V is not smooth there)
 
 
@@ -245,6 +246,7 @@ class Tracer:
         self.S = np.array([self.ell, self.ell, 1.0, self.P])  # Y = y / S
         self.fscale = np.array([self.k_ref * self.ell, self.k_ref * self.ell, self.k_ref * self.ell**2])
         self._cache: dict[bytes, tuple] = {}
+        self.stopped = ""  # set when a budget ended the tracing
 
     def _eval(self, y: np.ndarray):
         """(F scaled, J scaled, H) at y, remembered for the last few points (the corrector, the tangent and
@@ -353,7 +355,9 @@ class Tracer:
                 return br
             br.points.append(self.info(y, t))
             travelled += h
-            if travelled > 10 * h and np.linalg.norm((y - y0) / self.S) < 1.5 * h:
+            back = (y - y0) / self.S
+            back[2] = math.remainder(back[2], 2 * math.pi)  # phi modulo 2 pi: a branch may wind round in phi
+            if travelled > 10 * h and np.linalg.norm(back) < 1.5 * h:
                 br.end = "closed on itself (a loop)"
                 br.closed = True
                 return br
@@ -450,6 +454,9 @@ def trace_all(spec, model: SpringRPRModel, par: Parameter, lo: float, hi: float,
         return any(_qdist(q, y[:3], tr) < 1e-6 for q in passed)
     bp_seeds: list[tuple[np.ndarray, np.ndarray]] = []
     while queue or bp_seeds:
+        if sum(len(b.points) for b in branches) >= MAX_TOTAL_POINTS:
+            tr.stopped = f"the budget of {MAX_TOTAL_POINTS:,} points ran out: {len(queue) + len(bp_seeds)} branches not traced"
+            break
         if queue:
             y0 = queue.pop(0)
             if started(y0) or covered(y0):
@@ -655,4 +662,5 @@ def branches(spec, actuator: str | None = None, parameter: str | None = None,
     ev = [_event_doc(e) for e in events]
     return BranchesResult(spec.name, {"name": par.name, "unit": par.unit, "nominal": par.nominal, "range": [lo, hi]},
                           out, ev, {"starts": len(starts), "nominal_equilibria": len(nominal.equilibria),
-                                    "energy": "V - tau theta_i (theta_i in (-pi, pi]) for a torque, else V"})
+                                    "energy": "V - tau theta_i (theta_i in (-pi, pi]) for a torque, else V",
+                                    **({"stopped_by": tr.stopped} if tr.stopped else {})})

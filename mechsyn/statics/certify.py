@@ -48,8 +48,15 @@ class Certificate:
     unmatched_root_boxes: list[list[list[float]]]  # boxes proven to hold a root none of the given ones is in
     unresolved: list[list[list[float]]]  # [[lo, hi] per coordinate] of boxes left undecided
     max_depth: int
-    exhausted: bool = False  # the box budget ran out before every box was resolved
+    exhausted: bool = False  # the box (or memory) budget ran out before every box was resolved
     cover: str = "cartesian"  # "cartesian", or "polar annulus" (a Cartesian core and polar boxes around it)
+    unresolved_count: int = 0  # boxes left undecided (`unresolved` shows the first SHOWN_UNRESOLVED)
+    stopped: str = ""  # which budget ended the proof, when one did
+
+
+CHUNK = 65_536  # boxes tested at once: bounds the interval intermediates (about 2 kB a box, ~130 MB a chunk)
+MAX_FRONTIER = 4_000_000  # boxes waiting for the next depth (49 B each, ~200 MB): past it the proof stops
+SHOWN_UNRESOLVED = 20  # undecided boxes listed in the certificate
 
 
 # The interval quantities are stacked: a per-spring quantity is one Iv of shape (3 springs, n boxes), a
@@ -336,10 +343,8 @@ def _certify(model, roots, a0, R, initial, max_boxes, progress=None, use_polar=T
         v = np.prod(hi - lo, axis=1)
         return np.where(polar, v * 0.5 * (lo[:, 0] + hi[:, 0]), v)
 
-    total_volume, resolved = float(volume(lo, hi, polar).sum()), 0.0
-    while len(lo) and examined < max_boxes:
-        examined += len(lo)
-        depth += 1
+    def examine(lo, hi, polar):
+        """(decided, proven to hold one root, Cartesian hulls lo, hi) of a chunk of boxes."""
         # the boxes' coordinates stay in (lo, hi) (polar or Cartesian); every test below runs on the
         # Cartesian box (clo, chi) that holds each, except the polar gradient test
         clo, chi = lo.copy(), hi.copy()
@@ -401,47 +406,74 @@ def _certify(model, roots, a0, R, initial, max_boxes, progress=None, use_polar=T
                 f_hi = k * (L - np.maximum(l.lo, 0.0))
                 excl |= short & ((g_hi < f_lo) | (g_lo > f_hi))
                 decided[idx[excl]] = True
-        # --- proven single-root boxes: match a given root (phi modulo 2 pi)
-        for b in np.flatnonzero(proven_one):
-            unique += 1
-            hit = False
-            for r_i, r in enumerate(roots):
-                for shift in (-2 * math.pi, 0.0, 2 * math.pi):
-                    p = r + [0.0, 0.0, shift]
-                    if np.all(p >= clo[b] - 1e-12) and np.all(p <= chi[b] + 1e-12):
-                        matched[r_i] = hit = True
-            if not hit:
-                unmatched.append([clo[b].tolist(), chi[b].tolist()])
-        if progress is not None:
-            resolved += float(volume(lo[decided], hi[decided], polar[decided]).sum())
-            progress(resolved / total_volume)
-        # --- split the rest, along the widest side (theta scaled by rho, phi by the platform radius)
-        rest = np.flatnonzero(~decided)
-        if rest.size == 0:
+        return decided, proven_one, clo, chi
+
+    total_volume, resolved = float(volume(lo, hi, polar).sum()), 0.0
+    unresolved_count, stopped = 0, ""
+
+    def keep_unresolved(boxes_lo, boxes_hi) -> None:
+        nonlocal unresolved_count
+        unresolved_count += len(boxes_lo)
+        room = max(0, SHOWN_UNRESOLVED - len(unresolved))
+        unresolved.extend([a.tolist(), b.tolist()] for a, b in zip(boxes_lo[:room], boxes_hi[:room]))
+
+    while len(lo) and examined < max_boxes:
+        examined += len(lo)
+        depth += 1
+        halves: tuple[list, list, list] = ([], [], [])  # (lo1, hi1) pieces, (lo2, hi2) pieces, polar flags
+        for start in range(0, len(lo), CHUNK):
+            c_lo, c_hi, c_pol = lo[start:start + CHUNK], hi[start:start + CHUNK], polar[start:start + CHUNK]
+            decided, proven_one, clo, chi = examine(c_lo, c_hi, c_pol)
+            # --- proven single-root boxes: match a given root (phi modulo 2 pi)
+            for b in np.flatnonzero(proven_one):
+                unique += 1
+                hit = False
+                for r_i, r in enumerate(roots):
+                    for shift in (-2 * math.pi, 0.0, 2 * math.pi):
+                        p = r + [0.0, 0.0, shift]
+                        if np.all(p >= clo[b] - 1e-12) and np.all(p <= chi[b] + 1e-12):
+                            matched[r_i] = hit = True
+                if not hit:
+                    unmatched.append([clo[b].tolist(), chi[b].tolist()])
+            if progress is not None:
+                resolved += float(volume(c_lo[decided], c_hi[decided], c_pol[decided]).sum())
+                progress(resolved / total_volume)
+            # --- split the rest, along the widest side (theta scaled by rho, phi by the platform radius)
+            rest = np.flatnonzero(~decided)
+            if rest.size == 0:
+                continue
+            w = (c_hi[rest] - c_lo[rest]) * scale
+            pr_ = c_pol[rest]
+            w[pr_, 1] *= c_hi[rest[pr_], 0]
+            tiny = w.max(1) < min_width
+            keep_unresolved(clo[rest[tiny]], chi[rest[tiny]])
+            rest, w = rest[~tiny], w[~tiny]
+            axis = np.argmax(w, axis=1)
+            mid = 0.5 * (c_lo[rest, axis] + c_hi[rest, axis])
+            lo1, hi1 = c_lo[rest].copy(), c_hi[rest].copy()
+            lo2, hi2 = c_lo[rest].copy(), c_hi[rest].copy()
+            hi1[np.arange(len(rest)), axis] = mid
+            lo2[np.arange(len(rest)), axis] = mid
+            halves[0].append((lo1, hi1))
+            halves[1].append((lo2, hi2))
+            halves[2].append(c_pol[rest])
+        parts = halves[0] + halves[1]
+        lo = np.vstack([q[0] for q in parts]) if parts else np.empty((0, 3))
+        hi = np.vstack([q[1] for q in parts]) if parts else np.empty((0, 3))
+        polar = np.concatenate(halves[2] * 2) if parts else np.empty(0, bool)
+        if len(lo) > MAX_FRONTIER:
+            stopped = f"more than {MAX_FRONTIER:,} boxes waiting (the memory budget)"
             break
-        w = (hi[rest] - lo[rest]) * scale
-        pr_ = polar[rest]
-        w[pr_, 1] *= hi[rest[pr_], 0]
-        tiny = w.max(1) < min_width
-        for b in rest[tiny]:
-            unresolved.append([clo[b].tolist(), chi[b].tolist()])
-        rest, w = rest[~tiny], w[~tiny]
-        axis = np.argmax(w, axis=1)
-        mid = 0.5 * (lo[rest, axis] + hi[rest, axis])
-        lo1, hi1 = lo[rest].copy(), hi[rest].copy()
-        lo2, hi2 = lo[rest].copy(), hi[rest].copy()
-        hi1[np.arange(len(rest)), axis] = mid
-        lo2[np.arange(len(rest)), axis] = mid
-        lo, hi = np.vstack([lo1, lo2]), np.vstack([hi1, hi2])
-        polar = np.concatenate([polar[rest], polar[rest]])
-    if len(lo) and examined >= max_boxes:
+    exhausted = bool(len(lo)) and (examined >= max_boxes or bool(stopped))
+    if exhausted:
         if polar.any():
             lo, hi = lo.copy(), hi.copy()
             lo[polar], hi[polar] = _polar_hull(a0, lo[polar], hi[polar])
-        unresolved += [[a.tolist(), b.tolist()] for a, b in zip(lo, hi)]
+        keep_unresolved(lo, hi)
     return Certificate(
-        certified=not unresolved and not unmatched and bool(np.all(matched)),
+        certified=not unresolved_count and not unmatched and bool(np.all(matched)),
         boxes=int(examined), unique_root_boxes=int(unique), roots_matched=int(matched.sum()),
-        roots_given=len(roots), unmatched_root_boxes=unmatched, unresolved=unresolved[:20], max_depth=depth,
-        exhausted=bool(len(lo) and examined >= max_boxes), cover="polar annulus" if use_polar else "cartesian",
+        roots_given=len(roots), unmatched_root_boxes=unmatched, unresolved=unresolved, max_depth=depth,
+        exhausted=exhausted, cover="polar annulus" if use_polar else "cartesian", unresolved_count=unresolved_count,
+        stopped=stopped or ("the box budget" if exhausted else ""),
     )

@@ -411,8 +411,9 @@ def certified_set(model: SpringRPRModel, roots: np.ndarray, progress: Progress |
             added = len(roots) - before
             cert = certify(model, roots, a0, R, max_boxes=max_boxes)
     facts = {"certified": cert.certified, "boxes": cert.boxes, "max_boxes": max_boxes, "exhausted": cert.exhausted, "proven_unique": cert.roots_matched,
-             "roots": cert.roots_given, "added_by_certificate": added, "unresolved_boxes": len(cert.unresolved),
-             "unmatched_root_boxes": len(cert.unmatched_root_boxes), "cover": cert.cover}
+             "roots": cert.roots_given, "added_by_certificate": added, "unresolved_boxes": cert.unresolved_count,
+             "unmatched_root_boxes": len(cert.unmatched_root_boxes), "cover": cert.cover,
+             **({"stopped_by": cert.stopped} if cert.stopped else {})}
     return roots, proven, facts
 
 

@@ -38,6 +38,10 @@ from mechsyn.statics.normalize import frame_of
 
 MIN_LENGTH = 1e-3  # spring length at a target, at least, in frame lengths
 STARTS = 24  # nonlinear starts (the given design first)
+# The nonlinear search's work budget: batched constraint evaluations over all starts (each one 2n + 1
+# parameter vectors). Two targets take ~3,000 on the shipped spec, three ~10,000; past the budget the search
+# stops and returns the closest design it has, or says that none was found.
+MAX_EVALUATIONS = 30_000
 CANDIDATES = 16  # spring-family points tried for `only`
 SEED = 12
 
@@ -291,8 +295,12 @@ class _Constraints:
         self.k_ref = float(model.stiffness.max())
         self.S = np.array([1.0, 1.0, 1.0 / ell])
         self._cache: dict[bytes, tuple] = {}
+        self.evaluations = 0
 
     def values(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        self.evaluations += 1
+        if self.evaluations > MAX_EVALUATIONS:
+            raise _OutOfWork
         b = _batch(self.model, self.lay, X)
         with np.errstate(all="ignore"):
             t, g, C = length_derivatives(b, self.Q)
@@ -325,6 +333,10 @@ class _Constraints:
                 {"type": "ineq", "fun": lambda x: self._at(x)[0][2], "jac": lambda x: self._at(x)[1][2]}]
 
 
+class _OutOfWork(Exception):
+    """The nonlinear search used its work budget (MAX_EVALUATIONS)."""
+
+
 def _polish(model: SpringRPRModel, lay: Layout, x: np.ndarray, cons: _Constraints) -> np.ndarray:
     """Minimum-norm Gauss-Newton on grad V(q_j) = 0."""
     for _ in range(20):
@@ -354,12 +366,17 @@ def synthesize_nonlinear(model: SpringRPRModel, req: Request, ell: float, accept
     def obj_jac(x):
         return 2 * (x - lay.x0) / lay.scale**2
 
+    tried = 0
     for x0 in starts:
-        with np.errstate(all="ignore"):
-            res = minimize(obj, x0, jac=obj_jac, method="SLSQP", bounds=bounds, constraints=cons.scipy(),
-                           options={"maxiter": 200, "ftol": 1e-12})
-        iterations += res.nit
-        x = _polish(model, lay, np.clip(res.x, lay.lower, lay.upper), cons)
+        try:
+            with np.errstate(all="ignore"):
+                res = minimize(obj, x0, jac=obj_jac, method="SLSQP", bounds=bounds, constraints=cons.scipy(),
+                               options={"maxiter": 200, "ftol": 1e-12})
+            iterations += res.nit
+            x = _polish(model, lay, np.clip(res.x, lay.lower, lay.upper), cons)
+        except _OutOfWork:
+            break
+        tried += 1
         m = apply(model, lay, x)
         r = np.max(np.abs(_residual(m, Q, k_ref, ell)))
         inside = bool(np.all(x >= lay.lower - 1e-12 * lay.scale) and np.all(x <= lay.upper + 1e-12 * lay.scale))
@@ -375,17 +392,19 @@ def synthesize_nonlinear(model: SpringRPRModel, req: Request, ell: float, accept
         found.append((m, extra, mg))
         if extra == 0:
             return Outcome(m, "ok", iterations, margins=mg.tolist())
+    budget = (f" (the search's work budget of {MAX_EVALUATIONS:,} evaluations ran out after {tried} of {STARTS} "
+              "starts)" if tried < STARTS else "")
     if found:
         m, extra, mg = min(found, key=lambda t: t[1])
         return Outcome(m, "not met", iterations, miss=f"{extra} stable equilibria besides the targets remain in the "
-                       f"closest design (of {len(found)} found)", margins=mg.tolist(), extra_stable=extra)
+                       f"closest design (of {len(found)} found){budget}", margins=mg.tolist(), extra_stable=extra)
     if best is not None:
         m, mg, _ = best
         return Outcome(m, "not met", iterations, miss=f"the targets are equilibria but the smallest scaled Hessian "
-                       f"eigenvalue reached is {mg:.4g} N/m, below the margin {req.margin:.4g}",
+                       f"eigenvalue reached is {mg:.4g} N/m, below the margin {req.margin:.4g}{budget}",
                        margins=margins(m, Q, ell).tolist())
-    raise Infeasible(f"no design within the bounds makes every target an equilibrium ({STARTS} starts); widen "
-                     "synthesis.bounds (anchor_box, stiffness, free_length) or move the targets")
+    raise Infeasible(f"no design within the bounds makes every target an equilibrium ({tried} starts{budget}); "
+                     "widen synthesis.bounds (anchor_box, stiffness, free_length) or move the targets")
 
 
 # --- robustness ----------------------------------------------------------------------------------
