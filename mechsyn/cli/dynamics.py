@@ -51,6 +51,21 @@ def _pose_of(text: str, eqs, what: str) -> list[float]:
     return [p["x"], p["y"], p["phi"]]
 
 
+def _require_stable_target(text: str, q: list[float], eqs) -> None:
+    """Refuse (exit 2, before integrating) a target that is an equilibrium other than a stable one: the
+    controller would have to hold the platform on a saddle, where the decoupling matrix may turn singular."""
+    import math
+
+    for i, e in enumerate(eqs):
+        p = e.pose
+        near = math.hypot(p["x"] - q[0], p["y"] - q[1]) <= 1e-9 * max(1.0, abs(q[0]), abs(q[1])) and \
+            abs(math.remainder(p["phi"] - q[2], 2 * math.pi)) <= 1e-9
+        if near and not e.stable:
+            kind = "degenerate" if e.degenerate else f"a saddle of index {e.index}"
+            raise fail(f"--to {text}: equilibrium {i} is not stable ({kind}); the stable ones are "
+                       f"{', '.join(str(k) for k, x in enumerate(eqs) if x.stable) or 'none'}")
+
+
 MAX_PROFILE_BYTES = 16 * 2**20  # a torque profile of about 400,000 rows
 
 
@@ -198,6 +213,7 @@ def control(
     check_out(out, force)
     eqs = _equilibria(s)
     q0, q1 = _pose_of(from_, eqs, "--from"), _pose_of(to, eqs, "--to")
+    _require_stable_target(to, q1, eqs)
     import numpy as np
 
     model = SpringRPRModel.from_spec(s)

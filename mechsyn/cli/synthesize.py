@@ -8,7 +8,8 @@ from typing import Optional
 
 import typer
 
-from mechsyn.cli.common import FORCE_OPTION, OUT_OPTION, SPEC_ARGUMENT, check_out, emit, fail, guard, load, say, write_out
+from mechsyn.cli.common import (FORCE_OPTION, OUT_OPTION, SPEC_ARGUMENT, check_out, emit, fail, guard, load, say, warn_all,
+                                write_out)
 
 
 class Vary(str, enum.Enum):
@@ -90,6 +91,7 @@ def synthesize(
                 "energy-map.png": figures.energy_map_figure(model, result["equilibria"], phi, result["targets"]),
                 "report.md": synthesis_report(result, caps)}
 
+    warn_all(result["notes"])
     write_out(out, files, force)
     if fmt is OutFormat.yaml:
         import sys

@@ -212,6 +212,7 @@ def synthesis_report(result: dict[str, Any], figures: list[tuple[str, str]]) -> 
              f"{result['iterations']} optimiser iterations.", ""]
     if result["miss"]:
         lines += [f"**Not met**: {result['miss']}. The design below is the closest found.", ""]
+    lines += [f"- {n}" for n in result.get("notes", [])] + ([""] if result.get("notes") else [])
     lines += ["| target | x (m) | y (m) | phi (rad) | distance to the equilibrium (m) | least eigenvalue (N/m) |",
               "|---|---|---|---|---|---|"]
     for j, a in enumerate(result["achieved"]):

@@ -496,20 +496,48 @@ class SynthesisResult:
     achieved: list[dict]
     equilibria: object  # EquilibriaResult of the synthesised design
     robustness: list[dict]
+    notes: list[str] = field(default_factory=list)  # changes to the platform's mass properties (platform_notes)
 
 
 def spec_with(spec, model: SpringRPRModel):
-    """`spec` with the model's springs and anchors (three springs listed) and without `synthesis`."""
+    """`spec` with the model's springs and anchors (three springs listed) and without `synthesis`.
+
+    When the platform anchors moved, the platform is another plate: a given inertia is dropped, so the
+    written spec takes the default rule (`mechsyn validate` shows it: a thin uniform triangular plate), and
+    a given COM likewise (the centroid of the new anchors); `platform_notes` says what changed."""
     from mechsyn.spec.models import Spring
 
     mech = spec.mechanism
     springs = tuple(Spring(stiffness=float(k), free_length=float(L), damping=float(s.damping))
                     for k, L, s in zip(model.stiffness, model.free_length, mech.spring_list()))
+    anchors = tuple(tuple(float(v) for v in p) for p in model.platform)
+    platform = {"anchors": anchors}
+    if anchors != tuple(tuple(float(v) for v in p) for p in mech.platform.anchors):
+        platform.update(inertia=None, com=None)
     new = mech.model_copy(update={
         "base": mech.base.model_copy(update={"anchors": tuple(tuple(float(v) for v in a) for a in model.base)}),
-        "platform": mech.platform.model_copy(update={"anchors": tuple(tuple(float(v) for v in p) for p in model.platform)}),
+        "platform": mech.platform.model_copy(update=platform),
         "springs": springs})
     return spec.model_copy(update={"mechanism": new, "synthesis": None})
+
+
+def platform_notes(spec, final) -> list[str]:
+    """What the synthesised spec `final` changed of the platform's mass properties (inertia, COM)."""
+    old, new = spec.mechanism.platform, final.mechanism.platform
+    if tuple(map(tuple, old.anchors)) == tuple(map(tuple, new.anchors)):
+        return []
+    before, after = SpringRPRModel.from_spec(spec), SpringRPRModel.from_spec(final)
+    notes = []
+    if old.inertia is not None:
+        notes.append(f"platform.inertia: the anchors moved, so the given {old.inertia:.6g} kg m^2 is replaced by the "
+                     f"default rule for the new triangle (thin uniform plate): {after.inertia:.6g} kg m^2")
+    if old.com is not None:
+        notes.append(f"platform.com: the anchors moved, so the given COM is replaced by the centroid of the new "
+                     f"anchors ({after.com[0]:.6g}, {after.com[1]:.6g}) m")
+    if old.inertia is None and abs(after.inertia - before.inertia) > 0:
+        notes.append(f"platform.inertia: the default rule gives {after.inertia:.6g} kg m^2 for the new anchors "
+                     f"(was {before.inertia:.6g})")
+    return notes
 
 
 def synthesize(spec, targets=None, vary: str | None = None, margin: float | None = None, only: bool | None = None,
@@ -564,7 +592,7 @@ def synthesize(spec, targets=None, vary: str | None = None, margin: float | None
         mechanism=spec.name, targets=req.targets.tolist(), vary=req.vary, margin=req.margin,
         bounds={"stiffness": list(req.stiffness), "free_length": list(req.free_length), "anchor_box": req.anchor_box},
         only=req.only, status=status, miss=miss, iterations=out.iterations, result_spec=dump_spec(final),
-        achieved=achieved, equilibria=result, robustness=rob)
+        achieved=achieved, equilibria=result, robustness=rob, notes=platform_notes(spec, final))
 
 
 def _nearest(Q: np.ndarray, pose: dict, ell: float) -> tuple[int, float]:

@@ -1,0 +1,45 @@
+"""Cross-checks that must agree with the physics: a saddle is no control target, a synthesised spec's
+platform mass properties follow its anchors."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from mechsyn.model.geometry import triangle_inertia
+from mechsyn.spec import load_spec
+from mechsyn.statics.equilibria import equilibria
+from mechsyn.synthesis.stable_states import synthesize
+from tests.conftest import SPECS, run_cli
+
+RPR = SPECS / "spring-3rpr.yaml"
+
+
+def test_control_to_a_saddle_is_refused_before_integrating():
+    eqs = equilibria(load_spec(RPR)).equilibria
+    saddle = next(i for i, e in enumerate(eqs) if not e.stable)
+    r = run_cli("control", str(RPR), "--from", "0", "--to", str(saddle))
+    assert r.exit_code == 2 and f"equilibrium {saddle} is not stable" in r.stderr and f"index {eqs[saddle].index}" in r.stderr
+    p = eqs[saddle].pose
+    r = run_cli("control", str(RPR), "--from", "0", "--to", f"{p['x']!r},{p['y']!r},{p['phi']!r}")
+    assert r.exit_code == 2 and "not stable" in r.stderr
+
+
+def test_a_synthesised_spec_with_moved_anchors_takes_the_default_inertia():
+    r = synthesize(load_spec(RPR), targets=[[1.5, 1.0, 0.0], [2.5, 1.0, 0.0]], vary="all", only=True,
+                   with_robustness=False)
+    out = load_spec(r.result_spec)
+    anchors = np.array(out.mechanism.platform.anchors)
+    assert not np.allclose(anchors, np.array(load_spec(RPR).mechanism.platform.anchors))
+    assert out.mechanism.platform.inertia is None  # the default rule, recomputed by every reader
+    # the rule by hand: a thin uniform triangle, m (a^2 + b^2 + c^2) / 36 about its centroid
+    a, b, c = (np.linalg.norm(anchors[i] - anchors[j]) for i, j in ((0, 1), (1, 2), (2, 0)))
+    expect = out.mechanism.platform.mass * (a * a + b * b + c * c) / 36
+    assert math.isclose(triangle_inertia(anchors, out.mechanism.platform.mass)[0], expect, rel_tol=1e-12)
+    assert any("platform.inertia" in n and "0.0833333" in n for n in r.notes)
+
+
+def test_springs_only_synthesis_keeps_the_platform_as_given():
+    r = synthesize(load_spec(RPR), targets=[[1.5, 1.0, 0.0]], vary="springs", with_robustness=False)
+    assert load_spec(r.result_spec).mechanism.platform.inertia == 0.0833333 and r.notes == []
