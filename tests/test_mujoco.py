@@ -37,7 +37,7 @@ def test_every_design_compiles_and_starts_closed(design, base):
     mujoco.mj_forward(m, d)
     eq = d.efc_type[:d.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY
     assert eq.any() and np.max(np.abs(d.efc_pos[:d.nefc][eq])) < 1e-12  # the reference pose closes every loop
-    assert m.nu == 3 and m.opt.gravity.tolist() == [0.0, 0.0, 0.0]
+    assert m.nu == 9 and m.opt.gravity.tolist() == [0.0, 0.0, 0.0]  # position, rate and torque per base joint
 
 
 def test_mujoco_bodies_reproduce_the_leg_com_and_momentum_coefficients():
@@ -129,12 +129,16 @@ def test_cli_export_and_trajectory_csv(tmp_path):
     r = run_cli("export", str(RRR), "--design", "trajectory", "--base", "free", "-o", str(out), "--trajectory", str(csv))
     assert r.exit_code == 0, r.stderr
     m = mujoco.MjModel.from_xml_string(out.read_text())
-    assert m.nu == 3
+    assert m.nu == 9
     rows = np.loadtxt(csv, delimiter=",", skiprows=1)
-    assert rows.shape == (2001, 4) and rows[0, 0] == 0.0 and rows[-1, 0] == pytest.approx(1.0)
+    assert rows.shape == (2001, 10) and rows[0, 0] == 0.0 and rows[-1, 0] == pytest.approx(1.0)
+    # the rates are the angles' time derivative (a second-order check by the trapezoidal rule)
+    t, th, rate = rows[:, 0], rows[:, 1:4], rows[:, 4:7]
+    integrated = th[0] + np.concatenate([[np.zeros(3)], np.cumsum(0.5 * (rate[1:] + rate[:-1]) * np.diff(t)[:, None], 0)])
+    assert np.max(np.abs(integrated - th)) < 1e-6
     spec = load_spec(RRR)
     model, _ = designs(spec)
-    assert np.allclose(rows[0, 1:], model.joint_angles(model.home)[:3], atol=1e-12)
+    assert np.allclose(rows[0, 1:4], model.joint_angles(model.home)[:3], atol=1e-12)
     assert run_cli("export", str(RPR), "-o", str(tmp_path / "spring.xml")).exit_code == 0
 
 
@@ -178,3 +182,33 @@ def test_start_configuration_closes_the_loops_away_from_home():
     # the platform is where mechsyn puts it
     site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "platform_joint2")
     assert np.allclose(d.site_xpos[site][:2], model.points(q)[1], atol=1e-12)
+
+
+def test_the_trajectory_design_is_reactionless_in_mujoco_when_the_servos_follow_the_plan():
+    """The servos follow the momentum-preserving plan (feed-forward of rate and inverse-dynamics torque): the
+    tracking error is reported, and the free base moves at most 1e-4 of the original's at both steps."""
+    from mechsyn.export.mujoco_check import RATIO_LIMIT, check_three_rrr
+
+    r = check_three_rrr(load_spec(RRR), "trajectory")
+    for run in (r, r["refined"]):
+        assert run["displacement_ratio"] <= 1e-4 and run["rotation_ratio"] <= 1e-4, run
+        assert run["tracking_error"] < 1e-4
+    assert r["check"]["passed"] and r["check"]["limit"] == RATIO_LIMIT == 1e-4
+    res = run_cli("check-mujoco", str(RRR), "--design", "trajectory", "--check")
+    assert res.exit_code == 0 and "check passed" in res.stdout
+
+
+def test_the_check_fails_and_says_why_when_the_servos_lag_the_plan(monkeypatch):
+    """Without the feed-forward the 20 Hz servos lag by mrad: off its plan the trajectory design shakes, and
+    the check says so (this is what the limit is for)."""
+    from mechsyn.export import trajectory
+
+    real = trajectory.feedforward
+
+    def lagging(spec, design, samples=trajectory.SAMPLES):
+        ff = real(spec, design, samples)
+        return {**ff, "rate": 0 * ff["rate"], "torque": 0 * ff["torque"], "torque_original": 0 * ff["torque"]}
+
+    monkeypatch.setattr(trajectory, "feedforward", lagging)
+    res = run_cli("check-mujoco", str(RRR), "--design", "trajectory", "--check")
+    assert res.exit_code == 1 and "check failed: MuJoCo: free-base motion" in res.stderr

@@ -99,8 +99,8 @@ def check_mujoco(
                                   "original (counterrotation or trajectory)."),
     base_mass: Optional[float] = typer.Option(None, min=MASS_RANGE[0], max=MASS_RANGE[1], show_default=False,
                                               help="3rrr: the free base's mass (kg); default 10 times the moving mass."),
-    check: bool = typer.Option(False, "--check", help="Exit 1 unless MuJoCo agrees: 3rrr, the free base moves at least "
-                               "1e5 times less with the balanced design; spring-3rpr, every stable equilibrium settles "
+    check: bool = typer.Option(False, "--check", help="Exit 1 unless MuJoCo agrees: 3rrr, the free base moves at most "
+                               "1e-4 of the original's with the balanced design (both time steps); spring-3rpr, every stable equilibrium settles "
                                "and every saddle is left."),
     fmt: Format = FORMAT_OPTION,
 ) -> None:
@@ -129,10 +129,9 @@ def check_mujoco(
                 raise check_failed("MuJoCo: equilibria not confirmed (a stable one did not settle, or a saddle was not "
                                    "left)", ", ".join(map(str, bad)), "none")
         else:
-            ratio = max(result["displacement_ratio"], result["rotation_ratio"])
-            if not ratio <= 1e-5:
-                raise check_failed("MuJoCo: free-base motion balanced/original, worst of displacement and rotation",
-                                   f"{ratio:.3e}", "1e-05")
+            c = result["check"]
+            if not c["passed"]:
+                raise check_failed(f"MuJoCo: {c['what']}", f"{c['ratio']:.3e}", f"{c['limit']:g}")
 
 
 def _table(result: dict):
@@ -157,6 +156,9 @@ def _table(result: dict):
     t.add_row("ratio", num(result["displacement_ratio"], ".3e"), num(result["rotation_ratio"], ".3e"))
     ref = result["refined"]
     t.add_row("ratio, half step", num(ref["displacement_ratio"], ".3e"), num(ref["rotation_ratio"], ".3e"))
-    t.caption = (f"loop violation {num(result['loop_violation'], '.2e')} m; time step {result['settings']['timestep']:g} s, "
+    c = result["check"]
+    t.caption = (f"check {'passed' if c['passed'] else 'FAILED'}: worst ratio {num(c['ratio'], '.3e')} (limit "
+                 f"{c['limit']:g}); servo tracking error {num(result['tracking_error'], '.2e')} rad; loop violation "
+                 f"{num(result['loop_violation'], '.2e')} m; time step {result['settings']['timestep']:g} s, "
                  f"{result['settings']['integrator']}, MuJoCo {result['settings']['mujoco']}")
     return t

@@ -17,8 +17,10 @@ the base, parallel to the distal link), its child `leg{i}_link1` (parallel to th
 to the distal link at O'4 by a connect), and with counter-rotations `leg{i}_rotor_a` and
 `leg{i}_rotor_b` on the base at O_i, coupled by `equality/joint` (rotor angle = gear ratio x the geared
 joint's angle; the joints are relative to the base, as a gear train mounted on the base is: the ratio is
-relative to the base, which matters only on a moving base). Position actuators `servo{i}` drive
-theta_1..3 (absolute angles, rad).
+relative to the base, which matters only on a moving base). Each base joint theta_1..3 (absolute angles,
+rad) has a position servo `servo{i}` and a velocity servo `servo{i}_rate` (together kp (theta_ref - theta)
++ kv (rate_ref - rate), critically damped at SERVO_HZ) and a motor `servo{i}_torque` for the feed-forward
+torque (N m).
 
 Spring 3-RPR (`spring_rpr`): body `platform` with slide joints `x`, `y` and hinge `phi` (the pose
 itself); the springs are spatial tendons `spring{i}` from the world site `A{i}` to the platform site
@@ -48,7 +50,7 @@ from mechsyn.errors import AnalysisError
 SOLIMP = "0.9999 0.9999 0.001 0.5 2"
 LEG_MASS_RATIO = 1e-6
 INERTIA_FLOOR = 1e-12  # relative: MuJoCo needs positive inertia on moving bodies (point masses get this)
-SERVO_HZ = 20.0  # position servos: natural frequency (Hz), critically damped, for the inertia each joint drives
+SERVO_HZ = 20.0  # base servos: natural frequency (Hz), critically damped, for the inertia each joint drives
 TIMESTEP_RRR = 1e-4
 TIMESTEP_RPR = 1e-3
 
@@ -208,11 +210,17 @@ def three_rrr(spec, design: str = "counterrotation", base: str = "fixed", base_m
     actuator = ET.SubElement(root, "actuator")
     inertia = _driven_inertia(model, legs, rotors)
     w = 2 * math.pi * SERVO_HZ
+    # each base joint: a position servo (stiffness) and a velocity servo (damping about the planned rate), so
+    # torque = kp (theta_ref - theta) + kv (rate_ref - rate): a servo that follows a moving target without
+    # the lag kv rate / kp that damping against the absolute rate would leave
     for i, j in enumerate(servos):
-        ET.SubElement(actuator, "position", name=f"servo{i + 1}", joint=j, kp=repr(inertia[i] * w * w),
-                      kv=repr(2 * inertia[i] * w))
+        ET.SubElement(actuator, "position", name=f"servo{i + 1}", joint=j, kp=repr(inertia[i] * w * w))
+    for i, j in enumerate(servos):
+        ET.SubElement(actuator, "velocity", name=f"servo{i + 1}_rate", joint=j, kv=repr(2 * inertia[i] * w))
+    for i, j in enumerate(servos):  # the inverse-dynamics torque of the planned motion, fed forward
+        ET.SubElement(actuator, "motor", name=f"servo{i + 1}_torque", joint=j, gear="1")
     return Exported(_text(root), TIMESTEP_RRR, (["base_free"] if base == "free" else []) + joints,
-                    [f"servo{i + 1}" for i in range(3)])
+                    [f"servo{i + 1}{tag}" for tag in ("", "_rate", "_torque") for i in range(3)])
 
 
 def _driven_inertia(model, legs, rotors) -> list[float]:

@@ -40,6 +40,12 @@ LEAVE = 100.0  # a saddle has left when it is this many perturbations away
 MAX_TIME = 600.0  # s of simulated time per equilibrium, at most
 
 
+# The 3-RRR check passes when the balanced design's free base moves at most this fraction of the original's
+# (worst of displacement and rotation, at both time steps). The servos follow the plan with feed-forward to
+# ~2e-6 rad (the result's tracking_error); what the balanced design then leaves is MuJoCo's integration error,
+# which halves with the step (1.5e-5 then 7e-6 on the shipped trajectory design). The limit is ten times that;
+# a servo lagging the plan by 8 mrad leaves 2.5e-3 (the trajectory design is reactionless only on its plan).
+RATIO_LIMIT = 1e-4
 MAX_STEPS = 1_000_000  # MuJoCo steps per check, all runs together: a bound on the work of extreme specs
 
 
@@ -122,7 +128,6 @@ def _run_rrr(spec, design: str, motion, timestep: float, base_mass: float | None
 
     from mechsyn.balance.counterrotation import designs, rotors_for
     from mechsyn.export.mjcf import start_qpos, three_rrr
-    from mechsyn.export.trajectory import base_angles
     from mechsyn.model.three_rrr import ThreeRRRModel
 
     exported = three_rrr(spec, design, "free", base_mass)
@@ -138,9 +143,10 @@ def _run_rrr(spec, design: str, motion, timestep: float, base_mass: float | None
         if design == "counterrotation":
             k = spec.balance.counterrotation.gear_ratio if spec.balance.counterrotation else -1.0
             rotors = [rotors_for(leg, k) for leg in legs]
-    t, q = motion
-    theta = base_angles(spec, q)
-    _set_qpos(m, d, start_qpos(model, legs, rotors, q[0], True))
+    t, theta, rate = motion["t"], motion["theta"], motion["rate"]
+    torque = motion["torque_original" if design == "original" else "torque"]
+    q0 = motion["q0"]
+    _set_qpos(m, d, start_qpos(model, legs, rotors, q0, True))
     mujoco.mj_forward(m, d)
     base0 = d.qpos[:3].copy()
     connect = [k for k in range(m.neq) if m.eq_type[k] == mujoco.mjtEq.mjEQ_CONNECT]
@@ -150,18 +156,27 @@ def _run_rrr(spec, design: str, motion, timestep: float, base_mass: float | None
     budget.take(steps)
     times = np.arange(steps) * timestep
     targets = np.column_stack([np.interp(times, t, theta[:, i]) for i in range(3)])
+    rates = np.column_stack([np.interp(times, t, rate[:, i]) for i in range(3)])
+    torques = np.column_stack([np.interp(times, t, torque[:, i]) for i in range(3)])
+    servo_q = np.array([m.jnt_qposadr[m.actuator_trnid[a, 0]] for a in range(3)])
     base = np.empty((steps, 4))
     viol = np.zeros(steps)
+    track = np.zeros(steps)
     for n in range(steps):
-        d.ctrl[:] = targets[n]
+        d.ctrl[:3] = targets[n]
+        d.ctrl[3:6] = rates[n]
+        d.ctrl[6:9] = torques[n]
         mujoco.mj_step(m, d)
         base[n] = d.qpos[[0, 1, 3, 6]]
+        # after the step, d.time = times[n] + dt: compare with the plan there
+        track[n] = np.max(np.abs(d.qpos[servo_q] - targets[min(n + 1, steps - 1)]))
         if rows.size:
             viol[n] = np.max(np.abs(d.efc_pos[rows]))
     _stable(m, d, design)
     disp = float(np.max(np.hypot(base[:, 0] - base0[0], base[:, 1] - base0[1])))
     rot = float(np.max(np.abs(2.0 * np.arctan2(base[:, 3], base[:, 2]))))
-    return {"max_base_displacement": disp, "max_base_rotation": rot, "loop_violation": float(viol.max())}
+    return {"max_base_displacement": disp, "max_base_rotation": rot, "loop_violation": float(viol.max()),
+            "tracking_error": float(track.max())}
 
 
 def check_three_rrr(spec, design: str = "counterrotation", base_mass: float | None = None,
@@ -173,10 +188,11 @@ def check_three_rrr(spec, design: str = "counterrotation", base_mass: float | No
     if design not in ("counterrotation", "trajectory"):
         raise AnalysisError(f"--design {design}: the check compares a balanced design (counterrotation or "
                             "trajectory) with the original")
-    from mechsyn.export.trajectory import motion as planned
+    from mechsyn.export.trajectory import feedforward, motion as planned
 
     dt = timestep or TIMESTEP_RRR
-    motion = planned(spec, design)
+    t_m, q_m = planned(spec, design)
+    motion = {**feedforward(spec, design), "q0": q_m[0]}
     out = {}
     budget = _Budget()
     with _mujoco_warnings() as seen:
@@ -185,13 +201,14 @@ def check_three_rrr(spec, design: str = "counterrotation", base_mass: float | No
             bal = _run_rrr(spec, design, motion, step, base_mass, budget)
             _collect(out, key, orig, bal, step)
     out["mujoco_warnings"] = seen
-    return _finish_rrr(spec, design, base_mass, motion, out)
+    return _finish_rrr(spec, design, base_mass, (t_m, q_m), out)
 
 
 def _collect(out: dict, key: str | None, orig: dict, bal: dict, step: float) -> None:
     r = {"original": {k: orig[k] for k in ("max_base_displacement", "max_base_rotation")},
          "balanced": {k: bal[k] for k in ("max_base_displacement", "max_base_rotation")},
          "loop_violation": max(orig["loop_violation"], bal["loop_violation"]),
+     "tracking_error": max(orig["tracking_error"], bal["tracking_error"]),
          "displacement_ratio": bal["max_base_displacement"] / orig["max_base_displacement"]
          if orig["max_base_displacement"] > 0 else 0.0,
          "rotation_ratio": bal["max_base_rotation"] / orig["max_base_rotation"]
@@ -208,9 +225,14 @@ def _finish_rrr(spec, design: str, base_mass: float | None, motion, out: dict) -
     from mechsyn.export.trajectory import SAMPLES
 
     m = _model(three_rrr(spec, design, "free", base_mass).xml)
-    out["settings"] = _settings(m, {"duration": float(motion[0][-1] + SETTLE), "servo_targets": "joint angles of the "
-                                    f"motion, {SAMPLES} samples, linear interpolation",
-                                    "base_mass": float(m.body_mass[1])})
+    out["settings"] = _settings(m, {"duration": float(motion[0][-1] + SETTLE), "servo_targets": "joint angles and "
+                                    "rates of the motion, with mechsyn's inverse-dynamics torques fed forward, "
+                                    f"{SAMPLES} samples, linear interpolation", "base_mass": float(m.body_mass[1])})
+    worst = max(out[k] for k in ("displacement_ratio", "rotation_ratio"))
+    worst_half = max(out["refined"][k] for k in ("displacement_ratio", "rotation_ratio"))
+    out["check"] = {"ratio": max(worst, worst_half), "limit": RATIO_LIMIT,
+                    "passed": bool(max(worst, worst_half) <= RATIO_LIMIT),
+                    "what": "free-base motion balanced/original, worst of displacement and rotation at both steps"}
     return {"design": design, "mechanism": spec.name, **out}
 
 
