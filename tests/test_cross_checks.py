@@ -43,3 +43,22 @@ def test_a_synthesised_spec_with_moved_anchors_takes_the_default_inertia():
 def test_springs_only_synthesis_keeps_the_platform_as_given():
     r = synthesize(load_spec(RPR), targets=[[1.5, 1.0, 0.0]], vary="springs", with_robustness=False)
     assert load_spec(r.result_spec).mechanism.platform.inertia == 0.0833333 and r.notes == []
+
+
+def test_a_free_length_below_the_search_resolution_is_not_called_complete(tmp_path):
+    """Free lengths (1e-9, 4, 4) m: equilibria within ~1e-9 m of A1 come in stable/saddle pairs the index
+    identity cannot see and lie closer together than the search tells roots apart: --check exits 1."""
+    text = RPR.read_text().replace(
+        "  springs: {stiffness: 10.0, free_length: 4.0}",
+        "  springs:\n    - {stiffness: 10.0, free_length: 1.0e-9}\n    - {stiffness: 10.0, free_length: 4.0}\n"
+        "    - {stiffness: 10.0, free_length: 4.0}\n  #")
+    spec = tmp_path / "tiny.yaml"
+    spec.write_text(text)
+    assert load_spec(spec).mechanism.spring_list()[0].free_length == 1e-9
+    r = run_cli("equilibria", str(spec), "--check")
+    assert r.exit_code == 1 and "not known complete" in r.stderr and "spring 1's 1e-09 m" in r.stderr
+    doc = equilibria(load_spec(spec)).search
+    assert doc["unresolved"]["springs"] == [1]
+    # the shipped spec's springs are resolved: no such entry, and --check passes
+    assert "unresolved" not in equilibria(load_spec(RPR)).search
+    assert run_cli("equilibria", str(RPR), "--check").exit_code == 0

@@ -9,7 +9,7 @@ from typing import Optional
 import typer
 
 from mechsyn.cli.common import (FORCE_OPTION, FORMAT_OPTION, OUT_OPTION, SPEC_ARGUMENT, Format, check_failed, check_out,
-                                emit, fail, guard, load, progress_bar, warn_all, write_out)
+                                emit, fail, guard, load, progress_bar, warn, warn_all, write_out)
 from mechsyn.limits import MAX_SQP_STARTS, STARTS_RANGE
 
 
@@ -92,6 +92,10 @@ def equilibria(
 
         return equilibria_table(result)
 
+    if "unresolved" in result["search"] and not (certify and result["search"]["certificate"]["certified"]):
+        u = result["search"]["unresolved"]
+        warn(f"the set is not known complete: spring(s) {', '.join(map(str, u['springs']))} have a free length below "
+             f"the search's resolution ({u['resolution']:.3g} m); run --certify")
     emit(fmt, result, table)
     if check:
         failure = check_failure(result, certify)
@@ -112,6 +116,12 @@ def check_failure(result: dict, certify: bool) -> tuple[str, str, str] | None:
     elif not s["index_check"]:
         return ("completeness (index) check", f"index sum {s['index_sum']} != singular-curve sum "
                 f"{s['singular_index_sum']}", "equal sums")
+    if "unresolved" in s and not (certify and s["certificate"]["certified"]):
+        u = s["unresolved"]
+        lengths = ", ".join(f"spring {i}'s {L:.3g} m" for i, L in zip(u["springs"], u["free_lengths"]))
+        return ("completeness at the search's resolution", f"not resolved: free length {lengths} below "
+                f"{u['resolution']:.3g} m (equilibria that close to a base anchor may merge); --certify decides",
+                "every free length resolved")
     if certify and not s["certificate"]["certified"]:
         c = s["certificate"]
         why = ((f"the budget of {c['max_boxes']:,} boxes ran out (raise --certify-boxes)"

@@ -417,6 +417,17 @@ def certified_set(model: SpringRPRModel, roots: np.ndarray, progress: Progress |
     return roots, proven, facts
 
 
+# A free length below this fraction of the frame length is below what the search resolves: equilibria within
+# about that length of the base anchor (spring nearly collapsed) differ by less than the distance at which
+# copies of one root are merged (verify.SAME_TOL, 1e-9) times 1e3 of margin for their conditioning.
+RESOLVED_FREE_LENGTH = 1e-6
+
+
+def unresolved_springs(mn) -> list[int]:
+    """The springs (0-based) of the normalised model `mn` whose free length is below RESOLVED_FREE_LENGTH."""
+    return [i for i in range(3) if float(mn.free_length[i]) < RESOLVED_FREE_LENGTH]
+
+
 def equilibria(spec: Spec, method: str = "newton", starts: int | None = None, seed: int = 0,
                progress: Progress | None = None, certify: bool = False,
                certify_boxes: int = CERTIFY_BOXES) -> EquilibriaResult:
@@ -443,6 +454,13 @@ def equilibria(spec: Spec, method: str = "newton", starts: int | None = None, se
         facts["index_sum"], facts["singular_index_sum"], facts["index_check"] = index_sums(mn, roots, singular_n)
     facts = {"region": {"center": fr.a0.tolist(), "radius": fr.ell, "phi": [-math.pi, math.pi],
                         "point": "centroid of the platform anchors"}, **facts}
+    short = unresolved_springs(mn)
+    if short:
+        facts["unresolved"] = {
+            "springs": [i + 1 for i in short], "free_lengths": [float(model.free_length[i]) for i in short],
+            "resolution": RESOLVED_FREE_LENGTH * fr.ell,
+            "reason": "equilibria within a free length of a base anchor may lie closer together than the search "
+                      "tells roots apart; the set is not known complete (--certify proves or refutes it)"}
     singular = _singular_in_spec(singular_n, fr)
     complete = _filter(describe(mn, fr, roots, proven), bounds, fr)
     if method == "sqp":
