@@ -83,3 +83,18 @@ def test_optimize_with_the_smallest_supported_masses_stays_in_the_supported_rang
     doc = json.loads(r.stdout)
     assert doc["optimization"]["bounds"]["m4"][0] >= 1e-12
     assert run_cli("validate", str(out / "balanced.yaml")).exit_code == 0
+
+
+def test_the_inertia_cost_counts_the_rotors_as_the_motors_feel_them():
+    """A rotor turning k times as fast as its link stores 1/2 I_r (k w)^2: the motor feels k^2 I_r. With the
+    gear ratio -3 the reflected rotor inertia is 9 times the rotors' own, and added_inertia includes it."""
+    text = TEXT.replace("gear_ratio: -1.0", "gear_ratio: -3.0")
+    r = counterrotation(load_spec(text))
+    own = sum(rt.inertia for leg in r.legs for rt in leg.rotors)
+    by_hand = sum(rt.gear_ratio**2 * rt.inertia for leg in r.legs for rt in leg.rotors)
+    assert all(rt.gear_ratio == -3.0 for leg in r.legs for rt in leg.rotors)
+    assert r.cost["rotor_inertia"] == pytest.approx(own, rel=1e-14) == r.rotor_inertia
+    assert r.cost["reflected_rotor_inertia"] == pytest.approx(9 * own, rel=1e-14) == pytest.approx(by_hand)
+    base = counterrotation(load_spec(TEXT.replace("gear_ratio: -1.0", "gear_ratio: -1.0")))
+    links = base.cost["added_inertia"] - base.cost["reflected_rotor_inertia"]  # the links alone (same m4, a1, a2)
+    assert r.cost["added_inertia"] == pytest.approx(links + 9 * own, rel=1e-12)

@@ -141,7 +141,9 @@ def test_added_inertia_about_the_joints(setup):
     """Link 4 about O_i and link 1 about O'1, by the parallel-axis theorem from explicit bar geometry."""
     spec, model, legs, traj, motion = setup
     r = counterrotation(spec)
-    total = sum(rt.inertia for leg in r.legs for rt in leg.rotors)
+    # the rotors as the motors feel them: k^2 I_r (energy 1/2 I_r (k w)^2 at link rate w)
+    total = sum(rt.gear_ratio**2 * rt.inertia for leg in r.legs for rt in leg.rotors)
+    assert r.cost["rotor_inertia"] == pytest.approx(sum(rt.inertia for leg in r.legs for rt in leg.rotors), rel=1e-14)
     for leg in legs:
         for name in ("link 1", "link 4"):
             L = leg.link_lengths[name]

@@ -2,10 +2,12 @@
 
 - added mass: links 1 and 4 of the three parallelograms (counterweights included), and its ratio to
   the original moving mass (proximal and distal links plus the platform);
-- added inertia: the rotors plus each added link's own inertia about its joint (link 4 about the base
-  joint O_i it turns on, link 1 about its pin O'1 on link 4), and its ratio to the original links'
-  inertias about their joints (proximal about O_i, distal about the elbow) plus the platform's about
-  its COM (kg m^2);
+- added inertia: what the actuators feel: each added link's own inertia about its joint (link 4 about
+  the base joint O_i it turns on, link 1 about its pin O'1 on link 4) plus each rotor's inertia reflected
+  through its gear, k^2 I_r (a rotor turning k times as fast as its link stores k^2 times the energy), and
+  its ratio to the original links' inertias about their joints (proximal about O_i, distal about the
+  elbow) plus the platform's about its COM (kg m^2); the rotors' own inertia sum I_r (rotor_inertia)
+  and its reflection (reflected_rotor_inertia) are reported beside it;
 - actuator torques along the verification motion (`mechsyn.balance.torques`): peak |tau| and RMS per
   actuator, the largest of each, and torque_ratio = peak balanced / peak original;
 - arm_ratio: the longest counterweight link over the leg's longest link (worst leg);
@@ -52,10 +54,12 @@ def static_cost(model: ThreeRRRModel, legs: list[LegDesign], rotors: list[list[R
     """The trajectory-free part of the cost: added mass and inertia, their ratios, the arm ratio."""
     moving = float(np.sum(model.m1 + model.m2) + model.platform_mass)
     added_mass = float(sum(leg.m1 + leg.m4 for leg in legs))
-    added_inertia = float(sum(added_link_inertia(leg) for leg in legs) + sum(r.inertia for rs in rotors for r in rs))
+    own = float(sum(r.inertia for rs in rotors for r in rs))
+    reflected = float(sum(r.gear_ratio**2 * r.inertia for rs in rotors for r in rs))
+    added_inertia = float(sum(added_link_inertia(leg) for leg in legs)) + reflected
     return {"added_mass": added_mass, "added_mass_ratio": added_mass / moving,
             "added_inertia": added_inertia, "added_inertia_ratio": added_inertia / original_inertia(model),
-            "arm_ratio": arm_ratio(model, legs)}
+            "rotor_inertia": own, "reflected_rotor_inertia": reflected, "arm_ratio": arm_ratio(model, legs)}
 
 
 def cost(model: ThreeRRRModel, legs: list[LegDesign], rotors: list[list[Rotor]], basis: TorqueBasis,

@@ -58,7 +58,7 @@ class CounterRotationResult:
     platform_replacement: dict
     verdict: dict  # reactionless or not, and why (`mechsyn.balance.design.verdict`)
     added_mass: float
-    added_inertia: float
+    rotor_inertia: float  # the rotors' own inertias summed (kg m^2); cost.added_inertia has them reflected
     verification: dict
     mobility: dict
     cost: dict = field(default_factory=dict)
@@ -203,7 +203,7 @@ def counterrotation(spec: Spec, samples: int = 401) -> CounterRotationResult:
         platform_replacement=pr,
         verdict=judged,
         added_mass=float(sum(leg.m1 + leg.m4 for leg in legs)),
-        added_inertia=float(sum(r.inertia for rs in rotors for r in rs)),
+        rotor_inertia=float(sum(r.inertia for rs in rotors for r in rs)),
         verification=summary,
         mobility={"gruebler": mob.gruebler, "numeric": mob.numeric, "agree": mob.agree},
         cost=costs,

@@ -22,6 +22,7 @@ inertia only (neither depends on the motion); the chosen design is then planned 
 
 from __future__ import annotations
 
+import math
 import warnings
 from dataclasses import dataclass
 from typing import Callable, Optional
@@ -49,7 +50,8 @@ OPTIMIZER = {
     **{name: "scipy.optimize.differential_evolution (seeded, Sobol initialisation, trust-constr polish) under the "
        "arm constraint" for name in ("mass", "inertia", "torque")},
     "pareto": f"non-dominated set of a scrambled Sobol sample ({PARETO_SAMPLES} designs, seeded) plus the "
-              "differential-evolution optimum of each objective",
+              "differential-evolution optimum of each objective, each member then polished by local searches "
+              "(SLSQP on min t: every objective <= t times the member's) until none dominates it by more than 0.1 %",
 }
 SHAKING_LIMIT = 1e-9  # every returned design is verified to this balanced/original shaking ratio
 
@@ -150,7 +152,7 @@ def batch(pb: Problem, X: np.ndarray) -> dict[str, np.ndarray]:
             if k is not None:  # A - D and D include the platform share at the tip
                 A_D, D = P11 + t.share * t.lp**2, P22 + t.share * t.ld**2
                 P11, P22 = P11 - k * A_D, P22 - k * D
-                links = links - (A_D + D) / k
+                links = links - k * (A_D + D)  # the rotors I_a + I_b = -(A - D + D) / k, reflected: x k^2
             P[:, i] = np.column_stack([P11, P22, P12])
             mass += m1 + m4
             inertia += links
@@ -258,8 +260,68 @@ def search(pb: Problem, progress: Progress = None) -> tuple[list[np.ndarray], in
         raise _no_design(pb)
     X, pts = X[ok], pts[ok]
     front = nondominated(pts)
+    progress(0.45, f"polishing a front of {len(front)}")
+    polished, n = _polish_front(pb, X[front])
+    evaluations += n
+    X = np.vstack([X[front], polished])
+    c = batch(pb, X)
+    pts = np.column_stack([c[k] for k in OBJECTIVES.values()])
+    front = nondominated(pts)
+    _, first = np.unique(np.round(pts[front], 12), axis=0, return_index=True)  # a member polished onto another
+    front = front[np.sort(first)]
     order = front[np.lexsort(pts[front].T[::-1])]
     return [X[i] for i in order], evaluations
+
+
+POLISH_MARGIN = 1e-3  # a front member is replaced when a local search dominates it by more (all objectives)
+
+
+def _dominating_step(pb: Problem, x0: np.ndarray) -> tuple[np.ndarray, float, int]:
+    """A local search from x0 for a design that dominates it: min t s.t. f_j(x) <= t f_j(x0) for the three
+    objectives, the arm constraint and the bounds (SLSQP on the epigraph, the box scaled to [0, 1]).
+    (x, t, evaluations): t < 1 means x is better than x0 in every objective by the factor t."""
+    from scipy.optimize import minimize
+
+    lo = np.array([pb.bounds[n][0] for n in pb.names])
+    hi = np.array([pb.bounds[n][1] for n in pb.names])
+    keys = list(OBJECTIVES.values())
+    f0 = np.array([batch(pb, x0[None])[k][0] for k in keys])
+    count = [0]
+    big = 1e6
+
+    def values(z):
+        count[0] += 1
+        c = batch(pb, (lo + np.clip(z[:-1], 0, 1) * (hi - lo))[None])
+        f = np.array([c[k][0] for k in keys]) / f0
+        arm = c["arm_ratio"][0]
+        return np.where(np.isfinite(f), f, big), (arm if np.isfinite(arm) else big)
+
+    cons = [{"type": "ineq", "fun": lambda z: z[-1] - values(z)[0]},
+            {"type": "ineq", "fun": lambda z: pb.max_arm_ratio - values(z)[1]}]
+    z0 = np.append((x0 - lo) / (hi - lo), 1.0)
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore")
+        res = minimize(lambda z: z[-1], z0, jac=lambda z: np.eye(len(z))[-1], method="SLSQP", constraints=cons,
+                       bounds=[(0.0, 1.0)] * (len(z0) - 1) + [(0.0, 2.0)], options={"maxiter": 100, "ftol": 1e-12})
+    x = lo + np.clip(res.x[:-1], 0, 1) * (hi - lo)
+    f, arm = values(np.append((x - lo) / (hi - lo), 0.0))
+    t = float(np.max(f)) if arm <= pb.max_arm_ratio * (1 + 1e-12) else math.inf
+    return x, t, count[0]
+
+
+def _polish_front(pb: Problem, X: np.ndarray) -> tuple[np.ndarray, int]:
+    """Each front member moved, by repeated local searches (`_dominating_step`), until none dominates it by
+    more than POLISH_MARGIN: a sample's non-dominated set is non-dominated only within the sample."""
+    out, evaluations = [], 0
+    for x in X:
+        for _ in range(20):
+            y, t, n = _dominating_step(pb, x)
+            evaluations += n
+            if not t < 1.0 - POLISH_MARGIN:
+                break
+            x = y
+        out.append(x)
+    return np.array(out), evaluations
 
 
 def _no_design(pb: Problem) -> AnalysisError:
@@ -368,5 +430,11 @@ def _default(pb: Problem, spec: Spec) -> dict | None:
     if "gear_ratio" in pb.names:
         params["gear_ratio"] = bal.counterrotation.gear_ratio if bal.counterrotation else -1.0
     c = evaluate(pb, np.array([params[n] for n in pb.names]))
-    return None if c is None else {"parameters": params, "cost": c}
+    if c is None:
+        return None
+    breaks = [f"{n} = {params[n]:.4g} outside [{pb.bounds[n][0]:.4g}, {pb.bounds[n][1]:.4g}]" for n in pb.names
+              if not pb.bounds[n][0] <= params[n] <= pb.bounds[n][1]]
+    if c["arm_ratio"] > pb.max_arm_ratio:
+        breaks.append(f"arm ratio {c['arm_ratio']:.3g} above max_arm_ratio {pb.max_arm_ratio:g}")
+    return {"parameters": params, "cost": c, "breaks": breaks}
 

@@ -150,11 +150,13 @@ def cost_lines(result: dict[str, Any]) -> list[str]:
     """The cost table of a balanced design against the original (`mechsyn.balance.cost`)."""
     c = result["cost"]
     a = c["per_actuator"]
-    rotors = " (rotors and" if result["method"] == "counterrotation" else " (the"
+    rotors = " (rotors reflected through their gears, k^2 I_r, and" if result["method"] == "counterrotation" else " (the"
     lines = ["## Cost", "", "| | balanced | original | ratio |", "|---|---|---|---|",
              f"| added mass (kg) | {num(c['added_mass'], '.4g')} | | {num(c['added_mass_ratio'], '.3g')} of the moving mass |",
              f"| added inertia (kg m^2){rotors} added links about their joints) | {num(c['added_inertia'], '.4g')} | | "
              f"{num(c['added_inertia_ratio'], '.3g')} of the original's |",
+             *([f"| rotors' own inertia, sum I_r (kg m^2) | {num(c['rotor_inertia'], '.4g')} | | reflected: "
+                f"{num(c['reflected_rotor_inertia'], '.4g')} |"] if result["method"] == "counterrotation" else []),
              f"| peak actuator torque (N m) | {num(c['peak_torque'], '.4g')} | {num(c['peak_torque_original'], '.4g')} | "
              f"{num(c['torque_ratio'], '.3g')} |",
              f"| largest RMS actuator torque (N m) | {num(c['rms_torque'], '.4g')} | {num(c['rms_torque_original'], '.4g')} | "
@@ -193,6 +195,8 @@ def optimization_lines(result: dict[str, Any]) -> list[str]:
         d = num(default["cost"][k], ".4g") if default else "(none)"
         lines.append(f"| {label} | {num(opt['chosen']['cost'][k], '.4g')} | {d} |")
     lines.append("")
+    if default and default["breaks"]:
+        lines += [f"The spec's own design is outside what the search allows: {'; '.join(default['breaks'])}.", ""]
     if len(opt["front"]) > 1:
         lines += [f"The Pareto front holds {len(opt['front'])} non-dominated designs (all in result.json, each verified: "
                   f"largest shaking ratio {num(max(d['shaking_ratio'] for d in opt['front']), '.2e')}); the chosen one "

@@ -173,7 +173,8 @@ def balance_table(result: dict[str, Any]):
     v = result["verification"]
     pr = result["platform_replacement"]
     lines = [f"added mass {num(result['added_mass'], '.4g')} kg"
-             + (f", added rotor inertia {num(result['added_inertia'], '.4g')} kg m^2" if rotors else " (no rotors)"),
+             + (f", rotor inertia {num(result['cost']['rotor_inertia'], '.4g')} kg m^2 (reflected through the gears "
+                f"{num(result['cost']['reflected_rotor_inertia'], '.4g')})" if rotors else " (no rotors)"),
              f"platform replacement: {'satisfied' if pr['satisfied'] else 'NOT satisfied'} (inertia mismatch "
              f"{num(pr['inertia_mismatch'], '.3g', tiny=1e-12 * abs(pr['inertia_platform']))} kg m^2)"]
     c = result["cost"]
@@ -190,7 +191,8 @@ def balance_table(result: dict[str, Any]):
             d = opt["default"]["cost"]
             lines.append(f"the spec's own design: added mass {num(d['added_mass'], '.4g')} kg, added inertia "
                          f"{num(d['added_inertia'], '.4g')} kg m^2, peak torque {num(d['peak_torque'], '.4g') if 'peak_torque' in d else 'n/a'} N m, "
-                         f"arm ratio {num(d['arm_ratio'], '.3g')}")
+                         f"arm ratio {num(d['arm_ratio'], '.3g')}"
+                         + (f" (outside the search: {'; '.join(opt['default']['breaks'])})" if opt["default"]["breaks"] else ""))
     if "unbalanced_shaking_force_max" in v:
         lines.append(f"max shaking force {num(v['shaking_force_max'], '.3e')} N (original {num(v['unbalanced_shaking_force_max'], '.3e')}), "
                      f"moment {num(v['shaking_moment_max'], '.3e')} N m (original {num(v['unbalanced_shaking_moment_max'], '.3e')}); "

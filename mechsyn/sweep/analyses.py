@@ -7,7 +7,7 @@ spec file would be; an invalid design or an analysis that cannot be carried out 
 Key figures (SI units):
 - equilibria: count, stable, index_check, min_stable_eigenvalue (smallest Hessian eigenvalue over the
   stable equilibria, dimensionless in the frame of `mechsyn.statics.normalize`), lowest_energy (J);
-- counterrotation: d1, d2 (largest over the legs, m), added_mass (kg), added_inertia (kg m^2, rotors and
+- counterrotation: d1, d2 (largest over the legs, m), added_mass (kg), added_inertia (kg m^2, rotors reflected through their gears and
   added links about their joints), shaking_ratio, torque_ratio;
 - trajectory: phi_end (rad), invariant_drift, ratio (planned / normal shaking moment);
 - dof: gruebler, numeric, agree.
