@@ -10,7 +10,7 @@ import pytest
 
 from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.spec import load_spec
-from mechsyn.statics.branches import branches, torque_terms
+from mechsyn.statics.branches import branches, on_branches, torque_terms
 from mechsyn.statics.equilibria import equilibria
 from tests.conftest import SPECS, run_cli
 
@@ -84,12 +84,22 @@ def _mirror_distance(model: SpringRPRModel, q: dict) -> float:
     return min(onto)
 
 
+def _symmetric_folds(events: list[dict]) -> list[dict]:
+    """The three folds near L = 4.1773 m where six equilibria appear (on a branch that meets neither the spec's
+    equilibria nor another traced branch: found by counting against complete sets)."""
+    folds = [e for e in events if e["kind"] == "LP" and "pitchfork" not in e]
+    assert len(folds) == 3 and all(abs(e["parameter"] - 4.1773265) < 1e-5 for e in folds)
+    assert all(e["fold_test"]["value"] > 1e-2 for e in folds)  # far from a branch point
+    return folds
+
+
 def test_a_geometry_symmetric_to_the_last_bit_has_three_pitchforks():
-    """sqrt 3 in full precision: three branch points on the three mirror lines, no fold; each removes two
-    equilibria, six in all (counted by the complete set on both sides)."""
+    """sqrt 3 in full precision: three branch points on the three mirror lines (each removes two equilibria,
+    six in all, counted by the complete set on both sides), and three ordinary folds at 4.1773 m, each
+    adding two (the complete set counts 20, 26, 20 across them)."""
     r = branches(load_spec(EXACT), parameter=FREE, value_range=(3.8, 5.0))
     bps = [e for e in r.events if e["kind"] == "BP"]
-    assert len(bps) == 3 and not [e for e in r.events if e["kind"] == "LP"]
+    assert len(bps) == 3 and len(r.events) == 6
     assert sorted(e["pitchfork"]["mirror_leg"] for e in bps) == [1, 2, 3]
     p = bps[0]["parameter"]
     assert all(abs(e["parameter"] - p) < 1e-7 for e in bps)
@@ -99,6 +109,9 @@ def test_a_geometry_symmetric_to_the_last_bit_has_three_pitchforks():
         assert _mirror_distance(model, e["pose"]) < 1e-4
     below, above = (EXACT.replace("free_length: 4.0", f"free_length: {p + d!r}") for d in (-1e-4, 1e-4))
     assert _count(below) - _count(above) == 6
+    f = _symmetric_folds(r.events)[0]["parameter"]
+    below, above = (EXACT.replace("free_length: 4.0", f"free_length: {f + d!r}") for d in (-1e-4, 1e-4))
+    assert _count(above) - _count(below) == 6
 
 
 def test_breaking_the_symmetry_unfolds_each_pitchfork_into_a_fold():
@@ -106,12 +119,14 @@ def test_breaking_the_symmetry_unfolds_each_pitchfork_into_a_fold():
     and a fold (LP) whose fold test is far above its round-off bound, marked with the mirror it unfolds."""
     text = EXACT.replace("[[0.0, 0.0], [2.0", "[[3e-6, 5e-6], [2.0")
     r = branches(load_spec(text), parameter=FREE, value_range=(3.8, 5.0))
-    lps = [e for e in r.events if e["kind"] == "LP"]
-    assert len(lps) == 3 and not [e for e in r.events if e["kind"] == "BP"]
+    assert not [e for e in r.events if e["kind"] == "BP"]
+    lps = [e for e in r.events if "pitchfork" in e]
+    assert len(lps) == 3 and all(e["kind"] == "LP" for e in lps)
     assert sorted(e["pitchfork"]["mirror_leg"] for e in lps) == [1, 2, 3]
     for e in lps:
         assert e["pitchfork"]["unfolded"] and 1e-7 < e["pitchfork"]["asymmetry"] < 1e-5
         assert e["fold_test"]["value"] > 1e6 * e["fold_test"]["roundoff_bound"]
+    _symmetric_folds(r.events)
     ps = [e["parameter"] for e in lps]
     below, above = (text.replace("free_length: 4.0", f"free_length: {p!r}") for p in (min(ps) - 1e-4, max(ps) + 1e-4))
     assert _count(below) - _count(above) == 6
@@ -121,12 +136,47 @@ def test_the_shipped_spec_labels_its_near_pitchforks_by_its_own_asymmetry():
     """The shipped spec writes sqrt 3 to 8 digits: the mirror through leg 2 (the line x = 2) stays exact, a
     branch point; the other two are broken by ~2e-9 of the frame length, folds marked as their unfolding."""
     r = branches(load_spec(RPR), parameter=FREE, value_range=(3.8, 5.0))
-    labels = sorted((e["kind"], e["pitchfork"]["mirror_leg"]) for e in r.events)
+    labels = sorted((e["kind"], e["pitchfork"]["mirror_leg"]) for e in r.events if "pitchfork" in e)
     assert labels == [("BP", 2), ("LP", 1), ("LP", 3)]
     for e in r.events:
         assert e["fold_test"]["value"] > 1e3 * e["fold_test"]["roundoff_bound"]
-        if e["kind"] == "LP":
+        if "pitchfork" in e and e["kind"] == "LP":
             assert 1e-9 < e["pitchfork"]["asymmetry"] < 1e-8
+    _symmetric_folds(r.events)
+
+
+def test_a_double_zero_eigenvalue_is_a_branch_point_and_its_side_branches_are_traced():
+    """On the exactly symmetric geometry the D3-symmetric centre has pitchforks at L = sqrt 3 and 5/sqrt 3 and
+    a double zero eigenvalue at 2 sqrt 3 (two eigenvalues through zero: no fold, det [J; t] keeps its sign);
+    each is reported, and between consecutive events the branches cross a value as often as the complete set
+    there has equilibria."""
+    lo, hi = 1.5, 4.2
+    r = branches(load_spec(EXACT), parameter=FREE, value_range=(lo, hi))
+    bps = [e for e in r.events if e["kind"] == "BP"]
+    for value in (math.sqrt(3), 5 / math.sqrt(3), 2 * math.sqrt(3)):
+        assert any(abs(e["parameter"] - value) < 1e-7 for e in bps), value
+    double = [e for e in bps if e.get("multiplicity") == 2]
+    assert len(double) == 1 and abs(double[0]["parameter"] - 2 * math.sqrt(3)) < 1e-7
+    _assert_counts_match(r, EXACT, "free_length: 4.0", "free_length: {}", lo, hi)
+
+
+def _assert_counts_match(r, text: str, old: str, new: str, lo: float, hi: float) -> None:
+    """Between consecutive events the traced branches cross a value as often as the complete set has
+    equilibria there (a fresh search of the spec with the value written in)."""
+    ps = sorted({round(e["parameter"], 7) for e in r.events if lo < e["parameter"] < hi})
+    edges = [lo, *ps, hi]
+    for a, b in zip(edges[:-1], edges[1:]):
+        if b - a < 1e-5:
+            continue
+        p = a + 0.381966 * (b - a)  # off-centre: a midpoint may be the nominal value, a point of every branch
+        crossings = 0
+        for br in r.branches:
+            P = np.array([pt["parameter"] for pt in br["points"]])
+            crossings += int(np.sum((P[:-1] - p) * (P[1:] - p) < 0))
+        assert old in text
+        at = load_spec(text.replace(old, new.format(repr(p))))
+        # equilibria with a spring shorter than the tracer's COLLAPSE are beyond its branches' ends (NS events)
+        assert crossings == len(on_branches(at, equilibria(at))), p
 
 
 def test_torque_folds_are_singular_equilibria():
@@ -218,3 +268,29 @@ def test_scalar_kernel_equals_the_array_functions():
         t0 = torque_terms(model, q, leg)
         assert V == pytest.approx(V0, rel=1e-13) and np.allclose(g, g0, atol=1e-12) and np.allclose(H, H0, atol=1e-12)
         assert th[0] == pytest.approx(t0[0]) and np.allclose(th[1], t0[1], atol=1e-14) and np.allclose(th[2], t0[2], atol=1e-13)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", range(10))
+def test_folds_do_not_depend_on_the_range(seed):
+    """On a random geometry, the folds found over a sub-range of spring 1's free length are all in the result
+    over a superset range, and between the superset's events the branches count the complete set."""
+    from tests.test_equilibria import random_geometry
+
+    text = random_geometry(np.random.default_rng(1000 + seed))
+    spec = load_spec(text)
+    L = spec.mechanism.spring_list()[0].free_length
+    field = "mechanism.springs[0].free_length"
+    sub = branches(spec, parameter=field, value_range=(0.8 * L, 1.2 * L))
+    sup = branches(spec, parameter=field, value_range=(0.6 * L, 1.4 * L))
+    model = SpringRPRModel.from_spec(spec)
+    ell = float(np.max(np.abs(model.base))) + 1.0
+    for e in sub.events:
+        if e["kind"] != "LP":
+            continue
+        q = np.array([e["pose"][k] for k in ("x", "y", "phi")])
+        assert any(o["kind"] == "LP" and abs(o["parameter"] - e["parameter"]) <= 1e-7 * L
+                   and np.linalg.norm((np.array([o["pose"][k] for k in ("x", "y", "phi")]) - q)[:2]) < 1e-5 * ell
+                   for o in sup.events), (seed, e["parameter"])
+    old = f"free_length: {L!r}"
+    _assert_counts_match(sup, text, old, "free_length: {}", 0.6 * L, 1.4 * L)

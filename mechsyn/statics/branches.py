@@ -220,6 +220,7 @@ class Branch:
     points: list[Point] = field(default_factory=list)
     end: str = ""
     closed: bool = False
+    collapse: int | None = None  # the spring (0-based) whose collapse ends this direction
 
 
 @dataclass(frozen=True)
@@ -233,6 +234,8 @@ class Event:
     bound: float  # the round-off bound of `test`
     mirror: int | None = None  # the leg on the mirror line of the pitchfork this event is (or unfolds)
     asymmetry: float | None = None  # that mirror's asymmetry of the geometry (dimensionless)
+    multiplicity: int = 1  # Hessian eigenvalues through zero at the event (2: a double zero, rank <= 2)
+    collapse: int | None = None  # NS events: the spring (0-based) that reaches zero length there
 
 
 class Tracer:
@@ -344,14 +347,18 @@ class Tracer:
                 # shrink the step until no jump is possible (branches farther apart than it)
                 h /= 2
                 continue
+            leg = self.short_spring(y_new)
+            if leg is not None and self.lo <= y_new[3] <= self.hi:
+                if h > hmin * 4:  # close in on the collapse, so the branch ends as near it as the steps allow
+                    h /= 4
+                    continue
+                br.end = f"spring {leg + 1} collapses (zero length)"
+                br.collapse = leg
+                return br
             y, t = y_new, t_new
             if not self.lo <= y[3] <= self.hi:
                 br.end = "left the parameter range"
                 br.points.append(self.info(y, t))
-                return br
-            leg = self.short_spring(y)
-            if leg is not None:
-                br.end = f"spring {leg + 1} collapses (zero length)"
                 return br
             br.points.append(self.info(y, t))
             travelled += h
@@ -404,10 +411,36 @@ class Tracer:
         return np.append(x[:3] * self.S[:3], x[6] * self.P), res
 
 
+MAX_RESTARTS = 3  # rounds of new starts from complete sets where the traced branches miss equilibria
+PROBES = 9  # values of the parameter, besides the midpoints between events, where the count is compared
+
+
+def probe_values(lo: float, hi: float, events: list[float]) -> list[float]:
+    """Where the traced branches are counted against a complete set: a grid inside the range and the midpoints
+    between consecutive events (distinct to 1e-9 of the range)."""
+    span = hi - lo
+    ps = sorted({round((p - lo) / span, 9) for p in events if lo < p < hi})
+    edges = [0.0, *ps, 1.0]
+    # off-centre by the golden section, so that no probe falls on the nominal value (a point of every branch)
+    mids = [a + 0.381966 * (b - a) for a, b in zip(edges[:-1], edges[1:]) if b - a > 1e-6]
+    grid = [(k + 0.381966) / PROBES for k in range(PROBES)]
+    return [lo + span * u for u in sorted(set(mids + grid))]
+
+
+def crossings(branches: list[Branch], p: float) -> int:
+    """How many times the branches cross the parameter value p (strictly between two points)."""
+    n = 0
+    for b in branches:
+        P = np.array([pt.p for pt in b.points])
+        n += int(np.sum((P[:-1] - p) * (P[1:] - p) < 0))
+    return n
+
+
 def trace_all(spec, model: SpringRPRModel, par: Parameter, lo: float, hi: float,
-              starts: list[np.ndarray]) -> tuple[list[Branch], list[Event], Tracer]:
+              starts: list[np.ndarray], fresh=None) -> tuple[list[Branch], list[Event], Tracer]:
     """Every branch through the starting equilibria (at the nominal parameter), both ways, with events; the
-    branches born at branch points are followed too."""
+    branches born at branch points are followed too. `fresh(p)`: the complete set (poses) at the value p, or
+    None where it is not known; where the branches cross p fewer times, its equilibria off them are traced."""
     tr = Tracer(model, par, lo, hi)
     branches: list[Branch] = []
     events: list[Event] = []
@@ -453,53 +486,120 @@ def trace_all(spec, model: SpringRPRModel, par: Parameter, lo: float, hi: float,
     def started(y: np.ndarray) -> bool:
         return any(_qdist(q, y[:3], tr) < 1e-6 for q in passed)
     bp_seeds: list[tuple[np.ndarray, np.ndarray]] = []
-    while queue or bp_seeds:
-        if sum(len(b.points) for b in branches) >= MAX_TOTAL_POINTS:
-            tr.stopped = f"the budget of {MAX_TOTAL_POINTS:,} points ran out: {len(queue) + len(bp_seeds)} branches not traced"
+
+    def joined(b: Branch) -> Branch:
+        """`b` cut at its first point on an already traced branch (that point kept, to join them)."""
+        for k, pt in enumerate(b.points[1:], start=1):
+            if covered(np.append(pt.q, pt.p)):
+                return Branch(b.points[:k + 1], "joins a branch traced before", False)
+        return b
+
+    def run() -> None:
+        while queue or bp_seeds:
+            if sum(len(b.points) for b in branches) >= MAX_TOTAL_POINTS:
+                tr.stopped = f"the budget of {MAX_TOTAL_POINTS:,} points ran out: {len(queue) + len(bp_seeds)} branches not traced"
+                break
+            if queue:
+                y0 = queue.pop(0)
+                if started(y0) or covered(y0):
+                    continue
+                fwd = tr.trace(y0, +1.0)
+                back = tr.trace(y0, -1.0) if not fwd.closed else Branch([fwd.points[0]], "")
+                if y0[3] != par.nominal:  # a restart: it ends where it meets a branch already traced
+                    fwd, back = joined(fwd), joined(back)
+            else:
+                y0, t0 = bp_seeds.pop(0)
+                probe = y0 + 1e-3 * t0 * tr.S
+                corr, _ = tr.correct(probe, t0)
+                if corr is None or covered(corr):
+                    continue
+                fwd = tr.trace(corr, +1.0)
+                back = tr.trace(corr, -1.0) if not fwd.closed else Branch([fwd.points[0]], "")
+            pts = list(reversed(back.points)) + fwd.points[1:]
+            for end, pt in ((back, pts[0]), (fwd, pts[-1])):
+                if end.collapse is not None:  # V is not smooth there: the count changes by one
+                    events.append(Event("NS", float(pt.p), pt.q.copy(), len(branches), 0.0, 0.0, 0.0,
+                                        collapse=end.collapse))
+            mark_crossings(pts)
+            b = Branch(pts, end=fwd.end if fwd.closed else f"{back.end}; {fwd.end}", closed=fwd.closed)
+            bid = len(branches)
+            branches.append(b)
+            for a, c in zip(pts[:-1], pts[1:]):
+                if a.tangent[3] * c.tangent[3] < 0 and a.tangent @ c.tangent > 0:
+                    y, res = tr.locate_fold(a, c)
+                    if np.max(np.abs(y[:3] - (a.q + c.q) / 2) / tr.S[:3]) < 0.5:
+                        # a fold, or the branch turning at a branch point (a pitchfork's side branches)
+                        events.append(_classified(tr, y, res, bid, mirrors))
+                elif a.tangent @ c.tangent > 0.9 and tr.augmented_det(a) * tr.augmented_det(c) < 0:
+                    y, res = _locate_bp(tr, a, c)
+                    ev = _classified(tr, y, res, bid, mirrors)
+                    if ev.kind == "LP" and ev.mirror is None:
+                        continue  # [F_q F_p] keeps rank 3 and no symmetry is near: a jump of the tangent
+                    events.append(ev)
+                    if ev.kind == "LP":
+                        continue  # the unfolding of a pitchfork: its fold, no second branch to follow
+                    _, _, Vt = np.linalg.svd(tr.J(y))
+                    basis = Vt[-2:]
+                    tc = a.tangent / np.linalg.norm(a.tangent)
+                    other = basis[0] - (basis[0] @ tc) * tc
+                    if np.linalg.norm(basis[1] - (basis[1] @ tc) * tc) > np.linalg.norm(other):
+                        other = basis[1] - (basis[1] @ tc) * tc
+                    if np.linalg.norm(other) > 1e-6:
+                        other /= np.linalg.norm(other)
+                        bp_seeds.extend([(y, other), (y, -other)])
+                elif np.sum(a.eig < 0) - np.sum(c.eig < 0) in (-2, 2) and a.tangent @ c.tangent > 0.9:
+                    # two eigenvalues through zero at once (a symmetry's double eigenvalue: no fold, and det [J; t]
+                    # keeps its sign): rank [F_q F_p] <= 2 there, a branch point whatever dF/dp is
+                    y, res, W = _locate_double_zero(tr, a, c)
+                    J = tr.J(y)
+                    lam = np.linalg.eigvalsh(J[:, :3])
+                    bound = FOLD_TEST_ULPS * float(np.finfo(float).eps) * max(1.0, float(np.linalg.norm(J, 2)))
+                    events.append(Event("BP", float(y[3]), y[:3].copy(), bid, res, float(np.sort(np.abs(lam))[1]), bound,
+                                        multiplicity=2))
+                    for k in range(12):  # the branches born there leave within the null plane (p fixed to first order)
+                        w = math.cos(k * math.pi / 6) * W[:, 0] + math.sin(k * math.pi / 6) * W[:, 1]
+                        bp_seeds.append((y, np.append(w, 0.0)))
+
+    run()
+    # a branch component that crosses neither the nominal value nor a traced branch is found by counting:
+    # where the traced branches cross a value fewer times than the complete set there has equilibria, the
+    # equilibria not on a traced branch start new branches (`fresh`: the complete set at a value)
+    for _ in range(MAX_RESTARTS if fresh is not None else 0):
+        added = 0
+        for p in probe_values(lo, hi, [e.p for e in events]):
+            roots = fresh(p)
+            if roots is None or crossings(branches, p) == len(roots):
+                continue
+            for q in roots:
+                y = np.append(q, p)
+                if not covered(y):
+                    queue.append(y)
+                    added += 1
+        if not added:
             break
-        if queue:
-            y0 = queue.pop(0)
-            if started(y0) or covered(y0):
-                continue
-            fwd = tr.trace(y0, +1.0)
-            back = tr.trace(y0, -1.0) if not fwd.closed else Branch([fwd.points[0]], "")
-        else:
-            y0, t0 = bp_seeds.pop(0)
-            probe = y0 + 1e-3 * t0 * tr.S
-            corr, _ = tr.correct(probe, t0)
-            if corr is None or covered(corr):
-                continue
-            fwd = tr.trace(corr, +1.0)
-            back = tr.trace(corr, -1.0) if not fwd.closed else Branch([fwd.points[0]], "")
-        pts = list(reversed(back.points)) + fwd.points[1:]
-        mark_crossings(pts)
-        b = Branch(pts, end=fwd.end if fwd.closed else f"{back.end}; {fwd.end}", closed=fwd.closed)
-        bid = len(branches)
-        branches.append(b)
-        for a, c in zip(pts[:-1], pts[1:]):
-            if a.tangent[3] * c.tangent[3] < 0 and a.tangent @ c.tangent > 0:
-                y, res = tr.locate_fold(a, c)
-                if np.max(np.abs(y[:3] - (a.q + c.q) / 2) / tr.S[:3]) < 0.5:
-                    # a fold, or the branch turning at a branch point (a pitchfork's side branches)
-                    events.append(_classified(tr, y, res, bid, mirrors))
-            elif a.tangent @ c.tangent > 0.9 and tr.augmented_det(a) * tr.augmented_det(c) < 0:
-                y, res = _locate_bp(tr, a, c)
-                ev = _classified(tr, y, res, bid, mirrors)
-                if ev.kind == "LP" and ev.mirror is None:
-                    continue  # [F_q F_p] keeps rank 3 and no symmetry is near: a jump of the tangent
-                events.append(ev)
-                if ev.kind == "LP":
-                    continue  # the unfolding of a pitchfork: its fold, no second branch to follow
-                _, _, Vt = np.linalg.svd(tr.J(y))
-                basis = Vt[-2:]
-                tc = a.tangent / np.linalg.norm(a.tangent)
-                other = basis[0] - (basis[0] @ tc) * tc
-                if np.linalg.norm(basis[1] - (basis[1] @ tc) * tc) > np.linalg.norm(other):
-                    other = basis[1] - (basis[1] @ tc) * tc
-                if np.linalg.norm(other) > 1e-6:
-                    other /= np.linalg.norm(other)
-                    bp_seeds += [(y, other), (y, -other)]
+        run()
     return branches, _dedupe(events, tr), tr
+
+
+def _locate_double_zero(tr: Tracer, a: Point, c: Point) -> tuple[np.ndarray, float, np.ndarray]:
+    """Bisection, along the step from a to c (each trial corrected onto the branch), of where the Morse index
+    changes by two; (y, residual, the two eigenvectors of the scaled Hessian nearest zero (3, 2))."""
+    ya, yc = np.append(a.q, a.p), np.append(c.q, c.p)
+    index_a = int(np.sum(a.eig < 0))
+    lo, hi, best = 0.0, 1.0, ya
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        y, _ = tr.correct(ya + mid * (yc - ya), a.tangent)
+        if y is None:
+            break
+        best = y
+        if int(np.sum(np.linalg.eigvalsh(tr._eval(y)[2]) < 0)) == index_a:
+            lo = mid
+        else:
+            hi = mid
+    lam, W = np.linalg.eigh(tr.J(best)[:, :3])
+    near = np.argsort(np.abs(lam))[:2]
+    return best, float(np.max(np.abs(tr.F(best)))), W[:, near]
 
 
 # The fold test |v . dF/dp| (scaled, v the unit null vector of the Hessian) is decided against this multiple of
@@ -600,13 +700,63 @@ class BranchesResult:
     switching_setup: dict | None = None
 
 
+def _complete_sets(spec, par: Parameter):
+    """p -> the complete equilibrium set (poses (n, 3)) of the spec with the parameter at p; None for a torque
+    (the search has no torque term: under a torque only the nominal set and the branches are known)."""
+    if par.kind == "torque":
+        return None
+    from mechsyn.statics.equilibria import equilibria
+
+    def at(p: float):
+        s = spec_at(spec, par, p)
+        r = equilibria(s)
+        if "unresolved" in r.search or r.search.get("index_check") is False:
+            return None  # not known complete there: no count to compare
+        return on_branches(s, r)
+
+    return at
+
+
+def on_branches(spec, result) -> list[np.ndarray]:
+    """The poses of an equilibria result that branches can reach: every spring at least COLLAPSE frame
+    lengths long (a branch ends, with an NS event, where a spring gets shorter)."""
+    ell = frame_of(SpringRPRModel.from_spec(spec)).ell
+    return [np.array([e.pose["x"], e.pose["y"], e.pose["phi"]]) for e in result.equilibria
+            if min(e.spring_lengths) >= COLLAPSE * ell]
+
+
+def spec_at(spec, par: Parameter, p: float):
+    """The spec with the continuation parameter set to p (spring values of the listed legs, or one anchor
+    coordinate)."""
+    mech = spec.mechanism
+    if par.kind in ("stiffness", "free_length"):
+        springs = list(mech.spring_list())
+        for i in par.index:
+            springs[i] = springs[i].model_copy(update={par.kind: float(p)})
+        return spec.model_copy(update={"mechanism": mech.model_copy(update={"springs": tuple(springs)})})
+    side = mech.base if par.kind == "base" else mech.platform
+    anchors = [list(a) for a in side.anchors]
+    anchors[par.index[0]][par.index[1]] = float(p)
+    side = side.model_copy(update={"anchors": tuple(tuple(a) for a in anchors)})
+    return spec.model_copy(update={"mechanism": mech.model_copy(update={par.kind: side})})
+
+
 def _event_doc(e: Event) -> dict:
-    """One event for the JSON: the fold test and its bound always, the pitchfork's mirror when there is one."""
+    """One event for the JSON: for LP and BP the fold test and its bound, the pitchfork's mirror when there is
+    one; for NS (a spring through zero length, where V is not smooth) the spring."""
     doc = {"kind": e.kind, "parameter": e.p, "pose": {"x": float(e.q[0]), "y": float(e.q[1]), "phi": float(e.q[2])},
-           "branches": [e.branch], "residual": e.residual, "fold_test": {"value": e.test, "roundoff_bound": e.bound}}
+           "branches": [e.branch], "residual": e.residual}
+    if e.kind == "NS":
+        return {**doc, "spring": (e.collapse or 0) + 1,
+                "meaning": "the branch ends where this spring reaches zero length (V is not smooth there); the "
+                           "number of equilibria changes by one"}
+    doc["fold_test"] = {"value": e.test, "roundoff_bound": e.bound}
     if e.mirror is not None:
         doc["pitchfork"] = {"mirror_leg": e.mirror + 1, "asymmetry": e.asymmetry,
                             "unfolded": e.kind == "LP"}
+    if e.multiplicity > 1:
+        doc["multiplicity"] = e.multiplicity
+        doc["fold_test"]["value_is"] = "the second smallest |eigenvalue| of the scaled Hessian (two are zero here)"
     return doc
 
 
@@ -649,7 +799,7 @@ def branches(spec, actuator: str | None = None, parameter: str | None = None,
                             "(the branches start from its equilibria)")
     nominal = equilibria(spec)
     starts = [np.array([e.pose["x"], e.pose["y"], e.pose["phi"]]) for e in nominal.equilibria]
-    found, events, tr = trace_all(spec, model, par, lo, hi, starts)
+    found, events, tr = trace_all(spec, model, par, lo, hi, starts, _complete_sets(spec, par))
     out = []
     for k, b in enumerate(found):
         pts = []
