@@ -147,7 +147,7 @@ def test_cli_export_and_trajectory_csv(tmp_path):
     (["export", str(RRR), "--design", "nonsense", "-o", "/tmp/never.xml"], "nonsense"),
     (["export", str(RPR), "--base", "free", "-o", "/tmp/never.xml"], "--base free is for a 3rrr"),
     (["export", str(RRR), "--base-mass", "5", "-o", "/tmp/never.xml"], "--base-mass needs --base free"),
-    (["check-mujoco", str(RRR), "--design", "original"], "compares a balanced design"),
+    (["check-mujoco", str(RRR), "--design", "original"], "is not one of"),  # not offered: nothing to compare
     (["check-mujoco", str(SPECS / "linkages" / "four-bar.yaml")], "check-mujoco needs spring-3rpr or 3rrr"),
 ])
 def test_bad_input_exits_2_cleanly(args, words):

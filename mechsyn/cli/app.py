@@ -45,6 +45,8 @@ def _root(
     ctx: typer.Context,
     version: Optional[bool] = typer.Option(None, "--version", "-V", callback=_version, is_eager=True,
                                            help="Print mechsyn's version and exit."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress: neither the bar on a terminal nor the "
+                               "progress lines a log gets every few seconds (messages and warnings stay)."),
 ) -> None:
     """Design and synthesis of planar parallel mechanisms. SI units throughout; angles in radians.
 
@@ -54,7 +56,10 @@ def _root(
     # numerical RuntimeWarnings (overflow in an intermediate...) are not messages for the user: every
     # result is checked for finiteness instead (mechsyn.report.jsonify.plain)
     warnings.simplefilter("ignore", RuntimeWarning)
+    common.RUNNING.reset()
     common.RUNNING.command = ctx.invoked_subcommand
+    common.RUNNING.quiet = quiet
+    ctx.call_on_close(common.flush_json)
     if ctx.invoked_subcommand is None:  # bare `mechsyn`: the help, exit 0
         typer.echo(ctx.get_help())
         raise typer.Exit(0)

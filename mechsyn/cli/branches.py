@@ -61,7 +61,8 @@ def branches(
     from mechsyn.statics.branches import branches as run
 
     def work():
-        result = run(s, actuator, parameter, rng)
+        with progress_bar("branches") as advance:
+            result = run(s, actuator, parameter, rng, progress=advance)
         if parameter is not None or switching == "none":
             return result
         from mechsyn.dynamics.switching import attach, switching as table

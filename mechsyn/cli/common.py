@@ -18,7 +18,15 @@ class Format(str, enum.Enum):
     json = "json"
 
 
-FORMAT_OPTION = typer.Option(Format.table, "--format", "-f", help="table (rich, human) or json (one JSON document on stdout).")
+def note_format(value: Any) -> Any:
+    """Option callback of --format: remember a JSON run, so that failures print a JSON document too."""
+    RUNNING.json = getattr(value, "value", value) == "json"
+    return value
+
+
+FORMAT_OPTION = typer.Option(Format.table, "--format", "-f", callback=note_format,
+                             help="table (rich, human) or json (one JSON document on stdout, also on failure: "
+                             "{\"error\": [...]}, or the result with a \"check\" object when a --check fails).")
 OUT_OPTION = typer.Option(None, "--out", "-o", help="Write result.json, report.md and figures to this folder. A folder "
                           "mechsyn wrote is replaced atomically; any other existing folder is refused unless --force.",
                           file_okay=False, show_default=False)
@@ -66,8 +74,10 @@ def say(label: str, style: str, message: str) -> None:
 
 
 def fail(message: str, code: int = 2) -> "typer.Exit":
-    """Print `message` (plain text, never rich markup) as an error on stderr and return the Exit to raise."""
+    """Print `message` (plain text, never rich markup) as an error on stderr and return the Exit to raise
+    (in a JSON run the document on stdout is then {"error": [{"path": "", "reason": message}]})."""
     say("error", "bold red", message)
+    _error([{"path": "", "reason": message}])
     return typer.Exit(code)
 
 
@@ -87,6 +97,7 @@ def warn_all(messages: list[str], most: int = 3) -> None:
 def check_failed(what: str, measured: str, limit: str) -> "typer.Exit":
     """The one stderr line of a failed --check (the check, the measured value, the limit) and exit 1."""
     say("check failed", "bold red", f"{what}: {measured} (limit {limit})")
+    RUNNING.check = {"check": what, "value": measured, "limit": limit, "passed": False}
     return typer.Exit(1)
 
 
@@ -130,9 +141,11 @@ def load_with_data(spec_arg: str):
         raise typer.Exit(2) from None
 
 
-def _print_problems(source: str, problems) -> None:
+def _print_problems(source: str, problems, record: bool = True) -> None:
     for p in problems:
         say("error", "bold red", p.render(source))
+    if record:
+        _error([{"file": source, **p.as_dict()} for p in problems])
 
 
 def load_each(spec_args: list[str], analyse: Callable[[Any], Any]) -> tuple[list[dict[str, Any]], bool]:
@@ -151,7 +164,7 @@ def load_each(spec_args: list[str], analyse: Callable[[Any], Any]) -> tuple[list
             out.append({"spec": arg, **result})
         except (SpecError, AnalysisError) as exc:
             problems = exc.problems if isinstance(exc, SpecError) else [Problem("", str(exc))]
-            _print_problems(source, problems)
+            _print_problems(source, problems, record=False)  # in the list, not a document of its own
             out.append({"spec": arg, "error": [p.as_dict() for p in problems]})
             failed = True
     return out, failed
@@ -180,7 +193,11 @@ def emit(fmt: Format, data: Any, table: Callable[[], Any]) -> None:
         if fmt is Format.json:
             from mechsyn.report.jsonify import dumps
 
+            if isinstance(data, dict) and RUNNING.json:
+                RUNNING.document = data  # printed when the command ends, with a failed check if any
+                return
             sys.stdout.write(dumps(data))
+            RUNNING.printed = True
         else:
             stdout_console().print(table())
         sys.stdout.flush()
@@ -213,9 +230,50 @@ def check_out(out: Path | None, force: bool) -> None:
 
 
 class RUNNING:
-    """The mechsyn command being run (set by the application's callback; recorded in an output marker)."""
+    """The mechsyn command being run (set by the application's callback; recorded in an output marker) and,
+    for a JSON run, the one document it will print when it ends (`flush_json`)."""
 
     command: str | None = None
+    quiet: bool = False  # mechsyn --quiet: no progress bar, no progress lines
+    json: bool = False
+    document: Any = None  # the result, held until the command ends
+    check: dict | None = None  # a failed --check: {"check", "value", "limit"}
+    errors: list | None = None  # [{"path", "line", "column", "reason"}, ...]
+    printed: bool = False  # a document (a multi-spec list) is already on stdout
+
+    @classmethod
+    def reset(cls) -> None:
+        cls.json, cls.document, cls.check, cls.errors, cls.printed = False, None, None, None, False
+
+
+def flush_json() -> None:
+    """At the end of a JSON run: exactly one document on stdout: the errors, or the result (with the failed
+    check, if any). Registered by the application's callback to run when the command's context closes."""
+    try:
+        if not RUNNING.json or RUNNING.printed:
+            return
+        if RUNNING.errors:
+            doc: Any = {"error": RUNNING.errors}
+        elif RUNNING.document is not None:
+            doc = RUNNING.document
+            if RUNNING.check is not None and isinstance(doc, dict):
+                doc = {**doc, "check": RUNNING.check}
+        else:
+            return
+        from mechsyn.report.jsonify import dumps
+
+        try:
+            sys.stdout.write(dumps(doc))
+            sys.stdout.flush()
+        except (OSError, ValueError, AttributeError):
+            _silence_stdout()
+    finally:
+        RUNNING.reset()
+
+
+def _error(problems: list[dict]) -> None:
+    if RUNNING.json:
+        RUNNING.errors = (RUNNING.errors or []) + problems
 
 
 def _command() -> str | None:
@@ -250,6 +308,33 @@ def write_out(out: Path | None, files: Callable[[], dict[str, Any]], force: bool
     say("", "", f"wrote {out}/" + (f" (replaced {replaced})" if replaced else ""))
 
 
+PROGRESS_EVERY = 5.0  # s between plain progress lines when stderr is not a terminal
+
+
+class PlainProgress:
+    """Progress for a log (stderr not a terminal): one plain line every PROGRESS_EVERY seconds, with what is
+    being done, how far (percent, or the caller's own count), the time so far and an estimate of what is left."""
+
+    def __init__(self, what: str):
+        import time
+
+        self.what, self._clock = what, time.monotonic
+        self.start = self.last = self._clock()
+
+    def __call__(self, fraction: float | None, what: str | None = None) -> None:
+        now = self._clock()
+        if now - self.last < PROGRESS_EVERY:
+            return
+        self.last = now
+        elapsed = now - self.start
+        if fraction is not None and fraction > 0:
+            left = elapsed * (1 - fraction) / fraction
+            how = f"{100 * min(fraction, 1.0):.0f} % after {elapsed:.0f} s, about {left:.0f} s left"
+        else:
+            how = f"{elapsed:.0f} s so far"
+        say("", "", f"{self.what}: {what + ', ' if what else ''}{how}")
+
+
 class progress_bar:
     """Context manager yielding `advance(fraction, what=None)`: a rich progress bar with a spinner on stderr
     (terminals only); `what` replaces the bar's description."""
@@ -259,11 +344,13 @@ class progress_bar:
         self._progress = None
 
     def __enter__(self):
-        if sys.stderr is None or not sys.stderr.isatty():  # no bar (and no rich import) off a terminal
+        if RUNNING.quiet or sys.stderr is None:
             return lambda fraction, what=None: None
+        if not sys.stderr.isatty():  # plain lines in a log (and no rich import)
+            return PlainProgress(self.what)
         console = stderr_console()
         if not console.is_terminal:
-            return lambda fraction, what=None: None
+            return PlainProgress(self.what)
         from rich.progress import BarColumn, Progress, SpinnerColumn, TaskProgressColumn, TextColumn, TimeElapsedColumn
 
         self._progress = Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(), TaskProgressColumn(),
@@ -271,8 +358,9 @@ class progress_bar:
         self._progress.start()
         task = self._progress.add_task(self.what, total=1.0)
 
-        def advance(fraction: float, what: str | None = None) -> None:
-            self._progress.update(task, completed=min(1.0, fraction), **({"description": what} if what else {}))
+        def advance(fraction: float | None, what: str | None = None) -> None:
+            done = {} if fraction is None else {"completed": min(1.0, fraction)}
+            self._progress.update(task, **done, **({"description": what} if what else {}))
 
         return advance
 

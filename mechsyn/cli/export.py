@@ -22,6 +22,13 @@ class Design(str, enum.Enum):
     trajectory = "trajectory"
 
 
+class CheckDesign(str, enum.Enum):
+    """The balanced designs check-mujoco compares with the original."""
+
+    counterrotation = "counterrotation"
+    trajectory = "trajectory"
+
+
 class Base(str, enum.Enum):
     fixed = "fixed"
     free = "free"
@@ -95,8 +102,8 @@ def export(
 
 def check_mujoco(
     spec: str = SPEC_ARGUMENT,
-    design: Design = typer.Option(Design.counterrotation, help="3rrr: the balanced design to check against the "
-                                  "original (counterrotation or trajectory)."),
+    design: CheckDesign = typer.Option(CheckDesign.counterrotation, help="3rrr: the balanced design to check against "
+                                       "the original."),
     base_mass: Optional[float] = typer.Option(None, min=MASS_RANGE[0], max=MASS_RANGE[1], show_default=False,
                                               help="3rrr: the free base's mass (kg); default 10 times the moving mass."),
     check: bool = typer.Option(False, "--check", help="Exit 1 unless MuJoCo agrees: 3rrr, the free base moves at most "
@@ -115,9 +122,6 @@ def check_mujoco(
     from mechsyn.export import mujoco_check
 
     if isinstance(mech, ThreeRRR):
-        if design is Design.original:
-            raise fail("--design original: the check compares a balanced design (counterrotation or trajectory) "
-                       "with the original")
         result = guard(lambda: mujoco_check.check_three_rrr(s, design.value, base_mass), spec)
     else:
         result = guard(lambda: mujoco_check.check_spring(s), spec)

@@ -154,8 +154,22 @@ class _Progress:
         self._progress = None
 
     def __enter__(self):
-        if sys.stderr is None or not sys.stderr.isatty():
+        from mechsyn.cli.common import RUNNING, PlainProgress
+
+        if RUNNING.quiet or sys.stderr is None:
             return lambda done, total: None
+        if not sys.stderr.isatty():  # a log: a plain line every few seconds
+            import time
+
+            plain, start, first = PlainProgress("sweep"), time.perf_counter(), []
+
+            def line(done: int, total: int) -> None:
+                first.append(done) if not first else None  # designs resumed from disk do not count
+                dt = time.perf_counter() - start
+                rate = (done - first[0]) / dt if dt > 0 else 0.0
+                plain(done / total if total else None, f"{done:,} of {total:,} designs, {rate:.1f} designs/s")
+
+            return line
         from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TaskProgressColumn, TextColumn,
                                    TimeElapsedColumn, TimeRemainingColumn)
 

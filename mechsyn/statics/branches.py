@@ -437,7 +437,7 @@ def crossings(branches: list[Branch], p: float) -> int:
 
 
 def trace_all(spec, model: SpringRPRModel, par: Parameter, lo: float, hi: float,
-              starts: list[np.ndarray], fresh=None) -> tuple[list[Branch], list[Event], Tracer]:
+              starts: list[np.ndarray], fresh=None, progress=None) -> tuple[list[Branch], list[Event], Tracer]:
     """Every branch through the starting equilibria (at the nominal parameter), both ways, with events; the
     branches born at branch points are followed too. `fresh(p)`: the complete set (poses) at the value p, or
     None where it is not known; where the branches cross p fewer times, its equilibria off them are traced."""
@@ -524,6 +524,8 @@ def trace_all(spec, model: SpringRPRModel, par: Parameter, lo: float, hi: float,
             b = Branch(pts, end=fwd.end if fwd.closed else f"{back.end}; {fwd.end}", closed=fwd.closed)
             bid = len(branches)
             branches.append(b)
+            if progress is not None:
+                progress(None, f"{len(branches)} branches, {sum(len(x.points) for x in branches):,} points")
             for a, c in zip(pts[:-1], pts[1:]):
                 if a.tangent[3] * c.tangent[3] < 0 and a.tangent @ c.tangent > 0:
                     y, res = tr.locate_fold(a, c)
@@ -772,7 +774,7 @@ def default_range(par: Parameter, model: SpringRPRModel) -> tuple[float, float]:
 
 
 def branches(spec, actuator: str | None = None, parameter: str | None = None,
-             value_range: tuple[float, float] | None = None) -> BranchesResult:
+             value_range: tuple[float, float] | None = None, progress=None) -> BranchesResult:
     """Every equilibrium branch through the nominal equilibria over the range of a torque at base joint
     `actuator` ("A1".."A3") or of the spec value `parameter` (module docstring)."""
     from mechsyn.errors import require_spec
@@ -799,7 +801,7 @@ def branches(spec, actuator: str | None = None, parameter: str | None = None,
                             "(the branches start from its equilibria)")
     nominal = equilibria(spec)
     starts = [np.array([e.pose["x"], e.pose["y"], e.pose["phi"]]) for e in nominal.equilibria]
-    found, events, tr = trace_all(spec, model, par, lo, hi, starts, _complete_sets(spec, par))
+    found, events, tr = trace_all(spec, model, par, lo, hi, starts, _complete_sets(spec, par), progress)
     out = []
     for k, b in enumerate(found):
         pts = []

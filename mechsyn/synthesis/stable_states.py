@@ -348,7 +348,7 @@ def _polish(model: SpringRPRModel, lay: Layout, x: np.ndarray, cons: _Constraint
     return x
 
 
-def synthesize_nonlinear(model: SpringRPRModel, req: Request, ell: float, accept) -> Outcome:
+def synthesize_nonlinear(model: SpringRPRModel, req: Request, ell: float, accept, progress=None) -> Outcome:
     from scipy.optimize import minimize
 
     lay = layout(model, req)
@@ -368,6 +368,8 @@ def synthesize_nonlinear(model: SpringRPRModel, req: Request, ell: float, accept
 
     tried = 0
     for x0 in starts:
+        if progress is not None:
+            progress(tried / len(starts), f"start {tried + 1} of {len(starts)}")
         try:
             with np.errstate(all="ignore"):
                 res = minimize(obj, x0, jac=obj_jac, method="SLSQP", bounds=bounds, constraints=cons.scipy(),
@@ -466,12 +468,12 @@ def request_of(model: SpringRPRModel, targets, vary: str, margin: float | None, 
     return req
 
 
-def run(model: SpringRPRModel, req: Request, accept) -> Outcome:
+def run(model: SpringRPRModel, req: Request, accept, progress=None) -> Outcome:
     ell = frame_of(model).ell
     try:
         if req.vary == "springs":
             return synthesize_springs(model, req, ell, accept)
-        return synthesize_nonlinear(model, req, ell, accept)
+        return synthesize_nonlinear(model, req, ell, accept, progress)
     except np.linalg.LinAlgError as exc:  # a design the search reached where the Hessian is not finite
         raise Infeasible(f"the search met a design it cannot evaluate ({exc}: a spring of zero length at a "
                          "target?); narrow synthesis.bounds or move the targets") from None
@@ -541,7 +543,7 @@ def platform_notes(spec, final) -> list[str]:
 
 
 def synthesize(spec, targets=None, vary: str | None = None, margin: float | None = None, only: bool | None = None,
-               with_robustness: bool = True) -> SynthesisResult:
+               with_robustness: bool = True, progress=None) -> SynthesisResult:
     """Synthesise springs and/or anchors of a spring-3rpr spec so the targets are stable equilibria (module
     docstring); the command line's values override the spec's `synthesis` section."""
     from mechsyn.errors import require_spec
@@ -569,7 +571,9 @@ def synthesize(spec, targets=None, vary: str | None = None, margin: float | None
         r = equilibria(spec_with(spec, m))
         return sum(1 for e in r.equilibria if e.stable and _nearest(req.targets, e.pose, ell)[1] > 1e-6 * ell)
 
-    out = run(model, req, extra_stable)
+    out = run(model, req, extra_stable, progress)
+    if progress is not None:
+        progress(0.95, "verifying the design (complete set, robustness)")
     final = load_spec(dump_spec(spec_with(spec, out.model)))  # exactly what synthesized.yaml will hold
     result = equilibria(final)
     fm = SpringRPRModel.from_spec(final)
