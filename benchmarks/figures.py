@@ -1,12 +1,17 @@
-"""Benchmark: the figures of `mechsyn equilibria --out` on the shipped spec (20 equilibria).
+"""Whole-process time of the commands that draw figures with --out, against a baseline checkout in the same run.
 
-In-process, one core: the blitted equilibrium figures (`mechsyn.report.figures.equilibrium_figures`) against the
-way they were drawn before (a new figure per equilibrium, its own tight layout, savefig), then whole `mechsyn ... --out DIR` processes (equilibria, balance, simulate) with the figure renderer forked at
-start-up (`mechsyn.report.renderer`) against the same process without it, alternated run by run. Run: python benchmarks/figures.py
+Each run is a fresh `python -m mechsyn CMD ... --out DIR` process (imports, analysis, figures, the atomic
+folder swap); this checkout and the baseline (another checkout of mechsyn, e.g. a `git worktree` of an older
+commit, given with --baseline) alternate run by run, so both see the same machine load.
+
+    python benchmarks/figures.py                       # this checkout alone
+    python benchmarks/figures.py --baseline ../old     # and a baseline, alternated
 """
 
 from __future__ import annotations
 
+import argparse
+import os
 import statistics
 import subprocess
 import sys
@@ -15,69 +20,40 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+SPECS = ROOT / "specs"
+CASES = {
+    "equilibria --out": ["equilibria", str(SPECS / "spring-3rpr.yaml")],
+    "balance --out": ["balance", str(SPECS / "reactionless-3rrr.yaml")],
+    "simulate --out": ["simulate", str(SPECS / "spring-3rpr.yaml"), "--from", "0", "--velocity", "0.1,0,0.2"],
+}
 
 
-def _full_redraw(model, eq: dict, number: int, path: Path) -> None:
-    """The baseline: the figure drawn as before blitting, a new figure with its own layout per equilibrium."""
-    import numpy as np
-
-    from mechsyn.report.figures import _com, _plt, _save, draw_platform
-
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(9.0, 5.6))
-    draw_platform(ax, model.base, np.array(eq["platform_points"]), eq["spring_forces"], _com(model, eq["pose"]))
-    ax.set_title(f"Equilibrium {number}")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, title="spring forces (+ compressed)")
-    _save(plt, fig, path, 110)
+def run(tree: Path, args: list[str], out: Path) -> float:
+    """Seconds of one whole process of mechsyn from `tree` (its package first on the path)."""
+    env = {**os.environ, "PYTHONPATH": str(tree)}
+    t = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "mechsyn", *args, "--out", str(out), "--force"], cwd=tree, env=env,
+                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=True)
+    return time.perf_counter() - t
 
 
 def main() -> None:
-    from mechsyn.model.spring_rpr import SpringRPRModel
-    from mechsyn.report import figures
-    from mechsyn.report.jsonify import plain
-    from mechsyn.spec import load_spec
-    from mechsyn.statics.equilibria import equilibria
-
-    spec = load_spec(ROOT / "specs" / "spring-3rpr.yaml")
-    model = SpringRPRModel.from_spec(spec)
-    eqs = plain(equilibria(spec))["equilibria"]
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--baseline", type=Path, help="another mechsyn checkout to compare with")
+    ap.add_argument("--repeat", type=int, default=5)
+    a = ap.parse_args()
+    trees = [("this", ROOT)] + ([("baseline", a.baseline.resolve())] if a.baseline else [])
+    print("| command | " + " | ".join(f"{name} (median s)" for name, _ in trees) + " |")
+    print("|---|" + "---|" * len(trees))
     with tempfile.TemporaryDirectory() as tmp:
-        tmp = Path(tmp)
-        figures.equilibrium_figure(model, eqs[0], 0)(tmp / "warm.png")  # imports, fonts
-        t = time.perf_counter()
-        writers = figures.equilibrium_figures(model, eqs, list(range(len(eqs))))
-        for k, w in enumerate(writers):
-            w(tmp / f"b{k}.png")
-        blit = time.perf_counter() - t
-        t = time.perf_counter()
-        for k, e in enumerate(eqs):
-            _full_redraw(model, e, k, tmp / f"f{k}.png")
-        full = time.perf_counter() - t
-        print(f"{len(eqs)} equilibrium figures: blitted {blit:.2f} s ({blit / len(eqs) * 1e3:.0f} ms each), full redraw "
-              f"{full:.2f} s ({full / len(eqs) * 1e3:.0f} ms each): {full / blit:.1f}x")
-        # the whole process, with the renderer forked at start-up (the `mechsyn` entry point) and, as the same-run
-        # baseline, without it (the Typer application called directly: figure workers forked after the analysis)
-        commands = {"equilibria --out (24 files)": ["equilibria", str(ROOT / "specs" / "spring-3rpr.yaml")],
-                    "balance --out (6 files)": ["balance", str(ROOT / "specs" / "reactionless-3rrr.yaml")],
-                    "simulate --from 3 --duration 2 --out (4 files)": ["simulate", str(ROOT / "specs" / "spring-3rpr.yaml"),
-                                                                     "--from", "3", "--duration", "2"]}
-        runs = {"with the renderer": [sys.executable, "-m", "mechsyn"],
-                "without (workers forked after the analysis)": [sys.executable, "-c",
-                                                                "from mechsyn.cli.app import main; main()"]}
-        for what, args in commands.items():
-            times: dict[str, list[float]] = {k: [] for k in runs}
-            for n in range(5):
-                for label, cmd in runs.items():
-                    out = tmp / f"out-{args[0]}-{n}-{label[:4]}"
-                    t = time.perf_counter()
-                    subprocess.run([*cmd, *args, "-f", "json", "--out", str(out)], check=True, capture_output=True)
-                    times[label].append(time.perf_counter() - t)
-            med = {k: statistics.median(v) for k, v in times.items()}
-            a, b = med.values()
-            print(f"mechsyn {what}: median {a:.2f} s with the renderer, {b:.2f} s without ({b / a:.2f}x), 5 runs each"
-                  + (" (goal <= 1.5 s)" if args[0] == "equilibria" else ""))
+        for label, args in CASES.items():
+            times: dict[str, list[float]] = {name: [] for name, _ in trees}
+            for k in range(a.repeat):
+                for name, tree in (trees if k % 2 == 0 else trees[::-1]):
+                    times[name].append(run(tree, args, Path(tmp) / f"{name}-{label.split()[0]}"))
+            print(f"| {label} | " + " | ".join(f"{statistics.median(times[n]):.2f}" for n, _ in trees) + " |",
+                  flush=True)
+
 
 if __name__ == "__main__":
     main()

@@ -324,9 +324,12 @@ def test_cli_out_folder(tmp_path):
     r = run_cli("equilibria", str(SPECS / "spring-3rpr.yaml"), "--out", str(out), "--check")
     assert r.exit_code == 0, r.stderr
     names = {p.name for p in out.iterdir()}
-    assert {"result.json", "report.md", "stable.png", "energy-map.png", "equilibrium-00.png", "equilibrium-19.png"} <= names
-    assert (out / "equilibrium-00.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # the overview by default; one figure per equilibrium only with --figures all
+    assert names == {"result.json", "report.md", "stable.png", "equilibria.png", "energy-map.png", ".mechsyn-output"}
+    assert (out / "equilibria.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "| 19 |" in (out / "report.md").read_text()
+    r = run_cli("equilibria", str(SPECS / "spring-3rpr.yaml"), "--out", str(out), "--figures", "all")
+    assert r.exit_code == 0 and {"equilibrium-00.png", "equilibrium-19.png"} <= {p.name for p in out.iterdir()}
 
 
 def test_cli_sqp_reports_found_and_missed():

@@ -66,12 +66,13 @@ def test_force_merges_and_keeps_the_users_files(tmp_path):
 
 def test_mechsyn_folder_is_replaced_whole(tmp_path):
     d = tmp_path / "eq"
-    assert run_cli("equilibria", str(RPR), "--out", str(d)).exit_code == 0
+    assert run_cli("equilibria", str(RPR), "--out", str(d), "--figures", "all").exit_code == 0
     assert (d / "equilibrium-19.png").exists()
     marker = json.loads((d / ".mechsyn-output").read_text())
     assert marker["written_by"] == "mechsyn" and "result.json" in marker["files"]
-    # a second run of another command replaces the whole folder: no stale figures of the first
-    assert run_cli("dof", str(RPR), "--out", str(d)).exit_code == 0
+    # another command needs --force, and then replaces the whole folder: no stale figures of the first
+    assert run_cli("dof", str(RPR), "--out", str(d)).exit_code == 2
+    assert run_cli("dof", str(RPR), "--out", str(d), "--force").exit_code == 0
     assert {p.name for p in d.iterdir()} == {"result.json", "report.md", ".mechsyn-output"}
     assert sorted(p.name for p in tmp_path.iterdir()) == ["eq"]
 
@@ -154,13 +155,15 @@ def test_replacement_is_one_atomic_exchange(tmp_path, monkeypatch):
     from mechsyn.report import output
 
     calls = []
-    real = output._exchange
-    def spy(a, b):
-        ok = real(a, b)
-        calls.append(ok)
+    real = output._renameat2
+
+    def spy(a, b, flags):
+        ok = real(a, b, flags)
+        if flags == output._EXCHANGE:
+            calls.append(ok)
         return ok
 
-    monkeypatch.setattr(output, "_exchange", spy)
+    monkeypatch.setattr(output, "_renameat2", spy)
     target = tmp_path / "x"
     output.write_folder(target, {"a.txt": "1"})
     output.write_folder(target, {"a.txt": "2"})
@@ -389,7 +392,7 @@ def test_output_files_are_zero_padded_and_reports_complete(tmp_path):
     assert figure_name("equilibrium", 3, 20) == "equilibrium-03.png"
     assert figure_name("equilibrium", 3, 200) == "equilibrium-003.png"
     out = tmp_path / "eq"
-    assert run_cli("equilibria", str(RPR), "--out", str(out)).exit_code == 0
+    assert run_cli("equilibria", str(RPR), "--out", str(out), "--figures", "all").exit_code == 0
     names = sorted(p.name for p in out.glob("equilibrium-*.png"))
     assert names[0] == "equilibrium-00.png" and names[-1] == "equilibrium-19.png"
     report = (out / "report.md").read_text()
@@ -569,8 +572,8 @@ def test_control_squeeze_warning():
     assert len(w) == 1 and w[0].startswith("spring 1 is squeezed to 0.01 m at t = 0.7 s")
 
 
-def test_parallel_figure_writers_write_everything_or_nothing(tmp_path):
-    """Several writers run in forked workers: all files appear; a failing one leaves no folder behind."""
+def test_figure_writers_write_everything_or_nothing(tmp_path):
+    """Several writers: all files appear, each reported; a failing one leaves no folder behind."""
     from mechsyn.report.output import write_folder
 
     def writer(text):
@@ -580,7 +583,7 @@ def test_parallel_figure_writers_write_everything_or_nothing(tmp_path):
     seen = []
     write_folder(tmp_path / "ok", {**files, "a.json": "{}"}, progress=lambda f, what: seen.append(what))
     assert sorted(p.name for p in (tmp_path / "ok").iterdir()) == sorted([*files, "a.json", ".mechsyn-output"])
-    assert (tmp_path / "ok" / "f4.txt").read_text() == "4" and len(seen) == 6
+    assert (tmp_path / "ok" / "f4.txt").read_text() == "4" and len(seen) == 7
 
     def boom(path):
         raise RuntimeError("no ink")
@@ -590,50 +593,3 @@ def test_parallel_figure_writers_write_everything_or_nothing(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["ok"]
 
 
-def test_blitted_equilibrium_figures_equal_a_full_redraw_and_share_one_scale(tmp_path):
-    """The equilibrium figures are blitted onto one shared figure: each PNG must equal a full redraw of that
-    figure in that state, and all of them share the axes limits."""
-    from PIL import Image
-
-    from mechsyn.model.spring_rpr import SpringRPRModel
-    from mechsyn.report import figures
-    from mechsyn.report.jsonify import plain
-
-    spec = mechsyn.load_spec(RPR)
-    model = SpringRPRModel.from_spec(spec)
-    eqs = plain(mechsyn.equilibria(spec))["equilibria"][:4]
-    writers = figures.equilibrium_figures(model, eqs, [0, 1, 2, 3])
-    limits = set()
-    for k, w in enumerate(writers):
-        w(tmp_path / f"e{k}.png")
-        ax = w.figure.axes[0]
-        limits.add((ax.get_xlim(), ax.get_ylim()))
-        assert ax.get_title().startswith(f"Equilibrium {k} (")
-        w.figure.savefig(tmp_path / f"full{k}.png", dpi=110)
-        blit = np.asarray(Image.open(tmp_path / f"e{k}.png").convert("RGBA"), dtype=int)
-        full = np.asarray(Image.open(tmp_path / f"full{k}.png").convert("RGBA"), dtype=int)
-        assert blit.shape == full.shape
-        assert np.mean(np.abs(blit - full) > 8) < 1e-3  # the same picture (antialiasing aside)
-    assert len(limits) == 1
-
-
-def test_figure_workers_end_on_sigterm_and_leave_ctrl_c_to_the_parent(tmp_path):
-    """A forked figure worker must not inherit the CLI's Python SIGTERM handler: one that arrives while it
-    blocks on the pool's queue is then never run and the run hangs. Workers get the default SIGTERM and
-    ignore SIGINT (the parent handles Ctrl-C and ends them)."""
-    import signal
-
-    from mechsyn.cli.common import _terminate
-    from mechsyn.report.output import write_folder
-
-    def record(path):
-        path.write_text(f"{signal.getsignal(signal.SIGTERM) is signal.SIG_DFL} "
-                        f"{signal.getsignal(signal.SIGINT) is signal.SIG_IGN}")
-
-    previous = signal.signal(signal.SIGTERM, _terminate)  # as `write_out` does
-    try:
-        write_folder(tmp_path / "o", {f"f{i}.txt": record for i in range(4)})
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-    assert {(tmp_path / "o" / f"f{i}.txt").read_text() for i in range(4)} == {"True True"}
-    assert signal.getsignal(signal.SIGINT) is not signal.SIG_IGN  # the parent's own handlers are untouched

@@ -21,6 +21,13 @@ class Method(str, enum.Enum):
     sqp = "sqp"
 
 
+class FigureSet(str, enum.Enum):
+    """What --out draws: the overview figures, or those and one figure per equilibrium."""
+
+    overview = "overview"
+    all = "all"
+
+
 def equilibria(
     spec: str = SPEC_ARGUMENT,
     method: Method = typer.Option(Method.newton, help="newton: the complete set (bounded region, Newton multistart, "
@@ -39,6 +46,9 @@ def equilibria(
     fmt: Format = FORMAT_OPTION,
     out: Optional[Path] = OUT_OPTION,
     force: bool = FORCE_OPTION,
+    figure_set: FigureSet = typer.Option(FigureSet.overview, "--figures", help="With --out: overview draws "
+                                         "stable.png (the stable equilibria), equilibria.png (every one, to one "
+                                         "scale) and energy-map.png; all adds one equilibrium-NN.png per equilibrium."),
 ) -> None:
     """Static equilibria of a spring-3rpr spec: pose (m, rad), spring forces (N, + compressed), energy,
     Hessian eigenvalues, stability, Morse index; sorted by energy. Singular poses (a spring at zero
@@ -69,19 +79,22 @@ def equilibria(
         model = SpringRPRModel.from_spec(s)
         eqs = result["equilibria"]
         out_files: dict = {"result.json": dumps(result)}
-        captions = []
-        shown = eqs[:MAX_FIGURES]
-        for i, (e, writer) in enumerate(zip(shown, figures.equilibrium_figures(model, shown, list(range(len(shown)))))):
-            name = figures.figure_name("equilibrium", i, len(shown))
-            out_files[name] = writer
-            kind = "stable" if e["stable"] else f"unstable, Morse index {e['index']}"
-            captions.append((name, f"Equilibrium {i} ({kind}), energy {e['energy']:.4g} J"))
         stable = [(i, e) for i, e in enumerate(eqs) if e["stable"]]
         out_files["stable.png"] = figures.stable_overview_figure(model, [e for _, e in stable], [i for i, _ in stable])
-        captions.insert(0, ("stable.png", f"All {len(stable)} stable equilibria, to one scale"))
+        captions = [("stable.png", f"All {len(stable)} stable equilibria, to one scale")]
+        shown = eqs[:MAX_FIGURES]
+        out_files["equilibria.png"] = figures.stable_overview_figure(model, shown, list(range(len(shown))),
+                                                                     title="Every equilibrium")
+        captions.append(("equilibria.png", f"Every equilibrium ({len(shown)} of {len(eqs)}), to one scale"))
         phi = eqs[0]["pose"]["phi"] if eqs else 0.0
         out_files["energy-map.png"] = figures.energy_map_figure(model, result, phi)
-        captions.insert(1, ("energy-map.png", f"Energy over (x, y) at phi = {phi:.4f} rad"))
+        captions.append(("energy-map.png", f"Energy over (x, y) at phi = {phi:.4f} rad"))
+        if figure_set is FigureSet.all:
+            for i, (e, writer) in enumerate(zip(shown, figures.equilibrium_figures(model, shown, list(range(len(shown)))))):
+                name = figures.figure_name("equilibrium", i, len(shown))
+                out_files[name] = writer
+                kind = "stable" if e["stable"] else f"unstable, Morse index {e['index']}"
+                captions.append((name, f"Equilibrium {i} ({kind}), energy {e['energy']:.4g} J"))
         out_files["report.md"] = equilibria_report(result, captions, summarize(s))
         return out_files
 

@@ -16,7 +16,7 @@ from mechsyn.errors import AnalysisError, require_spec
 from mechsyn.model.geometry import frozen, rot, triangle_inertia
 
 if TYPE_CHECKING:  # the spec models (pydantic, ~0.1 s) are imported by from_spec only: a process that unpickles
-    from mechsyn.spec.models import Spec  # a model to draw it (mechsyn.report.renderer) does not need them
+    from mechsyn.spec.models import Spec
 
 
 @dataclass(frozen=True)

@@ -16,7 +16,7 @@ import numpy as np
 from mechsyn.errors import AnalysisError, require_spec
 from mechsyn.model.geometry import frozen, perp, rot, triangle_inertia
 
-if TYPE_CHECKING:  # the spec models (pydantic) only for from_spec: unpickling a model (the renderer) needs none
+if TYPE_CHECKING:  # the spec models (pydantic) only for from_spec
     from mechsyn.spec.models import Link, Spec
 
 

@@ -26,52 +26,6 @@ def _plt():
 
 
 
-class _Recipe:
-    """A figure writer made by a module-level factory from picklable arguments (model, plain results), that
-    pickles as the factory and its arguments, so that the renderer (`mechsyn.report.renderer`) rebuilds it
-    by calling the factory again; `key` picks one writer of a factory that returns several (a dict)."""
-
-    def __init__(self, factory: Callable, args: tuple, kwargs: dict, key: str | None = None,
-                 writer: Callable[[Path], None] | None = None):
-        self.factory, self.args, self.kwargs, self.key = factory, args, kwargs, key
-        self._writer = writer  # the closure already made in this process (not pickled)
-
-    def writer(self) -> Callable[[Path], None]:
-        if self._writer is None:
-            made = self.factory.__wrapped__(*self.args, **self.kwargs)
-            self._writer = made if self.key is None else made[self.key]
-        return self._writer
-
-    def __call__(self, path: Path) -> None:
-        self.writer()(path)
-
-    def __getattr__(self, name: str):  # the writer's own attributes (cost, figure)
-        if name.startswith("__") or "_writer" not in self.__dict__:
-            raise AttributeError(name)
-        return getattr(self.writer(), name)
-
-    def __getstate__(self) -> dict:
-        return {"factory": self.factory, "args": self.args, "kwargs": self.kwargs, "key": self.key}
-
-    def __setstate__(self, state: dict) -> None:
-        self.__dict__.update(state, _writer=None)
-
-
-def _picklable(factory: Callable) -> Callable:
-    """Decorate a factory of closures so that it returns `_Recipe`s: writers the renderer can be sent (a
-    factory that returns a dict of writers gets one recipe per key)."""
-    import functools
-
-    @functools.wraps(factory)
-    def make(*args, **kwargs):
-        made = factory(*args, **kwargs)  # kept: this process draws with it; only the renderer makes it again
-        if isinstance(made, dict):
-            return {k: _Recipe(make, args, kwargs, k, w) for k, w in made.items()}
-        return _Recipe(make, args, kwargs, writer=made)
-
-    return make
-
-
 def figure_name(stem: str, number: int, count: int) -> str:
     """`stem-NN.png`, zero-padded to the width of the largest number (at least 2 digits), so files sort."""
     return f"{stem}-{number:0{max(2, len(str(max(count - 1, 0))))}d}.png"
@@ -156,106 +110,46 @@ def _plan(ax, lo: np.ndarray, hi: np.ndarray, pad: float) -> None:
     ax.grid(True, lw=0.3, alpha=0.5)
 
 
+def _scale_bar(ax) -> None:
+    """A bar of a round length (1, 2 or 5 x 10^k m, about a fifth of the axes' width) at their lower left."""
+    lo, hi = ax.get_xlim()
+    y0, y1 = ax.get_ylim()
+    target = 0.2 * (hi - lo)
+    step = 10 ** math.floor(math.log10(target))
+    length = max((m * step for m in (1, 2, 5) if m * step <= target), default=step)
+    x, y = lo + 0.05 * (hi - lo), y0 + 0.05 * (y1 - y0)
+    ax.plot([x, x + length], [y, y], "k-", lw=2.5, solid_capstyle="butt")
+    ax.annotate(f"{num(length, 'g')} m", (x + length / 2, y), textcoords="offset points", xytext=(0, 4), ha="center",
+                fontsize=8)
+
+
 def _com(model, pose: dict[str, float]) -> np.ndarray:
     return model.com_world(np.array([pose["x"], pose["y"], pose["phi"]]))
-
-
-class _EquilibriumCanvas:
-    """The figures of several equilibria, to one scale, drawn on one shared figure by blitting: the axes, ticks,
-    grid and labels are rendered once into a background; each equilibrium restores it, draws only its own
-    artists (springs, platform, labels, legend, title) and writes the pixels as PNG. A full redraw per figure
-    (tick and legend text layout, tight layout) cost about 0.2 s; this costs about 0.06 s. In the worker
-    processes of `mechsyn.report.output` each process builds its own canvas on first use. The figure is not
-    registered with pyplot, so nothing is left open."""
-
-    def __init__(self, model, eqs: list[dict[str, Any]], numbers: list[int]):
-        self.model, self.eqs, self.numbers = model, eqs, numbers
-        self.figure = None
-        self._background = None
-        self._shown: list = []  # the artists of the last equilibrium written (left in place for inspection)
-
-    def _title(self, k: int) -> str:
-        eq, p = self.eqs[k], self.eqs[k]["pose"]
-        kind = "stable" if eq["stable"] else f"unstable, index {eq['index']}"
-        return (f"Equilibrium {self.numbers[k]} ({kind}): x = {num(p['x'], '.4f')} m, y = {num(p['y'], '.4f')} m, "
-                f"phi = {num(p['phi'], '.4f')} rad")
-
-    def _draw(self, k: int) -> list:
-        """Draw equilibrium k; the artists added."""
-        ax = self.figure.axes[0]
-        before = set(ax.get_children())
-        eq = self.eqs[k]
-        draw_platform(ax, self.model.base, np.array(eq["platform_points"]), eq["spring_forces"],
-                      _com(self.model, eq["pose"]))
-        ax.set_title(self._title(k))
-        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, title="spring forces (+ compressed)")
-        return [a for a in ax.get_children() if a not in before]
-
-    def _setup(self) -> None:
-        _plt()  # the Agg backend and the fonts
-        from matplotlib.backends.backend_agg import FigureCanvasAgg
-        from matplotlib.figure import Figure
-
-        fig = Figure(figsize=(9.0, 5.6), dpi=110)
-        FigureCanvasAgg(fig)
-        ax = fig.add_subplot()
-        self.figure = fig
-        pts = np.vstack([self.model.base] + [np.asarray(e["platform_points"]) for e in self.eqs])
-        lo, hi = pts.min(0), pts.max(0)
-        _plan(ax, lo, hi, 0.08 * float(np.max(hi - lo)))
-        # lay out with the widest legend and title, then render the background without them
-        widest = max(range(len(self.eqs)), key=lambda k: (
-            max(len(_spring_label(i, f)) for i, f in enumerate(self.eqs[k]["spring_forces"])), len(self._title(k))))
-        added = self._draw(widest)
-        fig.tight_layout()
-        self._clear(added)
-        fig.canvas.draw()
-        self._background = fig.canvas.copy_from_bbox(fig.bbox)
-
-    def _clear(self, artists: list) -> None:
-        ax = self.figure.axes[0]
-        for a in artists:
-            a.remove()
-        ax.set_title("")
-
-    def write(self, k: int, path: Path) -> None:
-        from PIL import Image
-
-        if self.figure is None:
-            self._setup()
-        canvas, ax = self.figure.canvas, self.figure.axes[0]
-        canvas.restore_region(self._background)
-        self._clear(self._shown)
-        added = self._shown = self._draw(k)
-        for a in sorted(added, key=lambda a: a.get_zorder()):
-            ax.draw_artist(a)
-        ax.draw_artist(ax.title)
-        # the figure is opaque: RGB at zlib level 3 encodes in 12 ms against 20 ms for RGBA at the default 6
-        rgb = np.ascontiguousarray(np.asarray(canvas.buffer_rgba())[..., :3])
-        Image.fromarray(rgb).save(path, format="png", dpi=(110, 110), compress_level=3)
-
-
-class _CanvasWriter:
-    """A writer f(path) for one equilibrium of an `_EquilibriumCanvas` (its `figure` kept for inspection)."""
-
-    cost = 0.07  # s, about (`mechsyn.report.output` schedules long writers first)
-
-    def __init__(self, canvas: _EquilibriumCanvas, k: int):
-        self.canvas, self.k = canvas, k
-
-    def __call__(self, path: Path) -> None:
-        self.canvas.write(self.k, path)
-
-    @property
-    def figure(self):
-        return self.canvas.figure
 
 
 def equilibrium_figures(model, eqs: list[dict[str, Any]], numbers: list[int]) -> list[Callable[[Path], None]]:
     """One writer per equilibrium (`eqs[k]` is equilibrium `numbers[k]`), all drawn to one scale (the base and
     every platform fit): the pose in the title, springs coloured by their force, forces in the legend."""
-    canvas = _EquilibriumCanvas(model, eqs, numbers)
-    return [_CanvasWriter(canvas, k) for k in range(len(eqs))]
+    pts = np.vstack([model.base] + [np.asarray(e["platform_points"]) for e in eqs]) if eqs else model.base
+    lo, hi = pts.min(0), pts.max(0)
+
+    def writer(k: int) -> Callable[[Path], None]:
+        def write(path: Path) -> None:
+            plt = _plt()
+            eq, p = eqs[k], eqs[k]["pose"]
+            fig, ax = plt.subplots(figsize=(9.0, 5.6))
+            _plan(ax, lo, hi, 0.08 * float(np.max(hi - lo)))
+            draw_platform(ax, model.base, np.array(eq["platform_points"]), eq["spring_forces"], _com(model, p))
+            kind = "stable" if eq["stable"] else f"unstable, index {eq['index']}"
+            ax.set_title(f"Equilibrium {numbers[k]} ({kind}): x = {num(p['x'], '.4f')} m, y = {num(p['y'], '.4f')} m, "
+                         f"phi = {num(p['phi'], '.4f')} rad")
+            ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0,
+                      title="spring forces (+ compressed)")
+            _save(plt, fig, path, 110)
+
+        return write
+
+    return [writer(k) for k in range(len(eqs))]
 
 
 def equilibrium_figure(model, eq: dict[str, Any], number: int) -> Callable[[Path], None]:
@@ -265,14 +159,13 @@ def equilibrium_figure(model, eq: dict[str, Any], number: int) -> Callable[[Path
 
 def stable_overview_figure(model, eqs: list[dict[str, Any]], numbers: list[int],
                            title: str = "Stable equilibria") -> Callable[[Path], None]:
-    """Every stable equilibrium in its own panel, all panels on one scale (shared axes), no empty cells."""
+    """Every stable equilibrium in its own panel, all panels on one scale (shared axes), no empty cells; more
+    than nine as small multiples without axes, with a scale bar."""
     return _StableOverview(model, eqs, numbers, title)
 
 
 class _StableOverview:
-    """The writer of `stable_overview_figure` (a class, so that `mechsyn.report.renderer` can pickle it)."""
-
-    cost = 0.5  # s, about (mechsyn.report.output schedules long writers first)
+    """The writer of `stable_overview_figure`."""
 
     def __init__(self, model, eqs: list[dict[str, Any]], numbers: list[int], title: str):
         self.model, self.eqs, self.numbers, self.title = model, eqs, numbers, title
@@ -281,9 +174,10 @@ class _StableOverview:
         model, eqs, numbers = self.model, self.eqs, self.numbers
         plt = _plt()
         n = max(1, len(eqs))
-        cols = n if n <= 3 else (2 if n == 4 else 3)
+        cols = n if n <= 3 else (2 if n == 4 else (3 if n <= 9 else 5))
         rows = math.ceil(n / cols)
-        fig, axes = plt.subplots(rows, cols, figsize=(4.4 * cols, 4.2 * rows + 0.6), squeeze=False,
+        size = 4.4 if n <= 9 else 3.3
+        fig, axes = plt.subplots(rows, cols, figsize=(size * cols, (size - 0.2) * rows + 0.6), squeeze=False,
                                  sharex=True, sharey=True)
         for ax in axes.flat[n:]:
             fig.delaxes(ax)
@@ -294,15 +188,40 @@ class _StableOverview:
             draw_platform(ax, model.base, np.array(eq["platform_points"]), eq["spring_forces"], _com(model, eq["pose"]),
                           labels=False)
             p = eq["pose"]
-            ax.set_title(f"#{k}: x {num(p['x'], '.3f')} m, y {num(p['y'], '.3f')} m, phi {num(p['phi'], '.3f')} rad\n"
-                         f"V = {num(eq['energy'], '.4g')} J", fontsize=9)
-        for r in range(rows):
-            axes[r, 0].set_ylabel("y (m)")
+            kind = "" if eq["stable"] and "Stable" in self.title else (
+                " stable" if eq["stable"] else f" index {eq['index']}")
+            if n > 9:
+                ax.set_title(f"#{k}{kind}, V = {num(eq['energy'], '.4g')} J\n({num(p['x'], '.2f')} m, "
+                             f"{num(p['y'], '.2f')} m, {num(p['phi'], '.2f')} rad)", fontsize=8)
+            else:
+                ax.set_title(f"#{k}{kind}: x {num(p['x'], '.3f')} m, y {num(p['y'], '.3f')} m, phi {num(p['phi'], '.3f')} "
+                             f"rad\nV = {num(eq['energy'], '.4g')} J", fontsize=9)
+        from matplotlib.ticker import MaxNLocator
+
+        many = n > 9
         for ax in axes.flat[:n]:
-            ax.set_xlabel("x (m)")
-            ax.tick_params(labelbottom=True)
+            if many:  # small multiples: no axes, one scale bar (ticks on 20 panels cost seconds to lay out)
+                ax.set_xticks([])
+                ax.set_yticks([])
+                ax.grid(False)
+                ax.set_axis_off()
+            else:
+                ax.xaxis.set_major_locator(MaxNLocator(4))
+                ax.yaxis.set_major_locator(MaxNLocator(4))
+                ax.set_xlabel("x (m)")
+                ax.tick_params(labelbottom=True)
+        if many and eqs:
+            _scale_bar(axes.flat[0])
+        else:
+            for r in range(rows):
+                axes[r, 0].set_ylabel("y (m)")
         fig.suptitle(f"{self.title}, to one scale\n(springs: red compressed, blue tension; + COM)")
-        _save(plt, fig, path, 100)
+        # a fixed layout (tight_layout measures every tick label of every panel: half a second and more)
+        top = 1 - 1.1 / fig.get_figheight()
+        fig.subplots_adjust(left=0.02 if many else 0.09 / cols ** 0.5, right=0.99, bottom=0.02 if many else 0.5 / fig.get_figheight(),
+                            top=top, wspace=0.08 if many else 0.25, hspace=0.3 if many else 0.45)
+        fig.savefig(path, dpi=100)
+        plt.close(fig)
 
 
 def energy_map_figure(model, result: dict[str, Any], phi: float, targets: list | None = None) -> Callable[[Path], None]:
@@ -311,9 +230,7 @@ def energy_map_figure(model, result: dict[str, Any], phi: float, targets: list |
 
 
 class _EnergyMap:
-    """The writer of `energy_map_figure` (a class, so that `mechsyn.report.renderer` can pickle it)."""
-
-    cost = 0.3  # s, about
+    """The writer of `energy_map_figure`."""
 
     def __init__(self, model, result: dict[str, Any], phi: float, targets: list | None):
         self.model, self.result, self.phi, self.targets = model, result, phi, targets
@@ -329,32 +246,48 @@ class _EnergyMap:
         shift = np.array([math.cos(phi) * pbar[0] - math.sin(phi) * pbar[1], math.sin(phi) * pbar[0] + math.cos(phi) * pbar[1]])
         c = np.array(region.get("center", model.base.mean(0))) - shift
         R = region.get("radius", 5.0)
-        xs = np.linspace(c[0] - R, c[0] + R, 241)
-        ys = np.linspace(c[1] - R, c[1] + R, 241)
+        from matplotlib.colors import LogNorm
+
+        xs = np.linspace(c[0] - R, c[0] + R, 161)
+        ys = np.linspace(c[1] - R, c[1] + R, 161)
         X, Y = np.meshgrid(xs, ys)
         V = energy(model, np.stack([X, Y, np.full_like(X, phi)], -1))
-        fig, ax = plt.subplots(figsize=(9.2, 5.6))
-        cs = ax.contourf(X, Y, np.log10(V + 1e-3 * max(float(V.min()), 1e-12) + 1e-12), levels=40, cmap="viridis")
-        ax.contour(X, Y, V, levels=25, colors="w", linewidths=0.3, alpha=0.5)
-        fig.colorbar(cs, ax=ax, label="log10 V (J)")
+        floor = max(float(V.max()) * 1e-6, float(V.min()), 1e-300)  # V >= 0; its zeros drawn at the floor
+        Vc = np.maximum(V, floor)
+        fig, ax = plt.subplots(figsize=(8.4, 7.2))
+        levels = np.geomspace(floor, float(Vc.max()) * (1 + 1e-12), 36)
+        cs = ax.contourf(X, Y, Vc, levels=levels, norm=LogNorm(), cmap="viridis", zorder=1)
+        ax.contour(X, Y, Vc, levels=levels[::3], colors="w", linewidths=0.3, alpha=0.5, zorder=1)
+        from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+        bar = fig.colorbar(cs, ax=ax, label="spring energy V (J, log scale)", shrink=0.8)
+        bar.ax.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+        bar.ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        bar.ax.yaxis.set_minor_formatter(NullFormatter())
         marks = {0: ("o", "minimum"), 1: ("^", "saddle (index 1)"), 2: ("v", "saddle (index 2)"), 3: ("X", "maximum")}
-        shown = set()
+        shown, other = set(), False
+        for j, t in enumerate(targets or []):  # under the equilibria's markers, so none hides a saddle
+            ax.plot(t[0], t[1], "*", ms=15, mfc="#ff7f0e", mec="k", mew=0.6, alpha=0.8, zorder=3,
+                    label="target pose" if j == 0 else None)
         for e in result["equilibria"]:
             p = e["pose"]
             on = abs(math.remainder(p["phi"] - phi, 2 * math.pi)) < 1e-6
             m, label = marks.get(e["index"], ("s", "degenerate"))
-            ax.plot(p["x"], p["y"], m, ms=8, mfc="w" if on else "none", mec="r" if on else "w",
-                    label=label if (label, on) not in shown and on else None)
-            shown.add((label, on))
-        ax.plot(model.base[:, 0], model.base[:, 1], "k^", ms=8, label="base anchors")
-        for j, t in enumerate(targets or []):
-            ax.plot(t[0], t[1], "*", ms=16, mfc="none", mec="#ff7f0e", mew=1.6, label="target" if j == 0 else None)
-        ax.set_title(f"Spring energy V(x, y) at phi = {num(phi, '.4f')} rad\n(hollow markers: equilibria at other phi)")
+            ax.plot(p["x"], p["y"], m, ms=8, mfc="w" if on else "none", mec="r" if on else "w", zorder=4,
+                    label=label if label not in shown and on else None)
+            if on:
+                shown.add(label)
+            other = other or not on
+        if other:
+            ax.plot([], [], "o", ms=8, mfc="none", mec="0.4", label="equilibrium at another phi (hollow)")
+        ax.plot(model.base[:, 0], model.base[:, 1], "k^", ms=8, zorder=4, label="base anchors")
+        ax.set_title(f"Spring energy V(x, y) at phi = {num(phi, '.4f')} rad (platform origin at (x, y))")
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
         ax.set_aspect("equal")
-        ax.legend(loc="upper left", bbox_to_anchor=(1.25, 1.0), borderaxespad=0.0)
-        _save(plt, fig, path, 110)
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.09), ncol=3, frameon=False)
+        fig.savefig(path, dpi=110, bbox_inches="tight", pad_inches=0.15)  # the legend below the axes included
+        plt.close(fig)
 
 
 def _leg_points(base, leg: dict[str, Any], th1: float, th2: float) -> dict[str, np.ndarray]:
@@ -396,7 +329,6 @@ def draw_balanced_leg(ax, base, leg: dict[str, Any], th1: float, th2: float, lab
     ax.plot(*p["O"], "k^", ms=10, zorder=6)
 
 
-@_picklable
 def balanced_leg_figure(model, result: dict[str, Any], th: np.ndarray) -> Callable[[Path], None]:
     def write(path: Path) -> None:
         plt = _plt()
@@ -421,7 +353,6 @@ def balanced_leg_figure(model, result: dict[str, Any], th: np.ndarray) -> Callab
     return write
 
 
-@_picklable
 def balanced_mechanism_figure(model, result: dict[str, Any], q: np.ndarray, th: np.ndarray) -> Callable[[Path], None]:
     def write(path: Path) -> None:
         plt = _plt()
@@ -443,7 +374,6 @@ def balanced_mechanism_figure(model, result: dict[str, Any], q: np.ndarray, th: 
     return write
 
 
-@_picklable
 def shaking_figure(samples: dict[str, Any], title: str, keys=None) -> Callable[[Path], None]:
     """Shaking force and moment against time, balanced (or planned) versus unbalanced, log scale.
 
@@ -475,7 +405,6 @@ def shaking_figure(samples: dict[str, Any], title: str, keys=None) -> Callable[[
     return write
 
 
-@_picklable
 def torque_figure(samples: dict[str, Any], title: str) -> Callable[[Path], None]:
     """Actuator torques at A1..A3 against time, balanced (solid) versus original (dashed), one panel each."""
 
@@ -498,7 +427,6 @@ def torque_figure(samples: dict[str, Any], title: str) -> Callable[[Path], None]
     return write
 
 
-@_picklable
 def pareto_figure(opt: dict[str, Any]) -> Callable[[Path], None]:
     """The Pareto front, pairwise: added mass, added inertia, peak actuator torque; the chosen design and the
     spec's own design marked."""
@@ -530,7 +458,6 @@ def pareto_figure(opt: dict[str, Any]) -> Callable[[Path], None]:
     return write
 
 
-@_picklable
 def bifurcation_figure(result: dict[str, Any]) -> Callable[[Path], None]:
     """The parameter against the platform's x and y along every branch: stable solid, unstable dashed, LP and
     BP marked and labelled."""
@@ -569,7 +496,6 @@ def bifurcation_figure(result: dict[str, Any]) -> Callable[[Path], None]:
     return write
 
 
-@_picklable
 def switching_figure(result: dict[str, Any]) -> Callable[[Path], None]:
     """The switching graph drawn over the mechanism, one panel per actuator: each stable state's platform where
     it rests, and an arrow from state i to state j for every torque sign that takes i to j (labelled with the
@@ -627,7 +553,6 @@ def switching_figure(result: dict[str, Any]) -> Callable[[Path], None]:
     return write
 
 
-@_picklable
 def switch_figure(result: dict[str, Any]) -> Callable[[Path], None]:
     """`mechsyn switch`: the torque profile with its bound, and the simulated x, y, phi against time with the
     target equilibrium's values and the end of the profile marked."""
@@ -672,7 +597,6 @@ def switch_figure(result: dict[str, Any]) -> Callable[[Path], None]:
     return write
 
 
-@_picklable
 def trajectory_figures(model, result: dict[str, Any], animate: bool = False) -> dict[str, Callable[[Path], None]]:
     """phi(x), joint angles and rates (t), shaking moment planned vs normal, and optionally a GIF."""
     s = {k: np.asarray(v) for k, v in result["samples"].items()}
@@ -716,7 +640,6 @@ def trajectory_figures(model, result: dict[str, Any], animate: bool = False) -> 
     return out
 
 
-@_picklable
 def animation_writer(model, result: dict[str, Any], frames: int = 40,
                      progress: Callable[[float], None] | None = None) -> Callable[[Path], None]:
     """GIF of the planned motion (matplotlib's Pillow writer), to scale with axes in m; the view holds
@@ -759,7 +682,6 @@ def animation_writer(model, result: dict[str, Any], frames: int = 40,
     return write
 
 
-@_picklable
 def time_series_figure(result: dict[str, Any], title: str) -> Callable[[Path], None]:
     """x, y, phi and the energy balance against time, one quantity per panel (each on its own scale)."""
     def write(path: Path) -> None:
@@ -781,7 +703,6 @@ def time_series_figure(result: dict[str, Any], title: str) -> Callable[[Path], N
     return write
 
 
-@_picklable
 def platform_path_figure(model, result: dict[str, Any]) -> Callable[[Path], None]:
     """The COM path in the plane with the base and the platform at start and end."""
     def write(path: Path) -> None:
@@ -807,7 +728,6 @@ def platform_path_figure(model, result: dict[str, Any]) -> Callable[[Path], None
     return write
 
 
-@_picklable
 def control_angles_figure(model, result: dict[str, Any]) -> Callable[[Path], None]:
     """theta_1 and phi against time with their targets (the paper's Fig. 5), and the torques."""
     def write(path: Path) -> None:

@@ -296,76 +296,14 @@ def _write_one(folder: Path, name: str, content: bytes | str | Writer) -> str:
     return name
 
 
-_JOBS: list = []  # (folder, name, writer) for the forked workers (closures cannot be pickled; fork shares them)
-
-
-def _run_job(i: int) -> str:
-    return _write_one(*_JOBS[i])
-
-
-def _worker_signals() -> None:
-    """In a forked worker: the default SIGTERM (the kernel ends the process at once) and no SIGINT.
-
-    A worker inherits the parent's Python handlers. A Python handler runs only between bytecodes, so a
-    SIGTERM from `Pool.terminate` that arrives just before the worker blocks on the pool's queue lock is
-    never acted on, and the parent's join waits for ever (seen once in a `--out` run). Ctrl-C reaches the
-    whole process group: the parent alone handles it, and ends the workers."""
-    import signal
-
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
 def _write_files(folder: Path, files: dict[str, bytes | str | Writer], progress: Progress | None = None) -> None:
-    """Write every file: contents directly, writers (figures) by the renderer forked at start-up when one
-    runs (`mechsyn.report.renderer`), else by `run_writers`."""
-    from mechsyn.report import renderer
-
-    count, total = 0, max(len(files), 1)
-
-    def wrote(name: str) -> None:
-        nonlocal count
-        count += 1
+    """Write every file in turn (contents directly, writers such as figures by calling them), telling
+    `progress` of each."""
+    total = max(len(files), 1)
+    for count, (name, content) in enumerate(files.items(), start=1):
+        _write_one(folder, name, content)
         if progress is not None:
             progress(count / total, f"wrote {name}")
-
-    # longest first (a writer may state its `cost` in seconds), so the pool does not end on one long figure
-    writers = sorted(((n, c) for n, c in files.items() if callable(c)), key=lambda w: -getattr(w[1], "cost", 0.0))
-    for name, content in files.items():
-        if not callable(content):
-            _write_one(folder, name, content)
-            count += 1
-    jobs = [(folder, n, c) for n, c in writers]
-    try:
-        if renderer.render(jobs, wrote):
-            return
-    except renderer.RendererLost as lost:  # it died (killed?): draw what it did not report
-        jobs = [j for j in jobs if j[1] not in lost.written]
-    run_writers(jobs, wrote)
-
-
-def run_writers(jobs: list[tuple[Path, str, Writer]], wrote: Callable[[str], None], parallel_from: int = 4) -> None:
-    """Run the writers of `jobs` ((folder, name, writer), in the order given; `wrote(name)` after each): in
-    parallel worker processes (fork) when there are at least `parallel_from` and more than one core, since each
-    figure takes tenths of a second in matplotlib, else in turn. (A fresh worker pays the matplotlib import
-    unless the forking process has it, as the renderer does: it asks from 2.)"""
-    workers = min(os.cpu_count() or 1, len(jobs))
-    if workers > 1 and len(jobs) >= parallel_from and hasattr(os, "fork"):
-        import multiprocessing
-
-        _JOBS[:] = jobs
-        try:
-            with multiprocessing.get_context("fork").Pool(workers, initializer=_worker_signals) as pool:
-                for name in pool.imap_unordered(_run_job, range(len(_JOBS))):
-                    wrote(name)
-                pool.close()  # workers end on their own; terminate (the with's exit) is left for errors
-                pool.join()
-        finally:
-            _JOBS.clear()
-        return
-    for folder, name, content in jobs:
-        _write_one(folder, name, content)
-        wrote(name)
 
 
 def _marker_text(names: list[str], command: str | None) -> str:
