@@ -294,3 +294,23 @@ def test_folds_do_not_depend_on_the_range(seed):
                    for o in sup.events), (seed, e["parameter"])
     old = f"free_length: {L!r}"
     _assert_counts_match(sup, text, old, "free_length: {}", 0.6 * L, 1.4 * L)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", range(10))
+def test_torque_folds_do_not_depend_on_the_range(seed):
+    """Under a torque at A1 on a random geometry, every fold over a third of the default range is also found
+    over the whole range (both restart from a Newton multistart under the torque where it finds equilibria
+    the traced branches do not cross)."""
+    from mechsyn.statics.branches import default_range, parameter_of
+    from tests.test_equilibria import random_geometry
+
+    spec = load_spec(random_geometry(np.random.default_rng(2000 + seed)))
+    model = SpringRPRModel.from_spec(spec)
+    lo, hi = default_range(parameter_of(spec, model, "A1", None), model)
+    sub = branches(spec, actuator="A1", value_range=(lo / 3, hi / 3))
+    sup = branches(spec, actuator="A1", value_range=(lo, hi))
+    for e in sub.events:
+        if e["kind"] == "LP":
+            assert any(o["kind"] == "LP" and abs(o["parameter"] - e["parameter"]) < 1e-6 * hi for o in sup.events), \
+                (seed, e["parameter"])

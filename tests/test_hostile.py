@@ -284,7 +284,8 @@ def test_fuzz_analyses_100_mutants_each(cmd, tmp_path):
             strict_json(r.stdout)
             ran += 1
         else:
-            assert r.stderr.startswith("error:") and r.stdout == ""
+            # one JSON error document on stdout, the message on stderr
+            assert r.stderr.startswith("error:") and strict_json(r.stdout)["error"][0]["reason"]
     assert ran > 5
 
 

@@ -577,9 +577,12 @@ def trace_all(spec, model: SpringRPRModel, par: Parameter, lo: float, hi: float,
                 if not covered(y):
                     queue.append(y)
                     added += 1
+        before = len(branches)
         if not added:
             break
         run()
+        if len(branches) == before:  # the new starts were on traced branches after all: nothing more to find
+            break
     return branches, _dedupe(events, tr), tr
 
 
@@ -702,11 +705,84 @@ class BranchesResult:
     switching_setup: dict | None = None
 
 
-def _complete_sets(spec, par: Parameter):
-    """p -> the complete equilibrium set (poses (n, 3)) of the spec with the parameter at p; None for a torque
-    (the search has no torque term: under a torque only the nominal set and the branches are known)."""
+def torque_terms_batch(model: SpringRPRModel, q: np.ndarray, i: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """`torque_terms` over poses q (n, 3): theta_i (n,), grad (n, 3), hess (n, 3, 3) of leg i's angle."""
+    t = terms(model, q)
+    d, l, u, r = t.d[:, i], t.l[:, i], t.u[:, i], t.r[:, i]
+    n = np.stack([-u[:, 1], u[:, 0]], -1)
+    w = np.stack([n[:, 0], n[:, 1], -n[:, 0] * r[:, 1] + n[:, 1] * r[:, 0]], -1)
+    b = np.stack([u[:, 0], u[:, 1], -u[:, 0] * r[:, 1] + u[:, 1] * r[:, 0]], -1)
+    H = -(w[:, :, None] * b[:, None, :] + b[:, :, None] * w[:, None, :]) / (l**2)[:, None, None]
+    H[:, 2, 2] -= np.einsum("nj,nj->n", n, r) / l
+    return np.arctan2(d[:, 1], d[:, 0]), w / l[:, None], H
+
+
+def _torque_multistart(model: SpringRPRModel, par: Parameter, nominal: list[np.ndarray]):
+    """p -> equilibria under the torque p found by a damped Newton multistart (from a grid over a widened search
+    region and the nominal set): not proven complete, so it can only add starts (the count is compared one
+    way: more roots than crossings)."""
+    from mechsyn.statics.energy import energy_gradient_hessian
+    from mechsyn.statics.equilibria import grid_starts, search_region
+
+    a0, R = search_region(model)
+    ell = frame_of(model).ell
+    k_ref = float(np.max(model.stiffness))
+    pbar = model.platform.mean(axis=0)
+    grid = grid_starts(a0, 1.5 * R, 300)
+    # grid_starts gives platform-centroid positions; the pose origin is that point minus R(phi) pbar
+    c, s_ = np.cos(grid[:, 2]), np.sin(grid[:, 2])
+    grid = np.column_stack([grid[:, 0] - (c * pbar[0] - s_ * pbar[1]), grid[:, 1] - (s_ * pbar[0] + c * pbar[1]),
+                            grid[:, 2]])
+    starts0 = np.vstack([grid, *(np.atleast_2d(q) for q in nominal)]) if nominal else grid
+    leg = par.index[0]
+
+    def at(p: float):
+        q = starts0.copy()
+        with np.errstate(all="ignore"):
+            for _ in range(30):
+                _, g, H = energy_gradient_hessian(model, q)
+                _, gt, Ht = torque_terms_batch(model, q, leg)
+                F, J = g - p * gt, H - p * Ht
+                ok = np.all(np.isfinite(F), axis=1) & np.all(np.isfinite(J), axis=(1, 2))
+                step = np.zeros_like(q)
+                if ok.any():
+                    step[ok] = _solve_each(J[ok], F[ok])
+                size = np.maximum(np.abs(step[:, :2]).max(axis=1) / (0.25 * ell), np.abs(step[:, 2]) / 0.5)
+                q = q - step / np.maximum(1.0, size)[:, None]
+            _, g, H = energy_gradient_hessian(model, q)
+            _, gt, Ht = torque_terms_batch(model, q, leg)
+            F = (g - p * gt) / np.array([k_ref * ell, k_ref * ell, k_ref * ell**2])
+        good = np.all(np.isfinite(F), axis=1) & (np.max(np.abs(F), axis=1) < 1e-10)
+        good &= np.min(model.lengths(q), axis=1) >= COLLAPSE * ell
+        roots: list[np.ndarray] = []
+        for x in q[good]:
+            if not any(_qdist_plain(x, y, ell) < 1e-6 for y in roots):
+                roots.append(x)
+        return roots
+
+    return at
+
+
+def _solve_each(J: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """J^-1 F per row (singular rows give zeros)."""
+    out = np.zeros_like(F)
+    det = np.linalg.det(J)
+    fine = np.isfinite(det) & (np.abs(det) > 1e-300)
+    if fine.any():
+        out[fine] = np.linalg.solve(J[fine], F[fine][..., None])[..., 0]
+    return out
+
+
+def _qdist_plain(a: np.ndarray, b: np.ndarray, ell: float) -> float:
+    d = np.array([(a[0] - b[0]) / ell, (a[1] - b[1]) / ell, math.remainder(a[2] - b[2], 2 * math.pi)])
+    return float(np.linalg.norm(d))
+
+
+def _complete_sets(spec, par: Parameter, model: SpringRPRModel | None = None, nominal=None):
+    """p -> the complete equilibrium set (poses (n, 3)) of the spec with the parameter at p; for a torque (the
+    equilibria search has no torque term) the roots a Newton multistart finds."""
     if par.kind == "torque":
-        return None
+        return _torque_multistart(model, par, nominal or [])
     from mechsyn.statics.equilibria import equilibria
 
     def at(p: float):
@@ -801,7 +877,7 @@ def branches(spec, actuator: str | None = None, parameter: str | None = None,
                             "(the branches start from its equilibria)")
     nominal = equilibria(spec)
     starts = [np.array([e.pose["x"], e.pose["y"], e.pose["phi"]]) for e in nominal.equilibria]
-    found, events, tr = trace_all(spec, model, par, lo, hi, starts, _complete_sets(spec, par), progress)
+    found, events, tr = trace_all(spec, model, par, lo, hi, starts, _complete_sets(spec, par, model, starts), progress)
     out = []
     for k, b in enumerate(found):
         pts = []
