@@ -18,13 +18,21 @@ class Format(str, enum.Enum):
     json = "json"
 
 
-def note_format(value: Any) -> Any:
-    """Option callback of --format: remember a JSON run, so that failures print a JSON document too."""
-    RUNNING.json = getattr(value, "value", value) == "json"
-    return value
+def with_format(command: Callable[..., Any]) -> Callable[..., Any]:
+    """Wrap a command so that a JSON run (`fmt` is json) is known before its body runs: failures then print
+    a JSON document too (`flush_json`). The signature typer reads is the command's own (`__wrapped__`)."""
+    import functools
+
+    @functools.wraps(command)
+    def run(*args: Any, **kwargs: Any) -> Any:
+        fmt = kwargs.get("fmt")
+        RUNNING.json = getattr(fmt, "value", fmt) == "json"
+        return command(*args, **kwargs)
+
+    return run
 
 
-FORMAT_OPTION = typer.Option(Format.table, "--format", "-f", callback=note_format,
+FORMAT_OPTION = typer.Option(Format.table, "--format", "-f",
                              help="table (rich, human) or json (one JSON document on stdout, also on failure: "
                              "{\"error\": [...]}, or the result with a \"check\" object when a --check fails).")
 OUT_OPTION = typer.Option(None, "--out", "-o", help="Write result.json, report.md and figures to this folder. A folder "

@@ -8,8 +8,8 @@ from typing import Optional
 
 import typer
 
-from mechsyn.cli.common import (FORCE_OPTION, OUT_OPTION, SPEC_ARGUMENT, check_out, emit, fail, guard, load, note_format,
-                                progress_bar, say, warn_all, write_out)
+from mechsyn.cli.common import (FORCE_OPTION, OUT_OPTION, SPEC_ARGUMENT, check_out, emit, fail, guard, load, progress_bar, say,
+                                warn_all, write_out)
 
 
 class Vary(str, enum.Enum):
@@ -56,7 +56,7 @@ def synthesize(
     only: Optional[bool] = typer.Option(None, "--only/--not-only", show_default=False,
                                         help="No stable equilibrium besides the targets (checked with the complete "
                                         "equilibrium set)."),
-    fmt: OutFormat = typer.Option(OutFormat.table, "--format", "-f", callback=note_format, help="table, json, or yaml (the synthesised spec "
+    fmt: OutFormat = typer.Option(OutFormat.table, "--format", "-f", help="table, json, or yaml (the synthesised spec "
                                   "alone on stdout)."),
     out: Optional[Path] = OUT_OPTION,
     force: bool = FORCE_OPTION,
