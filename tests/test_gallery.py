@@ -22,6 +22,12 @@ def test_every_run_is_committed_with_its_command_in_the_index():
 
 
 def test_gallery_is_not_stale():
+    import pytest
+
+    from tools.gallery import releases, same_releases
+
+    if not same_releases():  # other releases give other last digits and optimiser counts, by design of theirs
+        pytest.skip(f"outputs/ was computed with other numpy/scipy releases than {releases()}")
     problems = stale()
     assert not problems, "outputs/ is stale; run python tools/gallery.py:\n" + "\n".join(problems)
 

@@ -126,6 +126,22 @@ def differences(a, b, path: str = "", rtol: float = 1e-6, atol: float = 1e-9) ->
     return [] if math.isclose(a, b, rel_tol=rtol, abs_tol=atol) else [f"{path}: {a!r} against {b!r}"]
 
 
+VERSIONS = OUTPUTS / "versions.json"  # the numerical releases the gallery was computed with
+
+
+def releases() -> dict[str, str]:
+    """numpy's and scipy's major.minor: what the gallery's last digits (and optimiser counts) depend on."""
+    import numpy
+    import scipy
+
+    return {name: ".".join(mod.__version__.split(".")[:2]) for name, mod in (("numpy", numpy), ("scipy", scipy))}
+
+
+def same_releases() -> bool:
+    """The gallery was computed with this environment's numpy and scipy (major.minor)."""
+    return VERSIONS.exists() and json.loads(VERSIONS.read_text()) == releases()
+
+
 def stale() -> list[str]:
     """Every difference between the committed result.json files and freshly computed results."""
     problems = []
@@ -151,6 +167,7 @@ def main() -> None:
             print(p)
         sys.exit(1 if problems else 0)
     regenerate()
+    VERSIONS.write_text(json.dumps(releases(), indent=2, sort_keys=True) + "\n")
 
 
 if __name__ == "__main__":

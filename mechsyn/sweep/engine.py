@@ -136,7 +136,8 @@ def _compute(plan: Plan, folder: Path, todo: list[int], sch, workers: int, sched
                                  "under `if __name__ == \"__main__\":`") from None
             client = Client(cluster)
         with client:
-            base = client.scatter(plan.base, broadcast=True)
+            # in a list: older distributed scatters a dict's values one by one under its keys
+            base = client.scatter([plan.base], broadcast=True)[0]
             futures = {}
             for k in todo:
                 lo, hi = batches[k]
