@@ -1,9 +1,9 @@
 """Benchmark: complete equilibrium sets of the spring 3-RPR, Newton multistart versus SQP.
 
 Prints the median in-process time of `mechsyn.statics.equilibria.equilibria` on the shipped spec
-and on 100 seeded random geometries, each against the previous start design (`PREVIOUS_SEARCH`, 1000
-grid starts) measured in the same run on the same kernels, with the sets compared; the flat
-gradient/Hessian kernel against the matrix (einsum) form; the proof (`--certify`) with its polar annulus
+and on 100 seeded random geometries, each against the same search with the numpy forms of its loops
+(`tests/oracles`, the code the compiled core replaced) measured in the same run, with the sets compared bit for
+bit; the core's gradient/Hessian kernel against the numpy flat and matrix forms; the proof (`--certify`) with its polar annulus
 against the previous Cartesian-only cover, on the shipped spec, on its geometry with 100 m springs and on
 random geometries; and what the paper's SQP baseline needs (starts, time) to find the same set.
 Run: python benchmarks/equilibria.py [--geometries N] [--repeat R]
@@ -12,7 +12,9 @@ Run: python benchmarks/equilibria.py [--geometries N] [--repeat R]
 from __future__ import annotations
 
 import argparse
+import contextlib
 import statistics
+import sys
 import time
 from pathlib import Path
 
@@ -21,13 +23,34 @@ import yaml
 
 from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.spec import load_spec
-from mechsyn.statics.energy import energy_gradient_hessian, gradient_hessian_flat
+from mechsyn.statics.energy import derivative_rows
 from mechsyn.statics.certify import certify, polar_by_default
-from mechsyn.statics.equilibria import (CERTIFY_BOXES, PREVIOUS_SEARCH, PREVIOUS_STARTS, complete_set, equilibria,
+from mechsyn.statics.equilibria import (CERTIFY_BOXES, PREVIOUS_SEARCH, complete_set, equilibria,
                                         search_region)
 from mechsyn.statics.normalize import normalized, wrap
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))  # the numpy oracles in tests/oracles are the baseline
+
+from tests.oracles import certify_numpy, energy_numpy, search_numpy  # noqa: E402
+
+
+@contextlib.contextmanager
+def numpy_search():
+    """The search with the numpy forms of its loops (Newton multistart, polish, extended polish, residuals,
+    collapse search): the baseline the compiled core is measured against."""
+    import mechsyn.statics.collapse as co
+    import mechsyn.statics.equilibria as eq
+    import mechsyn.statics.verify as ve
+
+    saved = eq.newton, ve.polish, ve._extended_polish, ve.residuals, co.collapse_search
+    eq.newton, ve.polish, ve._extended_polish, ve.residuals, co.collapse_search = (
+        search_numpy.newton, search_numpy.polish, search_numpy._extended_polish, search_numpy.residuals,
+        search_numpy.collapse_search)
+    try:
+        yield
+    finally:
+        eq.newton, ve.polish, ve._extended_polish, ve.residuals, co.collapse_search = saved
 
 
 def random_spec(rng: np.random.Generator):
@@ -115,18 +138,21 @@ def main() -> None:
     r = equilibria(spec)
     t_example = median_time(lambda: equilibria(spec), args.repeat)
     mn = normalized(SpringRPRModel.from_spec(spec))[0]
-    t_prev = median_time(lambda: complete_set(mn, PREVIOUS_STARTS, design=PREVIOUS_SEARCH), args.repeat)
+    with numpy_search():
+        t_np_example = median_time(lambda: equilibria(spec), args.repeat)
+        t_prev = median_time(lambda: complete_set(mn), args.repeat)
     t_core = median_time(lambda: complete_set(mn), args.repeat)
     print(f"shipped spec: {len(r.equilibria)} equilibria ({sum(e.stable for e in r.equilibria)} stable), "
-          f"index check {'ok' if r.search['index_check'] else 'FAILED'}, median {t_example * 1e3:.1f} ms "
-          f"(search core {t_core * 1e3:.1f} ms against {t_prev * 1e3:.1f} ms with the previous start design: "
-          f"{t_prev / t_core:.1f}x)")
+          f"index check {'ok' if r.search['index_check'] else 'FAILED'}, equilibria() median {t_example * 1e3:.2f} ms "
+          f"(goal <= 1.0 ms; numpy loops {t_np_example * 1e3:.2f} ms); the search alone {t_core * 1e3:.2f} ms against "
+          f"{t_prev * 1e3:.2f} ms with the numpy loops: {t_prev / t_core:.1f}x")
 
     q = np.random.default_rng(1).uniform(-1, 1, (r.search["starts"], 3))
-    t_flat = median_time(lambda: gradient_hessian_flat(mn, q), 50)
-    t_matrix = median_time(lambda: energy_gradient_hessian(mn, q), 50)
-    print(f"gradient and Hessian at {len(q)} poses: flat spring-major kernel {t_flat * 1e6:.0f} us, "
-          f"matrix (einsum) form {t_matrix * 1e6:.0f} us ({t_matrix / t_flat:.1f}x)")
+    t_core_k = median_time(lambda: derivative_rows(mn, q), 50)
+    t_flat = median_time(lambda: energy_numpy.gradient_hessian_flat(mn, q), 50)
+    t_matrix = median_time(lambda: energy_numpy.energy_gradient_hessian(mn, q), 50)
+    print(f"gradient and Hessian at {len(q)} poses: core {t_core_k * 1e6:.0f} us, numpy flat kernel {t_flat * 1e6:.0f} us "
+          f"({t_flat / t_core_k:.1f}x), numpy matrix form {t_matrix * 1e6:.0f} us ({t_matrix / t_core_k:.1f}x)")
 
     rng = np.random.default_rng(2026)
     specs = [random_spec(rng) for _ in range(args.geometries)]
@@ -140,16 +166,18 @@ def main() -> None:
         rounds.append(res.search["rounds"])
         m = normalized(SpringRPRModel.from_spec(s))[0]
         now = complete_set(m)[0]
-        t = time.perf_counter()
-        before = complete_set(m, PREVIOUS_STARTS, design=PREVIOUS_SEARCH)[0]
-        prev_times.append(time.perf_counter() - t)
-        differ += not same_set(now, before)
-    print(f"{args.geometries} random geometries (seed 2026): median {statistics.median(times) * 1e3:.1f} ms, "
-          f"p90 {np.percentile(times, 90) * 1e3:.1f} ms, max {max(times) * 1e3:.1f} ms per complete set; "
+        with numpy_search():
+            t = time.perf_counter()
+            before = complete_set(m)[0]
+            prev_times.append(time.perf_counter() - t)
+        differ += not (now.shape == before.shape and np.array_equal(now, before))
+    print(f"{args.geometries} random geometries (seed 2026): median {statistics.median(times) * 1e3:.2f} ms (goal <= 1.5), "
+          f"p90 {np.percentile(times, 90) * 1e3:.2f} ms (goal <= 3), max {max(times) * 1e3:.1f} ms per equilibria() call; "
           f"{min(counts)}-{max(counts)} equilibria; index check passed {checks}/{args.geometries}; "
           f"extra rounds needed {sum(k > 1 for k in rounds)}")
-    print(f"  previous start design on the same geometries: median {statistics.median(prev_times) * 1e3:.1f} ms "
-          f"({statistics.median(prev_times) / statistics.median(times):.1f}x the whole call); sets differ on {differ}")
+    print(f"  the search with the numpy loops on the same geometries: median {statistics.median(prev_times) * 1e3:.1f} ms "
+          f"({statistics.median(prev_times) / statistics.median(times):.1f}x the whole call); sets not bit-identical "
+          f"on {differ}")
 
     # completeness on a wider range of geometries, against 4000 grid starts of the previous design
     rng_w = np.random.default_rng(args.wide_seed)
@@ -165,7 +193,8 @@ def main() -> None:
     # the proof alone (certify on the normalised model and the found set), polar annulus against the previous
     # Cartesian-only cover, in the same run
     def proofs(s_):
-        """((time, certificate) with the polar annulus, the same with Cartesian boxes only, the default cover)."""
+        """((time, certificate) with the polar annulus, the same with Cartesian boxes only, the default cover, and
+        the time of the numpy certificate with the default cover)."""
         m = normalized(SpringRPRModel.from_spec(s_))[0]
         roots = complete_set(m)[0]
         a0, R = search_region(m)
@@ -174,27 +203,34 @@ def main() -> None:
             t = time.perf_counter()
             c = certify(m, roots, a0, R, max_boxes=CERTIFY_BOXES, polar=polar)
             out.append((time.perf_counter() - t, c))
-        return out[0], out[1], "polar" if polar_by_default(m, R) else "Cartesian"
+        t = time.perf_counter()
+        certify_numpy.certify(m, roots, a0, R, max_boxes=CERTIFY_BOXES)
+        t_np = time.perf_counter() - t
+        return out[0], out[1], "polar" if polar_by_default(m, R) else "Cartesian", t_np
 
     def describe_proof(t, c):
         state = "proven complete" if c.certified else ("NOT proven (budget exhausted)" if c.exhausted else "NOT proven")
         return f"{state}, {c.boxes} boxes, {t:.2f} s"
 
     for label, s_ in (("shipped spec", spec), ("shipped geometry with L = 100 m", long_spring_spec())):
-        (tp, cp), (tc, cc), default = proofs(s_)
+        (tp, cp), (tc, cc), default, t_np = proofs(s_)
+        t_def = tp if default == "polar" else tc
         print(f"--certify proof on the {label}: with the polar annulus {describe_proof(tp, cp)}; Cartesian boxes only "
-              f"(previous) {describe_proof(tc, cc)} ({tc / tp:.1f}x the time); the default here: {default}")
+              f"{describe_proof(tc, cc)}; the default here: {default}, {t_def:.3f} s against {t_np:.3f} s for the numpy "
+              f"certificate ({t_np / t_def:.0f}x)")
     certs = [proofs(s_) for s_ in specs[:args.certify_geometries]]
     if certs:
-        tp = [p[0] for p, _, _ in certs]
-        tc = [c[0] for _, c, _ in certs]
-        n_cart = sum(d == "Cartesian" for _, _, d in certs)
-        print(f"--certify proof on {len(certs)} random geometries: proven {sum(p[1].certified for p, _, _ in certs)}/"
-              f"{len(certs)}, median {statistics.median(tp):.2f} s, max {max(tp):.2f} s with the polar annulus; "
-              f"Cartesian only (the default for {n_cart} of them): median {statistics.median(tc):.2f} s, "
-              f"max {max(tc):.2f} s")
+        tp = [p[0] for p, _, _, _ in certs]
+        tc = [c[0] for _, c, _, _ in certs]
+        td = [(p if d == "polar" else c)[0] for p, c, d, _ in certs]
+        tn = [t for _, _, _, t in certs]
+        n_cart = sum(d == "Cartesian" for _, _, d, _ in certs)
+        print(f"--certify proof on {len(certs)} random geometries: proven {sum(p[1].certified for p, _, _, _ in certs)}/"
+              f"{len(certs)}; the default cover median {statistics.median(td):.3f} s (goal <= 0.3 s), max {max(td):.3f} s, "
+              f"against the numpy certificate median {statistics.median(tn):.3f} s; polar annulus median "
+              f"{statistics.median(tp):.3f} s, Cartesian only (the default for {n_cart}) median {statistics.median(tc):.3f} s")
     t_cert = median_time(lambda: equilibria(spec, certify=True), 3) - t_example
-    print(f"equilibria(spec, certify=True) on the shipped spec: {t_cert * 1e3:.0f} ms on top of the search")
+    print(f"equilibria(spec, certify=True) on the shipped spec: {t_cert * 1e3:.0f} ms on top of the search (goal <= 100 ms)")
 
     n, dt, matched = sqp_to_match(spec, len(r.equilibria))
     if n is None:

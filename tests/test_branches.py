@@ -253,21 +253,30 @@ def test_the_three_actuators_of_the_symmetric_spec_fold_alike():
     assert np.allclose(sets[0], -np.array(sets[0][::-1]), atol=1e-6)  # and the mirror: tau -> -tau
 
 
-def test_scalar_kernel_equals_the_array_functions():
-    """The continuation's scalar kernel gives the energy functions' V, grad, Hessian and torque terms."""
-    from mechsyn.statics.branches import _scalar
-    from mechsyn.statics.energy import energy_gradient_hessian
+@pytest.mark.parametrize("which", ["A2", "mechanism.springs.stiffness", "mechanism.springs.free_length"])
+def test_parametrised_potential_by_finite_differences(which):
+    """`Parameter.everything` gives (V, F, H) of the parametrised potential and dF/dp equal to central differences
+    in p and q; a torque adds -tau theta (V checked against the leg angle from explicit geometry)."""
+    from mechsyn.statics.branches import parameter_of
 
-    model = SpringRPRModel.from_spec(load_spec(RPR))
+    spec = load_spec(RPR)
+    model = SpringRPRModel.from_spec(spec)
+    par = parameter_of(spec, model, which if which.startswith("A") else None, None if which.startswith("A") else which)
     rng = np.random.default_rng(9)
-    for _ in range(20):
+    for _ in range(10):
         q = np.array([rng.uniform(-1, 5), rng.uniform(-2, 4), rng.uniform(-4, 4)])
-        leg = int(rng.integers(3))
-        V, g, H, _, th = _scalar(model, q, leg)
-        V0, g0, H0 = energy_gradient_hessian(model, q)
-        t0 = torque_terms(model, q, leg)
-        assert V == pytest.approx(V0, rel=1e-13) and np.allclose(g, g0, atol=1e-12) and np.allclose(H, H0, atol=1e-12)
-        assert th[0] == pytest.approx(t0[0]) and np.allclose(th[1], t0[1], atol=1e-14) and np.allclose(th[2], t0[2], atol=1e-13)
+        p = par.nominal * 1.1 + (0.3 if par.kind == "torque" else 0.0)
+        V, F, H, dF = par.everything(model, q, p, 1.0)
+        h = 1e-6 * max(1.0, abs(p))
+        fd_p = (par.fgh(model, q, p + h)[1] - par.fgh(model, q, p - h)[1]) / (2 * h)
+        assert np.allclose(dF, fd_p, rtol=1e-6, atol=1e-6)
+        fd_q = np.array([(par.fgh(model, q + 1e-6 * e, p)[1] - par.fgh(model, q - 1e-6 * e, p)[1]) / 2e-6 for e in np.eye(3)])
+        assert np.allclose(H, fd_q, rtol=1e-6, atol=1e-5)
+        if par.kind == "torque":
+            B = model.points(q)[1]
+            theta = math.atan2(B[1] - model.base[1, 1], B[0] - model.base[1, 0])
+            V0 = par.fgh(model, q, 0.0)[0]
+            assert V == pytest.approx(V0 - p * theta, rel=1e-12)
 
 
 @pytest.mark.slow

@@ -7,14 +7,23 @@ import math
 import numpy as np
 import pytest
 
+from mechsyn import _core
 from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.spec import load_spec
 from mechsyn.statics import equilibria as eqmod
 from mechsyn.statics.certify import certify
+from mechsyn.statics.energy import packed
 from mechsyn.statics.equilibria import equilibria, search_region
-from mechsyn.statics.interval import Iv, cos, sin
 from tests.conftest import SPECS, run_cli
 from tests.test_equilibria import poses, random_geometry, same_sets
+
+
+def iv(op, a_lo, a_hi, b_lo=None, b_hi=None):
+    """An outward-rounded interval operation of the core, elementwise."""
+    b_lo = np.zeros_like(a_lo) if b_lo is None else b_lo
+    b_hi = b_lo if b_hi is None else b_hi
+    f = lambda v: np.ascontiguousarray(np.broadcast_to(np.asarray(v, float), np.shape(a_lo)))  # noqa: E731
+    return _core.interval_op(op, f(a_lo), f(a_hi), f(b_lo), f(b_hi))
 
 
 def test_interval_operations_enclose_sampled_values():
@@ -22,18 +31,35 @@ def test_interval_operations_enclose_sampled_values():
     n = 2000
     a, b = rng.uniform(-8, 8, n), rng.uniform(-3, 3, n)
     wa, wb = rng.uniform(0, 4, n), rng.uniform(0, 2, n)
-    A, B = Iv(a, a + wa), Iv(b, b + wb)
     t = rng.random((n, 64))
     x, y = a[:, None] + wa[:, None] * t, b[:, None] + wb[:, None] * rng.random((n, 64))
     pos = np.abs(b) + 0.1
-    Bp = Iv(pos, pos + wb)
     yp = pos[:, None] + wb[:, None] * rng.random((n, 64))
-    for iv, vals in ((A + B, x + y), (A - B, x - y), (A * B, x * y), (A * 2.5, 2.5 * x), (A * -1.5, -1.5 * x),
-                     (A.sqr(), x * x), (Bp.sqrt(), np.sqrt(yp)), (A / Bp, x / yp), (cos(A), np.cos(x)),
-                     (sin(A), np.sin(x))):
-        assert np.all(vals >= iv.lo[:, None]) and np.all(vals <= iv.hi[:, None])
-    nan = Iv(np.array([np.nan]), np.array([np.nan]))
-    assert nan.contains_zero()[0]  # undefined bounds never exclude
+    A, B, Bp = (a, a + wa), (b, b + wb), (pos, pos + wb)
+    for (lo, hi), vals in ((iv("add", *A, *B), x + y), (iv("sub", *A, *B), x - y), (iv("mul", *A, *B), x * y),
+                           (iv("mul", *A, 2.5, 2.5), 2.5 * x), (iv("mul", *A, -1.5, -1.5), -1.5 * x),
+                           (iv("sqr", *A), x * x), (iv("sqrt", *Bp), np.sqrt(yp)), (iv("div", *A, *Bp), x / yp),
+                           (iv("cos", *A), np.cos(x)), (iv("sin", *A), np.sin(x))):
+        assert np.all(vals >= lo[:, None]) and np.all(vals <= hi[:, None])
+    lo, hi = iv("add", np.array([np.nan]), np.array([np.nan]))
+    assert not (lo[0] > 0 or hi[0] < 0)  # undefined bounds never exclude
+
+
+def test_the_certificate_refuses_another_rounding_mode():
+    """The interval bounds are widened for round-to-nearest; the core checks the mode and refuses another."""
+    import ctypes
+    import ctypes.util
+
+    libm = ctypes.CDLL(ctypes.util.find_library("m"))
+    FE_DOWNWARD = 0x400  # x86-64 <fenv.h>
+    if libm.fegetround() != 0 or libm.fesetround(FE_DOWNWARD) != 0:
+        pytest.skip("the rounding mode cannot be set here")
+    try:
+        with pytest.raises(RuntimeError, match="round-to-nearest"):
+            iv("add", np.ones(1), np.ones(1), np.ones(1), np.ones(1))
+    finally:
+        libm.fesetround(0)
+    assert iv("add", np.ones(1), np.ones(1), np.ones(1), np.ones(1))[0][0] < 2.0
 
 
 @pytest.fixture(scope="module")
@@ -98,15 +124,13 @@ def test_outward_rounding_holds_the_exact_result():
     vals = np.concatenate([rng.normal(size=300) * 10.0 ** rng.integers(-300, 300, 300), [0.0, 5e-324, -5e-324, 1e-310,
                                                                                           -2.0**-1022, 1.0, 2.0**-970]])
     a, b = vals, rng.permutation(vals)
-    for op, exact in ((lambda x, y: x + y, lambda x, y: x + y), (lambda x, y: x * y, lambda x, y: x * y),
-                      (lambda x, y: x - y, lambda x, y: x - y)):
-        with np.errstate(over="ignore", invalid="ignore"):  # products beyond 1e308: inf bounds, skipped
-            iv = op(Iv.point(a), Iv.point(b))
+    for op, exact in (("add", lambda x, y: x + y), ("mul", lambda x, y: x * y), ("sub", lambda x, y: x - y)):
+        lo, hi = iv(op, a, a, b, b)
         for k in range(len(a)):
             e = exact(Fraction(float(a[k])), Fraction(float(b[k])))
-            if np.isfinite(iv.lo[k]) and np.isfinite(iv.hi[k]):
-                assert Fraction(float(iv.lo[k])) <= e <= Fraction(float(iv.hi[k]))
-                assert iv.lo[k] < iv.hi[k]  # widened, even where the rounded result is exact
+            if np.isfinite(lo[k]) and np.isfinite(hi[k]):
+                assert Fraction(float(lo[k])) <= e <= Fraction(float(hi[k]))
+                assert lo[k] < hi[k]  # widened, even where the rounded result is exact
 
 
 def _polar_gradient_numeric(model, a0, w):
@@ -122,41 +146,38 @@ def _polar_gradient_numeric(model, a0, w):
     return g
 
 
+def polar(model, a0, lo, hi=None):
+    """(G lo, G hi (n, 3), J lo, J hi (n, 3, 3), excluded (n,)) of the core over polar boxes (points if hi is None)."""
+    hi = lo if hi is None else hi
+    return _core.polar_terms(packed(model), float(a0[0]), float(a0[1]), np.ascontiguousarray(lo, float),
+                             np.ascontiguousarray(hi, float))
+
+
 def test_polar_gradient_and_jacobian_by_finite_differences_and_enclosure():
     """The gradient in (rho, theta, phi) equals central differences of V at poses t = a0 + rho e(theta), its
     derivatives central differences of it, and over random polar boxes both enclosures hold sampled values."""
-    from mechsyn.statics.certify import _polar_gradient, _polar_jacobian, _polar_terms
-
     model = SpringRPRModel.from_spec(load_spec(SPECS / "spring-3rpr.yaml"))
     a0, _ = search_region(model)
     rng = np.random.default_rng(4)
     w = np.column_stack([rng.uniform(1.0, 6.0, 40), rng.uniform(-4, 4, 40), rng.uniform(-4, 4, 40)])
 
     def G(z):
-        return _polar_gradient(model, _polar_terms(model, a0, *[Iv.point(z[:, k]) for k in range(3)])).lo.T
+        return polar(model, a0, z)[0]
 
     assert np.allclose(G(w), _polar_gradient_numeric(model, a0, w), rtol=1e-7, atol=1e-7)
     h = 1e-6
     fd = np.stack([(G(w + h * e) - G(w - h * e)) / (2 * h) for e in np.eye(3)], 2)  # (n, component, variable)
-    J = _polar_jacobian(model, _polar_terms(model, a0, *[Iv.point(w[:, k]) for k in range(3)]), Iv.point(w[:, 0]))
-    assert np.allclose(np.moveaxis(J.lo, -1, 0), fd, rtol=1e-6, atol=1e-6)
+    assert np.allclose(polar(model, a0, w)[2], fd, rtol=1e-6, atol=1e-6)
     half = np.array([0.05, 0.05, 0.05])
-    B = [Iv(w[:, k] - half[k], w[:, k] + half[k]) for k in range(3)]
-    TB = _polar_terms(model, a0, *B)
-    GB, JB = _polar_gradient(model, TB), _polar_jacobian(model, TB, B[0])
+    GBlo, GBhi, JBlo, JBhi, _ = polar(model, a0, w - half, w + half)
     for _ in range(20):
         z = w + (rng.random(w.shape) * 2 - 1) * half
-        g = G(z)
-        assert np.all((g >= GB.lo.T) & (g <= GB.hi.T))
-        j = np.moveaxis(_polar_jacobian(model, _polar_terms(model, a0, *[Iv.point(z[:, k]) for k in range(3)]),
-                                        Iv.point(z[:, 0])).lo, -1, 0)
-        assert np.all((j >= np.moveaxis(JB.lo, -1, 0)) & (j <= np.moveaxis(JB.hi, -1, 0)))
+        glo, ghi, jlo, jhi, _ = polar(model, a0, z)
+        assert np.all((glo >= GBlo) & (ghi <= GBhi)) and np.all((jlo >= JBlo) & (jhi <= JBhi))
 
 
 def test_polar_exclusion_keeps_every_equilibrium(example):
     """No polar box around a known equilibrium is excluded, however small."""
-    from mechsyn.statics.certify import _polar_excluded
-
     _, model, result, a0, _ = example
     q = poses(result)
     w = np.column_stack([np.hypot(q[:, 0] - a0[0], q[:, 1] - a0[1]), np.arctan2(q[:, 1] - a0[1], q[:, 0] - a0[0]),
@@ -164,7 +185,7 @@ def test_polar_exclusion_keeps_every_equilibrium(example):
     assert np.all(w[:, 0] > 0.5)  # every equilibrium of the shipped spec is off a0: polar boxes reach them
     for eps in (1e-1, 1e-3, 1e-6):
         half = np.array([eps, eps, eps])
-        assert not _polar_excluded(model, a0, w - half, w + half).any()
+        assert not polar(model, a0, w - half, w + half)[4].any()
 
 
 def test_springs_much_longer_than_the_mechanism_are_proven_within_the_default_budget(tmp_path):

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from mechsyn.dynamics.control import control, controllability_table, linearisation
-from mechsyn.dynamics.equations import bias, input_matrix, mass_matrix, passive_forces
+from mechsyn.dynamics.equations import accelerations, input_matrix, mass_matrix
+from tests.oracles.dynamics_numpy import bias, passive_forces
 from mechsyn.dynamics.simulate import simulate
 from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.spec import load_spec
@@ -59,6 +60,13 @@ def test_equations_of_motion_against_finite_difference_lagrangian():
         lagrange = ddt - dT_dq + gradient(model, q)
         ours = mass_matrix(model, q) @ qdd + bias(model, q, qd) - passive_forces(model, q, qd)
         assert np.allclose(ours, lagrange, atol=1e-6)
+        # the core's accelerations satisfy Lagrange's equations of the undamped platform
+        a = accelerations(model, q, qd)
+        ddt_a = sum((dT_dqd(q + h * e, qd) - dT_dqd(q - h * e, qd)) / (2 * h) * qd[k] for k, e in enumerate(E))
+        ddt_a = ddt_a + sum((dT_dqd(q, qd + h * e) - dT_dqd(q, qd - h * e)) / (2 * h) * a[k] for k, e in enumerate(E))
+        g = gradient(model, q)
+        # the nested differences' round-off grows with |q''| (here up to ~200 rad/s^2)
+        assert np.allclose(ddt_a - dT_dq, -g, atol=1e-5 * max(1.0, float(np.max(np.abs(g))), float(np.max(np.abs(a)))))
 
 
 def test_actuator_columns_by_virtual_work():
@@ -198,16 +206,18 @@ def test_bad_torque_profile(tmp_path):
     assert r.exit_code == 2 and "p.csv:2:" in r.stderr
 
 
-def test_scalar_rhs_equals_the_matrix_equations():
-    """The float fast path of simulate against M q'' = Q + H u - C and the power q'^T (Q_d + H u)."""
-    from mechsyn.dynamics.equations import accelerations, damping_power, scalar_rhs
+def test_simulation_rhs_equals_the_matrix_equations():
+    """The core's right-hand side of simulate against the numpy oracle's M q'' = Q + H u - C and the power
+    q'^T (Q_d + H u)."""
+    from mechsyn.dynamics.equations import simulation_rhs
+    from tests.oracles.dynamics_numpy import accelerations, damping_power
 
     text = OFFSET.replace("free_length: 4.0}", "free_length: 4.0, damping: 0.7}")
     model = SpringRPRModel.from_spec(load_spec(text))
     rng = np.random.default_rng(9)
     for _ in range(20):
         q, qd, u = rng.normal(size=3) + [1.5, 0.8, 0], rng.normal(size=3), rng.normal(size=3)
-        f = np.array(scalar_rhs(model, lambda t: u)(0.0, np.concatenate([q, qd, [0.0]])))
+        f = np.array(simulation_rhs(model)(np.concatenate([q, qd, [0.0]]), u))
         assert np.allclose(f[:3], qd)
         assert np.allclose(f[3:6], accelerations(model, q, qd, u), rtol=1e-12, atol=1e-12)
         power = damping_power(model, q, qd) + qd @ (input_matrix(model, q) @ u)
@@ -216,10 +226,11 @@ def test_scalar_rhs_equals_the_matrix_equations():
 
 @pytest.mark.parametrize("kind,legs", [("pose", [0, 1, 2]), ("com", [0, 2]), ("origin", [1, 2]), ("theta", [0]),
                                        ("theta", [1, 2]), ("theta", [0, 1, 2])])
-def test_fast_control_law_equals_the_matrix_form(kind, legs, spec):
-    """The float law (solve_ivp's hot path) against control_law + accelerations at random states."""
-    from mechsyn.dynamics.control import control_law, fast_law, output
-    from mechsyn.dynamics.equations import accelerations
+def test_core_control_law_equals_the_matrix_form(kind, legs, spec):
+    """The core's computed-torque law (solve_ivp's hot path) against the numpy oracle's control_law and
+    accelerations at random states."""
+    from mechsyn.dynamics.control import computed_torque, output
+    from tests.oracles.dynamics_numpy import accelerations, control_law
 
     model = SpringRPRModel.from_spec(spec)
     damped = SpringRPRModel(**{**model.__dict__, "damping": np.array([0.3, 0.0, 1.2])})
@@ -230,7 +241,7 @@ def test_fast_control_law_equals_the_matrix_form(kind, legs, spec):
         y0, _, _, ang = output(m, kind, legs, q0, zero)
         y1 = output(m, kind, legs, q1, zero)[0]
         ref = control_law(m, kind, legs, y0, y1, ang, 2.0, 4.0, 4.0)
-        fast = fast_law(m, kind, legs, y0, y1, ang, 2.0, 4.0, 4.0)
+        fast = computed_torque(m, kind, legs, y0, y1, ang, 2.0, 4.0, 4.0)
         for _ in range(20):
             q = q0 + rng.normal(0, 0.3, 3)
             qd = rng.normal(0, 0.5, 3)

@@ -11,7 +11,7 @@ import yaml
 
 from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.spec import load_spec
-from mechsyn.statics.energy import energy, energy_gradient_hessian, gradient, gradient_hessian_flat
+from mechsyn.statics.energy import energy, energy_gradient_hessian, gradient
 from mechsyn.statics.equilibria import equilibria, wrap
 from tests.conftest import SPECS, run_cli
 
@@ -70,25 +70,6 @@ def test_gradient_and_hessian_match_finite_differences():
         assert np.allclose(H, H.T)
 
 
-def test_flat_kernel_equals_matrix_form():
-    rng = np.random.default_rng(4)
-    model = SpringRPRModel.from_spec(load_spec(random_geometry(rng)))
-    q = rng.normal(size=(50, 3))
-    _, g, H = energy_gradient_hessian(model, q)
-    flat = gradient_hessian_flat(model, q)
-    assert np.allclose(np.column_stack(flat[:3]), g, rtol=1e-13, atol=1e-12)
-    assert np.allclose(np.column_stack(flat[3:]), H[:, [0, 0, 0, 1, 1, 2], [0, 1, 2, 1, 2, 2]], rtol=1e-13, atol=1e-12)
-    # in long double (verify's extended polish) it stays in long double
-    from dataclasses import replace
-
-    ld = np.longdouble
-    mld = replace(model, base=model.base.astype(ld), platform=model.platform.astype(ld),
-                  stiffness=model.stiffness.astype(ld), free_length=model.free_length.astype(ld))
-    flat_ld = gradient_hessian_flat(mld, q.astype(ld))
-    assert all(v.dtype == ld for v in flat_ld)
-    assert np.allclose(np.column_stack(flat_ld).astype(float), np.column_stack(flat), rtol=1e-13, atol=1e-12)
-
-
 def test_collapse_coordinates_residual_and_jacobian_by_finite_differences():
     """The reduced system about a collapsing spring is (dV/drho, dV/dpsi / rho, dV/dphi) of the energy
     at the pose t = A_i + rho e(psi) - R(phi) P_i, and its Jacobian equals central differences of it."""
@@ -100,13 +81,12 @@ def test_collapse_coordinates_residual_and_jacobian_by_finite_differences():
     v = np.column_stack([rng.uniform(0.05, 1.0, n), rng.uniform(-3, 3, n), rng.uniform(-3, 3, n)])
     leg = np.arange(n) % 3
     F, J = residual_jacobian(model, leg, v)
-    F, J = np.column_stack(F), np.stack([np.column_stack(r) for r in J], 1)
     h = 1e-6
     Vof = lambda w: energy(model, _pose(model, leg, w))  # noqa: E731
     dV = np.column_stack([(Vof(v + h * e) - Vof(v - h * e)) / (2 * h) for e in np.eye(3)])
     assert np.allclose(F, dV * np.column_stack([np.ones(n), 1 / v[:, 0], np.ones(n)]), rtol=1e-6, atol=1e-6)
-    fd = np.stack([(np.column_stack(residual_jacobian(model, leg, v + h * e)[0])
-                    - np.column_stack(residual_jacobian(model, leg, v - h * e)[0])) / (2 * h) for e in np.eye(3)], 2)
+    fd = np.stack([(residual_jacobian(model, leg, v + h * e)[0] - residual_jacobian(model, leg, v - h * e)[0]) / (2 * h)
+                   for e in np.eye(3)], 2)
     assert np.allclose(J, fd, rtol=1e-6, atol=1e-6)
 
 

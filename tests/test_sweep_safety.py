@@ -140,6 +140,11 @@ def test_a_scheduler_without_workers_then_workers_without_mechsyn(tmp_path):
         shadow = tmp_path / "shadow" / "mechsyn"
         shadow.mkdir(parents=True)
         (shadow / "__init__.py").write_text("raise ImportError('mechsyn is not installed here')\n")
+        # an editable install finds mechsyn by a meta-path hook ahead of PYTHONPATH: refuse it there too
+        (shadow.parent / "sitecustomize.py").write_text(
+            "import sys\n\n\nclass _Refuse:\n    def find_spec(self, name, path=None, target=None):\n"
+            "        if name.split('.')[0] == 'mechsyn':\n            raise ImportError('mechsyn is not installed here')\n\n\n"
+            "sys.meta_path.insert(0, _Refuse())\n")
         env = {**os.environ, "PYTHONPATH": str(shadow.parent)}
         procs.append(subprocess.Popen([sys.executable, "-m", "dask", "worker", address, "--nthreads", "1", "--no-nanny",
                                        "--no-dashboard", "--host", "127.0.0.1"], env=env, stdout=subprocess.DEVNULL,

@@ -9,7 +9,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from mechsyn.dynamics.equations import accelerations, batch_accelerations
+from mechsyn.dynamics.equations import accelerations
+from tests.oracles import dynamics_numpy as oracle
 from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.spec import load_spec
 from tests.conftest import SPECS, run_cli
@@ -23,7 +24,9 @@ def test_batched_accelerations_equal_the_general_ones():
     rng = np.random.default_rng(1)
     q = rng.normal(size=(50, 3)) + [2, 1, 0]
     v, u = rng.normal(size=(50, 3)), rng.normal(size=(50, 3))
-    assert np.allclose(batch_accelerations(model, q, v, u), accelerations(model, q, v, u), rtol=1e-12, atol=1e-12)
+    a = accelerations(model, q, v, u)
+    assert np.allclose(a, oracle.batch_accelerations(model, q, v, u), rtol=1e-12, atol=1e-12)
+    assert np.allclose(a, oracle.accelerations(model, q, v, u), rtol=1e-12, atol=1e-12)
 
 
 @pytest.fixture(scope="module")

@@ -32,7 +32,7 @@ from mechsyn.errors import AnalysisError
 from mechsyn.model.geometry import frozen
 from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.statics import symmetry
-from mechsyn.statics.energy import energy_gradient_hessian, terms
+from mechsyn.statics.energy import derivatives, leg_angle, length_derivatives
 from mechsyn.statics.normalize import frame_of
 
 MAX_POINTS = 4000  # per branch direction
@@ -45,53 +45,8 @@ COLLAPSE = 1e-4  # frame lengths: a spring this short ends a branch (V is not sm
 
 def torque_terms(model: SpringRPRModel, q: np.ndarray, i: int) -> tuple[float, np.ndarray, np.ndarray]:
     """(theta_i, grad theta_i, hess theta_i) of leg i's absolute angle at pose q."""
-    t = terms(model, q)
-    d, l, u, r = t.d[i], t.l[i], t.u[i], t.r[i]
-    n = np.array([-u[1], u[0]])
-    D = np.array([[1.0, 0.0, -r[1]], [0.0, 1.0, r[0]]])  # dd/dq
-    grad = D.T @ n / l
-    Hd = -(np.outer(n, u) + np.outer(u, n)) / l**2  # hessian of atan2(d_y, d_x) in d
-    H = D.T @ Hd @ D
-    H[2, 2] += float(n @ (-r)) / l  # d2d/dphi2 = -r
-    return math.atan2(d[1], d[0]), grad, H
-
-
-def _scalar(model: SpringRPRModel, q: np.ndarray, torque_leg: int | None):
-    """V, grad V, hess V at one pose with Python floats (the array functions pay numpy's call overhead
-    dozens of times per point on 3 x 3 arrays; continuation evaluates one pose at a time), the per-spring
-    (k, e, dl/dq), and for `torque_leg` (theta, grad theta, hess theta). The same formulas as
-    `mechsyn.statics.energy` and `torque_terms`; the tests compare them."""
-    x, y, phi = float(q[0]), float(q[1]), float(q[2])
-    c, s = math.cos(phi), math.sin(phi)
-    V = 0.0
-    g = [0.0, 0.0, 0.0]
-    H = [[0.0] * 3 for _ in range(3)]
-    per = []
-    th = None
-    for i in range(3):
-        px, py = float(model.platform[i, 0]), float(model.platform[i, 1])
-        rx, ry = c * px - s * py, s * px + c * py
-        dx, dy = x + rx - float(model.base[i, 0]), y + ry - float(model.base[i, 1])
-        l = math.hypot(dx, dy)
-        ux, uy = dx / l, dy / l
-        k, e = float(model.stiffness[i]), l - float(model.free_length[i])
-        gi = (ux, uy, rx * uy - ry * ux)
-        nx, ny = -uy, ux
-        w = (nx, ny, nx * (-ry) + ny * rx)
-        ur = ux * rx + uy * ry
-        V += 0.5 * k * e * e
-        for a in range(3):
-            g[a] += k * e * gi[a]
-            for b in range(3):
-                H[a][b] += k * (gi[a] * gi[b] + e * w[a] * w[b] / l)
-        H[2][2] -= k * e * ur
-        per.append((k, e, np.array(gi)))
-        if i == torque_leg:
-            bv = (ux, uy, ux * (-ry) + uy * rx)
-            Ht = [[-(w[a] * bv[b] + bv[a] * w[b]) / (l * l) for b in range(3)] for a in range(3)]
-            Ht[2][2] += -(nx * rx + ny * ry) / l
-            th = (math.atan2(dy, dx), np.array([w[0] / l, w[1] / l, w[2] / l]), np.array(Ht))
-    return V, np.array(g), np.array(H), per, th
+    th, g, H = leg_angle(model, np.asarray(q, float)[None], i)
+    return float(th[0]), g[0], H[0]
 
 
 @dataclass(frozen=True)
@@ -121,44 +76,37 @@ class Parameter:
 
     def fgh(self, model: SpringRPRModel, q: np.ndarray, p: float) -> tuple[float, np.ndarray, np.ndarray]:
         """(V, F = grad V, H) of the parametrised potential."""
-        m = self.model_at(model, p)
-        V, g, H = energy_gradient_hessian(m, q)
         if self.kind == "torque":
-            th, gt, Ht = torque_terms(m, q, self.index[0])
-            return V - p * th, g - p * gt, H - p * Ht
-        return V, g, H
+            return derivatives(model, q, torque_leg=self.index[0], torque=p)
+        return derivatives(self.model_at(model, p), q)
 
     def everything(self, model: SpringRPRModel, q: np.ndarray, p: float, scale: float):
-        """(V, F, H, dF/dp) in one pass, by the scalar kernel (`_scalar`) for torques, stiffnesses and free
-        lengths; anchors by the array functions and central differences."""
-        if self.kind in ("torque", "stiffness", "free_length"):
+        """(V, F, H, dF/dp) in one pass: torques by the core's torque element, stiffnesses and free lengths by
+        the springs' length derivatives, anchors by central differences."""
+        if self.kind == "torque":
+            V, g, H = derivatives(model, q, torque_leg=self.index[0], torque=p)
+            return float(V), g, H, -torque_terms(model, q, self.index[0])[1]
+        if self.kind in ("stiffness", "free_length"):
             m = self.model_at(model, p)
-            V, g, H, per, th = _scalar(m, q, self.index[0] if self.kind == "torque" else None)
-            if self.kind == "torque":
-                V, gt, Ht = V - p * th[0], th[1], th[2]
-                return V, g - p * gt, H - p * Ht, -gt
-            dF = np.zeros(3)
-            for i in self.index:
-                k, e, gi = per[i]
-                dF += e * gi if self.kind == "stiffness" else -k * gi
-            return V, g, H, dF
+            V, g, H = derivatives(m, q)
+            return float(V), g, H, self._spring_dF(m, q)
         V, g, H = self.fgh(model, q, p)
         return V, g, H, self.dF(model, q, p, scale)
+
+    def _spring_dF(self, m: SpringRPRModel, q: np.ndarray) -> np.ndarray:
+        """dF/dp for a stiffness (e_i dl_i/dq) or a free length (-k_i dl_i/dq), summed over the legs it sets."""
+        t, dl, _ = length_derivatives(m, q)
+        out = np.zeros(3)
+        for i in self.index:
+            out += t.e[i] * dl[i] if self.kind == "stiffness" else -m.stiffness[i] * dl[i]
+        return out
 
     def dF(self, model: SpringRPRModel, q: np.ndarray, p: float, scale: float) -> np.ndarray:
         """dF/dp at (q, p)."""
         if self.kind == "torque":
             return -torque_terms(model, q, self.index[0])[1]
-        m = self.model_at(model, p)
         if self.kind in ("stiffness", "free_length"):
-            from mechsyn.statics.energy import _g
-
-            t = terms(m, q)
-            g = _g(t)
-            out = np.zeros(3)
-            for i in self.index:
-                out += t.e[i] * g[i] if self.kind == "stiffness" else -m.stiffness[i] * g[i]
-            return out
+            return self._spring_dF(self.model_at(model, p), q)
         h = 1e-6 * scale
         return (self.fgh(model, q, p + h)[1] - self.fgh(model, q, p - h)[1]) / (2 * h)
 
@@ -705,23 +653,10 @@ class BranchesResult:
     switching_setup: dict | None = None
 
 
-def torque_terms_batch(model: SpringRPRModel, q: np.ndarray, i: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """`torque_terms` over poses q (n, 3): theta_i (n,), grad (n, 3), hess (n, 3, 3) of leg i's angle."""
-    t = terms(model, q)
-    d, l, u, r = t.d[:, i], t.l[:, i], t.u[:, i], t.r[:, i]
-    n = np.stack([-u[:, 1], u[:, 0]], -1)
-    w = np.stack([n[:, 0], n[:, 1], -n[:, 0] * r[:, 1] + n[:, 1] * r[:, 0]], -1)
-    b = np.stack([u[:, 0], u[:, 1], -u[:, 0] * r[:, 1] + u[:, 1] * r[:, 0]], -1)
-    H = -(w[:, :, None] * b[:, None, :] + b[:, :, None] * w[:, None, :]) / (l**2)[:, None, None]
-    H[:, 2, 2] -= np.einsum("nj,nj->n", n, r) / l
-    return np.arctan2(d[:, 1], d[:, 0]), w / l[:, None], H
-
-
 def _torque_multistart(model: SpringRPRModel, par: Parameter, nominal: list[np.ndarray]):
     """p -> equilibria under the torque p found by a damped Newton multistart (from a grid over a widened search
     region and the nominal set): not proven complete, so it can only add starts (the count is compared one
     way: more roots than crossings)."""
-    from mechsyn.statics.energy import energy_gradient_hessian
     from mechsyn.statics.equilibria import grid_starts, search_region
 
     a0, R = search_region(model)
@@ -740,18 +675,14 @@ def _torque_multistart(model: SpringRPRModel, par: Parameter, nominal: list[np.n
         q = starts0.copy()
         with np.errstate(all="ignore"):
             for _ in range(30):
-                _, g, H = energy_gradient_hessian(model, q)
-                _, gt, Ht = torque_terms_batch(model, q, leg)
-                F, J = g - p * gt, H - p * Ht
+                _, F, J = derivatives(model, q, torque_leg=leg, torque=p)
                 ok = np.all(np.isfinite(F), axis=1) & np.all(np.isfinite(J), axis=(1, 2))
                 step = np.zeros_like(q)
                 if ok.any():
                     step[ok] = _solve_each(J[ok], F[ok])
                 size = np.maximum(np.abs(step[:, :2]).max(axis=1) / (0.25 * ell), np.abs(step[:, 2]) / 0.5)
                 q = q - step / np.maximum(1.0, size)[:, None]
-            _, g, H = energy_gradient_hessian(model, q)
-            _, gt, Ht = torque_terms_batch(model, q, leg)
-            F = (g - p * gt) / np.array([k_ref * ell, k_ref * ell, k_ref * ell**2])
+            F = derivatives(model, q, torque_leg=leg, torque=p)[1] / np.array([k_ref * ell, k_ref * ell, k_ref * ell**2])
         good = np.all(np.isfinite(F), axis=1) & (np.max(np.abs(F), axis=1) < 1e-10)
         good &= np.min(model.lengths(q), axis=1) >= COLLAPSE * ell
         roots: list[np.ndarray] = []

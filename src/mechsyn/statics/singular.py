@@ -20,13 +20,13 @@ from typing import Callable
 
 import numpy as np
 
+from mechsyn import _core
 from mechsyn.model.spring_rpr import SpringRPRModel
-from mechsyn.statics.energy import terms
+from mechsyn.statics.energy import packed, terms
 from mechsyn.statics.normalize import wrap
 
 TWO_PI = 2.0 * math.pi
 SAMPLES = 720  # samples of h per curve
-_OTHERS = np.array([[1, 2], [0, 2], [0, 1]])
 
 
 @dataclass(frozen=True)
@@ -52,48 +52,20 @@ def singular_curve(model: SpringRPRModel, leg: int, phi: np.ndarray) -> np.ndarr
     return np.column_stack([t, phi])
 
 
-def _moments(a: np.ndarray, dp: np.ndarray, k: np.ndarray, L: np.ndarray, c: np.ndarray, s: np.ndarray,
-             slope: bool) -> tuple[np.ndarray, ...]:
-    """(h, F_x, F_y[, dh/dphi]) from the other springs' a_j, P_j - P_leg (..., 2 others, 2 components), k_j,
-    L_j (..., 2) and cos, sin of phi, all broadcasting together with the other springs on axis 1; the sums
-    run over that axis (formulas in `moment_about_b`)."""
-    rx, ry = c * dp[..., 0] - s * dp[..., 1], s * dp[..., 0] + c * dp[..., 1]
-    dx, dy = a[..., 0] + rx, a[..., 1] + ry
-    l = np.sqrt(dx * dx + dy * dy)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        f = k * (1.0 - L / l)
-        cross = rx * a[..., 1] - ry * a[..., 0]
-        out = np.sum(f * cross, axis=1), -np.sum(f * dx, axis=1), -np.sum(f * dy, axis=1)
-        if not slope:
-            return out
-        dl = (dy * rx - dx * ry) / l  # d . perp(rho), perp(rho) = (-ry, rx)
-        return (*out, np.sum(k * L / (l * l) * dl * cross - f * (rx * a[..., 0] + ry * a[..., 1]), axis=1))
-
-
 def moment_about_b(model: SpringRPRModel, leg: np.ndarray, phi: np.ndarray,
                    slope: bool = False) -> tuple[np.ndarray, ...]:
     """Moment h (n,) about B_leg and force F (n, 2) of the other two springs, with B_leg = A_leg
-    (module docstring); `leg` and `phi` broadcast together.  NaN where another spring collapses too.
-
-    With `slope`, also dh/dphi (n,): d rho_j/dphi = perp(rho_j), so d(rho_j x a_j)/dphi = -rho_j . a_j,
-    dl_j/dphi = d_j . perp(rho_j) / l_j and df_j/dphi = k_j L_j / l_j^2 dl_j/dphi."""
-    leg = np.asarray(leg)
-    j = _OTHERS[leg]  # (n, 2)
-    a = model.base[leg][:, None, :] - model.base[j]  # (n, 2, 2)
-    dp = model.platform[j] - model.platform[leg][:, None, :]
-    h, fx, fy, *dh = _moments(a, dp, model.stiffness[j], model.free_length[j], np.cos(phi)[:, None],
-                              np.sin(phi)[:, None], slope)
-    return (h, np.column_stack([fx, fy]), *dh)
+    (module docstring; evaluated by the core's collapse-coordinate system at rho = 0); `leg` and `phi`
+    broadcast together. NaN where another spring collapses too. With `slope`, also dh/dphi (n,)."""
+    leg, phi = np.broadcast_arrays(np.asarray(leg, np.int64), np.asarray(phi, float))
+    h, F, dh = _core.collapse_moment(packed(model), np.ascontiguousarray(leg.ravel()), np.ascontiguousarray(phi.ravel()))
+    return (h, F, dh) if slope else (h, F)
 
 
 def _sampled_moments(model: SpringRPRModel, phi: np.ndarray) -> np.ndarray:
-    """h (3, len(phi)) on every curve at the angles `phi`: `moment_about_b` on a shared grid, the per-leg
-    constants laid out once as (3 legs, 2 others, 1 angle) against the angles' (S,)."""
-    j = _OTHERS
-    a = (model.base[:, None, :] - model.base[j])[:, :, None, :]  # (3, 2, 1, 2)
-    dp = (model.platform[j] - model.platform[:, None, :])[:, :, None, :]
-    return _moments(a, dp, model.stiffness[j][..., None], model.free_length[j][..., None], np.cos(phi),
-                    np.sin(phi), False)[0]
+    """h (3, len(phi)) on every curve at the angles `phi`."""
+    legs = np.repeat(np.arange(3), len(phi))
+    return moment_about_b(model, legs, np.tile(phi, 3))[0].reshape(3, len(phi))
 
 
 def bracketed_newton(f: Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]], a: np.ndarray,

@@ -1,38 +1,7 @@
-"""All static equilibria of the spring 3-RPR platform.
-
-Method (``newton``, default): every equilibrium lies in a bounded region, which is searched by a
-dense, vectorised Newton multistart on the analytic gradient and Hessian of V.
-
-* Region.  Let a0 be the centroid of the base anchors, rho_b = max |A_i - a0|, rho_p = max |P_i|
-  and L_max = max L_i.  If |t - a0| > R = rho_p + rho_b + L_max then, with w = (t - a0)/|t - a0|,
-  (B_i - A_i).w >= |t - a0| - rho_p - rho_b > L_i for every spring: all springs are stretched
-  (e_i > 0) and all pull along directions with u_i.w > 0, so w . grad_t V = sum k_i e_i u_i.w > 0
-  and no equilibrium exists there.  Equilibria therefore lie in the solid torus
-  D = {|t - a0| <= R} x S^1 (phi modulo 2 pi), on whose boundary grad V points outwards.
-* Search.  Newton's method for grad V = 0 (which converges to minima, saddles and maxima alike)
-  from a grid of starts covering D, with bounded steps, all starts advanced together in numpy.
-  Converged points are polished, deduplicated modulo 2 pi and classified by the Hessian.
-* Completeness check (Poincare-Hopf-Morse).  For a gradient field pointing outwards on the
-  boundary of a compact 3-manifold, the indices of its zeros sum to the Euler characteristic;
-  a non-degenerate critical point of Morse index m has index (-1)^m.  V is not smooth on the
-  curves Gamma_i = {l_i = 0} (closed loops, one per leg, parametrised by phi), so they are cut out
-  with thin tubes: chi(D minus tubes) = 0.  Near Gamma_i, grad V ~ G - k_i L_i [u; r_i x u] (G the
-  other springs' gradient, u the direction from the curve), so it points into the tube, i.e. out
-  of the domain, except where u . G_t > k_i L_i.  By Morse's theorem for such boundaries the
-  zeros of the tangential field on that inward part count too: they are the roots of the other
-  springs' moment h(phi) about B_i = A_i where their force exceeds k_i L_i, each of index
-  sign(h'(phi)).  Hence sum_equilibria (-1)^m = sum_(unbalanced roots of h) sign(h'), which the
-  result reports (index_sum, singular_index_sum, index_check); a missed equilibrium breaks it.
-  While it fails, the search adds rounds with four times the starts.
-* Singular configurations (some l_i = 0) are found separately: on the curve B_i = A_i, parametrised
-  by phi, the platform is in (Clarke) equilibrium iff the other springs' moment about B_i vanishes
-  and their force does not exceed k_i L_i.
-
-On request (`certify=True`) `mechsyn.statics.certify` turns this into a proof by interval
-arithmetic, and adds any root the proof finds that the search missed.
-
-Method ``sqp`` reproduces the baseline of the spring 3-RPR paper: SLSQP on J = |grad V|^2 from N
-seeded random starts in the bounds box, keeping minima with J < 1e-3.
+"""All static equilibria of the spring 3-RPR platform: a Newton multistart over a region that provably holds
+every equilibrium, every root verified, completeness checked by the Poincare-Hopf-Morse index sum and, on
+request, proven by the interval certificate (`mechsyn.statics.certify`). Method ``sqp`` reproduces the spring
+3-RPR paper's SLSQP baseline. Theory: docs/theory/equilibria.md.
 """
 
 from __future__ import annotations
@@ -46,7 +15,8 @@ import numpy as np
 from mechsyn.limits import DEFAULT_STARTS
 from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.spec.models import Bounds, Spec
-from mechsyn.statics.energy import energy_gradient_hessian, gradient, gradient_hessian_flat, solve_sym3, terms
+from mechsyn import _core
+from mechsyn.statics.energy import energy_gradient_hessian, gradient, packed, terms
 from mechsyn.statics.normalize import Frame, from_normal, normalized, spec_derivatives, to_normal, wrap
 from mechsyn.statics.singular import SingularConfiguration, singular_configurations, singular_curve
 
@@ -127,10 +97,9 @@ class SearchDesign:
 
 
 SEARCH = SearchDesign()
-# The design up to session 4 (with 1000 grid starts): the baseline `benchmarks/equilibria.py` measures against.
+# A denser, longer design: with 4000 grid starts, the reference `benchmarks/equilibria.py` checks sets against.
 PREVIOUS_SEARCH = SearchDesign(ring_directions=8, ring_radii=(0.03, 0.12, 0.4), ring_min_angles=8,
                                collapse_grid=(16, 4), newton_iterations=40, collapse_iterations=25)
-PREVIOUS_STARTS = 1000
 
 
 def tube_starts(model: SpringRPRModel, per_leg: int, level: int = 0, design: SearchDesign = SEARCH) -> np.ndarray:
@@ -177,55 +146,19 @@ def pair_starts(model: SpringRPRModel, level: int = 0, design: SearchDesign = SE
 # --- Newton multistart ----------------------------------------------------------------------
 
 
-def force_scale(model: SpringRPRModel, R: float) -> float:
-    """A force typical of the region (N): the stiffest spring stretched by the region's radius R
-    (R >= every free length, so this never vanishes when free lengths are tiny)."""
-    return float(np.max(model.stiffness)) * R
-
-
 def newton(model: SpringRPRModel, q0: np.ndarray, R: float, a0: np.ndarray, maxit: int = SEARCH.newton_iterations,
            tol: float = 1e-13, progress: Progress | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Vectorised Newton on grad V = 0 from starts q0 (N, 3); returns (q, converged mask).
+    """Newton on grad V = 0 from starts q0 (N, 3) (in the core); returns (q, converged mask).
 
     Steps are capped (R/4 in t, 0.5 rad in phi); a pose whose Hessian is numerically singular
     takes a short scaled gradient step; a pose leaving |t - a0| <= 1.5 R or reaching l_i = 0 is
     dropped (no equilibrium lies there).  Convergence: every gradient component below `tol`
     relative to the force scale f0 = max k_i * R (and f0 R for the moment)."""
-    q = np.array(q0, float)
-    f0 = force_scale(model, R)
-    sx_, sp_, det_scale = 1.0 / f0, 1.0 / (f0 * R), R / f0**3  # det relative to its scale (f0/R)^2 (f0 R)
-    done = np.zeros(len(q), bool)
-    # the poses still running, as rows x, y, phi of one (3, n) array compacted once per iteration: the loop
-    # runs a fixed number of numpy calls per iteration, whatever the number of poses
-    idx = np.arange(len(q))
-    cur = q.T.copy()
-    max_t, max_phi, far = 0.25 * R, 0.5, (1.5 * R) ** 2
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        for it in range(maxit):
-            if idx.size == 0:
-                break
-            K = gradient_hessian_flat(model, cur.T)
-            gx, gy, gp, hxx, hxy, hxp, hyy, hyp, hpp = K
-            res = np.maximum(np.maximum(np.abs(gx), np.abs(gy)) * sx_, np.abs(gp) * sp_)
-            finite = np.isfinite(res + hpp + hxx + hyy)
-            conv = res < tol  # False where res is NaN
-            if conv.any():
-                done[idx[conv]] = True
-                q[idx[conv]] = cur[:, conv].T
-            step, det = solve_sym3(*K[3:], *K[:3])  # H step = grad V: the Newton step is -step
-            bad = ~(np.abs(det) * det_scale >= 1e-14)  # (nearly) singular Hessian, or not finite
-            if bad.any():  # a short gradient step instead
-                step[:2, bad] = K[:2, bad] * (sx_ * 0.05 * R)
-                step[2, bad] = gp[bad] * (sp_ * 0.05)
-            sx, sy, sp = step
-            f = np.minimum(1.0, np.minimum(max_t / np.sqrt(sx * sx + sy * sy), max_phi / np.abs(sp)))
-            cur -= step * f
-            dx, dy = cur[0] - a0[0], cur[1] - a0[1]
-            keep = finite & ~conv & (dx * dx + dy * dy <= far)
-            idx, cur = idx[keep], cur[:, keep]
-            if progress is not None:
-                progress((it + 1) / maxit)
-    return q, done
+    q0 = np.ascontiguousarray(q0, float).reshape(-1, 3)
+    q, done = _core.newton(packed(model), q0, float(R), float(a0[0]), float(a0[1]), int(maxit), float(tol))
+    if progress is not None:
+        progress(1.0)
+    return q, done.astype(bool)
 
 
 DEGENERATE_TOL = 1e-9  # |eigenvalue| of the normalised Hessian, relative to its largest, counted as zero

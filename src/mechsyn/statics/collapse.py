@@ -30,8 +30,9 @@ import math
 
 import numpy as np
 
+from mechsyn import _core
 from mechsyn.model.spring_rpr import SpringRPRModel
-from mechsyn.statics.energy import gradient_hessian_flat
+from mechsyn.statics.energy import derivative_rows, packed
 
 
 def _pose(model: SpringRPRModel, leg: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -44,54 +45,11 @@ def _pose(model: SpringRPRModel, leg: np.ndarray, v: np.ndarray) -> np.ndarray:
     return np.stack([model.base[leg, 0] + rho * np.cos(psi) - rx, model.base[leg, 1] + rho * np.sin(psi) - ry, phi]).T
 
 
-def residual_jacobian(model: SpringRPRModel, leg: np.ndarray, v: np.ndarray):
-    """(F, dF/dv) of the reduced system (module docstring) at v = (rho, psi, phi) (n, 3) about the springs
-    `leg` (n,), entry by entry: F as three (n,) arrays, dF/dv as three rows of three (n,) arrays."""
-    q = _pose(model, leg, v)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        gx, gy, gp, hxx, hxy, hxp, hyy, hyp, hpp = gradient_hessian_flat(model, q, exclude=leg)
-    rho, psi, phi = v[:, 0], v[:, 1], v[:, 2]
-    ce, se = np.cos(psi), np.sin(psi)
-    c, s = np.cos(phi), np.sin(phi)
-    px, py = model.platform[leg, 0], model.platform[leg, 1]
-    rx, ry = c * px - s * py, s * px + c * py  # R(phi) P_i; n3 = (ry, -rx, 1)
-    k, L = model.stiffness[leg], model.free_length[leg]
-
-    def n1(v0, v1, v2):
-        return ce * v0 + se * v1
-
-    def n2(v0, v1, v2):
-        return ce * v1 - se * v0
-
-    def n3(v0, v1, v2):
-        return ry * v0 - rx * v1 + v2
-
-    # H m_b for m = (n1, rho n2, n3)
-    h1 = (hxx * ce + hxy * se, hxy * ce + hyy * se, hxp * ce + hyp * se)
-    h2 = (hxy * ce - hxx * se, hyy * ce - hxy * se, hyp * ce - hxp * se)
-    h3 = (hxx * ry - hxy * rx + hxp, hxy * ry - hyy * rx + hyp, hxp * ry - hyp * rx + hpp)
-    g1, g2 = n1(gx, gy, gp), n2(gx, gy, gp)
-    F = (g1 + k * (rho - L), g2, n3(gx, gy, gp))
-    J = [[n(*h1), rho * n(*h2), n(*h3)] for n in (n1, n2, n3)]
-    J[0][0] = J[0][0] + k
-    J[0][1] = J[0][1] + g2
-    J[1][1] = J[1][1] - g1
-    J[2][2] = J[2][2] + gx * rx + gy * ry
-    return F, J
-
-
-def _solve3(J, F):
-    """(dv (3, n), det) of J dv = -F for many general 3x3 J (rows of (n,) arrays) by the adjugate."""
-    (a, b, c), (d, e, f), (g, h, i) = J
-    A, B, C = e * i - f * h, f * g - d * i, d * h - e * g
-    det = a * A + b * B + c * C
-    r0, r1, r2 = -F[0], -F[1], -F[2]
-    x = np.empty((3, len(det)))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        np.divide(A * r0 + (c * h - b * i) * r1 + (b * f - c * e) * r2, det, out=x[0])
-        np.divide(B * r0 + (a * i - c * g) * r1 + (c * d - a * f) * r2, det, out=x[1])
-        np.divide(C * r0 + (b * g - a * h) * r1 + (a * e - b * d) * r2, det, out=x[2])
-    return x, det
+def residual_jacobian(model: SpringRPRModel, leg: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(F (n, 3), dF/dv (n, 3, 3)) of the reduced system (module docstring) at v = (rho, psi, phi) (n, 3) about
+    the springs `leg` (n,)."""
+    return _core.collapse_system(packed(model), np.ascontiguousarray(leg, np.int64),
+                                 np.ascontiguousarray(v, float).reshape(-1, 3))
 
 
 def targeted_starts(model: SpringRPRModel, leg: np.ndarray, phis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -100,7 +58,7 @@ def targeted_starts(model: SpringRPRModel, leg: np.ndarray, phis: np.ndarray) ->
     gradient there."""
     zero = np.column_stack([np.zeros_like(phis), np.zeros_like(phis), phis])
     with np.errstate(divide="ignore", invalid="ignore"):
-        gx, gy = gradient_hessian_flat(model, _pose(model, leg, zero), exclude=leg)[:2]
+        gx, gy = derivative_rows(model, _pose(model, leg, zero), exclude=leg)[:2]
     k, L = model.stiffness[leg], model.free_length[leg]
     psi = np.arctan2(gy, gx)
     G = np.hypot(gx, gy)
@@ -113,7 +71,7 @@ def targeted_starts(model: SpringRPRModel, leg: np.ndarray, phis: np.ndarray) ->
 
 def collapse_search(model: SpringRPRModel, singular: list[tuple[int, float]], grid_phi: int = 8,
                     grid_psi: int = 2, maxit: int = 10, tol: float = 1e-13) -> np.ndarray:
-    """Equilibrium poses (n, 3) found by Newton on the reduced systems of all three springs at once.
+    """Equilibrium poses (n, 3) found by Newton on the reduced systems of all three springs (in the core).
 
     `singular`: (0-based spring, phi) of the singular configurations (targeted starts), plus a coarse
     (phi, psi) grid at rho = 0 for every spring. Only roots with a spring length |rho| above 1e-300 are
@@ -127,29 +85,9 @@ def collapse_search(model: SpringRPRModel, singular: list[tuple[int, float]], gr
     t_leg, t_v = targeted_starts(model, s_leg, s_phi)
     legs = np.concatenate([t_leg, np.repeat(np.arange(3), len(grid))])
     v = np.concatenate([t_v, np.tile(grid, (3, 1))])
-    L_max = float(np.max(model.free_length))
-    done = np.zeros(len(v), bool)
-    # the starts still running as one compacted (3, n) array (rho, psi, phi rows), as in the Cartesian Newton
-    idx = np.arange(len(v))
-    cur, leg = v.T.copy(), legs
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        for _ in range(maxit):
-            if idx.size == 0:
-                break
-            F, J = residual_jacobian(model, leg, cur.T)
-            dv, det = _solve3(J, F)
-            Fmax = np.maximum(np.maximum(np.abs(F[0]), np.abs(F[1])), np.abs(F[2]))
-            ok = np.isfinite(Fmax + det) & (np.abs(det) > 1e-300)
-            conv = ok & (Fmax < tol)
-            if conv.any():
-                done[idx[conv]] = True
-                v[idx[conv]] = cur[:, conv].T
-            # capped steps: rho by a quarter of the largest free length, angles by 0.3 rad
-            f = np.minimum(1.0, np.minimum(0.25 * L_max / np.maximum(np.abs(dv[0]), 1e-300),
-                                           0.3 / np.maximum(np.maximum(np.abs(dv[1]), np.abs(dv[2])), 1e-300)))
-            cur += dv * f
-            keep = ok & ~conv & (np.abs(cur[0]) < 4.0)  # dropped once it left the region (|d_i| > 4 region radii)
-            idx, cur, leg = idx[keep], cur[:, keep], leg[keep]
+    v, done = _core.collapse_newton(packed(model), np.ascontiguousarray(legs, np.int64), np.ascontiguousarray(v, float),
+                                    int(maxit), float(tol))
+    done = done.astype(bool)
     keep = done & (np.abs(v[:, 0]) > 1e-300)
     roots, legs = v[keep].copy(), legs[keep]
     neg = roots[:, 0] < 0

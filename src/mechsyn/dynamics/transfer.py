@@ -13,7 +13,7 @@ Jacobian costs one short batched integration instead of dozens of sequential one
 and not solve_ivp: solve_ivp integrates one state at a time). Start guesses come from a batched
 cross-entropy search over random profiles (`_search`); minimum-norm Newton makes one feasible, then a
 feasible descent lowers its effort (`_Shooting.minimise`). The equations of motion are those of
-`mechsyn.dynamics.equations` (`batch_accelerations`) with the spec's own damping, the model
+`mechsyn.dynamics.equations` (the core's equations of motion) with the spec's own damping, the model
 `mechsyn simulate --torque-profile` integrates, and the profile is verified by exactly that simulation
 (DOP853) with a free settling time after it.
 
@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mechsyn.dynamics.equations import batch_accelerations, mass_matrix
+from mechsyn.dynamics.equations import accelerations, mass_matrix
 from mechsyn.errors import AnalysisError
 from mechsyn.model.spring_rpr import SpringRPRModel
 
@@ -89,7 +89,7 @@ class _Shooting:
 
         def f(s, q, v):
             u[:, self.leg] = ua + (ub - ua) * s
-            return v, batch_accelerations(self.model, q, v, u)
+            return v, accelerations(self.model, q, v, u)
 
         for k in range(self.sub):
             s0, s1 = k / self.sub, (k + 1) / self.sub

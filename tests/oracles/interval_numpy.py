@@ -1,4 +1,4 @@
-"""Minimal vectorised interval arithmetic with outward rounding (for the equilibrium certificate).
+"""Test oracle: vectorised interval arithmetic in numpy with outward rounding (the certificate before the core).
 
 Hand-written because no maintained numpy interval library is available on PyPI that vectorises
 over many boxes; only the few operations the spring potential needs are provided.  Every result is

@@ -24,11 +24,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mechsyn.dynamics.equations import bias, com_offset, input_matrix, leg_params, leg_state, mass_matrix, passive_forces
+from mechsyn import _core
+from mechsyn.dynamics.equations import com_offset, input_matrix, mass_matrix
 from mechsyn.dynamics.simulate import (BudgetExceeded, UndefinedState, budget_message, budgeted, check_inertia,
                                       collapse_event, tolerances, undefined_message)
 from mechsyn.errors import AnalysisError
-from mechsyn.kinematics import quintic
 from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.spec.models import Spec
 from mechsyn.statics.energy import energy_gradient_hessian, terms
@@ -108,131 +108,25 @@ class _Singular(Exception):
     """The decoupling matrix became singular at time args[0] (s)."""
 
 
-def control_law(model: SpringRPRModel, kind: str, legs: list[int], y0: np.ndarray, y1: np.ndarray,
-                angular: np.ndarray, duration: float, kp: float, kd: float):
-    """u(t, q, q') (torques of the actuators `legs`) of the computed-torque law (module docstring)."""
+def computed_torque(model: SpringRPRModel, kind: str, legs: list[int], y0: np.ndarray, y1: np.ndarray,
+                    angular: np.ndarray, duration: float, kp: float, kd: float):
+    """law(t, q, q') -> (u, q''): the computed-torque law (module docstring) in the core, u the torques of `legs`
+    (N m), q'' = M^-1 (Q - C + H u); _Singular(t) where the decoupling matrix is singular (cond > 1e12)."""
+    from mechsyn.dynamics.equations import body
+    from mechsyn.statics.energy import packed
 
-    def law(t, q, qd):
-        M = mass_matrix(model, q)
-        Q = passive_forces(model, q, qd) - bias(model, q, qd)
-        y, Dh, kappa, _ = output(model, kind, legs, q, qd)
-        Minv_H = np.linalg.solve(M, input_matrix(model, q)[:, legs])
-        L = Dh @ Minv_H
-        if np.linalg.cond(L) > 1e12:
-            raise _Singular(t)
-        s, ds, dds = quintic(np.array([t]), duration)
-        dy = _wrap(y1 - y0, angular)
-        yd, ydd, yddd = y0 + s[0] * dy, ds[0] * dy, dds[0] * dy
-        v = yddd + kd * (ydd - Dh @ qd) + kp * _wrap(yd - y, angular)
-        return np.linalg.solve(L, v - Dh @ np.linalg.solve(M, Q) - kappa)
-
-    return law
-
-
-def fast_law(model: SpringRPRModel, kind: str, legs: list[int], y0: np.ndarray, y1: np.ndarray,
-             angular: np.ndarray, duration: float, kp: float, kd: float):
-    """The law of `control_law` with the closed-loop accelerations, written out with floats for one state:
-    f(t, q, q') -> (u, q''), u the torques of `legs` (N m), q'' = M^-1 (Q - C + H u).
-
-    solve_ivp calls it thousands of times on a single state, where numpy's per-call overhead dominated
-    (0.4-2.7 s a run). Same equations: M^-1 in closed form (see `mechsyn.dynamics.equations.scalar_rhs`),
-    the p x p decoupling matrix solved by Cramer's rule; its conditioning is checked as in `control_law`
-    (for p = 3 by the Frobenius condition number, which bounds the 2-norm one from above).
-    `tests/test_dynamics.py` checks it against `control_law` and `accelerations` at random states."""
-    m, I = model.mass, model.inertia
-    cx, cy = float(model.com[0]), float(model.com[1])
-    springs = leg_params(model)
-    p = len(legs)
-    dy_goal = [float(v) for v in _wrap(np.asarray(y1, float) - y0, angular)]
-    y0f, ang = [float(v) for v in y0], [bool(a) for a in angular]
-    two_pi = 2 * math.pi
-
-    def minv(fx, fy, fp, sx, sy):  # M^-1 (fx, fy, fp)
-        alpha = (fp + sy * fx - sx * fy) / I
-        return fx / m + sy * alpha, fy / m - sx * alpha, alpha
+    dy = _wrap(np.asarray(y1, float) - y0, angular)
+    law = _core.computed_torque_law(packed(model), body(model), kind, [int(i) for i in legs],
+                                    [float(v) for v in y0], [float(v) for v in dy], [bool(a) for a in angular],
+                                    float(duration), float(kp), float(kd))
 
     def f(t, q, qd):
-        x, y, phi = float(q[0]), float(q[1]), float(q[2])
-        vx, vy, w = float(qd[0]), float(qd[1]), float(qd[2])
-        c, s = math.cos(phi), math.sin(phi)
-        sx, sy = c * cx - s * cy, s * cx + c * cy
-        Fx, Fy, Fp = m * w * w * sx, m * w * w * sy, 0.0  # -C
-        H, geo = [], []
-        for leg in springs:
-            rx, ry, l, ux, uy, gp, fs, _, _ = leg_state(leg, x, y, c, s, vx, vy, w)
-            Fx += fs * ux
-            Fy += fs * uy
-            Fp += fs * gp
-            H.append((-uy / l, ux / l, (ux * rx + uy * ry) / l))
-            geo.append((ux * l, uy * l, rx, ry, l))
-        a = minv(Fx, Fy, Fp, sx, sy)
-        B = [minv(*H[i], sx, sy) for i in legs]  # M^-1 H columns of the actuated legs
-        if kind == "pose":
-            yv, Dh, kap = [x, y, phi], [(1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)], [0.0, 0.0, 0.0]
-        elif kind == "origin":
-            yv, Dh, kap = [x, y], [(1.0, 0.0, 0.0), (0.0, 1.0, 0.0)], [0.0, 0.0]
-        elif kind == "com":
-            yv, Dh, kap = [x + sx, y + sy], [(1.0, 0.0, -sy), (0.0, 1.0, sx)], [-w * w * sx, -w * w * sy]
-        else:  # theta
-            yv, Dh, kap = [], [], []
-            for i in legs:
-                dx, dy, rx, ry, l = geo[i]
-                l2 = l * l
-                ddx, ddy = vx - w * ry, vy + w * rx
-                a0x, a0y = -w * w * rx, -w * w * ry
-                yv.append(math.atan2(dy, dx))
-                Dh.append(H[i])
-                kap.append((dx * a0y - dy * a0x) / l2 - 2 * (dx * ddy - dy * ddx) * (dx * ddx + dy * ddy) / (l2 * l2))
-        u_ = min(max(t / duration, 0.0), 1.0)
-        sv = u_**3 * (10 - 15 * u_ + 6 * u_ * u_)
-        ds = 30 * u_**2 * (1 - u_) ** 2 / duration
-        dds = 60 * u_ * (1 - u_) * (1 - 2 * u_) / duration**2
-        rhs, Lm = [], []
-        for r in range(p):
-            dh = Dh[r]
-            e = y0f[r] + sv * dy_goal[r] - yv[r]
-            if ang[r]:
-                e = (e + math.pi) % two_pi - math.pi
-            vel = dh[0] * vx + dh[1] * vy + dh[2] * w
-            v = dds * dy_goal[r] + kd * (ds * dy_goal[r] - vel) + kp * e
-            rhs.append(v - (dh[0] * a[0] + dh[1] * a[1] + dh[2] * a[2]) - kap[r])
-            Lm.append([dh[0] * b[0] + dh[1] * b[1] + dh[2] * b[2] for b in B])
-        u = _solve_small(Lm, rhs, t)
-        qdd = [a[j] + sum(B[k][j] * u[k] for k in range(p)) for j in range(3)]
-        return u, qdd
+        try:
+            return law(t, q, qd)
+        except _core.SingularDecoupling:
+            raise _Singular(t) from None
 
     return f
-
-
-def _solve_small(A: list[list[float]], b: list[float], t: float) -> list[float]:
-    """Solve the p x p system (p <= 3) by Cramer's rule; _Singular(t) when cond(A) > 1e12 (2-norm)."""
-    p = len(b)
-    if p == 1:
-        if A[0][0] == 0.0 or not math.isfinite(A[0][0]):
-            raise _Singular(t)
-        return [b[0] / A[0][0]]
-    if p == 2:
-        (a, bb), (c, d) = A
-        det = a * d - bb * c
-        fro2 = a * a + bb * bb + c * c + d * d  # sigma1^2 + sigma2^2; det = sigma1 sigma2
-        disc = math.sqrt(max(fro2 * fro2 - 4 * det * det, 0.0))
-        s2min = 0.5 * (fro2 - disc)
-        if det == 0.0 or s2min <= 0.0 or math.sqrt(max(0.5 * (fro2 + disc), 0.0) / s2min) > 1e12:
-            raise _Singular(t)
-        return [(b[0] * d - bb * b[1]) / det, (a * b[1] - c * b[0]) / det]
-    (a, bb, c), (d, e, f), (g, h, i) = A
-    co = [[e * i - f * h, c * h - bb * i, bb * f - c * e],
-          [f * g - d * i, a * i - c * g, c * d - a * f],
-          [d * h - e * g, bb * g - a * h, a * e - bb * d]]  # adjugate
-    det = a * co[0][0] + bb * co[1][0] + c * co[2][0]
-    if det == 0.0 or not math.isfinite(det):
-        raise _Singular(t)
-    # Frobenius condition number: >= the 2-norm one and at most 3 times it (a conservative test)
-    fro = math.sqrt(sum(v * v for row in A for v in row))
-    fro_inv = math.sqrt(sum(v * v for row in co for v in row)) / abs(det)
-    if fro * fro_inv > 1e12:
-        raise _Singular(t)
-    return [(co[r][0] * b[0] + co[r][1] * b[1] + co[r][2] * b[2]) / det for r in range(3)]
 
 
 def control(spec: Spec, q_from, q_to, actuators: list[int], duration: float, settle: float | None = None,
@@ -269,7 +163,7 @@ def control(spec: Spec, q_from, q_to, actuators: list[int], duration: float, set
     zero = np.zeros(3)
     y0, _, _, angular = output(model, kind, legs, q0, zero)
     y1, _, _, _ = output(model, kind, legs, q1, zero)
-    law = fast_law(model, kind, legs, y0, y1, angular, duration, kp, kd)
+    law = computed_torque(model, kind, legs, y0, y1, angular, duration, kp, kd)
     a0 = model.base.mean(axis=0)
     reach = float(np.max(np.linalg.norm(model.base - a0, axis=1)) + np.max(model.free_length)) * 3
 

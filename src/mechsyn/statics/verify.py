@@ -13,20 +13,19 @@ On the normalised model (`mechsyn.statics.normalize`; all tolerances dimensionle
   disjoint proven boxes are proven distinct, however close.
 * unproven roots (Krawczyk fails: the Hessian is nearly singular, e.g. within 1e-9 of a fold or
   pitchfork, where double-precision Newton stalls anywhere within ~(1e-16)^(1/3) of the root) are
-  polished further in extended precision (numpy longdouble: 64-bit mantissa on x86-64) until the
+  polished further in extended precision (long double: 64-bit mantissa on x86-64) until the
   Newton steps stop shrinking, which carries the stalled copies onto the root they belong to; then they
   merge with any root within UNPROVEN_TOL. Their number is reported (`unproven`).
 """
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import numpy as np
 
 from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.statics.certify import root_boxes
-from mechsyn.statics.energy import gradient_hessian_flat, solve_sym3
+from mechsyn import _core
+from mechsyn.statics.energy import derivative_rows, packed
 from mechsyn.statics.normalize import wrap
 
 RESIDUAL_TOL = 1e-9  # max |grad V^| of an unproven root (normalised forces: k_ref ell = 1)
@@ -34,67 +33,29 @@ SAME_TOL = 1e-9  # normalised distance (x, y in region radii, phi in rad): copie
 UNPROVEN_TOL = 1e-6  # normalised distance under which unproven roots merge after extended-precision polish
 
 
-def _flat(model: SpringRPRModel, q: np.ndarray):
-    with np.errstate(all="ignore"):
-        return gradient_hessian_flat(model, q)
-
-
-def _residuals_of(K: np.ndarray) -> np.ndarray:
-    """max |grad V^| per pose from the rows of `gradient_hessian_flat` (inf where undefined)."""
-    r = np.maximum(np.maximum(np.abs(K[0]), np.abs(K[1])), np.abs(K[2]))
-    return np.where(np.isfinite(r), r, np.inf)
-
-
 def residuals(model: SpringRPRModel, q: np.ndarray) -> np.ndarray:
     """max |grad V^| per pose (inf where undefined)."""
     if len(q) == 0:
         return np.zeros(0)
-    return _residuals_of(_flat(model, q))
+    K = derivative_rows(model, q)
+    r = np.maximum(np.maximum(np.abs(K[0]), np.abs(K[1])), np.abs(K[2]))
+    return np.where(np.isfinite(r), r, np.inf)
 
 
 def polish(model: SpringRPRModel, q: np.ndarray, steps: int = 4) -> tuple[np.ndarray, np.ndarray]:
-    """Guarded full Newton steps on poses (n, 3); returns (poses, residuals). One kernel evaluation per step:
-    the trial poses' gradient decides the guard, and their Hessian gives the next step where they are kept."""
-    q = np.array(q, float).reshape(-1, 3)
+    """Guarded full Newton steps on poses (n, 3) (in the core); returns (poses, residuals)."""
+    q = np.ascontiguousarray(q, float).reshape(-1, 3)
     if len(q) == 0:
-        return q, np.zeros(0)
-    K = _flat(model, q)
-    res = _residuals_of(K)
-    for _ in range(steps):
-        gx, gy, gp, hxx, hxy, hxp, hyy, hyp, hpp = K
-        with np.errstate(all="ignore"):
-            step, _ = solve_sym3(hxx, hxy, hxp, hyy, hyp, hpp, -gx, -gy, -gp)
-        trial = q + step.T
-        Kt = _flat(model, trial)
-        r_new = _residuals_of(Kt)
-        better = r_new < res
-        if not np.any(better):
-            break
-        q[better], res[better], K[:, better] = trial[better], r_new[better], Kt[:, better]
+        return q.copy(), np.zeros(0)
+    q, res = _core.polish(packed(model), q, int(steps))
     q[:, 2] = wrap(q[:, 2])
     return q, res
 
 
 def _extended_polish(model: SpringRPRModel, q: np.ndarray, steps: int = 200) -> np.ndarray:
-    """Newton in numpy longdouble on poses (n, 3) (the flat kernel and an adjugate 3x3 solve: numpy's
-    LAPACK has no long double), until every step is below 1e-15 or `steps` are done."""
-    ld = np.longdouble
-    m = replace(model, base=model.base.astype(ld), platform=model.platform.astype(ld),
-                stiffness=model.stiffness.astype(ld), free_length=model.free_length.astype(ld))
-    x = np.asarray(q, ld).copy()
-    active = np.ones(len(x), bool)
-    for _ in range(steps):
-        if not active.any():
-            break
-        with np.errstate(all="ignore"):
-            gx, gy, gp, hxx, hxy, hxp, hyy, hyp, hpp = gradient_hessian_flat(m, x[active])
-            step = solve_sym3(hxx, hxy, hxp, hyy, hyp, hpp, -gx, -gy, -gp)[0].T
-        ok = np.all(np.isfinite(step), axis=1) & (np.max(np.abs(step), axis=1) < 1e-2)
-        idx = np.flatnonzero(active)
-        x[idx[ok]] += step[ok]
-        small = ~ok | (np.max(np.abs(step), axis=1) < 1e-15)
-        active[idx[small]] = False
-    return x.astype(float)
+    """Newton in long double (64-bit mantissa on x86-64; in the core) on poses (n, 3), until every step is
+    below 1e-15 or `steps` are done."""
+    return _core.extended_polish(packed(model), np.ascontiguousarray(q, float).reshape(-1, 3), int(steps))
 
 
 def _cluster(q: np.ndarray, tol: float) -> np.ndarray:

@@ -17,7 +17,7 @@ import numpy as np
 
 from mechsyn.model.geometry import frozen
 from mechsyn.model.spring_rpr import SpringRPRModel
-from mechsyn.statics.energy import energy_gradient_hessian, terms
+from mechsyn.statics.energy import energy_gradient_hessian, length_derivatives
 
 PARAMETERS = ("stiffness", "free_length")
 
@@ -53,10 +53,7 @@ def _min_eig(model: SpringRPRModel, q: np.ndarray, ell: float) -> float:
 
 
 def _tangent(model: SpringRPRModel, q: np.ndarray, kind: str, i: int) -> np.ndarray:
-    from mechsyn.statics.energy import _g
-
-    t = terms(model, q)
-    g = _g(t)
+    t, g, _ = length_derivatives(model, q)
     dgrad = t.e[i] * g[i] if kind == "stiffness" else -model.stiffness[i] * g[i]
     H = energy_gradient_hessian(model, q)[2]
     return -np.linalg.solve(H, dgrad)

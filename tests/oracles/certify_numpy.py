@@ -1,4 +1,6 @@
-"""A computer-assisted proof that a set of spring 3-RPR equilibria is complete (interval Krawczyk).
+"""Test oracle and benchmark baseline: the interval certificate in numpy, as it ran before the compiled core.
+
+A computer-assisted proof that a set of spring 3-RPR equilibria is complete (interval Krawczyk).
 
 The region D = {|t - a0| <= R} x [-pi, pi] that must hold every equilibrium (see
 `mechsyn.statics.equilibria`) is covered by boxes, each of which is resolved by interval
@@ -32,8 +34,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from mechsyn.model.spring_rpr import SpringRPRModel
-from mechsyn.statics.energy import sym3_cofactors
-from mechsyn.statics.interval import Iv, cos, sin
+from tests.oracles.energy_numpy import sym3_cofactors
+from tests.oracles.interval_numpy import Iv, cos, sin
 
 NEAR = 0.05  # a spring is "near collapse" in a box when its length can be below NEAR * L
 

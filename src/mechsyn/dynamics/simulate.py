@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mechsyn.dynamics.equations import scalar_rhs, total_energy
+from mechsyn.dynamics.equations import simulation_rhs, total_energy
 from mechsyn.errors import AnalysisError
 from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.spec.models import Spec
@@ -136,12 +136,12 @@ def simulate(spec: Spec, q0, qd0, duration: float, torques=(0.0, 0.0, 0.0), rtol
     if np.min(terms(model, q0).l) <= 0:
         raise AnalysisError("the start pose puts a spring at zero length")
 
-    fast = scalar_rhs(model, u_of)
+    fast = simulation_rhs(model)
 
     def rhs(t, y):
         if progress is not None:
             progress(t / duration)
-        return fast(t, y)
+        return fast(y, np.asarray(u_of(t), float))
 
     rhs = budgeted(rhs)
 

@@ -1,4 +1,6 @@
-"""Spring potential of the 3-RPR platform with its analytic gradient and Hessian.
+"""Test oracle: the spring potential of the 3-RPR platform in numpy (matrix and flat forms).
+
+The product evaluates these quantities in the compiled core (`mechsyn._core`); the tests compare the two.
 
 Pose q = (x, y, phi); B_i = t + r_i with t = (x, y), r_i = R(phi) P_i; d_i = B_i - A_i,
 l_i = |d_i|, u_i = d_i / l_i, e_i = l_i - L_i.
@@ -16,34 +18,10 @@ All functions are vectorised over leading axes of q: q (..., 3).  Undefined wher
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from mechsyn.model.spring_rpr import SpringRPRModel
-
-
-@dataclass(frozen=True)
-class Terms:
-    """Per-spring quantities at poses q (..., 3): arrays with a trailing spring axis of 3."""
-
-    r: np.ndarray  # (..., 3, 2) R(phi) P_i
-    d: np.ndarray  # (..., 3, 2) B_i - A_i
-    l: np.ndarray  # (..., 3)
-    u: np.ndarray  # (..., 3, 2)
-    e: np.ndarray  # (..., 3) l - L
-
-
-def terms(model: SpringRPRModel, q: np.ndarray) -> Terms:
-    q = np.asarray(q, float)
-    c, s = np.cos(q[..., 2])[..., None], np.sin(q[..., 2])[..., None]
-    px, py = model.platform[..., 0], model.platform[..., 1]  # [..., k]: a batch of models broadcasts
-    r = np.stack([c * px - s * py, s * px + c * py], -1)
-    d = q[..., None, :2] + r - model.base
-    l = np.sqrt(d[..., 0] ** 2 + d[..., 1] ** 2)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        u = d / l[..., None]
-    return Terms(r, d, l, u, l - model.free_length)
+from mechsyn.statics.energy import Terms, terms
 
 
 def energy(model: SpringRPRModel, q: np.ndarray) -> np.ndarray:

@@ -1,0 +1,519 @@
+// mechsyn._core: the compiled physics of mechsyn (nanobind bindings). Python wrappers with the public
+// signatures live in mechsyn.statics; arrays arrive C-contiguous float64 (the wrappers make them so).
+#include <nanobind/nanobind.h>
+#include <nanobind/ndarray.h>
+#include <nanobind/stl/string.h>
+#include <nanobind/stl/vector.h>
+#include <nanobind/stl/tuple.h>
+
+#include <cstdint>
+#include <initializer_list>
+#include <stdexcept>
+#include <string>
+#include <tuple>
+#include <vector>
+
+#include "certify.hpp"
+#include "dynamics.hpp"
+#include "potential.hpp"
+#include "statics.hpp"
+
+namespace nb = nanobind;
+using namespace nb::literals;
+using mechsyn::Derivatives;
+using mechsyn::Elements;
+using mechsyn::Springs;
+
+using In = nb::ndarray<const double, nb::c_contig, nb::device::cpu>;
+using InInt = nb::ndarray<const std::int64_t, nb::c_contig, nb::device::cpu>;
+template <class T>
+using Out = nb::ndarray<nb::numpy, T>;
+
+namespace {
+
+// A new numpy array of the given shape owning its buffer.
+template <class T>
+Out<T> new_array(std::initializer_list<std::size_t> shape, T** data) {
+    std::size_t size = 1;
+    for (std::size_t s : shape) size *= s;
+    T* buf = new T[size > 0 ? size : 1]();
+    nb::capsule owner(buf, [](void* p) noexcept { delete[] static_cast<T*>(p); });
+    *data = buf;
+    return Out<T>(buf, shape.size(), shape.begin(), owner);
+}
+
+void expect(bool ok, const std::string& what) {
+    if (!ok) throw std::invalid_argument(what);
+}
+
+Springs springs_of(const In& model) {
+    expect(model.ndim() == 2 && model.shape(0) == 6 && model.shape(1) == 3, "model: a (6, 3) array (ax, ay, px, py, k, L)");
+    return Springs::from_rows(model.data());
+}
+
+std::size_t poses_of(const In& q, const char* name) {
+    expect(q.ndim() == 2 && q.shape(1) == 3, std::string(name) + ": an (n, 3) array of poses");
+    return q.shape(0);
+}
+
+// (V (M, N), grad V (M, N, 3), hess V (M, N, 3, 3)) of M models (M, 6, 3) at their poses (M, N, 3).
+auto derivatives(const In& models, const In& q, int torque_leg, double tau) {
+    expect(models.ndim() == 3 && models.shape(1) == 6 && models.shape(2) == 3, "models: an (m, 6, 3) array");
+    expect(q.ndim() == 3 && q.shape(0) == models.shape(0) && q.shape(2) == 3, "q: an (m, n, 3) array");
+    expect(torque_leg >= -1 && torque_leg < 3, "torque_leg: 0, 1, 2 or -1");
+    const std::size_t M = q.shape(0), N = q.shape(1);
+    double *V, *g, *H;
+    auto aV = new_array<double>({M, N}, &V);
+    auto ag = new_array<double>({M, N, 3}, &g);
+    auto aH = new_array<double>({M, N, 3, 3}, &H);
+    const int full[9] = {0, 1, 2, 1, 3, 4, 2, 4, 5};
+    {
+        nb::gil_scoped_release release;
+        for (std::size_t a = 0; a < M; ++a) {
+            const Springs m = Springs::from_rows(models.data() + 18 * a);
+            Elements el{&m};
+            el.torque_leg = torque_leg;
+            el.tau = tau;
+            for (std::size_t j = 0; j < N; ++j) {
+                const double* x = q.data() + 3 * (a * N + j);
+                const Derivatives<double> D = mechsyn::derivatives(el, x[0], x[1], x[2]);
+                const std::size_t o = a * N + j;
+                V[o] = D.V;
+                for (int c = 0; c < 3; ++c) g[3 * o + c] = D.g[c];
+                for (int c = 0; c < 9; ++c) H[9 * o + c] = D.h[full[c]];
+            }
+        }
+    }
+    return std::make_tuple(aV, ag, aH);
+}
+
+// Per-spring length derivatives of M models (M, 6, 3) at poses (M, N, 3): (dl (M, N, 3 springs, 3),
+// d2l (M, N, 3 springs, 3, 3)).
+auto length_derivatives(const In& models, const In& q) {
+    expect(models.ndim() == 3 && models.shape(1) == 6 && models.shape(2) == 3, "models: an (m, 6, 3) array");
+    expect(q.ndim() == 3 && q.shape(0) == models.shape(0) && q.shape(2) == 3, "q: an (m, n, 3) array");
+    const std::size_t M = q.shape(0), N = q.shape(1);
+    double *dl, *d2l;
+    auto a1 = new_array<double>({M, N, 3, 3}, &dl);
+    auto a2 = new_array<double>({M, N, 3, 3, 3}, &d2l);
+    const int full[9] = {0, 1, 2, 1, 3, 4, 2, 4, 5};
+    nb::gil_scoped_release release;
+    for (std::size_t a = 0; a < M; ++a) {
+        const Springs m = Springs::from_rows(models.data() + 18 * a);
+        for (std::size_t j = 0; j < N; ++j) {
+            const double* x = q.data() + 3 * (a * N + j);
+            const double c = std::cos(x[2]), s = std::sin(x[2]);
+            const std::size_t o = a * N + j;
+            for (int i = 0; i < 3; ++i) {
+                const auto G = mechsyn::spring_geometry(m.s[i], x[0], x[1], c, s);
+                double g[3], h[6];
+                mechsyn::length_terms(G, g, h);
+                for (int k = 0; k < 3; ++k) dl[9 * o + 3 * i + k] = g[k];
+                for (int k = 0; k < 9; ++k) d2l[27 * o + 9 * i + k] = h[full[k]];
+            }
+        }
+    }
+    return std::make_tuple(a1, a2);
+}
+
+// The rows (gx, gy, gp, hxx, hxy, hxp, hyy, hyp, hpp) (9, n) at poses q (n, 3); exclude (n,) or empty: per pose,
+// a spring left out (-1 for none).
+Out<double> rows(const In& model, const In& q, const InInt& exclude) {
+    const Springs m = springs_of(model);
+    const std::size_t n = poses_of(q, "q");
+    expect(exclude.size() == 0 || (exclude.ndim() == 1 && exclude.shape(0) == n), "exclude: (n,) or empty");
+    double* K;
+    auto out = new_array<double>({9, n}, &K);
+    nb::gil_scoped_release release;
+    for (std::size_t j = 0; j < n; ++j) {
+        Elements el{&m};
+        if (exclude.size()) {
+            el.exclude = static_cast<int>(exclude.data()[j]);
+            expect(el.exclude >= -1 && el.exclude < 3, "exclude: 0, 1, 2 or -1");
+        }
+        const double* x = q.data() + 3 * j;
+        const Derivatives<double> D = mechsyn::derivatives(el, x[0], x[1], x[2]);
+        for (int c = 0; c < 3; ++c) K[c * n + j] = D.g[c];
+        for (int c = 0; c < 6; ++c) K[(3 + c) * n + j] = D.h[c];
+    }
+    return out;
+}
+
+// Leg `leg`'s absolute angle theta (n,), its gradient (n, 3) and Hessian (n, 3, 3) at poses q (n, 3).
+auto leg_angle(const In& model, const In& q, int leg) {
+    const Springs m = springs_of(model);
+    const std::size_t n = poses_of(q, "q");
+    expect(leg >= 0 && leg < 3, "leg: 0, 1 or 2");
+    double *th, *g, *H;
+    auto ath = new_array<double>({n}, &th);
+    auto ag = new_array<double>({n, 3}, &g);
+    auto aH = new_array<double>({n, 3, 3}, &H);
+    const int full[9] = {0, 1, 2, 1, 3, 4, 2, 4, 5};
+    for (std::size_t j = 0; j < n; ++j) {
+        const double* x = q.data() + 3 * j;
+        const auto G = mechsyn::spring_geometry(m.s[leg], x[0], x[1], std::cos(x[2]), std::sin(x[2]));
+        double gg[3], hh[6];
+        mechsyn::leg_angle_terms(G, th[j], gg, hh);
+        for (int c = 0; c < 3; ++c) g[3 * j + c] = gg[c];
+        for (int c = 0; c < 9; ++c) H[9 * j + c] = hh[full[c]];
+    }
+    return std::make_tuple(ath, ag, aH);
+}
+
+auto newton(const In& model, const In& q0, double R, double a0x, double a0y, int maxit, double tol) {
+    const Springs m = springs_of(model);
+    const std::size_t n = poses_of(q0, "q0");
+    double* q;
+    std::uint8_t* done;
+    auto aq = new_array<double>({n, 3}, &q);
+    auto ad = new_array<std::uint8_t>({n}, &done);
+    {
+        nb::gil_scoped_release release;
+        mechsyn::newton_multistart(m, q0.data(), n, R, a0x, a0y, maxit, tol, q, done);
+    }
+    return std::make_tuple(aq, ad);
+}
+
+auto polish(const In& model, const In& q0, int steps) {
+    const Springs m = springs_of(model);
+    const std::size_t n = poses_of(q0, "q");
+    double *q, *res;
+    auto aq = new_array<double>({n, 3}, &q);
+    auto ar = new_array<double>({n}, &res);
+    std::copy(q0.data(), q0.data() + 3 * n, q);
+    {
+        nb::gil_scoped_release release;
+        mechsyn::polish(m, q, n, steps, res);
+    }
+    return std::make_tuple(aq, ar);
+}
+
+Out<double> extended_polish(const In& model, const In& q0, int steps) {
+    const Springs m = springs_of(model);
+    const std::size_t n = poses_of(q0, "q");
+    double* q;
+    auto aq = new_array<double>({n, 3}, &q);
+    std::copy(q0.data(), q0.data() + 3 * n, q);
+    nb::gil_scoped_release release;
+    mechsyn::extended_polish(m, q, n, steps);
+    return aq;
+}
+
+auto collapse_newton(const In& model, const InInt& legs, const In& v0, int maxit, double tol) {
+    const Springs m = springs_of(model);
+    const std::size_t n = poses_of(v0, "v0");
+    expect(legs.ndim() == 1 && legs.shape(0) == n, "legs: (n,)");
+    for (std::size_t j = 0; j < n; ++j) expect(legs.data()[j] >= 0 && legs.data()[j] < 3, "legs: 0, 1 or 2");
+    double* v;
+    std::uint8_t* done;
+    auto av = new_array<double>({n, 3}, &v);
+    auto ad = new_array<std::uint8_t>({n}, &done);
+    {
+        nb::gil_scoped_release release;
+        mechsyn::collapse_newton(m, legs.data(), v0.data(), n, maxit, tol, v, done);
+    }
+    return std::make_tuple(av, ad);
+}
+
+// The reduced system of the collapse coordinates at v (n, 3) about the springs legs (n,): (F (n, 3), J (n, 3, 3)).
+auto collapse_system(const In& model, const InInt& legs, const In& v) {
+    const Springs m = springs_of(model);
+    const std::size_t n = poses_of(v, "v");
+    expect(legs.ndim() == 1 && legs.shape(0) == n, "legs: (n,)");
+    double *F, *J;
+    auto aF = new_array<double>({n, 3}, &F);
+    auto aJ = new_array<double>({n, 3, 3}, &J);
+    for (std::size_t j = 0; j < n; ++j) {
+        expect(legs.data()[j] >= 0 && legs.data()[j] < 3, "legs: 0, 1 or 2");
+        mechsyn::collapse_system(m, static_cast<int>(legs.data()[j]), v.data() + 3 * j, F + 3 * j, J + 9 * j);
+    }
+    return std::make_tuple(aF, aJ);
+}
+
+using InBool = nb::ndarray<const std::uint8_t, nb::c_contig, nb::device::cpu>;
+
+std::vector<mechsyn::Box> boxes_of(const In& lo, const In& hi, const char* name) {
+    const std::size_t n = poses_of(lo, name);
+    expect(hi.ndim() == 2 && hi.shape(0) == n && hi.shape(1) == 3, std::string(name) + ": lo and hi of one shape");
+    std::vector<mechsyn::Box> out(n);
+    for (std::size_t j = 0; j < n; ++j)
+        for (int a = 0; a < 3; ++a) out[j].lo[a] = lo.data()[3 * j + a], out[j].hi[a] = hi.data()[3 * j + a];
+    return out;
+}
+
+// The certificate's tests on boxes (lo, hi) (n, 3), polar (n,) flags: (decided (n,), one root proven (n,),
+// Cartesian hulls lo (n, 3), hi (n, 3)).
+auto examine(const In& model, double a0x, double a0y, double R, const In& lo, const In& hi, const InBool& polar,
+             const In& root_lo, const In& root_hi) {
+    mechsyn::require_round_to_nearest();
+    const Springs m = springs_of(model);
+    const auto boxes = boxes_of(lo, hi, "boxes");
+    const std::size_t n = boxes.size();
+    expect(polar.ndim() == 1 && polar.shape(0) == n, "polar: (n,)");
+    const auto roots = root_lo.shape(0) ? boxes_of(root_lo, root_hi, "root boxes") : std::vector<mechsyn::Box>();
+    std::uint8_t *decided, *one;
+    double *clo, *chi;
+    auto ad = new_array<std::uint8_t>({n}, &decided);
+    auto ao = new_array<std::uint8_t>({n}, &one);
+    auto al = new_array<double>({n, 3}, &clo);
+    auto ah = new_array<double>({n, 3}, &chi);
+    {
+        nb::gil_scoped_release release;
+        for (std::size_t j = 0; j < n; ++j) {
+            const auto e = mechsyn::examine(m, a0x, a0y, R, boxes[j], polar.data()[j] != 0, roots.data(), roots.size());
+            decided[j] = e.decided, one[j] = e.one;
+            for (int a = 0; a < 3; ++a) clo[3 * j + a] = e.hull.lo[a], chi[3 * j + a] = e.hull.hi[a];
+        }
+    }
+    return std::make_tuple(ad, ao, al, ah);
+}
+
+// Krawczyk on Cartesian boxes (lo, hi) (n, 3): (excluded (n,), exactly one root (n,)); neither where a spring
+// length can reach 0 in the box.
+auto krawczyk(const In& model, const In& lo, const In& hi) {
+    mechsyn::require_round_to_nearest();
+    const Springs m = springs_of(model);
+    const auto boxes = boxes_of(lo, hi, "boxes");
+    const std::size_t n = boxes.size();
+    std::uint8_t *excluded, *one;
+    auto ae = new_array<std::uint8_t>({n}, &excluded);
+    auto ao = new_array<std::uint8_t>({n}, &one);
+    {
+        nb::gil_scoped_release release;
+        for (std::size_t j = 0; j < n; ++j) {
+            const mechsyn::Box& b = boxes[j];
+            const auto T = mechsyn::box_terms(m, mechsyn::I(b.lo[0], b.hi[0]), mechsyn::I(b.lo[1], b.hi[1]),
+                                              mechsyn::I(b.lo[2], b.hi[2]));
+            bool fine = true;
+            for (int i = 0; i < 3; ++i) fine = fine && T.s[i].l.lo > 0.0;
+            if (!fine) continue;
+            const auto Tc = mechsyn::box_terms(m, mechsyn::I(0.5 * (b.lo[0] + b.hi[0])), mechsyn::I(0.5 * (b.lo[1] + b.hi[1])),
+                                               mechsyn::I(0.5 * (b.lo[2] + b.hi[2])));
+            bool ex, on;
+            mechsyn::regular(m, b, T, Tc, ex, on);
+            excluded[j] = ex, one[j] = on;
+        }
+    }
+    return std::make_tuple(ae, ao);
+}
+
+// Interval (grad V (n, 3), hess V upper triangle (n, 6)) over boxes, as (lo, hi) pairs: for the tests.
+auto box_derivatives(const In& model, const In& lo, const In& hi) {
+    mechsyn::require_round_to_nearest();
+    const Springs m = springs_of(model);
+    const auto boxes = boxes_of(lo, hi, "boxes");
+    const std::size_t n = boxes.size();
+    double *glo, *ghi, *hlo, *hhi;
+    auto a1 = new_array<double>({n, 3}, &glo);
+    auto a2 = new_array<double>({n, 3}, &ghi);
+    auto a3 = new_array<double>({n, 6}, &hlo);
+    auto a4 = new_array<double>({n, 6}, &hhi);
+    const bool all[3] = {true, true, true};
+    for (std::size_t j = 0; j < n; ++j) {
+        const mechsyn::Box& b = boxes[j];
+        const auto T = mechsyn::box_terms(m, mechsyn::I(b.lo[0], b.hi[0]), mechsyn::I(b.lo[1], b.hi[1]),
+                                          mechsyn::I(b.lo[2], b.hi[2]));
+        mechsyn::I g[3], h[6];
+        mechsyn::box_derivatives(m, T, all, g, h);
+        for (int a = 0; a < 3; ++a) glo[3 * j + a] = g[a].lo, ghi[3 * j + a] = g[a].hi;
+        for (int p = 0; p < 6; ++p) hlo[6 * j + p] = h[p].lo, hhi[6 * j + p] = h[p].hi;
+    }
+    return std::make_tuple(a1, a2, a3, a4);
+}
+
+// One interval operation elementwise on (a_lo, a_hi) and (b_lo, b_hi) (n,): for the tests of the rounding.
+auto interval_op(const std::string& op, const In& alo, const In& ahi, const In& blo, const In& bhi) {
+    mechsyn::require_round_to_nearest();
+    const std::size_t n = alo.size();
+    expect(ahi.size() == n && blo.size() == n && bhi.size() == n, "interval_op: arrays of one size");
+    double *lo, *hi;
+    auto al = new_array<double>({n}, &lo);
+    auto ah = new_array<double>({n}, &hi);
+    using mechsyn::I;
+    for (std::size_t j = 0; j < n; ++j) {
+        const I a(alo.data()[j], ahi.data()[j]), b(blo.data()[j], bhi.data()[j]);
+        I r;
+        if (op == "add") r = a + b;
+        else if (op == "sub") r = a - b;
+        else if (op == "mul") r = a * b;
+        else if (op == "div") r = a / b;
+        else if (op == "sqr") r = mechsyn::sqr(a);
+        else if (op == "sqrt") r = mechsyn::sqrt(a);
+        else if (op == "cos") r = mechsyn::cos(a);
+        else if (op == "sin") r = mechsyn::sin(a);
+        else throw std::invalid_argument("interval_op: add, sub, mul, div, sqr, sqrt, cos or sin");
+        lo[j] = r.lo, hi[j] = r.hi;
+    }
+    return std::make_tuple(al, ah);
+}
+
+// The polar gradient (n, 3) and its Jacobian (n, 3, 3) over polar boxes (lo, hi), as (lo, hi) pairs, and the
+// exclusion test's verdict (n,): for the tests.
+auto polar_terms(const In& model, double a0x, double a0y, const In& lo, const In& hi) {
+    mechsyn::require_round_to_nearest();
+    const Springs m = springs_of(model);
+    const auto boxes = boxes_of(lo, hi, "boxes");
+    const std::size_t n = boxes.size();
+    double *glo, *ghi, *jlo, *jhi;
+    std::uint8_t* excl;
+    auto a1 = new_array<double>({n, 3}, &glo);
+    auto a2 = new_array<double>({n, 3}, &ghi);
+    auto a3 = new_array<double>({n, 3, 3}, &jlo);
+    auto a4 = new_array<double>({n, 3, 3}, &jhi);
+    auto a5 = new_array<std::uint8_t>({n}, &excl);
+    using mechsyn::I;
+    for (std::size_t j = 0; j < n; ++j) {
+        const mechsyn::Box& b = boxes[j];
+        const I P(b.lo[0], b.hi[0]), Th(b.lo[1], b.hi[1]), Ph(b.lo[2], b.hi[2]);
+        const auto T = mechsyn::polar_terms(m, a0x, a0y, P, Th, Ph);
+        I G[3], J[3][3];
+        mechsyn::polar_gradient(m, T, G);
+        mechsyn::polar_jacobian(m, T, P, J);
+        for (int a = 0; a < 3; ++a) {
+            glo[3 * j + a] = G[a].lo, ghi[3 * j + a] = G[a].hi;
+            for (int c = 0; c < 3; ++c) jlo[9 * j + 3 * a + c] = J[a][c].lo, jhi[9 * j + 3 * a + c] = J[a][c].hi;
+        }
+        excl[j] = mechsyn::polar_excluded(m, a0x, a0y, b);
+    }
+    return std::make_tuple(a1, a2, a3, a4, a5);
+}
+
+// The other springs' moment h (n,) about B_leg = A_leg, their force F = -grad_t (n, 2) and dh/dphi (n,) on the
+// collapse curves of the springs legs (n,) at the angles phi (n,).
+auto collapse_moment(const In& model, const InInt& legs, const In& phi) {
+    const Springs m = springs_of(model);
+    const std::size_t n = phi.size();
+    expect(legs.ndim() == 1 && legs.shape(0) == n && phi.ndim() == 1, "legs, phi: (n,) each");
+    double *h, *F, *dh;
+    auto ah = new_array<double>({n}, &h);
+    auto aF = new_array<double>({n, 2}, &F);
+    auto ad = new_array<double>({n}, &dh);
+    for (std::size_t j = 0; j < n; ++j) expect(legs.data()[j] >= 0 && legs.data()[j] < 3, "legs: 0, 1 or 2");
+    {
+        nb::gil_scoped_release release;
+        for (std::size_t j = 0; j < n; ++j) {
+            const double v[3] = {0.0, 0.0, phi.data()[j]};
+            double Fs[3], J[9], g[3];
+            mechsyn::collapse_system(m, static_cast<int>(legs.data()[j]), v, Fs, J, g);
+            h[j] = Fs[2], dh[j] = J[8], F[2 * j] = -g[0], F[2 * j + 1] = -g[1];
+        }
+    }
+    return std::make_tuple(ah, aF, ad);
+}
+
+mechsyn::Body body_of(const In& body) {
+    expect(body.ndim() == 1 && body.shape(0) == 7, "body: (7,) (m, I, c_x, c_y, damping 1..3)");
+    const mechsyn::Body b = mechsyn::Body::from(body.data());
+    expect(b.m > 0 && b.I > 0, "body: mass and inertia must be > 0");
+    return b;
+}
+
+// q'' (n, 3) and the power of damping and actuators (n,) at states (q, qd) (n, 3) under torques u (n, 3).
+auto motion(const In& model, const In& body, const In& q, const In& qd, const In& u) {
+    const Springs m = springs_of(model);
+    const mechsyn::Body b = body_of(body);
+    const std::size_t n = poses_of(q, "q");
+    expect(poses_of(qd, "qd") == n && poses_of(u, "u") == n, "q, qd, u: (n, 3) each");
+    double *qdd, *power;
+    auto aq = new_array<double>({n, 3}, &qdd);
+    auto ap = new_array<double>({n}, &power);
+    nb::gil_scoped_release release;
+    for (std::size_t j = 0; j < n; ++j) {
+        const mechsyn::Motion M = mechsyn::motion(m, b, q.data() + 3 * j, qd.data() + 3 * j, u.data() + 3 * j);
+        for (int a = 0; a < 3; ++a) qdd[3 * j + a] = M.qdd[a];
+        power[j] = M.power;
+    }
+    return std::make_tuple(aq, ap);
+}
+
+// The right-hand side of y = (q, q', W) (W the work of damping and actuators) for scipy's integrators.
+struct SimulationRhs {
+    Springs m;
+    mechsyn::Body b;
+    std::vector<double> operator()(const In& y, const In& u) const {
+        expect(y.size() == 7 && u.size() == 3, "y: (7,), u: (3,)");
+        const double* v = y.data();
+        const mechsyn::Motion M = mechsyn::motion(m, b, v, v + 3, u.data());
+        return {v[3], v[4], v[5], M.qdd[0], M.qdd[1], M.qdd[2], M.power};
+    }
+};
+
+struct ComputedTorqueLaw {
+    mechsyn::ComputedTorque law;
+    std::tuple<std::vector<double>, std::vector<double>> operator()(double t, const In& q, const In& qd) const {
+        expect(q.size() == 3 && qd.size() == 3, "q, qd: (3,) each");
+        double u[3], qdd[3];
+        law(t, q.data(), qd.data(), u, qdd);
+        return {std::vector<double>(u, u + law.p), std::vector<double>(qdd, qdd + 3)};
+    }
+};
+
+ComputedTorqueLaw make_law(const In& model, const In& body, const std::string& kind, const std::vector<int>& legs,
+                           const std::vector<double>& y0, const std::vector<double>& dy, const std::vector<bool>& angular,
+                           double duration, double kp, double kd) {
+    mechsyn::ComputedTorque L{};
+    L.m = springs_of(model);
+    L.b = body_of(body);
+    const char* kinds[4] = {"pose", "origin", "com", "theta"};
+    L.kind = -1;
+    for (int k = 0; k < 4; ++k)
+        if (kind == kinds[k]) L.kind = k;
+    expect(L.kind >= 0, "kind: pose, origin, com or theta");
+    L.p = static_cast<int>(legs.size());
+    expect(L.p >= 1 && L.p <= 3 && y0.size() == legs.size() && dy.size() == legs.size() && angular.size() == legs.size(),
+           "legs, y0, dy, angular: 1 to 3 entries each");
+    for (int k = 0; k < L.p; ++k) {
+        expect(legs[k] >= 0 && legs[k] < 3, "legs: 0, 1 or 2");
+        L.legs[k] = legs[k], L.y0[k] = y0[k], L.dy[k] = dy[k], L.angular[k] = angular[k];
+    }
+    expect(duration > 0, "duration must be > 0");
+    L.duration = duration, L.kp = kp, L.kd = kd;
+    return ComputedTorqueLaw{L};
+}
+
+}  // namespace
+
+NB_MODULE(_core, mod) {
+    mod.doc() = "mechsyn's compiled physics (C++17): the spring 3-RPR potential and the equilibrium search loops";
+    mod.def("derivatives", &derivatives, "models"_a, "q"_a, "torque_leg"_a = -1, "tau"_a = 0.0,
+            "(V (m, n), grad V (m, n, 3), hess V (m, n, 3, 3)) of m models (m, 6, 3) at poses (m, n, 3); an optional "
+            "torque tau (N m) at base joint torque_leg");
+    mod.def("length_derivatives", &length_derivatives, "models"_a, "q"_a,
+            "per-spring length derivatives: (dl (m, n, 3, 3), d2l (m, n, 3, 3, 3)) of m models at poses (m, n, 3)");
+    mod.def("rows", &rows, "model"_a, "q"_a, "exclude"_a,
+            "(9, n) rows gx, gy, gp, hxx, hxy, hxp, hyy, hyp, hpp at poses q (n, 3), per pose without spring exclude");
+    mod.def("leg_angle", &leg_angle, "model"_a, "q"_a, "leg"_a,
+            "(theta (n,), grad (n, 3), hess (n, 3, 3)) of a leg's absolute angle atan2(d_y, d_x) at poses q (n, 3)");
+    mod.def("newton", &newton, "model"_a, "q0"_a, "R"_a, "a0x"_a, "a0y"_a, "maxit"_a, "tol"_a,
+            "Newton multistart on grad V = 0: (q (n, 3), done (n,))");
+    mod.def("polish", &polish, "model"_a, "q"_a, "steps"_a, "guarded Newton polish: (q (n, 3), max |grad V| (n,))");
+    mod.def("extended_polish", &extended_polish, "model"_a, "q"_a, "steps"_a, "Newton in long double: q (n, 3)");
+    mod.def("collapse_system", &collapse_system, "model"_a, "legs"_a, "v"_a,
+            "(F (n, 3), dF/dv (n, 3, 3)) of the collapse coordinates' reduced system");
+    mod.def("examine", &examine, "model"_a, "a0x"_a, "a0y"_a, "R"_a, "lo"_a, "hi"_a, "polar"_a, "root_lo"_a, "root_hi"_a,
+            "the certificate's tests on boxes: (decided, one root proven, Cartesian hull lo, hi)");
+    mod.def("krawczyk", &krawczyk, "model"_a, "lo"_a, "hi"_a, "Krawczyk on Cartesian boxes: (excluded, one root)");
+    mod.def("box_derivatives", &box_derivatives, "model"_a, "lo"_a, "hi"_a,
+            "interval grad V and hess V (upper triangle) over boxes: (g lo, g hi, h lo, h hi)");
+    mod.def("interval_op", &interval_op, "op"_a, "a_lo"_a, "a_hi"_a, "b_lo"_a, "b_hi"_a,
+            "one outward-rounded interval operation, elementwise: (lo, hi)");
+    mod.def("polar_terms", &polar_terms, "model"_a, "a0x"_a, "a0y"_a, "lo"_a, "hi"_a,
+            "over polar boxes: (gradient lo, hi (n, 3), Jacobian lo, hi (n, 3, 3), excluded (n,))");
+    mod.def("collapse_moment", &collapse_moment, "model"_a, "legs"_a, "phi"_a,
+            "on the collapse curves: (moment about B_leg (n,), force of the other springs (n, 2), d moment/dphi (n,))");
+    mod.def("motion", &motion, "model"_a, "body"_a, "q"_a, "qd"_a, "u"_a,
+            "equations of motion: (q'' (n, 3), power of damping and actuators (n,)) under base-joint torques u (n, 3)");
+    nb::class_<SimulationRhs>(mod, "SimulationRhs", "f(y, u) -> dy/dt of y = (q, q', W) under torques u (N m)")
+        .def("__init__", [](SimulationRhs* self, const In& model, const In& body) {
+            new (self) SimulationRhs{springs_of(model), body_of(body)};
+        }, "model"_a, "body"_a)
+        .def("__call__", &SimulationRhs::operator(), "y"_a, "u"_a);
+    nb::exception<mechsyn::SingularDecoupling>(mod, "SingularDecoupling");
+    nb::class_<ComputedTorqueLaw>(mod, "ComputedTorqueLaw",
+                                  "law(t, q, qd) -> (u (p), q'' (3)); SingularDecoupling where the decoupling matrix is singular")
+        .def("__call__", &ComputedTorqueLaw::operator(), "t"_a, "q"_a, "qd"_a);
+    mod.def("computed_torque_law", &make_law, "model"_a, "body"_a, "kind"_a, "legs"_a, "y0"_a, "dy"_a, "angular"_a,
+            "duration"_a, "kp"_a, "kd"_a, "the computed-torque law along a quintic from y0 to y0 + dy");
+    mod.def("collapse_newton", &collapse_newton, "model"_a, "legs"_a, "v0"_a, "maxit"_a, "tol"_a,
+            "Newton in collapse coordinates (rho, psi, phi): (v (n, 3), done (n,))");
+}

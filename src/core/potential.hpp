@@ -1,0 +1,184 @@
+// The potential of the spring 3-RPR platform as a sum of elements, one template over the scalar type.
+//
+// Pose q = (x, y, phi); B_i = t + r_i, r_i = R(phi) P_i; d_i = B_i - A_i, l_i = |d_i|, u_i = d_i / l_i.
+// Elements add (V, grad V, hess V) at a pose; derivations in docs/theory/potential.md:
+//   spring i (stiffness k, free length L):  V = k (l - L)^2 / 2,
+//     grad = k e [u ; r x u],  hess = k (g g^T + e/l w w^T) - k e (u . r) E_phiphi,  w = [n ; n . perp(r)],
+//     n = perp(u), e = l - L;
+//   torque tau at base joint i (about +z, on the leg's absolute angle theta = atan2(d_y, d_x)):  V = -tau theta.
+// The scalar type T is double (the search), long double (the extended polish) or Interval (the certificate:
+// each operation outward-rounded, so the result encloses the exact value over a box).
+// The order of the floating-point operations is part of the contract: the double instantiation gives the
+// same bits as the numpy oracle in tests/oracles, which evaluates the same expressions in the same order.
+#pragma once
+
+#include <cmath>
+#include <type_traits>
+
+#include "interval.hpp"
+
+namespace mechsyn {
+
+// One spring: base anchor A (world), platform anchor P (platform frame), stiffness k (N/m), free length L (m).
+struct Spring {
+    double ax, ay, px, py, k, L;
+};
+
+// Three springs, packed by Python as a (6, 3) array: rows ax, ay, px, py, k, L.
+struct Springs {
+    Spring s[3];
+    static Springs from_rows(const double* rows) {
+        Springs m{};
+        for (int i = 0; i < 3; ++i)
+            m.s[i] = {rows[i], rows[3 + i], rows[6 + i], rows[9 + i], rows[12 + i], rows[15 + i]};
+        return m;
+    }
+};
+
+// V, grad V (x, y, phi) and the upper triangle of hess V (xx, xy, xp, yy, yp, pp).
+template <class T>
+struct Derivatives {
+    T V{0.0}, g[3]{T(0.0), T(0.0), T(0.0)}, h[6]{T(0.0), T(0.0), T(0.0), T(0.0), T(0.0), T(0.0)};
+};
+
+// Geometry of one spring at a pose (cos phi, sin phi given).
+template <class T>
+struct SpringGeometry {
+    T rx, ry, dx, dy, l;
+};
+
+template <class T>
+inline SpringGeometry<T> spring_geometry(const Spring& sp, const T& x, const T& y, const T& c, const T& s) {
+    using std::sqrt;
+    SpringGeometry<T> G;
+    G.rx = c * T(sp.px) - s * T(sp.py);
+    G.ry = s * T(sp.px) + c * T(sp.py);
+    G.dx = x + G.rx - T(sp.ax);
+    G.dy = y + G.ry - T(sp.ay);
+    G.l = sqrt(sqr(G.dx) + sqr(G.dy));
+    return G;
+}
+
+// Spring element: its terms of (2 V, grad V, hess V): kee = k e^2.
+template <class T>
+inline void spring_terms(const Spring& sp, const SpringGeometry<T>& G, T& kee, T g[3], T h[6]) {
+    const T k(sp.k);
+    const T ux = clip_unit(G.dx / G.l), uy = clip_unit(G.dy / G.l);
+    const T e = G.l - T(sp.L);
+    const T ke = k * e;
+    const T kel = ke / G.l;
+    const T gp = G.rx * uy - G.ry * ux;  // r x u
+    const T ur = ux * G.rx + uy * G.ry;  // u . r
+    kee = k * (e * e);
+    g[0] = ke * ux;
+    g[1] = ke * uy;
+    g[2] = ke * gp;
+    const T kux = k * ux, kuy = k * uy, kgp = k * gp;
+    const T kelx = kel * ux, kely = kel * uy, kelr = kel * ur;
+    h[0] = kux * ux + kely * uy;
+    h[1] = kux * uy - kelx * uy;
+    h[2] = kux * gp - kely * ur;
+    h[3] = kuy * uy + kelx * ux;
+    h[4] = kuy * gp + kelx * ur;
+    h[5] = (kgp * gp + kelr * ur) - ke * ur;
+}
+
+// Length derivatives of one spring: dl = [u ; r x u] and the upper triangle of
+// d2l = w w^T / l - (u . r) E_phiphi, w = [n ; n . perp(r)], n = perp(u) (the synthesis's linear structure:
+// hess V = sum k (dl dl^T + e d2l)).
+template <class T>
+inline void length_terms(const SpringGeometry<T>& G, T dl[3], T d2l[6]) {
+    const T ux = G.dx / G.l, uy = G.dy / G.l;
+    const T nx = -uy, ny = ux;
+    const T w[3] = {nx, ny, nx * (-G.ry) + ny * G.rx};
+    dl[0] = ux, dl[1] = uy, dl[2] = G.rx * uy - G.ry * ux;
+    const int A[6] = {0, 0, 0, 1, 1, 2}, B[6] = {0, 1, 2, 1, 2, 2};
+    for (int p = 0; p < 6; ++p) d2l[p] = w[A[p]] * w[B[p]] / G.l;
+    d2l[5] = d2l[5] - (ux * G.rx + uy * G.ry);
+}
+
+// Leg angle theta = atan2(d_y, d_x) with its gradient and the upper triangle of its Hessian (double only:
+// atan2 has no interval form here). w = [n ; n . perp(r)], b = [u ; u . perp(r)], n = perp(u):
+//   grad theta = w / l,  hess theta = -(w b^T + b w^T) / l^2 - (n . r) / l E_phiphi.
+template <class T>
+inline void leg_angle_terms(const SpringGeometry<T>& G, T& theta, T g[3], T h[6]) {
+    using std::atan2;
+    const T ux = G.dx / G.l, uy = G.dy / G.l;
+    const T nx = -uy, ny = ux;
+    const T w[3] = {nx, ny, nx * (-G.ry) + ny * G.rx};
+    const T b[3] = {ux, uy, ux * (-G.ry) + uy * G.rx};
+    const T l2 = G.l * G.l;
+    theta = atan2(G.dy, G.dx);
+    for (int a = 0; a < 3; ++a) g[a] = w[a] / G.l;
+    const int A[6] = {0, 0, 0, 1, 1, 2}, B[6] = {0, 1, 2, 1, 2, 2};
+    for (int p = 0; p < 6; ++p) h[p] = -(w[A[p]] * b[B[p]] + b[A[p]] * w[B[p]]) / l2;
+    h[5] = h[5] - (nx * G.rx + ny * G.ry) / G.l;
+}
+
+// The elements of one potential: three springs (one may be left out: `exclude` in 0..2, -1 for none), and
+// optionally a torque `tau` (N m) at base joint `torque_leg`.
+struct Elements {
+    const Springs* springs;
+    int exclude = -1;
+    int torque_leg = -1;
+    double tau = 0.0;
+};
+
+// Sum of the elements' (V, grad V, hess V) at pose (x, y, phi). Springs in order 0, 1, 2, each sum
+// ((s0 + s1) + s2); V = (sum k e^2) / 2. Not finite where a spring length is zero.
+template <class T>
+inline void accumulate(const Elements& el, const T& x, const T& y, const T& c, const T& s, Derivatives<T>& D) {
+    T kee_sum(0.0);
+    for (int i = 0; i < 3; ++i) {
+        if (i == el.exclude) continue;
+        const SpringGeometry<T> G = spring_geometry(el.springs->s[i], x, y, c, s);
+        T kee, g[3], h[6];
+        spring_terms(el.springs->s[i], G, kee, g, h);
+        kee_sum += kee;
+        for (int a = 0; a < 3; ++a) D.g[a] += g[a];
+        for (int p = 0; p < 6; ++p) D.h[p] += h[p];
+    }
+    D.V = T(0.5) * kee_sum;
+}
+
+// The torque element added to D (double, long double).
+template <class T>
+inline void add_torque(const Elements& el, const T& x, const T& y, const T& c, const T& s, Derivatives<T>& D) {
+    if (el.torque_leg < 0) return;
+    const SpringGeometry<T> G = spring_geometry(el.springs->s[el.torque_leg], x, y, c, s);
+    T theta, g[3], h[6];
+    leg_angle_terms(G, theta, g, h);
+    const T tau(el.tau);
+    D.V -= tau * theta;
+    for (int a = 0; a < 3; ++a) D.g[a] -= tau * g[a];
+    for (int p = 0; p < 6; ++p) D.h[p] -= tau * h[p];
+}
+
+template <class T>
+inline Derivatives<T> derivatives(const Elements& el, const T& x, const T& y, const T& phi) {
+    using std::cos;
+    using std::sin;
+    Derivatives<T> D;
+    const T c = cos(phi), s = sin(phi);
+    accumulate(el, x, y, c, s, D);
+    if constexpr (!std::is_same_v<T, Interval>) add_torque(el, x, y, c, s, D);
+    return D;
+}
+
+// Solve H s = b for a symmetric 3x3 H (upper triangle h) by the adjugate; returns det H.
+template <class T>
+inline T solve_sym3(const T h[6], const T b[3], T s[3]) {
+    const T c00 = h[3] * h[5] - h[4] * h[4];
+    const T c01 = h[2] * h[4] - h[1] * h[5];
+    const T c02 = h[1] * h[4] - h[2] * h[3];
+    const T c11 = h[0] * h[5] - h[2] * h[2];
+    const T c12 = h[2] * h[1] - h[0] * h[4];
+    const T c22 = h[0] * h[3] - h[1] * h[1];
+    const T det = h[0] * c00 + h[1] * c01 + h[2] * c02;
+    s[0] = (c00 * b[0] + c01 * b[1] + c02 * b[2]) / det;
+    s[1] = (c01 * b[0] + c11 * b[1] + c12 * b[2]) / det;
+    s[2] = (c02 * b[0] + c12 * b[1] + c22 * b[2]) / det;
+    return det;
+}
+
+}  // namespace mechsyn

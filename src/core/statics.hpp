@@ -1,0 +1,206 @@
+// The equilibrium search's hot loops, pose by pose: Newton multistart, guarded polish, extended-precision
+// polish, and Newton in collapse coordinates. The algorithms and their tolerances are described in
+// docs/theory/equilibria.md; the Python modules mechsyn.statics.{equilibria,verify,collapse} orchestrate them.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+
+#include "potential.hpp"
+
+namespace mechsyn {
+
+constexpr double NaN = std::numeric_limits<double>::quiet_NaN();
+
+// max and min that propagate NaN (as numpy's maximum and minimum do)
+template <class T>
+inline T nmax(T a, T b) { return (a != a || b != b) ? T(NaN) : std::max(a, b); }
+template <class T>
+inline T nmin(T a, T b) { return (a != a || b != b) ? T(NaN) : std::min(a, b); }
+
+inline double max_stiffness(const Springs& m) { return std::max(std::max(m.s[0].k, m.s[1].k), m.s[2].k); }
+
+// Newton on grad V = 0 from n starts q0 (n, 3). A start that converges (every gradient component below `tol`
+// relative to the force scale f0 = max k R, and f0 R for the moment) writes its pose to q (n, 3) and sets
+// done; a start that leaves |t - a0| <= 1.5 R, meets a non-finite value or is still running after `maxit`
+// iterations is dropped. Steps are capped at R/4 in t and 0.5 rad in phi; where the Hessian is numerically
+// singular (|det| below 1e-14 of its scale) a short scaled gradient step is taken instead.
+inline void newton_multistart(const Springs& m, const double* q0, std::size_t n, double R, double a0x, double a0y,
+                              int maxit, double tol, double* q, std::uint8_t* done) {
+    const Elements el{&m};
+    const double f0 = max_stiffness(m) * R;
+    const double sx_ = 1.0 / f0, sp_ = 1.0 / (f0 * R), det_scale = R / std::pow(f0, 3.0);
+    const double max_t = 0.25 * R, max_phi = 0.5, far = std::pow(1.5 * R, 2.0);
+    for (std::size_t j = 0; j < n; ++j) {
+        double x = q0[3 * j], y = q0[3 * j + 1], p = q0[3 * j + 2];
+        q[3 * j] = x, q[3 * j + 1] = y, q[3 * j + 2] = p;
+        done[j] = 0;
+        for (int it = 0; it < maxit; ++it) {
+            const Derivatives<double> D = derivatives(el, x, y, p);
+            const double res = nmax(nmax(std::fabs(D.g[0]), std::fabs(D.g[1])) * sx_, std::fabs(D.g[2]) * sp_);
+            const bool finite = std::isfinite(res + D.h[5] + D.h[0] + D.h[3]);
+            if (res < tol) {
+                q[3 * j] = x, q[3 * j + 1] = y, q[3 * j + 2] = p;
+                done[j] = 1;
+                break;
+            }
+            double s[3];
+            const double det = solve_sym3(D.h, D.g, s);  // H s = grad V: the Newton step is -s
+            if (!(std::fabs(det) * det_scale >= 1e-14)) {  // (nearly) singular Hessian, or not finite
+                s[0] = D.g[0] * (sx_ * 0.05 * R);
+                s[1] = D.g[1] * (sx_ * 0.05 * R);
+                s[2] = D.g[2] * (sp_ * 0.05);
+            }
+            const double f = nmin(1.0, nmin(max_t / std::sqrt(s[0] * s[0] + s[1] * s[1]), max_phi / std::fabs(s[2])));
+            x -= s[0] * f;
+            y -= s[1] * f;
+            p -= s[2] * f;
+            const double dx = x - a0x, dy = y - a0y;
+            if (!(finite && dx * dx + dy * dy <= far)) break;
+        }
+    }
+}
+
+// max |grad V| of one evaluation (inf where not finite)
+template <class T>
+inline T residual_of(const Derivatives<T>& D) {
+    const T r = nmax(nmax(std::fabs(D.g[0]), std::fabs(D.g[1])), std::fabs(D.g[2]));
+    return std::isfinite(r) ? r : std::numeric_limits<T>::infinity();
+}
+
+// Guarded full Newton steps on the poses q (n, 3), in place: a step is kept only where it lowers
+// max |grad V|, so a polish never walks a root away. Writes each pose's residual to res (n,).
+inline void polish(const Springs& m, double* q, std::size_t n, int steps, double* res) {
+    const Elements el{&m};
+    for (std::size_t j = 0; j < n; ++j) {
+        double* x = q + 3 * j;
+        Derivatives<double> D = derivatives(el, x[0], x[1], x[2]);
+        double r = residual_of(D);
+        for (int it = 0; it < steps; ++it) {
+            const double b[3] = {-D.g[0], -D.g[1], -D.g[2]};
+            double s[3];
+            solve_sym3(D.h, b, s);
+            const double t[3] = {x[0] + s[0], x[1] + s[1], x[2] + s[2]};
+            const Derivatives<double> Dt = derivatives(el, t[0], t[1], t[2]);
+            const double rt = residual_of(Dt);
+            if (!(rt < r)) break;
+            x[0] = t[0], x[1] = t[1], x[2] = t[2];
+            r = rt;
+            D = Dt;
+        }
+        res[j] = r;
+    }
+}
+
+// Newton in long double on the poses q (n, 3), in place, until a step is below 1e-15 (or not finite, or
+// above 1e-2, when the pose is left where it is) or `steps` are done. Carries roots that double precision
+// leaves stalled near a fold onto the root they belong to.
+inline void extended_polish(const Springs& m, double* q, std::size_t n, int steps) {
+    const Elements el{&m};
+    for (std::size_t j = 0; j < n; ++j) {
+        long double x[3] = {q[3 * j], q[3 * j + 1], q[3 * j + 2]};
+        for (int it = 0; it < steps; ++it) {
+            const Derivatives<long double> D = derivatives<long double>(el, x[0], x[1], x[2]);
+            const long double b[3] = {-D.g[0], -D.g[1], -D.g[2]};
+            long double s[3];
+            solve_sym3(D.h, b, s);
+            long double big = 0.0L;
+            bool finite = true;
+            for (int a = 0; a < 3; ++a) {
+                finite = finite && std::isfinite(s[a]);
+                big = nmax(big, std::fabs(s[a]));
+            }
+            const bool ok = finite && big < 1e-2L;
+            if (ok)
+                for (int a = 0; a < 3; ++a) x[a] += s[a];
+            if (!ok || big < 1e-15L) break;
+        }
+        for (int a = 0; a < 3; ++a) q[3 * j + a] = static_cast<double>(x[a]);
+    }
+}
+
+// The reduced system of the collapse coordinates v = (rho, psi, phi) about spring `leg` (see
+// mechsyn.statics.collapse): residual F (3) and Jacobian J (3 x 3, row-major); `g` (optional) receives the other
+// springs' gradient. At rho = 0, F[2] is the other springs' moment about B_i = A_i and J[8] its phi-derivative
+// (mechsyn.statics.singular).
+inline void collapse_system(const Springs& m, int leg, const double v[3], double F[3], double J[9],
+                            double* g = nullptr) {
+    const Spring& sp = m.s[leg];
+    const double rho = v[0], psi = v[1], phi = v[2];
+    const double c = std::cos(phi), s = std::sin(phi);
+    const double rx = c * sp.px - s * sp.py, ry = s * sp.px + c * sp.py;  // R(phi) P_i; n3 = (ry, -rx, 1)
+    const double ce = std::cos(psi), se = std::sin(psi);
+    const double x = sp.ax + rho * ce - rx, y = sp.ay + rho * se - ry;
+    Elements el{&m};
+    el.exclude = leg;
+    const Derivatives<double> D = derivatives(el, x, y, phi);
+    const double gx = D.g[0], gy = D.g[1], gp = D.g[2];
+    if (g) g[0] = gx, g[1] = gy, g[2] = gp;
+    const double hxx = D.h[0], hxy = D.h[1], hxp = D.h[2], hyy = D.h[3], hyp = D.h[4], hpp = D.h[5];
+    auto n1 = [&](double a, double b, double) { return ce * a + se * b; };
+    auto n2 = [&](double a, double b, double) { return ce * b - se * a; };
+    auto n3 = [&](double a, double b, double d) { return ry * a - rx * b + d; };
+    const double h1[3] = {hxx * ce + hxy * se, hxy * ce + hyy * se, hxp * ce + hyp * se};  // H m_b, m = (n1, rho n2, n3)
+    const double h2[3] = {hxy * ce - hxx * se, hyy * ce - hxy * se, hyp * ce - hxp * se};
+    const double h3[3] = {hxx * ry - hxy * rx + hxp, hxy * ry - hyy * rx + hyp, hxp * ry - hyp * rx + hpp};
+    const double g1 = n1(gx, gy, gp), g2 = n2(gx, gy, gp);
+    F[0] = g1 + sp.k * (rho - sp.L);
+    F[1] = g2;
+    F[2] = n3(gx, gy, gp);
+    J[0] = n1(h1[0], h1[1], h1[2]) + sp.k;
+    J[1] = rho * n1(h2[0], h2[1], h2[2]) + g2;
+    J[2] = n1(h3[0], h3[1], h3[2]);
+    J[3] = n2(h1[0], h1[1], h1[2]);
+    J[4] = rho * n2(h2[0], h2[1], h2[2]) - g1;
+    J[5] = n2(h3[0], h3[1], h3[2]);
+    J[6] = n3(h1[0], h1[1], h1[2]);
+    J[7] = rho * n3(h2[0], h2[1], h2[2]);
+    J[8] = n3(h3[0], h3[1], h3[2]) + gx * rx + gy * ry;
+}
+
+// J dv = -F for a general 3x3 J by the adjugate; returns det J.
+inline double solve3(const double J[9], const double F[3], double dv[3]) {
+    const double a = J[0], b = J[1], c = J[2], d = J[3], e = J[4], f = J[5], g = J[6], h = J[7], i = J[8];
+    const double A = e * i - f * h, B = f * g - d * i, C = d * h - e * g;
+    const double det = a * A + b * B + c * C;
+    const double r0 = -F[0], r1 = -F[1], r2 = -F[2];
+    dv[0] = (A * r0 + (c * h - b * i) * r1 + (b * f - c * e) * r2) / det;
+    dv[1] = (B * r0 + (a * i - c * g) * r1 + (c * d - a * f) * r2) / det;
+    dv[2] = (C * r0 + (b * g - a * h) * r1 + (a * e - b * d) * r2) / det;
+    return det;
+}
+
+// Newton on the reduced systems from starts v0 (n, 3) about the springs legs (n,): converged ones (every
+// |F| below tol) write v (n, 3) and set done. Steps capped at a quarter of the largest free length in rho and
+// 0.3 rad in the angles; a start leaving |rho| < 4 (region radii) or meeting a singular Jacobian is dropped.
+inline void collapse_newton(const Springs& m, const std::int64_t* legs, const double* v0, std::size_t n, int maxit,
+                            double tol, double* v, std::uint8_t* done) {
+    const double L_max = std::max(std::max(m.s[0].L, m.s[1].L), m.s[2].L);
+    for (std::size_t j = 0; j < n; ++j) {
+        double cur[3] = {v0[3 * j], v0[3 * j + 1], v0[3 * j + 2]};
+        for (int a = 0; a < 3; ++a) v[3 * j + a] = cur[a];
+        done[j] = 0;
+        const int leg = static_cast<int>(legs[j]);
+        for (int it = 0; it < maxit; ++it) {
+            double F[3], J[9], dv[3];
+            collapse_system(m, leg, cur, F, J);
+            const double det = solve3(J, F, dv);
+            const double Fmax = nmax(nmax(std::fabs(F[0]), std::fabs(F[1])), std::fabs(F[2]));
+            const bool ok = std::isfinite(Fmax + det) && std::fabs(det) > 1e-300;
+            if (ok && Fmax < tol) {
+                for (int a = 0; a < 3; ++a) v[3 * j + a] = cur[a];
+                done[j] = 1;
+                break;
+            }
+            const double f = nmin(1.0, nmin(0.25 * L_max / nmax(std::fabs(dv[0]), 1e-300),
+                                            0.3 / nmax(nmax(std::fabs(dv[1]), std::fabs(dv[2])), 1e-300)));
+            for (int a = 0; a < 3; ++a) cur[a] += dv[a] * f;
+            if (!(ok && std::fabs(cur[0]) < 4.0)) break;
+        }
+    }
+}
+
+}  // namespace mechsyn
