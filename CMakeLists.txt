@@ -8,10 +8,12 @@ endif()
 
 find_package(Python 3.11 REQUIRED COMPONENTS Interpreter Development.Module)
 find_package(nanobind CONFIG REQUIRED)
+find_package(Threads REQUIRED)
 
 nanobind_add_module(_core NB_STATIC src/core/module.cpp)
 target_compile_features(_core PRIVATE cxx_std_17)
 set_target_properties(_core PROPERTIES CXX_EXTENSIONS OFF)
+target_link_libraries(_core PRIVATE Threads::Threads)
 # IEEE semantics are part of the results: no fast-math (the interval rounding and the long double polish rely
 # on it) and no contraction into FMA (the double kernels give the bits of the numpy oracle).
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")

@@ -2,12 +2,18 @@
 actuator over the default range (+-k l^2/4, wide enough to pass a fold of every stable state both ways;
 goal <= 1 s), and under the free length over [3.8, 5] m (three pitchforks); the switching table of A1 (damped
 simulations of every stable state's snap-through), and `mechsyn switch` from 0 to 1 and from 2 to 0 with A1 alone
-(goal <= 30 s each).
-Run: python benchmarks/branches.py
+(goals: the switching table with its branches <= 1 s, switch 0 -> 1 <= 3 s).
+`--baseline DIR` runs the same script, in the same session, on the checkout in DIR (its package on PYTHONPATH:
+a checkout of the code before the compiled core) and prints its lines after these.
+Run: python benchmarks/branches.py [--baseline DIR]
 """
 
 from __future__ import annotations
 
+import argparse
+import os
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -18,6 +24,30 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--baseline", type=Path, help="a checkout to run the same benchmark on, in the same session")
+    args = ap.parse_args()
+    measure()
+    if args.baseline is not None:
+        base = args.baseline.resolve()
+        pkg = base / "src" if (base / "src" / "mechsyn").is_dir() else base
+        env = {**os.environ, "PYTHONPATH": str(pkg)}
+        # an editable install's import hook would find this checkout's package first: drop it in the child
+        boot = ("import runpy, sys; sys.meta_path[:] = [f for f in sys.meta_path "
+                "if not type(f).__module__.startswith('_editable')]; "
+                f"sys.argv = [{str(Path(__file__).resolve())!r}]; runpy.run_path(sys.argv[0], run_name='__main__')")
+        out = subprocess.run([sys.executable, "-c", boot], env=env, capture_output=True, text=True, cwd=base,
+                             check=False)
+        for line in out.stdout.splitlines():
+            print(f"baseline {base.name}: {line}")
+        if out.returncode:
+            print(out.stderr[-2000:], file=sys.stderr)
+
+
+def measure() -> None:
+    import mechsyn
+
+    print(f"mechsyn from {Path(mechsyn.__file__).parent}")
     spec = load_spec(ROOT / "specs" / "spring-3rpr.yaml")
     branches(spec, actuator="A1")  # warm-up (imports)
     runs = [({"actuator": a}, f"torque at {a}") for a in ("A1", "A2", "A3")]

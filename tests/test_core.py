@@ -236,3 +236,78 @@ def test_length_derivatives_equal_the_oracle(model):
     k = model.stiffness
     H1 = np.einsum("i,...ij,...ik->...jk", k, dl, dl) + np.einsum("...i,...ijk->...jk", k * t.e, d2l)
     assert np.allclose(H, H1, rtol=1e-12, atol=1e-12)
+
+
+def test_rk4_segments_equal_a_numpy_rk4_of_the_oracle_equations():
+    """The core's multiple-shooting segments against RK4 written out in numpy on the oracle's accelerations."""
+    from dataclasses import replace
+
+    from mechsyn.dynamics.equations import body
+    from tests.oracles.dynamics_numpy import batch_accelerations
+
+    model = SpringRPRModel.from_spec(load_spec(random_geometry(np.random.default_rng(23))))
+    model = replace(model, damping=np.array([0.2, 0.0, 0.5]), com=np.array([0.1, -0.05]))
+    rng = np.random.default_rng(10)
+    X = np.hstack([model.home + rng.normal(0, 0.05, (20, 3)), rng.normal(0, 0.2, (20, 3))])
+    ua, ub = rng.normal(size=20), rng.normal(size=20)
+    h, sub, leg = 0.3, 7, 1
+    got = _core.rk4_segments(energy.packed(model), body(model), X, ua, ub, leg, h, sub)
+    q, v, dt = X[:, :3].copy(), X[:, 3:].copy(), h / sub
+    u = np.zeros((20, 3))
+
+    def f(s, q, v):
+        u[:, leg] = ua + (ub - ua) * s
+        return v, batch_accelerations(model, q, v, u)
+
+    for k in range(sub):
+        s0, s1 = k / sub, (k + 1) / sub
+        k1q, k1v = f(s0, q, v)
+        k2q, k2v = f((s0 + s1) / 2, q + dt / 2 * k1q, v + dt / 2 * k1v)
+        k3q, k3v = f((s0 + s1) / 2, q + dt / 2 * k2q, v + dt / 2 * k2v)
+        k4q, k4v = f(s1, q + dt * k3q, v + dt * k3v)
+        q, v = q + dt / 6 * (k1q + 2 * k2q + 2 * k3q + k4q), v + dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
+    assert np.allclose(got, np.hstack([q, v]), rtol=1e-11, atol=1e-12)
+
+
+def test_the_core_integrator_follows_scipys_dop853():
+    """DOP853 in the core against scipy's solve_ivp(method="DOP853") on the oracle's right-hand side: a free
+    damped motion, a piecewise-linear torque profile (steps capped at its spacing) and a terminal collapse event
+    located by Brent's method on the dense output, to the integrator's tolerance."""
+    from dataclasses import replace
+
+    from scipy.integrate import solve_ivp
+
+    from mechsyn.dynamics.equations import body
+    from tests.oracles.dynamics_numpy import scalar_rhs
+
+    model = SpringRPRModel.from_spec(load_spec(random_geometry(np.random.default_rng(24))))
+    model = replace(model, damping=np.array([0.3, 0.0, 0.1]))
+    times = np.array([0.0, 0.4, 1.0, 1.5])
+    torques = np.array([[0.0, 0.0, 0.0], [1.5, -0.5, 0.0], [0.0, 2.0, -1.0], [0.0, 0.0, 0.0]])
+    u_of = lambda t: np.array([np.interp(t, times, torques[:, i]) for i in range(3)])  # noqa: E731
+    y0 = np.array([*model.home, 0.2, -0.1, 0.4, 0.0])
+    t_eval = np.linspace(0.0, 2.0, 201)
+    for tt, uu, step in ((np.zeros(1), np.zeros((1, 3)), np.inf), (times, torques, 0.4)):
+        t, Y, code, _, _, _ = _core.simulate_motion(energy.packed(model), body(model), y0, 2.0, t_eval, 1e-10, 1e-12,
+                                                    step, 10**6, 1e-9, tt, uu)
+        f = scalar_rhs(model, (lambda t: np.zeros(3)) if len(tt) == 1 else u_of)
+        ref = solve_ivp(f, (0.0, 2.0), y0, method="DOP853", t_eval=t_eval, rtol=1e-10, atol=1e-12, max_step=step)
+        assert code == 0 and np.array_equal(t, ref.t)
+        assert np.max(np.abs(Y - ref.y.T) / np.maximum(1.0, np.abs(ref.y.T))) < 1e-8  # rtol 1e-10 over ~2000 steps
+    # a terminal event: the shortest spring falls to halfway between its start and its least length
+    y0 = np.array([*model.home, 0.5, -0.4, 1.0, 0.0])
+    free = solve_ivp(scalar_rhs(model, lambda t: np.zeros(3)), (0.0, 2.0), y0, method="DOP853", t_eval=t_eval,
+                     rtol=1e-10, atol=1e-12)
+    shortest = np.min(model.lengths(free.y[:3].T), axis=1)
+    floor = 0.5 * (shortest[0] + shortest.min())
+    t, Y, code, t_stop, event, _ = _core.simulate_motion(energy.packed(model), body(model), y0, 2.0, t_eval, 1e-10,
+                                                         1e-12, np.inf, 10**6, floor, np.zeros(1), np.zeros((1, 3)))
+
+    def short(t, y):
+        return float(np.min(model.lengths(y[:3]))) - floor
+
+    short.terminal = True
+    ref = solve_ivp(scalar_rhs(model, lambda t: np.zeros(3)), (0.0, 2.0), y0, method="DOP853", t_eval=t_eval,
+                    rtol=1e-10, atol=1e-12, events=short)
+    assert ref.status == 1 and code == 1 and event == 0
+    assert abs(t_stop - ref.t_events[0][0]) < 1e-9 and len(t) == len(ref.t)

@@ -9,6 +9,7 @@ import random
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 import mechsyn
@@ -313,9 +314,23 @@ def test_zero_platform_inertia_is_refused_by_the_dynamics(rpr_text, tmp_path):
 
 
 def test_undefined_state_is_reported_not_integrated_forever():
-    from mechsyn.dynamics.simulate import UndefinedState, budgeted
+    """An infinite or NaN state stops the core's integrator at once (status UNDEFINED, with its time), and a run
+    that needs more evaluations than its budget stops with BUDGET: both become located messages."""
+    from mechsyn import _core
+    from mechsyn.dynamics.equations import body
+    from mechsyn.dynamics.simulate import BUDGET, UNDEFINED, failure_message
+    from mechsyn.model.spring_rpr import SpringRPRModel
+    from mechsyn.statics.energy import packed
 
-    f = budgeted(lambda t, y: y)
-    assert f(0.0, [1.0, 2.0]) == [1.0, 2.0]
-    with pytest.raises(UndefinedState):
-        f(0.5, [1.0, float("nan")])
+    model = SpringRPRModel.from_spec(mechsyn.load_spec(RPR))
+    args = (packed(model), body(model))
+    y0 = np.array([*model.home, 0.0, float("nan"), 0.0, 0.0])
+    t, Y, code, t_stop, _, n = _core.simulate_motion(*args, y0, 1.0, np.linspace(0, 1, 11), 1e-10, 1e-12, np.inf,
+                                                     1000, 1e-9, np.zeros(1), np.zeros((1, 3)))
+    assert code == UNDEFINED and t_stop == 0.0 and n == 1 and len(t) == 0
+    assert "undefined" in failure_message(code, t_stop, 1.0)
+    y0[4] = 0.3
+    t, Y, code, t_stop, _, n = _core.simulate_motion(*args, y0, 1.0, np.linspace(0, 1, 11), 1e-10, 1e-12, np.inf,
+                                                     50, 1e-9, np.zeros(1), np.zeros((1, 3)))
+    assert code == BUDGET and n == 51 and 0.0 < t_stop < 1.0
+    assert "budget of 400,000" in failure_message(code, t_stop, 1.0)

@@ -7,9 +7,12 @@
 // y'' = F_y / m - s_x phi'', F = Q - C, C = -m phi'^2 (s_x, s_y, 0). Derivation: docs/theory/dynamics.md.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "potential.hpp"
 
@@ -72,6 +75,65 @@ inline Motion motion(const Springs& m, const Body& b, const double q[3], const d
     forces(m, b, q, qd, u, F, out.power);
     solve_mass(b, std::cos(q[2]), std::sin(q[2]), F, out.qdd);
     return out;
+}
+
+// Classical Runge-Kutta (RK4) over one multiple-shooting segment from state x = (q, q') (6), `sub` steps of
+// h / sub, the torque at base joint `leg` ramping linearly from ua to ub over the segment (the others zero).
+inline void rk4_segment(const Springs& m, const Body& b, double x[6], int leg, double ua, double ub, double h, int sub) {
+    const double dt = h / sub;
+    double u[3] = {0.0, 0.0, 0.0};
+    auto f = [&](double s, const double* q, const double* v, double* dq, double* dv) {
+        u[leg] = ua + (ub - ua) * s;
+        const Motion M = motion(m, b, q, v, u);
+        for (int a = 0; a < 3; ++a) dq[a] = v[a], dv[a] = M.qdd[a];
+    };
+    double* q = x;
+    double* v = x + 3;
+    for (int k = 0; k < sub; ++k) {
+        const double s0 = static_cast<double>(k) / sub, s1 = static_cast<double>(k + 1) / sub, sm = (s0 + s1) / 2;
+        double k1q[3], k1v[3], k2q[3], k2v[3], k3q[3], k3v[3], k4q[3], k4v[3], tq[3], tv[3];
+        f(s0, q, v, k1q, k1v);
+        for (int a = 0; a < 3; ++a) tq[a] = q[a] + dt / 2 * k1q[a], tv[a] = v[a] + dt / 2 * k1v[a];
+        f(sm, tq, tv, k2q, k2v);
+        for (int a = 0; a < 3; ++a) tq[a] = q[a] + dt / 2 * k2q[a], tv[a] = v[a] + dt / 2 * k2v[a];
+        f(sm, tq, tv, k3q, k3v);
+        for (int a = 0; a < 3; ++a) tq[a] = q[a] + dt * k3q[a], tv[a] = v[a] + dt * k3v[a];
+        f(s1, tq, tv, k4q, k4v);
+        for (int a = 0; a < 3; ++a) {
+            q[a] = q[a] + dt / 6 * (k1q[a] + 2 * k2q[a] + 2 * k3q[a] + k4q[a]);
+            v[a] = v[a] + dt / 6 * (k1v[a] + 2 * k2v[a] + 2 * k3v[a] + k4v[a]);
+        }
+    }
+}
+
+// Torques at A1..A3 over time: constant, or a table (times, torques) linearly interpolated and held constant
+// outside its span (as numpy.interp).
+struct TorqueProfile {
+    std::vector<double> times, values;  // values row-major (m, 3)
+    void at(double t, double u[3]) const {
+        const std::size_t m = times.size();
+        if (m == 1 || t <= times[0]) {
+            for (int a = 0; a < 3; ++a) u[a] = values[a];
+            return;
+        }
+        if (t >= times[m - 1]) {
+            for (int a = 0; a < 3; ++a) u[a] = values[3 * (m - 1) + a];
+            return;
+        }
+        const std::size_t j = static_cast<std::size_t>(std::upper_bound(times.begin(), times.end(), t) - times.begin()) - 1;
+        for (int a = 0; a < 3; ++a) {
+            const double slope = (values[3 * (j + 1) + a] - values[3 * j + a]) / (times[j + 1] - times[j]);
+            u[a] = slope * (t - times[j]) + values[3 * j + a];
+        }
+    }
+};
+
+// The shortest spring length at pose q (m)
+inline double shortest_spring(const Springs& m, const double q[3]) {
+    const double c = std::cos(q[2]), s = std::sin(q[2]);
+    double l = std::numeric_limits<double>::infinity();
+    for (int i = 0; i < 3; ++i) l = std::min(l, spring_geometry(m.s[i], q[0], q[1], c, s).l);
+    return l;
 }
 
 struct SingularDecoupling : std::runtime_error {

@@ -6,8 +6,10 @@
 #include <nanobind/stl/vector.h>
 #include <nanobind/stl/tuple.h>
 
+#include <algorithm>
 #include <cstdint>
 #include <initializer_list>
+#include <thread>
 #include <stdexcept>
 #include <string>
 #include <tuple>
@@ -15,6 +17,7 @@
 
 #include "certify.hpp"
 #include "dynamics.hpp"
+#include "ode.hpp"
 #include "potential.hpp"
 #include "statics.hpp"
 
@@ -40,6 +43,25 @@ Out<T> new_array(std::initializer_list<std::size_t> shape, T** data) {
     nb::capsule owner(buf, [](void* p) noexcept { delete[] static_cast<T*>(p); });
     *data = buf;
     return Out<T>(buf, shape.size(), shape.begin(), owner);
+}
+
+// fn(j) for j in [0, n), split over the machine's cores (at most 8 threads; one for small n). Every j is
+// independent and written to its own output, so the results do not depend on the split.
+template <class F>
+void parallel_for(std::size_t n, F fn, std::size_t min_per_thread = 64) {
+    const std::size_t hw = std::max(1u, std::thread::hardware_concurrency());
+    const std::size_t threads = std::min<std::size_t>({hw, 8, std::max<std::size_t>(1, n / min_per_thread)});
+    if (threads <= 1) {
+        for (std::size_t j = 0; j < n; ++j) fn(j);
+        return;
+    }
+    std::vector<std::thread> pool;
+    const std::size_t chunk = (n + threads - 1) / threads;
+    for (std::size_t t = 0; t < threads; ++t)
+        pool.emplace_back([&, t] {
+            for (std::size_t j = t * chunk; j < std::min(n, (t + 1) * chunk); ++j) fn(j);
+        });
+    for (auto& th : pool) th.join();
 }
 
 void expect(bool ok, const std::string& what) {
@@ -174,6 +196,30 @@ auto newton(const In& model, const In& q0, double R, double a0x, double a0y, int
     return std::make_tuple(aq, ad);
 }
 
+Out<double> damped_newton(const In& model, const In& q0, int leg, double tau, int iterations, double max_t) {
+    const Springs m = springs_of(model);
+    const std::size_t n = poses_of(q0, "q");
+    expect(leg >= 0 && leg < 3 && iterations >= 0 && max_t > 0, "leg: 0, 1 or 2; iterations >= 0; max_t > 0");
+    double* q;
+    auto aq = new_array<double>({n, 3}, &q);
+    std::copy(q0.data(), q0.data() + 3 * n, q);
+    nb::gil_scoped_release release;
+    mechsyn::damped_newton(m, leg, tau, q, n, iterations, max_t);
+    return aq;
+}
+
+// The torque branch's corrector from y_pred (4,) along the tangent t (4,): (y (4,), iterations or -1).
+auto torque_correct(const In& model, int leg, const In& y_pred, const In& t, const In& S, const In& fscale) {
+    const Springs m = springs_of(model);
+    expect(leg >= 0 && leg < 3, "leg: 0, 1 or 2");
+    expect(y_pred.size() == 4 && t.size() == 4 && S.size() == 4 && fscale.size() == 3, "y_pred, t, S: (4,); fscale: (3,)");
+    double* y;
+    auto ay = new_array<double>({4}, &y);
+    std::copy(y_pred.data(), y_pred.data() + 4, y);
+    const int its = mechsyn::torque_correct(m, leg, y, y_pred.data(), t.data(), S.data(), fscale.data());
+    return std::make_tuple(ay, its);
+}
+
 auto polish(const In& model, const In& q0, int steps) {
     const Springs m = springs_of(model);
     const std::size_t n = poses_of(q0, "q");
@@ -259,11 +305,11 @@ auto examine(const In& model, double a0x, double a0y, double R, const In& lo, co
     auto ah = new_array<double>({n, 3}, &chi);
     {
         nb::gil_scoped_release release;
-        for (std::size_t j = 0; j < n; ++j) {
+        parallel_for(n, [&](std::size_t j) {
             const auto e = mechsyn::examine(m, a0x, a0y, R, boxes[j], polar.data()[j] != 0, roots.data(), roots.size());
             decided[j] = e.decided, one[j] = e.one;
             for (int a = 0; a < 3; ++a) clo[3 * j + a] = e.hull.lo[a], chi[3 * j + a] = e.hull.hi[a];
-        }
+        }, 256);
     }
     return std::make_tuple(ad, ao, al, ah);
 }
@@ -426,6 +472,23 @@ auto motion(const In& model, const In& body, const In& q, const In& qd, const In
     return std::make_tuple(aq, ap);
 }
 
+// RK4 over one segment for each of n states X (n, 6) under torque ramps ua -> ub (n,) at base joint leg.
+Out<double> rk4_segments(const In& model, const In& body, const In& X, const In& ua, const In& ub, int leg, double h,
+                         int sub) {
+    const Springs m = springs_of(model);
+    const mechsyn::Body b = body_of(body);
+    expect(X.ndim() == 2 && X.shape(1) == 6, "X: an (n, 6) array of states");
+    const std::size_t n = X.shape(0);
+    expect(ua.size() == n && ub.size() == n, "ua, ub: (n,) each");
+    expect(leg >= 0 && leg < 3 && sub >= 1, "leg: 0, 1 or 2; sub >= 1");
+    double* out;
+    auto ao = new_array<double>({n, 6}, &out);
+    std::copy(X.data(), X.data() + 6 * n, out);
+    nb::gil_scoped_release release;
+    parallel_for(n, [&](std::size_t j) { mechsyn::rk4_segment(m, b, out + 6 * j, leg, ua.data()[j], ub.data()[j], h, sub); }, 8);
+    return ao;
+}
+
 // The right-hand side of y = (q, q', W) (W the work of damping and actuators) for scipy's integrators.
 struct SimulationRhs {
     Springs m;
@@ -447,6 +510,55 @@ struct ComputedTorqueLaw {
         return {std::vector<double>(u, u + law.p), std::vector<double>(qdd, qdd + 3)};
     }
 };
+
+using OdeOut = std::tuple<Out<double>, Out<double>, int, double, int, long>;
+
+OdeOut ode_out(const mechsyn::OdeResult& r, std::size_t n) {
+    double *t, *y;
+    const std::size_t k = r.t.size();
+    auto at = new_array<double>({k}, &t);
+    auto ay = new_array<double>({k, n}, &y);
+    std::copy(r.t.begin(), r.t.end(), t);
+    std::copy(r.y.begin(), r.y.end(), y);
+    return {at, ay, static_cast<int>(r.status), r.t_stop, r.event, r.evaluations};
+}
+
+std::vector<double> samples_of(const In& t_eval, double t_end) {
+    expect(t_eval.ndim() == 1, "t_eval: (k,)");
+    std::vector<double> v(t_eval.data(), t_eval.data() + t_eval.size());
+    for (std::size_t i = 0; i < v.size(); ++i)
+        expect(v[i] >= 0.0 && v[i] <= t_end && (i == 0 || v[i] > v[i - 1]), "t_eval: increasing, within [0, t_end]");
+    return v;
+}
+
+// Free or actuated motion from y0 = (q, q', W) (7,) over [0, t_end] (DOP853 in the core), sampled at t_eval;
+// stops when a spring is shorter than `floor`. Torques: the table (times (m,), torques (m, 3)).
+OdeOut simulate_motion(const In& model, const In& body, const In& y0, double t_end, const In& t_eval, double rtol,
+                       double atol, double max_step, long max_evaluations, double floor, const In& times,
+                       const In& torques) {
+    const Springs m = springs_of(model);
+    const mechsyn::Body b = body_of(body);
+    expect(y0.size() == 7 && t_end > 0, "y0: (7,); t_end > 0");
+    expect(times.ndim() == 1 && times.size() >= 1 && torques.size() == 3 * times.size(), "times (m,), torques (m, 3)");
+    const mechsyn::TorqueProfile prof{std::vector<double>(times.data(), times.data() + times.size()),
+                                      std::vector<double>(torques.data(), torques.data() + torques.size())};
+    const std::vector<double> te = samples_of(t_eval, t_end);
+    const mechsyn::OdeOptions opt{rtol, atol, max_step, max_evaluations};
+    mechsyn::OdeResult r;
+    {
+        nb::gil_scoped_release release;
+        auto f = [&](double t, const double* y, double* dy) {
+            double u[3];
+            prof.at(t, u);
+            const mechsyn::Motion M = mechsyn::motion(m, b, y, y + 3, u);
+            for (int a = 0; a < 3; ++a) dy[a] = y[3 + a], dy[3 + a] = M.qdd[a];
+            dy[6] = M.power;
+        };
+        auto g = [&](const double* y, double* out) { out[0] = mechsyn::shortest_spring(m, y) - floor; };
+        r = mechsyn::dop853(f, g, 1, 7, 0.0, t_end, y0.data(), te, opt);
+    }
+    return ode_out(r, 7);
+}
 
 ComputedTorqueLaw make_law(const In& model, const In& body, const std::string& kind, const std::vector<int>& legs,
                            const std::vector<double>& y0, const std::vector<double>& dy, const std::vector<bool>& angular,
@@ -471,6 +583,35 @@ ComputedTorqueLaw make_law(const In& model, const In& body, const std::string& k
     return ComputedTorqueLaw{L};
 }
 
+// The closed loop of a computed-torque law from y0 = (q, q') (6,) over [0, t_end], sampled at t_eval; stops
+// when a spring is shorter than `floor` (event 0) or the platform leaves the disk of radius `reach` about a0
+// (event 1), or where the decoupling matrix is singular (status -4).
+OdeOut control_motion(const ComputedTorqueLaw& law, const In& y0, double t_end, const In& t_eval, double rtol,
+                      double atol, long max_evaluations, double floor, double reach, double a0x, double a0y) {
+    expect(y0.size() == 6 && t_end > 0, "y0: (6,); t_end > 0");
+    const std::vector<double> te = samples_of(t_eval, t_end);
+    const mechsyn::OdeOptions opt{rtol, atol, std::numeric_limits<double>::infinity(), max_evaluations};
+    mechsyn::OdeResult r;
+    {
+        nb::gil_scoped_release release;
+        auto f = [&](double t, const double* y, double* dy) {
+            double u[3], qdd[3];
+            try {
+                law.law(t, y, y + 3, u, qdd);
+            } catch (const mechsyn::SingularDecoupling&) {
+                throw mechsyn::OdeStop{mechsyn::OdeStatus::singular, t};
+            }
+            for (int a = 0; a < 3; ++a) dy[a] = y[3 + a], dy[3 + a] = qdd[a];
+        };
+        auto g = [&](const double* y, double* out) {
+            out[0] = mechsyn::shortest_spring(law.law.m, y) - floor;
+            out[1] = reach - std::hypot(y[0] - a0x, y[1] - a0y);
+        };
+        r = mechsyn::dop853(f, g, 2, 6, 0.0, t_end, y0.data(), te, opt);
+    }
+    return ode_out(r, 6);
+}
+
 }  // namespace
 
 NB_MODULE(_core, mod) {
@@ -486,6 +627,10 @@ NB_MODULE(_core, mod) {
             "(theta (n,), grad (n, 3), hess (n, 3, 3)) of a leg's absolute angle atan2(d_y, d_x) at poses q (n, 3)");
     mod.def("newton", &newton, "model"_a, "q0"_a, "R"_a, "a0x"_a, "a0y"_a, "maxit"_a, "tol"_a,
             "Newton multistart on grad V = 0: (q (n, 3), done (n,))");
+    mod.def("damped_newton", &damped_newton, "model"_a, "q"_a, "leg"_a, "tau"_a, "iterations"_a, "max_t"_a,
+            "damped Newton under a torque tau at base joint leg: q (n, 3)");
+    mod.def("torque_correct", &torque_correct, "model"_a, "leg"_a, "y_pred"_a, "t"_a, "S"_a, "fscale"_a,
+            "pseudo-arclength corrector of a torque branch: (y (4,), iterations, -1 when it failed)");
     mod.def("polish", &polish, "model"_a, "q"_a, "steps"_a, "guarded Newton polish: (q (n, 3), max |grad V| (n,))");
     mod.def("extended_polish", &extended_polish, "model"_a, "q"_a, "steps"_a, "Newton in long double: q (n, 3)");
     mod.def("collapse_system", &collapse_system, "model"_a, "legs"_a, "v"_a,
@@ -503,6 +648,8 @@ NB_MODULE(_core, mod) {
             "on the collapse curves: (moment about B_leg (n,), force of the other springs (n, 2), d moment/dphi (n,))");
     mod.def("motion", &motion, "model"_a, "body"_a, "q"_a, "qd"_a, "u"_a,
             "equations of motion: (q'' (n, 3), power of damping and actuators (n,)) under base-joint torques u (n, 3)");
+    mod.def("rk4_segments", &rk4_segments, "model"_a, "body"_a, "X"_a, "ua"_a, "ub"_a, "leg"_a, "h"_a, "sub"_a,
+            "classical RK4 over one segment of h s in sub steps, per state, under a torque ramp at one base joint");
     nb::class_<SimulationRhs>(mod, "SimulationRhs", "f(y, u) -> dy/dt of y = (q, q', W) under torques u (N m)")
         .def("__init__", [](SimulationRhs* self, const In& model, const In& body) {
             new (self) SimulationRhs{springs_of(model), body_of(body)};
@@ -514,6 +661,12 @@ NB_MODULE(_core, mod) {
         .def("__call__", &ComputedTorqueLaw::operator(), "t"_a, "q"_a, "qd"_a);
     mod.def("computed_torque_law", &make_law, "model"_a, "body"_a, "kind"_a, "legs"_a, "y0"_a, "dy"_a, "angular"_a,
             "duration"_a, "kp"_a, "kd"_a, "the computed-torque law along a quintic from y0 to y0 + dy");
+    mod.def("simulate_motion", &simulate_motion, "model"_a, "body"_a, "y0"_a, "t_end"_a, "t_eval"_a, "rtol"_a, "atol"_a,
+            "max_step"_a, "max_evaluations"_a, "floor"_a, "times"_a, "torques"_a,
+            "DOP853 of the platform's motion: (t, y, status, t_stop, event, evaluations)");
+    mod.def("control_motion", &control_motion, "law"_a, "y0"_a, "t_end"_a, "t_eval"_a, "rtol"_a, "atol"_a,
+            "max_evaluations"_a, "floor"_a, "reach"_a, "a0x"_a, "a0y"_a,
+            "DOP853 of the closed loop: (t, y, status, t_stop, event, evaluations)");
     mod.def("collapse_newton", &collapse_newton, "model"_a, "legs"_a, "v0"_a, "maxit"_a, "tol"_a,
             "Newton in collapse coordinates (rho, psi, phi): (v (n, 3), done (n,))");
 }

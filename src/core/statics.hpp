@@ -8,6 +8,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <limits>
+#include <utility>
 
 #include "potential.hpp"
 
@@ -62,6 +63,103 @@ inline void newton_multistart(const Springs& m, const double* q0, std::size_t n,
             if (!(finite && dx * dx + dy * dy <= far)) break;
         }
     }
+}
+
+// Damped Newton on grad V = 0 of the springs and a torque tau (N m) at base joint `leg`, from the poses q (n, 3),
+// in place, for `iterations` steps: each the Newton step -H^-1 grad V (none where H is singular or a value is not
+// finite), scaled down to at most max_t in t and 0.5 rad in phi (the torque branches' multistart).
+inline void damped_newton(const Springs& m, int leg, double tau, double* q, std::size_t n, int iterations,
+                          double max_t) {
+    Elements el{&m};
+    el.torque_leg = leg;
+    el.tau = tau;
+    for (std::size_t j = 0; j < n; ++j) {
+        double* x = q + 3 * j;
+        for (int it = 0; it < iterations; ++it) {
+            const Derivatives<double> D = derivatives(el, x[0], x[1], x[2]);
+            bool finite = true;
+            for (double v : D.g) finite = finite && std::isfinite(v);
+            for (double v : D.h) finite = finite && std::isfinite(v);
+            if (!finite) continue;
+            double s[3];
+            const double det = solve_sym3(D.h, D.g, s);
+            if (!(std::isfinite(det) && std::fabs(det) > 1e-300)) continue;
+            const double size = std::max(std::max(std::fabs(s[0]), std::fabs(s[1])) / max_t, std::fabs(s[2]) / 0.5);
+            const double f = std::max(1.0, size);
+            for (int a = 0; a < 3; ++a) x[a] -= s[a] / f;
+        }
+    }
+}
+
+// Solve the 4 x 4 system A x = b (row-major) by Gaussian elimination with partial pivoting (as LAPACK gesv);
+// false where a pivot is exactly zero or not finite.
+inline bool solve4(double A[16], double b[4], double x[4]) {
+    int perm[4] = {0, 1, 2, 3};
+    for (int c = 0; c < 4; ++c) {
+        int piv = c;
+        for (int r = c + 1; r < 4; ++r)
+            if (std::fabs(A[4 * perm[r] + c]) > std::fabs(A[4 * perm[piv] + c])) piv = r;
+        std::swap(perm[c], perm[piv]);
+        const double d = A[4 * perm[c] + c];
+        if (d == 0.0 || !std::isfinite(d)) return false;
+        for (int r = c + 1; r < 4; ++r) {
+            const double f = A[4 * perm[r] + c] / d;
+            for (int k = c; k < 4; ++k) A[4 * perm[r] + k] -= f * A[4 * perm[c] + k];
+            b[perm[r]] -= f * b[perm[c]];
+        }
+    }
+    for (int c = 3; c >= 0; --c) {
+        double v = b[perm[c]];
+        for (int k = c + 1; k < 4; ++k) v -= A[4 * perm[c] + k] * x[k];
+        x[c] = v / A[4 * perm[c] + c];
+    }
+    return true;
+}
+
+// The pseudo-arclength corrector of a torque branch: Newton on (F(y) = 0, t . (y - y_pred) / S = 0) with
+// y = (x, y, phi, tau), F = grad (V - tau theta_leg) / fscale, in the scaled coordinates Y = y / S. Returns the
+// iterations used, y in place; -1 where it failed (singular, not finite, or not converged to |F| < 1e-11).
+inline int torque_correct(const Springs& m, int leg, double y[4], const double y_pred[4], const double t[4],
+                          const double S[4], const double fscale[3]) {
+    Elements el{&m};
+    el.torque_leg = leg;
+    auto FJ = [&](const double* yy, double F[3], double J[12]) {
+        el.tau = yy[3];
+        const Derivatives<double> D = derivatives(el, yy[0], yy[1], yy[2]);
+        const SpringGeometry<double> G = spring_geometry(m.s[leg], yy[0], yy[1], std::cos(yy[2]), std::sin(yy[2]));
+        double theta, gt[3], ht[6];
+        leg_angle_terms(G, theta, gt, ht);
+        static const int full[9] = {0, 1, 2, 1, 3, 4, 2, 4, 5};
+        for (int a = 0; a < 3; ++a) {
+            F[a] = D.g[a] / fscale[a];
+            for (int b = 0; b < 3; ++b) J[4 * a + b] = D.h[full[3 * a + b]] * S[b] / fscale[a];
+            J[4 * a + 3] = -gt[a] * S[3] / fscale[a];
+        }
+    };
+    for (int it = 0; it < 12; ++it) {
+        double F[3], J[12];
+        FJ(y, F, J);
+        double A[16], r[4], dY[4];
+        for (int a = 0; a < 3; ++a) {
+            for (int b = 0; b < 4; ++b) A[4 * a + b] = J[4 * a + b];
+            r[a] = -F[a];
+        }
+        double tr = 0.0;
+        for (int b = 0; b < 4; ++b) A[12 + b] = t[b], tr += t[b] * ((y[b] - y_pred[b]) / S[b]);
+        r[3] = -tr;
+        if (!solve4(A, r, dY)) return -1;
+        double big = 0.0;
+        for (int b = 0; b < 4; ++b) {
+            y[b] += dY[b] * S[b];
+            if (!std::isfinite(y[b])) return -1;
+            big = std::max(big, std::fabs(dY[b]));
+        }
+        if (big < 1e-13) return it;
+    }
+    double F[3], J[12];
+    FJ(y, F, J);
+    const double Fmax = std::max(std::max(std::fabs(F[0]), std::fabs(F[1])), std::fabs(F[2]));
+    return Fmax < 1e-11 ? 12 : -1;
 }
 
 // max |grad V| of one evaluation (inf where not finite)

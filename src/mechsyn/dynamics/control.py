@@ -26,8 +26,8 @@ import numpy as np
 
 from mechsyn import _core
 from mechsyn.dynamics.equations import com_offset, input_matrix, mass_matrix
-from mechsyn.dynamics.simulate import (BudgetExceeded, UndefinedState, budget_message, budgeted, check_inertia,
-                                      collapse_event, tolerances, undefined_message)
+from mechsyn.dynamics.simulate import (BUDGET, EVENT, MAX_EVALUATIONS, SINGULAR, TOO_SMALL_STEP, UNDEFINED,
+                                      budget_message, check_inertia, collapse_floor, tolerances, undefined_message)
 from mechsyn.errors import AnalysisError
 from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.spec.models import Spec
@@ -122,10 +122,11 @@ def computed_torque(model: SpringRPRModel, kind: str, legs: list[int], y0: np.nd
 
     def f(t, q, qd):
         try:
-            return law(t, q, qd)
+            return law(t, np.ascontiguousarray(q, float), np.ascontiguousarray(qd, float))
         except _core.SingularDecoupling:
             raise _Singular(t) from None
 
+    f.core = law  # the law itself, for the core's integrator
     return f
 
 
@@ -135,8 +136,6 @@ def control(spec: Spec, q_from, q_to, actuators: list[int], duration: float, set
             progress=None) -> ControlResult:
     """Computed-torque transfer from pose q_from to q_to with the actuators `actuators` (0-based);
     `progress(fraction)` is called with the simulated fraction of the time span."""
-    from scipy.integrate import solve_ivp
-
     model = SpringRPRModel.from_spec(spec)
     check_inertia(model)
     rtol, atol = tolerances(spec, rtol, atol)
@@ -166,42 +165,32 @@ def control(spec: Spec, q_from, q_to, actuators: list[int], duration: float, set
     law = computed_torque(model, kind, legs, y0, y1, angular, duration, kp, kd)
     a0 = model.base.mean(axis=0)
     reach = float(np.max(np.linalg.norm(model.base - a0, axis=1)) + np.max(model.free_length)) * 3
-
-    def rhs(t, y):
-        if progress is not None:
-            progress(t / T)
-        _, qdd = law(t, y[:3], y[3:])
-        return [y[3], y[4], y[5], *qdd]
-
-    def diverged(t, y):
-        return reach - float(np.hypot(*(y[:2] - a0)))
-
-    diverged.terminal = True
     T = duration + settle
     t_eval = np.linspace(0.0, T, samples)
+    t, Y, code, t_stop, event, _ = _core.control_motion(
+        law.core, np.concatenate([q0, zero]), float(T), t_eval, float(rtol), float(atol), MAX_EVALUATIONS,
+        collapse_floor(model), reach, float(a0[0]), float(a0[1]))
+    if progress is not None:
+        progress(1.0)
+    if code == SINGULAR:
+        raise AnalysisError(f"the decoupling matrix of outputs {kind!r} became singular at t = {t_stop:.6g} s: "
+                            "these actuators cannot steer these outputs there")
+    if code == UNDEFINED:
+        raise AnalysisError(undefined_message(t_stop))
+    if code == BUDGET:
+        raise AnalysisError(budget_message(t_stop, T))
     status = "completed"
-    try:
-        sol = solve_ivp(budgeted(rhs), (0.0, T), np.concatenate([q0, zero]), method="DOP853", t_eval=t_eval,
-                        rtol=rtol, atol=atol, events=[collapse_event(model), diverged])
-    except BudgetExceeded as exc:
-        raise AnalysisError(budget_message(exc.args[0], T)) from None
-    except UndefinedState as exc:
-        raise AnalysisError(undefined_message(exc.args[0])) from None
-    except _Singular as exc:
-        raise AnalysisError(f"the decoupling matrix of outputs {kind!r} became singular at t = {exc.args[0]:.6g} s: "
-                            "these actuators cannot steer these outputs there") from None
-    if sol.status < 0:
-        if len(sol.t) < 2:
-            raise AnalysisError(f"integration failed at the start: {sol.message}")
-        status = (f"integration failed after t = {sol.t[-1]:.6g} s ({sol.message}): the uncontrolled dynamics "
-                  "ran away; the state reached by then is reported")
-    elif sol.status == 1:
-        which = "a spring collapsed" if len(sol.t_events[0]) else "the platform diverged"
-        t_stop = (sol.t_events[0] if len(sol.t_events[0]) else sol.t_events[1])[0]
+    if code == TOO_SMALL_STEP:
+        if len(t) < 2:
+            raise AnalysisError("integration failed at the start: the step size fell below the resolution of the time")
+        status = (f"integration failed after t = {t[-1]:.6g} s (the step size fell below the resolution of the time): "
+                  "the uncontrolled dynamics ran away; the state reached by then is reported")
+    elif code == EVENT:
+        which = "a spring collapsed" if event == 0 else "the platform diverged"
         status = f"stopped at t = {t_stop:.6g} s: {which}"
-    q, qd = sol.y[:3].T, sol.y[3:].T
-    u = np.zeros((len(sol.t), 3))
-    for n, (tn, qn, qdn) in enumerate(zip(sol.t, q, qd)):
+    q, qd = Y[:, :3], Y[:, 3:]
+    u = np.zeros((len(t), 3))
+    for n, (tn, qn, qdn) in enumerate(zip(t, q, qd)):
         u[n, legs] = law(tn, qn, qdn)[0]
     end = q[-1]
     err = {"position": float(np.linalg.norm(model.com_world(end) - model.com_world(q1))),
@@ -209,12 +198,12 @@ def control(spec: Spec, q_from, q_to, actuators: list[int], duration: float, set
            "origin": float(np.linalg.norm(end[:2] - q1[:2]))}
     return ControlResult(
         mechanism=spec.name, actuators=[f"A{i + 1}" for i in legs], outputs=kind, start=q0.tolist(),
-        target=q1.tolist(), t=sol.t.tolist(), q=q.tolist(), qdot=qd.tolist(), u=u.tolist(), final_error=err,
+        target=q1.tolist(), t=t.tolist(), q=q.tolist(), qdot=qd.tolist(), u=u.tolist(), final_error=err,
         peak_torques=np.max(np.abs(u), axis=0).tolist(), table=summary_table(model, q0, q1, end),
         controllability=controllability_table or [], status=status,
         settings={"duration": duration, "settle": settle, "bandwidth": omega, "kp": kp, "kd": kd, "rtol": rtol,
                   "atol": atol, "method": "DOP853"},
-        warnings=squeeze_warnings(model, sol.t, q),
+        warnings=squeeze_warnings(model, t, q),
     )
 
 

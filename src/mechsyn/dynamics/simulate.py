@@ -1,4 +1,4 @@
-"""Free or actuated motion of the spring 3-RPR platform (scipy solve_ivp).
+"""Free or actuated motion of the spring 3-RPR platform (DOP853 in the compiled core).
 
 The state is (q, q', W) with W' = q'^T (Q_damping + H u) the work of damping and actuators, so
 the energy balance E(t) - E(0) - W(t) = 0 can be checked at every sample; for undamped free motion
@@ -8,17 +8,17 @@ collapses to zero length.
 
 from __future__ import annotations
 
-import math
 
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from mechsyn.dynamics.equations import simulation_rhs, total_energy
+from mechsyn import _core
+from mechsyn.dynamics.equations import body, total_energy
 from mechsyn.errors import AnalysisError
 from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.spec.models import Spec
-from mechsyn.statics.energy import terms
+from mechsyn.statics.energy import packed, terms
 
 DEFAULT_RTOL, DEFAULT_ATOL = 1e-10, 1e-12
 
@@ -45,14 +45,18 @@ def tolerances(spec: Spec, rtol: float | None, atol: float | None) -> tuple[floa
     return r, a
 
 
-def collapse_event(model: SpringRPRModel):
-    floor = 1e-9 * float(np.min(model.free_length))
+def collapse_floor(model: SpringRPRModel) -> float:
+    """The spring length (m) at which an integration stops: a spring has collapsed (1e-9 of the shortest free
+    length)."""
+    return 1e-9 * float(np.min(model.free_length))
 
-    def event(t, y):
-        return float(np.min(terms(model, y[:3]).l)) - floor
 
-    event.terminal = True
-    return event
+def torque_table(torques=(0.0, 0.0, 0.0), profile: tuple[np.ndarray, np.ndarray] | None = None):
+    """(times (m,), torques (m, 3)) as the core takes them: one row for constant torques."""
+    if profile is None:
+        return np.zeros(1), np.ascontiguousarray(np.asarray(torques, float).reshape(1, 3))
+    torque_function(torques, profile)  # validates
+    return (np.ascontiguousarray(profile[0], float), np.ascontiguousarray(profile[1], float))
 
 
 def torque_function(torques=(0.0, 0.0, 0.0), profile: tuple[np.ndarray, np.ndarray] | None = None):
@@ -71,30 +75,21 @@ def torque_function(torques=(0.0, 0.0, 0.0), profile: tuple[np.ndarray, np.ndarr
 
 MAX_EVALUATIONS = 400_000  # right-hand-side evaluations of one integration (about 10 s of work)
 
-
-class BudgetExceeded(Exception):
-    """The integrator used up its evaluation budget at time args[0] (s)."""
-
-
-def budgeted(rhs, limit: int | None = None):
-    """`rhs` that raises BudgetExceeded(t) on its `limit`-th evaluation (default MAX_EVALUATIONS)."""
-    limit = MAX_EVALUATIONS if limit is None else limit
-    count = [0]
-
-    def f(t, y):
-        count[0] += 1
-        if count[0] > limit:
-            raise BudgetExceeded(t)
-        total = math.fsum(y) if len(y) < 16 else float(np.sum(y))
-        if not math.isfinite(total):  # the state became undefined: no step size can fix that
-            raise UndefinedState(t)
-        return rhs(t, y)
-
-    return f
+# the integrator's status codes (src/core/ode.hpp)
+COMPLETED, EVENT, TOO_SMALL_STEP, BUDGET, UNDEFINED, SINGULAR = 0, 1, -1, -2, -3, -4
 
 
-class UndefinedState(Exception):
-    """The integrated state became infinite or NaN at time args[0] (s)."""
+def failure_message(status: int, t_stop: float, duration: float) -> str | None:
+    """The AnalysisError text of an integration that could not go on (None when it completed or an event
+    stopped it)."""
+    if status == BUDGET:
+        return budget_message(t_stop, duration)
+    if status == UNDEFINED:
+        return undefined_message(t_stop)
+    if status == TOO_SMALL_STEP:
+        return (f"integration failed at t = {t_stop:.6g} s: the step size fell below the resolution of the time "
+                "(the motion is singular there)")
+    return None
 
 
 def undefined_message(t: float) -> str:
@@ -124,8 +119,6 @@ def simulate(spec: Spec, q0, qd0, duration: float, torques=(0.0, 0.0, 0.0), rtol
     (N m): constant `torques`, or a `profile` (see `torque_function`).
 
     `progress(fraction)` is called with the integrated fraction of `duration`."""
-    from scipy.integrate import solve_ivp
-
     model = SpringRPRModel.from_spec(spec)
     check_inertia(model)
     rtol, atol = tolerances(spec, rtol, atol)
@@ -136,31 +129,24 @@ def simulate(spec: Spec, q0, qd0, duration: float, torques=(0.0, 0.0, 0.0), rtol
     if np.min(terms(model, q0).l) <= 0:
         raise AnalysisError("the start pose puts a spring at zero length")
 
-    fast = simulation_rhs(model)
-
-    def rhs(t, y):
-        if progress is not None:
-            progress(t / duration)
-        return fast(y, np.asarray(u_of(t), float))
-
-    rhs = budgeted(rhs)
-
+    times, values = torque_table(torques, profile)
     t_eval = np.linspace(0.0, duration, samples)
     # a profile's corners are not smooth: limit the step to its spacing so none is stepped over
-    max_step = float(np.min(np.diff(profile[0]))) if profile is not None and len(profile[0]) > 1 else np.inf
-    try:
-        sol = solve_ivp(rhs, (0.0, duration), np.concatenate([q0, qd0, [0.0]]), method="DOP853", t_eval=t_eval,
-                        rtol=rtol, atol=atol, events=collapse_event(model), max_step=max_step)
-    except BudgetExceeded as exc:
-        raise AnalysisError(budget_message(exc.args[0], duration)) from None
-    except UndefinedState as exc:
-        raise AnalysisError(undefined_message(exc.args[0])) from None
-    if sol.status < 0:
-        raise AnalysisError(f"integration failed: {sol.message}")
+    max_step = float(np.min(np.diff(times))) if len(times) > 1 else np.inf
+    t, Y, code, t_stop, _, _ = _core.simulate_motion(
+        packed(model), body(model), np.concatenate([q0, qd0, [0.0]]), float(duration), t_eval, float(rtol),
+        float(atol), max_step, MAX_EVALUATIONS, collapse_floor(model), times, values)
+    if progress is not None:
+        progress(1.0)
+    failure = failure_message(code, t_stop, duration)
+    if failure is not None:
+        raise AnalysisError(failure)
     status = "completed"
-    if sol.status == 1:
-        status = f"stopped at t = {sol.t_events[0][0]:.6g} s: a spring collapsed to zero length"
-    q, qd, W = sol.y[:3].T, sol.y[3:6].T, sol.y[6]
+    if code == EVENT:
+        status = f"stopped at t = {t_stop:.6g} s: a spring collapsed to zero length"
+    if len(t) == 0:
+        raise AnalysisError("integration stopped before the first sample")
+    q, qd, W = Y[:, :3], Y[:, 3:6], Y[:, 6]
     E = total_energy(model, q, qd)
     from mechsyn.dynamics.equations import kinetic_energy
 
@@ -169,7 +155,7 @@ def simulate(spec: Spec, q0, qd0, duration: float, torques=(0.0, 0.0, 0.0), rtol
     return SimulationResult(
         mechanism=spec.name,
         start={"pose": q0.tolist(), "velocity": qd0.tolist()},
-        t=sol.t.tolist(), q=q.tolist(), qdot=qd.tolist(), u=np.array([u_of(tk) for tk in sol.t]).tolist(),
+        t=t.tolist(), q=q.tolist(), qdot=qd.tolist(), u=np.array([u_of(tk) for tk in t]).tolist(),
         energy=E.tolist(), energy_drift=drift, energy_scale=scale, status=status,
         settings={"method": "DOP853", "rtol": rtol, "atol": atol, "duration": duration,
                   "torques": "profile" if profile is not None else np.asarray(torques, float).tolist(),

@@ -8,9 +8,9 @@ Method: direct multiple shooting. The unknowns are the states at the S - 1 inner
 the S - 1 inner torque knots; the constraints say that integrating each segment from its start state
 under its torque ramp lands on the next state (6 S equations). Each segment is integrated by classical
 Runge-Kutta (RK4) with a fixed step of at most 0.1 / omega_max (omega_max the highest natural frequency at I and
-J), for all segments and all finite-difference perturbations at once, as one numpy batch: a constraint
-Jacobian costs one short batched integration instead of dozens of sequential ones (why RK4 by hand
-and not solve_ivp: solve_ivp integrates one state at a time). Start guesses come from a batched
+J), for all segments and all finite-difference perturbations at once, as one batch in the core: a
+constraint Jacobian costs one short batched integration instead of dozens of sequential ones (why a fixed-step
+RK4 and not solve_ivp: the finite differences need the same steps for every perturbation). Start guesses come from a batched
 cross-entropy search over random profiles (`_search`); minimum-norm Newton makes one feasible, then a
 feasible descent lowers its effort (`_Shooting.minimise`). The equations of motion are those of
 `mechsyn.dynamics.equations` (the core's equations of motion) with the spec's own damping, the model
@@ -29,9 +29,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mechsyn.dynamics.equations import accelerations, mass_matrix
+from mechsyn import _core
+from mechsyn.dynamics.equations import body, mass_matrix
 from mechsyn.errors import AnalysisError
 from mechsyn.model.spring_rpr import SpringRPRModel
+from mechsyn.statics.energy import packed
 
 SEGMENTS = 24
 SEEDS = 3  # start guesses tried per duration
@@ -74,6 +76,7 @@ class _Shooting:
         self.xT = np.concatenate([qJ, np.zeros(3)])
         self.scale = np.array([ell, ell, 1.0, ell * w_ref, ell * w_ref, w_ref])  # state scale
         self.n = self.S - 1
+        self.packed, self.body = packed(model), body(model)
 
     # unknowns z = (inner states scaled (n, 6) flat, inner torques / U (n,))
     def unpack(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -82,25 +85,10 @@ class _Shooting:
         return X, u
 
     def flow(self, X: np.ndarray, ua: np.ndarray, ub: np.ndarray) -> np.ndarray:
-        """Integrate states X (B, 6) over one segment under the torque ramp ua -> ub (B,)."""
-        q, v = X[:, :3].copy(), X[:, 3:].copy()
-        dt = self.h / self.sub
-        u = np.zeros((len(X), 3))
-
-        def f(s, q, v):
-            u[:, self.leg] = ua + (ub - ua) * s
-            return v, accelerations(self.model, q, v, u)
-
-        for k in range(self.sub):
-            s0, s1 = k / self.sub, (k + 1) / self.sub
-            sm = (s0 + s1) / 2
-            k1q, k1v = f(s0, q, v)
-            k2q, k2v = f(sm, q + dt / 2 * k1q, v + dt / 2 * k1v)
-            k3q, k3v = f(sm, q + dt / 2 * k2q, v + dt / 2 * k2v)
-            k4q, k4v = f(s1, q + dt * k3q, v + dt * k3v)
-            q = q + dt / 6 * (k1q + 2 * k2q + 2 * k3q + k4q)
-            v = v + dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
-        return np.hstack([q, v])
+        """Integrate states X (B, 6) over one segment under the torque ramp ua -> ub (B,) (RK4 in the core)."""
+        c = np.ascontiguousarray
+        return _core.rk4_segments(self.packed, self.body, c(X, float), c(ua, float), c(ub, float), self.leg, self.h,
+                                  self.sub)
 
     def defects(self, z: np.ndarray) -> np.ndarray:
         return self.defects_many(z[None])[0]
@@ -161,7 +149,7 @@ class _Shooting:
                 break
             if J is None or not chord:
                 J = self.jacobian(z)
-            step = np.linalg.lstsq(J, -d, rcond=None)[0]
+            step = _lstsq(J, -d)
             trials = np.array([z + damp * step for damp in (1.0, 0.5, 0.25, 0.125)])
             trials[:, 6 * self.n:] = np.clip(trials[:, 6 * self.n:], -1.0, 1.0)
             D = self.defects_many(trials)
@@ -193,8 +181,8 @@ class _Shooting:
             K = np.block([[G + rho * np.eye(n_z), J.T], [J, np.zeros((m, m))]])
             rhs = np.concatenate([-G @ z, np.zeros(m)])
             try:
-                dz = np.linalg.lstsq(K, rhs, rcond=None)[0][:n_z]
-            except np.linalg.LinAlgError:
+                dz = _lstsq(K, rhs)[:n_z]
+            except (np.linalg.LinAlgError, ValueError):
                 break
             step, better = 1.0, False
             while step > 1e-3:
@@ -212,6 +200,15 @@ class _Shooting:
             if gain < 1e-4 * e0:
                 break
         return z, miss, kept
+
+
+def _lstsq(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The minimum-norm least-squares solution of A x = b by a complete orthogonal factorisation (LAPACK gelsy:
+    QR with column pivoting, several times faster than the SVD of numpy's lstsq on these dense 150-300 row
+    systems, and as exact for the rank it decides at rcond 1e-12)."""
+    from scipy.linalg import lstsq
+
+    return lstsq(A, b, cond=1e-12, lapack_driver="gelsy", check_finite=False)[0]
 
 
 def _search(sh: "_Shooting", w_max: float, rng: np.random.Generator, rounds: int = 4, batch: int = 400,

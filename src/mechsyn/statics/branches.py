@@ -32,7 +32,9 @@ from mechsyn.errors import AnalysisError
 from mechsyn.model.geometry import frozen
 from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.statics import symmetry
-from mechsyn.statics.energy import derivatives, leg_angle, length_derivatives
+from mechsyn import _core
+from mechsyn.statics.energy import derivatives, leg_angle, length_derivatives, packed
+from mechsyn.statics.verify import distinct
 from mechsyn.statics.normalize import frame_of
 
 MAX_POINTS = 4000  # per branch direction
@@ -228,6 +230,13 @@ class Tracer:
         return t
 
     def correct(self, y_pred: np.ndarray, t: np.ndarray) -> tuple[np.ndarray | None, int]:
+        """Newton on (F = 0, t . (y - y_pred) / S = 0) from the predictor: (y, iterations), y None on failure.
+        A torque branch runs it in the core."""
+        if self.par.kind == "torque":
+            c = np.ascontiguousarray
+            y, its = _core.torque_correct(packed(self.model), self.par.index[0], c(y_pred, float), c(t, float), self.S,
+                                          self.fscale)
+            return (None, 12) if its < 0 else (y, its)
         y = y_pred.copy()
         for it in range(12):
             r = np.append(self.F(y), t @ ((y - y_pred) / self.S))
@@ -671,42 +680,17 @@ def _torque_multistart(model: SpringRPRModel, par: Parameter, nominal: list[np.n
     starts0 = np.vstack([grid, *(np.atleast_2d(q) for q in nominal)]) if nominal else grid
     leg = par.index[0]
 
+    mp, starts0 = packed(model), np.ascontiguousarray(starts0, float)
+
     def at(p: float):
-        q = starts0.copy()
+        q = _core.damped_newton(mp, starts0, leg, float(p), 30, 0.25 * ell)
         with np.errstate(all="ignore"):
-            for _ in range(30):
-                _, F, J = derivatives(model, q, torque_leg=leg, torque=p)
-                ok = np.all(np.isfinite(F), axis=1) & np.all(np.isfinite(J), axis=(1, 2))
-                step = np.zeros_like(q)
-                if ok.any():
-                    step[ok] = _solve_each(J[ok], F[ok])
-                size = np.maximum(np.abs(step[:, :2]).max(axis=1) / (0.25 * ell), np.abs(step[:, 2]) / 0.5)
-                q = q - step / np.maximum(1.0, size)[:, None]
             F = derivatives(model, q, torque_leg=leg, torque=p)[1] / np.array([k_ref * ell, k_ref * ell, k_ref * ell**2])
         good = np.all(np.isfinite(F), axis=1) & (np.max(np.abs(F), axis=1) < 1e-10)
         good &= np.min(model.lengths(q), axis=1) >= COLLAPSE * ell
-        roots: list[np.ndarray] = []
-        for x in q[good]:
-            if not any(_qdist_plain(x, y, ell) < 1e-6 for y in roots):
-                roots.append(x)
-        return roots
+        return list(distinct(q[good], np.array([ell, ell, 1.0]), 1e-6))
 
     return at
-
-
-def _solve_each(J: np.ndarray, F: np.ndarray) -> np.ndarray:
-    """J^-1 F per row (singular rows give zeros)."""
-    out = np.zeros_like(F)
-    det = np.linalg.det(J)
-    fine = np.isfinite(det) & (np.abs(det) > 1e-300)
-    if fine.any():
-        out[fine] = np.linalg.solve(J[fine], F[fine][..., None])[..., 0]
-    return out
-
-
-def _qdist_plain(a: np.ndarray, b: np.ndarray, ell: float) -> float:
-    d = np.array([(a[0] - b[0]) / ell, (a[1] - b[1]) / ell, math.remainder(a[2] - b[2], 2 * math.pi)])
-    return float(np.linalg.norm(d))
 
 
 def _complete_sets(spec, par: Parameter, model: SpringRPRModel | None = None, nominal=None):

@@ -7,6 +7,7 @@ length L_i; V = 1/2 sum k_i (l_i - L_i)^2. Derivation: docs/theory/potential.md.
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -39,9 +40,32 @@ def terms(model: SpringRPRModel, q: np.ndarray) -> Terms:
     return Terms(r, d, l, u, l - model.free_length)
 
 
+_PACKED: dict[int, np.ndarray] = {}  # id(model) -> its packed rows, while the model lives
+
+
 def packed(model: SpringRPRModel) -> np.ndarray:
     """The model as the core takes it: rows (A_x, A_y, P_x, P_y, k, L) of shape (..., 6, 3) (leading axes: a
-    batch of models)."""
+    batch of models). Remembered per model object when its arrays are read-only (a model built by
+    `SpringRPRModel.from_spec` or `replace` with frozen arrays), so a tracer's thousands of single-pose calls
+    pack it once."""
+    arrays = (model.base, model.platform, model.stiffness, model.free_length)
+    frozen = all(isinstance(a, np.ndarray) and not a.flags.writeable for a in arrays)
+    if not frozen:
+        return _packed(model)
+    key = id(model)
+    hit = _PACKED.get(key)
+    if hit is None:
+        hit = _packed(model)
+        hit.flags.writeable = False
+        try:
+            weakref.finalize(model, _PACKED.pop, key, None)
+        except TypeError:  # not weakly referable: not remembered
+            return hit
+        _PACKED[key] = hit
+    return hit
+
+
+def _packed(model: SpringRPRModel) -> np.ndarray:
     b, p = np.asarray(model.base, float), np.asarray(model.platform, float)
     k, L = np.asarray(model.stiffness, float), np.asarray(model.free_length, float)
     lead = np.broadcast_shapes(b.shape[:-2], p.shape[:-2], k.shape[:-1], L.shape[:-1])
