@@ -196,6 +196,23 @@ auto newton(const In& model, const In& q0, double R, double a0x, double a0y, int
     return std::make_tuple(aq, ad);
 }
 
+// Full Newton from each pose q (n, 3) (see newton_point): (q (n, 3), converged (n,)).
+auto newton_points(const In& model, const In& q0, int leg, double tau, int maxit, const In& step_abs, double step_rel,
+                   double g_tol) {
+    const Springs m = springs_of(model);
+    const std::size_t n = poses_of(q0, "q");
+    expect(leg >= -1 && leg < 3 && step_abs.size() == 3, "leg: -1, 0, 1 or 2; step_abs: (3,)");
+    double* q;
+    std::uint8_t* ok;
+    auto aq = new_array<double>({n, 3}, &q);
+    auto ao = new_array<std::uint8_t>({n}, &ok);
+    std::copy(q0.data(), q0.data() + 3 * n, q);
+    nb::gil_scoped_release release;
+    for (std::size_t j = 0; j < n; ++j)
+        ok[j] = mechsyn::newton_point(m, leg, tau, q + 3 * j, maxit, step_abs.data(), step_rel, g_tol);
+    return std::make_tuple(aq, ao);
+}
+
 Out<double> damped_newton(const In& model, const In& q0, int leg, double tau, int iterations, double max_t) {
     const Springs m = springs_of(model);
     const std::size_t n = poses_of(q0, "q");
@@ -627,6 +644,8 @@ NB_MODULE(_core, mod) {
             "(theta (n,), grad (n, 3), hess (n, 3, 3)) of a leg's absolute angle atan2(d_y, d_x) at poses q (n, 3)");
     mod.def("newton", &newton, "model"_a, "q0"_a, "R"_a, "a0x"_a, "a0y"_a, "maxit"_a, "tol"_a,
             "Newton multistart on grad V = 0: (q (n, 3), done (n,))");
+    mod.def("newton_points", &newton_points, "model"_a, "q"_a, "leg"_a, "tau"_a, "maxit"_a, "step_abs"_a, "step_rel"_a,
+            "g_tol"_a, "full Newton on grad V = 0 from each pose: (q (n, 3), converged (n,))");
     mod.def("damped_newton", &damped_newton, "model"_a, "q"_a, "leg"_a, "tau"_a, "iterations"_a, "max_t"_a,
             "damped Newton under a torque tau at base joint leg: q (n, 3)");
     mod.def("torque_correct", &torque_correct, "model"_a, "leg"_a, "y_pred"_a, "t"_a, "S"_a, "fscale"_a,

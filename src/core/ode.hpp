@@ -106,6 +106,14 @@ OdeResult dop853(Rhs f, Events events, int n_events, int n, double t0, double t_
         if (!std::isfinite(total)) throw OdeStop{OdeStatus::undefined, t};
         f(t, yy, dy);
     };
+    auto stage = [&](int s, double t_base, const double* y_base, double h) {  // K[s] from the stages before it
+        for (int i = 0; i < n; ++i) {
+            double dy = 0.0;
+            for (int j = 0; j < s; ++j) dy += K[static_cast<std::size_t>(j) * n + i] * A[s * 16 + j];
+            tmp[i] = y_base[i] + dy * h;
+        }
+        rhs(t_base + C[s] * h, tmp.data(), &K[static_cast<std::size_t>(s) * n]);
+    };
     std::size_t next = 0;  // the next t_eval sample
     double t = t0, t_old = t0, h_prev = 0.0;
     std::vector<double> y_old(n);
@@ -122,14 +130,7 @@ OdeResult dop853(Rhs f, Events events, int n_events, int n, double t0, double t_
     };
     auto build_dense = [&]() {  // the three extra stages and the interpolant's coefficients
         const double h = h_prev;
-        for (int s = N_STAGES + 1; s < N_STAGES_EXTENDED; ++s) {
-            for (int i = 0; i < n; ++i) {
-                double dy = 0.0;
-                for (int j = 0; j < s; ++j) dy += K[static_cast<std::size_t>(j) * n + i] * A[s * 16 + j];
-                tmp[i] = y_old[i] + dy * h;
-            }
-            rhs(t_old + C[s] * h, tmp.data(), &K[static_cast<std::size_t>(s) * n]);
-        }
+        for (int s = N_STAGES + 1; s < N_STAGES_EXTENDED; ++s) stage(s, t_old, y_old.data(), h);
         for (int i = 0; i < n; ++i) {
             const double delta = y[i] - y_old[i], f_old = K[i];
             F[i] = delta;
@@ -198,14 +199,7 @@ OdeResult dop853(Rhs f, Events events, int n_events, int n, double t0, double t_
                 h_abs = std::fabs(h);
                 // the stages
                 std::copy(fy.begin(), fy.end(), K.begin());
-                for (int s = 1; s < N_STAGES; ++s) {
-                    for (int i = 0; i < n; ++i) {
-                        double dy = 0.0;
-                        for (int j = 0; j < s; ++j) dy += K[static_cast<std::size_t>(j) * n + i] * A[s * 16 + j];
-                        tmp[i] = y[i] + dy * h;
-                    }
-                    rhs(t + C[s] * h, tmp.data(), &K[static_cast<std::size_t>(s) * n]);
-                }
+                for (int s = 1; s < N_STAGES; ++s) stage(s, t, y.data(), h);
                 for (int i = 0; i < n; ++i) {
                     double dy = 0.0;
                     for (int j = 0; j < N_STAGES; ++j) dy += K[static_cast<std::size_t>(j) * n + i] * B[j];

@@ -91,6 +91,30 @@ inline void damped_newton(const Springs& m, int leg, double tau, double* q, std:
     }
 }
 
+// Full Newton steps on grad V = 0 (the springs and a torque tau at base joint leg, or none for leg -1) from q,
+// in place: converged when every step component is at most step_abs[a] + step_rel (1 + max |q|), or, after
+// maxit steps, when max |grad V| <= g_tol. Returns false where it is singular, not finite, or not converged.
+inline bool newton_point(const Springs& m, int leg, double tau, double q[3], int maxit, const double step_abs[3],
+                         double step_rel, double g_tol) {
+    Elements el{&m};
+    el.torque_leg = leg;
+    el.tau = tau;
+    for (int it = 0; it < maxit; ++it) {
+        const Derivatives<double> D = derivatives(el, q[0], q[1], q[2]);
+        double s[3];
+        const double det = solve_sym3(D.h, D.g, s);
+        if (!(std::isfinite(det) && det != 0.0)) return false;
+        for (int a = 0; a < 3; ++a) q[a] -= s[a];
+        const double qmax = std::max(std::max(std::fabs(q[0]), std::fabs(q[1])), std::fabs(q[2]));
+        bool small = std::isfinite(qmax);
+        if (!small) return false;
+        for (int a = 0; a < 3; ++a) small = small && std::fabs(s[a]) <= step_abs[a] + step_rel * (1 + qmax);
+        if (small) return true;
+    }
+    const Derivatives<double> D = derivatives(el, q[0], q[1], q[2]);
+    return std::max(std::max(std::fabs(D.g[0]), std::fabs(D.g[1])), std::fabs(D.g[2])) <= g_tol;
+}
+
 // Solve the 4 x 4 system A x = b (row-major) by Gaussian elimination with partial pivoting (as LAPACK gesv);
 // false where a pivot is exactly zero or not finite.
 inline bool solve4(double A[16], double b[4], double x[4]) {

@@ -31,7 +31,7 @@ from mechsyn.dynamics.simulate import (BUDGET, EVENT, MAX_EVALUATIONS, SINGULAR,
 from mechsyn.errors import AnalysisError
 from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.spec.models import Spec
-from mechsyn.statics.energy import energy_gradient_hessian, terms
+from mechsyn.statics.energy import energy_gradient_hessian, length_derivatives, terms
 
 OUTPUT_SIZE = {"pose": 3, "com": 2, "origin": 2}
 
@@ -226,9 +226,7 @@ def linearisation(model: SpringRPRModel, q: np.ndarray, legs: list[int]) -> tupl
     """x' = A x + B u about the equilibrium q (x = (dq, dq')): A = [[0, I], [-M^-1 K, -M^-1 Dc]],
     B = [[0], [M^-1 H_S]] with K the Hessian of V and Dc = sum c_i g_i g_i^T the damping matrix."""
     _, _, K = energy_gradient_hessian(model, q)
-    t = terms(model, q)
-    cr = t.r[..., 0] * t.u[..., 1] - t.r[..., 1] * t.u[..., 0]
-    g = np.concatenate([t.u, cr[..., None]], -1)
+    _, g, _ = length_derivatives(model, q)  # dl_i/dq (3 springs, 3)
     Dc = np.einsum("i,ij,ik->jk", model.damping, g, g)
     M = mass_matrix(model, q)
     A = np.block([[np.zeros((3, 3)), np.eye(3)], [-np.linalg.solve(M, K), -np.linalg.solve(M, Dc)]])

@@ -13,7 +13,7 @@ import numpy as np
 
 from mechsyn import _core
 from mechsyn.model.spring_rpr import SpringRPRModel
-from mechsyn.statics.energy import energy, packed, terms
+from mechsyn.statics.energy import energy, leg_angle, packed
 
 
 def com_offset(model: SpringRPRModel, q: np.ndarray) -> np.ndarray:
@@ -37,11 +37,10 @@ def mass_matrix(model: SpringRPRModel, q: np.ndarray) -> np.ndarray:
 
 def input_matrix(model: SpringRPRModel, q: np.ndarray) -> np.ndarray:
     """H(q), (..., 3, 3): column i is the generalised force of a unit torque at A_i, dtheta_i/dq (1/m, 1/m, -)."""
-    t = terms(model, q)
-    n = np.stack([-t.u[..., 1], t.u[..., 0]], -1)
-    ur = np.sum(t.u * t.r, -1)
-    cols = np.concatenate([n, ur[..., None]], -1) / t.l[..., None]  # (..., 3 legs, 3 coords)
-    return np.swapaxes(cols, -1, -2)
+    q = np.asarray(q, float)
+    flat = q.reshape(-1, 3)
+    cols = np.stack([leg_angle(model, flat, i)[1] for i in range(3)], -1)  # (n, 3 coords, 3 legs)
+    return cols.reshape(q.shape[:-1] + (3, 3))
 
 
 def body(model: SpringRPRModel) -> np.ndarray:

@@ -39,6 +39,7 @@ import numpy as np
 
 from mechsyn.errors import AnalysisError
 from mechsyn.model.spring_rpr import SpringRPRModel
+from mechsyn.statics.energy import equilibrium_near
 
 JUMP = 1.01  # the held torque, as a multiple of the fold torque
 REST = 1e-3  # frame lengths per second: nearly at rest (then Newton must confirm a stable equilibrium)
@@ -83,20 +84,10 @@ def _leg_angles(model: SpringRPRModel, q: np.ndarray, leg: int) -> np.ndarray:
 
 
 def _newton(par, model: SpringRPRModel, q: np.ndarray, tau: float) -> np.ndarray | None:
-    """Newton on grad (V - tau theta) = 0 from q; None when it does not converge."""
-    q = np.asarray(q, float).copy()
-    for _ in range(40):
-        _, g, H = par.fgh(model, q, tau)
-        try:
-            step = np.linalg.solve(H, g)
-        except np.linalg.LinAlgError:
-            return None
-        q = q - step
-        if not np.all(np.isfinite(q)):
-            return None
-        if np.max(np.abs(step)) < 1e-14 * (1 + np.max(np.abs(q))):
-            return q
-    return q if np.max(np.abs(par.fgh(model, q, tau)[1])) < 1e-9 * float(np.max(model.stiffness)) else None
+    """The equilibrium under the torque tau (N m) at the parameter's joint near q (Newton in the core); None when
+    it does not converge."""
+    return equilibrium_near(model, q, torque_leg=par.index[0], torque=tau, maxit=40, step_rel=1e-14,
+                            g_tol=1e-9 * float(np.max(model.stiffness)))
 
 
 def _dist(a: np.ndarray, b: np.ndarray, ell: float) -> float:

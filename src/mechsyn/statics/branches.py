@@ -33,7 +33,7 @@ from mechsyn.model.geometry import frozen
 from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.statics import symmetry
 from mechsyn import _core
-from mechsyn.statics.energy import derivatives, leg_angle, length_derivatives, packed
+from mechsyn.statics.energy import derivatives, equilibrium_near, leg_angle, length_derivatives, packed
 from mechsyn.statics.verify import distinct
 from mechsyn.statics.normalize import frame_of
 
@@ -430,11 +430,8 @@ def trace_all(spec, model: SpringRPRModel, par: Parameter, lo: float, hi: float,
             if (a.p - par.nominal) * (c.p - par.nominal) <= 0 and a.p != c.p:
                 s = (par.nominal - a.p) / (c.p - a.p)
                 guess = a.q + s * (c.q - a.q)
-                if par.kind == "torque":
-                    q = guess
-                    for _ in range(30):
-                        _, g, H = par.fgh(model, q, par.nominal)
-                        q = q - np.linalg.solve(H, g)
+                if par.kind == "torque":  # 30 full Newton steps (accepted if finite)
+                    q = equilibrium_near(model, guess, torque_leg=par.index[0], torque=par.nominal, g_tol=math.inf)
                 else:
                     q = _newton(m0, guess, tr.ell)
                 if q is not None and np.all(np.isfinite(q)):

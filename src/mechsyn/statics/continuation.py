@@ -17,7 +17,7 @@ import numpy as np
 
 from mechsyn.model.geometry import frozen
 from mechsyn.model.spring_rpr import SpringRPRModel
-from mechsyn.statics.energy import energy_gradient_hessian, length_derivatives
+from mechsyn.statics.energy import energy_gradient_hessian, equilibrium_near, length_derivatives
 
 PARAMETERS = ("stiffness", "free_length")
 
@@ -29,21 +29,10 @@ def with_parameter(model: SpringRPRModel, kind: str, i: int, value: float) -> Sp
 
 
 def _newton(model: SpringRPRModel, q: np.ndarray, scale: float, iters: int = 30) -> np.ndarray | None:
-    """The equilibrium near q (grad V ~ 0 to round-off relative to `scale`), or None."""
-    q = np.array(q, float)
-    for _ in range(iters):
-        _, g, H = energy_gradient_hessian(model, q)
-        if not np.all(np.isfinite(g)) or not np.all(np.isfinite(H)):
-            return None
-        try:
-            step = np.linalg.solve(H, g)
-        except np.linalg.LinAlgError:
-            return None
-        q = q - step
-        if np.max(np.abs(step[:2])) <= 1e-15 * scale and abs(step[2]) <= 1e-15:
-            return q
-    _, g, _ = energy_gradient_hessian(model, q)
-    return q if np.all(np.isfinite(g)) and np.max(np.abs(g)) <= 1e-10 * float(np.max(model.stiffness)) * scale else None
+    """The equilibrium near q (steps below 1e-15 of `scale` in t and 1e-15 rad, or grad V below 1e-10 of
+    k_max scale), or None."""
+    return equilibrium_near(model, q, maxit=iters, step_abs=(1e-15 * scale, 1e-15 * scale, 1e-15),
+                            g_tol=1e-10 * float(np.max(model.stiffness)) * scale)
 
 
 def _min_eig(model: SpringRPRModel, q: np.ndarray, ell: float) -> float:

@@ -149,3 +149,17 @@ def derivative_rows(model: SpringRPRModel, q: np.ndarray, exclude: np.ndarray | 
 def leg_angle(model: SpringRPRModel, q: np.ndarray, leg: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(theta (n,), grad theta (n, 3), hess theta (n, 3, 3)) of leg `leg`'s absolute angle at poses q (n, 3)."""
     return _core.leg_angle(packed(model), np.ascontiguousarray(q, float).reshape(-1, 3), int(leg))
+
+
+def equilibrium_near(model: SpringRPRModel, q: np.ndarray, torque_leg: int | None = None, torque: float = 0.0,
+                     maxit: int = 30, step_abs=(0.0, 0.0, 0.0), step_rel: float = 0.0,
+                     g_tol: float = 0.0) -> np.ndarray | None:
+    """The equilibrium that full Newton steps from q (3,) reach (in the core), or None.
+
+    Converged when every step component is at most step_abs[a] + step_rel (1 + max |q|); after `maxit` steps,
+    accepted when max |grad V| <= g_tol. Optionally under a torque `torque` (N m) at base joint `torque_leg`."""
+    leg = -1 if torque_leg is None else int(torque_leg)
+    out, ok = _core.newton_points(packed(model), np.ascontiguousarray(np.asarray(q, float).reshape(1, 3)), leg,
+                                  float(torque), int(maxit), np.ascontiguousarray(step_abs, float), float(step_rel),
+                                  float(g_tol))
+    return out[0] if ok[0] else None
