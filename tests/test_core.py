@@ -311,3 +311,30 @@ def test_the_core_integrator_follows_scipys_dop853():
                     rtol=1e-10, atol=1e-12, events=short)
     assert ref.status == 1 and code == 1 and event == 0
     assert abs(t_stop - ref.t_events[0][0]) < 1e-9 and len(t) == len(ref.t)
+
+
+@pytest.mark.parametrize("which", ["A1", "mechanism.springs.stiffness", "mechanism.springs.free_length"])
+def test_branch_corrector_equals_the_python_corrector(which):
+    """The core's pseudo-arclength corrector against the same Newton iteration written in numpy on the tracer's
+    F and J (which come from `Parameter.everything`): the same point to 1e-12 of the scales."""
+    from mechsyn.statics.branches import Tracer, parameter_of
+    from tests.conftest import SPECS
+
+    spec = load_spec(SPECS / "spring-3rpr.yaml")
+    model = SpringRPRModel.from_spec(spec)
+    par = parameter_of(spec, model, which if which.startswith("A") else None, None if which.startswith("A") else which)
+    r = equilibria.equilibria(spec)
+    tr = Tracer(model, par, par.nominal - 1.0, par.nominal + 1.0)
+    for e in r.equilibria[:6]:
+        y0 = np.array([e.pose["x"], e.pose["y"], e.pose["phi"], par.nominal])
+        t = tr.tangent(y0, None)
+        y_pred = y0 + 0.01 * t * tr.S
+        got, its = tr.correct(y_pred, t)
+        y = y_pred.copy()
+        for _ in range(12):
+            rr = np.append(tr.F(y), t @ ((y - y_pred) / tr.S))
+            dY = np.linalg.solve(np.vstack([tr.J(y), t]), -rr)
+            y = y + dY * tr.S
+            if np.max(np.abs(dY)) < 1e-13:
+                break
+        assert got is not None and np.allclose(got / tr.S, y / tr.S, rtol=0, atol=1e-12)

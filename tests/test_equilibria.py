@@ -248,9 +248,9 @@ def test_singular_configurations_balance(example):
 
 
 def test_singular_moment_slope_and_bracketed_roots():
-    """The analytic dh/dphi along a collapse curve equals central differences of h, and the
-    bracketed Newton refinement lands on every sign change of h as finely as bisection does."""
-    from mechsyn.statics.singular import bracketed_newton, moment_about_b
+    """The analytic dh/dphi along a collapse curve equals central differences of h, and the core's bracketed
+    Newton refinement lands on every sign change of h as finely as bisection does."""
+    from mechsyn.statics.singular import SAMPLES, moment_about_b, singular_configurations
 
     model = SpringRPRModel.from_spec(load_spec(SPECS / "spring-3rpr.yaml"))
     phi = np.linspace(-3.0, 3.0, 37)
@@ -259,9 +259,10 @@ def test_singular_moment_slope_and_bracketed_roots():
     e = 1e-6
     fd = (moment_about_b(model, legs, phi + e)[0] - moment_about_b(model, legs, phi - e)[0]) / (2 * e)
     assert np.allclose(dh, fd, rtol=1e-7, atol=1e-7 * np.max(np.abs(h)))
-    grid = np.linspace(-math.pi, math.pi, 721) + 0.01
+    found, _ = singular_configurations(model)
+    grid = -math.pi + (np.arange(SAMPLES + 1) + 0.381966011250105) * 2 * math.pi / SAMPLES  # the search's samples
     for leg in range(3):
-        hh = moment_about_b(model, np.full(721, leg), grid)[0]
+        hh = moment_about_b(model, np.full(len(grid), leg), grid)[0]
         k = np.flatnonzero(hh[:-1] * hh[1:] < 0)
         lo, hi = grid[k].copy(), grid[k + 1].copy()
         flo = hh[k].copy()
@@ -270,9 +271,9 @@ def test_singular_moment_slope_and_bracketed_roots():
             fm = moment_about_b(model, np.full(len(k), leg), mid)[0]
             left = np.sign(fm) == np.sign(flo)
             lo, flo, hi = np.where(left, mid, lo), np.where(left, fm, flo), np.where(left, hi, mid)
-        roots = bracketed_newton(lambda x, act: moment_about_b(model, np.full(len(act), leg), x, slope=True)[::2],
-                                 grid[k], grid[k + 1], hh[k])
-        assert np.allclose(roots, 0.5 * (lo + hi), rtol=0, atol=1e-13)
+        roots = np.sort(wrap(0.5 * (lo + hi)))
+        mine = np.sort([c.pose["phi"] for c in found if c.leg == leg + 1])
+        assert len(mine) == len(roots) and np.allclose(mine, roots, rtol=0, atol=1e-13)
 
 
 def test_bounds_filter_and_phi_window(rpr_text):

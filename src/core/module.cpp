@@ -225,15 +225,25 @@ Out<double> damped_newton(const In& model, const In& q0, int leg, double tau, in
     return aq;
 }
 
-// The torque branch's corrector from y_pred (4,) along the tangent t (4,): (y (4,), iterations or -1).
-auto torque_correct(const In& model, int leg, const In& y_pred, const In& t, const In& S, const In& fscale) {
+// A branch's corrector from y_pred (4,) along the tangent t (4,): (y (4,), iterations or -1). kind: "torque"
+// (at base joint legs[0]), "stiffness" or "free_length" (of the springs legs).
+auto branch_correct(const In& model, const std::string& kind, const std::vector<int>& legs, const In& y_pred,
+                    const In& t, const In& S, const In& fscale) {
     const Springs m = springs_of(model);
-    expect(leg >= 0 && leg < 3, "leg: 0, 1 or 2");
+    mechsyn::BranchParameter par{kind == "torque" ? 0 : kind == "stiffness" ? 1 : kind == "free_length" ? 2 : -1, 0,
+                                 {false, false, false}};
+    expect(par.kind >= 0, "kind: torque, stiffness or free_length");
+    expect(!legs.empty() && legs.size() <= 3, "legs: one to three springs");
+    for (int i : legs) {
+        expect(i >= 0 && i < 3, "legs: 0, 1 or 2");
+        par.legs[i] = true;
+    }
+    par.leg = legs[0];
     expect(y_pred.size() == 4 && t.size() == 4 && S.size() == 4 && fscale.size() == 3, "y_pred, t, S: (4,); fscale: (3,)");
     double* y;
     auto ay = new_array<double>({4}, &y);
     std::copy(y_pred.data(), y_pred.data() + 4, y);
-    const int its = mechsyn::torque_correct(m, leg, y, y_pred.data(), t.data(), S.data(), fscale.data());
+    const int its = mechsyn::branch_correct(m, par, y, y_pred.data(), t.data(), S.data(), fscale.data());
     return std::make_tuple(ay, its);
 }
 
@@ -331,20 +341,25 @@ auto examine(const In& model, double a0x, double a0y, double R, const In& lo, co
     return std::make_tuple(ad, ao, al, ah);
 }
 
-// Krawczyk on Cartesian boxes (lo, hi) (n, 3): (excluded (n,), exactly one root (n,)); neither where a spring
-// length can reach 0 in the box.
-auto krawczyk(const In& model, const In& lo, const In& hi) {
+// For each root (n, 3), the first of the boxes root +- half[level] (levels, 3) in which Krawczyk proves it the
+// only equilibrium (the largest, with half ordered largest first): (lo (n, 3), hi (n, 3), proven (n,)).
+auto root_boxes(const In& model, const In& roots, const In& half) {
     mechsyn::require_round_to_nearest();
     const Springs m = springs_of(model);
-    const auto boxes = boxes_of(lo, hi, "boxes");
-    const std::size_t n = boxes.size();
-    std::uint8_t *excluded, *one;
-    auto ae = new_array<std::uint8_t>({n}, &excluded);
-    auto ao = new_array<std::uint8_t>({n}, &one);
-    {
-        nb::gil_scoped_release release;
-        for (std::size_t j = 0; j < n; ++j) {
-            const mechsyn::Box& b = boxes[j];
+    const std::size_t n = poses_of(roots, "roots"), levels = poses_of(half, "half");
+    double *lo, *hi;
+    std::uint8_t* ok;
+    auto al = new_array<double>({n, 3}, &lo);
+    auto ah = new_array<double>({n, 3}, &hi);
+    auto ao = new_array<std::uint8_t>({n}, &ok);
+    nb::gil_scoped_release release;
+    for (std::size_t j = 0; j < n; ++j) {
+        for (std::size_t k = 0; k < levels && !ok[j]; ++k) {
+            mechsyn::Box b;
+            for (int a = 0; a < 3; ++a) {
+                b.lo[a] = roots.data()[3 * j + a] - half.data()[3 * k + a];
+                b.hi[a] = roots.data()[3 * j + a] + half.data()[3 * k + a];
+            }
             const auto T = mechsyn::box_terms(m, mechsyn::I(b.lo[0], b.hi[0]), mechsyn::I(b.lo[1], b.hi[1]),
                                               mechsyn::I(b.lo[2], b.hi[2]));
             bool fine = true;
@@ -352,12 +367,15 @@ auto krawczyk(const In& model, const In& lo, const In& hi) {
             if (!fine) continue;
             const auto Tc = mechsyn::box_terms(m, mechsyn::I(0.5 * (b.lo[0] + b.hi[0])), mechsyn::I(0.5 * (b.lo[1] + b.hi[1])),
                                                mechsyn::I(0.5 * (b.lo[2] + b.hi[2])));
-            bool ex, on;
-            mechsyn::regular(m, b, T, Tc, ex, on);
-            excluded[j] = ex, one[j] = on;
+            bool ex, one;
+            mechsyn::regular(m, b, T, Tc, ex, one);
+            if (one) {
+                ok[j] = 1;
+                for (int a = 0; a < 3; ++a) lo[3 * j + a] = b.lo[a], hi[3 * j + a] = b.hi[a];
+            }
         }
     }
-    return std::make_tuple(ae, ao);
+    return std::make_tuple(al, ah, ao);
 }
 
 // Interval (grad V (n, 3), hess V upper triangle (n, 6)) over boxes, as (lo, hi) pairs: for the tests.
@@ -438,6 +456,29 @@ auto polar_terms(const In& model, double a0x, double a0y, const In& lo, const In
         }
         excl[j] = mechsyn::polar_excluded(m, a0x, a0y, b);
     }
+    return std::make_tuple(a1, a2, a3, a4, a5);
+}
+
+// The roots of the collapsed joints' moment on all three curves (statics.hpp singular_roots): (legs (k,),
+// phi (k,), slope (k,), h (k,), F (k, 2)).
+auto singular_roots(const In& model, int samples) {
+    const Springs m = springs_of(model);
+    expect(samples >= 8, "samples >= 8");
+    std::vector<mechsyn::SingularRoot> r;
+    {
+        nb::gil_scoped_release release;
+        r = mechsyn::singular_roots(m, samples);
+    }
+    const std::size_t k = r.size();
+    std::int64_t *leg, *slope;
+    double *phi, *h, *F;
+    auto a1 = new_array<std::int64_t>({k}, &leg);
+    auto a2 = new_array<double>({k}, &phi);
+    auto a3 = new_array<std::int64_t>({k}, &slope);
+    auto a4 = new_array<double>({k}, &h);
+    auto a5 = new_array<double>({k, 2}, &F);
+    for (std::size_t j = 0; j < k; ++j)
+        leg[j] = r[j].leg, phi[j] = r[j].phi, slope[j] = r[j].slope, h[j] = r[j].h, F[2 * j] = r[j].F[0], F[2 * j + 1] = r[j].F[1];
     return std::make_tuple(a1, a2, a3, a4, a5);
 }
 
@@ -648,21 +689,24 @@ NB_MODULE(_core, mod) {
             "g_tol"_a, "full Newton on grad V = 0 from each pose: (q (n, 3), converged (n,))");
     mod.def("damped_newton", &damped_newton, "model"_a, "q"_a, "leg"_a, "tau"_a, "iterations"_a, "max_t"_a,
             "damped Newton under a torque tau at base joint leg: q (n, 3)");
-    mod.def("torque_correct", &torque_correct, "model"_a, "leg"_a, "y_pred"_a, "t"_a, "S"_a, "fscale"_a,
-            "pseudo-arclength corrector of a torque branch: (y (4,), iterations, -1 when it failed)");
+    mod.def("branch_correct", &branch_correct, "model"_a, "kind"_a, "legs"_a, "y_pred"_a, "t"_a, "S"_a, "fscale"_a,
+            "pseudo-arclength corrector of a branch: (y (4,), iterations, -1 when it failed)");
     mod.def("polish", &polish, "model"_a, "q"_a, "steps"_a, "guarded Newton polish: (q (n, 3), max |grad V| (n,))");
     mod.def("extended_polish", &extended_polish, "model"_a, "q"_a, "steps"_a, "Newton in long double: q (n, 3)");
     mod.def("collapse_system", &collapse_system, "model"_a, "legs"_a, "v"_a,
             "(F (n, 3), dF/dv (n, 3, 3)) of the collapse coordinates' reduced system");
     mod.def("examine", &examine, "model"_a, "a0x"_a, "a0y"_a, "R"_a, "lo"_a, "hi"_a, "polar"_a, "root_lo"_a, "root_hi"_a,
             "the certificate's tests on boxes: (decided, one root proven, Cartesian hull lo, hi)");
-    mod.def("krawczyk", &krawczyk, "model"_a, "lo"_a, "hi"_a, "Krawczyk on Cartesian boxes: (excluded, one root)");
+    mod.def("root_boxes", &root_boxes, "model"_a, "roots"_a, "half"_a,
+            "the largest box root +- half[level] in which Krawczyk proves each root unique: (lo, hi, proven)");
     mod.def("box_derivatives", &box_derivatives, "model"_a, "lo"_a, "hi"_a,
             "interval grad V and hess V (upper triangle) over boxes: (g lo, g hi, h lo, h hi)");
     mod.def("interval_op", &interval_op, "op"_a, "a_lo"_a, "a_hi"_a, "b_lo"_a, "b_hi"_a,
             "one outward-rounded interval operation, elementwise: (lo, hi)");
     mod.def("polar_terms", &polar_terms, "model"_a, "a0x"_a, "a0y"_a, "lo"_a, "hi"_a,
             "over polar boxes: (gradient lo, hi (n, 3), Jacobian lo, hi (n, 3, 3), excluded (n,))");
+    mod.def("singular_roots", &singular_roots, "model"_a, "samples"_a,
+            "roots of the moment about a collapsed joint on the three curves: (legs, phi, slope, h, F)");
     mod.def("collapse_moment", &collapse_moment, "model"_a, "legs"_a, "phi"_a,
             "on the collapse curves: (moment about B_leg (n,), force of the other springs (n, 2), d moment/dphi (n,))");
     mod.def("motion", &motion, "model"_a, "body"_a, "q"_a, "qd"_a, "u"_a,

@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <limits>
 #include <utility>
+#include <vector>
 
 #include "potential.hpp"
 
@@ -140,29 +141,58 @@ inline bool solve4(double A[16], double b[4], double x[4]) {
     return true;
 }
 
-// The pseudo-arclength corrector of a torque branch: Newton on (F(y) = 0, t . (y - y_pred) / S = 0) with
-// y = (x, y, phi, tau), F = grad (V - tau theta_leg) / fscale, in the scaled coordinates Y = y / S. Returns the
-// iterations used, y in place; -1 where it failed (singular, not finite, or not converged to |F| < 1e-11).
-inline int torque_correct(const Springs& m, int leg, double y[4], const double y_pred[4], const double t[4],
-                          const double S[4], const double fscale[3]) {
-    Elements el{&m};
-    el.torque_leg = leg;
-    auto FJ = [&](const double* yy, double F[3], double J[12]) {
-        el.tau = yy[3];
-        const Derivatives<double> D = derivatives(el, yy[0], yy[1], yy[2]);
-        const SpringGeometry<double> G = spring_geometry(m.s[leg], yy[0], yy[1], std::cos(yy[2]), std::sin(yy[2]));
+// What a branch varies: a torque at base joint `leg` (kind 0), or the stiffness (1) or free length (2) of the
+// springs in `legs` (a mask).
+struct BranchParameter {
+    int kind;
+    int leg;
+    bool legs[3];
+};
+
+// F = grad V / fscale and J = dF/dY (3 x 4, Y = y / S) at y = (x, y, phi, p) for a branch parameter.
+inline void branch_FJ(const Springs& m, const BranchParameter& par, const double* y, const double S[4],
+                      const double fscale[3], double F[3], double J[12]) {
+    Springs mp = m;
+    Elements el{&mp};
+    if (par.kind == 0) {
+        el.torque_leg = par.leg, el.tau = y[3];
+    } else {
+        for (int i = 0; i < 3; ++i)
+            if (par.legs[i]) (par.kind == 1 ? mp.s[i].k : mp.s[i].L) = y[3];
+    }
+    const Derivatives<double> D = derivatives(el, y[0], y[1], y[2]);
+    const double c = std::cos(y[2]), s = std::sin(y[2]);
+    double dF[3] = {0.0, 0.0, 0.0};
+    if (par.kind == 0) {  // d(-tau theta)/dtau = -theta: dF/dtau = -grad theta
         double theta, gt[3], ht[6];
-        leg_angle_terms(G, theta, gt, ht);
-        static const int full[9] = {0, 1, 2, 1, 3, 4, 2, 4, 5};
-        for (int a = 0; a < 3; ++a) {
-            F[a] = D.g[a] / fscale[a];
-            for (int b = 0; b < 3; ++b) J[4 * a + b] = D.h[full[3 * a + b]] * S[b] / fscale[a];
-            J[4 * a + 3] = -gt[a] * S[3] / fscale[a];
+        leg_angle_terms(spring_geometry(mp.s[par.leg], y[0], y[1], c, s), theta, gt, ht);
+        for (int a = 0; a < 3; ++a) dF[a] = -gt[a];
+    } else {  // stiffness: e_i dl_i; free length: -k_i dl_i
+        for (int i = 0; i < 3; ++i) {
+            if (!par.legs[i]) continue;
+            const SpringGeometry<double> G = spring_geometry(mp.s[i], y[0], y[1], c, s);
+            double dl[3], d2l[6];
+            length_terms(G, dl, d2l);
+            const double w = par.kind == 1 ? G.l - mp.s[i].L : -mp.s[i].k;
+            for (int a = 0; a < 3; ++a) dF[a] += w * dl[a];
         }
-    };
+    }
+    static const int full[9] = {0, 1, 2, 1, 3, 4, 2, 4, 5};
+    for (int a = 0; a < 3; ++a) {
+        F[a] = D.g[a] / fscale[a];
+        for (int b = 0; b < 3; ++b) J[4 * a + b] = D.h[full[3 * a + b]] * S[b] / fscale[a];
+        J[4 * a + 3] = dF[a] * S[3] / fscale[a];
+    }
+}
+
+// The pseudo-arclength corrector of a branch: Newton on (F(y) = 0, t . (y - y_pred) / S = 0) in the scaled
+// coordinates Y = y / S. Returns the iterations used, y in place; -1 where it failed (singular, not finite,
+// or not converged to |F| < 1e-11).
+inline int branch_correct(const Springs& m, const BranchParameter& par, double y[4], const double y_pred[4],
+                          const double t[4], const double S[4], const double fscale[3]) {
     for (int it = 0; it < 12; ++it) {
         double F[3], J[12];
-        FJ(y, F, J);
+        branch_FJ(m, par, y, S, fscale, F, J);
         double A[16], r[4], dY[4];
         for (int a = 0; a < 3; ++a) {
             for (int b = 0; b < 4; ++b) A[4 * a + b] = J[4 * a + b];
@@ -181,7 +211,7 @@ inline int torque_correct(const Springs& m, int leg, double y[4], const double y
         if (big < 1e-13) return it;
     }
     double F[3], J[12];
-    FJ(y, F, J);
+    branch_FJ(m, par, y, S, fscale, F, J);
     const double Fmax = std::max(std::max(std::fabs(F[0]), std::fabs(F[1])), std::fabs(F[2]));
     return Fmax < 1e-11 ? 12 : -1;
 }
@@ -281,6 +311,69 @@ inline void collapse_system(const Springs& m, int leg, const double v[3], double
     J[6] = n3(h1[0], h1[1], h1[2]);
     J[7] = rho * n3(h2[0], h2[1], h2[2]);
     J[8] = n3(h3[0], h3[1], h3[2]) + gx * rx + gy * ry;
+}
+
+// The other springs' moment about B_leg = A_leg at angle phi (h), its phi-derivative (dh) and their force
+// F = -grad_t on the collapse curve of spring leg (mechsyn.statics.singular).
+inline void collapse_moment(const Springs& m, int leg, double phi, double& h, double& dh, double F[2]) {
+    const double v[3] = {0.0, 0.0, phi};
+    double Fs[3], J[9], g[3];
+    collapse_system(m, leg, v, Fs, J, g);
+    h = Fs[2], dh = J[8], F[0] = -g[0], F[1] = -g[1];
+}
+
+struct SingularRoot {
+    int leg;
+    double phi, h, F[2];
+    int slope;  // sign of dh/dphi across the bracket
+};
+
+// The roots of the moment h(phi) on the three collapse curves: h sampled at `samples` angles offset by an
+// irrational fraction of a step (a root at a symmetric angle never sits on a sample), every sign change refined
+// by bracketed Newton steps on dh/dphi (a bisection step whenever Newton would leave the bracket) until a step
+// is at most 2 ulp, the bracket 4 ulp wide, or h = 0. Roots where another spring collapses too (h not finite)
+// are left out.
+inline std::vector<SingularRoot> singular_roots(const Springs& m, int samples) {
+    constexpr double pi = 3.141592653589793, two_pi = 6.283185307179586;
+    std::vector<double> phi(samples + 1);
+    for (int k = 0; k <= samples; ++k) phi[k] = -pi + (static_cast<double>(k) + 0.381966011250105) * two_pi / samples;
+    std::vector<SingularRoot> out;
+    auto sgn = [](double v) { return (v > 0) - (v < 0); };
+    for (int leg = 0; leg < 3; ++leg) {
+        std::vector<double> h(samples + 1);
+        for (int k = 0; k <= samples; ++k) {
+            double dh, F[2];
+            collapse_moment(m, leg, phi[k], h[k], dh, F);
+        }
+        for (int k = 0; k < samples; ++k) {
+            const double h0 = h[k], h1 = h[k + 1];
+            if (!(h0 * h1 < 0 || h0 == 0)) continue;
+            double root = phi[k];
+            const bool exact = h0 == 0;
+            if (!exact) {
+                double a = phi[k], b = phi[k + 1], fa = h0, x = 0.5 * (a + b);
+                for (int it = 0; it < 60; ++it) {
+                    double fx, dfx, F[2];
+                    collapse_moment(m, leg, x, fx, dfx, F);
+                    if (sgn(fx) == sgn(fa)) a = x, fa = fx;
+                    else b = x;
+                    const double xn = x - fx / dfx;
+                    const double big = std::max(std::fabs(a), std::fabs(b));
+                    const double spacing = std::nextafter(big, std::numeric_limits<double>::infinity()) - big;
+                    const bool done = fx == 0 || std::fabs(xn - x) <= 2 * spacing || b - a <= 4 * spacing;
+                    if (done) break;
+                    x = (xn >= a && xn <= b) ? xn : 0.5 * (a + b);
+                }
+                root = x;
+            }
+            const double prev = h[(k - 1 + samples) % samples];  // periodic: sample `samples` is sample 0's angle
+            SingularRoot r{leg, root, 0.0, {0.0, 0.0}, sgn(exact ? h1 - prev : h1 - h0)};
+            double dh;
+            collapse_moment(m, leg, root, r.h, dh, r.F);
+            if (std::isfinite(r.h) && std::isfinite(r.F[0]) && std::isfinite(r.F[1])) out.push_back(r);
+        }
+    }
+    return out;
 }
 
 // J dv = -F for a general 3x3 J by the adjugate; returns det J.

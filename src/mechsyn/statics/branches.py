@@ -231,11 +231,11 @@ class Tracer:
 
     def correct(self, y_pred: np.ndarray, t: np.ndarray) -> tuple[np.ndarray | None, int]:
         """Newton on (F = 0, t . (y - y_pred) / S = 0) from the predictor: (y, iterations), y None on failure.
-        A torque branch runs it in the core."""
-        if self.par.kind == "torque":
+        Torques, stiffnesses and free lengths run it in the core; anchors here (central differences in p)."""
+        if self.par.kind in ("torque", "stiffness", "free_length"):
             c = np.ascontiguousarray
-            y, its = _core.torque_correct(packed(self.model), self.par.index[0], c(y_pred, float), c(t, float), self.S,
-                                          self.fscale)
+            y, its = _core.branch_correct(packed(self.model), self.par.kind, [int(i) for i in self.par.index],
+                                          c(y_pred, float), c(t, float), self.S, self.fscale)
             return (None, 12) if its < 0 else (y, its)
         y = y_pred.copy()
         for it in range(12):

@@ -38,8 +38,8 @@ SHOWN_UNRESOLVED = 20  # undecided boxes listed in the certificate
 
 def root_boxes(model: SpringRPRModel, roots: np.ndarray, R: float, rho: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """For each root, the largest of a few boxes q* +- eps (eps = 1e-2 ... 1e-10 of the region size)
-    in which Krawczyk proves it the only equilibrium; (lo, hi, verified mask). All boxes of all roots
-    are tested in one vectorised pass."""
+    in which Krawczyk proves it the only equilibrium; (lo, hi, verified mask). In the core, largest first,
+    stopping at each root's first proof."""
     roots = np.asarray(roots, float).reshape(-1, 3)
     n = len(roots)
     lo, hi = np.zeros((n, 3)), np.zeros((n, 3))
@@ -49,14 +49,8 @@ def root_boxes(model: SpringRPRModel, roots: np.ndarray, R: float, rho: float) -
     eps = np.array([1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10])
     half = eps[:, None] * np.array([R, R, R / rho])
     half[:, 2] = np.minimum(half[:, 2], 0.5)
-    blo = (roots[None] - half[:, None]).reshape(-1, 3)  # (levels * n, 3), level-major
-    bhi = (roots[None] + half[:, None]).reshape(-1, 3)
-    _, one = _core.krawczyk(packed(model), np.ascontiguousarray(blo), np.ascontiguousarray(bhi))
-    ok = one.astype(bool).reshape(len(eps), n)
-    first = np.argmax(ok, axis=0)  # the largest proven box of each root
-    done = ok.any(axis=0)
-    pick = first * n + np.arange(n)
-    lo[done], hi[done] = blo[pick[done]], bhi[pick[done]]
+    lo, hi, done = _core.root_boxes(packed(model), np.ascontiguousarray(roots), np.ascontiguousarray(half))
+    done = done.astype(bool)
     return lo, hi, done
 
 

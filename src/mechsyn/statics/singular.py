@@ -9,14 +9,13 @@ with.  The roots of h, balanced or not, also enter the index check of `mechsyn.s
 through the sign of h' (module docstring there).
 
 Roots: h is sampled on a periodic grid in phi; every sign change is refined by bracketed Newton steps
-on the analytic h', vectorised over all brackets, to a few ulp.
+on the analytic h' to a few ulp (in the compiled core).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
@@ -68,64 +67,15 @@ def _sampled_moments(model: SpringRPRModel, phi: np.ndarray) -> np.ndarray:
     return moment_about_b(model, legs, np.tile(phi, 3))[0].reshape(3, len(phi))
 
 
-def bracketed_newton(f: Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]], a: np.ndarray,
-                     b: np.ndarray, fa: np.ndarray, iterations: int = 60) -> np.ndarray:
-    """Roots of sign-changing brackets [a, b] (fa = f(a), f(b) of the other sign), all at once.
-
-    `f(x, active)` returns (value, derivative) of the brackets `active` (indices) at x.  Newton steps
-    from the midpoint, kept inside the bracket (a bisection step whenever Newton would leave it), the
-    bracket shrinking with every sign; stops when a step is at most 2 ulp, the bracket is 4 ulp wide,
-    or f is 0 (quadratic convergence: the last step bounds the error).  Hand-written because scipy's
-    vectorised bracketing solver (scipy.optimize.elementwise.find_root) has about 1.4 ms of overhead
-    per call, more than this whole stage."""
-    a, b, fa = (np.array(v, float) for v in (a, b, fa))
-    x = 0.5 * (a + b)
-    act = np.arange(len(a))
-    for _ in range(iterations):
-        if act.size == 0:
-            break
-        X = x[act]
-        fx, dfx = f(X, act)
-        left = np.sign(fx) == np.sign(fa[act])  # the root lies in [X, b]
-        a[act] = np.where(left, X, a[act])
-        fa[act] = np.where(left, fx, fa[act])
-        b[act] = np.where(left, b[act], X)
-        A, B = a[act], b[act]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            xn = X - fx / dfx
-        spacing = np.spacing(np.maximum(np.abs(A), np.abs(B)))
-        done = (fx == 0) | (np.abs(xn - X) <= 2 * spacing) | (B - A <= 4 * spacing)
-        outside = ~((xn >= A) & (xn <= B))
-        xn = np.where(done, X, np.where(outside, 0.5 * (A + B), xn))
-        x[act] = xn
-        act = act[~done]
-    return x
-
-
 def singular_configurations(model: SpringRPRModel, samples: int = SAMPLES) -> tuple[list[SingularConfiguration], int]:
     """Poses with a collapsed spring where the others' moment about it vanishes (balanced or not).
 
-    The moment h(phi) along each curve is sampled at `samples` angles; every sign change is refined
-    to a few ulp (`bracketed_newton`); the slope sign is that of the bracket.  Returns the configurations and
-    `samples`."""
-    # A grid offset by an irrational fraction of a step, so that roots at symmetric angles
-    # (0, pi) never sit on a sample where round-off could hide their sign change; periodic.
-    phi = -math.pi + (np.arange(samples + 1) + 0.381966011250105) * TWO_PI / samples
-    h = _sampled_moments(model, phi)
-    li, ki = np.nonzero((h[:, :-1] * h[:, 1:] < 0) | (h[:, :-1] == 0))
+    The moment h(phi) along each curve is sampled at `samples` angles; every sign change is refined to a few
+    ulp by bracketed Newton steps (in the core); the slope sign is that of the bracket. Returns the
+    configurations and `samples`."""
+    li, roots, slope, hval, F = _core.singular_roots(packed(model), int(samples))
     if li.size == 0:
         return [], samples
-    h0, h1 = h[li, ki], h[li, ki + 1]
-    exact = h0 == 0
-    roots = bracketed_newton(lambda x, act: moment_about_b(model, li[act], x, slope=True)[::2], phi[ki], phi[ki + 1], h0)
-    roots = np.where(exact, phi[ki], roots)
-    # the sign of h' at a simple root is the sign change across its bracket; at an exact zero on a
-    # sample, that across the neighbouring samples
-    prev = h[li, (ki - 1) % samples]  # periodic: sample `samples` is the angle of sample 0
-    slope = np.sign(np.where(exact, h1 - prev, h1 - h0)).astype(int)
-    hval, F = moment_about_b(model, li, roots)
-    finite = np.isfinite(hval) & np.all(np.isfinite(F), axis=1)  # skip points where two springs collapse
-    li, roots, hval, F, slope = li[finite], roots[finite], hval[finite], F[finite], slope[finite]
     c, s = np.cos(roots), np.sin(roots)
     p = model.platform[li]
     q = np.column_stack([model.base[li] - np.column_stack([c * p[:, 0] - s * p[:, 1], s * p[:, 0] + c * p[:, 1]]), roots])
