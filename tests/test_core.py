@@ -338,3 +338,18 @@ def test_branch_corrector_equals_the_python_corrector(which):
             if np.max(np.abs(dY)) < 1e-13:
                 break
         assert got is not None and np.allclose(got / tr.S, y / tr.S, rtol=0, atol=1e-12)
+
+
+def test_results_do_not_depend_on_the_thread_count():
+    """The loops split their independent starts over threads: one thread or eight, the same bits."""
+    model = models(1, 25)[0]
+    a0, R = equilibria.search_region(model)
+    q0 = equilibria.grid_starts(a0, R, 2000)
+    try:
+        _core.set_threads(1)
+        one = equilibria.newton(model, q0, R, a0)
+        _core.set_threads(8)
+        many = equilibria.newton(model, q0, R, a0)
+    finally:
+        _core.set_threads(8)
+    assert same_bits(one[0], many[0]) and same_bits(one[1], many[1])

@@ -7,6 +7,7 @@
 #include <nanobind/stl/tuple.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cstdint>
 #include <initializer_list>
 #include <thread>
@@ -47,10 +48,13 @@ Out<T> new_array(std::initializer_list<std::size_t> shape, T** data) {
 
 // fn(j) for j in [0, n), split over the machine's cores (at most 8 threads; one for small n). Every j is
 // independent and written to its own output, so the results do not depend on the split.
+std::atomic<unsigned> thread_limit{8};  // set_threads: a process that runs beside others (a sweep worker) takes 1
+
 template <class F>
 void parallel_for(std::size_t n, F fn, std::size_t min_per_thread = 64) {
     const std::size_t hw = std::max(1u, std::thread::hardware_concurrency());
-    const std::size_t threads = std::min<std::size_t>({hw, 8, std::max<std::size_t>(1, n / min_per_thread)});
+    const std::size_t threads = std::min<std::size_t>({hw, static_cast<std::size_t>(std::max(1u, thread_limit.load())),
+                                                       std::max<std::size_t>(1, n / min_per_thread)});
     if (threads <= 1) {
         for (std::size_t j = 0; j < n; ++j) fn(j);
         return;
@@ -191,7 +195,10 @@ auto newton(const In& model, const In& q0, double R, double a0x, double a0y, int
     auto ad = new_array<std::uint8_t>({n}, &done);
     {
         nb::gil_scoped_release release;
-        mechsyn::newton_multistart(m, q0.data(), n, R, a0x, a0y, maxit, tol, q, done);
+        const double* x0 = q0.data();
+        parallel_for(n, [&](std::size_t j) {
+            mechsyn::newton_multistart(m, x0 + 3 * j, 1, R, a0x, a0y, maxit, tol, q + 3 * j, done + j);
+        }, 128);
     }
     return std::make_tuple(aq, ad);
 }
@@ -283,7 +290,9 @@ auto collapse_newton(const In& model, const InInt& legs, const In& v0, int maxit
     auto ad = new_array<std::uint8_t>({n}, &done);
     {
         nb::gil_scoped_release release;
-        mechsyn::collapse_newton(m, legs.data(), v0.data(), n, maxit, tol, v, done);
+        parallel_for(n, [&](std::size_t j) {
+            mechsyn::collapse_newton(m, legs.data() + j, v0.data() + 3 * j, 1, maxit, tol, v + 3 * j, done + j);
+        }, 128);
     }
     return std::make_tuple(av, ad);
 }
@@ -674,6 +683,8 @@ OdeOut control_motion(const ComputedTorqueLaw& law, const In& y0, double t_end, 
 
 NB_MODULE(_core, mod) {
     mod.doc() = "mechsyn's compiled physics (C++17): the spring 3-RPR potential and the equilibrium search loops";
+    mod.def("set_threads", [](unsigned n) { thread_limit = std::max(1u, std::min(n, 64u)); }, "n"_a,
+            "the most threads one call may use (default 8, never more than the machine's cores)");
     mod.def("derivatives", &derivatives, "models"_a, "q"_a, "torque_leg"_a = -1, "tau"_a = 0.0,
             "(V (m, n), grad V (m, n, 3), hess V (m, n, 3, 3)) of m models (m, 6, 3) at poses (m, n, 3); an optional "
             "torque tau (N m) at base joint torque_leg");

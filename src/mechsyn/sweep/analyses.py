@@ -70,6 +70,9 @@ def _finite(row: dict[str, Any]) -> dict[str, Any]:
 def rows(base: dict, paths: list[PathT], fields: list[str], values, start: int, analysis: str,
          source: str) -> list[dict[str, Any]]:
     """Rows of designs start, start + 1, ...: {"design", <fields>, "status", "error", <key figures>}."""
+    from mechsyn import _core
+
+    _core.set_threads(1)  # the sweep's workers are one process per core: no threads of their own
     out = []
     empty = {name: None for name, _ in COLUMNS[analysis]}
     for j, row in enumerate(values):
