@@ -1,10 +1,8 @@
 # Builds mechsyn._core, the compiled physics, with nanobind (driven by scikit-build-core from pyproject.toml).
 cmake_minimum_required(VERSION 3.18...3.31)
+# Without a C++ compiler, project() stops the build here with CMake's "No CMAKE_CXX_COMPILER could be found"
+# (mechsyn needs a C++17 compiler: g++ >= 9 or clang++ >= 10).
 project(mechsyn_core LANGUAGES CXX)
-
-if(NOT CMAKE_CXX_COMPILER)
-  message(FATAL_ERROR "mechsyn needs a C++17 compiler (g++ >= 9 or clang++ >= 10)")
-endif()
 
 find_package(Python 3.11 REQUIRED COMPONENTS Interpreter Development.Module)
 find_package(nanobind CONFIG REQUIRED)
