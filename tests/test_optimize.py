@@ -126,9 +126,29 @@ def test_other_objectives_and_the_trajectory_method(spec, mass_run):
     assert ci["added_inertia"] <= min(ct["added_inertia"], cm["added_inertia"])
     assert ct["peak_torque"] <= min(ci["peak_torque"], cm["peak_torque"])
     assert cm["added_mass"] <= min(ci["added_mass"], ct["added_mass"])
+    # every design says which parameters sit on a bound (within 1e-6 of the range), the chosen one's are warned
+    for o in (inertia, torque, mass):
+        for d in o["front"]:
+            for n, v in d["parameters"].items():
+                lo, hi = o["bounds"][n]
+                expected = "lower" if v - lo <= 1e-6 * (hi - lo) else "upper" if hi - v <= 1e-6 * (hi - lo) else None
+                if o["objective"] == "mass" and n == "gear_ratio":
+                    expected = None  # not searched: the added mass does not depend on it
+                assert d["at_bound"].get(n) == expected
+        assert [n for n in o["chosen"]["at_bound"] if any(f"{n} = " in w for w in o["warnings"])] == list(o["chosen"]["at_bound"])
+    assert {"a1", "a2"} <= set(inertia["chosen"]["at_bound"])  # the least inertia pushes the links to their bounds
     chosen, traj = optimize(spec, "trajectory", "mass")
     assert traj["chosen"]["cost"]["added_mass"] == pytest.approx(cm["added_mass"], rel=1e-9)  # mass ignores rotors
     assert "gear_ratio" not in traj["chosen"]["parameters"]
+
+
+def test_cli_says_when_the_optimum_sits_on_a_bound():
+    r = run_cli("balance", str(RRR), "--optimize", "--objective", "inertia", "-f", "json")
+    assert r.exit_code == 0, r.stderr
+    doc = json.loads(r.stdout)
+    sides = doc["optimization"]["chosen"]["at_bound"]
+    assert sides and all(f"{n} = " in r.stderr and "bound" in r.stderr for n in sides)
+    assert all(any(f"{n} = " in w for w in doc["optimization"]["warnings"]) for n in sides)
 
 
 def test_cli_optimize_writes_a_spec_that_balance_reproduces(tmp_path):

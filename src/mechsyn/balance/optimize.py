@@ -54,6 +54,7 @@ OPTIMIZER = {
               "(SLSQP on min t: every objective <= t times the member's) until none dominates it by more than 0.1 %",
 }
 SHAKING_LIMIT = 1e-9  # every returned design is verified to this balanced/original shaking ratio
+AT_BOUND = 1e-6  # a parameter within this fraction of its range from a bound is reported on that bound
 
 
 @dataclass(frozen=True)
@@ -183,7 +184,7 @@ def _single(pb: Problem, key: str) -> tuple[np.ndarray | None, int]:
     gear ratio (default -1) clipped to its bounds."""
     from scipy.optimize import NonlinearConstraint, differential_evolution
 
-    dims = [n for n in pb.names if not (key == "added_mass" and n == "gear_ratio")]
+    dims = searched(pb, key)
     fixed = _fixed_gear(pb) if len(dims) < len(pb.names) else None
     count = [0]
 
@@ -215,6 +216,13 @@ def _single(pb: Problem, key: str) -> tuple[np.ndarray | None, int]:
     c = batch(pb, x[None])
     ok = bool(np.isfinite(c[key][0])) and c["arm_ratio"][0] <= pb.max_arm_ratio * (1 + 1e-12)
     return (x if ok else None), count[0]
+
+
+def searched(pb: Problem, key: str | None = None) -> list[str]:
+    """The parameters the search varies for the cost `key` (default: the problem's objective's): all of them but
+    the gear ratio for the added mass, which does not depend on it."""
+    key = OBJECTIVES.get(pb.objective) if key is None else key
+    return [n for n in pb.names if not (key == "added_mass" and n == "gear_ratio")]
 
 
 def _fixed_gear(pb: Problem) -> float:
@@ -380,14 +388,38 @@ def optimize(spec: Spec, method: str = "counterrotation", objective: str | None 
         ratio = _verified_ratio(pb, spec, params)
         if not ratio <= SHAKING_LIMIT:  # pragma: no cover - guards the construction
             raise AnalysisError(f"design {params} fails the shaking verification (ratio {ratio:.3e})")
-        front.append({"parameters": params, "cost": {k: v for k, v in c.items() if k != "per_actuator"},
-                      "shaking_ratio": ratio})
+        front.append({"parameters": params, "at_bound": at_bound(pb, params),
+                      "cost": {k: v for k, v in c.items() if k != "per_actuator"}, "shaking_ratio": ratio})
     k = chosen_index(pb, [d["cost"] for d in front])
     block = {"objective": pb.objective, "method": method, "optimizer": OPTIMIZER[pb.objective],
              "bounds": {n: list(pb.bounds[n]) for n in pb.names}, "max_arm_ratio": pb.max_arm_ratio,
              "evaluations": evaluations, "front": front, "chosen": front[k], "chosen_index": k,
-             "default": _default(pb, spec)}
+             "default": _default(pb, spec), "warnings": bound_warnings(pb, front[k])}
     return with_parameters(spec, front[k]["parameters"]), block
+
+
+def at_bound(pb: Problem, params: dict[str, float]) -> dict[str, str]:
+    """{parameter: "lower" | "upper"} for the searched parameters within AT_BOUND of their range from a bound."""
+    out = {}
+    for n in searched(pb):
+        v = params[n]
+        lo, hi = pb.bounds[n]
+        tol = AT_BOUND * (hi - lo)
+        if v - lo <= tol:
+            out[n] = "lower"
+        elif hi - v <= tol:
+            out[n] = "upper"
+    return out
+
+
+def bound_warnings(pb: Problem, design: dict) -> list[str]:
+    """A warning for each parameter of the chosen design that sits on a bound: the optimum may lie beyond it."""
+    out = []
+    for n, side in design["at_bound"].items():
+        bound = pb.bounds[n][0 if side == "lower" else 1]
+        out.append(f"the chosen design's {n} = {design['parameters'][n]:.6g} sits on its {side} bound ({bound:g}): the "
+                   f"best design may lie beyond it; widen balance.optimize.bounds.{n} to see")
+    return out
 
 
 def optimized(spec: Spec, method: str = "counterrotation", objective: str | None = None, samples: int = 401,

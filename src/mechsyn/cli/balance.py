@@ -107,7 +107,7 @@ def balance(
             out_files["report.md"] = trajectory_report(result, caps + opt_caps, animation="motion.gif" if animate else None)
         return out_files
 
-    warn_all(result["warnings"])
+    warn_all(result["warnings"] + (result["optimization"]["warnings"] if "optimization" in result else []))
     write_out(out, files, force)
 
     def table():

@@ -187,7 +187,9 @@ def optimization_lines(result: dict[str, Any]) -> list[str]:
     for n in names:
         lo, hi = opt["bounds"][n]
         d = num(default["parameters"][n], ".6g") if default else ""
-        lines.append(f"| {n} | {num(lo, '.6g')} | {num(hi, '.6g')} | {num(opt['chosen']['parameters'][n], '.6g')} | {d} |")
+        side = opt["chosen"].get("at_bound", {}).get(n)
+        chosen = num(opt['chosen']['parameters'][n], '.6g') + (f" (on its {side} bound)" if side else "")
+        lines.append(f"| {n} | {num(lo, '.6g')} | {num(hi, '.6g')} | {chosen} | {d} |")
     lines += ["", "| | chosen | spec's design |", "|---|---|---|"]
     for k, label in keys:
         if k not in opt["chosen"]["cost"]:

@@ -184,7 +184,9 @@ def balance_table(result: dict[str, Any]):
     opt = result.get("optimization")
     if opt:
         ch = opt["chosen"]
-        params = ", ".join(f"{k} = {num(x, '.4g')}" for k, x in ch["parameters"].items())
+        sides = ch.get("at_bound", {})
+        params = ", ".join(f"{k} = {num(x, '.4g')}" + (f" (on its {sides[k]} bound)" if k in sides else "")
+                           for k, x in ch["parameters"].items())
         what = (f"chosen from a front of {len(opt['front'])}" if len(opt["front"]) > 1 else "optimum")
         lines.append(f"optimised ({opt['objective']}, {opt['evaluations']} designs evaluated): {what}: {params}")
         if opt.get("default"):
