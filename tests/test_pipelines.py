@@ -69,3 +69,25 @@ def test_long_work_prints_progress_lines_in_a_log(tmp_path, monkeypatch, args, w
     assert lines and ("%" in lines[-1] or "s so far" in lines[-1]), r.stderr
     quiet = run_cli("--quiet", *[a if a != str(tmp_path / "s") else str(tmp_path / "q") for a in args])
     assert not [line for line in quiet.stderr.splitlines() if line.startswith(what)]
+
+
+def test_numbers_print_to_their_meaning():
+    """A degenerate equilibrium prints as degenerate (not "no (0)"), a small smallest eigenvalue keeps its
+    significant digits (never 0.000 for a stable state), and the summary of a spec gives every figure's unit."""
+    import io
+
+    from rich.console import Console
+
+    from mechsyn.report.tables import equilibria_table
+
+    r = run_cli("equilibria", str(SPECS / "spring-3rpr.yaml"), "-f", "json")
+    doc = json.loads(r.stdout)
+    doc["equilibria"][0].update(degenerate=True, stable=False, index=0)
+    doc["equilibria"][1]["hessian_eigenvalues_normalized"][0] = 3.2e-4
+    out = io.StringIO()
+    Console(file=out, width=200, color_system=None).print(equilibria_table(doc))
+    rows = [line for line in out.getvalue().splitlines() if line.strip()[:2] in ("0 ", "1 ")]
+    assert "degenerate" in rows[0] and "no (0)" not in rows[0]
+    assert "0.00032" in rows[1] and " 0.000 " not in rows[1]
+    v = run_cli("validate", str(SPECS / "reactionless-3rrr.yaml"))
+    assert "home_reach_margin=0.35 m" in v.stdout and "proximal.length=0.4 m" in v.stdout

@@ -76,8 +76,9 @@ def equilibria_report(result: dict[str, Any], figures: list[tuple[str, str]], su
         p, f = e["pose"], e["spring_forces"]
         eig = ", ".join(f"{num(v, '.4g')}" for v in e["hessian_eigenvalues"])
         lines.append(f"| {i} | {num(p['x'], '.6f')} | {num(p['y'], '.6f')} | {num(p['phi'], '.6f')} | {num(e['energy'], '.6g')} | {num(f[0], '+.4f')} | "
-                     f"{num(f[1], '+.4f')} | {num(f[2], '+.4f')} | {eig} | {'yes' if e['stable'] else 'no'} | {e['index']} | "
-                     f"{num(e['residual'], '.2e')} |")
+                     f"{num(f[1], '+.4f')} | {num(f[2], '+.4f')} | {eig} | "
+                     f"{'degenerate' if e.get('degenerate') else 'yes' if e['stable'] else 'no'} | "
+                     f"{'-' if e.get('degenerate') else e['index']} | {num(e['residual'], '.2e')} |")
     if result["singular"]:
         lines += ["", "## Singular configurations (a spring at zero length)", "",
                   "| leg | x (m) | y (m) | phi (rad) | other springs' force (N) | capacity k L (N) |", "|---|---|---|---|---|---|"]

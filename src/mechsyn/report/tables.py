@@ -25,14 +25,20 @@ def fmt(v: Any, digits: int = 6) -> str:
     return str(v)
 
 
+# units of the summary's leaf fields (SI; angles in rad)
+UNITS = {"stiffness": "N/m", "free_length": "m", "damping": "N s/m", "length": "m", "mass": "kg", "com": "m",
+         "inertia": "kg m^2", "home_reach_margin": "m", "x": "m", "y": "m", "phi": "rad"}
+
+
 def _flat(prefix: str, value: Any) -> list[str]:
-    """key=value strings of a nested mapping, numbers formatted."""
+    """key=value strings of a nested mapping, numbers formatted, each with its unit."""
     if isinstance(value, dict):
         out: list[str] = []
         for k, v in value.items():
             out += _flat(f"{prefix}.{k}" if prefix else str(k), v)
         return out
-    return [f"{prefix}={fmt(_tolist(value))}"]
+    unit = UNITS.get(prefix.rsplit(".", 1)[-1])
+    return [f"{prefix}={fmt(_tolist(value))}" + (f" {unit}" if unit else "")]
 
 
 def summary_table(summary: dict[str, Any]) -> Table:
@@ -86,17 +92,19 @@ def equilibria_table(result: dict[str, Any]):
     t = Table(title=f"{user(result['mechanism'])}: {len(result['equilibria'])} equilibria ({result['method']}), by energy",
               caption="pose of the platform frame (m, rad); spring forces F (N): + compressed, - tension; "
                       "min eig: smallest eigenvalue of the dimensionless Hessian (V / (k_max l^2) over the platform "
-                      "centroid / l and phi); no (k): unstable with Morse index k",
+                      "centroid / l and phi), 3 significant digits; no (k): unstable with Morse index k; "
+                      "degenerate: a zero eigenvalue (relative 1e-9), no Morse index",
               box=box.SIMPLE_HEAD, padding=(0, 1), collapse_padding=True, show_edge=False)
     for col in ("#", "x", "y", "phi", "V (J)", "F1", "F2", "F3", "min eig", "stable"):
         t.add_column(col, justify="right", no_wrap=True)
     eqs = result["equilibria"]
     energy = column([e["energy"] for e in eqs])
-    eig = column([e["hessian_eigenvalues_normalized"][0] for e in eqs], sig=3)
+    eig = [num(e["hessian_eigenvalues_normalized"][0], ".3g") for e in eqs]  # per value: small margins stay visible
     for i, e in enumerate(eqs):
         p, f = e["pose"], e["spring_forces"]
         t.add_row(str(i), num(p["x"], ".4f"), num(p["y"], ".4f"), num(p["phi"], ".4f"), energy[i],
                   num(f[0], "+.2f"), num(f[1], "+.2f"), num(f[2], "+.2f"), eig[i],
+                  "[yellow]degenerate[/]" if e.get("degenerate") else
                   "[green]yes[/]" if e["stable"] else f"[red]no[/] ({e['index']})")
     parts: list[Any] = [t]
     if result["singular"]:
