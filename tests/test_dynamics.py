@@ -206,10 +206,10 @@ def test_bad_torque_profile(tmp_path):
     assert r.exit_code == 2 and "p.csv:2:" in r.stderr
 
 
-def test_simulation_rhs_equals_the_matrix_equations():
-    """The core's right-hand side of simulate against the numpy oracle's M q'' = Q + H u - C and the power
-    q'^T (Q_d + H u)."""
-    from mechsyn.dynamics.equations import simulation_rhs
+def test_core_motion_equals_the_matrix_equations():
+    """The core's equations of motion (simulate's right-hand side) against the numpy oracle's M q'' = Q + H u - C
+    and the power q'^T (Q_d + H u)."""
+    from mechsyn.dynamics.equations import motion
     from tests.oracles.dynamics_numpy import accelerations, damping_power
 
     text = OFFSET.replace("free_length: 4.0}", "free_length: 4.0, damping: 0.7}")
@@ -217,11 +217,10 @@ def test_simulation_rhs_equals_the_matrix_equations():
     rng = np.random.default_rng(9)
     for _ in range(20):
         q, qd, u = rng.normal(size=3) + [1.5, 0.8, 0], rng.normal(size=3), rng.normal(size=3)
-        f = np.array(simulation_rhs(model)(np.concatenate([q, qd, [0.0]]), u))
-        assert np.allclose(f[:3], qd)
-        assert np.allclose(f[3:6], accelerations(model, q, qd, u), rtol=1e-12, atol=1e-12)
+        qdd, work_rate = motion(model, q, qd, u)
+        assert np.allclose(qdd, accelerations(model, q, qd, u), rtol=1e-12, atol=1e-12)
         power = damping_power(model, q, qd) + qd @ (input_matrix(model, q) @ u)
-        assert np.isclose(f[6], power, rtol=1e-12, atol=1e-12)
+        assert np.isclose(work_rate, power, rtol=1e-12, atol=1e-12)
 
 
 @pytest.mark.parametrize("kind,legs", [("pose", [0, 1, 2]), ("com", [0, 2]), ("origin", [1, 2]), ("theta", [0]),

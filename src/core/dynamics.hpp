@@ -40,6 +40,7 @@ inline void forces(const Springs& m, const Body& b, const double q[3], const dou
     F[0] = -D.g[0], F[1] = -D.g[1], F[2] = -D.g[2];
     power = 0.0;
     for (int i = 0; i < 3; ++i) {
+        if (b.damping[i] == 0.0 && u[i] == 0.0) continue;  // nothing more from this leg than its spring
         const SpringGeometry<double> G = spring_geometry(m.s[i], q[0], q[1], c, s);
         if (b.damping[i] != 0.0) {  // -c l' dl/dq, dl/dq = [u ; r x u]
             const double ux = G.dx / G.l, uy = G.dy / G.l, gp = G.rx * uy - G.ry * ux;

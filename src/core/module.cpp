@@ -437,6 +437,23 @@ auto interval_op(const std::string& op, const In& alo, const In& ahi, const In& 
     return std::make_tuple(al, ah);
 }
 
+// The Cartesian boxes (x, y, phi) holding boxes (lo, hi) (n, 3) of the cover: polar ones (polar (n,)) through
+// their outward-rounded hull, Cartesian ones as they are.
+auto hulls(double a0x, double a0y, const In& lo, const In& hi, const InBool& polar) {
+    mechsyn::require_round_to_nearest();
+    const auto boxes = boxes_of(lo, hi, "boxes");
+    const std::size_t n = boxes.size();
+    expect(polar.ndim() == 1 && polar.shape(0) == n, "polar: (n,)");
+    double *clo, *chi;
+    auto al = new_array<double>({n, 3}, &clo);
+    auto ah = new_array<double>({n, 3}, &chi);
+    for (std::size_t j = 0; j < n; ++j) {
+        const mechsyn::Box b = polar.data()[j] ? mechsyn::polar_hull(a0x, a0y, boxes[j]) : boxes[j];
+        for (int a = 0; a < 3; ++a) clo[3 * j + a] = b.lo[a], chi[3 * j + a] = b.hi[a];
+    }
+    return std::make_tuple(al, ah);
+}
+
 // The polar gradient (n, 3) and its Jacobian (n, 3, 3) over polar boxes (lo, hi), as (lo, hi) pairs, and the
 // exclusion test's verdict (n,): for the tests.
 auto polar_terms(const In& model, double a0x, double a0y, const In& lo, const In& hi) {
@@ -555,18 +572,6 @@ Out<double> rk4_segments(const In& model, const In& body, const In& X, const In&
     parallel_for(n, [&](std::size_t j) { mechsyn::rk4_segment(m, b, out + 6 * j, leg, ua.data()[j], ub.data()[j], h, sub); }, 8);
     return ao;
 }
-
-// The right-hand side of y = (q, q', W) (W the work of damping and actuators) for scipy's integrators.
-struct SimulationRhs {
-    Springs m;
-    mechsyn::Body b;
-    std::vector<double> operator()(const In& y, const In& u) const {
-        expect(y.size() == 7 && u.size() == 3, "y: (7,), u: (3,)");
-        const double* v = y.data();
-        const mechsyn::Motion M = mechsyn::motion(m, b, v, v + 3, u.data());
-        return {v[3], v[4], v[5], M.qdd[0], M.qdd[1], M.qdd[2], M.power};
-    }
-};
 
 struct ComputedTorqueLaw {
     mechsyn::ComputedTorque law;
@@ -708,6 +713,8 @@ NB_MODULE(_core, mod) {
             "(F (n, 3), dF/dv (n, 3, 3)) of the collapse coordinates' reduced system");
     mod.def("examine", &examine, "model"_a, "a0x"_a, "a0y"_a, "R"_a, "lo"_a, "hi"_a, "polar"_a, "root_lo"_a, "root_hi"_a,
             "the certificate's tests on boxes: (decided, one root proven, Cartesian hull lo, hi)");
+    mod.def("hulls", &hulls, "a0x"_a, "a0y"_a, "lo"_a, "hi"_a, "polar"_a,
+            "the Cartesian boxes holding the cover's boxes (polar ones by their hull): (lo, hi)");
     mod.def("root_boxes", &root_boxes, "model"_a, "roots"_a, "half"_a,
             "the largest box root +- half[level] in which Krawczyk proves each root unique: (lo, hi, proven)");
     mod.def("box_derivatives", &box_derivatives, "model"_a, "lo"_a, "hi"_a,
@@ -724,11 +731,6 @@ NB_MODULE(_core, mod) {
             "equations of motion: (q'' (n, 3), power of damping and actuators (n,)) under base-joint torques u (n, 3)");
     mod.def("rk4_segments", &rk4_segments, "model"_a, "body"_a, "X"_a, "ua"_a, "ub"_a, "leg"_a, "h"_a, "sub"_a,
             "classical RK4 over one segment of h s in sub steps, per state, under a torque ramp at one base joint");
-    nb::class_<SimulationRhs>(mod, "SimulationRhs", "f(y, u) -> dy/dt of y = (q, q', W) under torques u (N m)")
-        .def("__init__", [](SimulationRhs* self, const In& model, const In& body) {
-            new (self) SimulationRhs{springs_of(model), body_of(body)};
-        }, "model"_a, "body"_a)
-        .def("__call__", &SimulationRhs::operator(), "y"_a, "u"_a);
     nb::exception<mechsyn::SingularDecoupling>(mod, "SingularDecoupling");
     nb::class_<ComputedTorqueLaw>(mod, "ComputedTorqueLaw",
                                   "law(t, q, qd) -> (u (p), q'' (3)); SingularDecoupling where the decoupling matrix is singular")

@@ -4,7 +4,6 @@ compiled core; the tests compare the core with them."""
 
 from __future__ import annotations
 
-import math
 from dataclasses import replace
 
 import numpy as np
@@ -12,7 +11,7 @@ import numpy as np
 from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.statics.equilibria import Progress
 from mechsyn.statics.normalize import wrap
-from mechsyn.statics.collapse import _pose, targeted_starts
+from mechsyn.statics.collapse import _pose, collapse_starts, converged_poses
 from tests.oracles.energy_numpy import gradient_hessian_flat, solve_sym3, terms
 
 SEARCH_NEWTON_ITERATIONS = 20
@@ -182,20 +181,8 @@ def _solve3(J, F):
 
 def collapse_search(model: SpringRPRModel, singular: list[tuple[int, float]], grid_phi: int = 8,
                     grid_psi: int = 2, maxit: int = 10, tol: float = 1e-13) -> np.ndarray:
-    """Equilibrium poses (n, 3) found by Newton on the reduced systems of all three springs at once.
-
-    `singular`: (0-based spring, phi) of the singular configurations (targeted starts), plus a coarse
-    (phi, psi) grid at rho = 0 for every spring. Only roots with a spring length |rho| above 1e-300 are
-    returned; they still have to be verified and deduplicated by the caller (in Cartesian coordinates)."""
-    phi_grid = -math.pi + (np.arange(grid_phi) + 0.3090169943749474) * 2 * math.pi / grid_phi
-    psi_grid = (np.arange(grid_psi) + 0.5) * 2 * math.pi / grid_psi
-    P, S = np.meshgrid(phi_grid, psi_grid, indexing="ij")
-    grid = np.column_stack([np.zeros(P.size), S.ravel(), P.ravel()])
-    s_leg = np.array([i for i, _ in singular], int)
-    s_phi = np.array([p for _, p in singular], float)
-    t_leg, t_v = targeted_starts(model, s_leg, s_phi)
-    legs = np.concatenate([t_leg, np.repeat(np.arange(3), len(grid))])
-    v = np.concatenate([t_v, np.tile(grid, (3, 1))])
+    """`mechsyn.statics.collapse.collapse_search` with the Newton runs in numpy (the product's starts and poses)."""
+    legs, v = collapse_starts(model, singular, grid_phi, grid_psi)
     L_max = float(np.max(model.free_length))
     done = np.zeros(len(v), bool)
     # the starts still running as one compacted (3, n) array (rho, psi, phi rows), as in the Cartesian Newton
@@ -219,12 +206,7 @@ def collapse_search(model: SpringRPRModel, singular: list[tuple[int, float]], gr
             cur += dv * f
             keep = ok & ~conv & (np.abs(cur[0]) < 4.0)  # dropped once it left the region (|d_i| > 4 region radii)
             idx, cur, leg = idx[keep], cur[:, keep], leg[keep]
-    keep = done & (np.abs(v[:, 0]) > 1e-300)
-    roots, legs = v[keep].copy(), legs[keep]
-    neg = roots[:, 0] < 0
-    roots[neg, 0] *= -1
-    roots[neg, 1] += math.pi
-    return _pose(model, legs, roots)
+    return converged_poses(model, legs, v, done)
 
 
 def torque_terms_batch(model: SpringRPRModel, q: np.ndarray, i: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

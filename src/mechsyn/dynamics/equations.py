@@ -64,11 +64,6 @@ def accelerations(model: SpringRPRModel, q: np.ndarray, qd: np.ndarray, u: np.nd
     return motion(model, q, qd, u)[0]
 
 
-def simulation_rhs(model: SpringRPRModel) -> "_core.SimulationRhs":
-    """f(y, u) -> dy/dt for y = (q, q', W) (W the work of damping and actuators, J) under torques u (3,)."""
-    return _core.SimulationRhs(packed(model), body(model))
-
-
 def kinetic_energy(model: SpringRPRModel, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
     """T = 1/2 q'^T M q' (J)."""
     return 0.5 * np.einsum("...i,...ij,...j->...", qd, mass_matrix(model, q), qd)

@@ -185,8 +185,8 @@ def _certify(model, roots, a0, R, initial, max_boxes, progress=None, use_polar=T
             break
     exhausted = bool(len(lo)) and (examined >= max_boxes or bool(stopped))
     if exhausted:
-        keep_unresolved(*examine(lo[:SHOWN_UNRESOLVED], hi[:SHOWN_UNRESOLVED], polar[:SHOWN_UNRESOLVED])[2:])
-        unresolved_count += len(lo) - min(len(lo), SHOWN_UNRESOLVED)
+        keep_unresolved(*_core.hulls(float(a0[0]), float(a0[1]), np.ascontiguousarray(lo), np.ascontiguousarray(hi),
+                                     np.ascontiguousarray(polar, np.uint8)))
     return Certificate(
         certified=not unresolved_count and not unmatched and bool(np.all(matched)),
         boxes=int(examined), unique_root_boxes=int(unique), roots_matched=int(matched.sum()),

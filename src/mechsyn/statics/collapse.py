@@ -69,13 +69,10 @@ def targeted_starts(model: SpringRPRModel, leg: np.ndarray, phis: np.ndarray) ->
     return legs[ok], v[ok]
 
 
-def collapse_search(model: SpringRPRModel, singular: list[tuple[int, float]], grid_phi: int = 8,
-                    grid_psi: int = 2, maxit: int = 10, tol: float = 1e-13) -> np.ndarray:
-    """Equilibrium poses (n, 3) found by Newton on the reduced systems of all three springs (in the core).
-
-    `singular`: (0-based spring, phi) of the singular configurations (targeted starts), plus a coarse
-    (phi, psi) grid at rho = 0 for every spring. Only roots with a spring length |rho| above 1e-300 are
-    returned; they still have to be verified and deduplicated by the caller (in Cartesian coordinates)."""
+def collapse_starts(model: SpringRPRModel, singular: list[tuple[int, float]], grid_phi: int = 8,
+                    grid_psi: int = 2) -> tuple[np.ndarray, np.ndarray]:
+    """(springs (n,), collapse coordinates (n, 3)) of the starts: targeted ones at the singular configurations'
+    angles `singular` ((0-based spring, phi)), plus a coarse (phi, psi) grid at rho = 0 for every spring."""
     phi_grid = -math.pi + (np.arange(grid_phi) + 0.3090169943749474) * 2 * math.pi / grid_phi
     psi_grid = (np.arange(grid_psi) + 0.5) * 2 * math.pi / grid_psi
     P, S = np.meshgrid(phi_grid, psi_grid, indexing="ij")
@@ -83,14 +80,25 @@ def collapse_search(model: SpringRPRModel, singular: list[tuple[int, float]], gr
     s_leg = np.array([i for i, _ in singular], int)
     s_phi = np.array([p for _, p in singular], float)
     t_leg, t_v = targeted_starts(model, s_leg, s_phi)
-    legs = np.concatenate([t_leg, np.repeat(np.arange(3), len(grid))])
-    v = np.concatenate([t_v, np.tile(grid, (3, 1))])
-    v, done = _core.collapse_newton(packed(model), np.ascontiguousarray(legs, np.int64), np.ascontiguousarray(v, float),
-                                    int(maxit), float(tol))
-    done = done.astype(bool)
+    return np.concatenate([t_leg, np.repeat(np.arange(3), len(grid))]), np.concatenate([t_v, np.tile(grid, (3, 1))])
+
+
+def converged_poses(model: SpringRPRModel, legs: np.ndarray, v: np.ndarray, done: np.ndarray) -> np.ndarray:
+    """The poses (n, 3) of the converged collapse coordinates with a spring length |rho| above 1e-300 (rho < 0
+    is the same point as -rho, psi + pi)."""
     keep = done & (np.abs(v[:, 0]) > 1e-300)
     roots, legs = v[keep].copy(), legs[keep]
     neg = roots[:, 0] < 0
     roots[neg, 0] *= -1
     roots[neg, 1] += math.pi
     return _pose(model, legs, roots)
+
+
+def collapse_search(model: SpringRPRModel, singular: list[tuple[int, float]], grid_phi: int = 8,
+                    grid_psi: int = 2, maxit: int = 10, tol: float = 1e-13) -> np.ndarray:
+    """Equilibrium poses (n, 3) found by Newton on the reduced systems of all three springs (in the core), from
+    `collapse_starts`. They still have to be verified and deduplicated by the caller (in Cartesian coordinates)."""
+    legs, v = collapse_starts(model, singular, grid_phi, grid_psi)
+    v, done = _core.collapse_newton(packed(model), np.ascontiguousarray(legs, np.int64), np.ascontiguousarray(v, float),
+                                    int(maxit), float(tol))
+    return converged_poses(model, legs, v, done.astype(bool))
