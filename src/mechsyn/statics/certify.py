@@ -79,7 +79,24 @@ def certify(model: SpringRPRModel, roots: np.ndarray, a0: np.ndarray, R: float, 
         return _certify(model, roots, a0, R, initial, max_boxes, progress, polar)
 
 
-def _certify(model, roots, a0, R, initial, max_boxes, progress=None, use_polar=True) -> Certificate:
+def core_examiner(model: SpringRPRModel, a0: np.ndarray, R: float, rb_lo: np.ndarray, rb_hi: np.ndarray):
+    """examine(lo, hi, polar) -> (decided, one root proven, Cartesian hulls lo, hi) of a chunk of boxes, in the
+    core (boxes inside the proven root boxes rb_lo, rb_hi count as decided)."""
+    rb = (np.ascontiguousarray(rb_lo, float).reshape(-1, 3), np.ascontiguousarray(rb_hi, float).reshape(-1, 3))
+    mp = packed(model)
+
+    def examine(lo, hi, polar):
+        decided, one, clo, chi = _core.examine(mp, float(a0[0]), float(a0[1]), float(R), np.ascontiguousarray(lo),
+                                               np.ascontiguousarray(hi), np.ascontiguousarray(polar, np.uint8), *rb)
+        return decided.astype(bool), one.astype(bool), clo, chi
+
+    return examine
+
+
+def _certify(model, roots, a0, R, initial, max_boxes, progress=None, use_polar=True, examiner=core_examiner,
+             root_boxes=root_boxes) -> Certificate:
+    """The cover and its bisection loop; `examiner` and `root_boxes` give the box tests (the core's; the tests'
+    numpy oracle passes its own)."""
     rho = max(float(np.max(np.linalg.norm(model.platform, axis=1))), 1e-12)
     scale = np.array([1.0, 1.0, rho])
     roots = np.asarray(roots, float).reshape(-1, 3)
@@ -118,14 +135,7 @@ def _certify(model, roots, a0, R, initial, max_boxes, progress=None, use_polar=T
         v = np.prod(hi - lo, axis=1)
         return np.where(polar, v * 0.5 * (lo[:, 0] + hi[:, 0]), v)
 
-    rb = (np.ascontiguousarray(rb_lo, float).reshape(-1, 3), np.ascontiguousarray(rb_hi, float).reshape(-1, 3))
-    mp = packed(model)
-
-    def examine(lo, hi, polar):
-        """(decided, proven to hold one root, Cartesian hulls lo, hi) of a chunk of boxes (in the core)."""
-        decided, one, clo, chi = _core.examine(mp, float(a0[0]), float(a0[1]), float(R), np.ascontiguousarray(lo),
-                                               np.ascontiguousarray(hi), np.ascontiguousarray(polar, np.uint8), *rb)
-        return decided.astype(bool), one.astype(bool), clo, chi
+    examine = examiner(model, a0, R, rb_lo, rb_hi)
 
     total_volume, resolved = float(volume(lo, hi, polar).sum()), 0.0
     unresolved_count, stopped = 0, ""
