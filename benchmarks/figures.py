@@ -2,7 +2,8 @@
 
 Each run is a fresh `python -m mechsyn CMD ... --out DIR` process (imports, analysis, figures, the atomic
 folder swap); this checkout and the baseline (another checkout of mechsyn, e.g. a `git worktree` of an older
-commit, given with --baseline) alternate run by run, so both see the same machine load.
+commit, given with --baseline, its compiled core built or copied into its src/mechsyn) alternate run by run,
+so both see the same machine load.
 
     python benchmarks/figures.py                       # this checkout alone
     python benchmarks/figures.py --baseline ../old     # and a baseline, alternated
@@ -30,10 +31,18 @@ CASES = {
 
 def run(tree: Path, args: list[str], out: Path) -> float:
     """Seconds of one whole process of mechsyn from `tree` (its package first on the path)."""
-    env = {**os.environ, "PYTHONPATH": str(tree)}
+    argv = [*args, "--out", str(out), "--force"]
+    if tree == ROOT:
+        cmd = [sys.executable, "-m", "mechsyn", *argv]
+        env = dict(os.environ)
+    else:  # an editable install's import hook would find this checkout's package first: drop it in the child
+        pkg = tree / "src" if (tree / "src" / "mechsyn").is_dir() else tree
+        env = {**os.environ, "PYTHONPATH": str(pkg)}
+        cmd = [sys.executable, "-c", "import runpy, sys; sys.meta_path[:] = [f for f in sys.meta_path if not "
+               f"type(f).__module__.startswith('_editable')]; sys.argv = ['mechsyn', *{argv!r}]; "
+               "runpy.run_module('mechsyn', run_name='__main__')"]
     t = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "mechsyn", *args, "--out", str(out), "--force"], cwd=tree, env=env,
-                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=True)
+    subprocess.run(cmd, cwd=tree, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=True)
     return time.perf_counter() - t
 
 
@@ -41,12 +50,15 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--baseline", type=Path, help="another mechsyn checkout to compare with")
     ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--case", choices=[k.split()[0] for k in CASES], action="append", help="only these commands")
     a = ap.parse_args()
     trees = [("this", ROOT)] + ([("baseline", a.baseline.resolve())] if a.baseline else [])
     print("| command | " + " | ".join(f"{name} (median s)" for name, _ in trees) + " |")
     print("|---|" + "---|" * len(trees))
     with tempfile.TemporaryDirectory() as tmp:
         for label, args in CASES.items():
+            if a.case and label.split()[0] not in a.case:
+                continue
             times: dict[str, list[float]] = {name: [] for name, _ in trees}
             for k in range(a.repeat):
                 for name, tree in (trees if k % 2 == 0 else trees[::-1]):

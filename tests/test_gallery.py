@@ -1,4 +1,4 @@
-"""The committed gallery (`outputs/`) matches what the code computes now (issue 18)."""
+"""The committed gallery (`outputs/`) shows every capability and matches what the code computes now."""
 
 from __future__ import annotations
 
@@ -13,12 +13,22 @@ def test_every_run_is_committed_with_its_command_in_the_index():
     index = (OUTPUTS / "README.md").read_text()
     for run in RUNS:
         folder = OUTPUTS / run.folder
-        assert (folder / "result.json").exists() and (folder / "report.md").exists() and (folder / ".mechsyn-output").exists()
+        written = {"result": ("result.json", "report.md", ".mechsyn-output"),
+                   "sweep": ("sweep.json", "results.parquet", "report.md"), "file": (run.file,)}[run.kind]
+        for name in written:
+            assert (folder / name).exists(), f"outputs/{run.folder}/{name}"
         assert command(run) in index
         for name, _ in run.figures:
             assert (folder / name).exists() and f"({run.folder}/{name})" in index
     size = sum(p.stat().st_size for p in OUTPUTS.rglob("*") if p.is_file())
     assert size < 10 * 2**20, size
+
+
+def test_the_gallery_shows_every_capability():
+    commands = {run.args[0] for run in RUNS}
+    assert {"equilibria", "simulate", "control", "balance", "dof", "branches", "switch", "synthesize", "sweep",
+            "export"} <= commands
+    assert len(RUNS) >= 12 and all(run.figures or run.args[0] == "dof" for run in RUNS)
 
 
 def test_gallery_is_not_stale():

@@ -187,8 +187,10 @@ def test_random_sweep_from_the_spec_section_and_sweep_report_from_parquet_alone(
                               "    - {field: balance.counterrotation.gear_ratio, low: -4.0, high: -1.0}\n")
     spec = tmp_path / "swept.yaml"
     spec.write_text(text)
+    environ = dict(os.environ)
     r = run_cli("sweep", str(spec), "--out", str(tmp_path / "a"), "--workers", "1", "-f", "json")
     assert r.exit_code == 0, r.stderr
+    assert dict(os.environ) == environ  # Dask's settings for its workers (OMP_NUM_THREADS=1...) do not leak
     summary = json.loads(r.stdout)
     assert summary["designs"] == 12 and summary["errors"] == 0
     assert sorted(summary["figures"]) == sorted(f"scatter-{k}.png" for k in

@@ -332,7 +332,7 @@ def test_trajectory_shaking_figure_units_follow_the_quantity(tmp_path):
     writers = figures.trajectory_figures(ThreeRRRModel.from_spec(spec), result)
     fig = _Captured(writers["shaking.png"], tmp_path / "s.png").fig
     labels = [ax.get_ylabel() for ax in fig.axes]
-    assert labels == ["shaking moment (N m)", "shaking force (N)"]
+    assert labels == ["shaking force (N)", "shaking moment (N m)"]  # the order of counterrotation's figure
     for ax in fig.axes:  # exact zeros are gaps, never clamped to a floor
         for line in ax.get_lines():
             y = np.asarray(line.get_ydata(), float)
@@ -357,9 +357,11 @@ def test_control_angle_targets_on_the_turn_where_the_curve_ends(tmp_path):
     result = {"t": t.tolist(), "q": q.tolist(), "u": np.zeros((11, 3)).tolist(), "actuators": ["A1"],
               "table": [{}, {"theta1": th + 2 * np.pi, "phi": 2 * np.pi}, {}]}
     fig = _Captured(figures.control_angles_figure(model, result), tmp_path / "a.png").fig
-    lines = {ln.get_label(): ln for ln in fig.axes[0].get_lines()}
-    assert lines["theta1 desired"].get_ydata()[0] == pytest.approx(th)
-    assert lines["phi desired"].get_ydata()[0] == pytest.approx(0.0)
+    lines = {ln.get_label().split(" desired")[0]: ln for ln in fig.axes[0].get_lines() if "desired" in ln.get_label()}
+    assert lines["theta1"].get_ydata()[0] == pytest.approx(th)
+    assert lines["phi"].get_ydata()[0] == pytest.approx(0.0)
+    # the legend gives the report's value and says the line is drawn a turn away from it
+    assert f"{th + 2 * np.pi:.4f} rad" in lines["theta1"].get_label() and "-1 x 2 pi" in lines["theta1"].get_label()
     assert fig.axes[1].get_ylabel() == "torque (N m)"
 
 
@@ -373,10 +375,11 @@ def test_figures_have_readable_fonts_labels_and_one_scale(tmp_path):
     result = plain(mechsyn.equilibria(spec))
     stable = [e for e in result["equilibria"] if e["stable"]]
     fig = _Captured(figures.stable_overview_figure(model, stable, list(range(len(stable)))), tmp_path / "s.png").fig
-    axes = fig.axes
-    assert len(axes) == len(stable)  # no empty cells
-    assert len({ax.get_xlim() for ax in axes}) == 1 and len({ax.get_ylim() for ax in axes}) == 1
-    assert all(ax.get_xlabel() == "x (m)" for ax in axes)
+    (ax,) = fig.axes  # every panel in one axes: one scale by construction
+    assert ax.get_aspect() == 1.0
+    titles = [t.get_text() for t in ax.texts if t.get_text().startswith("#")]
+    assert len(titles) == len(stable) and all(" m, " in t and " rad" in t for t in titles)
+    assert any(t.get_text().endswith(" m") for t in ax.texts)  # the scale bar's length
     eq_fig = _Captured(figures.equilibrium_figure(model, result["equilibria"][0], 0), tmp_path / "e.png").fig
     legend = eq_fig.axes[0].get_legend()
     assert legend is not None and min(t.get_fontsize() for t in legend.get_texts()) >= 8

@@ -15,6 +15,8 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -31,6 +33,13 @@ class Run:
     args: tuple[str, ...]  # the mechsyn command's arguments (paths relative to the project folder)
     title: str
     figures: tuple[tuple[str, str], ...] = ()  # (file, caption) shown in the index
+    kind: str = "result"  # result: --out FOLDER with result.json; sweep: a sweep folder; file: -o FOLDER/<file>
+    file: str = ""  # kind "file": the file the command writes in the folder
+
+    @property
+    def checked(self) -> bool:
+        """The staleness check recomputes this run's JSON (sweeps and exports have their own tests)."""
+        return self.kind == "result"
 
 
 def _linkages() -> tuple[str, ...]:
@@ -44,10 +53,10 @@ RUNS: tuple[Run, ...] = (
     Run("spring-3rpr-simulate", ("simulate", "specs/spring-3rpr.yaml", "--from", "0", "--velocity", "0.1,0,0.2",
                                  "--duration", "5"),
         "Free motion from stable equilibrium 0 after a push (energy balance to 1e-12)",
-        (("motion.png", "Pose and energy balance against time"),)),
+        (("motion.png", "Pose and energy balance against time"), ("motion.gif", "The motion, animated"))),
     Run("spring-3rpr-control", ("control", "specs/spring-3rpr.yaml", "--from", "0", "--to", "1"),
         "Computed-torque control from equilibrium 0 to 1 with all three base actuators",
-        (("path.png", "Platform path"),)),
+        (("path.png", "Platform path"), ("motion.gif", "The controlled motion, animated"))),
     Run("spring-3rpr-control-A1", ("control", "specs/spring-3rpr.yaml", "--from", "0", "--to", "1", "--actuators", "A1"),
         "The same transfer with actuator A1 alone: theta_1 is tracked, the pose is not reached",
         (("angles.png", "theta_1 and phi against time with their targets; the torque at A1"),)),
@@ -65,23 +74,76 @@ RUNS: tuple[Run, ...] = (
         "Mobility of the balanced 3-RRR (20 links, 24 revolute joints, 6 gear pairs)"),
     Run("linkages-dof", ("dof",) + _linkages(),
         "Mobility of the textbook linkages: Gruebler-Kutzbach against the numeric rank"),
+    Run("spring-3rpr-branches-A1", ("branches", "specs/spring-3rpr.yaml", "--actuator", "A1"),
+        "Equilibrium branches under a torque at A1, with its folds, and the switching graph of one push",
+        (("branches.png", "Branches under the torque at A1: stable solid, unstable dashed, folds marked"),
+         ("switching.png", "Where one push at A1 takes each stable state"))),
+    Run("spring-3rpr-switch", ("switch", "specs/spring-3rpr.yaml", "--from", "0", "--to", "1", "--actuator", "A1"),
+        "A bounded torque profile at A1 alone that switches equilibrium 0 to 1 (optimal control, verified by simulation)",
+        (("switch.png", "The torque profile and the simulated pose against time"),
+         ("motion.gif", "The switch, animated"))),
+    Run("spring-3rpr-bistable", ("synthesize", "specs/spring-3rpr.yaml", "--stable", "1.5,-2.0,0", "--stable", "1.5,3.0,0",
+                                 "--vary", "all", "--only"),
+        "Synthesis of a bistable platform: springs and anchors that make two given poses the only stable equilibria",
+        (("targets.png", "The synthesised design at its two target poses"),)),
+    Run("spring-3rpr-tristable", ("synthesize", "specs/spring-3rpr.yaml", "--stable", "2.0,-2.0,0", "--stable",
+                                  "-1.0,2.5,0", "--stable", "5.0,2.5,0", "--vary", "all", "--only"),
+        "Synthesis of a tristable platform: three given poses and no other stable equilibrium",
+        (("energy-map.png", "The synthesised design's energy, with its three targets"),)),
+    Run("spring-3rpr-sweep", ("sweep", "specs/spring-3rpr.yaml", "--vary", "mechanism.springs.free_length=3:5:16",
+                              "--vary", "mechanism.base.anchors[1][1]=2.5:4.5:12"),
+        "A design-space sweep on Dask: how many equilibria, and how many stable, as the free length and A2 move",
+        (("map-stable.png", "Stable equilibria over free length and the height of A2"),), kind="sweep"),
+    Run("reactionless-3rrr-pareto", ("balance", "specs/reactionless-3rrr.yaml", "--optimize", "--objective", "pareto"),
+        "The cost of balancing: the Pareto front of added mass, added inertia and peak torque",
+        (("pareto.png", "Pareto front of the reactionless designs"),)),
+    Run("reactionless-3rrr-mjcf", ("export", "specs/reactionless-3rrr.yaml"),
+        "The balanced 3-RRR exported to MuJoCo (MJCF), rendered by MuJoCo offscreen when it can here",
+        (("model.png", "The exported model, rendered by MuJoCo from above"),), kind="file", file="model.xml"),
 )
 
 
 def command(run: Run) -> str:
+    if run.kind == "file":
+        return "mechsyn " + " ".join(run.args) + f" -o outputs/{run.folder}/{run.file}"
     return "mechsyn " + " ".join(run.args) + f" --out outputs/{run.folder}"
 
 
-def _mechsyn(args: list[str], **kw) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "mechsyn", *args], cwd=ROOT, check=True, **kw)
+def _mechsyn(args: list[str], check: bool = True, **kw) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "mechsyn", *args], cwd=ROOT, check=check, **kw)
 
 
 def regenerate() -> None:
     OUTPUTS.mkdir(exist_ok=True)
     for run in RUNS:
         print(f"$ {command(run)}", file=sys.stderr, flush=True)
-        _mechsyn([*run.args, "--out", f"outputs/{run.folder}"], stdout=subprocess.DEVNULL)
+        folder = OUTPUTS / run.folder
+        if run.kind == "sweep" and (folder / "sweep.json").exists():
+            shutil.rmtree(folder)  # a sweep folder must be new (or resumed); this one is the gallery's own
+        if run.kind == "file":
+            folder.mkdir(exist_ok=True)
+            _mechsyn([*run.args, "-o", f"outputs/{run.folder}/{run.file}"], stdout=subprocess.DEVNULL)
+            if not render_mjcf(folder / run.file, folder / "model.png"):
+                print("  (MuJoCo cannot render offscreen here: the XML alone)", file=sys.stderr)
+        else:
+            _mechsyn([*run.args, "--out", f"outputs/{run.folder}"], stdout=subprocess.DEVNULL,
+                     check=run.args[0] != "synthesize")  # synthesize exits 1 for a request not met: still drawn
     (OUTPUTS / "README.md").write_text(index(), encoding="utf-8")
+
+
+def render_mjcf(xml: Path, png: Path) -> bool:
+    """A picture of an MJCF model from above (MuJoCo's offscreen renderer on EGL); False when this machine
+    cannot render offscreen."""
+    code = ("import mujoco, sys; from PIL import Image; m = mujoco.MjModel.from_xml_path(sys.argv[1]); "
+            "d = mujoco.MjData(m); mujoco.mj_forward(m, d); r = mujoco.Renderer(m, 480, 640); "
+            "c = mujoco.MjvCamera(); c.type = mujoco.mjtCamera.mjCAMERA_FREE; c.lookat[:] = m.stat.center; "
+            "c.distance = 1.5 * m.stat.extent; c.elevation = -90; c.azimuth = 90; r.update_scene(d, camera=c); "
+            "Image.fromarray(r.render()).save(sys.argv[2])")
+    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    done = subprocess.run([sys.executable, "-c", code, str(xml), str(png)], env=env, capture_output=True, timeout=120)
+    if done.returncode != 0 and png.exists():
+        png.unlink()
+    return done.returncode == 0
 
 
 def index() -> str:
@@ -105,8 +167,11 @@ def fresh_results(workdir: Path) -> dict[str, object]:
     """{folder: the command's JSON} computed now (stdout, no figures)."""
     out = {}
     for run in RUNS:
+        if not run.checked:
+            continue
         args = [a for a in run.args if a != "--animate"]  # the GIF needs --out; the JSON does not change
-        r = _mechsyn([*args, "--format", "json"], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+        r = _mechsyn([*args, "--format", "json"], check=False, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
+                     text=True)
         out[run.folder] = json.loads(r.stdout)
     return out
 
@@ -148,6 +213,8 @@ def stale() -> list[str]:
     with tempfile.TemporaryDirectory() as tmp:
         fresh = fresh_results(Path(tmp))
     for run in RUNS:
+        if not run.checked:
+            continue
         committed = OUTPUTS / run.folder / "result.json"
         if not committed.exists():
             problems.append(f"outputs/{run.folder}/result.json is missing")

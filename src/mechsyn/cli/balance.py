@@ -13,6 +13,7 @@ from mechsyn.cli.common import (FORCE_OPTION, FORMAT_OPTION, OUT_OPTION, SPEC_AR
 
 
 TORQUE_TITLE = "Base actuator torques along the verification motion (no gravity)"
+PLANNED_TORQUE_TITLE = "Base actuator torques along the planned (momentum-preserving) motion (no gravity)"
 
 
 class Method(str, enum.Enum):
@@ -99,7 +100,7 @@ def balance(
             out_files["report.md"] = balance_report(result, caps + opt_caps)
         else:
             out_files.update(figures.trajectory_figures(model, result, animate=animate))
-            out_files["torques.png"] = figures.torque_figure(result["samples"], TORQUE_TITLE)
+            out_files["torques.png"] = figures.torque_figure(result["samples"], PLANNED_TORQUE_TITLE)
             caps = [("phi-x.png", "Platform orientation phi along the path: momentum-preserving plan vs linear interpolation"),
                     ("joints.png", "Joint angles and rates of the planned motion"),
                     ("shaking.png", "Shaking moment and force on the base: planned vs normal motion"),

@@ -151,9 +151,17 @@ def simulate(
         from mechsyn.report.markdown import simulation_report
 
         model = SpringRPRModel.from_spec(s)
-        f = {"result.json": dumps(result), "motion.png": figures.time_series_figure(result, "Free motion" if profile is None and not any(tau) else "Actuated motion"),
-             "path.png": figures.platform_path_figure(model, result)}
-        f["report.md"] = simulation_report(result, [("motion.png", "Pose and energy against time"), ("path.png", "Platform path")])
+        import numpy as np
+
+        u = np.asarray(result["u"])
+        active = [f"A{i + 1}" for i in range(3) if np.any(u[:, i] != 0)]
+        title = "Actuated motion" if active else "Free motion"
+        f = {"result.json": dumps(result), "motion.png": figures.time_series_figure(result, title),
+             "path.png": figures.platform_path_figure(model, result),
+             "motion.gif": figures.motion_animation(model, result["t"], result["q"], u, active,
+                                                    f"{title} of {result['mechanism']}")}
+        f["report.md"] = simulation_report(result, [("motion.png", "Pose and energy against time"), ("path.png", "Platform path"),
+                                                    ("motion.gif", "The motion, animated")])
         return f
 
     write_out(out, files, force)
@@ -230,8 +238,13 @@ def control(
         from mechsyn.report.markdown import control_report
 
         f = {"result.json": dumps(result), "angles.png": figures.control_angles_figure(model, result),
-             "path.png": figures.platform_path_figure(model, result)}
-        f["report.md"] = control_report(result, [("angles.png", "Angles against time"), ("path.png", "Platform path")])
+             "path.png": figures.platform_path_figure(model, result),
+             "motion.gif": figures.motion_animation(
+                 model, result["t"], result["q"], result["u"], list(result["actuators"]),
+                 f"Computed-torque control of {result['mechanism']} with {', '.join(result['actuators'])}",
+                 target=result.get("target"))}
+        f["report.md"] = control_report(result, [("angles.png", "Angles against time"), ("path.png", "Platform path"),
+                                                 ("motion.gif", "The controlled motion, animated")])
         return f
 
     warn_all(result["warnings"])

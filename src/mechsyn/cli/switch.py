@@ -43,9 +43,22 @@ def switch(
         from mechsyn.report.jsonify import dumps
         from mechsyn.report.markdown import switch_report
 
-        caps = [("switch.png", "Torque at the actuator and the simulated pose against time, with the target")]
+        import numpy as np
+
+        from mechsyn.model.spring_rpr import SpringRPRModel
+
+        caps = [("switch.png", "Torque at the actuator and the simulated pose against time, with the target"),
+                ("motion.gif", "The simulated switch, animated (the profile, then free settling)")]
+        sim = result["verification"]
+        leg = int(result["actuator"][1]) - 1
+        u = np.zeros((len(sim["t"]), 3))
+        u[:, leg] = np.interp(sim["t"], result["t"], result["torque"])  # the profile as simulate reads it
+        target = [result["target_pose"][k] for k in ("x", "y", "phi")]
+        gif = figures.motion_animation(SpringRPRModel.from_spec(s), sim["t"], sim["q"], u, [result["actuator"]],
+                                       f"{result['mechanism']}: equilibrium {result['from']} -> {result['to']} "
+                                       f"with {result['actuator']}", target=target)
         return {"result.json": dumps(result), "profile.csv": profile_csv(result),
-                "switch.png": figures.switch_figure(result), "report.md": switch_report(result, caps)}
+                "switch.png": figures.switch_figure(result), "motion.gif": gif, "report.md": switch_report(result, caps)}
 
     write_out(out, files, force)
     emit(fmt, result, lambda: _table(result))

@@ -31,7 +31,8 @@ class SimulationResult:
     q: list[list[float]]  # (N, 3) x, y, phi
     qdot: list[list[float]]
     u: list[list[float]]  # (N, 3) torques at A1..A3 (N m)
-    energy: list[float]  # J
+    energy: list[float]  # J, E = T + V
+    work: list[float]  # J, W(t): work done on the platform by the actuators and damping since t = 0
     energy_drift: float  # max |E - E0 - W| / E-scale
     energy_scale: float
     status: str
@@ -156,7 +157,7 @@ def simulate(spec: Spec, q0, qd0, duration: float, torques=(0.0, 0.0, 0.0), rtol
         mechanism=spec.name,
         start={"pose": q0.tolist(), "velocity": qd0.tolist()},
         t=t.tolist(), q=q.tolist(), qdot=qd.tolist(), u=np.array([u_of(tk) for tk in t]).tolist(),
-        energy=E.tolist(), energy_drift=drift, energy_scale=scale, status=status,
+        energy=E.tolist(), work=W.tolist(), energy_drift=drift, energy_scale=scale, status=status,
         settings={"method": "DOP853", "rtol": rtol, "atol": atol, "duration": duration,
                   "torques": "profile" if profile is not None else np.asarray(torques, float).tolist(),
                   "damping": model.damping.tolist()},

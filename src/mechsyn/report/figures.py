@@ -31,30 +31,67 @@ def figure_name(stem: str, number: int, count: int) -> str:
     return f"{stem}-{number:0{max(2, len(str(max(count - 1, 0))))}d}.png"
 
 
-def _save(plt, fig, path: Path, dpi: int = 110) -> None:
-    fig.tight_layout()
-    fig.savefig(path, dpi=dpi)
+PNG = {"compress_level": 3}  # zlib level of every PNG: ~3x faster to write than Pillow's default 6, ~10 % larger
+
+
+def _save(plt, fig, path: Path, dpi: int = 110, tight: bool = True) -> None:
+    if tight:
+        fig.tight_layout()
+    fig.savefig(path, dpi=dpi, pil_kwargs=PNG)
     plt.close(fig)
 
 
-def _zigzag(a: np.ndarray, b: np.ndarray, turns: int = 8, amp: float = 0.06) -> np.ndarray:
-    """Polyline of a coil spring from a to b (straight ends, zigzag middle)."""
+def _zigzag(a: np.ndarray, b: np.ndarray, amp: float) -> np.ndarray:
+    """Polyline of a coil spring from a to b (m): straight end pieces and a zigzag of half-width `amp` (m) whose
+    pitch is fixed (about 1.5 `amp` per half turn), so long and short springs look like the same coil; a spring
+    too short for two turns is drawn straight."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
     d = b - a
     length = float(np.hypot(*d))
-    if length == 0:
+    coil = 0.8 * length
+    halves = int(min(120, coil // (1.5 * amp))) if amp > 0 else 0
+    if halves < 4:
         return np.array([a, b])
     u = d / length
     n = np.array([-u[1], u[0]])
-    s = np.concatenate([[0, 0.15], 0.15 + 0.7 * (np.arange(1, 2 * turns) / (2 * turns)), [0.85, 1.0]])
+    s0 = (length - coil) / 2
+    s = np.concatenate([[0.0, s0], s0 + coil * (np.arange(1, halves) / halves), [s0 + coil, length]])
     off = np.zeros_like(s)
-    off[2:-2] = amp * np.where(np.arange(len(s) - 4) % 2 == 0, 1, -1)
-    return a + np.outer(s * length, u) + np.outer(off, n)
+    off[2:-2] = amp * np.where(np.arange(halves - 1) % 2 == 0, 1.0, -1.0)
+    return a + np.outer(s, u) + np.outer(off, n)
 
 
 def _spring_colour(force: float, scale: float) -> str:
     if abs(force) <= 1e-9 * max(scale, 1.0):
         return NEUTRAL
     return COMPRESSED if force > 0 else TENSION
+
+
+def _segments_points(polylines: list[np.ndarray], step: float) -> np.ndarray:
+    """Points every `step` (m) along each polyline (their vertices included): the obstacles a label avoids."""
+    out = []
+    for p in polylines:
+        p = np.asarray(p, float)
+        for a, b in zip(p[:-1], p[1:]):
+            k = max(1, int(math.ceil(float(np.hypot(*(b - a))) / step)))
+            out.append(a + np.outer(np.arange(k) / k, b - a))
+        out.append(p[-1:])
+    return np.vstack(out) if out else np.zeros((0, 2))
+
+
+def _free_spot(point: np.ndarray, obstacles: np.ndarray, radius: float, half_width: float) -> np.ndarray:
+    """The centre of a label of `point`, at `radius` (m) from it in one of 16 directions: the one whose text
+    (`half_width` m either side of its centre) keeps farthest from every obstacle point, so the label overlaps
+    nothing drawn (hand-written: matplotlib has no label placer)."""
+    ang = np.arange(16) * (math.pi / 8)
+    cand = np.asarray(point, float) + radius * np.column_stack([np.cos(ang), np.sin(ang)])
+    if len(obstacles) == 0:
+        return cand[12]
+    gap = np.full(len(cand), np.inf)
+    for dx in (-half_width, 0.0, half_width):
+        d = cand[:, None, :] + np.array([dx, 0.0]) - obstacles[None, :, :]
+        gap = np.minimum(gap, np.hypot(d[..., 0], d[..., 1]).min(axis=1))
+    return cand[int(np.argmax(np.round(gap / radius, 2)))]  # rounded: ties go to the first direction
 
 
 def _away(point: np.ndarray, centre: np.ndarray, dist: float = 11.0) -> tuple[float, float]:
@@ -72,30 +109,35 @@ def _spring_label(i: int, force: float) -> str:
 
 
 def draw_platform(ax, base: np.ndarray, points: np.ndarray, forces: list[float], com: np.ndarray,
-                  labels: bool = True, alpha: float = 1.0, legend: bool = True) -> None:
-    """Base anchors, springs coloured by compression/tension, platform and COM.
+                  labels: bool = True, alpha: float = 1.0, legend: bool = True, span: float | None = None) -> None:
+    """Base anchors, springs coloured by compression/tension, platform and COM (m, world frame).
 
-    With `labels`, A_i and B_i are named (placed outside the drawing) and each spring's force is given in
-    the legend, so no text lies on a spring or on the platform."""
-    span = float(np.ptp(np.vstack([base, points]), axis=0).max()) or 1.0
+    `span` (m) is the size of the drawing the coil width and label distance follow (default: this one's). With
+    `labels`, A_i and B_i are named where they overlap nothing drawn and each spring's force is given in the
+    legend, so no text lies on a spring or on the platform."""
+    base, points = np.asarray(base, float), np.asarray(points, float)
+    span = span or float(np.ptp(np.vstack([base, points]), axis=0).max()) or 1.0
     scale = max(abs(f) for f in forces) if forces else 1.0
+    coils = []
     for i in range(3):
-        z = _zigzag(base[i], points[i], amp=0.015 * span)
-        ax.plot(z[:, 0], z[:, 1], color=_spring_colour(forces[i], scale), lw=1.6, alpha=alpha, zorder=2,
-                label=_spring_label(i, forces[i]) if labels and legend else None)
+        z = _zigzag(base[i], points[i], amp=0.012 * span)
+        coils.append(z)
+        ax.plot(z[:, 0], z[:, 1], color=_spring_colour(forces[i], scale), lw=1.4, alpha=alpha, zorder=2,
+                solid_joinstyle="miter", label=_spring_label(i, forces[i]) if labels and legend else None)
     ax.fill(points[:, 0], points[:, 1], facecolor="#f5cba7", edgecolor="#6e2c00", lw=1.5, alpha=0.85 * alpha, zorder=3)
     ax.plot(base[:, 0], base[:, 1], "k^", ms=9, zorder=4, alpha=alpha)
     ax.plot(points[:, 0], points[:, 1], "o", color="#6e2c00", ms=5, zorder=4, alpha=alpha)
     ax.plot(*com, marker="P", color="k", ms=8, zorder=5, alpha=alpha, ls="none",
             label="platform COM" if labels and legend else None)
     if labels:
-        centre = np.vstack([base, points]).mean(axis=0)
-        pc = points.mean(axis=0)
-        for i in range(3):
-            ax.annotate(f"A{i + 1}", base[i], textcoords="offset points", xytext=_away(base[i], centre),
-                        ha="center", va="center", fontsize=9)
-            ax.annotate(f"B{i + 1}", points[i], textcoords="offset points", xytext=_away(points[i], pc),
-                        ha="center", va="center", fontsize=9, color="#6e2c00")
+        step = 0.01 * span
+        obstacles = [_segments_points(coils + [np.vstack([points, points[:1]])], step), base, points,
+                     np.asarray(com, float)[None, :]]
+        for name, p, colour in [(f"A{i + 1}", base[i], "k") for i in range(3)] + \
+                               [(f"B{i + 1}", points[i], "#6e2c00") for i in range(3)]:
+            spot = _free_spot(p, np.vstack(obstacles), 0.07 * span, 0.025 * span)
+            ax.text(*spot, name, ha="center", va="center", fontsize=9, color=colour, zorder=6)
+            obstacles.append(spot + 0.025 * span * np.array([[-1, 0], [1, 0], [0, 0]]))  # the label itself
     ax.set_aspect("equal")
     ax.grid(True, lw=0.3, alpha=0.5)
 
@@ -110,11 +152,12 @@ def _plan(ax, lo: np.ndarray, hi: np.ndarray, pad: float) -> None:
     ax.grid(True, lw=0.3, alpha=0.5)
 
 
-def _scale_bar(ax) -> None:
-    """A bar of a round length (1, 2 or 5 x 10^k m, about a fifth of the axes' width) at their lower left."""
+def _scale_bar(ax, target: float | None = None) -> None:
+    """A bar of a round length (1, 2 or 5 x 10^k m, at most `target` m, default a fifth of the axes' width) at
+    their lower left."""
     lo, hi = ax.get_xlim()
     y0, y1 = ax.get_ylim()
-    target = 0.2 * (hi - lo)
+    target = target or 0.2 * (hi - lo)
     step = 10 ** math.floor(math.log10(target))
     length = max((m * step for m in (1, 2, 5) if m * step <= target), default=step)
     x, y = lo + 0.05 * (hi - lo), y0 + 0.05 * (y1 - y0)
@@ -159,120 +202,104 @@ def equilibrium_figure(model, eq: dict[str, Any], number: int) -> Callable[[Path
 
 def stable_overview_figure(model, eqs: list[dict[str, Any]], numbers: list[int],
                            title: str = "Stable equilibria") -> Callable[[Path], None]:
-    """Every stable equilibrium in its own panel, all panels on one scale (shared axes), no empty cells; more
-    than nine as small multiples without axes, with a scale bar."""
-    return _StableOverview(model, eqs, numbers, title)
+    """Small multiples of equilibria (`eqs[k]` is equilibrium `numbers[k]`): one panel each, all drawn in one
+    axes to one scale (a scale bar in m), the pose and energy above each panel, no empty cells."""
 
-
-class _StableOverview:
-    """The writer of `stable_overview_figure`."""
-
-    def __init__(self, model, eqs: list[dict[str, Any]], numbers: list[int], title: str):
-        self.model, self.eqs, self.numbers, self.title = model, eqs, numbers, title
-
-    def __call__(self, path: Path) -> None:
-        model, eqs, numbers = self.model, self.eqs, self.numbers
+    def write(path: Path) -> None:
         plt = _plt()
+        from matplotlib.lines import Line2D
+
         n = max(1, len(eqs))
         cols = n if n <= 3 else (2 if n == 4 else (3 if n <= 9 else 5))
         rows = math.ceil(n / cols)
-        size = 4.4 if n <= 9 else 3.3
-        fig, axes = plt.subplots(rows, cols, figsize=(size * cols, (size - 0.2) * rows + 0.6), squeeze=False,
-                                 sharex=True, sharey=True)
-        for ax in axes.flat[n:]:
-            fig.delaxes(ax)
+        pts = np.vstack([model.base] + [np.asarray(e["platform_points"]) for e in eqs])
+        lo, hi = pts.min(0), pts.max(0)
+        ext = hi - lo
+        span = float(ext.max()) or 1.0
+        pad = 0.12 * span
+        w, h = ext[0] + 2 * pad, ext[1] + 2.8 * pad  # room for the two title lines above each panel
+        inch = 2.9 if n > 9 else 3.6  # width of a panel
+        fig = plt.figure(figsize=(inch * cols, inch * cols * (h * rows) / (w * cols) + 1.1))
+        ax = fig.add_axes((0.01, 0.06, 0.98, 0.94 - 0.95 / fig.get_figheight()))
         if not eqs:
-            axes[0, 0].text(0.5, 0.5, "no stable equilibrium", ha="center", va="center", transform=axes[0, 0].transAxes)
-            axes[0, 0].plot(model.base[:, 0], model.base[:, 1], "k^", ms=9)
-        for ax, eq, k in zip(axes.flat, eqs, numbers):
-            draw_platform(ax, model.base, np.array(eq["platform_points"]), eq["spring_forces"], _com(model, eq["pose"]),
-                          labels=False)
-            p = eq["pose"]
-            kind = "" if eq["stable"] and "Stable" in self.title else (
-                " stable" if eq["stable"] else f" index {eq['index']}")
-            if n > 9:
-                ax.set_title(f"#{k}{kind}, V = {num(eq['energy'], '.4g')} J\n({num(p['x'], '.2f')} m, "
-                             f"{num(p['y'], '.2f')} m, {num(p['phi'], '.2f')} rad)", fontsize=8)
-            else:
-                ax.set_title(f"#{k}{kind}: x {num(p['x'], '.3f')} m, y {num(p['y'], '.3f')} m, phi {num(p['phi'], '.3f')} "
-                             f"rad\nV = {num(eq['energy'], '.4g')} J", fontsize=9)
-        from matplotlib.ticker import MaxNLocator
-
+            ax.plot(model.base[:, 0], model.base[:, 1], "k^", ms=9)
+            ax.text(*(lo + ext / 2), "no stable equilibrium", ha="center", va="center")
         many = n > 9
-        for ax in axes.flat[:n]:
-            if many:  # small multiples: no axes, one scale bar (ticks on 20 panels cost seconds to lay out)
-                ax.set_xticks([])
-                ax.set_yticks([])
-                ax.grid(False)
-                ax.set_axis_off()
-            else:
-                ax.xaxis.set_major_locator(MaxNLocator(4))
-                ax.yaxis.set_major_locator(MaxNLocator(4))
-                ax.set_xlabel("x (m)")
-                ax.tick_params(labelbottom=True)
-        if many and eqs:
-            _scale_bar(axes.flat[0])
-        else:
-            for r in range(rows):
-                axes[r, 0].set_ylabel("y (m)")
-        fig.suptitle(f"{self.title}, to one scale\n(springs: red compressed, blue tension; + COM)")
-        # a fixed layout (tight_layout measures every tick label of every panel: half a second and more)
-        top = 1 - 1.1 / fig.get_figheight()
-        fig.subplots_adjust(left=0.02 if many else 0.09 / cols ** 0.5, right=0.99, bottom=0.02 if many else 0.5 / fig.get_figheight(),
-                            top=top, wspace=0.08 if many else 0.25, hspace=0.3 if many else 0.45)
-        fig.savefig(path, dpi=100)
-        plt.close(fig)
+        for k, (eq, number) in enumerate(zip(eqs, numbers)):
+            r, c = divmod(k, cols)
+            off = np.array([c * w, -r * h]) - lo + pad
+            draw_platform(ax, model.base + off, np.asarray(eq["platform_points"]) + off, eq["spring_forces"],
+                          _com(model, eq["pose"]) + off, labels=False, span=span)
+            p = eq["pose"]
+            kind = ("" if eq["stable"] and title.startswith("Stable") else " stable" if eq["stable"] else
+                    " degenerate" if eq.get("degenerate") else f" index {eq['index']}")
+            digits = ".2f" if many else ".3f"
+            ax.text(off[0] + lo[0] + ext[0] / 2, off[1] + hi[1] + 0.5 * pad,
+                    f"#{number}{kind}, V = {num(eq['energy'], '.4g')} J\nx {num(p['x'], digits)} m, "
+                    f"y {num(p['y'], digits)} m, phi {num(p['phi'], digits)} rad",
+                    ha="center", va="bottom", fontsize=8 if many else 9)
+        ax.set_xlim(0, w * cols)
+        ax.set_ylim(-(rows - 1) * h, h)
+        ax.set_aspect("equal")
+        ax.set_axis_off()
+        _scale_bar(ax, 0.45 * w)
+        handles = [Line2D([], [], color=COMPRESSED, lw=1.6, label="spring compressed"),
+                   Line2D([], [], color=TENSION, lw=1.6, label="spring in tension"),
+                   Line2D([], [], color="k", marker="^", ls="none", ms=8, label="base anchor A_i"),
+                   Line2D([], [], color="k", marker="P", ls="none", ms=8, label="platform COM")]
+        fig.legend(handles=handles, loc="lower center", ncol=4, frameon=False, fontsize=9)
+        fig.suptitle(f"{title}, to one scale", y=1 - 0.25 / fig.get_figheight(), va="top")
+        _save(plt, fig, path, 100, tight=False)
+
+    return write
 
 
 def energy_map_figure(model, result: dict[str, Any], phi: float, targets: list | None = None) -> Callable[[Path], None]:
-    """V over (x, y) at fixed phi, with the equilibria marked (filled: on this slice) and optional target poses."""
-    return _EnergyMap(model, result, phi, targets)
+    """V over (x, y) at fixed phi (J, log colour scale), with the equilibria marked (filled: on this slice) and
+    optional target poses."""
 
-
-class _EnergyMap:
-    """The writer of `energy_map_figure`."""
-
-    def __init__(self, model, result: dict[str, Any], phi: float, targets: list | None):
-        self.model, self.result, self.phi, self.targets = model, result, phi, targets
-
-    def __call__(self, path: Path) -> None:
+    def write(path: Path) -> None:
         from mechsyn.statics.energy import energy
 
-        model, result, phi, targets = self.model, self.result, self.phi, self.targets
         plt = _plt()
+        from matplotlib.colors import LogNorm
+        from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
         # the region bounds the platform-anchor centroid; at this phi the frame origin is that point - R(phi) pbar
         region = result["search"]["region"]
         pbar = model.platform.mean(axis=0)
         shift = np.array([math.cos(phi) * pbar[0] - math.sin(phi) * pbar[1], math.sin(phi) * pbar[0] + math.cos(phi) * pbar[1]])
         c = np.array(region.get("center", model.base.mean(0))) - shift
         R = region.get("radius", 5.0)
-        from matplotlib.colors import LogNorm
-
-        xs = np.linspace(c[0] - R, c[0] + R, 161)
-        ys = np.linspace(c[1] - R, c[1] + R, 161)
+        xs = np.linspace(c[0] - R, c[0] + R, 241)
+        ys = np.linspace(c[1] - R, c[1] + R, 241)
         X, Y = np.meshgrid(xs, ys)
         V = energy(model, np.stack([X, Y, np.full_like(X, phi)], -1))
         floor = max(float(V.max()) * 1e-6, float(V.min()), 1e-300)  # V >= 0; its zeros drawn at the floor
         Vc = np.maximum(V, floor)
-        fig, ax = plt.subplots(figsize=(8.4, 7.2))
-        levels = np.geomspace(floor, float(Vc.max()) * (1 + 1e-12), 36)
-        cs = ax.contourf(X, Y, Vc, levels=levels, norm=LogNorm(), cmap="viridis", zorder=1)
-        ax.contour(X, Y, Vc, levels=levels[::3], colors="w", linewidths=0.3, alpha=0.5, zorder=1)
-        from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
-
-        bar = fig.colorbar(cs, ax=ax, label="spring energy V (J, log scale)", shrink=0.8)
+        fig = plt.figure(figsize=(8.2, 7.3))
+        ax = fig.add_axes((0.09, 0.17, 0.78, 0.78), anchor="W")  # a fixed layout: no second drawing to measure it
+        cax = fig.add_axes((0.80, 0.22, 0.025, 0.68))
+        norm = LogNorm(vmin=floor, vmax=float(Vc.max()))
+        im = ax.imshow(Vc, origin="lower", extent=(xs[0], xs[-1], ys[0], ys[-1]), norm=norm, cmap="viridis",
+                       interpolation="bilinear", zorder=1)
+        ax.contour(X, Y, Vc, levels=np.geomspace(floor, float(Vc.max()), 14)[1:-1], colors="w", linewidths=0.3,
+                   alpha=0.6, zorder=1)
+        bar = fig.colorbar(im, cax=cax, label="spring energy V (J, log scale)")
         bar.ax.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
         bar.ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
         bar.ax.yaxis.set_minor_formatter(NullFormatter())
         marks = {0: ("o", "minimum"), 1: ("^", "saddle (index 1)"), 2: ("v", "saddle (index 2)"), 3: ("X", "maximum")}
         shown, other = set(), False
-        for j, t in enumerate(targets or []):  # under the equilibria's markers, so none hides a saddle
-            ax.plot(t[0], t[1], "*", ms=15, mfc="#ff7f0e", mec="k", mew=0.6, alpha=0.8, zorder=3,
+        for j, t in enumerate(targets or []):  # a hollow star over the markers: it hides none and none hides it
+            ax.plot(t[0], t[1], "*", ms=20, mfc="none", mec="#ff7f0e", mew=1.8, zorder=5,
                     label="target pose" if j == 0 else None)
         for e in result["equilibria"]:
             p = e["pose"]
             on = abs(math.remainder(p["phi"] - phi, 2 * math.pi)) < 1e-6
             m, label = marks.get(e["index"], ("s", "degenerate"))
+            if e.get("degenerate"):
+                m, label = "s", "degenerate"
             ax.plot(p["x"], p["y"], m, ms=8, mfc="w" if on else "none", mec="r" if on else "w", zorder=4,
                     label=label if label not in shown and on else None)
             if on:
@@ -284,10 +311,10 @@ class _EnergyMap:
         ax.set_title(f"Spring energy V(x, y) at phi = {num(phi, '.4f')} rad (platform origin at (x, y))")
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
-        ax.set_aspect("equal")
-        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.09), ncol=3, frameon=False)
-        fig.savefig(path, dpi=110, bbox_inches="tight", pad_inches=0.15)  # the legend below the axes included
-        plt.close(fig)
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.08), ncol=3, frameon=False)
+        _save(plt, fig, path, 110, tight=False)
+
+    return write
 
 
 def _leg_points(base, leg: dict[str, Any], th1: float, th2: float) -> dict[str, np.ndarray]:
@@ -305,10 +332,16 @@ def _leg_points(base, leg: dict[str, Any], th1: float, th2: float) -> dict[str, 
             "P1'": at(-d1, d2), "P4'": at(0, -d1), **{b["name"]: at(*b["com"]) for b in leg["bodies"]}}
 
 
-def draw_balanced_leg(ax, base, leg: dict[str, Any], th1: float, th2: float, labels: bool = True) -> None:
+def draw_balanced_leg(ax, base, leg: dict[str, Any], th1: float, th2: float, labels: bool = True,
+                      number: int | None = None, avoid: np.ndarray | None = None) -> None:
+    """One balanced leg (m, world frame) at joint angles th1 (absolute) and th2 (relative), links to scale:
+    proximal dark blue, distal light blue, the parallelogram's links 1 and 4, counterweights as grey discs.
+    `labels` names the links in the legend; `number` (0-based leg) names its joints O_i, O_i+3, O_i+6 and the
+    parallelogram's O'_1, O'_4 by the paper's numbering, placed clear of the leg and of the points `avoid`
+    (m, shape (n, 2))."""
     p = _leg_points(base, leg, th1, th2)
-    seg = [("O", "E", "#1f4e79", 3.0, "proximal"), ("E", "B", "#1f4e79", 3.0, "distal"),
-           ("P1'", "O4'", "#b9770e", 2.0, "link 1"), ("P4'", "O1'", "#117a65", 2.0, "link 4")]
+    seg = [("O", "E", "#1f4e79", 3.2, "proximal"), ("E", "B", "#5dade2", 3.2, "distal"),
+           ("P1'", "O4'", "#b9770e", 2.0, "link 1 (parallelogram)"), ("P4'", "O1'", "#117a65", 2.0, "link 4 (parallelogram)")]
     for a, b, col, lw, name in seg:
         ax.plot([p[a][0], p[b][0]], [p[a][1], p[b][1]], color=col, lw=lw, solid_capstyle="round",
                 label=name if labels else None)
@@ -316,39 +349,58 @@ def draw_balanced_leg(ax, base, leg: dict[str, Any], th1: float, th2: float, lab
     total = max(sum(b["mass"] for b in leg["bodies"]), 1e-12)
     for end, name in (("P1'", "link 1"), ("P4'", "link 4")):
         if cw.get(name, 0.0) > 0:
-            ax.plot(*p[end], "o", color="0.25", ms=6 + 30 * math.sqrt(cw[name] / total), alpha=0.8)
+            ax.plot(*p[end], "o", color="0.25", ms=6 + 30 * math.sqrt(cw[name] / total), alpha=0.8,
+                    label="counterweight (area ~ mass)" if labels and name == "link 1" else None)
     for j in ("O", "E", "O1'", "O4'", "B"):
         ax.plot(*p[j], "o", mfc="w", mec="k", ms=5, zorder=5)
     if leg.get("rotors"):  # a symbol, not to scale: a rotor's size is not designed, only its inertia
         ax.plot(*p["O"], "o", ms=20, mfc="none", mec="#922b21", mew=1.5, ls="none", zorder=5,
-                label=("counter-rotations at O_i (symbol)" if labels else None))
-    if labels:
-        for j, txt in (("O", "O_i"), ("E", "O_i+3"), ("B", "O_i+6"), ("O1'", "O'_1"), ("O4'", "O'_4")):
-            ax.annotate(txt, p[j], textcoords="offset points", xytext=(5, 5), fontsize=9)
-        ax.margins(0.12)
+                label=("counter-rotation at O_i (symbol)" if labels else None))
+    if number is not None:
+        names = {"O": f"$O_{{{number + 1}}}$", "E": f"$O_{{{number + 4}}}$", "B": f"$O_{{{number + 7}}}$"}
+        if number == 0:
+            names.update({"O1'": "$O'_1$", "O4'": "$O'_4$"})
+        pts = np.array(list(p.values()))
+        span = float(np.ptp(pts, axis=0).max()) or 1.0
+        obstacles = [_segments_points([np.array([p[a], p[b]]) for a, b, *_ in seg], 0.01 * span), pts]
+        if avoid is not None:
+            obstacles.append(np.asarray(avoid, float).reshape(-1, 2))
+        for j, txt in names.items():
+            spot = _free_spot(p[j], np.vstack(obstacles), 0.09 * span, 0.03 * span)
+            ax.text(*spot, txt, ha="center", va="center", fontsize=9, zorder=7)
+            obstacles.append(spot[None, :])
     ax.plot(*p["O"], "k^", ms=10, zorder=6)
+
+
+def _plan_axes(plt, size: tuple[float, float], legend_width: float):
+    """A figure of `size` (in) whose plan-view axes leave `legend_width` (in) on the right for a legend and room
+    below for the x label and a note: a fixed layout, so nothing is clipped and no second drawing is needed."""
+    fig = plt.figure(figsize=size)
+    w, h = size
+    ax = fig.add_axes((0.8 / w, 0.9 / h, 1 - (1.0 + legend_width) / w, 1 - 1.3 / h), anchor="W")
+    return fig, ax
 
 
 def balanced_leg_figure(model, result: dict[str, Any], th: np.ndarray) -> Callable[[Path], None]:
     def write(path: Path) -> None:
         plt = _plt()
-        fig, ax = plt.subplots(figsize=(9.0, 5.8))
+        fig, ax = _plan_axes(plt, (9.4, 6.2), 3.2)
         leg = result["legs"][0]
-        draw_balanced_leg(ax, leg["base"], leg, float(th[0]), float(th[3]))
+        draw_balanced_leg(ax, leg["base"], leg, float(th[0]), float(th[3]), number=0)
         ax.set_aspect("equal")
+        ax.margins(0.1)
         ax.grid(True, lw=0.3, alpha=0.5)
-        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
-        ax.set_title(f"Balanced leg 1 at home, links to scale: d1 = {num(leg['d1'], '.4f')} m, "
-                     f"d2 = {num(leg['d2'], '.4f')} m, m1 = {num(leg['m1'], '.4f')} kg")
+        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, fontsize=9)
+        fig.suptitle(f"Balanced leg 1 at home, links to scale: d1 = {num(leg['d1'], '.4f')} m, "
+                     f"d2 = {num(leg['d2'], '.4f')} m, m1 = {num(leg['m1'], '.4f')} kg", x=0.8 / 9.4, ha="left",
+                     y=1 - 0.15 / 6.2, va="top", fontsize=10)
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
         rot = leg.get("rotors", [])
-        note = "grey discs: counterweights (area ~ mass)"
         if rot:
-            note += "; rotor symbol not to scale: " + ", ".join(
-                f"{r['name']} {num(r['inertia'], '.4g')} kg m^2" for r in rot)
-        fig.text(0.01, 0.01, note, fontsize=8, color="0.3")
-        _save(plt, fig, path, 110)
+            fig.text(0.8 / 9.4, 0.15 / 6.2, "rotor symbol not to scale; rotor inertias: " + ", ".join(
+                f"{r['name']} {num(r['inertia'], '.4g')} kg m^2" for r in rot), fontsize=8, color="0.3")
+        _save(plt, fig, path, 110, tight=False)
 
     return write
 
@@ -356,20 +408,24 @@ def balanced_leg_figure(model, result: dict[str, Any], th: np.ndarray) -> Callab
 def balanced_mechanism_figure(model, result: dict[str, Any], q: np.ndarray, th: np.ndarray) -> Callable[[Path], None]:
     def write(path: Path) -> None:
         plt = _plt()
-        fig, ax = plt.subplots(figsize=(9.2, 6.0))
-        for i, leg in enumerate(result["legs"]):
-            draw_balanced_leg(ax, leg["base"], leg, float(th[i]), float(th[3 + i]), labels=(i == 0))
+        fig, ax = _plan_axes(plt, (10.0, 6.6), 3.2)
         B = model.points(q)
-        ax.fill(B[:, 0], B[:, 1], facecolor="#f5cba7", edgecolor="#6e2c00", lw=1.5, alpha=0.8, zorder=4)
-        ax.plot(*model.com_world(q), marker="P", color="k", ms=7)
+        plate = _segments_points([np.vstack([B, B[:1]])], 0.01) if len(B) else np.zeros((0, 2))
+        for i, leg in enumerate(result["legs"]):
+            draw_balanced_leg(ax, leg["base"], leg, float(th[i]), float(th[3 + i]), labels=(i == 0), number=i,
+                              avoid=np.vstack([plate, model.com_world(q)[None, :]]))
+        ax.fill(B[:, 0], B[:, 1], facecolor="#f5cba7", edgecolor="#6e2c00", lw=1.5, alpha=0.8, zorder=4,
+                label="moving platform")
+        ax.plot(*model.com_world(q), marker="P", color="k", ms=7, ls="none", zorder=6, label="platform COM")
         ax.set_aspect("equal")
+        ax.margins(0.06)
         ax.grid(True, lw=0.3, alpha=0.5)
         ax.set_title(f"Reactionless 3-RRR at home (x = {num(q[0], '.3f')} m, y = {num(q[1], '.3f')} m, "
                      f"phi = {num(q[2], '.3f')} rad), links to scale")
-        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
+        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, fontsize=9)
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
-        _save(plt, fig, path, 110)
+        _save(plt, fig, path, 110, tight=False)
 
     return write
 
@@ -458,6 +514,15 @@ def pareto_figure(opt: dict[str, Any]) -> Callable[[Path], None]:
     return write
 
 
+def _distinct_colours(plt, n: int) -> list:
+    """`n` colours, none repeated: tab10 up to 10, tab20 up to 20, else evenly spaced hues."""
+    if n <= 10:
+        return [plt.get_cmap("tab10")(k) for k in range(n)]
+    if n <= 20:
+        return [plt.get_cmap("tab20")(k) for k in range(n)]
+    return [plt.get_cmap("hsv")(k / n) for k in range(n)]
+
+
 def bifurcation_figure(result: dict[str, Any]) -> Callable[[Path], None]:
     """The parameter against the platform's x and y along every branch: stable solid, unstable dashed, LP and
     BP marked and labelled."""
@@ -466,27 +531,30 @@ def bifurcation_figure(result: dict[str, Any]) -> Callable[[Path], None]:
     def write(path: Path) -> None:
         plt = _plt()
         fig, axes = plt.subplots(2, 1, figsize=(8.4, 7.4), sharex=True)
-        colours = plt.get_cmap("tab10")
+        branches = result["branches"]
+        colours = _distinct_colours(plt, len(branches))
+        kinds = {e["kind"] for e in result["events"]}
         for ax, key in zip(axes, ("x", "y")):
-            for b in result["branches"]:
+            for b, c in zip(branches, colours):
                 p = np.array([pt["parameter"] for pt in b["points"]])
                 v = np.array([pt["pose"][key] for pt in b["points"]])
                 st = np.array([pt["stable"] for pt in b["points"]])
-                c = colours(b["id"] % 10)
                 for mask, ls in ((st, "-"), (~st, "--")):
-                    ax.plot(p, np.where(mask, v, np.nan), ls=ls, color=c, lw=1.4 if ls == "-" else 1.0)
+                    ax.plot(p, np.where(mask, v, np.nan), ls=ls, color=c, lw=1.6 if ls == "-" else 1.0,
+                            label=f"branch {b['id']}" if ls == "-" and key == "x" else None)
             for e in result["events"]:
                 ax.plot(e["parameter"], e["pose"][key], "o" if e["kind"] == "LP" else "s", ms=6, mfc="white",
-                        mec="black" if e["kind"] == "LP" else "#c0392b", zorder=5)
-                ax.annotate(e["kind"], (e["parameter"], e["pose"][key]), textcoords="offset points", xytext=(5, 4),
-                            fontsize=7)
+                        mec="black" if e["kind"] == "LP" else "#c0392b", mew=1.2, zorder=5)
             ax.axvline(par["nominal"], color="0.6", lw=0.6)
             ax.set_ylabel(f"platform {key} (m)")
             ax.grid(True, lw=0.3, alpha=0.5)
         axes[0].plot([], [], "k-", label="stable")
         axes[0].plot([], [], "k--", lw=1.0, label="unstable")
-        axes[0].plot([], [], "o", mfc="white", mec="black", label="LP (fold)")
-        axes[0].plot([], [], "s", mfc="white", mec="#c0392b", label="BP (branch point)")
+        if "LP" in kinds:
+            axes[0].plot([], [], "o", mfc="white", mec="black", label="LP (fold)")
+        if "BP" in kinds:
+            axes[0].plot([], [], "s", mfc="white", mec="#c0392b", label="BP (branch point)")
+        axes[0].plot([], [], color="0.6", lw=0.6, label="spec's value")
         axes[0].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
         axes[-1].set_xlabel(f"{par['name']} ({par['unit']})")
         axes[0].set_title(f"Equilibrium branches of {result['mechanism']} under {par['name']} "
@@ -511,7 +579,7 @@ def switching_figure(result: dict[str, Any]) -> Callable[[Path], None]:
         ax.add_patch(Polygon(base, closed=True, fill=False, ls=":", ec="0.55", lw=0.8))
         for i, a in enumerate(base):
             ax.plot(*a, "^", color=colours.get(actuator, "k") if f"A{i + 1}" == actuator else "0.45", ms=9)
-            ax.annotate(f"A{i + 1}", a, textcoords="offset points", xytext=_away(a, base.mean(0), 24), ha="center",
+            ax.annotate(f"A{i + 1}", a, textcoords="offset points", xytext=_away(a, base.mean(0), 16), ha="center",
                         va="center", color="0.3", weight="bold" if f"A{i + 1}" == actuator else "normal", zorder=6,
                         bbox={"boxstyle": "round,pad=0.1", "fc": "white", "ec": "none", "alpha": 0.9})
         centre = {}
@@ -523,14 +591,25 @@ def switching_figure(result: dict[str, Any]) -> Callable[[Path], None]:
         rows = {(r["from"], r["after_release"]): r for r in result["switching"] if r["actuator"] == actuator}
         mine = [e for e in edges if e["actuator"] == actuator]
         colour = colours.get(actuator, "k")
+        span = float(np.ptp(np.vstack([base] + [np.asarray(st["platform_points"]) for st in setup["stable_states"]]),
+                            axis=0).max()) or 1.0
+        # labels keep clear of the anchors (and their names), the states and each other
+        taken = [base, base + np.array([_away(a, base.mean(0), 1.0) for a in base]) * 0.09 * span,
+                 np.array(list(centre.values()))]
         for e in mine:
             a, b = centre[e["from"]], centre[e["to"]]
             rad = 0.22
             ax.add_patch(FancyArrowPatch(a, b, connectionstyle=f"arc3,rad={rad}", arrowstyle="-|>", mutation_scale=16,
                                          color=colour, lw=1.4, shrinkA=14, shrinkB=14))
-            mid = (a + b) / 2 + rad * np.array([(b - a)[1], -(b - a)[0]]) / 2  # matplotlib's arc3 midpoint
-            ax.annotate(f"{num(rows[(e['from'], e['to'])]['fold_torque'], '+.3g')} N m", mid, ha="center", va="center",
-                        fontsize=8, color=colour,
+            ctrl = (a + b) / 2 + rad * np.array([(b - a)[1], -(b - a)[0]])  # matplotlib's arc3 control point
+            ts = np.linspace(0.3, 0.7, 9)[:, None]
+            along = (1 - ts) ** 2 * a + 2 * ts * (1 - ts) * ctrl + ts ** 2 * b  # points of the arc
+            obstacles = np.vstack(taken)
+            gap = np.min(np.hypot(*(along[:, None, :] - obstacles[None, :, :]).transpose(2, 0, 1)), axis=1)
+            spot = along[int(np.argmax(np.round(gap / span, 3)))]
+            taken.append(spot[None, :])
+            ax.annotate(f"{num(rows[(e['from'], e['to'])]['fold_torque'], '+.3g')} N m", spot, ha="center",
+                        va="center", fontsize=8, color=colour, zorder=7,
                         bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.85})
         stuck = [st["index"] for st in setup["stable_states"] if not any(e["from"] == st["index"] for e in mine)]
         allp = np.vstack([base] + [np.asarray(st["platform_points"]) for st in setup["stable_states"]])
@@ -542,13 +621,15 @@ def switching_figure(result: dict[str, Any]) -> Callable[[Path], None]:
     def write(path: Path) -> None:
         plt = _plt()
         n = len(actuators)
-        fig, axes = plt.subplots(1, n, figsize=(6.4 * n, 6.4), squeeze=False)
+        import textwrap
+
+        fig, axes = plt.subplots(1, n, figsize=(6.4 * n, 7.0), squeeze=False, layout="constrained")
         for ax, a in zip(axes[0], actuators):
             panel(ax, a)
-        fig.suptitle(f"Switching graph of {result['mechanism']}: stable state i -> the state it rests in after one "
-                     f"push (arrow label: the fold torque; held at {setup['protocol']['jump']:g} x it, then released)",
-                     fontsize=10)
-        _save(plt, fig, path, 110)
+        title = (f"Switching graph of {result['mechanism']}: an arrow from stable state i to the state it rests in "
+                 f"after one push (label: the fold torque; held at {setup['protocol']['jump']:g} x it, then released)")
+        fig.suptitle(textwrap.fill(title, int(12 * 6.4 * n)), fontsize=10)  # ~12 characters an inch
+        _save(plt, fig, path, 110, tight=False)
 
     return write
 
@@ -564,13 +645,15 @@ def switch_figure(result: dict[str, Any]) -> Callable[[Path], None]:
         U, T = result["bounds"]["max_torque"], result["bounds"]["duration"]
         ax = axes[0]
         ax.plot(t, u, "-o", ms=3, color="#c0392b", label=f"torque at {result['actuator']}")
-        ax.axhline(U, color="0.5", ls="--", lw=0.8, label=f"bound +-{num(U, '.4g')} N m")
-        ax.axhline(-U, color="0.5", ls="--", lw=0.8)
         qs = result["quasi_static"]["comparison"]["quasi_static"]
-        if qs is not None:
-            ax.axhline(qs["peak_torque"], color="#2471a3", ls=":", lw=1.0,
-                       label=f"quasi-static push {num(qs['peak_torque'], '.4g')} N m")
-            ax.axhline(-qs["peak_torque"], color="#2471a3", ls=":", lw=1.0)
+        reach = max(U, qs["peak_torque"] if qs is not None else 0.0, float(np.max(np.abs(u))) if len(u) else 0.0)
+        for sign in (1, -1):  # the bound as the edge of a shaded band outside it; the quasi-static push a line
+            ax.axhspan(sign * U, sign * 1.25 * reach, color="0.85", lw=0,
+                       label=f"beyond the bound +-{num(U, '.4g')} N m" if sign == 1 else None)
+            if qs is not None:
+                ax.axhline(sign * qs["peak_torque"], color="#7d3c98", ls="-.", lw=1.4,
+                           label=f"quasi-static push +-{num(qs['peak_torque'], '.4g')} N m" if sign == 1 else None)
+        ax.set_ylim(-1.25 * reach, 1.25 * reach)
         ax.set_ylabel("torque (N m)")
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
         sim = result["verification"]
@@ -633,8 +716,8 @@ def trajectory_figures(model, result: dict[str, Any], animate: bool = False) -> 
 
     out = {"phi-x.png": phi_x, "joints.png": joints,
            "shaking.png": shaking_figure(result["samples"], "Shaking on the base: planned vs normal motion",
-                                         keys=(("shaking_moment", "normal_shaking_moment", "planned", "normal"),
-                                               ("shaking_force", "normal_shaking_force", "planned", "normal")))}
+                                         keys=(("shaking_force", "normal_shaking_force", "planned", "normal"),
+                                               ("shaking_moment", "normal_shaking_moment", "planned", "normal")))}
     if animate:
         out["motion.gif"] = animation_writer(model, result)
     return out
@@ -683,17 +766,29 @@ def animation_writer(model, result: dict[str, Any], frames: int = 40,
 
 
 def time_series_figure(result: dict[str, Any], title: str) -> Callable[[Path], None]:
-    """x, y, phi and the energy balance against time, one quantity per panel (each on its own scale)."""
+    """x, y, phi against time, one quantity per panel (each on its own scale), and the energy: for free
+    undamped motion the drift E(t) - E(0) (J); with actuators or damping E(t) - E(0) beside the work W(t) done
+    on the platform, whose difference is the balance the result's `energy_drift` measures."""
     def write(path: Path) -> None:
         plt = _plt()
         t, q = np.asarray(result["t"]), np.asarray(result["q"])
-        fig, axes = plt.subplots(4, 1, figsize=(7.0, 8.4), sharex=True)
+        fig, axes = plt.subplots(4, 1, figsize=(7.4, 8.4), sharex=True)
         for ax, k, label, colour in zip(axes, range(3), ("x (m)", "y (m)", "phi (rad)"), ("C0", "C1", "C2")):
             ax.plot(t, q[:, k], color=colour)
             ax.set_ylabel(label)
         E = np.asarray(result["energy"])
-        axes[3].plot(t, E - E[0], color="C3")
-        axes[3].set_ylabel("E(t) - E(0) (J)")
+        W = np.asarray(result.get("work", np.zeros_like(E)))
+        drift = f"balance E - E(0) - W within {num(result['energy_drift'], '.1e')} of the energy scale"
+        if np.any(W != 0):
+            axes[3].plot(t, E - E[0], color="C3", label="E(t) - E(0)")
+            axes[3].plot(t, W, color="k", ls="--", lw=1.0, label="W(t), work of actuators and damping")
+            axes[3].set_ylabel("energy, work (J)")
+            axes[3].legend(loc="best", fontsize=8)
+            axes[3].set_title(drift, fontsize=9)
+        else:
+            axes[3].plot(t, E - E[0], color="C3")
+            axes[3].set_ylabel("E(t) - E(0) (J)")
+            axes[3].set_title(f"energy drift (no work done): {drift}", fontsize=9)
         for ax in axes:
             ax.grid(True, lw=0.3)
         axes[3].set_xlabel("t (s)")
@@ -715,10 +810,12 @@ def platform_path_figure(model, result: dict[str, Any]) -> Callable[[Path], None
         for k, alpha in ((0, 0.35), (len(q) - 1, 1.0)):
             draw_platform(ax, model.base, model.points(q[k]), spring_forces(model, q[k]).tolist(), com[k],
                           labels=(k == len(q) - 1), alpha=alpha, legend=False)
-        ax.plot(com[:, 0], com[:, 1], "k-", lw=1, label="COM path")
+        # the path and the target over the platforms and their COM markers, so neither is hidden
+        ax.plot(com[:, 0], com[:, 1], "-", color="#7d3c98", lw=1.8, zorder=7, label="COM path")
+        ax.plot(*com[0], "o", ms=6, mfc="w", mec="#7d3c98", mew=1.5, zorder=8, label="COM at start")
         if "target" in result:
             tgt = model.com_world(np.asarray(result["target"]))
-            ax.plot(*tgt, "g*", ms=14, label="target COM")
+            ax.plot(*tgt, "*", ms=17, mfc="none", mec="#1e8449", mew=1.6, zorder=9, label="target COM")
         ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
         ax.set_title("Platform path (faint: start, solid: end)")
         ax.set_xlabel("x (m)")
@@ -740,10 +837,11 @@ def control_angles_figure(model, result: dict[str, Any]) -> Callable[[Path], Non
         axes[0].plot(t, q[:, 2], label="phi (rad)")
         desired = result["table"][1]
         # the targets are angles modulo 2 pi: draw each on the turn where the curve ends
-        th_goal = nearest_turn(desired["theta1"], float(theta1[-1]))
-        phi_goal = nearest_turn(desired["phi"], float(q[-1, 2]))
-        axes[0].axhline(th_goal, color="C0", ls=":", lw=1.2, label="theta1 desired")
-        axes[0].axhline(phi_goal, color="C1", ls=":", lw=1.2, label="phi desired")
+        for name, value, curve, colour in (("theta1", desired["theta1"], theta1, "C0"), ("phi", desired["phi"], q[:, 2], "C1")):
+            goal = nearest_turn(value, float(curve[-1]))
+            turns = round((goal - value) / (2 * math.pi))
+            shifted = "" if turns == 0 else f", drawn {turns:+d} x 2 pi: the turn the motion ends on"
+            axes[0].axhline(goal, color=colour, ls=":", lw=1.4, label=f"{name} desired {num(value, '.4f')} rad{shifted}")
         u = np.asarray(result["u"])
         for i, name in enumerate(("A1", "A2", "A3")):
             if name in result["actuators"]:
@@ -763,3 +861,108 @@ def control_angles_figure(model, result: dict[str, Any]) -> Callable[[Path], Non
 def nearest_turn(angle: float, reference: float) -> float:
     """`angle` + 2 pi k closest to `reference` (rad)."""
     return angle + 2 * math.pi * round((reference - angle) / (2 * math.pi))
+
+
+GIF_FPS = 15  # frames a second of every motion.gif
+
+
+def _gif_frame(canvas, first=None):
+    """The canvas as a palette image for a GIF: the first frame's adaptive palette is reused by every later
+    frame (one palette for the whole animation: no flicker, and no costly quantisation per frame)."""
+    from PIL import Image
+
+    w, h = canvas.get_width_height()
+    rgb = Image.frombuffer("RGBA", (w, h), bytes(canvas.buffer_rgba()), "raw", "RGBA", 0, 1).convert("RGB")
+    none = getattr(Image, "Dither", Image).NONE
+    if first is None:
+        return rgb.quantize(colors=255, dither=none)
+    return rgb.quantize(palette=first, dither=none)
+
+
+def motion_animation(model, t: np.ndarray, q: np.ndarray, u: np.ndarray, actuators: list[str], title: str,
+                     target: np.ndarray | None = None, max_frames: int = 120) -> Callable[..., None]:
+    """motion.gif of a spring 3-RPR motion, to scale (axes in m): the base anchors, the springs coloured by
+    their force (red compressed, blue tension), the platform and its COM path so far, with the time stamp and
+    the torque at each named actuator (N m) in every frame.
+
+    `t` (s, shape (N,)), `q` (N, 3) the pose (x, y, phi; m, m, rad), `u` (N, 3) the torques at A1..A3 (N m);
+    `target` an optional pose whose COM is marked. At most `max_frames` frames, evenly spaced in time; the
+    title says how much faster than real time the GIF plays. The writer tells `progress` frame by frame."""
+    from mechsyn.statics.energy import spring_forces
+
+    t, q, u = np.asarray(t, float), np.asarray(q, float), np.asarray(u, float)
+    frames = int(max(2, min(max_frames, round(GIF_FPS * float(t[-1] - t[0])) + 1)))
+    idx = np.unique(np.searchsorted(t, np.linspace(t[0], t[-1], frames)).clip(0, len(t) - 1))
+    com = model.com_world(q)
+    pts = np.vstack([model.base] + [model.points(q[n]) for n in idx])
+    lo, hi = pts.min(0), pts.max(0)
+    span = float(np.max(hi - lo)) or 1.0
+    forces = np.array([spring_forces(model, q[n]) for n in idx])
+    scale = float(np.max(np.abs(forces))) if forces.size else 1.0
+    speed = float(t[-1] - t[0]) / max(len(idx) / GIF_FPS, 1e-12)
+    legs = [int(a[1]) - 1 for a in actuators]
+
+    def write(path: Path, progress: Callable[[float], None]) -> None:
+        plt = _plt()
+        from matplotlib.lines import Line2D
+        from matplotlib.patches import Polygon
+
+        ext = (hi - lo) + 0.16 * span
+        aw = 5.4  # axes width (in); the height follows the drawing, within 3..7 in
+        ah = float(np.clip(aw * ext[1] / max(ext[0], 1e-12), 3.0, 7.0))
+        W, H = aw + 1.0, ah + 2.3  # title and time stamp above, x label and legend below
+        fig = plt.figure(figsize=(W, H), dpi=80)
+        ax = fig.add_axes((0.8 / W, 1.0 / H, aw / W, ah / H))
+        _plan(ax, lo, hi, 0.08 * span)
+        ax.plot(model.base[:, 0], model.base[:, 1], "k^", ms=9, zorder=4)
+        for i, a in enumerate(model.base):
+            ax.annotate(f"A{i + 1}", a, textcoords="offset points", xytext=_away(a, model.base.mean(0), 13),
+                        ha="center", va="center", fontsize=9, weight="bold" if i in legs else "normal")
+        ax.plot(com[:, 0], com[:, 1], "-", color="#7d3c98", lw=0.8, alpha=0.35, zorder=2)
+        goal = []
+        if target is not None:  # animated too, so the platform never covers it
+            goal = ax.plot(*model.com_world(np.asarray(target, float)), "*", ms=16, mfc="none", mec="#1e8449", mew=1.5,
+                           zorder=7, animated=True)
+        # the moving parts are drawn frame by frame over a copy of the still background (matplotlib's
+        # animation writers redraw every tick label of every frame: ten times slower)
+        trace, = ax.plot([], [], "-", color="#7d3c98", lw=1.6, zorder=6, animated=True)
+        springs = [ax.plot([], [], lw=1.4, solid_joinstyle="miter", zorder=3, animated=True)[0] for _ in range(3)]
+        plate = ax.add_patch(Polygon(model.points(q[0]), closed=True, fc="#f5cba7", ec="#6e2c00", lw=1.5, zorder=5,
+                                     animated=True))
+        dot, = ax.plot([], [], marker="P", color="k", ms=8, ls="none", zorder=6, animated=True)
+        stamp = fig.text(0.8 / W, 1 - 0.75 / H, "", ha="left", va="top", fontsize=10, family="monospace",
+                         animated=True)
+        handles = [Line2D([], [], color=COMPRESSED, lw=1.6, label="compressed"),
+                   Line2D([], [], color=TENSION, lw=1.6, label="tension"),
+                   Line2D([], [], color="#7d3c98", lw=1.6, label="COM path")]
+        if target is not None:
+            handles.append(Line2D([], [], marker="*", ms=12, mfc="none", mec="#1e8449", ls="none", label="target COM"))
+        fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=8, frameon=False)
+        fig.suptitle(f"{title}\n(to scale; played {num(speed, '.2g')} x real time)", fontsize=10, y=1 - 0.1 / H,
+                     va="top")
+        canvas = fig.canvas
+        canvas.draw()
+        background = canvas.copy_from_bbox(fig.bbox)
+        images = []
+        for k, n in enumerate(idx):
+            B = model.points(q[n])
+            for i, line in enumerate(springs):
+                z = _zigzag(model.base[i], B[i], amp=0.012 * span)
+                line.set_data(z[:, 0], z[:, 1])
+                line.set_color(_spring_colour(float(forces[k, i]), scale))
+            plate.set_xy(B)
+            dot.set_data([com[n, 0]], [com[n, 1]])
+            trace.set_data(com[: n + 1, 0], com[: n + 1, 1])
+            torques = "  ".join(f"A{i + 1} {u[n, i]:+8.3f} N m" for i in legs) if legs else "no actuator torque"
+            stamp.set_text(f"t = {t[n]:7.3f} s\n{torques}")
+            canvas.restore_region(background)
+            for artist in (trace, *springs, plate, dot, *goal, stamp):
+                ax.draw_artist(artist)
+            images.append(_gif_frame(canvas, images[0] if images else None))
+            progress((k + 1) / len(idx))
+        plt.close(fig)
+        images[0].save(path, format="GIF", save_all=True, append_images=images[1:], duration=round(1000 / GIF_FPS),
+                       loop=0)
+
+    write.reports_progress = True  # type: ignore[attr-defined]
+    return write

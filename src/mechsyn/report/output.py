@@ -31,6 +31,8 @@ from pathlib import Path
 from mechsyn.errors import MechsynError
 
 Writer = Callable[[Path], None]  # writes one file at the given path
+# A writer with the attribute `reports_progress` set is called as writer(path, progress) instead, and tells
+# progress(fraction of that file) as it goes (an animation, frame by frame).
 Progress = Callable[[float, str], None]  # fraction done, what is being written
 
 MARKER = ".mechsyn-output"
@@ -284,13 +286,16 @@ def _renameat2(a: Path, b: Path, flags: int) -> bool | None:
     return None if ctypes.get_errno() in (errno.ENOSYS, errno.EINVAL) else False
 
 
-def _write_one(folder: Path, name: str, content: bytes | str | Writer) -> str:
+def _write_one(folder: Path, name: str, content: bytes | str | Writer,
+               progress: Callable[[float], None] | None = None) -> str:
     path = folder / name
     path.parent.mkdir(parents=True, exist_ok=True)
     if isinstance(content, bytes):
         path.write_bytes(content)
     elif isinstance(content, str):
         path.write_text(content, encoding="utf-8")
+    elif getattr(content, "reports_progress", False):
+        content(path, progress or (lambda fraction: None))  # type: ignore[call-arg]
     else:
         content(path)
     return name
@@ -301,7 +306,10 @@ def _write_files(folder: Path, files: dict[str, bytes | str | Writer], progress:
     `progress` of each."""
     total = max(len(files), 1)
     for count, (name, content) in enumerate(files.items(), start=1):
-        _write_one(folder, name, content)
+        within = None
+        if progress is not None:
+            within = (lambda f, k=count, n=name: progress((k - 1 + f) / total, f"writing {n}"))  # noqa: E731
+        _write_one(folder, name, content, within)
         if progress is not None:
             progress(count / total, f"wrote {name}")
 

@@ -110,18 +110,26 @@ def _heat(cols, fields: list[str], shape: tuple[int, int], key: str, ok: np.ndar
         z = np.where(ok, _values(cols, key), np.nan).reshape(shape)
         fig, ax = plt.subplots(figsize=(7.0, 5.4))
         xe, ye = _edges(x), _edges(y)
-        cmap = plt.get_cmap("viridis").copy()
+        norm, ticks = None, None
+        if key in INTEGER and np.isfinite(z).any():  # a count: one colour per value, the bar ticked at the integers
+            cmap, norm, ticks = count_norm(z)
+        else:
+            cmap = plt.get_cmap("viridis").copy()
         cmap.set_bad("#d0d0d0")
-        mesh = ax.pcolormesh(xe, ye, np.ma.masked_invalid(z).T, cmap=cmap, shading="flat")
-        bar = fig.colorbar(mesh, ax=ax)
+        mesh = ax.pcolormesh(xe, ye, np.ma.masked_invalid(z).T, cmap=cmap, norm=norm, shading="flat")
+        bar = fig.colorbar(mesh, ax=ax, ticks=ticks)
         bar.set_label(FIGURE_LABELS.get(key, key))
         if key in INTEGER:  # boundaries where the value changes, along cell edges
+            from matplotlib.collections import LineCollection
+
+            edges = []
             for i in range(shape[0]):
                 for j in range(shape[1]):
                     if i + 1 < shape[0] and z[i, j] != z[i + 1, j] and np.isfinite(z[i, j]) and np.isfinite(z[i + 1, j]):
-                        ax.plot([xe[i + 1]] * 2, [ye[j], ye[j + 1]], color="black", lw=1.2)
+                        edges.append([(xe[i + 1], ye[j]), (xe[i + 1], ye[j + 1])])
                     if j + 1 < shape[1] and z[i, j] != z[i, j + 1] and np.isfinite(z[i, j]) and np.isfinite(z[i, j + 1]):
-                        ax.plot([xe[i], xe[i + 1]], [ye[j + 1]] * 2, color="black", lw=1.2)
+                        edges.append([(xe[i], ye[j + 1]), (xe[i + 1], ye[j + 1])])
+            ax.add_collection(LineCollection(edges, colors="black", linewidths=1.2))
         ax.set_xlabel(field_label(fields[0]))
         ax.set_ylabel(field_label(fields[1]))
         bad = int((~ok).sum())
@@ -131,6 +139,20 @@ def _heat(cols, fields: list[str], shape: tuple[int, int], key: str, ok: np.ndar
         _save(plt, fig, path)
 
     return write
+
+
+def count_norm(values: np.ndarray):
+    """(colour map, norm, colour-bar ticks) for an integer figure: one colour per integer from the smallest to
+    the largest finite value, boundaries half-way between them, at most ~12 ticks on the integers."""
+    from matplotlib import colormaps
+    from matplotlib.colors import BoundaryNorm
+
+    finite = np.asarray(values, float)[np.isfinite(values)]
+    lo, hi = int(np.floor(finite.min())), int(np.ceil(finite.max()))
+    levels = hi - lo + 1
+    cmap = colormaps["viridis"].resampled(levels)
+    step = max(1, int(np.ceil(levels / 12)))
+    return cmap, BoundaryNorm(np.arange(lo - 0.5, hi + 1.0), levels), list(range(lo, hi + 1, step))
 
 
 def _edges(c: np.ndarray) -> np.ndarray:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import importlib.util
 import logging
+import os
 from pathlib import Path
 from typing import Callable, Optional
 
@@ -128,12 +129,16 @@ def _compute(plan: Plan, folder: Path, todo: list[int], sch, workers: int, sched
             except (OSError, TimeoutError) as exc:
                 raise SweepError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
         else:
+            environ = dict(os.environ)
             try:
                 cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
                                        dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
             except RuntimeError as exc:  # e.g. a script without `if __name__ == "__main__":` (workers re-import it)
                 raise SweepError(f"the local Dask cluster did not start ({exc}); from a Python script, run the sweep "
                                  "under `if __name__ == \"__main__\":`") from None
+            finally:  # distributed sets OMP_NUM_THREADS=1 and more in this process for its workers: undo that here
+                os.environ.clear()
+                os.environ.update(environ)
             client = Client(cluster)
         with client:
             # in a list: older distributed scatters a dict's values one by one under its keys
