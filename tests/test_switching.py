@@ -141,7 +141,7 @@ def test_cli_switching_json_figure_and_choices(tmp_path):
     assert doc["switching_setup"]["damping"]["source"].startswith("sqrt")
     assert (out / "switching.png").exists() and "## Switching with one actuator" in (out / "report.md").read_text()
     r = run_cli("branches", str(RPR), "--actuator", "A1", "--switching", "none", "--range=-5:5", "-f", "json")
-    assert r.exit_code == 0 and json.loads(r.stdout)["switching"] is None
+    assert r.exit_code == 0 and "switching" not in json.loads(r.stdout)  # absent, never null
     r = run_cli("branches", str(RPR), "--actuator", "A1", "--switching", "some")
     assert r.exit_code == 2 and "one of this, all, none" in r.stderr
 

@@ -99,7 +99,7 @@ def _table(result: dict):
     from rich.table import Table
     from rich.text import Text
 
-    from mechsyn.report.numbers import num
+    from mechsyn.report.numbers import column, num
     from mechsyn.report.tables import user
 
     par = result["parameter"]
@@ -107,10 +107,12 @@ def _table(result: dict):
                     f"[{num(par['range'][0], '.4g')}, {num(par['range'][1], '.4g')}] {par['unit']}")
     for col in ("event", f"parameter ({par['unit']})", "x (m)", "y (m)", "phi (rad)", "branch"):
         t.add_column(col, justify="right")
-    for e in sorted(result["events"], key=lambda e: e["parameter"]):
-        p = e["pose"]
-        t.add_row(e["kind"], num(e["parameter"], ".8g"), num(p["x"], ".6f"), num(p["y"], ".6f"), num(p["phi"], ".6f"),
-                  ",".join(str(b) for b in e["branches"]))
+    events = sorted(result["events"], key=lambda e: e["parameter"])
+    # one format per column: 6 significant digits for the column's largest value, the same decimals in every row
+    cols = [column([e["parameter"] for e in events], 6)] + [column([e["pose"][k] for e in events], 6)
+                                                         for k in ("x", "y", "phi")]
+    for n, e in enumerate(events):
+        t.add_row(e["kind"], *(c[n] for c in cols), ",".join(str(b) for b in e["branches"]))
     pts = sum(len(b["points"]) for b in result["branches"])
     parts = [t, Text(f"{len(result['branches'])} branches ({pts} points) from {result['search']['starts']} "
                      "equilibria at the spec's value")]
@@ -122,7 +124,7 @@ def _table(result: dict):
             under = ("-" if r["outcome"] != "rests" else
                      f"rests (branch of {r['lands_in']['branch_of']})" if r["lands_in"]["branch_of"] is not None
                      else "rests")
-            s.add_row(r["actuator"], str(r["from"]), num(r["fold_torque"], ".6g") if r["fold_torque"] is not None else
+            s.add_row(r["actuator"], str(r["from"]), num(r["fold_torque"], "+.6g") if r["fold_torque"] is not None else
                       f"none {r['sign']}", r["event"] or "-", under if r["outcome"] != "turns" else "turns about its joint",
                       "-" if r["after_release"] is None else str(r["after_release"]))
         d = result["switching_setup"]["damping"]

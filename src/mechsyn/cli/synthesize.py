@@ -82,12 +82,12 @@ def synthesize(
 
         model = SpringRPRModel.from_spec(load_spec(result["result_spec"]))  # the design, as the user gets it
         eqs = result["equilibria"]["equilibria"]
-        chosen = [_closest(eqs, a["pose"]) for a in result["achieved"] if a["pose"] is not None]
+        chosen = [eqs[a["equilibrium"]] for a in result["achieved"] if a["equilibrium"] is not None]
         phi = result["targets"][0][2]
         caps = [("targets.png", "The synthesised platform at each target stable state"),
                 ("energy-map.png", f"Spring energy at phi = {phi:g} rad, the targets marked (stars)")]
         return {"result.json": dumps(result), "synthesized.yaml": result["result_spec"],
-                "targets.png": figures.stable_overview_figure(model, chosen, list(range(1, len(chosen) + 1)),
+                "targets.png": figures.stable_overview_figure(model, chosen, [e["id"] for e in chosen],
                                                               title="Target stable states of the synthesised design"),
                 "energy-map.png": figures.energy_map_figure(model, result["equilibria"], phi, result["targets"]),
                 "report.md": synthesis_report(result, caps)}
@@ -107,13 +107,6 @@ def synthesize(
         raise typer.Exit(1)
 
 
-def _closest(eqs: list[dict], pose: list[float]) -> dict:
-    import math
-
-    return min(eqs, key=lambda e: math.hypot(e["pose"]["x"] - pose[0], e["pose"]["y"] - pose[1])
-               + abs(math.remainder(e["pose"]["phi"] - pose[2], 2 * math.pi)))
-
-
 def _table(result: dict):
     from rich.console import Group
     from rich.table import Table
@@ -123,14 +116,16 @@ def _table(result: dict):
     from mechsyn.report.tables import user
 
     t = Table(title=f"{user(result['mechanism'])}: synthesis ({result['vary']} varied): {result['status']}")
-    for col in ("target", "x (m)", "y (m)", "phi (rad)", "distance (m)", "min eigenvalue (N/m)", "nearest fold"):
+    for col in ("target", "x (m)", "y (m)", "phi (rad)", "equilibrium", "distance (m)", "min eigenvalue (N/m)",
+                "nearest fold"):
         t.add_column(col, justify="right")
-    rob = {tuple(r["pose"]): r for r in result["robustness"]}
-    for j, a in enumerate(result["achieved"]):
-        r = rob.get(tuple(a["pose"])) if a["pose"] else None
+    rob = {r["target"]: r for r in result["robustness"]}
+    for a in result["achieved"]:
+        r = rob.get(a["target"])
         near = r["nearest"] if r else None
         fold = (f"{near['parameter']} {num(100 * near['relative_change'], '+.3g')} %" if near else "none within range")
-        t.add_row(str(j + 1), *(num(v, ".6f") for v in a["target"]), num(a["distance"], ".1e"),
+        t.add_row(str(a["target"]), *(num(v, ".6f") for v in a["target_pose"]),
+                  "none" if a["equilibrium"] is None else str(a["equilibrium"]), num(a["distance"], ".1e"),
                   num(a["min_eigenvalue"], ".4g"), fold)
     eqs = result["equilibria"]["equilibria"]
     lines = [f"the design has {len(eqs)} equilibria, {sum(e['stable'] for e in eqs)} stable; margin asked "

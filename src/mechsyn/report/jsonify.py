@@ -78,6 +78,17 @@ def _plain_items(items: list[tuple[str, Any]]) -> dict[str, Any]:
     return out
 
 
+def without_nulls(data: Any) -> Any:
+    """`data` with every mapping key whose value is None left out, at any depth: in mechsyn's JSON a key that
+    does not apply is absent, never null (so a number is always a number)."""
+    if isinstance(data, dict):
+        return {k: without_nulls(v) for k, v in data.items() if v is not None}
+    if isinstance(data, list):
+        return [without_nulls(v) for v in data]
+    return data
+
+
 def dumps(obj: Any) -> str:
-    """Deterministic JSON (fixed key order of the dataclasses, shortest float repr), newline-terminated."""
-    return json.dumps(plain(obj), indent=2, allow_nan=False, ensure_ascii=False) + "\n"
+    """Deterministic JSON (fixed key order of the dataclasses, shortest float repr, no nulls: see
+    `without_nulls`), newline-terminated."""
+    return json.dumps(without_nulls(plain(obj)), indent=2, allow_nan=False, ensure_ascii=False) + "\n"

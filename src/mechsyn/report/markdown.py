@@ -70,15 +70,17 @@ def equilibria_report(result: dict[str, Any], figures: list[tuple[str, str]], su
         lines.append(f"- **warning**: {w}")
     if result.get("warnings"):
         lines.append("")
-    lines += ["| # | x (m) | y (m) | phi (rad) | energy (J) | F1 (N) | F2 (N) | F3 (N) | Hessian eigenvalues | stable | index | abs(grad V) |",
-              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    for i, e in enumerate(result["equilibria"]):
+    lines += ["| id | x (m) | y (m) | phi (rad) | energy (J) | F1 (N) | F2 (N) | F3 (N) | Hessian eigenvalues | stable | index | abs(grad V) | springs through the platform |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for e in result["equilibria"]:
         p, f = e["pose"], e["spring_forces"]
         eig = ", ".join(f"{num(v, '.4g')}" for v in e["hessian_eigenvalues"])
-        lines.append(f"| {i} | {num(p['x'], '.6f')} | {num(p['y'], '.6f')} | {num(p['phi'], '.6f')} | {num(e['energy'], '.6g')} | {num(f[0], '+.4f')} | "
+        ident = "new" if e.get("id") is None else e["id"]
+        crossing = ", ".join(map(str, e.get("springs_through_platform") or [])) or "-"
+        lines.append(f"| {ident} | {num(p['x'], '.6f')} | {num(p['y'], '.6f')} | {num(p['phi'], '.6f')} | {num(e['energy'], '.6g')} | {num(f[0], '+.4f')} | "
                      f"{num(f[1], '+.4f')} | {num(f[2], '+.4f')} | {eig} | "
                      f"{'degenerate' if e.get('degenerate') else 'yes' if e['stable'] else 'no'} | "
-                     f"{'-' if e.get('degenerate') else e['index']} | {num(e['residual'], '.2e')} |")
+                     f"{'-' if e.get('degenerate') else e['index']} | {num(e['residual'], '.2e')} | {crossing} |")
     if result["singular"]:
         lines += ["", "## Singular configurations (a spring at zero length)", "",
                   "| leg | x (m) | y (m) | phi (rad) | other springs' force (N) | capacity k L (N) |", "|---|---|---|---|---|---|"]
@@ -220,27 +222,28 @@ def synthesis_report(result: dict[str, Any], figures: list[tuple[str, str]]) -> 
     if result["miss"]:
         lines += [f"**Not met**: {result['miss']}. The design below is the closest found.", ""]
     lines += [f"- {n}" for n in result.get("notes", [])] + ([""] if result.get("notes") else [])
-    lines += ["| target | x (m) | y (m) | phi (rad) | distance to the equilibrium (m) | least eigenvalue (N/m) |",
-              "|---|---|---|---|---|---|"]
-    for j, a in enumerate(result["achieved"]):
-        x, y, p = a["target"]
-        lines.append(f"| {j + 1} | {num(x, '.6g')} | {num(y, '.6g')} | {num(p, '.6g')} | {num(a['distance'], '.2e')} | "
-                     f"{num(a['min_eigenvalue'], '.4g')} |")
+    lines += ["| target | x (m) | y (m) | phi (rad) | equilibrium | distance to it (m) | least eigenvalue (N/m) |",
+              "|---|---|---|---|---|---|---|"]
+    for a in result["achieved"]:
+        x, y, p = a["target_pose"]
+        eq = "none" if a.get("equilibrium") is None else a["equilibrium"]
+        lines.append(f"| {a['target']} | {num(x, '.6g')} | {num(y, '.6g')} | {num(p, '.6g')} | {eq} | "
+                     f"{num(a['distance'], '.2e')} | {num(a['min_eigenvalue'], '.4g')} |")
     eqs = result["equilibria"]["equilibria"]
     lines += ["", f"## The whole equilibrium set of the design ({len(eqs)}, {sum(e['stable'] for e in eqs)} stable)", "",
-              "| # | x (m) | y (m) | phi (rad) | energy (J) | stable |", "|---|---|---|---|---|---|"]
-    for i, e in enumerate(eqs):
+              "| id | x (m) | y (m) | phi (rad) | energy (J) | stable |", "|---|---|---|---|---|---|"]
+    for e in eqs:
         p = e["pose"]
-        lines.append(f"| {i} | {num(p['x'], '.6f')} | {num(p['y'], '.6f')} | {num(p['phi'], '.6f')} | "
+        lines.append(f"| {e['id']} | {num(p['x'], '.6f')} | {num(p['y'], '.6f')} | {num(p['phi'], '.6f')} | "
                      f"{num(e['energy'], '.6g')} | {'yes' if e['stable'] else 'no'} |")
     lines += ["", "## Robustness", "", "The relative change of one spring parameter (the others held) at which each "
               "target state stops being stable (its nearest fold), searched down to 0.1 x (free lengths 0.01 x) and up "
               "to 10 x.", "", "| target | parameter | value | decrease | increase |", "|---|---|---|---|---|"]
-    for j, r in enumerate(result["robustness"]):
+    for r in result["robustness"]:
         for row in r["parameters"]:
-            dec = num(100 * row["decrease"], "+.4g") + " %" if row["decrease"] is not None else "none"
-            inc = num(100 * row["increase"], "+.4g") + " %" if row["increase"] is not None else "none"
-            lines.append(f"| {j + 1} | {row['parameter']} | {num(row['value'], '.6g')} | {dec} | {inc} |")
+            dec = num(100 * row["decrease"], "+.4g") + " %" if row.get("decrease") is not None else "none"
+            inc = num(100 * row["increase"], "+.4g") + " %" if row.get("increase") is not None else "none"
+            lines.append(f"| {r['target']} | {row['parameter']} | {num(row['value'], '.6g')} | {dec} | {inc} |")
     lines += ["", "The design as a spec: [synthesized.yaml](synthesized.yaml) (`mechsyn equilibria synthesized.yaml` "
               "confirms it).", ""]
     lines += figure_lines(figures)

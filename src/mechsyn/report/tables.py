@@ -93,19 +93,23 @@ def equilibria_table(result: dict[str, Any]):
               caption="pose of the platform frame (m, rad); spring forces F (N): + compressed, - tension; "
                       "min eig: smallest eigenvalue of the dimensionless Hessian (V / (k_max l^2) over the platform "
                       "centroid / l and phi), 3 significant digits; no (k): unstable with Morse index k; "
-                      "degenerate: a zero eigenvalue (relative 1e-9), no Morse index",
+                      "degenerate: a zero eigenvalue (relative 1e-9), no Morse index; id: what --from/--to take "
+                      "(with sqp: the complete set's id, new when it holds no such equilibrium); springs through platform: "
+                      "those (numbered 1..3 like A_i, B_i) that pass through the platform",
               box=box.SIMPLE_HEAD, padding=(0, 1), collapse_padding=True, show_edge=False)
-    for col in ("#", "x", "y", "phi", "V (J)", "F1", "F2", "F3", "min eig", "stable"):
+    for col in ("id", "x", "y", "phi", "V (J)", "F1", "F2", "F3", "min eig", "stable", "springs through platform"):
         t.add_column(col, justify="right", no_wrap=True)
     eqs = result["equilibria"]
     energy = column([e["energy"] for e in eqs])
     eig = [num(e["hessian_eigenvalues_normalized"][0], ".3g") for e in eqs]  # per value: small margins stay visible
     for i, e in enumerate(eqs):
         p, f = e["pose"], e["spring_forces"]
-        t.add_row(str(i), num(p["x"], ".4f"), num(p["y"], ".4f"), num(p["phi"], ".4f"), energy[i],
-                  num(f[0], "+.2f"), num(f[1], "+.2f"), num(f[2], "+.2f"), eig[i],
+        crossing = e.get("springs_through_platform") or []
+        t.add_row("new" if e.get("id") is None else str(e["id"]), num(p["x"], ".4f"), num(p["y"], ".4f"),
+                  num(p["phi"], ".4f"), energy[i], num(f[0], "+.2f"), num(f[1], "+.2f"), num(f[2], "+.2f"), eig[i],
                   "[yellow]degenerate[/]" if e.get("degenerate") else
-                  "[green]yes[/]" if e["stable"] else f"[red]no[/] ({e['index']})")
+                  "[green]yes[/]" if e["stable"] else f"[red]no[/] ({e['index']})",
+                  f"[yellow]{', '.join(map(str, crossing))}[/]" if crossing else "")
     parts: list[Any] = [t]
     if result["singular"]:
         s = Table(title="Singular configurations: a collapsed spring (l = 0) holding the others",

@@ -7,7 +7,7 @@ request, proven by the interval certificate (`mechsyn.statics.certify`). Method 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable
 
 import numpy as np
@@ -26,8 +26,12 @@ Progress = Callable[[float], None]  # called with the fraction done, 0..1
 
 @dataclass(frozen=True)
 class Equilibrium:
-    """One isolated equilibrium (SI units, rad)."""
+    """One isolated equilibrium (SI units, rad).
 
+    `id` is its place in the result's list (sorted by energy, from 0): what `--from`/`--to` take. Springs are
+    numbered from 1 like the anchors A_1..A_3 and B_1..B_3."""
+
+    id: int | None  # None only for an SQP point the complete set does not hold (absent in JSON)
     pose: dict[str, float]
     platform_points: list[list[float]]
     spring_lengths: list[float]
@@ -41,6 +45,7 @@ class Equilibrium:
     relative_residual: float  # max |grad V^|: per k_ref ell (N) and k_ref ell^2 (N m)
     proven: bool  # a Krawczyk box proves this the only equilibrium near it
     degenerate: bool = False  # a zero Hessian eigenvalue: not a Morse critical point
+    springs_through_platform: list[int] = field(default_factory=list)  # 1-based springs that cross the platform
 
 
 @dataclass(frozen=True)
@@ -188,9 +193,13 @@ def describe(model: SpringRPRModel, fr: Frame, roots: np.ndarray, proven: np.nda
     resid = [float(np.linalg.norm(v)) for v in g]  # per row, as a vector norm (not the axis form's sum order)
     rel = np.max(np.abs(gn), axis=1).tolist()
     stable_l, index_l, degenerate_l, proven_l = stable.tolist(), index.tolist(), degenerate.tolist(), proven.tolist()
+    from mechsyn.statics.interference import crossing_springs
+
+    base_n = model.base.tolist()
     out = []
     for n, (x, y, phi) in enumerate(pose.tolist()):
         out.append(Equilibrium(
+            id=n,
             pose={"x": x, "y": y, "phi": phi},
             platform_points=points[n],
             spring_lengths=lengths[n],
@@ -204,6 +213,8 @@ def describe(model: SpringRPRModel, fr: Frame, roots: np.ndarray, proven: np.nda
             relative_residual=rel[n],
             proven=bool(proven_l[n]),
             degenerate=bool(degenerate_l[n]),
+            # the test is invariant under the frame's translation and scale: on the normalised points
+            springs_through_platform=[i + 1 for i in crossing_springs(base_n, (t.d[n] + model.base).tolist())],
         ))
     return out
 
@@ -410,7 +421,8 @@ def equilibria(spec: Spec, method: str = "newton", starts: int | None = None, se
             reference={"method": "newton", "index_check": facts["index_check"]},
         )
         facts = sqp_facts
-        kept = found
+        # each SQP point keeps the id of the complete set's equilibrium it matches
+        kept = [replace(e, id=next((c for c, ref in enumerate(complete) if same(e, ref)), None)) for e in found]
     else:
         kept = complete
         degenerate = [e for e in kept if e.degenerate]
@@ -433,8 +445,10 @@ def equilibria(spec: Spec, method: str = "newton", starts: int | None = None, se
     sing_kept = [s for s in singular if s.balanced and in_bounds(np.array(list(s.pose.values())), bounds)[0]]
     from mechsyn.statics.interference import crossing_warnings
 
+    if method != "sqp":
+        kept = [replace(e, id=n) for n, e in enumerate(kept)]
     return EquilibriaResult(mechanism=spec.name, method=method, equilibria=kept, singular=sing_kept, search=facts,
-                            warnings=crossing_warnings(model.base, kept))
+                            warnings=crossing_warnings(kept))
 
 
 def families(points: list[Equilibrium], fr: Frame) -> dict:

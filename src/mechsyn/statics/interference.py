@@ -33,13 +33,15 @@ def crossing_springs(base: np.ndarray, points: np.ndarray, rel_tol: float = 1e-9
     return out
 
 
-def crossing_warnings(base: np.ndarray, equilibria: list) -> list[str]:
-    """Warnings for the equilibria (with `platform_points`) at which a spring passes through the platform."""
+def crossing_warnings(equilibria: list) -> list[str]:
+    """Warnings for the equilibria (with `id` and `springs_through_platform`) at which a spring passes through
+    the platform."""
     out = []
-    for n, e in enumerate(equilibria):
-        legs = crossing_springs(base, e.platform_points)
+    for e in equilibria:
+        legs = e.springs_through_platform
         if legs:
-            names = ", ".join(f"{i + 1}" for i in legs)
-            out.append(f"equilibrium {n}: spring{'s' if len(legs) > 1 else ''} {names} pass{'' if len(legs) > 1 else 'es'} "
+            names = ", ".join(map(str, legs))
+            what = f"equilibrium {e.id}" if e.id is not None else "an SQP point outside the complete set"
+            out.append(f"{what}: spring{'s' if len(legs) > 1 else ''} {names} pass{'' if len(legs) > 1 else 'es'} "
                        "through the platform (the legs would collide with it in a real build)")
     return out

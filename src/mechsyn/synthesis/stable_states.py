@@ -449,9 +449,9 @@ def request_of(model: SpringRPRModel, targets, vary: str, margin: float | None, 
     if bad.size:
         j, i = bad[0]
         if vary == "springs":
-            raise Infeasible(f"target {j + 1}: spring {i + 1} would have length {l[j, i]:.3g} m (its anchors meet): "
+            raise Infeasible(f"target {j}: spring {i + 1} would have length {l[j, i]:.3g} m (its anchors meet): "
                              "no spring can hold a platform there; move the target or let the anchors vary")
-        raise Infeasible(f"target {j + 1}: spring {i + 1} has length {l[j, i]:.3g} m there with the spec's anchors, "
+        raise Infeasible(f"target {j}: spring {i + 1} has length {l[j, i]:.3g} m there with the spec's anchors, "
                          "where the search starts (the potential is not smooth at a zero-length spring); move the "
                          "target, or start from other anchors in the spec")
     for name, (lo, hi) in (("stiffness", req.stiffness), ("free_length", req.free_length)):
@@ -464,7 +464,7 @@ def request_of(model: SpringRPRModel, targets, vary: str, margin: float | None, 
     for j in range(len(Q)):
         for k in range(j):
             if np.allclose(Q[j], Q[k], rtol=0, atol=1e-9):
-                raise Infeasible(f"targets {k + 1} and {j + 1} are the same pose")
+                raise Infeasible(f"targets {k} and {j} are the same pose")
     return req
 
 
@@ -582,16 +582,19 @@ def synthesize(spec, targets=None, vary: str | None = None, margin: float | None
         stable = [e for e in result.equilibria if e.stable]
         if stable:
             e, dist = min(((e, _nearest(q[None], e.pose, ell)[1]) for e in stable), key=lambda t: t[1])
-            pose = [e.pose["x"], e.pose["y"], e.pose["phi"]]
+            pose, ident = [e.pose["x"], e.pose["y"], e.pose["phi"]], e.id
         else:
-            pose, dist = None, math.inf
-        achieved.append({"target": q.tolist(), "pose": pose, "distance": dist,
+            pose, dist, ident = None, math.inf, None
+        # the target's id (its place among the requested targets, from 0) and the design's nearest stable
+        # equilibrium by its id in `equilibria`
+        achieved.append({"target": j, "target_pose": q.tolist(), "equilibrium": ident, "pose": pose, "distance": dist,
                          "min_eigenvalue": float(margins(fm, q[None], ell)[0])})
     status = out.status
     miss = out.miss
     if any(a["distance"] > 1e-9 * max(1.0, ell) for a in achieved) and status == "ok":
         status, miss = "not met", "a target is not among the synthesised design's stable equilibria to round-off"
-    rob = [robustness(fm, np.array(a["pose"]), ell) for a in achieved if a["pose"] is not None] if with_robustness else []
+    rob = ([{"target": a["target"], **robustness(fm, np.array(a["pose"]), ell)} for a in achieved
+            if a["pose"] is not None] if with_robustness else [])
     return SynthesisResult(
         mechanism=spec.name, targets=req.targets.tolist(), vary=req.vary, margin=req.margin,
         bounds={"stiffness": list(req.stiffness), "free_length": list(req.free_length), "anchor_box": req.anchor_box},
