@@ -87,9 +87,9 @@ def test_console_script_runs_without_traceback(tmp_path):
 
 
 def test_readme_python_example_runs(monkeypatch):
-    """The README's Python API block stays true: run it as written, from the project folder."""
-    text = (ROOT / "README.md").read_text()
-    block = text.split("## Python API", 1)[1].split("```python", 1)[1].split("```", 1)[0]
+    """The Python API page's example stays true: run it as written, from the project folder."""
+    text = (ROOT / "docs" / "python.md").read_text()
+    block = text.split("```python", 1)[1].split("```", 1)[0]
     monkeypatch.chdir(ROOT)
     namespace: dict = {}
     exec(compile(block, "README.md", "exec"), namespace)
@@ -97,14 +97,14 @@ def test_readme_python_example_runs(monkeypatch):
 
 
 def test_every_spec_field_is_documented():
-    """Each field name of the spec models appears, as a word, in the README's spec reference."""
+    """Each field name of the spec models appears, as a word, in the spec reference."""
     import re
 
     from pydantic import BaseModel
 
     from mechsyn.spec import models
 
-    reference = (ROOT / "README.md").read_text().split("## Spec reference", 1)[1]
+    reference = (ROOT / "docs" / "spec.md").read_text()
     missing = []
     for name in dir(models):
         cls = getattr(models, name)

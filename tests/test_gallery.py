@@ -56,6 +56,6 @@ def test_the_comparison_catches_a_changed_result():
 def test_readme_shows_gallery_figures():
     text = (ROOT / "README.md").read_text()
     shown = [line for line in text.splitlines() if line.startswith("![") and "(outputs/" in line]
-    assert len(shown) >= 2
+    assert len(shown) >= 1
     for line in shown:
         assert (ROOT / line.split("(", 1)[1].rstrip(")")).exists()

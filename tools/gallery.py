@@ -151,10 +151,12 @@ def index() -> str:
              "Every folder here was written by one `mechsyn` command on a shipped example spec, run from the project",
              "folder; `python tools/gallery.py` regenerates all of them (and this page), and the test suite fails",
              "when a committed result no longer matches what the code computes. Each folder holds `result.json`",
-             "(the command's JSON), `report.md` and the figures. `outputs/` is yours to use as well: `--out`",
-             "replaces a folder only when mechsyn wrote it (see the README).", ""]
+             "(the command's JSON), `report.md` and the figures (a sweep: its results table and maps; the MJCF export:",
+             "the model). `outputs/` is yours to use as well: `--out` replaces a folder only when mechsyn wrote it",
+             "(see [conventions](../docs/conventions.md)).", ""]
     for run in RUNS:
-        lines += [f"## [{run.folder}]({run.folder}/report.md)", "", run.title + ".", "", "```bash", command(run), "```", ""]
+        first = run.file if run.kind == "file" else "report.md"
+        lines += [f"## [{run.folder}]({run.folder}/{first})", "", run.title + ".", "", "```bash", command(run), "```", ""]
         for name, caption in run.figures:
             lines += [f"![{caption}]({run.folder}/{name})", "", f"*{caption}*", ""]
     return "\n".join(lines)

@@ -1,0 +1,36 @@
+site_name: mechsyn
+site_description: Design and synthesis of planar parallel mechanisms
+docs_dir: docs
+strict: true
+theme:
+  name: material
+  features: [navigation.sections, content.code.copy]
+markdown_extensions: [tables, admonition, toc]
+nav:
+  - Home: index.md
+  - Conventions: conventions.md
+  - Guides:
+      - equilibria: commands/equilibria.md
+      - simulate and control: commands/simulate-control.md
+      - branches and switching: commands/branches.md
+      - synthesize: commands/synthesize.md
+      - balance: commands/balance.md
+      - dof: commands/dof.md
+      - sweep: commands/sweep.md
+      - MuJoCo: commands/mujoco.md
+  - Spec reference: spec.md
+  - Python API: python.md
+  - Theory:
+      - The spring potential: theory/potential.md
+      - The equilibrium search: theory/equilibria.md
+      - The certificate: theory/certificate.md
+      - Equations of motion: theory/dynamics.md
+  - Performance: performance.md
+  - Layout of the code: layout.md
+validation:
+  # links to the gallery (outputs/), the README and the sources lie outside docs/: they resolve in the
+  # repository, and tests/test_docs.py checks that every one of them points at a file that exists
+  links:
+    not_found: info
+    absolute_links: warn
+    unrecognized_links: info

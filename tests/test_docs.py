@@ -1,0 +1,62 @@
+"""The documentation: the README is short, every link resolves, the site builds and lists every page."""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+
+import pytest
+
+from tests.conftest import ROOT
+
+DOCS = ROOT / "docs"
+LINK = re.compile(r"!?\[[^\]]*\]\(([^)\s]+)\)")
+
+
+def _pages():
+    return [ROOT / "README.md", ROOT / "outputs" / "README.md", *sorted(DOCS.rglob("*.md"))]
+
+
+def test_the_readme_is_short_and_says_what_a_newcomer_needs():
+    text = (ROOT / "README.md").read_text()
+    assert len(text.splitlines()) <= 250
+    assert "## Quick start" in text and "| command | what it does |" in text and "](outputs/" in text
+    assert "docs/conventions.md" in text and "docs/spec.md" in text
+
+
+@pytest.mark.parametrize("page", _pages(), ids=lambda p: str(p.relative_to(ROOT)))
+def test_every_relative_link_points_at_a_file(page):
+    text = page.read_text()
+    text = re.sub(r"```.*?```", "", text, flags=re.S)  # code blocks are not links
+    broken = []
+    for target in LINK.findall(text):
+        if re.match(r"^[a-z]+:", target) or target.startswith("#"):
+            continue
+        path = (page.parent / target.split("#", 1)[0]).resolve()
+        if not path.exists():
+            broken.append(target)
+    assert not broken, f"{page.relative_to(ROOT)}: {broken}"
+
+
+def test_every_page_is_in_the_site_navigation():
+    nav = (ROOT / "mkdocs.yml").read_text()
+    pages = {str(p.relative_to(DOCS)) for p in DOCS.rglob("*.md")}
+    missing = sorted(p for p in pages if p not in nav)
+    assert not missing, missing
+
+
+def test_the_site_builds_strictly(tmp_path):
+    pytest.importorskip("mkdocs")
+    env = {**os.environ, "NO_MKDOCS_2_WARNING": "1"}
+    done = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "-q", "-d", str(tmp_path / "site")],
+                          cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert (tmp_path / "site" / "index.html").exists() and (tmp_path / "site" / "spec" / "index.html").exists()
+
+
+def test_no_development_history_in_the_docs():
+    words = re.compile(r"\bthis round\b|\bprevious round\b|\bissue #?\d+|\bbefore this change\b|\bsession\b", re.I)
+    found = [f"{p.relative_to(ROOT)}: {m.group(0)}" for p in _pages() for m in words.finditer(p.read_text())]
+    assert not found, found
