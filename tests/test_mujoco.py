@@ -212,3 +212,73 @@ def test_the_check_fails_and_says_why_when_the_servos_lag_the_plan(monkeypatch):
     monkeypatch.setattr(trajectory, "feedforward", lagging)
     res = run_cli("check-mujoco", str(RRR), "--design", "trajectory", "--check")
     assert res.exit_code == 1 and "check failed: MuJoCo: free-base motion" in res.stderr
+
+
+@pytest.mark.parametrize("design", ["original", "counterrotation", "trajectory"])
+@pytest.mark.parametrize("base", ["fixed", "free"])
+def test_keyframes_follow_the_planned_motion_with_every_loop_closed(design, base):
+    """Each keyframe is a configuration MuJoCo itself finds closed (equality residuals at round-off), with the
+    platform where mechsyn's motion puts it at that time; the joint list is MuJoCo's qpos order."""
+    from mechsyn.export.trajectory import motion
+    from mechsyn.model.three_rrr import ThreeRRRModel
+
+    spec = load_spec(RRR)
+    ex = three_rrr(spec, design, base)
+    m, d = _compiled(ex.xml)
+    assert [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j) for j in range(m.njnt)] == ex.joints
+    t, q = motion(spec, design)
+    model = ThreeRRRModel.from_spec(spec)
+    assert m.nkey >= 20
+    for k in range(m.nkey):
+        mujoco.mj_resetDataKeyframe(m, d, k)
+        mujoco.mj_forward(m, d)
+        eq = d.efc_type[:d.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY
+        assert np.max(np.abs(d.efc_pos[:d.nefc][eq])) < 1e-9
+        n = int(np.argmin(np.abs(t - m.key_time[k])))
+        B = model.points(q[n])  # the platform joints in the world, from mechsyn's pose
+        site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "platform_joint2")
+        assert np.allclose(d.site_xpos[site][:2], B[1], atol=1e-9)
+
+
+def test_drawn_counterweights_and_rotors_have_the_designed_mass_and_inertia():
+    from mechsyn.balance.counterrotation import rotors_for
+    from mechsyn.export.mjcf import DISC, STEEL
+
+    spec = load_spec(RRR)
+    m, _ = _compiled(three_rrr(spec, "counterrotation").xml)
+    _, legs = designs(spec)
+    size_of = {}
+    for g in range(m.ngeom):
+        name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or ""
+        size_of[name] = m.geom_size[g]
+    k = spec.balance.counterrotation.gear_ratio
+    checked = 0
+    for i, leg in enumerate(legs):
+        for link, tag in (("link 1", "1"), ("link 4", "4")):
+            if leg.counterweights.get(link, 0.0) > 0:
+                r, half = size_of[f"leg{i + 1}_counterweight{tag}"][:2]
+                assert STEEL * np.pi * r**2 * 2 * half == pytest.approx(leg.counterweights[link], rel=1e-12)
+                checked += 1
+        for rotor, tag in zip(rotors_for(leg, k), ("a", "b")):
+            r, half = size_of[f"leg{i + 1}_rotor_{tag}_disc"][:2]
+            assert STEEL * np.pi * 2 * half * r**4 / 2 == pytest.approx(rotor.inertia, rel=1e-12)
+            checked += 1
+    assert checked >= 6 and DISC > 0
+    assert mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "floor") >= 0 and m.nlight >= 1
+
+
+def test_spring_keyframes_are_the_stable_equilibria_and_balanced_in_mujoco():
+    """MuJoCo's own tendon springs exert no net force on the platform at each keyframe: they are equilibria."""
+    from mechsyn.statics.equilibria import equilibria
+
+    spec = load_spec(RPR)
+    m, d = _compiled(spring_rpr(spec).xml)
+    stable = [e for e in equilibria(spec).equilibria if e.stable]
+    assert m.nkey == len(stable)
+    scale = float(np.max(np.abs(SpringRPRModel.from_spec(spec).stiffness))) * 4.0
+    for k, e in enumerate(stable):
+        assert mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_KEY, k) == f"equilibrium {e.id}"
+        mujoco.mj_resetDataKeyframe(m, d, k)
+        mujoco.mj_forward(m, d)
+        assert np.allclose(d.qpos[:3], [e.pose["x"], e.pose["y"], e.pose["phi"]], atol=1e-12)
+        assert np.max(np.abs(d.qfrc_passive[:3])) < 1e-9 * scale

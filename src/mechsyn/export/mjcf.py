@@ -31,6 +31,11 @@ pinned to the platform at P_i by a connect; the leg bodies carry LEG_MASS_RATIO 
 mass (MuJoCo needs mass on a moving body), the springs are the tendons, so a motor's torque reaches
 the platform as tau / l at B_i, perpendicular to the leg.
 
+For a person opening the model: a light, a checkered floor under the plane (visual only), counterweights and
+rotors drawn at their designed size as steel discs (STEEL kg/m^3, DISC thickness), and keyframes: for the
+3-RRR `t=<s>` along the motion its servos follow (`mechsyn.export.trajectory.motion`), for the spring
+platform `equilibrium <id>` at each stable equilibrium (the viewer's Load key shows them).
+
 Constraints are made stiff: MuJoCo's default `solref`/`solimp` are soft enough to fake a 1e-4 m loop
 error, so every equality gets SOLREF (time constant 2 time steps, critical damping) and SOLIMP (impedance
 0.9999 at any violation).
@@ -53,6 +58,9 @@ INERTIA_FLOOR = 1e-12  # relative: MuJoCo needs positive inertia on moving bodie
 SERVO_HZ = 20.0  # base servos: natural frequency (Hz), critically damped, for the inertia each joint drives
 TIMESTEP_RRR = 1e-4
 TIMESTEP_RPR = 1e-3
+STEEL = 7850.0  # kg/m^3: the material counterweights and rotors are drawn in (their size, not their dynamics)
+DISC = 0.02  # thickness of a drawn disc, relative to the mechanism's size
+KEYFRAMES = 21  # keyframes along a 3-RRR's motion
 
 
 def fmt(*values: float) -> str:
@@ -79,15 +87,49 @@ def xml_text(text: str) -> str:
     return _NOT_XML.sub("", clean(text))
 
 
-def _root(name: str, timestep: float) -> tuple[ET.Element, ET.Element]:
+def _root(name: str, timestep: float, size: float, centre: np.ndarray) -> tuple[ET.Element, ET.Element]:
+    """The model's head and its world: options, defaults, a light over the mechanism and a checkered floor
+    a little below its plane (visual: geoms never collide here), both sized to the mechanism (`size`, m)."""
     root = ET.Element("mujoco", model=xml_text(name))
     ET.SubElement(root, "compiler", angle="radian", inertiafromgeom="false", autolimits="true")
     ET.SubElement(root, "option", timestep=repr(timestep), gravity="0 0 0", integrator="implicitfast")
+    visual = ET.SubElement(root, "visual")
+    ET.SubElement(visual, "global", offwidth="1280", offheight="960")
+    asset = ET.SubElement(root, "asset")
+    ET.SubElement(asset, "texture", name="grid", type="2d", builtin="checker", width="256", height="256",
+                  rgb1="0.92 0.92 0.92", rgb2="0.82 0.82 0.82")
+    ET.SubElement(asset, "material", name="floor", texture="grid", texrepeat="8 8")
     default = ET.SubElement(root, "default")
     ET.SubElement(default, "geom", contype="0", conaffinity="0", rgba="0.45 0.6 0.8 1")
     ET.SubElement(default, "equality", solref=fmt(2 * timestep, 1.0), solimp=SOLIMP)
     world = ET.SubElement(root, "worldbody")
+    ET.SubElement(world, "light", name="light", pos=fmt(centre[0], centre[1], 3 * size), dir="0 0 -1",
+                  directional="true")
+    ET.SubElement(world, "geom", name="floor", type="plane", pos=fmt(centre[0], centre[1], -0.1 * size),
+                  size=fmt(2 * size, 2 * size, 0.1 * size), material="floor", rgba="1 1 1 1")
     return root, world
+
+
+def disc_radius(size: float, mass: float | None = None, inertia: float | None = None) -> float:
+    """Radius (m) of a steel disc of thickness DISC x `size` with the given mass (kg), or with the given
+    inertia about its axis (kg m^2): how big a counterweight or a rotor of the design is."""
+    t = DISC * size
+    if mass is not None:
+        return math.sqrt(mass / (STEEL * math.pi * t))
+    return (2.0 * float(inertia) / (STEEL * math.pi * t)) ** 0.25
+
+
+def _joint_order(world: ET.Element) -> list[str]:
+    """The joint names in MuJoCo's qpos order: depth first through the bodies, in document order."""
+    return [e.get("name", "") for e in world.iter() if e.tag in ("joint", "freejoint")]
+
+
+def _keyframes(root: ET.Element, keys: list[tuple[str, float, list[float]]]) -> None:
+    """<keyframe> with one <key> per (name, time s, qpos in the model's order)."""
+    if keys:
+        frame = ET.SubElement(root, "keyframe")
+        for name, time, qpos in keys:
+            ET.SubElement(frame, "key", name=xml_text(name), time=repr(float(time)), qpos=fmt(*qpos))
 
 
 def _inertial(body: ET.Element, pos: tuple[float, float], mass: float, inertia: float, scale: float) -> None:
@@ -133,8 +175,8 @@ def three_rrr(spec, design: str = "counterrotation", base: str = "fixed", base_m
     size = float(np.max(np.abs(model.base)) + np.max(model.l1 + model.l2))
     moving = float(np.sum(model.m1 + model.m2) + model.platform_mass)
     scale = moving * size**2
-    root, world = _root(f"{spec.name} ({design})", TIMESTEP_RRR)
     centre = model.base.mean(axis=0)
+    root, world = _root(f"{spec.name} ({design})", TIMESTEP_RRR, size, centre)
     b = ET.SubElement(world, "body", name="base", pos="0 0 0")
     radius = float(np.max(np.linalg.norm(model.base - centre, axis=1)))
     if base == "free":
@@ -190,11 +232,18 @@ def three_rrr(spec, design: str = "counterrotation", base: str = "fixed", base_m
             _inertial(b4, (l4.com[1], 0.0), l4.mass, l4.inertia, scale)
             ET.SubElement(b4, "geom", type="capsule", fromto=fmt(-leg.d1, 0, 0, leg.d2, 0, 0), size=repr(0.007 * size),
                           rgba="0.4 0.7 0.4 1")
+            cw = leg.counterweights
+            if cw.get("link 4", 0.0) > 0:
+                ET.SubElement(b4, "geom", name=f"leg{i + 1}_counterweight4", type="cylinder", pos=fmt(-leg.d1, 0, 0),
+                              size=fmt(disc_radius(size, mass=cw["link 4"]), DISC * size / 2), rgba="0.35 0.35 0.35 1")
             b1 = ET.SubElement(b4, "body", name=f"leg{i + 1}_link1", pos=fmt(leg.d2, 0, 0), euler=fmt(0, 0, -t2))
             _hinge(b1, f"leg{i + 1}_link1_hinge", -t2)
             _inertial(b1, (l1.com[0], 0.0), l1.mass, l1.inertia, scale)
             ET.SubElement(b1, "geom", type="capsule", fromto=fmt(-leg.d1, 0, 0, lp, 0, 0), size=repr(0.007 * size),
                           rgba="0.4 0.7 0.4 1")
+            if cw.get("link 1", 0.0) > 0:
+                ET.SubElement(b1, "geom", name=f"leg{i + 1}_counterweight1", type="cylinder", pos=fmt(-leg.d1, 0, 0),
+                              size=fmt(disc_radius(size, mass=cw["link 1"]), DISC * size / 2), rgba="0.35 0.35 0.35 1")
             ET.SubElement(equality, "connect", name=f"parallelogram{i + 1}", body1=f"leg{i + 1}_link1",
                           body2=f"leg{i + 1}_distal", anchor=fmt(lp, 0, 0))
             joints += [f"leg{i + 1}_link4_hinge", f"leg{i + 1}_link1_hinge"]
@@ -203,7 +252,9 @@ def three_rrr(spec, design: str = "counterrotation", base: str = "fixed", base_m
                     br = ET.SubElement(b, "body", name=f"leg{i + 1}_rotor_{tag}", pos=fmt(*model.base[i], 0.02 * size))
                     _hinge(br, f"leg{i + 1}_rotor_{tag}_hinge", 0.0)
                     _inertial(br, (0.0, 0.0), LEG_MASS_RATIO * moving, r.inertia, scale)
-                    ET.SubElement(br, "geom", type="cylinder", size=fmt(0.05 * size, 0.004), rgba="0.7 0.3 0.3 0.6")
+                    ET.SubElement(br, "geom", name=f"leg{i + 1}_rotor_{tag}_disc", type="cylinder",
+                                  size=fmt(disc_radius(size, inertia=r.inertia), DISC * size / 2),
+                                  rgba="0.7 0.3 0.3 0.6")
                     ET.SubElement(equality, "joint", name=f"gear_leg{i + 1}_{tag}", joint1=f"leg{i + 1}_rotor_{tag}_hinge",
                                   joint2=geared, polycoef=fmt(0, r.gear_ratio, 0, 0, 0))
                     joints.append(f"leg{i + 1}_rotor_{tag}_hinge")
@@ -219,7 +270,20 @@ def three_rrr(spec, design: str = "counterrotation", base: str = "fixed", base_m
         ET.SubElement(actuator, "velocity", name=f"servo{i + 1}_rate", joint=j, kv=repr(2 * inertia[i] * w))
     for i, j in enumerate(servos):  # the inverse-dynamics torque of the planned motion, fed forward
         ET.SubElement(actuator, "motor", name=f"servo{i + 1}_torque", joint=j, gear="1")
-    return Exported(_text(root), TIMESTEP_RRR, (["base_free"] if base == "free" else []) + joints,
+    from mechsyn.export.trajectory import motion
+
+    order = _joint_order(world)  # MuJoCo's qpos order: the bodies' joints depth first, as the XML lists them
+    t_all, q_all = motion(spec, design)
+    pick = np.unique(np.linspace(0, len(t_all) - 1, KEYFRAMES).round().astype(int))
+    th_path = np.unwrap(model.joint_angles(q_all[pick]), axis=0)
+    th_path += 2 * np.pi * np.round((th - th_path[0]) / (2 * np.pi))  # the turn of the reference pose
+    keys = []
+    for n, k in enumerate(pick):
+        values = qpos_at(model, legs, rotors, q_all[k], th_path[n])
+        qpos = [v for j in order for v in ([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0] if j == "base_free" else [values[j]])]
+        keys.append((f"t={t_all[k]:.4g} s", float(t_all[k]), qpos))
+    _keyframes(root, keys)
+    return Exported(_text(root), TIMESTEP_RRR, order,
                     [f"servo{i + 1}{tag}" for tag in ("", "_rate", "_torque") for i in range(3)])
 
 
@@ -240,7 +304,12 @@ def _driven_inertia(model, legs, rotors) -> list[float]:
 
 def start_qpos(model, legs, rotors, q: np.ndarray, free: bool) -> dict[str, float]:
     """Joint values (by name) of a consistent configuration at platform pose q (rotors at k x their gear)."""
-    th = model.joint_angles(np.asarray(q, float))
+    return qpos_at(model, legs, rotors, q, model.joint_angles(np.asarray(q, float)))
+
+
+def qpos_at(model, legs, rotors, q: np.ndarray, th: np.ndarray) -> dict[str, float]:
+    """Joint values (by name) at platform pose q whose joint angles are `th` (6,), on the turn the caller
+    chose (rad); the rotors at k x their geared joint's turn from the reference pose."""
     home = model.joint_angles(np.asarray(model.home, float))
     out = {}
     for i in range(3):
@@ -269,7 +338,7 @@ def spring_rpr(spec, damping: list[float] | None = None) -> Exported:
     q = np.asarray(model.home, float)
     size = float(np.max(np.abs(model.base)) + np.max(model.free_length))
     scale = model.mass * size**2
-    root, world = _root(spec.name, TIMESTEP_RPR)
+    root, world = _root(spec.name, TIMESTEP_RPR, size, model.base.mean(axis=0))
     legs_at = spring_legs(model, q)
     for i in range(3):
         ET.SubElement(world, "site", name=f"A{i + 1}", pos=fmt(*model.base[i], 0), size=repr(0.02 * size))
@@ -310,7 +379,15 @@ def spring_rpr(spec, damping: list[float] | None = None) -> Exported:
     actuator = ET.SubElement(root, "actuator")
     for i in range(3):
         ET.SubElement(actuator, "motor", name=f"motor{i + 1}", joint=f"leg{i + 1}_angle", gear="1")
-    joints = ["x", "y", "phi"] + [n for i in range(3) for n in (f"leg{i + 1}_angle", f"leg{i + 1}_length")]
+    joints = _joint_order(world)
+    from mechsyn.statics.equilibria import equilibria
+
+    keys = []
+    for e in equilibria(spec).equilibria:
+        if e.stable:
+            at = spring_legs(model, np.array([e.pose["x"], e.pose["y"], e.pose["phi"]]))
+            keys.append((f"equilibrium {e.id}", 0.0, [at[j] for j in joints]))
+    _keyframes(root, keys)
     return Exported(_text(root), TIMESTEP_RPR, joints, [f"motor{i + 1}" for i in range(3)])
 
 
