@@ -7,7 +7,8 @@ from typing import Optional
 import typer
 from typer.core import TyperArgument
 
-from mechsyn.cli import balance, branches, common, dof, dynamics, equilibria, export, schema, sweep, switch, synthesize, validate
+from mechsyn.cli import (balance, branches, common, dof, dynamics, equilibria, export, init, schema, sweep, switch, synthesize,
+                         validate)
 
 
 # Typer 0.29 writes an argument as "{SPEC}..." with its Python type ("<list[str]>") in the help;
@@ -65,6 +66,7 @@ def _root(
         raise typer.Exit(0)
 
 
+app.command("init")(init.init)
 app.command("validate")(common.with_format(validate.validate))
 app.command("schema")(common.with_format(schema.schema))
 app.command("dof")(common.with_format(dof.dof))

@@ -7,8 +7,8 @@ from typing import Optional
 
 import typer
 
-from mechsyn.cli.common import (FORCE_OPTION, FORMAT_OPTION, OUT_OPTION, SPEC_ARGUMENT, Format, check_out, emit, fail,
-                                guard, load, progress_bar, write_out)
+from mechsyn.cli.common import (FORCE_OPTION, OUT_OPTION, SPEC_ARGUMENT, TABLE_FORMAT_OPTION, TableFormat, check_out, emit,
+                                fail, guard, load, progress_bar, write_out)
 
 
 def _range(text: Optional[str]) -> Optional[tuple[float, float]]:
@@ -45,7 +45,11 @@ def branches(
                                   help="With --actuator: the switching table (fold torque of every stable state "
                                   "each way, where the platform lands and rests after the release, by damped "
                                   "simulation) for this actuator, for all three, or none."),
-    fmt: Format = FORMAT_OPTION,
+    fmt: TableFormat = TABLE_FORMAT_OPTION,
+    csv_table: str = typer.Option("events", "--csv-table", metavar="events|switching",
+                                  help="With --format csv: the folds and branch points, or the switching table. "
+                                  "--out writes both as events.csv and switching.csv, and every branch point as "
+                                  "branches.csv."),
     out: Optional[Path] = OUT_OPTION,
     force: bool = FORCE_OPTION,
 ) -> None:
@@ -55,6 +59,10 @@ def branches(
         raise fail("give exactly one of --actuator A1|A2|A3 and --parameter FIELD")
     if switching not in ("this", "all", "none"):
         raise fail(f"--switching {switching}: one of this, all, none")
+    if csv_table not in ("events", "switching"):
+        raise fail(f"--csv-table {csv_table}: one of events, switching")
+    if csv_table == "switching" and (parameter is not None or switching == "none"):
+        raise fail("--csv-table switching needs --actuator and a switching table (--switching this or all)")
     s = load(spec)
     rng = _range(value_range)
     check_out(out, force)
@@ -78,11 +86,15 @@ def branches(
         from mechsyn.report.jsonify import dumps
         from mechsyn.report.markdown import branches_report
 
+        from mechsyn.report.tables_csv import branch_points_csv, events_csv, switching_csv
+
         caps = [("branches.png", "Bifurcation diagram: the parameter against the platform's x and y")]
-        out_files = {"result.json": dumps(result), "branches.png": figures.bifurcation_figure(result)}
+        out_files = {"result.json": dumps(result), "branches.png": figures.bifurcation_figure(result),
+                     "events.csv": events_csv(result), "branches.csv": branch_points_csv(result)}
         if result.get("switching") is not None:
             caps.append(("switching.png", "Switching graph: which stable state one actuator takes to which"))
             out_files["switching.png"] = figures.switching_figure(result)
+            out_files["switching.csv"] = switching_csv(result)
         out_files["report.md"] = branches_report(result, caps)
         return out_files
 
@@ -91,7 +103,13 @@ def branches(
 
         warn(f"incomplete: {result['search']['stopped_by']} (narrow --range)")
     write_out(out, files, force)
-    emit(fmt, result, lambda: _table(result))
+
+    def csv():
+        from mechsyn.report.tables_csv import events_csv, switching_csv
+
+        return switching_csv(result) if csv_table == "switching" else events_csv(result)
+
+    emit(fmt, result, lambda: _table(result), csv)
 
 
 def _table(result: dict):

@@ -18,6 +18,14 @@ class Format(str, enum.Enum):
     json = "json"
 
 
+class TableFormat(str, enum.Enum):
+    """The formats of a command whose result is a table people also open in a spreadsheet."""
+
+    table = "table"
+    json = "json"
+    csv = "csv"
+
+
 def with_format(command: Callable[..., Any]) -> Callable[..., Any]:
     """Wrap a command so that a JSON run (`fmt` is json) is known before its body runs: failures then print
     a JSON document too (`flush_json`). The signature typer reads is the command's own (`__wrapped__`)."""
@@ -38,6 +46,10 @@ FORMAT_OPTION = typer.Option(Format.table, "--format", "-f",
 OUT_OPTION = typer.Option(None, "--out", "-o", help="Write result.json, report.md and figures to this folder. A folder "
                           "mechsyn wrote is replaced atomically; any other existing folder is refused unless --force.",
                           file_okay=False, show_default=False)
+TABLE_FORMAT_OPTION = typer.Option(TableFormat.table, "--format", "-f",
+                                   help="table (rich, human), json (one JSON document on stdout, also on failure) "
+                                   "or csv (the table as CSV: a header row with the SI unit in each name, then "
+                                   "one row per entry at full precision).")
 FORCE_OPTION = typer.Option(False, "--force", help="With --out: write into an existing folder that holds other files "
                             "(files of the same names are replaced; all other files are kept).")
 SPEC_ARGUMENT = typer.Argument(..., help="Spec file (YAML), or - for stdin.", show_default=False, metavar="SPEC")
@@ -192,13 +204,16 @@ def guard(fn: Callable[[], Any], source: str | None = None) -> Any:
         raise fail(f"{where}: {exc}" if where else str(exc)) from None
 
 
-def emit(fmt: Format, data: Any, table: Callable[[], Any]) -> None:
-    """JSON on stdout (exactly one document), or the rich table. A stdout that cannot be written (closed,
-    a full disk) is one line on stderr and exit code 2."""
+def emit(fmt: Format | TableFormat, data: Any, table: Callable[[], Any], csv: Callable[[], str] | None = None) -> None:
+    """JSON on stdout (exactly one document), the rich table, or with `csv` the CSV text. A stdout that cannot
+    be written (closed, a full disk) is one line on stderr and exit code 2."""
     if sys.stdout is None:  # started with stdout closed
         raise fail("cannot write the result to stdout: it is closed")
     try:
-        if fmt is Format.json:
+        if fmt.value == "csv" and csv is not None:
+            sys.stdout.write(csv())
+            RUNNING.printed = True
+        elif fmt.value == "json":
             from mechsyn.report.jsonify import dumps
 
             if isinstance(data, dict) and RUNNING.json:

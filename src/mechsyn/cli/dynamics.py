@@ -184,6 +184,19 @@ def _tolerances(rtol: float | None, atol: float | None) -> None:
             raise fail(f"{name} must be a number in [{lo:g}, 1] (got {v:g})")
 
 
+def _npz_writer(lin: dict):
+    """A writer of the linearised models as .npz: arrays A_<id>, B_<id>, C_<id>, D_<id> per stable equilibrium
+    (`np.load(path)["A_0"]`), so `control.ss(*(z[f"{k}_0"] for k in "ABCD"))` builds the plant."""
+    def write(path) -> None:
+        from mechsyn.report.output import write_npz
+
+        import numpy as np
+
+        write_npz(path, {f"{k}_{m['equilibrium']}": np.asarray(m[k], float) for m in lin["models"] for k in "ABCD"})
+
+    return write
+
+
 def control(
     spec: str = SPEC_ARGUMENT,
     from_: str = typer.Option(..., "--from", metavar="I|X,Y,PHI",
@@ -243,6 +256,11 @@ def control(
                  model, result["t"], result["q"], result["u"], list(result["actuators"]),
                  f"Computed-torque control of {result['mechanism']} with {', '.join(result['actuators'])}",
                  target=result.get("target"))}
+        from mechsyn.dynamics.control import linearised_models
+
+        lin = linearised_models(model, stable, legs)
+        f["linearised.json"] = dumps(lin)
+        f["linearised.npz"] = _npz_writer(lin)
         f["report.md"] = control_report(result, [("angles.png", "Angles against time"), ("path.png", "Platform path"),
                                                  ("motion.gif", "The controlled motion, animated")])
         return f

@@ -8,7 +8,7 @@ from typing import Optional
 
 import typer
 
-from mechsyn.cli.common import (FORCE_OPTION, FORMAT_OPTION, OUT_OPTION, SPEC_ARGUMENT, Format, check_failed, check_out,
+from mechsyn.cli.common import (FORCE_OPTION, OUT_OPTION, SPEC_ARGUMENT, TABLE_FORMAT_OPTION, TableFormat, check_failed, check_out,
                                 emit, fail, guard, load, progress_bar, warn, warn_all, write_out)
 from mechsyn.limits import MAX_SQP_STARTS, STARTS_RANGE
 
@@ -43,7 +43,7 @@ def equilibria(
                                       "when it runs out the proof says so."),
     check: bool = typer.Option(False, "--check", help="Exit 1 when the completeness (index) check fails, or, with "
                                "sqp, when SQP missed an equilibrium, or with --certify when the proof fails."),
-    fmt: Format = FORMAT_OPTION,
+    fmt: TableFormat = TABLE_FORMAT_OPTION,
     out: Optional[Path] = OUT_OPTION,
     force: bool = FORCE_OPTION,
     figure_set: FigureSet = typer.Option(FigureSet.overview, "--figures", help="With --out: overview draws "
@@ -78,7 +78,9 @@ def equilibria(
 
         model = SpringRPRModel.from_spec(s)
         eqs = result["equilibria"]
-        out_files: dict = {"result.json": dumps(result)}
+        from mechsyn.report.tables_csv import equilibria_csv
+
+        out_files: dict = {"result.json": dumps(result), "equilibria.csv": equilibria_csv(result)}
         stable = [(i, e) for i, e in enumerate(eqs) if e["stable"]]
         out_files["stable.png"] = figures.stable_overview_figure(model, [e for _, e in stable], [i for i, _ in stable])
         captions = [("stable.png", f"All {len(stable)} stable equilibria, to one scale")]
@@ -109,7 +111,12 @@ def equilibria(
         u = result["search"]["unresolved"]
         warn(f"the set is not known complete: spring(s) {', '.join(map(str, u['springs']))} have a free length below "
              f"the search's resolution ({u['resolution']:.3g} m); run --certify")
-    emit(fmt, result, table)
+    def csv():
+        from mechsyn.report.tables_csv import equilibria_csv
+
+        return equilibria_csv(result)
+
+    emit(fmt, result, table, csv)
     if check:
         failure = check_failure(result, certify)
         if failure:

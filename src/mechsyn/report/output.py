@@ -403,3 +403,17 @@ def _merge(tmp: Path, final: Path, names: list[str]) -> str:
     shutil.rmtree(tmp, ignore_errors=True)
     kept = len(_foreign(final))
     return f"merged into it, {kept} other files kept"
+
+
+def write_npz(path: Path, arrays: dict) -> None:
+    """`np.savez`'s format (np.load reads it), with a fixed date on every member so the same arrays give the
+    same bytes (numpy stamps the current time)."""
+    import zipfile
+
+    import numpy as np
+
+    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_STORED) as z:
+        for name, a in arrays.items():
+            info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+            with z.open(info, "w") as fh:
+                np.lib.format.write_array(fh, np.asarray(a), allow_pickle=False)
