@@ -306,7 +306,8 @@ def test_cli_out_folder(tmp_path):
     assert r.exit_code == 0, r.stderr
     names = {p.name for p in out.iterdir()}
     # the overview by default; one figure per equilibrium only with --figures all
-    assert names == {"result.json", "report.md", "stable.png", "equilibria.png", "energy-map.png", ".mechsyn-output"}
+    assert names == {"result.json", "report.md", "stable.png", "equilibria.png", "energy-map.png", "equilibria.csv",
+                     ".mechsyn-output"}
     assert (out / "equilibria.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "| 19 |" in (out / "report.md").read_text()
     r = run_cli("equilibria", str(SPECS / "spring-3rpr.yaml"), "--out", str(out), "--figures", "all")

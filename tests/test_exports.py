@@ -97,3 +97,40 @@ def test_init_writes_a_valid_commented_spec_and_never_overwrites(tmp_path, kind)
     assert r.exit_code == 2 and "exists" in r.stderr and path.read_text() == "mine"
     assert run_cli("init", kind, str(path), "--force").exit_code == 0 and path.read_text() == text
     assert run_cli("init", "4rrr", str(tmp_path / "x.yaml")).exit_code == 2
+
+
+def test_a_spec_in_degrees_is_the_same_design_in_radians(tmp_path):
+    import math
+
+    from mechsyn.spec import load_spec
+
+    rad = (SPECS / "reactionless-3rrr.yaml").read_text()
+    deg = rad.replace("name: reactionless-3rrr", "name: reactionless-3rrr\nunits: {angle: deg}").replace(
+        "phi: [0.0, 0.2]", f"phi: [0.0, {math.degrees(0.2)!r}]").replace(
+        "home: {x: 0.0, y: 0.0, phi: 0.0}", "home: {x: 0.0, y: 0.0, phi: 2.0}")
+    a, b = load_spec(rad), load_spec(deg)
+    assert b.balance.trajectory.phi == pytest.approx(a.balance.trajectory.phi, abs=1e-16)
+    assert b.mechanism.home.phi == pytest.approx(math.radians(2.0), rel=1e-15)
+    rpr = RPR.read_text() + "units: {angle: deg}\nsynthesis:\n  stable: [[1.5, -2.0, 90.0]]\n"
+    assert load_spec(rpr).synthesis.stable[0][2] == pytest.approx(math.pi / 2, rel=1e-15)
+    r = run_cli("validate", "-", input=RPR.read_text() + "units: {angle: grad}\n")
+    assert r.exit_code == 2 and "units.angle" in r.stderr
+
+
+def test_angles_in_degrees_on_the_command_line_and_radians_in_json():
+    import math
+
+    doc = json.loads(run_cli("--angles", "deg", "equilibria", str(RPR), "-f", "json").stdout)
+    assert doc["angle_unit"] == "rad"
+    e3 = doc["equilibria"][3]
+    table = run_cli("--angles", "deg", "equilibria", str(RPR)).stdout
+    row = next(line for line in table.splitlines() if line.split()[:1] == ["3"])
+    assert float(row.split()[3]) == pytest.approx(math.degrees(e3["pose"]["phi"]), abs=1e-4)
+    # a pose typed in degrees is the same start as in radians
+    q = doc["equilibria"][4]["pose"]
+    rad = run_cli("simulate", str(RPR), "--from", f"{q['x']!r},{q['y']!r},{q['phi']!r}", "--duration", "0.2", "-f", "json")
+    deg = run_cli("--angles", "deg", "simulate", str(RPR), "--from", f"{q['x']!r},{q['y']!r},{math.degrees(q['phi'])!r}",
+                  "--duration", "0.2", "-f", "json")
+    a, b = json.loads(rad.stdout), json.loads(deg.stdout)
+    assert np.allclose(a["q"], b["q"], atol=1e-12)
+    assert run_cli("--angles", "grad", "equilibria", str(RPR)).exit_code == 2

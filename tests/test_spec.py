@@ -50,7 +50,7 @@ def test_unknown_key_did_you_mean(rpr_text):
     assert p.path == "mechanism.platform.mas"
     assert "did you mean 'mass'" in p.reason
     [p] = problems(rpr_text.replace("name: spring-3rpr", "name: spring-3rpr\ncolour: blue"))
-    assert p.path == "colour" and p.line == 3 and "allowed: name, mechanism, analysis, balance" in p.reason
+    assert p.path == "colour" and p.line == 3 and "allowed: name, units, mechanism, analysis, balance" in p.reason
 
 
 @pytest.mark.parametrize(

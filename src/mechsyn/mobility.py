@@ -70,6 +70,7 @@ class MobilityResult:
     constraint_rank: int
     singular_values: list[float] = field(default_factory=list)
     diagnosis: str = ""
+    angle_unit: str = "rad"  # every angle of the result (and of its JSON) is in radians
 
 
 def gruebler(top: Topology) -> int:

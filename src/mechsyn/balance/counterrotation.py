@@ -64,6 +64,7 @@ class CounterRotationResult:
     cost: dict = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
     samples: dict = field(default_factory=dict)
+    angle_unit: str = "rad"  # every angle of the result (and of its JSON) is in radians
 
 
 def _require(spec: Spec):

@@ -54,6 +54,7 @@ class TrajectoryResult:
     cost: dict = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
     samples: dict = field(default_factory=dict)
+    angle_unit: str = "rad"  # every angle of the result (and of its JSON) is in radians
 
 
 def _angles(model: ThreeRRRModel, q: np.ndarray, prev: np.ndarray | None) -> np.ndarray:

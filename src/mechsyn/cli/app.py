@@ -48,6 +48,9 @@ def _root(
                                            help="Print mechsyn's version and exit."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress: neither the bar on a terminal nor the "
                                "progress lines a log gets every few seconds (messages and warnings stay)."),
+    angles: str = typer.Option("rad", "--angles", metavar="rad|deg", help="Angles in tables and in poses given on "
+                               "the command line (--from/--to/--pose/--stable X,Y,PHI): rad or deg. JSON, "
+                               "result.json, reports and the Python API are always in radians."),
 ) -> None:
     """Design and synthesis of planar parallel mechanisms. SI units throughout; angles in radians.
 
@@ -60,6 +63,11 @@ def _root(
     common.RUNNING.reset()
     common.RUNNING.command = ctx.invoked_subcommand
     common.RUNNING.quiet = quiet
+    from mechsyn.report.numbers import set_angle_unit
+
+    if angles not in ("rad", "deg"):
+        raise common.fail(f"--angles {angles}: rad or deg")
+    set_angle_unit(angles)
     ctx.call_on_close(common.flush_json)
     if ctx.invoked_subcommand is None:  # bare `mechsyn`: the help, exit 0
         typer.echo(ctx.get_help())

@@ -117,18 +117,21 @@ def _table(result: dict):
     from rich.table import Table
     from rich.text import Text
 
-    from mechsyn.report.numbers import column, num
+    import math
+
+    from mechsyn.report.numbers import angle_unit, column, num
     from mechsyn.report.tables import user
 
     par = result["parameter"]
     t = Table(title=f"{user(result['mechanism'])}: folds and branch points under {par['name']} "
                     f"[{num(par['range'][0], '.4g')}, {num(par['range'][1], '.4g')}] {par['unit']}")
-    for col in ("event", f"parameter ({par['unit']})", "x (m)", "y (m)", "phi (rad)", "branch"):
+    for col in ("event", f"parameter ({par['unit']})", "x (m)", "y (m)", f"phi ({angle_unit()})", "branch"):
         t.add_column(col, justify="right")
     events = sorted(result["events"], key=lambda e: e["parameter"])
     # one format per column: 6 significant digits for the column's largest value, the same decimals in every row
-    cols = [column([e["parameter"] for e in events], 6)] + [column([e["pose"][k] for e in events], 6)
-                                                         for k in ("x", "y", "phi")]
+    deg = angle_unit() == "deg"
+    cols = [column([e["parameter"] for e in events], 6)] + [column([e["pose"][k] for e in events], 6) for k in ("x", "y")]
+    cols.append(column([math.degrees(e["pose"]["phi"]) if deg else e["pose"]["phi"] for e in events], 6))
     for n, e in enumerate(events):
         t.add_row(e["kind"], *(c[n] for c in cols), ",".join(str(b) for b in e["branches"]))
     pts = sum(len(b["points"]) for b in result["branches"])

@@ -20,7 +20,10 @@ def _pose(text: str | None):
     except ValueError:
         vals = ()
     if len(vals) != 3 or not all(abs(v) < float("inf") for v in vals):
-        raise fail(f"--pose takes three finite numbers X,Y,PHI (m, m, rad), got {text!r}")
+        raise fail(f"--pose takes three finite numbers X,Y,PHI (m, m, and rad or with --angles deg degrees), got {text!r}")
+    from mechsyn.report.numbers import angle_from_user
+
+    vals = (vals[0], vals[1], angle_from_user(vals[2]))
     if max(abs(vals[0]), abs(vals[1])) > MAX_COORDINATE or abs(vals[2]) > MAX_ANGLE:
         raise fail(f"--pose {text}: outside mechsyn's supported range (|x|, |y| <= {MAX_COORDINATE:g} m, "
                    f"|phi| <= {MAX_ANGLE:g} rad)")

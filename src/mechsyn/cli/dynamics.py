@@ -40,7 +40,10 @@ def _equilibria(s):
 def _pose_of(text: str, eqs, what: str) -> list[float]:
     """An equilibrium index of the `equilibria` result, or a pose X,Y,PHI."""
     if "," in text:
-        return list(_numbers(text, 3, what))
+        from mechsyn.report.numbers import angle_from_user
+
+        x, y, phi = _numbers(text, 3, what)
+        return [x, y, angle_from_user(phi)]
     try:
         i = int(text)
     except ValueError:
@@ -276,6 +279,8 @@ def control(
     emit(fmt, result, table)
     err = result["final_error"]
     if check and not (err["position"] <= tol and err["angle"] <= tol):
+        from mechsyn.report.numbers import ang, angle_unit
+
         what, value = ("position (COM)", f"{err['position']:.3e} m") if not err["position"] <= tol else \
-            ("angle (phi)", f"{err['angle']:.3e} rad")
+            ("angle (phi)", f"{ang(err['angle'], '.3e')} {angle_unit()}")
         raise check_failed(f"final {what} error at the target", value, f"--tol {tol:g}")

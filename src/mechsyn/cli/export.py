@@ -153,10 +153,12 @@ def _table(result: dict):
                       num(r["time"], ".4g"), num(h["distance"], ".3e"))
         return t
     t = Table(title=f"MuJoCo check of {result['mechanism']} ({result['design']}) on a free base, zero gravity")
-    for col in ("", "max base displacement (m)", "max base rotation (rad)"):
+    from mechsyn.report.numbers import ang, angle_unit
+
+    for col in ("", "max base displacement (m)", f"max base rotation ({angle_unit()})"):
         t.add_column(col, justify="right")
     for key in ("original", "balanced"):
-        t.add_row(key, num(result[key]["max_base_displacement"], ".3e"), num(result[key]["max_base_rotation"], ".3e"))
+        t.add_row(key, num(result[key]["max_base_displacement"], ".3e"), ang(result[key]["max_base_rotation"], ".3e"))
     t.add_row("ratio", num(result["displacement_ratio"], ".3e"), num(result["rotation_ratio"], ".3e"))
     ref = result["refined"]
     t.add_row("ratio, half step", num(ref["displacement_ratio"], ".3e"), num(ref["rotation_ratio"], ".3e"))

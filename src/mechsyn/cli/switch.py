@@ -89,8 +89,10 @@ def _table(result: dict):
     t.add_row("peak torque (N m)", num(comp["dynamic"]["peak_torque"], ".4g"), "no route" if qs is None else num(qs["peak_torque"], ".4g"))
     t.add_row("time (s)", num(comp["dynamic"]["time"], ".4g"), "-" if qs is None else num(qs["time"], ".4g"))
     e = result["final_error"]
-    t.add_row("end: distance to J (m, rad)", f"{num(e['position'], '.2e')}, {num(e['angle'], '.2e')}", "")
-    t.add_row("after settling (largest)", f"{num(e['position_after'], '.2e')}, {num(e['angle_after'], '.2e')}", "")
+    from mechsyn.report.numbers import ang, angle_unit
+
+    t.add_row(f"end: distance to J (m, {angle_unit()})", f"{num(e['position'], '.2e')}, {ang(e['angle'], '.2e')}", "")
+    t.add_row("after settling (largest)", f"{num(e['position_after'], '.2e')}, {ang(e['angle_after'], '.2e')}", "")
     t.add_row("effort (N^2 m^2 s)", num(result["effort"], ".4g"), "")
     folds = ", ".join(f"{r['sign']}{num(abs(r['fold_torque']), '.4g')} -> {r['after_release']}"
                       for r in result["quasi_static"]["rows"] if r["fold_torque"] is not None)

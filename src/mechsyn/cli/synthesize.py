@@ -32,9 +32,11 @@ def _pose(text: str) -> list[float]:
     except ValueError:
         v = []
     if len(v) != 3 or not all(math.isfinite(x) for x in v):
-        raise fail(f"--stable {text!r}: give a pose as X,Y,PHI (m, m, rad)")
+        raise fail(f"--stable {text!r}: give a pose as X,Y,PHI (m, m, and rad or with --angles deg degrees)")
     from mechsyn.limits import MAX_ANGLE, MAX_COORDINATE
+    from mechsyn.report.numbers import angle_from_user
 
+    v[2] = angle_from_user(v[2])
     if max(abs(v[0]), abs(v[1])) > MAX_COORDINATE or abs(v[2]) > MAX_ANGLE:
         raise fail(f"--stable {text!r}: outside mechsyn's supported range (|x|, |y| <= {MAX_COORDINATE:g} m, "
                    f"|phi| <= {MAX_ANGLE:g} rad)")
@@ -116,7 +118,9 @@ def _table(result: dict):
     from mechsyn.report.tables import user
 
     t = Table(title=f"{user(result['mechanism'])}: synthesis ({result['vary']} varied): {result['status']}")
-    for col in ("target", "x (m)", "y (m)", "phi (rad)", "equilibrium", "distance (m)", "min eigenvalue (N/m)",
+    from mechsyn.report.numbers import ang, angle_unit
+
+    for col in ("target", "x (m)", "y (m)", f"phi ({angle_unit()})", "equilibrium", "distance (m)", "min eigenvalue (N/m)",
                 "nearest fold"):
         t.add_column(col, justify="right")
     rob = {r["target"]: r for r in result["robustness"]}
@@ -124,7 +128,8 @@ def _table(result: dict):
         r = rob.get(a["target"])
         near = r["nearest"] if r else None
         fold = (f"{near['parameter']} {num(100 * near['relative_change'], '+.3g')} %" if near else "none within range")
-        t.add_row(str(a["target"]), *(num(v, ".6f") for v in a["target_pose"]),
+        x, y, phi = a["target_pose"]
+        t.add_row(str(a["target"]), num(x, ".6f"), num(y, ".6f"), ang(phi, ".6f"),
                   "none" if a["equilibrium"] is None else str(a["equilibrium"]), num(a["distance"], ".1e"),
                   num(a["min_eigenvalue"], ".4g"), fold)
     eqs = result["equilibria"]["equilibria"]

@@ -86,6 +86,7 @@ class ControlResult:
     status: str
     settings: dict = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
+    angle_unit: str = "rad"  # every angle of the result (and of its JSON) is in radians
 
 
 SQUEEZE_WARNING = 0.1  # warn when a spring is compressed below this fraction of its free length

@@ -37,6 +37,7 @@ class SimulationResult:
     energy_scale: float
     status: str
     settings: dict = field(default_factory=dict)
+    angle_unit: str = "rad"  # every angle of the result (and of its JSON) is in radians
 
 
 def tolerances(spec: Spec, rtol: float | None, atol: float | None) -> tuple[float, float]:

@@ -61,6 +61,7 @@ class TransferResult:
     verification: dict  # the simulation of the profile (DOP853, as `simulate --torque-profile`): t, q, status
     quasi_static: dict  # the switching table's rows of I under this actuator (its quasi-static route), compared
     attempts: list[dict] = field(default_factory=list)
+    angle_unit: str = "rad"  # every angle of the result (and of its JSON) is in radians
 
 
 class _Shooting:

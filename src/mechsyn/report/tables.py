@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from mechsyn.report.numbers import column, num
+from mechsyn.report.numbers import ang, angle_unit, column, num
 from mechsyn.report.text import clean
 
 from rich.markup import escape
@@ -37,14 +37,17 @@ def _flat(prefix: str, value: Any) -> list[str]:
         for k, v in value.items():
             out += _flat(f"{prefix}.{k}" if prefix else str(k), v)
         return out
-    unit = UNITS.get(prefix.rsplit(".", 1)[-1])
+    leaf = prefix.rsplit(".", 1)[-1]
+    unit = UNITS.get(leaf)
+    if unit == "rad" and isinstance(value, (int, float)):
+        return [f"{prefix}={ang(value, 'g')} {angle_unit()}"]
     return [f"{prefix}={fmt(_tolist(value))}" + (f" {unit}" if unit else "")]
 
 
 def summary_table(summary: dict[str, Any]) -> Table:
     t = Table(title=f"{user(summary['name'])} ({summary['type']})", show_header=True)
     t.add_column("field")
-    t.add_column("value (SI units, rad)")
+    t.add_column(f"value (SI units, {angle_unit()})")
     for key, value in summary.items():
         if key in ("name", "type") or value is None:
             continue
@@ -90,7 +93,7 @@ def equilibria_table(result: dict[str, Any]):
     from rich import box
 
     t = Table(title=f"{user(result['mechanism'])}: {len(result['equilibria'])} equilibria ({result['method']}), by energy",
-              caption="pose of the platform frame (m, rad); spring forces F (N): + compressed, - tension; "
+              caption=f"pose of the platform frame (m, {angle_unit()}); spring forces F (N): + compressed, - tension; "
                       "min eig: smallest eigenvalue of the dimensionless Hessian (V / (k_max l^2) over the platform "
                       "centroid / l and phi), 3 significant digits; no (k): unstable with Morse index k; "
                       "degenerate: a zero eigenvalue (relative 1e-9), no Morse index; id: what --from/--to take "
@@ -106,7 +109,7 @@ def equilibria_table(result: dict[str, Any]):
         p, f = e["pose"], e["spring_forces"]
         crossing = e.get("springs_through_platform") or []
         t.add_row("new" if e.get("id") is None else str(e["id"]), num(p["x"], ".4f"), num(p["y"], ".4f"),
-                  num(p["phi"], ".4f"), energy[i], num(f[0], "+.2f"), num(f[1], "+.2f"), num(f[2], "+.2f"), eig[i],
+                  ang(p["phi"], ".4f"), energy[i], num(f[0], "+.2f"), num(f[1], "+.2f"), num(f[2], "+.2f"), eig[i],
                   "[yellow]degenerate[/]" if e.get("degenerate") else
                   "[green]yes[/]" if e["stable"] else f"[red]no[/] ({e['index']})",
                   f"[yellow]{', '.join(map(str, crossing))}[/]" if crossing else "")
@@ -114,11 +117,11 @@ def equilibria_table(result: dict[str, Any]):
     if result["singular"]:
         s = Table(title="Singular configurations: a collapsed spring (l = 0) holding the others",
                   box=box.SIMPLE_HEAD)
-        for col in ("leg", "x (m)", "y (m)", "phi (rad)", "other force (N)", "capacity kL (N)"):
+        for col in ("leg", "x (m)", "y (m)", f"phi ({angle_unit()})", "other force (N)", "capacity kL (N)"):
             s.add_column(col, justify="right")
         for c in result["singular"]:
             p = c["pose"]
-            s.add_row(str(c["leg"]), f"{num(p['x'], '.6f')}", f"{num(p['y'], '.6f')}", f"{num(p['phi'], '.6f')}", f"{num(c['other_force'], '.4g')}",
+            s.add_row(str(c["leg"]), f"{num(p['x'], '.6f')}", f"{num(p['y'], '.6f')}", f"{ang(p['phi'], '.6f')}", f"{num(c['other_force'], '.4g')}",
                       f"{num(c['capacity'], '.4g')}")
         parts.append(s)
     parts.append(Text(search_summary(result)))
@@ -212,7 +215,7 @@ def balance_table(result: dict[str, Any]):
                      f"moment {num(v['shaking_moment_max'], '.3e')} N m (original {num(v['unbalanced_shaking_moment_max'], '.3e')}); "
                      f"ratio {num(v['ratio'], '.3e')}")
     else:
-        lines.append(f"phi from {num(result['samples']['phi'][0], '.6g')} to {num(result['phi_end'], '.6g')} rad; invariant drift "
+        lines.append(f"phi from {ang(result['samples']['phi'][0], '.6g')} to {ang(result['phi_end'], '.6g')} {angle_unit()}; invariant drift "
                      f"{num(result['invariant_drift'], '.2e')}")
         lines.append(f"max shaking moment {num(v['shaking_moment_max'], '.3e')} N m (normal motion "
                      f"{num(v['normal_shaking_moment_max'], '.3e')}); ratio {num(v['ratio'], '.3e')}; max shaking force "
@@ -226,12 +229,12 @@ def simulation_table(result: dict[str, Any]):
     from rich.text import Text
 
     t = Table(title=f"{user(result['mechanism'])}: simulation ({result['status']})", box=box.SIMPLE_HEAD)
-    for col in ("t (s)", "x (m)", "y (m)", "phi (rad)", "energy (J)"):
+    for col in ("t (s)", "x (m)", "y (m)", f"phi ({angle_unit()})", "energy (J)"):
         t.add_column(col, justify="right")
     n = len(result["t"])
     for k in sorted({0, n // 4, n // 2, 3 * n // 4, n - 1}):
         q = result["q"][k]
-        t.add_row(f"{num(result['t'][k], '.4g')}", f"{num(q[0], '.6f')}", f"{num(q[1], '.6f')}", f"{num(q[2], '.6f')}", f"{num(result['energy'][k], '.10g')}")
+        t.add_row(f"{num(result['t'][k], '.4g')}", f"{num(q[0], '.6f')}", f"{num(q[1], '.6f')}", f"{ang(q[2], '.6f')}", f"{num(result['energy'][k], '.10g')}")
     return Group(t, Text(f"energy balance drift {num(result['energy_drift'], '.2e')} (relative to {num(result['energy_scale'], '.4g')} J); "
                          f"rtol {result['settings']['rtol']:g}, atol {result['settings']['atol']:g}"))
 
@@ -243,11 +246,11 @@ def control_table(result: dict[str, Any]):
 
     t = Table(title=f"{user(result['mechanism'])}: computed-torque control with {', '.join(result['actuators'])} "
                     f"(outputs: {result['outputs']})", box=box.SIMPLE_HEAD)
-    for col in ("", "COM x (m)", "COM y (m)", "B1 x (m)", "B1 y (m)", "theta1 (rad)", "phi (rad)"):
+    for col in ("", "COM x (m)", "COM y (m)", "B1 x (m)", "B1 y (m)", f"theta1 ({angle_unit()})", f"phi ({angle_unit()})"):
         t.add_column(col, justify="right")
     for row in result["table"]:
         t.add_row(row["state"], f"{num(row['com'][0], '.5f')}", f"{num(row['com'][1], '.5f')}", f"{num(row['B1'][0], '.5f')}",
-                  f"{num(row['B1'][1], '.5f')}", f"{num(row['theta1'], '.5f')}", f"{num(row['phi'], '.5f')}")
+                  f"{num(row['B1'][1], '.5f')}", f"{ang(row['theta1'], '.5f')}", f"{ang(row['phi'], '.5f')}")
     e = result["final_error"]
     c = Table(title="Linearised controllability at the stable equilibria", box=box.SIMPLE_HEAD)
     for col in ("equilibrium", "actuators", "rank (of 6)", "sigma_min", "PBH margin", "controllable"):
@@ -255,6 +258,6 @@ def control_table(result: dict[str, Any]):
     for row in result["controllability"]:
         c.add_row(str(row["equilibrium"]), ",".join(row["actuators"]), str(row["rank"]), f"{num(row['sigma_min'], '.2e')}",
                   f"{num(row['pbh_margin'], '.2e')}", "[green]yes[/]" if row["controllable"] else "[red]no[/]")
-    text = (f"{result['status']}; final error: COM {num(e['position'], '.3e')} m, phi {num(e['angle'], '.3e')} rad; peak torques "
+    text = (f"{result['status']}; final error: COM {num(e['position'], '.3e')} m, phi {ang(e['angle'], '.3e')} {angle_unit()}; peak torques "
             + ", ".join(f"{a} {num(v, '.4g')} N m" for a, v in zip(("A1", "A2", "A3"), result["peak_torques"]) if a in result["actuators"]))
     return Group(t, Text(text), c)

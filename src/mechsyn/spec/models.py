@@ -280,12 +280,69 @@ class Sweep(Model):
 Mechanism = Annotated[Union[SpringRPR, ThreeRRR, Linkage], Field(discriminator="type")]
 
 
+class Units(Model):
+    """Units the spec's own numbers are written in; everything else is SI."""
+
+    angle: Literal["rad", "deg"] = Field("rad", description="unit of every angle in this spec: the poses' phi "
+                                         "(home, synthesis.stable), analysis.equilibria.bounds.phi and "
+                                         "balance.trajectory.phi; read into radians, as mechsyn works in them")
+
+
+# where the spec holds angles: (path of keys, what the leaf is); "*" is every item of a list
+ANGLE_FIELDS: tuple[tuple[tuple[str | int, ...], str], ...] = (
+    (("mechanism", "home", "phi"), "number"),
+    (("analysis", "equilibria", "bounds", "phi"), "pair"),
+    (("balance", "trajectory", "phi"), "number or pair"),
+    (("synthesis", "stable", "*", 2), "number"),
+)
+
+
+def _to_radians(data: dict) -> dict:
+    """A copy of the raw spec with every angle of ANGLE_FIELDS turned from degrees into radians."""
+    import copy
+    import math
+
+    out = copy.deepcopy(data)
+
+    def convert(v):
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            return [convert(x) for x in v] if isinstance(v, list) else v  # a wrong type: validation says so
+        return math.radians(v)
+
+    def visit(node, path):
+        if not path:
+            return convert(node)
+        key, rest = path[0], path[1:]
+        if key == "*":
+            return [visit(item, rest) for item in node] if isinstance(node, list) else node
+        if isinstance(node, dict) and key in node and node[key] is not None:
+            node[key] = visit(node[key], rest)
+        elif isinstance(node, list) and isinstance(key, int) and key < len(node):
+            node[key] = visit(node[key], rest)
+        return node
+
+    for path, _ in ANGLE_FIELDS:
+        out = visit(out, path)
+    out["units"] = {**out.get("units", {}), "angle": "rad"}  # what the values are now
+    return out
+
+
 class Spec(Model):
     """A mechsyn spec: a named mechanism plus optional analysis and balancing settings."""
 
     name: str = Field(min_length=1, max_length=200, description="name of the design")
+    units: Units | None = Field(None, description="units of the spec's own numbers (angle: rad or deg); "
+                                "default SI with angles in rad")
     mechanism: Mechanism
     analysis: Analysis | None = None
     balance: Balance | None = None
     sweep: Sweep | None = None
     synthesis: Synthesis | None = None
+
+    @model_validator(mode="before")
+    @classmethod
+    def _angles(cls, data):
+        units = data.get("units") if isinstance(data, dict) else None
+        if isinstance(units, dict) and units.get("angle") == "deg":
+            return _to_radians(data)
+        return data

@@ -657,6 +657,7 @@ class BranchesResult:
     switching: list[dict] | None = None
     switching_graph: list[dict] | None = None
     switching_setup: dict | None = None
+    angle_unit: str = "rad"  # every angle of the result (and of its JSON) is in radians
 
 
 def _torque_multistart(model: SpringRPRModel, par: Parameter, nominal: list[np.ndarray]):

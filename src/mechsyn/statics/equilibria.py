@@ -56,6 +56,7 @@ class EquilibriaResult:
     singular: list[SingularConfiguration]
     search: dict = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
+    angle_unit: str = "rad"  # every angle of the result (and of its JSON) is in radians
 
 
 # --- region and starts -----------------------------------------------------------------------

@@ -499,6 +499,7 @@ class SynthesisResult:
     equilibria: object  # EquilibriaResult of the synthesised design
     robustness: list[dict]
     notes: list[str] = field(default_factory=list)  # changes to the platform's mass properties (platform_notes)
+    angle_unit: str = "rad"  # every angle of the result (and of its JSON) is in radians
 
 
 def spec_with(spec, model: SpringRPRModel):
