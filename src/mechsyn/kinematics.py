@@ -10,7 +10,7 @@ Platform: B_i = t + R(phi) P_i, dB_i = dt + dphi perp(r_i), ddB_i = ddt + ddphi 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -117,6 +117,7 @@ class Path:
 
     points: np.ndarray
     kind: str = "spline"
+    _u: np.ndarray = field(init=False, repr=False, compare=False)  # the knots: normalised chord length
 
     def __post_init__(self):
         pts = np.asarray(self.points, float)

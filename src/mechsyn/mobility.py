@@ -128,8 +128,9 @@ def constraint_jacobian(top: Topology, length_scale: float = 1.0, origin=(0.0, 0
             r = np.zeros(ncol)
             c = top.ground if jt.carrier is None else jt.carrier
             angle_coef(jt.a, 1.0, r)
-            angle_coef(jt.b, -float(jt.ratio), r)
-            angle_coef(c, float(jt.ratio) - 1.0, r)
+            ratio = float(jt.ratio if jt.ratio is not None else 1.0)  # the spec requires a gear's ratio
+            angle_coef(jt.b, -ratio, r)
+            angle_coef(c, ratio - 1.0, r)
             rows.append(r)
         else:  # pragma: no cover - validated upstream
             raise ValueError(jt.kind)
@@ -255,8 +256,8 @@ def mobility(spec: Spec, pose: tuple[float, float, float] | None = None) -> Mobi
     if isinstance(mech, ThreeRRR):
         from mechsyn.model.three_rrr import ThreeRRRModel
 
-        model = ThreeRRRModel.from_spec(spec)
-        q = np.asarray(pose if pose is not None else model.home, float)
-        top = three_rrr_topology(model.base, model.elbows(q), model.points(q))
+        rrr = ThreeRRRModel.from_spec(spec)
+        q = np.asarray(pose if pose is not None else rrr.home, float)
+        top = three_rrr_topology(rrr.base, rrr.elbows(q), rrr.points(q))
         return analyse(top, spec.name, mech.type, configuration_text(q))
     raise TypeError(type(mech))  # pragma: no cover

@@ -16,6 +16,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from mechsyn.balance.bodies import Rotor
@@ -76,7 +78,7 @@ def cost(model: ThreeRRRModel, legs: list[LegDesign], rotors: list[list[Rotor]],
     peak, peak0 = np.max(np.abs(tau), axis=0), np.max(np.abs(tau0), axis=0)
     rms, rms0 = np.sqrt(np.mean(tau**2, axis=0)), np.sqrt(np.mean(tau0**2, axis=0))
     T = basis.kinetic_energy(P)
-    out = static_cost(model, legs, rotors)
+    out: dict[str, Any] = dict(static_cost(model, legs, rotors))
     out.update({
         "peak_torque": float(peak.max()), "peak_torque_original": float(peak0.max()),
         "rms_torque": float(rms.max()), "rms_torque_original": float(rms0.max()),

@@ -25,6 +25,8 @@ Given m4, a1, a2, conditions (a) and (b) give a quadratic in d1 and then m1 > 0.
 
 from __future__ import annotations
 
+from typing import Any
+
 import math
 from dataclasses import dataclass
 
@@ -58,7 +60,7 @@ class LegDesign:
         return [b for b in self.bodies if b.name != "platform share"]
 
 
-def bar_with_end_mass(mass: float, length: float, a: float) -> tuple[float, float, float]:
+def bar_with_end_mass(mass: Any, length: Any, a: Any) -> tuple[Any, Any, Any]:
     """(bar mass, end mass, inertia about the COM) of a uniform bar plus a point mass at one end,
     with the COM at length/a from that end (a >= 2)."""
     bar = 2.0 * mass / a

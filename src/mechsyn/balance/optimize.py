@@ -25,7 +25,7 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass
-from typing import Callable, Optional
+from typing import Any, Callable, Optional
 
 import numpy as np
 
@@ -91,7 +91,7 @@ def problem(spec: Spec, method: str, objective: str | None = None) -> Problem:
     default_m4 = (max(MASS_RANGE[0], DEFAULT_M4[0] * mean_link), min(MASS_RANGE[1], DEFAULT_M4[1] * mean_link))
     bounds = {"m4": tuple(b.m4) if b.m4 else default_m4,
               "a1": tuple(b.a1) if b.a1 else DEFAULT_A, "a2": tuple(b.a2) if b.a2 else DEFAULT_A}
-    names = ("m4", "a1", "a2")
+    names: tuple[str, ...] = ("m4", "a1", "a2")
     if method == "counterrotation":
         bounds["gear_ratio"] = tuple(b.gear_ratio) if b.gear_ratio else DEFAULT_GEAR
         names += ("gear_ratio",)
@@ -380,7 +380,7 @@ def optimize(spec: Spec, method: str = "counterrotation", objective: str | None 
     pb = problem(spec, method, objective)
     progress = progress or (lambda fraction, what=None: None)
     xs, evaluations = search(pb, lambda f, what=None: progress(0.6 * f, what))
-    front = []
+    front: list[dict[str, Any]] = []
     for j, x in enumerate(xs):
         progress(0.5 + 0.5 * j / len(xs), f"verifying design {j + 1} of {len(xs)}")
         params = parameters(pb, x)
@@ -388,6 +388,7 @@ def optimize(spec: Spec, method: str = "counterrotation", objective: str | None 
         ratio = _verified_ratio(pb, spec, params)
         if not ratio <= SHAKING_LIMIT:  # pragma: no cover - guards the construction
             raise AnalysisError(f"design {params} fails the shaking verification (ratio {ratio:.3e})")
+        assert c is not None  # a design inside the bounds has a cost
         front.append({"parameters": params, "at_bound": at_bound(pb, params),
                       "cost": {k: v for k, v in c.items() if k != "per_actuator"}, "shaking_ratio": ratio})
     k = chosen_index(pb, [d["cost"] for d in front])
@@ -443,6 +444,7 @@ def optimized(spec: Spec, method: str = "counterrotation", objective: str | None
 def _verified_ratio(pb: Problem, spec: Spec, params: dict[str, float]) -> float:
     """Shaking ratio balanced/original along the verification motion, from explicit bodies."""
     legs = [design_leg(pb.model, i, params["m4"], params["a1"], params["a2"]) for i in range(3)]
+    assert pb.motion is not None  # set with the problem
     traj, motion = pb.motion
     if pb.method == "counterrotation":
         rotors = [rotors_for(leg, params["gear_ratio"]) for leg in legs]

@@ -116,7 +116,7 @@ def continuation(model: ThreeRRRModel, weights: np.ndarray, dI: float, u: np.nda
 def plan(spec: Spec, samples: int = 401) -> TrajectoryResult:
     """Momentum-preserving phi along balance.trajectory, verified by inverse dynamics (module docstring)."""
     model, legs = designs(spec)
-    tr = spec.balance.trajectory
+    tr = spec.balance.trajectory if spec.balance is not None else None
     if tr is None:
         raise AnalysisError("balance.trajectory: missing: give {from, to, phi, duration} (and optional waypoints)")
     pr = platform_replacement(model)

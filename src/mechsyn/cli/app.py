@@ -18,8 +18,9 @@ def _argument_usage(self) -> str:
     return name if self.metavar is not None or self.nargs == 1 else f"{name}..."
 
 
-TyperArgument._usage_display_name = _argument_usage
-TyperArgument.display_type_rich = lambda self, ctx: None
+# a patch of typer's help rendering, on purpose: mypy flags assigning to a method
+TyperArgument._usage_display_name = _argument_usage  # type: ignore[method-assign]
+TyperArgument.display_type_rich = lambda self, ctx: None  # type: ignore[method-assign]
 
 app = typer.Typer(
     name="mechsyn",

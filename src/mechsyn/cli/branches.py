@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Optional
+from typing import Any, Optional
 
 import typer
 
@@ -18,10 +18,10 @@ def _range(text: Optional[str]) -> Optional[tuple[float, float]]:
         return None
     parts = text.split(":")
     try:
-        lo, hi = (float(p) for p in parts) if len(parts) == 2 else (None, None)
+        lo, hi = (float(parts[0]), float(parts[1])) if len(parts) == 2 else (math.nan, math.nan)
     except ValueError:
-        lo = hi = None
-    if lo is None or not (math.isfinite(lo) and math.isfinite(hi)):
+        lo = hi = math.nan
+    if not (math.isfinite(lo) and math.isfinite(hi)):
         raise fail(f"--range {text!r}: give LO:HI (numbers)")
     if not lo < hi:
         raise fail(f"--range {text!r}: LO must be below HI (an empty range)")
@@ -135,7 +135,7 @@ def _table(result: dict):
     for n, e in enumerate(events):
         t.add_row(e["kind"], *(c[n] for c in cols), ",".join(str(b) for b in e["branches"]))
     pts = sum(len(b["points"]) for b in result["branches"])
-    parts = [t, Text(f"{len(result['branches'])} branches ({pts} points) from {result['search']['starts']} "
+    parts: list[Any] = [t, Text(f"{len(result['branches'])} branches ({pts} points) from {result['search']['starts']} "
                      "equilibria at the spec's value")]
     if result.get("switching") is not None:
         s = Table(title="Switching: hold just past the fold torque, then release")

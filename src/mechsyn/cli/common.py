@@ -382,6 +382,7 @@ class progress_bar:
         task = self._progress.add_task(self.what, total=1.0)
 
         def advance(fraction: float | None, what: str | None = None) -> None:
+            assert self._progress is not None
             done = {} if fraction is None else {"completed": min(1.0, fraction)}
             self._progress.update(task, **done, **({"description": what} if what else {}))
 

@@ -86,7 +86,7 @@ def _read_profile(path: Path):
         lines = raw.decode("utf-8").splitlines()
     except (OSError, UnicodeDecodeError) as exc:
         raise fail(f"{path}: cannot read the torque profile: {exc}") from None
-    rows = []
+    rows: list[list[float]] = []
     for n, line in enumerate(lines, 1):
         text = line.split("#", 1)[0].strip()
         if not text:

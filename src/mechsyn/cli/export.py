@@ -93,7 +93,7 @@ def export(
         from mechsyn.export.trajectory import joint_csv
 
         csv = guard(lambda: joint_csv(s, design.value), spec)
-    _write([(out, exported["xml"])] + ([(trajectory, csv)] if csv is not None else []), spec)
+    _write([(out, exported["xml"])] + ([(trajectory, csv)] if trajectory is not None and csv is not None else []), spec)
     say("", "", f"wrote {out} ({len(exported['joints'])} joints, actuators {', '.join(exported['actuated'])}; open it "
         f"with: python -m mujoco.viewer --mjcf={out})")
     if csv is not None:

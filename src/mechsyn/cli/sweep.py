@@ -6,7 +6,7 @@ import enum
 import os
 import sys
 from pathlib import Path
-from typing import Optional
+from typing import Any, Optional
 
 import typer
 
@@ -115,7 +115,7 @@ def _report(folder: Path) -> list[str]:
 
     cols, manifest = read_results(folder / RESULTS)
     figs = figures(cols, manifest)
-    files = {name: writer for name, (writer, _) in figs.items()}
+    files: dict[str, Any] = {name: writer for name, (writer, _) in figs.items()}
     files["report.md"] = report(cols, manifest, [(name, caption) for name, (_, caption) in figs.items()])
     write_each(folder, files)
     return list(figs)
@@ -187,6 +187,7 @@ class _Progress:
                 first[0] = done  # designs resumed from disk do not count towards the rate
             dt = time.perf_counter() - start
             rate = (done - first[0]) / dt if dt > 0 else 0.0
+            assert self._progress is not None
             self._progress.update(task, completed=done, rate=f"{rate:.1f} designs/s")
 
         return advance

@@ -127,7 +127,7 @@ def computed_torque(model: SpringRPRModel, kind: str, legs: list[int], y0: np.nd
         except _core.SingularDecoupling:
             raise _Singular(t) from None
 
-    f.core = law  # the law itself, for the core's integrator
+    f.core = law  # type: ignore[attr-defined]  # the law itself, for the core's integrator
     return f
 
 

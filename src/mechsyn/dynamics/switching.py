@@ -126,12 +126,16 @@ class _Runner:
         torques[leg] = tau
         q, v, t = np.asarray(q0, float), np.zeros(3), 0.0
         th0 = th_start = float(_leg_angles(self.model, q[None], leg)[0])
-        qs, ks, ts = [], [], []  # the samples, kept until the first swing is known
+        qs: list[np.ndarray] = []  # the samples, kept until the first swing is known
+        ks: list[np.ndarray] = []
+        ts: list[np.ndarray] = []
         swing = None
         while t < MAX_TIME:
             tt, Q, Qd = self._chunk(q, v, torques)
             if swing is None:
-                qs.append(Q), ks.append(self._kinetic(Q, Qd)), ts.append(t + tt)
+                qs.append(Q)
+                ks.append(self._kinetic(Q, Qd))
+                ts.append(t + tt)
             th = _leg_angles(self.model, Q, leg)
             th += th0 - th[0]
             q, v, t, th0 = Q[-1], Qd[-1], t + tt[-1], float(th[-1])
@@ -192,7 +196,7 @@ class _Runner:
             g = gradient(self.model, q) / (k * np.array([self.ell, self.ell, self.ell**2]))
             return float(np.max(np.abs(g))) - 1e-6
 
-        small.terminal = True
+        small.terminal = True  # type: ignore[attr-defined]  # solve_ivp reads the event's flag
         sol = solve_ivp(f, (0.0, 1e5), np.asarray(q0, float), method="LSODA", rtol=1e-8, atol=1e-10 * self.ell,
                         events=small)
         qe = _newton(self.par_of(0), self.model, sol.y[:, -1], 0.0)
@@ -312,14 +316,14 @@ def switching(spec, actuators: list[str] | None = None, value_range: tuple[float
                     progress(len(rows) / total)
     graph = sorted({(r["actuator"], r["from"], r["after_release"]) for r in rows
                     if r["after_release"] is not None and r["after_release"] != r["from"]})
-    states = [{"index": k, "pose": _pose(q), "energy": nominal.equilibria[k].energy,
-               "platform_points": nominal.equilibria[k].platform_points} for k, q in stable]
+    state_docs = [{"index": k, "pose": _pose(q), "energy": nominal.equilibria[k].energy,
+                   "platform_points": nominal.equilibria[k].platform_points} for k, q in stable]
     protocol = {"jump": JUMP, "rest_speed": REST, "turns": TURNS, "max_time": MAX_TIME, "barrier_energy": runner.barrier,
                 "simulated_time": runner.simulated,
                 "summary": "hold JUMP x the fold torque from the fold pose at rest until the platform rests (or turns: "
                            "then release at the end of the first swing); release to zero torque; rest"}
     protocol["base"] = model.base.tolist()
-    return SwitchingResult(spec.name, states, {"values": damping, "source": source}, protocol, rows,
+    return SwitchingResult(spec.name, state_docs, {"values": damping, "source": source}, protocol, rows,
                            [{"actuator": a, "from": f, "to": t} for a, f, t in graph])
 
 

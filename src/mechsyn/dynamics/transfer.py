@@ -108,7 +108,9 @@ class _Shooting:
                     up_a += sgn * eps * self.U
                 else:
                     up_b += sgn * eps * self.U
-                starts.append(Xp), ua.append(up_a), ub.append(up_b)
+                starts.append(Xp)
+                ua.append(up_a)
+                ub.append(up_b)
         with np.errstate(all="ignore"):
             end = self.flow(np.vstack(starts), np.concatenate(ua), np.concatenate(ub)).reshape(16, S, 6)
         D = (end[0::2] - end[1::2]) / (2 * eps) / self.scale  # (8, S, 6): d end_s / d (start_s, u_s, u_s+1)

@@ -116,6 +116,8 @@ def disc_radius(size: float, mass: float | None = None, inertia: float | None = 
     t = DISC * size
     if mass is not None:
         return math.sqrt(mass / (STEEL * math.pi * t))
+    if inertia is None:
+        raise ValueError("disc_radius: give the mass or the inertia")
     return (2.0 * float(inertia) / (STEEL * math.pi * t)) ** 0.25
 
 
@@ -145,7 +147,7 @@ def _bar(body: ET.Element, length: float, width: float, rgba: str | None = None)
     attrs = {"type": "capsule", "fromto": fmt(0, 0, 0, length, 0, 0), "size": repr(width)}
     if rgba:
         attrs["rgba"] = rgba
-    ET.SubElement(body, "geom", **attrs)
+    ET.SubElement(body, "geom", attrs)
 
 
 def _text(root: ET.Element) -> str:
@@ -264,12 +266,12 @@ def three_rrr(spec, design: str = "counterrotation", base: str = "fixed", base_m
     # each base joint: a position servo (stiffness) and a velocity servo (damping about the planned rate), so
     # torque = kp (theta_ref - theta) + kv (rate_ref - rate): a servo that follows a moving target without
     # the lag kv rate / kp that damping against the absolute rate would leave
-    for i, j in enumerate(servos):
-        ET.SubElement(actuator, "position", name=f"servo{i + 1}", joint=j, kp=repr(inertia[i] * w * w))
-    for i, j in enumerate(servos):
-        ET.SubElement(actuator, "velocity", name=f"servo{i + 1}_rate", joint=j, kv=repr(2 * inertia[i] * w))
-    for i, j in enumerate(servos):  # the inverse-dynamics torque of the planned motion, fed forward
-        ET.SubElement(actuator, "motor", name=f"servo{i + 1}_torque", joint=j, gear="1")
+    for i, servo in enumerate(servos):
+        ET.SubElement(actuator, "position", name=f"servo{i + 1}", joint=servo, kp=repr(inertia[i] * w * w))
+    for i, servo in enumerate(servos):
+        ET.SubElement(actuator, "velocity", name=f"servo{i + 1}_rate", joint=servo, kv=repr(2 * inertia[i] * w))
+    for i, servo in enumerate(servos):  # the inverse-dynamics torque of the planned motion, fed forward
+        ET.SubElement(actuator, "motor", name=f"servo{i + 1}_torque", joint=servo, gear="1")
     from mechsyn.export.trajectory import motion
 
     order = _joint_order(world)  # MuJoCo's qpos order: the bodies' joints depth first, as the XML lists them

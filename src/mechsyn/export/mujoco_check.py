@@ -24,6 +24,8 @@ Every run is repeated at half the time step (`refined`), to show the figures do 
 
 from __future__ import annotations
 
+from typing import Any
+
 import importlib.util
 import math
 from contextlib import contextmanager
@@ -141,8 +143,9 @@ def _run_rrr(spec, design: str, motion, timestep: float, base_mass: float | None
     if design != "original":
         model, legs = designs(spec)
         if design == "counterrotation":
-            k = spec.balance.counterrotation.gear_ratio if spec.balance.counterrotation else -1.0
-            rotors = [rotors_for(leg, k) for leg in legs]
+            bal = spec.balance
+            gear = bal.counterrotation.gear_ratio if bal is not None and bal.counterrotation else -1.0
+            rotors = [rotors_for(leg, gear) for leg in legs]
     t, theta, rate = motion["t"], motion["theta"], motion["rate"]
     torque = motion["torque_original" if design == "original" else "torque"]
     q0 = motion["q0"]
@@ -193,7 +196,7 @@ def check_three_rrr(spec, design: str = "counterrotation", base_mass: float | No
     dt = timestep or TIMESTEP_RRR
     t_m, q_m = planned(spec, design)
     motion = {**feedforward(spec, design), "q0": q_m[0]}
-    out = {}
+    out: dict[str, Any] = {}
     budget = _Budget()
     with _mujoco_warnings() as seen:
         for step, key in ((dt, None), (dt / 2, "refined")):

@@ -16,11 +16,6 @@ def perp(v: np.ndarray) -> np.ndarray:
     return np.stack([-v[..., 1], v[..., 0]], -1)
 
 
-def cross2(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """z-component of a x b for planar vectors."""
-    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
-
-
 def triangle_inertia(points: np.ndarray, mass: float) -> tuple[float, np.ndarray]:
     """(inertia about the centroid, centroid) of a thin uniform triangular plate with these vertices.
 

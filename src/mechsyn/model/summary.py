@@ -48,18 +48,18 @@ def summarize(spec: Spec) -> dict[str, Any]:
         from mechsyn.model.three_rrr import ThreeRRRModel
         from mechsyn.spec.checks import leg_reach
 
-        m = ThreeRRRModel.from_spec(spec)
+        r = ThreeRRRModel.from_spec(spec)
         out.update(
-            base_anchors=m.base, platform_anchors=m.platform, mass=m.platform_mass, inertia=m.platform_inertia,
-            com=m.platform_com, inertia_default=mech.platform.inertia is None,
+            base_anchors=r.base, platform_anchors=r.platform, mass=r.platform_mass, inertia=r.platform_inertia,
+            com=r.platform_com, inertia_default=mech.platform.inertia is None,
             legs=[
-                {"proximal": {"length": m.l1[i], "mass": m.m1[i], "com": m.c1[i], "inertia": m.I1[i]},
-                 "distal": {"length": m.l2[i], "mass": m.m2[i], "com": m.c2[i], "inertia": m.I2[i]},
-                 "elbow": int(m.elbow[i]),
+                {"proximal": {"length": r.l1[i], "mass": r.m1[i], "com": r.c1[i], "inertia": r.I1[i]},
+                 "distal": {"length": r.l2[i], "mass": r.m2[i], "com": r.c2[i], "inertia": r.I2[i]},
+                 "elbow": int(r.elbow[i]),
                  "home_reach_margin": min(hi - d, d - lo)}
                 for i, d, lo, hi in leg_reach(mech)
             ],
-            home={"x": m.home[0], "y": m.home[1], "phi": m.home[2]},
+            home={"x": r.home[0], "y": r.home[1], "phi": r.home[2]},
             balance=resolved_balance(spec),
         )
     elif isinstance(mech, Linkage):

@@ -943,7 +943,7 @@ def motion_animation(model, t: np.ndarray, q: np.ndarray, u: np.ndarray, actuato
         canvas = fig.canvas
         canvas.draw()
         background = canvas.copy_from_bbox(fig.bbox)
-        images = []
+        images: list[Any] = []
         for k, n in enumerate(idx):
             B = model.points(q[n])
             for i, line in enumerate(springs):

@@ -164,7 +164,7 @@ def _file_kind(mode: int) -> str:
     return "not a regular file"
 
 
-def write_files(files: list[tuple[Path, str]], inputs: list[Path] = ()) -> None:
+def write_files(files: list[tuple[Path, str]], inputs: list[Path] | tuple[Path, ...] = ()) -> None:
     """Write several files ((path, text) pairs) as one unit: all of them, or none changed.
 
     Each path is a new name or an existing regular file; a symbolic link is followed (the file it points to
@@ -252,7 +252,7 @@ def _alive(pid: int) -> bool:
 
 def clean_stale(parent: Path) -> list[str]:
     """Remove temporary folders in `parent` left by mechsyn runs whose process is gone; their names."""
-    removed = []
+    removed: list[str] = []
     try:
         entries = list(Path(parent).iterdir())
     except OSError:
@@ -346,7 +346,8 @@ def write_folder(target: Path, files: dict[str, bytes | str | Writer], force: bo
     parent = final.parent
     parent.mkdir(parents=True, exist_ok=True)
     clean_stale(parent)
-    tmp = _temporary(parent)
+    tmp: Path | None = _temporary(parent)
+    assert tmp is not None
     tmp.mkdir()
     try:
         _write_files(tmp, files, progress)

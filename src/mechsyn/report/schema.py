@@ -101,7 +101,7 @@ def result_schema(command: str) -> dict[str, Any]:
     for name, d in defs.items():
         if name in known and d.get("type") == "object":
             defs[name] = _as_written(d, known[name])
-    one = roots[0] if len(roots) == 1 else {"anyOf": roots}
+    one: dict[str, Any] = roots[0] if len(roots) == 1 else {"anyOf": roots}
     if command in LISTS:
         error = {"type": "object", "required": ["spec", "error"],
                  "properties": {"spec": {"type": "string"}, "error": {}}}

@@ -147,13 +147,13 @@ def _problems(exc: pydantic.ValidationError, located: Located) -> list[Problem]:
     dropped: list[tuple[PathT, dict]] = []
     for err in exc.errors(include_url=False):
         path, fits = _data_path(tuple(err["loc"]), located.data)
-        (kept if fits else dropped).append((path, err))
+        (kept if fits else dropped).append((path, dict(err)))
     if not kept:
         kept = dropped
     problems: list[Problem] = []
     seen: set[tuple[str, str]] = set()
-    for path, err in kept:
-        path, reason, key = _describe(path, err, located.data)
+    for path, error in kept:
+        path, reason, key = _describe(path, error, located.data)
         mark = located.line_of(path, key=key)
         prob = Problem(format_path(path), reason, *(mark or (None, None)))
         if (prob.path, prob.reason) not in seen:
@@ -221,7 +221,12 @@ def _allowed_keys(path: PathT, data: Any) -> list[str]:
     cur = data
     for seg in path:
         tp = _child(tp, seg, cur)
-        cur = cur[seg] if isinstance(cur, (dict, list)) else None
+        if isinstance(cur, dict):
+            cur = cur.get(seg)
+        elif isinstance(cur, list) and isinstance(seg, int):
+            cur = cur[seg]
+        else:
+            cur = None
         if tp is None:
             return []
     tp = _pick(tp, cur)

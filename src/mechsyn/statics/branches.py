@@ -22,6 +22,8 @@ dF/dp analytic for torques, stiffnesses and free lengths, central differences fo
 
 from __future__ import annotations
 
+from typing import Any
+
 import math
 import re
 from dataclasses import dataclass, field, replace
@@ -71,12 +73,14 @@ class Parameter:
         if self.kind in ("stiffness", "free_length"):
             arr = np.array(getattr(model, self.kind), float)
             arr[list(self.index)] = p
-            return replace(model, **{self.kind: frozen(arr)})
+            changed: dict[str, Any] = {self.kind: frozen(arr)}
+            return replace(model, **changed)
         arr = np.array(model.base if self.kind == "base" else model.platform, float)
         arr[self.index] = p
-        return replace(model, **{self.kind: frozen(arr)})
+        moved: dict[str, Any] = {self.kind: frozen(arr)}
+        return replace(model, **moved)
 
-    def fgh(self, model: SpringRPRModel, q: np.ndarray, p: float) -> tuple[float, np.ndarray, np.ndarray]:
+    def fgh(self, model: SpringRPRModel, q: np.ndarray, p: float) -> tuple[Any, np.ndarray, np.ndarray]:
         """(V, F = grad V, H) of the parametrised potential."""
         if self.kind == "torque":
             return derivatives(model, q, torque_leg=self.index[0], torque=p)
@@ -137,7 +141,7 @@ def parameter_of(spec, model: SpringRPRModel, actuator: str | None, field_path: 
             if not listed:
                 raise AnalysisError(f"--parameter {field_path}: the spec has one spring mapping for all legs; use "
                                     f"mechanism.springs.{kind}")
-            legs = (int(m.group(2)),)
+            legs: tuple[int, ...] = (int(m.group(2)),)
             if legs[0] > 2:
                 raise AnalysisError(f"--parameter {field_path}: springs are springs[0] to springs[2]")
         else:
@@ -503,7 +507,7 @@ def trace_all(spec, model: SpringRPRModel, par: Parameter, lo: float, hi: float,
                     if np.linalg.norm(other) > 1e-6:
                         other /= np.linalg.norm(other)
                         bp_seeds.extend([(y, other), (y, -other)])
-                elif np.sum(a.eig < 0) - np.sum(c.eig < 0) in (-2, 2) and a.tangent @ c.tangent > 0.9:
+                elif int(np.sum(a.eig < 0)) - int(np.sum(c.eig < 0)) in (-2, 2) and a.tangent @ c.tangent > 0.9:
                     # two eigenvalues through zero at once (a symmetry's double eigenvalue: no fold, and det [J; t]
                     # keeps its sign): rank [F_q F_p] <= 2 there, a branch point whatever dF/dp is
                     y, res, W = _locate_double_zero(tr, a, c)
@@ -695,6 +699,7 @@ def _complete_sets(spec, par: Parameter, model: SpringRPRModel | None = None, no
     """p -> the complete equilibrium set (poses (n, 3)) of the spec with the parameter at p; for a torque (the
     equilibria search has no torque term) the roots a Newton multistart finds."""
     if par.kind == "torque":
+        assert model is not None  # a torque's sets need the model
         return _torque_multistart(model, par, nominal or [])
     from mechsyn.statics.equilibria import equilibria
 
@@ -735,7 +740,7 @@ def spec_at(spec, par: Parameter, p: float):
 def _event_doc(e: Event) -> dict:
     """One event for the JSON: for LP and BP the fold test and its bound, the pitchfork's mirror when there is
     one; for NS (a spring through zero length, where V is not smooth) the spring."""
-    doc = {"kind": e.kind, "parameter": e.p, "pose": {"x": float(e.q[0]), "y": float(e.q[1]), "phi": float(e.q[2])},
+    doc: dict[str, Any] = {"kind": e.kind, "parameter": e.p, "pose": {"x": float(e.q[0]), "y": float(e.q[1]), "phi": float(e.q[2])},
            "branches": [e.branch], "residual": e.residual}
     if e.kind == "NS":
         return {**doc, "spring": (e.collapse or 0) + 1,

@@ -13,6 +13,8 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+from typing import Any
+
 import numpy as np
 
 from mechsyn.model.geometry import frozen
@@ -25,7 +27,8 @@ PARAMETERS = ("stiffness", "free_length")
 def with_parameter(model: SpringRPRModel, kind: str, i: int, value: float) -> SpringRPRModel:
     arr = np.array(getattr(model, kind), float)
     arr[i] = value
-    return replace(model, **{kind: frozen(arr)})
+    changed: dict[str, Any] = {kind: frozen(arr)}
+    return replace(model, **changed)
 
 
 def _newton(model: SpringRPRModel, q: np.ndarray, scale: float, iters: int = 30) -> np.ndarray | None:

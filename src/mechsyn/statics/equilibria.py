@@ -62,6 +62,11 @@ class EquilibriaResult:
 # --- region and starts -----------------------------------------------------------------------
 
 
+def _share(progress: Progress, k: int, rounds: int) -> Progress:
+    """Progress of round k of `rounds`, as a share of the whole search."""
+    return lambda f: progress((k + f) / rounds)
+
+
 def search_region(model: SpringRPRModel) -> tuple[np.ndarray, float]:
     """(a0, R): every equilibrium has |t - a0| <= R (see the module docstring)."""
     a0 = model.base.mean(axis=0)
@@ -317,7 +322,7 @@ def complete_set(model: SpringRPRModel, starts: int = DEFAULT_STARTS, progress: 
         q0 = np.concatenate([grid_starts(a0, R, n, shift=k), tube_starts(model, n // 2, level=k, design=design),
                              pair_starts(model, level=k, design=design)])
         q, ok = newton(model, q0, R, a0, maxit=design.newton_iterations,
-                       progress=None if progress is None else (lambda f, k=k: progress((k + f) / rounds)))
+                       progress=None if progress is None else _share(progress, k, rounds))
         total += len(q0)
         converged += int(ok.sum())
         roots, proven, vfacts = verified(model, np.concatenate([roots, q[ok]]))

@@ -46,20 +46,20 @@ def key_figures(analysis: str, spec) -> dict[str, Any]:
     if analysis == "counterrotation":
         from mechsyn.balance.counterrotation import counterrotation
 
-        r = counterrotation(spec)
-        return {"d1": max(leg.d1 for leg in r.legs), "d2": max(leg.d2 for leg in r.legs),
-                "added_mass": r.cost["added_mass"], "added_inertia": r.cost["added_inertia"],
-                "shaking_ratio": r.verification["ratio"], "torque_ratio": r.cost["torque_ratio"]}
+        c = counterrotation(spec)
+        return {"d1": max(leg.d1 for leg in c.legs), "d2": max(leg.d2 for leg in c.legs),
+                "added_mass": c.cost["added_mass"], "added_inertia": c.cost["added_inertia"],
+                "shaking_ratio": c.verification["ratio"], "torque_ratio": c.cost["torque_ratio"]}
     if analysis == "trajectory":
         from mechsyn.balance.trajectory import plan
 
-        r = plan(spec)
-        return {"phi_end": r.phi_end, "invariant_drift": r.invariant_drift, "ratio": r.verification["ratio"]}
+        t = plan(spec)
+        return {"phi_end": t.phi_end, "invariant_drift": t.invariant_drift, "ratio": t.verification["ratio"]}
     if analysis == "dof":
         from mechsyn.mobility import mobility
 
-        r = mobility(spec)
-        return {"gruebler": r.gruebler, "numeric": r.numeric, "agree": r.agree}
+        m = mobility(spec)
+        return {"gruebler": m.gruebler, "numeric": m.numeric, "agree": m.agree}
     raise ValueError(analysis)
 
 

@@ -199,10 +199,11 @@ def plan(base: dict, source: str, varies: list[Vary], analysis: str, random: int
         kind = "random"
         seed = 0 if seed is None else seed
     else:
-        total = math.prod(v.count for v in varies)
+        counts = [int(v.count or 0) for v in varies]  # check_fields gave every grid field a count
+        total = math.prod(counts)
         if total > MAX_SWEEP_DESIGNS:
             raise SweepError(f"the grid has {total} designs; a sweep holds at most {MAX_SWEEP_DESIGNS}")
-        axes = [np.linspace(v.low, v.high, v.count) for v in varies]
+        axes = [np.linspace(v.low, v.high, n) for v, n in zip(varies, counts)]
         values = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, len(varies))
         kind, seed = "grid", None
     # at least ~32 tasks when the sweep is small, so no worker idles at the end (the size depends on the

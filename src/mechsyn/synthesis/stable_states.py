@@ -200,6 +200,7 @@ def synthesize_springs(model: SpringRPRModel, req: Request, ell: float, accept) 
             return Outcome(m, "ok", it, margins=margins(m, req.targets, ell).tolist())
         if best is None or extra < best[1]:
             best = (m, extra)
+    assert best is not None  # candidates is never empty
     m, extra = best
     return Outcome(m, "not met", it, miss=f"{extra} stable equilibria besides the targets remain in the closest design",
                    margins=margins(m, req.targets, ell).tolist(), extra_stable=extra)
@@ -220,21 +221,21 @@ class Layout:
 
 
 def layout(model: SpringRPRModel, req: Request) -> Layout:
-    names, lo, hi, x0, sc = [], [], [], [], []
+    rows: list[tuple[str, float, float, float, float]] = []  # name, lower, upper, start, scale
     if req.vary in ("springs", "all"):
         for i in range(3):
-            names.append(f"k{i}"), lo.append(req.stiffness[0]), hi.append(req.stiffness[1])
-            x0.append(float(np.clip(model.stiffness[i], *req.stiffness))), sc.append(float(model.stiffness.max()))
+            rows.append((f"k{i}", req.stiffness[0], req.stiffness[1], float(np.clip(model.stiffness[i], *req.stiffness)),
+                         float(model.stiffness.max())))
         for i in range(3):
-            names.append(f"L{i}"), lo.append(req.free_length[0]), hi.append(req.free_length[1])
-            x0.append(float(np.clip(model.free_length[i], *req.free_length))), sc.append(float(model.free_length.max()))
+            rows.append((f"L{i}", req.free_length[0], req.free_length[1],
+                         float(np.clip(model.free_length[i], *req.free_length)), float(model.free_length.max())))
     if req.vary in ("anchors", "all"):
         for arr, tag in ((model.base, "A"), (model.platform, "P")):
             for i in range(3):
                 for c in range(2):
                     v = float(arr[i, c])
-                    names.append(f"{tag}{i}{c}"), lo.append(v - req.anchor_box), hi.append(v + req.anchor_box)
-                    x0.append(v), sc.append(req.anchor_box)
+                    rows.append((f"{tag}{i}{c}", v - req.anchor_box, v + req.anchor_box, v, req.anchor_box))
+    names, lo, hi, x0, sc = zip(*rows)
     return Layout(tuple(names), np.array(lo), np.array(hi), np.array(x0), np.array(sc))
 
 
@@ -303,7 +304,7 @@ class _Constraints:
             raise _OutOfWork
         b = _batch(self.model, self.lay, X)
         with np.errstate(all="ignore"):
-            t, g, C = length_derivatives(b, self.Q)
+            t, g, C = length_derivatives(b, self.Q)  # type: ignore[arg-type]  # a _Batch has the model's arrays
             k = b.stiffness
             grad = np.einsum("...i,...ij->...j", k * t.e, g)
             H = np.einsum("...i,...ij,...ik->...jk", k, g, g) + np.einsum("...i,...ijk->...jk", k * t.e, C)
@@ -401,9 +402,9 @@ def synthesize_nonlinear(model: SpringRPRModel, req: Request, ell: float, accept
         return Outcome(m, "not met", iterations, miss=f"{extra} stable equilibria besides the targets remain in the "
                        f"closest design (of {len(found)} found){budget}", margins=mg.tolist(), extra_stable=extra)
     if best is not None:
-        m, mg, _ = best
+        m, least, _ = best
         return Outcome(m, "not met", iterations, miss=f"the targets are equilibria but the smallest scaled Hessian "
-                       f"eigenvalue reached is {mg:.4g} N/m, below the margin {req.margin:.4g}{budget}",
+                       f"eigenvalue reached is {least:.4g} N/m, below the margin {req.margin:.4g}{budget}",
                        margins=margins(m, Q, ell).tolist())
     raise Infeasible(f"no design within the bounds makes every target an equilibrium ({tried} starts{budget}); "
                      "widen synthesis.bounds (anchor_box, stiffness, free_length) or move the targets")
@@ -514,7 +515,7 @@ def spec_with(spec, model: SpringRPRModel):
     springs = tuple(Spring(stiffness=float(k), free_length=float(L), damping=float(s.damping))
                     for k, L, s in zip(model.stiffness, model.free_length, mech.spring_list()))
     anchors = tuple(tuple(float(v) for v in p) for p in model.platform)
-    platform = {"anchors": anchors}
+    platform: dict[str, object] = {"anchors": anchors}
     if anchors != tuple(tuple(float(v) for v in p) for p in mech.platform.anchors):
         platform.update(inertia=None, com=None)
     new = mech.model_copy(update={
