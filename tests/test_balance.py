@@ -183,6 +183,7 @@ def test_unreachable_trajectory_is_reported(tmp_path):
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.slow
 def test_cli_json_and_out(tmp_path):
     r = run_cli("balance", str(RRR), "--method", "counterrotation", "--format", "json", "--check")
     assert r.exit_code == 0, r.stderr

@@ -58,6 +58,7 @@ def test_branch_points_count_the_equilibria_at_any_value(anchor_run):
         assert crossings == _count(TEXT.replace(ANCHOR, f"[4.0, {p!r}]]   # A1")), p
 
 
+@pytest.mark.slow
 def test_tracing_from_another_value_finds_the_same_folds(anchor_run):
     """Branches started from the complete set at a different spec value (both directions) meet the same folds."""
     other = load_spec(TEXT.replace(ANCHOR, "[4.0, 0.3]]   # A1"))
@@ -93,6 +94,7 @@ def _symmetric_folds(events: list[dict]) -> list[dict]:
     return folds
 
 
+@pytest.mark.slow
 def test_a_geometry_symmetric_to_the_last_bit_has_three_pitchforks():
     """sqrt 3 in full precision: three branch points on the three mirror lines (each removes two equilibria,
     six in all, counted by the complete set on both sides), and three ordinary folds at 4.1773 m, each
@@ -114,6 +116,7 @@ def test_a_geometry_symmetric_to_the_last_bit_has_three_pitchforks():
     assert _count(above) - _count(below) == 6
 
 
+@pytest.mark.slow
 def test_breaking_the_symmetry_unfolds_each_pitchfork_into_a_fold():
     """A1 moved by ~1e-6 of the frame length breaks the three mirrors: each pitchfork becomes a smooth branch
     and a fold (LP) whose fold test is far above its round-off bound, marked with the mirror it unfolds."""
@@ -132,6 +135,7 @@ def test_breaking_the_symmetry_unfolds_each_pitchfork_into_a_fold():
     assert _count(below) - _count(above) == 6
 
 
+@pytest.mark.slow
 def test_the_shipped_spec_labels_its_near_pitchforks_by_its_own_asymmetry():
     """The shipped spec writes sqrt 3 to 8 digits: the mirror through leg 2 (the line x = 2) stays exact, a
     branch point; the other two are broken by ~2e-9 of the frame length, folds marked as their unfolding."""
@@ -145,6 +149,7 @@ def test_the_shipped_spec_labels_its_near_pitchforks_by_its_own_asymmetry():
     _symmetric_folds(r.events)
 
 
+@pytest.mark.slow
 def test_a_double_zero_eigenvalue_is_a_branch_point_and_its_side_branches_are_traced():
     """On the exactly symmetric geometry the D3-symmetric centre has pitchforks at L = sqrt 3 and 5/sqrt 3 and
     a double zero eigenvalue at 2 sqrt 3 (two eigenvalues through zero: no fold, det [J; t] keeps its sign);
@@ -179,6 +184,7 @@ def _assert_counts_match(r, text: str, old: str, new: str, lo: float, hi: float)
         assert crossings == len(on_branches(at, equilibria(at))), p
 
 
+@pytest.mark.slow
 def test_torque_folds_are_singular_equilibria():
     """At every LP under a torque: grad (V - tau theta) ~ 0 and the Hessian is singular, by finite differences
     of an energy written here."""
@@ -227,6 +233,7 @@ def test_bad_input_exits_2(args, words):
     assert r.exit_code == 2 and words in r.stderr and "Traceback" not in r.stderr, r.stderr
 
 
+@pytest.mark.slow
 def test_cli_json_and_out(tmp_path):
     import json
 
@@ -240,6 +247,7 @@ def test_cli_json_and_out(tmp_path):
     assert (out / "branches.png").exists() and (out / "report.md").exists()
 
 
+@pytest.mark.slow
 def test_the_three_actuators_of_the_symmetric_spec_fold_alike():
     """The shipped base and platform are equilateral and the springs equal: a rotation by 120 degrees maps
     A1 to A2 to A3, so each actuator must meet the same fold torques."""

@@ -52,6 +52,7 @@ def test_the_nonlinear_synthesis_stops_at_its_work_budget(monkeypatch):
     assert "Traceback" not in r.output
 
 
+@pytest.mark.slow
 def test_a_branch_that_winds_in_phi_closes_after_one_turn():
     """The default free-length range of the shipped spec holds branches that come back to the same pose with
     phi 2 pi further: each ends as a loop, none at the point limit."""

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pytest
+
 import json
 import subprocess
 import sys
@@ -86,6 +88,7 @@ def test_console_script_runs_without_traceback(tmp_path):
     assert out.returncode == 2 and "binary" in out.stderr and "Traceback" not in out.stderr
 
 
+@pytest.mark.slow
 def test_readme_python_example_runs(monkeypatch):
     """The Python API page's example stays true: run it as written, from the project folder."""
     text = (ROOT / "docs" / "python.md").read_text()
@@ -128,6 +131,7 @@ def test_json_in_a_pipeline_does_not_import_rich():
     assert out.stdout.endswith("RICH=False") and "warning: equilibrium 3" in out.stderr
 
 
+@pytest.mark.slow
 def test_json_does_not_depend_on_the_blas_thread_count():
     """The documented promise: the default analyses give the same bytes with one BLAS thread or the default."""
     import os

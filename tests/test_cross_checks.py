@@ -3,6 +3,8 @@ platform mass properties follow its anchors."""
 
 from __future__ import annotations
 
+import pytest
+
 import math
 
 import numpy as np
@@ -26,6 +28,7 @@ def test_control_to_a_saddle_is_refused_before_integrating():
     assert r.exit_code == 2 and "not stable" in r.stderr
 
 
+@pytest.mark.slow
 def test_a_synthesised_spec_with_moved_anchors_takes_the_default_inertia():
     r = synthesize(load_spec(RPR), targets=[[1.5, 1.0, 0.0], [2.5, 1.0, 0.0]], vary="all", only=True,
                    with_robustness=False)

@@ -90,6 +90,7 @@ def test_fuzzed_markers_raise_output_error_or_list_plain_names(tmp_path_factory,
     assert marker is not None and all(output.plain_name(n) and "/" not in n for n in marker.files)
 
 
+@pytest.mark.slow
 def test_another_commands_folder_needs_force_and_replacing_says_what(tmp_path):
     out = tmp_path / "out"
     assert run_cli("equilibria", str(RPR), "--out", str(out)).exit_code == 0
@@ -277,6 +278,7 @@ def test_check_mujoco_work_is_bounded(tmp_path, monkeypatch):
     assert r.exit_code == 2 and "MuJoCo steps" in r.stderr
 
 
+@pytest.mark.slow
 def test_check_mujoco_with_masses_mujoco_cannot_integrate(tmp_path, monkeypatch):
     pytest.importorskip("mujoco")
     text = RRR.read_text().replace("mass: 0.5}", "mass: 1.0e-12}").replace("mass: 0.6", "mass: 1.0e-12")

@@ -140,6 +140,7 @@ def test_controllability_table_matches_direct_rank(spec, eqs):
     assert any(not r["controllable"] for r in table)  # symmetric equilibria defeat single actuators
 
 
+@pytest.mark.slow
 def test_cli_simulate_and_control(tmp_path):
     r = run_cli("simulate", str(RPR), "--from", "0", "--velocity", "0.1,0,0.2", "--duration", "2",
                 "--format", "json", "--check")

@@ -210,6 +210,7 @@ def _brute_force(base, plat, k, L, n=(44, 44, 40), box=((-6.0, 10.0), (-7.0, 9.0
     return np.array(found)
 
 
+@pytest.mark.slow
 def test_example_set_is_complete_against_brute_force(example):
     _, model, result = example
     brute = _brute_force(np.array(model.base), np.array(model.platform), model.stiffness, model.free_length)
@@ -300,6 +301,7 @@ def test_cli_table_json_and_determinism():
                                          "hessian_eigenvalues", "stable", "index", "residual"}
 
 
+@pytest.mark.slow
 def test_cli_out_folder(tmp_path):
     out = tmp_path / "eq"
     r = run_cli("equilibria", str(SPECS / "spring-3rpr.yaml"), "--out", str(out), "--check")

@@ -18,6 +18,7 @@ def _rows(text: str) -> list[dict[str, str]]:
     return list(csv.DictReader(io.StringIO(text)))
 
 
+@pytest.mark.slow
 def test_equilibria_csv_holds_the_json_numbers_exactly(tmp_path):
     doc = json.loads(run_cli("equilibria", str(RPR), "-f", "json").stdout)
     r = run_cli("equilibria", str(RPR), "-f", "csv")
@@ -33,6 +34,7 @@ def test_equilibria_csv_holds_the_json_numbers_exactly(tmp_path):
     assert (out / "equilibria.csv").read_text() == r.stdout
 
 
+@pytest.mark.slow
 def test_branches_csv_tables_match_the_json(tmp_path):
     out = tmp_path / "b"
     r = run_cli("branches", str(RPR), "--actuator", "A1", "-f", "json", "--out", str(out))
@@ -50,6 +52,7 @@ def test_branches_csv_tables_match_the_json(tmp_path):
     assert r.exit_code == 2 and "--csv-table switching needs" in r.stderr
 
 
+@pytest.mark.slow
 def test_the_linearised_plant_is_the_dynamics_differentiated(tmp_path):
     """A and B in linearised.npz against central differences of the nonlinear accelerations (the core's)."""
     from mechsyn.dynamics.equations import accelerations

@@ -49,6 +49,7 @@ def test_a_label_goes_where_nothing_is_drawn():
         assert float(np.min(np.hypot(*(spot - obstacles).T))) >= 0.99 * best - 1e-12
 
 
+@pytest.mark.slow
 def test_equilibria_out_draws_the_overview_and_all_adds_one_figure_each(tmp_path):
     spec = str(SPECS / "spring-3rpr.yaml")
     r = run_cli("equilibria", spec, "--out", str(tmp_path / "a"))
@@ -76,6 +77,7 @@ def _frames(path: Path) -> list[np.ndarray]:
     ("simulate", "--from", "0", "--velocity", "0.1,0,0.2", "--duration", "2"),
     ("control", "--from", "0", "--to", "1", "--duration", "1", "--settle", "0.5"),
 ])
+@pytest.mark.slow
 def test_motion_commands_write_an_animation(tmp_path, args):
     out = tmp_path / "o"
     r = run_cli(args[0], str(SPECS / "spring-3rpr.yaml"), *args[1:], "--out", str(out))

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pytest
+
 import random
 
 from hypothesis import HealthCheck, given, settings
@@ -50,6 +52,7 @@ def check(text: str | bytes) -> None:
         exc.render()
 
 
+@pytest.mark.slow
 @settings(max_examples=700, deadline=None, suppress_health_check=list(HealthCheck))
 @given(st.sampled_from(EXAMPLES), st.integers(0, 2**32), st.integers(1, 8))
 def test_mutated_specs(text, seed, n):
@@ -63,6 +66,7 @@ yaml_values = st.recursive(
 )
 
 
+@pytest.mark.slow
 @settings(max_examples=300, deadline=None, suppress_health_check=list(HealthCheck))
 @given(yaml_values)
 def test_random_structures(value):

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pytest
+
 import copy
 import json
 
@@ -31,6 +33,7 @@ def test_the_gallery_shows_every_capability():
     assert len(RUNS) >= 12 and all(run.figures or run.args[0] == "dof" for run in RUNS)
 
 
+@pytest.mark.slow
 def test_gallery_is_not_stale():
     import pytest
 

@@ -94,6 +94,7 @@ def _run(*args, timeout=60, **kw):
                           timeout=timeout, **kw)
 
 
+@pytest.mark.slow
 def test_fifo_and_devices_are_refused_without_blocking(tmp_path):
     fifo = tmp_path / "f"
     os.mkfifo(fifo)
@@ -146,6 +147,7 @@ def test_huge_linkage_is_refused_before_work(tmp_path):
 # --- 6. broken stdout ----------------------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_full_disk_and_closed_stdout_exit_2_with_one_line():
     for fmt in ("table", "json"):
         with open("/dev/full", "w") as full:
@@ -237,6 +239,7 @@ def mutate(text: str, rnd: random.Random) -> str:
 SOURCES = [RPR, RRR] + sorted((SPECS / "linkages").glob("*.yaml"))
 
 
+@pytest.mark.slow
 def test_fuzz_validate_and_dof_3000_mutants():
     """3,000 mutated specs through validate and dof, in-process: a clean SpecError/AnalysisError or a strictly
     valid JSON result, never another exception."""
@@ -267,6 +270,7 @@ def test_fuzz_validate_and_dof_3000_mutants():
     del load_each
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("cmd", ["equilibria", "balance", "simulate"])
 def test_fuzz_analyses_100_mutants_each(cmd, tmp_path):
     """Mutants of the matching shipped spec through the CLI in-process: exit 0, 1 or 2, strictly valid JSON on 0/1."""

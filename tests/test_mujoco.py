@@ -29,6 +29,7 @@ def _body(m, name):
     return mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("design", ["original", "counterrotation", "trajectory"])
 @pytest.mark.parametrize("base", ["fixed", "free"])
 def test_every_design_compiles_and_starts_closed(design, base):
@@ -83,6 +84,7 @@ def rotors_of(spec):
     return [leg.rotors for leg in counterrotation(spec).legs]
 
 
+@pytest.mark.slow
 def test_free_base_of_the_balanced_design_moves_1e5_times_less():
     from mechsyn.export.mujoco_check import check_three_rrr
 
@@ -110,6 +112,7 @@ def test_spring_tendons_give_mechsyns_forces():
         assert np.allclose(d.qfrc_passive[:3], -g, rtol=1e-9, atol=1e-9 * np.max(np.abs(g)))
 
 
+@pytest.mark.slow
 def test_every_equilibrium_of_the_shipped_spring_spec_is_confirmed():
     from mechsyn.export.mujoco_check import check_spring
 
@@ -124,6 +127,7 @@ def test_every_equilibrium_of_the_shipped_spring_spec_is_confirmed():
                 assert e["distance"] >= 100 * r["settings"]["perturbation"]
 
 
+@pytest.mark.slow
 def test_cli_export_and_trajectory_csv(tmp_path):
     out, csv = tmp_path / "model.xml", tmp_path / "servo.csv"
     r = run_cli("export", str(RRR), "--design", "trajectory", "--base", "free", "-o", str(out), "--trajectory", str(csv))
@@ -184,6 +188,7 @@ def test_start_configuration_closes_the_loops_away_from_home():
     assert np.allclose(d.site_xpos[site][:2], model.points(q)[1], atol=1e-12)
 
 
+@pytest.mark.slow
 def test_the_trajectory_design_is_reactionless_in_mujoco_when_the_servos_follow_the_plan():
     """The servos follow the momentum-preserving plan (feed-forward of rate and inverse-dynamics torque): the
     tracking error is reported, and the free base moves at most 1e-4 of the original's at both steps."""
@@ -198,6 +203,7 @@ def test_the_trajectory_design_is_reactionless_in_mujoco_when_the_servos_follow_
     assert res.exit_code == 0 and "check passed" in res.stdout
 
 
+@pytest.mark.slow
 def test_the_check_fails_and_says_why_when_the_servos_lag_the_plan(monkeypatch):
     """Without the feed-forward the 20 Hz servos lag by mrad: off its plan the trajectory design shakes, and
     the check says so (this is what the limit is for)."""
@@ -214,6 +220,7 @@ def test_the_check_fails_and_says_why_when_the_servos_lag_the_plan(monkeypatch):
     assert res.exit_code == 1 and "check failed: MuJoCo: free-base motion" in res.stderr
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("design", ["original", "counterrotation", "trajectory"])
 @pytest.mark.parametrize("base", ["fixed", "free"])
 def test_keyframes_follow_the_planned_motion_with_every_loop_closed(design, base):

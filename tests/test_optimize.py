@@ -52,6 +52,7 @@ def grid_best_mass(model, bounds, max_arm, n=(41, 10, 10)):
     return best
 
 
+@pytest.mark.slow
 def test_least_mass_beats_the_default_and_an_independent_grid(spec, mass_run):
     chosen, opt = mass_run
     c = opt["chosen"]["cost"]
@@ -70,6 +71,7 @@ def test_least_mass_beats_the_default_and_an_independent_grid(spec, mass_run):
     assert again.verification["ratio"] <= 1e-9
 
 
+@pytest.mark.slow
 def test_pareto_front_is_non_dominated_and_every_design_verified(spec, pareto_run, mass_run):
     chosen, opt = pareto_run
     front = opt["front"]
@@ -118,6 +120,7 @@ def test_nondominated_against_brute_force():
         assert (i in keep) == (not dominated)
 
 
+@pytest.mark.slow
 def test_other_objectives_and_the_trajectory_method(spec, mass_run):
     _, inertia = optimize(spec, "counterrotation", "inertia")
     _, torque = optimize(spec, "counterrotation", "torque")
@@ -142,6 +145,7 @@ def test_other_objectives_and_the_trajectory_method(spec, mass_run):
     assert "gear_ratio" not in traj["chosen"]["parameters"]
 
 
+@pytest.mark.slow
 def test_cli_says_when_the_optimum_sits_on_a_bound():
     r = run_cli("balance", str(RRR), "--optimize", "--objective", "inertia", "-f", "json")
     assert r.exit_code == 0, r.stderr
@@ -151,6 +155,7 @@ def test_cli_says_when_the_optimum_sits_on_a_bound():
     assert all(any(f"{n} = " in w for w in doc["optimization"]["warnings"]) for n in sides)
 
 
+@pytest.mark.slow
 def test_cli_optimize_writes_a_spec_that_balance_reproduces(tmp_path):
     out = tmp_path / "opt"
     r = run_cli("balance", str(RRR), "--optimize", "--objective", "mass", "--out", str(out), "-f", "json")
@@ -174,6 +179,7 @@ def test_cli_optimize_writes_a_spec_that_balance_reproduces(tmp_path):
     ("balance:\n", "balance:\n  optimize: {max_arm_ratio: 1.2}\n", ),
     ("balance:\n", "balance:\n  optimize: {bounds: {m4: [0.001, 0.002]}}\n"),
 ])
+@pytest.mark.slow
 def test_infeasible_bounds_exit_2_naming_the_bound(tmp_path, edit, words):
     path = edited_spec(tmp_path, TEXT, edit, words)
     r = run_cli("balance", str(path), "--optimize")
@@ -199,6 +205,7 @@ def test_objective_without_optimize_and_trajectory_torque_are_refused():
     assert r.exit_code == 2 and "needs --method counterrotation" in r.stderr
 
 
+@pytest.mark.slow
 def test_trajectory_method_optimises_and_writes_its_report(tmp_path):
     out = tmp_path / "tr"
     r = run_cli("balance", str(RRR), "--optimize", "--method", "trajectory", "--out", str(out))
@@ -209,6 +216,7 @@ def test_trajectory_method_optimises_and_writes_its_report(tmp_path):
     assert again.exit_code == 0, again.stderr
 
 
+@pytest.mark.slow
 def test_no_local_search_from_a_front_member_dominates_it(spec, pareto_run):
     """Independently of the polish (random neighbours and Nelder-Mead on the worst objective ratio, by the
     batch costs that agree with explicit bodies): nothing near a member beats it by 0.1 % in all three."""

@@ -59,6 +59,7 @@ def test_json_in_a_real_pipe_on_a_bad_spec(tmp_path):
     (["sweep", str(RRR), "--vary", "mechanism.platform.mass=0.5:0.7:3", "--analysis", "dof", "--workers", "1"],
      "sweep:"),
 ])
+@pytest.mark.slow
 def test_long_work_prints_progress_lines_in_a_log(tmp_path, monkeypatch, args, what):
     monkeypatch.setattr(common, "PROGRESS_EVERY", 0.0)  # every update a line (the default: every 5 s)
     if args[0] == "sweep":

@@ -126,6 +126,7 @@ def test_balance_only_for_3rrr(rpr_text):
     ids=["empty", "comment-only", "syntax", "duplicate-key", "not-a-mapping", "python-tag", "binary-tag",
          "merge-key", "deep-nesting", "two-documents"],
 )
+@pytest.mark.slow
 def test_hostile_and_broken_yaml(text, words):
     found = problems(text)
     assert any(words in p.reason for p in found), found

@@ -41,6 +41,7 @@ def _table(folder: Path):
     return pq.read_table(folder / "results.parquet")
 
 
+@pytest.mark.slow
 def test_grid_rows_equal_the_designs_analysed_one_by_one_for_any_worker_count(tmp_path):
     p = _plan(RPR, ["mechanism.springs.free_length=3.5:4.5:3", "mechanism.platform.anchors[1][1]=0.7:0.9:2"],
               "equilibria", batch_size=2)
@@ -65,6 +66,7 @@ def test_grid_rows_equal_the_designs_analysed_one_by_one_for_any_worker_count(tm
     assert len(list((tmp_path / "w1" / "parts").glob("*.parquet"))) == 3
 
 
+@pytest.mark.slow
 def test_invalid_designs_are_rows_with_their_error(tmp_path):
     p = _plan(RRR, ["mechanism.legs.proximal.length=-0.2:0.4:4"], "counterrotation")
     run(p, tmp_path / "s", workers=1)
@@ -92,6 +94,7 @@ def _stop(proc: subprocess.Popen) -> None:
     proc.wait(timeout=30)
 
 
+@pytest.mark.slow
 def test_real_scheduler_and_workers_and_a_worker_killed_mid_sweep(tmp_path):
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
@@ -120,6 +123,7 @@ def test_real_scheduler_and_workers_and_a_worker_killed_mid_sweep(tmp_path):
             _stop(proc)
 
 
+@pytest.mark.slow
 def test_a_killed_sweep_resumed_equals_an_uninterrupted_one(tmp_path):
     args = ["-m", "mechsyn", "sweep", str(RPR), "--vary", "mechanism.springs.free_length=2.0:5.0:40",
             "--analysis", "equilibria", "--batch-size", "2", "--workers", "2", "-f", "json"]
@@ -163,6 +167,7 @@ def test_bad_fields_and_ranges_exit_2_before_any_work(tmp_path, vary, words):
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_folders_are_never_overwritten(tmp_path):
     foreign = tmp_path / "foreign"
     foreign.mkdir()
@@ -181,6 +186,7 @@ def test_folders_are_never_overwritten(tmp_path):
     assert r.exit_code == 2 and "current folder" in r.stderr
 
 
+@pytest.mark.slow
 def test_random_sweep_from_the_spec_section_and_sweep_report_from_parquet_alone(tmp_path):
     text = RRR.read_text() + ("sweep:\n  random: 12\n  seed: 7\n  analysis: counterrotation\n  vary:\n"
                               "    - {field: balance.parallelogram.m4, low: 0.3, high: 2.0}\n"

@@ -35,6 +35,7 @@ def done_sweep(tmp_path_factory):
     return out
 
 
+@pytest.mark.slow
 def test_a_second_writer_is_refused_while_a_sweep_holds_the_folder(done_sweep):
     with store.Lock(done_sweep):
         r = run_cli(*ARGS, "--out", str(done_sweep), "--resume")
@@ -42,6 +43,7 @@ def test_a_second_writer_is_refused_while_a_sweep_holds_the_folder(done_sweep):
     assert (done_sweep / "sweep.json").exists()
 
 
+@pytest.mark.slow
 def test_a_forged_part_is_redone_on_resume(tmp_path, done_sweep):
     out = tmp_path / "s"
     assert run_cli(*ARGS, "--out", str(out)).exit_code == 0
@@ -56,6 +58,7 @@ def test_a_forged_part_is_redone_on_resume(tmp_path, done_sweep):
     assert pq.read_table(out / "results.parquet").equals(good)
 
 
+@pytest.mark.slow
 def test_a_part_of_another_batch_is_not_taken_for_this_one(tmp_path):
     out = tmp_path / "s"
     assert run_cli(*ARGS, "--out", str(out)).exit_code == 0
@@ -97,6 +100,7 @@ class _Silent:
         self.sock.close()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("garbage, words", [(b"", "no answer"), (b"SSH-2.0-OpenSSH_9.2\r\n" * 50, "protocol")])
 def test_a_server_that_is_not_a_scheduler_ends_in_a_bounded_clear_error(tmp_path, monkeypatch, garbage, words):
     monkeypatch.setattr(engine, "SCHEDULER_TIMEOUT", 1.5)
@@ -119,6 +123,7 @@ def test_malformed_scheduler_addresses_are_refused(tmp_path, address):
     assert not (tmp_path / "s").exists()
 
 
+@pytest.mark.slow
 def test_a_scheduler_without_workers_then_workers_without_mechsyn(tmp_path):
     """Refused with the cause named: first no workers; then a worker whose Python cannot import mechsyn."""
     from tests.test_sweep import _free_port, _start, _stop
@@ -164,6 +169,7 @@ def test_a_scheduler_without_workers_then_workers_without_mechsyn(tmp_path):
             _stop(proc)
 
 
+@pytest.mark.slow
 def test_resume_into_broken_folders_exits_2(tmp_path):
     out = tmp_path / "s"
     assert run_cli(*ARGS, "--out", str(out)).exit_code == 0

@@ -36,6 +36,7 @@ def switched(tmp_path_factory):
     return r, out
 
 
+@pytest.mark.slow
 def test_the_profile_fed_to_simulate_reaches_the_target(switched):
     r, out = switched
     assert r.exit_code == 0, r.stderr
@@ -71,6 +72,7 @@ def test_bad_input_exits_2(args, words):
     assert r.exit_code == 2 and words in r.stderr and "Traceback" not in r.stderr, r.stderr
 
 
+@pytest.mark.slow
 def test_an_impossible_bound_is_reported_with_the_evidence(tmp_path):
     r = run_cli("switch", str(RPR), "--from", "0", "--to", "1", "--actuator", "A1", "--max-torque", "0.2",
                 "--duration", "6", "-f", "json", "--out", str(tmp_path / "o"))

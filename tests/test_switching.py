@@ -47,6 +47,7 @@ def _U(model: SpringRPRModel, q: np.ndarray, tau: float, leg: int) -> float:
     return tot - tau * theta
 
 
+@pytest.mark.slow
 def test_every_stable_state_has_a_row_each_way_at_a_fold_of_branches(spec, tables):
     """One row per stable state and sign; each fold torque is an LP of `branches` (the same continuation,
     traced over the whole range from all equilibria), and it is the smallest of that sign on the state's branch."""
@@ -128,6 +129,7 @@ def test_the_table_is_symmetric_under_the_rotation_that_takes_a1_to_a2(spec, tab
     assert np.allclose(f1, f2, atol=1e-6)
 
 
+@pytest.mark.slow
 def test_cli_switching_json_figure_and_choices(tmp_path):
     import json
 

@@ -70,6 +70,7 @@ def test_two_generic_targets_need_the_anchors(spec):
         synthesize(spec, targets=[[1.4, 1.1, 0.1], [2.2, 1.7, 0.4]], vary="springs")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("targets, vary", [(TWO, "anchors"), (THREE, "all")])
 def test_targets_become_stable_to_round_off_in_the_fresh_spec(spec, targets, vary):
     r = synthesize(spec, targets=targets, vary=vary, with_robustness=False)
@@ -94,6 +95,7 @@ def test_targets_become_stable_to_round_off_in_the_fresh_spec(spec, targets, var
         assert d.min() < 1e-5
 
 
+@pytest.mark.slow
 def test_only_leaves_no_other_stable_state(spec):
     r = synthesize(spec, targets=TWO, vary="all", only=True, with_robustness=False)
     assert r.status == "ok", r.miss
@@ -135,6 +137,7 @@ def test_robustness_is_the_nearest_fold_of_the_complete_set(spec):
     assert sum(e.stable for e in halfway.equilibria) == n_before and q is not None
 
 
+@pytest.mark.slow
 def test_cli_yaml_out_and_exit_codes(tmp_path):
     r = run_cli("synthesize", str(RPR), "--stable", "1.5,1.0,0", "--stable", "2.5,1.0,0", "--vary", "anchors", "-f", "yaml")
     assert r.exit_code == 0, r.stderr

@@ -110,6 +110,7 @@ def test_leaving_the_workspace_is_refused_with_time_and_pose(tmp_path):
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_cli_json_structure(tmp_path):
     r = run_cli("balance", str(RRR), "--method", "trajectory", "--format", "json", "--samples", "101")
     assert r.exit_code == 0, r.stderr
