@@ -24,6 +24,7 @@ nav:
       - The spring potential: theory/potential.md
       - The equilibrium search: theory/equilibria.md
       - The certificate: theory/certificate.md
+      - Energy barriers: theory/barriers.md
       - Equations of motion: theory/dynamics.md
   - Performance: performance.md
   - Layout of the code: layout.md

@@ -43,6 +43,9 @@ def equilibria(
                                       "when it runs out the proof says so."),
     check: bool = typer.Option(False, "--check", help="Exit 1 when the completeness (index) check fails, or, with "
                                "sqp, when SQP missed an equilibrium, or with --certify when the proof fails."),
+    barriers: bool = typer.Option(False, "--barriers", help="Also the energy barriers: steepest-descent paths from "
+                                  "every index-1 saddle to the two stable states it joins, and each stable state's "
+                                  "lowest barrier (J) and the state it leads to (JSON: barriers, landscape)."),
     fmt: TableFormat = TABLE_FORMAT_OPTION,
     out: Optional[Path] = OUT_OPTION,
     force: bool = FORCE_OPTION,
@@ -56,6 +59,8 @@ def equilibria(
     from mechsyn.spec.models import SpringRPR
     from mechsyn.statics.equilibria import equilibria as solve
 
+    if barriers and method is Method.sqp:
+        raise fail("--barriers needs --method newton (the barriers are read from the complete set)")
     if starts is not None:
         lo, hi = STARTS_RANGE if method is Method.newton else (1, MAX_SQP_STARTS)
         if not lo <= starts <= hi:
@@ -66,7 +71,7 @@ def equilibria(
     check_out(out, force)
     with progress_bar("certifying" if certify else "equilibria") as advance:
         result = guard(lambda: solve(s, method=method.value, starts=starts, seed=seed, progress=advance,
-                                           certify=certify, certify_boxes=certify_boxes), spec)
+                                     certify=certify, certify_boxes=certify_boxes, barriers=barriers), spec)
     warn_all(result["warnings"])
 
     def files():
@@ -89,7 +94,8 @@ def equilibria(
                                                                      title="Every equilibrium")
         captions.append(("equilibria.png", f"Every equilibrium ({len(shown)} of {len(eqs)}), to one scale"))
         phi = eqs[0]["pose"]["phi"] if eqs else 0.0
-        out_files["energy-map.png"] = figures.energy_map_figure(model, result, phi)
+        out_files["energy-map.png"] = figures.energy_map_figure(model, result, phi,
+                                                               paths=(result.get("landscape") or {}).get("paths"))
         captions.append(("energy-map.png", f"Energy over (x, y) at phi = {phi:.4f} rad"))
         if figure_set is FigureSet.all:
             for i, (e, writer) in enumerate(zip(shown, figures.equilibrium_figures(model, shown, list(range(len(shown)))))):

@@ -254,9 +254,10 @@ def stable_overview_figure(model, eqs: list[dict[str, Any]], numbers: list[int],
     return write
 
 
-def energy_map_figure(model, result: dict[str, Any], phi: float, targets: list | None = None) -> Callable[[Path], None]:
-    """V over (x, y) at fixed phi (J, log colour scale), with the equilibria marked (filled: on this slice) and
-    optional target poses."""
+def energy_map_figure(model, result: dict[str, Any], phi: float, targets: list | None = None,
+                      paths: dict[str, list] | None = None) -> Callable[[Path], None]:
+    """V over (x, y) at fixed phi (J, log colour scale), with the equilibria marked (filled: on this slice),
+    optional target poses, and optional descent paths over the saddles (their (x, y); phi varies along them)."""
 
     def write(path: Path) -> None:
         from mechsyn.statics.energy import energy
@@ -291,6 +292,10 @@ def energy_map_figure(model, result: dict[str, Any], phi: float, targets: list |
         bar.ax.yaxis.set_minor_formatter(NullFormatter())
         marks = {0: ("o", "minimum"), 1: ("^", "saddle (index 1)"), 2: ("v", "saddle (index 2)"), 3: ("X", "maximum")}
         shown, other = set(), False
+        for j, route in enumerate((paths or {}).values()):
+            pts = np.asarray(route)
+            ax.plot(pts[:, 0], pts[:, 1], "-", color="#ff7f0e", lw=1.0, alpha=0.9, zorder=2,
+                    label="descent path over a saddle (phi varies)" if j == 0 else None)
         for j, t in enumerate(targets or []):  # a hollow star over the markers: it hides none and none hides it
             ax.plot(t[0], t[1], "*", ms=20, mfc="none", mec="#ff7f0e", mew=1.8, zorder=5,
                     label="target pose" if j == 0 else None)
@@ -311,7 +316,7 @@ def energy_map_figure(model, result: dict[str, Any], phi: float, targets: list |
         ax.set_title(f"Spring energy V(x, y) at phi = {num(phi, '.4f')} rad (platform origin at (x, y))")
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
-        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.08), ncol=3, frameon=False)
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.08), ncol=2 if paths else 3, frameon=False)
         _save(plt, fig, path, 110, tight=False)
 
     return write

@@ -88,6 +88,17 @@ def equilibria_report(result: dict[str, Any], figures: list[tuple[str, str]], su
             p = c["pose"]
             lines.append(f"| {c['leg']} | {num(p['x'], '.6f')} | {num(p['y'], '.6f')} | {num(p['phi'], '.6f')} | {num(c['other_force'], '.4g')} | "
                          f"{num(c['capacity'], '.4g')} |")
+    if result.get("landscape"):
+        lines += ["", "## Energy barriers", "",
+                  "From every index-1 saddle, the steepest-descent paths along its unstable eigenvector both ways end "
+                  "at the two stable states it joins; a state's barrier is the lowest saddle above it minus its "
+                  "energy (the work of a quasi-static switch). Path length in m, phi counted as ell phi.", "",
+                  "| stable state | barrier (J) | over saddle | leads to | path length (m) |", "|---|---|---|---|---|"]
+        for c in result["landscape"]["lowest"]:
+            lines.append(f"| {c['from']} | {num(c['barrier'], '.6g')} | {c['saddle']} | {c['to']} | "
+                         f"{num(c['path_length'], '.4g')} |")
+        odd = [d for d in result["landscape"]["saddles"] if "reason" in d]
+        lines += [f"- saddle {d['saddle']}: {d['reason']}" for d in odd]
     if result["method"] == "sqp" and result["search"]["missed"]:
         lines += ["", "## Missed by SQP", ""]
         lines += [f"- x = {num(p['x'], '.6f')}, y = {num(p['y'], '.6f')}, phi = {num(p['phi'], '.6f')}" for p in result["search"]["missed"]]

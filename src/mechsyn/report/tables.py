@@ -124,6 +124,14 @@ def equilibria_table(result: dict[str, Any]):
             s.add_row(str(c["leg"]), f"{num(p['x'], '.6f')}", f"{num(p['y'], '.6f')}", f"{ang(p['phi'], '.6f')}", f"{num(c['other_force'], '.4g')}",
                       f"{num(c['capacity'], '.4g')}")
         parts.append(s)
+    if result.get("landscape"):
+        b = Table(title="Energy barriers: the lowest saddle above each stable state (steepest-descent paths)",
+                  box=box.SIMPLE_HEAD)
+        for col in ("stable state", "barrier (J)", "over saddle", "leads to", "path length (m)"):
+            b.add_column(col, justify="right")
+        for c in result["landscape"]["lowest"]:
+            b.add_row(str(c["from"]), num(c["barrier"], ".4g"), str(c["saddle"]), str(c["to"]), num(c["path_length"], ".4g"))
+        parts.append(b)
     parts.append(Text(search_summary(result)))
     return Group(*parts)
 

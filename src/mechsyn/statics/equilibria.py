@@ -56,6 +56,10 @@ class EquilibriaResult:
     singular: list[SingularConfiguration]
     search: dict = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
+    # with barriers=True (mechsyn.statics.barriers): every (stable state, index-1 saddle) connection, and
+    # the landscape (saddles and what they join, each stable state's lowest barrier, the descent paths)
+    barriers: list | None = None
+    landscape: dict | None = None
     angle_unit: str = "rad"  # every angle of the result (and of its JSON) is in radians
 
 
@@ -380,7 +384,7 @@ def unresolved_springs(mn) -> list[int]:
 
 def equilibria(spec: Spec, method: str = "newton", starts: int | None = None, seed: int = 0,
                progress: Progress | None = None, certify: bool = False,
-               certify_boxes: int = CERTIFY_BOXES) -> EquilibriaResult:
+               certify_boxes: int = CERTIFY_BOXES, barriers: bool = False) -> EquilibriaResult:
     """Equilibria of a spring-3rpr spec, sorted by energy (see the module docstring for `method`).
 
     The search runs on the dimensionless model of `mechsyn.statics.normalize`, so a translated,
@@ -453,8 +457,15 @@ def equilibria(spec: Spec, method: str = "newton", starts: int | None = None, se
 
     if method != "sqp":
         kept = [replace(e, id=n) for n, e in enumerate(kept)]
-    return EquilibriaResult(mechanism=spec.name, method=method, equilibria=kept, singular=sing_kept, search=facts,
-                            warnings=crossing_warnings(kept))
+    result = EquilibriaResult(mechanism=spec.name, method=method, equilibria=kept, singular=sing_kept, search=facts,
+                              warnings=crossing_warnings(kept))
+    if barriers and method != "sqp":
+        from mechsyn.statics.barriers import landscape
+
+        land = landscape(model, kept)
+        result = replace(result, barriers=land.barriers,
+                         landscape={"saddles": land.saddles, "lowest": land.lowest, "paths": land.paths})
+    return result
 
 
 def families(points: list[Equilibrium], fr: Frame) -> dict:

@@ -1,0 +1,142 @@
+"""Energy barriers between the stable equilibria: steepest-descent paths from every index-1 saddle.
+
+From each non-degenerate saddle of Morse index 1 the two steepest-descent paths, started along its unstable
+eigenvector both ways, run down to the two stable states it joins (integrated, not guessed). A stable
+state's barrier is the lowest such saddle above it minus its own energy: the work needed to switch it
+quasi-statically to the state on the other side. Theory: [docs/theory/barriers.md](../../docs/theory/barriers.md).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from mechsyn.model.spring_rpr import SpringRPRModel
+from mechsyn.statics.normalize import Frame, from_normal, normalized, to_normal, wrap
+
+START = 1e-5  # first step off the saddle, along its unstable eigenvector (normalised units)
+REST = 1e-10  # the descent ends where the normalised gradient is this small
+MATCH = 1e-4  # an end this close (normalised) to a stable equilibrium of the set is that equilibrium
+MAX_TIME = 1e6  # normalised descent time, at most
+PATH_POINTS = 201  # points of a reported path, evenly spaced along it
+
+
+@dataclass(frozen=True)
+class Connection:
+    """One stable state's way over one saddle: `barrier` (J) = E(saddle) - E(from); `path_length` (m, phi
+    counted as ell phi, ell the frame length) of the whole path from `from` over the saddle to `to`."""
+
+    from_: int = field(metadata={"json": "from"})
+    to: int
+    saddle: int
+    barrier: float
+    path_length: float
+
+
+@dataclass(frozen=True)
+class Landscape:
+    """The graph of minima and index-1 saddles. `saddles`: {"saddle", "energy" (J), "joins" [a, b]}, and
+    "reason" when a descent did not end at a stable equilibrium of the set (then no connection is drawn);
+    `barriers`: every (stable state, saddle) connection; `lowest`: per stable state its lowest connection
+    (absent when no saddle joins it to another state); `paths`: saddle id -> poses (m, m, rad) from the
+    first state joined, over the saddle, to the second."""
+
+    saddles: list[dict]
+    barriers: list[Connection]
+    lowest: list[Connection]
+    paths: dict[str, list[list[float]]]
+
+
+def _descend(mn: SpringRPRModel, q0: np.ndarray) -> tuple[np.ndarray, bool]:
+    """Normalised poses along the gradient flow q' = -grad V from q0, until the gradient is below REST or
+    the flow stops (a spring through zero length, where V is not smooth); whether it came to rest."""
+    from scipy.integrate import solve_ivp
+
+    from mechsyn.statics.energy import gradient
+
+    def flow(t, q):
+        return -gradient(mn, q[None])[0]
+
+    def rest(t, q):
+        return float(np.max(np.abs(gradient(mn, q[None])[0]))) - REST
+
+    rest.terminal = True  # type: ignore[attr-defined]  # solve_ivp reads the event's flag
+    with np.errstate(all="ignore"):
+        sol = solve_ivp(flow, (0.0, MAX_TIME), q0, method="LSODA", rtol=1e-10, atol=1e-13, events=rest,
+                        dense_output=False)
+    path = sol.y.T
+    ok = sol.status == 1 and bool(np.all(np.isfinite(path)))
+    return path, ok
+
+
+def _length(fr: Frame, qn: np.ndarray) -> float:
+    """Length (m) of a normalised path, phi counted as ell phi."""
+    d = np.diff(qn, axis=0)
+    return float(fr.ell * np.sum(np.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2 + d[:, 2] ** 2)))
+
+
+def _resample(qn: np.ndarray, n: int = PATH_POINTS) -> np.ndarray:
+    """n points evenly spaced in arclength along the polyline qn (its ends kept)."""
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(qn, axis=0), axis=1))])
+    if s[-1] == 0 or len(qn) <= n:
+        return qn
+    at = np.linspace(0.0, s[-1], n)
+    return np.column_stack([np.interp(at, s, qn[:, c]) for c in range(3)])
+
+
+def landscape(model: SpringRPRModel, equilibria: list) -> Landscape:
+    """The barriers of the complete set `equilibria` (records with id, pose, energy, stable, index,
+    degenerate) of `model` (SI)."""
+    from mechsyn.statics.energy import hessian
+
+    mn, fr = normalized(model)
+    poses = np.array([[e.pose["x"], e.pose["y"], e.pose["phi"]] for e in equilibria]).reshape(-1, 3)
+    qn = to_normal(fr, poses)
+    stable = [k for k, e in enumerate(equilibria) if e.stable and not e.degenerate]
+    saddles, connections, paths = [], [], {}
+    for k, e in enumerate(equilibria):
+        if e.degenerate or e.stable or e.index != 1:
+            continue
+        H = hessian(mn, qn[k][None])[0]
+        w, V = np.linalg.eigh(H)
+        v = V[:, 0] * (1 if V[np.argmax(np.abs(V[:, 0])), 0] > 0 else -1)  # a fixed sign: the same runs
+        ends: list[int | None] = []
+        halves: list[np.ndarray] = []
+        reason = None
+        for sign in (1.0, -1.0):
+            path, ok = _descend(mn, qn[k] + sign * START * v)
+            end = path[-1]
+            d = [math.hypot(*(end[:2] - qn[j][:2])) + abs(float(wrap(end[2] - qn[j][2]))) for j in stable]
+            j = int(np.argmin(d)) if d else -1
+            if not ok or j < 0 or d[j] > MATCH:
+                reason = ("the descent reached a spring at zero length or did not come to rest"
+                          if not ok else "the descent ended away from every stable equilibrium of the set")
+                ends.append(None)
+            else:
+                ends.append(stable[j])
+            halves.append(np.vstack([qn[k], path]))
+        doc: dict = {"saddle": e.id, "energy": e.energy}
+        if reason is None:
+            a, b = ends
+            assert a is not None and b is not None
+            doc["joins"] = [equilibria[a].id, equilibria[b].id]
+            whole = np.vstack([halves[0][::-1], halves[1][1:]])  # from a, over the saddle, to b
+            whole[:, 2] = np.unwrap(whole[:, 2])
+            length = _length(fr, whole)
+            out = from_normal(fr, _resample(whole))
+            paths[str(e.id)] = out.tolist()
+            if a != b:
+                for m, n in ((a, b), (b, a)):
+                    connections.append(Connection(equilibria[m].id, equilibria[n].id, e.id,
+                                                  e.energy - equilibria[m].energy, length))
+        else:
+            doc["reason"] = reason
+        saddles.append(doc)
+    lowest = []
+    for m in stable:
+        mine = [c for c in connections if c.from_ == equilibria[m].id]
+        if mine:
+            lowest.append(min(mine, key=lambda c: (c.barrier, c.saddle)))
+    return Landscape(saddles, connections, lowest, paths)

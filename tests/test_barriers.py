@@ -1,0 +1,87 @@
+"""Energy barriers: steepest-descent paths from the index-1 saddles to the stable states they join."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from mechsyn.model.spring_rpr import SpringRPRModel
+from mechsyn.spec import load_spec
+from mechsyn.statics.barriers import _descend
+from mechsyn.statics.energy import energy, gradient, hessian
+from mechsyn.statics.equilibria import equilibria
+from mechsyn.statics.normalize import normalized, to_normal
+from tests.conftest import SPECS, run_cli
+
+RPR = SPECS / "spring-3rpr.yaml"
+EXACT = RPR.read_text().replace("3.4641016", repr(2 * math.sqrt(3))).replace("0.8660254", repr(math.sqrt(3) / 2))
+
+
+def test_a_descent_path_loses_exactly_the_energy_the_gradient_integrates_to():
+    """Along the path from a saddle: V decreases monotonically, and the line integral of grad V (trapezoid
+    over the path's points) equals V(end) - V(start)."""
+    spec = load_spec(RPR)
+    model = SpringRPRModel.from_spec(spec)
+    r = equilibria(spec)
+    mn, fr = normalized(model)
+    saddle = next(e for e in r.equilibria if e.index == 1 and not e.degenerate)
+    q0 = to_normal(fr, np.array([[saddle.pose["x"], saddle.pose["y"], saddle.pose["phi"]]]))[0]
+    w, V = np.linalg.eigh(hessian(mn, q0[None])[0])
+    assert w[0] < 0 < w[1]
+    for sign in (1, -1):
+        path, ok = _descend(mn, q0 + sign * 1e-5 * V[:, 0])
+        assert ok
+        E = energy(mn, path)
+        assert np.all(np.diff(E) <= 1e-13 * abs(E[0]))
+        g = gradient(mn, path)
+        integral = float(np.sum(0.5 * (g[1:] + g[:-1]) * np.diff(path, axis=0)))
+        assert integral == pytest.approx(E[-1] - E[0], rel=1e-4)
+        assert np.max(np.abs(g[-1])) < 1e-9
+
+
+def test_barriers_are_saddle_minus_state_and_the_lowest_is_reported():
+    spec = load_spec(RPR)
+    r = equilibria(spec, barriers=True)
+    by_id = {e.id: e for e in r.equilibria}
+    assert r.barriers and r.landscape is not None
+    for c in r.barriers:
+        assert c.barrier == by_id[c.saddle].energy - by_id[c.from_].energy > 0
+        assert by_id[c.from_].stable and by_id[c.to].stable and by_id[c.saddle].index == 1
+        assert c.path_length > 0
+    for c in r.landscape["lowest"]:
+        assert c.barrier == min(d.barrier for d in r.barriers if d.from_ == c.from_)
+    joined = {tuple(sorted(d["joins"])) for d in r.landscape["saddles"] if "joins" in d}
+    assert all(a != b for a, b in joined)
+    for path in r.landscape["paths"].values():  # each path runs from one joined state to the other
+        assert len(path) >= 50
+
+
+def test_mirror_images_have_the_same_barrier_to_round_off():
+    """With sqrt 3 in full precision the three outer stable states are mirror images: their barriers agree."""
+    r = equilibria(load_spec(EXACT), barriers=True)
+    outer = sorted((c for c in r.landscape["lowest"] if c.to == 3), key=lambda c: c.from_)
+    assert len(outer) == 3
+    b = [c.barrier for c in outer]
+    assert max(b) - min(b) <= 1e-12 * max(b)
+
+
+@pytest.mark.slow
+def test_cli_barriers_in_json_table_and_report(tmp_path):
+    from jsonschema import Draft202012Validator
+
+    from mechsyn.report.schema import result_schema
+
+    out = tmp_path / "e"
+    r = run_cli("equilibria", str(RPR), "--barriers", "-f", "json", "--out", str(out))
+    assert r.exit_code == 0, r.stderr
+    doc = json.loads(r.stdout)
+    Draft202012Validator(result_schema("equilibria")).validate(doc)
+    assert {"from", "to", "saddle", "barrier", "path_length"} <= set(doc["barriers"][0])
+    assert "## Energy barriers" in (out / "report.md").read_text()
+    assert "Energy barriers" in run_cli("equilibria", str(RPR), "--barriers").stdout
+    assert "barriers" not in json.loads(run_cli("equilibria", str(RPR), "-f", "json").stdout)
+    bad = run_cli("equilibria", str(RPR), "--barriers", "--method", "sqp")
+    assert bad.exit_code == 2 and "--barriers needs --method newton" in bad.stderr
