@@ -80,7 +80,7 @@ def test_cli_barriers_in_json_table_and_report(tmp_path):
     doc = json.loads(r.stdout)
     Draft202012Validator(result_schema("equilibria")).validate(doc)
     assert {"from", "to", "saddle", "barrier", "path_length"} <= set(doc["barriers"][0])
-    assert "## Energy barriers" in (out / "report.md").read_text()
+    assert "## Energy barriers" in (out / "report.md").read_text() and (out / "barriers.png").exists()
     assert "Energy barriers" in run_cli("equilibria", str(RPR), "--barriers").stdout
     assert "barriers" not in json.loads(run_cli("equilibria", str(RPR), "-f", "json").stdout)
     bad = run_cli("equilibria", str(RPR), "--barriers", "--method", "sqp")

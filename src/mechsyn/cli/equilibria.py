@@ -97,6 +97,9 @@ def equilibria(
         out_files["energy-map.png"] = figures.energy_map_figure(model, result, phi,
                                                                paths=(result.get("landscape") or {}).get("paths"))
         captions.append(("energy-map.png", f"Energy over (x, y) at phi = {phi:.4f} rad"))
+        if result.get("landscape"):
+            out_files["barriers.png"] = figures.disconnectivity_figure(result)
+            captions.append(("barriers.png", "Disconnectivity graph: stable states joined at their saddles' energies"))
         if figure_set is FigureSet.all:
             for i, (e, writer) in enumerate(zip(shown, figures.equilibrium_figures(model, shown, list(range(len(shown)))))):
                 name = figures.figure_name("equilibrium", i, len(shown))

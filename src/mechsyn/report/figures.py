@@ -971,3 +971,95 @@ def motion_animation(model, t: np.ndarray, q: np.ndarray, u: np.ndarray, actuato
 
     write.reports_progress = True  # type: ignore[attr-defined]
     return write
+
+
+def disconnectivity_figure(result: dict[str, Any]) -> Callable[[Path], None]:
+    """The disconnectivity graph of `equilibria --barriers`: energy (J) up the page, each stable state a leaf
+    standing at its energy, joined to the others at the heights of the saddles that join them (the lowest
+    saddle first); a state's barrier is the drop from the first join above it to its leaf."""
+
+    def write(path: Path) -> None:
+        plt = _plt()
+        eqs = {e["id"]: e for e in result["equilibria"]}
+        saddles = sorted((d for d in result["landscape"]["saddles"] if "joins" in d), key=lambda d: (d["energy"], d["saddle"]))
+        leaves = sorted(e["id"] for e in result["equilibria"] if e["stable"] and not e.get("degenerate"))
+        owner = {m: m for m in leaves}  # union-find over the stable states
+
+        def root(m: int) -> int:
+            while owner[m] != m:
+                m = owner[m]
+            return m
+
+        energies = [eqs[m]["energy"] for m in leaves] + [d["energy"] for d in saddles]
+        tol = 1e-6 * ((max(energies) - min(energies)) if energies else 1.0)  # saddles this close: one bar
+        children: dict[Any, tuple] = {}  # merge node -> (child nodes, height, saddle ids)
+        top: dict[int, Any] = {m: ("leaf", m) for m in leaves}  # cluster root -> its tree node
+        k = 0
+        while k < len(saddles):
+            group = [saddles[k]]
+            while k + len(group) < len(saddles) and saddles[k + len(group)]["energy"] - group[0]["energy"] <= tol:
+                group.append(saddles[k + len(group)])
+            k += len(group)
+            before = {m: root(m) for m in leaves}
+            used: dict[int, list[int]] = {}
+            for d in group:
+                a, b = (root(m) for m in d["joins"])
+                if a != b:
+                    owner[b] = a
+                    used.setdefault(a, []).append(d["saddle"])
+            for r in {root(m) for m in leaves}:
+                merged = sorted({before[m] for m in leaves if root(m) == r})
+                if len(merged) > 1:
+                    ids = sorted(d["saddle"] for d in group if root(d["joins"][0]) == r)
+                    node = ("join", ids[0])
+                    children[node] = ([top[c] for c in merged], group[0]["energy"], ids)
+                    top[r] = node
+        order: list[int] = []
+
+        def place(node) -> None:
+            if node[0] == "leaf":
+                order.append(node[1])
+            else:
+                for c in children[node][0]:
+                    place(c)
+
+        roots = sorted({root(m) for m in leaves})
+        for r in roots:
+            place(top[r])
+        xs = {("leaf", m): float(i) for i, m in enumerate(order)}
+
+        def x_of(node) -> float:
+            if node not in xs:
+                xs[node] = float(np.mean([x_of(c) for c in children[node][0]]))
+            return xs[node]
+
+        lo, hi = min(energies), max(energies)
+        span = (hi - lo) or 1.0
+        fig, ax = plt.subplots(figsize=(max(5.0, 1.3 * len(order) + 2.5), 5.4))
+        height = {node: c[1] for node, c in children.items()}
+        parent = {c: node for node, (kids, _, _) in children.items() for c in kids}
+        for node in list(xs) + list(children):
+            x = x_of(node)
+            bottom = eqs[node[1]]["energy"] if node[0] == "leaf" else height[node]
+            up = height[parent[node]] if node in parent else hi + 0.08 * span
+            ax.plot([x, x], [bottom, up], color="#1b4f72", lw=1.8, solid_capstyle="butt")
+            if node in children:
+                kids, h, ids = children[node]
+                ax.plot([min(x_of(c) for c in kids), max(x_of(c) for c in kids)], [h, h], color="#1b4f72", lw=1.8)
+                label = f"saddle{'s' if len(ids) > 1 else ''} {', '.join(map(str, ids))}"
+                ax.annotate(f"{label}: {num(h, '.5g')} J", (x, h), textcoords="offset points", xytext=(4, 4),
+                            fontsize=8, color="#c0392b")
+        for m in order:
+            e = eqs[m]["energy"]
+            ax.plot(xs[("leaf", m)], e, "o", color="#1b4f72", ms=7, zorder=3)
+            ax.annotate(f"#{m}\n{num(e, '.5g')} J", (xs[("leaf", m)], e), textcoords="offset points", xytext=(0, -26),
+                        ha="center", fontsize=8)
+        ax.set_xticks([])
+        ax.set_xlim(-0.7, len(order) - 0.3)
+        ax.set_ylim(lo - 0.2 * span, hi + 0.12 * span)
+        ax.set_ylabel("energy V (J)")
+        ax.grid(True, axis="y", lw=0.3, alpha=0.5)
+        ax.set_title(f"Disconnectivity graph of {result['mechanism']}: stable states joined at their saddles' energies")
+        _save(plt, fig, path, 110)
+
+    return write
