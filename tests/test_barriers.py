@@ -85,3 +85,22 @@ def test_cli_barriers_in_json_table_and_report(tmp_path):
     assert "barriers" not in json.loads(run_cli("equilibria", str(RPR), "-f", "json").stdout)
     bad = run_cli("equilibria", str(RPR), "--barriers", "--method", "sqp")
     assert bad.exit_code == 2 and "--barriers needs --method newton" in bad.stderr
+
+
+@pytest.mark.slow
+def test_synthesis_reports_each_targets_barrier_and_warns_when_it_is_fragile():
+    """The two-target design of the synthesis guide: target 0 sits 1.1e-4 J below a saddle and 0.025 % from a
+    fold; the result says both, and the barrier is the design's own saddle minus the target's energy."""
+    from mechsyn.synthesis.stable_states import synthesize
+
+    r = synthesize(load_spec(RPR), targets=[[1.5, 1.0, 0.0], [2.5, 1.0, 0.0]], vary="all", only=True)
+    eqs = {e.id: e for e in r.equilibria.equilibria}
+    lowest = {c.from_: c for c in r.equilibria.landscape["lowest"]}
+    for a in r.achieved:
+        c = lowest[a["equilibrium"]]
+        assert a["barrier"] == eqs[c.saddle].energy - eqs[a["equilibrium"]].energy and a["barrier_to"] == c.to
+    fragile = r.achieved[0]
+    assert 5e-5 < fragile["barrier"] < 2e-4
+    assert any("target 0: its energy barrier" in n for n in r.notes)
+    assert any("target 0: it stops being stable" in n for n in r.notes)
+    assert not any(n.startswith("target 1:") for n in r.notes)

@@ -121,7 +121,7 @@ def _table(result: dict):
     from mechsyn.report.numbers import ang, angle_unit
 
     for col in ("target", "x (m)", "y (m)", f"phi ({angle_unit()})", "equilibrium", "distance (m)", "min eigenvalue (N/m)",
-                "nearest fold"):
+                "barrier (J)", "nearest fold"):
         t.add_column(col, justify="right")
     rob = {r["target"]: r for r in result["robustness"]}
     for a in result["achieved"]:
@@ -131,7 +131,8 @@ def _table(result: dict):
         x, y, phi = a["target_pose"]
         t.add_row(str(a["target"]), num(x, ".6f"), num(y, ".6f"), ang(phi, ".6f"),
                   "none" if a["equilibrium"] is None else str(a["equilibrium"]), num(a["distance"], ".1e"),
-                  num(a["min_eigenvalue"], ".4g"), fold)
+                  num(a["min_eigenvalue"], ".4g"),
+                  "none" if a.get("barrier") is None else f"{num(a['barrier'], '.3g')} -> {a['barrier_to']}", fold)
     eqs = result["equilibria"]["equilibria"]
     lines = [f"the design has {len(eqs)} equilibria, {sum(e['stable'] for e in eqs)} stable; margin asked "
              f"{num(result['margin'], '.4g')} N/m; {result['iterations']} optimiser iterations"]

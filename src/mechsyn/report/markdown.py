@@ -233,13 +233,19 @@ def synthesis_report(result: dict[str, Any], figures: list[tuple[str, str]]) -> 
     if result["miss"]:
         lines += [f"**Not met**: {result['miss']}. The design below is the closest found.", ""]
     lines += [f"- {n}" for n in result.get("notes", [])] + ([""] if result.get("notes") else [])
-    lines += ["| target | x (m) | y (m) | phi (rad) | equilibrium | distance to it (m) | least eigenvalue (N/m) |",
-              "|---|---|---|---|---|---|---|"]
+    near = {r["target"]: r.get("nearest") for r in result["robustness"]}
+    lines += ["What keeps each target: its energy barrier (the lowest saddle above it, J, and the state a switch over "
+              "it leads to) and its nearest fold (the smallest relative change of one spring parameter that ends it).",
+              "", "| target | barrier (J) | leads to | nearest fold | x (m) | y (m) | phi (rad) | equilibrium | distance "
+              "to it (m) | least eigenvalue (N/m) |", "|---|---|---|---|---|---|---|---|---|---|"]
     for a in result["achieved"]:
         x, y, p = a["target_pose"]
         eq = "none" if a.get("equilibrium") is None else a["equilibrium"]
-        lines.append(f"| {a['target']} | {num(x, '.6g')} | {num(y, '.6g')} | {num(p, '.6g')} | {eq} | "
-                     f"{num(a['distance'], '.2e')} | {num(a['min_eigenvalue'], '.4g')} |")
+        n = near.get(a["target"])
+        fold = f"{n['parameter']} {num(100 * n['relative_change'], '+.3g')} %" if n else "none within range"
+        barrier = "none" if a.get("barrier") is None else num(a["barrier"], ".4g")
+        lines.append(f"| {a['target']} | {barrier} | {a.get('barrier_to', '-')} | {fold} | {num(x, '.6g')} | {num(y, '.6g')} | "
+                     f"{num(p, '.6g')} | {eq} | {num(a['distance'], '.2e')} | {num(a['min_eigenvalue'], '.4g')} |")
     eqs = result["equilibria"]["equilibria"]
     lines += ["", f"## The whole equilibrium set of the design ({len(eqs)}, {sum(e['stable'] for e in eqs)} stable)", "",
               "| id | x (m) | y (m) | phi (rad) | energy (J) | stable |", "|---|---|---|---|---|---|"]

@@ -577,8 +577,9 @@ def synthesize(spec, targets=None, vary: str | None = None, margin: float | None
     if progress is not None:
         progress(0.95, "verifying the design (complete set, robustness)")
     final = load_spec(dump_spec(spec_with(spec, out.model)))  # exactly what synthesized.yaml will hold
-    result = equilibria(final)
+    result = equilibria(final, barriers=True)
     fm = SpringRPRModel.from_spec(final)
+    lowest = {c.from_: c for c in (result.landscape or {}).get("lowest", [])}
     achieved = []
     for j, q in enumerate(req.targets):
         stable = [e for e in result.equilibria if e.stable]
@@ -589,19 +590,44 @@ def synthesize(spec, targets=None, vary: str | None = None, margin: float | None
             pose, dist, ident = None, math.inf, None
         # the target's id (its place among the requested targets, from 0) and the design's nearest stable
         # equilibrium by its id in `equilibria`
+        low = lowest.get(ident) if ident is not None else None
         achieved.append({"target": j, "target_pose": q.tolist(), "equilibrium": ident, "pose": pose, "distance": dist,
-                         "min_eigenvalue": float(margins(fm, q[None], ell)[0])})
+                         "min_eigenvalue": float(margins(fm, q[None], ell)[0]),
+                         "barrier": low.barrier if low is not None else None,
+                         "barrier_to": low.to if low is not None else None})
     status = out.status
     miss = out.miss
     if any(a["distance"] > 1e-9 * max(1.0, ell) for a in achieved) and status == "ok":
         status, miss = "not met", "a target is not among the synthesised design's stable equilibria to round-off"
     rob = ([{"target": a["target"], **robustness(fm, np.array(a["pose"]), ell)} for a in achieved
             if a["pose"] is not None] if with_robustness else [])
+    notes = platform_notes(spec, final) + fragility_notes(achieved, rob, fm, ell)
     return SynthesisResult(
         mechanism=spec.name, targets=req.targets.tolist(), vary=req.vary, margin=req.margin,
         bounds={"stiffness": list(req.stiffness), "free_length": list(req.free_length), "anchor_box": req.anchor_box},
         only=req.only, status=status, miss=miss, iterations=out.iterations, result_spec=dump_spec(final),
-        achieved=achieved, equilibria=result, robustness=rob, notes=platform_notes(spec, final))
+        achieved=achieved, equilibria=result, robustness=rob, notes=notes)
+
+
+SMALL_BARRIER = 1e-3  # a target's barrier below this x k_max ell^2 (J) is warned about
+SMALL_FOLD = 0.01  # a target's nearest fold closer than this relative change of one parameter is warned about
+
+
+def fragility_notes(achieved: list[dict], robustness: list[dict], model: SpringRPRModel, ell: float) -> list[str]:
+    """Warnings for targets that a small disturbance or a small manufacturing error snaps away: a barrier below
+    SMALL_BARRIER k_max ell^2, or a fold within SMALL_FOLD of one spring parameter."""
+    scale = SMALL_BARRIER * float(np.max(model.stiffness)) * ell**2
+    out = []
+    for a in achieved:
+        if a.get("barrier") is not None and a["barrier"] < scale:
+            out.append(f"target {a['target']}: its energy barrier is {a['barrier']:.3g} J, below {SMALL_BARRIER:g} "
+                       f"k_max l^2 = {scale:.3g} J: a small disturbance switches it to equilibrium {a['barrier_to']}")
+    for r in robustness:
+        near = r.get("nearest")
+        if near is not None and abs(near["relative_change"]) < SMALL_FOLD:
+            out.append(f"target {r['target']}: it stops being stable at a {100 * near['relative_change']:+.3g} % change "
+                       f"of {near['parameter']} (below {100 * SMALL_FOLD:g} %): within a manufacturing tolerance")
+    return out
 
 
 def _nearest(Q: np.ndarray, pose: dict, ell: float) -> tuple[int, float]:
