@@ -11,7 +11,6 @@ Run: python benchmarks/branches.py [--baseline DIR]
 from __future__ import annotations
 
 import argparse
-import os
 import subprocess
 import sys
 import time
@@ -29,15 +28,12 @@ def main() -> None:
     args = ap.parse_args()
     measure()
     if args.baseline is not None:
+        from checkout import checkout_command
+
         base = args.baseline.resolve()
-        pkg = base / "src" if (base / "src" / "mechsyn").is_dir() else base
-        env = {**os.environ, "PYTHONPATH": str(pkg)}
-        # an editable install's import hook would find this checkout's package first: drop it in the child
-        boot = ("import runpy, sys; sys.meta_path[:] = [f for f in sys.meta_path "
-                "if not type(f).__module__.startswith('_editable')]; "
-                f"sys.argv = [{str(Path(__file__).resolve())!r}]; runpy.run_path(sys.argv[0], run_name='__main__')")
-        out = subprocess.run([sys.executable, "-c", boot], env=env, capture_output=True, text=True, cwd=base,
-                             check=False)
+        cmd, env = checkout_command(base, f"import runpy; sys.argv = [{str(Path(__file__).resolve())!r}]; "
+                                    "runpy.run_path(sys.argv[0], run_name='__main__')")
+        out = subprocess.run(cmd, env=env, capture_output=True, text=True, cwd=base, check=False)
         for line in out.stdout.splitlines():
             print(f"baseline {base.name}: {line}")
         if out.returncode:

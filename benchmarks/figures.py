@@ -35,12 +35,11 @@ def run(tree: Path, args: list[str], out: Path) -> float:
     if tree == ROOT:
         cmd = [sys.executable, "-m", "mechsyn", *argv]
         env = dict(os.environ)
-    else:  # an editable install's import hook would find this checkout's package first: drop it in the child
-        pkg = tree / "src" if (tree / "src" / "mechsyn").is_dir() else tree
-        env = {**os.environ, "PYTHONPATH": str(pkg)}
-        cmd = [sys.executable, "-c", "import runpy, sys; sys.meta_path[:] = [f for f in sys.meta_path if not "
-               f"type(f).__module__.startswith('_editable')]; sys.argv = ['mechsyn', *{argv!r}]; "
-               "runpy.run_module('mechsyn', run_name='__main__')"]
+    else:
+        from checkout import checkout_command
+
+        cmd, env = checkout_command(tree, f"import runpy; sys.argv = ['mechsyn', *{argv!r}]; "
+                                    "runpy.run_module('mechsyn', run_name='__main__')")
     t = time.perf_counter()
     subprocess.run(cmd, cwd=tree, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=True)
     return time.perf_counter() - t

@@ -190,7 +190,7 @@ def three_rrr(spec, design: str = "counterrotation", base: str = "fixed", base_m
     for i in range(3):
         ET.SubElement(b, "geom", type="cylinder", pos=fmt(*model.base[i], -0.01), size=fmt(0.02 * size, 0.005),
                       rgba="0.3 0.3 0.3 1")
-    joints, servos = [], []
+    servos = []
     distal_bodies = []
     for i in range(3):
         t1, t2 = float(th[i]), float(th[3 + i])
@@ -203,7 +203,6 @@ def three_rrr(spec, design: str = "counterrotation", base: str = "fixed", base_m
         _inertial(dist, (float(model.c2[i]), 0.0), float(model.m2[i]), float(model.I2[i]), scale)
         _bar(dist, float(model.l2[i]), 0.01 * size)
         distal_bodies.append(dist)
-        joints += [f"theta{i + 1}", f"theta{i + 4}"]
         servos.append(f"theta{i + 1}")
     # the platform on leg 1's distal link; its frame origin at B_1, rotated by phi in the world
     psi = float(q[2] - th[0] - th[3])
@@ -218,7 +217,6 @@ def three_rrr(spec, design: str = "counterrotation", base: str = "fixed", base_m
         a, c = pts[j], pts[(j + 1) % 3]
         ET.SubElement(plat, "geom", type="capsule", fromto=fmt(a[0], a[1], 0, c[0], c[1], 0), size=repr(0.008 * size),
                       rgba="0.85 0.5 0.2 1")
-    joints.append("platform_hinge")
     equality = ET.SubElement(root, "equality")
     for i in (1, 2):
         ET.SubElement(equality, "connect", name=f"close_leg{i + 1}", body1=f"leg{i + 1}_distal", body2="platform",
@@ -248,7 +246,6 @@ def three_rrr(spec, design: str = "counterrotation", base: str = "fixed", base_m
                               size=fmt(disc_radius(size, mass=cw["link 1"]), DISC * size / 2), rgba="0.35 0.35 0.35 1")
             ET.SubElement(equality, "connect", name=f"parallelogram{i + 1}", body1=f"leg{i + 1}_link1",
                           body2=f"leg{i + 1}_distal", anchor=fmt(lp, 0, 0))
-            joints += [f"leg{i + 1}_link4_hinge", f"leg{i + 1}_link1_hinge"]
             if rotors is not None:
                 for r, tag, geared in zip(rotors[i], ("a", "b"), (f"theta{i + 1}", f"leg{i + 1}_link4_hinge")):
                     br = ET.SubElement(b, "body", name=f"leg{i + 1}_rotor_{tag}", pos=fmt(*model.base[i], 0.02 * size))
@@ -259,7 +256,6 @@ def three_rrr(spec, design: str = "counterrotation", base: str = "fixed", base_m
                                   rgba="0.7 0.3 0.3 0.6")
                     ET.SubElement(equality, "joint", name=f"gear_leg{i + 1}_{tag}", joint1=f"leg{i + 1}_rotor_{tag}_hinge",
                                   joint2=geared, polycoef=fmt(0, r.gear_ratio, 0, 0, 0))
-                    joints.append(f"leg{i + 1}_rotor_{tag}_hinge")
     actuator = ET.SubElement(root, "actuator")
     inertia = _driven_inertia(model, legs, rotors)
     w = 2 * math.pi * SERVO_HZ

@@ -902,7 +902,7 @@ def motion_animation(model, t: np.ndarray, q: np.ndarray, u: np.ndarray, actuato
     pts = np.vstack([model.base] + [model.points(q[n]) for n in idx])
     lo, hi = pts.min(0), pts.max(0)
     span = float(np.max(hi - lo)) or 1.0
-    forces = np.array([spring_forces(model, q[n]) for n in idx])
+    forces = spring_forces(model, q[idx])
     scale = float(np.max(np.abs(forces))) if forces.size else 1.0
     speed = float(t[-1] - t[0]) / max(len(idx) / GIF_FPS, 1e-12)
     legs = [int(a[1]) - 1 for a in actuators]
