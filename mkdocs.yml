@@ -17,6 +17,7 @@ nav:
       - balance: commands/balance.md
       - dof: commands/dof.md
       - sweep: commands/sweep.md
+      - tolerance: commands/tolerance.md
       - MuJoCo: commands/mujoco.md
   - Spec reference: spec.md
   - Python API: python.md
@@ -25,6 +26,8 @@ nav:
       - The equilibrium search: theory/equilibria.md
       - The certificate: theory/certificate.md
       - Energy barriers: theory/barriers.md
+      - Robust synthesis: theory/robust-synthesis.md
+      - Tolerance analysis: theory/tolerance.md
       - Equations of motion: theory/dynamics.md
   - Performance: performance.md
   - Layout of the code: layout.md

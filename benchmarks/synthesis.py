@@ -1,15 +1,18 @@
-"""Benchmark: `mechsyn synthesize` on the shipped spring spec, in-process: a two-target and a three-target
-synthesis with anchors and springs varied and --only (goal <= 10 s each), and a one-target spring
-synthesis (the linear structure). Robustness (the nearest folds) is timed separately.
-Run: python benchmarks/synthesis.py
+"""Benchmark: `mechsyn synthesize` on the shipped spring spec, in-process: a one-target spring synthesis
+(the linear structure), and two- and three-target syntheses with anchors and springs varied and --only,
+each under every objective (the barrier objective's goal: <= 20 s each, robustness table included). The
+margin objective (the least change) is the baseline the robust objectives are measured against.
+Run: python benchmarks/synthesis.py [--objective NAME ...]
 """
 
 from __future__ import annotations
 
+import argparse
 import time
 from pathlib import Path
 
 from mechsyn.spec import load_spec
+from mechsyn.synthesis.objectives import Objective
 from mechsyn.synthesis.stable_states import synthesize
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -21,18 +24,21 @@ CASES = (
 
 
 def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--objective", action="append", choices=[o.value for o in Objective])
+    args = ap.parse_args()
     spec = load_spec(ROOT / "specs" / "spring-3rpr.yaml")
     for label, targets, vary, only in CASES:
-        t = time.perf_counter()
-        r = synthesize(spec, targets=targets, vary=vary, only=only, with_robustness=False)
-        t_syn = time.perf_counter() - t
-        t = time.perf_counter()
-        synthesize(spec, targets=targets, vary=vary, only=only, with_robustness=True)
-        t_all = time.perf_counter() - t
-        eqs = r.equilibria.equilibria
-        print(f"{label:28s} {t_syn:6.2f} s ({t_all:.2f} s with robustness): {r.status}, {r.iterations} iterations, "
-              f"{len(eqs)} equilibria, {sum(e.stable for e in eqs)} stable, largest target miss "
-              f"{max(a['distance'] for a in r.achieved):.1e} m")
+        for name in args.objective or [o.value for o in Objective]:
+            t = time.perf_counter()
+            r = synthesize(spec, targets=targets, vary=vary, only=only, objective=name)
+            dt = time.perf_counter() - t
+            barriers = [a["barrier"] for a in r.achieved if a["barrier"] is not None]
+            folds = [abs(x["nearest"]["relative_change"]) for x in r.robustness if x["nearest"] is not None]
+            print(f"{label:28s} {name:9s} {dt:6.2f} s: {r.status}, objective {r.objective.status}, smallest barrier "
+                  f"{min(barriers) if barriers else float('nan'):.3g} J, nearest fold "
+                  f"{min(folds) if folds else float('nan'):.3g}, largest target miss "
+                  f"{max(a['distance'] for a in r.achieved):.1e} m")
 
 
 if __name__ == "__main__":

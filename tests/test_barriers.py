@@ -89,11 +89,13 @@ def test_cli_barriers_in_json_table_and_report(tmp_path):
 
 @pytest.mark.slow
 def test_synthesis_reports_each_targets_barrier_and_warns_when_it_is_fragile():
-    """The two-target design of the synthesis guide: target 0 sits 1.1e-4 J below a saddle and 0.025 % from a
-    fold; the result says both, and the barrier is the design's own saddle minus the target's energy."""
+    """The two-target design of the synthesis guide made with the margin objective (the least change):
+    target 0 sits 1.1e-4 J below a saddle and 0.025 % from a fold; the result says both, and the barrier is
+    the design's own saddle minus the target's energy."""
     from mechsyn.synthesis.stable_states import synthesize
 
-    r = synthesize(load_spec(RPR), targets=[[1.5, 1.0, 0.0], [2.5, 1.0, 0.0]], vary="all", only=True)
+    r = synthesize(load_spec(RPR), targets=[[1.5, 1.0, 0.0], [2.5, 1.0, 0.0]], vary="all", only=True,
+                   objective="margin")
     eqs = {e.id: e for e in r.equilibria.equilibria}
     lowest = {c.from_: c for c in r.equilibria.landscape["lowest"]}
     for a in r.achieved:
@@ -104,3 +106,41 @@ def test_synthesis_reports_each_targets_barrier_and_warns_when_it_is_fragile():
     assert any("target 0: its energy barrier" in n for n in r.notes)
     assert any("target 0: it stops being stable" in n for n in r.notes)
     assert not any(n.startswith("target 1:") for n in r.notes)
+
+
+def _spring_energy(spec, x: float, y: float, phi: float) -> float:
+    """V = 1/2 sum k_i (l_i - L_i)^2 from explicit geometry (numpy alone, not the core)."""
+    m = SpringRPRModel.from_spec(spec)
+    c, s = math.cos(phi), math.sin(phi)
+    B = np.array([x, y]) + m.platform @ np.array([[c, s], [-s, c]])
+    lengths = np.linalg.norm(B - m.base, axis=1)
+    return float(0.5 * np.sum(m.stiffness * (lengths - m.free_length) ** 2))
+
+
+def test_a_mirror_double_well_barrier_by_a_one_dimensional_reduction():
+    """The equilateral spec is symmetric under the mirror x -> 4 - x with legs 1 and 3 swapped; on poses
+    (x, y, phi) that is (x, y, 0) -> (3 - x, y, 0). The saddle joining a mirror pair of stable states lies
+    on the mirror's fixed curve {(1.5, y, 0)} (or {(2.5, y, pi)}), where it is the minimum of V along y: the
+    barrier is then min_y V(1.5, y, 0) - V(state), a one-dimensional minimisation of the explicit energy."""
+    from scipy.optimize import minimize_scalar
+
+    spec = load_spec(EXACT)
+    r = equilibria(spec, barriers=True)
+    by_id = {e.id: e for e in r.equilibria}
+    mirrored = []
+    for c in r.barriers:
+        a, b = by_id[c.from_].pose, by_id[c.to].pose
+        if abs(a["x"] + b["x"] - 3.0) < 1e-9 and abs(a["y"] - b["y"]) < 1e-9 and abs(a["phi"]) < 1e-9:
+            mirrored.append(c)
+    assert mirrored
+    for c in mirrored:
+        s = by_id[c.saddle].pose
+        on_zero = abs(s["x"] - 1.5) < 1e-9 and abs(math.remainder(s["phi"], 2 * math.pi)) < 1e-9
+        on_pi = abs(s["x"] - 2.5) < 1e-9 and abs(math.remainder(s["phi"] - math.pi, 2 * math.pi)) < 1e-9
+        assert on_zero or on_pi, s
+        x0, phi0 = (1.5, 0.0) if on_zero else (2.5, math.pi)
+        best = minimize_scalar(lambda y: _spring_energy(spec, x0, y, phi0), bounds=(s["y"] - 0.5, s["y"] + 0.5),
+                               method="bounded", options={"xatol": 1e-12})
+        a = by_id[c.from_].pose
+        barrier = best.fun - _spring_energy(spec, a["x"], a["y"], a["phi"])
+        assert barrier == pytest.approx(c.barrier, rel=1e-9)

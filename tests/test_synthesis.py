@@ -9,12 +9,16 @@ import math
 
 import numpy as np
 import pytest
+import yaml
 
 from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.spec import load_spec
+from mechsyn.spec.loader import validate_data
+from mechsyn.spec.yaml_source import Located
 from mechsyn.statics.energy import energy_gradient_hessian
 from mechsyn.statics.equilibria import equilibria
 from mechsyn.statics.normalize import frame_of
+from mechsyn.sweep.designs import design_data, lookup, parse_field
 from mechsyn.synthesis.stable_states import Infeasible, linear_system, null_space, synthesize
 from tests.conftest import SPECS, edited_spec, run_cli
 from tests.test_equilibria import _brute_force
@@ -108,33 +112,29 @@ def test_only_leaves_no_other_stable_state(spec):
 
 
 def test_robustness_is_the_nearest_fold_of_the_complete_set(spec):
-    """Past the reported relative change the target state is gone from the complete equilibrium set; a bit
-    before it, it is still there and stable."""
-    r = synthesize(spec, targets=[[1.5, 1.0, 0.0]], vary="springs")
-    rob = r.robustness[0]
-    near = rob["nearest"]
+    """Followed through the complete equilibrium sets as the nearest-fold parameter approaches its reported
+    change, the target state is there and stable at every step; just past the change no stable equilibrium
+    is anywhere near where it was."""
+    r = synthesize(spec, targets=[[1.5, 1.0, 0.0]], vary="springs", objective="margin")
+    near = r.robustness[0]["nearest"]
     assert near is not None
-    i = int(near["parameter"].split("[")[1][0])
-    kind = near["parameter"].split(".")[1]
-    rel = near["relative_change"]
-    base_text = r.result_spec
-    q = r.achieved[0]["pose"]
+    data = yaml.safe_load(r.result_spec)
+    path = parse_field("mechanism." + near["parameter"])
+    ell = frame_of(SpringRPRModel.from_spec(load_spec(r.result_spec))).ell
 
-    def with_change(f):
-        data = load_spec(base_text)
-        springs = list(data.mechanism.spring_list())
-        springs[i] = springs[i].model_copy(update={kind: getattr(springs[i], kind) * (1 + f * rel)})
-        return data.model_copy(update={"mechanism": data.mechanism.model_copy(update={"springs": tuple(springs)})})
+    def stable_poses(f):
+        s = validate_data(Located(design_data(data, [path], [lookup(data, path) + f * near["change"]])), "changed")
+        return [np.array([e.pose["x"], e.pose["y"], e.pose["phi"]]) for e in equilibria(s).equilibria if e.stable]
 
-    # the complete sets just before and just after the reported change: the state is lost there, so the number of
-    # stable equilibria changes (a fold: two equilibria, one of them stable, meet and vanish)
-    before, after = equilibria(with_change(0.99)), equilibria(with_change(1.01))
-    n_before, n_after = sum(e.stable for e in before.equilibria), sum(e.stable for e in after.equilibria)
-    assert n_before != n_after, (n_before, n_after)
-    assert len(before.equilibria) - len(after.equilibria) in (2, -2)
-    # and nothing happens to the set over most of the way there
-    halfway = equilibria(with_change(0.5))
-    assert sum(e.stable for e in halfway.equilibria) == n_before and q is not None
+    def distance(a, b):
+        return math.hypot(a[0] - b[0], a[1] - b[1], ell * math.remainder(a[2] - b[2], 2 * math.pi))
+
+    q, steps = np.array(r.achieved[0]["pose"]), []
+    for f in (0.5, 0.9, 0.99, 0.999, 0.9999):
+        d, q = min(((distance(p, q), p) for p in stable_poses(f)), key=lambda t: t[0])
+        steps.append(d)
+    after = min(distance(p, q) for p in stable_poses(1.0001))
+    assert after > 3 * max(steps[1:]), (steps, after)
 
 
 @pytest.mark.slow

@@ -20,6 +20,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -130,8 +131,12 @@ def regenerate() -> None:
             if not render_mjcf(folder / run.file, folder / "model.png"):
                 print("  (MuJoCo cannot render offscreen here: the XML alone)", file=sys.stderr)
         else:
-            _mechsyn([*run.args, "--out", f"outputs/{run.folder}"], stdout=subprocess.DEVNULL,
-                     check=run.args[0] != "synthesize")  # synthesize exits 1 for a request not met: still drawn
+            started = time.time()
+            done = _mechsyn([*run.args, "--out", f"outputs/{run.folder}"], stdout=subprocess.DEVNULL,
+                            check=run.args[0] != "synthesize")  # synthesize exits 1 for a request not met: still drawn
+            report = folder / "report.md"
+            if done.returncode not in (0, 1) or not report.exists() or report.stat().st_mtime < started:
+                raise SystemExit(f"gallery: `{command(run)}` failed (exit {done.returncode}) and wrote no report")
     (OUTPUTS / "README.md").write_text(index(), encoding="utf-8")
 
 

@@ -8,7 +8,7 @@ import typer
 from typer.core import TyperArgument
 
 from mechsyn.cli import (balance, branches, common, dof, dynamics, equilibria, export, init, schema, sweep, switch, synthesize,
-                         validate)
+                         tolerance, validate)
 
 
 # Typer 0.29 writes an argument as "{SPEC}..." with its Python type ("<list[str]>") in the help;
@@ -90,6 +90,7 @@ app.command("export")(common.with_format(export.export))
 app.command("check-mujoco")(common.with_format(export.check_mujoco))
 app.command("sweep")(common.with_format(sweep.sweep))
 app.command("sweep-report")(common.with_format(sweep.sweep_report))
+app.command("tolerance")(common.with_format(tolerance.tolerance))
 
 
 def main() -> None:

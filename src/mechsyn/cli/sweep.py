@@ -14,6 +14,12 @@ from mechsyn.cli.common import FORMAT_OPTION, SPEC_ARGUMENT, Format, emit, fail,
 from mechsyn.limits import MAX_SWEEP_BATCH, MAX_SWEEP_DESIGNS
 
 
+WORKERS_OPTION = typer.Option(os.cpu_count() or 1, "--workers", min=1, max=1024,
+                              help="Worker processes of the local Dask cluster (ignored with --scheduler).")
+SCHEDULER_OPTION = typer.Option(None, "--scheduler", metavar="tcp://HOST:PORT", show_default=False,
+                                help="Run on an existing Dask cluster (its workers need mechsyn installed).")
+
+
 class Analysis(str, enum.Enum):
     equilibria = "equilibria"
     counterrotation = "counterrotation"
@@ -38,10 +44,8 @@ def sweep(
     out: Path = typer.Option(..., "--out", "-o", file_okay=False, show_default=False,
                              help="Sweep folder: sweep.json, parts/ (one Parquet file per finished batch), "
                              "results.parquet, report.md and maps. Must be new or empty, or this sweep's with --resume."),
-    workers: int = typer.Option(os.cpu_count() or 1, "--workers", min=1, max=1024,
-                                help="Worker processes of the local Dask cluster (ignored with --scheduler)."),
-    scheduler: Optional[str] = typer.Option(None, "--scheduler", metavar="tcp://HOST:PORT", show_default=False,
-                                            help="Run on an existing Dask cluster (its workers need mechsyn installed)."),
+    workers: int = WORKERS_OPTION,
+    scheduler: Optional[str] = SCHEDULER_OPTION,
     resume: bool = typer.Option(False, "--resume", help="Continue the sweep in --out: batches on disk are kept."),
     batch_size: Optional[int] = typer.Option(None, "--batch-size", min=1, max=MAX_SWEEP_BATCH, show_default=False,
                                              help="Designs per Dask task (default: about a second of work for the "

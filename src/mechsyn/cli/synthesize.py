@@ -8,6 +8,7 @@ from typing import Optional
 
 import typer
 
+from mechsyn.synthesis.objectives import Objective
 from mechsyn.cli.common import (FORCE_OPTION, OUT_OPTION, SPEC_ARGUMENT, check_out, emit, fail, guard, load, progress_bar, say,
                                 warn_all, write_out)
 
@@ -58,6 +59,18 @@ def synthesize(
     only: Optional[bool] = typer.Option(None, "--only/--not-only", show_default=False,
                                         help="No stable equilibrium besides the targets (checked with the complete "
                                         "equilibrium set)."),
+    objective: Optional[Objective] = typer.Option(None, show_default=False, help="What to maximise once the targets "
+                                                  "are stable: margin (nothing more: the least change), barrier (the "
+                                                  "targets' smallest energy barrier, J) or tolerance (their smallest "
+                                                  "relative distance to a fold). Default: synthesis.objective, else "
+                                                  "barrier."),
+    min_barrier: Optional[float] = typer.Option(None, min=1e-300, max=1e12, show_default=False, metavar="E",
+                                                help="Every target's energy barrier at least E (J); exit 1 when the "
+                                                "design misses it."),
+    min_tolerance: Optional[float] = typer.Option(None, min=1e-300, max=10, show_default=False, metavar="T",
+                                                  help="Every target's nearest fold at least T away (a relative change: "
+                                                  "of the value for a stiffness or free length, of the frame length "
+                                                  "for an anchor coordinate); exit 1 when the design misses it."),
     fmt: OutFormat = typer.Option(OutFormat.table, "--format", "-f", help="table, json, or yaml (the synthesised spec "
                                   "alone on stdout)."),
     out: Optional[Path] = OUT_OPTION,
@@ -73,7 +86,9 @@ def synthesize(
     from mechsyn.synthesis.stable_states import synthesize as run
 
     with progress_bar("synthesis") as advance:
-        result = guard(lambda: run(s, targets, vary.value if vary else None, margin, only, progress=advance), spec)
+        result = guard(lambda: run(s, targets, vary.value if vary else None, margin, only, progress=advance,
+                                   objective=objective.value if objective else None, min_barrier=min_barrier,
+                                   min_tolerance=min_tolerance), spec)
 
     def files():
         from mechsyn.model.spring_rpr import SpringRPRModel
@@ -115,9 +130,12 @@ def _table(result: dict):
     from rich.text import Text
 
     from mechsyn.report.numbers import num
+    from mechsyn.report.synthesis import fold_text, objective_line
     from mechsyn.report.tables import user
 
-    t = Table(title=f"{user(result['mechanism'])}: synthesis ({result['vary']} varied): {result['status']}")
+    obj = result["objective"]
+    t = Table(title=f"{user(result['mechanism'])}: synthesis ({result['vary']} varied, objective {obj['name']}): "
+              f"{result['status']}")
     from mechsyn.report.numbers import ang, angle_unit
 
     for col in ("target", "x (m)", "y (m)", f"phi ({angle_unit()})", "equilibrium", "distance (m)", "min eigenvalue (N/m)",
@@ -127,7 +145,7 @@ def _table(result: dict):
     for a in result["achieved"]:
         r = rob.get(a["target"])
         near = r["nearest"] if r else None
-        fold = (f"{near['parameter']} {num(100 * near['relative_change'], '+.3g')} %" if near else "none within range")
+        fold = fold_text(near)
         x, y, phi = a["target_pose"]
         t.add_row(str(a["target"]), num(x, ".6f"), num(y, ".6f"), ang(phi, ".6f"),
                   "none" if a["equilibrium"] is None else str(a["equilibrium"]), num(a["distance"], ".1e"),
@@ -136,6 +154,7 @@ def _table(result: dict):
     eqs = result["equilibria"]["equilibria"]
     lines = [f"the design has {len(eqs)} equilibria, {sum(e['stable'] for e in eqs)} stable; margin asked "
              f"{num(result['margin'], '.4g')} N/m; {result['iterations']} optimiser iterations"]
+    lines.append(objective_line(obj))
     if result["miss"]:
         lines.append(f"miss: {result['miss']}")
     return Group(t, Text("\n".join(lines)))

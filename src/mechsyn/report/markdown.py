@@ -226,23 +226,26 @@ def optimization_lines(result: dict[str, Any]) -> list[str]:
 
 def synthesis_report(result: dict[str, Any], figures: list[tuple[str, str]]) -> str:
     """report.md of `mechsyn synthesize`: targets, the design, the whole equilibrium set, robustness."""
+    from mechsyn.report.synthesis import fold_text, objective_line
+
     lines = [f"# Synthesis of {result['mechanism']}: {result['status']}", "",
              f"Varied: {result['vary']}; margin {num(result['margin'], '.4g')} N/m (least eigenvalue of the Hessian, "
              f"rotations scaled by the frame length); only the targets stable: {'yes' if result['only'] else 'no'}; "
-             f"{result['iterations']} optimiser iterations.", ""]
+             f"{result['iterations']} optimiser iterations.", "", objective_line(result["objective"]) + ".", ""]
     if result["miss"]:
         lines += [f"**Not met**: {result['miss']}. The design below is the closest found.", ""]
     lines += [f"- {n}" for n in result.get("notes", [])] + ([""] if result.get("notes") else [])
     near = {r["target"]: r.get("nearest") for r in result["robustness"]}
     lines += ["What keeps each target: its energy barrier (the lowest saddle above it, J, and the state a switch over "
-              "it leads to) and its nearest fold (the smallest relative change of one spring parameter that ends it).",
+              "it leads to) and its nearest fold (the smallest change of one stiffness, free length or anchor coordinate "
+              "that ends it).",
               "", "| target | barrier (J) | leads to | nearest fold | x (m) | y (m) | phi (rad) | equilibrium | distance "
               "to it (m) | least eigenvalue (N/m) |", "|---|---|---|---|---|---|---|---|---|---|"]
     for a in result["achieved"]:
         x, y, p = a["target_pose"]
         eq = "none" if a.get("equilibrium") is None else a["equilibrium"]
         n = near.get(a["target"])
-        fold = f"{n['parameter']} {num(100 * n['relative_change'], '+.3g')} %" if n else "none within range"
+        fold = fold_text(n)
         barrier = "none" if a.get("barrier") is None else num(a["barrier"], ".4g")
         lines.append(f"| {a['target']} | {barrier} | {a.get('barrier_to', '-')} | {fold} | {num(x, '.6g')} | {num(y, '.6g')} | "
                      f"{num(p, '.6g')} | {eq} | {num(a['distance'], '.2e')} | {num(a['min_eigenvalue'], '.4g')} |")
@@ -253,14 +256,17 @@ def synthesis_report(result: dict[str, Any], figures: list[tuple[str, str]]) -> 
         p = e["pose"]
         lines.append(f"| {e['id']} | {num(p['x'], '.6f')} | {num(p['y'], '.6f')} | {num(p['phi'], '.6f')} | "
                      f"{num(e['energy'], '.6g')} | {'yes' if e['stable'] else 'no'} |")
-    lines += ["", "## Robustness", "", "The relative change of one spring parameter (the others held) at which each "
-              "target state stops being stable (its nearest fold), searched down to 0.1 x (free lengths 0.01 x) and up "
-              "to 10 x.", "", "| target | parameter | value | decrease | increase |", "|---|---|---|---|---|"]
+    lines += ["", "## Robustness", "", "The change of one parameter (the others held) at which each target state "
+              "stops being stable (its nearest fold), relative to the parameter's value for a stiffness (searched "
+              "from 0.1 x to 10 x) or free length (0.01 x to 10 x), and to the frame length for an anchor coordinate "
+              "(within one frame length).", "",
+              "| target | parameter | value | relative to | decrease | increase |", "|---|---|---|---|---|---|"]
     for r in result["robustness"]:
         for row in r["parameters"]:
             dec = num(100 * row["decrease"], "+.4g") + " %" if row.get("decrease") is not None else "none"
             inc = num(100 * row["increase"], "+.4g") + " %" if row.get("increase") is not None else "none"
-            lines.append(f"| {r['target']} | {row['parameter']} | {num(row['value'], '.6g')} | {dec} | {inc} |")
+            lines.append(f"| {r['target']} | {row['parameter']} | {num(row['value'], '.6g')} | "
+                         f"{num(row['relative_to'], '.6g')} | {dec} | {inc} |")
     lines += ["", "The design as a spec: [synthesized.yaml](synthesized.yaml) (`mechsyn equilibria synthesized.yaml` "
               "confirms it).", ""]
     lines += figure_lines(figures)

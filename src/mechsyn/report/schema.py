@@ -24,6 +24,7 @@ RESULT_TYPES: dict[str, tuple[str, ...]] = {
     "synthesize": ("mechsyn.synthesis.stable_states:SynthesisResult",),
     "balance": ("mechsyn.balance.counterrotation:CounterRotationResult", "mechsyn.balance.trajectory:TrajectoryResult"),
     "dof": ("mechsyn.mobility:MobilityResult",),
+    "tolerance": ("mechsyn.sweep.tolerance:ToleranceResult",),
 }
 LISTS = {"dof"}  # commands whose JSON is a list of results, one per spec (an unreadable spec: {"spec", "error"})
 DIALECT = "https://json-schema.org/draft/2020-12/schema"

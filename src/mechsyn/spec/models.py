@@ -12,6 +12,8 @@ from typing import Annotated, Literal, Union
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from mechsyn.synthesis.objectives import DEFAULT as DEFAULT_OBJECTIVE
+from mechsyn.synthesis.objectives import Objective
 from mechsyn.limits import (DEFAULT_STARTS, DURATION_RANGE, LENGTH_RANGE, MASS_RANGE, MAX_ANGLE, MAX_COORDINATE,
                             MAX_DAMPING, MAX_INERTIA, MAX_LINKAGE, MAX_RATIO, MAX_SWEEP_DESIGNS, STARTS_RANGE,
                             STIFFNESS_RANGE)
@@ -255,6 +257,15 @@ class Synthesis(Model):
         None, description="least eigenvalue of the scaled Hessian at every target (N/m); default 0.01 x the largest "
         "stiffness")
     only: bool = Field(False, description="no stable equilibrium besides the targets")
+    objective: Objective = Field(
+        DEFAULT_OBJECTIVE, description="what to maximise once the targets are stable: margin (nothing more), "
+        "barrier (the smallest energy barrier of the targets) or tolerance (their smallest relative distance to a "
+        "fold)")
+    min_barrier: Annotated[float, Field(strict=True, gt=0, le=1e12)] | None = Field(
+        None, description="every target's energy barrier at least this (J)")
+    min_tolerance: Annotated[float, Field(strict=True, gt=0, le=10)] | None = Field(
+        None, description="every target's nearest fold at least this relative change away (stiffness and free "
+        "length relative to their value, anchor coordinates to the frame length)")
     bounds: SynthesisBounds = Field(default_factory=SynthesisBounds)
 
 

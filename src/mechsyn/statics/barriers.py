@@ -21,6 +21,9 @@ REST = 1e-10  # the descent ends where the normalised gradient is this small
 MATCH = 1e-4  # an end this close (normalised) to a stable equilibrium of the set is that equilibrium
 MAX_TIME = 1e6  # normalised descent time, at most
 PATH_POINTS = 201  # points of a reported path, evenly spaced along it
+# the quick descent (connectivity alone, for an optimiser): looser tolerances, stopped at this normalised
+# gradient, its end then taken to the minimum by Newton
+QUICK_REST = 1e-6
 
 
 @dataclass(frozen=True)
@@ -38,7 +41,8 @@ class Connection:
 @dataclass(frozen=True)
 class Landscape:
     """The graph of minima and index-1 saddles. `saddles`: {"saddle", "energy" (J), "joins" [a, b]}, and
-    "reason" when a descent did not end at a stable equilibrium of the set (then no connection is drawn);
+    "reason" when a descent did not end at a stable equilibrium of the set (then no connection is drawn;
+    "reaches" [a] names the state the other descent did end at);
     `barriers`: every (stable state, saddle) connection; `lowest`: per stable state its lowest connection
     (absent when no saddle joins it to another state); `paths`: saddle id -> poses (m, m, rad) from the
     first state joined, over the saddle, to the second."""
@@ -49,26 +53,46 @@ class Landscape:
     paths: dict[str, list[list[float]]]
 
 
-def _descend(mn: SpringRPRModel, q0: np.ndarray) -> tuple[np.ndarray, bool]:
+def _descend(mn: SpringRPRModel, q0: np.ndarray, quick: bool = False) -> tuple[np.ndarray, bool]:
     """Normalised poses along the gradient flow q' = -grad V from q0, until the gradient is below REST or
-    the flow stops (a spring through zero length, where V is not smooth); whether it came to rest."""
+    the flow stops (a spring through zero length, where V is not smooth); whether it came to rest.
+
+    `quick`: looser tolerances, stopped at QUICK_REST where the Hessian is positive definite (inside a
+    minimum's convex basin, else on down to REST), then Newton to the minimum (the path's last point)."""
     from scipy.integrate import solve_ivp
 
-    from mechsyn.statics.energy import gradient
+    from mechsyn.statics.energy import derivatives, equilibrium_near, gradient
 
     def flow(t, q):
         return -gradient(mn, q[None])[0]
 
-    def rest(t, q):
-        return float(np.max(np.abs(gradient(mn, q[None])[0]))) - REST
+    rtol, atol = (1e-7, 1e-10) if quick else (1e-10, 1e-13)
+    pieces: list[np.ndarray] = []
+    q, ok = np.asarray(q0, float), False
+    # each level below the start's own gradient (a shallow saddle's is small), so the flow must cross it
+    g0 = float(np.max(np.abs(gradient(mn, q[None])[0])))
+    for stop in ((QUICK_REST, REST) if quick else (REST,)):
+        stop = min(stop, 1e-3 * g0)
 
-    rest.terminal = True  # type: ignore[attr-defined]  # solve_ivp reads the event's flag
-    with np.errstate(all="ignore"):
-        sol = solve_ivp(flow, (0.0, MAX_TIME), q0, method="LSODA", rtol=1e-10, atol=1e-13, events=rest,
-                        dense_output=False)
-    path = sol.y.T
-    ok = sol.status == 1 and bool(np.all(np.isfinite(path)))
-    return path, ok
+        def rest(t, q, stop=stop):
+            return float(np.max(np.abs(gradient(mn, q[None])[0]))) - stop
+
+        rest.terminal = True  # type: ignore[attr-defined]  # solve_ivp reads the event's flag
+        with np.errstate(all="ignore"):
+            sol = solve_ivp(flow, (0.0, MAX_TIME), q, method="LSODA", rtol=rtol, atol=atol, events=rest,
+                            dense_output=False)
+        pieces.append(sol.y.T if not pieces else sol.y.T[1:])
+        q = sol.y.T[-1]
+        ok = sol.status == 1 and bool(np.all(np.isfinite(sol.y)))
+        if not ok:
+            break
+        if quick and np.linalg.eigvalsh(derivatives(mn, q[None])[2][0])[0] > 0:
+            end = equilibrium_near(mn, q, maxit=30, step_abs=(1e-15, 1e-15, 1e-15), g_tol=1e-12)
+            ok = end is not None
+            if end is not None:
+                pieces.append(end[None])
+            break
+    return np.vstack(pieces), ok
 
 
 def _length(fr: Frame, qn: np.ndarray) -> float:
@@ -86,9 +110,10 @@ def _resample(qn: np.ndarray, n: int = PATH_POINTS) -> np.ndarray:
     return np.column_stack([np.interp(at, s, qn[:, c]) for c in range(3)])
 
 
-def landscape(model: SpringRPRModel, equilibria: list) -> Landscape:
+def landscape(model: SpringRPRModel, equilibria: list, quick: bool = False) -> Landscape:
     """The barriers of the complete set `equilibria` (records with id, pose, energy, stable, index,
-    degenerate) of `model` (SI)."""
+    degenerate) of `model` (SI). `quick`: the connections and barriers alone, from quicker descents (an
+    optimiser's); no paths, path lengths approximate."""
     from mechsyn.statics.energy import hessian
 
     mn, fr = normalized(model)
@@ -106,7 +131,7 @@ def landscape(model: SpringRPRModel, equilibria: list) -> Landscape:
         halves: list[np.ndarray] = []
         reason = None
         for sign in (1.0, -1.0):
-            path, ok = _descend(mn, qn[k] + sign * START * v)
+            path, ok = _descend(mn, qn[k] + sign * START * v, quick)
             end = path[-1]
             d = [math.hypot(*(end[:2] - qn[j][:2])) + abs(float(wrap(end[2] - qn[j][2]))) for j in stable]
             j = int(np.argmin(d)) if d else -1
@@ -125,14 +150,17 @@ def landscape(model: SpringRPRModel, equilibria: list) -> Landscape:
             whole = np.vstack([halves[0][::-1], halves[1][1:]])  # from a, over the saddle, to b
             whole[:, 2] = np.unwrap(whole[:, 2])
             length = _length(fr, whole)
-            out = from_normal(fr, _resample(whole))
-            paths[str(e.id)] = out.tolist()
+            if not quick:
+                paths[str(e.id)] = from_normal(fr, _resample(whole)).tolist()
             if a != b:
                 for m, n in ((a, b), (b, a)):
                     connections.append(Connection(equilibria[m].id, equilibria[n].id, e.id,
                                                   e.energy - equilibria[m].energy, length))
         else:
             doc["reason"] = reason
+            reached = sorted({equilibria[a].id for a in ends if a is not None})
+            if reached:  # the other side's state is unknown: still a way out of this one's basin
+                doc["reaches"] = reached
         saddles.append(doc)
     lowest = []
     for m in stable:

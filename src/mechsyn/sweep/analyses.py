@@ -10,7 +10,9 @@ Key figures (SI units):
 - counterrotation: d1, d2 (largest over the legs, m), added_mass (kg), added_inertia (kg m^2, rotors reflected through their gears and
   added links about their joints), shaking_ratio, torque_ratio;
 - trajectory: phi_end (rad), invariant_drift, ratio (planned / normal shaking moment);
-- dof: gruebler, numeric, agree.
+- dof: gruebler, numeric, agree;
+- tolerance (`mechsyn.sweep.tolerance`): stable (the number of stable equilibria), and per stable state j
+  of the nominal design state{j}_exists, its pose state{j}_x, _y (m), _phi (rad), and state{j}_barrier (J).
 """
 
 from __future__ import annotations
@@ -33,8 +35,24 @@ COLUMNS: dict[str, list[tuple[str, str]]] = {
 }
 
 
-def key_figures(analysis: str, spec) -> dict[str, Any]:
-    """The analysis's key figures for one validated spec (AnalysisError when it cannot be done)."""
+def columns(analysis: str, context: dict | None = None) -> list[tuple[str, str]]:
+    """The key-figure columns (name, type) of an analysis (tolerance: from its nominal states)."""
+    if analysis == "tolerance":
+        assert context is not None
+        return [("stable", "int64")] + [(f"state{j}_{name}", kind) for j in range(len(context["states"]))
+                                        for name, kind in (("exists", "bool"), ("x", "float64"), ("y", "float64"),
+                                                           ("phi", "float64"), ("barrier", "float64"))]
+    return COLUMNS[analysis]
+
+
+def key_figures(analysis: str, spec, context: dict | None = None, nominal=None) -> dict[str, Any]:
+    """The analysis's key figures for one validated spec (AnalysisError when it cannot be done); tolerance
+    also takes the plan's context and the nominal spec."""
+    if analysis == "tolerance":
+        from mechsyn.sweep.tolerance import sample_figures
+
+        assert context is not None and nominal is not None
+        return sample_figures(spec, nominal, context)
     if analysis == "equilibria":
         from mechsyn.statics.equilibria import equilibria
 
@@ -68,20 +86,21 @@ def _finite(row: dict[str, Any]) -> dict[str, Any]:
 
 
 def rows(base: dict, paths: list[PathT], fields: list[str], values, start: int, analysis: str,
-         source: str) -> list[dict[str, Any]]:
+         source: str, context: dict | None = None) -> list[dict[str, Any]]:
     """Rows of designs start, start + 1, ...: {"design", <fields>, "status", "error", <key figures>}."""
     from mechsyn import _core
 
     _core.set_threads(1)  # the sweep's workers are one process per core: no threads of their own
     out = []
-    empty = {name: None for name, _ in COLUMNS[analysis]}
+    empty = {name: None for name, _ in columns(analysis, context)}
+    nominal = validate_data(Located(base), f"{source} (nominal)") if analysis == "tolerance" else None
     for j, row in enumerate(values):
         index = start + j
         record: dict[str, Any] = {"design": index, **{f: float(v) for f, v in zip(fields, row)}}
         name = f"{source} design {index}"
         try:
             spec = validate_data(Located(design_data(base, paths, row)), name)
-            figures = key_figures(analysis, spec)
+            figures = key_figures(analysis, spec, context, nominal)
             record.update(status="ok", error=None, **empty)
             record.update(_finite(figures))
         except SpecError as exc:

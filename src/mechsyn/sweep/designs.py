@@ -158,6 +158,7 @@ class Plan:
     seed: int | None
     analysis: str
     batch_size: int
+    context: dict | None = None  # what the analysis needs beyond each design (plain data; in the manifest)
 
     @property
     def fields(self) -> list[str]:
@@ -175,10 +176,11 @@ class Plan:
                 "vary": [{"field": format_field(v.path), "low": v.low, "high": v.high, "count": v.count} for v in self.varies],
                 "seed": self.seed, "designs": len(self.values), "batch_size": self.batch_size,
                 "batches": len(self.batches()),
-                "values_sha256": hashlib.sha256(np.ascontiguousarray(self.values).tobytes()).hexdigest()}
+                "values_sha256": hashlib.sha256(np.ascontiguousarray(self.values).tobytes()).hexdigest(),
+                **({} if self.context is None else {"context": self.context})}
 
 
-BATCH = {"equilibria": 16, "counterrotation": 64, "trajectory": 4, "dof": 64}  # at most about a second of work per task
+BATCH = {"equilibria": 16, "counterrotation": 64, "trajectory": 4, "dof": 64, "tolerance": 16}  # at most about a second of work per task
 
 
 def plan(base: dict, source: str, varies: list[Vary], analysis: str, random: int | None = None,

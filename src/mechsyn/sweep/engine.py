@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Callable, Optional
 
 from mechsyn.sweep import store
-from mechsyn.sweep.analyses import COLUMNS, rows
+from mechsyn.sweep.analyses import columns, rows
 from mechsyn.sweep.designs import Plan, SweepError
 
 EXTRA = "pip install 'mechsyn[sweep]'"
@@ -97,7 +97,7 @@ def run(plan: Plan, folder: Path, workers: int = 2, scheduler: Optional[str] = N
 
 def _run_locked(plan: Plan, folder: Path, manifest: dict, workers: int, scheduler: Optional[str],
                 progress: Optional[Callable[[int, int], None]]) -> dict:
-    sch = store.schema(plan.fields, COLUMNS[plan.analysis], manifest)
+    sch = store.schema(plan.fields, columns(plan.analysis, plan.context), manifest)
     batches = plan.batches()
     tag = manifest["values_sha256"]
     done = {k for k, (lo, hi) in enumerate(batches)
@@ -147,7 +147,7 @@ def _compute(plan: Plan, folder: Path, todo: list[int], sch, workers: int, sched
             for k in todo:
                 lo, hi = batches[k]
                 fut = client.submit(rows, base, paths, plan.fields, plan.values[lo:hi], lo, plan.analysis,
-                                    plan.source, key=f"mechsyn-sweep-{tag[:12]}-{k:06d}", pure=False)
+                                    plan.source, plan.context, key=f"mechsyn-sweep-{tag[:12]}-{k:06d}", pure=False)
                 futures[fut] = k
             for fut in as_completed(futures):
                 k = futures[fut]

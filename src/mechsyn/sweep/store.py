@@ -221,7 +221,7 @@ def read_results(path: Path) -> tuple[dict[str, list], dict]:
 def _check_results(path: Path, table, manifest: Any) -> None:
     """SweepError unless `table` is exactly what a sweep with `manifest` writes: the manifest's shape, the
     columns (names, types, order), one row per design in design order, statuses ok or error."""
-    from mechsyn.sweep.analyses import COLUMNS
+    from mechsyn.sweep.analyses import COLUMNS, columns
     from mechsyn.sweep.designs import SweepError
 
     def bad(why: str) -> SweepError:
@@ -231,10 +231,13 @@ def _check_results(path: Path, table, manifest: Any) -> None:
     if not isinstance(manifest, dict):
         raise bad("its manifest is not a mapping")
     vary, analysis, designs = manifest.get("vary"), manifest.get("analysis"), manifest.get("designs")
-    if analysis not in COLUMNS or not isinstance(designs, int) or isinstance(designs, bool):
+    context = manifest.get("context")
+    known = analysis in COLUMNS or (analysis == "tolerance" and isinstance(context, dict)
+                                    and isinstance(context.get("states"), list))
+    if not known or not isinstance(designs, int) or isinstance(designs, bool):
         raise bad("its manifest names no known analysis or design count")
-    if manifest.get("kind") not in ("grid", "random"):
-        raise bad("its manifest's kind is neither grid nor random")
+    if manifest.get("kind") not in ("grid", "random", "tolerance"):
+        raise bad("its manifest's kind is neither grid, random nor tolerance")
     if not isinstance(vary, list) or not vary or not all(
             isinstance(v, dict) and isinstance(v.get("field"), str) and isinstance(v.get("count"), (int, type(None)))
             for v in vary):
@@ -243,7 +246,7 @@ def _check_results(path: Path, table, manifest: Any) -> None:
     if manifest["kind"] == "grid" and (any(not isinstance(v["count"], int) or v["count"] < 1 for v in vary)
                                       or math.prod(v["count"] for v in vary) != designs):
         raise bad("its grid does not match its design count")
-    want = schema(fields, COLUMNS[analysis])
+    want = schema(fields, columns(str(analysis), context))
     got = [(f.name, f.type) for f in table.schema]
     if got != [(f.name, f.type) for f in want]:
         names = ", ".join(n for n, _ in got[:8])

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -35,6 +36,10 @@ from mechsyn.model.geometry import frozen
 from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.statics.energy import energy_gradient_hessian, length_derivatives
 from mechsyn.statics.normalize import frame_of
+from mechsyn.synthesis.objectives import DEFAULT, Objective
+
+if TYPE_CHECKING:
+    from mechsyn.synthesis.robust import Goal
 
 MIN_LENGTH = 1e-3  # spring length at a target, at least, in frame lengths
 STARTS = 24  # nonlinear starts (the given design first)
@@ -48,6 +53,10 @@ SEED = 12
 
 class Infeasible(AnalysisError):
     """The request cannot be met; the message says why."""
+
+
+class InvalidDesign(Exception):
+    """A design the robustness rounds reached that is not a valid spec (the round is refused)."""
 
 
 @dataclass(frozen=True)
@@ -414,25 +423,33 @@ def synthesize_nonlinear(model: SpringRPRModel, req: Request, ell: float, accept
 
 
 def robustness(model: SpringRPRModel, q: np.ndarray, ell: float) -> dict:
-    """For one stable equilibrium: for every stiffness and free length, the relative change (each sign) at
-    which it stops being stable (`mechsyn.statics.continuation`), within a factor 10 (free lengths: down to
-    1 %); the smallest of them."""
-    from mechsyn.statics.continuation import stability_limit
+    """For one stable equilibrium: for every stiffness, free length and anchor coordinate, the change (each
+    sign) at which it stops being stable (`mechsyn.statics.continuation`), relative to the value for a
+    stiffness (searched within a factor 10) or free length (down to 1 %, up to 10 x), and to the frame length
+    ell for an anchor coordinate (within one frame length); the smallest of them."""
+    from mechsyn.statics.continuation import parameter_value, stability_limit
 
-    rows, nearest = [], None
-    for kind in ("stiffness", "free_length"):
-        for i in range(3):
-            p0 = float(getattr(model, kind)[i])
-            row = {"parameter": f"springs[{i}].{kind}", "value": p0}
-            for sign, factor in (("decrease", 0.01 if kind == "free_length" else 0.1), ("increase", 10.0)):
-                limit = stability_limit(model, q, kind, i, factor, ell)
-                rel = None if limit is None else (limit - p0) / p0
-                row[sign] = rel
-                if rel is not None and (nearest is None or abs(rel) < abs(nearest[1])):
-                    nearest = (row["parameter"], rel)
-            rows.append(row)
-    return {"pose": q.tolist(), "parameters": rows,
-            "nearest": None if nearest is None else {"parameter": nearest[0], "relative_change": nearest[1]}}
+    rows: list[dict] = []
+    nearest: dict | None = None
+    plan = [(kind, i, f"springs[{i}].{kind}") for kind in ("stiffness", "free_length") for i in range(3)]
+    plan += [(f"{part}_{'xy'[c]}", i, f"{part}.anchors[{i}][{c}]") for part in ("base", "platform") for i in range(3)
+             for c in range(2)]
+    for kind, i, name in plan:
+        p0 = parameter_value(model, kind, i)
+        if kind in ("stiffness", "free_length"):
+            scale = abs(p0)
+            ends = (p0 * (0.01 if kind == "free_length" else 0.1), 10.0 * p0)
+        else:
+            scale = ell
+            ends = (p0 - ell, p0 + ell)
+        row = {"parameter": name, "value": p0, "relative_to": scale}
+        for sign, end in zip(("decrease", "increase"), ends):
+            limit = stability_limit(model, q, kind, i, end, ell)
+            row[sign] = None if limit is None else (limit - p0) / scale
+            if limit is not None and (nearest is None or abs(limit - p0) / scale < abs(nearest["relative_change"])):
+                nearest = {"parameter": name, "relative_change": (limit - p0) / scale, "change": limit - p0}
+        rows.append(row)
+    return {"pose": q.tolist(), "parameters": rows, "nearest": nearest}
 
 
 def request_of(model: SpringRPRModel, targets, vary: str, margin: float | None, only: bool,
@@ -499,8 +516,31 @@ class SynthesisResult:
     achieved: list[dict]
     equilibria: object  # EquilibriaResult of the synthesised design
     robustness: list[dict]
+    objective: RobustSummary
     notes: list[str] = field(default_factory=list)  # changes to the platform's mass properties (platform_notes)
     angle_unit: str = "rad"  # every angle of the result (and of its JSON) is in radians
+
+
+@dataclass(frozen=True)
+class RobustSummary:
+    """What the robustness objective did. `status`: "improved", "kept" (no round gained), "skipped" (with
+    `reason`), or "not run" (the request itself was not met). Barriers (J) and fold distances (relative
+    changes, by continuation; only when the objective or a floor asks for them) are the smallest over the
+    targets, at the start and at the end; a barrier is absent when no saddle bounds a target (a single
+    stable state)."""
+
+    name: str
+    label: str
+    unit: str
+    status: str
+    rounds: int = 0
+    min_barrier: float | None = None
+    min_tolerance: float | None = None
+    start_barrier: float | None = None
+    final_barrier: float | None = None
+    start_tolerance: float | None = None
+    final_tolerance: float | None = None
+    reason: str = ""
 
 
 def spec_with(spec, model: SpringRPRModel):
@@ -544,14 +584,22 @@ def platform_notes(spec, final) -> list[str]:
     return notes
 
 
+def _finite(v: float) -> float | None:
+    return v if math.isfinite(v) else None
+
+
 def synthesize(spec, targets=None, vary: str | None = None, margin: float | None = None, only: bool | None = None,
-               with_robustness: bool = True, progress=None) -> SynthesisResult:
+               with_robustness: bool = True, progress=None, objective: str | None = None,
+               min_barrier: float | None = None, min_tolerance: float | None = None) -> SynthesisResult:
     """Synthesise springs and/or anchors of a spring-3rpr spec so the targets are stable equilibria (module
-    docstring); the command line's values override the spec's `synthesis` section."""
+    docstring), then raise the targets' robustness by `objective` (`mechsyn.synthesis.objectives.Objective`;
+    default barrier) with the floors `min_barrier` (J) and `min_tolerance` (relative change); the command
+    line's values override the spec's `synthesis` section."""
     from mechsyn.errors import require_spec
     from mechsyn.spec.loader import dump_spec, load_spec
     from mechsyn.spec.models import SpringRPR
     from mechsyn.statics.equilibria import equilibria
+    from mechsyn.synthesis.robust import Goal, refine
 
     spec = require_spec(spec)
     if not isinstance(spec.mechanism, SpringRPR):
@@ -568,15 +616,50 @@ def synthesize(spec, targets=None, vary: str | None = None, margin: float | None
                      bool(only if only is not None else (sec.only if sec else False)),
                      b.stiffness if b else None, b.free_length if b else None, b.anchor_box if b else None)
     ell = frame_of(model).ell
+    goal = Goal(Objective(objective or (sec.objective if sec else DEFAULT.value)),
+                min_barrier if min_barrier is not None else (sec.min_barrier if sec else None),
+                min_tolerance if min_tolerance is not None else (sec.min_tolerance if sec else None))
+    for name, v in (("min_barrier", goal.min_barrier), ("min_tolerance", goal.min_tolerance)):
+        if v is not None and not (math.isfinite(v) and v > 0):
+            raise Infeasible(f"synthesis.{name}: must be a positive number (got {v!r})")
 
     def extra_stable(m: SpringRPRModel) -> int:
         r = equilibria(spec_with(spec, m))
         return sum(1 for e in r.equilibria if e.stable and _nearest(req.targets, e.pose, ell)[1] > 1e-6 * ell)
 
-    out = run(model, req, extra_stable, progress)
+    share = 0.4 if goal.active else 0.95
+    out = run(model, req, extra_stable, None if progress is None else (lambda f, m="": progress(share * f, m)))
+    summary = RobustSummary(goal.objective.value, goal.objective.label, goal.objective.unit, "not run",
+                            min_barrier=goal.min_barrier, min_tolerance=goal.min_tolerance)
+    if out.status == "ok" and goal.active:
+        def evaluate(m: SpringRPRModel) -> list:
+            """The complete set of a candidate design, which must be a valid spec (e.g. no collinear anchors)."""
+            from mechsyn.errors import SpecError
+
+            try:
+                candidate = load_spec(dump_spec(spec_with(spec, m)))
+            except SpecError as exc:
+                raise InvalidDesign(str(exc)) from None
+            return equilibria(candidate).equilibria
+
+        refined = refine(model, req, out.model, goal, ell, evaluate,
+                         None if progress is None else (lambda f, m="": progress(0.4 + 0.55 * f, m)))
+        out = replace(out, model=refined.model, iterations=out.iterations + refined.iterations)
+        summary = replace(summary, status=refined.status, rounds=refined.rounds, reason=refined.reason,
+                          start_barrier=_finite(refined.start.barrier), final_barrier=_finite(refined.final.barrier),
+                          start_tolerance=_finite(refined.start.tolerance) if refined.final.folds else None,
+                          final_tolerance=_finite(refined.final.tolerance) if refined.final.folds else None)
+    elif out.status == "ok":
+        summary = replace(summary, status="skipped", reason="the margin objective asks for nothing beyond the targets")
     if progress is not None:
-        progress(0.95, "verifying the design (complete set, robustness)")
-    final = load_spec(dump_spec(spec_with(spec, out.model)))  # exactly what synthesized.yaml will hold
+        progress(0.95, "verifying the design (complete set, barriers, robustness)")
+    from mechsyn.errors import SpecError
+
+    try:
+        final = load_spec(dump_spec(spec_with(spec, out.model)))  # exactly what synthesized.yaml will hold
+    except SpecError as exc:
+        raise Infeasible(f"the design found is not a valid spec ({exc}); narrow synthesis.bounds or move the "
+                         "targets") from None
     result = equilibria(final, barriers=True)
     fm = SpringRPRModel.from_spec(final)
     lowest = {c.from_: c for c in (result.landscape or {}).get("lowest", [])}
@@ -602,11 +685,34 @@ def synthesize(spec, targets=None, vary: str | None = None, margin: float | None
     rob = ([{"target": a["target"], **robustness(fm, np.array(a["pose"]), ell)} for a in achieved
             if a["pose"] is not None] if with_robustness else [])
     notes = platform_notes(spec, final) + fragility_notes(achieved, rob, fm, ell)
+    short = floors_missed(goal, achieved, rob, len([e for e in result.equilibria if e.stable]))
+    if short and status == "ok":
+        status, miss = "not met", "; ".join(short)
     return SynthesisResult(
         mechanism=spec.name, targets=req.targets.tolist(), vary=req.vary, margin=req.margin,
         bounds={"stiffness": list(req.stiffness), "free_length": list(req.free_length), "anchor_box": req.anchor_box},
         only=req.only, status=status, miss=miss, iterations=out.iterations, result_spec=dump_spec(final),
-        achieved=achieved, equilibria=result, robustness=rob, notes=notes)
+        achieved=achieved, equilibria=result, robustness=rob, objective=summary, notes=notes)
+
+
+def floors_missed(goal: Goal, achieved: list[dict], robustness: list[dict], stable: int) -> list[str]:
+    """The floors of `goal` the design misses, measured as reported: each target's barrier from the
+    landscape (none counts as missed unless the target is the only stable state) and its nearest fold
+    from the continuation."""
+    out = []
+    if goal.min_barrier is not None:
+        for a in achieved:
+            b = a.get("barrier")
+            if (b is None and stable > 1) or (b is not None and b < goal.min_barrier):
+                have = "no saddle found above it" if b is None else f"{b:.4g} J"
+                out.append(f"target {a['target']}: barrier {have}, below --min-barrier {goal.min_barrier:g} J")
+    if goal.min_tolerance is not None:
+        for r in robustness:
+            near = r.get("nearest")
+            if near is not None and abs(near["relative_change"]) < goal.min_tolerance:
+                out.append(f"target {r['target']}: a fold at a {near['relative_change']:+.4g} relative change of "
+                           f"{near['parameter']}, nearer than --min-tolerance {goal.min_tolerance:g}")
+    return out
 
 
 SMALL_BARRIER = 1e-3  # a target's barrier below this x k_max ell^2 (J) is warned about
