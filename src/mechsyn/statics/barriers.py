@@ -66,7 +66,7 @@ def _descend(mn: SpringRPRModel, q0: np.ndarray, quick: bool = False) -> tuple[n
     def flow(t, q):
         return -gradient(mn, q[None])[0]
 
-    rtol, atol = (1e-7, 1e-10) if quick else (1e-10, 1e-13)
+    rtol, atol = (1e-5, 1e-8) if quick else (1e-10, 1e-13)
     pieces: list[np.ndarray] = []
     q, ok = np.asarray(q0, float), False
     # each level below the start's own gradient (a shallow saddle's is small), so the flow must cross it
