@@ -20,6 +20,7 @@ import numpy as np
 from mechsyn.balance.bodies import Body, Rotor
 from mechsyn.balance.design import (Infeasible, LegDesign, arm_warnings, design_leg, original_bodies,
                                     platform_replacement, verdict)
+from mechsyn.balance.gravity import VerticalPlane, vertical_plane
 from mechsyn.balance.shaking import shaking
 from mechsyn.errors import AnalysisError, require_spec
 from mechsyn.balance.cost import cost
@@ -62,6 +63,7 @@ class CounterRotationResult:
     verification: dict
     mobility: dict
     cost: dict = field(default_factory=dict)
+    gravity: VerticalPlane | None = None  # the static torques in a vertical plane (`mechsyn.balance.gravity`)
     warnings: list[str] = field(default_factory=list)
     samples: dict = field(default_factory=dict)
     angle_unit: str = "rad"  # every angle of the result (and of its JSON) is in radians
@@ -187,7 +189,8 @@ def counterrotation(spec: Spec, samples: int = 401) -> CounterRotationResult:
     motion = leg_motion(model, traj)
     summary, series = verify(model, legs, rotors, traj, motion)
     costs, tau, tau0 = cost(model, legs, rotors, torque_basis(model, traj, motion))
-    series.update(torque=tau.T, torque_original=tau0.T)
+    plane, hold, hold0 = vertical_plane(model, [leg.physical for leg in legs], traj, motion, tau, tau0)
+    series.update(torque=tau.T, torque_original=tau0.T, gravity_torque=hold.T, gravity_torque_original=hold0.T)
     mob = analyse(balanced_topology(model, legs, model.home, True), spec.name, "3rrr (balanced)", "home")
     pr = platform_replacement(model)
     judged = verdict(pr, summary["ratio"], "shaking force and moment, balanced/original")
@@ -208,6 +211,7 @@ def counterrotation(spec: Spec, samples: int = 401) -> CounterRotationResult:
         verification=summary,
         mobility={"gruebler": mob.gruebler, "numeric": mob.numeric, "agree": mob.agree},
         cost=costs,
+        gravity=plane,
         warnings=warnings,
         samples={key: np.asarray(v).tolist() for key, v in series.items()},
     )

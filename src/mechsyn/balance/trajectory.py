@@ -27,6 +27,7 @@ import numpy as np
 from mechsyn.balance.counterrotation import LAYOUT, designs, path_of
 from mechsyn.balance.design import LegDesign, arm_warnings, original_bodies, platform_replacement, verdict
 from mechsyn.balance.cost import cost
+from mechsyn.balance.gravity import VerticalPlane, vertical_plane
 from mechsyn.balance.shaking import shaking
 from mechsyn.balance.torques import torque_basis
 from mechsyn.errors import AnalysisError
@@ -52,6 +53,7 @@ class TrajectoryResult:
     phi_end: float
     verification: dict
     cost: dict = field(default_factory=dict)
+    gravity: VerticalPlane | None = None  # the static torques in a vertical plane (`mechsyn.balance.gravity`)
     warnings: list[str] = field(default_factory=list)
     samples: dict = field(default_factory=dict)
     angle_unit: str = "rad"  # every angle of the result (and of its JSON) is in radians
@@ -168,6 +170,7 @@ def plan(spec: Spec, samples: int = 401) -> TrajectoryResult:
     }
     rates = np.column_stack([motion.dth1, motion.dth2])
     costs, tau, tau0 = cost(model, legs, [[], [], []], torque_basis(model, planned, motion))
+    plane, hold, hold0 = vertical_plane(model, physical, planned, motion, tau, tau0)
     # the plan accounts for the platform's inertia; its COM offset was refused above
     judged = verdict(None, verification["ratio"], "shaking moment, planned/normal motion")
     warnings = ([] if judged["reactionless"] else [f"not reactionless: {judged['reason']}"]) + arm_warnings(model, legs)
@@ -185,13 +188,15 @@ def plan(spec: Spec, samples: int = 401) -> TrajectoryResult:
         phi_end=float(q[-1, 2]),
         verification=verification,
         cost=costs,
+        gravity=plane,
         warnings=warnings,
         samples={"t": t.tolist(), "x": q[:, 0].tolist(), "y": q[:, 1].tolist(), "phi": q[:, 2].tolist(),
                  "phi_normal": phi_n.tolist(), "theta": theta_all.T.tolist(), "theta_rate": rates.T.tolist(),
                  "shaking_moment": m.tolist(), "normal_shaking_moment": mn.tolist(),
                  "shaking_force": np.linalg.norm(F, axis=1).tolist(),
                  "normal_shaking_force": np.linalg.norm(Fn, axis=1).tolist(),
-                 "torque": tau.T.tolist(), "torque_original": tau0.T.tolist()},
+                 "torque": tau.T.tolist(), "torque_original": tau0.T.tolist(),
+                 "gravity_torque": hold.T.tolist(), "gravity_torque_original": hold0.T.tolist()},
     )
 
 

@@ -181,8 +181,26 @@ def cost_lines(result: dict[str, Any]) -> list[str]:
     for i in range(3):
         lines.append(f"| A{i + 1} | {num(a['peak'][i], '.4g')} | {num(a['peak_original'][i], '.4g')} | {num(a['rms'][i], '.4g')} | "
                      f"{num(a['rms_original'][i], '.4g')} |")
-    return lines + ["", "Torques: inverse dynamics with the three base joints actuated, no gravity, along the "
-                    "verification motion (positive counter-clockwise on the proximal link).", ""]
+    lines += ["", "Torques: inverse dynamics with the three base joints actuated, no gravity, along the "
+              "verification motion (positive counter-clockwise on the proximal link).", ""]
+    return lines + gravity_lines(result)
+
+
+def gravity_lines(result: dict[str, Any]) -> list[str]:
+    """The static torques in a vertical plane (`mechsyn.balance.gravity`)."""
+    g = result.get("gravity")
+    if not g:
+        return []
+    lines = ["## In a vertical plane", "",
+             f"Gravity ({num(g['g'][0], '.6g')}, {num(g['g'][1], '.6g')}) m/s^2 in the mechanism plane: the static "
+             "torques that hold each design up along the motion, and the inverse dynamics with them.", "",
+             "| actuator | holding, balanced (N m) | holding, original (N m) | with dynamics, balanced (N m) | "
+             "with dynamics, original (N m) |", "|---|---|---|---|---|"]
+    for i in range(3):
+        lines.append(f"| A{i + 1} | {num(g['peak_balanced'][i], '.3g')} | {num(g['peak_original'][i], '.4g')} | "
+                     f"{num(g['peak_with_dynamics_balanced'][i], '.4g')} | {num(g['peak_with_dynamics_original'][i], '.4g')} |")
+    return lines + ["", f"**{'Statically balanced' if g['statically_balanced'] else 'Not statically balanced'}**: "
+                    f"{g['note']} (peak holding torque ratio balanced/original {num(g['ratio'], '.2e')}).", ""]
 
 
 def optimization_lines(result: dict[str, Any]) -> list[str]:

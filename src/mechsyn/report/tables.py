@@ -228,6 +228,11 @@ def balance_table(result: dict[str, Any]):
         lines.append(f"max shaking moment {num(v['shaking_moment_max'], '.3e')} N m (normal motion "
                      f"{num(v['normal_shaking_moment_max'], '.3e')}); ratio {num(v['ratio'], '.3e')}; max shaking force "
                      f"{num(v['shaking_force_max'], '.3e')} N")
+    g = result.get("gravity")
+    if g:
+        lines.append(f"in a vertical plane: peak holding torque {num(max(g['peak_balanced']), '.2e')} N m (original "
+                     f"{num(max(g['peak_original']), '.4g')}): "
+                     + ("statically balanced too" if g["statically_balanced"] else "not statically balanced"))
     return Group(t, Text("\n".join(lines)))
 
 
