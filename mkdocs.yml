@@ -25,6 +25,7 @@ nav:
       - The spring potential: theory/potential.md
       - The equilibrium search: theory/equilibria.md
       - The certificate: theory/certificate.md
+      - Loads and gravity: theory/loads.md
       - Energy barriers: theory/barriers.md
       - Robust synthesis: theory/robust-synthesis.md
       - Tolerance analysis: theory/tolerance.md

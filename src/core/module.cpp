@@ -73,7 +73,8 @@ void expect(bool ok, const std::string& what) {
 }
 
 Springs springs_of(const In& model) {
-    expect(model.ndim() == 2 && model.shape(0) == 6 && model.shape(1) == 3, "model: a (6, 3) array (ax, ay, px, py, k, L)");
+    expect(model.ndim() == 2 && model.shape(0) == mechsyn::PACKED_ROWS && model.shape(1) == 3,
+           "model: a (10, 3) array (ax, ay, px, py, k, L, then the loads)");
     return Springs::from_rows(model.data());
 }
 
@@ -82,9 +83,9 @@ std::size_t poses_of(const In& q, const char* name) {
     return q.shape(0);
 }
 
-// (V (M, N), grad V (M, N, 3), hess V (M, N, 3, 3)) of M models (M, 6, 3) at their poses (M, N, 3).
+// (V (M, N), grad V (M, N, 3), hess V (M, N, 3, 3)) of M models (M, 10, 3) at their poses (M, N, 3).
 auto derivatives(const In& models, const In& q, int torque_leg, double tau) {
-    expect(models.ndim() == 3 && models.shape(1) == 6 && models.shape(2) == 3, "models: an (m, 6, 3) array");
+    expect(models.ndim() == 3 && models.shape(1) == mechsyn::PACKED_ROWS && models.shape(2) == 3, "models: an (m, 10, 3) array");
     expect(q.ndim() == 3 && q.shape(0) == models.shape(0) && q.shape(2) == 3, "q: an (m, n, 3) array");
     expect(torque_leg >= -1 && torque_leg < 3, "torque_leg: 0, 1, 2 or -1");
     const std::size_t M = q.shape(0), N = q.shape(1);
@@ -96,7 +97,7 @@ auto derivatives(const In& models, const In& q, int torque_leg, double tau) {
     {
         nb::gil_scoped_release release;
         for (std::size_t a = 0; a < M; ++a) {
-            const Springs m = Springs::from_rows(models.data() + 18 * a);
+            const Springs m = Springs::from_rows(models.data() + mechsyn::PACKED_SIZE * a);
             Elements el{&m};
             el.torque_leg = torque_leg;
             el.tau = tau;
@@ -113,10 +114,10 @@ auto derivatives(const In& models, const In& q, int torque_leg, double tau) {
     return std::make_tuple(aV, ag, aH);
 }
 
-// Per-spring length derivatives of M models (M, 6, 3) at poses (M, N, 3): (dl (M, N, 3 springs, 3),
+// Per-spring length derivatives of M models (M, 10, 3) at poses (M, N, 3): (dl (M, N, 3 springs, 3),
 // d2l (M, N, 3 springs, 3, 3)).
 auto length_derivatives(const In& models, const In& q) {
-    expect(models.ndim() == 3 && models.shape(1) == 6 && models.shape(2) == 3, "models: an (m, 6, 3) array");
+    expect(models.ndim() == 3 && models.shape(1) == mechsyn::PACKED_ROWS && models.shape(2) == 3, "models: an (m, 10, 3) array");
     expect(q.ndim() == 3 && q.shape(0) == models.shape(0) && q.shape(2) == 3, "q: an (m, n, 3) array");
     const std::size_t M = q.shape(0), N = q.shape(1);
     double *dl, *d2l;
@@ -125,7 +126,7 @@ auto length_derivatives(const In& models, const In& q) {
     const int full[9] = {0, 1, 2, 1, 3, 4, 2, 4, 5};
     nb::gil_scoped_release release;
     for (std::size_t a = 0; a < M; ++a) {
-        const Springs m = Springs::from_rows(models.data() + 18 * a);
+        const Springs m = Springs::from_rows(models.data() + mechsyn::PACKED_SIZE * a);
         for (std::size_t j = 0; j < N; ++j) {
             const double* x = q.data() + 3 * (a * N + j);
             const double c = std::cos(x[2]), s = std::sin(x[2]);
@@ -691,7 +692,7 @@ NB_MODULE(_core, mod) {
     mod.def("set_threads", [](unsigned n) { thread_limit = std::max(1u, std::min(n, 64u)); }, "n"_a,
             "the most threads one call may use (default 8, never more than the machine's cores)");
     mod.def("derivatives", &derivatives, "models"_a, "q"_a, "torque_leg"_a = -1, "tau"_a = 0.0,
-            "(V (m, n), grad V (m, n, 3), hess V (m, n, 3, 3)) of m models (m, 6, 3) at poses (m, n, 3); an optional "
+            "(V (m, n), grad V (m, n, 3), hess V (m, n, 3, 3)) of m models (m, 10, 3) at poses (m, n, 3); an optional "
             "torque tau (N m) at base joint torque_leg");
     mod.def("length_derivatives", &length_derivatives, "models"_a, "q"_a,
             "per-spring length derivatives: (dl (m, n, 3, 3), d2l (m, n, 3, 3, 3)) of m models at poses (m, n, 3)");

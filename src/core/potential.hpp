@@ -5,7 +5,9 @@
 //   spring i (stiffness k, free length L):  V = k (l - L)^2 / 2,
 //     grad = k e [u ; r x u],  hess = k (g g^T + e/l w w^T) - k e (u . r) E_phiphi,  w = [n ; n . perp(r)],
 //     n = perp(u), e = l - L;
-//   torque tau at base joint i (about +z, on the leg's absolute angle theta = atan2(d_y, d_x)):  V = -tau theta.
+//   torque tau at base joint i (about +z, on the leg's absolute angle theta = atan2(d_y, d_x)):  V = -tau theta;
+//   a constant load (force F at the platform point c, moment M):  V = -F . (t + R c) - M phi,
+//     grad = -[F ; F . perp(R c) + M],  hess = (F . R c) E_phiphi.
 // The scalar type T is double (the search), long double (the extended polish) or Interval (the certificate:
 // each operation outward-rounded, so the result encloses the exact value over a box).
 // The order of the floating-point operations is part of the contract: the double instantiation gives the
@@ -24,13 +26,30 @@ struct Spring {
     double ax, ay, px, py, k, L;
 };
 
-// Three springs, packed by Python as a (6, 3) array: rows ax, ay, px, py, k, L.
+// Constant loads on the platform: two forces (fx, fy) (N, world frame), each at its platform point (cx, cy) (m,
+// platform frame) -- a payload's, and gravity's m g at the COM -- and a moment mz (N m, about +z).
+struct Load {
+    double fx[2] = {0.0, 0.0}, fy[2] = {0.0, 0.0}, cx[2] = {0.0, 0.0}, cy[2] = {0.0, 0.0}, mz = 0.0;
+    bool active() const { return fx[0] != 0.0 || fy[0] != 0.0 || fx[1] != 0.0 || fy[1] != 0.0 || mz != 0.0; }
+};
+
+// Three springs and the loads, packed by Python as a (10, 3) array: rows ax, ay, px, py, k, L (a column per
+// spring), then (fx0, fy0, mz), (cx0, cy0, 0), (fx1, fy1, 0), (cx1, cy1, 0).
+constexpr int PACKED_ROWS = 10;
+constexpr int PACKED_SIZE = 3 * PACKED_ROWS;
+
 struct Springs {
     Spring s[3];
+    Load load;
     static Springs from_rows(const double* rows) {
         Springs m{};
         for (int i = 0; i < 3; ++i)
             m.s[i] = {rows[i], rows[3 + i], rows[6 + i], rows[9 + i], rows[12 + i], rows[15 + i]};
+        for (int f = 0; f < 2; ++f) {
+            const double* r = rows + 18 + 6 * f;
+            m.load.fx[f] = r[0], m.load.fy[f] = r[1], m.load.cx[f] = r[3], m.load.cy[f] = r[4];
+        }
+        m.load.mz = rows[20];
         return m;
     }
 };
@@ -139,6 +158,20 @@ inline void accumulate(const Elements& el, const T& x, const T& y, const T& c, c
         for (int p = 0; p < 6; ++p) D.h[p] += h[p];
     }
     D.V = T(0.5) * kee_sum;
+    const Load& ld = el.springs->load;
+    if (ld.active()) {  // each force's -F . (t + R c) (the moment's -M phi is added by `derivatives`, which knows phi)
+        for (int f = 0; f < 2; ++f) {
+            if (ld.fx[f] == 0.0 && ld.fy[f] == 0.0) continue;
+            const T fx(ld.fx[f]), fy(ld.fy[f]);
+            const T rcx = c * T(ld.cx[f]) - s * T(ld.cy[f]), rcy = s * T(ld.cx[f]) + c * T(ld.cy[f]);
+            D.V -= fx * (x + rcx) + fy * (y + rcy);
+            D.g[0] -= fx;
+            D.g[1] -= fy;
+            D.g[2] -= fy * rcx - fx * rcy;
+            D.h[5] += fx * rcx + fy * rcy;
+        }
+        D.g[2] -= T(ld.mz);
+    }
 }
 
 // The torque element added to D (double, long double).
@@ -161,6 +194,7 @@ inline Derivatives<T> derivatives(const Elements& el, const T& x, const T& y, co
     Derivatives<T> D;
     const T c = cos(phi), s = sin(phi);
     accumulate(el, x, y, c, s, D);
+    if (el.springs->load.mz != 0.0) D.V -= T(el.springs->load.mz) * phi;
     if constexpr (!std::is_same_v<T, Interval>) add_torque(el, x, y, c, s, D);
     return D;
 }

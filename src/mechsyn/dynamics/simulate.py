@@ -16,7 +16,7 @@ import numpy as np
 from mechsyn import _core
 from mechsyn.dynamics.equations import body, total_energy
 from mechsyn.errors import AnalysisError
-from mechsyn.model.spring_rpr import SpringRPRModel
+from mechsyn.model.spring_rpr import SpringRPRModel, refuse_loads
 from mechsyn.spec.models import Spec
 from mechsyn.statics.energy import packed, terms
 
@@ -122,6 +122,7 @@ def simulate(spec: Spec, q0, qd0, duration: float, torques=(0.0, 0.0, 0.0), rtol
 
     `progress(fraction)` is called with the integrated fraction of `duration`."""
     model = SpringRPRModel.from_spec(spec)
+    refuse_loads(model, "mechsyn simulate")
     check_inertia(model)
     rtol, atol = tolerances(spec, rtol, atol)
     if not duration > 0:

@@ -329,9 +329,10 @@ def qpos_at(model, legs, rotors, q: np.ndarray, th: np.ndarray) -> dict[str, flo
 
 def spring_rpr(spec, damping: list[float] | None = None) -> Exported:
     """The spring 3-RPR of `spec` as MJCF (module docstring); `damping` (N s/m per spring) overrides the spec's."""
-    from mechsyn.model.spring_rpr import SpringRPRModel
+    from mechsyn.model.spring_rpr import SpringRPRModel, refuse_loads
 
     model = SpringRPRModel.from_spec(spec)
+    refuse_loads(model, "mechsyn export")
     c = np.asarray(damping if damping is not None else model.damping, float)
     q = np.asarray(model.home, float)
     size = float(np.max(np.abs(model.base)) + np.max(model.free_length))

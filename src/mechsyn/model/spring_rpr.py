@@ -7,7 +7,7 @@ free length L_i (m), damping c_i (N s/m).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -31,6 +31,14 @@ class SpringRPRModel:
     inertia: float  # kg m^2 about the COM
     com: np.ndarray  # (2,) platform frame (m)
     home: np.ndarray  # (3,) pose (m, m, rad)
+    # constant loads on the platform: two forces, rows (F_x, F_y, c_x, c_y) (N, world frame, at the platform point
+    # c in m, platform frame) -- the payload's, and gravity's m g at the COM -- and a moment M_z (N m)
+    forces: np.ndarray = field(default_factory=lambda: frozen(np.zeros((2, 4))))
+    moment: float = 0.0
+
+    @property
+    def loaded(self) -> bool:
+        return bool(np.any(self.forces[:, :2] != 0) or self.moment != 0)
 
     @classmethod
     def from_spec(cls, spec: Spec) -> "SpringRPRModel":
@@ -59,6 +67,7 @@ class SpringRPRModel:
             inertia=float(inertia),
             com=frozen(com),
             home=frozen(home),
+            **_loads(mech.loads, com, float(mech.platform.mass)),
         )
 
     def points(self, q: np.ndarray) -> np.ndarray:
@@ -75,3 +84,22 @@ class SpringRPRModel:
         """Platform COM in the world frame, (..., 2)."""
         q = np.asarray(q, float)
         return q[..., :2] + np.einsum("...ij,j->...i", rot(q[..., 2]), self.com)
+
+
+def _loads(loads, com: np.ndarray, mass: float) -> dict:
+    """The model's `forces` and `moment` from the spec's loads (none: no fields, the defaults)."""
+    if loads is None:
+        return {}
+    forces = np.zeros((2, 4))
+    point = np.array(loads.point, float) if loads.point is not None else com
+    forces[0] = [loads.force[0], loads.force[1], point[0], point[1]]
+    if loads.gravity is not None:
+        forces[1] = [mass * loads.gravity[0], mass * loads.gravity[1], com[0], com[1]]
+    return {"forces": frozen(forces), "moment": float(loads.moment)}
+
+
+def refuse_loads(model: SpringRPRModel, command: str) -> None:
+    """AnalysisError for a loaded model in a command that does not take loads."""
+    if model.loaded:
+        raise AnalysisError(f"mechanism.loads: {command} does not take loads or gravity (mechsyn equilibria does); "
+                            "remove the loads section to run it")

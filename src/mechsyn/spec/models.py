@@ -101,6 +101,24 @@ class Analysis(Model):
     simulation: SimulationSettings | None = None
 
 
+ForceComponent = Annotated[float, Field(strict=True, ge=-1e9, le=1e9)]
+GravityComponent = Annotated[float, Field(strict=True, ge=-1e3, le=1e3)]
+
+
+class Loads(Model):
+    """Constant loads on the platform (SI): a force at a platform point, a moment, and gravity."""
+
+    force: tuple[ForceComponent, ForceComponent] = Field((0.0, 0.0), description="force on the platform (N, world "
+                                                         "frame), e.g. [0, -5] for a 5 N payload")
+    point: tuple[Coordinate, Coordinate] | None = Field(None, description="where the force acts (m, platform frame); "
+                                                        "default the platform COM")
+    moment: Annotated[float, Field(strict=True, ge=-1e12, le=1e12)] = Field(0.0, description="moment on the platform "
+                                                                             "(N m, counter-clockwise)")
+    gravity: tuple[GravityComponent, GravityComponent] | None = Field(
+        None, description="gravity in the mechanism plane (m/s^2), e.g. [0, -9.81] for a vertical mechanism: the "
+        "platform's weight m g at its COM (the springs are massless)")
+
+
 class SpringRPR(Model):
     """Triangular platform on three compression springs of non-zero free length (3-RPR)."""
 
@@ -109,6 +127,8 @@ class SpringRPR(Model):
     platform: Platform
     springs: Spring | tuple[Spring, Spring, Spring] = Field(description="one spring for all legs, or three")
     home: Pose | None = Field(None, description="pose for the mobility check; default: platform centroid on base centroid")
+    loads: Loads | None = Field(None, description="constant loads and gravity (default none); `mechsyn equilibria` "
+                                "takes them")
 
     def spring_list(self) -> tuple[Spring, Spring, Spring]:
         return self.springs if isinstance(self.springs, tuple) else (self.springs,) * 3

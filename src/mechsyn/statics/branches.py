@@ -32,7 +32,7 @@ import numpy as np
 
 from mechsyn.errors import AnalysisError
 from mechsyn.model.geometry import frozen
-from mechsyn.model.spring_rpr import SpringRPRModel
+from mechsyn.model.spring_rpr import SpringRPRModel, refuse_loads
 from mechsyn.statics import symmetry
 from mechsyn import _core
 from mechsyn.statics.energy import derivatives, equilibrium_near, leg_angle, length_derivatives, packed
@@ -779,6 +779,7 @@ def branches(spec, actuator: str | None = None, parameter: str | None = None,
     if not isinstance(spec.mechanism, SpringRPR):
         raise AnalysisError(f"mechanism.type: branches need type spring-3rpr (got {spec.mechanism.type})")
     model = SpringRPRModel.from_spec(spec)
+    refuse_loads(model, "mechsyn branches")
     par = parameter_of(spec, model, actuator, parameter)
     lo, hi = value_range if value_range is not None else default_range(par, model)
     if not lo < hi:

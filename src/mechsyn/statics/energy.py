@@ -44,11 +44,11 @@ _PACKED: dict[int, np.ndarray] = {}  # id(model) -> its packed rows, while the m
 
 
 def packed(model: SpringRPRModel) -> np.ndarray:
-    """The model as the core takes it: rows (A_x, A_y, P_x, P_y, k, L) of shape (..., 6, 3) (leading axes: a
+    """The model as the core takes it: rows (A_x, A_y, P_x, P_y, k, L, loads) of shape (..., 10, 3) (leading axes: a
     batch of models). Remembered per model object when its arrays are read-only (a model built by
     `SpringRPRModel.from_spec` or `replace` with frozen arrays), so a tracer's thousands of single-pose calls
     pack it once."""
-    arrays = (model.base, model.platform, model.stiffness, model.free_length)
+    arrays = (model.base, model.platform, model.stiffness, model.free_length, getattr(model, "forces", None))
     frozen = all(isinstance(a, np.ndarray) and not a.flags.writeable for a in arrays)
     if not frozen:
         return _packed(model)
@@ -65,14 +65,23 @@ def packed(model: SpringRPRModel) -> np.ndarray:
     return hit
 
 
+ROWS = 10  # packed: A_x, A_y, P_x, P_y, k, L (a column per spring), (F_x, F_y, M_z), (c_x, c_y, 0), (F_x, F_y, 0), (c_x, c_y, 0)
+
+
 def _packed(model: SpringRPRModel) -> np.ndarray:
     b, p = np.asarray(model.base, float), np.asarray(model.platform, float)
     k, L = np.asarray(model.stiffness, float), np.asarray(model.free_length, float)
+    forces = np.asarray(getattr(model, "forces", np.zeros((2, 4))), float)  # a synthesis batch carries no load
+    moment = float(getattr(model, "moment", 0.0))
     lead = np.broadcast_shapes(b.shape[:-2], p.shape[:-2], k.shape[:-1], L.shape[:-1])
-    out = np.empty(lead + (6, 3))
+    out = np.zeros(lead + (ROWS, 3))
     out[..., 0, :], out[..., 1, :] = b[..., 0], b[..., 1]
     out[..., 2, :], out[..., 3, :] = p[..., 0], p[..., 1]
     out[..., 4, :], out[..., 5, :] = k, L
+    for f in range(2):
+        out[..., 6 + 2 * f, 0], out[..., 6 + 2 * f, 1] = forces[f, 0], forces[f, 1]
+        out[..., 7 + 2 * f, 0], out[..., 7 + 2 * f, 1] = forces[f, 2], forces[f, 3]
+    out[..., 6, 2] = moment
     return out
 
 
@@ -90,7 +99,7 @@ def derivatives(model: SpringRPRModel, q: np.ndarray, torque_leg: int | None = N
         V, g, H = _core.derivatives(m[None], np.ascontiguousarray(q.reshape(1, -1, 3)), leg, float(torque))
     else:  # one model per pose
         lead = np.broadcast_shapes(m.shape[:-2], q.shape[:-1])
-        mm = np.ascontiguousarray(np.broadcast_to(m, lead + (6, 3)).reshape(-1, 6, 3))
+        mm = np.ascontiguousarray(np.broadcast_to(m, lead + (ROWS, 3)).reshape(-1, ROWS, 3))
         qq = np.ascontiguousarray(np.broadcast_to(q, lead + (3,)).reshape(-1, 1, 3))
         V, g, H = _core.derivatives(mm, qq, leg, float(torque))
     return V.reshape(lead), g.reshape(lead + (3,)), H.reshape(lead + (3, 3))
@@ -122,7 +131,7 @@ def length_derivatives(model: SpringRPRModel, q: np.ndarray) -> tuple[Terms, np.
     q = np.asarray(q, float)
     m = packed(model)
     lead = np.broadcast_shapes(m.shape[:-2], q.shape[:-1])
-    mm = np.ascontiguousarray(np.broadcast_to(m, lead + (6, 3)).reshape(-1, 1, 6, 3)[:, 0])
+    mm = np.ascontiguousarray(np.broadcast_to(m, lead + (ROWS, 3)).reshape(-1, 1, ROWS, 3)[:, 0])
     qq = np.ascontiguousarray(np.broadcast_to(q, lead + (3,)).reshape(-1, 1, 3))
     dl, d2l = _core.length_derivatives(mm, qq)
     return terms(model, q), dl.reshape(lead + (3, 3)), d2l.reshape(lead + (3, 3, 3))

@@ -73,10 +73,12 @@ def _share(progress: Progress, k: int, rounds: int) -> Progress:
 
 def search_region(model: SpringRPRModel) -> tuple[np.ndarray, float]:
     """(a0, R): every equilibrium has |t - a0| <= R (see the module docstring)."""
+    from mechsyn.statics.normalize import reach
+
     a0 = model.base.mean(axis=0)
     rho_b = float(np.max(np.linalg.norm(model.base - a0, axis=1)))
     rho_p = float(np.max(np.linalg.norm(model.platform, axis=1)))
-    return a0, rho_p + rho_b + float(np.max(model.free_length))
+    return a0, reach(rho_b, rho_p, model)
 
 
 def grid_starts(a0: np.ndarray, R: float, starts: int, shift: int = 0) -> np.ndarray:
@@ -396,6 +398,11 @@ def equilibria(spec: Spec, method: str = "newton", starts: int | None = None, se
     if method not in ("newton", "sqp"):
         raise ValueError(f"unknown method {method!r} (newton or sqp)")
     model = SpringRPRModel.from_spec(spec)
+    if certify and model.loaded:
+        from mechsyn.errors import AnalysisError
+
+        raise AnalysisError("mechanism.loads: the certificate (--certify) does not take loads yet; the search and its "
+                            "index check do (run without --certify)")
     mn, fr = normalized(model)
     bounds = _bounds_of(spec)
     n_starts = starts if starts is not None else _starts_of(spec)
@@ -408,6 +415,12 @@ def equilibria(spec: Spec, method: str = "newton", starts: int | None = None, se
         facts["index_sum"], facts["singular_index_sum"], facts["index_check"] = index_sums(mn, roots, singular_n)
     facts = {"region": {"center": fr.a0.tolist(), "radius": fr.ell, "phi": [-math.pi, math.pi],
                         "point": "centroid of the platform anchors"}, **facts}
+    if model.loaded:
+        facts["loads"] = {"forces": [{"force": f[:2].tolist(), "point": f[2:].tolist()} for f in model.forces
+                                     if f[0] != 0 or f[1] != 0],
+                          "moment": model.moment,
+                          "note": "the energies include the loads' potential, -F . p - M phi; the region holds every "
+                                  "equilibrium because the springs' pull exceeds the loads beyond it"}
     short = unresolved_springs(mn)
     if short:
         facts["unresolved"] = {

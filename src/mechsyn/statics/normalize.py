@@ -53,21 +53,37 @@ class Frame:
         return self.k_ref * self.ell
 
 
+def reach(rho_b: float, rho_p: float, model: SpringRPRModel) -> float:
+    """The radius about the base centroid beyond which the platform centroid holds no equilibrium: rho + L_max
+    without loads (rho = rho_b + rho_p); with forces of total magnitude F, rho + s with
+    k_sum s^2 - (k_sum L_max + F) s - 2 rho F = 0 (the springs' inward pull, at least
+    k_sum (r - rho - L_max)(r - rho)/(r + rho) at distance r, exceeds F beyond it; docs/theory/loads.md)."""
+    L = float(np.max(model.free_length))
+    F = float(np.sum(np.hypot(model.forces[:, 0], model.forces[:, 1])))
+    if F == 0:
+        return rho_b + rho_p + L
+    k, rho = float(np.sum(model.stiffness)), rho_b + rho_p
+    b = k * L + F
+    return rho + (b + math.sqrt(b * b + 8.0 * k * rho * F)) / (2.0 * k)
+
+
 def frame_of(model: SpringRPRModel) -> Frame:
     a0 = model.base.mean(axis=0)
     pbar = model.platform.mean(axis=0)
     rho_b = float(np.max(np.linalg.norm(model.base - a0, axis=1)))
     rho_p = float(np.max(np.linalg.norm(model.platform - pbar, axis=1)))
-    return Frame(a0=frozen(a0), pbar=frozen(pbar), ell=rho_b + rho_p + float(np.max(model.free_length)),
-                 k_ref=float(np.max(model.stiffness)))
+    return Frame(a0=frozen(a0), pbar=frozen(pbar), ell=reach(rho_b, rho_p, model), k_ref=float(np.max(model.stiffness)))
 
 
 def normalized(model: SpringRPRModel, frame: Frame | None = None) -> tuple[SpringRPRModel, Frame]:
     """The dimensionless model (module docstring) and its frame; its `home` is the spec's home mapped."""
     f = frame or frame_of(model)
+    forces = np.array(model.forces, float)
+    forces[:, :2] /= f.force
+    forces[:, 2:] = (forces[:, 2:] - f.pbar) / f.ell
     n = replace(model, base=frozen((model.base - f.a0) / f.ell), platform=frozen((model.platform - f.pbar) / f.ell),
                 stiffness=frozen(model.stiffness / f.k_ref), free_length=frozen(model.free_length / f.ell),
-                com=frozen((model.com - f.pbar) / f.ell))
+                com=frozen((model.com - f.pbar) / f.ell), forces=frozen(forces), moment=model.moment / f.energy)
     return replace(n, home=frozen(to_normal(f, model.home[None])[0])), f
 
 

@@ -33,7 +33,7 @@ import numpy as np
 
 from mechsyn.errors import AnalysisError
 from mechsyn.model.geometry import frozen
-from mechsyn.model.spring_rpr import SpringRPRModel
+from mechsyn.model.spring_rpr import SpringRPRModel, refuse_loads
 from mechsyn.statics.energy import energy_gradient_hessian, length_derivatives
 from mechsyn.statics.normalize import frame_of
 from mechsyn.synthesis.objectives import DEFAULT, Objective
@@ -611,6 +611,7 @@ def synthesize(spec, targets=None, vary: str | None = None, margin: float | None
         targets = [list(t) for t in sec.stable]
     b = sec.bounds if sec is not None else None
     model = SpringRPRModel.from_spec(spec)
+    refuse_loads(model, "mechsyn synthesize")
     req = request_of(model, targets, vary or (sec.vary if sec else "anchors"),
                      margin if margin is not None else (sec.margin if sec else None),
                      bool(only if only is not None else (sec.only if sec else False)),

@@ -1,0 +1,127 @@
+"""Loads on the spring platform: a force at a platform point, a moment and gravity, in the one potential."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from mechsyn.model.spring_rpr import SpringRPRModel
+from mechsyn.spec import load_spec
+from mechsyn.statics.energy import derivatives
+from mechsyn.statics.equilibria import equilibria, search_region
+from mechsyn.statics.normalize import frame_of, normalized
+from tests.conftest import SPECS, edited_spec, run_cli
+
+RPR = SPECS / "spring-3rpr.yaml"
+LOADS = ("  springs: {stiffness: 10.0, free_length: 4.0}             # N/m, m; one mapping for all legs, or a list of three\n",
+         "  springs: {stiffness: 10.0, free_length: 4.0}\n  loads:\n    force: [1.5, -5.0]\n    point: [0.9, 0.1]\n"
+         "    moment: 0.7\n    gravity: [0.0, -2.0]\n")
+
+
+@pytest.fixture()
+def loaded(tmp_path):
+    text = RPR.read_text()
+    assert LOADS[0] in text
+    return edited_spec(tmp_path, text, *LOADS)
+
+
+def _explicit(model: SpringRPRModel, q: np.ndarray) -> float:
+    """V = sum k (l - L)^2 / 2 - sum F . (t + R c) - M phi from explicit geometry (numpy, not the core)."""
+    x, y, phi = q
+    R = np.array([[math.cos(phi), -math.sin(phi)], [math.sin(phi), math.cos(phi)]])
+    B = np.array([x, y]) + model.platform @ R.T
+    lengths = np.linalg.norm(B - model.base, axis=1)
+    V = 0.5 * float(np.sum(model.stiffness * (lengths - model.free_length) ** 2))
+    for fx, fy, cx, cy in model.forces:
+        p = np.array([x, y]) + R @ np.array([cx, cy])
+        V -= fx * p[0] + fy * p[1]
+    return V - model.moment * phi
+
+
+def test_the_potential_gradient_and_hessian_of_the_loads(loaded):
+    """The core's V equals the explicit one; its gradient and Hessian equal central differences of it."""
+    model = SpringRPRModel.from_spec(load_spec(loaded))
+    assert model.loaded and model.forces[1, 1] == pytest.approx(-2.0 * model.mass)
+    rng = np.random.default_rng(3)
+    for q in rng.uniform([-1, -1, -3], [5, 4, 3], (20, 3)):
+        V, g, H = (a[0] for a in derivatives(model, q[None]))
+        assert V == pytest.approx(_explicit(model, q), rel=1e-13, abs=1e-12)
+        h = 1e-5
+        for a in range(3):
+            e = np.zeros(3)
+            e[a] = h
+            fd = (_explicit(model, q + e) - _explicit(model, q - e)) / (2 * h)
+            assert g[a] == pytest.approx(fd, rel=1e-7, abs=1e-7)
+            gp, gm = derivatives(model, (q + e)[None])[1][0], derivatives(model, (q - e)[None])[1][0]
+            assert np.allclose(H[a], (gp - gm) / (2 * h), rtol=1e-6, atol=1e-6)
+
+
+def test_loaded_equilibria_balance_the_free_body(loaded):
+    """At every equilibrium: spring forces + loads = 0 and their moment about the COM = 0, from explicit
+    geometry (the platform as a free body)."""
+    spec = load_spec(loaded)
+    model = SpringRPRModel.from_spec(spec)
+    r = equilibria(spec)
+    assert r.equilibria and r.search["index_check"] is True and "loads" in r.search
+    for e in r.equilibria:
+        x, y, phi = e.pose["x"], e.pose["y"], e.pose["phi"]
+        R = np.array([[math.cos(phi), -math.sin(phi)], [math.sin(phi), math.cos(phi)]])
+        B = np.array([x, y]) + model.platform @ R.T
+        d = B - model.base
+        lengths = np.linalg.norm(d, axis=1)
+        forces = [(-(k * (l - L)) * di / l, b) for k, L, l, di, b in zip(model.stiffness, model.free_length, lengths, d, B)]
+        forces += [(np.array([fx, fy]), np.array([x, y]) + R @ np.array([cx, cy])) for fx, fy, cx, cy in model.forces]
+        com = np.array([x, y]) + R @ model.com
+        total = sum(f for f, _ in forces)
+        moment = sum((p - com)[0] * f[1] - (p - com)[1] * f[0] for f, p in forces) + model.moment
+        scale = float(model.stiffness.max() * frame_of(model).ell)
+        assert np.max(np.abs(total)) <= 1e-12 * scale
+        assert abs(moment) <= 1e-12 * scale * frame_of(model).ell
+
+
+def test_the_search_region_holds_every_loaded_equilibrium(loaded):
+    """On the region's boundary the gradient points outwards (the springs' pull beats the loads) at every
+    angle and orientation sampled: no equilibrium lies outside, and the index identity applies."""
+    model = SpringRPRModel.from_spec(load_spec(loaded))
+    mn, fr = normalized(model)
+    a0, R = search_region(mn)
+    assert R > (search_region(normalized(SpringRPRModel.from_spec(load_spec(RPR)))[0])[1]) * (1 - 1e-12)
+    th, ph = np.meshgrid(np.linspace(0, 2 * np.pi, 73), np.linspace(-np.pi, np.pi, 73))
+    u = np.stack([np.cos(th.ravel()), np.sin(th.ravel())], 1)
+    q = np.column_stack([a0 + R * u, ph.ravel()])
+    g = derivatives(mn, q)[1]
+    assert np.all(np.einsum("ni,ni->n", g[:, :2], u) > 0)
+
+
+def test_a_random_start_search_finds_no_loaded_equilibrium_the_complete_set_lacks(loaded):
+    """SQP from random starts (scipy, on the same loaded potential) finds nothing outside the complete set."""
+    r = equilibria(load_spec(loaded), method="sqp", starts=150)
+    assert r.search["found"] > 0 and r.search["spurious"] == 0
+
+
+def test_gravity_is_the_weight_at_the_com(tmp_path):
+    """gravity g on a platform of mass m gives the equilibria of the force m g at the COM."""
+    text = RPR.read_text().replace("mass: 1.0 ", "mass: 2.0 ")
+    a = edited_spec(tmp_path, text, LOADS[0], LOADS[0] + "  loads: {gravity: [0.0, -1.5]}\n")
+    ra = equilibria(load_spec(a))
+    b = edited_spec(tmp_path, text, LOADS[0], LOADS[0] + "  loads: {force: [0.0, -3.0]}\n")
+    rb = equilibria(load_spec(b))
+    assert [e.pose for e in ra.equilibria] == [e.pose for e in rb.equilibria]
+
+
+@pytest.mark.parametrize("args, says", [
+    (["simulate", "--from", "0", "--duration", "1"], "mechsyn simulate does not take loads"),
+    (["branches", "--actuator", "A1"], "mechsyn branches does not take loads"),
+    (["equilibria", "--certify"], "the certificate (--certify) does not take loads yet"),
+])
+def test_commands_without_loads_say_so(loaded, args, says):
+    r = run_cli(args[0], str(loaded), *args[1:])
+    assert r.exit_code == 2 and says in r.stderr, r.stderr
+
+
+def test_bad_loads_are_located(tmp_path):
+    bad = edited_spec(tmp_path, RPR.read_text(), LOADS[0], LOADS[0] + "  loads: {force: [0.0, 1e12]}\n")
+    r = run_cli("equilibria", str(bad))
+    assert r.exit_code == 2 and "mechanism.loads.force" in r.stderr and "edited.yaml:" in r.stderr
