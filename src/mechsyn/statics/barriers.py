@@ -79,8 +79,13 @@ def _descend(mn: SpringRPRModel, q0: np.ndarray, quick: bool = False) -> tuple[n
 
         rest.terminal = True  # type: ignore[attr-defined]  # solve_ivp reads the event's flag
         with np.errstate(all="ignore"):
-            sol = solve_ivp(flow, (0.0, MAX_TIME), q, method="LSODA", rtol=rtol, atol=atol, events=rest,
-                            dense_output=False)
+            try:
+                sol = solve_ivp(flow, (0.0, MAX_TIME), q, method="LSODA", rtol=rtol, atol=atol, events=rest,
+                                dense_output=False)
+            except ValueError:  # older scipy: the event's root bracket on LSODA's interpolant can lose its sign
+                # change at loose tolerances; the accurate descent's tolerances then decide
+                sol = solve_ivp(flow, (0.0, MAX_TIME), q, method="LSODA", rtol=1e-10, atol=1e-13, events=rest,
+                                dense_output=False)
         pieces.append(sol.y.T if not pieces else sol.y.T[1:])
         q = sol.y.T[-1]
         ok = sol.status == 1 and bool(np.all(np.isfinite(sol.y)))
