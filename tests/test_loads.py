@@ -125,3 +125,45 @@ def test_bad_loads_are_located(tmp_path):
     bad = edited_spec(tmp_path, RPR.read_text(), LOADS[0], LOADS[0] + "  loads: {force: [0.0, 1e12]}\n")
     r = run_cli("equilibria", str(bad))
     assert r.exit_code == 2 and "mechanism.loads.force" in r.stderr and "edited.yaml:" in r.stderr
+
+
+def _with_payload(F: float):
+    return load_spec(RPR.read_text().replace(LOADS[0], LOADS[0] + f"  loads: {{force: [0.0, {-F!r}]}}\n"))
+
+
+def test_payload_capacity_is_where_the_equilibria_count_changes():
+    """The shipped spec under a downward payload at the COM: each finite capacity found by continuation is
+    where the complete equilibrium set loses two equilibria per state folding there (the state and a
+    saddle), found independently by bisecting the count of the complete sets between 0.98 and 1.02 x the
+    capacity; the mirror states' capacities agree."""
+    r = equilibria(load_spec(RPR), payload=(0.0, -1.0))
+    caps = {p.state: p for p in r.payload}
+    assert len(caps) == sum(e.stable for e in r.equilibria)
+    finite = [p for p in r.payload if p.capacity is not None]
+    assert finite and any(p.capacity is None for p in r.payload)  # the lowest state carries every payload searched
+    for p in finite:
+        lo, hi = 0.98 * p.capacity, 1.02 * p.capacity
+        n_lo, n_hi = len(equilibria(_with_payload(lo)).equilibria), len(equilibria(_with_payload(hi)).equilibria)
+        same = sum(abs(o.capacity - p.capacity) <= 1e-9 * p.capacity for o in finite)  # mirror states fold together
+        assert n_lo - n_hi == 2 * same, (p.state, n_lo, n_hi)
+        for _ in range(22):
+            mid = 0.5 * (lo + hi)
+            if len(equilibria(_with_payload(mid)).equilibria) == n_lo:
+                lo = mid
+            else:
+                hi = mid
+        assert p.capacity == pytest.approx(0.5 * (lo + hi), rel=1e-6)
+        assert p.snaps_to is not None and math.dist(p.snaps_to[:2], p.fold_pose[:2]) > 0.1
+    mirror = sorted(p.capacity for p in finite)
+    assert any(abs(a - b) <= 1e-9 * a for a, b in zip(mirror, mirror[1:]))
+
+
+def test_payload_option_on_the_command_line():
+    r = run_cli("equilibria", str(RPR), "--payload", "0,-1", "-f", "json")
+    assert r.exit_code == 0
+    import json
+
+    doc = json.loads(r.stdout)
+    assert [p["state"] for p in doc["payload"]] == [e["id"] for e in doc["equilibria"] if e["stable"]]
+    bad = run_cli("equilibria", str(RPR), "--payload", "0,0")
+    assert bad.exit_code == 2 and "not zero" in bad.stderr

@@ -46,6 +46,11 @@ def equilibria(
     barriers: bool = typer.Option(False, "--barriers", help="Also the energy barriers: steepest-descent paths from "
                                   "every index-1 saddle to the two stable states it joins, and each stable state's "
                                   "lowest barrier (J) and the state it leads to (JSON: barriers, landscape)."),
+    payload: Optional[str] = typer.Option(None, "--payload", metavar="DX,DY", show_default=False,
+                                          help="Also each stable state's payload capacity: the largest force (N) at "
+                                          "the platform COM along the direction DX,DY (world frame; 0,-1: a "
+                                          "downward payload) it carries before it gives way, and the pose it snaps "
+                                          "into (JSON: payload)."),
     fmt: TableFormat = TABLE_FORMAT_OPTION,
     out: Optional[Path] = OUT_OPTION,
     force: bool = FORCE_OPTION,
@@ -61,6 +66,19 @@ def equilibria(
 
     if barriers and method is Method.sqp:
         raise fail("--barriers needs --method newton (the barriers are read from the complete set)")
+    direction: tuple[float, float] | None = None
+    if payload is not None:
+        import math
+
+        try:
+            parts = [float(v) for v in payload.split(",")]
+        except ValueError:
+            parts = []
+        if len(parts) != 2 or not all(math.isfinite(v) for v in parts) or math.hypot(*parts) == 0:
+            raise fail(f"--payload {payload!r}: give a direction as DX,DY (e.g. 0,-1), not zero")
+        direction = (parts[0], parts[1])
+        if method is Method.sqp:
+            raise fail("--payload needs --method newton (the capacities start from the complete set)")
     if starts is not None:
         lo, hi = STARTS_RANGE if method is Method.newton else (1, MAX_SQP_STARTS)
         if not lo <= starts <= hi:
@@ -71,7 +89,8 @@ def equilibria(
     check_out(out, force)
     with progress_bar("certifying" if certify else "equilibria") as advance:
         result = guard(lambda: solve(s, method=method.value, starts=starts, seed=seed, progress=advance,
-                                     certify=certify, certify_boxes=certify_boxes, barriers=barriers), spec)
+                                     certify=certify, certify_boxes=certify_boxes, barriers=barriers,
+                                     payload=direction), spec)
     warn_all(result["warnings"])
 
     def files():

@@ -132,6 +132,21 @@ def equilibria_table(result: dict[str, Any]):
         for c in result["landscape"]["lowest"]:
             b.add_row(str(c["from"]), num(c["barrier"], ".4g"), str(c["saddle"]), str(c["to"]), num(c["path_length"], ".4g"))
         parts.append(b)
+    if result.get("payload"):
+        d = result["payload"][0]["direction"]
+        c = Table(title=f"Payload capacity: the largest force at the COM along ({num(d[0], '.3g')}, {num(d[1], '.3g')}) "
+                  "each stable state carries", box=box.SIMPLE_HEAD)
+        for col in ("stable state", "capacity (N)", "gives way at x, y (m)", "snaps into x, y (m)", f"phi ({angle_unit()})"):
+            c.add_column(col, justify="right")
+        for p in result["payload"]:
+            if p.get("capacity") is None:
+                c.add_row(str(p["state"]), f"> {num(p['searched'], '.4g')}", "-", "-", "-")
+                continue
+            fold, snap = p["fold_pose"], p.get("snaps_to")
+            c.add_row(str(p["state"]), num(p["capacity"], ".6g"), f"{num(fold[0], '.4f')}, {num(fold[1], '.4f')}",
+                      "-" if snap is None else f"{num(snap[0], '.4f')}, {num(snap[1], '.4f')}",
+                      "-" if snap is None else ang(snap[2], ".4f"))
+        parts.append(c)
     parts.append(Text(search_summary(result)))
     return Group(*parts)
 

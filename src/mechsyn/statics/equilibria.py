@@ -17,6 +17,7 @@ from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.spec.models import Bounds, Spec
 from mechsyn import _core
 from mechsyn.statics.energy import energy_gradient_hessian, gradient, packed, terms
+from mechsyn.statics.payload import Capacity
 from mechsyn.statics.normalize import Frame, from_normal, normalized, spec_derivatives, to_normal, wrap
 from mechsyn.statics.singular import SingularConfiguration, singular_configurations, singular_curve
 
@@ -60,6 +61,8 @@ class EquilibriaResult:
     # the landscape (saddles and what they join, each stable state's lowest barrier, the descent paths)
     barriers: list | None = None
     landscape: dict | None = None
+    # with payload=(dx, dy) (mechsyn.statics.payload): each stable state's payload capacity along that direction
+    payload: list[Capacity] | None = None
     angle_unit: str = "rad"  # every angle of the result (and of its JSON) is in radians
 
 
@@ -386,7 +389,8 @@ def unresolved_springs(mn) -> list[int]:
 
 def equilibria(spec: Spec, method: str = "newton", starts: int | None = None, seed: int = 0,
                progress: Progress | None = None, certify: bool = False,
-               certify_boxes: int = CERTIFY_BOXES, barriers: bool = False) -> EquilibriaResult:
+               certify_boxes: int = CERTIFY_BOXES, barriers: bool = False,
+               payload: tuple[float, float] | None = None) -> EquilibriaResult:
     """Equilibria of a spring-3rpr spec, sorted by energy (see the module docstring for `method`).
 
     The search runs on the dimensionless model of `mechsyn.statics.normalize`, so a translated,
@@ -394,7 +398,8 @@ def equilibria(spec: Spec, method: str = "newton", starts: int | None = None, se
     (default: the spec's analysis.equilibria.starts, 200) or, for ``sqp``, the number of random starts
     (default 100).  With ``sqp`` the complete set is computed too, and `search` lists what SQP found
     and missed.  `certify` adds the interval proof of completeness (`search.certificate`), within a
-    budget of `certify_boxes` boxes; the index check is then recomputed on the final set."""
+    budget of `certify_boxes` boxes; the index check is then recomputed on the final set. `payload`: a
+    direction (dx, dy) along which each stable state's payload capacity at the COM is found."""
     if method not in ("newton", "sqp"):
         raise ValueError(f"unknown method {method!r} (newton or sqp)")
     model = SpringRPRModel.from_spec(spec)
@@ -478,6 +483,11 @@ def equilibria(spec: Spec, method: str = "newton", starts: int | None = None, se
         land = landscape(model, kept)
         result = replace(result, barriers=land.barriers,
                          landscape={"saddles": land.saddles, "lowest": land.lowest, "paths": land.paths})
+    if payload is not None and method != "sqp":
+        from mechsyn.statics.payload import capacities
+
+        stable = [(int(e.id or 0), np.array([e.pose["x"], e.pose["y"], e.pose["phi"]])) for e in kept if e.stable]
+        result = replace(result, payload=capacities(model, stable, payload))
     return result
 
 
