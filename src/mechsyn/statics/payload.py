@@ -3,7 +3,9 @@
 Each stable state is followed by natural continuation in the payload's magnitude F (a force F d at the
 COM, d a unit direction, on top of the spec's own loads): tangent dq/dF = -H^-1 d(grad V)/dF, Newton
 corrector, the step doubled on success and quartered on failure; the first loss of stability is
-bisected to round-off in F. Past it the platform snaps: the gradient flow from the last stable pose under
+bisected until the bracket is two adjacent doubles. Near the fold the equilibrium itself is only fixed
+to about the square root of round-off, so the capacity is settled to about 1e-9 relative (mirror states
+agree to that). Past it the platform snaps: the gradient flow from the last stable pose under
 a payload just above the capacity runs to the state it lands in. Theory:
 [docs/theory/loads.md](../../docs/theory/loads.md#payload-capacity).
 """
@@ -87,7 +89,8 @@ def capacity(model: SpringRPRModel, state: int, q0: np.ndarray, direction=DOWN, 
         step = min(h, top - F)
         m = with_payload(model, F * d)
         H = energy_gradient_hessian(m, q)[2]
-        dgrad = np.array([-d[0], -d[1], -(d[1] * _rc(m, q)[0] - d[0] * _rc(m, q)[1])])
+        # grad V is linear in F: d(grad V)/dF is what one more unit of payload adds to the core's gradient
+        dgrad = energy_gradient_hessian(with_payload(m, d), q)[1] - energy_gradient_hessian(m, q)[1]
         try:
             guess = q - step * np.linalg.solve(H, dgrad)
         except np.linalg.LinAlgError:
@@ -111,12 +114,6 @@ def capacity(model: SpringRPRModel, state: int, q0: np.ndarray, direction=DOWN, 
                 lo, qlo = mid, qm
         return replace(out, capacity=lo, fold_pose=qlo.tolist(), snaps_to=_snap(model, d, hi, qlo))
     return out
-
-
-def _rc(model: SpringRPRModel, q: np.ndarray) -> np.ndarray:
-    """R(phi) c of the payload's point (the COM)."""
-    c, s = math.cos(q[2]), math.sin(q[2])
-    return np.array([c * model.com[0] - s * model.com[1], s * model.com[0] + c * model.com[1]])
 
 
 def _snap(model: SpringRPRModel, d: np.ndarray, F: float, q: np.ndarray) -> list[float] | None:

@@ -15,8 +15,8 @@ import numpy as np
 from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.statics.energy import derivatives, equilibrium_near
 from mechsyn.synthesis.objectives import Objective
-from mechsyn.synthesis.stable_states import (MIN_LENGTH, InvalidDesign, Layout, Request, _batch, _Constraints, _OutOfWork, _polish,
-                                             _residual, apply, layout, margins)
+from mechsyn.synthesis.stable_states import (InvalidDesign, Layout, Request, _batch, _Constraints, _nearest, _OutOfWork,
+                                             _polish, apply, candidate_check, layout)
 
 OUTER = 30  # trust-region rounds, at most
 INNER = 60  # SLSQP iterations per round, at most
@@ -185,7 +185,7 @@ def assess(model: SpringRPRModel, req: Request, design: SpringRPRModel, ell: flo
     stable = [e for e in records if e.stable]
     ids: list[int | None] = []
     for q in req.targets:
-        near = [(e, _distance(q, e.pose, ell)) for e in stable]
+        near = [(e, _nearest(q[None], e.pose, ell)[1]) for e in stable]
         e, d = min(near, key=lambda t: t[1]) if near else (None, math.inf)
         ids.append(e.id if e is not None and d <= 1e-6 * ell else None)
     # a saddle whose other descent failed (a spring through zero length) still leads out of a basin
@@ -211,11 +211,6 @@ def _pose(p: dict) -> np.ndarray:
     return np.array([p["x"], p["y"], p["phi"]])
 
 
-def _distance(q: np.ndarray, pose: dict, ell: float) -> float:
-    return math.sqrt((pose["x"] - q[0]) ** 2 + (pose["y"] - q[1]) ** 2
-                     + (ell * math.remainder(pose["phi"] - q[2], 2 * math.pi)) ** 2)
-
-
 # --- one trust-region round ---------------------------------------------------------------------------
 
 
@@ -231,7 +226,6 @@ class _Saddles:
         self.targets = np.array([j for j, _ in pairs], int)
         self.poses = np.array([q for _, q in pairs], float).reshape(-1, 3)
         self.scale = k_ref * ell**2  # J
-        self.lost = False  # a saddle Newton could not follow (the round's result is then checked anyway)
         self._cache: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
 
     def _follow(self, x: np.ndarray) -> np.ndarray:
@@ -240,10 +234,9 @@ class _Saddles:
         for a, q in enumerate(self.poses):
             qq = equilibrium_near(m, q, maxit=30, step_abs=(1e-14 * self.ell, 1e-14 * self.ell, 1e-14),
                                   g_tol=1e-10 * k * self.ell)
-            if qq is None or np.hypot(*(qq[:2] - q[:2])) > 0.05 * self.ell:
-                self.lost = True
-                continue
-            self.poses[a] = qq
+            # a saddle Newton cannot follow keeps its last pose (the round's result is measured again anyway)
+            if qq is not None and np.hypot(*(qq[:2] - q[:2])) <= 0.05 * self.ell:
+                self.poses[a] = qq
         return self.poses.copy()
 
     def at(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -374,14 +367,8 @@ def _round(model: SpringRPRModel, lay: Layout, req: Request, goal: Goal, x: np.n
 def _admissible(model: SpringRPRModel, lay: Layout, req: Request, x: np.ndarray, ell: float) -> bool:
     """The targets are equilibria to round-off and stable with the margin, inside the bounds, every spring
     of some length there."""
-    m = apply(model, lay, x)
-    Q = req.targets
-    k_ref = float(model.stiffness.max())
-    r = np.max(np.abs(_residual(m, Q, k_ref, ell)))
-    inside = bool(np.all(x >= lay.lower - 1e-12 * lay.scale) and np.all(x <= lay.upper + 1e-12 * lay.scale))
-    lengths_ok = bool(np.all(m.lengths(Q) >= MIN_LENGTH * ell * (1 - 1e-9)))
-    mg = margins(m, Q, ell)
-    return bool(r <= 1e-12 and inside and lengths_ok and np.all(mg >= req.margin * (1 - 1e-9)))
+    valid, mg = candidate_check(apply(model, lay, x), lay, x, req.targets, ell, float(model.stiffness.max()))
+    return bool(valid and np.all(mg >= req.margin * (1 - 1e-9)))
 
 
 def _score(goal: Goal, a: Assessment, E: float) -> float:

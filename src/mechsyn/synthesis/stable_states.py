@@ -358,6 +358,19 @@ def _polish(model: SpringRPRModel, lay: Layout, x: np.ndarray, cons: _Constraint
     return x
 
 
+def candidate_check(m: SpringRPRModel, lay: Layout, x: np.ndarray, Q: np.ndarray, ell: float,
+                    k_ref: float) -> tuple[bool, np.ndarray]:
+    """(valid, margins) of the design m = apply(model, lay, x): valid when the targets Q are equilibria to
+    round-off (grad V scaled by k_ref ell), x is inside the bounds, every spring is at least MIN_LENGTH frame
+    lengths long at the targets and the margins (smallest eigenvalue of S H S at each target, N/m) are
+    finite."""
+    r = np.max(np.abs(_residual(m, Q, k_ref, ell)))
+    inside = bool(np.all(x >= lay.lower - 1e-12 * lay.scale) and np.all(x <= lay.upper + 1e-12 * lay.scale))
+    lengths_ok = bool(np.all(m.lengths(Q) >= MIN_LENGTH * ell * (1 - 1e-9)))
+    mg = margins(m, Q, ell)
+    return bool(r <= 1e-12 and inside and lengths_ok and np.all(np.isfinite(mg))), mg
+
+
 def synthesize_nonlinear(model: SpringRPRModel, req: Request, ell: float, accept, progress=None) -> Outcome:
     from scipy.optimize import minimize
 
@@ -390,11 +403,8 @@ def synthesize_nonlinear(model: SpringRPRModel, req: Request, ell: float, accept
             break
         tried += 1
         m = apply(model, lay, x)
-        r = np.max(np.abs(_residual(m, Q, k_ref, ell)))
-        inside = bool(np.all(x >= lay.lower - 1e-12 * lay.scale) and np.all(x <= lay.upper + 1e-12 * lay.scale))
-        lengths_ok = bool(np.all(m.lengths(Q) >= MIN_LENGTH * ell * (1 - 1e-9)))
-        mg = margins(m, Q, ell)
-        if not (r <= 1e-12 and inside and lengths_ok and np.all(np.isfinite(mg))):
+        valid, mg = candidate_check(m, lay, x, Q, ell, k_ref)
+        if not valid:
             continue
         if np.min(mg) < req.margin * (1 - 1e-9):
             if best is None or np.min(mg) > best[1]:
