@@ -742,8 +742,11 @@ def fragility_notes(achieved: list[dict], robustness: list[dict], model: SpringR
     for r in robustness:
         near = r.get("nearest")
         if near is not None and abs(near["relative_change"]) < SMALL_FOLD:
-            out.append(f"target {r['target']}: it stops being stable at a {100 * near['relative_change']:+.3g} % change "
-                       f"of {near['parameter']} (below {100 * SMALL_FOLD:g} %): within a manufacturing tolerance")
+            rel = f"{100 * near['relative_change']:+.3g} %"
+            change = (f"a {near['change']:+.3g} m shift of {near['parameter']} ({rel} of the frame length)"
+                      if "anchors" in near["parameter"] else f"a {rel} change of {near['parameter']}")
+            out.append(f"target {r['target']}: it stops being stable at {change} (below {100 * SMALL_FOLD:g} %): within "
+                       "a manufacturing tolerance")
     return out
 
 
