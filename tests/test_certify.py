@@ -62,6 +62,17 @@ def test_the_certificate_refuses_another_rounding_mode():
     assert iv("add", np.ones(1), np.ones(1), np.ones(1), np.ones(1))[0][0] < 2.0
 
 
+def search_missing_a_root(monkeypatch) -> None:
+    """Make the complete set's search lose its first root (for the proof to find and add it)."""
+    original = eqmod.complete_set
+
+    def lossy(*args, **kw):
+        roots, proven, singular, facts = original(*args, **kw)
+        return roots[1:], proven[1:], singular, facts
+
+    monkeypatch.setattr(eqmod, "complete_set", lossy)
+
+
 @pytest.fixture(scope="module")
 def example():
     spec = load_spec(SPECS / "spring-3rpr.yaml")
@@ -89,13 +100,7 @@ def test_a_missing_root_is_detected_and_recovered(example, monkeypatch, polar):
         assert np.all(full[0] >= lo - 1e-9) and np.all(full[0] <= hi + 1e-9) or np.all(
             full[0] + [0, 0, 2 * math.pi] >= lo - 1e-9) and np.all(full[0] + [0, 0, 2 * math.pi] <= hi + 1e-9)
     # a search that misses a root is completed by the proof
-    original = eqmod.complete_set
-
-    def lossy(*args, **kw):
-        roots, proven, singular, facts = original(*args, **kw)
-        return roots[1:], proven[1:], singular, facts
-
-    monkeypatch.setattr(eqmod, "complete_set", lossy)
+    search_missing_a_root(monkeypatch)
     repaired = equilibria(spec, certify=True)
     assert repaired.search["certificate"]["certified"]
     assert repaired.search["certificate"]["added_by_certificate"] == 1
@@ -153,27 +158,33 @@ def polar(model, a0, lo, hi=None):
                              np.ascontiguousarray(hi, float))
 
 
-def test_polar_gradient_and_jacobian_by_finite_differences_and_enclosure():
-    """The gradient in (rho, theta, phi) equals central differences of V at poses t = a0 + rho e(theta), its
-    derivatives central differences of it, and over random polar boxes both enclosures hold sampled values."""
-    model = SpringRPRModel.from_spec(load_spec(SPECS / "spring-3rpr.yaml"))
-    a0, _ = search_region(model)
+def check_polar_terms(model, a0, w, half, rtol: float) -> None:
+    """At polar points w (n, 3) the core's polar gradient equals central differences of V at t = a0 + rho
+    e(theta), its Jacobian central differences of it (both to rtol), and over the boxes w +- half both
+    enclosures hold sampled values."""
     rng = np.random.default_rng(4)
-    w = np.column_stack([rng.uniform(1.0, 6.0, 40), rng.uniform(-4, 4, 40), rng.uniform(-4, 4, 40)])
 
     def G(z):
         return polar(model, a0, z)[0]
 
-    assert np.allclose(G(w), _polar_gradient_numeric(model, a0, w), rtol=1e-7, atol=1e-7)
+    assert np.allclose(G(w), _polar_gradient_numeric(model, a0, w), rtol=rtol, atol=1e-7)
     h = 1e-6
     fd = np.stack([(G(w + h * e) - G(w - h * e)) / (2 * h) for e in np.eye(3)], 2)  # (n, component, variable)
-    assert np.allclose(polar(model, a0, w)[2], fd, rtol=1e-6, atol=1e-6)
-    half = np.array([0.05, 0.05, 0.05])
+    assert np.allclose(polar(model, a0, w)[2], fd, rtol=10 * rtol, atol=1e-6)
     GBlo, GBhi, JBlo, JBhi, _ = polar(model, a0, w - half, w + half)
     for _ in range(20):
         z = w + (rng.random(w.shape) * 2 - 1) * half
         glo, ghi, jlo, jhi, _ = polar(model, a0, z)
         assert np.all((glo >= GBlo) & (ghi <= GBhi)) and np.all((jlo >= JBlo) & (jhi <= JBhi))
+
+
+def test_polar_gradient_and_jacobian_by_finite_differences_and_enclosure():
+    """The gradient in (rho, theta, phi) and its Jacobian by differences and enclosure (`check_polar_terms`)."""
+    model = SpringRPRModel.from_spec(load_spec(SPECS / "spring-3rpr.yaml"))
+    a0, _ = search_region(model)
+    rng = np.random.default_rng(4)
+    w = np.column_stack([rng.uniform(1.0, 6.0, 40), rng.uniform(-4, 4, 40), rng.uniform(-4, 4, 40)])
+    check_polar_terms(model, a0, w, np.array([0.05, 0.05, 0.05]), rtol=1e-7)
 
 
 def test_polar_exclusion_keeps_every_equilibrium(example):

@@ -114,7 +114,6 @@ def test_gravity_is_the_weight_at_the_com(tmp_path):
 @pytest.mark.parametrize("args, says", [
     (["simulate", "--from", "0", "--duration", "1"], "mechsyn simulate does not take loads"),
     (["branches", "--actuator", "A1"], "mechsyn branches does not take loads"),
-    (["equilibria", "--certify"], "the certificate (--certify) does not take loads yet"),
 ])
 def test_commands_without_loads_say_so(loaded, args, says):
     r = run_cli(args[0], str(loaded), *args[1:])
@@ -167,3 +166,107 @@ def test_payload_option_on_the_command_line():
     assert [p["state"] for p in doc["payload"]] == [e["id"] for e in doc["equilibria"] if e["stable"]]
     bad = run_cli("equilibria", str(RPR), "--payload", "0,0")
     assert bad.exit_code == 2 and "not zero" in bad.stderr
+
+
+# --- the interval certificate with loads ----------------------------------------------------------------------
+
+
+def loaded_models(n: int, seed: int) -> list[SpringRPRModel]:
+    """Normalised random geometries (tests.test_equilibria.random_geometry) with a random force at a random
+    platform point, a second force (a weight) at the COM and a random moment."""
+    from dataclasses import replace
+
+    from mechsyn.model.geometry import frozen
+    from tests.test_equilibria import random_geometry
+
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        model = SpringRPRModel.from_spec(load_spec(random_geometry(rng)))
+        scale = float(np.mean(model.stiffness) * np.max(model.free_length))
+        forces = np.array([[*rng.normal(size=2) * 0.3 * scale, *rng.normal(size=2) * 0.5],
+                           [0.0, -0.2 * scale * rng.random(), *model.com]])
+        out.append(normalized(replace(model, forces=frozen(forces), moment=float(rng.normal() * 0.1 * scale)))[0])
+    return out
+
+
+@pytest.mark.parametrize("model", loaded_models(3, 41))
+def test_interval_derivatives_of_loads_hold_the_double_ones(model):
+    """Over point boxes the core's interval gradient and Hessian hold its double ones (checked against explicit
+    geometry above); over small boxes they hold values sampled inside."""
+    from mechsyn import _core
+    from mechsyn.statics.energy import packed
+
+    assert model.loaded
+    rng = np.random.default_rng(5)
+    q = rng.normal(size=(200, 3)) * [1.0, 1.0, 3.0]
+    q = q[np.min(model.lengths(q), axis=1) > 0.05]
+
+    def flat(z):
+        _, g, H = derivatives(model, z)
+        return np.hstack([g, H[:, [0, 0, 0, 1, 1, 2], [0, 1, 2, 1, 2, 2]]])
+
+    glo, ghi, hlo, hhi = _core.box_derivatives(packed(model), q, q)
+    K = flat(q)
+    assert np.all((np.hstack([glo, hlo]) <= K) & (K <= np.hstack([ghi, hhi])))
+    half = 1e-3
+    glo, ghi, hlo, hhi = _core.box_derivatives(packed(model), q - half, q + half)
+    for _ in range(10):
+        Kz = flat(q + (rng.random(q.shape) * 2 - 1) * half)
+        assert np.all((np.hstack([glo, hlo]) <= Kz) & (Kz <= np.hstack([ghi, hhi])))
+
+
+@pytest.mark.parametrize("model", loaded_models(2, 43))
+def test_loaded_polar_gradient_by_finite_differences_and_enclosure(model):
+    """The polar gradient with loads equals central differences of the loaded V, its Jacobian central
+    differences of it, and over polar boxes both enclose sampled values."""
+    from tests.test_certify import check_polar_terms
+
+    a0, _ = search_region(model)
+    rng = np.random.default_rng(6)
+    w = np.column_stack([rng.uniform(0.3, 1.0, 40), rng.uniform(-4, 4, 40), rng.uniform(-4, 4, 40)])
+    check_polar_terms(model, a0, w, np.array([0.02, 0.05, 0.05]), rtol=1e-6)
+
+
+@pytest.mark.parametrize("model", loaded_models(2, 47))
+def test_loaded_certificate_decides_as_the_numpy_oracle(model):
+    """The compiled loaded certificate proves what the numpy one (tests/oracles/certify_numpy) proves, in about
+    as many boxes, on both covers; with a root left out, both find the box that holds it."""
+    from mechsyn.statics.certify import certify
+    from mechsyn.statics.equilibria import complete_set
+    from tests.oracles import certify_numpy
+
+    roots = complete_set(model)[0]
+    a0, R = search_region(model)
+    for polar in (False, True):
+        got = certify(model, roots, a0, R, polar=polar)
+        ref = certify_numpy.certify(model, roots, a0, R, polar=polar)
+        assert got.certified and ref.certified and got.roots_matched == ref.roots_matched == len(roots)
+        assert abs(got.boxes - ref.boxes) <= 0.05 * ref.boxes
+        for cert in (certify(model, roots[1:], a0, R, polar=polar), certify_numpy.certify(model, roots[1:], a0, R, polar=polar)):
+            assert not cert.certified and cert.unmatched_root_boxes
+
+
+def test_the_loaded_certificate_proves_the_shipped_spec_with_a_5_n_payload(monkeypatch):
+    """The shipped spec with 5 N down at the COM: proven complete. The unloaded set fails the loaded proof (the
+    loads are in the box tests), and a search that misses a loaded root is completed by the proof."""
+    from mechsyn.statics import equilibria as eqmod
+    from mechsyn.statics.certify import certify
+    from tests.test_certify import search_missing_a_root
+    from tests.test_equilibria import poses, same_sets
+
+    spec = _with_payload(5.0)
+    r = equilibria(spec, certify=True)
+    c = r.search["certificate"]
+    assert c["certified"] and not c["exhausted"] and c["proven_unique"] == len(r.equilibria) and c["added_by_certificate"] == 0
+    assert r.search["index_check"] is True
+    # the unloaded roots are not the loaded equilibria: the loaded proof refutes them
+    mn, _ = normalized(SpringRPRModel.from_spec(spec))
+    a0, R = search_region(mn)
+    unloaded, _ = normalized(SpringRPRModel.from_spec(load_spec(RPR)))
+    roots0 = eqmod.complete_set(unloaded)[0]
+    assert not certify(mn, roots0, a0, R).certified
+    search_missing_a_root(monkeypatch)
+    repaired = equilibria(spec, certify=True)
+    assert repaired.search["certificate"]["certified"] and repaired.search["certificate"]["added_by_certificate"] == 1
+    assert same_sets(poses(repaired), poses(r), tol=1e-7)

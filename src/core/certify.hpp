@@ -24,16 +24,49 @@ struct Box {
 // The per-spring geometry of the three springs over a box (x, y, phi) (intervals) or at a point.
 struct BoxTerms {
     SpringGeometry<I> s[3];
+    I c, s_;  // cos phi, sin phi
 };
 
 inline BoxTerms box_terms(const Springs& m, const I& X, const I& Y, const I& P) {
     const I c = cos(P), s = sin(P);
     BoxTerms T;
     for (int i = 0; i < 3; ++i) T.s[i] = spring_geometry(m.s[i], X, Y, c, s);
+    T.c = c, T.s_ = s;
     return T;
 }
 
-// Gradient (3) and Hessian (upper triangle, 6) of the springs in `use` (a mask of three) from their terms.
+// The loads' terms added to (grad V, hess V) over phi in a box (cos phi c, sin phi s): each force F at the
+// platform point p gives -[F ; F . perp(R p)] and F . R p in the (phi, phi) entry, the moment M gives -M.
+// A load force (fx, fy) and its world-frame arm R(phi) c = (rcx, rcy) over phi (cos c, sin s).
+struct LoadArm {
+    I fx, fy, rcx, rcy;
+};
+
+// The arms of the non-zero load forces; returns how many (0..2).
+inline int load_arms(const Load& ld, const I& c, const I& s, LoadArm out[2]) {
+    int n = 0;
+    for (int f = 0; f < 2; ++f) {
+        if (ld.fx[f] == 0.0 && ld.fy[f] == 0.0) continue;
+        out[n++] = {I(ld.fx[f]), I(ld.fy[f]), c * I(ld.cx[f]) - s * I(ld.cy[f]), s * I(ld.cx[f]) + c * I(ld.cy[f])};
+    }
+    return n;
+}
+
+inline void add_load_terms(const Load& ld, const I& c, const I& s, I g[3], I h[6]) {
+    if (!ld.active()) return;
+    LoadArm a[2];
+    const int n = load_arms(ld, c, s, a);
+    for (int f = 0; f < n; ++f) {
+        g[0] -= a[f].fx;
+        g[1] -= a[f].fy;
+        g[2] -= a[f].fy * a[f].rcx - a[f].fx * a[f].rcy;
+        h[5] += a[f].fx * a[f].rcx + a[f].fy * a[f].rcy;
+    }
+    g[2] -= I(ld.mz);
+}
+
+// Gradient (3) and Hessian (upper triangle, 6) of the springs in `use` (a mask of three) and the loads from
+// their terms.
 inline void box_derivatives(const Springs& m, const BoxTerms& T, const bool use[3], I g[3], I h[6]) {
     for (int a = 0; a < 3; ++a) g[a] = I(0.0);
     for (int p = 0; p < 6; ++p) h[p] = I(0.0);
@@ -44,6 +77,7 @@ inline void box_derivatives(const Springs& m, const BoxTerms& T, const bool use[
         for (int a = 0; a < 3; ++a) g[a] += gi[a];
         for (int p = 0; p < 6; ++p) h[p] += hi[p];
     }
+    add_load_terms(m.load, T.c, T.s_, g, h);
 }
 
 inline const I& entry(const I h[6], int a, int b) {
@@ -112,11 +146,13 @@ inline void regular(const Springs& m, const Box& b, const BoxTerms& T, const Box
 
 struct PolarTerms {
     I d_r[3], d_t[3], r_r[3], r_t[3], l[3];
+    I ct, st, cp, sp;  // cos, sin of theta and phi
 };
 
 inline PolarTerms polar_terms(const Springs& m, double a0x, double a0y, const I& P, const I& Th, const I& Ph) {
     const I ct = cos(Th), st = sin(Th), cp = cos(Ph), sp = sin(Ph);
     PolarTerms T;
+    T.ct = ct, T.st = st, T.cp = cp, T.sp = sp;
     for (int i = 0; i < 3; ++i) {
         const Spring& s = m.s[i];
         const I rx = cp * I(s.px) - sp * I(s.py);
@@ -132,7 +168,8 @@ inline PolarTerms polar_terms(const Springs& m, double a0x, double a0y, const I&
     return T;
 }
 
-// (dV/drho, dV/dtheta / rho, dV/dphi) with f_i = k_i (1 - L_i / l_i) (every l > 0)
+// (dV/drho, dV/dtheta / rho, dV/dphi) with f_i = k_i (1 - L_i / l_i) (every l > 0). A force F at the platform
+// point p adds -(F . e, F . e_perp, F . perp(R p)), e = (cos theta, sin theta); the moment M adds -M to the last.
 inline void polar_gradient(const Springs& m, const PolarTerms& T, I G[3]) {
     G[0] = G[1] = G[2] = I(0.0);
     for (int i = 0; i < 3; ++i) {
@@ -141,6 +178,15 @@ inline void polar_gradient(const Springs& m, const PolarTerms& T, I G[3]) {
         G[1] += f * T.d_t[i];
         G[2] += f * (T.r_r[i] * T.d_t[i] - T.r_t[i] * T.d_r[i]);
     }
+    if (!m.load.active()) return;
+    LoadArm a[2];
+    const int n = load_arms(m.load, T.cp, T.sp, a);
+    for (int k = 0; k < n; ++k) {
+        G[0] -= a[k].fx * T.ct + a[k].fy * T.st;
+        G[1] += a[k].fx * T.st - a[k].fy * T.ct;
+        G[2] += a[k].fx * a[k].rcy - a[k].fy * a[k].rcx;
+    }
+    G[2] -= I(m.load.mz);
 }
 
 // derivatives J[a][b] of the polar gradient component a by variable b (rho, theta, phi), every l > 0
@@ -164,6 +210,15 @@ inline void polar_jacobian(const Springs& m, const PolarTerms& T, const I& P, I 
         J[2][0] += df[0] * cross - f * r_t;
         J[2][1] += df[1] * cross + f * (r_r * P);
         J[2][2] += df[2] * cross + f * ((sqr(r_r) + sqr(r_t)) - (r_r * d_r + r_t * d_t));
+    }
+    // the loads' terms depend on theta (the first two components) and phi (the last) only
+    if (!m.load.active()) return;
+    LoadArm a[2];
+    const int n = load_arms(m.load, T.cp, T.sp, a);
+    for (int k = 0; k < n; ++k) {
+        J[0][1] += a[k].fx * T.st - a[k].fy * T.ct;
+        J[1][1] += a[k].fx * T.ct + a[k].fy * T.st;
+        J[2][2] += a[k].fx * a[k].rcx + a[k].fy * a[k].rcy;
     }
 }
 

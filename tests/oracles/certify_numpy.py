@@ -50,18 +50,33 @@ def _unit_terms(model: SpringRPRModel, terms, springs):
     return rx, ry, inv, ux, uy, (l - model.free_length[S, None]) * k, k
 
 
-def _grad(model: SpringRPRModel, terms, springs) -> Iv:
-    """Interval gradient (3, n) summed over `springs`: sum k_i e_i dl_i/dq."""
+def _grad(model: SpringRPRModel, terms, springs, P: Iv) -> Iv:
+    """Interval gradient (3, n) summed over `springs`, sum k_i e_i dl_i/dq, plus the loads' over phi in P."""
     rx, ry, _, ux, uy, ke, _ = _unit_terms(model, terms, springs)
-    return _total(_stack([ke * ux, ke * uy, ke * (rx * uy - ry * ux)]), axis=1)  # over the springs
+    g = _total(_stack([ke * ux, ke * uy, ke * (rx * uy - ry * ux)]), axis=1)  # over the springs
+    if not model.loaded:
+        return g
+    gx, gy, gp = g[0], g[1], g[2]
+    for fx, fy, rcx, rcy in _load_points(model, P):
+        gx, gy, gp = gx - fx, gy - fy, gp - (rcx * fy - rcy * fx)
+    return _stack([gx, gy, gp - model.moment])
+
+
+def _load_points(model: SpringRPRModel, P: Iv):
+    """(Fx, Fy, (R(phi) p)_x, (R(phi) p)_y) of each load force over phi in P (the world-frame arm of its point)."""
+    c, s = cos(P), sin(P)
+    for fx, fy, px, py in model.forces:
+        if fx != 0.0 or fy != 0.0:
+            yield float(fx), float(fy), c * float(px) - s * float(py), s * float(px) + c * float(py)
 
 
 _PAIRS = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))  # the upper triangle of a symmetric 3x3
 _FULL = [_PAIRS.index((min(a, b), max(a, b))) for a in range(3) for b in range(3)]  # 3x3 entry -> pair
 
 
-def _hess(model: SpringRPRModel, terms, springs) -> Iv:
-    """Interval Hessian (3, 3, n) summed over `springs`: sum k_i (g_i g_i^T + e_i d2l_i)."""
+def _hess(model: SpringRPRModel, terms, springs, P: Iv) -> Iv:
+    """Interval Hessian (3, 3, n) summed over `springs`, sum k_i (g_i g_i^T + e_i d2l_i), plus the loads' over
+    phi in P (F . R(phi) p in the (phi, phi) entry)."""
     rx, ry, inv, ux, uy, ke, k = _unit_terms(model, terms, springs)
     kel = ke * inv
     ur = ux * rx + uy * ry
@@ -70,6 +85,11 @@ def _hess(model: SpringRPRModel, terms, springs) -> Iv:
     term = (gv[A] * gv[B]) * k + kel * (wv[A] * wv[B])  # (6 entries, springs, n)
     last = term[5] - ke * ur  # the (phi, phi) entry's curvature term
     entries = _total(Iv(np.concatenate([term.lo[:5], last.lo[None]]), np.concatenate([term.hi[:5], last.hi[None]])), axis=1)
+    if model.loaded:
+        pp = entries[5]
+        for fx, fy, rcx, rcy in _load_points(model, P):
+            pp = pp + (rcx * fx + rcy * fy)
+        entries = Iv(np.concatenate([entries.lo[:5], pp.lo[None]]), np.concatenate([entries.hi[:5], pp.hi[None]]))
     return Iv(entries.lo[_FULL].reshape(3, 3, -1), entries.hi[_FULL].reshape(3, 3, -1))
 
 
@@ -87,8 +107,8 @@ def _regular(model: SpringRPRModel, lo: np.ndarray, hi: np.ndarray, T, Tc) -> tu
     """(excluded, one root proven) for boxes whose springs all stay long (finite Hessian bounds)."""
     c, h = 0.5 * (lo + hi), 0.5 * (hi - lo)
     hs = Iv(-h.T, h.T)  # (3, n)
-    g_c = _grad(model, Tc, range(3))
-    HB = _hess(model, T, range(3))
+    g_c = _grad(model, Tc, range(3), Iv.point(c[:, 2]))
+    HB = _hess(model, T, range(3), Iv(lo[:, 2], hi[:, 2]))
     G = g_c + _matvec(HB, hs)
     excl = ~(G.contains_zero().all(axis=0))
     # Y ~ inverse of the midpoint Hessian (any Y gives a valid Krawczyk test; a good one makes it decide), by the
@@ -145,15 +165,26 @@ def _polar_terms(model: SpringRPRModel, a0: np.ndarray, P: Iv, Th: Iv, Ph: Iv):
     return d_r, d_t, r_r, r_t, l
 
 
-def _polar_gradient(model: SpringRPRModel, terms) -> Iv:
-    """(dV/drho, dV/dtheta / rho, dV/dphi) (3, n) from `_polar_terms` (every l > 0 assumed)."""
+def _polar_gradient(model: SpringRPRModel, terms, Th: Iv, Ph: Iv) -> Iv:
+    """(dV/drho, dV/dtheta / rho, dV/dphi) (3, n) from `_polar_terms` (every l > 0 assumed) over theta in Th and
+    phi in Ph: a load force F at p adds -(F . e, F . e_perp, F . perp(R p)), e = (cos theta, sin theta)."""
     d_r, d_t, r_r, r_t, l = terms
     f = (l - model.free_length[:, None]) * model.stiffness[:, None] * l.recip()
-    return _total(_stack([f * d_r, f * d_t, f * (r_r * d_t - r_t * d_r)]), axis=1)
+    G = _total(_stack([f * d_r, f * d_t, f * (r_r * d_t - r_t * d_r)]), axis=1)
+    if not model.loaded:
+        return G
+    ct, st = cos(Th), sin(Th)
+    g0, g1, g2 = G[0], G[1], G[2]
+    for fx, fy, rcx, rcy in _load_points(model, Ph):
+        g0 = g0 - (ct * fx + st * fy)
+        g1 = g1 + (st * fx - ct * fy)
+        g2 = g2 - (rcx * fy - rcy * fx)
+    return _stack([g0, g1, g2 - model.moment])
 
 
-def _polar_jacobian(model: SpringRPRModel, terms, P: Iv) -> Iv:
-    """Derivatives (3 components, 3 variables, n) of `_polar_gradient` by (rho, theta, phi) (every l > 0)."""
+def _polar_jacobian(model: SpringRPRModel, terms, P: Iv, Th: Iv, Ph: Iv) -> Iv:
+    """Derivatives (3 components, 3 variables, n) of `_polar_gradient` by (rho, theta, phi) (every l > 0) over
+    rho in P, theta in Th and phi in Ph."""
     d_r, d_t, r_r, r_t, l = terms
     k, L = model.stiffness[:, None], model.free_length[:, None]
     inv = l.recip()
@@ -167,7 +198,14 @@ def _polar_jacobian(model: SpringRPRModel, terms, P: Iv) -> Iv:
         [df[0] * cross - f * r_t, df[1] * cross + f * (r_r * P),
          df[2] * cross + f * ((r_r.sqr() + r_t.sqr()) - (r_r * d_r + r_t * d_t))],
     ]
-    return _stack([_stack([_total(e) for e in row]) for row in rows])
+    J = [[_total(e) for e in row] for row in rows]
+    if model.loaded:  # the loads' terms depend on theta (first two components) and phi (the last) only
+        ct, st = cos(Th), sin(Th)
+        for fx, fy, rcx, rcy in _load_points(model, Ph):
+            J[0][1] = J[0][1] + (st * fx - ct * fy)
+            J[1][1] = J[1][1] + (ct * fx + st * fy)
+            J[2][2] = J[2][2] + (rcx * fx + rcy * fy)
+    return _stack([_stack(row) for row in J])
 
 
 def _polar_excluded(model: SpringRPRModel, a0: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -181,7 +219,7 @@ def _polar_excluded(model: SpringRPRModel, a0: np.ndarray, lo: np.ndarray, hi: n
     out = np.zeros(len(lo), bool)
     if not ok.any():
         return out
-    direct = _polar_gradient(model, tuple(t[:, ok] for t in TB))
+    direct = _polar_gradient(model, tuple(t[:, ok] for t in TB), B[1][ok], B[2][ok])
     out[ok] = np.any((direct.lo > 0) | (direct.hi < 0), axis=0)
     # the centred form where the direct enclosure does not decide (intersected with it: both hold)
     idx = np.flatnonzero(ok & ~out)
@@ -191,9 +229,9 @@ def _polar_excluded(model: SpringRPRModel, a0: np.ndarray, lo: np.ndarray, hi: n
     direct = direct[:, keep]
     TB = tuple(t[:, idx] for t in TB)
     Tc = _polar_terms(model, a0, *[Iv.point(c[idx, k]) for k in range(3)])
-    Jb = _polar_jacobian(model, TB, B[0][idx])
+    Jb = _polar_jacobian(model, TB, B[0][idx], B[1][idx], B[2][idx])
     hs = Iv(-h[idx].T, h[idx].T)
-    centred = _polar_gradient(model, Tc) + _matvec(Jb, hs)
+    centred = _polar_gradient(model, Tc, Iv.point(c[idx, 1]), Iv.point(c[idx, 2])) + _matvec(Jb, hs)
     glo = np.maximum(direct.lo, centred.lo)
     ghi = np.minimum(direct.hi, centred.hi)
     out[idx] = np.any((glo > 0) | (ghi < 0), axis=0)
@@ -291,8 +329,8 @@ def numpy_examiner(model: SpringRPRModel, a0: np.ndarray, R: float, rb_lo: np.nd
                 others = [j for j in range(3) if j != i]
                 sub = lambda ts: tuple(q[:, idx] for q in ts)  # noqa: E731
                 Ts, Tcs = sub(T), sub(Tc)
-                g_c = _grad(model, Tcs, others)
-                HB = _hess(model, Ts, others)
+                g_c = _grad(model, Tcs, others, Iv.point(0.5 * (clo[idx, 2] + chi[idx, 2])))
+                HB = _hess(model, Ts, others, Iv(clo[idx, 2], chi[idx, 2]))
                 G = g_c + _matvec(HB, hv[:, idx])
                 G = [G[0], G[1], G[2]]
                 rx, ry = Ts[0][i], Ts[1][i]

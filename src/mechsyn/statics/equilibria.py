@@ -403,11 +403,6 @@ def equilibria(spec: Spec, method: str = "newton", starts: int | None = None, se
     if method not in ("newton", "sqp"):
         raise ValueError(f"unknown method {method!r} (newton or sqp)")
     model = SpringRPRModel.from_spec(spec)
-    if certify and model.loaded:
-        from mechsyn.errors import AnalysisError
-
-        raise AnalysisError("mechanism.loads: the certificate (--certify) does not take loads yet; the search and its "
-                            "index check do (run without --certify)")
     mn, fr = normalized(model)
     bounds = _bounds_of(spec)
     n_starts = starts if starts is not None else _starts_of(spec)
