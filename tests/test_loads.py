@@ -113,7 +113,6 @@ def test_gravity_is_the_weight_at_the_com(tmp_path):
 
 @pytest.mark.parametrize("args, says", [
     (["simulate", "--from", "0", "--duration", "1"], "mechsyn simulate does not take loads"),
-    (["branches", "--actuator", "A1"], "mechsyn branches does not take loads"),
 ])
 def test_commands_without_loads_say_so(loaded, args, says):
     r = run_cli(args[0], str(loaded), *args[1:])
@@ -130,16 +129,31 @@ def _with_payload(F: float):
     return load_spec(RPR.read_text().replace(LOADS[0], LOADS[0] + f"  loads: {{force: [0.0, {-F!r}]}}\n"))
 
 
+@pytest.mark.slow
 def test_payload_capacity_is_where_the_equilibria_count_changes():
-    """The shipped spec under a downward payload at the COM: each finite capacity found by continuation is
-    where the complete equilibrium set loses two equilibria per state folding there (the state and a
-    saddle), found independently by bisecting the count of the complete sets between 0.98 and 1.02 x the
-    capacity; the mirror states' capacities agree."""
+    """The shipped spec under a downward payload at the COM, three ways: `branches --parameter
+    mechanism.loads.force[1]` (pseudo-arclength, its folds located on the extended system), `equilibria
+    --payload 0,-1` (natural continuation, the loss of stability bisected) and, independently, bisecting the
+    count of the complete equilibrium sets between 0.98 and 1.02 x the capacity, which loses two equilibria
+    per state folding there (the state and a saddle). The mirror states' capacities agree."""
+    from mechsyn.statics.branches import branches
+
     r = equilibria(load_spec(RPR), payload=(0.0, -1.0))
     caps = {p.state: p for p in r.payload}
     assert len(caps) == sum(e.stable for e in r.equilibria)
     finite = [p for p in r.payload if p.capacity is not None]
     assert finite and any(p.capacity is None for p in r.payload)  # the lowest state carries every payload searched
+    b = branches(load_spec(RPR), parameter="mechanism.loads.force[1]")
+    assert b.capacity is not None
+    down = {c.state: c for c in b.capacity if c.direction == [0.0, -1.0]}
+    assert set(down) == set(caps)
+    for p in r.payload:
+        c = down[p.state]
+        if p.capacity is None:  # carries more than the branches' range too
+            assert c.capacity is None and c.ends is None
+            continue
+        assert c.capacity == pytest.approx(p.capacity, rel=1e-7) and c.event == "LP"
+        assert math.dist(c.fold_pose[:2], p.fold_pose[:2]) < 1e-3 and math.dist(c.snaps_to[:2], p.snaps_to[:2]) < 1e-6
     for p in finite:
         lo, hi = 0.98 * p.capacity, 1.02 * p.capacity
         n_lo, n_hi = len(equilibria(_with_payload(lo)).equilibria), len(equilibria(_with_payload(hi)).equilibria)
@@ -152,9 +166,52 @@ def test_payload_capacity_is_where_the_equilibria_count_changes():
             else:
                 hi = mid
         assert p.capacity == pytest.approx(0.5 * (lo + hi), rel=1e-6)
+        assert down[p.state].capacity == pytest.approx(0.5 * (lo + hi), rel=1e-6)
         assert p.snaps_to is not None and math.dist(p.snaps_to[:2], p.fold_pose[:2]) > 0.1
     mirror = sorted(p.capacity for p in finite)
     assert any(abs(a - b) <= 1e-9 * a for a, b in zip(mirror, mirror[1:]))
+
+
+def test_a_load_parameter_is_exact_and_keeps_only_its_mirrors():
+    """dF/dp of a load equals central differences of the core's gradient; a vertical force at the COM of the
+    shipped (mirror-symmetric) spec keeps the mirror through leg 2, a horizontal one or a moment none."""
+    from mechsyn.statics import symmetry
+    from mechsyn.statics.branches import parameter_of
+
+    spec = load_spec(RPR)
+    model = SpringRPRModel.from_spec(spec)
+    q = np.array([1.3, 0.4, 0.3])
+    for path in ("mechanism.loads.force[0]", "loads.force[1]", "mechanism.loads.moment"):
+        par = parameter_of(spec, model, None, path)
+        p, h = 2.5, 1e-3
+        fd = (par.fgh(model, q, p + h)[1] - par.fgh(model, q, p - h)[1]) / (2 * h)
+        assert np.allclose(par.dF(model, q, p, 1.0), fd, rtol=1e-9, atol=1e-9)
+        kept = [m.leg for m in symmetry.mirrors(model) if m.asymmetry <= symmetry.ROUNDOFF_ASYMMETRY and par.keeps(m)]
+        assert kept == ([1] if path == "loads.force[1]" else [])
+    with pytest.raises(Exception, match="force\\[0\\] \\(x\\) and force\\[1\\]"):
+        parameter_of(spec, model, None, "mechanism.loads.force[2]")
+
+
+def test_branches_of_a_load_on_the_command_line(tmp_path):
+    import json
+
+    r = run_cli("branches", str(RPR), "--parameter", "mechanism.loads.moment", "--range", "-2:2", "-f", "json")
+    assert r.exit_code == 0, r.stderr
+    doc = json.loads(r.stdout)
+    assert doc["parameter"]["unit"] == "N m" and "capacity" not in doc
+    out = tmp_path / "run"
+    r = run_cli("branches", str(RPR), "--parameter", "mechanism.loads.force[1]", "--range", "-5:1", "--out", str(out))
+    assert r.exit_code == 0, r.stderr
+    assert "Payload capacity" in r.stdout and "Payload capacity" in (out / "report.md").read_text()
+    doc = json.loads((out / "result.json").read_text())
+    assert doc["parameter"]["point"] == pytest.approx([0.5, 3**0.5 / 6]) and len(doc["capacity"]) == 8
+
+
+def test_a_loaded_spec_runs_branches_but_not_its_switching_table(loaded):
+    r = run_cli("branches", str(loaded), "--actuator", "A1", "--range", "-1:1", "--switching", "none")
+    assert r.exit_code == 0, r.stderr
+    r = run_cli("branches", str(loaded), "--actuator", "A1", "--range", "-1:1")
+    assert r.exit_code == 2 and "the switching table" in r.stderr and "--switching none" in r.stderr
 
 
 def test_payload_option_on_the_command_line():

@@ -36,11 +36,13 @@ def branches(
     parameter: Optional[str] = typer.Option(None, metavar="FIELD", show_default=False,
                                             help="The parameter is this spec value instead: "
                                             "mechanism.springs.stiffness / .free_length (springs[i] when listed), "
-                                            "mechanism.base.anchors[i][c], mechanism.platform.anchors[i][c]."),
+                                            "mechanism.base.anchors[i][c], mechanism.platform.anchors[i][c], "
+                                            "mechanism.loads.force[c] (N, at the load's point; with a capacity "
+                                            "table) or mechanism.loads.moment (N m)."),
     value_range: Optional[str] = typer.Option(None, "--range", metavar="LO:HI", show_default=False,
-                                              help="Range of the parameter, containing its spec value (torque: "
-                                              "default +-k l^2/4; a length or stiffness: 0.5 to 1.5 times it; a "
-                                              "coordinate: +-l/4; l the frame length)."),
+                                              help="Range of the parameter, containing its spec value (torque or "
+                                              "moment: default +-k l^2/4; a force: +-k l/4; a length or stiffness: "
+                                              "0.5 to 1.5 times it; a coordinate: +-l/4; l the frame length)."),
     switching: str = typer.Option("this", "--switching", metavar="this|all|none",
                                   help="With --actuator: the switching table (fold torque of every stable state "
                                   "each way, where the platform lands and rests after the release, by damped "
@@ -137,6 +139,13 @@ def _table(result: dict):
     pts = sum(len(b["points"]) for b in result["branches"])
     parts: list[Any] = [t, Text(f"{len(result['branches'])} branches ({pts} points) from {result['search']['starts']} "
                      "equilibria at the spec's value")]
+    if result.get("capacity"):
+        from mechsyn.report.tables import capacity_table
+
+        pt = par.get("point", [0.0, 0.0])
+        parts.append(capacity_table(result["capacity"], f"Payload capacity: how much {user(par['name'])} at "
+                                    f"({num(pt[0], '.4g')}, {num(pt[1], '.4g')}) m may change each way before each "
+                                    "stable state gives way"))
     if result.get("switching") is not None:
         s = Table(title="Switching: hold just past the fold torque, then release")
         for col in ("actuator", "from", "fold torque (N m)", "event", "under the torque", "rests in after release"):

@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mechsyn.errors import AnalysisError
-from mechsyn.model.spring_rpr import SpringRPRModel
+from mechsyn.model.spring_rpr import SpringRPRModel, refuse_loads
 from mechsyn.statics.energy import equilibrium_near
 
 JUMP = 1.01  # the held torque, as a multiple of the fold torque
@@ -277,6 +277,7 @@ def switching(spec, actuators: list[str] | None = None, value_range: tuple[float
     if not isinstance(spec.mechanism, SpringRPR):
         raise AnalysisError(f"mechanism.type: switching needs type spring-3rpr (got {spec.mechanism.type})")
     model = SpringRPRModel.from_spec(spec)
+    refuse_loads(model, "the switching table (it simulates each jump; mechsyn branches --switching none)")
     actuators = actuators or ["A1", "A2", "A3"]
     pars = {a: parameter_of(spec, model, a, None) for a in actuators}
     ell = frame_of(model).ell

@@ -99,6 +99,10 @@ def equilibria_report(result: dict[str, Any], figures: list[tuple[str, str]], su
                          f"{num(c['path_length'], '.4g')} |")
         odd = [d for d in result["landscape"]["saddles"] if "reason" in d]
         lines += [f"- saddle {d['saddle']}: {d['reason']}" for d in odd]
+    if result.get("payload"):
+        lines += capacity_lines(result["payload"], "The largest force at the platform COM along the direction, on top "
+                                "of the spec's loads, that each stable state carries (N), where it gives way and where "
+                                "the gradient flow just past it comes to rest (m, rad).")
     if result["method"] == "sqp" and result["search"]["missed"]:
         lines += ["", "## Missed by SQP", ""]
         lines += [f"- x = {num(p['x'], '.6f')}, y = {num(p['y'], '.6f')}, phi = {num(p['phi'], '.6f')}" for p in result["search"]["missed"]]
@@ -291,6 +295,26 @@ def synthesis_report(result: dict[str, Any], figures: list[tuple[str, str]]) -> 
     return "\n".join(lines) + "\n"
 
 
+def capacity_lines(rows: list[dict[str, Any]], intro: str) -> list[str]:
+    """Payload capacities (`mechsyn.statics.payload.Capacity` rows) as a Markdown section."""
+    from mechsyn.report.tables import capacity_cell
+
+    lines = ["", "## Payload capacity", "", intro + " A state that carries the whole range shows `> range`; LP is a "
+             "fold (the state vanishes and the platform snaps), BP a branch point (the state turns into a saddle and "
+             "the platform moves on to the branch born there).", "",
+             "| stable state | force along | capacity (N) | event | gives way at (x, y, phi) | comes to rest at (x, y, phi) |",
+             "|---|---|---|---|---|---|"]
+    pose = lambda q: "-" if q is None else f"({num(q[0], '.6f')}, {num(q[1], '.6f')}, {num(q[2], '.6f')})"  # noqa: E731
+    for c in rows:
+        d = c["direction"]
+        lines.append(f"| {c['state']} | ({num(d[0], '.3g')}, {num(d[1], '.3g')}) | {capacity_cell(c)} | "
+                     f"{c.get('event') or '-'} | {pose(c.get('fold_pose'))} | "
+                     f"{pose(c.get('snaps_to'))} |")
+    lines += [f"- state {c['state']} along ({num(c['direction'][0], '.3g')}, {num(c['direction'][1], '.3g')}): its "
+              f"branch ends first ({c['ends']})" for c in rows if c.get("ends")]
+    return lines
+
+
 def branches_report(result: dict[str, Any], figures: list[tuple[str, str]]) -> str:
     """report.md of `mechsyn branches`: the parameter, the events, the branches."""
     par = result["parameter"]
@@ -305,6 +329,12 @@ def branches_report(result: dict[str, Any], figures: list[tuple[str, str]]) -> s
     lines += ["", "| branch | points | stable points | ends |", "|---|---|---|---|"]
     for b in result["branches"]:
         lines.append(f"| {b['id']} | {len(b['points'])} | {sum(pt['stable'] for pt in b['points'])} | {b['end']} |")
+    if result.get("capacity"):
+        pt = par.get("point", [0.0, 0.0])
+        lines += capacity_lines(result["capacity"], f"How much the force {par['name']} at the platform point "
+                                f"({num(pt[0], '.4g')}, {num(pt[1], '.4g')}) m may change each way before each stable "
+                                "state gives way: the first fold or branch point along its branch (N), and where the "
+                                "gradient flow just past it comes to rest (m, rad).")
     lines.append("")
     if result.get("switching") is not None:
         lines += switching_lines(result)

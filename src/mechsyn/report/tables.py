@@ -11,6 +11,34 @@ from rich.markup import escape
 from rich.table import Table
 from rich.text import Text
 
+def capacity_cell(c: dict[str, Any]) -> str:
+    """A capacity (N) as text: the number, "> searched" when the state carries the whole range, or "?" when its
+    branch ended first (the reason is in `ends`)."""
+    if c.get("capacity") is not None:
+        return num(c["capacity"], ".6g")
+    return "?" if c.get("ends") else f"> {num(c['searched'], '.4g')}"
+
+
+def capacity_table(rows: list[dict[str, Any]], title: str) -> Table:
+    """The payload capacities (`mechsyn.statics.payload.Capacity` rows) of `equilibria --payload` and of
+    `branches --parameter mechanism.loads.force[c]`."""
+    from rich import box
+
+    t = Table(title=title, box=box.SIMPLE_HEAD)
+    for col in ("stable state", "force along", "capacity (N)", "event", "gives way at x, y (m)", "comes to rest at x, y (m)",
+                f"phi ({angle_unit()})"):
+        t.add_column(col, justify="right")
+    for c in rows:
+        d = c["direction"]
+        way = f"({num(d[0], '.3g')}, {num(d[1], '.3g')})"
+        fold, snap = c.get("fold_pose"), c.get("snaps_to")
+        t.add_row(str(c["state"]), way, capacity_cell(c), c.get("event") or "-",
+                  "-" if fold is None else f"{num(fold[0], '.4f')}, {num(fold[1], '.4f')}",
+                  "-" if snap is None else f"{num(snap[0], '.4f')}, {num(snap[1], '.4f')}",
+                  "-" if snap is None else ang(snap[2], ".4f"))
+    return t
+
+
 def user(text: Any) -> str:
     """User-supplied text (names, paths) made safe for a rich renderable: control characters (ANSI
     escapes, bells...) removed and rich markup escaped. JSON keeps the text exact."""
@@ -134,19 +162,8 @@ def equilibria_table(result: dict[str, Any]):
         parts.append(b)
     if result.get("payload"):
         d = result["payload"][0]["direction"]
-        c = Table(title=f"Payload capacity: the largest force at the COM along ({num(d[0], '.3g')}, {num(d[1], '.3g')}) "
-                  "each stable state carries", box=box.SIMPLE_HEAD)
-        for col in ("stable state", "capacity (N)", "gives way at x, y (m)", "snaps into x, y (m)", f"phi ({angle_unit()})"):
-            c.add_column(col, justify="right")
-        for p in result["payload"]:
-            if p.get("capacity") is None:
-                c.add_row(str(p["state"]), f"> {num(p['searched'], '.4g')}", "-", "-", "-")
-                continue
-            fold, snap = p["fold_pose"], p.get("snaps_to")
-            c.add_row(str(p["state"]), num(p["capacity"], ".6g"), f"{num(fold[0], '.4f')}, {num(fold[1], '.4f')}",
-                      "-" if snap is None else f"{num(snap[0], '.4f')}, {num(snap[1], '.4f')}",
-                      "-" if snap is None else ang(snap[2], ".4f"))
-        parts.append(c)
+        parts.append(capacity_table(result["payload"], "Payload capacity: the largest force at the COM along "
+                                    f"({num(d[0], '.3g')}, {num(d[1], '.3g')}) each stable state carries"))
     parts.append(Text(search_summary(result)))
     return Group(*parts)
 

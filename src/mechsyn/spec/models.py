@@ -15,7 +15,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from mechsyn.synthesis.objectives import DEFAULT as DEFAULT_OBJECTIVE
 from mechsyn.synthesis.objectives import Objective
 from mechsyn.limits import (DEFAULT_STARTS, DURATION_RANGE, LENGTH_RANGE, MASS_RANGE, MAX_ANGLE, MAX_COORDINATE,
-                            MAX_DAMPING, MAX_INERTIA, MAX_LINKAGE, MAX_RATIO, MAX_SWEEP_DESIGNS, STARTS_RANGE,
+                            MAX_DAMPING, MAX_FORCE, MAX_INERTIA, MAX_LINKAGE, MAX_MOMENT, MAX_RATIO, MAX_SWEEP_DESIGNS, STARTS_RANGE,
                             STIFFNESS_RANGE)
 
 Real = Annotated[float, Field(strict=True)]
@@ -101,7 +101,7 @@ class Analysis(Model):
     simulation: SimulationSettings | None = None
 
 
-ForceComponent = Annotated[float, Field(strict=True, ge=-1e9, le=1e9)]
+ForceComponent = Annotated[float, Field(strict=True, ge=-MAX_FORCE, le=MAX_FORCE)]
 GravityComponent = Annotated[float, Field(strict=True, ge=-1e3, le=1e3)]
 
 
@@ -112,7 +112,7 @@ class Loads(Model):
                                                          "frame), e.g. [0, -5] for a 5 N payload")
     point: tuple[Coordinate, Coordinate] | None = Field(None, description="where the force acts (m, platform frame); "
                                                         "default the platform COM")
-    moment: Annotated[float, Field(strict=True, ge=-1e12, le=1e12)] = Field(0.0, description="moment on the platform "
+    moment: Annotated[float, Field(strict=True, ge=-MAX_MOMENT, le=MAX_MOMENT)] = Field(0.0, description="moment on the platform "
                                                                              "(N m, counter-clockwise)")
     gravity: tuple[GravityComponent, GravityComponent] | None = Field(
         None, description="gravity in the mechanism plane (m/s^2), e.g. [0, -9.81] for a vertical mechanism: the "

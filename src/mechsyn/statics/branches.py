@@ -4,7 +4,9 @@ their folds (LP) and branch points (BP).
 The parameter p is a constant torque tau at base joint A_i (the quasi-static model of `simulate`: the
 potential V(q) - tau theta_i(q), theta_i the absolute angle of leg i, N m) or a spring/anchor value of
 the spec (`mechanism.springs.stiffness`, `mechanism.springs[1].free_length`, `mechanism.base.anchors[2][1]`,
-...; a shared spring mapping changes all three springs). Equilibria solve F(q, p) = grad V = 0.
+...; a shared spring mapping changes all three springs), or a load (`mechanism.loads.force[1]`, a component of
+the force at its platform point, N; `mechanism.loads.moment`, N m): a payload continuation, whose first fold
+from a stable state is that state's payload capacity. Equilibria solve F(q, p) = grad V = 0.
 
 Continuation works in scaled coordinates Y = (x / l, y / l, phi, p / P) (l the frame length, P the
 parameter's scale): the tangent is the null vector of [F_q F_p] (oriented along the previous one), a
@@ -17,7 +19,8 @@ failed corrector, grown after an easy one). Events between two points:
   space of [F_q F_p] is followed too.
 Derivatives: grad and Hessian of V analytic (`mechsyn.statics.energy`); of the torque term analytic
 (grad theta = w / l, w = D^T perp(u), D = [I | perp(r)]; its Hessian from that of atan2);
-dF/dp analytic for torques, stiffnesses and free lengths, central differences for anchor coordinates.
+dF/dp analytic for torques, stiffnesses and free lengths, the exact difference of the core's gradients for a
+load (grad V is linear in it), central differences for anchor coordinates.
 """
 
 from __future__ import annotations
@@ -32,12 +35,13 @@ import numpy as np
 
 from mechsyn.errors import AnalysisError
 from mechsyn.model.geometry import frozen
-from mechsyn.model.spring_rpr import SpringRPRModel, refuse_loads
+from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.statics import symmetry
 from mechsyn import _core
 from mechsyn.statics.energy import derivatives, equilibrium_near, leg_angle, length_derivatives, packed
 from mechsyn.statics.verify import distinct
 from mechsyn.statics.normalize import frame_of
+from mechsyn.statics.payload import Capacity
 
 MAX_POINTS = 4000  # per branch direction
 MAX_TOTAL_POINTS = 40_000  # over all branches: past it no further branch is started (the result says so)
@@ -58,18 +62,38 @@ class Parameter:
     """What varies: a torque at one base joint, or one value (or a shared spring value) of the model."""
 
     name: str  # "torque A1" or the field path
-    kind: str  # "torque", "stiffness", "free_length", "base", "platform"
-    index: tuple  # torque: (leg,); springs: legs changed; anchors: (anchor, coordinate)
+    kind: str  # "torque", "stiffness", "free_length", "base", "platform", "load"
+    index: tuple  # torque: (leg,); springs: legs changed; anchors: (anchor, coordinate); load: (0 Fx, 1 Fy, 2 M)
     nominal: float
     unit: str
+    point: tuple[float, float] = (0.0, 0.0)  # a load force's platform point (m, platform frame)
 
-    def keeps(self, leg: int) -> bool:
-        """The parameter keeps the mirror through `leg` (0-based): a spring value of all legs, or of that leg."""
-        return self.kind in ("stiffness", "free_length") and self.index in ((0, 1, 2), (leg,))
+    def keeps(self, mirror: symmetry.Mirror) -> bool:
+        """The parameter keeps `mirror`: a spring value of all legs or of the leg on it, or a force component
+        along the base mirror line acting at a point of the platform mirror line."""
+        if self.kind == "load":
+            if self.index[0] == 2:  # a moment changes sign under a reflection
+                return False
+            on_line = abs(float((np.asarray(self.point) - mirror.platform_point) @ mirror.platform_normal))
+            along = abs(float(mirror.base_normal[self.index[0]])) <= symmetry.ROUNDOFF_ASYMMETRY
+            return bool(along and on_line <= symmetry.ROUNDOFF_ASYMMETRY * max(1.0, float(np.max(np.abs(mirror.platform_point)))))
+        return self.kind in ("stiffness", "free_length") and self.index in ((0, 1, 2), (mirror.leg,))
+
+    @property
+    def force(self) -> bool:
+        """A force component (the payload continuation that has a capacity table)."""
+        return self.kind == "load" and self.index[0] < 2
 
     def model_at(self, model: SpringRPRModel, p: float) -> SpringRPRModel:
         if self.kind == "torque":
             return model
+        if self.kind == "load":
+            if self.index[0] == 2:
+                return replace(model, moment=float(p))
+            forces = np.array(model.forces, float)
+            forces[0, self.index[0]] = p
+            forces[0, 2:] = self.point
+            return replace(model, forces=frozen(forces))
         if self.kind in ("stiffness", "free_length"):
             arr = np.array(getattr(model, self.kind), float)
             arr[list(self.index)] = p
@@ -99,6 +123,11 @@ class Parameter:
         V, g, H = self.fgh(model, q, p)
         return V, g, H, self.dF(model, q, p, scale)
 
+    def _load_dF(self, model: SpringRPRModel, q: np.ndarray, p: float, h: float) -> np.ndarray:
+        """dF/dp of a load: grad V is linear in it, so (F(p + h) - F(p)) / h is exact up to round-off (the
+        springs' terms are the same bits in both)."""
+        return (self.fgh(model, q, p + h)[1] - self.fgh(model, q, p)[1]) / h
+
     def _spring_dF(self, m: SpringRPRModel, q: np.ndarray) -> np.ndarray:
         """dF/dp for a stiffness (e_i dl_i/dq) or a free length (-k_i dl_i/dq), summed over the legs it sets."""
         t, dl, _ = length_derivatives(m, q)
@@ -113,11 +142,14 @@ class Parameter:
             return -torque_terms(model, q, self.index[0])[1]
         if self.kind in ("stiffness", "free_length"):
             return self._spring_dF(self.model_at(model, p), q)
+        if self.kind == "load":
+            return self._load_dF(model, q, p, max(1.0, abs(p)))
         h = 1e-6 * scale
         return (self.fgh(model, q, p + h)[1] - self.fgh(model, q, p - h)[1]) / (2 * h)
 
 
-_FIELD = re.compile(r"mechanism\.(springs(?:\[(\d)\])?\.(stiffness|free_length)|(base|platform)\.anchors\[(\d)\]\[(\d)\])$")
+_FIELD = re.compile(r"(?:mechanism\.)?(springs(?:\[(\d)\])?\.(stiffness|free_length)|(base|platform)\.anchors\[(\d)\]\[(\d)\]"
+                    r"|loads\.(force\[(\d)\]|moment))$")
 
 
 def parameter_of(spec, model: SpringRPRModel, actuator: str | None, field_path: str | None) -> Parameter:
@@ -132,8 +164,11 @@ def parameter_of(spec, model: SpringRPRModel, actuator: str | None, field_path: 
     if not m:
         raise AnalysisError(f"--parameter {field_path}: not a value the equilibria depend on; use "
                             "mechanism.springs.stiffness / .free_length (all springs, or springs[i] when the spec "
-                            "lists them), mechanism.base.anchors[i][c] or mechanism.platform.anchors[i][c]")
+                            "lists them), mechanism.base.anchors[i][c], mechanism.platform.anchors[i][c], "
+                            "mechanism.loads.force[c] or mechanism.loads.moment")
     mech = spec.mechanism
+    if m.group(7):
+        return _load_parameter(field_path, mech, model, m.group(8))
     if m.group(3):
         kind = m.group(3)
         listed = isinstance(mech.springs, tuple)
@@ -156,6 +191,19 @@ def parameter_of(spec, model: SpringRPRModel, actuator: str | None, field_path: 
         raise AnalysisError(f"--parameter {field_path}: anchors are [0..2][0..1]")
     arr = model.base if kind == "base" else model.platform
     return Parameter(field_path, kind, (a, c), float(arr[a, c]), "m")
+
+
+def _load_parameter(field_path: str, mech, model: SpringRPRModel, component: str | None) -> Parameter:
+    """A load parameter: a component of the force at the spec's load point (default the COM), or the moment."""
+    if component is None:
+        return Parameter(field_path, "load", (2,), float(model.moment), "N m")
+    c = int(component)
+    if c > 1:
+        raise AnalysisError(f"--parameter {field_path}: a force has components force[0] (x) and force[1] (y)")
+    loads = mech.loads
+    point = tuple(float(v) for v in (loads.point if loads is not None and loads.point is not None else model.com))
+    nominal = float(loads.force[c]) if loads is not None else 0.0
+    return Parameter(field_path, "load", (c,), nominal, "N", (point[0], point[1]))
 
 
 # --- continuation --------------------------------------------------------------------------------
@@ -405,7 +453,7 @@ def trace_all(spec, model: SpringRPRModel, par: Parameter, lo: float, hi: float,
     tr = Tracer(model, par, lo, hi)
     branches: list[Branch] = []
     events: list[Event] = []
-    mirrors = [m for m in symmetry.mirrors(model) if par.keeps(m.leg)]
+    mirrors = [m for m in symmetry.mirrors(model) if par.keeps(m)]
 
     def covered(y: np.ndarray) -> bool:
         """y lies on a traced branch: within 1e-3 (scaled) of one of its segments."""
@@ -661,6 +709,8 @@ class BranchesResult:
     switching: list[dict] | None = None
     switching_graph: list[dict] | None = None
     switching_setup: dict | None = None
+    # a load force parameter: each stable nominal state's capacity both ways along it (mechsyn.statics.payload)
+    capacity: list[Capacity] | None = None
     angle_unit: str = "rad"  # every angle of the result (and of its JSON) is in radians
 
 
@@ -725,6 +775,17 @@ def spec_at(spec, par: Parameter, p: float):
     """The spec with the continuation parameter set to p (spring values of the listed legs, or one anchor
     coordinate)."""
     mech = spec.mechanism
+    if par.kind == "load":
+        from mechsyn.spec.models import Loads
+
+        loads = mech.loads if mech.loads is not None else Loads()
+        if par.index[0] == 2:
+            loads = loads.model_copy(update={"moment": float(p)})
+        else:
+            force = list(loads.force)
+            force[par.index[0]] = float(p)
+            loads = loads.model_copy(update={"force": tuple(force), "point": par.point})
+        return spec.model_copy(update={"mechanism": mech.model_copy(update={"loads": loads})})
     if par.kind in ("stiffness", "free_length"):
         springs = list(mech.spring_list())
         for i in par.index:
@@ -735,6 +796,93 @@ def spec_at(spec, par: Parameter, p: float):
     anchors[par.index[0]][par.index[1]] = float(p)
     side = side.model_copy(update={"anchors": tuple(tuple(a) for a in anchors)})
     return spec.model_copy(update={"mechanism": mech.model_copy(update={par.kind: side})})
+
+
+def capacity_table(model: SpringRPRModel, par: Parameter, found: list[Branch], events: list[Event],
+                   stable: list[tuple[int, np.ndarray]], lo: float, hi: float, tr: Tracer) -> list[Capacity]:
+    """For a load force parameter, each stable nominal state's capacity both ways: walking its branch from the
+    nominal value while it stays stable, the event (LP or BP) where it stops being stable gives how much the
+    force component may change (N) before the state gives way, and the gradient flow just past it where the
+    platform comes to rest. A branch that leaves the range still stable carries more than the range."""
+    from mechsyn.statics.payload import rest_from
+
+    out = []
+    for sid, q0 in stable:
+        home = _crossing(found, par.nominal, q0, tr)
+        for sign in (-1.0, 1.0):
+            d = np.zeros(2)
+            d[par.index[0]] = sign
+            row = Capacity(sid, [float(v) for v in q0], d.tolist(), (par.nominal - lo) if sign < 0 else (hi - par.nominal))
+            if home is None:
+                out.append(replace(row, ends="no traced branch passes through it"))
+                continue
+            b, i = home
+            br = found[b]
+            pts, n = br.points, len(br.points)
+            j, step = (i + 1, 1) if (pts[i + 1].p - pts[i].p) * sign > 0 else (i, -1)
+
+            def after(j: int) -> int | None:  # the next point along the walk (a closed branch wraps round)
+                k = j + step
+                return k % n if br.closed else (k if 0 <= k < n else None)
+
+            # walk while the next point is stable and the parameter keeps moving this way: a fold, or the turn of
+            # a pitchfork's side branch at its branch point, ends the walk
+            k = after(j)
+            for _ in range(n):
+                if k is None or not np.all(pts[k].eig > 0) or (pts[k].p - pts[j].p) * sign <= 0:
+                    break
+                j, k = k, after(k)
+            if k is None:  # the branch ends still stable
+                ends = br.end.split("; ")
+                end = ends[0] if step < 0 else ends[-1]
+                out.append(row if not end or "range" in end else replace(row, ends=end))
+                continue
+            e = _event_between(events, pts[j], pts[k], tr)
+            if e is None:
+                out.append(replace(row, ends="it stops being stable between two branch points with no event located"))
+                continue
+            beyond = par.model_at(model, e.p + sign * 1e-6 * max(abs(e.p - par.nominal), 1e-12))
+            start = e.q
+            if e.kind == "BP":  # the flow from the symmetric pose keeps its symmetry: start it off the mirror
+                w, V = np.linalg.eigh(derivatives(beyond, e.q)[2] * np.array([1.0, 1.0, 1.0 / tr.ell]))
+                start = e.q + 1e-4 * tr.S[:3] * V[:, 0]
+            out.append(replace(row, capacity=abs(e.p - par.nominal), fold_pose=[float(v) for v in e.q], event=e.kind,
+                               snaps_to=rest_from(beyond, start)))
+    return out
+
+
+def _crossing(found: list[Branch], p0: float, q0: np.ndarray, tr: Tracer) -> tuple[int, int] | None:
+    """(branch, i): the segment i..i+1 of a branch that crosses the value p0 nearest the pose q0 (within 1e-3
+    scaled), or None."""
+    best, where = 1e-3, None
+    for b, br in enumerate(found):
+        for i, (a, c) in enumerate(zip(br.points[:-1], br.points[1:])):
+            if (a.p - p0) * (c.p - p0) > 0 or a.p == c.p:
+                continue
+            s = (p0 - a.p) / (c.p - a.p)
+            dist = _qdist(a.q + s * (c.q - a.q), q0, tr)
+            if dist < best:
+                best, where = dist, (b, i)
+    return where
+
+
+def _event_between(events: list[Event], a: Point, c: Point, tr: Tracer) -> Event | None:
+    """The fold or branch point nearest the step a -> c of a branch (within twice its scaled length): where the
+    branch stops being stable between them. (A fold's parameter is an extremum, so it need not lie between
+    a.p and c.p.)"""
+    ya, yc = np.append(a.q, a.p) / tr.S, np.append(c.q, c.p) / tr.S
+    length = float(np.linalg.norm(yc - ya))
+    mid = 0.5 * (ya + yc)
+    best, pick = 2 * length + 1e-9, None
+    for e in events:
+        if e.kind not in ("LP", "BP"):
+            continue
+        y = np.append(e.q, e.p) / tr.S
+        y[2] = mid[2] + math.remainder(y[2] - mid[2], 2 * math.pi)
+        dist = float(np.linalg.norm(y - mid))
+        if dist < best:
+            best, pick = dist, e
+    return pick
 
 
 def _event_doc(e: Event) -> dict:
@@ -757,8 +905,12 @@ def _event_doc(e: Event) -> dict:
 
 
 def default_range(par: Parameter, model: SpringRPRModel) -> tuple[float, float]:
-    """Torque: +-k_ref l^2 / 4 (N m); a length or stiffness: 0.5 to 1.5 times it; a coordinate: +-l / 4."""
+    """Torque or moment: +-k_ref l^2 / 4 (N m); a force: +-k_ref l / 4 (N); a length or stiffness: 0.5 to 1.5
+    times it; a coordinate: +-l / 4 (about the spec's value)."""
     f = frame_of(model)
+    if par.kind == "load":
+        half = f.k_ref * f.ell / 4 if par.force else f.k_ref * f.ell**2 / 4
+        return par.nominal - half, par.nominal + half
     if par.kind == "torque":
         t = f.k_ref * f.ell**2 / 4
         return -t, t
@@ -779,14 +931,14 @@ def branches(spec, actuator: str | None = None, parameter: str | None = None,
     if not isinstance(spec.mechanism, SpringRPR):
         raise AnalysisError(f"mechanism.type: branches need type spring-3rpr (got {spec.mechanism.type})")
     model = SpringRPRModel.from_spec(spec)
-    refuse_loads(model, "mechsyn branches")
     par = parameter_of(spec, model, actuator, parameter)
     lo, hi = value_range if value_range is not None else default_range(par, model)
     if not lo < hi:
         raise AnalysisError(f"--range {lo:g}:{hi:g}: LO must be below HI")
-    from mechsyn.limits import MAX_COORDINATE, MAX_INERTIA
+    from mechsyn.limits import MAX_COORDINATE, MAX_FORCE, MAX_INERTIA, MAX_MOMENT
 
-    bound = MAX_INERTIA if par.kind in ("torque", "stiffness") else MAX_COORDINATE
+    bound = {"torque": MAX_MOMENT, "stiffness": MAX_INERTIA, "load": MAX_FORCE if par.force else MAX_MOMENT}.get(
+        par.kind, MAX_COORDINATE)
     if max(abs(lo), abs(hi)) > bound:
         raise AnalysisError(f"--range {lo:g}:{hi:g}: outside mechsyn's supported range (|value| <= {bound:g} {par.unit})")
     if par.kind in ("stiffness", "free_length") and lo <= 0:
@@ -807,7 +959,16 @@ def branches(spec, actuator: str | None = None, parameter: str | None = None,
                         "energy": float(V), "eigenvalues": pt.eig.tolist(), "index": index, "stable": index == 0})
         out.append({"id": k, "end": b.end, "closed": b.closed, "points": pts})
     ev = [_event_doc(e) for e in events]
-    return BranchesResult(spec.name, {"name": par.name, "unit": par.unit, "nominal": par.nominal, "range": [lo, hi]},
-                          out, ev, {"starts": len(starts), "nominal_equilibria": len(nominal.equilibria),
-                                    "energy": "V - tau theta_i (theta_i in (-pi, pi]) for a torque, else V",
-                                    **({"stopped_by": tr.stopped} if tr.stopped else {})})
+    cap = None
+    if par.force:
+        stable = [(int(e.id), np.array([e.pose["x"], e.pose["y"], e.pose["phi"]])) for e in nominal.equilibria
+                  if e.stable and e.id is not None]
+        cap = capacity_table(model, par, found, events, stable, lo, hi, tr)
+    info: dict[str, Any] = {"name": par.name, "unit": par.unit, "nominal": par.nominal, "range": [lo, hi]}
+    if par.force:
+        info["point"] = list(par.point)
+    return BranchesResult(spec.name, info, out, ev,
+                          {"starts": len(starts), "nominal_equilibria": len(nominal.equilibria),
+                           "energy": "V - tau theta_i (theta_i in (-pi, pi]) for a torque, else V (with the loads' "
+                                     "-F . p - M phi)",
+                           **({"stopped_by": tr.stopped} if tr.stopped else {})}, capacity=cap)

@@ -40,6 +40,8 @@ class Capacity:
     capacity: float | None = None
     fold_pose: list[float] | None = None
     snaps_to: list[float] | None = None
+    event: str | None = None  # with `mechsyn branches`: the event where it gives way, LP (a fold) or BP
+    ends: str | None = None  # when its branch ends inside the range still stable: why (a collapse, a failure)
 
 
 def with_payload(model: SpringRPRModel, force: np.ndarray) -> SpringRPRModel:
@@ -117,12 +119,18 @@ def capacity(model: SpringRPRModel, state: int, q0: np.ndarray, direction=DOWN, 
 
 
 def _snap(model: SpringRPRModel, d: np.ndarray, F: float, q: np.ndarray) -> list[float] | None:
-    """Where the gradient flow from q under the payload F (1 + 1e-6) comes to rest (normalised frame)."""
+    """Where the gradient flow from q under the payload F (1 + 1e-6) comes to rest."""
+    return rest_from(with_payload(model, F * (1 + 1e-6) * d), q)
+
+
+def rest_from(model: SpringRPRModel, q: np.ndarray) -> list[float] | None:
+    """Where the gradient flow of `model` from the pose q comes to rest (m, m, rad), or None when the descent
+    finds no rest."""
     from mechsyn.statics.barriers import _descend
     from mechsyn.statics.normalize import from_normal, normalized, to_normal
 
-    mn, fr = normalized(with_payload(model, F * (1 + 1e-6) * d))
-    path, ok = _descend(mn, to_normal(fr, q[None])[0], quick=True)
+    mn, fr = normalized(model)
+    path, ok = _descend(mn, to_normal(fr, np.asarray(q, float)[None])[0], quick=True)
     if not ok:
         return None
     return from_normal(fr, path[-1:])[0].tolist()
