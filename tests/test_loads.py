@@ -188,6 +188,18 @@ def test_a_load_parameter_is_exact_and_keeps_only_its_mirrors():
         assert np.allclose(par.dF(model, q, p, 1.0), fd, rtol=1e-9, atol=1e-9)
         kept = [m.leg for m in symmetry.mirrors(model) if m.asymmetry <= symmetry.ROUNDOFF_ASYMMETRY and par.keeps(m)]
         assert kept == ([1] if path == "loads.force[1]" else [])
+    # and the loads of a model count in its mirrors' asymmetry: a vertical force at the COM keeps the vertical
+    # mirror, a horizontal component or a moment breaks it
+    from mechsyn.statics.payload import with_payload
+
+    def asym(m):
+        return symmetry.mirrors(m)[1].asymmetry
+
+    assert asym(with_payload(model, np.array([0.0, -5.0]))) == 0.0
+    assert asym(with_payload(model, np.array([0.5, -5.0]))) > 1e-3
+    from dataclasses import replace
+
+    assert asym(replace(model, moment=0.5)) > 1e-3
     with pytest.raises(Exception, match="force\\[0\\] \\(x\\) and force\\[1\\]"):
         parameter_of(spec, model, None, "mechanism.loads.force[2]")
 

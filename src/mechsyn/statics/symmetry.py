@@ -1,8 +1,9 @@
 """Mirror symmetries of a spring 3-RPR and how far a geometry is from each one.
 
 A mirror fixes one leg i and swaps the other two (j, k): the base is symmetric about the perpendicular
-bisector of A_j A_k when A_i lies on it, the platform likewise about the bisector of P_j P_k, and the
-springs j and k must be equal. Reflecting a pose about the base line (and the platform about its own line)
+bisector of A_j A_k when A_i lies on it, the platform likewise about the bisector of P_j P_k, the
+springs j and k must be equal, and each load force must lie along the base mirror line at a point of the
+platform's (with no moment). Reflecting a pose about the base line (and the platform about its own line)
 then maps equilibria to equilibria. Used to tell a pitchfork (a branch point forced by a symmetry) from the
 fold it unfolds into when the symmetry is broken slightly (see ``docs/theory/branches.md``).
 """
@@ -81,5 +82,18 @@ def mirrors(model: SpringRPRModel) -> list[Mirror]:
         ks, ls = np.asarray(model.stiffness, float), np.asarray(model.free_length, float)
         dk = abs(ks[j] - ks[k]) / max(ks[j], ks[k])
         dl = abs(ls[j] - ls[k]) / ell
-        out.append(Mirror(i, float(max(db / ell, dp / ell, dk, dl)), bp, bn, pp, pn))
+        out.append(Mirror(i, float(max(db / ell, dp / ell, dk, dl, _load_asymmetry(model, bn, pp, pn))), bp, bn, pp, pn))
+    return out
+
+
+def _load_asymmetry(model: SpringRPRModel, bn: np.ndarray, pp: np.ndarray, pn: np.ndarray) -> float:
+    """How far the loads are from keeping a mirror (dimensionless, 0 without loads): each force's component
+    across the base mirror line and its moment arm off the platform mirror line, the moment (which a
+    reflection reverses), against the springs' force k_ref ell and moment k_ref ell^2."""
+    f = frame_of(model)
+    out = abs(model.moment) / (f.k_ref * f.ell**2)
+    for fx, fy, cx, cy in np.asarray(model.forces, float):
+        F = np.array([fx, fy])
+        out = max(out, abs(float(F @ bn)) / f.force,
+                  float(np.linalg.norm(F)) * abs(float((np.array([cx, cy]) - pp) @ pn)) / (f.force * f.ell))
     return out
