@@ -67,6 +67,7 @@ def test_loaded_equilibria_balance_the_free_body(loaded):
     assert r.equilibria and r.search["index_check"] is True and "loads" in r.search
     for e in r.equilibria:
         x, y, phi = e.pose["x"], e.pose["y"], e.pose["phi"]
+        assert e.energy == pytest.approx(_explicit(model, np.array([x, y, phi])), rel=1e-12, abs=1e-12)
         R = np.array([[math.cos(phi), -math.sin(phi)], [math.sin(phi), math.cos(phi)]])
         B = np.array([x, y]) + model.platform @ R.T
         d = B - model.base
@@ -111,12 +112,74 @@ def test_gravity_is_the_weight_at_the_com(tmp_path):
     assert [e.pose for e in ra.equilibria] == [e.pose for e in rb.equilibria]
 
 
-@pytest.mark.parametrize("args, says", [
-    (["simulate", "--from", "0", "--duration", "1"], "mechsyn simulate does not take loads"),
-])
-def test_commands_without_loads_say_so(loaded, args, says):
-    r = run_cli(args[0], str(loaded), *args[1:])
-    assert r.exit_code == 2 and says in r.stderr, r.stderr
+# --- loads and gravity in the equations of motion --------------------------------------------------------------
+
+
+def _explicit_kinetic(model: SpringRPRModel, q: np.ndarray, qd: np.ndarray) -> float:
+    """T = m |v_COM|^2 / 2 + I_COM omega^2 / 2 from the COM's velocity by explicit geometry."""
+    phi, w = q[2], qd[2]
+    R = np.array([[math.cos(phi), -math.sin(phi)], [math.sin(phi), math.cos(phi)]])
+    s = R @ model.com
+    v = qd[:2] + w * np.array([-s[1], s[0]])
+    return 0.5 * model.mass * float(v @ v) + 0.5 * model.inertia * w * w
+
+
+@pytest.fixture()
+def vertical(tmp_path):
+    """The shipped spec in a vertical plane (g = 1 m/s^2 down) with a moment: four stable states."""
+    return edited_spec(tmp_path, RPR.read_text(), LOADS[0], LOADS[0] + "  loads: {gravity: [0.0, -1.0], moment: 0.1, "
+                       "force: [0.2, -0.3], point: [0.8, 0.1]}\n")
+
+
+def test_gravity_in_the_equations_of_motion_conserves_energy(vertical):
+    """Undamped free motion under gravity, a payload and a moment: kinetic + spring + gravitational + load
+    energy, each from explicit geometry, stays constant; the core's own energy balance agrees."""
+    from mechsyn.dynamics.simulate import simulate
+
+    spec = load_spec(vertical)
+    model = SpringRPRModel.from_spec(spec)
+    assert model.loaded and not np.any(model.damping)
+    e0 = equilibria(spec).equilibria[0]
+    q0 = np.array([e0.pose["x"], e0.pose["y"], e0.pose["phi"]])
+    r = simulate(spec, q0, [0.4, -0.3, 0.6], 4.0, rtol=1e-11, atol=1e-12)
+    q, qd = np.array(r.q), np.array(r.qdot)
+    E = np.array([_explicit_kinetic(model, a, b) + _explicit(model, a) for a, b in zip(q, qd)])
+    T = np.array([_explicit_kinetic(model, a, b) for a, b in zip(q, qd)])
+    assert np.ptp(T) > 0.5 * np.max(T)  # the platform swings: energy trades between its forms
+    assert np.max(np.abs(E - E[0])) <= 1e-8 * np.max(T)
+    assert np.allclose(r.energy, E, rtol=0, atol=1e-10 * np.max(np.abs(E))) and r.energy_drift < 1e-8
+    # at rest at a loaded equilibrium it stays there
+    still = simulate(spec, q0, [0.0, 0.0, 0.0], 2.0)
+    assert np.max(np.abs(np.array(still.q) - q0)) < 1e-9
+
+
+def test_computed_torque_holds_the_platform_against_gravity(vertical):
+    """Control to a pose that is no equilibrium: the final torques are the static holding torques, which
+    solve sum_i u_i dtheta_i/dq = grad V with both sides from explicit geometry (central differences of the
+    explicit V and of each leg's atan2)."""
+    from mechsyn.dynamics.control import control
+
+    spec = load_spec(vertical)
+    model = SpringRPRModel.from_spec(spec)
+    e0 = equilibria(spec).equilibria[0]
+    start = [e0.pose["x"], e0.pose["y"], e0.pose["phi"]]
+    target = np.array([1.2, 0.5, 0.1])
+    r = control(spec, start, target, [0, 1, 2], 2.0, settle=4.0)
+    assert r.status.startswith("reached") or max(r.final_error.values()) < 1e-8, r.status
+
+    def theta(q, i):
+        phi = q[2]
+        R = np.array([[math.cos(phi), -math.sin(phi)], [math.sin(phi), math.cos(phi)]])
+        d = q[:2] + R @ model.platform[i] - model.base[i]
+        return math.atan2(d[1], d[0])
+
+    h = 1e-6
+    E = np.eye(3) * h
+    grad = np.array([(_explicit(model, target + e) - _explicit(model, target - e)) / (2 * h) for e in E])
+    G = np.array([[(theta(target + e, i) - theta(target - e, i)) / (2 * h) for i in range(3)] for e in E])
+    u = np.linalg.solve(G, grad)
+    assert np.allclose(r.u[-1], u, rtol=1e-6, atol=1e-6 * np.max(np.abs(u)))
+    assert np.max(np.abs(u)) > 1.0  # gravity needs holding
 
 
 def test_bad_loads_are_located(tmp_path):
@@ -219,11 +282,20 @@ def test_branches_of_a_load_on_the_command_line(tmp_path):
     assert doc["parameter"]["point"] == pytest.approx([0.5, 3**0.5 / 6]) and len(doc["capacity"]) == 8
 
 
-def test_a_loaded_spec_runs_branches_but_not_its_switching_table(loaded):
-    r = run_cli("branches", str(loaded), "--actuator", "A1", "--range", "-1:1", "--switching", "none")
+@pytest.mark.slow
+def test_a_loaded_spec_has_branches_and_a_switching_table(vertical):
+    """Under gravity: the switching table simulates each jump with the loads, and each state it lands in after
+    the release is a stable state of the loaded complete set."""
+    import json
+
+    r = run_cli("branches", str(vertical), "--actuator", "A1", "-f", "json")
     assert r.exit_code == 0, r.stderr
-    r = run_cli("branches", str(loaded), "--actuator", "A1", "--range", "-1:1")
-    assert r.exit_code == 2 and "the switching table" in r.stderr and "--switching none" in r.stderr
+    doc = json.loads(r.stdout)
+    stable = {s["index"] for s in doc["switching_setup"]["stable_states"]}
+    assert stable == {e.id for e in equilibria(load_spec(vertical)).equilibria if e.stable} and len(stable) > 1
+    rows = doc["switching"]
+    assert rows and all(row["after_release"] is None or row["after_release"] in stable for row in rows)
+    assert any(row["after_release"] is not None and row["after_release"] != row["from"] for row in rows)
 
 
 def test_payload_option_on_the_command_line():
@@ -339,3 +411,17 @@ def test_the_loaded_certificate_proves_the_shipped_spec_with_a_5_n_payload(monke
     repaired = equilibria(spec, certify=True)
     assert repaired.search["certificate"]["certified"] and repaired.search["certificate"]["added_by_certificate"] == 1
     assert same_sets(poses(repaired), poses(r), tol=1e-7)
+
+
+@pytest.mark.slow
+def test_switch_under_gravity_reaches_the_loaded_target(vertical):
+    """`mechsyn switch` in a vertical plane: the optimal torque profile, re-simulated with gravity and the
+    loads, ends at rest at the loaded target equilibrium."""
+    from mechsyn.dynamics.transfer import transfer
+
+    spec = load_spec(vertical)
+    eqs = equilibria(spec).equilibria
+    r = transfer(spec, 0, 1, "A1")
+    assert r.status == "reached" and r.verification["reached"], r.status
+    target = [eqs[1].pose[k] for k in ("x", "y", "phi")]
+    assert math.dist(r.q[-1][:2], target[:2]) < 1e-5 and r.verification["energy_drift"] < 1e-9

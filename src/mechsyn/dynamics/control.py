@@ -29,7 +29,7 @@ from mechsyn.dynamics.equations import com_offset, input_matrix, mass_matrix
 from mechsyn.dynamics.simulate import (BUDGET, EVENT, MAX_EVALUATIONS, SINGULAR, TOO_SMALL_STEP, UNDEFINED,
                                       budget_message, check_inertia, collapse_floor, tolerances, undefined_message)
 from mechsyn.errors import AnalysisError
-from mechsyn.model.spring_rpr import SpringRPRModel, refuse_loads
+from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.spec.models import Spec
 from mechsyn.statics.energy import energy_gradient_hessian, length_derivatives, terms
 
@@ -138,7 +138,6 @@ def control(spec: Spec, q_from, q_to, actuators: list[int], duration: float, set
     """Computed-torque transfer from pose q_from to q_to with the actuators `actuators` (0-based);
     `progress(fraction)` is called with the simulated fraction of the time span."""
     model = SpringRPRModel.from_spec(spec)
-    refuse_loads(model, "mechsyn control")
     check_inertia(model)
     rtol, atol = tolerances(spec, rtol, atol)
     legs = sorted(set(actuators))
@@ -167,6 +166,10 @@ def control(spec: Spec, q_from, q_to, actuators: list[int], duration: float, set
     law = computed_torque(model, kind, legs, y0, y1, angular, duration, kp, kd)
     a0 = model.base.mean(axis=0)
     reach = float(np.max(np.linalg.norm(model.base - a0, axis=1)) + np.max(model.free_length)) * 3
+    if model.loaded:  # loads hold the platform farther out: three times the region that holds every equilibrium
+        from mechsyn.statics.normalize import frame_of
+
+        reach = max(reach, 3 * frame_of(model).ell)
     T = duration + settle
     t_eval = np.linspace(0.0, T, samples)
     t, Y, code, t_stop, event, _ = _core.control_motion(

@@ -16,7 +16,7 @@ import numpy as np
 from mechsyn import _core
 from mechsyn.dynamics.equations import body, total_energy
 from mechsyn.errors import AnalysisError
-from mechsyn.model.spring_rpr import SpringRPRModel, refuse_loads
+from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.spec.models import Spec
 from mechsyn.statics.energy import packed, terms
 
@@ -99,6 +99,23 @@ def undefined_message(t: float) -> str:
             "inertias and stiffnesses are too far apart for the equations of motion in double precision")
 
 
+def energy_scale(model: SpringRPRModel, q: np.ndarray, qd: np.ndarray, E: np.ndarray) -> float:
+    """The energy a drift is measured against (J): max(|E(0)|, the largest kinetic energy) without loads; with
+    loads, whose potential -F . p depends on where the world origin is, the springs' energy at the start, the
+    largest kinetic energy and the largest change of the whole potential along the motion."""
+    from dataclasses import replace
+
+    from mechsyn.dynamics.equations import kinetic_energy
+    from mechsyn.statics.energy import energy
+
+    T = kinetic_energy(model, q, qd)
+    if not model.loaded:
+        return float(max(abs(E[0]), np.max(T), 1e-300))
+    springs = float(energy(replace(model, forces=np.zeros((2, 4)), moment=0.0), q[:1])[0])
+    V = E - T
+    return float(max(springs, np.max(T), np.max(np.abs(V - V[0])), 1e-300))
+
+
 def check_inertia(model: SpringRPRModel) -> None:
     """Refuse a platform whose rotation has no inertia: the equations of motion divide by it."""
     if not model.inertia > 0:
@@ -122,7 +139,6 @@ def simulate(spec: Spec, q0, qd0, duration: float, torques=(0.0, 0.0, 0.0), rtol
 
     `progress(fraction)` is called with the integrated fraction of `duration`."""
     model = SpringRPRModel.from_spec(spec)
-    refuse_loads(model, "mechsyn simulate")
     check_inertia(model)
     rtol, atol = tolerances(spec, rtol, atol)
     if not duration > 0:
@@ -151,9 +167,7 @@ def simulate(spec: Spec, q0, qd0, duration: float, torques=(0.0, 0.0, 0.0), rtol
         raise AnalysisError("integration stopped before the first sample")
     q, qd, W = Y[:, :3], Y[:, 3:6], Y[:, 6]
     E = total_energy(model, q, qd)
-    from mechsyn.dynamics.equations import kinetic_energy
-
-    scale = float(max(abs(E[0]), np.max(kinetic_energy(model, q, qd)), 1e-300))
+    scale = energy_scale(model, q, qd, E)
     drift = float(np.max(np.abs(E - E[0] - W)) / scale)
     return SimulationResult(
         mechanism=spec.name,

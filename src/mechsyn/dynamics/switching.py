@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mechsyn.errors import AnalysisError
-from mechsyn.model.spring_rpr import SpringRPRModel, refuse_loads
+from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.statics.energy import equilibrium_near
 
 JUMP = 1.01  # the held torque, as a multiple of the fold torque
@@ -252,14 +252,14 @@ def _barrier(model: SpringRPRModel) -> float:
     with a collapsed spring (module docstring)."""
     from mechsyn.statics.energy import energy
     from mechsyn.statics.equilibria import classify, complete_set
-    from mechsyn.statics.normalize import normalized
+    from mechsyn.statics.normalize import normalized, spec_energy
 
     mn, fr = normalized(model)
     roots, _, singular, _ = complete_set(mn)
     _, index, _, _ = classify(mn, roots)
     values = list(energy(mn, roots[index >= 1])) if len(roots) else []
     values += [float(energy(mn, np.array([c.pose["x"], c.pose["y"], c.pose["phi"]]))) for c in singular]
-    return fr.energy * min(values) if values else math.inf
+    return float(spec_energy(fr, mn, np.array(min(values)))) if values else math.inf
 
 
 def switching(spec, actuators: list[str] | None = None, value_range: tuple[float, float] | None = None,
@@ -277,7 +277,6 @@ def switching(spec, actuators: list[str] | None = None, value_range: tuple[float
     if not isinstance(spec.mechanism, SpringRPR):
         raise AnalysisError(f"mechanism.type: switching needs type spring-3rpr (got {spec.mechanism.type})")
     model = SpringRPRModel.from_spec(spec)
-    refuse_loads(model, "the switching table (it simulates each jump; mechsyn branches --switching none)")
     actuators = actuators or ["A1", "A2", "A3"]
     pars = {a: parameter_of(spec, model, a, None) for a in actuators}
     ell = frame_of(model).ell

@@ -32,7 +32,7 @@ import numpy as np
 from mechsyn import _core
 from mechsyn.dynamics.equations import body, mass_matrix
 from mechsyn.errors import AnalysisError
-from mechsyn.model.spring_rpr import SpringRPRModel, refuse_loads
+from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.statics.energy import packed
 
 SEGMENTS = 24
@@ -270,7 +270,6 @@ def transfer(spec, start: int, target: int, actuator: str, max_torque: float | N
     if not isinstance(spec.mechanism, SpringRPR):
         raise AnalysisError(f"mechanism.type: switch needs type spring-3rpr (got {spec.mechanism.type})")
     model = SpringRPRModel.from_spec(spec)
-    refuse_loads(model, "mechsyn switch")
     par = parameter_of(spec, model, actuator, None)
     leg = par.index[0]
     eqs = equilibria(spec).equilibria

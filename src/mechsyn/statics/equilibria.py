@@ -18,7 +18,7 @@ from mechsyn.spec.models import Bounds, Spec
 from mechsyn import _core
 from mechsyn.statics.energy import energy_gradient_hessian, gradient, packed, terms
 from mechsyn.statics.payload import Capacity
-from mechsyn.statics.normalize import Frame, from_normal, normalized, spec_derivatives, to_normal, wrap
+from mechsyn.statics.normalize import Frame, from_normal, normalized, spec_derivatives, spec_energy, to_normal, wrap
 from mechsyn.statics.singular import SingularConfiguration, singular_configurations, singular_curve
 
 TWO_PI = 2.0 * math.pi
@@ -203,7 +203,7 @@ def describe(model: SpringRPRModel, fr: Frame, roots: np.ndarray, proven: np.nda
     points = (fr.a0 + fr.ell * (t.d + model.base)).tolist()
     lengths = (fr.ell * t.l).tolist()
     forces = (fr.force * model.stiffness * (model.free_length - t.l)).tolist()
-    energies = (fr.energy * Vn).tolist()
+    energies = spec_energy(fr, model, Vn).tolist()
     lam_l, lam_n_l = lam.tolist(), lam_n.tolist()
     resid = [float(np.linalg.norm(v)) for v in g]  # per row, as a vector norm (not the axis form's sum order)
     rel = np.max(np.abs(gn), axis=1).tolist()

@@ -87,6 +87,14 @@ def normalized(model: SpringRPRModel, frame: Frame | None = None) -> tuple[Sprin
     return replace(n, home=frozen(to_normal(f, model.home[None])[0])), f
 
 
+def spec_energy(f: Frame, mn: SpringRPRModel, Vn: np.ndarray) -> np.ndarray:
+    """Energies (J) in the spec's frame from those Vn of the normalised model mn: V = k_ref ell^2 V^ - F . a0
+    (the loads' potential -F . p is measured from the spec's origin, the normalised one from a0; F the sum of
+    the load forces, 0 without loads)."""
+    F = f.force * np.sum(np.asarray(mn.forces, float)[:, :2], axis=0)
+    return f.energy * np.asarray(Vn, float) - float(F @ f.a0)
+
+
 def to_normal(f: Frame, q: np.ndarray) -> np.ndarray:
     """Spec poses (n, 3) -> normalised poses (n, 3)."""
     q = np.asarray(q, float).reshape(-1, 3)
