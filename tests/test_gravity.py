@@ -8,10 +8,11 @@ import pytest
 from mechsyn.balance.bodies import Body
 from mechsyn.balance.counterrotation import counterrotation, designs, trajectory_of
 from mechsyn.balance.design import original_bodies
-from mechsyn.balance.gravity import STANDARD, holding_torques, potential, vertical_plane
+from mechsyn.balance.gravity import holding_torques, potential, vertical_plane
+from mechsyn.model.three_rrr import STANDARD_GRAVITY as STANDARD
 from mechsyn.kinematics import leg_motion
 from mechsyn.spec import load_spec
-from tests.conftest import SPECS
+from tests.conftest import SPECS, edited_spec, run_cli
 
 RRR = SPECS / "reactionless-3rrr.yaml"
 
@@ -78,3 +79,20 @@ def test_balance_reports_the_vertical_plane():
     assert max(g.peak_balanced) <= 1e-13 * max(g.peak_original)
     assert max(g.peak_with_dynamics_balanced) == pytest.approx(r.cost["peak_torque"], rel=1e-9)
     assert "gravity_torque" in r.samples and "statically balanced too" in g.note
+
+
+def test_the_spec_sets_the_plane_of_gravity(tmp_path):
+    """`mechanism.gravity` tilts and scales g: the original's holding torques scale with it (they are linear in
+    g), its direction changes them, and the balanced design holds itself up in any direction."""
+    text = RRR.read_text()
+    anchor = "  home:"
+    assert anchor in text
+    g = (3.0, -4.0)
+    tilted = load_spec(text.replace(anchor, f"  gravity: [{g[0]}, {g[1]}]\n{anchor}", 1))
+    half = load_spec(text.replace(anchor, f"  gravity: [{g[0] / 2}, {g[1] / 2}]\n{anchor}", 1))
+    a, b = counterrotation(tilted).gravity, counterrotation(half).gravity
+    assert a is not None and b is not None and a.g == list(g) and a.statically_balanced
+    assert np.allclose(a.peak_original, 2 * np.array(b.peak_original), rtol=1e-12)
+    assert not np.allclose(a.peak_original, 5 / 9.80665 * np.array(counterrotation(load_spec(RRR)).gravity.peak_original))
+    r = run_cli("balance", str(edited_spec(tmp_path, text, anchor, f"  gravity: [0.0, 0.0]\n{anchor}")))
+    assert r.exit_code == 2 and "mechanism.gravity" in r.stderr and "no direction" in r.stderr

@@ -25,6 +25,25 @@ def _compiled(xml: str):
     return m, mujoco.MjData(m)
 
 
+def _at_rest(m, d, model, q) -> None:
+    """MuJoCo's state at the platform pose q (legs consistent with it), at rest, forwarded."""
+    for name, v in spring_legs(model, q).items():
+        d.qpos[m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)]] = v
+    d.qvel[:] = 0
+    mujoco.mj_forward(m, d)
+
+
+def _assert_confirmed(r: dict) -> None:
+    """Every run of a spring check (and of its half-step refinement) confirmed its equilibrium."""
+    for run in (r["equilibria"], r["refined"]["equilibria"]):
+        assert all(e["settled"] for e in run), run
+        for e in run:
+            if e["stable"]:
+                assert e["distance"] <= r["settings"]["tolerance"]
+            else:
+                assert e["distance"] >= 100 * r["settings"]["perturbation"]
+
+
 def _body(m, name):
     return mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name)
 
@@ -104,10 +123,7 @@ def test_spring_tendons_give_mechsyns_forces():
     rng = np.random.default_rng(11)
     for _ in range(10):
         q = model.home + rng.uniform(-0.5, 0.5, 3)
-        for name, v in spring_legs(model, q).items():
-            d.qpos[m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)]] = v
-        d.qvel[:] = 0
-        mujoco.mj_forward(m, d)
+        _at_rest(m, d, model, q)
         g = gradient(model, q)
         assert np.allclose(d.qfrc_passive[:3], -g, rtol=1e-9, atol=1e-9 * np.max(np.abs(g)))
 
@@ -118,13 +134,7 @@ def test_every_equilibrium_of_the_shipped_spring_spec_is_confirmed():
 
     r = check_spring(load_spec(RPR))
     assert len(r["equilibria"]) == 20 and sum(e["stable"] for e in r["equilibria"]) == 4
-    for run in (r["equilibria"], r["refined"]["equilibria"]):
-        assert all(e["settled"] for e in run), run
-        for e in run:
-            if e["stable"]:
-                assert e["distance"] <= r["settings"]["tolerance"]
-            else:
-                assert e["distance"] >= 100 * r["settings"]["perturbation"]
+    _assert_confirmed(r)
 
 
 @pytest.mark.slow
@@ -289,3 +299,41 @@ def test_spring_keyframes_are_the_stable_equilibria_and_balanced_in_mujoco():
         mujoco.mj_forward(m, d)
         assert np.allclose(d.qpos[:3], [e.pose["x"], e.pose["y"], e.pose["phi"]], atol=1e-12)
         assert np.max(np.abs(d.qfrc_passive[:3])) < 1e-9 * scale
+
+
+LOADED = ("  springs: {stiffness: 10.0, free_length: 4.0}             # N/m, m; one mapping for all legs, or a list of three\n",
+          "  springs: {stiffness: 10.0, free_length: 4.0}\n  loads: {gravity: [0.3, -1.0], moment: 0.1, force: [0.2, -0.3], "
+          "point: [0.8, 0.1]}\n")
+
+
+def test_exported_loads_give_mechsyns_forces():
+    """With gravity, a payload at a platform point and a moment, the generalised force MuJoCo applies to
+    (x, y, phi) at rest (tendons + the load actuator - gravity's bias) is -grad V of mechsyn's loaded potential
+    at any pose; the legs, massless in mechsyn, carry no weight."""
+    text = RPR.read_text()
+    assert LOADED[0] in text
+    spec = load_spec(text.replace(*LOADED))
+    model = SpringRPRModel.from_spec(spec)
+    m, d = _compiled(spring_rpr(spec).xml)
+    assert np.allclose(m.opt.gravity, [0.3, -1.0, 0.0]) and m.nu == 4
+    rng = np.random.default_rng(12)
+    for _ in range(10):
+        q = model.home + rng.uniform(-0.5, 0.5, 3)
+        _at_rest(m, d, model, q)
+        g = gradient(model, q)
+        f = d.qfrc_passive[:3] + d.qfrc_actuator[:3] - d.qfrc_bias[:3]
+        assert np.allclose(f, -g, rtol=1e-9, atol=1e-9 * np.max(np.abs(g)))
+        legs = d.qfrc_passive[3:] + d.qfrc_actuator[3:] - d.qfrc_bias[3:]
+        assert np.max(np.abs(legs)) < 1e-12
+
+
+@pytest.mark.slow
+def test_a_loaded_spring_platform_settles_at_mechsyns_loaded_equilibria():
+    from mechsyn.export.mujoco_check import check_spring
+    from mechsyn.statics.equilibria import equilibria
+
+    spec = load_spec(RPR.read_text().replace(*LOADED))
+    eqs = equilibria(spec).equilibria
+    r = check_spring(spec)
+    assert len(r["equilibria"]) == len(eqs) and sum(e["stable"] for e in r["equilibria"]) >= 2
+    _assert_confirmed(r)

@@ -23,7 +23,6 @@ from mechsyn.kinematics import LegMotion, PoseTrajectory, joint_pose_jacobian
 from mechsyn.model.geometry import perp, rot
 from mechsyn.model.three_rrr import ThreeRRRModel
 
-STANDARD = (0.0, -9.80665)  # m/s^2: standard gravity, down the plane's y axis
 
 
 def first_moments(bodies: list[Body]) -> tuple[float, float]:
@@ -87,12 +86,12 @@ class VerticalPlane:
 
 def vertical_plane(model: ThreeRRRModel, balanced: list[list[Body]], traj: PoseTrajectory, motion: LegMotion,
                    tau: np.ndarray, tau0: np.ndarray,
-                   g: tuple[float, float] = STANDARD) -> tuple[VerticalPlane, np.ndarray, np.ndarray]:
+                   g: tuple[float, float] | None = None) -> tuple[VerticalPlane, np.ndarray, np.ndarray]:
     """(summary, holding torques of the balanced design (N, 3), of the original (N, 3)); `tau`, `tau0`: the
-    two designs' inertia torques along the same motion (N m)."""
+    two designs' inertia torques along the same motion (N m); `g` (m/s^2) defaults to the spec's gravity."""
     from mechsyn.balance.design import original_bodies
 
-    gv = np.asarray(g, float)
+    gv = np.asarray(model.gravity if g is None else g, float)
     hold = holding_torques(model, balanced, traj, motion, gv)
     hold0 = holding_torques(model, [original_bodies(model, i) for i in range(3)], traj, motion, gv)
     peak, peak0 = np.max(np.abs(hold), axis=0), np.max(np.abs(hold0), axis=0)

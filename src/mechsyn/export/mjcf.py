@@ -1,7 +1,7 @@
 """MuJoCo MJCF models of mechsyn's mechanisms (text only: no MuJoCo import here).
 
 Conventions: the mechanism lies in the world's x-y plane, every hinge turns about z, SI units, angles in
-radians (`<compiler angle="radian">`), no gravity (mechsyn's planar models have none) and no contacts
+radians (`<compiler angle="radian">`), gravity only where the spec has it (in the mechanism plane) and no contacts
 (geoms are visual only: contype = conaffinity = 0, their mass ignored: every body carries an explicit
 `<inertial>`). Planar inertias are written as diaginertia "I I I" (only the z entry acts; the other two
 keep MuJoCo's triangle inequality). Every hinge has `ref` set to its angle in the reference pose, so
@@ -29,7 +29,11 @@ Motors `motor{i}` act where `mechsyn simulate` puts its torques: each leg is a b
 hinge `leg{i}_angle` at A_i and a child `leg{i}_slider` on a slide joint `leg{i}_length` along it,
 pinned to the platform at P_i by a connect; the leg bodies carry LEG_MASS_RATIO of the platform's
 mass (MuJoCo needs mass on a moving body), the springs are the tendons, so a motor's torque reaches
-the platform as tau / l at B_i, perpendicular to the leg.
+the platform as tau / l at B_i, perpendicular to the leg. Loads: the spec's gravity is the option's
+(the leg bodies, whose mass only keeps MuJoCo's dynamics defined, carry `gravcomp="1"`), and the payload
+force and moment are the actuator `load`, of constant force: a site transmission at the platform site
+`load_point` measured from the world site `world_frame` (so its gear, (F_x, F_y, 0, 0, 0, M_z), is in the
+world frame) with zero gain and a bias of 1.
 
 For a person opening the model: a light, a checkered floor under the plane (visual only), counterweights and
 rotors drawn at their designed size as steel discs (STEEL kg/m^3, DISC thickness), and keyframes: for the
@@ -87,12 +91,15 @@ def xml_text(text: str) -> str:
     return _NOT_XML.sub("", clean(text))
 
 
-def _root(name: str, timestep: float, size: float, centre: np.ndarray) -> tuple[ET.Element, ET.Element]:
-    """The model's head and its world: options, defaults, a light over the mechanism and a checkered floor
-    a little below its plane (visual: geoms never collide here), both sized to the mechanism (`size`, m)."""
+def _root(name: str, timestep: float, size: float, centre: np.ndarray,
+          gravity: tuple[float, float] = (0.0, 0.0)) -> tuple[ET.Element, ET.Element]:
+    """The model's head and its world: options (`gravity` in the plane, m/s^2), defaults, a light over the
+    mechanism and a checkered floor a little below its plane (visual: geoms never collide here), both sized
+    to the mechanism (`size`, m)."""
     root = ET.Element("mujoco", model=xml_text(name))
     ET.SubElement(root, "compiler", angle="radian", inertiafromgeom="false", autolimits="true")
-    ET.SubElement(root, "option", timestep=repr(timestep), gravity="0 0 0", integrator="implicitfast")
+    ET.SubElement(root, "option", timestep=repr(timestep),
+                  gravity="0 0 0" if gravity == (0.0, 0.0) else fmt(gravity[0], gravity[1], 0.0), integrator="implicitfast")
     visual = ET.SubElement(root, "visual")
     ET.SubElement(visual, "global", offwidth="1280", offheight="960")
     asset = ET.SubElement(root, "asset")
@@ -329,15 +336,16 @@ def qpos_at(model, legs, rotors, q: np.ndarray, th: np.ndarray) -> dict[str, flo
 
 def spring_rpr(spec, damping: list[float] | None = None) -> Exported:
     """The spring 3-RPR of `spec` as MJCF (module docstring); `damping` (N s/m per spring) overrides the spec's."""
-    from mechsyn.model.spring_rpr import SpringRPRModel, refuse_loads
+    from mechsyn.model.spring_rpr import SpringRPRModel
 
     model = SpringRPRModel.from_spec(spec)
-    refuse_loads(model, "mechsyn export")
     c = np.asarray(damping if damping is not None else model.damping, float)
     q = np.asarray(model.home, float)
     size = float(np.max(np.abs(model.base)) + np.max(model.free_length))
     scale = model.mass * size**2
-    root, world = _root(spec.name, TIMESTEP_RPR, size, model.base.mean(axis=0))
+    loads = spec.mechanism.loads
+    gravity = (0.0, 0.0) if loads is None or loads.gravity is None else (float(loads.gravity[0]), float(loads.gravity[1]))
+    root, world = _root(spec.name, TIMESTEP_RPR, size, model.base.mean(axis=0), gravity)
     legs_at = spring_legs(model, q)
     for i in range(3):
         ET.SubElement(world, "site", name=f"A{i + 1}", pos=fmt(*model.base[i], 0), size=repr(0.02 * size))
@@ -351,6 +359,11 @@ def spring_rpr(spec, damping: list[float] | None = None) -> Exported:
     ET.SubElement(plat, "joint", name="y", type="slide", axis="0 1 0", ref=repr(float(q[1])))
     ET.SubElement(plat, "joint", name="phi", type="hinge", axis="0 0 1", ref=repr(float(q[2])))
     _inertial(plat, tuple(com), model.mass, model.inertia, scale)
+    payload = model.forces[0]
+    if payload[0] != 0 or payload[1] != 0 or model.moment != 0:
+        ET.SubElement(world, "site", name="world_frame", pos="0 0 0", size=repr(0.01 * size))
+        ET.SubElement(plat, "site", name="load_point", pos=fmt(*(R0 @ payload[2:]), 0), size=repr(0.015 * size),
+                      rgba="0.8 0.2 0.2 1")
     for j in range(3):
         ET.SubElement(plat, "site", name=f"P{j + 1}", pos=fmt(*pts[j], 0), size=repr(0.015 * size))
         a, b = pts[j], pts[(j + 1) % 3]
@@ -360,9 +373,13 @@ def spring_rpr(spec, damping: list[float] | None = None) -> Exported:
     for i in range(3):
         angle, length = legs_at[f"leg{i + 1}_angle"], legs_at[f"leg{i + 1}_length"]
         leg = ET.SubElement(world, "body", name=f"leg{i + 1}", pos=fmt(*model.base[i], 0), euler=fmt(0, 0, angle))
+        if gravity != (0.0, 0.0):
+            leg.set("gravcomp", "1")  # the legs are massless in mechsyn: no weight
         _hinge(leg, f"leg{i + 1}_angle", angle)
         _inertial(leg, (0.0, 0.0), legs_mass, legs_mass * size**2, scale)
         slider = ET.SubElement(leg, "body", name=f"leg{i + 1}_slider", pos=fmt(length, 0, 0))
+        if gravity != (0.0, 0.0):
+            slider.set("gravcomp", "1")
         ET.SubElement(slider, "joint", name=f"leg{i + 1}_length", type="slide", axis="1 0 0", ref=repr(length))
         _inertial(slider, (0.0, 0.0), legs_mass, legs_mass * size**2, scale)
     tendon = ET.SubElement(root, "tendon")
@@ -378,6 +395,10 @@ def spring_rpr(spec, damping: list[float] | None = None) -> Exported:
     actuator = ET.SubElement(root, "actuator")
     for i in range(3):
         ET.SubElement(actuator, "motor", name=f"motor{i + 1}", joint=f"leg{i + 1}_angle", gear="1")
+    if payload[0] != 0 or payload[1] != 0 or model.moment != 0:  # a constant force: zero gain, bias 1
+        ET.SubElement(actuator, "general", name="load", site="load_point", refsite="world_frame",
+                      gear=fmt(payload[0], payload[1], 0.0, 0.0, 0.0, model.moment), gainprm="0", biastype="affine",
+                      biasprm="1 0 0")
     joints = _joint_order(world)
     from mechsyn.statics.equilibria import equilibria
 

@@ -246,12 +246,11 @@ def check_spring(spec, timestep: float | None = None) -> dict:
     """Damped MuJoCo runs from near every equilibrium (module docstring)."""
     require_mujoco()
     from mechsyn.export.mjcf import TIMESTEP_RPR, spring_rpr
-    from mechsyn.model.spring_rpr import SpringRPRModel, refuse_loads
+    from mechsyn.model.spring_rpr import SpringRPRModel
     from mechsyn.statics.equilibria import equilibria
     from mechsyn.statics.normalize import normalized
 
     model = SpringRPRModel.from_spec(spec)
-    refuse_loads(model, "mechsyn check-mujoco")
     if not model.inertia > 0:
         raise AnalysisError("mechanism.platform.inertia: check-mujoco needs a platform inertia > 0 (with none the "
                             "platform's rotation has no dynamics for MuJoCo to integrate)")

@@ -8,13 +8,15 @@ directed line A_i -> B_i.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from mechsyn.errors import AnalysisError, require_spec
 from mechsyn.model.geometry import frozen, perp, rot, triangle_inertia
+
+STANDARD_GRAVITY = (0.0, -9.80665)  # m/s^2: standard gravity down the plane's y axis, the spec's default
 
 if TYPE_CHECKING:  # the spec models (pydantic) only for from_spec
     from mechsyn.spec.models import Link, Spec
@@ -44,6 +46,7 @@ class ThreeRRRModel:
     platform_inertia: float
     platform_com: np.ndarray  # (2,) platform frame
     home: np.ndarray  # (3,)
+    gravity: np.ndarray = field(default_factory=lambda: frozen(STANDARD_GRAVITY))  # (2,) m/s^2, in the plane
 
     @classmethod
     def from_spec(cls, spec: Spec) -> "ThreeRRRModel":
@@ -67,6 +70,7 @@ class ThreeRRRModel:
             platform_inertia=float(mech.platform.inertia if mech.platform.inertia is not None else plate_inertia),
             platform_com=frozen(mech.platform.com if mech.platform.com is not None else centroid),
             home=frozen([mech.home.x, mech.home.y, mech.home.phi]),
+            gravity=frozen(mech.gravity if mech.gravity is not None else STANDARD_GRAVITY),
         )
 
     def points(self, q: np.ndarray) -> np.ndarray:

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal, Union
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validator
 
 from mechsyn.synthesis.objectives import DEFAULT as DEFAULT_OBJECTIVE
 from mechsyn.synthesis.objectives import Objective
@@ -147,6 +147,13 @@ class Leg(Model):
     elbow: Literal[1, -1] = Field(1, description="assembly branch: +1 elbow to the left of A->B, -1 to the right")
 
 
+def _directed(g: tuple[float, float]) -> tuple[float, float]:
+    if g[0] == 0 and g[1] == 0:
+        raise ValueError("[0, 0] has no direction for the vertical-plane torques (omit it for the standard gravity "
+                         "down the y axis)")
+    return g
+
+
 class ThreeRRR(Model):
     """3-RRR planar parallel mechanism (three revolute-revolute-revolute legs)."""
 
@@ -155,6 +162,9 @@ class ThreeRRR(Model):
     platform: Platform
     legs: Leg | tuple[Leg, Leg, Leg] = Field(description="one leg description for all legs, or three")
     home: Pose = Field(description="a reachable pose (m, rad)")
+    gravity: Annotated[tuple[GravityComponent, GravityComponent], AfterValidator(_directed)] | None = Field(
+        None, description="gravity in the mechanism plane (m/s^2) for the holding torques in a vertical plane that "
+        "`mechsyn balance` reports; default standard gravity down the y axis, [0, -9.80665]")
 
     def leg_list(self) -> tuple[Leg, Leg, Leg]:
         return self.legs if isinstance(self.legs, tuple) else (self.legs,) * 3
