@@ -425,3 +425,57 @@ def test_switch_under_gravity_reaches_the_loaded_target(vertical):
     assert r.status == "reached" and r.verification["reached"], r.status
     target = [eqs[1].pose[k] for k in ("x", "y", "phi")]
     assert math.dist(r.q[-1][:2], target[:2]) < 1e-5 and r.verification["energy_drift"] < 1e-9
+
+
+# --- synthesis under loads --------------------------------------------------------------------------------------
+
+
+def test_the_springs_affine_structure_under_loads(vertical):
+    """With loads, grad V and S H S at a target are G z + b and sum z_c Hs_c + Hb for z = (k, k L): checked
+    against the core's loaded derivatives for random springs (b, Hb are the loads' own terms)."""
+    from dataclasses import replace
+
+    from mechsyn.synthesis.stable_states import linear_system
+
+    model = SpringRPRModel.from_spec(load_spec(vertical))
+    ell = frame_of(model).ell
+    Q = np.array([[1.4, 1.1, 0.1], [2.3, 0.8, -0.2]])
+    ls = linear_system(model, Q, ell)
+    assert np.any(ls.b) and np.any(ls.Hb)
+    S = np.diag([1.0, 1.0, 1.0 / ell])
+    rng = np.random.default_rng(8)
+    for _ in range(5):
+        k, L = rng.uniform(1, 20, 3), rng.uniform(0.5, 5, 3)
+        _, g, H = derivatives(replace(model, stiffness=k, free_length=L), Q)
+        z = np.concatenate([k, k * L])
+        assert np.allclose(ls.G @ z + ls.b, g.ravel(), rtol=0, atol=1e-12 * np.max(np.abs(g)))
+        assert np.allclose(np.einsum("c,ncjk->njk", z, ls.Hs) + ls.Hb, S @ H @ S, rtol=0, atol=1e-12 * np.max(np.abs(H)))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("vary", ["springs", "anchors"])
+def test_synthesised_targets_are_stable_under_the_loads(vertical, vary):
+    """The design written for a vertical spec holds each target as a stable equilibrium under its gravity,
+    payload and moment: the free body balances (explicit geometry: central differences of the explicit V) and
+    the explicit Hessian is positive definite; without the loads the same design does not hold the targets."""
+    from mechsyn.synthesis.stable_states import synthesize
+
+    targets = [[1.4, 1.1, 0.1]] if vary == "springs" else [[1.5, 1.0, 0.0], [2.5, 1.0, 0.0]]
+    r = synthesize(load_spec(vertical), targets=targets, vary=vary, margin=0.01, objective="margin",
+                   with_robustness=False)
+    assert r.status == "ok", r.miss
+    fresh = load_spec(r.result_spec)
+    assert fresh.mechanism.loads == load_spec(vertical).mechanism.loads
+    model = SpringRPRModel.from_spec(fresh)
+    h = 1e-5
+    for q in np.array(targets):
+        E = np.eye(3) * h
+        grad = np.array([(_explicit(model, q + e) - _explicit(model, q - e)) / (2 * h) for e in E])
+        H = np.array([[(_explicit(model, q + a + b) - _explicit(model, q + a - b) - _explicit(model, q - a + b)
+                        + _explicit(model, q - a - b)) / (4 * h * h) for b in E] for a in E])
+        scale = float(np.max(model.stiffness)) * frame_of(model).ell
+        assert np.max(np.abs(grad)) < 1e-8 * scale and np.linalg.eigvalsh(H)[0] > 0
+    from dataclasses import replace
+
+    bare = replace(model, forces=np.zeros((2, 4)), moment=0.0)
+    assert np.max(np.abs(derivatives(bare, np.array(targets))[1])) > 1e-3 * scale

@@ -44,7 +44,9 @@ def test_linear_structure_in_the_springs(spec):
     model = SpringRPRModel.from_spec(spec)
     ell = frame_of(model).ell
     Q = np.array([[1.4, 1.1, 0.1]])  # generic: the spring lines do not meet in one point
-    G, Hs = linear_system(model, Q, ell)
+    ls = linear_system(model, Q, ell)
+    G, Hs = ls.G, ls.Hs
+    assert not np.any(ls.b) and not np.any(ls.Hb)  # no loads
     rng = np.random.default_rng(4)
     from dataclasses import replace
 
@@ -59,7 +61,7 @@ def test_linear_structure_in_the_springs(spec):
     N = null_space(G)
     assert N.shape == (6, 3)
     # at (1.5, 1, 0) the three spring lines meet in (2, 4/3): the moment row is a combination of the others
-    assert null_space(linear_system(model, np.array([[1.5, 1.0, 0.0]]), ell)[0]).shape == (6, 4)
+    assert null_space(linear_system(model, np.array([[1.5, 1.0, 0.0]]), ell).G).shape == (6, 4)
     # the family is non-empty where the theory says so: the synthesis finds a member within the bounds
     r = synthesize(spec, targets=Q.tolist(), vary="springs", margin=0.01, with_robustness=False)
     assert r.status == "ok" and r.achieved[0]["distance"] <= 1e-9 and r.achieved[0]["min_eigenvalue"] >= r.margin

@@ -83,6 +83,10 @@ RUNS: tuple[Run, ...] = (
         "Equilibrium branches under a torque at A1, with its folds, and the switching graph of one push",
         (("branches.png", "Branches under the torque at A1: stable solid, unstable dashed, folds marked"),
          ("switching.png", "Where one push at A1 takes each stable state"))),
+    Run("spring-3rpr-payload", ("branches", "specs/spring-3rpr.yaml", "--parameter", "mechanism.loads.force[1]"),
+        "Payload continuation: equilibrium branches under a vertical force at the COM, and how much each stable "
+        "state carries before it gives way",
+        (("branches.png", "Branches under the vertical force: each fold from a stable state is its capacity"),)),
     Run("spring-3rpr-switch", ("switch", "specs/spring-3rpr.yaml", "--from", "0", "--to", "1", "--actuator", "A1"),
         "A bounded torque profile at A1 alone that switches equilibrium 0 to 1 (optimal control, verified by simulation)",
         (("switch.png", "The torque profile and the simulated pose against time"),

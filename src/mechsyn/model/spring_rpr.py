@@ -96,10 +96,3 @@ def _loads(loads, com: np.ndarray, mass: float) -> dict:
     if loads.gravity is not None:
         forces[1] = [mass * loads.gravity[0], mass * loads.gravity[1], com[0], com[1]]
     return {"forces": frozen(forces), "moment": float(loads.moment)}
-
-
-def refuse_loads(model: SpringRPRModel, command: str) -> None:
-    """AnalysisError for a loaded model in a command that does not take loads."""
-    if model.loaded:
-        raise AnalysisError(f"mechanism.loads: {command} does not take loads or gravity (mechsyn equilibria does); "
-                            "remove the loads section to run it")

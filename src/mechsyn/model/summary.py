@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
 from mechsyn.spec.models import (Analysis, Balance, CounterRotation, EquilibriaSettings, Linkage, SimulationSettings, Spec,
                                  SpringRPR, ThreeRRR)
 
@@ -44,6 +46,12 @@ def summarize(spec: Spec) -> dict[str, Any]:
             home={"x": m.home[0], "y": m.home[1], "phi": m.home[2]},
             analysis=resolved_analysis(spec),
         )
+        if m.loaded:  # the resolved loads: each force with its point (the COM when the spec names none)
+            names = ("payload", "weight")
+            out["loads"] = {names[f]: {"force": m.forces[f, :2], "point": m.forces[f, 2:]} for f in range(2)
+                            if np.any(m.forces[f, :2] != 0)}
+            if m.moment:
+                out["loads"]["moment"] = m.moment
     elif isinstance(mech, ThreeRRR):
         from mechsyn.model.three_rrr import ThreeRRRModel
         from mechsyn.spec.checks import leg_reach
@@ -60,6 +68,7 @@ def summarize(spec: Spec) -> dict[str, Any]:
                 for i, d, lo, hi in leg_reach(mech)
             ],
             home={"x": r.home[0], "y": r.home[1], "phi": r.home[2]},
+            gravity=r.gravity,
             balance=resolved_balance(spec),
         )
     elif isinstance(mech, Linkage):

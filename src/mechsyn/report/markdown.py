@@ -299,7 +299,7 @@ def capacity_lines(rows: list[dict[str, Any]], intro: str) -> list[str]:
     """Payload capacities (`mechsyn.statics.payload.Capacity` rows) as a Markdown section."""
     from mechsyn.report.tables import capacity_cell
 
-    lines = ["", "## Payload capacity", "", intro + " A state that carries the whole range shows `> range`; LP is a "
+    lines = ["", "## Payload capacity", "", intro + " A state that carries every force searched shows `> F`, F the largest searched (N); LP is a "
              "fold (the state vanishes and the platform snaps), BP a branch point (the state turns into a saddle and "
              "the platform moves on to the branch born there).", "",
              "| stable state | force along | capacity (N) | event | gives way at (x, y, phi) | comes to rest at (x, y, phi) |",

@@ -55,7 +55,8 @@ def fmt(v: Any, digits: int = 6) -> str:
 
 # units of the summary's leaf fields (SI; angles in rad)
 UNITS = {"stiffness": "N/m", "free_length": "m", "damping": "N s/m", "length": "m", "mass": "kg", "com": "m",
-         "inertia": "kg m^2", "home_reach_margin": "m", "x": "m", "y": "m", "phi": "rad"}
+         "inertia": "kg m^2", "home_reach_margin": "m", "x": "m", "y": "m", "phi": "rad", "force": "N", "point": "m",
+         "moment": "N m", "gravity": "m/s^2"}
 
 
 def _flat(prefix: str, value: Any) -> list[str]:

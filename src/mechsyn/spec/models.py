@@ -127,8 +127,7 @@ class SpringRPR(Model):
     platform: Platform
     springs: Spring | tuple[Spring, Spring, Spring] = Field(description="one spring for all legs, or three")
     home: Pose | None = Field(None, description="pose for the mobility check; default: platform centroid on base centroid")
-    loads: Loads | None = Field(None, description="constant loads and gravity (default none); `mechsyn equilibria` "
-                                "takes them")
+    loads: Loads | None = Field(None, description="constant loads and gravity (default none), in every analysis")
 
     def spring_list(self) -> tuple[Spring, Spring, Spring]:
         return self.springs if isinstance(self.springs, tuple) else (self.springs,) * 3

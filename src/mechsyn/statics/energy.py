@@ -71,18 +71,26 @@ ROWS = 10  # packed: A_x, A_y, P_x, P_y, k, L (a column per spring), (F_x, F_y, 
 def _packed(model: SpringRPRModel) -> np.ndarray:
     b, p = np.asarray(model.base, float), np.asarray(model.platform, float)
     k, L = np.asarray(model.stiffness, float), np.asarray(model.free_length, float)
-    forces = np.asarray(getattr(model, "forces", np.zeros((2, 4))), float)  # a synthesis batch carries no load
-    moment = float(getattr(model, "moment", 0.0))
-    lead = np.broadcast_shapes(b.shape[:-2], p.shape[:-2], k.shape[:-1], L.shape[:-1])
+    forces = np.asarray(getattr(model, "forces", np.zeros((2, 4))), float)  # (..., 2, 4): a batch may carry its own
+    moment = np.asarray(getattr(model, "moment", 0.0), float)
+    lead = np.broadcast_shapes(b.shape[:-2], p.shape[:-2], k.shape[:-1], L.shape[:-1], forces.shape[:-2], moment.shape)
     out = np.zeros(lead + (ROWS, 3))
     out[..., 0, :], out[..., 1, :] = b[..., 0], b[..., 1]
     out[..., 2, :], out[..., 3, :] = p[..., 0], p[..., 1]
     out[..., 4, :], out[..., 5, :] = k, L
     for f in range(2):
-        out[..., 6 + 2 * f, 0], out[..., 6 + 2 * f, 1] = forces[f, 0], forces[f, 1]
-        out[..., 7 + 2 * f, 0], out[..., 7 + 2 * f, 1] = forces[f, 2], forces[f, 3]
+        out[..., 6 + 2 * f, 0], out[..., 6 + 2 * f, 1] = forces[..., f, 0], forces[..., f, 1]
+        out[..., 7 + 2 * f, 0], out[..., 7 + 2 * f, 1] = forces[..., f, 2], forces[..., f, 3]
     out[..., 6, 2] = moment
     return out
+
+
+def load_derivatives(model: SpringRPRModel, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(V, grad V, hess V) of the loads alone (the core's load element, the springs at zero stiffness) at poses
+    q (..., 3): what a spring synthesis adds to the springs' linear structure. A batch broadcasts."""
+    from dataclasses import replace
+
+    return derivatives(replace(model, stiffness=np.zeros_like(np.asarray(model.stiffness, float))), q)
 
 
 def derivatives(model: SpringRPRModel, q: np.ndarray, torque_leg: int | None = None,

@@ -5,11 +5,12 @@ both ("all"). Conditions at every target pose q_j: grad V(q_j) = 0, and every ei
 Hessian S H(q_j) S, S = diag(1, 1, 1/l) (N/m; l the frame length of the given spec, so a rotation counts
 as the arc it moves a point at distance l) at least `margin`; every value within its bounds.
 
-Springs only: with u_i = k_i and w_i = k_i L_i, grad V = sum_i (u_i l_i - w_i) g_i and
-H = sum_i u_i g_i g_i^T + (u_i l_i - w_i) C_i are linear in (u, w) (l_i, g_i = dl_i/dq, C_i =
-d2l_i/dq2 at the targets). The equilibrium conditions are a homogeneous linear system G z = 0 in
-z = (u, w) (3 rows per target, 6 columns): its null space is the whole family of solutions (none but
-z = 0 when G has full rank 6, e.g. two generic targets: then the anchors must vary). The bounds are
+Springs only: with u_i = k_i and w_i = k_i L_i, grad V = sum_i (u_i l_i - w_i) g_i + b and
+H = sum_i u_i g_i g_i^T + (u_i l_i - w_i) C_i + H_b are affine in (u, w) (l_i, g_i = dl_i/dq, C_i =
+d2l_i/dq2 at the targets; b, H_b the loads' terms, zero without loads). The equilibrium conditions are a
+linear system G z = -b in z = (u, w) (3 rows per target, 6 columns): a particular solution plus the null
+space of G is the whole family of solutions (without loads none but z = 0 when G has full rank 6, e.g. two
+generic targets: then the anchors must vary). The bounds are
 linear (k_lo <= u <= k_hi, L_lo u <= w <= L_hi u) and the margin conditions are concave in z, so the
 best margin is a convex problem, solved by SLSQP over the null-space coordinates.
 
@@ -33,8 +34,8 @@ import numpy as np
 
 from mechsyn.errors import AnalysisError
 from mechsyn.model.geometry import frozen
-from mechsyn.model.spring_rpr import SpringRPRModel, refuse_loads
-from mechsyn.statics.energy import energy_gradient_hessian, length_derivatives
+from mechsyn.model.spring_rpr import SpringRPRModel
+from mechsyn.statics.energy import energy_gradient_hessian, length_derivatives, load_derivatives
 from mechsyn.statics.normalize import frame_of
 from mechsyn.synthesis.objectives import DEFAULT, Objective
 
@@ -68,6 +69,7 @@ class Request:
     stiffness: tuple[float, float]  # N/m, for every spring
     free_length: tuple[float, float]  # m
     anchor_box: float  # m: each anchor coordinate within this of its given value
+    payload_at_com: bool = True  # the spec's payload acts at the platform COM (which moves with the anchors)
 
 
 @dataclass
@@ -101,20 +103,32 @@ def margins(model: SpringRPRModel, Q: np.ndarray, ell: float) -> np.ndarray:
 # --- springs: the linear structure -------------------------------------------------------------------
 
 
-def linear_system(model: SpringRPRModel, Q: np.ndarray, ell: float) -> tuple[np.ndarray, np.ndarray]:
-    """(G (3n, 6): grad V at the targets = G z; Hs (n, 6, 3, 3): S H S at target j = sum_c z_c Hs[j, c])."""
+@dataclass(frozen=True)
+class LinearSystem:
+    """The springs' affine structure at the targets: grad V = G z + b (3n,), S H S at target j =
+    sum_c z_c Hs[j, c] + Hb[j] (n, 3, 3); b and Hb are the loads' (zero without loads)."""
+
+    G: np.ndarray
+    Hs: np.ndarray
+    b: np.ndarray
+    Hb: np.ndarray
+
+
+def linear_system(model: SpringRPRModel, Q: np.ndarray, ell: float) -> LinearSystem:
+    """The affine structure of grad V and S H S in z = (k_i, k_i L_i) at the targets Q (module docstring)."""
     t, g, C = length_derivatives(model, Q)  # g (n, 3 springs, 3), C (n, 3, 3, 3)
     n = len(Q)
     G = np.zeros((n, 3, 6))
     Hs = np.zeros((n, 6, 3, 3))
     S = np.diag([1.0, 1.0, 1.0 / ell])
+    _, gb, Hb = load_derivatives(model, Q)
     for i in range(3):
         G[:, :, i] = t.l[:, i, None] * g[:, i]
         G[:, :, 3 + i] = -g[:, i]
         Hu = np.einsum("nj,nk->njk", g[:, i], g[:, i]) + t.l[:, i, None, None] * C[:, i]
         Hs[:, i] = S @ Hu @ S
         Hs[:, 3 + i] = -(S @ C[:, i] @ S)
-    return G.reshape(3 * n, 6), Hs
+    return LinearSystem(G.reshape(3 * n, 6), Hs, gb.reshape(3 * n), S @ Hb @ S)
 
 
 def null_space(G: np.ndarray, tol: float = 1e-10) -> np.ndarray:
@@ -123,34 +137,56 @@ def null_space(G: np.ndarray, tol: float = 1e-10) -> np.ndarray:
     return Vt[rank:].T
 
 
-def springs_family(model: SpringRPRModel, req: Request, ell: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(N: null-space basis (6, d), G, Hs); Infeasible when only z = 0 solves the equilibrium conditions."""
-    G, Hs = linear_system(model, req.targets, ell)
-    if not (np.all(np.isfinite(G)) and np.all(np.isfinite(Hs))):
+@dataclass(frozen=True)
+class Family:
+    """Every z = (k_i, k_i L_i) that makes the targets equilibria: z = zp + N y (N (6, d), d >= 0); the S H S
+    terms as in `LinearSystem`."""
+
+    zp: np.ndarray
+    N: np.ndarray
+    Hs: np.ndarray
+    Hb: np.ndarray
+
+
+def springs_family(model: SpringRPRModel, req: Request, ell: float) -> Family:
+    """The solution family of the equilibrium conditions; Infeasible when only z = 0 solves them (no loads),
+    or no z balances the loads."""
+    ls = linear_system(model, req.targets, ell)
+    if not all(np.all(np.isfinite(a)) for a in (ls.G, ls.Hs, ls.b, ls.Hb)):
         raise Infeasible("a target is too far from the anchors for the spring terms to be computed in double precision")
-    N = null_space(G)
-    if N.shape[1] == 0:
+    N = null_space(ls.G)
+    zp = np.zeros(6)
+    if np.any(ls.b != 0):
+        zp = np.linalg.lstsq(ls.G, -ls.b, rcond=None)[0]
+        scale = max(float(np.max(np.abs(ls.b))), float(np.max(np.abs(ls.G @ np.abs(zp)))))
+        if float(np.max(np.abs(ls.G @ zp + ls.b))) > 1e-9 * scale:
+            raise Infeasible(f"with the anchors fixed, grad V at the targets is affine in (k_i, k_i L_i): "
+                             f"{ls.G.shape[0]} equations in 6 unknowns that no spring values solve, so the springs "
+                             "alone cannot balance the loads at every target; let the anchors vary (--vary anchors "
+                             "or all)")
+    elif N.shape[1] == 0:
         raise Infeasible(f"with the anchors fixed, grad V at the targets is linear and homogeneous in (k_i, k_i L_i): "
-                         f"{G.shape[0]} equations in 6 unknowns of full rank, so only k = 0 makes every target an "
+                         f"{ls.G.shape[0]} equations in 6 unknowns of full rank, so only k = 0 makes every target an "
                          "equilibrium; let the anchors vary (--vary anchors or all)")
-    return N, G, Hs
+    return Family(zp, N, ls.Hs, ls.Hb)
 
 
-def _spring_solve(N, Hs, req: Request, objective: np.ndarray | None, z0: np.ndarray):
-    """max t (or max objective . z with t >= margin) over z = N y within the bounds; (z, t)."""
+def _spring_solve(fam: Family, req: Request, objective: np.ndarray | None, z0: np.ndarray):
+    """max t (or max objective . z with t >= margin) over z = zp + N y within the bounds; (z, t)."""
     from scipy.optimize import minimize
 
+    N, Hs = fam.N, fam.Hs
     d = N.shape[1]
     klo, khi = req.stiffness
     llo, lhi = req.free_length
     scale = max(abs(khi), 1.0)
 
     def z_of(x):
-        return N @ x[:d]
+        return fam.zp + N @ x[:d]
 
     def lam(x):
         z = z_of(x)
-        return np.linalg.eigvalsh(np.einsum("c,ncjk->njk", z, Hs))[:, 0]
+        return np.linalg.eigvalsh(np.einsum("c,ncjk->njk", z, Hs) + fam.Hb)[:, 0]
 
     cons = [{"type": "ineq", "fun": lambda x: np.concatenate([z_of(x)[:3] - klo, khi - z_of(x)[:3]]) / scale},
             {"type": "ineq", "fun": lambda x: np.concatenate([z_of(x)[3:] - llo * z_of(x)[:3],
@@ -161,7 +197,7 @@ def _spring_solve(N, Hs, req: Request, objective: np.ndarray | None, z0: np.ndar
     else:
         cons.append({"type": "ineq", "fun": lambda x: (lam(x) - req.margin) / scale})
         fun = lambda x: -float(objective @ z_of(x)) / scale  # noqa: E731
-    y0 = np.linalg.lstsq(N, z0, rcond=None)[0]
+    y0 = np.linalg.lstsq(N, z0 - fam.zp, rcond=None)[0] if d else np.zeros(0)
     x0 = np.append(y0, float(np.min(lam(np.append(y0, 0.0)))))
     res = minimize(fun, x0, method="SLSQP", constraints=cons, options={"maxiter": 500, "ftol": 1e-14})
     z = z_of(res.x)
@@ -182,9 +218,9 @@ def _with_springs(model: SpringRPRModel, z: np.ndarray) -> SpringRPRModel:
 
 
 def synthesize_springs(model: SpringRPRModel, req: Request, ell: float, accept) -> Outcome:
-    N, G, Hs = springs_family(model, req, ell)
+    fam = springs_family(model, req, ell)
     z0 = np.concatenate([model.stiffness, model.stiffness * model.free_length])
-    z, t, it = _spring_solve(N, Hs, req, None, z0)
+    z, t, it = _spring_solve(fam, req, None, z0)
     if not _feasible_z(z, req) or t < req.margin:
         raise Infeasible(f"with the anchors fixed, the best the springs can do within the bounds is a smallest "
                          f"scaled Hessian eigenvalue of {t:.4g} N/m at the targets, below the margin {req.margin:.4g} "
@@ -197,7 +233,7 @@ def synthesize_springs(model: SpringRPRModel, req: Request, ell: float, accept) 
         return Outcome(m, "ok", it, margins=margins(m, req.targets, ell).tolist())
     if req.only:
         for _ in range(CANDIDATES):
-            zc, tc, n = _spring_solve(N, Hs, req, rng.normal(size=6), z)
+            zc, tc, n = _spring_solve(fam, req, rng.normal(size=6), z)
             it += n
             if _feasible_z(zc, req) and tc >= req.margin * (1 - 1e-9):
                 candidates.append(zc)
@@ -227,6 +263,7 @@ class Layout:
     upper: np.ndarray
     x0: np.ndarray
     scale: np.ndarray
+    at_com: tuple[bool, bool] = (True, True)  # which load forces (payload, weight) act at the platform COM
 
 
 def layout(model: SpringRPRModel, req: Request) -> Layout:
@@ -245,7 +282,21 @@ def layout(model: SpringRPRModel, req: Request) -> Layout:
                     v = float(arr[i, c])
                     rows.append((f"{tag}{i}{c}", v - req.anchor_box, v + req.anchor_box, v, req.anchor_box))
     names, lo, hi, x0, sc = zip(*rows)
-    return Layout(tuple(names), np.array(lo), np.array(hi), np.array(x0), np.array(sc))
+    return Layout(tuple(names), np.array(lo), np.array(hi), np.array(x0), np.array(sc), (req.payload_at_com, True))
+
+
+def loads_with(model: SpringRPRModel, lay: Layout, P: np.ndarray) -> np.ndarray:
+    """The model's load forces (..., 2, 4) for platform anchors P (..., 3, 2): where P differs from the model's,
+    the platform is another plate whose COM is the new anchors' centroid (as `spec_with` writes it), and the
+    forces at the COM (the weight, and the payload when the spec puts it there) move with it."""
+    P = np.asarray(P, float)
+    forces = np.broadcast_to(np.asarray(model.forces, float), P.shape[:-2] + (2, 4)).copy()
+    moved = np.any(P != np.asarray(model.platform, float), axis=(-2, -1))
+    com = P.mean(axis=-2)
+    for f, follows in enumerate(lay.at_com):
+        if follows:
+            forces[..., f, 2:] = np.where(moved[..., None], com, forces[..., f, 2:])
+    return forces
 
 
 def apply(model: SpringRPRModel, lay: Layout, x: np.ndarray) -> SpringRPRModel:
@@ -260,7 +311,8 @@ def apply(model: SpringRPRModel, lay: Layout, x: np.ndarray) -> SpringRPRModel:
             A[int(name[1]), int(name[2])] = v
         else:
             P[int(name[1]), int(name[2])] = v
-    return replace(model, stiffness=frozen(k), free_length=frozen(L), base=frozen(A), platform=frozen(P))
+    return replace(model, stiffness=frozen(k), free_length=frozen(L), base=frozen(A), platform=frozen(P),
+                   forces=frozen(loads_with(model, lay, P)))
 
 
 def _residual(model: SpringRPRModel, Q: np.ndarray, k_ref: float, ell: float) -> np.ndarray:
@@ -276,6 +328,8 @@ class _Batch:
     platform: np.ndarray
     stiffness: np.ndarray
     free_length: np.ndarray
+    forces: np.ndarray  # (m, 1, 2, 4): each model's loads (`loads_with`)
+    moment: float = 0.0
 
 
 def _batch(model: SpringRPRModel, lay: Layout, X: np.ndarray) -> _Batch:
@@ -293,7 +347,7 @@ def _batch(model: SpringRPRModel, lay: Layout, X: np.ndarray) -> _Batch:
             A[:, int(name[1]), int(name[2])] = X[:, c]
         else:
             P[:, int(name[1]), int(name[2])] = X[:, c]
-    return _Batch(A[:, None], P[:, None], k[:, None], L[:, None])
+    return _Batch(A[:, None], P[:, None], k[:, None], L[:, None], loads_with(model, lay, P)[:, None], float(model.moment))
 
 
 class _Constraints:
@@ -304,6 +358,7 @@ class _Constraints:
         self.model, self.lay, self.Q, self.req, self.ell = model, lay, Q, req, ell
         self.k_ref = float(model.stiffness.max())
         self.S = np.array([1.0, 1.0, 1.0 / ell])
+        self.loaded = model.loaded
         self._cache: dict[bytes, tuple] = {}
         self.evaluations = 0
 
@@ -317,6 +372,9 @@ class _Constraints:
             k = b.stiffness
             grad = np.einsum("...i,...ij->...j", k * t.e, g)
             H = np.einsum("...i,...ij,...ik->...jk", k, g, g) + np.einsum("...i,...ijk->...jk", k * t.e, C)
+            if self.loaded:
+                _, gl, Hl = load_derivatives(b, self.Q)  # type: ignore[arg-type]
+                grad, H = grad + gl, H + Hl
             Hs = H * self.S[:, None] * self.S[None, :]
             lam = np.linalg.eigvalsh(np.where(np.isfinite(Hs), Hs, 0.0))[..., 0]
         res = (grad * self.S).reshape(len(X), -1) / (self.k_ref * self.ell)
@@ -621,11 +679,12 @@ def synthesize(spec, targets=None, vary: str | None = None, margin: float | None
         targets = [list(t) for t in sec.stable]
     b = sec.bounds if sec is not None else None
     model = SpringRPRModel.from_spec(spec)
-    refuse_loads(model, "mechsyn synthesize")
     req = request_of(model, targets, vary or (sec.vary if sec else "anchors"),
                      margin if margin is not None else (sec.margin if sec else None),
                      bool(only if only is not None else (sec.only if sec else False)),
                      b.stiffness if b else None, b.free_length if b else None, b.anchor_box if b else None)
+    loads = spec.mechanism.loads
+    req = replace(req, payload_at_com=loads is None or loads.point is None)
     ell = frame_of(model).ell
     goal = Goal(Objective(objective or (sec.objective if sec else DEFAULT.value)),
                 min_barrier if min_barrier is not None else (sec.min_barrier if sec else None),

@@ -16,6 +16,11 @@ mechanism:
   #   - {stiffness: 10.0, free_length: 4.0, damping: 0.5}
   #   - {stiffness: 10.0, free_length: 4.0}
   #   - {stiffness: 10.0, free_length: 4.0}
+  # loads:                                                 # optional constant loads (every analysis takes them)
+  #   gravity: [0.0, -9.81]                                # m/s^2 in the mechanism plane: a vertical mechanism
+  #   force: [0.0, -5.0]                                   # N, world frame: a payload
+  #   point: [0.5, 0.2887]                                 # m, platform frame, where it acts (default: the COM)
+  #   moment: 0.0                                          # N m, counter-clockwise
 # analysis:                                                # optional settings of the analyses
 #   equilibria: {starts: 200}                              # Newton starts of the first round (100..1,000,000)
 #   simulation: {rtol: 1.0e-10, atol: 1.0e-12}             # integrator tolerances of simulate and control
