@@ -182,3 +182,31 @@ def test_bad_bounds_and_wrong_type(tmp_path):
     f2 = edited_spec(tmp_path, RPR.read_text(), "name: spring-3rpr", "name: from-section")
     f2.write_text(f2.read_text() + "synthesis:\n  stable: [[1.5, 1.0, 0.0]]\n  vary: springs\n")
     assert run_cli("synthesize", str(f2)).exit_code == 0
+
+
+def test_the_springs_program_is_at_least_as_good_as_slsqp(spec):
+    """The semidefinite program's best margin is the SLSQP oracle's (tests/oracles/spring_slsqp) to within the
+    program's slack at generic targets, and higher where two eigenvalues meet at the optimum (the spring lines
+    through one point), where SLSQP's local steps stall; every solution is inside the bounds."""
+    from mechsyn.synthesis.stable_states import SLACK, _feasible_z, _spring_solve, request_of, springs_family
+    from tests.oracles.spring_slsqp import spring_solve
+
+    model = SpringRPRModel.from_spec(spec)
+    ell = frame_of(model).ell
+    z0 = np.concatenate([model.stiffness, model.stiffness * model.free_length])
+    rng = np.random.default_rng(5)
+    targets = [[1.5, 1.0, 0.0]] + [[*rng.uniform([0.8, 0.4], [2.2, 1.8]), rng.uniform(-0.3, 0.3)] for _ in range(5)]
+    for q in targets:
+        req = request_of(model, [q], "springs", 0.01, False)
+        fam = springs_family(model, req, ell)
+        z, t, _ = _spring_solve(fam, req, None, z0)
+        zo, to, _ = spring_solve(fam, req, None, z0)
+        assert _feasible_z(z, req, tol=0.0) and t >= to - 10 * SLACK * abs(to), (q, t, to)
+        if q == [1.5, 1.0, 0.0]:
+            assert t > to * (1 + 1e-6)
+        for _ in range(2 if t >= req.margin else 0):  # max objective . z at the margin: as good, the margin held
+            o = rng.normal(size=6)
+            zc, tc, _ = _spring_solve(fam, req, o, z)
+            zr, _, _ = spring_solve(fam, req, o, zo)
+            assert _feasible_z(zc, req, tol=0.0) and tc >= req.margin
+            assert o @ zc >= o @ zr - 10 * SLACK * np.abs(o) @ np.abs(zr)

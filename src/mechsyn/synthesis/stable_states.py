@@ -27,6 +27,7 @@ points of the feasible family.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
@@ -171,37 +172,45 @@ def springs_family(model: SpringRPRModel, req: Request, ell: float) -> Family:
     return Family(zp, N, ls.Hs, ls.Hb)
 
 
-def _spring_solve(fam: Family, req: Request, objective: np.ndarray | None, z0: np.ndarray):
-    """max t (or max objective . z with t >= margin) over z = zp + N y within the bounds; (z, t)."""
-    from scipy.optimize import minimize
+SLACK = 1e-7  # relative: how far inside its bounds and margin the springs' program puts its solution
 
-    N, Hs = fam.N, fam.Hs
-    d = N.shape[1]
+
+def _spring_solve(fam: Family, req: Request, objective: np.ndarray | None, z0: np.ndarray):
+    """The semidefinite program over the family z = zp + N y within the bounds: max t subject to
+    sum_c z_c Hs[j, c] + Hb[j] >= t I at every target j (objective None), or max objective . z subject to
+    the same with t = margin; (z, smallest eigenvalue at the targets (N/m), solver iterations). Solved by
+    cvxpy with Clarabel (an interior-point method: an SDP needs one; a local method like SLSQP only
+    approaches its non-smooth eigenvalue). `z0` is unused: the program is convex, its optimum needs no
+    start."""
+    import cvxpy as cp
+
+    N, d = fam.N, fam.N.shape[1]
     klo, khi = req.stiffness
     llo, lhi = req.free_length
-    scale = max(abs(khi), 1.0)
-
-    def z_of(x):
-        return fam.zp + N @ x[:d]
-
-    def lam(x):
-        z = z_of(x)
-        return np.linalg.eigvalsh(np.einsum("c,ncjk->njk", z, Hs) + fam.Hb)[:, 0]
-
-    cons = [{"type": "ineq", "fun": lambda x: np.concatenate([z_of(x)[:3] - klo, khi - z_of(x)[:3]]) / scale},
-            {"type": "ineq", "fun": lambda x: np.concatenate([z_of(x)[3:] - llo * z_of(x)[:3],
-                                                               lhi * z_of(x)[:3] - z_of(x)[3:]]) / scale}]
-    if objective is None:
-        cons.append({"type": "ineq", "fun": lambda x: (lam(x) - x[d]) / scale})
-        fun = lambda x: -x[d] / scale  # noqa: E731
-    else:
-        cons.append({"type": "ineq", "fun": lambda x: (lam(x) - req.margin) / scale})
-        fun = lambda x: -float(objective @ z_of(x)) / scale  # noqa: E731
-    y0 = np.linalg.lstsq(N, z0 - fam.zp, rcond=None)[0] if d else np.zeros(0)
-    x0 = np.append(y0, float(np.min(lam(np.append(y0, 0.0)))))
-    res = minimize(fun, x0, method="SLSQP", constraints=cons, options={"maxiter": 500, "ftol": 1e-14})
-    z = z_of(res.x)
-    return z, float(np.min(lam(res.x))), res.nit
+    scale = max(abs(khi), 1.0)  # the program in units of the largest stiffness, N/m
+    z: cp.Expression = cp.Constant(fam.zp / scale)
+    if d:
+        z = z + cp.Constant(N) @ cp.Variable(d)
+    t = cp.Variable()
+    k, w = z[:3], z[3:]
+    # the bounds and the margin tightened by SLACK, so that the interior-point solution (accurate to about
+    # 1e-9 relative) meets them as given
+    lo, hi = 1 + SLACK, 1 - SLACK
+    cons = [k >= lo * klo / scale, k <= hi * khi / scale, w >= lo * llo * k, w <= hi * lhi * k]
+    eye = np.eye(3)
+    for j in range(len(fam.Hs)):
+        M = sum(z[c] * fam.Hs[j, c] for c in range(6)) + fam.Hb[j] / scale
+        cons.append(0.5 * (M + M.T) - (t if objective is None else lo * req.margin / scale) * eye >> 0)
+    goal = cp.Maximize(t if objective is None else cp.sum(cp.multiply(objective, z)))
+    prob = cp.Problem(goal, cons)
+    with warnings.catch_warnings():  # an inaccurate solve is judged below, by the bounds and the eigenvalues
+        warnings.simplefilter("ignore")
+        prob.solve(solver=cp.CLARABEL, tol_gap_abs=1e-10, tol_gap_rel=1e-10, tol_feas=1e-10)
+    if prob.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or z.value is None:
+        return z0, -math.inf, int(prob.solver_stats.num_iters or 0)
+    zv = scale * np.asarray(z.value, float).reshape(6)
+    lam = np.linalg.eigvalsh(np.einsum("c,ncjk->njk", zv, fam.Hs) + fam.Hb)[:, 0]
+    return zv, float(np.min(lam)), int(prob.solver_stats.num_iters or 0)
 
 
 def _feasible_z(z: np.ndarray, req: Request, tol: float = 1e-9) -> bool:
