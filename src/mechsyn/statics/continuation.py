@@ -1,19 +1,17 @@
-"""Following one equilibrium as one design parameter changes, to the point where it stops being stable.
-
-A stable equilibrium q*(p) of V(q; p) moves smoothly with a spring's stiffness or free length, or an
-anchor coordinate, p until
-the smallest Hessian eigenvalue reaches zero: a fold (two equilibria meet and vanish; past it the
-corrector finds no equilibrium nearby) or, in symmetric geometries, a branch point (it goes on as a
-saddle). Natural-parameter continuation: the tangent dq/dp = -H^-1 d(grad V)/dp (exact for k_i and L_i,
-where grad V is linear: d/dk_i = e_i g_i and d/dL_i = -k_i g_i; a central difference for an anchor
-coordinate, a predictor only) predicts, Newton on grad V = 0 corrects,
-the step halves when Newton fails or the equilibrium jumps, and the first loss of stability is then
-bracketed and bisected to round-off in p. Every equilibrium here is in the spec's units.
+"""Natural-parameter continuation of one equilibrium, written once (`natural`): the tangent
+dq/dp = -H^-1 d(grad V)/dp predicts, Newton on grad V = 0 corrects, a step is refused when Newton fails, the
+pose jumps or the equilibrium stops passing its test (stable, or a given Morse index), and the first loss is
+bracketed and bisected to round-off in p. Three continuations use it: `stability_limit` (a spring value or
+anchor coordinate, to the fold or branch point where a stable state stops being stable: the synthesis's
+robustness table), `follow` (a design moving linearly to another: `mechsyn tolerance`) and the payload
+capacity (`mechsyn.statics.payload`). Pseudo-arclength continuation through folds is `mechsyn.statics.branches`.
+Every equilibrium here is in the spec's units.
 """
 
 from __future__ import annotations
 
-from dataclasses import replace
+from collections.abc import Callable
+from dataclasses import dataclass, replace
 
 from typing import Any
 
@@ -64,16 +62,108 @@ def _min_eig(model: SpringRPRModel, q: np.ndarray, ell: float) -> float:
 
 
 def _tangent(model: SpringRPRModel, q: np.ndarray, kind: str, i: int, ell: float) -> np.ndarray:
+    """d(grad V)/dp of parameter (kind, i) at q."""
     if kind in ANCHOR_PARAMETERS:
         p, h = parameter_value(model, kind, i), 1e-6 * ell
         up = energy_gradient_hessian(with_parameter(model, kind, i, p + h), q)[1]
         down = energy_gradient_hessian(with_parameter(model, kind, i, p - h), q)[1]
-        dgrad = (up - down) / (2 * h)
-    else:
-        t, g, _ = length_derivatives(model, q)
-        dgrad = t.e[i] * g[i] if kind == "stiffness" else -model.stiffness[i] * g[i]
-    H = energy_gradient_hessian(model, q)[2]
-    return -np.linalg.solve(H, dgrad)
+        return (up - down) / (2 * h)
+    t, g, _ = length_derivatives(model, q)
+    return t.e[i] * g[i] if kind == "stiffness" else -model.stiffness[i] * g[i]
+
+
+# --- the driver -----------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Problem:
+    """What one natural continuation follows: the design at the parameter value p (`model_at`), d(grad V)/dp
+    at (p, q) (`slope`), and the test an equilibrium must pass to stay on the followed branch (`keeps`, e.g.
+    stable); `ell` (m) scales the Newton tolerances and the largest jump of one step (0.05 ell)."""
+
+    model_at: Callable[[float], SpringRPRModel]
+    slope: Callable[[float, np.ndarray], np.ndarray]
+    keeps: Callable[[SpringRPRModel, np.ndarray], bool]
+    ell: float
+
+
+@dataclass(frozen=True)
+class Steps:
+    """The step control: the first step (signed, towards the end), the factor a step grows by after a success
+    (a failure quarters it), the smallest step tried before the loss is bracketed (`bisect`: bisected to
+    round-off) or the continuation fails, and a budget of steps."""
+
+    first: float
+    grow: float
+    min_step: float
+    bisect: bool = True
+    max_steps: int = 2000
+
+
+@dataclass(frozen=True)
+class Followed:
+    """How a continuation ended: `status` "reached" (the end value, at `p`, pose `q`), "lost" (the equilibrium
+    stops passing the test between `p`, where it still does at pose `q`, and `beyond`, bisected to adjacent
+    doubles when bisecting), "start" (the start fails the test), "failed" (steps below the smallest without
+    bisecting) or "budget" (the steps ran out)."""
+
+    status: str
+    p: float
+    q: np.ndarray
+    beyond: float | None = None
+
+
+def natural(problem: Problem, p0: float, end: float, q0: np.ndarray, steps: Steps) -> Followed:
+    """Natural-parameter continuation of the equilibrium near q0 from p0 towards `end`: tangent
+    dq/dp = -H^-1 d(grad V)/dp predicts, Newton corrects, a step is refused when Newton fails, the pose jumps
+    more than 0.05 ell or the test fails (see `Steps` for the step control)."""
+    ell = problem.ell
+    q = _newton(problem.model_at(p0), np.asarray(q0, float), ell)
+    if q is None or not problem.keeps(problem.model_at(p0), q):
+        return Followed("start", p0, np.asarray(q0, float))
+    jump = 0.05 * ell
+
+    def at(value: float, guess: np.ndarray) -> np.ndarray | None:
+        m = problem.model_at(value)
+        qq = _newton(m, guess, ell)
+        if qq is None or np.hypot(*(qq[:2] - guess[:2])) > jump or not problem.keeps(m, qq):
+            return None
+        return qq
+
+    p, h = p0, steps.first
+    for _ in range(steps.max_steps):
+        if (end - p) * np.sign(h) <= 0:
+            return Followed("reached", p, q)
+        step = h if abs(h) < abs(end - p) else end - p
+        H = energy_gradient_hessian(problem.model_at(p), q)[2]
+        try:
+            guess = q - step * np.linalg.solve(H, problem.slope(p, q))
+        except np.linalg.LinAlgError:  # a singular Hessian: no predictor, the corrector starts from q
+            guess = q
+        nxt = at(p + step, guess)
+        if nxt is not None:
+            p, q, h = p + step, nxt, steps.grow * step
+            continue
+        if abs(step) > steps.min_step:
+            h = step / 4
+            continue
+        if not steps.bisect:
+            return Followed("failed", p, q)
+        lo, hi, qlo = p, p + step, q  # passes at lo, not at hi: bisect to round-off
+        for _ in range(200):
+            mid = 0.5 * (lo + hi)
+            if mid in (lo, hi):
+                break
+            qm = at(mid, qlo)  # no predictor: H is nearly singular here
+            if qm is None:
+                hi = mid
+            else:
+                lo, qlo = mid, qm
+        return Followed("lost", lo, qlo, hi)
+    return Followed("budget", p, q)
+
+
+# --- the three continuations --------------------------------------------------------------------------
 
 
 def stability_limit(model: SpringRPRModel, q0: np.ndarray, kind: str, i: int, target: float, ell: float,
@@ -82,44 +172,15 @@ def stability_limit(model: SpringRPRModel, q0: np.ndarray, kind: str, i: int, ta
     stable equilibrium near q0 stops being stable; None when it stays stable up to `target`."""
     p0 = parameter_value(model, kind, i)
     scale = ell if kind in ANCHOR_PARAMETERS else abs(p0)  # the smallest step before bisection: 1e-6 of it
-    q = _newton(model, q0, ell)
-    if q is None or _min_eig(model, q, ell) <= 0:
+    problem = Problem(lambda p: with_parameter(model, kind, i, p),
+                      lambda p, q: _tangent(with_parameter(model, kind, i, p), q, kind, i, ell),
+                      lambda m, q: _min_eig(m, q, ell) > 0, ell)
+    out = natural(problem, p0, target, q0, Steps((target - p0) / 50.0, 1.5, 1e-6 * scale, True, max_steps))
+    if out.status == "start":
         return p0
-    p, h = p0, (target - p0) / 50.0
-    jump = 0.05 * ell
-
-    def stable_at(value: float, guess: np.ndarray) -> np.ndarray | None:
-        m = with_parameter(model, kind, i, value)
-        qq = _newton(m, guess, ell)
-        if qq is None or np.hypot(*(qq[:2] - guess[:2])) > jump or _min_eig(m, qq, ell) <= 0:
-            return None
-        return qq
-
-    for _ in range(max_steps):
-        if (target - p) * np.sign(h) <= 0:
-            return None
-        step = h if abs(h) < abs(target - p) else target - p
-        guess = q + step * _tangent(with_parameter(model, kind, i, p), q, kind, i, ell)
-        nxt = stable_at(p + step, guess)
-        if nxt is not None:
-            p, q = p + step, nxt
-            h *= 1.5
-            continue
-        if abs(step) > 1e-6 * scale:
-            h = step / 4
-            continue
-        # bracketed: stable at p, not at p + step; bisect to round-off
-        lo, hi, qlo = p, p + step, q
-        for _ in range(200):
-            mid = 0.5 * (lo + hi)
-            if mid in (lo, hi):
-                break
-            qm = stable_at(mid, qlo)  # no tangent: H is nearly singular here
-            if qm is None:
-                hi = mid
-            else:
-                lo, qlo = mid, qm
-        return 0.5 * (lo + hi)
+    if out.status == "lost":
+        assert out.beyond is not None
+        return 0.5 * (out.p + out.beyond)
     return None
 
 
@@ -148,29 +209,18 @@ def follow(model: SpringRPRModel, other: SpringRPRModel, q0: np.ndarray, ell: fl
     while the design moves linearly to `other`: its pose in `other` (m, m, rad), or None when on the way it
     changes index (a fold or branch point) or jumps (more than 0.05 ell in one step down to `min_step`).
 
-    Natural continuation in the fraction s: the tangent dq/ds = -H^-1 d(grad V)/ds (central difference in
-    s) predicts, Newton corrects, the step doubles on success and quarters on failure."""
-    q = _newton(model, q0, ell)
-    if q is None or _index(model, q, ell) != index:
-        return None
-    s, h, jump = 0.0, 1.0, 0.05 * ell
-    while s < 1.0:
-        step = min(h, 1.0 - s)
-        here = _between(model, other, s)
+    Natural continuation (`natural`) in the fraction s, d(grad V)/ds by a central difference in s; the step
+    doubles on success and quarters on failure."""
+
+    def design(s: float) -> SpringRPRModel:
+        return other if s >= 1.0 else _between(model, other, s)
+
+    def slope(s: float, q: np.ndarray) -> np.ndarray:
         d = 1e-6
         up = energy_gradient_hessian(_between(model, other, s + d), q)[1]
         down = energy_gradient_hessian(_between(model, other, s - d), q)[1]
-        H = energy_gradient_hessian(here, q)[2]
-        try:
-            guess = q - step * np.linalg.solve(H, (up - down) / (2 * d))
-        except np.linalg.LinAlgError:
-            return None
-        there = _between(model, other, s + step) if s + step < 1.0 else other
-        qq = _newton(there, guess, ell)
-        if qq is not None and np.hypot(*(qq[:2] - guess[:2])) <= jump and _index(there, qq, ell) == index:
-            s, q, h = s + step, qq, min(2 * step, 1.0)
-            continue
-        h = step / 4
-        if h < min_step:
-            return None
-    return q
+        return (up - down) / (2 * d)
+
+    problem = Problem(design, slope, lambda m, q: _index(m, q, ell) == index, ell)
+    out = natural(problem, 0.0, 1.0, q0, Steps(1.0, 2.0, 4 * min_step, bisect=False, max_steps=100_000))
+    return out.q if out.status == "reached" else None

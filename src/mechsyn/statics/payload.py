@@ -19,7 +19,7 @@ import numpy as np
 
 from mechsyn.model.geometry import frozen
 from mechsyn.model.spring_rpr import SpringRPRModel
-from mechsyn.statics.energy import energy_gradient_hessian, equilibrium_near
+from mechsyn.statics.energy import energy_gradient_hessian
 from mechsyn.statics.normalize import frame_of
 
 DOWN = (0.0, -1.0)
@@ -60,62 +60,28 @@ def _stable(model: SpringRPRModel, q: np.ndarray, ell: float) -> bool:
     return bool(w[0] > 1e-12 * float(np.max(model.stiffness)))
 
 
-def _newton(model: SpringRPRModel, q: np.ndarray, ell: float) -> np.ndarray | None:
-    k = float(np.max(model.stiffness))
-    return equilibrium_near(model, q, maxit=30, step_abs=(1e-15 * ell, 1e-15 * ell, 1e-15), g_tol=1e-10 * k * ell)
-
-
 def capacity(model: SpringRPRModel, state: int, q0: np.ndarray, direction=DOWN, max_steps: int = 4000) -> Capacity:
-    """The payload capacity of the stable equilibrium near q0 of `model` (module docstring)."""
+    """The payload capacity of the stable equilibrium near q0 of `model` (module docstring): natural
+    continuation (`mechsyn.statics.continuation.natural`) in the payload's magnitude."""
+    from mechsyn.statics.continuation import Problem, Steps, natural
+
     d = np.asarray(direction, float)
     d = d / math.hypot(*d)
     ell = frame_of(model).ell
     top = MAX_FACTOR * float(np.sum(model.stiffness)) * ell
     out = Capacity(state, [float(v) for v in q0], d.tolist(), top)
-    q = _newton(model, np.asarray(q0, float), ell)
-    if q is None or not _stable(model, q, ell):
-        return out
-    jump = 0.05 * ell
 
-    def at(F: float, guess: np.ndarray) -> np.ndarray | None:
-        m = with_payload(model, F * d)
-        qq = _newton(m, guess, ell)
-        if qq is None or np.hypot(*(qq[:2] - guess[:2])) > jump or not _stable(m, qq, ell):
-            return None
-        return qq
-
-    F, h = 0.0, top / 1000.0
-    for _ in range(max_steps):
-        if F >= top:
-            return out
-        step = min(h, top - F)
-        m = with_payload(model, F * d)
-        H = energy_gradient_hessian(m, q)[2]
+    def slope(F: float, q: np.ndarray) -> np.ndarray:
         # grad V is linear in F: d(grad V)/dF is what one more unit of payload adds to the core's gradient
-        dgrad = energy_gradient_hessian(with_payload(m, d), q)[1] - energy_gradient_hessian(m, q)[1]
-        try:
-            guess = q - step * np.linalg.solve(H, dgrad)
-        except np.linalg.LinAlgError:
-            guess = q
-        nxt = at(F + step, guess)
-        if nxt is not None:
-            F, q, h = F + step, nxt, 2 * step
-            continue
-        if step > SMALLEST_STEP * top:
-            h = step / 4
-            continue
-        lo, hi, qlo = F, F + step, q
-        for _ in range(200):  # bisect to round-off in F
-            mid = 0.5 * (lo + hi)
-            if mid in (lo, hi):
-                break
-            qm = at(mid, qlo)
-            if qm is None:
-                hi = mid
-            else:
-                lo, qlo = mid, qm
-        return replace(out, capacity=lo, fold_pose=qlo.tolist(), snaps_to=_snap(model, d, hi, qlo))
-    return out
+        m = with_payload(model, F * d)
+        return energy_gradient_hessian(with_payload(m, d), q)[1] - energy_gradient_hessian(m, q)[1]
+
+    problem = Problem(lambda F: with_payload(model, F * d), slope, lambda m, q: _stable(m, q, ell), ell)
+    r = natural(problem, 0.0, top, np.asarray(q0, float), Steps(top / 1000.0, 2.0, SMALLEST_STEP * top, True, max_steps))
+    if r.status != "lost":
+        return out
+    assert r.beyond is not None
+    return replace(out, capacity=r.p, fold_pose=r.q.tolist(), snaps_to=_snap(model, d, r.beyond, r.q))
 
 
 def _snap(model: SpringRPRModel, d: np.ndarray, F: float, q: np.ndarray) -> list[float] | None:
