@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from mechsyn.balance.optimize import batch, evaluate, optimize, problem
-from mechsyn.spec import load_spec
+from mechsyn.schema import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 

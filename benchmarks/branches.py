@@ -16,7 +16,7 @@ import sys
 import time
 from pathlib import Path
 
-from mechsyn.spec import load_spec
+from mechsyn.schema import load_spec
 from mechsyn.statics.branches import branches
 
 ROOT = Path(__file__).resolve().parents[1]

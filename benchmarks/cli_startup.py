@@ -34,7 +34,7 @@ def main() -> None:
     print(f"mechsyn equilibria specs/spring-3rpr.yaml --format json: median {eq * 1e3:.0f} ms (goal <= 400 ms)")
     base = median_wall([py, "-c", "pass"])
     print(f"  python -c pass: {base * 1e3:.0f} ms")
-    for module in ("numpy", "pydantic", "yaml", "typer", "mechsyn.spec", "mechsyn.cli.app", "mechsyn.statics.equilibria"):
+    for module in ("numpy", "pydantic", "yaml", "typer", "mechsyn.schema", "mechsyn.cli.app", "mechsyn.statics.equilibria"):
         t = median_wall([py, "-c", f"import {module}"])
         print(f"  import {module}: +{(t - base) * 1e3:.0f} ms")
 

@@ -22,7 +22,7 @@ import numpy as np
 import yaml
 
 from mechsyn.model.spring_rpr import SpringRPRModel
-from mechsyn.spec import load_spec
+from mechsyn.schema import load_spec
 from mechsyn.statics.energy import derivative_rows
 from mechsyn.statics.certify import certify, polar_by_default
 from mechsyn.statics.equilibria import (CERTIFY_BOXES, PREVIOUS_SEARCH, complete_set, equilibria,

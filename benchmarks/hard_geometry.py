@@ -25,7 +25,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from mechsyn.spec import load_spec  # noqa: E402
+from mechsyn.schema import load_spec  # noqa: E402
 from mechsyn.statics.equilibria import equilibria, wrap  # noqa: E402
 from tests.test_hard_geometry import SEED_BASE, SEED_PLATFORM, collapse_geometry, spec_text  # noqa: E402
 

@@ -15,7 +15,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from mechsyn.spec.loader import load_located
+from mechsyn.schema.loader import load_located
 from mechsyn.sweep.analyses import rows
 from mechsyn.sweep.designs import parse_vary, plan
 from mechsyn.sweep.engine import run
@@ -25,7 +25,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def warm(spec_path: str) -> int:
     """What a fresh worker pays once: the imports and a first analysis."""
-    from mechsyn.spec import load_spec
+    from mechsyn.schema import load_spec
     from mechsyn.statics.equilibria import equilibria
 
     return len(equilibria(load_spec(spec_path)).equilibria)

@@ -13,7 +13,7 @@ import argparse
 import time
 from pathlib import Path
 
-from mechsyn.spec import load_spec
+from mechsyn.schema import load_spec
 from mechsyn.synthesis.objectives import Objective
 from mechsyn.synthesis.stable_states import synthesize
 

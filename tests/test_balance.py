@@ -13,7 +13,7 @@ from mechsyn.balance.counterrotation import counterrotation
 from mechsyn.balance.design import bar_with_end_mass, original_bodies
 from mechsyn.kinematics import Path, leg_motion, pose_trajectory
 from mechsyn.model.three_rrr import ThreeRRRModel
-from mechsyn.spec import load_spec
+from mechsyn.schema import load_spec
 from tests.conftest import SPECS, run_cli
 
 RRR = SPECS / "reactionless-3rrr.yaml"

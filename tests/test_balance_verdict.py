@@ -9,7 +9,7 @@ import pytest
 
 from mechsyn.balance.counterrotation import counterrotation
 from mechsyn.balance.design import REACTIONLESS_RATIO
-from mechsyn.spec import load_spec
+from mechsyn.schema import load_spec
 from tests.conftest import SPECS, run_cli
 
 RRR = SPECS / "reactionless-3rrr.yaml"

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from mechsyn.model.spring_rpr import SpringRPRModel
-from mechsyn.spec import load_spec
+from mechsyn.schema import load_spec
 from mechsyn.statics.barriers import _descend
 from mechsyn.statics.energy import energy, gradient, hessian
 from mechsyn.statics.equilibria import equilibria

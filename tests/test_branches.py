@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from mechsyn.model.spring_rpr import SpringRPRModel
-from mechsyn.spec import load_spec
+from mechsyn.schema import load_spec
 from mechsyn.statics.branches import branches, on_branches, torque_terms
 from mechsyn.statics.equilibria import equilibria
 from tests.conftest import SPECS, run_cli

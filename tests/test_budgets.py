@@ -8,7 +8,7 @@ import dataclasses
 import pytest
 
 from mechsyn.model.spring_rpr import SpringRPRModel
-from mechsyn.spec import load_spec
+from mechsyn.schema import load_spec
 from mechsyn.statics import branches as branches_mod
 from mechsyn.statics import certify as certify_mod
 from mechsyn.statics.equilibria import equilibria, search_region

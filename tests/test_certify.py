@@ -9,7 +9,7 @@ import pytest
 
 from mechsyn import _core
 from mechsyn.model.spring_rpr import SpringRPRModel
-from mechsyn.spec import load_spec
+from mechsyn.schema import load_spec
 from mechsyn.statics import equilibria as eqmod
 from mechsyn.statics.certify import certify
 from mechsyn.statics.energy import packed

@@ -8,7 +8,7 @@ import json
 import subprocess
 import sys
 
-from mechsyn.spec import load_spec
+from mechsyn.schema import load_spec
 from tests.conftest import ROOT, SPECS, run_cli
 
 
@@ -105,7 +105,7 @@ def test_every_spec_field_is_documented():
 
     from pydantic import BaseModel
 
-    from mechsyn.spec import models
+    from mechsyn.schema import models
 
     reference = (ROOT / "docs" / "spec.md").read_text()
     missing = []

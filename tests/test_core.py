@@ -9,7 +9,7 @@ import pytest
 
 from mechsyn import _core
 from mechsyn.model.spring_rpr import SpringRPRModel
-from mechsyn.spec import load_spec
+from mechsyn.schema import load_spec
 from mechsyn.statics import collapse, energy, equilibria, verify
 from mechsyn.statics.normalize import normalized
 from tests.oracles import energy_numpy as oracle

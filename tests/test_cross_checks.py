@@ -10,7 +10,7 @@ import math
 import numpy as np
 
 from mechsyn.model.geometry import triangle_inertia
-from mechsyn.spec import load_spec
+from mechsyn.schema import load_spec
 from mechsyn.statics.equilibria import equilibria
 from mechsyn.synthesis.stable_states import synthesize
 from tests.conftest import SPECS, run_cli

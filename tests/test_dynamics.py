@@ -13,7 +13,7 @@ from mechsyn.dynamics.equations import accelerations, input_matrix, mass_matrix
 from tests.oracles.dynamics_numpy import bias, passive_forces
 from mechsyn.dynamics.simulate import simulate
 from mechsyn.model.spring_rpr import SpringRPRModel
-from mechsyn.spec import load_spec
+from mechsyn.schema import load_spec
 from mechsyn.statics.energy import gradient
 from mechsyn.statics.equilibria import equilibria
 from tests.conftest import SPECS, run_cli

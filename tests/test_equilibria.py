@@ -10,7 +10,7 @@ import pytest
 import yaml
 
 from mechsyn.model.spring_rpr import SpringRPRModel
-from mechsyn.spec import load_spec
+from mechsyn.schema import load_spec
 from mechsyn.statics.energy import energy, energy_gradient_hessian, gradient
 from mechsyn.statics.equilibria import equilibria, wrap
 from tests.conftest import SPECS, run_cli

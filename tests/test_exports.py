@@ -57,7 +57,7 @@ def test_the_linearised_plant_is_the_dynamics_differentiated(tmp_path):
     """A and B in linearised.npz against central differences of the nonlinear accelerations (the core's)."""
     from mechsyn.dynamics.equations import accelerations
     from mechsyn.model.spring_rpr import SpringRPRModel
-    from mechsyn.spec import load_spec
+    from mechsyn.schema import load_spec
 
     out = tmp_path / "c"
     r = run_cli("control", str(RPR), "--from", "0", "--to", "1", "--settle", "0.2", "--out", str(out))
@@ -105,7 +105,7 @@ def test_init_writes_a_valid_commented_spec_and_never_overwrites(tmp_path, kind)
 def test_a_spec_in_degrees_is_the_same_design_in_radians(tmp_path):
     import math
 
-    from mechsyn.spec import load_spec
+    from mechsyn.schema import load_spec
 
     rad = (SPECS / "reactionless-3rrr.yaml").read_text()
     deg = rad.replace("name: reactionless-3rrr", "name: reactionless-3rrr\nunits: {angle: deg}").replace(

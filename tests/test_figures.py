@@ -92,7 +92,7 @@ def test_motion_commands_write_an_animation(tmp_path, args):
 
 def test_the_energy_panel_shows_the_work_and_the_balance_is_what_the_result_says():
     from mechsyn.dynamics.simulate import simulate
-    from mechsyn.spec import load_spec
+    from mechsyn.schema import load_spec
 
     s = load_spec(SPECS / "spring-3rpr.yaml")
     r = simulate(s, np.array([1.5, -2.8, 0.0]), np.zeros(3), 1.0, np.array([3.0, 0.0, -1.0]), samples=201)

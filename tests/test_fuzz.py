@@ -10,7 +10,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from mechsyn.errors import SpecError
-from mechsyn.spec import load_spec
+from mechsyn.schema import load_spec
 from tests.conftest import SPECS
 
 EXAMPLES = [p.read_text() for p in sorted(SPECS.rglob("*.yaml"))]

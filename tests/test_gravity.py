@@ -11,7 +11,7 @@ from mechsyn.balance.design import original_bodies
 from mechsyn.balance.gravity import holding_torques, potential, vertical_plane
 from mechsyn.model.three_rrr import STANDARD_GRAVITY as STANDARD
 from mechsyn.kinematics import leg_motion
-from mechsyn.spec import load_spec
+from mechsyn.schema import load_spec
 from tests.conftest import SPECS, edited_spec, run_cli
 
 RRR = SPECS / "reactionless-3rrr.yaml"

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 import yaml
 
-from mechsyn.spec import load_spec
+from mechsyn.schema import load_spec
 from mechsyn.statics.equilibria import equilibria, wrap
 from tests.conftest import SPECS, run_cli
 

@@ -247,7 +247,7 @@ def test_fuzz_validate_and_dof_3000_mutants():
     from mechsyn.mobility import mobility
     from mechsyn.model.summary import summarize
     from mechsyn.report.jsonify import dumps
-    from mechsyn.spec.loader import load_spec
+    from mechsyn.schema.loader import load_spec
 
     rnd = random.Random(17)
     texts = [p.read_text() for p in SOURCES]

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from mechsyn.model.spring_rpr import SpringRPRModel
-from mechsyn.spec import load_spec
+from mechsyn.schema import load_spec
 from mechsyn.statics.energy import derivatives
 from mechsyn.statics.equilibria import equilibria, search_region
 from mechsyn.statics.normalize import frame_of, normalized

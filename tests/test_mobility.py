@@ -9,7 +9,7 @@ import pytest
 import yaml
 
 from mechsyn.mobility import constraint_jacobian, gruebler, linkage_topology, mobility
-from mechsyn.spec import load_spec
+from mechsyn.schema import load_spec
 from tests.conftest import SPECS, run_cli
 
 TEXTBOOK = {

@@ -10,7 +10,7 @@ import pytest
 from mechsyn.balance.counterrotation import designs
 from mechsyn.export.mjcf import spring_legs, spring_rpr, start_qpos, three_rrr
 from mechsyn.model.spring_rpr import SpringRPRModel
-from mechsyn.spec import load_spec
+from mechsyn.schema import load_spec
 from mechsyn.statics.energy import gradient
 from tests.conftest import SPECS, run_cli
 

@@ -12,7 +12,7 @@ from mechsyn.balance.counterrotation import counterrotation
 from mechsyn.balance.design import Infeasible, design_leg
 from mechsyn.balance.optimize import batch, evaluate, nondominated, optimize, problem, with_parameters
 from mechsyn.model.three_rrr import ThreeRRRModel
-from mechsyn.spec import load_spec
+from mechsyn.schema import load_spec
 from tests.conftest import SPECS, edited_spec, run_cli
 
 RRR = SPECS / "reactionless-3rrr.yaml"

@@ -8,7 +8,7 @@ import pytest
 import yaml
 
 from mechsyn.errors import SpecError
-from mechsyn.spec import dump_spec, load_spec
+from mechsyn.schema import dump_spec, load_spec
 from tests.conftest import SPECS, run_cli
 
 

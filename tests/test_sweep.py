@@ -19,8 +19,8 @@ import pytest
 pytest.importorskip("distributed")
 pq = pytest.importorskip("pyarrow.parquet")
 
-from mechsyn.spec import load_spec  # noqa: E402
-from mechsyn.spec.loader import load_located  # noqa: E402
+from mechsyn.schema import load_spec  # noqa: E402
+from mechsyn.schema.loader import load_located  # noqa: E402
 from mechsyn.statics.equilibria import equilibria  # noqa: E402
 from mechsyn.sweep.designs import parse_vary, plan  # noqa: E402
 from mechsyn.sweep.engine import run  # noqa: E402

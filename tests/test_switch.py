@@ -12,7 +12,7 @@ import pytest
 from mechsyn.dynamics.equations import accelerations
 from tests.oracles import dynamics_numpy as oracle
 from mechsyn.model.spring_rpr import SpringRPRModel
-from mechsyn.spec import load_spec
+from mechsyn.schema import load_spec
 from tests.conftest import SPECS, run_cli
 
 RPR = SPECS / "spring-3rpr.yaml"

@@ -11,7 +11,7 @@ import pytest
 from mechsyn.dynamics.simulate import simulate
 from mechsyn.dynamics.switching import damped_spec, switching
 from mechsyn.model.spring_rpr import SpringRPRModel
-from mechsyn.spec import load_spec
+from mechsyn.schema import load_spec
 from mechsyn.statics.branches import branches
 from mechsyn.statics.equilibria import equilibria
 from tests.conftest import SPECS, run_cli

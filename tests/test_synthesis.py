@@ -12,9 +12,9 @@ import pytest
 import yaml
 
 from mechsyn.model.spring_rpr import SpringRPRModel
-from mechsyn.spec import load_spec
-from mechsyn.spec.loader import validate_data
-from mechsyn.spec.yaml_source import Located
+from mechsyn.schema import load_spec
+from mechsyn.schema.loader import validate_data
+from mechsyn.schema.yaml_source import Located
 from mechsyn.statics.energy import energy_gradient_hessian
 from mechsyn.statics.equilibria import equilibria
 from mechsyn.statics.normalize import frame_of

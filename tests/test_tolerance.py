@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from mechsyn.model.spring_rpr import SpringRPRModel
-from mechsyn.spec import load_spec
-from mechsyn.spec.loader import load_located, validate_data
-from mechsyn.spec.yaml_source import Located
+from mechsyn.schema import load_spec
+from mechsyn.schema.loader import load_located, validate_data
+from mechsyn.schema.yaml_source import Located
 from mechsyn.statics.equilibria import equilibria
 from mechsyn.statics.normalize import frame_of
 from mechsyn.sweep import tolerance as tol

@@ -14,7 +14,7 @@ from mechsyn.balance.torques import leg_forces, leg_parameters, torque_basis
 from mechsyn.balance.trajectory import plan
 from mechsyn.kinematics import LegMotion, leg_motion
 from mechsyn.model.geometry import perp, rot
-from mechsyn.spec import load_spec
+from mechsyn.schema import load_spec
 from tests.conftest import SPECS
 
 RRR = SPECS / "reactionless-3rrr.yaml"

@@ -11,7 +11,7 @@ import pytest
 from mechsyn.balance.bodies import angular_momentum
 from mechsyn.balance.trajectory import plan
 from mechsyn.model.three_rrr import ThreeRRRModel
-from mechsyn.spec import load_spec
+from mechsyn.schema import load_spec
 from tests.conftest import SPECS, run_cli
 
 RRR = SPECS / "reactionless-3rrr.yaml"

@@ -128,8 +128,11 @@ def _slow_writer_script(out: Path) -> str:
 def test_killed_runs_leave_no_temporary_folder(tmp_path, sig):
     """SIGTERM and SIGINT clean up at once; after SIGKILL the next run that writes beside it cleans up."""
     out = tmp_path / "res"
+    # a shell without job control starts background commands with SIGINT ignored, which the child would
+    # inherit (and then keep Ctrl-C away as its parent asked): give it the default disposition, as a terminal does
     proc = subprocess.Popen([sys.executable, "-c", _slow_writer_script(out)], cwd=ROOT,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         deadline = time.monotonic() + 30
         while not Path(str(out) + ".started").exists():

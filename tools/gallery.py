@@ -51,8 +51,9 @@ RUNS: tuple[Run, ...] = (
     Run("spring-3rpr", ("equilibria", "specs/spring-3rpr.yaml"),
         "Every static equilibrium of the spring 3-RPR platform (the quick start's command)",
         (("stable.png", "The four stable equilibria, to one scale"), ("energy-map.png", "Spring energy over (x, y) at phi = 0"))),
-    Run("spring-3rpr-barriers", ("equilibria", "specs/spring-3rpr.yaml", "--barriers"),
-        "Energy barriers: steepest-descent paths from every saddle to the stable states it joins",
+    Run("spring-3rpr-barriers", ("equilibria", "specs/spring-3rpr.yaml", "--barriers", "--payload", "0,-1"),
+        "Energy barriers (steepest-descent paths from every saddle to the stable states it joins) and the payload "
+        "each stable state carries down",
         (("barriers.png", "Disconnectivity graph: the stable states joined at their saddles' energies"),
          ("energy-map.png", "The descent paths over the saddles on the energy map"))),
     Run("spring-3rpr-simulate", ("simulate", "specs/spring-3rpr.yaml", "--from", "0", "--velocity", "0.1,0,0.2",
@@ -83,10 +84,6 @@ RUNS: tuple[Run, ...] = (
         "Equilibrium branches under a torque at A1, with its folds, and the switching graph of one push",
         (("branches.png", "Branches under the torque at A1: stable solid, unstable dashed, folds marked"),
          ("switching.png", "Where one push at A1 takes each stable state"))),
-    Run("spring-3rpr-payload", ("branches", "specs/spring-3rpr.yaml", "--parameter", "mechanism.loads.force[1]"),
-        "Payload continuation: equilibrium branches under a vertical force at the COM, and how much each stable "
-        "state carries before it gives way",
-        (("branches.png", "Branches under the vertical force: each fold from a stable state is its capacity"),)),
     Run("spring-3rpr-switch", ("switch", "specs/spring-3rpr.yaml", "--from", "0", "--to", "1", "--actuator", "A1"),
         "A bounded torque profile at A1 alone that switches equilibrium 0 to 1 (optimal control, verified by simulation)",
         (("switch.png", "The torque profile and the simulated pose against time"),

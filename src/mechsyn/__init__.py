@@ -9,9 +9,9 @@ from __future__ import annotations
 __version__ = "0.1.0"
 
 _LAZY = {
-    "load_spec": ("mechsyn.spec.loader", "load_spec"),
-    "dump_spec": ("mechsyn.spec.loader", "dump_spec"),
-    "Spec": ("mechsyn.spec.models", "Spec"),
+    "load_spec": ("mechsyn.schema.loader", "load_spec"),
+    "dump_spec": ("mechsyn.schema.loader", "dump_spec"),
+    "Spec": ("mechsyn.schema.models", "Spec"),
     "SpecError": ("mechsyn.errors", "SpecError"),
     "AnalysisError": ("mechsyn.errors", "AnalysisError"),
     "dof": ("mechsyn.mobility", "mobility"),

@@ -53,7 +53,7 @@ class AnalysisError(MechsynError):
 
 def require_spec(spec: object):
     """`spec` itself when it is a loaded Spec; AnalysisError otherwise (e.g. a path or a dict)."""
-    from mechsyn.spec.models import Spec
+    from mechsyn.schema.models import Spec
 
     if not isinstance(spec, Spec):
         raise AnalysisError(f"expected a spec loaded by mechsyn.load_spec, got {type(spec).__name__}")

@@ -1,6 +1,6 @@
 """Supported ranges of spec values and of CLI options (SI units), in one place.
 
-The spec models (`mechsyn.spec.models`) and the CLI's options both read them; this module imports
+The spec models (`mechsyn.schema.models`) and the CLI's options both read them; this module imports
 nothing, so `mechsyn --help` stays fast. The ranges keep every intermediate of the analyses finite in
 double precision (squares of coordinates, k L^2, m l^2...) and are documented in the README.
 """

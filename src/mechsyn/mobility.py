@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mechsyn.errors import AnalysisError
-from mechsyn.spec.models import Linkage, Spec, SpringRPR, ThreeRRR
+from mechsyn.schema.models import Linkage, Spec, SpringRPR, ThreeRRR
 
 FREEDOM = {"revolute": 1, "prismatic": 1, "spring-prismatic": 1, "gear": 2}
 RANK_RTOL = 1e-8  # relative singular-value threshold for the numeric rank

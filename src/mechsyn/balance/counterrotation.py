@@ -28,7 +28,7 @@ from mechsyn.balance.torques import torque_basis
 from mechsyn.kinematics import LegMotion, Path, PoseTrajectory, leg_motion, pose_trajectory
 from mechsyn.mobility import JointDef, Topology, analyse, configuration_text
 from mechsyn.model.three_rrr import ThreeRRRModel
-from mechsyn.spec.models import Spec, ThreeRRR
+from mechsyn.schema.models import Spec, ThreeRRR
 
 LAYOUT = ("platform-side parallelogram: O'1 = O_i + d2 b2, O'4 = O_(i+3) + d2 b2 on the distal link; "
           "link 1 (parallel to the proximal link) and link 4 (parallel to the distal link, through O_i) "

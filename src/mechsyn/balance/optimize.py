@@ -37,7 +37,7 @@ from mechsyn.errors import AnalysisError, require_spec
 from mechsyn.limits import MASS_RANGE
 from mechsyn.kinematics import leg_motion
 from mechsyn.model.three_rrr import ThreeRRRModel
-from mechsyn.spec.models import (Balance, CounterRotation, Optimize, ParallelogramDesign, Spec, ThreeRRR)
+from mechsyn.schema.models import (Balance, CounterRotation, Optimize, ParallelogramDesign, Spec, ThreeRRR)
 
 Progress = Optional[Callable[..., None]]
 OBJECTIVES = {"mass": "added_mass", "inertia": "added_inertia", "torque": "peak_torque"}
@@ -430,7 +430,7 @@ def optimized(spec: Spec, method: str = "counterrotation", objective: str | None
     design as YAML text (no balance.optimize section)}."""
     from mechsyn.balance.counterrotation import counterrotation
     from mechsyn.balance.trajectory import plan
-    from mechsyn.spec.loader import dump_spec
+    from mechsyn.schema.loader import dump_spec
 
     from mechsyn.balance.design import require_replaceable
     from mechsyn.model.three_rrr import ThreeRRRModel

@@ -34,7 +34,7 @@ from mechsyn.errors import AnalysisError
 from mechsyn.kinematics import (SINGULAR_SIN, Path, PoseTrajectory, joint_pose_jacobian, leg_motion, pose_text,
                                 pose_trajectory)
 from mechsyn.model.three_rrr import ThreeRRRModel
-from mechsyn.spec.models import Spec
+from mechsyn.schema.models import Spec
 
 COND_LIMIT = 1e-6  # |G_phi| relative to its scale below which phi cannot hold the invariant
 

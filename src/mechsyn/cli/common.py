@@ -142,7 +142,7 @@ def _spec_input(spec_arg: str) -> tuple[Any, str | None]:
 
 def _read_spec(spec_arg: str):
     """The spec named by a SPEC argument."""
-    from mechsyn.spec.loader import load_spec
+    from mechsyn.schema.loader import load_spec
 
     what, source = _spec_input(spec_arg)
     return load_spec(what, source=source)
@@ -151,7 +151,7 @@ def _read_spec(spec_arg: str):
 def load_with_data(spec_arg: str):
     """As `load`, and also the parsed YAML data with its marks: (Located, Spec)."""
     from mechsyn.errors import SpecError
-    from mechsyn.spec.loader import load_located
+    from mechsyn.schema.loader import load_located
 
     what, source = _spec_input(spec_arg)
     try:

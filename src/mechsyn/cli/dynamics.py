@@ -23,7 +23,7 @@ def _numbers(text: str, n: int, what: str) -> tuple[float, ...]:
 
 
 def _spring_spec(spec_arg: str):
-    from mechsyn.spec.models import SpringRPR
+    from mechsyn.schema.models import SpringRPR
 
     s = load(spec_arg)
     if not isinstance(s.mechanism, SpringRPR):

@@ -61,7 +61,7 @@ def equilibria(
     """Static equilibria of a spring-3rpr spec: pose (m, rad), spring forces (N, + compressed), energy,
     Hessian eigenvalues, stability, Morse index; sorted by energy. Singular poses (a spring at zero
     length) are listed separately."""
-    from mechsyn.spec.models import SpringRPR
+    from mechsyn.schema.models import SpringRPR
     from mechsyn.statics.equilibria import equilibria as solve
 
     if barriers and method is Method.sqp:

@@ -67,7 +67,7 @@ def export(
 ) -> None:
     """Export a design to MuJoCo (MJCF): the mechanism, its balancing bodies, springs, servos or motors.
     SI units; angles in rad; the mechanism in the x-y plane, hinges about z."""
-    from mechsyn.spec.models import SpringRPR, ThreeRRR
+    from mechsyn.schema.models import SpringRPR, ThreeRRR
 
     s = load(spec)
     mech = s.mechanism
@@ -113,7 +113,7 @@ def check_mujoco(
 ) -> None:
     """Run the exported model in MuJoCo: a balanced 3rrr on a free base against the original, or a damped
     spring platform from near each equilibrium. Needs the extra: pip install 'mechsyn[mujoco]'."""
-    from mechsyn.spec.models import SpringRPR, ThreeRRR
+    from mechsyn.schema.models import SpringRPR, ThreeRRR
 
     s = load(spec)
     mech = s.mechanism

@@ -31,7 +31,7 @@ def init(
     if path.exists() and not force:
         raise fail(f"{path}: exists; choose a new name, or add --force to replace it")
     name = re.sub(r"[^\w.-]+", "-", path.stem).strip("-") or "design"
-    text = (files("mechsyn.spec") / "templates" / f"{kind.value}.yaml").read_text(encoding="utf-8")
+    text = (files("mechsyn.schema") / "templates" / f"{kind.value}.yaml").read_text(encoding="utf-8")
     text = text.replace("name: NAME", f"name: {name}").replace("NAME.yaml", path.name)
     try:
         write_files([(path, text)])

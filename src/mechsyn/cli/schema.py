@@ -28,7 +28,7 @@ def schema(
 
         doc = result_schema(result.value)
     else:
-        from mechsyn.spec.models import Spec
+        from mechsyn.schema.models import Spec
 
         doc = Spec.model_json_schema(by_alias=True)
         doc = {"$schema": "https://json-schema.org/draft/2020-12/schema", **doc, "title": "mechsyn spec"}

@@ -95,7 +95,7 @@ def synthesize(
         from mechsyn.report import figures
         from mechsyn.report.jsonify import dumps
         from mechsyn.report.markdown import synthesis_report
-        from mechsyn.spec.loader import load_spec
+        from mechsyn.schema.loader import load_spec
 
         model = SpringRPRModel.from_spec(load_spec(result["result_spec"]))  # the design, as the user gets it
         eqs = result["equilibria"]["equilibria"]

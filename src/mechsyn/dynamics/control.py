@@ -30,7 +30,7 @@ from mechsyn.dynamics.simulate import (BUDGET, EVENT, MAX_EVALUATIONS, SINGULAR,
                                       budget_message, check_inertia, collapse_floor, tolerances, undefined_message)
 from mechsyn.errors import AnalysisError
 from mechsyn.model.spring_rpr import SpringRPRModel
-from mechsyn.spec.models import Spec
+from mechsyn.schema.models import Spec
 from mechsyn.statics.energy import energy_gradient_hessian, length_derivatives, terms
 
 OUTPUT_SIZE = {"pose": 3, "com": 2, "origin": 2}

@@ -17,7 +17,7 @@ from mechsyn import _core
 from mechsyn.dynamics.equations import body, total_energy
 from mechsyn.errors import AnalysisError
 from mechsyn.model.spring_rpr import SpringRPRModel
-from mechsyn.spec.models import Spec
+from mechsyn.schema.models import Spec
 from mechsyn.statics.energy import packed, terms
 
 DEFAULT_RTOL, DEFAULT_ATOL = 1e-10, 1e-12

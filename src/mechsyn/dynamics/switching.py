@@ -268,7 +268,7 @@ def switching(spec, actuators: list[str] | None = None, value_range: tuple[float
     range (default that of `mechsyn.statics.branches.default_range`); see the module docstring.
     `progress(fraction)` is called after each row; `states`: rows only for these stable states."""
     from mechsyn.errors import require_spec
-    from mechsyn.spec.models import SpringRPR
+    from mechsyn.schema.models import SpringRPR
     from mechsyn.statics.branches import Tracer, default_range, parameter_of
     from mechsyn.statics.equilibria import equilibria
     from mechsyn.statics.normalize import frame_of

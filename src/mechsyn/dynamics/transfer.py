@@ -261,7 +261,7 @@ def transfer(spec, start: int, target: int, actuator: str, max_torque: float | N
     `start` quasi-statically under this actuator, i.e. what the quasi-static route needs) over `duration` s
     (default: three periods of the slowest mode at `start`). Module docstring for the method."""
     from mechsyn.errors import require_spec
-    from mechsyn.spec.models import SpringRPR
+    from mechsyn.schema.models import SpringRPR
     from mechsyn.statics.branches import parameter_of
     from mechsyn.statics.equilibria import equilibria
     from mechsyn.statics.normalize import frame_of

@@ -16,7 +16,7 @@ from mechsyn.errors import AnalysisError, require_spec
 from mechsyn.model.geometry import frozen, rot, triangle_inertia
 
 if TYPE_CHECKING:  # the spec models (pydantic, ~0.1 s) are imported by from_spec only: a process that unpickles
-    from mechsyn.spec.models import Spec
+    from mechsyn.schema.models import Spec
 
 
 @dataclass(frozen=True)
@@ -42,7 +42,7 @@ class SpringRPRModel:
 
     @classmethod
     def from_spec(cls, spec: Spec) -> "SpringRPRModel":
-        from mechsyn.spec.models import SpringRPR
+        from mechsyn.schema.models import SpringRPR
 
         mech = require_spec(spec).mechanism
         if not isinstance(mech, SpringRPR):

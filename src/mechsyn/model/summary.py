@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from mechsyn.spec.models import (Analysis, Balance, CounterRotation, EquilibriaSettings, Linkage, SimulationSettings, Spec,
+from mechsyn.schema.models import (Analysis, Balance, CounterRotation, EquilibriaSettings, Linkage, SimulationSettings, Spec,
                                  SpringRPR, ThreeRRR)
 
 
@@ -54,7 +54,7 @@ def summarize(spec: Spec) -> dict[str, Any]:
                 out["loads"]["moment"] = m.moment
     elif isinstance(mech, ThreeRRR):
         from mechsyn.model.three_rrr import ThreeRRRModel
-        from mechsyn.spec.checks import leg_reach
+        from mechsyn.schema.checks import leg_reach
 
         r = ThreeRRRModel.from_spec(spec)
         out.update(

@@ -19,7 +19,7 @@ from mechsyn.model.geometry import frozen, perp, rot, triangle_inertia
 STANDARD_GRAVITY = (0.0, -9.80665)  # m/s^2: standard gravity down the plane's y axis, the spec's default
 
 if TYPE_CHECKING:  # the spec models (pydantic) only for from_spec
-    from mechsyn.spec.models import Link, Spec
+    from mechsyn.schema.models import Link, Spec
 
 
 def _link_props(link: Link) -> tuple[float, float, float, float]:
@@ -51,7 +51,7 @@ class ThreeRRRModel:
     @classmethod
     def from_spec(cls, spec: Spec) -> "ThreeRRRModel":
         mech = require_spec(spec).mechanism
-        from mechsyn.spec.models import ThreeRRR
+        from mechsyn.schema.models import ThreeRRR
 
         if not isinstance(mech, ThreeRRR):
             raise AnalysisError(f"mechanism.type: this analysis needs type 3rrr (got {mech.type})")

@@ -776,7 +776,7 @@ def spec_at(spec, par: Parameter, p: float):
     coordinate)."""
     mech = spec.mechanism
     if par.kind == "load":
-        from mechsyn.spec.models import Loads
+        from mechsyn.schema.models import Loads
 
         loads = mech.loads if mech.loads is not None else Loads()
         if par.index[0] == 2:
@@ -924,7 +924,7 @@ def branches(spec, actuator: str | None = None, parameter: str | None = None,
     """Every equilibrium branch through the nominal equilibria over the range of a torque at base joint
     `actuator` ("A1".."A3") or of the spec value `parameter` (module docstring)."""
     from mechsyn.errors import require_spec
-    from mechsyn.spec.models import SpringRPR
+    from mechsyn.schema.models import SpringRPR
     from mechsyn.statics.equilibria import equilibria
 
     spec = require_spec(spec)

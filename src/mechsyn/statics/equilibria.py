@@ -14,7 +14,7 @@ import numpy as np
 
 from mechsyn.limits import DEFAULT_STARTS
 from mechsyn.model.spring_rpr import SpringRPRModel
-from mechsyn.spec.models import Bounds, Spec
+from mechsyn.schema.models import Bounds, Spec
 from mechsyn import _core
 from mechsyn.statics.energy import energy_gradient_hessian, gradient, packed, terms
 from mechsyn.statics.payload import Capacity

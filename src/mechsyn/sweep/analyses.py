@@ -21,8 +21,8 @@ import math
 from typing import Any
 
 from mechsyn.errors import AnalysisError, SpecError
-from mechsyn.spec.loader import validate_data
-from mechsyn.spec.yaml_source import Located
+from mechsyn.schema.loader import validate_data
+from mechsyn.schema.yaml_source import Located
 from mechsyn.sweep.designs import PathT, design_data
 
 COLUMNS: dict[str, list[tuple[str, str]]] = {

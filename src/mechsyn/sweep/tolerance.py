@@ -152,7 +152,7 @@ def plan(data: dict, source: str, spec, scatters: list[Scatter], samples: int, s
          distribution: str, batch_size: int | None = None) -> Plan:
     """The Monte Carlo as a sweep plan (analysis "tolerance"); SweepError for a spec that is not a spring
     platform or a field that names no number."""
-    from mechsyn.spec.models import SpringRPR
+    from mechsyn.schema.models import SpringRPR
 
     if not isinstance(spec.mechanism, SpringRPR):
         raise SweepError(f"mechanism.type: tolerance analysis needs type spring-3rpr (got {spec.mechanism.type})")
@@ -174,7 +174,7 @@ def sample_figures(spec, nominal, context: dict) -> dict[str, Any]:
     """One sample's row (`mechsyn.sweep.analyses`): its number of stable equilibria (the complete set) and
     every nominal state followed to it (its pose, and its barrier over the followed lowest saddle)."""
     from mechsyn.model.spring_rpr import SpringRPRModel
-    from mechsyn.spec.models import SpringRPR
+    from mechsyn.schema.models import SpringRPR
     from mechsyn.statics.continuation import follow
     from mechsyn.statics.energy import energy
     from mechsyn.statics.equilibria import equilibria

@@ -626,7 +626,7 @@ def spec_with(spec, model: SpringRPRModel):
     When the platform anchors moved, the platform is another plate: a given inertia is dropped, so the
     written spec takes the default rule (`mechsyn validate` shows it: a thin uniform triangular plate), and
     a given COM likewise (the centroid of the new anchors); `platform_notes` says what changed."""
-    from mechsyn.spec.models import Spring
+    from mechsyn.schema.models import Spring
 
     mech = spec.mechanism
     springs = tuple(Spring(stiffness=float(k), free_length=float(L), damping=float(s.damping))
@@ -673,8 +673,8 @@ def synthesize(spec, targets=None, vary: str | None = None, margin: float | None
     default barrier) with the floors `min_barrier` (J) and `min_tolerance` (relative change); the command
     line's values override the spec's `synthesis` section."""
     from mechsyn.errors import require_spec
-    from mechsyn.spec.loader import dump_spec, load_spec
-    from mechsyn.spec.models import SpringRPR
+    from mechsyn.schema.loader import dump_spec, load_spec
+    from mechsyn.schema.models import SpringRPR
     from mechsyn.statics.equilibria import equilibria
     from mechsyn.synthesis.robust import Goal, refine
 

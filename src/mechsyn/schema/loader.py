@@ -18,9 +18,9 @@ import yaml
 from pydantic import BaseModel
 
 from mechsyn.errors import Problem, SpecError
-from mechsyn.spec.checks import check
-from mechsyn.spec.models import Spec
-from mechsyn.spec.yaml_source import Located, PathT, format_path, parse
+from mechsyn.schema.checks import check
+from mechsyn.schema.models import Spec
+from mechsyn.schema.yaml_source import Located, PathT, format_path, parse
 
 
 def load_spec(path_or_text: str | bytes | os.PathLike[str], *, source: str | None = None) -> Spec:

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 
-from mechsyn.spec.models import Linkage, Platform, Spec, SpringRPR, ThreeRRR
+from mechsyn.schema.models import Linkage, Platform, Spec, SpringRPR, ThreeRRR
 
 PathT = tuple[str | int, ...]
 Found = list[tuple[PathT, str]]
