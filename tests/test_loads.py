@@ -479,3 +479,21 @@ def test_synthesised_targets_are_stable_under_the_loads(vertical, vary):
 
     bare = replace(model, forces=np.zeros((2, 4)), moment=0.0)
     assert np.max(np.abs(derivatives(bare, np.array(targets))[1])) > 1e-3 * scale
+
+
+def test_gravity_as_the_parameter_is_the_weight_at_the_com(tmp_path):
+    """`--parameter mechanism.loads.gravity[1]` on a 2 kg platform: each capacity (m/s^2) is the force
+    capacity at the COM (N) over the mass, and the events are the same poses."""
+    from mechsyn.statics.branches import branches
+
+    heavy = load_spec(edited_spec(tmp_path, RPR.read_text().replace("mass: 1.0 ", "mass: 2.0 "), LOADS[0], LOADS[0]))
+    g = branches(heavy, parameter="mechanism.loads.gravity[1]", value_range=(-2.5, 0.1))
+    f = branches(heavy, parameter="mechanism.loads.force[1]", value_range=(-5.0, 0.2))
+    assert g.parameter["unit"] == "m/s^2" and g.capacity and f.capacity
+    down_g = {c.state: c for c in g.capacity if c.direction == [0.0, -1.0]}
+    down_f = {c.state: c for c in f.capacity if c.direction == [0.0, -1.0]}
+    finite = [s for s, c in down_f.items() if c.capacity is not None]
+    assert finite and all(c.unit == "m/s^2" for c in down_g.values())
+    for s in finite:
+        assert down_g[s].capacity == pytest.approx(down_f[s].capacity / 2.0, rel=1e-9)
+        assert np.allclose(down_g[s].fold_pose, down_f[s].fold_pose, atol=1e-6)

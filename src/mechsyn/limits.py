@@ -2,7 +2,7 @@
 
 The spec models (`mechsyn.schema.models`) and the CLI's options both read them; this module imports
 nothing, so `mechsyn --help` stays fast. The ranges keep every intermediate of the analyses finite in
-double precision (squares of coordinates, k L^2, m l^2...) and are documented in the README.
+double precision (squares of coordinates, k L^2, m l^2...) and are documented in docs/spec.md.
 """
 
 MAX_COORDINATE = 1e9      # |x|, |y| of any point (m)
@@ -11,6 +11,7 @@ MASS_RANGE = (1e-12, 1e9)   # kg
 MAX_INERTIA = 1e12        # kg m^2
 MAX_FORCE = 1e9           # |F_x|, |F_y| of a load (N)
 MAX_MOMENT = 1e12         # |M_z| of a load, |tau| of a torque (N m)
+MAX_GRAVITY = 1e3         # |g_x|, |g_y| (m/s^2)
 STIFFNESS_RANGE = (1e-9, 1e12)  # N/m
 MAX_DAMPING = 1e12        # N s/m
 MAX_ANGLE = 1e6           # |phi| (rad)

@@ -37,8 +37,8 @@ def branches(
                                             help="The parameter is this spec value instead: "
                                             "mechanism.springs.stiffness / .free_length (springs[i] when listed), "
                                             "mechanism.base.anchors[i][c], mechanism.platform.anchors[i][c], "
-                                            "mechanism.loads.force[c] (N, at the load's point; with a capacity "
-                                            "table) or mechanism.loads.moment (N m)."),
+                                            "mechanism.loads.force[c] (N, at the load's point) or .gravity[c] "
+                                            "(m/s^2), each with a capacity table, or mechanism.loads.moment (N m)."),
     value_range: Optional[str] = typer.Option(None, "--range", metavar="LO:HI", show_default=False,
                                               help="Range of the parameter, containing its spec value (torque or "
                                               "moment: default +-k l^2/4; a force: +-k l/4; a length or stiffness: "

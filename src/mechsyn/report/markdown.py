@@ -299,10 +299,11 @@ def capacity_lines(rows: list[dict[str, Any]], intro: str) -> list[str]:
     """Payload capacities (`mechsyn.statics.payload.Capacity` rows) as a Markdown section."""
     from mechsyn.report.tables import capacity_cell
 
-    lines = ["", "## Payload capacity", "", intro + " A state that carries every force searched shows `> F`, F the largest searched (N); LP is a "
+    lines = ["", "## Payload capacity", "", intro + " A state that carries every value searched shows `> F`, F the largest searched; LP is a "
              "fold (the state vanishes and the platform snaps), BP a branch point (the state turns into a saddle and "
              "the platform moves on to the branch born there).", "",
-             "| stable state | force along | capacity (N) | event | gives way at (x, y, phi) | comes to rest at (x, y, phi) |",
+             f"| stable state | along | capacity ({rows[0].get('unit', 'N') if rows else 'N'}) | event | gives way at (x, y, phi) | "
+             "comes to rest at (x, y, phi) |",
              "|---|---|---|---|---|---|"]
     pose = lambda q: "-" if q is None else f"({num(q[0], '.6f')}, {num(q[1], '.6f')}, {num(q[2], '.6f')})"  # noqa: E731
     for c in rows:

@@ -12,8 +12,8 @@ from rich.table import Table
 from rich.text import Text
 
 def capacity_cell(c: dict[str, Any]) -> str:
-    """A capacity (N) as text: the number, "> searched" when the state carries the whole range, or "?" when its
-    branch ended first (the reason is in `ends`)."""
+    """A capacity (its `unit`) as text: the number, "> searched" when the state carries the whole range, or "?"
+    when its branch ended first (the reason is in `ends`)."""
     if c.get("capacity") is not None:
         return num(c["capacity"], ".6g")
     return "?" if c.get("ends") else f"> {num(c['searched'], '.4g')}"
@@ -25,8 +25,9 @@ def capacity_table(rows: list[dict[str, Any]], title: str) -> Table:
     from rich import box
 
     t = Table(title=title, box=box.SIMPLE_HEAD)
-    for col in ("stable state", "force along", "capacity (N)", "event", "gives way at x, y (m)", "comes to rest at x, y (m)",
-                f"phi ({angle_unit()})"):
+    unit = rows[0].get("unit", "N") if rows else "N"
+    for col in ("stable state", "force along" if unit == "N" else "gravity along", f"capacity ({unit})", "event",
+                "gives way at x, y (m)", "comes to rest at x, y (m)", f"phi ({angle_unit()})"):
         t.add_column(col, justify="right")
     for c in rows:
         d = c["direction"]

@@ -190,7 +190,7 @@ def _describe(path: PathT, err: dict, data: Any) -> tuple[PathT, str, bool]:
         msg = "Input should be greater than 0"
     elif kind in ("less_than_equal", "greater_than_equal") and isinstance(bound, (int, float)) and bound != 0:
         msg = (f"outside mechsyn's supported range: must be {'<=' if kind == 'less_than_equal' else '>='} {bound:g} "
-               "(SI units; see 'Supported ranges' in the README)")
+               "(SI units; see 'Supported ranges' in docs/spec.md)")
     if isinstance(value, (int, float, str, bool)) and kind not in ("string_too_long",):
         shown = _shown(value)
         msg += f" (got {shown})"

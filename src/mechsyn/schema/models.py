@@ -15,7 +15,7 @@ from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validat
 from mechsyn.synthesis.objectives import DEFAULT as DEFAULT_OBJECTIVE
 from mechsyn.synthesis.objectives import Objective
 from mechsyn.limits import (DEFAULT_STARTS, DURATION_RANGE, LENGTH_RANGE, MASS_RANGE, MAX_ANGLE, MAX_COORDINATE,
-                            MAX_DAMPING, MAX_FORCE, MAX_INERTIA, MAX_LINKAGE, MAX_MOMENT, MAX_RATIO, MAX_SWEEP_DESIGNS, STARTS_RANGE,
+                            MAX_DAMPING, MAX_FORCE, MAX_GRAVITY, MAX_INERTIA, MAX_LINKAGE, MAX_MOMENT, MAX_RATIO, MAX_SWEEP_DESIGNS, STARTS_RANGE,
                             STIFFNESS_RANGE)
 
 Real = Annotated[float, Field(strict=True)]
@@ -102,7 +102,7 @@ class Analysis(Model):
 
 
 ForceComponent = Annotated[float, Field(strict=True, ge=-MAX_FORCE, le=MAX_FORCE)]
-GravityComponent = Annotated[float, Field(strict=True, ge=-1e3, le=1e3)]
+GravityComponent = Annotated[float, Field(strict=True, ge=-MAX_GRAVITY, le=MAX_GRAVITY)]
 
 
 class Loads(Model):

@@ -63,10 +63,12 @@ class Parameter:
 
     name: str  # "torque A1" or the field path
     kind: str  # "torque", "stiffness", "free_length", "base", "platform", "load"
-    index: tuple  # torque: (leg,); springs: legs changed; anchors: (anchor, coordinate); load: (0 Fx, 1 Fy, 2 M)
+    index: tuple  # torque: (leg,); springs: legs changed; anchors: (anchor, coordinate); load: (component 0 x, 1 y,
+    # 2 the moment; then slot 0 the payload force, 1 gravity)
     nominal: float
     unit: str
     point: tuple[float, float] = (0.0, 0.0)  # a load force's platform point (m, platform frame)
+    mass: float = 1.0  # gravity: the platform mass its value multiplies (kg)
 
     def keeps(self, mirror: symmetry.Mirror) -> bool:
         """The parameter keeps `mirror`: a spring value of all legs or of the leg on it, or a force component
@@ -81,8 +83,13 @@ class Parameter:
 
     @property
     def force(self) -> bool:
-        """A force component (the payload continuation that has a capacity table)."""
+        """A force or gravity component (the payload continuations, which have a capacity table)."""
         return self.kind == "load" and self.index[0] < 2
+
+    @property
+    def slot(self) -> int:
+        """A load force's row in the model's forces: 0 the payload, 1 the weight."""
+        return self.index[1] if len(self.index) > 1 else 0
 
     def model_at(self, model: SpringRPRModel, p: float) -> SpringRPRModel:
         if self.kind == "torque":
@@ -91,8 +98,8 @@ class Parameter:
             if self.index[0] == 2:
                 return replace(model, moment=float(p))
             forces = np.array(model.forces, float)
-            forces[0, self.index[0]] = p
-            forces[0, 2:] = self.point
+            forces[self.slot, self.index[0]] = p * (self.mass if self.slot == 1 else 1.0)
+            forces[self.slot, 2:] = self.point
             return replace(model, forces=frozen(forces))
         if self.kind in ("stiffness", "free_length"):
             arr = np.array(getattr(model, self.kind), float)
@@ -149,7 +156,7 @@ class Parameter:
 
 
 _FIELD = re.compile(r"(?:mechanism\.)?(springs(?:\[(\d)\])?\.(stiffness|free_length)|(base|platform)\.anchors\[(\d)\]\[(\d)\]"
-                    r"|loads\.(force\[(\d)\]|moment))$")
+                    r"|loads\.((force|gravity)\[(\d)\]|moment))$")
 
 
 def parameter_of(spec, model: SpringRPRModel, actuator: str | None, field_path: str | None) -> Parameter:
@@ -165,10 +172,10 @@ def parameter_of(spec, model: SpringRPRModel, actuator: str | None, field_path: 
         raise AnalysisError(f"--parameter {field_path}: not a value the equilibria depend on; use "
                             "mechanism.springs.stiffness / .free_length (all springs, or springs[i] when the spec "
                             "lists them), mechanism.base.anchors[i][c], mechanism.platform.anchors[i][c], "
-                            "mechanism.loads.force[c] or mechanism.loads.moment")
+                            "mechanism.loads.force[c], .gravity[c] or .moment")
     mech = spec.mechanism
     if m.group(7):
-        return _load_parameter(field_path, mech, model, m.group(8))
+        return _load_parameter(field_path, mech, model, m.group(8), m.group(9))
     if m.group(3):
         kind = m.group(3)
         listed = isinstance(mech.springs, tuple)
@@ -193,17 +200,22 @@ def parameter_of(spec, model: SpringRPRModel, actuator: str | None, field_path: 
     return Parameter(field_path, kind, (a, c), float(arr[a, c]), "m")
 
 
-def _load_parameter(field_path: str, mech, model: SpringRPRModel, component: str | None) -> Parameter:
-    """A load parameter: a component of the force at the spec's load point (default the COM), or the moment."""
+def _load_parameter(field_path: str, mech, model: SpringRPRModel, which: str | None, component: str | None) -> Parameter:
+    """A load parameter: a component of the force at the spec's load point (default the COM), of gravity (m/s^2,
+    the weight at the COM), or the moment."""
     if component is None:
         return Parameter(field_path, "load", (2,), float(model.moment), "N m")
     c = int(component)
     if c > 1:
-        raise AnalysisError(f"--parameter {field_path}: a force has components force[0] (x) and force[1] (y)")
+        raise AnalysisError(f"--parameter {field_path}: {which} has components {which}[0] (x) and {which}[1] (y)")
     loads = mech.loads
-    point = tuple(float(v) for v in (loads.point if loads is not None and loads.point is not None else model.com))
+    com = (float(model.com[0]), float(model.com[1]))
+    if which == "gravity":
+        nominal = float(loads.gravity[c]) if loads is not None and loads.gravity is not None else 0.0
+        return Parameter(field_path, "load", (c, 1), nominal, "m/s^2", com, float(model.mass))
+    point = tuple(float(v) for v in loads.point) if loads is not None and loads.point is not None else com
     nominal = float(loads.force[c]) if loads is not None else 0.0
-    return Parameter(field_path, "load", (c,), nominal, "N", (point[0], point[1]))
+    return Parameter(field_path, "load", (c, 0), nominal, "N", (point[0], point[1]))
 
 
 # --- continuation --------------------------------------------------------------------------------
@@ -781,6 +793,10 @@ def spec_at(spec, par: Parameter, p: float):
         loads = mech.loads if mech.loads is not None else Loads()
         if par.index[0] == 2:
             loads = loads.model_copy(update={"moment": float(p)})
+        elif par.slot == 1:
+            g = list(loads.gravity) if loads.gravity is not None else [0.0, 0.0]
+            g[par.index[0]] = float(p)
+            loads = loads.model_copy(update={"gravity": tuple(g)})
         else:
             force = list(loads.force)
             force[par.index[0]] = float(p)
@@ -812,7 +828,8 @@ def capacity_table(model: SpringRPRModel, par: Parameter, found: list[Branch], e
         for sign in (-1.0, 1.0):
             d = np.zeros(2)
             d[par.index[0]] = sign
-            row = Capacity(sid, [float(v) for v in q0], d.tolist(), (par.nominal - lo) if sign < 0 else (hi - par.nominal))
+            row = Capacity(sid, [float(v) for v in q0], d.tolist(), (par.nominal - lo) if sign < 0 else (hi - par.nominal),
+                           unit=par.unit)
             if home is None:
                 out.append(replace(row, ends="no traced branch passes through it"))
                 continue
@@ -910,6 +927,10 @@ def default_range(par: Parameter, model: SpringRPRModel) -> tuple[float, float]:
     f = frame_of(model)
     if par.kind == "load":
         half = f.k_ref * f.ell / 4 if par.force else f.k_ref * f.ell**2 / 4
+        if par.slot == 1:  # gravity: the same force range over the mass, within the spec's bound
+            from mechsyn.limits import MAX_GRAVITY
+
+            half = min(half / par.mass, MAX_GRAVITY - abs(par.nominal))
         return par.nominal - half, par.nominal + half
     if par.kind == "torque":
         t = f.k_ref * f.ell**2 / 4
@@ -935,10 +956,10 @@ def branches(spec, actuator: str | None = None, parameter: str | None = None,
     lo, hi = value_range if value_range is not None else default_range(par, model)
     if not lo < hi:
         raise AnalysisError(f"--range {lo:g}:{hi:g}: LO must be below HI")
-    from mechsyn.limits import MAX_COORDINATE, MAX_FORCE, MAX_INERTIA, MAX_MOMENT
+    from mechsyn.limits import MAX_COORDINATE, MAX_FORCE, MAX_GRAVITY, MAX_INERTIA, MAX_MOMENT
 
-    bound = {"torque": MAX_MOMENT, "stiffness": MAX_INERTIA, "load": MAX_FORCE if par.force else MAX_MOMENT}.get(
-        par.kind, MAX_COORDINATE)
+    load_bound = (MAX_GRAVITY if par.slot == 1 else MAX_FORCE) if par.force else MAX_MOMENT
+    bound = {"torque": MAX_MOMENT, "stiffness": MAX_INERTIA, "load": load_bound}.get(par.kind, MAX_COORDINATE)
     if max(abs(lo), abs(hi)) > bound:
         raise AnalysisError(f"--range {lo:g}:{hi:g}: outside mechsyn's supported range (|value| <= {bound:g} {par.unit})")
     if par.kind in ("stiffness", "free_length") and lo <= 0:

@@ -41,6 +41,7 @@ class Capacity:
     fold_pose: list[float] | None = None
     snaps_to: list[float] | None = None
     event: str | None = None  # with `mechsyn branches`: the event where it gives way, LP (a fold) or BP
+    unit: str = "N"  # of `capacity` and `searched`: N for a force, m/s^2 for gravity
     ends: str | None = None  # when its branch ends inside the range still stable: why (a collapse, a failure)
 
 
