@@ -150,3 +150,27 @@ def test_the_report_package_has_no_fork_and_no_circle_of_imports():
     for m in graph:
         if m not in seen:
             visit(m, [])
+
+
+def test_loads_are_drawn_at_their_points_inside_each_panel():
+    """Under gravity and a payload: an arrow per load force starts at its world point (the COM for the weight),
+    points along the force, the larger force has the longest arrow, and an unloaded model draws none."""
+    from dataclasses import replace
+
+    from mechsyn.model.spring_rpr import SpringRPRModel
+    from mechsyn.report.figures import ARROW, load_arrows
+    from mechsyn.schema import load_spec
+
+    model = SpringRPRModel.from_spec(load_spec(SPECS / "spring-3rpr.yaml"))
+    forces = np.array([[0.3, -0.4, 0.8, 0.1], [0.0, -2.0, *model.com]])
+    loaded = replace(model, forces=forces)
+    pose = {"x": 1.2, "y": -0.7, "phi": 0.4}
+    arrows = load_arrows(loaded, pose, 10.0)
+    assert [f for f, _, _ in arrows] == [0, 1]
+    q = np.array([pose["x"], pose["y"], pose["phi"]])
+    assert np.allclose(arrows[1][1], loaded.com_world(q))
+    for f, tail, tip in arrows:
+        d = tip - tail
+        assert abs(d[0] * forces[f, 1] - d[1] * forces[f, 0]) < 1e-12 and d @ forces[f, :2] > 0
+    assert math.hypot(*(arrows[1][2] - arrows[1][1])) == pytest.approx(ARROW * 10.0)  # the larger force: the longest
+    assert load_arrows(model, pose, 10.0) == []

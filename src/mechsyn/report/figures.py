@@ -170,10 +170,56 @@ def _com(model, pose: dict[str, float]) -> np.ndarray:
     return model.com_world(np.array([pose["x"], pose["y"], pose["phi"]]))
 
 
+LOAD_COLOURS = ("#7d3c98", "#1e8449")  # the payload force, the weight
+
+
+ARROW = 0.18  # the longest load arrow, as a share of the drawing's span
+
+
+def load_arrows(model, pose: dict[str, float], span: float) -> list[tuple[int, np.ndarray, np.ndarray]]:
+    """(load, tail, tip) of each load force's arrow at its point (m, world frame; the longest ARROW x `span`,
+    the others to its scale)."""
+    forces = np.asarray(model.forces, float)
+    mags = np.hypot(forces[:, 0], forces[:, 1])
+    if not np.any(mags > 0):
+        return []
+    c, s = math.cos(pose["phi"]), math.sin(pose["phi"])
+    out = []
+    for f in np.flatnonzero(mags > 0):
+        at = np.array([pose["x"], pose["y"]]) + np.array([[c, -s], [s, c]]) @ forces[f, 2:]
+        out.append((int(f), at, at + forces[f, :2] / mags.max() * ARROW * span))
+    return out
+
+
+def draw_loads(ax, model, pose: dict[str, float], offset: np.ndarray, span: float) -> None:
+    """The load forces as arrows at their points (`load_arrows`): the payload purple, the weight green; the
+    moment is named in the legend, not drawn."""
+    for f, tail, tip in load_arrows(model, pose, span):
+        ax.annotate("", xy=tip + offset, xytext=tail + offset, zorder=7,
+                    arrowprops={"arrowstyle": "-|>", "color": LOAD_COLOURS[f], "lw": 2.0, "shrinkA": 0, "shrinkB": 0})
+
+
+def load_handles(model) -> list:
+    """Legend entries of the loads drawn by `draw_loads` (force in N, world frame), and the moment's (N m)."""
+    from matplotlib.lines import Line2D
+
+    out = []
+    for f, name in enumerate(("payload", "weight")):
+        F = np.asarray(model.forces[f, :2], float)
+        if np.any(F != 0):
+            out.append(Line2D([], [], color=LOAD_COLOURS[f], lw=2.0, marker=">", ms=6,
+                              label=f"{name} ({num(F[0], '.3g')}, {num(F[1], '.3g')}) N"))
+    if model.moment:
+        out.append(Line2D([], [], ls="none", label=f"moment {num(model.moment, '.3g')} N m (ccw)"))
+    return out
+
+
 def equilibrium_figures(model, eqs: list[dict[str, Any]], numbers: list[int]) -> list[Callable[[Path], None]]:
     """One writer per equilibrium (`eqs[k]` is equilibrium `numbers[k]`), all drawn to one scale (the base and
     every platform fit): the pose in the title, springs coloured by their force, forces in the legend."""
     pts = np.vstack([model.base] + [np.asarray(e["platform_points"]) for e in eqs]) if eqs else model.base
+    span = float(np.ptp(pts, axis=0).max()) or 1.0
+    pts = np.vstack([pts] + [tip[None] for e in eqs for _, _, tip in load_arrows(model, e["pose"], span)])
     lo, hi = pts.min(0), pts.max(0)
 
     def writer(k: int) -> Callable[[Path], None]:
@@ -183,6 +229,9 @@ def equilibrium_figures(model, eqs: list[dict[str, Any]], numbers: list[int]) ->
             fig, ax = plt.subplots(figsize=(9.0, 5.6))
             _plan(ax, lo, hi, 0.08 * float(np.max(hi - lo)))
             draw_platform(ax, model.base, np.array(eq["platform_points"]), eq["spring_forces"], _com(model, p))
+            draw_loads(ax, model, p, np.zeros(2), span)
+            for handle in load_handles(model):
+                ax.add_line(handle)  # an empty line: only its legend entry shows
             kind = "stable" if eq["stable"] else f"unstable, index {eq['index']}"
             ax.set_title(f"Equilibrium {numbers[k]} ({kind}): x = {num(p['x'], '.4f')} m, y = {num(p['y'], '.4f')} m, "
                          f"phi = {num(p['phi'], '.4f')} rad")
@@ -213,6 +262,9 @@ def stable_overview_figure(model, eqs: list[dict[str, Any]], numbers: list[int],
         cols = n if n <= 3 else (2 if n == 4 else (3 if n <= 9 else 5))
         rows = math.ceil(n / cols)
         pts = np.vstack([model.base] + [np.asarray(e["platform_points"]) for e in eqs])
+        span = float(np.ptp(pts, axis=0).max()) or 1.0
+        tips = [tip for e in eqs for _, _, tip in load_arrows(model, e["pose"], span)]
+        pts = np.vstack([pts] + [t[None] for t in tips])  # every arrow inside its panel
         lo, hi = pts.min(0), pts.max(0)
         ext = hi - lo
         span = float(ext.max()) or 1.0
@@ -230,6 +282,7 @@ def stable_overview_figure(model, eqs: list[dict[str, Any]], numbers: list[int],
             off = np.array([c * w, -r * h]) - lo + pad
             draw_platform(ax, model.base + off, np.asarray(eq["platform_points"]) + off, eq["spring_forces"],
                           _com(model, eq["pose"]) + off, labels=False, span=span)
+            draw_loads(ax, model, eq["pose"], off, span)
             p = eq["pose"]
             kind = ("" if eq["stable"] and title.startswith("Stable") else " stable" if eq["stable"] else
                     " degenerate" if eq.get("degenerate") else f" index {eq['index']}")
@@ -247,7 +300,8 @@ def stable_overview_figure(model, eqs: list[dict[str, Any]], numbers: list[int],
                    Line2D([], [], color=TENSION, lw=1.6, label="spring in tension"),
                    Line2D([], [], color="k", marker="^", ls="none", ms=8, label="base anchor A_i"),
                    Line2D([], [], color="k", marker="P", ls="none", ms=8, label="platform COM")]
-        fig.legend(handles=handles, loc="lower center", ncol=4, frameon=False, fontsize=9)
+        handles += load_handles(model)
+        fig.legend(handles=handles, loc="lower center", ncol=4, frameon=False, fontsize=9 if len(handles) <= 4 else 8)
         fig.suptitle(f"{title}, to one scale", y=1 - 0.25 / fig.get_figheight(), va="top")
         _save(plt, fig, path, 100, tight=False)
 
@@ -276,6 +330,9 @@ def energy_map_figure(model, result: dict[str, Any], phi: float, targets: list |
         ys = np.linspace(c[1] - R, c[1] + R, 241)
         X, Y = np.meshgrid(xs, ys)
         V = energy(model, np.stack([X, Y, np.full_like(X, phi)], -1))
+        # the loads' -F . p has no zero: V is drawn from a floor 2 % of its range below its least value
+        base = float(V.min() - 0.02 * np.ptp(V)) if model.loaded else 0.0
+        V = V - base
         floor = max(float(V.max()) * 1e-6, float(V.min()), 1e-300)  # V >= 0; its zeros drawn at the floor
         Vc = np.maximum(V, floor)
         fig = plt.figure(figsize=(8.2, 7.3))
@@ -286,7 +343,8 @@ def energy_map_figure(model, result: dict[str, Any], phi: float, targets: list |
                        interpolation="bilinear", zorder=1)
         ax.contour(X, Y, Vc, levels=np.geomspace(floor, float(Vc.max()), 14)[1:-1], colors="w", linewidths=0.3,
                    alpha=0.6, zorder=1)
-        bar = fig.colorbar(im, cax=cax, label="spring energy V (J, log scale)")
+        offset = f"V {'-' if base >= 0 else '+'} {num(abs(base), '.4g')} J (J, log scale)"
+        bar = fig.colorbar(im, cax=cax, label=offset if model.loaded else "spring energy V (J, log scale)")
         bar.ax.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
         bar.ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
         bar.ax.yaxis.set_minor_formatter(NullFormatter())
@@ -313,7 +371,8 @@ def energy_map_figure(model, result: dict[str, Any], phi: float, targets: list |
         if other:
             ax.plot([], [], "o", ms=8, mfc="none", mec="0.4", label="equilibrium at another phi (hollow)")
         ax.plot(model.base[:, 0], model.base[:, 1], "k^", ms=8, zorder=4, label="base anchors")
-        ax.set_title(f"Spring energy V(x, y) at phi = {num(phi, '.4f')} rad (platform origin at (x, y))")
+        what = "Potential energy V(x, y) of the springs and loads" if model.loaded else "Spring energy V(x, y)"
+        ax.set_title(f"{what} at phi = {num(phi, '.4f')} rad (platform origin at (x, y))")
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
         ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.08), ncol=2 if paths else 3, frameon=False)
