@@ -170,7 +170,7 @@ def _com(model, pose: dict[str, float]) -> np.ndarray:
     return model.com_world(np.array([pose["x"], pose["y"], pose["phi"]]))
 
 
-LOAD_COLOURS = ("#7d3c98", "#1e8449")  # the payload force, the weight
+LOAD_COLOURS = ("#b9770e", "#566573")  # the payload force (amber), the weight (slate)
 
 
 ARROW = 0.18  # the longest load arrow, as a share of the drawing's span
@@ -192,7 +192,7 @@ def load_arrows(model, pose: dict[str, float], span: float) -> list[tuple[int, n
 
 
 def draw_loads(ax, model, pose: dict[str, float], offset: np.ndarray, span: float) -> None:
-    """The load forces as arrows at their points (`load_arrows`): the payload purple, the weight green; the
+    """The load forces as arrows at their points (`load_arrows`): the payload amber, the weight slate; the
     moment is named in the legend, not drawn."""
     for f, tail, tip in load_arrows(model, pose, span):
         ax.annotate("", xy=tip + offset, xytext=tail + offset, zorder=7,
@@ -880,6 +880,10 @@ def platform_path_figure(model, result: dict[str, Any]) -> Callable[[Path], None
         if "target" in result:
             tgt = model.com_world(np.asarray(result["target"]))
             ax.plot(*tgt, "*", ms=17, mfc="none", mec="#1e8449", mew=1.6, zorder=9, label="target COM")
+        end = {"x": float(q[-1, 0]), "y": float(q[-1, 1]), "phi": float(q[-1, 2])}
+        draw_loads(ax, model, end, np.zeros(2), float(np.ptp(np.vstack([model.base, com]), axis=0).max()) or 1.0)
+        for handle in load_handles(model):
+            ax.add_line(handle)  # an empty line: only its legend entry shows
         ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
         ax.set_title("Platform path (faint: start, solid: end)")
         ax.set_xlabel("x (m)")
