@@ -185,9 +185,10 @@ def test_bad_bounds_and_wrong_type(tmp_path):
 
 
 def test_the_springs_program_is_at_least_as_good_as_slsqp(spec):
-    """The semidefinite program's best margin is the SLSQP oracle's (tests/oracles/spring_slsqp) to within the
-    program's slack at generic targets, and higher where two eigenvalues meet at the optimum (the spring lines
-    through one point), where SLSQP's local steps stall; every solution is inside the bounds."""
+    """The semidefinite program's best margin is at least the SLSQP oracle's (tests/oracles/spring_slsqp) to
+    within the program's slack, also where two eigenvalues meet at the optimum (the spring lines through one
+    point, where SLSQP may stall: it does with SciPy 1.17's SLSQP, not 1.11's); every solution is inside the
+    bounds."""
     from mechsyn.synthesis.stable_states import SLACK, _feasible_z, _spring_solve, request_of, springs_family
     from tests.oracles.spring_slsqp import spring_solve
 
@@ -202,8 +203,6 @@ def test_the_springs_program_is_at_least_as_good_as_slsqp(spec):
         z, t, _ = _spring_solve(fam, req, None, z0)
         zo, to, _ = spring_solve(fam, req, None, z0)
         assert _feasible_z(z, req, tol=0.0) and t >= to - 10 * SLACK * abs(to), (q, t, to)
-        if q == [1.5, 1.0, 0.0]:
-            assert t > to * (1 + 1e-6)
         for _ in range(2 if t >= req.margin else 0):  # max objective . z at the margin: as good, the margin held
             o = rng.normal(size=6)
             zc, tc, _ = _spring_solve(fam, req, o, z)
