@@ -95,6 +95,21 @@ def _stop(proc: subprocess.Popen) -> None:
 
 
 @pytest.mark.slow
+def _both_workers_joined(address: str) -> None:
+    """Wait (TIMEOUT s at most) until the scheduler at `address` has two workers: one is killed mid-sweep."""
+    from mechsyn.sweep import engine
+
+    deadline = time.monotonic() + TIMEOUT
+    while time.monotonic() < deadline:
+        try:
+            if len(engine.check_scheduler(address, timeout=2)["workers"]) >= 2:
+                return
+        except Exception:  # noqa: BLE001 - not up yet
+            pass
+        time.sleep(0.3)
+    raise AssertionError("the two workers did not join the scheduler")
+
+
 def test_real_scheduler_and_workers_and_a_worker_killed_mid_sweep(tmp_path):
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
@@ -103,6 +118,7 @@ def test_real_scheduler_and_workers_and_a_worker_killed_mid_sweep(tmp_path):
         for _ in range(2):
             procs.append(_start(["worker", address, "--nthreads", "1", "--no-nanny", "--no-dashboard",
                                  "--host", "127.0.0.1"]))
+        _both_workers_joined(address)
         p = _plan(RRR, ["balance.trajectory.to[0]=0.05:0.12:6"], "trajectory", batch_size=1)
         killed = []
 

@@ -32,6 +32,7 @@ def require_extra() -> None:
 
 
 SCHEDULER_TIMEOUT = 10.0  # s: the whole exchange with a --scheduler before any work (connect and handshake)
+WORKER_WAIT = 5.0  # s: how long a scheduler with no workers yet is asked again (workers started with it join late)
 
 
 def check_scheduler(address: str, timeout: float | None = None) -> dict:
@@ -39,7 +40,8 @@ def check_scheduler(address: str, timeout: float | None = None) -> dict:
 
     Dask's Client bounds the TCP connect only: a server that accepts and never speaks would hold it for
     ever. This asks the scheduler its identity under one asyncio deadline. SweepError names the address and
-    the cause: a malformed address, no answer in `timeout` s, not a Dask scheduler, no workers."""
+    the cause: a malformed address, no answer in `timeout` s, not a Dask scheduler, no workers (after asking
+    again for WORKER_WAIT s, or `timeout` when it is shorter: workers started with the scheduler join late)."""
     import asyncio
     from urllib.parse import urlsplit
 
@@ -73,9 +75,19 @@ def check_scheduler(address: str, timeout: float | None = None) -> dict:
                          f"({type(exc).__name__})") from None
     if not isinstance(ident, dict) or ident.get("type") != "Scheduler":
         raise SweepError(f"--scheduler {address}: the server there is not a Dask scheduler")
+    import time
+
+    wait = min(WORKER_WAIT, timeout)
+    deadline = time.monotonic() + wait
+    while not ident.get("workers") and time.monotonic() < deadline:
+        time.sleep(0.25)
+        try:
+            ident = asyncio.run(asyncio.wait_for(identity(), max(deadline - time.monotonic(), 0.1)))
+        except Exception:  # noqa: BLE001 - it answered a moment ago; a lost answer counts as no workers yet
+            continue
     if not ident.get("workers"):
-        raise SweepError(f"--scheduler {address}: the scheduler has no workers; start some with "
-                         f"`dask worker {address}` (each needs mechsyn installed)")
+        raise SweepError(f"--scheduler {address}: the scheduler has no workers (asked for {wait:g} s); start some "
+                         f"with `dask worker {address}` (each needs mechsyn installed)")
     return ident
 
 
