@@ -238,8 +238,25 @@ def configuration_text(q: np.ndarray) -> str:
 
 
 def mobility(spec: Spec, pose: tuple[float, float, float] | None = None) -> MobilityResult:
-    """Mobility of the spec's mechanism at `pose` (m, m, rad; default: its home pose). A linkage is
-    analysed at the configuration its spec gives: a pose is refused (AnalysisError)."""
+    """Mobility of the spec's mechanism at a pose.
+
+    Parameters
+    ----------
+    spec : Spec
+        Any spec: a spring-3rpr, a 3rrr (also balanced) or a general linkage.
+    pose : (float, float, float), optional
+        Platform pose (x, y, phi) (m, m, rad; default the spec's home). A linkage is analysed at the
+        configuration its spec gives.
+
+    Returns
+    -------
+    MobilityResult
+        The Gruebler-Kutzbach count and the numeric rank of the constraint Jacobian, and whether they agree.
+
+    Raises
+    ------
+    AnalysisError
+        A pose given for a linkage, or a pose the mechanism cannot take."""
     mech = spec.mechanism
     if isinstance(mech, Linkage):
         if pose is not None:

@@ -180,7 +180,26 @@ def verify(model: ThreeRRRModel, legs: list[LegDesign], rotors: list[list[Rotor]
 
 
 def counterrotation(spec: Spec, samples: int = 401) -> CounterRotationResult:
-    """Design and verify the counter-rotation balancing of a 3rrr spec (see the module docstring)."""
+    """Design and verify the counter-rotation balancing of a 3rrr spec (module docstring).
+
+    Parameters
+    ----------
+    spec : Spec
+        A 3rrr spec with its balance section (parallelograms, gear ratio, trajectory).
+    samples : int
+        Samples of the verification motion.
+
+    Returns
+    -------
+    CounterRotationResult
+        The balanced legs (masses in kg, lengths in m, inertias in kg m^2), the rotors, the shaking force
+        (N) and moment (N m) of the original and balanced designs along the motion, the cost of balancing
+        and the holding torques in a vertical plane.
+
+    Raises
+    ------
+    AnalysisError
+        A spec of another type, or a motion the legs cannot follow."""
     bal = _require(spec)
     model, legs = designs(spec)
     k = bal.counterrotation.gear_ratio if bal.counterrotation is not None else -1.0

@@ -373,10 +373,30 @@ def with_parameters(spec: Spec, params: dict[str, float]) -> Spec:
 
 def optimize(spec: Spec, method: str = "counterrotation", objective: str | None = None,
              progress: Progress = None) -> tuple[Spec, dict]:
-    """(the chosen design's spec, the `optimization` block: objective, bounds, evaluations, the front with
-    each design's parameters, cost and verified shaking ratio, the chosen one, and the spec's own design).
+    """Optimise the balancing design of a 3rrr spec for an objective, every candidate verified.
 
-    `progress(fraction, what)` is called as the search and the verification advance."""
+    Parameters
+    ----------
+    spec : Spec
+        A 3rrr spec with its balance section (and balance.optimize's bounds).
+    method : str
+        "counterrotation" or "trajectory".
+    objective : str, optional
+        What to minimise: a cost key (e.g. "mass", "inertia", "torque") or "pareto" (default the spec's).
+    progress : callable, optional
+        Called as ``progress(fraction, what)`` as the search and the verification advance.
+
+    Returns
+    -------
+    (Spec, dict)
+        The chosen design's spec, and the `optimization` block: objective, bounds, evaluations, the front
+        with each design's parameters, cost and verified shaking ratio, the chosen one, and the spec's own
+        design.
+
+    Raises
+    ------
+    AnalysisError
+        A spec of another type, an unknown method or objective, or bounds no design meets."""
     pb = problem(spec, method, objective)
     progress = progress or (lambda fraction, what=None: None)
     xs, evaluations = search(pb, lambda f, what=None: progress(0.6 * f, what))

@@ -116,7 +116,25 @@ def continuation(model: ThreeRRRModel, weights: np.ndarray, dI: float, u: np.nda
 
 
 def plan(spec: Spec, samples: int = 401) -> TrajectoryResult:
-    """Momentum-preserving phi along balance.trajectory, verified by inverse dynamics (module docstring)."""
+    """Momentum-preserving phi along balance.trajectory, verified by inverse dynamics (module docstring).
+
+    Parameters
+    ----------
+    spec : Spec
+        A 3rrr spec with its balance section (parallelograms and the trajectory's translation).
+    samples : int
+        Samples of the planned motion.
+
+    Returns
+    -------
+    TrajectoryResult
+        The planned phi(t) (rad), the shaking force (N) and moment (N m) along it, the actuator torques
+        (N m) and the holding torques in a vertical plane.
+
+    Raises
+    ------
+    AnalysisError
+        A spec of another type, or a motion the legs cannot follow."""
     model, legs = designs(spec)
     tr = spec.balance.trajectory if spec.balance is not None else None
     if tr is None:

@@ -135,8 +135,44 @@ def control(spec: Spec, q_from, q_to, actuators: list[int], duration: float, set
             outputs: str | None = None, bandwidth: float | None = None, rtol: float | None = None,
             atol: float | None = None, samples: int = 501, controllability_table: list[dict] | None = None,
             progress=None) -> ControlResult:
-    """Computed-torque transfer from pose q_from to q_to with the actuators `actuators` (0-based);
-    `progress(fraction)` is called with the simulated fraction of the time span."""
+    """Computed-torque transfer from pose `q_from` to `q_to`, simulated (mechsyn.dynamics.control).
+
+    Parameters
+    ----------
+    spec : Spec
+        A spring-3rpr spec (its loads included: computed torque compensates them).
+    q_from, q_to : array_like, shape (3,)
+        Start and target poses (x, y, phi) of the platform frame (m, m, rad).
+    actuators : list of int
+        The actuated base joints, 0-based (0 is A1).
+    duration : float
+        Duration of the quintic reference motion (s).
+    settle : float, optional
+        Time simulated after `duration` (s; default `duration`).
+    outputs : str, optional
+        The controlled outputs: "pose" (three actuators), "com" or "origin" (two), "theta" (the actuated
+        legs' angles; the default for one).
+    bandwidth : float, optional
+        Closed-loop natural frequency (rad/s; default 8 / `duration`).
+    rtol, atol : float, optional
+        Integrator tolerances (default the spec's analysis.simulation).
+    samples : int
+        Output samples over the simulated time.
+    controllability_table : list of dict, optional
+        A controllability table computed before (else it is computed here).
+    progress : callable, optional
+        Called as ``progress(fraction)`` with the simulated share of the time span.
+
+    Returns
+    -------
+    ControlResult
+        The motion (t in s, poses, velocities), the torques at A1..A3 (N m), the final error and the
+        controllability of every stable equilibrium for every actuator set.
+
+    Raises
+    ------
+    AnalysisError
+        Bad actuators, outputs, duration, settle or bandwidth, or a decoupling matrix singular on the way."""
     model = SpringRPRModel.from_spec(spec)
     check_inertia(model)
     rtol, atol = tolerances(spec, rtol, atol)

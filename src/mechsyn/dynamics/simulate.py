@@ -134,10 +134,40 @@ def budget_message(t: float, duration: float, limit: int | None = None) -> str:
 def simulate(spec: Spec, q0, qd0, duration: float, torques=(0.0, 0.0, 0.0), rtol: float | None = None,
              atol: float | None = None, samples: int = 501, progress=None,
              profile: tuple[np.ndarray, np.ndarray] | None = None) -> SimulationResult:
-    """Integrate from pose q0 (m, m, rad) with velocity qd0 (m/s, m/s, rad/s) under torques at A1..A3
-    (N m): constant `torques`, or a `profile` (see `torque_function`).
+    """Integrate the platform's motion under torques at A1..A3 (DOP853 in the compiled core).
 
-    `progress(fraction)` is called with the integrated fraction of `duration`."""
+    Parameters
+    ----------
+    spec : Spec
+        A spring-3rpr spec (its loads and damping included).
+    q0 : array_like, shape (3,)
+        Start pose (x, y, phi) (m, m, rad).
+    qd0 : array_like, shape (3,)
+        Start velocity (m/s, m/s, rad/s) of the platform frame's origin and angle.
+    duration : float
+        Simulated time (s).
+    torques : array_like, shape (3,)
+        Constant torques at A1..A3 (N m, counter-clockwise on each leg), unless `profile` is given.
+    rtol, atol : float, optional
+        Integrator tolerances (default the spec's analysis.simulation).
+    samples : int
+        Output samples over `duration`.
+    progress : callable, optional
+        Called as ``progress(fraction)`` with the integrated share of `duration`.
+    profile : (ndarray, ndarray), optional
+        Torques over time: times (m,) (s) and torques (m, 3) (N m), interpolated linearly and held outside.
+
+    Returns
+    -------
+    SimulationResult
+        Times (s), poses, velocities, torques, the energy E = T + V (J), the work of damping and torques, and
+        the energy drift.
+
+    Raises
+    ------
+    AnalysisError
+        A spec without inertia, a non-positive duration, a start with a spring at zero length, or an
+        integration that fails."""
     model = SpringRPRModel.from_spec(spec)
     check_inertia(model)
     rtol, atol = tolerances(spec, rtol, atol)

@@ -26,11 +26,23 @@ from mechsyn.schema.yaml_source import Located, PathT, format_path, parse
 def load_spec(path_or_text: str | bytes | os.PathLike[str], *, source: str | None = None) -> Spec:
     """Load and validate a spec.
 
-    `path_or_text` is a path (``Path``, or a one-line string naming a file), YAML text (a string
-    with a newline, or a one-line string that names no file but contains ``:`` or ``{``), or raw
-    bytes (e.g. read from stdin).  `source` names the input in error messages (default: the
-    path, or ``<string>``).
-    """
+    Parameters
+    ----------
+    path_or_text : str, bytes or path-like
+        A path (``Path``, or a one-line string naming a file), YAML text (a string with a newline, or a
+        one-line string that names no file but contains ``:`` or ``{``), or raw bytes (e.g. read from stdin).
+    source : str, optional
+        The name of the input in error messages (default: the path, or ``<string>``).
+
+    Returns
+    -------
+    Spec
+        The validated spec, angles in radians.
+
+    Raises
+    ------
+    SpecError
+        What is wrong, each problem with the file, YAML path, line and reason."""
     raw, name = _read(path_or_text, source)
     located = parse(raw, name)
     return validate_data(located, name)
@@ -95,7 +107,17 @@ def validate_data(located: Located, source: str) -> Spec:
 
 
 def dump_spec(spec: Spec) -> str:
-    """The spec as YAML text (defaults left out); `load_spec(dump_spec(s)) == s`."""
+    """The spec as YAML text (defaults left out): ``load_spec(dump_spec(s)) == s``.
+
+    Parameters
+    ----------
+    spec : Spec
+        A validated spec.
+
+    Returns
+    -------
+    str
+        YAML text in the spec's own units (angles in its `units.angle`)."""
     data = spec.model_dump(mode="json", by_alias=True, exclude_none=True)
     return yaml.safe_dump(data, sort_keys=False)
 

@@ -942,8 +942,35 @@ def default_range(par: Parameter, model: SpringRPRModel) -> tuple[float, float]:
 
 def branches(spec, actuator: str | None = None, parameter: str | None = None,
              value_range: tuple[float, float] | None = None, progress=None) -> BranchesResult:
-    """Every equilibrium branch through the nominal equilibria over the range of a torque at base joint
-    `actuator` ("A1".."A3") or of the spec value `parameter` (module docstring)."""
+    """Every equilibrium branch through the spec's equilibria over a parameter's range (module docstring).
+
+    Parameters
+    ----------
+    spec : Spec
+        A spring-3rpr spec (its loads included).
+    actuator : str, optional
+        "A1", "A2" or "A3": the parameter is a constant torque at that base joint (N m, counter-clockwise on
+        the leg). Exactly one of `actuator` and `parameter`.
+    parameter : str, optional
+        A spec field path: ``mechanism.springs.stiffness`` (N/m) or ``.free_length`` (m; ``springs[i]`` when
+        the spec lists three), ``mechanism.base.anchors[i][c]`` or ``mechanism.platform.anchors[i][c]`` (m),
+        ``mechanism.loads.force[c]`` (N), ``.gravity[c]`` (m/s^2) or ``.moment`` (N m).
+    value_range : (float, float), optional
+        (low, high) of the parameter, in its unit, containing the spec's value (default: `default_range`).
+    progress : callable, optional
+        Called as ``progress(None, text)`` while branches are traced.
+
+    Returns
+    -------
+    BranchesResult
+        The branches (points with pose (m, m, rad), energy (J), Hessian eigenvalues), the events (LP, BP, NS)
+        and, for a force or gravity parameter, each stable state's capacity both ways.
+
+    Raises
+    ------
+    AnalysisError
+        A spec of another type, an unknown parameter, or a range that is empty, out of the supported range
+        or does not contain the spec's value."""
     from mechsyn.errors import require_spec
     from mechsyn.schema.models import SpringRPR
     from mechsyn.statics.equilibria import equilibria

@@ -391,15 +391,45 @@ def equilibria(spec: Spec, method: str = "newton", starts: int | None = None, se
                progress: Progress | None = None, certify: bool = False,
                certify_boxes: int = CERTIFY_BOXES, barriers: bool = False,
                payload: tuple[float, float] | None = None) -> EquilibriaResult:
-    """Equilibria of a spring-3rpr spec, sorted by energy (see the module docstring for `method`).
+    """Equilibria of a spring-3rpr spec, sorted by energy (module docstring).
 
-    The search runs on the dimensionless model of `mechsyn.statics.normalize`, so a translated,
-    rotated or scaled spec gives the transformed set. `starts`: Newton starts of the first round
-    (default: the spec's analysis.equilibria.starts, 200) or, for ``sqp``, the number of random starts
-    (default 100).  With ``sqp`` the complete set is computed too, and `search` lists what SQP found
-    and missed.  `certify` adds the interval proof of completeness (`search.certificate`), within a
-    budget of `certify_boxes` boxes; the index check is then recomputed on the final set. `payload`: a
-    direction (dx, dy) along which each stable state's payload capacity at the COM is found."""
+    The search runs on the dimensionless model of `mechsyn.statics.normalize`, so a translated, rotated or
+    scaled spec gives the transformed set; the spec's loads are in the potential.
+
+    Parameters
+    ----------
+    spec : Spec
+        A spring-3rpr spec.
+    method : str
+        "newton" (the complete set) or "sqp" (the paper's SLSQP baseline from random starts, compared with
+        the complete set in `search`).
+    starts : int, optional
+        Newton starts of the first round (default the spec's analysis.equilibria.starts, 200) or, for
+        "sqp", the number of random starts (default 100).
+    seed : int
+        Seed of the SQP starts.
+    progress : callable, optional
+        Called as ``progress(fraction)`` as the search (and the proof) advance.
+    certify : bool
+        Add the interval proof of completeness (`search.certificate`); the index check is then recomputed on
+        the final set.
+    certify_boxes : int
+        The proof's budget of boxes.
+    barriers : bool
+        Add each stable state's energy barrier along steepest-descent paths from the index-1 saddles.
+    payload : (float, float), optional
+        A direction (dx, dy) along which each stable state's payload capacity at the COM is found (N).
+
+    Returns
+    -------
+    EquilibriaResult
+        Each equilibrium's pose (m, m, rad), spring lengths (m) and forces (N, + compressed), energy (J),
+        Hessian eigenvalues and stability; the singular configurations; the search's evidence.
+
+    Raises
+    ------
+    AnalysisError
+        A spec of another type, or an unknown method."""
     if method not in ("newton", "sqp"):
         raise ValueError(f"unknown method {method!r} (newton or sqp)")
     model = SpringRPRModel.from_spec(spec)

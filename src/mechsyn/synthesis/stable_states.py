@@ -668,10 +668,44 @@ def _finite(v: float) -> float | None:
 def synthesize(spec, targets=None, vary: str | None = None, margin: float | None = None, only: bool | None = None,
                with_robustness: bool = True, progress=None, objective: str | None = None,
                min_barrier: float | None = None, min_tolerance: float | None = None) -> SynthesisResult:
-    """Synthesise springs and/or anchors of a spring-3rpr spec so the targets are stable equilibria (module
-    docstring), then raise the targets' robustness by `objective` (`mechsyn.synthesis.objectives.Objective`;
-    default barrier) with the floors `min_barrier` (J) and `min_tolerance` (relative change); the command
-    line's values override the spec's `synthesis` section."""
+    """Springs and/or anchors of a spring-3rpr spec that make the targets stable equilibria, then robust.
+
+    The targets are made stable equilibria (module docstring; under the spec's loads), then their robustness
+    is raised by `objective`; the arguments override the spec's `synthesis` section.
+
+    Parameters
+    ----------
+    spec : Spec
+        A spring-3rpr spec.
+    targets : list of [x, y, phi], optional
+        Target poses (m, m, rad; default the spec's synthesis.stable).
+    vary : str, optional
+        "springs", "anchors" (the default) or "all".
+    margin : float, optional
+        The least smallest eigenvalue of S H S at each target (N/m; default 0.01 x the largest stiffness).
+    only : bool, optional
+        The design must have no stable equilibrium but the targets.
+    with_robustness : bool
+        Add the robustness table (each parameter's change to the targets' loss of stability).
+    progress : callable, optional
+        Called as ``progress(fraction, what)``.
+    objective : str, optional
+        "barrier" (the default), "tolerance" or "margin" (`mechsyn.synthesis.objectives.Objective`).
+    min_barrier : float, optional
+        A floor on every target's energy barrier (J).
+    min_tolerance : float, optional
+        A floor on every target's tolerance, the relative change of the nearest fold.
+
+    Returns
+    -------
+    SynthesisResult
+        Status ("ok" or "not met" and why), the synthesised spec (YAML), each target's achieved equilibrium,
+        margin and barrier, the design's complete equilibrium set and the robustness table.
+
+    Raises
+    ------
+    AnalysisError
+        A spec of another type, no targets, or a request that cannot be met (Infeasible says why)."""
     from mechsyn.errors import require_spec
     from mechsyn.schema.loader import dump_spec, load_spec
     from mechsyn.schema.models import SpringRPR
