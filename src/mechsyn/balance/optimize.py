@@ -37,10 +37,11 @@ from mechsyn.errors import AnalysisError, require_spec
 from mechsyn.limits import MASS_RANGE
 from mechsyn.kinematics import leg_motion
 from mechsyn.model.three_rrr import ThreeRRRModel
+from mechsyn.balance.objectives import SINGLE
 from mechsyn.schema.models import (Balance, CounterRotation, Optimize, ParallelogramDesign, Spec, ThreeRRR)
 
 Progress = Optional[Callable[..., None]]
-OBJECTIVES = {"mass": "added_mass", "inertia": "added_inertia", "torque": "peak_torque"}
+OBJECTIVES = {o.value: o.cost.key for o in SINGLE if o.cost is not None}  # objective -> its cost key
 DEFAULT_A = (2.0, 20.0)
 DEFAULT_GEAR = (-10.0, -1.0)
 DEFAULT_M4 = (0.1, 10.0)  # times the mean mass of the original links
@@ -48,7 +49,7 @@ PARETO_SAMPLES = 4096  # Sobol points of the box (a power of two)
 SEED = 20261215
 OPTIMIZER = {
     **{name: "scipy.optimize.differential_evolution (seeded, Sobol initialisation, trust-constr polish) under the "
-       "arm constraint" for name in ("mass", "inertia", "torque")},
+       "arm constraint" for name in OBJECTIVES},
     "pareto": f"non-dominated set of a scrambled Sobol sample ({PARETO_SAMPLES} designs, seeded) plus the "
               "differential-evolution optimum of each objective, each member then polished by local searches "
               "(SLSQP on min t: every objective <= t times the member's) until none dominates it by more than 0.1 %",

@@ -8,6 +8,7 @@ from typing import Optional
 
 import typer
 
+from mechsyn.balance.objectives import BalanceObjective
 from mechsyn.cli.common import (FORCE_OPTION, FORMAT_OPTION, OUT_OPTION, SPEC_ARGUMENT, Format, check_failed, check_out,
                                 emit, fail, guard, load, progress_bar, warn_all, write_out)
 
@@ -19,13 +20,6 @@ PLANNED_TORQUE_TITLE = "Base actuator torques along the planned (momentum-preser
 class Method(str, enum.Enum):
     counterrotation = "counterrotation"
     trajectory = "trajectory"
-
-
-class Objective(str, enum.Enum):
-    mass = "mass"
-    inertia = "inertia"
-    torque = "torque"
-    pareto = "pareto"
 
 
 def balance(
@@ -40,7 +34,7 @@ def balance(
     optimize: bool = typer.Option(False, "--optimize", help="Search the free parameters (m4, a1, a2, and the gear "
                                   "ratio for counterrotation) within balance.optimize.bounds for the cheapest "
                                   "reactionless design; with --out also writes balanced.yaml, the chosen design."),
-    objective: Optional[Objective] = typer.Option(None, help="With --optimize: minimise the added mass (kg), the "
+    objective: Optional[BalanceObjective] = typer.Option(None, help="With --optimize: minimise the added mass (kg), the "
                                                   "added inertia (kg m^2) or the peak actuator torque (N m), or return "
                                                   "the Pareto front of all three. Default: balance.optimize.objective, "
                                                   "else mass.", show_default=False),

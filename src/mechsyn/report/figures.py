@@ -550,8 +550,9 @@ def torque_figure(samples: dict[str, Any], title: str) -> Callable[[Path], None]
 def pareto_figure(opt: dict[str, Any]) -> Callable[[Path], None]:
     """The Pareto front, pairwise: added mass, added inertia, peak actuator torque; the chosen design and the
     spec's own design marked."""
-    axes_of = (("added_mass", "added mass (kg)"), ("added_inertia", "added inertia (kg m$^2$)"),
-               ("peak_torque", "peak actuator torque (N m)"))
+    from mechsyn.balance.objectives import COSTS
+
+    axes_of = tuple((c.key, c.heading.replace("m^2", "m$^2$")) for c in COSTS)
 
     def write(path: Path) -> None:
         plt = _plt()

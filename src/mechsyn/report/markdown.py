@@ -213,8 +213,9 @@ def optimization_lines(result: dict[str, Any]) -> list[str]:
     opt = result.get("optimization")
     if not opt:
         return []
-    keys = (("added_mass", "added mass (kg)"), ("added_inertia", "added inertia (kg m^2)"),
-            ("peak_torque", "peak torque (N m)"), ("arm_ratio", "arm ratio"))
+    from mechsyn.balance.objectives import COSTS
+
+    keys = tuple((c.key, c.heading) for c in COSTS) + (("arm_ratio", "arm ratio"),)
     names = list(opt["bounds"])
     lines = ["## Optimisation", "", f"Objective: **{opt['objective']}**; {opt['optimizer']}; {opt['evaluations']} "
              f"designs evaluated. Counterweight links at most {opt['max_arm_ratio']:g} times the leg's longest link.", "",

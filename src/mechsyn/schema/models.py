@@ -12,6 +12,8 @@ from typing import Annotated, Literal, Union
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validator
 
+from mechsyn.balance.objectives import DEFAULT as DEFAULT_BALANCE_OBJECTIVE
+from mechsyn.balance.objectives import BalanceObjective
 from mechsyn.synthesis.objectives import DEFAULT as DEFAULT_OBJECTIVE
 from mechsyn.synthesis.objectives import Objective
 from mechsyn.limits import (DEFAULT_STARTS, DURATION_RANGE, LENGTH_RANGE, MASS_RANGE, MAX_ANGLE, MAX_COORDINATE,
@@ -243,9 +245,9 @@ class OptimizeBounds(Model):
 
 
 class Optimize(Model):
-    objective: Literal["mass", "inertia", "torque", "pareto"] = Field(
-        "mass", description="what the optimiser minimises: added mass, added inertia, peak actuator torque, or "
-        "the Pareto front over all three")
+    objective: BalanceObjective = Field(
+        DEFAULT_BALANCE_OBJECTIVE, description="what the optimiser minimises: added mass, added inertia, peak "
+        "actuator torque, or the Pareto front over all three")
     bounds: OptimizeBounds = Field(default_factory=OptimizeBounds)
     max_arm_ratio: Annotated[float, Field(strict=True, gt=1, le=MAX_RATIO)] = Field(
         3.0, description="longest counterweight link / the leg's longest link, at most")
