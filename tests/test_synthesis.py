@@ -186,12 +186,14 @@ def test_bad_bounds_and_wrong_type(tmp_path):
 
 def test_the_springs_program_is_at_least_as_good_as_slsqp(spec):
     """The semidefinite program's best margin is at least the SLSQP oracle's (tests/oracles/spring_slsqp) to
-    within the program's slack, also where two eigenvalues meet at the optimum (the spring lines through one
+    within the interior-point solver's accuracy (ACCURACY: the program's slack and Clarabel's tolerance; older
+    Clarabel releases stop about 2e-6 short), also where two eigenvalues meet at the optimum (the spring lines through one
     point, where SLSQP may stall: it does with SciPy 1.17's SLSQP, not 1.11's); every solution is inside the
     bounds."""
-    from mechsyn.synthesis.stable_states import SLACK, _feasible_z, _spring_solve, request_of, springs_family
+    from mechsyn.synthesis.stable_states import _feasible_z, _spring_solve, request_of, springs_family
     from tests.oracles.spring_slsqp import spring_solve
 
+    ACCURACY = 1e-5  # relative
     model = SpringRPRModel.from_spec(spec)
     ell = frame_of(model).ell
     z0 = np.concatenate([model.stiffness, model.stiffness * model.free_length])
@@ -202,10 +204,10 @@ def test_the_springs_program_is_at_least_as_good_as_slsqp(spec):
         fam = springs_family(model, req, ell)
         z, t, _ = _spring_solve(fam, req, None, z0)
         zo, to, _ = spring_solve(fam, req, None, z0)
-        assert _feasible_z(z, req, tol=0.0) and t >= to - 10 * SLACK * abs(to), (q, t, to)
+        assert _feasible_z(z, req, tol=0.0) and t >= to - ACCURACY * abs(to), (q, t, to)
         for _ in range(2 if t >= req.margin else 0):  # max objective . z at the margin: as good, the margin held
             o = rng.normal(size=6)
             zc, tc, _ = _spring_solve(fam, req, o, z)
             zr, _, _ = spring_solve(fam, req, o, zo)
             assert _feasible_z(zc, req, tol=0.0) and tc >= req.margin
-            assert o @ zc >= o @ zr - 10 * SLACK * np.abs(o) @ np.abs(zr)
+            assert o @ zc >= o @ zr - ACCURACY * np.abs(o) @ np.abs(zr)
