@@ -964,6 +964,10 @@ def motion_animation(model, t: np.ndarray, q: np.ndarray, u: np.ndarray, actuato
     idx = np.unique(np.searchsorted(t, np.linspace(t[0], t[-1], frames)).clip(0, len(t) - 1))
     com = model.com_world(q)
     pts = np.vstack([model.base] + [model.points(q[n]) for n in idx])
+    span = float(np.ptp(pts, axis=0).max()) or 1.0
+    poses = [{"x": float(q[n, 0]), "y": float(q[n, 1]), "phi": float(q[n, 2])} for n in idx]
+    tips = [tip[None] for p in poses for _, _, tip in load_arrows(model, p, span)]
+    pts = np.vstack([pts, *tips])  # every load arrow inside the axes
     lo, hi = pts.min(0), pts.max(0)
     span = float(np.max(hi - lo)) or 1.0
     forces = spring_forces(model, q[idx])
@@ -999,6 +1003,10 @@ def motion_animation(model, t: np.ndarray, q: np.ndarray, u: np.ndarray, actuato
         plate = ax.add_patch(Polygon(model.points(q[0]), closed=True, fc="#f5cba7", ec="#6e2c00", lw=1.5, zorder=5,
                                      animated=True))
         dot, = ax.plot([], [], marker="P", color="k", ms=8, ls="none", zorder=6, animated=True)
+        arrows = [ax.annotate("", xy=tip, xytext=tail, zorder=7, animated=True,
+                              arrowprops={"arrowstyle": "-|>", "color": LOAD_COLOURS[f], "lw": 2.0, "shrinkA": 0,
+                                          "shrinkB": 0})
+                  for f, tail, tip in load_arrows(model, poses[0], span)]
         stamp = fig.text(0.8 / W, 1 - 0.75 / H, "", ha="left", va="top", fontsize=10, family="monospace",
                          animated=True)
         handles = [Line2D([], [], color=COMPRESSED, lw=1.6, label="compressed"),
@@ -1006,7 +1014,8 @@ def motion_animation(model, t: np.ndarray, q: np.ndarray, u: np.ndarray, actuato
                    Line2D([], [], color="#7d3c98", lw=1.6, label="COM path")]
         if target is not None:
             handles.append(Line2D([], [], marker="*", ms=12, mfc="none", mec="#1e8449", ls="none", label="target COM"))
-        fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=8, frameon=False)
+        handles += load_handles(model)
+        fig.legend(handles=handles, loc="lower center", ncol=min(len(handles), 4), fontsize=8, frameon=False)
         fig.suptitle(f"{title}\n(to scale; played {num(speed, '.2g')} x real time)", fontsize=10, y=1 - 0.1 / H,
                      va="top")
         canvas = fig.canvas
@@ -1020,12 +1029,15 @@ def motion_animation(model, t: np.ndarray, q: np.ndarray, u: np.ndarray, actuato
                 line.set_data(z[:, 0], z[:, 1])
                 line.set_color(_spring_colour(float(forces[k, i]), scale))
             plate.set_xy(B)
+            for arrow, (_, tail, tip) in zip(arrows, load_arrows(model, poses[k], span)):
+                arrow.xy = tuple(tip)
+                arrow.set_position(tuple(tail))
             dot.set_data([com[n, 0]], [com[n, 1]])
             trace.set_data(com[: n + 1, 0], com[: n + 1, 1])
             torques = "  ".join(f"A{i + 1} {u[n, i]:+8.3f} N m" for i in legs) if legs else "no actuator torque"
             stamp.set_text(f"t = {t[n]:7.3f} s\n{torques}")
             canvas.restore_region(background)
-            for artist in (trace, *springs, plate, dot, *goal, stamp):
+            for artist in (trace, *springs, plate, *arrows, dot, *goal, stamp):
                 ax.draw_artist(artist)
             images.append(_gif_frame(canvas, images[0] if images else None))
             progress((k + 1) / len(idx))
