@@ -35,36 +35,6 @@ inline BoxTerms box_terms(const Springs& m, const I& X, const I& Y, const I& P) 
     return T;
 }
 
-// The loads' terms added to (grad V, hess V) over phi in a box (cos phi c, sin phi s): each force F at the
-// platform point p gives -[F ; F . perp(R p)] and F . R p in the (phi, phi) entry, the moment M gives -M.
-// A load force (fx, fy) and its world-frame arm R(phi) c = (rcx, rcy) over phi (cos c, sin s).
-struct LoadArm {
-    I fx, fy, rcx, rcy;
-};
-
-// The arms of the non-zero load forces; returns how many (0..2).
-inline int load_arms(const Load& ld, const I& c, const I& s, LoadArm out[2]) {
-    int n = 0;
-    for (int f = 0; f < 2; ++f) {
-        if (ld.fx[f] == 0.0 && ld.fy[f] == 0.0) continue;
-        out[n++] = {I(ld.fx[f]), I(ld.fy[f]), c * I(ld.cx[f]) - s * I(ld.cy[f]), s * I(ld.cx[f]) + c * I(ld.cy[f])};
-    }
-    return n;
-}
-
-inline void add_load_terms(const Load& ld, const I& c, const I& s, I g[3], I h[6]) {
-    if (!ld.active()) return;
-    LoadArm a[2];
-    const int n = load_arms(ld, c, s, a);
-    for (int f = 0; f < n; ++f) {
-        g[0] -= a[f].fx;
-        g[1] -= a[f].fy;
-        g[2] -= a[f].fy * a[f].rcx - a[f].fx * a[f].rcy;
-        h[5] += a[f].fx * a[f].rcx + a[f].fy * a[f].rcy;
-    }
-    g[2] -= I(ld.mz);
-}
-
 // Gradient (3) and Hessian (upper triangle, 6) of the springs in `use` (a mask of three) and the loads from
 // their terms.
 inline void box_derivatives(const Springs& m, const BoxTerms& T, const bool use[3], I g[3], I h[6]) {
@@ -77,7 +47,7 @@ inline void box_derivatives(const Springs& m, const BoxTerms& T, const bool use[
         for (int a = 0; a < 3; ++a) g[a] += gi[a];
         for (int p = 0; p < 6; ++p) h[p] += hi[p];
     }
-    add_load_terms(m.load, T.c, T.s_, g, h);
+    if (m.load.active()) add_load_derivatives(m.load, T.c, T.s_, g, h);
 }
 
 inline const I& entry(const I h[6], int a, int b) {
@@ -178,15 +148,18 @@ inline void polar_gradient(const Springs& m, const PolarTerms& T, I G[3]) {
         G[1] += f * T.d_t[i];
         G[2] += f * (T.r_r[i] * T.d_t[i] - T.r_t[i] * T.d_r[i]);
     }
-    if (!m.load.active()) return;
-    LoadArm a[2];
-    const int n = load_arms(m.load, T.cp, T.sp, a);
-    for (int k = 0; k < n; ++k) {
-        G[0] -= a[k].fx * T.ct + a[k].fy * T.st;
-        G[1] += a[k].fx * T.st - a[k].fy * T.ct;
-        G[2] += a[k].fx * a[k].rcy - a[k].fy * a[k].rcx;
+    const Load& ld = m.load;
+    if (!ld.active()) return;
+    for (int k = 0; k < 2; ++k) {
+        if (ld.fx[k] == 0.0 && ld.fy[k] == 0.0) continue;
+        const I fx(ld.fx[k]), fy(ld.fy[k]);
+        I rcx, rcy;
+        load_arm(ld, k, T.cp, T.sp, rcx, rcy);
+        G[0] -= fx * T.ct + fy * T.st;
+        G[1] += fx * T.st - fy * T.ct;
+        G[2] += fx * rcy - fy * rcx;
     }
-    G[2] -= I(m.load.mz);
+    G[2] -= I(ld.mz);
 }
 
 // derivatives J[a][b] of the polar gradient component a by variable b (rho, theta, phi), every l > 0
@@ -212,13 +185,16 @@ inline void polar_jacobian(const Springs& m, const PolarTerms& T, const I& P, I 
         J[2][2] += df[2] * cross + f * ((sqr(r_r) + sqr(r_t)) - (r_r * d_r + r_t * d_t));
     }
     // the loads' terms depend on theta (the first two components) and phi (the last) only
-    if (!m.load.active()) return;
-    LoadArm a[2];
-    const int n = load_arms(m.load, T.cp, T.sp, a);
-    for (int k = 0; k < n; ++k) {
-        J[0][1] += a[k].fx * T.st - a[k].fy * T.ct;
-        J[1][1] += a[k].fx * T.ct + a[k].fy * T.st;
-        J[2][2] += a[k].fx * a[k].rcx + a[k].fy * a[k].rcy;
+    const Load& ld = m.load;
+    if (!ld.active()) return;
+    for (int k = 0; k < 2; ++k) {
+        if (ld.fx[k] == 0.0 && ld.fy[k] == 0.0) continue;
+        const I fx(ld.fx[k]), fy(ld.fy[k]);
+        I rcx, rcy;
+        load_arm(ld, k, T.cp, T.sp, rcx, rcy);
+        J[0][1] += fx * T.st - fy * T.ct;
+        J[1][1] += fx * T.ct + fy * T.st;
+        J[2][2] += fx * rcx + fy * rcy;
     }
 }
 

@@ -134,6 +134,31 @@ inline void leg_angle_terms(const SpringGeometry<T>& G, T& theta, T g[3], T h[6]
     h[5] = h[5] - (nx * G.rx + ny * G.ry) / G.l;
 }
 
+// The world-frame arm R(phi) c = (rcx, rcy) of load force f, its point c in the platform frame (cos phi c, sin s).
+template <class T>
+inline void load_arm(const Load& ld, int f, const T& c, const T& s, T& rcx, T& rcy) {
+    rcx = c * T(ld.cx[f]) - s * T(ld.cy[f]);
+    rcy = s * T(ld.cx[f]) + c * T(ld.cy[f]);
+}
+
+// The loads' terms added to grad V (3) and the upper triangle of hess V (6): each force F at its point c gives
+// -[F ; F . perp(R c)] and F . R c in the (phi, phi) entry, the moment M gives -M (the certificate takes them
+// over a box too).
+template <class T>
+inline void add_load_derivatives(const Load& ld, const T& c, const T& s, T g[3], T h[6]) {
+    for (int f = 0; f < 2; ++f) {
+        if (ld.fx[f] == 0.0 && ld.fy[f] == 0.0) continue;
+        const T fx(ld.fx[f]), fy(ld.fy[f]);
+        T rcx, rcy;
+        load_arm(ld, f, c, s, rcx, rcy);
+        g[0] -= fx;
+        g[1] -= fy;
+        g[2] -= fy * rcx - fx * rcy;
+        h[5] += fx * rcx + fy * rcy;
+    }
+    g[2] -= T(ld.mz);
+}
+
 // The elements of one potential: three springs (one may be left out: `exclude` in 0..2, -1 for none), and
 // optionally a torque `tau` (N m) at base joint `torque_leg`.
 struct Elements {
@@ -162,15 +187,11 @@ inline void accumulate(const Elements& el, const T& x, const T& y, const T& c, c
     if (ld.active()) {  // each force's -F . (t + R c) (the moment's -M phi is added by `derivatives`, which knows phi)
         for (int f = 0; f < 2; ++f) {
             if (ld.fx[f] == 0.0 && ld.fy[f] == 0.0) continue;
-            const T fx(ld.fx[f]), fy(ld.fy[f]);
-            const T rcx = c * T(ld.cx[f]) - s * T(ld.cy[f]), rcy = s * T(ld.cx[f]) + c * T(ld.cy[f]);
-            D.V -= fx * (x + rcx) + fy * (y + rcy);
-            D.g[0] -= fx;
-            D.g[1] -= fy;
-            D.g[2] -= fy * rcx - fx * rcy;
-            D.h[5] += fx * rcx + fy * rcy;
+            T rcx, rcy;
+            load_arm(ld, f, c, s, rcx, rcy);
+            D.V -= T(ld.fx[f]) * (x + rcx) + T(ld.fy[f]) * (y + rcy);
         }
-        D.g[2] -= T(ld.mz);
+        add_load_derivatives(ld, c, s, D.g, D.h);
     }
 }
 
