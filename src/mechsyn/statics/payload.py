@@ -55,10 +55,10 @@ def with_payload(model: SpringRPRModel, force: np.ndarray) -> SpringRPRModel:
 
 
 def _stable(model: SpringRPRModel, q: np.ndarray, ell: float) -> bool:
-    S = np.diag([1.0, 1.0, 1.0 / ell])
-    H = energy_gradient_hessian(model, q)[2]
-    w = np.linalg.eigvalsh(S @ H @ S)
-    return bool(w[0] > 1e-12 * float(np.max(model.stiffness)))
+    """Stable with a margin: the smallest eigenvalue of S H S above 1e-12 k_max."""
+    from mechsyn.statics.continuation import _min_eig
+
+    return _min_eig(model, q, ell) > 1e-12 * float(np.max(model.stiffness))
 
 
 def capacity(model: SpringRPRModel, state: int, q0: np.ndarray, direction=DOWN, max_steps: int = 4000) -> Capacity:
