@@ -63,7 +63,10 @@ def test_grid_rows_equal_the_designs_analysed_one_by_one_for_any_worker_count(tm
         assert cols["lowest_energy"][i] == min(e.energy for e in r.equilibria)
     # the grid: first field slowest
     assert cols["mechanism.springs.free_length"] == [3.5, 3.5, 4.0, 4.0, 4.5, 4.5]
-    assert len(list((tmp_path / "w1" / "parts").glob("*.parquet"))) == 3
+    # the three parts compacted into one segment that records the three batches
+    assert [f.name for f in (tmp_path / "w1" / "parts").iterdir()] == ["segment-000000.parquet"]
+    meta = pq.read_schema(tmp_path / "w1" / "parts" / "segment-000000.parquet").metadata
+    assert [r["batch"] for r in json.loads(meta[b"mechsyn.segment"])["batches"]] == [0, 1, 2]
 
 
 @pytest.mark.slow
@@ -241,3 +244,69 @@ def test_missing_extra_names_it(monkeypatch):
     monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "distributed" else real(name, *a))
     r = run_cli("sweep", str(RPR), "--vary", "mechanism.springs.free_length=1:2:2", "--out", "/tmp/never-written")
     assert r.exit_code == 2 and "pip install 'mechsyn[sweep]'" in r.stderr
+
+
+@pytest.mark.slow
+def test_segments_compact_the_parts_and_resume_reads_them(tmp_path, monkeypatch):
+    from mechsyn.sweep import store
+
+    p = _plan(RRR, ["mechanism.platform.mass=0.5:0.9:9"], "dof", batch_size=2)  # 5 batches
+    run(p, tmp_path / "whole", workers=1)
+    monkeypatch.setattr(store, "SEGMENT", 2)
+    out = tmp_path / "s"
+    first = run(p, out, workers=1)
+    names = sorted(f.name for f in (out / "parts").iterdir())
+    assert names == ["segment-000000.parquet", "segment-000001.parquet", "segment-000002.parquet"]
+    assert [len(json.loads(pq.read_schema(out / "parts" / n).metadata[store.SEGMENT_KEY])["batches"])
+            for n in names] == [2, 2, 1]
+    assert pq.ParquetFile(out / "results.parquet").num_row_groups == 3  # one row group per segment
+    assert _table(out).equals(_table(tmp_path / "whole"))  # same rows as one segment holds
+    assert first["skipped"] == 0
+    # as if killed after writing segment 1's parts and before its compaction: the parts beside the old segment
+    seg = pq.read_table(store.segment_path(out, 1))
+    start = 0
+    for record in json.loads(seg.schema.metadata[store.SEGMENT_KEY])["batches"]:
+        table = seg.slice(start, record["rows"])
+        start += record["rows"]
+        store.write_part(out, record["batch"], table.to_pylist(), table.schema, record["sweep"])
+    store.segment_path(out, 1).unlink()
+    again = run(p, out, workers=1, resume=True)
+    assert again["skipped"] == 5  # nothing recomputed
+    assert sorted(f.name for f in (out / "parts").iterdir()) == names  # the parts compacted again
+    assert _table(out).equals(_table(tmp_path / "whole"))
+
+
+@pytest.mark.slow
+def test_scan_reads_each_file_once(tmp_path, monkeypatch):
+    """Start-up is O(batches): resuming a finished sweep opens each segment once, whatever its batch count."""
+    from mechsyn.sweep import store
+
+    monkeypatch.setattr(store, "SEGMENT", 4)
+    p = _plan(RRR, ["mechanism.platform.mass=0.5:0.9:16"], "dof", batch_size=1)  # 16 batches, 4 segments
+    run(p, tmp_path / "s", workers=1)
+    opened = []
+    real = pq.read_table
+    monkeypatch.setattr(pq, "read_table", lambda path, *a, **k: opened.append(Path(path).name) or real(path, *a, **k))
+    batches, tag = p.batches(), p.manifest()["values_sha256"]
+    stored = store.scan(tmp_path / "s", batches, tag, p.values, p.fields)
+    assert sorted(stored) == list(range(16)) and all(s.start is not None for s in stored.values())
+    assert sorted(opened) == [f"segment-{j:06d}.parquet" for j in range(4)]
+
+
+def test_a_failed_write_stops_the_sweep_with_its_error(tmp_path, monkeypatch):
+    from mechsyn.sweep import store
+
+    (tmp_path / "parts").mkdir()
+    sch = store.schema(["x"], [("n", "int64")], None)
+    writer = store.Writer(tmp_path, sch, "tag", 2, {})
+
+    def full(*a, **k):
+        raise OSError(28, "No space left on device")
+
+    writer.put(0, [{"design": 0, "x": 1.0, "status": "ok", "error": None, "n": 1}])
+    writer.pending[0].result()
+    monkeypatch.setattr(store, "write_part", full)
+    writer.put(1, [{"design": 1, "x": 2.0, "status": "ok", "error": None, "n": 1}])
+    with pytest.raises(OSError, match="No space"):
+        writer.close()
+    assert [f.name for f in (tmp_path / "parts").iterdir()] == ["part-000000.parquet"]

@@ -43,27 +43,60 @@ def test_a_second_writer_is_refused_while_a_sweep_holds_the_folder(done_sweep):
     assert (done_sweep / "sweep.json").exists()
 
 
+def _rewrite_segment(out, change):
+    """Rewrite segment 0 of a finished sweep with `change(its batches' tables)`, keeping its metadata."""
+    path = store.segment_path(out, 0)
+    table = pq.read_table(path)
+    groups, start = [], 0
+    for record in json.loads(table.schema.metadata[store.SEGMENT_KEY])["batches"]:
+        groups.append(table.slice(start, record["rows"]))
+        start += record["rows"]
+    pq.write_table(pa.concat_tables(change(groups)).replace_schema_metadata(table.schema.metadata), path)
+
+
 @pytest.mark.slow
-def test_a_forged_part_is_redone_on_resume(tmp_path, done_sweep):
+def test_a_forged_batch_is_redone_on_resume(tmp_path, done_sweep):
     out = tmp_path / "s"
     assert run_cli(*ARGS, "--out", str(out)).exit_code == 0
     good = pq.read_table(out / "results.parquet")
-    part = store.part_path(out, 0)
-    table = pq.read_table(part)
-    forged = table.set_column(table.schema.get_field_index("numeric"), "numeric", pa.array([999, 999], pa.int64()))
-    pq.write_table(forged.replace_schema_metadata(table.schema.metadata), part)  # same rows, same record
+
+    def forge(groups):  # same rows, same record, other numbers
+        t = groups[0]
+        groups[0] = t.set_column(t.schema.get_field_index("numeric"), "numeric", pa.array([999, 999], pa.int64()))
+        return groups
+
+    _rewrite_segment(out, forge)
     r = run_cli(*ARGS, "--out", str(out), "--resume")
     assert r.exit_code == 0, r.stderr
     assert json.loads(r.stdout)["skipped"] == 1  # the forged batch was computed again
     assert pq.read_table(out / "results.parquet").equals(good)
+    assert [p.name for p in (out / "parts").iterdir()] == ["segment-000000.parquet"]  # compacted again
 
 
 @pytest.mark.slow
-def test_a_part_of_another_batch_is_not_taken_for_this_one(tmp_path):
+def test_a_forged_part_is_redone_on_resume(tmp_path):
     out = tmp_path / "s"
     assert run_cli(*ARGS, "--out", str(out)).exit_code == 0
     good = pq.read_table(out / "results.parquet")
-    store.part_path(out, 0).write_bytes(store.part_path(out, 1).read_bytes())
+    seg = pq.read_table(store.segment_path(out, 0))
+    store.segment_path(out, 0).unlink()  # as if killed before the compaction: the batches as parts
+    for k, record in enumerate(json.loads(seg.schema.metadata[store.SEGMENT_KEY])["batches"]):
+        store.write_part(out, k, seg.slice(2 * k, 2).to_pylist(), seg.schema, record["sweep"])
+    table = pq.read_table(store.part_path(out, 0))
+    forged = table.set_column(table.schema.get_field_index("numeric"), "numeric", pa.array([999, 999], pa.int64()))
+    pq.write_table(forged.replace_schema_metadata(table.schema.metadata), store.part_path(out, 0))
+    r = run_cli(*ARGS, "--out", str(out), "--resume")
+    assert r.exit_code == 0, r.stderr
+    assert json.loads(r.stdout)["skipped"] == 1
+    assert pq.read_table(out / "results.parquet").equals(good)
+
+
+@pytest.mark.slow
+def test_a_batch_of_another_batch_is_not_taken_for_this_one(tmp_path):
+    out = tmp_path / "s"
+    assert run_cli(*ARGS, "--out", str(out)).exit_code == 0
+    good = pq.read_table(out / "results.parquet")
+    _rewrite_segment(out, lambda groups: [groups[1], groups[1]])
     r = run_cli(*ARGS, "--out", str(out), "--resume")
     assert r.exit_code == 0 and json.loads(r.stdout)["skipped"] == 1
     assert pq.read_table(out / "results.parquet").equals(good)

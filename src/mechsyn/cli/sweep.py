@@ -42,7 +42,7 @@ def sweep(
                                                 help="What each design gets (default: the spec's sweep.analysis, else "
                                                 "equilibria)."),
     out: Path = typer.Option(..., "--out", "-o", file_okay=False, show_default=False,
-                             help="Sweep folder: sweep.json, parts/ (one Parquet file per finished batch), "
+                             help="Sweep folder: sweep.json, parts/ (finished batches, compacted by 64), "
                              "results.parquet, report.md and maps. Must be new or empty, or this sweep's with --resume."),
     workers: int = WORKERS_OPTION,
     scheduler: Optional[str] = SCHEDULER_OPTION,

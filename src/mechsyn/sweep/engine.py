@@ -4,7 +4,8 @@ Default: a `LocalCluster` of `workers` single-threaded worker processes on 127.0
 sweep and closed after it (no set-up). With `scheduler` ("tcp://HOST:PORT") the same tasks run on an
 existing cluster; its workers need mechsyn installed. One task is one batch of designs
 (`mechsyn.sweep.designs.BATCH`, about a second of work); results stream back as tasks finish and each
-batch is written as its own Parquet part at once, so a killed sweep loses at most the batches in flight.
+batch is handed to a writer thread that writes it as its own Parquet part at once (compacting finished segments,
+`mechsyn.sweep.store`), so a killed sweep loses at most the batches in flight and the client keeps taking results.
 A worker that dies mid-task is Dask's to recover: the task is rerun elsewhere (tasks are pure).
 """
 
@@ -112,21 +113,28 @@ def _run_locked(plan: Plan, folder: Path, manifest: dict, workers: int, schedule
     sch = store.schema(plan.fields, columns(plan.analysis, plan.context), manifest)
     batches = plan.batches()
     tag = manifest["values_sha256"]
-    done = {k for k, (lo, hi) in enumerate(batches)
-            if store.part_done(folder, k, lo, hi, tag, plan.values[lo:hi], plan.fields)}
-    todo = [k for k in range(len(batches)) if k not in done]
-    done_designs = sum(hi - lo for k, (lo, hi) in enumerate(batches) if k in done)
+    stored = store.scan(folder, batches, tag, plan.values, plan.fields)
+    todo = [k for k in range(len(batches)) if k not in stored]
+    done_designs = sum(hi - lo for k, (lo, hi) in enumerate(batches) if k in stored)
     report = progress or (lambda done, total: None)
     report(done_designs, len(plan.values))
-    if todo:
-        _compute(plan, folder, todo, sch, workers, scheduler, done_designs, report, tag)
-    out = store.combine(folder, len(batches), sch)
+    writer = store.Writer(folder, sch, tag, len(batches), stored)
+    try:
+        for j in range((len(batches) + store.SEGMENT - 1) // store.SEGMENT):  # finished, not yet compacted
+            ks = store.segment_batches(j, len(batches))
+            if all(k in stored for k in ks) and any(stored[k].start is None for k in ks):
+                store.compact(folder, j, stored, len(batches), sch, tag)
+        if todo:
+            _compute(plan, folder, todo, writer, workers, scheduler, done_designs, report, tag)
+    finally:
+        stored = writer.close()
+    out = store.combine(folder, len(batches), sch, stored)
     return {"designs": len(plan.values), "batches": len(batches), "skipped": len(batches) - len(todo),
             "results": str(out)}
 
 
-def _compute(plan: Plan, folder: Path, todo: list[int], sch, workers: int, scheduler: Optional[str],
-             done: int, report: Callable[[int, int], None], tag: str) -> None:
+def _compute(plan: Plan, folder: Path, todo: list[int], writer: store.Writer, workers: int,
+             scheduler: Optional[str], done: int, report: Callable[[int, int], None], tag: str) -> None:
     from distributed import Client, LocalCluster, as_completed
 
     logging.getLogger("distributed").setLevel(logging.ERROR)  # Dask's own chatter is not the user's business
@@ -169,7 +177,7 @@ def _compute(plan: Plan, folder: Path, todo: list[int], sch, workers: int, sched
                     where = f"--scheduler {scheduler}" if scheduler else "the local Dask cluster"
                     raise SweepError(f"{where}: batch {k} failed on a worker ({type(exc).__name__}: {exc}); do the "
                                      f"workers have mechsyn installed ({EXTRA})?") from None
-                store.write_part(folder, k, part, sch, tag)
+                writer.put(k, part)  # written (and compacted) off this loop, by the writer's thread
                 done += batches[k][1] - batches[k][0]
                 report(done, len(plan.values))
     finally:

@@ -1,11 +1,14 @@
 """A sweep's folder on disk (the only module that imports pyarrow).
 
     DIR/sweep.json            the manifest: what the sweep is (spec hash, fields, ranges, analysis, batches)
-    DIR/parts/part-NNNNNN.parquet   one per finished batch, each written atomically (temporary + rename)
-    DIR/results.parquet       every row in design order, the manifest in its schema metadata
+    DIR/parts/part-NNNNNN.parquet     one per finished batch, each written atomically (temporary + rename)
+    DIR/parts/segment-NNNNNN.parquet  SEGMENT consecutive batches compacted, one row group each
+    DIR/results.parquet       every row in design order, one row group per segment, the manifest in its metadata
 
-A batch whose part is on disk and readable is done; `--resume` skips it. A part is never half-written:
-a killed sweep leaves only complete parts, and the next run removes stray temporary files.
+A batch whose rows are on disk (a part, or a row group of a segment) and check out is done; `--resume` skips
+it. Nothing is ever half-written: a killed sweep leaves only complete files, and the next run removes stray
+temporary files. Once every batch of a segment is done, its parts are compacted into the segment file and
+removed, so a sweep of 10^6 designs keeps a few hundred files, and a resume reads them in O(batches).
 """
 
 from __future__ import annotations
@@ -13,6 +16,7 @@ from __future__ import annotations
 import json
 import math
 import os
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -36,31 +40,45 @@ def part_path(folder: Path, k: int) -> Path:
     return folder / "parts" / f"part-{k:06d}.parquet"
 
 
-def _atomic_table(table, path: Path) -> None:
-    import pyarrow.parquet as pq
-
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    try:
-        pq.write_table(table, tmp)
-        with open(tmp, "rb") as fh:
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-
-
 PART_KEY = b"mechsyn.part"
 
 
 def _digest(table) -> str:
     """sha256 of a part's rows (every column, in order): what the part's metadata records."""
+    return _digest_lists({name: table.column(name).to_pylist() for name in table.column_names})
+
+
+def _table_digest(table) -> str:
+    """sha256 of a whole table from its values' bytes (per column: the name, the null mask, then the numbers as
+    little-endian 8-byte values, or the strings as JSON): a segment's checksum of all its rows, about 10 times
+    cheaper than `_digest`'s JSON of every number."""
     import hashlib
+
+    import numpy as np
+    import pyarrow as pa
 
     h = hashlib.sha256()
     for name in table.column_names:
+        col = table.column(name)
         h.update(name.encode())
-        h.update(json.dumps(table.column(name).to_pylist(), allow_nan=True).encode())
+        h.update(np.asarray(col.is_null().to_numpy(zero_copy_only=False), np.uint8).tobytes())
+        if pa.types.is_string(col.type):
+            h.update(json.dumps(col.to_pylist()).encode())
+        else:
+            kind = "<f8" if pa.types.is_floating(col.type) else "<i8"
+            zero = False if pa.types.is_boolean(col.type) else 0
+            h.update(np.asarray(col.fill_null(zero).to_numpy(zero_copy_only=False), kind).tobytes())
+    return h.hexdigest()
+
+
+def _digest_lists(cols: dict[str, list]) -> str:
+    """`_digest` of rows given as column lists (name -> values, in the table's column order)."""
+    import hashlib
+
+    h = hashlib.sha256()
+    for name, values in cols.items():
+        h.update(name.encode())
+        h.update(json.dumps(values, allow_nan=True).encode())
     return h.hexdigest()
 
 
@@ -74,13 +92,27 @@ def write_part(folder: Path, k: int, rows: list[dict[str, Any]], sch, tag: str =
               "sha256": _digest(table)}
     meta = dict(sch.metadata or {})
     meta[PART_KEY] = json.dumps(record, sort_keys=True).encode()
-    _atomic_table(table.replace_schema_metadata(meta), part_path(folder, k))
+    _atomic_write(part_path(folder, k), table.schema.with_metadata(meta), [table])
 
 
-def part_done(folder: Path, k: int, lo: int, hi: int, tag: str = "", values=None, fields=()) -> bool:
-    """Batch k's part (designs lo..hi-1) is on disk and is this sweep's: it reads as Parquet, its record
-    names this batch and sweep, its design ids are lo..hi-1, its varied values are the planned ones (when
-    `values` is given) and its checksum matches its rows. Anything else is redone."""
+def _matches(cols: dict[str, list], record: Any, k: int, lo: int, hi: int, tag: str, values, fields,
+             digest: bool = True) -> bool:
+    """Whether the rows `cols` (column lists) with their `record` are batch k of this sweep (designs lo..hi-1):
+    the record names this batch and sweep, the design ids are lo..hi-1, the varied values are the planned ones
+    (`values` (hi - lo, fields)) and (with `digest`; else the caller checked the rows) the checksum matches."""
+    if record != {"batch": k, "first": lo, "rows": hi - lo, "sweep": tag, "sha256": record.get("sha256")
+                  if isinstance(record, dict) else None}:
+        return False
+    if cols["design"] != list(range(lo, hi)):
+        return False
+    for j, f in enumerate(fields):
+        if cols[f] != values[:, j].tolist():
+            return False
+    return not digest or record["sha256"] == _digest_lists(cols)
+
+
+def part_done(folder: Path, k: int, lo: int, hi: int, tag: str, values, fields) -> bool:
+    """Batch k's part (designs lo..hi-1) is on disk and is this sweep's (`_matches`). Anything else is redone."""
     import pyarrow.parquet as pq
 
     p = part_path(folder, k)
@@ -88,18 +120,196 @@ def part_done(folder: Path, k: int, lo: int, hi: int, tag: str = "", values=None
         return False
     try:
         table = pq.read_table(p)
-        record = json.loads((table.schema.metadata or {})[PART_KEY])
-        if record != {"batch": k, "first": lo, "rows": hi - lo, "sweep": tag, "sha256": record.get("sha256")}:
-            return False
-        if table.column("design").to_pylist() != list(range(lo, hi)):
-            return False
-        if values is not None:
-            for j, f in enumerate(fields):
-                if table.column(f).to_pylist() != [float(v) for v in values[:, j]]:
-                    return False
-        return record["sha256"] == _digest(table)
+        cols = {name: table.column(name).to_pylist() for name in table.column_names}
+        return _matches(cols, json.loads((table.schema.metadata or {})[PART_KEY]), k, lo, hi, tag, values, fields)
     except Exception:  # noqa: BLE001 - any unreadable or foreign part is redone
         return False
+
+
+SEGMENT = 64  # batches per segment file
+SEGMENT_KEY = b"mechsyn.segment"
+
+
+def segment_path(folder: Path, j: int) -> Path:
+    return folder / "parts" / f"segment-{j:06d}.parquet"
+
+
+@dataclass(frozen=True)
+class Stored:
+    """Where a finished batch's rows are: a part file, or rows `start`.. (`rows` of them) of a segment file."""
+
+    path: Path
+    start: int | None = None  # None: the whole file is the batch's part
+    rows: int = 0
+
+
+def _tables(stored: list[Stored]):
+    """The batches' tables, in order; each file is read once however many of the batches it holds."""
+    import pyarrow.parquet as pq
+
+    cache: dict[Path, Any] = {}
+    for s in stored:
+        if s.path not in cache:
+            cache = {s.path: pq.read_table(s.path)}  # batches of one file come together: keep only the last
+        table = cache[s.path]
+        yield table if s.start is None else table.slice(s.start, s.rows)
+
+
+def _number(name: str, prefix: str) -> int | None:
+    """NNNNNN of a file named PREFIX-NNNNNN.parquet (six digits), else None."""
+    stem = name[len(prefix):-len(".parquet")] if name.startswith(prefix) and name.endswith(".parquet") else ""
+    return int(stem) if len(stem) == 6 and stem.isdigit() else None
+
+
+def scan(folder: Path, batches: list[tuple[int, int]], tag: str, values, fields) -> dict[int, Stored]:
+    """The finished batches of this sweep on disk, each with where its rows are: one listing of parts/, every
+    part and every segment read once and checked (`_matches`), so O(batches). A batch that does not check out is
+    left out (it is redone); a segment j holds only batches k with k // SEGMENT = j."""
+    parts = folder / "parts"
+    found: dict[int, Stored] = {}
+    for entry in sorted(os.scandir(parts), key=lambda e: e.name):  # parts before segments: a part left beside
+        if not entry.is_file(follow_symlinks=False):             # its segment makes the segment compacted again
+            continue
+        k = _number(entry.name, "part-")
+        if k is not None and k < len(batches):
+            lo, hi = batches[k]
+            if part_done(folder, k, lo, hi, tag, values[lo:hi], fields):
+                found.setdefault(k, Stored(Path(entry.path)))
+            continue
+        j = _number(entry.name, "segment-")
+        if j is not None:
+            for k, stored in _segment(Path(entry.path), j, batches, tag, values, fields).items():
+                found.setdefault(k, stored)
+    return found
+
+
+def _segment(path: Path, j: int, batches: list[tuple[int, int]], tag: str, values, fields) -> dict[int, Stored]:
+    """The batches of segment file `path` (number j) that check out. The file's checksum of all its rows stands
+    for its batches' own when it matches; else each batch's checksum decides for that batch."""
+    import pyarrow.parquet as pq
+
+    try:
+        table = pq.read_table(path)
+        meta = json.loads((table.schema.metadata or {})[SEGMENT_KEY])
+        records, whole_sha = meta["batches"], meta["sha256"]
+        whole = {name: table.column(name).to_pylist() for name in table.column_names}
+        if not isinstance(records, list) or sum(r["rows"] for r in records) != table.num_rows:
+            return {}
+        intact = whole_sha == _table_digest(table)
+    except Exception:  # noqa: BLE001 - an unreadable or foreign segment: its batches are redone
+        return {}
+    found: dict[int, Stored] = {}
+    start = 0
+    for record in records:
+        try:
+            size = record["rows"]
+            rows = slice(start, start + size)
+            start += size
+            k = record["batch"]
+            if not isinstance(k, int) or isinstance(k, bool) or not 0 <= k < len(batches) or k // SEGMENT != j:
+                continue
+            lo, hi = batches[k]
+            cols = {name: v[rows] for name, v in whole.items()}
+            if _matches(cols, record, k, lo, hi, tag, values[lo:hi], fields, digest=not intact):
+                found[k] = Stored(path, rows.start, size)
+        except Exception:  # noqa: BLE001 - a malformed record: the batch is redone
+            continue
+    return found
+
+
+def segment_batches(j: int, count: int) -> range:
+    """The batches of segment j, of `count` batches in all."""
+    return range(j * SEGMENT, min((j + 1) * SEGMENT, count))
+
+
+def write_segment(folder: Path, j: int, ks: list[int], tables: list, sch, tag: str) -> list[dict]:
+    """Segment j of batches `ks` with rows `tables` (schema `sch` without metadata) as one table, with each
+    batch's record and a checksum of all its rows in the file's metadata, written atomically; the records."""
+    import pyarrow as pa
+
+    records = []
+    for k, table in zip(ks, tables):
+        designs = table.column("design").to_pylist()
+        records.append({"batch": k, "first": designs[0] if designs else None, "rows": len(designs), "sweep": tag,
+                        "sha256": _digest(table)})
+    table = pa.concat_tables(tables)
+    meta = dict(sch.metadata or {})
+    meta[SEGMENT_KEY] = json.dumps({"batches": records, "sha256": _table_digest(table)}, sort_keys=True).encode()
+    _atomic_write(segment_path(folder, j), pa.schema(list(sch)).with_metadata(meta), [table])
+    return records
+
+
+def compact(folder: Path, j: int, stored: dict[int, Stored], count: int, sch, tag: str) -> None:
+    """Write segment j from its finished batches (every one must be in `stored`; `write_segment`), then remove
+    the batches' part files and point `stored` at the segment."""
+    import pyarrow as pa
+
+    ks = list(segment_batches(j, count))
+    plain = pa.schema(list(sch))
+    records = write_segment(folder, j, ks, [t.cast(plain) for t in _tables([stored[k] for k in ks])], sch, tag)
+    path, start = segment_path(folder, j), 0
+    for k, record in zip(ks, records):
+        old = stored[k]
+        if old.start is None and old.path != path:
+            old.path.unlink(missing_ok=True)
+        stored[k] = Stored(path, start, record["rows"])
+        start += record["rows"]
+
+
+def _atomic_write(path: Path, sch, tables) -> None:
+    """`tables` as consecutive row groups of the Parquet file `path` (temporary, fsync, rename)."""
+    import pyarrow.parquet as pq
+
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    try:
+        with pq.ParquetWriter(tmp, sch) as writer:
+            for table in tables:
+                writer.write_table(table.replace_schema_metadata(sch.metadata))
+        with open(tmp, "rb") as fh:
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+class Writer:
+    """Writes finished batches off the caller's path: one background thread writes each part (with its fsync)
+    and compacts every segment whose batches are all done. `stored` (from `scan`) is the thread's alone until
+    `close`, which waits for every write and raises the first error; `check` raises one early."""
+
+    def __init__(self, folder: Path, sch, tag: str, count: int, stored: dict[int, Stored]):
+        from concurrent.futures import ThreadPoolExecutor
+
+        self.folder, self.sch, self.tag, self.count, self.stored = folder, sch, tag, count, stored
+        self.pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="mechsyn-sweep-writer")
+        self.pending: list = []
+
+    def put(self, k: int, rows: list[dict[str, Any]]) -> None:
+        self.check()
+        self.pending.append(self.pool.submit(self._write, k, rows))
+
+    def _write(self, k: int, rows: list[dict[str, Any]]) -> None:
+        write_part(self.folder, k, rows, self.sch, self.tag)
+        self.stored[k] = Stored(part_path(self.folder, k))
+        j = k // SEGMENT
+        if all(b in self.stored for b in segment_batches(j, self.count)):
+            compact(self.folder, j, self.stored, self.count, self.sch, self.tag)
+
+    def check(self) -> None:
+        done = [f for f in self.pending if f.done()]
+        self.pending = [f for f in self.pending if not f.done()]
+        for f in done:
+            f.result()
+
+    def close(self) -> dict[int, Stored]:
+        try:
+            for f in self.pending:
+                f.result()
+        finally:
+            self.pool.shutdown(wait=True, cancel_futures=True)
+        self.pending = []
+        return self.stored
 
 
 class Lock:
@@ -183,15 +393,19 @@ def discard_if_empty(folder: Path, created: bool) -> None:
         folder.rmdir()
 
 
-def combine(folder: Path, batches: int, sch) -> Path:
-    """results.parquet from every part, in design order (the manifest in the schema's metadata)."""
+def combine(folder: Path, count: int, sch, stored: dict[int, Stored]) -> Path:
+    """results.parquet from every batch (`stored` holds all `count`), in design order, one row group per segment
+    (the manifest in the schema's metadata); read one segment at a time."""
     import pyarrow as pa
-    import pyarrow.parquet as pq
 
-    tables = [pq.read_table(part_path(folder, k)).cast(pa.schema(list(sch))) for k in range(batches)]
-    table = pa.concat_tables(tables).replace_schema_metadata(sch.metadata)
+    plain = pa.schema(list(sch))
     out = folder / RESULTS
-    _atomic_table(table, out)
+
+    def groups():
+        for j in range((count + SEGMENT - 1) // SEGMENT):
+            yield pa.concat_tables([t.cast(plain) for t in _tables([stored[k] for k in segment_batches(j, count)])])
+
+    _atomic_write(out, sch, groups())
     return out
 
 
