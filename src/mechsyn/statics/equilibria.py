@@ -184,10 +184,13 @@ def newton(model: SpringRPRModel, q0: np.ndarray, R: float, a0: np.ndarray, maxi
 DEGENERATE_TOL = 1e-9  # |eigenvalue| of the normalised Hessian, relative to its largest, counted as zero
 
 
-def describe(model: SpringRPRModel, fr: Frame, roots: np.ndarray, proven: np.ndarray | None = None) -> list[Equilibrium]:
+def describe(model: SpringRPRModel, fr: Frame, roots: np.ndarray, proven: np.ndarray | None = None,
+             bounds: Bounds | None = None) -> list[Equilibrium]:
     """Equilibrium records (SI, the spec's pose coordinates) for normalised poses `roots` (n, 3) of the
-    normalised model `model` with frame `fr`. Stability, index and degeneracy are read from the
-    dimensionless Hessian (same inertia as the SI one, see `mechsyn.statics.normalize`)."""
+    normalised model `model` with frame `fr`, sorted by energy (relative to the frame's energy scale, then
+    x, y, phi), those outside `bounds` left out (phi re-expressed in the bounds' window), ids 0.. in that
+    order. Stability, index and degeneracy are read from the dimensionless Hessian (same inertia as the SI
+    one, see `mechsyn.statics.normalize`)."""
     roots = np.asarray(roots, float).reshape(-1, 3)
     if len(roots) == 0:
         return []
@@ -198,12 +201,14 @@ def describe(model: SpringRPRModel, fr: Frame, roots: np.ndarray, proven: np.nda
     t = terms(model, roots)
     pose = from_normal(fr, roots)
     pose[:, 2] = wrap(pose[:, 2])
+    energies_a = spec_energy(fr, model, Vn)
+    inside, phi_rep = in_bounds_all(pose, bounds)
     proven = np.zeros(len(roots), bool) if proven is None else proven
     # every array converted to Python lists at once (per-record conversions dominated the cost)
     points = (fr.a0 + fr.ell * (t.d + model.base)).tolist()
     lengths = (fr.ell * t.l).tolist()
     forces = (fr.force * model.stiffness * (model.free_length - t.l)).tolist()
-    energies = spec_energy(fr, model, Vn).tolist()
+    energies = energies_a.tolist()
     lam_l, lam_n_l = lam.tolist(), lam_n.tolist()
     resid = [float(np.linalg.norm(v)) for v in g]  # per row, as a vector norm (not the axis form's sum order)
     rel = np.max(np.abs(gn), axis=1).tolist()
@@ -211,11 +216,14 @@ def describe(model: SpringRPRModel, fr: Frame, roots: np.ndarray, proven: np.nda
     from mechsyn.statics.interference import crossing_springs
 
     base_n = model.base.tolist()
+    pose_l, phi_l, inside_l = pose.tolist(), phi_rep.tolist(), inside.tolist()
+    order = sorted(range(len(roots)), key=lambda n: (round(energies[n] / fr.energy, 12), *pose_l[n]))
     out = []
-    for n, (x, y, phi) in enumerate(pose.tolist()):
+    for n in (n for n in order if inside_l[n]):
+        x, y, _ = pose_l[n]
         out.append(Equilibrium(
-            id=n,
-            pose={"x": x, "y": y, "phi": phi},
+            id=len(out),
+            pose={"x": x, "y": y, "phi": phi_l[n]},
             platform_points=points[n],
             spring_lengths=lengths[n],
             spring_forces=forces[n],
@@ -253,6 +261,22 @@ def in_bounds(q: np.ndarray, bounds: Bounds | None) -> tuple[bool, float]:
             return False, phi
         phi = rep
     return True, phi
+
+
+def in_bounds_all(q: np.ndarray, bounds: Bounds | None) -> tuple[np.ndarray, np.ndarray]:
+    """`in_bounds` for poses (n, 3) at once: (inside (n,), phi representatives (n,))."""
+    phi = wrap(q[:, 2])
+    inside = np.ones(len(q), bool)
+    if bounds is None:
+        return inside, phi
+    for c, box in ((0, bounds.x), (1, bounds.y)):
+        if box is not None:
+            inside &= (box[0] <= q[:, c]) & (q[:, c] <= box[1])
+    if bounds.phi is not None:
+        lo, hi = bounds.phi
+        phi = lo + (phi - lo) % TWO_PI
+        inside &= ~(phi > hi)
+    return inside, phi
 
 
 def _bounds_of(spec: Spec) -> Bounds | None:
@@ -459,10 +483,10 @@ def equilibria(spec: Spec, method: str = "newton", starts: int | None = None, se
             "reason": "equilibria within a free length of a base anchor may lie closer together than the search "
                       "tells roots apart; the set is not known complete (--certify proves or refutes it)"}
     singular = _singular_in_spec(singular_n, fr)
-    complete = _filter(describe(mn, fr, roots, proven), bounds, fr)
+    complete = describe(mn, fr, roots, proven, bounds)
     if method == "sqp":
         sqp_roots, sqp_facts = sqp_search(model, bounds, starts if starts is not None else 100, seed, split(0.1, 1.0))
-        found = _filter(describe(mn, fr, to_normal(fr, sqp_roots)), bounds, fr)
+        found = describe(mn, fr, to_normal(fr, sqp_roots), bounds=bounds)
         same = lambda a, b: _same(a, b, 1e-4 * fr.ell)  # noqa: E731
         matched = [any(same(e, c) for e in found) for c in complete]
         sqp_facts.update(
@@ -482,7 +506,7 @@ def equilibria(spec: Spec, method: str = "newton", starts: int | None = None, se
         if len(degenerate) > MAX_DEGENERATE_LISTED:
             # a continuum of equilibria (e.g. a platform congruent to its base): not isolated, so
             # summarised by its family parameters instead of listing every point Newton landed on
-            kept = [e for e in kept if not e.degenerate]
+            kept = [replace(e, id=n) for n, e in enumerate(e for e in kept if not e.degenerate)]
             facts["non_isolated"] = families(degenerate, fr)
         facts.update(found=len(roots), kept=len(kept), outside_bounds=len(roots) - len(complete),
                      degenerate=len(degenerate), stable=sum(e.stable for e in kept),
@@ -498,8 +522,6 @@ def equilibria(spec: Spec, method: str = "newton", starts: int | None = None, se
     sing_kept = [s for s in singular if s.balanced and in_bounds(np.array(list(s.pose.values())), bounds)[0]]
     from mechsyn.statics.interference import crossing_warnings
 
-    if method != "sqp":
-        kept = [replace(e, id=n) for n, e in enumerate(kept)]
     result = EquilibriaResult(mechanism=spec.name, method=method, equilibria=kept, singular=sing_kept, search=facts,
                               warnings=crossing_warnings(kept))
     if barriers and method != "sqp":
@@ -548,7 +570,6 @@ def families(points: list[Equilibrium], fr: Frame) -> dict:
 
 def _singular_in_spec(configs: list[SingularConfiguration], fr: Frame) -> list[SingularConfiguration]:
     """Singular configurations of the normalised model in the spec's coordinates and SI units (all at once)."""
-    from dataclasses import replace
 
     if not configs:
         return []
@@ -556,35 +577,16 @@ def _singular_in_spec(configs: list[SingularConfiguration], fr: Frame) -> list[S
     q[:, 2] = wrap(q[:, 2])
     points = (fr.a0 + fr.ell * np.array([c.platform_points for c in configs])).tolist()
     lengths = (fr.ell * np.array([c.spring_lengths for c in configs])).tolist()
-    return [replace(c, pose={"x": x, "y": y, "phi": phi}, platform_points=points[n], spring_lengths=lengths[n],
-                    other_force=c.other_force * fr.force, capacity=c.capacity * fr.force,
-                    moment_residual=c.moment_residual * fr.energy)
+    return [SingularConfiguration(leg=c.leg, pose={"x": x, "y": y, "phi": phi}, platform_points=points[n],
+                                  spring_lengths=lengths[n], other_force=c.other_force * fr.force,
+                                  capacity=c.capacity * fr.force, balanced=c.balanced,
+                                  moment_residual=c.moment_residual * fr.energy, moment_slope=c.moment_slope)
             for n, (c, (x, y, phi)) in enumerate(zip(configs, q.tolist()))]
-
-
-def _filter(found: list[Equilibrium], bounds: Bounds | None, fr: Frame) -> list[Equilibrium]:
-    """Sorted by energy (relative to the frame's energy scale), inside the bounds (phi re-expressed in
-    the bounds' window)."""
-    out = []
-    key = lambda e: (round(e.energy / fr.energy, 12), e.pose["x"], e.pose["y"], e.pose["phi"])  # noqa: E731
-    for e in sorted(found, key=key):
-        inside, phi = in_bounds(np.array([e.pose["x"], e.pose["y"], e.pose["phi"]]), bounds)
-        if inside:
-            out.append(_with_phi(e, phi))
-    return out
 
 
 def _same(a: Equilibrium, b: Equilibrium, tol: float = 1e-4) -> bool:
     pa, pb = a.pose, b.pose
     return math.hypot(pa["x"] - pb["x"], pa["y"] - pb["y"]) < tol and abs(float(wrap(pa["phi"] - pb["phi"]))) < tol
-
-
-def _with_phi(e: Equilibrium, phi: float) -> Equilibrium:
-    if phi == e.pose["phi"]:
-        return e
-    from dataclasses import replace
-
-    return replace(e, pose={**e.pose, "phi": phi})
 
 
 # --- SQP baseline -----------------------------------------------------------------------------
