@@ -218,7 +218,7 @@ def describe(model: SpringRPRModel, fr: Frame, roots: np.ndarray, proven: np.nda
     base_n = model.base.tolist()
     pose_l, phi_l, inside_l = pose.tolist(), phi_rep.tolist(), inside.tolist()
     order = sorted(range(len(roots)), key=lambda n: (round(energies[n] / fr.energy, 12), *pose_l[n]))
-    out = []
+    out: list[Equilibrium] = []
     for n in (n for n in order if inside_l[n]):
         x, y, _ = pose_l[n]
         out.append(Equilibrium(
