@@ -60,3 +60,20 @@ def test_no_development_history_in_the_docs():
     words = re.compile(r"\bthis round\b|\bprevious round\b|\bissue #?\d+|\bbefore this change\b|\bsession\b", re.I)
     found = [f"{p.relative_to(ROOT)}: {m.group(0)}" for p in _pages() for m in words.finditer(p.read_text())]
     assert not found, found
+
+
+def test_the_generated_spec_reference_is_the_models():
+    """docs/spec.md's field list is what tools/spec_reference.py makes of the spec's models, and it names every
+    field the JSON Schema has."""
+    sys.path.insert(0, str(ROOT / "tools"))
+    import spec_reference
+
+    text = (ROOT / "docs" / "spec.md").read_text()
+    block = spec_reference.generated()
+    assert block in text, "docs/spec.md is out of date: run python tools/spec_reference.py"
+    from mechsyn.schema.models import Spec
+
+    names = {name for d in Spec.model_json_schema()["$defs"].values() for name in d.get("properties", {})}
+    listed = {line.split("`")[1].rsplit(".", 1)[-1].removesuffix("[]") for line in block.splitlines()
+              if line.startswith("| `")}
+    assert names <= listed, sorted(names - listed)
