@@ -6,6 +6,17 @@ theme:
   name: material
   features: [navigation.sections, content.code.copy]
 markdown_extensions: [tables, admonition, toc]
+plugins:
+  - search
+  - mkdocstrings:
+      handlers:
+        python:
+          paths: [src]
+          options:
+            docstring_style: numpy
+            show_source: false
+            show_signature_annotations: true
+            separate_signature: true
 nav:
   - Home: index.md
   - Conventions: conventions.md
@@ -21,6 +32,7 @@ nav:
       - MuJoCo: commands/mujoco.md
   - Spec reference: spec.md
   - Python API: python.md
+  - API reference: api.md
   - Theory:
       - The spring potential: theory/potential.md
       - The equilibrium search: theory/equilibria.md

@@ -77,3 +77,14 @@ def test_the_generated_spec_reference_is_the_models():
     listed = {line.split("`")[1].rsplit(".", 1)[-1].removesuffix("[]") for line in block.splitlines()
               if line.startswith("| `")}
     assert names <= listed, sorted(names - listed)
+
+
+def test_the_api_reference_renders_every_public_name():
+    """docs/api.md has a mkdocstrings entry for each name of mechsyn.__all__, pointing at where it lives."""
+    import mechsyn
+
+    text = (ROOT / "docs" / "api.md").read_text()
+    for name in mechsyn.__all__:
+        if name != "__version__":
+            module, attr = mechsyn._LAZY[name]
+            assert f"::: {module}.{attr}\n" in text, name

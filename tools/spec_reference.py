@@ -95,7 +95,7 @@ def _rows(model: dict, defs: dict, prefix: str) -> list[tuple[str, str, str, str
         default = ("required" if name in required else
                    "" if node.get("default") is None else f"`{json.dumps(node['default'])}`")
         rows.append((path, _type(node, defs), default, node.get("description", _resolve(node, defs).get(
-            "description", "")).replace("\n", " ").replace("|", "\\|")))
+            "description", "")).replace("\n", " ").replace("|", "\\|").replace("[", "\\[")))
         seen: set[str] = set()
         models = _models(node, defs)
         # a list of mappings: its items' fields are PATH[].FIELD; a mapping or a list of them: PATH.FIELD
