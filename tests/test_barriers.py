@@ -51,18 +51,18 @@ def test_barriers_are_saddle_minus_state_and_the_lowest_is_reported():
         assert c.barrier == by_id[c.saddle].energy - by_id[c.from_].energy > 0
         assert by_id[c.from_].stable and by_id[c.to].stable and by_id[c.saddle].index == 1
         assert c.path_length > 0
-    for c in r.landscape["lowest"]:
+    for c in r.landscape.lowest:
         assert c.barrier == min(d.barrier for d in r.barriers if d.from_ == c.from_)
-    joined = {tuple(sorted(d["joins"])) for d in r.landscape["saddles"] if "joins" in d}
+    joined = {tuple(sorted(d.joins)) for d in r.landscape.saddles if d.joins}
     assert all(a != b for a, b in joined)
-    for path in r.landscape["paths"].values():  # each path runs from one joined state to the other
+    for path in r.landscape.paths.values():  # each path runs from one joined state to the other
         assert len(path) >= 50
 
 
 def test_mirror_images_have_the_same_barrier_to_round_off():
     """With sqrt 3 in full precision the three outer stable states are mirror images: their barriers agree."""
     r = equilibria(load_spec(EXACT), barriers=True)
-    outer = sorted((c for c in r.landscape["lowest"] if c.to == 3), key=lambda c: c.from_)
+    outer = sorted((c for c in r.landscape.lowest if c.to == 3), key=lambda c: c.from_)
     assert len(outer) == 3
     b = [c.barrier for c in outer]
     assert max(b) - min(b) <= 1e-12 * max(b)
@@ -97,7 +97,7 @@ def test_synthesis_reports_each_targets_barrier_and_warns_when_it_is_fragile():
     r = synthesize(load_spec(RPR), targets=[[1.5, 1.0, 0.0], [2.5, 1.0, 0.0]], vary="all", only=True,
                    objective="margin")
     eqs = {e.id: e for e in r.equilibria.equilibria}
-    lowest = {c.from_: c for c in r.equilibria.landscape["lowest"]}
+    lowest = {c.from_: c for c in r.equilibria.landscape.lowest}
     for a in r.achieved:
         c = lowest[a["equilibrium"]]
         assert a["barrier"] == eqs[c.saddle].energy - eqs[a["equilibrium"]].energy and a["barrier_to"] == c.to

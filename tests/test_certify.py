@@ -102,8 +102,8 @@ def test_a_missing_root_is_detected_and_recovered(example, monkeypatch, polar):
     # a search that misses a root is completed by the proof
     search_missing_a_root(monkeypatch)
     repaired = equilibria(spec, certify=True)
-    assert repaired.search["certificate"]["certified"]
-    assert repaired.search["certificate"]["added_by_certificate"] == 1
+    assert repaired.search.certificate.certified
+    assert repaired.search.certificate.added_by_certificate == 1
     assert same_sets(poses(repaired), full, tol=1e-7)
 
 
@@ -112,7 +112,7 @@ def test_random_geometries_are_proven_complete():
     for _ in range(3):
         spec = load_spec(random_geometry(rng))
         r = equilibria(spec, certify=True)
-        assert r.search["certificate"]["certified"], r.search["certificate"]
+        assert r.search.certificate.certified, r.search.certificate
 
 
 def test_cli_certify():
@@ -205,6 +205,6 @@ def test_springs_much_longer_than_the_mechanism_are_proven_within_the_default_bu
     text = (SPECS / "spring-3rpr.yaml").read_text().replace("free_length: 4.0", "free_length: 100.0")
     spec = load_spec(text)
     r = equilibria(spec, certify=True)
-    c = r.search["certificate"]
-    assert c["certified"] and not c["exhausted"] and c["proven_unique"] == len(r.equilibria) == 14, c
-    assert c["cover"] == "polar annulus"
+    c = r.search.certificate
+    assert c.certified and not c.exhausted and c.proven_unique == len(r.equilibria) == 14, c
+    assert c.cover == "polar annulus"

@@ -61,7 +61,7 @@ def test_a_free_length_below_the_search_resolution_is_not_called_complete(tmp_pa
     r = run_cli("equilibria", str(spec), "--check")
     assert r.exit_code == 1 and "not known complete" in r.stderr and "spring 1's 1e-09 m" in r.stderr
     doc = equilibria(load_spec(spec)).search
-    assert doc["unresolved"]["springs"] == [1]
+    assert doc.unresolved.springs == [1]
     # the shipped spec's springs are resolved: no such entry, and --check passes
-    assert "unresolved" not in equilibria(load_spec(RPR)).search
+    assert equilibria(load_spec(RPR)).search.unresolved is None
     assert run_cli("equilibria", str(RPR), "--check").exit_code == 0

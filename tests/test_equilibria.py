@@ -163,7 +163,7 @@ def test_symmetric_geometry_closed_form():
         H = energy_gradient_hessian(SpringRPRModel.from_spec(load_spec(rpr_spec(a * ring, b * ring, {"stiffness": k, "free_length": L}))),
                                     found[i])[2]
         assert math.isclose(H[2, 2], hpp, rel_tol=1e-9, abs_tol=1e-9)
-    assert result.search["index_check"]
+    assert result.search.index_check
 
 
 # --- completeness -------------------------------------------------------------------------------
@@ -216,7 +216,7 @@ def test_example_set_is_complete_against_brute_force(example):
     brute = _brute_force(np.array(model.base), np.array(model.platform), model.stiffness, model.free_length)
     assert same_sets(poses(result), brute, tol=1e-5), (len(poses(result)), len(brute))
     assert len(result.equilibria) == 20 and sum(e.stable for e in result.equilibria) == 4
-    assert result.search["index_check"]
+    assert result.search.index_check
     assert max(e.residual for e in result.equilibria) < 1e-10
 
 
@@ -225,7 +225,7 @@ def test_index_check_and_residuals_on_random_geometries():
     for _ in range(15):
         spec = load_spec(random_geometry(rng))
         r = equilibria(spec)
-        assert r.search["index_check"], r.search
+        assert r.search.index_check, r.search
         assert all(e.residual < 1e-9 for e in r.equilibria)
         # an independent count from many more starts finds nothing more
         assert len(equilibria(spec, starts=8000).equilibria) == len(r.equilibria)
@@ -283,7 +283,7 @@ def test_bounds_filter_and_phi_window(rpr_text):
     inside = [e for e in full.equilibria if 0.0 <= e.pose["x"] <= 3.0]
     assert len(boxed.equilibria) == len(inside) > 0
     assert all(0.0 <= e.pose["phi"] <= 6.5 and 0.0 <= e.pose["x"] <= 3.0 for e in boxed.equilibria)
-    assert boxed.search["outside_bounds"] == len(full.equilibria) - len(inside)
+    assert boxed.search.outside_bounds == len(full.equilibria) - len(inside)
 
 
 # --- CLI ----------------------------------------------------------------------------------------
@@ -356,7 +356,7 @@ def test_scaling_lengths_scales_the_equilibria(example, lam, kf):
     for a in expected:
         d = np.hypot(*(got[:, :2] - a[:2]).T) / lam + np.abs(wrap(got[:, 2] - a[2]))
         assert d.min() < 1e-6
-    assert scaled.search["index_check"]
+    assert scaled.search.index_check
 
 
 RING = np.column_stack([np.cos(np.deg2rad([90, 210, 330])), np.sin(np.deg2rad([90, 210, 330]))])
@@ -368,21 +368,21 @@ def test_tiny_free_length_still_complete():
     found = poses(r)
     for phi in (0.0, math.pi):  # the symmetric closed form: t = 0, phi = 0 and pi
         assert np.min(np.hypot(found[:, 0], found[:, 1]) + np.abs(wrap(found[:, 2] - phi))) < 1e-9
-    assert r.search["index_check"]
+    assert r.search.index_check
 
 
 def test_continuum_of_equilibria_is_summarised_not_listed(tmp_path):
     """A platform congruent to its base has a circle of equilibria (|t| = L at phi = 0)."""
     text = rpr_spec(2 * RING, 2 * RING, {"stiffness": 5.0, "free_length": 1.0})
     r = equilibria(load_spec(text))
-    fam = r.search["non_isolated"]
-    assert fam["count"] > 50 and all(not e.degenerate for e in r.equilibria)
+    fam = r.search.non_isolated
+    assert fam.count > 50 and all(not e.degenerate for e in r.equilibria)
     # the family, by its parameters: at phi = 0 the platform centroid runs on the circle |c| = L = 1
-    circle = [f for f in fam["families"] if f["kind"] == "circle" and abs(wrap(f["phi"])) < 1e-6]
-    assert len(circle) == 1 and circle[0]["points"] > 50
-    assert np.allclose(circle[0]["centre"], [0, 0], atol=1e-9) and math.isclose(circle[0]["radius"], 1.0, rel_tol=1e-9)
-    assert sum(f["points"] for f in fam["families"]) == fam["count"]
-    assert r.search["index_check"] is None
+    circle = [f for f in fam.families if f.kind == "circle" and abs(wrap(f.phi)) < 1e-6]
+    assert len(circle) == 1 and circle[0].points > 50
+    assert np.allclose(circle[0].centre, [0, 0], atol=1e-9) and math.isclose(circle[0].radius, 1.0, rel_tol=1e-9)
+    assert sum(f.points for f in fam.families) == fam.count
+    assert r.search.index_check is None
     f = tmp_path / "c.yaml"
     f.write_text(text)
     res = run_cli("equilibria", str(f), "--check")
@@ -392,7 +392,7 @@ def test_continuum_of_equilibria_is_summarised_not_listed(tmp_path):
 def test_degenerate_equilibrium_makes_the_index_check_not_applicable():
     # a - b = L: the phi = 0 and cos(phi) = (a^2 + b^2 - L^2) / 2ab roots merge (a double root)
     r = equilibria(load_spec(rpr_spec(2 * RING, 0.5 * RING, {"stiffness": 5.0, "free_length": 1.5})))
-    assert any(e.degenerate for e in r.equilibria) and r.search["index_check"] is None
+    assert any(e.degenerate for e in r.equilibria) and r.search.index_check is None
 
 
 def test_clustering_of_converged_starts_is_the_plain_greedy_pass():

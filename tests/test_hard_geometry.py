@@ -116,7 +116,7 @@ def test_springs_near_collapse():
     assert_verified_set(text, r, count=11)
     short = sorted((min(e.spring_lengths), e.index) for e in r.equilibria)[:2]
     assert all(l < 1e-3 for l, _ in short) and sorted(i for _, i in short) == [1, 2]
-    assert r.search["index_check"] is True
+    assert r.search.index_check is True
 
 
 def test_a_saddle_near_collapse_that_needs_the_denser_collapse_grid():
@@ -133,7 +133,7 @@ def test_a_saddle_near_collapse_that_needs_the_denser_collapse_grid():
                  {"stiffness": 36.5379728713906, "free_length": 0.6395147316399254}])
     r = equilibria(load_spec(text))
     assert_verified_set(text, r, count=8)
-    assert r.search["index_check"] is True and r.search["rounds"] > 1
+    assert r.search.index_check is True and r.search.rounds > 1
     near = [e for e in r.equilibria if e.spring_lengths[0] < 0.1 * 0.11528316623777195]
     assert len(near) == 1 and near[0].index == 2
 
@@ -146,7 +146,7 @@ def test_fold_pairs_are_kept_apart():
     p = poses(r)
     gaps = sorted(np.hypot(*(p[i, :2] - p[j, :2])) for i in range(len(p)) for j in range(i))
     assert gaps[1] < 1e-5 < 1e-3 < gaps[2]  # exactly two close pairs
-    assert r.search["index_check"] is True
+    assert r.search.index_check is True
 
 
 # the pitchfork of the seed family A2 = (2, h): where the symmetric maximum (index 3) meets two index-2
@@ -162,7 +162,7 @@ def test_pitchfork_sides(dh, count, top_index):
     sym = [e for e in r.equilibria if abs(e.pose["x"] - 1.5) < 1e-4 and abs(e.pose["phi"]) < 1e-4
            and 0.5 < e.pose["y"] < 1.0]
     assert top_index in [e.index for e in sym]
-    assert r.search["index_check"] is not False
+    assert r.search.index_check is not False
 
 
 @pytest.mark.parametrize("shift", [(1e3, -2e3), (1e6, 1e6)])
@@ -215,7 +215,7 @@ def test_mm_scale_with_a_stiffness_ratio_of_1e4():
     r = equilibria(load_spec(text))
     assert_verified_set(text, r, count=14)
     assert sum(e.stable for e in r.equilibria) == 4 and not any(e.degenerate for e in r.equilibria)
-    assert r.search["index_check"] is True
+    assert r.search.index_check is True
 
 
 @pytest.mark.parametrize("offset", [0.0, 1e-6])
@@ -227,11 +227,11 @@ def test_congruent_and_near_congruent_platforms(offset):
     assert len(r.equilibria) < 30
     assert all(e.relative_residual < 1e-9 and not e.degenerate for e in r.equilibria)
     assert_verified_set(text, r)
-    fam = r.search["non_isolated"]
-    circle = [f for f in fam["families"] if f["kind"] == "circle"]
-    assert circle and abs(circle[0]["radius"] - 4.0) < 1e-5
-    assert np.allclose(circle[0]["centre"], [2.0, 2 * SQ3 / 3], atol=1e-5)
-    assert r.search["index_check"] is None
+    fam = r.search.non_isolated
+    circle = [f for f in fam.families if f.kind == "circle"]
+    assert circle and abs(circle[0].radius - 4.0) < 1e-5
+    assert np.allclose(circle[0].centre, [2.0, 2 * SQ3 / 3], atol=1e-5)
+    assert r.search.index_check is None
 
 
 # --- families generated here, each with a root known by construction -------------------------------------
@@ -270,7 +270,7 @@ def test_generated_near_collapse_equilibria_are_found():
         p = poses(r)
         d = np.max(np.abs(p[:, :2] - known[:2]), axis=1) + np.abs(wrap(p[:, 2] - known[2]))
         assert d.min() < 1e-9, "the constructed near-collapse equilibrium was missed"
-        assert r.search["index_check"] is not False
+        assert r.search.index_check is not False
         made += 1
 
 

@@ -64,7 +64,7 @@ def test_loaded_equilibria_balance_the_free_body(loaded):
     spec = load_spec(loaded)
     model = SpringRPRModel.from_spec(spec)
     r = equilibria(spec)
-    assert r.equilibria and r.search["index_check"] is True and "loads" in r.search
+    assert r.equilibria and r.search.index_check is True and r.search.loads is not None
     for e in r.equilibria:
         x, y, phi = e.pose["x"], e.pose["y"], e.pose["phi"]
         assert e.energy == pytest.approx(_explicit(model, np.array([x, y, phi])), rel=1e-12, abs=1e-12)
@@ -99,7 +99,7 @@ def test_the_search_region_holds_every_loaded_equilibrium(loaded):
 def test_a_random_start_search_finds_no_loaded_equilibrium_the_complete_set_lacks(loaded):
     """SQP from random starts (scipy, on the same loaded potential) finds nothing outside the complete set."""
     r = equilibria(load_spec(loaded), method="sqp", starts=150)
-    assert r.search["found"] > 0 and r.search["spurious"] == 0
+    assert r.search.found > 0 and r.search.spurious == 0
 
 
 def test_gravity_is_the_weight_at_the_com(tmp_path):
@@ -398,9 +398,9 @@ def test_the_loaded_certificate_proves_the_shipped_spec_with_a_5_n_payload(monke
 
     spec = _with_payload(5.0)
     r = equilibria(spec, certify=True)
-    c = r.search["certificate"]
-    assert c["certified"] and not c["exhausted"] and c["proven_unique"] == len(r.equilibria) and c["added_by_certificate"] == 0
-    assert r.search["index_check"] is True
+    c = r.search.certificate
+    assert c.certified and not c.exhausted and c.proven_unique == len(r.equilibria) and c.added_by_certificate == 0
+    assert r.search.index_check is True
     # the unloaded roots are not the loaded equilibria: the loaded proof refutes them
     mn, _ = normalized(SpringRPRModel.from_spec(spec))
     a0, R = search_region(mn)
@@ -409,7 +409,7 @@ def test_the_loaded_certificate_proves_the_shipped_spec_with_a_5_n_payload(monke
     assert not certify(mn, roots0, a0, R).certified
     search_missing_a_root(monkeypatch)
     repaired = equilibria(spec, certify=True)
-    assert repaired.search["certificate"]["certified"] and repaired.search["certificate"]["added_by_certificate"] == 1
+    assert repaired.search.certificate.certified and repaired.search.certificate.added_by_certificate == 1
     assert same_sets(poses(repaired), poses(r), tol=1e-7)
 
 

@@ -81,10 +81,15 @@ def test_numbers_print_to_their_meaning():
 
     from mechsyn.report.tables import equilibria_table
 
-    r = run_cli("equilibria", str(SPECS / "spring-3rpr.yaml"), "-f", "json")
-    doc = json.loads(r.stdout)
-    doc["equilibria"][0].update(degenerate=True, stable=False, index=0)
-    doc["equilibria"][1]["hessian_eigenvalues_normalized"][0] = 3.2e-4
+    from dataclasses import replace
+
+    import mechsyn
+
+    r = mechsyn.equilibria(mechsyn.load_spec(SPECS / "spring-3rpr.yaml"))
+    first, second, *rest = r.equilibria
+    small = [3.2e-4, *second.hessian_eigenvalues_normalized[1:]]
+    doc = replace(r, equilibria=[replace(first, degenerate=True, stable=False, index=0),
+                                 replace(second, hessian_eigenvalues_normalized=small), *rest])
     out = io.StringIO()
     Console(file=out, width=200, color_system=None).print(equilibria_table(doc))
     rows = [line for line in out.getvalue().splitlines() if line.strip()[:2] in ("0 ", "1 ")]

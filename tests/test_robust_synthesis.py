@@ -52,7 +52,7 @@ def test_the_barrier_gradient_by_the_envelope_theorem_is_the_followed_saddles():
     ell = frame_of(model).ell
     r = equilibria(spec, barriers=True)
     by_id = {e.id: e for e in r.equilibria}
-    low = r.landscape["lowest"][0]
+    low = r.landscape.lowest[0]
     pose = lambda e: np.array([e.pose["x"], e.pose["y"], e.pose["phi"]])  # noqa: E731
     target, q0 = pose(by_id[low.from_]), pose(by_id[low.saddle])
     req = ss.request_of(model, [target.tolist()], "all", None, False)

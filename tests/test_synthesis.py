@@ -106,7 +106,7 @@ def test_only_leaves_no_other_stable_state(spec):
     r = synthesize(spec, targets=TWO, vary="all", only=True, with_robustness=False)
     assert r.status == "ok", r.miss
     result = equilibria(load_spec(r.result_spec), certify=True)
-    assert result.search["certificate"]["certified"]  # the set is proven complete
+    assert result.search.certificate.certified  # the set is proven complete
     stable = [e for e in result.equilibria if e.stable]
     assert len(stable) == 2
     for q in TWO:

@@ -224,11 +224,15 @@ def test_failed_check_prints_one_line_why(args, words):
 def test_equilibria_check_failure_names_the_index_sums():
     from mechsyn.cli.equilibria import check_failure
 
-    result = {"method": "newton", "search": {"index_check": False, "index_sum": 2, "singular_index_sum": 0}}
-    what, measured, limit = check_failure(result, certify=False)
+    from dataclasses import replace
+
+    result = mechsyn.equilibria(mechsyn.load_spec(RPR))
+    assert check_failure(result, certify=False) is None
+    failed = replace(result, search=replace(result.search, index_check=False, index_sum=2, singular_index_sum=0))
+    what, measured, limit = check_failure(failed, certify=False)
     assert "index" in what and "2 != singular-curve sum 0" in measured
-    result = {"method": "newton", "search": {"index_check": None, "degenerate": 3}}
-    assert "3 degenerate" in check_failure(result, certify=False)[1]
+    degenerate = replace(result, search=replace(result.search, index_check=None, degenerate=3))
+    assert "3 degenerate" in check_failure(degenerate, certify=False)[1]
 
 
 # --- 4./5. options honoured or refused; the API raises its documented errors ------------------------
@@ -376,15 +380,15 @@ def test_figures_have_readable_fonts_labels_and_one_scale(tmp_path):
 
     spec = mechsyn.load_spec(RPR)
     model = SpringRPRModel.from_spec(spec)
-    result = plain(mechsyn.equilibria(spec))
-    stable = [e for e in result["equilibria"] if e["stable"]]
+    result = mechsyn.equilibria(spec)
+    stable = [e for e in result.equilibria if e.stable]
     fig = _Captured(figures.stable_overview_figure(model, stable, list(range(len(stable)))), tmp_path / "s.png").fig
     (ax,) = fig.axes  # every panel in one axes: one scale by construction
     assert ax.get_aspect() == 1.0
     titles = [t.get_text() for t in ax.texts if t.get_text().startswith("#")]
     assert len(titles) == len(stable) and all(" m, " in t and " rad" in t for t in titles)
     assert any(t.get_text().endswith(" m") for t in ax.texts)  # the scale bar's length
-    eq_fig = _Captured(figures.equilibrium_figure(model, result["equilibria"][0], 0), tmp_path / "e.png").fig
+    eq_fig = _Captured(figures.equilibrium_figure(model, result.equilibria[0], 0), tmp_path / "e.png").fig
     legend = eq_fig.axes[0].get_legend()
     assert legend is not None and min(t.get_fontsize() for t in legend.get_texts()) >= 8
     assert any("N (compressed)" in t.get_text() or "N (tension)" in t.get_text() for t in legend.get_texts())
@@ -495,7 +499,7 @@ def test_certificate_reports_progress():
     roots, *_ = complete_set(model)
     seen: list[float] = []
     *_, facts = certified_set(model, roots, progress=seen.append)
-    assert facts["certified"] and len(seen) > 5
+    assert facts.certified and len(seen) > 5
     assert all(b >= a for a, b in zip(seen, seen[1:])) and seen[-1] == pytest.approx(1.0)
 
 

@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, Optional
+from typing import TYPE_CHECKING, Any, Optional
 
 import typer
 
+if TYPE_CHECKING:
+    from mechsyn.statics.payload import Capacity
+
 from mechsyn.cli.common import (FORCE_OPTION, OUT_OPTION, SPEC_ARGUMENT, TABLE_FORMAT_OPTION, TableFormat, check_out, emit,
-                                fail, guard, load, progress_bar, write_out)
+                                analyse, fail, load, progress_bar, write_out)
 
 
 def _range(text: Optional[str]) -> Optional[tuple[float, float]]:
@@ -81,7 +84,10 @@ def branches(
             return attach(result, table(s, ["A1", "A2", "A3"] if switching == "all" else [actuator],
                                         rng, progress=advance))
 
-    result = guard(work, spec)
+    typed = analyse(work, spec)
+    from mechsyn.report.jsonify import plain
+
+    result = plain(typed)
 
     def files():
         from mechsyn.report import figures
@@ -97,7 +103,7 @@ def branches(
             caps.append(("switching.png", "Switching graph: which stable state one actuator takes to which"))
             out_files["switching.png"] = figures.switching_figure(result)
             out_files["switching.csv"] = switching_csv(result)
-        out_files["report.md"] = branches_report(result, caps)
+        out_files["report.md"] = branches_report(result, caps, typed.capacity)
         return out_files
 
     if result["search"].get("stopped_by"):
@@ -111,10 +117,10 @@ def branches(
 
         return switching_csv(result) if csv_table == "switching" else events_csv(result)
 
-    emit(fmt, result, lambda: _table(result), csv)
+    emit(fmt, result, lambda: _table(result, typed.capacity), csv)
 
 
-def _table(result: dict):
+def _table(result: dict, capacity: list[Capacity] | None):
     from rich.console import Group
     from rich.table import Table
     from rich.text import Text
@@ -139,11 +145,11 @@ def _table(result: dict):
     pts = sum(len(b["points"]) for b in result["branches"])
     parts: list[Any] = [t, Text(f"{len(result['branches'])} branches ({pts} points) from {result['search']['starts']} "
                      "equilibria at the spec's value")]
-    if result.get("capacity"):
+    if capacity:
         from mechsyn.report.tables import capacity_table
 
         pt = par.get("point", [0.0, 0.0])
-        parts.append(capacity_table(result["capacity"], f"Payload capacity: how much {user(par['name'])} at "
+        parts.append(capacity_table(capacity, f"Payload capacity: how much {user(par['name'])} at "
                                     f"({num(pt[0], '.4g')}, {num(pt[1], '.4g')}) m may change each way before each "
                                     "stable state gives way"))
     if result.get("switching") is not None:

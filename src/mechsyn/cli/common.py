@@ -5,12 +5,15 @@ Only typer and the standard library are imported at module level so `mechsyn --h
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import sys
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, TypeVar
 
 import typer
+
+T = TypeVar("T")
 
 
 class Format(str, enum.Enum):
@@ -190,10 +193,24 @@ def load_each(spec_args: list[str], analyse: Callable[[Any], Any]) -> tuple[list
     return out, failed
 
 
+def analyse(fn: Callable[[], T], source: str | None = None) -> T:
+    """Run library work and return its typed result, checked to hold finite numbers only; an AnalysisError
+    (unreachable, singular, infeasible, a non-finite number in the result...) becomes exit code 2, its message
+    prefixed with the spec's name (`source`)."""
+    from mechsyn.errors import AnalysisError
+    from mechsyn.report.jsonify import plain
+
+    try:
+        result = fn()
+        plain(result)  # raises for a non-finite number anywhere in it, naming its place
+        return result
+    except AnalysisError as exc:
+        where = "<stdin>" if source == "-" else source
+        raise fail(f"{where}: {exc}" if where else str(exc)) from None
+
+
 def guard(fn: Callable[[], Any], source: str | None = None) -> Any:
-    """Run library work and return its result as plain data; an AnalysisError (unreachable, singular,
-    infeasible, a non-finite number in the result...) becomes exit code 2, its message prefixed with the
-    spec's name (`source`)."""
+    """`analyse`, the result as plain data (dicts and lists)."""
     from mechsyn.errors import AnalysisError
     from mechsyn.report.jsonify import plain
 
@@ -216,6 +233,10 @@ def emit(fmt: Format | TableFormat, data: Any, table: Callable[[], Any], csv: Ca
         elif fmt.value == "json":
             from mechsyn.report.jsonify import dumps
 
+            if dataclasses.is_dataclass(data) and not isinstance(data, type):
+                from mechsyn.report.jsonify import plain
+
+                data = plain(data)
             if isinstance(data, dict) and RUNNING.json:
                 RUNNING.document = data  # printed when the command ends, with a failed check if any
                 return

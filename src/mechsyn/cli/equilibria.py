@@ -4,13 +4,16 @@ from __future__ import annotations
 
 import enum
 from pathlib import Path
-from typing import Optional
+from typing import TYPE_CHECKING, Optional
 
 import typer
 
-from mechsyn.cli.common import (FORCE_OPTION, OUT_OPTION, SPEC_ARGUMENT, TABLE_FORMAT_OPTION, TableFormat, check_failed, check_out,
-                                emit, fail, guard, load, progress_bar, warn, warn_all, write_out)
+from mechsyn.cli.common import (FORCE_OPTION, OUT_OPTION, SPEC_ARGUMENT, TABLE_FORMAT_OPTION, TableFormat, analyse, check_failed,
+                                check_out, emit, fail, load, progress_bar, warn, warn_all, write_out)
 from mechsyn.limits import MAX_SQP_STARTS, STARTS_RANGE
+
+if TYPE_CHECKING:
+    from mechsyn.statics.equilibria import EquilibriaResult
 
 
 MAX_FIGURES = 60  # drawings of single equilibria written with --out (the table lists them all)
@@ -62,6 +65,7 @@ def equilibria(
     Hessian eigenvalues, stability, Morse index; sorted by energy. Singular poses (a spring at zero
     length) are listed separately."""
     from mechsyn.schema.models import SpringRPR
+    from mechsyn.statics.equilibria import Search
     from mechsyn.statics.equilibria import equilibria as solve
 
     if barriers and method is Method.sqp:
@@ -88,10 +92,10 @@ def equilibria(
         raise fail(f"{spec}: mechanism.type: equilibria needs type spring-3rpr (got {s.mechanism.type})")
     check_out(out, force)
     with progress_bar("certifying" if certify else "equilibria") as advance:
-        result = guard(lambda: solve(s, method=method.value, starts=starts, seed=seed, progress=advance,
-                                     certify=certify, certify_boxes=certify_boxes, barriers=barriers,
-                                     payload=direction), spec)
-    warn_all(result["warnings"])
+        result = analyse(lambda: solve(s, method=method.value, starts=starts, seed=seed, progress=advance,
+                                       certify=certify, certify_boxes=certify_boxes, barriers=barriers,
+                                       payload=direction), spec)
+    warn_all(result.warnings)
 
     def files():
         from mechsyn.model.spring_rpr import SpringRPRModel
@@ -101,30 +105,30 @@ def equilibria(
         from mechsyn.report.markdown import equilibria_report
 
         model = SpringRPRModel.from_spec(s)
-        eqs = result["equilibria"]
+        eqs = result.equilibria
         from mechsyn.report.tables_csv import equilibria_csv
 
         out_files: dict = {"result.json": dumps(result), "equilibria.csv": equilibria_csv(result)}
-        stable = [(i, e) for i, e in enumerate(eqs) if e["stable"]]
+        stable = [(i, e) for i, e in enumerate(eqs) if e.stable]
         out_files["stable.png"] = figures.stable_overview_figure(model, [e for _, e in stable], [i for i, _ in stable])
         captions = [("stable.png", f"All {len(stable)} stable equilibria, to one scale")]
         shown = eqs[:MAX_FIGURES]
         out_files["equilibria.png"] = figures.stable_overview_figure(model, shown, list(range(len(shown))),
                                                                      title="Every equilibrium")
         captions.append(("equilibria.png", f"Every equilibrium ({len(shown)} of {len(eqs)}), to one scale"))
-        phi = eqs[0]["pose"]["phi"] if eqs else 0.0
+        phi = eqs[0].pose["phi"] if eqs else 0.0
         out_files["energy-map.png"] = figures.energy_map_figure(model, result, phi,
-                                                               paths=(result.get("landscape") or {}).get("paths"))
+                                                               paths=result.landscape.paths if result.landscape else None)
         captions.append(("energy-map.png", f"Energy over (x, y) at phi = {phi:.4f} rad"))
-        if result.get("landscape"):
+        if result.landscape:
             out_files["barriers.png"] = figures.disconnectivity_figure(result)
             captions.append(("barriers.png", "Disconnectivity graph: stable states joined at their saddles' energies"))
         if figure_set is FigureSet.all:
             for i, (e, writer) in enumerate(zip(shown, figures.equilibrium_figures(model, shown, list(range(len(shown)))))):
                 name = figures.figure_name("equilibrium", i, len(shown))
                 out_files[name] = writer
-                kind = "stable" if e["stable"] else f"unstable, Morse index {e['index']}"
-                captions.append((name, f"Equilibrium {i} ({kind}), energy {e['energy']:.4g} J"))
+                kind = "stable" if e.stable else f"unstable, Morse index {e.index}"
+                captions.append((name, f"Equilibrium {i} ({kind}), energy {e.energy:.4g} J"))
         out_files["report.md"] = equilibria_report(result, captions, summarize(s))
         return out_files
 
@@ -135,10 +139,11 @@ def equilibria(
 
         return equilibria_table(result)
 
-    if "unresolved" in result["search"] and not (certify and result["search"]["certificate"]["certified"]):
-        u = result["search"]["unresolved"]
-        warn(f"the set is not known complete: spring(s) {', '.join(map(str, u['springs']))} have a free length below "
-             f"the search's resolution ({u['resolution']:.3g} m); run --certify")
+    found = result.search
+    u = found.unresolved if isinstance(found, Search) else None
+    if isinstance(found, Search) and u is not None and not (certify and found.certificate and found.certificate.certified):
+        warn(f"the set is not known complete: spring(s) {', '.join(map(str, u.springs))} have a free length below "
+             f"the search's resolution ({u.resolution:.3g} m); run --certify")
     def csv():
         from mechsyn.report.tables_csv import equilibria_csv
 
@@ -151,30 +156,33 @@ def equilibria(
             raise check_failed(*failure)
 
 
-def check_failure(result: dict, certify: bool) -> tuple[str, str, str] | None:
+def check_failure(result: EquilibriaResult, certify: bool) -> tuple[str, str, str] | None:
     """(check, measured, limit) of the first completeness evidence that is missing, or None."""
-    s = result["search"]
-    if result["method"] == "sqp":
-        if s["missed"]:
-            return ("SQP against the complete set", f"missed {len(s['missed'])} of {s['complete_set_size']} equilibria",
+    from mechsyn.statics.equilibria import SQPSearch
+
+    s = result.search
+    if isinstance(s, SQPSearch):
+        if s.missed:
+            return ("SQP against the complete set", f"missed {len(s.missed)} of {s.complete_set_size} equilibria",
                     "none missed")
-    elif s["index_check"] is None:
-        return ("completeness (index) check", f"not applicable: {s['degenerate']} degenerate equilibria "
+        return None
+    if s.index_check is None:
+        return ("completeness (index) check", f"not applicable: {s.degenerate} degenerate equilibria "
                 "(a zero Hessian eigenvalue) have no Morse index", "every equilibrium non-degenerate")
-    elif not s["index_check"]:
-        return ("completeness (index) check", f"index sum {s['index_sum']} != singular-curve sum "
-                f"{s['singular_index_sum']}", "equal sums")
-    if "unresolved" in s and not (certify and s["certificate"]["certified"]):
-        u = s["unresolved"]
-        lengths = ", ".join(f"spring {i}'s {L:.3g} m" for i, L in zip(u["springs"], u["free_lengths"]))
+    if not s.index_check:
+        return ("completeness (index) check", f"index sum {s.index_sum} != singular-curve sum "
+                f"{s.singular_index_sum}", "equal sums")
+    c = s.certificate
+    u = s.unresolved
+    if u is not None and not (certify and c is not None and c.certified):
+        lengths = ", ".join(f"spring {i}'s {L:.3g} m" for i, L in zip(u.springs, u.free_lengths))
         return ("completeness at the search's resolution", f"not resolved: free length {lengths} below "
-                f"{u['resolution']:.3g} m (equilibria that close to a base anchor may merge); --certify decides",
+                f"{u.resolution:.3g} m (equilibria that close to a base anchor may merge); --certify decides",
                 "every free length resolved")
-    if certify and not s["certificate"]["certified"]:
-        c = s["certificate"]
-        why = ((f"the budget of {c['max_boxes']:,} boxes ran out (raise --certify-boxes)"
-                if c.get("stopped_by", "the box budget") == "the box budget" else f"it stopped at {c['stopped_by']}")
-               if c.get("exhausted")
-               else f"{c['unresolved_boxes']} boxes unresolved, {c['unmatched_root_boxes']} proven roots not in the set")
+    if certify and c is not None and not c.certified:
+        why = ((f"the budget of {c.max_boxes:,} boxes ran out (raise --certify-boxes)"
+                if (c.stopped_by or "the box budget") == "the box budget" else f"it stopped at {c.stopped_by}")
+               if c.exhausted
+               else f"{c.unresolved_boxes} boxes unresolved, {c.unmatched_root_boxes} proven roots not in the set")
         return ("interval certificate", f"not proven ({why})", "proven complete")
     return None

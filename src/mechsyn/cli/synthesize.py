@@ -9,8 +9,8 @@ from typing import Optional
 import typer
 
 from mechsyn.synthesis.objectives import Objective
-from mechsyn.cli.common import (FORCE_OPTION, OUT_OPTION, SPEC_ARGUMENT, check_out, emit, fail, guard, load, progress_bar, say,
-                                warn_all, write_out)
+from mechsyn.cli.common import (FORCE_OPTION, OUT_OPTION, SPEC_ARGUMENT, analyse, check_out, emit, fail, load, progress_bar,
+                                say, warn_all, write_out)
 
 
 class Vary(str, enum.Enum):
@@ -86,9 +86,12 @@ def synthesize(
     from mechsyn.synthesis.stable_states import synthesize as run
 
     with progress_bar("synthesis") as advance:
-        result = guard(lambda: run(s, targets, vary.value if vary else None, margin, only, progress=advance,
-                                   objective=objective.value if objective else None, min_barrier=min_barrier,
-                                   min_tolerance=min_tolerance), spec)
+        typed = analyse(lambda: run(s, targets, vary.value if vary else None, margin, only, progress=advance,
+                                    objective=objective.value if objective else None, min_barrier=min_barrier,
+                                    min_tolerance=min_tolerance), spec)
+    from mechsyn.report.jsonify import plain
+
+    result = plain(typed)
 
     def files():
         from mechsyn.model.spring_rpr import SpringRPRModel
@@ -98,15 +101,16 @@ def synthesize(
         from mechsyn.schema.loader import load_spec
 
         model = SpringRPRModel.from_spec(load_spec(result["result_spec"]))  # the design, as the user gets it
-        eqs = result["equilibria"]["equilibria"]
-        chosen = [eqs[a["equilibrium"]] for a in result["achieved"] if a["equilibrium"] is not None]
+        eqs = typed.equilibria.equilibria
+        picked = [a["equilibrium"] for a in result["achieved"] if a["equilibrium"] is not None]  # ids: places in eqs
+        chosen = [eqs[i] for i in picked]
         phi = result["targets"][0][2]
         caps = [("targets.png", "The synthesised platform at each target stable state"),
                 ("energy-map.png", f"Spring energy at phi = {phi:g} rad, the targets marked (stars)")]
         return {"result.json": dumps(result), "synthesized.yaml": result["result_spec"],
-                "targets.png": figures.stable_overview_figure(model, chosen, [e["id"] for e in chosen],
+                "targets.png": figures.stable_overview_figure(model, chosen, picked,
                                                               title="Target stable states of the synthesised design"),
-                "energy-map.png": figures.energy_map_figure(model, result["equilibria"], phi, result["targets"]),
+                "energy-map.png": figures.energy_map_figure(model, typed.equilibria, phi, result["targets"]),
                 "report.md": synthesis_report(result, caps)}
 
     warn_all(result["notes"])

@@ -10,6 +10,7 @@ from typing import Any, Callable
 import numpy as np
 
 from mechsyn.report.numbers import num
+from mechsyn.statics.equilibria import EquilibriaResult, Equilibrium, Region
 
 COMPRESSED, TENSION, NEUTRAL = "#c0392b", "#2471a3", "#7f8c8d"
 
@@ -214,25 +215,25 @@ def load_handles(model) -> list:
     return out
 
 
-def equilibrium_figures(model, eqs: list[dict[str, Any]], numbers: list[int]) -> list[Callable[[Path], None]]:
+def equilibrium_figures(model, eqs: list[Equilibrium], numbers: list[int]) -> list[Callable[[Path], None]]:
     """One writer per equilibrium (`eqs[k]` is equilibrium `numbers[k]`), all drawn to one scale (the base and
     every platform fit): the pose in the title, springs coloured by their force, forces in the legend."""
-    pts = np.vstack([model.base] + [np.asarray(e["platform_points"]) for e in eqs]) if eqs else model.base
+    pts = np.vstack([model.base] + [np.asarray(e.platform_points) for e in eqs]) if eqs else model.base
     span = float(np.ptp(pts, axis=0).max()) or 1.0
-    pts = np.vstack([pts] + [tip[None] for e in eqs for _, _, tip in load_arrows(model, e["pose"], span)])
+    pts = np.vstack([pts] + [tip[None] for e in eqs for _, _, tip in load_arrows(model, e.pose, span)])
     lo, hi = pts.min(0), pts.max(0)
 
     def writer(k: int) -> Callable[[Path], None]:
         def write(path: Path) -> None:
             plt = _plt()
-            eq, p = eqs[k], eqs[k]["pose"]
+            eq, p = eqs[k], eqs[k].pose
             fig, ax = plt.subplots(figsize=(9.0, 5.6))
             _plan(ax, lo, hi, 0.08 * float(np.max(hi - lo)))
-            draw_platform(ax, model.base, np.array(eq["platform_points"]), eq["spring_forces"], _com(model, p))
+            draw_platform(ax, model.base, np.array(eq.platform_points), eq.spring_forces, _com(model, p))
             draw_loads(ax, model, p, np.zeros(2), span)
             for handle in load_handles(model):
                 ax.add_line(handle)  # an empty line: only its legend entry shows
-            kind = "stable" if eq["stable"] else f"unstable, index {eq['index']}"
+            kind = "stable" if eq.stable else f"unstable, index {eq.index}"
             ax.set_title(f"Equilibrium {numbers[k]} ({kind}): x = {num(p['x'], '.4f')} m, y = {num(p['y'], '.4f')} m, "
                          f"phi = {num(p['phi'], '.4f')} rad")
             ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0,
@@ -244,12 +245,12 @@ def equilibrium_figures(model, eqs: list[dict[str, Any]], numbers: list[int]) ->
     return [writer(k) for k in range(len(eqs))]
 
 
-def equilibrium_figure(model, eq: dict[str, Any], number: int) -> Callable[[Path], None]:
+def equilibrium_figure(model, eq: Equilibrium, number: int) -> Callable[[Path], None]:
     """The figure of one equilibrium (see `equilibrium_figures`)."""
     return equilibrium_figures(model, [eq], [number])[0]
 
 
-def stable_overview_figure(model, eqs: list[dict[str, Any]], numbers: list[int],
+def stable_overview_figure(model, eqs: list[Equilibrium], numbers: list[int],
                            title: str = "Stable equilibria") -> Callable[[Path], None]:
     """Small multiples of equilibria (`eqs[k]` is equilibrium `numbers[k]`): one panel each, all drawn in one
     axes to one scale (a scale bar in m), the pose and energy above each panel, no empty cells."""
@@ -261,9 +262,9 @@ def stable_overview_figure(model, eqs: list[dict[str, Any]], numbers: list[int],
         n = max(1, len(eqs))
         cols = n if n <= 3 else (2 if n == 4 else (3 if n <= 9 else 5))
         rows = math.ceil(n / cols)
-        pts = np.vstack([model.base] + [np.asarray(e["platform_points"]) for e in eqs])
+        pts = np.vstack([model.base] + [np.asarray(e.platform_points) for e in eqs])
         span = float(np.ptp(pts, axis=0).max()) or 1.0
-        tips = [tip for e in eqs for _, _, tip in load_arrows(model, e["pose"], span)]
+        tips = [tip for e in eqs for _, _, tip in load_arrows(model, e.pose, span)]
         pts = np.vstack([pts] + [t[None] for t in tips])  # every arrow inside its panel
         lo, hi = pts.min(0), pts.max(0)
         ext = hi - lo
@@ -280,15 +281,15 @@ def stable_overview_figure(model, eqs: list[dict[str, Any]], numbers: list[int],
         for k, (eq, number) in enumerate(zip(eqs, numbers)):
             r, c = divmod(k, cols)
             off = np.array([c * w, -r * h]) - lo + pad
-            draw_platform(ax, model.base + off, np.asarray(eq["platform_points"]) + off, eq["spring_forces"],
-                          _com(model, eq["pose"]) + off, labels=False, span=span)
-            draw_loads(ax, model, eq["pose"], off, span)
-            p = eq["pose"]
-            kind = ("" if eq["stable"] and title.startswith("Stable") else " stable" if eq["stable"] else
-                    " degenerate" if eq.get("degenerate") else f" index {eq['index']}")
+            draw_platform(ax, model.base + off, np.asarray(eq.platform_points) + off, eq.spring_forces,
+                          _com(model, eq.pose) + off, labels=False, span=span)
+            draw_loads(ax, model, eq.pose, off, span)
+            p = eq.pose
+            kind = ("" if eq.stable and title.startswith("Stable") else " stable" if eq.stable else
+                    " degenerate" if eq.degenerate else f" index {eq.index}")
             digits = ".2f" if many else ".3f"
             ax.text(off[0] + lo[0] + ext[0] / 2, off[1] + hi[1] + 0.5 * pad,
-                    f"#{number}{kind}, V = {num(eq['energy'], '.4g')} J\nx {num(p['x'], digits)} m, "
+                    f"#{number}{kind}, V = {num(eq.energy, '.4g')} J\nx {num(p['x'], digits)} m, "
                     f"y {num(p['y'], digits)} m, phi {num(p['phi'], digits)} rad",
                     ha="center", va="bottom", fontsize=8 if many else 9)
         ax.set_xlim(0, w * cols)
@@ -308,7 +309,7 @@ def stable_overview_figure(model, eqs: list[dict[str, Any]], numbers: list[int],
     return write
 
 
-def energy_map_figure(model, result: dict[str, Any], phi: float, targets: list | None = None,
+def energy_map_figure(model, result: EquilibriaResult, phi: float, targets: list | None = None,
                       paths: dict[str, list] | None = None) -> Callable[[Path], None]:
     """V over (x, y) at fixed phi (J, log colour scale), with the equilibria marked (filled: on this slice),
     optional target poses, and optional descent paths over the saddles (their (x, y); phi varies along them)."""
@@ -321,11 +322,12 @@ def energy_map_figure(model, result: dict[str, Any], phi: float, targets: list |
         from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
         # the region bounds the platform-anchor centroid; at this phi the frame origin is that point - R(phi) pbar
-        region = result["search"]["region"]
+        region = result.search.region
         pbar = model.platform.mean(axis=0)
         shift = np.array([math.cos(phi) * pbar[0] - math.sin(phi) * pbar[1], math.sin(phi) * pbar[0] + math.cos(phi) * pbar[1]])
-        c = np.array(region.get("center", model.base.mean(0))) - shift
-        R = region.get("radius", 5.0)
+        # the SQP baseline's result has a box, not the disk: the disk about the base's centroid then
+        c = np.array(region.center if isinstance(region, Region) else model.base.mean(0)) - shift
+        R = region.radius if isinstance(region, Region) else 5.0
         xs = np.linspace(c[0] - R, c[0] + R, 241)
         ys = np.linspace(c[1] - R, c[1] + R, 241)
         X, Y = np.meshgrid(xs, ys)
@@ -357,11 +359,11 @@ def energy_map_figure(model, result: dict[str, Any], phi: float, targets: list |
         for j, t in enumerate(targets or []):  # a hollow star over the markers: it hides none and none hides it
             ax.plot(t[0], t[1], "*", ms=20, mfc="none", mec="#ff7f0e", mew=1.8, zorder=5,
                     label="target pose" if j == 0 else None)
-        for e in result["equilibria"]:
-            p = e["pose"]
+        for e in result.equilibria:
+            p = e.pose
             on = abs(math.remainder(p["phi"] - phi, 2 * math.pi)) < 1e-6
-            m, label = marks.get(e["index"], ("s", "degenerate"))
-            if e.get("degenerate"):
+            m, label = marks.get(e.index, ("s", "degenerate"))
+            if e.degenerate:
                 m, label = "s", "degenerate"
             ax.plot(p["x"], p["y"], m, ms=8, mfc="w" if on else "none", mec="r" if on else "w", zorder=4,
                     label=label if label not in shown and on else None)
@@ -1049,16 +1051,17 @@ def motion_animation(model, t: np.ndarray, q: np.ndarray, u: np.ndarray, actuato
     return write
 
 
-def disconnectivity_figure(result: dict[str, Any]) -> Callable[[Path], None]:
+def disconnectivity_figure(result: EquilibriaResult) -> Callable[[Path], None]:
     """The disconnectivity graph of `equilibria --barriers`: energy (J) up the page, each stable state a leaf
     standing at its energy, joined to the others at the heights of the saddles that join them (the lowest
     saddle first); a state's barrier is the drop from the first join above it to its leaf."""
 
     def write(path: Path) -> None:
         plt = _plt()
-        eqs = {e["id"]: e for e in result["equilibria"]}
-        saddles = sorted((d for d in result["landscape"]["saddles"] if "joins" in d), key=lambda d: (d["energy"], d["saddle"]))
-        leaves = sorted(e["id"] for e in result["equilibria"] if e["stable"] and not e.get("degenerate"))
+        assert result.landscape is not None  # drawn for a result with barriers
+        eqs = {e.id: e for e in result.equilibria}
+        saddles = sorted((d for d in result.landscape.saddles if d.joins), key=lambda d: (d.energy, d.saddle))
+        leaves = sorted(e.id for e in result.equilibria if e.id is not None and e.stable and not e.degenerate)
         owner = {m: m for m in leaves}  # union-find over the stable states
 
         def root(m: int) -> int:
@@ -1066,29 +1069,29 @@ def disconnectivity_figure(result: dict[str, Any]) -> Callable[[Path], None]:
                 m = owner[m]
             return m
 
-        energies = [eqs[m]["energy"] for m in leaves] + [d["energy"] for d in saddles]
+        energies = [eqs[m].energy for m in leaves] + [d.energy for d in saddles]
         tol = 1e-6 * ((max(energies) - min(energies)) if energies else 1.0)  # saddles this close: one bar
         children: dict[Any, tuple] = {}  # merge node -> (child nodes, height, saddle ids)
         top: dict[int, Any] = {m: ("leaf", m) for m in leaves}  # cluster root -> its tree node
         k = 0
         while k < len(saddles):
             group = [saddles[k]]
-            while k + len(group) < len(saddles) and saddles[k + len(group)]["energy"] - group[0]["energy"] <= tol:
+            while k + len(group) < len(saddles) and saddles[k + len(group)].energy - group[0].energy <= tol:
                 group.append(saddles[k + len(group)])
             k += len(group)
             before = {m: root(m) for m in leaves}
             used: dict[int, list[int]] = {}
             for d in group:
-                a, b = (root(m) for m in d["joins"])
+                a, b = (root(m) for m in d.joins or [])
                 if a != b:
                     owner[b] = a
-                    used.setdefault(a, []).append(d["saddle"])
+                    used.setdefault(a, []).append(d.saddle)
             for r in {root(m) for m in leaves}:
                 merged = sorted({before[m] for m in leaves if root(m) == r})
                 if len(merged) > 1:
-                    ids = sorted(d["saddle"] for d in group if root(d["joins"][0]) == r)
+                    ids = sorted(d.saddle for d in group if d.joins and root(d.joins[0]) == r)
                     node = ("join", ids[0])
-                    children[node] = ([top[c] for c in merged], group[0]["energy"], ids)
+                    children[node] = ([top[c] for c in merged], group[0].energy, ids)
                     top[r] = node
         order: list[int] = []
 
@@ -1116,7 +1119,7 @@ def disconnectivity_figure(result: dict[str, Any]) -> Callable[[Path], None]:
         parent = {c: node for node, (kids, _, _) in children.items() for c in kids}
         for node in list(xs) + list(children):
             x = x_of(node)
-            bottom = eqs[node[1]]["energy"] if node[0] == "leaf" else height[node]
+            bottom = eqs[node[1]].energy if node[0] == "leaf" else height[node]
             up = height[parent[node]] if node in parent else hi + 0.08 * span
             ax.plot([x, x], [bottom, up], color="#1b4f72", lw=1.8, solid_capstyle="butt")
             if node in children:
@@ -1126,7 +1129,7 @@ def disconnectivity_figure(result: dict[str, Any]) -> Callable[[Path], None]:
                 ax.annotate(f"{label}: {num(h, '.5g')} J", (x, h), textcoords="offset points", xytext=(4, 4),
                             fontsize=8, color="#c0392b")
         for m in order:
-            e = eqs[m]["energy"]
+            e = eqs[m].energy
             ax.plot(xs[("leaf", m)], e, "o", color="#1b4f72", ms=7, zorder=3)
             ax.annotate(f"#{m}\n{num(e, '.5g')} J", (xs[("leaf", m)], e), textcoords="offset points", xytext=(0, -26),
                         ha="center", fontsize=8)
@@ -1135,7 +1138,7 @@ def disconnectivity_figure(result: dict[str, Any]) -> Callable[[Path], None]:
         ax.set_ylim(lo - 0.2 * span, hi + 0.12 * span)
         ax.set_ylabel("energy V (J)")
         ax.grid(True, axis="y", lw=0.3, alpha=0.5)
-        ax.set_title(f"Disconnectivity graph of {result['mechanism']}: stable states joined at their saddles' energies")
+        ax.set_title(f"Disconnectivity graph of {result.mechanism}: stable states joined at their saddles' energies")
         _save(plt, fig, path, 110)
 
     return write

@@ -5,11 +5,12 @@ from __future__ import annotations
 from typing import Any
 
 from mechsyn.report.numbers import num
+from mechsyn.statics.equilibria import EquilibriaResult, SQPSearch
+from mechsyn.statics.payload import Capacity
 
 
-def warning_lines(result: dict[str, Any]) -> list[str]:
-    """The result's engineering warnings as a Markdown list (nothing when there are none)."""
-    w = result.get("warnings", [])
+def warning_lines(w: list[str]) -> list[str]:
+    """Engineering warnings as a Markdown list (nothing when there are none)."""
     return (["## Warnings", ""] + [f"- {x}" for x in w] + [""]) if w else []
 
 
@@ -55,57 +56,57 @@ def spring_parameters(summary: dict[str, Any]) -> list[str]:
     return lines + [""]
 
 
-def equilibria_report(result: dict[str, Any], figures: list[tuple[str, str]], summary: dict[str, Any] | None = None) -> str:
+def equilibria_report(result: EquilibriaResult, figures: list[tuple[str, str]], summary: dict[str, Any] | None = None) -> str:
     """report.md for `mechsyn equilibria`; `figures` are (file name, caption); `summary` the spec's parameters."""
     from mechsyn.report.tables import search_summary
 
-    lines = [f"# Equilibria of {result['mechanism']}", ""]
+    lines = [f"# Equilibria of {result.mechanism}", ""]
     if summary is not None:
         lines += spring_parameters(summary)
-    lines += ["## Equilibria", "", f"Method: `{result['method']}`. {search_summary(result)}", "",
+    lines += ["## Equilibria", "", f"Method: `{result.method}`. {search_summary(result)}", "",
               "Pose (x, y, phi) of the platform frame in m and rad; spring forces F in N, positive = compressed; "
               "Hessian eigenvalues of V in the coordinates (x, y, phi), units N/m (translation), N m/rad "
               "(rotation) mixed; |grad V| in N and N m combined.", ""]
-    for w in result.get("warnings", []):
+    for w in result.warnings:
         lines.append(f"- **warning**: {w}")
-    if result.get("warnings"):
+    if result.warnings:
         lines.append("")
     lines += ["| id | x (m) | y (m) | phi (rad) | energy (J) | F1 (N) | F2 (N) | F3 (N) | Hessian eigenvalues | stable | index | abs(grad V) | springs through the platform |",
               "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    for e in result["equilibria"]:
-        p, f = e["pose"], e["spring_forces"]
-        eig = ", ".join(f"{num(v, '.4g')}" for v in e["hessian_eigenvalues"])
-        ident = "new" if e.get("id") is None else e["id"]
-        crossing = ", ".join(map(str, e.get("springs_through_platform") or [])) or "-"
-        lines.append(f"| {ident} | {num(p['x'], '.6f')} | {num(p['y'], '.6f')} | {num(p['phi'], '.6f')} | {num(e['energy'], '.6g')} | {num(f[0], '+.4f')} | "
+    for e in result.equilibria:
+        p, f = e.pose, e.spring_forces
+        eig = ", ".join(f"{num(v, '.4g')}" for v in e.hessian_eigenvalues)
+        ident = "new" if e.id is None else e.id
+        crossing = ", ".join(map(str, e.springs_through_platform)) or "-"
+        lines.append(f"| {ident} | {num(p['x'], '.6f')} | {num(p['y'], '.6f')} | {num(p['phi'], '.6f')} | {num(e.energy, '.6g')} | {num(f[0], '+.4f')} | "
                      f"{num(f[1], '+.4f')} | {num(f[2], '+.4f')} | {eig} | "
-                     f"{'degenerate' if e.get('degenerate') else 'yes' if e['stable'] else 'no'} | "
-                     f"{'-' if e.get('degenerate') else e['index']} | {num(e['residual'], '.2e')} | {crossing} |")
-    if result["singular"]:
+                     f"{'degenerate' if e.degenerate else 'yes' if e.stable else 'no'} | "
+                     f"{'-' if e.degenerate else e.index} | {num(e.residual, '.2e')} | {crossing} |")
+    if result.singular:
         lines += ["", "## Singular configurations (a spring at zero length)", "",
                   "| leg | x (m) | y (m) | phi (rad) | other springs' force (N) | capacity k L (N) |", "|---|---|---|---|---|---|"]
-        for c in result["singular"]:
-            p = c["pose"]
-            lines.append(f"| {c['leg']} | {num(p['x'], '.6f')} | {num(p['y'], '.6f')} | {num(p['phi'], '.6f')} | {num(c['other_force'], '.4g')} | "
-                         f"{num(c['capacity'], '.4g')} |")
-    if result.get("landscape"):
+        for c in result.singular:
+            p = c.pose
+            lines.append(f"| {c.leg} | {num(p['x'], '.6f')} | {num(p['y'], '.6f')} | {num(p['phi'], '.6f')} | {num(c.other_force, '.4g')} | "
+                         f"{num(c.capacity, '.4g')} |")
+    if result.landscape:
         lines += ["", "## Energy barriers", "",
                   "From every index-1 saddle, the steepest-descent paths along its unstable eigenvector both ways end "
                   "at the two stable states it joins; a state's barrier is the lowest saddle above it minus its "
                   "energy (the work of a quasi-static switch). Path length in m, phi counted as ell phi.", "",
                   "| stable state | barrier (J) | over saddle | leads to | path length (m) |", "|---|---|---|---|---|"]
-        for c in result["landscape"]["lowest"]:
-            lines.append(f"| {c['from']} | {num(c['barrier'], '.6g')} | {c['saddle']} | {c['to']} | "
-                         f"{num(c['path_length'], '.4g')} |")
-        odd = [d for d in result["landscape"]["saddles"] if "reason" in d]
-        lines += [f"- saddle {d['saddle']}: {d['reason']}" for d in odd]
-    if result.get("payload"):
-        lines += capacity_lines(result["payload"], "The largest force at the platform COM along the direction, on top "
+        for way in result.landscape.lowest:
+            lines.append(f"| {way.from_} | {num(way.barrier, '.6g')} | {way.saddle} | {way.to} | "
+                         f"{num(way.path_length, '.4g')} |")
+        odd = [d for d in result.landscape.saddles if d.reason is not None]
+        lines += [f"- saddle {d.saddle}: {d.reason}" for d in odd]
+    if result.payload:
+        lines += capacity_lines(result.payload, "The largest force at the platform COM along the direction, on top "
                                 "of the spec's loads, that each stable state carries (N), where it gives way and where "
                                 "the gradient flow just past it comes to rest (m, rad).")
-    if result["method"] == "sqp" and result["search"]["missed"]:
+    if isinstance(result.search, SQPSearch) and result.search.missed:
         lines += ["", "## Missed by SQP", ""]
-        lines += [f"- x = {num(p['x'], '.6f')}, y = {num(p['y'], '.6f')}, phi = {num(p['phi'], '.6f')}" for p in result["search"]["missed"]]
+        lines += [f"- x = {num(p['x'], '.6f')}, y = {num(p['y'], '.6f')}, phi = {num(p['phi'], '.6f')}" for p in result.search.missed]
     if figures:
         lines += ["", "## Figures", ""]
         lines += figure_lines(figures)
@@ -159,7 +160,7 @@ def balance_report(result: dict[str, Any], figures: list[tuple[str, str]]) -> st
               f"| max shaking moment (N m) | {num(v['shaking_moment_max'], '.3e')} | {num(v['unbalanced_shaking_moment_max'], '.3e')} | {num(v['moment_ratio'], '.3e')} |",
               "", f"Mobility of the balanced mechanism: Gruebler {result['mobility']['gruebler']}, numeric "
               f"{result['mobility']['numeric']}.", ""]
-    lines += warning_lines(result)
+    lines += warning_lines(result.get("warnings", []))
     lines += figure_lines(figures)
     return "\n".join(lines) + "\n"
 
@@ -296,29 +297,29 @@ def synthesis_report(result: dict[str, Any], figures: list[tuple[str, str]]) -> 
     return "\n".join(lines) + "\n"
 
 
-def capacity_lines(rows: list[dict[str, Any]], intro: str) -> list[str]:
+def capacity_lines(rows: list[Capacity], intro: str) -> list[str]:
     """Payload capacities (`mechsyn.statics.payload.Capacity` rows) as a Markdown section."""
     from mechsyn.report.tables import capacity_cell
 
     lines = ["", "## Payload capacity", "", intro + " A state that carries every value searched shows `> F`, F the largest searched; LP is a "
              "fold (the state vanishes and the platform snaps), BP a branch point (the state turns into a saddle and "
              "the platform moves on to the branch born there).", "",
-             f"| stable state | along | capacity ({rows[0].get('unit', 'N') if rows else 'N'}) | event | gives way at (x, y, phi) | "
+             f"| stable state | along | capacity ({rows[0].unit if rows else 'N'}) | event | gives way at (x, y, phi) | "
              "comes to rest at (x, y, phi) |",
              "|---|---|---|---|---|---|"]
     pose = lambda q: "-" if q is None else f"({num(q[0], '.6f')}, {num(q[1], '.6f')}, {num(q[2], '.6f')})"  # noqa: E731
     for c in rows:
-        d = c["direction"]
-        lines.append(f"| {c['state']} | ({num(d[0], '.3g')}, {num(d[1], '.3g')}) | {capacity_cell(c)} | "
-                     f"{c.get('event') or '-'} | {pose(c.get('fold_pose'))} | "
-                     f"{pose(c.get('snaps_to'))} |")
-    lines += [f"- state {c['state']} along ({num(c['direction'][0], '.3g')}, {num(c['direction'][1], '.3g')}): its "
-              f"branch ends first ({c['ends']})" for c in rows if c.get("ends")]
+        d = c.direction
+        lines.append(f"| {c.state} | ({num(d[0], '.3g')}, {num(d[1], '.3g')}) | {capacity_cell(c)} | "
+                     f"{c.event or '-'} | {pose(c.fold_pose)} | "
+                     f"{pose(c.snaps_to)} |")
+    lines += [f"- state {c.state} along ({num(c.direction[0], '.3g')}, {num(c.direction[1], '.3g')}): its "
+              f"branch ends first ({c.ends})" for c in rows if c.ends]
     return lines
 
 
-def branches_report(result: dict[str, Any], figures: list[tuple[str, str]]) -> str:
-    """report.md of `mechsyn branches`: the parameter, the events, the branches."""
+def branches_report(result: dict[str, Any], figures: list[tuple[str, str]], capacity: list[Capacity] | None = None) -> str:
+    """report.md of `mechsyn branches`: the parameter, the events, the branches; `capacity` the capacity table."""
     par = result["parameter"]
     lines = [f"# Equilibrium branches of {result['mechanism']} under {par['name']}", "",
              f"Range [{num(par['range'][0], '.6g')}, {num(par['range'][1], '.6g')}] {par['unit']}, from the "
@@ -331,9 +332,9 @@ def branches_report(result: dict[str, Any], figures: list[tuple[str, str]]) -> s
     lines += ["", "| branch | points | stable points | ends |", "|---|---|---|---|"]
     for b in result["branches"]:
         lines.append(f"| {b['id']} | {len(b['points'])} | {sum(pt['stable'] for pt in b['points'])} | {b['end']} |")
-    if result.get("capacity"):
+    if capacity:
         pt = par.get("point", [0.0, 0.0])
-        lines += capacity_lines(result["capacity"], f"How much the force {par['name']} at the platform point "
+        lines += capacity_lines(capacity, f"How much the force {par['name']} at the platform point "
                                 f"({num(pt[0], '.4g')}, {num(pt[1], '.4g')}) m may change each way before each stable "
                                 "state gives way: the first fold or branch point along its branch (N), and where the "
                                 "gradient flow just past it comes to rest (m, rad).")
@@ -419,7 +420,7 @@ def trajectory_report(result: dict[str, Any], figures: list[tuple[str, str]], an
     lines.append("")
     lines += cost_lines(result)
     lines += optimization_lines(result)
-    lines += warning_lines(result)
+    lines += warning_lines(result.get("warnings", []))
     lines += figure_lines(figures)
     if animation:
         lines += [f"Animation of the planned motion: [{animation}]({animation})", "", f"![Planned motion]({animation})", ""]
@@ -454,6 +455,6 @@ def control_report(result: dict[str, Any], figures: list[tuple[str, str]]) -> st
         lines.append(f"| {r['equilibrium']} | {','.join(r['actuators'])} | {r['rank']} | {num(r['sigma_min'], '.2e')} | "
                      f"{num(r['pbh_margin'], '.2e')} | {'yes' if r['controllable'] else 'no'} |")
     lines.append("")
-    lines += warning_lines(result)
+    lines += warning_lines(result.get("warnings", []))
     lines += figure_lines(figures)
     return "\n".join(lines) + "\n"

@@ -6,34 +6,36 @@ from typing import Any
 
 from mechsyn.report.numbers import ang, angle_unit, column, num
 from mechsyn.report.text import clean
+from mechsyn.statics.equilibria import EquilibriaResult, Search
+from mechsyn.statics.payload import Capacity
 
 from rich.markup import escape
 from rich.table import Table
 from rich.text import Text
 
-def capacity_cell(c: dict[str, Any]) -> str:
+def capacity_cell(c: Capacity) -> str:
     """A capacity (its `unit`) as text: the number, "> searched" when the state carries the whole range, or "?"
     when its branch ended first (the reason is in `ends`)."""
-    if c.get("capacity") is not None:
-        return num(c["capacity"], ".6g")
-    return "?" if c.get("ends") else f"> {num(c['searched'], '.4g')}"
+    if c.capacity is not None:
+        return num(c.capacity, ".6g")
+    return "?" if c.ends else f"> {num(c.searched, '.4g')}"
 
 
-def capacity_table(rows: list[dict[str, Any]], title: str) -> Table:
+def capacity_table(rows: list[Capacity], title: str) -> Table:
     """The payload capacities (`mechsyn.statics.payload.Capacity` rows) of `equilibria --payload` and of
     `branches --parameter mechanism.loads.force[c]`."""
     from rich import box
 
     t = Table(title=title, box=box.SIMPLE_HEAD)
-    unit = rows[0].get("unit", "N") if rows else "N"
+    unit = rows[0].unit if rows else "N"
     for col in ("stable state", "force along" if unit == "N" else "gravity along", f"capacity ({unit})", "event",
                 "gives way at x, y (m)", "comes to rest at x, y (m)", f"phi ({angle_unit()})"):
         t.add_column(col, justify="right")
     for c in rows:
-        d = c["direction"]
+        d = c.direction
         way = f"({num(d[0], '.3g')}, {num(d[1], '.3g')})"
-        fold, snap = c.get("fold_pose"), c.get("snaps_to")
-        t.add_row(str(c["state"]), way, capacity_cell(c), c.get("event") or "-",
+        fold, snap = c.fold_pose, c.snaps_to
+        t.add_row(str(c.state), way, capacity_cell(c), c.event or "-",
                   "-" if fold is None else f"{num(fold[0], '.4f')}, {num(fold[1], '.4f')}",
                   "-" if snap is None else f"{num(snap[0], '.4f')}, {num(snap[1], '.4f')}",
                   "-" if snap is None else ang(snap[2], ".4f"))
@@ -115,14 +117,14 @@ def mobility_table(results: list[dict[str, Any]]):
     return Group(t, *notes)
 
 
-def equilibria_table(result: dict[str, Any]):
+def equilibria_table(result: EquilibriaResult):
     """Equilibria as a rich table, then the singular configurations and the search facts."""
     from rich.console import Group
     from rich.text import Text
 
     from rich import box
 
-    t = Table(title=f"{user(result['mechanism'])}: {len(result['equilibria'])} equilibria ({result['method']}), by energy",
+    t = Table(title=f"{user(result.mechanism)}: {len(result.equilibria)} equilibria ({result.method}), by energy",
               caption=f"pose of the platform frame (m, {angle_unit()}); spring forces F (N): + compressed, - tension; "
                       "min eig: smallest eigenvalue of the dimensionless Hessian (V / (k_max l^2) over the platform "
                       "centroid / l and phi), 3 significant digits; no (k): unstable with Morse index k; "
@@ -132,74 +134,74 @@ def equilibria_table(result: dict[str, Any]):
               box=box.SIMPLE_HEAD, padding=(0, 1), collapse_padding=True, show_edge=False)
     for col in ("id", "x", "y", "phi", "V (J)", "F1", "F2", "F3", "min eig", "stable", "springs through platform"):
         t.add_column(col, justify="right", no_wrap=True)
-    eqs = result["equilibria"]
-    energy = column([e["energy"] for e in eqs])
-    eig = [num(e["hessian_eigenvalues_normalized"][0], ".3g") for e in eqs]  # per value: small margins stay visible
+    eqs = result.equilibria
+    energy = column([e.energy for e in eqs])
+    eig = [num(e.hessian_eigenvalues_normalized[0], ".3g") for e in eqs]  # per value: small margins stay visible
     for i, e in enumerate(eqs):
-        p, f = e["pose"], e["spring_forces"]
-        crossing = e.get("springs_through_platform") or []
-        t.add_row("new" if e.get("id") is None else str(e["id"]), num(p["x"], ".4f"), num(p["y"], ".4f"),
+        p, f = e.pose, e.spring_forces
+        crossing = e.springs_through_platform
+        t.add_row("new" if e.id is None else str(e.id), num(p["x"], ".4f"), num(p["y"], ".4f"),
                   ang(p["phi"], ".4f"), energy[i], num(f[0], "+.2f"), num(f[1], "+.2f"), num(f[2], "+.2f"), eig[i],
-                  "[yellow]degenerate[/]" if e.get("degenerate") else
-                  "[green]yes[/]" if e["stable"] else f"[red]no[/] ({e['index']})",
+                  "[yellow]degenerate[/]" if e.degenerate else
+                  "[green]yes[/]" if e.stable else f"[red]no[/] ({e.index})",
                   f"[yellow]{', '.join(map(str, crossing))}[/]" if crossing else "")
     parts: list[Any] = [t]
-    if result["singular"]:
+    if result.singular:
         s = Table(title="Singular configurations: a collapsed spring (l = 0) holding the others",
                   box=box.SIMPLE_HEAD)
         for col in ("leg", "x (m)", "y (m)", f"phi ({angle_unit()})", "other force (N)", "capacity kL (N)"):
             s.add_column(col, justify="right")
-        for c in result["singular"]:
-            p = c["pose"]
-            s.add_row(str(c["leg"]), f"{num(p['x'], '.6f')}", f"{num(p['y'], '.6f')}", f"{ang(p['phi'], '.6f')}", f"{num(c['other_force'], '.4g')}",
-                      f"{num(c['capacity'], '.4g')}")
+        for c in result.singular:
+            p = c.pose
+            s.add_row(str(c.leg), f"{num(p['x'], '.6f')}", f"{num(p['y'], '.6f')}", f"{ang(p['phi'], '.6f')}", f"{num(c.other_force, '.4g')}",
+                      f"{num(c.capacity, '.4g')}")
         parts.append(s)
-    if result.get("landscape"):
+    if result.landscape:
         b = Table(title="Energy barriers: the lowest saddle above each stable state (steepest-descent paths)",
                   box=box.SIMPLE_HEAD)
         for col in ("stable state", "barrier (J)", "over saddle", "leads to", "path length (m)"):
             b.add_column(col, justify="right")
-        for c in result["landscape"]["lowest"]:
-            b.add_row(str(c["from"]), num(c["barrier"], ".4g"), str(c["saddle"]), str(c["to"]), num(c["path_length"], ".4g"))
+        for way in result.landscape.lowest:
+            b.add_row(str(way.from_), num(way.barrier, ".4g"), str(way.saddle), str(way.to), num(way.path_length, ".4g"))
         parts.append(b)
-    if result.get("payload"):
-        d = result["payload"][0]["direction"]
-        parts.append(capacity_table(result["payload"], "Payload capacity: the largest force at the COM along "
+    if result.payload:
+        d = result.payload[0].direction
+        parts.append(capacity_table(result.payload, "Payload capacity: the largest force at the COM along "
                                     f"({num(d[0], '.3g')}, {num(d[1], '.3g')}) each stable state carries"))
     parts.append(Text(search_summary(result)))
     return Group(*parts)
 
 
-def search_summary(result: dict[str, Any]) -> str:
-    s = result["search"]
-    if result["method"] == "sqp":
-        return (f"SQP: {s['starts']} starts, {s['function_evaluations']} function evaluations; found {s['found']} of "
-                f"the {s['complete_set_size']} equilibria of the complete set, missed {len(s['missed'])}, "
-                f"spurious {s['spurious']}.")
-    if s["index_check"] is None:
+def search_summary(result: EquilibriaResult) -> str:
+    s = result.search
+    if not isinstance(s, Search):
+        return (f"SQP: {s.starts} starts, {s.function_evaluations} function evaluations; found {s.found} of "
+                f"the {s.complete_set_size} equilibria of the complete set, missed {len(s.missed)}, "
+                f"spurious {s.spurious}.")
+    if s.index_check is None:
         check = "not applicable: degenerate equilibria (a zero Hessian eigenvalue) have no Morse index"
     else:
-        check = "balances" if s["index_check"] else "DOES NOT balance: the set may be incomplete"
-    kept = f"{s['kept']} of {s['found']} equilibria inside the bounds. " if s.get("bounds") else ""
-    worst = max((e["residual"] for e in result["equilibria"]), default=0.0)
+        check = "balances" if s.index_check else "DOES NOT balance: the set may be incomplete"
+    kept = f"{s.kept} of {s.found} equilibria inside the bounds. " if s.bounds else ""
+    worst = max((e.residual for e in result.equilibria), default=0.0)
     cert = ""
-    if "non_isolated" in s:
-        cert += (f" A continuous family of equilibria was found ({s['non_isolated']['count']} samples, in "
+    if s.non_isolated is not None:
+        cert += (f" A continuous family of equilibria was found ({s.non_isolated.count} samples, in "
                  "search.non_isolated); only isolated equilibria are listed.")
-    if "certificate" in s:
-        c = s["certificate"]
-        cover = ", polar boxes around a Cartesian core" if c.get("cover") == "polar annulus" else ""
-        cert += (f" Interval certificate: {'PROVEN complete' if c['certified'] else 'not proven'} "
-                 f"({c['boxes']} boxes{cover}, {c['proven_unique']} of {c['roots']} roots proven unique"
-                 + (f", {c['added_by_certificate']} added by the proof" if c["added_by_certificate"] else "")
-                 + (f", {c['unresolved_boxes']} boxes unresolved" if c["unresolved_boxes"] else "")
-                 + ((f"; the budget of {c['max_boxes']:,} boxes ran out (--certify-boxes)"
-                    if c.get("stopped_by", "the box budget") == "the box budget" else f"; stopped at {c['stopped_by']}")
-                   if c.get("exhausted") else "")
+    c = s.certificate
+    if c is not None:
+        cover = ", polar boxes around a Cartesian core" if c.cover == "polar annulus" else ""
+        cert += (f" Interval certificate: {'PROVEN complete' if c.certified else 'not proven'} "
+                 f"({c.boxes} boxes{cover}, {c.proven_unique} of {c.roots} roots proven unique"
+                 + (f", {c.added_by_certificate} added by the proof" if c.added_by_certificate else "")
+                 + (f", {c.unresolved_boxes} boxes unresolved" if c.unresolved_boxes else "")
+                 + ((f"; the budget of {c.max_boxes:,} boxes ran out (--certify-boxes)"
+                    if (c.stopped_by or "the box budget") == "the box budget" else f"; stopped at {c.stopped_by}")
+                   if c.exhausted else "")
                  + ").")
-    return (f"{kept}Largest |grad V| {num(worst, '.1e')}. Newton multistart: {s['starts']} starts in {s['rounds']} round(s), region |t - a0| <= "
-            f"{num(s['region']['radius'], '.4g')} m around a0 = ({num(s['region']['center'][0], '.4g')}, {num(s['region']['center'][1], '.4g')}); "
-            f"index sum {s['index_sum']} vs singular-curve sum {s['singular_index_sum']}: {check}.{cert}")
+    return (f"{kept}Largest |grad V| {num(worst, '.1e')}. Newton multistart: {s.starts} starts in {s.rounds} round(s), region |t - a0| <= "
+            f"{num(s.region.radius, '.4g')} m around a0 = ({num(s.region.center[0], '.4g')}, {num(s.region.center[1], '.4g')}); "
+            f"index sum {s.index_sum} vs singular-curve sum {s.singular_index_sum}: {check}.{cert}")
 
 
 def balance_table(result: dict[str, Any]):

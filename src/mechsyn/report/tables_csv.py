@@ -7,6 +7,8 @@ import csv
 import io
 from typing import Any, Iterable
 
+from mechsyn.statics.equilibria import EquilibriaResult
+
 
 def _text(rows: Iterable[list[Any]], header: list[str]) -> str:
     buf = io.StringIO()
@@ -17,18 +19,18 @@ def _text(rows: Iterable[list[Any]], header: list[str]) -> str:
     return buf.getvalue()
 
 
-def equilibria_csv(result: dict[str, Any]) -> str:
+def equilibria_csv(result: EquilibriaResult) -> str:
     """One row per equilibrium: id, pose, energy, spring forces (+ compressed), Hessian eigenvalues (SI, mixed
     units as in the JSON), stability, Morse index (empty when degenerate), springs through the platform."""
     header = ["id", "x_m", "y_m", "phi_rad", "energy_J", "F1_N", "F2_N", "F3_N", "eig1", "eig2", "eig3",
               "min_eig_normalized", "stable", "index", "degenerate", "springs_through_platform"]
     rows = []
-    for e in result["equilibria"]:
-        p = e["pose"]
-        rows.append([e.get("id"), p["x"], p["y"], p["phi"], e["energy"], *e["spring_forces"],
-                     *e["hessian_eigenvalues"], e["hessian_eigenvalues_normalized"][0], e["stable"],
-                     None if e.get("degenerate") else e["index"], e.get("degenerate", False),
-                     " ".join(map(str, e.get("springs_through_platform") or []))])
+    for e in result.equilibria:
+        p = e.pose
+        rows.append([e.id, p["x"], p["y"], p["phi"], e.energy, *e.spring_forces,
+                     *e.hessian_eigenvalues, e.hessian_eigenvalues_normalized[0], e.stable,
+                     None if e.degenerate else e.index, e.degenerate,
+                     " ".join(map(str, e.springs_through_platform))])
     return _text(rows, header)
 
 

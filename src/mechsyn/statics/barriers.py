@@ -39,6 +39,18 @@ class Connection:
 
 
 @dataclass(frozen=True)
+class Saddle:
+    """An index-1 saddle of the landscape: the two stable states it joins, or why its descents did not end at
+    two (`reason`; `reaches`: the state the other descent did end at)."""
+
+    saddle: int
+    energy: float  # J
+    joins: list[int] | None = None
+    reason: str | None = None
+    reaches: list[int] | None = None
+
+
+@dataclass(frozen=True)
 class Landscape:
     """The graph of minima and index-1 saddles. `saddles`: {"saddle", "energy" (J), "joins" [a, b]}, and
     "reason" when a descent did not end at a stable equilibrium of the set (then no connection is drawn;
@@ -47,7 +59,7 @@ class Landscape:
     (absent when no saddle joins it to another state); `paths`: saddle id -> poses (m, m, rad) from the
     first state joined, over the saddle, to the second."""
 
-    saddles: list[dict]
+    saddles: list[Saddle]
     barriers: list[Connection]
     lowest: list[Connection]
     paths: dict[str, list[list[float]]]
@@ -125,7 +137,9 @@ def landscape(model: SpringRPRModel, equilibria: list, quick: bool = False) -> L
     poses = np.array([[e.pose["x"], e.pose["y"], e.pose["phi"]] for e in equilibria]).reshape(-1, 3)
     qn = to_normal(fr, poses)
     stable = [k for k, e in enumerate(equilibria) if e.stable and not e.degenerate]
-    saddles, connections, paths = [], [], {}
+    saddles: list[Saddle] = []
+    connections: list[Connection] = []
+    paths: dict[str, list[list[float]]] = {}
     for k, e in enumerate(equilibria):
         if e.degenerate or e.stable or e.index != 1:
             continue
@@ -147,11 +161,9 @@ def landscape(model: SpringRPRModel, equilibria: list, quick: bool = False) -> L
             else:
                 ends.append(stable[j])
             halves.append(np.vstack([qn[k], path]))
-        doc: dict = {"saddle": e.id, "energy": e.energy}
         if reason is None:
             a, b = ends
             assert a is not None and b is not None
-            doc["joins"] = [equilibria[a].id, equilibria[b].id]
             whole = np.vstack([halves[0][::-1], halves[1][1:]])  # from a, over the saddle, to b
             whole[:, 2] = np.unwrap(whole[:, 2])
             length = _length(fr, whole)
@@ -161,11 +173,11 @@ def landscape(model: SpringRPRModel, equilibria: list, quick: bool = False) -> L
                 for m, n in ((a, b), (b, a)):
                     connections.append(Connection(equilibria[m].id, equilibria[n].id, e.id,
                                                   e.energy - equilibria[m].energy, length))
+            doc = Saddle(e.id, e.energy, joins=[equilibria[a].id, equilibria[b].id])
         else:
-            doc["reason"] = reason
+            # the other side's state is unknown: still a way out of this one's basin
             reached = sorted({equilibria[a].id for a in ends if a is not None})
-            if reached:  # the other side's state is unknown: still a way out of this one's basin
-                doc["reaches"] = reached
+            doc = Saddle(e.id, e.energy, reason=reason, reaches=reached or None)
         saddles.append(doc)
     lowest = []
     for m in stable:

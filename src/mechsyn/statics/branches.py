@@ -763,12 +763,13 @@ def _complete_sets(spec, par: Parameter, model: SpringRPRModel | None = None, no
     if par.kind == "torque":
         assert model is not None  # a torque's sets need the model
         return _torque_multistart(model, par, nominal or [])
-    from mechsyn.statics.equilibria import equilibria
+    from mechsyn.statics.equilibria import Search, equilibria
 
     def at(p: float):
         s = spec_at(spec, par, p)
         r = equilibria(s)
-        if "unresolved" in r.search or r.search.get("index_check") is False:
+        assert isinstance(r.search, Search)  # the Newton search's result
+        if r.search.unresolved is not None or r.search.index_check is False:
             return None  # not known complete there: no count to compare
         return on_branches(s, r)
 

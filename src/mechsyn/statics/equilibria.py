@@ -17,6 +17,7 @@ from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.schema.models import Bounds, Spec
 from mechsyn import _core
 from mechsyn.statics.energy import energy_gradient_hessian, gradient, packed, terms
+from mechsyn.statics.barriers import Connection, Saddle
 from mechsyn.statics.payload import Capacity
 from mechsyn.statics.normalize import Frame, from_normal, normalized, spec_derivatives, spec_energy, to_normal, wrap
 from mechsyn.statics.singular import SingularConfiguration, singular_configurations, singular_curve
@@ -50,17 +51,173 @@ class Equilibrium:
 
 
 @dataclass(frozen=True)
+class Region:
+    """The disk of centroids |t - a0| <= radius (m) times phi in [-pi, pi) that holds every equilibrium."""
+
+    center: list[float]  # a0 (m, world frame)
+    radius: float  # m
+    phi: list[float]  # rad
+    point: str  # what t is the position of
+
+
+@dataclass(frozen=True)
+class Verification:
+    """How the converged starts became the set: roots with a uniqueness box, unproven ones, candidates that are
+    no equilibrium, unproven roots merged by distance (`mechsyn.statics.verify`)."""
+
+    proven: int
+    unproven: int
+    rejected: int
+    merged_unproven: int
+
+
+@dataclass(frozen=True)
+class CertificateSummary:
+    """The interval proof of completeness (`--certify`): whether it proved the set complete, and its work."""
+
+    certified: bool
+    boxes: int  # boxes examined
+    max_boxes: int  # the budget
+    exhausted: bool  # the budget (boxes or memory) ran out first
+    proven_unique: int  # roots proven unique in their boxes
+    roots: int  # roots given to the proof
+    added_by_certificate: int  # roots the proof found and the search had missed
+    unresolved_boxes: int
+    unmatched_root_boxes: int  # boxes proven to hold a root none of the set's lies in
+    cover: str  # "cartesian" or "polar annulus"
+    stopped_by: str | None = None  # which budget ended the proof, when one did
+
+
+@dataclass(frozen=True)
+class LoadForce:
+    force: list[float]  # N, world frame
+    point: list[float]  # m, platform frame
+
+
+@dataclass(frozen=True)
+class SearchLoads:
+    """The spec's loads the potential holds (forces other than zero, the moment)."""
+
+    forces: list[LoadForce]
+    moment: float  # N m, counter-clockwise
+    note: str
+
+
+@dataclass(frozen=True)
+class Unresolved:
+    """Springs whose free length is below the search's resolution: the set is not known complete."""
+
+    springs: list[int]  # 1-based
+    free_lengths: list[float]  # m
+    resolution: float  # m
+    reason: str
+
+
+@dataclass(frozen=True)
+class Family:
+    """One group (by phi) of a continuous family of degenerate equilibria: a circle traced by the platform
+    anchors' centroid (m), or, when no circle fits, the group's extent."""
+
+    phi: float  # rad
+    points: int
+    kind: str  # "circle" or "points"
+    centre: list[float] | None = None
+    radius: float | None = None
+    max_deviation: float | None = None
+    lower: list[float] | None = None
+    upper: list[float] | None = None
+
+
+@dataclass(frozen=True)
+class NonIsolated:
+    count: int  # degenerate equilibria found (not listed)
+    families: list[Family]
+    note: str
+
+
+@dataclass(frozen=True)
+class Search:
+    """The Newton search's evidence: the region, the starts, the index check (None: not applicable, a degenerate
+    equilibrium has no index), the verification, and with --certify the proof."""
+
+    region: Region
+    starts: int
+    converged: int
+    rounds: int
+    index_sum: int
+    singular_index_sum: int
+    index_check: bool | None
+    verification: Verification
+    certificate: CertificateSummary | None
+    loads: SearchLoads | None
+    unresolved: Unresolved | None
+    non_isolated: NonIsolated | None
+    found: int  # distinct verified equilibria in the region
+    kept: int  # listed: inside the bounds, isolated
+    outside_bounds: int
+    degenerate: int
+    stable: int
+    proven: int
+    degenerate_note: str | None
+    method: str
+    bounds: dict | None  # the spec's analysis.equilibria.bounds
+    singular_unbalanced: int  # singular configurations that are no equilibrium
+
+
+@dataclass(frozen=True)
+class SQPRegion:
+    box: list[list[float]]  # [min, max] of x (m), y (m), phi (rad)
+
+
+@dataclass(frozen=True)
+class SQPReference:
+    method: str
+    index_check: bool | None
+
+
+@dataclass(frozen=True)
+class SQPSearch:
+    """The SLSQP baseline's evidence, compared with the complete set (`reference`)."""
+
+    region: SQPRegion
+    starts: int
+    converged: int
+    function_evaluations: int
+    threshold: float  # |grad V|^2 below which a run counts as converged
+    seed: int
+    complete_set_size: int
+    found: int
+    matched: int
+    missed: list[dict[str, float]]  # poses of the complete set SQP did not find
+    spurious: int
+    reference: SQPReference
+    method: str
+    bounds: dict | None
+    singular_unbalanced: int
+
+
+@dataclass(frozen=True)
+class LandscapeSummary:
+    """Saddles and what they join, each stable state's lowest connection, the descent paths (saddle id -> poses
+    (m, m, rad) from the first state joined, over the saddle, to the second)."""
+
+    saddles: list[Saddle]
+    lowest: list[Connection]
+    paths: dict[str, list[list[float]]]
+
+
+@dataclass(frozen=True)
 class EquilibriaResult:
     mechanism: str
     method: str
     equilibria: list[Equilibrium]
     singular: list[SingularConfiguration]
-    search: dict = field(default_factory=dict)
+    search: Search | SQPSearch
     warnings: list[str] = field(default_factory=list)
     # with barriers=True (mechsyn.statics.barriers): every (stable state, index-1 saddle) connection, and
     # the landscape (saddles and what they join, each stable state's lowest barrier, the descent paths)
-    barriers: list | None = None
-    landscape: dict | None = None
+    barriers: list[Connection] | None = None
+    landscape: LandscapeSummary | None = None
     # with payload=(dx, dy) (mechsyn.statics.payload): each stable state's payload capacity along that direction
     payload: list[Capacity] | None = None
     angle_unit: str = "rad"  # every angle of the result (and of its JSON) is in radians
@@ -374,7 +531,7 @@ CERTIFY_BOXES = 500_000  # default box budget of the certificate (about 5 s on o
 
 
 def certified_set(model: SpringRPRModel, roots: np.ndarray, progress: Progress | None = None,
-                  max_boxes: int = CERTIFY_BOXES) -> tuple[np.ndarray, np.ndarray, dict]:
+                  max_boxes: int = CERTIFY_BOXES) -> tuple[np.ndarray, np.ndarray, CertificateSummary]:
     """Run the interval certificate (`mechsyn.statics.certify`) on the roots of a normalised model; a
     root it proves to exist but that the search missed is solved for (Newton from its box), verified
     and added, and the proof is run again. Returns (roots, proof mask, certificate facts)."""
@@ -393,10 +550,11 @@ def certified_set(model: SpringRPRModel, roots: np.ndarray, progress: Progress |
             roots, proven, _ = verified(model, np.concatenate([roots, q[ok]]))
             added = len(roots) - before
             cert = certify(model, roots, a0, R, max_boxes=max_boxes)
-    facts = {"certified": cert.certified, "boxes": cert.boxes, "max_boxes": max_boxes, "exhausted": cert.exhausted, "proven_unique": cert.roots_matched,
-             "roots": cert.roots_given, "added_by_certificate": added, "unresolved_boxes": cert.unresolved_count,
-             "unmatched_root_boxes": len(cert.unmatched_root_boxes), "cover": cert.cover,
-             **({"stopped_by": cert.stopped} if cert.stopped else {})}
+    facts = CertificateSummary(
+        certified=cert.certified, boxes=cert.boxes, max_boxes=max_boxes, exhausted=cert.exhausted,
+        proven_unique=cert.roots_matched, roots=cert.roots_given, added_by_certificate=added,
+        unresolved_boxes=cert.unresolved_count, unmatched_root_boxes=len(cert.unmatched_root_boxes), cover=cert.cover,
+        stopped_by=cert.stopped or None)
     return roots, proven, facts
 
 
@@ -464,72 +622,78 @@ def equilibria(spec: Spec, method: str = "newton", starts: int | None = None, se
     search_share = 0.1 if method == "sqp" else (0.3 if certify else 1.0)
     roots, proven, singular_n, facts = complete_set(mn, n_starts if method == "newton" else DEFAULT_STARTS,
                                                     split(0.0, search_share))
+    certificate = None
     if certify:
-        roots, proven, facts["certificate"] = certified_set(mn, roots, split(search_share, 1.0), certify_boxes)
+        roots, proven, certificate = certified_set(mn, roots, split(search_share, 1.0), certify_boxes)
         facts["index_sum"], facts["singular_index_sum"], facts["index_check"] = index_sums(mn, roots, singular_n)
-    facts = {"region": {"center": fr.a0.tolist(), "radius": fr.ell, "phi": [-math.pi, math.pi],
-                        "point": "centroid of the platform anchors"}, **facts}
+    loads = None
     if model.loaded:
-        facts["loads"] = {"forces": [{"force": f[:2].tolist(), "point": f[2:].tolist()} for f in model.forces
-                                     if f[0] != 0 or f[1] != 0],
-                          "moment": model.moment,
-                          "note": "the energies include the loads' potential, -F . p - M phi; the region holds every "
-                                  "equilibrium because the springs' pull exceeds the loads beyond it"}
+        loads = SearchLoads(forces=[LoadForce(f[:2].tolist(), f[2:].tolist()) for f in model.forces
+                                    if f[0] != 0 or f[1] != 0],
+                            moment=model.moment,
+                            note="the energies include the loads' potential, -F . p - M phi; the region holds every "
+                                 "equilibrium because the springs' pull exceeds the loads beyond it")
     short = unresolved_springs(mn)
-    if short:
-        facts["unresolved"] = {
-            "springs": [i + 1 for i in short], "free_lengths": [float(model.free_length[i]) for i in short],
-            "resolution": RESOLVED_FREE_LENGTH * fr.ell,
-            "reason": "equilibria within a free length of a base anchor may lie closer together than the search "
-                      "tells roots apart; the set is not known complete (--certify proves or refutes it)"}
+    unresolved = None if not short else Unresolved(
+        springs=[i + 1 for i in short], free_lengths=[float(model.free_length[i]) for i in short],
+        resolution=RESOLVED_FREE_LENGTH * fr.ell,
+        reason="equilibria within a free length of a base anchor may lie closer together than the search "
+               "tells roots apart; the set is not known complete (--certify proves or refutes it)")
     singular = _singular_in_spec(singular_n, fr)
     complete = describe(mn, fr, roots, proven, bounds)
+    bounds_doc = None if bounds is None else bounds.model_dump(mode="json")
+    unbalanced = sum(not s.balanced for s in singular)
+    search: Search | SQPSearch
     if method == "sqp":
         sqp_roots, sqp_facts = sqp_search(model, bounds, starts if starts is not None else 100, seed, split(0.1, 1.0))
         found = describe(mn, fr, to_normal(fr, sqp_roots), bounds=bounds)
         same = lambda a, b: _same(a, b, 1e-4 * fr.ell)  # noqa: E731
         matched = [any(same(e, c) for e in found) for c in complete]
-        sqp_facts.update(
+        search = SQPSearch(
+            **sqp_facts,
             complete_set_size=len(complete),
             found=len(found),
             matched=sum(matched),
             missed=[c.pose for c, m in zip(complete, matched) if not m],
             spurious=sum(not any(same(e, c) for c in complete) for e in found),
-            reference={"method": "newton", "index_check": facts["index_check"]},
+            reference=SQPReference("newton", facts["index_check"]),
+            method=method, bounds=bounds_doc, singular_unbalanced=unbalanced,
         )
-        facts = sqp_facts
         # each SQP point keeps the id of the complete set's equilibrium it matches
         kept = [replace(e, id=next((c for c, ref in enumerate(complete) if same(e, ref)), None)) for e in found]
     else:
         kept = complete
         degenerate = [e for e in kept if e.degenerate]
+        non_isolated = None
         if len(degenerate) > MAX_DEGENERATE_LISTED:
             # a continuum of equilibria (e.g. a platform congruent to its base): not isolated, so
             # summarised by its family parameters instead of listing every point Newton landed on
             kept = [replace(e, id=n) for n, e in enumerate(e for e in kept if not e.degenerate)]
-            facts["non_isolated"] = families(degenerate, fr)
-        facts.update(found=len(roots), kept=len(kept), outside_bounds=len(roots) - len(complete),
-                     degenerate=len(degenerate), stable=sum(e.stable for e in kept),
-                     proven=sum(e.proven for e in kept))
-        if degenerate:
-            facts["degenerate_note"] = (
+            non_isolated = families(degenerate, fr)
+        search = Search(
+            region=Region(fr.a0.tolist(), fr.ell, [-math.pi, math.pi], "centroid of the platform anchors"),
+            starts=facts["starts"], converged=facts["converged"], rounds=facts["rounds"],
+            index_sum=facts["index_sum"], singular_index_sum=facts["singular_index_sum"],
+            index_check=facts["index_check"], verification=Verification(**facts["verification"]),
+            certificate=certificate, loads=loads, unresolved=unresolved, non_isolated=non_isolated,
+            found=len(roots), kept=len(kept), outside_bounds=len(roots) - len(complete),
+            degenerate=len(degenerate), stable=sum(e.stable for e in kept), proven=sum(e.proven for e in kept),
+            degenerate_note=None if not degenerate else (
                 "an equilibrium with a zero eigenvalue of the dimensionless Hessian (relative 1e-9) is not a "
                 "Morse critical point: it has no index, so the index check does not apply (null), and it may be "
-                "where two equilibria merge as a parameter varies, or part of a continuous family")
-    facts["method"] = method
-    facts["bounds"] = None if bounds is None else bounds.model_dump(mode="json")
-    facts["singular_unbalanced"] = sum(not s.balanced for s in singular)
+                "where two equilibria merge as a parameter varies, or part of a continuous family"),
+            method=method, bounds=bounds_doc, singular_unbalanced=unbalanced)
     sing_kept = [s for s in singular if s.balanced and in_bounds(np.array(list(s.pose.values())), bounds)[0]]
     from mechsyn.statics.interference import crossing_warnings
 
-    result = EquilibriaResult(mechanism=spec.name, method=method, equilibria=kept, singular=sing_kept, search=facts,
+    result = EquilibriaResult(mechanism=spec.name, method=method, equilibria=kept, singular=sing_kept, search=search,
                               warnings=crossing_warnings(kept))
     if barriers and method != "sqp":
         from mechsyn.statics.barriers import landscape
 
         land = landscape(model, kept)
         result = replace(result, barriers=land.barriers,
-                         landscape={"saddles": land.saddles, "lowest": land.lowest, "paths": land.paths})
+                         landscape=LandscapeSummary(land.saddles, land.lowest, land.paths))
     if payload is not None and method != "sqp":
         from mechsyn.statics.payload import capacities
 
@@ -538,7 +702,7 @@ def equilibria(spec: Spec, method: str = "newton", starts: int | None = None, se
     return result
 
 
-def families(points: list[Equilibrium], fr: Frame) -> dict:
+def families(points: list[Equilibrium], fr: Frame) -> NonIsolated:
     """A continuum of degenerate equilibria summarised by its parameters: the points grouped by phi
     (1e-6 rad), each group's platform-anchor centroids fitted by a circle (centre, radius, the largest
     deviation; least squares) or, when no circle fits to 1e-6 of the region radius, their extent."""
@@ -550,7 +714,7 @@ def families(points: list[Equilibrium], fr: Frame) -> dict:
         sel = keys == key
         pts = c[sel]
         phi = float(np.mean(pose[sel, 2]))
-        entry: dict = {"phi": phi, "points": int(sel.sum())}
+        group = None
         if len(pts) >= 4:
             A = np.column_stack([2 * pts, np.ones(len(pts))])
             b = np.sum(pts**2, axis=1)
@@ -559,13 +723,12 @@ def families(points: list[Equilibrium], fr: Frame) -> dict:
             radius = math.sqrt(max(sol[2] + centre @ centre, 0.0))
             dev = float(np.max(np.abs(np.linalg.norm(pts - centre, axis=1) - radius)))
             if dev <= 1e-6 * fr.ell:
-                entry.update(kind="circle", centre=centre.tolist(), radius=radius, max_deviation=dev)
-        if "kind" not in entry:
-            entry.update(kind="points", lower=pts.min(axis=0).tolist(), upper=pts.max(axis=0).tolist())
-        groups.append(entry)
-    return {"count": len(points), "families": groups,
-            "note": "a continuous family of equilibria (a zero Hessian eigenvalue along it); circles are traced by "
-                    "the centroid of the platform anchors at fixed phi; only isolated equilibria are listed"}
+                group = Family(phi, int(sel.sum()), "circle", centre=centre.tolist(), radius=radius, max_deviation=dev)
+        groups.append(group or Family(phi, int(sel.sum()), "points", lower=pts.min(axis=0).tolist(),
+                                      upper=pts.max(axis=0).tolist()))
+    return NonIsolated(len(points), groups,
+                       "a continuous family of equilibria (a zero Hessian eigenvalue along it); circles are traced by "
+                       "the centroid of the platform anchors at fixed phi; only isolated equilibria are listed")
 
 
 def _singular_in_spec(configs: list[SingularConfiguration], fr: Frame) -> list[SingularConfiguration]:

@@ -54,11 +54,12 @@ def key_figures(analysis: str, spec, context: dict | None = None, nominal=None) 
         assert context is not None and nominal is not None
         return sample_figures(spec, nominal, context)
     if analysis == "equilibria":
-        from mechsyn.statics.equilibria import equilibria
+        from mechsyn.statics.equilibria import Search, equilibria
 
         r = equilibria(spec)
+        assert isinstance(r.search, Search)  # the Newton search's result
         stable = [e for e in r.equilibria if e.stable]
-        return {"count": len(r.equilibria), "stable": len(stable), "index_check": bool(r.search.get("index_check")),
+        return {"count": len(r.equilibria), "stable": len(stable), "index_check": bool(r.search.index_check),
                 "min_stable_eigenvalue": min((e.hessian_eigenvalues_normalized[0] for e in stable), default=None),
                 "lowest_energy": min((e.energy for e in r.equilibria), default=None)}
     if analysis == "counterrotation":

@@ -134,12 +134,12 @@ def nominal_states(spec) -> list[dict]:
 
     r = equilibria(spec, barriers=True)
     by_id = {e.id: e for e in r.equilibria}
-    lowest = {c.from_: c for c in (r.landscape or {}).get("lowest", [])}
+    lowest = {c.from_: c for c in (r.landscape.lowest if r.landscape else [])}
     out = []
     for e in r.equilibria:
         if not e.stable:
             continue
-        c = lowest.get(e.id)
+        c = lowest.get(e.id) if e.id is not None else None
         doc: dict[str, Any] = {"id": e.id, "pose": [e.pose["x"], e.pose["y"], e.pose["phi"]], "energy": e.energy}
         if c is not None:
             p = by_id[c.saddle].pose

@@ -189,7 +189,7 @@ def assess(model: SpringRPRModel, req: Request, design: SpringRPRModel, ell: flo
         e, d = min(near, key=lambda t: t[1]) if near else (None, math.inf)
         ids.append(e.id if e is not None and d <= 1e-6 * ell else None)
     # a saddle whose other descent failed (a spring through zero length) still leads out of a basin
-    one_sided = [(d["saddle"], a) for d in land.saddles for a in d.get("reaches", [])]
+    one_sided = [(d.saddle, a) for d in land.saddles for a in d.reaches or []]
     connections, barriers = [], []
     for ident in ids:
         out = {c.saddle for c in land.barriers if c.from_ == ident} | {s for s, a in one_sided if a == ident}

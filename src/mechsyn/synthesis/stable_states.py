@@ -37,6 +37,7 @@ from mechsyn.errors import AnalysisError
 from mechsyn.model.geometry import frozen
 from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.statics.energy import energy_gradient_hessian, length_derivatives, load_derivatives
+from mechsyn.statics.equilibria import EquilibriaResult
 from mechsyn.statics.normalize import frame_of
 from mechsyn.synthesis.objectives import DEFAULT, Objective
 
@@ -591,7 +592,7 @@ class SynthesisResult:
     iterations: int
     result_spec: str  # YAML of the synthesised design
     achieved: list[dict]
-    equilibria: object  # EquilibriaResult of the synthesised design
+    equilibria: EquilibriaResult  # of the synthesised design
     robustness: list[dict]
     objective: RobustSummary
     notes: list[str] = field(default_factory=list)  # changes to the platform's mass properties (platform_notes)
@@ -775,7 +776,7 @@ def synthesize(spec, targets=None, vary: str | None = None, margin: float | None
                          "targets") from None
     result = equilibria(final, barriers=True)
     fm = SpringRPRModel.from_spec(final)
-    lowest = {c.from_: c for c in (result.landscape or {}).get("lowest", [])}
+    lowest = {c.from_: c for c in (result.landscape.lowest if result.landscape else [])}
     achieved = []
     for j, q in enumerate(req.targets):
         stable = [e for e in result.equilibria if e.stable]
