@@ -96,7 +96,7 @@ def test_readme_python_example_runs(monkeypatch):
     monkeypatch.chdir(ROOT)
     namespace: dict = {}
     exec(compile(block, "README.md", "exec"), namespace)
-    assert namespace["result"].numeric == 3 and namespace["ctl"].final_error["position"] < 1e-6
+    assert namespace["result"].numeric == 3 and namespace["ctl"].final_error.position < 1e-6
 
 
 def test_every_spec_field_is_documented():

@@ -97,7 +97,7 @@ def test_damped_motion_loses_energy_and_balances_work(spec, eqs):
 
 def test_three_actuators_reach_the_target(spec, eqs):
     r = control(spec, pose(eqs[0]), pose(eqs[2]), [0, 1, 2], 2.0)
-    assert r.final_error["position"] < 1e-6 and r.final_error["angle"] < 1e-6
+    assert r.final_error.position < 1e-6 and r.final_error.angle < 1e-6
     assert r.status == "completed"
 
 
@@ -105,9 +105,9 @@ def test_single_actuator_reports_the_remaining_error(spec, eqs):
     r = control(spec, pose(eqs[0]), pose(eqs[1]), [0], 2.0)
     assert r.outputs == "theta"
     reached, desired = r.table[2], r.table[1]
-    assert abs(reached["theta1"] - desired["theta1"]) < 1e-6  # the linearised output is tracked...
-    assert r.final_error["position"] > 1e-3  # ...but the platform does not reach the target
-    assert r.final_error["position"] == pytest.approx(math.dist(reached["com"], desired["com"]))
+    assert abs(reached.theta1 - desired.theta1) < 1e-6  # the linearised output is tracked...
+    assert r.final_error.position > 1e-3  # ...but the platform does not reach the target
+    assert r.final_error.position == pytest.approx(math.dist(reached.com, desired.com))
 
 
 def _rank_by_pbh(A, B, tol=1e-7):
@@ -132,12 +132,12 @@ def test_controllability_table_matches_direct_rank(spec, eqs):
     table = controllability_table(model, stable)
     assert len(table) == 7 * len(stable)
     for row in table:
-        legs = [int(a[1]) - 1 for a in row["actuators"]]
-        A, B = linearisation(model, stable[[i for i, _ in stable].index(row["equilibrium"])][1], legs)
-        assert row["rank"] == _rank_by_pbh(A, B), row
-        assert row["controllable"] == (row["rank"] == 6)
-    assert all(r["controllable"] for r in table if len(r["actuators"]) == 3)
-    assert any(not r["controllable"] for r in table)  # symmetric equilibria defeat single actuators
+        legs = [int(a[1]) - 1 for a in row.actuators]
+        A, B = linearisation(model, stable[[i for i, _ in stable].index(row.equilibrium)][1], legs)
+        assert row.rank == _rank_by_pbh(A, B), row
+        assert row.controllable == (row.rank == 6)
+    assert all(r.controllable for r in table if len(r.actuators) == 3)
+    assert any(not r.controllable for r in table)  # symmetric equilibria defeat single actuators
 
 
 @pytest.mark.slow

@@ -165,7 +165,7 @@ def test_computed_torque_holds_the_platform_against_gravity(vertical):
     start = [e0.pose["x"], e0.pose["y"], e0.pose["phi"]]
     target = np.array([1.2, 0.5, 0.1])
     r = control(spec, start, target, [0, 1, 2], 2.0, settle=4.0)
-    assert r.status.startswith("reached") or max(r.final_error.values()) < 1e-8, r.status
+    assert r.status.startswith("reached") or max(r.final_error.position, r.final_error.angle, r.final_error.origin) < 1e-8, r.status
 
     def theta(q, i):
         phi = q[2]

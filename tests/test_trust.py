@@ -362,8 +362,14 @@ def test_control_angle_targets_on_the_turn_where_the_curve_ends(tmp_path):
     q = np.array([[1.5, -2.82, 0.0]] * 11)
     B1 = model.points(q[-1])[0]
     th = float(np.arctan2(B1[1] - model.base[0, 1], B1[0] - model.base[0, 0]))
-    result = {"t": t.tolist(), "q": q.tolist(), "u": np.zeros((11, 3)).tolist(), "actuators": ["A1"],
-              "table": [{}, {"theta1": th + 2 * np.pi, "phi": 2 * np.pi}, {}]}
+    from mechsyn.dynamics.control import ControlResult, ControlSettings, FinalError, StateRow
+
+    row = StateRow("desired", [0.0, 0.0], [0.0, 0.0], th + 2 * np.pi, 2 * np.pi)
+    result = ControlResult(mechanism="m", actuators=["A1"], outputs="theta", start=q[0].tolist(), target=q[-1].tolist(),
+                           t=t.tolist(), q=q.tolist(), qdot=np.zeros((11, 3)).tolist(), u=np.zeros((11, 3)).tolist(),
+                           final_error=FinalError(0.0, 0.0, 0.0), peak_torques=[0.0] * 3, table=[row, row, row],
+                           controllability=[], status="completed",
+                           settings=ControlSettings(1.0, 1.0, 8.0, 64.0, 16.0, 1e-10, 1e-12, "DOP853"))
     fig = _Captured(figures.control_angles_figure(model, result), tmp_path / "a.png").fig
     lines = {ln.get_label().split(" desired")[0]: ln for ln in fig.axes[0].get_lines() if "desired" in ln.get_label()}
     assert lines["theta1"].get_ydata()[0] == pytest.approx(th)
@@ -376,7 +382,6 @@ def test_control_angle_targets_on_the_turn_where_the_curve_ends(tmp_path):
 def test_figures_have_readable_fonts_labels_and_one_scale(tmp_path):
     from mechsyn.model.spring_rpr import SpringRPRModel
     from mechsyn.report import figures
-    from mechsyn.report.jsonify import plain
 
     spec = mechsyn.load_spec(RPR)
     model = SpringRPRModel.from_spec(spec)
@@ -393,7 +398,7 @@ def test_figures_have_readable_fonts_labels_and_one_scale(tmp_path):
     assert legend is not None and min(t.get_fontsize() for t in legend.get_texts()) >= 8
     assert any("N (compressed)" in t.get_text() or "N (tension)" in t.get_text() for t in legend.get_texts())
     sim = mechsyn.simulate(spec, [1.5, -2.82, 0.0], [0.1, 0, 0.2], 0.5)
-    ts = _Captured(figures.time_series_figure(plain(sim), "Free motion"), tmp_path / "t.png").fig
+    ts = _Captured(figures.time_series_figure(sim, "Free motion"), tmp_path / "t.png").fig
     assert [ax.get_ylabel() for ax in ts.axes] == ["x (m)", "y (m)", "phi (rad)", "E(t) - E(0) (J)"]
 
 

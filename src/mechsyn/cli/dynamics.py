@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 from typing import Optional
 
 import typer
 
 from mechsyn.cli.common import (FORCE_OPTION, FORMAT_OPTION, OUT_OPTION, SPEC_ARGUMENT, Format, check_failed, check_out,
-                                emit, fail, guard, load, progress_bar, warn_all, write_out)
+                                emit, fail, analyse, load, progress_bar, warn_all, write_out)
 from mechsyn.limits import DURATION_RANGE
 
 
@@ -142,10 +143,10 @@ def simulate(
     check_out(out, force)
     profile = _read_profile(torque_profile) if torque_profile is not None else None
     with progress_bar("simulating") as advance:
-        result = guard(lambda: run(s, q0, qd0, duration, tau, rtol, atol, samples, progress=advance,
-                                         profile=profile), spec)
+        result = analyse(lambda: run(s, q0, qd0, duration, tau, rtol, atol, samples, progress=advance,
+                                     profile=profile), spec)
     if "," not in from_:
-        result["start"]["equilibrium"] = int(from_)
+        result = replace(result, start=replace(result.start, equilibrium=int(from_)))
 
     def files():
         from mechsyn.model.spring_rpr import SpringRPRModel
@@ -156,13 +157,13 @@ def simulate(
         model = SpringRPRModel.from_spec(s)
         import numpy as np
 
-        u = np.asarray(result["u"])
+        u = np.asarray(result.u)
         active = [f"A{i + 1}" for i in range(3) if np.any(u[:, i] != 0)]
         title = "Actuated motion" if active else "Free motion"
         f = {"result.json": dumps(result), "motion.png": figures.time_series_figure(result, title),
-             "path.png": figures.platform_path_figure(model, result),
-             "motion.gif": figures.motion_animation(model, result["t"], result["q"], u, active,
-                                                    f"{title} of {result['mechanism']}")}
+             "path.png": figures.platform_path_figure(model, result.q),
+             "motion.gif": figures.motion_animation(model, result.t, result.q, u, active,
+                                                    f"{title} of {result.mechanism}")}
         f["report.md"] = simulation_report(result, [("motion.png", "Pose and energy against time"), ("path.png", "Platform path"),
                                                     ("motion.gif", "The motion, animated")])
         return f
@@ -175,9 +176,9 @@ def simulate(
         return simulation_table(result)
 
     emit(fmt, result, table)
-    if check and not result["energy_drift"] <= tol:
+    if check and not result.energy_drift <= tol:
         raise check_failed("energy balance (E - E0 - work, relative to the energy scale)",
-                           f"drift {result['energy_drift']:.3e}", f"--tol {tol:g}")
+                           f"drift {result.energy_drift:.3e}", f"--tol {tol:g}")
 
 
 def _tolerances(rtol: float | None, atol: float | None) -> None:
@@ -242,11 +243,11 @@ def control(
 
     model = SpringRPRModel.from_spec(s)
     stable = [(i, np.array([e.pose["x"], e.pose["y"], e.pose["phi"]])) for i, e in enumerate(eqs) if e.stable]
-    table_c = guard(lambda: controllability_table(model, stable), spec)
+    table_c = analyse(lambda: controllability_table(model, stable), spec)
     with progress_bar("controlling") as advance:
-        result = guard(lambda: run(s, q0, q1, legs, duration, settle, outputs, bandwidth, rtol, atol, samples,
-                                         table_c, progress=advance), spec)
-    result["start_label"], result["target_label"] = from_, to
+        result = analyse(lambda: run(s, q0, q1, legs, duration, settle, outputs, bandwidth, rtol, atol, samples,
+                                     table_c, progress=advance), spec)
+    result = replace(result, start_label=from_, target_label=to)
 
     def files():
         from mechsyn.report import figures
@@ -254,11 +255,11 @@ def control(
         from mechsyn.report.markdown import control_report
 
         f = {"result.json": dumps(result), "angles.png": figures.control_angles_figure(model, result),
-             "path.png": figures.platform_path_figure(model, result),
+             "path.png": figures.platform_path_figure(model, result.q, result.target),
              "motion.gif": figures.motion_animation(
-                 model, result["t"], result["q"], result["u"], list(result["actuators"]),
-                 f"Computed-torque control of {result['mechanism']} with {', '.join(result['actuators'])}",
-                 target=result.get("target"))}
+                 model, result.t, result.q, result.u, list(result.actuators),
+                 f"Computed-torque control of {result.mechanism} with {', '.join(result.actuators)}",
+                 target=result.target)}
         from mechsyn.dynamics.control import linearised_models
 
         lin = linearised_models(model, stable, legs)
@@ -268,7 +269,7 @@ def control(
                                                  ("motion.gif", "The controlled motion, animated")])
         return f
 
-    warn_all(result["warnings"])
+    warn_all(result.warnings)
     write_out(out, files, force)
 
     def table():
@@ -277,10 +278,10 @@ def control(
         return control_table(result)
 
     emit(fmt, result, table)
-    err = result["final_error"]
-    if check and not (err["position"] <= tol and err["angle"] <= tol):
+    err = result.final_error
+    if check and not (err.position <= tol and err.angle <= tol):
         from mechsyn.report.numbers import ang, angle_unit
 
-        what, value = ("position (COM)", f"{err['position']:.3e} m") if not err["position"] <= tol else \
-            ("angle (phi)", f"{ang(err['angle'], '.3e')} {angle_unit()}")
+        what, value = ("position (COM)", f"{err.position:.3e} m") if not err.position <= tol else \
+            ("angle (phi)", f"{ang(err.angle, '.3e')} {angle_unit()}")
         raise check_failed(f"final {what} error at the target", value, f"--tol {tol:g}")

@@ -69,6 +69,53 @@ def _wrap(v: np.ndarray, angular: np.ndarray) -> np.ndarray:
 
 
 @dataclass(frozen=True)
+class FinalError:
+    """Where the motion ends against the target: the COM's distance (m), phi's (rad, modulo 2 pi), the
+    platform-frame origin's (m)."""
+
+    position: float
+    angle: float
+    origin: float
+
+
+@dataclass(frozen=True)
+class StateRow:
+    """A row of the paper's Table 1: the COM and B_1 (m, world frame), theta_1 (rad, the angle of leg 1 at
+    A_1) and phi (rad) of the initial, desired or reached state."""
+
+    state: str
+    com: list[float]
+    B1: list[float]
+    theta1: float
+    phi: float
+
+
+@dataclass(frozen=True)
+class Controllability:
+    """The linearised controllability of a stable equilibrium with an actuator set: the rank of the
+    controllability matrix (of 6), its smallest singular value, the PBH test's margin."""
+
+    equilibrium: int
+    actuators: list[str]
+    rank: int
+    sigma_min: float
+    pbh_margin: float
+    controllable: bool
+
+
+@dataclass(frozen=True)
+class ControlSettings:
+    duration: float  # s, of the reference motion
+    settle: float  # s simulated after it
+    bandwidth: float  # rad/s, the closed loop's natural frequency
+    kp: float
+    kd: float
+    rtol: float
+    atol: float
+    method: str
+
+
+@dataclass(frozen=True)
 class ControlResult:
     mechanism: str
     actuators: list[str]
@@ -79,14 +126,16 @@ class ControlResult:
     q: list[list[float]]
     qdot: list[list[float]]
     u: list[list[float]]  # (N, 3): torques at A1..A3, 0 where there is no actuator (N m)
-    final_error: dict
-    peak_torques: list[float]
-    table: list[dict]
-    controllability: list[dict]
+    final_error: FinalError
+    peak_torques: list[float]  # N m at A1..A3
+    table: list[StateRow]
+    controllability: list[Controllability]
     status: str
-    settings: dict = field(default_factory=dict)
+    settings: ControlSettings
     warnings: list[str] = field(default_factory=list)
     angle_unit: str = "rad"  # every angle of the result (and of its JSON) is in radians
+    start_label: str | None = None  # how the command was given the start and the target (an id or a pose)
+    target_label: str | None = None
 
 
 SQUEEZE_WARNING = 0.1  # warn when a spring is compressed below this fraction of its free length
@@ -133,7 +182,7 @@ def computed_torque(model: SpringRPRModel, kind: str, legs: list[int], y0: np.nd
 
 def control(spec: Spec, q_from, q_to, actuators: list[int], duration: float, settle: float | None = None,
             outputs: str | None = None, bandwidth: float | None = None, rtol: float | None = None,
-            atol: float | None = None, samples: int = 501, controllability_table: list[dict] | None = None,
+            atol: float | None = None, samples: int = 501, controllability_table: list[Controllability] | None = None,
             progress=None) -> ControlResult:
     """Computed-torque transfer from pose `q_from` to `q_to`, simulated (mechsyn.dynamics.control).
 
@@ -158,7 +207,7 @@ def control(spec: Spec, q_from, q_to, actuators: list[int], duration: float, set
         Integrator tolerances (default the spec's analysis.simulation).
     samples : int
         Output samples over the simulated time.
-    controllability_table : list of dict, optional
+    controllability_table : list of Controllability, optional
         A controllability table computed before (else it is computed here).
     progress : callable, optional
         Called as ``progress(fraction)`` with the simulated share of the time span.
@@ -234,30 +283,29 @@ def control(spec: Spec, q_from, q_to, actuators: list[int], duration: float, set
     for n, (tn, qn, qdn) in enumerate(zip(t, q, qd)):
         u[n, legs] = law(tn, qn, qdn)[0]
     end = q[-1]
-    err = {"position": float(np.linalg.norm(model.com_world(end) - model.com_world(q1))),
-           "angle": float(abs((end[2] - q1[2] + math.pi) % (2 * math.pi) - math.pi)),
-           "origin": float(np.linalg.norm(end[:2] - q1[:2]))}
+    err = FinalError(position=float(np.linalg.norm(model.com_world(end) - model.com_world(q1))),
+                     angle=float(abs((end[2] - q1[2] + math.pi) % (2 * math.pi) - math.pi)),
+                     origin=float(np.linalg.norm(end[:2] - q1[:2])))
     return ControlResult(
         mechanism=spec.name, actuators=[f"A{i + 1}" for i in legs], outputs=kind, start=q0.tolist(),
         target=q1.tolist(), t=t.tolist(), q=q.tolist(), qdot=qd.tolist(), u=u.tolist(), final_error=err,
         peak_torques=np.max(np.abs(u), axis=0).tolist(), table=summary_table(model, q0, q1, end),
         controllability=controllability_table or [], status=status,
-        settings={"duration": duration, "settle": settle, "bandwidth": omega, "kp": kp, "kd": kd, "rtol": rtol,
-                  "atol": atol, "method": "DOP853"},
+        settings=ControlSettings(duration, settle, omega, kp, kd, rtol, atol, "DOP853"),
         warnings=squeeze_warnings(model, t, q),
     )
 
 
-def summary_table(model: SpringRPRModel, q0, q1, q_end) -> list[dict]:
+def summary_table(model: SpringRPRModel, q0, q1, q_end) -> list[StateRow]:
     """Rows like the paper's Table 1: initial, desired, reached COM, B_1, theta_1, phi."""
-    def row(q):
+    def row(name: str, q) -> StateRow:
         q = np.asarray(q, float)
         t = terms(model, q)
         B1 = t.d[0] + model.base[0]
-        return {"com": model.com_world(q).tolist(), "B1": B1.tolist(), "theta1": float(math.atan2(t.d[0, 1], t.d[0, 0])),
-                "phi": float(q[2])}
+        return StateRow(name, model.com_world(q).tolist(), B1.tolist(), float(math.atan2(t.d[0, 1], t.d[0, 0])),
+                        float(q[2]))
 
-    return [{"state": name, **row(q)} for name, q in (("initial", q0), ("desired", q1), ("reached", q_end))]
+    return [row(name, q) for name, q in (("initial", q0), ("desired", q1), ("reached", q_end))]
 
 
 # --- linearised controllability ---------------------------------------------------------------
@@ -333,7 +381,7 @@ def controllability(model: SpringRPRModel, q: np.ndarray, legs: list[int], rtol:
     return krylov_rank(A, B, rtol), float(sv[5]), float(margin)
 
 
-def controllability_table(model: SpringRPRModel, stable: list[tuple[int, np.ndarray]]) -> list[dict]:
+def controllability_table(model: SpringRPRModel, stable: list[tuple[int, np.ndarray]]) -> list[Controllability]:
     """Rank and sigma_min for every stable equilibrium (index, pose) and every actuator set."""
     check_inertia(model)
     out = []
@@ -341,6 +389,5 @@ def controllability_table(model: SpringRPRModel, stable: list[tuple[int, np.ndar
         for n in (1, 2, 3):
             for legs in itertools.combinations(range(3), n):
                 rank, smin, margin = controllability(model, q, list(legs))
-                out.append({"equilibrium": idx, "actuators": [f"A{i + 1}" for i in legs], "rank": rank,
-                            "sigma_min": smin, "pbh_margin": margin, "controllable": rank == 6})
+                out.append(Controllability(idx, [f"A{i + 1}" for i in legs], rank, smin, margin, rank == 6))
     return out

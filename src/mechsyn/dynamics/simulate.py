@@ -9,7 +9,7 @@ collapses to zero length.
 from __future__ import annotations
 
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -24,9 +24,29 @@ DEFAULT_RTOL, DEFAULT_ATOL = 1e-10, 1e-12
 
 
 @dataclass(frozen=True)
+class Start:
+    """The initial state: pose (m, m, rad), velocity (m/s, m/s, rad/s), and the equilibrium it is when the
+    command was given an equilibrium id."""
+
+    pose: list[float]
+    velocity: list[float]
+    equilibrium: int | None = None
+
+
+@dataclass(frozen=True)
+class SimulationSettings:
+    method: str  # the integrator
+    rtol: float
+    atol: float
+    duration: float  # s
+    torques: list[float] | str  # constant torques at A1..A3 (N m), or "profile"
+    damping: list[float]  # N s/m per spring
+
+
+@dataclass(frozen=True)
 class SimulationResult:
     mechanism: str
-    start: dict
+    start: Start
     t: list[float]
     q: list[list[float]]  # (N, 3) x, y, phi
     qdot: list[list[float]]
@@ -36,7 +56,7 @@ class SimulationResult:
     energy_drift: float  # max |E - E0 - W| / E-scale
     energy_scale: float
     status: str
-    settings: dict = field(default_factory=dict)
+    settings: SimulationSettings
     angle_unit: str = "rad"  # every angle of the result (and of its JSON) is in radians
 
 
@@ -201,10 +221,10 @@ def simulate(spec: Spec, q0, qd0, duration: float, torques=(0.0, 0.0, 0.0), rtol
     drift = float(np.max(np.abs(E - E[0] - W)) / scale)
     return SimulationResult(
         mechanism=spec.name,
-        start={"pose": q0.tolist(), "velocity": qd0.tolist()},
+        start=Start(q0.tolist(), qd0.tolist()),
         t=t.tolist(), q=q.tolist(), qdot=qd.tolist(), u=np.array([u_of(tk) for tk in t]).tolist(),
         energy=E.tolist(), work=W.tolist(), energy_drift=drift, energy_scale=scale, status=status,
-        settings={"method": "DOP853", "rtol": rtol, "atol": atol, "duration": duration,
-                  "torques": "profile" if profile is not None else np.asarray(torques, float).tolist(),
-                  "damping": model.damping.tolist()},
+        settings=SimulationSettings("DOP853", rtol, atol, duration,
+                                    "profile" if profile is not None else np.asarray(torques, float).tolist(),
+                                    model.damping.tolist()),
     )

@@ -10,6 +10,8 @@ from typing import Any, Callable
 import numpy as np
 
 from mechsyn.report.numbers import num
+from mechsyn.dynamics.control import ControlResult
+from mechsyn.dynamics.simulate import SimulationResult
 from mechsyn.statics.equilibria import EquilibriaResult, Equilibrium, Region
 
 COMPRESSED, TENSION, NEUTRAL = "#c0392b", "#2471a3", "#7f8c8d"
@@ -832,20 +834,20 @@ def animation_writer(model, result: dict[str, Any], frames: int = 40,
     return write
 
 
-def time_series_figure(result: dict[str, Any], title: str) -> Callable[[Path], None]:
+def time_series_figure(result: SimulationResult, title: str) -> Callable[[Path], None]:
     """x, y, phi against time, one quantity per panel (each on its own scale), and the energy: for free
     undamped motion the drift E(t) - E(0) (J); with actuators or damping E(t) - E(0) beside the work W(t) done
     on the platform, whose difference is the balance the result's `energy_drift` measures."""
     def write(path: Path) -> None:
         plt = _plt()
-        t, q = np.asarray(result["t"]), np.asarray(result["q"])
+        t, q = np.asarray(result.t), np.asarray(result.q)
         fig, axes = plt.subplots(4, 1, figsize=(7.4, 8.4), sharex=True)
         for ax, k, label, colour in zip(axes, range(3), ("x (m)", "y (m)", "phi (rad)"), ("C0", "C1", "C2")):
             ax.plot(t, q[:, k], color=colour)
             ax.set_ylabel(label)
-        E = np.asarray(result["energy"])
-        W = np.asarray(result.get("work", np.zeros_like(E)))
-        drift = f"balance E - E(0) - W within {num(result['energy_drift'], '.1e')} of the energy scale"
+        E = np.asarray(result.energy)
+        W = np.asarray(result.work)
+        drift = f"balance E - E(0) - W within {num(result.energy_drift, '.1e')} of the energy scale"
         if np.any(W != 0):
             axes[3].plot(t, E - E[0], color="C3", label="E(t) - E(0)")
             axes[3].plot(t, W, color="k", ls="--", lw=1.0, label="W(t), work of actuators and damping")
@@ -865,11 +867,12 @@ def time_series_figure(result: dict[str, Any], title: str) -> Callable[[Path], N
     return write
 
 
-def platform_path_figure(model, result: dict[str, Any]) -> Callable[[Path], None]:
-    """The COM path in the plane with the base and the platform at start and end."""
+def platform_path_figure(model, poses: list[list[float]], target: list[float] | None = None) -> Callable[[Path], None]:
+    """The COM path of the poses (n, 3) (m, m, rad) in the plane with the base and the platform at start and end,
+    and the target's COM when given."""
     def write(path: Path) -> None:
         plt = _plt()
-        q = np.asarray(result["q"])
+        q = np.asarray(poses)
         com = model.com_world(q)
         fig, ax = plt.subplots(figsize=(9.0, 5.6))
         from mechsyn.statics.energy import spring_forces
@@ -880,8 +883,8 @@ def platform_path_figure(model, result: dict[str, Any]) -> Callable[[Path], None
         # the path and the target over the platforms and their COM markers, so neither is hidden
         ax.plot(com[:, 0], com[:, 1], "-", color="#7d3c98", lw=1.8, zorder=7, label="COM path")
         ax.plot(*com[0], "o", ms=6, mfc="w", mec="#7d3c98", mew=1.5, zorder=8, label="COM at start")
-        if "target" in result:
-            tgt = model.com_world(np.asarray(result["target"]))
+        if target is not None:
+            tgt = model.com_world(np.asarray(target))
             ax.plot(*tgt, "*", ms=17, mfc="none", mec="#1e8449", mew=1.6, zorder=9, label="target COM")
         end = {"x": float(q[-1, 0]), "y": float(q[-1, 1]), "phi": float(q[-1, 2])}
         draw_loads(ax, model, end, np.zeros(2), float(np.ptp(np.vstack([model.base, com]), axis=0).max()) or 1.0)
@@ -896,26 +899,26 @@ def platform_path_figure(model, result: dict[str, Any]) -> Callable[[Path], None
     return write
 
 
-def control_angles_figure(model, result: dict[str, Any]) -> Callable[[Path], None]:
+def control_angles_figure(model, result: ControlResult) -> Callable[[Path], None]:
     """theta_1 and phi against time with their targets (the paper's Fig. 5), and the torques."""
     def write(path: Path) -> None:
         plt = _plt()
-        t, q = np.asarray(result["t"]), np.asarray(result["q"])
+        t, q = np.asarray(result.t), np.asarray(result.q)
         B1 = model.points(q)[:, 0]
         theta1 = np.unwrap(np.arctan2(B1[:, 1] - model.base[0, 1], B1[:, 0] - model.base[0, 0]))
         fig, axes = plt.subplots(2, 1, figsize=(9.0, 5.6), sharex=True)
         axes[0].plot(t, theta1, label="theta1 (rad)")
         axes[0].plot(t, q[:, 2], label="phi (rad)")
-        desired = result["table"][1]
+        desired = result.table[1]
         # the targets are angles modulo 2 pi: draw each on the turn where the curve ends
-        for name, value, curve, colour in (("theta1", desired["theta1"], theta1, "C0"), ("phi", desired["phi"], q[:, 2], "C1")):
+        for name, value, curve, colour in (("theta1", desired.theta1, theta1, "C0"), ("phi", desired.phi, q[:, 2], "C1")):
             goal = nearest_turn(value, float(curve[-1]))
             turns = round((goal - value) / (2 * math.pi))
             shifted = "" if turns == 0 else f", drawn {turns:+d} x 2 pi: the turn the motion ends on"
             axes[0].axhline(goal, color=colour, ls=":", lw=1.4, label=f"{name} desired {num(value, '.4f')} rad{shifted}")
-        u = np.asarray(result["u"])
+        u = np.asarray(result.u)
         for i, name in enumerate(("A1", "A2", "A3")):
-            if name in result["actuators"]:
+            if name in result.actuators:
                 axes[1].plot(t, u[:, i], label=f"torque at {name}")
         axes[0].set_ylabel("angle (rad)")
         axes[1].set_ylabel("torque (N m)")
@@ -923,7 +926,7 @@ def control_angles_figure(model, result: dict[str, Any]) -> Callable[[Path], Non
             ax.grid(True, lw=0.3)
             ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
         axes[1].set_xlabel("t (s)")
-        axes[0].set_title(f"Computed-torque control with {', '.join(result['actuators'])}")
+        axes[0].set_title(f"Computed-torque control with {', '.join(result.actuators)}")
         _save(plt, fig, path, 110)
 
     return write
@@ -1036,7 +1039,7 @@ def motion_animation(model, t: np.ndarray, q: np.ndarray, u: np.ndarray, actuato
                 arrow.set_position(tuple(tail))
             dot.set_data([com[n, 0]], [com[n, 1]])
             trace.set_data(com[: n + 1, 0], com[: n + 1, 1])
-            torques = "  ".join(f"A{i + 1} {u[n, i]:+8.3f} N m" for i in legs) if legs else "no actuator torque"
+            torques = "  ".join(f"A{i + 1} {num(u[n, i], '+.3f'):>8} N m" for i in legs) if legs else "no actuator torque"
             stamp.set_text(f"t = {t[n]:7.3f} s\n{torques}")
             canvas.restore_region(background)
             for artist in (trace, *springs, plate, *arrows, dot, *goal, stamp):

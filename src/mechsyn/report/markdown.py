@@ -5,6 +5,8 @@ from __future__ import annotations
 from typing import Any
 
 from mechsyn.report.numbers import num
+from mechsyn.dynamics.control import ControlResult
+from mechsyn.dynamics.simulate import SimulationResult
 from mechsyn.statics.equilibria import EquilibriaResult, SQPSearch
 from mechsyn.statics.payload import Capacity
 
@@ -427,34 +429,34 @@ def trajectory_report(result: dict[str, Any], figures: list[tuple[str, str]], an
     return "\n".join(lines) + "\n"
 
 
-def simulation_report(result: dict[str, Any], figures: list[tuple[str, str]]) -> str:
-    st = result["settings"]
-    lines = [f"# Simulation of {result['mechanism']}", "",
-             f"- start pose {result['start']['pose']} (m, m, rad), velocity {result['start']['velocity']} (m/s, m/s, rad/s)",
-             f"- torques at A1..A3: {st['torques']} N m; spring damping {st['damping']} N s/m",
-             f"- {st['method']}, rtol {st['rtol']:g}, atol {st['atol']:g}, duration {st['duration']:g} s: {result['status']}",
-             f"- energy balance drift: {num(result['energy_drift'], '.3e')} (relative to {num(result['energy_scale'], '.6g')} J)", ""]
+def simulation_report(result: SimulationResult, figures: list[tuple[str, str]]) -> str:
+    st = result.settings
+    lines = [f"# Simulation of {result.mechanism}", "",
+             f"- start pose {result.start.pose} (m, m, rad), velocity {result.start.velocity} (m/s, m/s, rad/s)",
+             f"- torques at A1..A3: {st.torques} N m; spring damping {st.damping} N s/m",
+             f"- {st.method}, rtol {st.rtol:g}, atol {st.atol:g}, duration {st.duration:g} s: {result.status}",
+             f"- energy balance drift: {num(result.energy_drift, '.3e')} (relative to {num(result.energy_scale, '.6g')} J)", ""]
     lines += figure_lines(figures)
     return "\n".join(lines) + "\n"
 
 
-def control_report(result: dict[str, Any], figures: list[tuple[str, str]]) -> str:
-    e = result["final_error"]
-    lines = [f"# Computed-torque control of {result['mechanism']}", "",
-             f"Actuators {', '.join(result['actuators'])}, outputs `{result['outputs']}`, from {result['start_label']} "
-             f"to {result['target_label']}; {result['status']}.", "",
+def control_report(result: ControlResult, figures: list[tuple[str, str]]) -> str:
+    e = result.final_error
+    lines = [f"# Computed-torque control of {result.mechanism}", "",
+             f"Actuators {', '.join(result.actuators)}, outputs `{result.outputs}`, from {result.start_label} "
+             f"to {result.target_label}; {result.status}.", "",
              "| state | COM x (m) | COM y (m) | B1 x (m) | B1 y (m) | theta1 (rad) | phi (rad) |", "|---|---|---|---|---|---|---|"]
-    for r in result["table"]:
-        lines.append(f"| {r['state']} | {num(r['com'][0], '.5f')} | {num(r['com'][1], '.5f')} | {num(r['B1'][0], '.5f')} | {num(r['B1'][1], '.5f')} | "
-                     f"{num(r['theta1'], '.5f')} | {num(r['phi'], '.5f')} |")
-    lines += ["", f"Final error: COM {num(e['position'], '.3e')} m, phi {num(e['angle'], '.3e')} rad. Peak torques (N m): "
-              + ", ".join(f"A{i + 1} {num(v, '.4g')}" for i, v in enumerate(result["peak_torques"])) + ".", "",
+    for r in result.table:
+        lines.append(f"| {r.state} | {num(r.com[0], '.5f')} | {num(r.com[1], '.5f')} | {num(r.B1[0], '.5f')} | {num(r.B1[1], '.5f')} | "
+                     f"{num(r.theta1, '.5f')} | {num(r.phi, '.5f')} |")
+    lines += ["", f"Final error: COM {num(e.position, '.3e')} m, phi {num(e.angle, '.3e')} rad. Peak torques (N m): "
+              + ", ".join(f"A{i + 1} {num(v, '.4g')}" for i, v in enumerate(result.peak_torques)) + ".", "",
               "## Linearised controllability", "", "| equilibrium | actuators | rank | sigma_min | PBH margin | controllable |",
               "|---|---|---|---|---|---|"]
-    for r in result["controllability"]:
-        lines.append(f"| {r['equilibrium']} | {','.join(r['actuators'])} | {r['rank']} | {num(r['sigma_min'], '.2e')} | "
-                     f"{num(r['pbh_margin'], '.2e')} | {'yes' if r['controllable'] else 'no'} |")
+    for c in result.controllability:
+        lines.append(f"| {c.equilibrium} | {','.join(c.actuators)} | {c.rank} | {num(c.sigma_min, '.2e')} | "
+                     f"{num(c.pbh_margin, '.2e')} | {'yes' if c.controllable else 'no'} |")
     lines.append("")
-    lines += warning_lines(result.get("warnings", []))
+    lines += warning_lines(result.warnings)
     lines += figure_lines(figures)
     return "\n".join(lines) + "\n"

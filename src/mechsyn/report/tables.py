@@ -6,6 +6,8 @@ from typing import Any
 
 from mechsyn.report.numbers import ang, angle_unit, column, num
 from mechsyn.report.text import clean
+from mechsyn.dynamics.control import ControlResult
+from mechsyn.dynamics.simulate import SimulationResult
 from mechsyn.statics.equilibria import EquilibriaResult, Search
 from mechsyn.statics.payload import Capacity
 
@@ -272,41 +274,41 @@ def balance_table(result: dict[str, Any]):
     return Group(t, Text("\n".join(lines)))
 
 
-def simulation_table(result: dict[str, Any]):
+def simulation_table(result: SimulationResult):
     from rich import box
     from rich.console import Group
     from rich.text import Text
 
-    t = Table(title=f"{user(result['mechanism'])}: simulation ({result['status']})", box=box.SIMPLE_HEAD)
+    t = Table(title=f"{user(result.mechanism)}: simulation ({result.status})", box=box.SIMPLE_HEAD)
     for col in ("t (s)", "x (m)", "y (m)", f"phi ({angle_unit()})", "energy (J)"):
         t.add_column(col, justify="right")
-    n = len(result["t"])
+    n = len(result.t)
     for k in sorted({0, n // 4, n // 2, 3 * n // 4, n - 1}):
-        q = result["q"][k]
-        t.add_row(f"{num(result['t'][k], '.4g')}", f"{num(q[0], '.6f')}", f"{num(q[1], '.6f')}", f"{ang(q[2], '.6f')}", f"{num(result['energy'][k], '.10g')}")
-    return Group(t, Text(f"energy balance drift {num(result['energy_drift'], '.2e')} (relative to {num(result['energy_scale'], '.4g')} J); "
-                         f"rtol {result['settings']['rtol']:g}, atol {result['settings']['atol']:g}"))
+        q = result.q[k]
+        t.add_row(f"{num(result.t[k], '.4g')}", f"{num(q[0], '.6f')}", f"{num(q[1], '.6f')}", f"{ang(q[2], '.6f')}", f"{num(result.energy[k], '.10g')}")
+    return Group(t, Text(f"energy balance drift {num(result.energy_drift, '.2e')} (relative to {num(result.energy_scale, '.4g')} J); "
+                         f"rtol {result.settings.rtol:g}, atol {result.settings.atol:g}"))
 
 
-def control_table(result: dict[str, Any]):
+def control_table(result: ControlResult):
     from rich import box
     from rich.console import Group
     from rich.text import Text
 
-    t = Table(title=f"{user(result['mechanism'])}: computed-torque control with {', '.join(result['actuators'])} "
-                    f"(outputs: {result['outputs']})", box=box.SIMPLE_HEAD)
+    t = Table(title=f"{user(result.mechanism)}: computed-torque control with {', '.join(result.actuators)} "
+                    f"(outputs: {result.outputs})", box=box.SIMPLE_HEAD)
     for col in ("", "COM x (m)", "COM y (m)", "B1 x (m)", "B1 y (m)", f"theta1 ({angle_unit()})", f"phi ({angle_unit()})"):
         t.add_column(col, justify="right")
-    for row in result["table"]:
-        t.add_row(row["state"], f"{num(row['com'][0], '.5f')}", f"{num(row['com'][1], '.5f')}", f"{num(row['B1'][0], '.5f')}",
-                  f"{num(row['B1'][1], '.5f')}", f"{ang(row['theta1'], '.5f')}", f"{ang(row['phi'], '.5f')}")
-    e = result["final_error"]
+    for row in result.table:
+        t.add_row(row.state, f"{num(row.com[0], '.5f')}", f"{num(row.com[1], '.5f')}", f"{num(row.B1[0], '.5f')}",
+                  f"{num(row.B1[1], '.5f')}", f"{ang(row.theta1, '.5f')}", f"{ang(row.phi, '.5f')}")
+    e = result.final_error
     c = Table(title="Linearised controllability at the stable equilibria", box=box.SIMPLE_HEAD)
     for col in ("equilibrium", "actuators", "rank (of 6)", "sigma_min", "PBH margin", "controllable"):
         c.add_column(col, justify="right")
-    for row in result["controllability"]:
-        c.add_row(str(row["equilibrium"]), ",".join(row["actuators"]), str(row["rank"]), f"{num(row['sigma_min'], '.2e')}",
-                  f"{num(row['pbh_margin'], '.2e')}", "[green]yes[/]" if row["controllable"] else "[red]no[/]")
-    text = (f"{result['status']}; final error: COM {num(e['position'], '.3e')} m, phi {ang(e['angle'], '.3e')} {angle_unit()}; peak torques "
-            + ", ".join(f"{a} {num(v, '.4g')} N m" for a, v in zip(("A1", "A2", "A3"), result["peak_torques"]) if a in result["actuators"]))
+    for ctl in result.controllability:
+        c.add_row(str(ctl.equilibrium), ",".join(ctl.actuators), str(ctl.rank), f"{num(ctl.sigma_min, '.2e')}",
+                  f"{num(ctl.pbh_margin, '.2e')}", "[green]yes[/]" if ctl.controllable else "[red]no[/]")
+    text = (f"{result.status}; final error: COM {num(e.position, '.3e')} m, phi {ang(e.angle, '.3e')} {angle_unit()}; peak torques "
+            + ", ".join(f"{a} {num(v, '.4g')} N m" for a, v in zip(("A1", "A2", "A3"), result.peak_torques) if a in result.actuators))
     return Group(t, Text(text), c)
