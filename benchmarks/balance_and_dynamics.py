@@ -56,8 +56,8 @@ def main() -> None:
         print(f"control {names} eq 0 -> 2 over 2 s: {t * 1e3:.1f} ms (scipy's solve_ivp on the Python float law: "
               f"{t1 * 1e3:.0f} ms, {t1 / t:.0f}x, final poses {diff:.1e} apart; on the numpy matrix-form law: "
               f"{t0 * 1e3:.0f} ms, {t0 / t:.0f}x); final error "
-              f"{r.final_error['position']:.2e} m, "
-              f"{r.final_error['angle']:.2e} rad ({r.status})")
+              f"{r.final_error.position:.2e} m, "
+              f"{r.final_error.angle:.2e} rad ({r.status})")
 
 
 def scipy_simulate(spec, q0, qd0, duration):

@@ -117,10 +117,10 @@ def sqp_to_match(spec, target: int, max_starts: int = 3200):
         t = time.perf_counter()
         r = equilibria(spec, method="sqp", starts=n)
         dt = time.perf_counter() - t
-        if r.search["matched"] == target:
-            return n, dt, r.search["matched"]
+        if r.search.matched == target:
+            return n, dt, r.search.matched
         n *= 2
-    return None, dt, r.search["matched"]
+    return None, dt, r.search.matched
 
 
 def main() -> None:
@@ -143,11 +143,11 @@ def main() -> None:
         t_prev = median_time(lambda: complete_set(mn), args.repeat)
     t_core = median_time(lambda: complete_set(mn), args.repeat)
     print(f"shipped spec: {len(r.equilibria)} equilibria ({sum(e.stable for e in r.equilibria)} stable), "
-          f"index check {'ok' if r.search['index_check'] else 'FAILED'}, equilibria() median {t_example * 1e3:.2f} ms "
+          f"index check {'ok' if r.search.index_check else 'FAILED'}, equilibria() median {t_example * 1e3:.2f} ms "
           f"(goal <= 1.0 ms; numpy loops {t_np_example * 1e3:.2f} ms); the search alone {t_core * 1e3:.2f} ms against "
           f"{t_prev * 1e3:.2f} ms with the numpy loops: {t_prev / t_core:.1f}x")
 
-    q = np.random.default_rng(1).uniform(-1, 1, (r.search["starts"], 3))
+    q = np.random.default_rng(1).uniform(-1, 1, (r.search.starts, 3))
     t_core_k = median_time(lambda: derivative_rows(mn, q), 50)
     t_flat = median_time(lambda: energy_numpy.gradient_hessian_flat(mn, q), 50)
     t_matrix = median_time(lambda: energy_numpy.energy_gradient_hessian(mn, q), 50)
@@ -162,8 +162,8 @@ def main() -> None:
         res = equilibria(s)
         times.append(time.perf_counter() - t)
         counts.append(len(res.equilibria))
-        checks += res.search["index_check"]
-        rounds.append(res.search["rounds"])
+        checks += res.search.index_check
+        rounds.append(res.search.rounds)
         m = normalized(SpringRPRModel.from_spec(s))[0]
         now = complete_set(m)[0]
         with numpy_search():

@@ -44,7 +44,7 @@ def same(p: np.ndarray, q: np.ndarray, tol: float) -> bool:
 
 
 def check_ok(r) -> bool:
-    return r.search["index_check"] is True
+    return r.search.index_check is True
 
 
 def run_case(text: str, expect=None, must_contain: np.ndarray | None = None):
@@ -52,7 +52,7 @@ def run_case(text: str, expect=None, must_contain: np.ndarray | None = None):
     t = time.perf_counter()
     r = equilibria(spec)
     dt = time.perf_counter() - t
-    tol = 1e-7 * r.search["region"]["radius"]
+    tol = 1e-7 * r.search.region.radius
     p = poses(r)
     if isinstance(expect, str):  # a (near-)continuum: no complete set to compare; every listed root must be one
         ok = all(e.relative_residual < 1e-9 and not e.degenerate for e in r.equilibria) and "non_isolated" in r.search
@@ -60,7 +60,7 @@ def run_case(text: str, expect=None, must_contain: np.ndarray | None = None):
     truth, kind = expect, "known"
     if truth is None:
         c = equilibria(spec, certify=True, certify_boxes=300_000)
-        if c.search["certificate"]["certified"]:
+        if c.search.certificate.certified:
             truth, kind = poses(c), "certified"
         else:
             truth, kind = poses(equilibria(spec, starts=16_000)), "16x starts"

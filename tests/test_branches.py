@@ -40,10 +40,10 @@ def anchor_run():
 
 
 def test_every_fold_changes_the_complete_set_by_two(anchor_run):
-    lps = [e for e in anchor_run.events if e["kind"] == "LP"]
+    lps = [e for e in anchor_run.events if e.kind == "LP"]
     assert len(lps) == 2
     for e in lps:
-        p = e["parameter"]
+        p = e.parameter
         below, above = (TEXT.replace(ANCHOR, f"[4.0, {p + d!r}]]   # A1") for d in (-1e-4, 1e-4))
         assert abs(_count(below) - _count(above)) == 2
 
@@ -53,7 +53,7 @@ def test_branch_points_count_the_equilibria_at_any_value(anchor_run):
     for p in (-0.4, -0.1, 0.05, 0.3):
         crossings = 0
         for b in anchor_run.branches:
-            ps = np.array([pt["parameter"] for pt in b["points"]])
+            ps = np.array([pt.parameter for pt in b.points])
             crossings += int(np.sum((ps[:-1] - p) * (ps[1:] - p) < 0))
         assert crossings == _count(TEXT.replace(ANCHOR, f"[4.0, {p!r}]]   # A1")), p
 
@@ -63,8 +63,8 @@ def test_tracing_from_another_value_finds_the_same_folds(anchor_run):
     """Branches started from the complete set at a different spec value (both directions) meet the same folds."""
     other = load_spec(TEXT.replace(ANCHOR, "[4.0, 0.3]]   # A1"))
     r = branches(other, parameter="mechanism.base.anchors[2][1]", value_range=(-0.5, 0.5))
-    a = sorted(e["parameter"] for e in anchor_run.events if e["kind"] == "LP")
-    b = sorted(e["parameter"] for e in r.events if e["kind"] == "LP")
+    a = sorted(e.parameter for e in anchor_run.events if e.kind == "LP")
+    b = sorted(e.parameter for e in r.events if e.kind == "LP")
     assert np.allclose(a, b, rtol=0, atol=1e-9)
 
 
@@ -88,9 +88,9 @@ def _mirror_distance(model: SpringRPRModel, q: dict) -> float:
 def _symmetric_folds(events: list[dict]) -> list[dict]:
     """The three folds near L = 4.1773 m where six equilibria appear (on a branch that meets neither the spec's
     equilibria nor another traced branch: found by counting against complete sets)."""
-    folds = [e for e in events if e["kind"] == "LP" and "pitchfork" not in e]
-    assert len(folds) == 3 and all(abs(e["parameter"] - 4.1773265) < 1e-5 for e in folds)
-    assert all(e["fold_test"]["value"] > 1e-2 for e in folds)  # far from a branch point
+    folds = [e for e in events if e.kind == "LP" and e.pitchfork is None]
+    assert len(folds) == 3 and all(abs(e.parameter - 4.1773265) < 1e-5 for e in folds)
+    assert all(e.fold_test.value > 1e-2 for e in folds)  # far from a branch point
     return folds
 
 
@@ -100,18 +100,18 @@ def test_a_geometry_symmetric_to_the_last_bit_has_three_pitchforks():
     six in all, counted by the complete set on both sides), and three ordinary folds at 4.1773 m, each
     adding two (the complete set counts 20, 26, 20 across them)."""
     r = branches(load_spec(EXACT), parameter=FREE, value_range=(3.8, 5.0))
-    bps = [e for e in r.events if e["kind"] == "BP"]
+    bps = [e for e in r.events if e.kind == "BP"]
     assert len(bps) == 3 and len(r.events) == 6
-    assert sorted(e["pitchfork"]["mirror_leg"] for e in bps) == [1, 2, 3]
-    p = bps[0]["parameter"]
-    assert all(abs(e["parameter"] - p) < 1e-7 for e in bps)
+    assert sorted(e.pitchfork.mirror_leg for e in bps) == [1, 2, 3]
+    p = bps[0].parameter
+    assert all(abs(e.parameter - p) < 1e-7 for e in bps)
     model = SpringRPRModel.from_spec(load_spec(EXACT))
     for e in bps:
-        assert e["pitchfork"]["asymmetry"] < 1e-15 and not e["pitchfork"]["unfolded"]
-        assert _mirror_distance(model, e["pose"]) < 1e-4
+        assert e.pitchfork.asymmetry < 1e-15 and not e.pitchfork.unfolded
+        assert _mirror_distance(model, e.pose) < 1e-4
     below, above = (EXACT.replace("free_length: 4.0", f"free_length: {p + d!r}") for d in (-1e-4, 1e-4))
     assert _count(below) - _count(above) == 6
-    f = _symmetric_folds(r.events)[0]["parameter"]
+    f = _symmetric_folds(r.events)[0].parameter
     below, above = (EXACT.replace("free_length: 4.0", f"free_length: {f + d!r}") for d in (-1e-4, 1e-4))
     assert _count(above) - _count(below) == 6
 
@@ -122,15 +122,15 @@ def test_breaking_the_symmetry_unfolds_each_pitchfork_into_a_fold():
     and a fold (LP) whose fold test is far above its round-off bound, marked with the mirror it unfolds."""
     text = EXACT.replace("[[0.0, 0.0], [2.0", "[[3e-6, 5e-6], [2.0")
     r = branches(load_spec(text), parameter=FREE, value_range=(3.8, 5.0))
-    assert not [e for e in r.events if e["kind"] == "BP"]
-    lps = [e for e in r.events if "pitchfork" in e]
-    assert len(lps) == 3 and all(e["kind"] == "LP" for e in lps)
-    assert sorted(e["pitchfork"]["mirror_leg"] for e in lps) == [1, 2, 3]
+    assert not [e for e in r.events if e.kind == "BP"]
+    lps = [e for e in r.events if e.pitchfork is not None]
+    assert len(lps) == 3 and all(e.kind == "LP" for e in lps)
+    assert sorted(e.pitchfork.mirror_leg for e in lps) == [1, 2, 3]
     for e in lps:
-        assert e["pitchfork"]["unfolded"] and 1e-7 < e["pitchfork"]["asymmetry"] < 1e-5
-        assert e["fold_test"]["value"] > 1e6 * e["fold_test"]["roundoff_bound"]
+        assert e.pitchfork.unfolded and 1e-7 < e.pitchfork.asymmetry < 1e-5
+        assert e.fold_test.value > 1e6 * e.fold_test.roundoff_bound
     _symmetric_folds(r.events)
-    ps = [e["parameter"] for e in lps]
+    ps = [e.parameter for e in lps]
     below, above = (text.replace("free_length: 4.0", f"free_length: {p!r}") for p in (min(ps) - 1e-4, max(ps) + 1e-4))
     assert _count(below) - _count(above) == 6
 
@@ -140,12 +140,12 @@ def test_the_shipped_spec_labels_its_near_pitchforks_by_its_own_asymmetry():
     """The shipped spec writes sqrt 3 to 8 digits: the mirror through leg 2 (the line x = 2) stays exact, a
     branch point; the other two are broken by ~2e-9 of the frame length, folds marked as their unfolding."""
     r = branches(load_spec(RPR), parameter=FREE, value_range=(3.8, 5.0))
-    labels = sorted((e["kind"], e["pitchfork"]["mirror_leg"]) for e in r.events if "pitchfork" in e)
+    labels = sorted((e.kind, e.pitchfork.mirror_leg) for e in r.events if e.pitchfork is not None)
     assert labels == [("BP", 2), ("LP", 1), ("LP", 3)]
     for e in r.events:
-        assert e["fold_test"]["value"] > 1e3 * e["fold_test"]["roundoff_bound"]
-        if "pitchfork" in e and e["kind"] == "LP":
-            assert 1e-9 < e["pitchfork"]["asymmetry"] < 1e-8
+        assert e.fold_test.value > 1e3 * e.fold_test.roundoff_bound
+        if e.pitchfork is not None and e.kind == "LP":
+            assert 1e-9 < e.pitchfork.asymmetry < 1e-8
     _symmetric_folds(r.events)
 
 
@@ -157,18 +157,18 @@ def test_a_double_zero_eigenvalue_is_a_branch_point_and_its_side_branches_are_tr
     there has equilibria."""
     lo, hi = 1.5, 4.2
     r = branches(load_spec(EXACT), parameter=FREE, value_range=(lo, hi))
-    bps = [e for e in r.events if e["kind"] == "BP"]
+    bps = [e for e in r.events if e.kind == "BP"]
     for value in (math.sqrt(3), 5 / math.sqrt(3), 2 * math.sqrt(3)):
-        assert any(abs(e["parameter"] - value) < 1e-7 for e in bps), value
-    double = [e for e in bps if e.get("multiplicity") == 2]
-    assert len(double) == 1 and abs(double[0]["parameter"] - 2 * math.sqrt(3)) < 1e-7
+        assert any(abs(e.parameter - value) < 1e-7 for e in bps), value
+    double = [e for e in bps if e.multiplicity == 2]
+    assert len(double) == 1 and abs(double[0].parameter - 2 * math.sqrt(3)) < 1e-7
     _assert_counts_match(r, EXACT, "free_length: 4.0", "free_length: {}", lo, hi)
 
 
 def _assert_counts_match(r, text: str, old: str, new: str, lo: float, hi: float) -> None:
     """Between consecutive events the traced branches cross a value as often as the complete set has
     equilibria there (a fresh search of the spec with the value written in)."""
-    ps = sorted({round(e["parameter"], 7) for e in r.events if lo < e["parameter"] < hi})
+    ps = sorted({round(e.parameter, 7) for e in r.events if lo < e.parameter < hi})
     edges = [lo, *ps, hi]
     for a, b in zip(edges[:-1], edges[1:]):
         if b - a < 1e-5:
@@ -176,7 +176,7 @@ def _assert_counts_match(r, text: str, old: str, new: str, lo: float, hi: float)
         p = a + 0.381966 * (b - a)  # off-centre: a midpoint may be the nominal value, a point of every branch
         crossings = 0
         for br in r.branches:
-            P = np.array([pt["parameter"] for pt in br["points"]])
+            P = np.array([pt.parameter for pt in br.points])
             crossings += int(np.sum((P[:-1] - p) * (P[1:] - p) < 0))
         assert old in text
         at = load_spec(text.replace(old, new.format(repr(p))))
@@ -191,7 +191,7 @@ def test_torque_folds_are_singular_equilibria():
     spec = load_spec(RPR)
     model = SpringRPRModel.from_spec(spec)
     r = branches(spec, actuator="A1", value_range=(-60.0, 60.0))
-    lps = [e for e in r.events if e["kind"] == "LP"]
+    lps = [e for e in r.events if e.kind == "LP"]
     assert len(lps) >= 4
 
     def U(q, tau):
@@ -207,11 +207,11 @@ def test_torque_folds_are_singular_equilibria():
 
     E = np.eye(3)
     for e in lps:
-        q = np.array([e["pose"]["x"], e["pose"]["y"], e["pose"]["phi"]])
+        q = np.array([e.pose["x"], e.pose["y"], e.pose["phi"]])
         h = 1e-5
-        g = np.array([(U(q + h * v, e["parameter"]) - U(q - h * v, e["parameter"])) / (2 * h) for v in E])
-        H = np.array([[(U(q + h * a + h * b, e["parameter"]) - U(q + h * a - h * b, e["parameter"])
-                        - U(q - h * a + h * b, e["parameter"]) + U(q - h * a - h * b, e["parameter"])) / (4 * h * h)
+        g = np.array([(U(q + h * v, e.parameter) - U(q - h * v, e.parameter)) / (2 * h) for v in E])
+        H = np.array([[(U(q + h * a + h * b, e.parameter) - U(q + h * a - h * b, e.parameter)
+                        - U(q - h * a + h * b, e.parameter) + U(q - h * a - h * b, e.parameter)) / (4 * h * h)
                        for b in E] for a in E])
         assert np.max(np.abs(g)) < 1e-6
         w = np.linalg.eigvalsh(H)
@@ -255,7 +255,7 @@ def test_the_three_actuators_of_the_symmetric_spec_fold_alike():
     sets = []
     for a in ("A1", "A2", "A3"):
         r = branches(spec, actuator=a)
-        sets.append(sorted(e["parameter"] for e in r.events if e["kind"] == "LP"))
+        sets.append(sorted(e.parameter for e in r.events if e.kind == "LP"))
     assert len(sets[0]) >= 10 and len(sets[0]) == len(sets[1]) == len(sets[2])
     assert np.allclose(sets[0], sets[1], atol=1e-6) and np.allclose(sets[0], sets[2], atol=1e-6)
     assert np.allclose(sets[0], -np.array(sets[0][::-1]), atol=1e-6)  # and the mirror: tau -> -tau
@@ -303,12 +303,12 @@ def test_folds_do_not_depend_on_the_range(seed):
     model = SpringRPRModel.from_spec(spec)
     ell = float(np.max(np.abs(model.base))) + 1.0
     for e in sub.events:
-        if e["kind"] != "LP":
+        if e.kind != "LP":
             continue
-        q = np.array([e["pose"][k] for k in ("x", "y", "phi")])
-        assert any(o["kind"] == "LP" and abs(o["parameter"] - e["parameter"]) <= 1e-7 * L
-                   and np.linalg.norm((np.array([o["pose"][k] for k in ("x", "y", "phi")]) - q)[:2]) < 1e-5 * ell
-                   for o in sup.events), (seed, e["parameter"])
+        q = np.array([e.pose[k] for k in ("x", "y", "phi")])
+        assert any(o.kind == "LP" and abs(o.parameter - e.parameter) <= 1e-7 * L
+                   and np.linalg.norm((np.array([o.pose[k] for k in ("x", "y", "phi")]) - q)[:2]) < 1e-5 * ell
+                   for o in sup.events), (seed, e.parameter)
     old = f"free_length: {L!r}"
     _assert_counts_match(sup, text, old, "free_length: {}", 0.6 * L, 1.4 * L)
 
@@ -328,6 +328,6 @@ def test_torque_folds_do_not_depend_on_the_range(seed):
     sub = branches(spec, actuator="A1", value_range=(lo / 3, hi / 3))
     sup = branches(spec, actuator="A1", value_range=(lo, hi))
     for e in sub.events:
-        if e["kind"] == "LP":
-            assert any(o["kind"] == "LP" and abs(o["parameter"] - e["parameter"]) < 1e-6 * hi for o in sup.events), \
-                (seed, e["parameter"])
+        if e.kind == "LP":
+            assert any(o.kind == "LP" and abs(o.parameter - e.parameter) < 1e-6 * hi for o in sup.events), \
+                (seed, e.parameter)

@@ -57,9 +57,9 @@ def test_a_branch_that_winds_in_phi_closes_after_one_turn():
     """The default free-length range of the shipped spec holds branches that come back to the same pose with
     phi 2 pi further: each ends as a loop, none at the point limit."""
     r = branches_mod.branches(load_spec(RPR), parameter="mechanism.springs.free_length")
-    ends = [b["end"] for b in r.branches]
+    ends = [b.end for b in r.branches]
     assert not any("point limit" in e for e in ends) and sum("loop" in e for e in ends) >= 3
-    assert sum(len(b["points"]) for b in r.branches) < 5000
+    assert sum(len(b.points) for b in r.branches) < 5000
 
 
 def test_the_tracer_stops_at_its_point_budget_and_says_so(monkeypatch):

@@ -489,7 +489,7 @@ def test_gravity_as_the_parameter_is_the_weight_at_the_com(tmp_path):
     heavy = load_spec(edited_spec(tmp_path, RPR.read_text().replace("mass: 1.0 ", "mass: 2.0 "), LOADS[0], LOADS[0]))
     g = branches(heavy, parameter="mechanism.loads.gravity[1]", value_range=(-2.5, 0.1))
     f = branches(heavy, parameter="mechanism.loads.force[1]", value_range=(-5.0, 0.2))
-    assert g.parameter["unit"] == "m/s^2" and g.capacity and f.capacity
+    assert g.parameter.unit == "m/s^2" and g.capacity and f.capacity
     down_g = {c.state: c for c in g.capacity if c.direction == [0.0, -1.0]}
     down_f = {c.state: c for c in f.capacity if c.direction == [0.0, -1.0]}
     finite = [s for s, c in down_f.items() if c.capacity is not None]

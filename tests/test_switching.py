@@ -54,7 +54,7 @@ def test_every_stable_state_has_a_row_each_way_at_a_fold_of_branches(spec, table
     stable = [k for k, e in enumerate(equilibria(spec).equilibria) if e.stable]
     t = tables["A1"]
     assert sorted((r["from"], r["sign"]) for r in t.rows) == sorted((k, s) for k in stable for s in "+-")
-    lps = [e["parameter"] for e in branches(spec, actuator="A1").events if e["kind"] == "LP"]
+    lps = [e.parameter for e in branches(spec, actuator="A1").events if e.kind == "LP"]
     for r in t.rows:
         assert r["event"] == "LP" and min(abs(r["fold_torque"] - p) for p in lps) < 1e-6
         assert (r["fold_torque"] > 0) == (r["sign"] == "+")

@@ -3,12 +3,9 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Optional
+from typing import Optional
 
 import typer
-
-if TYPE_CHECKING:
-    from mechsyn.statics.payload import Capacity
 
 from mechsyn.cli.common import (FORCE_OPTION, OUT_OPTION, SPEC_ARGUMENT, TABLE_FORMAT_OPTION, TableFormat, check_out, emit,
                                 analyse, fail, load, progress_bar, write_out)
@@ -87,8 +84,6 @@ def branches(
     typed = analyse(work, spec)
     from mechsyn.report.jsonify import plain
 
-    result = plain(typed)
-
     def files():
         from mechsyn.report import figures
         from mechsyn.report.jsonify import dumps
@@ -97,72 +92,29 @@ def branches(
         from mechsyn.report.tables_csv import branch_points_csv, events_csv, switching_csv
 
         caps = [("branches.png", "Bifurcation diagram: the parameter against the platform's x and y")]
-        out_files = {"result.json": dumps(result), "branches.png": figures.bifurcation_figure(result),
-                     "events.csv": events_csv(result), "branches.csv": branch_points_csv(result)}
-        if result.get("switching") is not None:
+        out_files = {"result.json": dumps(typed), "branches.png": figures.bifurcation_figure(typed),
+                     "events.csv": events_csv(typed), "branches.csv": branch_points_csv(typed)}
+        if typed.switching is not None:
             caps.append(("switching.png", "Switching graph: which stable state one actuator takes to which"))
-            out_files["switching.png"] = figures.switching_figure(result)
-            out_files["switching.csv"] = switching_csv(result)
-        out_files["report.md"] = branches_report(result, caps, typed.capacity)
+            out_files["switching.png"] = figures.switching_figure(plain(typed))  # the table's rows are plain data
+            out_files["switching.csv"] = switching_csv(plain(typed))
+        out_files["report.md"] = branches_report(typed, caps)
         return out_files
 
-    if result["search"].get("stopped_by"):
+    if typed.search.stopped_by:
         from mechsyn.cli.common import warn
 
-        warn(f"incomplete: {result['search']['stopped_by']} (narrow --range)")
+        warn(f"incomplete: {typed.search.stopped_by} (narrow --range)")
     write_out(out, files, force)
 
     def csv():
         from mechsyn.report.tables_csv import events_csv, switching_csv
 
-        return switching_csv(result) if csv_table == "switching" else events_csv(result)
+        return switching_csv(plain(typed)) if csv_table == "switching" else events_csv(typed)
 
-    emit(fmt, result, lambda: _table(result, typed.capacity), csv)
+    def table():
+        from mechsyn.report.tables import branches_table
 
+        return branches_table(typed)
 
-def _table(result: dict, capacity: list[Capacity] | None):
-    from rich.console import Group
-    from rich.table import Table
-    from rich.text import Text
-
-    import math
-
-    from mechsyn.report.numbers import angle_unit, column, num
-    from mechsyn.report.tables import user
-
-    par = result["parameter"]
-    t = Table(title=f"{user(result['mechanism'])}: folds and branch points under {par['name']} "
-                    f"[{num(par['range'][0], '.4g')}, {num(par['range'][1], '.4g')}] {par['unit']}")
-    for col in ("event", f"parameter ({par['unit']})", "x (m)", "y (m)", f"phi ({angle_unit()})", "branch"):
-        t.add_column(col, justify="right")
-    events = sorted(result["events"], key=lambda e: e["parameter"])
-    # one format per column: 6 significant digits for the column's largest value, the same decimals in every row
-    deg = angle_unit() == "deg"
-    cols = [column([e["parameter"] for e in events], 6)] + [column([e["pose"][k] for e in events], 6) for k in ("x", "y")]
-    cols.append(column([math.degrees(e["pose"]["phi"]) if deg else e["pose"]["phi"] for e in events], 6))
-    for n, e in enumerate(events):
-        t.add_row(e["kind"], *(c[n] for c in cols), ",".join(str(b) for b in e["branches"]))
-    pts = sum(len(b["points"]) for b in result["branches"])
-    parts: list[Any] = [t, Text(f"{len(result['branches'])} branches ({pts} points) from {result['search']['starts']} "
-                     "equilibria at the spec's value")]
-    if capacity:
-        from mechsyn.report.tables import capacity_table
-
-        pt = par.get("point", [0.0, 0.0])
-        parts.append(capacity_table(capacity, f"Payload capacity: how much {user(par['name'])} at "
-                                    f"({num(pt[0], '.4g')}, {num(pt[1], '.4g')}) m may change each way before each "
-                                    "stable state gives way"))
-    if result.get("switching") is not None:
-        s = Table(title="Switching: hold just past the fold torque, then release")
-        for col in ("actuator", "from", "fold torque (N m)", "event", "under the torque", "rests in after release"):
-            s.add_column(col, justify="right")
-        for r in result["switching"]:
-            under = ("-" if r["outcome"] != "rests" else
-                     f"rests (branch of {r['lands_in']['branch_of']})" if r["lands_in"]["branch_of"] is not None
-                     else "rests")
-            s.add_row(r["actuator"], str(r["from"]), num(r["fold_torque"], "+.6g") if r["fold_torque"] is not None else
-                      f"none {r['sign']}", r["event"] or "-", under if r["outcome"] != "turns" else "turns about its joint",
-                      "-" if r["after_release"] is None else str(r["after_release"]))
-        d = result["switching_setup"]["damping"]
-        parts += [s, Text(f"damping {', '.join(num(c, '.4g') for c in d['values'])} N s/m ({d['source']})")]
-    return Group(*parts)
+    emit(fmt, typed, table, csv)

@@ -12,6 +12,7 @@ import numpy as np
 from mechsyn.report.numbers import num
 from mechsyn.dynamics.control import ControlResult
 from mechsyn.dynamics.simulate import SimulationResult
+from mechsyn.statics.branches import BranchesResult
 from mechsyn.statics.equilibria import EquilibriaResult, Equilibrium, Region
 
 COMPRESSED, TENSION, NEUTRAL = "#c0392b", "#2471a3", "#7f8c8d"
@@ -592,29 +593,29 @@ def _distinct_colours(plt, n: int) -> list:
     return [plt.get_cmap("hsv")(k / n) for k in range(n)]
 
 
-def bifurcation_figure(result: dict[str, Any]) -> Callable[[Path], None]:
+def bifurcation_figure(result: BranchesResult) -> Callable[[Path], None]:
     """The parameter against the platform's x and y along every branch: stable solid, unstable dashed, LP and
     BP marked and labelled."""
-    par = result["parameter"]
+    par = result.parameter
 
     def write(path: Path) -> None:
         plt = _plt()
         fig, axes = plt.subplots(2, 1, figsize=(8.4, 7.4), sharex=True)
-        branches = result["branches"]
+        branches = result.branches
         colours = _distinct_colours(plt, len(branches))
-        kinds = {e["kind"] for e in result["events"]}
+        kinds = {e.kind for e in result.events}
         for ax, key in zip(axes, ("x", "y")):
             for b, c in zip(branches, colours):
-                p = np.array([pt["parameter"] for pt in b["points"]])
-                v = np.array([pt["pose"][key] for pt in b["points"]])
-                st = np.array([pt["stable"] for pt in b["points"]])
+                p = np.array([pt.parameter for pt in b.points])
+                v = np.array([pt.pose[key] for pt in b.points])
+                st = np.array([pt.stable for pt in b.points])
                 for mask, ls in ((st, "-"), (~st, "--")):
                     ax.plot(p, np.where(mask, v, np.nan), ls=ls, color=c, lw=1.6 if ls == "-" else 1.0,
-                            label=f"branch {b['id']}" if ls == "-" and key == "x" else None)
-            for e in result["events"]:
-                ax.plot(e["parameter"], e["pose"][key], "o" if e["kind"] == "LP" else "s", ms=6, mfc="white",
-                        mec="black" if e["kind"] == "LP" else "#c0392b", mew=1.2, zorder=5)
-            ax.axvline(par["nominal"], color="0.6", lw=0.6)
+                            label=f"branch {b.id}" if ls == "-" and key == "x" else None)
+            for e in result.events:
+                ax.plot(e.parameter, e.pose[key], "o" if e.kind == "LP" else "s", ms=6, mfc="white",
+                        mec="black" if e.kind == "LP" else "#c0392b", mew=1.2, zorder=5)
+            ax.axvline(par.nominal, color="0.6", lw=0.6)
             ax.set_ylabel(f"platform {key} (m)")
             ax.grid(True, lw=0.3, alpha=0.5)
         axes[0].plot([], [], "k-", label="stable")
@@ -625,9 +626,9 @@ def bifurcation_figure(result: dict[str, Any]) -> Callable[[Path], None]:
             axes[0].plot([], [], "s", mfc="white", mec="#c0392b", label="BP (branch point)")
         axes[0].plot([], [], color="0.6", lw=0.6, label="spec's value")
         axes[0].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
-        axes[-1].set_xlabel(f"{par['name']} ({par['unit']})")
-        axes[0].set_title(f"Equilibrium branches of {result['mechanism']} under {par['name']} "
-                          f"({len(result['branches'])} branches)")
+        axes[-1].set_xlabel(f"{par.name} ({par.unit})")
+        axes[0].set_title(f"Equilibrium branches of {result.mechanism} under {par.name} "
+                          f"({len(result.branches)} branches)")
         _save(plt, fig, path, 110)
 
     return write

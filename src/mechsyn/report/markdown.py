@@ -7,6 +7,7 @@ from typing import Any
 from mechsyn.report.numbers import num
 from mechsyn.dynamics.control import ControlResult
 from mechsyn.dynamics.simulate import SimulationResult
+from mechsyn.statics.branches import BranchesResult
 from mechsyn.statics.equilibria import EquilibriaResult, SQPSearch
 from mechsyn.statics.payload import Capacity
 
@@ -320,29 +321,31 @@ def capacity_lines(rows: list[Capacity], intro: str) -> list[str]:
     return lines
 
 
-def branches_report(result: dict[str, Any], figures: list[tuple[str, str]], capacity: list[Capacity] | None = None) -> str:
-    """report.md of `mechsyn branches`: the parameter, the events, the branches; `capacity` the capacity table."""
-    par = result["parameter"]
-    lines = [f"# Equilibrium branches of {result['mechanism']} under {par['name']}", "",
-             f"Range [{num(par['range'][0], '.6g')}, {num(par['range'][1], '.6g')}] {par['unit']}, from the "
-             f"{result['search']['starts']} equilibria at the spec's value {num(par['nominal'], '.6g')} {par['unit']}.", "",
+def branches_report(result: BranchesResult, figures: list[tuple[str, str]]) -> str:
+    """report.md of `mechsyn branches`: the parameter, the events, the branches, the capacity table."""
+    par = result.parameter
+    lines = [f"# Equilibrium branches of {result.mechanism} under {par.name}", "",
+             f"Range [{num(par.range[0], '.6g')}, {num(par.range[1], '.6g')}] {par.unit}, from the "
+             f"{result.search.starts} equilibria at the spec's value {num(par.nominal, '.6g')} {par.unit}.", "",
              "| event | parameter | x (m) | y (m) | phi (rad) | branch | residual |", "|---|---|---|---|---|---|---|"]
-    for e in sorted(result["events"], key=lambda e: e["parameter"]):
-        p = e["pose"]
-        lines.append(f"| {e['kind']} | {num(e['parameter'], '.10g')} | {num(p['x'], '.6f')} | {num(p['y'], '.6f')} | "
-                     f"{num(p['phi'], '.6f')} | {', '.join(map(str, e['branches']))} | {num(e['residual'], '.1e')} |")
+    for e in sorted(result.events, key=lambda e: e.parameter):
+        p = e.pose
+        lines.append(f"| {e.kind} | {num(e.parameter, '.10g')} | {num(p['x'], '.6f')} | {num(p['y'], '.6f')} | "
+                     f"{num(p['phi'], '.6f')} | {', '.join(map(str, e.branches))} | {num(e.residual, '.1e')} |")
     lines += ["", "| branch | points | stable points | ends |", "|---|---|---|---|"]
-    for b in result["branches"]:
-        lines.append(f"| {b['id']} | {len(b['points'])} | {sum(pt['stable'] for pt in b['points'])} | {b['end']} |")
-    if capacity:
-        pt = par.get("point", [0.0, 0.0])
-        lines += capacity_lines(capacity, f"How much the force {par['name']} at the platform point "
+    for b in result.branches:
+        lines.append(f"| {b.id} | {len(b.points)} | {sum(pt.stable for pt in b.points)} | {b.end} |")
+    if result.capacity:
+        pt = par.point or [0.0, 0.0]
+        lines += capacity_lines(result.capacity, f"How much the force {par.name} at the platform point "
                                 f"({num(pt[0], '.4g')}, {num(pt[1], '.4g')}) m may change each way before each stable "
                                 "state gives way: the first fold or branch point along its branch (N), and where the "
                                 "gradient flow just past it comes to rest (m, rad).")
     lines.append("")
-    if result.get("switching") is not None:
-        lines += switching_lines(result)
+    if result.switching is not None:
+        from mechsyn.report.jsonify import plain
+
+        lines += switching_lines(plain(result))  # the switching table's rows are plain data
     lines += figure_lines(figures)
     return "\n".join(lines) + "\n"
 

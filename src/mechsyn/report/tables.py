@@ -8,6 +8,7 @@ from mechsyn.report.numbers import ang, angle_unit, column, num
 from mechsyn.report.text import clean
 from mechsyn.dynamics.control import ControlResult
 from mechsyn.dynamics.simulate import SimulationResult
+from mechsyn.statics.branches import BranchesResult
 from mechsyn.statics.equilibria import EquilibriaResult, Search
 from mechsyn.statics.payload import Capacity
 
@@ -312,3 +313,46 @@ def control_table(result: ControlResult):
     text = (f"{result.status}; final error: COM {num(e.position, '.3e')} m, phi {ang(e.angle, '.3e')} {angle_unit()}; peak torques "
             + ", ".join(f"{a} {num(v, '.4g')} N m" for a, v in zip(("A1", "A2", "A3"), result.peak_torques) if a in result.actuators))
     return Group(t, Text(text), c)
+
+
+def branches_table(result: BranchesResult):
+    """The folds and branch points of `mechsyn branches` by parameter value, the branches' count, the capacity
+    table of a load force and the switching table of a torque."""
+    import math
+
+    from rich.console import Group
+
+    par = result.parameter
+    t = Table(title=f"{user(result.mechanism)}: folds and branch points under {par.name} "
+                    f"[{num(par.range[0], '.4g')}, {num(par.range[1], '.4g')}] {par.unit}")
+    for col in ("event", f"parameter ({par.unit})", "x (m)", "y (m)", f"phi ({angle_unit()})", "branch"):
+        t.add_column(col, justify="right")
+    events = sorted(result.events, key=lambda e: e.parameter)
+    # one format per column: 6 significant digits for the column's largest value, the same decimals in every row
+    deg = angle_unit() == "deg"
+    cols = [column([e.parameter for e in events], 6)] + [column([e.pose[k] for e in events], 6) for k in ("x", "y")]
+    cols.append(column([math.degrees(e.pose["phi"]) if deg else e.pose["phi"] for e in events], 6))
+    for n, e in enumerate(events):
+        t.add_row(e.kind, *(c[n] for c in cols), ",".join(str(b) for b in e.branches))
+    pts = sum(len(b.points) for b in result.branches)
+    parts: list[Any] = [t, Text(f"{len(result.branches)} branches ({pts} points) from {result.search.starts} "
+                                "equilibria at the spec's value")]
+    if result.capacity:
+        pt = par.point or [0.0, 0.0]
+        parts.append(capacity_table(result.capacity, f"Payload capacity: how much {user(par.name)} at "
+                                    f"({num(pt[0], '.4g')}, {num(pt[1], '.4g')}) m may change each way before each "
+                                    "stable state gives way"))
+    if result.switching is not None and result.switching_setup is not None:
+        s = Table(title="Switching: hold just past the fold torque, then release")
+        for col in ("actuator", "from", "fold torque (N m)", "event", "under the torque", "rests in after release"):
+            s.add_column(col, justify="right")
+        for r in result.switching:  # the switching table's rows are plain data
+            under = ("-" if r["outcome"] != "rests" else
+                     f"rests (branch of {r['lands_in']['branch_of']})" if r["lands_in"]["branch_of"] is not None
+                     else "rests")
+            s.add_row(r["actuator"], str(r["from"]), num(r["fold_torque"], "+.6g") if r["fold_torque"] is not None else
+                      f"none {r['sign']}", r["event"] or "-", under if r["outcome"] != "turns" else "turns about its joint",
+                      "-" if r["after_release"] is None else str(r["after_release"]))
+        d = result.switching_setup["damping"]
+        parts += [s, Text(f"damping {', '.join(num(c, '.4g') for c in d['values'])} N s/m ({d['source']})")]
+    return Group(*parts)

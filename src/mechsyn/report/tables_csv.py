@@ -7,6 +7,7 @@ import csv
 import io
 from typing import Any, Iterable
 
+from mechsyn.statics.branches import BranchesResult
 from mechsyn.statics.equilibria import EquilibriaResult
 
 
@@ -34,21 +35,21 @@ def equilibria_csv(result: EquilibriaResult) -> str:
     return _text(rows, header)
 
 
-def events_csv(result: dict[str, Any]) -> str:
+def events_csv(result: BranchesResult) -> str:
     """The folds (LP) and branch points (BP) of `mechsyn branches`, by parameter value."""
-    unit = result["parameter"]["unit"].replace(" ", "")
+    unit = result.parameter.unit.replace(" ", "")
     header = ["kind", f"parameter_{unit}", "x_m", "y_m", "phi_rad", "branches"]
-    rows = [[e["kind"], e["parameter"], e["pose"]["x"], e["pose"]["y"], e["pose"]["phi"],
-             " ".join(map(str, e["branches"]))] for e in sorted(result["events"], key=lambda e: e["parameter"])]
+    rows = [[e.kind, e.parameter, e.pose["x"], e.pose["y"], e.pose["phi"],
+             " ".join(map(str, e.branches))] for e in sorted(result.events, key=lambda e: e.parameter)]
     return _text(rows, header)
 
 
-def branch_points_csv(result: dict[str, Any]) -> str:
+def branch_points_csv(result: BranchesResult) -> str:
     """Every point of every branch: branch id, parameter, pose, stability."""
-    unit = result["parameter"]["unit"].replace(" ", "")
+    unit = result.parameter.unit.replace(" ", "")
     header = ["branch", f"parameter_{unit}", "x_m", "y_m", "phi_rad", "stable"]
-    rows = [[b["id"], pt["parameter"], pt["pose"]["x"], pt["pose"]["y"], pt["pose"]["phi"], pt["stable"]]
-            for b in result["branches"] for pt in b["points"]]
+    rows = [[b.id, pt.parameter, pt.pose["x"], pt.pose["y"], pt.pose["phi"], pt.stable]
+            for b in result.branches for pt in b.points]
     return _text(rows, header)
 
 

@@ -710,12 +710,84 @@ def _dedupe(events: list[Event], tr: Tracer) -> list[Event]:
 
 
 @dataclass(frozen=True)
+class ParameterInfo:
+    """The parameter continued: its name (a spec path, or the torque at a base joint), unit, the spec's value
+    and the range; for a load force, its point (m, platform frame)."""
+
+    name: str
+    unit: str
+    nominal: float
+    range: list[float]
+    point: list[float] | None = None
+
+
+@dataclass(frozen=True)
+class BranchPoint:
+    parameter: float  # the parameter's value, in its unit
+    pose: dict[str, float]  # m, m, rad
+    energy: float  # J
+    eigenvalues: list[float]  # of the Hessian, ascending
+    index: int  # Morse index
+    stable: bool
+
+
+@dataclass(frozen=True)
+class BranchRecord:
+    """One traced branch: why it ends (`end`), whether it closes on itself, its points in order."""
+
+    id: int
+    end: str
+    closed: bool
+    points: list[BranchPoint]
+
+
+@dataclass(frozen=True)
+class FoldTest:
+    """|v . dF/dp| in scaled units (v the unit null vector of the Hessian; 0 at a BP) and its round-off bound."""
+
+    value: float
+    roundoff_bound: float
+    value_is: str | None = None  # what `value` is at a double zero eigenvalue
+
+
+@dataclass(frozen=True)
+class Pitchfork:
+    mirror_leg: int  # 1-based: the leg on the mirror line of the pitchfork
+    asymmetry: float | None  # that mirror's asymmetry of the geometry (dimensionless)
+    unfolded: bool  # an LP: the pitchfork unfolded by the asymmetry
+
+
+@dataclass(frozen=True)
+class EventRecord:
+    """A fold (LP), branch point (BP) or a spring through zero length (NS) on a branch."""
+
+    kind: str
+    parameter: float
+    pose: dict[str, float]  # m, m, rad
+    branches: list[int]
+    residual: float
+    spring: int | None = None  # NS: the spring (1-based) that reaches zero length
+    meaning: str | None = None
+    fold_test: FoldTest | None = None
+    pitchfork: Pitchfork | None = None
+    multiplicity: int | None = None  # Hessian eigenvalues through zero, when more than one
+
+
+@dataclass(frozen=True)
+class BranchesSearch:
+    starts: int  # equilibria the branches start from
+    nominal_equilibria: int
+    energy: str  # what the points' energy is
+    stopped_by: str | None = None  # a budget that ended the tracing
+
+
+@dataclass(frozen=True)
 class BranchesResult:
     mechanism: str
-    parameter: dict  # name, unit, nominal, range
-    branches: list[dict]  # id, end, closed, points: [{parameter, pose, energy, eigenvalues, index, stable}]
-    events: list[dict]  # kind, parameter, pose, branches, residual
-    search: dict
+    parameter: ParameterInfo
+    branches: list[BranchRecord]
+    events: list[EventRecord]
+    search: BranchesSearch
     # the switching table of `mechsyn.dynamics.switching` (torque parameters; None when not computed): its rows,
     # the edges of its graph and how it was made (stable states, damping, protocol)
     switching: list[dict] | None = None
@@ -903,23 +975,21 @@ def _event_between(events: list[Event], a: Point, c: Point, tr: Tracer) -> Event
     return pick
 
 
-def _event_doc(e: Event) -> dict:
-    """One event for the JSON: for LP and BP the fold test and its bound, the pitchfork's mirror when there is
+def _event_doc(e: Event) -> EventRecord:
+    """One event for the result: for LP and BP the fold test and its bound, the pitchfork's mirror when there is
     one; for NS (a spring through zero length, where V is not smooth) the spring."""
-    doc: dict[str, Any] = {"kind": e.kind, "parameter": e.p, "pose": {"x": float(e.q[0]), "y": float(e.q[1]), "phi": float(e.q[2])},
-           "branches": [e.branch], "residual": e.residual}
+    pose = {"x": float(e.q[0]), "y": float(e.q[1]), "phi": float(e.q[2])}
     if e.kind == "NS":
-        return {**doc, "spring": (e.collapse or 0) + 1,
-                "meaning": "the branch ends where this spring reaches zero length (V is not smooth there); the "
-                           "number of equilibria changes by one"}
-    doc["fold_test"] = {"value": e.test, "roundoff_bound": e.bound}
-    if e.mirror is not None:
-        doc["pitchfork"] = {"mirror_leg": e.mirror + 1, "asymmetry": e.asymmetry,
-                            "unfolded": e.kind == "LP"}
-    if e.multiplicity > 1:
-        doc["multiplicity"] = e.multiplicity
-        doc["fold_test"]["value_is"] = "the second smallest |eigenvalue| of the scaled Hessian (two are zero here)"
-    return doc
+        return EventRecord(e.kind, e.p, pose, [e.branch], e.residual, spring=(e.collapse or 0) + 1,
+                           meaning="the branch ends where this spring reaches zero length (V is not smooth there); "
+                                   "the number of equilibria changes by one")
+    double = e.multiplicity > 1
+    return EventRecord(
+        e.kind, e.p, pose, [e.branch], e.residual,
+        fold_test=FoldTest(e.test, e.bound, "the second smallest |eigenvalue| of the scaled Hessian (two are zero "
+                                            "here)" if double else None),
+        pitchfork=None if e.mirror is None else Pitchfork(e.mirror + 1, e.asymmetry, e.kind == "LP"),
+        multiplicity=e.multiplicity if double else None)
 
 
 def default_range(par: Parameter, model: SpringRPRModel) -> tuple[float, float]:
@@ -1004,20 +1074,17 @@ def branches(spec, actuator: str | None = None, parameter: str | None = None,
         for pt in b.points:
             V = par.fgh(model, pt.q, pt.p)[0]
             index = int(np.sum(pt.eig < 0))
-            pts.append({"parameter": pt.p, "pose": {"x": float(pt.q[0]), "y": float(pt.q[1]), "phi": float(pt.q[2])},
-                        "energy": float(V), "eigenvalues": pt.eig.tolist(), "index": index, "stable": index == 0})
-        out.append({"id": k, "end": b.end, "closed": b.closed, "points": pts})
+            pts.append(BranchPoint(pt.p, {"x": float(pt.q[0]), "y": float(pt.q[1]), "phi": float(pt.q[2])},
+                                   float(V), pt.eig.tolist(), index, index == 0))
+        out.append(BranchRecord(k, b.end, b.closed, pts))
     ev = [_event_doc(e) for e in events]
     cap = None
     if par.force:
         stable = [(int(e.id), np.array([e.pose["x"], e.pose["y"], e.pose["phi"]])) for e in nominal.equilibria
                   if e.stable and e.id is not None]
         cap = capacity_table(model, par, found, events, stable, lo, hi, tr)
-    info: dict[str, Any] = {"name": par.name, "unit": par.unit, "nominal": par.nominal, "range": [lo, hi]}
-    if par.force:
-        info["point"] = list(par.point)
-    return BranchesResult(spec.name, info, out, ev,
-                          {"starts": len(starts), "nominal_equilibria": len(nominal.equilibria),
-                           "energy": "V - tau theta_i (theta_i in (-pi, pi]) for a torque, else V (with the loads' "
-                                     "-F . p - M phi)",
-                           **({"stopped_by": tr.stopped} if tr.stopped else {})}, capacity=cap)
+    info = ParameterInfo(par.name, par.unit, par.nominal, [lo, hi], list(par.point) if par.force else None)
+    search = BranchesSearch(len(starts), len(nominal.equilibria),
+                            "V - tau theta_i (theta_i in (-pi, pi]) for a torque, else V (with the loads' -F . p - M phi)",
+                            tr.stopped or None)
+    return BranchesResult(spec.name, info, out, ev, search, capacity=cap)
