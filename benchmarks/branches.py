@@ -69,10 +69,10 @@ def measure() -> None:
         t = time.perf_counter()
         r = transfer(spec, a, b, "A1")
         dt = time.perf_counter() - t
-        qs = r.quasi_static["comparison"]["quasi_static"]
+        qs = r.quasi_static.comparison.quasi_static
         print(f"switch {a} -> {b} with A1    {dt:5.2f} s: {r.status}, peak {r.peak_torque:.4g} N m (bound "
-              f"{r.bounds['max_torque']:.4g}; quasi-static {'no route' if qs is None else format(qs['peak_torque'], '.4g')}), "
-              f"{r.bounds['duration']:.4g} s, end {r.final_error['position']:.1e} m")
+              f"{r.bounds.max_torque:.4g}; quasi-static {'no route' if qs is None else format(qs.peak_torque, '.4g')}), "
+              f"{r.bounds.duration:.4g} s, end {r.final_error.position:.1e} m")
 
 
 if __name__ == "__main__":

@@ -422,9 +422,9 @@ def test_switch_under_gravity_reaches_the_loaded_target(vertical):
     spec = load_spec(vertical)
     eqs = equilibria(spec).equilibria
     r = transfer(spec, 0, 1, "A1")
-    assert r.status == "reached" and r.verification["reached"], r.status
+    assert r.status == "reached" and r.verification.reached, r.status
     target = [eqs[1].pose[k] for k in ("x", "y", "phi")]
-    assert math.dist(r.q[-1][:2], target[:2]) < 1e-5 and r.verification["energy_drift"] < 1e-9
+    assert math.dist(r.q[-1][:2], target[:2]) < 1e-5 and r.verification.energy_drift < 1e-9
 
 
 # --- synthesis under loads --------------------------------------------------------------------------------------

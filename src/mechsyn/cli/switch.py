@@ -7,8 +7,8 @@ from typing import Optional
 
 import typer
 
-from mechsyn.cli.common import (FORCE_OPTION, FORMAT_OPTION, OUT_OPTION, SPEC_ARGUMENT, Format, check_out, emit, guard,
-                                load, progress_bar, say, write_out)
+from mechsyn.cli.common import (FORCE_OPTION, FORMAT_OPTION, OUT_OPTION, SPEC_ARGUMENT, Format, analyse, check_out,
+                                emit, load, progress_bar, say, write_out)
 from mechsyn.limits import DURATION_RANGE
 
 
@@ -35,7 +35,7 @@ def switch(
     from mechsyn.dynamics.transfer import transfer
 
     with progress_bar("optimal control") as advance:
-        result = guard(lambda: transfer(s, from_, to, actuator, max_torque, duration, progress=advance), spec)
+        result = analyse(lambda: transfer(s, from_, to, actuator, max_torque, duration, progress=advance), spec)
 
     def files():
         from mechsyn.dynamics.transfer import profile_csv
@@ -49,53 +49,31 @@ def switch(
 
         caps = [("switch.png", "Torque at the actuator and the simulated pose against time, with the target"),
                 ("motion.gif", "The simulated switch, animated (the profile, then free settling)")]
-        sim = result["verification"]
-        leg = int(result["actuator"][1]) - 1
-        u = np.zeros((len(sim["t"]), 3))
-        u[:, leg] = np.interp(sim["t"], result["t"], result["torque"])  # the profile as simulate reads it
-        target = [result["target_pose"][k] for k in ("x", "y", "phi")]
-        gif = figures.motion_animation(SpringRPRModel.from_spec(s), sim["t"], sim["q"], u, [result["actuator"]],
-                                       f"{result['mechanism']}: equilibrium {result['from']} -> {result['to']} "
-                                       f"with {result['actuator']}", target=target)
+        sim = result.verification
+        leg = int(result.actuator[1]) - 1
+        u = np.zeros((len(sim.t), 3))
+        u[:, leg] = np.interp(sim.t, result.t, result.torque)  # the profile as simulate reads it
+        target = [result.target_pose[k] for k in ("x", "y", "phi")]
+        gif = figures.motion_animation(SpringRPRModel.from_spec(s), sim.t, sim.q, u, [result.actuator],
+                                       f"{result.mechanism}: equilibrium {result.start} -> {result.to} "
+                                       f"with {result.actuator}", target=target)
         return {"result.json": dumps(result), "profile.csv": profile_csv(result),
                 "switch.png": figures.switch_figure(result), "motion.gif": gif, "report.md": switch_report(result, caps)}
 
     write_out(out, files, force)
-    emit(fmt, result, lambda: _table(result))
-    if result["status"] != "reached":
-        e = result["final_error"]
-        folds = ", ".join(f"{r['fold_torque']:.6g}" for r in result["quasi_static"]["rows"] if r["fold_torque"] is not None)
-        say("not found", "bold red", f"no profile within |torque| <= {result['bounds']['max_torque']:.6g} N m over "
-            f"{result['bounds']['duration']:.4g} s reaches equilibrium {result['to']}: the best attempt ends "
-            f"{e['position']:.3g} m and {e['angle']:.3g} rad from it; the quasi-static fold torques of "
-            f"{result['from']} are {folds or 'outside the torque range'} N m; try a larger --max-torque or --duration")
+    def table():
+        from mechsyn.report.tables import switch_table
+
+        return switch_table(result)
+
+    emit(fmt, result, table)
+    if result.status != "reached":
+        from mechsyn.report.tables import fold_torques
+
+        e = result.final_error
+        folds = ", ".join(f"{t:.6g}" for t in fold_torques(result))
+        say("not found", "bold red", f"no profile within |torque| <= {result.bounds.max_torque:.6g} N m over "
+            f"{result.bounds.duration:.4g} s reaches equilibrium {result.to}: the best attempt ends "
+            f"{e.position:.3g} m and {e.angle:.3g} rad from it; the quasi-static fold torques of "
+            f"{result.start} are {folds or 'outside the torque range'} N m; try a larger --max-torque or --duration")
         raise typer.Exit(1)
-
-
-def _table(result: dict):
-    from rich.console import Group
-    from rich.table import Table
-    from rich.text import Text
-
-    from mechsyn.report.numbers import num
-    from mechsyn.report.tables import user
-
-    t = Table(title=f"{user(result['mechanism'])}: equilibrium {result['from']} -> {result['to']} with {result['actuator']}")
-    t.add_column("", justify="left")
-    t.add_column("dynamic (this profile)", justify="right")
-    t.add_column("quasi-static (switching table)", justify="right")
-    comp = result["quasi_static"]["comparison"]
-    qs = comp["quasi_static"]
-    t.add_row("peak torque (N m)", num(comp["dynamic"]["peak_torque"], ".4g"), "no route" if qs is None else num(qs["peak_torque"], ".4g"))
-    t.add_row("time (s)", num(comp["dynamic"]["time"], ".4g"), "-" if qs is None else num(qs["time"], ".4g"))
-    e = result["final_error"]
-    from mechsyn.report.numbers import ang, angle_unit
-
-    t.add_row(f"end: distance to J (m, {angle_unit()})", f"{num(e['position'], '.2e')}, {ang(e['angle'], '.2e')}", "")
-    t.add_row("after settling (largest)", f"{num(e['position_after'], '.2e')}, {ang(e['angle_after'], '.2e')}", "")
-    t.add_row("effort (N^2 m^2 s)", num(result["effort"], ".4g"), "")
-    folds = ", ".join(f"{r['sign']}{num(abs(r['fold_torque']), '.4g')} -> {r['after_release']}"
-                      for r in result["quasi_static"]["rows"] if r["fold_torque"] is not None)
-    return Group(t, Text(f"status: {result['status']}; bound {num(result['bounds']['max_torque'], '.4g')} N m "
-                         f"({result['bounds']['max_torque_source']}); fold torques of {result['from']} (N m -> rests in): "
-                         f"{folds or 'none in range'}"))

@@ -43,6 +43,57 @@ SETTLE = 2.0  # free settling time after the profile, in periods of the slowest 
 
 
 @dataclass(frozen=True)
+class TransferError:
+    """The simulated distance to J (m) and its angle (rad) at the end of the profile, and the largest in the free
+    motion after it."""
+
+    position: float
+    angle: float
+    position_after: float
+    angle_after: float
+
+
+@dataclass(frozen=True)
+class TransferBounds:
+    max_torque: float  # N m
+    max_torque_source: str
+    duration: float  # s
+    segments: int
+
+
+@dataclass(frozen=True)
+class TransferVerification:
+    """The profile simulated as `simulate --torque-profile` does, then free for `settle_time` s."""
+
+    status: str
+    settle_time: float  # s
+    t: list[float]
+    q: list[list[float]]
+    energy_drift: float
+    reached: bool
+
+
+@dataclass(frozen=True)
+class Route:
+    peak_torque: float  # N m
+    time: float  # s
+    time_note: str | None = None
+
+
+@dataclass(frozen=True)
+class RouteComparison:
+    dynamic: Route  # this profile
+    quasi_static: Route | None  # hold past the fold, then release; None when no single push leads to J
+
+
+@dataclass(frozen=True)
+class QuasiStatic:
+    rows: list[dict]  # the switching table's rows of I under this actuator (`mechsyn.dynamics.switching`)
+    route_to_target: bool
+    comparison: RouteComparison
+
+
+@dataclass(frozen=True)
 class TransferResult:
     mechanism: str
     actuator: str
@@ -53,13 +104,13 @@ class TransferResult:
     t: list[float]  # s, the knots of the profile
     torque: list[float]  # N m at the actuator, at the knots
     q: list[list[float]]  # poses at the knots (the optimiser's), (S + 1, 3)
-    final_error: dict  # position (m) and angle (rad) from J, by simulation: at T and the largest after it
+    final_error: TransferError
     peak_torque: float  # N m
     effort: float  # integral of u^2 (N^2 m^2 s)
     status: str  # "reached" or "not found"
-    bounds: dict  # max_torque (N m) and where it came from, duration (s)
-    verification: dict  # the simulation of the profile (DOP853, as `simulate --torque-profile`): t, q, status
-    quasi_static: dict  # the switching table's rows of I under this actuator (its quasi-static route), compared
+    bounds: TransferBounds
+    verification: TransferVerification
+    quasi_static: QuasiStatic  # the switching table's rows of I under this actuator, its route compared
     attempts: list[dict] = field(default_factory=list)
     angle_unit: str = "rad"  # every angle of the result (and of its JSON) is in radians
 
@@ -329,34 +380,34 @@ def transfer(spec, start: int, target: int, actuator: str, max_torque: float | N
     T = sh.T
     X, u = sh.unpack(best)
     t = np.linspace(0.0, T, SEGMENTS + 1)
-    verification = verify(spec, t, u, leg, qI, qJ, SETTLE * 2 * math.pi / wJ[0])
-    reached = found is not None and verification["reached"]
+    final_error, verification = verify(spec, t, u, leg, qI, qJ, SETTLE * 2 * math.pi / wJ[0])
+    reached = found is not None and verification.reached
     return TransferResult(
         mechanism=spec.name, actuator=f"A{leg + 1}", start=start, to=target, start_pose=dict(eqs[start].pose),
         target_pose=dict(eqs[target].pose), t=t.tolist(), torque=u.tolist(),
-        q=X[:, :3].tolist(), final_error=verification.pop("final_error"), peak_torque=float(np.max(np.abs(u))),
+        q=X[:, :3].tolist(), final_error=final_error, peak_torque=float(np.max(np.abs(u))),
         effort=float(sh.effort(best) * U**2 * T), status="reached" if reached else "not found",
-        bounds={"max_torque": U, "max_torque_source": source, "duration": T, "segments": SEGMENTS},
+        bounds=TransferBounds(U, source, T, SEGMENTS),
         verification=verification, quasi_static=_quasi_static(rows, target, u, T),
         attempts=attempts)
 
 
-def _quasi_static(rows: list[dict], target: int, u: np.ndarray, T: float) -> dict:
+def _quasi_static(rows: list[dict], target: int, u: np.ndarray, T: float) -> QuasiStatic:
     """The switching table's rows of the start state, and the route to `target` among them compared with the
     dynamic profile (peak torque, time)."""
     route = [r for r in rows if r["after_release"] == target]
     best = min(route, key=lambda r: abs(r["held_torque"])) if route else None
-    return {"rows": rows, "route_to_target": best is not None,
-            "comparison": {"dynamic": {"peak_torque": float(np.max(np.abs(u))), "time": T},
-                           "quasi_static": None if best is None else
-                           {"peak_torque": abs(best["held_torque"]), "time": best["hold_time"],
-                            "time_note": "time under the held torque until the release (rest or end of first swing)"}}}
+    return QuasiStatic(rows, best is not None, RouteComparison(
+        Route(float(np.max(np.abs(u))), T),
+        None if best is None else Route(abs(best["held_torque"]), best["hold_time"],
+                                        "time under the held torque until the release (rest or end of first swing)")))
 
 
 REACHED = 1e-4  # frame lengths (and rad): the simulated end is at J
 
 
-def verify(spec, t: np.ndarray, u: np.ndarray, leg: int, qI: np.ndarray, qJ: np.ndarray, settle: float) -> dict:
+def verify(spec, t: np.ndarray, u: np.ndarray, leg: int, qI: np.ndarray, qJ: np.ndarray,
+           settle: float) -> tuple[TransferError, TransferVerification]:
     """Simulate the profile with `mechsyn.dynamics.simulate` (as `simulate --torque-profile` does), then free
     for `settle` s: the distance to J at the profile's end and the largest after it."""
     from mechsyn.dynamics.simulate import simulate
@@ -374,18 +425,16 @@ def verify(spec, t: np.ndarray, u: np.ndarray, leg: int, qI: np.ndarray, qJ: np.
     at_end = min(per, len(times) - 1)
     after = np.arange(len(times)) >= at_end
     ell = frame_of(SpringRPRModel.from_spec(spec)).ell
-    err = {"position": float(pos[at_end]), "angle": float(ang[at_end]), "position_after": float(np.max(pos[after])),
-           "angle_after": float(np.max(ang[after]))}
-    return {"final_error": err, "status": r.status, "settle_time": float(times[-1] - T),
-            "t": times.tolist(), "q": q.tolist(), "energy_drift": r.energy_drift,
-            "reached": r.status == "completed" and err["position_after"] < REACHED * ell and err["angle_after"] < REACHED}
+    err = TransferError(float(pos[at_end]), float(ang[at_end]), float(np.max(pos[after])), float(np.max(ang[after])))
+    reached = r.status == "completed" and err.position_after < REACHED * ell and err.angle_after < REACHED
+    return err, TransferVerification(r.status, float(times[-1] - T), times.tolist(), q.tolist(), r.energy_drift, reached)
 
 
-def profile_csv(result: dict) -> str:
+def profile_csv(result: TransferResult) -> str:
     """The profile as the CSV `mechsyn simulate --torque-profile` reads: t,T1,T2,T3 (s, N m)."""
-    leg = int(result["actuator"][1]) - 1
+    leg = int(result.actuator[1]) - 1
     lines = ["t,T1,T2,T3"]
-    for t, u in zip(result["t"], result["torque"]):
+    for t, u in zip(result.t, result.torque):
         row = [0.0, 0.0, 0.0]
         row[leg] = u
         lines.append(",".join(repr(float(v)) for v in [t, *row]))

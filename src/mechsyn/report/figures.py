@@ -12,6 +12,7 @@ import numpy as np
 from mechsyn.report.numbers import num
 from mechsyn.dynamics.control import ControlResult
 from mechsyn.dynamics.simulate import SimulationResult
+from mechsyn.dynamics.transfer import TransferResult
 from mechsyn.statics.branches import BranchesResult
 from mechsyn.statics.equilibria import EquilibriaResult, Equilibrium, Region
 
@@ -704,36 +705,36 @@ def switching_figure(result: dict[str, Any]) -> Callable[[Path], None]:
     return write
 
 
-def switch_figure(result: dict[str, Any]) -> Callable[[Path], None]:
+def switch_figure(result: TransferResult) -> Callable[[Path], None]:
     """`mechsyn switch`: the torque profile with its bound, and the simulated x, y, phi against time with the
     target equilibrium's values and the end of the profile marked."""
 
     def write(path: Path) -> None:
         plt = _plt()
         fig, axes = plt.subplots(4, 1, figsize=(8.4, 8.6), sharex=True)
-        t, u = np.asarray(result["t"]), np.asarray(result["torque"])
-        U, T = result["bounds"]["max_torque"], result["bounds"]["duration"]
+        t, u = np.asarray(result.t), np.asarray(result.torque)
+        U, T = result.bounds.max_torque, result.bounds.duration
         ax = axes[0]
-        ax.plot(t, u, "-o", ms=3, color="#c0392b", label=f"torque at {result['actuator']}")
-        qs = result["quasi_static"]["comparison"]["quasi_static"]
-        reach = max(U, qs["peak_torque"] if qs is not None else 0.0, float(np.max(np.abs(u))) if len(u) else 0.0)
+        ax.plot(t, u, "-o", ms=3, color="#c0392b", label=f"torque at {result.actuator}")
+        qs = result.quasi_static.comparison.quasi_static
+        reach = max(U, qs.peak_torque if qs is not None else 0.0, float(np.max(np.abs(u))) if len(u) else 0.0)
         for sign in (1, -1):  # the bound as the edge of a shaded band outside it; the quasi-static push a line
             ax.axhspan(sign * U, sign * 1.25 * reach, color="0.85", lw=0,
                        label=f"beyond the bound +-{num(U, '.4g')} N m" if sign == 1 else None)
             if qs is not None:
-                ax.axhline(sign * qs["peak_torque"], color="#7d3c98", ls="-.", lw=1.4,
-                           label=f"quasi-static push +-{num(qs['peak_torque'], '.4g')} N m" if sign == 1 else None)
+                ax.axhline(sign * qs.peak_torque, color="#7d3c98", ls="-.", lw=1.4,
+                           label=f"quasi-static push +-{num(qs.peak_torque, '.4g')} N m" if sign == 1 else None)
         ax.set_ylim(-1.25 * reach, 1.25 * reach)
         ax.set_ylabel("torque (N m)")
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
-        sim = result["verification"]
-        ts, q = np.asarray(sim["t"]), np.asarray(sim["q"])
-        target = result["target_pose"]
+        sim = result.verification
+        ts, q = np.asarray(sim.t), np.asarray(sim.q)
+        target = result.target_pose
         for ax, k, key, unit in zip(axes[1:], range(3), ("x", "y", "phi"), ("m", "m", "rad")):
             ax.plot(ts, q[:, k], color="#1b4f72", lw=1.2, label="simulated (DOP853)")
-            ax.plot(t, np.asarray(result["q"])[:, k], "o", ms=2.5, color="#e67e22", label="optimiser's nodes")
-            ax.axhline(target[key], color="#27ae60", ls="--", lw=1.0, label=f"target {result['to']}")
-            ax.axhline(result["start_pose"][key], color="0.6", ls=":", lw=1.0, label=f"start {result['from']}")
+            ax.plot(t, np.asarray(result.q)[:, k], "o", ms=2.5, color="#e67e22", label="optimiser's nodes")
+            ax.axhline(target[key], color="#27ae60", ls="--", lw=1.0, label=f"target {result.to}")
+            ax.axhline(result.start_pose[key], color="0.6", ls=":", lw=1.0, label=f"start {result.start}")
             ax.set_ylabel(f"{key} ({unit})")
             if k == 0:
                 ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
@@ -741,10 +742,10 @@ def switch_figure(result: dict[str, Any]) -> Callable[[Path], None]:
             ax.axvline(T, color="0.3", lw=0.6)
             ax.grid(True, lw=0.3, alpha=0.5)
         axes[-1].set_xlabel("t (s); the vertical line: end of the profile, free settling after it")
-        e = result["final_error"]
-        axes[0].set_title(f"{result['mechanism']}: equilibrium {result['from']} -> {result['to']} with one actuator, "
-                          f"{result['actuator']} ({result['status']})\nend of the profile: {num(e['position'], '.1e')} m, "
-                          f"{num(e['angle'], '.1e')} rad from the target")
+        e = result.final_error
+        axes[0].set_title(f"{result.mechanism}: equilibrium {result.start} -> {result.to} with one actuator, "
+                          f"{result.actuator} ({result.status})\nend of the profile: {num(e.position, '.1e')} m, "
+                          f"{num(e.angle, '.1e')} rad from the target")
         _save(plt, fig, path, 110)
 
     return write

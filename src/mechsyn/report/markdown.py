@@ -7,6 +7,7 @@ from typing import Any
 from mechsyn.report.numbers import num
 from mechsyn.dynamics.control import ControlResult
 from mechsyn.dynamics.simulate import SimulationResult
+from mechsyn.dynamics.transfer import TransferResult
 from mechsyn.statics.branches import BranchesResult
 from mechsyn.statics.equilibria import EquilibriaResult, SQPSearch
 from mechsyn.statics.payload import Capacity
@@ -378,24 +379,24 @@ def switching_lines(result: dict[str, Any]) -> list[str]:
     return lines
 
 
-def switch_report(result: dict[str, Any], figures: list[tuple[str, str]]) -> str:
+def switch_report(result: TransferResult, figures: list[tuple[str, str]]) -> str:
     """report.md of `mechsyn switch`."""
-    b, e, v = result["bounds"], result["final_error"], result["verification"]
-    comp = result["quasi_static"]["comparison"]
-    qs = comp["quasi_static"]
-    lines = [f"# {result['mechanism']}: stable equilibrium {result['from']} -> {result['to']} with {result['actuator']} alone", "",
-             f"Status: **{result['status']}**. A piecewise-linear torque on {b['segments']} segments over {num(b['duration'], '.4g')} s, "
-             f"|torque| <= {num(b['max_torque'], '.6g')} N m ({b['max_torque_source']}), least effort, found by multiple "
+    b, e, v = result.bounds, result.final_error, result.verification
+    comp = result.quasi_static.comparison
+    qs = comp.quasi_static
+    lines = [f"# {result.mechanism}: stable equilibrium {result.start} -> {result.to} with {result.actuator} alone", "",
+             f"Status: **{result.status}**. A piecewise-linear torque on {b.segments} segments over {num(b.duration, '.4g')} s, "
+             f"|torque| <= {num(b.max_torque, '.6g')} N m ({b.max_torque_source}), least effort, found by multiple "
              "shooting; [profile.csv](profile.csv) is the profile for `mechsyn simulate --torque-profile`.", "",
-             f"Simulated (DOP853, the spec's damping {v['status']}): at the end of the profile the platform is "
-             f"{num(e['position'], '.3e')} m and {num(e['angle'], '.3e')} rad from equilibrium {result['to']}; in the "
-             f"{num(v['settle_time'], '.3g')} s of free motion after it, at most {num(e['position_after'], '.3e')} m and "
-             f"{num(e['angle_after'], '.3e')} rad.", "",
+             f"Simulated (DOP853, the spec's damping {v.status}): at the end of the profile the platform is "
+             f"{num(e.position, '.3e')} m and {num(e.angle, '.3e')} rad from equilibrium {result.to}; in the "
+             f"{num(v.settle_time, '.3g')} s of free motion after it, at most {num(e.position_after, '.3e')} m and "
+             f"{num(e.angle_after, '.3e')} rad.", "",
              "| route | peak torque (N m) | time (s) |", "|---|---|---|",
-             f"| dynamic (this profile) | {num(comp['dynamic']['peak_torque'], '.4g')} | {num(comp['dynamic']['time'], '.4g')} |",
+             f"| dynamic (this profile) | {num(comp.dynamic.peak_torque, '.4g')} | {num(comp.dynamic.time, '.4g')} |",
              ("| quasi-static (hold past the fold, release) | no single push of this actuator leads there | - |" if qs is None else
-              f"| quasi-static (hold past the fold, release) | {num(qs['peak_torque'], '.4g')} | {num(qs['time'], '.4g')} (under the torque) |"),
-             "", f"Effort: {num(result['effort'], '.4g')} N^2 m^2 s.", ""]
+              f"| quasi-static (hold past the fold, release) | {num(qs.peak_torque, '.4g')} | {num(qs.time, '.4g')} (under the torque) |"),
+             "", f"Effort: {num(result.effort, '.4g')} N^2 m^2 s.", ""]
     lines += figure_lines(figures)
     return "\n".join(lines) + "\n"
 

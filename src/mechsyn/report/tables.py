@@ -8,6 +8,7 @@ from mechsyn.report.numbers import ang, angle_unit, column, num
 from mechsyn.report.text import clean
 from mechsyn.dynamics.control import ControlResult
 from mechsyn.dynamics.simulate import SimulationResult
+from mechsyn.dynamics.transfer import TransferResult
 from mechsyn.statics.branches import BranchesResult
 from mechsyn.statics.equilibria import EquilibriaResult, Search
 from mechsyn.statics.payload import Capacity
@@ -356,3 +357,31 @@ def branches_table(result: BranchesResult):
         d = result.switching_setup["damping"]
         parts += [s, Text(f"damping {', '.join(num(c, '.4g') for c in d['values'])} N s/m ({d['source']})")]
     return Group(*parts)
+
+
+def fold_torques(result: TransferResult) -> list[float]:
+    """The start state's fold torques under the actuator (N m), from the switching table's rows."""
+    return [r["fold_torque"] for r in result.quasi_static.rows if r["fold_torque"] is not None]
+
+
+def switch_table(result: TransferResult):
+    """`mechsyn switch`: the profile against the quasi-static route, the distance to J, the fold torques."""
+    from rich.console import Group
+
+    t = Table(title=f"{user(result.mechanism)}: equilibrium {result.start} -> {result.to} with {result.actuator}")
+    t.add_column("", justify="left")
+    t.add_column("dynamic (this profile)", justify="right")
+    t.add_column("quasi-static (switching table)", justify="right")
+    comp = result.quasi_static.comparison
+    qs = comp.quasi_static
+    t.add_row("peak torque (N m)", num(comp.dynamic.peak_torque, ".4g"), "no route" if qs is None else num(qs.peak_torque, ".4g"))
+    t.add_row("time (s)", num(comp.dynamic.time, ".4g"), "-" if qs is None else num(qs.time, ".4g"))
+    e = result.final_error
+    t.add_row(f"end: distance to J (m, {angle_unit()})", f"{num(e.position, '.2e')}, {ang(e.angle, '.2e')}", "")
+    t.add_row("after settling (largest)", f"{num(e.position_after, '.2e')}, {ang(e.angle_after, '.2e')}", "")
+    t.add_row("effort (N^2 m^2 s)", num(result.effort, ".4g"), "")
+    folds = ", ".join(f"{r['sign']}{num(abs(r['fold_torque']), '.4g')} -> {r['after_release']}"
+                      for r in result.quasi_static.rows if r["fold_torque"] is not None)  # the table's rows: plain data
+    return Group(t, Text(f"status: {result.status}; bound {num(result.bounds.max_torque, '.4g')} N m "
+                         f"({result.bounds.max_torque_source}); fold torques of {result.start} (N m -> rests in): "
+                         f"{folds or 'none in range'}"))
