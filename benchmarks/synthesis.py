@@ -67,8 +67,8 @@ def main() -> None:
             t = time.perf_counter()
             r = synthesize(spec, targets=targets, vary=vary, only=only, objective=name)
             dt = time.perf_counter() - t
-            barriers = [a["barrier"] for a in r.achieved if a["barrier"] is not None]
-            folds = [abs(x["nearest"]["relative_change"]) for x in r.robustness if x["nearest"] is not None]
+            barriers = [a.barrier for a in r.achieved if a.barrier is not None]
+            folds = [abs(x.nearest.relative_change) for x in r.robustness if x.nearest is not None]
             print(f"{label:28s} {name:9s} {dt:6.2f} s: {r.status}, objective {r.objective.status}, smallest barrier "
                   f"{min(barriers) if barriers else float('nan'):.3g} J, nearest fold "
                   f"{min(folds) if folds else float('nan'):.3g}, largest target miss "

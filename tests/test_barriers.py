@@ -99,10 +99,10 @@ def test_synthesis_reports_each_targets_barrier_and_warns_when_it_is_fragile():
     eqs = {e.id: e for e in r.equilibria.equilibria}
     lowest = {c.from_: c for c in r.equilibria.landscape.lowest}
     for a in r.achieved:
-        c = lowest[a["equilibrium"]]
-        assert a["barrier"] == eqs[c.saddle].energy - eqs[a["equilibrium"]].energy and a["barrier_to"] == c.to
+        c = lowest[a.equilibrium]
+        assert a.barrier == eqs[c.saddle].energy - eqs[a.equilibrium].energy and a.barrier_to == c.to
     fragile = r.achieved[0]
-    assert 5e-5 < fragile["barrier"] < 2e-4
+    assert 5e-5 < fragile.barrier < 2e-4
     assert any("target 0: its energy barrier" in n for n in r.notes)
     assert any("target 0: it stops being stable" in n for n in r.notes)
     assert not any(n.startswith("target 1:") for n in r.notes)

@@ -31,16 +31,16 @@ def test_barrier_objective_makes_the_guide_example_robust(margin_design):
     """The least-change design's weak target has a 1e-4 J barrier and a fold 0.025 % away; the barrier
     objective's design has a smallest barrier at least 100 x that and every fold at least 1 % away, with
     the targets still the only stable states."""
-    weak = min(a["barrier"] for a in margin_design.achieved)
+    weak = min(a.barrier for a in margin_design.achieved)
     r = ss.synthesize(load_spec(RPR), targets=GUIDE, vary="all", only=True)
     assert r.status == "ok" and r.objective.name == "barrier" and r.objective.status == "improved"
-    assert min(a["barrier"] for a in r.achieved) >= 100 * weak
-    assert min(abs(x["nearest"]["relative_change"]) for x in r.robustness) >= 0.01
+    assert min(a.barrier for a in r.achieved) >= 100 * weak
+    assert min(abs(x.nearest.relative_change) for x in r.robustness) >= 0.01
     assert sum(e.stable for e in r.equilibria.equilibria) == 2
-    assert all(a["distance"] < 1e-9 for a in r.achieved)
+    assert all(a.distance < 1e-9 for a in r.achieved)
     assert not any("energy barrier is" in n or "stops being stable" in n for n in r.notes)
     # the summary's final barrier is the design's, measured again on its complete set
-    assert r.objective.final_barrier == pytest.approx(min(a["barrier"] for a in r.achieved), rel=1e-6)
+    assert r.objective.final_barrier == pytest.approx(min(a.barrier for a in r.achieved), rel=1e-6)
 
 
 def test_the_barrier_gradient_by_the_envelope_theorem_is_the_followed_saddles():

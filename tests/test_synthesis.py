@@ -64,7 +64,7 @@ def test_linear_structure_in_the_springs(spec):
     assert null_space(linear_system(model, np.array([[1.5, 1.0, 0.0]]), ell).G).shape == (6, 4)
     # the family is non-empty where the theory says so: the synthesis finds a member within the bounds
     r = synthesize(spec, targets=Q.tolist(), vary="springs", margin=0.01, with_robustness=False)
-    assert r.status == "ok" and r.achieved[0]["distance"] <= 1e-9 and r.achieved[0]["min_eigenvalue"] >= r.margin
+    assert r.status == "ok" and r.achieved[0].distance <= 1e-9 and r.achieved[0].min_eigenvalue >= r.margin
     # the largest margin the family allows here is 0.0357 N/m (the convex optimum; a random search of the family
     # finds less): asking for more is a clear no
     with pytest.raises(Infeasible, match="best the springs can do"):
@@ -118,20 +118,20 @@ def test_robustness_is_the_nearest_fold_of_the_complete_set(spec):
     change, the target state is there and stable at every step; just past the change no stable equilibrium
     is anywhere near where it was."""
     r = synthesize(spec, targets=[[1.5, 1.0, 0.0]], vary="springs", objective="margin")
-    near = r.robustness[0]["nearest"]
+    near = r.robustness[0].nearest
     assert near is not None
     data = yaml.safe_load(r.result_spec)
-    path = parse_field("mechanism." + near["parameter"])
+    path = parse_field("mechanism." + near.parameter)
     ell = frame_of(SpringRPRModel.from_spec(load_spec(r.result_spec))).ell
 
     def stable_poses(f):
-        s = validate_data(Located(design_data(data, [path], [lookup(data, path) + f * near["change"]])), "changed")
+        s = validate_data(Located(design_data(data, [path], [lookup(data, path) + f * near.change])), "changed")
         return [np.array([e.pose["x"], e.pose["y"], e.pose["phi"]]) for e in equilibria(s).equilibria if e.stable]
 
     def distance(a, b):
         return math.hypot(a[0] - b[0], a[1] - b[1], ell * math.remainder(a[2] - b[2], 2 * math.pi))
 
-    q, steps = np.array(r.achieved[0]["pose"]), []
+    q, steps = np.array(r.achieved[0].pose), []
     for f in (0.5, 0.9, 0.99, 0.999, 0.9999):
         d, q = min(((distance(p, q), p) for p in stable_poses(f)), key=lambda t: t[0])
         steps.append(d)

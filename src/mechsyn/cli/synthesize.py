@@ -89,9 +89,6 @@ def synthesize(
         typed = analyse(lambda: run(s, targets, vary.value if vary else None, margin, only, progress=advance,
                                     objective=objective.value if objective else None, min_barrier=min_barrier,
                                     min_tolerance=min_tolerance), spec)
-    from mechsyn.report.jsonify import plain
-
-    result = plain(typed)
 
     def files():
         from mechsyn.model.spring_rpr import SpringRPRModel
@@ -100,65 +97,34 @@ def synthesize(
         from mechsyn.report.markdown import synthesis_report
         from mechsyn.schema.loader import load_spec
 
-        model = SpringRPRModel.from_spec(load_spec(result["result_spec"]))  # the design, as the user gets it
+        model = SpringRPRModel.from_spec(load_spec(typed.result_spec))  # the design, as the user gets it
         eqs = typed.equilibria.equilibria
-        picked = [a["equilibrium"] for a in result["achieved"] if a["equilibrium"] is not None]  # ids: places in eqs
+        picked = [a.equilibrium for a in typed.achieved if a.equilibrium is not None]  # ids: places in eqs
         chosen = [eqs[i] for i in picked]
-        phi = result["targets"][0][2]
+        phi = typed.targets[0][2]
         caps = [("targets.png", "The synthesised platform at each target stable state"),
                 ("energy-map.png", f"Spring energy at phi = {phi:g} rad, the targets marked (stars)")]
-        return {"result.json": dumps(result), "synthesized.yaml": result["result_spec"],
+        return {"result.json": dumps(typed), "synthesized.yaml": typed.result_spec,
                 "targets.png": figures.stable_overview_figure(model, chosen, picked,
                                                               title="Target stable states of the synthesised design"),
-                "energy-map.png": figures.energy_map_figure(model, typed.equilibria, phi, result["targets"]),
-                "report.md": synthesis_report(result, caps)}
+                "energy-map.png": figures.energy_map_figure(model, typed.equilibria, phi, typed.targets),
+                "report.md": synthesis_report(typed, caps)}
 
-    warn_all(result["notes"])
+    warn_all(typed.notes)
     write_out(out, files, force)
     if fmt is OutFormat.yaml:
         import sys
 
-        sys.stdout.write(result["result_spec"])
+        sys.stdout.write(typed.result_spec)
     else:
         from mechsyn.cli.common import Format
 
-        emit(Format(fmt.value), result, lambda: _table(result))
-    if result["status"] != "ok":
-        say("not met", "bold red", result["miss"])
+        def table():
+            from mechsyn.report.tables import synthesis_table
+
+            return synthesis_table(typed)
+
+        emit(Format(fmt.value), typed, table)
+    if typed.status != "ok":
+        say("not met", "bold red", typed.miss)
         raise typer.Exit(1)
-
-
-def _table(result: dict):
-    from rich.console import Group
-    from rich.table import Table
-    from rich.text import Text
-
-    from mechsyn.report.numbers import num
-    from mechsyn.report.synthesis import fold_text, objective_line
-    from mechsyn.report.tables import user
-
-    obj = result["objective"]
-    t = Table(title=f"{user(result['mechanism'])}: synthesis ({result['vary']} varied, objective {obj['name']}): "
-              f"{result['status']}")
-    from mechsyn.report.numbers import ang, angle_unit
-
-    for col in ("target", "x (m)", "y (m)", f"phi ({angle_unit()})", "equilibrium", "distance (m)", "min eigenvalue (N/m)",
-                "barrier (J)", "nearest fold"):
-        t.add_column(col, justify="right")
-    rob = {r["target"]: r for r in result["robustness"]}
-    for a in result["achieved"]:
-        r = rob.get(a["target"])
-        near = r["nearest"] if r else None
-        fold = fold_text(near)
-        x, y, phi = a["target_pose"]
-        t.add_row(str(a["target"]), num(x, ".6f"), num(y, ".6f"), ang(phi, ".6f"),
-                  "none" if a["equilibrium"] is None else str(a["equilibrium"]), num(a["distance"], ".1e"),
-                  num(a["min_eigenvalue"], ".4g"),
-                  "none" if a.get("barrier") is None else f"{num(a['barrier'], '.3g')} -> {a['barrier_to']}", fold)
-    eqs = result["equilibria"]["equilibria"]
-    lines = [f"the design has {len(eqs)} equilibria, {sum(e['stable'] for e in eqs)} stable; margin asked "
-             f"{num(result['margin'], '.4g')} N/m; {result['iterations']} optimiser iterations"]
-    lines.append(objective_line(obj))
-    if result["miss"]:
-        lines.append(f"miss: {result['miss']}")
-    return Group(t, Text("\n".join(lines)))

@@ -11,6 +11,7 @@ from mechsyn.dynamics.transfer import TransferResult
 from mechsyn.statics.branches import BranchesResult
 from mechsyn.statics.equilibria import EquilibriaResult, SQPSearch
 from mechsyn.statics.payload import Capacity
+from mechsyn.synthesis.stable_states import SynthesisResult
 
 
 def warning_lines(w: list[str]) -> list[str]:
@@ -252,49 +253,49 @@ def optimization_lines(result: dict[str, Any]) -> list[str]:
     return lines
 
 
-def synthesis_report(result: dict[str, Any], figures: list[tuple[str, str]]) -> str:
+def synthesis_report(result: SynthesisResult, figures: list[tuple[str, str]]) -> str:
     """report.md of `mechsyn synthesize`: targets, the design, the whole equilibrium set, robustness."""
     from mechsyn.report.synthesis import fold_text, objective_line
 
-    lines = [f"# Synthesis of {result['mechanism']}: {result['status']}", "",
-             f"Varied: {result['vary']}; margin {num(result['margin'], '.4g')} N/m (least eigenvalue of the Hessian, "
-             f"rotations scaled by the frame length); only the targets stable: {'yes' if result['only'] else 'no'}; "
-             f"{result['iterations']} optimiser iterations.", "", objective_line(result["objective"]) + ".", ""]
-    if result["miss"]:
-        lines += [f"**Not met**: {result['miss']}. The design below is the closest found.", ""]
-    lines += [f"- {n}" for n in result.get("notes", [])] + ([""] if result.get("notes") else [])
-    near = {r["target"]: r.get("nearest") for r in result["robustness"]}
+    lines = [f"# Synthesis of {result.mechanism}: {result.status}", "",
+             f"Varied: {result.vary}; margin {num(result.margin, '.4g')} N/m (least eigenvalue of the Hessian, "
+             f"rotations scaled by the frame length); only the targets stable: {'yes' if result.only else 'no'}; "
+             f"{result.iterations} optimiser iterations.", "", objective_line(result.objective) + ".", ""]
+    if result.miss:
+        lines += [f"**Not met**: {result.miss}. The design below is the closest found.", ""]
+    lines += [f"- {n}" for n in result.notes] + ([""] if result.notes else [])
+    near = {r.target: r.nearest for r in result.robustness}
     lines += ["What keeps each target: its energy barrier (the lowest saddle above it, J, and the state a switch over "
               "it leads to) and its nearest fold (the smallest change of one stiffness, free length or anchor coordinate "
               "that ends it).",
               "", "| target | barrier (J) | leads to | nearest fold | x (m) | y (m) | phi (rad) | equilibrium | distance "
               "to it (m) | least eigenvalue (N/m) |", "|---|---|---|---|---|---|---|---|---|---|"]
-    for a in result["achieved"]:
-        x, y, p = a["target_pose"]
-        eq = "none" if a.get("equilibrium") is None else a["equilibrium"]
-        n = near.get(a["target"])
-        fold = fold_text(n)
-        barrier = "none" if a.get("barrier") is None else num(a["barrier"], ".4g")
-        lines.append(f"| {a['target']} | {barrier} | {a.get('barrier_to', '-')} | {fold} | {num(x, '.6g')} | {num(y, '.6g')} | "
-                     f"{num(p, '.6g')} | {eq} | {num(a['distance'], '.2e')} | {num(a['min_eigenvalue'], '.4g')} |")
-    eqs = result["equilibria"]["equilibria"]
-    lines += ["", f"## The whole equilibrium set of the design ({len(eqs)}, {sum(e['stable'] for e in eqs)} stable)", "",
+    for a in result.achieved:
+        x, y, p = a.target_pose
+        eq = "none" if a.equilibrium is None else a.equilibrium
+        fold = fold_text(near.get(a.target))
+        barrier = "none" if a.barrier is None else num(a.barrier, ".4g")
+        leads = "-" if a.barrier_to is None else a.barrier_to
+        lines.append(f"| {a.target} | {barrier} | {leads} | {fold} | {num(x, '.6g')} | {num(y, '.6g')} | "
+                     f"{num(p, '.6g')} | {eq} | {num(a.distance, '.2e')} | {num(a.min_eigenvalue, '.4g')} |")
+    eqs = result.equilibria.equilibria
+    lines += ["", f"## The whole equilibrium set of the design ({len(eqs)}, {sum(e.stable for e in eqs)} stable)", "",
               "| id | x (m) | y (m) | phi (rad) | energy (J) | stable |", "|---|---|---|---|---|---|"]
     for e in eqs:
-        p = e["pose"]
-        lines.append(f"| {e['id']} | {num(p['x'], '.6f')} | {num(p['y'], '.6f')} | {num(p['phi'], '.6f')} | "
-                     f"{num(e['energy'], '.6g')} | {'yes' if e['stable'] else 'no'} |")
+        q = e.pose
+        lines.append(f"| {e.id} | {num(q['x'], '.6f')} | {num(q['y'], '.6f')} | {num(q['phi'], '.6f')} | "
+                     f"{num(e.energy, '.6g')} | {'yes' if e.stable else 'no'} |")
     lines += ["", "## Robustness", "", "The change of one parameter (the others held) at which each target state "
               "stops being stable (its nearest fold), relative to the parameter's value for a stiffness (searched "
               "from 0.1 x to 10 x) or free length (0.01 x to 10 x), and to the frame length for an anchor coordinate "
               "(within one frame length).", "",
               "| target | parameter | value | relative to | decrease | increase |", "|---|---|---|---|---|---|"]
-    for r in result["robustness"]:
-        for row in r["parameters"]:
-            dec = num(100 * row["decrease"], "+.4g") + " %" if row.get("decrease") is not None else "none"
-            inc = num(100 * row["increase"], "+.4g") + " %" if row.get("increase") is not None else "none"
-            lines.append(f"| {r['target']} | {row['parameter']} | {num(row['value'], '.6g')} | "
-                         f"{num(row['relative_to'], '.6g')} | {dec} | {inc} |")
+    for r in result.robustness:
+        for row in r.parameters:
+            dec = num(100 * row.decrease, "+.4g") + " %" if row.decrease is not None else "none"
+            inc = num(100 * row.increase, "+.4g") + " %" if row.increase is not None else "none"
+            lines.append(f"| {r.target} | {row.parameter} | {num(row.value, '.6g')} | "
+                         f"{num(row.relative_to, '.6g')} | {dec} | {inc} |")
     lines += ["", "The design as a spec: [synthesized.yaml](synthesized.yaml) (`mechsyn equilibria synthesized.yaml` "
               "confirms it).", ""]
     lines += figure_lines(figures)

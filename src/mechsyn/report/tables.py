@@ -12,6 +12,7 @@ from mechsyn.dynamics.transfer import TransferResult
 from mechsyn.statics.branches import BranchesResult
 from mechsyn.statics.equilibria import EquilibriaResult, Search
 from mechsyn.statics.payload import Capacity
+from mechsyn.synthesis.stable_states import SynthesisResult
 
 from rich.markup import escape
 from rich.table import Table
@@ -385,3 +386,34 @@ def switch_table(result: TransferResult):
     return Group(t, Text(f"status: {result.status}; bound {num(result.bounds.max_torque, '.4g')} N m "
                          f"({result.bounds.max_torque_source}); fold torques of {result.start} (N m -> rests in): "
                          f"{folds or 'none in range'}"))
+
+
+def synthesis_table(result: SynthesisResult):
+    """`mechsyn synthesize`: each target against the design (its equilibrium, distance, margin, barrier and
+    nearest fold), the design's equilibria and what the objective did."""
+    from rich.console import Group
+
+    from mechsyn.report.synthesis import fold_text, objective_line
+
+    obj = result.objective
+    t = Table(title=f"{user(result.mechanism)}: synthesis ({result.vary} varied, objective {obj.name}): "
+              f"{result.status}")
+    for col in ("target", "x (m)", "y (m)", f"phi ({angle_unit()})", "equilibrium", "distance (m)", "min eigenvalue (N/m)",
+                "barrier (J)", "nearest fold"):
+        t.add_column(col, justify="right")
+    rob = {r.target: r for r in result.robustness}
+    for a in result.achieved:
+        r = rob.get(a.target)
+        fold = fold_text(r.nearest if r else None)
+        x, y, phi = a.target_pose
+        t.add_row(str(a.target), num(x, ".6f"), num(y, ".6f"), ang(phi, ".6f"),
+                  "none" if a.equilibrium is None else str(a.equilibrium), num(a.distance, ".1e"),
+                  num(a.min_eigenvalue, ".4g"),
+                  "none" if a.barrier is None else f"{num(a.barrier, '.3g')} -> {a.barrier_to}", fold)
+    eqs = result.equilibria.equilibria
+    lines = [f"the design has {len(eqs)} equilibria, {sum(e.stable for e in eqs)} stable; margin asked "
+             f"{num(result.margin, '.4g')} N/m; {result.iterations} optimiser iterations"]
+    lines.append(objective_line(obj))
+    if result.miss:
+        lines.append(f"miss: {result.miss}")
+    return Group(t, Text("\n".join(lines)))

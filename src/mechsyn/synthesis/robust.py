@@ -168,8 +168,8 @@ def fold_distances(design: SpringRPRModel, req: Request, ell: float) -> list[flo
 
     out = []
     for q in req.targets:
-        near = robustness(design, q, ell)["nearest"]
-        out.append(math.inf if near is None else abs(float(near["relative_change"])))
+        near = robustness(design, q, ell).nearest
+        out.append(math.inf if near is None else abs(float(near.relative_change)))
     return out
 
 

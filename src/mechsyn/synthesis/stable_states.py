@@ -500,15 +500,69 @@ def synthesize_nonlinear(model: SpringRPRModel, req: Request, ell: float, accept
 # --- robustness ----------------------------------------------------------------------------------
 
 
-def robustness(model: SpringRPRModel, q: np.ndarray, ell: float) -> dict:
+@dataclass(frozen=True)
+class Limit:
+    """How far one parameter may change each way before the equilibrium stops being stable: relative changes
+    (of `relative_to`: the value for a stiffness or free length, the frame length for an anchor coordinate),
+    None when it stays stable over the range searched."""
+
+    parameter: str
+    value: float
+    relative_to: float
+    decrease: float | None = None
+    increase: float | None = None
+
+
+@dataclass(frozen=True)
+class Fold:
+    """The nearest fold: the parameter, its relative change and its change (in its unit)."""
+
+    parameter: str
+    relative_change: float
+    change: float
+
+
+@dataclass(frozen=True)
+class Robustness:
+    """One target's stability limits over every stiffness, free length and anchor coordinate."""
+
+    target: int  # the target's place among the requested ones
+    pose: list[float]  # m, m, rad: the design's equilibrium at the target
+    parameters: list[Limit]
+    nearest: Fold | None
+
+
+@dataclass(frozen=True)
+class Achieved:
+    """A target against the design: its nearest stable equilibrium (id in `equilibria`, pose, distance in m with
+    phi counted as ell phi), the least eigenvalue of the scaled Hessian at the target (N/m) and its barrier (J)."""
+
+    target: int
+    target_pose: list[float]
+    equilibrium: int | None
+    pose: list[float] | None
+    distance: float
+    min_eigenvalue: float
+    barrier: float | None = None
+    barrier_to: int | None = None
+
+
+@dataclass(frozen=True)
+class SearchBounds:
+    stiffness: list[float]  # N/m
+    free_length: list[float]  # m
+    anchor_box: float  # m
+
+
+def robustness(model: SpringRPRModel, q: np.ndarray, ell: float, target: int = 0) -> Robustness:
     """For one stable equilibrium: for every stiffness, free length and anchor coordinate, the change (each
     sign) at which it stops being stable (`mechsyn.statics.continuation`), relative to the value for a
     stiffness (searched within a factor 10) or free length (down to 1 %, up to 10 x), and to the frame length
     ell for an anchor coordinate (within one frame length); the smallest of them."""
     from mechsyn.statics.continuation import parameter_value, stability_limit
 
-    rows: list[dict] = []
-    nearest: dict | None = None
+    rows: list[Limit] = []
+    nearest: Fold | None = None
     plan = [(kind, i, f"springs[{i}].{kind}") for kind in ("stiffness", "free_length") for i in range(3)]
     plan += [(f"{part}_{'xy'[c]}", i, f"{part}.anchors[{i}][{c}]") for part in ("base", "platform") for i in range(3)
              for c in range(2)]
@@ -520,14 +574,14 @@ def robustness(model: SpringRPRModel, q: np.ndarray, ell: float) -> dict:
         else:
             scale = ell
             ends = (p0 - ell, p0 + ell)
-        row = {"parameter": name, "value": p0, "relative_to": scale}
-        for sign, end in zip(("decrease", "increase"), ends):
+        found: list[float | None] = []
+        for end in ends:
             limit = stability_limit(model, q, kind, i, end, ell)
-            row[sign] = None if limit is None else (limit - p0) / scale
-            if limit is not None and (nearest is None or abs(limit - p0) / scale < abs(nearest["relative_change"])):
-                nearest = {"parameter": name, "relative_change": (limit - p0) / scale, "change": limit - p0}
-        rows.append(row)
-    return {"pose": q.tolist(), "parameters": rows, "nearest": nearest}
+            found.append(None if limit is None else (limit - p0) / scale)
+            if limit is not None and (nearest is None or abs(limit - p0) / scale < abs(nearest.relative_change)):
+                nearest = Fold(name, (limit - p0) / scale, limit - p0)
+        rows.append(Limit(name, p0, scale, *found))
+    return Robustness(target, q.tolist(), rows, nearest)
 
 
 def request_of(model: SpringRPRModel, targets, vary: str, margin: float | None, only: bool,
@@ -585,15 +639,15 @@ class SynthesisResult:
     targets: list[list[float]]
     vary: str
     margin: float
-    bounds: dict
+    bounds: SearchBounds
     only: bool
     status: str  # "ok", or "not met" (the closest design, with its miss)
     miss: str
     iterations: int
     result_spec: str  # YAML of the synthesised design
-    achieved: list[dict]
+    achieved: list[Achieved]
     equilibria: EquilibriaResult  # of the synthesised design
-    robustness: list[dict]
+    robustness: list[Robustness]
     objective: RobustSummary
     notes: list[str] = field(default_factory=list)  # changes to the platform's mass properties (platform_notes)
     angle_unit: str = "rad"  # every angle of the result (and of its JSON) is in radians
@@ -788,44 +842,42 @@ def synthesize(spec, targets=None, vary: str | None = None, margin: float | None
         # the target's id (its place among the requested targets, from 0) and the design's nearest stable
         # equilibrium by its id in `equilibria`
         low = lowest.get(ident) if ident is not None else None
-        achieved.append({"target": j, "target_pose": q.tolist(), "equilibrium": ident, "pose": pose, "distance": dist,
-                         "min_eigenvalue": float(margins(fm, q[None], ell)[0]),
-                         "barrier": low.barrier if low is not None else None,
-                         "barrier_to": low.to if low is not None else None})
+        achieved.append(Achieved(j, q.tolist(), ident, pose, dist, float(margins(fm, q[None], ell)[0]),
+                                 low.barrier if low is not None else None, low.to if low is not None else None))
     status = out.status
     miss = out.miss
-    if any(a["distance"] > 1e-9 * max(1.0, ell) for a in achieved) and status == "ok":
+    if any(a.distance > 1e-9 * max(1.0, ell) for a in achieved) and status == "ok":
         status, miss = "not met", "a target is not among the synthesised design's stable equilibria to round-off"
-    rob = ([{"target": a["target"], **robustness(fm, np.array(a["pose"]), ell)} for a in achieved
-            if a["pose"] is not None] if with_robustness else [])
+    rob = ([robustness(fm, np.array(a.pose), ell, a.target) for a in achieved if a.pose is not None]
+           if with_robustness else [])
     notes = platform_notes(spec, final) + fragility_notes(achieved, rob, fm, ell)
     short = floors_missed(goal, achieved, rob, len([e for e in result.equilibria if e.stable]))
     if short and status == "ok":
         status, miss = "not met", "; ".join(short)
     return SynthesisResult(
         mechanism=spec.name, targets=req.targets.tolist(), vary=req.vary, margin=req.margin,
-        bounds={"stiffness": list(req.stiffness), "free_length": list(req.free_length), "anchor_box": req.anchor_box},
+        bounds=SearchBounds(list(req.stiffness), list(req.free_length), req.anchor_box),
         only=req.only, status=status, miss=miss, iterations=out.iterations, result_spec=dump_spec(final),
         achieved=achieved, equilibria=result, robustness=rob, objective=summary, notes=notes)
 
 
-def floors_missed(goal: Goal, achieved: list[dict], robustness: list[dict], stable: int) -> list[str]:
+def floors_missed(goal: Goal, achieved: list[Achieved], robustness: list[Robustness], stable: int) -> list[str]:
     """The floors of `goal` the design misses, measured as reported: each target's barrier from the
     landscape (none counts as missed unless the target is the only stable state) and its nearest fold
     from the continuation."""
     out = []
     if goal.min_barrier is not None:
         for a in achieved:
-            b = a.get("barrier")
+            b = a.barrier
             if (b is None and stable > 1) or (b is not None and b < goal.min_barrier):
                 have = "no saddle found above it" if b is None else f"{b:.4g} J"
-                out.append(f"target {a['target']}: barrier {have}, below --min-barrier {goal.min_barrier:g} J")
+                out.append(f"target {a.target}: barrier {have}, below --min-barrier {goal.min_barrier:g} J")
     if goal.min_tolerance is not None:
         for r in robustness:
-            near = r.get("nearest")
-            if near is not None and abs(near["relative_change"]) < goal.min_tolerance:
-                out.append(f"target {r['target']}: a fold at a {near['relative_change']:+.4g} relative change of "
-                           f"{near['parameter']}, nearer than --min-tolerance {goal.min_tolerance:g}")
+            near = r.nearest
+            if near is not None and abs(near.relative_change) < goal.min_tolerance:
+                out.append(f"target {r.target}: a fold at a {near.relative_change:+.4g} relative change of "
+                           f"{near.parameter}, nearer than --min-tolerance {goal.min_tolerance:g}")
     return out
 
 
@@ -833,22 +885,23 @@ SMALL_BARRIER = 1e-3  # a target's barrier below this x k_max ell^2 (J) is warne
 SMALL_FOLD = 0.01  # a target's nearest fold closer than this relative change of one parameter is warned about
 
 
-def fragility_notes(achieved: list[dict], robustness: list[dict], model: SpringRPRModel, ell: float) -> list[str]:
+def fragility_notes(achieved: list[Achieved], robustness: list[Robustness], model: SpringRPRModel,
+                    ell: float) -> list[str]:
     """Warnings for targets that a small disturbance or a small manufacturing error snaps away: a barrier below
     SMALL_BARRIER k_max ell^2, or a fold within SMALL_FOLD of one spring parameter."""
     scale = SMALL_BARRIER * float(np.max(model.stiffness)) * ell**2
     out = []
     for a in achieved:
-        if a.get("barrier") is not None and a["barrier"] < scale:
-            out.append(f"target {a['target']}: its energy barrier is {a['barrier']:.3g} J, below {SMALL_BARRIER:g} "
-                       f"k_max l^2 = {scale:.3g} J: a small disturbance switches it to equilibrium {a['barrier_to']}")
+        if a.barrier is not None and a.barrier < scale:
+            out.append(f"target {a.target}: its energy barrier is {a.barrier:.3g} J, below {SMALL_BARRIER:g} "
+                       f"k_max l^2 = {scale:.3g} J: a small disturbance switches it to equilibrium {a.barrier_to}")
     for r in robustness:
-        near = r.get("nearest")
-        if near is not None and abs(near["relative_change"]) < SMALL_FOLD:
-            rel = f"{100 * near['relative_change']:+.3g} %"
-            change = (f"a {near['change']:+.3g} m shift of {near['parameter']} ({rel} of the frame length)"
-                      if "anchors" in near["parameter"] else f"a {rel} change of {near['parameter']}")
-            out.append(f"target {r['target']}: it stops being stable at {change} (below {100 * SMALL_FOLD:g} %): within "
+        near = r.nearest
+        if near is not None and abs(near.relative_change) < SMALL_FOLD:
+            rel = f"{100 * near.relative_change:+.3g} %"
+            change = (f"a {near.change:+.3g} m shift of {near.parameter} ({rel} of the frame length)"
+                      if "anchors" in near.parameter else f"a {rel} change of {near.parameter}")
+            out.append(f"target {r.target}: it stops being stable at {change} (below {100 * SMALL_FOLD:g} %): within "
                        "a manufacturing tolerance")
     return out
 
