@@ -35,7 +35,7 @@ def main() -> None:
     print(f"balance --method trajectory (401 samples): {t * 1e3:.0f} ms; moment ratio {r.verification['ratio']:.2e}, "
           f"invariant drift {r.invariant_drift:.1e}")
     eqs = mechsyn.equilibria(rpr).equilibria
-    pose = lambda e: [e.pose["x"], e.pose["y"], e.pose["phi"]]
+    pose = lambda e: [e.pose.x, e.pose.y, e.pose.phi]
     import numpy as np
 
     q0, qd0 = pose(eqs[0]), [0.3, 0.1, 0.5]

@@ -31,7 +31,7 @@ from tests.test_hard_geometry import SEED_BASE, SEED_PLATFORM, collapse_geometry
 
 
 def poses(r) -> np.ndarray:
-    return np.array([[e.pose["x"], e.pose["y"], e.pose["phi"]] for e in r.equilibria]).reshape(-1, 3)
+    return np.array([[e.pose.x, e.pose.y, e.pose.phi] for e in r.equilibria]).reshape(-1, 3)
 
 
 def same(p: np.ndarray, q: np.ndarray, tol: float) -> bool:

@@ -28,7 +28,7 @@ def test_a_descent_path_loses_exactly_the_energy_the_gradient_integrates_to():
     r = equilibria(spec)
     mn, fr = normalized(model)
     saddle = next(e for e in r.equilibria if e.index == 1 and not e.degenerate)
-    q0 = to_normal(fr, np.array([[saddle.pose["x"], saddle.pose["y"], saddle.pose["phi"]]]))[0]
+    q0 = to_normal(fr, np.array([[saddle.pose.x, saddle.pose.y, saddle.pose.phi]]))[0]
     w, V = np.linalg.eigh(hessian(mn, q0[None])[0])
     assert w[0] < 0 < w[1]
     for sign in (1, -1):
@@ -130,17 +130,17 @@ def test_a_mirror_double_well_barrier_by_a_one_dimensional_reduction():
     mirrored = []
     for c in r.barriers:
         a, b = by_id[c.from_].pose, by_id[c.to].pose
-        if abs(a["x"] + b["x"] - 3.0) < 1e-9 and abs(a["y"] - b["y"]) < 1e-9 and abs(a["phi"]) < 1e-9:
+        if abs(a.x + b.x - 3.0) < 1e-9 and abs(a.y - b.y) < 1e-9 and abs(a.phi) < 1e-9:
             mirrored.append(c)
     assert mirrored
     for c in mirrored:
         s = by_id[c.saddle].pose
-        on_zero = abs(s["x"] - 1.5) < 1e-9 and abs(math.remainder(s["phi"], 2 * math.pi)) < 1e-9
-        on_pi = abs(s["x"] - 2.5) < 1e-9 and abs(math.remainder(s["phi"] - math.pi, 2 * math.pi)) < 1e-9
+        on_zero = abs(s.x - 1.5) < 1e-9 and abs(math.remainder(s.phi, 2 * math.pi)) < 1e-9
+        on_pi = abs(s.x - 2.5) < 1e-9 and abs(math.remainder(s.phi - math.pi, 2 * math.pi)) < 1e-9
         assert on_zero or on_pi, s
         x0, phi0 = (1.5, 0.0) if on_zero else (2.5, math.pi)
-        best = minimize_scalar(lambda y: _spring_energy(spec, x0, y, phi0), bounds=(s["y"] - 0.5, s["y"] + 0.5),
+        best = minimize_scalar(lambda y: _spring_energy(spec, x0, y, phi0), bounds=(s.y - 0.5, s.y + 0.5),
                                method="bounded", options={"xatol": 1e-12})
         a = by_id[c.from_].pose
-        barrier = best.fun - _spring_energy(spec, a["x"], a["y"], a["phi"])
+        barrier = best.fun - _spring_energy(spec, a.x, a.y, a.phi)
         assert barrier == pytest.approx(c.barrier, rel=1e-9)

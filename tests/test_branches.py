@@ -207,7 +207,7 @@ def test_torque_folds_are_singular_equilibria():
 
     E = np.eye(3)
     for e in lps:
-        q = np.array([e.pose["x"], e.pose["y"], e.pose["phi"]])
+        q = e.pose.array
         h = 1e-5
         g = np.array([(U(q + h * v, e.parameter) - U(q - h * v, e.parameter)) / (2 * h) for v in E])
         H = np.array([[(U(q + h * a + h * b, e.parameter) - U(q + h * a - h * b, e.parameter)
@@ -305,9 +305,9 @@ def test_folds_do_not_depend_on_the_range(seed):
     for e in sub.events:
         if e.kind != "LP":
             continue
-        q = np.array([e.pose[k] for k in ("x", "y", "phi")])
+        q = e.pose.array
         assert any(o.kind == "LP" and abs(o.parameter - e.parameter) <= 1e-7 * L
-                   and np.linalg.norm((np.array([o.pose[k] for k in ("x", "y", "phi")]) - q)[:2]) < 1e-5 * ell
+                   and np.linalg.norm((o.pose.array - q)[:2]) < 1e-5 * ell
                    for o in sup.events), (seed, e.parameter)
     old = f"free_length: {L!r}"
     _assert_counts_match(sup, text, old, "free_length: {}", 0.6 * L, 1.4 * L)

@@ -134,7 +134,7 @@ def test_collapse_search_equals_the_oracle_bit_for_bit(model):
     from mechsyn.statics.singular import singular_configurations
 
     singular, _ = singular_configurations(model)
-    sing = [(c.leg - 1, c.pose["phi"]) for c in singular]
+    sing = [(c.leg - 1, c.pose.phi) for c in singular]
     with np.errstate(all="ignore"):
         got = collapse.collapse_search(model, sing, 8, 2)
         ref = search_oracle.collapse_search(model, sing, 8, 2)
@@ -326,7 +326,7 @@ def test_branch_corrector_equals_the_python_corrector(which):
     r = equilibria.equilibria(spec)
     tr = Tracer(model, par, par.nominal - 1.0, par.nominal + 1.0)
     for e in r.equilibria[:6]:
-        y0 = np.array([e.pose["x"], e.pose["y"], e.pose["phi"], par.nominal])
+        y0 = np.array([e.pose.x, e.pose.y, e.pose.phi, par.nominal])
         t = tr.tangent(y0, None)
         y_pred = y0 + 0.01 * t * tr.S
         got, its = tr.correct(y_pred, t)

@@ -24,7 +24,7 @@ def test_control_to_a_saddle_is_refused_before_integrating():
     r = run_cli("control", str(RPR), "--from", "0", "--to", str(saddle))
     assert r.exit_code == 2 and f"equilibrium {saddle} is not stable" in r.stderr and f"index {eqs[saddle].index}" in r.stderr
     p = eqs[saddle].pose
-    r = run_cli("control", str(RPR), "--from", "0", "--to", f"{p['x']!r},{p['y']!r},{p['phi']!r}")
+    r = run_cli("control", str(RPR), "--from", "0", "--to", f"{p.x!r},{p.y!r},{p.phi!r}")
     assert r.exit_code == 2 and "not stable" in r.stderr
 
 

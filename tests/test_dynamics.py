@@ -34,7 +34,7 @@ def eqs(spec):
 
 
 def pose(e):
-    return np.array([e.pose["x"], e.pose["y"], e.pose["phi"]])
+    return e.pose.array
 
 
 def test_equations_of_motion_against_finite_difference_lagrangian():

@@ -35,7 +35,7 @@ def random_geometry(rng) -> str:
 
 
 def poses(result):
-    return np.array([[e.pose["x"], e.pose["y"], e.pose["phi"]] for e in result.equilibria]).reshape(-1, 3)
+    return np.array([[e.pose.x, e.pose.y, e.pose.phi] for e in result.equilibria]).reshape(-1, 3)
 
 
 def same_sets(p, q, tol=1e-7):
@@ -136,7 +136,7 @@ def test_relabelling_legs_permutes_them():
     a, b = equilibria(load_spec(yaml.safe_dump(data))), equilibria(load_spec(yaml.safe_dump(relabelled)))
     assert same_sets(poses(a), poses(b), tol=1e-6)
     for e in a.equilibria:
-        match = min(b.equilibria, key=lambda o: abs(o.pose["x"] - e.pose["x"]) + abs(o.pose["y"] - e.pose["y"]))
+        match = min(b.equilibria, key=lambda o: abs(o.pose.x - e.pose.x) + abs(o.pose.y - e.pose.y))
         assert np.allclose(np.array(e.spring_forces)[perm], match.spring_forces, atol=1e-6)
 
 
@@ -273,16 +273,16 @@ def test_singular_moment_slope_and_bracketed_roots():
             left = np.sign(fm) == np.sign(flo)
             lo, flo, hi = np.where(left, mid, lo), np.where(left, fm, flo), np.where(left, hi, mid)
         roots = np.sort(wrap(0.5 * (lo + hi)))
-        mine = np.sort([c.pose["phi"] for c in found if c.leg == leg + 1])
+        mine = np.sort([c.pose.phi for c in found if c.leg == leg + 1])
         assert len(mine) == len(roots) and np.allclose(mine, roots, rtol=0, atol=1e-13)
 
 
 def test_bounds_filter_and_phi_window(rpr_text):
     full = equilibria(load_spec(rpr_text))
     boxed = equilibria(load_spec(rpr_text + "analysis:\n  equilibria:\n    bounds: {x: [0.0, 3.0], phi: [0.0, 6.5]}\n"))
-    inside = [e for e in full.equilibria if 0.0 <= e.pose["x"] <= 3.0]
+    inside = [e for e in full.equilibria if 0.0 <= e.pose.x <= 3.0]
     assert len(boxed.equilibria) == len(inside) > 0
-    assert all(0.0 <= e.pose["phi"] <= 6.5 and 0.0 <= e.pose["x"] <= 3.0 for e in boxed.equilibria)
+    assert all(0.0 <= e.pose.phi <= 6.5 and 0.0 <= e.pose.x <= 3.0 for e in boxed.equilibria)
     assert boxed.search.outside_bounds == len(full.equilibria) - len(inside)
 
 

@@ -164,10 +164,12 @@ def test_loads_are_drawn_at_their_points_inside_each_panel():
     model = SpringRPRModel.from_spec(load_spec(SPECS / "spring-3rpr.yaml"))
     forces = np.array([[0.3, -0.4, 0.8, 0.1], [0.0, -2.0, *model.com]])
     loaded = replace(model, forces=forces)
-    pose = {"x": 1.2, "y": -0.7, "phi": 0.4}
+    from mechsyn.model.geometry import Pose
+
+    pose = Pose(1.2, -0.7, 0.4)
     arrows = load_arrows(loaded, pose, 10.0)
     assert [f for f, _, _ in arrows] == [0, 1]
-    q = np.array([pose["x"], pose["y"], pose["phi"]])
+    q = pose.array
     assert np.allclose(arrows[1][1], loaded.com_world(q))
     for f, tail, tip in arrows:
         d = tip - tail

@@ -31,7 +31,7 @@ def spec_text(base=SEED_BASE, platform=SEED_PLATFORM, springs=None) -> str:
 
 
 def poses(result) -> np.ndarray:
-    return np.array([[e.pose["x"], e.pose["y"], e.pose["phi"]] for e in result.equilibria]).reshape(-1, 3)
+    return np.array([[e.pose.x, e.pose.y, e.pose.phi] for e in result.equilibria]).reshape(-1, 3)
 
 
 # --- an independent 50-digit solver ------------------------------------------------------------------
@@ -159,8 +159,8 @@ def test_pitchfork_sides(dh, count, top_index):
     text = spec_text(base=[[0, 0], [2, H_PITCHFORK + dh], [4, 0]])
     r = equilibria(load_spec(text))
     assert_verified_set(text, r, count=count, pose_tol=1e-6)
-    sym = [e for e in r.equilibria if abs(e.pose["x"] - 1.5) < 1e-4 and abs(e.pose["phi"]) < 1e-4
-           and 0.5 < e.pose["y"] < 1.0]
+    sym = [e for e in r.equilibria if abs(e.pose.x - 1.5) < 1e-4 and abs(e.pose.phi) < 1e-4
+           and 0.5 < e.pose.y < 1.0]
     assert top_index in [e.index for e in sym]
     assert r.search.index_check is not False
 

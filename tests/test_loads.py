@@ -66,7 +66,7 @@ def test_loaded_equilibria_balance_the_free_body(loaded):
     r = equilibria(spec)
     assert r.equilibria and r.search.index_check is True and r.search.loads is not None
     for e in r.equilibria:
-        x, y, phi = e.pose["x"], e.pose["y"], e.pose["phi"]
+        x, y, phi = e.pose.x, e.pose.y, e.pose.phi
         assert e.energy == pytest.approx(_explicit(model, np.array([x, y, phi])), rel=1e-12, abs=1e-12)
         R = np.array([[math.cos(phi), -math.sin(phi)], [math.sin(phi), math.cos(phi)]])
         B = np.array([x, y]) + model.platform @ R.T
@@ -140,7 +140,7 @@ def test_gravity_in_the_equations_of_motion_conserves_energy(vertical):
     model = SpringRPRModel.from_spec(spec)
     assert model.loaded and not np.any(model.damping)
     e0 = equilibria(spec).equilibria[0]
-    q0 = np.array([e0.pose["x"], e0.pose["y"], e0.pose["phi"]])
+    q0 = np.array([e0.pose.x, e0.pose.y, e0.pose.phi])
     r = simulate(spec, q0, [0.4, -0.3, 0.6], 4.0, rtol=1e-11, atol=1e-12)
     q, qd = np.array(r.q), np.array(r.qdot)
     E = np.array([_explicit_kinetic(model, a, b) + _explicit(model, a) for a, b in zip(q, qd)])
@@ -162,7 +162,7 @@ def test_computed_torque_holds_the_platform_against_gravity(vertical):
     spec = load_spec(vertical)
     model = SpringRPRModel.from_spec(spec)
     e0 = equilibria(spec).equilibria[0]
-    start = [e0.pose["x"], e0.pose["y"], e0.pose["phi"]]
+    start = [e0.pose.x, e0.pose.y, e0.pose.phi]
     target = np.array([1.2, 0.5, 0.1])
     r = control(spec, start, target, [0, 1, 2], 2.0, settle=4.0)
     assert r.status.startswith("reached") or max(r.final_error.position, r.final_error.angle, r.final_error.origin) < 1e-8, r.status
@@ -423,7 +423,7 @@ def test_switch_under_gravity_reaches_the_loaded_target(vertical):
     eqs = equilibria(spec).equilibria
     r = transfer(spec, 0, 1, "A1")
     assert r.status == "reached" and r.verification.reached, r.status
-    target = [eqs[1].pose[k] for k in ("x", "y", "phi")]
+    target = eqs[1].pose.array.tolist()
     assert math.dist(r.q[-1][:2], target[:2]) < 1e-5 and r.verification.energy_drift < 1e-9
 
 

@@ -297,7 +297,7 @@ def test_spring_keyframes_are_the_stable_equilibria_and_balanced_in_mujoco():
         assert mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_KEY, k) == f"equilibrium {e.id}"
         mujoco.mj_resetDataKeyframe(m, d, k)
         mujoco.mj_forward(m, d)
-        assert np.allclose(d.qpos[:3], [e.pose["x"], e.pose["y"], e.pose["phi"]], atol=1e-12)
+        assert np.allclose(d.qpos[:3], [e.pose.x, e.pose.y, e.pose.phi], atol=1e-12)
         assert np.max(np.abs(d.qfrc_passive[:3])) < 1e-9 * scale
 
 

@@ -53,7 +53,7 @@ def test_the_barrier_gradient_by_the_envelope_theorem_is_the_followed_saddles():
     r = equilibria(spec, barriers=True)
     by_id = {e.id: e for e in r.equilibria}
     low = r.landscape.lowest[0]
-    pose = lambda e: np.array([e.pose["x"], e.pose["y"], e.pose["phi"]])  # noqa: E731
+    pose = lambda e: e.pose.array  # noqa: E731
     target, q0 = pose(by_id[low.from_]), pose(by_id[low.saddle])
     req = ss.request_of(model, [target.tolist()], "all", None, False)
     lay = ss.layout(model, req)
@@ -81,7 +81,7 @@ def test_fold_sensitivity_is_the_rate_along_the_followed_equilibrium():
     model = SpringRPRModel.from_spec(spec)
     ell = frame_of(model).ell
     e = next(e for e in equilibria(spec).equilibria if e.stable)
-    q = np.array([e.pose["x"], e.pose["y"], e.pose["phi"]])
+    q = e.pose.array
     req = ss.request_of(model, [q.tolist()], "all", None, False)
     lay = _all_layout(model, req)
     theta = _values(lay, model)

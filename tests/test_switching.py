@@ -29,8 +29,8 @@ def tables(spec):
     return {a: switching(spec, [a]) for a in ("A1", "A2")}
 
 
-def _q(p: dict) -> np.ndarray:
-    return np.array([p["x"], p["y"], p["phi"]])
+def _q(p) -> np.ndarray:
+    return p.array
 
 
 def _U(model: SpringRPRModel, q: np.ndarray, tau: float, leg: int) -> float:
@@ -70,7 +70,7 @@ def test_landing_states_are_stable_equilibria_of_the_held_potential(spec, tables
     rests = [r for r in tables["A1"].rows if r["outcome"] == "rests"]
     assert len(rests) >= 2
     for r in rests:
-        q, tau = _q(r["lands_in"]["pose"]), r["held_torque"]
+        q, tau = np.array([r["lands_in"]["pose"][k] for k in ("x", "y", "phi")]), r["held_torque"]
         g = np.array([(_U(model, q + h * v, tau, 0) - _U(model, q - h * v, tau, 0)) / (2 * h) for v in E])
         H = np.array([[(_U(model, q + h * a + h * b, tau, 0) - _U(model, q + h * a - h * b, tau, 0)
                         - _U(model, q - h * a + h * b, tau, 0) + _U(model, q - h * a - h * b, tau, 0)) / (4 * h * h)

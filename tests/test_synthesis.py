@@ -34,8 +34,8 @@ def spec():
 
 
 def _stable_near(result, q, tol=1e-9):
-    return [e for e in result.equilibria if e.stable and math.hypot(e.pose["x"] - q[0], e.pose["y"] - q[1]) < tol
-            and abs(math.remainder(e.pose["phi"] - q[2], 2 * math.pi)) < tol]
+    return [e for e in result.equilibria if e.stable and math.hypot(e.pose.x - q[0], e.pose.y - q[1]) < tol
+            and abs(math.remainder(e.pose.phi - q[2], 2 * math.pi)) < tol]
 
 
 def test_linear_structure_in_the_springs(spec):
@@ -126,7 +126,7 @@ def test_robustness_is_the_nearest_fold_of_the_complete_set(spec):
 
     def stable_poses(f):
         s = validate_data(Located(design_data(data, [path], [lookup(data, path) + f * near.change])), "changed")
-        return [np.array([e.pose["x"], e.pose["y"], e.pose["phi"]]) for e in equilibria(s).equilibria if e.stable]
+        return [e.pose.array for e in equilibria(s).equilibria if e.stable]
 
     def distance(a, b):
         return math.hypot(a[0] - b[0], a[1] - b[1], ell * math.remainder(a[2] - b[2], 2 * math.pi))

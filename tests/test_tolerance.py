@@ -39,7 +39,7 @@ def _direct_survival(folder, match: float, source=RPR) -> tuple[np.ndarray, int]
         stable = [e.pose for e in equilibria(spec).equilibria if e.stable]
         for j, st in enumerate(states):
             q = st["pose"]
-            d = [math.hypot(p["x"] - q[0], p["y"] - q[1], ell * math.remainder(p["phi"] - q[2], 2 * math.pi))
+            d = [math.hypot(p.x - q[0], p.y - q[1], ell * math.remainder(p.phi - q[2], 2 * math.pi))
                  for p in stable]
             hits[j] += bool(d) and min(d) <= match
     return hits / manifest["designs"], manifest["designs"]

@@ -474,7 +474,7 @@ def test_version_help_and_bare_command():
 def test_simulate_from_takes_an_index_or_a_pose():
     a = json.loads(run_cli("simulate", str(RPR), "--from", "0", "--duration", "0.1", "-f", "json").stdout)
     eq0 = mechsyn.equilibria(mechsyn.load_spec(RPR)).equilibria[0].pose
-    assert a["start"]["equilibrium"] == 0 and a["start"]["pose"] == pytest.approx([eq0["x"], eq0["y"], eq0["phi"]])
+    assert a["start"]["equilibrium"] == 0 and a["start"]["pose"] == pytest.approx(eq0.array.tolist())
     b = json.loads(run_cli("simulate", str(RPR), "--from", "1.5,-2.8,0", "--duration", "0.1", "-f", "json").stdout)
     assert b["start"]["pose"] == [1.5, -2.8, 0.0] and "equilibrium" not in b["start"]
 

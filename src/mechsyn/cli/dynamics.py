@@ -51,8 +51,7 @@ def _pose_of(text: str, eqs, what: str) -> list[float]:
         raise fail(f"{what} takes an equilibrium index or a pose X,Y,PHI, got {text!r}") from None
     if not 0 <= i < len(eqs):
         raise fail(f"{what}: equilibrium {i} does not exist (the equilibria result has {len(eqs)}: 0..{len(eqs) - 1})")
-    p = eqs[i].pose
-    return [p["x"], p["y"], p["phi"]]
+    return eqs[i].pose.array.tolist()
 
 
 def _require_stable_target(text: str, q: list[float], eqs) -> None:
@@ -62,8 +61,8 @@ def _require_stable_target(text: str, q: list[float], eqs) -> None:
 
     for i, e in enumerate(eqs):
         p = e.pose
-        near = math.hypot(p["x"] - q[0], p["y"] - q[1]) <= 1e-9 * max(1.0, abs(q[0]), abs(q[1])) and \
-            abs(math.remainder(p["phi"] - q[2], 2 * math.pi)) <= 1e-9
+        near = math.hypot(p.x - q[0], p.y - q[1]) <= 1e-9 * max(1.0, abs(q[0]), abs(q[1])) and \
+            abs(math.remainder(p.phi - q[2], 2 * math.pi)) <= 1e-9
         if near and not e.stable:
             kind = "degenerate" if e.degenerate else f"a saddle of index {e.index}"
             raise fail(f"--to {text}: equilibrium {i} is not stable ({kind}); the stable ones are "
@@ -239,10 +238,9 @@ def control(
     eqs = _equilibria(s)
     q0, q1 = _pose_of(from_, eqs, "--from"), _pose_of(to, eqs, "--to")
     _require_stable_target(to, q1, eqs)
-    import numpy as np
 
     model = SpringRPRModel.from_spec(s)
-    stable = [(i, np.array([e.pose["x"], e.pose["y"], e.pose["phi"]])) for i, e in enumerate(eqs) if e.stable]
+    stable = [(i, e.pose.array) for i, e in enumerate(eqs) if e.stable]
     table_c = analyse(lambda: controllability_table(model, stable), spec)
     with progress_bar("controlling") as advance:
         result = analyse(lambda: run(s, q0, q1, legs, duration, settle, outputs, bandwidth, rtol, atol, samples,

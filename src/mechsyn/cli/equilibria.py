@@ -116,7 +116,7 @@ def equilibria(
         out_files["equilibria.png"] = figures.stable_overview_figure(model, shown, list(range(len(shown))),
                                                                      title="Every equilibrium")
         captions.append(("equilibria.png", f"Every equilibrium ({len(shown)} of {len(eqs)}), to one scale"))
-        phi = eqs[0].pose["phi"] if eqs else 0.0
+        phi = eqs[0].pose.phi if eqs else 0.0
         out_files["energy-map.png"] = figures.energy_map_figure(model, result, phi,
                                                                paths=result.landscape.paths if result.landscape else None)
         captions.append(("energy-map.png", f"Energy over (x, y) at phi = {phi:.4f} rad"))

@@ -53,7 +53,7 @@ def switch(
         leg = int(result.actuator[1]) - 1
         u = np.zeros((len(sim.t), 3))
         u[:, leg] = np.interp(sim.t, result.t, result.torque)  # the profile as simulate reads it
-        target = [result.target_pose[k] for k in ("x", "y", "phi")]
+        target = result.target_pose.array.tolist()
         gif = figures.motion_animation(SpringRPRModel.from_spec(s), sim.t, sim.q, u, [result.actuator],
                                        f"{result.mechanism}: equilibrium {result.start} -> {result.to} "
                                        f"with {result.actuator}", target=target)

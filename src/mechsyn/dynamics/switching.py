@@ -258,7 +258,7 @@ def _barrier(model: SpringRPRModel) -> float:
     roots, _, singular, _ = complete_set(mn)
     _, index, _, _ = classify(mn, roots)
     values = list(energy(mn, roots[index >= 1])) if len(roots) else []
-    values += [float(energy(mn, np.array([c.pose["x"], c.pose["y"], c.pose["phi"]]))) for c in singular]
+    values += [float(energy(mn, np.array([c.pose.x, c.pose.y, c.pose.phi]))) for c in singular]
     return float(spec_energy(fr, mn, np.array(min(values)))) if values else math.inf
 
 
@@ -281,7 +281,7 @@ def switching(spec, actuators: list[str] | None = None, value_range: tuple[float
     pars = {a: parameter_of(spec, model, a, None) for a in actuators}
     ell = frame_of(model).ell
     nominal = equilibria(spec)
-    stable = [(k, np.array([e.pose["x"], e.pose["y"], e.pose["phi"]])) for k, e in enumerate(nominal.equilibria)
+    stable = [(k, e.pose.array) for k, e in enumerate(nominal.equilibria)
               if e.stable]
     rows_of = [(k, q) for k, q in stable if states is None or k in states]  # the rows' starting states
     damped, damping, source = damped_spec(spec)

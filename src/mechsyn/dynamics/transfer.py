@@ -32,6 +32,7 @@ import numpy as np
 from mechsyn import _core
 from mechsyn.dynamics.equations import body, mass_matrix
 from mechsyn.errors import AnalysisError
+from mechsyn.model.geometry import Pose
 from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.statics.energy import packed
 
@@ -99,8 +100,8 @@ class TransferResult:
     actuator: str
     start: int = field(metadata={"json": "from"})  # the stable equilibria, indices of `equilibria`
     to: int
-    start_pose: dict  # x, y, phi of I and of J
-    target_pose: dict
+    start_pose: Pose  # of I and of J
+    target_pose: Pose
     t: list[float]  # s, the knots of the profile
     torque: list[float]  # N m at the actuator, at the knots
     q: list[list[float]]  # poses at the knots (the optimiser's), (S + 1, 3)
@@ -302,7 +303,7 @@ def natural_frequencies(model: SpringRPRModel, q: np.ndarray) -> np.ndarray:
 
 
 def _rest_pose(eq) -> np.ndarray:
-    return np.array([eq.pose["x"], eq.pose["y"], eq.pose["phi"]])
+    return np.array([eq.pose.x, eq.pose.y, eq.pose.phi])
 
 
 def transfer(spec, start: int, target: int, actuator: str, max_torque: float | None = None,
@@ -383,8 +384,8 @@ def transfer(spec, start: int, target: int, actuator: str, max_torque: float | N
     final_error, verification = verify(spec, t, u, leg, qI, qJ, SETTLE * 2 * math.pi / wJ[0])
     reached = found is not None and verification.reached
     return TransferResult(
-        mechanism=spec.name, actuator=f"A{leg + 1}", start=start, to=target, start_pose=dict(eqs[start].pose),
-        target_pose=dict(eqs[target].pose), t=t.tolist(), torque=u.tolist(),
+        mechanism=spec.name, actuator=f"A{leg + 1}", start=start, to=target, start_pose=eqs[start].pose,
+        target_pose=eqs[target].pose, t=t.tolist(), torque=u.tolist(),
         q=X[:, :3].tolist(), final_error=final_error, peak_torque=float(np.max(np.abs(u))),
         effort=float(sh.effort(best) * U**2 * T), status="reached" if reached else "not found",
         bounds=TransferBounds(U, source, T, SEGMENTS),

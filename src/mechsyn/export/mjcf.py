@@ -405,7 +405,7 @@ def spring_rpr(spec, damping: list[float] | None = None) -> Exported:
     keys = []
     for e in equilibria(spec).equilibria:
         if e.stable:
-            at = spring_legs(model, np.array([e.pose["x"], e.pose["y"], e.pose["phi"]]))
+            at = spring_legs(model, e.pose.array)
             keys.append((f"equilibrium {e.id}", 0.0, [at[j] for j in joints]))
     _keyframes(root, keys)
     return Exported(_text(root), TIMESTEP_RPR, joints, [f"motor{i + 1}" for i in range(3)])

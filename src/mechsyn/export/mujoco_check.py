@@ -262,7 +262,7 @@ def check_spring(spec, timestep: float | None = None) -> dict:
     xml = spring_rpr(spec, damping=list(model.damping)).xml
     plans = []
     for e in result.equilibria:
-        q_eq = np.array([e.pose["x"], e.pose["y"], e.pose["phi"]])
+        q_eq = e.pose.array
         if from_spec:
             D = _spring_damping(model, q_eq, model.damping)
             c, rate = np.zeros(3), _slowest_rate(model, q_eq, D)

@@ -2,7 +2,29 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
+
+
+@dataclass(frozen=True)
+class Pose:
+    """A platform pose: the platform frame's origin (m) and rotation (rad, counter-clockwise) in the world frame,
+    B_i = (x, y) + R(phi) P_i."""
+
+    x: float
+    y: float
+    phi: float
+
+    @property
+    def array(self) -> np.ndarray:
+        """(x, y, phi) as an array (3,)."""
+        return np.array([self.x, self.y, self.phi])
+
+    @classmethod
+    def of(cls, q) -> "Pose":
+        """The pose of (x, y, phi) (any sequence of three numbers)."""
+        return cls(float(q[0]), float(q[1]), float(q[2]))
 
 
 def rot(phi: np.ndarray | float) -> np.ndarray:

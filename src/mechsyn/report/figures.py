@@ -9,6 +9,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from mechsyn.model.geometry import Pose
 from mechsyn.report.numbers import num
 from mechsyn.dynamics.control import ControlResult
 from mechsyn.dynamics.simulate import SimulationResult
@@ -171,8 +172,8 @@ def _scale_bar(ax, target: float | None = None) -> None:
                 fontsize=8)
 
 
-def _com(model, pose: dict[str, float]) -> np.ndarray:
-    return model.com_world(np.array([pose["x"], pose["y"], pose["phi"]]))
+def _com(model, pose: Pose) -> np.ndarray:
+    return model.com_world(pose.array)
 
 
 LOAD_COLOURS = ("#b9770e", "#566573")  # the payload force (amber), the weight (slate)
@@ -181,22 +182,22 @@ LOAD_COLOURS = ("#b9770e", "#566573")  # the payload force (amber), the weight (
 ARROW = 0.18  # the longest load arrow, as a share of the drawing's span
 
 
-def load_arrows(model, pose: dict[str, float], span: float) -> list[tuple[int, np.ndarray, np.ndarray]]:
+def load_arrows(model, pose: Pose, span: float) -> list[tuple[int, np.ndarray, np.ndarray]]:
     """(load, tail, tip) of each load force's arrow at its point (m, world frame; the longest ARROW x `span`,
     the others to its scale)."""
     forces = np.asarray(model.forces, float)
     mags = np.hypot(forces[:, 0], forces[:, 1])
     if not np.any(mags > 0):
         return []
-    c, s = math.cos(pose["phi"]), math.sin(pose["phi"])
+    c, s = math.cos(pose.phi), math.sin(pose.phi)
     out = []
     for f in np.flatnonzero(mags > 0):
-        at = np.array([pose["x"], pose["y"]]) + np.array([[c, -s], [s, c]]) @ forces[f, 2:]
+        at = np.array([pose.x, pose.y]) + np.array([[c, -s], [s, c]]) @ forces[f, 2:]
         out.append((int(f), at, at + forces[f, :2] / mags.max() * ARROW * span))
     return out
 
 
-def draw_loads(ax, model, pose: dict[str, float], offset: np.ndarray, span: float) -> None:
+def draw_loads(ax, model, pose: Pose, offset: np.ndarray, span: float) -> None:
     """The load forces as arrows at their points (`load_arrows`): the payload amber, the weight slate; the
     moment is named in the legend, not drawn."""
     for f, tail, tip in load_arrows(model, pose, span):
@@ -238,8 +239,8 @@ def equilibrium_figures(model, eqs: list[Equilibrium], numbers: list[int]) -> li
             for handle in load_handles(model):
                 ax.add_line(handle)  # an empty line: only its legend entry shows
             kind = "stable" if eq.stable else f"unstable, index {eq.index}"
-            ax.set_title(f"Equilibrium {numbers[k]} ({kind}): x = {num(p['x'], '.4f')} m, y = {num(p['y'], '.4f')} m, "
-                         f"phi = {num(p['phi'], '.4f')} rad")
+            ax.set_title(f"Equilibrium {numbers[k]} ({kind}): x = {num(p.x, '.4f')} m, y = {num(p.y, '.4f')} m, "
+                         f"phi = {num(p.phi, '.4f')} rad")
             ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0,
                       title="spring forces (+ compressed)")
             _save(plt, fig, path, 110)
@@ -293,8 +294,8 @@ def stable_overview_figure(model, eqs: list[Equilibrium], numbers: list[int],
                     " degenerate" if eq.degenerate else f" index {eq.index}")
             digits = ".2f" if many else ".3f"
             ax.text(off[0] + lo[0] + ext[0] / 2, off[1] + hi[1] + 0.5 * pad,
-                    f"#{number}{kind}, V = {num(eq.energy, '.4g')} J\nx {num(p['x'], digits)} m, "
-                    f"y {num(p['y'], digits)} m, phi {num(p['phi'], digits)} rad",
+                    f"#{number}{kind}, V = {num(eq.energy, '.4g')} J\nx {num(p.x, digits)} m, "
+                    f"y {num(p.y, digits)} m, phi {num(p.phi, digits)} rad",
                     ha="center", va="bottom", fontsize=8 if many else 9)
         ax.set_xlim(0, w * cols)
         ax.set_ylim(-(rows - 1) * h, h)
@@ -365,11 +366,11 @@ def energy_map_figure(model, result: EquilibriaResult, phi: float, targets: list
                     label="target pose" if j == 0 else None)
         for e in result.equilibria:
             p = e.pose
-            on = abs(math.remainder(p["phi"] - phi, 2 * math.pi)) < 1e-6
+            on = abs(math.remainder(p.phi - phi, 2 * math.pi)) < 1e-6
             m, label = marks.get(e.index, ("s", "degenerate"))
             if e.degenerate:
                 m, label = "s", "degenerate"
-            ax.plot(p["x"], p["y"], m, ms=8, mfc="w" if on else "none", mec="r" if on else "w", zorder=4,
+            ax.plot(p.x, p.y, m, ms=8, mfc="w" if on else "none", mec="r" if on else "w", zorder=4,
                     label=label if label not in shown and on else None)
             if on:
                 shown.add(label)
@@ -608,13 +609,13 @@ def bifurcation_figure(result: BranchesResult) -> Callable[[Path], None]:
         for ax, key in zip(axes, ("x", "y")):
             for b, c in zip(branches, colours):
                 p = np.array([pt.parameter for pt in b.points])
-                v = np.array([pt.pose[key] for pt in b.points])
+                v = np.array([getattr(pt.pose, key) for pt in b.points])
                 st = np.array([pt.stable for pt in b.points])
                 for mask, ls in ((st, "-"), (~st, "--")):
                     ax.plot(p, np.where(mask, v, np.nan), ls=ls, color=c, lw=1.6 if ls == "-" else 1.0,
                             label=f"branch {b.id}" if ls == "-" and key == "x" else None)
             for e in result.events:
-                ax.plot(e.parameter, e.pose[key], "o" if e.kind == "LP" else "s", ms=6, mfc="white",
+                ax.plot(e.parameter, getattr(e.pose, key), "o" if e.kind == "LP" else "s", ms=6, mfc="white",
                         mec="black" if e.kind == "LP" else "#c0392b", mew=1.2, zorder=5)
             ax.axvline(par.nominal, color="0.6", lw=0.6)
             ax.set_ylabel(f"platform {key} (m)")
@@ -733,8 +734,8 @@ def switch_figure(result: TransferResult) -> Callable[[Path], None]:
         for ax, k, key, unit in zip(axes[1:], range(3), ("x", "y", "phi"), ("m", "m", "rad")):
             ax.plot(ts, q[:, k], color="#1b4f72", lw=1.2, label="simulated (DOP853)")
             ax.plot(t, np.asarray(result.q)[:, k], "o", ms=2.5, color="#e67e22", label="optimiser's nodes")
-            ax.axhline(target[key], color="#27ae60", ls="--", lw=1.0, label=f"target {result.to}")
-            ax.axhline(result.start_pose[key], color="0.6", ls=":", lw=1.0, label=f"start {result.start}")
+            ax.axhline(getattr(target, key), color="#27ae60", ls="--", lw=1.0, label=f"target {result.to}")
+            ax.axhline(getattr(result.start_pose, key), color="0.6", ls=":", lw=1.0, label=f"start {result.start}")
             ax.set_ylabel(f"{key} ({unit})")
             if k == 0:
                 ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
@@ -888,7 +889,7 @@ def platform_path_figure(model, poses: list[list[float]], target: list[float] | 
         if target is not None:
             tgt = model.com_world(np.asarray(target))
             ax.plot(*tgt, "*", ms=17, mfc="none", mec="#1e8449", mew=1.6, zorder=9, label="target COM")
-        end = {"x": float(q[-1, 0]), "y": float(q[-1, 1]), "phi": float(q[-1, 2])}
+        end = Pose.of(q[-1])
         draw_loads(ax, model, end, np.zeros(2), float(np.ptp(np.vstack([model.base, com]), axis=0).max()) or 1.0)
         for handle in load_handles(model):
             ax.add_line(handle)  # an empty line: only its legend entry shows
@@ -972,7 +973,7 @@ def motion_animation(model, t: np.ndarray, q: np.ndarray, u: np.ndarray, actuato
     com = model.com_world(q)
     pts = np.vstack([model.base] + [model.points(q[n]) for n in idx])
     span = float(np.ptp(pts, axis=0).max()) or 1.0
-    poses = [{"x": float(q[n, 0]), "y": float(q[n, 1]), "phi": float(q[n, 2])} for n in idx]
+    poses = [Pose.of(q[n]) for n in idx]
     tips = [tip[None] for p in poses for _, _, tip in load_arrows(model, p, span)]
     pts = np.vstack([pts, *tips])  # every load arrow inside the axes
     lo, hi = pts.min(0), pts.max(0)

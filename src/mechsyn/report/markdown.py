@@ -83,7 +83,7 @@ def equilibria_report(result: EquilibriaResult, figures: list[tuple[str, str]], 
         eig = ", ".join(f"{num(v, '.4g')}" for v in e.hessian_eigenvalues)
         ident = "new" if e.id is None else e.id
         crossing = ", ".join(map(str, e.springs_through_platform)) or "-"
-        lines.append(f"| {ident} | {num(p['x'], '.6f')} | {num(p['y'], '.6f')} | {num(p['phi'], '.6f')} | {num(e.energy, '.6g')} | {num(f[0], '+.4f')} | "
+        lines.append(f"| {ident} | {num(p.x, '.6f')} | {num(p.y, '.6f')} | {num(p.phi, '.6f')} | {num(e.energy, '.6g')} | {num(f[0], '+.4f')} | "
                      f"{num(f[1], '+.4f')} | {num(f[2], '+.4f')} | {eig} | "
                      f"{'degenerate' if e.degenerate else 'yes' if e.stable else 'no'} | "
                      f"{'-' if e.degenerate else e.index} | {num(e.residual, '.2e')} | {crossing} |")
@@ -92,7 +92,7 @@ def equilibria_report(result: EquilibriaResult, figures: list[tuple[str, str]], 
                   "| leg | x (m) | y (m) | phi (rad) | other springs' force (N) | capacity k L (N) |", "|---|---|---|---|---|---|"]
         for c in result.singular:
             p = c.pose
-            lines.append(f"| {c.leg} | {num(p['x'], '.6f')} | {num(p['y'], '.6f')} | {num(p['phi'], '.6f')} | {num(c.other_force, '.4g')} | "
+            lines.append(f"| {c.leg} | {num(p.x, '.6f')} | {num(p.y, '.6f')} | {num(p.phi, '.6f')} | {num(c.other_force, '.4g')} | "
                          f"{num(c.capacity, '.4g')} |")
     if result.landscape:
         lines += ["", "## Energy barriers", "",
@@ -111,7 +111,7 @@ def equilibria_report(result: EquilibriaResult, figures: list[tuple[str, str]], 
                                 "the gradient flow just past it comes to rest (m, rad).")
     if isinstance(result.search, SQPSearch) and result.search.missed:
         lines += ["", "## Missed by SQP", ""]
-        lines += [f"- x = {num(p['x'], '.6f')}, y = {num(p['y'], '.6f')}, phi = {num(p['phi'], '.6f')}" for p in result.search.missed]
+        lines += [f"- x = {num(p.x, '.6f')}, y = {num(p.y, '.6f')}, phi = {num(p.phi, '.6f')}" for p in result.search.missed]
     if figures:
         lines += ["", "## Figures", ""]
         lines += figure_lines(figures)
@@ -283,7 +283,7 @@ def synthesis_report(result: SynthesisResult, figures: list[tuple[str, str]]) ->
               "| id | x (m) | y (m) | phi (rad) | energy (J) | stable |", "|---|---|---|---|---|---|"]
     for e in eqs:
         q = e.pose
-        lines.append(f"| {e.id} | {num(q['x'], '.6f')} | {num(q['y'], '.6f')} | {num(q['phi'], '.6f')} | "
+        lines.append(f"| {e.id} | {num(q.x, '.6f')} | {num(q.y, '.6f')} | {num(q.phi, '.6f')} | "
                      f"{num(e.energy, '.6g')} | {'yes' if e.stable else 'no'} |")
     lines += ["", "## Robustness", "", "The change of one parameter (the others held) at which each target state "
               "stops being stable (its nearest fold), relative to the parameter's value for a stiffness (searched "
@@ -332,8 +332,8 @@ def branches_report(result: BranchesResult, figures: list[tuple[str, str]]) -> s
              "| event | parameter | x (m) | y (m) | phi (rad) | branch | residual |", "|---|---|---|---|---|---|---|"]
     for e in sorted(result.events, key=lambda e: e.parameter):
         p = e.pose
-        lines.append(f"| {e.kind} | {num(e.parameter, '.10g')} | {num(p['x'], '.6f')} | {num(p['y'], '.6f')} | "
-                     f"{num(p['phi'], '.6f')} | {', '.join(map(str, e.branches))} | {num(e.residual, '.1e')} |")
+        lines.append(f"| {e.kind} | {num(e.parameter, '.10g')} | {num(p.x, '.6f')} | {num(p.y, '.6f')} | "
+                     f"{num(p.phi, '.6f')} | {', '.join(map(str, e.branches))} | {num(e.residual, '.1e')} |")
     lines += ["", "| branch | points | stable points | ends |", "|---|---|---|---|"]
     for b in result.branches:
         lines.append(f"| {b.id} | {len(b.points)} | {sum(pt.stable for pt in b.points)} | {b.end} |")

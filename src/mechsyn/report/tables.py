@@ -145,8 +145,8 @@ def equilibria_table(result: EquilibriaResult):
     for i, e in enumerate(eqs):
         p, f = e.pose, e.spring_forces
         crossing = e.springs_through_platform
-        t.add_row("new" if e.id is None else str(e.id), num(p["x"], ".4f"), num(p["y"], ".4f"),
-                  ang(p["phi"], ".4f"), energy[i], num(f[0], "+.2f"), num(f[1], "+.2f"), num(f[2], "+.2f"), eig[i],
+        t.add_row("new" if e.id is None else str(e.id), num(p.x, ".4f"), num(p.y, ".4f"),
+                  ang(p.phi, ".4f"), energy[i], num(f[0], "+.2f"), num(f[1], "+.2f"), num(f[2], "+.2f"), eig[i],
                   "[yellow]degenerate[/]" if e.degenerate else
                   "[green]yes[/]" if e.stable else f"[red]no[/] ({e.index})",
                   f"[yellow]{', '.join(map(str, crossing))}[/]" if crossing else "")
@@ -158,7 +158,7 @@ def equilibria_table(result: EquilibriaResult):
             s.add_column(col, justify="right")
         for c in result.singular:
             p = c.pose
-            s.add_row(str(c.leg), f"{num(p['x'], '.6f')}", f"{num(p['y'], '.6f')}", f"{ang(p['phi'], '.6f')}", f"{num(c.other_force, '.4g')}",
+            s.add_row(str(c.leg), f"{num(p.x, '.6f')}", f"{num(p.y, '.6f')}", f"{ang(p.phi, '.6f')}", f"{num(c.other_force, '.4g')}",
                       f"{num(c.capacity, '.4g')}")
         parts.append(s)
     if result.landscape:
@@ -332,8 +332,8 @@ def branches_table(result: BranchesResult):
     events = sorted(result.events, key=lambda e: e.parameter)
     # one format per column: 6 significant digits for the column's largest value, the same decimals in every row
     deg = angle_unit() == "deg"
-    cols = [column([e.parameter for e in events], 6)] + [column([e.pose[k] for e in events], 6) for k in ("x", "y")]
-    cols.append(column([math.degrees(e.pose["phi"]) if deg else e.pose["phi"] for e in events], 6))
+    cols = [column([e.parameter for e in events], 6)] + [column([getattr(e.pose, k) for e in events], 6) for k in ("x", "y")]
+    cols.append(column([math.degrees(e.pose.phi) if deg else e.pose.phi for e in events], 6))
     for n, e in enumerate(events):
         t.add_row(e.kind, *(c[n] for c in cols), ",".join(str(b) for b in e.branches))
     pts = sum(len(b.points) for b in result.branches)

@@ -28,7 +28,7 @@ def equilibria_csv(result: EquilibriaResult) -> str:
     rows = []
     for e in result.equilibria:
         p = e.pose
-        rows.append([e.id, p["x"], p["y"], p["phi"], e.energy, *e.spring_forces,
+        rows.append([e.id, p.x, p.y, p.phi, e.energy, *e.spring_forces,
                      *e.hessian_eigenvalues, e.hessian_eigenvalues_normalized[0], e.stable,
                      None if e.degenerate else e.index, e.degenerate,
                      " ".join(map(str, e.springs_through_platform))])
@@ -39,7 +39,7 @@ def events_csv(result: BranchesResult) -> str:
     """The folds (LP) and branch points (BP) of `mechsyn branches`, by parameter value."""
     unit = result.parameter.unit.replace(" ", "")
     header = ["kind", f"parameter_{unit}", "x_m", "y_m", "phi_rad", "branches"]
-    rows = [[e.kind, e.parameter, e.pose["x"], e.pose["y"], e.pose["phi"],
+    rows = [[e.kind, e.parameter, e.pose.x, e.pose.y, e.pose.phi,
              " ".join(map(str, e.branches))] for e in sorted(result.events, key=lambda e: e.parameter)]
     return _text(rows, header)
 
@@ -48,7 +48,7 @@ def branch_points_csv(result: BranchesResult) -> str:
     """Every point of every branch: branch id, parameter, pose, stability."""
     unit = result.parameter.unit.replace(" ", "")
     header = ["branch", f"parameter_{unit}", "x_m", "y_m", "phi_rad", "stable"]
-    rows = [[b.id, pt.parameter, pt.pose["x"], pt.pose["y"], pt.pose["phi"], pt.stable]
+    rows = [[b.id, pt.parameter, pt.pose.x, pt.pose.y, pt.pose.phi, pt.stable]
             for b in result.branches for pt in b.points]
     return _text(rows, header)
 

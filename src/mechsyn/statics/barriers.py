@@ -134,7 +134,7 @@ def landscape(model: SpringRPRModel, equilibria: list, quick: bool = False) -> L
     from mechsyn.statics.energy import hessian
 
     mn, fr = normalized(model)
-    poses = np.array([[e.pose["x"], e.pose["y"], e.pose["phi"]] for e in equilibria]).reshape(-1, 3)
+    poses = np.array([e.pose.array.tolist() for e in equilibria]).reshape(-1, 3)
     qn = to_normal(fr, poses)
     stable = [k for k, e in enumerate(equilibria) if e.stable and not e.degenerate]
     saddles: list[Saddle] = []

@@ -34,7 +34,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from mechsyn.errors import AnalysisError
-from mechsyn.model.geometry import frozen
+from mechsyn.model.geometry import Pose, frozen
 from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.statics import symmetry
 from mechsyn import _core
@@ -724,7 +724,7 @@ class ParameterInfo:
 @dataclass(frozen=True)
 class BranchPoint:
     parameter: float  # the parameter's value, in its unit
-    pose: dict[str, float]  # m, m, rad
+    pose: Pose
     energy: float  # J
     eigenvalues: list[float]  # of the Hessian, ascending
     index: int  # Morse index
@@ -763,7 +763,7 @@ class EventRecord:
 
     kind: str
     parameter: float
-    pose: dict[str, float]  # m, m, rad
+    pose: Pose
     branches: list[int]
     residual: float
     spring: int | None = None  # NS: the spring (1-based) that reaches zero length
@@ -852,7 +852,7 @@ def on_branches(spec, result) -> list[np.ndarray]:
     """The poses of an equilibria result that branches can reach: every spring at least COLLAPSE frame
     lengths long (a branch ends, with an NS event, where a spring gets shorter)."""
     ell = frame_of(SpringRPRModel.from_spec(spec)).ell
-    return [np.array([e.pose["x"], e.pose["y"], e.pose["phi"]]) for e in result.equilibria
+    return [e.pose.array for e in result.equilibria
             if min(e.spring_lengths) >= COLLAPSE * ell]
 
 
@@ -978,7 +978,7 @@ def _event_between(events: list[Event], a: Point, c: Point, tr: Tracer) -> Event
 def _event_doc(e: Event) -> EventRecord:
     """One event for the result: for LP and BP the fold test and its bound, the pitchfork's mirror when there is
     one; for NS (a spring through zero length, where V is not smooth) the spring."""
-    pose = {"x": float(e.q[0]), "y": float(e.q[1]), "phi": float(e.q[2])}
+    pose = Pose.of(e.q)
     if e.kind == "NS":
         return EventRecord(e.kind, e.p, pose, [e.branch], e.residual, spring=(e.collapse or 0) + 1,
                            meaning="the branch ends where this spring reaches zero length (V is not smooth there); "
@@ -1066,7 +1066,7 @@ def branches(spec, actuator: str | None = None, parameter: str | None = None,
         raise AnalysisError(f"--range {lo:g}:{hi:g}: must contain the spec's value {par.nominal:g} {par.unit} "
                             "(the branches start from its equilibria)")
     nominal = equilibria(spec)
-    starts = [np.array([e.pose["x"], e.pose["y"], e.pose["phi"]]) for e in nominal.equilibria]
+    starts = [e.pose.array for e in nominal.equilibria]
     found, events, tr = trace_all(spec, model, par, lo, hi, starts, _complete_sets(spec, par, model, starts), progress)
     out = []
     for k, b in enumerate(found):
@@ -1074,13 +1074,13 @@ def branches(spec, actuator: str | None = None, parameter: str | None = None,
         for pt in b.points:
             V = par.fgh(model, pt.q, pt.p)[0]
             index = int(np.sum(pt.eig < 0))
-            pts.append(BranchPoint(pt.p, {"x": float(pt.q[0]), "y": float(pt.q[1]), "phi": float(pt.q[2])},
+            pts.append(BranchPoint(pt.p, Pose.of(pt.q),
                                    float(V), pt.eig.tolist(), index, index == 0))
         out.append(BranchRecord(k, b.end, b.closed, pts))
     ev = [_event_doc(e) for e in events]
     cap = None
     if par.force:
-        stable = [(int(e.id), np.array([e.pose["x"], e.pose["y"], e.pose["phi"]])) for e in nominal.equilibria
+        stable = [(int(e.id), e.pose.array) for e in nominal.equilibria
                   if e.stable and e.id is not None]
         cap = capacity_table(model, par, found, events, stable, lo, hi, tr)
     info = ParameterInfo(par.name, par.unit, par.nominal, [lo, hi], list(par.point) if par.force else None)

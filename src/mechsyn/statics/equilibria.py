@@ -13,6 +13,7 @@ from typing import Callable
 import numpy as np
 
 from mechsyn.limits import DEFAULT_STARTS
+from mechsyn.model.geometry import Pose
 from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.schema.models import Bounds, Spec
 from mechsyn import _core
@@ -34,7 +35,7 @@ class Equilibrium:
     numbered from 1 like the anchors A_1..A_3 and B_1..B_3."""
 
     id: int | None  # None only for an SQP point the complete set does not hold (absent in JSON)
-    pose: dict[str, float]
+    pose: Pose
     platform_points: list[list[float]]
     spring_lengths: list[float]
     spring_forces: list[float]  # N, positive = compressed
@@ -188,7 +189,7 @@ class SQPSearch:
     complete_set_size: int
     found: int
     matched: int
-    missed: list[dict[str, float]]  # poses of the complete set SQP did not find
+    missed: list[Pose]  # poses of the complete set SQP did not find
     spurious: int
     reference: SQPReference
     method: str
@@ -380,7 +381,7 @@ def describe(model: SpringRPRModel, fr: Frame, roots: np.ndarray, proven: np.nda
         x, y, _ = pose_l[n]
         out.append(Equilibrium(
             id=len(out),
-            pose={"x": x, "y": y, "phi": phi_l[n]},
+            pose=Pose(x, y, phi_l[n]),
             platform_points=points[n],
             spring_lengths=lengths[n],
             spring_forces=forces[n],
@@ -498,7 +499,7 @@ def complete_set(model: SpringRPRModel, starts: int = DEFAULT_STARTS, progress: 
 
     a0, R = search_region(model)
     singular, _ = singular_configurations(model)
-    roots = collapse_search(model, [(c.leg - 1, c.pose["phi"]) for c in singular], *design.collapse_grid,
+    roots = collapse_search(model, [(c.leg - 1, c.pose.phi) for c in singular], *design.collapse_grid,
                             maxit=design.collapse_iterations)
     total = converged = 0
     proven = np.zeros(0, bool)
@@ -507,7 +508,7 @@ def complete_set(model: SpringRPRModel, starts: int = DEFAULT_STARTS, progress: 
         n = starts * 4**k
         if k:  # a denser collapse-coordinate grid too (twice the angles each way)
             gp, gs = design.collapse_grid
-            roots = np.concatenate([roots, collapse_search(model, [(c.leg - 1, c.pose["phi"]) for c in singular],
+            roots = np.concatenate([roots, collapse_search(model, [(c.leg - 1, c.pose.phi) for c in singular],
                                                            gp * 2**k, gs * 2**k, maxit=design.collapse_iterations)])
         q0 = np.concatenate([grid_starts(a0, R, n, shift=k), tube_starts(model, n // 2, level=k, design=design),
                              pair_starts(model, level=k, design=design)])
@@ -683,7 +684,7 @@ def equilibria(spec: Spec, method: str = "newton", starts: int | None = None, se
                 "Morse critical point: it has no index, so the index check does not apply (null), and it may be "
                 "where two equilibria merge as a parameter varies, or part of a continuous family"),
             method=method, bounds=bounds_doc, singular_unbalanced=unbalanced)
-    sing_kept = [s for s in singular if s.balanced and in_bounds(np.array(list(s.pose.values())), bounds)[0]]
+    sing_kept = [s for s in singular if s.balanced and in_bounds(s.pose.array, bounds)[0]]
     from mechsyn.statics.interference import crossing_warnings
 
     result = EquilibriaResult(mechanism=spec.name, method=method, equilibria=kept, singular=sing_kept, search=search,
@@ -697,7 +698,7 @@ def equilibria(spec: Spec, method: str = "newton", starts: int | None = None, se
     if payload is not None and method != "sqp":
         from mechsyn.statics.payload import capacities
 
-        stable = [(int(e.id or 0), np.array([e.pose["x"], e.pose["y"], e.pose["phi"]])) for e in kept if e.stable]
+        stable = [(int(e.id or 0), e.pose.array) for e in kept if e.stable]
         result = replace(result, payload=capacities(model, stable, payload))
     return result
 
@@ -706,7 +707,7 @@ def families(points: list[Equilibrium], fr: Frame) -> NonIsolated:
     """A continuum of degenerate equilibria summarised by its parameters: the points grouped by phi
     (1e-6 rad), each group's platform-anchor centroids fitted by a circle (centre, radius, the largest
     deviation; least squares) or, when no circle fits to 1e-6 of the region radius, their extent."""
-    pose = np.array([[e.pose["x"], e.pose["y"], e.pose["phi"]] for e in points])
+    pose = np.array([e.pose.array.tolist() for e in points])
     c = to_normal(fr, pose)[:, :2] * fr.ell + fr.a0  # platform-anchor centroids (m)
     groups = []
     keys = np.round(wrap(pose[:, 2]) / 1e-6)
@@ -736,11 +737,11 @@ def _singular_in_spec(configs: list[SingularConfiguration], fr: Frame) -> list[S
 
     if not configs:
         return []
-    q = from_normal(fr, np.array([[c.pose["x"], c.pose["y"], c.pose["phi"]] for c in configs]))
+    q = from_normal(fr, np.array([[c.pose.x, c.pose.y, c.pose.phi] for c in configs]))
     q[:, 2] = wrap(q[:, 2])
     points = (fr.a0 + fr.ell * np.array([c.platform_points for c in configs])).tolist()
     lengths = (fr.ell * np.array([c.spring_lengths for c in configs])).tolist()
-    return [SingularConfiguration(leg=c.leg, pose={"x": x, "y": y, "phi": phi}, platform_points=points[n],
+    return [SingularConfiguration(leg=c.leg, pose=Pose(x, y, phi), platform_points=points[n],
                                   spring_lengths=lengths[n], other_force=c.other_force * fr.force,
                                   capacity=c.capacity * fr.force, balanced=c.balanced,
                                   moment_residual=c.moment_residual * fr.energy, moment_slope=c.moment_slope)
@@ -749,7 +750,7 @@ def _singular_in_spec(configs: list[SingularConfiguration], fr: Frame) -> list[S
 
 def _same(a: Equilibrium, b: Equilibrium, tol: float = 1e-4) -> bool:
     pa, pb = a.pose, b.pose
-    return math.hypot(pa["x"] - pb["x"], pa["y"] - pb["y"]) < tol and abs(float(wrap(pa["phi"] - pb["phi"]))) < tol
+    return math.hypot(pa.x - pb.x, pa.y - pb.y) < tol and abs(float(wrap(pa.phi - pb.phi))) < tol
 
 
 # --- SQP baseline -----------------------------------------------------------------------------

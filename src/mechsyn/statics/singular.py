@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mechsyn import _core
+from mechsyn.model.geometry import Pose
 from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.statics.energy import packed, terms
 from mechsyn.statics.normalize import wrap
@@ -33,7 +34,7 @@ class SingularConfiguration:
     """A pose with spring `leg` at zero length in which the others balance about B_leg."""
 
     leg: int  # 1-based
-    pose: dict[str, float]
+    pose: Pose
     platform_points: list[list[float]]
     spring_lengths: list[float]
     other_force: float  # N: force of the other springs, which spring `leg` would have to take
@@ -84,7 +85,7 @@ def singular_configurations(model: SpringRPRModel, samples: int = SAMPLES) -> tu
     cap = model.stiffness[li] * model.free_length[li]
     out = [SingularConfiguration(
         leg=int(li[n]) + 1,
-        pose={"x": float(q[n, 0]), "y": float(q[n, 1]), "phi": float(wrap(q[n, 2]))},
+        pose=Pose(float(q[n, 0]), float(q[n, 1]), float(wrap(q[n, 2]))),
         platform_points=(t.d[n] + model.base).tolist(),
         spring_lengths=t.l[n].tolist(),
         other_force=float(force[n]),

@@ -140,10 +140,10 @@ def nominal_states(spec) -> list[dict]:
         if not e.stable:
             continue
         c = lowest.get(e.id) if e.id is not None else None
-        doc: dict[str, Any] = {"id": e.id, "pose": [e.pose["x"], e.pose["y"], e.pose["phi"]], "energy": e.energy}
+        doc: dict[str, Any] = {"id": e.id, "pose": e.pose.array.tolist(), "energy": e.energy}
         if c is not None:
             p = by_id[c.saddle].pose
-            doc.update(barrier=c.barrier, to=c.to, saddle=[p["x"], p["y"], p["phi"]], saddle_id=c.saddle)
+            doc.update(barrier=c.barrier, to=c.to, saddle=[p.x, p.y, p.phi], saddle_id=c.saddle)
         out.append(doc)
     return out
 

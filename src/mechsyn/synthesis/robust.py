@@ -193,7 +193,7 @@ def assess(model: SpringRPRModel, req: Request, design: SpringRPRModel, ell: flo
     connections, barriers = [], []
     for ident in ids:
         out = {c.saddle for c in land.barriers if c.from_ == ident} | {s for s, a in one_sided if a == ident}
-        mine = [(s, _pose(by_id[s].pose), by_id[s].energy - by_id[ident].energy) for s in sorted(out)] \
+        mine = [(s, by_id[s].pose.array, by_id[s].energy - by_id[ident].energy) for s in sorted(out)] \
             if ident is not None else []
         connections.append(mine)
         if ident is None:
@@ -206,9 +206,6 @@ def assess(model: SpringRPRModel, req: Request, design: SpringRPRModel, ell: flo
     tolerances = fold_distances(design, req, ell) if folds else tolerance_estimates(model, req, design, ell)
     return Assessment(ids, connections, barriers, tolerances, extra, folds)
 
-
-def _pose(p: dict) -> np.ndarray:
-    return np.array([p["x"], p["y"], p["phi"]])
 
 
 # --- one trust-region round ---------------------------------------------------------------------------

@@ -34,7 +34,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from mechsyn.errors import AnalysisError
-from mechsyn.model.geometry import frozen
+from mechsyn.model.geometry import Pose, frozen
 from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.statics.energy import energy_gradient_hessian, length_derivatives, load_derivatives
 from mechsyn.statics.equilibria import EquilibriaResult
@@ -836,7 +836,7 @@ def synthesize(spec, targets=None, vary: str | None = None, margin: float | None
         stable = [e for e in result.equilibria if e.stable]
         if stable:
             e, dist = min(((e, _nearest(q[None], e.pose, ell)[1]) for e in stable), key=lambda t: t[1])
-            pose, ident = [e.pose["x"], e.pose["y"], e.pose["phi"]], e.id
+            pose, ident = e.pose.array.tolist(), e.id
         else:
             pose, dist, ident = None, math.inf, None
         # the target's id (its place among the requested targets, from 0) and the design's nearest stable
@@ -906,8 +906,8 @@ def fragility_notes(achieved: list[Achieved], robustness: list[Robustness], mode
     return out
 
 
-def _nearest(Q: np.ndarray, pose: dict, ell: float) -> tuple[int, float]:
-    q = np.array([pose["x"], pose["y"], pose["phi"]])
+def _nearest(Q: np.ndarray, pose: Pose, ell: float) -> tuple[int, float]:
+    q = pose.array
     d = [math.sqrt((q[0] - t[0]) ** 2 + (q[1] - t[1]) ** 2 + (ell * math.remainder(q[2] - t[2], 2 * math.pi)) ** 2)
          for t in np.atleast_2d(Q)]
     j = int(np.argmin(d))
