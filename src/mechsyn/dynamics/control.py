@@ -117,6 +117,10 @@ class ControlSettings:
 
 @dataclass(frozen=True)
 class ControlResult:
+    """`mechsyn control`: the computed-torque motion from `start` to `target` (samples as `SimulationResult`'s),
+    the final error, the peak torques, the paper's state table and the controllability of every stable
+    equilibrium for every actuator set."""
+
     mechanism: str
     actuators: list[str]
     outputs: str

@@ -45,6 +45,9 @@ class SimulationSettings:
 
 @dataclass(frozen=True)
 class SimulationResult:
+    """`mechsyn simulate`: samples of the motion (t in s; q = x, y, phi in m, m, rad; its rates; the torques at
+    A1..A3 in N m), the total energy and the work done on the platform (J), and the balance's drift."""
+
     mechanism: str
     start: Start
     t: list[float]

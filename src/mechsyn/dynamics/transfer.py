@@ -96,6 +96,9 @@ class QuasiStatic:
 
 @dataclass(frozen=True)
 class TransferResult:
+    """`mechsyn switch`: the least-effort torque profile at one base joint from rest at I to rest at J, its
+    simulation, and the quasi-static route it is compared with."""
+
     mechanism: str
     actuator: str
     start: int = field(metadata={"json": "from"})  # the stable equilibria, indices of `equilibria`

@@ -783,6 +783,9 @@ class BranchesSearch:
 
 @dataclass(frozen=True)
 class BranchesResult:
+    """`mechsyn branches`: every branch through the spec's equilibria over the parameter's range, the events on
+    them (LP, BP, NS), and for a torque the switching table, for a load force each stable state's capacity."""
+
     mechanism: str
     parameter: ParameterInfo
     branches: list[BranchRecord]

@@ -209,6 +209,10 @@ class LandscapeSummary:
 
 @dataclass(frozen=True)
 class EquilibriaResult:
+    """`mechsyn equilibria`: the equilibria sorted by energy (SI, rad), the balanced singular configurations, the
+    search's evidence (`Search`, or `SQPSearch` for the SLSQP baseline), crossing-spring warnings, and on request
+    the energy landscape and the payload capacities."""
+
     mechanism: str
     method: str
     equilibria: list[Equilibrium]

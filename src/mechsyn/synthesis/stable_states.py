@@ -635,6 +635,9 @@ def run(model: SpringRPRModel, req: Request, accept, progress=None) -> Outcome:
 
 @dataclass(frozen=True)
 class SynthesisResult:
+    """`mechsyn synthesize`: the design (as spec text), each target against it, the design's whole equilibrium
+    set, each target's robustness, and what the objective did."""
+
     mechanism: str
     targets: list[list[float]]
     vary: str
