@@ -30,9 +30,9 @@ def main() -> None:
     rrr = mechsyn.load_spec(ROOT / "specs" / "reactionless-3rrr.yaml")
     rpr = mechsyn.load_spec(ROOT / "specs" / "spring-3rpr.yaml")
     t, r = timed(lambda: mechsyn.counterrotation(rrr))
-    print(f"balance --method counterrotation (401 samples): {t * 1e3:.0f} ms; shaking ratio {r.verification['ratio']:.2e}")
+    print(f"balance --method counterrotation (401 samples): {t * 1e3:.0f} ms; shaking ratio {r.verification.ratio:.2e}")
     t, r = timed(lambda: mechsyn.plan_trajectory(rrr))
-    print(f"balance --method trajectory (401 samples): {t * 1e3:.0f} ms; moment ratio {r.verification['ratio']:.2e}, "
+    print(f"balance --method trajectory (401 samples): {t * 1e3:.0f} ms; moment ratio {r.verification.ratio:.2e}, "
           f"invariant drift {r.invariant_drift:.1e}")
     eqs = mechsyn.equilibria(rpr).equilibria
     pose = lambda e: [e.pose.x, e.pose.y, e.pose.phi]

@@ -113,10 +113,10 @@ def test_bar_with_end_mass():
 
 def test_shaking_balanced_at_round_off_unbalanced_not(result):
     v = result.verification
-    assert v["ratio"] <= 1e-9
-    assert v["unbalanced_shaking_force_max"] > 0.1 and v["unbalanced_shaking_moment_max"] > 0.01
-    assert result.platform_replacement["satisfied"]
-    assert result.mobility == {"gruebler": 3, "numeric": 3, "agree": True}
+    assert v.ratio <= 1e-9
+    assert v.unbalanced_shaking_force_max > 0.1 and v.unbalanced_shaking_moment_max > 0.01
+    assert result.platform_replacement.satisfied
+    assert (result.mobility.gruebler, result.mobility.numeric, result.mobility.agree) == (3, 3, True)
 
 
 def test_shaking_matches_finite_differences_of_momentum(spec):
@@ -156,12 +156,12 @@ def test_uniform_plate_platform_gives_reported_residual(tmp_path):
     r = counterrotation(load_spec(text))
     pr = r.platform_replacement
     # uniform equilateral plate of side s = 0.15 sqrt(3): I = m s^2 / 12 = m r^2 / 4 versus m r^2
-    assert math.isclose(pr["inertia_platform"], 0.6 * 0.15**2 / 4, rel_tol=1e-12)
-    assert math.isclose(pr["inertia_mismatch"], 0.6 * 0.15**2 / 4 - 0.6 * 0.15**2, rel_tol=1e-9)
-    assert not pr["satisfied"]
+    assert math.isclose(pr.inertia_platform, 0.6 * 0.15**2 / 4, rel_tol=1e-12)
+    assert math.isclose(pr.inertia_mismatch, 0.6 * 0.15**2 / 4 - 0.6 * 0.15**2, rel_tol=1e-9)
+    assert not pr.satisfied
     v = r.verification
-    assert v["force_ratio"] < 1e-12  # the COM condition still holds: no shaking force
-    assert v["moment_ratio"] > 1e-3  # the inertia mismatch leaves a shaking moment, reported
+    assert v.force_ratio < 1e-12  # the COM condition still holds: no shaking force
+    assert v.moment_ratio > 1e-3  # the inertia mismatch leaves a shaking moment, reported
     bad = tmp_path / "plate.yaml"
     bad.write_text(text)
     assert run_cli("balance", str(bad), "--check").exit_code == 1

@@ -34,9 +34,9 @@ def test_a_platform_that_is_not_three_point_masses_is_never_called_reactionless(
     spec = tmp_path / f"{case}.yaml"
     spec.write_text(CASES[case])
     r = counterrotation(load_spec(spec))
-    assert not r.platform_replacement["satisfied"]
-    assert r.verification["ratio"] > 1e3 * REACTIONLESS_RATIO  # the physics: it does shake
-    assert not r.verdict["reactionless"] and "point masses" in r.verdict["reason"]
+    assert not r.platform_replacement.satisfied
+    assert r.verification.ratio > 1e3 * REACTIONLESS_RATIO  # the physics: it does shake
+    assert not r.verdict.reactionless and "point masses" in r.verdict.reason
     plain = run_cli("balance", str(spec))
     assert plain.exit_code == 0 and "not reactionless" in plain.stderr and "NOT reactionless" in plain.stdout
     doc = json.loads(run_cli("balance", str(spec), "-f", "json").stdout)
@@ -54,7 +54,7 @@ def test_the_trajectory_method_refuses_a_moving_com_before_searching():
 
 def test_the_shipped_design_is_reactionless_by_its_own_verification():
     r = counterrotation(load_spec(RRR))
-    assert r.verdict["reactionless"] and r.verification["ratio"] <= REACTIONLESS_RATIO
+    assert r.verdict.reactionless and r.verification.ratio <= REACTIONLESS_RATIO
     assert not any(w.startswith("not reactionless") for w in r.warnings)
 
 
@@ -65,8 +65,8 @@ def test_a_design_that_shakes_more_than_the_original_is_flagged(tmp_path):
     spec = tmp_path / "heavy.yaml"
     spec.write_text(text)
     r = counterrotation(load_spec(spec))
-    if r.verdict["reactionless"]:
-        assert r.verification["ratio"] <= REACTIONLESS_RATIO
+    if r.verdict.reactionless:
+        assert r.verification.ratio <= REACTIONLESS_RATIO
     else:
         out = run_cli("balance", str(spec))
         assert "NOT reactionless" in out.stdout and "not reactionless" in out.stderr

@@ -68,7 +68,7 @@ def test_least_mass_beats_the_default_and_an_independent_grid(spec, mass_run):
     # the chosen spec reproduces the design without --optimize
     again = counterrotation(chosen)
     assert again.added_mass == pytest.approx(c["added_mass"], rel=1e-12)
-    assert again.verification["ratio"] <= 1e-9
+    assert again.verification.ratio <= 1e-9
 
 
 @pytest.mark.slow
@@ -85,7 +85,7 @@ def test_pareto_front_is_non_dominated_and_every_design_verified(spec, pareto_ru
     # an independent re-verification of a few members through the public path (spec -> balance)
     for d in (front[0], front[len(front) // 2], front[-1], opt["chosen"]):
         r = counterrotation(with_parameters(spec, d["parameters"]))
-        assert r.verification["ratio"] <= 1e-9
+        assert r.verification.ratio <= 1e-9
         assert r.cost["added_mass"] == pytest.approx(d["cost"]["added_mass"], rel=1e-12)
         assert r.cost["peak_torque"] == pytest.approx(d["cost"]["peak_torque"], rel=1e-12)
     assert opt["chosen"] == front[opt["chosen_index"]]

@@ -25,11 +25,11 @@ def planned():
 
 def test_invariant_constant_along_the_path(planned):
     s = planned.samples
-    A = np.array([leg["coefficients"]["A"] for leg in planned.legs])
-    D = np.array([leg["coefficients"]["D"] for leg in planned.legs])
+    A = np.array([leg.coefficients["A"] for leg in planned.legs])
+    D = np.array([leg.coefficients["D"] for leg in planned.legs])
     theta = np.array(s["theta"])
-    G = A @ theta[:3] + D @ theta[3:] + planned.invariant["platform_inertia_correction"] * np.array(s["phi"])
-    assert np.max(np.abs(G - planned.invariant["C"])) < 1e-12
+    G = A @ theta[:3] + D @ theta[3:] + planned.invariant.platform_inertia_correction * np.array(s["phi"])
+    assert np.max(np.abs(G - planned.invariant.C)) < 1e-12
     assert planned.invariant_drift < 1e-12
 
 
@@ -40,7 +40,7 @@ def _explicit_total_momentum(result, spec_text):
     th, w = s["theta"], s["theta_rate"]
     H = np.zeros(len(s["t"]))
     for i, leg in enumerate(result.legs):
-        bodies = [b for b in leg["bodies"] if b.name != "platform share"]
+        bodies = [b for b in leg.bodies if b.name != "platform share"]
         H += angular_momentum(bodies, [], th[i], th[3 + i], w[i], w[3 + i])  # about O_i
         # COM of the physical leg bodies is not at O_i without the share: add O_i x (total linear momentum)
         m = sum(b.mass for b in bodies)
@@ -64,15 +64,15 @@ def _explicit_total_momentum(result, spec_text):
 def test_total_momentum_by_explicit_bodies_vanishes(planned):
     H, _ = _explicit_total_momentum(planned, RRR.read_text())
     # the platform term is differenced (O(dt^2)); the rest is exact: H stays ~0 against a moving scale
-    scale = planned.verification["normal_shaking_moment_max"] * planned.samples["t"][-1]
+    scale = planned.verification.normal_shaking_moment_max * planned.samples["t"][-1]
     assert np.max(np.abs(H)) < 1e-5 * scale
 
 
 def test_shaking_moment_at_round_off(planned):
     v = planned.verification
-    assert v["ratio"] <= 1e-9
-    assert v["normal_shaking_moment_max"] > 0.1
-    assert v["shaking_force_max"] < 1e-12
+    assert v.ratio <= 1e-9
+    assert v.normal_shaking_moment_max > 0.1
+    assert v.shaking_force_max < 1e-12
 
 
 def test_planned_phi_is_continuous_and_starts_at_phi0(planned):
@@ -85,10 +85,10 @@ def test_planned_phi_is_continuous_and_starts_at_phi0(planned):
 
 def test_uniform_plate_uses_the_corrected_invariant():
     r = plan(load_spec(PLATE))
-    assert r.invariant["platform_inertia_correction"] == pytest.approx(0.6 * 0.15**2 / 4 - 0.6 * 0.15**2)
-    assert r.verification["ratio"] <= 1e-9
+    assert r.invariant.platform_inertia_correction == pytest.approx(0.6 * 0.15**2 / 4 - 0.6 * 0.15**2)
+    assert r.verification.ratio <= 1e-9
     H, _ = _explicit_total_momentum(r, PLATE)
-    assert np.max(np.abs(H)) < 1e-5 * r.verification["normal_shaking_moment_max"]
+    assert np.max(np.abs(H)) < 1e-5 * r.verification.normal_shaking_moment_max
 
 
 def test_waypoints_spline_path():
@@ -97,7 +97,7 @@ def test_waypoints_spline_path():
     x, y = np.array(r.samples["x"]), np.array(r.samples["y"])
     for wp in ([0.04, 0.06], [0.08, 0.0]):
         assert np.min(np.hypot(x - wp[0], y - wp[1])) < 2e-3  # passes through (sampled)
-    assert r.verification["ratio"] <= 1e-9 and r.invariant_drift < 1e-12
+    assert r.verification.ratio <= 1e-9 and r.invariant_drift < 1e-12
 
 
 def test_leaving_the_workspace_is_refused_with_time_and_pose(tmp_path):
@@ -151,6 +151,6 @@ def test_polyline_plan_and_counterrotation_with_waypoints():
     text = RRR.read_text().replace("to: [0.1, 0.05],", "to: [0.1, 0.05], waypoints: [[0.04, 0.06], [0.08, 0.0]], path: polyline,")
     spec = load_spec(text)
     r = plan(spec)
-    assert r.verification["ratio"] <= 1e-9 and r.invariant_drift < 1e-12
+    assert r.verification.ratio <= 1e-9 and r.invariant_drift < 1e-12
     c = counterrotation(spec)
-    assert c.verification["ratio"] <= 1e-9
+    assert c.verification.ratio <= 1e-9

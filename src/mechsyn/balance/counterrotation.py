@@ -18,8 +18,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mechsyn.balance.bodies import Body, Rotor
-from mechsyn.balance.design import (Infeasible, LegDesign, arm_warnings, design_leg, original_bodies,
-                                    platform_replacement, verdict)
+from mechsyn.balance.design import (Infeasible, LegDesign, PlatformReplacement, Verdict, arm_warnings, design_leg,
+                                    original_bodies, platform_replacement, verdict)
 from mechsyn.balance.gravity import VerticalPlane, vertical_plane
 from mechsyn.balance.shaking import shaking
 from mechsyn.errors import AnalysisError, require_spec
@@ -33,6 +33,31 @@ from mechsyn.schema.models import Spec, ThreeRRR
 LAYOUT = ("platform-side parallelogram: O'1 = O_i + d2 b2, O'4 = O_(i+3) + d2 b2 on the distal link; "
           "link 1 (parallel to the proximal link) and link 4 (parallel to the distal link, through O_i) "
           "carry counterweights d1 beyond the parallelogram")
+
+
+@dataclass(frozen=True)
+class ShakingCheck:
+    """The balanced design's shaking force (N) and moment (N m, about `moment_point`) along the verification
+    motion against the original's, their ratios (`ratio`: the larger), over `samples` samples."""
+
+    shaking_force_max: float
+    shaking_moment_max: float
+    unbalanced_shaking_force_max: float
+    unbalanced_shaking_moment_max: float
+    force_ratio: float
+    moment_ratio: float
+    ratio: float
+    samples: int
+    moment_point: str
+
+
+@dataclass(frozen=True)
+class MobilityCheck:
+    """The balanced mechanism's mobility: Gruebler-Kutzbach against the numeric rank."""
+
+    gruebler: int
+    numeric: int
+    agree: bool
 
 
 @dataclass(frozen=True)
@@ -56,12 +81,12 @@ class CounterRotationResult:
     method: str
     layout: str
     legs: list[LegResult]
-    platform_replacement: dict
-    verdict: dict  # reactionless or not, and why (`mechsyn.balance.design.verdict`)
+    platform_replacement: PlatformReplacement
+    verdict: Verdict  # reactionless or not, and why (`mechsyn.balance.design.verdict`)
     added_mass: float
     rotor_inertia: float  # the rotors' own inertias summed (kg m^2); cost.added_inertia has them reflected
-    verification: dict
-    mobility: dict
+    verification: ShakingCheck
+    mobility: MobilityCheck
     cost: dict = field(default_factory=dict)
     gravity: VerticalPlane | None = None  # the static torques in a vertical plane (`mechsyn.balance.gravity`)
     warnings: list[str] = field(default_factory=list)
@@ -153,7 +178,7 @@ def balanced_mobility(spec: Spec, with_rotors: bool = True, pose: tuple[float, f
 
 
 def verify(model: ThreeRRRModel, legs: list[LegDesign], rotors: list[list[Rotor]], traj: PoseTrajectory,
-           motion: LegMotion | None = None) -> tuple[dict, dict]:
+           motion: LegMotion | None = None) -> tuple[ShakingCheck, dict]:
     """Shaking of the balanced and the original mechanism along `traj`: summary and time series."""
     if motion is None:
         motion = leg_motion(model, traj)
@@ -163,17 +188,8 @@ def verify(model: ThreeRRRModel, legs: list[LegDesign], rotors: list[list[Rotor]
     f0, m0 = np.linalg.norm(F0, axis=1), np.abs(M0)
     ratio_f = float(f.max() / f0.max()) if f0.max() > 0 else 0.0
     ratio_m = float(m.max() / m0.max()) if m0.max() > 0 else 0.0
-    summary = {
-        "shaking_force_max": float(f.max()),
-        "shaking_moment_max": float(m.max()),
-        "unbalanced_shaking_force_max": float(f0.max()),
-        "unbalanced_shaking_moment_max": float(m0.max()),
-        "force_ratio": ratio_f,
-        "moment_ratio": ratio_m,
-        "ratio": max(ratio_f, ratio_m),
-        "samples": len(traj.t),
-        "moment_point": "world origin",
-    }
+    summary = ShakingCheck(float(f.max()), float(m.max()), float(f0.max()), float(m0.max()), ratio_f, ratio_m,
+                           max(ratio_f, ratio_m), len(traj.t), "world origin")
     series = {"t": traj.t, "shaking_force": f, "shaking_moment": m, "unbalanced_shaking_force": f0,
               "unbalanced_shaking_moment": m0}
     return summary, series
@@ -212,8 +228,8 @@ def counterrotation(spec: Spec, samples: int = 401) -> CounterRotationResult:
     series.update(torque=tau.T, torque_original=tau0.T, gravity_torque=hold.T, gravity_torque_original=hold0.T)
     mob = analyse(balanced_topology(model, legs, model.home, True), spec.name, "3rrr (balanced)", "home")
     pr = platform_replacement(model)
-    judged = verdict(pr, summary["ratio"], "shaking force and moment, balanced/original")
-    warnings = ([] if judged["reactionless"] else [f"not reactionless: {judged['reason']}"]) + arm_warnings(model, legs)
+    judged = verdict(pr, summary.ratio, "shaking force and moment, balanced/original")
+    warnings = ([] if judged.reactionless else [f"not reactionless: {judged.reason}"]) + arm_warnings(model, legs)
     results = [LegResult(base=leg.base, d1=leg.d1, d2=leg.d2, m1=leg.m1, m4=leg.m4, coefficients=leg.coefficients,
                          bodies=leg.bodies, rotors=r, tip=leg.tip, link_lengths=leg.link_lengths,
                          counterweights=leg.counterweights)
@@ -228,7 +244,7 @@ def counterrotation(spec: Spec, samples: int = 401) -> CounterRotationResult:
         added_mass=float(sum(leg.m1 + leg.m4 for leg in legs)),
         rotor_inertia=float(sum(r.inertia for rs in rotors for r in rs)),
         verification=summary,
-        mobility={"gruebler": mob.gruebler, "numeric": mob.numeric, "agree": mob.agree},
+        mobility=MobilityCheck(mob.gruebler, mob.numeric, mob.agree),
         cost=costs,
         gravity=plane,
         warnings=warnings,

@@ -172,7 +172,30 @@ def original_bodies(model: ThreeRRRModel, i: int) -> list[Body]:
             Body("distal", float(model.m2[i]), float(model.I2[i]), "distal", (float(model.l1[i]), float(model.c2[i])))]
 
 
-def platform_replacement(model: ThreeRRRModel) -> dict:
+@dataclass(frozen=True)
+class PlatformReplacement:
+    """Three point masses m_P/3 at the platform joints against the platform: the COM offset of their centroid
+    (m), the inertias about the platform COM (kg m^2) and whether they stand in for it (to 1e-9)."""
+
+    mass: float
+    point_mass: float
+    com_offset: list[float]
+    inertia_platform: float
+    inertia_point_masses: float
+    inertia_mismatch: float
+    satisfied: bool
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """Whether the design is reactionless, or why not, against the verification ratio's `limit`."""
+
+    reactionless: bool
+    reason: str
+    limit: float
+
+
+def platform_replacement(model: ThreeRRRModel) -> PlatformReplacement:
     """Three point masses m_P/3 at the platform joints versus the platform: mass, COM, inertia."""
     m = model.platform_mass
     pts = np.asarray(model.platform)
@@ -181,15 +204,10 @@ def platform_replacement(model: ThreeRRRModel) -> dict:
     inertia_pts = float(np.sum(m / 3 * np.sum((pts - model.platform_com) ** 2, axis=1)))
     inertia_mismatch = model.platform_inertia - inertia_pts
     scale = m * float(np.max(np.sum((pts - com_pts) ** 2, axis=1)))
-    return {
-        "mass": m,
-        "point_mass": m / 3,
-        "com_offset": offset.tolist(),
-        "inertia_platform": model.platform_inertia,
-        "inertia_point_masses": inertia_pts,
-        "inertia_mismatch": inertia_mismatch,
-        "satisfied": bool(math.hypot(*offset) <= 1e-9 * math.sqrt(scale / m) and abs(inertia_mismatch) <= 1e-9 * scale),
-    }
+    return PlatformReplacement(
+        mass=m, point_mass=m / 3, com_offset=offset.tolist(), inertia_platform=model.platform_inertia,
+        inertia_point_masses=inertia_pts, inertia_mismatch=inertia_mismatch,
+        satisfied=bool(math.hypot(*offset) <= 1e-9 * math.sqrt(scale / m) and abs(inertia_mismatch) <= 1e-9 * scale))
 
 
 # A design is reactionless when its own verification (explicit bodies, the real platform) leaves at most this
@@ -198,21 +216,20 @@ def platform_replacement(model: ThreeRRRModel) -> dict:
 REACTIONLESS_RATIO = 1e-9
 
 
-def verdict(pr: dict | None, ratio: float, what: str) -> dict:
-    """{"reactionless", "reason", "limit"}: the design is reactionless, or why not (platform replacement `pr`
-    when it matters, None when the method accounts for the platform; `ratio` of the verification, `what`
-    names it)."""
+def verdict(pr: PlatformReplacement | None, ratio: float, what: str) -> Verdict:
+    """The design is reactionless, or why not (platform replacement `pr` when it matters, None when the method
+    accounts for the platform; `ratio` of the verification, `what` names it)."""
     reasons = []
-    if pr is not None and not pr["satisfied"]:
-        offset = math.hypot(*pr["com_offset"])
+    if pr is not None and not pr.satisfied:
+        offset = math.hypot(*pr.com_offset)
         parts = ([f"COM {offset:.3g} m from their centroid"] if offset > 0 else []) + (
-            [f"inertia {pr['inertia_platform']:.4g} kg m^2 against {pr['inertia_point_masses']:.4g} for the point "
-             "masses"] if pr["inertia_mismatch"] != 0 else [])
+            [f"inertia {pr.inertia_platform:.4g} kg m^2 against {pr.inertia_point_masses:.4g} for the point "
+             "masses"] if pr.inertia_mismatch != 0 else [])
         reasons.append("the platform is not equivalent to three point masses at its joints (" + "; ".join(parts) + ")")
     if not ratio <= REACTIONLESS_RATIO:
         reasons.append(f"its own verification leaves {ratio:.3g} times the original's shaking ({what}; limit "
                        f"{REACTIONLESS_RATIO:g})")
-    return {"reactionless": not reasons, "reason": "; ".join(reasons), "limit": REACTIONLESS_RATIO}
+    return Verdict(not reasons, "; ".join(reasons), REACTIONLESS_RATIO)
 
 
 def require_replaceable(model: ThreeRRRModel, method: str) -> None:
@@ -221,9 +238,9 @@ def require_replaceable(model: ThreeRRRModel, method: str) -> None:
     from mechsyn.errors import AnalysisError
 
     pr = platform_replacement(model)
-    offset = math.hypot(*pr["com_offset"])
-    if method == "counterrotation" and not pr["satisfied"]:
-        raise AnalysisError(f"mechanism.platform: {verdict(pr, 0.0, '')['reason']}, so no counterrotation design is "
+    offset = math.hypot(*pr.com_offset)
+    if method == "counterrotation" and not pr.satisfied:
+        raise AnalysisError(f"mechanism.platform: {verdict(pr, 0.0, '').reason}, so no counterrotation design is "
                             "reactionless; make the platform's mass sit at its joints (inertia m r^2, COM at their "
                             "centroid) or use --method trajectory")
     if method == "trajectory" and offset > 1e-9 * float(np.max(np.abs(model.platform))):

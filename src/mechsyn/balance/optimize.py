@@ -469,10 +469,10 @@ def _verified_ratio(pb: Problem, spec: Spec, params: dict[str, float]) -> float:
     traj, motion = pb.motion
     if pb.method == "counterrotation":
         rotors = [rotors_for(leg, params["gear_ratio"]) for leg in legs]
-        return verify(pb.model, legs, rotors, traj, motion)[0]["ratio"]
+        return verify(pb.model, legs, rotors, traj, motion)[0].ratio
     # trajectory method: the COM condition is what the design guarantees along any motion (the moment
     # needs the planned phi, verified when the chosen design is planned)
-    return verify(pb.model, legs, [[], [], []], traj, motion)[0]["force_ratio"]
+    return verify(pb.model, legs, [[], [], []], traj, motion)[0].force_ratio
 
 
 def _default(pb: Problem, spec: Spec) -> dict | None:

@@ -24,8 +24,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mechsyn.balance.counterrotation import LAYOUT, designs, path_of
-from mechsyn.balance.design import LegDesign, arm_warnings, original_bodies, platform_replacement, verdict
+from mechsyn.balance.counterrotation import LAYOUT, LegResult, designs, path_of
+from mechsyn.balance.design import (LegDesign, PlatformReplacement, Verdict, arm_warnings, original_bodies,
+                                    platform_replacement, verdict)
 from mechsyn.balance.cost import cost
 from mechsyn.balance.gravity import VerticalPlane, vertical_plane
 from mechsyn.balance.shaking import shaking
@@ -40,18 +41,42 @@ COND_LIMIT = 1e-6  # |G_phi| relative to its scale below which phi cannot hold t
 
 
 @dataclass(frozen=True)
+class Invariant:
+    """The momentum invariant G = sum_i (A_i theta_i + D_i theta_(i+3)) + dI phi (kg m^2 rad) held at C."""
+
+    C: float
+    weights_A: list[float]
+    weights_D: list[float]
+    platform_inertia_correction: float  # dI: the platform's inertia minus its three point masses' (kg m^2)
+
+
+@dataclass(frozen=True)
+class PlannedShaking:
+    """The planned motion's shaking moment (N m) and force (N) against the normal motion's (phi interpolated),
+    `ratio` of the moments, over `samples` samples."""
+
+    shaking_moment_max: float
+    normal_shaking_moment_max: float
+    ratio: float
+    shaking_force_max: float
+    normal_shaking_force_max: float
+    unbalanced_shaking_moment_max: float
+    samples: int
+
+
+@dataclass(frozen=True)
 class TrajectoryResult:
     mechanism: str
     method: str
     layout: str
-    legs: list[dict]
-    platform_replacement: dict
-    verdict: dict  # reactionless or not, and why (`mechsyn.balance.design.verdict`)
+    legs: list[LegResult]
+    platform_replacement: PlatformReplacement
+    verdict: Verdict  # reactionless or not, and why (`mechsyn.balance.design.verdict`)
     added_mass: float
-    invariant: dict
+    invariant: Invariant
     invariant_drift: float
     phi_end: float
-    verification: dict
+    verification: PlannedShaking
     cost: dict = field(default_factory=dict)
     gravity: VerticalPlane | None = None  # the static torques in a vertical plane (`mechsyn.balance.gravity`)
     warnings: list[str] = field(default_factory=list)
@@ -141,12 +166,12 @@ def plan(spec: Spec, samples: int = 401) -> TrajectoryResult:
         raise AnalysisError("balance.trajectory: missing: give {from, to, phi, duration} (and optional waypoints)")
     pr = platform_replacement(model)
     size = float(np.max(np.abs(model.platform)))
-    if math.hypot(*pr["com_offset"]) > 1e-9 * size:
-        raise AnalysisError(f"mechanism.platform.com: the platform COM is {math.hypot(*pr['com_offset']):.3g} m from the "
+    if math.hypot(*pr.com_offset) > 1e-9 * size:
+        raise AnalysisError(f"mechanism.platform.com: the platform COM is {math.hypot(*pr.com_offset):.3g} m from the "
                             "centroid of its joints, so the mechanism's COM moves and no orientation law removes "
                             "the shaking force")
     weights = np.array([leg.coefficients["A"] for leg in legs] + [leg.coefficients["D"] for leg in legs])
-    dI = model.platform_inertia - pr["inertia_point_masses"]
+    dI = model.platform_inertia - pr.inertia_point_masses
     path, phi_start, phi_normal_end = path_of(tr, float(model.home[2]))
     t = np.linspace(0.0, tr.duration, samples)
     u, du, ddu = path.time_law(t, tr.duration)
@@ -177,31 +202,27 @@ def plan(spec: Spec, samples: int = 401) -> TrajectoryResult:
     theta_all = np.column_stack([motion.th1, motion.th2])
     G_all = theta_all @ weights + dI * q[:, 2]
     m, mn = np.abs(M), np.abs(Mn)
-    verification = {
-        "shaking_moment_max": float(m.max()),
-        "normal_shaking_moment_max": float(mn.max()),
-        "ratio": float(m.max() / mn.max()) if mn.max() > 0 else 0.0,
-        "shaking_force_max": float(np.linalg.norm(F, axis=1).max()),
-        "normal_shaking_force_max": float(np.linalg.norm(Fn, axis=1).max()),
-        "unbalanced_shaking_moment_max": float(np.abs(M0).max()),
-        "samples": samples,
-    }
+    verification = PlannedShaking(
+        shaking_moment_max=float(m.max()), normal_shaking_moment_max=float(mn.max()),
+        ratio=float(m.max() / mn.max()) if mn.max() > 0 else 0.0,
+        shaking_force_max=float(np.linalg.norm(F, axis=1).max()),
+        normal_shaking_force_max=float(np.linalg.norm(Fn, axis=1).max()),
+        unbalanced_shaking_moment_max=float(np.abs(M0).max()), samples=samples)
     rates = np.column_stack([motion.dth1, motion.dth2])
     costs, tau, tau0 = cost(model, legs, [[], [], []], torque_basis(model, planned, motion))
     plane, hold, hold0 = vertical_plane(model, physical, planned, motion, tau, tau0)
     # the plan accounts for the platform's inertia; its COM offset was refused above
-    judged = verdict(None, verification["ratio"], "shaking moment, planned/normal motion")
-    warnings = ([] if judged["reactionless"] else [f"not reactionless: {judged['reason']}"]) + arm_warnings(model, legs)
+    judged = verdict(None, verification.ratio, "shaking moment, planned/normal motion")
+    warnings = ([] if judged.reactionless else [f"not reactionless: {judged.reason}"]) + arm_warnings(model, legs)
     return TrajectoryResult(
         mechanism=spec.name,
         method="trajectory",
         layout=LAYOUT,
-        legs=[_leg_dict(leg) for leg in legs],
+        legs=[_leg_result(leg) for leg in legs],
         platform_replacement=pr,
         verdict=judged,
         added_mass=float(sum(leg.m1 + leg.m4 for leg in legs)),
-        invariant={"C": C, "weights_A": weights[:3].tolist(), "weights_D": weights[3:].tolist(),
-                   "platform_inertia_correction": dI},
+        invariant=Invariant(C, weights[:3].tolist(), weights[3:].tolist(), dI),
         invariant_drift=float(np.max(np.abs(G_all - C))),
         phi_end=float(q[-1, 2]),
         verification=verification,
@@ -218,7 +239,7 @@ def plan(spec: Spec, samples: int = 401) -> TrajectoryResult:
     )
 
 
-def _leg_dict(leg: LegDesign) -> dict:
-    return {"base": leg.base, "d1": leg.d1, "d2": leg.d2, "m1": leg.m1, "m4": leg.m4,
-            "coefficients": leg.coefficients, "bodies": leg.bodies, "rotors": [], "tip": leg.tip,
-            "link_lengths": leg.link_lengths, "counterweights": leg.counterweights}
+def _leg_result(leg: LegDesign) -> LegResult:
+    return LegResult(base=leg.base, d1=leg.d1, d2=leg.d2, m1=leg.m1, m4=leg.m4, coefficients=leg.coefficients,
+                     bodies=leg.bodies, rotors=[], tip=leg.tip, link_lengths=leg.link_lengths,
+                     counterweights=leg.counterweights)

@@ -68,12 +68,12 @@ def key_figures(analysis: str, spec, context: dict | None = None, nominal=None) 
         c = counterrotation(spec)
         return {"d1": max(leg.d1 for leg in c.legs), "d2": max(leg.d2 for leg in c.legs),
                 "added_mass": c.cost["added_mass"], "added_inertia": c.cost["added_inertia"],
-                "shaking_ratio": c.verification["ratio"], "torque_ratio": c.cost["torque_ratio"]}
+                "shaking_ratio": c.verification.ratio, "torque_ratio": c.cost["torque_ratio"]}
     if analysis == "trajectory":
         from mechsyn.balance.trajectory import plan
 
         t = plan(spec)
-        return {"phi_end": t.phi_end, "invariant_drift": t.invariant_drift, "ratio": t.verification["ratio"]}
+        return {"phi_end": t.phi_end, "invariant_drift": t.invariant_drift, "ratio": t.verification.ratio}
     if analysis == "dof":
         from mechsyn.mobility import mobility
 
