@@ -72,11 +72,11 @@ EXACT = TEXT.replace("3.4641016", repr(2 * math.sqrt(3))).replace("0.8660254", r
 FREE = "mechanism.springs.free_length"
 
 
-def _mirror_distance(model: SpringRPRModel, q: dict) -> float:
-    """How far the platform centroid at pose q lies from the nearest mirror line of the base (m)."""
+def _mirror_distance(model: SpringRPRModel, q) -> float:
+    """How far the platform centroid at pose q (a `Pose`) lies from the nearest mirror line of the base (m)."""
     c = model.base.mean(axis=0)
-    rot = np.array([[math.cos(q["phi"]), -math.sin(q["phi"])], [math.sin(q["phi"]), math.cos(q["phi"])]])
-    centroid = np.array([q["x"], q["y"]]) + rot @ model.platform.mean(axis=0)
+    rot = np.array([[math.cos(q.phi), -math.sin(q.phi)], [math.sin(q.phi), math.cos(q.phi)]])
+    centroid = np.array([q.x, q.y]) + rot @ model.platform.mean(axis=0)
     onto = []
     for a in model.base:
         u = (a - c) / np.linalg.norm(a - c)
