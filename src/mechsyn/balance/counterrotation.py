@@ -76,7 +76,10 @@ class LegResult:
 
 
 @dataclass(frozen=True)
-class CounterRotationResult:
+class BalancedDesign:
+    """What every balancing method's result begins with: the method, the legs' layout and designs, the platform
+    against its three point masses, the verdict and the added mass (kg)."""
+
     mechanism: str
     method: str
     layout: str
@@ -84,6 +87,13 @@ class CounterRotationResult:
     platform_replacement: PlatformReplacement
     verdict: Verdict  # reactionless or not, and why (`mechsyn.balance.design.verdict`)
     added_mass: float
+
+
+@dataclass(frozen=True)
+class CounterRotationResult(BalancedDesign):
+    """`mechsyn balance --method counterrotation`: the balanced legs with their rotors, the verification of the
+    shaking along the motion, the balanced mechanism's mobility and the cost of balancing."""
+
     rotor_inertia: float  # the rotors' own inertias summed (kg m^2); cost.added_inertia has them reflected
     verification: ShakingCheck
     mobility: MobilityCheck
