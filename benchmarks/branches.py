@@ -64,7 +64,7 @@ def measure() -> None:
     t = time.perf_counter()
     table = switching(spec, ["A1"])
     print(f"switching table A1     {time.perf_counter() - t:5.2f} s: {len(table.rows)} rows, {len(table.graph)} transfers, "
-          f"{table.protocol['simulated_time']:.0f} s simulated")
+          f"{table.protocol.simulated_time:.0f} s simulated")
     for a, b in ((0, 1), (2, 0)):
         t = time.perf_counter()
         r = transfer(spec, a, b, "A1")

@@ -53,12 +53,12 @@ def test_every_stable_state_has_a_row_each_way_at_a_fold_of_branches(spec, table
     traced over the whole range from all equilibria), and it is the smallest of that sign on the state's branch."""
     stable = [k for k, e in enumerate(equilibria(spec).equilibria) if e.stable]
     t = tables["A1"]
-    assert sorted((r["from"], r["sign"]) for r in t.rows) == sorted((k, s) for k in stable for s in "+-")
+    assert sorted((r.from_, r.sign) for r in t.rows) == sorted((k, s) for k in stable for s in "+-")
     lps = [e.parameter for e in branches(spec, actuator="A1").events if e.kind == "LP"]
     for r in t.rows:
-        assert r["event"] == "LP" and min(abs(r["fold_torque"] - p) for p in lps) < 1e-6
-        assert (r["fold_torque"] > 0) == (r["sign"] == "+")
-        assert math.isclose(r["held_torque"], 1.01 * r["fold_torque"])
+        assert r.event == "LP" and min(abs(r.fold_torque - p) for p in lps) < 1e-6
+        assert (r.fold_torque > 0) == (r.sign == "+")
+        assert math.isclose(r.held_torque, 1.01 * r.fold_torque)
 
 
 def test_landing_states_are_stable_equilibria_of_the_held_potential(spec, tables):
@@ -67,16 +67,16 @@ def test_landing_states_are_stable_equilibria_of_the_held_potential(spec, tables
     torque was passed: it lies on another state's branch."""
     model = SpringRPRModel.from_spec(spec)
     E, h = np.eye(3), 1e-5
-    rests = [r for r in tables["A1"].rows if r["outcome"] == "rests"]
+    rests = [r for r in tables["A1"].rows if r.outcome == "rests"]
     assert len(rests) >= 2
     for r in rests:
-        q, tau = np.array([r["lands_in"]["pose"][k] for k in ("x", "y", "phi")]), r["held_torque"]
+        q, tau = r.lands_in.pose.array, r.held_torque
         g = np.array([(_U(model, q + h * v, tau, 0) - _U(model, q - h * v, tau, 0)) / (2 * h) for v in E])
         H = np.array([[(_U(model, q + h * a + h * b, tau, 0) - _U(model, q + h * a - h * b, tau, 0)
                         - _U(model, q - h * a + h * b, tau, 0) + _U(model, q - h * a - h * b, tau, 0)) / (4 * h * h)
                        for b in E] for a in E])
         assert np.max(np.abs(g)) < 1e-6 and np.linalg.eigvalsh(H)[0] > 0
-        assert r["lands_in"]["branch_of"] is None or r["lands_in"]["branch_of"] != r["from"]
+        assert r.lands_in.branch_of is None or r.lands_in.branch_of != r.from_
 
 
 @pytest.mark.parametrize("which", ["rests", "turns"])
@@ -88,17 +88,17 @@ def test_a_plain_simulation_of_the_protocol_rests_where_the_table_says(spec, tab
     from mechsyn.dynamics.switching import _fold
 
     model = SpringRPRModel.from_spec(spec)
-    row = next(r for r in tables["A1"].rows if r["outcome"] == which)
+    row = next(r for r in tables["A1"].rows if r.outcome == which)
     nominal = equilibria(spec).equilibria
     par = parameter_of(spec, model, "A1", None)
     lo, hi = default_range(par, model)
-    _, tau_f, q_f = _fold(Tracer(model, par, lo, hi), _q(nominal[row["from"]].pose), 1.0 if row["sign"] == "+" else -1.0)
-    assert math.isclose(tau_f, row["fold_torque"], rel_tol=1e-12)
+    _, tau_f, q_f = _fold(Tracer(model, par, lo, hi), _q(nominal[row.from_].pose), 1.0 if row.sign == "+" else -1.0)
+    assert math.isclose(tau_f, row.fold_torque, rel_tol=1e-12)
     damped, _, _ = damped_spec(spec)
-    held = simulate(damped, q_f, [0, 0, 0], row["hold_time"], torques=[row["held_torque"], 0, 0], samples=3)
+    held = simulate(damped, q_f, [0, 0, 0], row.hold_time, torques=[row.held_torque, 0, 0], samples=3)
     free = simulate(damped, held.q[-1], held.qdot[-1], 400.0, samples=3)
     end = np.array(free.q[-1])
-    target = _q(nominal[row["after_release"]].pose)
+    target = _q(nominal[row.after_release].pose)
     assert math.hypot(*(end[:2] - target[:2])) < 1e-3 and abs(math.remainder(end[2] - target[2], 2 * math.pi)) < 1e-3
     assert np.linalg.norm(free.qdot[-1]) < 1e-2
 
@@ -113,7 +113,7 @@ def test_the_table_is_symmetric_under_the_rotation_that_takes_a1_to_a2(spec, tab
     ang = math.atan2(a2[1], a2[0]) - math.atan2(a1[1], a1[0])
     R = np.array([[math.cos(ang), -math.sin(ang)], [math.sin(ang), math.cos(ang)]])
     states = tables["A1"].stable_states
-    centre = {s["index"]: np.mean(s["platform_points"], axis=0) for s in states}
+    centre = {s.index: np.mean(s.platform_points, axis=0) for s in states}
 
     def image(k):
         p = R @ (centre[k] - c) + c
@@ -121,11 +121,11 @@ def test_the_table_is_symmetric_under_the_rotation_that_takes_a1_to_a2(spec, tab
         assert np.linalg.norm(centre[best] - p) < 1e-6
         return best
 
-    mapped = sorted((image(e["from"]), image(e["to"])) for e in tables["A1"].graph)
-    assert mapped == sorted((e["from"], e["to"]) for e in tables["A2"].graph)
+    mapped = sorted((image(e.from_), image(e.to)) for e in tables["A1"].graph)
+    assert mapped == sorted((e.from_, e.to) for e in tables["A2"].graph)
     assert len(mapped) >= 3
-    f1 = sorted(r["fold_torque"] for r in tables["A1"].rows)
-    f2 = sorted(r["fold_torque"] for r in tables["A2"].rows)
+    f1 = sorted(r.fold_torque for r in tables["A1"].rows)
+    f2 = sorted(r.fold_torque for r in tables["A2"].rows)
     assert np.allclose(f1, f2, atol=1e-6)
 
 

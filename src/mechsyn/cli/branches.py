@@ -82,7 +82,6 @@ def branches(
                                         rng, progress=advance))
 
     typed = analyse(work, spec)
-    from mechsyn.report.jsonify import plain
 
     def files():
         from mechsyn.report import figures
@@ -96,8 +95,8 @@ def branches(
                      "events.csv": events_csv(typed), "branches.csv": branch_points_csv(typed)}
         if typed.switching is not None:
             caps.append(("switching.png", "Switching graph: which stable state one actuator takes to which"))
-            out_files["switching.png"] = figures.switching_figure(plain(typed))  # the table's rows are plain data
-            out_files["switching.csv"] = switching_csv(plain(typed))
+            out_files["switching.png"] = figures.switching_figure(typed)
+            out_files["switching.csv"] = switching_csv(typed)
         out_files["report.md"] = branches_report(typed, caps)
         return out_files
 
@@ -110,7 +109,7 @@ def branches(
     def csv():
         from mechsyn.report.tables_csv import events_csv, switching_csv
 
-        return switching_csv(plain(typed)) if csv_table == "switching" else events_csv(typed)
+        return switching_csv(typed) if csv_table == "switching" else events_csv(typed)
 
     def table():
         from mechsyn.report.tables import branches_table

@@ -33,11 +33,12 @@ continues instead.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from mechsyn.errors import AnalysisError
+from mechsyn.model.geometry import Pose
 from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.statics.energy import equilibrium_near
 
@@ -50,15 +51,89 @@ SAMPLES = 101  # samples per chunk (the kinetic energy's first minimum is read f
 
 
 @dataclass(frozen=True)
+class Landing:
+    """Where the platform rests under the held torque (N m): its pose and, when it lies on one, the stable state
+    whose branch it is on."""
+
+    pose: Pose
+    torque: float
+    branch_of: int | None
+
+
+@dataclass(frozen=True)
+class SwitchRow:
+    """One stable state pushed one way by one actuator: its fold torque (N m) and event, the torque held, what
+    the platform did under it (`outcome`: rests, turns, or why not), and the state it rests in after the
+    release (an id of `equilibria`; None when it came to rest at none)."""
+
+    actuator: str
+    from_: int = field(metadata={"json": "from"})
+    sign: str = "+"
+    fold_torque: float | None = None
+    event: str | None = None
+    held_torque: float | None = None
+    outcome: str = "no fold in the torque range"
+    hold_time: float | None = None  # s under the held torque
+    lands_in: Landing | None = None
+    after_release: int | None = None
+    rest_pose: Pose | None = None
+
+
+@dataclass(frozen=True)
+class StableState:
+    index: int  # as in `equilibria`
+    pose: Pose
+    energy: float  # J
+    platform_points: list[list[float]]  # m, world frame
+
+
+@dataclass(frozen=True)
+class Damping:
+    values: list[float]  # N s/m per spring
+    source: str
+
+
+@dataclass(frozen=True)
+class Protocol:
+    """How each row is made: hold `jump` x the fold torque until rest (below `rest_speed` frame lengths per
+    second) or `turns` turns, at most `max_time` s a phase, then release."""
+
+    jump: float
+    rest_speed: float
+    turns: int
+    max_time: float
+    barrier_energy: float  # J
+    simulated_time: float  # s, all rows together
+    summary: str
+    base: list[list[float]]  # the base anchors (m)
+
+
+@dataclass(frozen=True)
+class Edge:
+    """One actuator takes stable state `from_` to `to` (from != to)."""
+
+    actuator: str
+    from_: int = field(metadata={"json": "from"})
+    to: int = 0
+
+
+@dataclass(frozen=True)
+class SwitchingSetup:
+    stable_states: list[StableState]
+    damping: Damping
+    protocol: Protocol
+
+
+@dataclass(frozen=True)
 class SwitchingResult:
     """The switching table of one or more actuators (module docstring). Poses (m, m, rad); torques N m."""
 
     mechanism: str
-    stable_states: list[dict]  # {"index", "pose", "energy"} at zero torque; "index" as in `equilibria`
-    damping: dict  # {"values": [c1, c2, c3] N s/m, "source"}
-    protocol: dict
-    rows: list[dict]  # actuator, from, sign, fold_torque, event, held_torque, outcome, lands_in, after_release
-    graph: list[dict] = field(default_factory=list)  # {"actuator", "from", "to"} edges, from != to
+    stable_states: list[StableState]  # at zero torque
+    damping: Damping
+    protocol: Protocol
+    rows: list[SwitchRow]
+    graph: list[Edge] = field(default_factory=list)
 
 
 def damped_spec(spec):
@@ -287,7 +362,7 @@ def switching(spec, actuators: list[str] | None = None, value_range: tuple[float
     damped, damping, source = damped_spec(spec)
     runner = _Runner(damped, model, lambda leg: pars.get(f"A{leg + 1}") or parameter_of(spec, model, f"A{leg + 1}", None),
                      ell, _barrier(model), stable)
-    rows = []
+    rows: list[SwitchRow] = []
     total = len(actuators) * len(rows_of) * 2
     for a in actuators:
         par = pars[a]
@@ -296,9 +371,7 @@ def switching(spec, actuators: list[str] | None = None, value_range: tuple[float
         tracer = Tracer(model, par, lo, hi)
         for k, q_s in rows_of:
             for sign in (+1.0, -1.0):
-                row = {"actuator": a, "from": k, "sign": "+" if sign > 0 else "-", "fold_torque": None, "event": None,
-                       "held_torque": None, "outcome": "no fold in the torque range", "hold_time": None,
-                       "lands_in": None, "after_release": None, "rest_pose": None}
+                row = SwitchRow(a, k, "+" if sign > 0 else "-")
                 found = _fold(tracer, q_s, sign)
                 if found is not None:
                     kind, tau_f, q_f = found
@@ -307,28 +380,25 @@ def switching(spec, actuators: list[str] | None = None, value_range: tuple[float
                     after, q_r, _ = runner.release(q_l)
                     lands = None
                     if outcome == "rests":
-                        lands = {"pose": _pose(q_l), "torque": held,
-                                 "branch_of": _branch_at_zero(tracer, runner, q_l, held)}
-                    row.update(fold_torque=tau_f, event=kind, held_torque=held, outcome=outcome, hold_time=float(t_hold),
-                               lands_in=lands, after_release=after, rest_pose=_pose(q_r))
+                        lands = Landing(_pose(q_l), held, _branch_at_zero(tracer, runner, q_l, held))
+                    row = replace(row, fold_torque=tau_f, event=kind, held_torque=held, outcome=outcome,
+                                  hold_time=float(t_hold), lands_in=lands, after_release=after, rest_pose=_pose(q_r))
                 rows.append(row)
                 if progress is not None:
                     progress(len(rows) / total)
-    graph = sorted({(r["actuator"], r["from"], r["after_release"]) for r in rows
-                    if r["after_release"] is not None and r["after_release"] != r["from"]})
-    state_docs = [{"index": k, "pose": _pose(q), "energy": nominal.equilibria[k].energy,
-                   "platform_points": nominal.equilibria[k].platform_points} for k, q in stable]
-    protocol = {"jump": JUMP, "rest_speed": REST, "turns": TURNS, "max_time": MAX_TIME, "barrier_energy": runner.barrier,
-                "simulated_time": runner.simulated,
-                "summary": "hold JUMP x the fold torque from the fold pose at rest until the platform rests (or turns: "
-                           "then release at the end of the first swing); release to zero torque; rest"}
-    protocol["base"] = model.base.tolist()
-    return SwitchingResult(spec.name, state_docs, {"values": damping, "source": source}, protocol, rows,
-                           [{"actuator": a, "from": f, "to": t} for a, f, t in graph])
+    graph = sorted({(r.actuator, r.from_, r.after_release) for r in rows
+                    if r.after_release is not None and r.after_release != r.from_})
+    state_docs = [StableState(k, _pose(q), nominal.equilibria[k].energy, nominal.equilibria[k].platform_points)
+                  for k, q in stable]
+    protocol = Protocol(JUMP, REST, TURNS, MAX_TIME, runner.barrier, runner.simulated,
+                        "hold JUMP x the fold torque from the fold pose at rest until the platform rests (or turns: "
+                        "then release at the end of the first swing); release to zero torque; rest", model.base.tolist())
+    return SwitchingResult(spec.name, state_docs, Damping(damping, source), protocol, rows,
+                           [Edge(a, f, t) for a, f, t in graph])
 
 
-def _pose(q: np.ndarray) -> dict:
-    return {"x": float(q[0]), "y": float(q[1]), "phi": float(math.remainder(q[2], 2 * math.pi))}
+def _pose(q: np.ndarray) -> Pose:
+    return Pose(float(q[0]), float(q[1]), float(math.remainder(q[2], 2 * math.pi)))
 
 
 def attach(result, table: SwitchingResult):
@@ -336,5 +406,4 @@ def attach(result, table: SwitchingResult):
     from dataclasses import replace
 
     return replace(result, switching=table.rows, switching_graph=table.graph,
-                   switching_setup={"stable_states": table.stable_states, "damping": table.damping,
-                                    "protocol": table.protocol})
+                   switching_setup=SwitchingSetup(table.stable_states, table.damping, table.protocol))

@@ -32,6 +32,7 @@ import numpy as np
 from mechsyn import _core
 from mechsyn.dynamics.equations import body, mass_matrix
 from mechsyn.errors import AnalysisError
+from mechsyn.dynamics.switching import SwitchRow
 from mechsyn.model.geometry import Pose
 from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.statics.energy import packed
@@ -89,7 +90,7 @@ class RouteComparison:
 
 @dataclass(frozen=True)
 class QuasiStatic:
-    rows: list[dict]  # the switching table's rows of I under this actuator (`mechsyn.dynamics.switching`)
+    rows: list[SwitchRow]  # the switching table's rows of I under this actuator (`mechsyn.dynamics.switching`)
     route_to_target: bool
     comparison: RouteComparison
 
@@ -344,7 +345,7 @@ def transfer(spec, start: int, target: int, actuator: str, max_torque: float | N
     from mechsyn.dynamics.switching import switching
 
     rows = switching(spec, [actuator], states=[start]).rows  # the quasi-static route, for the default bound
-    need = [abs(r["fold_torque"]) for r in rows if r["fold_torque"] is not None]
+    need = [abs(r.fold_torque) for r in rows if r.fold_torque is not None]
     if max_torque is None:
         if not need:
             raise AnalysisError(f"equilibrium {start} meets no fold under A{leg + 1} in the default torque range; "
@@ -396,14 +397,14 @@ def transfer(spec, start: int, target: int, actuator: str, max_torque: float | N
         attempts=attempts)
 
 
-def _quasi_static(rows: list[dict], target: int, u: np.ndarray, T: float) -> QuasiStatic:
+def _quasi_static(rows: list[SwitchRow], target: int, u: np.ndarray, T: float) -> QuasiStatic:
     """The switching table's rows of the start state, and the route to `target` among them compared with the
     dynamic profile (peak torque, time)."""
-    route = [r for r in rows if r["after_release"] == target]
-    best = min(route, key=lambda r: abs(r["held_torque"])) if route else None
+    route = [r for r in rows if r.after_release == target and r.held_torque is not None]
+    best = min(route, key=lambda r: abs(r.held_torque or 0.0)) if route else None
     return QuasiStatic(rows, best is not None, RouteComparison(
         Route(float(np.max(np.abs(u))), T),
-        None if best is None else Route(abs(best["held_torque"]), best["hold_time"],
+        None if best is None else Route(abs(best.held_torque or 0.0), best.hold_time or 0.0,
                                         "time under the held torque until the release (rest or end of first swing)")))
 
 

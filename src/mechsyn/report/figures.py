@@ -636,18 +636,19 @@ def bifurcation_figure(result: BranchesResult) -> Callable[[Path], None]:
     return write
 
 
-def switching_figure(result: dict[str, Any]) -> Callable[[Path], None]:
+def switching_figure(result: BranchesResult) -> Callable[[Path], None]:
     """The switching graph drawn over the mechanism, one panel per actuator: each stable state's platform where
     it rests, and an arrow from state i to state j for every torque sign that takes i to j (labelled with the
     fold torque); states that no single push leaves are named."""
-    setup, edges = result["switching_setup"], result["switching_graph"]
-    actuators = sorted({r["actuator"] for r in result["switching"]})
+    setup, edges, table = result.switching_setup, result.switching_graph or [], result.switching or []
+    assert setup is not None  # drawn for a result with its switching table
+    actuators = sorted({r.actuator for r in table})
     colours = {"A1": "#c0392b", "A2": "#27ae60", "A3": "#8e44ad"}
 
     def panel(ax, actuator: str) -> None:
         from matplotlib.patches import FancyArrowPatch, Polygon
 
-        base = np.asarray(setup["protocol"]["base"])
+        base = np.asarray(setup.protocol.base)
         ax.add_patch(Polygon(base, closed=True, fill=False, ls=":", ec="0.55", lw=0.8))
         for i, a in enumerate(base):
             ax.plot(*a, "^", color=colours.get(actuator, "k") if f"A{i + 1}" == actuator else "0.45", ms=9)
@@ -655,21 +656,21 @@ def switching_figure(result: dict[str, Any]) -> Callable[[Path], None]:
                         va="center", color="0.3", weight="bold" if f"A{i + 1}" == actuator else "normal", zorder=6,
                         bbox={"boxstyle": "round,pad=0.1", "fc": "white", "ec": "none", "alpha": 0.9})
         centre = {}
-        for st in setup["stable_states"]:
-            pts = np.asarray(st["platform_points"])
-            centre[st["index"]] = c = pts.mean(0)
+        for st in setup.stable_states:
+            pts = np.asarray(st.platform_points)
+            centre[st.index] = c = pts.mean(0)
             ax.add_patch(Polygon(pts, closed=True, fc="#d6eaf8", ec="#2471a3", lw=1.0, alpha=0.8))
-            ax.annotate(str(st["index"]), c, ha="center", va="center", fontsize=11, weight="bold", color="#1b4f72")
-        rows = {(r["from"], r["after_release"]): r for r in result["switching"] if r["actuator"] == actuator}
-        mine = [e for e in edges if e["actuator"] == actuator]
+            ax.annotate(str(st.index), c, ha="center", va="center", fontsize=11, weight="bold", color="#1b4f72")
+        rows = {(r.from_, r.after_release): r for r in table if r.actuator == actuator}
+        mine = [e for e in edges if e.actuator == actuator]
         colour = colours.get(actuator, "k")
-        span = float(np.ptp(np.vstack([base] + [np.asarray(st["platform_points"]) for st in setup["stable_states"]]),
+        span = float(np.ptp(np.vstack([base] + [np.asarray(st.platform_points) for st in setup.stable_states]),
                             axis=0).max()) or 1.0
         # labels keep clear of the anchors (and their names), the states and each other
         taken = [base, base + np.array([_away(a, base.mean(0), 1.0) for a in base]) * 0.09 * span,
                  np.array(list(centre.values()))]
         for e in mine:
-            a, b = centre[e["from"]], centre[e["to"]]
+            a, b = centre[e.from_], centre[e.to]
             rad = 0.22
             ax.add_patch(FancyArrowPatch(a, b, connectionstyle=f"arc3,rad={rad}", arrowstyle="-|>", mutation_scale=16,
                                          color=colour, lw=1.4, shrinkA=14, shrinkB=14))
@@ -680,11 +681,11 @@ def switching_figure(result: dict[str, Any]) -> Callable[[Path], None]:
             gap = np.min(np.hypot(*(along[:, None, :] - obstacles[None, :, :]).transpose(2, 0, 1)), axis=1)
             spot = along[int(np.argmax(np.round(gap / span, 3)))]
             taken.append(spot[None, :])
-            ax.annotate(f"{num(rows[(e['from'], e['to'])]['fold_torque'], '+.3g')} N m", spot, ha="center",
+            ax.annotate(f"{num(rows[(e.from_, e.to)].fold_torque or 0.0, '+.3g')} N m", spot, ha="center",
                         va="center", fontsize=8, color=colour, zorder=7,
                         bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.85})
-        stuck = [st["index"] for st in setup["stable_states"] if not any(e["from"] == st["index"] for e in mine)]
-        allp = np.vstack([base] + [np.asarray(st["platform_points"]) for st in setup["stable_states"]])
+        stuck = [st.index for st in setup.stable_states if not any(e.from_ == st.index for e in mine)]
+        allp = np.vstack([base] + [np.asarray(st.platform_points) for st in setup.stable_states])
         lo, hi = allp.min(0), allp.max(0)
         _plan(ax, lo, hi, 0.12 * float(np.max(hi - lo)))
         note = f"; no push leaves {', '.join(map(str, stuck))}" if stuck else ""
@@ -698,8 +699,8 @@ def switching_figure(result: dict[str, Any]) -> Callable[[Path], None]:
         fig, axes = plt.subplots(1, n, figsize=(6.4 * n, 7.0), squeeze=False, layout="constrained")
         for ax, a in zip(axes[0], actuators):
             panel(ax, a)
-        title = (f"Switching graph of {result['mechanism']}: an arrow from stable state i to the state it rests in "
-                 f"after one push (label: the fold torque; held at {setup['protocol']['jump']:g} x it, then released)")
+        title = (f"Switching graph of {result.mechanism}: an arrow from stable state i to the state it rests in "
+                 f"after one push (label: the fold torque; held at {setup.protocol.jump:g} x it, then released)")
         fig.suptitle(textwrap.fill(title, int(12 * 6.4 * n)), fontsize=10)  # ~12 characters an inch
         _save(plt, fig, path, 110, tight=False)
 

@@ -345,37 +345,36 @@ def branches_report(result: BranchesResult, figures: list[tuple[str, str]]) -> s
                                 "gradient flow just past it comes to rest (m, rad).")
     lines.append("")
     if result.switching is not None:
-        from mechsyn.report.jsonify import plain
-
-        lines += switching_lines(plain(result))  # the switching table's rows are plain data
+        lines += switching_lines(result)
     lines += figure_lines(figures)
     return "\n".join(lines) + "\n"
 
 
-def switching_lines(result: dict[str, Any]) -> list[str]:
+def switching_lines(result: BranchesResult) -> list[str]:
     """The switching table of `mechsyn branches --actuator` as Markdown."""
-    setup = result["switching_setup"]
-    pr, d = setup["protocol"], setup["damping"]
+    setup = result.switching_setup
+    if setup is None or result.switching is None:
+        return []
+    pr, d = setup.protocol, setup.damping
     lines = ["## Switching with one actuator", "",
-             f"Each stable state is held at {pr['jump']:g} x its fold torque from the fold pose at rest, until the "
+             f"Each stable state is held at {pr.jump:g} x its fold torque from the fold pose at rest, until the "
              f"platform rests (or, when it keeps turning about the actuated joint, until the end of its first swing), "
              f"then the torque is released and the damped platform comes to rest. Damping "
-             f"{', '.join(num(c, '.4g') for c in d['values'])} N s/m: {d['source']}.", "",
+             f"{', '.join(num(c, '.4g') for c in d.values)} N s/m: {d.source}.", "",
              "| actuator | from | sign | fold torque (N m) | event | under the torque | rests in |",
              "|---|---|---|---|---|---|---|"]
-    for r in result["switching"]:
-        if r["outcome"] == "rests":
-            b = r["lands_in"]["branch_of"]
-            p = r["lands_in"]["pose"]
-            under = f"rests at ({num(p['x'], '.4f')}, {num(p['y'], '.4f')}, {num(p['phi'], '.4f')})" + \
+    for r in result.switching:
+        if r.outcome == "rests" and r.lands_in is not None:
+            b, p = r.lands_in.branch_of, r.lands_in.pose
+            under = f"rests at ({num(p.x, '.4f')}, {num(p.y, '.4f')}, {num(p.phi, '.4f')})" + \
                 (f" on the branch of {b}" if b is not None else "")
         else:
-            under = "turns about its joint" if r["outcome"] == "turns" else r["outcome"]
-        fold = num(r["fold_torque"], ".8g") if r["fold_torque"] is not None else "-"
-        lines.append(f"| {r['actuator']} | {r['from']} | {r['sign']} | {fold} | {r['event'] or '-'} | {under} | "
-                     f"{'-' if r['after_release'] is None else r['after_release']} |")
-    edges = result["switching_graph"]
-    lines += ["", "Reachable with one actuator: " + (", ".join(f"{e['from']} -> {e['to']} ({e['actuator']})" for e in edges)
+            under = "turns about its joint" if r.outcome == "turns" else r.outcome
+        fold = num(r.fold_torque, ".8g") if r.fold_torque is not None else "-"
+        lines.append(f"| {r.actuator} | {r.from_} | {r.sign} | {fold} | {r.event or '-'} | {under} | "
+                     f"{'-' if r.after_release is None else r.after_release} |")
+    edges = result.switching_graph or []
+    lines += ["", "Reachable with one actuator: " + (", ".join(f"{e.from_} -> {e.to} ({e.actuator})" for e in edges)
                                                   if edges else "none") + ".", ""]
     return lines
 

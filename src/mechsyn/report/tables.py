@@ -348,21 +348,21 @@ def branches_table(result: BranchesResult):
         s = Table(title="Switching: hold just past the fold torque, then release")
         for col in ("actuator", "from", "fold torque (N m)", "event", "under the torque", "rests in after release"):
             s.add_column(col, justify="right")
-        for r in result.switching:  # the switching table's rows are plain data
-            under = ("-" if r["outcome"] != "rests" else
-                     f"rests (branch of {r['lands_in']['branch_of']})" if r["lands_in"]["branch_of"] is not None
-                     else "rests")
-            s.add_row(r["actuator"], str(r["from"]), num(r["fold_torque"], "+.6g") if r["fold_torque"] is not None else
-                      f"none {r['sign']}", r["event"] or "-", under if r["outcome"] != "turns" else "turns about its joint",
-                      "-" if r["after_release"] is None else str(r["after_release"]))
-        d = result.switching_setup["damping"]
-        parts += [s, Text(f"damping {', '.join(num(c, '.4g') for c in d['values'])} N s/m ({d['source']})")]
+        for r in result.switching:
+            landed = r.lands_in
+            under = ("-" if r.outcome != "rests" or landed is None else
+                     f"rests (branch of {landed.branch_of})" if landed.branch_of is not None else "rests")
+            s.add_row(r.actuator, str(r.from_), num(r.fold_torque, "+.6g") if r.fold_torque is not None else
+                      f"none {r.sign}", r.event or "-", under if r.outcome != "turns" else "turns about its joint",
+                      "-" if r.after_release is None else str(r.after_release))
+        d = result.switching_setup.damping
+        parts += [s, Text(f"damping {', '.join(num(c, '.4g') for c in d.values)} N s/m ({d.source})")]
     return Group(*parts)
 
 
 def fold_torques(result: TransferResult) -> list[float]:
     """The start state's fold torques under the actuator (N m), from the switching table's rows."""
-    return [r["fold_torque"] for r in result.quasi_static.rows if r["fold_torque"] is not None]
+    return [r.fold_torque for r in result.quasi_static.rows if r.fold_torque is not None]
 
 
 def switch_table(result: TransferResult):
@@ -381,8 +381,8 @@ def switch_table(result: TransferResult):
     t.add_row(f"end: distance to J (m, {angle_unit()})", f"{num(e.position, '.2e')}, {ang(e.angle, '.2e')}", "")
     t.add_row("after settling (largest)", f"{num(e.position_after, '.2e')}, {ang(e.angle_after, '.2e')}", "")
     t.add_row("effort (N^2 m^2 s)", num(result.effort, ".4g"), "")
-    folds = ", ".join(f"{r['sign']}{num(abs(r['fold_torque']), '.4g')} -> {r['after_release']}"
-                      for r in result.quasi_static.rows if r["fold_torque"] is not None)  # the table's rows: plain data
+    folds = ", ".join(f"{r.sign}{num(abs(r.fold_torque), '.4g')} -> {r.after_release}"
+                      for r in result.quasi_static.rows if r.fold_torque is not None)
     return Group(t, Text(f"status: {result.status}; bound {num(result.bounds.max_torque, '.4g')} N m "
                          f"({result.bounds.max_torque_source}); fold torques of {result.start} (N m -> rests in): "
                          f"{folds or 'none in range'}"))

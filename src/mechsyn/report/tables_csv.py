@@ -53,10 +53,10 @@ def branch_points_csv(result: BranchesResult) -> str:
     return _text(rows, header)
 
 
-def switching_csv(result: dict[str, Any]) -> str:
+def switching_csv(result: BranchesResult) -> str:
     """The switching table: per actuator, stable state and torque sign, the fold torque and where the platform
     rests after the release (an equilibrium id; empty when it does not come to rest at one)."""
     header = ["actuator", "from", "sign", "fold_torque_Nm", "event", "outcome", "after_release"]
-    rows = [[r["actuator"], r["from"], r["sign"], r.get("fold_torque"), r.get("event"), r.get("outcome"),
-             r.get("after_release")] for r in result.get("switching") or []]
+    rows = [[r.actuator, r.from_, r.sign, r.fold_torque, r.event, r.outcome, r.after_release]
+            for r in result.switching or []]
     return _text(rows, header)

@@ -42,6 +42,7 @@ from mechsyn.statics.energy import derivatives, equilibrium_near, leg_angle, len
 from mechsyn.statics.verify import distinct
 from mechsyn.statics.normalize import frame_of
 from mechsyn.statics.payload import Capacity
+from mechsyn.dynamics.switching import Edge, SwitchingSetup, SwitchRow
 
 MAX_POINTS = 4000  # per branch direction
 MAX_TOTAL_POINTS = 40_000  # over all branches: past it no further branch is started (the result says so)
@@ -793,9 +794,9 @@ class BranchesResult:
     search: BranchesSearch
     # the switching table of `mechsyn.dynamics.switching` (torque parameters; None when not computed): its rows,
     # the edges of its graph and how it was made (stable states, damping, protocol)
-    switching: list[dict] | None = None
-    switching_graph: list[dict] | None = None
-    switching_setup: dict | None = None
+    switching: list[SwitchRow] | None = None
+    switching_graph: list[Edge] | None = None
+    switching_setup: SwitchingSetup | None = None
     # a load force parameter: each stable nominal state's capacity both ways along it (mechsyn.statics.payload)
     capacity: list[Capacity] | None = None
     angle_unit: str = "rad"  # every angle of the result (and of its JSON) is in radians
