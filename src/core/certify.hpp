@@ -150,15 +150,11 @@ inline void polar_gradient(const Springs& m, const PolarTerms& T, I G[3]) {
     }
     const Load& ld = m.load;
     if (!ld.active()) return;
-    for (int k = 0; k < 2; ++k) {
-        if (ld.fx[k] == 0.0 && ld.fy[k] == 0.0) continue;
-        const I fx(ld.fx[k]), fy(ld.fy[k]);
-        I rcx, rcy;
-        load_arm(ld, k, T.cp, T.sp, rcx, rcy);
+    for_each_load_force(ld, T.cp, T.sp, [&](const I& fx, const I& fy, const I& rcx, const I& rcy) {
         G[0] -= fx * T.ct + fy * T.st;
         G[1] += fx * T.st - fy * T.ct;
         G[2] += fx * rcy - fy * rcx;
-    }
+    });
     G[2] -= I(ld.mz);
 }
 
@@ -187,15 +183,11 @@ inline void polar_jacobian(const Springs& m, const PolarTerms& T, const I& P, I 
     // the loads' terms depend on theta (the first two components) and phi (the last) only
     const Load& ld = m.load;
     if (!ld.active()) return;
-    for (int k = 0; k < 2; ++k) {
-        if (ld.fx[k] == 0.0 && ld.fy[k] == 0.0) continue;
-        const I fx(ld.fx[k]), fy(ld.fy[k]);
-        I rcx, rcy;
-        load_arm(ld, k, T.cp, T.sp, rcx, rcy);
+    for_each_load_force(ld, T.cp, T.sp, [&](const I& fx, const I& fy, const I& rcx, const I& rcy) {
         J[0][1] += fx * T.st - fy * T.ct;
         J[1][1] += fx * T.ct + fy * T.st;
         J[2][2] += fx * rcx + fy * rcy;
-    }
+    });
 }
 
 // A polar box (rho > 0) with no equilibrium: every spring stays long and a component of the polar gradient

@@ -141,21 +141,29 @@ inline void load_arm(const Load& ld, int f, const T& c, const T& s, T& rcx, T& r
     rcy = s * T(ld.cx[f]) + c * T(ld.cy[f]);
 }
 
+// Calls visit(Fx, Fy, rcx, rcy) for each load force that is not zero, with its world-frame arm R(phi) c
+// (`load_arm`): the one loop over the load forces of the potential, its derivatives and the certificate's.
+template <class T, class Visit>
+inline void for_each_load_force(const Load& ld, const T& c, const T& s, Visit&& visit) {
+    for (int f = 0; f < 2; ++f) {
+        if (ld.fx[f] == 0.0 && ld.fy[f] == 0.0) continue;
+        T rcx, rcy;
+        load_arm(ld, f, c, s, rcx, rcy);
+        visit(T(ld.fx[f]), T(ld.fy[f]), rcx, rcy);
+    }
+}
+
 // The loads' terms added to grad V (3) and the upper triangle of hess V (6): each force F at its point c gives
 // -[F ; F . perp(R c)] and F . R c in the (phi, phi) entry, the moment M gives -M (the certificate takes them
 // over a box too).
 template <class T>
 inline void add_load_derivatives(const Load& ld, const T& c, const T& s, T g[3], T h[6]) {
-    for (int f = 0; f < 2; ++f) {
-        if (ld.fx[f] == 0.0 && ld.fy[f] == 0.0) continue;
-        const T fx(ld.fx[f]), fy(ld.fy[f]);
-        T rcx, rcy;
-        load_arm(ld, f, c, s, rcx, rcy);
+    for_each_load_force(ld, c, s, [&](const T& fx, const T& fy, const T& rcx, const T& rcy) {
         g[0] -= fx;
         g[1] -= fy;
         g[2] -= fy * rcx - fx * rcy;
         h[5] += fx * rcx + fy * rcy;
-    }
+    });
     g[2] -= T(ld.mz);
 }
 
@@ -185,12 +193,9 @@ inline void accumulate(const Elements& el, const T& x, const T& y, const T& c, c
     D.V = T(0.5) * kee_sum;
     const Load& ld = el.springs->load;
     if (ld.active()) {  // each force's -F . (t + R c) (the moment's -M phi is added by `derivatives`, which knows phi)
-        for (int f = 0; f < 2; ++f) {
-            if (ld.fx[f] == 0.0 && ld.fy[f] == 0.0) continue;
-            T rcx, rcy;
-            load_arm(ld, f, c, s, rcx, rcy);
-            D.V -= T(ld.fx[f]) * (x + rcx) + T(ld.fy[f]) * (y + rcy);
-        }
+        for_each_load_force(ld, c, s, [&](const T& fx, const T& fy, const T& rcx, const T& rcy) {
+            D.V -= fx * (x + rcx) + fy * (y + rcy);
+        });
         add_load_derivatives(ld, c, s, D.g, D.h);
     }
 }
