@@ -120,10 +120,7 @@ def _run_locked(plan: Plan, folder: Path, manifest: dict, workers: int, schedule
     report(done_designs, len(plan.values))
     writer = store.Writer(folder, sch, tag, len(batches), stored)
     try:
-        for j in range((len(batches) + store.SEGMENT - 1) // store.SEGMENT):  # finished, not yet compacted
-            ks = store.segment_batches(j, len(batches))
-            if all(k in stored for k in ks) and any(stored[k].start is None for k in ks):
-                store.compact(folder, j, stored, len(batches), sch, tag)
+        writer.compact_finished()
         if todo:
             _compute(plan, folder, todo, writer, workers, scheduler, done_designs, report, tag)
     finally:

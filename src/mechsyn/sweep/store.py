@@ -2,10 +2,10 @@
 
     DIR/sweep.json            the manifest: what the sweep is (spec hash, fields, ranges, analysis, batches)
     DIR/parts/part-NNNNNN.parquet     one per finished batch, each written atomically (temporary + rename)
-    DIR/parts/segment-NNNNNN.parquet  SEGMENT consecutive batches compacted, one row group each
+    DIR/parts/segment-NNNNNN.parquet  SEGMENT consecutive batches compacted into one table, each batch's record kept
     DIR/results.parquet       every row in design order, one row group per segment, the manifest in its metadata
 
-A batch whose rows are on disk (a part, or a row group of a segment) and check out is done; `--resume` skips
+A batch whose rows are on disk (a part, or its rows in a segment) and check out is done; `--resume` skips
 it. Nothing is ever half-written: a killed sweep leaves only complete files, and the next run removes stray
 temporary files. Once every batch of a segment is done, its parts are compacted into the segment file and
 removed, so a sweep of 10^6 designs keeps a few hundred files, and a resume reads them in O(batches).
@@ -82,16 +82,21 @@ def _digest_lists(cols: dict[str, list]) -> str:
     return h.hexdigest()
 
 
+def _record(table, k: int, tag: str) -> dict[str, Any]:
+    """Batch k's record, kept with its rows in a part or a segment: the batch, its first design, its row count,
+    the sweep's tag and the checksum of its rows (what `_matches` checks)."""
+    designs = table.column("design").to_pylist()
+    return {"batch": k, "first": designs[0] if designs else None, "rows": len(designs), "sweep": tag,
+            "sha256": _digest(table)}
+
+
 def write_part(folder: Path, k: int, rows: list[dict[str, Any]], sch, tag: str = "") -> None:
-    """Batch k's rows as its part, with its own record (batch, designs, the sweep's tag, a checksum)."""
+    """Batch k's rows as its part, with its own record (`_record`)."""
     import pyarrow as pa
 
     table = pa.Table.from_pylist(rows, schema=sch)
-    designs = table.column("design").to_pylist()
-    record = {"batch": k, "first": designs[0] if designs else None, "rows": len(designs), "sweep": tag,
-              "sha256": _digest(table)}
     meta = dict(sch.metadata or {})
-    meta[PART_KEY] = json.dumps(record, sort_keys=True).encode()
+    meta[PART_KEY] = json.dumps(_record(table, k, tag), sort_keys=True).encode()
     _atomic_write(part_path(folder, k), table.schema.with_metadata(meta), [table])
 
 
@@ -227,11 +232,7 @@ def write_segment(folder: Path, j: int, ks: list[int], tables: list, sch, tag: s
     batch's record and a checksum of all its rows in the file's metadata, written atomically; the records."""
     import pyarrow as pa
 
-    records = []
-    for k, table in zip(ks, tables):
-        designs = table.column("design").to_pylist()
-        records.append({"batch": k, "first": designs[0] if designs else None, "rows": len(designs), "sweep": tag,
-                        "sha256": _digest(table)})
+    records = [_record(table, k, tag) for k, table in zip(ks, tables)]
     table = pa.concat_tables(tables)
     meta = dict(sch.metadata or {})
     meta[SEGMENT_KEY] = json.dumps({"batches": records, "sha256": _table_digest(table)}, sort_keys=True).encode()
@@ -275,8 +276,9 @@ def _atomic_write(path: Path, sch, tables) -> None:
 
 class Writer:
     """Writes finished batches off the caller's path: one background thread writes each part (with its fsync)
-    and compacts every segment whose batches are all done. `stored` (from `scan`) is the thread's alone until
-    `close`, which waits for every write and raises the first error; `check` raises one early."""
+    and compacts every segment whose batches are all done. `stored` (from `scan`) is the thread's alone from
+    the first `put` until `close`, which waits for every write and raises the first error; `check` raises one
+    early."""
 
     def __init__(self, folder: Path, sch, tag: str, count: int, stored: dict[int, Stored]):
         from concurrent.futures import ThreadPoolExecutor
@@ -289,18 +291,30 @@ class Writer:
         self.check()
         self.pending.append(self.pool.submit(self._write, k, rows))
 
+    def compact_finished(self) -> None:
+        """Compact, in the caller's thread before any `put`, every segment whose batches are all done but not all
+        in it yet (a resumed sweep's, or one killed before its compaction)."""
+        for j in range((self.count + SEGMENT - 1) // SEGMENT):
+            if any(self.stored[k].start is None for k in segment_batches(j, self.count) if k in self.stored):
+                self._compact_if_done(j)
+
+    def _compact_if_done(self, j: int) -> None:
+        if all(k in self.stored for k in segment_batches(j, self.count)):
+            compact(self.folder, j, self.stored, self.count, self.sch, self.tag)
+
     def _write(self, k: int, rows: list[dict[str, Any]]) -> None:
         write_part(self.folder, k, rows, self.sch, self.tag)
         self.stored[k] = Stored(part_path(self.folder, k))
-        j = k // SEGMENT
-        if all(b in self.stored for b in segment_batches(j, self.count)):
-            compact(self.folder, j, self.stored, self.count, self.sch, self.tag)
+        self._compact_if_done(k // SEGMENT)
 
     def check(self) -> None:
-        done = [f for f in self.pending if f.done()]
-        self.pending = [f for f in self.pending if not f.done()]
-        for f in done:
-            f.result()
+        running = []
+        for f in self.pending:  # one look at each: a write that ends meanwhile is waited for next time
+            if f.done():
+                f.result()
+            else:
+                running.append(f)
+        self.pending = running
 
     def close(self) -> dict[int, Stored]:
         try:
