@@ -193,32 +193,35 @@ def load_each(spec_args: list[str], analyse: Callable[[Any], Any]) -> tuple[list
     return out, failed
 
 
+def _attempt(fn: Callable[[], Any], source: str | None, then: Callable[[Any], T]) -> T:
+    """`then(fn())`; an AnalysisError of either becomes exit code 2, its message prefixed with the spec's name."""
+    from mechsyn.errors import AnalysisError
+
+    try:
+        return then(fn())
+    except AnalysisError as exc:
+        where = "<stdin>" if source == "-" else source
+        raise fail(f"{where}: {exc}" if where else str(exc)) from None
+
+
 def analyse(fn: Callable[[], T], source: str | None = None) -> T:
     """Run library work and return its typed result, checked to hold finite numbers only; an AnalysisError
     (unreachable, singular, infeasible, a non-finite number in the result...) becomes exit code 2, its message
     prefixed with the spec's name (`source`)."""
-    from mechsyn.errors import AnalysisError
     from mechsyn.report.jsonify import plain
 
-    try:
-        result = fn()
+    def finite(result: T) -> T:
         plain(result)  # raises for a non-finite number anywhere in it, naming its place
         return result
-    except AnalysisError as exc:
-        where = "<stdin>" if source == "-" else source
-        raise fail(f"{where}: {exc}" if where else str(exc)) from None
+
+    return _attempt(fn, source, finite)
 
 
 def guard(fn: Callable[[], Any], source: str | None = None) -> Any:
     """`analyse`, the result as plain data (dicts and lists)."""
-    from mechsyn.errors import AnalysisError
     from mechsyn.report.jsonify import plain
 
-    try:
-        return plain(fn())
-    except AnalysisError as exc:
-        where = "<stdin>" if source == "-" else source
-        raise fail(f"{where}: {exc}" if where else str(exc)) from None
+    return _attempt(fn, source, plain)
 
 
 def emit(fmt: Format | TableFormat, data: Any, table: Callable[[], Any], csv: Callable[[], str] | None = None) -> None:
@@ -233,11 +236,7 @@ def emit(fmt: Format | TableFormat, data: Any, table: Callable[[], Any], csv: Ca
         elif fmt.value == "json":
             from mechsyn.report.jsonify import dumps
 
-            if dataclasses.is_dataclass(data) and not isinstance(data, type):
-                from mechsyn.report.jsonify import plain
-
-                data = plain(data)
-            if isinstance(data, dict) and RUNNING.json:
+            if (isinstance(data, dict) or dataclasses.is_dataclass(data)) and RUNNING.json:
                 RUNNING.document = data  # printed when the command ends, with a failed check if any
                 return
             sys.stdout.write(dumps(data))
@@ -300,8 +299,10 @@ def flush_json() -> None:
             doc: Any = {"error": RUNNING.errors}
         elif RUNNING.document is not None:
             doc = RUNNING.document
-            if RUNNING.check is not None and isinstance(doc, dict):
-                doc = {**doc, "check": RUNNING.check}
+            if RUNNING.check is not None:
+                from mechsyn.report.jsonify import plain
+
+                doc = {**plain(doc), "check": RUNNING.check}
         else:
             return
         from mechsyn.report.jsonify import dumps
