@@ -364,7 +364,7 @@ def describe(model: SpringRPRModel, fr: Frame, roots: np.ndarray, proven: np.nda
     pose = from_normal(fr, roots)
     pose[:, 2] = wrap(pose[:, 2])
     energies_a = spec_energy(fr, model, Vn)
-    inside, phi_rep = in_bounds_all(pose, bounds)
+    inside, phi_rep = in_bounds(pose, bounds)
     proven = np.zeros(len(roots), bool) if proven is None else proven
     # every array converted to Python lists at once (per-record conversions dominated the cost)
     points = (fr.a0 + fr.ell * (t.d + model.base)).tolist()
@@ -407,26 +407,9 @@ def describe(model: SpringRPRModel, fr: Frame, roots: np.ndarray, proven: np.nda
 # --- bounds -----------------------------------------------------------------------------------
 
 
-def in_bounds(q: np.ndarray, bounds: Bounds | None) -> tuple[bool, float]:
-    """Whether pose q lies in the box (phi taken modulo 2 pi); returns the phi representative."""
-    phi = float(wrap(q[2]))
-    if bounds is None:
-        return True, phi
-    if bounds.x is not None and not bounds.x[0] <= q[0] <= bounds.x[1]:
-        return False, phi
-    if bounds.y is not None and not bounds.y[0] <= q[1] <= bounds.y[1]:
-        return False, phi
-    if bounds.phi is not None:
-        lo, hi = bounds.phi
-        rep = lo + (phi - lo) % TWO_PI
-        if rep > hi:
-            return False, phi
-        phi = rep
-    return True, phi
-
-
-def in_bounds_all(q: np.ndarray, bounds: Bounds | None) -> tuple[np.ndarray, np.ndarray]:
-    """`in_bounds` for poses (n, 3) at once: (inside (n,), phi representatives (n,))."""
+def in_bounds(q: np.ndarray, bounds: Bounds | None) -> tuple[np.ndarray, np.ndarray]:
+    """Whether poses q (n, 3) lie in the box (phi taken modulo 2 pi): (inside (n,), phi representatives (n,), in
+    the bounds' phi window when it has one)."""
     phi = wrap(q[:, 2])
     inside = np.ones(len(q), bool)
     if bounds is None:
@@ -688,7 +671,8 @@ def equilibria(spec: Spec, method: str = "newton", starts: int | None = None, se
                 "Morse critical point: it has no index, so the index check does not apply (null), and it may be "
                 "where two equilibria merge as a parameter varies, or part of a continuous family"),
             method=method, bounds=bounds_doc, singular_unbalanced=unbalanced)
-    sing_kept = [s for s in singular if s.balanced and in_bounds(s.pose.array, bounds)[0]]
+    shown = in_bounds(np.array([c.pose.array for c in singular]).reshape(-1, 3), bounds)[0]
+    sing_kept = [c for c, inside in zip(singular, shown.tolist()) if c.balanced and inside]
     from mechsyn.statics.interference import crossing_warnings
 
     result = EquilibriaResult(mechanism=spec.name, method=method, equilibria=kept, singular=sing_kept, search=search,
