@@ -5,17 +5,19 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Any, Callable
 
 import numpy as np
 
 from mechsyn.model.geometry import Pose
 from mechsyn.report.numbers import num
-from mechsyn.dynamics.control import ControlResult
-from mechsyn.dynamics.simulate import SimulationResult
-from mechsyn.dynamics.transfer import TransferResult
-from mechsyn.statics.branches import BranchesResult
-from mechsyn.statics.equilibria import EquilibriaResult, Equilibrium, Region
+
+if TYPE_CHECKING:  # the result types, for annotations: importing them would slow every command's start
+    from mechsyn.dynamics.control import ControlResult
+    from mechsyn.dynamics.simulate import SimulationResult
+    from mechsyn.dynamics.transfer import TransferResult
+    from mechsyn.statics.branches import BranchesResult
+    from mechsyn.statics.equilibria import EquilibriaResult, Equilibrium
 
 COMPRESSED, TENSION, NEUTRAL = "#c0392b", "#2471a3", "#7f8c8d"
 
@@ -327,6 +329,8 @@ def energy_map_figure(model, result: EquilibriaResult, phi: float, targets: list
         from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
         # the region bounds the platform-anchor centroid; at this phi the frame origin is that point - R(phi) pbar
+        from mechsyn.statics.equilibria import Region
+
         region = result.search.region
         pbar = model.platform.mean(axis=0)
         shift = np.array([math.cos(phi) * pbar[0] - math.sin(phi) * pbar[1], math.sin(phi) * pbar[0] + math.cos(phi) * pbar[1]])

@@ -2,16 +2,18 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from mechsyn.report.numbers import num
-from mechsyn.dynamics.control import ControlResult
-from mechsyn.dynamics.simulate import SimulationResult
-from mechsyn.dynamics.transfer import TransferResult
-from mechsyn.statics.branches import BranchesResult
-from mechsyn.statics.equilibria import EquilibriaResult, SQPSearch
-from mechsyn.statics.payload import Capacity
-from mechsyn.synthesis.stable_states import SynthesisResult
+
+if TYPE_CHECKING:  # the result types, for annotations: importing them would slow every command's start
+    from mechsyn.dynamics.control import ControlResult
+    from mechsyn.dynamics.simulate import SimulationResult
+    from mechsyn.dynamics.transfer import TransferResult
+    from mechsyn.statics.branches import BranchesResult
+    from mechsyn.statics.equilibria import EquilibriaResult
+    from mechsyn.statics.payload import Capacity
+    from mechsyn.synthesis.stable_states import SynthesisResult
 
 
 def warning_lines(w: list[str]) -> list[str]:
@@ -109,6 +111,8 @@ def equilibria_report(result: EquilibriaResult, figures: list[tuple[str, str]], 
         lines += capacity_lines(result.payload, "The largest force at the platform COM along the direction, on top "
                                 "of the spec's loads, that each stable state carries (N), where it gives way and where "
                                 "the gradient flow just past it comes to rest (m, rad).")
+    from mechsyn.statics.equilibria import SQPSearch
+
     if isinstance(result.search, SQPSearch) and result.search.missed:
         lines += ["", "## Missed by SQP", ""]
         lines += [f"- x = {num(p.x, '.6f')}, y = {num(p.y, '.6f')}, phi = {num(p.phi, '.6f')}" for p in result.search.missed]

@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from mechsyn.report.numbers import num
-from mechsyn.synthesis.stable_states import Fold, RobustSummary
+
+if TYPE_CHECKING:  # the result types, for annotations: importing them would slow every command's start
+    from mechsyn.synthesis.stable_states import Fold, RobustSummary
 
 
 def fold_text(near: Fold | None) -> str:

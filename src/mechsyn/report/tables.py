@@ -2,21 +2,23 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from mechsyn.report.numbers import ang, angle_unit, column, num
 from mechsyn.report.text import clean
-from mechsyn.dynamics.control import ControlResult
-from mechsyn.dynamics.simulate import SimulationResult
-from mechsyn.dynamics.transfer import TransferResult
-from mechsyn.statics.branches import BranchesResult
-from mechsyn.statics.equilibria import EquilibriaResult, Search
-from mechsyn.statics.payload import Capacity
-from mechsyn.synthesis.stable_states import SynthesisResult
 
 from rich.markup import escape
 from rich.table import Table
 from rich.text import Text
+
+if TYPE_CHECKING:  # the result types, for annotations: importing them would slow every command's start
+    from mechsyn.dynamics.control import ControlResult
+    from mechsyn.dynamics.simulate import SimulationResult
+    from mechsyn.dynamics.transfer import TransferResult
+    from mechsyn.statics.branches import BranchesResult
+    from mechsyn.statics.equilibria import EquilibriaResult
+    from mechsyn.statics.payload import Capacity
+    from mechsyn.synthesis.stable_states import SynthesisResult
 
 def capacity_cell(c: Capacity) -> str:
     """A capacity (its `unit`) as text: the number, "> searched" when the state carries the whole range, or "?"
@@ -178,6 +180,8 @@ def equilibria_table(result: EquilibriaResult):
 
 
 def search_summary(result: EquilibriaResult) -> str:
+    from mechsyn.statics.equilibria import Search
+
     s = result.search
     if not isinstance(s, Search):
         return (f"SQP: {s.starts} starts, {s.function_evaluations} function evaluations; found {s.found} of "

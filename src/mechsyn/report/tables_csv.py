@@ -5,10 +5,12 @@ from __future__ import annotations
 
 import csv
 import io
-from typing import Any, Iterable
+from typing import TYPE_CHECKING, Any, Iterable
 
-from mechsyn.statics.branches import BranchesResult
-from mechsyn.statics.equilibria import EquilibriaResult
+if TYPE_CHECKING:  # the result types, for annotations: importing them would slow every command's start
+    from mechsyn.statics.branches import BranchesResult
+    from mechsyn.statics.equilibria import EquilibriaResult
+
 
 
 def _text(rows: Iterable[list[Any]], header: list[str]) -> str:
