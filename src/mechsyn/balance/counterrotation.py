@@ -76,9 +76,9 @@ class LegResult:
 
 
 @dataclass(frozen=True)
-class BalancedDesign:
-    """What every balancing method's result begins with: the method, the legs' layout and designs, the platform
-    against its three point masses, the verdict and the added mass (kg)."""
+class CounterRotationResult:
+    """`mechsyn balance --method counterrotation`: the balanced legs with their rotors, the verification of the
+    shaking along the motion, the balanced mechanism's mobility and the cost of balancing."""
 
     mechanism: str
     method: str
@@ -87,13 +87,6 @@ class BalancedDesign:
     platform_replacement: PlatformReplacement
     verdict: Verdict  # reactionless or not, and why (`mechsyn.balance.design.verdict`)
     added_mass: float
-
-
-@dataclass(frozen=True)
-class CounterRotationResult(BalancedDesign):
-    """`mechsyn balance --method counterrotation`: the balanced legs with their rotors, the verification of the
-    shaking along the motion, the balanced mechanism's mobility and the cost of balancing."""
-
     rotor_inertia: float  # the rotors' own inertias summed (kg m^2); cost.added_inertia has them reflected
     verification: ShakingCheck
     mobility: MobilityCheck

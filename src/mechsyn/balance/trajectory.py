@@ -24,8 +24,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mechsyn.balance.counterrotation import LAYOUT, BalancedDesign, LegResult, designs, path_of
-from mechsyn.balance.design import (LegDesign, arm_warnings, original_bodies,
+from mechsyn.balance.counterrotation import LAYOUT, LegResult, designs, path_of
+from mechsyn.balance.design import (LegDesign, PlatformReplacement, Verdict, arm_warnings, original_bodies,
                                     platform_replacement, verdict)
 from mechsyn.balance.cost import cost
 from mechsyn.balance.gravity import VerticalPlane, vertical_plane
@@ -65,10 +65,17 @@ class PlannedShaking:
 
 
 @dataclass(frozen=True)
-class TrajectoryResult(BalancedDesign):
+class TrajectoryResult:
     """`mechsyn balance --method trajectory`: the balanced legs without rotors and the momentum-preserving
     motion (the invariant held, the shaking it leaves against the normal motion's)."""
 
+    mechanism: str
+    method: str
+    layout: str
+    legs: list[LegResult]
+    platform_replacement: PlatformReplacement
+    verdict: Verdict  # reactionless or not, and why (`mechsyn.balance.design.verdict`)
+    added_mass: float
     invariant: Invariant
     invariant_drift: float
     phi_end: float
