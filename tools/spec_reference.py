@@ -19,9 +19,15 @@ END = "<!-- end of the generated reference -->"
 
 
 def _resolve(node: dict, defs: dict) -> dict:
-    while "$ref" in node:
-        node = defs[node["$ref"].rsplit("/", 1)[1]]
-    return node
+    """The schema a node stands for: through `$ref`, and through a one-item `allOf` (older pydantic wraps a
+    reference that has a description or default beside it that way)."""
+    while True:
+        if "$ref" in node:
+            node = defs[node["$ref"].rsplit("/", 1)[1]]
+        elif len(node.get("allOf", [])) == 1:
+            node = node["allOf"][0]
+        else:
+            return node
 
 
 def _number(x: float) -> str:

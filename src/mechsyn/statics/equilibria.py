@@ -115,7 +115,7 @@ class Unresolved:
 
 
 @dataclass(frozen=True)
-class Family:
+class EquilibriumFamily:
     """One group (by phi) of a continuous family of degenerate equilibria: a circle traced by the platform
     anchors' centroid (m), or, when no circle fits, the group's extent."""
 
@@ -132,7 +132,7 @@ class Family:
 @dataclass(frozen=True)
 class NonIsolated:
     count: int  # degenerate equilibria found (not listed)
-    families: list[Family]
+    families: list[EquilibriumFamily]
     note: str
 
 
@@ -712,8 +712,8 @@ def families(points: list[Equilibrium], fr: Frame) -> NonIsolated:
             radius = math.sqrt(max(sol[2] + centre @ centre, 0.0))
             dev = float(np.max(np.abs(np.linalg.norm(pts - centre, axis=1) - radius)))
             if dev <= 1e-6 * fr.ell:
-                group = Family(phi, int(sel.sum()), "circle", centre=centre.tolist(), radius=radius, max_deviation=dev)
-        groups.append(group or Family(phi, int(sel.sum()), "points", lower=pts.min(axis=0).tolist(),
+                group = EquilibriumFamily(phi, int(sel.sum()), "circle", centre=centre.tolist(), radius=radius, max_deviation=dev)
+        groups.append(group or EquilibriumFamily(phi, int(sel.sum()), "points", lower=pts.min(axis=0).tolist(),
                                       upper=pts.max(axis=0).tolist()))
     return NonIsolated(len(points), groups,
                        "a continuous family of equilibria (a zero Hessian eigenvalue along it); circles are traced by "
