@@ -54,7 +54,7 @@ def test_coefficients_equal_explicit_momentum_sum(result):
         c = coefficients(bodies)
         th1, th2, w1, w2 = rng.uniform(-3, 3, (4, 50))
         H = angular_momentum(bodies, [], th1, th2, w1, w2)
-        assert np.allclose(H, (c["A"] + c["B"] * np.cos(th2)) * w1 + (c["D"] + c["E"] * np.cos(th2)) * w2, atol=1e-13)
+        assert np.allclose(H, (c.A + c.B * np.cos(th2)) * w1 + (c.D + c.E * np.cos(th2)) * w2, atol=1e-13)
 
 
 def test_coefficients_against_finite_differences_of_positions(result):
@@ -74,9 +74,9 @@ def test_coefficients_against_finite_differences_of_positions(result):
         return tot
 
     c = leg.coefficients
-    expected = (c["A"] + c["B"] * math.cos(th2_0)) * w1 + (c["D"] + c["E"] * math.cos(th2_0)) * w2
+    expected = (c.A + c.B * math.cos(th2_0)) * w1 + (c.D + c.E * math.cos(th2_0)) * w2
     assert math.isclose(H(), expected, rel_tol=1e-8)
-    assert abs(c["E"]) < 1e-12 and abs(c["B"]) < 1e-12 and c["A"] > c["D"] > 0
+    assert abs(c.E) < 1e-12 and abs(c.B) < 1e-12 and c.A > c.D > 0
 
 
 def test_rotors_cancel_the_remaining_momentum(result):
@@ -86,8 +86,8 @@ def test_rotors_cancel_the_remaining_momentum(result):
         assert np.allclose(angular_momentum(leg.bodies, leg.rotors, th1, th2, w1, w2), 0.0, atol=1e-13)
         a, b = leg.rotors
         # gear ratio -1: rotor inertias are A - D and D
-        assert math.isclose(a.inertia, leg.coefficients["A"] - leg.coefficients["D"], rel_tol=1e-12)
-        assert math.isclose(b.inertia, leg.coefficients["D"], rel_tol=1e-12)
+        assert math.isclose(a.inertia, leg.coefficients.A - leg.coefficients.D, rel_tol=1e-12)
+        assert math.isclose(b.inertia, leg.coefficients.D, rel_tol=1e-12)
 
 
 def test_offset_behind_the_elbow_cannot_make_E_zero():
@@ -99,7 +99,7 @@ def test_offset_behind_the_elbow_cannot_make_E_zero():
         # link 4 lies on alpha = 0, so whatever its mass and place, it adds nothing to E
         bodies = [Body("p", m3, 0, "proximal", (c3, 0)), Body("d", m2, 0, "distal", (lp, b2)),
                   Body("1", m1, 0, "proximal", (alpha1, delta)), Body("4", 1.0, 0, "distal", (0, 0.5 * delta))]
-        assert coefficients(bodies)["E"] > 0
+        assert coefficients(bodies).E > 0
 
 
 def test_bar_with_end_mass():

@@ -94,8 +94,8 @@ def test_the_inertia_cost_counts_the_rotors_as_the_motors_feel_them():
     own = sum(rt.inertia for leg in r.legs for rt in leg.rotors)
     by_hand = sum(rt.gear_ratio**2 * rt.inertia for leg in r.legs for rt in leg.rotors)
     assert all(rt.gear_ratio == -3.0 for leg in r.legs for rt in leg.rotors)
-    assert r.cost["rotor_inertia"] == pytest.approx(own, rel=1e-14) == r.rotor_inertia
-    assert r.cost["reflected_rotor_inertia"] == pytest.approx(9 * own, rel=1e-14) == pytest.approx(by_hand)
+    assert r.cost.rotor_inertia == pytest.approx(own, rel=1e-14) == r.rotor_inertia
+    assert r.cost.reflected_rotor_inertia == pytest.approx(9 * own, rel=1e-14) == pytest.approx(by_hand)
     base = counterrotation(load_spec(TEXT.replace("gear_ratio: -1.0", "gear_ratio: -1.0")))
-    links = base.cost["added_inertia"] - base.cost["reflected_rotor_inertia"]  # the links alone (same m4, a1, a2)
-    assert r.cost["added_inertia"] == pytest.approx(links + 9 * own, rel=1e-12)
+    links = base.cost.added_inertia - base.cost.reflected_rotor_inertia  # the links alone (same m4, a1, a2)
+    assert r.cost.added_inertia == pytest.approx(links + 9 * own, rel=1e-12)

@@ -77,8 +77,8 @@ def test_balance_reports_the_vertical_plane():
     g = r.gravity
     assert g is not None and g.statically_balanced and g.g == list(STANDARD)
     assert max(g.peak_balanced) <= 1e-13 * max(g.peak_original)
-    assert max(g.peak_with_dynamics_balanced) == pytest.approx(r.cost["peak_torque"], rel=1e-9)
-    assert "gravity_torque" in r.samples and "statically balanced too" in g.note
+    assert max(g.peak_with_dynamics_balanced) == pytest.approx(r.cost.peak_torque, rel=1e-9)
+    assert len(r.samples.gravity_torque) == 3 and "statically balanced too" in g.note
 
 
 def test_the_spec_sets_the_plane_of_gravity(tmp_path):

@@ -4,6 +4,8 @@ tendons give mechsyn's forces, and every equilibrium of the shipped spring spec 
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -90,8 +92,8 @@ def test_mujoco_bodies_reproduce_the_leg_com_and_momentum_coefficients():
         scale = max(model.l1[i], model.l2[i])
         assert np.allclose(moment / mass, o, rtol=0, atol=1e-12 * scale)
         c = leg.coefficients
-        assert A == pytest.approx(c["A"], rel=1e-12) and D == pytest.approx(c["D"], rel=1e-12)
-        assert abs(E) <= 1e-12 * c["A"]
+        assert A == pytest.approx(c.A, rel=1e-12) and D == pytest.approx(c.D, rel=1e-12)
+        assert abs(E) <= 1e-12 * c.A
         # the rotors: their inertias and gear ratios
         for tag, r in zip(("a", "b"), rotors_of(spec)[i]):
             assert m.body_inertia[_body(m, f"leg{i + 1}_rotor_{tag}")][2] == pytest.approx(r.inertia, rel=1e-12)
@@ -223,7 +225,7 @@ def test_the_check_fails_and_says_why_when_the_servos_lag_the_plan(monkeypatch):
 
     def lagging(spec, design, samples=trajectory.SAMPLES):
         ff = real(spec, design, samples)
-        return {**ff, "rate": 0 * ff["rate"], "torque": 0 * ff["torque"], "torque_original": 0 * ff["torque"]}
+        return dataclasses.replace(ff, rate=0 * ff.rate, torque=0 * ff.torque, torque_original=0 * ff.torque)
 
     monkeypatch.setattr(trajectory, "feedforward", lagging)
     res = run_cli("check-mujoco", str(RRR), "--design", "trajectory", "--check")

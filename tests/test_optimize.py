@@ -55,42 +55,42 @@ def grid_best_mass(model, bounds, max_arm, n=(41, 10, 10)):
 @pytest.mark.slow
 def test_least_mass_beats_the_default_and_an_independent_grid(spec, mass_run):
     chosen, opt = mass_run
-    c = opt["chosen"]["cost"]
-    default = opt["default"]["cost"]
+    c = opt.chosen.cost
+    default = opt.default.cost
     # the shipped choice (m4 0.6, a1 10, a2 2) adds 3.06 kg with links 3.6 x the leg's; the optimum adds
     # at least 10 % less while keeping the links within the default limit of 3 x
-    assert c["added_mass"] <= 0.9 * default["added_mass"]
-    assert c["arm_ratio"] <= opt["max_arm_ratio"] * (1 + 1e-9) and default["arm_ratio"] > opt["max_arm_ratio"]
+    assert c.added_mass <= 0.9 * default.added_mass
+    assert c.arm_ratio <= opt.max_arm_ratio * (1 + 1e-9) and default.arm_ratio > opt.max_arm_ratio
     model = ThreeRRRModel.from_spec(spec)
-    grid = grid_best_mass(model, opt["bounds"], opt["max_arm_ratio"])
+    grid = grid_best_mass(model, opt.bounds, opt.max_arm_ratio)
     assert np.isfinite(grid)
-    assert c["added_mass"] <= grid * (1 + 1e-6), (c["added_mass"], grid)
+    assert c.added_mass <= grid * (1 + 1e-6), (c.added_mass, grid)
     # the chosen spec reproduces the design without --optimize
     again = counterrotation(chosen)
-    assert again.added_mass == pytest.approx(c["added_mass"], rel=1e-12)
+    assert again.added_mass == pytest.approx(c.added_mass, rel=1e-12)
     assert again.verification.ratio <= 1e-9
 
 
 @pytest.mark.slow
 def test_pareto_front_is_non_dominated_and_every_design_verified(spec, pareto_run, mass_run):
     chosen, opt = pareto_run
-    front = opt["front"]
+    front = opt.front
     assert len(front) >= 10
-    pts = np.array([[d["cost"][k] for k in ("added_mass", "added_inertia", "peak_torque")] for d in front])
+    pts = np.array([[d.cost.value(k) for k in ("added_mass", "added_inertia", "peak_torque")] for d in front])
     for i, p in enumerate(pts):  # brute force: nobody on the front dominates anybody else
         others = np.delete(pts, i, axis=0)
         assert not np.any(np.all(others <= p, axis=1) & np.any(others < p, axis=1))
-    assert all(d["shaking_ratio"] <= 1e-9 for d in front)
-    assert all(d["cost"]["arm_ratio"] <= opt["max_arm_ratio"] for d in front)
+    assert all(d.shaking_ratio <= 1e-9 for d in front)
+    assert all(d.cost.arm_ratio <= opt.max_arm_ratio for d in front)
     # an independent re-verification of a few members through the public path (spec -> balance)
-    for d in (front[0], front[len(front) // 2], front[-1], opt["chosen"]):
-        r = counterrotation(with_parameters(spec, d["parameters"]))
+    for d in (front[0], front[len(front) // 2], front[-1], opt.chosen):
+        r = counterrotation(with_parameters(spec, d.parameters))
         assert r.verification.ratio <= 1e-9
-        assert r.cost["added_mass"] == pytest.approx(d["cost"]["added_mass"], rel=1e-12)
-        assert r.cost["peak_torque"] == pytest.approx(d["cost"]["peak_torque"], rel=1e-12)
-    assert opt["chosen"] == front[opt["chosen_index"]]
+        assert r.cost.added_mass == pytest.approx(d.cost.added_mass, rel=1e-12)
+        assert r.cost.peak_torque == pytest.approx(d.cost.peak_torque, rel=1e-12)
+    assert opt.chosen == front[opt.chosen_index]
     # the front spans the single-objective optima (they are added to the sample)
-    assert pts[:, 0].min() <= mass_run[1]["chosen"]["cost"]["added_mass"] * (1 + 1e-9)
+    assert pts[:, 0].min() <= mass_run[1].chosen.cost.added_mass * (1 + 1e-9)
 
 
 def test_batch_restatement_agrees_with_explicit_bodies(spec):
@@ -107,7 +107,7 @@ def test_batch_restatement_agrees_with_explicit_bodies(spec):
             continue
         feasible += 1
         for key in ("added_mass", "added_inertia", "peak_torque", "arm_ratio"):
-            assert b[key][j] == pytest.approx(e[key], rel=1e-11), key
+            assert b[key][j] == pytest.approx(e.value(key), rel=1e-11), key
     assert feasible > 100
 
 
@@ -125,24 +125,24 @@ def test_other_objectives_and_the_trajectory_method(spec, mass_run):
     _, inertia = optimize(spec, "counterrotation", "inertia")
     _, torque = optimize(spec, "counterrotation", "torque")
     mass = mass_run[1]
-    ci, ct, cm = inertia["chosen"]["cost"], torque["chosen"]["cost"], mass["chosen"]["cost"]
-    assert ci["added_inertia"] <= min(ct["added_inertia"], cm["added_inertia"])
-    assert ct["peak_torque"] <= min(ci["peak_torque"], cm["peak_torque"])
-    assert cm["added_mass"] <= min(ci["added_mass"], ct["added_mass"])
+    ci, ct, cm = inertia.chosen.cost, torque.chosen.cost, mass.chosen.cost
+    assert ci.added_inertia <= min(ct.added_inertia, cm.added_inertia)
+    assert ct.peak_torque <= min(ci.peak_torque, cm.peak_torque)
+    assert cm.added_mass <= min(ci.added_mass, ct.added_mass)
     # every design says which parameters sit on a bound (within 1e-6 of the range), the chosen one's are warned
     for o in (inertia, torque, mass):
-        for d in o["front"]:
-            for n, v in d["parameters"].items():
-                lo, hi = o["bounds"][n]
+        for d in o.front:
+            for n, v in d.parameters.items():
+                lo, hi = o.bounds[n]
                 expected = "lower" if v - lo <= 1e-6 * (hi - lo) else "upper" if hi - v <= 1e-6 * (hi - lo) else None
-                if o["objective"] == "mass" and n == "gear_ratio":
+                if o.objective == "mass" and n == "gear_ratio":
                     expected = None  # not searched: the added mass does not depend on it
-                assert d["at_bound"].get(n) == expected
-        assert [n for n in o["chosen"]["at_bound"] if any(f"{n} = " in w for w in o["warnings"])] == list(o["chosen"]["at_bound"])
-    assert {"a1", "a2"} <= set(inertia["chosen"]["at_bound"])  # the least inertia pushes the links to their bounds
+                assert d.at_bound.get(n) == expected
+        assert [n for n in o.chosen.at_bound if any(f"{n} = " in w for w in o.warnings)] == list(o.chosen.at_bound)
+    assert {"a1", "a2"} <= set(inertia.chosen.at_bound)  # the least inertia pushes the links to their bounds
     chosen, traj = optimize(spec, "trajectory", "mass")
-    assert traj["chosen"]["cost"]["added_mass"] == pytest.approx(cm["added_mass"], rel=1e-9)  # mass ignores rotors
-    assert "gear_ratio" not in traj["chosen"]["parameters"]
+    assert traj.chosen.cost.added_mass == pytest.approx(cm.added_mass, rel=1e-9)  # mass ignores rotors
+    assert "gear_ratio" not in traj.chosen.parameters
 
 
 @pytest.mark.slow
@@ -228,9 +228,9 @@ def test_no_local_search_from_a_front_member_dominates_it(spec, pareto_run):
     lo = np.array([pb.bounds[n][0] for n in pb.names])
     hi = np.array([pb.bounds[n][1] for n in pb.names])
     rng = np.random.default_rng(11)
-    for d in opt["front"]:
-        x0 = np.array([d["parameters"][n] for n in pb.names])
-        f0 = np.array([d["cost"][k] for k in keys])
+    for d in opt.front:
+        x0 = np.array([d.parameters[n] for n in pb.names])
+        f0 = np.array([d.cost.value(k) for k in keys])
 
         def worst(X):
             X = np.clip(np.atleast_2d(X), lo, hi)
@@ -243,9 +243,9 @@ def test_no_local_search_from_a_front_member_dominates_it(spec, pareto_run):
         res = minimize(lambda x: float(worst(x)[0]), x0, method="Nelder-Mead",
                        options={"xatol": 1e-10, "fatol": 1e-12, "maxiter": 400, "initial_simplex":
                                 x0 + np.vstack([np.zeros(len(x0)), 0.02 * np.diag(hi - lo)])})
-        assert res.fun > 1 - 1e-3, (d["parameters"], res.fun)
+        assert res.fun > 1 - 1e-3, (d.parameters, res.fun)
 
 
 def test_the_spec_design_outside_the_search_is_said(spec, mass_run):
     _, opt = mass_run
-    assert any("arm ratio" in b and "max_arm_ratio 3" in b for b in opt["default"]["breaks"])
+    assert any("arm ratio" in b and "max_arm_ratio 3" in b for b in opt.default.breaks)

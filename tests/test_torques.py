@@ -119,17 +119,17 @@ def test_rotor_inertia_enters_with_the_square_of_the_gear_ratio(setup):
 def test_both_methods_report_torques_and_cost():
     spec = load_spec(RRR)
     for r in (counterrotation(spec), plan(spec)):
-        tau, tau0 = np.asarray(r.samples["torque"]), np.asarray(r.samples["torque_original"])
+        tau, tau0 = np.asarray(r.samples.torque), np.asarray(r.samples.torque_original)
         assert tau.shape == tau0.shape == (3, 401)
         c = r.cost
-        assert c["peak_torque"] == pytest.approx(np.max(np.abs(tau)))
-        assert c["peak_torque_original"] == pytest.approx(np.max(np.abs(tau0)))
-        assert c["torque_ratio"] == pytest.approx(c["peak_torque"] / c["peak_torque_original"])
-        assert c["rms_torque"] == pytest.approx(np.max(np.sqrt(np.mean(tau**2, axis=1))))
-        assert c["added_mass"] == pytest.approx(r.added_mass)
-        assert c["added_mass_ratio"] == pytest.approx(r.added_mass / 3.6)  # 6 links of 0.5 kg + 0.6 kg platform
-        assert c["arm_ratio"] == pytest.approx(max(max(leg_len(leg)) for leg in r.legs) / 0.4)
-        assert c["kinetic_energy_ratio"] > 1.0
+        assert c.peak_torque == pytest.approx(np.max(np.abs(tau)))
+        assert c.peak_torque_original == pytest.approx(np.max(np.abs(tau0)))
+        assert c.torque_ratio == pytest.approx(c.peak_torque / c.peak_torque_original)
+        assert c.rms_torque == pytest.approx(np.max(np.sqrt(np.mean(tau**2, axis=1))))
+        assert c.added_mass == pytest.approx(r.added_mass)
+        assert c.added_mass_ratio == pytest.approx(r.added_mass / 3.6)  # 6 links of 0.5 kg + 0.6 kg platform
+        assert c.arm_ratio == pytest.approx(max(max(leg_len(leg)) for leg in r.legs) / 0.4)
+        assert c.kinetic_energy_ratio > 1.0
 
 
 def leg_len(leg):
@@ -143,7 +143,7 @@ def test_added_inertia_about_the_joints(setup):
     r = counterrotation(spec)
     # the rotors as the motors feel them: k^2 I_r (energy 1/2 I_r (k w)^2 at link rate w)
     total = sum(rt.gear_ratio**2 * rt.inertia for leg in r.legs for rt in leg.rotors)
-    assert r.cost["rotor_inertia"] == pytest.approx(sum(rt.inertia for leg in r.legs for rt in leg.rotors), rel=1e-14)
+    assert r.cost.rotor_inertia == pytest.approx(sum(rt.inertia for leg in r.legs for rt in leg.rotors), rel=1e-14)
     for leg in legs:
         for name in ("link 1", "link 4"):
             L = leg.link_lengths[name]
@@ -154,4 +154,4 @@ def test_added_inertia_about_the_joints(setup):
             # joint at distance L - d1 from the counterweight end... pivot: O'1 for link 1, O_i for link 4
             pivot_from_end = leg.d1
             total += bar * L**2 / 12 + bar * (L / 2 - pivot_from_end) ** 2 + end * pivot_from_end**2
-    assert r.cost["added_inertia"] == pytest.approx(total, rel=1e-12)
+    assert r.cost.added_inertia == pytest.approx(total, rel=1e-12)

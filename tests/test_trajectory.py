@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -25,10 +26,10 @@ def planned():
 
 def test_invariant_constant_along_the_path(planned):
     s = planned.samples
-    A = np.array([leg.coefficients["A"] for leg in planned.legs])
-    D = np.array([leg.coefficients["D"] for leg in planned.legs])
-    theta = np.array(s["theta"])
-    G = A @ theta[:3] + D @ theta[3:] + planned.invariant.platform_inertia_correction * np.array(s["phi"])
+    A = np.array([leg.coefficients.A for leg in planned.legs])
+    D = np.array([leg.coefficients.D for leg in planned.legs])
+    theta = np.array(s.theta)
+    G = A @ theta[:3] + D @ theta[3:] + planned.invariant.platform_inertia_correction * np.array(s.phi)
     assert np.max(np.abs(G - planned.invariant.C)) < 1e-12
     assert planned.invariant_drift < 1e-12
 
@@ -36,9 +37,9 @@ def test_invariant_constant_along_the_path(planned):
 def _explicit_total_momentum(result, spec_text):
     """H about the world origin of legs (explicit bodies, no platform share) plus the real platform."""
     model = ThreeRRRModel.from_spec(load_spec(spec_text))
-    s = {k: np.asarray(v) for k, v in result.samples.items()}
-    th, w = s["theta"], s["theta_rate"]
-    H = np.zeros(len(s["t"]))
+    s = SimpleNamespace(**{k: np.asarray(v) for k, v in vars(result.samples).items()})
+    th, w = s.theta, s.theta_rate
+    H = np.zeros(len(s.t))
     for i, leg in enumerate(result.legs):
         bodies = [b for b in leg.bodies if b.name != "platform share"]
         H += angular_momentum(bodies, [], th[i], th[3 + i], w[i], w[3 + i])  # about O_i
@@ -52,11 +53,11 @@ def _explicit_total_momentum(result, spec_text):
         H += o[0] * P[:, 1] - o[1] * P[:, 0]
         assert m > 0
     # real platform: COM velocity by differencing its (smooth) position, spin from phi
-    q = np.column_stack([s["x"], s["y"], s["phi"]])
+    q = np.column_stack([s.x, s.y, s.phi])
     c = model.com_world(q)
-    t = s["t"]
+    t = s.t
     vc = np.gradient(c, t, axis=0, edge_order=2)
-    dphi = np.gradient(s["phi"], t, edge_order=2)
+    dphi = np.gradient(s.phi, t, edge_order=2)
     H += model.platform_mass * (c[:, 0] * vc[:, 1] - c[:, 1] * vc[:, 0]) + model.platform_inertia * dphi
     return H, model
 
@@ -64,7 +65,7 @@ def _explicit_total_momentum(result, spec_text):
 def test_total_momentum_by_explicit_bodies_vanishes(planned):
     H, _ = _explicit_total_momentum(planned, RRR.read_text())
     # the platform term is differenced (O(dt^2)); the rest is exact: H stays ~0 against a moving scale
-    scale = planned.verification.normal_shaking_moment_max * planned.samples["t"][-1]
+    scale = planned.verification.normal_shaking_moment_max * planned.samples.t[-1]
     assert np.max(np.abs(H)) < 1e-5 * scale
 
 
@@ -76,7 +77,7 @@ def test_shaking_moment_at_round_off(planned):
 
 
 def test_planned_phi_is_continuous_and_starts_at_phi0(planned):
-    phi = np.array(planned.samples["phi"])
+    phi = np.array(planned.samples.phi)
     assert phi[0] == 0.0
     steps = np.abs(np.diff(phi))
     assert steps.max() < 10 * np.median(steps[steps > 0]) + 1e-12
@@ -94,7 +95,7 @@ def test_uniform_plate_uses_the_corrected_invariant():
 def test_waypoints_spline_path():
     text = RRR.read_text().replace("to: [0.1, 0.05],", "to: [0.1, 0.05], waypoints: [[0.04, 0.06], [0.08, 0.0]],")
     r = plan(load_spec(text))
-    x, y = np.array(r.samples["x"]), np.array(r.samples["y"])
+    x, y = np.array(r.samples.x), np.array(r.samples.y)
     for wp in ([0.04, 0.06], [0.08, 0.0]):
         assert np.min(np.hypot(x - wp[0], y - wp[1])) < 2e-3  # passes through (sampled)
     assert r.verification.ratio <= 1e-9 and r.invariant_drift < 1e-12

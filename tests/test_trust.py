@@ -333,10 +333,8 @@ class _Captured:
 def test_trajectory_shaking_figure_units_follow_the_quantity(tmp_path):
     from mechsyn.model.three_rrr import ThreeRRRModel
     from mechsyn.report import figures
-    from mechsyn.report.jsonify import plain
-
     spec = mechsyn.load_spec(RRR)
-    result = plain(mechsyn.plan_trajectory(spec, samples=41))
+    result = mechsyn.plan_trajectory(spec, samples=41)
     writers = figures.trajectory_figures(ThreeRRRModel.from_spec(spec), result)
     fig = _Captured(writers["shaking.png"], tmp_path / "s.png").fig
     labels = [ax.get_ylabel() for ax in fig.axes]
@@ -427,10 +425,8 @@ def test_gif_frames_hold_every_leg_point(tmp_path):
 
     from mechsyn.model.three_rrr import ThreeRRRModel
     from mechsyn.report import figures
-    from mechsyn.report.jsonify import plain
-
     spec = mechsyn.load_spec(RRR)
-    result = plain(mechsyn.plan_trajectory(spec, samples=21))
+    result = mechsyn.plan_trajectory(spec, samples=21)
     model = ThreeRRRModel.from_spec(spec)
     seen = []
     orig = FuncAnimation.save
@@ -447,11 +443,11 @@ def test_gif_frames_hold_every_leg_point(tmp_path):
     finally:
         FuncAnimation.save = orig
     (x0, x1), (y0, y1), xlabel = seen[0]
-    s = result["samples"]
-    for n in range(len(s["t"])):
-        th = np.asarray(s["theta"])[:, n]
-        for i, leg in enumerate(result["legs"]):
-            pts = np.array(list(figures._leg_points(leg["base"], leg, th[i], th[3 + i]).values()))
+    s = result.samples
+    for n in range(len(s.t)):
+        th = np.asarray(s.theta)[:, n]
+        for i, leg in enumerate(result.legs):
+            pts = np.array(list(figures._leg_points(leg.base, leg, th[i], th[3 + i]).values()))
             assert np.all(pts[:, 0] >= x0) and np.all(pts[:, 0] <= x1)
             assert np.all(pts[:, 1] >= y0) and np.all(pts[:, 1] <= y1)
     assert xlabel == "x (m)"

@@ -19,6 +19,8 @@ from mechsyn.model.geometry import perp, rot
 from mechsyn.model.three_rrr import ThreeRRRModel
 
 SINGULAR_SIN = 1e-3  # |sin th2| below this: a leg is (nearly) stretched or folded
+Series = list[float]  # one value per time sample of a motion
+Rows = list[list[float]]  # rows (one per joint or actuator), each one value per time sample
 
 
 def quintic(t: np.ndarray, T: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -41,7 +41,18 @@ class Rotor:
     gear_ratio: float  # rotor angular velocity / geared link's angular velocity
 
 
-def coefficients(bodies: list[Body]) -> dict[str, float]:
+@dataclass(frozen=True)
+class Coefficients:
+    """A, B, D, E (kg m^2) of the leg's angular momentum about its base joint,
+    H_O = (A + B cos th2) dth1 + (D + E cos th2) dth2."""
+
+    A: float
+    B: float
+    D: float
+    E: float
+
+
+def coefficients(bodies: list[Body]) -> Coefficients:
     """A, B, D, E of H_O = (A + B cos th2) dth1 + (D + E cos th2) dth2 (module docstring)."""
     m = np.array([b.mass for b in bodies])
     al = np.array([b.com[0] for b in bodies])
@@ -51,7 +62,7 @@ def coefficients(bodies: list[Body]) -> dict[str, float]:
     E = float(np.sum(m * al * be))
     D = float(np.sum(m * be**2) + np.sum(inertia[distal]))
     A = float(np.sum(m * (al**2 + be**2)) + np.sum(inertia))
-    return {"A": A, "B": 2.0 * E, "D": D, "E": E}
+    return Coefficients(A=A, B=2.0 * E, D=D, E=E)
 
 
 def leg_com(bodies: list[Body]) -> tuple[float, float, float]:

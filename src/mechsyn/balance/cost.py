@@ -16,7 +16,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
@@ -24,6 +24,60 @@ from mechsyn.balance.bodies import Rotor
 from mechsyn.balance.design import LegDesign, original_bodies
 from mechsyn.balance.torques import TorqueBasis, leg_parameters
 from mechsyn.model.three_rrr import ThreeRRRModel
+
+
+@dataclass(frozen=True)
+class PerActuator:
+    """Each actuator's torque along the motion (N m, lists over A1..A3): peak |tau| and RMS, balanced and
+    original."""
+
+    peak: list[float]
+    peak_original: list[float]
+    rms: list[float]
+    rms_original: list[float]
+
+
+@dataclass(frozen=True)
+class StaticCost:
+    """The trajectory-free costs of a reactionless design (module docstring): what the trajectory method's
+    search compares."""
+
+    added_mass: float  # kg
+    added_mass_ratio: float  # of the original moving mass
+    added_inertia: float  # kg m^2, rotors reflected through their gears
+    added_inertia_ratio: float
+    rotor_inertia: float  # kg m^2, the rotors' own
+    reflected_rotor_inertia: float  # kg m^2, k^2 I_r summed
+    arm_ratio: float
+
+    def value(self, key: str) -> float:
+        """The cost named `key` (an `objectives.Cost` key, or arm_ratio); KeyError where it was not evaluated."""
+        if not self.has(key):
+            raise KeyError(key)
+        return float(getattr(self, key))
+
+    def has(self, key: str) -> bool:
+        """Whether the cost named `key` was evaluated."""
+        return key in {f.name for f in fields(self)} and key != "per_actuator"
+
+
+@dataclass(frozen=True)
+class BalancingCost(StaticCost):
+    """The costs of a reactionless design along the verification motion, with the static ones (module
+    docstring); `per_actuator` is None where only the totals are kept (a front's designs)."""
+
+    peak_torque: float  # N m
+    peak_torque_original: float
+    rms_torque: float
+    rms_torque_original: float
+    torque_ratio: float
+    kinetic_energy_ratio: float
+    per_actuator: PerActuator | None = None
+
+    @property
+    def totals(self) -> BalancingCost:
+        """The cost without its per-actuator breakdown."""
+        return replace(self, per_actuator=None)
 
 
 def original_parameters(model: ThreeRRRModel) -> np.ndarray:
@@ -52,21 +106,21 @@ def arm_ratio(model: ThreeRRRModel, legs: list[LegDesign]) -> float:
                for i, leg in enumerate(legs))
 
 
-def static_cost(model: ThreeRRRModel, legs: list[LegDesign], rotors: list[list[Rotor]]) -> dict[str, float]:
+def static_cost(model: ThreeRRRModel, legs: list[LegDesign], rotors: list[list[Rotor]]) -> StaticCost:
     """The trajectory-free part of the cost: added mass and inertia, their ratios, the arm ratio."""
     moving = float(np.sum(model.m1 + model.m2) + model.platform_mass)
     added_mass = float(sum(leg.m1 + leg.m4 for leg in legs))
     own = float(sum(r.inertia for rs in rotors for r in rs))
     reflected = float(sum(r.gear_ratio**2 * r.inertia for rs in rotors for r in rs))
     added_inertia = float(sum(added_link_inertia(leg) for leg in legs)) + reflected
-    return {"added_mass": added_mass, "added_mass_ratio": added_mass / moving,
-            "added_inertia": added_inertia, "added_inertia_ratio": added_inertia / original_inertia(model),
-            "rotor_inertia": own, "reflected_rotor_inertia": reflected, "arm_ratio": arm_ratio(model, legs)}
+    return StaticCost(added_mass=added_mass, added_mass_ratio=added_mass / moving, added_inertia=added_inertia,
+                      added_inertia_ratio=added_inertia / original_inertia(model), rotor_inertia=own,
+                      reflected_rotor_inertia=reflected, arm_ratio=arm_ratio(model, legs))
 
 
 def cost(model: ThreeRRRModel, legs: list[LegDesign], rotors: list[list[Rotor]], basis: TorqueBasis,
-         reference: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[dict, np.ndarray, np.ndarray]:
-    """(cost dict, balanced torques (N, 3), original torques (N, 3)) along the basis's motion.
+         reference: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[BalancingCost, np.ndarray, np.ndarray]:
+    """(cost, balanced torques (N, 3), original torques (N, 3)) along the basis's motion.
 
     `reference`: the original's (torques, kinetic energy) when already computed."""
     P = balanced_parameters(legs, rotors)
@@ -78,13 +132,11 @@ def cost(model: ThreeRRRModel, legs: list[LegDesign], rotors: list[list[Rotor]],
     peak, peak0 = np.max(np.abs(tau), axis=0), np.max(np.abs(tau0), axis=0)
     rms, rms0 = np.sqrt(np.mean(tau**2, axis=0)), np.sqrt(np.mean(tau0**2, axis=0))
     T = basis.kinetic_energy(P)
-    out: dict[str, Any] = dict(static_cost(model, legs, rotors))
-    out.update({
-        "peak_torque": float(peak.max()), "peak_torque_original": float(peak0.max()),
-        "rms_torque": float(rms.max()), "rms_torque_original": float(rms0.max()),
-        "torque_ratio": float(peak.max() / peak0.max()) if peak0.max() > 0 else 0.0,
-        "kinetic_energy_ratio": float(T.max() / T0.max()) if T0.max() > 0 else 0.0,
-        "per_actuator": {"peak": peak.tolist(), "peak_original": peak0.tolist(), "rms": rms.tolist(),
-                         "rms_original": rms0.tolist()},
-    })
-    return out, tau, tau0
+    static = static_cost(model, legs, rotors)
+    return BalancingCost(
+        **{f.name: getattr(static, f.name) for f in fields(static)},
+        peak_torque=float(peak.max()), peak_torque_original=float(peak0.max()),
+        rms_torque=float(rms.max()), rms_torque_original=float(rms0.max()),
+        torque_ratio=float(peak.max() / peak0.max()) if peak0.max() > 0 else 0.0,
+        kinetic_energy_ratio=float(T.max() / T0.max()) if T0.max() > 0 else 0.0,
+        per_actuator=PerActuator(peak.tolist(), peak0.tolist(), rms.tolist(), rms0.tolist())), tau, tau0

@@ -13,19 +13,20 @@ its shaking force and moment are computed from explicit bodies, balanced versus 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
-from mechsyn.balance.bodies import Body, Rotor
+from mechsyn.balance.bodies import Body, Coefficients, Rotor
 from mechsyn.balance.design import (Infeasible, LegDesign, PlatformReplacement, Verdict, arm_warnings, design_leg,
                                     original_bodies, platform_replacement, verdict)
 from mechsyn.balance.gravity import VerticalPlane, vertical_plane
 from mechsyn.balance.shaking import shaking
 from mechsyn.errors import AnalysisError, require_spec
-from mechsyn.balance.cost import cost
+from mechsyn.balance.cost import BalancingCost, cost
+from mechsyn.balance.optimization import Optimization
 from mechsyn.balance.torques import torque_basis
-from mechsyn.kinematics import LegMotion, Path, PoseTrajectory, leg_motion, pose_trajectory
+from mechsyn.kinematics import LegMotion, Path, PoseTrajectory, Rows, Series, leg_motion, pose_trajectory
 from mechsyn.mobility import JointDef, Topology, analyse, configuration_text
 from mechsyn.model.three_rrr import ThreeRRRModel
 from mechsyn.schema.models import Spec, ThreeRRR
@@ -67,12 +68,29 @@ class LegResult:
     d2: float
     m1: float
     m4: float
-    coefficients: dict[str, float]
+    coefficients: Coefficients
     bodies: list[Body]
     rotors: list[Rotor]
     tip: tuple[float, float]
     link_lengths: dict[str, float]
     counterweights: dict[str, float]
+
+
+@dataclass(frozen=True)
+class ShakingSamples:
+    """The verification motion's time series: t (s); the shaking force (N) and moment (N m) of the balanced and
+    the original design; the actuator torques (N m, 3 rows over t) without gravity and the holding torques in a
+    vertical plane, balanced and original."""
+
+    t: Series
+    shaking_force: Series
+    shaking_moment: Series
+    unbalanced_shaking_force: Series
+    unbalanced_shaking_moment: Series
+    torque: Rows
+    torque_original: Rows
+    gravity_torque: Rows
+    gravity_torque_original: Rows
 
 
 @dataclass(frozen=True)
@@ -90,11 +108,12 @@ class CounterRotationResult:
     rotor_inertia: float  # the rotors' own inertias summed (kg m^2); cost.added_inertia has them reflected
     verification: ShakingCheck
     mobility: MobilityCheck
-    cost: dict = field(default_factory=dict)
-    gravity: VerticalPlane | None = None  # the static torques in a vertical plane (`mechsyn.balance.gravity`)
-    warnings: list[str] = field(default_factory=list)
-    samples: dict = field(default_factory=dict)
+    cost: BalancingCost
+    gravity: VerticalPlane  # the static torques in a vertical plane (`mechsyn.balance.gravity`)
+    warnings: list[str]
+    samples: ShakingSamples
     angle_unit: str = "rad"  # every angle of the result (and of its JSON) is in radians
+    optimization: Optimization | None = None  # with --optimize: how this design was chosen
 
 
 def _require(spec: Spec):
@@ -120,7 +139,7 @@ def rotors_for(leg: LegDesign, k: float) -> list[Rotor]:
     if k >= 0:
         raise Infeasible(f"gear_ratio {k:g} >= 0: the rotors must counter-rotate (a negative gear ratio) "
                          "to cancel a positive angular momentum")
-    A, D = leg.coefficients["A"], leg.coefficients["D"]
+    A, D = leg.coefficients.A, leg.coefficients.D
     return [Rotor("rotor on proximal", -(A - D) / k, "proximal", k), Rotor("rotor on link 4", -D / k, "distal", k)]
 
 
@@ -228,7 +247,6 @@ def counterrotation(spec: Spec, samples: int = 401) -> CounterRotationResult:
     summary, series = verify(model, legs, rotors, traj, motion)
     costs, tau, tau0 = cost(model, legs, rotors, torque_basis(model, traj, motion))
     plane, hold, hold0 = vertical_plane(model, [leg.physical for leg in legs], traj, motion, tau, tau0)
-    series.update(torque=tau.T, torque_original=tau0.T, gravity_torque=hold.T, gravity_torque_original=hold0.T)
     mob = analyse(balanced_topology(model, legs, model.home, True), spec.name, "3rrr (balanced)", "home")
     pr = platform_replacement(model)
     judged = verdict(pr, summary.ratio, "shaking force and moment, balanced/original")
@@ -251,5 +269,7 @@ def counterrotation(spec: Spec, samples: int = 401) -> CounterRotationResult:
         cost=costs,
         gravity=plane,
         warnings=warnings,
-        samples={key: np.asarray(v).tolist() for key, v in series.items()},
+        samples=ShakingSamples(**{key: np.asarray(v).tolist() for key, v in series.items()}, torque=tau.T.tolist(),
+                               torque_original=tau0.T.tolist(), gravity_torque=hold.T.tolist(),
+                               gravity_torque_original=hold0.T.tolist()),
     )

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mechsyn.balance.bodies import Body, coefficients, leg_com
+from mechsyn.balance.bodies import Body, Coefficients, coefficients, leg_com
 from mechsyn.errors import AnalysisError
 from mechsyn.model.three_rrr import ThreeRRRModel
 
@@ -50,7 +50,7 @@ class LegDesign:
     m4: float  # kg
     bodies: list[Body]  # every body of the balanced leg, platform share included
     tip: tuple[float, float]  # (l_p, l_d): the platform joint
-    coefficients: dict[str, float]
+    coefficients: Coefficients
     link_lengths: dict[str, float]
     counterweights: dict[str, float]  # kg at the far ends of links 1 and 4
 

@@ -24,12 +24,12 @@ from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import dataclass
-from typing import Any, Callable, Optional
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING, Callable, Optional
 
 import numpy as np
 
-from mechsyn.balance.cost import cost, original_parameters, static_cost
+from mechsyn.balance.cost import BalancingCost, StaticCost, cost, original_parameters, static_cost
 from mechsyn.balance.counterrotation import rotors_for, trajectory_of, verify
 from mechsyn.balance.design import Infeasible, arm_and_mass, bar_with_end_mass, design_leg, leg_terms
 from mechsyn.balance.torques import TorqueBasis, torque_basis
@@ -38,7 +38,12 @@ from mechsyn.limits import MASS_RANGE
 from mechsyn.kinematics import leg_motion
 from mechsyn.model.three_rrr import ThreeRRRModel
 from mechsyn.balance.objectives import SINGLE
+from mechsyn.balance.optimization import FrontDesign, Optimization, SpecDesign
 from mechsyn.schema.models import (Balance, CounterRotation, Optimize, ParallelogramDesign, Spec, ThreeRRR)
+
+if TYPE_CHECKING:
+    from mechsyn.balance.counterrotation import CounterRotationResult
+    from mechsyn.balance.trajectory import TrajectoryResult
 
 Progress = Optional[Callable[..., None]]
 OBJECTIVES = {o.value: o.cost.key for o in SINGLE if o.cost is not None}  # objective -> its cost key
@@ -108,7 +113,7 @@ def problem(spec: Spec, method: str, objective: str | None = None) -> Problem:
                    opt.max_arm_ratio, model, basis, reference, gear, (traj, motion))
 
 
-def evaluate(pb: Problem, x: np.ndarray) -> dict | None:
+def evaluate(pb: Problem, x: np.ndarray) -> BalancingCost | StaticCost | None:
     """The full cost of the design with parameters x (in `pb.names` order) from its explicit bodies
     (`mechsyn.balance.cost`); None when it is infeasible."""
     p = parameters(pb, x)
@@ -351,11 +356,11 @@ def _no_design(pb: Problem) -> AnalysisError:
                          f"{at}); raise max_arm_ratio or the upper bound of m4")
 
 
-def chosen_index(pb: Problem, costs: list[dict]) -> int:
+def chosen_index(pb: Problem, costs: list[BalancingCost | StaticCost]) -> int:
     """The front member nearest the ideal point, objectives scaled to [0, 1] over the front."""
     if len(costs) == 1:
         return 0
-    pts = np.array([[c[k] for k in OBJECTIVES.values()] for c in costs])
+    pts = np.array([[c.value(k) for k in OBJECTIVES.values()] for c in costs])
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     span = np.where(hi > lo, hi - lo, 1.0)
     return int(np.argmin(np.linalg.norm((pts - lo) / span, axis=1)))
@@ -373,7 +378,7 @@ def with_parameters(spec: Spec, params: dict[str, float]) -> Spec:
 
 
 def optimize(spec: Spec, method: str = "counterrotation", objective: str | None = None,
-             progress: Progress = None) -> tuple[Spec, dict]:
+             progress: Progress = None) -> tuple[Spec, Optimization]:
     """Optimise the balancing design of a 3rrr spec for an objective, every candidate verified.
 
     Parameters
@@ -389,10 +394,9 @@ def optimize(spec: Spec, method: str = "counterrotation", objective: str | None 
 
     Returns
     -------
-    (Spec, dict)
-        The chosen design's spec, and the `optimization` block: objective, bounds, evaluations, the front
-        with each design's parameters, cost and verified shaking ratio, the chosen one, and the spec's own
-        design.
+    (Spec, Optimization)
+        The chosen design's spec, and how it was chosen: objective, bounds, evaluations, the front with each
+        design's parameters, cost and verified shaking ratio, the chosen one, and the spec's own design.
 
     Raises
     ------
@@ -401,7 +405,7 @@ def optimize(spec: Spec, method: str = "counterrotation", objective: str | None 
     pb = problem(spec, method, objective)
     progress = progress or (lambda fraction, what=None: None)
     xs, evaluations = search(pb, lambda f, what=None: progress(0.6 * f, what))
-    front: list[dict[str, Any]] = []
+    front: list[FrontDesign] = []
     for j, x in enumerate(xs):
         progress(0.5 + 0.5 * j / len(xs), f"verifying design {j + 1} of {len(xs)}")
         params = parameters(pb, x)
@@ -410,14 +414,14 @@ def optimize(spec: Spec, method: str = "counterrotation", objective: str | None 
         if not ratio <= SHAKING_LIMIT:  # pragma: no cover - guards the construction
             raise AnalysisError(f"design {params} fails the shaking verification (ratio {ratio:.3e})")
         assert c is not None  # a design inside the bounds has a cost
-        front.append({"parameters": params, "at_bound": at_bound(pb, params),
-                      "cost": {k: v for k, v in c.items() if k != "per_actuator"}, "shaking_ratio": ratio})
-    k = chosen_index(pb, [d["cost"] for d in front])
-    block = {"objective": pb.objective, "method": method, "optimizer": OPTIMIZER[pb.objective],
-             "bounds": {n: list(pb.bounds[n]) for n in pb.names}, "max_arm_ratio": pb.max_arm_ratio,
-             "evaluations": evaluations, "front": front, "chosen": front[k], "chosen_index": k,
-             "default": _default(pb, spec), "warnings": bound_warnings(pb, front[k])}
-    return with_parameters(spec, front[k]["parameters"]), block
+        front.append(FrontDesign(parameters=params, at_bound=at_bound(pb, params), cost=c.totals if isinstance(c, BalancingCost) else c,
+                                 shaking_ratio=ratio))
+    k = chosen_index(pb, [d.cost for d in front])
+    block = Optimization(objective=pb.objective, method=method, optimizer=OPTIMIZER[pb.objective],
+                         bounds={n: pb.bounds[n] for n in pb.names}, max_arm_ratio=pb.max_arm_ratio,
+                         evaluations=evaluations, front=front, chosen=front[k], chosen_index=k,
+                         default=_default(pb, spec), warnings=bound_warnings(pb, front[k]))
+    return with_parameters(spec, front[k].parameters), block
 
 
 def at_bound(pb: Problem, params: dict[str, float]) -> dict[str, str]:
@@ -434,32 +438,37 @@ def at_bound(pb: Problem, params: dict[str, float]) -> dict[str, str]:
     return out
 
 
-def bound_warnings(pb: Problem, design: dict) -> list[str]:
+def bound_warnings(pb: Problem, design: FrontDesign) -> list[str]:
     """A warning for each parameter of the chosen design that sits on a bound: the optimum may lie beyond it."""
     out = []
-    for n, side in design["at_bound"].items():
+    for n, side in design.at_bound.items():
         bound = pb.bounds[n][0 if side == "lower" else 1]
-        out.append(f"the chosen design's {n} = {design['parameters'][n]:.6g} sits on its {side} bound ({bound:g}): the "
+        out.append(f"the chosen design's {n} = {design.parameters[n]:.6g} sits on its {side} bound ({bound:g}): the "
                    f"best design may lie beyond it; widen balance.optimize.bounds.{n} to see")
     return out
 
 
+@dataclass(frozen=True)
+class Optimized:
+    """The optimised design: its result (designed and verified as `mechsyn balance` does, with its
+    `optimization`) and its spec as YAML text (no balance.optimize section)."""
+
+    result: CounterRotationResult | TrajectoryResult
+    spec: str
+
+
 def optimized(spec: Spec, method: str = "counterrotation", objective: str | None = None, samples: int = 401,
-              progress: Progress = None) -> dict:
-    """Optimise, then design and verify the chosen parameters exactly as `mechsyn balance` does:
-    {"result": the CounterRotationResult or TrajectoryResult, "optimization": ..., "spec": the chosen
-    design as YAML text (no balance.optimize section)}."""
+              progress: Progress = None) -> Optimized:
+    """Optimise, then design and verify the chosen parameters exactly as `mechsyn balance` does."""
     from mechsyn.balance.counterrotation import counterrotation
+    from mechsyn.balance.design import require_replaceable
     from mechsyn.balance.trajectory import plan
     from mechsyn.schema.loader import dump_spec
-
-    from mechsyn.balance.design import require_replaceable
-    from mechsyn.model.three_rrr import ThreeRRRModel
 
     require_replaceable(ThreeRRRModel.from_spec(spec), method)  # before any search
     chosen, block = optimize(spec, method, objective, progress)
     result = counterrotation(chosen, samples=samples) if method == "counterrotation" else plan(chosen, samples=samples)
-    return {"result": result, "optimization": block, "spec": dump_spec(chosen)}
+    return Optimized(result=replace(result, optimization=block), spec=dump_spec(chosen))
 
 
 def _verified_ratio(pb: Problem, spec: Spec, params: dict[str, float]) -> float:
@@ -475,7 +484,7 @@ def _verified_ratio(pb: Problem, spec: Spec, params: dict[str, float]) -> float:
     return verify(pb.model, legs, [[], [], []], traj, motion)[0].force_ratio
 
 
-def _default(pb: Problem, spec: Spec) -> dict | None:
+def _default(pb: Problem, spec: Spec) -> SpecDesign | None:
     """The spec's own design (its balance.parallelogram and gear ratio), for comparison; None without one."""
     bal = spec.balance
     if bal is None or bal.parallelogram is None:
@@ -489,7 +498,7 @@ def _default(pb: Problem, spec: Spec) -> dict | None:
         return None
     breaks = [f"{n} = {params[n]:.4g} outside [{pb.bounds[n][0]:.4g}, {pb.bounds[n][1]:.4g}]" for n in pb.names
               if not pb.bounds[n][0] <= params[n] <= pb.bounds[n][1]]
-    if c["arm_ratio"] > pb.max_arm_ratio:
-        breaks.append(f"arm ratio {c['arm_ratio']:.3g} above max_arm_ratio {pb.max_arm_ratio:g}")
-    return {"parameters": params, "cost": c, "breaks": breaks}
+    if c.arm_ratio > pb.max_arm_ratio:
+        breaks.append(f"arm ratio {c.arm_ratio:.3g} above max_arm_ratio {pb.max_arm_ratio:g}")
+    return SpecDesign(parameters=params, cost=c, breaks=breaks)
 

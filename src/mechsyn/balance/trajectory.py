@@ -20,19 +20,20 @@ The time law u(t) (quintic; per segment for a polyline) then gives q(t), q'(t), 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from mechsyn.balance.counterrotation import LAYOUT, LegResult, designs, path_of
 from mechsyn.balance.design import (LegDesign, PlatformReplacement, Verdict, arm_warnings, original_bodies,
                                     platform_replacement, verdict)
-from mechsyn.balance.cost import cost
+from mechsyn.balance.cost import BalancingCost, cost
+from mechsyn.balance.optimization import Optimization
 from mechsyn.balance.gravity import VerticalPlane, vertical_plane
 from mechsyn.balance.shaking import shaking
 from mechsyn.balance.torques import torque_basis
 from mechsyn.errors import AnalysisError
-from mechsyn.kinematics import (SINGULAR_SIN, Path, PoseTrajectory, joint_pose_jacobian, leg_motion, pose_text,
+from mechsyn.kinematics import (SINGULAR_SIN, Path, PoseTrajectory, Rows, Series, joint_pose_jacobian, leg_motion, pose_text,
                                 pose_trajectory)
 from mechsyn.model.three_rrr import ThreeRRRModel
 from mechsyn.schema.models import Spec
@@ -65,6 +66,30 @@ class PlannedShaking:
 
 
 @dataclass(frozen=True)
+class TrajectorySamples:
+    """The planned motion's time series: t (s); the platform pose x, y (m), phi (rad) and the normal motion's
+    phi (rad); the joint angles (rad) and rates (rad/s), 6 rows over t (theta_1..3 absolute, theta_4..6
+    relative); the shaking moment (N m) and force (N) of the planned and the normal motion; the actuator torques
+    (N m, 3 rows) without gravity and the holding torques in a vertical plane, balanced and original."""
+
+    t: Series
+    x: Series
+    y: Series
+    phi: Series
+    phi_normal: Series
+    theta: Rows
+    theta_rate: Rows
+    shaking_moment: Series
+    normal_shaking_moment: Series
+    shaking_force: Series
+    normal_shaking_force: Series
+    torque: Rows
+    torque_original: Rows
+    gravity_torque: Rows
+    gravity_torque_original: Rows
+
+
+@dataclass(frozen=True)
 class TrajectoryResult:
     """`mechsyn balance --method trajectory`: the balanced legs without rotors and the momentum-preserving
     motion (the invariant held, the shaking it leaves against the normal motion's)."""
@@ -80,11 +105,12 @@ class TrajectoryResult:
     invariant_drift: float
     phi_end: float
     verification: PlannedShaking
-    cost: dict = field(default_factory=dict)
-    gravity: VerticalPlane | None = None  # the static torques in a vertical plane (`mechsyn.balance.gravity`)
-    warnings: list[str] = field(default_factory=list)
-    samples: dict = field(default_factory=dict)
+    cost: BalancingCost
+    gravity: VerticalPlane  # the static torques in a vertical plane (`mechsyn.balance.gravity`)
+    warnings: list[str]
+    samples: TrajectorySamples
     angle_unit: str = "rad"  # every angle of the result (and of its JSON) is in radians
+    optimization: Optimization | None = None  # with --optimize: how this design was chosen
 
 
 def _angles(model: ThreeRRRModel, q: np.ndarray, prev: np.ndarray | None) -> np.ndarray:
@@ -173,7 +199,7 @@ def plan(spec: Spec, samples: int = 401) -> TrajectoryResult:
         raise AnalysisError(f"mechanism.platform.com: the platform COM is {math.hypot(*pr.com_offset):.3g} m from the "
                             "centroid of its joints, so the mechanism's COM moves and no orientation law removes "
                             "the shaking force")
-    weights = np.array([leg.coefficients["A"] for leg in legs] + [leg.coefficients["D"] for leg in legs])
+    weights = np.array([leg.coefficients.A for leg in legs] + [leg.coefficients.D for leg in legs])
     dI = model.platform_inertia - pr.inertia_point_masses
     path, phi_start, phi_normal_end = path_of(tr, float(model.home[2]))
     t = np.linspace(0.0, tr.duration, samples)
@@ -232,13 +258,13 @@ def plan(spec: Spec, samples: int = 401) -> TrajectoryResult:
         cost=costs,
         gravity=plane,
         warnings=warnings,
-        samples={"t": t.tolist(), "x": q[:, 0].tolist(), "y": q[:, 1].tolist(), "phi": q[:, 2].tolist(),
+        samples=TrajectorySamples(**{"t": t.tolist(), "x": q[:, 0].tolist(), "y": q[:, 1].tolist(), "phi": q[:, 2].tolist(),
                  "phi_normal": phi_n.tolist(), "theta": theta_all.T.tolist(), "theta_rate": rates.T.tolist(),
                  "shaking_moment": m.tolist(), "normal_shaking_moment": mn.tolist(),
                  "shaking_force": np.linalg.norm(F, axis=1).tolist(),
                  "normal_shaking_force": np.linalg.norm(Fn, axis=1).tolist(),
                  "torque": tau.T.tolist(), "torque_original": tau0.T.tolist(),
-                 "gravity_torque": hold.T.tolist(), "gravity_torque_original": hold0.T.tolist()},
+                 "gravity_torque": hold.T.tolist(), "gravity_torque_original": hold0.T.tolist()}),
     )
 
 

@@ -9,8 +9,8 @@ from typing import Optional
 import typer
 
 from mechsyn.balance.objectives import BalanceObjective
-from mechsyn.cli.common import (FORCE_OPTION, FORMAT_OPTION, OUT_OPTION, SPEC_ARGUMENT, Format, check_failed, check_out,
-                                emit, fail, guard, load, progress_bar, warn_all, write_out)
+from mechsyn.cli.common import (FORCE_OPTION, FORMAT_OPTION, OUT_OPTION, SPEC_ARGUMENT, Format, analyse, check_failed,
+                                check_out, emit, fail, load, progress_bar, warn_all, write_out)
 
 
 TORQUE_TITLE = "Base actuator torques along the verification motion (no gravity)"
@@ -51,22 +51,26 @@ def balance(
     if objective is not None and not optimize:
         raise fail("--objective needs --optimize")
     check_out(out, force)
+    from mechsyn.balance.counterrotation import CounterRotationResult, ShakingCheck
+    from mechsyn.balance.trajectory import TrajectoryResult
+
+    result: CounterRotationResult | TrajectoryResult
     chosen_yaml = None
     if optimize:
         from mechsyn.balance.optimize import optimized
 
         with progress_bar("optimising") as advance:
-            done = guard(lambda: optimized(s, method.value, objective.value if objective else None, samples, advance), spec)
-        result, chosen_yaml = done["result"], done["spec"]
-        result["optimization"] = done["optimization"]
+            done = analyse(lambda: optimized(s, method.value, objective.value if objective else None, samples, advance),
+                           spec)
+        result, chosen_yaml = done.result, done.spec
     elif method is Method.counterrotation:
         from mechsyn.balance.counterrotation import counterrotation
 
-        result = guard(lambda: counterrotation(s, samples=samples), spec)
+        result = analyse(lambda: counterrotation(s, samples=samples), spec)
     else:
         from mechsyn.balance.trajectory import plan
 
-        result = guard(lambda: plan(s, samples=samples), spec)
+        result = analyse(lambda: plan(s, samples=samples), spec)
 
     def files():
         from mechsyn.model.three_rrr import ThreeRRRModel
@@ -80,21 +84,21 @@ def balance(
         if chosen_yaml is not None:
             out_files["balanced.yaml"] = chosen_yaml
         opt_caps = []
-        if result.get("optimization", {}).get("objective") == "pareto":
-            out_files["pareto.png"] = figures.pareto_figure(result["optimization"])
+        if result.optimization is not None and result.optimization.objective == "pareto":
+            out_files["pareto.png"] = figures.pareto_figure(result.optimization)
             opt_caps = [("pareto.png", "Pareto front of the reactionless designs: added mass, added inertia, peak torque")]
-        if method is Method.counterrotation:
+        if isinstance(result, CounterRotationResult):
             out_files["leg.png"] = figures.balanced_leg_figure(model, result, th)
             out_files["mechanism.png"] = figures.balanced_mechanism_figure(model, result, model.home, th)
-            out_files["shaking.png"] = figures.shaking_figure(result["samples"], "Shaking on the base: balanced vs original")
-            out_files["torques.png"] = figures.torque_figure(result["samples"], TORQUE_TITLE)
+            out_files["shaking.png"] = figures.shaking_figure(result.samples, "Shaking on the base: balanced vs original")
+            out_files["torques.png"] = figures.torque_figure(result.samples, TORQUE_TITLE)
             caps = [("leg.png", "Balanced leg 1 to scale"), ("mechanism.png", "Whole mechanism"),
                     ("shaking.png", "Shaking force and moment against time"),
                     ("torques.png", "Actuator torques, balanced vs original")]
             out_files["report.md"] = balance_report(result, caps + opt_caps)
         else:
             out_files.update(figures.trajectory_figures(model, result, animate=animate))
-            out_files["torques.png"] = figures.torque_figure(result["samples"], PLANNED_TORQUE_TITLE)
+            out_files["torques.png"] = figures.torque_figure(result.samples, PLANNED_TORQUE_TITLE)
             caps = [("phi-x.png", "Platform orientation phi along the path: momentum-preserving plan vs linear interpolation"),
                     ("joints.png", "Joint angles and rates of the planned motion"),
                     ("shaking.png", "Shaking moment and force on the base: planned vs normal motion"),
@@ -102,7 +106,7 @@ def balance(
             out_files["report.md"] = trajectory_report(result, caps + opt_caps, animation="motion.gif" if animate else None)
         return out_files
 
-    warn_all(result["warnings"] + (result["optimization"]["warnings"] if "optimization" in result else []))
+    warn_all(result.warnings + (result.optimization.warnings if result.optimization is not None else []))
     write_out(out, files, force)
 
     def table():
@@ -111,11 +115,11 @@ def balance(
         return balance_table(result)
 
     emit(fmt, result, table)
-    v = result["verification"]
-    if check and not v["ratio"] <= tol:
-        if "force_ratio" in v:
+    v = result.verification
+    if check and not v.ratio <= tol:
+        if isinstance(v, ShakingCheck):
             what = "shaking ratio balanced/original, worst of force and moment: " + (
-                "force" if v["force_ratio"] >= v["moment_ratio"] else "moment")
+                "force" if v.force_ratio >= v.moment_ratio else "moment")
         else:
             what = "shaking moment ratio planned/normal motion"
-        raise check_failed(what, f"{v['ratio']:.3e}", f"--tol {tol:g}")
+        raise check_failed(what, f"{v.ratio:.3e}", f"--tol {tol:g}")

@@ -24,7 +24,7 @@ Every run is repeated at half the time step (`refined`), to show the figures do 
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import importlib.util
 import math
@@ -33,6 +33,9 @@ from contextlib import contextmanager
 import numpy as np
 
 from mechsyn.errors import AnalysisError
+
+if TYPE_CHECKING:
+    from mechsyn.export.trajectory import Feedforward
 
 EXTRA = "pip install 'mechsyn[mujoco]'"
 SETTLE = 0.2  # s after the motion
@@ -125,7 +128,8 @@ def _set_qpos(m, d, values: dict[str, float]) -> None:
 # --- 3-RRR -----------------------------------------------------------------------------------------
 
 
-def _run_rrr(spec, design: str, motion, timestep: float, base_mass: float | None, budget: _Budget) -> dict:
+def _run_rrr(spec, design: str, motion: Feedforward, q0: np.ndarray, timestep: float, base_mass: float | None,
+             budget: _Budget) -> dict:
     import mujoco
 
     from mechsyn.balance.counterrotation import designs, rotors_for
@@ -146,9 +150,8 @@ def _run_rrr(spec, design: str, motion, timestep: float, base_mass: float | None
             bal = spec.balance
             gear = bal.counterrotation.gear_ratio if bal is not None and bal.counterrotation else -1.0
             rotors = [rotors_for(leg, gear) for leg in legs]
-    t, theta, rate = motion["t"], motion["theta"], motion["rate"]
-    torque = motion["torque_original" if design == "original" else "torque"]
-    q0 = motion["q0"]
+    t, theta, rate = motion.t, motion.theta, motion.rate
+    torque = motion.torque_original if design == "original" else motion.torque
     _set_qpos(m, d, start_qpos(model, legs, rotors, q0, True))
     mujoco.mj_forward(m, d)
     base0 = d.qpos[:3].copy()
@@ -195,13 +198,13 @@ def check_three_rrr(spec, design: str = "counterrotation", base_mass: float | No
 
     dt = timestep or TIMESTEP_RRR
     t_m, q_m = planned(spec, design)
-    motion = {**feedforward(spec, design), "q0": q_m[0]}
+    motion = feedforward(spec, design)
     out: dict[str, Any] = {}
     budget = _Budget()
     with _mujoco_warnings() as seen:
         for step, key in ((dt, None), (dt / 2, "refined")):
-            orig = _run_rrr(spec, "original", motion, step, base_mass, budget)
-            bal = _run_rrr(spec, design, motion, step, base_mass, budget)
+            orig = _run_rrr(spec, "original", motion, q_m[0], step, base_mass, budget)
+            bal = _run_rrr(spec, design, motion, q_m[0], step, base_mass, budget)
             _collect(out, key, orig, bal, step)
     out["mujoco_warnings"] = seen
     return _finish_rrr(spec, design, base_mass, (t_m, q_m), out)

@@ -3,8 +3,10 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
+from types import SimpleNamespace
 from typing import TYPE_CHECKING, Any, Callable
 
 import numpy as np
@@ -13,6 +15,9 @@ from mechsyn.model.geometry import Pose
 from mechsyn.report.numbers import num
 
 if TYPE_CHECKING:  # the result types, for annotations: importing them would slow every command's start
+    from mechsyn.balance.counterrotation import CounterRotationResult, LegResult, ShakingSamples
+    from mechsyn.balance.optimization import Optimization
+    from mechsyn.balance.trajectory import TrajectoryResult, TrajectorySamples
     from mechsyn.dynamics.control import ControlResult
     from mechsyn.dynamics.simulate import SimulationResult
     from mechsyn.dynamics.transfer import TransferResult
@@ -392,22 +397,22 @@ def energy_map_figure(model, result: EquilibriaResult, phi: float, targets: list
     return write
 
 
-def _leg_points(base, leg: dict[str, Any], th1: float, th2: float) -> dict[str, np.ndarray]:
+def _leg_points(base, leg: LegResult, th1: float, th2: float) -> dict[str, np.ndarray]:
     """World points of a balanced leg at joint angles th1 (absolute), th2 (relative)."""
     b1 = np.array([math.cos(th1), math.sin(th1)])
     b2 = np.array([math.cos(th1 + th2), math.sin(th1 + th2)])
     o = np.asarray(base, float)
-    lp, ld = leg["tip"]
-    d1, d2 = leg["d1"], leg["d2"]
+    lp, ld = leg.tip
+    d1, d2 = leg.d1, leg.d2
 
     def at(a, b):
         return o + a * b1 + b * b2
 
     return {"O": at(0, 0), "E": at(lp, 0), "B": at(lp, ld), "O1'": at(0, d2), "O4'": at(lp, d2),
-            "P1'": at(-d1, d2), "P4'": at(0, -d1), **{b["name"]: at(*b["com"]) for b in leg["bodies"]}}
+            "P1'": at(-d1, d2), "P4'": at(0, -d1), **{b.name: at(*b.com) for b in leg.bodies}}
 
 
-def draw_balanced_leg(ax, base, leg: dict[str, Any], th1: float, th2: float, labels: bool = True,
+def draw_balanced_leg(ax, base, leg: LegResult, th1: float, th2: float, labels: bool = True,
                       number: int | None = None, avoid: np.ndarray | None = None) -> None:
     """One balanced leg (m, world frame) at joint angles th1 (absolute) and th2 (relative), links to scale:
     proximal dark blue, distal light blue, the parallelogram's links 1 and 4, counterweights as grey discs.
@@ -420,15 +425,15 @@ def draw_balanced_leg(ax, base, leg: dict[str, Any], th1: float, th2: float, lab
     for a, b, col, lw, name in seg:
         ax.plot([p[a][0], p[b][0]], [p[a][1], p[b][1]], color=col, lw=lw, solid_capstyle="round",
                 label=name if labels else None)
-    cw = leg["counterweights"]
-    total = max(sum(b["mass"] for b in leg["bodies"]), 1e-12)
+    cw = leg.counterweights
+    total = max(sum(b.mass for b in leg.bodies), 1e-12)
     for end, name in (("P1'", "link 1"), ("P4'", "link 4")):
         if cw.get(name, 0.0) > 0:
             ax.plot(*p[end], "o", color="0.25", ms=6 + 30 * math.sqrt(cw[name] / total), alpha=0.8,
                     label="counterweight (area ~ mass)" if labels and name == "link 1" else None)
     for j in ("O", "E", "O1'", "O4'", "B"):
         ax.plot(*p[j], "o", mfc="w", mec="k", ms=5, zorder=5)
-    if leg.get("rotors"):  # a symbol, not to scale: a rotor's size is not designed, only its inertia
+    if leg.rotors:  # a symbol, not to scale: a rotor's size is not designed, only its inertia
         ax.plot(*p["O"], "o", ms=20, mfc="none", mec="#922b21", mew=1.5, ls="none", zorder=5,
                 label=("counter-rotation at O_i (symbol)" if labels else None))
     if number is not None:
@@ -456,38 +461,38 @@ def _plan_axes(plt, size: tuple[float, float], legend_width: float):
     return fig, ax
 
 
-def balanced_leg_figure(model, result: dict[str, Any], th: np.ndarray) -> Callable[[Path], None]:
+def balanced_leg_figure(model, result: CounterRotationResult | TrajectoryResult, th: np.ndarray) -> Callable[[Path], None]:
     def write(path: Path) -> None:
         plt = _plt()
         fig, ax = _plan_axes(plt, (9.4, 6.2), 3.2)
-        leg = result["legs"][0]
-        draw_balanced_leg(ax, leg["base"], leg, float(th[0]), float(th[3]), number=0)
+        leg = result.legs[0]
+        draw_balanced_leg(ax, leg.base, leg, float(th[0]), float(th[3]), number=0)
         ax.set_aspect("equal")
         ax.margins(0.1)
         ax.grid(True, lw=0.3, alpha=0.5)
         ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, fontsize=9)
-        fig.suptitle(f"Balanced leg 1 at home, links to scale: d1 = {num(leg['d1'], '.4f')} m, "
-                     f"d2 = {num(leg['d2'], '.4f')} m, m1 = {num(leg['m1'], '.4f')} kg", x=0.8 / 9.4, ha="left",
+        fig.suptitle(f"Balanced leg 1 at home, links to scale: d1 = {num(leg.d1, '.4f')} m, "
+                     f"d2 = {num(leg.d2, '.4f')} m, m1 = {num(leg.m1, '.4f')} kg", x=0.8 / 9.4, ha="left",
                      y=1 - 0.15 / 6.2, va="top", fontsize=10)
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
-        rot = leg.get("rotors", [])
+        rot = leg.rotors
         if rot:
             fig.text(0.8 / 9.4, 0.15 / 6.2, "rotor symbol not to scale; rotor inertias: " + ", ".join(
-                f"{r['name']} {num(r['inertia'], '.4g')} kg m^2" for r in rot), fontsize=8, color="0.3")
+                f"{r.name} {num(r.inertia, '.4g')} kg m^2" for r in rot), fontsize=8, color="0.3")
         _save(plt, fig, path, 110, tight=False)
 
     return write
 
 
-def balanced_mechanism_figure(model, result: dict[str, Any], q: np.ndarray, th: np.ndarray) -> Callable[[Path], None]:
+def balanced_mechanism_figure(model, result: CounterRotationResult | TrajectoryResult, q: np.ndarray, th: np.ndarray) -> Callable[[Path], None]:
     def write(path: Path) -> None:
         plt = _plt()
         fig, ax = _plan_axes(plt, (10.0, 6.6), 3.2)
         B = model.points(q)
         plate = _segments_points([np.vstack([B, B[:1]])], 0.01) if len(B) else np.zeros((0, 2))
-        for i, leg in enumerate(result["legs"]):
-            draw_balanced_leg(ax, leg["base"], leg, float(th[i]), float(th[3 + i]), labels=(i == 0), number=i,
+        for i, leg in enumerate(result.legs):
+            draw_balanced_leg(ax, leg.base, leg, float(th[i]), float(th[3 + i]), labels=(i == 0), number=i,
                               avoid=np.vstack([plate, model.com_world(q)[None, :]]))
         ax.fill(B[:, 0], B[:, 1], facecolor="#f5cba7", edgecolor="#6e2c00", lw=1.5, alpha=0.8, zorder=4,
                 label="moving platform")
@@ -505,7 +510,8 @@ def balanced_mechanism_figure(model, result: dict[str, Any], q: np.ndarray, th: 
     return write
 
 
-def shaking_figure(samples: dict[str, Any], title: str, keys=None) -> Callable[[Path], None]:
+def shaking_figure(samples: ShakingSamples | TrajectorySamples, title: str,
+                   keys: tuple[tuple[str, str, str, str], ...] | None = None) -> Callable[[Path], None]:
     """Shaking force and moment against time, balanced (or planned) versus unbalanced, log scale.
 
     Units follow the quantity (force N, moment N m). Exact zeros have no logarithm: they are left out
@@ -515,14 +521,11 @@ def shaking_figure(samples: dict[str, Any], title: str, keys=None) -> Callable[[
 
     def write(path: Path) -> None:
         plt = _plt()
-        t = np.asarray(samples["t"])
+        t = np.asarray(samples.t)
         fig, axes = plt.subplots(len(keys), 1, figsize=(7.4, 3.0 * len(keys)), sharex=True, squeeze=False)
         for ax, (k_bal, k_ref, lab_bal, lab_ref) in zip(axes[:, 0], keys):
-            if k_bal not in samples:
-                ax.axis("off")
-                continue
             unit = "N m" if "moment" in k_bal else "N"
-            ref, bal = np.asarray(samples[k_ref], float), np.asarray(samples[k_bal], float)
+            ref, bal = np.asarray(getattr(samples, k_ref), float), np.asarray(getattr(samples, k_bal), float)
             ax.semilogy(t, np.where(ref > 0, ref, np.nan), color="#c0392b", label=lab_ref)
             ax.semilogy(t, np.where(bal > 0, bal, np.nan), color="#2471a3", label=lab_bal)
             what = "moment" if "moment" in k_bal else "force"
@@ -536,13 +539,13 @@ def shaking_figure(samples: dict[str, Any], title: str, keys=None) -> Callable[[
     return write
 
 
-def torque_figure(samples: dict[str, Any], title: str) -> Callable[[Path], None]:
+def torque_figure(samples: ShakingSamples | TrajectorySamples, title: str) -> Callable[[Path], None]:
     """Actuator torques at A1..A3 against time, balanced (solid) versus original (dashed), one panel each."""
 
     def write(path: Path) -> None:
         plt = _plt()
-        t = np.asarray(samples["t"])
-        tau, tau0 = np.asarray(samples["torque"]), np.asarray(samples["torque_original"])
+        t = np.asarray(samples.t)
+        tau, tau0 = np.asarray(samples.torque), np.asarray(samples.torque_original)
         fig, axes = plt.subplots(3, 1, figsize=(7.4, 7.2), sharex=True)
         for i, ax in enumerate(axes):
             ax.plot(t, tau[i], color="#2471a3", label="balanced")
@@ -558,7 +561,7 @@ def torque_figure(samples: dict[str, Any], title: str) -> Callable[[Path], None]
     return write
 
 
-def pareto_figure(opt: dict[str, Any]) -> Callable[[Path], None]:
+def pareto_figure(opt: Optimization) -> Callable[[Path], None]:
     """The Pareto front, pairwise: added mass, added inertia, peak actuator torque; the chosen design and the
     spec's own design marked."""
     from mechsyn.balance.objectives import COSTS
@@ -567,24 +570,24 @@ def pareto_figure(opt: dict[str, Any]) -> Callable[[Path], None]:
 
     def write(path: Path) -> None:
         plt = _plt()
-        pts = np.array([[d["cost"][k] for k, _ in axes_of] for d in opt["front"]])
-        chosen = [opt["chosen"]["cost"][k] for k, _ in axes_of]
-        default = opt.get("default")
+        pts = np.array([[d.cost.value(k) for k, _ in axes_of] for d in opt.front])
+        chosen = [opt.chosen.cost.value(k) for k, _ in axes_of]
+        default = opt.default
         fig, axes = plt.subplots(1, 3, figsize=(12.6, 4.2))
         for ax, (i, j) in zip(axes, ((0, 1), (0, 2), (1, 2))):
             ax.scatter(pts[:, i], pts[:, j], s=9, color="#5d8aa8", alpha=0.7, lw=0, label=f"front ({len(pts)} designs)")
             ax.scatter([chosen[i]], [chosen[j]], s=110, marker="*", color="#c0392b", zorder=3, label="chosen")
             if default is not None:
-                d = [default["cost"][k] for k, _ in axes_of]
-                arm = default["cost"]["arm_ratio"]
-                note = "" if arm <= opt["max_arm_ratio"] else f" (arm ratio {arm:.3g} > {opt['max_arm_ratio']:g})"
+                d = [default.cost.value(k) for k, _ in axes_of]
+                arm = default.cost.arm_ratio
+                note = "" if arm <= opt.max_arm_ratio else f" (arm ratio {arm:.3g} > {opt.max_arm_ratio:g})"
                 ax.scatter([d[i]], [d[j]], s=60, marker="X", color="black", zorder=3, label=f"spec's design{note}")
             ax.set_xlabel(axes_of[i][1])
             ax.set_ylabel(axes_of[j][1])
             ax.grid(True, lw=0.3, alpha=0.5)
         axes[0].legend(loc="upper right", fontsize=8)
-        fig.suptitle(f"Reactionless designs ({opt['method']}): Pareto front, counterweight links at most "
-                     f"{opt['max_arm_ratio']:g} x the leg's longest link")
+        fig.suptitle(f"Reactionless designs ({opt.method}): Pareto front, counterweight links at most "
+                     f"{opt.max_arm_ratio:g} x the leg's longest link")
         _save(plt, fig, path, 110)
 
     return write
@@ -757,16 +760,21 @@ def switch_figure(result: TransferResult) -> Callable[[Path], None]:
     return write
 
 
-def trajectory_figures(model, result: dict[str, Any], animate: bool = False) -> dict[str, Callable[[Path], None]]:
+def _arrays(samples: TrajectorySamples) -> SimpleNamespace:
+    """The time series as numpy arrays, by the same names."""
+    return SimpleNamespace(**{f.name: np.asarray(getattr(samples, f.name)) for f in dataclasses.fields(samples)})
+
+
+def trajectory_figures(model, result: TrajectoryResult, animate: bool = False) -> dict[str, Callable[[Path], None]]:
     """phi(x), joint angles and rates (t), shaking moment planned vs normal, and optionally a GIF."""
-    s = {k: np.asarray(v) for k, v in result["samples"].items()}
+    s = _arrays(result.samples)
 
     def phi_x(path: Path) -> None:
         plt = _plt()
         fig, ax = plt.subplots(figsize=(6.0, 4.0))
-        xe = model.com_world(np.column_stack([s["x"], s["y"], s["phi"]]))[:, 0]
-        ax.plot(xe, s["phi"], label="planned (momentum-preserving)")
-        ax.plot(xe, s["phi_normal"], "--", label="normal (interpolated)")
+        xe = model.com_world(np.column_stack([s.x, s.y, s.phi]))[:, 0]
+        ax.plot(xe, s.phi, label="planned (momentum-preserving)")
+        ax.plot(xe, s.phi_normal, "--", label="normal (interpolated)")
         ax.set_xlabel("platform COM x (m)")
         ax.set_ylabel("phi (rad)")
         ax.grid(True, lw=0.3)
@@ -780,8 +788,8 @@ def trajectory_figures(model, result: dict[str, Any], animate: bool = False) -> 
         names = [f"theta_{j + 1} ({'proximal' if j < 3 else 'distal'}, leg {j % 3 + 1})" for j in range(6)]
         for j in range(6):
             ls = "-" if j < 3 else "--"
-            axes[0].plot(s["t"], s["theta"][j], ls, color=f"C{j % 3}", label=names[j])
-            axes[1].plot(s["t"], s["theta_rate"][j], ls, color=f"C{j % 3}")
+            axes[0].plot(s.t, s.theta[j], ls, color=f"C{j % 3}", label=names[j])
+            axes[1].plot(s.t, s.theta_rate[j], ls, color=f"C{j % 3}")
         axes[0].set_ylabel("joint angle (rad)")
         axes[1].set_ylabel("joint rate (rad/s)")
         axes[1].set_xlabel("t (s)")
@@ -792,7 +800,7 @@ def trajectory_figures(model, result: dict[str, Any], animate: bool = False) -> 
         _save(plt, fig, path, 110)
 
     out = {"phi-x.png": phi_x, "joints.png": joints,
-           "shaking.png": shaking_figure(result["samples"], "Shaking on the base: planned vs normal motion",
+           "shaking.png": shaking_figure(result.samples, "Shaking on the base: planned vs normal motion",
                                          keys=(("shaking_force", "normal_shaking_force", "planned", "normal"),
                                                ("shaking_moment", "normal_shaking_moment", "planned", "normal")))}
     if animate:
@@ -800,22 +808,22 @@ def trajectory_figures(model, result: dict[str, Any], animate: bool = False) -> 
     return out
 
 
-def animation_writer(model, result: dict[str, Any], frames: int = 40,
+def animation_writer(model, result: TrajectoryResult, frames: int = 40,
                      progress: Callable[[float], None] | None = None) -> Callable[[Path], None]:
     """GIF of the planned motion (matplotlib's Pillow writer), to scale with axes in m; the view holds
     every point of every leg (counterweights included) over the whole motion."""
-    s = {k: np.asarray(v) for k, v in result["samples"].items()}
-    idx = np.linspace(0, len(s["t"]) - 1, frames).round().astype(int)
+    s = _arrays(result.samples)
+    idx = np.linspace(0, len(s.t) - 1, frames).round().astype(int)
 
     def write(path: Path) -> None:
         plt = _plt()
         from matplotlib.animation import FuncAnimation, PillowWriter
 
-        pts = [model.points(np.array([s["x"][n], s["y"][n], s["phi"][n]])) for n in idx]
+        pts = [model.points(np.array([s.x[n], s.y[n], s.phi[n]])) for n in idx]
         for n in idx:
-            th = s["theta"][:, n]
-            for i, leg in enumerate(result["legs"]):
-                pts.append(np.array(list(_leg_points(leg["base"], leg, float(th[i]), float(th[3 + i])).values())))
+            th = s.theta[:, n]
+            for i, leg in enumerate(result.legs):
+                pts.append(np.array(list(_leg_points(leg.base, leg, float(th[i]), float(th[3 + i])).values())))
         allp = np.vstack(pts)
         lo, hi = allp.min(axis=0), allp.max(axis=0)
         pad = 0.08 * float(np.max(hi - lo))
@@ -824,14 +832,14 @@ def animation_writer(model, result: dict[str, Any], frames: int = 40,
         def draw(k):
             ax.clear()
             n = idx[k]
-            th = s["theta"][:, n]
-            for i, leg in enumerate(result["legs"]):
-                draw_balanced_leg(ax, leg["base"], leg, float(th[i]), float(th[3 + i]), labels=False)
-            q = np.array([s["x"][n], s["y"][n], s["phi"][n]])
+            th = s.theta[:, n]
+            for i, leg in enumerate(result.legs):
+                draw_balanced_leg(ax, leg.base, leg, float(th[i]), float(th[3 + i]), labels=False)
+            q = np.array([s.x[n], s.y[n], s.phi[n]])
             B = model.points(q)
             ax.fill(B[:, 0], B[:, 1], facecolor="#f5cba7", edgecolor="#6e2c00", zorder=4)
             _plan(ax, lo, hi, pad)
-            ax.set_title(f"t = {s['t'][n]:.3f} s, phi = {num(q[2], '.4f')} rad")
+            ax.set_title(f"t = {s.t[n]:.3f} s, phi = {num(q[2], '.4f')} rad")
             if progress is not None:
                 progress((k + 1) / frames)
 

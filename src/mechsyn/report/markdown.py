@@ -7,6 +7,8 @@ from typing import TYPE_CHECKING, Any
 from mechsyn.report.numbers import num
 
 if TYPE_CHECKING:  # the result types, for annotations: importing them would slow every command's start
+    from mechsyn.balance.counterrotation import CounterRotationResult
+    from mechsyn.balance.trajectory import TrajectoryResult
     from mechsyn.dynamics.control import ControlResult
     from mechsyn.dynamics.simulate import SimulationResult
     from mechsyn.dynamics.transfer import TransferResult
@@ -122,137 +124,136 @@ def equilibria_report(result: EquilibriaResult, figures: list[tuple[str, str]], 
     return "\n".join(lines) + "\n"
 
 
-def _verdict_lines(result: dict[str, Any]) -> list[str]:
+def _verdict_lines(result: CounterRotationResult | TrajectoryResult) -> list[str]:
     """The design's verdict first: reactionless, or not and why."""
-    v = result["verdict"]
-    if v["reactionless"]:
-        return [f"**Reactionless**: its own verification leaves {result['verification']['ratio']:.3g} times the "
-                f"original's shaking (limit {v['limit']:g}).", ""]
-    return [f"**Not reactionless**: {v['reason']}.", ""]
+    v = result.verdict
+    if v.reactionless:
+        return [f"**Reactionless**: its own verification leaves {result.verification.ratio:.3g} times the "
+                f"original's shaking (limit {v.limit:g}).", ""]
+    return [f"**Not reactionless**: {v.reason}.", ""]
 
 
-def balance_report(result: dict[str, Any], figures: list[tuple[str, str]]) -> str:
+def balance_report(result: CounterRotationResult, figures: list[tuple[str, str]]) -> str:
     """report.md for `mechsyn balance --method counterrotation`: the workshop's design table."""
-    v, pr = result["verification"], result["platform_replacement"]
-    lines = [f"# Reactionless design of {result['mechanism']} (counter-rotations)", "",
+    v, pr = result.verification, result.platform_replacement
+    lines = [f"# Reactionless design of {result.mechanism} (counter-rotations)", "",
              *_verdict_lines(result),
-             f"Layout: {result['layout']}.", "",
+             f"Layout: {result.layout}.", "",
              "Positions of bodies are given as (alpha, beta): COM = O_i + alpha b1 + beta b2, with b1 along the "
              "proximal link and b2 along the distal link (m). Inertias about each body's COM.", "",
              "## Legs", ""]
-    for i, leg in enumerate(result["legs"]):
-        c = leg["coefficients"]
-        lines += [f"### Leg {i + 1} (base O{i + 1} at ({num(leg['base'][0], '.6g')}, {num(leg['base'][1], '.6g')}) m)", "",
-                  f"- scaled lengths: d1 = {num(leg['d1'], '.6g')} m (counterweight arms), d2 = {num(leg['d2'], '.6g')} m "
-                  f"(parallelogram offset); m1 = {num(leg['m1'], '.6g')} kg, m4 = {num(leg['m4'], '.6g')} kg",
-                  "- link lengths: " + ", ".join(f"{k} {num(v_, '.6g')} m" for k, v_ in leg["link_lengths"].items()),
-                  "- counterweights at the far ends: " + ", ".join(f"{k} {num(v_, '.6g')} kg" for k, v_ in leg["counterweights"].items()),
-                  f"- H_O coefficients: A = {num(c['A'], '.6g')}, B = {num(c['B'], '.3g')}, D = {num(c['D'], '.6g')}, E = {num(c['E'], '.3g')} (kg m^2)",
+    for i, leg in enumerate(result.legs):
+        c = leg.coefficients
+        lines += [f"### Leg {i + 1} (base O{i + 1} at ({num(leg.base[0], '.6g')}, {num(leg.base[1], '.6g')}) m)", "",
+                  f"- scaled lengths: d1 = {num(leg.d1, '.6g')} m (counterweight arms), d2 = {num(leg.d2, '.6g')} m "
+                  f"(parallelogram offset); m1 = {num(leg.m1, '.6g')} kg, m4 = {num(leg.m4, '.6g')} kg",
+                  "- link lengths: " + ", ".join(f"{k} {num(v_, '.6g')} m" for k, v_ in leg.link_lengths.items()),
+                  "- counterweights at the far ends: " + ", ".join(f"{k} {num(v_, '.6g')} kg" for k, v_ in leg.counterweights.items()),
+                  f"- H_O coefficients: A = {num(c.A, '.6g')}, B = {num(c.B, '.3g')}, D = {num(c.D, '.6g')}, E = {num(c.E, '.3g')} (kg m^2)",
                   "", "| body | mass (kg) | inertia (kg m^2) | frame | alpha (m) | beta (m) |", "|---|---|---|---|---|---|"]
-        for b in leg["bodies"]:
-            lines.append(f"| {b['name']} | {num(b['mass'], '.6g')} | {num(b['inertia'], '.6g')} | {b['frame']} | {num(b['com'][0], '.6g')} | "
-                         f"{num(b['com'][1], '.6g')} |")
+        for b in leg.bodies:
+            lines.append(f"| {b.name} | {num(b.mass, '.6g')} | {num(b.inertia, '.6g')} | {b.frame} | {num(b.com[0], '.6g')} | "
+                         f"{num(b.com[1], '.6g')} |")
         lines += ["", "| rotor at O_i | inertia (kg m^2) | geared to | gear ratio |", "|---|---|---|---|"]
-        for r in leg["rotors"]:
-            lines.append(f"| {r['name']} | {num(r['inertia'], '.6g')} | {r['geared_to']} | {r['gear_ratio']:g} |")
+        for r in leg.rotors:
+            lines.append(f"| {r.name} | {num(r.inertia, '.6g')} | {r.geared_to} | {r.gear_ratio:g} |")
         lines.append("")
     lines += cost_lines(result)
     lines += optimization_lines(result)
     lines += ["## Platform replacement by three point masses", "",
-              f"- point mass m_P/3 = {num(pr['point_mass'], '.6g')} kg at each joint; COM offset "
-              f"({num(pr['com_offset'][0], '.3g')}, {num(pr['com_offset'][1], '.3g')}) m",
-              f"- inertia: platform {num(pr['inertia_platform'], '.6g')}, point masses {num(pr['inertia_point_masses'], '.6g')}, "
-              f"mismatch {num(pr['inertia_mismatch'], '.3g', tiny=1e-12 * abs(pr['inertia_platform']))} kg m^2 -> {'satisfied' if pr['satisfied'] else '**not satisfied**: expect a residual shaking moment'}",
+              f"- point mass m_P/3 = {num(pr.point_mass, '.6g')} kg at each joint; COM offset "
+              f"({num(pr.com_offset[0], '.3g')}, {num(pr.com_offset[1], '.3g')}) m",
+              f"- inertia: platform {num(pr.inertia_platform, '.6g')}, point masses {num(pr.inertia_point_masses, '.6g')}, "
+              f"mismatch {num(pr.inertia_mismatch, '.3g', tiny=1e-12 * abs(pr.inertia_platform))} kg m^2 -> {'satisfied' if pr.satisfied else '**not satisfied**: expect a residual shaking moment'}",
               "", "## Verification (inverse dynamics along balance.trajectory)", "",
               "| | balanced | original | ratio |", "|---|---|---|---|",
-              f"| max shaking force (N) | {num(v['shaking_force_max'], '.3e')} | {num(v['unbalanced_shaking_force_max'], '.3e')} | {num(v['force_ratio'], '.3e')} |",
-              f"| max shaking moment (N m) | {num(v['shaking_moment_max'], '.3e')} | {num(v['unbalanced_shaking_moment_max'], '.3e')} | {num(v['moment_ratio'], '.3e')} |",
-              "", f"Mobility of the balanced mechanism: Gruebler {result['mobility']['gruebler']}, numeric "
-              f"{result['mobility']['numeric']}.", ""]
-    lines += warning_lines(result.get("warnings", []))
+              f"| max shaking force (N) | {num(v.shaking_force_max, '.3e')} | {num(v.unbalanced_shaking_force_max, '.3e')} | {num(v.force_ratio, '.3e')} |",
+              f"| max shaking moment (N m) | {num(v.shaking_moment_max, '.3e')} | {num(v.unbalanced_shaking_moment_max, '.3e')} | {num(v.moment_ratio, '.3e')} |",
+              "", f"Mobility of the balanced mechanism: Gruebler {result.mobility.gruebler}, numeric "
+              f"{result.mobility.numeric}.", ""]
+    lines += warning_lines(result.warnings)
     lines += figure_lines(figures)
     return "\n".join(lines) + "\n"
 
 
-def cost_lines(result: dict[str, Any]) -> list[str]:
+def cost_lines(result: CounterRotationResult | TrajectoryResult) -> list[str]:
     """The cost table of a balanced design against the original (`mechsyn.balance.cost`)."""
-    c = result["cost"]
-    a = c["per_actuator"]
-    rotors = " (rotors reflected through their gears, k^2 I_r, and" if result["method"] == "counterrotation" else " (the"
+    c = result.cost
+    a = c.per_actuator
+    rotors = " (rotors reflected through their gears, k^2 I_r, and" if result.method == "counterrotation" else " (the"
     lines = ["## Cost", "", "| | balanced | original | ratio |", "|---|---|---|---|",
-             f"| added mass (kg) | {num(c['added_mass'], '.4g')} | | {num(c['added_mass_ratio'], '.3g')} of the moving mass |",
-             f"| added inertia (kg m^2){rotors} added links about their joints) | {num(c['added_inertia'], '.4g')} | | "
-             f"{num(c['added_inertia_ratio'], '.3g')} of the original's |",
-             *([f"| rotors' own inertia, sum I_r (kg m^2) | {num(c['rotor_inertia'], '.4g')} | | reflected: "
-                f"{num(c['reflected_rotor_inertia'], '.4g')} |"] if result["method"] == "counterrotation" else []),
-             f"| peak actuator torque (N m) | {num(c['peak_torque'], '.4g')} | {num(c['peak_torque_original'], '.4g')} | "
-             f"{num(c['torque_ratio'], '.3g')} |",
-             f"| largest RMS actuator torque (N m) | {num(c['rms_torque'], '.4g')} | {num(c['rms_torque_original'], '.4g')} | "
-             f"{num(c['rms_torque'] / c['rms_torque_original'], '.3g') if c['rms_torque_original'] > 0 else ''} |",
-             f"| peak kinetic energy | | | {num(c['kinetic_energy_ratio'], '.3g')} |",
-             f"| longest counterweight link / longest leg link | {num(c['arm_ratio'], '.3g')} | | |", "",
+             f"| added mass (kg) | {num(c.added_mass, '.4g')} | | {num(c.added_mass_ratio, '.3g')} of the moving mass |",
+             f"| added inertia (kg m^2){rotors} added links about their joints) | {num(c.added_inertia, '.4g')} | | "
+             f"{num(c.added_inertia_ratio, '.3g')} of the original's |",
+             *([f"| rotors' own inertia, sum I_r (kg m^2) | {num(c.rotor_inertia, '.4g')} | | reflected: "
+                f"{num(c.reflected_rotor_inertia, '.4g')} |"] if result.method == "counterrotation" else []),
+             f"| peak actuator torque (N m) | {num(c.peak_torque, '.4g')} | {num(c.peak_torque_original, '.4g')} | "
+             f"{num(c.torque_ratio, '.3g')} |",
+             f"| largest RMS actuator torque (N m) | {num(c.rms_torque, '.4g')} | {num(c.rms_torque_original, '.4g')} | "
+             f"{num(c.rms_torque / c.rms_torque_original, '.3g') if c.rms_torque_original > 0 else ''} |",
+             f"| peak kinetic energy | | | {num(c.kinetic_energy_ratio, '.3g')} |",
+             f"| longest counterweight link / longest leg link | {num(c.arm_ratio, '.3g')} | | |", "",
              "| actuator | peak (N m) | peak original (N m) | RMS (N m) | RMS original (N m) |", "|---|---|---|---|---|"]
-    for i in range(3):
-        lines.append(f"| A{i + 1} | {num(a['peak'][i], '.4g')} | {num(a['peak_original'][i], '.4g')} | {num(a['rms'][i], '.4g')} | "
-                     f"{num(a['rms_original'][i], '.4g')} |")
+    lines += [f"| A{i + 1} | {num(a.peak[i], '.4g')} | {num(a.peak_original[i], '.4g')} | {num(a.rms[i], '.4g')} | "
+              f"{num(a.rms_original[i], '.4g')} |" for i in range(3)] if a is not None else []
     lines += ["", "Torques: inverse dynamics with the three base joints actuated, no gravity, along the "
               "verification motion (positive counter-clockwise on the proximal link).", ""]
     return lines + gravity_lines(result)
 
 
-def gravity_lines(result: dict[str, Any]) -> list[str]:
+def gravity_lines(result: CounterRotationResult | TrajectoryResult) -> list[str]:
     """The static torques in a vertical plane (`mechsyn.balance.gravity`)."""
-    g = result.get("gravity")
+    g = result.gravity
     if not g:
         return []
     lines = ["## In a vertical plane", "",
-             f"Gravity ({num(g['g'][0], '.6g')}, {num(g['g'][1], '.6g')}) m/s^2 in the mechanism plane: the static "
+             f"Gravity ({num(g.g[0], '.6g')}, {num(g.g[1], '.6g')}) m/s^2 in the mechanism plane: the static "
              "torques that hold each design up along the motion, and the inverse dynamics with them.", "",
              "| actuator | holding, balanced (N m) | holding, original (N m) | with dynamics, balanced (N m) | "
              "with dynamics, original (N m) |", "|---|---|---|---|---|"]
     for i in range(3):
-        lines.append(f"| A{i + 1} | {num(g['peak_balanced'][i], '.3g')} | {num(g['peak_original'][i], '.4g')} | "
-                     f"{num(g['peak_with_dynamics_balanced'][i], '.4g')} | {num(g['peak_with_dynamics_original'][i], '.4g')} |")
-    return lines + ["", f"**{'Statically balanced' if g['statically_balanced'] else 'Not statically balanced'}**: "
-                    f"{g['note']} (peak holding torque ratio balanced/original {num(g['ratio'], '.2e')}).", ""]
+        lines.append(f"| A{i + 1} | {num(g.peak_balanced[i], '.3g')} | {num(g.peak_original[i], '.4g')} | "
+                     f"{num(g.peak_with_dynamics_balanced[i], '.4g')} | {num(g.peak_with_dynamics_original[i], '.4g')} |")
+    return lines + ["", f"**{'Statically balanced' if g.statically_balanced else 'Not statically balanced'}**: "
+                    f"{g.note} (peak holding torque ratio balanced/original {num(g.ratio, '.2e')}).", ""]
 
 
-def optimization_lines(result: dict[str, Any]) -> list[str]:
+def optimization_lines(result: CounterRotationResult | TrajectoryResult) -> list[str]:
     """How the design was chosen (`mechsyn balance --optimize`): objective, bounds, the chosen design
     against the spec's own, and the front."""
-    opt = result.get("optimization")
+    opt = result.optimization
     if not opt:
         return []
     from mechsyn.balance.objectives import COSTS
 
     keys = tuple((c.key, c.heading) for c in COSTS) + (("arm_ratio", "arm ratio"),)
-    names = list(opt["bounds"])
-    lines = ["## Optimisation", "", f"Objective: **{opt['objective']}**; {opt['optimizer']}; {opt['evaluations']} "
-             f"designs evaluated. Counterweight links at most {opt['max_arm_ratio']:g} times the leg's longest link.", "",
+    names = list(opt.bounds)
+    lines = ["## Optimisation", "", f"Objective: **{opt.objective}**; {opt.optimizer}; {opt.evaluations} "
+             f"designs evaluated. Counterweight links at most {opt.max_arm_ratio:g} times the leg's longest link.", "",
              "| parameter | lower bound | upper bound | chosen | spec's design |", "|---|---|---|---|---|"]
-    default = opt.get("default")
+    default = opt.default
     for n in names:
-        lo, hi = opt["bounds"][n]
-        d = num(default["parameters"][n], ".6g") if default else ""
-        side = opt["chosen"].get("at_bound", {}).get(n)
-        chosen = num(opt['chosen']['parameters'][n], '.6g') + (f" (on its {side} bound)" if side else "")
+        lo, hi = opt.bounds[n]
+        d = num(default.parameters[n], ".6g") if default else ""
+        side = opt.chosen.at_bound.get(n)
+        chosen = num(opt.chosen.parameters[n], '.6g') + (f" (on its {side} bound)" if side else "")
         lines.append(f"| {n} | {num(lo, '.6g')} | {num(hi, '.6g')} | {chosen} | {d} |")
     lines += ["", "| | chosen | spec's design |", "|---|---|---|"]
     for k, label in keys:
-        if k not in opt["chosen"]["cost"]:
+        if not opt.chosen.cost.has(k):
             continue  # the trajectory method's search leaves the torque out (the chosen design's is under Cost)
-        d = num(default["cost"][k], ".4g") if default else "(none)"
-        lines.append(f"| {label} | {num(opt['chosen']['cost'][k], '.4g')} | {d} |")
+        d = num(default.cost.value(k), ".4g") if default else "(none)"
+        lines.append(f"| {label} | {num(opt.chosen.cost.value(k), '.4g')} | {d} |")
     lines.append("")
-    if default and default["breaks"]:
-        lines += [f"The spec's own design is outside what the search allows: {'; '.join(default['breaks'])}.", ""]
-    if len(opt["front"]) > 1:
-        lines += [f"The Pareto front holds {len(opt['front'])} non-dominated designs (all in result.json, each verified: "
-                  f"largest shaking ratio {num(max(d['shaking_ratio'] for d in opt['front']), '.2e')}); the chosen one "
+    if default and default.breaks:
+        lines += [f"The spec's own design is outside what the search allows: {'; '.join(default.breaks)}.", ""]
+    if len(opt.front) > 1:
+        lines += [f"The Pareto front holds {len(opt.front)} non-dominated designs (all in result.json, each verified: "
+                  f"largest shaking ratio {num(max(d.shaking_ratio for d in opt.front), '.2e')}); the chosen one "
                   "is nearest the ideal point with each objective scaled to [0, 1] over the front. balanced.yaml is the "
                   "chosen design as a spec: `mechsyn balance balanced.yaml` reproduces it.", ""]
     else:
-        lines += [f"Shaking ratio of the optimum: {num(opt['chosen']['shaking_ratio'], '.2e')}. balanced.yaml is the chosen "
+        lines += [f"Shaking ratio of the optimum: {num(opt.chosen.shaking_ratio, '.2e')}. balanced.yaml is the chosen "
                   "design as a spec: `mechsyn balance balanced.yaml` reproduces it.", ""]
     return lines
 
@@ -405,32 +406,32 @@ def switch_report(result: TransferResult, figures: list[tuple[str, str]]) -> str
     return "\n".join(lines) + "\n"
 
 
-def trajectory_report(result: dict[str, Any], figures: list[tuple[str, str]], animation: str | None = None) -> str:
+def trajectory_report(result: TrajectoryResult, figures: list[tuple[str, str]], animation: str | None = None) -> str:
     """report.md for `mechsyn balance --method trajectory`; `animation`: the GIF's file name, linked."""
-    v, inv = result["verification"], result["invariant"]
-    s = result["samples"]
-    lines = [f"# Momentum-preserving motion of {result['mechanism']} (no counter-rotations)", "",
+    v, inv = result.verification, result.invariant
+    s = result.samples
+    lines = [f"# Momentum-preserving motion of {result.mechanism} (no counter-rotations)", "",
              *_verdict_lines(result),
-             f"Layout of the balanced legs: {result['layout']}.", "",
+             f"Layout of the balanced legs: {result.layout}.", "",
              "The orientation phi holds G = sum_i (A_i theta_i + D_i theta_(i+3)) + dI phi at its start value, "
-             f"C = {num(inv['C'], '.12g')}, with dI = {num(inv['platform_inertia_correction'], '.6g')} kg m^2 (platform inertia "
+             f"C = {num(inv.C, '.12g')}, with dI = {num(inv.platform_inertia_correction, '.6g')} kg m^2 (platform inertia "
              "minus that of its three point masses).", "",
-             f"- path from ({num(s['x'][0], '.6g')}, {num(s['y'][0], '.6g')}) m to ({num(s['x'][-1], '.6g')}, {num(s['y'][-1], '.6g')}) m in "
-             f"{num(s['t'][-1], '.6g')} s; phi from {num(s['phi'][0], '.6g')} to {num(result['phi_end'], '.6g')} rad",
-             f"- invariant drift: {num(result['invariant_drift'], '.3e')}",
+             f"- path from ({num(s.x[0], '.6g')}, {num(s.y[0], '.6g')}) m to ({num(s.x[-1], '.6g')}, {num(s.y[-1], '.6g')}) m in "
+             f"{num(s.t[-1], '.6g')} s; phi from {num(s.phi[0], '.6g')} to {num(result.phi_end, '.6g')} rad",
+             f"- invariant drift: {num(result.invariant_drift, '.3e')}",
              "", "| | planned | normal (phi interpolated) |", "|---|---|---|",
-             f"| max shaking moment (N m) | {num(v['shaking_moment_max'], '.3e')} | {num(v['normal_shaking_moment_max'], '.3e')} |",
-             f"| max shaking force (N) | {num(v['shaking_force_max'], '.3e')} | {num(v['normal_shaking_force_max'], '.3e')} |",
-             "", f"Ratio planned / normal shaking moment: {num(v['ratio'], '.3e')}.", "", "## Legs", "",
+             f"| max shaking moment (N m) | {num(v.shaking_moment_max, '.3e')} | {num(v.normal_shaking_moment_max, '.3e')} |",
+             f"| max shaking force (N) | {num(v.shaking_force_max, '.3e')} | {num(v.normal_shaking_force_max, '.3e')} |",
+             "", f"Ratio planned / normal shaking moment: {num(v.ratio, '.3e')}.", "", "## Legs", "",
              "| leg | d1 (m) | d2 (m) | m1 (kg) | m4 (kg) | A (kg m^2) | D (kg m^2) |", "|---|---|---|---|---|---|---|"]
-    for i, leg in enumerate(result["legs"]):
-        c = leg["coefficients"]
-        lines.append(f"| {i + 1} | {num(leg['d1'], '.6g')} | {num(leg['d2'], '.6g')} | {num(leg['m1'], '.6g')} | {num(leg['m4'], '.6g')} | "
-                     f"{num(c['A'], '.6g')} | {num(c['D'], '.6g')} |")
+    for i, leg in enumerate(result.legs):
+        c = leg.coefficients
+        lines.append(f"| {i + 1} | {num(leg.d1, '.6g')} | {num(leg.d2, '.6g')} | {num(leg.m1, '.6g')} | {num(leg.m4, '.6g')} | "
+                     f"{num(c.A, '.6g')} | {num(c.D, '.6g')} |")
     lines.append("")
     lines += cost_lines(result)
     lines += optimization_lines(result)
-    lines += warning_lines(result.get("warnings", []))
+    lines += warning_lines(result.warnings)
     lines += figure_lines(figures)
     if animation:
         lines += [f"Animation of the planned motion: [{animation}]({animation})", "", f"![Planned motion]({animation})", ""]

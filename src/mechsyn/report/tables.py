@@ -12,6 +12,8 @@ from rich.table import Table
 from rich.text import Text
 
 if TYPE_CHECKING:  # the result types, for annotations: importing them would slow every command's start
+    from mechsyn.balance.counterrotation import CounterRotationResult
+    from mechsyn.balance.trajectory import TrajectoryResult
     from mechsyn.dynamics.control import ControlResult
     from mechsyn.dynamics.simulate import SimulationResult
     from mechsyn.dynamics.transfer import TransferResult
@@ -213,71 +215,75 @@ def search_summary(result: EquilibriaResult) -> str:
             f"index sum {s.index_sum} vs singular-curve sum {s.singular_index_sum}: {check}.{cert}")
 
 
-def balance_table(result: dict[str, Any]):
+def balance_table(result: CounterRotationResult | TrajectoryResult):
+    from mechsyn.balance.cost import BalancingCost
+    from mechsyn.balance.counterrotation import ShakingCheck
+    from mechsyn.balance.trajectory import TrajectoryResult
+
     from rich import box
     from rich.console import Group
     from rich.text import Text
 
-    rotors = all(leg.get("rotors") for leg in result["legs"])
+    rotors = all(leg.rotors for leg in result.legs)
     caption = "A, D, E: angular-momentum coefficients (kg m^2)" + (
         "; rotor a geared to the proximal link, rotor b to link 4 (kg m^2)" if rotors else "")
-    title = "reactionless design" if result["verdict"]["reactionless"] else "NOT reactionless"
-    t = Table(title=f"{user(result['mechanism'])}: {title} ({result['method']})", box=box.SIMPLE_HEAD,
+    title = "reactionless design" if result.verdict.reactionless else "NOT reactionless"
+    t = Table(title=f"{user(result.mechanism)}: {title} ({result.method})", box=box.SIMPLE_HEAD,
               padding=(0, 1), collapse_padding=True, show_edge=False, caption=caption)
     cols = ["leg", "d1 (m)", "d2 (m)", "m1 (kg)", "m4 (kg)", "A", "D", "E"] + (["rotor a", "rotor b"] if rotors else [])
     for col in cols:
         t.add_column(col, justify="right", no_wrap=True)
-    legs = result["legs"]
-    coef = [leg["coefficients"] for leg in legs]
-    scale = max(abs(c["A"]) + abs(c["D"]) for c in coef)
-    A, D = column([c["A"] for c in coef]), column([c["D"] for c in coef])
-    E = column([c["E"] for c in coef], tiny=1e-12 * scale)  # zero by design; round-off shown as 0
-    ra = column([leg["rotors"][0]["inertia"] for leg in legs]) if rotors else []
-    rb = column([leg["rotors"][1]["inertia"] for leg in legs]) if rotors else []
+    legs = result.legs
+    coef = [leg.coefficients for leg in legs]
+    scale = max(abs(c.A) + abs(c.D) for c in coef)
+    A, D = column([c.A for c in coef]), column([c.D for c in coef])
+    E = column([c.E for c in coef], tiny=1e-12 * scale)  # zero by design; round-off shown as 0
+    ra = column([leg.rotors[0].inertia for leg in legs]) if rotors else []
+    rb = column([leg.rotors[1].inertia for leg in legs]) if rotors else []
     for i, leg in enumerate(legs):
-        row = [str(i + 1), num(leg["d1"], ".4f"), num(leg["d2"], ".4f"), num(leg["m1"], ".4f"), num(leg["m4"], ".4f"),
+        row = [str(i + 1), num(leg.d1, ".4f"), num(leg.d2, ".4f"), num(leg.m1, ".4f"), num(leg.m4, ".4f"),
                A[i], D[i], E[i]] + ([ra[i], rb[i]] if rotors else [])
         t.add_row(*row)
-    v = result["verification"]
-    pr = result["platform_replacement"]
-    lines = [f"added mass {num(result['added_mass'], '.4g')} kg"
-             + (f", rotor inertia {num(result['cost']['rotor_inertia'], '.4g')} kg m^2 (reflected through the gears "
-                f"{num(result['cost']['reflected_rotor_inertia'], '.4g')})" if rotors else " (no rotors)"),
-             f"platform replacement: {'satisfied' if pr['satisfied'] else 'NOT satisfied'} (inertia mismatch "
-             f"{num(pr['inertia_mismatch'], '.3g', tiny=1e-12 * abs(pr['inertia_platform']))} kg m^2)"]
-    c = result["cost"]
-    lines.append(f"cost: added mass {num(c['added_mass_ratio'] * 100, '.3g')} % of the moving mass, added inertia "
-                 f"{num(c['added_inertia_ratio'], '.3g')} x the original's, peak torque {num(c['peak_torque'], '.4g')} N m "
-                 f"({num(c['torque_ratio'], '.3g')} x the original's), arm ratio {num(c['arm_ratio'], '.3g')}")
-    opt = result.get("optimization")
+    v = result.verification
+    pr = result.platform_replacement
+    lines = [f"added mass {num(result.added_mass, '.4g')} kg"
+             + (f", rotor inertia {num(result.cost.rotor_inertia, '.4g')} kg m^2 (reflected through the gears "
+                f"{num(result.cost.reflected_rotor_inertia, '.4g')})" if rotors else " (no rotors)"),
+             f"platform replacement: {'satisfied' if pr.satisfied else 'NOT satisfied'} (inertia mismatch "
+             f"{num(pr.inertia_mismatch, '.3g', tiny=1e-12 * abs(pr.inertia_platform))} kg m^2)"]
+    c = result.cost
+    lines.append(f"cost: added mass {num(c.added_mass_ratio * 100, '.3g')} % of the moving mass, added inertia "
+                 f"{num(c.added_inertia_ratio, '.3g')} x the original's, peak torque {num(c.peak_torque, '.4g')} N m "
+                 f"({num(c.torque_ratio, '.3g')} x the original's), arm ratio {num(c.arm_ratio, '.3g')}")
+    opt = result.optimization
     if opt:
-        ch = opt["chosen"]
-        sides = ch.get("at_bound", {})
+        ch = opt.chosen
+        sides = ch.at_bound
         params = ", ".join(f"{k} = {num(x, '.4g')}" + (f" (on its {sides[k]} bound)" if k in sides else "")
-                           for k, x in ch["parameters"].items())
-        what = (f"chosen from a front of {len(opt['front'])}" if len(opt["front"]) > 1 else "optimum")
-        lines.append(f"optimised ({opt['objective']}, {opt['evaluations']} designs evaluated): {what}: {params}")
-        if opt.get("default"):
-            d = opt["default"]["cost"]
-            lines.append(f"the spec's own design: added mass {num(d['added_mass'], '.4g')} kg, added inertia "
-                         f"{num(d['added_inertia'], '.4g')} kg m^2, peak torque {num(d['peak_torque'], '.4g') if 'peak_torque' in d else 'n/a'} N m, "
-                         f"arm ratio {num(d['arm_ratio'], '.3g')}"
-                         + (f" (outside the search: {'; '.join(opt['default']['breaks'])})" if opt["default"]["breaks"] else ""))
-    if "unbalanced_shaking_force_max" in v:
-        lines.append(f"max shaking force {num(v['shaking_force_max'], '.3e')} N (original {num(v['unbalanced_shaking_force_max'], '.3e')}), "
-                     f"moment {num(v['shaking_moment_max'], '.3e')} N m (original {num(v['unbalanced_shaking_moment_max'], '.3e')}); "
-                     f"ratio {num(v['ratio'], '.3e')}")
-    else:
-        lines.append(f"phi from {ang(result['samples']['phi'][0], '.6g')} to {ang(result['phi_end'], '.6g')} {angle_unit()}; invariant drift "
-                     f"{num(result['invariant_drift'], '.2e')}")
-        lines.append(f"max shaking moment {num(v['shaking_moment_max'], '.3e')} N m (normal motion "
-                     f"{num(v['normal_shaking_moment_max'], '.3e')}); ratio {num(v['ratio'], '.3e')}; max shaking force "
-                     f"{num(v['shaking_force_max'], '.3e')} N")
-    g = result.get("gravity")
+                           for k, x in ch.parameters.items())
+        what = (f"chosen from a front of {len(opt.front)}" if len(opt.front) > 1 else "optimum")
+        lines.append(f"optimised ({opt.objective}, {opt.evaluations} designs evaluated): {what}: {params}")
+        if opt.default is not None:
+            d = opt.default.cost
+            lines.append(f"the spec's own design: added mass {num(d.added_mass, '.4g')} kg, added inertia "
+                         f"{num(d.added_inertia, '.4g')} kg m^2, peak torque {num(d.peak_torque, '.4g') if isinstance(d, BalancingCost) else 'n/a'} N m, "
+                         f"arm ratio {num(d.arm_ratio, '.3g')}"
+                         + (f" (outside the search: {'; '.join(opt.default.breaks)})" if opt.default.breaks else ""))
+    if isinstance(v, ShakingCheck):
+        lines.append(f"max shaking force {num(v.shaking_force_max, '.3e')} N (original {num(v.unbalanced_shaking_force_max, '.3e')}), "
+                     f"moment {num(v.shaking_moment_max, '.3e')} N m (original {num(v.unbalanced_shaking_moment_max, '.3e')}); "
+                     f"ratio {num(v.ratio, '.3e')}")
+    elif isinstance(result, TrajectoryResult):
+        lines.append(f"phi from {ang(result.samples.phi[0], '.6g')} to {ang(result.phi_end, '.6g')} {angle_unit()}; invariant drift "
+                     f"{num(result.invariant_drift, '.2e')}")
+        lines.append(f"max shaking moment {num(v.shaking_moment_max, '.3e')} N m (normal motion "
+                     f"{num(v.normal_shaking_moment_max, '.3e')}); ratio {num(v.ratio, '.3e')}; max shaking force "
+                     f"{num(v.shaking_force_max, '.3e')} N")
+    g = result.gravity
     if g:
-        lines.append(f"in a vertical plane: peak holding torque {num(max(g['peak_balanced']), '.2e')} N m (original "
-                     f"{num(max(g['peak_original']), '.4g')}): "
-                     + ("statically balanced too" if g["statically_balanced"] else "not statically balanced"))
+        lines.append(f"in a vertical plane: peak holding torque {num(max(g.peak_balanced), '.2e')} N m (original "
+                     f"{num(max(g.peak_original), '.4g')}): "
+                     + ("statically balanced too" if g.statically_balanced else "not statically balanced"))
     return Group(t, Text("\n".join(lines)))
 
 

@@ -67,8 +67,8 @@ def key_figures(analysis: str, spec, context: dict | None = None, nominal=None) 
 
         c = counterrotation(spec)
         return {"d1": max(leg.d1 for leg in c.legs), "d2": max(leg.d2 for leg in c.legs),
-                "added_mass": c.cost["added_mass"], "added_inertia": c.cost["added_inertia"],
-                "shaking_ratio": c.verification.ratio, "torque_ratio": c.cost["torque_ratio"]}
+                "added_mass": c.cost.added_mass, "added_inertia": c.cost.added_inertia,
+                "shaking_ratio": c.verification.ratio, "torque_ratio": c.cost.torque_ratio}
     if analysis == "trajectory":
         from mechsyn.balance.trajectory import plan
 
