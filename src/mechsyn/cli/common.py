@@ -9,7 +9,7 @@ import dataclasses
 import enum
 import sys
 from pathlib import Path
-from typing import Any, Callable, TypeVar
+from typing import Any, Callable, Generic, TypeVar
 
 import typer
 
@@ -171,24 +171,43 @@ def _print_problems(source: str, problems, record: bool = True) -> None:
         _error([{"file": source, **p.as_dict()} for p in problems])
 
 
-def load_each(spec_args: list[str], analyse: Callable[[Any], Any]) -> tuple[list[dict[str, Any]], bool]:
-    """For commands taking several SPECs: load and analyse each one; (one plain object per spec, any failed).
+@dataclasses.dataclass(frozen=True)
+class Outcome(Generic[T]):
+    """One SPEC of a command that takes several: the argument as given, and its result or the problems that
+    stopped it."""
 
-    Each object starts with "spec" (the argument as given); a spec that failed is {"spec", "error": [...]},
-    every problem {"path", "line", "column", "reason"} (line and column when known; also printed on stderr)."""
+    spec: str
+    result: T | None = None
+    error: list[Any] | None = None  # mechsyn.errors.Problem
+
+    def plain(self) -> dict[str, Any]:
+        """Its JSON object: {"spec", ...the result's fields} or {"spec", "error": [{"path", "line", "column",
+        "reason"}, ...]} (line and column when known)."""
+        from mechsyn.report.jsonify import plain
+
+        if self.result is None:
+            return {"spec": self.spec, "error": [p.as_dict() for p in self.error or []]}
+        return {"spec": self.spec, **plain(self.result)}
+
+
+def load_each(spec_args: list[str], analyse: Callable[[Any], T]) -> tuple[list[Outcome[T]], bool]:
+    """For commands taking several SPECs: load and analyse each one; (one outcome per spec, any failed). The
+    problems of a spec that failed are printed on stderr too."""
     from mechsyn.errors import AnalysisError, Problem, SpecError
     from mechsyn.report.jsonify import plain
 
-    out, failed = [], False
+    out: list[Outcome[T]] = []
+    failed = False
     for arg in spec_args:
         source = "<stdin>" if arg == "-" else arg
         try:
-            result = plain(analyse(_read_spec(arg)))
-            out.append({"spec": arg, **result})
+            result = analyse(_read_spec(arg))
+            plain(result)  # refuses a non-finite number, naming its place
+            out.append(Outcome(arg, result))
         except (SpecError, AnalysisError) as exc:
             problems = exc.problems if isinstance(exc, SpecError) else [Problem("", str(exc))]
             _print_problems(source, problems, record=False)  # in the list, not a document of its own
-            out.append({"spec": arg, "error": [p.as_dict() for p in problems]})
+            out.append(Outcome(arg, error=problems))
             failed = True
     return out, failed
 

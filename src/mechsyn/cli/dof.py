@@ -58,13 +58,13 @@ def dof(
         return mobility(spec, q)
 
     data, failed = load_each(specs, one)
-    results = [r for r in data if "error" not in r]
+    results = [o.result for o in data if o.result is not None]
 
     def files():
         from mechsyn.report.jsonify import dumps
         from mechsyn.report.markdown import mobility_report
 
-        return {"result.json": dumps(data), "report.md": mobility_report(results)}
+        return {"result.json": dumps([o.plain() for o in data]), "report.md": mobility_report(results)}
 
     if results:
         write_out(out, files, force)
@@ -75,12 +75,13 @@ def dof(
         return mobility_table(results)
 
     if results or fmt is Format.json:
-        emit(fmt, data, table)
+        emit(fmt, [o.plain() for o in data], table)
     if failed:
         raise typer.Exit(2)
-    disagree = [r for r in results if not r["agree"]]
+    disagree = [o for o in data if o.result is not None and not o.result.agree]
     if check and disagree:
-        r = disagree[0]
-        raise check_failed(f"mobility of {r['spec']}", f"numeric {r['numeric']} != Gruebler-Kutzbach {r['gruebler']}"
+        first, r = disagree[0], disagree[0].result
+        assert r is not None
+        raise check_failed(f"mobility of {first.spec}", f"numeric {r.numeric} != Gruebler-Kutzbach {r.gruebler}"
                            + (f" ({len(disagree)} of {len(results)} specs disagree)" if len(results) > 1 else ""),
                            "equal counts")

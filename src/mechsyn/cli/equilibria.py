@@ -99,7 +99,7 @@ def equilibria(
 
     def files():
         from mechsyn.model.spring_rpr import SpringRPRModel
-        from mechsyn.model.summary import summarize
+        from mechsyn.model.summary import spring_rpr_summary
         from mechsyn.report import figures
         from mechsyn.report.jsonify import dumps
         from mechsyn.report.markdown import equilibria_report
@@ -129,7 +129,7 @@ def equilibria(
                 out_files[name] = writer
                 kind = "stable" if e.stable else f"unstable, Morse index {e.index}"
                 captions.append((name, f"Equilibrium {i} ({kind}), energy {e.energy:.4g} J"))
-        out_files["report.md"] = equilibria_report(result, captions, summarize(s))
+        out_files["report.md"] = equilibria_report(result, captions, spring_rpr_summary(s))
         return out_files
 
     write_out(out, files, force)

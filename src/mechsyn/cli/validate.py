@@ -18,7 +18,7 @@ def validate(
     from mechsyn.model.summary import summarize
 
     data, failed = load_each(specs, summarize)
-    loaded = [x for x in data if "error" not in x]
+    loaded = [o.result for o in data if o.result is not None]
 
     def tables():
         from rich.console import Group
@@ -28,6 +28,6 @@ def validate(
         return Group(*[summary_table(x) for x in loaded])
 
     if loaded or fmt is Format.json:
-        emit(fmt, data, tables)
+        emit(fmt, [o.plain() for o in data], tables)
     if failed:
         raise typer.Exit(2)

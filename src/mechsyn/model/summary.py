@@ -1,79 +1,197 @@
-"""A plain-data summary of a validated spec, with every default resolved (for `mechsyn validate`)."""
+"""A validated spec summarised with every default resolved: what `mechsyn validate` prints and what a result
+echoes of its mechanism. SI units, angles in radians; see [the spec reference](../../docs/spec.md)."""
 
 from __future__ import annotations
 
-from typing import Any
+from dataclasses import dataclass
 
 import numpy as np
 
-from mechsyn.schema.models import (Analysis, Balance, CounterRotation, EquilibriaSettings, Linkage, SimulationSettings, Spec,
-                                 SpringRPR, ThreeRRR)
+from mechsyn.model.geometry import Pose
+from mechsyn.schema.models import (Analysis, Balance, CounterRotation, EquilibriaSettings, Linkage, SimulationSettings,
+                                   Spec, SpringRPR, ThreeRRR)
+
+Point = tuple[float, float]
 
 
-def _dump(model) -> dict[str, Any]:
-    return model.model_dump(mode="json", by_alias=True, exclude_none=True)
+@dataclass(frozen=True)
+class SpringSummary:
+    """One spring, numbered as its anchors A_i, B_i: stiffness (N/m), free length (m) and damping (N s/m) along
+    its axis."""
+
+    stiffness: float
+    free_length: float
+    damping: float
 
 
-def resolved_analysis(spec: Spec) -> dict[str, Any]:
-    """The spring-3rpr analysis settings with every default filled in (no bounds = unbounded)."""
-    a = spec.analysis or Analysis()
-    return {"equilibria": _dump(a.equilibria or EquilibriaSettings()),
-            "simulation": _dump(a.simulation or SimulationSettings())}
+@dataclass(frozen=True)
+class LoadForce:
+    """A constant force on the platform: its value (N, world frame) and the point it acts at (m, platform
+    frame)."""
+
+    force: Point
+    point: Point
 
 
-def resolved_balance(spec: Spec) -> dict[str, Any] | None:
+@dataclass(frozen=True)
+class LoadsSummary:
+    """The resolved loads: the payload and the weight (each at its point, the COM when the spec names none) and
+    the moment (N m, counter-clockwise); a load the spec does not give is None."""
+
+    payload: LoadForce | None = None
+    weight: LoadForce | None = None
+    moment: float | None = None
+
+
+@dataclass(frozen=True)
+class ParallelSummary:
+    """What the two parallel mechanisms share: the name and type, the anchors (m; base in the world frame,
+    platform in the platform frame), the platform's mass (kg), inertia about its COM (kg m^2;
+    `inertia_default`: the uniform plate's) and COM (m, platform frame)."""
+
+    name: str
+    type: str
+    base_anchors: list[Point]
+    platform_anchors: list[Point]
+    mass: float
+    inertia: float
+    com: Point
+    inertia_default: bool
+
+
+@dataclass(frozen=True)
+class SpringRPRSummary(ParallelSummary):
+    """A spring 3-RPR platform: the platform (`ParallelSummary`), the springs, the home pose, the analysis
+    settings and the loads."""
+
+    springs: list[SpringSummary]
+    home: Pose
+    analysis: Analysis  # every default filled in (no bounds: the equilibria are searched unbounded)
+    loads: LoadsSummary | None = None
+
+
+@dataclass(frozen=True)
+class LinkSummary:
+    """One link of a leg: length (m), mass (kg), COM distance from its proximal joint (m), inertia about its COM
+    (kg m^2)."""
+
+    length: float
+    mass: float
+    com: float
+    inertia: float
+
+
+@dataclass(frozen=True)
+class LegSummary:
+    """One 3-RRR leg: its two links, its elbow (+1 or -1) and how far its home reach is from its limits (m)."""
+
+    proximal: LinkSummary
+    distal: LinkSummary
+    elbow: int
+    home_reach_margin: float
+
+
+@dataclass(frozen=True)
+class ThreeRRRSummary(ParallelSummary):
+    """A 3-RRR: the platform (`ParallelSummary`), the legs, the home pose, gravity (m/s^2, in the mechanism plane)
+    and the balance section (the default gear ratio filled in; None without one)."""
+
+    legs: list[LegSummary]
+    home: Pose
+    gravity: Point
+    balance: Balance | None
+
+
+@dataclass(frozen=True)
+class LinkageSummary:
+    """A general planar linkage: its links, the ground link and the joints by kind."""
+
+    name: str
+    type: str
+    links: int
+    ground: str
+    joints: dict[str, int]
+
+
+Summary = SpringRPRSummary | ThreeRRRSummary | LinkageSummary
+
+
+def _points(a: np.ndarray) -> list[Point]:
+    return [(float(p[0]), float(p[1])) for p in a]
+
+
+def _point(p) -> Point:
+    return float(p[0]), float(p[1])
+
+
+def resolved_balance(spec: Spec) -> Balance | None:
     """The 3rrr balance section with the default gear ratio filled in (None when the spec has none)."""
     if spec.balance is None:
         return None
-    b: Balance = spec.balance
-    out = _dump(b)
-    out["counterrotation"] = _dump(b.counterrotation or CounterRotation())
-    return out
+    return spec.balance.model_copy(update={"counterrotation": spec.balance.counterrotation or CounterRotation()})
 
 
-def summarize(spec: Spec) -> dict[str, Any]:
+def summarize(spec: Spec) -> Summary:
+    """The spec's mechanism with every default resolved.
+
+    Parameters
+    ----------
+    spec : Spec
+        The spec to summarise, already validated.
+
+    Returns
+    -------
+    SpringRPRSummary | ThreeRRRSummary | LinkageSummary
+        By the mechanism's type (SI units, angles in radians)."""
     mech = spec.mechanism
-    out: dict[str, Any] = {"name": spec.name, "type": mech.type}
     if isinstance(mech, SpringRPR):
-        from mechsyn.model.spring_rpr import SpringRPRModel
+        return spring_rpr_summary(spec)
+    if isinstance(mech, ThreeRRR):
+        return three_rrr_summary(spec)
+    assert isinstance(mech, Linkage)
+    kinds: dict[str, int] = {}
+    for j in mech.joints:
+        kinds[j.kind] = kinds.get(j.kind, 0) + 1
+    return LinkageSummary(name=spec.name, type=mech.type, links=len(mech.links), ground=mech.ground, joints=kinds)
 
-        m = SpringRPRModel.from_spec(spec)
-        out.update(
-            base_anchors=m.base, platform_anchors=m.platform, mass=m.mass, inertia=m.inertia, com=m.com,
-            inertia_default=mech.platform.inertia is None,
-            springs=[{"stiffness": k, "free_length": L, "damping": c}
-                     for k, L, c in zip(m.stiffness, m.free_length, m.damping)],
-            home={"x": m.home[0], "y": m.home[1], "phi": m.home[2]},
-            analysis=resolved_analysis(spec),
-        )
-        if m.loaded:  # the resolved loads: each force with its point (the COM when the spec names none)
-            names = ("payload", "weight")
-            out["loads"] = {names[f]: {"force": m.forces[f, :2], "point": m.forces[f, 2:]} for f in range(2)
-                            if np.any(m.forces[f, :2] != 0)}
-            if m.moment:
-                out["loads"]["moment"] = m.moment
-    elif isinstance(mech, ThreeRRR):
-        from mechsyn.model.three_rrr import ThreeRRRModel
-        from mechsyn.schema.checks import leg_reach
 
-        r = ThreeRRRModel.from_spec(spec)
-        out.update(
-            base_anchors=r.base, platform_anchors=r.platform, mass=r.platform_mass, inertia=r.platform_inertia,
-            com=r.platform_com, inertia_default=mech.platform.inertia is None,
-            legs=[
-                {"proximal": {"length": r.l1[i], "mass": r.m1[i], "com": r.c1[i], "inertia": r.I1[i]},
-                 "distal": {"length": r.l2[i], "mass": r.m2[i], "com": r.c2[i], "inertia": r.I2[i]},
-                 "elbow": int(r.elbow[i]),
-                 "home_reach_margin": min(hi - d, d - lo)}
-                for i, d, lo, hi in leg_reach(mech)
-            ],
-            home={"x": r.home[0], "y": r.home[1], "phi": r.home[2]},
-            gravity=r.gravity,
-            balance=resolved_balance(spec),
-        )
-    elif isinstance(mech, Linkage):
-        kinds: dict[str, int] = {}
-        for j in mech.joints:
-            kinds[j.kind] = kinds.get(j.kind, 0) + 1
-        out.update(links=len(mech.links), ground=mech.ground, joints=kinds)
-    return out
+def spring_rpr_summary(spec: Spec) -> SpringRPRSummary:
+    """`summarize` of a spring-3rpr spec."""
+    from mechsyn.model.spring_rpr import SpringRPRModel
+
+    mech = spec.mechanism
+    assert isinstance(mech, SpringRPR)
+    m = SpringRPRModel.from_spec(spec)
+    a = spec.analysis or Analysis()
+    loads = None
+    if m.loaded:  # the resolved loads: each force with its point (the COM when the spec names none)
+        f = [LoadForce(_point(m.forces[k, :2]), _point(m.forces[k, 2:])) if np.any(m.forces[k, :2] != 0) else None
+             for k in range(2)]
+        loads = LoadsSummary(payload=f[0], weight=f[1], moment=float(m.moment) if m.moment else None)
+    return SpringRPRSummary(
+        name=spec.name, type=mech.type, base_anchors=_points(m.base), platform_anchors=_points(m.platform),
+        mass=float(m.mass), inertia=float(m.inertia), com=_point(m.com), inertia_default=mech.platform.inertia is None,
+        springs=[SpringSummary(float(k), float(L), float(c)) for k, L, c in zip(m.stiffness, m.free_length, m.damping)],
+        home=Pose.of(m.home),
+        analysis=a.model_copy(update={"equilibria": a.equilibria or EquilibriaSettings(),
+                                      "simulation": a.simulation or SimulationSettings()}),
+        loads=loads)
+
+
+def three_rrr_summary(spec: Spec) -> ThreeRRRSummary:
+    """`summarize` of a 3rrr spec."""
+    from mechsyn.model.three_rrr import ThreeRRRModel
+    from mechsyn.schema.checks import leg_reach
+
+    mech = spec.mechanism
+    assert isinstance(mech, ThreeRRR)
+    r = ThreeRRRModel.from_spec(spec)
+    legs = [LegSummary(proximal=LinkSummary(float(r.l1[i]), float(r.m1[i]), float(r.c1[i]), float(r.I1[i])),
+                       distal=LinkSummary(float(r.l2[i]), float(r.m2[i]), float(r.c2[i]), float(r.I2[i])),
+                       elbow=int(r.elbow[i]), home_reach_margin=float(min(hi - d, d - lo)))
+            for i, d, lo, hi in leg_reach(mech)]
+    return ThreeRRRSummary(
+        name=spec.name, type=mech.type, base_anchors=_points(r.base), platform_anchors=_points(r.platform),
+        mass=float(r.platform_mass), inertia=float(r.platform_inertia), com=_point(r.platform_com),
+        inertia_default=mech.platform.inertia is None, legs=legs, home=Pose.of(r.home), gravity=_point(r.gravity),
+        balance=resolved_balance(spec))

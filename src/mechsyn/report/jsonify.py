@@ -44,6 +44,8 @@ def _plain(obj: Any) -> Any:
                              if not f.name.startswith("_")])
     if isinstance(obj, dict):
         return _plain_items([(str(k), v) for k, v in obj.items()])
+    if hasattr(obj, "model_dump"):  # a pydantic model (a spec section): its JSON form, defaults resolved
+        return _plain(obj.model_dump(mode="json", by_alias=True, exclude_none=True))
     if isinstance(obj, (list, tuple)):
         out = []
         for i, v in enumerate(obj):

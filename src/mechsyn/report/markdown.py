@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from mechsyn.report.numbers import num
 
 if TYPE_CHECKING:  # the result types, for annotations: importing them would slow every command's start
+    from mechsyn.mobility import MobilityResult
+    from mechsyn.model.summary import SpringRPRSummary
     from mechsyn.balance.counterrotation import CounterRotationResult
     from mechsyn.balance.trajectory import TrajectoryResult
     from mechsyn.dynamics.control import ControlResult
@@ -31,41 +33,42 @@ def figure_lines(figures: list[tuple[str, str]]) -> list[str]:
     return out
 
 
-def mobility_report(results: list[dict[str, Any]]) -> str:
+def mobility_report(results: list[MobilityResult]) -> str:
     lines = ["# Mobility report", "",
              "Gruebler-Kutzbach M = 3(n - 1 - j) + sum f against the nullity of the closure-constraint Jacobian.", "",
              "| mechanism | type | links | joints | Gruebler | numeric | agree | configuration |",
              "|---|---|---|---|---|---|---|---|"]
     for r in results:
-        joints = ", ".join(f"{n} {k}" for k, n in r["joints"].items())
-        lines.append(f"| {r['mechanism']} | {r['type']} | {r['links']} | {joints} | {r['gruebler']} | "
-                     f"{r['numeric']} | {'yes' if r['agree'] else '**no**'} | {r['configuration']} |")
+        joints = ", ".join(f"{n} {k}" for k, n in r.joints.items())
+        lines.append(f"| {r.mechanism} | {r.type} | {r.links} | {joints} | {r.gruebler} | "
+                     f"{r.numeric} | {'yes' if r.agree else '**no**'} | {r.configuration} |")
     lines.append("")
     for r in results:
-        if not r["agree"]:
-            lines += [f"- **{r['mechanism']}**: {r['diagnosis']}."]
+        if not r.agree:
+            lines += [f"- **{r.mechanism}**: {r.diagnosis}."]
     return "\n".join(lines) + "\n"
 
 
-def spring_parameters(summary: dict[str, Any]) -> list[str]:
+def spring_parameters(summary: SpringRPRSummary) -> list[str]:
     """The mechanism's parameters (a `mechsyn.model.summary` of a spring-3rpr spec) as Markdown lines."""
     pt = lambda p: f"({num(p[0], '.6g')}, {num(p[1], '.6g')})"
     lines = ["## Mechanism", "",
              "| quantity | value |", "|---|---|",
-             "| base anchors A1, A2, A3 (m, world frame) | " + ", ".join(pt(p) for p in summary["base_anchors"]) + " |",
-             "| platform anchors P1, P2, P3 (m, platform frame) | " + ", ".join(pt(p) for p in summary["platform_anchors"]) + " |",
-             f"| platform mass (kg) | {num(summary['mass'], '.6g')} |",
-             f"| platform inertia about its COM (kg m^2) | {num(summary['inertia'], '.6g')}"
-             + (" (uniform plate)" if summary.get("inertia_default") else "") + " |",
-             f"| platform COM (m, platform frame) | {pt(summary['com'])} |", "",
+             "| base anchors A1, A2, A3 (m, world frame) | " + ", ".join(pt(p) for p in summary.base_anchors) + " |",
+             "| platform anchors P1, P2, P3 (m, platform frame) | " + ", ".join(pt(p) for p in summary.platform_anchors) + " |",
+             f"| platform mass (kg) | {num(summary.mass, '.6g')} |",
+             f"| platform inertia about its COM (kg m^2) | {num(summary.inertia, '.6g')}"
+             + (" (uniform plate)" if summary.inertia_default else "") + " |",
+             f"| platform COM (m, platform frame) | {pt(summary.com)} |", "",
              "| spring | stiffness k (N/m) | free length L (m) | damping (N s/m) |", "|---|---|---|---|"]
-    for i, sp in enumerate(summary["springs"]):
-        lines.append(f"| {i + 1} | {num(sp['stiffness'], '.6g')} | {num(sp['free_length'], '.6g')} | "
-                     f"{num(sp['damping'], '.6g')} |")
+    for i, sp in enumerate(summary.springs):
+        lines.append(f"| {i + 1} | {num(sp.stiffness, '.6g')} | {num(sp.free_length, '.6g')} | "
+                     f"{num(sp.damping, '.6g')} |")
     return lines + [""]
 
 
-def equilibria_report(result: EquilibriaResult, figures: list[tuple[str, str]], summary: dict[str, Any] | None = None) -> str:
+def equilibria_report(result: EquilibriaResult, figures: list[tuple[str, str]],
+                      summary: SpringRPRSummary | None = None) -> str:
     """report.md for `mechsyn equilibria`; `figures` are (file name, caption); `summary` the spec's parameters."""
     from mechsyn.report.tables import search_summary
 

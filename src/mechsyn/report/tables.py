@@ -12,6 +12,8 @@ from rich.table import Table
 from rich.text import Text
 
 if TYPE_CHECKING:  # the result types, for annotations: importing them would slow every command's start
+    from mechsyn.mobility import MobilityResult
+    from mechsyn.model.summary import Summary
     from mechsyn.balance.counterrotation import CounterRotationResult
     from mechsyn.balance.trajectory import TrajectoryResult
     from mechsyn.dynamics.control import ControlResult
@@ -85,11 +87,14 @@ def _flat(prefix: str, value: Any) -> list[str]:
     return [f"{prefix}={fmt(_tolist(value))}" + (f" {unit}" if unit else "")]
 
 
-def summary_table(summary: dict[str, Any]) -> Table:
-    t = Table(title=f"{user(summary['name'])} ({summary['type']})", show_header=True)
+def summary_table(summary: Summary) -> Table:
+    """Every field of a spec's summary, nested records flattened (`mechsyn validate`)."""
+    from mechsyn.report.jsonify import plain
+
+    t = Table(title=f"{user(summary.name)} ({summary.type})", show_header=True)
     t.add_column("field")
     t.add_column(f"value (SI units, {angle_unit()})")
-    for key, value in summary.items():
+    for key, value in plain(summary).items():
         if key in ("name", "type") or value is None:
             continue
         if key in ("springs", "legs"):
@@ -109,7 +114,7 @@ def _tolist(v: Any) -> Any:
 JOINT_LETTER = {"revolute": "R", "prismatic": "P", "spring-prismatic": "S", "gear": "G"}
 
 
-def mobility_table(results: list[dict[str, Any]]):
+def mobility_table(results: list[MobilityResult]):
     """The mobility table, then the diagnosis of every spec whose counts disagree."""
     from rich.console import Group
 
@@ -118,11 +123,11 @@ def mobility_table(results: list[dict[str, Any]]):
     for col in ("mechanism", "type", "links", "joints", "gruebler", "numeric", "agree", "configuration"):
         t.add_column(col)
     for r in results:
-        joints = " ".join(f"{n}{JOINT_LETTER[k]}" for k, n in r["joints"].items())
-        agree = "[green]yes[/]" if r["agree"] else "[red]NO[/]"
-        t.add_row(user(r["mechanism"]), r["type"], str(r["links"]), joints, str(r["gruebler"]), str(r["numeric"]),
-                  agree, r["configuration"])
-    notes = [Text(clean(f"{r['mechanism']}: {r['diagnosis']}", newlines=True)) for r in results if not r["agree"]]
+        joints = " ".join(f"{n}{JOINT_LETTER[k]}" for k, n in r.joints.items())
+        agree = "[green]yes[/]" if r.agree else "[red]NO[/]"
+        t.add_row(user(r.mechanism), r.type, str(r.links), joints, str(r.gruebler), str(r.numeric), agree,
+                  r.configuration)
+    notes = [Text(clean(f"{r.mechanism}: {r.diagnosis}", newlines=True)) for r in results if not r.agree]
     return Group(t, *notes)
 
 
