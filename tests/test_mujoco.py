@@ -35,15 +35,15 @@ def _at_rest(m, d, model, q) -> None:
     mujoco.mj_forward(m, d)
 
 
-def _assert_confirmed(r: dict) -> None:
+def _assert_confirmed(r) -> None:
     """Every run of a spring check (and of its half-step refinement) confirmed its equilibrium."""
-    for run in (r["equilibria"], r["refined"]["equilibria"]):
-        assert all(e["settled"] for e in run), run
+    for run in (r.equilibria, r.refined.equilibria):
+        assert all(e.settled for e in run), run
         for e in run:
-            if e["stable"]:
-                assert e["distance"] <= r["settings"]["tolerance"]
+            if e.stable:
+                assert e.distance <= r.settings.tolerance
             else:
-                assert e["distance"] >= 100 * r["settings"]["perturbation"]
+                assert e.distance >= 100 * r.settings.perturbation
 
 
 def _body(m, name):
@@ -110,11 +110,11 @@ def test_free_base_of_the_balanced_design_moves_1e5_times_less():
     from mechsyn.export.mujoco_check import check_three_rrr
 
     r = check_three_rrr(load_spec(RRR), "counterrotation")
-    assert r["original"]["max_base_displacement"] > 1e-3 and r["original"]["max_base_rotation"] > 1e-4
-    for run in (r, r["refined"]):
-        assert run["displacement_ratio"] <= 1e-5 and run["rotation_ratio"] <= 1e-5, run
-        assert run["loop_violation"] < 1e-7
-    assert r["refined"]["timestep"] == r["settings"]["timestep"] / 2
+    assert r.original.max_base_displacement > 1e-3 and r.original.max_base_rotation > 1e-4
+    for run in (r, r.refined):
+        assert run.displacement_ratio <= 1e-5 and run.rotation_ratio <= 1e-5, run
+        assert run.loop_violation < 1e-7
+    assert r.refined.timestep == r.settings.timestep / 2
 
 
 def test_spring_tendons_give_mechsyns_forces():
@@ -135,7 +135,7 @@ def test_every_equilibrium_of_the_shipped_spring_spec_is_confirmed():
     from mechsyn.export.mujoco_check import check_spring
 
     r = check_spring(load_spec(RPR))
-    assert len(r["equilibria"]) == 20 and sum(e["stable"] for e in r["equilibria"]) == 4
+    assert len(r.equilibria) == 20 and sum(e.stable for e in r.equilibria) == 4
     _assert_confirmed(r)
 
 
@@ -207,10 +207,10 @@ def test_the_trajectory_design_is_reactionless_in_mujoco_when_the_servos_follow_
     from mechsyn.export.mujoco_check import RATIO_LIMIT, check_three_rrr
 
     r = check_three_rrr(load_spec(RRR), "trajectory")
-    for run in (r, r["refined"]):
-        assert run["displacement_ratio"] <= 1e-4 and run["rotation_ratio"] <= 1e-4, run
-        assert run["tracking_error"] < 1e-4
-    assert r["check"]["passed"] and r["check"]["limit"] == RATIO_LIMIT == 1e-4
+    for run in (r, r.refined):
+        assert run.displacement_ratio <= 1e-4 and run.rotation_ratio <= 1e-4, run
+        assert run.tracking_error < 1e-4
+    assert r.check.passed and r.check.limit == RATIO_LIMIT == 1e-4
     res = run_cli("check-mujoco", str(RRR), "--design", "trajectory", "--check")
     assert res.exit_code == 0 and "check passed" in res.stdout
 
@@ -337,5 +337,5 @@ def test_a_loaded_spring_platform_settles_at_mechsyns_loaded_equilibria():
     spec = load_spec(RPR.read_text().replace(*LOADED))
     eqs = equilibria(spec).equilibria
     r = check_spring(spec)
-    assert len(r["equilibria"]) == len(eqs) and sum(e["stable"] for e in r["equilibria"]) >= 2
+    assert len(r.equilibria) == len(eqs) and sum(e.stable for e in r.equilibria) >= 2
     _assert_confirmed(r)

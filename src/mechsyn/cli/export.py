@@ -8,7 +8,7 @@ from typing import Optional
 
 import typer
 
-from mechsyn.cli.common import FORMAT_OPTION, SPEC_ARGUMENT, Format, check_failed, emit, fail, guard, load, say
+from mechsyn.cli.common import FORMAT_OPTION, SPEC_ARGUMENT, Format, analyse, check_failed, emit, fail, load, say
 from mechsyn.limits import MASS_RANGE
 
 
@@ -83,18 +83,18 @@ def export(
 
         if base is Base.free:
             raise fail("--base free is for a 3rrr (the spring platform's anchors are the world)")
-        exported = guard(lambda: spring_rpr(s).__dict__, spec)
+        exported = analyse(lambda: spring_rpr(s), spec)
     else:
         from mechsyn.export.mjcf import three_rrr
 
-        exported = guard(lambda: three_rrr(s, design.value, base.value, base_mass).__dict__, spec)
+        exported = analyse(lambda: three_rrr(s, design.value, base.value, base_mass), spec)
     csv = None
     if trajectory is not None:
         from mechsyn.export.trajectory import joint_csv
 
-        csv = guard(lambda: joint_csv(s, design.value), spec)
-    _write([(out, exported["xml"])] + ([(trajectory, csv)] if trajectory is not None and csv is not None else []), spec)
-    say("", "", f"wrote {out} ({len(exported['joints'])} joints, actuators {', '.join(exported['actuated'])}; open it "
+        csv = analyse(lambda: joint_csv(s, design.value), spec)
+    _write([(out, exported.xml)] + ([(trajectory, csv)] if trajectory is not None and csv is not None else []), spec)
+    say("", "", f"wrote {out} ({len(exported.joints)} joints, actuators {', '.join(exported.actuated)}; open it "
         f"with: python -m mujoco.viewer --mjcf={out})")
     if csv is not None:
         say("", "", f"wrote {trajectory}")
@@ -120,51 +120,16 @@ def check_mujoco(
     if not isinstance(mech, (SpringRPR, ThreeRRR)):
         raise fail(f"{spec}: mechanism.type: check-mujoco needs spring-3rpr or 3rrr (got {mech.type})")
     from mechsyn.export import mujoco_check
+    from mechsyn.report.tables import mujoco_table
 
     if isinstance(mech, ThreeRRR):
-        result = guard(lambda: mujoco_check.check_three_rrr(s, design.value, base_mass), spec)
+        rrr = analyse(lambda: mujoco_check.check_three_rrr(s, design.value, base_mass), spec)
+        emit(fmt, rrr, lambda: mujoco_table(rrr))
+        if check and not rrr.check.passed:
+            raise check_failed(f"MuJoCo: {rrr.check.what}", f"{rrr.check.ratio:.3e}", f"{rrr.check.limit:g}")
     else:
-        result = guard(lambda: mujoco_check.check_spring(s), spec)
-    emit(fmt, result, lambda: _table(result))
-    if check:
-        if "equilibria" in result:
-            bad = [r["index"] for r in result["equilibria"] if not r["settled"]]
-            if bad:
-                raise check_failed("MuJoCo: equilibria not confirmed (a stable one did not settle, or a saddle was not "
-                                   "left)", ", ".join(map(str, bad)), "none")
-        else:
-            c = result["check"]
-            if not c["passed"]:
-                raise check_failed(f"MuJoCo: {c['what']}", f"{c['ratio']:.3e}", f"{c['limit']:g}")
-
-
-def _table(result: dict):
-    from rich.table import Table
-
-    from mechsyn.report.numbers import num
-
-    if "equilibria" in result:
-        t = Table(title=f"MuJoCo check of {result['mechanism']}: damped runs from near each equilibrium")
-        for col in ("equilibrium", "stable", "confirmed", "distance (m)", "time (s)", "half step: distance (m)"):
-            t.add_column(col, justify="right")
-        for r, h in zip(result["equilibria"], result["refined"]["equilibria"]):
-            t.add_row(str(r["index"]), "yes" if r["stable"] else "saddle",
-                      ("settled" if r["stable"] else "left") if r["settled"] else "NO", num(r["distance"], ".3e"),
-                      num(r["time"], ".4g"), num(h["distance"], ".3e"))
-        return t
-    t = Table(title=f"MuJoCo check of {result['mechanism']} ({result['design']}) on a free base, zero gravity")
-    from mechsyn.report.numbers import ang, angle_unit
-
-    for col in ("", "max base displacement (m)", f"max base rotation ({angle_unit()})"):
-        t.add_column(col, justify="right")
-    for key in ("original", "balanced"):
-        t.add_row(key, num(result[key]["max_base_displacement"], ".3e"), ang(result[key]["max_base_rotation"], ".3e"))
-    t.add_row("ratio", num(result["displacement_ratio"], ".3e"), num(result["rotation_ratio"], ".3e"))
-    ref = result["refined"]
-    t.add_row("ratio, half step", num(ref["displacement_ratio"], ".3e"), num(ref["rotation_ratio"], ".3e"))
-    c = result["check"]
-    t.caption = (f"check {'passed' if c['passed'] else 'FAILED'}: worst ratio {num(c['ratio'], '.3e')} (limit "
-                 f"{c['limit']:g}); servo tracking error {num(result['tracking_error'], '.2e')} rad; loop violation "
-                 f"{num(result['loop_violation'], '.2e')} m; time step {result['settings']['timestep']:g} s, "
-                 f"{result['settings']['integrator']}, MuJoCo {result['settings']['mujoco']}")
-    return t
+        springs = analyse(lambda: mujoco_check.check_spring(s), spec)
+        emit(fmt, springs, lambda: mujoco_table(springs))
+        if check and springs.unconfirmed:
+            raise check_failed("MuJoCo: equilibria not confirmed (a stable one did not settle, or a saddle was not "
+                               "left)", ", ".join(map(str, springs.unconfirmed)), "none")

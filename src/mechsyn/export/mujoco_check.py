@@ -29,6 +29,7 @@ from typing import TYPE_CHECKING, Any
 import importlib.util
 import math
 from contextlib import contextmanager
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -52,6 +53,125 @@ MAX_TIME = 600.0  # s of simulated time per equilibrium, at most
 # a servo lagging the plan by 8 mrad leaves 2.5e-3 (the trajectory design is reactionless only on its plan).
 RATIO_LIMIT = 1e-4
 MAX_STEPS = 1_000_000  # MuJoCo steps per check, all runs together: a bound on the work of extreme specs
+
+
+@dataclass(frozen=True)
+class MujocoSettings:
+    """How MuJoCo ran: its time step (s), integrator, constraint solref and solimp (None without equality
+    constraints), gravity (m/s^2) and version."""
+
+    timestep: float
+    integrator: str
+    solref: list[float] | None
+    solimp: list[float] | None
+    gravity: list[float]
+    mujoco: str
+
+
+@dataclass(frozen=True)
+class SpringRunSettings(MujocoSettings):
+    """The spring platform's runs: the springs' damping (N s/m) and where the runs' damping came from, the start's
+    perturbation and the settling tolerance (m), the longest run (s), the distance used and the frame length (m)."""
+
+    spring_damping: list[float]
+    damping_source: str
+    perturbation: float
+    tolerance: float
+    max_time: float
+    distance: str
+    frame_length: float
+
+
+@dataclass(frozen=True)
+class FreeBaseSettings(MujocoSettings):
+    """The 3-RRR's free-base runs: their duration (s), what the servos follow and the base's mass (kg)."""
+
+    duration: float
+    servo_targets: str
+    base_mass: float
+
+
+@dataclass(frozen=True)
+class EquilibriumRun:
+    """One damped run from near equilibrium `index`: whether it settled (a stable one) or left (a saddle), its
+    final distance from the equilibrium (m) and time (s), and the pose joints' damping (N s/m, N s/m, N m s)."""
+
+    index: int
+    stable: bool
+    settled: bool
+    distance: float
+    time: float
+    pose_damping: list[float]
+
+
+@dataclass(frozen=True)
+class HalfStepRuns:
+    """The same runs at half the time step (s)."""
+
+    equilibria: list[EquilibriumRun]
+    timestep: float
+
+
+@dataclass(frozen=True)
+class SpringCheck:
+    """`mechsyn check-mujoco` of a spring-3rpr spec: a damped run from near each equilibrium, at the model's time
+    step and at half of it, and MuJoCo's warnings."""
+
+    mechanism: str
+    equilibria: list[EquilibriumRun]
+    settings: SpringRunSettings
+    refined: HalfStepRuns
+    mujoco_warnings: list[str]
+
+    @property
+    def unconfirmed(self) -> list[int]:
+        """The equilibria MuJoCo did not confirm: a stable one that did not settle, a saddle that was not left."""
+        return [r.index for r in self.equilibria if not r.settled]
+
+
+@dataclass(frozen=True)
+class BaseMotion:
+    """How far a free base moved along the motion: displacement (m) and rotation (rad), the largest of each."""
+
+    max_base_displacement: float
+    max_base_rotation: float
+
+
+@dataclass(frozen=True)
+class FreeBaseRuns:
+    """The original and the balanced design on a free base at one time step (s): their base motions, the worst
+    loop-closure violation (m) and servo tracking error (rad) of the two, and the ratios balanced/original."""
+
+    original: BaseMotion
+    balanced: BaseMotion
+    loop_violation: float
+    tracking_error: float
+    displacement_ratio: float
+    rotation_ratio: float
+    timestep: float
+
+
+@dataclass(frozen=True)
+class FreeBaseVerdict:
+    """The check: the worst ratio of the two time steps against its limit."""
+
+    ratio: float
+    limit: float
+    passed: bool
+    what: str
+
+
+@dataclass(frozen=True)
+class FreeBaseCheck(FreeBaseRuns):
+    """`mechsyn check-mujoco` of a 3rrr spec: the runs at the model's time step (these fields), at half of it
+    (`refined`), MuJoCo's warnings and settings, and the verdict."""
+
+    design: str
+    mechanism: str
+    refined: FreeBaseRuns
+    mujoco_warnings: list[str]
+    settings: FreeBaseSettings
+    check: FreeBaseVerdict
 
 
 class _Budget:
@@ -109,12 +229,13 @@ def require_mujoco() -> None:
         raise AnalysisError(f"check-mujoco needs MuJoCo, the optional extra: {EXTRA}")
 
 
-def _settings(m, extra: dict) -> dict:
+def _settings(m) -> dict[str, Any]:
+    """The `MujocoSettings` fields of model `m`, as keyword arguments."""
     import mujoco
 
-    return {"timestep": float(m.opt.timestep), "integrator": mujoco.mjtIntegrator(m.opt.integrator).name,
-            "solref": m.eq_solref[0].tolist() if m.neq else None, "solimp": m.eq_solimp[0].tolist() if m.neq else None,
-            "gravity": m.opt.gravity.tolist(), "mujoco": mujoco.__version__, **extra}
+    return dict(timestep=float(m.opt.timestep), integrator=mujoco.mjtIntegrator(m.opt.integrator).name,
+                solref=m.eq_solref[0].tolist() if m.neq else None, solimp=m.eq_solimp[0].tolist() if m.neq else None,
+                gravity=m.opt.gravity.tolist(), mujoco=mujoco.__version__)
 
 
 def _set_qpos(m, d, values: dict[str, float]) -> None:
@@ -129,7 +250,8 @@ def _set_qpos(m, d, values: dict[str, float]) -> None:
 
 
 def _run_rrr(spec, design: str, motion: Feedforward, q0: np.ndarray, timestep: float, base_mass: float | None,
-             budget: _Budget) -> dict:
+             budget: _Budget) -> tuple[BaseMotion, float, float]:
+    """(base motion, loop violation (m), tracking error (rad)) of one free-base run."""
     import mujoco
 
     from mechsyn.balance.counterrotation import designs, rotors_for
@@ -181,12 +303,11 @@ def _run_rrr(spec, design: str, motion: Feedforward, q0: np.ndarray, timestep: f
     _stable(m, d, design)
     disp = float(np.max(np.hypot(base[:, 0] - base0[0], base[:, 1] - base0[1])))
     rot = float(np.max(np.abs(2.0 * np.arctan2(base[:, 3], base[:, 2]))))
-    return {"max_base_displacement": disp, "max_base_rotation": rot, "loop_violation": float(viol.max()),
-            "tracking_error": float(track.max())}
+    return BaseMotion(disp, rot), float(viol.max()), float(track.max())
 
 
 def check_three_rrr(spec, design: str = "counterrotation", base_mass: float | None = None,
-                    timestep: float | None = None) -> dict:
+                    timestep: float | None = None) -> FreeBaseCheck:
     """Free-base MuJoCo runs of the balanced design and the original over the same motion (module docstring)."""
     require_mujoco()
     from mechsyn.export.mjcf import TIMESTEP_RRR
@@ -199,53 +320,43 @@ def check_three_rrr(spec, design: str = "counterrotation", base_mass: float | No
     dt = timestep or TIMESTEP_RRR
     t_m, q_m = planned(spec, design)
     motion = feedforward(spec, design)
-    out: dict[str, Any] = {}
     budget = _Budget()
     with _mujoco_warnings() as seen:
-        for step, key in ((dt, None), (dt / 2, "refined")):
-            orig = _run_rrr(spec, "original", motion, q_m[0], step, base_mass, budget)
-            bal = _run_rrr(spec, design, motion, q_m[0], step, base_mass, budget)
-            _collect(out, key, orig, bal, step)
-    out["mujoco_warnings"] = seen
-    return _finish_rrr(spec, design, base_mass, (t_m, q_m), out)
+        runs = [_runs(_run_rrr(spec, "original", motion, q_m[0], step, base_mass, budget),
+                      _run_rrr(spec, design, motion, q_m[0], step, base_mass, budget), step) for step in (dt, dt / 2)]
+    return _finish_rrr(spec, design, base_mass, float(t_m[-1]), runs[0], runs[1], seen)
 
 
-def _collect(out: dict, key: str | None, orig: dict, bal: dict, step: float) -> None:
-    r = {"original": {k: orig[k] for k in ("max_base_displacement", "max_base_rotation")},
-         "balanced": {k: bal[k] for k in ("max_base_displacement", "max_base_rotation")},
-         "loop_violation": max(orig["loop_violation"], bal["loop_violation"]),
-     "tracking_error": max(orig["tracking_error"], bal["tracking_error"]),
-         "displacement_ratio": bal["max_base_displacement"] / orig["max_base_displacement"]
-         if orig["max_base_displacement"] > 0 else 0.0,
-         "rotation_ratio": bal["max_base_rotation"] / orig["max_base_rotation"]
-         if orig["max_base_rotation"] > 0 else 0.0,
-         "timestep": step}
-    if key is None:
-        out.update(r)
-    else:
-        out[key] = r
+def _runs(orig: tuple[BaseMotion, float, float], bal: tuple[BaseMotion, float, float], step: float) -> FreeBaseRuns:
+    (o, o_loop, o_track), (b, b_loop, b_track) = orig, bal
+    return FreeBaseRuns(
+        original=o, balanced=b, loop_violation=max(o_loop, b_loop), tracking_error=max(o_track, b_track),
+        displacement_ratio=b.max_base_displacement / o.max_base_displacement if o.max_base_displacement > 0 else 0.0,
+        rotation_ratio=b.max_base_rotation / o.max_base_rotation if o.max_base_rotation > 0 else 0.0, timestep=step)
 
 
-def _finish_rrr(spec, design: str, base_mass: float | None, motion, out: dict) -> dict:
+def _finish_rrr(spec, design: str, base_mass: float | None, end: float, runs: FreeBaseRuns, refined: FreeBaseRuns,
+                warnings: list[str]) -> FreeBaseCheck:
     from mechsyn.export.mjcf import three_rrr
     from mechsyn.export.trajectory import SAMPLES
 
     m = _model(three_rrr(spec, design, "free", base_mass).xml)
-    out["settings"] = _settings(m, {"duration": float(motion[0][-1] + SETTLE), "servo_targets": "joint angles and "
-                                    "rates of the motion, with mechsyn's inverse-dynamics torques fed forward, "
-                                    f"{SAMPLES} samples, linear interpolation", "base_mass": float(m.body_mass[1])})
-    worst = max(out[k] for k in ("displacement_ratio", "rotation_ratio"))
-    worst_half = max(out["refined"][k] for k in ("displacement_ratio", "rotation_ratio"))
-    out["check"] = {"ratio": max(worst, worst_half), "limit": RATIO_LIMIT,
-                    "passed": bool(max(worst, worst_half) <= RATIO_LIMIT),
-                    "what": "free-base motion balanced/original, worst of displacement and rotation at both steps"}
-    return {"design": design, "mechanism": spec.name, **out}
+    settings = FreeBaseSettings(**_settings(m), duration=end + SETTLE, servo_targets="joint angles and rates of the "
+                                "motion, with mechsyn's inverse-dynamics torques fed forward, "
+                                f"{SAMPLES} samples, linear interpolation", base_mass=float(m.body_mass[1]))
+    worst = max(max(r.displacement_ratio, r.rotation_ratio) for r in (runs, refined))
+    verdict = FreeBaseVerdict(ratio=worst, limit=RATIO_LIMIT, passed=bool(worst <= RATIO_LIMIT),
+                              what="free-base motion balanced/original, worst of displacement and rotation at both "
+                              "steps")
+    return FreeBaseCheck(**{f.name: getattr(runs, f.name) for f in fields(runs)}, design=design,
+                         mechanism=spec.name, refined=refined, mujoco_warnings=warnings, settings=settings,
+                         check=verdict)
 
 
 # --- spring 3-RPR ----------------------------------------------------------------------------------
 
 
-def check_spring(spec, timestep: float | None = None) -> dict:
+def check_spring(spec, timestep: float | None = None) -> SpringCheck:
     """Damped MuJoCo runs from near every equilibrium (module docstring)."""
     require_mujoco()
     from mechsyn.export.mjcf import TIMESTEP_RPR, spring_rpr
@@ -274,22 +385,20 @@ def check_spring(spec, timestep: float | None = None) -> dict:
         else:
             c, rate = _pose_damping(model, math.sqrt(float(np.mean(model.stiffness)) / model.mass)), None
         plans.append((q_eq, c, min(MAX_TIME, 15.0 / rate) if rate and rate > 0 else MAX_TIME))
-    runs = {}
     budget = _Budget()
     with _mujoco_warnings() as seen:
-        for step, key in ((dt, "equilibria"), (dt / 2, "refined")):
-            runs[key] = _spring_runs(model, result, plans, xml, step, ell, budget)
-    m = _model(xml)
-    settings = _settings(m, {"spring_damping": [float(c) for c in model.damping],
-                             "damping_source": "the spec's springs" if from_spec else
-                             "the pose joints, per equilibrium (pose_damping: N s/m, N s/m, N m s), for this check only",
-                             "perturbation": PERTURBATION * ell, "tolerance": TOLERANCE * ell, "max_time": MAX_TIME,
-                             "distance": "sqrt(dx^2 + dy^2 + (l dphi)^2), m", "frame_length": ell})
-    return {"mechanism": spec.name, "equilibria": runs["equilibria"], "settings": settings,
-            "refined": {"equilibria": runs["refined"], "timestep": dt / 2}, "mujoco_warnings": seen}
+        runs, half = (_spring_runs(model, result, plans, xml, step, ell, budget) for step in (dt, dt / 2))
+    settings = SpringRunSettings(
+        **_settings(_model(xml)), spring_damping=[float(c) for c in model.damping],
+        damping_source="the spec's springs" if from_spec else
+        "the pose joints, per equilibrium (pose_damping: N s/m, N s/m, N m s), for this check only",
+        perturbation=PERTURBATION * ell, tolerance=TOLERANCE * ell, max_time=MAX_TIME,
+        distance="sqrt(dx^2 + dy^2 + (l dphi)^2), m", frame_length=ell)
+    return SpringCheck(mechanism=spec.name, equilibria=runs, settings=settings, refined=HalfStepRuns(half, dt / 2),
+                       mujoco_warnings=seen)
 
 
-def _spring_runs(model, result, plans, xml: str, step: float, ell: float, budget: _Budget) -> list[dict]:
+def _spring_runs(model, result, plans, xml: str, step: float, ell: float, budget: _Budget) -> list[EquilibriumRun]:
     """One damped run from near each equilibrium at time step `step`."""
     import mujoco
 
@@ -320,8 +429,8 @@ def _spring_runs(model, result, plans, xml: str, step: float, ell: float, budget
                 t_done = d.time
                 break
         _stable(m, d, f"equilibrium {i}")
-        rows.append({"index": i, "stable": bool(e.stable), "settled": t_done is not None, "distance": dist,
-                     "time": float(d.time), "pose_damping": [float(v) for v in c]})
+        rows.append(EquilibriumRun(index=i, stable=bool(e.stable), settled=t_done is not None, distance=dist,
+                                   time=float(d.time), pose_damping=[float(v) for v in c]))
     return rows
 
 

@@ -12,6 +12,7 @@ from rich.table import Table
 from rich.text import Text
 
 if TYPE_CHECKING:  # the result types, for annotations: importing them would slow every command's start
+    from mechsyn.export.mujoco_check import FreeBaseCheck, SpringCheck
     from mechsyn.mobility import MobilityResult
     from mechsyn.model.summary import Summary
     from mechsyn.balance.counterrotation import CounterRotationResult
@@ -432,3 +433,32 @@ def synthesis_table(result: SynthesisResult):
     if result.miss:
         lines.append(f"miss: {result.miss}")
     return Group(t, Text("\n".join(lines)))
+
+
+def mujoco_table(result: SpringCheck | FreeBaseCheck):
+    """`mechsyn check-mujoco`: the damped runs from near each equilibrium, or the free-base motions."""
+    from mechsyn.export.mujoco_check import SpringCheck
+
+    if isinstance(result, SpringCheck):
+        t = Table(title=f"MuJoCo check of {result.mechanism}: damped runs from near each equilibrium")
+        for col in ("equilibrium", "stable", "confirmed", "distance (m)", "time (s)", "half step: distance (m)"):
+            t.add_column(col, justify="right")
+        for r, h in zip(result.equilibria, result.refined.equilibria):
+            t.add_row(str(r.index), "yes" if r.stable else "saddle",
+                      ("settled" if r.stable else "left") if r.settled else "NO", num(r.distance, ".3e"),
+                      num(r.time, ".4g"), num(h.distance, ".3e"))
+        return t
+    t = Table(title=f"MuJoCo check of {result.mechanism} ({result.design}) on a free base, zero gravity")
+    for col in ("", "max base displacement (m)", f"max base rotation ({angle_unit()})"):
+        t.add_column(col, justify="right")
+    for name, motion in (("original", result.original), ("balanced", result.balanced)):
+        t.add_row(name, num(motion.max_base_displacement, ".3e"), ang(motion.max_base_rotation, ".3e"))
+    t.add_row("ratio", num(result.displacement_ratio, ".3e"), num(result.rotation_ratio, ".3e"))
+    ref = result.refined
+    t.add_row("ratio, half step", num(ref.displacement_ratio, ".3e"), num(ref.rotation_ratio, ".3e"))
+    c, st = result.check, result.settings
+    t.caption = (f"check {'passed' if c.passed else 'FAILED'}: worst ratio {num(c.ratio, '.3e')} (limit "
+                 f"{c.limit:g}); servo tracking error {num(result.tracking_error, '.2e')} rad; loop violation "
+                 f"{num(result.loop_violation, '.2e')} m; time step {st.timestep:g} s, {st.integrator}, MuJoCo "
+                 f"{st.mujoco}")
+    return t
