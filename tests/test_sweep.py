@@ -47,7 +47,7 @@ def test_grid_rows_equal_the_designs_analysed_one_by_one_for_any_worker_count(tm
               "equilibria", batch_size=2)
     one = run(p, tmp_path / "w1", workers=1)
     two = run(p, tmp_path / "w2", workers=2)
-    assert one["designs"] == two["designs"] == 6 and one["batches"] == 3
+    assert one.designs == two.designs == 6 and one.batches == 3
     t1, t2 = _table(tmp_path / "w1"), _table(tmp_path / "w2")
     assert t1.equals(t2)  # same rows, same order, same values
     cols = t1.to_pydict()
@@ -131,7 +131,7 @@ def test_real_scheduler_and_workers_and_a_worker_killed_mid_sweep(tmp_path):
                 killed.append(done)
 
         summary = run(p, tmp_path / "remote", scheduler=address, progress=progress)
-        assert killed and summary["designs"] == 6
+        assert killed and summary.designs == 6
         cols = _table(tmp_path / "remote").to_pydict()
         assert cols["design"] == list(range(6)) and cols["status"] == ["ok"] * 6
         # the same rows as a local cluster computes
@@ -220,12 +220,12 @@ def test_random_sweep_from_the_spec_section_and_sweep_report_from_parquet_alone(
     assert summary["designs"] == 12 and summary["errors"] == 0
     assert sorted(summary["figures"]) == sorted(f"scatter-{k}.png" for k in
                                                 ("d1", "d2", "added_mass", "added_inertia", "shaking_ratio", "torque_ratio"))
-    cols, manifest = read_results(tmp_path / "a" / "results.parquet")
-    m4 = np.array(cols["balance.parallelogram.m4"])
+    table = read_results(tmp_path / "a" / "results.parquet")
+    m4 = np.array(table.column("balance.parallelogram.m4"))
     rng = np.random.default_rng(7)
     expect = np.array([0.3, -4.0]) + rng.random((12, 2)) * np.array([1.7, 3.0])
     assert np.array_equal(m4, expect[:, 0])
-    assert manifest["kind"] == "random" and manifest["seed"] == 7
+    assert table.manifest.kind == "random" and table.manifest.seed == 7
     # the report from the Parquet file alone, in a folder holding nothing else
     lone = tmp_path / "lone"
     lone.mkdir()
@@ -261,7 +261,7 @@ def test_segments_compact_the_parts_and_resume_reads_them(tmp_path, monkeypatch)
             for n in names] == [2, 2, 1]
     assert pq.ParquetFile(out / "results.parquet").num_row_groups == 3  # one row group per segment
     assert _table(out).equals(_table(tmp_path / "whole"))  # same rows as one segment holds
-    assert first["skipped"] == 0
+    assert first.skipped == 0
     # as if killed after writing segment 1's parts and before its compaction: the parts beside the old segment
     seg = pq.read_table(store.segment_path(out, 1))
     start = 0
@@ -271,7 +271,7 @@ def test_segments_compact_the_parts_and_resume_reads_them(tmp_path, monkeypatch)
         store.write_part(out, record["batch"], table.to_pylist(), table.schema, record["sweep"])
     store.segment_path(out, 1).unlink()
     again = run(p, out, workers=1, resume=True)
-    assert again["skipped"] == 5  # nothing recomputed
+    assert again.skipped == 5  # nothing recomputed
     assert sorted(f.name for f in (out / "parts").iterdir()) == names  # the parts compacted again
     assert _table(out).equals(_table(tmp_path / "whole"))
 

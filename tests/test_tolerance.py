@@ -27,22 +27,23 @@ def _direct_survival(folder, match: float, source=RPR) -> tuple[np.ndarray, int]
     """Per nominal state, the fraction of samples whose complete equilibrium set holds a stable equilibrium
     within `match` (m, rotation counted as ell phi) of the nominal pose: the samples read back from the run's
     results.parquet, each rebuilt from the spec and solved from scratch."""
-    cols, manifest = read_results(folder / "results.parquet")
-    states = manifest["context"]["states"]
+    table = read_results(folder / "results.parquet")
+    manifest = table.manifest
+    states = manifest.context["states"]
     base = tol.resolved_data(load_located(source.read_text(), source=str(source))[0].data)
-    fields = [v["field"] for v in manifest["vary"]]
+    fields = manifest.fields
     paths = [parse_field(f) for f in fields]
     ell = frame_of(SpringRPRModel.from_spec(load_spec(source))).ell
     hits = np.zeros(len(states))
-    for k in range(manifest["designs"]):
-        spec = validate_data(Located(design_data(base, paths, [cols[f][k] for f in fields])), "sample")
+    for k in range(manifest.designs):
+        spec = validate_data(Located(design_data(base, paths, [table.column(f)[k] for f in fields])), "sample")
         stable = [e.pose for e in equilibria(spec).equilibria if e.stable]
         for j, st in enumerate(states):
             q = st["pose"]
             d = [math.hypot(p.x - q[0], p.y - q[1], ell * math.remainder(p.phi - q[2], 2 * math.pi))
                  for p in stable]
             hits[j] += bool(d) and min(d) <= match
-    return hits / manifest["designs"], manifest["designs"]
+    return hits / manifest.designs, manifest.designs
 
 
 @pytest.mark.slow

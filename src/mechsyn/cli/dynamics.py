@@ -4,13 +4,16 @@ from __future__ import annotations
 
 from dataclasses import replace
 from pathlib import Path
-from typing import Optional
+from typing import TYPE_CHECKING, Optional
 
 import typer
 
 from mechsyn.cli.common import (FORCE_OPTION, FORMAT_OPTION, OUT_OPTION, SPEC_ARGUMENT, Format, check_failed, check_out,
                                 emit, fail, analyse, load, progress_bar, warn_all, write_out)
 from mechsyn.limits import DURATION_RANGE
+
+if TYPE_CHECKING:
+    from mechsyn.dynamics.control import LinearisedModels
 
 
 def _numbers(text: str, n: int, what: str) -> tuple[float, ...]:
@@ -187,7 +190,7 @@ def _tolerances(rtol: float | None, atol: float | None) -> None:
             raise fail(f"{name} must be a number in [{lo:g}, 1] (got {v:g})")
 
 
-def _npz_writer(lin: dict):
+def _npz_writer(lin: LinearisedModels):
     """A writer of the linearised models as .npz: arrays A_<id>, B_<id>, C_<id>, D_<id> per stable equilibrium
     (`np.load(path)["A_0"]`), so `control.ss(*(z[f"{k}_0"] for k in "ABCD"))` builds the plant."""
     def write(path) -> None:
@@ -195,7 +198,7 @@ def _npz_writer(lin: dict):
 
         import numpy as np
 
-        write_npz(path, {f"{k}_{m['equilibrium']}": np.asarray(m[k], float) for m in lin["models"] for k in "ABCD"})
+        write_npz(path, {f"{k}_{m.equilibrium}": np.asarray(getattr(m, k), float) for m in lin.models for k in "ABCD"})
 
     return write
 

@@ -5,13 +5,17 @@ from __future__ import annotations
 import enum
 import os
 import sys
+from dataclasses import replace
 from pathlib import Path
-from typing import Any, Optional
+from typing import TYPE_CHECKING, Any, Optional
 
 import typer
 
 from mechsyn.cli.common import FORMAT_OPTION, SPEC_ARGUMENT, Format, emit, fail, load_with_data, say, stderr_console
 from mechsyn.limits import MAX_SWEEP_BATCH, MAX_SWEEP_DESIGNS
+
+if TYPE_CHECKING:
+    from mechsyn.sweep.engine import SweepRun
 
 
 WORKERS_OPTION = typer.Option(os.cpu_count() or 1, "--workers", min=1, max=1024,
@@ -84,10 +88,13 @@ def sweep(
     except (AnalysisError, OSError) as exc:
         raise fail(str(exc) if isinstance(exc, AnalysisError) else f"cannot write the report in {out}: "
                    f"{exc.strerror or exc}") from None
-    emit(fmt, {**summary, "report": str(out / "report.md"), "figures": sorted(files)}, lambda: _table(summary))
+    from mechsyn.report.sweep import run_table
+
+    done = replace(summary, report=str(out / "report.md"), figures=sorted(files))
+    emit(fmt, done, lambda: run_table(done))
 
 
-def _run(plan, out: Path, workers: int, scheduler: Optional[str], resume: bool) -> dict:
+def _run(plan, out: Path, workers: int, scheduler: Optional[str], resume: bool) -> SweepRun:
     from mechsyn.errors import AnalysisError
     from mechsyn.sweep.engine import run
 
@@ -101,13 +108,8 @@ def _run(plan, out: Path, workers: int, scheduler: Optional[str], resume: bool) 
                    + (f" ({exc.filename})" if exc.filename else "")) from None
     except KeyboardInterrupt:
         raise fail(f"interrupted; the finished batches are in {out}/parts: add --resume to continue", 130) from None
-    from mechsyn.sweep.store import read_results
-
-    cols, _ = read_results(Path(summary["results"]))
-    summary["ok"] = sum(st == "ok" for st in cols["status"])
-    summary["errors"] = summary["designs"] - summary["ok"]
-    say("", "", f"wrote {out}/ ({summary['designs']} designs, {summary['errors']} with an error"
-        + (f", {summary['skipped']} batches resumed from disk" if summary["skipped"] else "") + ")")
+    say("", "", f"wrote {out}/ ({summary.designs} designs, {summary.errors} with an error"
+        + (f", {summary.skipped} batches resumed from disk" if summary.skipped else "") + ")")
     return summary
 
 
@@ -117,10 +119,10 @@ def _report(folder: Path) -> list[str]:
     from mechsyn.report.sweep import figures, report
     from mechsyn.sweep.store import RESULTS, read_results
 
-    cols, manifest = read_results(folder / RESULTS)
-    figs = figures(cols, manifest)
+    table = read_results(folder / RESULTS)
+    figs = figures(table)
     files: dict[str, Any] = {name: writer for name, (writer, _) in figs.items()}
-    files["report.md"] = report(cols, manifest, [(name, caption) for name, (_, caption) in figs.items()])
+    files["report.md"] = report(table, [(name, caption) for name, (_, caption) in figs.items()])
     write_each(folder, files)
     return list(figs)
 
@@ -141,13 +143,6 @@ def sweep_report(
     except OSError as exc:
         raise fail(f"cannot write the report in {folder}: {exc.strerror or exc}") from None
     say("", "", f"wrote {folder}/report.md and {len(names)} figures")
-
-
-def _table(summary: dict):
-    from rich.text import Text
-
-    return Text(f"{summary['designs']} designs in {summary['batches']} batches ({summary['skipped']} resumed from disk): "
-                f"{summary['ok']} analysed, {summary['errors']} with an error\nresults: {summary['results']}")
 
 
 class _Progress:

@@ -60,11 +60,13 @@ def tolerance(
         raise fail(str(exc)) from None
     summary = _run(plan, out, workers, scheduler, resume)
     try:
-        result = _report(out, summary["results"])
+        result = _report(out, summary.results)
     except (AnalysisError, OSError) as exc:
         raise fail(str(exc) if isinstance(exc, AnalysisError) else f"cannot write the report in {out}: "
                    f"{exc.strerror or exc}") from None
-    emit(fmt, result, lambda: _table(result))
+    from mechsyn.report.tolerance import tolerance_table
+
+    emit(fmt, result, lambda: tolerance_table(result))
 
 
 def _report(folder: Path, results: str) -> Any:
@@ -75,40 +77,11 @@ def _report(folder: Path, results: str) -> Any:
     from mechsyn.sweep.store import read_results
     from mechsyn.sweep.tolerance import summarize
 
-    cols, manifest = read_results(Path(results))
-    result = summarize(cols, manifest, results)
-    figs = figures(cols, result)
+    table = read_results(Path(results))
+    result = summarize(table, results)
+    figs = figures(table, result)
     files: dict[str, Any] = {name: writer for name, (writer, _) in figs.items()}
     files["tolerance.json"] = dumps(result)
     files["report.md"] = report(result, [(name, caption) for name, (_, caption) in figs.items()])
     write_each(folder, files)
     return result
-
-
-def _table(result):
-    from rich.console import Group
-    from rich.table import Table
-    from rich.text import Text
-
-    from mechsyn.report.numbers import ang, angle_unit, num
-
-    t = Table(title=f"{result.mechanism}: tolerance over {result.valid} samples ({result.distribution})")
-    for col in ("state", "x (m)", "y (m)", f"phi ({angle_unit()})", "survives", "95 % interval", "barrier (J)",
-                "barrier min (J)"):
-        t.add_column(col, justify="right")
-    for st in result.states:
-        t.add_row(str(st.state), num(st.pose[0], ".4f"), num(st.pose[1], ".4f"), ang(st.pose[2], ".4f"),
-                  f"{num(100 * st.survival, '.4g')} %", _interval(st.survival_interval),
-                  "-" if st.barrier is None else num(st.barrier, ".4g"),
-                  "-" if st.barrier_min is None else num(st.barrier_min, ".4g"))
-    counts = ", ".join(f"{k}: {v}" for k, v in result.stable_counts.items())
-    text = (f"every state survives in {num(100 * result.all_survive, '.4g')} % (95 % interval "
-            f"{_interval(result.all_survive_interval)}); stable states per sample {counts}"
-            + (f"; {result.errors} samples not valid designs" if result.errors else ""))
-    return Group(t, Text(text))
-
-
-def _interval(iv: list[float]) -> str:
-    from mechsyn.report.numbers import num
-
-    return f"{num(100 * iv[0], '.4g')}-{num(100 * iv[1], '.4g')} %"

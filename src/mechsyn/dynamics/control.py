@@ -330,18 +330,41 @@ def linearisation(model: SpringRPRModel, q: np.ndarray, legs: list[int]) -> tupl
 STATE = ["x", "y", "phi", "x_rate", "y_rate", "phi_rate"]  # m, m, rad, m/s, m/s, rad/s: deviations from q*
 
 
-def linearised_models(model: SpringRPRModel, stable: list[tuple[int, np.ndarray]], legs: list[int]) -> dict:
+@dataclass(frozen=True)
+class StateSpaceModel:
+    """The linearised plant about one stable equilibrium (its id and pose q*, m, m, rad): x' = A x + B u,
+    y = C x + D u (the matrices python-control's ``ss(A, B, C, D)`` takes, as lists of rows)."""
+
+    equilibrium: int
+    pose: list[float]
+    A: list[list[float]]
+    B: list[list[float]]
+    C: list[list[float]]
+    D: list[list[float]]
+
+
+@dataclass(frozen=True)
+class LinearisedModels:
+    """The linearised plants of every stable equilibrium: the state (deviations of q and q' from (q*, 0)), the
+    inputs (the actuated base joints' torques, N m), the outputs (the pose deviation) and the models."""
+
+    state: list[str]
+    inputs: list[str]
+    outputs: list[str]
+    models: list[StateSpaceModel]
+
+
+def linearised_models(model: SpringRPRModel, stable: list[tuple[int, np.ndarray]], legs: list[int]) -> LinearisedModels:
     """The linearised plant about each stable equilibrium (id, pose q*) with the actuators `legs` (0-based):
-    x' = A x + B u, y = C x + D u, x the deviation of (q, q') from (q*, 0) in the order of STATE, u the torques
-    at those base joints (N m), y the pose deviation (C = [I 0], D = 0): the matrices python-control's
-    ``ss(A, B, C, D)`` takes, as lists."""
+    x the deviation of (q, q') from (q*, 0) in the order of STATE, u the torques at those base joints (N m), y
+    the pose deviation (C = [I 0], D = 0)."""
     out = []
     C = np.hstack([np.eye(3), np.zeros((3, 3))])
     for ident, q in stable:
         A, B = linearisation(model, q, legs)
-        out.append({"equilibrium": ident, "pose": np.asarray(q, float).tolist(), "A": A.tolist(), "B": B.tolist(),
-                    "C": C.tolist(), "D": np.zeros((3, len(legs))).tolist()})
-    return {"state": STATE, "inputs": [f"A{i + 1}" for i in legs], "outputs": STATE[:3], "models": out}
+        out.append(StateSpaceModel(equilibrium=ident, pose=np.asarray(q, float).tolist(), A=A.tolist(), B=B.tolist(),
+                                   C=C.tolist(), D=np.zeros((3, len(legs))).tolist()))
+    return LinearisedModels(state=list(STATE), inputs=[f"A{i + 1}" for i in legs], outputs=list(STATE[:3]), models=out)
 
 
 def krylov_rank(A: np.ndarray, B: np.ndarray, rtol: float = 1e-9) -> int:

@@ -32,27 +32,29 @@ def column(values: Iterable[float], sig: int = 4, tiny: float | None = None) -> 
     return [num(v, f".{decimals}f") for v in vals]
 
 
-# the unit tables print angles in (`mechsyn --angles deg`); results, JSON and reports stay in radians
-_ANGLE = {"unit": "rad"}
+class _Angles:
+    """The unit tables print angles in (`mechsyn --angles deg`); results, JSON and reports stay in radians."""
+
+    unit = "rad"
 
 
 def set_angle_unit(unit: str) -> None:
     """Print angles in tables in `unit` ("rad" or "deg") from now on."""
     if unit not in ("rad", "deg"):
         raise ValueError(f"angle unit {unit!r}: rad or deg")
-    _ANGLE["unit"] = unit
+    _Angles.unit = unit
 
 
 def angle_unit() -> str:
     """The unit tables print angles in: "rad" or "deg"."""
-    return _ANGLE["unit"]
+    return _Angles.unit
 
 
 def ang(v: float, spec: str) -> str:
     """An angle given in radians, printed in the tables' unit with `spec` (see `num`)."""
-    return num(math.degrees(v) if _ANGLE["unit"] == "deg" else v, spec)
+    return num(math.degrees(v) if _Angles.unit == "deg" else v, spec)
 
 
 def angle_from_user(v: float) -> float:
     """An angle the user typed on the command line, in the tables' unit, in radians."""
-    return math.radians(v) if _ANGLE["unit"] == "deg" else v
+    return math.radians(v) if _Angles.unit == "deg" else v

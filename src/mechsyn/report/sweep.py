@@ -9,11 +9,15 @@ against each field (`scatter-<figure>.png`). Designs whose row is an error are m
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
 from mechsyn.report.numbers import num
+
+if TYPE_CHECKING:
+    from mechsyn.sweep.engine import SweepRun
+    from mechsyn.sweep.store import SweepTable
 
 FIGURE_LABELS = {
     "count": "number of equilibria", "stable": "number of stable equilibria", "index_check": "index check (1 = passed)",
@@ -37,8 +41,8 @@ def field_label(field: str) -> str:
     return f"{field} ({unit})" if unit and unit != "-" else field
 
 
-def _values(cols: dict[str, list], name: str) -> np.ndarray:
-    return np.array([np.nan if v is None else float(v) for v in cols[name]], float)
+def _values(table: SweepTable, name: str) -> np.ndarray:
+    return np.array([np.nan if v is None else float(v) for v in table.column(name)], float)
 
 
 def _plt():
@@ -53,37 +57,34 @@ def _save(plt, fig, path: Path) -> None:
     save(plt, fig, path, 110)
 
 
-def key_names(cols: dict[str, list], manifest: dict) -> list[str]:
-    fixed = {"design", "status", "error", *(v["field"] for v in manifest["vary"])}
-    return [c for c in cols if c not in fixed]
-
-
-def figures(cols: dict[str, list], manifest: dict) -> dict[str, tuple[Callable[[Path], None], str]]:
+def figures(table: SweepTable) -> dict[str, tuple[Callable[[Path], None], str]]:
     """{file name: (writer, caption)} for the sweep's maps."""
-    fields = [v["field"] for v in manifest["vary"]]
-    keys = key_names(cols, manifest)
-    ok = np.array([s == "ok" for s in cols["status"]])
+    manifest = table.manifest
+    fields = manifest.fields
+    keys = table.key_figures
+    ok = np.array(table.ok)
     out: dict[str, tuple[Callable[[Path], None], str]] = {}
-    if manifest["kind"] == "grid" and len(fields) == 1:
-        out["figures.png"] = (_lines(cols, fields[0], keys, ok), f"Key figures against {fields[0]}")
-    elif manifest["kind"] == "grid" and len(fields) == 2:
-        shape = tuple(v["count"] for v in manifest["vary"])
+    if manifest.kind == "grid" and len(fields) == 1:
+        out["figures.png"] = (_lines(table, fields[0], keys, ok), f"Key figures against {fields[0]}")
+    elif manifest.kind == "grid" and len(fields) == 2:
+        counts = [v.count or 0 for v in manifest.vary]
+        shape = (counts[0], counts[1])
         for k in keys:
-            out[f"map-{k}.png"] = (_heat(cols, fields, shape, k, ok), f"{FIGURE_LABELS.get(k, k)} over "
+            out[f"map-{k}.png"] = (_heat(table, fields, shape, k, ok), f"{FIGURE_LABELS.get(k, k)} over "
                                    f"({fields[0]}, {fields[1]})")
     else:
         for k in keys:
-            out[f"scatter-{k}.png"] = (_scatter(cols, fields, k, ok), f"{FIGURE_LABELS.get(k, k)} against each field")
+            out[f"scatter-{k}.png"] = (_scatter(table, fields, k, ok), f"{FIGURE_LABELS.get(k, k)} against each field")
     return out
 
 
-def _lines(cols, field: str, keys: list[str], ok: np.ndarray) -> Callable[[Path], None]:
+def _lines(table: SweepTable, field: str, keys: list[str], ok: np.ndarray) -> Callable[[Path], None]:
     def write(path: Path) -> None:
         plt = _plt()
-        x = _values(cols, field)
+        x = _values(table, field)
         fig, axes = plt.subplots(len(keys), 1, figsize=(7.4, 2.1 * len(keys) + 0.6), sharex=True, squeeze=False)
         for ax, k in zip(axes[:, 0], keys):
-            y = _values(cols, k)
+            y = _values(table, k)
             step = k in INTEGER
             ax.plot(x[ok], y[ok], drawstyle="steps-mid" if step else "default", color="#2471a3", marker=".", ms=4)
             if (~ok).any():
@@ -102,12 +103,12 @@ def _lines(cols, field: str, keys: list[str], ok: np.ndarray) -> Callable[[Path]
     return write
 
 
-def _heat(cols, fields: list[str], shape: tuple[int, int], key: str, ok: np.ndarray) -> Callable[[Path], None]:
+def _heat(table: SweepTable, fields: list[str], shape: tuple[int, int], key: str, ok: np.ndarray) -> Callable[[Path], None]:
     def write(path: Path) -> None:
         plt = _plt()
-        x = _values(cols, fields[0]).reshape(shape)[:, 0]
-        y = _values(cols, fields[1]).reshape(shape)[0, :]
-        z = np.where(ok, _values(cols, key), np.nan).reshape(shape)
+        x = _values(table, fields[0]).reshape(shape)[:, 0]
+        y = _values(table, fields[1]).reshape(shape)[0, :]
+        z = np.where(ok, _values(table, key), np.nan).reshape(shape)
         fig, ax = plt.subplots(figsize=(7.0, 5.4))
         xe, ye = _edges(x), _edges(y)
         norm, ticks = None, None
@@ -163,13 +164,13 @@ def _edges(c: np.ndarray) -> np.ndarray:
     return np.concatenate([[c[0] - (mid[0] - c[0])], mid, [c[-1] + (c[-1] - mid[-1])]])
 
 
-def _scatter(cols, fields: list[str], key: str, ok: np.ndarray) -> Callable[[Path], None]:
+def _scatter(table: SweepTable, fields: list[str], key: str, ok: np.ndarray) -> Callable[[Path], None]:
     def write(path: Path) -> None:
         plt = _plt()
-        y = _values(cols, key)
+        y = _values(table, key)
         fig, axes = plt.subplots(1, len(fields), figsize=(4.2 * len(fields) + 0.6, 3.8), squeeze=False, sharey=True)
         for ax, f in zip(axes[0], fields):
-            x = _values(cols, f)
+            x = _values(table, f)
             ax.scatter(x[ok], y[ok], s=8, color="#2471a3", alpha=0.7, lw=0)
             if (~ok).any():
                 ax.scatter(x[~ok], np.full((~ok).sum(), np.nanmin(y) if np.isfinite(y).any() else 0.0), marker="x",
@@ -184,32 +185,33 @@ def _scatter(cols, fields: list[str], key: str, ok: np.ndarray) -> Callable[[Pat
     return write
 
 
-def report(cols: dict[str, list], manifest: dict, figure_list: list[tuple[str, str]]) -> str:
+def report(table: SweepTable, figure_list: list[tuple[str, str]]) -> str:
     """report.md of a sweep: what varied, how many designs, the range of every key figure, the errors."""
     from mechsyn.report.markdown import figure_lines
 
-    n = len(cols["design"])
-    ok = [s == "ok" for s in cols["status"]]
-    lines = [f"# Sweep of {manifest['source']} ({manifest['analysis']})", "",
-             f"{n} designs ({manifest['kind']}" + (f", seed {manifest['seed']}" if manifest["kind"] == "random" else "")
-             + f"), {sum(ok)} analysed, {n - sum(ok)} with an error; {manifest['batches']} batches of at most "
-             f"{manifest['batch_size']}.", "", "| field | low | high | grid points |", "|---|---|---|---|"]
-    for v in manifest["vary"]:
-        lines.append(f"| {field_label(v['field'])} | {num(v['low'], '.6g')} | {num(v['high'], '.6g')} | "
-                     f"{v['count'] if v['count'] is not None else 'random'} |")
+    manifest = table.manifest
+    n = len(table.column("design"))
+    ok = table.ok
+    lines = [f"# Sweep of {manifest.source} ({manifest.analysis})", "",
+             f"{n} designs ({manifest.kind}" + (f", seed {manifest.seed}" if manifest.kind == "random" else "")
+             + f"), {sum(ok)} analysed, {n - sum(ok)} with an error; {manifest.batches} batches of at most "
+             f"{manifest.batch_size}.", "", "| field | low | high | grid points |", "|---|---|---|---|"]
+    for v in manifest.vary:
+        lines.append(f"| {field_label(v.field)} | {num(v.low, '.6g')} | {num(v.high, '.6g')} | "
+                     f"{v.count if v.count is not None else 'random'} |")
     lines += ["", "| key figure | min | max |", "|---|---|---|"]
-    for k in key_names(cols, manifest):
-        vals = [float(v) for v, good in zip(cols[k], ok) if good and v is not None]
+    for k in table.key_figures:
+        vals = [float(v) for v, good in zip(table.column(k), ok) if good and v is not None]
         lo, hi = (num(min(vals), ".6g"), num(max(vals), ".6g")) if vals else ("", "")
         lines.append(f"| {FIGURE_LABELS.get(k, k).replace('$^2$', '^2')} | {lo} | {hi} |")
     lines.append("")
-    if manifest["analysis"] == "equilibria":
+    if manifest.analysis == "equilibria":
         counts: dict[int, int] = {}
-        for c, good in zip(cols["count"], ok):
+        for c, good in zip(table.column("count"), ok):
             if good:
                 counts[int(c)] = counts.get(int(c), 0) + 1
         lines += ["| equilibria | designs |", "|---|---|"] + [f"| {c} | {counts[c]} |" for c in sorted(counts)] + [""]
-    errors = [(d, e) for d, e, good in zip(cols["design"], cols["error"], ok) if not good]
+    errors = [(d, e) for d, e, good in zip(table.column("design"), table.column("error"), ok) if not good]
     if errors:
         lines += ["## Errors", "", f"{len(errors)} designs could not be analysed" + (" (the first 20):" if len(errors) > 20 else ":"), ""]
         lines += [f"- design {d}: {e}" for d, e in errors[:20]] + [""]
@@ -217,3 +219,11 @@ def report(cols: dict[str, list], manifest: dict, figure_list: list[tuple[str, s
               "`mechsyn sweep-report DIR` redraws this report from it.", ""]
     lines += figure_lines(figure_list)
     return "\n".join(lines) + "\n"
+
+
+def run_table(run: SweepRun):
+    """The console summary of a finished sweep."""
+    from rich.text import Text
+
+    return Text(f"{run.designs} designs in {run.batches} batches ({run.skipped} resumed from disk): {run.ok} analysed, "
+                f"{run.errors} with an error\nresults: {run.results}")

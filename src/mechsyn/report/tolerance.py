@@ -3,26 +3,30 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
 from mechsyn.report.numbers import num
 from mechsyn.sweep.tolerance import ToleranceResult
 
+if TYPE_CHECKING:
+    from mechsyn.sweep.store import SweepTable
+
 Writer = Callable[[Path], None]
 
 
-def _column(cols: dict[str, list], name: str, rows: np.ndarray) -> np.ndarray:
-    return np.array([np.nan if cols[name][k] is None else float(cols[name][k]) for k in rows], float)
+def _column(table: SweepTable, name: str, rows: np.ndarray) -> np.ndarray:
+    col = table.column(name)
+    return np.array([np.nan if col[k] is None else float(col[k]) for k in rows], float)
 
 
-def figures(cols: dict[str, list], result: ToleranceResult) -> dict[str, tuple[Writer, str]]:
+def figures(table: SweepTable, result: ToleranceResult) -> dict[str, tuple[Writer, str]]:
     """{file name: (writer, caption)}: the pose scatter of every state, the barrier histograms, the
     histogram of the number of stable states."""
-    return {"poses.png": (_poses(cols, result), "Where each stable state of the nominal design sits in the samples: its "
+    return {"poses.png": (_poses(table, result), "Where each stable state of the nominal design sits in the samples: its "
                           "displacement from the nominal pose (mm, and the rotation in mrad by colour)"),
-            "barriers.png": (_barriers(cols, result), "Energy barrier of each stable state over the samples (J); the "
+            "barriers.png": (_barriers(table, result), "Energy barrier of each stable state over the samples (J); the "
                              "nominal design's value dashed"),
             "stable-count.png": (_counts(result), "Number of stable states per sample")}
 
@@ -38,17 +42,17 @@ def _panels(plt, n: int, width: float, height: float):
     return fig, cells[:n]
 
 
-def _poses(cols: dict[str, list], result: ToleranceResult) -> Writer:
+def _poses(table: SweepTable, result: ToleranceResult) -> Writer:
     def draw(path: Path) -> None:
         from mechsyn.report.figures import _plt, _save
 
         plt = _plt()
         fig, axes = _panels(plt, len(result.states), 4.2, 3.9)
         for j, (st, ax) in enumerate(zip(result.states, axes)):
-            rows = np.flatnonzero([bool(v) and s == "ok" for v, s in zip(cols[f"state{j}_exists"], cols["status"])])
-            dx = 1e3 * (_column(cols, f"state{j}_x", rows) - st.pose[0])
-            dy = 1e3 * (_column(cols, f"state{j}_y", rows) - st.pose[1])
-            dp = 1e3 * (_column(cols, f"state{j}_phi", rows) - st.pose[2])
+            rows = np.flatnonzero([bool(v) and s == "ok" for v, s in zip(table.column(f"state{j}_exists"), table.column("status"))])
+            dx = 1e3 * (_column(table, f"state{j}_x", rows) - st.pose[0])
+            dy = 1e3 * (_column(table, f"state{j}_y", rows) - st.pose[1])
+            dp = 1e3 * (_column(table, f"state{j}_phi", rows) - st.pose[2])
             sc = ax.scatter(dx, dy, c=dp, s=6, cmap="coolwarm", vmin=-np.nanmax(np.abs(dp), initial=1e-9),
                             vmax=np.nanmax(np.abs(dp), initial=1e-9), linewidths=0)
             ax.plot([0], [0], marker="+", color="black", ms=12, mew=1.5)
@@ -63,14 +67,14 @@ def _poses(cols: dict[str, list], result: ToleranceResult) -> Writer:
     return draw
 
 
-def _barriers(cols: dict[str, list], result: ToleranceResult) -> Writer:
+def _barriers(table: SweepTable, result: ToleranceResult) -> Writer:
     def draw(path: Path) -> None:
         from mechsyn.report.figures import _plt, _save
 
         plt = _plt()
         fig, axes = _panels(plt, len(result.states), 4.2, 3.2)
         for j, (st, ax) in enumerate(zip(result.states, axes)):
-            b = np.array([v for v in cols[f"state{j}_barrier"] if v is not None], float)
+            b = np.array([v for v in table.column(f"state{j}_barrier") if v is not None], float)
             if len(b):
                 ax.hist(b, bins=30, color="tab:blue", alpha=0.8)
             else:
@@ -137,3 +141,28 @@ def report(result: ToleranceResult, figure_list: list[tuple[str, str]]) -> str:
 
 def _interval(iv: list[float]) -> str:
     return f"{num(100 * iv[0], '.4g')}-{num(100 * iv[1], '.4g')} %"
+
+
+def tolerance_table(result: ToleranceResult):
+    """The console table of `mechsyn tolerance`: each nominal state's survival and barrier."""
+    from rich.console import Group
+    from rich.table import Table
+    from rich.text import Text
+
+    from mechsyn.report.numbers import ang, angle_unit
+
+    t = Table(title=f"{result.mechanism}: tolerance over {result.valid} samples ({result.distribution})")
+    for col in ("state", "x (m)", "y (m)", f"phi ({angle_unit()})", "survives", "95 % interval", "barrier (J)",
+                "barrier min (J)"):
+        t.add_column(col, justify="right")
+    for st in result.states:
+        t.add_row(str(st.state), num(st.pose[0], ".4f"), num(st.pose[1], ".4f"), ang(st.pose[2], ".4f"),
+                  f"{num(100 * st.survival, '.4g')} %", _interval(st.survival_interval),
+                  "-" if st.barrier is None else num(st.barrier, ".4g"),
+                  "-" if st.barrier_min is None else num(st.barrier_min, ".4g"))
+    counts = ", ".join(f"{k}: {v}" for k, v in result.stable_counts.items())
+    text = (f"every state survives in {num(100 * result.all_survive, '.4g')} % (95 % interval "
+            f"{_interval(result.all_survive_interval)}); stable states per sample {counts}"
+            + (f"; {result.errors} samples not valid designs" if result.errors else ""))
+    return Group(t, Text(text))
+

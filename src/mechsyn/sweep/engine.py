@@ -11,6 +11,8 @@ A worker that dies mid-task is Dask's to recover: the task is rerun elsewhere (t
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import importlib.util
 import logging
 import os
@@ -92,9 +94,24 @@ def check_scheduler(address: str, timeout: float | None = None) -> dict:
     return ident
 
 
+@dataclass(frozen=True)
+class SweepRun:
+    """A finished sweep: its designs, batches (those resumed from disk: `skipped`), the results file, the designs
+    analysed and those with an error; with the report written, its file and figures."""
+
+    designs: int
+    batches: int
+    skipped: int
+    results: str
+    ok: int
+    errors: int
+    report: str | None = None
+    figures: list[str] | None = None
+
+
 def run(plan: Plan, folder: Path, workers: int = 2, scheduler: Optional[str] = None, resume: bool = False,
-        progress: Optional[Callable[[int, int], None]] = None) -> dict:
-    """Run (or resume) the sweep into `folder`; {"designs", "batches", "skipped", "errors", "results"}."""
+        progress: Optional[Callable[[int, int], None]] = None) -> SweepRun:
+    """Run (or resume) the sweep into `folder`."""
     require_extra()
     manifest = plan.manifest()
     created = not folder.exists() or (folder.is_dir() and not any(folder.iterdir()))
@@ -109,7 +126,7 @@ def run(plan: Plan, folder: Path, workers: int = 2, scheduler: Optional[str] = N
 
 
 def _run_locked(plan: Plan, folder: Path, manifest: dict, workers: int, scheduler: Optional[str],
-                progress: Optional[Callable[[int, int], None]]) -> dict:
+                progress: Optional[Callable[[int, int], None]]) -> SweepRun:
     sch = store.schema(plan.fields, columns(plan.analysis, plan.context), manifest)
     batches = plan.batches()
     tag = manifest["values_sha256"]
@@ -126,8 +143,9 @@ def _run_locked(plan: Plan, folder: Path, manifest: dict, workers: int, schedule
     finally:
         stored = writer.close()
     out = store.combine(folder, len(batches), sch, stored)
-    return {"designs": len(plan.values), "batches": len(batches), "skipped": len(batches) - len(todo),
-            "results": str(out)}
+    ok = store.analysed(out)
+    return SweepRun(designs=len(plan.values), batches=len(batches), skipped=len(batches) - len(todo), results=str(out),
+                    ok=ok, errors=len(plan.values) - ok)
 
 
 def _compute(plan: Plan, folder: Path, todo: list[int], writer: store.Writer, workers: int,

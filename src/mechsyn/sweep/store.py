@@ -423,8 +423,88 @@ def combine(folder: Path, count: int, sch, stored: dict[int, Stored]) -> Path:
     return out
 
 
-def read_results(path: Path) -> tuple[dict[str, list], dict]:
-    """(columns as lists, manifest) of a results.parquet file; SweepError when it is not one."""
+@dataclass(frozen=True)
+class VaryRange:
+    """One varied field of a sweep: its name as written, its range (SI units) and its grid points (None for a
+    random or tolerance sweep)."""
+
+    field: str
+    low: float
+    high: float
+    count: int | None = None
+
+
+@dataclass(frozen=True)
+class Manifest:
+    """What identifies a sweep, as its results file records it: the base spec (its file and the digest of its
+    data), the analysis, the kind (grid, random or tolerance), the varied fields, the seed, the designs and how
+    they were batched, the digest of the design values, and the analysis's context (plain data; None for most)."""
+
+    source: str
+    spec_sha256: str
+    analysis: str
+    kind: str
+    vary: list[VaryRange]
+    seed: int | None
+    designs: int
+    batch_size: int
+    batches: int
+    values_sha256: str
+    context: dict[str, Any] | None = None
+
+    @classmethod
+    def of(cls, doc: dict[str, Any]) -> Manifest:
+        """The manifest of a checked JSON document (`_check_results`)."""
+        vary = [VaryRange(v["field"], float(v["low"]), float(v["high"]), v.get("count")) for v in doc["vary"]]
+        return cls(source=str(doc.get("source")), spec_sha256=str(doc.get("spec_sha256")), analysis=doc["analysis"],
+                   kind=doc["kind"], vary=vary, seed=doc.get("seed"), designs=doc["designs"],
+                   batch_size=int(doc.get("batch_size") or 0), batches=int(doc.get("batches") or 0),
+                   values_sha256=str(doc.get("values_sha256")), context=doc.get("context"))
+
+    @property
+    def fields(self) -> list[str]:
+        """The varied fields' names, in order."""
+        return [v.field for v in self.vary]
+
+
+@dataclass(frozen=True)
+class SweepTable:
+    """The rows of a finished sweep, one per design in design order, by column (`design`, `status`: ok or error,
+    `error`, the varied fields, the analysis's key figures), and its manifest."""
+
+    columns: dict[str, list]
+    manifest: Manifest
+
+    def column(self, name: str) -> list:
+        """The column `name` (a varied field or a key figure; None where a design has no value)."""
+        return self.columns[name]
+
+    @property
+    def names(self) -> list[str]:
+        """Every column's name, in the file's order."""
+        return list(self.columns)
+
+    @property
+    def ok(self) -> list[bool]:
+        """Per design: analysed without an error."""
+        return [s == "ok" for s in self.columns["status"]]
+
+    @property
+    def key_figures(self) -> list[str]:
+        """The analysis's key-figure columns (not the design id, status, error or varied fields)."""
+        fixed = {"design", "status", "error", *self.manifest.fields}
+        return [c for c in self.columns if c not in fixed]
+
+
+def analysed(path: Path) -> int:
+    """How many designs of the results file at `path` were analysed without an error (its status column only)."""
+    import pyarrow.parquet as pq
+
+    return sum(v == "ok" for v in pq.read_table(path, columns=["status"]).column("status").to_pylist())
+
+
+def read_results(path: Path) -> SweepTable:
+    """The rows and the manifest of a results.parquet file; SweepError when it is not one."""
     import pyarrow.parquet as pq
 
     from mechsyn.sweep.designs import SweepError
@@ -443,7 +523,7 @@ def read_results(path: Path) -> tuple[dict[str, list], dict]:
     except (ValueError, UnicodeDecodeError):
         raise SweepError(f"{path}: its sweep manifest is not JSON (a damaged or hand-edited file)") from None
     _check_results(path, table, manifest)
-    return table.to_pydict(), manifest
+    return SweepTable(table.to_pydict(), Manifest.of(manifest))
 
 
 def _check_results(path: Path, table, manifest: Any) -> None:
@@ -468,6 +548,7 @@ def _check_results(path: Path, table, manifest: Any) -> None:
         raise bad("its manifest's kind is neither grid, random nor tolerance")
     if not isinstance(vary, list) or not vary or not all(
             isinstance(v, dict) and isinstance(v.get("field"), str) and isinstance(v.get("count"), (int, type(None)))
+            and all(isinstance(v.get(k), (int, float)) and not isinstance(v.get(k), bool) for k in ("low", "high"))
             for v in vary):
         raise bad("its manifest's vary list is malformed")
     fields = [v["field"] for v in vary]

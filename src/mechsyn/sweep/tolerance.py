@@ -11,11 +11,14 @@ from __future__ import annotations
 import copy
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from mechsyn.sweep.designs import PathT, Plan, SweepError, Vary, format_field, lookup, parse_field
+
+if TYPE_CHECKING:
+    from mechsyn.sweep.store import SweepTable
 
 DISTRIBUTIONS = ("normal", "uniform")
 MAX_SAMPLES = 1_000_000
@@ -233,7 +236,7 @@ class ToleranceResult:
     samples: int
     valid: int
     errors: int
-    seed: int
+    seed: int | None
     distribution: str
     scatter: list[dict]
     scattered_numbers: int
@@ -262,20 +265,21 @@ def wilson(p: float, n: int, z: float = WILSON_Z) -> list[float]:
     return [0.0 if p == 0 else max(0.0, centre - half), 1.0 if p == 1 else min(1.0, centre + half)]
 
 
-def summarize(cols: dict[str, list], manifest: dict, results: str) -> ToleranceResult:
+def summarize(table: SweepTable, results: str) -> ToleranceResult:
     """The summary of a finished tolerance run from its results table alone."""
-    ctx = manifest["context"]
-    ok = np.array([s == "ok" for s in cols["status"]])
+    manifest = table.manifest
+    ctx = manifest.context or {}
+    ok = np.array(table.ok)
     n = int(ok.sum())
     states = []
     every = ok.copy()
     for j, st in enumerate(ctx["states"]):
-        exists = np.array([bool(v) for v in cols[f"state{j}_exists"]]) & ok
+        exists = np.array([bool(v) for v in table.column(f"state{j}_exists")]) & ok
         every &= exists
         p = float(exists.sum() / n) if n else math.nan
-        poses = np.array([[cols[f"state{j}_{c}"][k] for c in ("x", "y", "phi")] for k in np.flatnonzero(exists)],
+        poses = np.array([[table.column(f"state{j}_{c}")[k] for c in ("x", "y", "phi")] for k in np.flatnonzero(exists)],
                          float).reshape(-1, 3)
-        b = np.array([v for k, v in enumerate(cols[f"state{j}_barrier"]) if exists[k] and v is not None], float)
+        b = np.array([v for k, v in enumerate(table.column(f"state{j}_barrier")) if exists[k] and v is not None], float)
         states.append(StateTolerance(
             state=st["id"], pose=st["pose"], barrier=st.get("barrier"), survival=p, survival_error=_error(p, n), survival_interval=wilson(p, n),
             pose_mean=poses.mean(0).tolist() if len(poses) else None,
@@ -284,12 +288,12 @@ def summarize(cols: dict[str, list], manifest: dict, results: str) -> ToleranceR
             barrier_min=float(b.min()) if len(b) else None, barrier_samples=len(b)))
     counts: dict[str, int] = {}
     for k in np.flatnonzero(ok):
-        key = str(cols["stable"][k])
+        key = str(table.column("stable")[k])
         counts[key] = counts.get(key, 0) + 1
     all_p = float(every.sum() / n) if n else math.nan
     return ToleranceResult(
-        mechanism=ctx["name"], samples=manifest["designs"], valid=n, errors=int((~ok).sum()),
-        seed=manifest["seed"], distribution=ctx["distribution"], scatter=ctx["scatter"],
-        scattered_numbers=len(manifest["vary"]), states=states,
+        mechanism=ctx["name"], samples=manifest.designs, valid=n, errors=int((~ok).sum()),
+        seed=manifest.seed, distribution=ctx["distribution"], scatter=ctx["scatter"],
+        scattered_numbers=len(manifest.vary), states=states,
         stable_counts=dict(sorted(counts.items(), key=lambda kv: int(kv[0]))), all_survive=all_p,
         all_survive_error=_error(all_p, n), all_survive_interval=wilson(all_p, n), results=results)
