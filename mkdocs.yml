@@ -42,6 +42,11 @@ nav:
       - Robust synthesis: theory/robust-synthesis.md
       - Tolerance analysis: theory/tolerance.md
       - Equations of motion: theory/dynamics.md
+      - Branches and switching: theory/branches.md
+      - Synthesis: theory/synthesis.md
+      - The reactionless 3-RRR: theory/balancing.md
+      - Mobility: theory/mobility.md
+      - MuJoCo: theory/mujoco.md
   - Performance: performance.md
   - Layout of the code: layout.md
 validation:

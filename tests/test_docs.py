@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import ast
 import os
 import re
+import unicodedata
 import subprocess
 import sys
 
@@ -38,6 +40,32 @@ def test_every_relative_link_points_at_a_file(page):
         if not path.exists():
             broken.append(target)
     assert not broken, f"{page.relative_to(ROOT)}: {broken}"
+
+
+def _anchors(page) -> set[str]:
+    """The anchors of a page's headings, as mkdocs' table of contents makes them."""
+    out = set()
+    for line in re.sub(r"```.*?```", "", page.read_text(), flags=re.S).splitlines():
+        if line.startswith("#"):
+            text = unicodedata.normalize("NFKD", line.lstrip("#").strip()).encode("ascii", "ignore").decode()
+            out.add(re.sub(r"[-\s]+", "-", re.sub(r"[^\w\s-]", "", text).strip().lower()))
+    return out
+
+
+def test_module_docstrings_are_summaries_whose_links_resolve():
+    """A module docstring is a short summary; its links (to its theory page) name a page and a heading that exist."""
+    long, broken = [], []
+    for path in sorted((ROOT / "src" / "mechsyn").rglob("*.py")):
+        doc = ast.get_docstring(ast.parse(path.read_text()), clean=False) or ""
+        if doc.count("\n") + 1 > 6:
+            long.append(str(path.relative_to(ROOT)))
+        for target in LINK.findall(doc):
+            page, _, anchor = target.partition("#")
+            file = (path.parent / page).resolve()
+            if not file.exists() or (anchor and anchor not in _anchors(file)):
+                broken.append(f"{path.relative_to(ROOT)}: {target}")
+    assert not long, long
+    assert not broken, broken
 
 
 def test_every_page_is_in_the_site_navigation():

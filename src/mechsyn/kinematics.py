@@ -1,11 +1,6 @@
 """Kinematics of the 3-RRR along a platform trajectory: closed-loop inverse kinematics with joint
 rates and accelerations from the loop-closure Jacobians (no finite differences).
-
-Leg i: B_i = A_i + l1 b1 + l2 b2 with b1 = (cos th1, sin th1), b2 = (cos(th1 + th2), sin(th1 + th2));
-th1 = theta_i (absolute), th2 = theta_{i+3} (relative to the proximal link).  Differentiating,
-  dB = J [dth1, dth2],  J = [l1 perp(b1) + l2 perp(b2),  l2 perp(b2)],  det J = l1 l2 sin th2,
-  ddB = J [ddth1, ddth2] - l1 dth1^2 b1 - l2 (dth1 + dth2)^2 b2.
-Platform: B_i = t + R(phi) P_i, dB_i = dt + dphi perp(r_i), ddB_i = ddt + ddphi perp(r_i) - dphi^2 r_i.
+Theory: [theory/balancing.md](../../docs/theory/balancing.md#leg-kinematics).
 """
 
 from __future__ import annotations

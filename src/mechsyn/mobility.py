@@ -1,16 +1,5 @@
 """Mobility of planar linkages: Gruebler-Kutzbach count versus the numeric rank of the closure.
-
-Topology: links (one of them ground) and joints with their planar freedom f: revolute 1,
-prismatic 1 (a spring acting as a prismatic joint counts as one), gear pair 2.  Gruebler-Kutzbach:
-M = 3 (n - 1 - j) + sum f.
-
-Numeric check: every moving link gets absolute coordinates (x, y, theta), with its frame on the
-world frame at the given configuration, so a joint point has the same coordinates on both links.
-Each joint contributes 3 - f scalar constraints (revolute: the two link points coincide; prismatic:
-equal rotations and no motion across the axis; gear pair: (w_a - w_c) = ratio (w_b - w_c) for the
-carrier c).  The instantaneous mobility is the nullity of the constraint Jacobian,
-3 (n - 1) - rank(J); it exceeds the Gruebler count at a singular configuration or in an
-overconstrained linkage (redundant constraints, e.g. a double parallelogram).
+Theory: [theory/mobility.md](../../docs/theory/mobility.md#mobility).
 """
 
 from __future__ import annotations

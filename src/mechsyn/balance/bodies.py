@@ -1,16 +1,5 @@
 """Bodies of a balanced 3-RRR leg and the momentum they carry.
-
-Every point of leg i moves as O_i + alpha b1 + beta b2 with constant (alpha, beta) (b1 along the
-proximal link, b2 along the distal link), and every body turns with b1 ("proximal" frame, angular
-velocity w1 = dth1) or with b2 ("distal" frame, w2 = dth1 + dth2).  For a body of mass m, COM
-(alpha, beta) and inertia I about its COM, r = alpha b1 + beta b2 and
-  r x dr/dt = alpha^2 w1 + beta^2 w2 + alpha beta cos(th2) (w1 + w2),
-because b1 x perp(b2) = b2 x perp(b1) = b1 . b2 = cos th2.  Summing over bodies gives the angular
-momentum about O_i
-  H = (A + B cos th2) dth1 + (D + E cos th2) dth2, with
-  E = sum m alpha beta,  B = 2 E,  D = sum m beta^2 + sum_(distal frame) I,
-  A = sum m (alpha^2 + beta^2) + sum I.
-A rotor at O_i geared to a link turns at gear_ratio times that link's angular velocity.
+Theory: [theory/balancing.md](../../../docs/theory/balancing.md#angular-momentum-of-a-leg).
 """
 
 from __future__ import annotations
@@ -53,7 +42,7 @@ class Coefficients:
 
 
 def coefficients(bodies: list[Body]) -> Coefficients:
-    """A, B, D, E of H_O = (A + B cos th2) dth1 + (D + E cos th2) dth2 (module docstring)."""
+    """A, B, D, E of H_O = (A + B cos th2) dth1 + (D + E cos th2) dth2 (the module's theory page)."""
     m = np.array([b.mass for b in bodies])
     al = np.array([b.com[0] for b in bodies])
     be = np.array([b.com[1] for b in bodies])

@@ -1,17 +1,5 @@
 """What a reactionless design costs, with the original mechanism as the reference.
-
-- added mass: links 1 and 4 of the three parallelograms (counterweights included), and its ratio to
-  the original moving mass (proximal and distal links plus the platform);
-- added inertia: what the actuators feel: each added link's own inertia about its joint (link 4 about
-  the base joint O_i it turns on, link 1 about its pin O'1 on link 4) plus each rotor's inertia reflected
-  through its gear, k^2 I_r (a rotor turning k times as fast as its link stores k^2 times the energy), and
-  its ratio to the original links' inertias about their joints (proximal about O_i, distal about the
-  elbow) plus the platform's about its COM (kg m^2); the rotors' own inertia sum I_r (rotor_inertia)
-  and its reflection (reflected_rotor_inertia) are reported beside it;
-- actuator torques along the verification motion (`mechsyn.balance.torques`): peak |tau| and RMS per
-  actuator, the largest of each, and torque_ratio = peak balanced / peak original;
-- arm_ratio: the longest counterweight link over the leg's longest link (worst leg);
-- kinetic_energy_ratio: the largest kinetic energy along the motion, balanced / original.
+Theory: [theory/balancing.md](../../../docs/theory/balancing.md#the-cost-of-balancing).
 """
 
 from __future__ import annotations
@@ -39,7 +27,7 @@ class PerActuator:
 
 @dataclass(frozen=True)
 class StaticCost:
-    """The trajectory-free costs of a reactionless design (module docstring): what the trajectory method's
+    """The trajectory-free costs of a reactionless design (the module's theory page): what the trajectory method's
     search compares."""
 
     added_mass: float  # kg
@@ -89,7 +77,7 @@ def balanced_parameters(legs: list[LegDesign], rotors: list[list[Rotor]]) -> np.
 
 
 def added_link_inertia(leg: LegDesign) -> float:
-    """Links 1 and 4 about their joints (module docstring), kg m^2."""
+    """Links 1 and 4 about their joints (the module's theory page), kg m^2."""
     by = {b.name: b for b in leg.bodies}
     l1, l4 = by["link 1"], by["link 4"]
     return l1.inertia + l1.mass * l1.com[0] ** 2 + l4.inertia + l4.mass * l4.com[1] ** 2

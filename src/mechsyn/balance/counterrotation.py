@@ -1,14 +1,5 @@
 """Reactionless 3-RRR by auxiliary parallelograms and counter-rotations, verified by inverse dynamics.
-
-Pipeline: (1) each leg gets the parallelogram design of `mechsyn.balance.design` (COM at O_i,
-E_i = 0, so B_i = 2 E_i = 0 too); (2) two rotors at O_i cancel what is left of
-H_O = A_i dth_i + D_i dth_{i+3}: a rotor geared to the distal-frame link 4 (angular velocity
-w2 = dth_i + dth_{i+3}) with inertia I_b and one geared to the proximal link (w1 = dth_i) with
-inertia I_a add k (I_a + I_b) dth_i + k I_b dth_{i+3}, so I_b = -D_i / k and I_a = -(A_i - D_i) / k
-for the gear ratio k (k < 0 gives positive inertias: the rotors counter-rotate);
-(3) the platform's three-point-mass replacement is checked; (4) the real mechanism (real platform,
-not the point masses) is driven along `balance.trajectory` by closed-loop inverse kinematics and
-its shaking force and moment are computed from explicit bodies, balanced versus original.
+Theory: [theory/balancing.md](../../../docs/theory/balancing.md#counter-rotations).
 """
 
 from __future__ import annotations
@@ -218,7 +209,7 @@ def verify(model: ThreeRRRModel, legs: list[LegDesign], rotors: list[list[Rotor]
 
 
 def counterrotation(spec: Spec, samples: int = 401) -> CounterRotationResult:
-    """Design and verify the counter-rotation balancing of a 3rrr spec (module docstring).
+    """Design and verify the counter-rotation balancing of a 3rrr spec (the module's theory page).
 
     Parameters
     ----------

@@ -1,26 +1,6 @@
 """Auxiliary-parallelogram design of a 3-RRR leg that puts the leg's COM at its base joint and
 makes E_i = 0, and the check of the platform's three-point-mass replacement.
-
-Derivation (alpha, beta coordinates of `mechsyn.balance.bodies`).  The original leg: proximal link
-(m3, COM (c3, 0)), distal body = distal link + platform share m_P/3 at the tip (m2, COM (l_p, b2)),
-with l_p the proximal length.  The parallelogram adds link 1 (frame proximal) at beta = delta and
-link 4 (frame distal) at alpha = 0.  The COM at O_i needs
-  (a) sum m alpha = 0:  m1 alpha1 = -(m3 c3 + m2 l_p),
-  (b) sum m beta  = 0:  m2 b2 + m1 delta + m4 beta4 = 0,
-and then E = sum m alpha beta = m2 l_p b2 + m1 alpha1 delta = m2 l_p b2 - delta (m3 c3 + m2 l_p).
-So E = 0 fixes the offset:  delta = d2 = m2 l_p b2 / (m3 c3 + m2 l_p)  -- the same sign as b2,
-i.e. on the platform side of the proximal link when the distal body's COM lies beyond the elbow.
-With the offset behind the elbow (delta < 0, as the paper's Fig. 3 sketch reads) E > 0 for every
-choice of positive masses: the E_i = 0 condition cannot be met there, and m1 cannot help because
-(a) already fixes m1 alpha1.  (b) then needs m4 beta4 = -(m2 b2 + m1 d2) < 0: link 4 must carry
-its mass beyond O_i, on the side away from link 1.
-
-Adopted layout (documented in the README): O'1 = O_i + d2 b2 and O'4 = O_{i+3} + d2 b2 (a pin on
-the distal link), link 4 runs from O'1 through O_i to a counterweight end at beta = -d1, link 1
-runs from O'4 past O'1 to a counterweight end at alpha = -d1 (both arms reach d1 beyond the
-parallelogram).  Each added link is a uniform bar plus a point counterweight at its far end, its
-COM at 1/a of its length from that end (a1 for link 1, a2 for link 4; a >= 2, a = 2 a plain bar).
-Given m4, a1, a2, conditions (a) and (b) give a quadratic in d1 and then m1 > 0.
+Theory: [theory/balancing.md](../../../docs/theory/balancing.md#the-parallelogram-design).
 """
 
 from __future__ import annotations
@@ -72,7 +52,7 @@ def bar_with_end_mass(mass: Any, length: Any, a: Any) -> tuple[Any, Any, Any]:
 
 @dataclass(frozen=True)
 class LegTerms:
-    """The original leg i's terms that the design needs (module docstring's notation)."""
+    """The original leg i's terms that the design needs (the theory page's notation)."""
 
     lp: float  # proximal length (m)
     ld: float  # distal length (m)

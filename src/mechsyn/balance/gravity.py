@@ -1,15 +1,5 @@
 """Gravity on a 3-RRR in a vertical plane: the potential energy and the static actuator torques that hold it.
-
-With gravity g (m/s^2, in the mechanism plane) a body of mass m at p has potential energy U = -m g . p.
-Leg i's bodies sit at O_i + alpha b1 + beta b2 (`mechsyn.balance.bodies`), so the leg's U depends on its
-first moments S1 = sum m alpha, S2 = sum m beta (kg m) alone, and its generalised gravity forces are
-  G_phi1 = dU/dphi1 = -S1 g . perp(b1),   G_phi2 = -S2 g . perp(b2),
-  G_th1 = G_phi1 + G_phi2,                G_th2 = G_phi2;
-the platform's, conjugate to q = (x, y, phi), are g_P = -m_P (g, g . perp(R c)). Virtual work closes the
-loops as for the inertia forces (`mechsyn.balance.torques`): J_a^T tau = g_P + sum_i (G_th1,i J_i +
-G_th2,i J_(i+3)). A leg whose COM, platform share included, sits at its base joint has S1 = S2 = 0 and the
-platform's weight is carried by its shares: the balanced design holds itself up with zero torque.
-Theory: [docs/commands/balance.md](../../docs/commands/balance.md#gravity).
+Theory: [theory/balancing.md](../../../docs/theory/balancing.md#gravity).
 """
 
 from __future__ import annotations
@@ -46,7 +36,7 @@ def potential(model: ThreeRRRModel, legs: list[list[Body]], traj: PoseTrajectory
 def holding_torques(model: ThreeRRRModel, legs: list[list[Body]], traj: PoseTrajectory, motion: LegMotion,
                     g: np.ndarray) -> np.ndarray:
     """tau (N, 3) in N m, positive counter-clockwise on the proximal links: the static actuator torques that
-    hold the mechanism against gravity g (2,) at each pose of `traj` (module docstring). `legs`: each leg's
+    hold the mechanism against gravity g (2,) at each pose of `traj` (the module's theory page). `legs`: each leg's
     own bodies (the platform is added as the rigid body of the model)."""
     theta = np.column_stack([motion.th1, motion.th2])
     J = joint_pose_jacobian(model, traj.q, theta)  # (N, 6, 3)

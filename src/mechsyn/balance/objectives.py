@@ -1,5 +1,5 @@
 """The balancing objectives: one vocabulary for the spec, the command line, the optimiser, the tables, the
-report and the figures. Theory: [docs/commands/balance.md](../../docs/commands/balance.md#optimisation).
+report and the figures. Theory: [theory/balancing.md](../../../docs/theory/balancing.md#the-cheapest-design).
 """
 
 from __future__ import annotations

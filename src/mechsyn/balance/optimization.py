@@ -1,5 +1,5 @@
 """What a balancing optimisation returns: the verified front, the chosen design and the spec's own design.
-Theory: [docs/commands/balance.md](../../docs/commands/balance.md#optimisation).
+Theory: [theory/balancing.md](../../../docs/theory/balancing.md#the-cheapest-design).
 """
 
 from __future__ import annotations

@@ -1,23 +1,7 @@
 """The cheapest reactionless design: the free parameters (m4, a1, a2 and, with counter-rotations, the gear
 ratio k) searched within bounds for the least added mass, added inertia or peak actuator torque, or the
 Pareto front over all three (`mechsyn.balance.cost` defines them).
-
-Constraint: the longest counterweight link at most `max_arm_ratio` times the leg's longest link
-(without it the added mass falls towards zero as the arms grow without bound).
-
-Optimiser (scipy): every candidate is a closed-form design (`design_leg`) and, for the torque, one
-small product with the torque basis of the verification motion (`mechsyn.balance.torques`, computed
-once: with counter-rotations the motion does not depend on the design), about 0.1 ms each. So a
-global, derivative-free search is affordable and robust to the infeasible pockets of the box (no
-positive m1): `scipy.optimize.differential_evolution` (seeded, hence deterministic) for one objective,
-followed by its L-BFGS-B/trust-constr polish. For the Pareto front, a scrambled Sobol sample of the box
-(`scipy.stats.qmc`, seeded) plus the three single-objective optima is filtered to its non-dominated
-set; a dedicated multi-objective library (pymoo) would add a dependency for a front that this dense
-sample of a cheap 4-parameter problem already resolves. The chosen front member is the one nearest
-the ideal point with each objective scaled to [0, 1] over the front.
-
-The trajectory method replans phi(t) for every design (about 0.4 s each), so it optimises mass and
-inertia only (neither depends on the motion); the chosen design is then planned and verified in full.
+Theory: [theory/balancing.md](../../../docs/theory/balancing.md#the-cheapest-design).
 """
 
 from __future__ import annotations

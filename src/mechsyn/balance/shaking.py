@@ -1,13 +1,5 @@
 """Shaking force and moment on the base, from explicit body accelerations.
-
-The base feels -dP/dt and -dH/dt, with P the linear momentum of every moving body and H its angular
-momentum about the world origin:
-  dP/dt = sum m a_c,   dH/dt = sum (m r_c x a_c + I dw/dt)
-for body COM positions r_c and accelerations a_c.  A leg body at O_i + alpha b1 + beta b2 has
-  a_c = alpha (ddth1 perp(b1) - w1^2 b1) + beta (dw2 perp(b2) - w2^2 b2);
-the platform (mass m_P, inertia I_P, COM c in its frame) has a_c = ddt + ddphi perp(R c) - dphi^2 R c.
-Joint rates and accelerations come from `mechsyn.kinematics.leg_motion` (loop-closure Jacobians),
-so nothing here is differenced numerically.
+Theory: [theory/balancing.md](../../../docs/theory/balancing.md#shaking-force-and-moment).
 """
 
 from __future__ import annotations

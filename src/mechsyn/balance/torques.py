@@ -1,23 +1,5 @@
 """Actuator torques of a 3-RRR whose three base joints are actuated (inverse dynamics, no gravity).
-
-Leg i, about its fixed base joint O_i, with absolute link angles phi1 = th1 and phi2 = th1 + th2:
-every body at O_i + alpha b1 + beta b2 moves with velocity alpha w1 perp(b1) + beta w2 perp(b2), so
-the leg's kinetic energy needs only three inertia parameters,
-  T_i = 1/2 (P11 w1^2 + P22 w2^2) + P12 w1 w2 cos th2,
-  P11 = sum m alpha^2 + sum_(proximal frame) I  (= A - D of `mechsyn.balance.bodies`),
-  P22 = sum m beta^2 + sum_(distal frame) I     (= D),
-  P12 = sum m alpha beta                        (= E, zero for a balanced leg),
-and a rotor of inertia I_r geared with ratio k to a link adds k^2 I_r to that link's P.
-Lagrange's equations give the leg's generalised forces (c = cos th2, s = sin th2)
-  Q_phi1 = P11 dw1 + P12 (c dw2 - s w2^2),   Q_phi2 = P22 dw2 + P12 (c dw1 + s w1^2),
-  Q_th1 = Q_phi1 + Q_phi2,                   Q_th2 = Q_phi2.
-The platform (mass m_P, inertia I_P, COM c in its frame) gives, conjugate to q = (x, y, phi),
-  f_P = (m_P a_c, m_P perp(R c) . a_c + I_P ddphi),  a_c = ddt + ddphi perp(R c) - dphi^2 R c.
-Virtual work closes the loops: with J = d(th_1..6)/dq from the loop-closure Jacobians,
-  J_a^T tau = f_P + sum_i (Q_th1,i J_i + Q_th2,i J_(i+3)),   J_a = d(th_1..3)/dq,
-so tau (N m, positive counter-clockwise on the proximal link) is linear in the nine leg parameters:
-`TorqueBasis` holds that linear map for one trajectory, so a design costs one small product
-(the balancing optimiser evaluates thousands).
+Theory: [theory/balancing.md](../../../docs/theory/balancing.md#actuator-torques).
 """
 
 from __future__ import annotations
@@ -86,7 +68,7 @@ class TorqueBasis:
 
 
 def torque_basis(model: ThreeRRRModel, traj: PoseTrajectory, motion: LegMotion) -> TorqueBasis:
-    """The linear map from leg parameters to actuator torques along `traj` (module docstring).
+    """The linear map from leg parameters to actuator torques along `traj` (the module's theory page).
 
     AnalysisError where J_a is singular (the platform could move with the actuators locked)."""
     theta = np.column_stack([motion.th1, motion.th2])

@@ -1,20 +1,5 @@
 """Reactionless motion without counter-rotations: a momentum-preserving platform orientation.
-
-With each leg's COM at its base and E_i = 0 (the parallelogram design, no rotors), the angular
-momentum about any fixed point is
-  H = sum_i (A_i dth_i + D_i dth_{i+3}) + dI dphi,
-where dI = I_P - I_pts corrects for a platform that is not dynamically equivalent to its three
-point masses (same mass and COM assumed): the real platform carries m_P r_c x v_c + I_P dphi, the
-point masses m_P r_c x v_c + I_pts dphi.  So H = dG/dt with the invariant
-  G(x, y, phi) = sum_i (A_i th_i + D_i th_{i+3}) + dI phi,
-and H = 0 along a motion iff G stays at its start value C.
-
-Planning: the platform position follows the path p(u) (straight, or a spline through waypoints);
-for every u the orientation phi(u) solves G(p(u), phi) = C by continuation from the previous
-sample (tangent predictor, Newton corrector; a sequential loop by nature).  Derivatives are exact:
-phi' = -G_p . p' / G_phi from the joint Jacobians, and phi'' = -G0'' / G_phi where G0'' is the
-second derivative of G along the path with phi'' = 0 (from the loop-closure acceleration formula).
-The time law u(t) (quintic; per segment for a polyline) then gives q(t), q'(t), q''(t) for the inverse dynamics.
+Theory: [theory/balancing.md](../../../docs/theory/balancing.md#a-momentum-preserving-motion).
 """
 
 from __future__ import annotations
@@ -170,7 +155,7 @@ def continuation(model: ThreeRRRModel, weights: np.ndarray, dI: float, u: np.nda
 
 
 def plan(spec: Spec, samples: int = 401) -> TrajectoryResult:
-    """Momentum-preserving phi along balance.trajectory, verified by inverse dynamics (module docstring).
+    """Momentum-preserving phi along balance.trajectory, verified by inverse dynamics (the module's theory page).
 
     Parameters
     ----------

@@ -1,19 +1,6 @@
 """Computed-torque control of the spring 3-RPR with 1, 2 or 3 actuators at the base joints,
 and the linearised controllability of every stable equilibrium.
-
-Control (input-output linearisation).  For outputs y = h(q) (p of them, p = number of actuators):
-  y'' = Dh q'' + kappa(q, q'),  q'' = M^-1 (Q - C + H_S u),
-so with the decoupling matrix L = Dh M^-1 H_S (p x p) the law
-  u = L^-1 (v - Dh M^-1 (Q - C) - kappa),  v = y_d'' + Kd (y_d' - y') + Kp (y_d - y)
-gives y'' = v: the outputs follow the reference exactly while L is invertible.  With three
-actuators the outputs are the pose (x, y, phi) and the whole state is controlled.  With fewer, the
-remaining (zero) dynamics run free, and the target pose is reached only if they happen to settle
-there: the reached state is reported as it is.
-Outputs: "pose" (x, y, phi); "com" (COM x, y: Dh = J_c, kappa = -phi'^2 R c); "origin" (x, y);
-"theta" (the angles of the actuated legs: theta_i = atan2 of B_i - A_i, whose gradient is the
-column of H; kappa_i = (d x d'')/|d|^2 with phi'' = 0 terms, minus 2 (d x d')(d . d')/|d|^4).
-Reference: y_d = y_from + s(t) (y_to - y_from) with the quintic rest-to-rest s over `duration`,
-then held; angle differences are wrapped to (-pi, pi].
+Theory: [theory/dynamics.md](../../../docs/theory/dynamics.md#computed-torque-control).
 """
 
 from __future__ import annotations
@@ -164,7 +151,7 @@ class _Singular(Exception):
 
 def computed_torque(model: SpringRPRModel, kind: str, legs: list[int], y0: np.ndarray, y1: np.ndarray,
                     angular: np.ndarray, duration: float, kp: float, kd: float):
-    """law(t, q, q') -> (u, q''): the computed-torque law (module docstring) in the core, u the torques of `legs`
+    """law(t, q, q') -> (u, q''): the computed-torque law (the module's theory page) in the core, u the torques of `legs`
     (N m), q'' = M^-1 (Q - C + H u); _Singular(t) where the decoupling matrix is singular (cond > 1e12)."""
     from mechsyn.dynamics.equations import body
     from mechsyn.statics.energy import packed

@@ -1,10 +1,6 @@
 """Equations of motion of the spring 3-RPR platform, M(q) q'' + C(q, q') = Q(q, q') + H(q) u, evaluated by the
 compiled core (`mechsyn._core`, `src/core/dynamics.hpp`).
-
-Coordinates q = (x, y, phi) of the platform frame (origin t, rotation phi; m, m, rad), velocities in m/s and
-rad/s, torques u (N m) at the base joints A1..A3. The forces are the gradient of the potential's elements
-(springs, and a torque u_i as the element -u_i theta_i) and viscous damping along each spring. Derivation:
-docs/theory/dynamics.md. The mass matrix and the input matrix stay here in numpy for the linearised models.
+Theory: [theory/dynamics.md](../../../docs/theory/dynamics.md#where-the-equations-are-written).
 """
 
 from __future__ import annotations

@@ -1,9 +1,5 @@
 """Free or actuated motion of the spring 3-RPR platform (DOP853 in the compiled core).
-
-The state is (q, q', W) with W' = q'^T (Q_damping + H u) the work of damping and actuators, so
-the energy balance E(t) - E(0) - W(t) = 0 can be checked at every sample; for undamped free motion
-W = 0 and this is the energy drift.  Integration stops (reported, not crashed) if a spring
-collapses to zero length.
+Theory: [theory/dynamics.md](../../../docs/theory/dynamics.md#simulation-and-the-energy-balance).
 """
 
 from __future__ import annotations

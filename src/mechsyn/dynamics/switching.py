@@ -1,33 +1,6 @@
 """One-actuator switching of the spring 3-RPR: which stable state a constant base torque snaps the platform
 into, and where it rests once the torque is released.
-
-For actuator A_i, each stable state s at zero torque and each sign of the torque:
-
-1. **Fold** (quasi-static): s's branch under tau (`mechsyn.statics.branches`) is followed from tau = 0
-   until it stops being stable: at a fold (LP, located on the extended system) s ceases to exist; at a
-   branch point (BP) it becomes unstable. That |tau| is the smallest constant torque of this sign that
-   removes s. No such point inside the torque range: the row says so (`fold_torque` null).
-2. **Jump** (dynamic, `mechsyn.dynamics.simulate`): from the fold pose at rest under the held torque
-   tau = JUMP x the fold torque, the damped platform snaps. `lands_in`: the stable equilibrium of
-   V - tau theta_i in which it comes to rest, or null when it does not: under a held torque the
-   potential falls by 2 pi |tau| per turn of leg i, so past some folds the platform keeps turning about
-   A_i (`outcome` "turns": leg i turned more than TURNS times).
-3. **Release**: the torque drops to zero, from rest in the landing state, or, when the platform turns,
-   at the end of the jump's first swing (the first local minimum of the kinetic energy after it has left
-   the fold). `after_release`: the stable state at zero torque (its index in the `equilibria` list) in
-   which the free damped platform rests.
-
-Damping: the spec's spring damping, or, when it has none, for this check only c_i = sqrt(k_i m) on every
-spring (N s/m; the critical damping of a mass m on one spring k_i).
-
-When is a motion over? Under the held torque: when the platform is nearly at rest (speed below REST
-frame lengths per second) and Newton, started there, lands within 1 % of a frame length on a stable
-equilibrium. After the release, sooner, by energy: the total energy E = T + V only decreases, so once
-E is below every saddle of V (all critical points of index >= 1 of the complete set, and every pose with
-a collapsed spring) the platform can no longer leave the component of {V < E} it is in, and that
-component holds exactly one minimum (Morse theory); the gradient flow of V from the current pose,
-which stays in it, finds that minimum. If the flow does not end on a stable state, the simulation
-continues instead.
+Theory: [theory/branches.md](../../../docs/theory/branches.md#switching-with-one-actuator).
 """
 
 from __future__ import annotations
@@ -126,7 +99,7 @@ class SwitchingSetup:
 
 @dataclass(frozen=True)
 class SwitchingResult:
-    """The switching table of one or more actuators (module docstring). Poses (m, m, rad); torques N m."""
+    """The switching table of one or more actuators (the module's theory page). Poses (m, m, rad); torques N m."""
 
     mechanism: str
     stable_states: list[StableState]  # at zero torque
@@ -170,7 +143,7 @@ def _dist(a: np.ndarray, b: np.ndarray, ell: float) -> float:
 
 
 class _Runner:
-    """The damped motions of one spec (module docstring)."""
+    """The damped motions of one spec (the module's theory page)."""
 
     def __init__(self, spec, model: SpringRPRModel, par_of, ell: float, barrier: float,
                  stable: list[tuple[int, np.ndarray]]):
@@ -324,7 +297,7 @@ def _branch_at_zero(tracer, runner: "_Runner", q: np.ndarray, tau: float) -> int
 
 def _barrier(model: SpringRPRModel) -> float:
     """The lowest energy (J) of a saddle of V: a critical point of index >= 1 of the complete set, or a pose
-    with a collapsed spring (module docstring)."""
+    with a collapsed spring (the module's theory page)."""
     from mechsyn.statics.energy import energy
     from mechsyn.statics.equilibria import classify, complete_set
     from mechsyn.statics.normalize import normalized, spec_energy
@@ -340,7 +313,7 @@ def _barrier(model: SpringRPRModel) -> float:
 def switching(spec, actuators: list[str] | None = None, value_range: tuple[float, float] | None = None,
               progress=None, states: list[int] | None = None) -> SwitchingResult:
     """The switching table of the spring-3rpr `spec` for `actuators` (default A1, A2, A3) over the torque
-    range (default that of `mechsyn.statics.branches.default_range`); see the module docstring.
+    range (default that of `mechsyn.statics.branches.default_range`); see the module's theory page.
     `progress(fraction)` is called after each row; `states`: rows only for these stable states."""
     from mechsyn.errors import require_spec
     from mechsyn.schema.models import SpringRPR

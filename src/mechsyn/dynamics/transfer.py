@@ -1,24 +1,5 @@
 """Dynamic one-actuator transfer of the spring 3-RPR between stable equilibria, by optimal control.
-
-Find a torque profile u(t) at base joint A_i, piecewise linear on S equal segments of [0, T] with
-u(0) = u(T) = 0 and |u| <= U, that takes the platform from rest at stable equilibrium I to rest at
-stable equilibrium J (q(T) = q_J, q'(T) = 0) with the least effort integral u^2 dt (N^2 m^2 s).
-
-Method: direct multiple shooting. The unknowns are the states at the S - 1 inner segment boundaries and
-the S - 1 inner torque knots; the constraints say that integrating each segment from its start state
-under its torque ramp lands on the next state (6 S equations). Each segment is integrated by classical
-Runge-Kutta (RK4) with a fixed step of at most 0.1 / omega_max (omega_max the highest natural frequency at I and
-J), for all segments and all finite-difference perturbations at once, as one batch in the core: a
-constraint Jacobian costs one short batched integration instead of dozens of sequential ones (why a fixed-step
-RK4 and not solve_ivp: the finite differences need the same steps for every perturbation). Start guesses come from a batched
-cross-entropy search over random profiles (`_search`); minimum-norm Newton makes one feasible, then a
-feasible descent lowers its effort (`_Shooting.minimise`). The equations of motion are those of
-`mechsyn.dynamics.equations` (the core's equations of motion) with the spec's own damping, the model
-`mechsyn simulate --torque-profile` integrates, and the profile is verified by exactly that simulation
-(DOP853) with a free settling time after it.
-
-Units: SI; angles in rad. Without a given duration a second, twice as long one is tried when the first
-finds nothing; the first feasible profile is kept.
+Theory: [theory/branches.md](../../../docs/theory/branches.md#dynamic-transfer-by-optimal-control).
 """
 
 from __future__ import annotations
@@ -121,7 +102,7 @@ class TransferResult:
 
 
 class _Shooting:
-    """The multiple-shooting problem of one duration (module docstring)."""
+    """The multiple-shooting problem of one duration (the module's theory page)."""
 
     def __init__(self, model: SpringRPRModel, leg: int, qI: np.ndarray, qJ: np.ndarray, T: float, U: float,
                  w_max: float, ell: float, w_ref: float):

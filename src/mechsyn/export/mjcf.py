@@ -1,48 +1,5 @@
 """MuJoCo MJCF models of mechsyn's mechanisms (text only: no MuJoCo import here).
-
-Conventions: the mechanism lies in the world's x-y plane, every hinge turns about z, SI units, angles in
-radians (`<compiler angle="radian">`), gravity only where the spec has it (in the mechanism plane) and no contacts
-(geoms are visual only: contype = conaffinity = 0, their mass ignored: every body carries an explicit
-`<inertial>`). Planar inertias are written as diaginertia "I I I" (only the z entry acts; the other two
-keep MuJoCo's triangle inequality). Every hinge has `ref` set to its angle in the reference pose, so
-qpos is mechsyn's angle itself: theta_i absolute proximal angles, theta_(i+3) distal angles relative to
-the proximal link, the spring legs' absolute angles and lengths, the platform's x, y, phi.
-
-3-RRR (`three_rrr`): body `base` (fixed, or with `--base free` a free joint `base_free` and the mass
-`base_mass`, a disc of the base's circumradius, so the base feels the shaking); per leg i = 1..3 the
-tree `leg{i}_proximal` (hinge `theta{i}` at O_i) > `leg{i}_distal` (hinge `theta{i+3}`), the platform
-`platform` a child of leg 1's distal link (hinge `platform_hinge`), the loops of legs 2 and 3 closed
-by `equality/connect` at the platform joints. The balanced designs add `leg{i}_link4` (hinge at O_i on
-the base, parallel to the distal link), its child `leg{i}_link1` (parallel to the proximal link, pinned
-to the distal link at O'4 by a connect), and with counter-rotations `leg{i}_rotor_a` and
-`leg{i}_rotor_b` on the base at O_i, coupled by `equality/joint` (rotor angle = gear ratio x the geared
-joint's angle; the joints are relative to the base, as a gear train mounted on the base is: the ratio is
-relative to the base, which matters only on a moving base). Each base joint theta_1..3 (absolute angles,
-rad) has a position servo `servo{i}` and a velocity servo `servo{i}_rate` (together kp (theta_ref - theta)
-+ kv (rate_ref - rate), critically damped at SERVO_HZ) and a motor `servo{i}_torque` for the feed-forward
-torque (N m).
-
-Spring 3-RPR (`spring_rpr`): body `platform` with slide joints `x`, `y` and hinge `phi` (the pose
-itself); the springs are spatial tendons `spring{i}` from the world site `A{i}` to the platform site
-`P{i}` (stiffness, springlength = free length, damping: linear both ways, exactly mechsyn's springs).
-Motors `motor{i}` act where `mechsyn simulate` puts its torques: each leg is a body `leg{i}` with a
-hinge `leg{i}_angle` at A_i and a child `leg{i}_slider` on a slide joint `leg{i}_length` along it,
-pinned to the platform at P_i by a connect; the leg bodies carry LEG_MASS_RATIO of the platform's
-mass (MuJoCo needs mass on a moving body), the springs are the tendons, so a motor's torque reaches
-the platform as tau / l at B_i, perpendicular to the leg. Loads: the spec's gravity is the option's
-(the leg bodies, whose mass only keeps MuJoCo's dynamics defined, carry `gravcomp="1"`), and the payload
-force and moment are the actuator `load`, of constant force: a site transmission at the platform site
-`load_point` measured from the world site `world_frame` (so its gear, (F_x, F_y, 0, 0, 0, M_z), is in the
-world frame) with zero gain and a bias of 1.
-
-For a person opening the model: a light, a checkered floor under the plane (visual only), counterweights and
-rotors drawn at their designed size as steel discs (STEEL kg/m^3, DISC thickness), and keyframes: for the
-3-RRR `t=<s>` along the motion its servos follow (`mechsyn.export.trajectory.motion`), for the spring
-platform `equilibrium <id>` at each stable equilibrium (the viewer's Load key shows them).
-
-Constraints are made stiff: MuJoCo's default `solref`/`solimp` are soft enough to fake a 1e-4 m loop
-error, so every equality gets SOLREF (time constant 2 time steps, critical damping) and SOLIMP (impedance
-0.9999 at any violation).
+Theory: [theory/mujoco.md](../../../docs/theory/mujoco.md#the-mjcf-models).
 """
 
 from __future__ import annotations
@@ -167,7 +124,7 @@ def _text(root: ET.Element) -> str:
 
 def three_rrr(spec, design: str = "counterrotation", base: str = "fixed", base_mass: float | None = None) -> Exported:
     """The 3-RRR of `spec` as MJCF: design "original", "counterrotation" (parallelograms and rotors) or
-    "trajectory" (parallelograms only); base "fixed" or "free" (module docstring)."""
+    "trajectory" (parallelograms only); base "fixed" or "free" (the module's theory page)."""
     from mechsyn.balance.counterrotation import designs, rotors_for
     from mechsyn.model.three_rrr import ThreeRRRModel
 
@@ -335,7 +292,7 @@ def qpos_at(model, legs, rotors, q: np.ndarray, th: np.ndarray) -> dict[str, flo
 
 
 def spring_rpr(spec, damping: list[float] | None = None) -> Exported:
-    """The spring 3-RPR of `spec` as MJCF (module docstring); `damping` (N s/m per spring) overrides the spec's."""
+    """The spring 3-RPR of `spec` as MJCF (the module's theory page); `damping` (N s/m per spring) overrides the spec's."""
     from mechsyn.model.spring_rpr import SpringRPRModel
 
     model = SpringRPRModel.from_spec(spec)

@@ -1,25 +1,5 @@
 """A second opinion from MuJoCo, an engine nobody here wrote (the only module that imports mujoco).
-
-3-RRR: the exported model on a free base (mass `base_mass`, default 10 x the moving mass) in zero
-gravity, its servos following the verification motion (`balance.trajectory`, phi interpolated; for the
-trajectory design the momentum-preserving plan), for the balanced design and for the original over the
-same motion: the base's largest displacement (m) and rotation (rad), and the largest loop-closure
-violation of the connect constraints (m). Servo targets are the motion's joint angles, linearly
-interpolated between `mechsyn.export.trajectory.SAMPLES` samples. The run lasts the motion plus SETTLE s.
-
-Spring 3-RPR: for every equilibrium mechsyn finds, a damped MuJoCo run from the equilibrium displaced by
-PERTURBATION frame lengths (stable: along (1, 1, 1) in the normalised coordinates; saddle: along its
-most unstable eigenvector); a stable one has `settled` when the run ends within TOLERANCE of it, a saddle
-when it has left (moved 100 times the perturbation away). The distance is sqrt(dx^2 + dy^2 + (l dphi)^2)
-in m, l the frame length of `mechsyn.statics.normalize`. The damping is the spec's springs' when it has
-any. Without, this check (only) damps the platform's pose joints x, y, phi with D = beta diag(m, m,
-I + m |c|^2) (springs alone cannot damp every mode: where the three spring lines meet in a point, turning
-about it changes no length to first order), beta chosen per stable equilibrium to make its slowest mode
-decay fastest (the linearised M q'' + D q' + H q = 0, scanned over beta on a log grid); saddles get
-beta = sqrt(k / m). A run lasts until it settles (or leaves), at most 15 of its slowest time constants
-(capped at MAX_TIME).
-
-Every run is repeated at half the time step (`refined`), to show the figures do not depend on it.
+Theory: [theory/mujoco.md](../../../docs/theory/mujoco.md#the-mujoco-check).
 """
 
 from __future__ import annotations
@@ -308,7 +288,7 @@ def _run_rrr(spec, design: str, motion: Feedforward, q0: np.ndarray, timestep: f
 
 def check_three_rrr(spec, design: str = "counterrotation", base_mass: float | None = None,
                     timestep: float | None = None) -> FreeBaseCheck:
-    """Free-base MuJoCo runs of the balanced design and the original over the same motion (module docstring)."""
+    """Free-base MuJoCo runs of the balanced design and the original over the same motion (the module's theory page)."""
     require_mujoco()
     from mechsyn.export.mjcf import TIMESTEP_RRR
 
@@ -357,7 +337,7 @@ def _finish_rrr(spec, design: str, base_mass: float | None, end: float, runs: Fr
 
 
 def check_spring(spec, timestep: float | None = None) -> SpringCheck:
-    """Damped MuJoCo runs from near every equilibrium (module docstring)."""
+    """Damped MuJoCo runs from near every equilibrium (the module's theory page)."""
     require_mujoco()
     from mechsyn.export.mjcf import TIMESTEP_RPR, spring_rpr
     from mechsyn.model.spring_rpr import SpringRPRModel

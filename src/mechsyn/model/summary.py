@@ -1,5 +1,5 @@
 """A validated spec summarised with every default resolved: what `mechsyn validate` prints and what a result
-echoes of its mechanism. SI units, angles in radians; see [the spec reference](../../docs/spec.md)."""
+echoes of its mechanism. SI units, angles in radians; see [the spec reference](../../../docs/spec.md)."""
 
 from __future__ import annotations
 

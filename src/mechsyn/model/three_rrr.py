@@ -1,9 +1,5 @@
 """Numeric model of the 3-RRR planar parallel mechanism and its leg inverse kinematics.
-
-Leg i (0-based here, 1-based in reports): base joint A_i = O_{i+1}, elbow E_i = O_{i+4}, platform
-joint B_i = O_{i+7}.  theta_i is the absolute angle of the proximal link A_i E_i; theta_{i+3} is
-the distal link's angle relative to the proximal one.  Elbow branch +1 puts E_i to the left of the
-directed line A_i -> B_i.
+Theory: [theory/balancing.md](../../../docs/theory/balancing.md#conventions-of-the-3-rrr).
 """
 
 from __future__ import annotations

@@ -1,16 +1,5 @@
 """Output folders that never lose a user's files.
-
-Every folder mechsyn writes holds a marker file (`MARKER`) listing the files it wrote.  An existing
-folder is *replaced* only when it is mechsyn's: it holds the marker and nothing else than the files
-the marker lists.  Any other existing folder is refused (`OutputError`), unless `force` is given; then
-mechsyn's files are *merged* into it (files of the same names, and the ones a previous mechsyn run
-listed in the marker, are replaced; every other file is kept).
-
-All files are first written into a hidden sibling folder `.mechsyn-tmp-<pid>-<random>` that replaces the
-target only when everything succeeded, so a failed run leaves no partial folder (and keeps a previous
-one intact).  On Linux the replacement is one atomic exchange (renameat2 RENAME_EXCHANGE): a reader sees
-the old folder or the new one, never none.  Temporary folders of runs that were killed (their process
-no longer exists) are removed by the next run that writes into the same parent folder.
+Theory: [layout.md](../../../docs/layout.md#output-folders).
 """
 
 from __future__ import annotations
@@ -331,7 +320,7 @@ def _temporary(parent: Path) -> Path:
 
 def write_folder(target: Path, files: dict[str, bytes | str | Writer], force: bool = False,
                  progress: Progress | None = None, command: str | None = None) -> str | None:
-    """Write `files` (name -> content or writer) into the folder `target` (see the module docstring);
+    """Write `files` (name -> content or writer) into the folder `target` (see the module's theory page);
     `progress(fraction, text)` is told of every file written; `command` is recorded in the marker.
 
     What may be replaced is decided again at the swap, atomically: a folder that appeared at `target`

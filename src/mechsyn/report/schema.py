@@ -1,10 +1,5 @@
 """JSON Schemas of the commands' results, generated from their typed result classes.
-
-The schema of each command's `result.json` (and of its `-f json` document) is derived from the result
-dataclasses by pydantic, then adjusted to what mechsyn's JSON writer does (`mechsyn.report.jsonify`): a field
-may be named differently in JSON (its metadata's ``json``), private fields (``_name``) are not written, and a
-field that can be None is absent instead of null. Commands may add keys of their own to a result (labels, a
-failed check), so objects allow further properties.
+Theory: [layout.md](../../../docs/layout.md#result-schemas).
 """
 
 from __future__ import annotations

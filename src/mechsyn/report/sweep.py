@@ -1,9 +1,5 @@
 """Maps of a sweep, drawn from its results table alone (columns and manifest, `mechsyn.sweep.store`).
-
-One varied field on a grid: every key figure against it (`figures.png`). Two: a heat map per key
-figure over the two fields (`map-<figure>.png`), with the boundaries where an integer figure (a count)
-changes drawn as black lines. A random sweep, or a grid of more than two fields: every key figure
-against each field (`scatter-<figure>.png`). Designs whose row is an error are marked, never dropped.
+Theory: [commands/sweep.md](../../../docs/commands/sweep.md#the-maps-of-a-sweep).
 """
 
 from __future__ import annotations

@@ -1,9 +1,5 @@
 """Pydantic (v2) models of a mechsyn spec.
-
-Conventions: SI units (m, kg, kg m^2, N/m, N s/m, s); angles in radians.  A pose ``(x, y, phi)``
-is the origin and rotation of the platform frame in the world frame: B_i = (x, y) + R(phi) P_i.
-Unknown keys are rejected; numbers must be finite.  Geometric checks that need several fields
-at once (collinear anchors, reachable home pose...) live in `mechsyn.schema.checks`.
+Theory: [layout.md](../../../docs/layout.md#spec-models).
 """
 
 from __future__ import annotations

@@ -1,9 +1,5 @@
 """Safe YAML parsing with source locations.
-
-PyYAML's composer builds a node tree that carries line/column marks; we construct plain Python
-values from it by hand (instead of `yaml.safe_load`) because we need (a) a map from each YAML path
-to its line, for located errors, (b) a hard bound on alias expansion ("billion laughs"), nesting
-depth and size, and (c) refusal of every tag that is not a plain scalar, mapping or sequence.
+Theory: [layout.md](../../../docs/layout.md#parsing-yaml).
 """
 
 from __future__ import annotations

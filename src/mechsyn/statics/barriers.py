@@ -1,9 +1,5 @@
 """Energy barriers between the stable equilibria: steepest-descent paths from every index-1 saddle.
-
-From each non-degenerate saddle of Morse index 1 the two steepest-descent paths, started along its unstable
-eigenvector both ways, run down to the two stable states it joins (integrated, not guessed). A stable
-state's barrier is the lowest such saddle above it minus its own energy: the work needed to switch it
-quasi-statically to the state on the other side. Theory: [docs/theory/barriers.md](../../docs/theory/barriers.md).
+Theory: [theory/barriers.md](../../../docs/theory/barriers.md).
 """
 
 from __future__ import annotations

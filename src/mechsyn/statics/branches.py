@@ -1,26 +1,6 @@
 """Equilibrium branches of the spring 3-RPR under one parameter, by pseudo-arclength continuation, with
 their folds (LP) and branch points (BP).
-
-The parameter p is a constant torque tau at base joint A_i (the quasi-static model of `simulate`: the
-potential V(q) - tau theta_i(q), theta_i the absolute angle of leg i, N m) or a spring/anchor value of
-the spec (`mechanism.springs.stiffness`, `mechanism.springs[1].free_length`, `mechanism.base.anchors[2][1]`,
-...; a shared spring mapping changes all three springs), or a load (`mechanism.loads.force[1]`, a component of
-the force at its platform point, N; `mechanism.loads.moment`, N m): a payload continuation, whose first fold
-from a stable state is that state's payload capacity. Equilibria solve F(q, p) = grad V = 0.
-
-Continuation works in scaled coordinates Y = (x / l, y / l, phi, p / P) (l the frame length, P the
-parameter's scale): the tangent is the null vector of [F_q F_p] (oriented along the previous one), a
-step of arclength h predicts, Newton on (F = 0, t . (Y - Y_pred) = 0) corrects, and h adapts (halved on a
-failed corrector, grown after an easy one). Events between two points:
-- LP (fold): the tangent's p-component changes sign; located by Newton on the extended system
-  (grad V = 0, H v = 0, |v| = 1; 7 unknowns q, v, p) to round-off;
-- BP (branch point): det [F_q F_p; t^T] changes sign while the tangent's p-component does not; located by
-  bisection along the branch; the branch through it in the other direction of the two-dimensional null
-  space of [F_q F_p] is followed too.
-Derivatives: grad and Hessian of V analytic (`mechsyn.statics.energy`); of the torque term analytic
-(grad theta = w / l, w = D^T perp(u), D = [I | perp(r)]; its Hessian from that of atan2);
-dF/dp analytic for torques, stiffnesses and free lengths, the exact difference of the core's gradients for a
-load (grad V is linear in it), central differences for anchor coordinates.
+Theory: [theory/branches.md](../../../docs/theory/branches.md#pseudo-arclength-continuation).
 """
 
 from __future__ import annotations
@@ -1017,7 +997,7 @@ def default_range(par: Parameter, model: SpringRPRModel) -> tuple[float, float]:
 
 def branches(spec, actuator: str | None = None, parameter: str | None = None,
              value_range: tuple[float, float] | None = None, progress=None) -> BranchesResult:
-    """Every equilibrium branch through the spec's equilibria over a parameter's range (module docstring).
+    """Every equilibrium branch through the spec's equilibria over a parameter's range (the module's theory page).
 
     Parameters
     ----------

@@ -1,27 +1,5 @@
 """Equilibria near a collapsing spring, found in coordinates centred on the collapse curve.
-
-Near l_i = 0 the potential's curvature grows like 1/l_i and Cartesian Newton basins shrink to
-nothing, so equilibria with a spring 1e-6 of the scale long are missed by any grid.  Centred on the
-curve B_i = A_i, write the pose through spring i's vector d_i = B_i - A_i = rho e(psi),
-e = (cos psi, sin psi), and phi:
-
-    t = A_i + rho e(psi) - R(phi) P_i,    l_i = |rho|.
-
-With W the energy of the two other springs and g = grad W, n1 = (e, 0), n2 = (e_perp, 0),
-n3 = (s, 1), s = dt/dphi = -perp(R(phi) P_i), the reduced system
-
-    F1 = k_i (rho - L_i) + g . n1     (dV/drho)
-    F2 = g . n2                        (dV/dpsi / rho)
-    F3 = g . n3                        (dV/dphi at fixed d_i: the others' moment about B_i)
-
-is smooth, with no 1/l_i anywhere, and for rho != 0 its roots are exactly the equilibria
-(the coordinate change is a local diffeomorphism there; rho < 0 is the same point as -rho, psi + pi).
-Its Jacobian is assembled from W's analytic Hessian H:
-J_ab = n_a^T H m_b + (g . dn_a/dv_b) + k_i [a = b = rho], with m = (n1, rho n2, n3) the pose
-derivatives by (rho, psi, phi), dn1/dpsi = n2, dn2/dpsi = -n1, dn3/dphi = (R(phi) P_i, 0).
-
-Starts: the singular configurations' angles (where the others' moment about A_i vanishes) with the
-direction and length that F1, F2 predict, plus a coarse (phi, psi) grid at rho = 0.
+Theory: [theory/equilibria.md](../../../docs/theory/equilibria.md#equilibria-near-a-collapsing-spring).
 """
 
 from __future__ import annotations
@@ -46,7 +24,7 @@ def _pose(model: SpringRPRModel, leg: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 
 def residual_jacobian(model: SpringRPRModel, leg: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(F (n, 3), dF/dv (n, 3, 3)) of the reduced system (module docstring) at v = (rho, psi, phi) (n, 3) about
+    """(F (n, 3), dF/dv (n, 3, 3)) of the reduced system (the module's theory page) at v = (rho, psi, phi) (n, 3) about
     the springs `leg` (n,)."""
     return _core.collapse_system(packed(model), np.ascontiguousarray(leg, np.int64),
                                  np.ascontiguousarray(v, float).reshape(-1, 3))

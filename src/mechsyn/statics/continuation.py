@@ -1,11 +1,6 @@
-"""Natural-parameter continuation of one equilibrium, written once (`natural`): the tangent
-dq/dp = -H^-1 d(grad V)/dp predicts, Newton on grad V = 0 corrects, a step is refused when Newton fails, the
-pose jumps or the equilibrium stops passing its test (stable, or a given Morse index), and the first loss is
-bracketed and bisected to round-off in p. Three continuations use it: `stability_limit` (a spring value or
-anchor coordinate, to the fold or branch point where a stable state stops being stable: the synthesis's
-robustness table), `follow` (a design moving linearly to another: `mechsyn tolerance`) and the payload
-capacity (`mechsyn.statics.payload`). Pseudo-arclength continuation through folds is `mechsyn.statics.branches`.
-Every equilibrium here is in the spec's units.
+"""Natural-parameter continuation of one equilibrium, written once (`natural`), and the three continuations that
+use it: `stability_limit`, `follow` and (in `mechsyn.statics.payload`) the payload capacity. Spec units.
+Theory: [theory/branches.md](../../../docs/theory/branches.md#natural-continuation).
 """
 
 from __future__ import annotations

@@ -237,7 +237,7 @@ def _share(progress: Progress, k: int, rounds: int) -> Progress:
 
 
 def search_region(model: SpringRPRModel) -> tuple[np.ndarray, float]:
-    """(a0, R): every equilibrium has |t - a0| <= R (see the module docstring)."""
+    """(a0, R): every equilibrium has |t - a0| <= R (see the module's theory page)."""
     from mechsyn.statics.normalize import reach
 
     a0 = model.base.mean(axis=0)
@@ -461,7 +461,7 @@ def index_sums(model: SpringRPRModel, roots: np.ndarray, singular: list[Singular
     """(sum over the equilibria of (-1)^index, sum over the unbalanced singular points of the moment
     slope, index check), for normalised poses `roots` of a normalised model.
 
-    Poincare-Hopf-Morse on D minus thin tubes around the curves l_i = 0 (module docstring): the two
+    Poincare-Hopf-Morse on D minus thin tubes around the curves l_i = 0 (the module's theory page): the two
     sums are equal when the set is complete and every equilibrium is non-degenerate; the check is None
     (not applicable) when one is degenerate."""
     _, index, degenerate, _ = classify(model, roots)
@@ -561,7 +561,7 @@ def equilibria(spec: Spec, method: str = "newton", starts: int | None = None, se
                progress: Progress | None = None, certify: bool = False,
                certify_boxes: int = CERTIFY_BOXES, barriers: bool = False,
                payload: tuple[float, float] | None = None) -> EquilibriaResult:
-    """Equilibria of a spring-3rpr spec, sorted by energy (module docstring).
+    """Equilibria of a spring-3rpr spec, sorted by energy (the module's theory page).
 
     The search runs on the dimensionless model of `mechsyn.statics.normalize`, so a translated, rotated or
     scaled spec gives the transformed set; the spec's loads are in the potential.

@@ -1,9 +1,5 @@
-"""Geometric interference of the spring 3-RPR: does a spring pass through the platform?
-
-Spring i runs from the base anchor A_i to the platform vertex B_i.  The platform triangle is
-convex and B_i is one of its vertices, so the segment meets the triangle's interior exactly when
-the direction d = A_i - B_i points into the triangle's angle at B_i: d = a (B_j - B_i) + b (B_k - B_i)
-with a > 0 and b > 0 (any ray from a vertex outside that angle never meets the triangle again).
+"""Geometric interference of the spring 3-RPR: does a spring pass through the platform?.
+Theory: [theory/equilibria.md](../../../docs/theory/equilibria.md#springs-through-the-platform).
 """
 
 from __future__ import annotations

@@ -1,25 +1,6 @@
 """A dimensionless frame for the statics of the spring 3-RPR, so that the search is invariant under
 translation, rotation and scaling of a spec by construction.
-
-Frame.  With a0 the centroid of the base anchors, pbar the centroid of the platform anchors (platform
-frame), rho_b = max |A_i - a0|, rho_p = max |P_i - pbar|, the length scale is
-ell = rho_b + rho_p + max L_i (the radius of the region holding every equilibrium) and the force
-scale k_ref = max k_i.  The normalised model has
-
-    A^_i = (A_i - a0) / ell,  P^_i = (P_i - pbar) / ell,  L^_i = L_i / ell,  k^_i = k_i / k_ref,
-
-and its pose q^ = (c^, phi) is the normalised position of the platform-anchor centroid,
-c^ = (t + R(phi) pbar - a0) / ell, with the same phi.  V = k_ref ell^2 V^(q^); the region is the unit
-disk times the circle.  Tolerances of the search are dimensionless in this frame.
-
-Back-transformation of derivatives (q = (t, phi), the spec's platform frame): with
-J = dq^/dq = [[I/ell, R'(phi) pbar / ell], [0, 1]],
-
-    grad V = k_ref ell^2 J^T grad^ V^,
-    hess V = k_ref ell^2 (J^T hess^ V^ J + (g^_c . d2c^/dphi2) e_phi e_phi^T),  d2c^/dphi2 = -R(phi) pbar / ell.
-
-J is invertible, so (Sylvester) hess V and hess^ V^ have the same inertia: stability and Morse index are
-read from the dimensionless Hessian.
+Theory: [theory/equilibria.md](../../../docs/theory/equilibria.md#the-dimensionless-frame).
 """
 
 from __future__ import annotations
@@ -76,7 +57,7 @@ def frame_of(model: SpringRPRModel) -> Frame:
 
 
 def normalized(model: SpringRPRModel, frame: Frame | None = None) -> tuple[SpringRPRModel, Frame]:
-    """The dimensionless model (module docstring) and its frame; its `home` is the spec's home mapped."""
+    """The dimensionless model (the module's theory page) and its frame; its `home` is the spec's home mapped."""
     f = frame or frame_of(model)
     forces = np.array(model.forces, float)
     forces[:, :2] /= f.force
@@ -123,7 +104,7 @@ def jacobian(f: Frame, phi: np.ndarray) -> np.ndarray:
 
 
 def spec_derivatives(f: Frame, qn: np.ndarray, gn: np.ndarray, Hn: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(grad V, hess V) in the spec's coordinates (SI) from the normalised ones at poses qn (module docstring)."""
+    """(grad V, hess V) in the spec's coordinates (SI) from the normalised ones at poses qn (the module's theory page)."""
     J = jacobian(f, qn[:, 2])
     g = f.energy * np.einsum("nji,nj->ni", J, gn)
     H = f.energy * np.einsum("nki,nkl,nlj->nij", J, Hn, J)

@@ -1,13 +1,5 @@
 """Payload capacity: how large a force at the platform COM each stable state carries before it gives way.
-
-Each stable state is followed by natural continuation in the payload's magnitude F (a force F d at the
-COM, d a unit direction, on top of the spec's own loads): tangent dq/dF = -H^-1 d(grad V)/dF, Newton
-corrector, the step doubled on success and quartered on failure; the first loss of stability is
-bisected until the bracket is two adjacent doubles. Near the fold the equilibrium itself is only fixed
-to about the square root of round-off, so the capacity is settled to about 1e-9 relative (mirror states
-agree to that). Past it the platform snaps: the gradient flow from the last stable pose under
-a payload just above the capacity runs to the state it lands in. Theory:
-[docs/theory/loads.md](../../docs/theory/loads.md#payload-capacity).
+Theory: [theory/loads.md](../../../docs/theory/loads.md#payload-capacity).
 """
 
 from __future__ import annotations
@@ -62,7 +54,7 @@ def _stable(model: SpringRPRModel, q: np.ndarray, ell: float) -> bool:
 
 
 def capacity(model: SpringRPRModel, state: int, q0: np.ndarray, direction=DOWN, max_steps: int = 4000) -> Capacity:
-    """The payload capacity of the stable equilibrium near q0 of `model` (module docstring): natural
+    """The payload capacity of the stable equilibrium near q0 of `model` (the module's theory page): natural
     continuation (`mechsyn.statics.continuation.natural`) in the payload's magnitude."""
     from mechsyn.statics.continuation import Problem, Steps, natural
 

@@ -1,15 +1,5 @@
 """Singular configurations of the spring 3-RPR: poses with one spring at zero length (B_i = A_i).
-
-On the curve B_i = A_i, parametrised by phi, the platform turns about B_i and the other two springs
-j pull along d_j = a_j + rho_j with a_j = A_i - A_j and rho_j = R(phi)(P_j - P_i).  Their force is
-F = -sum f_j d_j and their moment about B_i is h(phi) = sum f_j rho_j x a_j, with
-f_j = k_j (1 - L_j / l_j) (the rho_j x rho_j term vanishes).  The pose is a (Clarke) equilibrium of
-the non-smooth potential iff h = 0 and |F| <= k_i L_i, the largest force the collapsed spring can push
-with.  The roots of h, balanced or not, also enter the index check of `mechsyn.statics.equilibria`
-through the sign of h' (module docstring there).
-
-Roots: h is sampled on a periodic grid in phi; every sign change is refined by bracketed Newton steps
-on the analytic h' to a few ulp (in the compiled core).
+Theory: [theory/equilibria.md](../../../docs/theory/equilibria.md#singular-configurations).
 """
 
 from __future__ import annotations
@@ -55,7 +45,7 @@ def singular_curve(model: SpringRPRModel, leg: int, phi: np.ndarray) -> np.ndarr
 def moment_about_b(model: SpringRPRModel, leg: np.ndarray, phi: np.ndarray,
                    slope: bool = False) -> tuple[np.ndarray, ...]:
     """Moment h (n,) about B_leg and force F (n, 2) of the other two springs, with B_leg = A_leg
-    (module docstring; evaluated by the core's collapse-coordinate system at rho = 0); `leg` and `phi`
+    (the module's theory page; evaluated by the core's collapse-coordinate system at rho = 0); `leg` and `phi`
     broadcast together. NaN where another spring collapses too. With `slope`, also dh/dphi (n,)."""
     leg, phi = np.broadcast_arrays(np.asarray(leg, np.int64), np.asarray(phi, float))
     h, F, dh = _core.collapse_moment(packed(model), np.ascontiguousarray(leg.ravel()), np.ascontiguousarray(phi.ravel()))

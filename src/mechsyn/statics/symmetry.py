@@ -1,11 +1,5 @@
 """Mirror symmetries of a spring 3-RPR and how far a geometry is from each one.
-
-A mirror fixes one leg i and swaps the other two (j, k): the base is symmetric about the perpendicular
-bisector of A_j A_k when A_i lies on it, the platform likewise about the bisector of P_j P_k, the
-springs j and k must be equal, and each load force must lie along the base mirror line at a point of the
-platform's (with no moment). Reflecting a pose about the base line (and the platform about its own line)
-then maps equilibria to equilibria. Used to tell a pitchfork (a branch point forced by a symmetry) from the
-fold it unfolds into when the symmetry is broken slightly (see ``docs/theory/branches.md``).
+Theory: [theory/branches.md](../../../docs/theory/branches.md#mirror-symmetries).
 """
 
 from __future__ import annotations

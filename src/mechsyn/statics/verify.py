@@ -1,21 +1,5 @@
 """Every reported equilibrium is verified, and two roots are one only when a proof says so.
-
-On the normalised model (`mechsyn.statics.normalize`; all tolerances dimensionless):
-
-* polish: guarded Newton steps (a step is kept only where it lowers |grad V^|), so a polish can
-  never walk a root away;
-* proof: for each root, the largest of a few boxes q* +- eps in which the interval Krawczyk operator
-  maps the box into itself, which proves that the box holds exactly one equilibrium
-  (`mechsyn.statics.certify.root_boxes`, outward-rounded interval arithmetic);
-* acceptance: a root is kept when it is proven, or when its relative residual max |grad V^| is below
-  RESIDUAL_TOL; anything else is rejected (never reported);
-* identity: a root inside another's proven box *is* that root (the box holds only one); two roots in
-  disjoint proven boxes are proven distinct, however close.
-* unproven roots (Krawczyk fails: the Hessian is nearly singular, e.g. within 1e-9 of a fold or
-  pitchfork, where double-precision Newton stalls anywhere within ~(1e-16)^(1/3) of the root) are
-  polished further in extended precision (long double: 64-bit mantissa on x86-64) until the
-  Newton steps stop shrinking, which carries the stalled copies onto the root they belong to; then they
-  merge with any root within UNPROVEN_TOL. Their number is reported (`unproven`).
+Theory: [theory/equilibria.md](../../../docs/theory/equilibria.md#verification-of-every-root).
 """
 
 from __future__ import annotations

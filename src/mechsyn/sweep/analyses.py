@@ -1,18 +1,5 @@
 """The analysis of one sweep design and its key figures (one table row), and a batch of rows.
-
-Runs on the Dask workers: plain functions of plain data (no Dask here). Every design is validated as a
-spec file would be; an invalid design or an analysis that cannot be carried out is a row with status
-"error" and its message, never a failed task.
-
-Key figures (SI units):
-- equilibria: count, stable, index_check, min_stable_eigenvalue (smallest Hessian eigenvalue over the
-  stable equilibria, dimensionless in the frame of `mechsyn.statics.normalize`), lowest_energy (J);
-- counterrotation: d1, d2 (largest over the legs, m), added_mass (kg), added_inertia (kg m^2, rotors reflected through their gears and
-  added links about their joints), shaking_ratio, torque_ratio;
-- trajectory: phi_end (rad), invariant_drift, ratio (planned / normal shaking moment);
-- dof: gruebler, numeric, agree;
-- tolerance (`mechsyn.sweep.tolerance`): stable (the number of stable equilibria), and per stable state j
-  of the nominal design state{j}_exists, its pose state{j}_x, _y (m), _phi (rad), and state{j}_barrier (J).
+Theory: [commands/sweep.md](../../../docs/commands/sweep.md#key-figures).
 """
 
 from __future__ import annotations

@@ -1,10 +1,6 @@
 """The designs of a sweep: which spec values vary (YAML paths), over which ranges, on a grid or at random,
 and each design as a spec validated exactly as a spec file would be.
-
-A field is a YAML path in the style of the error messages: ``mechanism.springs.free_length``,
-``mechanism.base.anchors[1][1]``. It must name a number that the base spec already holds. A grid
-(`--vary FIELD=LO:HI:N`) is the full product, the first field varying slowest; `--random N` draws N
-designs uniformly in the ranges (`FIELD=LO:HI`) from numpy's default generator seeded with `seed`.
+Theory: [commands/sweep.md](../../../docs/commands/sweep.md#fields-grids-and-samples).
 """
 
 from __future__ import annotations

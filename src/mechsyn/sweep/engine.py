@@ -1,12 +1,5 @@
 """Running a sweep on Dask distributed (the only module that imports Dask).
-
-Default: a `LocalCluster` of `workers` single-threaded worker processes on 127.0.0.1, started for the
-sweep and closed after it (no set-up). With `scheduler` ("tcp://HOST:PORT") the same tasks run on an
-existing cluster; its workers need mechsyn installed. One task is one batch of designs
-(`mechsyn.sweep.designs.BATCH`, about a second of work); results stream back as tasks finish and each
-batch is handed to a writer thread that writes it as its own Parquet part at once (compacting finished segments,
-`mechsyn.sweep.store`), so a killed sweep loses at most the batches in flight and the client keeps taking results.
-A worker that dies mid-task is Dask's to recover: the task is rerun elsewhere (tasks are pure).
+Theory: [commands/sweep.md](../../../docs/commands/sweep.md#the-engine).
 """
 
 from __future__ import annotations

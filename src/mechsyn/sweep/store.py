@@ -1,14 +1,5 @@
 """A sweep's folder on disk (the only module that imports pyarrow).
-
-    DIR/sweep.json            the manifest: what the sweep is (spec hash, fields, ranges, analysis, batches)
-    DIR/parts/part-NNNNNN.parquet     one per finished batch, each written atomically (temporary + rename)
-    DIR/parts/segment-NNNNNN.parquet  SEGMENT consecutive batches compacted into one table, each batch's record kept
-    DIR/results.parquet       every row in design order, one row group per segment, the manifest in its metadata
-
-A batch whose rows are on disk (a part, or its rows in a segment) and check out is done; `--resume` skips
-it. Nothing is ever half-written: a killed sweep leaves only complete files, and the next run removes stray
-temporary files. Once every batch of a segment is done, its parts are compacted into the segment file and
-removed, so a sweep of 10^6 designs keeps a few hundred files, and a resume reads them in O(batches).
+Theory: [commands/sweep.md](../../../docs/commands/sweep.md#the-sweep-folder).
 """
 
 from __future__ import annotations

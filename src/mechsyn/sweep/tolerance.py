@@ -1,9 +1,5 @@
 """Tolerance analysis: Monte Carlo over manufacturing scatter of a spring 3-RPR, on the sweep engine.
-
-Each sample is the nominal spec with every scattered number drawn about its nominal value; per sample,
-each stable state of the nominal design is followed to the sample's design by continuation
-(`mechsyn.statics.continuation.follow`): it survives when it stays a stable equilibrium all the way.
-Theory: [docs/theory/tolerance.md](../../docs/theory/tolerance.md).
+Theory: [theory/tolerance.md](../../../docs/theory/tolerance.md).
 """
 
 from __future__ import annotations

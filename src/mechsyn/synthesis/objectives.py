@@ -1,6 +1,6 @@
 """The synthesis objectives: one vocabulary for the spec, the command line, the optimiser and the report.
 
-Theory: [docs/theory/robust-synthesis.md](../../docs/theory/robust-synthesis.md).
+Theory: [theory/robust-synthesis.md](../../../docs/theory/robust-synthesis.md).
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Robust synthesis: the design whose target states have the largest smallest energy barrier, or lie
 farthest from a fold, with the targets kept stable equilibria.
 
-Theory: [docs/theory/robust-synthesis.md](../../docs/theory/robust-synthesis.md).
+Theory: [theory/robust-synthesis.md](../../../docs/theory/robust-synthesis.md).
 """
 
 from __future__ import annotations
@@ -175,7 +175,7 @@ def fold_distances(design: SpringRPRModel, req: Request, ell: float) -> list[flo
 
 def assess(model: SpringRPRModel, req: Request, design: SpringRPRModel, ell: float, evaluate: Evaluate,
            folds: bool = False) -> Assessment:
-    """The robustness of `design` (module docstring), on its complete set and quick landscape; the fold
+    """The robustness of `design` (the module's theory page), on its complete set and quick landscape; the fold
     distances by continuation with `folds` (else their first-order estimates)."""
     from mechsyn.statics.barriers import landscape
 
@@ -389,7 +389,7 @@ def _score(goal: Goal, a: Assessment, E: float) -> float:
 def refine(given: SpringRPRModel, req: Request, design: SpringRPRModel, goal: Goal, ell: float, evaluate: Evaluate,
            progress=None) -> Refined:
     """Raise the robustness of `design` (a solution of `req` for the spec's model `given`) by trust-region
-    rounds of SLSQP (module docstring); each round's design is kept only when its complete set, barriers
+    rounds of SLSQP (the module's theory page); each round's design is kept only when its complete set, barriers
     and fold distances, measured again, are better and the request (targets, margin, `only`) still holds.
 
     The tolerance objective first raises the barriers (a fold is where a saddle meets a target state, so a

@@ -1,27 +1,5 @@
 """Synthesis of a spring 3-RPR: springs and anchors that make given poses stable equilibria.
-
-Unknowns: the varied spring parameters k_i, L_i ("springs"), anchor positions A_i, P_i ("anchors"), or
-both ("all"). Conditions at every target pose q_j: grad V(q_j) = 0, and every eigenvalue of the scaled
-Hessian S H(q_j) S, S = diag(1, 1, 1/l) (N/m; l the frame length of the given spec, so a rotation counts
-as the arc it moves a point at distance l) at least `margin`; every value within its bounds.
-
-Springs only: with u_i = k_i and w_i = k_i L_i, grad V = sum_i (u_i l_i - w_i) g_i + b and
-H = sum_i u_i g_i g_i^T + (u_i l_i - w_i) C_i + H_b are affine in (u, w) (l_i, g_i = dl_i/dq, C_i =
-d2l_i/dq2 at the targets; b, H_b the loads' terms, zero without loads). The equilibrium conditions are a
-linear system G z = -b in z = (u, w) (3 rows per target, 6 columns): a particular solution plus the null
-space of G is the whole family of solutions (without loads none but z = 0 when G has full rank 6, e.g. two
-generic targets: then the anchors must vary). The bounds are
-linear (k_lo <= u <= k_hi, L_lo u <= w <= L_hi u) and the margin conditions are concave in z, so the
-best margin is a convex problem, solved by SLSQP over the null-space coordinates.
-
-Anchors (or all): nonlinear. SLSQP from the given design and seeded random starts in the bounds
-minimises the scaled change from the given design under grad V(q_j) = 0, the margins and spring lengths
-at the targets of at least MIN_LENGTH frame lengths; then a minimum-norm Gauss-Newton polish makes
-grad V = 0 hold to round-off.
-
-With `only`, a candidate must have no stable equilibrium but the targets (the complete equilibrium set,
-`mechsyn.statics.equilibria`); further candidates come from further starts, or for springs from other
-points of the feasible family.
+Theory: [theory/synthesis.md](../../../docs/theory/synthesis.md#stable-state-synthesis).
 """
 
 from __future__ import annotations
@@ -117,7 +95,7 @@ class LinearSystem:
 
 
 def linear_system(model: SpringRPRModel, Q: np.ndarray, ell: float) -> LinearSystem:
-    """The affine structure of grad V and S H S in z = (k_i, k_i L_i) at the targets Q (module docstring)."""
+    """The affine structure of grad V and S H S in z = (k_i, k_i L_i) at the targets Q (the module's theory page)."""
     t, g, C = length_derivatives(model, Q)  # g (n, 3 springs, 3), C (n, 3, 3, 3)
     n = len(Q)
     G = np.zeros((n, 3, 6))
@@ -728,7 +706,7 @@ def synthesize(spec, targets=None, vary: str | None = None, margin: float | None
                min_barrier: float | None = None, min_tolerance: float | None = None) -> SynthesisResult:
     """Springs and/or anchors of a spring-3rpr spec that make the targets stable equilibria, then robust.
 
-    The targets are made stable equilibria (module docstring; under the spec's loads), then their robustness
+    The targets are made stable equilibria (the module's theory page; under the spec's loads), then their robustness
     is raised by `objective`; the arguments override the spec's `synthesis` section.
 
     Parameters
