@@ -126,6 +126,19 @@ def designs(spec: Spec) -> tuple[ThreeRRRModel, list[LegDesign]]:
     return model, [design_leg(model, i, p.m4, p.a1, p.a2) for i in range(3)]
 
 
+def built(spec: Spec, design: str) -> tuple[ThreeRRRModel, list[LegDesign] | None, list[list[Rotor]] | None]:
+    """The model of a 3rrr spec as built in `design`: "original" (no balancing bodies), "trajectory"
+    (the parallelograms) or "counterrotation" (the parallelograms and the spec's rotors)."""
+    if design == "original":
+        return ThreeRRRModel.from_spec(spec), None, None
+    model, legs = designs(spec)
+    if design != "counterrotation":
+        return model, legs, None
+    bal = spec.balance
+    k = bal.counterrotation.gear_ratio if bal is not None and bal.counterrotation is not None else -1.0
+    return model, legs, [rotors_for(leg, k) for leg in legs]
+
+
 def rotors_for(leg: LegDesign, k: float) -> list[Rotor]:
     if k >= 0:
         raise Infeasible(f"gear_ratio {k:g} >= 0: the rotors must counter-rotate (a negative gear ratio) "

@@ -2,24 +2,19 @@
 
 from __future__ import annotations
 
-import enum
 from pathlib import Path
 from typing import Optional
 
 import typer
 
 from mechsyn.balance.objectives import BalanceObjective
+from mechsyn.vocabulary import BalanceMethod as Method
 from mechsyn.cli.common import (FORCE_OPTION, FORMAT_OPTION, OUT_OPTION, SPEC_ARGUMENT, Format, analyse, check_failed,
                                 check_out, emit, fail, load, progress_bar, warn_all, write_out)
 
 
 TORQUE_TITLE = "Base actuator torques along the verification motion (no gravity)"
 PLANNED_TORQUE_TITLE = "Base actuator torques along the planned (momentum-preserving) motion (no gravity)"
-
-
-class Method(str, enum.Enum):
-    counterrotation = "counterrotation"
-    trajectory = "trajectory"
 
 
 def balance(

@@ -6,27 +6,15 @@ Only typer and the standard library are imported at module level so `mechsyn --h
 from __future__ import annotations
 
 import dataclasses
-import enum
 import sys
 from pathlib import Path
 from typing import Any, Callable, Generic, TypeVar
 
 import typer
 
+from mechsyn.vocabulary import Format, TableFormat
+
 T = TypeVar("T")
-
-
-class Format(str, enum.Enum):
-    table = "table"
-    json = "json"
-
-
-class TableFormat(str, enum.Enum):
-    """The formats of a command whose result is a table people also open in a spreadsheet."""
-
-    table = "table"
-    json = "json"
-    csv = "csv"
 
 
 def with_format(command: Callable[..., Any]) -> Callable[..., Any]:

@@ -16,6 +16,11 @@ if TYPE_CHECKING:
     from mechsyn.dynamics.control import LinearisedModels
 
 
+SAMPLES_OPTION = typer.Option(501, min=2, max=100_001, help="Output samples (2 to 100,001).")
+RTOL_OPTION = typer.Option(None, help="Integrator relative tolerance (default: spec analysis.simulation.rtol, 1e-10).")
+ATOL_OPTION = typer.Option(None, help="Integrator absolute tolerance (default: spec analysis.simulation.atol, 1e-12).")
+
+
 def _numbers(text: str, n: int, what: str) -> tuple[float, ...]:
     try:
         vals = tuple(float(v) for v in text.split(","))
@@ -124,9 +129,9 @@ def simulate(
                                                   help="CSV of t,T1,T2,T3 rows (s, N m), linearly interpolated "
                                                   "and held outside its span; replaces --torque."),
     duration: float = typer.Option(5.0, min=DURATION_RANGE[0], max=DURATION_RANGE[1], help="Simulated time (s)."),
-    samples: int = typer.Option(501, min=2, max=100_001, help="Output samples (2 to 100,001)."),
-    rtol: Optional[float] = typer.Option(None, help="Integrator relative tolerance (default: spec analysis.simulation.rtol, 1e-10)."),
-    atol: Optional[float] = typer.Option(None, help="Integrator absolute tolerance (default: spec analysis.simulation.atol, 1e-12)."),
+    samples: int = SAMPLES_OPTION,
+    rtol: Optional[float] = RTOL_OPTION,
+    atol: Optional[float] = ATOL_OPTION,
     tol: float = typer.Option(1e-8, min=0.0, help="--check threshold on the relative energy-balance drift."),
     check: bool = typer.Option(False, "--check", help="Exit 1 when the energy balance drifts by more than --tol (relative)."),
     fmt: Format = FORMAT_OPTION,
@@ -216,9 +221,9 @@ def control(
                                           "theta (the actuated legs' angles; default for 1)."),
     bandwidth: Optional[float] = typer.Option(None, min=1e-6, max=1e6,
                                               help="Closed-loop natural frequency (rad/s); default 8/T."),
-    rtol: Optional[float] = typer.Option(None, help="Integrator relative tolerance."),
-    atol: Optional[float] = typer.Option(None, help="Integrator absolute tolerance."),
-    samples: int = typer.Option(501, min=2, max=100_001, help="Output samples (2 to 100,001)."),
+    rtol: Optional[float] = RTOL_OPTION,
+    atol: Optional[float] = ATOL_OPTION,
+    samples: int = SAMPLES_OPTION,
     tol: float = typer.Option(1e-6, min=0.0, help="--check threshold on the final position (m) and angle (rad) errors."),
     check: bool = typer.Option(False, "--check", help="Exit 1 when the target is missed by more than --tol."),
     fmt: Format = FORMAT_OPTION,

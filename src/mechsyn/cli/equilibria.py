@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import enum
 from pathlib import Path
 from typing import TYPE_CHECKING, Optional
 
@@ -11,24 +10,14 @@ import typer
 from mechsyn.cli.common import (FORCE_OPTION, OUT_OPTION, SPEC_ARGUMENT, TABLE_FORMAT_OPTION, TableFormat, analyse, check_failed,
                                 check_out, emit, fail, load, progress_bar, warn, warn_all, write_out)
 from mechsyn.limits import MAX_SQP_STARTS, STARTS_RANGE
+from mechsyn.vocabulary import EquilibriaMethod as Method
+from mechsyn.vocabulary import Figures as FigureSet
 
 if TYPE_CHECKING:
     from mechsyn.statics.equilibria import EquilibriaResult
 
 
 MAX_FIGURES = 60  # drawings of single equilibria written with --out (the table lists them all)
-
-
-class Method(str, enum.Enum):
-    newton = "newton"
-    sqp = "sqp"
-
-
-class FigureSet(str, enum.Enum):
-    """What --out draws: the overview figures, or those and one figure per equilibrium."""
-
-    overview = "overview"
-    all = "all"
 
 
 def equilibria(

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import enum
 from pathlib import Path
 from typing import Optional
 
@@ -10,28 +9,8 @@ import typer
 
 from mechsyn.cli.common import FORMAT_OPTION, SPEC_ARGUMENT, Format, analyse, check_failed, emit, fail, load, say
 from mechsyn.limits import MASS_RANGE
-
-
-class ExportFormat(str, enum.Enum):
-    mjcf = "mjcf"
-
-
-class Design(str, enum.Enum):
-    original = "original"
-    counterrotation = "counterrotation"
-    trajectory = "trajectory"
-
-
-class CheckDesign(str, enum.Enum):
-    """The balanced designs check-mujoco compares with the original."""
-
-    counterrotation = "counterrotation"
-    trajectory = "trajectory"
-
-
-class Base(str, enum.Enum):
-    fixed = "fixed"
-    free = "free"
+from mechsyn.vocabulary import Base, Design, ExportFormat
+from mechsyn.vocabulary import BalanceMethod as CheckDesign
 
 
 DESIGN_HELP = ("3rrr: original (no balancing), counterrotation (parallelograms and rotors) or trajectory "

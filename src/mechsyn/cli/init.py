@@ -2,18 +2,12 @@
 
 from __future__ import annotations
 
-import enum
 from pathlib import Path
 
 import typer
 
 from mechsyn.cli.common import fail, say
-
-
-class Kind(str, enum.Enum):
-    spring_3rpr = "spring-3rpr"
-    three_rrr = "3rrr"
-    linkage = "linkage"
+from mechsyn.vocabulary import Mechanism as Kind
 
 
 def init(

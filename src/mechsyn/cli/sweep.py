@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import enum
 import os
 import sys
 from dataclasses import replace
@@ -13,6 +12,7 @@ import typer
 
 from mechsyn.cli.common import FORMAT_OPTION, SPEC_ARGUMENT, Format, emit, fail, load_with_data, say, stderr_console
 from mechsyn.limits import MAX_SWEEP_BATCH, MAX_SWEEP_DESIGNS
+from mechsyn.vocabulary import SweepAnalysis as Analysis
 
 if TYPE_CHECKING:
     from mechsyn.sweep.engine import SweepRun
@@ -22,13 +22,6 @@ WORKERS_OPTION = typer.Option(os.cpu_count() or 1, "--workers", min=1, max=1024,
                               help="Worker processes of the local Dask cluster (ignored with --scheduler).")
 SCHEDULER_OPTION = typer.Option(None, "--scheduler", metavar="tcp://HOST:PORT", show_default=False,
                                 help="Run on an existing Dask cluster (its workers need mechsyn installed).")
-
-
-class Analysis(str, enum.Enum):
-    equilibria = "equilibria"
-    counterrotation = "counterrotation"
-    trajectory = "trajectory"
-    dof = "dof"
 
 
 def sweep(

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import enum
 from pathlib import Path
 from typing import Optional
 
@@ -11,18 +10,8 @@ import typer
 from mechsyn.synthesis.objectives import Objective
 from mechsyn.cli.common import (FORCE_OPTION, OUT_OPTION, SPEC_ARGUMENT, analyse, check_out, emit, fail, load, progress_bar,
                                 say, warn_all, write_out)
-
-
-class Vary(str, enum.Enum):
-    springs = "springs"
-    anchors = "anchors"
-    all = "all"
-
-
-class OutFormat(str, enum.Enum):
-    table = "table"
-    json = "json"
-    yaml = "yaml"
+from mechsyn.vocabulary import SynthesisFormat as OutFormat
+from mechsyn.vocabulary import Vary
 
 
 def _pose(text: str) -> list[float]:

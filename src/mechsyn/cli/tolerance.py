@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import enum
 from pathlib import Path
 from typing import Any, Optional
 
@@ -11,11 +10,7 @@ import typer
 from mechsyn.cli.common import FORMAT_OPTION, SPEC_ARGUMENT, Format, emit, fail, load_with_data
 from mechsyn.cli.sweep import SCHEDULER_OPTION, WORKERS_OPTION
 from mechsyn.limits import MAX_SWEEP_BATCH
-
-
-class Distribution(str, enum.Enum):
-    normal = "normal"
-    uniform = "uniform"
+from mechsyn.vocabulary import Distribution
 
 
 def tolerance(

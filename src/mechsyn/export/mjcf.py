@@ -125,17 +125,9 @@ def _text(root: ET.Element) -> str:
 def three_rrr(spec, design: str = "counterrotation", base: str = "fixed", base_mass: float | None = None) -> Exported:
     """The 3-RRR of `spec` as MJCF: design "original", "counterrotation" (parallelograms and rotors) or
     "trajectory" (parallelograms only); base "fixed" or "free" (the module's theory page)."""
-    from mechsyn.balance.counterrotation import designs, rotors_for
-    from mechsyn.model.three_rrr import ThreeRRRModel
+    from mechsyn.balance.counterrotation import built
 
-    model = ThreeRRRModel.from_spec(spec)
-    legs = rotors = None
-    if design != "original":
-        model, legs = designs(spec)
-        if design == "counterrotation":
-            bal = spec.balance
-            k = bal.counterrotation.gear_ratio if bal.counterrotation is not None else -1.0
-            rotors = [rotors_for(leg, k) for leg in legs]
+    model, legs, rotors = built(spec, design)
     q = np.asarray(model.home, float)
     th = model.joint_angles(q)
     size = float(np.max(np.abs(model.base)) + np.max(model.l1 + model.l2))

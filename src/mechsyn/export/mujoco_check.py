@@ -234,9 +234,8 @@ def _run_rrr(spec, design: str, motion: Feedforward, q0: np.ndarray, timestep: f
     """(base motion, loop violation (m), tracking error (rad)) of one free-base run."""
     import mujoco
 
-    from mechsyn.balance.counterrotation import designs, rotors_for
+    from mechsyn.balance.counterrotation import built
     from mechsyn.export.mjcf import start_qpos, three_rrr
-    from mechsyn.model.three_rrr import ThreeRRRModel
 
     exported = three_rrr(spec, design, "free", base_mass)
     m = _model(exported.xml)
@@ -244,14 +243,7 @@ def _run_rrr(spec, design: str, motion: Feedforward, q0: np.ndarray, timestep: f
     for k in range(m.neq):  # keep the constraints' time constant at two steps
         m.eq_solref[k, 0] = 2 * timestep
     d = mujoco.MjData(m)
-    model = ThreeRRRModel.from_spec(spec)
-    legs = rotors = None
-    if design != "original":
-        model, legs = designs(spec)
-        if design == "counterrotation":
-            bal = spec.balance
-            gear = bal.counterrotation.gear_ratio if bal is not None and bal.counterrotation else -1.0
-            rotors = [rotors_for(leg, gear) for leg in legs]
+    model, legs, rotors = built(spec, design)
     t, theta, rate = motion.t, motion.theta, motion.rate
     torque = motion.torque_original if design == "original" else motion.torque
     _set_qpos(m, d, start_qpos(model, legs, rotors, q0, True))

@@ -12,6 +12,7 @@ from mechsyn.balance.objectives import DEFAULT as DEFAULT_BALANCE_OBJECTIVE
 from mechsyn.balance.objectives import BalanceObjective
 from mechsyn.synthesis.objectives import DEFAULT as DEFAULT_OBJECTIVE
 from mechsyn.synthesis.objectives import Objective
+from mechsyn.vocabulary import SweepAnalysis, Vary
 from mechsyn.limits import (DEFAULT_STARTS, DURATION_RANGE, LENGTH_RANGE, MASS_RANGE, MAX_ANGLE, MAX_COORDINATE,
                             MAX_DAMPING, MAX_FORCE, MAX_GRAVITY, MAX_INERTIA, MAX_LINKAGE, MAX_MOMENT, MAX_RATIO, MAX_SWEEP_DESIGNS, STARTS_RANGE,
                             STIFFNESS_RANGE)
@@ -279,7 +280,7 @@ class Synthesis(Model):
 
     stable: list[tuple[Coordinate, Coordinate, Angle]] = Field(min_length=1, max_length=6, description="target "
                                                                "poses [x, y, phi] (m, m, rad) to make stable")
-    vary: Literal["springs", "anchors", "all"] = Field("anchors", description="what may change")
+    vary: Vary = Field(Vary.anchors, description="what may change")
     margin: Annotated[float, Field(strict=True, gt=0, le=STIFFNESS_RANGE[1])] | None = Field(
         None, description="least eigenvalue of the scaled Hessian at every target (N/m); default 0.01 x the largest "
         "stiffness")
@@ -312,7 +313,7 @@ class Sweep(Model):
     random: Annotated[int, Field(strict=True, ge=1, le=MAX_SWEEP_DESIGNS)] | None = Field(
         None, description="draw this many designs uniformly in the ranges instead of a grid")
     seed: Annotated[int, Field(strict=True, ge=0, le=2**63 - 1)] = Field(0, description="seed of the random designs")
-    analysis: Literal["equilibria", "counterrotation", "trajectory", "dof"] = "equilibria"
+    analysis: SweepAnalysis = SweepAnalysis.equilibria
 
 
 Mechanism = Annotated[Union[SpringRPR, ThreeRRR, Linkage], Field(discriminator="type")]

@@ -18,9 +18,10 @@ import numpy as np
 
 from mechsyn.errors import AnalysisError
 from mechsyn.limits import MAX_COORDINATE, MAX_SWEEP_DESIGNS
+from mechsyn.vocabulary import SweepAnalysis
 
 PathT = tuple[Any, ...]
-ANALYSES = ("equilibria", "counterrotation", "trajectory", "dof")
+ANALYSES = tuple(a.value for a in SweepAnalysis)
 
 
 class SweepError(AnalysisError):
