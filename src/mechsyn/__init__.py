@@ -1,7 +1,7 @@
 """mechsyn: design and synthesis of planar parallel mechanisms.
 
-Library API (no printing, no files): `load_spec`, then the analyses, e.g. `dof(spec)` (mobility),
-`equilibria(spec)`.  Heavy modules are imported lazily so that the CLI starts fast.
+Library API (no printing, no files): `load_spec`, the model built once from it (`SpringRPRModel.from_spec`), then
+the analyses, e.g. `equilibria(model, SearchSettings(...))` or `dof(spec)`. Modules are imported lazily.
 """
 
 from __future__ import annotations
@@ -16,6 +16,8 @@ _LAZY = {
     "AnalysisError": ("mechsyn.errors", "AnalysisError"),
     "dof": ("mechsyn.mobility", "mobility"),
     "equilibria": ("mechsyn.statics.equilibria", "equilibria"),
+    "SearchSettings": ("mechsyn.statics.equilibria", "SearchSettings"),
+    "SpringRPRModel": ("mechsyn.model.spring_rpr", "SpringRPRModel"),
     "counterrotation": ("mechsyn.balance.counterrotation", "counterrotation"),
     "plan_trajectory": ("mechsyn.balance.trajectory", "plan"),
     "optimize_balance": ("mechsyn.balance.optimize", "optimize"),

@@ -54,7 +54,8 @@ def equilibria(
     Hessian eigenvalues, stability, Morse index; sorted by energy. Singular poses (a spring at zero
     length) are listed separately."""
     from mechsyn.schema.models import SpringRPR
-    from mechsyn.statics.equilibria import Search
+    from mechsyn.model.spring_rpr import SpringRPRModel
+    from mechsyn.statics.equilibria import Search, SearchSettings
     from mechsyn.statics.equilibria import equilibria as solve
 
     if barriers and method is Method.sqp:
@@ -80,20 +81,18 @@ def equilibria(
     if not isinstance(s.mechanism, SpringRPR):
         raise fail(f"{spec}: mechanism.type: equilibria needs type spring-3rpr (got {s.mechanism.type})")
     check_out(out, force)
+    model = analyse(lambda: SpringRPRModel.from_spec(s), spec)
+    settings = SearchSettings.of(s, method=method.value, starts=starts, seed=seed, certify=certify,
+                                 certify_boxes=certify_boxes, barriers=barriers, payload=direction)
     with progress_bar("certifying" if certify else "equilibria") as advance:
-        result = analyse(lambda: solve(s, method=method.value, starts=starts, seed=seed, progress=advance,
-                                       certify=certify, certify_boxes=certify_boxes, barriers=barriers,
-                                       payload=direction), spec)
+        result = analyse(lambda: solve(model, settings, progress=advance), spec)
     warn_all(result.warnings)
 
     def files():
-        from mechsyn.model.spring_rpr import SpringRPRModel
-        from mechsyn.model.summary import spring_rpr_summary
         from mechsyn.report import figures
         from mechsyn.report.jsonify import dumps
         from mechsyn.report.markdown import equilibria_report
 
-        model = SpringRPRModel.from_spec(s)
         eqs = result.equilibria
         from mechsyn.report.tables_csv import equilibria_csv
 
@@ -118,7 +117,7 @@ def equilibria(
                 out_files[name] = writer
                 kind = "stable" if e.stable else f"unstable, Morse index {e.index}"
                 captions.append((name, f"Equilibrium {i} ({kind}), energy {e.energy:.4g} J"))
-        out_files["report.md"] = equilibria_report(result, captions, spring_rpr_summary(s))
+        out_files["report.md"] = equilibria_report(result, captions)
         return out_files
 
     write_out(out, files, force)

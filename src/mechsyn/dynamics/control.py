@@ -17,6 +17,7 @@ from mechsyn.dynamics.simulate import (BUDGET, EVENT, MAX_EVALUATIONS, SINGULAR,
                                       budget_message, check_inertia, collapse_floor, tolerances, undefined_message)
 from mechsyn.errors import AnalysisError
 from mechsyn.model.spring_rpr import SpringRPRModel
+from mechsyn.model.summary import SpringRPRSummary, model_summary
 from mechsyn.schema.models import Spec
 from mechsyn.statics.energy import energy_gradient_hessian, length_derivatives, terms
 
@@ -125,6 +126,7 @@ class ControlResult:
     settings: ControlSettings
     warnings: list[str] = field(default_factory=list)
     angle_unit: str = "rad"  # every angle of the result (and of its JSON) is in radians
+    model: SpringRPRSummary | None = None  # the resolved mechanism
     start_label: str | None = None  # how the command was given the start and the target (an id or a pose)
     target_label: str | None = None
 
@@ -284,6 +286,7 @@ def control(spec: Spec, q_from, q_to, actuators: list[int], duration: float, set
         controllability=controllability_table or [], status=status,
         settings=ControlSettings(duration, settle, omega, kp, kd, rtol, atol, "DOP853"),
         warnings=squeeze_warnings(model, t, q),
+        model=model_summary(model),
     )
 
 

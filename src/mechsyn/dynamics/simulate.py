@@ -13,6 +13,7 @@ from mechsyn import _core
 from mechsyn.dynamics.equations import body, total_energy
 from mechsyn.errors import AnalysisError
 from mechsyn.model.spring_rpr import SpringRPRModel
+from mechsyn.model.summary import SpringRPRSummary, model_summary
 from mechsyn.schema.models import Spec
 from mechsyn.statics.energy import packed, terms
 
@@ -57,6 +58,7 @@ class SimulationResult:
     status: str
     settings: SimulationSettings
     angle_unit: str = "rad"  # every angle of the result (and of its JSON) is in radians
+    model: SpringRPRSummary | None = None  # the resolved mechanism
 
 
 def tolerances(spec: Spec, rtol: float | None, atol: float | None) -> tuple[float, float]:
@@ -226,4 +228,5 @@ def simulate(spec: Spec, q0, qd0, duration: float, torques=(0.0, 0.0, 0.0), rtol
         settings=SimulationSettings("DOP853", rtol, atol, duration,
                                     "profile" if profile is not None else np.asarray(torques, float).tolist(),
                                     model.damping.tolist()),
+        model=model_summary(model),
     )

@@ -318,7 +318,7 @@ def switching(spec, actuators: list[str] | None = None, value_range: tuple[float
     from mechsyn.errors import require_spec
     from mechsyn.schema.models import SpringRPR
     from mechsyn.statics.branches import Tracer, default_range, parameter_of
-    from mechsyn.statics.equilibria import equilibria
+    from mechsyn.statics.equilibria import SearchSettings, equilibria
     from mechsyn.statics.normalize import frame_of
 
     spec = require_spec(spec)
@@ -328,7 +328,7 @@ def switching(spec, actuators: list[str] | None = None, value_range: tuple[float
     actuators = actuators or ["A1", "A2", "A3"]
     pars = {a: parameter_of(spec, model, a, None) for a in actuators}
     ell = frame_of(model).ell
-    nominal = equilibria(spec)
+    nominal = equilibria(model, SearchSettings.of(spec))
     stable = [(k, e.pose.array) for k, e in enumerate(nominal.equilibria)
               if e.stable]
     rows_of = [(k, q) for k, q in stable if states is None or k in states]  # the rows' starting states

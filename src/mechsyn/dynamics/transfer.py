@@ -16,6 +16,7 @@ from mechsyn.errors import AnalysisError
 from mechsyn.dynamics.switching import SwitchRow
 from mechsyn.model.geometry import Pose
 from mechsyn.model.spring_rpr import SpringRPRModel
+from mechsyn.model.summary import SpringRPRSummary, model_summary
 from mechsyn.statics.energy import packed
 
 SEGMENTS = 24
@@ -99,6 +100,7 @@ class TransferResult:
     quasi_static: QuasiStatic  # the switching table's rows of I under this actuator, its route compared
     attempts: list[dict] = field(default_factory=list)
     angle_unit: str = "rad"  # every angle of the result (and of its JSON) is in radians
+    model: SpringRPRSummary | None = None  # the resolved mechanism
 
 
 class _Shooting:
@@ -300,7 +302,7 @@ def transfer(spec, start: int, target: int, actuator: str, max_torque: float | N
     from mechsyn.errors import require_spec
     from mechsyn.schema.models import SpringRPR
     from mechsyn.statics.branches import parameter_of
-    from mechsyn.statics.equilibria import equilibria
+    from mechsyn.statics.equilibria import SearchSettings, equilibria
     from mechsyn.statics.normalize import frame_of
 
     spec = require_spec(spec)
@@ -309,7 +311,7 @@ def transfer(spec, start: int, target: int, actuator: str, max_torque: float | N
     model = SpringRPRModel.from_spec(spec)
     par = parameter_of(spec, model, actuator, None)
     leg = par.index[0]
-    eqs = equilibria(spec).equilibria
+    eqs = equilibria(model, SearchSettings.of(spec)).equilibria
     stable = [k for k, e in enumerate(eqs) if e.stable]
     for name, k in (("--from", start), ("--to", target)):
         if not 0 <= k < len(eqs):
@@ -375,7 +377,7 @@ def transfer(spec, start: int, target: int, actuator: str, max_torque: float | N
         effort=float(sh.effort(best) * U**2 * T), status="reached" if reached else "not found",
         bounds=TransferBounds(U, source, T, SEGMENTS),
         verification=verification, quasi_static=_quasi_static(rows, target, u, T),
-        attempts=attempts)
+        attempts=attempts, model=model_summary(model))
 
 
 def _quasi_static(rows: list[SwitchRow], target: int, u: np.ndarray, T: float) -> QuasiStatic:

@@ -333,7 +333,7 @@ def check_spring(spec, timestep: float | None = None) -> SpringCheck:
     require_mujoco()
     from mechsyn.export.mjcf import TIMESTEP_RPR, spring_rpr
     from mechsyn.model.spring_rpr import SpringRPRModel
-    from mechsyn.statics.equilibria import equilibria
+    from mechsyn.statics.equilibria import SearchSettings, equilibria
     from mechsyn.statics.normalize import normalized
 
     model = SpringRPRModel.from_spec(spec)
@@ -343,7 +343,7 @@ def check_spring(spec, timestep: float | None = None) -> SpringCheck:
     _, frame = normalized(model)
     ell = float(frame.ell)
     from_spec = bool(np.any(model.damping > 0))
-    result = equilibria(spec)
+    result = equilibria(model, SearchSettings.of(spec))
     dt = timestep or TIMESTEP_RPR
     xml = spring_rpr(spec, damping=list(model.damping)).xml
     plans = []

@@ -21,6 +21,9 @@ if TYPE_CHECKING:  # the spec models (pydantic, ~0.1 s) are imported by from_spe
 
 @dataclass(frozen=True)
 class SpringRPRModel:
+    """A spring 3-RPR platform in SI units, every default resolved: built once from a spec (`from_spec`), then
+    taken by the algorithms. Arrays are read-only."""
+
     name: str
     base: np.ndarray  # (3, 2) A_i, world frame (m)
     platform: np.ndarray  # (3, 2) P_i, platform frame (m)
@@ -35,6 +38,7 @@ class SpringRPRModel:
     # c in m, platform frame) -- the payload's, and gravity's m g at the COM -- and a moment M_z (N m)
     forces: np.ndarray = field(default_factory=lambda: frozen(np.zeros((2, 4))))
     moment: float = 0.0
+    inertia_default: bool = False  # the inertia is the uniform plate's (the spec gives none)
 
     @property
     def loaded(self) -> bool:
@@ -42,6 +46,23 @@ class SpringRPRModel:
 
     @classmethod
     def from_spec(cls, spec: Spec) -> "SpringRPRModel":
+        """The model of a spring-3rpr spec.
+
+        Parameters
+        ----------
+        spec : Spec
+            A spec loaded by `mechsyn.load_spec`, of type spring-3rpr.
+
+        Returns
+        -------
+        SpringRPRModel
+            Its anchors (m), springs (N/m, m, N s/m), platform mass (kg), inertia (kg m^2, the uniform plate's when
+            the spec gives none), COM (m, platform frame), home pose (m, m, rad) and loads.
+
+        Raises
+        ------
+        AnalysisError
+            A spec of another type."""
         from mechsyn.schema.models import SpringRPR
 
         mech = require_spec(spec).mechanism
@@ -68,6 +89,7 @@ class SpringRPRModel:
             com=frozen(com),
             home=frozen(home),
             **_loads(mech.loads, com, float(mech.platform.mass)),
+            inertia_default=mech.platform.inertia is None,
         )
 
     def points(self, q: np.ndarray) -> np.ndarray:

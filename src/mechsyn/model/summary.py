@@ -4,10 +4,14 @@ echoes of its mechanism. SI units, angles in radians; see [the spec reference](.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from mechsyn.model.geometry import Pose
+
+if TYPE_CHECKING:
+    from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.schema.models import (Analysis, Balance, CounterRotation, EquilibriaSettings, Linkage, SimulationSettings,
                                    Spec, SpringRPR, ThreeRRR)
 
@@ -66,8 +70,8 @@ class SpringRPRSummary(ParallelSummary):
 
     springs: list[SpringSummary]
     home: Pose
-    analysis: Analysis  # every default filled in (no bounds: the equilibria are searched unbounded)
     loads: LoadsSummary | None = None
+    analysis: Analysis | None = None  # every default filled in (no bounds: the equilibria are searched unbounded)
 
 
 @dataclass(frozen=True)
@@ -156,26 +160,26 @@ def summarize(spec: Spec) -> Summary:
 
 
 def spring_rpr_summary(spec: Spec) -> SpringRPRSummary:
-    """`summarize` of a spring-3rpr spec."""
+    """`summarize` of a spring-3rpr spec: its model's summary with the analysis settings."""
     from mechsyn.model.spring_rpr import SpringRPRModel
 
-    mech = spec.mechanism
-    assert isinstance(mech, SpringRPR)
-    m = SpringRPRModel.from_spec(spec)
     a = spec.analysis or Analysis()
+    return model_summary(SpringRPRModel.from_spec(spec), a.model_copy(update={
+        "equilibria": a.equilibria or EquilibriaSettings(), "simulation": a.simulation or SimulationSettings()}))
+
+
+def model_summary(m: SpringRPRModel, analysis: Analysis | None = None) -> SpringRPRSummary:
+    """The resolved mechanism of a spring 3-RPR model (what a result echoes), with `analysis` when given."""
     loads = None
     if m.loaded:  # the resolved loads: each force with its point (the COM when the spec names none)
         f = [LoadForce(_point(m.forces[k, :2]), _point(m.forces[k, 2:])) if np.any(m.forces[k, :2] != 0) else None
              for k in range(2)]
         loads = LoadsSummary(payload=f[0], weight=f[1], moment=float(m.moment) if m.moment else None)
     return SpringRPRSummary(
-        name=spec.name, type=mech.type, base_anchors=_points(m.base), platform_anchors=_points(m.platform),
-        mass=float(m.mass), inertia=float(m.inertia), com=_point(m.com), inertia_default=mech.platform.inertia is None,
+        name=m.name, type="spring-3rpr", base_anchors=_points(m.base), platform_anchors=_points(m.platform),
+        mass=float(m.mass), inertia=float(m.inertia), com=_point(m.com), inertia_default=m.inertia_default,
         springs=[SpringSummary(float(k), float(L), float(c)) for k, L, c in zip(m.stiffness, m.free_length, m.damping)],
-        home=Pose.of(m.home),
-        analysis=a.model_copy(update={"equilibria": a.equilibria or EquilibriaSettings(),
-                                      "simulation": a.simulation or SimulationSettings()}),
-        loads=loads)
+        home=Pose.of(m.home), loads=loads, analysis=analysis)
 
 
 def three_rrr_summary(spec: Spec) -> ThreeRRRSummary:

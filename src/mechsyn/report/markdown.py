@@ -67,14 +67,13 @@ def spring_parameters(summary: SpringRPRSummary) -> list[str]:
     return lines + [""]
 
 
-def equilibria_report(result: EquilibriaResult, figures: list[tuple[str, str]],
-                      summary: SpringRPRSummary | None = None) -> str:
-    """report.md for `mechsyn equilibria`; `figures` are (file name, caption); `summary` the spec's parameters."""
+def equilibria_report(result: EquilibriaResult, figures: list[tuple[str, str]]) -> str:
+    """report.md for `mechsyn equilibria`; `figures` are (file name, caption)."""
     from mechsyn.report.tables import search_summary
 
     lines = [f"# Equilibria of {result.mechanism}", ""]
-    if summary is not None:
-        lines += spring_parameters(summary)
+    if result.model is not None:
+        lines += spring_parameters(result.model)
     lines += ["## Equilibria", "", f"Method: `{result.method}`. {search_summary(result)}", "",
               "Pose (x, y, phi) of the platform frame in m and rad; spring forces F in N, positive = compressed; "
               "Hessian eigenvalues of V in the coordinates (x, y, phi), units N/m (translation), N m/rad "

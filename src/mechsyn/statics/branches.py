@@ -16,6 +16,7 @@ import numpy as np
 from mechsyn.errors import AnalysisError
 from mechsyn.model.geometry import Pose, frozen
 from mechsyn.model.spring_rpr import SpringRPRModel
+from mechsyn.model.summary import SpringRPRSummary, model_summary
 from mechsyn.statics import symmetry
 from mechsyn import _core
 from mechsyn.statics.energy import derivatives, equilibrium_near, leg_angle, length_derivatives, packed
@@ -780,6 +781,7 @@ class BranchesResult:
     # a load force parameter: each stable nominal state's capacity both ways along it (mechsyn.statics.payload)
     capacity: list[Capacity] | None = None
     angle_unit: str = "rad"  # every angle of the result (and of its JSON) is in radians
+    model: SpringRPRSummary | None = None  # the resolved mechanism
 
 
 def _torque_multistart(model: SpringRPRModel, par: Parameter, nominal: list[np.ndarray]):
@@ -1028,7 +1030,7 @@ def branches(spec, actuator: str | None = None, parameter: str | None = None,
         or does not contain the spec's value."""
     from mechsyn.errors import require_spec
     from mechsyn.schema.models import SpringRPR
-    from mechsyn.statics.equilibria import equilibria
+    from mechsyn.statics.equilibria import SearchSettings, equilibria
 
     spec = require_spec(spec)
     if not isinstance(spec.mechanism, SpringRPR):
@@ -1049,7 +1051,7 @@ def branches(spec, actuator: str | None = None, parameter: str | None = None,
     if not lo <= par.nominal <= hi:
         raise AnalysisError(f"--range {lo:g}:{hi:g}: must contain the spec's value {par.nominal:g} {par.unit} "
                             "(the branches start from its equilibria)")
-    nominal = equilibria(spec)
+    nominal = equilibria(model, SearchSettings.of(spec))
     starts = [e.pose.array for e in nominal.equilibria]
     found, events, tr = trace_all(spec, model, par, lo, hi, starts, _complete_sets(spec, par, model, starts), progress)
     out = []
@@ -1071,4 +1073,4 @@ def branches(spec, actuator: str | None = None, parameter: str | None = None,
     search = BranchesSearch(len(starts), len(nominal.equilibria),
                             "V - tau theta_i (theta_i in (-pi, pi]) for a torque, else V (with the loads' -F . p - M phi)",
                             tr.stopped or None)
-    return BranchesResult(spec.name, info, out, ev, search, capacity=cap)
+    return BranchesResult(spec.name, info, out, ev, search, capacity=cap, model=model_summary(model))

@@ -8,13 +8,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from typing import Callable
+from typing import Any, Callable
 
 import numpy as np
 
+from mechsyn.errors import require_spec
 from mechsyn.limits import DEFAULT_STARTS
 from mechsyn.model.geometry import Pose
 from mechsyn.model.spring_rpr import SpringRPRModel
+from mechsyn.model.summary import SpringRPRSummary, model_summary
 from mechsyn.schema.models import Bounds, Spec
 from mechsyn import _core
 from mechsyn.statics.energy import energy_gradient_hessian, gradient, packed, terms
@@ -25,6 +27,8 @@ from mechsyn.statics.singular import SingularConfiguration, singular_configurati
 
 TWO_PI = 2.0 * math.pi
 Progress = Callable[[float], None]  # called with the fraction done, 0..1
+
+CERTIFY_BOXES = 500_000  # default box budget of the certificate (about 5 s on one core)
 
 
 @dataclass(frozen=True)
@@ -208,6 +212,34 @@ class LandscapeSummary:
 
 
 @dataclass(frozen=True)
+class SearchSettings:
+    """How `equilibria` searches. `method` "newton" (the complete set) or "sqp" (the SLSQP baseline, compared with
+    it); `starts`: the first round's starts (newton; None: 200) or the random starts (sqp; None: 100), `seed`
+    those starts' seed; `bounds`: the box (m, m, rad) whose equilibria are reported (None: all); `certify`: the
+    interval proof, within `certify_boxes` boxes; `barriers`: the energy barriers; `payload`: a direction
+    (dx, dy) along which each stable state's payload capacity at the COM is found."""
+
+    method: str = "newton"
+    starts: int | None = None
+    seed: int = 0
+    bounds: Bounds | None = None
+    certify: bool = False
+    certify_boxes: int = CERTIFY_BOXES
+    barriers: bool = False
+    payload: tuple[float, float] | None = None
+
+    @classmethod
+    def of(cls, spec: Spec, **given) -> SearchSettings:
+        """The settings of a spec's analysis.equilibria (its starts and bounds), with `given` fields replacing
+        them (a given None keeps the spec's)."""
+        a = spec.analysis.equilibria if spec.analysis is not None else None
+        given = {k: v for k, v in given.items() if v is not None}
+        newton = given.get("method", "newton") == "newton"  # the spec's starts are Newton's
+        return cls(**{"starts": a.starts if a is not None and newton else None,
+                      "bounds": a.bounds if a is not None else None, **given})
+
+
+@dataclass(frozen=True)
 class EquilibriaResult:
     """`mechsyn equilibria`: the equilibria sorted by energy (SI, rad), the balanced singular configurations, the
     search's evidence (`Search`, or `SQPSearch` for the SLSQP baseline), crossing-spring warnings, and on request
@@ -226,6 +258,7 @@ class EquilibriaResult:
     # with payload=(dx, dy) (mechsyn.statics.payload): each stable state's payload capacity along that direction
     payload: list[Capacity] | None = None
     angle_unit: str = "rad"  # every angle of the result (and of its JSON) is in radians
+    model: SpringRPRSummary | None = None  # the resolved mechanism the equilibria are of
 
 
 # --- region and starts -----------------------------------------------------------------------
@@ -424,16 +457,6 @@ def in_bounds(q: np.ndarray, bounds: Bounds | None) -> tuple[np.ndarray, np.ndar
     return inside, phi
 
 
-def _bounds_of(spec: Spec) -> Bounds | None:
-    a = spec.analysis
-    return a.equilibria.bounds if a is not None and a.equilibria is not None else None
-
-
-def _starts_of(spec: Spec) -> int:
-    a = spec.analysis
-    return a.equilibria.starts if a is not None and a.equilibria is not None else DEFAULT_STARTS
-
-
 MAX_DEGENERATE_LISTED = 50
 
 
@@ -515,7 +538,6 @@ def complete_set(model: SpringRPRModel, starts: int = DEFAULT_STARTS, progress: 
     return roots.reshape(-1, 3), proven, singular, facts
 
 
-CERTIFY_BOXES = 500_000  # default box budget of the certificate (about 5 s on one core)
 
 
 def certified_set(model: SpringRPRModel, roots: np.ndarray, progress: Progress | None = None,
@@ -557,55 +579,64 @@ def unresolved_springs(mn) -> list[int]:
     return [i for i in range(3) if float(mn.free_length[i]) < RESOLVED_FREE_LENGTH]
 
 
-def equilibria(spec: Spec, method: str = "newton", starts: int | None = None, seed: int = 0,
-               progress: Progress | None = None, certify: bool = False,
-               certify_boxes: int = CERTIFY_BOXES, barriers: bool = False,
-               payload: tuple[float, float] | None = None) -> EquilibriaResult:
-    """Equilibria of a spring-3rpr spec, sorted by energy (the module's theory page).
+def equilibria(model: SpringRPRModel | Spec, settings: SearchSettings | None = None, *, method: str | None = None,
+               starts: int | None = None, seed: int | None = None, certify: bool | None = None,
+               certify_boxes: int | None = None, barriers: bool | None = None,
+               payload: tuple[float, float] | None = None, progress: Progress | None = None) -> EquilibriaResult:
+    """Equilibria of a spring 3-RPR, sorted by energy (the module's theory page).
 
     The search runs on the dimensionless model of `mechsyn.statics.normalize`, so a translated, rotated or
-    scaled spec gives the transformed set; the spec's loads are in the potential.
+    scaled mechanism gives the transformed set; the loads are in the potential.
 
     Parameters
     ----------
-    spec : Spec
-        A spring-3rpr spec.
-    method : str
+    model : SpringRPRModel or Spec
+        The mechanism, built once (`SpringRPRModel.from_spec`); or a spring-3rpr spec, from which the model and
+        the settings of its analysis.equilibria (starts, bounds) are built here.
+    settings : SearchSettings, optional
+        How to search (default: `SearchSettings()`, or the spec's). The keywords below replace its fields.
+    method : str, optional
         "newton" (the complete set) or "sqp" (the paper's SLSQP baseline from random starts, compared with
         the complete set in `search`).
     starts : int, optional
-        Newton starts of the first round (default the spec's analysis.equilibria.starts, 200) or, for
-        "sqp", the number of random starts (default 100).
-    seed : int
+        Newton starts of the first round (default 200) or, for "sqp", the number of random starts (default 100).
+    seed : int, optional
         Seed of the SQP starts.
-    progress : callable, optional
-        Called as ``progress(fraction)`` as the search (and the proof) advance.
-    certify : bool
+    certify : bool, optional
         Add the interval proof of completeness (`search.certificate`); the index check is then recomputed on
         the final set.
-    certify_boxes : int
+    certify_boxes : int, optional
         The proof's budget of boxes.
-    barriers : bool
+    barriers : bool, optional
         Add each stable state's energy barrier along steepest-descent paths from the index-1 saddles.
     payload : (float, float), optional
         A direction (dx, dy) along which each stable state's payload capacity at the COM is found (N).
+    progress : callable, optional
+        Called as ``progress(fraction)`` as the search (and the proof) advance.
 
     Returns
     -------
     EquilibriaResult
         Each equilibrium's pose (m, m, rad), spring lengths (m) and forces (N, + compressed), energy (J),
-        Hessian eigenvalues and stability; the singular configurations; the search's evidence.
+        Hessian eigenvalues and stability; the singular configurations; the search's evidence; the model.
 
     Raises
     ------
     AnalysisError
         A spec of another type, or an unknown method."""
+    if not isinstance(model, SpringRPRModel):  # a spec, at the edge: its model and its analysis settings
+        spec = require_spec(model)
+        model = SpringRPRModel.from_spec(spec)
+        settings = settings or SearchSettings.of(spec)
+    given: dict[str, Any] = dict(method=method, starts=starts, seed=seed, certify=certify,
+                                 certify_boxes=certify_boxes, barriers=barriers, payload=payload)
+    st = replace(settings or SearchSettings(), **{k: v for k, v in given.items() if v is not None})
+    method, starts, seed, certify = st.method, st.starts, st.seed, st.certify
+    certify_boxes, barriers, payload, bounds = st.certify_boxes, st.barriers, st.payload, st.bounds
     if method not in ("newton", "sqp"):
         raise ValueError(f"unknown method {method!r} (newton or sqp)")
-    model = SpringRPRModel.from_spec(spec)
     mn, fr = normalized(model)
-    bounds = _bounds_of(spec)
-    n_starts = starts if starts is not None else _starts_of(spec)
+    n_starts = starts if starts is not None else DEFAULT_STARTS
     split = (lambda lo, hi: None if progress is None else (lambda f: progress(lo + (hi - lo) * f)))
     search_share = 0.1 if method == "sqp" else (0.3 if certify else 1.0)
     roots, proven, singular_n, facts = complete_set(mn, n_starts if method == "newton" else DEFAULT_STARTS,
@@ -675,8 +706,8 @@ def equilibria(spec: Spec, method: str = "newton", starts: int | None = None, se
     sing_kept = [c for c, inside in zip(singular, shown.tolist()) if c.balanced and inside]
     from mechsyn.statics.interference import crossing_warnings
 
-    result = EquilibriaResult(mechanism=spec.name, method=method, equilibria=kept, singular=sing_kept, search=search,
-                              warnings=crossing_warnings(kept))
+    result = EquilibriaResult(mechanism=model.name, method=method, equilibria=kept, singular=sing_kept, search=search,
+                              warnings=crossing_warnings(kept), model=model_summary(model))
     if barriers and method != "sqp":
         from mechsyn.statics.barriers import landscape
 
