@@ -7,6 +7,10 @@ reason for each.  The CLI renders it on stderr and exits with code 2; the librar
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from mechsyn.schema.models import Spec
 
 
 @dataclass(frozen=True)
@@ -18,7 +22,7 @@ class Problem:
     line: int | None = None
     column: int | None = None
 
-    def as_dict(self) -> dict:
+    def as_dict(self) -> dict[str, str | int]:
         """{"path", "line", "column", "reason"}, without the location keys that are not known."""
         return {k: v for k, v in (("path", self.path), ("line", self.line), ("column", self.column),
                                   ("reason", self.reason)) if v is not None}
@@ -51,7 +55,7 @@ class AnalysisError(MechsynError):
     """A well-formed request that cannot be carried out (unreachable pose, singular configuration)."""
 
 
-def require_spec(spec: object):
+def require_spec(spec: object) -> Spec:
     """`spec` itself when it is a loaded Spec; AnalysisError otherwise (e.g. a path or a dict)."""
     from mechsyn.schema.models import Spec
 

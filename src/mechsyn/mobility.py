@@ -68,7 +68,8 @@ def gruebler(top: Topology) -> int:
     return 3 * (n - 1 - j) + sum(FREEDOM[jt.kind] for jt in top.joints)
 
 
-def constraint_jacobian(top: Topology, length_scale: float = 1.0, origin=(0.0, 0.0)) -> np.ndarray:
+def constraint_jacobian(top: Topology, length_scale: float = 1.0,
+                        origin: tuple[float, float] | np.ndarray = (0.0, 0.0)) -> np.ndarray:
     """Jacobian of the closure constraints w.r.t. (x, y, theta) of every moving link.
 
     Each link's position is that of its point at `origin` (an invertible change of coordinates per link,

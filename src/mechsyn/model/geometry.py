@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 
 @dataclass(frozen=True)
@@ -22,7 +24,7 @@ class Pose:
         return np.array([self.x, self.y, self.phi])
 
     @classmethod
-    def of(cls, q) -> "Pose":
+    def of(cls, q: Sequence[float] | np.ndarray) -> "Pose":
         """The pose of (x, y, phi) (any sequence of three numbers)."""
         return cls(float(q[0]), float(q[1]), float(q[2]))
 
@@ -48,7 +50,7 @@ def triangle_inertia(points: np.ndarray, mass: float) -> tuple[float, np.ndarray
     return float(mass * sides2 / 36.0), p.mean(axis=0)
 
 
-def frozen(a) -> np.ndarray:
+def frozen(a: ArrayLike) -> np.ndarray:
     """A read-only float copy."""
     out = np.array(a, dtype=float)
     out.setflags(write=False)

@@ -8,7 +8,7 @@ free length L_i (m), damping c_i (N s/m).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -16,7 +16,7 @@ from mechsyn.errors import AnalysisError, require_spec
 from mechsyn.model.geometry import frozen, rot, triangle_inertia
 
 if TYPE_CHECKING:  # the spec models (pydantic, ~0.1 s) are imported by from_spec only: a process that unpickles
-    from mechsyn.schema.models import Spec
+    from mechsyn.schema.models import Loads, Spec
 
 
 @dataclass(frozen=True)
@@ -96,19 +96,19 @@ class SpringRPRModel:
         """Platform joints B_i in the world frame for pose(s) q (..., 3) -> (..., 3, 2)."""
         q = np.asarray(q, float)
         R = rot(q[..., 2])
-        return q[..., None, :2] + np.einsum("...ij,kj->...ki", R, self.platform)
+        return np.asarray(q[..., None, :2] + np.einsum("...ij,kj->...ki", R, self.platform))
 
     def lengths(self, q: np.ndarray) -> np.ndarray:
         """Spring lengths |B_i - A_i| (m) for pose(s) q (..., 3) -> (..., 3)."""
-        return np.linalg.norm(self.points(q) - self.base, axis=-1)
+        return np.asarray(np.linalg.norm(self.points(q) - self.base, axis=-1))
 
     def com_world(self, q: np.ndarray) -> np.ndarray:
         """Platform COM in the world frame, (..., 2)."""
         q = np.asarray(q, float)
-        return q[..., :2] + np.einsum("...ij,j->...i", rot(q[..., 2]), self.com)
+        return np.asarray(q[..., :2] + np.einsum("...ij,j->...i", rot(q[..., 2]), self.com))
 
 
-def _loads(loads, com: np.ndarray, mass: float) -> dict:
+def _loads(loads: Loads | None, com: np.ndarray, mass: float) -> dict[str, Any]:
     """The model's `forces` and `moment` from the spec's loads (none: no fields, the defaults)."""
     if loads is None:
         return {}

@@ -124,7 +124,7 @@ def _points(a: np.ndarray) -> list[Point]:
     return [(float(p[0]), float(p[1])) for p in a]
 
 
-def _point(p) -> Point:
+def _point(p: np.ndarray) -> Point:
     return float(p[0]), float(p[1])
 
 

@@ -72,12 +72,12 @@ class ThreeRRRModel:
     def points(self, q: np.ndarray) -> np.ndarray:
         """Platform joints B_i (..., 3, 2) for pose(s) q (..., 3)."""
         q = np.asarray(q, float)
-        return q[..., None, :2] + np.einsum("...ij,kj->...ki", rot(q[..., 2]), self.platform)
+        return np.asarray(q[..., None, :2] + np.einsum("...ij,kj->...ki", rot(q[..., 2]), self.platform))
 
     def com_world(self, q: np.ndarray) -> np.ndarray:
         """Platform COM in the world frame, (..., 2)."""
         q = np.asarray(q, float)
-        return q[..., :2] + np.einsum("...ij,j->...i", rot(q[..., 2]), self.platform_com)
+        return np.asarray(q[..., :2] + np.einsum("...ij,j->...i", rot(q[..., 2]), self.platform_com))
 
     def elbows(self, q: np.ndarray) -> np.ndarray:
         """Elbow points E_i (..., 3, 2) by leg inverse kinematics; AnalysisError where unreachable."""
@@ -94,7 +94,7 @@ class ThreeRRRModel:
                                 f"reach {float(abs(self.l1[leg] - self.l2[leg])):.6g} to {float(self.l1[leg] + self.l2[leg]):.6g} m)")
         u = d_vec / d[..., None]
         h = np.sqrt(np.clip(h2, 0.0, None))
-        return self.base + a[..., None] * u + (self.elbow * h)[..., None] * perp(u)
+        return np.asarray(self.base + a[..., None] * u + (self.elbow * h)[..., None] * perp(u))
 
     def joint_angles(self, q: np.ndarray) -> np.ndarray:
         """(..., 6): theta_1..3 absolute proximal angles, theta_4..6 distal angles relative to proximal."""
