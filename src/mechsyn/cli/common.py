@@ -224,13 +224,6 @@ def analyse(fn: Callable[[], T], source: str | None = None) -> T:
     return _attempt(fn, source, finite)
 
 
-def guard(fn: Callable[[], Any], source: str | None = None) -> Any:
-    """`analyse`, the result as plain data (dicts and lists)."""
-    from mechsyn.report.jsonify import plain
-
-    return _attempt(fn, source, plain)
-
-
 def emit(fmt: Format | TableFormat, data: Any, table: Callable[[], Any], csv: Callable[[], str] | None = None) -> None:
     """JSON on stdout (exactly one document), the rich table, or with `csv` the CSV text. A stdout that cannot
     be written (closed, a full disk) is one line on stderr and exit code 2."""
