@@ -34,14 +34,13 @@ def test_the_gallery_shows_every_capability():
 
 
 @pytest.mark.slow
-def test_gallery_is_not_stale():
-    import pytest
-
+@pytest.mark.parametrize("run", [r for r in RUNS if r.checked], ids=lambda r: r.folder)
+def test_gallery_is_not_stale(run):
     from tools.gallery import releases, same_releases
 
     if not same_releases():  # other releases give other last digits and optimiser counts, by design of theirs
         pytest.skip(f"outputs/ was computed with other numpy/scipy releases than {releases()}")
-    problems = stale()
+    problems = stale([run])
     assert not problems, "outputs/ is stale; run python tools/gallery.py:\n" + "\n".join(problems)
 
 

@@ -19,7 +19,6 @@ import os
 import shutil
 import subprocess
 import sys
-import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -175,17 +174,11 @@ def index() -> str:
 # --- the staleness check -------------------------------------------------------------------------------
 
 
-def fresh_results(workdir: Path) -> dict[str, object]:
-    """{folder: the command's JSON} computed now (stdout, no figures)."""
-    out = {}
-    for run in RUNS:
-        if not run.checked:
-            continue
-        args = [a for a in run.args if a != "--animate"]  # the GIF needs --out; the JSON does not change
-        r = _mechsyn([*args, "--format", "json"], check=False, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
-                     text=True)
-        out[run.folder] = json.loads(r.stdout)
-    return out
+def fresh_result(run: Run) -> object:
+    """The run's command's JSON computed now (stdout, no figures)."""
+    args = [a for a in run.args if a != "--animate"]  # the GIF needs --out; the JSON does not change
+    r = _mechsyn([*args, "--format", "json"], check=False, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    return json.loads(r.stdout)
 
 
 def differences(a, b, path: str = "", rtol: float = 1e-6, atol: float = 1e-9) -> list[str]:
@@ -219,19 +212,16 @@ def same_releases() -> bool:
     return VERSIONS.exists() and json.loads(VERSIONS.read_text()) == releases()
 
 
-def stale() -> list[str]:
-    """Every difference between the committed result.json files and freshly computed results."""
+def stale(runs: list[Run] | None = None) -> list[str]:
+    """Every difference between the committed result.json files of `runs` (default all that are checked) and
+    freshly computed results."""
     problems = []
-    with tempfile.TemporaryDirectory() as tmp:
-        fresh = fresh_results(Path(tmp))
-    for run in RUNS:
-        if not run.checked:
-            continue
+    for run in runs if runs is not None else [r for r in RUNS if r.checked]:
         committed = OUTPUTS / run.folder / "result.json"
         if not committed.exists():
             problems.append(f"outputs/{run.folder}/result.json is missing")
             continue
-        for d in differences(json.loads(committed.read_text()), fresh[run.folder])[:5]:
+        for d in differences(json.loads(committed.read_text()), fresh_result(run))[:5]:
             problems.append(f"outputs/{run.folder}: {d}")
     return problems
 

@@ -230,20 +230,48 @@ def nondominated(points: np.ndarray) -> np.ndarray:
     return np.array(keep, int)
 
 
+def _least_arm(pb: Problem) -> tuple[float, np.ndarray | None, int]:
+    """The shortest counterweight arm over the whole box (differential evolution, unconstrained: a smooth and
+    cheap objective); (arm ratio, where, evaluations). Above max_arm_ratio, no design is feasible: the search
+    stops before it starts."""
+    from scipy.optimize import differential_evolution
+
+    count = [0]
+    big = 1e300
+
+    def arm(xT):
+        X = np.atleast_2d(np.asarray(xT, float).T) if np.ndim(xT) > 1 else np.asarray(xT, float)[None]
+        count[0] += len(X)
+        v = batch(pb, X)["arm_ratio"]
+        v = np.where(np.isfinite(v), v, big)
+        return v if np.ndim(xT) > 1 else float(v[0])
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = differential_evolution(arm, [pb.bounds[n] for n in pb.names], seed=SEED, tol=1e-10, atol=0,
+                                     maxiter=200, popsize=10, polish=True, init="sobol", vectorized=True,
+                                     updating="deferred")
+    value = float(res.fun)
+    return (value, np.asarray(res.x, float), count[0]) if value < big else (math.inf, None, count[0])
+
+
 def search(pb: Problem, progress: Progress = None) -> tuple[list[np.ndarray], int]:
     """(designs: the optimum, or the Pareto front sorted by added mass; evaluations)."""
     progress = progress or (lambda fraction, what=None: None)
+    least, where, n_arm = _least_arm(pb)
+    if not least <= pb.max_arm_ratio:
+        raise _no_design(pb, None if where is None else (least, where))
     if pb.objective != "pareto":
         progress(0.0, f"minimising {pb.objective}")
         x, n = _single(pb, OBJECTIVES[pb.objective])
         if x is None:
             raise _no_design(pb)
-        return [x], n
+        return [x], n + n_arm
     from scipy.stats import qmc
 
     u = qmc.Sobol(len(pb.names), scramble=True, seed=SEED).random(PARETO_SAMPLES)
     xs = list(_scaled(pb, u))
-    evaluations = len(xs)
+    evaluations = len(xs) + n_arm
     for j, (name, key) in enumerate(OBJECTIVES.items()):
         progress(0.15 * j, f"front: minimising {name}")
         x, n = _single(pb, key)
@@ -322,18 +350,21 @@ def _polish_front(pb: Problem, X: np.ndarray) -> tuple[np.ndarray, int]:
     return np.array(out), evaluations
 
 
-def _no_design(pb: Problem) -> AnalysisError:
-    """Which bound makes the box infeasible: the shortest arm reachable, or no positive design at all."""
+def _no_design(pb: Problem, least: tuple[float, np.ndarray] | None = None) -> AnalysisError:
+    """Which bound makes the box infeasible: the shortest arm reachable (`least`: its ratio and where, else from a
+    Sobol sample of the box), or no positive design at all."""
     from scipy.stats import qmc
 
-    xs = _scaled(pb, qmc.Sobol(len(pb.names), scramble=True, seed=SEED).random(4096))
-    arms = batch(pb, xs)["arm_ratio"]
     box = ", ".join(f"{n} in [{pb.bounds[n][0]:g}, {pb.bounds[n][1]:g}]" for n in pb.names)
-    if not np.isfinite(arms).any():
-        return AnalysisError(f"balance.optimize.bounds: no design with {box} balances the legs (every one needs a "
-                             "negative mass or length); widen the bounds")
-    j = int(np.nanargmin(arms))
-    best, x = float(arms[j]), xs[j]
+    if least is None:
+        xs = _scaled(pb, qmc.Sobol(len(pb.names), scramble=True, seed=SEED).random(4096))
+        arms = batch(pb, xs)["arm_ratio"]
+        if not np.isfinite(arms).any():
+            return AnalysisError(f"balance.optimize.bounds: no design with {box} balances the legs (every one needs "
+                                 "a negative mass or length); widen the bounds")
+        j = int(np.nanargmin(arms))
+        least = float(arms[j]), xs[j]
+    best, x = least
     at = ", ".join(f"{n} = {v:.4g}" for n, v in zip(pb.names, x))
     return AnalysisError(f"balance.optimize.max_arm_ratio: no design with {box} keeps the counterweight links within "
                          f"{pb.max_arm_ratio:g} times the leg's longest link (the shortest found: {best:.3g} times, at "
