@@ -40,10 +40,17 @@ def _spring_spec(spec_arg: str):
     return s
 
 
-def _equilibria(s):
-    from mechsyn.statics.equilibria import equilibria
+def _model(s):
+    """The spec's model, built once for the command."""
+    from mechsyn.model.spring_rpr import SpringRPRModel
 
-    return equilibria(s).equilibria
+    return SpringRPRModel.from_spec(s)
+
+
+def _equilibria(s, model):
+    from mechsyn.statics.equilibria import SearchSettings, equilibria
+
+    return equilibria(model, SearchSettings.of(s)).equilibria
 
 
 def _pose_of(text: str, eqs, what: str) -> list[float]:
@@ -140,28 +147,28 @@ def simulate(
 ) -> None:
     """Integrate the free or actuated motion of a spring-3rpr platform (SI units, rad)."""
     from mechsyn.dynamics.simulate import simulate as run
+    from mechsyn.dynamics.simulate import tolerances
 
     s = _spring_spec(spec)
     if from_ is None:
         raise fail("give the start with --from I (an equilibrium index) or --from X,Y,PHI (a pose)")
-    q0 = _pose_of(from_, _equilibria(s) if "," not in from_ else [], "--from")
+    model = _model(s)
+    q0 = _pose_of(from_, _equilibria(s, model) if "," not in from_ else [], "--from")
     qd0, tau = _numbers(velocity, 3, "--velocity"), _numbers(torque, 3, "--torque")
     _tolerances(rtol, atol)
     check_out(out, force)
     profile = _read_profile(torque_profile) if torque_profile is not None else None
     with progress_bar("simulating") as advance:
-        result = analyse(lambda: run(s, q0, qd0, duration, tau, rtol, atol, samples, progress=advance,
-                                     profile=profile), spec)
+        result = analyse(lambda: run(model, q0, qd0, duration, tau, *tolerances(s, rtol, atol), samples,
+                                     progress=advance, profile=profile), spec)
     if "," not in from_:
         result = replace(result, start=replace(result.start, equilibrium=int(from_)))
 
     def files():
-        from mechsyn.model.spring_rpr import SpringRPRModel
         from mechsyn.report import figures
         from mechsyn.report.jsonify import dumps
         from mechsyn.report.markdown import simulation_report
 
-        model = SpringRPRModel.from_spec(s)
         import numpy as np
 
         u = np.asarray(result.u)
@@ -234,7 +241,7 @@ def control(
     controllability of every stable equilibrium for every actuator set."""
     from mechsyn.dynamics.control import control as run
     from mechsyn.dynamics.control import controllability_table
-    from mechsyn.model.spring_rpr import SpringRPRModel
+    from mechsyn.dynamics.simulate import tolerances
 
     s = _spring_spec(spec)
     names = [a.strip().upper() for a in actuators.split(",") if a.strip()]
@@ -243,16 +250,16 @@ def control(
     legs = [int(n[1]) - 1 for n in names]
     _tolerances(rtol, atol)
     check_out(out, force)
-    eqs = _equilibria(s)
+    model = _model(s)
+    eqs = _equilibria(s, model)
     q0, q1 = _pose_of(from_, eqs, "--from"), _pose_of(to, eqs, "--to")
     _require_stable_target(to, q1, eqs)
 
-    model = SpringRPRModel.from_spec(s)
     stable = [(i, e.pose.array) for i, e in enumerate(eqs) if e.stable]
     table_c = analyse(lambda: controllability_table(model, stable), spec)
     with progress_bar("controlling") as advance:
-        result = analyse(lambda: run(s, q0, q1, legs, duration, settle, outputs, bandwidth, rtol, atol, samples,
-                                     table_c, progress=advance), spec)
+        result = analyse(lambda: run(model, q0, q1, legs, duration, settle, outputs, bandwidth,
+                                     *tolerances(s, rtol, atol), samples, table_c, progress=advance), spec)
     result = replace(result, start_label=from_, target_label=to)
 
     def files():

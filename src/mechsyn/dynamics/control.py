@@ -14,7 +14,8 @@ import numpy as np
 from mechsyn import _core
 from mechsyn.dynamics.equations import com_offset, input_matrix, mass_matrix
 from mechsyn.dynamics.simulate import (BUDGET, EVENT, MAX_EVALUATIONS, SINGULAR, TOO_SMALL_STEP, UNDEFINED,
-                                      budget_message, check_inertia, collapse_floor, tolerances, undefined_message)
+                                      budget_message, check_inertia, collapse_floor, model_and_tolerances,
+                                      undefined_message)
 from mechsyn.errors import AnalysisError
 from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.model.summary import SpringRPRSummary, model_summary
@@ -173,7 +174,7 @@ def computed_torque(model: SpringRPRModel, kind: str, legs: list[int], y0: np.nd
     return f
 
 
-def control(spec: Spec, q_from, q_to, actuators: list[int], duration: float, settle: float | None = None,
+def control(model: SpringRPRModel | Spec, q_from, q_to, actuators: list[int], duration: float, settle: float | None = None,
             outputs: str | None = None, bandwidth: float | None = None, rtol: float | None = None,
             atol: float | None = None, samples: int = 501, controllability_table: list[Controllability] | None = None,
             progress=None) -> ControlResult:
@@ -181,8 +182,10 @@ def control(spec: Spec, q_from, q_to, actuators: list[int], duration: float, set
 
     Parameters
     ----------
-    spec : Spec
-        A spring-3rpr spec (its loads included: computed torque compensates them).
+    model : SpringRPRModel or Spec
+        The mechanism (its loads included: computed torque compensates them), built once
+        (`SpringRPRModel.from_spec`); or a spring-3rpr spec, whose model and analysis.simulation tolerances are
+        used.
     q_from, q_to : array_like, shape (3,)
         Start and target poses (x, y, phi) of the platform frame (m, m, rad).
     actuators : list of int
@@ -197,7 +200,7 @@ def control(spec: Spec, q_from, q_to, actuators: list[int], duration: float, set
     bandwidth : float, optional
         Closed-loop natural frequency (rad/s; default 8 / `duration`).
     rtol, atol : float, optional
-        Integrator tolerances (default the spec's analysis.simulation).
+        Integrator tolerances (default the spec's analysis.simulation, else 1e-10 and 1e-12).
     samples : int
         Output samples over the simulated time.
     controllability_table : list of Controllability, optional
@@ -215,9 +218,8 @@ def control(spec: Spec, q_from, q_to, actuators: list[int], duration: float, set
     ------
     AnalysisError
         Bad actuators, outputs, duration, settle or bandwidth, or a decoupling matrix singular on the way."""
-    model = SpringRPRModel.from_spec(spec)
+    model, rtol, atol = model_and_tolerances(model, rtol, atol)
     check_inertia(model)
-    rtol, atol = tolerances(spec, rtol, atol)
     legs = sorted(set(actuators))
     if not legs or any(a not in (0, 1, 2) for a in legs):
         raise AnalysisError("actuators must be a non-empty subset of A1, A2, A3")
@@ -280,7 +282,7 @@ def control(spec: Spec, q_from, q_to, actuators: list[int], duration: float, set
                      angle=float(abs((end[2] - q1[2] + math.pi) % (2 * math.pi) - math.pi)),
                      origin=float(np.linalg.norm(end[:2] - q1[:2])))
     return ControlResult(
-        mechanism=spec.name, actuators=[f"A{i + 1}" for i in legs], outputs=kind, start=q0.tolist(),
+        mechanism=model.name, actuators=[f"A{i + 1}" for i in legs], outputs=kind, start=q0.tolist(),
         target=q1.tolist(), t=t.tolist(), q=q.tolist(), qdot=qd.tolist(), u=u.tolist(), final_error=err,
         peak_torques=np.max(np.abs(u), axis=0).tolist(), table=summary_table(model, q0, q1, end),
         controllability=controllability_table or [], status=status,

@@ -11,7 +11,7 @@ import numpy as np
 
 from mechsyn import _core
 from mechsyn.dynamics.equations import body, total_energy
-from mechsyn.errors import AnalysisError
+from mechsyn.errors import AnalysisError, require_spec
 from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.model.summary import SpringRPRSummary, model_summary
 from mechsyn.schema.models import Spec
@@ -61,11 +61,22 @@ class SimulationResult:
     model: SpringRPRSummary | None = None  # the resolved mechanism
 
 
-def tolerances(spec: Spec, rtol: float | None, atol: float | None) -> tuple[float, float]:
-    sim = spec.analysis.simulation if spec.analysis is not None else None
+def tolerances(spec: Spec | None, rtol: float | None, atol: float | None) -> tuple[float, float]:
+    """The integrator's (rtol, atol): those given, else the spec's analysis.simulation, else the defaults."""
+    sim = spec.analysis.simulation if spec is not None and spec.analysis is not None else None
     r = rtol if rtol is not None else (sim.rtol if sim is not None else DEFAULT_RTOL)
     a = atol if atol is not None else (sim.atol if sim is not None else DEFAULT_ATOL)
     return r, a
+
+
+def model_and_tolerances(model: SpringRPRModel | Spec, rtol: float | None,
+                         atol: float | None) -> tuple[SpringRPRModel, float, float]:
+    """The model (built here when a spec is given, at the edge) and the integrator's tolerances (`tolerances`:
+    a model alone has no analysis settings, so the defaults)."""
+    if isinstance(model, SpringRPRModel):
+        return (model, *tolerances(None, rtol, atol))
+    spec = require_spec(model)
+    return (SpringRPRModel.from_spec(spec), *tolerances(spec, rtol, atol))
 
 
 def collapse_floor(model: SpringRPRModel) -> float:
@@ -152,15 +163,16 @@ def budget_message(t: float, duration: float, limit: int | None = None) -> str:
             "or inertia); shorten --duration or loosen --rtol/--atol")
 
 
-def simulate(spec: Spec, q0, qd0, duration: float, torques=(0.0, 0.0, 0.0), rtol: float | None = None,
+def simulate(model: SpringRPRModel | Spec, q0, qd0, duration: float, torques=(0.0, 0.0, 0.0), rtol: float | None = None,
              atol: float | None = None, samples: int = 501, progress=None,
              profile: tuple[np.ndarray, np.ndarray] | None = None) -> SimulationResult:
     """Integrate the platform's motion under torques at A1..A3 (DOP853 in the compiled core).
 
     Parameters
     ----------
-    spec : Spec
-        A spring-3rpr spec (its loads and damping included).
+    model : SpringRPRModel or Spec
+        The mechanism (its loads and damping included), built once (`SpringRPRModel.from_spec`); or a
+        spring-3rpr spec, whose model and analysis.simulation tolerances are used.
     q0 : array_like, shape (3,)
         Start pose (x, y, phi) (m, m, rad).
     qd0 : array_like, shape (3,)
@@ -170,7 +182,7 @@ def simulate(spec: Spec, q0, qd0, duration: float, torques=(0.0, 0.0, 0.0), rtol
     torques : array_like, shape (3,)
         Constant torques at A1..A3 (N m, counter-clockwise on each leg), unless `profile` is given.
     rtol, atol : float, optional
-        Integrator tolerances (default the spec's analysis.simulation).
+        Integrator tolerances (default the spec's analysis.simulation, else 1e-10 and 1e-12).
     samples : int
         Output samples over `duration`.
     progress : callable, optional
@@ -189,9 +201,8 @@ def simulate(spec: Spec, q0, qd0, duration: float, torques=(0.0, 0.0, 0.0), rtol
     AnalysisError
         A spec without inertia, a non-positive duration, a start with a spring at zero length, or an
         integration that fails."""
-    model = SpringRPRModel.from_spec(spec)
+    model, rtol, atol = model_and_tolerances(model, rtol, atol)
     check_inertia(model)
-    rtol, atol = tolerances(spec, rtol, atol)
     if not duration > 0:
         raise AnalysisError(f"duration must be > 0 s (got {duration})")
     u_of = torque_function(torques, profile)
@@ -221,7 +232,7 @@ def simulate(spec: Spec, q0, qd0, duration: float, torques=(0.0, 0.0, 0.0), rtol
     scale = energy_scale(model, q, qd, E)
     drift = float(np.max(np.abs(E - E[0] - W)) / scale)
     return SimulationResult(
-        mechanism=spec.name,
+        mechanism=model.name,
         start=Start(q0.tolist(), qd0.tolist()),
         t=t.tolist(), q=q.tolist(), qdot=qd.tolist(), u=np.array([u_of(tk) for tk in t]).tolist(),
         energy=E.tolist(), work=W.tolist(), energy_drift=drift, energy_scale=scale, status=status,
