@@ -15,7 +15,7 @@ if TYPE_CHECKING:
 from mechsyn.schema.models import (Analysis, Balance, CounterRotation, EquilibriaSettings, Linkage, SimulationSettings,
                                    Spec, SpringRPR, ThreeRRR)
 
-Point = tuple[float, float]
+PlanePoint = tuple[float, float]
 
 
 @dataclass(frozen=True)
@@ -33,8 +33,8 @@ class LoadForce:
     """A constant force on the platform: its value (N, world frame) and the point it acts at (m, platform
     frame)."""
 
-    force: Point
-    point: Point
+    force: PlanePoint
+    point: PlanePoint
 
 
 @dataclass(frozen=True)
@@ -55,11 +55,11 @@ class ParallelSummary:
 
     name: str
     type: str
-    base_anchors: list[Point]
-    platform_anchors: list[Point]
+    base_anchors: list[PlanePoint]
+    platform_anchors: list[PlanePoint]
     mass: float
     inertia: float
-    com: Point
+    com: PlanePoint
     inertia_default: bool
 
 
@@ -102,7 +102,7 @@ class ThreeRRRSummary(ParallelSummary):
 
     legs: list[LegSummary]
     home: Pose
-    gravity: Point
+    gravity: PlanePoint
     balance: Balance | None
 
 
@@ -120,11 +120,11 @@ class LinkageSummary:
 Summary = SpringRPRSummary | ThreeRRRSummary | LinkageSummary
 
 
-def _points(a: np.ndarray) -> list[Point]:
+def _points(a: np.ndarray) -> list[PlanePoint]:
     return [(float(p[0]), float(p[1])) for p in a]
 
 
-def _point(p: np.ndarray) -> Point:
+def _point(p: np.ndarray) -> PlanePoint:
     return float(p[0]), float(p[1])
 
 

@@ -114,7 +114,7 @@ def report(result: ToleranceResult, figure_list: list[tuple[str, str]]) -> str:
              f"{result.valid} valid samples of {result.samples} (seed {result.seed}, {result.distribution} scatter"
              f"{'' if not result.errors else f'; {result.errors} samples were not valid designs'}); "
              f"{result.scattered_numbers} numbers scattered:", ""]
-    lines += [f"- `{s['field']}`: standard deviation {num(s['sigma'], '.4g')}{' %' if s['unit'] == '%' else ' (SI)'}"
+    lines += [f"- `{s.field}`: standard deviation {num(s.sigma, '.4g')}{' %' if s.unit == '%' else ' (SI)'}"
               for s in result.scatter]
     lines += ["", f"Every nominal stable state survives in {num(100 * result.all_survive, '.4g')} % of the samples "
               f"(Monte Carlo standard error {num(100 * result.all_survive_error, '.2g')} %, 95 % Wilson interval "

@@ -16,7 +16,7 @@ from mechsyn.errors import require_spec
 from mechsyn.limits import DEFAULT_STARTS
 from mechsyn.model.geometry import Pose
 from mechsyn.model.spring_rpr import SpringRPRModel
-from mechsyn.model.summary import SpringRPRSummary, model_summary
+from mechsyn.model.summary import LoadForce, SpringRPRSummary, model_summary
 from mechsyn.schema.models import Bounds, Spec
 from mechsyn import _core
 from mechsyn.statics.energy import energy_gradient_hessian, gradient, packed, terms
@@ -91,12 +91,6 @@ class CertificateSummary:
     unmatched_root_boxes: int  # boxes proven to hold a root none of the set's lies in
     cover: str  # "cartesian" or "polar annulus"
     stopped_by: str | None = None  # which budget ended the proof, when one did
-
-
-@dataclass(frozen=True)
-class LoadForce:
-    force: list[float]  # N, world frame
-    point: list[float]  # m, platform frame
 
 
 @dataclass(frozen=True)
@@ -647,7 +641,7 @@ def equilibria(model: SpringRPRModel | Spec, settings: SearchSettings | None = N
         facts["index_sum"], facts["singular_index_sum"], facts["index_check"] = index_sums(mn, roots, singular_n)
     loads = None
     if model.loaded:
-        loads = SearchLoads(forces=[LoadForce(f[:2].tolist(), f[2:].tolist()) for f in model.forces
+        loads = SearchLoads(forces=[LoadForce((float(f[0]), float(f[1])), (float(f[2]), float(f[3]))) for f in model.forces
                                     if f[0] != 0 or f[1] != 0],
                             moment=model.moment,
                             note="the energies include the loads' potential, -F . p - M phi; the region holds every "

@@ -31,6 +31,16 @@ class Scatter:
     percent: bool
 
 
+@dataclass(frozen=True)
+class ScatterRecord:
+    """A scatter as the result records it: the field, its standard deviation and its unit ("%" of each nominal
+    value, or "SI": the field's SI unit)."""
+
+    field: str
+    sigma: float
+    unit: str
+
+
 def parse_scatter(text: str) -> Scatter:
     """``FIELD=SIGMA`` or ``FIELD=P%``."""
     if "=" not in text:
@@ -234,7 +244,7 @@ class ToleranceResult:
     errors: int
     seed: int | None
     distribution: str
-    scatter: list[dict]
+    scatter: list[ScatterRecord]
     scattered_numbers: int
     states: list[StateTolerance]
     stable_counts: dict[str, int]
@@ -289,7 +299,8 @@ def summarize(table: SweepTable, results: str) -> ToleranceResult:
     all_p = float(every.sum() / n) if n else math.nan
     return ToleranceResult(
         mechanism=ctx["name"], samples=manifest.designs, valid=n, errors=int((~ok).sum()),
-        seed=manifest.seed, distribution=ctx["distribution"], scatter=ctx["scatter"],
+        seed=manifest.seed, distribution=ctx["distribution"],
+        scatter=[ScatterRecord(str(sc["field"]), float(sc["sigma"]), str(sc["unit"])) for sc in ctx["scatter"]],
         scattered_numbers=len(manifest.vary), states=states,
         stable_counts=dict(sorted(counts.items(), key=lambda kv: int(kv[0]))), all_survive=all_p,
         all_survive_error=_error(all_p, n), all_survive_interval=wilson(all_p, n), results=results)
