@@ -34,18 +34,12 @@ def figure_lines(figures: list[tuple[str, str]]) -> list[str]:
 
 
 def mobility_report(results: list[MobilityResult]) -> str:
+    from mechsyn.report.tables import mobility_grid
+
+    grid = mobility_grid(results)
     lines = ["# Mobility report", "",
              "Gruebler-Kutzbach M = 3(n - 1 - j) + sum f against the nullity of the closure-constraint Jacobian.", "",
-             "| mechanism | type | links | joints | Gruebler | numeric | agree | configuration |",
-             "|---|---|---|---|---|---|---|---|"]
-    for r in results:
-        joints = ", ".join(f"{n} {k}" for k, n in r.joints.items())
-        lines.append(f"| {r.mechanism} | {r.type} | {r.links} | {joints} | {r.gruebler} | "
-                     f"{r.numeric} | {'yes' if r.agree else '**no**'} | {r.configuration} |")
-    lines.append("")
-    for r in results:
-        if not r.agree:
-            lines += [f"- **{r.mechanism}**: {r.diagnosis}."]
+             *grid.markdown(), f"*{grid.caption}.*", ""]
     return "\n".join(lines) + "\n"
 
 

@@ -12,6 +12,7 @@ from rich.table import Table
 from rich.text import Text
 
 if TYPE_CHECKING:  # the result types, for annotations: importing them would slow every command's start
+    from mechsyn.report.grid import Cell, Grid
     from mechsyn.export.mujoco_check import FreeBaseCheck, SpringCheck
     from mechsyn.mobility import MobilityResult
     from mechsyn.model.summary import Summary
@@ -115,21 +116,27 @@ def _tolist(v: Any) -> Any:
 JOINT_LETTER = {"revolute": "R", "prismatic": "P", "spring-prismatic": "S", "gear": "G"}
 
 
+def mobility_grid(results: list[MobilityResult]) -> Grid:
+    """The mobility table of `mechsyn dof` (one row per spec), with the diagnosis of every spec whose counts
+    disagree as its notes."""
+    from mechsyn.report.grid import Flag, Grid
+
+    rows: list[list[Cell]] = [
+        [r.mechanism, r.type, str(r.links), " ".join(f"{n}{JOINT_LETTER[k]}" for k, n in r.joints.items()),
+         str(r.gruebler), str(r.numeric), Flag("yes" if r.agree else "no", r.agree), r.configuration]
+        for r in results]
+    return Grid(title="Mobility: Gruebler-Kutzbach versus numeric rank",
+                columns=["mechanism", "type", "links", "joints", "Gruebler", "numeric", "agree", "configuration"],
+                rows=rows, caption="joints: R revolute, P prismatic, S spring-prismatic, G gear pair",
+                notes=[f"{r.mechanism}: {r.diagnosis}" for r in results if not r.agree])
+
+
 def mobility_table(results: list[MobilityResult]):
     """The mobility table, then the diagnosis of every spec whose counts disagree."""
     from rich.console import Group
 
-    t = Table(title="Mobility: Gruebler-Kutzbach versus numeric rank",
-              caption="joints: R revolute, P prismatic, S spring-prismatic, G gear pair")
-    for col in ("mechanism", "type", "links", "joints", "gruebler", "numeric", "agree", "configuration"):
-        t.add_column(col)
-    for r in results:
-        joints = " ".join(f"{n}{JOINT_LETTER[k]}" for k, n in r.joints.items())
-        agree = "[green]yes[/]" if r.agree else "[red]NO[/]"
-        t.add_row(user(r.mechanism), r.type, str(r.links), joints, str(r.gruebler), str(r.numeric), agree,
-                  r.configuration)
-    notes = [Text(clean(f"{r.mechanism}: {r.diagnosis}", newlines=True)) for r in results if not r.agree]
-    return Group(t, *notes)
+    grid = mobility_grid(results)
+    return Group(grid.rich(), *[Text(clean(n, newlines=True)) for n in grid.notes])
 
 
 def equilibria_table(result: EquilibriaResult):
