@@ -420,3 +420,22 @@ def test_clustering_of_converged_starts_is_the_plain_greedy_pass():
             kept = _cluster(q, tol)
             assert np.array_equal(kept, greedy(q, tol))
             assert 0 < len(kept) < len(q)
+
+
+def test_the_model_first_call_equals_the_spec_call_and_keeps_the_spec_settings():
+    """equilibria(model, SearchSettings.of(spec)) is equilibria(spec); the spec's starts are Newton's (an SQP
+    run keeps its own default of 100 random starts), and the result echoes the model."""
+    from mechsyn.report.jsonify import dumps
+    from mechsyn.statics.equilibria import SearchSettings
+
+    data = yaml.safe_load((SPECS / "spring-3rpr.yaml").read_text())
+    data.setdefault("analysis", {}).setdefault("equilibria", {})["starts"] = 300
+    spec = load_spec(yaml.safe_dump(data))
+    model = SpringRPRModel.from_spec(spec)
+    assert dumps(equilibria(model, SearchSettings.of(spec))) == dumps(equilibria(spec))
+    assert SearchSettings.of(spec).starts == 300 and SearchSettings.of(spec, method="sqp").starts is None
+    sqp = equilibria(spec, method="sqp", seed=3)
+    assert sqp.search.starts == 100 and sqp.search.seed == 3
+    echo = equilibria(model).model
+    assert echo is not None and echo.springs[0].stiffness == float(model.stiffness[0])
+    assert echo.base_anchors == [tuple(map(float, a)) for a in model.base] and echo.home.phi == float(model.home[2])

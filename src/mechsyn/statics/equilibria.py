@@ -618,13 +618,14 @@ def equilibria(model: SpringRPRModel | Spec, settings: SearchSettings | None = N
     ------
     AnalysisError
         A spec of another type, or an unknown method."""
-    if not isinstance(model, SpringRPRModel):  # a spec, at the edge: its model and its analysis settings
-        spec = require_spec(model)
-        model = SpringRPRModel.from_spec(spec)
-        settings = settings or SearchSettings.of(spec)
-    given: dict[str, Any] = dict(method=method, starts=starts, seed=seed, certify=certify,
-                                 certify_boxes=certify_boxes, barriers=barriers, payload=payload)
-    st = replace(settings or SearchSettings(), **{k: v for k, v in given.items() if v is not None})
+    given: dict[str, Any] = {k: v for k, v in dict(method=method, starts=starts, seed=seed, certify=certify,
+                                                    certify_boxes=certify_boxes, barriers=barriers,
+                                                    payload=payload).items() if v is not None}
+    if not isinstance(model, SpringRPRModel) and settings is None:  # a spec, at the edge: its analysis settings
+        settings = SearchSettings.of(require_spec(model), **given)
+    if not isinstance(model, SpringRPRModel):
+        model = SpringRPRModel.from_spec(require_spec(model))
+    st = replace(settings or SearchSettings(), **given)
     method, starts, seed, certify = st.method, st.starts, st.seed, st.certify
     certify_boxes, barriers, payload, bounds = st.certify_boxes, st.barriers, st.payload, st.bounds
     if method not in ("newton", "sqp"):
