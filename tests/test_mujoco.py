@@ -339,3 +339,20 @@ def test_a_loaded_spring_platform_settles_at_mechsyns_loaded_equilibria():
     r = check_spring(spec)
     assert len(r.equilibria) == len(eqs) and sum(e.stable for e in r.equilibria) >= 2
     _assert_confirmed(r)
+
+
+def test_the_damping_of_a_damped_spec_is_its_dampers_along_the_springs():
+    """With the spec's spring damping, the pose damping matrix is sum_i c_i dl_i/dq dl_i/dq^T: against spring
+    lengths differenced numerically, at random poses."""
+    from mechsyn.export.mujoco_check import _spring_damping
+
+    spec = load_spec(RPR.read_text().replace("{stiffness: 10.0, free_length: 4.0}",
+                                             "{stiffness: 10.0, free_length: 4.0, damping: 2.5}"))
+    model = SpringRPRModel.from_spec(spec)
+    assert np.all(model.damping == 2.5)
+    rng = np.random.default_rng(5)
+    h = 1e-6
+    for _ in range(10):
+        q = model.home + rng.uniform(-0.5, 0.5, 3)
+        G = np.column_stack([(model.lengths(q + h * e) - model.lengths(q - h * e)) / (2 * h) for e in np.eye(3)])
+        assert np.allclose(_spring_damping(model, q, model.damping), 2.5 * G.T @ G, rtol=1e-7, atol=1e-9)

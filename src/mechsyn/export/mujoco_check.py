@@ -427,17 +427,11 @@ def _direction(model, q: np.ndarray, stable: bool, ell: float) -> np.ndarray:
     return np.array([v[0], v[1], v[2] / ell])
 
 
-def _spring_gradients(model, q: np.ndarray) -> np.ndarray:
-    """d l_i / d q, (3 springs, 3): [u_i, perp(R P_i) . u_i]."""
-    c, s = math.cos(q[2]), math.sin(q[2])
-    r = model.platform @ np.array([[c, s], [-s, c]])
-    d = q[:2] + r - model.base
-    u = d / np.linalg.norm(d, axis=1)[:, None]
-    return np.column_stack([u, -r[:, 1] * u[:, 0] + r[:, 0] * u[:, 1]])
-
-
 def _spring_damping(model, q: np.ndarray, c: np.ndarray) -> np.ndarray:
-    G = _spring_gradients(model, q)
+    """The pose damping matrix sum_i c_i dl_i/dq dl_i/dq^T (N s/m; N m s for phi) of dampers along the springs."""
+    from mechsyn.statics.energy import length_derivatives
+
+    G = length_derivatives(model, q)[1]
     return G.T @ (np.asarray(c, float)[:, None] * G)
 
 
