@@ -84,10 +84,11 @@ class ShakingSamples:
     gravity_torque_original: Rows
 
 
-@dataclass(frozen=True)
-class CounterRotationResult:
-    """`mechsyn balance --method counterrotation`: the balanced legs with their rotors, the verification of the
-    shaking along the motion, the balanced mechanism's mobility and the cost of balancing."""
+@dataclass(frozen=True, kw_only=True)
+class BalancedDesign:
+    """What both balancing methods return: the balanced legs, the platform's replacement by point masses, the
+    verdict, the added mass (kg), the cost of balancing, the static torques in a vertical plane
+    (`mechsyn.balance.gravity`), the warnings and, with --optimize, how the design was chosen."""
 
     mechanism: str
     method: str
@@ -96,15 +97,23 @@ class CounterRotationResult:
     platform_replacement: PlatformReplacement
     verdict: Verdict  # reactionless or not, and why (`mechsyn.balance.design.verdict`)
     added_mass: float
-    rotor_inertia: float  # the rotors' own inertias summed (kg m^2); cost.added_inertia has them reflected
+    cost: BalancingCost
+    gravity: VerticalPlane
+    warnings: list[str]
+    angle_unit: str = "rad"  # every angle of the result (and of its JSON) is in radians
+    optimization: Optimization | None = None
+
+
+@dataclass(frozen=True, kw_only=True)
+class CounterRotationResult(BalancedDesign):
+    """`mechsyn balance --method counterrotation`: the balanced design with its rotors (their own inertias
+    summed, kg m^2; the cost has them reflected), the verification of the shaking along the motion and the
+    balanced mechanism's mobility."""
+
+    rotor_inertia: float
     verification: ShakingCheck
     mobility: MobilityCheck
-    cost: BalancingCost
-    gravity: VerticalPlane  # the static torques in a vertical plane (`mechsyn.balance.gravity`)
-    warnings: list[str]
     samples: ShakingSamples
-    angle_unit: str = "rad"  # every angle of the result (and of its JSON) is in radians
-    optimization: Optimization | None = None  # with --optimize: how this design was chosen
 
 
 def _require(spec: Spec):

@@ -9,12 +9,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mechsyn.balance.counterrotation import LAYOUT, LegResult, designs, path_of
-from mechsyn.balance.design import (LegDesign, PlatformReplacement, Verdict, arm_warnings, original_bodies,
+from mechsyn.balance.counterrotation import LAYOUT, BalancedDesign, LegResult, designs, path_of
+# the annotations of BalancedDesign's fields, for pydantic 2.6, which resolves an inherited dataclass's fields in
+# the subclass's module (the result schemas); newer pydantic resolves them where they are written
+from mechsyn.balance.cost import BalancingCost  # noqa: F401
+from mechsyn.balance.design import PlatformReplacement, Verdict  # noqa: F401
+from mechsyn.balance.gravity import VerticalPlane  # noqa: F401
+from mechsyn.balance.optimization import Optimization  # noqa: F401
+from mechsyn.balance.design import (LegDesign, arm_warnings, original_bodies,
                                     platform_replacement, verdict)
-from mechsyn.balance.cost import BalancingCost, cost
-from mechsyn.balance.optimization import Optimization
-from mechsyn.balance.gravity import VerticalPlane, vertical_plane
+from mechsyn.balance.cost import cost
+from mechsyn.balance.gravity import vertical_plane
 from mechsyn.balance.shaking import shaking
 from mechsyn.balance.torques import torque_basis
 from mechsyn.errors import AnalysisError
@@ -74,28 +79,17 @@ class TrajectorySamples:
     gravity_torque_original: Rows
 
 
-@dataclass(frozen=True)
-class TrajectoryResult:
-    """`mechsyn balance --method trajectory`: the balanced legs without rotors and the momentum-preserving
-    motion (the invariant held, the shaking it leaves against the normal motion's)."""
+@dataclass(frozen=True, kw_only=True)
+class TrajectoryResult(BalancedDesign):
+    """`mechsyn balance --method trajectory`: the balanced design without rotors and the momentum-preserving
+    motion (the invariant held and its drift, the end orientation (rad), the shaking it leaves against the
+    normal motion's)."""
 
-    mechanism: str
-    method: str
-    layout: str
-    legs: list[LegResult]
-    platform_replacement: PlatformReplacement
-    verdict: Verdict  # reactionless or not, and why (`mechsyn.balance.design.verdict`)
-    added_mass: float
     invariant: Invariant
     invariant_drift: float
     phi_end: float
     verification: PlannedShaking
-    cost: BalancingCost
-    gravity: VerticalPlane  # the static torques in a vertical plane (`mechsyn.balance.gravity`)
-    warnings: list[str]
     samples: TrajectorySamples
-    angle_unit: str = "rad"  # every angle of the result (and of its JSON) is in radians
-    optimization: Optimization | None = None  # with --optimize: how this design was chosen
 
 
 def _angles(model: ThreeRRRModel, q: np.ndarray, prev: np.ndarray | None) -> np.ndarray:
