@@ -167,6 +167,28 @@ def _scaled(pb: Problem, u: np.ndarray) -> np.ndarray:
     return lo + u * (hi - lo)
 
 
+BIG = 1e300  # an infeasible design's value for the searches (NaN cannot be minimised)
+
+
+def _vectorised(pb: Problem, key: str, count: list[int], fixed: float | None = None,
+                constraint: bool = False) -> Callable[[np.ndarray], np.ndarray | float]:
+    """The figure `key` of `batch` as differential evolution calls it: xT (dims,) for one design or (dims, S) for
+    S (a constraint's values then (1, S)), the gear ratio `fixed` when it is not searched, infeasible designs at
+    BIG; every design evaluated is counted in count[0]."""
+    def f(xT: np.ndarray) -> np.ndarray | float:
+        X = np.atleast_2d(np.asarray(xT, float).T) if np.ndim(xT) > 1 else np.asarray(xT, float)[None]
+        if fixed is not None:
+            X = np.column_stack([X, np.full(len(X), fixed)])
+        count[0] += len(X)
+        v = batch(pb, X)[key]
+        v = np.where(np.isfinite(v), v, BIG)
+        if np.ndim(xT) > 1:
+            return v[None] if constraint else v
+        return float(v[0])
+
+    return f
+
+
 def _single(pb: Problem, key: str) -> tuple[np.ndarray | None, int]:
     """Differential evolution on one objective under the arm constraint; (best x or None, evaluations).
 
@@ -177,25 +199,8 @@ def _single(pb: Problem, key: str) -> tuple[np.ndarray | None, int]:
     dims = searched(pb, key)
     fixed = _fixed_gear(pb) if len(dims) < len(pb.names) else None
     count = [0]
-
-    def full(xT):
-        X = np.atleast_2d(np.asarray(xT, float).T) if np.ndim(xT) > 1 else np.asarray(xT, float)[None]
-        if fixed is not None:
-            X = np.column_stack([X, np.full(len(X), fixed)])
-        count[0] += len(X)
-        return batch(pb, X)
-
-    big = 1e300
-
-    def f(xT):
-        v = full(xT)[key]
-        v = np.where(np.isfinite(v), v, big)
-        return v if np.ndim(xT) > 1 else float(v[0])
-
-    def arm(xT):
-        v = full(xT)["arm_ratio"]
-        v = np.where(np.isfinite(v), v, big)
-        return v[None] if np.ndim(xT) > 1 else float(v[0])
+    f = _vectorised(pb, key, count, fixed)
+    arm = _vectorised(pb, "arm_ratio", count, fixed, constraint=True)
 
     with warnings.catch_warnings():  # trust-constr's polish reports flat or singular steps; the result is checked below
         warnings.simplefilter("ignore")
@@ -237,14 +242,7 @@ def _least_arm(pb: Problem) -> tuple[float, np.ndarray | None, int]:
     from scipy.optimize import differential_evolution
 
     count = [0]
-    big = 1e300
-
-    def arm(xT):
-        X = np.atleast_2d(np.asarray(xT, float).T) if np.ndim(xT) > 1 else np.asarray(xT, float)[None]
-        count[0] += len(X)
-        v = batch(pb, X)["arm_ratio"]
-        v = np.where(np.isfinite(v), v, big)
-        return v if np.ndim(xT) > 1 else float(v[0])
+    arm = _vectorised(pb, "arm_ratio", count)
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -252,7 +250,7 @@ def _least_arm(pb: Problem) -> tuple[float, np.ndarray | None, int]:
                                      maxiter=200, popsize=10, polish=True, init="sobol", vectorized=True,
                                      updating="deferred")
     value = float(res.fun)
-    return (value, np.asarray(res.x, float), count[0]) if value < big else (math.inf, None, count[0])
+    return (value, np.asarray(res.x, float), count[0]) if value < BIG else (math.inf, None, count[0])
 
 
 def search(pb: Problem, progress: Progress = None) -> tuple[list[np.ndarray], int]:
