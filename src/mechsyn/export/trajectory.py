@@ -51,25 +51,27 @@ def feedforward(spec, design: str, samples: int = SAMPLES) -> Feedforward:
     from mechsyn.balance.counterrotation import counterrotation, trajectory_of
     from mechsyn.model.three_rrr import ThreeRRRModel
 
-    if design in ("trajectory", "counterrotation"):
-        if design == "trajectory":
-            from mechsyn.balance.trajectory import plan
+    if design == "trajectory":
+        from mechsyn.balance.trajectory import plan
 
-            planned = plan(spec, samples=samples).samples
-            t, q = np.asarray(planned.t, float), np.column_stack([planned.x, planned.y, planned.phi])
-            series = planned.torque, planned.torque_original
-        else:
-            tr = trajectory_of(spec, ThreeRRRModel.from_spec(spec), samples)
-            verified = counterrotation(spec, samples=samples).samples
-            t, q, series = np.asarray(verified.t, float), tr.q, (verified.torque, verified.torque_original)
-        # the results' series are per actuator: (3, N)
-        torque, original = np.asarray(series[0], float).T, np.asarray(series[1], float).T
+        planned = plan(spec, samples=samples).samples
+        t, q = np.asarray(planned.t, float), np.column_stack([planned.x, planned.y, planned.phi])
+        torque, original = _per_sample(planned.torque), _per_sample(planned.torque_original)
     else:
         tr = trajectory_of(spec, ThreeRRRModel.from_spec(spec), samples)
         t, q = np.asarray(tr.t, float), tr.q
-        torque = original = _original_torques(spec, tr)
+        if design == "counterrotation":
+            verified = counterrotation(spec, samples=samples).samples
+            torque, original = _per_sample(verified.torque), _per_sample(verified.torque_original)
+        else:
+            torque = original = _original_torques(spec, tr)
     theta = base_angles(spec, q)
     return Feedforward(t=t, theta=theta, rate=base_rates(t, theta), torque=torque, torque_original=original)
+
+
+def _per_sample(rows: list[list[float]]) -> np.ndarray:
+    """A result's torque series, one row per actuator (3, N), as one row per sample (N, 3)."""
+    return np.asarray(rows, float).T
 
 
 def _original_torques(spec, tr) -> np.ndarray:
