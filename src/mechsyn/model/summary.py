@@ -70,8 +70,8 @@ class SpringRPRSummary(ParallelSummary):
 
     springs: list[SpringSummary]
     home: Pose
-    loads: LoadsSummary | None = None
     analysis: Analysis | None = None  # every default filled in (no bounds: the equilibria are searched unbounded)
+    loads: LoadsSummary | None = None
 
 
 @dataclass(frozen=True)
