@@ -161,21 +161,13 @@ def _print_problems(source: str, problems, record: bool = True) -> None:
 
 @dataclasses.dataclass(frozen=True)
 class Outcome(Generic[T]):
-    """One SPEC of a command that takes several: the argument as given, and its result or the problems that
-    stopped it."""
+    """One SPEC of a command that takes several: the argument as given, its result or the problems that stopped
+    it, and its JSON object: {"spec", ...the result's fields} or {"spec", "error": [{"path", "line", "column",
+    "reason"}, ...]} (line and column when known)."""
 
     spec: str
+    document: dict[str, Any]
     result: T | None = None
-    error: list[Any] | None = None  # mechsyn.errors.Problem
-
-    def plain(self) -> dict[str, Any]:
-        """Its JSON object: {"spec", ...the result's fields} or {"spec", "error": [{"path", "line", "column",
-        "reason"}, ...]} (line and column when known)."""
-        from mechsyn.report.jsonify import plain
-
-        if self.result is None:
-            return {"spec": self.spec, "error": [p.as_dict() for p in self.error or []]}
-        return {"spec": self.spec, **plain(self.result)}
 
 
 def load_each(spec_args: list[str], analyse: Callable[[Any], T]) -> tuple[list[Outcome[T]], bool]:
@@ -190,12 +182,11 @@ def load_each(spec_args: list[str], analyse: Callable[[Any], T]) -> tuple[list[O
         source = "<stdin>" if arg == "-" else arg
         try:
             result = analyse(_read_spec(arg))
-            plain(result)  # refuses a non-finite number, naming its place
-            out.append(Outcome(arg, result))
+            out.append(Outcome(arg, {"spec": arg, **plain(result)}, result))  # plain refuses a non-finite number
         except (SpecError, AnalysisError) as exc:
             problems = exc.problems if isinstance(exc, SpecError) else [Problem("", str(exc))]
             _print_problems(source, problems, record=False)  # in the list, not a document of its own
-            out.append(Outcome(arg, error=problems))
+            out.append(Outcome(arg, {"spec": arg, "error": [p.as_dict() for p in problems]}))
             failed = True
     return out, failed
 

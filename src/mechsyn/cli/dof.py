@@ -59,12 +59,13 @@ def dof(
 
     data, failed = load_each(specs, one)
     results = [o.result for o in data if o.result is not None]
+    documents = [o.document for o in data]
 
     def files():
         from mechsyn.report.jsonify import dumps
         from mechsyn.report.markdown import mobility_report
 
-        return {"result.json": dumps([o.plain() for o in data]), "report.md": mobility_report(results)}
+        return {"result.json": dumps(documents), "report.md": mobility_report(results)}
 
     if results:
         write_out(out, files, force)
@@ -75,7 +76,7 @@ def dof(
         return mobility_table(results)
 
     if results or fmt is Format.json:
-        emit(fmt, [o.plain() for o in data], table)
+        emit(fmt, documents, table)
     if failed:
         raise typer.Exit(2)
     disagree = [o for o in data if o.result is not None and not o.result.agree]

@@ -28,6 +28,6 @@ def validate(
         return Group(*[summary_table(x) for x in loaded])
 
     if loaded or fmt is Format.json:
-        emit(fmt, [o.plain() for o in data], tables)
+        emit(fmt, [o.document for o in data], tables)
     if failed:
         raise typer.Exit(2)
