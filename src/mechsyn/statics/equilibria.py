@@ -621,10 +621,10 @@ def equilibria(model: SpringRPRModel | Spec, settings: SearchSettings | None = N
     given: dict[str, Any] = {k: v for k, v in dict(method=method, starts=starts, seed=seed, certify=certify,
                                                     certify_boxes=certify_boxes, barriers=barriers,
                                                     payload=payload).items() if v is not None}
-    if not isinstance(model, SpringRPRModel) and settings is None:  # a spec, at the edge: its analysis settings
-        settings = SearchSettings.of(require_spec(model), **given)
-    if not isinstance(model, SpringRPRModel):
-        model = SpringRPRModel.from_spec(require_spec(model))
+    if not isinstance(model, SpringRPRModel):  # a spec, at the edge: its model and its analysis settings
+        spec = require_spec(model)
+        settings = settings or SearchSettings.of(spec, **given)
+        model = SpringRPRModel.from_spec(spec)
     st = replace(settings or SearchSettings(), **given)
     method, starts, seed, certify = st.method, st.starts, st.seed, st.certify
     certify_boxes, barriers, payload, bounds = st.certify_boxes, st.barriers, st.payload, st.bounds
