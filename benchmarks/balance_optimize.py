@@ -35,18 +35,22 @@ def main() -> None:
     for x in X[:200]:
         evaluate(pb, x)
     t_explicit = (time.perf_counter() - t) / 200
-    print(f"one design: batched {t_batch * 1e6:.1f} us, explicit bodies {t_explicit * 1e6:.0f} us "
-          f"({t_explicit / t_batch:.0f}x)")
+    print(
+        f"one design: batched {t_batch * 1e6:.1f} us, explicit bodies {t_explicit * 1e6:.0f} us "
+        f"({t_explicit / t_batch:.0f}x)"
+    )
 
     for objective in args.objectives.split(","):
         t = time.perf_counter()
         _, opt = optimize(spec, "counterrotation", objective)
         dt = time.perf_counter() - t
         c, d = opt["chosen"]["cost"], opt["default"]["cost"]
-        print(f"{objective:8s} {dt:6.2f} s, {opt['evaluations']} designs evaluated, front {len(opt['front'])}: "
-              f"added mass {c['added_mass']:.4g} kg (spec's {d['added_mass']:.4g}), added inertia "
-              f"{c['added_inertia']:.4g} kg m^2 ({d['added_inertia']:.4g}), peak torque {c['peak_torque']:.4g} N m "
-              f"({d['peak_torque']:.4g}), arm ratio {c['arm_ratio']:.3g} ({d['arm_ratio']:.3g})")
+        print(
+            f"{objective:8s} {dt:6.2f} s, {opt['evaluations']} designs evaluated, front {len(opt['front'])}: "
+            f"added mass {c['added_mass']:.4g} kg (spec's {d['added_mass']:.4g}), added inertia "
+            f"{c['added_inertia']:.4g} kg m^2 ({d['added_inertia']:.4g}), peak torque {c['peak_torque']:.4g} N m "
+            f"({d['peak_torque']:.4g}), arm ratio {c['arm_ratio']:.3g} ({d['arm_ratio']:.3g})"
+        )
 
 
 if __name__ == "__main__":

@@ -31,8 +31,11 @@ def main() -> None:
         from checkout import checkout_command
 
         base = args.baseline.resolve()
-        cmd, env = checkout_command(base, f"import runpy; sys.argv = [{str(Path(__file__).resolve())!r}]; "
-                                    "runpy.run_path(sys.argv[0], run_name='__main__')")
+        cmd, env = checkout_command(
+            base,
+            f"import runpy; sys.argv = [{str(Path(__file__).resolve())!r}]; "
+            "runpy.run_path(sys.argv[0], run_name='__main__')",
+        )
         out = subprocess.run(cmd, env=env, capture_output=True, text=True, cwd=base, check=False)
         for line in out.stdout.splitlines():
             print(f"baseline {base.name}: {line}")
@@ -53,26 +56,31 @@ def measure() -> None:
         r = branches(spec, **kwargs)
         dt = time.perf_counter() - t
         kinds = [e.kind for e in r.events]
-        print(f"{label:22s} {dt:5.2f} s: {len(r.branches)} branches, {sum(len(b.points) for b in r.branches)} points, "
-              f"{kinds.count('LP')} LP, {kinds.count('BP')} BP (range {r.parameter['range'][0]:.4g} to "
-              f"{r.parameter['range'][1]:.4g} {r.parameter['unit']})")
-
+        print(
+            f"{label:22s} {dt:5.2f} s: {len(r.branches)} branches, {sum(len(b.points) for b in r.branches)} points, "
+            f"{kinds.count('LP')} LP, {kinds.count('BP')} BP (range {r.parameter['range'][0]:.4g} to "
+            f"{r.parameter['range'][1]:.4g} {r.parameter['unit']})"
+        )
 
     from mechsyn.dynamics.switching import switching
     from mechsyn.dynamics.transfer import transfer
 
     t = time.perf_counter()
     table = switching(spec, ["A1"])
-    print(f"switching table A1     {time.perf_counter() - t:5.2f} s: {len(table.rows)} rows, {len(table.graph)} transfers, "
-          f"{table.protocol.simulated_time:.0f} s simulated")
+    print(
+        f"switching table A1     {time.perf_counter() - t:5.2f} s: {len(table.rows)} rows, {len(table.graph)} transfers, "
+        f"{table.protocol.simulated_time:.0f} s simulated"
+    )
     for a, b in ((0, 1), (2, 0)):
         t = time.perf_counter()
         r = transfer(spec, a, b, "A1")
         dt = time.perf_counter() - t
         qs = r.quasi_static.comparison.quasi_static
-        print(f"switch {a} -> {b} with A1    {dt:5.2f} s: {r.status}, peak {r.peak_torque:.4g} N m (bound "
-              f"{r.bounds.max_torque:.4g}; quasi-static {'no route' if qs is None else format(qs.peak_torque, '.4g')}), "
-              f"{r.bounds.duration:.4g} s, end {r.final_error.position:.1e} m")
+        print(
+            f"switch {a} -> {b} with A1    {dt:5.2f} s: {r.status}, peak {r.peak_torque:.4g} N m (bound "
+            f"{r.bounds.max_torque:.4g}; quasi-static {'no route' if qs is None else format(qs.peak_torque, '.4g')}), "
+            f"{r.bounds.duration:.4g} s, end {r.final_error.position:.1e} m"
+        )
 
 
 if __name__ == "__main__":

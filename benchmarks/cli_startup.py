@@ -35,12 +35,22 @@ def main() -> None:
     print(f"mechsyn equilibria specs/spring-3rpr.yaml --format json: median {eq * 1e3:.0f} ms (goal <= 300 ms)")
     base = median_wall([py, "-c", "pass"])
     print(f"  python -c pass: {base * 1e3:.0f} ms")
-    for module in ("numpy", "pydantic", "yaml", "typer", "mechsyn.schema", "mechsyn.cli.app", "mechsyn.statics.equilibria"):
+    for module in (
+        "numpy",
+        "pydantic",
+        "yaml",
+        "typer",
+        "mechsyn.schema",
+        "mechsyn.cli.app",
+        "mechsyn.statics.equilibria",
+    ):
         t = median_wall([py, "-c", f"import {module}"])
         print(f"  import {module}: +{(t - base) * 1e3:.0f} ms")
     floor = median_wall([py, "-c", "import numpy, pydantic, yaml, typer"])
-    print(f"  the four dependencies together, before any of mechsyn: {floor * 1e3:.0f} ms (the floor of the "
-          f"whole process; mechsyn's own imports and work: {(eq - floor) * 1e3:.0f} ms)")
+    print(
+        f"  the four dependencies together, before any of mechsyn: {floor * 1e3:.0f} ms (the floor of the "
+        f"whole process; mechsyn's own imports and work: {(eq - floor) * 1e3:.0f} ms)"
+    )
 
 
 if __name__ == "__main__":

@@ -25,8 +25,7 @@ from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.schema import load_spec
 from mechsyn.statics.energy import derivative_rows
 from mechsyn.statics.certify import certify, polar_by_default
-from mechsyn.statics.equilibria import (CERTIFY_BOXES, PREVIOUS_SEARCH, complete_set, equilibria,
-                                        search_region)
+from mechsyn.statics.equilibria import CERTIFY_BOXES, PREVIOUS_SEARCH, complete_set, equilibria, search_region
 from mechsyn.statics.normalize import normalized, wrap
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -45,8 +44,12 @@ def numpy_search():
 
     saved = eq.newton, ve.polish, ve._extended_polish, ve.residuals, co.collapse_search
     eq.newton, ve.polish, ve._extended_polish, ve.residuals, co.collapse_search = (
-        search_numpy.newton, search_numpy.polish, search_numpy._extended_polish, search_numpy.residuals,
-        search_numpy.collapse_search)
+        search_numpy.newton,
+        search_numpy.polish,
+        search_numpy._extended_polish,
+        search_numpy.residuals,
+        search_numpy.collapse_search,
+    )
     try:
         yield
     finally:
@@ -56,6 +59,7 @@ def numpy_search():
 def random_spec(rng: np.random.Generator):
     """A random non-degenerate geometry: base in [-3, 3]^2, platform in [-1, 1]^2, k in [1, 20] N/m,
     L in [0.5, 5] m."""
+
     def area2(p):
         return abs((p[1, 0] - p[0, 0]) * (p[2, 1] - p[0, 1]) - (p[1, 1] - p[0, 1]) * (p[2, 0] - p[0, 0]))
 
@@ -64,9 +68,19 @@ def random_spec(rng: np.random.Generator):
         if area2(base) > 1 and area2(plat) > 0.2:
             break
     springs = [{"stiffness": float(rng.uniform(1, 20)), "free_length": float(rng.uniform(0.5, 5))} for _ in range(3)]
-    return load_spec(yaml.safe_dump({"name": "random", "mechanism": {
-        "type": "spring-3rpr", "base": {"anchors": base.tolist()},
-        "platform": {"anchors": plat.tolist(), "mass": 1.0}, "springs": springs}}))
+    return load_spec(
+        yaml.safe_dump(
+            {
+                "name": "random",
+                "mechanism": {
+                    "type": "spring-3rpr",
+                    "base": {"anchors": base.tolist()},
+                    "platform": {"anchors": plat.tolist(), "mass": 1.0},
+                    "springs": springs,
+                },
+            }
+        )
+    )
 
 
 def median_time(fn, repeat: int) -> float:
@@ -81,6 +95,7 @@ def median_time(fn, repeat: int) -> float:
 def wide_spec(rng: np.random.Generator):
     """A geometry from a wider range than `random_spec`: base half-size 0.3..5 m, platform 0.1..3 m, k 0.1..100
     N/m and L 0.05..10 m (log-uniform), triangles at least 5 % of their box."""
+
     def area2(p):
         return abs((p[1, 0] - p[0, 0]) * (p[2, 1] - p[0, 1]) - (p[1, 1] - p[0, 1]) * (p[2, 0] - p[0, 0]))
 
@@ -89,16 +104,30 @@ def wide_spec(rng: np.random.Generator):
         base, plat = rng.uniform(-sb, sb, (3, 2)), rng.uniform(-sp, sp, (3, 2))
         if area2(base) > 0.05 * sb * sb and area2(plat) > 0.05 * sp * sp:
             break
-    springs = [{"stiffness": float(10 ** rng.uniform(-1, 2)), "free_length": float(10 ** rng.uniform(-1.3, 1))}
-               for _ in range(3)]
-    return load_spec(yaml.safe_dump({"name": "wide", "mechanism": {
-        "type": "spring-3rpr", "base": {"anchors": base.tolist()},
-        "platform": {"anchors": plat.tolist(), "mass": 1.0}, "springs": springs}}))
+    springs = [
+        {"stiffness": float(10 ** rng.uniform(-1, 2)), "free_length": float(10 ** rng.uniform(-1.3, 1))}
+        for _ in range(3)
+    ]
+    return load_spec(
+        yaml.safe_dump(
+            {
+                "name": "wide",
+                "mechanism": {
+                    "type": "spring-3rpr",
+                    "base": {"anchors": base.tolist()},
+                    "platform": {"anchors": plat.tolist(), "mass": 1.0},
+                    "springs": springs,
+                },
+            }
+        )
+    )
 
 
 def long_spring_spec():
     """The shipped geometry with springs 100 m long (25 times the base): near-equilibria crowd a ring."""
-    return load_spec((ROOT / "specs" / "spring-3rpr.yaml").read_text().replace("free_length: 4.0", "free_length: 100.0"))
+    return load_spec(
+        (ROOT / "specs" / "spring-3rpr.yaml").read_text().replace("free_length: 4.0", "free_length: 100.0")
+    )
 
 
 def same_set(a: np.ndarray, b: np.ndarray, tol: float = 1e-7) -> bool:
@@ -142,17 +171,21 @@ def main() -> None:
         t_np_example = median_time(lambda: equilibria(spec), args.repeat)
         t_prev = median_time(lambda: complete_set(mn), args.repeat)
     t_core = median_time(lambda: complete_set(mn), args.repeat)
-    print(f"shipped spec: {len(r.equilibria)} equilibria ({sum(e.stable for e in r.equilibria)} stable), "
-          f"index check {'ok' if r.search.index_check else 'FAILED'}, equilibria() median {t_example * 1e3:.2f} ms "
-          f"(goal <= 1.0 ms; numpy loops {t_np_example * 1e3:.2f} ms); the search alone {t_core * 1e3:.2f} ms against "
-          f"{t_prev * 1e3:.2f} ms with the numpy loops: {t_prev / t_core:.1f}x")
+    print(
+        f"shipped spec: {len(r.equilibria)} equilibria ({sum(e.stable for e in r.equilibria)} stable), "
+        f"index check {'ok' if r.search.index_check else 'FAILED'}, equilibria() median {t_example * 1e3:.2f} ms "
+        f"(goal <= 1.0 ms; numpy loops {t_np_example * 1e3:.2f} ms); the search alone {t_core * 1e3:.2f} ms against "
+        f"{t_prev * 1e3:.2f} ms with the numpy loops: {t_prev / t_core:.1f}x"
+    )
 
     q = np.random.default_rng(1).uniform(-1, 1, (r.search.starts, 3))
     t_core_k = median_time(lambda: derivative_rows(mn, q), 50)
     t_flat = median_time(lambda: energy_numpy.gradient_hessian_flat(mn, q), 50)
     t_matrix = median_time(lambda: energy_numpy.energy_gradient_hessian(mn, q), 50)
-    print(f"gradient and Hessian at {len(q)} poses: core {t_core_k * 1e6:.0f} us, numpy flat kernel {t_flat * 1e6:.0f} us "
-          f"({t_flat / t_core_k:.1f}x), numpy matrix form {t_matrix * 1e6:.0f} us ({t_matrix / t_core_k:.1f}x)")
+    print(
+        f"gradient and Hessian at {len(q)} poses: core {t_core_k * 1e6:.0f} us, numpy flat kernel {t_flat * 1e6:.0f} us "
+        f"({t_flat / t_core_k:.1f}x), numpy matrix form {t_matrix * 1e6:.0f} us ({t_matrix / t_core_k:.1f}x)"
+    )
 
     rng = np.random.default_rng(2026)
     specs = [random_spec(rng) for _ in range(args.geometries)]
@@ -171,13 +204,17 @@ def main() -> None:
             before = complete_set(m)[0]
             prev_times.append(time.perf_counter() - t)
         differ += not (now.shape == before.shape and np.array_equal(now, before))
-    print(f"{args.geometries} random geometries (seed 2026): median {statistics.median(times) * 1e3:.2f} ms (goal <= 1.5), "
-          f"p90 {np.percentile(times, 90) * 1e3:.2f} ms (goal <= 3), max {max(times) * 1e3:.1f} ms per equilibria() call; "
-          f"{min(counts)}-{max(counts)} equilibria; index check passed {checks}/{args.geometries}; "
-          f"extra rounds needed {sum(k > 1 for k in rounds)}")
-    print(f"  the search with the numpy loops on the same geometries: median {statistics.median(prev_times) * 1e3:.1f} ms "
-          f"({statistics.median(prev_times) / statistics.median(times):.1f}x the whole call); sets not bit-identical "
-          f"on {differ}")
+    print(
+        f"{args.geometries} random geometries (seed 2026): median {statistics.median(times) * 1e3:.2f} ms (goal <= 1.5), "
+        f"p90 {np.percentile(times, 90) * 1e3:.2f} ms (goal <= 3), max {max(times) * 1e3:.1f} ms per equilibria() call; "
+        f"{min(counts)}-{max(counts)} equilibria; index check passed {checks}/{args.geometries}; "
+        f"extra rounds needed {sum(k > 1 for k in rounds)}"
+    )
+    print(
+        f"  the search with the numpy loops on the same geometries: median {statistics.median(prev_times) * 1e3:.1f} ms "
+        f"({statistics.median(prev_times) / statistics.median(times):.1f}x the whole call); sets not bit-identical "
+        f"on {differ}"
+    )
 
     # completeness on a wider range of geometries, against 4000 grid starts of the previous design
     rng_w = np.random.default_rng(args.wide_seed)
@@ -187,8 +224,10 @@ def main() -> None:
         now, _, _, f = complete_set(m)
         differ_w += not same_set(now, complete_set(m, 4000, design=PREVIOUS_SEARCH)[0])
         failed_w += f["index_check"] is False
-    print(f"{args.wide} wide-range geometries (seed {args.wide_seed}): sets differ from a 4000-start search of the previous "
-          f"design on {differ_w}; index check failed on {failed_w}")
+    print(
+        f"{args.wide} wide-range geometries (seed {args.wide_seed}): sets differ from a 4000-start search of the previous "
+        f"design on {differ_w}; index check failed on {failed_w}"
+    )
 
     # the proof alone (certify on the normalised model and the found set), polar annulus against the previous
     # Cartesian-only cover, in the same run
@@ -215,33 +254,43 @@ def main() -> None:
     for label, s_ in (("shipped spec", spec), ("shipped geometry with L = 100 m", long_spring_spec())):
         (tp, cp), (tc, cc), default, t_np = proofs(s_)
         t_def = tp if default == "polar" else tc
-        print(f"--certify proof on the {label}: with the polar annulus {describe_proof(tp, cp)}; Cartesian boxes only "
-              f"{describe_proof(tc, cc)}; the default here: {default}, {t_def:.3f} s against {t_np:.3f} s for the numpy "
-              f"certificate ({t_np / t_def:.0f}x)")
-    certs = [proofs(s_) for s_ in specs[:args.certify_geometries]]
+        print(
+            f"--certify proof on the {label}: with the polar annulus {describe_proof(tp, cp)}; Cartesian boxes only "
+            f"{describe_proof(tc, cc)}; the default here: {default}, {t_def:.3f} s against {t_np:.3f} s for the numpy "
+            f"certificate ({t_np / t_def:.0f}x)"
+        )
+    certs = [proofs(s_) for s_ in specs[: args.certify_geometries]]
     if certs:
         tp = [p[0] for p, _, _, _ in certs]
         tc = [c[0] for _, c, _, _ in certs]
         td = [(p if d == "polar" else c)[0] for p, c, d, _ in certs]
         tn = [t for _, _, _, t in certs]
         n_cart = sum(d == "Cartesian" for _, _, d, _ in certs)
-        print(f"--certify proof on {len(certs)} random geometries: proven {sum(p[1].certified for p, _, _, _ in certs)}/"
-              f"{len(certs)}; the default cover median {statistics.median(td):.3f} s (goal <= 0.3 s), max {max(td):.3f} s, "
-              f"against the numpy certificate median {statistics.median(tn):.3f} s; polar annulus median "
-              f"{statistics.median(tp):.3f} s, Cartesian only (the default for {n_cart}) median {statistics.median(tc):.3f} s")
+        print(
+            f"--certify proof on {len(certs)} random geometries: proven {sum(p[1].certified for p, _, _, _ in certs)}/"
+            f"{len(certs)}; the default cover median {statistics.median(td):.3f} s (goal <= 0.3 s), max {max(td):.3f} s, "
+            f"against the numpy certificate median {statistics.median(tn):.3f} s; polar annulus median "
+            f"{statistics.median(tp):.3f} s, Cartesian only (the default for {n_cart}) median {statistics.median(tc):.3f} s"
+        )
     t_cert = median_time(lambda: equilibria(spec, certify=True), 3) - t_example
-    print(f"equilibria(spec, certify=True) on the shipped spec: {t_cert * 1e3:.0f} ms on top of the search (goal <= 100 ms)")
+    print(
+        f"equilibria(spec, certify=True) on the shipped spec: {t_cert * 1e3:.0f} ms on top of the search (goal <= 100 ms)"
+    )
 
     n, dt, matched = sqp_to_match(spec, len(r.equilibria))
     if n is None:
-        print(f"SQP on the shipped spec: did not find all {len(r.equilibria)} within 3200 starts "
-              f"(found {matched}); last run {dt:.2f} s")
+        print(
+            f"SQP on the shipped spec: did not find all {len(r.equilibria)} within 3200 starts "
+            f"(found {matched}); last run {dt:.2f} s"
+        )
     else:
         sqp = dt - t_example  # the sqp run also computes the complete set it is compared with
-        print(f"SQP on the shipped spec: {n} starts to find all {len(r.equilibria)}, {sqp * 1e3:.0f} ms "
-              f"(without the reference set) -> Newton is {sqp / t_example:.0f}x faster")
+        print(
+            f"SQP on the shipped spec: {n} starts to find all {len(r.equilibria)}, {sqp * 1e3:.0f} ms "
+            f"(without the reference set) -> Newton is {sqp / t_example:.0f}x faster"
+        )
     ratios = []
-    for s in specs[:args.sqp_geometries]:
+    for s in specs[: args.sqp_geometries]:
         target = len(equilibria(s).equilibria)
         t_n = median_time(lambda: equilibria(s), 3)
         n, dt, matched = sqp_to_match(s, target)
@@ -250,7 +299,9 @@ def main() -> None:
         print(f"  random geometry: {target} equilibria; SQP {label}, {sqp * 1e3:.0f} ms vs Newton {t_n * 1e3:.1f} ms")
         ratios.append(sqp / t_n)
     if ratios:
-        print(f"SQP / Newton time at equal completeness (or SQP's 3200-start cap): median {statistics.median(ratios):.0f}x")
+        print(
+            f"SQP / Newton time at equal completeness (or SQP's 3200-start cap): median {statistics.median(ratios):.0f}x"
+        )
 
 
 if __name__ == "__main__":

@@ -38,8 +38,9 @@ def run(tree: Path, args: list[str], out: Path) -> float:
     else:
         from checkout import checkout_command
 
-        cmd, env = checkout_command(tree, f"import runpy; sys.argv = ['mechsyn', *{argv!r}]; "
-                                    "runpy.run_module('mechsyn', run_name='__main__')")
+        cmd, env = checkout_command(
+            tree, f"import runpy; sys.argv = ['mechsyn', *{argv!r}]; runpy.run_module('mechsyn', run_name='__main__')"
+        )
     t = time.perf_counter()
     subprocess.run(cmd, cwd=tree, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=True)
     return time.perf_counter() - t
@@ -60,10 +61,11 @@ def main() -> None:
                 continue
             times: dict[str, list[float]] = {name: [] for name, _ in trees}
             for k in range(a.repeat):
-                for name, tree in (trees if k % 2 == 0 else trees[::-1]):
+                for name, tree in trees if k % 2 == 0 else trees[::-1]:
                     times[name].append(run(tree, args, Path(tmp) / f"{name}-{label.split()[0]}"))
-            print(f"| {label} | " + " | ".join(f"{statistics.median(times[n]):.2f}" for n, _ in trees) + " |",
-                  flush=True)
+            print(
+                f"| {label} | " + " | ".join(f"{statistics.median(times[n]):.2f}" for n, _ in trees) + " |", flush=True
+            )
 
 
 if __name__ == "__main__":

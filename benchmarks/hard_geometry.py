@@ -66,16 +66,24 @@ def run_case(text: str, expect=None, must_contain: np.ndarray | None = None):
             truth, kind = poses(equilibria(spec, starts=16_000)), "16x starts"
     exact = same(p, truth, tol)
     if must_contain is not None:
-        exact = exact and (np.max(np.abs(p[:, :2] - must_contain[:2]), axis=1)
-                           + np.abs(wrap(p[:, 2] - must_contain[2]))).min() < tol
+        exact = (
+            exact
+            and (np.max(np.abs(p[:, :2] - must_contain[:2]), axis=1) + np.abs(wrap(p[:, 2] - must_contain[2]))).min()
+            < tol
+        )
     return exact, kind, check_ok(r), dt
 
 
 def families(n: int, rng: np.random.Generator):
     seed = spec_text()
     seed_set = poses(equilibria(load_spec(seed)))
-    yield "near folds of A2 = (2, h)", [(spec_text(base=[[0, 0], [2, h], [4, 0]]), None, None)
-                                        for h in 5.357754957140401 + rng.choice([-1, 1], n) * 10 ** rng.uniform(-11, -5, n)]
+    yield (
+        "near folds of A2 = (2, h)",
+        [
+            (spec_text(base=[[0, 0], [2, h], [4, 0]]), None, None)
+            for h in 5.357754957140401 + rng.choice([-1, 1], n) * 10 ** rng.uniform(-11, -5, n)
+        ],
+    )
     cases = []
     while len(cases) < n:
         built = collapse_geometry(rng, eps=float(10 ** rng.uniform(-6, -4)))
@@ -83,20 +91,36 @@ def families(n: int, rng: np.random.Generator):
             cases.append((built[0], None, built[1]))
     yield "springs near collapse (1e-6..1e-4 long)", cases
     shifts = [(10 ** rng.uniform(3, 6)) * np.array([math.cos(a), math.sin(a)]) for a in rng.uniform(0, 2 * math.pi, n)]
-    yield "seed translated by 1e3..1e6 m", [(spec_text(base=np.array(SEED_BASE) + s), seed_set + [s[0], s[1], 0], None)
-                                            for s in shifts]
+    yield (
+        "seed translated by 1e3..1e6 m",
+        [(spec_text(base=np.array(SEED_BASE) + s), seed_set + [s[0], s[1], 0], None) for s in shifts],
+    )
     scales = rng.choice([1e-3, 1e3], n) * 10 ** rng.uniform(-0.5, 0.5, n)
-    yield "seed at mm and km scales", [(spec_text(base=np.array(SEED_BASE) * s, platform=np.array(SEED_PLATFORM) * s,
-                                                  springs={"stiffness": 10.0, "free_length": float(4.0 * s)}),
-                                        seed_set * [s, s, 1], None) for s in scales]
+    yield (
+        "seed at mm and km scales",
+        [
+            (
+                spec_text(
+                    base=np.array(SEED_BASE) * s,
+                    platform=np.array(SEED_PLATFORM) * s,
+                    springs={"stiffness": 10.0, "free_length": float(4.0 * s)},
+                ),
+                seed_set * [s, s, 1],
+                None,
+            )
+            for s in scales
+        ],
+    )
     cases = []
     for _ in range(n):
         k = [10.0, 10.0, 10.0]
         k[int(rng.integers(3))] *= 10 ** rng.uniform(3, 4)
         cases.append((spec_text(springs=[{"stiffness": float(v), "free_length": 4.0} for v in k]), None, None))
     yield "stiffness ratios 1e3..1e4", cases
-    yield "platform within 1e-6 of congruent", [
-        (spec_text(platform=np.array(SEED_BASE) + rng.normal(0, 1e-6, (3, 2))), "continuum", None) for _ in range(n)]
+    yield (
+        "platform within 1e-6 of congruent",
+        [(spec_text(platform=np.array(SEED_BASE) + rng.normal(0, 1e-6, (3, 2))), "continuum", None) for _ in range(n)],
+    )
 
 
 def main() -> None:
@@ -118,8 +142,10 @@ def main() -> None:
             checks += c
             times.append(dt)
         truth = ", ".join(f"{n} {k}" for k, n in sorted(kinds.items()))
-        print(f"| {name} | {len(cases)} | {exact} | {truth} | {checks} | {1e3 * float(np.median(times)):.0f} ms |",
-              flush=True)
+        print(
+            f"| {name} | {len(cases)} | {exact} | {truth} | {checks} | {1e3 * float(np.median(times)):.0f} ms |",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

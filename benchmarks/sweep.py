@@ -41,8 +41,14 @@ def cluster_startup(workers: int, spec_path: str) -> float:
     from distributed import Client, LocalCluster
 
     t = time.perf_counter()
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                           dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
+    cluster = LocalCluster(
+        n_workers=workers,
+        threads_per_worker=1,
+        processes=True,
+        host="127.0.0.1",
+        dashboard_address="127.0.0.1:0",
+        silence_logs=logging.ERROR,
+    )
     with Client(cluster) as client:
         client.run(warm, spec_path)
     cluster.close()
@@ -69,8 +75,12 @@ def finished_folder(folder: Path, p, parts: bool = False) -> float:
         tables = []
         for k in ks:
             lo, hi = batches[k]
-            cols = {"design": np.arange(lo, hi), **{f: p.values[lo:hi, i] for i, f in enumerate(p.fields)},
-                    "status": ["ok"] * (hi - lo), "error": [None] * (hi - lo)}
+            cols = {
+                "design": np.arange(lo, hi),
+                **{f: p.values[lo:hi, i] for i, f in enumerate(p.fields)},
+                "status": ["ok"] * (hi - lo),
+                "error": [None] * (hi - lo),
+            }
             for name, kind in columns(p.analysis, p.context):
                 cols[name] = np.zeros(hi - lo, {"int64": np.int64, "float64": float, "bool": bool}[kind])
             tables.append(pa.table(cols, schema=plain))
@@ -88,11 +98,17 @@ def startup(designs: int, spec: Path, parts: bool = False) -> tuple[float, float
     from mechsyn.sweep import store
 
     located, _ = load_located(spec)
-    side = round(designs ** 0.5)
+    side = round(designs**0.5)
     t = time.perf_counter()
-    p = plan(located.data, str(spec), [parse_vary(f"mechanism.springs.free_length=2:5:{side}", False),
-                                        parse_vary(f"mechanism.platform.anchors[1][1]=0.6:1.0:{designs // side}", False)],
-             "equilibria")
+    p = plan(
+        located.data,
+        str(spec),
+        [
+            parse_vary(f"mechanism.springs.free_length=2:5:{side}", False),
+            parse_vary(f"mechanism.platform.anchors[1][1]=0.6:1.0:{designs // side}", False),
+        ],
+        "equilibria",
+    )
     batches, tag = p.batches(), p.manifest()["values_sha256"]
     planned = time.perf_counter() - t
     with tempfile.TemporaryDirectory() as tmp:
@@ -114,8 +130,15 @@ def main() -> None:
     n1, n2 = args.designs_per_axis
     spec = ROOT / "specs" / "spring-3rpr.yaml"
     located, _ = load_located(spec)
-    p = plan(located.data, str(spec), [parse_vary(f"mechanism.springs.free_length=2:5:{n1}", False),
-                                        parse_vary(f"mechanism.platform.anchors[1][1]=0.6:1.0:{n2}", False)], "equilibria")
+    p = plan(
+        located.data,
+        str(spec),
+        [
+            parse_vary(f"mechanism.springs.free_length=2:5:{n1}", False),
+            parse_vary(f"mechanism.platform.anchors[1][1]=0.6:1.0:{n2}", False),
+        ],
+        "equilibria",
+    )
     n = len(p.values)
     warm(str(spec))
     best: dict = {}
@@ -144,18 +167,27 @@ def main() -> None:
     for workers in (1, 2):
         start, total = best[("start", workers)], best[workers]
         work = total - start
-        print(f"dask, {workers} worker{'s' if workers > 1 else ' '}: {total:6.2f} s  {n / total:6.1f} designs/s "
-              f"(cluster start-up and warm-up {start:.2f} s; without it {work:.2f} s, {n / work:.1f} designs/s); "
-              f"against the loop: {loop / total:.2f}x, without start-up {loop / work:.2f}x"
-              + (f"; overhead {100 * (work - loop1) / loop1:+.1f} % of the one-thread analysis time" if workers == 1
-                 else f"; against the one-thread loop {loop1 / work:.2f}x without start-up"))
+        print(
+            f"dask, {workers} worker{'s' if workers > 1 else ' '}: {total:6.2f} s  {n / total:6.1f} designs/s "
+            f"(cluster start-up and warm-up {start:.2f} s; without it {work:.2f} s, {n / work:.1f} designs/s); "
+            f"against the loop: {loop / total:.2f}x, without start-up {loop / work:.2f}x"
+            + (
+                f"; overhead {100 * (work - loop1) / loop1:+.1f} % of the one-thread analysis time"
+                if workers == 1
+                else f"; against the one-thread loop {loop1 / work:.2f}x without start-up"
+            )
+        )
     for designs in (args.startup_designs // 10, args.startup_designs):
         planned, scanned, count = startup(designs, spec)
-        print(f"start-up of a finished sweep of {designs} designs ({count} batches): plan {planned:.2f} s, "
-              f"scan of its segments {scanned:.2f} s ({1e6 * scanned / count:.0f} us a batch)")
+        print(
+            f"start-up of a finished sweep of {designs} designs ({count} batches): plan {planned:.2f} s, "
+            f"scan of its segments {scanned:.2f} s ({1e6 * scanned / count:.0f} us a batch)"
+        )
     _, scanned, count = startup(args.startup_designs // 10, spec, parts=True)
-    print(f"the same {args.startup_designs // 10} designs as one part file per batch (no compaction): scan "
-          f"{scanned:.2f} s ({1e6 * scanned / count:.0f} us a batch)")
+    print(
+        f"the same {args.startup_designs // 10} designs as one part file per batch (no compaction): scan "
+        f"{scanned:.2f} s ({1e6 * scanned / count:.0f} us a batch)"
+    )
 
 
 if __name__ == "__main__":  # the local cluster's worker processes re-import this file

@@ -42,8 +42,12 @@ def springs_program() -> None:
     z0 = np.concatenate([model.stiffness, model.stiffness * model.free_length])
     rng = np.random.default_rng(5)
     targets = [[1.5, 1.0, 0.0]] + [[*rng.uniform([0.8, 0.4], [2.2, 1.8]), rng.uniform(-0.3, 0.3)] for _ in range(5)]
-    _spring_solve(springs_family(model, request_of(model, targets[0:1], "springs", 0.01, False), ell),
-                  request_of(model, targets[0:1], "springs", 0.01, False), None, z0)  # cvxpy's import, once
+    _spring_solve(
+        springs_family(model, request_of(model, targets[0:1], "springs", 0.01, False), ell),
+        request_of(model, targets[0:1], "springs", 0.01, False),
+        None,
+        z0,
+    )  # cvxpy's import, once
     for q in targets:
         req = request_of(model, [q], "springs", 0.01, False)
         fam = springs_family(model, req, ell)
@@ -52,8 +56,10 @@ def springs_program() -> None:
         t1 = time.perf_counter()
         _, t_slsqp, _ = spring_solve(fam, req, None, z0)
         t2 = time.perf_counter()
-        print(f"springs program at ({q[0]:.3f}, {q[1]:.3f}, {q[2]:+.3f}): SDP {t_sdp:.9g} N/m in {1e3 * (t1 - t0):.0f} ms, "
-              f"SLSQP {t_slsqp:.9g} N/m in {1e3 * (t2 - t1):.0f} ms")
+        print(
+            f"springs program at ({q[0]:.3f}, {q[1]:.3f}, {q[2]:+.3f}): SDP {t_sdp:.9g} N/m in {1e3 * (t1 - t0):.0f} ms, "
+            f"SLSQP {t_slsqp:.9g} N/m in {1e3 * (t2 - t1):.0f} ms"
+        )
 
 
 def main() -> None:
@@ -69,10 +75,12 @@ def main() -> None:
             dt = time.perf_counter() - t
             barriers = [a.barrier for a in r.achieved if a.barrier is not None]
             folds = [abs(x.nearest.relative_change) for x in r.robustness if x.nearest is not None]
-            print(f"{label:28s} {name:9s} {dt:6.2f} s: {r.status}, objective {r.objective.status}, smallest barrier "
-                  f"{min(barriers) if barriers else float('nan'):.3g} J, nearest fold "
-                  f"{min(folds) if folds else float('nan'):.3g}, largest target miss "
-                  f"{max(a['distance'] for a in r.achieved):.1e} m")
+            print(
+                f"{label:28s} {name:9s} {dt:6.2f} s: {r.status}, objective {r.objective.status}, smallest barrier "
+                f"{min(barriers) if barriers else float('nan'):.3g} J, nearest fold "
+                f"{min(folds) if folds else float('nan'):.3g}, largest target miss "
+                f"{max(a['distance'] for a in r.achieved):.1e} m"
+            )
 
 
 if __name__ == "__main__":

@@ -48,9 +48,15 @@ def test_leg_com_at_base_for_random_angles(result):
 def test_coefficients_equal_explicit_momentum_sum(result):
     rng = np.random.default_rng(1)
     for leg in result.legs + [None]:
-        bodies = leg.bodies if leg else [Body("a", 0.7, 0.01, "proximal", (0.3, -0.1)),
-                                         Body("b", 1.3, 0.02, "distal", (0.4, 0.25)),
-                                         Body("c", 0.2, 0.0, "distal", (-0.2, 0.5))]
+        bodies = (
+            leg.bodies
+            if leg
+            else [
+                Body("a", 0.7, 0.01, "proximal", (0.3, -0.1)),
+                Body("b", 1.3, 0.02, "distal", (0.4, 0.25)),
+                Body("c", 0.2, 0.0, "distal", (-0.2, 0.5)),
+            ]
+        )
         c = coefficients(bodies)
         th1, th2, w1, w2 = rng.uniform(-3, 3, (4, 50))
         H = angular_momentum(bodies, [], th1, th2, w1, w2)
@@ -94,11 +100,17 @@ def test_offset_behind_the_elbow_cannot_make_E_zero():
     """The derivation's claim: with the offset on the paper-sketch side (delta < 0), once the COM
     conditions hold, E = m2 l_p b2 - delta (m3 c3 + m2 l_p) > 0 for any positive masses."""
     rng = np.random.default_rng(3)
-    for m3, c3, m2, lp, b2, m1, delta in rng.uniform([0.1, 0.01, 0.1, 0.1, 0.01, 0.05, -1], [2, 1, 2, 1, 1, 2, -0.01], (200, 7)):
+    for m3, c3, m2, lp, b2, m1, delta in rng.uniform(
+        [0.1, 0.01, 0.1, 0.1, 0.01, 0.05, -1], [2, 1, 2, 1, 1, 2, -0.01], (200, 7)
+    ):
         alpha1 = -(m3 * c3 + m2 * lp) / m1  # the COM condition along b1
         # link 4 lies on alpha = 0, so whatever its mass and place, it adds nothing to E
-        bodies = [Body("p", m3, 0, "proximal", (c3, 0)), Body("d", m2, 0, "distal", (lp, b2)),
-                  Body("1", m1, 0, "proximal", (alpha1, delta)), Body("4", 1.0, 0, "distal", (0, 0.5 * delta))]
+        bodies = [
+            Body("p", m3, 0, "proximal", (c3, 0)),
+            Body("d", m2, 0, "distal", (lp, b2)),
+            Body("1", m1, 0, "proximal", (alpha1, delta)),
+            Body("4", 1.0, 0, "distal", (0, 0.5 * delta)),
+        ]
         assert coefficients(bodies).E > 0
 
 
@@ -133,7 +145,13 @@ def test_shaking_matches_finite_differences_of_momentum(spec):
     pos = []
     for i in range(3):
         for b in legs[i]:
-            pos.append((b, i, np.array([world_points([b], model.base[i], a1, a2)[0] for a1, a2 in zip(th[:, i], th[:, 3 + i])])))
+            pos.append(
+                (
+                    b,
+                    i,
+                    np.array([world_points([b], model.base[i], a1, a2)[0] for a1, a2 in zip(th[:, i], th[:, 3 + i])]),
+                )
+            )
     dt = traj.t[1] - traj.t[0]
     P = np.zeros((len(traj.t), 2))
     H = np.zeros(len(traj.t))
@@ -168,7 +186,10 @@ def test_uniform_plate_platform_gives_reported_residual(tmp_path):
 
 
 def test_infeasible_choices_are_reported(tmp_path):
-    for old, new, words in (("a1: 10", "a1: 1.5", "a1 = 1.5 < 2"), ("gear_ratio: -1.0", "gear_ratio: 2.0", "counter-rotate")):
+    for old, new, words in (
+        ("a1: 10", "a1: 1.5", "a1 = 1.5 < 2"),
+        ("gear_ratio: -1.0", "gear_ratio: 2.0", "counter-rotate"),
+    ):
         bad = tmp_path / "bad.yaml"
         bad.write_text(RRR.read_text().replace(old, new))
         r = run_cli("balance", str(bad))
@@ -193,8 +214,13 @@ def test_cli_json_and_out(tmp_path):
     assert set(leg) >= {"base", "d1", "d2", "m1", "coefficients", "bodies", "rotors", "tip"}
     assert set(leg["bodies"][0]) == {"name", "mass", "inertia", "frame", "com"}
     assert set(leg["rotors"][0]) == {"name", "inertia", "geared_to", "gear_ratio"}
-    assert set(doc["verification"]) >= {"shaking_force_max", "shaking_moment_max", "unbalanced_shaking_force_max",
-                                         "unbalanced_shaking_moment_max", "ratio"}
+    assert set(doc["verification"]) >= {
+        "shaking_force_max",
+        "shaking_moment_max",
+        "unbalanced_shaking_force_max",
+        "unbalanced_shaking_moment_max",
+        "ratio",
+    }
     out = tmp_path / "bal"
     assert run_cli("balance", str(RRR), "--out", str(out)).exit_code == 0
     assert {"result.json", "report.md", "leg.png", "mechanism.png", "shaking.png"} <= {p.name for p in out.iterdir()}

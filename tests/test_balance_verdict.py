@@ -74,8 +74,12 @@ def test_a_design_that_shakes_more_than_the_original_is_flagged(tmp_path):
 
 @pytest.mark.slow
 def test_optimize_with_the_smallest_supported_masses_stays_in_the_supported_range(tmp_path):
-    text = (TEXT.replace("mass: 0.5}", "mass: 1.0e-12}").replace("    mass: 0.6\n", "    mass: 3.0e-12\n")
-            .replace(INERTIA, "    inertia: 6.75e-14").replace("m4: 0.6,", "m4: 1.0e-12,"))
+    text = (
+        TEXT.replace("mass: 0.5}", "mass: 1.0e-12}")
+        .replace("    mass: 0.6\n", "    mass: 3.0e-12\n")
+        .replace(INERTIA, "    inertia: 6.75e-14")
+        .replace("m4: 0.6,", "m4: 1.0e-12,")
+    )
     spec = tmp_path / "light.yaml"
     spec.write_text(text)
     out = tmp_path / "out"

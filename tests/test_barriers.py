@@ -94,8 +94,9 @@ def test_synthesis_reports_each_targets_barrier_and_warns_when_it_is_fragile():
     the design's own saddle minus the target's energy."""
     from mechsyn.synthesis.stable_states import synthesize
 
-    r = synthesize(load_spec(RPR), targets=[[1.5, 1.0, 0.0], [2.5, 1.0, 0.0]], vary="all", only=True,
-                   objective="margin")
+    r = synthesize(
+        load_spec(RPR), targets=[[1.5, 1.0, 0.0], [2.5, 1.0, 0.0]], vary="all", only=True, objective="margin"
+    )
     eqs = {e.id: e for e in r.equilibria.equilibria}
     lowest = {c.from_: c for c in r.equilibria.landscape.lowest}
     for a in r.achieved:
@@ -139,8 +140,12 @@ def test_a_mirror_double_well_barrier_by_a_one_dimensional_reduction():
         on_pi = abs(s.x - 2.5) < 1e-9 and abs(math.remainder(s.phi - math.pi, 2 * math.pi)) < 1e-9
         assert on_zero or on_pi, s
         x0, phi0 = (1.5, 0.0) if on_zero else (2.5, math.pi)
-        best = minimize_scalar(lambda y: _spring_energy(spec, x0, y, phi0), bounds=(s.y - 0.5, s.y + 0.5),
-                               method="bounded", options={"xatol": 1e-12})
+        best = minimize_scalar(
+            lambda y: _spring_energy(spec, x0, y, phi0),
+            bounds=(s.y - 0.5, s.y + 0.5),
+            method="bounded",
+            options={"xatol": 1e-12},
+        )
         a = by_id[c.from_].pose
         barrier = best.fun - _spring_energy(spec, a.x, a.y, a.phi)
         assert barrier == pytest.approx(c.barrier, rel=1e-9)

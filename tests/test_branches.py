@@ -29,8 +29,12 @@ def test_torque_terms_match_finite_differences():
     h, E = 1e-6, np.eye(3)
     for i in range(3):
         _, g, H = torque_terms(model, q, i)
-        gfd = np.array([(torque_terms(model, q + h * e, i)[0] - torque_terms(model, q - h * e, i)[0]) / (2 * h) for e in E])
-        Hfd = np.array([(torque_terms(model, q + h * e, i)[1] - torque_terms(model, q - h * e, i)[1]) / (2 * h) for e in E])
+        gfd = np.array(
+            [(torque_terms(model, q + h * e, i)[0] - torque_terms(model, q - h * e, i)[0]) / (2 * h) for e in E]
+        )
+        Hfd = np.array(
+            [(torque_terms(model, q + h * e, i)[1] - torque_terms(model, q - h * e, i)[1]) / (2 * h) for e in E]
+        )
         assert np.allclose(g, gfd, atol=1e-8) and np.allclose(H, Hfd, atol=1e-7)
 
 
@@ -198,10 +202,16 @@ def test_torque_folds_are_singular_equilibria():
         c, s = math.cos(q[2]), math.sin(q[2])
         tot = 0.0
         for i in range(3):
-            b = q[:2] + np.array([c * model.platform[i, 0] - s * model.platform[i, 1],
-                                  s * model.platform[i, 0] + c * model.platform[i, 1]])
+            b = q[:2] + np.array(
+                [
+                    c * model.platform[i, 0] - s * model.platform[i, 1],
+                    s * model.platform[i, 0] + c * model.platform[i, 1],
+                ]
+            )
             tot += 0.5 * model.stiffness[i] * (np.linalg.norm(b - model.base[i]) - model.free_length[i]) ** 2
-        b = q[:2] + np.array([c * model.platform[0, 0] - s * model.platform[0, 1], s * model.platform[0, 0] + c * model.platform[0, 1]])
+        b = q[:2] + np.array(
+            [c * model.platform[0, 0] - s * model.platform[0, 1], s * model.platform[0, 0] + c * model.platform[0, 1]]
+        )
         d = b - model.base[0]
         return tot - tau * math.atan2(d[1], d[0])
 
@@ -210,24 +220,39 @@ def test_torque_folds_are_singular_equilibria():
         q = e.pose.array
         h = 1e-5
         g = np.array([(U(q + h * v, e.parameter) - U(q - h * v, e.parameter)) / (2 * h) for v in E])
-        H = np.array([[(U(q + h * a + h * b, e.parameter) - U(q + h * a - h * b, e.parameter)
-                        - U(q - h * a + h * b, e.parameter) + U(q - h * a - h * b, e.parameter)) / (4 * h * h)
-                       for b in E] for a in E])
+        H = np.array(
+            [
+                [
+                    (
+                        U(q + h * a + h * b, e.parameter)
+                        - U(q + h * a - h * b, e.parameter)
+                        - U(q - h * a + h * b, e.parameter)
+                        + U(q - h * a - h * b, e.parameter)
+                    )
+                    / (4 * h * h)
+                    for b in E
+                ]
+                for a in E
+            ]
+        )
         assert np.max(np.abs(g)) < 1e-6
         w = np.linalg.eigvalsh(H)
         assert np.min(np.abs(w)) < 1e-4 * np.max(np.abs(w))
 
 
-@pytest.mark.parametrize("args, words", [
-    (["--parameter", "mechanism.springs.free_lenght"], "not a value the equilibria depend on"),
-    (["--parameter", "mechanism.platform.mass"], "not a value the equilibria depend on"),
-    (["--actuator", "A4"], "one of A1, A2, A3"),
-    (["--actuator", "A1", "--range", "5:1"], "LO must be below HI"),
-    (["--actuator", "A1", "--range", "5:9"], "must contain the spec's value"),
-    ([], "exactly one of"),
-    (["--actuator", "A1", "--range=-1e308:1e308"], "outside mechsyn's supported range"),
-    (["--parameter", "mechanism.springs.stiffness", "--range=-1:20"], "must stay positive"),
-])
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["--parameter", "mechanism.springs.free_lenght"], "not a value the equilibria depend on"),
+        (["--parameter", "mechanism.platform.mass"], "not a value the equilibria depend on"),
+        (["--actuator", "A4"], "one of A1, A2, A3"),
+        (["--actuator", "A1", "--range", "5:1"], "LO must be below HI"),
+        (["--actuator", "A1", "--range", "5:9"], "must contain the spec's value"),
+        ([], "exactly one of"),
+        (["--actuator", "A1", "--range=-1e308:1e308"], "outside mechsyn's supported range"),
+        (["--parameter", "mechanism.springs.stiffness", "--range=-1:20"], "must stay positive"),
+    ],
+)
 def test_bad_input_exits_2(args, words):
     r = run_cli("branches", str(RPR), *args)
     assert r.exit_code == 2 and words in r.stderr and "Traceback" not in r.stderr, r.stderr
@@ -278,7 +303,9 @@ def test_parametrised_potential_by_finite_differences(which):
         h = 1e-6 * max(1.0, abs(p))
         fd_p = (par.fgh(model, q, p + h)[1] - par.fgh(model, q, p - h)[1]) / (2 * h)
         assert np.allclose(dF, fd_p, rtol=1e-6, atol=1e-6)
-        fd_q = np.array([(par.fgh(model, q + 1e-6 * e, p)[1] - par.fgh(model, q - 1e-6 * e, p)[1]) / 2e-6 for e in np.eye(3)])
+        fd_q = np.array(
+            [(par.fgh(model, q + 1e-6 * e, p)[1] - par.fgh(model, q - 1e-6 * e, p)[1]) / 2e-6 for e in np.eye(3)]
+        )
         assert np.allclose(H, fd_q, rtol=1e-6, atol=1e-5)
         if par.kind == "torque":
             B = model.points(q)[1]
@@ -306,9 +333,12 @@ def test_folds_do_not_depend_on_the_range(seed):
         if e.kind != "LP":
             continue
         q = e.pose.array
-        assert any(o.kind == "LP" and abs(o.parameter - e.parameter) <= 1e-7 * L
-                   and np.linalg.norm((o.pose.array - q)[:2]) < 1e-5 * ell
-                   for o in sup.events), (seed, e.parameter)
+        assert any(
+            o.kind == "LP"
+            and abs(o.parameter - e.parameter) <= 1e-7 * L
+            and np.linalg.norm((o.pose.array - q)[:2]) < 1e-5 * ell
+            for o in sup.events
+        ), (seed, e.parameter)
     old = f"free_length: {L!r}"
     _assert_counts_match(sup, text, old, "free_length: {}", 0.6 * L, 1.4 * L)
 
@@ -329,5 +359,7 @@ def test_torque_folds_do_not_depend_on_the_range(seed):
     sup = branches(spec, actuator="A1", value_range=(lo, hi))
     for e in sub.events:
         if e.kind == "LP":
-            assert any(o.kind == "LP" and abs(o.parameter - e.parameter) < 1e-6 * hi for o in sup.events), \
-                (seed, e.parameter)
+            assert any(o.kind == "LP" and abs(o.parameter - e.parameter) < 1e-6 * hi for o in sup.events), (
+                seed,
+                e.parameter,
+            )

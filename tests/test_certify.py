@@ -36,10 +36,18 @@ def test_interval_operations_enclose_sampled_values():
     pos = np.abs(b) + 0.1
     yp = pos[:, None] + wb[:, None] * rng.random((n, 64))
     A, B, Bp = (a, a + wa), (b, b + wb), (pos, pos + wb)
-    for (lo, hi), vals in ((iv("add", *A, *B), x + y), (iv("sub", *A, *B), x - y), (iv("mul", *A, *B), x * y),
-                           (iv("mul", *A, 2.5, 2.5), 2.5 * x), (iv("mul", *A, -1.5, -1.5), -1.5 * x),
-                           (iv("sqr", *A), x * x), (iv("sqrt", *Bp), np.sqrt(yp)), (iv("div", *A, *Bp), x / yp),
-                           (iv("cos", *A), np.cos(x)), (iv("sin", *A), np.sin(x))):
+    for (lo, hi), vals in (
+        (iv("add", *A, *B), x + y),
+        (iv("sub", *A, *B), x - y),
+        (iv("mul", *A, *B), x * y),
+        (iv("mul", *A, 2.5, 2.5), 2.5 * x),
+        (iv("mul", *A, -1.5, -1.5), -1.5 * x),
+        (iv("sqr", *A), x * x),
+        (iv("sqrt", *Bp), np.sqrt(yp)),
+        (iv("div", *A, *Bp), x / yp),
+        (iv("cos", *A), np.cos(x)),
+        (iv("sin", *A), np.sin(x)),
+    ):
         assert np.all(vals >= lo[:, None]) and np.all(vals <= hi[:, None])
     lo, hi = iv("add", np.array([np.nan]), np.array([np.nan]))
     assert not (lo[0] > 0 or hi[0] < 0)  # undefined bounds never exclude
@@ -95,10 +103,16 @@ def test_a_missing_root_is_detected_and_recovered(example, monkeypatch, polar):
     cert = certify(model, full[1:], a0, R, polar=polar)
     # with the polar annulus, boxes overlap (the annulus and the Cartesian core, neighbouring polar hulls), so
     # one missed root may show in more than one proven box; every such box holds the missed root
-    assert not cert.certified and (len(cert.unmatched_root_boxes) >= 1 if polar else len(cert.unmatched_root_boxes) == 1)
+    assert not cert.certified and (
+        len(cert.unmatched_root_boxes) >= 1 if polar else len(cert.unmatched_root_boxes) == 1
+    )
     for lo, hi in np.array(cert.unmatched_root_boxes):
-        assert np.all(full[0] >= lo - 1e-9) and np.all(full[0] <= hi + 1e-9) or np.all(
-            full[0] + [0, 0, 2 * math.pi] >= lo - 1e-9) and np.all(full[0] + [0, 0, 2 * math.pi] <= hi + 1e-9)
+        assert (
+            np.all(full[0] >= lo - 1e-9)
+            and np.all(full[0] <= hi + 1e-9)
+            or np.all(full[0] + [0, 0, 2 * math.pi] >= lo - 1e-9)
+            and np.all(full[0] + [0, 0, 2 * math.pi] <= hi + 1e-9)
+        )
     # a search that misses a root is completed by the proof
     search_missing_a_root(monkeypatch)
     repaired = equilibria(spec, certify=True)
@@ -126,8 +140,12 @@ def test_outward_rounding_holds_the_exact_result():
     from fractions import Fraction
 
     rng = np.random.default_rng(3)
-    vals = np.concatenate([rng.normal(size=300) * 10.0 ** rng.integers(-300, 300, 300), [0.0, 5e-324, -5e-324, 1e-310,
-                                                                                          -2.0**-1022, 1.0, 2.0**-970]])
+    vals = np.concatenate(
+        [
+            rng.normal(size=300) * 10.0 ** rng.integers(-300, 300, 300),
+            [0.0, 5e-324, -5e-324, 1e-310, -(2.0**-1022), 1.0, 2.0**-970],
+        ]
+    )
     a, b = vals, rng.permutation(vals)
     for op, exact in (("add", lambda x, y: x + y), ("mul", lambda x, y: x * y), ("sub", lambda x, y: x - y)):
         lo, hi = iv(op, a, a, b, b)
@@ -154,8 +172,9 @@ def _polar_gradient_numeric(model, a0, w):
 def polar(model, a0, lo, hi=None):
     """(G lo, G hi (n, 3), J lo, J hi (n, 3, 3), excluded (n,)) of the core over polar boxes (points if hi is None)."""
     hi = lo if hi is None else hi
-    return _core.polar_terms(packed(model), float(a0[0]), float(a0[1]), np.ascontiguousarray(lo, float),
-                             np.ascontiguousarray(hi, float))
+    return _core.polar_terms(
+        packed(model), float(a0[0]), float(a0[1]), np.ascontiguousarray(lo, float), np.ascontiguousarray(hi, float)
+    )
 
 
 def check_polar_terms(model, a0, w, half, rtol: float) -> None:
@@ -191,8 +210,9 @@ def test_polar_exclusion_keeps_every_equilibrium(example):
     """No polar box around a known equilibrium is excluded, however small."""
     _, model, result, a0, _ = example
     q = poses(result)
-    w = np.column_stack([np.hypot(q[:, 0] - a0[0], q[:, 1] - a0[1]), np.arctan2(q[:, 1] - a0[1], q[:, 0] - a0[0]),
-                         q[:, 2]])
+    w = np.column_stack(
+        [np.hypot(q[:, 0] - a0[0], q[:, 1] - a0[1]), np.arctan2(q[:, 1] - a0[1], q[:, 0] - a0[0]), q[:, 2]]
+    )
     assert np.all(w[:, 0] > 0.5)  # every equilibrium of the shipped spec is off a0: polar boxes reach them
     for eps in (1e-1, 1e-3, 1e-6):
         half = np.array([eps, eps, eps])

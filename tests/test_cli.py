@@ -74,9 +74,11 @@ def test_python_api_matches_cli():
 
 
 def test_help_imports_no_heavy_modules():
-    code = ("import sys; from mechsyn.cli.app import app\n"
-            "heavy = [m for m in ('numpy', 'scipy', 'pydantic', 'matplotlib', 'yaml') if m in sys.modules]\n"
-            "print(','.join(heavy))")
+    code = (
+        "import sys; from mechsyn.cli.app import app\n"
+        "heavy = [m for m in ('numpy', 'scipy', 'pydantic', 'matplotlib', 'yaml') if m in sys.modules]\n"
+        "print(','.join(heavy))"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True)
     assert out.stdout.strip() == ""
 
@@ -122,11 +124,13 @@ def test_every_spec_field_is_documented():
 def test_json_in_a_pipeline_does_not_import_rich():
     """Off a terminal the JSON path prints errors and warnings as plain text: mechsyn never imports rich
     (typer before 0.17 imports it itself: nothing of mechsyn's to check there)."""
-    code = ("import sys\nimport typer\ntyper_has_it = 'rich' in sys.modules\n"
-            "from mechsyn.cli.app import main\n"
-            "sys.argv = ['mechsyn', 'equilibria', 'specs/spring-3rpr.yaml', '-f', 'json']\n"
-            "try:\n    main()\nexcept SystemExit:\n    pass\n"
-            "sys.stdout.write('RICH=' + str('rich' in sys.modules and not typer_has_it))")
+    code = (
+        "import sys\nimport typer\ntyper_has_it = 'rich' in sys.modules\n"
+        "from mechsyn.cli.app import main\n"
+        "sys.argv = ['mechsyn', 'equilibria', 'specs/spring-3rpr.yaml', '-f', 'json']\n"
+        "try:\n    main()\nexcept SystemExit:\n    pass\n"
+        "sys.stdout.write('RICH=' + str('rich' in sys.modules and not typer_has_it))"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True)
     assert out.stdout.endswith("RICH=False") and "warning: equilibrium 3" in out.stderr
 
@@ -140,8 +144,13 @@ def test_json_does_not_depend_on_the_blas_thread_count():
 
     def run(extra: dict) -> str:
         env = {k: v for k, v in os.environ.items() if k not in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS")}
-        return subprocess.run([sys.executable, "-m", "mechsyn", "equilibria", str(SPECS / "spring-3rpr.yaml"), "-f",
-                               "json"], capture_output=True, text=True, env={**env, **extra}, check=True,
-                              timeout=120).stdout
+        return subprocess.run(
+            [sys.executable, "-m", "mechsyn", "equilibria", str(SPECS / "spring-3rpr.yaml"), "-f", "json"],
+            capture_output=True,
+            text=True,
+            env={**env, **extra},
+            check=True,
+            timeout=120,
+        ).stdout
 
     assert run({}) == run({"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"})

@@ -34,7 +34,9 @@ def test_rows_equal_the_flat_oracle_bit_for_bit(model):
     with np.errstate(all="ignore"):
         assert same_bits(energy.derivative_rows(model, q), oracle.gradient_hessian_flat(model, q))
         ex = rng.integers(0, 3, len(q))
-        assert same_bits(energy.derivative_rows(model, q, exclude=ex), oracle.gradient_hessian_flat(model, q, exclude=ex))
+        assert same_bits(
+            energy.derivative_rows(model, q, exclude=ex), oracle.gradient_hessian_flat(model, q, exclude=ex)
+        )
 
 
 @pytest.mark.parametrize("model", models(4, 12))
@@ -53,9 +55,13 @@ def test_a_batch_of_models_broadcasts():
     ms = models(3, 13)
     from dataclasses import replace
 
-    batch = replace(ms[0], base=np.stack([m.base for m in ms])[:, None], platform=np.stack([m.platform for m in ms])[:, None],
-                    stiffness=np.stack([m.stiffness for m in ms])[:, None],
-                    free_length=np.stack([m.free_length for m in ms])[:, None])
+    batch = replace(
+        ms[0],
+        base=np.stack([m.base for m in ms])[:, None],
+        platform=np.stack([m.platform for m in ms])[:, None],
+        stiffness=np.stack([m.stiffness for m in ms])[:, None],
+        free_length=np.stack([m.free_length for m in ms])[:, None],
+    )
     q = np.random.default_rng(3).normal(size=(4, 3))
     V, g, H = energy.energy_gradient_hessian(batch, q)
     assert V.shape == (3, 4) and H.shape == (3, 4, 3, 3)
@@ -73,8 +79,13 @@ def test_leg_angle_and_torque_element(model):
         assert np.allclose(th, th0, rtol=0, atol=1e-15) and np.allclose(gt, gt0, rtol=1e-13, atol=1e-13)
         assert np.allclose(Ht, Ht0, rtol=1e-13, atol=1e-13)
         h = 1e-6
-        fd = np.stack([(energy.leg_angle(model, q + h * e, leg)[1] - energy.leg_angle(model, q - h * e, leg)[1]) / (2 * h)
-                       for e in np.eye(3)], 1)
+        fd = np.stack(
+            [
+                (energy.leg_angle(model, q + h * e, leg)[1] - energy.leg_angle(model, q - h * e, leg)[1]) / (2 * h)
+                for e in np.eye(3)
+            ],
+            1,
+        )
         assert np.allclose(Ht, fd, rtol=1e-6, atol=1e-6)
         tau = 0.7
         V, g, H = energy.derivatives(model, q, torque_leg=leg, torque=tau)
@@ -121,8 +132,13 @@ def test_extended_polish_reaches_long_double_residuals():
         q, done = equilibria.newton(model, equilibria.grid_starts(a0, R, 300), R, a0)
         roots = verify.distinct(q[done], np.ones(3), 1e-9)
         x = verify._extended_polish(model, roots)
-        mld = replace(model, base=model.base.astype(ld), platform=model.platform.astype(ld),
-                      stiffness=model.stiffness.astype(ld), free_length=model.free_length.astype(ld))
+        mld = replace(
+            model,
+            base=model.base.astype(ld),
+            platform=model.platform.astype(ld),
+            stiffness=model.stiffness.astype(ld),
+            free_length=model.free_length.astype(ld),
+        )
         # the long double residual at the double pose: limited by the rounding of the pose to double
         K = oracle.gradient_hessian_flat(mld, x.astype(ld))
         scale = np.maximum(1.0, np.abs(np.asarray(K[3:], float)).max(axis=0))
@@ -203,7 +219,9 @@ def test_certificate_decides_as_the_numpy_oracle(seed):
 
 def test_outward_steps_are_nextafter():
     """The interval bounds move by exactly one double (as np.nextafter), across zero and the subnormals."""
-    vals = np.array([1.0, -1.0, 0.0, -0.0, 5e-324, -5e-324, 2.0**-1022, -(2.0**-1022), 1e308, -1e308, 3.0, np.inf, -np.inf])
+    vals = np.array(
+        [1.0, -1.0, 0.0, -0.0, 5e-324, -5e-324, 2.0**-1022, -(2.0**-1022), 1e308, -1e308, 3.0, np.inf, -np.inf]
+    )
     one = np.ones_like(vals)
     lo, hi = _core.interval_op("mul", vals, vals, one, one)
     assert same_bits(lo, np.nextafter(vals, -np.inf)) and same_bits(hi, np.nextafter(vals, np.inf))
@@ -288,27 +306,49 @@ def test_the_core_integrator_follows_scipys_dop853():
     y0 = np.array([*model.home, 0.2, -0.1, 0.4, 0.0])
     t_eval = np.linspace(0.0, 2.0, 201)
     for tt, uu, step in ((np.zeros(1), np.zeros((1, 3)), np.inf), (times, torques, 0.4)):
-        t, Y, code, _, _, _ = _core.simulate_motion(energy.packed(model), body(model), y0, 2.0, t_eval, 1e-10, 1e-12,
-                                                    step, 10**6, 1e-9, tt, uu)
+        t, Y, code, _, _, _ = _core.simulate_motion(
+            energy.packed(model), body(model), y0, 2.0, t_eval, 1e-10, 1e-12, step, 10**6, 1e-9, tt, uu
+        )
         f = scalar_rhs(model, (lambda t: np.zeros(3)) if len(tt) == 1 else u_of)
         ref = solve_ivp(f, (0.0, 2.0), y0, method="DOP853", t_eval=t_eval, rtol=1e-10, atol=1e-12, max_step=step)
         assert code == 0 and np.array_equal(t, ref.t)
         assert np.max(np.abs(Y - ref.y.T) / np.maximum(1.0, np.abs(ref.y.T))) < 1e-8  # rtol 1e-10 over ~2000 steps
     # a terminal event: the shortest spring falls to halfway between its start and its least length
     y0 = np.array([*model.home, 0.5, -0.4, 1.0, 0.0])
-    free = solve_ivp(scalar_rhs(model, lambda t: np.zeros(3)), (0.0, 2.0), y0, method="DOP853", t_eval=t_eval,
-                     rtol=1e-10, atol=1e-12)
+    free = solve_ivp(
+        scalar_rhs(model, lambda t: np.zeros(3)), (0.0, 2.0), y0, method="DOP853", t_eval=t_eval, rtol=1e-10, atol=1e-12
+    )
     shortest = np.min(model.lengths(free.y[:3].T), axis=1)
     floor = 0.5 * (shortest[0] + shortest.min())
-    t, Y, code, t_stop, event, _ = _core.simulate_motion(energy.packed(model), body(model), y0, 2.0, t_eval, 1e-10,
-                                                         1e-12, np.inf, 10**6, floor, np.zeros(1), np.zeros((1, 3)))
+    t, Y, code, t_stop, event, _ = _core.simulate_motion(
+        energy.packed(model),
+        body(model),
+        y0,
+        2.0,
+        t_eval,
+        1e-10,
+        1e-12,
+        np.inf,
+        10**6,
+        floor,
+        np.zeros(1),
+        np.zeros((1, 3)),
+    )
 
     def short(t, y):
         return float(np.min(model.lengths(y[:3]))) - floor
 
     short.terminal = True
-    ref = solve_ivp(scalar_rhs(model, lambda t: np.zeros(3)), (0.0, 2.0), y0, method="DOP853", t_eval=t_eval,
-                    rtol=1e-10, atol=1e-12, events=short)
+    ref = solve_ivp(
+        scalar_rhs(model, lambda t: np.zeros(3)),
+        (0.0, 2.0),
+        y0,
+        method="DOP853",
+        t_eval=t_eval,
+        rtol=1e-10,
+        atol=1e-12,
+        events=short,
+    )
     assert ref.status == 1 and code == 1 and event == 0
     assert abs(t_stop - ref.t_events[0][0]) < 1e-9 and len(t) == len(ref.t)
 

@@ -22,7 +22,11 @@ def test_control_to_a_saddle_is_refused_before_integrating():
     eqs = equilibria(load_spec(RPR)).equilibria
     saddle = next(i for i, e in enumerate(eqs) if not e.stable)
     r = run_cli("control", str(RPR), "--from", "0", "--to", str(saddle))
-    assert r.exit_code == 2 and f"equilibrium {saddle} is not stable" in r.stderr and f"index {eqs[saddle].index}" in r.stderr
+    assert (
+        r.exit_code == 2
+        and f"equilibrium {saddle} is not stable" in r.stderr
+        and f"index {eqs[saddle].index}" in r.stderr
+    )
     p = eqs[saddle].pose
     r = run_cli("control", str(RPR), "--from", "0", "--to", f"{p.x!r},{p.y!r},{p.phi!r}")
     assert r.exit_code == 2 and "not stable" in r.stderr
@@ -30,8 +34,9 @@ def test_control_to_a_saddle_is_refused_before_integrating():
 
 @pytest.mark.slow
 def test_a_synthesised_spec_with_moved_anchors_takes_the_default_inertia():
-    r = synthesize(load_spec(RPR), targets=[[1.5, 1.0, 0.0], [2.5, 1.0, 0.0]], vary="all", only=True,
-                   with_robustness=False)
+    r = synthesize(
+        load_spec(RPR), targets=[[1.5, 1.0, 0.0], [2.5, 1.0, 0.0]], vary="all", only=True, with_robustness=False
+    )
     out = load_spec(r.result_spec)
     anchors = np.array(out.mechanism.platform.anchors)
     assert not np.allclose(anchors, np.array(load_spec(RPR).mechanism.platform.anchors))
@@ -54,7 +59,8 @@ def test_a_free_length_below_the_search_resolution_is_not_called_complete(tmp_pa
     text = RPR.read_text().replace(
         "  springs: {stiffness: 10.0, free_length: 4.0}",
         "  springs:\n    - {stiffness: 10.0, free_length: 1.0e-9}\n    - {stiffness: 10.0, free_length: 4.0}\n"
-        "    - {stiffness: 10.0, free_length: 4.0}\n  #")
+        "    - {stiffness: 10.0, free_length: 4.0}\n  #",
+    )
     spec = tmp_path / "tiny.yaml"
     spec.write_text(text)
     assert load_spec(spec).mechanism.spring_list()[0].free_length == 1e-9

@@ -40,8 +40,10 @@ def _forged(folder, names):
     (folder / MARKER).write_text(json.dumps({"written_by": "mechsyn", "files": names}))
 
 
-@pytest.mark.parametrize("names", [["../victim.txt"], ["{victim}"], ["sub/../../victim.txt"], [".hidden.json"],
-                                   ["result.json", "/etc/../{victim}"]])
+@pytest.mark.parametrize(
+    "names",
+    [["../victim.txt"], ["{victim}"], ["sub/../../victim.txt"], [".hidden.json"], ["result.json", "/etc/../{victim}"]],
+)
 def test_a_forged_marker_never_removes_a_file_outside_the_folder(tmp_path, names):
     victim = tmp_path / "victim.txt"
     victim.write_text("precious")
@@ -166,8 +168,11 @@ def test_export_never_overwrites_its_input(tmp_path):
     spec = tmp_path / "my.yaml"
     spec.write_text(RRR.read_text())
     before = spec.read_bytes()
-    for args in (["-o", str(spec)], ["-o", str(tmp_path / "m.xml"), "--trajectory", str(spec)],
-                 ["-o", str(tmp_path / "same.xml"), "--trajectory", str(tmp_path / "same.xml")]):
+    for args in (
+        ["-o", str(spec)],
+        ["-o", str(tmp_path / "m.xml"), "--trajectory", str(spec)],
+        ["-o", str(tmp_path / "same.xml"), "--trajectory", str(tmp_path / "same.xml")],
+    ):
         r = run_cli("export", str(spec), *args)
         assert r.exit_code == 2, r.output
         assert spec.read_bytes() == before
@@ -255,10 +260,13 @@ def test_synthesis_target_on_a_zero_length_spring_is_refused_for_every_vary():
         assert r.exit_code == 2 and "length" in r.stderr and "Traceback" not in r.output, (vary, r.output)
 
 
-@pytest.mark.parametrize("old, new, words", [
-    ("inertia: 0.0833333", "inertia: 0.0", "inertia > 0"),
-    ("stiffness: 10.0", "stiffness: 1.0e12", "unstable"),
-])
+@pytest.mark.parametrize(
+    "old, new, words",
+    [
+        ("inertia: 0.0833333", "inertia: 0.0", "inertia > 0"),
+        ("stiffness: 10.0", "stiffness: 1.0e12", "unstable"),
+    ],
+)
 def test_check_mujoco_on_extreme_spring_specs_ends_clearly_and_writes_no_log(tmp_path, monkeypatch, old, new, words):
     pytest.importorskip("mujoco")
     spec = _variant(tmp_path, RPR, old, new)

@@ -78,8 +78,14 @@ def test_every_page_is_in_the_site_navigation():
 def test_the_site_builds_strictly(tmp_path):
     pytest.importorskip("mkdocs")
     env = {**os.environ, "NO_MKDOCS_2_WARNING": "1"}
-    done = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "-q", "-d", str(tmp_path / "site")],
-                          cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
+    done = subprocess.run(
+        [sys.executable, "-m", "mkdocs", "build", "--strict", "-q", "-d", str(tmp_path / "site")],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert done.returncode == 0, done.stderr[-3000:]
     assert (tmp_path / "site" / "index.html").exists() and (tmp_path / "site" / "spec" / "index.html").exists()
 
@@ -102,8 +108,11 @@ def test_the_generated_spec_reference_is_the_models():
     from mechsyn.schema.models import Spec
 
     names = {name for d in Spec.model_json_schema()["$defs"].values() for name in d.get("properties", {})}
-    listed = {line.split("`")[1].rsplit(".", 1)[-1].removesuffix("[]") for line in block.splitlines()
-              if line.startswith("| `")}
+    listed = {
+        line.split("`")[1].rsplit(".", 1)[-1].removesuffix("[]")
+        for line in block.splitlines()
+        if line.startswith("| `")
+    }
     assert names <= listed, sorted(names - listed)
 
 

@@ -142,35 +142,56 @@ def test_controllability_table_matches_direct_rank(spec, eqs):
 
 @pytest.mark.slow
 def test_cli_simulate_and_control(tmp_path):
-    r = run_cli("simulate", str(RPR), "--from", "0", "--velocity", "0.1,0,0.2", "--duration", "2",
-                "--format", "json", "--check")
+    r = run_cli(
+        "simulate", str(RPR), "--from", "0", "--velocity", "0.1,0,0.2", "--duration", "2", "--format", "json", "--check"
+    )
     assert r.exit_code == 0, r.stderr
     d = json.loads(r.stdout)
     assert {"t", "q", "qdot", "u", "energy_drift"} <= set(d) and len(d["q"][0]) == 3
-    r = run_cli("control", str(RPR), "--from", "0", "--to", "2", "--actuators", "A1,A2,A3", "--duration", "2",
-                "--format", "json", "--check")
+    r = run_cli(
+        "control",
+        str(RPR),
+        "--from",
+        "0",
+        "--to",
+        "2",
+        "--actuators",
+        "A1,A2,A3",
+        "--duration",
+        "2",
+        "--format",
+        "json",
+        "--check",
+    )
     assert r.exit_code == 0, r.stderr
     d = json.loads(r.stdout)
     assert {"t", "q", "qdot", "u", "final_error", "table", "controllability"} <= set(d)
     assert set(d["final_error"]) >= {"position", "angle"}
     assert set(d["controllability"][0]) >= {"equilibrium", "actuators", "rank", "sigma_min"}
     out = tmp_path / "c"
-    assert run_cli("control", str(RPR), "--from", "0", "--to", "1", "--actuators", "A1", "--out", str(out),
-                   "--check").exit_code == 1  # one actuator misses: --check says so
+    assert (
+        run_cli(
+            "control", str(RPR), "--from", "0", "--to", "1", "--actuators", "A1", "--out", str(out), "--check"
+        ).exit_code
+        == 1
+    )  # one actuator misses: --check says so
     assert {"angles.png", "path.png", "report.md", "result.json"} <= {p.name for p in out.iterdir()}
 
 
-@pytest.mark.parametrize("args,words", [
-    (("simulate", "--from", "99"), "does not exist"),
-    (("simulate", "--from", "1,2"), "--from"),
-    (("simulate",), "give the start with --from"),
-    (("control", "--from", "0", "--to", "1", "--actuators", "A4"), "--actuators"),
-    (("control", "--from", "0", "--to", "1", "--actuators", "A1", "--outputs", "pose"), "as many outputs"),
-    (("control", "--from", "0", "--to", "1", "--bandwidth", "-2"), "bandwidth"),
-    (("control", "--from", "0", "--to", "1", "--settle", "-1"), "settle"),
-    (("control", "--from", "0", "--to", "1,2"), "--to"),
-    (("simulate", "--from", "1,1,0", "--duration", "-1"), "duration"),
-])
+@pytest.mark.parametrize(
+    "args,words",
+    [
+        (("simulate", "--from", "99"), "does not exist"),
+        (("simulate", "--from", "1,2"), "--from"),
+        (("simulate",), "give the start with --from"),
+        (("control", "--from", "0", "--to", "1", "--actuators", "A4"), "--actuators"),
+        (("control", "--from", "0", "--to", "1", "--actuators", "A1", "--outputs", "pose"), "as many outputs"),
+        (("control", "--from", "0", "--to", "1", "--bandwidth", "-2"), "bandwidth"),
+        (("control", "--from", "0", "--to", "1", "--settle", "-1"), "settle"),
+        (("control", "--from", "0", "--to", "1,2"), "--to"),
+        (("simulate", "--from", "1,1,0", "--duration", "-1"), "duration"),
+    ],
+)
 def test_cli_bad_input(args, words):
     r = run_cli(args[0], str(RPR), *args[1:])
     assert r.exit_code == 2 and words in r.stderr and "Traceback" not in r.stderr
@@ -186,8 +207,21 @@ def test_torque_profile_work_balances_energy(spec, eqs, tmp_path):
     u . (H^T q') over the samples), and the profile is interpolated as written."""
     prof = tmp_path / "p.csv"
     prof.write_text("t,T1,T2,T3\n0,0,0,0\n0.5,2.0,0,-1.0\n1.0,0,0,0\n")
-    r = run_cli("simulate", str(RPR), "--from", "0", "--torque-profile", str(prof), "--duration", "1.5",
-                "--samples", "3001", "--format", "json", "--check")
+    r = run_cli(
+        "simulate",
+        str(RPR),
+        "--from",
+        "0",
+        "--torque-profile",
+        str(prof),
+        "--duration",
+        "1.5",
+        "--samples",
+        "3001",
+        "--format",
+        "json",
+        "--check",
+    )
     assert r.exit_code == 0, r.stderr
     d = json.loads(r.stdout)
     t, q, qd, u = (np.array(d[k]) for k in ("t", "q", "qdot", "u"))
@@ -224,8 +258,10 @@ def test_core_motion_equals_the_matrix_equations():
         assert np.isclose(work_rate, power, rtol=1e-12, atol=1e-12)
 
 
-@pytest.mark.parametrize("kind,legs", [("pose", [0, 1, 2]), ("com", [0, 2]), ("origin", [1, 2]), ("theta", [0]),
-                                       ("theta", [1, 2]), ("theta", [0, 1, 2])])
+@pytest.mark.parametrize(
+    "kind,legs",
+    [("pose", [0, 1, 2]), ("com", [0, 2]), ("origin", [1, 2]), ("theta", [0]), ("theta", [1, 2]), ("theta", [0, 1, 2])],
+)
 def test_core_control_law_equals_the_matrix_form(kind, legs, spec):
     """The core's computed-torque law (solve_ivp's hot path) against the numpy oracle's control_law and
     accelerations at random states."""

@@ -17,8 +17,20 @@ from tests.conftest import SPECS, run_cli
 
 
 def rpr_spec(base, plat, springs, extra: str = "") -> str:
-    return yaml.safe_dump({"name": "t", "mechanism": {"type": "spring-3rpr", "base": {"anchors": np.asarray(base).tolist()},
-                          "platform": {"anchors": np.asarray(plat).tolist(), "mass": 1.0}, "springs": springs}}) + extra
+    return (
+        yaml.safe_dump(
+            {
+                "name": "t",
+                "mechanism": {
+                    "type": "spring-3rpr",
+                    "base": {"anchors": np.asarray(base).tolist()},
+                    "platform": {"anchors": np.asarray(plat).tolist(), "mass": 1.0},
+                    "springs": springs,
+                },
+            }
+        )
+        + extra
+    )
 
 
 def area2(p) -> float:
@@ -85,8 +97,13 @@ def test_collapse_coordinates_residual_and_jacobian_by_finite_differences():
     Vof = lambda w: energy(model, _pose(model, leg, w))  # noqa: E731
     dV = np.column_stack([(Vof(v + h * e) - Vof(v - h * e)) / (2 * h) for e in np.eye(3)])
     assert np.allclose(F, dV * np.column_stack([np.ones(n), 1 / v[:, 0], np.ones(n)]), rtol=1e-6, atol=1e-6)
-    fd = np.stack([(residual_jacobian(model, leg, v + h * e)[0] - residual_jacobian(model, leg, v - h * e)[0]) / (2 * h)
-                   for e in np.eye(3)], 2)
+    fd = np.stack(
+        [
+            (residual_jacobian(model, leg, v + h * e)[0] - residual_jacobian(model, leg, v - h * e)[0]) / (2 * h)
+            for e in np.eye(3)
+        ],
+        2,
+    )
     assert np.allclose(J, fd, rtol=1e-6, atol=1e-6)
 
 
@@ -130,9 +147,15 @@ def test_relabelling_legs_permutes_them():
     data = yaml.safe_load(random_geometry(rng))
     perm = [2, 0, 1]
     m = data["mechanism"]
-    relabelled = {**data, "mechanism": {**m, "base": {"anchors": [m["base"]["anchors"][i] for i in perm]},
-                                        "platform": {**m["platform"], "anchors": [m["platform"]["anchors"][i] for i in perm]},
-                                        "springs": [m["springs"][i] for i in perm]}}
+    relabelled = {
+        **data,
+        "mechanism": {
+            **m,
+            "base": {"anchors": [m["base"]["anchors"][i] for i in perm]},
+            "platform": {**m["platform"], "anchors": [m["platform"]["anchors"][i] for i in perm]},
+            "springs": [m["springs"][i] for i in perm],
+        },
+    }
     a, b = equilibria(load_spec(yaml.safe_dump(data))), equilibria(load_spec(yaml.safe_dump(relabelled)))
     assert same_sets(poses(a), poses(b), tol=1e-6)
     for e in a.equilibria:
@@ -160,8 +183,10 @@ def test_symmetric_geometry_closed_form():
         d2l = a * b * math.cos(phi) / l - (a * b * math.sin(phi)) ** 2 / l**3
         hpp = 3 * k * (dl * dl + (l - L) * d2l)
         assert math.isclose(e.energy, 1.5 * k * (l - L) ** 2, rel_tol=1e-12, abs_tol=1e-12)
-        H = energy_gradient_hessian(SpringRPRModel.from_spec(load_spec(rpr_spec(a * ring, b * ring, {"stiffness": k, "free_length": L}))),
-                                    found[i])[2]
+        H = energy_gradient_hessian(
+            SpringRPRModel.from_spec(load_spec(rpr_spec(a * ring, b * ring, {"stiffness": k, "free_length": L}))),
+            found[i],
+        )[2]
         assert math.isclose(H[2, 2], hpp, rel_tol=1e-9, abs_tol=1e-9)
     assert result.search.index_check
 
@@ -239,8 +264,13 @@ def test_singular_configurations_balance(example):
         B = np.array(s.platform_points)
         assert np.allclose(B[i], model.base[i], atol=1e-12)
         others = [j for j in range(3) if j != i]
-        F = [model.stiffness[j] * (model.free_length[j] - np.linalg.norm(B[j] - model.base[j]))
-             * (B[j] - model.base[j]) / np.linalg.norm(B[j] - model.base[j]) for j in others]
+        F = [
+            model.stiffness[j]
+            * (model.free_length[j] - np.linalg.norm(B[j] - model.base[j]))
+            * (B[j] - model.base[j])
+            / np.linalg.norm(B[j] - model.base[j])
+            for j in others
+        ]
         arm = [B[j] - B[i] for j in others]
         moment = sum(a[0] * f[1] - a[1] * f[0] for a, f in zip(arm, F))
         assert abs(moment) < 1e-9
@@ -297,8 +327,17 @@ def test_cli_table_json_and_determinism():
     assert a == b
     doc = json.loads(a)
     assert set(doc) >= {"mechanism", "method", "equilibria", "singular", "search"}
-    assert set(doc["equilibria"][0]) >= {"pose", "platform_points", "spring_lengths", "spring_forces", "energy",
-                                         "hessian_eigenvalues", "stable", "index", "residual"}
+    assert set(doc["equilibria"][0]) >= {
+        "pose",
+        "platform_points",
+        "spring_lengths",
+        "spring_forces",
+        "energy",
+        "hessian_eigenvalues",
+        "stable",
+        "index",
+        "residual",
+    }
 
 
 @pytest.mark.slow
@@ -308,8 +347,15 @@ def test_cli_out_folder(tmp_path):
     assert r.exit_code == 0, r.stderr
     names = {p.name for p in out.iterdir()}
     # the overview by default; one figure per equilibrium only with --figures all
-    assert names == {"result.json", "report.md", "stable.png", "equilibria.png", "energy-map.png", "equilibria.csv",
-                     ".mechsyn-output"}
+    assert names == {
+        "result.json",
+        "report.md",
+        "stable.png",
+        "equilibria.png",
+        "energy-map.png",
+        "equilibria.csv",
+        ".mechsyn-output",
+    }
     assert (out / "equilibria.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "| 19 |" in (out / "report.md").read_text()
     r = run_cli("equilibria", str(SPECS / "spring-3rpr.yaml"), "--out", str(out), "--figures", "all")
@@ -322,15 +368,20 @@ def test_cli_sqp_reports_found_and_missed():
     s = json.loads(r.stdout)["search"]
     assert s["complete_set_size"] == 20
     assert s["matched"] + len(s["missed"]) == 20 and s["found"] >= s["matched"]
-    assert run_cli("equilibria", str(SPECS / "spring-3rpr.yaml"), "--method", "sqp", "--starts", "5",
-                   "--check").exit_code == 1
+    assert (
+        run_cli("equilibria", str(SPECS / "spring-3rpr.yaml"), "--method", "sqp", "--starts", "5", "--check").exit_code
+        == 1
+    )
 
 
-@pytest.mark.parametrize("edit,words", [
-    (("stiffness: 10.0", "stiffness: 0.0"), "greater than 0"),
-    (("name: spring-3rpr", "name: spring-3rpr\nanalysis:\n  equilibria:\n    bounds: {phi: [1.0, -1.0]}"), "empty"),
-    (("name: spring-3rpr", "name: spring-3rpr\nanalysis:\n  equilibria:\n    bounds: {x: [1.0]}"), "too few items"),
-])
+@pytest.mark.parametrize(
+    "edit,words",
+    [
+        (("stiffness: 10.0", "stiffness: 0.0"), "greater than 0"),
+        (("name: spring-3rpr", "name: spring-3rpr\nanalysis:\n  equilibria:\n    bounds: {phi: [1.0, -1.0]}"), "empty"),
+        (("name: spring-3rpr", "name: spring-3rpr\nanalysis:\n  equilibria:\n    bounds: {x: [1.0]}"), "too few items"),
+    ],
+)
 def test_cli_bad_input(tmp_path, rpr_text, edit, words):
     bad = tmp_path / "bad.yaml"
     bad.write_text(rpr_text.replace(*edit))
@@ -347,8 +398,9 @@ def test_cli_wrong_mechanism_type():
 def test_scaling_lengths_scales_the_equilibria(example, lam, kf):
     """Lengths times lam (and any stiffness): the same set, positions times lam, phi unchanged."""
     _, model, result = example
-    text = rpr_spec(np.array(model.base) * lam, np.array(model.platform) * lam,
-                    {"stiffness": 10.0 * kf, "free_length": 4.0 * lam})
+    text = rpr_spec(
+        np.array(model.base) * lam, np.array(model.platform) * lam, {"stiffness": 10.0 * kf, "free_length": 4.0 * lam}
+    )
     scaled = equilibria(load_spec(text))
     expected = poses(result) * [lam, lam, 1.0]
     got = poses(scaled)
@@ -407,8 +459,9 @@ def test_clustering_of_converged_starts_is_the_plain_greedy_pass():
         keep = []
         for i in np.sort(first):
             p = q[i]
-            if not any(max(abs(q[j, 0] - p[0]), abs(q[j, 1] - p[1])) <= tol and abs(wrap(q[j, 2] - p[2])) <= tol
-                       for j in keep):
+            if not any(
+                max(abs(q[j, 0] - p[0]), abs(q[j, 1] - p[1])) <= tol and abs(wrap(q[j, 2] - p[2])) <= tol for j in keep
+            ):
                 keep.append(int(i))
         return np.array(keep, int)
 

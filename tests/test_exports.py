@@ -45,10 +45,21 @@ def test_branches_csv_tables_match_the_json(tmp_path):
     points = _rows((out / "branches.csv").read_text())
     assert len(points) == sum(len(b["points"]) for b in doc["branches"])
     switching = _rows((out / "switching.csv").read_text())
-    assert [(s["actuator"], int(s["from"]), s["sign"]) for s in switching] == \
-        [(s["actuator"], s["from"], s["sign"]) for s in doc["switching"]]
-    r = run_cli("branches", str(RPR), "--parameter", "mechanism.springs.free_length", "--range", "3.9:4.1", "-f", "csv",
-                "--csv-table", "switching")
+    assert [(s["actuator"], int(s["from"]), s["sign"]) for s in switching] == [
+        (s["actuator"], s["from"], s["sign"]) for s in doc["switching"]
+    ]
+    r = run_cli(
+        "branches",
+        str(RPR),
+        "--parameter",
+        "mechanism.springs.free_length",
+        "--range",
+        "3.9:4.1",
+        "-f",
+        "csv",
+        "--csv-table",
+        "switching",
+    )
     assert r.exit_code == 2 and "--csv-table switching needs" in r.stderr
 
 
@@ -108,9 +119,11 @@ def test_a_spec_in_degrees_is_the_same_design_in_radians(tmp_path):
     from mechsyn.schema import load_spec
 
     rad = (SPECS / "reactionless-3rrr.yaml").read_text()
-    deg = rad.replace("name: reactionless-3rrr", "name: reactionless-3rrr\nunits: {angle: deg}").replace(
-        "phi: [0.0, 0.2]", f"phi: [0.0, {math.degrees(0.2)!r}]").replace(
-        "home: {x: 0.0, y: 0.0, phi: 0.0}", "home: {x: 0.0, y: 0.0, phi: 2.0}")
+    deg = (
+        rad.replace("name: reactionless-3rrr", "name: reactionless-3rrr\nunits: {angle: deg}")
+        .replace("phi: [0.0, 0.2]", f"phi: [0.0, {math.degrees(0.2)!r}]")
+        .replace("home: {x: 0.0, y: 0.0, phi: 0.0}", "home: {x: 0.0, y: 0.0, phi: 2.0}")
+    )
     a, b = load_spec(rad), load_spec(deg)
     assert b.balance.trajectory.phi == pytest.approx(a.balance.trajectory.phi, abs=1e-16)
     assert b.mechanism.home.phi == pytest.approx(math.radians(2.0), rel=1e-15)
@@ -131,9 +144,21 @@ def test_angles_in_degrees_on_the_command_line_and_radians_in_json():
     assert float(row.split()[3]) == pytest.approx(math.degrees(e3["pose"]["phi"]), abs=1e-4)
     # a pose typed in degrees is the same start as in radians
     q = doc["equilibria"][4]["pose"]
-    rad = run_cli("simulate", str(RPR), "--from", f"{q['x']!r},{q['y']!r},{q['phi']!r}", "--duration", "0.2", "-f", "json")
-    deg = run_cli("--angles", "deg", "simulate", str(RPR), "--from", f"{q['x']!r},{q['y']!r},{math.degrees(q['phi'])!r}",
-                  "--duration", "0.2", "-f", "json")
+    rad = run_cli(
+        "simulate", str(RPR), "--from", f"{q['x']!r},{q['y']!r},{q['phi']!r}", "--duration", "0.2", "-f", "json"
+    )
+    deg = run_cli(
+        "--angles",
+        "deg",
+        "simulate",
+        str(RPR),
+        "--from",
+        f"{q['x']!r},{q['y']!r},{math.degrees(q['phi'])!r}",
+        "--duration",
+        "0.2",
+        "-f",
+        "json",
+    )
     a, b = json.loads(rad.stdout), json.loads(deg.stdout)
     assert np.allclose(a["q"], b["q"], atol=1e-12)
     assert run_cli("--angles", "grad", "equilibria", str(RPR)).exit_code == 2

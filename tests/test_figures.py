@@ -29,7 +29,9 @@ def test_the_coil_has_one_pitch_whatever_its_length_and_ends_on_its_anchors():
         across = (z - a) @ np.array([-u[1], u[0]])
         steps = np.diff(along[2:-2])
         assert np.allclose(steps, steps[0]) and 1.5 * amp <= steps[0] < 1.5 * amp * 1.26  # a fixed pitch
-        assert np.allclose(np.abs(across[2:-2]), amp) and np.all(np.sign(across[2:-2][1:]) != np.sign(across[2:-2][:-1]))
+        assert np.allclose(np.abs(across[2:-2]), amp) and np.all(
+            np.sign(across[2:-2][1:]) != np.sign(across[2:-2][:-1])
+        )
     short = _zigzag(np.zeros(2), np.array([4 * amp, 0.0]), amp)
     assert short.shape == (2, 2)  # too short for two turns: a straight line, not a blob
 
@@ -73,10 +75,13 @@ def _frames(path: Path) -> list[np.ndarray]:
     return out
 
 
-@pytest.mark.parametrize("args", [
-    ("simulate", "--from", "0", "--velocity", "0.1,0,0.2", "--duration", "2"),
-    ("control", "--from", "0", "--to", "1", "--duration", "1", "--settle", "0.5"),
-])
+@pytest.mark.parametrize(
+    "args",
+    [
+        ("simulate", "--from", "0", "--velocity", "0.1,0,0.2", "--duration", "2"),
+        ("control", "--from", "0", "--to", "1", "--duration", "1", "--settle", "0.5"),
+    ],
+)
 @pytest.mark.slow
 def test_motion_commands_write_an_animation(tmp_path, args):
     out = tmp_path / "o"

@@ -14,8 +14,35 @@ from mechsyn.schema import load_spec
 from tests.conftest import SPECS
 
 EXAMPLES = [p.read_text() for p in sorted(SPECS.rglob("*.yaml"))]
-TOKENS = ["-1", "0", "1e400", ".nan", "[", "]", "{", "}", ": ", "- ", "&a", "*a", "!!python/object:x", "\t",
-          "'", '"', "null", "yes", "[1, 2]", "{a: 1}", "\n", "  ", "#", "%YAML 1.1", "---", "\x00", "é"]
+TOKENS = [
+    "-1",
+    "0",
+    "1e400",
+    ".nan",
+    "[",
+    "]",
+    "{",
+    "}",
+    ": ",
+    "- ",
+    "&a",
+    "*a",
+    "!!python/object:x",
+    "\t",
+    "'",
+    '"',
+    "null",
+    "yes",
+    "[1, 2]",
+    "{a: 1}",
+    "\n",
+    "  ",
+    "#",
+    "%YAML 1.1",
+    "---",
+    "\x00",
+    "é",
+]
 
 
 def mutate(text: str, seed: int, n: int) -> str:
@@ -25,11 +52,13 @@ def mutate(text: str, seed: int, n: int) -> str:
         op = rnd.randrange(5)
         i = rnd.randrange(len(s) + 1)
         if op == 0:  # delete a span
-            s = s[:i] + s[i + rnd.randrange(1, 20):]
+            s = s[:i] + s[i + rnd.randrange(1, 20) :]
         elif op == 1:  # insert a token
             s = s[:i] + rnd.choice(TOKENS) + s[i:]
         elif op == 2:  # replace a number
-            s = s.replace(rnd.choice(["0.0", "1.0", "4.0", "10.0", "0.4", "0.5"]), rnd.choice(TOKENS[:4] + ["2", "-0.5"]), 1)
+            s = s.replace(
+                rnd.choice(["0.0", "1.0", "4.0", "10.0", "0.4", "0.5"]), rnd.choice(TOKENS[:4] + ["2", "-0.5"]), 1
+            )
         elif op == 3:  # drop a line
             lines = s.splitlines(True)
             if lines:

@@ -15,8 +15,11 @@ def test_every_run_is_committed_with_its_command_in_the_index():
     index = (OUTPUTS / "README.md").read_text()
     for run in RUNS:
         folder = OUTPUTS / run.folder
-        written = {"result": ("result.json", "report.md", ".mechsyn-output"),
-                   "sweep": ("sweep.json", "results.parquet", "report.md"), "file": (run.file,)}[run.kind]
+        written = {
+            "result": ("result.json", "report.md", ".mechsyn-output"),
+            "sweep": ("sweep.json", "results.parquet", "report.md"),
+            "file": (run.file,),
+        }[run.kind]
         for name in written:
             assert (folder / name).exists(), f"outputs/{run.folder}/{name}"
         assert command(run) in index
@@ -28,8 +31,18 @@ def test_every_run_is_committed_with_its_command_in_the_index():
 
 def test_the_gallery_shows_every_capability():
     commands = {run.args[0] for run in RUNS}
-    assert {"equilibria", "simulate", "control", "balance", "dof", "branches", "switch", "synthesize", "sweep",
-            "export"} <= commands
+    assert {
+        "equilibria",
+        "simulate",
+        "control",
+        "balance",
+        "dof",
+        "branches",
+        "switch",
+        "synthesize",
+        "sweep",
+        "export",
+    } <= commands
     assert len(RUNS) >= 12 and all(run.figures or run.args[0] == "dof" for run in RUNS)
 
 

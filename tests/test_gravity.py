@@ -93,6 +93,8 @@ def test_the_spec_sets_the_plane_of_gravity(tmp_path):
     a, b = counterrotation(tilted).gravity, counterrotation(half).gravity
     assert a is not None and b is not None and a.g == list(g) and a.statically_balanced
     assert np.allclose(a.peak_original, 2 * np.array(b.peak_original), rtol=1e-12)
-    assert not np.allclose(a.peak_original, 5 / 9.80665 * np.array(counterrotation(load_spec(RRR)).gravity.peak_original))
+    assert not np.allclose(
+        a.peak_original, 5 / 9.80665 * np.array(counterrotation(load_spec(RRR)).gravity.peak_original)
+    )
     r = run_cli("balance", str(edited_spec(tmp_path, text, anchor, f"  gravity: [0.0, 0.0]\n{anchor}")))
     assert r.exit_code == 2 and "mechanism.gravity" in r.stderr and "no direction" in r.stderr

@@ -16,9 +16,12 @@ def _rendered(table) -> str:
 
 
 def test_the_same_cells_in_both_renderings():
-    grid = Grid(title="t [bold]x[/]", columns=["name", "value (m)", "ok"],
-                rows=[["a|b \x1b[31mred", "1.5", Flag("yes", True)], ["[red]c[/]", "2", Flag("no", False)]],
-                notes=["c: why"])
+    grid = Grid(
+        title="t [bold]x[/]",
+        columns=["name", "value (m)", "ok"],
+        rows=[["a|b \x1b[31mred", "1.5", Flag("yes", True)], ["[red]c[/]", "2", Flag("no", False)]],
+        notes=["c: why"],
+    )
     md = grid.markdown()
     assert md[0] == "| name | value (m) | ok |" and md[1] == "|---|---|---|"
     assert md[2] == "| a\\|b [31mred | 1.5 | yes |"  # a pipe cannot end a cell; the escape character is dropped
@@ -31,6 +34,7 @@ def test_the_same_cells_in_both_renderings():
 def test_a_failed_flag_is_marked_on_a_terminal():
     out = io.StringIO()
     Console(file=out, width=80, force_terminal=True, color_system="standard").print(
-        Grid(title="t", columns=["ok"], rows=[[Flag("no", False)], [Flag("yes", True)]]).rich())
+        Grid(title="t", columns=["ok"], rows=[[Flag("no", False)], [Flag("yes", True)]]).rich()
+    )
     text = out.getvalue()
     assert "\x1b[31mno" in text and "\x1b[31myes" not in text

@@ -25,9 +25,17 @@ SEED_PLATFORM = [[0.0, 0.0], [0.5, SQ3 / 2], [1.0, 0.0]]  # the shipped spec, to
 
 def spec_text(base=SEED_BASE, platform=SEED_PLATFORM, springs=None) -> str:
     springs = springs or {"stiffness": 10.0, "free_length": 4.0}
-    return yaml.safe_dump({"name": "hard", "mechanism": {
-        "type": "spring-3rpr", "base": {"anchors": np.asarray(base, float).tolist()},
-        "platform": {"anchors": np.asarray(platform, float).tolist(), "mass": 1.0}, "springs": springs}})
+    return yaml.safe_dump(
+        {
+            "name": "hard",
+            "mechanism": {
+                "type": "spring-3rpr",
+                "base": {"anchors": np.asarray(base, float).tolist()},
+                "platform": {"anchors": np.asarray(platform, float).tolist(), "mass": 1.0},
+                "springs": springs,
+            },
+        }
+    )
 
 
 def poses(result) -> np.ndarray:
@@ -89,8 +97,9 @@ def assert_verified_set(spec_yaml: str, result, count: int | None = None, pose_t
     if count is not None:
         assert len(p) == count, (len(p), count)
     d = yaml.safe_load(spec_yaml)["mechanism"]
-    scale = max(np.max(np.abs(d["base"]["anchors"])), 1.0 if count is None else 0.0,
-                np.max(np.abs(d["platform"]["anchors"])))
+    scale = max(
+        np.max(np.abs(d["base"]["anchors"])), 1.0 if count is None else 0.0, np.max(np.abs(d["platform"]["anchors"]))
+    )
     refined = []
     for q in p:
         r, res, f = mp_refine(spec_yaml, q)
@@ -109,9 +118,14 @@ def assert_verified_set(spec_yaml: str, result, count: int | None = None, pose_t
 
 def test_springs_near_collapse():
     """11 equilibria; two have a spring 4-6e-4 m long (indices 2 and 1: they cancel in the index sum)."""
-    text = spec_text(base=[[0, 0], [2, 6.24], [4, 0]], springs=[
-        {"stiffness": 6.989611649129906, "free_length": 4.0}, {"stiffness": 6.467657709345319, "free_length": 4.0},
-        {"stiffness": 10.0, "free_length": 4.0}])
+    text = spec_text(
+        base=[[0, 0], [2, 6.24], [4, 0]],
+        springs=[
+            {"stiffness": 6.989611649129906, "free_length": 4.0},
+            {"stiffness": 6.467657709345319, "free_length": 4.0},
+            {"stiffness": 10.0, "free_length": 4.0},
+        ],
+    )
     r = equilibria(load_spec(text))
     assert_verified_set(text, r, count=11)
     short = sorted((min(e.spring_lengths), e.index) for e in r.equilibria)[:2]
@@ -124,13 +138,22 @@ def test_a_saddle_near_collapse_that_needs_the_denser_collapse_grid():
     saddle): the first round misses that saddle and the index sum says so; the later rounds' denser
     collapse-coordinate grid finds it (8 equilibria, the count a 4000-start search finds)."""
     text = spec_text(
-        base=[[2.1895311833593176, -2.9382743671993135], [0.9418305846987955, 1.7090112290026358],
-              [1.7722862357772868, 0.392597416720577]],
-        platform=[[-0.9458046197468879, -0.6760090442265224], [0.015470342436678441, -0.9887630422546154],
-                  [1.3425281157014013, 0.860088108791407]],
-        springs=[{"stiffness": 1.4970793247998337, "free_length": 0.11528316623777195},
-                 {"stiffness": 0.1661187530220998, "free_length": 0.21944354597830132},
-                 {"stiffness": 36.5379728713906, "free_length": 0.6395147316399254}])
+        base=[
+            [2.1895311833593176, -2.9382743671993135],
+            [0.9418305846987955, 1.7090112290026358],
+            [1.7722862357772868, 0.392597416720577],
+        ],
+        platform=[
+            [-0.9458046197468879, -0.6760090442265224],
+            [0.015470342436678441, -0.9887630422546154],
+            [1.3425281157014013, 0.860088108791407],
+        ],
+        springs=[
+            {"stiffness": 1.4970793247998337, "free_length": 0.11528316623777195},
+            {"stiffness": 0.1661187530220998, "free_length": 0.21944354597830132},
+            {"stiffness": 36.5379728713906, "free_length": 0.6395147316399254},
+        ],
+    )
     r = equilibria(load_spec(text))
     assert_verified_set(text, r, count=8)
     assert r.search.index_check is True and r.search.rounds > 1
@@ -159,8 +182,7 @@ def test_pitchfork_sides(dh, count, top_index):
     text = spec_text(base=[[0, 0], [2, H_PITCHFORK + dh], [4, 0]])
     r = equilibria(load_spec(text))
     assert_verified_set(text, r, count=count, pose_tol=1e-6)
-    sym = [e for e in r.equilibria if abs(e.pose.x - 1.5) < 1e-4 and abs(e.pose.phi) < 1e-4
-           and 0.5 < e.pose.y < 1.0]
+    sym = [e for e in r.equilibria if abs(e.pose.x - 1.5) < 1e-4 and abs(e.pose.phi) < 1e-4 and 0.5 < e.pose.y < 1.0]
     assert top_index in [e.index for e in sym]
     assert r.search.index_check is not False
 
@@ -181,8 +203,11 @@ def test_far_offsets_give_the_translated_set(shift):
 @pytest.mark.parametrize("scale", [1e-3, 1e3])
 def test_scaled_copies_give_the_scaled_set(scale):
     ref = equilibria(load_spec(spec_text()))
-    text = spec_text(base=np.array(SEED_BASE) * scale, platform=np.array(SEED_PLATFORM) * scale,
-                     springs={"stiffness": 10.0, "free_length": 4.0 * scale})
+    text = spec_text(
+        base=np.array(SEED_BASE) * scale,
+        platform=np.array(SEED_PLATFORM) * scale,
+        springs={"stiffness": 10.0, "free_length": 4.0 * scale},
+    )
     r = equilibria(load_spec(text))
     assert len(r.equilibria) == 20 and sum(e.stable for e in r.equilibria) == 4
     p, q = poses(r), poses(ref) * [scale, scale, 1.0]
@@ -190,8 +215,11 @@ def test_scaled_copies_give_the_scaled_set(scale):
         d = np.max(np.abs(p[:, :2] - a[:2]), axis=1) / scale + np.abs(wrap(p[:, 2] - a[2]))
         assert d.min() < 1e-9
     # the dimensionless eigenvalues are the same numbers; energies scale with k L^2
-    assert np.allclose(sorted(e.hessian_eigenvalues_normalized[0] for e in r.equilibria),
-                       sorted(e.hessian_eigenvalues_normalized[0] for e in ref.equilibria), atol=1e-9)
+    assert np.allclose(
+        sorted(e.hessian_eigenvalues_normalized[0] for e in r.equilibria),
+        sorted(e.hessian_eigenvalues_normalized[0] for e in ref.equilibria),
+        atol=1e-9,
+    )
     assert np.allclose([e.energy for e in r.equilibria], [e.energy * scale**2 for e in ref.equilibria], rtol=1e-9)
 
 
@@ -209,9 +237,15 @@ def test_rotated_copy_gives_the_rotated_set():
 
 def test_mm_scale_with_a_stiffness_ratio_of_1e4():
     """Stability is read from the dimensionless Hessian: 14 equilibria, 4 stable, none degenerate."""
-    text = spec_text(base=np.array(SEED_BASE) * 1e-3, platform=np.array(SEED_PLATFORM) * 1e-3, springs=[
-        {"stiffness": 1e4, "free_length": 4e-3}, {"stiffness": 1.0, "free_length": 4e-3},
-        {"stiffness": 1.0, "free_length": 4e-3}])
+    text = spec_text(
+        base=np.array(SEED_BASE) * 1e-3,
+        platform=np.array(SEED_PLATFORM) * 1e-3,
+        springs=[
+            {"stiffness": 1e4, "free_length": 4e-3},
+            {"stiffness": 1.0, "free_length": 4e-3},
+            {"stiffness": 1.0, "free_length": 4e-3},
+        ],
+    )
     r = equilibria(load_spec(text))
     assert_verified_set(text, r, count=14)
     assert sum(e.stable for e in r.equilibria) == 4 and not any(e.degenerate for e in r.equilibria)

@@ -21,8 +21,10 @@ RRR = SPECS / "reactionless-3rrr.yaml"
 
 def strict_json(text: str):
     """json.loads that refuses NaN/Infinity and any null where a number would be."""
+
     def bad(name):
         raise ValueError(f"non-finite number {name} in JSON")
+
     return json.loads(text, parse_constant=bad)
 
 
@@ -69,10 +71,17 @@ def test_non_finite_results_are_refused_with_their_place():
         plain(float("nan"))
 
 
-@pytest.mark.parametrize("old,new,path", [
-    ("duration: 1.0", "duration: 1.0e-300", "balance.trajectory.duration"),
-    ("proximal: {length: 0.4, mass: 0.5}", "proximal: {length: 0.4, mass: 1.0e+300}", "mechanism.legs.proximal.mass"),
-])
+@pytest.mark.parametrize(
+    "old,new,path",
+    [
+        ("duration: 1.0", "duration: 1.0e-300", "balance.trajectory.duration"),
+        (
+            "proximal: {length: 0.4, mass: 0.5}",
+            "proximal: {length: 0.4, mass: 1.0e+300}",
+            "mechanism.legs.proximal.mass",
+        ),
+    ],
+)
 def test_absurd_3rrr_values_are_located(rrr_text, tmp_path, old, new, path):
     r = run_cli("balance", str(edited_spec(tmp_path, rrr_text, old, new)))
     assert r.exit_code == 2 and path in r.stderr and "Traceback" not in r.stderr
@@ -90,8 +99,9 @@ def test_extreme_but_valid_values_give_finite_json(rpr_text, tmp_path):
 
 
 def _run(*args, timeout=60, **kw):
-    return subprocess.run([sys.executable, "-m", "mechsyn", *args], capture_output=True, text=True, cwd=ROOT,
-                          timeout=timeout, **kw)
+    return subprocess.run(
+        [sys.executable, "-m", "mechsyn", *args], capture_output=True, text=True, cwd=ROOT, timeout=timeout, **kw
+    )
 
 
 @pytest.mark.slow
@@ -138,8 +148,11 @@ def test_huge_linkage_is_refused_before_work(tmp_path):
     links = ["ground"] + [f"l{i}" for i in range(n)]
     joints = [{"kind": "revolute", "links": [links[i], links[i + 1]], "at": [float(i), 0.0]} for i in range(n)]
     f = tmp_path / "chain.yaml"
-    f.write_text(json.dumps({"name": "chain", "mechanism": {"type": "linkage", "ground": "ground", "links": links,
-                                                              "joints": joints}}))
+    f.write_text(
+        json.dumps(
+            {"name": "chain", "mechanism": {"type": "linkage", "ground": "ground", "links": links, "joints": joints}}
+        )
+    )
     r = run_cli("dof", str(f))
     assert r.exit_code == 2 and "at most 500" in r.stderr
 
@@ -151,13 +164,26 @@ def test_huge_linkage_is_refused_before_work(tmp_path):
 def test_full_disk_and_closed_stdout_exit_2_with_one_line():
     for fmt in ("table", "json"):
         with open("/dev/full", "w") as full:
-            r = subprocess.run([sys.executable, "-m", "mechsyn", "dof", str(RPR), "-f", fmt], stdout=full,
-                               stderr=subprocess.PIPE, text=True, cwd=ROOT, timeout=60)
+            r = subprocess.run(
+                [sys.executable, "-m", "mechsyn", "dof", str(RPR), "-f", fmt],
+                stdout=full,
+                stderr=subprocess.PIPE,
+                text=True,
+                cwd=ROOT,
+                timeout=60,
+            )
         assert r.returncode == 2 and "Traceback" not in r.stderr
         assert [ln for ln in r.stderr.splitlines() if ln.strip()] == [
-            "error: cannot write the result to stdout: No space left on device"]
-    r = subprocess.run(f"{sys.executable} -m mechsyn dof {RPR} >&-", shell=True, stderr=subprocess.PIPE, text=True,
-                       cwd=ROOT, timeout=60)
+            "error: cannot write the result to stdout: No space left on device"
+        ]
+    r = subprocess.run(
+        f"{sys.executable} -m mechsyn dof {RPR} >&-",
+        shell=True,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=ROOT,
+        timeout=60,
+    )
     assert r.returncode == 2 and "Traceback" not in r.stderr and "cannot write" in r.stderr
 
 
@@ -205,8 +231,28 @@ def test_no_runtime_warnings_reach_stderr(rpr_text, tmp_path):
 
 # --- the fuzzer -------------------------------------------------------------------------------------------------------
 
-EXTREMES = ["0", "-1", "1.0e+308", "-1.0e+308", "1.0e-308", ".nan", ".inf", "-.inf", "99999999999999999999999",
-            "'text'", "[1, 2]", "{a: 1}", "null", "true", "[]", "-0.0", "1e400", "3", "0.4", "''"]
+EXTREMES = [
+    "0",
+    "-1",
+    "1.0e+308",
+    "-1.0e+308",
+    "1.0e-308",
+    ".nan",
+    ".inf",
+    "-.inf",
+    "99999999999999999999999",
+    "'text'",
+    "[1, 2]",
+    "{a: 1}",
+    "null",
+    "true",
+    "[]",
+    "-0.0",
+    "1e400",
+    "3",
+    "0.4",
+    "''",
+]
 
 
 def mutate(text: str, rnd: random.Random) -> str:
@@ -220,7 +266,7 @@ def mutate(text: str, rnd: random.Random) -> str:
             nums = list(re.finditer(r"-?\d+(?:\.\d+)?(?:[eE][-+]?\d+)?", lines[i]))
             if nums:
                 m = rnd.choice(nums)
-                lines[i] = lines[i][:m.start()] + rnd.choice(EXTREMES) + lines[i][m.end():]
+                lines[i] = lines[i][: m.start()] + rnd.choice(EXTREMES) + lines[i][m.end() :]
         elif op < 0.7:
             del lines[i]
             if not lines:
@@ -229,7 +275,11 @@ def mutate(text: str, rnd: random.Random) -> str:
             lines.insert(i, lines[rnd.randrange(len(lines))])
         elif op < 0.9:
             pos = rnd.randrange(len(lines[i]) + 1)
-            lines[i] = lines[i][:pos] + rnd.choice(["[", "]", "{", ":", "'", "&a", "*a", "!!python/object", "\t", "-"]) + lines[i][pos:]
+            lines[i] = (
+                lines[i][:pos]
+                + rnd.choice(["[", "]", "{", ":", "'", "&a", "*a", "!!python/object", "\t", "-"])
+                + lines[i][pos:]
+            )
         else:
             j = rnd.randrange(len(lines))
             lines[i], lines[j] = lines[j], lines[i]
@@ -276,8 +326,11 @@ def test_fuzz_analyses_100_mutants_each(cmd, tmp_path):
     """Mutants of the matching shipped spec through the CLI in-process: exit 0, 1 or 2, strictly valid JSON on 0/1."""
     rnd = random.Random({"equilibria": 1, "balance": 2, "simulate": 3}[cmd])
     base = (RRR if cmd == "balance" else RPR).read_text()
-    extra = {"equilibria": [], "balance": ["--samples", "41"],
-             "simulate": ["--from", "1.5,-2.8,0", "--duration", "0.05", "--samples", "11"]}[cmd]
+    extra = {
+        "equilibria": [],
+        "balance": ["--samples", "41"],
+        "simulate": ["--from", "1.5,-2.8,0", "--duration", "0.05", "--samples", "11"],
+    }[cmd]
     f = tmp_path / "m.yaml"
     ran = 0
     for _ in range(100):
@@ -329,12 +382,14 @@ def test_undefined_state_is_reported_not_integrated_forever():
     model = SpringRPRModel.from_spec(mechsyn.load_spec(RPR))
     args = (packed(model), body(model))
     y0 = np.array([*model.home, 0.0, float("nan"), 0.0, 0.0])
-    t, Y, code, t_stop, _, n = _core.simulate_motion(*args, y0, 1.0, np.linspace(0, 1, 11), 1e-10, 1e-12, np.inf,
-                                                     1000, 1e-9, np.zeros(1), np.zeros((1, 3)))
+    t, Y, code, t_stop, _, n = _core.simulate_motion(
+        *args, y0, 1.0, np.linspace(0, 1, 11), 1e-10, 1e-12, np.inf, 1000, 1e-9, np.zeros(1), np.zeros((1, 3))
+    )
     assert code == UNDEFINED and t_stop == 0.0 and n == 1 and len(t) == 0
     assert "undefined" in failure_message(code, t_stop, 1.0)
     y0[4] = 0.3
-    t, Y, code, t_stop, _, n = _core.simulate_motion(*args, y0, 1.0, np.linspace(0, 1, 11), 1e-10, 1e-12, np.inf,
-                                                     50, 1e-9, np.zeros(1), np.zeros((1, 3)))
+    t, Y, code, t_stop, _, n = _core.simulate_motion(
+        *args, y0, 1.0, np.linspace(0, 1, 11), 1e-10, 1e-12, np.inf, 50, 1e-9, np.zeros(1), np.zeros((1, 3))
+    )
     assert code == BUDGET and n == 51 and 0.0 < t_stop < 1.0
     assert "budget of 400,000" in failure_message(code, t_stop, 1.0)

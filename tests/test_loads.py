@@ -15,9 +15,11 @@ from mechsyn.statics.normalize import frame_of, normalized
 from tests.conftest import SPECS, edited_spec, run_cli
 
 RPR = SPECS / "spring-3rpr.yaml"
-LOADS = ("  springs: {stiffness: 10.0, free_length: 4.0}             # N/m, m; one mapping for all legs, or a list of three\n",
-         "  springs: {stiffness: 10.0, free_length: 4.0}\n  loads:\n    force: [1.5, -5.0]\n    point: [0.9, 0.1]\n"
-         "    moment: 0.7\n    gravity: [0.0, -2.0]\n")
+LOADS = (
+    "  springs: {stiffness: 10.0, free_length: 4.0}             # N/m, m; one mapping for all legs, or a list of three\n",
+    "  springs: {stiffness: 10.0, free_length: 4.0}\n  loads:\n    force: [1.5, -5.0]\n    point: [0.9, 0.1]\n"
+    "    moment: 0.7\n    gravity: [0.0, -2.0]\n",
+)
 
 
 @pytest.fixture()
@@ -72,7 +74,9 @@ def test_loaded_equilibria_balance_the_free_body(loaded):
         B = np.array([x, y]) + model.platform @ R.T
         d = B - model.base
         lengths = np.linalg.norm(d, axis=1)
-        forces = [(-(k * (l - L)) * di / l, b) for k, L, l, di, b in zip(model.stiffness, model.free_length, lengths, d, B)]
+        forces = [
+            (-(k * (l - L)) * di / l, b) for k, L, l, di, b in zip(model.stiffness, model.free_length, lengths, d, B)
+        ]
         forces += [(np.array([fx, fy]), np.array([x, y]) + R @ np.array([cx, cy])) for fx, fy, cx, cy in model.forces]
         com = np.array([x, y]) + R @ model.com
         total = sum(f for f, _ in forces)
@@ -127,8 +131,12 @@ def _explicit_kinetic(model: SpringRPRModel, q: np.ndarray, qd: np.ndarray) -> f
 @pytest.fixture()
 def vertical(tmp_path):
     """The shipped spec in a vertical plane (g = 1 m/s^2 down) with a moment: four stable states."""
-    return edited_spec(tmp_path, RPR.read_text(), LOADS[0], LOADS[0] + "  loads: {gravity: [0.0, -1.0], moment: 0.1, "
-                       "force: [0.2, -0.3], point: [0.8, 0.1]}\n")
+    return edited_spec(
+        tmp_path,
+        RPR.read_text(),
+        LOADS[0],
+        LOADS[0] + "  loads: {gravity: [0.0, -1.0], moment: 0.1, force: [0.2, -0.3], point: [0.8, 0.1]}\n",
+    )
 
 
 def test_gravity_in_the_equations_of_motion_conserves_energy(vertical):
@@ -165,7 +173,9 @@ def test_computed_torque_holds_the_platform_against_gravity(vertical):
     start = [e0.pose.x, e0.pose.y, e0.pose.phi]
     target = np.array([1.2, 0.5, 0.1])
     r = control(spec, start, target, [0, 1, 2], 2.0, settle=4.0)
-    assert r.status.startswith("reached") or max(r.final_error.position, r.final_error.angle, r.final_error.origin) < 1e-8, r.status
+    assert (
+        r.status.startswith("reached") or max(r.final_error.position, r.final_error.angle, r.final_error.origin) < 1e-8
+    ), r.status
 
     def theta(q, i):
         phi = q[2]
@@ -325,8 +335,12 @@ def loaded_models(n: int, seed: int) -> list[SpringRPRModel]:
     for _ in range(n):
         model = SpringRPRModel.from_spec(load_spec(random_geometry(rng)))
         scale = float(np.mean(model.stiffness) * np.max(model.free_length))
-        forces = np.array([[*rng.normal(size=2) * 0.3 * scale, *rng.normal(size=2) * 0.5],
-                           [0.0, -0.2 * scale * rng.random(), *model.com]])
+        forces = np.array(
+            [
+                [*rng.normal(size=2) * 0.3 * scale, *rng.normal(size=2) * 0.5],
+                [0.0, -0.2 * scale * rng.random(), *model.com],
+            ]
+        )
         out.append(normalized(replace(model, forces=frozen(forces), moment=float(rng.normal() * 0.1 * scale)))[0])
     return out
 
@@ -384,7 +398,10 @@ def test_loaded_certificate_decides_as_the_numpy_oracle(model):
         ref = certify_numpy.certify(model, roots, a0, R, polar=polar)
         assert got.certified and ref.certified and got.roots_matched == ref.roots_matched == len(roots)
         assert abs(got.boxes - ref.boxes) <= 0.05 * ref.boxes
-        for cert in (certify(model, roots[1:], a0, R, polar=polar), certify_numpy.certify(model, roots[1:], a0, R, polar=polar)):
+        for cert in (
+            certify(model, roots[1:], a0, R, polar=polar),
+            certify_numpy.certify(model, roots[1:], a0, R, polar=polar),
+        ):
             assert not cert.certified and cert.unmatched_root_boxes
 
 
@@ -449,7 +466,9 @@ def test_the_springs_affine_structure_under_loads(vertical):
         _, g, H = derivatives(replace(model, stiffness=k, free_length=L), Q)
         z = np.concatenate([k, k * L])
         assert np.allclose(ls.G @ z + ls.b, g.ravel(), rtol=0, atol=1e-12 * np.max(np.abs(g)))
-        assert np.allclose(np.einsum("c,ncjk->njk", z, ls.Hs) + ls.Hb, S @ H @ S, rtol=0, atol=1e-12 * np.max(np.abs(H)))
+        assert np.allclose(
+            np.einsum("c,ncjk->njk", z, ls.Hs) + ls.Hb, S @ H @ S, rtol=0, atol=1e-12 * np.max(np.abs(H))
+        )
 
 
 @pytest.mark.slow
@@ -461,8 +480,9 @@ def test_synthesised_targets_are_stable_under_the_loads(vertical, vary):
     from mechsyn.synthesis.stable_states import synthesize
 
     targets = [[1.4, 1.1, 0.1]] if vary == "springs" else [[1.5, 1.0, 0.0], [2.5, 1.0, 0.0]]
-    r = synthesize(load_spec(vertical), targets=targets, vary=vary, margin=0.01, objective="margin",
-                   with_robustness=False)
+    r = synthesize(
+        load_spec(vertical), targets=targets, vary=vary, margin=0.01, objective="margin", with_robustness=False
+    )
     assert r.status == "ok", r.miss
     fresh = load_spec(r.result_spec)
     assert fresh.mechanism.loads == load_spec(vertical).mechanism.loads
@@ -471,8 +491,21 @@ def test_synthesised_targets_are_stable_under_the_loads(vertical, vary):
     for q in np.array(targets):
         E = np.eye(3) * h
         grad = np.array([(_explicit(model, q + e) - _explicit(model, q - e)) / (2 * h) for e in E])
-        H = np.array([[(_explicit(model, q + a + b) - _explicit(model, q + a - b) - _explicit(model, q - a + b)
-                        + _explicit(model, q - a - b)) / (4 * h * h) for b in E] for a in E])
+        H = np.array(
+            [
+                [
+                    (
+                        _explicit(model, q + a + b)
+                        - _explicit(model, q + a - b)
+                        - _explicit(model, q - a + b)
+                        + _explicit(model, q - a - b)
+                    )
+                    / (4 * h * h)
+                    for b in E
+                ]
+                for a in E
+            ]
+        )
         scale = float(np.max(model.stiffness)) * frame_of(model).ell
         assert np.max(np.abs(grad)) < 1e-8 * scale and np.linalg.eigvalsh(H)[0] > 0
     from dataclasses import replace

@@ -41,7 +41,7 @@ def _closure(top, q):
     moving = [i for i in range(len(top.links)) if i != top.ground]
     pose = {top.ground: np.zeros(3)}
     for k, link in enumerate(moving):
-        pose[link] = q[3 * k:3 * k + 3]
+        pose[link] = q[3 * k : 3 * k + 3]
 
     def world(link, s):
         x, y, t = pose[link]
@@ -123,7 +123,10 @@ def _rrr_linkage(parallelogram: bool, rotors: bool, ext: float = 0.15) -> dict:
                 links.append(rotor)
                 R("ground", rotor, A[i])
                 joints.append({"kind": "gear", "links": [rotor, geared], "ratio": -1.0})
-    return {"name": "3rrr-linkage", "mechanism": {"type": "linkage", "ground": "ground", "links": links, "joints": joints}}
+    return {
+        "name": "3rrr-linkage",
+        "mechanism": {"type": "linkage", "ground": "ground", "links": links, "joints": joints},
+    }
 
 
 @pytest.mark.parametrize("parallelogram,rotors", [(False, False), (True, False), (True, True)])

@@ -57,8 +57,8 @@ def test_every_design_compiles_and_starts_closed(design, base):
     spec = load_spec(RRR)
     m, d = _compiled(three_rrr(spec, design, base).xml)
     mujoco.mj_forward(m, d)
-    eq = d.efc_type[:d.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY
-    assert eq.any() and np.max(np.abs(d.efc_pos[:d.nefc][eq])) < 1e-12  # the reference pose closes every loop
+    eq = d.efc_type[: d.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY
+    assert eq.any() and np.max(np.abs(d.efc_pos[: d.nefc][eq])) < 1e-12  # the reference pose closes every loop
     assert m.nu == 9 and m.opt.gravity.tolist() == [0.0, 0.0, 0.0]  # position, rate and torque per base joint
 
 
@@ -142,7 +142,9 @@ def test_every_equilibrium_of_the_shipped_spring_spec_is_confirmed():
 @pytest.mark.slow
 def test_cli_export_and_trajectory_csv(tmp_path):
     out, csv = tmp_path / "model.xml", tmp_path / "servo.csv"
-    r = run_cli("export", str(RRR), "--design", "trajectory", "--base", "free", "-o", str(out), "--trajectory", str(csv))
+    r = run_cli(
+        "export", str(RRR), "--design", "trajectory", "--base", "free", "-o", str(out), "--trajectory", str(csv)
+    )
     assert r.exit_code == 0, r.stderr
     m = mujoco.MjModel.from_xml_string(out.read_text())
     assert m.nu == 9
@@ -150,7 +152,9 @@ def test_cli_export_and_trajectory_csv(tmp_path):
     assert rows.shape == (2001, 10) and rows[0, 0] == 0.0 and rows[-1, 0] == pytest.approx(1.0)
     # the rates are the angles' time derivative (a second-order check by the trapezoidal rule)
     t, th, rate = rows[:, 0], rows[:, 1:4], rows[:, 4:7]
-    integrated = th[0] + np.concatenate([[np.zeros(3)], np.cumsum(0.5 * (rate[1:] + rate[:-1]) * np.diff(t)[:, None], 0)])
+    integrated = th[0] + np.concatenate(
+        [[np.zeros(3)], np.cumsum(0.5 * (rate[1:] + rate[:-1]) * np.diff(t)[:, None], 0)]
+    )
     assert np.max(np.abs(integrated - th)) < 1e-6
     spec = load_spec(RRR)
     model, _ = designs(spec)
@@ -158,14 +162,20 @@ def test_cli_export_and_trajectory_csv(tmp_path):
     assert run_cli("export", str(RPR), "-o", str(tmp_path / "spring.xml")).exit_code == 0
 
 
-@pytest.mark.parametrize("args, words", [
-    (["export", str(SPECS / "linkages" / "four-bar.yaml"), "-o", "/tmp/never.xml"], "export needs spring-3rpr or 3rrr"),
-    (["export", str(RRR), "--design", "nonsense", "-o", "/tmp/never.xml"], "nonsense"),
-    (["export", str(RPR), "--base", "free", "-o", "/tmp/never.xml"], "--base free is for a 3rrr"),
-    (["export", str(RRR), "--base-mass", "5", "-o", "/tmp/never.xml"], "--base-mass needs --base free"),
-    (["check-mujoco", str(RRR), "--design", "original"], "is not one of"),  # not offered: nothing to compare
-    (["check-mujoco", str(SPECS / "linkages" / "four-bar.yaml")], "check-mujoco needs spring-3rpr or 3rrr"),
-])
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (
+            ["export", str(SPECS / "linkages" / "four-bar.yaml"), "-o", "/tmp/never.xml"],
+            "export needs spring-3rpr or 3rrr",
+        ),
+        (["export", str(RRR), "--design", "nonsense", "-o", "/tmp/never.xml"], "nonsense"),
+        (["export", str(RPR), "--base", "free", "-o", "/tmp/never.xml"], "--base free is for a 3rrr"),
+        (["export", str(RRR), "--base-mass", "5", "-o", "/tmp/never.xml"], "--base-mass needs --base free"),
+        (["check-mujoco", str(RRR), "--design", "original"], "is not one of"),  # not offered: nothing to compare
+        (["check-mujoco", str(SPECS / "linkages" / "four-bar.yaml")], "check-mujoco needs spring-3rpr or 3rrr"),
+    ],
+)
 def test_bad_input_exits_2_cleanly(args, words):
     r = run_cli(*args)
     assert r.exit_code == 2 and words in r.stderr, r.stderr
@@ -193,8 +203,8 @@ def test_start_configuration_closes_the_loops_away_from_home():
     for name, v in start_qpos(model, legs, rotors, q, False).items():
         d.qpos[m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)]] = v
     mujoco.mj_forward(m, d)
-    eq = d.efc_type[:d.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY
-    assert np.max(np.abs(d.efc_pos[:d.nefc][eq])) < 1e-12
+    eq = d.efc_type[: d.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY
+    assert np.max(np.abs(d.efc_pos[: d.nefc][eq])) < 1e-12
     # the platform is where mechsyn puts it
     site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "platform_joint2")
     assert np.allclose(d.site_xpos[site][:2], model.points(q)[1], atol=1e-12)
@@ -251,8 +261,8 @@ def test_keyframes_follow_the_planned_motion_with_every_loop_closed(design, base
     for k in range(m.nkey):
         mujoco.mj_resetDataKeyframe(m, d, k)
         mujoco.mj_forward(m, d)
-        eq = d.efc_type[:d.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY
-        assert np.max(np.abs(d.efc_pos[:d.nefc][eq])) < 1e-9
+        eq = d.efc_type[: d.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY
+        assert np.max(np.abs(d.efc_pos[: d.nefc][eq])) < 1e-9
         n = int(np.argmin(np.abs(t - m.key_time[k])))
         B = model.points(q[n])  # the platform joints in the world, from mechsyn's pose
         site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "platform_joint2")
@@ -303,9 +313,11 @@ def test_spring_keyframes_are_the_stable_equilibria_and_balanced_in_mujoco():
         assert np.max(np.abs(d.qfrc_passive[:3])) < 1e-9 * scale
 
 
-LOADED = ("  springs: {stiffness: 10.0, free_length: 4.0}             # N/m, m; one mapping for all legs, or a list of three\n",
-          "  springs: {stiffness: 10.0, free_length: 4.0}\n  loads: {gravity: [0.3, -1.0], moment: 0.1, force: [0.2, -0.3], "
-          "point: [0.8, 0.1]}\n")
+LOADED = (
+    "  springs: {stiffness: 10.0, free_length: 4.0}             # N/m, m; one mapping for all legs, or a list of three\n",
+    "  springs: {stiffness: 10.0, free_length: 4.0}\n  loads: {gravity: [0.3, -1.0], moment: 0.1, force: [0.2, -0.3], "
+    "point: [0.8, 0.1]}\n",
+)
 
 
 def test_exported_loads_give_mechsyns_forces():
@@ -346,8 +358,11 @@ def test_the_damping_of_a_damped_spec_is_its_dampers_along_the_springs():
     lengths differenced numerically, at random poses."""
     from mechsyn.export.mujoco_check import _spring_damping
 
-    spec = load_spec(RPR.read_text().replace("{stiffness: 10.0, free_length: 4.0}",
-                                             "{stiffness: 10.0, free_length: 4.0, damping: 2.5}"))
+    spec = load_spec(
+        RPR.read_text().replace(
+            "{stiffness: 10.0, free_length: 4.0}", "{stiffness: 10.0, free_length: 4.0, damping: 2.5}"
+        )
+    )
     model = SpringRPRModel.from_spec(spec)
     assert np.all(model.damping == 2.5)
     rng = np.random.default_rng(5)

@@ -45,8 +45,10 @@ def grid_best_mass(model, bounds, max_arm, n=(41, 10, 10)):
                     legs = [design_leg(model, i, m4, a1, a2) for i in range(3)]
                 except Infeasible:
                     continue
-                arm = max(max(leg.link_lengths["link 1"], leg.link_lengths["link 4"]) / longest[i]
-                          for i, leg in enumerate(legs))
+                arm = max(
+                    max(leg.link_lengths["link 1"], leg.link_lengths["link 4"]) / longest[i]
+                    for i, leg in enumerate(legs)
+                )
                 if arm <= max_arm:
                     best = min(best, sum(leg.m1 + leg.m4 for leg in legs))
     return best
@@ -96,8 +98,9 @@ def test_pareto_front_is_non_dominated_and_every_design_verified(spec, pareto_ru
 def test_batch_restatement_agrees_with_explicit_bodies(spec):
     pb = problem(spec, "counterrotation", "pareto")
     rng = np.random.default_rng(3)
-    X = np.column_stack([rng.uniform(0.01, 5, 200), rng.uniform(2, 20, 200), rng.uniform(2, 20, 200),
-                         rng.uniform(-10, -1, 200)])
+    X = np.column_stack(
+        [rng.uniform(0.01, 5, 200), rng.uniform(2, 20, 200), rng.uniform(2, 20, 200), rng.uniform(-10, -1, 200)]
+    )
     b = batch(pb, X)
     feasible = 0
     for j, x in enumerate(X):
@@ -163,9 +166,19 @@ def test_cli_optimize_writes_a_spec_that_balance_reproduces(tmp_path):
     doc = json.loads(r.stdout)
     opt = doc["optimization"]
     assert {"objective", "bounds", "evaluations", "front", "chosen"} <= set(opt)
-    assert set(doc["cost"]) >= {"added_mass", "added_mass_ratio", "added_inertia", "added_inertia_ratio", "peak_torque",
-                                "peak_torque_original", "rms_torque", "rms_torque_original", "torque_ratio",
-                                "arm_ratio", "kinetic_energy_ratio"}
+    assert set(doc["cost"]) >= {
+        "added_mass",
+        "added_mass_ratio",
+        "added_inertia",
+        "added_inertia_ratio",
+        "peak_torque",
+        "peak_torque_original",
+        "rms_torque",
+        "rms_torque_original",
+        "torque_ratio",
+        "arm_ratio",
+        "kinetic_energy_ratio",
+    }
     assert (out / "balanced.yaml").exists() and (out / "report.md").read_text().count("## Optimisation") == 1
     assert "optimize" not in (out / "balanced.yaml").read_text()
     again = run_cli("balance", str(out / "balanced.yaml"), "-f", "json")
@@ -175,10 +188,16 @@ def test_cli_optimize_writes_a_spec_that_balance_reproduces(tmp_path):
     assert redo == doc
 
 
-@pytest.mark.parametrize("edit, words", [
-    ("balance:\n", "balance:\n  optimize: {max_arm_ratio: 1.2}\n", ),
-    ("balance:\n", "balance:\n  optimize: {bounds: {m4: [0.001, 0.002]}}\n"),
-])
+@pytest.mark.parametrize(
+    "edit, words",
+    [
+        (
+            "balance:\n",
+            "balance:\n  optimize: {max_arm_ratio: 1.2}\n",
+        ),
+        ("balance:\n", "balance:\n  optimize: {bounds: {m4: [0.001, 0.002]}}\n"),
+    ],
+)
 @pytest.mark.slow
 def test_infeasible_bounds_exit_2_naming_the_bound(tmp_path, edit, words):
     path = edited_spec(tmp_path, TEXT, edit, words)
@@ -187,11 +206,14 @@ def test_infeasible_bounds_exit_2_naming_the_bound(tmp_path, edit, words):
     assert "balance.optimize.max_arm_ratio" in r.stderr and "shortest found" in r.stderr
 
 
-@pytest.mark.parametrize("bounds, words", [
-    ("{m4: [2.0, 1.0]}", "lower bound 2 must be below the upper bound 1"),
-    ("{a1: [1.0, 5.0]}", "below 2"),
-    ("{gear_ratio: [-2.0, 1.0]}", "must be negative"),
-])
+@pytest.mark.parametrize(
+    "bounds, words",
+    [
+        ("{m4: [2.0, 1.0]}", "lower bound 2 must be below the upper bound 1"),
+        ("{a1: [1.0, 5.0]}", "below 2"),
+        ("{gear_ratio: [-2.0, 1.0]}", "must be negative"),
+    ],
+)
 def test_bad_bounds_are_located_spec_errors(tmp_path, bounds, words):
     path = edited_spec(tmp_path, TEXT, "balance:\n", f"balance:\n  optimize: {{bounds: {bounds}}}\n")
     r = run_cli("balance", str(path), "--optimize")
@@ -240,9 +262,17 @@ def test_no_local_search_from_a_front_member_dominates_it(spec, pareto_run):
 
         near = x0 + rng.normal(scale=0.01, size=(2000, len(x0))) * (hi - lo)
         assert worst(near).min() > 1 - 1e-3
-        res = minimize(lambda x: float(worst(x)[0]), x0, method="Nelder-Mead",
-                       options={"xatol": 1e-10, "fatol": 1e-12, "maxiter": 400, "initial_simplex":
-                                x0 + np.vstack([np.zeros(len(x0)), 0.02 * np.diag(hi - lo)])})
+        res = minimize(
+            lambda x: float(worst(x)[0]),
+            x0,
+            method="Nelder-Mead",
+            options={
+                "xatol": 1e-10,
+                "fatol": 1e-12,
+                "maxiter": 400,
+                "initial_simplex": x0 + np.vstack([np.zeros(len(x0)), 0.02 * np.diag(hi - lo)]),
+            },
+        )
         assert res.fun > 1 - 1e-3, (d.parameters, res.fun)
 
 

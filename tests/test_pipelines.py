@@ -16,12 +16,21 @@ RRR = SPECS / "reactionless-3rrr.yaml"
 BAD = "name: x\nmechanism:\n  type: spring-3rpr\n  base: {anchors: [[0, 0], [1, 0]]}\n"
 
 
-@pytest.mark.parametrize("args", [
-    ["equilibria"], ["balance"], ["branches", "--actuator", "A1"], ["switch", "--from", "0", "--to", "1", "--actuator",
-                                                                     "A1"],
-    ["simulate", "--from", "0"], ["control", "--from", "0", "--to", "1"], ["synthesize", "--stable", "1,1,0"],
-    ["check-mujoco"], ["dof"], ["validate"],
-])
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["equilibria"],
+        ["balance"],
+        ["branches", "--actuator", "A1"],
+        ["switch", "--from", "0", "--to", "1", "--actuator", "A1"],
+        ["simulate", "--from", "0"],
+        ["control", "--from", "0", "--to", "1"],
+        ["synthesize", "--stable", "1,1,0"],
+        ["check-mujoco"],
+        ["dof"],
+        ["validate"],
+    ],
+)
 def test_a_bad_spec_gives_one_json_document_on_stdout(args):
     r = run_cli(args[0], "-", *args[1:], "-f", "json", input=BAD)
     assert r.exit_code == 2
@@ -31,9 +40,15 @@ def test_a_bad_spec_gives_one_json_document_on_stdout(args):
 
 
 def test_a_failed_check_gives_the_result_and_the_check_in_json():
-    text = (RRR.read_text().replace("    mass: 0.6\n", "    mass: 1.5\n")
-            .replace("    inertia: 0.0135                           # kg m^2 = mass * r^2: mass concentrated at the "
-                     "three joints", "    inertia: 0.046875"))
+    text = (
+        RRR.read_text()
+        .replace("    mass: 0.6\n", "    mass: 1.5\n")
+        .replace(
+            "    inertia: 0.0135                           # kg m^2 = mass * r^2: mass concentrated at the "
+            "three joints",
+            "    inertia: 0.046875",
+        )
+    )
     r = run_cli("balance", "-", "--check", "-f", "json", input=text)
     assert r.exit_code == 1
     doc = json.loads(r.stdout)
@@ -48,17 +63,26 @@ def test_a_usage_error_after_loading_is_a_json_error_too():
 def test_json_in_a_real_pipe_on_a_bad_spec(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text(BAD)
-    out = subprocess.run([sys.executable, "-m", "mechsyn", "equilibria", str(bad), "-f", "json"], capture_output=True,
-                         text=True, timeout=120)
+    out = subprocess.run(
+        [sys.executable, "-m", "mechsyn", "equilibria", str(bad), "-f", "json"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert out.returncode == 2 and json.loads(out.stdout)["error"][0]["file"] == str(bad)
 
 
-@pytest.mark.parametrize("args, what", [
-    (["branches", str(RPR), "--actuator", "A1", "--switching", "none"], "branches:"),
-    (["synthesize", str(RPR), "--stable", "1.5,1.0,0", "--stable", "2.5,1.0,0", "--vary", "anchors"], "synthesis:"),
-    (["sweep", str(RRR), "--vary", "mechanism.platform.mass=0.5:0.7:3", "--analysis", "dof", "--workers", "1"],
-     "sweep:"),
-])
+@pytest.mark.parametrize(
+    "args, what",
+    [
+        (["branches", str(RPR), "--actuator", "A1", "--switching", "none"], "branches:"),
+        (["synthesize", str(RPR), "--stable", "1.5,1.0,0", "--stable", "2.5,1.0,0", "--vary", "anchors"], "synthesis:"),
+        (
+            ["sweep", str(RRR), "--vary", "mechanism.platform.mass=0.5:0.7:3", "--analysis", "dof", "--workers", "1"],
+            "sweep:",
+        ),
+    ],
+)
 @pytest.mark.slow
 def test_long_work_prints_progress_lines_in_a_log(tmp_path, monkeypatch, args, what):
     monkeypatch.setattr(common, "PROGRESS_EVERY", 0.0)  # every update a line (the default: every 5 s)
@@ -88,8 +112,14 @@ def test_numbers_print_to_their_meaning():
     r = mechsyn.equilibria(mechsyn.load_spec(SPECS / "spring-3rpr.yaml"))
     first, second, *rest = r.equilibria
     small = [3.2e-4, *second.hessian_eigenvalues_normalized[1:]]
-    doc = replace(r, equilibria=[replace(first, degenerate=True, stable=False, index=0),
-                                 replace(second, hessian_eigenvalues_normalized=small), *rest])
+    doc = replace(
+        r,
+        equilibria=[
+            replace(first, degenerate=True, stable=False, index=0),
+            replace(second, hessian_eigenvalues_normalized=small),
+            *rest,
+        ],
+    )
     out = io.StringIO()
     Console(file=out, width=200, color_system=None).print(equilibria_table(doc))
     rows = [line for line in out.getvalue().splitlines() if line.strip()[:2] in ("0 ", "1 ")]

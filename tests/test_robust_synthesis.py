@@ -97,14 +97,17 @@ def test_fold_sensitivity_is_the_rate_along_the_followed_equilibrium():
             m = ss.apply(model, lay, tt)
             qq = follow(model, m, q, ell, 0)
             got.append(np.linalg.eigvalsh(S @ hessian(m, qq[None])[0] @ S)[0])
-        assert s[0, 0, c] == pytest.approx((got[0] - got[1]) / (2 * h), rel=1e-5, abs=1e-9 * float(model.stiffness.max()))
+        assert s[0, 0, c] == pytest.approx(
+            (got[0] - got[1]) / (2 * h), rel=1e-5, abs=1e-9 * float(model.stiffness.max())
+        )
         assert lam[0, 0] == pytest.approx(np.linalg.eigvalsh(S @ hessian(model, q[None])[0] @ S)[0], rel=1e-12)
 
 
 @pytest.mark.slow
 def test_tolerance_objective_moves_the_targets_away_from_their_folds(margin_design):
-    r = ss.synthesize(load_spec(RPR), targets=GUIDE, vary="all", only=True, objective="tolerance",
-                      with_robustness=False)
+    r = ss.synthesize(
+        load_spec(RPR), targets=GUIDE, vary="all", only=True, objective="tolerance", with_robustness=False
+    )
     assert r.status == "ok" and r.objective.status == "improved"
     assert r.objective.final_tolerance > 100 * r.objective.start_tolerance
     assert sum(e.stable for e in r.equilibria.equilibria) == 2
@@ -113,8 +116,23 @@ def test_tolerance_objective_moves_the_targets_away_from_their_folds(margin_desi
 @pytest.mark.slow
 def test_floors_not_met_exit_1_and_say_which(tmp_path):
     """A floor the design cannot reach is reported as not met with the target and its value."""
-    r = run_cli("synthesize", str(RPR), "--stable", "1.5,1.0,0", "--stable", "2.5,1.0,0", "--vary", "all", "--only",
-                "--objective", "margin", "--min-barrier", "1e6", "-f", "json")
+    r = run_cli(
+        "synthesize",
+        str(RPR),
+        "--stable",
+        "1.5,1.0,0",
+        "--stable",
+        "2.5,1.0,0",
+        "--vary",
+        "all",
+        "--only",
+        "--objective",
+        "margin",
+        "--min-barrier",
+        "1e6",
+        "-f",
+        "json",
+    )
     assert r.exit_code == 1, r.stderr
     doc = json.loads(r.stdout)
     assert doc["status"] == "not met" and "below --min-barrier 1e+06 J" in doc["miss"]
@@ -123,7 +141,11 @@ def test_floors_not_met_exit_1_and_say_which(tmp_path):
 
 def test_spec_objective_is_validated_where_it_is_written(tmp_path):
     text = RPR.read_text()
-    bad = edited_spec(tmp_path, text, "name: spring-3rpr\n",
-                      "name: spring-3rpr\nsynthesis:\n  stable: [[1.5, 1.0, 0.0]]\n  objective: sturdy\n")
+    bad = edited_spec(
+        tmp_path,
+        text,
+        "name: spring-3rpr\n",
+        "name: spring-3rpr\nsynthesis:\n  stable: [[1.5, 1.0, 0.0]]\n  objective: sturdy\n",
+    )
     r = run_cli("synthesize", str(bad))
     assert r.exit_code == 2 and "synthesis.objective" in r.stderr and "edited.yaml:5:" in r.stderr

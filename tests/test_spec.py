@@ -78,15 +78,26 @@ def assert_problem(text, old, new, path, words):
     assert any(p.path == path and words in p.reason and p.line for p in found), found
 
 
-@pytest.mark.parametrize("old,new,path,words", [
-    ("proximal: {length: 0.4, mass: 0.5}", "proximal: {length: 0.0, mass: 0.5}", "mechanism.legs.proximal.length",
-     "greater than 0"),
-    ("distal:   {length: 0.4, mass: 0.5}", "distal:   {length: 0.4, mass: 0.5, inertia: -0.1}",
-     "mechanism.legs.distal.inertia", "greater than or equal to 0"),
-    ("elbow: 1 ", "elbow: 2 ", "mechanism.legs.elbow", "1 or -1"),
-    ("gear_ratio: -1.0", "gear_ratio: 0.0", "balance.counterrotation", "non-zero"),
-    ("duration: 1.0", "duration: -1.0", "balance.trajectory.duration", "greater than 0"),
-])
+@pytest.mark.parametrize(
+    "old,new,path,words",
+    [
+        (
+            "proximal: {length: 0.4, mass: 0.5}",
+            "proximal: {length: 0.0, mass: 0.5}",
+            "mechanism.legs.proximal.length",
+            "greater than 0",
+        ),
+        (
+            "distal:   {length: 0.4, mass: 0.5}",
+            "distal:   {length: 0.4, mass: 0.5, inertia: -0.1}",
+            "mechanism.legs.distal.inertia",
+            "greater than or equal to 0",
+        ),
+        ("elbow: 1 ", "elbow: 2 ", "mechanism.legs.elbow", "1 or -1"),
+        ("gear_ratio: -1.0", "gear_ratio: 0.0", "balance.counterrotation", "non-zero"),
+        ("duration: 1.0", "duration: -1.0", "balance.trajectory.duration", "greater than 0"),
+    ],
+)
 def test_3rrr_field_checks(rrr_text, old, new, path, words):
     assert_problem(rrr_text, old, new, path, words)
 
@@ -123,8 +134,18 @@ def test_balance_only_for_3rrr(rpr_text):
         ("[" * 5000 + "]" * 5000 + "\n", "nesting"),
         ("---\nname: a\n---\nname: b\n", "YAML syntax error"),
     ],
-    ids=["empty", "comment-only", "syntax", "duplicate-key", "not-a-mapping", "python-tag", "binary-tag",
-         "merge-key", "deep-nesting", "two-documents"],
+    ids=[
+        "empty",
+        "comment-only",
+        "syntax",
+        "duplicate-key",
+        "not-a-mapping",
+        "python-tag",
+        "binary-tag",
+        "merge-key",
+        "deep-nesting",
+        "two-documents",
+    ],
 )
 @pytest.mark.slow
 def test_hostile_and_broken_yaml(text, words):

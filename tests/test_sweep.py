@@ -34,7 +34,9 @@ TIMEOUT = 120  # s: every subprocess and cluster here is bounded
 
 def _plan(spec_path, varies, analysis, **kw):
     located, _ = load_located(spec_path)
-    return plan(located.data, str(spec_path), [parse_vary(v, kw.get("random") is not None) for v in varies], analysis, **kw)
+    return plan(
+        located.data, str(spec_path), [parse_vary(v, kw.get("random") is not None) for v in varies], analysis, **kw
+    )
 
 
 def _table(folder: Path):
@@ -43,8 +45,12 @@ def _table(folder: Path):
 
 @pytest.mark.slow
 def test_grid_rows_equal_the_designs_analysed_one_by_one_for_any_worker_count(tmp_path):
-    p = _plan(RPR, ["mechanism.springs.free_length=3.5:4.5:3", "mechanism.platform.anchors[1][1]=0.7:0.9:2"],
-              "equilibria", batch_size=2)
+    p = _plan(
+        RPR,
+        ["mechanism.springs.free_length=3.5:4.5:3", "mechanism.platform.anchors[1][1]=0.7:0.9:2"],
+        "equilibria",
+        batch_size=2,
+    )
     one = run(p, tmp_path / "w1", workers=1)
     two = run(p, tmp_path / "w2", workers=2)
     assert one.designs == two.designs == 6 and one.batches == 3
@@ -87,8 +93,12 @@ def _free_port() -> int:
 
 
 def _start(args: list[str]) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "dask", *args], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            start_new_session=True)
+    return subprocess.Popen(
+        [sys.executable, "-m", "dask", *args],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
 
 
 def _stop(proc: subprocess.Popen) -> None:
@@ -119,8 +129,9 @@ def test_real_scheduler_and_workers_and_a_worker_killed_mid_sweep(tmp_path):
     procs = [_start(["scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"])]
     try:
         for _ in range(2):
-            procs.append(_start(["worker", address, "--nthreads", "1", "--no-nanny", "--no-dashboard",
-                                 "--host", "127.0.0.1"]))
+            procs.append(
+                _start(["worker", address, "--nthreads", "1", "--no-nanny", "--no-dashboard", "--host", "127.0.0.1"])
+            )
         _both_workers_joined(address)
         p = _plan(RRR, ["balance.trajectory.to[0]=0.05:0.12:6"], "trajectory", batch_size=1)
         killed = []
@@ -144,11 +155,30 @@ def test_real_scheduler_and_workers_and_a_worker_killed_mid_sweep(tmp_path):
 
 @pytest.mark.slow
 def test_a_killed_sweep_resumed_equals_an_uninterrupted_one(tmp_path):
-    args = ["-m", "mechsyn", "sweep", str(RPR), "--vary", "mechanism.springs.free_length=2.0:5.0:40",
-            "--analysis", "equilibria", "--batch-size", "2", "--workers", "2", "-f", "json"]
+    args = [
+        "-m",
+        "mechsyn",
+        "sweep",
+        str(RPR),
+        "--vary",
+        "mechanism.springs.free_length=2.0:5.0:40",
+        "--analysis",
+        "equilibria",
+        "--batch-size",
+        "2",
+        "--workers",
+        "2",
+        "-f",
+        "json",
+    ]
     out = tmp_path / "killed"
-    proc = subprocess.Popen([sys.executable, *args, "--out", str(out)], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL, start_new_session=True, cwd=ROOT)
+    proc = subprocess.Popen(
+        [sys.executable, *args, "--out", str(out)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+        cwd=ROOT,
+    )
     try:
         deadline = time.monotonic() + TIMEOUT
         while len(list((out / "parts").glob("part-*.parquet"))) < 3 and time.monotonic() < deadline:
@@ -159,26 +189,39 @@ def test_a_killed_sweep_resumed_equals_an_uninterrupted_one(tmp_path):
         _stop(proc)
     parts = len(list((out / "parts").glob("part-*.parquet")))
     assert 3 <= parts < 20 and not (out / "results.parquet").exists()
-    resumed = subprocess.run([sys.executable, *args, "--out", str(out), "--resume"], capture_output=True, text=True,
-                             timeout=TIMEOUT, cwd=ROOT)
+    resumed = subprocess.run(
+        [sys.executable, *args, "--out", str(out), "--resume"],
+        capture_output=True,
+        text=True,
+        timeout=TIMEOUT,
+        cwd=ROOT,
+    )
     assert resumed.returncode == 0, resumed.stderr
     summary = json.loads(resumed.stdout)
     assert summary["skipped"] >= 3 and summary["designs"] == 40
-    whole = subprocess.run([sys.executable, *args, "--out", str(tmp_path / "whole")], capture_output=True, text=True,
-                           timeout=TIMEOUT, cwd=ROOT)
+    whole = subprocess.run(
+        [sys.executable, *args, "--out", str(tmp_path / "whole")],
+        capture_output=True,
+        text=True,
+        timeout=TIMEOUT,
+        cwd=ROOT,
+    )
     assert whole.returncode == 0, whole.stderr
     assert _table(out).equals(_table(tmp_path / "whole"))
 
 
-@pytest.mark.parametrize("vary, words", [
-    ("mechanism.springs.free_lenght=1:2:3", "is not in the spec (did you mean mechanism.springs.free_length"),
-    ("mechanism.springs=1:2:3", "is not a number"),
-    ("mechanism.springs.free_length=2:1:3", "LO must be below HI"),
-    ("mechanism.springs.free_length=1:2", "the range must be LO:HI:N"),
-    ("mechanism.springs.free_length=1:2:0", "N must be at least 1"),
-    ("mechanism.springs.free_length=1:nan:3", "outside mechsyn's supported range"),
-    ("mechanism..x=1:2:3", "not a field path"),
-])
+@pytest.mark.parametrize(
+    "vary, words",
+    [
+        ("mechanism.springs.free_lenght=1:2:3", "is not in the spec (did you mean mechanism.springs.free_length"),
+        ("mechanism.springs=1:2:3", "is not a number"),
+        ("mechanism.springs.free_length=2:1:3", "LO must be below HI"),
+        ("mechanism.springs.free_length=1:2", "the range must be LO:HI:N"),
+        ("mechanism.springs.free_length=1:2:0", "N must be at least 1"),
+        ("mechanism.springs.free_length=1:nan:3", "outside mechsyn's supported range"),
+        ("mechanism..x=1:2:3", "not a field path"),
+    ],
+)
 def test_bad_fields_and_ranges_exit_2_before_any_work(tmp_path, vary, words):
     out = tmp_path / "never"
     r = run_cli("sweep", str(RPR), "--vary", vary, "--out", str(out))
@@ -198,8 +241,17 @@ def test_folders_are_never_overwritten(tmp_path):
     assert run_cli(*args, "--out", str(out)).exit_code == 0
     again = run_cli(*args, "--out", str(out))
     assert again.exit_code == 2 and "--resume" in again.stderr
-    other = run_cli("sweep", str(RRR), "--vary", "mechanism.platform.mass=0.5:0.9:2", "--analysis", "dof",
-                    "--out", str(out), "--resume")
+    other = run_cli(
+        "sweep",
+        str(RRR),
+        "--vary",
+        "mechanism.platform.mass=0.5:0.9:2",
+        "--analysis",
+        "dof",
+        "--out",
+        str(out),
+        "--resume",
+    )
     assert other.exit_code == 2 and "different sweep" in other.stderr and "values_sha256" in other.stderr
     r = run_cli(*args, "--out", ".")
     assert r.exit_code == 2 and "current folder" in r.stderr
@@ -207,9 +259,11 @@ def test_folders_are_never_overwritten(tmp_path):
 
 @pytest.mark.slow
 def test_random_sweep_from_the_spec_section_and_sweep_report_from_parquet_alone(tmp_path):
-    text = RRR.read_text() + ("sweep:\n  random: 12\n  seed: 7\n  analysis: counterrotation\n  vary:\n"
-                              "    - {field: balance.parallelogram.m4, low: 0.3, high: 2.0}\n"
-                              "    - {field: balance.counterrotation.gear_ratio, low: -4.0, high: -1.0}\n")
+    text = RRR.read_text() + (
+        "sweep:\n  random: 12\n  seed: 7\n  analysis: counterrotation\n  vary:\n"
+        "    - {field: balance.parallelogram.m4, low: 0.3, high: 2.0}\n"
+        "    - {field: balance.counterrotation.gear_ratio, low: -4.0, high: -1.0}\n"
+    )
     spec = tmp_path / "swept.yaml"
     spec.write_text(text)
     environ = dict(os.environ)
@@ -218,8 +272,9 @@ def test_random_sweep_from_the_spec_section_and_sweep_report_from_parquet_alone(
     assert dict(os.environ) == environ  # Dask's settings for its workers (OMP_NUM_THREADS=1...) do not leak
     summary = json.loads(r.stdout)
     assert summary["designs"] == 12 and summary["errors"] == 0
-    assert sorted(summary["figures"]) == sorted(f"scatter-{k}.png" for k in
-                                                ("d1", "d2", "added_mass", "added_inertia", "shaking_ratio", "torque_ratio"))
+    assert sorted(summary["figures"]) == sorted(
+        f"scatter-{k}.png" for k in ("d1", "d2", "added_mass", "added_inertia", "shaking_ratio", "torque_ratio")
+    )
     table = read_results(tmp_path / "a" / "results.parquet")
     m4 = np.array(table.column("balance.parallelogram.m4"))
     rng = np.random.default_rng(7)
@@ -257,8 +312,9 @@ def test_segments_compact_the_parts_and_resume_reads_them(tmp_path, monkeypatch)
     first = run(p, out, workers=1)
     names = sorted(f.name for f in (out / "parts").iterdir())
     assert names == ["segment-000000.parquet", "segment-000001.parquet", "segment-000002.parquet"]
-    assert [len(json.loads(pq.read_schema(out / "parts" / n).metadata[store.SEGMENT_KEY])["batches"])
-            for n in names] == [2, 2, 1]
+    assert [
+        len(json.loads(pq.read_schema(out / "parts" / n).metadata[store.SEGMENT_KEY])["batches"]) for n in names
+    ] == [2, 2, 1]
     assert pq.ParquetFile(out / "results.parquet").num_row_groups == 3  # one row group per segment
     assert _table(out).equals(_table(tmp_path / "whole"))  # same rows as one segment holds
     assert first.skipped == 0

@@ -23,8 +23,20 @@ from mechsyn.sweep import engine, store  # noqa: E402
 from tests.conftest import SPECS, run_cli  # noqa: E402
 
 RRR = SPECS / "reactionless-3rrr.yaml"
-ARGS = ["sweep", str(RRR), "--vary", "mechanism.platform.mass=0.5:0.7:4", "--analysis", "dof", "--workers", "1",
-        "--batch-size", "2", "-f", "json"]
+ARGS = [
+    "sweep",
+    str(RRR),
+    "--vary",
+    "mechanism.platform.mass=0.5:0.7:4",
+    "--analysis",
+    "dof",
+    "--workers",
+    "1",
+    "--batch-size",
+    "2",
+    "-f",
+    "json",
+]
 
 
 @pytest.fixture(scope="module")
@@ -148,8 +160,9 @@ def test_a_server_that_is_not_a_scheduler_ends_in_a_bounded_clear_error(tmp_path
     assert run_cli(*ARGS, "--out", str(out)).exit_code == 0
 
 
-@pytest.mark.parametrize("address", ["foo://bar:1", "tcp://[::1", "inproc://x", "tcp://host", "127.0.0.1:8786",
-                                     "tcp://127.0.0.1:99999"])
+@pytest.mark.parametrize(
+    "address", ["foo://bar:1", "tcp://[::1", "inproc://x", "tcp://host", "127.0.0.1:8786", "tcp://127.0.0.1:99999"]
+)
 def test_malformed_scheduler_addresses_are_refused(tmp_path, address):
     r = run_cli(*ARGS, "--out", str(tmp_path / "s"), "--scheduler", address)
     assert r.exit_code == 2 and "not a scheduler address" in r.stderr and "Traceback" not in r.output
@@ -182,11 +195,31 @@ def test_a_scheduler_without_workers_then_workers_without_mechsyn(tmp_path):
         (shadow.parent / "sitecustomize.py").write_text(
             "import sys\n\n\nclass _Refuse:\n    def find_spec(self, name, path=None, target=None):\n"
             "        if name.split('.')[0] == 'mechsyn':\n            raise ImportError('mechsyn is not installed here')\n\n\n"
-            "sys.meta_path.insert(0, _Refuse())\n")
+            "sys.meta_path.insert(0, _Refuse())\n"
+        )
         env = {**os.environ, "PYTHONPATH": str(shadow.parent)}
-        procs.append(subprocess.Popen([sys.executable, "-m", "dask", "worker", address, "--nthreads", "1", "--no-nanny",
-                                       "--no-dashboard", "--host", "127.0.0.1"], env=env, stdout=subprocess.DEVNULL,
-                                      stderr=subprocess.DEVNULL, start_new_session=True, cwd=tmp_path))
+        procs.append(
+            subprocess.Popen(
+                [
+                    sys.executable,
+                    "-m",
+                    "dask",
+                    "worker",
+                    address,
+                    "--nthreads",
+                    "1",
+                    "--no-nanny",
+                    "--no-dashboard",
+                    "--host",
+                    "127.0.0.1",
+                ],
+                env=env,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+                start_new_session=True,
+                cwd=tmp_path,
+            )
+        )
         while time.monotonic() < deadline:
             try:
                 engine.check_scheduler(address, timeout=2)
@@ -221,8 +254,22 @@ def test_resume_into_broken_folders_exits_2(tmp_path):
 
 def _mutations():
     """Ways a hand-edited results.parquet can differ from what a sweep writes."""
-    return st.sampled_from(["drop", "rename-slash", "retype", "truncate", "extra-row", "manifest-list",
-                            "manifest-junk", "status", "designs", "reorder", "no-meta", "vary-junk"])
+    return st.sampled_from(
+        [
+            "drop",
+            "rename-slash",
+            "retype",
+            "truncate",
+            "extra-row",
+            "manifest-list",
+            "manifest-junk",
+            "status",
+            "designs",
+            "reorder",
+            "no-meta",
+            "vary-junk",
+        ]
+    )
 
 
 def _mutate(table, how: str, path):

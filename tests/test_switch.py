@@ -41,12 +41,26 @@ def test_the_profile_fed_to_simulate_reaches_the_target(switched):
     r, out = switched
     assert r.exit_code == 0, r.stderr
     doc = json.loads(r.stdout)
-    assert {"mechanism", "actuator", "from", "to", "t", "torque", "q", "final_error", "peak_torque", "status"} <= set(doc)
+    assert {"mechanism", "actuator", "from", "to", "t", "torque", "q", "final_error", "peak_torque", "status"} <= set(
+        doc
+    )
     assert doc["status"] == "reached" and doc["from"] == 0 and doc["to"] == 1
     assert doc["peak_torque"] <= doc["bounds"]["max_torque"] * (1 + 1e-12)
     T = doc["t"][-1]
-    sim = run_cli("simulate", str(RPR), "--from", "0", "--torque-profile", str(out / "profile.csv"),
-                  "--duration", str(T + 5.0), "--samples", "2001", "-f", "json")
+    sim = run_cli(
+        "simulate",
+        str(RPR),
+        "--from",
+        "0",
+        "--torque-profile",
+        str(out / "profile.csv"),
+        "--duration",
+        str(T + 5.0),
+        "--samples",
+        "2001",
+        "-f",
+        "json",
+    )
     assert sim.exit_code == 0, sim.stderr
     s = json.loads(sim.stdout)
     eq = json.loads(run_cli("equilibria", str(RPR), "-f", "json").stdout)["equilibria"][1]["pose"]
@@ -60,13 +74,16 @@ def test_the_profile_fed_to_simulate_reaches_the_target(switched):
     assert (out / "switch.png").exists() and "quasi-static" in (out / "report.md").read_text()
 
 
-@pytest.mark.parametrize("args, words", [
-    (["--from", "0", "--to", "0", "--actuator", "A1"], "nothing to transfer"),
-    (["--from", "0", "--to", "5", "--actuator", "A1"], "is not stable"),
-    (["--from", "0", "--to", "99", "--actuator", "A1"], "the spec has equilibria 0 to"),
-    (["--from", "0", "--to", "1", "--actuator", "A7"], "one of A1, A2, A3"),
-    (["--from", "0", "--to", "1", "--actuator", "A1", "--max-torque", "-3"], "positive"),
-])
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["--from", "0", "--to", "0", "--actuator", "A1"], "nothing to transfer"),
+        (["--from", "0", "--to", "5", "--actuator", "A1"], "is not stable"),
+        (["--from", "0", "--to", "99", "--actuator", "A1"], "the spec has equilibria 0 to"),
+        (["--from", "0", "--to", "1", "--actuator", "A7"], "one of A1, A2, A3"),
+        (["--from", "0", "--to", "1", "--actuator", "A1", "--max-torque", "-3"], "positive"),
+    ],
+)
 def test_bad_input_exits_2(args, words):
     r = run_cli("switch", str(RPR), *args)
     assert r.exit_code == 2 and words in r.stderr and "Traceback" not in r.stderr, r.stderr
@@ -74,8 +91,24 @@ def test_bad_input_exits_2(args, words):
 
 @pytest.mark.slow
 def test_an_impossible_bound_is_reported_with_the_evidence(tmp_path):
-    r = run_cli("switch", str(RPR), "--from", "0", "--to", "1", "--actuator", "A1", "--max-torque", "0.2",
-                "--duration", "6", "-f", "json", "--out", str(tmp_path / "o"))
+    r = run_cli(
+        "switch",
+        str(RPR),
+        "--from",
+        "0",
+        "--to",
+        "1",
+        "--actuator",
+        "A1",
+        "--max-torque",
+        "0.2",
+        "--duration",
+        "6",
+        "-f",
+        "json",
+        "--out",
+        str(tmp_path / "o"),
+    )
     assert r.exit_code == 1 and "not found" in r.stderr and "fold torques" in r.stderr, r.stderr
     doc = json.loads(r.stdout)
     assert doc["status"] == "not found" and doc["final_error"]["position"] > 1e-3

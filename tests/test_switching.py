@@ -38,8 +38,9 @@ def _U(model: SpringRPRModel, q: np.ndarray, tau: float, leg: int) -> float:
     c, s = math.cos(q[2]), math.sin(q[2])
     tot, theta = 0.0, 0.0
     for i in range(3):
-        b = q[:2] + np.array([c * model.platform[i, 0] - s * model.platform[i, 1],
-                              s * model.platform[i, 0] + c * model.platform[i, 1]])
+        b = q[:2] + np.array(
+            [c * model.platform[i, 0] - s * model.platform[i, 1], s * model.platform[i, 0] + c * model.platform[i, 1]]
+        )
         d = b - model.base[i]
         tot += 0.5 * model.stiffness[i] * (math.hypot(*d) - model.free_length[i]) ** 2
         if i == leg:
@@ -72,9 +73,21 @@ def test_landing_states_are_stable_equilibria_of_the_held_potential(spec, tables
     for r in rests:
         q, tau = r.lands_in.pose.array, r.held_torque
         g = np.array([(_U(model, q + h * v, tau, 0) - _U(model, q - h * v, tau, 0)) / (2 * h) for v in E])
-        H = np.array([[(_U(model, q + h * a + h * b, tau, 0) - _U(model, q + h * a - h * b, tau, 0)
-                        - _U(model, q - h * a + h * b, tau, 0) + _U(model, q - h * a - h * b, tau, 0)) / (4 * h * h)
-                       for b in E] for a in E])
+        H = np.array(
+            [
+                [
+                    (
+                        _U(model, q + h * a + h * b, tau, 0)
+                        - _U(model, q + h * a - h * b, tau, 0)
+                        - _U(model, q - h * a + h * b, tau, 0)
+                        + _U(model, q - h * a - h * b, tau, 0)
+                    )
+                    / (4 * h * h)
+                    for b in E
+                ]
+                for a in E
+            ]
+        )
         assert np.max(np.abs(g)) < 1e-6 and np.linalg.eigvalsh(H)[0] > 0
         assert r.lands_in.branch_of is None or r.lands_in.branch_of != r.from_
 

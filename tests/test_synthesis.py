@@ -34,8 +34,13 @@ def spec():
 
 
 def _stable_near(result, q, tol=1e-9):
-    return [e for e in result.equilibria if e.stable and math.hypot(e.pose.x - q[0], e.pose.y - q[1]) < tol
-            and abs(math.remainder(e.pose.phi - q[2], 2 * math.pi)) < tol]
+    return [
+        e
+        for e in result.equilibria
+        if e.stable
+        and math.hypot(e.pose.x - q[0], e.pose.y - q[1]) < tol
+        and abs(math.remainder(e.pose.phi - q[2], 2 * math.pi)) < tol
+    ]
 
 
 def test_linear_structure_in_the_springs(spec):
@@ -94,10 +99,18 @@ def test_targets_become_stable_to_round_off_in_the_fresh_spec(spec, targets, var
         assert np.array_equal(model.stiffness, SpringRPRModel.from_spec(spec).stiffness)
     # an independent search (its own energy, finite differences, a dense grid of starts) finds the targets
     c = model.base.mean(axis=0)
-    brute = _brute_force(np.array(model.base), np.array(model.platform), model.stiffness, model.free_length,
-                         n=(30, 30, 24), box=((c[0] - 8, c[0] + 8), (c[1] - 8, c[1] + 8)))
+    brute = _brute_force(
+        np.array(model.base),
+        np.array(model.platform),
+        model.stiffness,
+        model.free_length,
+        n=(30, 30, 24),
+        box=((c[0] - 8, c[0] + 8), (c[1] - 8, c[1] + 8)),
+    )
     for q in targets:
-        d = np.hypot(brute[:, 0] - q[0], brute[:, 1] - q[1]) + np.abs(np.remainder(brute[:, 2] - q[2] + np.pi, 2 * np.pi) - np.pi)
+        d = np.hypot(brute[:, 0] - q[0], brute[:, 1] - q[1]) + np.abs(
+            np.remainder(brute[:, 2] - q[2] + np.pi, 2 * np.pi) - np.pi
+        )
         assert d.min() < 1e-5
 
 
@@ -141,7 +154,9 @@ def test_robustness_is_the_nearest_fold_of_the_complete_set(spec):
 
 @pytest.mark.slow
 def test_cli_yaml_out_and_exit_codes(tmp_path):
-    r = run_cli("synthesize", str(RPR), "--stable", "1.5,1.0,0", "--stable", "2.5,1.0,0", "--vary", "anchors", "-f", "yaml")
+    r = run_cli(
+        "synthesize", str(RPR), "--stable", "1.5,1.0,0", "--stable", "2.5,1.0,0", "--vary", "anchors", "-f", "yaml"
+    )
     assert r.exit_code == 0, r.stderr
     f = tmp_path / "s.yaml"
     f.write_text(r.stdout)
@@ -151,21 +166,40 @@ def test_cli_yaml_out_and_exit_codes(tmp_path):
     r = run_cli("synthesize", str(RPR), "--stable", "1.5,1.0,0", "--vary", "springs", "--out", str(out), "-f", "json")
     assert r.exit_code == 0, r.stderr
     doc = json.loads(r.stdout)
-    assert {"mechanism", "targets", "vary", "result_spec", "achieved", "equilibria", "robustness", "status",
-            "iterations"} <= set(doc)
-    assert {p.name for p in out.iterdir()} >= {"synthesized.yaml", "result.json", "report.md", "targets.png",
-                                                "energy-map.png"}
+    assert {
+        "mechanism",
+        "targets",
+        "vary",
+        "result_spec",
+        "achieved",
+        "equilibria",
+        "robustness",
+        "status",
+        "iterations",
+    } <= set(doc)
+    assert {p.name for p in out.iterdir()} >= {
+        "synthesized.yaml",
+        "result.json",
+        "report.md",
+        "targets.png",
+        "energy-map.png",
+    }
     # not met: exit 1 with the closest design and its miss
-    r = run_cli("synthesize", str(RPR), "--stable", "1.5,0.8,0", "--stable", "2.5,1.2,0.2", "--vary", "anchors", "--only")
+    r = run_cli(
+        "synthesize", str(RPR), "--stable", "1.5,0.8,0", "--stable", "2.5,1.2,0.2", "--vary", "anchors", "--only"
+    )
     assert r.exit_code == 1 and "stable equilibria besides the targets" in r.stderr
 
 
-@pytest.mark.parametrize("args, words", [
-    (["--stable", "0,0,0", "--vary", "springs"], "would have length"),
-    (["--stable", "1.5,1.0", "--vary", "springs"], "X,Y,PHI"),
-    (["--stable", "1e308,0,0", "--vary", "springs"], "outside mechsyn's supported range"),
-    (["--stable", "1.4,1.1,0.1", "--stable", "2.2,1.7,0.4", "--vary", "springs"], "let the anchors vary"),
-])
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["--stable", "0,0,0", "--vary", "springs"], "would have length"),
+        (["--stable", "1.5,1.0", "--vary", "springs"], "X,Y,PHI"),
+        (["--stable", "1e308,0,0", "--vary", "springs"], "outside mechsyn's supported range"),
+        (["--stable", "1.4,1.1,0.1", "--stable", "2.2,1.7,0.4", "--vary", "springs"], "let the anchors vary"),
+    ],
+)
 def test_bad_requests_exit_2_saying_why(args, words):
     r = run_cli("synthesize", str(RPR), *args)
     assert r.exit_code == 2 and words in r.stderr and "Traceback" not in r.stderr, r.stderr

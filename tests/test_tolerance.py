@@ -40,8 +40,7 @@ def _direct_survival(folder, match: float, source=RPR) -> tuple[np.ndarray, int]
         stable = [e.pose for e in equilibria(spec).equilibria if e.stable]
         for j, st in enumerate(states):
             q = st["pose"]
-            d = [math.hypot(p.x - q[0], p.y - q[1], ell * math.remainder(p.phi - q[2], 2 * math.pi))
-                 for p in stable]
+            d = [math.hypot(p.x - q[0], p.y - q[1], ell * math.remainder(p.phi - q[2], 2 * math.pi)) for p in stable]
             hits[j] += bool(d) and min(d) <= match
     return hits / manifest.designs, manifest.designs
 
@@ -51,9 +50,24 @@ def test_survival_on_the_shipped_spec_agrees_with_a_direct_loop(tmp_path):
     """1 % stiffness and 1 mm anchor scatter: every state's survival probability within its Monte Carlo
     error of a direct loop over the same samples (complete sets, nearest stable equilibrium)."""
     out = tmp_path / "tol"
-    r = run_cli("tolerance", str(RPR), "--vary", "mechanism.springs.stiffness=1%", "--vary",
-                "mechanism.base.anchors=0.001", "--vary", "mechanism.platform.anchors=0.001", "--samples", "60",
-                "--workers", "1", "--out", str(out), "-f", "json")
+    r = run_cli(
+        "tolerance",
+        str(RPR),
+        "--vary",
+        "mechanism.springs.stiffness=1%",
+        "--vary",
+        "mechanism.base.anchors=0.001",
+        "--vary",
+        "mechanism.platform.anchors=0.001",
+        "--samples",
+        "60",
+        "--workers",
+        "1",
+        "--out",
+        str(out),
+        "-f",
+        "json",
+    )
     assert r.exit_code == 0, r.stderr
     doc = json.loads(r.stdout)
     assert doc["valid"] == 60 and doc["scattered_numbers"] == 15 and doc["angle_unit"] == "rad"
@@ -80,13 +94,33 @@ def test_a_fragile_state_is_lost_in_the_fraction_a_direct_loop_finds(tmp_path):
     the direct loop's within the Monte Carlo error."""
     from mechsyn.synthesis.stable_states import synthesize
 
-    design = synthesize(load_spec(RPR), targets=[[1.5, 1.0, 0.0], [2.5, 1.0, 0.0]], vary="all", only=True,
-                        objective="margin", with_robustness=False)
+    design = synthesize(
+        load_spec(RPR),
+        targets=[[1.5, 1.0, 0.0], [2.5, 1.0, 0.0]],
+        vary="all",
+        only=True,
+        objective="margin",
+        with_robustness=False,
+    )
     spec_file = tmp_path / "fragile.yaml"
     spec_file.write_text(design.result_spec)
     out = tmp_path / "tol"
-    r = run_cli("tolerance", str(spec_file), "--vary", "mechanism.springs.free_length=0.05%", "--samples", "80",
-                "--seed", "3", "--workers", "1", "--out", str(out), "-f", "json")
+    r = run_cli(
+        "tolerance",
+        str(spec_file),
+        "--vary",
+        "mechanism.springs.free_length=0.05%",
+        "--samples",
+        "80",
+        "--seed",
+        "3",
+        "--workers",
+        "1",
+        "--out",
+        str(out),
+        "-f",
+        "json",
+    )
     assert r.exit_code == 0, r.stderr
     doc = json.loads(r.stdout)
     direct, n = _direct_survival(out, match=0.1, source=spec_file)
@@ -115,12 +149,15 @@ def test_wilson_interval_matches_its_closed_form():
     assert 0.5 - lo == pytest.approx(hi - 0.5) and lo < 0.5 < hi
 
 
-@pytest.mark.parametrize("args, says", [
-    (["--vary", "mechanism.springs.nothing=1%"], "names no number"),
-    (["--vary", "mechanism.springs.stiffness"], "FIELD=SIGMA"),
-    (["--vary", "mechanism.springs.stiffness=-1"], "must be positive"),
-    (["--vary", "mechanism.base.anchors[0][0]=1%"], "is 0, so a percentage"),
-])
+@pytest.mark.parametrize(
+    "args, says",
+    [
+        (["--vary", "mechanism.springs.nothing=1%"], "names no number"),
+        (["--vary", "mechanism.springs.stiffness"], "FIELD=SIGMA"),
+        (["--vary", "mechanism.springs.stiffness=-1"], "must be positive"),
+        (["--vary", "mechanism.base.anchors[0][0]=1%"], "is 0, so a percentage"),
+    ],
+)
 def test_bad_scatter_exits_2_saying_why(tmp_path, args, says):
     r = run_cli("tolerance", str(RPR), *args, "--out", str(tmp_path / "t"))
     assert r.exit_code == 2 and says in r.stderr, r.stderr
@@ -128,6 +165,7 @@ def test_bad_scatter_exits_2_saying_why(tmp_path, args, says):
 
 
 def test_a_3rrr_spec_is_refused(tmp_path):
-    r = run_cli("tolerance", str(SPECS / "reactionless-3rrr.yaml"), "--vary", "mechanism.l1=0.001",
-                "--out", str(tmp_path / "t"))
+    r = run_cli(
+        "tolerance", str(SPECS / "reactionless-3rrr.yaml"), "--vary", "mechanism.l1=0.001", "--out", str(tmp_path / "t")
+    )
     assert r.exit_code == 2 and "spring-3rpr" in r.stderr

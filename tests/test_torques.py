@@ -32,7 +32,9 @@ def explicit_energy(model, legs_bodies, legs_rotors, traj, motion):
         for b in legs_bodies[i]:
             al, be = b.com
             v = al * w1[:, i, None] * n1 + be * w2[:, i, None] * n2
-            a = al * (dw1[:, i, None] * n1 - w1[:, i, None] ** 2 * e1) + be * (dw2[:, i, None] * n2 - w2[:, i, None] ** 2 * e2)
+            a = al * (dw1[:, i, None] * n1 - w1[:, i, None] ** 2 * e1) + be * (
+                dw2[:, i, None] * n2 - w2[:, i, None] ** 2 * e2
+            )
             w, dw = (w1[:, i], dw1[:, i]) if b.frame == "proximal" else (w2[:, i], dw2[:, i])
             T += 0.5 * b.mass * np.sum(v * v, axis=1) + 0.5 * b.inertia * w**2
             dT += b.mass * np.sum(v * a, axis=1) + b.inertia * w * dw

@@ -149,7 +149,9 @@ def test_path_time_law_derivatives_by_finite_differences(kind):
 def test_polyline_plan_and_counterrotation_with_waypoints():
     from mechsyn.balance.counterrotation import counterrotation
 
-    text = RRR.read_text().replace("to: [0.1, 0.05],", "to: [0.1, 0.05], waypoints: [[0.04, 0.06], [0.08, 0.0]], path: polyline,")
+    text = RRR.read_text().replace(
+        "to: [0.1, 0.05],", "to: [0.1, 0.05], waypoints: [[0.04, 0.06], [0.08, 0.0]], path: polyline,"
+    )
     spec = load_spec(text)
     r = plan(spec)
     assert r.verification.ratio <= 1e-9 and r.invariant_drift < 1e-12

@@ -130,9 +130,13 @@ def test_killed_runs_leave_no_temporary_folder(tmp_path, sig):
     out = tmp_path / "res"
     # a shell without job control starts background commands with SIGINT ignored, which the child would
     # inherit (and then keep Ctrl-C away as its parent asked): give it the default disposition, as a terminal does
-    proc = subprocess.Popen([sys.executable, "-c", _slow_writer_script(out)], cwd=ROOT,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    proc = subprocess.Popen(
+        [sys.executable, "-c", _slow_writer_script(out)],
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
     try:
         deadline = time.monotonic() + 30
         while not Path(str(out) + ".started").exists():
@@ -180,13 +184,16 @@ def test_replacement_is_one_atomic_exchange(tmp_path, monkeypatch):
 # --- 2. absurd magnitudes get located errors ------------------------------------------------------
 
 
-@pytest.mark.parametrize("old,new,path", [
-    ("anchors: [[0.0, 0.0], [0.5", "anchors: [[-1.0e+308, 0.0], [0.5", "mechanism.platform.anchors[0][0]"),
-    ("stiffness: 10.0", "stiffness: 1.0e+300", "mechanism.springs.stiffness"),
-    ("free_length: 4.0", "free_length: 1.0e+300", "mechanism.springs.free_length"),
-    ("mass: 1.0", "mass: 1.0e+300", "mechanism.platform.mass"),
-    ("[4.0, 0.0]", "[1.4e+154, 0.0]", "mechanism.base.anchors[2][0]"),
-])
+@pytest.mark.parametrize(
+    "old,new,path",
+    [
+        ("anchors: [[0.0, 0.0], [0.5", "anchors: [[-1.0e+308, 0.0], [0.5", "mechanism.platform.anchors[0][0]"),
+        ("stiffness: 10.0", "stiffness: 1.0e+300", "mechanism.springs.stiffness"),
+        ("free_length: 4.0", "free_length: 1.0e+300", "mechanism.springs.free_length"),
+        ("mass: 1.0", "mass: 1.0e+300", "mechanism.platform.mass"),
+        ("[4.0, 0.0]", "[1.4e+154, 0.0]", "mechanism.base.anchors[2][0]"),
+    ],
+)
 def test_absurd_magnitudes_are_located_errors(rpr_text, tmp_path, old, new, path):
     bad = edited_spec(tmp_path, rpr_text, old, new)
     for cmd in ("validate", "equilibria"):
@@ -205,14 +212,22 @@ def test_absurd_3rrr_link_is_a_located_error(rrr_text, tmp_path):
 # --- 3. a failed --check says why -----------------------------------------------------------------
 
 
-@pytest.mark.parametrize("args,words", [
-    (("balance", str(RRR), "--tol", "1e-30", "--samples", "51"), ["shaking", "limit --tol 1e-30"]),
-    (("balance", str(RRR), "--method", "trajectory", "--tol", "1e-30", "--samples", "51"), ["shaking moment", "1e-30"]),
-    (("equilibria", str(RPR), "--method", "sqp", "--starts", "3"), ["SQP", "missed"]),
-    (("simulate", str(RPR), "--from", "0", "--velocity", "0.1,0,0.2", "--duration", "0.2", "--tol", "1e-30"),
-     ["energy balance", "drift", "1e-30"]),
-    (("dof", str(SPECS / "linkages" / "four-bar-flattened.yaml")), ["mobility", "Gruebler"]),
-])
+@pytest.mark.parametrize(
+    "args,words",
+    [
+        (("balance", str(RRR), "--tol", "1e-30", "--samples", "51"), ["shaking", "limit --tol 1e-30"]),
+        (
+            ("balance", str(RRR), "--method", "trajectory", "--tol", "1e-30", "--samples", "51"),
+            ["shaking moment", "1e-30"],
+        ),
+        (("equilibria", str(RPR), "--method", "sqp", "--starts", "3"), ["SQP", "missed"]),
+        (
+            ("simulate", str(RPR), "--from", "0", "--velocity", "0.1,0,0.2", "--duration", "0.2", "--tol", "1e-30"),
+            ["energy balance", "drift", "1e-30"],
+        ),
+        (("dof", str(SPECS / "linkages" / "four-bar-flattened.yaml")), ["mobility", "Gruebler"]),
+    ],
+)
 def test_failed_check_prints_one_line_why(args, words):
     r = run_cli(*args, "--check", "--format", "json")
     assert r.exit_code == 1
@@ -278,8 +293,12 @@ def test_piped_tables_are_not_truncated():
 
 
 def test_piped_cli_has_no_truncation_in_a_real_pipe():
-    out = subprocess.run([sys.executable, "-m", "mechsyn", "dof", *sorted(str(p) for p in (SPECS / "linkages").glob("*.yaml"))],
-                         capture_output=True, text=True, cwd=ROOT)
+    out = subprocess.run(
+        [sys.executable, "-m", "mechsyn", "dof", *sorted(str(p) for p in (SPECS / "linkages").glob("*.yaml"))],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
     assert out.returncode == 0 and "…" not in out.stdout and "stephenson-six-bar" in out.stdout
 
 
@@ -333,6 +352,7 @@ class _Captured:
 def test_trajectory_shaking_figure_units_follow_the_quantity(tmp_path):
     from mechsyn.model.three_rrr import ThreeRRRModel
     from mechsyn.report import figures
+
     spec = mechsyn.load_spec(RRR)
     result = mechsyn.plan_trajectory(spec, samples=41)
     writers = figures.trajectory_figures(ThreeRRRModel.from_spec(spec), result)
@@ -363,11 +383,23 @@ def test_control_angle_targets_on_the_turn_where_the_curve_ends(tmp_path):
     from mechsyn.dynamics.control import ControlResult, ControlSettings, FinalError, StateRow
 
     row = StateRow("desired", [0.0, 0.0], [0.0, 0.0], th + 2 * np.pi, 2 * np.pi)
-    result = ControlResult(mechanism="m", actuators=["A1"], outputs="theta", start=q[0].tolist(), target=q[-1].tolist(),
-                           t=t.tolist(), q=q.tolist(), qdot=np.zeros((11, 3)).tolist(), u=np.zeros((11, 3)).tolist(),
-                           final_error=FinalError(0.0, 0.0, 0.0), peak_torques=[0.0] * 3, table=[row, row, row],
-                           controllability=[], status="completed",
-                           settings=ControlSettings(1.0, 1.0, 8.0, 64.0, 16.0, 1e-10, 1e-12, "DOP853"))
+    result = ControlResult(
+        mechanism="m",
+        actuators=["A1"],
+        outputs="theta",
+        start=q[0].tolist(),
+        target=q[-1].tolist(),
+        t=t.tolist(),
+        q=q.tolist(),
+        qdot=np.zeros((11, 3)).tolist(),
+        u=np.zeros((11, 3)).tolist(),
+        final_error=FinalError(0.0, 0.0, 0.0),
+        peak_torques=[0.0] * 3,
+        table=[row, row, row],
+        controllability=[],
+        status="completed",
+        settings=ControlSettings(1.0, 1.0, 8.0, 64.0, 16.0, 1e-10, 1e-12, "DOP853"),
+    )
     fig = _Captured(figures.control_angles_figure(model, result), tmp_path / "a.png").fig
     lines = {ln.get_label().split(" desired")[0]: ln for ln in fig.axes[0].get_lines() if "desired" in ln.get_label()}
     assert lines["theta1"].get_ydata()[0] == pytest.approx(th)
@@ -425,6 +457,7 @@ def test_gif_frames_hold_every_leg_point(tmp_path):
 
     from mechsyn.model.three_rrr import ThreeRRRModel
     from mechsyn.report import figures
+
     spec = mechsyn.load_spec(RRR)
     result = mechsyn.plan_trajectory(spec, samples=21)
     model = ThreeRRRModel.from_spec(spec)
@@ -475,17 +508,20 @@ def test_simulate_from_takes_an_index_or_a_pose():
     assert b["start"]["pose"] == [1.5, -2.8, 0.0] and "equilibrium" not in b["start"]
 
 
-@pytest.mark.parametrize("args,words", [
-    (("equilibria", str(RPR), "--starts", "5"), "100..1,000,000"),
-    (("equilibria", str(RPR), "--starts", "10000000"), "100..1,000,000"),
-    (("equilibria", str(RPR), "--method", "sqp", "--starts", "20000"), "1..2,000"),
-    (("equilibria", str(RPR), "--seed", "-1"), "--seed"),
-    (("simulate", str(RPR), "--from", "0", "--atol", "-1"), "--atol"),
-    (("simulate", str(RPR), "--from", "0", "--rtol", "inf"), "--rtol"),
-    (("simulate", str(RPR), "--from", "0", "--duration", "inf"), "--duration"),
-    (("control", str(RPR), "--from", "0", "--to", "1", "--duration", "1e-300"), "--duration"),
-    (("control", str(RPR), "--from", "0", "--to", "1", "--bandwidth", "1e300"), "--bandwidth"),
-])
+@pytest.mark.parametrize(
+    "args,words",
+    [
+        (("equilibria", str(RPR), "--starts", "5"), "100..1,000,000"),
+        (("equilibria", str(RPR), "--starts", "10000000"), "100..1,000,000"),
+        (("equilibria", str(RPR), "--method", "sqp", "--starts", "20000"), "1..2,000"),
+        (("equilibria", str(RPR), "--seed", "-1"), "--seed"),
+        (("simulate", str(RPR), "--from", "0", "--atol", "-1"), "--atol"),
+        (("simulate", str(RPR), "--from", "0", "--rtol", "inf"), "--rtol"),
+        (("simulate", str(RPR), "--from", "0", "--duration", "inf"), "--duration"),
+        (("control", str(RPR), "--from", "0", "--to", "1", "--duration", "1e-300"), "--duration"),
+        (("control", str(RPR), "--from", "0", "--to", "1", "--bandwidth", "1e300"), "--bandwidth"),
+    ],
+)
 def test_options_are_bounded(args, words):
     r = run_cli(*args)
     assert r.exit_code == 2 and words in r.stderr and "Traceback" not in r.stderr, r.stderr
@@ -567,8 +603,9 @@ def test_spring_through_platform_warning_matches_explicit_geometry():
     result = mechsyn.equilibria(mechsyn.load_spec(RPR))
     for w in result.warnings:
         n = int(w.split()[1].rstrip(":"))
-        assert "through the platform" in w and crossing_springs(np.array(mechsyn.load_spec(RPR).mechanism.base.anchors),
-                                                                 np.array(result.equilibria[n].platform_points))
+        assert "through the platform" in w and crossing_springs(
+            np.array(mechsyn.load_spec(RPR).mechanism.base.anchors), np.array(result.equilibria[n].platform_points)
+        )
 
 
 def test_control_squeeze_warning():
@@ -604,5 +641,3 @@ def test_figure_writers_write_everything_or_nothing(tmp_path):
     with pytest.raises(RuntimeError, match="no ink"):
         write_folder(tmp_path / "bad", {**files, "f9.txt": boom})
     assert sorted(p.name for p in tmp_path.iterdir()) == ["ok"]
-
-

@@ -56,8 +56,13 @@ def _type(node: dict, defs: dict) -> str:
                 return f"{len(inner)} × {_bracket(inner[0])}"
             return "[" + ", ".join(inner) + "]"
         item = _type(node.get("items", {}), defs)
-        count = (f"{node['minItems']}" if node.get("minItems") == node.get("maxItems") and "minItems" in node
-                 else f"{node.get('minItems', 0)}–{node['maxItems']}" if "maxItems" in node else "")
+        count = (
+            f"{node['minItems']}"
+            if node.get("minItems") == node.get("maxItems") and "minItems" in node
+            else f"{node.get('minItems', 0)}–{node['maxItems']}"
+            if "maxItems" in node
+            else ""
+        )
         return f"list of {count + ' ' if count else ''}{item}"
     if kind in ("number", "integer"):
         lo = node.get("minimum", node.get("exclusiveMinimum"))
@@ -98,10 +103,24 @@ def _rows(model: dict, defs: dict, prefix: str) -> list[tuple[str, str, str, str
     required = set(model.get("required", []))
     for name, node in model["properties"].items():
         path = f"{prefix}{name}"
-        default = ("required" if name in required else
-                   "" if node.get("default") is None else f"`{json.dumps(node['default'])}`")
-        rows.append((path, _type(node, defs), default, node.get("description", _resolve(node, defs).get(
-            "description", "")).replace("\n", " ").replace("|", "\\|").replace("[", "\\[")))
+        default = (
+            "required"
+            if name in required
+            else ""
+            if node.get("default") is None
+            else f"`{json.dumps(node['default'])}`"
+        )
+        rows.append(
+            (
+                path,
+                _type(node, defs),
+                default,
+                node.get("description", _resolve(node, defs).get("description", ""))
+                .replace("\n", " ")
+                .replace("|", "\\|")
+                .replace("[", "\\["),
+            )
+        )
         seen: set[str] = set()
         models = _models(node, defs)
         # a list of mappings: its items' fields are PATH[].FIELD; a mapping or a list of them: PATH.FIELD
@@ -127,10 +146,17 @@ def generated() -> str:
     schema = Spec.model_json_schema()
     defs = schema["$defs"]
     top = {**schema, "properties": {k: v for k, v in schema["properties"].items() if k != "mechanism"}}
-    lines = [BEGIN, "", "## Every field", "",
-             "Generated from the spec's models (the JSON Schema that `mechsyn schema` prints): each field's type, its "
-             "range as the loader enforces it, its default (empty: optional, no value) and its meaning.", "",
-             "### Top level", ""] + _table(_rows(top, defs, ""))
+    lines = [
+        BEGIN,
+        "",
+        "## Every field",
+        "",
+        "Generated from the spec's models (the JSON Schema that `mechsyn schema` prints): each field's type, its "
+        "range as the loader enforces it, its default (empty: optional, no value) and its meaning.",
+        "",
+        "### Top level",
+        "",
+    ] + _table(_rows(top, defs, ""))
     mech = schema["properties"]["mechanism"]
     for kind, ref in sorted(mech["discriminator"]["mapping"].items()):
         model = _resolve({"$ref": ref}, defs)
@@ -145,13 +171,15 @@ def main() -> int:
     text = SPEC_MD.read_text()
     block = generated()
     if BEGIN in text:
-        new = text[:text.index(BEGIN)] + block + text[text.index(END) + len(END):]
+        new = text[: text.index(BEGIN)] + block + text[text.index(END) + len(END) :]
     else:
         new = text.rstrip("\n") + "\n\n" + block + "\n"
     if args.check:
         if new != text:
-            print(f"{SPEC_MD}: the generated reference is out of date; run python tools/spec_reference.py",
-                  file=sys.stderr)
+            print(
+                f"{SPEC_MD}: the generated reference is out of date; run python tools/spec_reference.py",
+                file=sys.stderr,
+            )
             return 1
         return 0
     SPEC_MD.write_text(new)

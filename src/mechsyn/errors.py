@@ -24,8 +24,11 @@ class Problem:
 
     def as_dict(self) -> dict[str, str | int]:
         """{"path", "line", "column", "reason"}, without the location keys that are not known."""
-        return {k: v for k, v in (("path", self.path), ("line", self.line), ("column", self.column),
-                                  ("reason", self.reason)) if v is not None}
+        return {
+            k: v
+            for k, v in (("path", self.path), ("line", self.line), ("column", self.column), ("reason", self.reason))
+            if v is not None
+        }
 
     def render(self, source: str) -> str:
         where = source if self.line is None else f"{source}:{self.line}"

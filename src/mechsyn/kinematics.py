@@ -65,8 +65,10 @@ def leg_motion(model: ThreeRRRModel, traj: PoseTrajectory) -> LegMotion:
     sin2 = np.abs(np.sin(th2))
     if np.any(sin2 < SINGULAR_SIN):
         n, leg = np.argwhere(sin2 < SINGULAR_SIN)[0]
-        raise AnalysisError(f"leg {leg + 1} is singular (stretched or folded: |sin theta_{leg + 4}| = "
-                            f"{sin2[n, leg]:.2e}) at t = {traj.t[n]:.6g} s, pose {pose_text(traj.q[n])}")
+        raise AnalysisError(
+            f"leg {leg + 1} is singular (stretched or folded: |sin theta_{leg + 4}| = "
+            f"{sin2[n, leg]:.2e}) at t = {traj.t[n]:.6g} s, pose {pose_text(traj.q[n])}"
+        )
     l1, l2 = model.l1, model.l2
     b1 = np.stack([np.cos(th1), np.sin(th1)], -1)
     b2 = np.stack([np.cos(th1 + th2), np.sin(th1 + th2)], -1)

@@ -68,8 +68,9 @@ def gruebler(top: Topology) -> int:
     return 3 * (n - 1 - j) + sum(FREEDOM[jt.kind] for jt in top.joints)
 
 
-def constraint_jacobian(top: Topology, length_scale: float = 1.0,
-                        origin: tuple[float, float] | np.ndarray = (0.0, 0.0)) -> np.ndarray:
+def constraint_jacobian(
+    top: Topology, length_scale: float = 1.0, origin: tuple[float, float] | np.ndarray = (0.0, 0.0)
+) -> np.ndarray:
     """Jacobian of the closure constraints w.r.t. (x, y, theta) of every moving link.
 
     Each link's position is that of its point at `origin` (an invertible change of coordinates per link,
@@ -87,7 +88,7 @@ def constraint_jacobian(top: Topology, length_scale: float = 1.0,
         if link == top.ground:
             return
         c = col[link]
-        row[c:c + 2] += sign * direction
+        row[c : c + 2] += sign * direction
         row[c + 2] += sign * (direction[0] * -s[1] + direction[1] * s[0])
 
     def angle_coef(link: int, value: float, row: np.ndarray) -> None:
@@ -166,7 +167,7 @@ def analyse(top: Topology, mechanism: str, type_: str, configuration: str) -> Mo
         coordinates=ncoord,
         constraints=J.shape[0],
         constraint_rank=rank,
-        singular_values=[float(v) for v in sv[-min(3, sv.size):]] if sv.size else [],
+        singular_values=[float(v) for v in sv[-min(3, sv.size) :]] if sv.size else [],
         diagnosis=diagnosis,
     )
 
@@ -250,8 +251,10 @@ def mobility(spec: Spec, pose: tuple[float, float, float] | None = None) -> Mobi
     mech = spec.mechanism
     if isinstance(mech, Linkage):
         if pose is not None:
-            raise AnalysisError("a linkage spec is analysed at the configuration its joints give; a pose "
-                                "(--pose) applies to spring-3rpr and 3rrr specs only")
+            raise AnalysisError(
+                "a linkage spec is analysed at the configuration its joints give; a pose "
+                "(--pose) applies to spring-3rpr and 3rrr specs only"
+            )
         return analyse(linkage_topology(mech), spec.name, mech.type, "as given in the spec")
     if isinstance(mech, SpringRPR):
         from mechsyn.model.spring_rpr import SpringRPRModel

@@ -17,7 +17,9 @@ BalanceMethod = enum.StrEnum("BalanceMethod", ["counterrotation", "trajectory"])
 Design = enum.StrEnum("Design", ["original", "counterrotation", "trajectory"])  # a 3rrr as built: plain or balanced
 Base = enum.StrEnum("Base", ["fixed", "free"])  # a 3rrr's base in MuJoCo: the world, or a free-floating body
 Vary = enum.StrEnum("Vary", ["springs", "anchors", "all"])  # what `mechsyn synthesize` may change
-SweepAnalysis = enum.StrEnum("SweepAnalysis", ["equilibria", "counterrotation", "trajectory", "dof"])  # a sweep design's
+SweepAnalysis = enum.StrEnum(
+    "SweepAnalysis", ["equilibria", "counterrotation", "trajectory", "dof"]
+)  # a sweep design's
 Distribution = enum.StrEnum("Distribution", ["normal", "uniform"])  # of a tolerance analysis's scatter
 Figures = enum.StrEnum("Figures", ["overview", "all"])  # what `equilibria --out` draws
 Mechanism = enum.StrEnum("Mechanism", {"spring_3rpr": "spring-3rpr", "three_rrr": "3rrr", "linkage": "linkage"})

@@ -84,7 +84,9 @@ def _hess(model: SpringRPRModel, terms, springs, P: Iv) -> Iv:
     A, B = [p[0] for p in _PAIRS], [p[1] for p in _PAIRS]
     term = (gv[A] * gv[B]) * k + kel * (wv[A] * wv[B])  # (6 entries, springs, n)
     last = term[5] - ke * ur  # the (phi, phi) entry's curvature term
-    entries = _total(Iv(np.concatenate([term.lo[:5], last.lo[None]]), np.concatenate([term.hi[:5], last.hi[None]])), axis=1)
+    entries = _total(
+        Iv(np.concatenate([term.lo[:5], last.lo[None]]), np.concatenate([term.hi[:5], last.hi[None]])), axis=1
+    )
     if model.loaded:
         pp = entries[5]
         for fx, fy, rcx, rcy in _load_points(model, P):
@@ -195,8 +197,11 @@ def _polar_jacobian(model: SpringRPRModel, terms, P: Iv, Th: Iv, Ph: Iv) -> Iv:
     rows = [
         [df[0] * d_r + f, df[1] * d_r + f * d_t, df[2] * d_r - f * r_t],
         [df[0] * d_t, df[1] * d_t - f * (d_r - P), df[2] * d_t + f * r_r],
-        [df[0] * cross - f * r_t, df[1] * cross + f * (r_r * P),
-         df[2] * cross + f * ((r_r.sqr() + r_t.sqr()) - (r_r * d_r + r_t * d_t))],
+        [
+            df[0] * cross - f * r_t,
+            df[1] * cross + f * (r_r * P),
+            df[2] * cross + f * ((r_r.sqr() + r_t.sqr()) - (r_r * d_r + r_t * d_t)),
+        ],
     ]
     J = [[_total(e) for e in row] for row in rows]
     if model.loaded:  # the loads' terms depend on theta (first two components) and phi (the last) only
@@ -245,7 +250,9 @@ def _polar_hull(a0: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndar
     return (np.column_stack([X.lo, Y.lo, lo[:, 2]]), np.column_stack([X.hi, Y.hi, hi[:, 2]]))
 
 
-def root_boxes(model: SpringRPRModel, roots: np.ndarray, R: float, rho: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def root_boxes(
+    model: SpringRPRModel, roots: np.ndarray, R: float, rho: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """For each root, the largest of a few boxes q* +- eps (eps = 1e-2 ... 1e-10 of the region size)
     in which Krawczyk proves it the only equilibrium; (lo, hi, verified mask). All boxes of all roots
     are tested in one vectorised pass."""
@@ -271,14 +278,23 @@ def root_boxes(model: SpringRPRModel, roots: np.ndarray, R: float, rho: float) -
     return lo, hi, done
 
 
-def certify(model: SpringRPRModel, roots: np.ndarray, a0: np.ndarray, R: float, initial: int = 8,
-            max_boxes: int = 2_000_000, progress=None, polar: bool | None = None) -> Certificate:
+def certify(
+    model: SpringRPRModel,
+    roots: np.ndarray,
+    a0: np.ndarray,
+    R: float,
+    initial: int = 8,
+    max_boxes: int = 2_000_000,
+    progress=None,
+    polar: bool | None = None,
+) -> Certificate:
     """`mechsyn.statics.certify.certify` with the numpy box tests."""
     if polar is None:
         polar = polar_by_default(model, R)
     with np.errstate(all="ignore"):
-        return _certify(model, roots, a0, R, initial, max_boxes, progress, polar, examiner=numpy_examiner,
-                        root_boxes=root_boxes)
+        return _certify(
+            model, roots, a0, R, initial, max_boxes, progress, polar, examiner=numpy_examiner, root_boxes=root_boxes
+        )
 
 
 def numpy_examiner(model: SpringRPRModel, a0: np.ndarray, R: float, rb_lo: np.ndarray, rb_hi: np.ndarray):
@@ -350,4 +366,3 @@ def numpy_examiner(model: SpringRPRModel, a0: np.ndarray, R: float, rb_lo: np.nd
         return decided, proven_one, clo, chi
 
     return examine
-

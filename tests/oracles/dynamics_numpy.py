@@ -101,8 +101,18 @@ def leg_angle(model: SpringRPRModel, q: np.ndarray) -> np.ndarray:
 
 def leg_params(model: SpringRPRModel) -> list[tuple[float, ...]]:
     """(px, py, ax, ay, k, L, c_d) of each spring as floats, for the float right-hand sides."""
-    return [(float(model.platform[i, 0]), float(model.platform[i, 1]), float(model.base[i, 0]), float(model.base[i, 1]),
-             float(model.stiffness[i]), float(model.free_length[i]), float(model.damping[i])) for i in range(3)]
+    return [
+        (
+            float(model.platform[i, 0]),
+            float(model.platform[i, 1]),
+            float(model.base[i, 0]),
+            float(model.base[i, 1]),
+            float(model.stiffness[i]),
+            float(model.free_length[i]),
+            float(model.damping[i]),
+        )
+        for i in range(3)
+    ]
 
 
 def leg_state(leg: tuple, x: float, y: float, c: float, s: float, vx: float, vy: float, w: float) -> tuple:
@@ -159,8 +169,17 @@ def scalar_rhs(model: SpringRPRModel, torque_of):
     return f
 
 
-def control_law(model: SpringRPRModel, kind: str, legs: list[int], y0: np.ndarray, y1: np.ndarray,
-                angular: np.ndarray, duration: float, kp: float, kd: float):
+def control_law(
+    model: SpringRPRModel,
+    kind: str,
+    legs: list[int],
+    y0: np.ndarray,
+    y1: np.ndarray,
+    angular: np.ndarray,
+    duration: float,
+    kp: float,
+    kd: float,
+):
     """u(t, q, q') (torques of the actuators `legs`) of the computed-torque law (module docstring)."""
 
     def law(t, q, qd):
@@ -180,8 +199,17 @@ def control_law(model: SpringRPRModel, kind: str, legs: list[int], y0: np.ndarra
     return law
 
 
-def fast_law(model: SpringRPRModel, kind: str, legs: list[int], y0: np.ndarray, y1: np.ndarray,
-             angular: np.ndarray, duration: float, kp: float, kd: float):
+def fast_law(
+    model: SpringRPRModel,
+    kind: str,
+    legs: list[int],
+    y0: np.ndarray,
+    y1: np.ndarray,
+    angular: np.ndarray,
+    duration: float,
+    kp: float,
+    kd: float,
+):
     """The law of `control_law` with the closed-loop accelerations, written out with floats for one state:
     f(t, q, q') -> (u, q''), u the torques of `legs` (N m), q'' = M^-1 (Q - C + H u).
 
@@ -272,9 +300,11 @@ def _solve_small(A: list[list[float]], b: list[float], t: float) -> list[float]:
             raise _Singular(t)
         return [(b[0] * d - bb * b[1]) / det, (a * b[1] - c * b[0]) / det]
     (a, bb, c), (d, e, f), (g, h, i) = A
-    co = [[e * i - f * h, c * h - bb * i, bb * f - c * e],
-          [f * g - d * i, a * i - c * g, c * d - a * f],
-          [d * h - e * g, bb * g - a * h, a * e - bb * d]]  # adjugate
+    co = [
+        [e * i - f * h, c * h - bb * i, bb * f - c * e],
+        [f * g - d * i, a * i - c * g, c * d - a * f],
+        [d * h - e * g, bb * g - a * h, a * e - bb * d],
+    ]  # adjugate
     det = a * co[0][0] + bb * co[1][0] + c * co[2][0]
     if det == 0.0 or not math.isfinite(det):
         raise _Singular(t)

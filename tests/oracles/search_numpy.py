@@ -21,8 +21,15 @@ def force_scale(model: SpringRPRModel, R: float) -> float:
     return float(np.max(model.stiffness)) * R
 
 
-def newton(model: SpringRPRModel, q0: np.ndarray, R: float, a0: np.ndarray, maxit: int = SEARCH_NEWTON_ITERATIONS,
-           tol: float = 1e-13, progress: Progress | None = None) -> tuple[np.ndarray, np.ndarray]:
+def newton(
+    model: SpringRPRModel,
+    q0: np.ndarray,
+    R: float,
+    a0: np.ndarray,
+    maxit: int = SEARCH_NEWTON_ITERATIONS,
+    tol: float = 1e-13,
+    progress: Progress | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
     """Vectorised Newton on grad V = 0 from starts q0 (N, 3); returns (q, converged mask).
 
     Steps are capped (R/4 in t, 0.5 rad in phi); a pose whose Hessian is numerically singular
@@ -111,8 +118,13 @@ def _extended_polish(model: SpringRPRModel, q: np.ndarray, steps: int = 200) -> 
     """Newton in numpy longdouble on poses (n, 3) (the flat kernel and an adjugate 3x3 solve: numpy's
     LAPACK has no long double), until every step is below 1e-15 or `steps` are done."""
     ld = np.longdouble
-    m = replace(model, base=model.base.astype(ld), platform=model.platform.astype(ld),
-                stiffness=model.stiffness.astype(ld), free_length=model.free_length.astype(ld))
+    m = replace(
+        model,
+        base=model.base.astype(ld),
+        platform=model.platform.astype(ld),
+        stiffness=model.stiffness.astype(ld),
+        free_length=model.free_length.astype(ld),
+    )
     x = np.asarray(q, ld).copy()
     active = np.ones(len(x), bool)
     for _ in range(steps):
@@ -179,8 +191,14 @@ def _solve3(J, F):
     return x, det
 
 
-def collapse_search(model: SpringRPRModel, singular: list[tuple[int, float]], grid_phi: int = 8,
-                    grid_psi: int = 2, maxit: int = 10, tol: float = 1e-13) -> np.ndarray:
+def collapse_search(
+    model: SpringRPRModel,
+    singular: list[tuple[int, float]],
+    grid_phi: int = 8,
+    grid_psi: int = 2,
+    maxit: int = 10,
+    tol: float = 1e-13,
+) -> np.ndarray:
     """`mechsyn.statics.collapse.collapse_search` with the Newton runs in numpy (the product's starts and poses)."""
     legs, v = collapse_starts(model, singular, grid_phi, grid_psi)
     L_max = float(np.max(model.free_length))
@@ -201,8 +219,13 @@ def collapse_search(model: SpringRPRModel, singular: list[tuple[int, float]], gr
                 done[idx[conv]] = True
                 v[idx[conv]] = cur[:, conv].T
             # capped steps: rho by a quarter of the largest free length, angles by 0.3 rad
-            f = np.minimum(1.0, np.minimum(0.25 * L_max / np.maximum(np.abs(dv[0]), 1e-300),
-                                           0.3 / np.maximum(np.maximum(np.abs(dv[1]), np.abs(dv[2])), 1e-300)))
+            f = np.minimum(
+                1.0,
+                np.minimum(
+                    0.25 * L_max / np.maximum(np.abs(dv[0]), 1e-300),
+                    0.3 / np.maximum(np.maximum(np.abs(dv[1]), np.abs(dv[2])), 1e-300),
+                ),
+            )
             cur += dv * f
             keep = ok & ~conv & (np.abs(cur[0]) < 4.0)  # dropped once it left the region (|d_i| > 4 region radii)
             idx, cur, leg = idx[keep], cur[:, keep], leg[keep]

@@ -10,8 +10,9 @@ from mechsyn.model.spring_rpr import SpringRPRModel
 _OTHERS = np.array([[1, 2], [0, 2], [0, 1]])
 
 
-def _moments(a: np.ndarray, dp: np.ndarray, k: np.ndarray, L: np.ndarray, c: np.ndarray, s: np.ndarray,
-             slope: bool) -> tuple[np.ndarray, ...]:
+def _moments(
+    a: np.ndarray, dp: np.ndarray, k: np.ndarray, L: np.ndarray, c: np.ndarray, s: np.ndarray, slope: bool
+) -> tuple[np.ndarray, ...]:
     """(h, F_x, F_y[, dh/dphi]) from the other springs' a_j, P_j - P_leg (..., 2 others, 2 components), k_j,
     L_j (..., 2) and cos, sin of phi, all broadcasting together with the other springs on axis 1; the sums
     run over that axis (formulas in `moment_about_b`)."""
@@ -28,8 +29,9 @@ def _moments(a: np.ndarray, dp: np.ndarray, k: np.ndarray, L: np.ndarray, c: np.
         return (*out, np.sum(k * L / (l * l) * dl * cross - f * (rx * a[..., 0] + ry * a[..., 1]), axis=1))
 
 
-def moment_about_b(model: SpringRPRModel, leg: np.ndarray, phi: np.ndarray,
-                   slope: bool = False) -> tuple[np.ndarray, ...]:
+def moment_about_b(
+    model: SpringRPRModel, leg: np.ndarray, phi: np.ndarray, slope: bool = False
+) -> tuple[np.ndarray, ...]:
     """Moment h (n,) about B_leg and force F (n, 2) of the other two springs, with B_leg = A_leg
     (module docstring); `leg` and `phi` broadcast together.  NaN where another spring collapses too.
 
@@ -39,6 +41,7 @@ def moment_about_b(model: SpringRPRModel, leg: np.ndarray, phi: np.ndarray,
     j = _OTHERS[leg]  # (n, 2)
     a = model.base[leg][:, None, :] - model.base[j]  # (n, 2, 2)
     dp = model.platform[j] - model.platform[leg][:, None, :]
-    h, fx, fy, *dh = _moments(a, dp, model.stiffness[j], model.free_length[j], np.cos(phi)[:, None],
-                              np.sin(phi)[:, None], slope)
+    h, fx, fy, *dh = _moments(
+        a, dp, model.stiffness[j], model.free_length[j], np.cos(phi)[:, None], np.sin(phi)[:, None], slope
+    )
     return (h, np.column_stack([fx, fy]), *dh)

@@ -27,9 +27,13 @@ def spring_solve(fam: Family, req: Request, objective: np.ndarray | None, z0: np
         z = z_of(x)
         return np.linalg.eigvalsh(np.einsum("c,ncjk->njk", z, Hs) + fam.Hb)[:, 0]
 
-    cons = [{"type": "ineq", "fun": lambda x: np.concatenate([z_of(x)[:3] - klo, khi - z_of(x)[:3]]) / scale},
-            {"type": "ineq", "fun": lambda x: np.concatenate([z_of(x)[3:] - llo * z_of(x)[:3],
-                                                               lhi * z_of(x)[:3] - z_of(x)[3:]]) / scale}]
+    cons = [
+        {"type": "ineq", "fun": lambda x: np.concatenate([z_of(x)[:3] - klo, khi - z_of(x)[:3]]) / scale},
+        {
+            "type": "ineq",
+            "fun": lambda x: np.concatenate([z_of(x)[3:] - llo * z_of(x)[:3], lhi * z_of(x)[:3] - z_of(x)[3:]]) / scale,
+        },
+    ]
     if objective is None:
         cons.append({"type": "ineq", "fun": lambda x: (lam(x) - x[d]) / scale})
         fun = lambda x: -x[d] / scale  # noqa: E731

@@ -64,8 +64,9 @@ def frame_rates(frame: str, w1: np.ndarray, w2: np.ndarray) -> np.ndarray:
     return w1 if frame == "proximal" else w2
 
 
-def angular_momentum(bodies: list[Body], rotors: list[Rotor], th1: np.ndarray, th2: np.ndarray, dth1: np.ndarray,
-                     dth2: np.ndarray) -> np.ndarray:
+def angular_momentum(
+    bodies: list[Body], rotors: list[Rotor], th1: np.ndarray, th2: np.ndarray, dth1: np.ndarray, dth2: np.ndarray
+) -> np.ndarray:
     """H about O_i by explicit summation over bodies (positions and velocities), not coefficients."""
     th1, th2, dth1, dth2 = (np.asarray(v, float) for v in (th1, th2, dth1, dth2))
     b1 = np.stack([np.cos(th1), np.sin(th1)], -1)

@@ -90,8 +90,10 @@ def original_inertia(model: ThreeRRRModel) -> float:
 
 
 def arm_ratio(model: ThreeRRRModel, legs: list[LegDesign]) -> float:
-    return max(max(leg.link_lengths["link 1"], leg.link_lengths["link 4"]) / max(float(model.l1[i]), float(model.l2[i]))
-               for i, leg in enumerate(legs))
+    return max(
+        max(leg.link_lengths["link 1"], leg.link_lengths["link 4"]) / max(float(model.l1[i]), float(model.l2[i]))
+        for i, leg in enumerate(legs)
+    )
 
 
 def static_cost(model: ThreeRRRModel, legs: list[LegDesign], rotors: list[list[Rotor]]) -> StaticCost:
@@ -101,13 +103,24 @@ def static_cost(model: ThreeRRRModel, legs: list[LegDesign], rotors: list[list[R
     own = float(sum(r.inertia for rs in rotors for r in rs))
     reflected = float(sum(r.gear_ratio**2 * r.inertia for rs in rotors for r in rs))
     added_inertia = float(sum(added_link_inertia(leg) for leg in legs)) + reflected
-    return StaticCost(added_mass=added_mass, added_mass_ratio=added_mass / moving, added_inertia=added_inertia,
-                      added_inertia_ratio=added_inertia / original_inertia(model), rotor_inertia=own,
-                      reflected_rotor_inertia=reflected, arm_ratio=arm_ratio(model, legs))
+    return StaticCost(
+        added_mass=added_mass,
+        added_mass_ratio=added_mass / moving,
+        added_inertia=added_inertia,
+        added_inertia_ratio=added_inertia / original_inertia(model),
+        rotor_inertia=own,
+        reflected_rotor_inertia=reflected,
+        arm_ratio=arm_ratio(model, legs),
+    )
 
 
-def cost(model: ThreeRRRModel, legs: list[LegDesign], rotors: list[list[Rotor]], basis: TorqueBasis,
-         reference: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[BalancingCost, np.ndarray, np.ndarray]:
+def cost(
+    model: ThreeRRRModel,
+    legs: list[LegDesign],
+    rotors: list[list[Rotor]],
+    basis: TorqueBasis,
+    reference: tuple[np.ndarray, np.ndarray] | None = None,
+) -> tuple[BalancingCost, np.ndarray, np.ndarray]:
     """(cost, balanced torques (N, 3), original torques (N, 3)) along the basis's motion.
 
     `reference`: the original's (torques, kinetic energy) when already computed."""
@@ -121,10 +134,17 @@ def cost(model: ThreeRRRModel, legs: list[LegDesign], rotors: list[list[Rotor]],
     rms, rms0 = np.sqrt(np.mean(tau**2, axis=0)), np.sqrt(np.mean(tau0**2, axis=0))
     T = basis.kinetic_energy(P)
     static = static_cost(model, legs, rotors)
-    return BalancingCost(
-        **{f.name: getattr(static, f.name) for f in fields(static)},
-        peak_torque=float(peak.max()), peak_torque_original=float(peak0.max()),
-        rms_torque=float(rms.max()), rms_torque_original=float(rms0.max()),
-        torque_ratio=float(peak.max() / peak0.max()) if peak0.max() > 0 else 0.0,
-        kinetic_energy_ratio=float(T.max() / T0.max()) if T0.max() > 0 else 0.0,
-        per_actuator=PerActuator(peak.tolist(), peak0.tolist(), rms.tolist(), rms0.tolist())), tau, tau0
+    return (
+        BalancingCost(
+            **{f.name: getattr(static, f.name) for f in fields(static)},
+            peak_torque=float(peak.max()),
+            peak_torque_original=float(peak0.max()),
+            rms_torque=float(rms.max()),
+            rms_torque_original=float(rms0.max()),
+            torque_ratio=float(peak.max() / peak0.max()) if peak0.max() > 0 else 0.0,
+            kinetic_energy_ratio=float(T.max() / T0.max()) if T0.max() > 0 else 0.0,
+            per_actuator=PerActuator(peak.tolist(), peak0.tolist(), rms.tolist(), rms0.tolist()),
+        ),
+        tau,
+        tau0,
+    )

@@ -4,13 +4,22 @@ Theory: [theory/balancing.md](../../../docs/theory/balancing.md#counter-rotation
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
 from mechsyn.balance.bodies import Body, Coefficients, Rotor
-from mechsyn.balance.design import (Infeasible, LegDesign, PlatformReplacement, Verdict, arm_warnings, design_leg,
-                                    original_bodies, platform_replacement, verdict)
+from mechsyn.balance.design import (
+    Infeasible,
+    LegDesign,
+    PlatformReplacement,
+    Verdict,
+    arm_warnings,
+    design_leg,
+    original_bodies,
+    platform_replacement,
+    verdict,
+)
 from mechsyn.balance.gravity import VerticalPlane, vertical_plane
 from mechsyn.balance.shaking import shaking
 from mechsyn.errors import AnalysisError, require_spec
@@ -22,9 +31,11 @@ from mechsyn.mobility import JointDef, Topology, analyse, configuration_text
 from mechsyn.model.three_rrr import ThreeRRRModel
 from mechsyn.schema.models import Spec, ThreeRRR
 
-LAYOUT = ("platform-side parallelogram: O'1 = O_i + d2 b2, O'4 = O_(i+3) + d2 b2 on the distal link; "
-          "link 1 (parallel to the proximal link) and link 4 (parallel to the distal link, through O_i) "
-          "carry counterweights d1 beyond the parallelogram")
+LAYOUT = (
+    "platform-side parallelogram: O'1 = O_i + d2 b2, O'4 = O_(i+3) + d2 b2 on the distal link; "
+    "link 1 (parallel to the proximal link) and link 4 (parallel to the distal link, through O_i) "
+    "carry counterweights d1 beyond the parallelogram"
+)
 
 
 @dataclass(frozen=True)
@@ -65,6 +76,12 @@ class LegResult:
     tip: tuple[float, float]
     link_lengths: dict[str, float]
     counterweights: dict[str, float]
+
+    @classmethod
+    def of(cls, leg: LegDesign, rotors: list[Rotor]) -> LegResult:
+        """The result of a designed leg `leg` with its `rotors` (none for the trajectory method): the leg's own
+        fields, then the rotors."""
+        return cls(rotors=rotors, **{f.name: getattr(leg, f.name) for f in fields(cls) if f.name != "rotors"})
 
 
 @dataclass(frozen=True)
@@ -122,8 +139,10 @@ def _require(spec: Spec):
         raise AnalysisError(f"mechanism.type: balancing needs type 3rrr (got {mech.type})")
     bal = spec.balance
     if bal is None or bal.parallelogram is None:
-        raise AnalysisError("balance.parallelogram: missing: give {m4, a1, a2} for the auxiliary parallelograms, "
-                            "or let --optimize choose them")
+        raise AnalysisError(
+            "balance.parallelogram: missing: give {m4, a1, a2} for the auxiliary parallelograms, "
+            "or let --optimize choose them"
+        )
     return bal
 
 
@@ -150,8 +169,10 @@ def built(spec: Spec, design: str) -> tuple[ThreeRRRModel, list[LegDesign] | Non
 
 def rotors_for(leg: LegDesign, k: float) -> list[Rotor]:
     if k >= 0:
-        raise Infeasible(f"gear_ratio {k:g} >= 0: the rotors must counter-rotate (a negative gear ratio) "
-                         "to cancel a positive angular momentum")
+        raise Infeasible(
+            f"gear_ratio {k:g} >= 0: the rotors must counter-rotate (a negative gear ratio) "
+            "to cancel a positive angular momentum"
+        )
     A, D = leg.coefficients.A, leg.coefficients.D
     return [Rotor("rotor on proximal", -(A - D) / k, "proximal", k), Rotor("rotor on link 4", -D / k, "distal", k)]
 
@@ -191,9 +212,14 @@ def balanced_topology(model: ThreeRRRModel, legs: list[LegDesign], q: np.ndarray
         b2 = (B[i] - E[i]) / np.linalg.norm(B[i] - E[i])
         p, d, l1, l4 = add(f"proximal{i + 1}"), add(f"distal{i + 1}"), add(f"link1_{i + 1}"), add(f"link4_{i + 1}")
         o1, o4 = o + leg.d2 * b2, E[i] + leg.d2 * b2
-        joints += [JointDef("revolute", 0, p, tuple(o)), JointDef("revolute", p, d, tuple(E[i])),
-                   JointDef("revolute", d, 1, tuple(B[i])), JointDef("revolute", p, l4, tuple(o)),
-                   JointDef("revolute", l4, l1, tuple(o1)), JointDef("revolute", l1, d, tuple(o4))]
+        joints += [
+            JointDef("revolute", 0, p, tuple(o)),
+            JointDef("revolute", p, d, tuple(E[i])),
+            JointDef("revolute", d, 1, tuple(B[i])),
+            JointDef("revolute", p, l4, tuple(o)),
+            JointDef("revolute", l4, l1, tuple(o1)),
+            JointDef("revolute", l1, d, tuple(o4)),
+        ]
         if with_rotors:
             for geared in (p, l4):
                 r = add(f"rotor{len(links)}")
@@ -212,8 +238,13 @@ def balanced_mobility(spec: Spec, with_rotors: bool = True, pose: tuple[float, f
     return analyse(top, spec.name, "3rrr (balanced)", f"{where}, with {what}")
 
 
-def verify(model: ThreeRRRModel, legs: list[LegDesign], rotors: list[list[Rotor]], traj: PoseTrajectory,
-           motion: LegMotion | None = None) -> tuple[ShakingCheck, dict]:
+def verify(
+    model: ThreeRRRModel,
+    legs: list[LegDesign],
+    rotors: list[list[Rotor]],
+    traj: PoseTrajectory,
+    motion: LegMotion | None = None,
+) -> tuple[ShakingCheck, dict]:
     """Shaking of the balanced and the original mechanism along `traj`: summary and time series."""
     if motion is None:
         motion = leg_motion(model, traj)
@@ -223,10 +254,24 @@ def verify(model: ThreeRRRModel, legs: list[LegDesign], rotors: list[list[Rotor]
     f0, m0 = np.linalg.norm(F0, axis=1), np.abs(M0)
     ratio_f = float(f.max() / f0.max()) if f0.max() > 0 else 0.0
     ratio_m = float(m.max() / m0.max()) if m0.max() > 0 else 0.0
-    summary = ShakingCheck(float(f.max()), float(m.max()), float(f0.max()), float(m0.max()), ratio_f, ratio_m,
-                           max(ratio_f, ratio_m), len(traj.t), "world origin")
-    series = {"t": traj.t, "shaking_force": f, "shaking_moment": m, "unbalanced_shaking_force": f0,
-              "unbalanced_shaking_moment": m0}
+    summary = ShakingCheck(
+        float(f.max()),
+        float(m.max()),
+        float(f0.max()),
+        float(m0.max()),
+        ratio_f,
+        ratio_m,
+        max(ratio_f, ratio_m),
+        len(traj.t),
+        "world origin",
+    )
+    series = {
+        "t": traj.t,
+        "shaking_force": f,
+        "shaking_moment": m,
+        "unbalanced_shaking_force": f0,
+        "unbalanced_shaking_moment": m0,
+    }
     return summary, series
 
 
@@ -264,10 +309,7 @@ def counterrotation(spec: Spec, samples: int = 401) -> CounterRotationResult:
     pr = platform_replacement(model)
     judged = verdict(pr, summary.ratio, "shaking force and moment, balanced/original")
     warnings = ([] if judged.reactionless else [f"not reactionless: {judged.reason}"]) + arm_warnings(model, legs)
-    results = [LegResult(base=leg.base, d1=leg.d1, d2=leg.d2, m1=leg.m1, m4=leg.m4, coefficients=leg.coefficients,
-                         bodies=leg.bodies, rotors=r, tip=leg.tip, link_lengths=leg.link_lengths,
-                         counterweights=leg.counterweights)
-               for leg, r in zip(legs, rotors)]
+    results = [LegResult.of(leg, r) for leg, r in zip(legs, rotors)]
     return CounterRotationResult(
         mechanism=spec.name,
         method="counterrotation",
@@ -282,7 +324,11 @@ def counterrotation(spec: Spec, samples: int = 401) -> CounterRotationResult:
         cost=costs,
         gravity=plane,
         warnings=warnings,
-        samples=ShakingSamples(**{key: np.asarray(v).tolist() for key, v in series.items()}, torque=tau.T.tolist(),
-                               torque_original=tau0.T.tolist(), gravity_torque=hold.T.tolist(),
-                               gravity_torque_original=hold0.T.tolist()),
+        samples=ShakingSamples(
+            **{key: np.asarray(v).tolist() for key, v in series.items()},
+            torque=tau.T.tolist(),
+            torque_original=tau0.T.tolist(),
+            gravity_torque=hold.T.tolist(),
+            gravity_torque_original=hold0.T.tolist(),
+        ),
     )

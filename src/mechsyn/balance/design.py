@@ -81,8 +81,10 @@ def leg_terms(model: ThreeRRRModel, i: int) -> LegTerms:
         raise Infeasible(f"leg {i + 1}: m3 c3 + m2 l_p = {S:.4g} <= 0, the COM cannot be brought to the base")
     d2 = m2 * lp * b2 / S
     if d2 <= 0:
-        raise Infeasible(f"leg {i + 1}: the distal body's COM is not beyond the elbow (offset {d2:.4g} m), "
-                         "this layout needs it there")
+        raise Infeasible(
+            f"leg {i + 1}: the distal body's COM is not beyond the elbow (offset {d2:.4g} m), "
+            "this layout needs it there"
+        )
     return LegTerms(lp, ld, m3, c3, I3, md, cd, Id, share, m2, b2, S, d2)
 
 
@@ -114,13 +116,16 @@ def design_leg(model: ThreeRRRModel, i: int, m4: float, a1: float, a2: float) ->
     """Balanced leg i (0-based); Infeasible when no positive design exists for these choices."""
     for name, a in (("a1", a1), ("a2", a2)):
         if a < 2.0:
-            raise Infeasible(f"leg {i + 1}: {name} = {a:g} < 2 would put the added link's COM past its middle, "
-                             "which a bar with a counterweight at its far end cannot do")
+            raise Infeasible(
+                f"leg {i + 1}: {name} = {a:g} < 2 would put the added link's COM past its middle, "
+                "which a bar with a counterweight at its far end cannot do"
+            )
     t = leg_terms(model, i)
     d1, m1 = (float(v) for v in arm_and_mass(t, m4, a1, a2))
     if not math.isfinite(d1):
-        raise Infeasible(f"leg {i + 1}: no positive link-1 mass balances the leg with m4 = {m4:g} kg, "
-                         f"a1 = {a1:g}, a2 = {a2:g}")
+        raise Infeasible(
+            f"leg {i + 1}: no positive link-1 mass balances the leg with m4 = {m4:g} kg, a1 = {a1:g}, a2 = {a2:g}"
+        )
     lp, ld, d2 = t.lp, t.ld, t.d2
     L1, L4 = d1 + lp, d1 + d2
     alpha1 = L1 / a1 - d1
@@ -139,8 +144,14 @@ def design_leg(model: ThreeRRRModel, i: int, m4: float, a1: float, a2: float) ->
     if abs(ca) > 1e-12 * scale or abs(cb) > 1e-12 * scale:  # pragma: no cover - guards the algebra
         raise AssertionError(f"leg COM not at the base: ({ca}, {cb})")
     return LegDesign(
-        base=(float(model.base[i, 0]), float(model.base[i, 1])), d1=d1, d2=d2, m1=m1, m4=m4, bodies=bodies,
-        tip=(lp, ld), coefficients=coefficients(bodies),
+        base=(float(model.base[i, 0]), float(model.base[i, 1])),
+        d1=d1,
+        d2=d2,
+        m1=m1,
+        m4=m4,
+        bodies=bodies,
+        tip=(lp, ld),
+        coefficients=coefficients(bodies),
         link_lengths={"link 1": L1, "link 4": L4, "proximal": lp, "distal": ld},
         counterweights={"link 1": end1, "link 4": end4},
     )
@@ -148,8 +159,10 @@ def design_leg(model: ThreeRRRModel, i: int, m4: float, a1: float, a2: float) ->
 
 def original_bodies(model: ThreeRRRModel, i: int) -> list[Body]:
     """The unbalanced leg i: proximal and distal links only."""
-    return [Body("proximal", float(model.m1[i]), float(model.I1[i]), "proximal", (float(model.c1[i]), 0.0)),
-            Body("distal", float(model.m2[i]), float(model.I2[i]), "distal", (float(model.l1[i]), float(model.c2[i])))]
+    return [
+        Body("proximal", float(model.m1[i]), float(model.I1[i]), "proximal", (float(model.c1[i]), 0.0)),
+        Body("distal", float(model.m2[i]), float(model.I2[i]), "distal", (float(model.l1[i]), float(model.c2[i]))),
+    ]
 
 
 @dataclass(frozen=True)
@@ -185,9 +198,14 @@ def platform_replacement(model: ThreeRRRModel) -> PlatformReplacement:
     inertia_mismatch = model.platform_inertia - inertia_pts
     scale = m * float(np.max(np.sum((pts - com_pts) ** 2, axis=1)))
     return PlatformReplacement(
-        mass=m, point_mass=m / 3, com_offset=offset.tolist(), inertia_platform=model.platform_inertia,
-        inertia_point_masses=inertia_pts, inertia_mismatch=inertia_mismatch,
-        satisfied=bool(math.hypot(*offset) <= 1e-9 * math.sqrt(scale / m) and abs(inertia_mismatch) <= 1e-9 * scale))
+        mass=m,
+        point_mass=m / 3,
+        com_offset=offset.tolist(),
+        inertia_platform=model.platform_inertia,
+        inertia_point_masses=inertia_pts,
+        inertia_mismatch=inertia_mismatch,
+        satisfied=bool(math.hypot(*offset) <= 1e-9 * math.sqrt(scale / m) and abs(inertia_mismatch) <= 1e-9 * scale),
+    )
 
 
 # A design is reactionless when its own verification (explicit bodies, the real platform) leaves at most this
@@ -203,12 +221,16 @@ def verdict(pr: PlatformReplacement | None, ratio: float, what: str) -> Verdict:
     if pr is not None and not pr.satisfied:
         offset = math.hypot(*pr.com_offset)
         parts = ([f"COM {offset:.3g} m from their centroid"] if offset > 0 else []) + (
-            [f"inertia {pr.inertia_platform:.4g} kg m^2 against {pr.inertia_point_masses:.4g} for the point "
-             "masses"] if pr.inertia_mismatch != 0 else [])
+            [f"inertia {pr.inertia_platform:.4g} kg m^2 against {pr.inertia_point_masses:.4g} for the point masses"]
+            if pr.inertia_mismatch != 0
+            else []
+        )
         reasons.append("the platform is not equivalent to three point masses at its joints (" + "; ".join(parts) + ")")
     if not ratio <= REACTIONLESS_RATIO:
-        reasons.append(f"its own verification leaves {ratio:.3g} times the original's shaking ({what}; limit "
-                       f"{REACTIONLESS_RATIO:g})")
+        reasons.append(
+            f"its own verification leaves {ratio:.3g} times the original's shaking ({what}; limit "
+            f"{REACTIONLESS_RATIO:g})"
+        )
     return Verdict(not reasons, "; ".join(reasons), REACTIONLESS_RATIO)
 
 
@@ -220,12 +242,16 @@ def require_replaceable(model: ThreeRRRModel, method: str) -> None:
     pr = platform_replacement(model)
     offset = math.hypot(*pr.com_offset)
     if method == "counterrotation" and not pr.satisfied:
-        raise AnalysisError(f"mechanism.platform: {verdict(pr, 0.0, '').reason}, so no counterrotation design is "
-                            "reactionless; make the platform's mass sit at its joints (inertia m r^2, COM at their "
-                            "centroid) or use --method trajectory")
+        raise AnalysisError(
+            f"mechanism.platform: {verdict(pr, 0.0, '').reason}, so no counterrotation design is "
+            "reactionless; make the platform's mass sit at its joints (inertia m r^2, COM at their "
+            "centroid) or use --method trajectory"
+        )
     if method == "trajectory" and offset > 1e-9 * float(np.max(np.abs(model.platform))):
-        raise AnalysisError(f"mechanism.platform.com: the platform COM is {offset:.3g} m from the centroid of its "
-                            "joints, so the mechanism's COM moves and no orientation law removes the shaking force")
+        raise AnalysisError(
+            f"mechanism.platform.com: the platform COM is {offset:.3g} m from the centroid of its "
+            "joints, so the mechanism's COM moves and no orientation law removes the shaking force"
+        )
 
 
 ARM_WARNING = 3.0  # warn when a counterweight link is longer than this many times the leg's longest link
@@ -236,9 +262,13 @@ def arm_warnings(model: ThreeRRRModel, legs: list[LegDesign]) -> list[str]:
     out = []
     for i, leg in enumerate(legs):
         longest = max(float(model.l1[i]), float(model.l2[i]))
-        name, arm = max(((k, v) for k, v in leg.link_lengths.items() if k in ("link 1", "link 4")), key=lambda kv: kv[1])
+        name, arm = max(
+            ((k, v) for k, v in leg.link_lengths.items() if k in ("link 1", "link 4")), key=lambda kv: kv[1]
+        )
         if arm > ARM_WARNING * longest:
-            out.append(f"leg {i + 1}: the counterweight {name} is {arm:.3g} m long, {arm / longest:.2g} times the "
-                       f"leg's longest link ({longest:.3g} m); a larger balance.parallelogram.m4 "
-                       "shortens it, at the cost of added mass")
+            out.append(
+                f"leg {i + 1}: the counterweight {name} is {arm:.3g} m long, {arm / longest:.2g} times the "
+                f"leg's longest link ({longest:.3g} m); a larger balance.parallelogram.m4 "
+                "shortens it, at the cost of added mass"
+            )
     return out

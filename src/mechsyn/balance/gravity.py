@@ -14,14 +14,14 @@ from mechsyn.model.geometry import perp, rot
 from mechsyn.model.three_rrr import ThreeRRRModel
 
 
-
 def first_moments(bodies: list[Body]) -> tuple[float, float]:
     """(S1, S2) = (sum m alpha, sum m beta) of one leg's bodies (kg m)."""
     return (float(sum(b.mass * b.com[0] for b in bodies)), float(sum(b.mass * b.com[1] for b in bodies)))
 
 
-def potential(model: ThreeRRRModel, legs: list[list[Body]], traj: PoseTrajectory, motion: LegMotion,
-              g: np.ndarray) -> np.ndarray:
+def potential(
+    model: ThreeRRRModel, legs: list[list[Body]], traj: PoseTrajectory, motion: LegMotion, g: np.ndarray
+) -> np.ndarray:
     """U(t) (N,) in J: -g . (sum of m p over every leg body and the platform), from explicit positions."""
     b1, b2 = motion.vectors()  # (N, 3, 2)
     U = np.zeros(len(traj.t))
@@ -33,8 +33,9 @@ def potential(model: ThreeRRRModel, legs: list[list[Body]], traj: PoseTrajectory
     return U - model.platform_mass * (c @ g)
 
 
-def holding_torques(model: ThreeRRRModel, legs: list[list[Body]], traj: PoseTrajectory, motion: LegMotion,
-                    g: np.ndarray) -> np.ndarray:
+def holding_torques(
+    model: ThreeRRRModel, legs: list[list[Body]], traj: PoseTrajectory, motion: LegMotion, g: np.ndarray
+) -> np.ndarray:
     """tau (N, 3) in N m, positive counter-clockwise on the proximal links: the static actuator torques that
     hold the mechanism against gravity g (2,) at each pose of `traj` (the module's theory page). `legs`: each leg's
     own bodies (the platform is added as the rigid body of the model)."""
@@ -74,9 +75,15 @@ class VerticalPlane:
     note: str
 
 
-def vertical_plane(model: ThreeRRRModel, balanced: list[list[Body]], traj: PoseTrajectory, motion: LegMotion,
-                   tau: np.ndarray, tau0: np.ndarray,
-                   g: tuple[float, float] | None = None) -> tuple[VerticalPlane, np.ndarray, np.ndarray]:
+def vertical_plane(
+    model: ThreeRRRModel,
+    balanced: list[list[Body]],
+    traj: PoseTrajectory,
+    motion: LegMotion,
+    tau: np.ndarray,
+    tau0: np.ndarray,
+    g: tuple[float, float] | None = None,
+) -> tuple[VerticalPlane, np.ndarray, np.ndarray]:
     """(summary, holding torques of the balanced design (N, 3), of the original (N, 3)); `tau`, `tau0`: the
     two designs' inertia torques along the same motion (N m); `g` (m/s^2) defaults to the spec's gravity."""
     from mechsyn.balance.design import original_bodies
@@ -87,12 +94,21 @@ def vertical_plane(model: ThreeRRRModel, balanced: list[list[Body]], traj: PoseT
     peak, peak0 = np.max(np.abs(hold), axis=0), np.max(np.abs(hold0), axis=0)
     ratio = float(peak.max() / peak0.max()) if peak0.max() > 0 else 0.0
     zero = bool(peak.max() <= ROUND_OFF * peak0.max())
-    note = ("each leg's COM, platform share included, sits at its base joint, so the mechanism's COM does not move: "
-            "balanced for shaking forces, it is statically balanced too, and holds itself up in a vertical plane with "
-            "no actuator torque" if zero else
-            "the balanced design still needs torque to hold itself up: its leg COMs are not at the base joints")
-    summary = VerticalPlane(g=gv.tolist(), peak_original=peak0.tolist(), peak_balanced=peak.tolist(), ratio=ratio,
-                            peak_with_dynamics_original=np.max(np.abs(tau0 + hold0), axis=0).tolist(),
-                            peak_with_dynamics_balanced=np.max(np.abs(tau + hold), axis=0).tolist(),
-                            statically_balanced=zero, note=note)
+    note = (
+        "each leg's COM, platform share included, sits at its base joint, so the mechanism's COM does not move: "
+        "balanced for shaking forces, it is statically balanced too, and holds itself up in a vertical plane with "
+        "no actuator torque"
+        if zero
+        else "the balanced design still needs torque to hold itself up: its leg COMs are not at the base joints"
+    )
+    summary = VerticalPlane(
+        g=gv.tolist(),
+        peak_original=peak0.tolist(),
+        peak_balanced=peak.tolist(),
+        ratio=ratio,
+        peak_with_dynamics_original=np.max(np.abs(tau0 + hold0), axis=0).tolist(),
+        peak_with_dynamics_balanced=np.max(np.abs(tau + hold), axis=0).tolist(),
+        statically_balanced=zero,
+        note=note,
+    )
     return summary, hold, hold0

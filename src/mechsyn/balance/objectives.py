@@ -22,8 +22,11 @@ class Cost:
         return f"{self.label} ({self.unit})"
 
 
-COSTS = (Cost("added_mass", "added mass", "kg"), Cost("added_inertia", "added inertia", "kg m^2"),
-         Cost("peak_torque", "peak actuator torque", "N m"))
+COSTS = (
+    Cost("added_mass", "added mass", "kg"),
+    Cost("added_inertia", "added inertia", "kg m^2"),
+    Cost("peak_torque", "peak actuator torque", "N m"),
+)
 
 
 class BalanceObjective(str, enum.Enum):

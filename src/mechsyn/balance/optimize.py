@@ -23,7 +23,7 @@ from mechsyn.kinematics import leg_motion
 from mechsyn.model.three_rrr import ThreeRRRModel
 from mechsyn.balance.objectives import SINGLE
 from mechsyn.balance.optimization import FrontDesign, Optimization, SpecDesign
-from mechsyn.schema.models import (Balance, CounterRotation, Optimize, ParallelogramDesign, Spec, ThreeRRR)
+from mechsyn.schema.models import Balance, CounterRotation, Optimize, ParallelogramDesign, Spec, ThreeRRR
 
 if TYPE_CHECKING:
     from mechsyn.balance.counterrotation import CounterRotationResult
@@ -37,14 +37,21 @@ DEFAULT_M4 = (0.1, 10.0)  # times the mean mass of the original links
 PARETO_SAMPLES = 4096  # Sobol points of the box (a power of two)
 SEED = 20261215
 OPTIMIZER = {
-    **{name: "scipy.optimize.differential_evolution (seeded, Sobol initialisation, trust-constr polish) under the "
-       "arm constraint" for name in OBJECTIVES},
+    **{
+        name: "scipy.optimize.differential_evolution (seeded, Sobol initialisation, trust-constr polish) under the "
+        "arm constraint"
+        for name in OBJECTIVES
+    },
     "pareto": f"non-dominated set of a scrambled Sobol sample ({PARETO_SAMPLES} designs, seeded) plus the "
-              "differential-evolution optimum of each objective, each member then polished by local searches "
-              "(SLSQP on min t: every objective <= t times the member's) until none dominates it by more than 0.1 %",
+    "differential-evolution optimum of each objective, each member then polished by local searches "
+    "(SLSQP on min t: every objective <= t times the member's) until none dominates it by more than 0.1 %",
 }
 SHAKING_LIMIT = 1e-9  # every returned design is verified to this balanced/original shaking ratio
 AT_BOUND = 1e-6  # a parameter within this fraction of its range from a bound is reported on that bound
+
+# differential evolution's settings shared by every search here: seeded, a relative tolerance only, Sobol
+# starts, the population evaluated in one vectorised call, then polished
+EVOLUTION: dict = {"seed": SEED, "atol": 0, "polish": True, "init": "sobol", "vectorized": True, "updating": "deferred"}
 
 
 @dataclass(frozen=True)
@@ -72,15 +79,20 @@ def problem(spec: Spec, method: str, objective: str | None = None) -> Problem:
     opt = bal.optimize or Optimize()
     objective = objective or opt.objective
     if method == "trajectory" and objective in ("torque", "pareto"):
-        raise AnalysisError(f"balance.optimize.objective: {objective} needs --method counterrotation (the trajectory "
-                            "method replans the motion for every design; it optimises mass or inertia)")
+        raise AnalysisError(
+            f"balance.optimize.objective: {objective} needs --method counterrotation (the trajectory "
+            "method replans the motion for every design; it optimises mass or inertia)"
+        )
     model = ThreeRRRModel.from_spec(spec)
     mean_link = float(np.mean(np.concatenate([model.m1, model.m2])))
     b = opt.bounds
     # the default m4 range, kept within the supported masses (a chosen design must be a valid spec)
     default_m4 = (max(MASS_RANGE[0], DEFAULT_M4[0] * mean_link), min(MASS_RANGE[1], DEFAULT_M4[1] * mean_link))
-    bounds = {"m4": tuple(b.m4) if b.m4 else default_m4,
-              "a1": tuple(b.a1) if b.a1 else DEFAULT_A, "a2": tuple(b.a2) if b.a2 else DEFAULT_A}
+    bounds = {
+        "m4": tuple(b.m4) if b.m4 else default_m4,
+        "a1": tuple(b.a1) if b.a1 else DEFAULT_A,
+        "a2": tuple(b.a2) if b.a2 else DEFAULT_A,
+    }
     names: tuple[str, ...] = ("m4", "a1", "a2")
     if method == "counterrotation":
         bounds["gear_ratio"] = tuple(b.gear_ratio) if b.gear_ratio else DEFAULT_GEAR
@@ -93,8 +105,18 @@ def problem(spec: Spec, method: str, objective: str | None = None) -> Problem:
         P0 = original_parameters(model)
         reference = (basis.torques(P0), basis.kinetic_energy(P0))
     gear = bal.counterrotation.gear_ratio if bal.counterrotation is not None else -1.0
-    return Problem(method, objective, names, {k: (float(v[0]), float(v[1])) for k, v in bounds.items()},
-                   opt.max_arm_ratio, model, basis, reference, gear, (traj, motion))
+    return Problem(
+        method,
+        objective,
+        names,
+        {k: (float(v[0]), float(v[1])) for k, v in bounds.items()},
+        opt.max_arm_ratio,
+        model,
+        basis,
+        reference,
+        gear,
+        (traj, motion),
+    )
 
 
 def evaluate(pb: Problem, x: np.ndarray) -> BalancingCost | StaticCost | None:
@@ -153,7 +175,7 @@ def batch(pb: Problem, X: np.ndarray) -> dict[str, np.ndarray]:
         peak = np.full(S, np.nan)
         ok = np.isfinite(mass)
         for lo in range(0, S, 256):  # chunks keep the (S, N, 3) torques small
-            sel = np.flatnonzero(ok[lo:lo + 256]) + lo
+            sel = np.flatnonzero(ok[lo : lo + 256]) + lo
             if sel.size:
                 tau = pb.basis.platform[None] + np.einsum("naik,sik->sna", pb.basis.legs, P[sel])
                 peak[sel] = np.max(np.abs(tau), axis=(1, 2))
@@ -170,11 +192,13 @@ def _scaled(pb: Problem, u: np.ndarray) -> np.ndarray:
 BIG = 1e300  # an infeasible design's value for the searches (NaN cannot be minimised)
 
 
-def _vectorised(pb: Problem, key: str, count: list[int], fixed: float | None = None,
-                constraint: bool = False) -> Callable[[np.ndarray], np.ndarray | float]:
+def _vectorised(
+    pb: Problem, key: str, count: list[int], fixed: float | None = None, constraint: bool = False
+) -> Callable[[np.ndarray], np.ndarray | float]:
     """The figure `key` of `batch` as differential evolution calls it: xT (dims,) for one design or (dims, S) for
     S (a constraint's values then (1, S)), the gear ratio `fixed` when it is not searched, infeasible designs at
     BIG; every design evaluated is counted in count[0]."""
+
     def f(xT: np.ndarray) -> np.ndarray | float:
         X = np.atleast_2d(np.asarray(xT, float).T) if np.ndim(xT) > 1 else np.asarray(xT, float)[None]
         if fixed is not None:
@@ -204,9 +228,15 @@ def _single(pb: Problem, key: str) -> tuple[np.ndarray | None, int]:
 
     with warnings.catch_warnings():  # trust-constr's polish reports flat or singular steps; the result is checked below
         warnings.simplefilter("ignore")
-        res = differential_evolution(f, [pb.bounds[n] for n in dims], seed=SEED, tol=1e-9, atol=0, maxiter=1000,
-                                     popsize=20, polish=True, init="sobol", vectorized=True, updating="deferred",
-                                     constraints=NonlinearConstraint(arm, -np.inf, pb.max_arm_ratio))
+        res = differential_evolution(
+            f,
+            [pb.bounds[n] for n in dims],
+            tol=1e-9,
+            maxiter=1000,
+            popsize=20,
+            **EVOLUTION,
+            constraints=NonlinearConstraint(arm, -np.inf, pb.max_arm_ratio),
+        )
     x = np.append(res.x, fixed) if fixed is not None else res.x
     c = batch(pb, x[None])
     ok = bool(np.isfinite(c[key][0])) and c["arm_ratio"][0] <= pb.max_arm_ratio * (1 + 1e-12)
@@ -246,9 +276,14 @@ def _least_arm(pb: Problem) -> tuple[float, np.ndarray | None, int]:
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        res = differential_evolution(arm, [pb.bounds[n] for n in pb.names], seed=SEED, tol=1e-10, atol=0,
-                                     maxiter=200, popsize=10, polish=True, init="sobol", vectorized=True,
-                                     updating="deferred")
+        res = differential_evolution(
+            arm,
+            [pb.bounds[n] for n in pb.names],
+            tol=1e-10,
+            maxiter=200,
+            popsize=10,
+            **EVOLUTION,
+        )
     value = float(res.fun)
     return (value, np.asarray(res.x, float), count[0]) if value < BIG else (math.inf, None, count[0])
 
@@ -320,13 +355,22 @@ def _dominating_step(pb: Problem, x0: np.ndarray) -> tuple[np.ndarray, float, in
         arm = c["arm_ratio"][0]
         return np.where(np.isfinite(f), f, big), (arm if np.isfinite(arm) else big)
 
-    cons = [{"type": "ineq", "fun": lambda z: z[-1] - values(z)[0]},
-            {"type": "ineq", "fun": lambda z: pb.max_arm_ratio - values(z)[1]}]
+    cons = [
+        {"type": "ineq", "fun": lambda z: z[-1] - values(z)[0]},
+        {"type": "ineq", "fun": lambda z: pb.max_arm_ratio - values(z)[1]},
+    ]
     z0 = np.append((x0 - lo) / (hi - lo), 1.0)
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         warnings.simplefilter("ignore")
-        res = minimize(lambda z: z[-1], z0, jac=lambda z: np.eye(len(z))[-1], method="SLSQP", constraints=cons,
-                       bounds=[(0.0, 1.0)] * (len(z0) - 1) + [(0.0, 2.0)], options={"maxiter": 100, "ftol": 1e-12})
+        res = minimize(
+            lambda z: z[-1],
+            z0,
+            jac=lambda z: np.eye(len(z))[-1],
+            method="SLSQP",
+            constraints=cons,
+            bounds=[(0.0, 1.0)] * (len(z0) - 1) + [(0.0, 2.0)],
+            options={"maxiter": 100, "ftol": 1e-12},
+        )
     x = lo + np.clip(res.x[:-1], 0, 1) * (hi - lo)
     f, arm = values(np.append((x - lo) / (hi - lo), 0.0))
     t = float(np.max(f)) if arm <= pb.max_arm_ratio * (1 + 1e-12) else math.inf
@@ -358,15 +402,19 @@ def _no_design(pb: Problem, least: tuple[float, np.ndarray] | None = None) -> An
         xs = _scaled(pb, qmc.Sobol(len(pb.names), scramble=True, seed=SEED).random(4096))
         arms = batch(pb, xs)["arm_ratio"]
         if not np.isfinite(arms).any():
-            return AnalysisError(f"balance.optimize.bounds: no design with {box} balances the legs (every one needs "
-                                 "a negative mass or length); widen the bounds")
+            return AnalysisError(
+                f"balance.optimize.bounds: no design with {box} balances the legs (every one needs "
+                "a negative mass or length); widen the bounds"
+            )
         j = int(np.nanargmin(arms))
         least = float(arms[j]), xs[j]
     best, x = least
     at = ", ".join(f"{n} = {v:.4g}" for n, v in zip(pb.names, x))
-    return AnalysisError(f"balance.optimize.max_arm_ratio: no design with {box} keeps the counterweight links within "
-                         f"{pb.max_arm_ratio:g} times the leg's longest link (the shortest found: {best:.3g} times, at "
-                         f"{at}); raise max_arm_ratio or the upper bound of m4")
+    return AnalysisError(
+        f"balance.optimize.max_arm_ratio: no design with {box} keeps the counterweight links within "
+        f"{pb.max_arm_ratio:g} times the leg's longest link (the shortest found: {best:.3g} times, at "
+        f"{at}); raise max_arm_ratio or the upper bound of m4"
+    )
 
 
 def chosen_index(pb: Problem, costs: list[BalancingCost | StaticCost]) -> int:
@@ -382,16 +430,21 @@ def chosen_index(pb: Problem, costs: list[BalancingCost | StaticCost]) -> int:
 def with_parameters(spec: Spec, params: dict[str, float]) -> Spec:
     """The spec with these free parameters and without `balance.optimize`: `balance` reproduces the design."""
     bal = spec.balance or Balance()
-    new = bal.model_copy(update={
-        "parallelogram": ParallelogramDesign(m4=params["m4"], a1=params["a1"], a2=params["a2"]),
-        "counterrotation": (CounterRotation(gear_ratio=params["gear_ratio"]) if "gear_ratio" in params
-                            else bal.counterrotation),
-        "optimize": None})
+    new = bal.model_copy(
+        update={
+            "parallelogram": ParallelogramDesign(m4=params["m4"], a1=params["a1"], a2=params["a2"]),
+            "counterrotation": (
+                CounterRotation(gear_ratio=params["gear_ratio"]) if "gear_ratio" in params else bal.counterrotation
+            ),
+            "optimize": None,
+        }
+    )
     return spec.model_copy(update={"balance": new})
 
 
-def optimize(spec: Spec, method: str = "counterrotation", objective: str | None = None,
-             progress: Progress = None) -> tuple[Spec, Optimization]:
+def optimize(
+    spec: Spec, method: str = "counterrotation", objective: str | None = None, progress: Progress = None
+) -> tuple[Spec, Optimization]:
     """Optimise the balancing design of a 3rrr spec for an objective, every candidate verified.
 
     Parameters
@@ -427,13 +480,28 @@ def optimize(spec: Spec, method: str = "counterrotation", objective: str | None 
         if not ratio <= SHAKING_LIMIT:  # pragma: no cover - guards the construction
             raise AnalysisError(f"design {params} fails the shaking verification (ratio {ratio:.3e})")
         assert c is not None  # a design inside the bounds has a cost
-        front.append(FrontDesign(parameters=params, at_bound=at_bound(pb, params), cost=c.totals if isinstance(c, BalancingCost) else c,
-                                 shaking_ratio=ratio))
+        front.append(
+            FrontDesign(
+                parameters=params,
+                at_bound=at_bound(pb, params),
+                cost=c.totals if isinstance(c, BalancingCost) else c,
+                shaking_ratio=ratio,
+            )
+        )
     k = chosen_index(pb, [d.cost for d in front])
-    block = Optimization(objective=pb.objective, method=method, optimizer=OPTIMIZER[pb.objective],
-                         bounds={n: pb.bounds[n] for n in pb.names}, max_arm_ratio=pb.max_arm_ratio,
-                         evaluations=evaluations, front=front, chosen=front[k], chosen_index=k,
-                         default=_default(pb, spec), warnings=bound_warnings(pb, front[k]))
+    block = Optimization(
+        objective=pb.objective,
+        method=method,
+        optimizer=OPTIMIZER[pb.objective],
+        bounds={n: pb.bounds[n] for n in pb.names},
+        max_arm_ratio=pb.max_arm_ratio,
+        evaluations=evaluations,
+        front=front,
+        chosen=front[k],
+        chosen_index=k,
+        default=_default(pb, spec),
+        warnings=bound_warnings(pb, front[k]),
+    )
     return with_parameters(spec, front[k].parameters), block
 
 
@@ -456,8 +524,10 @@ def bound_warnings(pb: Problem, design: FrontDesign) -> list[str]:
     out = []
     for n, side in design.at_bound.items():
         bound = pb.bounds[n][0 if side == "lower" else 1]
-        out.append(f"the chosen design's {n} = {design.parameters[n]:.6g} sits on its {side} bound ({bound:g}): the "
-                   f"best design may lie beyond it; widen balance.optimize.bounds.{n} to see")
+        out.append(
+            f"the chosen design's {n} = {design.parameters[n]:.6g} sits on its {side} bound ({bound:g}): the "
+            f"best design may lie beyond it; widen balance.optimize.bounds.{n} to see"
+        )
     return out
 
 
@@ -470,8 +540,13 @@ class Optimized:
     spec: str
 
 
-def optimized(spec: Spec, method: str = "counterrotation", objective: str | None = None, samples: int = 401,
-              progress: Progress = None) -> Optimized:
+def optimized(
+    spec: Spec,
+    method: str = "counterrotation",
+    objective: str | None = None,
+    samples: int = 401,
+    progress: Progress = None,
+) -> Optimized:
     """Optimise, then design and verify the chosen parameters exactly as `mechsyn balance` does."""
     from mechsyn.balance.counterrotation import counterrotation
     from mechsyn.balance.design import require_replaceable
@@ -509,9 +584,11 @@ def _default(pb: Problem, spec: Spec) -> SpecDesign | None:
     c = evaluate(pb, np.array([params[n] for n in pb.names]))
     if c is None:
         return None
-    breaks = [f"{n} = {params[n]:.4g} outside [{pb.bounds[n][0]:.4g}, {pb.bounds[n][1]:.4g}]" for n in pb.names
-              if not pb.bounds[n][0] <= params[n] <= pb.bounds[n][1]]
+    breaks = [
+        f"{n} = {params[n]:.4g} outside [{pb.bounds[n][0]:.4g}, {pb.bounds[n][1]:.4g}]"
+        for n in pb.names
+        if not pb.bounds[n][0] <= params[n] <= pb.bounds[n][1]
+    ]
     if c.arm_ratio > pb.max_arm_ratio:
         breaks.append(f"arm ratio {c.arm_ratio:.3g} above max_arm_ratio {pb.max_arm_ratio:g}")
     return SpecDesign(parameters=params, cost=c, breaks=breaks)
-

@@ -12,8 +12,9 @@ from mechsyn.model.geometry import perp, rot
 from mechsyn.model.three_rrr import ThreeRRRModel
 
 
-def shaking(model: ThreeRRRModel, legs: list[list[Body]], rotors: list[list[Rotor]], traj: PoseTrajectory,
-            motion: LegMotion) -> tuple[np.ndarray, np.ndarray]:
+def shaking(
+    model: ThreeRRRModel, legs: list[list[Body]], rotors: list[list[Rotor]], traj: PoseTrajectory, motion: LegMotion
+) -> tuple[np.ndarray, np.ndarray]:
     """(dP/dt (N, 2) in N, dH/dt about the world origin (N,) in N m) of legs + real platform + rotors.
 
     `legs[i]` are the physical bodies of leg i (no platform share: the real platform is added here)."""
@@ -29,8 +30,9 @@ def shaking(model: ThreeRRRModel, legs: list[list[Body]], rotors: list[list[Roto
         for b in legs[i]:
             al, be = b.com
             r = o + al * e1 + be * e2
-            a = (al * (dw1[:, i, None] * n1 - w1[:, i, None] ** 2 * e1)
-                 + be * (dw2[:, i, None] * n2 - w2[:, i, None] ** 2 * e2))
+            a = al * (dw1[:, i, None] * n1 - w1[:, i, None] ** 2 * e1) + be * (
+                dw2[:, i, None] * n2 - w2[:, i, None] ** 2 * e2
+            )
             F += b.mass * a
             M += b.mass * (r[:, 0] * a[:, 1] - r[:, 1] * a[:, 0])
             M += b.inertia * (dw1[:, i] if b.frame == "proximal" else dw2[:, i])

@@ -79,8 +79,10 @@ def torque_basis(model: ThreeRRRModel, traj: PoseTrajectory, motion: LegMotion) 
     bad = np.flatnonzero(np.abs(det) <= SINGULAR_COND * scale)
     if bad.size:
         n = int(bad[0])
-        raise AnalysisError(f"the base actuators lose control of the platform (d theta_1..3 / d pose is singular) "
-                            f"at t = {traj.t[n]:.6g} s, pose {pose_text(traj.q[n])}")
+        raise AnalysisError(
+            f"the base actuators lose control of the platform (d theta_1..3 / d pose is singular) "
+            f"at t = {traj.t[n]:.6g} s, pose {pose_text(traj.q[n])}"
+        )
     JaT = np.transpose(Ja, (0, 2, 1))
     N = len(traj.t)
     f = np.zeros((N, 3, 3, 3))  # generalised force per unit parameter: (N, q, leg, parameter)
@@ -90,7 +92,9 @@ def torque_basis(model: ThreeRRRModel, traj: PoseTrajectory, motion: LegMotion) 
         unit = np.zeros((3, 3))
         unit[:, k] = 1.0
         q1, q2 = leg_forces(unit, motion)
-        f[:, :, :, k] = q1[:, None, :] * np.transpose(J[:, :3, :], (0, 2, 1)) + q2[:, None, :] * np.transpose(J[:, 3:, :], (0, 2, 1))
+        f[:, :, :, k] = q1[:, None, :] * np.transpose(J[:, :3, :], (0, 2, 1)) + q2[:, None, :] * np.transpose(
+            J[:, 3:, :], (0, 2, 1)
+        )
     T[:, :, 0] = 0.5 * w1**2
     T[:, :, 1] = 0.5 * w2**2
     T[:, :, 2] = w1 * w2 * np.cos(motion.th2)

@@ -10,21 +10,30 @@ from dataclasses import dataclass
 import numpy as np
 
 from mechsyn.balance.counterrotation import LAYOUT, BalancedDesign, LegResult, designs, path_of
+
 # the annotations of BalancedDesign's fields, for pydantic 2.6, which resolves an inherited dataclass's fields in
 # the subclass's module (the result schemas); newer pydantic resolves them where they are written
 from mechsyn.balance.cost import BalancingCost  # noqa: F401
 from mechsyn.balance.design import PlatformReplacement, Verdict  # noqa: F401
 from mechsyn.balance.gravity import VerticalPlane  # noqa: F401
 from mechsyn.balance.optimization import Optimization  # noqa: F401
-from mechsyn.balance.design import (LegDesign, arm_warnings, original_bodies,
-                                    platform_replacement, verdict)
+from mechsyn.balance.design import arm_warnings, original_bodies, platform_replacement, verdict
 from mechsyn.balance.cost import cost
 from mechsyn.balance.gravity import vertical_plane
 from mechsyn.balance.shaking import shaking
 from mechsyn.balance.torques import torque_basis
 from mechsyn.errors import AnalysisError
-from mechsyn.kinematics import (SINGULAR_SIN, Path, PoseTrajectory, Rows, Series, joint_pose_jacobian, leg_motion, pose_text,
-                                pose_trajectory)
+from mechsyn.kinematics import (
+    SINGULAR_SIN,
+    Path,
+    PoseTrajectory,
+    Rows,
+    Series,
+    joint_pose_jacobian,
+    leg_motion,
+    pose_text,
+    pose_trajectory,
+)
 from mechsyn.model.three_rrr import ThreeRRRModel
 from mechsyn.schema.models import Spec
 
@@ -103,8 +112,9 @@ def _pose_text(t: float, q) -> str:
     return f"t = {t:.6g} s, pose {pose_text(q)}"
 
 
-def continuation(model: ThreeRRRModel, weights: np.ndarray, dI: float, u: np.ndarray, t: np.ndarray,
-                 path: Path, phi0: float) -> tuple[np.ndarray, np.ndarray, float]:
+def continuation(
+    model: ThreeRRRModel, weights: np.ndarray, dI: float, u: np.ndarray, t: np.ndarray, path: Path, phi0: float
+) -> tuple[np.ndarray, np.ndarray, float]:
     """phi(u_k) holding G = C (C at u_0, phi0); returns (phi (N,), theta (N, 6), C)."""
     p, dp, _ = path.at(u)
     N = len(u)
@@ -119,12 +129,16 @@ def continuation(model: ThreeRRRModel, weights: np.ndarray, dI: float, u: np.nda
             try:
                 th = _angles(model, q, prev)
             except AnalysisError as exc:
-                raise AnalysisError(f"the planned motion leaves the workspace: {exc}; at {_pose_text(t[k], q)}") from None
+                raise AnalysisError(
+                    f"the planned motion leaves the workspace: {exc}; at {_pose_text(t[k], q)}"
+                ) from None
             sins = np.abs(np.sin(th[3:]))
             if np.any(sins < SINGULAR_SIN):
                 leg = int(np.argmin(sins))
-                raise AnalysisError(f"the planned motion reaches a singularity (leg {leg + 1} stretched or folded, "
-                                    f"|sin theta_{leg + 4}| = {sins[leg]:.2e}) at {_pose_text(t[k], q)}")
+                raise AnalysisError(
+                    f"the planned motion reaches a singularity (leg {leg + 1} stretched or folded, "
+                    f"|sin theta_{leg + 4}| = {sins[leg]:.2e}) at {_pose_text(t[k], q)}"
+                )
             J = joint_pose_jacobian(model, q[None], th[None])[0]
             grad = weights @ J + np.array([0.0, 0.0, dI])
             G = float(weights @ th + dI * q[2])
@@ -132,8 +146,10 @@ def continuation(model: ThreeRRRModel, weights: np.ndarray, dI: float, u: np.nda
                 C = G
                 break
             if abs(grad[2]) < COND_LIMIT * scale:
-                raise AnalysisError(f"the invariant can no longer be held by turning the platform (dG/dphi = "
-                                    f"{grad[2]:.2e}) at {_pose_text(t[k], q)}")
+                raise AnalysisError(
+                    f"the invariant can no longer be held by turning the platform (dG/dphi = "
+                    f"{grad[2]:.2e}) at {_pose_text(t[k], q)}"
+                )
             if abs(G - C) <= 1e-14 * scale * (1.0 + float(np.max(np.abs(th)))):
                 break  # the invariant holds to round-off
             q[2] -= (G - C) / grad[2]
@@ -175,9 +191,11 @@ def plan(spec: Spec, samples: int = 401) -> TrajectoryResult:
     pr = platform_replacement(model)
     size = float(np.max(np.abs(model.platform)))
     if math.hypot(*pr.com_offset) > 1e-9 * size:
-        raise AnalysisError(f"mechanism.platform.com: the platform COM is {math.hypot(*pr.com_offset):.3g} m from the "
-                            "centroid of its joints, so the mechanism's COM moves and no orientation law removes "
-                            "the shaking force")
+        raise AnalysisError(
+            f"mechanism.platform.com: the platform COM is {math.hypot(*pr.com_offset):.3g} m from the "
+            "centroid of its joints, so the mechanism's COM moves and no orientation law removes "
+            "the shaking force"
+        )
     weights = np.array([leg.coefficients.A for leg in legs] + [leg.coefficients.D for leg in legs])
     dI = model.platform_inertia - pr.inertia_point_masses
     path, phi_start, phi_normal_end = path_of(tr, float(model.home[2]))
@@ -191,11 +209,17 @@ def plan(spec: Spec, samples: int = 401) -> TrajectoryResult:
     G_q = np.einsum("j,njk->nk", weights, J) + np.array([0.0, 0.0, dI])
     dphi = -np.einsum("nk,nk->n", G_q[:, :2], dp) / G_q[:, 2]
     # second derivative of G along u with phi'' = 0, from the loop-closure acceleration formula
-    probe = leg_motion(model, PoseTrajectory(u, q, np.column_stack([dp, dphi]), np.column_stack([ddp, np.zeros_like(u)])))
+    probe = leg_motion(
+        model, PoseTrajectory(u, q, np.column_stack([dp, dphi]), np.column_stack([ddp, np.zeros_like(u)]))
+    )
     G0 = probe.ddth1 @ weights[:3] + probe.ddth2 @ weights[3:]
     ddphi = -G0 / G_q[:, 2]
-    planned = PoseTrajectory(t, q, np.column_stack([dp, dphi]) * du[:, None],
-                             np.column_stack([ddp, ddphi]) * du[:, None] ** 2 + np.column_stack([dp, dphi]) * ddu[:, None])
+    planned = PoseTrajectory(
+        t,
+        q,
+        np.column_stack([dp, dphi]) * du[:, None],
+        np.column_stack([ddp, ddphi]) * du[:, None] ** 2 + np.column_stack([dp, dphi]) * ddu[:, None],
+    )
     normal = pose_trajectory(path, phi_start, phi_normal_end, tr.duration, samples)
     phi_n = normal.q[:, 2]
     physical = [leg.physical for leg in legs]
@@ -211,11 +235,14 @@ def plan(spec: Spec, samples: int = 401) -> TrajectoryResult:
     G_all = theta_all @ weights + dI * q[:, 2]
     m, mn = np.abs(M), np.abs(Mn)
     verification = PlannedShaking(
-        shaking_moment_max=float(m.max()), normal_shaking_moment_max=float(mn.max()),
+        shaking_moment_max=float(m.max()),
+        normal_shaking_moment_max=float(mn.max()),
         ratio=float(m.max() / mn.max()) if mn.max() > 0 else 0.0,
         shaking_force_max=float(np.linalg.norm(F, axis=1).max()),
         normal_shaking_force_max=float(np.linalg.norm(Fn, axis=1).max()),
-        unbalanced_shaking_moment_max=float(np.abs(M0).max()), samples=samples)
+        unbalanced_shaking_moment_max=float(np.abs(M0).max()),
+        samples=samples,
+    )
     rates = np.column_stack([motion.dth1, motion.dth2])
     costs, tau, tau0 = cost(model, legs, [[], [], []], torque_basis(model, planned, motion))
     plane, hold, hold0 = vertical_plane(model, physical, planned, motion, tau, tau0)
@@ -226,7 +253,7 @@ def plan(spec: Spec, samples: int = 401) -> TrajectoryResult:
         mechanism=spec.name,
         method="trajectory",
         layout=LAYOUT,
-        legs=[_leg_result(leg) for leg in legs],
+        legs=[LegResult.of(leg, []) for leg in legs],
         platform_replacement=pr,
         verdict=judged,
         added_mass=float(sum(leg.m1 + leg.m4 for leg in legs)),
@@ -237,17 +264,23 @@ def plan(spec: Spec, samples: int = 401) -> TrajectoryResult:
         cost=costs,
         gravity=plane,
         warnings=warnings,
-        samples=TrajectorySamples(**{"t": t.tolist(), "x": q[:, 0].tolist(), "y": q[:, 1].tolist(), "phi": q[:, 2].tolist(),
-                 "phi_normal": phi_n.tolist(), "theta": theta_all.T.tolist(), "theta_rate": rates.T.tolist(),
-                 "shaking_moment": m.tolist(), "normal_shaking_moment": mn.tolist(),
-                 "shaking_force": np.linalg.norm(F, axis=1).tolist(),
-                 "normal_shaking_force": np.linalg.norm(Fn, axis=1).tolist(),
-                 "torque": tau.T.tolist(), "torque_original": tau0.T.tolist(),
-                 "gravity_torque": hold.T.tolist(), "gravity_torque_original": hold0.T.tolist()}),
+        samples=TrajectorySamples(
+            **{
+                "t": t.tolist(),
+                "x": q[:, 0].tolist(),
+                "y": q[:, 1].tolist(),
+                "phi": q[:, 2].tolist(),
+                "phi_normal": phi_n.tolist(),
+                "theta": theta_all.T.tolist(),
+                "theta_rate": rates.T.tolist(),
+                "shaking_moment": m.tolist(),
+                "normal_shaking_moment": mn.tolist(),
+                "shaking_force": np.linalg.norm(F, axis=1).tolist(),
+                "normal_shaking_force": np.linalg.norm(Fn, axis=1).tolist(),
+                "torque": tau.T.tolist(),
+                "torque_original": tau0.T.tolist(),
+                "gravity_torque": hold.T.tolist(),
+                "gravity_torque_original": hold0.T.tolist(),
+            }
+        ),
     )
-
-
-def _leg_result(leg: LegDesign) -> LegResult:
-    return LegResult(base=leg.base, d1=leg.d1, d2=leg.d2, m1=leg.m1, m4=leg.m4, coefficients=leg.coefficients,
-                     bodies=leg.bodies, rotors=[], tip=leg.tip, link_lengths=leg.link_lengths,
-                     counterweights=leg.counterweights)

@@ -7,8 +7,8 @@ from typing import Optional
 import typer
 from typer.core import TyperArgument
 
-from mechsyn.cli import (balance, branches, common, dof, dynamics, equilibria, export, init, schema, sweep, switch, synthesize,
-                         tolerance, validate)
+from mechsyn.cli import balance, branches, common, dof, dynamics, equilibria, export, init, schema, sweep, switch
+from mechsyn.cli import synthesize, tolerance, validate
 
 
 # Typer 0.29 writes an argument as "{SPEC}..." with its Python type ("<list[str]>") in the help;
@@ -52,7 +52,7 @@ def _root(
     angles: str = typer.Option("rad", "--angles", metavar="rad|deg", help="Angles in tables and in poses given on "
                                "the command line (--from/--to/--pose/--stable X,Y,PHI): rad or deg. JSON, "
                                "result.json, reports and the Python API are always in radians."),
-) -> None:
+) -> None:  # fmt: skip
     """Design and synthesis of planar parallel mechanisms. SI units throughout; angles in radians.
 
     Exit codes: 0 success, 1 a requested --check failed, 2 bad input or usage."""

@@ -9,8 +9,8 @@ import typer
 
 from mechsyn.balance.objectives import BalanceObjective
 from mechsyn.vocabulary import BalanceMethod as Method
-from mechsyn.cli.common import (FORCE_OPTION, FORMAT_OPTION, OUT_OPTION, SPEC_ARGUMENT, Format, analyse, check_failed,
-                                check_out, emit, fail, load, progress_bar, warn_all, write_out)
+from mechsyn.cli.common import FORCE_OPTION, FORMAT_OPTION, OUT_OPTION, SPEC_ARGUMENT, Format, analyse, check_failed
+from mechsyn.cli.common import check_out, emit, fail, load, progress_bar, warn_all, write_out
 
 
 TORQUE_TITLE = "Base actuator torques along the verification motion (no gravity)"
@@ -36,7 +36,7 @@ def balance(
     fmt: Format = FORMAT_OPTION,
     out: Optional[Path] = OUT_OPTION,
     force: bool = FORCE_OPTION,
-) -> None:
+) -> None:  # fmt: skip
     """Make a 3rrr spec reactionless (no shaking force or moment on the base) and verify it by inverse
     dynamics along balance.trajectory. Lengths m, masses kg, inertias kg m^2, angles rad."""
 
@@ -55,8 +55,9 @@ def balance(
         from mechsyn.balance.optimize import optimized
 
         with progress_bar("optimising") as advance:
-            done = analyse(lambda: optimized(s, method.value, objective.value if objective else None, samples, advance),
-                           spec)
+            done = analyse(
+                lambda: optimized(s, method.value, objective.value if objective else None, samples, advance), spec
+            )
         result, chosen_yaml = done.result, done.spec
     elif method is Method.counterrotation:
         from mechsyn.balance.counterrotation import counterrotation
@@ -81,24 +82,38 @@ def balance(
         opt_caps = []
         if result.optimization is not None and result.optimization.objective == "pareto":
             out_files["pareto.png"] = figures.pareto_figure(result.optimization)
-            opt_caps = [("pareto.png", "Pareto front of the reactionless designs: added mass, added inertia, peak torque")]
+            opt_caps = [
+                ("pareto.png", "Pareto front of the reactionless designs: added mass, added inertia, peak torque")
+            ]
         if isinstance(result, CounterRotationResult):
             out_files["leg.png"] = figures.balanced_leg_figure(model, result, th)
             out_files["mechanism.png"] = figures.balanced_mechanism_figure(model, result, model.home, th)
-            out_files["shaking.png"] = figures.shaking_figure(result.samples, "Shaking on the base: balanced vs original")
+            out_files["shaking.png"] = figures.shaking_figure(
+                result.samples, "Shaking on the base: balanced vs original"
+            )
             out_files["torques.png"] = figures.torque_figure(result.samples, TORQUE_TITLE)
-            caps = [("leg.png", "Balanced leg 1 to scale"), ("mechanism.png", "Whole mechanism"),
-                    ("shaking.png", "Shaking force and moment against time"),
-                    ("torques.png", "Actuator torques, balanced vs original")]
+            caps = [
+                ("leg.png", "Balanced leg 1 to scale"),
+                ("mechanism.png", "Whole mechanism"),
+                ("shaking.png", "Shaking force and moment against time"),
+                ("torques.png", "Actuator torques, balanced vs original"),
+            ]
             out_files["report.md"] = balance_report(result, caps + opt_caps)
         else:
             out_files.update(figures.trajectory_figures(model, result, animate=animate))
             out_files["torques.png"] = figures.torque_figure(result.samples, PLANNED_TORQUE_TITLE)
-            caps = [("phi-x.png", "Platform orientation phi along the path: momentum-preserving plan vs linear interpolation"),
-                    ("joints.png", "Joint angles and rates of the planned motion"),
-                    ("shaking.png", "Shaking moment and force on the base: planned vs normal motion"),
-                    ("torques.png", "Actuator torques along the planned motion, balanced vs original")]
-            out_files["report.md"] = trajectory_report(result, caps + opt_caps, animation="motion.gif" if animate else None)
+            caps = [
+                (
+                    "phi-x.png",
+                    "Platform orientation phi along the path: momentum-preserving plan vs linear interpolation",
+                ),
+                ("joints.png", "Joint angles and rates of the planned motion"),
+                ("shaking.png", "Shaking moment and force on the base: planned vs normal motion"),
+                ("torques.png", "Actuator torques along the planned motion, balanced vs original"),
+            ]
+            out_files["report.md"] = trajectory_report(
+                result, caps + opt_caps, animation="motion.gif" if animate else None
+            )
         return out_files
 
     warn_all(result.warnings + (result.optimization.warnings if result.optimization is not None else []))
@@ -114,7 +129,8 @@ def balance(
     if check and not v.ratio <= tol:
         if isinstance(v, ShakingCheck):
             what = "shaking ratio balanced/original, worst of force and moment: " + (
-                "force" if v.force_ratio >= v.moment_ratio else "moment")
+                "force" if v.force_ratio >= v.moment_ratio else "moment"
+            )
         else:
             what = "shaking moment ratio planned/normal motion"
         raise check_failed(what, f"{v.ratio:.3e}", f"--tol {tol:g}")

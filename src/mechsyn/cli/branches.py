@@ -7,8 +7,8 @@ from typing import Optional
 
 import typer
 
-from mechsyn.cli.common import (FORCE_OPTION, OUT_OPTION, SPEC_ARGUMENT, TABLE_FORMAT_OPTION, TableFormat, check_out, emit,
-                                analyse, fail, load, progress_bar, write_out)
+from mechsyn.cli.common import FORCE_OPTION, OUT_OPTION, SPEC_ARGUMENT, TABLE_FORMAT_OPTION, TableFormat, check_out
+from mechsyn.cli.common import emit, analyse, fail, load, progress_bar, write_out
 
 
 def _range(text: Optional[str]) -> Optional[tuple[float, float]]:
@@ -54,7 +54,7 @@ def branches(
                                   "branches.csv."),
     out: Optional[Path] = OUT_OPTION,
     force: bool = FORCE_OPTION,
-) -> None:
+) -> None:  # fmt: skip
     """Equilibrium branches of a spring-3rpr by pseudo-arclength continuation in a base torque or a spec value,
     with folds (LP) and branch points (BP) located to round-off. SI units; angles in rad."""
     if (actuator is None) == (parameter is None):
@@ -78,8 +78,9 @@ def branches(
         from mechsyn.dynamics.switching import attach, switching as table
 
         with progress_bar("switching") as advance:
-            return attach(result, table(s, ["A1", "A2", "A3"] if switching == "all" else [actuator],
-                                        rng, progress=advance))
+            return attach(
+                result, table(s, ["A1", "A2", "A3"] if switching == "all" else [actuator], rng, progress=advance)
+            )
 
     typed = analyse(work, spec)
 
@@ -91,8 +92,12 @@ def branches(
         from mechsyn.report.tables_csv import branch_points_csv, events_csv, switching_csv
 
         caps = [("branches.png", "Bifurcation diagram: the parameter against the platform's x and y")]
-        out_files = {"result.json": dumps(typed), "branches.png": figures.bifurcation_figure(typed),
-                     "events.csv": events_csv(typed), "branches.csv": branch_points_csv(typed)}
+        out_files = {
+            "result.json": dumps(typed),
+            "branches.png": figures.bifurcation_figure(typed),
+            "events.csv": events_csv(typed),
+            "branches.csv": branch_points_csv(typed),
+        }
         if typed.switching is not None:
             caps.append(("switching.png", "Switching graph: which stable state one actuator takes to which"))
             out_files["switching.png"] = figures.switching_figure(typed)

@@ -31,18 +31,36 @@ def with_format(command: Callable[..., Any]) -> Callable[..., Any]:
     return run
 
 
-FORMAT_OPTION = typer.Option(Format.table, "--format", "-f",
-                             help="table (rich, human) or json (one JSON document on stdout, also on failure: "
-                             "{\"error\": [...]}, or the result with a \"check\" object when a --check fails).")
-OUT_OPTION = typer.Option(None, "--out", "-o", help="Write result.json, report.md and figures to this folder. A folder "
-                          "mechsyn wrote is replaced atomically; any other existing folder is refused unless --force.",
-                          file_okay=False, show_default=False)
-TABLE_FORMAT_OPTION = typer.Option(TableFormat.table, "--format", "-f",
-                                   help="table (rich, human), json (one JSON document on stdout, also on failure) "
-                                   "or csv (the table as CSV: a header row with the SI unit in each name, then "
-                                   "one row per entry at full precision).")
-FORCE_OPTION = typer.Option(False, "--force", help="With --out: write into an existing folder that holds other files "
-                            "(files of the same names are replaced; all other files are kept).")
+FORMAT_OPTION = typer.Option(
+    Format.table,
+    "--format",
+    "-f",
+    help="table (rich, human) or json (one JSON document on stdout, also on failure: "
+    '{"error": [...]}, or the result with a "check" object when a --check fails).',
+)
+OUT_OPTION = typer.Option(
+    None,
+    "--out",
+    "-o",
+    help="Write result.json, report.md and figures to this folder. A folder "
+    "mechsyn wrote is replaced atomically; any other existing folder is refused unless --force.",
+    file_okay=False,
+    show_default=False,
+)
+TABLE_FORMAT_OPTION = typer.Option(
+    TableFormat.table,
+    "--format",
+    "-f",
+    help="table (rich, human), json (one JSON document on stdout, also on failure) "
+    "or csv (the table as CSV: a header row with the SI unit in each name, then "
+    "one row per entry at full precision).",
+)
+FORCE_OPTION = typer.Option(
+    False,
+    "--force",
+    help="With --out: write into an existing folder that holds other files "
+    "(files of the same names are replaced; all other files are kept).",
+)
 SPEC_ARGUMENT = typer.Argument(..., help="Spec file (YAML), or - for stdin.", show_default=False, metavar="SPEC")
 SPECS_ARGUMENT = typer.Argument(..., help="Spec files (YAML), or - for stdin.", show_default=False, metavar="SPEC...")
 
@@ -92,6 +110,36 @@ def fail(message: str, code: int = 2) -> "typer.Exit":
     return typer.Exit(code)
 
 
+def numbers(text: str, n: int, what: str) -> tuple[float, ...]:
+    """The `n` comma-separated finite numbers of option `what`'s value `text`; a clear error otherwise."""
+    try:
+        vals = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        vals = ()
+    if len(vals) != n or not all(abs(v) < float("inf") for v in vals):
+        raise fail(f"{what} takes {n} comma-separated finite numbers, got {text!r}")
+    return vals
+
+
+def pose(text: str, what: str) -> list[float]:
+    """The pose X,Y,PHI of option `what` (m, m, and rad, or degrees with --angles deg), in SI units and radians,
+    within mechsyn's supported range; a clear error otherwise."""
+    from mechsyn.limits import MAX_ANGLE, MAX_COORDINATE
+    from mechsyn.report.numbers import angle_from_user
+
+    try:
+        x, y, phi = numbers(text, 3, what)
+    except typer.Exit:
+        raise fail(f"{what} {text!r}: give a pose as X,Y,PHI (m, m, and rad or with --angles deg degrees)") from None
+    phi = angle_from_user(phi)
+    if max(abs(x), abs(y)) > MAX_COORDINATE or abs(phi) > MAX_ANGLE:
+        raise fail(
+            f"{what} {text!r}: outside mechsyn's supported range (|x|, |y| <= {MAX_COORDINATE:g} m, "
+            f"|phi| <= {MAX_ANGLE:g} rad)"
+        )
+    return [x, y, phi]
+
+
 def warn(message: str) -> None:
     """One engineering warning on stderr (the result's JSON carries it too)."""
     say("warning", "bold yellow", message)
@@ -102,7 +150,7 @@ def warn_all(messages: list[str], most: int = 3) -> None:
     for m in messages[:most]:
         warn(m)
     if len(messages) > most:
-        warn(f"... and {len(messages) - most} more (all in the result's \"warnings\" and in report.md)")
+        warn(f'... and {len(messages) - most} more (all in the result\'s "warnings" and in report.md)')
 
 
 def check_failed(what: str, measured: str, limit: str) -> "typer.Exit":
@@ -389,8 +437,15 @@ class progress_bar:
             return PlainProgress(self.what)
         from rich.progress import BarColumn, Progress, SpinnerColumn, TaskProgressColumn, TextColumn, TimeElapsedColumn
 
-        self._progress = Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(), TaskProgressColumn(),
-                                  TimeElapsedColumn(), console=console, transient=True)
+        self._progress = Progress(
+            SpinnerColumn(),
+            TextColumn("{task.description}"),
+            BarColumn(),
+            TaskProgressColumn(),
+            TimeElapsedColumn(),
+            console=console,
+            transient=True,
+        )
         self._progress.start()
         task = self._progress.add_task(self.what, total=1.0)
 

@@ -7,27 +7,9 @@ from typing import Optional
 
 import typer
 
-from mechsyn.limits import MAX_ANGLE, MAX_COORDINATE
-from mechsyn.cli.common import (FORCE_OPTION, FORMAT_OPTION, OUT_OPTION, SPECS_ARGUMENT, Format, check_failed,
-                                check_out, emit, fail, load_each, write_out)
-
-
-def _pose(text: str | None):
-    if text is None:
-        return None
-    try:
-        vals = tuple(float(v) for v in text.split(","))
-    except ValueError:
-        vals = ()
-    if len(vals) != 3 or not all(abs(v) < float("inf") for v in vals):
-        raise fail(f"--pose takes three finite numbers X,Y,PHI (m, m, and rad or with --angles deg degrees), got {text!r}")
-    from mechsyn.report.numbers import angle_from_user
-
-    vals = (vals[0], vals[1], angle_from_user(vals[2]))
-    if max(abs(vals[0]), abs(vals[1])) > MAX_COORDINATE or abs(vals[2]) > MAX_ANGLE:
-        raise fail(f"--pose {text}: outside mechsyn's supported range (|x|, |y| <= {MAX_COORDINATE:g} m, "
-                   f"|phi| <= {MAX_ANGLE:g} rad)")
-    return vals
+from mechsyn.cli.common import FORCE_OPTION, FORMAT_OPTION, OUT_OPTION, SPECS_ARGUMENT, Format, check_failed, check_out
+from mechsyn.cli.common import emit, load_each, write_out
+from mechsyn.cli.common import pose as pose_of
 
 
 def dof(
@@ -39,7 +21,7 @@ def dof(
     fmt: Format = FORMAT_OPTION,
     out: Optional[Path] = OUT_OPTION,
     force: bool = FORCE_OPTION,
-) -> None:
+) -> None:  # fmt: skip
     """Mobility: Gruebler-Kutzbach count versus the rank of the closure-constraint Jacobian.
 
     JSON: a list with one object per SPEC, in the order given ({"spec", "gruebler", "numeric", "agree", ...}),
@@ -47,7 +29,7 @@ def dof(
     """
     from mechsyn.mobility import mobility
 
-    q = _pose(pose)
+    q = None if pose is None else tuple(pose_of(pose, "--pose"))
     check_out(out, force)
 
     def one(spec):
@@ -83,6 +65,9 @@ def dof(
     if check and disagree:
         first, r = disagree[0], disagree[0].result
         assert r is not None
-        raise check_failed(f"mobility of {first.spec}", f"numeric {r.numeric} != Gruebler-Kutzbach {r.gruebler}"
-                           + (f" ({len(disagree)} of {len(results)} specs disagree)" if len(results) > 1 else ""),
-                           "equal counts")
+        raise check_failed(
+            f"mobility of {first.spec}",
+            f"numeric {r.numeric} != Gruebler-Kutzbach {r.gruebler}"
+            + (f" ({len(disagree)} of {len(results)} specs disagree)" if len(results) > 1 else ""),
+            "equal counts",
+        )

@@ -8,8 +8,8 @@ from typing import TYPE_CHECKING, Optional
 
 import typer
 
-from mechsyn.cli.common import (FORCE_OPTION, FORMAT_OPTION, OUT_OPTION, SPEC_ARGUMENT, Format, check_failed, check_out,
-                                emit, fail, analyse, load, progress_bar, warn_all, write_out)
+from mechsyn.cli.common import FORCE_OPTION, FORMAT_OPTION, OUT_OPTION, SPEC_ARGUMENT, Format, check_failed, check_out
+from mechsyn.cli.common import emit, fail, analyse, load, numbers, pose, progress_bar, warn_all, write_out
 from mechsyn.limits import DURATION_RANGE
 
 if TYPE_CHECKING:
@@ -20,15 +20,19 @@ SAMPLES_OPTION = typer.Option(501, min=2, max=100_001, help="Output samples (2 t
 RTOL_OPTION = typer.Option(None, help="Integrator relative tolerance (default: spec analysis.simulation.rtol, 1e-10).")
 ATOL_OPTION = typer.Option(None, help="Integrator absolute tolerance (default: spec analysis.simulation.atol, 1e-12).")
 
-
-def _numbers(text: str, n: int, what: str) -> tuple[float, ...]:
-    try:
-        vals = tuple(float(v) for v in text.split(","))
-    except ValueError:
-        vals = ()
-    if len(vals) != n or not all(abs(v) < float("inf") for v in vals):
-        raise fail(f"{what} takes {n} comma-separated finite numbers, got {text!r}")
-    return vals
+# the figures of each command's report.md, with their captions
+CAPTIONS = {
+    "simulate": {
+        "motion.png": "Pose and energy against time",
+        "path.png": "Platform path",
+        "motion.gif": "The motion, animated",
+    },
+    "control": {
+        "angles.png": "Angles against time",
+        "path.png": "Platform path",
+        "motion.gif": "The controlled motion, animated",
+    },
+}
 
 
 def _spring_spec(spec_arg: str):
@@ -56,10 +60,7 @@ def _equilibria(s, model):
 def _pose_of(text: str, eqs, what: str) -> list[float]:
     """An equilibrium index of the `equilibria` result, or a pose X,Y,PHI."""
     if "," in text:
-        from mechsyn.report.numbers import angle_from_user
-
-        x, y, phi = _numbers(text, 3, what)
-        return [x, y, angle_from_user(phi)]
+        return pose(text, what)
     try:
         i = int(text)
     except ValueError:
@@ -76,12 +77,16 @@ def _require_stable_target(text: str, q: list[float], eqs) -> None:
 
     for i, e in enumerate(eqs):
         p = e.pose
-        near = math.hypot(p.x - q[0], p.y - q[1]) <= 1e-9 * max(1.0, abs(q[0]), abs(q[1])) and \
-            abs(math.remainder(p.phi - q[2], 2 * math.pi)) <= 1e-9
+        near = (
+            math.hypot(p.x - q[0], p.y - q[1]) <= 1e-9 * max(1.0, abs(q[0]), abs(q[1]))
+            and abs(math.remainder(p.phi - q[2], 2 * math.pi)) <= 1e-9
+        )
         if near and not e.stable:
             kind = "degenerate" if e.degenerate else f"a saddle of index {e.index}"
-            raise fail(f"--to {text}: equilibrium {i} is not stable ({kind}); the stable ones are "
-                       f"{', '.join(str(k) for k, x in enumerate(eqs) if x.stable) or 'none'}")
+            raise fail(
+                f"--to {text}: equilibrium {i} is not stable ({kind}); the stable ones are "
+                f"{', '.join(str(k) for k, x in enumerate(eqs) if x.stable) or 'none'}"
+            )
 
 
 MAX_PROFILE_BYTES = 16 * 2**20  # a torque profile of about 400,000 rows
@@ -144,7 +149,7 @@ def simulate(
     fmt: Format = FORMAT_OPTION,
     out: Optional[Path] = OUT_OPTION,
     force: bool = FORCE_OPTION,
-) -> None:
+) -> None:  # fmt: skip
     """Integrate the free or actuated motion of a spring-3rpr platform (SI units, rad)."""
     from mechsyn.dynamics.simulate import simulate as run
     from mechsyn.dynamics.simulate import tolerances
@@ -154,13 +159,17 @@ def simulate(
         raise fail("give the start with --from I (an equilibrium index) or --from X,Y,PHI (a pose)")
     model = _model(s)
     q0 = _pose_of(from_, _equilibria(s, model) if "," not in from_ else [], "--from")
-    qd0, tau = _numbers(velocity, 3, "--velocity"), _numbers(torque, 3, "--torque")
+    qd0, tau = numbers(velocity, 3, "--velocity"), numbers(torque, 3, "--torque")
     _tolerances(rtol, atol)
     check_out(out, force)
     profile = _read_profile(torque_profile) if torque_profile is not None else None
     with progress_bar("simulating") as advance:
-        result = analyse(lambda: run(model, q0, qd0, duration, tau, *tolerances(s, rtol, atol), samples,
-                                     progress=advance, profile=profile), spec)
+        result = analyse(
+            lambda: run(
+                model, q0, qd0, duration, tau, *tolerances(s, rtol, atol), samples, progress=advance, profile=profile
+            ),
+            spec,
+        )
     if "," not in from_:
         result = replace(result, start=replace(result.start, equilibrium=int(from_)))
 
@@ -174,12 +183,15 @@ def simulate(
         u = np.asarray(result.u)
         active = [f"A{i + 1}" for i in range(3) if np.any(u[:, i] != 0)]
         title = "Actuated motion" if active else "Free motion"
-        f = {"result.json": dumps(result), "motion.png": figures.time_series_figure(result, title),
-             "path.png": figures.platform_path_figure(model, result.q),
-             "motion.gif": figures.motion_animation(model, result.t, result.q, u, active,
-                                                    f"{title} of {result.mechanism}")}
-        f["report.md"] = simulation_report(result, [("motion.png", "Pose and energy against time"), ("path.png", "Platform path"),
-                                                    ("motion.gif", "The motion, animated")])
+        f = {
+            "result.json": dumps(result),
+            "motion.png": figures.time_series_figure(result, title),
+            "path.png": figures.platform_path_figure(model, result.q),
+            "motion.gif": figures.motion_animation(
+                model, result.t, result.q, u, active, f"{title} of {result.mechanism}"
+            ),
+        }
+        f["report.md"] = simulation_report(result, list(CAPTIONS["simulate"].items()))
         return f
 
     write_out(out, files, force)
@@ -191,8 +203,11 @@ def simulate(
 
     emit(fmt, result, table)
     if check and not result.energy_drift <= tol:
-        raise check_failed("energy balance (E - E0 - work, relative to the energy scale)",
-                           f"drift {result.energy_drift:.3e}", f"--tol {tol:g}")
+        raise check_failed(
+            "energy balance (E - E0 - work, relative to the energy scale)",
+            f"drift {result.energy_drift:.3e}",
+            f"--tol {tol:g}",
+        )
 
 
 def _tolerances(rtol: float | None, atol: float | None) -> None:
@@ -205,6 +220,7 @@ def _tolerances(rtol: float | None, atol: float | None) -> None:
 def _npz_writer(lin: LinearisedModels):
     """A writer of the linearised models as .npz: arrays A_<id>, B_<id>, C_<id>, D_<id> per stable equilibrium
     (`np.load(path)["A_0"]`), so `control.ss(*(z[f"{k}_0"] for k in "ABCD"))` builds the plant."""
+
     def write(path) -> None:
         from mechsyn.report.output import write_npz
 
@@ -236,7 +252,7 @@ def control(
     fmt: Format = FORMAT_OPTION,
     out: Optional[Path] = OUT_OPTION,
     force: bool = FORCE_OPTION,
-) -> None:
+) -> None:  # fmt: skip
     """Computed-torque control between equilibria with 1, 2 or 3 base actuators, plus the linearised
     controllability of every stable equilibrium for every actuator set."""
     from mechsyn.dynamics.control import control as run
@@ -258,8 +274,23 @@ def control(
     stable = [(i, e.pose.array) for i, e in enumerate(eqs) if e.stable]
     table_c = analyse(lambda: controllability_table(model, stable), spec)
     with progress_bar("controlling") as advance:
-        result = analyse(lambda: run(model, q0, q1, legs, duration, settle, outputs, bandwidth,
-                                     *tolerances(s, rtol, atol), samples, table_c, progress=advance), spec)
+        result = analyse(
+            lambda: run(
+                model,
+                q0,
+                q1,
+                legs,
+                duration,
+                settle,
+                outputs,
+                bandwidth,
+                *tolerances(s, rtol, atol),
+                samples,
+                table_c,
+                progress=advance,
+            ),
+            spec,
+        )
     result = replace(result, start_label=from_, target_label=to)
 
     def files():
@@ -267,19 +298,26 @@ def control(
         from mechsyn.report.jsonify import dumps
         from mechsyn.report.markdown import control_report
 
-        f = {"result.json": dumps(result), "angles.png": figures.control_angles_figure(model, result),
-             "path.png": figures.platform_path_figure(model, result.q, result.target),
-             "motion.gif": figures.motion_animation(
-                 model, result.t, result.q, result.u, list(result.actuators),
-                 f"Computed-torque control of {result.mechanism} with {', '.join(result.actuators)}",
-                 target=result.target)}
+        f = {
+            "result.json": dumps(result),
+            "angles.png": figures.control_angles_figure(model, result),
+            "path.png": figures.platform_path_figure(model, result.q, result.target),
+            "motion.gif": figures.motion_animation(
+                model,
+                result.t,
+                result.q,
+                result.u,
+                list(result.actuators),
+                f"Computed-torque control of {result.mechanism} with {', '.join(result.actuators)}",
+                target=result.target,
+            ),
+        }
         from mechsyn.dynamics.control import linearised_models
 
         lin = linearised_models(model, stable, legs)
         f["linearised.json"] = dumps(lin)
         f["linearised.npz"] = _npz_writer(lin)
-        f["report.md"] = control_report(result, [("angles.png", "Angles against time"), ("path.png", "Platform path"),
-                                                 ("motion.gif", "The controlled motion, animated")])
+        f["report.md"] = control_report(result, list(CAPTIONS["control"].items()))
         return f
 
     warn_all(result.warnings)
@@ -295,6 +333,9 @@ def control(
     if check and not (err.position <= tol and err.angle <= tol):
         from mechsyn.report.numbers import ang, angle_unit
 
-        what, value = ("position (COM)", f"{err.position:.3e} m") if not err.position <= tol else \
-            ("angle (phi)", f"{ang(err.angle, '.3e')} {angle_unit()}")
+        what, value = (
+            ("position (COM)", f"{err.position:.3e} m")
+            if not err.position <= tol
+            else ("angle (phi)", f"{ang(err.angle, '.3e')} {angle_unit()}")
+        )
         raise check_failed(f"final {what} error at the target", value, f"--tol {tol:g}")

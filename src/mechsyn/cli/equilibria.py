@@ -7,8 +7,8 @@ from typing import TYPE_CHECKING, Optional
 
 import typer
 
-from mechsyn.cli.common import (FORCE_OPTION, OUT_OPTION, SPEC_ARGUMENT, TABLE_FORMAT_OPTION, TableFormat, analyse, check_failed,
-                                check_out, emit, fail, load, progress_bar, warn, warn_all, write_out)
+from mechsyn.cli.common import FORCE_OPTION, OUT_OPTION, SPEC_ARGUMENT, TABLE_FORMAT_OPTION, TableFormat, analyse
+from mechsyn.cli.common import check_failed, check_out, emit, fail, load, progress_bar, warn, warn_all, write_out
 from mechsyn.limits import MAX_SQP_STARTS, STARTS_RANGE
 from mechsyn.vocabulary import EquilibriaMethod as Method
 from mechsyn.vocabulary import Figures as FigureSet
@@ -49,7 +49,7 @@ def equilibria(
     figure_set: FigureSet = typer.Option(FigureSet.overview, "--figures", help="With --out: overview draws "
                                          "stable.png (the stable equilibria), equilibria.png (every one, to one "
                                          "scale) and energy-map.png; all adds one equilibrium-NN.png per equilibrium."),
-) -> None:
+) -> None:  # fmt: skip
     """Static equilibria of a spring-3rpr spec: pose (m, rad), spring forces (N, + compressed), energy,
     Hessian eigenvalues, stability, Morse index; sorted by energy. Singular poses (a spring at zero
     length) are listed separately."""
@@ -82,8 +82,16 @@ def equilibria(
         raise fail(f"{spec}: mechanism.type: equilibria needs type spring-3rpr (got {s.mechanism.type})")
     check_out(out, force)
     model = analyse(lambda: SpringRPRModel.from_spec(s), spec)
-    settings = SearchSettings.of(s, method=method.value, starts=starts, seed=seed, certify=certify,
-                                 certify_boxes=certify_boxes, barriers=barriers, payload=direction)
+    settings = SearchSettings.of(
+        s,
+        method=method.value,
+        starts=starts,
+        seed=seed,
+        certify=certify,
+        certify_boxes=certify_boxes,
+        barriers=barriers,
+        payload=direction,
+    )
     with progress_bar("certifying" if certify else "equilibria") as advance:
         result = analyse(lambda: solve(model, settings, progress=advance), spec)
     warn_all(result.warnings)
@@ -101,18 +109,22 @@ def equilibria(
         out_files["stable.png"] = figures.stable_overview_figure(model, [e for _, e in stable], [i for i, _ in stable])
         captions = [("stable.png", f"All {len(stable)} stable equilibria, to one scale")]
         shown = eqs[:MAX_FIGURES]
-        out_files["equilibria.png"] = figures.stable_overview_figure(model, shown, list(range(len(shown))),
-                                                                     title="Every equilibrium")
+        out_files["equilibria.png"] = figures.stable_overview_figure(
+            model, shown, list(range(len(shown))), title="Every equilibrium"
+        )
         captions.append(("equilibria.png", f"Every equilibrium ({len(shown)} of {len(eqs)}), to one scale"))
         phi = eqs[0].pose.phi if eqs else 0.0
-        out_files["energy-map.png"] = figures.energy_map_figure(model, result, phi,
-                                                               paths=result.landscape.paths if result.landscape else None)
+        out_files["energy-map.png"] = figures.energy_map_figure(
+            model, result, phi, paths=result.landscape.paths if result.landscape else None
+        )
         captions.append(("energy-map.png", f"Energy over (x, y) at phi = {phi:.4f} rad"))
         if result.landscape:
             out_files["barriers.png"] = figures.disconnectivity_figure(result)
             captions.append(("barriers.png", "Disconnectivity graph: stable states joined at their saddles' energies"))
         if figure_set is FigureSet.all:
-            for i, (e, writer) in enumerate(zip(shown, figures.equilibrium_figures(model, shown, list(range(len(shown)))))):
+            for i, (e, writer) in enumerate(
+                zip(shown, figures.equilibrium_figures(model, shown, list(range(len(shown)))))
+            ):
                 name = figures.figure_name("equilibrium", i, len(shown))
                 out_files[name] = writer
                 kind = "stable" if e.stable else f"unstable, Morse index {e.index}"
@@ -129,9 +141,16 @@ def equilibria(
 
     found = result.search
     u = found.unresolved if isinstance(found, Search) else None
-    if isinstance(found, Search) and u is not None and not (certify and found.certificate and found.certificate.certified):
-        warn(f"the set is not known complete: spring(s) {', '.join(map(str, u.springs))} have a free length below "
-             f"the search's resolution ({u.resolution:.3g} m); run --certify")
+    if (
+        isinstance(found, Search)
+        and u is not None
+        and not (certify and found.certificate and found.certificate.certified)
+    ):
+        warn(
+            f"the set is not known complete: spring(s) {', '.join(map(str, u.springs))} have a free length below "
+            f"the search's resolution ({u.resolution:.3g} m); run --certify"
+        )
+
     def csv():
         from mechsyn.report.tables_csv import equilibria_csv
 
@@ -151,26 +170,43 @@ def check_failure(result: EquilibriaResult, certify: bool) -> tuple[str, str, st
     s = result.search
     if isinstance(s, SQPSearch):
         if s.missed:
-            return ("SQP against the complete set", f"missed {len(s.missed)} of {s.complete_set_size} equilibria",
-                    "none missed")
+            return (
+                "SQP against the complete set",
+                f"missed {len(s.missed)} of {s.complete_set_size} equilibria",
+                "none missed",
+            )
         return None
     if s.index_check is None:
-        return ("completeness (index) check", f"not applicable: {s.degenerate} degenerate equilibria "
-                "(a zero Hessian eigenvalue) have no Morse index", "every equilibrium non-degenerate")
+        return (
+            "completeness (index) check",
+            f"not applicable: {s.degenerate} degenerate equilibria (a zero Hessian eigenvalue) have no Morse index",
+            "every equilibrium non-degenerate",
+        )
     if not s.index_check:
-        return ("completeness (index) check", f"index sum {s.index_sum} != singular-curve sum "
-                f"{s.singular_index_sum}", "equal sums")
+        return (
+            "completeness (index) check",
+            f"index sum {s.index_sum} != singular-curve sum {s.singular_index_sum}",
+            "equal sums",
+        )
     c = s.certificate
     u = s.unresolved
     if u is not None and not (certify and c is not None and c.certified):
         lengths = ", ".join(f"spring {i}'s {L:.3g} m" for i, L in zip(u.springs, u.free_lengths))
-        return ("completeness at the search's resolution", f"not resolved: free length {lengths} below "
-                f"{u.resolution:.3g} m (equilibria that close to a base anchor may merge); --certify decides",
-                "every free length resolved")
+        return (
+            "completeness at the search's resolution",
+            f"not resolved: free length {lengths} below "
+            f"{u.resolution:.3g} m (equilibria that close to a base anchor may merge); --certify decides",
+            "every free length resolved",
+        )
     if certify and c is not None and not c.certified:
-        why = ((f"the budget of {c.max_boxes:,} boxes ran out (raise --certify-boxes)"
-                if (c.stopped_by or "the box budget") == "the box budget" else f"it stopped at {c.stopped_by}")
-               if c.exhausted
-               else f"{c.unresolved_boxes} boxes unresolved, {c.unmatched_root_boxes} proven roots not in the set")
+        why = (
+            (
+                f"the budget of {c.max_boxes:,} boxes ran out (raise --certify-boxes)"
+                if (c.stopped_by or "the box budget") == "the box budget"
+                else f"it stopped at {c.stopped_by}"
+            )
+            if c.exhausted
+            else f"{c.unresolved_boxes} boxes unresolved, {c.unmatched_root_boxes} proven roots not in the set"
+        )
         return ("interval certificate", f"not proven ({why})", "proven complete")
     return None

@@ -13,8 +13,10 @@ from mechsyn.vocabulary import Base, Design, ExportFormat
 from mechsyn.vocabulary import BalanceMethod as CheckDesign
 
 
-DESIGN_HELP = ("3rrr: original (no balancing), counterrotation (parallelograms and rotors) or trajectory "
-               "(parallelograms only); ignored for spring-3rpr.")
+DESIGN_HELP = (
+    "3rrr: original (no balancing), counterrotation (parallelograms and rotors) or trajectory "
+    "(parallelograms only); ignored for spring-3rpr."
+)
 
 
 def _write(files: list[tuple[Path, str]], spec: str) -> None:
@@ -27,7 +29,9 @@ def _write(files: list[tuple[Path, str]], spec: str) -> None:
     except OutputError as exc:
         raise fail(str(exc)) from None
     except OSError as exc:
-        raise fail(f"cannot write {', '.join(str(p) for p, _ in files)}: {exc.strerror or exc}; nothing was written") from None
+        raise fail(
+            f"cannot write {', '.join(str(p) for p, _ in files)}: {exc.strerror or exc}; nothing was written"
+        ) from None
 
 
 def export(
@@ -43,7 +47,7 @@ def export(
     trajectory: Optional[Path] = typer.Option(None, "--trajectory", dir_okay=False, show_default=False,
                                               help="3rrr: also write the motion's joint angles as CSV (t in s, "
                                               "theta1..theta3 in rad: the servo targets)."),
-) -> None:
+) -> None:  # fmt: skip
     """Export a design to MuJoCo (MJCF): the mechanism, its balancing bodies, springs, servos or motors.
     SI units; angles in rad; the mechanism in the x-y plane, hinges about z."""
     from mechsyn.schema.models import SpringRPR, ThreeRRR
@@ -51,8 +55,10 @@ def export(
     s = load(spec)
     mech = s.mechanism
     if not isinstance(mech, (SpringRPR, ThreeRRR)):
-        raise fail(f"{spec}: mechanism.type: export needs spring-3rpr or 3rrr (got {mech.type}: a general linkage "
-                   "has no dynamics to export)")
+        raise fail(
+            f"{spec}: mechanism.type: export needs spring-3rpr or 3rrr (got {mech.type}: a general linkage "
+            "has no dynamics to export)"
+        )
     if base_mass is not None and base is not Base.free:
         raise fail("--base-mass needs --base free")
     if isinstance(mech, SpringRPR):
@@ -73,8 +79,12 @@ def export(
 
         csv = analyse(lambda: joint_csv(s, design.value), spec)
     _write([(out, exported.xml)] + ([(trajectory, csv)] if trajectory is not None and csv is not None else []), spec)
-    say("", "", f"wrote {out} ({len(exported.joints)} joints, actuators {', '.join(exported.actuated)}; open it "
-        f"with: python -m mujoco.viewer --mjcf={out})")
+    say(
+        "",
+        "",
+        f"wrote {out} ({len(exported.joints)} joints, actuators {', '.join(exported.actuated)}; open it "
+        f"with: python -m mujoco.viewer --mjcf={out})",
+    )
     if csv is not None:
         say("", "", f"wrote {trajectory}")
 
@@ -89,7 +99,7 @@ def check_mujoco(
                                "1e-4 of the original's with the balanced design (both time steps); spring-3rpr, every stable equilibrium settles "
                                "and every saddle is left."),
     fmt: Format = FORMAT_OPTION,
-) -> None:
+) -> None:  # fmt: skip
     """Run the exported model in MuJoCo: a balanced 3rrr on a free base against the original, or a damped
     spring platform from near each equilibrium. Needs the extra: pip install 'mechsyn[mujoco]'."""
     from mechsyn.schema.models import SpringRPR, ThreeRRR
@@ -110,5 +120,8 @@ def check_mujoco(
         springs = analyse(lambda: mujoco_check.check_spring(s), spec)
         emit(fmt, springs, lambda: mujoco_table(springs))
         if check and springs.unconfirmed:
-            raise check_failed("MuJoCo: equilibria not confirmed (a stable one did not settle, or a saddle was not "
-                               "left)", ", ".join(map(str, springs.unconfirmed)), "none")
+            raise check_failed(
+                "MuJoCo: equilibria not confirmed (a stable one did not settle, or a saddle was not left)",
+                ", ".join(map(str, springs.unconfirmed)),
+                "none",
+            )

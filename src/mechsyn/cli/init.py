@@ -15,7 +15,7 @@ def init(
     path: Path = typer.Argument(..., dir_okay=False, help="The spec file to write (NAME.yaml; its name becomes "
                                 "the spec's name)."),
     force: bool = typer.Option(False, "--force", help="Replace the file if it exists."),
-) -> None:
+) -> None:  # fmt: skip
     """Write a commented starter spec of KIND to PATH (SI units, angles in rad), ready for `mechsyn validate`."""
     import re
     from importlib.resources import files

@@ -17,7 +17,7 @@ def schema(
                                               help="The schema of this command's result (result.json and its "
                                               "-f json document) instead of the spec's: "
                                               + ", ".join(RESULT_TYPES) + "."),
-) -> None:
+) -> None:  # fmt: skip
     """Print the JSON Schema of a spec on stdout (for editors' YAML plugins), or with --result that of a
     command's result (SI units, angles in rad; a key that does not apply is absent, never null)."""
     import json

@@ -18,10 +18,35 @@ if TYPE_CHECKING:
     from mechsyn.sweep.engine import SweepRun
 
 
-WORKERS_OPTION = typer.Option(os.cpu_count() or 1, "--workers", min=1, max=1024,
-                              help="Worker processes of the local Dask cluster (ignored with --scheduler).")
-SCHEDULER_OPTION = typer.Option(None, "--scheduler", metavar="tcp://HOST:PORT", show_default=False,
-                                help="Run on an existing Dask cluster (its workers need mechsyn installed).")
+WORKERS_OPTION = typer.Option(
+    os.cpu_count() or 1,
+    "--workers",
+    min=1,
+    max=1024,
+    help="Worker processes of the local Dask cluster (ignored with --scheduler).",
+)
+SCHEDULER_OPTION = typer.Option(
+    None,
+    "--scheduler",
+    metavar="tcp://HOST:PORT",
+    show_default=False,
+    help="Run on an existing Dask cluster (its workers need mechsyn installed).",
+)
+
+
+def folder_option(help: str) -> Any:
+    """--out: the folder of a resumable run (required)."""
+    return typer.Option(..., "--out", "-o", file_okay=False, show_default=False, help=help)
+
+
+def resume_option(run: str) -> Any:
+    """--resume: continue the `run` in --out."""
+    return typer.Option(False, "--resume", help=f"Continue the {run} in --out: batches on disk are kept.")
+
+
+def batch_option(help: str) -> Any:
+    """--batch-size: designs or samples per Dask task."""
+    return typer.Option(None, "--batch-size", min=1, max=MAX_SWEEP_BATCH, show_default=False, help=help)
 
 
 def sweep(
@@ -38,17 +63,15 @@ def sweep(
     analysis: Optional[Analysis] = typer.Option(None, "--analysis", show_default=False,
                                                 help="What each design gets (default: the spec's sweep.analysis, else "
                                                 "equilibria)."),
-    out: Path = typer.Option(..., "--out", "-o", file_okay=False, show_default=False,
-                             help="Sweep folder: sweep.json, parts/ (finished batches, compacted by 64), "
-                             "results.parquet, report.md and maps. Must be new or empty, or this sweep's with --resume."),
+    out: Path = folder_option("Sweep folder: sweep.json, parts/ (finished batches, compacted by 64), results.parquet, "
+                              "report.md and maps. Must be new or empty, or this sweep's with --resume."),
     workers: int = WORKERS_OPTION,
     scheduler: Optional[str] = SCHEDULER_OPTION,
-    resume: bool = typer.Option(False, "--resume", help="Continue the sweep in --out: batches on disk are kept."),
-    batch_size: Optional[int] = typer.Option(None, "--batch-size", min=1, max=MAX_SWEEP_BATCH, show_default=False,
-                                             help="Designs per Dask task (default: about a second of work for the "
-                                             "analysis: equilibria 16, counterrotation 64, trajectory 4, dof 64)."),
+    resume: bool = resume_option("sweep"),
+    batch_size: Optional[int] = batch_option("Designs per Dask task (default: about a second of work for the analysis: "
+                                             "equilibria 16, counterrotation 64, trajectory 4, dof 64)."),
     fmt: Format = FORMAT_OPTION,
-) -> None:
+) -> None:  # fmt: skip
     """Analyse many variants of SPEC: a grid or random sample of some of its numbers, on Dask
     distributed (a local cluster by default). One row per design in results.parquet; designs that are
     invalid are rows with their error. Needs the extra: pip install 'mechsyn[sweep]'."""
@@ -79,8 +102,9 @@ def sweep(
     try:
         files = _report(out)
     except (AnalysisError, OSError) as exc:
-        raise fail(str(exc) if isinstance(exc, AnalysisError) else f"cannot write the report in {out}: "
-                   f"{exc.strerror or exc}") from None
+        raise fail(
+            str(exc) if isinstance(exc, AnalysisError) else f"cannot write the report in {out}: {exc.strerror or exc}"
+        ) from None
     from mechsyn.report.sweep import run_table
 
     done = replace(summary, report=str(out / "report.md"), figures=sorted(files))
@@ -97,12 +121,19 @@ def _run(plan, out: Path, workers: int, scheduler: Optional[str], resume: bool) 
     except AnalysisError as exc:
         raise fail(str(exc)) from None
     except OSError as exc:
-        raise fail(f"cannot write the sweep folder {out}: {exc.strerror or exc}"
-                   + (f" ({exc.filename})" if exc.filename else "")) from None
+        raise fail(
+            f"cannot write the sweep folder {out}: {exc.strerror or exc}"
+            + (f" ({exc.filename})" if exc.filename else "")
+        ) from None
     except KeyboardInterrupt:
         raise fail(f"interrupted; the finished batches are in {out}/parts: add --resume to continue", 130) from None
-    say("", "", f"wrote {out}/ ({summary.designs} designs, {summary.errors} with an error"
-        + (f", {summary.skipped} batches resumed from disk" if summary.skipped else "") + ")")
+    say(
+        "",
+        "",
+        f"wrote {out}/ ({summary.designs} designs, {summary.errors} with an error"
+        + (f", {summary.skipped} batches resumed from disk" if summary.skipped else "")
+        + ")",
+    )
     return summary
 
 
@@ -123,7 +154,7 @@ def _report(folder: Path) -> list[str]:
 def sweep_report(
     folder: Path = typer.Argument(..., metavar="DIR", show_default=False, file_okay=False,
                                   help="A sweep folder (holding results.parquet)."),
-) -> None:
+) -> None:  # fmt: skip
     """Redraw report.md and the maps of a finished sweep from its results.parquet alone."""
     from mechsyn.errors import AnalysisError
     from mechsyn.sweep.engine import require_extra
@@ -162,12 +193,28 @@ class _Progress:
                 plain(done / total if total else None, f"{done:,} of {total:,} designs, {rate:.1f} designs/s")
 
             return line
-        from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TaskProgressColumn, TextColumn,
-                                   TimeElapsedColumn, TimeRemainingColumn)
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            TaskProgressColumn,
+            TextColumn,
+            TimeElapsedColumn,
+            TimeRemainingColumn,
+        )
 
-        self._progress = Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(), TaskProgressColumn(),
-                                  TextColumn("{task.fields[rate]}"), TimeElapsedColumn(), TextColumn("ETA"),
-                                  TimeRemainingColumn(), console=stderr_console(), transient=True)
+        self._progress = Progress(
+            TextColumn("sweep"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TaskProgressColumn(),
+            TextColumn("{task.fields[rate]}"),
+            TimeElapsedColumn(),
+            TextColumn("ETA"),
+            TimeRemainingColumn(),
+            console=stderr_console(),
+            transient=True,
+        )
         self._progress.start()
         task = self._progress.add_task("sweep", total=self.total, rate="")
         import time

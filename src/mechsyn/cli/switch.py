@@ -7,8 +7,8 @@ from typing import Optional
 
 import typer
 
-from mechsyn.cli.common import (FORCE_OPTION, FORMAT_OPTION, OUT_OPTION, SPEC_ARGUMENT, Format, analyse, check_out,
-                                emit, load, progress_bar, say, write_out)
+from mechsyn.cli.common import FORCE_OPTION, FORMAT_OPTION, OUT_OPTION, SPEC_ARGUMENT, Format, analyse, check_out, emit
+from mechsyn.cli.common import load, progress_bar, say, write_out
 from mechsyn.limits import DURATION_RANGE
 
 
@@ -26,7 +26,7 @@ def switch(
     fmt: Format = FORMAT_OPTION,
     out: Optional[Path] = OUT_OPTION,
     force: bool = FORCE_OPTION,
-) -> None:
+) -> None:  # fmt: skip
     """Find a torque profile at one base joint that takes a spring-3rpr from rest at stable equilibrium I to rest
     at J (least effort, multiple shooting), verify it by simulation, and with --out write it as profile.csv for
     `mechsyn simulate --torque-profile`. Exit 1 when none is found within the bounds. SI units; angles in rad."""
@@ -47,20 +47,34 @@ def switch(
 
         from mechsyn.model.spring_rpr import SpringRPRModel
 
-        caps = [("switch.png", "Torque at the actuator and the simulated pose against time, with the target"),
-                ("motion.gif", "The simulated switch, animated (the profile, then free settling)")]
+        caps = [
+            ("switch.png", "Torque at the actuator and the simulated pose against time, with the target"),
+            ("motion.gif", "The simulated switch, animated (the profile, then free settling)"),
+        ]
         sim = result.verification
         leg = int(result.actuator[1]) - 1
         u = np.zeros((len(sim.t), 3))
         u[:, leg] = np.interp(sim.t, result.t, result.torque)  # the profile as simulate reads it
         target = result.target_pose.array.tolist()
-        gif = figures.motion_animation(SpringRPRModel.from_spec(s), sim.t, sim.q, u, [result.actuator],
-                                       f"{result.mechanism}: equilibrium {result.start} -> {result.to} "
-                                       f"with {result.actuator}", target=target)
-        return {"result.json": dumps(result), "profile.csv": profile_csv(result),
-                "switch.png": figures.switch_figure(result), "motion.gif": gif, "report.md": switch_report(result, caps)}
+        gif = figures.motion_animation(
+            SpringRPRModel.from_spec(s),
+            sim.t,
+            sim.q,
+            u,
+            [result.actuator],
+            f"{result.mechanism}: equilibrium {result.start} -> {result.to} with {result.actuator}",
+            target=target,
+        )
+        return {
+            "result.json": dumps(result),
+            "profile.csv": profile_csv(result),
+            "switch.png": figures.switch_figure(result),
+            "motion.gif": gif,
+            "report.md": switch_report(result, caps),
+        }
 
     write_out(out, files, force)
+
     def table():
         from mechsyn.report.tables import switch_table
 
@@ -72,8 +86,12 @@ def switch(
 
         e = result.final_error
         folds = ", ".join(f"{t:.6g}" for t in fold_torques(result))
-        say("not found", "bold red", f"no profile within |torque| <= {result.bounds.max_torque:.6g} N m over "
+        say(
+            "not found",
+            "bold red",
+            f"no profile within |torque| <= {result.bounds.max_torque:.6g} N m over "
             f"{result.bounds.duration:.4g} s reaches equilibrium {result.to}: the best attempt ends "
             f"{e.position:.3g} m and {e.angle:.3g} rad from it; the quasi-static fold torques of "
-            f"{result.start} are {folds or 'outside the torque range'} N m; try a larger --max-torque or --duration")
+            f"{result.start} are {folds or 'outside the torque range'} N m; try a larger --max-torque or --duration",
+        )
         raise typer.Exit(1)

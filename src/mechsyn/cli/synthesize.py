@@ -8,29 +8,10 @@ from typing import Optional
 import typer
 
 from mechsyn.synthesis.objectives import Objective
-from mechsyn.cli.common import (FORCE_OPTION, OUT_OPTION, SPEC_ARGUMENT, analyse, check_out, emit, fail, load, progress_bar,
-                                say, warn_all, write_out)
+from mechsyn.cli.common import FORCE_OPTION, OUT_OPTION, SPEC_ARGUMENT, analyse, check_out, emit, load
+from mechsyn.cli.common import pose, progress_bar, say, warn_all, write_out
 from mechsyn.vocabulary import SynthesisFormat as OutFormat
 from mechsyn.vocabulary import Vary
-
-
-def _pose(text: str) -> list[float]:
-    import math
-
-    try:
-        v = [float(p) for p in text.split(",")]
-    except ValueError:
-        v = []
-    if len(v) != 3 or not all(math.isfinite(x) for x in v):
-        raise fail(f"--stable {text!r}: give a pose as X,Y,PHI (m, m, and rad or with --angles deg degrees)")
-    from mechsyn.limits import MAX_ANGLE, MAX_COORDINATE
-    from mechsyn.report.numbers import angle_from_user
-
-    v[2] = angle_from_user(v[2])
-    if max(abs(v[0]), abs(v[1])) > MAX_COORDINATE or abs(v[2]) > MAX_ANGLE:
-        raise fail(f"--stable {text!r}: outside mechsyn's supported range (|x|, |y| <= {MAX_COORDINATE:g} m, "
-                   f"|phi| <= {MAX_ANGLE:g} rad)")
-    return v
 
 
 def synthesize(
@@ -64,20 +45,31 @@ def synthesize(
                                   "alone on stdout)."),
     out: Optional[Path] = OUT_OPTION,
     force: bool = FORCE_OPTION,
-) -> None:
+) -> None:  # fmt: skip
     """Synthesise a spring-3rpr: springs and/or anchors that make the target poses stable equilibria. Writes the
     design as a spec (synthesized.yaml with --out). Exit 1 when the request is not met (the closest design
     is given with its miss), 2 when it cannot be (the reason is said)."""
     s = load(spec)
-    targets = [_pose(t) for t in stable] if stable else None
+    targets = [pose(t, "--stable") for t in stable] if stable else None
     check_out(out, force)
 
     from mechsyn.synthesis.stable_states import synthesize as run
 
     with progress_bar("synthesis") as advance:
-        typed = analyse(lambda: run(s, targets, vary.value if vary else None, margin, only, progress=advance,
-                                    objective=objective.value if objective else None, min_barrier=min_barrier,
-                                    min_tolerance=min_tolerance), spec)
+        typed = analyse(
+            lambda: run(
+                s,
+                targets,
+                vary.value if vary else None,
+                margin,
+                only,
+                progress=advance,
+                objective=objective.value if objective else None,
+                min_barrier=min_barrier,
+                min_tolerance=min_tolerance,
+            ),
+            spec,
+        )
 
     def files():
         from mechsyn.model.spring_rpr import SpringRPRModel
@@ -91,13 +83,19 @@ def synthesize(
         picked = [a.equilibrium for a in typed.achieved if a.equilibrium is not None]  # ids: places in eqs
         chosen = [eqs[i] for i in picked]
         phi = typed.targets[0][2]
-        caps = [("targets.png", "The synthesised platform at each target stable state"),
-                ("energy-map.png", f"Spring energy at phi = {phi:g} rad, the targets marked (stars)")]
-        return {"result.json": dumps(typed), "synthesized.yaml": typed.result_spec,
-                "targets.png": figures.stable_overview_figure(model, chosen, picked,
-                                                              title="Target stable states of the synthesised design"),
-                "energy-map.png": figures.energy_map_figure(model, typed.equilibria, phi, typed.targets),
-                "report.md": synthesis_report(typed, caps)}
+        caps = [
+            ("targets.png", "The synthesised platform at each target stable state"),
+            ("energy-map.png", f"Spring energy at phi = {phi:g} rad, the targets marked (stars)"),
+        ]
+        return {
+            "result.json": dumps(typed),
+            "synthesized.yaml": typed.result_spec,
+            "targets.png": figures.stable_overview_figure(
+                model, chosen, picked, title="Target stable states of the synthesised design"
+            ),
+            "energy-map.png": figures.energy_map_figure(model, typed.equilibria, phi, typed.targets),
+            "report.md": synthesis_report(typed, caps),
+        }
 
     warn_all(typed.notes)
     write_out(out, files, force)

@@ -8,8 +8,7 @@ from typing import Any, Optional
 import typer
 
 from mechsyn.cli.common import FORMAT_OPTION, SPEC_ARGUMENT, Format, emit, fail, load_with_data
-from mechsyn.cli.sweep import SCHEDULER_OPTION, WORKERS_OPTION
-from mechsyn.limits import MAX_SWEEP_BATCH
+from mechsyn.cli.sweep import SCHEDULER_OPTION, WORKERS_OPTION, batch_option, folder_option, resume_option
 from mechsyn.vocabulary import Distribution
 
 
@@ -25,16 +24,14 @@ def tolerance(
     distribution: Distribution = typer.Option(Distribution.normal, "--distribution",
                                               help="normal, or uniform on nominal +- sqrt(3) SIGMA (the same "
                                               "standard deviation)."),
-    out: Path = typer.Option(..., "--out", "-o", file_okay=False, show_default=False,
-                             help="Folder: sweep.json, parts/, results.parquet (one row per sample), tolerance.json, "
-                             "report.md and figures. Must be new or empty, or this run's with --resume."),
+    out: Path = folder_option("Folder: sweep.json, parts/, results.parquet (one row per sample), tolerance.json, "
+                              "report.md and figures. Must be new or empty, or this run's with --resume."),
     workers: int = WORKERS_OPTION,
     scheduler: Optional[str] = SCHEDULER_OPTION,
-    resume: bool = typer.Option(False, "--resume", help="Continue the run in --out: batches on disk are kept."),
-    batch_size: Optional[int] = typer.Option(None, "--batch-size", min=1, max=MAX_SWEEP_BATCH, show_default=False,
-                                             help="Samples per Dask task (default 16)."),
+    resume: bool = resume_option("run"),
+    batch_size: Optional[int] = batch_option("Samples per Dask task (default 16)."),
     fmt: Format = FORMAT_OPTION,
-) -> None:
+) -> None:  # fmt: skip
     """What fraction of built spring-3rpr platforms keep each stable state: Monte Carlo over manufacturing
     scatter of SPEC's numbers, on Dask (a local cluster by default). Per stable state of the nominal design:
     the probability it survives (with its Monte Carlo error), the scatter of its pose (m, m, rad) and of its
@@ -57,8 +54,9 @@ def tolerance(
     try:
         result = _report(out, summary.results)
     except (AnalysisError, OSError) as exc:
-        raise fail(str(exc) if isinstance(exc, AnalysisError) else f"cannot write the report in {out}: "
-                   f"{exc.strerror or exc}") from None
+        raise fail(
+            str(exc) if isinstance(exc, AnalysisError) else f"cannot write the report in {out}: {exc.strerror or exc}"
+        ) from None
     from mechsyn.report.tolerance import tolerance_table
 
     emit(fmt, result, lambda: tolerance_table(result))

@@ -13,9 +13,19 @@ import numpy as np
 
 from mechsyn import _core
 from mechsyn.dynamics.equations import com_offset, input_matrix, mass_matrix
-from mechsyn.dynamics.simulate import (BUDGET, EVENT, MAX_EVALUATIONS, SINGULAR, TOO_SMALL_STEP, UNDEFINED,
-                                      budget_message, check_inertia, collapse_floor, model_and_tolerances,
-                                      undefined_message)
+from mechsyn.dynamics.simulate import (
+    BUDGET,
+    EVENT,
+    MAX_EVALUATIONS,
+    SINGULAR,
+    TOO_SMALL_STEP,
+    UNDEFINED,
+    budget_message,
+    check_inertia,
+    collapse_floor,
+    model_and_tolerances,
+    undefined_message,
+)
 from mechsyn.errors import AnalysisError
 from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.model.summary import SpringRPRSummary, model_summary
@@ -38,14 +48,14 @@ def output(model: SpringRPRModel, kind: str, legs: list[int], q: np.ndarray, qd:
     if kind == "com":
         sc = com_offset(model, q)
         Dh = np.array([[1.0, 0.0, -sc[1]], [0.0, 1.0, sc[0]]])
-        return q[:2] + sc, Dh, -qd[2] ** 2 * sc, np.array([False, False])
+        return q[:2] + sc, Dh, -(qd[2] ** 2) * sc, np.array([False, False])
     if kind == "theta":
         t = terms(model, q)
         d, r = t.d[legs], t.r[legs]
         l2 = np.sum(d * d, -1)
         perp_r = np.stack([-r[:, 1], r[:, 0]], -1)
         dd = qd[:2] + qd[2] * perp_r  # d' = B'
-        acc0 = -qd[2] ** 2 * r  # d'' without the q'' part
+        acc0 = -(qd[2] ** 2) * r  # d'' without the q'' part
         cross = lambda a, b: a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
         kappa = cross(d, acc0) / l2 - 2 * cross(d, dd) * np.sum(d * dd, -1) / l2**2
         Dh = input_matrix(model, q)[:, legs].T
@@ -142,9 +152,11 @@ def squeeze_warnings(model: SpringRPRModel, t: np.ndarray, q: np.ndarray) -> lis
     for i in range(3):
         k = int(np.argmin(ratio[:, i]))
         if ratio[k, i] < SQUEEZE_WARNING:
-            out.append(f"spring {i + 1} is squeezed to {ratio[k, i] * model.free_length[i]:.3g} m at t = {t[k]:.4g} s, "
-                       f"{100 * ratio[k, i]:.2g} % of its free length {model.free_length[i]:.3g} m (a real spring "
-                       "would be solid or buckle)")
+            out.append(
+                f"spring {i + 1} is squeezed to {ratio[k, i] * model.free_length[i]:.3g} m at t = {t[k]:.4g} s, "
+                f"{100 * ratio[k, i]:.2g} % of its free length {model.free_length[i]:.3g} m (a real spring "
+                "would be solid or buckle)"
+            )
     return out
 
 
@@ -152,17 +164,35 @@ class _Singular(Exception):
     """The decoupling matrix became singular at time args[0] (s)."""
 
 
-def computed_torque(model: SpringRPRModel, kind: str, legs: list[int], y0: np.ndarray, y1: np.ndarray,
-                    angular: np.ndarray, duration: float, kp: float, kd: float):
+def computed_torque(
+    model: SpringRPRModel,
+    kind: str,
+    legs: list[int],
+    y0: np.ndarray,
+    y1: np.ndarray,
+    angular: np.ndarray,
+    duration: float,
+    kp: float,
+    kd: float,
+):
     """law(t, q, q') -> (u, q''): the computed-torque law (the module's theory page) in the core, u the torques of `legs`
     (N m), q'' = M^-1 (Q - C + H u); _Singular(t) where the decoupling matrix is singular (cond > 1e12)."""
     from mechsyn.dynamics.equations import body
     from mechsyn.statics.energy import packed
 
     dy = _wrap(np.asarray(y1, float) - y0, angular)
-    law = _core.computed_torque_law(packed(model), body(model), kind, [int(i) for i in legs],
-                                    [float(v) for v in y0], [float(v) for v in dy], [bool(a) for a in angular],
-                                    float(duration), float(kp), float(kd))
+    law = _core.computed_torque_law(
+        packed(model),
+        body(model),
+        kind,
+        [int(i) for i in legs],
+        [float(v) for v in y0],
+        [float(v) for v in dy],
+        [bool(a) for a in angular],
+        float(duration),
+        float(kp),
+        float(kd),
+    )
 
     def f(t, q, qd):
         try:
@@ -174,10 +204,21 @@ def computed_torque(model: SpringRPRModel, kind: str, legs: list[int], y0: np.nd
     return f
 
 
-def control(model: SpringRPRModel | Spec, q_from, q_to, actuators: list[int], duration: float, settle: float | None = None,
-            outputs: str | None = None, bandwidth: float | None = None, rtol: float | None = None,
-            atol: float | None = None, samples: int = 501, controllability_table: list[Controllability] | None = None,
-            progress=None) -> ControlResult:
+def control(
+    model: SpringRPRModel | Spec,
+    q_from,
+    q_to,
+    actuators: list[int],
+    duration: float,
+    settle: float | None = None,
+    outputs: str | None = None,
+    bandwidth: float | None = None,
+    rtol: float | None = None,
+    atol: float | None = None,
+    samples: int = 501,
+    controllability_table: list[Controllability] | None = None,
+    progress=None,
+) -> ControlResult:
     """Computed-torque transfer from pose `q_from` to `q_to`, simulated (mechsyn.dynamics.control).
 
     Parameters
@@ -228,8 +269,10 @@ def control(model: SpringRPRModel | Spec, q_from, q_to, actuators: list[int], du
     if size is None:
         raise AnalysisError(f"unknown outputs {kind!r} (pose, com, origin, theta)")
     if size != len(legs):
-        raise AnalysisError(f"outputs {kind!r} has {size} components but {len(legs)} actuator(s) are given: "
-                            "input-output linearisation needs as many outputs as actuators")
+        raise AnalysisError(
+            f"outputs {kind!r} has {size} components but {len(legs)} actuator(s) are given: "
+            "input-output linearisation needs as many outputs as actuators"
+        )
     if not duration > 0:
         raise AnalysisError(f"duration must be > 0 s (got {duration})")
     settle = duration if settle is None else settle
@@ -253,13 +296,25 @@ def control(model: SpringRPRModel | Spec, q_from, q_to, actuators: list[int], du
     T = duration + settle
     t_eval = np.linspace(0.0, T, samples)
     t, Y, code, t_stop, event, _ = _core.control_motion(
-        law.core, np.concatenate([q0, zero]), float(T), t_eval, float(rtol), float(atol), MAX_EVALUATIONS,
-        collapse_floor(model), reach, float(a0[0]), float(a0[1]))
+        law.core,
+        np.concatenate([q0, zero]),
+        float(T),
+        t_eval,
+        float(rtol),
+        float(atol),
+        MAX_EVALUATIONS,
+        collapse_floor(model),
+        reach,
+        float(a0[0]),
+        float(a0[1]),
+    )
     if progress is not None:
         progress(1.0)
     if code == SINGULAR:
-        raise AnalysisError(f"the decoupling matrix of outputs {kind!r} became singular at t = {t_stop:.6g} s: "
-                            "these actuators cannot steer these outputs there")
+        raise AnalysisError(
+            f"the decoupling matrix of outputs {kind!r} became singular at t = {t_stop:.6g} s: "
+            "these actuators cannot steer these outputs there"
+        )
     if code == UNDEFINED:
         raise AnalysisError(undefined_message(t_stop))
     if code == BUDGET:
@@ -268,8 +323,10 @@ def control(model: SpringRPRModel | Spec, q_from, q_to, actuators: list[int], du
     if code == TOO_SMALL_STEP:
         if len(t) < 2:
             raise AnalysisError("integration failed at the start: the step size fell below the resolution of the time")
-        status = (f"integration failed after t = {t[-1]:.6g} s (the step size fell below the resolution of the time): "
-                  "the uncontrolled dynamics ran away; the state reached by then is reported")
+        status = (
+            f"integration failed after t = {t[-1]:.6g} s (the step size fell below the resolution of the time): "
+            "the uncontrolled dynamics ran away; the state reached by then is reported"
+        )
     elif code == EVENT:
         which = "a spring collapsed" if event == 0 else "the platform diverged"
         status = f"stopped at t = {t_stop:.6g} s: {which}"
@@ -278,14 +335,26 @@ def control(model: SpringRPRModel | Spec, q_from, q_to, actuators: list[int], du
     for n, (tn, qn, qdn) in enumerate(zip(t, q, qd)):
         u[n, legs] = law(tn, qn, qdn)[0]
     end = q[-1]
-    err = FinalError(position=float(np.linalg.norm(model.com_world(end) - model.com_world(q1))),
-                     angle=float(abs((end[2] - q1[2] + math.pi) % (2 * math.pi) - math.pi)),
-                     origin=float(np.linalg.norm(end[:2] - q1[:2])))
+    err = FinalError(
+        position=float(np.linalg.norm(model.com_world(end) - model.com_world(q1))),
+        angle=float(abs((end[2] - q1[2] + math.pi) % (2 * math.pi) - math.pi)),
+        origin=float(np.linalg.norm(end[:2] - q1[:2])),
+    )
     return ControlResult(
-        mechanism=model.name, actuators=[f"A{i + 1}" for i in legs], outputs=kind, start=q0.tolist(),
-        target=q1.tolist(), t=t.tolist(), q=q.tolist(), qdot=qd.tolist(), u=u.tolist(), final_error=err,
-        peak_torques=np.max(np.abs(u), axis=0).tolist(), table=summary_table(model, q0, q1, end),
-        controllability=controllability_table or [], status=status,
+        mechanism=model.name,
+        actuators=[f"A{i + 1}" for i in legs],
+        outputs=kind,
+        start=q0.tolist(),
+        target=q1.tolist(),
+        t=t.tolist(),
+        q=q.tolist(),
+        qdot=qd.tolist(),
+        u=u.tolist(),
+        final_error=err,
+        peak_torques=np.max(np.abs(u), axis=0).tolist(),
+        table=summary_table(model, q0, q1, end),
+        controllability=controllability_table or [],
+        status=status,
         settings=ControlSettings(duration, settle, omega, kp, kd, rtol, atol, "DOP853"),
         warnings=squeeze_warnings(model, t, q),
         model=model_summary(model),
@@ -294,12 +363,14 @@ def control(model: SpringRPRModel | Spec, q_from, q_to, actuators: list[int], du
 
 def summary_table(model: SpringRPRModel, q0, q1, q_end) -> list[StateRow]:
     """Rows like the paper's Table 1: initial, desired, reached COM, B_1, theta_1, phi."""
+
     def row(name: str, q) -> StateRow:
         q = np.asarray(q, float)
         t = terms(model, q)
         B1 = t.d[0] + model.base[0]
-        return StateRow(name, model.com_world(q).tolist(), B1.tolist(), float(math.atan2(t.d[0, 1], t.d[0, 0])),
-                        float(q[2]))
+        return StateRow(
+            name, model.com_world(q).tolist(), B1.tolist(), float(math.atan2(t.d[0, 1], t.d[0, 0])), float(q[2])
+        )
 
     return [row(name, q) for name, q in (("initial", q0), ("desired", q1), ("reached", q_end))]
 
@@ -354,8 +425,16 @@ def linearised_models(model: SpringRPRModel, stable: list[tuple[int, np.ndarray]
     C = np.hstack([np.eye(3), np.zeros((3, 3))])
     for ident, q in stable:
         A, B = linearisation(model, q, legs)
-        out.append(StateSpaceModel(equilibrium=ident, pose=np.asarray(q, float).tolist(), A=A.tolist(), B=B.tolist(),
-                                   C=C.tolist(), D=np.zeros((3, len(legs))).tolist()))
+        out.append(
+            StateSpaceModel(
+                equilibrium=ident,
+                pose=np.asarray(q, float).tolist(),
+                A=A.tolist(),
+                B=B.tolist(),
+                C=C.tolist(),
+                D=np.zeros((3, len(legs))).tolist(),
+            )
+        )
     return LinearisedModels(state=list(STATE), inputs=[f"A{i + 1}" for i in legs], outputs=list(STATE[:3]), models=out)
 
 
@@ -379,7 +458,9 @@ def krylov_rank(A: np.ndarray, B: np.ndarray, rtol: float = 1e-9) -> int:
     return basis.shape[1]
 
 
-def controllability(model: SpringRPRModel, q: np.ndarray, legs: list[int], rtol: float = 1e-9) -> tuple[int, float, float]:
+def controllability(
+    model: SpringRPRModel, q: np.ndarray, legs: list[int], rtol: float = 1e-9
+) -> tuple[int, float, float]:
     """(rank, sigma_min, pbh_margin) of the linearisation about q with actuators `legs`.
 
     rank: dimension of the controllable subspace (orthonormal Krylov basis); sigma_min: smallest
@@ -395,8 +476,13 @@ def controllability(model: SpringRPRModel, q: np.ndarray, legs: list[int], rtol:
         P = As @ P
     sv = np.linalg.svd(np.hstack(blocks), compute_uv=False)
     norm = np.linalg.norm(np.hstack([A, B]), 2)
-    margin = min(float(np.linalg.svd(np.hstack([A - lam * np.eye(6), B]), compute_uv=False)[-1])
-                 for lam in np.linalg.eigvals(A)) / norm
+    margin = (
+        min(
+            float(np.linalg.svd(np.hstack([A - lam * np.eye(6), B]), compute_uv=False)[-1])
+            for lam in np.linalg.eigvals(A)
+        )
+        / norm
+    )
     return krylov_rank(A, B, rtol), float(sv[5]), float(margin)
 
 

@@ -44,8 +44,9 @@ def body(model: SpringRPRModel) -> np.ndarray:
     return np.array([model.mass, model.inertia, model.com[0], model.com[1], *model.damping], float)
 
 
-def motion(model: SpringRPRModel, q: np.ndarray, qd: np.ndarray,
-           u: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+def motion(
+    model: SpringRPRModel, q: np.ndarray, qd: np.ndarray, u: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """(q'' (..., 3), power of damping and actuators (...) in W) at states (q, q') (..., 3) under torques u."""
     q, qd = np.broadcast_arrays(np.asarray(q, float), np.asarray(qd, float))
     u = np.zeros(q.shape) if u is None else np.broadcast_to(np.asarray(u, float), q.shape)

@@ -69,8 +69,9 @@ def tolerances(spec: Spec | None, rtol: float | None, atol: float | None) -> tup
     return r, a
 
 
-def model_and_tolerances(model: SpringRPRModel | Spec, rtol: float | None,
-                         atol: float | None) -> tuple[SpringRPRModel, float, float]:
+def model_and_tolerances(
+    model: SpringRPRModel | Spec, rtol: float | None, atol: float | None
+) -> tuple[SpringRPRModel, float, float]:
     """The model (built here when a spec is given, at the edge) and the integrator's tolerances (`tolerances`:
     a model alone has no analysis settings, so the defaults)."""
     if isinstance(model, SpringRPRModel):
@@ -121,14 +122,18 @@ def failure_message(status: int, t_stop: float, duration: float) -> str | None:
     if status == UNDEFINED:
         return undefined_message(t_stop)
     if status == TOO_SMALL_STEP:
-        return (f"integration failed at t = {t_stop:.6g} s: the step size fell below the resolution of the time "
-                "(the motion is singular there)")
+        return (
+            f"integration failed at t = {t_stop:.6g} s: the step size fell below the resolution of the time "
+            "(the motion is singular there)"
+        )
     return None
 
 
 def undefined_message(t: float) -> str:
-    return (f"the motion became undefined (an infinite or NaN state) near t = {t:.4g} s: the spec's masses, "
-            "inertias and stiffnesses are too far apart for the equations of motion in double precision")
+    return (
+        f"the motion became undefined (an infinite or NaN state) near t = {t:.4g} s: the spec's masses, "
+        "inertias and stiffnesses are too far apart for the equations of motion in double precision"
+    )
 
 
 def energy_scale(model: SpringRPRModel, q: np.ndarray, qd: np.ndarray, E: np.ndarray) -> float:
@@ -151,21 +156,34 @@ def energy_scale(model: SpringRPRModel, q: np.ndarray, qd: np.ndarray, E: np.nda
 def check_inertia(model: SpringRPRModel) -> None:
     """Refuse a platform whose rotation has no inertia: the equations of motion divide by it."""
     if not model.inertia > 0:
-        raise AnalysisError("mechanism.platform.inertia: the platform's inertia about its COM is 0 kg m^2, so its "
-                            "rotation has no inertia and the equations of motion are undefined; give it a positive "
-                            "inertia (or leave it out for a uniform plate)")
+        raise AnalysisError(
+            "mechanism.platform.inertia: the platform's inertia about its COM is 0 kg m^2, so its "
+            "rotation has no inertia and the equations of motion are undefined; give it a positive "
+            "inertia (or leave it out for a uniform plate)"
+        )
 
 
 def budget_message(t: float, duration: float, limit: int | None = None) -> str:
     limit = MAX_EVALUATIONS if limit is None else limit
-    return (f"the integration used its budget of {limit:,} evaluations by t = {t:.4g} s of {duration:g} s: the "
-            "motion is too stiff for an explicit integrator (very large damping or stiffness against a tiny mass "
-            "or inertia); shorten --duration or loosen --rtol/--atol")
+    return (
+        f"the integration used its budget of {limit:,} evaluations by t = {t:.4g} s of {duration:g} s: the "
+        "motion is too stiff for an explicit integrator (very large damping or stiffness against a tiny mass "
+        "or inertia); shorten --duration or loosen --rtol/--atol"
+    )
 
 
-def simulate(model: SpringRPRModel | Spec, q0, qd0, duration: float, torques=(0.0, 0.0, 0.0), rtol: float | None = None,
-             atol: float | None = None, samples: int = 501, progress=None,
-             profile: tuple[np.ndarray, np.ndarray] | None = None) -> SimulationResult:
+def simulate(
+    model: SpringRPRModel | Spec,
+    q0,
+    qd0,
+    duration: float,
+    torques=(0.0, 0.0, 0.0),
+    rtol: float | None = None,
+    atol: float | None = None,
+    samples: int = 501,
+    progress=None,
+    profile: tuple[np.ndarray, np.ndarray] | None = None,
+) -> SimulationResult:
     """Integrate the platform's motion under torques at A1..A3 (DOP853 in the compiled core).
 
     Parameters
@@ -215,8 +233,19 @@ def simulate(model: SpringRPRModel | Spec, q0, qd0, duration: float, torques=(0.
     # a profile's corners are not smooth: limit the step to its spacing so none is stepped over
     max_step = float(np.min(np.diff(times))) if len(times) > 1 else np.inf
     t, Y, code, t_stop, _, _ = _core.simulate_motion(
-        packed(model), body(model), np.concatenate([q0, qd0, [0.0]]), float(duration), t_eval, float(rtol),
-        float(atol), max_step, MAX_EVALUATIONS, collapse_floor(model), times, values)
+        packed(model),
+        body(model),
+        np.concatenate([q0, qd0, [0.0]]),
+        float(duration),
+        t_eval,
+        float(rtol),
+        float(atol),
+        max_step,
+        MAX_EVALUATIONS,
+        collapse_floor(model),
+        times,
+        values,
+    )
     if progress is not None:
         progress(1.0)
     failure = failure_message(code, t_stop, duration)
@@ -234,10 +263,22 @@ def simulate(model: SpringRPRModel | Spec, q0, qd0, duration: float, torques=(0.
     return SimulationResult(
         mechanism=model.name,
         start=Start(q0.tolist(), qd0.tolist()),
-        t=t.tolist(), q=q.tolist(), qdot=qd.tolist(), u=np.array([u_of(tk) for tk in t]).tolist(),
-        energy=E.tolist(), work=W.tolist(), energy_drift=drift, energy_scale=scale, status=status,
-        settings=SimulationSettings("DOP853", rtol, atol, duration,
-                                    "profile" if profile is not None else np.asarray(torques, float).tolist(),
-                                    model.damping.tolist()),
+        t=t.tolist(),
+        q=q.tolist(),
+        qdot=qd.tolist(),
+        u=np.array([u_of(tk) for tk in t]).tolist(),
+        energy=E.tolist(),
+        work=W.tolist(),
+        energy_drift=drift,
+        energy_scale=scale,
+        status=status,
+        settings=SimulationSettings(
+            "DOP853",
+            rtol,
+            atol,
+            duration,
+            "profile" if profile is not None else np.asarray(torques, float).tolist(),
+            model.damping.tolist(),
+        ),
         model=model_summary(model),
     )

@@ -119,8 +119,11 @@ def damped_spec(spec):
     m = mech.platform.mass
     values = [math.sqrt(s.stiffness * m) for s in springs]
     new = tuple(s.model_copy(update={"damping": c}) for s, c in zip(springs, values))
-    return (spec.model_copy(update={"mechanism": mech.model_copy(update={"springs": new})}), values,
-            "sqrt(k_i m) on every spring, for this check only (the spec has no damping)")
+    return (
+        spec.model_copy(update={"mechanism": mech.model_copy(update={"springs": new})}),
+        values,
+        "sqrt(k_i m) on every spring, for this check only (the spec has no damping)",
+    )
 
 
 def _leg_angles(model: SpringRPRModel, q: np.ndarray, leg: int) -> np.ndarray:
@@ -134,8 +137,15 @@ def _leg_angles(model: SpringRPRModel, q: np.ndarray, leg: int) -> np.ndarray:
 def _newton(par, model: SpringRPRModel, q: np.ndarray, tau: float) -> np.ndarray | None:
     """The equilibrium under the torque tau (N m) at the parameter's joint near q (Newton in the core); None when
     it does not converge."""
-    return equilibrium_near(model, q, torque_leg=par.index[0], torque=tau, maxit=40, step_rel=1e-14,
-                            g_tol=1e-9 * float(np.max(model.stiffness)))
+    return equilibrium_near(
+        model,
+        q,
+        torque_leg=par.index[0],
+        torque=tau,
+        maxit=40,
+        step_rel=1e-14,
+        g_tol=1e-9 * float(np.max(model.stiffness)),
+    )
 
 
 def _dist(a: np.ndarray, b: np.ndarray, ell: float) -> float:
@@ -145,8 +155,9 @@ def _dist(a: np.ndarray, b: np.ndarray, ell: float) -> float:
 class _Runner:
     """The damped motions of one spec (the module's theory page)."""
 
-    def __init__(self, spec, model: SpringRPRModel, par_of, ell: float, barrier: float,
-                 stable: list[tuple[int, np.ndarray]]):
+    def __init__(
+        self, spec, model: SpringRPRModel, par_of, ell: float, barrier: float, stable: list[tuple[int, np.ndarray]]
+    ):
         self.spec, self.model, self.par_of, self.ell = spec, model, par_of, ell
         self.barrier = barrier  # J: the lowest saddle energy of V at zero torque
         self.stable = stable
@@ -193,11 +204,16 @@ class _Runner:
                 return "turns", swing[1], swing[0]
             if math.hypot(v[0], v[1]) + self.ell * abs(v[2]) < REST * self.ell:
                 qe = _newton(par, self.model, q, tau)
-                if qe is not None and np.linalg.eigvalsh(par.fgh(self.model, qe, tau)[2])[0] > 0 and \
-                        _dist(qe, q, self.ell) < 1e-2 * self.ell:
+                if (
+                    qe is not None
+                    and np.linalg.eigvalsh(par.fgh(self.model, qe, tau)[2])[0] > 0
+                    and _dist(qe, q, self.ell) < 1e-2 * self.ell
+                ):
                     return "rests", qe, t
-        raise AnalysisError(f"under the held torque {tau:.6g} N m at A{leg + 1} the platform neither came to rest "
-                            f"nor turned within {MAX_TIME:g} s")
+        raise AnalysisError(
+            f"under the held torque {tau:.6g} N m at A{leg + 1} the platform neither came to rest "
+            f"nor turned within {MAX_TIME:g} s"
+        )
 
     def release(self, q0: np.ndarray) -> tuple[int | None, np.ndarray, float]:
         """The free damped motion from q0 at rest: (index of the stable state it rests in, or None; its
@@ -245,8 +261,9 @@ class _Runner:
             return float(np.max(np.abs(g))) - 1e-6
 
         small.terminal = True  # type: ignore[attr-defined]  # solve_ivp reads the event's flag
-        sol = solve_ivp(f, (0.0, 1e5), np.asarray(q0, float), method="LSODA", rtol=1e-8, atol=1e-10 * self.ell,
-                        events=small)
+        sol = solve_ivp(
+            f, (0.0, 1e5), np.asarray(q0, float), method="LSODA", rtol=1e-8, atol=1e-10 * self.ell, events=small
+        )
         qe = _newton(self.par_of(0), self.model, sol.y[:, -1], 0.0)
         if qe is None or self._which(qe) is None:
             return None
@@ -310,8 +327,13 @@ def _barrier(model: SpringRPRModel) -> float:
     return float(spec_energy(fr, mn, np.array(min(values)))) if values else math.inf
 
 
-def switching(spec, actuators: list[str] | None = None, value_range: tuple[float, float] | None = None,
-              progress=None, states: list[int] | None = None) -> SwitchingResult:
+def switching(
+    spec,
+    actuators: list[str] | None = None,
+    value_range: tuple[float, float] | None = None,
+    progress=None,
+    states: list[int] | None = None,
+) -> SwitchingResult:
     """The switching table of the spring-3rpr `spec` for `actuators` (default A1, A2, A3) over the torque
     range (default that of `mechsyn.statics.branches.default_range`); see the module's theory page.
     `progress(fraction)` is called after each row; `states`: rows only for these stable states."""
@@ -329,12 +351,17 @@ def switching(spec, actuators: list[str] | None = None, value_range: tuple[float
     pars = {a: parameter_of(spec, model, a, None) for a in actuators}
     ell = frame_of(model).ell
     nominal = equilibria(model, SearchSettings.of(spec))
-    stable = [(k, e.pose.array) for k, e in enumerate(nominal.equilibria)
-              if e.stable]
+    stable = [(k, e.pose.array) for k, e in enumerate(nominal.equilibria) if e.stable]
     rows_of = [(k, q) for k, q in stable if states is None or k in states]  # the rows' starting states
     damped, damping, source = damped_spec(spec)
-    runner = _Runner(damped, model, lambda leg: pars.get(f"A{leg + 1}") or parameter_of(spec, model, f"A{leg + 1}", None),
-                     ell, _barrier(model), stable)
+    runner = _Runner(
+        damped,
+        model,
+        lambda leg: pars.get(f"A{leg + 1}") or parameter_of(spec, model, f"A{leg + 1}", None),
+        ell,
+        _barrier(model),
+        stable,
+    )
     rows: list[SwitchRow] = []
     total = len(actuators) * len(rows_of) * 2
     for a in actuators:
@@ -354,20 +381,44 @@ def switching(spec, actuators: list[str] | None = None, value_range: tuple[float
                     lands = None
                     if outcome == "rests":
                         lands = Landing(_pose(q_l), held, _branch_at_zero(tracer, runner, q_l, held))
-                    row = replace(row, fold_torque=tau_f, event=kind, held_torque=held, outcome=outcome,
-                                  hold_time=float(t_hold), lands_in=lands, after_release=after, rest_pose=_pose(q_r))
+                    row = replace(
+                        row,
+                        fold_torque=tau_f,
+                        event=kind,
+                        held_torque=held,
+                        outcome=outcome,
+                        hold_time=float(t_hold),
+                        lands_in=lands,
+                        after_release=after,
+                        rest_pose=_pose(q_r),
+                    )
                 rows.append(row)
                 if progress is not None:
                     progress(len(rows) / total)
-    graph = sorted({(r.actuator, r.from_, r.after_release) for r in rows
-                    if r.after_release is not None and r.after_release != r.from_})
-    state_docs = [StableState(k, _pose(q), nominal.equilibria[k].energy, nominal.equilibria[k].platform_points)
-                  for k, q in stable]
-    protocol = Protocol(JUMP, REST, TURNS, MAX_TIME, runner.barrier, runner.simulated,
-                        "hold JUMP x the fold torque from the fold pose at rest until the platform rests (or turns: "
-                        "then release at the end of the first swing); release to zero torque; rest", model.base.tolist())
-    return SwitchingResult(spec.name, state_docs, Damping(damping, source), protocol, rows,
-                           [Edge(a, f, t) for a, f, t in graph])
+    graph = sorted(
+        {
+            (r.actuator, r.from_, r.after_release)
+            for r in rows
+            if r.after_release is not None and r.after_release != r.from_
+        }
+    )
+    state_docs = [
+        StableState(k, _pose(q), nominal.equilibria[k].energy, nominal.equilibria[k].platform_points) for k, q in stable
+    ]
+    protocol = Protocol(
+        JUMP,
+        REST,
+        TURNS,
+        MAX_TIME,
+        runner.barrier,
+        runner.simulated,
+        "hold JUMP x the fold torque from the fold pose at rest until the platform rests (or turns: "
+        "then release at the end of the first swing); release to zero torque; rest",
+        model.base.tolist(),
+    )
+    return SwitchingResult(
+        spec.name, state_docs, Damping(damping, source), protocol, rows, [Edge(a, f, t) for a, f, t in graph]
+    )
 
 
 def _pose(q: np.ndarray) -> Pose:
@@ -378,5 +429,9 @@ def attach(result, table: SwitchingResult):
     """The branches result with the switching table's rows, graph and setup."""
     from dataclasses import replace
 
-    return replace(result, switching=table.rows, switching_graph=table.graph,
-                   switching_setup=SwitchingSetup(table.stable_states, table.damping, table.protocol))
+    return replace(
+        result,
+        switching=table.rows,
+        switching_graph=table.graph,
+        switching_setup=SwitchingSetup(table.stable_states, table.damping, table.protocol),
+    )

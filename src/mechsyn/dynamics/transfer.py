@@ -106,8 +106,18 @@ class TransferResult:
 class _Shooting:
     """The multiple-shooting problem of one duration (the module's theory page)."""
 
-    def __init__(self, model: SpringRPRModel, leg: int, qI: np.ndarray, qJ: np.ndarray, T: float, U: float,
-                 w_max: float, ell: float, w_ref: float):
+    def __init__(
+        self,
+        model: SpringRPRModel,
+        leg: int,
+        qI: np.ndarray,
+        qJ: np.ndarray,
+        T: float,
+        U: float,
+        w_max: float,
+        ell: float,
+        w_ref: float,
+    ):
         self.model, self.leg, self.T, self.U = model, leg, T, U
         self.S = SEGMENTS
         self.h = T / self.S
@@ -120,15 +130,16 @@ class _Shooting:
 
     # unknowns z = (inner states scaled (n, 6) flat, inner torques / U (n,))
     def unpack(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        X = np.vstack([self.x0, z[:6 * self.n].reshape(self.n, 6) * self.scale, self.xT])
-        u = np.concatenate([[0.0], z[6 * self.n:] * self.U, [0.0]])
+        X = np.vstack([self.x0, z[: 6 * self.n].reshape(self.n, 6) * self.scale, self.xT])
+        u = np.concatenate([[0.0], z[6 * self.n :] * self.U, [0.0]])
         return X, u
 
     def flow(self, X: np.ndarray, ua: np.ndarray, ub: np.ndarray) -> np.ndarray:
         """Integrate states X (B, 6) over one segment under the torque ramp ua -> ub (B,) (RK4 in the core)."""
         c = np.ascontiguousarray
-        return _core.rk4_segments(self.packed, self.body, c(X, float), c(ua, float), c(ub, float), self.leg, self.h,
-                                  self.sub)
+        return _core.rk4_segments(
+            self.packed, self.body, c(X, float), c(ua, float), c(ub, float), self.leg, self.h, self.sub
+        )
 
     def defects(self, z: np.ndarray) -> np.ndarray:
         return self.defects_many(z[None])[0]
@@ -157,16 +168,16 @@ class _Shooting:
         for s in range(S):
             rows = slice(6 * s, 6 * s + 6)
             if s >= 1:  # start state s is unknown s - 1
-                J[rows, 6 * (s - 1):6 * s] = D[:6, s].T
+                J[rows, 6 * (s - 1) : 6 * s] = D[:6, s].T
                 J[rows, 6 * n + s - 1] = D[6, s]
             if s <= n - 1:  # end state s + 1 is unknown s
-                J[rows, 6 * s:6 * s + 6] -= np.eye(6)
+                J[rows, 6 * s : 6 * s + 6] -= np.eye(6)
                 J[rows, 6 * n + s] = D[7, s]
         return np.where(np.isfinite(J), J, 0.0)
 
     def effort(self, z: np.ndarray) -> float:
         """Integral of u^2 over the piecewise-linear profile, / (U^2 T)."""
-        w = np.concatenate([[0.0], z[6 * self.n:], [0.0]])
+        w = np.concatenate([[0.0], z[6 * self.n :], [0.0]])
         return float(np.sum(w[:-1] ** 2 + w[:-1] * w[1:] + w[1:] ** 2) / (3 * self.S))
 
     def defects_many(self, Z: np.ndarray) -> np.ndarray:
@@ -193,7 +204,7 @@ class _Shooting:
                 J = self.jacobian(z)
             step = _lstsq(J, -d)
             trials = np.array([z + damp * step for damp in (1.0, 0.5, 0.25, 0.125)])
-            trials[:, 6 * self.n:] = np.clip(trials[:, 6 * self.n:], -1.0, 1.0)
+            trials[:, 6 * self.n :] = np.clip(trials[:, 6 * self.n :], -1.0, 1.0)
             D = self.defects_many(trials)
             misses = np.max(np.abs(D), axis=1)
             k = int(np.argmax(misses < miss)) if np.any(misses < miss) else -1
@@ -253,8 +264,9 @@ def _lstsq(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     return lstsq(A, b, cond=1e-12, lapack_driver="gelsy", check_finite=False)[0]
 
 
-def _search(sh: "_Shooting", w_max: float, rng: np.random.Generator, rounds: int = 4, batch: int = 400,
-            elite: int = 20) -> list[np.ndarray]:
+def _search(
+    sh: "_Shooting", w_max: float, rng: np.random.Generator, rounds: int = 4, batch: int = 400, elite: int = 20
+) -> list[np.ndarray]:
     """Starting unknowns (best first) from the random torque profiles whose motions from I end nearest rest
     at J: a cross-entropy search, every profile of a round simulated together as one batch with coarse RK4
     steps (omega_max dt = 0.25); the states at the segment boundaries of those motions are the start nodes."""
@@ -293,8 +305,16 @@ def _rest_pose(eq) -> np.ndarray:
     return np.array([eq.pose.x, eq.pose.y, eq.pose.phi])
 
 
-def transfer(spec, start: int, target: int, actuator: str, max_torque: float | None = None,
-             duration: float | None = None, seed: int = 0, progress=None) -> TransferResult:
+def transfer(
+    spec,
+    start: int,
+    target: int,
+    actuator: str,
+    max_torque: float | None = None,
+    duration: float | None = None,
+    seed: int = 0,
+    progress=None,
+) -> TransferResult:
     """A rest-to-rest torque profile at `actuator` from stable equilibrium `start` to `target` (indices of
     `mechsyn.statics.equilibria`), within |u| <= max_torque (default: the smallest fold torque that removes
     `start` quasi-statically under this actuator, i.e. what the quasi-static route needs) over `duration` s
@@ -317,8 +337,10 @@ def transfer(spec, start: int, target: int, actuator: str, max_torque: float | N
         if not 0 <= k < len(eqs):
             raise AnalysisError(f"{name} {k}: the spec has equilibria 0 to {len(eqs) - 1}")
         if not eqs[k].stable:
-            raise AnalysisError(f"{name} {k}: equilibrium {k} is not stable (index {eqs[k].index}); the stable "
-                                f"ones are {', '.join(map(str, stable))}")
+            raise AnalysisError(
+                f"{name} {k}: equilibrium {k} is not stable (index {eqs[k].index}); the stable "
+                f"ones are {', '.join(map(str, stable))}"
+            )
     if start == target:
         raise AnalysisError(f"--from and --to are both {start}: nothing to transfer")
     qI, qJ = _rest_pose(eqs[start]), _rest_pose(eqs[target])
@@ -331,8 +353,9 @@ def transfer(spec, start: int, target: int, actuator: str, max_torque: float | N
     need = [abs(r.fold_torque) for r in rows if r.fold_torque is not None]
     if max_torque is None:
         if not need:
-            raise AnalysisError(f"equilibrium {start} meets no fold under A{leg + 1} in the default torque range; "
-                                "give --max-torque")
+            raise AnalysisError(
+                f"equilibrium {start} meets no fold under A{leg + 1} in the default torque range; give --max-torque"
+            )
         U, source = min(need), "the smallest fold torque of --from (what a quasi-static push needs)"
     else:
         if not (math.isfinite(max_torque) and max_torque > 0):
@@ -371,13 +394,25 @@ def transfer(spec, start: int, target: int, actuator: str, max_torque: float | N
     final_error, verification = verify(spec, t, u, leg, qI, qJ, SETTLE * 2 * math.pi / wJ[0])
     reached = found is not None and verification.reached
     return TransferResult(
-        mechanism=spec.name, actuator=f"A{leg + 1}", start=start, to=target, start_pose=eqs[start].pose,
-        target_pose=eqs[target].pose, t=t.tolist(), torque=u.tolist(),
-        q=X[:, :3].tolist(), final_error=final_error, peak_torque=float(np.max(np.abs(u))),
-        effort=float(sh.effort(best) * U**2 * T), status="reached" if reached else "not found",
+        mechanism=spec.name,
+        actuator=f"A{leg + 1}",
+        start=start,
+        to=target,
+        start_pose=eqs[start].pose,
+        target_pose=eqs[target].pose,
+        t=t.tolist(),
+        torque=u.tolist(),
+        q=X[:, :3].tolist(),
+        final_error=final_error,
+        peak_torque=float(np.max(np.abs(u))),
+        effort=float(sh.effort(best) * U**2 * T),
+        status="reached" if reached else "not found",
         bounds=TransferBounds(U, source, T, SEGMENTS),
-        verification=verification, quasi_static=_quasi_static(rows, target, u, T),
-        attempts=attempts, model=model_summary(model))
+        verification=verification,
+        quasi_static=_quasi_static(rows, target, u, T),
+        attempts=attempts,
+        model=model_summary(model),
+    )
 
 
 def _quasi_static(rows: list[SwitchRow], target: int, u: np.ndarray, T: float) -> QuasiStatic:
@@ -385,17 +420,28 @@ def _quasi_static(rows: list[SwitchRow], target: int, u: np.ndarray, T: float) -
     dynamic profile (peak torque, time)."""
     route = [r for r in rows if r.after_release == target and r.held_torque is not None]
     best = min(route, key=lambda r: abs(r.held_torque or 0.0)) if route else None
-    return QuasiStatic(rows, best is not None, RouteComparison(
-        Route(float(np.max(np.abs(u))), T),
-        None if best is None else Route(abs(best.held_torque or 0.0), best.hold_time or 0.0,
-                                        "time under the held torque until the release (rest or end of first swing)")))
+    return QuasiStatic(
+        rows,
+        best is not None,
+        RouteComparison(
+            Route(float(np.max(np.abs(u))), T),
+            None
+            if best is None
+            else Route(
+                abs(best.held_torque or 0.0),
+                best.hold_time or 0.0,
+                "time under the held torque until the release (rest or end of first swing)",
+            ),
+        ),
+    )
 
 
 REACHED = 1e-4  # frame lengths (and rad): the simulated end is at J
 
 
-def verify(spec, t: np.ndarray, u: np.ndarray, leg: int, qI: np.ndarray, qJ: np.ndarray,
-           settle: float) -> tuple[TransferError, TransferVerification]:
+def verify(
+    spec, t: np.ndarray, u: np.ndarray, leg: int, qI: np.ndarray, qJ: np.ndarray, settle: float
+) -> tuple[TransferError, TransferVerification]:
     """Simulate the profile with `mechsyn.dynamics.simulate` (as `simulate --torque-profile` does), then free
     for `settle` s: the distance to J at the profile's end and the largest after it."""
     from mechsyn.dynamics.simulate import simulate
@@ -415,7 +461,9 @@ def verify(spec, t: np.ndarray, u: np.ndarray, leg: int, qI: np.ndarray, qJ: np.
     ell = frame_of(SpringRPRModel.from_spec(spec)).ell
     err = TransferError(float(pos[at_end]), float(ang[at_end]), float(np.max(pos[after])), float(np.max(ang[after])))
     reached = r.status == "completed" and err.position_after < REACHED * ell and err.angle_after < REACHED
-    return err, TransferVerification(r.status, float(times[-1] - T), times.tolist(), q.tolist(), r.energy_drift, reached)
+    return err, TransferVerification(
+        r.status, float(times[-1] - T), times.tolist(), q.tolist(), r.energy_drift, reached
+    )
 
 
 def profile_csv(result: TransferResult) -> str:

@@ -48,29 +48,53 @@ def xml_text(text: str) -> str:
     return _NOT_XML.sub("", clean(text))
 
 
-def _root(name: str, timestep: float, size: float, centre: np.ndarray,
-          gravity: tuple[float, float] = (0.0, 0.0)) -> tuple[ET.Element, ET.Element]:
+def _root(
+    name: str, timestep: float, size: float, centre: np.ndarray, gravity: tuple[float, float] = (0.0, 0.0)
+) -> tuple[ET.Element, ET.Element]:
     """The model's head and its world: options (`gravity` in the plane, m/s^2), defaults, a light over the
     mechanism and a checkered floor a little below its plane (visual: geoms never collide here), both sized
     to the mechanism (`size`, m)."""
     root = ET.Element("mujoco", model=xml_text(name))
     ET.SubElement(root, "compiler", angle="radian", inertiafromgeom="false", autolimits="true")
-    ET.SubElement(root, "option", timestep=repr(timestep),
-                  gravity="0 0 0" if gravity == (0.0, 0.0) else fmt(gravity[0], gravity[1], 0.0), integrator="implicitfast")
+    ET.SubElement(
+        root,
+        "option",
+        timestep=repr(timestep),
+        gravity="0 0 0" if gravity == (0.0, 0.0) else fmt(gravity[0], gravity[1], 0.0),
+        integrator="implicitfast",
+    )
     visual = ET.SubElement(root, "visual")
     ET.SubElement(visual, "global", offwidth="1280", offheight="960")
     asset = ET.SubElement(root, "asset")
-    ET.SubElement(asset, "texture", name="grid", type="2d", builtin="checker", width="256", height="256",
-                  rgb1="0.92 0.92 0.92", rgb2="0.82 0.82 0.82")
+    ET.SubElement(
+        asset,
+        "texture",
+        name="grid",
+        type="2d",
+        builtin="checker",
+        width="256",
+        height="256",
+        rgb1="0.92 0.92 0.92",
+        rgb2="0.82 0.82 0.82",
+    )
     ET.SubElement(asset, "material", name="floor", texture="grid", texrepeat="8 8")
     default = ET.SubElement(root, "default")
     ET.SubElement(default, "geom", contype="0", conaffinity="0", rgba="0.45 0.6 0.8 1")
     ET.SubElement(default, "equality", solref=fmt(2 * timestep, 1.0), solimp=SOLIMP)
     world = ET.SubElement(root, "worldbody")
-    ET.SubElement(world, "light", name="light", pos=fmt(centre[0], centre[1], 3 * size), dir="0 0 -1",
-                  directional="true")
-    ET.SubElement(world, "geom", name="floor", type="plane", pos=fmt(centre[0], centre[1], -0.1 * size),
-                  size=fmt(2 * size, 2 * size, 0.1 * size), material="floor", rgba="1 1 1 1")
+    ET.SubElement(
+        world, "light", name="light", pos=fmt(centre[0], centre[1], 3 * size), dir="0 0 -1", directional="true"
+    )
+    ET.SubElement(
+        world,
+        "geom",
+        name="floor",
+        type="plane",
+        pos=fmt(centre[0], centre[1], -0.1 * size),
+        size=fmt(2 * size, 2 * size, 0.1 * size),
+        material="floor",
+        rgba="1 1 1 1",
+    )
     return root, world
 
 
@@ -114,6 +138,22 @@ def _bar(body: ET.Element, length: float, width: float, rgba: str | None = None)
     ET.SubElement(body, "geom", attrs)
 
 
+def _triangle(body: ET.Element, pts: np.ndarray, site: str, site_size: float, width: float) -> None:
+    """The platform triangle: a site named `site` 1..3 at each joint of `pts` (3, 2) and a capsule per edge."""
+    for j in range(3):
+        ET.SubElement(body, "site", name=f"{site}{j + 1}", pos=fmt(*pts[j], 0), size=repr(site_size))
+        a, b = pts[j], pts[(j + 1) % 3]
+        edge = fmt(a[0], a[1], 0, b[0], b[1], 0)
+        ET.SubElement(body, "geom", type="capsule", fromto=edge, size=repr(width), rgba="0.85 0.5 0.2 1")
+
+
+def _counterweight(body: ET.Element, name: str, x: float, mass: float, size: float) -> None:
+    """A counterweight disc of `mass` (kg; none when 0) at `x` (m) along the body's link."""
+    if mass > 0:
+        disc = fmt(disc_radius(size, mass=mass), DISC * size / 2)
+        ET.SubElement(body, "geom", name=name, type="cylinder", pos=fmt(x, 0, 0), size=disc, rgba="0.35 0.35 0.35 1")
+
+
 def _text(root: ET.Element) -> str:
     ET.indent(root)
     return ET.tostring(root, encoding="unicode") + "\n"
@@ -144,8 +184,14 @@ def three_rrr(spec, design: str = "counterrotation", base: str = "fixed", base_m
     elif base != "fixed":
         raise AnalysisError(f"--base {base}: fixed or free")
     for i in range(3):
-        ET.SubElement(b, "geom", type="cylinder", pos=fmt(*model.base[i], -0.01), size=fmt(0.02 * size, 0.005),
-                      rgba="0.3 0.3 0.3 1")
+        ET.SubElement(
+            b,
+            "geom",
+            type="cylinder",
+            pos=fmt(*model.base[i], -0.01),
+            size=fmt(0.02 * size, 0.005),
+            rgba="0.3 0.3 0.3 1",
+        )
     servos = []
     distal_bodies = []
     for i in range(3):
@@ -154,7 +200,9 @@ def three_rrr(spec, design: str = "counterrotation", base: str = "fixed", base_m
         _hinge(prox, f"theta{i + 1}", t1)
         _inertial(prox, (float(model.c1[i]), 0.0), float(model.m1[i]), float(model.I1[i]), scale)
         _bar(prox, float(model.l1[i]), 0.01 * size)
-        dist = ET.SubElement(prox, "body", name=f"leg{i + 1}_distal", pos=fmt(float(model.l1[i]), 0, 0), euler=fmt(0, 0, t2))
+        dist = ET.SubElement(
+            prox, "body", name=f"leg{i + 1}_distal", pos=fmt(float(model.l1[i]), 0, 0), euler=fmt(0, 0, t2)
+        )
         _hinge(dist, f"theta{i + 4}", t2)
         _inertial(dist, (float(model.c2[i]), 0.0), float(model.m2[i]), float(model.I2[i]), scale)
         _bar(dist, float(model.l2[i]), 0.01 * size)
@@ -162,56 +210,87 @@ def three_rrr(spec, design: str = "counterrotation", base: str = "fixed", base_m
         servos.append(f"theta{i + 1}")
     # the platform on leg 1's distal link; its frame origin at B_1, rotated by phi in the world
     psi = float(q[2] - th[0] - th[3])
-    plat = ET.SubElement(distal_bodies[0], "body", name="platform", pos=fmt(float(model.l2[0]), 0, 0), euler=fmt(0, 0, psi))
+    plat = ET.SubElement(
+        distal_bodies[0], "body", name="platform", pos=fmt(float(model.l2[0]), 0, 0), euler=fmt(0, 0, psi)
+    )
     _hinge(plat, "platform_hinge", psi)
     p1 = model.platform[0]
     com = model.platform_com - p1
     _inertial(plat, (float(com[0]), float(com[1])), model.platform_mass, model.platform_inertia, scale)
     pts = model.platform - p1
-    for j in range(3):
-        ET.SubElement(plat, "site", name=f"platform_joint{j + 1}", pos=fmt(*pts[j], 0), size=repr(0.015 * size))
-        a, c = pts[j], pts[(j + 1) % 3]
-        ET.SubElement(plat, "geom", type="capsule", fromto=fmt(a[0], a[1], 0, c[0], c[1], 0), size=repr(0.008 * size),
-                      rgba="0.85 0.5 0.2 1")
+    _triangle(plat, pts, "platform_joint", 0.015 * size, 0.008 * size)
     equality = ET.SubElement(root, "equality")
     for i in (1, 2):
-        ET.SubElement(equality, "connect", name=f"close_leg{i + 1}", body1=f"leg{i + 1}_distal", body2="platform",
-                      anchor=fmt(float(model.l2[i]), 0, 0))
+        ET.SubElement(
+            equality,
+            "connect",
+            name=f"close_leg{i + 1}",
+            body1=f"leg{i + 1}_distal",
+            body2="platform",
+            anchor=fmt(float(model.l2[i]), 0, 0),
+        )
     if legs is not None:
         for i, leg in enumerate(legs):
             t1, t2 = float(th[i]), float(th[3 + i])
             by = {x.name: x for x in leg.bodies}
             l4, l1 = by["link 4"], by["link 1"]
             lp = float(model.l1[i])
-            b4 = ET.SubElement(b, "body", name=f"leg{i + 1}_link4", pos=fmt(*model.base[i], 0), euler=fmt(0, 0, t1 + t2))
+            b4 = ET.SubElement(
+                b, "body", name=f"leg{i + 1}_link4", pos=fmt(*model.base[i], 0), euler=fmt(0, 0, t1 + t2)
+            )
             _hinge(b4, f"leg{i + 1}_link4_hinge", t1 + t2)
             _inertial(b4, (l4.com[1], 0.0), l4.mass, l4.inertia, scale)
-            ET.SubElement(b4, "geom", type="capsule", fromto=fmt(-leg.d1, 0, 0, leg.d2, 0, 0), size=repr(0.007 * size),
-                          rgba="0.4 0.7 0.4 1")
+            ET.SubElement(
+                b4,
+                "geom",
+                type="capsule",
+                fromto=fmt(-leg.d1, 0, 0, leg.d2, 0, 0),
+                size=repr(0.007 * size),
+                rgba="0.4 0.7 0.4 1",
+            )
             cw = leg.counterweights
-            if cw.get("link 4", 0.0) > 0:
-                ET.SubElement(b4, "geom", name=f"leg{i + 1}_counterweight4", type="cylinder", pos=fmt(-leg.d1, 0, 0),
-                              size=fmt(disc_radius(size, mass=cw["link 4"]), DISC * size / 2), rgba="0.35 0.35 0.35 1")
+            _counterweight(b4, f"leg{i + 1}_counterweight4", -leg.d1, cw.get("link 4", 0.0), size)
             b1 = ET.SubElement(b4, "body", name=f"leg{i + 1}_link1", pos=fmt(leg.d2, 0, 0), euler=fmt(0, 0, -t2))
             _hinge(b1, f"leg{i + 1}_link1_hinge", -t2)
             _inertial(b1, (l1.com[0], 0.0), l1.mass, l1.inertia, scale)
-            ET.SubElement(b1, "geom", type="capsule", fromto=fmt(-leg.d1, 0, 0, lp, 0, 0), size=repr(0.007 * size),
-                          rgba="0.4 0.7 0.4 1")
-            if cw.get("link 1", 0.0) > 0:
-                ET.SubElement(b1, "geom", name=f"leg{i + 1}_counterweight1", type="cylinder", pos=fmt(-leg.d1, 0, 0),
-                              size=fmt(disc_radius(size, mass=cw["link 1"]), DISC * size / 2), rgba="0.35 0.35 0.35 1")
-            ET.SubElement(equality, "connect", name=f"parallelogram{i + 1}", body1=f"leg{i + 1}_link1",
-                          body2=f"leg{i + 1}_distal", anchor=fmt(lp, 0, 0))
+            ET.SubElement(
+                b1,
+                "geom",
+                type="capsule",
+                fromto=fmt(-leg.d1, 0, 0, lp, 0, 0),
+                size=repr(0.007 * size),
+                rgba="0.4 0.7 0.4 1",
+            )
+            _counterweight(b1, f"leg{i + 1}_counterweight1", -leg.d1, cw.get("link 1", 0.0), size)
+            ET.SubElement(
+                equality,
+                "connect",
+                name=f"parallelogram{i + 1}",
+                body1=f"leg{i + 1}_link1",
+                body2=f"leg{i + 1}_distal",
+                anchor=fmt(lp, 0, 0),
+            )
             if rotors is not None:
                 for r, tag, geared in zip(rotors[i], ("a", "b"), (f"theta{i + 1}", f"leg{i + 1}_link4_hinge")):
                     br = ET.SubElement(b, "body", name=f"leg{i + 1}_rotor_{tag}", pos=fmt(*model.base[i], 0.02 * size))
                     _hinge(br, f"leg{i + 1}_rotor_{tag}_hinge", 0.0)
                     _inertial(br, (0.0, 0.0), LEG_MASS_RATIO * moving, r.inertia, scale)
-                    ET.SubElement(br, "geom", name=f"leg{i + 1}_rotor_{tag}_disc", type="cylinder",
-                                  size=fmt(disc_radius(size, inertia=r.inertia), DISC * size / 2),
-                                  rgba="0.7 0.3 0.3 0.6")
-                    ET.SubElement(equality, "joint", name=f"gear_leg{i + 1}_{tag}", joint1=f"leg{i + 1}_rotor_{tag}_hinge",
-                                  joint2=geared, polycoef=fmt(0, r.gear_ratio, 0, 0, 0))
+                    ET.SubElement(
+                        br,
+                        "geom",
+                        name=f"leg{i + 1}_rotor_{tag}_disc",
+                        type="cylinder",
+                        size=fmt(disc_radius(size, inertia=r.inertia), DISC * size / 2),
+                        rgba="0.7 0.3 0.3 0.6",
+                    )
+                    ET.SubElement(
+                        equality,
+                        "joint",
+                        name=f"gear_leg{i + 1}_{tag}",
+                        joint1=f"leg{i + 1}_rotor_{tag}_hinge",
+                        joint2=geared,
+                        polycoef=fmt(0, r.gear_ratio, 0, 0, 0),
+                    )
     actuator = ET.SubElement(root, "actuator")
     inertia = _driven_inertia(model, legs, rotors)
     w = 2 * math.pi * SERVO_HZ
@@ -237,8 +316,9 @@ def three_rrr(spec, design: str = "counterrotation", base: str = "fixed", base_m
         qpos = [v for j in order for v in ([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0] if j == "base_free" else [values[j]])]
         keys.append((f"t={t_all[k]:.4g} s", float(t_all[k]), qpos))
     _keyframes(root, keys)
-    return Exported(_text(root), TIMESTEP_RRR, order,
-                    [f"servo{i + 1}{tag}" for tag in ("", "_rate", "_torque") for i in range(3)])
+    return Exported(
+        _text(root), TIMESTEP_RRR, order, [f"servo{i + 1}{tag}" for tag in ("", "_rate", "_torque") for i in range(3)]
+    )
 
 
 def _driven_inertia(model, legs, rotors) -> list[float]:
@@ -293,7 +373,9 @@ def spring_rpr(spec, damping: list[float] | None = None) -> Exported:
     size = float(np.max(np.abs(model.base)) + np.max(model.free_length))
     scale = model.mass * size**2
     loads = spec.mechanism.loads
-    gravity = (0.0, 0.0) if loads is None or loads.gravity is None else (float(loads.gravity[0]), float(loads.gravity[1]))
+    gravity = (
+        (0.0, 0.0) if loads is None or loads.gravity is None else (float(loads.gravity[0]), float(loads.gravity[1]))
+    )
     root, world = _root(spec.name, TIMESTEP_RPR, size, model.base.mean(axis=0), gravity)
     legs_at = spring_legs(model, q)
     for i in range(3):
@@ -311,13 +393,15 @@ def spring_rpr(spec, damping: list[float] | None = None) -> Exported:
     payload = model.forces[0]
     if payload[0] != 0 or payload[1] != 0 or model.moment != 0:
         ET.SubElement(world, "site", name="world_frame", pos="0 0 0", size=repr(0.01 * size))
-        ET.SubElement(plat, "site", name="load_point", pos=fmt(*(R0 @ payload[2:]), 0), size=repr(0.015 * size),
-                      rgba="0.8 0.2 0.2 1")
-    for j in range(3):
-        ET.SubElement(plat, "site", name=f"P{j + 1}", pos=fmt(*pts[j], 0), size=repr(0.015 * size))
-        a, b = pts[j], pts[(j + 1) % 3]
-        ET.SubElement(plat, "geom", type="capsule", fromto=fmt(a[0], a[1], 0, b[0], b[1], 0), size=repr(0.01 * size),
-                      rgba="0.85 0.5 0.2 1")
+        ET.SubElement(
+            plat,
+            "site",
+            name="load_point",
+            pos=fmt(*(R0 @ payload[2:]), 0),
+            size=repr(0.015 * size),
+            rgba="0.8 0.2 0.2 1",
+        )
+    _triangle(plat, pts, "P", 0.015 * size, 0.01 * size)
     legs_mass = LEG_MASS_RATIO * model.mass
     for i in range(3):
         angle, length = legs_at[f"leg{i + 1}_angle"], legs_at[f"leg{i + 1}_length"]
@@ -333,21 +417,38 @@ def spring_rpr(spec, damping: list[float] | None = None) -> Exported:
         _inertial(slider, (0.0, 0.0), legs_mass, legs_mass * size**2, scale)
     tendon = ET.SubElement(root, "tendon")
     for i in range(3):
-        sp = ET.SubElement(tendon, "spatial", name=f"spring{i + 1}", stiffness=repr(float(model.stiffness[i])),
-                           springlength=repr(float(model.free_length[i])), damping=repr(float(c[i])),
-                           width=repr(0.006 * size), rgba="0.3 0.5 0.9 1")
+        sp = ET.SubElement(
+            tendon,
+            "spatial",
+            name=f"spring{i + 1}",
+            stiffness=repr(float(model.stiffness[i])),
+            springlength=repr(float(model.free_length[i])),
+            damping=repr(float(c[i])),
+            width=repr(0.006 * size),
+            rgba="0.3 0.5 0.9 1",
+        )
         ET.SubElement(sp, "site", site=f"A{i + 1}")
         ET.SubElement(sp, "site", site=f"P{i + 1}")
     equality = ET.SubElement(root, "equality")
     for i in range(3):
-        ET.SubElement(equality, "connect", name=f"pin{i + 1}", body1=f"leg{i + 1}_slider", body2="platform", anchor="0 0 0")
+        ET.SubElement(
+            equality, "connect", name=f"pin{i + 1}", body1=f"leg{i + 1}_slider", body2="platform", anchor="0 0 0"
+        )
     actuator = ET.SubElement(root, "actuator")
     for i in range(3):
         ET.SubElement(actuator, "motor", name=f"motor{i + 1}", joint=f"leg{i + 1}_angle", gear="1")
     if payload[0] != 0 or payload[1] != 0 or model.moment != 0:  # a constant force: zero gain, bias 1
-        ET.SubElement(actuator, "general", name="load", site="load_point", refsite="world_frame",
-                      gear=fmt(payload[0], payload[1], 0.0, 0.0, 0.0, model.moment), gainprm="0", biastype="affine",
-                      biasprm="1 0 0")
+        ET.SubElement(
+            actuator,
+            "general",
+            name="load",
+            site="load_point",
+            refsite="world_frame",
+            gear=fmt(payload[0], payload[1], 0.0, 0.0, 0.0, model.moment),
+            gainprm="0",
+            biastype="affine",
+            biasprm="1 0 0",
+        )
     joints = _joint_order(world)
     from mechsyn.statics.equilibria import equilibria
 
@@ -364,7 +465,7 @@ def spring_legs(model, q: np.ndarray) -> dict[str, float]:
     """Leg angles and lengths (by joint name) consistent with platform pose q."""
     q = np.asarray(q, float)
     R = np.array([[math.cos(q[2]), -math.sin(q[2])], [math.sin(q[2]), math.cos(q[2])]])
-    B = (q[:2] + (R @ model.platform.T).T)
+    B = q[:2] + (R @ model.platform.T).T
     out = {"x": float(q[0]), "y": float(q[1]), "phi": float(q[2])}
     for i in range(3):
         d = B[i] - model.base[i]

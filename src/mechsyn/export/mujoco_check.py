@@ -163,8 +163,10 @@ class _Budget:
     def take(self, n: int) -> None:
         self.steps += n
         if self.steps > MAX_STEPS:
-            raise AnalysisError(f"check-mujoco: more than {MAX_STEPS:,} MuJoCo steps; the model's time scales are "
-                                "too far apart for its fixed time step (extreme masses, inertias or stiffnesses)")
+            raise AnalysisError(
+                f"check-mujoco: more than {MAX_STEPS:,} MuJoCo steps; the model's time scales are "
+                "too far apart for its fixed time step (extreme masses, inertias or stiffnesses)"
+            )
 
 
 @contextmanager
@@ -199,9 +201,11 @@ def _stable(m, d, what: str) -> None:
 
     bad = d.warning[mujoco.mjtWarning.mjWARN_BADQACC]
     if bad.number > 0:
-        raise AnalysisError(f"MuJoCo: the {what} run is unstable (Nan, Inf or huge value in the accelerations, "
-                            f"{bad.number} times, at t = {d.time:.4g} s with time step {m.opt.timestep:g} s); no check "
-                            "can be made of this spec at that step")
+        raise AnalysisError(
+            f"MuJoCo: the {what} run is unstable (Nan, Inf or huge value in the accelerations, "
+            f"{bad.number} times, at t = {d.time:.4g} s with time step {m.opt.timestep:g} s); no check "
+            "can be made of this spec at that step"
+        )
 
 
 def require_mujoco() -> None:
@@ -213,9 +217,14 @@ def _settings(m) -> dict[str, Any]:
     """The `MujocoSettings` fields of model `m`, as keyword arguments."""
     import mujoco
 
-    return dict(timestep=float(m.opt.timestep), integrator=mujoco.mjtIntegrator(m.opt.integrator).name,
-                solref=m.eq_solref[0].tolist() if m.neq else None, solimp=m.eq_solimp[0].tolist() if m.neq else None,
-                gravity=m.opt.gravity.tolist(), mujoco=mujoco.__version__)
+    return dict(
+        timestep=float(m.opt.timestep),
+        integrator=mujoco.mjtIntegrator(m.opt.integrator).name,
+        solref=m.eq_solref[0].tolist() if m.neq else None,
+        solimp=m.eq_solimp[0].tolist() if m.neq else None,
+        gravity=m.opt.gravity.tolist(),
+        mujoco=mujoco.__version__,
+    )
 
 
 def _set_qpos(m, d, values: dict[str, float]) -> None:
@@ -229,8 +238,9 @@ def _set_qpos(m, d, values: dict[str, float]) -> None:
 # --- 3-RRR -----------------------------------------------------------------------------------------
 
 
-def _run_rrr(spec, design: str, motion: Feedforward, q0: np.ndarray, timestep: float, base_mass: float | None,
-             budget: _Budget) -> tuple[BaseMotion, float, float]:
+def _run_rrr(
+    spec, design: str, motion: Feedforward, q0: np.ndarray, timestep: float, base_mass: float | None, budget: _Budget
+) -> tuple[BaseMotion, float, float]:
     """(base motion, loop violation (m), tracking error (rad)) of one free-base run."""
     import mujoco
 
@@ -251,7 +261,9 @@ def _run_rrr(spec, design: str, motion: Feedforward, q0: np.ndarray, timestep: f
     base0 = d.qpos[:3].copy()
     connect = [k for k in range(m.neq) if m.eq_type[k] == mujoco.mjtEq.mjEQ_CONNECT]
     # no contacts or limits: the constraint rows are the equalities', the same at every step
-    rows = np.flatnonzero(np.isin(d.efc_id[:d.nefc], connect) & (d.efc_type[:d.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY))
+    rows = np.flatnonzero(
+        np.isin(d.efc_id[: d.nefc], connect) & (d.efc_type[: d.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY)
+    )
     steps = int(round((t[-1] + SETTLE) / timestep))
     budget.take(steps)
     times = np.arange(steps) * timestep
@@ -278,15 +290,17 @@ def _run_rrr(spec, design: str, motion: Feedforward, q0: np.ndarray, timestep: f
     return BaseMotion(disp, rot), float(viol.max()), float(track.max())
 
 
-def check_three_rrr(spec, design: str = "counterrotation", base_mass: float | None = None,
-                    timestep: float | None = None) -> FreeBaseCheck:
+def check_three_rrr(
+    spec, design: str = "counterrotation", base_mass: float | None = None, timestep: float | None = None
+) -> FreeBaseCheck:
     """Free-base MuJoCo runs of the balanced design and the original over the same motion (the module's theory page)."""
     require_mujoco()
     from mechsyn.export.mjcf import TIMESTEP_RRR
 
     if design not in ("counterrotation", "trajectory"):
-        raise AnalysisError(f"--design {design}: the check compares a balanced design (counterrotation or "
-                            "trajectory) with the original")
+        raise AnalysisError(
+            f"--design {design}: the check compares a balanced design (counterrotation or trajectory) with the original"
+        )
     from mechsyn.export.trajectory import feedforward, motion as planned
 
     dt = timestep or TIMESTEP_RRR
@@ -294,35 +308,67 @@ def check_three_rrr(spec, design: str = "counterrotation", base_mass: float | No
     motion = feedforward(spec, design)
     budget = _Budget()
     with _mujoco_warnings() as seen:
-        runs = [_runs(_run_rrr(spec, "original", motion, q_m[0], step, base_mass, budget),
-                      _run_rrr(spec, design, motion, q_m[0], step, base_mass, budget), step) for step in (dt, dt / 2)]
+        runs = [
+            _runs(
+                _run_rrr(spec, "original", motion, q_m[0], step, base_mass, budget),
+                _run_rrr(spec, design, motion, q_m[0], step, base_mass, budget),
+                step,
+            )
+            for step in (dt, dt / 2)
+        ]
     return _finish_rrr(spec, design, base_mass, float(t_m[-1]), runs[0], runs[1], seen)
 
 
 def _runs(orig: tuple[BaseMotion, float, float], bal: tuple[BaseMotion, float, float], step: float) -> FreeBaseRuns:
     (o, o_loop, o_track), (b, b_loop, b_track) = orig, bal
     return FreeBaseRuns(
-        original=o, balanced=b, loop_violation=max(o_loop, b_loop), tracking_error=max(o_track, b_track),
+        original=o,
+        balanced=b,
+        loop_violation=max(o_loop, b_loop),
+        tracking_error=max(o_track, b_track),
         displacement_ratio=b.max_base_displacement / o.max_base_displacement if o.max_base_displacement > 0 else 0.0,
-        rotation_ratio=b.max_base_rotation / o.max_base_rotation if o.max_base_rotation > 0 else 0.0, timestep=step)
+        rotation_ratio=b.max_base_rotation / o.max_base_rotation if o.max_base_rotation > 0 else 0.0,
+        timestep=step,
+    )
 
 
-def _finish_rrr(spec, design: str, base_mass: float | None, end: float, runs: FreeBaseRuns, refined: FreeBaseRuns,
-                warnings: list[str]) -> FreeBaseCheck:
+def _finish_rrr(
+    spec,
+    design: str,
+    base_mass: float | None,
+    end: float,
+    runs: FreeBaseRuns,
+    refined: FreeBaseRuns,
+    warnings: list[str],
+) -> FreeBaseCheck:
     from mechsyn.export.mjcf import three_rrr
     from mechsyn.export.trajectory import SAMPLES
 
     m = _model(three_rrr(spec, design, "free", base_mass).xml)
-    settings = FreeBaseSettings(**_settings(m), duration=end + SETTLE, servo_targets="joint angles and rates of the "
-                                "motion, with mechsyn's inverse-dynamics torques fed forward, "
-                                f"{SAMPLES} samples, linear interpolation", base_mass=float(m.body_mass[1]))
+    settings = FreeBaseSettings(
+        **_settings(m),
+        duration=end + SETTLE,
+        servo_targets="joint angles and rates of the "
+        "motion, with mechsyn's inverse-dynamics torques fed forward, "
+        f"{SAMPLES} samples, linear interpolation",
+        base_mass=float(m.body_mass[1]),
+    )
     worst = max(max(r.displacement_ratio, r.rotation_ratio) for r in (runs, refined))
-    verdict = FreeBaseVerdict(ratio=worst, limit=RATIO_LIMIT, passed=bool(worst <= RATIO_LIMIT),
-                              what="free-base motion balanced/original, worst of displacement and rotation at both "
-                              "steps")
-    return FreeBaseCheck(**{f.name: getattr(runs, f.name) for f in fields(runs)}, design=design,
-                         mechanism=spec.name, refined=refined, mujoco_warnings=warnings, settings=settings,
-                         check=verdict)
+    verdict = FreeBaseVerdict(
+        ratio=worst,
+        limit=RATIO_LIMIT,
+        passed=bool(worst <= RATIO_LIMIT),
+        what="free-base motion balanced/original, worst of displacement and rotation at both steps",
+    )
+    return FreeBaseCheck(
+        **{f.name: getattr(runs, f.name) for f in fields(runs)},
+        design=design,
+        mechanism=spec.name,
+        refined=refined,
+        mujoco_warnings=warnings,
+        settings=settings,
+        check=verdict,
+    )
 
 
 # --- spring 3-RPR ----------------------------------------------------------------------------------
@@ -338,8 +384,10 @@ def check_spring(spec, timestep: float | None = None) -> SpringCheck:
 
     model = SpringRPRModel.from_spec(spec)
     if not model.inertia > 0:
-        raise AnalysisError("mechanism.platform.inertia: check-mujoco needs a platform inertia > 0 (with none the "
-                            "platform's rotation has no dynamics for MuJoCo to integrate)")
+        raise AnalysisError(
+            "mechanism.platform.inertia: check-mujoco needs a platform inertia > 0 (with none the "
+            "platform's rotation has no dynamics for MuJoCo to integrate)"
+        )
     _, frame = normalized(model)
     ell = float(frame.ell)
     from_spec = bool(np.any(model.damping > 0))
@@ -361,13 +409,24 @@ def check_spring(spec, timestep: float | None = None) -> SpringCheck:
     with _mujoco_warnings() as seen:
         runs, half = (_spring_runs(model, result, plans, xml, step, ell, budget) for step in (dt, dt / 2))
     settings = SpringRunSettings(
-        **_settings(_model(xml)), spring_damping=[float(c) for c in model.damping],
-        damping_source="the spec's springs" if from_spec else
-        "the pose joints, per equilibrium (pose_damping: N s/m, N s/m, N m s), for this check only",
-        perturbation=PERTURBATION * ell, tolerance=TOLERANCE * ell, max_time=MAX_TIME,
-        distance="sqrt(dx^2 + dy^2 + (l dphi)^2), m", frame_length=ell)
-    return SpringCheck(mechanism=spec.name, equilibria=runs, settings=settings, refined=HalfStepRuns(half, dt / 2),
-                       mujoco_warnings=seen)
+        **_settings(_model(xml)),
+        spring_damping=[float(c) for c in model.damping],
+        damping_source="the spec's springs"
+        if from_spec
+        else "the pose joints, per equilibrium (pose_damping: N s/m, N s/m, N m s), for this check only",
+        perturbation=PERTURBATION * ell,
+        tolerance=TOLERANCE * ell,
+        max_time=MAX_TIME,
+        distance="sqrt(dx^2 + dy^2 + (l dphi)^2), m",
+        frame_length=ell,
+    )
+    return SpringCheck(
+        mechanism=spec.name,
+        equilibria=runs,
+        settings=settings,
+        refined=HalfStepRuns(half, dt / 2),
+        mujoco_warnings=seen,
+    )
 
 
 def _spring_runs(model, result, plans, xml: str, step: float, ell: float, budget: _Budget) -> list[EquilibriumRun]:
@@ -401,8 +460,16 @@ def _spring_runs(model, result, plans, xml: str, step: float, ell: float, budget
                 t_done = d.time
                 break
         _stable(m, d, f"equilibrium {i}")
-        rows.append(EquilibriumRun(index=i, stable=bool(e.stable), settled=t_done is not None, distance=dist,
-                                   time=float(d.time), pose_damping=[float(v) for v in c]))
+        rows.append(
+            EquilibriumRun(
+                index=i,
+                stable=bool(e.stable),
+                settled=t_done is not None,
+                distance=dist,
+                time=float(d.time),
+                pose_damping=[float(v) for v in c],
+            )
+        )
     return rows
 
 

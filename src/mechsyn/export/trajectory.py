@@ -97,5 +97,6 @@ def joint_csv(spec, design: str, samples: int = SAMPLES) -> str:
     ff = feedforward(spec, design, samples)
     t, th, rate, tau = ff.t, ff.theta, ff.rate, ff.torque
     lines = ["t,theta1,theta2,theta3,rate1,rate2,rate3,torque1,torque2,torque3"] + [
-        ",".join(repr(float(v)) for v in (t[k], *th[k], *rate[k], *tau[k])) for k in range(len(t))]
+        ",".join(repr(float(v)) for v in (t[k], *th[k], *rate[k], *tau[k])) for k in range(len(t))
+    ]
     return "\n".join(lines) + "\n"

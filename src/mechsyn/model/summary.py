@@ -12,8 +12,17 @@ from mechsyn.model.geometry import Pose
 
 if TYPE_CHECKING:
     from mechsyn.model.spring_rpr import SpringRPRModel
-from mechsyn.schema.models import (Analysis, Balance, CounterRotation, EquilibriaSettings, Linkage, SimulationSettings,
-                                   Spec, SpringRPR, ThreeRRR)
+from mechsyn.schema.models import (
+    Analysis,
+    Balance,
+    CounterRotation,
+    EquilibriaSettings,
+    Linkage,
+    SimulationSettings,
+    Spec,
+    SpringRPR,
+    ThreeRRR,
+)
 
 PlanePoint = tuple[float, float]
 
@@ -164,22 +173,40 @@ def spring_rpr_summary(spec: Spec) -> SpringRPRSummary:
     from mechsyn.model.spring_rpr import SpringRPRModel
 
     a = spec.analysis or Analysis()
-    return model_summary(SpringRPRModel.from_spec(spec), a.model_copy(update={
-        "equilibria": a.equilibria or EquilibriaSettings(), "simulation": a.simulation or SimulationSettings()}))
+    return model_summary(
+        SpringRPRModel.from_spec(spec),
+        a.model_copy(
+            update={
+                "equilibria": a.equilibria or EquilibriaSettings(),
+                "simulation": a.simulation or SimulationSettings(),
+            }
+        ),
+    )
 
 
 def model_summary(m: SpringRPRModel, analysis: Analysis | None = None) -> SpringRPRSummary:
     """The resolved mechanism of a spring 3-RPR model (what a result echoes), with `analysis` when given."""
     loads = None
     if m.loaded:  # the resolved loads: each force with its point (the COM when the spec names none)
-        f = [LoadForce(_point(m.forces[k, :2]), _point(m.forces[k, 2:])) if np.any(m.forces[k, :2] != 0) else None
-             for k in range(2)]
+        f = [
+            LoadForce(_point(m.forces[k, :2]), _point(m.forces[k, 2:])) if np.any(m.forces[k, :2] != 0) else None
+            for k in range(2)
+        ]
         loads = LoadsSummary(payload=f[0], weight=f[1], moment=float(m.moment) if m.moment else None)
     return SpringRPRSummary(
-        name=m.name, type="spring-3rpr", base_anchors=_points(m.base), platform_anchors=_points(m.platform),
-        mass=float(m.mass), inertia=float(m.inertia), com=_point(m.com), inertia_default=m.inertia_default,
+        name=m.name,
+        type="spring-3rpr",
+        base_anchors=_points(m.base),
+        platform_anchors=_points(m.platform),
+        mass=float(m.mass),
+        inertia=float(m.inertia),
+        com=_point(m.com),
+        inertia_default=m.inertia_default,
         springs=[SpringSummary(float(k), float(L), float(c)) for k, L, c in zip(m.stiffness, m.free_length, m.damping)],
-        home=Pose.of(m.home), loads=loads, analysis=analysis)
+        home=Pose.of(m.home),
+        loads=loads,
+        analysis=analysis,
+    )
 
 
 def three_rrr_summary(spec: Spec) -> ThreeRRRSummary:
@@ -190,12 +217,26 @@ def three_rrr_summary(spec: Spec) -> ThreeRRRSummary:
     mech = spec.mechanism
     assert isinstance(mech, ThreeRRR)
     r = ThreeRRRModel.from_spec(spec)
-    legs = [LegSummary(proximal=LinkSummary(float(r.l1[i]), float(r.m1[i]), float(r.c1[i]), float(r.I1[i])),
-                       distal=LinkSummary(float(r.l2[i]), float(r.m2[i]), float(r.c2[i]), float(r.I2[i])),
-                       elbow=int(r.elbow[i]), home_reach_margin=float(min(hi - d, d - lo)))
-            for i, d, lo, hi in leg_reach(mech)]
+    legs = [
+        LegSummary(
+            proximal=LinkSummary(float(r.l1[i]), float(r.m1[i]), float(r.c1[i]), float(r.I1[i])),
+            distal=LinkSummary(float(r.l2[i]), float(r.m2[i]), float(r.c2[i]), float(r.I2[i])),
+            elbow=int(r.elbow[i]),
+            home_reach_margin=float(min(hi - d, d - lo)),
+        )
+        for i, d, lo, hi in leg_reach(mech)
+    ]
     return ThreeRRRSummary(
-        name=spec.name, type=mech.type, base_anchors=_points(r.base), platform_anchors=_points(r.platform),
-        mass=float(r.platform_mass), inertia=float(r.platform_inertia), com=_point(r.platform_com),
-        inertia_default=mech.platform.inertia is None, legs=legs, home=Pose.of(r.home), gravity=_point(r.gravity),
-        balance=resolved_balance(spec))
+        name=spec.name,
+        type=mech.type,
+        base_anchors=_points(r.base),
+        platform_anchors=_points(r.platform),
+        mass=float(r.platform_mass),
+        inertia=float(r.platform_inertia),
+        com=_point(r.platform_com),
+        inertia_default=mech.platform.inertia is None,
+        legs=legs,
+        home=Pose.of(r.home),
+        gravity=_point(r.gravity),
+        balance=resolved_balance(spec),
+    )

@@ -59,8 +59,14 @@ class ThreeRRRModel:
             name=spec.name,
             base=frozen(mech.base.anchors),
             platform=frozen(mech.platform.anchors),
-            l1=frozen(prox[:, 0]), m1=frozen(prox[:, 1]), c1=frozen(prox[:, 2]), I1=frozen(prox[:, 3]),
-            l2=frozen(dist[:, 0]), m2=frozen(dist[:, 1]), c2=frozen(dist[:, 2]), I2=frozen(dist[:, 3]),
+            l1=frozen(prox[:, 0]),
+            m1=frozen(prox[:, 1]),
+            c1=frozen(prox[:, 2]),
+            I1=frozen(prox[:, 3]),
+            l2=frozen(dist[:, 0]),
+            m2=frozen(dist[:, 1]),
+            c2=frozen(dist[:, 2]),
+            I2=frozen(dist[:, 3]),
             elbow=frozen([leg.elbow for leg in legs]),
             platform_mass=float(mech.platform.mass),
             platform_inertia=float(mech.platform.inertia if mech.platform.inertia is not None else plate_inertia),
@@ -90,8 +96,10 @@ class ThreeRRRModel:
         if np.any(bad):
             where = tuple(np.argwhere(bad)[0])
             leg = int(where[-1])
-            raise AnalysisError(f"leg {leg + 1} cannot reach its platform joint (|A B| = {float(d[where]):.6g} m, "
-                                f"reach {float(abs(self.l1[leg] - self.l2[leg])):.6g} to {float(self.l1[leg] + self.l2[leg]):.6g} m)")
+            raise AnalysisError(
+                f"leg {leg + 1} cannot reach its platform joint (|A B| = {float(d[where]):.6g} m, "
+                f"reach {float(abs(self.l1[leg] - self.l2[leg])):.6g} to {float(self.l1[leg] + self.l2[leg]):.6g} m)"
+            )
         u = d_vec / d[..., None]
         h = np.sqrt(np.clip(h2, 0.0, None))
         return np.asarray(self.base + a[..., None] * u + (self.elbow * h)[..., None] * perp(u))

@@ -33,10 +33,17 @@ def _plt():
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    plt.rcParams.update({"font.size": 10, "axes.titlesize": 10, "axes.labelsize": 10, "legend.fontsize": 9,
-                         "xtick.labelsize": 9, "ytick.labelsize": 9})
+    plt.rcParams.update(
+        {
+            "font.size": 10,
+            "axes.titlesize": 10,
+            "axes.labelsize": 10,
+            "legend.fontsize": 9,
+            "xtick.labelsize": 9,
+            "ytick.labelsize": 9,
+        }
+    )
     return plt
-
 
 
 def figure_name(stem: str, number: int, count: int) -> str:
@@ -121,8 +128,17 @@ def _spring_label(i: int, force: float) -> str:
     return f"spring {i + 1}: {force:+.2f} N ({state})"
 
 
-def draw_platform(ax, base: np.ndarray, points: np.ndarray, forces: list[float], com: np.ndarray,
-                  labels: bool = True, alpha: float = 1.0, legend: bool = True, span: float | None = None) -> None:
+def draw_platform(
+    ax,
+    base: np.ndarray,
+    points: np.ndarray,
+    forces: list[float],
+    com: np.ndarray,
+    labels: bool = True,
+    alpha: float = 1.0,
+    legend: bool = True,
+    span: float | None = None,
+) -> None:
     """Base anchors, springs coloured by compression/tension, platform and COM (m, world frame).
 
     `span` (m) is the size of the drawing the coil width and label distance follow (default: this one's). With
@@ -135,19 +151,40 @@ def draw_platform(ax, base: np.ndarray, points: np.ndarray, forces: list[float],
     for i in range(3):
         z = _zigzag(base[i], points[i], amp=0.012 * span)
         coils.append(z)
-        ax.plot(z[:, 0], z[:, 1], color=_spring_colour(forces[i], scale), lw=1.4, alpha=alpha, zorder=2,
-                solid_joinstyle="miter", label=_spring_label(i, forces[i]) if labels and legend else None)
+        ax.plot(
+            z[:, 0],
+            z[:, 1],
+            color=_spring_colour(forces[i], scale),
+            lw=1.4,
+            alpha=alpha,
+            zorder=2,
+            solid_joinstyle="miter",
+            label=_spring_label(i, forces[i]) if labels and legend else None,
+        )
     ax.fill(points[:, 0], points[:, 1], facecolor="#f5cba7", edgecolor="#6e2c00", lw=1.5, alpha=0.85 * alpha, zorder=3)
     ax.plot(base[:, 0], base[:, 1], "k^", ms=9, zorder=4, alpha=alpha)
     ax.plot(points[:, 0], points[:, 1], "o", color="#6e2c00", ms=5, zorder=4, alpha=alpha)
-    ax.plot(*com, marker="P", color="k", ms=8, zorder=5, alpha=alpha, ls="none",
-            label="platform COM" if labels and legend else None)
+    ax.plot(
+        *com,
+        marker="P",
+        color="k",
+        ms=8,
+        zorder=5,
+        alpha=alpha,
+        ls="none",
+        label="platform COM" if labels and legend else None,
+    )
     if labels:
         step = 0.01 * span
-        obstacles = [_segments_points(coils + [np.vstack([points, points[:1]])], step), base, points,
-                     np.asarray(com, float)[None, :]]
-        for name, p, colour in [(f"A{i + 1}", base[i], "k") for i in range(3)] + \
-                               [(f"B{i + 1}", points[i], "#6e2c00") for i in range(3)]:
+        obstacles = [
+            _segments_points(coils + [np.vstack([points, points[:1]])], step),
+            base,
+            points,
+            np.asarray(com, float)[None, :],
+        ]
+        for name, p, colour in [(f"A{i + 1}", base[i], "k") for i in range(3)] + [
+            (f"B{i + 1}", points[i], "#6e2c00") for i in range(3)
+        ]:
             spot = _free_spot(p, np.vstack(obstacles), 0.07 * span, 0.025 * span)
             ax.text(*spot, name, ha="center", va="center", fontsize=9, color=colour, zorder=6)
             obstacles.append(spot + 0.025 * span * np.array([[-1, 0], [1, 0], [0, 0]]))  # the label itself
@@ -175,8 +212,9 @@ def _scale_bar(ax, target: float | None = None) -> None:
     length = max((m * step for m in (1, 2, 5) if m * step <= target), default=step)
     x, y = lo + 0.05 * (hi - lo), y0 + 0.05 * (y1 - y0)
     ax.plot([x, x + length], [y, y], "k-", lw=2.5, solid_capstyle="butt")
-    ax.annotate(f"{num(length, 'g')} m", (x + length / 2, y), textcoords="offset points", xytext=(0, 4), ha="center",
-                fontsize=8)
+    ax.annotate(
+        f"{num(length, 'g')} m", (x + length / 2, y), textcoords="offset points", xytext=(0, 4), ha="center", fontsize=8
+    )
 
 
 def _com(model, pose: Pose) -> np.ndarray:
@@ -208,8 +246,13 @@ def draw_loads(ax, model, pose: Pose, offset: np.ndarray, span: float) -> None:
     """The load forces as arrows at their points (`load_arrows`): the payload amber, the weight slate; the
     moment is named in the legend, not drawn."""
     for f, tail, tip in load_arrows(model, pose, span):
-        ax.annotate("", xy=tip + offset, xytext=tail + offset, zorder=7,
-                    arrowprops={"arrowstyle": "-|>", "color": LOAD_COLOURS[f], "lw": 2.0, "shrinkA": 0, "shrinkB": 0})
+        ax.annotate(
+            "",
+            xy=tip + offset,
+            xytext=tail + offset,
+            zorder=7,
+            arrowprops={"arrowstyle": "-|>", "color": LOAD_COLOURS[f], "lw": 2.0, "shrinkA": 0, "shrinkB": 0},
+        )
 
 
 def load_handles(model) -> list:
@@ -220,8 +263,17 @@ def load_handles(model) -> list:
     for f, name in enumerate(("payload", "weight")):
         F = np.asarray(model.forces[f, :2], float)
         if np.any(F != 0):
-            out.append(Line2D([], [], color=LOAD_COLOURS[f], lw=2.0, marker=">", ms=6,
-                              label=f"{name} ({num(F[0], '.3g')}, {num(F[1], '.3g')}) N"))
+            out.append(
+                Line2D(
+                    [],
+                    [],
+                    color=LOAD_COLOURS[f],
+                    lw=2.0,
+                    marker=">",
+                    ms=6,
+                    label=f"{name} ({num(F[0], '.3g')}, {num(F[1], '.3g')}) N",
+                )
+            )
     if model.moment:
         out.append(Line2D([], [], ls="none", label=f"moment {num(model.moment, '.3g')} N m (ccw)"))
     return out
@@ -246,10 +298,13 @@ def equilibrium_figures(model, eqs: list[Equilibrium], numbers: list[int]) -> li
             for handle in load_handles(model):
                 ax.add_line(handle)  # an empty line: only its legend entry shows
             kind = "stable" if eq.stable else f"unstable, index {eq.index}"
-            ax.set_title(f"Equilibrium {numbers[k]} ({kind}): x = {num(p.x, '.4f')} m, y = {num(p.y, '.4f')} m, "
-                         f"phi = {num(p.phi, '.4f')} rad")
-            ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0,
-                      title="spring forces (+ compressed)")
+            ax.set_title(
+                f"Equilibrium {numbers[k]} ({kind}): x = {num(p.x, '.4f')} m, y = {num(p.y, '.4f')} m, "
+                f"phi = {num(p.phi, '.4f')} rad"
+            )
+            ax.legend(
+                loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, title="spring forces (+ compressed)"
+            )
             _save(plt, fig, path, 110)
 
         return write
@@ -262,8 +317,9 @@ def equilibrium_figure(model, eq: Equilibrium, number: int) -> Callable[[Path], 
     return equilibrium_figures(model, [eq], [number])[0]
 
 
-def stable_overview_figure(model, eqs: list[Equilibrium], numbers: list[int],
-                           title: str = "Stable equilibria") -> Callable[[Path], None]:
+def stable_overview_figure(
+    model, eqs: list[Equilibrium], numbers: list[int], title: str = "Stable equilibria"
+) -> Callable[[Path], None]:
     """Small multiples of equilibria (`eqs[k]` is equilibrium `numbers[k]`): one panel each, all drawn in one
     axes to one scale (a scale bar in m), the pose and energy above each panel, no empty cells."""
 
@@ -293,26 +349,47 @@ def stable_overview_figure(model, eqs: list[Equilibrium], numbers: list[int],
         for k, (eq, number) in enumerate(zip(eqs, numbers)):
             r, c = divmod(k, cols)
             off = np.array([c * w, -r * h]) - lo + pad
-            draw_platform(ax, model.base + off, np.asarray(eq.platform_points) + off, eq.spring_forces,
-                          _com(model, eq.pose) + off, labels=False, span=span)
+            draw_platform(
+                ax,
+                model.base + off,
+                np.asarray(eq.platform_points) + off,
+                eq.spring_forces,
+                _com(model, eq.pose) + off,
+                labels=False,
+                span=span,
+            )
             draw_loads(ax, model, eq.pose, off, span)
             p = eq.pose
-            kind = ("" if eq.stable and title.startswith("Stable") else " stable" if eq.stable else
-                    " degenerate" if eq.degenerate else f" index {eq.index}")
+            kind = (
+                ""
+                if eq.stable and title.startswith("Stable")
+                else " stable"
+                if eq.stable
+                else " degenerate"
+                if eq.degenerate
+                else f" index {eq.index}"
+            )
             digits = ".2f" if many else ".3f"
-            ax.text(off[0] + lo[0] + ext[0] / 2, off[1] + hi[1] + 0.5 * pad,
-                    f"#{number}{kind}, V = {num(eq.energy, '.4g')} J\nx {num(p.x, digits)} m, "
-                    f"y {num(p.y, digits)} m, phi {num(p.phi, digits)} rad",
-                    ha="center", va="bottom", fontsize=8 if many else 9)
+            ax.text(
+                off[0] + lo[0] + ext[0] / 2,
+                off[1] + hi[1] + 0.5 * pad,
+                f"#{number}{kind}, V = {num(eq.energy, '.4g')} J\nx {num(p.x, digits)} m, "
+                f"y {num(p.y, digits)} m, phi {num(p.phi, digits)} rad",
+                ha="center",
+                va="bottom",
+                fontsize=8 if many else 9,
+            )
         ax.set_xlim(0, w * cols)
         ax.set_ylim(-(rows - 1) * h, h)
         ax.set_aspect("equal")
         ax.set_axis_off()
         _scale_bar(ax, 0.45 * w)
-        handles = [Line2D([], [], color=COMPRESSED, lw=1.6, label="spring compressed"),
-                   Line2D([], [], color=TENSION, lw=1.6, label="spring in tension"),
-                   Line2D([], [], color="k", marker="^", ls="none", ms=8, label="base anchor A_i"),
-                   Line2D([], [], color="k", marker="P", ls="none", ms=8, label="platform COM")]
+        handles = [
+            Line2D([], [], color=COMPRESSED, lw=1.6, label="spring compressed"),
+            Line2D([], [], color=TENSION, lw=1.6, label="spring in tension"),
+            Line2D([], [], color="k", marker="^", ls="none", ms=8, label="base anchor A_i"),
+            Line2D([], [], color="k", marker="P", ls="none", ms=8, label="platform COM"),
+        ]
         handles += load_handles(model)
         fig.legend(handles=handles, loc="lower center", ncol=4, frameon=False, fontsize=9 if len(handles) <= 4 else 8)
         fig.suptitle(f"{title}, to one scale", y=1 - 0.25 / fig.get_figheight(), va="top")
@@ -321,8 +398,9 @@ def stable_overview_figure(model, eqs: list[Equilibrium], numbers: list[int],
     return write
 
 
-def energy_map_figure(model, result: EquilibriaResult, phi: float, targets: list | None = None,
-                      paths: dict[str, list] | None = None) -> Callable[[Path], None]:
+def energy_map_figure(
+    model, result: EquilibriaResult, phi: float, targets: list | None = None, paths: dict[str, list] | None = None
+) -> Callable[[Path], None]:
     """V over (x, y) at fixed phi (J, log colour scale), with the equilibria marked (filled: on this slice),
     optional target poses, and optional descent paths over the saddles (their (x, y); phi varies along them)."""
 
@@ -338,7 +416,9 @@ def energy_map_figure(model, result: EquilibriaResult, phi: float, targets: list
 
         region = result.search.region
         pbar = model.platform.mean(axis=0)
-        shift = np.array([math.cos(phi) * pbar[0] - math.sin(phi) * pbar[1], math.sin(phi) * pbar[0] + math.cos(phi) * pbar[1]])
+        shift = np.array(
+            [math.cos(phi) * pbar[0] - math.sin(phi) * pbar[1], math.sin(phi) * pbar[0] + math.cos(phi) * pbar[1]]
+        )
         # the SQP baseline's result has a box, not the disk: the disk about the base's centroid then
         c = np.array(region.center if isinstance(region, Region) else model.base.mean(0)) - shift
         R = region.radius if isinstance(region, Region) else 5.0
@@ -355,10 +435,25 @@ def energy_map_figure(model, result: EquilibriaResult, phi: float, targets: list
         ax = fig.add_axes((0.09, 0.17, 0.78, 0.78), anchor="W")  # a fixed layout: no second drawing to measure it
         cax = fig.add_axes((0.80, 0.22, 0.025, 0.68))
         norm = LogNorm(vmin=floor, vmax=float(Vc.max()))
-        im = ax.imshow(Vc, origin="lower", extent=(xs[0], xs[-1], ys[0], ys[-1]), norm=norm, cmap="viridis",
-                       interpolation="bilinear", zorder=1)
-        ax.contour(X, Y, Vc, levels=np.geomspace(floor, float(Vc.max()), 14)[1:-1], colors="w", linewidths=0.3,
-                   alpha=0.6, zorder=1)
+        im = ax.imshow(
+            Vc,
+            origin="lower",
+            extent=(xs[0], xs[-1], ys[0], ys[-1]),
+            norm=norm,
+            cmap="viridis",
+            interpolation="bilinear",
+            zorder=1,
+        )
+        ax.contour(
+            X,
+            Y,
+            Vc,
+            levels=np.geomspace(floor, float(Vc.max()), 14)[1:-1],
+            colors="w",
+            linewidths=0.3,
+            alpha=0.6,
+            zorder=1,
+        )
         offset = f"V {'-' if base >= 0 else '+'} {num(abs(base), '.4g')} J (J, log scale)"
         bar = fig.colorbar(im, cax=cax, label=offset if model.loaded else "spring energy V (J, log scale)")
         bar.ax.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
@@ -368,19 +463,44 @@ def energy_map_figure(model, result: EquilibriaResult, phi: float, targets: list
         shown, other = set(), False
         for j, route in enumerate((paths or {}).values()):
             pts = np.asarray(route)
-            ax.plot(pts[:, 0], pts[:, 1], "-", color="#ff7f0e", lw=1.0, alpha=0.9, zorder=2,
-                    label="descent path over a saddle (phi varies)" if j == 0 else None)
+            ax.plot(
+                pts[:, 0],
+                pts[:, 1],
+                "-",
+                color="#ff7f0e",
+                lw=1.0,
+                alpha=0.9,
+                zorder=2,
+                label="descent path over a saddle (phi varies)" if j == 0 else None,
+            )
         for j, t in enumerate(targets or []):  # a hollow star over the markers: it hides none and none hides it
-            ax.plot(t[0], t[1], "*", ms=20, mfc="none", mec="#ff7f0e", mew=1.8, zorder=5,
-                    label="target pose" if j == 0 else None)
+            ax.plot(
+                t[0],
+                t[1],
+                "*",
+                ms=20,
+                mfc="none",
+                mec="#ff7f0e",
+                mew=1.8,
+                zorder=5,
+                label="target pose" if j == 0 else None,
+            )
         for e in result.equilibria:
             p = e.pose
             on = abs(math.remainder(p.phi - phi, 2 * math.pi)) < 1e-6
             m, label = marks.get(e.index, ("s", "degenerate"))
             if e.degenerate:
                 m, label = "s", "degenerate"
-            ax.plot(p.x, p.y, m, ms=8, mfc="w" if on else "none", mec="r" if on else "w", zorder=4,
-                    label=label if label not in shown and on else None)
+            ax.plot(
+                p.x,
+                p.y,
+                m,
+                ms=8,
+                mfc="w" if on else "none",
+                mec="r" if on else "w",
+                zorder=4,
+                label=label if label not in shown and on else None,
+            )
             if on:
                 shown.add(label)
             other = other or not on
@@ -408,34 +528,75 @@ def _leg_points(base, leg: LegResult, th1: float, th2: float) -> dict[str, np.nd
     def at(a, b):
         return o + a * b1 + b * b2
 
-    return {"O": at(0, 0), "E": at(lp, 0), "B": at(lp, ld), "O1'": at(0, d2), "O4'": at(lp, d2),
-            "P1'": at(-d1, d2), "P4'": at(0, -d1), **{b.name: at(*b.com) for b in leg.bodies}}
+    return {
+        "O": at(0, 0),
+        "E": at(lp, 0),
+        "B": at(lp, ld),
+        "O1'": at(0, d2),
+        "O4'": at(lp, d2),
+        "P1'": at(-d1, d2),
+        "P4'": at(0, -d1),
+        **{b.name: at(*b.com) for b in leg.bodies},
+    }
 
 
-def draw_balanced_leg(ax, base, leg: LegResult, th1: float, th2: float, labels: bool = True,
-                      number: int | None = None, avoid: np.ndarray | None = None) -> None:
+def draw_balanced_leg(
+    ax,
+    base,
+    leg: LegResult,
+    th1: float,
+    th2: float,
+    labels: bool = True,
+    number: int | None = None,
+    avoid: np.ndarray | None = None,
+) -> None:
     """One balanced leg (m, world frame) at joint angles th1 (absolute) and th2 (relative), links to scale:
     proximal dark blue, distal light blue, the parallelogram's links 1 and 4, counterweights as grey discs.
     `labels` names the links in the legend; `number` (0-based leg) names its joints O_i, O_i+3, O_i+6 and the
     parallelogram's O'_1, O'_4 by the paper's numbering, placed clear of the leg and of the points `avoid`
     (m, shape (n, 2))."""
     p = _leg_points(base, leg, th1, th2)
-    seg = [("O", "E", "#1f4e79", 3.2, "proximal"), ("E", "B", "#5dade2", 3.2, "distal"),
-           ("P1'", "O4'", "#b9770e", 2.0, "link 1 (parallelogram)"), ("P4'", "O1'", "#117a65", 2.0, "link 4 (parallelogram)")]
+    seg = [
+        ("O", "E", "#1f4e79", 3.2, "proximal"),
+        ("E", "B", "#5dade2", 3.2, "distal"),
+        ("P1'", "O4'", "#b9770e", 2.0, "link 1 (parallelogram)"),
+        ("P4'", "O1'", "#117a65", 2.0, "link 4 (parallelogram)"),
+    ]
     for a, b, col, lw, name in seg:
-        ax.plot([p[a][0], p[b][0]], [p[a][1], p[b][1]], color=col, lw=lw, solid_capstyle="round",
-                label=name if labels else None)
+        ax.plot(
+            [p[a][0], p[b][0]],
+            [p[a][1], p[b][1]],
+            color=col,
+            lw=lw,
+            solid_capstyle="round",
+            label=name if labels else None,
+        )
     cw = leg.counterweights
     total = max(sum(b.mass for b in leg.bodies), 1e-12)
     for end, name in (("P1'", "link 1"), ("P4'", "link 4")):
         if cw.get(name, 0.0) > 0:
-            ax.plot(*p[end], "o", color="0.25", ms=6 + 30 * math.sqrt(cw[name] / total), alpha=0.8,
-                    label="counterweight (area ~ mass)" if labels and name == "link 1" else None)
+            ax.plot(
+                *p[end],
+                "o",
+                color="0.25",
+                ms=6 + 30 * math.sqrt(cw[name] / total),
+                alpha=0.8,
+                label="counterweight (area ~ mass)" if labels and name == "link 1" else None,
+            )
     for j in ("O", "E", "O1'", "O4'", "B"):
         ax.plot(*p[j], "o", mfc="w", mec="k", ms=5, zorder=5)
     if leg.rotors:  # a symbol, not to scale: a rotor's size is not designed, only its inertia
-        ax.plot(*p["O"], "o", ms=20, mfc="none", mec="#922b21", mew=1.5, ls="none", zorder=5,
-                label=("counter-rotation at O_i (symbol)" if labels else None))
+        ax.plot(
+            *p["O"],
+            "o",
+            ms=20,
+            mfc="none",
+            mec="#922b21",
+            mew=1.5,
+            ls="none",
+            zorder=5,
+            label=("counter-rotation at O_i (symbol)" if labels else None),
+        )
     if number is not None:
         names = {"O": f"$O_{{{number + 1}}}$", "E": f"$O_{{{number + 4}}}$", "B": f"$O_{{{number + 7}}}$"}
         if number == 0:
@@ -461,7 +622,9 @@ def _plan_axes(plt, size: tuple[float, float], legend_width: float):
     return fig, ax
 
 
-def balanced_leg_figure(model, result: CounterRotationResult | TrajectoryResult, th: np.ndarray) -> Callable[[Path], None]:
+def balanced_leg_figure(
+    model, result: CounterRotationResult | TrajectoryResult, th: np.ndarray
+) -> Callable[[Path], None]:
     def write(path: Path) -> None:
         plt = _plt()
         fig, ax = _plan_axes(plt, (9.4, 6.2), 3.2)
@@ -471,37 +634,69 @@ def balanced_leg_figure(model, result: CounterRotationResult | TrajectoryResult,
         ax.margins(0.1)
         ax.grid(True, lw=0.3, alpha=0.5)
         ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, fontsize=9)
-        fig.suptitle(f"Balanced leg 1 at home, links to scale: d1 = {num(leg.d1, '.4f')} m, "
-                     f"d2 = {num(leg.d2, '.4f')} m, m1 = {num(leg.m1, '.4f')} kg", x=0.8 / 9.4, ha="left",
-                     y=1 - 0.15 / 6.2, va="top", fontsize=10)
+        fig.suptitle(
+            f"Balanced leg 1 at home, links to scale: d1 = {num(leg.d1, '.4f')} m, "
+            f"d2 = {num(leg.d2, '.4f')} m, m1 = {num(leg.m1, '.4f')} kg",
+            x=0.8 / 9.4,
+            ha="left",
+            y=1 - 0.15 / 6.2,
+            va="top",
+            fontsize=10,
+        )
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
         rot = leg.rotors
         if rot:
-            fig.text(0.8 / 9.4, 0.15 / 6.2, "rotor symbol not to scale; rotor inertias: " + ", ".join(
-                f"{r.name} {num(r.inertia, '.4g')} kg m^2" for r in rot), fontsize=8, color="0.3")
+            fig.text(
+                0.8 / 9.4,
+                0.15 / 6.2,
+                "rotor symbol not to scale; rotor inertias: "
+                + ", ".join(f"{r.name} {num(r.inertia, '.4g')} kg m^2" for r in rot),
+                fontsize=8,
+                color="0.3",
+            )
         _save(plt, fig, path, 110, tight=False)
 
     return write
 
 
-def balanced_mechanism_figure(model, result: CounterRotationResult | TrajectoryResult, q: np.ndarray, th: np.ndarray) -> Callable[[Path], None]:
+def balanced_mechanism_figure(
+    model, result: CounterRotationResult | TrajectoryResult, q: np.ndarray, th: np.ndarray
+) -> Callable[[Path], None]:
     def write(path: Path) -> None:
         plt = _plt()
         fig, ax = _plan_axes(plt, (10.0, 6.6), 3.2)
         B = model.points(q)
         plate = _segments_points([np.vstack([B, B[:1]])], 0.01) if len(B) else np.zeros((0, 2))
         for i, leg in enumerate(result.legs):
-            draw_balanced_leg(ax, leg.base, leg, float(th[i]), float(th[3 + i]), labels=(i == 0), number=i,
-                              avoid=np.vstack([plate, model.com_world(q)[None, :]]))
-        ax.fill(B[:, 0], B[:, 1], facecolor="#f5cba7", edgecolor="#6e2c00", lw=1.5, alpha=0.8, zorder=4,
-                label="moving platform")
+            draw_balanced_leg(
+                ax,
+                leg.base,
+                leg,
+                float(th[i]),
+                float(th[3 + i]),
+                labels=(i == 0),
+                number=i,
+                avoid=np.vstack([plate, model.com_world(q)[None, :]]),
+            )
+        ax.fill(
+            B[:, 0],
+            B[:, 1],
+            facecolor="#f5cba7",
+            edgecolor="#6e2c00",
+            lw=1.5,
+            alpha=0.8,
+            zorder=4,
+            label="moving platform",
+        )
         ax.plot(*model.com_world(q), marker="P", color="k", ms=7, ls="none", zorder=6, label="platform COM")
         ax.set_aspect("equal")
         ax.margins(0.06)
         ax.grid(True, lw=0.3, alpha=0.5)
-        ax.set_title(f"Reactionless 3-RRR at home (x = {num(q[0], '.3f')} m, y = {num(q[1], '.3f')} m, "
-                     f"phi = {num(q[2], '.3f')} rad), links to scale")
+        ax.set_title(
+            f"Reactionless 3-RRR at home (x = {num(q[0], '.3f')} m, y = {num(q[1], '.3f')} m, "
+            f"phi = {num(q[2], '.3f')} rad), links to scale"
+        )
         ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, fontsize=9)
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
@@ -510,14 +705,17 @@ def balanced_mechanism_figure(model, result: CounterRotationResult | TrajectoryR
     return write
 
 
-def shaking_figure(samples: ShakingSamples | TrajectorySamples, title: str,
-                   keys: tuple[tuple[str, str, str, str], ...] | None = None) -> Callable[[Path], None]:
+def shaking_figure(
+    samples: ShakingSamples | TrajectorySamples, title: str, keys: tuple[tuple[str, str, str, str], ...] | None = None
+) -> Callable[[Path], None]:
     """Shaking force and moment against time, balanced (or planned) versus unbalanced, log scale.
 
     Units follow the quantity (force N, moment N m). Exact zeros have no logarithm: they are left out
     (gaps), never drawn as dips to an arbitrary floor."""
-    keys = keys or (("shaking_force", "unbalanced_shaking_force", "balanced", "unbalanced"),
-                    ("shaking_moment", "unbalanced_shaking_moment", "balanced", "unbalanced"))
+    keys = keys or (
+        ("shaking_force", "unbalanced_shaking_force", "balanced", "unbalanced"),
+        ("shaking_moment", "unbalanced_shaking_moment", "balanced", "unbalanced"),
+    )
 
     def write(path: Path) -> None:
         plt = _plt()
@@ -586,8 +784,10 @@ def pareto_figure(opt: Optimization) -> Callable[[Path], None]:
             ax.set_ylabel(axes_of[j][1])
             ax.grid(True, lw=0.3, alpha=0.5)
         axes[0].legend(loc="upper right", fontsize=8)
-        fig.suptitle(f"Reactionless designs ({opt.method}): Pareto front, counterweight links at most "
-                     f"{opt.max_arm_ratio:g} x the leg's longest link")
+        fig.suptitle(
+            f"Reactionless designs ({opt.method}): Pareto front, counterweight links at most "
+            f"{opt.max_arm_ratio:g} x the leg's longest link"
+        )
         _save(plt, fig, path, 110)
 
     return write
@@ -619,11 +819,25 @@ def bifurcation_figure(result: BranchesResult) -> Callable[[Path], None]:
                 v = np.array([getattr(pt.pose, key) for pt in b.points])
                 st = np.array([pt.stable for pt in b.points])
                 for mask, ls in ((st, "-"), (~st, "--")):
-                    ax.plot(p, np.where(mask, v, np.nan), ls=ls, color=c, lw=1.6 if ls == "-" else 1.0,
-                            label=f"branch {b.id}" if ls == "-" and key == "x" else None)
+                    ax.plot(
+                        p,
+                        np.where(mask, v, np.nan),
+                        ls=ls,
+                        color=c,
+                        lw=1.6 if ls == "-" else 1.0,
+                        label=f"branch {b.id}" if ls == "-" and key == "x" else None,
+                    )
             for e in result.events:
-                ax.plot(e.parameter, getattr(e.pose, key), "o" if e.kind == "LP" else "s", ms=6, mfc="white",
-                        mec="black" if e.kind == "LP" else "#c0392b", mew=1.2, zorder=5)
+                ax.plot(
+                    e.parameter,
+                    getattr(e.pose, key),
+                    "o" if e.kind == "LP" else "s",
+                    ms=6,
+                    mfc="white",
+                    mec="black" if e.kind == "LP" else "#c0392b",
+                    mew=1.2,
+                    zorder=5,
+                )
             ax.axvline(par.nominal, color="0.6", lw=0.6)
             ax.set_ylabel(f"platform {key} (m)")
             ax.grid(True, lw=0.3, alpha=0.5)
@@ -636,8 +850,9 @@ def bifurcation_figure(result: BranchesResult) -> Callable[[Path], None]:
         axes[0].plot([], [], color="0.6", lw=0.6, label="spec's value")
         axes[0].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
         axes[-1].set_xlabel(f"{par.name} ({par.unit})")
-        axes[0].set_title(f"Equilibrium branches of {result.mechanism} under {par.name} "
-                          f"({len(result.branches)} branches)")
+        axes[0].set_title(
+            f"Equilibrium branches of {result.mechanism} under {par.name} ({len(result.branches)} branches)"
+        )
         _save(plt, fig, path, 110)
 
     return write
@@ -659,9 +874,18 @@ def switching_figure(result: BranchesResult) -> Callable[[Path], None]:
         ax.add_patch(Polygon(base, closed=True, fill=False, ls=":", ec="0.55", lw=0.8))
         for i, a in enumerate(base):
             ax.plot(*a, "^", color=colours.get(actuator, "k") if f"A{i + 1}" == actuator else "0.45", ms=9)
-            ax.annotate(f"A{i + 1}", a, textcoords="offset points", xytext=_away(a, base.mean(0), 16), ha="center",
-                        va="center", color="0.3", weight="bold" if f"A{i + 1}" == actuator else "normal", zorder=6,
-                        bbox={"boxstyle": "round,pad=0.1", "fc": "white", "ec": "none", "alpha": 0.9})
+            ax.annotate(
+                f"A{i + 1}",
+                a,
+                textcoords="offset points",
+                xytext=_away(a, base.mean(0), 16),
+                ha="center",
+                va="center",
+                color="0.3",
+                weight="bold" if f"A{i + 1}" == actuator else "normal",
+                zorder=6,
+                bbox={"boxstyle": "round,pad=0.1", "fc": "white", "ec": "none", "alpha": 0.9},
+            )
         centre = {}
         for st in setup.stable_states:
             pts = np.asarray(st.platform_points)
@@ -671,26 +895,51 @@ def switching_figure(result: BranchesResult) -> Callable[[Path], None]:
         rows = {(r.from_, r.after_release): r for r in table if r.actuator == actuator}
         mine = [e for e in edges if e.actuator == actuator]
         colour = colours.get(actuator, "k")
-        span = float(np.ptp(np.vstack([base] + [np.asarray(st.platform_points) for st in setup.stable_states]),
-                            axis=0).max()) or 1.0
+        span = (
+            float(
+                np.ptp(np.vstack([base] + [np.asarray(st.platform_points) for st in setup.stable_states]), axis=0).max()
+            )
+            or 1.0
+        )
         # labels keep clear of the anchors (and their names), the states and each other
-        taken = [base, base + np.array([_away(a, base.mean(0), 1.0) for a in base]) * 0.09 * span,
-                 np.array(list(centre.values()))]
+        taken = [
+            base,
+            base + np.array([_away(a, base.mean(0), 1.0) for a in base]) * 0.09 * span,
+            np.array(list(centre.values())),
+        ]
         for e in mine:
             a, b = centre[e.from_], centre[e.to]
             rad = 0.22
-            ax.add_patch(FancyArrowPatch(a, b, connectionstyle=f"arc3,rad={rad}", arrowstyle="-|>", mutation_scale=16,
-                                         color=colour, lw=1.4, shrinkA=14, shrinkB=14))
+            ax.add_patch(
+                FancyArrowPatch(
+                    a,
+                    b,
+                    connectionstyle=f"arc3,rad={rad}",
+                    arrowstyle="-|>",
+                    mutation_scale=16,
+                    color=colour,
+                    lw=1.4,
+                    shrinkA=14,
+                    shrinkB=14,
+                )
+            )
             ctrl = (a + b) / 2 + rad * np.array([(b - a)[1], -(b - a)[0]])  # matplotlib's arc3 control point
             ts = np.linspace(0.3, 0.7, 9)[:, None]
-            along = (1 - ts) ** 2 * a + 2 * ts * (1 - ts) * ctrl + ts ** 2 * b  # points of the arc
+            along = (1 - ts) ** 2 * a + 2 * ts * (1 - ts) * ctrl + ts**2 * b  # points of the arc
             obstacles = np.vstack(taken)
             gap = np.min(np.hypot(*(along[:, None, :] - obstacles[None, :, :]).transpose(2, 0, 1)), axis=1)
             spot = along[int(np.argmax(np.round(gap / span, 3)))]
             taken.append(spot[None, :])
-            ax.annotate(f"{num(rows[(e.from_, e.to)].fold_torque or 0.0, '+.3g')} N m", spot, ha="center",
-                        va="center", fontsize=8, color=colour, zorder=7,
-                        bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.85})
+            ax.annotate(
+                f"{num(rows[(e.from_, e.to)].fold_torque or 0.0, '+.3g')} N m",
+                spot,
+                ha="center",
+                va="center",
+                fontsize=8,
+                color=colour,
+                zorder=7,
+                bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.85},
+            )
         stuck = [st.index for st in setup.stable_states if not any(e.from_ == st.index for e in mine)]
         allp = np.vstack([base] + [np.asarray(st.platform_points) for st in setup.stable_states])
         lo, hi = allp.min(0), allp.max(0)
@@ -706,8 +955,10 @@ def switching_figure(result: BranchesResult) -> Callable[[Path], None]:
         fig, axes = plt.subplots(1, n, figsize=(6.4 * n, 7.0), squeeze=False, layout="constrained")
         for ax, a in zip(axes[0], actuators):
             panel(ax, a)
-        title = (f"Switching graph of {result.mechanism}: an arrow from stable state i to the state it rests in "
-                 f"after one push (label: the fold torque; held at {setup.protocol.jump:g} x it, then released)")
+        title = (
+            f"Switching graph of {result.mechanism}: an arrow from stable state i to the state it rests in "
+            f"after one push (label: the fold torque; held at {setup.protocol.jump:g} x it, then released)"
+        )
         fig.suptitle(textwrap.fill(title, int(12 * 6.4 * n)), fontsize=10)  # ~12 characters an inch
         _save(plt, fig, path, 110, tight=False)
 
@@ -728,11 +979,21 @@ def switch_figure(result: TransferResult) -> Callable[[Path], None]:
         qs = result.quasi_static.comparison.quasi_static
         reach = max(U, qs.peak_torque if qs is not None else 0.0, float(np.max(np.abs(u))) if len(u) else 0.0)
         for sign in (1, -1):  # the bound as the edge of a shaded band outside it; the quasi-static push a line
-            ax.axhspan(sign * U, sign * 1.25 * reach, color="0.85", lw=0,
-                       label=f"beyond the bound +-{num(U, '.4g')} N m" if sign == 1 else None)
+            ax.axhspan(
+                sign * U,
+                sign * 1.25 * reach,
+                color="0.85",
+                lw=0,
+                label=f"beyond the bound +-{num(U, '.4g')} N m" if sign == 1 else None,
+            )
             if qs is not None:
-                ax.axhline(sign * qs.peak_torque, color="#7d3c98", ls="-.", lw=1.4,
-                           label=f"quasi-static push +-{num(qs.peak_torque, '.4g')} N m" if sign == 1 else None)
+                ax.axhline(
+                    sign * qs.peak_torque,
+                    color="#7d3c98",
+                    ls="-.",
+                    lw=1.4,
+                    label=f"quasi-static push +-{num(qs.peak_torque, '.4g')} N m" if sign == 1 else None,
+                )
         ax.set_ylim(-1.25 * reach, 1.25 * reach)
         ax.set_ylabel("torque (N m)")
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
@@ -752,9 +1013,11 @@ def switch_figure(result: TransferResult) -> Callable[[Path], None]:
             ax.grid(True, lw=0.3, alpha=0.5)
         axes[-1].set_xlabel("t (s); the vertical line: end of the profile, free settling after it")
         e = result.final_error
-        axes[0].set_title(f"{result.mechanism}: equilibrium {result.start} -> {result.to} with one actuator, "
-                          f"{result.actuator} ({result.status})\nend of the profile: {num(e.position, '.1e')} m, "
-                          f"{num(e.angle, '.1e')} rad from the target")
+        axes[0].set_title(
+            f"{result.mechanism}: equilibrium {result.start} -> {result.to} with one actuator, "
+            f"{result.actuator} ({result.status})\nend of the profile: {num(e.position, '.1e')} m, "
+            f"{num(e.angle, '.1e')} rad from the target"
+        )
         _save(plt, fig, path, 110)
 
     return write
@@ -799,17 +1062,26 @@ def trajectory_figures(model, result: TrajectoryResult, animate: bool = False) -
         axes[0].set_title("Joint angles and rates of the planned motion")
         _save(plt, fig, path, 110)
 
-    out = {"phi-x.png": phi_x, "joints.png": joints,
-           "shaking.png": shaking_figure(result.samples, "Shaking on the base: planned vs normal motion",
-                                         keys=(("shaking_force", "normal_shaking_force", "planned", "normal"),
-                                               ("shaking_moment", "normal_shaking_moment", "planned", "normal")))}
+    out = {
+        "phi-x.png": phi_x,
+        "joints.png": joints,
+        "shaking.png": shaking_figure(
+            result.samples,
+            "Shaking on the base: planned vs normal motion",
+            keys=(
+                ("shaking_force", "normal_shaking_force", "planned", "normal"),
+                ("shaking_moment", "normal_shaking_moment", "planned", "normal"),
+            ),
+        ),
+    }
     if animate:
         out["motion.gif"] = animation_writer(model, result)
     return out
 
 
-def animation_writer(model, result: TrajectoryResult, frames: int = 40,
-                     progress: Callable[[float], None] | None = None) -> Callable[[Path], None]:
+def animation_writer(
+    model, result: TrajectoryResult, frames: int = 40, progress: Callable[[float], None] | None = None
+) -> Callable[[Path], None]:
     """GIF of the planned motion (matplotlib's Pillow writer), to scale with axes in m; the view holds
     every point of every leg (counterweights included) over the whole motion."""
     s = _arrays(result.samples)
@@ -854,6 +1126,7 @@ def time_series_figure(result: SimulationResult, title: str) -> Callable[[Path],
     """x, y, phi against time, one quantity per panel (each on its own scale), and the energy: for free
     undamped motion the drift E(t) - E(0) (J); with actuators or damping E(t) - E(0) beside the work W(t) done
     on the platform, whose difference is the balance the result's `energy_drift` measures."""
+
     def write(path: Path) -> None:
         plt = _plt()
         t, q = np.asarray(result.t), np.asarray(result.q)
@@ -886,6 +1159,7 @@ def time_series_figure(result: SimulationResult, title: str) -> Callable[[Path],
 def platform_path_figure(model, poses: list[list[float]], target: list[float] | None = None) -> Callable[[Path], None]:
     """The COM path of the poses (n, 3) (m, m, rad) in the plane with the base and the platform at start and end,
     and the target's COM when given."""
+
     def write(path: Path) -> None:
         plt = _plt()
         q = np.asarray(poses)
@@ -894,8 +1168,16 @@ def platform_path_figure(model, poses: list[list[float]], target: list[float] | 
         from mechsyn.statics.energy import spring_forces
 
         for k, alpha in ((0, 0.35), (len(q) - 1, 1.0)):
-            draw_platform(ax, model.base, model.points(q[k]), spring_forces(model, q[k]).tolist(), com[k],
-                          labels=(k == len(q) - 1), alpha=alpha, legend=False)
+            draw_platform(
+                ax,
+                model.base,
+                model.points(q[k]),
+                spring_forces(model, q[k]).tolist(),
+                com[k],
+                labels=(k == len(q) - 1),
+                alpha=alpha,
+                legend=False,
+            )
         # the path and the target over the platforms and their COM markers, so neither is hidden
         ax.plot(com[:, 0], com[:, 1], "-", color="#7d3c98", lw=1.8, zorder=7, label="COM path")
         ax.plot(*com[0], "o", ms=6, mfc="w", mec="#7d3c98", mew=1.5, zorder=8, label="COM at start")
@@ -917,6 +1199,7 @@ def platform_path_figure(model, poses: list[list[float]], target: list[float] | 
 
 def control_angles_figure(model, result: ControlResult) -> Callable[[Path], None]:
     """theta_1 and phi against time with their targets (the paper's Fig. 5), and the torques."""
+
     def write(path: Path) -> None:
         plt = _plt()
         t, q = np.asarray(result.t), np.asarray(result.q)
@@ -927,11 +1210,16 @@ def control_angles_figure(model, result: ControlResult) -> Callable[[Path], None
         axes[0].plot(t, q[:, 2], label="phi (rad)")
         desired = result.table[1]
         # the targets are angles modulo 2 pi: draw each on the turn where the curve ends
-        for name, value, curve, colour in (("theta1", desired.theta1, theta1, "C0"), ("phi", desired.phi, q[:, 2], "C1")):
+        for name, value, curve, colour in (
+            ("theta1", desired.theta1, theta1, "C0"),
+            ("phi", desired.phi, q[:, 2], "C1"),
+        ):
             goal = nearest_turn(value, float(curve[-1]))
             turns = round((goal - value) / (2 * math.pi))
             shifted = "" if turns == 0 else f", drawn {turns:+d} x 2 pi: the turn the motion ends on"
-            axes[0].axhline(goal, color=colour, ls=":", lw=1.4, label=f"{name} desired {num(value, '.4f')} rad{shifted}")
+            axes[0].axhline(
+                goal, color=colour, ls=":", lw=1.4, label=f"{name} desired {num(value, '.4f')} rad{shifted}"
+            )
         u = np.asarray(result.u)
         for i, name in enumerate(("A1", "A2", "A3")):
             if name in result.actuators:
@@ -969,8 +1257,16 @@ def _gif_frame(canvas, first=None):
     return rgb.quantize(palette=first, dither=none)
 
 
-def motion_animation(model, t: np.ndarray, q: np.ndarray, u: np.ndarray, actuators: list[str], title: str,
-                     target: np.ndarray | None = None, max_frames: int = 120) -> Callable[..., None]:
+def motion_animation(
+    model,
+    t: np.ndarray,
+    q: np.ndarray,
+    u: np.ndarray,
+    actuators: list[str],
+    title: str,
+    target: np.ndarray | None = None,
+    max_frames: int = 120,
+) -> Callable[..., None]:
     """motion.gif of a spring 3-RPR motion, to scale (axes in m): the base anchors, the springs coloured by
     their force (red compressed, blue tension), the platform and its COM path so far, with the time stamp and
     the torque at each named actuator (N m) in every frame.
@@ -1010,35 +1306,61 @@ def motion_animation(model, t: np.ndarray, q: np.ndarray, u: np.ndarray, actuato
         _plan(ax, lo, hi, 0.08 * span)
         ax.plot(model.base[:, 0], model.base[:, 1], "k^", ms=9, zorder=4)
         for i, a in enumerate(model.base):
-            ax.annotate(f"A{i + 1}", a, textcoords="offset points", xytext=_away(a, model.base.mean(0), 13),
-                        ha="center", va="center", fontsize=9, weight="bold" if i in legs else "normal")
+            ax.annotate(
+                f"A{i + 1}",
+                a,
+                textcoords="offset points",
+                xytext=_away(a, model.base.mean(0), 13),
+                ha="center",
+                va="center",
+                fontsize=9,
+                weight="bold" if i in legs else "normal",
+            )
         ax.plot(com[:, 0], com[:, 1], "-", color="#7d3c98", lw=0.8, alpha=0.35, zorder=2)
         goal = []
         if target is not None:  # animated too, so the platform never covers it
-            goal = ax.plot(*model.com_world(np.asarray(target, float)), "*", ms=16, mfc="none", mec="#1e8449", mew=1.5,
-                           zorder=7, animated=True)
+            goal = ax.plot(
+                *model.com_world(np.asarray(target, float)),
+                "*",
+                ms=16,
+                mfc="none",
+                mec="#1e8449",
+                mew=1.5,
+                zorder=7,
+                animated=True,
+            )
         # the moving parts are drawn frame by frame over a copy of the still background (matplotlib's
         # animation writers redraw every tick label of every frame: ten times slower)
-        trace, = ax.plot([], [], "-", color="#7d3c98", lw=1.6, zorder=6, animated=True)
+        (trace,) = ax.plot([], [], "-", color="#7d3c98", lw=1.6, zorder=6, animated=True)
         springs = [ax.plot([], [], lw=1.4, solid_joinstyle="miter", zorder=3, animated=True)[0] for _ in range(3)]
-        plate = ax.add_patch(Polygon(model.points(q[0]), closed=True, fc="#f5cba7", ec="#6e2c00", lw=1.5, zorder=5,
-                                     animated=True))
-        dot, = ax.plot([], [], marker="P", color="k", ms=8, ls="none", zorder=6, animated=True)
-        arrows = [ax.annotate("", xy=tip, xytext=tail, zorder=7, animated=True,
-                              arrowprops={"arrowstyle": "-|>", "color": LOAD_COLOURS[f], "lw": 2.0, "shrinkA": 0,
-                                          "shrinkB": 0})
-                  for f, tail, tip in load_arrows(model, poses[0], span)]
-        stamp = fig.text(0.8 / W, 1 - 0.75 / H, "", ha="left", va="top", fontsize=10, family="monospace",
-                         animated=True)
-        handles = [Line2D([], [], color=COMPRESSED, lw=1.6, label="compressed"),
-                   Line2D([], [], color=TENSION, lw=1.6, label="tension"),
-                   Line2D([], [], color="#7d3c98", lw=1.6, label="COM path")]
+        plate = ax.add_patch(
+            Polygon(model.points(q[0]), closed=True, fc="#f5cba7", ec="#6e2c00", lw=1.5, zorder=5, animated=True)
+        )
+        (dot,) = ax.plot([], [], marker="P", color="k", ms=8, ls="none", zorder=6, animated=True)
+        arrows = [
+            ax.annotate(
+                "",
+                xy=tip,
+                xytext=tail,
+                zorder=7,
+                animated=True,
+                arrowprops={"arrowstyle": "-|>", "color": LOAD_COLOURS[f], "lw": 2.0, "shrinkA": 0, "shrinkB": 0},
+            )
+            for f, tail, tip in load_arrows(model, poses[0], span)
+        ]
+        stamp = fig.text(0.8 / W, 1 - 0.75 / H, "", ha="left", va="top", fontsize=10, family="monospace", animated=True)
+        handles = [
+            Line2D([], [], color=COMPRESSED, lw=1.6, label="compressed"),
+            Line2D([], [], color=TENSION, lw=1.6, label="tension"),
+            Line2D([], [], color="#7d3c98", lw=1.6, label="COM path"),
+        ]
         if target is not None:
             handles.append(Line2D([], [], marker="*", ms=12, mfc="none", mec="#1e8449", ls="none", label="target COM"))
         handles += load_handles(model)
         fig.legend(handles=handles, loc="lower center", ncol=min(len(handles), 4), fontsize=8, frameon=False)
-        fig.suptitle(f"{title}\n(to scale; played {num(speed, '.2g')} x real time)", fontsize=10, y=1 - 0.1 / H,
-                     va="top")
+        fig.suptitle(
+            f"{title}\n(to scale; played {num(speed, '.2g')} x real time)", fontsize=10, y=1 - 0.1 / H, va="top"
+        )
         canvas = fig.canvas
         canvas.draw()
         background = canvas.copy_from_bbox(fig.bbox)
@@ -1055,7 +1377,9 @@ def motion_animation(model, t: np.ndarray, q: np.ndarray, u: np.ndarray, actuato
                 arrow.set_position(tuple(tail))
             dot.set_data([com[n, 0]], [com[n, 1]])
             trace.set_data(com[: n + 1, 0], com[: n + 1, 1])
-            torques = "  ".join(f"A{i + 1} {num(u[n, i], '+.3f'):>8} N m" for i in legs) if legs else "no actuator torque"
+            torques = (
+                "  ".join(f"A{i + 1} {num(u[n, i], '+.3f'):>8} N m" for i in legs) if legs else "no actuator torque"
+            )
             stamp.set_text(f"t = {t[n]:7.3f} s\n{torques}")
             canvas.restore_region(background)
             for artist in (trace, *springs, plate, *arrows, dot, *goal, stamp):
@@ -1063,8 +1387,9 @@ def motion_animation(model, t: np.ndarray, q: np.ndarray, u: np.ndarray, actuato
             images.append(_gif_frame(canvas, images[0] if images else None))
             progress((k + 1) / len(idx))
         plt.close(fig)
-        images[0].save(path, format="GIF", save_all=True, append_images=images[1:], duration=round(1000 / GIF_FPS),
-                       loop=0)
+        images[0].save(
+            path, format="GIF", save_all=True, append_images=images[1:], duration=round(1000 / GIF_FPS), loop=0
+        )
 
     write.reports_progress = True  # type: ignore[attr-defined]
     return write
@@ -1145,13 +1470,25 @@ def disconnectivity_figure(result: EquilibriaResult) -> Callable[[Path], None]:
                 kids, h, ids = children[node]
                 ax.plot([min(x_of(c) for c in kids), max(x_of(c) for c in kids)], [h, h], color="#1b4f72", lw=1.8)
                 label = f"saddle{'s' if len(ids) > 1 else ''} {', '.join(map(str, ids))}"
-                ax.annotate(f"{label}: {num(h, '.5g')} J", (x, h), textcoords="offset points", xytext=(4, 4),
-                            fontsize=8, color="#c0392b")
+                ax.annotate(
+                    f"{label}: {num(h, '.5g')} J",
+                    (x, h),
+                    textcoords="offset points",
+                    xytext=(4, 4),
+                    fontsize=8,
+                    color="#c0392b",
+                )
         for m in order:
             e = eqs[m].energy
             ax.plot(xs[("leaf", m)], e, "o", color="#1b4f72", ms=7, zorder=3)
-            ax.annotate(f"#{m}\n{num(e, '.5g')} J", (xs[("leaf", m)], e), textcoords="offset points", xytext=(0, -26),
-                        ha="center", fontsize=8)
+            ax.annotate(
+                f"#{m}\n{num(e, '.5g')} J",
+                (xs[("leaf", m)], e),
+                textcoords="offset points",
+                xytext=(0, -26),
+                ha="center",
+                fontsize=8,
+            )
         ax.set_xticks([])
         ax.set_xlim(-0.7, len(order) - 0.3)
         ax.set_ylim(lo - 0.2 * span, hi + 0.12 * span)

@@ -33,15 +33,22 @@ def plain(obj: Any) -> Any:
         return _plain(obj)
     except _Bad as bad:
         where = "".join(bad.path).lstrip(".") or "value"
-        raise NonFiniteResult(f"the result's {where} is {bad.value} (an overflow or an undefined quantity): the "
-                              "spec's numbers are beyond what this analysis can compute in double precision") from None
+        raise NonFiniteResult(
+            f"the result's {where} is {bad.value} (an overflow or an undefined quantity): the "
+            "spec's numbers are beyond what this analysis can compute in double precision"
+        ) from None
 
 
 def _plain(obj: Any) -> Any:
     if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
         # a field may name its JSON key in its metadata (e.g. "from", a Python keyword)
-        return _plain_items([(f.metadata.get("json", f.name), getattr(obj, f.name)) for f in dataclasses.fields(obj)
-                             if not f.name.startswith("_")])
+        return _plain_items(
+            [
+                (f.metadata.get("json", f.name), getattr(obj, f.name))
+                for f in dataclasses.fields(obj)
+                if not f.name.startswith("_")
+            ]
+        )
     if isinstance(obj, dict):
         return _plain_items([(str(k), v) for k, v in obj.items()])
     if hasattr(obj, "model_dump"):  # a pydantic model (a spec section): its JSON form, defaults resolved

@@ -62,8 +62,10 @@ def read_marker(folder: Path) -> Marker | None:
     except OSError:
         return None
     if not stat.S_ISREG(st.st_mode):
-        raise OutputError(f"{path}: the marker is not a regular file (a link or a device?); refusing to use "
-                          "the folder. Remove the marker, or choose a new folder")
+        raise OutputError(
+            f"{path}: the marker is not a regular file (a link or a device?); refusing to use "
+            "the folder. Remove the marker, or choose a new folder"
+        )
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, ValueError):
@@ -73,8 +75,10 @@ def read_marker(folder: Path) -> Marker | None:
     bad = [f for f in doc["files"] if not plain_name(f)]
     if bad:
         shown = ", ".join(repr(f) for f in bad[:3])
-        raise OutputError(f"{path}: the marker lists {shown}, not a file mechsyn writes in its folder (a forged or "
-                          "damaged marker); nothing was written or removed. Remove the marker, or choose a new folder")
+        raise OutputError(
+            f"{path}: the marker lists {shown}, not a file mechsyn writes in its folder (a forged or "
+            "damaged marker); nothing was written or removed. Remove the marker, or choose a new folder"
+        )
     command = doc.get("command")
     return Marker(frozenset(doc["files"]), command if isinstance(command, str) else None)
 
@@ -100,8 +104,10 @@ def check_place(target: Path) -> None:
     resolved = target.resolve()
     here = Path.cwd().resolve()
     if resolved == here or resolved in here.parents:
-        raise OutputError(f"{target}: refusing to write over the current folder or one of its parents; "
-                          "name a new folder, e.g. --out outputs/run")
+        raise OutputError(
+            f"{target}: refusing to write over the current folder or one of its parents; "
+            "name a new folder, e.g. --out outputs/run"
+        )
     if resolved == Path(resolved.anchor) or resolved == Path.home().resolve():
         raise OutputError(f"{target}: refusing to write over the root or home folder; name a new folder")
 
@@ -123,14 +129,18 @@ def _refuse_unless_replaceable(folder: Path, shown_as: Path, command: str | None
     foreign = _foreign(folder)
     if foreign:
         shown = ", ".join(foreign[:3]) + (f" and {len(foreign) - 3} more" if len(foreign) > 3 else "")
-        raise OutputError(f"{shown_as} already exists and holds files mechsyn did not write ({shown}); nothing "
-                          "was written. Choose a new folder, or add --force to write mechsyn's files into it "
-                          "(the other files are kept)")
+        raise OutputError(
+            f"{shown_as} already exists and holds files mechsyn did not write ({shown}); nothing "
+            "was written. Choose a new folder, or add --force to write mechsyn's files into it "
+            "(the other files are kept)"
+        )
     marker = read_marker(folder)
     if command is not None and marker is not None and marker.command not in (None, command):
-        raise OutputError(f"{shown_as} was written by `mechsyn {marker.command}` ({len(marker.files)} files); "
-                          f"nothing was written. Choose a new folder, or add --force to replace them with "
-                          f"`mechsyn {command}`'s")
+        raise OutputError(
+            f"{shown_as} was written by `mechsyn {marker.command}` ({len(marker.files)} files); "
+            f"nothing was written. Choose a new folder, or add --force to replace them with "
+            f"`mechsyn {command}`'s"
+        )
 
 
 def describe(folder: Path) -> str | None:
@@ -146,8 +156,13 @@ def describe(folder: Path) -> str | None:
 
 
 def _file_kind(mode: int) -> str:
-    for test, word in ((stat.S_ISDIR, "a folder"), (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
-                       (stat.S_ISFIFO, "a FIFO"), (stat.S_ISSOCK, "a socket")):
+    for test, word in (
+        (stat.S_ISDIR, "a folder"),
+        (stat.S_ISCHR, "a character device"),
+        (stat.S_ISBLK, "a block device"),
+        (stat.S_ISFIFO, "a FIFO"),
+        (stat.S_ISSOCK, "a socket"),
+    ):
         if test(mode):
             return word
     return "not a regular file"
@@ -249,7 +264,7 @@ def clean_stale(parent: Path) -> list[str]:
     for p in entries:
         if not p.name.startswith(TMP_PREFIX) or p.is_symlink() or not p.is_dir():
             continue
-        pid_text = p.name[len(TMP_PREFIX):].split("-", 1)[0]
+        pid_text = p.name[len(TMP_PREFIX) :].split("-", 1)[0]
         if pid_text.isdigit() and int(pid_text) != os.getpid() and not _alive(int(pid_text)):
             shutil.rmtree(p, ignore_errors=True)
             removed.append(p.name)
@@ -275,8 +290,9 @@ def _renameat2(a: Path, b: Path, flags: int) -> bool | None:
     return None if ctypes.get_errno() in (errno.ENOSYS, errno.EINVAL) else False
 
 
-def _write_one(folder: Path, name: str, content: bytes | str | Writer,
-               progress: Callable[[float], None] | None = None) -> str:
+def _write_one(
+    folder: Path, name: str, content: bytes | str | Writer, progress: Callable[[float], None] | None = None
+) -> str:
     path = folder / name
     path.parent.mkdir(parents=True, exist_ok=True)
     if isinstance(content, bytes):
@@ -297,7 +313,7 @@ def _write_files(folder: Path, files: dict[str, bytes | str | Writer], progress:
     for count, (name, content) in enumerate(files.items(), start=1):
         within = None
         if progress is not None:
-            within = (lambda f, k=count, n=name: progress((k - 1 + f) / total, f"writing {n}"))  # noqa: E731
+            within = lambda f, k=count, n=name: progress((k - 1 + f) / total, f"writing {n}")  # noqa: E731
         _write_one(folder, name, content, within)
         if progress is not None:
             progress(count / total, f"wrote {name}")
@@ -306,8 +322,13 @@ def _write_files(folder: Path, files: dict[str, bytes | str | Writer], progress:
 def _marker_text(names: list[str], command: str | None) -> str:
     from mechsyn import __version__
 
-    doc = {"written_by": "mechsyn", "version": __version__, "command": command,
-           "note": "mechsyn may replace this folder; it lists the files mechsyn wrote here", "files": sorted(names)}
+    doc = {
+        "written_by": "mechsyn",
+        "version": __version__,
+        "command": command,
+        "note": "mechsyn may replace this folder; it lists the files mechsyn wrote here",
+        "files": sorted(names),
+    }
     if command is None:
         del doc["command"]
     return json.dumps(doc, indent=2) + "\n"
@@ -318,8 +339,13 @@ def _temporary(parent: Path) -> Path:
     return parent / f"{TMP_PREFIX}{os.getpid()}-{secrets.token_hex(4)}"
 
 
-def write_folder(target: Path, files: dict[str, bytes | str | Writer], force: bool = False,
-                 progress: Progress | None = None, command: str | None = None) -> str | None:
+def write_folder(
+    target: Path,
+    files: dict[str, bytes | str | Writer],
+    force: bool = False,
+    progress: Progress | None = None,
+    command: str | None = None,
+) -> str | None:
     """Write `files` (name -> content or writer) into the folder `target` (see the module's theory page);
     `progress(fraction, text)` is told of every file written; `command` is recorded in the marker.
 

@@ -69,7 +69,11 @@ def _as_written(schema: dict[str, Any], cls: type) -> dict[str, Any]:
             prop = optional
         else:
             prop = {k: v for k, v in prop.items() if k != "default"}
-            if f.name in required or f.default is not dataclasses.MISSING or f.default_factory is not dataclasses.MISSING:
+            if (
+                f.name in required
+                or f.default is not dataclasses.MISSING
+                or f.default_factory is not dataclasses.MISSING
+            ):
                 new_required.append(name)  # written always: a default is written too
         new_props[name] = prop
     out = {k: v for k, v in schema.items() if k not in ("properties", "required")}
@@ -99,7 +103,10 @@ def result_schema(command: str) -> dict[str, Any]:
             defs[name] = _as_written(d, known[name])
     one: dict[str, Any] = roots[0] if len(roots) == 1 else {"anyOf": roots}
     if command in LISTS:
-        error = {"type": "object", "required": ["spec", "error"],
-                 "properties": {"spec": {"type": "string"}, "error": {}}}
+        error = {
+            "type": "object",
+            "required": ["spec", "error"],
+            "properties": {"spec": {"type": "string"}, "error": {}},
+        }
         one = {"type": "array", "items": {"anyOf": [one, error]}}
     return {"$schema": DIALECT, "title": f"mechsyn {command} result", **one, "$defs": defs}

@@ -16,18 +16,47 @@ if TYPE_CHECKING:
     from mechsyn.sweep.store import SweepTable
 
 FIGURE_LABELS = {
-    "count": "number of equilibria", "stable": "number of stable equilibria", "index_check": "index check (1 = passed)",
-    "min_stable_eigenvalue": "smallest stable eigenvalue (normalised)", "lowest_energy": "lowest energy (J)",
-    "d1": "d1, largest over the legs (m)", "d2": "d2, largest over the legs (m)", "added_mass": "added mass (kg)",
-    "added_inertia": "added inertia (kg m$^2$)", "shaking_ratio": "shaking ratio balanced/original",
-    "torque_ratio": "peak torque ratio balanced/original", "phi_end": "phi at the end (rad)",
-    "invariant_drift": "invariant drift", "ratio": "shaking moment ratio planned/normal",
-    "gruebler": "Gruebler mobility", "numeric": "numeric mobility", "agree": "agree (1 = yes)",
+    "count": "number of equilibria",
+    "stable": "number of stable equilibria",
+    "index_check": "index check (1 = passed)",
+    "min_stable_eigenvalue": "smallest stable eigenvalue (normalised)",
+    "lowest_energy": "lowest energy (J)",
+    "d1": "d1, largest over the legs (m)",
+    "d2": "d2, largest over the legs (m)",
+    "added_mass": "added mass (kg)",
+    "added_inertia": "added inertia (kg m$^2$)",
+    "shaking_ratio": "shaking ratio balanced/original",
+    "torque_ratio": "peak torque ratio balanced/original",
+    "phi_end": "phi at the end (rad)",
+    "invariant_drift": "invariant drift",
+    "ratio": "shaking moment ratio planned/normal",
+    "gruebler": "Gruebler mobility",
+    "numeric": "numeric mobility",
+    "agree": "agree (1 = yes)",
 }
 INTEGER = {"count", "stable", "index_check", "gruebler", "numeric", "agree"}
-UNITS = {"free_length": "m", "length": "m", "anchors": "m", "com": "m", "x": "m", "y": "m", "from": "m", "to": "m",
-         "waypoints": "m", "stiffness": "N/m", "damping": "N s/m", "mass": "kg", "m4": "kg", "inertia": "kg m$^2$",
-         "phi": "rad", "duration": "s", "a1": "-", "a2": "-", "gear_ratio": "-", "elbow": "-"}
+UNITS = {
+    "free_length": "m",
+    "length": "m",
+    "anchors": "m",
+    "com": "m",
+    "x": "m",
+    "y": "m",
+    "from": "m",
+    "to": "m",
+    "waypoints": "m",
+    "stiffness": "N/m",
+    "damping": "N s/m",
+    "mass": "kg",
+    "m4": "kg",
+    "inertia": "kg m$^2$",
+    "phi": "rad",
+    "duration": "s",
+    "a1": "-",
+    "a2": "-",
+    "gear_ratio": "-",
+    "elbow": "-",
+}
 
 
 def field_label(field: str) -> str:
@@ -66,8 +95,10 @@ def figures(table: SweepTable) -> dict[str, tuple[Callable[[Path], None], str]]:
         counts = [v.count or 0 for v in manifest.vary]
         shape = (counts[0], counts[1])
         for k in keys:
-            out[f"map-{k}.png"] = (_heat(table, fields, shape, k, ok), f"{FIGURE_LABELS.get(k, k)} over "
-                                   f"({fields[0]}, {fields[1]})")
+            out[f"map-{k}.png"] = (
+                _heat(table, fields, shape, k, ok),
+                f"{FIGURE_LABELS.get(k, k)} over ({fields[0]}, {fields[1]})",
+            )
     else:
         for k in keys:
             out[f"scatter-{k}.png"] = (_scatter(table, fields, k, ok), f"{FIGURE_LABELS.get(k, k)} against each field")
@@ -84,8 +115,13 @@ def _lines(table: SweepTable, field: str, keys: list[str], ok: np.ndarray) -> Ca
             step = k in INTEGER
             ax.plot(x[ok], y[ok], drawstyle="steps-mid" if step else "default", color="#2471a3", marker=".", ms=4)
             if (~ok).any():
-                ax.plot(x[~ok], np.full((~ok).sum(), np.nanmin(y) if np.isfinite(y).any() else 0.0), "x",
-                        color="#c0392b", label="error (see results.parquet)")
+                ax.plot(
+                    x[~ok],
+                    np.full((~ok).sum(), np.nanmin(y) if np.isfinite(y).any() else 0.0),
+                    "x",
+                    color="#c0392b",
+                    label="error (see results.parquet)",
+                )
                 ax.legend(loc="best", fontsize=8)
             if k in ("index_check", "agree"):
                 ax.set_ylim(-0.15, 1.15)
@@ -99,7 +135,9 @@ def _lines(table: SweepTable, field: str, keys: list[str], ok: np.ndarray) -> Ca
     return write
 
 
-def _heat(table: SweepTable, fields: list[str], shape: tuple[int, int], key: str, ok: np.ndarray) -> Callable[[Path], None]:
+def _heat(
+    table: SweepTable, fields: list[str], shape: tuple[int, int], key: str, ok: np.ndarray
+) -> Callable[[Path], None]:
     def write(path: Path) -> None:
         plt = _plt()
         x = _values(table, fields[0]).reshape(shape)[:, 0]
@@ -122,17 +160,29 @@ def _heat(table: SweepTable, fields: list[str], shape: tuple[int, int], key: str
             edges = []
             for i in range(shape[0]):
                 for j in range(shape[1]):
-                    if i + 1 < shape[0] and z[i, j] != z[i + 1, j] and np.isfinite(z[i, j]) and np.isfinite(z[i + 1, j]):
+                    if (
+                        i + 1 < shape[0]
+                        and z[i, j] != z[i + 1, j]
+                        and np.isfinite(z[i, j])
+                        and np.isfinite(z[i + 1, j])
+                    ):
                         edges.append([(xe[i + 1], ye[j]), (xe[i + 1], ye[j + 1])])
-                    if j + 1 < shape[1] and z[i, j] != z[i, j + 1] and np.isfinite(z[i, j]) and np.isfinite(z[i, j + 1]):
+                    if (
+                        j + 1 < shape[1]
+                        and z[i, j] != z[i, j + 1]
+                        and np.isfinite(z[i, j])
+                        and np.isfinite(z[i, j + 1])
+                    ):
                         edges.append([(xe[i], ye[j + 1]), (xe[i + 1], ye[j + 1])])
             ax.add_collection(LineCollection(edges, colors="black", linewidths=1.2))
         ax.set_xlabel(field_label(fields[0]))
         ax.set_ylabel(field_label(fields[1]))
         bad = int((~ok).sum())
         note = f"; grey: {bad} designs with an error" if bad else ""
-        ax.set_title(f"{FIGURE_LABELS.get(key, key)}{note}" + ("\nblack lines: where it changes" if key in INTEGER else ""),
-                     fontsize=10)
+        ax.set_title(
+            f"{FIGURE_LABELS.get(key, key)}{note}" + ("\nblack lines: where it changes" if key in INTEGER else ""),
+            fontsize=10,
+        )
         _save(plt, fig, path)
 
     return write
@@ -169,8 +219,14 @@ def _scatter(table: SweepTable, fields: list[str], key: str, ok: np.ndarray) -> 
             x = _values(table, f)
             ax.scatter(x[ok], y[ok], s=8, color="#2471a3", alpha=0.7, lw=0)
             if (~ok).any():
-                ax.scatter(x[~ok], np.full((~ok).sum(), np.nanmin(y) if np.isfinite(y).any() else 0.0), marker="x",
-                           s=14, color="#c0392b", label="error")
+                ax.scatter(
+                    x[~ok],
+                    np.full((~ok).sum(), np.nanmin(y) if np.isfinite(y).any() else 0.0),
+                    marker="x",
+                    s=14,
+                    color="#c0392b",
+                    label="error",
+                )
                 ax.legend(loc="best", fontsize=8)
             ax.set_xlabel(field_label(f))
             ax.grid(True, lw=0.3, alpha=0.5)
@@ -183,18 +239,27 @@ def _scatter(table: SweepTable, fields: list[str], key: str, ok: np.ndarray) -> 
 
 def report(table: SweepTable, figure_list: list[tuple[str, str]]) -> str:
     """report.md of a sweep: what varied, how many designs, the range of every key figure, the errors."""
-    from mechsyn.report.markdown import figure_lines
+    from mechsyn.report.markdown import page
 
     manifest = table.manifest
     n = len(table.column("design"))
     ok = table.ok
-    lines = [f"# Sweep of {manifest.source} ({manifest.analysis})", "",
-             f"{n} designs ({manifest.kind}" + (f", seed {manifest.seed}" if manifest.kind == "random" else "")
-             + f"), {sum(ok)} analysed, {n - sum(ok)} with an error; {manifest.batches} batches of at most "
-             f"{manifest.batch_size}.", "", "| field | low | high | grid points |", "|---|---|---|---|"]
+    lines = [
+        f"# Sweep of {manifest.source} ({manifest.analysis})",
+        "",
+        f"{n} designs ({manifest.kind}"
+        + (f", seed {manifest.seed}" if manifest.kind == "random" else "")
+        + f"), {sum(ok)} analysed, {n - sum(ok)} with an error; {manifest.batches} batches of at most "
+        f"{manifest.batch_size}.",
+        "",
+        "| field | low | high | grid points |",
+        "|---|---|---|---|",
+    ]
     for v in manifest.vary:
-        lines.append(f"| {field_label(v.field)} | {num(v.low, '.6g')} | {num(v.high, '.6g')} | "
-                     f"{v.count if v.count is not None else 'random'} |")
+        lines.append(
+            f"| {field_label(v.field)} | {num(v.low, '.6g')} | {num(v.high, '.6g')} | "
+            f"{v.count if v.count is not None else 'random'} |"
+        )
     lines += ["", "| key figure | min | max |", "|---|---|---|"]
     for k in table.key_figures:
         vals = [float(v) for v, good in zip(table.column(k), ok) if good and v is not None]
@@ -209,17 +274,26 @@ def report(table: SweepTable, figure_list: list[tuple[str, str]]) -> str:
         lines += ["| equilibria | designs |", "|---|---|"] + [f"| {c} | {counts[c]} |" for c in sorted(counts)] + [""]
     errors = [(d, e) for d, e, good in zip(table.column("design"), table.column("error"), ok) if not good]
     if errors:
-        lines += ["## Errors", "", f"{len(errors)} designs could not be analysed" + (" (the first 20):" if len(errors) > 20 else ":"), ""]
+        lines += [
+            "## Errors",
+            "",
+            f"{len(errors)} designs could not be analysed" + (" (the first 20):" if len(errors) > 20 else ":"),
+            "",
+        ]
         lines += [f"- design {d}: {e}" for d, e in errors[:20]] + [""]
-    lines += ["Every row, with the varied values and the key figures, is in `results.parquet`; "
-              "`mechsyn sweep-report DIR` redraws this report from it.", ""]
-    lines += figure_lines(figure_list)
-    return "\n".join(lines) + "\n"
+    lines += [
+        "Every row, with the varied values and the key figures, is in `results.parquet`; "
+        "`mechsyn sweep-report DIR` redraws this report from it.",
+        "",
+    ]
+    return page(lines, figure_list)
 
 
 def run_table(run: SweepRun):
     """The console summary of a finished sweep."""
     from rich.text import Text
 
-    return Text(f"{run.designs} designs in {run.batches} batches ({run.skipped} resumed from disk): {run.ok} analysed, "
-                f"{run.errors} with an error\nresults: {run.results}")
+    return Text(
+        f"{run.designs} designs in {run.batches} batches ({run.skipped} resumed from disk): {run.ok} analysed, "
+        f"{run.errors} with an error\nresults: {run.results}"
+    )

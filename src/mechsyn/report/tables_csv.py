@@ -12,7 +12,6 @@ if TYPE_CHECKING:  # the result types, for annotations: importing them would slo
     from mechsyn.statics.equilibria import EquilibriaResult
 
 
-
 def _text(rows: Iterable[list[Any]], header: list[str]) -> str:
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
@@ -25,15 +24,43 @@ def _text(rows: Iterable[list[Any]], header: list[str]) -> str:
 def equilibria_csv(result: EquilibriaResult) -> str:
     """One row per equilibrium: id, pose, energy, spring forces (+ compressed), Hessian eigenvalues (SI, mixed
     units as in the JSON), stability, Morse index (empty when degenerate), springs through the platform."""
-    header = ["id", "x_m", "y_m", "phi_rad", "energy_J", "F1_N", "F2_N", "F3_N", "eig1", "eig2", "eig3",
-              "min_eig_normalized", "stable", "index", "degenerate", "springs_through_platform"]
+    header = [
+        "id",
+        "x_m",
+        "y_m",
+        "phi_rad",
+        "energy_J",
+        "F1_N",
+        "F2_N",
+        "F3_N",
+        "eig1",
+        "eig2",
+        "eig3",
+        "min_eig_normalized",
+        "stable",
+        "index",
+        "degenerate",
+        "springs_through_platform",
+    ]
     rows = []
     for e in result.equilibria:
         p = e.pose
-        rows.append([e.id, p.x, p.y, p.phi, e.energy, *e.spring_forces,
-                     *e.hessian_eigenvalues, e.hessian_eigenvalues_normalized[0], e.stable,
-                     None if e.degenerate else e.index, e.degenerate,
-                     " ".join(map(str, e.springs_through_platform))])
+        rows.append(
+            [
+                e.id,
+                p.x,
+                p.y,
+                p.phi,
+                e.energy,
+                *e.spring_forces,
+                *e.hessian_eigenvalues,
+                e.hessian_eigenvalues_normalized[0],
+                e.stable,
+                None if e.degenerate else e.index,
+                e.degenerate,
+                " ".join(map(str, e.springs_through_platform)),
+            ]
+        )
     return _text(rows, header)
 
 
@@ -41,8 +68,10 @@ def events_csv(result: BranchesResult) -> str:
     """The folds (LP) and branch points (BP) of `mechsyn branches`, by parameter value."""
     unit = result.parameter.unit.replace(" ", "")
     header = ["kind", f"parameter_{unit}", "x_m", "y_m", "phi_rad", "branches"]
-    rows = [[e.kind, e.parameter, e.pose.x, e.pose.y, e.pose.phi,
-             " ".join(map(str, e.branches))] for e in sorted(result.events, key=lambda e: e.parameter)]
+    rows = [
+        [e.kind, e.parameter, e.pose.x, e.pose.y, e.pose.phi, " ".join(map(str, e.branches))]
+        for e in sorted(result.events, key=lambda e: e.parameter)
+    ]
     return _text(rows, header)
 
 
@@ -50,8 +79,9 @@ def branch_points_csv(result: BranchesResult) -> str:
     """Every point of every branch: branch id, parameter, pose, stability."""
     unit = result.parameter.unit.replace(" ", "")
     header = ["branch", f"parameter_{unit}", "x_m", "y_m", "phi_rad", "stable"]
-    rows = [[b.id, pt.parameter, pt.pose.x, pt.pose.y, pt.pose.phi, pt.stable]
-            for b in result.branches for pt in b.points]
+    rows = [
+        [b.id, pt.parameter, pt.pose.x, pt.pose.y, pt.pose.phi, pt.stable] for b in result.branches for pt in b.points
+    ]
     return _text(rows, header)
 
 
@@ -59,6 +89,8 @@ def switching_csv(result: BranchesResult) -> str:
     """The switching table: per actuator, stable state and torque sign, the fold torque and where the platform
     rests after the release (an equilibrium id; empty when it does not come to rest at one)."""
     header = ["actuator", "from", "sign", "fold_torque_Nm", "event", "outcome", "after_release"]
-    rows = [[r.actuator, r.from_, r.sign, r.fold_torque, r.event, r.outcome, r.after_release]
-            for r in result.switching or []]
+    rows = [
+        [r.actuator, r.from_, r.sign, r.fold_torque, r.event, r.outcome, r.after_release]
+        for r in result.switching or []
+    ]
     return _text(rows, header)

@@ -18,10 +18,7 @@ REL_TOL = 1e-9
 
 def triangle_problem(points: tuple[tuple[float, float], ...], what: str) -> str | None:
     """Reason why three points do not span a triangle (coincident or collinear), else None."""
-    d2 = [
-        (points[i][0] - points[j][0]) ** 2 + (points[i][1] - points[j][1]) ** 2
-        for i, j in ((0, 1), (1, 2), (0, 2))
-    ]
+    d2 = [(points[i][0] - points[j][0]) ** 2 + (points[i][1] - points[j][1]) ** 2 for i, j in ((0, 1), (1, 2), (0, 2))]
     scale = max(d2)
     for (i, j), d in zip(((1, 2), (2, 3), (1, 3)), d2):
         if d <= REL_TOL**2 * scale or scale == 0.0:
@@ -84,15 +81,19 @@ def _reach(mech: ThreeRRR) -> Found:
     for i, d, lo, hi in leg_reach(mech):
         if d > hi * (1 + REL_TOL):
             found.append(
-                (("mechanism", "home"),
-                 f"leg {i + 1} cannot reach its platform joint at home: A{i + 1}B{i + 1} = {d:.6g} m exceeds "
-                 f"proximal + distal = {hi:.6g} m by {d - hi:.3g} m")
+                (
+                    ("mechanism", "home"),
+                    f"leg {i + 1} cannot reach its platform joint at home: A{i + 1}B{i + 1} = {d:.6g} m exceeds "
+                    f"proximal + distal = {hi:.6g} m by {d - hi:.3g} m",
+                )
             )
         elif d < lo * (1 - REL_TOL):
             found.append(
-                (("mechanism", "home"),
-                 f"leg {i + 1} cannot fold to its platform joint at home: A{i + 1}B{i + 1} = {d:.6g} m is "
-                 f"{lo - d:.3g} m shorter than |proximal - distal| = {lo:.6g} m")
+                (
+                    ("mechanism", "home"),
+                    f"leg {i + 1} cannot fold to its platform joint at home: A{i + 1}B{i + 1} = {d:.6g} m is "
+                    f"{lo - d:.3g} m shorter than |proximal - distal| = {lo:.6g} m",
+                )
             )
     return found
 

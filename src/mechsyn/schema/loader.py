@@ -202,17 +202,28 @@ def _describe(path: PathT, err: dict, data: Any) -> tuple[PathT, str, bool]:
     if kind in ("union_tag_invalid", "union_tag_not_found"):
         if kind == "union_tag_not_found":
             return path, "missing 'type' (one of: spring-3rpr, 3rrr, linkage)", False
-        return path + ("type",), f"unknown mechanism type {err['input'].get('type')!r} (one of: spring-3rpr, 3rrr, linkage)", False
+        return (
+            path + ("type",),
+            f"unknown mechanism type {err['input'].get('type')!r} (one of: spring-3rpr, 3rrr, linkage)",
+            False,
+        )
     if msg.startswith("Value error, "):
-        msg = msg[len("Value error, "):]
+        msg = msg[len("Value error, ") :]
     bound = (err.get("ctx") or {}).get("le" if kind == "less_than_equal" else "ge")
     value = err.get("input")
-    if (kind == "greater_than_equal" and isinstance(bound, (int, float)) and bound > 0
-            and isinstance(value, (int, float)) and value <= 0):
+    if (
+        kind == "greater_than_equal"
+        and isinstance(bound, (int, float))
+        and bound > 0
+        and isinstance(value, (int, float))
+        and value <= 0
+    ):
         msg = "Input should be greater than 0"
     elif kind in ("less_than_equal", "greater_than_equal") and isinstance(bound, (int, float)) and bound != 0:
-        msg = (f"outside mechsyn's supported range: must be {'<=' if kind == 'less_than_equal' else '>='} {bound:g} "
-               "(SI units; see 'Supported ranges' in docs/spec.md)")
+        msg = (
+            f"outside mechsyn's supported range: must be {'<=' if kind == 'less_than_equal' else '>='} {bound:g} "
+            "(SI units; see 'Supported ranges' in docs/spec.md)"
+        )
     if isinstance(value, (int, float, str, bool)) and kind not in ("string_too_long",):
         shown = _shown(value)
         msg += f" (got {shown})"

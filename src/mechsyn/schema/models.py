@@ -13,9 +13,24 @@ from mechsyn.balance.objectives import BalanceObjective
 from mechsyn.synthesis.objectives import DEFAULT as DEFAULT_OBJECTIVE
 from mechsyn.synthesis.objectives import Objective
 from mechsyn.vocabulary import SweepAnalysis, Vary
-from mechsyn.limits import (DEFAULT_STARTS, DURATION_RANGE, LENGTH_RANGE, MASS_RANGE, MAX_ANGLE, MAX_COORDINATE,
-                            MAX_DAMPING, MAX_FORCE, MAX_GRAVITY, MAX_INERTIA, MAX_LINKAGE, MAX_MOMENT, MAX_RATIO, MAX_SWEEP_DESIGNS, STARTS_RANGE,
-                            STIFFNESS_RANGE)
+from mechsyn.limits import (
+    DEFAULT_STARTS,
+    DURATION_RANGE,
+    LENGTH_RANGE,
+    MASS_RANGE,
+    MAX_ANGLE,
+    MAX_COORDINATE,
+    MAX_DAMPING,
+    MAX_FORCE,
+    MAX_GRAVITY,
+    MAX_INERTIA,
+    MAX_LINKAGE,
+    MAX_MOMENT,
+    MAX_RATIO,
+    MAX_SWEEP_DESIGNS,
+    STARTS_RANGE,
+    STIFFNESS_RANGE,
+)
 
 Real = Annotated[float, Field(strict=True)]
 Coordinate = Annotated[float, Field(strict=True, ge=-MAX_COORDINATE, le=MAX_COORDINATE)]
@@ -86,8 +101,13 @@ class Bounds(Model):
 
 class EquilibriaSettings(Model):
     bounds: Bounds | None = Field(None, description="keep only equilibria inside this pose box")
-    starts: int = Field(DEFAULT_STARTS, ge=STARTS_RANGE[0], le=STARTS_RANGE[1], strict=True,
-                        description="about how many Newton starts cover the search region")
+    starts: int = Field(
+        DEFAULT_STARTS,
+        ge=STARTS_RANGE[0],
+        le=STARTS_RANGE[1],
+        strict=True,
+        description="about how many Newton starts cover the search region",
+    )
 
 
 class SimulationSettings(Model):
@@ -107,15 +127,20 @@ GravityComponent = Annotated[float, Field(strict=True, ge=-MAX_GRAVITY, le=MAX_G
 class Loads(Model):
     """Constant loads on the platform (SI): a force at a platform point, a moment, and gravity."""
 
-    force: tuple[ForceComponent, ForceComponent] = Field((0.0, 0.0), description="force on the platform (N, world "
-                                                         "frame), e.g. [0, -5] for a 5 N payload")
-    point: tuple[Coordinate, Coordinate] | None = Field(None, description="where the force acts (m, platform frame); "
-                                                        "default the platform COM")
-    moment: Annotated[float, Field(strict=True, ge=-MAX_MOMENT, le=MAX_MOMENT)] = Field(0.0, description="moment on the platform "
-                                                                             "(N m, counter-clockwise)")
+    force: tuple[ForceComponent, ForceComponent] = Field(
+        (0.0, 0.0), description="force on the platform (N, world frame), e.g. [0, -5] for a 5 N payload"
+    )
+    point: tuple[Coordinate, Coordinate] | None = Field(
+        None, description="where the force acts (m, platform frame); default the platform COM"
+    )
+    moment: Annotated[float, Field(strict=True, ge=-MAX_MOMENT, le=MAX_MOMENT)] = Field(
+        0.0, description="moment on the platform (N m, counter-clockwise)"
+    )
     gravity: tuple[GravityComponent, GravityComponent] | None = Field(
-        None, description="gravity in the mechanism plane (m/s^2), e.g. [0, -9.81] for a vertical mechanism: the "
-        "platform's weight m g at its COM (the springs are massless)")
+        None,
+        description="gravity in the mechanism plane (m/s^2), e.g. [0, -9.81] for a vertical mechanism: the "
+        "platform's weight m g at its COM (the springs are massless)",
+    )
 
 
 class SpringRPR(Model):
@@ -125,7 +150,9 @@ class SpringRPR(Model):
     base: Base
     platform: Platform
     springs: Spring | tuple[Spring, Spring, Spring] = Field(description="one spring for all legs, or three")
-    home: Pose | None = Field(None, description="pose for the mobility check; default: platform centroid on base centroid")
+    home: Pose | None = Field(
+        None, description="pose for the mobility check; default: platform centroid on base centroid"
+    )
     loads: Loads | None = Field(None, description="constant loads and gravity (default none), in every analysis")
 
     def spring_list(self) -> tuple[Spring, Spring, Spring]:
@@ -147,8 +174,9 @@ class Leg(Model):
 
 def _directed(g: tuple[float, float]) -> tuple[float, float]:
     if g[0] == 0 and g[1] == 0:
-        raise ValueError("[0, 0] has no direction for the vertical-plane torques (omit it for the standard gravity "
-                         "down the y axis)")
+        raise ValueError(
+            "[0, 0] has no direction for the vertical-plane torques (omit it for the standard gravity down the y axis)"
+        )
     return g
 
 
@@ -161,8 +189,10 @@ class ThreeRRR(Model):
     legs: Leg | tuple[Leg, Leg, Leg] = Field(description="one leg description for all legs, or three")
     home: Pose = Field(description="a reachable pose (m, rad)")
     gravity: Annotated[tuple[GravityComponent, GravityComponent], AfterValidator(_directed)] | None = Field(
-        None, description="gravity in the mechanism plane (m/s^2) for the holding torques in a vertical plane that "
-        "`mechsyn balance` reports; default standard gravity down the y axis, [0, -9.80665]")
+        None,
+        description="gravity in the mechanism plane (m/s^2) for the holding torques in a vertical plane that "
+        "`mechsyn balance` reports; default standard gravity down the y axis, [0, -9.80665]",
+    )
 
     def leg_list(self) -> tuple[Leg, Leg, Leg]:
         return self.legs if isinstance(self.legs, tuple) else (self.legs,) * 3
@@ -190,8 +220,12 @@ class Linkage(Model):
 
 class ParallelogramDesign(Model):
     m4: Mass = Field(description="mass of the auxiliary link 4 (kg)")
-    a1: Annotated[float, Field(strict=True, gt=0, le=MAX_RATIO)] = Field(description="free COM-placement parameter of link 1")
-    a2: Annotated[float, Field(strict=True, gt=0, le=MAX_RATIO)] = Field(description="free COM-placement parameter of link 2")
+    a1: Annotated[float, Field(strict=True, gt=0, le=MAX_RATIO)] = Field(
+        description="free COM-placement parameter of link 1"
+    )
+    a2: Annotated[float, Field(strict=True, gt=0, le=MAX_RATIO)] = Field(
+        description="free COM-placement parameter of link 2"
+    )
 
 
 class CounterRotation(Model):
@@ -208,8 +242,9 @@ class Trajectory(Model):
     from_: Point = Field(alias="from", description="start position of the platform frame origin (m)")
     to: Point = Field(description="end position (m)")
     waypoints: list[Point] | None = Field(None, description="intermediate positions (m) the path passes through")
-    path: Literal["spline", "polyline"] = Field("spline", description="through the waypoints: a C2 spline, or "
-                                                "straight segments with a stop at each corner")
+    path: Literal["spline", "polyline"] = Field(
+        "spline", description="through the waypoints: a C2 spline, or straight segments with a stop at each corner"
+    )
     phi: Angle | tuple[Angle, Angle] | None = Field(None, description="platform angle: start, or [start, end] (rad)")
     duration: Duration = Field(description="duration of the motion (s)")
 
@@ -217,12 +252,14 @@ class Trajectory(Model):
 class OptimizeBounds(Model):
     """Search box of the balancing optimiser; each [low, high]. Defaults in `mechsyn.balance.optimize`."""
 
-    m4: tuple[Mass, Mass] | None = Field(None, description="mass of link 4 (kg); default 0.1 to 10 times the "
-                                         "mean mass of the original links")
+    m4: tuple[Mass, Mass] | None = Field(
+        None, description="mass of link 4 (kg); default 0.1 to 10 times the mean mass of the original links"
+    )
     a1: tuple[Ratio, Ratio] | None = Field(None, description="COM placement of link 1 (>= 2); default [2, 10]")
     a2: tuple[Ratio, Ratio] | None = Field(None, description="COM placement of link 4 (>= 2); default [2, 10]")
-    gear_ratio: tuple[Ratio, Ratio] | None = Field(None, description="counter-rotation gear ratio (< 0); "
-                                                   "default [-10, -1]")
+    gear_ratio: tuple[Ratio, Ratio] | None = Field(
+        None, description="counter-rotation gear ratio (< 0); default [-10, -1]"
+    )
 
     @model_validator(mode="after")
     def _ordered(self) -> "OptimizeBounds":
@@ -233,21 +270,27 @@ class OptimizeBounds(Model):
         for name in ("a1", "a2"):
             b = getattr(self, name)
             if b is not None and b[0] < 2:
-                raise ValueError(f"{name}: the lower bound {b[0]:g} is below 2 (a bar with a counterweight at its far "
-                                 "end has its COM at most half-way)")
+                raise ValueError(
+                    f"{name}: the lower bound {b[0]:g} is below 2 (a bar with a counterweight at its far "
+                    "end has its COM at most half-way)"
+                )
         if self.gear_ratio is not None and self.gear_ratio[1] >= 0:
-            raise ValueError(f"gear_ratio: the upper bound {self.gear_ratio[1]:g} must be negative (the rotors "
-                             "counter-rotate)")
+            raise ValueError(
+                f"gear_ratio: the upper bound {self.gear_ratio[1]:g} must be negative (the rotors counter-rotate)"
+            )
         return self
 
 
 class Optimize(Model):
     objective: BalanceObjective = Field(
-        DEFAULT_BALANCE_OBJECTIVE, description="what the optimiser minimises: added mass, added inertia, peak "
-        "actuator torque, or the Pareto front over all three")
+        DEFAULT_BALANCE_OBJECTIVE,
+        description="what the optimiser minimises: added mass, added inertia, peak "
+        "actuator torque, or the Pareto front over all three",
+    )
     bounds: OptimizeBounds = Field(default_factory=OptimizeBounds)
     max_arm_ratio: Annotated[float, Field(strict=True, gt=1, le=MAX_RATIO)] = Field(
-        3.0, description="longest counterweight link / the leg's longest link, at most")
+        3.0, description="longest counterweight link / the leg's longest link, at most"
+    )
 
 
 class Balance(Model):
@@ -258,13 +301,18 @@ class Balance(Model):
 
 
 class SynthesisBounds(Model):
-    stiffness: tuple[Stiffness, Stiffness] | None = Field(None, description="range of every spring's stiffness "
-                                                         "(N/m); default 0.1 x the smallest to 10 x the largest given")
-    free_length: tuple[Length, Length] | None = Field(None, description="range of every free length (m); default "
-                                                      "0.1 x the smallest to 10 x the largest given")
+    stiffness: tuple[Stiffness, Stiffness] | None = Field(
+        None,
+        description="range of every spring's stiffness (N/m); default 0.1 x the smallest to 10 x the largest given",
+    )
+    free_length: tuple[Length, Length] | None = Field(
+        None, description="range of every free length (m); default 0.1 x the smallest to 10 x the largest given"
+    )
     anchor_box: Annotated[float, Field(strict=True, gt=0, le=MAX_COORDINATE)] | None = Field(
-        None, description="each anchor coordinate (base and platform) within this of its given value (m); default "
-        "half the frame length")
+        None,
+        description="each anchor coordinate (base and platform) within this of its given value (m); default "
+        "half the frame length",
+    )
 
     @model_validator(mode="after")
     def _ordered(self) -> "SynthesisBounds":
@@ -278,32 +326,45 @@ class SynthesisBounds(Model):
 class Synthesis(Model):
     """Settings of `mechsyn synthesize` (the command line's --stable, --vary, --margin and --only override them)."""
 
-    stable: list[tuple[Coordinate, Coordinate, Angle]] = Field(min_length=1, max_length=6, description="target "
-                                                               "poses [x, y, phi] (m, m, rad) to make stable")
+    stable: list[tuple[Coordinate, Coordinate, Angle]] = Field(
+        min_length=1, max_length=6, description="target poses [x, y, phi] (m, m, rad) to make stable"
+    )
     vary: Vary = Field(Vary.anchors, description="what may change")
     margin: Annotated[float, Field(strict=True, gt=0, le=STIFFNESS_RANGE[1])] | None = Field(
-        None, description="least eigenvalue of the scaled Hessian at every target (N/m); default 0.01 x the largest "
-        "stiffness")
+        None,
+        description="least eigenvalue of the scaled Hessian at every target (N/m); default 0.01 x the largest "
+        "stiffness",
+    )
     only: bool = Field(False, description="no stable equilibrium besides the targets")
     objective: Objective = Field(
-        DEFAULT_OBJECTIVE, description="what to maximise once the targets are stable: margin (nothing more), "
+        DEFAULT_OBJECTIVE,
+        description="what to maximise once the targets are stable: margin (nothing more), "
         "barrier (the smallest energy barrier of the targets) or tolerance (their smallest relative distance to a "
-        "fold)")
+        "fold)",
+    )
     min_barrier: Annotated[float, Field(strict=True, gt=0, le=1e12)] | None = Field(
-        None, description="every target's energy barrier at least this (J)")
+        None, description="every target's energy barrier at least this (J)"
+    )
     min_tolerance: Annotated[float, Field(strict=True, gt=0, le=10)] | None = Field(
-        None, description="every target's nearest fold at least this relative change away (stiffness and free "
-        "length relative to their value, anchor coordinates to the frame length)")
+        None,
+        description="every target's nearest fold at least this relative change away (stiffness and free "
+        "length relative to their value, anchor coordinates to the frame length)",
+    )
     bounds: SynthesisBounds = Field(default_factory=SynthesisBounds)
 
 
 class SweepVary(Model):
-    field: str = Field(min_length=1, max_length=300, description="YAML path of a number in this spec, e.g. "
-                       "mechanism.springs.free_length or mechanism.base.anchors[1][1]")
+    field: str = Field(
+        min_length=1,
+        max_length=300,
+        description="YAML path of a number in this spec, e.g. "
+        "mechanism.springs.free_length or mechanism.base.anchors[1][1]",
+    )
     low: Real = Field(description="lowest value (the field's unit)")
     high: Real = Field(description="highest value")
     count: Annotated[int, Field(strict=True, ge=1, le=MAX_SWEEP_DESIGNS)] | None = Field(
-        None, description="grid points from low to high (a grid sweep); leave out with random")
+        None, description="grid points from low to high (a grid sweep); leave out with random"
+    )
 
 
 class Sweep(Model):
@@ -311,7 +372,8 @@ class Sweep(Model):
 
     vary: list[SweepVary] = Field(min_length=1, max_length=20)
     random: Annotated[int, Field(strict=True, ge=1, le=MAX_SWEEP_DESIGNS)] | None = Field(
-        None, description="draw this many designs uniformly in the ranges instead of a grid")
+        None, description="draw this many designs uniformly in the ranges instead of a grid"
+    )
     seed: Annotated[int, Field(strict=True, ge=0, le=2**63 - 1)] = Field(0, description="seed of the random designs")
     analysis: SweepAnalysis = SweepAnalysis.equilibria
 
@@ -322,9 +384,12 @@ Mechanism = Annotated[Union[SpringRPR, ThreeRRR, Linkage], Field(discriminator="
 class Units(Model):
     """Units the spec's own numbers are written in; everything else is SI."""
 
-    angle: Literal["rad", "deg"] = Field("rad", description="unit of every angle in this spec: the poses' phi "
-                                         "(home, synthesis.stable), analysis.equilibria.bounds.phi and "
-                                         "balance.trajectory.phi; read into radians, as mechsyn works in them")
+    angle: Literal["rad", "deg"] = Field(
+        "rad",
+        description="unit of every angle in this spec: the poses' phi "
+        "(home, synthesis.stable), analysis.equilibria.bounds.phi and "
+        "balance.trajectory.phi; read into radians, as mechsyn works in them",
+    )
 
 
 # where the spec holds angles: (path of keys, what the leaf is); "*" is every item of a list
@@ -370,8 +435,9 @@ class Spec(Model):
     """A mechsyn spec: a named mechanism plus optional analysis and balancing settings."""
 
     name: str = Field(min_length=1, max_length=200, description="name of the design")
-    units: Units | None = Field(None, description="units of the spec's own numbers (angle: rad or deg); "
-                                "default SI with angles in rad")
+    units: Units | None = Field(
+        None, description="units of the spec's own numbers (angle: rad or deg); default SI with angles in rad"
+    )
     mechanism: Mechanism
     analysis: Analysis | None = None
     balance: Balance | None = None

@@ -120,8 +120,18 @@ def parse(raw: bytes | str, source: str) -> Located:
     except yaml.reader.ReaderError as exc:  # a control character: locate it
         line = text.count("\n", 0, exc.position) + 1
         col = exc.position - (text.rfind("\n", 0, exc.position) + 1) + 1
-        raise SpecError(source, [Problem("", f"control character U+{exc.character:04X} is not allowed in YAML "
-                                             "(write it as an escape in a double-quoted string)", line, col)]) from None
+        raise SpecError(
+            source,
+            [
+                Problem(
+                    "",
+                    f"control character U+{exc.character:04X} is not allowed in YAML "
+                    "(write it as an escape in a double-quoted string)",
+                    line,
+                    col,
+                )
+            ],
+        ) from None
     except yaml.YAMLError as exc:
         raise SpecError(source, [Problem("", f"YAML error: {' '.join(str(exc).split())}")]) from None
     except RecursionError:
@@ -191,9 +201,14 @@ def _scalar(node: yaml.ScalarNode, path: PathT, source: str) -> Any:
         shown = repr(value) if len(value) <= 40 else f"{value[:20]!r}... ({len(value)} characters)"
         raise _fail(source, path, node, f"bad number {shown}: not a number double precision can hold") from None
     if tag == _STD + "str" and node.style is None and _YAML11_NUMBER.match(value):
-        raise _fail(source, path, node, f"{value[:40]!r} is a YAML 1.1 number form (sexagesimal, octal, binary, "
-                                        "hexadecimal or with underscores): write the number in decimal, or quote it "
-                                        "if it is text")
+        raise _fail(
+            source,
+            path,
+            node,
+            f"{value[:40]!r} is a YAML 1.1 number form (sexagesimal, octal, binary, "
+            "hexadecimal or with underscores): write the number in decimal, or quote it "
+            "if it is text",
+        )
     return value  # str and timestamp: kept as text
 
 

@@ -79,7 +79,7 @@ def _descend(mn: SpringRPRModel, q0: np.ndarray, quick: bool = False) -> tuple[n
     q, ok = np.asarray(q0, float), False
     # each level below the start's own gradient (a shallow saddle's is small), so the flow must cross it
     g0 = float(np.max(np.abs(gradient(mn, q[None])[0])))
-    for stop in ((QUICK_REST, REST) if quick else (REST,)):
+    for stop in (QUICK_REST, REST) if quick else (REST,):
         stop = min(stop, 1e-3 * g0)
 
         def rest(t, q, stop=stop):
@@ -88,12 +88,14 @@ def _descend(mn: SpringRPRModel, q0: np.ndarray, quick: bool = False) -> tuple[n
         rest.terminal = True  # type: ignore[attr-defined]  # solve_ivp reads the event's flag
         with np.errstate(all="ignore"):
             try:
-                sol = solve_ivp(flow, (0.0, MAX_TIME), q, method="LSODA", rtol=rtol, atol=atol, events=rest,
-                                dense_output=False)
+                sol = solve_ivp(
+                    flow, (0.0, MAX_TIME), q, method="LSODA", rtol=rtol, atol=atol, events=rest, dense_output=False
+                )
             except ValueError:  # older scipy: the event's root bracket on LSODA's interpolant can lose its sign
                 # change at loose tolerances; the accurate descent's tolerances then decide
-                sol = solve_ivp(flow, (0.0, MAX_TIME), q, method="LSODA", rtol=1e-10, atol=1e-13, events=rest,
-                                dense_output=False)
+                sol = solve_ivp(
+                    flow, (0.0, MAX_TIME), q, method="LSODA", rtol=1e-10, atol=1e-13, events=rest, dense_output=False
+                )
         pieces.append(sol.y.T if not pieces else sol.y.T[1:])
         q = sol.y.T[-1]
         ok = sol.status == 1 and bool(np.all(np.isfinite(sol.y)))
@@ -151,8 +153,11 @@ def landscape(model: SpringRPRModel, equilibria: list, quick: bool = False) -> L
             d = [math.hypot(*(end[:2] - qn[j][:2])) + abs(float(wrap(end[2] - qn[j][2]))) for j in stable]
             j = int(np.argmin(d)) if d else -1
             if not ok or j < 0 or d[j] > MATCH:
-                reason = ("the descent reached a spring at zero length or did not come to rest"
-                          if not ok else "the descent ended away from every stable equilibrium of the set")
+                reason = (
+                    "the descent reached a spring at zero length or did not come to rest"
+                    if not ok
+                    else "the descent ended away from every stable equilibrium of the set"
+                )
                 ends.append(None)
             else:
                 ends.append(stable[j])
@@ -167,8 +172,9 @@ def landscape(model: SpringRPRModel, equilibria: list, quick: bool = False) -> L
                 paths[str(e.id)] = from_normal(fr, _resample(whole)).tolist()
             if a != b:
                 for m, n in ((a, b), (b, a)):
-                    connections.append(Connection(equilibria[m].id, equilibria[n].id, e.id,
-                                                  e.energy - equilibria[m].energy, length))
+                    connections.append(
+                        Connection(equilibria[m].id, equilibria[n].id, e.id, e.energy - equilibria[m].energy, length)
+                    )
             doc = Saddle(e.id, e.energy, joins=[equilibria[a].id, equilibria[b].id])
         else:
             # the other side's state is unknown: still a way out of this one's basin

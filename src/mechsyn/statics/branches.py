@@ -60,7 +60,10 @@ class Parameter:
                 return False
             on_line = abs(float((np.asarray(self.point) - mirror.platform_point) @ mirror.platform_normal))
             along = abs(float(mirror.base_normal[self.index[0]])) <= symmetry.ROUNDOFF_ASYMMETRY
-            return bool(along and on_line <= symmetry.ROUNDOFF_ASYMMETRY * max(1.0, float(np.max(np.abs(mirror.platform_point)))))
+            return bool(
+                along
+                and on_line <= symmetry.ROUNDOFF_ASYMMETRY * max(1.0, float(np.max(np.abs(mirror.platform_point))))
+            )
         return self.kind in ("stiffness", "free_length") and self.index in ((0, 1, 2), (mirror.leg,))
 
     @property
@@ -137,8 +140,10 @@ class Parameter:
         return (self.fgh(model, q, p + h)[1] - self.fgh(model, q, p - h)[1]) / (2 * h)
 
 
-_FIELD = re.compile(r"(?:mechanism\.)?(springs(?:\[(\d)\])?\.(stiffness|free_length)|(base|platform)\.anchors\[(\d)\]\[(\d)\]"
-                    r"|loads\.((force|gravity)\[(\d)\]|moment))$")
+_FIELD = re.compile(
+    r"(?:mechanism\.)?(springs(?:\[(\d)\])?\.(stiffness|free_length)|(base|platform)\.anchors\[(\d)\]\[(\d)\]"
+    r"|loads\.((force|gravity)\[(\d)\]|moment))$"
+)
 
 
 def parameter_of(spec, model: SpringRPRModel, actuator: str | None, field_path: str | None) -> Parameter:
@@ -151,10 +156,12 @@ def parameter_of(spec, model: SpringRPRModel, actuator: str | None, field_path: 
         return Parameter(f"torque A{i + 1}", "torque", (i,), 0.0, "N m")
     m = _FIELD.fullmatch(field_path)
     if not m:
-        raise AnalysisError(f"--parameter {field_path}: not a value the equilibria depend on; use "
-                            "mechanism.springs.stiffness / .free_length (all springs, or springs[i] when the spec "
-                            "lists them), mechanism.base.anchors[i][c], mechanism.platform.anchors[i][c], "
-                            "mechanism.loads.force[c], .gravity[c] or .moment")
+        raise AnalysisError(
+            f"--parameter {field_path}: not a value the equilibria depend on; use "
+            "mechanism.springs.stiffness / .free_length (all springs, or springs[i] when the spec "
+            "lists them), mechanism.base.anchors[i][c], mechanism.platform.anchors[i][c], "
+            "mechanism.loads.force[c], .gravity[c] or .moment"
+        )
     mech = spec.mechanism
     if m.group(7):
         return _load_parameter(field_path, mech, model, m.group(8), m.group(9))
@@ -163,15 +170,19 @@ def parameter_of(spec, model: SpringRPRModel, actuator: str | None, field_path: 
         listed = isinstance(mech.springs, tuple)
         if m.group(2) is not None:
             if not listed:
-                raise AnalysisError(f"--parameter {field_path}: the spec has one spring mapping for all legs; use "
-                                    f"mechanism.springs.{kind}")
+                raise AnalysisError(
+                    f"--parameter {field_path}: the spec has one spring mapping for all legs; use "
+                    f"mechanism.springs.{kind}"
+                )
             legs: tuple[int, ...] = (int(m.group(2)),)
             if legs[0] > 2:
                 raise AnalysisError(f"--parameter {field_path}: springs are springs[0] to springs[2]")
         else:
             if listed:
-                raise AnalysisError(f"--parameter {field_path}: the spec lists three springs; name one, e.g. "
-                                    f"mechanism.springs[0].{kind}")
+                raise AnalysisError(
+                    f"--parameter {field_path}: the spec lists three springs; name one, e.g. "
+                    f"mechanism.springs[0].{kind}"
+                )
             legs = (0, 1, 2)
         value = float(getattr(model, kind)[legs[0]])
         return Parameter(field_path, kind, legs, value, "N/m" if kind == "stiffness" else "m")
@@ -182,7 +193,9 @@ def parameter_of(spec, model: SpringRPRModel, actuator: str | None, field_path: 
     return Parameter(field_path, kind, (a, c), float(arr[a, c]), "m")
 
 
-def _load_parameter(field_path: str, mech, model: SpringRPRModel, which: str | None, component: str | None) -> Parameter:
+def _load_parameter(
+    field_path: str, mech, model: SpringRPRModel, which: str | None, component: str | None
+) -> Parameter:
     """A load parameter: a component of the force at the spec's load point (default the COM), of gravity (m/s^2,
     the weight at the COM), or the moment."""
     if component is None:
@@ -280,8 +293,15 @@ class Tracer:
         Torques, stiffnesses and free lengths run it in the core; anchors here (central differences in p)."""
         if self.par.kind in ("torque", "stiffness", "free_length"):
             c = np.ascontiguousarray
-            y, its = _core.branch_correct(packed(self.model), self.par.kind, [int(i) for i in self.par.index],
-                                          c(y_pred, float), c(t, float), self.S, self.fscale)
+            y, its = _core.branch_correct(
+                packed(self.model),
+                self.par.kind,
+                [int(i) for i in self.par.index],
+                c(y_pred, float),
+                c(t, float),
+                self.S,
+                self.fscale,
+            )
             return (None, 12) if its < 0 else (y, its)
         y = y_pred.copy()
         for it in range(12):
@@ -314,8 +334,10 @@ class Tracer:
             with np.errstate(all="ignore"):
                 return self._trace(y0, direction)
         except np.linalg.LinAlgError:
-            return Branch([self.info(y0, self.tangent(y0, None))] if np.all(np.isfinite(y0)) else [],
-                          "a numerical failure (singular or non-finite Jacobian)")
+            return Branch(
+                [self.info(y0, self.tangent(y0, None))] if np.all(np.isfinite(y0)) else [],
+                "a numerical failure (singular or non-finite Jacobian)",
+            )
 
     def _trace(self, y0: np.ndarray, direction: float) -> Branch:
         t = self.tangent(y0, None)
@@ -439,8 +461,16 @@ def crossings(branches: list[Branch], p: float) -> int:
     return n
 
 
-def trace_all(spec, model: SpringRPRModel, par: Parameter, lo: float, hi: float,
-              starts: list[np.ndarray], fresh=None, progress=None) -> tuple[list[Branch], list[Event], Tracer]:
+def trace_all(
+    spec,
+    model: SpringRPRModel,
+    par: Parameter,
+    lo: float,
+    hi: float,
+    starts: list[np.ndarray],
+    fresh=None,
+    progress=None,
+) -> tuple[list[Branch], list[Event], Tracer]:
     """Every branch through the starting equilibria (at the nominal parameter), both ways, with events; the
     branches born at branch points are followed too. `fresh(p)`: the complete set (poses) at the value p, or
     None where it is not known; where the branches cross p fewer times, its equilibria off them are traced."""
@@ -485,13 +515,14 @@ def trace_all(spec, model: SpringRPRModel, par: Parameter, lo: float, hi: float,
 
     def started(y: np.ndarray) -> bool:
         return any(_qdist(q, y[:3], tr) < 1e-6 for q in passed)
+
     bp_seeds: list[tuple[np.ndarray, np.ndarray]] = []
 
     def joined(b: Branch) -> Branch:
         """`b` cut at its first point on an already traced branch (that point kept, to join them)."""
         for k, pt in enumerate(b.points[1:], start=1):
             if covered(np.append(pt.q, pt.p)):
-                return Branch(b.points[:k + 1], "joins a branch traced before", False)
+                return Branch(b.points[: k + 1], "joins a branch traced before", False)
         return b
 
     def run() -> None:
@@ -518,8 +549,9 @@ def trace_all(spec, model: SpringRPRModel, par: Parameter, lo: float, hi: float,
             pts = list(reversed(back.points)) + fwd.points[1:]
             for end, pt in ((back, pts[0]), (fwd, pts[-1])):
                 if end.collapse is not None:  # V is not smooth there: the count changes by one
-                    events.append(Event("NS", float(pt.p), pt.q.copy(), len(branches), 0.0, 0.0, 0.0,
-                                        collapse=end.collapse))
+                    events.append(
+                        Event("NS", float(pt.p), pt.q.copy(), len(branches), 0.0, 0.0, 0.0, collapse=end.collapse)
+                    )
             mark_crossings(pts)
             b = Branch(pts, end=fwd.end if fwd.closed else f"{back.end}; {fwd.end}", closed=fwd.closed)
             bid = len(branches)
@@ -556,8 +588,18 @@ def trace_all(spec, model: SpringRPRModel, par: Parameter, lo: float, hi: float,
                     J = tr.J(y)
                     lam = np.linalg.eigvalsh(J[:, :3])
                     bound = FOLD_TEST_ULPS * float(np.finfo(float).eps) * max(1.0, float(np.linalg.norm(J, 2)))
-                    events.append(Event("BP", float(y[3]), y[:3].copy(), bid, res, float(np.sort(np.abs(lam))[1]), bound,
-                                        multiplicity=2))
+                    events.append(
+                        Event(
+                            "BP",
+                            float(y[3]),
+                            y[:3].copy(),
+                            bid,
+                            res,
+                            float(np.sort(np.abs(lam))[1]),
+                            bound,
+                            multiplicity=2,
+                        )
+                    )
                     for k in range(12):  # the branches born there leave within the null plane (p fixed to first order)
                         w = math.cos(k * math.pi / 6) * W[:, 0] + math.sin(k * math.pi / 6) * W[:, 1]
                         bp_seeds.append((y, np.append(w, 0.0)))
@@ -687,7 +729,6 @@ def _dedupe(events: list[Event], tr: Tracer) -> list[Event]:
     return out
 
 
-
 # --- the result --------------------------------------------------------------------------------
 
 
@@ -797,8 +838,9 @@ def _torque_multistart(model: SpringRPRModel, par: Parameter, nominal: list[np.n
     grid = grid_starts(a0, 1.5 * R, 300)
     # grid_starts gives platform-centroid positions; the pose origin is that point minus R(phi) pbar
     c, s_ = np.cos(grid[:, 2]), np.sin(grid[:, 2])
-    grid = np.column_stack([grid[:, 0] - (c * pbar[0] - s_ * pbar[1]), grid[:, 1] - (s_ * pbar[0] + c * pbar[1]),
-                            grid[:, 2]])
+    grid = np.column_stack(
+        [grid[:, 0] - (c * pbar[0] - s_ * pbar[1]), grid[:, 1] - (s_ * pbar[0] + c * pbar[1]), grid[:, 2]]
+    )
     starts0 = np.vstack([grid, *(np.atleast_2d(q) for q in nominal)]) if nominal else grid
     leg = par.index[0]
 
@@ -807,7 +849,9 @@ def _torque_multistart(model: SpringRPRModel, par: Parameter, nominal: list[np.n
     def at(p: float):
         q = _core.damped_newton(mp, starts0, leg, float(p), 30, 0.25 * ell)
         with np.errstate(all="ignore"):
-            F = derivatives(model, q, torque_leg=leg, torque=p)[1] / np.array([k_ref * ell, k_ref * ell, k_ref * ell**2])
+            F = derivatives(model, q, torque_leg=leg, torque=p)[1] / np.array(
+                [k_ref * ell, k_ref * ell, k_ref * ell**2]
+            )
         good = np.all(np.isfinite(F), axis=1) & (np.max(np.abs(F), axis=1) < 1e-10)
         good &= np.min(model.lengths(q), axis=1) >= COLLAPSE * ell
         return list(distinct(q[good], np.array([ell, ell, 1.0]), 1e-6))
@@ -838,8 +882,7 @@ def on_branches(spec, result) -> list[np.ndarray]:
     """The poses of an equilibria result that branches can reach: every spring at least COLLAPSE frame
     lengths long (a branch ends, with an NS event, where a spring gets shorter)."""
     ell = frame_of(SpringRPRModel.from_spec(spec)).ell
-    return [e.pose.array for e in result.equilibria
-            if min(e.spring_lengths) >= COLLAPSE * ell]
+    return [e.pose.array for e in result.equilibria if min(e.spring_lengths) >= COLLAPSE * ell]
 
 
 def spec_at(spec, par: Parameter, p: float):
@@ -873,8 +916,16 @@ def spec_at(spec, par: Parameter, p: float):
     return spec.model_copy(update={"mechanism": mech.model_copy(update={par.kind: side})})
 
 
-def capacity_table(model: SpringRPRModel, par: Parameter, found: list[Branch], events: list[Event],
-                   stable: list[tuple[int, np.ndarray]], lo: float, hi: float, tr: Tracer) -> list[Capacity]:
+def capacity_table(
+    model: SpringRPRModel,
+    par: Parameter,
+    found: list[Branch],
+    events: list[Event],
+    stable: list[tuple[int, np.ndarray]],
+    lo: float,
+    hi: float,
+    tr: Tracer,
+) -> list[Capacity]:
     """For a load force parameter, each stable nominal state's capacity both ways: walking its branch from the
     nominal value while it stays stable, the event (LP or BP) where it stops being stable gives how much the
     force component may change (N) before the state gives way, and the gradient flow just past it where the
@@ -887,8 +938,13 @@ def capacity_table(model: SpringRPRModel, par: Parameter, found: list[Branch], e
         for sign in (-1.0, 1.0):
             d = np.zeros(2)
             d[par.index[0]] = sign
-            row = Capacity(sid, [float(v) for v in q0], d.tolist(), (par.nominal - lo) if sign < 0 else (hi - par.nominal),
-                           unit=par.unit)
+            row = Capacity(
+                sid,
+                [float(v) for v in q0],
+                d.tolist(),
+                (par.nominal - lo) if sign < 0 else (hi - par.nominal),
+                unit=par.unit,
+            )
             if home is None:
                 out.append(replace(row, ends="no traced branch passes through it"))
                 continue
@@ -922,8 +978,15 @@ def capacity_table(model: SpringRPRModel, par: Parameter, found: list[Branch], e
             if e.kind == "BP":  # the flow from the symmetric pose keeps its symmetry: start it off the mirror
                 w, V = np.linalg.eigh(derivatives(beyond, e.q)[2] * np.array([1.0, 1.0, 1.0 / tr.ell]))
                 start = e.q + 1e-4 * tr.S[:3] * V[:, 0]
-            out.append(replace(row, capacity=abs(e.p - par.nominal), fold_pose=[float(v) for v in e.q], event=e.kind,
-                               snaps_to=rest_from(beyond, start)))
+            out.append(
+                replace(
+                    row,
+                    capacity=abs(e.p - par.nominal),
+                    fold_pose=[float(v) for v in e.q],
+                    event=e.kind,
+                    snaps_to=rest_from(beyond, start),
+                )
+            )
     return out
 
 
@@ -966,16 +1029,31 @@ def _event_doc(e: Event) -> EventRecord:
     one; for NS (a spring through zero length, where V is not smooth) the spring."""
     pose = Pose.of(e.q)
     if e.kind == "NS":
-        return EventRecord(e.kind, e.p, pose, [e.branch], e.residual, spring=(e.collapse or 0) + 1,
-                           meaning="the branch ends where this spring reaches zero length (V is not smooth there); "
-                                   "the number of equilibria changes by one")
+        return EventRecord(
+            e.kind,
+            e.p,
+            pose,
+            [e.branch],
+            e.residual,
+            spring=(e.collapse or 0) + 1,
+            meaning="the branch ends where this spring reaches zero length (V is not smooth there); "
+            "the number of equilibria changes by one",
+        )
     double = e.multiplicity > 1
     return EventRecord(
-        e.kind, e.p, pose, [e.branch], e.residual,
-        fold_test=FoldTest(e.test, e.bound, "the second smallest |eigenvalue| of the scaled Hessian (two are zero "
-                                            "here)" if double else None),
+        e.kind,
+        e.p,
+        pose,
+        [e.branch],
+        e.residual,
+        fold_test=FoldTest(
+            e.test,
+            e.bound,
+            "the second smallest |eigenvalue| of the scaled Hessian (two are zero here)" if double else None,
+        ),
         pitchfork=None if e.mirror is None else Pitchfork(e.mirror + 1, e.asymmetry, e.kind == "LP"),
-        multiplicity=e.multiplicity if double else None)
+        multiplicity=e.multiplicity if double else None,
+    )
 
 
 def default_range(par: Parameter, model: SpringRPRModel) -> tuple[float, float]:
@@ -997,8 +1075,13 @@ def default_range(par: Parameter, model: SpringRPRModel) -> tuple[float, float]:
     return par.nominal - f.ell / 4, par.nominal + f.ell / 4
 
 
-def branches(spec, actuator: str | None = None, parameter: str | None = None,
-             value_range: tuple[float, float] | None = None, progress=None) -> BranchesResult:
+def branches(
+    spec,
+    actuator: str | None = None,
+    parameter: str | None = None,
+    value_range: tuple[float, float] | None = None,
+    progress=None,
+) -> BranchesResult:
     """Every equilibrium branch through the spec's equilibria over a parameter's range (the module's theory page).
 
     Parameters
@@ -1045,12 +1128,16 @@ def branches(spec, actuator: str | None = None, parameter: str | None = None,
     load_bound = (MAX_GRAVITY if par.slot == 1 else MAX_FORCE) if par.force else MAX_MOMENT
     bound = {"torque": MAX_MOMENT, "stiffness": MAX_INERTIA, "load": load_bound}.get(par.kind, MAX_COORDINATE)
     if max(abs(lo), abs(hi)) > bound:
-        raise AnalysisError(f"--range {lo:g}:{hi:g}: outside mechsyn's supported range (|value| <= {bound:g} {par.unit})")
+        raise AnalysisError(
+            f"--range {lo:g}:{hi:g}: outside mechsyn's supported range (|value| <= {bound:g} {par.unit})"
+        )
     if par.kind in ("stiffness", "free_length") and lo <= 0:
         raise AnalysisError(f"--range {lo:g}:{hi:g}: a {par.kind.replace('_', ' ')} must stay positive")
     if not lo <= par.nominal <= hi:
-        raise AnalysisError(f"--range {lo:g}:{hi:g}: must contain the spec's value {par.nominal:g} {par.unit} "
-                            "(the branches start from its equilibria)")
+        raise AnalysisError(
+            f"--range {lo:g}:{hi:g}: must contain the spec's value {par.nominal:g} {par.unit} "
+            "(the branches start from its equilibria)"
+        )
     nominal = equilibria(model, SearchSettings.of(spec))
     starts = [e.pose.array for e in nominal.equilibria]
     found, events, tr = trace_all(spec, model, par, lo, hi, starts, _complete_sets(spec, par, model, starts), progress)
@@ -1060,17 +1147,18 @@ def branches(spec, actuator: str | None = None, parameter: str | None = None,
         for pt in b.points:
             V = par.fgh(model, pt.q, pt.p)[0]
             index = int(np.sum(pt.eig < 0))
-            pts.append(BranchPoint(pt.p, Pose.of(pt.q),
-                                   float(V), pt.eig.tolist(), index, index == 0))
+            pts.append(BranchPoint(pt.p, Pose.of(pt.q), float(V), pt.eig.tolist(), index, index == 0))
         out.append(BranchRecord(k, b.end, b.closed, pts))
     ev = [_event_doc(e) for e in events]
     cap = None
     if par.force:
-        stable = [(int(e.id), e.pose.array) for e in nominal.equilibria
-                  if e.stable and e.id is not None]
+        stable = [(int(e.id), e.pose.array) for e in nominal.equilibria if e.stable and e.id is not None]
         cap = capacity_table(model, par, found, events, stable, lo, hi, tr)
     info = ParameterInfo(par.name, par.unit, par.nominal, [lo, hi], list(par.point) if par.force else None)
-    search = BranchesSearch(len(starts), len(nominal.equilibria),
-                            "V - tau theta_i (theta_i in (-pi, pi]) for a torque, else V (with the loads' -F . p - M phi)",
-                            tr.stopped or None)
+    search = BranchesSearch(
+        len(starts),
+        len(nominal.equilibria),
+        "V - tau theta_i (theta_i in (-pi, pi]) for a torque, else V (with the loads' -F . p - M phi)",
+        tr.stopped or None,
+    )
     return BranchesResult(spec.name, info, out, ev, search, capacity=cap, model=model_summary(model))

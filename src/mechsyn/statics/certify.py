@@ -36,7 +36,9 @@ MAX_FRONTIER = 4_000_000  # boxes waiting for the next depth (49 B each, ~200 MB
 SHOWN_UNRESOLVED = 20  # undecided boxes listed in the certificate
 
 
-def root_boxes(model: SpringRPRModel, roots: np.ndarray, R: float, rho: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def root_boxes(
+    model: SpringRPRModel, roots: np.ndarray, R: float, rho: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """For each root, the largest of a few boxes q* +- eps (eps = 1e-2 ... 1e-10 of the region size)
     in which Krawczyk proves it the only equilibrium; (lo, hi, verified mask). In the core, largest first,
     stopping at each root's first proof."""
@@ -63,8 +65,16 @@ def polar_by_default(model: SpringRPRModel, R: float) -> bool:
     return L >= POLAR_RATIO * (R - L)
 
 
-def certify(model: SpringRPRModel, roots: np.ndarray, a0: np.ndarray, R: float, initial: int = 8,
-            max_boxes: int = 2_000_000, progress=None, polar: bool | None = None) -> Certificate:
+def certify(
+    model: SpringRPRModel,
+    roots: np.ndarray,
+    a0: np.ndarray,
+    R: float,
+    initial: int = 8,
+    max_boxes: int = 2_000_000,
+    progress=None,
+    polar: bool | None = None,
+) -> Certificate:
     """Prove (or fail to prove) that `roots` (n, 3) are all the equilibria in the region.
 
     Overflowing or undefined interval bounds (inf, NaN) only ever make a test fail, so the box is
@@ -86,15 +96,33 @@ def core_examiner(model: SpringRPRModel, a0: np.ndarray, R: float, rb_lo: np.nda
     mp = packed(model)
 
     def examine(lo, hi, polar):
-        decided, one, clo, chi = _core.examine(mp, float(a0[0]), float(a0[1]), float(R), np.ascontiguousarray(lo),
-                                               np.ascontiguousarray(hi), np.ascontiguousarray(polar, np.uint8), *rb)
+        decided, one, clo, chi = _core.examine(
+            mp,
+            float(a0[0]),
+            float(a0[1]),
+            float(R),
+            np.ascontiguousarray(lo),
+            np.ascontiguousarray(hi),
+            np.ascontiguousarray(polar, np.uint8),
+            *rb,
+        )
         return decided.astype(bool), one.astype(bool), clo, chi
 
     return examine
 
 
-def _certify(model, roots, a0, R, initial, max_boxes, progress=None, use_polar=True, examiner=core_examiner,
-             root_boxes=root_boxes) -> Certificate:
+def _certify(
+    model,
+    roots,
+    a0,
+    R,
+    initial,
+    max_boxes,
+    progress=None,
+    use_polar=True,
+    examiner=core_examiner,
+    root_boxes=root_boxes,
+) -> Certificate:
     """The cover and its bisection loop; `examiner` and `root_boxes` give the box tests (the core's; the tests'
     numpy oracle passes its own)."""
     rho = max(float(np.max(np.linalg.norm(model.platform, axis=1))), 1e-12)
@@ -151,7 +179,7 @@ def _certify(model, roots, a0, R, initial, max_boxes, progress=None, use_polar=T
         depth += 1
         halves: tuple[list, list, list] = ([], [], [])  # (lo1, hi1) pieces, (lo2, hi2) pieces, polar flags
         for start in range(0, len(lo), CHUNK):
-            c_lo, c_hi, c_pol = lo[start:start + CHUNK], hi[start:start + CHUNK], polar[start:start + CHUNK]
+            c_lo, c_hi, c_pol = lo[start : start + CHUNK], hi[start : start + CHUNK], polar[start : start + CHUNK]
             decided, proven_one, clo, chi = examine(c_lo, c_hi, c_pol)
             # --- proven single-root boxes: match a given root (phi modulo 2 pi)
             for b in np.flatnonzero(proven_one):
@@ -195,12 +223,26 @@ def _certify(model, roots, a0, R, initial, max_boxes, progress=None, use_polar=T
             break
     exhausted = bool(len(lo)) and (examined >= max_boxes or bool(stopped))
     if exhausted:
-        keep_unresolved(*_core.hulls(float(a0[0]), float(a0[1]), np.ascontiguousarray(lo), np.ascontiguousarray(hi),
-                                     np.ascontiguousarray(polar, np.uint8)))
+        keep_unresolved(
+            *_core.hulls(
+                float(a0[0]),
+                float(a0[1]),
+                np.ascontiguousarray(lo),
+                np.ascontiguousarray(hi),
+                np.ascontiguousarray(polar, np.uint8),
+            )
+        )
     return Certificate(
         certified=not unresolved_count and not unmatched and bool(np.all(matched)),
-        boxes=int(examined), unique_root_boxes=int(unique), roots_matched=int(matched.sum()),
-        roots_given=len(roots), unmatched_root_boxes=unmatched, unresolved=unresolved, max_depth=depth,
-        exhausted=exhausted, cover="polar annulus" if use_polar else "cartesian", unresolved_count=unresolved_count,
+        boxes=int(examined),
+        unique_root_boxes=int(unique),
+        roots_matched=int(matched.sum()),
+        roots_given=len(roots),
+        unmatched_root_boxes=unmatched,
+        unresolved=unresolved,
+        max_depth=depth,
+        exhausted=exhausted,
+        cover="polar annulus" if use_polar else "cartesian",
+        unresolved_count=unresolved_count,
         stopped=stopped or ("the box budget" if exhausted else ""),
     )

@@ -26,8 +26,9 @@ def _pose(model: SpringRPRModel, leg: np.ndarray, v: np.ndarray) -> np.ndarray:
 def residual_jacobian(model: SpringRPRModel, leg: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(F (n, 3), dF/dv (n, 3, 3)) of the reduced system (the module's theory page) at v = (rho, psi, phi) (n, 3) about
     the springs `leg` (n,)."""
-    return _core.collapse_system(packed(model), np.ascontiguousarray(leg, np.int64),
-                                 np.ascontiguousarray(v, float).reshape(-1, 3))
+    return _core.collapse_system(
+        packed(model), np.ascontiguousarray(leg, np.int64), np.ascontiguousarray(v, float).reshape(-1, 3)
+    )
 
 
 def targeted_starts(model: SpringRPRModel, leg: np.ndarray, phis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -47,8 +48,9 @@ def targeted_starts(model: SpringRPRModel, leg: np.ndarray, phis: np.ndarray) ->
     return legs[ok], v[ok]
 
 
-def collapse_starts(model: SpringRPRModel, singular: list[tuple[int, float]], grid_phi: int = 8,
-                    grid_psi: int = 2) -> tuple[np.ndarray, np.ndarray]:
+def collapse_starts(
+    model: SpringRPRModel, singular: list[tuple[int, float]], grid_phi: int = 8, grid_psi: int = 2
+) -> tuple[np.ndarray, np.ndarray]:
     """(springs (n,), collapse coordinates (n, 3)) of the starts: targeted ones at the singular configurations'
     angles `singular` ((0-based spring, phi)), plus a coarse (phi, psi) grid at rho = 0 for every spring."""
     phi_grid = -math.pi + (np.arange(grid_phi) + 0.3090169943749474) * 2 * math.pi / grid_phi
@@ -72,11 +74,18 @@ def converged_poses(model: SpringRPRModel, legs: np.ndarray, v: np.ndarray, done
     return _pose(model, legs, roots)
 
 
-def collapse_search(model: SpringRPRModel, singular: list[tuple[int, float]], grid_phi: int = 8,
-                    grid_psi: int = 2, maxit: int = 10, tol: float = 1e-13) -> np.ndarray:
+def collapse_search(
+    model: SpringRPRModel,
+    singular: list[tuple[int, float]],
+    grid_phi: int = 8,
+    grid_psi: int = 2,
+    maxit: int = 10,
+    tol: float = 1e-13,
+) -> np.ndarray:
     """Equilibrium poses (n, 3) found by Newton on the reduced systems of all three springs (in the core), from
     `collapse_starts`. They still have to be verified and deduplicated by the caller (in Cartesian coordinates)."""
     legs, v = collapse_starts(model, singular, grid_phi, grid_psi)
-    v, done = _core.collapse_newton(packed(model), np.ascontiguousarray(legs, np.int64), np.ascontiguousarray(v, float),
-                                    int(maxit), float(tol))
+    v, done = _core.collapse_newton(
+        packed(model), np.ascontiguousarray(legs, np.int64), np.ascontiguousarray(v, float), int(maxit), float(tol)
+    )
     return converged_poses(model, legs, v, done.astype(bool))

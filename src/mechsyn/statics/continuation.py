@@ -18,8 +18,12 @@ from mechsyn.statics.energy import energy_gradient_hessian, equilibrium_near, le
 
 PARAMETERS = ("stiffness", "free_length")
 # an anchor coordinate: (model array, coordinate); the index i of a parameter is the anchor's (0-based)
-ANCHOR_PARAMETERS = {"base_x": ("base", 0), "base_y": ("base", 1), "platform_x": ("platform", 0),
-                     "platform_y": ("platform", 1)}
+ANCHOR_PARAMETERS = {
+    "base_x": ("base", 0),
+    "base_y": ("base", 1),
+    "platform_x": ("platform", 0),
+    "platform_y": ("platform", 1),
+}
 
 
 def parameter_value(model: SpringRPRModel, kind: str, i: int) -> float:
@@ -46,8 +50,13 @@ def with_parameter(model: SpringRPRModel, kind: str, i: int, value: float) -> Sp
 def _newton(model: SpringRPRModel, q: np.ndarray, scale: float, iters: int = 30) -> np.ndarray | None:
     """The equilibrium near q (steps below 1e-15 of `scale` in t and 1e-15 rad, or grad V below 1e-10 of
     k_max scale), or None."""
-    return equilibrium_near(model, q, maxit=iters, step_abs=(1e-15 * scale, 1e-15 * scale, 1e-15),
-                            g_tol=1e-10 * float(np.max(model.stiffness)) * scale)
+    return equilibrium_near(
+        model,
+        q,
+        maxit=iters,
+        step_abs=(1e-15 * scale, 1e-15 * scale, 1e-15),
+        g_tol=1e-10 * float(np.max(model.stiffness)) * scale,
+    )
 
 
 def _min_eig(model: SpringRPRModel, q: np.ndarray, ell: float) -> float:
@@ -161,15 +170,19 @@ def natural(problem: Problem, p0: float, end: float, q0: np.ndarray, steps: Step
 # --- the three continuations --------------------------------------------------------------------------
 
 
-def stability_limit(model: SpringRPRModel, q0: np.ndarray, kind: str, i: int, target: float, ell: float,
-                    max_steps: int = 2000) -> float | None:
+def stability_limit(
+    model: SpringRPRModel, q0: np.ndarray, kind: str, i: int, target: float, ell: float, max_steps: int = 2000
+) -> float | None:
     """The value of parameter (kind, i) nearest its present one, towards the value `target`, at which the
     stable equilibrium near q0 stops being stable; None when it stays stable up to `target`."""
     p0 = parameter_value(model, kind, i)
     scale = ell if kind in ANCHOR_PARAMETERS else abs(p0)  # the smallest step before bisection: 1e-6 of it
-    problem = Problem(lambda p: with_parameter(model, kind, i, p),
-                      lambda p, q: _tangent(with_parameter(model, kind, i, p), q, kind, i, ell),
-                      lambda m, q: _min_eig(m, q, ell) > 0, ell)
+    problem = Problem(
+        lambda p: with_parameter(model, kind, i, p),
+        lambda p, q: _tangent(with_parameter(model, kind, i, p), q, kind, i, ell),
+        lambda m, q: _min_eig(m, q, ell) > 0,
+        ell,
+    )
     out = natural(problem, p0, target, q0, Steps((target - p0) / 50.0, 1.5, 1e-6 * scale, True, max_steps))
     if out.status == "start":
         return p0
@@ -182,8 +195,10 @@ def stability_limit(model: SpringRPRModel, q0: np.ndarray, kind: str, i: int, ta
 def _between(model: SpringRPRModel, other: SpringRPRModel, s: float) -> SpringRPRModel:
     """The design a fraction s of the way from `model` to `other` (every spring parameter and anchor
     coordinate linearly)."""
-    mix: dict[str, Any] = {name: frozen((1 - s) * np.asarray(getattr(model, name), float) + s * np.asarray(getattr(other, name), float))
-           for name in ("base", "platform", "stiffness", "free_length")}
+    mix: dict[str, Any] = {
+        name: frozen((1 - s) * np.asarray(getattr(model, name), float) + s * np.asarray(getattr(other, name), float))
+        for name in ("base", "platform", "stiffness", "free_length")
+    }
     return replace(model, **mix)
 
 
@@ -198,8 +213,9 @@ def _index(model: SpringRPRModel, q: np.ndarray, ell: float) -> int:
     return int(np.sum(w < 0))
 
 
-def follow(model: SpringRPRModel, other: SpringRPRModel, q0: np.ndarray, ell: float, index: int = 0,
-           min_step: float = 1e-4) -> np.ndarray | None:
+def follow(
+    model: SpringRPRModel, other: SpringRPRModel, q0: np.ndarray, ell: float, index: int = 0, min_step: float = 1e-4
+) -> np.ndarray | None:
     """The equilibrium of Morse index `index` (0: a stable state, 1: a saddle) near q0 of `model`, followed
     while the design moves linearly to `other`: its pose in `other` (m, m, rad), or None when on the way it
     changes index (a fold or branch point) or jumps (more than 0.05 ell in one step down to `min_step`).

@@ -93,8 +93,9 @@ def load_derivatives(model: SpringRPRModel, q: np.ndarray) -> tuple[np.ndarray, 
     return derivatives(replace(model, stiffness=np.zeros_like(np.asarray(model.stiffness, float))), q)
 
 
-def derivatives(model: SpringRPRModel, q: np.ndarray, torque_leg: int | None = None,
-                torque: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def derivatives(
+    model: SpringRPRModel, q: np.ndarray, torque_leg: int | None = None, torque: float = 0.0
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(V (...), grad V (..., 3), hess V (..., 3, 3)) at poses q (..., 3), with coordinates (x, y, phi).
 
     Optionally a torque `torque` (N m, about +z) at base joint `torque_leg` (0-based) adds -torque * theta
@@ -168,15 +169,29 @@ def leg_angle(model: SpringRPRModel, q: np.ndarray, leg: int) -> tuple[np.ndarra
     return _core.leg_angle(packed(model), np.ascontiguousarray(q, float).reshape(-1, 3), int(leg))
 
 
-def equilibrium_near(model: SpringRPRModel, q: np.ndarray, torque_leg: int | None = None, torque: float = 0.0,
-                     maxit: int = 30, step_abs=(0.0, 0.0, 0.0), step_rel: float = 0.0,
-                     g_tol: float = 0.0) -> np.ndarray | None:
+def equilibrium_near(
+    model: SpringRPRModel,
+    q: np.ndarray,
+    torque_leg: int | None = None,
+    torque: float = 0.0,
+    maxit: int = 30,
+    step_abs=(0.0, 0.0, 0.0),
+    step_rel: float = 0.0,
+    g_tol: float = 0.0,
+) -> np.ndarray | None:
     """The equilibrium that full Newton steps from q (3,) reach (in the core), or None.
 
     Converged when every step component is at most step_abs[a] + step_rel (1 + max |q|); after `maxit` steps,
     accepted when max |grad V| <= g_tol. Optionally under a torque `torque` (N m) at base joint `torque_leg`."""
     leg = -1 if torque_leg is None else int(torque_leg)
-    out, ok = _core.newton_points(packed(model), np.ascontiguousarray(np.asarray(q, float).reshape(1, 3)), leg,
-                                  float(torque), int(maxit), np.ascontiguousarray(step_abs, float), float(step_rel),
-                                  float(g_tol))
+    out, ok = _core.newton_points(
+        packed(model),
+        np.ascontiguousarray(np.asarray(q, float).reshape(1, 3)),
+        leg,
+        float(torque),
+        int(maxit),
+        np.ascontiguousarray(step_abs, float),
+        float(step_rel),
+        float(g_tol),
+    )
     return out[0] if ok[0] else None

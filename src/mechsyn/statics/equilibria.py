@@ -229,8 +229,13 @@ class SearchSettings:
         a = spec.analysis.equilibria if spec.analysis is not None else None
         given = {k: v for k, v in given.items() if v is not None}
         newton = given.get("method", "newton") == "newton"  # the spec's starts are Newton's
-        return cls(**{"starts": a.starts if a is not None and newton else None,
-                      "bounds": a.bounds if a is not None else None, **given})
+        return cls(
+            **{
+                "starts": a.starts if a is not None and newton else None,
+                "bounds": a.bounds if a is not None else None,
+                **given,
+            }
+        )
 
 
 @dataclass(frozen=True)
@@ -307,8 +312,14 @@ class SearchDesign:
 
 SEARCH = SearchDesign()
 # A denser, longer design: with 4000 grid starts, the reference `benchmarks/equilibria.py` checks sets against.
-PREVIOUS_SEARCH = SearchDesign(ring_directions=8, ring_radii=(0.03, 0.12, 0.4), ring_min_angles=8,
-                               collapse_grid=(16, 4), newton_iterations=40, collapse_iterations=25)
+PREVIOUS_SEARCH = SearchDesign(
+    ring_directions=8,
+    ring_radii=(0.03, 0.12, 0.4),
+    ring_min_angles=8,
+    collapse_grid=(16, 4),
+    newton_iterations=40,
+    collapse_iterations=25,
+)
 
 
 def tube_starts(model: SpringRPRModel, per_leg: int, level: int = 0, design: SearchDesign = SEARCH) -> np.ndarray:
@@ -336,8 +347,10 @@ def pair_starts(model: SpringRPRModel, level: int = 0, design: SearchDesign = SE
     A_i A_j, midpoints matched), where equilibria with two nearly collapsed springs hide: 26 directions
     at `design.pair_radii` shortest free lengths (shrinking by 4 with each `level`)."""
     rng_r = float(np.min(model.free_length)) * np.array(design.pair_radii) * 0.25**level
-    dirs = np.array([[sx, sy, sp] for sx in (-1, 0, 1) for sy in (-1, 0, 1) for sp in (-1, 0, 1)
-                     if (sx, sy, sp) != (0, 0, 0)], float)
+    dirs = np.array(
+        [[sx, sy, sp] for sx in (-1, 0, 1) for sy in (-1, 0, 1) for sp in (-1, 0, 1) if (sx, sy, sp) != (0, 0, 0)],
+        float,
+    )
     dirs /= np.linalg.norm(dirs, axis=1)[:, None]
     out = []
     for i, j in ((0, 1), (0, 2), (1, 2)):
@@ -355,8 +368,15 @@ def pair_starts(model: SpringRPRModel, level: int = 0, design: SearchDesign = SE
 # --- Newton multistart ----------------------------------------------------------------------
 
 
-def newton(model: SpringRPRModel, q0: np.ndarray, R: float, a0: np.ndarray, maxit: int = SEARCH.newton_iterations,
-           tol: float = 1e-13, progress: Progress | None = None) -> tuple[np.ndarray, np.ndarray]:
+def newton(
+    model: SpringRPRModel,
+    q0: np.ndarray,
+    R: float,
+    a0: np.ndarray,
+    maxit: int = SEARCH.newton_iterations,
+    tol: float = 1e-13,
+    progress: Progress | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
     """Newton on grad V = 0 from starts q0 (N, 3) (in the core); returns (q, converged mask).
 
     Steps are capped (R/4 in t, 0.5 rad in phi); a pose whose Hessian is numerically singular
@@ -373,8 +393,9 @@ def newton(model: SpringRPRModel, q0: np.ndarray, R: float, a0: np.ndarray, maxi
 DEGENERATE_TOL = 1e-9  # |eigenvalue| of the normalised Hessian, relative to its largest, counted as zero
 
 
-def describe(model: SpringRPRModel, fr: Frame, roots: np.ndarray, proven: np.ndarray | None = None,
-             bounds: Bounds | None = None) -> list[Equilibrium]:
+def describe(
+    model: SpringRPRModel, fr: Frame, roots: np.ndarray, proven: np.ndarray | None = None, bounds: Bounds | None = None
+) -> list[Equilibrium]:
     """Equilibrium records (SI, the spec's pose coordinates) for normalised poses `roots` (n, 3) of the
     normalised model `model` with frame `fr`, sorted by energy (relative to the frame's energy scale, then
     x, y, phi), those outside `bounds` left out (phi re-expressed in the bounds' window), ids 0.. in that
@@ -410,24 +431,26 @@ def describe(model: SpringRPRModel, fr: Frame, roots: np.ndarray, proven: np.nda
     out: list[Equilibrium] = []
     for n in (n for n in order if inside_l[n]):
         x, y, _ = pose_l[n]
-        out.append(Equilibrium(
-            id=len(out),
-            pose=Pose(x, y, phi_l[n]),
-            platform_points=points[n],
-            spring_lengths=lengths[n],
-            spring_forces=forces[n],
-            energy=energies[n],
-            hessian_eigenvalues=lam_l[n],
-            hessian_eigenvalues_normalized=lam_n_l[n],
-            stable=bool(stable_l[n]),
-            index=int(index_l[n]),
-            residual=resid[n],
-            relative_residual=rel[n],
-            proven=bool(proven_l[n]),
-            degenerate=bool(degenerate_l[n]),
-            # the test is invariant under the frame's translation and scale: on the normalised points
-            springs_through_platform=[i + 1 for i in crossing_springs(base_n, (t.d[n] + model.base).tolist())],
-        ))
+        out.append(
+            Equilibrium(
+                id=len(out),
+                pose=Pose(x, y, phi_l[n]),
+                platform_points=points[n],
+                spring_lengths=lengths[n],
+                spring_forces=forces[n],
+                energy=energies[n],
+                hessian_eigenvalues=lam_l[n],
+                hessian_eigenvalues_normalized=lam_n_l[n],
+                stable=bool(stable_l[n]),
+                index=int(index_l[n]),
+                residual=resid[n],
+                relative_residual=rel[n],
+                proven=bool(proven_l[n]),
+                degenerate=bool(degenerate_l[n]),
+                # the test is invariant under the frame's translation and scale: on the normalised points
+                springs_through_platform=[i + 1 for i in crossing_springs(base_n, (t.d[n] + model.base).tolist())],
+            )
+        )
     return out
 
 
@@ -474,7 +497,9 @@ def classify_hessians(Hn: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarra
     return lam, np.sum(lam < -tol, axis=1), np.any(np.abs(lam) <= tol, axis=1), np.all(lam > tol, axis=1)
 
 
-def index_sums(model: SpringRPRModel, roots: np.ndarray, singular: list[SingularConfiguration]) -> tuple[int, int, bool | None]:
+def index_sums(
+    model: SpringRPRModel, roots: np.ndarray, singular: list[SingularConfiguration]
+) -> tuple[int, int, bool | None]:
     """(sum over the equilibria of (-1)^index, sum over the unbalanced singular points of the moment
     slope, index check), for normalised poses `roots` of a normalised model.
 
@@ -487,8 +512,13 @@ def index_sums(model: SpringRPRModel, roots: np.ndarray, singular: list[Singular
     return smooth, boundary, (smooth == boundary) if not np.any(degenerate) else None
 
 
-def complete_set(model: SpringRPRModel, starts: int = DEFAULT_STARTS, progress: Progress | None = None,
-                 rounds: int = 3, design: SearchDesign = SEARCH):
+def complete_set(
+    model: SpringRPRModel,
+    starts: int = DEFAULT_STARTS,
+    progress: Progress | None = None,
+    rounds: int = 3,
+    design: SearchDesign = SEARCH,
+):
     """All isolated equilibria of a *normalised* model (`mechsyn.statics.normalize`) in the region D,
     as normalised poses (n, 3), with their proof mask, the singular configurations and search facts.
 
@@ -503,8 +533,9 @@ def complete_set(model: SpringRPRModel, starts: int = DEFAULT_STARTS, progress: 
 
     a0, R = search_region(model)
     singular, _ = singular_configurations(model)
-    roots = collapse_search(model, [(c.leg - 1, c.pose.phi) for c in singular], *design.collapse_grid,
-                            maxit=design.collapse_iterations)
+    roots = collapse_search(
+        model, [(c.leg - 1, c.pose.phi) for c in singular], *design.collapse_grid, maxit=design.collapse_iterations
+    )
     total = converged = 0
     proven = np.zeros(0, bool)
     vfacts: dict = {}
@@ -512,12 +543,33 @@ def complete_set(model: SpringRPRModel, starts: int = DEFAULT_STARTS, progress: 
         n = starts * 4**k
         if k:  # a denser collapse-coordinate grid too (twice the angles each way)
             gp, gs = design.collapse_grid
-            roots = np.concatenate([roots, collapse_search(model, [(c.leg - 1, c.pose.phi) for c in singular],
-                                                           gp * 2**k, gs * 2**k, maxit=design.collapse_iterations)])
-        q0 = np.concatenate([grid_starts(a0, R, n, shift=k), tube_starts(model, n // 2, level=k, design=design),
-                             pair_starts(model, level=k, design=design)])
-        q, ok = newton(model, q0, R, a0, maxit=design.newton_iterations,
-                       progress=None if progress is None else _share(progress, k, rounds))
+            roots = np.concatenate(
+                [
+                    roots,
+                    collapse_search(
+                        model,
+                        [(c.leg - 1, c.pose.phi) for c in singular],
+                        gp * 2**k,
+                        gs * 2**k,
+                        maxit=design.collapse_iterations,
+                    ),
+                ]
+            )
+        q0 = np.concatenate(
+            [
+                grid_starts(a0, R, n, shift=k),
+                tube_starts(model, n // 2, level=k, design=design),
+                pair_starts(model, level=k, design=design),
+            ]
+        )
+        q, ok = newton(
+            model,
+            q0,
+            R,
+            a0,
+            maxit=design.newton_iterations,
+            progress=None if progress is None else _share(progress, k, rounds),
+        )
         total += len(q0)
         converged += int(ok.sum())
         roots, proven, vfacts = verified(model, np.concatenate([roots, q[ok]]))
@@ -526,16 +578,21 @@ def complete_set(model: SpringRPRModel, starts: int = DEFAULT_STARTS, progress: 
             break  # balanced, or not applicable: a degenerate equilibrium has no Morse index
     if progress is not None:
         progress(1.0)
-    facts = {"starts": total, "converged": converged, "rounds": k + 1,
-             "index_sum": smooth, "singular_index_sum": boundary, "index_check": check,
-             "verification": vfacts}
+    facts = {
+        "starts": total,
+        "converged": converged,
+        "rounds": k + 1,
+        "index_sum": smooth,
+        "singular_index_sum": boundary,
+        "index_check": check,
+        "verification": vfacts,
+    }
     return roots.reshape(-1, 3), proven, singular, facts
 
 
-
-
-def certified_set(model: SpringRPRModel, roots: np.ndarray, progress: Progress | None = None,
-                  max_boxes: int = CERTIFY_BOXES) -> tuple[np.ndarray, np.ndarray, CertificateSummary]:
+def certified_set(
+    model: SpringRPRModel, roots: np.ndarray, progress: Progress | None = None, max_boxes: int = CERTIFY_BOXES
+) -> tuple[np.ndarray, np.ndarray, CertificateSummary]:
     """Run the interval certificate (`mechsyn.statics.certify`) on the roots of a normalised model; a
     root it proves to exist but that the search missed is solved for (Newton from its box), verified
     and added, and the proof is run again. Returns (roots, proof mask, certificate facts)."""
@@ -555,10 +612,18 @@ def certified_set(model: SpringRPRModel, roots: np.ndarray, progress: Progress |
             added = len(roots) - before
             cert = certify(model, roots, a0, R, max_boxes=max_boxes)
     facts = CertificateSummary(
-        certified=cert.certified, boxes=cert.boxes, max_boxes=max_boxes, exhausted=cert.exhausted,
-        proven_unique=cert.roots_matched, roots=cert.roots_given, added_by_certificate=added,
-        unresolved_boxes=cert.unresolved_count, unmatched_root_boxes=len(cert.unmatched_root_boxes), cover=cert.cover,
-        stopped_by=cert.stopped or None)
+        certified=cert.certified,
+        boxes=cert.boxes,
+        max_boxes=max_boxes,
+        exhausted=cert.exhausted,
+        proven_unique=cert.roots_matched,
+        roots=cert.roots_given,
+        added_by_certificate=added,
+        unresolved_boxes=cert.unresolved_count,
+        unmatched_root_boxes=len(cert.unmatched_root_boxes),
+        cover=cert.cover,
+        stopped_by=cert.stopped or None,
+    )
     return roots, proven, facts
 
 
@@ -573,10 +638,23 @@ def unresolved_springs(mn) -> list[int]:
     return [i for i in range(3) if float(mn.free_length[i]) < RESOLVED_FREE_LENGTH]
 
 
-def equilibria(model: SpringRPRModel | Spec, settings: SearchSettings | None = None, *, method: str | None = None,
-               starts: int | None = None, seed: int | None = None, certify: bool | None = None,
-               certify_boxes: int | None = None, barriers: bool | None = None,
-               payload: tuple[float, float] | None = None, progress: Progress | None = None) -> EquilibriaResult:
+# the search settings a keyword of `equilibria` replaces, in its signature's order
+OVERRIDES = ("method", "starts", "seed", "certify", "certify_boxes", "barriers", "payload")
+
+
+def equilibria(
+    model: SpringRPRModel | Spec,
+    settings: SearchSettings | None = None,
+    *,
+    method: str | None = None,
+    starts: int | None = None,
+    seed: int | None = None,
+    certify: bool | None = None,
+    certify_boxes: int | None = None,
+    barriers: bool | None = None,
+    payload: tuple[float, float] | None = None,
+    progress: Progress | None = None,
+) -> EquilibriaResult:
     """Equilibria of a spring 3-RPR, sorted by energy (the module's theory page).
 
     The search runs on the dimensionless model of `mechsyn.statics.normalize`, so a translated, rotated or
@@ -618,9 +696,8 @@ def equilibria(model: SpringRPRModel | Spec, settings: SearchSettings | None = N
     ------
     AnalysisError
         A spec of another type, or an unknown method."""
-    given: dict[str, Any] = {k: v for k, v in dict(method=method, starts=starts, seed=seed, certify=certify,
-                                                    certify_boxes=certify_boxes, barriers=barriers,
-                                                    payload=payload).items() if v is not None}
+    values = (method, starts, seed, certify, certify_boxes, barriers, payload)
+    given: dict[str, Any] = {k: v for k, v in zip(OVERRIDES, values) if v is not None}
     if not isinstance(model, SpringRPRModel):  # a spec, at the edge: its model and its analysis settings
         spec = require_spec(model)
         settings = settings or SearchSettings.of(spec, **given)
@@ -632,27 +709,39 @@ def equilibria(model: SpringRPRModel | Spec, settings: SearchSettings | None = N
         raise ValueError(f"unknown method {method!r} (newton or sqp)")
     mn, fr = normalized(model)
     n_starts = starts if starts is not None else DEFAULT_STARTS
-    split = (lambda lo, hi: None if progress is None else (lambda f: progress(lo + (hi - lo) * f)))
+    split = lambda lo, hi: None if progress is None else (lambda f: progress(lo + (hi - lo) * f))
     search_share = 0.1 if method == "sqp" else (0.3 if certify else 1.0)
-    roots, proven, singular_n, facts = complete_set(mn, n_starts if method == "newton" else DEFAULT_STARTS,
-                                                    split(0.0, search_share))
+    roots, proven, singular_n, facts = complete_set(
+        mn, n_starts if method == "newton" else DEFAULT_STARTS, split(0.0, search_share)
+    )
     certificate = None
     if certify:
         roots, proven, certificate = certified_set(mn, roots, split(search_share, 1.0), certify_boxes)
         facts["index_sum"], facts["singular_index_sum"], facts["index_check"] = index_sums(mn, roots, singular_n)
     loads = None
     if model.loaded:
-        loads = SearchLoads(forces=[LoadForce((float(f[0]), float(f[1])), (float(f[2]), float(f[3]))) for f in model.forces
-                                    if f[0] != 0 or f[1] != 0],
-                            moment=model.moment,
-                            note="the energies include the loads' potential, -F . p - M phi; the region holds every "
-                                 "equilibrium because the springs' pull exceeds the loads beyond it")
+        loads = SearchLoads(
+            forces=[
+                LoadForce((float(f[0]), float(f[1])), (float(f[2]), float(f[3])))
+                for f in model.forces
+                if f[0] != 0 or f[1] != 0
+            ],
+            moment=model.moment,
+            note="the energies include the loads' potential, -F . p - M phi; the region holds every "
+            "equilibrium because the springs' pull exceeds the loads beyond it",
+        )
     short = unresolved_springs(mn)
-    unresolved = None if not short else Unresolved(
-        springs=[i + 1 for i in short], free_lengths=[float(model.free_length[i]) for i in short],
-        resolution=RESOLVED_FREE_LENGTH * fr.ell,
-        reason="equilibria within a free length of a base anchor may lie closer together than the search "
-               "tells roots apart; the set is not known complete (--certify proves or refutes it)")
+    unresolved = (
+        None
+        if not short
+        else Unresolved(
+            springs=[i + 1 for i in short],
+            free_lengths=[float(model.free_length[i]) for i in short],
+            resolution=RESOLVED_FREE_LENGTH * fr.ell,
+            reason="equilibria within a free length of a base anchor may lie closer together than the search "
+            "tells roots apart; the set is not known complete (--certify proves or refutes it)",
+        )
+    )
     singular = _singular_in_spec(singular_n, fr)
     complete = describe(mn, fr, roots, proven, bounds)
     bounds_doc = None if bounds is None else bounds.model_dump(mode="json")
@@ -671,7 +760,9 @@ def equilibria(model: SpringRPRModel | Spec, settings: SearchSettings | None = N
             missed=[c.pose for c, m in zip(complete, matched) if not m],
             spurious=sum(not any(same(e, c) for c in complete) for e in found),
             reference=SQPReference("newton", facts["index_check"]),
-            method=method, bounds=bounds_doc, singular_unbalanced=unbalanced,
+            method=method,
+            bounds=bounds_doc,
+            singular_unbalanced=unbalanced,
         )
         # each SQP point keeps the id of the complete set's equilibrium it matches
         kept = [replace(e, id=next((c for c, ref in enumerate(complete) if same(e, ref)), None)) for e in found]
@@ -686,29 +777,54 @@ def equilibria(model: SpringRPRModel | Spec, settings: SearchSettings | None = N
             non_isolated = families(degenerate, fr)
         search = Search(
             region=Region(fr.a0.tolist(), fr.ell, [-math.pi, math.pi], "centroid of the platform anchors"),
-            starts=facts["starts"], converged=facts["converged"], rounds=facts["rounds"],
-            index_sum=facts["index_sum"], singular_index_sum=facts["singular_index_sum"],
-            index_check=facts["index_check"], verification=Verification(**facts["verification"]),
-            certificate=certificate, loads=loads, unresolved=unresolved, non_isolated=non_isolated,
-            found=len(roots), kept=len(kept), outside_bounds=len(roots) - len(complete),
-            degenerate=len(degenerate), stable=sum(e.stable for e in kept), proven=sum(e.proven for e in kept),
-            degenerate_note=None if not degenerate else (
+            starts=facts["starts"],
+            converged=facts["converged"],
+            rounds=facts["rounds"],
+            index_sum=facts["index_sum"],
+            singular_index_sum=facts["singular_index_sum"],
+            index_check=facts["index_check"],
+            verification=Verification(**facts["verification"]),
+            certificate=certificate,
+            loads=loads,
+            unresolved=unresolved,
+            non_isolated=non_isolated,
+            found=len(roots),
+            kept=len(kept),
+            outside_bounds=len(roots) - len(complete),
+            degenerate=len(degenerate),
+            stable=sum(e.stable for e in kept),
+            proven=sum(e.proven for e in kept),
+            degenerate_note=None
+            if not degenerate
+            else (
                 "an equilibrium with a zero eigenvalue of the dimensionless Hessian (relative 1e-9) is not a "
                 "Morse critical point: it has no index, so the index check does not apply (null), and it may be "
-                "where two equilibria merge as a parameter varies, or part of a continuous family"),
-            method=method, bounds=bounds_doc, singular_unbalanced=unbalanced)
+                "where two equilibria merge as a parameter varies, or part of a continuous family"
+            ),
+            method=method,
+            bounds=bounds_doc,
+            singular_unbalanced=unbalanced,
+        )
     shown = in_bounds(np.array([c.pose.array for c in singular]).reshape(-1, 3), bounds)[0]
     sing_kept = [c for c, inside in zip(singular, shown.tolist()) if c.balanced and inside]
     from mechsyn.statics.interference import crossing_warnings
 
-    result = EquilibriaResult(mechanism=model.name, method=method, equilibria=kept, singular=sing_kept, search=search,
-                              warnings=crossing_warnings(kept), model=model_summary(model))
+    result = EquilibriaResult(
+        mechanism=model.name,
+        method=method,
+        equilibria=kept,
+        singular=sing_kept,
+        search=search,
+        warnings=crossing_warnings(kept),
+        model=model_summary(model),
+    )
     if barriers and method != "sqp":
         from mechsyn.statics.barriers import landscape
 
         land = landscape(model, kept)
-        result = replace(result, barriers=land.barriers,
-                         landscape=LandscapeSummary(land.saddles, land.lowest, land.paths))
+        result = replace(
+            result, barriers=land.barriers, landscape=LandscapeSummary(land.saddles, land.lowest, land.paths)
+        )
     if payload is not None and method != "sqp":
         from mechsyn.statics.payload import capacities
 
@@ -738,12 +854,21 @@ def families(points: list[Equilibrium], fr: Frame) -> NonIsolated:
             radius = math.sqrt(max(sol[2] + centre @ centre, 0.0))
             dev = float(np.max(np.abs(np.linalg.norm(pts - centre, axis=1) - radius)))
             if dev <= 1e-6 * fr.ell:
-                group = EquilibriumFamily(phi, int(sel.sum()), "circle", centre=centre.tolist(), radius=radius, max_deviation=dev)
-        groups.append(group or EquilibriumFamily(phi, int(sel.sum()), "points", lower=pts.min(axis=0).tolist(),
-                                      upper=pts.max(axis=0).tolist()))
-    return NonIsolated(len(points), groups,
-                       "a continuous family of equilibria (a zero Hessian eigenvalue along it); circles are traced by "
-                       "the centroid of the platform anchors at fixed phi; only isolated equilibria are listed")
+                group = EquilibriumFamily(
+                    phi, int(sel.sum()), "circle", centre=centre.tolist(), radius=radius, max_deviation=dev
+                )
+        groups.append(
+            group
+            or EquilibriumFamily(
+                phi, int(sel.sum()), "points", lower=pts.min(axis=0).tolist(), upper=pts.max(axis=0).tolist()
+            )
+        )
+    return NonIsolated(
+        len(points),
+        groups,
+        "a continuous family of equilibria (a zero Hessian eigenvalue along it); circles are traced by "
+        "the centroid of the platform anchors at fixed phi; only isolated equilibria are listed",
+    )
 
 
 def _singular_in_spec(configs: list[SingularConfiguration], fr: Frame) -> list[SingularConfiguration]:
@@ -755,11 +880,20 @@ def _singular_in_spec(configs: list[SingularConfiguration], fr: Frame) -> list[S
     q[:, 2] = wrap(q[:, 2])
     points = (fr.a0 + fr.ell * np.array([c.platform_points for c in configs])).tolist()
     lengths = (fr.ell * np.array([c.spring_lengths for c in configs])).tolist()
-    return [SingularConfiguration(leg=c.leg, pose=Pose(x, y, phi), platform_points=points[n],
-                                  spring_lengths=lengths[n], other_force=c.other_force * fr.force,
-                                  capacity=c.capacity * fr.force, balanced=c.balanced,
-                                  moment_residual=c.moment_residual * fr.energy, moment_slope=c.moment_slope)
-            for n, (c, (x, y, phi)) in enumerate(zip(configs, q.tolist()))]
+    return [
+        SingularConfiguration(
+            leg=c.leg,
+            pose=Pose(x, y, phi),
+            platform_points=points[n],
+            spring_lengths=lengths[n],
+            other_force=c.other_force * fr.force,
+            capacity=c.capacity * fr.force,
+            balanced=c.balanced,
+            moment_residual=c.moment_residual * fr.energy,
+            moment_slope=c.moment_slope,
+        )
+        for n, (c, (x, y, phi)) in enumerate(zip(configs, q.tolist()))
+    ]
 
 
 def _same(a: Equilibrium, b: Equilibrium, tol: float = 1e-4) -> bool:
@@ -770,19 +904,28 @@ def _same(a: Equilibrium, b: Equilibrium, tol: float = 1e-4) -> bool:
 # --- SQP baseline -----------------------------------------------------------------------------
 
 
-def sqp_search(model: SpringRPRModel, bounds: Bounds | None, starts: int, seed: int,
-               progress: Progress | None = None, threshold: float = 1e-3):
+def sqp_search(
+    model: SpringRPRModel,
+    bounds: Bounds | None,
+    starts: int,
+    seed: int,
+    progress: Progress | None = None,
+    threshold: float = 1e-3,
+):
     """SLSQP on J = |grad V|^2 from `starts` seeded random poses in the bounds box."""
     from scipy.optimize import minimize
 
     from mechsyn.statics.energy import hessian
 
     a0, R = search_region(model)
-    box = np.array([
-        bounds.x if bounds is not None and bounds.x is not None else (a0[0] - R, a0[0] + R),
-        bounds.y if bounds is not None and bounds.y is not None else (a0[1] - R, a0[1] + R),
-        bounds.phi if bounds is not None and bounds.phi is not None else (-math.pi, math.pi),
-    ], float)
+    box = np.array(
+        [
+            bounds.x if bounds is not None and bounds.x is not None else (a0[0] - R, a0[0] + R),
+            bounds.y if bounds is not None and bounds.y is not None else (a0[1] - R, a0[1] + R),
+            bounds.phi if bounds is not None and bounds.phi is not None else (-math.pi, math.pi),
+        ],
+        float,
+    )
     rng = np.random.default_rng(seed)
     q0 = box[:, 0] + rng.random((starts, 3)) * (box[:, 1] - box[:, 0])
 
@@ -803,5 +946,11 @@ def sqp_search(model: SpringRPRModel, bounds: Bounds | None, starts: int, seed: 
     from mechsyn.statics.verify import distinct
 
     roots = distinct(np.array(hits).reshape(-1, 3), np.array([R, R, 1.0]), 1e-3)  # 1e-3 of R (x, y), 1e-3 rad
-    return roots, {"region": {"box": box.tolist()}, "starts": starts, "converged": len(hits),
-                   "function_evaluations": evals, "threshold": threshold, "seed": seed}
+    return roots, {
+        "region": {"box": box.tolist()},
+        "starts": starts,
+        "converged": len(hits),
+        "function_evaluations": evals,
+        "threshold": threshold,
+        "seed": seed,
+    }

@@ -38,6 +38,8 @@ def crossing_warnings(equilibria: list) -> list[str]:
         if legs:
             names = ", ".join(map(str, legs))
             what = f"equilibrium {e.id}" if e.id is not None else "an SQP point outside the complete set"
-            out.append(f"{what}: spring{'s' if len(legs) > 1 else ''} {names} pass{'' if len(legs) > 1 else 'es'} "
-                       "through the platform (the legs would collide with it in a real build)")
+            out.append(
+                f"{what}: spring{'s' if len(legs) > 1 else ''} {names} pass{'' if len(legs) > 1 else 'es'} "
+                "through the platform (the legs would collide with it in a real build)"
+            )
     return out

@@ -62,9 +62,16 @@ def normalized(model: SpringRPRModel, frame: Frame | None = None) -> tuple[Sprin
     forces = np.array(model.forces, float)
     forces[:, :2] /= f.force
     forces[:, 2:] = (forces[:, 2:] - f.pbar) / f.ell
-    n = replace(model, base=frozen((model.base - f.a0) / f.ell), platform=frozen((model.platform - f.pbar) / f.ell),
-                stiffness=frozen(model.stiffness / f.k_ref), free_length=frozen(model.free_length / f.ell),
-                com=frozen((model.com - f.pbar) / f.ell), forces=frozen(forces), moment=model.moment / f.energy)
+    n = replace(
+        model,
+        base=frozen((model.base - f.a0) / f.ell),
+        platform=frozen((model.platform - f.pbar) / f.ell),
+        stiffness=frozen(model.stiffness / f.k_ref),
+        free_length=frozen(model.free_length / f.ell),
+        com=frozen((model.com - f.pbar) / f.ell),
+        forces=frozen(forces),
+        moment=model.moment / f.energy,
+    )
     return replace(n, home=frozen(to_normal(f, model.home[None])[0])), f
 
 

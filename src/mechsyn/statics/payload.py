@@ -70,7 +70,9 @@ def capacity(model: SpringRPRModel, state: int, q0: np.ndarray, direction=DOWN, 
         return energy_gradient_hessian(with_payload(m, d), q)[1] - energy_gradient_hessian(m, q)[1]
 
     problem = Problem(lambda F: with_payload(model, F * d), slope, lambda m, q: _stable(m, q, ell), ell)
-    r = natural(problem, 0.0, top, np.asarray(q0, float), Steps(top / 1000.0, 2.0, SMALLEST_STEP * top, True, max_steps))
+    r = natural(
+        problem, 0.0, top, np.asarray(q0, float), Steps(top / 1000.0, 2.0, SMALLEST_STEP * top, True, max_steps)
+    )
     if r.status != "lost":
         return out
     assert r.beyond is not None

@@ -42,13 +42,16 @@ def singular_curve(model: SpringRPRModel, leg: int, phi: np.ndarray) -> np.ndarr
     return np.column_stack([t, phi])
 
 
-def moment_about_b(model: SpringRPRModel, leg: np.ndarray, phi: np.ndarray,
-                   slope: bool = False) -> tuple[np.ndarray, ...]:
+def moment_about_b(
+    model: SpringRPRModel, leg: np.ndarray, phi: np.ndarray, slope: bool = False
+) -> tuple[np.ndarray, ...]:
     """Moment h (n,) about B_leg and force F (n, 2) of the other two springs, with B_leg = A_leg
     (the module's theory page; evaluated by the core's collapse-coordinate system at rho = 0); `leg` and `phi`
     broadcast together. NaN where another spring collapses too. With `slope`, also dh/dphi (n,)."""
     leg, phi = np.broadcast_arrays(np.asarray(leg, np.int64), np.asarray(phi, float))
-    h, F, dh = _core.collapse_moment(packed(model), np.ascontiguousarray(leg.ravel()), np.ascontiguousarray(phi.ravel()))
+    h, F, dh = _core.collapse_moment(
+        packed(model), np.ascontiguousarray(leg.ravel()), np.ascontiguousarray(phi.ravel())
+    )
     return (h, F, dh) if slope else (h, F)
 
 
@@ -69,19 +72,24 @@ def singular_configurations(model: SpringRPRModel, samples: int = SAMPLES) -> tu
         return [], samples
     c, s = np.cos(roots), np.sin(roots)
     p = model.platform[li]
-    q = np.column_stack([model.base[li] - np.column_stack([c * p[:, 0] - s * p[:, 1], s * p[:, 0] + c * p[:, 1]]), roots])
+    q = np.column_stack(
+        [model.base[li] - np.column_stack([c * p[:, 0] - s * p[:, 1], s * p[:, 0] + c * p[:, 1]]), roots]
+    )
     t = terms(model, q)
     force = np.linalg.norm(F, axis=1)
     cap = model.stiffness[li] * model.free_length[li]
-    out = [SingularConfiguration(
-        leg=int(li[n]) + 1,
-        pose=Pose(float(q[n, 0]), float(q[n, 1]), float(wrap(q[n, 2]))),
-        platform_points=(t.d[n] + model.base).tolist(),
-        spring_lengths=t.l[n].tolist(),
-        other_force=float(force[n]),
-        capacity=float(cap[n]),
-        balanced=bool(force[n] <= cap[n]),
-        moment_residual=float(abs(hval[n])),
-        moment_slope=int(slope[n]),
-    ) for n in range(len(roots))]
+    out = [
+        SingularConfiguration(
+            leg=int(li[n]) + 1,
+            pose=Pose(float(q[n, 0]), float(q[n, 1]), float(wrap(q[n, 2]))),
+            platform_points=(t.d[n] + model.base).tolist(),
+            spring_lengths=t.l[n].tolist(),
+            other_force=float(force[n]),
+            capacity=float(cap[n]),
+            balanced=bool(force[n] <= cap[n]),
+            moment_residual=float(abs(hval[n])),
+            moment_slope=int(slope[n]),
+        )
+        for n in range(len(roots))
+    ]
     return out, samples

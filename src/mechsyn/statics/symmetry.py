@@ -76,7 +76,9 @@ def mirrors(model: SpringRPRModel) -> list[Mirror]:
         ks, ls = np.asarray(model.stiffness, float), np.asarray(model.free_length, float)
         dk = abs(ks[j] - ks[k]) / max(ks[j], ks[k])
         dl = abs(ls[j] - ls[k]) / ell
-        out.append(Mirror(i, float(max(db / ell, dp / ell, dk, dl, _load_asymmetry(model, bn, pp, pn))), bp, bn, pp, pn))
+        out.append(
+            Mirror(i, float(max(db / ell, dp / ell, dk, dl, _load_asymmetry(model, bn, pp, pn))), bp, bn, pp, pn)
+        )
     return out
 
 
@@ -88,6 +90,9 @@ def _load_asymmetry(model: SpringRPRModel, bn: np.ndarray, pp: np.ndarray, pn: n
     out = abs(model.moment) / (f.k_ref * f.ell**2)
     for fx, fy, cx, cy in np.asarray(model.forces, float):
         F = np.array([fx, fy])
-        out = max(out, abs(float(F @ bn)) / f.force,
-                  float(np.linalg.norm(F)) * abs(float((np.array([cx, cy]) - pp) @ pn)) / (f.force * f.ell))
+        out = max(
+            out,
+            abs(float(F @ bn)) / f.force,
+            float(np.linalg.norm(F)) * abs(float((np.array([cx, cy]) - pp) @ pn)) / (f.force * f.ell),
+        )
     return out

@@ -63,10 +63,12 @@ def _cluster(q: np.ndarray, tol: float) -> np.ndarray:
     for a in range(0, len(cand), 256):
         b = min(len(cand), a + 256)
         Qb, Qe = Q[a:b, None], Q[None, :b]
-        near = (np.max(np.abs(Qe[..., :2] - Qb[..., :2]), axis=2) <= tol) & (np.abs(wrap(Qe[..., 2] - Qb[..., 2])) <= tol)
+        near = (np.max(np.abs(Qe[..., :2] - Qb[..., :2]), axis=2) <= tol) & (
+            np.abs(wrap(Qe[..., 2] - Qb[..., 2])) <= tol
+        )
         near &= np.tri(b - a, b, k=a - 1, dtype=bool)
         for r in np.flatnonzero(near.any(axis=1)):
-            kept[a + r] = not np.any(near[r, :a + r] & kept[:a + r])
+            kept[a + r] = not np.any(near[r, : a + r] & kept[: a + r])
     return cand[kept]
 
 
@@ -115,8 +117,11 @@ def verified(model: SpringRPRModel, candidates: np.ndarray) -> tuple[np.ndarray,
             keep.append(int(i))
     keep_arr = np.array(sorted(keep), int)
     mask = proven[keep_arr] if len(keep_arr) else np.zeros(0, bool)
-    return q[keep_arr].reshape(-1, 3), mask, {"proven": int(mask.sum()), "unproven": int((~mask).sum()),
-                                              "rejected": rejected, "merged_unproven": merged}
+    return (
+        q[keep_arr].reshape(-1, 3),
+        mask,
+        {"proven": int(mask.sum()), "unproven": int((~mask).sum()), "rejected": rejected, "merged_unproven": merged},
+    )
 
 
 def _inside(p: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:

@@ -13,10 +13,21 @@ from mechsyn.schema.yaml_source import Located
 from mechsyn.sweep.designs import PathT, design_data
 
 COLUMNS: dict[str, list[tuple[str, str]]] = {
-    "equilibria": [("count", "int64"), ("stable", "int64"), ("index_check", "bool"),
-                   ("min_stable_eigenvalue", "float64"), ("lowest_energy", "float64")],
-    "counterrotation": [("d1", "float64"), ("d2", "float64"), ("added_mass", "float64"), ("added_inertia", "float64"),
-                        ("shaking_ratio", "float64"), ("torque_ratio", "float64")],
+    "equilibria": [
+        ("count", "int64"),
+        ("stable", "int64"),
+        ("index_check", "bool"),
+        ("min_stable_eigenvalue", "float64"),
+        ("lowest_energy", "float64"),
+    ],
+    "counterrotation": [
+        ("d1", "float64"),
+        ("d2", "float64"),
+        ("added_mass", "float64"),
+        ("added_inertia", "float64"),
+        ("shaking_ratio", "float64"),
+        ("torque_ratio", "float64"),
+    ],
     "trajectory": [("phi_end", "float64"), ("invariant_drift", "float64"), ("ratio", "float64")],
     "dof": [("gruebler", "int64"), ("numeric", "int64"), ("agree", "bool")],
 }
@@ -26,9 +37,17 @@ def columns(analysis: str, context: dict | None = None) -> list[tuple[str, str]]
     """The key-figure columns (name, type) of an analysis (tolerance: from its nominal states)."""
     if analysis == "tolerance":
         assert context is not None
-        return [("stable", "int64")] + [(f"state{j}_{name}", kind) for j in range(len(context["states"]))
-                                        for name, kind in (("exists", "bool"), ("x", "float64"), ("y", "float64"),
-                                                           ("phi", "float64"), ("barrier", "float64"))]
+        return [("stable", "int64")] + [
+            (f"state{j}_{name}", kind)
+            for j in range(len(context["states"]))
+            for name, kind in (
+                ("exists", "bool"),
+                ("x", "float64"),
+                ("y", "float64"),
+                ("phi", "float64"),
+                ("barrier", "float64"),
+            )
+        ]
     return COLUMNS[analysis]
 
 
@@ -46,16 +65,25 @@ def key_figures(analysis: str, spec, context: dict | None = None, nominal=None) 
         r = equilibria(spec)
         assert isinstance(r.search, Search)  # the Newton search's result
         stable = [e for e in r.equilibria if e.stable]
-        return {"count": len(r.equilibria), "stable": len(stable), "index_check": bool(r.search.index_check),
-                "min_stable_eigenvalue": min((e.hessian_eigenvalues_normalized[0] for e in stable), default=None),
-                "lowest_energy": min((e.energy for e in r.equilibria), default=None)}
+        return {
+            "count": len(r.equilibria),
+            "stable": len(stable),
+            "index_check": bool(r.search.index_check),
+            "min_stable_eigenvalue": min((e.hessian_eigenvalues_normalized[0] for e in stable), default=None),
+            "lowest_energy": min((e.energy for e in r.equilibria), default=None),
+        }
     if analysis == "counterrotation":
         from mechsyn.balance.counterrotation import counterrotation
 
         c = counterrotation(spec)
-        return {"d1": max(leg.d1 for leg in c.legs), "d2": max(leg.d2 for leg in c.legs),
-                "added_mass": c.cost.added_mass, "added_inertia": c.cost.added_inertia,
-                "shaking_ratio": c.verification.ratio, "torque_ratio": c.cost.torque_ratio}
+        return {
+            "d1": max(leg.d1 for leg in c.legs),
+            "d2": max(leg.d2 for leg in c.legs),
+            "added_mass": c.cost.added_mass,
+            "added_inertia": c.cost.added_inertia,
+            "shaking_ratio": c.verification.ratio,
+            "torque_ratio": c.cost.torque_ratio,
+        }
     if analysis == "trajectory":
         from mechsyn.balance.trajectory import plan
 
@@ -73,8 +101,16 @@ def _finite(row: dict[str, Any]) -> dict[str, Any]:
     return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in row.items()}
 
 
-def rows(base: dict, paths: list[PathT], fields: list[str], values, start: int, analysis: str,
-         source: str, context: dict | None = None) -> list[dict[str, Any]]:
+def rows(
+    base: dict,
+    paths: list[PathT],
+    fields: list[str],
+    values,
+    start: int,
+    analysis: str,
+    source: str,
+    context: dict | None = None,
+) -> list[dict[str, Any]]:
     """Rows of designs start, start + 1, ...: {"design", <fields>, "status", "error", <key figures>}."""
     from mechsyn import _core
 

@@ -37,8 +37,10 @@ def parse_field(text: str) -> PathT:
     for part in text.split("."):
         m = _TOKEN.fullmatch(part)
         if not m:
-            raise SweepError(f"{text!r}: not a field path (write it as in the error messages, e.g. "
-                             "mechanism.springs.free_length or mechanism.base.anchors[1][1])")
+            raise SweepError(
+                f"{text!r}: not a field path (write it as in the error messages, e.g. "
+                "mechanism.springs.free_length or mechanism.base.anchors[1][1])"
+            )
         path.append(m.group(1))
         path += [int(i) for i in re.findall(r"\[(\d+)\]", m.group(2))]
     return tuple(path)
@@ -100,15 +102,19 @@ def parse_vary(text: str, random: bool) -> Vary:
     parts = rng.split(":")
     want = "LO:HI" if random else "LO:HI:N"
     if len(parts) != (2 if random else 3):
-        raise SweepError(f"--vary {text!r}: the range must be {want}" + (" (--random draws the designs, so no N)"
-                                                                           if random and len(parts) == 3 else ""))
+        raise SweepError(
+            f"--vary {text!r}: the range must be {want}"
+            + (" (--random draws the designs, so no N)" if random and len(parts) == 3 else "")
+        )
     try:
         low, high = float(parts[0]), float(parts[1])
     except ValueError:
         raise SweepError(f"--vary {text!r}: LO and HI must be numbers") from None
     for v in (low, high):
         if not math.isfinite(v) or abs(v) > MAX_COORDINATE:
-            raise SweepError(f"--vary {text!r}: {v:g} is outside mechsyn's supported range (|value| <= {MAX_COORDINATE:g})")
+            raise SweepError(
+                f"--vary {text!r}: {v:g} is outside mechsyn's supported range (|value| <= {MAX_COORDINATE:g})"
+            )
     count = None
     if not random:
         try:
@@ -168,20 +174,42 @@ class Plan:
     def manifest(self) -> dict:
         """What identifies the sweep (resume refuses a folder whose manifest differs)."""
         canon = json.dumps(self.base, sort_keys=True, separators=(",", ":"))
-        return {"mechsyn_sweep": 1, "source": self.source, "spec_sha256": hashlib.sha256(canon.encode()).hexdigest(),
-                "analysis": self.analysis, "kind": self.kind,
-                "vary": [{"field": format_field(v.path), "low": v.low, "high": v.high, "count": v.count} for v in self.varies],
-                "seed": self.seed, "designs": len(self.values), "batch_size": self.batch_size,
-                "batches": len(self.batches()),
-                "values_sha256": hashlib.sha256(np.ascontiguousarray(self.values).tobytes()).hexdigest(),
-                **({} if self.context is None else {"context": self.context})}
+        return {
+            "mechsyn_sweep": 1,
+            "source": self.source,
+            "spec_sha256": hashlib.sha256(canon.encode()).hexdigest(),
+            "analysis": self.analysis,
+            "kind": self.kind,
+            "vary": [
+                {"field": format_field(v.path), "low": v.low, "high": v.high, "count": v.count} for v in self.varies
+            ],
+            "seed": self.seed,
+            "designs": len(self.values),
+            "batch_size": self.batch_size,
+            "batches": len(self.batches()),
+            "values_sha256": hashlib.sha256(np.ascontiguousarray(self.values).tobytes()).hexdigest(),
+            **({} if self.context is None else {"context": self.context}),
+        }
 
 
-BATCH = {"equilibria": 16, "counterrotation": 64, "trajectory": 4, "dof": 64, "tolerance": 16}  # at most about a second of work per task
+BATCH = {
+    "equilibria": 16,
+    "counterrotation": 64,
+    "trajectory": 4,
+    "dof": 64,
+    "tolerance": 16,
+}  # at most about a second of work per task
 
 
-def plan(base: dict, source: str, varies: list[Vary], analysis: str, random: int | None = None,
-         seed: int | None = None, batch_size: int | None = None) -> Plan:
+def plan(
+    base: dict,
+    source: str,
+    varies: list[Vary],
+    analysis: str,
+    random: int | None = None,
+    seed: int | None = None,
+    batch_size: int | None = None,
+) -> Plan:
     """Check the fields and ranges against the base spec's data and lay out the designs."""
     if analysis not in ANALYSES:
         raise SweepError(f"--analysis {analysis}: one of {', '.join(ANALYSES)}")

@@ -21,8 +21,11 @@ EXTRA = "pip install 'mechsyn[sweep]'"
 
 def require_extra() -> None:
     """SweepError naming the extra when Dask distributed or pyarrow is missing."""
-    missing = [name for name, mod in (("dask[distributed]", "distributed"), ("pyarrow", "pyarrow"))
-               if importlib.util.find_spec(mod) is None]
+    missing = [
+        name
+        for name, mod in (("dask[distributed]", "distributed"), ("pyarrow", "pyarrow"))
+        if importlib.util.find_spec(mod) is None
+    ]
     if missing:
         raise SweepError(f"sweeps need {' and '.join(missing)}, the optional extra: {EXTRA}")
 
@@ -62,13 +65,16 @@ def check_scheduler(address: str, timeout: float | None = None) -> dict:
         timeout = SCHEDULER_TIMEOUT if timeout is None else timeout
         ident = asyncio.run(asyncio.wait_for(identity(), timeout))
     except (TimeoutError, asyncio.TimeoutError):
-        raise SweepError(f"--scheduler {address}: no answer as a Dask scheduler within {timeout:g} s (nothing "
-                         "listening, or a server that is not Dask's)") from None
+        raise SweepError(
+            f"--scheduler {address}: no answer as a Dask scheduler within {timeout:g} s (nothing "
+            "listening, or a server that is not Dask's)"
+        ) from None
     except OSError as exc:
         raise SweepError(f"--scheduler {address}: cannot connect ({exc.strerror or exc})") from None
     except Exception as exc:  # noqa: BLE001 - whatever a foreign server's bytes make of Dask's decoder
-        raise SweepError(f"--scheduler {address}: the server there does not speak Dask's protocol "
-                         f"({type(exc).__name__})") from None
+        raise SweepError(
+            f"--scheduler {address}: the server there does not speak Dask's protocol ({type(exc).__name__})"
+        ) from None
     if not isinstance(ident, dict) or ident.get("type") != "Scheduler":
         raise SweepError(f"--scheduler {address}: the server there is not a Dask scheduler")
     import time
@@ -82,8 +88,10 @@ def check_scheduler(address: str, timeout: float | None = None) -> dict:
         except Exception:  # noqa: BLE001 - it answered a moment ago; a lost answer counts as no workers yet
             continue
     if not ident.get("workers"):
-        raise SweepError(f"--scheduler {address}: the scheduler has no workers (asked for {wait:g} s); start some "
-                         f"with `dask worker {address}` (each needs mechsyn installed)")
+        raise SweepError(
+            f"--scheduler {address}: the scheduler has no workers (asked for {wait:g} s); start some "
+            f"with `dask worker {address}` (each needs mechsyn installed)"
+        )
     return ident
 
 
@@ -102,8 +110,14 @@ class SweepRun:
     figures: list[str] | None = None
 
 
-def run(plan: Plan, folder: Path, workers: int = 2, scheduler: Optional[str] = None, resume: bool = False,
-        progress: Optional[Callable[[int, int], None]] = None) -> SweepRun:
+def run(
+    plan: Plan,
+    folder: Path,
+    workers: int = 2,
+    scheduler: Optional[str] = None,
+    resume: bool = False,
+    progress: Optional[Callable[[int, int], None]] = None,
+) -> SweepRun:
     """Run (or resume) the sweep into `folder`."""
     require_extra()
     manifest = plan.manifest()
@@ -118,8 +132,14 @@ def run(plan: Plan, folder: Path, workers: int = 2, scheduler: Optional[str] = N
             raise
 
 
-def _run_locked(plan: Plan, folder: Path, manifest: dict, workers: int, scheduler: Optional[str],
-                progress: Optional[Callable[[int, int], None]]) -> SweepRun:
+def _run_locked(
+    plan: Plan,
+    folder: Path,
+    manifest: dict,
+    workers: int,
+    scheduler: Optional[str],
+    progress: Optional[Callable[[int, int], None]],
+) -> SweepRun:
     sch = store.schema(plan.fields, columns(plan.analysis, plan.context), manifest)
     batches = plan.batches()
     tag = manifest["values_sha256"]
@@ -137,12 +157,27 @@ def _run_locked(plan: Plan, folder: Path, manifest: dict, workers: int, schedule
         stored = writer.close()
     out = store.combine(folder, len(batches), sch, stored)
     ok = store.analysed(out)
-    return SweepRun(designs=len(plan.values), batches=len(batches), skipped=len(batches) - len(todo), results=str(out),
-                    ok=ok, errors=len(plan.values) - ok)
+    return SweepRun(
+        designs=len(plan.values),
+        batches=len(batches),
+        skipped=len(batches) - len(todo),
+        results=str(out),
+        ok=ok,
+        errors=len(plan.values) - ok,
+    )
 
 
-def _compute(plan: Plan, folder: Path, todo: list[int], writer: store.Writer, workers: int,
-             scheduler: Optional[str], done: int, report: Callable[[int, int], None], tag: str) -> None:
+def _compute(
+    plan: Plan,
+    folder: Path,
+    todo: list[int],
+    writer: store.Writer,
+    workers: int,
+    scheduler: Optional[str],
+    done: int,
+    report: Callable[[int, int], None],
+    tag: str,
+) -> None:
     from distributed import Client, LocalCluster, as_completed
 
     logging.getLogger("distributed").setLevel(logging.ERROR)  # Dask's own chatter is not the user's business
@@ -159,11 +194,19 @@ def _compute(plan: Plan, folder: Path, todo: list[int], writer: store.Writer, wo
         else:
             environ = dict(os.environ)
             try:
-                cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                       dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
+                cluster = LocalCluster(
+                    n_workers=workers,
+                    threads_per_worker=1,
+                    processes=True,
+                    host="127.0.0.1",
+                    dashboard_address="127.0.0.1:0",
+                    silence_logs=logging.ERROR,
+                )
             except RuntimeError as exc:  # e.g. a script without `if __name__ == "__main__":` (workers re-import it)
-                raise SweepError(f"the local Dask cluster did not start ({exc}); from a Python script, run the sweep "
-                                 "under `if __name__ == \"__main__\":`") from None
+                raise SweepError(
+                    f"the local Dask cluster did not start ({exc}); from a Python script, run the sweep "
+                    'under `if __name__ == "__main__":`'
+                ) from None
             finally:  # distributed sets OMP_NUM_THREADS=1 and more in this process for its workers: undo that here
                 os.environ.clear()
                 os.environ.update(environ)
@@ -174,8 +217,19 @@ def _compute(plan: Plan, folder: Path, todo: list[int], writer: store.Writer, wo
             futures = {}
             for k in todo:
                 lo, hi = batches[k]
-                fut = client.submit(rows, base, paths, plan.fields, plan.values[lo:hi], lo, plan.analysis,
-                                    plan.source, plan.context, key=f"mechsyn-sweep-{tag[:12]}-{k:06d}", pure=False)
+                fut = client.submit(
+                    rows,
+                    base,
+                    paths,
+                    plan.fields,
+                    plan.values[lo:hi],
+                    lo,
+                    plan.analysis,
+                    plan.source,
+                    plan.context,
+                    key=f"mechsyn-sweep-{tag[:12]}-{k:06d}",
+                    pure=False,
+                )
                 futures[fut] = k
             for fut in as_completed(futures):
                 k = futures[fut]
@@ -183,12 +237,13 @@ def _compute(plan: Plan, folder: Path, todo: list[int], writer: store.Writer, wo
                     part = fut.result()
                 except Exception as exc:  # noqa: BLE001 - a task that fails on the cluster (rows() never raises)
                     where = f"--scheduler {scheduler}" if scheduler else "the local Dask cluster"
-                    raise SweepError(f"{where}: batch {k} failed on a worker ({type(exc).__name__}: {exc}); do the "
-                                     f"workers have mechsyn installed ({EXTRA})?") from None
+                    raise SweepError(
+                        f"{where}: batch {k} failed on a worker ({type(exc).__name__}: {exc}); do the "
+                        f"workers have mechsyn installed ({EXTRA})?"
+                    ) from None
                 writer.put(k, part)  # written (and compacted) off this loop, by the writer's thread
                 done += batches[k][1] - batches[k][0]
                 report(done, len(plan.values))
     finally:
         if cluster is not None:
             cluster.close()
-

@@ -77,8 +77,13 @@ def _record(table, k: int, tag: str) -> dict[str, Any]:
     """Batch k's record, kept with its rows in a part or a segment: the batch, its first design, its row count,
     the sweep's tag and the checksum of its rows (what `_matches` checks)."""
     designs = table.column("design").to_pylist()
-    return {"batch": k, "first": designs[0] if designs else None, "rows": len(designs), "sweep": tag,
-            "sha256": _digest(table)}
+    return {
+        "batch": k,
+        "first": designs[0] if designs else None,
+        "rows": len(designs),
+        "sweep": tag,
+        "sha256": _digest(table),
+    }
 
 
 def write_part(folder: Path, k: int, rows: list[dict[str, Any]], sch, tag: str = "") -> None:
@@ -91,13 +96,19 @@ def write_part(folder: Path, k: int, rows: list[dict[str, Any]], sch, tag: str =
     _atomic_write(part_path(folder, k), table.schema.with_metadata(meta), [table])
 
 
-def _matches(cols: dict[str, list], record: Any, k: int, lo: int, hi: int, tag: str, values, fields,
-             digest: bool = True) -> bool:
+def _matches(
+    cols: dict[str, list], record: Any, k: int, lo: int, hi: int, tag: str, values, fields, digest: bool = True
+) -> bool:
     """Whether the rows `cols` (column lists) with their `record` are batch k of this sweep (designs lo..hi-1):
     the record names this batch and sweep, the design ids are lo..hi-1, the varied values are the planned ones
     (`values` (hi - lo, fields)) and (with `digest`; else the caller checked the rows) the checksum matches."""
-    if record != {"batch": k, "first": lo, "rows": hi - lo, "sweep": tag, "sha256": record.get("sha256")
-                  if isinstance(record, dict) else None}:
+    if record != {
+        "batch": k,
+        "first": lo,
+        "rows": hi - lo,
+        "sweep": tag,
+        "sha256": record.get("sha256") if isinstance(record, dict) else None,
+    }:
         return False
     if cols["design"] != list(range(lo, hi)):
         return False
@@ -153,7 +164,7 @@ def _tables(stored: list[Stored]):
 
 def _number(name: str, prefix: str) -> int | None:
     """NNNNNN of a file named PREFIX-NNNNNN.parquet (six digits), else None."""
-    stem = name[len(prefix):-len(".parquet")] if name.startswith(prefix) and name.endswith(".parquet") else ""
+    stem = name[len(prefix) : -len(".parquet")] if name.startswith(prefix) and name.endswith(".parquet") else ""
     return int(stem) if len(stem) == 6 and stem.isdigit() else None
 
 
@@ -164,7 +175,7 @@ def scan(folder: Path, batches: list[tuple[int, int]], tag: str, values, fields)
     parts = folder / "parts"
     found: dict[int, Stored] = {}
     for entry in sorted(os.scandir(parts), key=lambda e: e.name):  # parts before segments: a part left beside
-        if not entry.is_file(follow_symlinks=False):             # its segment makes the segment compacted again
+        if not entry.is_file(follow_symlinks=False):  # its segment makes the segment compacted again
             continue
         k = _number(entry.name, "part-")
         if k is not None and k < len(batches):
@@ -336,8 +347,10 @@ class Lock:
         except BlockingIOError:
             os.close(self.fd)
             self.fd = None
-            raise SweepError(f"--out {self.folder}: another mechsyn sweep is writing into it; wait for it to end "
-                             "(or stop it), then --resume") from None
+            raise SweepError(
+                f"--out {self.folder}: another mechsyn sweep is writing into it; wait for it to end "
+                "(or stop it), then --resume"
+            ) from None
         return self
 
     def __exit__(self, *exc) -> None:
@@ -355,23 +368,30 @@ def prepare(folder: Path, manifest: dict, resume: bool) -> None:
         raise SweepError(f"--out {folder}: is a file, not a folder")
     if folder.is_dir() and any(folder.iterdir()):
         if not mpath.is_file():
-            raise SweepError(f"--out {folder}: already holds files that are not a mechsyn sweep; nothing was touched. "
-                             "Choose a new folder")
+            raise SweepError(
+                f"--out {folder}: already holds files that are not a mechsyn sweep; nothing was touched. "
+                "Choose a new folder"
+            )
         try:
             old = json.loads(mpath.read_text())
         except (OSError, ValueError, UnicodeDecodeError):
             raise SweepError(f"--out {folder}: its {MANIFEST} is unreadable; choose a new folder") from None
         if not isinstance(old, dict):
-            raise SweepError(f"--out {folder}: its {MANIFEST} is not a sweep manifest (not a mapping); choose a "
-                             "new folder") from None
+            raise SweepError(
+                f"--out {folder}: its {MANIFEST} is not a sweep manifest (not a mapping); choose a new folder"
+            ) from None
         if not resume:
-            raise SweepError(f"--out {folder}: holds a sweep already; add --resume to continue it (finished "
-                             "batches are kept), or choose a new folder")
+            raise SweepError(
+                f"--out {folder}: holds a sweep already; add --resume to continue it (finished "
+                "batches are kept), or choose a new folder"
+            )
         same = {k: v for k, v in old.items() if k != "source"} == {k: v for k, v in manifest.items() if k != "source"}
         if not same:
             diff = sorted(k for k in set(old) | set(manifest) if k != "source" and old.get(k) != manifest.get(k))
-            raise SweepError(f"--resume: {folder} holds a different sweep (it differs in {', '.join(diff)}); "
-                             "resume it with the same spec and options, or choose a new folder")
+            raise SweepError(
+                f"--resume: {folder} holds a different sweep (it differs in {', '.join(diff)}); "
+                "resume it with the same spec and options, or choose a new folder"
+            )
     parts = folder / "parts"
     if parts.is_symlink() or (parts.exists() and not parts.is_dir()):
         raise SweepError(f"--out {folder}: its parts/ is not a folder; choose a new folder")
@@ -447,10 +467,19 @@ class Manifest:
     def of(cls, doc: dict[str, Any]) -> Manifest:
         """The manifest of a checked JSON document (`_check_results`)."""
         vary = [VaryRange(v["field"], float(v["low"]), float(v["high"]), v.get("count")) for v in doc["vary"]]
-        return cls(source=str(doc.get("source")), spec_sha256=str(doc.get("spec_sha256")), analysis=doc["analysis"],
-                   kind=doc["kind"], vary=vary, seed=doc.get("seed"), designs=doc["designs"],
-                   batch_size=int(doc.get("batch_size") or 0), batches=int(doc.get("batches") or 0),
-                   values_sha256=str(doc.get("values_sha256")), context=doc.get("context"))
+        return cls(
+            source=str(doc.get("source")),
+            spec_sha256=str(doc.get("spec_sha256")),
+            analysis=doc["analysis"],
+            kind=doc["kind"],
+            vary=vary,
+            seed=doc.get("seed"),
+            designs=doc["designs"],
+            batch_size=int(doc.get("batch_size") or 0),
+            batches=int(doc.get("batches") or 0),
+            values_sha256=str(doc.get("values_sha256")),
+            context=doc.get("context"),
+        )
 
     @property
     def fields(self) -> list[str]:
@@ -524,27 +553,39 @@ def _check_results(path: Path, table, manifest: Any) -> None:
     from mechsyn.sweep.designs import SweepError
 
     def bad(why: str) -> SweepError:
-        return SweepError(f"{path}: not a results file of mechsyn sweep ({why}); re-run the sweep with --resume "
-                          "to rebuild it from its parts")
+        return SweepError(
+            f"{path}: not a results file of mechsyn sweep ({why}); re-run the sweep with --resume "
+            "to rebuild it from its parts"
+        )
 
     if not isinstance(manifest, dict):
         raise bad("its manifest is not a mapping")
     vary, analysis, designs = manifest.get("vary"), manifest.get("analysis"), manifest.get("designs")
     context = manifest.get("context")
-    known = analysis in COLUMNS or (analysis == "tolerance" and isinstance(context, dict)
-                                    and isinstance(context.get("states"), list))
+    known = analysis in COLUMNS or (
+        analysis == "tolerance" and isinstance(context, dict) and isinstance(context.get("states"), list)
+    )
     if not known or not isinstance(designs, int) or isinstance(designs, bool):
         raise bad("its manifest names no known analysis or design count")
     if manifest.get("kind") not in ("grid", "random", "tolerance"):
         raise bad("its manifest's kind is neither grid, random nor tolerance")
-    if not isinstance(vary, list) or not vary or not all(
-            isinstance(v, dict) and isinstance(v.get("field"), str) and isinstance(v.get("count"), (int, type(None)))
+    if (
+        not isinstance(vary, list)
+        or not vary
+        or not all(
+            isinstance(v, dict)
+            and isinstance(v.get("field"), str)
+            and isinstance(v.get("count"), (int, type(None)))
             and all(isinstance(v.get(k), (int, float)) and not isinstance(v.get(k), bool) for k in ("low", "high"))
-            for v in vary):
+            for v in vary
+        )
+    ):
         raise bad("its manifest's vary list is malformed")
     fields = [v["field"] for v in vary]
-    if manifest["kind"] == "grid" and (any(not isinstance(v["count"], int) or v["count"] < 1 for v in vary)
-                                      or math.prod(v["count"] for v in vary) != designs):
+    if manifest["kind"] == "grid" and (
+        any(not isinstance(v["count"], int) or v["count"] < 1 for v in vary)
+        or math.prod(v["count"] for v in vary) != designs
+    ):
         raise bad("its grid does not match its design count")
     want = schema(fields, columns(str(analysis), context))
     got = [(f.name, f.type) for f in table.schema]

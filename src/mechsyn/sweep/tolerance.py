@@ -114,16 +114,20 @@ def draw(data: dict, scatters: list[Scatter], samples: int, seed: int, distribut
     for sc in scatters:
         found = expand(data, parse_field(sc.field))
         if not found:
-            raise SweepError(f"--vary {sc.field}: names no number of the spec (write it as in the error messages, "
-                             "e.g. mechanism.springs.stiffness or mechanism.base.anchors)")
+            raise SweepError(
+                f"--vary {sc.field}: names no number of the spec (write it as in the error messages, "
+                "e.g. mechanism.springs.stiffness or mechanism.base.anchors)"
+            )
         for p in found:
             if p in paths:
                 raise SweepError(f"--vary {sc.field}: {format_field(p)} is scattered twice")
             v = float(lookup(data, p))
             s = sc.sigma * abs(v) / 100 if sc.percent else sc.sigma
             if s == 0:
-                raise SweepError(f"--vary {sc.field}: {format_field(p)} is 0, so a percentage scatters nothing; give "
-                                 "an absolute SIGMA")
+                raise SweepError(
+                    f"--vary {sc.field}: {format_field(p)} is 0, so a percentage scatters nothing; give "
+                    "an absolute SIGMA"
+                )
             paths.append(p)
             sig.append(s)
     nominal = np.array([float(lookup(data, p)) for p in paths])
@@ -157,8 +161,16 @@ def nominal_states(spec) -> list[dict]:
     return out
 
 
-def plan(data: dict, source: str, spec, scatters: list[Scatter], samples: int, seed: int,
-         distribution: str, batch_size: int | None = None) -> Plan:
+def plan(
+    data: dict,
+    source: str,
+    spec,
+    scatters: list[Scatter],
+    samples: int,
+    seed: int,
+    distribution: str,
+    batch_size: int | None = None,
+) -> Plan:
     """The Monte Carlo as a sweep plan (analysis "tolerance"); SweepError for a spec that is not a spring
     platform or a field that names no number."""
     from mechsyn.schema.models import SpringRPR
@@ -170,11 +182,18 @@ def plan(data: dict, source: str, spec, scatters: list[Scatter], samples: int, s
     states = nominal_states(spec)
     if not states:
         raise SweepError("the nominal design has no stable equilibrium to follow")
-    varies = tuple(Vary(format_field(p), p, float(lo), float(hi), None)
-                   for p, lo, hi in zip(d.paths, d.values.min(0), d.values.max(0)))
-    context = {"name": spec.name, "distribution": distribution, "scatter": [{"field": s.field, "sigma": s.sigma,
-                                                          "unit": "%" if s.percent else "SI"} for s in scatters],
-               "nominal": d.nominal.tolist(), "sigma": d.sigma.tolist(), "states": states}
+    varies = tuple(
+        Vary(format_field(p), p, float(lo), float(hi), None)
+        for p, lo, hi in zip(d.paths, d.values.min(0), d.values.max(0))
+    )
+    context = {
+        "name": spec.name,
+        "distribution": distribution,
+        "scatter": [{"field": s.field, "sigma": s.sigma, "unit": "%" if s.percent else "SI"} for s in scatters],
+        "nominal": d.nominal.tolist(),
+        "sigma": d.sigma.tolist(),
+        "states": states,
+    }
     size = batch_size or max(1, min(BATCH, math.ceil(samples / 32)))
     return Plan(source, base, varies, "tolerance", d.values, seed, "tolerance", size, context)
 
@@ -283,24 +302,44 @@ def summarize(table: SweepTable, results: str) -> ToleranceResult:
         exists = np.array([bool(v) for v in table.column(f"state{j}_exists")]) & ok
         every &= exists
         p = float(exists.sum() / n) if n else math.nan
-        poses = np.array([[table.column(f"state{j}_{c}")[k] for c in ("x", "y", "phi")] for k in np.flatnonzero(exists)],
-                         float).reshape(-1, 3)
+        poses = np.array(
+            [[table.column(f"state{j}_{c}")[k] for c in ("x", "y", "phi")] for k in np.flatnonzero(exists)], float
+        ).reshape(-1, 3)
         b = np.array([v for k, v in enumerate(table.column(f"state{j}_barrier")) if exists[k] and v is not None], float)
-        states.append(StateTolerance(
-            state=st["id"], pose=st["pose"], barrier=st.get("barrier"), survival=p, survival_error=_error(p, n), survival_interval=wilson(p, n),
-            pose_mean=poses.mean(0).tolist() if len(poses) else None,
-            pose_std=poses.std(0, ddof=1).tolist() if len(poses) > 1 else None,
-            barrier_mean=float(b.mean()) if len(b) else None, barrier_std=float(b.std(ddof=1)) if len(b) > 1 else None,
-            barrier_min=float(b.min()) if len(b) else None, barrier_samples=len(b)))
+        states.append(
+            StateTolerance(
+                state=st["id"],
+                pose=st["pose"],
+                barrier=st.get("barrier"),
+                survival=p,
+                survival_error=_error(p, n),
+                survival_interval=wilson(p, n),
+                pose_mean=poses.mean(0).tolist() if len(poses) else None,
+                pose_std=poses.std(0, ddof=1).tolist() if len(poses) > 1 else None,
+                barrier_mean=float(b.mean()) if len(b) else None,
+                barrier_std=float(b.std(ddof=1)) if len(b) > 1 else None,
+                barrier_min=float(b.min()) if len(b) else None,
+                barrier_samples=len(b),
+            )
+        )
     counts: dict[str, int] = {}
     for k in np.flatnonzero(ok):
         key = str(table.column("stable")[k])
         counts[key] = counts.get(key, 0) + 1
     all_p = float(every.sum() / n) if n else math.nan
     return ToleranceResult(
-        mechanism=ctx["name"], samples=manifest.designs, valid=n, errors=int((~ok).sum()),
-        seed=manifest.seed, distribution=ctx["distribution"],
+        mechanism=ctx["name"],
+        samples=manifest.designs,
+        valid=n,
+        errors=int((~ok).sum()),
+        seed=manifest.seed,
+        distribution=ctx["distribution"],
         scatter=[ScatterRecord(str(sc["field"]), float(sc["sigma"]), str(sc["unit"])) for sc in ctx["scatter"]],
-        scattered_numbers=len(manifest.vary), states=states,
-        stable_counts=dict(sorted(counts.items(), key=lambda kv: int(kv[0]))), all_survive=all_p,
-        all_survive_error=_error(all_p, n), all_survive_interval=wilson(all_p, n), results=results)
+        scattered_numbers=len(manifest.vary),
+        states=states,
+        stable_counts=dict(sorted(counts.items(), key=lambda kv: int(kv[0]))),
+        all_survive=all_p,
+        all_survive_error=_error(all_p, n),
+        all_survive_interval=wilson(all_p, n),
+        results=results,
+    )

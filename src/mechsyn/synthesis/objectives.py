@@ -24,8 +24,11 @@ class Objective(str, enum.Enum):
 
     @property
     def label(self) -> str:
-        return {"margin": "least change with the eigenvalue margin", "barrier": "smallest energy barrier",
-                "tolerance": "smallest relative distance to a fold"}[self.value]
+        return {
+            "margin": "least change with the eigenvalue margin",
+            "barrier": "smallest energy barrier",
+            "tolerance": "smallest relative distance to a fold",
+        }[self.value]
 
     @property
     def unit(self) -> str:

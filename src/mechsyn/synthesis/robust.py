@@ -8,15 +8,28 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from typing import Callable
+from typing import Callable, NamedTuple
 
 import numpy as np
 
 from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.statics.energy import derivatives, equilibrium_near
 from mechsyn.synthesis.objectives import Objective
-from mechsyn.synthesis.stable_states import (InvalidDesign, Layout, Request, _batch, _Constraints, _nearest, _OutOfWork,
-                                             _polish, apply, candidate_check, layout)
+from mechsyn.synthesis.stable_states import (
+    InvalidDesign,
+    Layout,
+    Memo,
+    Request,
+    _batch,
+    _Constraints,
+    _nearest,
+    _OutOfWork,
+    _polish,
+    apply,
+    candidate_check,
+    layout,
+    stencil,
+)
 
 OUTER = 30  # trust-region rounds, at most
 INNER = 60  # SLSQP iterations per round, at most
@@ -25,7 +38,9 @@ SMALLEST_RADIUS = 1e-4  # the rounds stop when the region has shrunk below this
 GAIN = 0.01  # a round is kept when it raises the objective by this relative amount
 FOLD_STEP = 1e-4  # relative central-difference step of a parameter in the fold sensitivities
 DESIGN_STEP = 1e-6  # central-difference step (x Layout.scale) of the constraints' Jacobians
-TINY = 1e-14  # below this (barrier / (k_ref ell^2), or fold distance) the logarithm of the objective is continued linearly
+TINY = (
+    1e-14  # below this (barrier / (k_ref ell^2), or fold distance) the logarithm of the objective is continued linearly
+)
 
 
 @dataclass(frozen=True)
@@ -94,8 +109,9 @@ def _parameter_scales(lay: Layout, theta: np.ndarray, ell: float) -> np.ndarray:
     return np.where(is_anchor, ell, np.abs(theta))
 
 
-def fold_sensitivities(model: SpringRPRModel, lay: Layout, theta: np.ndarray, Q: np.ndarray,
-                       ell: float) -> tuple[np.ndarray, np.ndarray]:
+def fold_sensitivities(
+    model: SpringRPRModel, lay: Layout, theta: np.ndarray, Q: np.ndarray, ell: float
+) -> tuple[np.ndarray, np.ndarray]:
     """(lam (M, n), s (M, n, P)): the least eigenvalue of S H S (N/m) at each target pose of each design
     theta (M, P) (the `_all_layout` parameters), and its total derivative along the equilibrium branch
     with respect to the relative change of each parameter (N/m per unit relative change).
@@ -173,8 +189,9 @@ def fold_distances(design: SpringRPRModel, req: Request, ell: float) -> list[flo
     return out
 
 
-def assess(model: SpringRPRModel, req: Request, design: SpringRPRModel, ell: float, evaluate: Evaluate,
-           folds: bool = False) -> Assessment:
+def assess(
+    model: SpringRPRModel, req: Request, design: SpringRPRModel, ell: float, evaluate: Evaluate, folds: bool = False
+) -> Assessment:
     """The robustness of `design` (the module's theory page), on its complete set and quick landscape; the fold
     distances by continuation with `folds` (else their first-order estimates)."""
     from mechsyn.statics.barriers import landscape
@@ -193,8 +210,11 @@ def assess(model: SpringRPRModel, req: Request, design: SpringRPRModel, ell: flo
     connections, barriers = [], []
     for ident in ids:
         out = {c.saddle for c in land.barriers if c.from_ == ident} | {s for s, a in one_sided if a == ident}
-        mine = [(s, by_id[s].pose.array, by_id[s].energy - by_id[ident].energy) for s in sorted(out)] \
-            if ident is not None else []
+        mine = (
+            [(s, by_id[s].pose.array, by_id[s].energy - by_id[ident].energy) for s in sorted(out)]
+            if ident is not None
+            else []
+        )
         connections.append(mine)
         if ident is None:
             barriers.append(0.0)
@@ -207,7 +227,6 @@ def assess(model: SpringRPRModel, req: Request, design: SpringRPRModel, ell: flo
     return Assessment(ids, connections, barriers, tolerances, extra, folds)
 
 
-
 # --- one trust-region round ---------------------------------------------------------------------------
 
 
@@ -217,41 +236,44 @@ class _Saddles:
     at the saddle, and the target pose is fixed), d/dx V(q_s(x); x) = dV/dx at fixed q_s, by central
     differences at fixed poses in one batched evaluation."""
 
-    def __init__(self, model: SpringRPRModel, lay: Layout, Q: np.ndarray, pairs: list[tuple[int, np.ndarray]],
-                 ell: float, k_ref: float):
+    def __init__(
+        self,
+        model: SpringRPRModel,
+        lay: Layout,
+        Q: np.ndarray,
+        pairs: list[tuple[int, np.ndarray]],
+        ell: float,
+        k_ref: float,
+    ):
         self.model, self.lay, self.Q, self.ell = model, lay, Q, ell
         self.targets = np.array([j for j, _ in pairs], int)
         self.poses = np.array([q for _, q in pairs], float).reshape(-1, 3)
         self.scale = k_ref * ell**2  # J
-        self._cache: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
+        self.at = Memo(self._stencil)
 
     def _follow(self, x: np.ndarray) -> np.ndarray:
         m = apply(self.model, self.lay, x)
         k = float(np.max(m.stiffness))
         for a, q in enumerate(self.poses):
-            qq = equilibrium_near(m, q, maxit=30, step_abs=(1e-14 * self.ell, 1e-14 * self.ell, 1e-14),
-                                  g_tol=1e-10 * k * self.ell)
+            qq = equilibrium_near(
+                m, q, maxit=30, step_abs=(1e-14 * self.ell, 1e-14 * self.ell, 1e-14), g_tol=1e-10 * k * self.ell
+            )
             # a saddle Newton cannot follow keeps its last pose (the round's result is measured again anyway)
             if qq is not None and np.hypot(*(qq[:2] - q[:2])) <= 0.05 * self.ell:
                 self.poses[a] = qq
         return self.poses.copy()
 
-    def at(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        key = x.tobytes()
-        if key not in self._cache:
-            if len(self._cache) > 64:
-                self._cache.clear()
-            poses = self._follow(x)
-            n = len(x)
-            h = DESIGN_STEP * self.lay.scale
-            X = np.vstack([x[None], x + np.diag(h), x - np.diag(h)])
-            b = _batch(self.model, self.lay, X)
-            with np.errstate(all="ignore"):
-                Vs = derivatives(b, poses)[0]  # type: ignore[arg-type]  # (2n + 1, pairs)
-                Vt = derivatives(b, self.Q[self.targets])[0]  # type: ignore[arg-type]
-            val = (Vs - Vt) / self.scale
-            self._cache[key] = (val[0], ((val[1:n + 1] - val[n + 1:]) / (2 * h[:, None])).T)
-        return self._cache[key]
+    def _stencil(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        poses = self._follow(x)
+        n = len(x)
+        h = DESIGN_STEP * self.lay.scale
+        X = stencil(x, h)
+        b = _batch(self.model, self.lay, X)
+        with np.errstate(all="ignore"):
+            Vs = derivatives(b, poses)[0]  # type: ignore[arg-type]  # (2n + 1, pairs)
+            Vt = derivatives(b, self.Q[self.targets])[0]  # type: ignore[arg-type]
+        val = (Vs - Vt) / self.scale
+        return val[0], ((val[1 : n + 1] - val[n + 1 :]) / (2 * h[:, None])).T
 
 
 class _Folds:
@@ -260,24 +282,19 @@ class _Folds:
 
     def __init__(self, model: SpringRPRModel, lay: Layout, all_lay: Layout, Q: np.ndarray, ell: float, k_ref: float):
         self.model, self.lay, self.all_lay, self.Q, self.ell, self.k_ref = model, lay, all_lay, Q, ell, k_ref
-        self._cache: dict[bytes, tuple] = {}
+        self.at = Memo(self._stencil)
 
-    def at(self, x: np.ndarray) -> tuple:
-        key = x.tobytes()
-        if key not in self._cache:
-            if len(self._cache) > 64:
-                self._cache.clear()
-            n = len(x)
-            h = 1e-5 * self.lay.scale
-            X = np.vstack([x[None], x + np.diag(h), x - np.diag(h)])
-            theta = np.array([_values(self.all_lay, apply(self.model, self.lay, xx)) for xx in X])
-            lam, s = fold_sensitivities(self.model, self.all_lay, theta, self.Q, self.ell)
-            lam = lam[..., None] / self.k_ref  # (2n + 1, targets, 1)
-            s = s / self.k_ref  # (2n + 1, targets, P)
-            dlam = (lam[1:n + 1] - lam[n + 1:]) / (2 * h[:, None, None])
-            ds = (s[1:n + 1] - s[n + 1:]) / (2 * h[:, None, None])
-            self._cache[key] = (lam[0], s[0], np.moveaxis(dlam, 0, -1), np.moveaxis(ds, 0, -1))
-        return self._cache[key]
+    def _stencil(self, x: np.ndarray) -> tuple:
+        n = len(x)
+        h = 1e-5 * self.lay.scale
+        X = stencil(x, h)
+        theta = np.array([_values(self.all_lay, apply(self.model, self.lay, xx)) for xx in X])
+        lam, s = fold_sensitivities(self.model, self.all_lay, theta, self.Q, self.ell)
+        lam = lam[..., None] / self.k_ref  # (2n + 1, targets, 1)
+        s = s / self.k_ref  # (2n + 1, targets, P)
+        dlam = (lam[1 : n + 1] - lam[n + 1 :]) / (2 * h[:, None, None])
+        ds = (s[1 : n + 1] - s[n + 1 :]) / (2 * h[:, None, None])
+        return lam[0], s[0], np.moveaxis(dlam, 0, -1), np.moveaxis(ds, 0, -1)
 
     def constraint(self, x: np.ndarray, tau: float) -> np.ndarray:
         lam, s, _, _ = self.at(x)
@@ -292,8 +309,16 @@ class _Folds:
         return jx, jt
 
 
-def _round(model: SpringRPRModel, lay: Layout, req: Request, goal: Goal, x: np.ndarray, radius: float,
-           now: Assessment, ell: float) -> tuple[np.ndarray, int]:
+def _round(
+    model: SpringRPRModel,
+    lay: Layout,
+    req: Request,
+    goal: Goal,
+    x: np.ndarray,
+    radius: float,
+    now: Assessment,
+    ell: float,
+) -> tuple[np.ndarray, int]:
     """One SLSQP solve in the trust region |x - x_k| <= radius x scale: maximise t, the objective's
     smallest value (barrier in k_ref ell^2, or fold distance), with the targets stable equilibria and the
     floors of `goal`; (the new x, its iterations)."""
@@ -313,8 +338,13 @@ def _round(model: SpringRPRModel, lay: Layout, req: Request, goal: Goal, x: np.n
     constraints: list[dict] = []
     for c in cons.scipy():
         f, J = c["fun"], c["jac"]
-        constraints.append({"type": c["type"], "fun": (lambda y, f=f: f(y[:n])),
-                            "jac": (lambda y, J=J: np.hstack([J(y[:n]), np.zeros((len(J(y[:n])), 1))]))})
+        constraints.append(
+            {
+                "type": c["type"],
+                "fun": (lambda y, f=f: f(y[:n])),
+                "jac": (lambda y, J=J: np.hstack([J(y[:n]), np.zeros((len(J(y[:n])), 1))])),
+            }
+        )
     obj = goal.objective
     if saddles is not None and obj is Objective.barrier:
         # t = log(barrier / E): the barrier shrinks like (distance to a fold)^(3/2), so its logarithm keeps
@@ -325,21 +355,47 @@ def _round(model: SpringRPRModel, lay: Layout, req: Request, goal: Goal, x: np.n
             val = np.where(v >= TINY, np.log(u), math.log(TINY) + (v - TINY) / TINY)
             return val, J / u[:, None]
 
-        constraints.append({"type": "ineq", "fun": lambda y: log_barrier(y)[0] - y[n],
-                            "jac": lambda y: np.hstack([log_barrier(y)[1], -np.ones((len(pairs), 1))])})
+        constraints.append(
+            {
+                "type": "ineq",
+                "fun": lambda y: log_barrier(y)[0] - y[n],
+                "jac": lambda y: np.hstack([log_barrier(y)[1], -np.ones((len(pairs), 1))]),
+            }
+        )
     if saddles is not None and goal.min_barrier is not None:
         floor = goal.min_barrier / E
-        constraints.append({"type": "ineq", "fun": lambda y: saddles.at(xs(y))[0] - floor,
-                            "jac": lambda y: np.hstack([saddles.at(xs(y))[1], np.zeros((len(pairs), 1))])})
+        constraints.append(
+            {
+                "type": "ineq",
+                "fun": lambda y: saddles.at(xs(y))[0] - floor,
+                "jac": lambda y: np.hstack([saddles.at(xs(y))[1], np.zeros((len(pairs), 1))]),
+            }
+        )
     if obj is Objective.tolerance:
         # t = log(fold distance), for the same reason
-        constraints.append({"type": "ineq", "fun": lambda y: folds.constraint(xs(y), math.exp(y[n])),
-                            "jac": lambda y: np.hstack([folds.jacobian(xs(y), math.exp(y[n]))[0],
-                                                        math.exp(y[n]) * folds.jacobian(xs(y), math.exp(y[n]))[1][:, None]])})
+        constraints.append(
+            {
+                "type": "ineq",
+                "fun": lambda y: folds.constraint(xs(y), math.exp(y[n])),
+                "jac": lambda y: np.hstack(
+                    [
+                        folds.jacobian(xs(y), math.exp(y[n]))[0],
+                        math.exp(y[n]) * folds.jacobian(xs(y), math.exp(y[n]))[1][:, None],
+                    ]
+                ),
+            }
+        )
     if goal.min_tolerance is not None and obj is not Objective.tolerance:
         tau = goal.min_tolerance
-        constraints.append({"type": "ineq", "fun": lambda y: folds.constraint(xs(y), tau),
-                            "jac": lambda y: np.hstack([folds.jacobian(xs(y), tau)[0], np.zeros((len(folds.constraint(xs(y), tau)), 1))])})
+        constraints.append(
+            {
+                "type": "ineq",
+                "fun": lambda y: folds.constraint(xs(y), tau),
+                "jac": lambda y: np.hstack(
+                    [folds.jacobian(xs(y), tau)[0], np.zeros((len(folds.constraint(xs(y), tau)), 1))]
+                ),
+            }
+        )
     lo = np.maximum(lay.lower, x - radius * lay.scale)
     hi = np.minimum(lay.upper, x + radius * lay.scale)
     if obj is Objective.barrier:
@@ -355,8 +411,15 @@ def _round(model: SpringRPRModel, lay: Layout, req: Request, goal: Goal, x: np.n
         fun = lambda y: -float(y[n])  # noqa: E731
         grad = lambda y: np.append(np.zeros(n), -1.0)  # noqa: E731
     with np.errstate(all="ignore"):
-        res = minimize(fun, np.append(x, t0), jac=grad, method="SLSQP", bounds=list(zip(lo, hi)) + [(None, None)],
-                       constraints=constraints, options={"maxiter": INNER, "ftol": 1e-8})
+        res = minimize(
+            fun,
+            np.append(x, t0),
+            jac=grad,
+            method="SLSQP",
+            bounds=list(zip(lo, hi)) + [(None, None)],
+            constraints=constraints,
+            options={"maxiter": INNER, "ftol": 1e-8},
+        )
     y = np.clip(res.x[:n], lay.lower, lay.upper)
     return _polish(model, lay, y, cons), int(res.nit)
 
@@ -386,31 +449,55 @@ def _score(goal: Goal, a: Assessment, E: float) -> float:
     return value - 1e3 * short
 
 
-def refine(given: SpringRPRModel, req: Request, design: SpringRPRModel, goal: Goal, ell: float, evaluate: Evaluate,
-           progress=None) -> Refined:
+def refine(
+    given: SpringRPRModel,
+    req: Request,
+    design: SpringRPRModel,
+    goal: Goal,
+    ell: float,
+    evaluate: Evaluate,
+    progress=None,
+) -> Refined:
     """Raise the robustness of `design` (a solution of `req` for the spec's model `given`) by trust-region
     rounds of SLSQP (the module's theory page); each round's design is kept only when its complete set, barriers
     and fold distances, measured again, are better and the request (targets, margin, `only`) still holds.
 
     The tolerance objective first raises the barriers (a fold is where a saddle meets a target state, so a
     high barrier keeps folds away, and the barrier's rounds are cheap), then the fold distances themselves."""
+    ctx = _Context(given, req, ell, evaluate)
     if goal.objective is Objective.tolerance:
         half = None if progress is None else (lambda f, m="": progress(0.5 * f, m))
-        first = _refine(given, req, design, replace(goal, objective=Objective.barrier), ell, evaluate, half)
+        first = _refine(ctx, design, replace(goal, objective=Objective.barrier), half)
         rest = None if progress is None else (lambda f, m="": progress(0.5 + 0.5 * f, m))
-        second = _refine(given, req, first.model, goal, ell, evaluate, rest)
+        second = _refine(ctx, first.model, goal, rest)
         start = assess(given, req, design, ell, evaluate, True) if first.status == "improved" else second.start
         better = second.final.tolerance > start.tolerance * (1 + GAIN)
         if not better:
-            return Refined(design, "kept", first.rounds + second.rounds, first.iterations + second.iterations,
-                           start, start)
-        return Refined(second.model, "improved", first.rounds + second.rounds, first.iterations + second.iterations,
-                       start, second.final)
-    return _refine(given, req, design, goal, ell, evaluate, progress)
+            return Refined(
+                design, "kept", first.rounds + second.rounds, first.iterations + second.iterations, start, start
+            )
+        return Refined(
+            second.model,
+            "improved",
+            first.rounds + second.rounds,
+            first.iterations + second.iterations,
+            start,
+            second.final,
+        )
+    return _refine(ctx, design, goal, progress)
 
 
-def _refine(given: SpringRPRModel, req: Request, design: SpringRPRModel, goal: Goal, ell: float, evaluate: Evaluate,
-            progress=None) -> Refined:
+class _Context(NamedTuple):
+    """What every round of `refine` reads: the spec's model, the request, the length scale (m), the evaluator."""
+
+    given: SpringRPRModel
+    req: Request
+    ell: float
+    evaluate: Evaluate
+
+
+def _refine(ctx: _Context, design: SpringRPRModel, goal: Goal, progress=None) -> Refined:
+    given, req, ell, evaluate = ctx
     lay = layout(given, req)
     x = _values(lay, design)
     E = float(given.stiffness.max()) * ell**2
@@ -419,8 +506,15 @@ def _refine(given: SpringRPRModel, req: Request, design: SpringRPRModel, goal: G
     true_folds = goal.objective is Objective.tolerance or goal.min_tolerance is not None
     start = now = assess(given, req, design, ell, evaluate, true_folds)
     if goal.objective is Objective.barrier and not any(now.connections) and goal.min_tolerance is None:
-        return Refined(design, "skipped", 0, 0, start, now,
-                       "no saddle joins a target to another stable state: there is no barrier to raise")
+        return Refined(
+            design,
+            "skipped",
+            0,
+            0,
+            start,
+            now,
+            "no saddle joins a target to another stable state: there is no barrier to raise",
+        )
     radius, rounds, iterations, gained = FIRST_RADIUS, 0, 0, False
     best = _score(goal, now, E)
     while rounds < OUTER and radius >= SMALLEST_RADIUS:

@@ -7,7 +7,7 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass, field, replace
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, Callable
 
 import numpy as np
 
@@ -64,9 +64,12 @@ class Outcome:
 
 def defaults(model: SpringRPRModel) -> dict:
     f = frame_of(model)
-    return {"margin": 0.01 * f.k_ref, "stiffness": (0.1 * float(model.stiffness.min()), 10.0 * float(model.stiffness.max())),
-            "free_length": (0.1 * float(model.free_length.min()), 10.0 * float(model.free_length.max())),
-            "anchor_box": 0.5 * f.ell}
+    return {
+        "margin": 0.01 * f.k_ref,
+        "stiffness": (0.1 * float(model.stiffness.min()), 10.0 * float(model.stiffness.max())),
+        "free_length": (0.1 * float(model.free_length.min()), 10.0 * float(model.free_length.max())),
+        "anchor_box": 0.5 * f.ell,
+    }
 
 
 def _scaled_hessians(model: SpringRPRModel, Q: np.ndarray, ell: float) -> np.ndarray:
@@ -140,14 +143,18 @@ def springs_family(model: SpringRPRModel, req: Request, ell: float) -> Family:
         zp = np.linalg.lstsq(ls.G, -ls.b, rcond=None)[0]
         scale = max(float(np.max(np.abs(ls.b))), float(np.max(np.abs(ls.G @ np.abs(zp)))))
         if float(np.max(np.abs(ls.G @ zp + ls.b))) > 1e-9 * scale:
-            raise Infeasible(f"with the anchors fixed, grad V at the targets is affine in (k_i, k_i L_i): "
-                             f"{ls.G.shape[0]} equations in 6 unknowns that no spring values solve, so the springs "
-                             "alone cannot balance the loads at every target; let the anchors vary (--vary anchors "
-                             "or all)")
+            raise Infeasible(
+                f"with the anchors fixed, grad V at the targets is affine in (k_i, k_i L_i): "
+                f"{ls.G.shape[0]} equations in 6 unknowns that no spring values solve, so the springs "
+                "alone cannot balance the loads at every target; let the anchors vary (--vary anchors "
+                "or all)"
+            )
     elif N.shape[1] == 0:
-        raise Infeasible(f"with the anchors fixed, grad V at the targets is linear and homogeneous in (k_i, k_i L_i): "
-                         f"{ls.G.shape[0]} equations in 6 unknowns of full rank, so only k = 0 makes every target an "
-                         "equilibrium; let the anchors vary (--vary anchors or all)")
+        raise Infeasible(
+            f"with the anchors fixed, grad V at the targets is linear and homogeneous in (k_i, k_i L_i): "
+            f"{ls.G.shape[0]} equations in 6 unknowns of full rank, so only k = 0 makes every target an "
+            "equilibrium; let the anchors vary (--vary anchors or all)"
+        )
     return Family(zp, N, ls.Hs, ls.Hb)
 
 
@@ -196,8 +203,12 @@ def _feasible_z(z: np.ndarray, req: Request, tol: float = 1e-9) -> bool:
     k, w = z[:3], z[3:]
     klo, khi = req.stiffness
     llo, lhi = req.free_length
-    return bool(np.all(k >= klo * (1 - tol)) and np.all(k <= khi * (1 + tol)) and np.all(w >= llo * k * (1 - tol))
-                and np.all(w <= lhi * k * (1 + tol)))
+    return bool(
+        np.all(k >= klo * (1 - tol))
+        and np.all(k <= khi * (1 + tol))
+        and np.all(w >= llo * k * (1 - tol))
+        and np.all(w <= lhi * k * (1 + tol))
+    )
 
 
 def _with_springs(model: SpringRPRModel, z: np.ndarray) -> SpringRPRModel:
@@ -210,10 +221,12 @@ def synthesize_springs(model: SpringRPRModel, req: Request, ell: float, accept) 
     z0 = np.concatenate([model.stiffness, model.stiffness * model.free_length])
     z, t, it = _spring_solve(fam, req, None, z0)
     if not _feasible_z(z, req) or t < req.margin:
-        raise Infeasible(f"with the anchors fixed, the best the springs can do within the bounds is a smallest "
-                         f"scaled Hessian eigenvalue of {t:.4g} N/m at the targets, below the margin {req.margin:.4g} "
-                         "N/m (or no positive stiffness and free length fits the bounds); let the anchors vary, widen "
-                         "the bounds or lower --margin")
+        raise Infeasible(
+            f"with the anchors fixed, the best the springs can do within the bounds is a smallest "
+            f"scaled Hessian eigenvalue of {t:.4g} N/m at the targets, below the margin {req.margin:.4g} "
+            "N/m (or no positive stiffness and free length fits the bounds); let the anchors vary, widen "
+            "the bounds or lower --margin"
+        )
     candidates = [z]
     rng = np.random.default_rng(SEED)
     if not req.only:
@@ -235,8 +248,14 @@ def synthesize_springs(model: SpringRPRModel, req: Request, ell: float, accept) 
             best = (m, extra)
     assert best is not None  # candidates is never empty
     m, extra = best
-    return Outcome(m, "not met", it, miss=f"{extra} stable equilibria besides the targets remain in the closest design",
-                   margins=margins(m, req.targets, ell).tolist(), extra_stable=extra)
+    return Outcome(
+        m,
+        "not met",
+        it,
+        miss=f"{extra} stable equilibria besides the targets remain in the closest design",
+        margins=margins(m, req.targets, ell).tolist(),
+        extra_stable=extra,
+    )
 
 
 # --- anchors (and springs): nonlinear ----------------------------------------------------------------
@@ -257,12 +276,9 @@ class Layout:
 def layout(model: SpringRPRModel, req: Request) -> Layout:
     rows: list[tuple[str, float, float, float, float]] = []  # name, lower, upper, start, scale
     if req.vary in ("springs", "all"):
-        for i in range(3):
-            rows.append((f"k{i}", req.stiffness[0], req.stiffness[1], float(np.clip(model.stiffness[i], *req.stiffness)),
-                         float(model.stiffness.max())))
-        for i in range(3):
-            rows.append((f"L{i}", req.free_length[0], req.free_length[1],
-                         float(np.clip(model.free_length[i], *req.free_length)), float(model.free_length.max())))
+        for tag, bounds, values in (("k", req.stiffness, model.stiffness), ("L", req.free_length, model.free_length)):
+            for i in range(3):
+                rows.append((f"{tag}{i}", *bounds, float(np.clip(values[i], *bounds)), float(values.max())))
     if req.vary in ("anchors", "all"):
         for arr, tag in ((model.base, "A"), (model.platform, "P")):
             for i in range(3):
@@ -299,8 +315,14 @@ def apply(model: SpringRPRModel, lay: Layout, x: np.ndarray) -> SpringRPRModel:
             A[int(name[1]), int(name[2])] = v
         else:
             P[int(name[1]), int(name[2])] = v
-    return replace(model, stiffness=frozen(k), free_length=frozen(L), base=frozen(A), platform=frozen(P),
-                   forces=frozen(loads_with(model, lay, P)))
+    return replace(
+        model,
+        stiffness=frozen(k),
+        free_length=frozen(L),
+        base=frozen(A),
+        platform=frozen(P),
+        forces=frozen(loads_with(model, lay, P)),
+    )
 
 
 def _residual(model: SpringRPRModel, Q: np.ndarray, k_ref: float, ell: float) -> np.ndarray:
@@ -335,7 +357,31 @@ def _batch(model: SpringRPRModel, lay: Layout, X: np.ndarray) -> _Batch:
             A[:, int(name[1]), int(name[2])] = X[:, c]
         else:
             P[:, int(name[1]), int(name[2])] = X[:, c]
-    return _Batch(A[:, None], P[:, None], k[:, None], L[:, None], loads_with(model, lay, P)[:, None], float(model.moment))
+    return _Batch(
+        A[:, None], P[:, None], k[:, None], L[:, None], loads_with(model, lay, P)[:, None], float(model.moment)
+    )
+
+
+class Memo:
+    """The values of the last few parameter vectors: SLSQP asks for a constraint and its Jacobian at the same x,
+    and both come from one batched evaluation."""
+
+    def __init__(self, compute: Callable[[np.ndarray], Any]):
+        self.compute = compute
+        self._cache: dict[bytes, Any] = {}
+
+    def __call__(self, x: np.ndarray) -> Any:
+        key = x.tobytes()
+        if key not in self._cache:
+            if len(self._cache) > 64:
+                self._cache.clear()
+            self._cache[key] = self.compute(x)
+        return self._cache[key]
+
+
+def stencil(x: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """x (n,) and its central-difference neighbours x +- h_i e_i: rows (2n + 1, n), x first."""
+    return np.vstack([x[None], x + np.diag(h), x - np.diag(h)])
 
 
 class _Constraints:
@@ -347,7 +393,7 @@ class _Constraints:
         self.k_ref = float(model.stiffness.max())
         self.S = np.array([1.0, 1.0, 1.0 / ell])
         self.loaded = model.loaded
-        self._cache: dict[bytes, tuple] = {}
+        self._at = Memo(self._stencil)
         self.evaluations = 0
 
     def values(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -370,23 +416,18 @@ class _Constraints:
         length = t.l.reshape(len(X), -1) / self.ell - MIN_LENGTH
         return res, margin, length
 
-    def _at(self, x: np.ndarray) -> tuple:
-        key = x.tobytes()
-        if key not in self._cache:
-            if len(self._cache) > 64:
-                self._cache.clear()
-            n = len(x)
-            h = 1e-7 * self.lay.scale
-            X = np.vstack([x[None], x + np.diag(h), x - np.diag(h)])
-            vals = self.values(X)
-            jac = tuple((v[1:n + 1] - v[n + 1:]).T / (2 * h) for v in vals)
-            self._cache[key] = (tuple(v[0] for v in vals), jac)
-        return self._cache[key]
+    def _stencil(self, x: np.ndarray) -> tuple:
+        n, h = len(x), 1e-7 * self.lay.scale
+        vals = self.values(stencil(x, h))
+        jac = tuple((v[1 : n + 1] - v[n + 1 :]).T / (2 * h) for v in vals)
+        return tuple(v[0] for v in vals), jac
 
     def scipy(self) -> list[dict]:
-        return [{"type": "eq", "fun": lambda x: self._at(x)[0][0], "jac": lambda x: self._at(x)[1][0]},
-                {"type": "ineq", "fun": lambda x: self._at(x)[0][1], "jac": lambda x: self._at(x)[1][1]},
-                {"type": "ineq", "fun": lambda x: self._at(x)[0][2], "jac": lambda x: self._at(x)[1][2]}]
+        return [
+            {"type": "eq", "fun": lambda x: self._at(x)[0][0], "jac": lambda x: self._at(x)[1][0]},
+            {"type": "ineq", "fun": lambda x: self._at(x)[0][1], "jac": lambda x: self._at(x)[1][1]},
+            {"type": "ineq", "fun": lambda x: self._at(x)[0][2], "jac": lambda x: self._at(x)[1][2]},
+        ]
 
 
 class _OutOfWork(Exception):
@@ -404,8 +445,9 @@ def _polish(model: SpringRPRModel, lay: Layout, x: np.ndarray, cons: _Constraint
     return x
 
 
-def candidate_check(m: SpringRPRModel, lay: Layout, x: np.ndarray, Q: np.ndarray, ell: float,
-                    k_ref: float) -> tuple[bool, np.ndarray]:
+def candidate_check(
+    m: SpringRPRModel, lay: Layout, x: np.ndarray, Q: np.ndarray, ell: float, k_ref: float
+) -> tuple[bool, np.ndarray]:
     """(valid, margins) of the design m = apply(model, lay, x): valid when the targets Q are equilibria to
     round-off (grad V scaled by k_ref ell), x is inside the bounds, every spring is at least MIN_LENGTH frame
     lengths long at the targets and the margins (smallest eigenvalue of S H S at each target, N/m) are
@@ -441,8 +483,15 @@ def synthesize_nonlinear(model: SpringRPRModel, req: Request, ell: float, accept
             progress(tried / len(starts), f"start {tried + 1} of {len(starts)}")
         try:
             with np.errstate(all="ignore"):
-                res = minimize(obj, x0, jac=obj_jac, method="SLSQP", bounds=bounds, constraints=cons.scipy(),
-                               options={"maxiter": 200, "ftol": 1e-12})
+                res = minimize(
+                    obj,
+                    x0,
+                    jac=obj_jac,
+                    method="SLSQP",
+                    bounds=bounds,
+                    constraints=cons.scipy(),
+                    options={"maxiter": 200, "ftol": 1e-12},
+                )
             iterations += res.nit
             x = _polish(model, lay, np.clip(res.x, lay.lower, lay.upper), cons)
         except _OutOfWork:
@@ -460,19 +509,36 @@ def synthesize_nonlinear(model: SpringRPRModel, req: Request, ell: float, accept
         found.append((m, extra, mg))
         if extra == 0:
             return Outcome(m, "ok", iterations, margins=mg.tolist())
-    budget = (f" (the search's work budget of {MAX_EVALUATIONS:,} evaluations ran out after {tried} of {STARTS} "
-              "starts)" if tried < STARTS else "")
+    budget = (
+        f" (the search's work budget of {MAX_EVALUATIONS:,} evaluations ran out after {tried} of {STARTS} starts)"
+        if tried < STARTS
+        else ""
+    )
     if found:
         m, extra, mg = min(found, key=lambda t: t[1])
-        return Outcome(m, "not met", iterations, miss=f"{extra} stable equilibria besides the targets remain in the "
-                       f"closest design (of {len(found)} found){budget}", margins=mg.tolist(), extra_stable=extra)
+        return Outcome(
+            m,
+            "not met",
+            iterations,
+            miss=f"{extra} stable equilibria besides the targets remain in the "
+            f"closest design (of {len(found)} found){budget}",
+            margins=mg.tolist(),
+            extra_stable=extra,
+        )
     if best is not None:
         m, least, _ = best
-        return Outcome(m, "not met", iterations, miss=f"the targets are equilibria but the smallest scaled Hessian "
-                       f"eigenvalue reached is {least:.4g} N/m, below the margin {req.margin:.4g}{budget}",
-                       margins=margins(m, Q, ell).tolist())
-    raise Infeasible(f"no design within the bounds makes every target an equilibrium ({tried} starts{budget}); "
-                     "widen synthesis.bounds (anchor_box, stiffness, free_length) or move the targets")
+        return Outcome(
+            m,
+            "not met",
+            iterations,
+            miss=f"the targets are equilibria but the smallest scaled Hessian "
+            f"eigenvalue reached is {least:.4g} N/m, below the margin {req.margin:.4g}{budget}",
+            margins=margins(m, Q, ell).tolist(),
+        )
+    raise Infeasible(
+        f"no design within the bounds makes every target an equilibrium ({tried} starts{budget}); "
+        "widen synthesis.bounds (anchor_box, stiffness, free_length) or move the targets"
+    )
 
 
 # --- robustness ----------------------------------------------------------------------------------
@@ -542,8 +608,12 @@ def robustness(model: SpringRPRModel, q: np.ndarray, ell: float, target: int = 0
     rows: list[Limit] = []
     nearest: Fold | None = None
     plan = [(kind, i, f"springs[{i}].{kind}") for kind in ("stiffness", "free_length") for i in range(3)]
-    plan += [(f"{part}_{'xy'[c]}", i, f"{part}.anchors[{i}][{c}]") for part in ("base", "platform") for i in range(3)
-             for c in range(2)]
+    plan += [
+        (f"{part}_{'xy'[c]}", i, f"{part}.anchors[{i}][{c}]")
+        for part in ("base", "platform")
+        for i in range(3)
+        for c in range(2)
+    ]
     for kind, i, name in plan:
         p0 = parameter_value(model, kind, i)
         if kind in ("stiffness", "free_length"):
@@ -562,26 +632,44 @@ def robustness(model: SpringRPRModel, q: np.ndarray, ell: float, target: int = 0
     return Robustness(target, q.tolist(), rows, nearest)
 
 
-def request_of(model: SpringRPRModel, targets, vary: str, margin: float | None, only: bool,
-               stiffness=None, free_length=None, anchor_box=None) -> Request:
+def request_of(
+    model: SpringRPRModel,
+    targets,
+    vary: str,
+    margin: float | None,
+    only: bool,
+    stiffness=None,
+    free_length=None,
+    anchor_box=None,
+) -> Request:
     """A checked request (defaults from the given model); Infeasible for targets where a spring has no length."""
     d = defaults(model)
     Q = np.atleast_2d(np.asarray(targets, float))
     if Q.shape[1] != 3 or len(Q) == 0:
         raise Infeasible("give each target pose as X,Y,PHI (m, m, rad)")
-    req = Request(Q, vary, d["margin"] if margin is None else float(margin), only,
-                  tuple(stiffness) if stiffness else d["stiffness"], tuple(free_length) if free_length else d["free_length"],
-                  d["anchor_box"] if anchor_box is None else float(anchor_box))
+    req = Request(
+        Q,
+        vary,
+        d["margin"] if margin is None else float(margin),
+        only,
+        tuple(stiffness) if stiffness else d["stiffness"],
+        tuple(free_length) if free_length else d["free_length"],
+        d["anchor_box"] if anchor_box is None else float(anchor_box),
+    )
     l = model.lengths(Q)
     bad = np.argwhere(~(l >= MIN_LENGTH * frame_of(model).ell))
     if bad.size:
         j, i = bad[0]
         if vary == "springs":
-            raise Infeasible(f"target {j}: spring {i + 1} would have length {l[j, i]:.3g} m (its anchors meet): "
-                             "no spring can hold a platform there; move the target or let the anchors vary")
-        raise Infeasible(f"target {j}: spring {i + 1} has length {l[j, i]:.3g} m there with the spec's anchors, "
-                         "where the search starts (the potential is not smooth at a zero-length spring); move the "
-                         "target, or start from other anchors in the spec")
+            raise Infeasible(
+                f"target {j}: spring {i + 1} would have length {l[j, i]:.3g} m (its anchors meet): "
+                "no spring can hold a platform there; move the target or let the anchors vary"
+            )
+        raise Infeasible(
+            f"target {j}: spring {i + 1} has length {l[j, i]:.3g} m there with the spec's anchors, "
+            "where the search starts (the potential is not smooth at a zero-length spring); move the "
+            "target, or start from other anchors in the spec"
+        )
     for name, (lo, hi) in (("stiffness", req.stiffness), ("free_length", req.free_length)):
         if not 0 < lo < hi:
             raise Infeasible(f"synthesis.bounds.{name}: need 0 < low < high (got [{lo:g}, {hi:g}])")
@@ -603,9 +691,10 @@ def run(model: SpringRPRModel, req: Request, accept, progress=None) -> Outcome:
             return synthesize_springs(model, req, ell, accept)
         return synthesize_nonlinear(model, req, ell, accept, progress)
     except np.linalg.LinAlgError as exc:  # a design the search reached where the Hessian is not finite
-        raise Infeasible(f"the search met a design it cannot evaluate ({exc}: a spring of zero length at a "
-                         "target?); narrow synthesis.bounds or move the targets") from None
-
+        raise Infeasible(
+            f"the search met a design it cannot evaluate ({exc}: a spring of zero length at a "
+            "target?); narrow synthesis.bounds or move the targets"
+        ) from None
 
 
 # --- the spec in, the spec out ------------------------------------------------------------------------
@@ -665,16 +754,21 @@ def spec_with(spec, model: SpringRPRModel):
     from mechsyn.schema.models import Spring
 
     mech = spec.mechanism
-    springs = tuple(Spring(stiffness=float(k), free_length=float(L), damping=float(s.damping))
-                    for k, L, s in zip(model.stiffness, model.free_length, mech.spring_list()))
+    springs = tuple(
+        Spring(stiffness=float(k), free_length=float(L), damping=float(s.damping))
+        for k, L, s in zip(model.stiffness, model.free_length, mech.spring_list())
+    )
     anchors = tuple(tuple(float(v) for v in p) for p in model.platform)
     platform: dict[str, object] = {"anchors": anchors}
     if anchors != tuple(tuple(float(v) for v in p) for p in mech.platform.anchors):
         platform.update(inertia=None, com=None)
-    new = mech.model_copy(update={
-        "base": mech.base.model_copy(update={"anchors": tuple(tuple(float(v) for v in a) for a in model.base)}),
-        "platform": mech.platform.model_copy(update=platform),
-        "springs": springs})
+    new = mech.model_copy(
+        update={
+            "base": mech.base.model_copy(update={"anchors": tuple(tuple(float(v) for v in a) for a in model.base)}),
+            "platform": mech.platform.model_copy(update=platform),
+            "springs": springs,
+        }
+    )
     return spec.model_copy(update={"mechanism": new, "synthesis": None})
 
 
@@ -686,14 +780,20 @@ def platform_notes(spec, final) -> list[str]:
     before, after = SpringRPRModel.from_spec(spec), SpringRPRModel.from_spec(final)
     notes = []
     if old.inertia is not None:
-        notes.append(f"platform.inertia: the anchors moved, so the given {old.inertia:.6g} kg m^2 is replaced by the "
-                     f"default rule for the new triangle (thin uniform plate): {after.inertia:.6g} kg m^2")
+        notes.append(
+            f"platform.inertia: the anchors moved, so the given {old.inertia:.6g} kg m^2 is replaced by the "
+            f"default rule for the new triangle (thin uniform plate): {after.inertia:.6g} kg m^2"
+        )
     if old.com is not None:
-        notes.append(f"platform.com: the anchors moved, so the given COM is replaced by the centroid of the new "
-                     f"anchors ({after.com[0]:.6g}, {after.com[1]:.6g}) m")
+        notes.append(
+            f"platform.com: the anchors moved, so the given COM is replaced by the centroid of the new "
+            f"anchors ({after.com[0]:.6g}, {after.com[1]:.6g}) m"
+        )
     if old.inertia is None and abs(after.inertia - before.inertia) > 0:
-        notes.append(f"platform.inertia: the default rule gives {after.inertia:.6g} kg m^2 for the new anchors "
-                     f"(was {before.inertia:.6g})")
+        notes.append(
+            f"platform.inertia: the default rule gives {after.inertia:.6g} kg m^2 for the new anchors "
+            f"(was {before.inertia:.6g})"
+        )
     return notes
 
 
@@ -701,9 +801,18 @@ def _finite(v: float) -> float | None:
     return v if math.isfinite(v) else None
 
 
-def synthesize(spec, targets=None, vary: str | None = None, margin: float | None = None, only: bool | None = None,
-               with_robustness: bool = True, progress=None, objective: str | None = None,
-               min_barrier: float | None = None, min_tolerance: float | None = None) -> SynthesisResult:
+def synthesize(
+    spec,
+    targets=None,
+    vary: str | None = None,
+    margin: float | None = None,
+    only: bool | None = None,
+    with_robustness: bool = True,
+    progress=None,
+    objective: str | None = None,
+    min_barrier: float | None = None,
+    min_tolerance: float | None = None,
+) -> SynthesisResult:
     """Springs and/or anchors of a spring-3rpr spec that make the targets stable equilibria, then robust.
 
     The targets are made stable equilibria (the module's theory page; under the spec's loads), then their robustness
@@ -758,16 +867,24 @@ def synthesize(spec, targets=None, vary: str | None = None, margin: float | None
         targets = [list(t) for t in sec.stable]
     b = sec.bounds if sec is not None else None
     model = SpringRPRModel.from_spec(spec)
-    req = request_of(model, targets, vary or (sec.vary if sec else "anchors"),
-                     margin if margin is not None else (sec.margin if sec else None),
-                     bool(only if only is not None else (sec.only if sec else False)),
-                     b.stiffness if b else None, b.free_length if b else None, b.anchor_box if b else None)
+    req = request_of(
+        model,
+        targets,
+        vary or (sec.vary if sec else "anchors"),
+        margin if margin is not None else (sec.margin if sec else None),
+        bool(only if only is not None else (sec.only if sec else False)),
+        b.stiffness if b else None,
+        b.free_length if b else None,
+        b.anchor_box if b else None,
+    )
     loads = spec.mechanism.loads
     req = replace(req, payload_at_com=loads is None or loads.point is None)
     ell = frame_of(model).ell
-    goal = Goal(Objective(objective or (sec.objective if sec else DEFAULT.value)),
-                min_barrier if min_barrier is not None else (sec.min_barrier if sec else None),
-                min_tolerance if min_tolerance is not None else (sec.min_tolerance if sec else None))
+    goal = Goal(
+        Objective(objective or (sec.objective if sec else DEFAULT.value)),
+        min_barrier if min_barrier is not None else (sec.min_barrier if sec else None),
+        min_tolerance if min_tolerance is not None else (sec.min_tolerance if sec else None),
+    )
     for name, v in (("min_barrier", goal.min_barrier), ("min_tolerance", goal.min_tolerance)):
         if v is not None and not (math.isfinite(v) and v > 0):
             raise Infeasible(f"synthesis.{name}: must be a positive number (got {v!r})")
@@ -778,9 +895,16 @@ def synthesize(spec, targets=None, vary: str | None = None, margin: float | None
 
     share = 0.4 if goal.active else 0.95
     out = run(model, req, extra_stable, None if progress is None else (lambda f, m="": progress(share * f, m)))
-    summary = RobustSummary(goal.objective.value, goal.objective.label, goal.objective.unit, "not run",
-                            min_barrier=goal.min_barrier, min_tolerance=goal.min_tolerance)
+    summary = RobustSummary(
+        goal.objective.value,
+        goal.objective.label,
+        goal.objective.unit,
+        "not run",
+        min_barrier=goal.min_barrier,
+        min_tolerance=goal.min_tolerance,
+    )
     if out.status == "ok" and goal.active:
+
         def evaluate(m: SpringRPRModel) -> list:
             """The complete set of a candidate design, which must be a valid spec (e.g. no collinear anchors)."""
             from mechsyn.errors import SpecError
@@ -791,13 +915,26 @@ def synthesize(spec, targets=None, vary: str | None = None, margin: float | None
                 raise InvalidDesign(str(exc)) from None
             return equilibria(candidate).equilibria
 
-        refined = refine(model, req, out.model, goal, ell, evaluate,
-                         None if progress is None else (lambda f, m="": progress(0.4 + 0.55 * f, m)))
+        refined = refine(
+            model,
+            req,
+            out.model,
+            goal,
+            ell,
+            evaluate,
+            None if progress is None else (lambda f, m="": progress(0.4 + 0.55 * f, m)),
+        )
         out = replace(out, model=refined.model, iterations=out.iterations + refined.iterations)
-        summary = replace(summary, status=refined.status, rounds=refined.rounds, reason=refined.reason,
-                          start_barrier=_finite(refined.start.barrier), final_barrier=_finite(refined.final.barrier),
-                          start_tolerance=_finite(refined.start.tolerance) if refined.final.folds else None,
-                          final_tolerance=_finite(refined.final.tolerance) if refined.final.folds else None)
+        summary = replace(
+            summary,
+            status=refined.status,
+            rounds=refined.rounds,
+            reason=refined.reason,
+            start_barrier=_finite(refined.start.barrier),
+            final_barrier=_finite(refined.final.barrier),
+            start_tolerance=_finite(refined.start.tolerance) if refined.final.folds else None,
+            final_tolerance=_finite(refined.final.tolerance) if refined.final.folds else None,
+        )
     elif out.status == "ok":
         summary = replace(summary, status="skipped", reason="the margin objective asks for nothing beyond the targets")
     if progress is not None:
@@ -807,8 +944,9 @@ def synthesize(spec, targets=None, vary: str | None = None, margin: float | None
     try:
         final = load_spec(dump_spec(spec_with(spec, out.model)))  # exactly what synthesized.yaml will hold
     except SpecError as exc:
-        raise Infeasible(f"the design found is not a valid spec ({exc}); narrow synthesis.bounds or move the "
-                         "targets") from None
+        raise Infeasible(
+            f"the design found is not a valid spec ({exc}); narrow synthesis.bounds or move the targets"
+        ) from None
     result = equilibria(final, barriers=True)
     fm = SpringRPRModel.from_spec(final)
     lowest = {c.from_: c for c in (result.landscape.lowest if result.landscape else [])}
@@ -823,23 +961,48 @@ def synthesize(spec, targets=None, vary: str | None = None, margin: float | None
         # the target's id (its place among the requested targets, from 0) and the design's nearest stable
         # equilibrium by its id in `equilibria`
         low = lowest.get(ident) if ident is not None else None
-        achieved.append(Achieved(j, q.tolist(), ident, pose, dist, float(margins(fm, q[None], ell)[0]),
-                                 low.barrier if low is not None else None, low.to if low is not None else None))
+        achieved.append(
+            Achieved(
+                j,
+                q.tolist(),
+                ident,
+                pose,
+                dist,
+                float(margins(fm, q[None], ell)[0]),
+                low.barrier if low is not None else None,
+                low.to if low is not None else None,
+            )
+        )
     status = out.status
     miss = out.miss
     if any(a.distance > 1e-9 * max(1.0, ell) for a in achieved) and status == "ok":
         status, miss = "not met", "a target is not among the synthesised design's stable equilibria to round-off"
-    rob = ([robustness(fm, np.array(a.pose), ell, a.target) for a in achieved if a.pose is not None]
-           if with_robustness else [])
+    rob = (
+        [robustness(fm, np.array(a.pose), ell, a.target) for a in achieved if a.pose is not None]
+        if with_robustness
+        else []
+    )
     notes = platform_notes(spec, final) + fragility_notes(achieved, rob, fm, ell)
     short = floors_missed(goal, achieved, rob, len([e for e in result.equilibria if e.stable]))
     if short and status == "ok":
         status, miss = "not met", "; ".join(short)
     return SynthesisResult(
-        mechanism=spec.name, targets=req.targets.tolist(), vary=req.vary, margin=req.margin,
+        mechanism=spec.name,
+        targets=req.targets.tolist(),
+        vary=req.vary,
+        margin=req.margin,
         bounds=SearchBounds(list(req.stiffness), list(req.free_length), req.anchor_box),
-        only=req.only, status=status, miss=miss, iterations=out.iterations, result_spec=dump_spec(final),
-        achieved=achieved, equilibria=result, robustness=rob, objective=summary, notes=notes)
+        only=req.only,
+        status=status,
+        miss=miss,
+        iterations=out.iterations,
+        result_spec=dump_spec(final),
+        achieved=achieved,
+        equilibria=result,
+        robustness=rob,
+        objective=summary,
+        notes=notes,
+    )
 
 
 def floors_missed(goal: Goal, achieved: list[Achieved], robustness: list[Robustness], stable: int) -> list[str]:
@@ -857,8 +1020,10 @@ def floors_missed(goal: Goal, achieved: list[Achieved], robustness: list[Robustn
         for r in robustness:
             near = r.nearest
             if near is not None and abs(near.relative_change) < goal.min_tolerance:
-                out.append(f"target {r.target}: a fold at a {near.relative_change:+.4g} relative change of "
-                           f"{near.parameter}, nearer than --min-tolerance {goal.min_tolerance:g}")
+                out.append(
+                    f"target {r.target}: a fold at a {near.relative_change:+.4g} relative change of "
+                    f"{near.parameter}, nearer than --min-tolerance {goal.min_tolerance:g}"
+                )
     return out
 
 
@@ -866,30 +1031,40 @@ SMALL_BARRIER = 1e-3  # a target's barrier below this x k_max ell^2 (J) is warne
 SMALL_FOLD = 0.01  # a target's nearest fold closer than this relative change of one parameter is warned about
 
 
-def fragility_notes(achieved: list[Achieved], robustness: list[Robustness], model: SpringRPRModel,
-                    ell: float) -> list[str]:
+def fragility_notes(
+    achieved: list[Achieved], robustness: list[Robustness], model: SpringRPRModel, ell: float
+) -> list[str]:
     """Warnings for targets that a small disturbance or a small manufacturing error snaps away: a barrier below
     SMALL_BARRIER k_max ell^2, or a fold within SMALL_FOLD of one spring parameter."""
     scale = SMALL_BARRIER * float(np.max(model.stiffness)) * ell**2
     out = []
     for a in achieved:
         if a.barrier is not None and a.barrier < scale:
-            out.append(f"target {a.target}: its energy barrier is {a.barrier:.3g} J, below {SMALL_BARRIER:g} "
-                       f"k_max l^2 = {scale:.3g} J: a small disturbance switches it to equilibrium {a.barrier_to}")
+            out.append(
+                f"target {a.target}: its energy barrier is {a.barrier:.3g} J, below {SMALL_BARRIER:g} "
+                f"k_max l^2 = {scale:.3g} J: a small disturbance switches it to equilibrium {a.barrier_to}"
+            )
     for r in robustness:
         near = r.nearest
         if near is not None and abs(near.relative_change) < SMALL_FOLD:
             rel = f"{100 * near.relative_change:+.3g} %"
-            change = (f"a {near.change:+.3g} m shift of {near.parameter} ({rel} of the frame length)"
-                      if "anchors" in near.parameter else f"a {rel} change of {near.parameter}")
-            out.append(f"target {r.target}: it stops being stable at {change} (below {100 * SMALL_FOLD:g} %): within "
-                       "a manufacturing tolerance")
+            change = (
+                f"a {near.change:+.3g} m shift of {near.parameter} ({rel} of the frame length)"
+                if "anchors" in near.parameter
+                else f"a {rel} change of {near.parameter}"
+            )
+            out.append(
+                f"target {r.target}: it stops being stable at {change} (below {100 * SMALL_FOLD:g} %): within "
+                "a manufacturing tolerance"
+            )
     return out
 
 
 def _nearest(Q: np.ndarray, pose: Pose, ell: float) -> tuple[int, float]:
     q = pose.array
-    d = [math.sqrt((q[0] - t[0]) ** 2 + (q[1] - t[1]) ** 2 + (ell * math.remainder(q[2] - t[2], 2 * math.pi)) ** 2)
-         for t in np.atleast_2d(Q)]
+    d = [
+        math.sqrt((q[0] - t[0]) ** 2 + (q[1] - t[1]) ** 2 + (ell * math.remainder(q[2] - t[2], 2 * math.pi)) ** 2)
+        for t in np.atleast_2d(Q)
+    ]
     j = int(np.argmin(d))
     return j, float(d[j])
