@@ -8,9 +8,11 @@ import math
 import numpy as np
 import pytest
 
+from mechsyn.errors import AnalysisError
 from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.schema import load_spec
 from mechsyn.statics.branches import branches, on_branches, torque_terms
+from mechsyn.statics.energy import derivatives
 from mechsyn.statics.equilibria import equilibria
 from tests.conftest import SPECS, run_cli
 
@@ -185,7 +187,7 @@ def _assert_counts_match(r, text: str, old: str, new: str, lo: float, hi: float)
         assert old in text
         at = load_spec(text.replace(old, new.format(repr(p))))
         # equilibria with a spring shorter than the tracer's COLLAPSE are beyond its branches' ends (NS events)
-        assert crossings == len(on_branches(at, equilibria(at))), p
+        assert crossings == len(on_branches(SpringRPRModel.from_spec(at), equilibria(at))), p
 
 
 @pytest.mark.slow
@@ -363,3 +365,43 @@ def test_torque_folds_do_not_depend_on_the_range(seed):
                 seed,
                 e.parameter,
             )
+
+
+GRAVITY = TEXT.replace(
+    "  springs: {stiffness: 10.0, free_length: 4.0}",
+    "  springs: {stiffness: 10.0, free_length: 4.0}\n  loads: {gravity: [0.0, -9.81]}",
+)
+P3_Y = "[1.0, 0.0]]    # P1"
+
+
+def test_a_moved_platform_anchor_moves_the_weight_with_the_centroid():
+    """Under gravity, with the COM left to the anchors' centroid, every traced point at a platform anchor value
+    p is an equilibrium of the spec with p written into its text (where the COM and the weight follow the
+    anchors): grad V there is round-off."""
+    assert P3_Y in GRAVITY
+    r = branches(load_spec(GRAVITY), parameter="mechanism.platform.anchors[2][1]", value_range=(-0.3, 0.3))
+    checked = 0
+    for b in r.branches:
+        for pt in b.points[::5]:
+            written = SpringRPRModel.from_spec(load_spec(GRAVITY.replace(P3_Y, f"[1.0, {pt.parameter!r}]]    # P1")))
+            _, g, _ = derivatives(written, pt.pose.array)
+            assert np.max(np.abs(g / np.array([40.0, 40.0, 160.0]))) < 1e-12, pt.parameter
+            checked += 1
+    assert checked > 20
+
+
+def test_the_model_first_call_gives_the_spec_calls_result(anchor_run):
+    """branches(model, parameter, settings), built at the edge, is the spec call to the byte."""
+    from mechsyn.report.jsonify import dumps
+    from mechsyn.statics.branches import BranchSettings, parameter_of
+    from mechsyn.statics.equilibria import SearchSettings
+
+    spec = load_spec(RPR)
+    model = SpringRPRModel.from_spec(spec)
+    par = parameter_of(spec, model, None, "mechanism.base.anchors[2][1]")
+    r = branches(model, par, BranchSettings((-0.5, 0.5), SearchSettings.of(spec)))
+    assert dumps(r) == dumps(anchor_run)
+    with pytest.raises(AnalysisError, match="needs the spec"):
+        branches(model, "mechanism.base.anchors[2][1]")
+    with pytest.raises(AnalysisError, match="exactly one"):
+        branches(model, par, actuator="A1")

@@ -204,3 +204,42 @@ def test_cli_usage_error_is_exit_2():
     assert run_cli("dof", "specs/spring-3rpr.yaml", "--format", "xml").exit_code == 2
     r = run_cli("dof", str(SPECS / "spring-3rpr.yaml"), "--pose", "1,2")
     assert r.exit_code == 2 and "--pose" in r.stderr
+
+
+SPRING_LINE = "  springs: {stiffness: 10.0, free_length: 4.0}"
+PLATFORM_LINE = "anchors: [[0.0, 0.0], [0.5, 0.8660254], [1.0, 0.0]]"
+BASE_LINE = "anchors: [[0.0, 0.0], [2.0, 3.4641016], [4.0, 0.0]]"
+
+
+@pytest.mark.parametrize(
+    "extra, com",
+    [
+        ("\n  loads: {force: [0.5, -2.0], moment: 0.1, gravity: [0.3, -9.81]}", None),
+        ("\n  loads: {force: [0.5, -2.0], point: [0.2, 0.1], gravity: [0.0, -9.81]}", None),
+        ("\n  loads: {force: [0.5, -2.0], gravity: [0.0, -9.81]}\n  home: {x: 1.4, y: 0.9, phi: 0.1}", "[0.4, 0.3]"),
+    ],
+)
+def test_moved_anchors_give_the_model_of_the_spec_with_them_written(rpr_text, extra, com):
+    """SpringRPRModel.with_anchors against from_spec of the edited text, field by field: what the spec leaves to
+    its defaults (COM, plate inertia, home, the forces at the COM) follows the anchors, what it gives stays."""
+    import dataclasses
+
+    import numpy as np
+
+    from mechsyn.model.spring_rpr import SpringRPRModel
+
+    assert SPRING_LINE in rpr_text and PLATFORM_LINE in rpr_text and BASE_LINE in rpr_text
+    text = rpr_text.replace(SPRING_LINE, SPRING_LINE + extra)
+    if com is not None:
+        text = text.replace("    # com: [x, y]", f"    com: {com}")
+    model = SpringRPRModel.from_spec(load_spec(text))
+    P = [[0.0, 0.0], [0.5, 0.8660254], [1.3, -0.2]]
+    A = [[0.0, 0.1], [2.0, 3.4641016], [4.0, 0.0]]
+    written = SpringRPRModel.from_spec(
+        load_spec(text.replace(PLATFORM_LINE, f"anchors: {P}").replace(BASE_LINE, f"anchors: {A}"))
+    )
+    moved = model.with_anchors(base=np.array(A), platform=np.array(P))
+    for f in dataclasses.fields(SpringRPRModel):
+        a, b = getattr(moved, f.name), getattr(written, f.name)
+        assert np.array_equal(a, b) if isinstance(a, np.ndarray) else a == b, f.name
+    assert com is not None or not np.array_equal(moved.com, model.com)  # the defaults did move

@@ -23,6 +23,8 @@ _LAZY = {
     "optimize_balance": ("mechsyn.balance.optimize", "optimize"),
     "synthesize": ("mechsyn.synthesis.stable_states", "synthesize"),
     "branches": ("mechsyn.statics.branches", "branches"),
+    "BranchSettings": ("mechsyn.statics.branches", "BranchSettings"),
+    "parameter_of": ("mechsyn.statics.branches", "parameter_of"),
     "simulate": ("mechsyn.dynamics.simulate", "simulate"),
     "control": ("mechsyn.dynamics.control", "control"),
 }

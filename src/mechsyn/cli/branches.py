@@ -68,11 +68,16 @@ def branches(
     s = load(spec)
     rng = _range(value_range)
     check_out(out, force)
+    from mechsyn.model.spring_rpr import SpringRPRModel
+    from mechsyn.statics.branches import BranchSettings, parameter_of
     from mechsyn.statics.branches import branches as run
+    from mechsyn.statics.equilibria import SearchSettings
 
     def work():
+        model = SpringRPRModel.from_spec(s)
+        par = parameter_of(s, model, actuator, parameter)
         with progress_bar("branches") as advance:
-            result = run(s, actuator, parameter, rng, progress=advance)
+            result = run(model, par, BranchSettings(rng, SearchSettings.of(s)), progress=advance)
         if parameter is not None or switching == "none":
             return result
         from mechsyn.dynamics.switching import attach, switching as table

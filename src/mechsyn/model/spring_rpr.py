@@ -7,7 +7,7 @@ free length L_i (m), damping c_i (N s/m).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -39,6 +39,9 @@ class SpringRPRModel:
     forces: np.ndarray = field(default_factory=lambda: frozen(np.zeros((2, 4))))
     moment: float = 0.0
     inertia_default: bool = False  # the inertia is the uniform plate's (the spec gives none)
+    com_default: bool = False  # the COM is the platform anchors' centroid (the spec gives none)
+    home_default: bool = False  # the home pose puts the anchors' centroids together (the spec gives none)
+    payload_at_com: bool = False  # the payload force acts at the COM (the spec's loads give no point)
 
     @property
     def loaded(self) -> bool:
@@ -90,6 +93,45 @@ class SpringRPRModel:
             home=frozen(home),
             **_loads(mech.loads, com, float(mech.platform.mass)),
             inertia_default=mech.platform.inertia is None,
+            com_default=mech.platform.com is None,
+            home_default=mech.home is None,
+            payload_at_com=mech.loads is not None and mech.loads.point is None,
+        )
+
+    def with_anchors(self, base: np.ndarray | None = None, platform: np.ndarray | None = None) -> SpringRPRModel:
+        """The model with other anchors, and what the spec did not give derived from them again as `from_spec`
+        derives it.
+
+        Parameters
+        ----------
+        base : ndarray, shape (3, 2), optional
+            The base anchors A_i (m, world frame); default: the model's.
+        platform : ndarray, shape (3, 2), optional
+            The platform anchors P_i (m, platform frame); default: the model's.
+
+        Returns
+        -------
+        SpringRPRModel
+            The moved model: a COM, inertia or home pose the spec left to their defaults follow the anchors (the
+            anchors' centroid, the uniform plate's inertia, the centroids together), and so do the weight and, when
+            it acts at the COM, the payload force."""
+        A = self.base if base is None else np.asarray(base, float)
+        P = self.platform if platform is None else np.asarray(platform, float)
+        plate_inertia, centroid = triangle_inertia(np.array(P), self.mass)
+        com = centroid if self.com_default else self.com
+        forces = np.array(self.forces, float)
+        if np.any(forces[1] != 0):  # the weight (a row of zeros: no gravity)
+            forces[1, 2:] = com
+        if self.payload_at_com:
+            forces[0, 2:] = com
+        return replace(
+            self,
+            base=frozen(A),
+            platform=frozen(P),
+            com=frozen(com),
+            inertia=plate_inertia if self.inertia_default else self.inertia,
+            home=frozen([*(A.mean(axis=0) - centroid), 0.0]) if self.home_default else self.home,
+            forces=frozen(forces),
         )
 
     def points(self, q: np.ndarray) -> np.ndarray:

@@ -24,6 +24,8 @@ from mechsyn.statics.verify import distinct
 from mechsyn.statics.normalize import frame_of
 from mechsyn.statics.payload import Capacity
 from mechsyn.dynamics.switching import Edge, SwitchingSetup, SwitchRow
+from mechsyn.statics.equilibria import EquilibriaResult, SearchSettings
+from mechsyn.schema.models import Spec, SpringRPR
 
 MAX_POINTS = 4000  # per branch direction
 MAX_TOTAL_POINTS = 40_000  # over all branches: past it no further branch is started (the result says so)
@@ -93,8 +95,7 @@ class Parameter:
             return replace(model, **changed)
         arr = np.array(model.base if self.kind == "base" else model.platform, float)
         arr[self.index] = p
-        moved: dict[str, Any] = {self.kind: frozen(arr)}
-        return replace(model, **moved)
+        return model.with_anchors(**{self.kind: arr})
 
     def fgh(self, model: SpringRPRModel, q: np.ndarray, p: float) -> tuple[Any, np.ndarray, np.ndarray]:
         """(V, F = grad V, H) of the parametrised potential."""
@@ -146,8 +147,31 @@ _FIELD = re.compile(
 )
 
 
-def parameter_of(spec, model: SpringRPRModel, actuator: str | None, field_path: str | None) -> Parameter:
-    """The continuation parameter: `actuator` ("A1".."A3", a torque) or a spec field path."""
+def parameter_of(spec: Spec | None, model: SpringRPRModel, actuator: str | None, field_path: str | None) -> Parameter:
+    """The continuation parameter of `branches`, read at the edge from the spec.
+
+    Parameters
+    ----------
+    spec : Spec or None
+        The spring-3rpr spec whose field `field_path` names; None for a torque.
+    model : SpringRPRModel
+        The spec's model (`SpringRPRModel.from_spec`): the parameter's nominal value is read from it.
+    actuator : str or None
+        "A1", "A2" or "A3": a constant torque at that base joint (N m, counter-clockwise on the leg, nominal 0).
+    field_path : str or None
+        A spec field path (see `branches`); exactly one of `actuator` and `field_path`.
+
+    Returns
+    -------
+    Parameter
+        Its name, kind, the legs, anchor coordinate or load component it sets, nominal value and unit (N m, N/m,
+        m, N or m/s^2).
+
+    Raises
+    ------
+    AnalysisError
+        An unknown actuator or field path, a spring named that the spec does not list, or a field path without
+        its spec."""
     if field_path is None:
         m = re.fullmatch(r"A([123])", actuator or "")
         if not m:
@@ -162,6 +186,8 @@ def parameter_of(spec, model: SpringRPRModel, actuator: str | None, field_path: 
             "lists them), mechanism.base.anchors[i][c], mechanism.platform.anchors[i][c], "
             "mechanism.loads.force[c], .gravity[c] or .moment"
         )
+    if spec is None or not isinstance(spec.mechanism, SpringRPR):
+        raise AnalysisError(f"--parameter {field_path}: a field path of a spring-3rpr spec, which is needed")
     mech = spec.mechanism
     if m.group(7):
         return _load_parameter(field_path, mech, model, m.group(8), m.group(9))
@@ -462,7 +488,6 @@ def crossings(branches: list[Branch], p: float) -> int:
 
 
 def trace_all(
-    spec,
     model: SpringRPRModel,
     par: Parameter,
     lo: float,
@@ -859,61 +884,30 @@ def _torque_multistart(model: SpringRPRModel, par: Parameter, nominal: list[np.n
     return at
 
 
-def _complete_sets(spec, par: Parameter, model: SpringRPRModel | None = None, nominal=None):
-    """p -> the complete equilibrium set (poses (n, 3)) of the spec with the parameter at p; for a torque (the
-    equilibria search has no torque term) the roots a Newton multistart finds."""
+def _complete_sets(model: SpringRPRModel, par: Parameter, search: SearchSettings, nominal: list[np.ndarray]):
+    """p -> the complete equilibrium set (poses (n, 3)) of the model with the parameter at p, searched as
+    `search` says, or None where it is not known complete; for a torque (the equilibria search has no torque
+    term) the roots a Newton multistart finds."""
     if par.kind == "torque":
-        assert model is not None  # a torque's sets need the model
-        return _torque_multistart(model, par, nominal or [])
+        return _torque_multistart(model, par, nominal)
     from mechsyn.statics.equilibria import Search, equilibria
 
     def at(p: float):
-        s = spec_at(spec, par, p)
-        r = equilibria(s)
+        m = par.model_at(model, p)
+        r = equilibria(m, search)
         assert isinstance(r.search, Search)  # the Newton search's result
         if r.search.unresolved is not None or r.search.index_check is False:
             return None  # not known complete there: no count to compare
-        return on_branches(s, r)
+        return on_branches(m, r)
 
     return at
 
 
-def on_branches(spec, result) -> list[np.ndarray]:
-    """The poses of an equilibria result that branches can reach: every spring at least COLLAPSE frame
-    lengths long (a branch ends, with an NS event, where a spring gets shorter)."""
-    ell = frame_of(SpringRPRModel.from_spec(spec)).ell
+def on_branches(model: SpringRPRModel, result: EquilibriaResult) -> list[np.ndarray]:
+    """The poses of an equilibria result of `model` that branches can reach: every spring at least COLLAPSE
+    frame lengths long (a branch ends, with an NS event, where a spring gets shorter)."""
+    ell = frame_of(model).ell
     return [e.pose.array for e in result.equilibria if min(e.spring_lengths) >= COLLAPSE * ell]
-
-
-def spec_at(spec, par: Parameter, p: float):
-    """The spec with the continuation parameter set to p (spring values of the listed legs, or one anchor
-    coordinate)."""
-    mech = spec.mechanism
-    if par.kind == "load":
-        from mechsyn.schema.models import Loads
-
-        loads = mech.loads if mech.loads is not None else Loads()
-        if par.index[0] == 2:
-            loads = loads.model_copy(update={"moment": float(p)})
-        elif par.slot == 1:
-            g = list(loads.gravity) if loads.gravity is not None else [0.0, 0.0]
-            g[par.index[0]] = float(p)
-            loads = loads.model_copy(update={"gravity": tuple(g)})
-        else:
-            force = list(loads.force)
-            force[par.index[0]] = float(p)
-            loads = loads.model_copy(update={"force": tuple(force), "point": par.point})
-        return spec.model_copy(update={"mechanism": mech.model_copy(update={"loads": loads})})
-    if par.kind in ("stiffness", "free_length"):
-        springs = list(mech.spring_list())
-        for i in par.index:
-            springs[i] = springs[i].model_copy(update={par.kind: float(p)})
-        return spec.model_copy(update={"mechanism": mech.model_copy(update={"springs": tuple(springs)})})
-    side = mech.base if par.kind == "base" else mech.platform
-    anchors = [list(a) for a in side.anchors]
-    anchors[par.index[0]][par.index[1]] = float(p)
-    side = side.model_copy(update={"anchors": tuple(tuple(a) for a in anchors)})
-    return spec.model_copy(update={"mechanism": mech.model_copy(update={par.kind: side})})
 
 
 def capacity_table(
@@ -1075,28 +1069,46 @@ def default_range(par: Parameter, model: SpringRPRModel) -> tuple[float, float]:
     return par.nominal - f.ell / 4, par.nominal + f.ell / 4
 
 
+@dataclass(frozen=True)
+class BranchSettings:
+    """How `branches` traces: `value_range`, the parameter's (low, high) in its unit, containing its nominal value
+    (None: `default_range`); `search`, how the complete sets are searched, at the nominal value (the branches'
+    starts) and along the range (where the branches cross a value fewer times than the set there has equilibria,
+    the missing ones start new branches)."""
+
+    value_range: tuple[float, float] | None = None
+    search: SearchSettings = field(default_factory=SearchSettings)
+
+
 def branches(
-    spec,
+    model: SpringRPRModel | Spec,
+    parameter: Parameter | str | None = None,
+    settings: BranchSettings | None = None,
+    *,
     actuator: str | None = None,
-    parameter: str | None = None,
     value_range: tuple[float, float] | None = None,
     progress=None,
 ) -> BranchesResult:
-    """Every equilibrium branch through the spec's equilibria over a parameter's range (the module's theory page).
+    """Every equilibrium branch through the model's equilibria over a parameter's range (the module's theory
+    page).
 
     Parameters
     ----------
-    spec : Spec
-        A spring-3rpr spec (its loads included).
+    model : SpringRPRModel or Spec
+        The spring-3rpr model (`SpringRPRModel.from_spec`), or a spec: its model, its parameter (`parameter_of`)
+        and the search settings of its analysis.equilibria are then read from it.
+    parameter : Parameter or str, optional
+        What varies (`parameter_of`). With a spec, a field path instead: ``mechanism.springs.stiffness`` (N/m) or
+        ``.free_length`` (m; ``springs[i]`` when the spec lists three), ``mechanism.base.anchors[i][c]`` or
+        ``mechanism.platform.anchors[i][c]`` (m), ``mechanism.loads.force[c]`` (N), ``.gravity[c]`` (m/s^2) or
+        ``.moment`` (N m). Exactly one of `parameter` and `actuator`.
+    settings : BranchSettings, optional
+        The range and the search settings (default: the default range and search; with a spec, its search).
     actuator : str, optional
         "A1", "A2" or "A3": the parameter is a constant torque at that base joint (N m, counter-clockwise on
-        the leg). Exactly one of `actuator` and `parameter`.
-    parameter : str, optional
-        A spec field path: ``mechanism.springs.stiffness`` (N/m) or ``.free_length`` (m; ``springs[i]`` when
-        the spec lists three), ``mechanism.base.anchors[i][c]`` or ``mechanism.platform.anchors[i][c]`` (m),
-        ``mechanism.loads.force[c]`` (N), ``.gravity[c]`` (m/s^2) or ``.moment`` (N m).
+        the leg).
     value_range : (float, float), optional
-        (low, high) of the parameter, in its unit, containing the spec's value (default: `default_range`).
+        (low, high) of the parameter, in its unit, containing its nominal value; replaces the settings' range.
     progress : callable, optional
         Called as ``progress(None, text)`` while branches are traced.
 
@@ -1110,17 +1122,27 @@ def branches(
     ------
     AnalysisError
         A spec of another type, an unknown parameter, or a range that is empty, out of the supported range
-        or does not contain the spec's value."""
+        or does not contain the parameter's nominal value."""
     from mechsyn.errors import require_spec
-    from mechsyn.schema.models import SpringRPR
-    from mechsyn.statics.equilibria import SearchSettings, equilibria
+    from mechsyn.statics.equilibria import equilibria
 
-    spec = require_spec(spec)
-    if not isinstance(spec.mechanism, SpringRPR):
-        raise AnalysisError(f"mechanism.type: branches need type spring-3rpr (got {spec.mechanism.type})")
-    model = SpringRPRModel.from_spec(spec)
-    par = parameter_of(spec, model, actuator, parameter)
-    lo, hi = value_range if value_range is not None else default_range(par, model)
+    if (actuator is None) == (parameter is None):
+        raise AnalysisError("branches: give exactly one of a parameter and an actuator")
+    if not isinstance(model, SpringRPRModel):  # a spec, at the edge: its model, parameter and search settings
+        spec = require_spec(model)
+        if not isinstance(spec.mechanism, SpringRPR):
+            raise AnalysisError(f"mechanism.type: branches need type spring-3rpr (got {spec.mechanism.type})")
+        model = SpringRPRModel.from_spec(spec)
+        if not isinstance(parameter, Parameter):
+            parameter = parameter_of(spec, model, actuator, parameter)
+        settings = settings or BranchSettings(search=SearchSettings.of(spec))
+    elif not isinstance(parameter, Parameter):
+        if parameter is not None:
+            raise AnalysisError(f"branches: the field path {parameter!r} needs the spec (or use parameter_of)")
+        parameter = parameter_of(None, model, actuator, None)
+    par, settings = parameter, settings or BranchSettings()
+    rng = value_range if value_range is not None else settings.value_range
+    lo, hi = rng if rng is not None else default_range(par, model)
     if not lo < hi:
         raise AnalysisError(f"--range {lo:g}:{hi:g}: LO must be below HI")
     from mechsyn.limits import MAX_COORDINATE, MAX_FORCE, MAX_GRAVITY, MAX_INERTIA, MAX_MOMENT
@@ -1138,9 +1160,10 @@ def branches(
             f"--range {lo:g}:{hi:g}: must contain the spec's value {par.nominal:g} {par.unit} "
             "(the branches start from its equilibria)"
         )
-    nominal = equilibria(model, SearchSettings.of(spec))
+    nominal = equilibria(model, settings.search)
     starts = [e.pose.array for e in nominal.equilibria]
-    found, events, tr = trace_all(spec, model, par, lo, hi, starts, _complete_sets(spec, par, model, starts), progress)
+    fresh = _complete_sets(model, par, settings.search, starts)
+    found, events, tr = trace_all(model, par, lo, hi, starts, fresh, progress)
     out = []
     for k, b in enumerate(found):
         pts = []
@@ -1161,4 +1184,4 @@ def branches(
         "V - tau theta_i (theta_i in (-pi, pi]) for a torque, else V (with the loads' -F . p - M phi)",
         tr.stopped or None,
     )
-    return BranchesResult(spec.name, info, out, ev, search, capacity=cap, model=model_summary(model))
+    return BranchesResult(model.name, info, out, ev, search, capacity=cap, model=model_summary(model))
