@@ -11,7 +11,8 @@ import pytest
 from mechsyn.errors import AnalysisError
 from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.schema import load_spec
-from mechsyn.statics.branches import branches, on_branches, torque_terms
+from mechsyn.statics.branches import branches, on_branches
+from mechsyn.statics.continuation import torque_terms
 from mechsyn.statics.energy import derivatives
 from mechsyn.statics.equilibria import equilibria
 from tests.conftest import SPECS, run_cli

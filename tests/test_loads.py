@@ -530,3 +530,68 @@ def test_gravity_as_the_parameter_is_the_weight_at_the_com(tmp_path):
     for s in finite:
         assert down_g[s].capacity == pytest.approx(down_f[s].capacity / 2.0, rel=1e-9)
         assert np.allclose(down_g[s].fold_pose, down_f[s].fold_pose, atol=1e-6)
+
+
+def test_a_platform_anchors_fold_distance_under_gravity_is_the_written_specs():
+    """The robustness table of the stable states under gravity (the COM left to the anchors' centroid): for the
+    nearest platform-anchor fold, followed through the complete sets of the spec with that coordinate written
+    in, the state is there and stable up to its reported limit and gone just past it."""
+    from mechsyn.synthesis.stable_states import robustness
+
+    line = "anchors: [[0.0, 0.0], [0.5, 0.8660254], [1.0, 0.0]]"
+    text = RPR.read_text()
+    sp = "  springs: {stiffness: 10.0, free_length: 4.0}"
+    assert line in text and sp in text
+    text = text.replace(sp, sp + "\n  loads: {gravity: [0.0, -9.81]}")
+    spec = load_spec(text)
+    model = SpringRPRModel.from_spec(spec)
+    ell = frame_of(model).ell
+    folds = []
+    for e in equilibria(spec).equilibria:
+        if e.stable:
+            for r in robustness(model, e.pose.array, ell).parameters:
+                for change in (r.decrease, r.increase):
+                    if r.parameter.startswith("platform") and change is not None:
+                        folds.append((abs(change), change, r, e.pose.array))
+    assert folds
+    _, change, row, q0 = min(folds, key=lambda t: t[0])
+    i, c = int(row.parameter[17]), int(row.parameter[20])
+
+    def stable_poses(f: float) -> list[np.ndarray]:
+        P = [[0.0, 0.0], [0.5, 0.8660254], [1.0, 0.0]]
+        P[i][c] = row.value + f * change * row.relative_to
+        written = load_spec(text.replace(line, f"anchors: {P!r}"))
+        return [e.pose.array for e in equilibria(written).equilibria if e.stable]
+
+    def distance(a, b) -> float:
+        return math.hypot(a[0] - b[0], a[1] - b[1], ell * math.remainder(a[2] - b[2], 2 * math.pi))
+
+    q, steps = q0, []
+    for f in (0.5, 0.9, 0.99, 0.999):
+        d, q = min(((distance(p, q), p) for p in stable_poses(f)), key=lambda t: t[0])
+        steps.append(d)
+    after = min((distance(p, q) for p in stable_poses(1.001)), default=math.inf)
+    assert after > 3 * max(steps[1:]), (row.parameter, steps, after)
+
+
+def test_the_homotopy_between_two_loaded_designs_reaches_the_second_continuously():
+    """`follow` moves the design from one spec to another: near its end the mixed design's grad V (weight,
+    payload and moment included) is the second spec's, at any pose."""
+    from mechsyn.statics.continuation import Homotopy
+
+    text = RPR.read_text()
+    sp = "  springs: {stiffness: 10.0, free_length: 4.0}"
+    first = load_spec(text.replace(sp, sp + "\n  loads: {gravity: [0.0, -9.81]}"))
+    second = load_spec(
+        text.replace(sp, sp + "\n  loads: {force: [0.4, -1.0], moment: 0.2, gravity: [0.0, -9.81]}").replace(
+            "[1.0, 0.0]]", "[1.2, -0.1]]"
+        )
+    )
+    m0, m1 = SpringRPRModel.from_spec(first), SpringRPRModel.from_spec(second)
+    assert not np.array_equal(m0.com, m1.com)
+    path = Homotopy(m0, m1, 1.0)
+    for q in ([1.5, 1.0, 0.1], [2.4, 0.6, -0.7]):
+        end = derivatives(path.model_at(1.0 - 1e-9), np.array(q))[1]
+        assert np.allclose(end, derivatives(m1, np.array(q))[1], rtol=0, atol=1e-7)
+        start = derivatives(path.model_at(0.0), np.array(q))[1]
+        assert np.allclose(start, derivatives(m0, np.array(q))[1], rtol=0, atol=1e-12)

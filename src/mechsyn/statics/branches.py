@@ -5,7 +5,6 @@ Theory: [theory/branches.md](../../../docs/theory/branches.md#pseudo-arclength-c
 
 from __future__ import annotations
 
-from typing import Any
 
 import math
 import re
@@ -14,12 +13,13 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from mechsyn.errors import AnalysisError
-from mechsyn.model.geometry import Pose, frozen
+from mechsyn.model.geometry import Pose
 from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.model.summary import SpringRPRSummary, model_summary
 from mechsyn.statics import symmetry
+from mechsyn.statics.continuation import ARCLENGTH, Parameter, Varied
 from mechsyn import _core
-from mechsyn.statics.energy import derivatives, equilibrium_near, leg_angle, length_derivatives, packed
+from mechsyn.statics.energy import derivatives, equilibrium_near, packed
 from mechsyn.statics.verify import distinct
 from mechsyn.statics.normalize import frame_of
 from mechsyn.statics.payload import Capacity
@@ -27,118 +27,11 @@ from mechsyn.dynamics.switching import Edge, SwitchingSetup, SwitchRow
 from mechsyn.statics.equilibria import EquilibriaResult, SearchSettings
 from mechsyn.schema.models import Spec, SpringRPR
 
-MAX_POINTS = 4000  # per branch direction
 MAX_TOTAL_POINTS = 40_000  # over all branches: past it no further branch is started (the result says so)
 COLLAPSE = 1e-4  # frame lengths: a spring this short ends a branch (V is not smooth there)
 
 
 # --- the parameter ------------------------------------------------------------------------------
-
-
-def torque_terms(model: SpringRPRModel, q: np.ndarray, i: int) -> tuple[float, np.ndarray, np.ndarray]:
-    """(theta_i, grad theta_i, hess theta_i) of leg i's absolute angle at pose q."""
-    th, g, H = leg_angle(model, np.asarray(q, float)[None], i)
-    return float(th[0]), g[0], H[0]
-
-
-@dataclass(frozen=True)
-class Parameter:
-    """What varies: a torque at one base joint, or one value (or a shared spring value) of the model."""
-
-    name: str  # "torque A1" or the field path
-    kind: str  # "torque", "stiffness", "free_length", "base", "platform", "load"
-    index: tuple  # torque: (leg,); springs: legs changed; anchors: (anchor, coordinate); load: (component 0 x, 1 y,
-    # 2 the moment; then slot 0 the payload force, 1 gravity)
-    nominal: float
-    unit: str
-    point: tuple[float, float] = (0.0, 0.0)  # a load force's platform point (m, platform frame)
-    mass: float = 1.0  # gravity: the platform mass its value multiplies (kg)
-
-    def keeps(self, mirror: symmetry.Mirror) -> bool:
-        """The parameter keeps `mirror`: a spring value of all legs or of the leg on it, or a force component
-        along the base mirror line acting at a point of the platform mirror line."""
-        if self.kind == "load":
-            if self.index[0] == 2:  # a moment changes sign under a reflection
-                return False
-            on_line = abs(float((np.asarray(self.point) - mirror.platform_point) @ mirror.platform_normal))
-            along = abs(float(mirror.base_normal[self.index[0]])) <= symmetry.ROUNDOFF_ASYMMETRY
-            return bool(
-                along
-                and on_line <= symmetry.ROUNDOFF_ASYMMETRY * max(1.0, float(np.max(np.abs(mirror.platform_point))))
-            )
-        return self.kind in ("stiffness", "free_length") and self.index in ((0, 1, 2), (mirror.leg,))
-
-    @property
-    def force(self) -> bool:
-        """A force or gravity component (the payload continuations, which have a capacity table)."""
-        return self.kind == "load" and self.index[0] < 2
-
-    @property
-    def slot(self) -> int:
-        """A load force's row in the model's forces: 0 the payload, 1 the weight."""
-        return self.index[1] if len(self.index) > 1 else 0
-
-    def model_at(self, model: SpringRPRModel, p: float) -> SpringRPRModel:
-        if self.kind == "torque":
-            return model
-        if self.kind == "load":
-            if self.index[0] == 2:
-                return replace(model, moment=float(p))
-            forces = np.array(model.forces, float)
-            forces[self.slot, self.index[0]] = p * (self.mass if self.slot == 1 else 1.0)
-            forces[self.slot, 2:] = self.point
-            return replace(model, forces=frozen(forces))
-        if self.kind in ("stiffness", "free_length"):
-            arr = np.array(getattr(model, self.kind), float)
-            arr[list(self.index)] = p
-            changed: dict[str, Any] = {self.kind: frozen(arr)}
-            return replace(model, **changed)
-        arr = np.array(model.base if self.kind == "base" else model.platform, float)
-        arr[self.index] = p
-        return model.with_anchors(**{self.kind: arr})
-
-    def fgh(self, model: SpringRPRModel, q: np.ndarray, p: float) -> tuple[Any, np.ndarray, np.ndarray]:
-        """(V, F = grad V, H) of the parametrised potential."""
-        if self.kind == "torque":
-            return derivatives(model, q, torque_leg=self.index[0], torque=p)
-        return derivatives(self.model_at(model, p), q)
-
-    def everything(self, model: SpringRPRModel, q: np.ndarray, p: float, scale: float):
-        """(V, F, H, dF/dp) in one pass: torques by the core's torque element, stiffnesses and free lengths by
-        the springs' length derivatives, anchors by central differences."""
-        if self.kind == "torque":
-            V, g, H = derivatives(model, q, torque_leg=self.index[0], torque=p)
-            return float(V), g, H, -torque_terms(model, q, self.index[0])[1]
-        if self.kind in ("stiffness", "free_length"):
-            m = self.model_at(model, p)
-            V, g, H = derivatives(m, q)
-            return float(V), g, H, self._spring_dF(m, q)
-        V, g, H = self.fgh(model, q, p)
-        return V, g, H, self.dF(model, q, p, scale)
-
-    def _load_dF(self, model: SpringRPRModel, q: np.ndarray, p: float, h: float) -> np.ndarray:
-        """dF/dp of a load: grad V is linear in it, so (F(p + h) - F(p)) / h is exact up to round-off (the
-        springs' terms are the same bits in both)."""
-        return (self.fgh(model, q, p + h)[1] - self.fgh(model, q, p)[1]) / h
-
-    def _spring_dF(self, m: SpringRPRModel, q: np.ndarray) -> np.ndarray:
-        """dF/dp for a stiffness (e_i dl_i/dq) or a free length (-k_i dl_i/dq), summed over the legs it sets."""
-        t, dl, _ = length_derivatives(m, q)
-        out = np.zeros(3)
-        for i in self.index:
-            out += t.e[i] * dl[i] if self.kind == "stiffness" else -m.stiffness[i] * dl[i]
-        return out
-
-    def dF(self, model: SpringRPRModel, q: np.ndarray, p: float, scale: float) -> np.ndarray:
-        """dF/dp at (q, p)."""
-        if self.kind == "torque":
-            return -torque_terms(model, q, self.index[0])[1]
-        if self.kind in ("stiffness", "free_length"):
-            return self._spring_dF(self.model_at(model, p), q)
-        if self.kind == "load":
-            return self._load_dF(model, q, p, max(1.0, abs(p)))
-        h = 1e-6 * scale
-        return (self.fgh(model, q, p + h)[1] - self.fgh(model, q, p - h)[1]) / (2 * h)
 
 
 _FIELD = re.compile(
@@ -274,10 +167,15 @@ class Event:
 
 
 class Tracer:
+    """The pseudo-arclength driver: follows the problem `Varied(model, par)` over the parameter range [lo, hi]
+    through folds, in (q, p) scaled by `S` (the frame length, 1 rad, the range), with the `ARCLENGTH` steps; a
+    branch's LP and BP events are located on it afterwards (`trace_all`)."""
+
     def __init__(self, model: SpringRPRModel, par: Parameter, lo: float, hi: float):
         self.model, self.par, self.lo, self.hi = model, par, lo, hi
         f = frame_of(model)
         self.ell = f.ell
+        self.problem = Varied(model, par, f.ell)
         self.k_ref = f.k_ref
         span = hi - lo
         self.P = span if span > 0 else 1.0
@@ -292,7 +190,7 @@ class Tracer:
         key = y.tobytes()
         hit = self._cache.get(key)
         if hit is None:
-            _, g, H, dp = self.par.everything(self.model, y[:3], y[3], self.ell)
+            _, g, H, dp = self.problem.everything(y[3], y[:3])
             J = np.column_stack([H, dp]) * self.S[None, :] / self.fscale[:, None]
             hit = (g / self.fscale, J, H)
             if len(self._cache) > 16:
@@ -349,12 +247,12 @@ class Tracer:
         return Point(float(y[3]), y[:3].copy(), t, np.linalg.eigvalsh(H))
 
     def short_spring(self, y: np.ndarray) -> int | None:
-        l = self.par.model_at(self.model, y[3]).lengths(y[:3])
+        l = self.problem.model_at(y[3]).lengths(y[:3])
         bad = np.flatnonzero(l < COLLAPSE * self.ell)
         return int(bad[0]) if bad.size else None
 
     def trace(self, y0: np.ndarray, direction: float) -> Branch:
-        """One direction from the equilibrium y0 (q, p) until the range ends, a collapse or MAX_POINTS; a
+        """One direction from the equilibrium y0 (q, p) until the range ends, a collapse or the steps' budget; a
         numerical failure (non-finite values) ends the branch there."""
         try:
             with np.errstate(all="ignore"):
@@ -370,10 +268,11 @@ class Tracer:
         if t[3] * direction < 0 or (t[3] == 0 and direction < 0):
             t = -t
         br = Branch([self.info(y0, t)])
-        h, y = 0.02, y0
+        steps = ARCLENGTH
+        h, y = steps.first, y0
         travelled, tiny = 0.0, 0
-        hmin, hmax = 1e-7, 0.05
-        for _ in range(MAX_POINTS):
+        hmin, hmax = steps.min_step, steps.max_step
+        for _ in range(steps.max_steps):
             y_pred = y + h * t * self.S
             y_new, its = self.correct(y_pred, t)
             # a corrector that moves far from the predictor may land on another branch: a smaller step
@@ -419,7 +318,7 @@ class Tracer:
                 br.end = "closed on itself (a loop)"
                 br.closed = True
                 return br
-            h = min(hmax, h * 1.4) if its <= 3 else (h * 0.7 if its > 6 else h)
+            h = min(hmax, h * steps.grow) if its <= 3 else (h * 0.7 if its > 6 else h)
         br.end = "point limit"
         return br
 
@@ -433,7 +332,7 @@ class Tracer:
 
     def refine_fold(self, y: np.ndarray) -> tuple[np.ndarray, float]:
         """Newton on (F = 0, H v = 0, v.v = 1) from (q, p) = y; ((q, p), residual)."""
-        _, _, H = self.par.fgh(self.model, y[:3], y[3])
+        _, _, H = self.problem.derivatives(y[3], y[:3])
         w, V = np.linalg.eigh(H / self.fscale[:, None] * np.array([self.ell, self.ell, 1.0]))
         v = V[:, np.argmin(np.abs(w))]
         x = np.concatenate([y[:3] / self.S[:3], v, [y[3] / self.P]])
@@ -441,7 +340,7 @@ class Tracer:
         def G(x):
             q = x[:3] * self.S[:3]
             p = x[6] * self.P
-            _, g, H = self.par.fgh(self.model, q, p)
+            _, g, H = self.problem.derivatives(p, q)
             Hs = H * self.S[None, :3] / self.fscale[:, None]
             return np.concatenate([g / self.fscale, Hs @ x[3:6], [x[3:6] @ x[3:6] - 1.0]])
 

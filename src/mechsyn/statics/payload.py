@@ -46,6 +46,23 @@ def with_payload(model: SpringRPRModel, force: np.ndarray) -> SpringRPRModel:
     return replace(model, forces=frozen(forces))
 
 
+@dataclass(frozen=True)
+class Along:
+    """The continuation problem of a payload of magnitude F (N) along the unit `direction` at the COM."""
+
+    model: SpringRPRModel
+    direction: np.ndarray
+    ell: float
+
+    def model_at(self, F: float) -> SpringRPRModel:
+        return with_payload(self.model, F * self.direction)
+
+    def slope(self, F: float, q: np.ndarray) -> np.ndarray:
+        # grad V is linear in F: d(grad V)/dF is what one more unit of payload adds to the core's gradient
+        m = self.model_at(F)
+        return energy_gradient_hessian(with_payload(m, self.direction), q)[1] - energy_gradient_hessian(m, q)[1]
+
+
 def _stable(model: SpringRPRModel, q: np.ndarray, ell: float) -> bool:
     """Stable with a margin: the smallest eigenvalue of S H S above 1e-12 k_max."""
     from mechsyn.statics.continuation import _min_eig
@@ -56,7 +73,7 @@ def _stable(model: SpringRPRModel, q: np.ndarray, ell: float) -> bool:
 def capacity(model: SpringRPRModel, state: int, q0: np.ndarray, direction=DOWN, max_steps: int = 4000) -> Capacity:
     """The payload capacity of the stable equilibrium near q0 of `model` (the module's theory page): natural
     continuation (`mechsyn.statics.continuation.natural`) in the payload's magnitude."""
-    from mechsyn.statics.continuation import Problem, Steps, natural
+    from mechsyn.statics.continuation import Steps, natural
 
     d = np.asarray(direction, float)
     d = d / math.hypot(*d)
@@ -64,15 +81,9 @@ def capacity(model: SpringRPRModel, state: int, q0: np.ndarray, direction=DOWN, 
     top = MAX_FACTOR * float(np.sum(model.stiffness)) * ell
     out = Capacity(state, [float(v) for v in q0], d.tolist(), top)
 
-    def slope(F: float, q: np.ndarray) -> np.ndarray:
-        # grad V is linear in F: d(grad V)/dF is what one more unit of payload adds to the core's gradient
-        m = with_payload(model, F * d)
-        return energy_gradient_hessian(with_payload(m, d), q)[1] - energy_gradient_hessian(m, q)[1]
-
-    problem = Problem(lambda F: with_payload(model, F * d), slope, lambda m, q: _stable(m, q, ell), ell)
-    r = natural(
-        problem, 0.0, top, np.asarray(q0, float), Steps(top / 1000.0, 2.0, SMALLEST_STEP * top, True, max_steps)
-    )
+    stable = lambda m, q: _stable(m, q, ell)
+    steps = Steps(top / 1000.0, 2.0, SMALLEST_STEP * top, True, max_steps)
+    r = natural(Along(model, d, ell), stable, 0.0, top, np.asarray(q0, float), steps)
     if r.status != "lost":
         return out
     assert r.beyond is not None

@@ -315,14 +315,10 @@ def apply(model: SpringRPRModel, lay: Layout, x: np.ndarray) -> SpringRPRModel:
             A[int(name[1]), int(name[2])] = v
         else:
             P[int(name[1]), int(name[2])] = v
-    return replace(
-        model,
-        stiffness=frozen(k),
-        free_length=frozen(L),
-        base=frozen(A),
-        platform=frozen(P),
-        forces=frozen(loads_with(model, lay, P)),
-    )
+    springs = replace(model, stiffness=frozen(k), free_length=frozen(L))
+    if np.any(P != np.asarray(model.platform, float)):  # another plate: its COM and inertia the defaults (spec_with)
+        springs = replace(springs, com_default=True, inertia_default=True)
+    return springs.with_anchors(A, P)
 
 
 def _residual(model: SpringRPRModel, Q: np.ndarray, k_ref: float, ell: float) -> np.ndarray:
@@ -603,32 +599,36 @@ def robustness(model: SpringRPRModel, q: np.ndarray, ell: float, target: int = 0
     sign) at which it stops being stable (`mechsyn.statics.continuation`), relative to the value for a
     stiffness (searched within a factor 10) or free length (down to 1 %, up to 10 x), and to the frame length
     ell for an anchor coordinate (within one frame length); the smallest of them."""
-    from mechsyn.statics.continuation import parameter_value, stability_limit
+    from mechsyn.statics.continuation import Parameter, stability_limit
 
     rows: list[Limit] = []
     nearest: Fold | None = None
-    plan = [(kind, i, f"springs[{i}].{kind}") for kind in ("stiffness", "free_length") for i in range(3)]
+    plan = [
+        Parameter(f"springs[{i}].{kind}", kind, (i,), float(getattr(model, kind)[i]), unit)
+        for kind, unit in (("stiffness", "N/m"), ("free_length", "m"))
+        for i in range(3)
+    ]
     plan += [
-        (f"{part}_{'xy'[c]}", i, f"{part}.anchors[{i}][{c}]")
+        Parameter(f"{part}.anchors[{i}][{c}]", part, (i, c), float(getattr(model, part)[i, c]), "m")
         for part in ("base", "platform")
         for i in range(3)
         for c in range(2)
     ]
-    for kind, i, name in plan:
-        p0 = parameter_value(model, kind, i)
-        if kind in ("stiffness", "free_length"):
+    for par in plan:
+        p0 = par.nominal
+        if par.kind in ("stiffness", "free_length"):
             scale = abs(p0)
-            ends = (p0 * (0.01 if kind == "free_length" else 0.1), 10.0 * p0)
+            ends = (p0 * (0.01 if par.kind == "free_length" else 0.1), 10.0 * p0)
         else:
             scale = ell
             ends = (p0 - ell, p0 + ell)
         found: list[float | None] = []
         for end in ends:
-            limit = stability_limit(model, q, kind, i, end, ell)
+            limit = stability_limit(model, q, par, end, ell)
             found.append(None if limit is None else (limit - p0) / scale)
             if limit is not None and (nearest is None or abs(limit - p0) / scale < abs(nearest.relative_change)):
-                nearest = Fold(name, (limit - p0) / scale, limit - p0)
-        rows.append(Limit(name, p0, scale, *found))
+                nearest = Fold(par.name, (limit - p0) / scale, limit - p0)
+        rows.append(Limit(par.name, p0, scale, *found))
     return Robustness(target, q.tolist(), rows, nearest)
 
 
