@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from mechsyn.dynamics.simulate import simulate
-from mechsyn.dynamics.switching import damped_spec, switching
+from mechsyn.dynamics.switching import damped, switching
 from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.schema import load_spec
 from mechsyn.statics.branches import branches
@@ -107,9 +107,11 @@ def test_a_plain_simulation_of_the_protocol_rests_where_the_table_says(spec, tab
     lo, hi = default_range(par, model)
     _, tau_f, q_f = _fold(Tracer(model, par, lo, hi), _q(nominal[row.from_].pose), 1.0 if row.sign == "+" else -1.0)
     assert math.isclose(tau_f, row.fold_torque, rel_tol=1e-12)
-    damped, _, _ = damped_spec(spec)
-    held = simulate(damped, q_f, [0, 0, 0], row.hold_time, torques=[row.held_torque, 0, 0], samples=3)
-    free = simulate(damped, held.q[-1], held.qdot[-1], 400.0, samples=3)
+    # the table's default damping, sqrt(k m), written into the spec
+    text = RPR.read_text().replace("free_length: 4.0}", f"free_length: 4.0, damping: {math.sqrt(10.0 * 1.0)!r}}}")
+    written = load_spec(text)
+    held = simulate(written, q_f, [0, 0, 0], row.hold_time, torques=[row.held_torque, 0, 0], samples=3)
+    free = simulate(written, held.q[-1], held.qdot[-1], 400.0, samples=3)
     end = np.array(free.q[-1])
     target = _q(nominal[row.after_release].pose)
     assert math.hypot(*(end[:2] - target[:2])) < 1e-3 and abs(math.remainder(end[2] - target[2], 2 * math.pi)) < 1e-3
@@ -163,7 +165,7 @@ def test_cli_switching_json_figure_and_choices(tmp_path):
 
 def test_damping_of_the_spec_is_used_when_given(spec):
     text = RPR.read_text().replace("free_length: 4.0}", "free_length: 4.0, damping: 2.5}")
-    damped, values, source = damped_spec(load_spec(text))
-    assert values == [2.5, 2.5, 2.5] and "spec" in source and damped.mechanism.spring_list()[0].damping == 2.5
-    _, values, _ = damped_spec(spec)
-    assert np.allclose(values, math.sqrt(10.0 * 1.0))
+    model, values, source = damped(SpringRPRModel.from_spec(load_spec(text)))
+    assert values == [2.5, 2.5, 2.5] and "spec" in source and list(model.damping) == [2.5, 2.5, 2.5]
+    model, values, source = damped(SpringRPRModel.from_spec(spec))
+    assert np.allclose(values, math.sqrt(10.0 * 1.0)) and np.array_equal(model.damping, values) and "sqrt" in source

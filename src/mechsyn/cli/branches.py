@@ -68,24 +68,23 @@ def branches(
     s = load(spec)
     rng = _range(value_range)
     check_out(out, force)
-    from mechsyn.model.spring_rpr import SpringRPRModel
+    from mechsyn.dynamics.switching import spring_model
     from mechsyn.statics.branches import BranchSettings, parameter_of
     from mechsyn.statics.branches import branches as run
-    from mechsyn.statics.equilibria import SearchSettings
+
+    model, settings = analyse(lambda: spring_model(s, None, "branches"), spec)
 
     def work():
-        model = SpringRPRModel.from_spec(s)
         par = parameter_of(s, model, actuator, parameter)
         with progress_bar("branches") as advance:
-            result = run(model, par, BranchSettings(rng, SearchSettings.of(s)), progress=advance)
+            result = run(model, par, BranchSettings(rng, settings.search), progress=advance)
         if parameter is not None or switching == "none":
             return result
         from mechsyn.dynamics.switching import attach, switching as table
 
+        actuators = ["A1", "A2", "A3"] if switching == "all" else [actuator]
         with progress_bar("switching") as advance:
-            return attach(
-                result, table(s, ["A1", "A2", "A3"] if switching == "all" else [actuator], rng, progress=advance)
-            )
+            return attach(result, table(model, actuators, rng, progress=advance, settings=settings))
 
     typed = analyse(work, spec)
 

@@ -32,10 +32,15 @@ def switch(
     `mechsyn simulate --torque-profile`. Exit 1 when none is found within the bounds. SI units; angles in rad."""
     s = load(spec)
     check_out(out, force)
+    from mechsyn.dynamics.switching import spring_model
     from mechsyn.dynamics.transfer import transfer
 
+    model, settings = analyse(lambda: spring_model(s, None, "switch"), spec)
     with progress_bar("optimal control") as advance:
-        result = analyse(lambda: transfer(s, from_, to, actuator, max_torque, duration, progress=advance), spec)
+        result = analyse(
+            lambda: transfer(model, from_, to, actuator, max_torque, duration, progress=advance, settings=settings),
+            spec,
+        )
 
     def files():
         from mechsyn.dynamics.transfer import profile_csv
@@ -44,8 +49,6 @@ def switch(
         from mechsyn.report.markdown import switch_report
 
         import numpy as np
-
-        from mechsyn.model.spring_rpr import SpringRPRModel
 
         caps = [
             ("switch.png", "Torque at the actuator and the simulated pose against time, with the target"),
@@ -57,7 +60,7 @@ def switch(
         u[:, leg] = np.interp(sim.t, result.t, result.torque)  # the profile as simulate reads it
         target = result.target_pose.array.tolist()
         gif = figures.motion_animation(
-            SpringRPRModel.from_spec(s),
+            model,
             sim.t,
             sim.q,
             u,

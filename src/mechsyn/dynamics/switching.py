@@ -11,8 +11,11 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from mechsyn.errors import AnalysisError
-from mechsyn.model.geometry import Pose
+from mechsyn.model.geometry import Pose, frozen
 from mechsyn.model.spring_rpr import SpringRPRModel
+from mechsyn.dynamics.simulate import DEFAULT_ATOL, DEFAULT_RTOL
+from mechsyn.schema.models import Spec
+from mechsyn.statics.equilibria import SearchSettings
 from mechsyn.statics.energy import equilibrium_near
 
 JUMP = 1.01  # the held torque, as a multiple of the fold torque
@@ -109,21 +112,49 @@ class SwitchingResult:
     graph: list[Edge] = field(default_factory=list)
 
 
-def damped_spec(spec):
-    """(the spec with its spring damping, or sqrt(k m) on every spring when it has none; the damping used
+def damped(model: SpringRPRModel) -> tuple[SpringRPRModel, list[float], str]:
+    """(the model with its spring damping, or sqrt(k m) on every spring when it has none; the damping used
     (N s/m); where it came from)."""
-    mech = spec.mechanism
-    springs = mech.spring_list()
-    if any(s.damping > 0 for s in springs):
-        return spec, [float(s.damping) for s in springs], "the spec's springs.damping"
-    m = mech.platform.mass
-    values = [math.sqrt(s.stiffness * m) for s in springs]
-    new = tuple(s.model_copy(update={"damping": c}) for s, c in zip(springs, values))
+    if np.any(np.asarray(model.damping) > 0):
+        return model, [float(c) for c in model.damping], "the spec's springs.damping"
+    values = np.sqrt(np.asarray(model.stiffness, float) * model.mass)
     return (
-        spec.model_copy(update={"mechanism": mech.model_copy(update={"springs": new})}),
-        values,
+        replace(model, damping=frozen(values)),
+        [float(c) for c in values],
         "sqrt(k_i m) on every spring, for this check only (the spec has no damping)",
     )
+
+
+@dataclass(frozen=True)
+class SwitchSettings:
+    """How the switching table and `switch` read a mechanism: its equilibria's search (`search`) and the
+    integrator's tolerances (`rtol`, `atol`) of the motions they simulate."""
+
+    search: SearchSettings = field(default_factory=SearchSettings)
+    rtol: float = DEFAULT_RTOL
+    atol: float = DEFAULT_ATOL
+
+    @classmethod
+    def of(cls, spec: Spec) -> SwitchSettings:
+        """The settings of a spec: its analysis.equilibria and analysis.simulation (else the defaults)."""
+        from mechsyn.dynamics.simulate import tolerances
+
+        return cls(SearchSettings.of(spec), *tolerances(spec, None, None))
+
+
+def spring_model(
+    spec: Spec | SpringRPRModel, settings: SwitchSettings | None, what: str
+) -> tuple[SpringRPRModel, SwitchSettings]:
+    """(model, settings): a model with its settings (default ones), or a spring-3rpr spec's, read at the edge."""
+    if isinstance(spec, SpringRPRModel):
+        return spec, settings or SwitchSettings()
+    from mechsyn.errors import require_spec
+    from mechsyn.schema.models import SpringRPR
+
+    spec = require_spec(spec)
+    if not isinstance(spec.mechanism, SpringRPR):
+        raise AnalysisError(f"mechanism.type: {what} needs type spring-3rpr (got {spec.mechanism.type})")
+    return SpringRPRModel.from_spec(spec), settings or SwitchSettings.of(spec)
 
 
 def _leg_angles(model: SpringRPRModel, q: np.ndarray, leg: int) -> np.ndarray:
@@ -153,12 +184,20 @@ def _dist(a: np.ndarray, b: np.ndarray, ell: float) -> float:
 
 
 class _Runner:
-    """The damped motions of one spec (the module's theory page)."""
+    """The damped motions of one model (the module's theory page); `damped` is the model with the damping they
+    run with, `settings` give their tolerances."""
 
     def __init__(
-        self, spec, model: SpringRPRModel, par_of, ell: float, barrier: float, stable: list[tuple[int, np.ndarray]]
+        self,
+        damped: SpringRPRModel,
+        settings: SwitchSettings,
+        model: SpringRPRModel,
+        par_of,
+        ell: float,
+        barrier: float,
+        stable: list[tuple[int, np.ndarray]],
     ):
-        self.spec, self.model, self.par_of, self.ell = spec, model, par_of, ell
+        self.damped, self.settings, self.model, self.par_of, self.ell = damped, settings, model, par_of, ell
         self.barrier = barrier  # J: the lowest saddle energy of V at zero torque
         self.stable = stable
         self.simulated = 0.0  # s of motion integrated, for the report
@@ -166,7 +205,8 @@ class _Runner:
     def _chunk(self, q, v, torques):
         from mechsyn.dynamics.simulate import simulate
 
-        r = simulate(self.spec, q, v, CHUNK, torques=torques, samples=SAMPLES)
+        st = self.settings
+        r = simulate(self.damped, q, v, CHUNK, torques=torques, rtol=st.rtol, atol=st.atol, samples=SAMPLES)
         self.simulated += float(r.t[-1])
         if r.status != "completed":
             raise AnalysisError(f"the switching simulation stopped: {r.status}")
@@ -328,36 +368,34 @@ def _barrier(model: SpringRPRModel) -> float:
 
 
 def switching(
-    spec,
+    model: SpringRPRModel | Spec,
     actuators: list[str] | None = None,
     value_range: tuple[float, float] | None = None,
     progress=None,
     states: list[int] | None = None,
+    settings: SwitchSettings | None = None,
 ) -> SwitchingResult:
-    """The switching table of the spring-3rpr `spec` for `actuators` (default A1, A2, A3) over the torque
-    range (default that of `mechsyn.statics.branches.default_range`); see the module's theory page.
-    `progress(fraction)` is called after each row; `states`: rows only for these stable states."""
-    from mechsyn.errors import require_spec
-    from mechsyn.schema.models import SpringRPR
+    """The switching table of the spring-3rpr model (or spec: its model and settings are read from it) for
+    `actuators` (default A1, A2, A3) over the torque range (default that of
+    `mechsyn.statics.branches.default_range`); see the module's theory page. `progress(fraction)` is called
+    after each row; `states`: rows only for these stable states; `settings`: the search and the tolerances."""
     from mechsyn.statics.branches import Tracer, default_range, parameter_of
-    from mechsyn.statics.equilibria import SearchSettings, equilibria
+    from mechsyn.statics.equilibria import equilibria
     from mechsyn.statics.normalize import frame_of
 
-    spec = require_spec(spec)
-    if not isinstance(spec.mechanism, SpringRPR):
-        raise AnalysisError(f"mechanism.type: switching needs type spring-3rpr (got {spec.mechanism.type})")
-    model = SpringRPRModel.from_spec(spec)
+    model, settings = spring_model(model, settings, "switching")
     actuators = actuators or ["A1", "A2", "A3"]
-    pars = {a: parameter_of(spec, model, a, None) for a in actuators}
+    pars = {a: parameter_of(None, model, a, None) for a in actuators}
     ell = frame_of(model).ell
-    nominal = equilibria(model, SearchSettings.of(spec))
+    nominal = equilibria(model, settings.search)
     stable = [(k, e.pose.array) for k, e in enumerate(nominal.equilibria) if e.stable]
     rows_of = [(k, q) for k, q in stable if states is None or k in states]  # the rows' starting states
-    damped, damping, source = damped_spec(spec)
+    moving, damping, source = damped(model)
     runner = _Runner(
-        damped,
+        moving,
+        settings,
         model,
-        lambda leg: pars.get(f"A{leg + 1}") or parameter_of(spec, model, f"A{leg + 1}", None),
+        lambda leg: pars.get(f"A{leg + 1}") or parameter_of(None, model, f"A{leg + 1}", None),
         ell,
         _barrier(model),
         stable,
@@ -417,7 +455,7 @@ def switching(
         model.base.tolist(),
     )
     return SwitchingResult(
-        spec.name, state_docs, Damping(damping, source), protocol, rows, [Edge(a, f, t) for a, f, t in graph]
+        model.name, state_docs, Damping(damping, source), protocol, rows, [Edge(a, f, t) for a, f, t in graph]
     )
 
 

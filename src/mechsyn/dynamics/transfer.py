@@ -13,10 +13,11 @@ import numpy as np
 from mechsyn import _core
 from mechsyn.dynamics.equations import body, mass_matrix
 from mechsyn.errors import AnalysisError
-from mechsyn.dynamics.switching import SwitchRow
+from mechsyn.dynamics.switching import SwitchRow, SwitchSettings
 from mechsyn.model.geometry import Pose
 from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.model.summary import SpringRPRSummary, model_summary
+from mechsyn.schema.models import Spec
 from mechsyn.statics.energy import packed
 
 SEGMENTS = 24
@@ -306,7 +307,7 @@ def _rest_pose(eq) -> np.ndarray:
 
 
 def transfer(
-    spec,
+    model: SpringRPRModel | Spec,
     start: int,
     target: int,
     actuator: str,
@@ -314,24 +315,23 @@ def transfer(
     duration: float | None = None,
     seed: int = 0,
     progress=None,
+    settings: SwitchSettings | None = None,
 ) -> TransferResult:
     """A rest-to-rest torque profile at `actuator` from stable equilibrium `start` to `target` (indices of
     `mechsyn.statics.equilibria`), within |u| <= max_torque (default: the smallest fold torque that removes
     `start` quasi-statically under this actuator, i.e. what the quasi-static route needs) over `duration` s
-    (default: three periods of the slowest mode at `start`). Module docstring for the method."""
-    from mechsyn.errors import require_spec
-    from mechsyn.schema.models import SpringRPR
+    (default: three periods of the slowest mode at `start`). Of the spring-3rpr model (or spec: its model and
+    settings are read from it); `settings`: the equilibria's search and the tolerances of the verifying
+    simulation. Module docstring for the method."""
+    from mechsyn.dynamics.switching import spring_model
     from mechsyn.statics.branches import parameter_of
-    from mechsyn.statics.equilibria import SearchSettings, equilibria
+    from mechsyn.statics.equilibria import equilibria
     from mechsyn.statics.normalize import frame_of
 
-    spec = require_spec(spec)
-    if not isinstance(spec.mechanism, SpringRPR):
-        raise AnalysisError(f"mechanism.type: switch needs type spring-3rpr (got {spec.mechanism.type})")
-    model = SpringRPRModel.from_spec(spec)
-    par = parameter_of(spec, model, actuator, None)
+    model, settings = spring_model(model, settings, "switch")
+    par = parameter_of(None, model, actuator, None)
     leg = par.index[0]
-    eqs = equilibria(model, SearchSettings.of(spec)).equilibria
+    eqs = equilibria(model, settings.search).equilibria
     stable = [k for k, e in enumerate(eqs) if e.stable]
     for name, k in (("--from", start), ("--to", target)):
         if not 0 <= k < len(eqs):
@@ -349,7 +349,9 @@ def transfer(
     w_max, w_min = max(wI[-1], wJ[-1]), min(wI[0], wJ[0])
     from mechsyn.dynamics.switching import switching
 
-    rows = switching(spec, [actuator], states=[start]).rows  # the quasi-static route, for the default bound
+    rows = switching(
+        model, [actuator], states=[start], settings=settings
+    ).rows  # the quasi-static route, for the default bound
     need = [abs(r.fold_torque) for r in rows if r.fold_torque is not None]
     if max_torque is None:
         if not need:
@@ -391,10 +393,10 @@ def transfer(
     T = sh.T
     X, u = sh.unpack(best)
     t = np.linspace(0.0, T, SEGMENTS + 1)
-    final_error, verification = verify(spec, t, u, leg, qI, qJ, SETTLE * 2 * math.pi / wJ[0])
+    final_error, verification = verify(model, settings, t, u, leg, qI, qJ, SETTLE * 2 * math.pi / wJ[0])
     reached = found is not None and verification.reached
     return TransferResult(
-        mechanism=spec.name,
+        mechanism=model.name,
         actuator=f"A{leg + 1}",
         start=start,
         to=target,
@@ -440,7 +442,14 @@ REACHED = 1e-4  # frame lengths (and rad): the simulated end is at J
 
 
 def verify(
-    spec, t: np.ndarray, u: np.ndarray, leg: int, qI: np.ndarray, qJ: np.ndarray, settle: float
+    model: SpringRPRModel,
+    settings: SwitchSettings,
+    t: np.ndarray,
+    u: np.ndarray,
+    leg: int,
+    qI: np.ndarray,
+    qJ: np.ndarray,
+    settle: float,
 ) -> tuple[TransferError, TransferVerification]:
     """Simulate the profile with `mechsyn.dynamics.simulate` (as `simulate --torque-profile` does), then free
     for `settle` s: the distance to J at the profile's end and the largest after it."""
@@ -452,13 +461,14 @@ def verify(
     T = float(t[-1])
     per = 400  # samples over the profile; the settling time is a whole number of sample spacings
     extra = max(1, int(math.ceil(settle / T * per)))
-    r = simulate(spec, qI, np.zeros(3), T * (per + extra) / per, profile=(t, values), samples=per + extra + 1)
+    tol = {"rtol": settings.rtol, "atol": settings.atol}
+    r = simulate(model, qI, np.zeros(3), T * (per + extra) / per, profile=(t, values), samples=per + extra + 1, **tol)
     times, q = np.array(r.t), np.array(r.q)
     pos = np.hypot(q[:, 0] - qJ[0], q[:, 1] - qJ[1])
     ang = np.abs(np.remainder(q[:, 2] - qJ[2] + math.pi, 2 * math.pi) - math.pi)
     at_end = min(per, len(times) - 1)
     after = np.arange(len(times)) >= at_end
-    ell = frame_of(SpringRPRModel.from_spec(spec)).ell
+    ell = frame_of(model).ell
     err = TransferError(float(pos[at_end]), float(ang[at_end]), float(np.max(pos[after])), float(np.max(ang[after])))
     reached = r.status == "completed" and err.position_after < REACHED * ell and err.angle_after < REACHED
     return err, TransferVerification(
