@@ -33,3 +33,13 @@ def edited_spec(tmp_path: Path, text: str, old: str, new: str) -> Path:
     f = tmp_path / "edited.yaml"
     f.write_text(text.replace(old, new, 1))
     return f
+
+
+@pytest.fixture(scope="session")
+def all_figures(tmp_path_factory) -> Path:
+    """The folder of `mechsyn equilibria specs/spring-3rpr.yaml --out DIR --figures all`, written once per test
+    worker; a test that changes it works on a copy."""
+    out = tmp_path_factory.mktemp("all-figures") / "eq"
+    r = run_cli("equilibria", str(SPECS / "spring-3rpr.yaml"), "--out", str(out), "--figures", "all")
+    assert r.exit_code == 0, r.stderr
+    return out

@@ -52,16 +52,15 @@ def test_a_label_goes_where_nothing_is_drawn():
 
 
 @pytest.mark.slow
-def test_equilibria_out_draws_the_overview_and_all_adds_one_figure_each(tmp_path):
+def test_equilibria_out_draws_the_overview_and_all_adds_one_figure_each(tmp_path, all_figures):
     spec = str(SPECS / "spring-3rpr.yaml")
     r = run_cli("equilibria", spec, "--out", str(tmp_path / "a"))
     assert r.exit_code == 0, r.stderr
     names = {p.name for p in (tmp_path / "a").iterdir()}
     assert {"stable.png", "equilibria.png", "energy-map.png", "result.json", "report.md"} <= names
     assert not any(n.startswith("equilibrium-") for n in names)
-    r = run_cli("equilibria", spec, "--out", str(tmp_path / "b"), "--figures", "all")
-    count = len(json.loads((tmp_path / "b" / "result.json").read_text())["equilibria"])
-    assert len(list((tmp_path / "b").glob("equilibrium-*.png"))) == count
+    count = len(json.loads((all_figures / "result.json").read_text())["equilibria"])
+    assert len(list(all_figures.glob("equilibrium-*.png"))) == count
 
 
 def _frames(path: Path) -> list[np.ndarray]:

@@ -1,4 +1,4 @@
-"""Equilibria on hard geometry (issue 9): near spring collapse, near folds and pitchforks, far offsets,
+"""Equilibria on hard geometry: near spring collapse, near folds and pitchforks, far offsets,
 mm and km scales, stiffness ratios of 1e4, (near-)congruent platforms.
 
 Independent truth: every reported equilibrium is re-solved here in 50-digit arithmetic (mpmath, an

@@ -1,4 +1,4 @@
-"""Hostile input (issue 17): markup and control characters, overflow, special files, budgets, broken
+"""Hostile input: markup and control characters, overflow, special files, budgets, broken
 stdout, YAML 1.1 number forms, message quality, and a seeded mutation fuzzer."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""MuJoCo export and the engine's second opinion (issue 14): the exported bodies reproduce mechsyn's
+"""MuJoCo export and the engine's second opinion: the exported bodies reproduce mechsyn's
 balancing from MuJoCo's own body data, the free base of the balanced design barely moves, the spring
 tendons give mechsyn's forces, and every equilibrium of the shipped spring spec is confirmed."""
 

@@ -1,4 +1,4 @@
-"""Balancing that costs little (issue 11): the optimiser against an independent grid, the Pareto front
+"""Balancing that costs little: the optimiser against an independent grid, the Pareto front
 verified design by design, the chosen design as a spec, infeasible bounds as clean errors."""
 
 from __future__ import annotations

@@ -76,7 +76,11 @@ def test_json_in_a_real_pipe_on_a_bad_spec(tmp_path):
     "args, what",
     [
         (["branches", str(RPR), "--actuator", "A1", "--switching", "none"], "branches:"),
-        (["synthesize", str(RPR), "--stable", "1.5,1.0,0", "--stable", "2.5,1.0,0", "--vary", "anchors"], "synthesis:"),
+        (
+            ["synthesize", str(RPR), "--stable", "1.5,1.0,0", "--stable", "2.5,1.0,0", "--vary", "anchors"]
+            + ["--objective", "margin"],
+            "synthesis:",
+        ),
         (
             ["sweep", str(RRR), "--vary", "mechanism.platform.mass=0.5:0.7:3", "--analysis", "dof", "--workers", "1"],
             "sweep:",

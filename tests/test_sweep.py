@@ -1,4 +1,4 @@
-"""Design-space sweeps on Dask (issue 13): rows equal the designs analysed one by one, whatever the worker
+"""Design-space sweeps on Dask: rows equal the designs analysed one by one, whatever the worker
 count; a real scheduler and workers as subprocesses; a worker killed mid-sweep; a killed sweep resumed;
 bad fields and ranges refused before any work."""
 

@@ -1,4 +1,4 @@
-"""`mechsyn switch` (issue 10, item 4): the profile it writes, fed to `mechsyn simulate --torque-profile`, takes the
+"""`mechsyn switch`: the profile it writes, fed to `mechsyn simulate --torque-profile`, takes the
 platform to the target and leaves it there; the batched equations equal the general ones; bad input exits 2."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The switching table (issue 10, item 3): checked against `branches`' folds, plain simulations without the
+"""The switching table: checked against `branches`' folds, plain simulations without the
 energy shortcut, an energy and leg angle written here, and the 120-degree symmetry of the shipped spec."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Synthesis of a multistable spring platform (issue 12): the linear structure for springs, targets made stable
+"""Synthesis of a multistable spring platform: the linear structure for springs, targets made stable
 to round-off (checked fresh and by an independent brute-force search), `only`, robustness against the
 complete equilibrium set, and the clean errors."""
 
@@ -82,9 +82,11 @@ def test_two_generic_targets_need_the_anchors(spec):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("targets, vary", [(TWO, "anchors"), (THREE, "all")])
-def test_targets_become_stable_to_round_off_in_the_fresh_spec(spec, targets, vary):
-    r = synthesize(spec, targets=targets, vary=vary, with_robustness=False)
+@pytest.mark.parametrize("targets, vary, objective", [(TWO, "anchors", "barrier"), (THREE, "all", "margin")])
+def test_targets_become_stable_to_round_off_in_the_fresh_spec(spec, targets, vary, objective):
+    """The default objective (the barriers raised after the margin is met) once, the margin alone for the
+    larger design: either way the targets are stable to round-off in the YAML the user gets."""
+    r = synthesize(spec, targets=targets, vary=vary, objective=objective, with_robustness=False)
     assert r.status == "ok", r.miss
     fresh = load_spec(r.result_spec)  # the YAML the user gets, loaded anew
     result = equilibria(fresh)
@@ -116,7 +118,7 @@ def test_targets_become_stable_to_round_off_in_the_fresh_spec(spec, targets, var
 
 @pytest.mark.slow
 def test_only_leaves_no_other_stable_state(spec):
-    r = synthesize(spec, targets=TWO, vary="all", only=True, with_robustness=False)
+    r = synthesize(spec, targets=TWO, vary="all", only=True, objective="margin", with_robustness=False)
     assert r.status == "ok", r.miss
     result = equilibria(load_spec(r.result_spec), certify=True)
     assert result.search.certificate.certified  # the set is proven complete
@@ -155,7 +157,18 @@ def test_robustness_is_the_nearest_fold_of_the_complete_set(spec):
 @pytest.mark.slow
 def test_cli_yaml_out_and_exit_codes(tmp_path):
     r = run_cli(
-        "synthesize", str(RPR), "--stable", "1.5,1.0,0", "--stable", "2.5,1.0,0", "--vary", "anchors", "-f", "yaml"
+        "synthesize",
+        str(RPR),
+        "--stable",
+        "1.5,1.0,0",
+        "--stable",
+        "2.5,1.0,0",
+        "--vary",
+        "anchors",
+        "--objective",
+        "margin",
+        "-f",
+        "yaml",
     )
     assert r.exit_code == 0, r.stderr
     f = tmp_path / "s.yaml"

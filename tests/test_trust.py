@@ -1,7 +1,9 @@
 """Trust: output folders that never lose a user's files, located errors for absurd numbers, failed
-checks that say why, pipeline-safe output, honest figures and the CLI conventions (issue 16)."""
+checks that say why, pipeline-safe output, honest figures and the CLI conventions."""
 
 from __future__ import annotations
+
+import shutil
 
 import json
 import signal
@@ -65,9 +67,9 @@ def test_force_merges_and_keeps_the_users_files(tmp_path):
 
 
 @pytest.mark.slow
-def test_mechsyn_folder_is_replaced_whole(tmp_path):
+def test_mechsyn_folder_is_replaced_whole(tmp_path, all_figures):
     d = tmp_path / "eq"
-    assert run_cli("equilibria", str(RPR), "--out", str(d), "--figures", "all").exit_code == 0
+    shutil.copytree(all_figures, d)  # what `equilibria --out eq --figures all` wrote
     assert (d / "equilibrium-19.png").exists()
     marker = json.loads((d / ".mechsyn-output").read_text())
     assert marker["written_by"] == "mechsyn" and "result.json" in marker["files"]
@@ -433,13 +435,12 @@ def test_figures_have_readable_fonts_labels_and_one_scale(tmp_path):
 
 
 @pytest.mark.slow
-def test_output_files_are_zero_padded_and_reports_complete(tmp_path):
+def test_output_files_are_zero_padded_and_reports_complete(tmp_path, all_figures):
     from mechsyn.report.figures import figure_name
 
     assert figure_name("equilibrium", 3, 20) == "equilibrium-03.png"
     assert figure_name("equilibrium", 3, 200) == "equilibrium-003.png"
-    out = tmp_path / "eq"
-    assert run_cli("equilibria", str(RPR), "--out", str(out), "--figures", "all").exit_code == 0
+    out = all_figures
     names = sorted(p.name for p in out.glob("equilibrium-*.png"))
     assert names[0] == "equilibrium-00.png" and names[-1] == "equilibrium-19.png"
     report = (out / "report.md").read_text()
