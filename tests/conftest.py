@@ -43,3 +43,15 @@ def all_figures(tmp_path_factory) -> Path:
     r = run_cli("equilibria", str(SPECS / "spring-3rpr.yaml"), "--out", str(out), "--figures", "all")
     assert r.exit_code == 0, r.stderr
     return out
+
+
+@pytest.fixture(scope="session")
+def two_state_design():
+    """The shipped spring platform synthesised for the stable states (1.5, 1, 0) and (2.5, 1, 0) only, springs
+    and anchors varied, for the margin (no robustness table): a design several tests read."""
+    from mechsyn.schema import load_spec
+    from mechsyn.synthesis.stable_states import synthesize
+
+    targets = [[1.5, 1.0, 0.0], [2.5, 1.0, 0.0]]
+    spec = load_spec(SPECS / "spring-3rpr.yaml")
+    return synthesize(spec, targets=targets, vary="all", only=True, objective="margin", with_robustness=False)

@@ -33,15 +33,8 @@ def test_control_to_a_saddle_is_refused_before_integrating():
 
 
 @pytest.mark.slow
-def test_a_synthesised_spec_with_moved_anchors_takes_the_default_inertia():
-    r = synthesize(
-        load_spec(RPR),
-        targets=[[1.5, 1.0, 0.0], [2.5, 1.0, 0.0]],
-        vary="all",
-        only=True,
-        objective="margin",
-        with_robustness=False,
-    )
+def test_a_synthesised_spec_with_moved_anchors_takes_the_default_inertia(two_state_design):
+    r = two_state_design
     out = load_spec(r.result_spec)
     anchors = np.array(out.mechanism.platform.anchors)
     assert not np.allclose(anchors, np.array(load_spec(RPR).mechanism.platform.anchors))

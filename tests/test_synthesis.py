@@ -156,20 +156,8 @@ def test_robustness_is_the_nearest_fold_of_the_complete_set(spec):
 
 @pytest.mark.slow
 def test_cli_yaml_out_and_exit_codes(tmp_path):
-    r = run_cli(
-        "synthesize",
-        str(RPR),
-        "--stable",
-        "1.5,1.0,0",
-        "--stable",
-        "2.5,1.0,0",
-        "--vary",
-        "anchors",
-        "--objective",
-        "margin",
-        "-f",
-        "yaml",
-    )
+    args = "--stable 1.5,1.0,0 --stable 2.5,1.0,0 --vary anchors --objective margin -f yaml".split()
+    r = run_cli("synthesize", str(RPR), *args)
     assert r.exit_code == 0, r.stderr
     f = tmp_path / "s.yaml"
     f.write_text(r.stdout)

@@ -88,20 +88,11 @@ def test_survival_on_the_shipped_spec_agrees_with_a_direct_loop(tmp_path):
 
 
 @pytest.mark.slow
-def test_a_fragile_state_is_lost_in_the_fraction_a_direct_loop_finds(tmp_path):
+def test_a_fragile_state_is_lost_in_the_fraction_a_direct_loop_finds(tmp_path, two_state_design):
     """The margin design of the synthesis guide, whose target 0 is 0.025 % of a free length from a fold:
     under 0.05 % free-length scatter it survives in part of the samples only, and the fraction agrees with
     the direct loop's within the Monte Carlo error."""
-    from mechsyn.synthesis.stable_states import synthesize
-
-    design = synthesize(
-        load_spec(RPR),
-        targets=[[1.5, 1.0, 0.0], [2.5, 1.0, 0.0]],
-        vary="all",
-        only=True,
-        objective="margin",
-        with_robustness=False,
-    )
+    design = two_state_design
     spec_file = tmp_path / "fragile.yaml"
     spec_file.write_text(design.result_spec)
     out = tmp_path / "tol"
