@@ -920,25 +920,17 @@ def _event_between(events: list[Event], a: Point, c: Point, tr: Tracer) -> Event
 def _event_doc(e: Event) -> EventRecord:
     """One event for the result: for LP and BP the fold test and its bound, the pitchfork's mirror when there is
     one; for NS (a spring through zero length, where V is not smooth) the spring."""
-    pose = Pose.of(e.q)
+    where = (e.kind, e.p, Pose.of(e.q), [e.branch], e.residual)  # kind, parameter, pose, branches, residual
     if e.kind == "NS":
         return EventRecord(
-            e.kind,
-            e.p,
-            pose,
-            [e.branch],
-            e.residual,
+            *where,
             spring=(e.collapse or 0) + 1,
             meaning="the branch ends where this spring reaches zero length (V is not smooth there); "
             "the number of equilibria changes by one",
         )
     double = e.multiplicity > 1
     return EventRecord(
-        e.kind,
-        e.p,
-        pose,
-        [e.branch],
-        e.residual,
+        *where,
         fold_test=FoldTest(
             e.test,
             e.bound,

@@ -809,15 +809,8 @@ def equilibria(
     sing_kept = [c for c, inside in zip(singular, shown.tolist()) if c.balanced and inside]
     from mechsyn.statics.interference import crossing_warnings
 
-    result = EquilibriaResult(
-        mechanism=model.name,
-        method=method,
-        equilibria=kept,
-        singular=sing_kept,
-        search=search,
-        warnings=crossing_warnings(kept),
-        model=model_summary(model),
-    )
+    warnings = crossing_warnings(kept)
+    result = EquilibriaResult(model.name, method, kept, sing_kept, search, warnings, model=model_summary(model))
     if barriers and method != "sqp":
         from mechsyn.statics.barriers import landscape
 
