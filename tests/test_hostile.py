@@ -393,3 +393,24 @@ def test_undefined_state_is_reported_not_integrated_forever():
     )
     assert code == BUDGET and n == 51 and 0.0 < t_stop < 1.0
     assert "budget of 400,000" in failure_message(code, t_stop, 1.0)
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["dof", "{spec}", "--pose"],
+        ["synthesize", "{spec}", "--vary", "springs", "--stable"],
+        ["simulate", "{spec}", "--from"],
+        ["control", "{spec}", "--to", "1", "--from"],
+    ],
+)
+@pytest.mark.parametrize("pose, says", [("1,2", "give a pose as X,Y,PHI"), ("1e308,0,0", "supported range")])
+def test_a_bad_pose_is_one_clear_error_for_every_option_that_takes_one(args, pose, says):
+    """One parser reads every pose option: a wrong pose exits 2 with one error naming the option and the value,
+    on stderr and in the JSON error document."""
+    cli = [a.format(spec=SPECS / "spring-3rpr.yaml") for a in args] + [pose]
+    r = run_cli(*cli)
+    errors = [line for line in r.stderr.splitlines() if line.startswith("error:")]
+    assert r.exit_code == 2 and len(errors) == 1 and says in errors[0] and args[-1] in errors[0], r.stderr
+    doc = json.loads(run_cli(*cli, "-f", "json").stdout)
+    assert len(doc["error"]) == 1 and says in doc["error"][0]["reason"]

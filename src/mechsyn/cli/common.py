@@ -110,13 +110,19 @@ def fail(message: str, code: int = 2) -> "typer.Exit":
     return typer.Exit(code)
 
 
-def numbers(text: str, n: int, what: str) -> tuple[float, ...]:
-    """The `n` comma-separated finite numbers of option `what`'s value `text`; a clear error otherwise."""
+def _finite(text: str, n: int) -> tuple[float, ...] | None:
+    """The `n` comma-separated finite numbers of `text`, or None."""
     try:
         vals = tuple(float(v) for v in text.split(","))
     except ValueError:
-        vals = ()
-    if len(vals) != n or not all(abs(v) < float("inf") for v in vals):
+        return None
+    return vals if len(vals) == n and all(abs(v) < float("inf") for v in vals) else None
+
+
+def numbers(text: str, n: int, what: str) -> tuple[float, ...]:
+    """The `n` comma-separated finite numbers of option `what`'s value `text`; a clear error otherwise."""
+    vals = _finite(text, n)
+    if vals is None:
         raise fail(f"{what} takes {n} comma-separated finite numbers, got {text!r}")
     return vals
 
@@ -127,11 +133,10 @@ def pose(text: str, what: str) -> list[float]:
     from mechsyn.limits import MAX_ANGLE, MAX_COORDINATE
     from mechsyn.report.numbers import angle_from_user
 
-    try:
-        x, y, phi = numbers(text, 3, what)
-    except typer.Exit:
-        raise fail(f"{what} {text!r}: give a pose as X,Y,PHI (m, m, and rad or with --angles deg degrees)") from None
-    phi = angle_from_user(phi)
+    vals = _finite(text, 3)
+    if vals is None:
+        raise fail(f"{what} {text!r}: give a pose as X,Y,PHI (m, m, and rad or with --angles deg degrees)")
+    x, y, phi = vals[0], vals[1], angle_from_user(vals[2])
     if max(abs(x), abs(y)) > MAX_COORDINATE or abs(phi) > MAX_ANGLE:
         raise fail(
             f"{what} {text!r}: outside mechsyn's supported range (|x|, |y| <= {MAX_COORDINATE:g} m, "
