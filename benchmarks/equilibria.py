@@ -56,31 +56,31 @@ def numpy_search():
         eq.newton, ve.polish, ve._extended_polish, ve.residuals, co.collapse_search = saved
 
 
+def _area2(p: np.ndarray) -> float:
+    """Twice the area of the triangle p (3, 2)."""
+    return abs((p[1, 0] - p[0, 0]) * (p[2, 1] - p[0, 1]) - (p[1, 1] - p[0, 1]) * (p[2, 0] - p[0, 0]))
+
+
+def _spec(name: str, base: np.ndarray, plat: np.ndarray, springs: list[dict]):
+    """A spring-3rpr spec of these anchors (m) and springs, platform mass 1 kg."""
+    mechanism = {
+        "type": "spring-3rpr",
+        "base": {"anchors": base.tolist()},
+        "platform": {"anchors": plat.tolist(), "mass": 1.0},
+        "springs": springs,
+    }
+    return load_spec(yaml.safe_dump({"name": name, "mechanism": mechanism}))
+
+
 def random_spec(rng: np.random.Generator):
     """A random non-degenerate geometry: base in [-3, 3]^2, platform in [-1, 1]^2, k in [1, 20] N/m,
     L in [0.5, 5] m."""
-
-    def area2(p):
-        return abs((p[1, 0] - p[0, 0]) * (p[2, 1] - p[0, 1]) - (p[1, 1] - p[0, 1]) * (p[2, 0] - p[0, 0]))
-
     while True:
         base, plat = rng.uniform(-3, 3, (3, 2)), rng.uniform(-1, 1, (3, 2))
-        if area2(base) > 1 and area2(plat) > 0.2:
+        if _area2(base) > 1 and _area2(plat) > 0.2:
             break
     springs = [{"stiffness": float(rng.uniform(1, 20)), "free_length": float(rng.uniform(0.5, 5))} for _ in range(3)]
-    return load_spec(
-        yaml.safe_dump(
-            {
-                "name": "random",
-                "mechanism": {
-                    "type": "spring-3rpr",
-                    "base": {"anchors": base.tolist()},
-                    "platform": {"anchors": plat.tolist(), "mass": 1.0},
-                    "springs": springs,
-                },
-            }
-        )
-    )
+    return _spec("random", base, plat, springs)
 
 
 def median_time(fn, repeat: int) -> float:
@@ -95,32 +95,16 @@ def median_time(fn, repeat: int) -> float:
 def wide_spec(rng: np.random.Generator):
     """A geometry from a wider range than `random_spec`: base half-size 0.3..5 m, platform 0.1..3 m, k 0.1..100
     N/m and L 0.05..10 m (log-uniform), triangles at least 5 % of their box."""
-
-    def area2(p):
-        return abs((p[1, 0] - p[0, 0]) * (p[2, 1] - p[0, 1]) - (p[1, 1] - p[0, 1]) * (p[2, 0] - p[0, 0]))
-
     while True:
         sb, sp = 10 ** rng.uniform(-0.5, 0.7), 10 ** rng.uniform(-1, 0.5)
         base, plat = rng.uniform(-sb, sb, (3, 2)), rng.uniform(-sp, sp, (3, 2))
-        if area2(base) > 0.05 * sb * sb and area2(plat) > 0.05 * sp * sp:
+        if _area2(base) > 0.05 * sb * sb and _area2(plat) > 0.05 * sp * sp:
             break
     springs = [
         {"stiffness": float(10 ** rng.uniform(-1, 2)), "free_length": float(10 ** rng.uniform(-1.3, 1))}
         for _ in range(3)
     ]
-    return load_spec(
-        yaml.safe_dump(
-            {
-                "name": "wide",
-                "mechanism": {
-                    "type": "spring-3rpr",
-                    "base": {"anchors": base.tolist()},
-                    "platform": {"anchors": plat.tolist(), "mass": 1.0},
-                    "springs": springs,
-                },
-            }
-        )
-    )
+    return _spec("wide", base, plat, springs)
 
 
 def long_spring_spec():
