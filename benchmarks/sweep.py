@@ -15,7 +15,6 @@ Run: python benchmarks/sweep.py [--designs-per-axis 48 20] [--startup-designs 10
 from __future__ import annotations
 
 import argparse
-import logging
 import tempfile
 import time
 from pathlib import Path
@@ -23,7 +22,7 @@ from pathlib import Path
 from mechsyn.schema.loader import load_located
 from mechsyn.sweep.analyses import rows
 from mechsyn.sweep.designs import parse_vary, plan
-from mechsyn.sweep.engine import run
+from mechsyn.sweep.engine import local_cluster, run
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -38,21 +37,23 @@ def warm(spec_path: str) -> int:
 
 def cluster_startup(workers: int, spec_path: str) -> float:
     """Wall time to start a local cluster, warm every worker and close it: the sweep's fixed cost."""
-    from distributed import Client, LocalCluster
+    from distributed import Client
 
     t = time.perf_counter()
-    cluster = LocalCluster(
-        n_workers=workers,
-        threads_per_worker=1,
-        processes=True,
-        host="127.0.0.1",
-        dashboard_address="127.0.0.1:0",
-        silence_logs=logging.ERROR,
-    )
+    cluster = local_cluster(workers)  # the engine's own
     with Client(cluster) as client:
         client.run(warm, spec_path)
     cluster.close()
     return time.perf_counter() - t
+
+
+def grid_plan(data, spec: Path, n1: int, n2: int):
+    """The benchmark's sweep: n1 free lengths 2..5 m by n2 platform anchor heights 0.6..1 m, equilibria each."""
+    varies = [
+        parse_vary(f"mechanism.springs.free_length=2:5:{n1}", False),
+        parse_vary(f"mechanism.platform.anchors[1][1]=0.6:1.0:{n2}", False),
+    ]
+    return plan(data, str(spec), varies, "equilibria")
 
 
 def finished_folder(folder: Path, p, parts: bool = False) -> float:
@@ -100,15 +101,7 @@ def startup(designs: int, spec: Path, parts: bool = False) -> tuple[float, float
     located, _ = load_located(spec)
     side = round(designs**0.5)
     t = time.perf_counter()
-    p = plan(
-        located.data,
-        str(spec),
-        [
-            parse_vary(f"mechanism.springs.free_length=2:5:{side}", False),
-            parse_vary(f"mechanism.platform.anchors[1][1]=0.6:1.0:{designs // side}", False),
-        ],
-        "equilibria",
-    )
+    p = grid_plan(located.data, spec, side, designs // side)
     batches, tag = p.batches(), p.manifest()["values_sha256"]
     planned = time.perf_counter() - t
     with tempfile.TemporaryDirectory() as tmp:
@@ -130,15 +123,7 @@ def main() -> None:
     n1, n2 = args.designs_per_axis
     spec = ROOT / "specs" / "spring-3rpr.yaml"
     located, _ = load_located(spec)
-    p = plan(
-        located.data,
-        str(spec),
-        [
-            parse_vary(f"mechanism.springs.free_length=2:5:{n1}", False),
-            parse_vary(f"mechanism.platform.anchors[1][1]=0.6:1.0:{n2}", False),
-        ],
-        "equilibria",
-    )
+    p = grid_plan(located.data, spec, n1, n2)
     n = len(p.values)
     warm(str(spec))
     best: dict = {}

@@ -167,6 +167,31 @@ def _run_locked(
     )
 
 
+def local_cluster(workers: int):
+    """A local Dask cluster of `workers` single-threaded worker processes, bound to 127.0.0.1 (its dashboard on a
+    free port); a clear SweepError when it does not start."""
+    from distributed import LocalCluster
+
+    environ = dict(os.environ)
+    try:
+        return LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address="127.0.0.1:0",
+            silence_logs=logging.ERROR,
+        )
+    except RuntimeError as exc:  # e.g. a script without `if __name__ == "__main__":` (workers re-import it)
+        raise SweepError(
+            f"the local Dask cluster did not start ({exc}); from a Python script, run the sweep "
+            'under `if __name__ == "__main__":`'
+        ) from None
+    finally:  # distributed sets OMP_NUM_THREADS=1 and more in this process for its workers: undo that here
+        os.environ.clear()
+        os.environ.update(environ)
+
+
 def _compute(
     plan: Plan,
     folder: Path,
@@ -178,7 +203,7 @@ def _compute(
     report: Callable[[int, int], None],
     tag: str,
 ) -> None:
-    from distributed import Client, LocalCluster, as_completed
+    from distributed import Client, as_completed
 
     logging.getLogger("distributed").setLevel(logging.ERROR)  # Dask's own chatter is not the user's business
     cluster = None
@@ -192,24 +217,7 @@ def _compute(
             except (OSError, TimeoutError) as exc:
                 raise SweepError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
         else:
-            environ = dict(os.environ)
-            try:
-                cluster = LocalCluster(
-                    n_workers=workers,
-                    threads_per_worker=1,
-                    processes=True,
-                    host="127.0.0.1",
-                    dashboard_address="127.0.0.1:0",
-                    silence_logs=logging.ERROR,
-                )
-            except RuntimeError as exc:  # e.g. a script without `if __name__ == "__main__":` (workers re-import it)
-                raise SweepError(
-                    f"the local Dask cluster did not start ({exc}); from a Python script, run the sweep "
-                    'under `if __name__ == "__main__":`'
-                ) from None
-            finally:  # distributed sets OMP_NUM_THREADS=1 and more in this process for its workers: undo that here
-                os.environ.clear()
-                os.environ.update(environ)
+            cluster = local_cluster(workers)
             client = Client(cluster)
         with client:
             # in a list: older distributed scatters a dict's values one by one under its keys
