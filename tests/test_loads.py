@@ -540,9 +540,8 @@ def test_a_platform_anchors_fold_distance_under_gravity_is_the_written_specs():
 
     line = "anchors: [[0.0, 0.0], [0.5, 0.8660254], [1.0, 0.0]]"
     text = RPR.read_text()
-    sp = "  springs: {stiffness: 10.0, free_length: 4.0}"
-    assert line in text and sp in text
-    text = text.replace(sp, sp + "\n  loads: {gravity: [0.0, -9.81]}")
+    assert line in text and LOADS[0] in text
+    text = text.replace(LOADS[0], LOADS[0] + "  loads: {gravity: [0.0, -9.81]}\n")
     spec = load_spec(text)
     model = SpringRPRModel.from_spec(spec)
     ell = frame_of(model).ell
@@ -580,13 +579,10 @@ def test_the_homotopy_between_two_loaded_designs_reaches_the_second_continuously
     from mechsyn.statics.continuation import Homotopy
 
     text = RPR.read_text()
-    sp = "  springs: {stiffness: 10.0, free_length: 4.0}"
-    first = load_spec(text.replace(sp, sp + "\n  loads: {gravity: [0.0, -9.81]}"))
-    second = load_spec(
-        text.replace(sp, sp + "\n  loads: {force: [0.4, -1.0], moment: 0.2, gravity: [0.0, -9.81]}").replace(
-            "[1.0, 0.0]]", "[1.2, -0.1]]"
-        )
-    )
+    assert LOADS[0] in text and "[1.0, 0.0]]" in text
+    first = load_spec(text.replace(LOADS[0], LOADS[0] + "  loads: {gravity: [0.0, -9.81]}\n"))
+    loaded = LOADS[0] + "  loads: {force: [0.4, -1.0], moment: 0.2, gravity: [0.0, -9.81]}\n"
+    second = load_spec(text.replace(LOADS[0], loaded).replace("[1.0, 0.0]]", "[1.2, -0.1]]"))
     m0, m1 = SpringRPRModel.from_spec(first), SpringRPRModel.from_spec(second)
     assert not np.array_equal(m0.com, m1.com)
     path = Homotopy(m0, m1, 1.0)

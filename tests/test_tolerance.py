@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -45,28 +46,21 @@ def _direct_survival(folder, match: float, source=RPR) -> tuple[np.ndarray, int]
     return hits / manifest.designs, manifest.designs
 
 
+def _tolerance(spec: Path, out: Path, args: str):
+    """`mechsyn tolerance SPEC ARGS --workers 1 --out OUT -f json` (ARGS split at spaces)."""
+    return run_cli("tolerance", str(spec), *args.split(), "--workers", "1", "--out", str(out), "-f", "json")
+
+
 @pytest.mark.slow
 def test_survival_on_the_shipped_spec_agrees_with_a_direct_loop(tmp_path):
     """1 % stiffness and 1 mm anchor scatter: every state's survival probability within its Monte Carlo
     error of a direct loop over the same samples (complete sets, nearest stable equilibrium)."""
     out = tmp_path / "tol"
-    r = run_cli(
-        "tolerance",
-        str(RPR),
-        "--vary",
-        "mechanism.springs.stiffness=1%",
-        "--vary",
-        "mechanism.base.anchors=0.001",
-        "--vary",
-        "mechanism.platform.anchors=0.001",
-        "--samples",
-        "60",
-        "--workers",
-        "1",
-        "--out",
-        str(out),
-        "-f",
-        "json",
+    r = _tolerance(
+        RPR,
+        out,
+        "--vary mechanism.springs.stiffness=1% --vary mechanism.base.anchors=0.001 "
+        "--vary mechanism.platform.anchors=0.001 --samples 60",
     )
     assert r.exit_code == 0, r.stderr
     doc = json.loads(r.stdout)
@@ -96,22 +90,7 @@ def test_a_fragile_state_is_lost_in_the_fraction_a_direct_loop_finds(tmp_path, t
     spec_file = tmp_path / "fragile.yaml"
     spec_file.write_text(design.result_spec)
     out = tmp_path / "tol"
-    r = run_cli(
-        "tolerance",
-        str(spec_file),
-        "--vary",
-        "mechanism.springs.free_length=0.05%",
-        "--samples",
-        "80",
-        "--seed",
-        "3",
-        "--workers",
-        "1",
-        "--out",
-        str(out),
-        "-f",
-        "json",
-    )
+    r = _tolerance(spec_file, out, "--vary mechanism.springs.free_length=0.05% --samples 80 --seed 3")
     assert r.exit_code == 0, r.stderr
     doc = json.loads(r.stdout)
     direct, n = _direct_survival(out, match=0.1, source=spec_file)
