@@ -5,6 +5,7 @@ tendons give mechsyn's forces, and every equilibrium of the shipped spring spec 
 from __future__ import annotations
 
 import dataclasses
+import json
 
 import numpy as np
 import pytest
@@ -214,15 +215,15 @@ def test_start_configuration_closes_the_loops_away_from_home():
 def test_the_trajectory_design_is_reactionless_in_mujoco_when_the_servos_follow_the_plan():
     """The servos follow the momentum-preserving plan (feed-forward of rate and inverse-dynamics torque): the
     tracking error is reported, and the free base moves at most 1e-4 of the original's at both steps."""
-    from mechsyn.export.mujoco_check import RATIO_LIMIT, check_three_rrr
+    from mechsyn.export.mujoco_check import RATIO_LIMIT
 
-    r = check_three_rrr(load_spec(RRR), "trajectory")
-    for run in (r, r.refined):
-        assert run.displacement_ratio <= 1e-4 and run.rotation_ratio <= 1e-4, run
-        assert run.tracking_error < 1e-4
-    assert r.check.passed and r.check.limit == RATIO_LIMIT == 1e-4
-    res = run_cli("check-mujoco", str(RRR), "--design", "trajectory", "--check")
-    assert res.exit_code == 0 and "check passed" in res.stdout
+    res = run_cli("check-mujoco", str(RRR), "--design", "trajectory", "--check", "-f", "json")
+    assert res.exit_code == 0, res.stderr
+    r = json.loads(res.stdout)
+    for run in (r, r["refined"]):
+        assert run["displacement_ratio"] <= 1e-4 and run["rotation_ratio"] <= 1e-4, run
+        assert run["tracking_error"] < 1e-4
+    assert r["check"]["passed"] and r["check"]["limit"] == RATIO_LIMIT == 1e-4
 
 
 @pytest.mark.slow

@@ -61,6 +61,8 @@ def export(
         )
     if base_mass is not None and base is not Base.free:
         raise fail("--base-mass needs --base free")
+    csv: str | None = None
+    planned = None
     if isinstance(mech, SpringRPR):
         if trajectory is not None:
             raise fail("--trajectory is for a 3rrr (the spring platform has no planned motion)")
@@ -71,13 +73,13 @@ def export(
         exported = analyse(lambda: spring_rpr(s), spec)
     else:
         from mechsyn.export.mjcf import three_rrr
+        from mechsyn.export.trajectory import feedforward, joint_csv
 
-        exported = analyse(lambda: three_rrr(s, design.value, base.value, base_mass), spec)
-    csv = None
-    if trajectory is not None:
-        from mechsyn.export.trajectory import joint_csv
-
-        csv = analyse(lambda: joint_csv(s, design.value), spec)
+        if trajectory is not None:
+            ff = analyse(lambda: feedforward(s, design.value), spec)
+            csv = joint_csv(ff)
+            planned = (ff.t, ff.q)
+        exported = analyse(lambda: three_rrr(s, design.value, base.value, base_mass, planned), spec)
     _write([(out, exported.xml)] + ([(trajectory, csv)] if trajectory is not None and csv is not None else []), spec)
     say(
         "",

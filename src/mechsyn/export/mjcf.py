@@ -162,9 +162,17 @@ def _text(root: ET.Element) -> str:
 # --- 3-RRR -----------------------------------------------------------------------------------------
 
 
-def three_rrr(spec, design: str = "counterrotation", base: str = "fixed", base_mass: float | None = None) -> Exported:
+def three_rrr(
+    spec,
+    design: str = "counterrotation",
+    base: str = "fixed",
+    base_mass: float | None = None,
+    planned: tuple[np.ndarray, np.ndarray] | None = None,
+) -> Exported:
     """The 3-RRR of `spec` as MJCF: design "original", "counterrotation" (parallelograms and rotors) or
-    "trajectory" (parallelograms only); base "fixed" or "free" (the module's theory page)."""
+    "trajectory" (parallelograms only); base "fixed" or "free" (the module's theory page). The keyframes
+    sample the design's motion, `planned` = (t (N,) s, q (N, 3) m, m, rad) when the caller has it, else
+    `export.trajectory.motion` (the trajectory design's plan is a search of its own)."""
     from mechsyn.balance.counterrotation import built
 
     model, legs, rotors = built(spec, design)
@@ -306,7 +314,7 @@ def three_rrr(spec, design: str = "counterrotation", base: str = "fixed", base_m
     from mechsyn.export.trajectory import motion
 
     order = _joint_order(world)  # MuJoCo's qpos order: the bodies' joints depth first, as the XML lists them
-    t_all, q_all = motion(spec, design)
+    t_all, q_all = motion(spec, design) if planned is None else planned
     pick = np.unique(np.linspace(0, len(t_all) - 1, KEYFRAMES).round().astype(int))
     th_path = np.unwrap(model.joint_angles(q_all[pick]), axis=0)
     th_path += 2 * np.pi * np.round((th - th_path[0]) / (2 * np.pi))  # the turn of the reference pose

@@ -239,16 +239,15 @@ def _set_qpos(m, d, values: dict[str, float]) -> None:
 
 
 def _run_rrr(
-    spec, design: str, motion: Feedforward, q0: np.ndarray, timestep: float, base_mass: float | None, budget: _Budget
+    spec, design: str, xml: str, motion: Feedforward, timestep: float, budget: _Budget
 ) -> tuple[BaseMotion, float, float]:
-    """(base motion, loop violation (m), tracking error (rad)) of one free-base run."""
+    """(base motion, loop violation (m), tracking error (rad)) of one free-base run of the exported `xml`."""
     import mujoco
 
     from mechsyn.balance.counterrotation import built
-    from mechsyn.export.mjcf import start_qpos, three_rrr
+    from mechsyn.export.mjcf import start_qpos
 
-    exported = three_rrr(spec, design, "free", base_mass)
-    m = _model(exported.xml)
+    m = _model(xml)
     m.opt.timestep = timestep
     for k in range(m.neq):  # keep the constraints' time constant at two steps
         m.eq_solref[k, 0] = 2 * timestep
@@ -256,7 +255,7 @@ def _run_rrr(
     model, legs, rotors = built(spec, design)
     t, theta, rate = motion.t, motion.theta, motion.rate
     torque = motion.torque_original if design == "original" else motion.torque
-    _set_qpos(m, d, start_qpos(model, legs, rotors, q0, True))
+    _set_qpos(m, d, start_qpos(model, legs, rotors, motion.q[0], True))
     mujoco.mj_forward(m, d)
     base0 = d.qpos[:3].copy()
     connect = [k for k in range(m.neq) if m.eq_type[k] == mujoco.mjtEq.mjEQ_CONNECT]
@@ -301,22 +300,26 @@ def check_three_rrr(
         raise AnalysisError(
             f"--design {design}: the check compares a balanced design (counterrotation or trajectory) with the original"
         )
-    from mechsyn.export.trajectory import feedforward, motion as planned
+    from mechsyn.export.mjcf import three_rrr
+    from mechsyn.export.trajectory import feedforward
 
     dt = timestep or TIMESTEP_RRR
-    t_m, q_m = planned(spec, design)
-    motion = feedforward(spec, design)
+    motion = feedforward(spec, design)  # the design's motion, planned once: both designs follow it
+    xml = {
+        "original": three_rrr(spec, "original", "free", base_mass).xml,
+        design: three_rrr(spec, design, "free", base_mass, (motion.t, motion.q)).xml,
+    }
     budget = _Budget()
     with _mujoco_warnings() as seen:
         runs = [
             _runs(
-                _run_rrr(spec, "original", motion, q_m[0], step, base_mass, budget),
-                _run_rrr(spec, design, motion, q_m[0], step, base_mass, budget),
+                _run_rrr(spec, "original", xml["original"], motion, step, budget),
+                _run_rrr(spec, design, xml[design], motion, step, budget),
                 step,
             )
             for step in (dt, dt / 2)
         ]
-    return _finish_rrr(spec, design, base_mass, float(t_m[-1]), runs[0], runs[1], seen)
+    return _finish_rrr(spec, design, xml[design], float(motion.t[-1]), runs[0], runs[1], seen)
 
 
 def _runs(orig: tuple[BaseMotion, float, float], bal: tuple[BaseMotion, float, float], step: float) -> FreeBaseRuns:
@@ -333,18 +336,11 @@ def _runs(orig: tuple[BaseMotion, float, float], bal: tuple[BaseMotion, float, f
 
 
 def _finish_rrr(
-    spec,
-    design: str,
-    base_mass: float | None,
-    end: float,
-    runs: FreeBaseRuns,
-    refined: FreeBaseRuns,
-    warnings: list[str],
+    spec, design: str, xml: str, end: float, runs: FreeBaseRuns, refined: FreeBaseRuns, warnings: list[str]
 ) -> FreeBaseCheck:
-    from mechsyn.export.mjcf import three_rrr
     from mechsyn.export.trajectory import SAMPLES
 
-    m = _model(three_rrr(spec, design, "free", base_mass).xml)
+    m = _model(xml)
     settings = FreeBaseSettings(
         **_settings(m),
         duration=end + SETTLE,

@@ -11,11 +11,12 @@ SAMPLES = 2001
 
 @dataclass(frozen=True)
 class Feedforward:
-    """The base joints along the motion a design's servos follow: t (N,) s, theta (N, 3) rad (absolute),
-    rate (N, 3) rad/s, torque (N, 3) N m of the design and torque_original (N, 3) N m of the original
-    mechanism along the same motion."""
+    """The motion a design's servos follow: t (N,) s, the platform pose q (N, 3) (m, m, rad) and the base
+    joints along it: theta (N, 3) rad (absolute), rate (N, 3) rad/s, torque (N, 3) N m of the design and
+    torque_original (N, 3) N m of the original mechanism along the same motion."""
 
     t: np.ndarray
+    q: np.ndarray
     theta: np.ndarray
     rate: np.ndarray
     torque: np.ndarray
@@ -66,7 +67,7 @@ def feedforward(spec, design: str, samples: int = SAMPLES) -> Feedforward:
         else:
             torque = original = _original_torques(spec, tr)
     theta = base_angles(spec, q)
-    return Feedforward(t=t, theta=theta, rate=base_rates(t, theta), torque=torque, torque_original=original)
+    return Feedforward(t=t, q=q, theta=theta, rate=base_rates(t, theta), torque=torque, torque_original=original)
 
 
 def _per_sample(rows: list[list[float]]) -> np.ndarray:
@@ -91,10 +92,9 @@ def base_rates(t: np.ndarray, theta: np.ndarray) -> np.ndarray:
     return np.gradient(theta, t, axis=0, edge_order=2)
 
 
-def joint_csv(spec, design: str, samples: int = SAMPLES) -> str:
-    """CSV text: t (s), theta1..theta3 (rad, absolute: the position servos' targets), rate1..rate3 (rad/s: the
-    velocity servos' targets), torque1..torque3 (N m: the motors' feed-forward) of the exported model."""
-    ff = feedforward(spec, design, samples)
+def joint_csv(ff: Feedforward) -> str:
+    """CSV text of a `feedforward`: t (s), theta1..theta3 (rad, absolute: the position servos' targets),
+    rate1..rate3 (rad/s: the velocity servos' targets), torque1..torque3 (N m: the motors' feed-forward)."""
     t, th, rate, tau = ff.t, ff.theta, ff.rate, ff.torque
     lines = ["t,theta1,theta2,theta3,rate1,rate2,rate3,torque1,torque2,torque3"] + [
         ",".join(repr(float(v)) for v in (t[k], *th[k], *rate[k], *tau[k])) for k in range(len(t))
