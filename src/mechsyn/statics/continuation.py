@@ -226,31 +226,32 @@ def natural(problem: Problem, keeps: Keeps, p0: float, end: float, q0: np.ndarra
     predicts, Newton corrects, a step is refused when Newton fails, the pose jumps more than 0.05 ell or the
     test fails (see `Steps` for the step control)."""
     ell = problem.ell
-    q = _newton(problem.model_at(p0), np.asarray(q0, float), ell)
-    if q is None or not keeps(problem.model_at(p0), q):
+    model = problem.model_at(p0)  # the design at the current value p, built once a value
+    q = _newton(model, np.asarray(q0, float), ell)
+    if q is None or not keeps(model, q):
         return Followed("start", p0, np.asarray(q0, float))
     jump = 0.05 * ell
 
-    def at(value: float, guess: np.ndarray) -> np.ndarray | None:
+    def at(value: float, guess: np.ndarray) -> tuple[SpringRPRModel, np.ndarray] | None:
         m = problem.model_at(value)
         qq = _newton(m, guess, ell)
         if qq is None or np.hypot(*(qq[:2] - guess[:2])) > jump or not keeps(m, qq):
             return None
-        return qq
+        return m, qq
 
     p, h = p0, steps.first
     for _ in range(steps.max_steps):
         if (end - p) * np.sign(h) <= 0:
             return Followed("reached", p, q)
         step = h if abs(h) < abs(end - p) else end - p
-        H = energy_gradient_hessian(problem.model_at(p), q)[2]
+        H = energy_gradient_hessian(model, q)[2]
         try:
             guess = q - step * np.linalg.solve(H, problem.slope(p, q))
         except np.linalg.LinAlgError:  # a singular Hessian: no predictor, the corrector starts from q
             guess = q
         nxt = at(p + step, guess)
         if nxt is not None:
-            p, q, h = p + step, nxt, steps.grow * step
+            p, (model, q), h = p + step, nxt, steps.grow * step
             continue
         if abs(step) > steps.min_step:
             h = step / 4
@@ -262,11 +263,11 @@ def natural(problem: Problem, keeps: Keeps, p0: float, end: float, q0: np.ndarra
             mid = 0.5 * (lo + hi)
             if mid in (lo, hi):
                 break
-            qm = at(mid, qlo)  # no predictor: H is nearly singular here
-            if qm is None:
+            found = at(mid, qlo)  # no predictor: H is nearly singular here
+            if found is None:
                 hi = mid
             else:
-                lo, qlo = mid, qm
+                lo, qlo = mid, found[1]
         return Followed("lost", lo, qlo, hi)
     return Followed("budget", p, q)
 

@@ -48,20 +48,20 @@ def packed(model: SpringRPRModel) -> np.ndarray:
     batch of models). Remembered per model object when its arrays are read-only (a model built by
     `SpringRPRModel.from_spec` or `replace` with frozen arrays), so a tracer's thousands of single-pose calls
     pack it once."""
-    arrays = (model.base, model.platform, model.stiffness, model.free_length, getattr(model, "forces", None))
-    frozen = all(isinstance(a, np.ndarray) and not a.flags.writeable for a in arrays)
-    if not frozen:
-        return _packed(model)
     key = id(model)
-    hit = _PACKED.get(key)
-    if hit is None:
-        hit = _packed(model)
-        hit.flags.writeable = False
-        try:
-            weakref.finalize(model, _PACKED.pop, key, None)
-        except TypeError:  # not weakly referable: not remembered
-            return hit
-        _PACKED[key] = hit
+    hit = _PACKED.get(key)  # an entry lives as long as its model (the finalizer below), so the id is its model's
+    if hit is not None:
+        return hit
+    arrays = (model.base, model.platform, model.stiffness, model.free_length, getattr(model, "forces", None))
+    if not all(isinstance(a, np.ndarray) and not a.flags.writeable for a in arrays):
+        return _packed(model)
+    hit = _packed(model)
+    hit.flags.writeable = False
+    try:
+        weakref.finalize(model, _PACKED.pop, key, None)
+    except TypeError:  # not weakly referable: not remembered
+        return hit
+    _PACKED[key] = hit
     return hit
 
 
