@@ -42,6 +42,52 @@ def test_a_descent_path_loses_exactly_the_energy_the_gradient_integrates_to():
         assert np.max(np.abs(g[-1])) < 1e-9
 
 
+def test_the_cores_descent_follows_scipys_lsoda_on_the_oracles_gradient():
+    """The compiled gradient flow (a Rosenbrock method) against scipy's LSODA on the numpy oracle's gradient,
+    from both sides of two saddles of the example: every accepted step's pose lies within 1e-7 (normalised) of
+    the reference path, both come to rest, and the quick descent (loose tolerances, then Newton) ends at the
+    same stable state."""
+    from scipy.integrate import solve_ivp
+
+    from mechsyn import _core
+    from mechsyn.statics.barriers import MATCH, MAX_STEPS, MAX_TIME, REST
+    from mechsyn.statics.energy import packed
+    from tests.oracles import energy_numpy as oracle
+
+    model = SpringRPRModel.from_spec(load_spec(RPR))
+    mn, fr = normalized(model)
+    saddles = [e for e in equilibria(model).equilibria if e.index == 1 and not e.degenerate]
+    assert len(saddles) >= 2
+
+    def rest(t, q):
+        return float(np.max(np.abs(oracle.gradient(mn, q)))) - REST
+
+    rest.terminal = True
+    for saddle in saddles[:2]:
+        qs = to_normal(fr, saddle.pose.array[None])[0]
+        v = np.linalg.eigh(hessian(mn, qs[None])[0])[1][:, 0]
+        for sign in (1, -1):
+            q0 = qs + sign * 1e-5 * v
+            t, path, status, _ = _core.descend(packed(mn), q0, 1e-10, 1e-13, REST, MAX_TIME, MAX_STEPS)
+            ref = solve_ivp(
+                lambda t, q: -oracle.gradient(mn, q), (0, MAX_TIME), q0, method="LSODA", rtol=1e-11, atol=1e-13,
+                events=rest, dense_output=True,
+            )  # fmt: skip
+            assert status == 1 and ref.status == 1
+            # the distance of each pose to the reference path: the two clocks drift apart by up to 1e-2 over the
+            # slow escape from a shallow saddle, so each pose is projected onto the path along its tangent first
+            tau = np.minimum(t, ref.t[-1])
+            for _ in range(3):
+                r = ref.sol(tau).T
+                dr = -oracle.gradient(mn, r)
+                tau = np.clip(
+                    tau + np.sum((path - r) * dr, axis=1) / np.maximum(np.sum(dr * dr, axis=1), 1e-300), 0, ref.t[-1]
+                )
+            assert np.max(np.abs(path - ref.sol(tau).T)) < 1e-7
+            quick, ok = _descend(mn, q0, quick=True)
+            assert ok and np.max(np.abs(quick[-1] - path[-1])) < MATCH
+
+
 def test_barriers_are_saddle_minus_state_and_the_lowest_is_reported():
     spec = load_spec(RPR)
     r = equilibria(spec, barriers=True)

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "certify.hpp"
+#include "descent.hpp"
 #include "dynamics.hpp"
 #include "ode.hpp"
 #include "potential.hpp"
@@ -604,6 +605,26 @@ std::vector<double> samples_of(const In& t_eval, double t_end) {
     return v;
 }
 
+// The gradient flow q' = -grad V of one model (10, 3) from q0 (3,) until max |grad V| < stop (descent.hpp):
+// (t (n,), path (n, 3): the accepted steps' flow times and poses, q0 at 0 first; status 1 rest, 0 flow time
+// spent, -1 undefined, -2 budget; evaluations).
+auto descend(const In& model, const In& q0, double rtol, double atol, double stop, double max_time, long max_steps) {
+    const Springs m = springs_of(model);
+    expect(q0.size() == 3, "q0: (3,)");
+    expect(rtol > 0 && atol > 0 && stop > 0 && max_time > 0 && max_steps > 0, "rtol, atol, stop, max_time, max_steps > 0");
+    mechsyn::DescentResult r;
+    {
+        nb::gil_scoped_release release;
+        r = mechsyn::descend(Elements{&m}, q0.data(), rtol, atol, stop, max_time, max_steps);
+    }
+    double *t, *path;
+    auto at = new_array<double>({r.t.size()}, &t);
+    auto out = new_array<double>({r.t.size(), 3}, &path);
+    std::copy(r.t.begin(), r.t.end(), t);
+    std::copy(r.path.begin(), r.path.end(), path);
+    return std::make_tuple(at, out, static_cast<int>(r.status), r.evaluations);
+}
+
 // Free or actuated motion from y0 = (q, q', W) (7,) over [0, t_end] (DOP853 in the core), sampled at t_eval;
 // stops when a spring is shorter than `floor`. Torques: the table (times (m,), torques (m, 3)).
 OdeOut simulate_motion(const In& model, const In& body, const In& y0, double t_end, const In& t_eval, double rtol,
@@ -738,6 +759,8 @@ NB_MODULE(_core, mod) {
         .def("__call__", &ComputedTorqueLaw::operator(), "t"_a, "q"_a, "qd"_a);
     mod.def("computed_torque_law", &make_law, "model"_a, "body"_a, "kind"_a, "legs"_a, "y0"_a, "dy"_a, "angular"_a,
             "duration"_a, "kp"_a, "kd"_a, "the computed-torque law along a quintic from y0 to y0 + dy");
+    mod.def("descend", &descend, "model"_a, "q0"_a, "rtol"_a, "atol"_a, "stop"_a, "max_time"_a, "max_steps"_a,
+            "the gradient flow from q0 to max |grad V| < stop (Rosenbrock ode23s): (t, path, status, evaluations)");
     mod.def("simulate_motion", &simulate_motion, "model"_a, "body"_a, "y0"_a, "t_end"_a, "t_eval"_a, "rtol"_a, "atol"_a,
             "max_step"_a, "max_evaluations"_a, "floor"_a, "times"_a, "torques"_a,
             "DOP853 of the platform's motion: (t, y, status, t_stop, event, evaluations)");

@@ -284,27 +284,15 @@ class _Runner:
                     return self._which(qe), qe, t
 
     def _flow(self, q0: np.ndarray) -> np.ndarray | None:
-        """The end of the gradient flow q' = -W grad V (W = diag(1, 1, 1/ell^2) / k_ref) from q0, polished by
-        Newton; None unless it is one of the stable states."""
-        from scipy.integrate import solve_ivp
+        """The end of the gradient flow q' = -W grad V (W = diag(1, 1, 1/ell^2) / k_ref: the normalised model's
+        flow) from q0, until the normalised gradient is below 1e-6, polished by Newton; None unless it is one
+        of the stable states."""
+        from mechsyn.statics.barriers import flow
+        from mechsyn.statics.normalize import from_normal, normalized, to_normal
 
-        from mechsyn.statics.energy import gradient
-
-        k = float(np.max(self.model.stiffness))
-        W = np.array([1.0, 1.0, 1.0 / self.ell**2]) / k
-
-        def f(s, q):
-            return -W * gradient(self.model, q)
-
-        def small(s, q):
-            g = gradient(self.model, q) / (k * np.array([self.ell, self.ell, self.ell**2]))
-            return float(np.max(np.abs(g))) - 1e-6
-
-        small.terminal = True  # type: ignore[attr-defined]  # solve_ivp reads the event's flag
-        sol = solve_ivp(
-            f, (0.0, 1e5), np.asarray(q0, float), method="LSODA", rtol=1e-8, atol=1e-10 * self.ell, events=small
-        )
-        qe = _newton(self.par_of(0), self.model, sol.y[:, -1], 0.0)
+        mn, fr = normalized(self.model)
+        path, _ = flow(mn, to_normal(fr, np.asarray(q0, float)[None])[0], 1e-8, 1e-10, 1e-6)
+        qe = _newton(self.par_of(0), self.model, from_normal(fr, path[-1:])[0], 0.0)
         if qe is None or self._which(qe) is None:
             return None
         return qe

@@ -9,13 +9,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from mechsyn import _core
 from mechsyn.model.spring_rpr import SpringRPRModel
+from mechsyn.statics.energy import packed
 from mechsyn.statics.normalize import Frame, from_normal, normalized, to_normal, wrap
 
 START = 1e-5  # first step off the saddle, along its unstable eigenvector (normalised units)
 REST = 1e-10  # the descent ends where the normalised gradient is this small
 MATCH = 1e-4  # an end this close (normalised) to a stable equilibrium of the set is that equilibrium
 MAX_TIME = 1e6  # normalised descent time, at most
+MAX_STEPS = 200_000  # accepted steps of one descent, at most (an accurate one takes about 10^4)
 PATH_POINTS = 201  # points of a reported path, evenly spaced along it
 # the quick descent (connectivity alone, for an optimiser): looser tolerances, stopped at this normalised
 # gradient, its end then taken to the minimum by Newton
@@ -61,18 +64,39 @@ class Landscape:
     paths: dict[str, list[list[float]]]
 
 
+def flow(mn: SpringRPRModel, q0: np.ndarray, rtol: float, atol: float, stop: float) -> tuple[np.ndarray, bool]:
+    """The gradient flow q' = -grad V of a normalised model from q0, by the core's Rosenbrock method.
+
+    Parameters
+    ----------
+    mn : SpringRPRModel
+        A normalised model (`normalize.normalized`): lengths in ell, stiffnesses in k_ref.
+    q0 : ndarray, shape (3,)
+        The normalised start pose.
+    rtol, atol : float
+        The integrator's relative and absolute (normalised) tolerances.
+    stop : float
+        The flow ends where the normalised gradient's largest component is below this.
+
+    Returns
+    -------
+    path : ndarray, shape (n, 3)
+        The normalised poses of the accepted steps, q0 first.
+    rested : bool
+        Whether it came to rest: False when a spring went through zero length (where V is not smooth), the step
+        fell to round-off or MAX_TIME or MAX_STEPS ran out."""
+    q = np.ascontiguousarray(q0, dtype=float)
+    _, path, status, _ = _core.descend(packed(mn), q, rtol, atol, stop, MAX_TIME, MAX_STEPS)
+    return path, status == 1
+
+
 def _descend(mn: SpringRPRModel, q0: np.ndarray, quick: bool = False) -> tuple[np.ndarray, bool]:
     """Normalised poses along the gradient flow q' = -grad V from q0, until the gradient is below REST or
     the flow stops (a spring through zero length, where V is not smooth); whether it came to rest.
 
     `quick`: looser tolerances, stopped at QUICK_REST where the Hessian is positive definite (inside a
     minimum's convex basin, else on down to REST), then Newton to the minimum (the path's last point)."""
-    from scipy.integrate import solve_ivp
-
     from mechsyn.statics.energy import derivatives, equilibrium_near, gradient
-
-    def flow(t, q):
-        return -gradient(mn, q[None])[0]
 
     rtol, atol = (1e-5, 1e-8) if quick else (1e-10, 1e-13)
     pieces: list[np.ndarray] = []
@@ -80,25 +104,9 @@ def _descend(mn: SpringRPRModel, q0: np.ndarray, quick: bool = False) -> tuple[n
     # each level below the start's own gradient (a shallow saddle's is small), so the flow must cross it
     g0 = float(np.max(np.abs(gradient(mn, q[None])[0])))
     for stop in (QUICK_REST, REST) if quick else (REST,):
-        stop = min(stop, 1e-3 * g0)
-
-        def rest(t, q, stop=stop):
-            return float(np.max(np.abs(gradient(mn, q[None])[0]))) - stop
-
-        rest.terminal = True  # type: ignore[attr-defined]  # solve_ivp reads the event's flag
-        with np.errstate(all="ignore"):
-            try:
-                sol = solve_ivp(
-                    flow, (0.0, MAX_TIME), q, method="LSODA", rtol=rtol, atol=atol, events=rest, dense_output=False
-                )
-            except ValueError:  # older scipy: the event's root bracket on LSODA's interpolant can lose its sign
-                # change at loose tolerances; the accurate descent's tolerances then decide
-                sol = solve_ivp(
-                    flow, (0.0, MAX_TIME), q, method="LSODA", rtol=1e-10, atol=1e-13, events=rest, dense_output=False
-                )
-        pieces.append(sol.y.T if not pieces else sol.y.T[1:])
-        q = sol.y.T[-1]
-        ok = sol.status == 1 and bool(np.all(np.isfinite(sol.y)))
+        path, ok = flow(mn, q, rtol, atol, min(stop, 1e-3 * g0))
+        pieces.append(path if not pieces else path[1:])
+        q = path[-1]
         if not ok:
             break
         if quick and np.linalg.eigvalsh(derivatives(mn, q[None])[2][0])[0] > 0:
