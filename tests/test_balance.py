@@ -237,3 +237,20 @@ def test_balance_json_is_deterministic():
     a = run_cli("balance", str(RRR), "--format", "json", "--samples", "51").stdout
     b = run_cli("balance", str(RRR), "--format", "json", "--samples", "51").stdout
     assert a == b and json.loads(a)["verification"]["samples"] == 51
+
+
+def test_the_model_first_call_is_the_spec_call(spec):
+    """counterrotation and plan on (ThreeRRRModel, BalanceSettings) built at the edge give the spec call's
+    result to the byte; settings with another gear ratio give other rotors (the settings are read)."""
+    from dataclasses import replace
+
+    from mechsyn.balance.counterrotation import BalanceSettings
+    from mechsyn.balance.trajectory import plan
+    from mechsyn.report.jsonify import dumps
+
+    model, settings = ThreeRRRModel.from_spec(spec), BalanceSettings.of(spec)
+    assert dumps(counterrotation(model, settings, samples=51)) == dumps(counterrotation(spec, samples=51))
+    assert dumps(plan(model, settings, samples=51)) == dumps(plan(spec, samples=51))
+    halved = counterrotation(model, replace(settings, gear_ratio=2 * settings.gear_ratio), samples=51)
+    rotor = lambda r: r.legs[0].rotors[0].inertia
+    assert rotor(halved) == pytest.approx(rotor(counterrotation(model, settings, samples=51)) / 2, rel=1e-12)

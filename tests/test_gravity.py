@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from mechsyn.balance.bodies import Body
-from mechsyn.balance.counterrotation import counterrotation, designs, trajectory_of
+from mechsyn.balance.counterrotation import counterrotation, designs, inputs, trajectory_of
 from mechsyn.balance.design import original_bodies
 from mechsyn.balance.gravity import holding_torques, potential, vertical_plane
 from mechsyn.model.three_rrr import STANDARD_GRAVITY as STANDARD
@@ -20,8 +20,9 @@ RRR = SPECS / "reactionless-3rrr.yaml"
 @pytest.fixture(scope="module")
 def setting():
     spec = load_spec(RRR)
-    model, legs = designs(spec)
-    traj = trajectory_of(spec, model, 4001)
+    model, settings = inputs(spec, None)
+    legs = designs(model, settings)
+    traj = trajectory_of(settings, model, 4001)
     return model, legs, traj, leg_motion(model, traj)
 
 

@@ -10,7 +10,7 @@ import json
 import numpy as np
 import pytest
 
-from mechsyn.balance.counterrotation import designs
+from mechsyn.balance.counterrotation import designs, inputs
 from mechsyn.export.mjcf import spring_legs, spring_rpr, start_qpos, three_rrr
 from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.schema import load_spec
@@ -67,7 +67,8 @@ def test_mujoco_bodies_reproduce_the_leg_com_and_momentum_coefficients():
     """From MuJoCo's own body data (masses, world COMs, inertias at the home pose): each balanced leg's COM is
     at its base joint and A, D, E equal mechsyn's."""
     spec = load_spec(RRR)
-    model, legs = designs(spec)
+    model, settings = inputs(spec, None)
+    legs = designs(model, settings)
     m, d = _compiled(three_rrr(spec, "counterrotation", "fixed").xml)
     mujoco.mj_forward(m, d)
     th = model.joint_angles(model.home)
@@ -158,7 +159,7 @@ def test_cli_export_and_trajectory_csv(tmp_path):
     )
     assert np.max(np.abs(integrated - th)) < 1e-6
     spec = load_spec(RRR)
-    model, _ = designs(spec)
+    model, _ = inputs(spec, None)
     assert np.allclose(rows[0, 1:4], model.joint_angles(model.home)[:3], atol=1e-12)
     assert run_cli("export", str(RPR), "-o", str(tmp_path / "spring.xml")).exit_code == 0
 
@@ -195,7 +196,8 @@ def test_without_mujoco_export_works_and_the_check_names_the_extra(monkeypatch, 
 
 def test_start_configuration_closes_the_loops_away_from_home():
     spec = load_spec(RRR)
-    model, legs = designs(spec)
+    model, settings = inputs(spec, None)
+    legs = designs(model, settings)
     from mechsyn.balance.counterrotation import rotors_for
 
     rotors = [rotors_for(leg, -1.0) for leg in legs]
@@ -234,8 +236,8 @@ def test_the_check_fails_and_says_why_when_the_servos_lag_the_plan(monkeypatch):
 
     real = trajectory.feedforward
 
-    def lagging(spec, design, samples=trajectory.SAMPLES):
-        ff = real(spec, design, samples)
+    def lagging(model, settings, design, samples=trajectory.SAMPLES):
+        ff = real(model, settings, design, samples)
         return dataclasses.replace(ff, rate=0 * ff.rate, torque=0 * ff.torque, torque_original=0 * ff.torque)
 
     monkeypatch.setattr(trajectory, "feedforward", lagging)
@@ -250,14 +252,13 @@ def test_keyframes_follow_the_planned_motion_with_every_loop_closed(design, base
     """Each keyframe is a configuration MuJoCo itself finds closed (equality residuals at round-off), with the
     platform where mechsyn's motion puts it at that time; the joint list is MuJoCo's qpos order."""
     from mechsyn.export.trajectory import motion
-    from mechsyn.model.three_rrr import ThreeRRRModel
 
     spec = load_spec(RRR)
     ex = three_rrr(spec, design, base)
     m, d = _compiled(ex.xml)
     assert [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j) for j in range(m.njnt)] == ex.joints
-    t, q = motion(spec, design)
-    model = ThreeRRRModel.from_spec(spec)
+    model, settings = inputs(spec, None)
+    t, q = motion(model, settings, design)
     assert m.nkey >= 20
     for k in range(m.nkey):
         mujoco.mj_resetDataKeyframe(m, d, k)
@@ -276,7 +277,7 @@ def test_drawn_counterweights_and_rotors_have_the_designed_mass_and_inertia():
 
     spec = load_spec(RRR)
     m, _ = _compiled(three_rrr(spec, "counterrotation").xml)
-    _, legs = designs(spec)
+    legs = designs(*inputs(spec, None))
     size_of = {}
     for g in range(m.ngeom):
         name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or ""

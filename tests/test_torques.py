@@ -8,7 +8,7 @@ import pytest
 
 from mechsyn.balance.bodies import Body
 from mechsyn.balance.cost import balanced_parameters, original_parameters
-from mechsyn.balance.counterrotation import counterrotation, designs, rotors_for, trajectory_of
+from mechsyn.balance.counterrotation import counterrotation, designs, inputs, rotors_for, trajectory_of
 from mechsyn.balance.design import original_bodies
 from mechsyn.balance.torques import leg_forces, leg_parameters, torque_basis
 from mechsyn.balance.trajectory import plan
@@ -53,8 +53,9 @@ def explicit_energy(model, legs_bodies, legs_rotors, traj, motion):
 @pytest.fixture(scope="module")
 def setup():
     spec = load_spec(RRR)
-    model, legs = designs(spec)
-    traj = trajectory_of(spec, model, 401)
+    model, settings = inputs(spec, None)
+    legs = designs(model, settings)
+    traj = trajectory_of(settings, model, 401)
     motion = leg_motion(model, traj)
     return spec, model, legs, traj, motion
 

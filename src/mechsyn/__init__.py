@@ -19,6 +19,8 @@ _LAZY = {
     "SearchSettings": ("mechsyn.statics.equilibria", "SearchSettings"),
     "SpringRPRModel": ("mechsyn.model.spring_rpr", "SpringRPRModel"),
     "counterrotation": ("mechsyn.balance.counterrotation", "counterrotation"),
+    "BalanceSettings": ("mechsyn.balance.counterrotation", "BalanceSettings"),
+    "ThreeRRRModel": ("mechsyn.model.three_rrr", "ThreeRRRModel"),
     "plan_trajectory": ("mechsyn.balance.trajectory", "plan"),
     "optimize_balance": ("mechsyn.balance.optimize", "optimize"),
     "synthesize": ("mechsyn.synthesis.stable_states", "synthesize"),

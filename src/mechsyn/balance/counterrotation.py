@@ -29,7 +29,7 @@ from mechsyn.balance.torques import torque_basis
 from mechsyn.kinematics import LegMotion, Path, PoseTrajectory, Rows, Series, leg_motion, pose_trajectory
 from mechsyn.mobility import JointDef, Topology, analyse, configuration_text
 from mechsyn.model.three_rrr import ThreeRRRModel
-from mechsyn.schema.models import Spec, ThreeRRR
+from mechsyn.schema.models import ParallelogramDesign, Spec, ThreeRRR, Trajectory
 
 LAYOUT = (
     "platform-side parallelogram: O'1 = O_i + d2 b2, O'4 = O_(i+3) + d2 b2 on the distal link; "
@@ -133,38 +133,60 @@ class CounterRotationResult(BalancedDesign):
     samples: ShakingSamples
 
 
-def _require(spec: Spec):
-    mech = require_spec(spec).mechanism
-    if not isinstance(mech, ThreeRRR):
-        raise AnalysisError(f"mechanism.type: balancing needs type 3rrr (got {mech.type})")
-    bal = spec.balance
-    if bal is None or bal.parallelogram is None:
+@dataclass(frozen=True)
+class BalanceSettings:
+    """The design choices of a 3rrr's balancing, the spec's balance section: the auxiliary parallelograms
+    (`parallelogram`: m4 kg, a1, a2; None when the spec leaves them to `--optimize`), the rotors' gear ratio
+    (rotor rate / geared link's rate, negative: they counter-rotate) and the verification motion
+    (`trajectory`: path in m, phi in rad, duration in s; None when not given)."""
+
+    parallelogram: ParallelogramDesign | None = None
+    gear_ratio: float = -1.0
+    trajectory: Trajectory | None = None
+
+    @classmethod
+    def of(cls, spec: Spec) -> BalanceSettings:
+        """The balancing settings of a spec (its balance section; the defaults without one)."""
+        bal = spec.balance
+        if bal is None:
+            return cls()
+        gear = bal.counterrotation.gear_ratio if bal.counterrotation is not None else -1.0
+        return cls(bal.parallelogram, gear, bal.trajectory)
+
+
+def inputs(model: ThreeRRRModel | Spec, settings: BalanceSettings | None) -> tuple[ThreeRRRModel, BalanceSettings]:
+    """The model and settings of a balancing: a spec gives both (and must be a 3rrr); a model needs its
+    settings, else the defaults."""
+    if isinstance(model, Spec):
+        mech = require_spec(model).mechanism
+        if not isinstance(mech, ThreeRRR):
+            raise AnalysisError(f"mechanism.type: balancing needs type 3rrr (got {mech.type})")
+        return ThreeRRRModel.from_spec(model), settings if settings is not None else BalanceSettings.of(model)
+    return model, settings if settings is not None else BalanceSettings()
+
+
+def designs(model: ThreeRRRModel, settings: BalanceSettings) -> list[LegDesign]:
+    """The three balanced leg designs of `model` with the settings' parallelograms."""
+    p = settings.parallelogram
+    if p is None:
         raise AnalysisError(
             "balance.parallelogram: missing: give {m4, a1, a2} for the auxiliary parallelograms, "
             "or let --optimize choose them"
         )
-    return bal
+    return [design_leg(model, i, p.m4, p.a1, p.a2) for i in range(3)]
 
 
-def designs(spec: Spec) -> tuple[ThreeRRRModel, list[LegDesign]]:
-    """The model and the three balanced leg designs of a 3rrr spec with balance.parallelogram."""
-    bal = _require(spec)
-    model = ThreeRRRModel.from_spec(spec)
-    p = bal.parallelogram
-    return model, [design_leg(model, i, p.m4, p.a1, p.a2) for i in range(3)]
-
-
-def built(spec: Spec, design: str) -> tuple[ThreeRRRModel, list[LegDesign] | None, list[list[Rotor]] | None]:
-    """The model of a 3rrr spec as built in `design`: "original" (no balancing bodies), "trajectory"
-    (the parallelograms) or "counterrotation" (the parallelograms and the spec's rotors)."""
+def built(
+    model: ThreeRRRModel, settings: BalanceSettings, design: str
+) -> tuple[list[LegDesign] | None, list[list[Rotor]] | None]:
+    """The balancing bodies of `model` as built in `design`: "original" (none), "trajectory" (the
+    parallelograms' legs) or "counterrotation" (the legs and the settings' rotors)."""
     if design == "original":
-        return ThreeRRRModel.from_spec(spec), None, None
-    model, legs = designs(spec)
+        return None, None
+    legs = designs(model, settings)
     if design != "counterrotation":
-        return model, legs, None
-    bal = spec.balance
-    k = bal.counterrotation.gear_ratio if bal is not None and bal.counterrotation is not None else -1.0
-    return model, legs, [rotors_for(leg, k) for leg in legs]
+        return legs, None
+    return legs, [rotors_for(leg, settings.gear_ratio) for leg in legs]
 
 
 def rotors_for(leg: LegDesign, k: float) -> list[Rotor]:
@@ -177,8 +199,9 @@ def rotors_for(leg: LegDesign, k: float) -> list[Rotor]:
     return [Rotor("rotor on proximal", -(A - D) / k, "proximal", k), Rotor("rotor on link 4", -D / k, "distal", k)]
 
 
-def trajectory_of(spec: Spec, model: ThreeRRRModel, samples: int) -> PoseTrajectory:
-    tr = spec.balance.trajectory if spec.balance is not None else None
+def trajectory_of(settings: BalanceSettings, model: ThreeRRRModel, samples: int) -> PoseTrajectory:
+    """The verification motion (the settings' trajectory) of `model`, `samples` samples in time."""
+    tr = settings.trajectory
     if tr is None:
         raise AnalysisError("balance.trajectory: missing: give {from, to, phi, duration} for the verification motion")
     path, phi0, phi1 = path_of(tr, float(model.home[2]))
@@ -227,15 +250,21 @@ def balanced_topology(model: ThreeRRRModel, legs: list[LegDesign], q: np.ndarray
     return Topology(tuple(links), 0, tuple(joints))
 
 
-def balanced_mobility(spec: Spec, with_rotors: bool = True, pose: tuple[float, float, float] | None = None):
+def balanced_mobility(
+    model: ThreeRRRModel | Spec,
+    settings: BalanceSettings | None = None,
+    with_rotors: bool = True,
+    pose: tuple[float, float, float] | None = None,
+):
     """MobilityResult of the balanced mechanism (parallelograms, and gear pairs) at `pose` (default home;
     m, m, rad)."""
-    model, legs = designs(spec)
+    model, settings = inputs(model, settings)
+    legs = designs(model, settings)
     q = np.asarray(pose if pose is not None else model.home, float)
     top = balanced_topology(model, legs, q, with_rotors)
     what = "parallelograms and counter-rotation gears" if with_rotors else "parallelograms"
     where = "home pose" if pose is None else configuration_text(q)
-    return analyse(top, spec.name, "3rrr (balanced)", f"{where}, with {what}")
+    return analyse(top, model.name, "3rrr (balanced)", f"{where}, with {what}")
 
 
 def verify(
@@ -275,13 +304,17 @@ def verify(
     return summary, series
 
 
-def counterrotation(spec: Spec, samples: int = 401) -> CounterRotationResult:
-    """Design and verify the counter-rotation balancing of a 3rrr spec (the module's theory page).
+def counterrotation(
+    model: ThreeRRRModel | Spec, settings: BalanceSettings | None = None, samples: int = 401
+) -> CounterRotationResult:
+    """Design and verify the counter-rotation balancing of a 3rrr (the module's theory page).
 
     Parameters
     ----------
-    spec : Spec
-        A 3rrr spec with its balance section (parallelograms, gear ratio, trajectory).
+    model : ThreeRRRModel or Spec
+        The 3rrr (`ThreeRRRModel.from_spec`, built once), or a 3rrr spec, which gives the settings too.
+    settings : BalanceSettings, optional
+        The parallelograms, gear ratio and verification motion (`BalanceSettings.of(spec)`).
     samples : int
         Samples of the verification motion.
 
@@ -296,22 +329,21 @@ def counterrotation(spec: Spec, samples: int = 401) -> CounterRotationResult:
     ------
     AnalysisError
         A spec of another type, or a motion the legs cannot follow."""
-    bal = _require(spec)
-    model, legs = designs(spec)
-    k = bal.counterrotation.gear_ratio if bal.counterrotation is not None else -1.0
-    rotors = [rotors_for(leg, k) for leg in legs]
-    traj = trajectory_of(spec, model, samples)
+    model, settings = inputs(model, settings)
+    legs = designs(model, settings)
+    rotors = [rotors_for(leg, settings.gear_ratio) for leg in legs]
+    traj = trajectory_of(settings, model, samples)
     motion = leg_motion(model, traj)
     summary, series = verify(model, legs, rotors, traj, motion)
     costs, tau, tau0 = cost(model, legs, rotors, torque_basis(model, traj, motion))
     plane, hold, hold0 = vertical_plane(model, [leg.physical for leg in legs], traj, motion, tau, tau0)
-    mob = analyse(balanced_topology(model, legs, model.home, True), spec.name, "3rrr (balanced)", "home")
+    mob = analyse(balanced_topology(model, legs, model.home, True), model.name, "3rrr (balanced)", "home")
     pr = platform_replacement(model)
     judged = verdict(pr, summary.ratio, "shaking force and moment, balanced/original")
     warnings = ([] if judged.reactionless else [f"not reactionless: {judged.reason}"]) + arm_warnings(model, legs)
     results = [LegResult.of(leg, r) for leg, r in zip(legs, rotors)]
     return CounterRotationResult(
-        mechanism=spec.name,
+        mechanism=model.name,
         method="counterrotation",
         layout=LAYOUT,
         legs=results,

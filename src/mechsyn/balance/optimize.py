@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Callable, Optional
 import numpy as np
 
 from mechsyn.balance.cost import BalancingCost, StaticCost, cost, original_parameters, static_cost
-from mechsyn.balance.counterrotation import rotors_for, trajectory_of, verify
+from mechsyn.balance.counterrotation import BalanceSettings, rotors_for, trajectory_of, verify
 from mechsyn.balance.design import Infeasible, arm_and_mass, bar_with_end_mass, design_leg, leg_terms
 from mechsyn.balance.torques import TorqueBasis, torque_basis
 from mechsyn.errors import AnalysisError, require_spec
@@ -98,13 +98,13 @@ def problem(spec: Spec, method: str, objective: str | None = None) -> Problem:
         bounds["gear_ratio"] = tuple(b.gear_ratio) if b.gear_ratio else DEFAULT_GEAR
         names += ("gear_ratio",)
     basis = reference = None
-    traj = trajectory_of(spec, model, 401)  # AnalysisError when balance.trajectory is missing
+    settings = BalanceSettings.of(spec)
+    traj = trajectory_of(settings, model, 401)  # AnalysisError when balance.trajectory is missing
     motion = leg_motion(model, traj)
     if method == "counterrotation":
         basis = torque_basis(model, traj, motion)
         P0 = original_parameters(model)
         reference = (basis.torques(P0), basis.kinetic_energy(P0))
-    gear = bal.counterrotation.gear_ratio if bal.counterrotation is not None else -1.0
     return Problem(
         method,
         objective,
@@ -114,7 +114,7 @@ def problem(spec: Spec, method: str, objective: str | None = None) -> Problem:
         model,
         basis,
         reference,
-        gear,
+        settings.gear_ratio,
         (traj, motion),
     )
 

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mechsyn.balance.counterrotation import LAYOUT, BalancedDesign, LegResult, designs, path_of
+from mechsyn.balance.counterrotation import LAYOUT, BalanceSettings, BalancedDesign, LegResult, designs, inputs, path_of
 
 # the annotations of BalancedDesign's fields, for pydantic 2.6, which resolves an inherited dataclass's fields in
 # the subclass's module (the result schemas); newer pydantic resolves them where they are written
@@ -164,13 +164,15 @@ def continuation(
     return phi, theta, C
 
 
-def plan(spec: Spec, samples: int = 401) -> TrajectoryResult:
+def plan(model: ThreeRRRModel | Spec, settings: BalanceSettings | None = None, samples: int = 401) -> TrajectoryResult:
     """Momentum-preserving phi along balance.trajectory, verified by inverse dynamics (the module's theory page).
 
     Parameters
     ----------
-    spec : Spec
-        A 3rrr spec with its balance section (parallelograms and the trajectory's translation).
+    model : ThreeRRRModel or Spec
+        The 3rrr (`ThreeRRRModel.from_spec`, built once), or a 3rrr spec, which gives the settings too.
+    settings : BalanceSettings, optional
+        The parallelograms and the trajectory's translation (`BalanceSettings.of(spec)`).
     samples : int
         Samples of the planned motion.
 
@@ -184,8 +186,9 @@ def plan(spec: Spec, samples: int = 401) -> TrajectoryResult:
     ------
     AnalysisError
         A spec of another type, or a motion the legs cannot follow."""
-    model, legs = designs(spec)
-    tr = spec.balance.trajectory if spec.balance is not None else None
+    model, settings = inputs(model, settings)
+    legs = designs(model, settings)
+    tr = settings.trajectory
     if tr is None:
         raise AnalysisError("balance.trajectory: missing: give {from, to, phi, duration} (and optional waypoints)")
     pr = platform_replacement(model)
@@ -250,7 +253,7 @@ def plan(spec: Spec, samples: int = 401) -> TrajectoryResult:
     judged = verdict(None, verification.ratio, "shaking moment, planned/normal motion")
     warnings = ([] if judged.reactionless else [f"not reactionless: {judged.reason}"]) + arm_warnings(model, legs)
     return TrajectoryResult(
-        mechanism=spec.name,
+        mechanism=model.name,
         method="trajectory",
         layout=LAYOUT,
         legs=[LegResult.of(leg, []) for leg in legs],

@@ -46,8 +46,10 @@ def balance(
     if objective is not None and not optimize:
         raise fail("--objective needs --optimize")
     check_out(out, force)
-    from mechsyn.balance.counterrotation import CounterRotationResult, ShakingCheck
+    from mechsyn.balance.counterrotation import CounterRotationResult, ShakingCheck, inputs
     from mechsyn.balance.trajectory import TrajectoryResult
+
+    model, settings = analyse(lambda: inputs(s, None), spec)  # the model, built once
 
     result: CounterRotationResult | TrajectoryResult
     chosen_yaml = None
@@ -62,19 +64,17 @@ def balance(
     elif method is Method.counterrotation:
         from mechsyn.balance.counterrotation import counterrotation
 
-        result = analyse(lambda: counterrotation(s, samples=samples), spec)
+        result = analyse(lambda: counterrotation(model, settings, samples=samples), spec)
     else:
         from mechsyn.balance.trajectory import plan
 
-        result = analyse(lambda: plan(s, samples=samples), spec)
+        result = analyse(lambda: plan(model, settings, samples=samples), spec)
 
     def files():
-        from mechsyn.model.three_rrr import ThreeRRRModel
         from mechsyn.report import figures
         from mechsyn.report.jsonify import dumps
         from mechsyn.report.markdown import balance_report, trajectory_report
 
-        model = ThreeRRRModel.from_spec(s)
         th = model.joint_angles(model.home)
         out_files: dict = {"result.json": dumps(result)}
         if chosen_yaml is not None:

@@ -72,14 +72,18 @@ def export(
             raise fail("--base free is for a 3rrr (the spring platform's anchors are the world)")
         exported = analyse(lambda: spring_rpr(s), spec)
     else:
+        from mechsyn.balance.counterrotation import inputs
         from mechsyn.export.mjcf import three_rrr
         from mechsyn.export.trajectory import feedforward, joint_csv
 
+        model, settings = analyse(lambda: inputs(s, None), spec)
         if trajectory is not None:
-            ff = analyse(lambda: feedforward(s, design.value), spec)
+            ff = analyse(lambda: feedforward(model, settings, design.value), spec)
             csv = joint_csv(ff)
             planned = (ff.t, ff.q)
-        exported = analyse(lambda: three_rrr(s, design.value, base.value, base_mass, planned), spec)
+        exported = analyse(
+            lambda: three_rrr(model, design.value, base.value, base_mass, planned, settings=settings), spec
+        )
     _write([(out, exported.xml)] + ([(trajectory, csv)] if trajectory is not None and csv is not None else []), spec)
     say(
         "",

@@ -163,26 +163,30 @@ def _text(root: ET.Element) -> str:
 
 
 def three_rrr(
-    spec,
+    model,
     design: str = "counterrotation",
     base: str = "fixed",
     base_mass: float | None = None,
     planned: tuple[np.ndarray, np.ndarray] | None = None,
+    *,
+    settings=None,
 ) -> Exported:
-    """The 3-RRR of `spec` as MJCF: design "original", "counterrotation" (parallelograms and rotors) or
-    "trajectory" (parallelograms only); base "fixed" or "free" (the module's theory page). The keyframes
-    sample the design's motion, `planned` = (t (N,) s, q (N, 3) m, m, rad) when the caller has it, else
-    `export.trajectory.motion` (the trajectory design's plan is a search of its own)."""
-    from mechsyn.balance.counterrotation import built
+    """The 3-RRR `model` (a `ThreeRRRModel` with its `settings`, a `BalanceSettings`, or a 3rrr spec) as MJCF: design
+    "original", "counterrotation" (parallelograms and rotors) or "trajectory" (parallelograms only); base
+    "fixed" or "free" (the module's theory page). The keyframes sample the design's motion, `planned` = (t (N,)
+    s, q (N, 3) m, m, rad) when the caller has it, else `export.trajectory.motion` (the trajectory design's
+    plan is a search of its own)."""
+    from mechsyn.balance.counterrotation import built, inputs
 
-    model, legs, rotors = built(spec, design)
+    model, settings = inputs(model, settings)
+    legs, rotors = built(model, settings, design)
     q = np.asarray(model.home, float)
     th = model.joint_angles(q)
     size = float(np.max(np.abs(model.base)) + np.max(model.l1 + model.l2))
     moving = float(np.sum(model.m1 + model.m2) + model.platform_mass)
     scale = moving * size**2
     centre = model.base.mean(axis=0)
-    root, world = _root(f"{spec.name} ({design})", TIMESTEP_RRR, size, centre)
+    root, world = _root(f"{model.name} ({design})", TIMESTEP_RRR, size, centre)
     b = ET.SubElement(world, "body", name="base", pos="0 0 0")
     radius = float(np.max(np.linalg.norm(model.base - centre, axis=1)))
     if base == "free":
@@ -314,7 +318,7 @@ def three_rrr(
     from mechsyn.export.trajectory import motion
 
     order = _joint_order(world)  # MuJoCo's qpos order: the bodies' joints depth first, as the XML lists them
-    t_all, q_all = motion(spec, design) if planned is None else planned
+    t_all, q_all = motion(model, settings, design) if planned is None else planned
     pick = np.unique(np.linspace(0, len(t_all) - 1, KEYFRAMES).round().astype(int))
     th_path = np.unwrap(model.joint_angles(q_all[pick]), axis=0)
     th_path += 2 * np.pi * np.round((th - th_path[0]) / (2 * np.pi))  # the turn of the reference pose

@@ -239,7 +239,7 @@ def _set_qpos(m, d, values: dict[str, float]) -> None:
 
 
 def _run_rrr(
-    spec, design: str, xml: str, motion: Feedforward, timestep: float, budget: _Budget
+    model, settings, design: str, xml: str, motion: Feedforward, timestep: float, budget: _Budget
 ) -> tuple[BaseMotion, float, float]:
     """(base motion, loop violation (m), tracking error (rad)) of one free-base run of the exported `xml`."""
     import mujoco
@@ -252,7 +252,7 @@ def _run_rrr(
     for k in range(m.neq):  # keep the constraints' time constant at two steps
         m.eq_solref[k, 0] = 2 * timestep
     d = mujoco.MjData(m)
-    model, legs, rotors = built(spec, design)
+    legs, rotors = built(model, settings, design)
     t, theta, rate = motion.t, motion.theta, motion.rate
     torque = motion.torque_original if design == "original" else motion.torque
     _set_qpos(m, d, start_qpos(model, legs, rotors, motion.q[0], True))
@@ -290,9 +290,15 @@ def _run_rrr(
 
 
 def check_three_rrr(
-    spec, design: str = "counterrotation", base_mass: float | None = None, timestep: float | None = None
+    model,
+    design: str = "counterrotation",
+    base_mass: float | None = None,
+    timestep: float | None = None,
+    *,
+    settings=None,
 ) -> FreeBaseCheck:
-    """Free-base MuJoCo runs of the balanced design and the original over the same motion (the module's theory page)."""
+    """Free-base MuJoCo runs of the balanced design and the original over the same motion (the module's theory
+    page): `model` a `ThreeRRRModel` with its `settings` (`BalanceSettings`), or a 3rrr spec."""
     require_mujoco()
     from mechsyn.export.mjcf import TIMESTEP_RRR
 
@@ -300,26 +306,28 @@ def check_three_rrr(
         raise AnalysisError(
             f"--design {design}: the check compares a balanced design (counterrotation or trajectory) with the original"
         )
+    from mechsyn.balance.counterrotation import inputs
     from mechsyn.export.mjcf import three_rrr
     from mechsyn.export.trajectory import feedforward
 
+    model, settings = inputs(model, settings)
     dt = timestep or TIMESTEP_RRR
-    motion = feedforward(spec, design)  # the design's motion, planned once: both designs follow it
+    motion = feedforward(model, settings, design)  # the design's motion, planned once: both designs follow it
     xml = {
-        "original": three_rrr(spec, "original", "free", base_mass).xml,
-        design: three_rrr(spec, design, "free", base_mass, (motion.t, motion.q)).xml,
+        "original": three_rrr(model, "original", "free", base_mass, settings=settings).xml,
+        design: three_rrr(model, design, "free", base_mass, (motion.t, motion.q), settings=settings).xml,
     }
     budget = _Budget()
     with _mujoco_warnings() as seen:
         runs = [
             _runs(
-                _run_rrr(spec, "original", xml["original"], motion, step, budget),
-                _run_rrr(spec, design, xml[design], motion, step, budget),
+                _run_rrr(model, settings, "original", xml["original"], motion, step, budget),
+                _run_rrr(model, settings, design, xml[design], motion, step, budget),
                 step,
             )
             for step in (dt, dt / 2)
         ]
-    return _finish_rrr(spec, design, xml[design], float(motion.t[-1]), runs[0], runs[1], seen)
+    return _finish_rrr(model.name, design, xml[design], float(motion.t[-1]), runs[0], runs[1], seen)
 
 
 def _runs(orig: tuple[BaseMotion, float, float], bal: tuple[BaseMotion, float, float], step: float) -> FreeBaseRuns:
@@ -336,7 +344,7 @@ def _runs(orig: tuple[BaseMotion, float, float], bal: tuple[BaseMotion, float, f
 
 
 def _finish_rrr(
-    spec, design: str, xml: str, end: float, runs: FreeBaseRuns, refined: FreeBaseRuns, warnings: list[str]
+    name: str, design: str, xml: str, end: float, runs: FreeBaseRuns, refined: FreeBaseRuns, warnings: list[str]
 ) -> FreeBaseCheck:
     from mechsyn.export.trajectory import SAMPLES
 
@@ -359,7 +367,7 @@ def _finish_rrr(
     return FreeBaseCheck(
         **{f.name: getattr(runs, f.name) for f in fields(runs)},
         design=design,
-        mechanism=spec.name,
+        mechanism=name,
         refined=refined,
         mujoco_warnings=warnings,
         settings=settings,

@@ -3,8 +3,13 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from mechsyn.balance.counterrotation import BalanceSettings
+    from mechsyn.model.three_rrr import ThreeRRRModel
 
 SAMPLES = 2001
 
@@ -23,50 +28,48 @@ class Feedforward:
     torque_original: np.ndarray
 
 
-def motion(spec, design: str, samples: int = SAMPLES) -> tuple[np.ndarray, np.ndarray]:
-    """(t (N,) s, platform pose q (N, 3)): the momentum-preserving plan for the trajectory design, else the
-    verification motion of `balance.trajectory` (phi interpolated)."""
+def motion(
+    model: ThreeRRRModel, settings: BalanceSettings, design: str, samples: int = SAMPLES
+) -> tuple[np.ndarray, np.ndarray]:
+    """(t (N,) s, platform pose q (N, 3) m, m, rad): the momentum-preserving plan for the trajectory design,
+    else the verification motion of the settings' trajectory (phi interpolated)."""
     from mechsyn.balance.counterrotation import trajectory_of
-    from mechsyn.model.three_rrr import ThreeRRRModel
 
     if design == "trajectory":
         from mechsyn.balance.trajectory import plan
 
-        s = plan(spec, samples=samples).samples
+        s = plan(model, settings, samples=samples).samples
         return np.asarray(s.t), np.column_stack([s.x, s.y, s.phi])
-    tr = trajectory_of(spec, ThreeRRRModel.from_spec(spec), samples)
+    tr = trajectory_of(settings, model, samples)
     return tr.t, tr.q
 
 
-def base_angles(spec, q: np.ndarray) -> np.ndarray:
-    """theta_1..3 (N, 3) along poses q, continuous in time (rad)."""
-    from mechsyn.model.three_rrr import ThreeRRRModel
-
-    return np.unwrap(ThreeRRRModel.from_spec(spec).joint_angles(q)[:, :3], axis=0)
+def base_angles(model: ThreeRRRModel, q: np.ndarray) -> np.ndarray:
+    """theta_1..3 (N, 3) along poses q (N, 3), continuous in time (rad)."""
+    return np.unwrap(model.joint_angles(q)[:, :3], axis=0)
 
 
-def feedforward(spec, design: str, samples: int = SAMPLES) -> Feedforward:
+def feedforward(model: ThreeRRRModel, settings: BalanceSettings, design: str, samples: int = SAMPLES) -> Feedforward:
     """The base joints along the motion the `design`'s servos follow (`motion`). The torques are mechsyn's
     inverse dynamics (`mechsyn.balance.cost`): the servos' feed-forward, so their feedback only corrects what
     MuJoCo does differently."""
     from mechsyn.balance.counterrotation import counterrotation, trajectory_of
-    from mechsyn.model.three_rrr import ThreeRRRModel
 
     if design == "trajectory":
         from mechsyn.balance.trajectory import plan
 
-        planned = plan(spec, samples=samples).samples
+        planned = plan(model, settings, samples=samples).samples
         t, q = np.asarray(planned.t, float), np.column_stack([planned.x, planned.y, planned.phi])
         torque, original = _per_sample(planned.torque), _per_sample(planned.torque_original)
     else:
-        tr = trajectory_of(spec, ThreeRRRModel.from_spec(spec), samples)
+        tr = trajectory_of(settings, model, samples)
         t, q = np.asarray(tr.t, float), tr.q
         if design == "counterrotation":
-            verified = counterrotation(spec, samples=samples).samples
+            verified = counterrotation(model, settings, samples=samples).samples
             torque, original = _per_sample(verified.torque), _per_sample(verified.torque_original)
         else:
-            torque = original = _original_torques(spec, tr)
-    theta = base_angles(spec, q)
+            torque = original = _original_torques(model, tr)
+    theta = base_angles(model, q)
     return Feedforward(t=t, q=q, theta=theta, rate=base_rates(t, theta), torque=torque, torque_original=original)
 
 
@@ -75,14 +78,12 @@ def _per_sample(rows: list[list[float]]) -> np.ndarray:
     return np.asarray(rows, float).T
 
 
-def _original_torques(spec, tr) -> np.ndarray:
+def _original_torques(model: ThreeRRRModel, tr) -> np.ndarray:
     """The torques (N, 3) N m of the unbalanced mechanism along the pose trajectory `tr`."""
     from mechsyn.balance.cost import original_parameters
     from mechsyn.balance.torques import torque_basis
     from mechsyn.kinematics import leg_motion
-    from mechsyn.model.three_rrr import ThreeRRRModel
 
-    model = ThreeRRRModel.from_spec(spec)
     return np.asarray(torque_basis(model, tr, leg_motion(model, tr)).torques(original_parameters(model)), float)
 
 

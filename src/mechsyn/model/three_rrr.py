@@ -26,6 +26,11 @@ def _link_props(link: Link) -> tuple[float, float, float, float]:
 
 @dataclass(frozen=True)
 class ThreeRRRModel:
+    """The numbers of a 3-RRR in SI: base joints O_i (world frame) and platform joints P_i (platform frame) in
+    m, each leg's proximal and distal links (length m, mass kg, COM distance from the link's first joint m,
+    inertia about the COM kg m^2), elbow signs, the platform's mass, inertia and COM, the home pose (m, m, rad)
+    and gravity in the plane (m/s^2)."""
+
     name: str
     base: np.ndarray  # (3, 2) A_i world frame (m)
     platform: np.ndarray  # (3, 2) P_i platform frame (m)
@@ -46,6 +51,24 @@ class ThreeRRRModel:
 
     @classmethod
     def from_spec(cls, spec: Spec) -> "ThreeRRRModel":
+        """The model of a 3rrr spec.
+
+        Parameters
+        ----------
+        spec : Spec
+            A spec loaded by `mechsyn.load_spec`, of type 3rrr.
+
+        Returns
+        -------
+        ThreeRRRModel
+            Its joints (m), links (m, kg, kg m^2; a link's COM defaults to its middle and its inertia to the
+            uniform bar's), platform (kg, kg m^2, the uniform plate's inertia and the joints' centroid as COM
+            by default), home pose (m, m, rad) and gravity (m/s^2, standard gravity down y by default).
+
+        Raises
+        ------
+        AnalysisError
+            A spec of another type."""
         mech = require_spec(spec).mechanism
         from mechsyn.schema.models import ThreeRRR
 
