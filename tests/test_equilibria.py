@@ -218,12 +218,14 @@ def _brute_force(base, plat, k, L, n=(44, 44, 40), box=((-6.0, 10.0), (-7.0, 9.0
     xs, ys = np.linspace(*box[0], n[0]), np.linspace(*box[1], n[1])
     ps = np.linspace(-math.pi, math.pi, n[2], endpoint=False)
     q = np.stack(np.meshgrid(xs, ys, ps, indexing="ij"), -1).reshape(-1, 3)
+    active = np.arange(len(q))  # the starts still moving: a step below 1e-9 is the difference quotients' noise
     for _ in range(40):
         with np.errstate(all="ignore"):
-            step = np.linalg.solve(hess(q) + 1e-12 * E, -grad(q)[..., None])[..., 0]
+            step = np.linalg.solve(hess(q[active]) + 1e-12 * E, -grad(q[active])[..., None])[..., 0]
         norm = np.linalg.norm(step, axis=1)
         step *= np.minimum(1.0, 0.5 / np.maximum(norm, 1e-300))[:, None]
-        q = q + np.nan_to_num(step)
+        q[active] += np.nan_to_num(step)
+        active = active[~(norm < 1e-9)]
     with np.errstate(all="ignore"):
         g = np.linalg.norm(grad(q, 1e-7), axis=1)
     q = q[np.isfinite(g) & (g < 1e-6)]

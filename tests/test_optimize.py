@@ -17,6 +17,8 @@ from tests.conftest import SPECS, edited_spec, run_cli
 
 RRR = SPECS / "reactionless-3rrr.yaml"
 TEXT = RRR.read_text()
+# one worker runs the module, so its optimiser runs (module fixtures) are computed once, not once per worker
+pytestmark = pytest.mark.xdist_group("optimize")
 
 
 @pytest.fixture(scope="module")
