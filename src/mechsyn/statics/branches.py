@@ -403,11 +403,17 @@ def trace_all(
     events: list[Event] = []
     mirrors = [m for m in symmetry.mirrors(model) if par.keeps(m)]
 
+    scaled: dict[int, tuple[int, np.ndarray]] = {}  # id(branch) -> (its points, their scaled (q, p) rows)
+
     def covered(y: np.ndarray) -> bool:
         """y lies on a traced branch: within 1e-3 (scaled) of one of its segments."""
         Y = y / tr.S
         for b in branches:
-            P = np.array([np.append(pt.q, pt.p) for pt in b.points]) / tr.S
+            hit = scaled.get(id(b))
+            if hit is None or hit[0] != len(b.points):
+                hit = (len(b.points), np.array([[*pt.q, pt.p] for pt in b.points]) / tr.S)
+                scaled[id(b)] = hit
+            P = hit[1].copy()
             P[:, 2] = Y[2] + np.remainder(P[:, 2] - Y[2] + np.pi, 2 * np.pi) - np.pi  # phi modulo 2 pi
             A, C = P[:-1], P[1:]
             d = C - A

@@ -73,6 +73,12 @@ def _packed(model: SpringRPRModel) -> np.ndarray:
     k, L = np.asarray(model.stiffness, float), np.asarray(model.free_length, float)
     forces = np.asarray(getattr(model, "forces", np.zeros((2, 4))), float)  # (..., 2, 4): a batch may carry its own
     moment = np.asarray(getattr(model, "moment", 0.0), float)
+    if b.shape == p.shape == (3, 2) and k.shape == L.shape == (3,) and forces.shape == (2, 4) and moment.ndim == 0:
+        out = np.empty((ROWS, 3))  # one model: whole rows at once (a tracer packs thousands of them)
+        out[0:2], out[2:4], out[4], out[5] = b.T, p.T, k, L
+        out[6::2, :2], out[7::2, :2], out[6:, 2] = forces[:, :2], forces[:, 2:], 0.0
+        out[6, 2] = moment
+        return out
     lead = np.broadcast_shapes(b.shape[:-2], p.shape[:-2], k.shape[:-1], L.shape[:-1], forces.shape[:-2], moment.shape)
     out = np.zeros(lead + (ROWS, 3))
     out[..., 0, :], out[..., 1, :] = b[..., 0], b[..., 1]
