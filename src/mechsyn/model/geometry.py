@@ -46,7 +46,7 @@ def triangle_inertia(points: np.ndarray, mass: float) -> tuple[float, np.ndarray
     I_G = m (a^2 + b^2 + c^2) / 36 with a, b, c the side lengths (equilateral side s: m s^2 / 12).
     """
     p = np.asarray(points, float)
-    sides2 = np.sum((p - np.roll(p, -1, axis=0)) ** 2)
+    sides2 = np.sum((p - p[[*range(1, len(p)), 0]]) ** 2)  # each vertex less the next: np.roll's, cheaper
     return float(mass * sides2 / 36.0), p.mean(axis=0)
 
 
