@@ -7,10 +7,14 @@ reason for each.  The CLI renders it on stderr and exits with code 2; the librar
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TypeVar
 
 if TYPE_CHECKING:
+    from pydantic import BaseModel
+
     from mechsyn.schema.models import Spec
+
+M = TypeVar("M", bound="BaseModel")
 
 
 @dataclass(frozen=True)
@@ -56,6 +60,18 @@ class SpecError(MechsynError):
 
 class AnalysisError(MechsynError):
     """A well-formed request that cannot be carried out (unreachable pose, singular configuration)."""
+
+
+def require_mechanism(spec: object, kind: type[M], what: str) -> M:
+    """The mechanism of the loaded spec `spec` when it is a `kind` (`SpringRPR` or `ThreeRRR`); an AnalysisError
+    saying that `what` needs that type otherwise."""
+    from typing import get_args
+
+    mech = require_spec(spec).mechanism
+    if not isinstance(mech, kind):
+        name = get_args(kind.model_fields["type"].annotation)[0]  # the spec's literal: spring-3rpr or 3rrr
+        raise AnalysisError(f"mechanism.type: {what} needs type {name} (got {mech.type})")
+    return mech
 
 
 def require_spec(spec: object) -> Spec:

@@ -22,7 +22,7 @@ from mechsyn.balance.design import (
 )
 from mechsyn.balance.gravity import VerticalPlane, vertical_plane
 from mechsyn.balance.shaking import shaking
-from mechsyn.errors import AnalysisError, require_spec
+from mechsyn.errors import AnalysisError, require_mechanism
 from mechsyn.balance.cost import BalancingCost, cost
 from mechsyn.balance.optimization import Optimization
 from mechsyn.balance.torques import torque_basis
@@ -158,11 +158,17 @@ def inputs(model: ThreeRRRModel | Spec, settings: BalanceSettings | None) -> tup
     """The model and settings of a balancing: a spec gives both (and must be a 3rrr); a model needs its
     settings, else the defaults."""
     if isinstance(model, Spec):
-        mech = require_spec(model).mechanism
-        if not isinstance(mech, ThreeRRR):
-            raise AnalysisError(f"mechanism.type: balancing needs type 3rrr (got {mech.type})")
+        require_mechanism(model, ThreeRRR, "balancing")
         return ThreeRRRModel.from_spec(model), settings if settings is not None else BalanceSettings.of(model)
     return model, settings if settings is not None else BalanceSettings()
+
+
+def balanced(
+    model: ThreeRRRModel | Spec, settings: BalanceSettings | None
+) -> tuple[ThreeRRRModel, BalanceSettings, list[LegDesign]]:
+    """`inputs`, and the leg designs of the settings' parallelograms."""
+    model, settings = inputs(model, settings)
+    return model, settings, designs(model, settings)
 
 
 def designs(model: ThreeRRRModel, settings: BalanceSettings) -> list[LegDesign]:
@@ -258,8 +264,7 @@ def balanced_mobility(
 ):
     """MobilityResult of the balanced mechanism (parallelograms, and gear pairs) at `pose` (default home;
     m, m, rad)."""
-    model, settings = inputs(model, settings)
-    legs = designs(model, settings)
+    model, settings, legs = balanced(model, settings)
     q = np.asarray(pose if pose is not None else model.home, float)
     top = balanced_topology(model, legs, q, with_rotors)
     what = "parallelograms and counter-rotation gears" if with_rotors else "parallelograms"
@@ -329,8 +334,7 @@ def counterrotation(
     ------
     AnalysisError
         A spec of another type, or a motion the legs cannot follow."""
-    model, settings = inputs(model, settings)
-    legs = designs(model, settings)
+    model, settings, legs = balanced(model, settings)
     rotors = [rotors_for(leg, settings.gear_ratio) for leg in legs]
     traj = trajectory_of(settings, model, samples)
     motion = leg_motion(model, traj)

@@ -17,7 +17,7 @@ from mechsyn.balance.cost import BalancingCost, StaticCost, cost, original_param
 from mechsyn.balance.counterrotation import BalanceSettings, rotors_for, trajectory_of, verify
 from mechsyn.balance.design import Infeasible, arm_and_mass, bar_with_end_mass, design_leg, leg_terms
 from mechsyn.balance.torques import TorqueBasis, torque_basis
-from mechsyn.errors import AnalysisError, require_spec
+from mechsyn.errors import AnalysisError, require_mechanism
 from mechsyn.limits import MASS_RANGE
 from mechsyn.kinematics import leg_motion
 from mechsyn.model.three_rrr import ThreeRRRModel
@@ -72,9 +72,7 @@ class Problem:
 
 def problem(spec: Spec, method: str, objective: str | None = None) -> Problem:
     """The optimisation problem of a 3rrr spec (`balance.optimize`, or the defaults) for `method`."""
-    mech = require_spec(spec).mechanism
-    if not isinstance(mech, ThreeRRR):
-        raise AnalysisError(f"mechanism.type: balancing needs type 3rrr (got {mech.type})")
+    require_mechanism(spec, ThreeRRR, "balancing")
     bal = spec.balance or Balance()
     opt = bal.optimize or Optimize()
     objective = objective or opt.objective

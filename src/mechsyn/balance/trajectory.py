@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mechsyn.balance.counterrotation import LAYOUT, BalanceSettings, BalancedDesign, LegResult, designs, inputs, path_of
+from mechsyn.balance.counterrotation import LAYOUT, BalanceSettings, BalancedDesign, LegResult, balanced, path_of
 
 # the annotations of BalancedDesign's fields, for pydantic 2.6, which resolves an inherited dataclass's fields in
 # the subclass's module (the result schemas); newer pydantic resolves them where they are written
@@ -186,8 +186,7 @@ def plan(model: ThreeRRRModel | Spec, settings: BalanceSettings | None = None, s
     ------
     AnalysisError
         A spec of another type, or a motion the legs cannot follow."""
-    model, settings = inputs(model, settings)
-    legs = designs(model, settings)
+    model, settings, legs = balanced(model, settings)
     tr = settings.trajectory
     if tr is None:
         raise AnalysisError("balance.trajectory: missing: give {from, to, phi, duration} (and optional waypoints)")

@@ -148,12 +148,10 @@ def spring_model(
     """(model, settings): a model with its settings (default ones), or a spring-3rpr spec's, read at the edge."""
     if isinstance(spec, SpringRPRModel):
         return spec, settings or SwitchSettings()
-    from mechsyn.errors import require_spec
+    from mechsyn.errors import require_mechanism
     from mechsyn.schema.models import SpringRPR
 
-    spec = require_spec(spec)
-    if not isinstance(spec.mechanism, SpringRPR):
-        raise AnalysisError(f"mechanism.type: {what} needs type spring-3rpr (got {spec.mechanism.type})")
+    require_mechanism(spec, SpringRPR, what)
     return SpringRPRModel.from_spec(spec), settings or SwitchSettings.of(spec)
 
 

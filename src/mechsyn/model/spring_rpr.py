@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from mechsyn.errors import AnalysisError, require_spec
+from mechsyn.errors import require_mechanism
 from mechsyn.model.geometry import frozen, rot, triangle_inertia
 
 if TYPE_CHECKING:  # the spec models (pydantic, ~0.1 s) are imported by from_spec only: a process that unpickles
@@ -68,9 +68,7 @@ class SpringRPRModel:
             A spec of another type."""
         from mechsyn.schema.models import SpringRPR
 
-        mech = require_spec(spec).mechanism
-        if not isinstance(mech, SpringRPR):
-            raise AnalysisError(f"mechanism.type: this analysis needs type spring-3rpr (got {mech.type})")
+        mech = require_mechanism(spec, SpringRPR, "this analysis")
         springs = mech.spring_list()
         plate_inertia, centroid = triangle_inertia(np.array(mech.platform.anchors), mech.platform.mass)
         inertia = mech.platform.inertia if mech.platform.inertia is not None else plate_inertia

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from mechsyn.errors import AnalysisError, require_spec
+from mechsyn.errors import AnalysisError, require_mechanism
 from mechsyn.model.geometry import frozen, perp, rot, triangle_inertia
 
 STANDARD_GRAVITY = (0.0, -9.80665)  # m/s^2: standard gravity down the plane's y axis, the spec's default
@@ -69,11 +69,9 @@ class ThreeRRRModel:
         ------
         AnalysisError
             A spec of another type."""
-        mech = require_spec(spec).mechanism
         from mechsyn.schema.models import ThreeRRR
 
-        if not isinstance(mech, ThreeRRR):
-            raise AnalysisError(f"mechanism.type: this analysis needs type 3rrr (got {mech.type})")
+        mech = require_mechanism(spec, ThreeRRR, "this analysis")
         legs = mech.leg_list()
         prox = np.array([_link_props(leg.proximal) for leg in legs])
         dist = np.array([_link_props(leg.distal) for leg in legs])

@@ -851,15 +851,13 @@ def synthesize(
     ------
     AnalysisError
         A spec of another type, no targets, or a request that cannot be met (Infeasible says why)."""
-    from mechsyn.errors import require_spec
+    from mechsyn.errors import require_mechanism
     from mechsyn.schema.loader import dump_spec, load_spec
     from mechsyn.schema.models import SpringRPR
     from mechsyn.statics.equilibria import equilibria
     from mechsyn.synthesis.robust import Goal, refine
 
-    spec = require_spec(spec)
-    if not isinstance(spec.mechanism, SpringRPR):
-        raise AnalysisError(f"mechanism.type: synthesis needs type spring-3rpr (got {spec.mechanism.type})")
+    require_mechanism(spec, SpringRPR, "synthesis")
     sec = spec.synthesis
     if targets is None:
         if sec is None:
