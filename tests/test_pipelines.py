@@ -60,6 +60,27 @@ def test_a_usage_error_after_loading_is_a_json_error_too():
     assert r.exit_code == 2 and "not stable" in json.loads(r.stdout)["error"][0]["reason"]
 
 
+def test_an_analysis_refusal_that_names_a_spec_field_is_located_like_a_spec_error(tmp_path):
+    """A spring spec given to `balance`, and a 3rrr spec without its parallelograms: the error names the file, the
+    YAML path and its line (or its nearest ancestor's), on stderr and in the JSON error document; from stdin
+    there is no file to point into, and the message stands alone."""
+    lines = RPR.read_text().splitlines()
+    at = next(n for n, text in enumerate(lines, 1) if text.strip().startswith("type:"))
+    r = run_cli("balance", str(RPR))
+    assert r.exit_code == 2 and f"{RPR}:{at}:" in r.stderr and "mechanism.type: balancing needs type 3rrr" in r.stderr
+    doc = json.loads(run_cli("balance", str(RPR), "-f", "json").stdout)["error"]
+    assert len(doc) == 1 and (doc[0]["file"], doc[0]["path"], doc[0]["line"]) == (str(RPR), "mechanism.type", at)
+    assert doc[0]["reason"] == "balancing needs type 3rrr (got spring-3rpr)"
+    text = "".join(line for line in RRR.read_text().splitlines(True) if "parallelogram:" not in line)
+    bare = tmp_path / "bare.yaml"
+    bare.write_text(text)
+    balance_at = next(n for n, line in enumerate(text.splitlines(), 1) if line.startswith("balance:"))
+    doc = json.loads(run_cli("balance", str(bare), "-f", "json").stdout)["error"][0]
+    assert doc["path"] == "balance.parallelogram" and balance_at < doc["line"] <= balance_at + 1, doc
+    r = run_cli("balance", "-", input=text)
+    assert r.exit_code == 2 and "<stdin>: balance.parallelogram: missing" in r.stderr
+
+
 def test_json_in_a_real_pipe_on_a_bad_spec(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text(BAD)

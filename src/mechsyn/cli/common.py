@@ -244,14 +244,41 @@ def load_each(spec_args: list[str], analyse: Callable[[Any], T]) -> tuple[list[O
     return out, failed
 
 
+def _located(source: str | None, message: str):
+    """The `Problem` of an AnalysisError whose message starts with a YAML path of the spec file `source`
+    ("balance.parallelogram: missing: ..."), with the line and column of that path or of its nearest ancestor
+    in the file; None for other messages, or when the spec came from stdin."""
+    import re
+
+    from mechsyn.errors import Problem
+    from mechsyn.schema.models import Spec
+    from mechsyn.schema.yaml_source import parse
+
+    m = re.fullmatch(r"([A-Za-z_]\w*(?:\.[A-Za-z_]\w*|\[\d+\])*): (.+)", message, re.S)
+    top = {f.alias or name for name, f in Spec.model_fields.items()}
+    if m is None or source in (None, "-") or m.group(1).split(".")[0].split("[")[0] not in top:
+        return None
+    path = tuple(int(t[1:-1]) if t[0] == "[" else t for t in re.findall(r"\[\d+\]|[A-Za-z_]\w*", m.group(1)))
+    try:
+        mark = parse(Path(str(source)).read_bytes(), str(source)).line_of(path)
+    except Exception:  # noqa: BLE001 - the file changed or went since it was loaded: no line, the message stands
+        mark = None
+    return Problem(m.group(1), m.group(2), *(mark or (None, None)))
+
+
 def _attempt(fn: Callable[[], Any], source: str | None, then: Callable[[Any], T]) -> T:
-    """`then(fn())`; an AnalysisError of either becomes exit code 2, its message prefixed with the spec's name."""
+    """`then(fn())`; an AnalysisError of either becomes exit code 2, its message prefixed with the spec's name
+    (and, when it names a YAML path of the spec, that path's line and column)."""
     from mechsyn.errors import AnalysisError
 
     try:
         return then(fn())
     except AnalysisError as exc:
         where = "<stdin>" if source == "-" else source
+        problem = _located(source, str(exc))
+        if problem is not None and where:
+            _print_problems(where, [problem])
+            raise typer.Exit(2) from None
         raise fail(f"{where}: {exc}" if where else str(exc)) from None
 
 
