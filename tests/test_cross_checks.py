@@ -32,6 +32,7 @@ def test_control_to_a_saddle_is_refused_before_integrating():
     assert r.exit_code == 2 and "not stable" in r.stderr
 
 
+@pytest.mark.xdist_group("two-state-design")  # shares a fixture computed once a worker
 @pytest.mark.slow
 def test_a_synthesised_spec_with_moved_anchors_takes_the_default_inertia(two_state_design):
     r = two_state_design

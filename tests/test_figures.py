@@ -51,6 +51,7 @@ def test_a_label_goes_where_nothing_is_drawn():
         assert float(np.min(np.hypot(*(spot - obstacles).T))) >= 0.99 * best - 1e-12
 
 
+@pytest.mark.xdist_group("all-figures")  # shares a fixture computed once a worker
 @pytest.mark.slow
 def test_equilibria_out_draws_the_overview_and_all_adds_one_figure_each(tmp_path, all_figures):
     spec = str(SPECS / "spring-3rpr.yaml")

@@ -26,6 +26,7 @@ def margin_design():
     return ss.synthesize(load_spec(RPR), targets=GUIDE, vary="all", only=True, objective="margin")
 
 
+@pytest.mark.xdist_group("margin-design")  # shares a fixture computed once a worker
 @pytest.mark.slow
 def test_barrier_objective_makes_the_guide_example_robust(margin_design):
     """The least-change design's weak target has a 1e-4 J barrier and a fold 0.025 % away; the barrier
@@ -103,6 +104,7 @@ def test_fold_sensitivity_is_the_rate_along_the_followed_equilibrium():
         assert lam[0, 0] == pytest.approx(np.linalg.eigvalsh(S @ hessian(model, q[None])[0] @ S)[0], rel=1e-12)
 
 
+@pytest.mark.xdist_group("margin-design")  # shares a fixture computed once a worker
 @pytest.mark.slow
 def test_tolerance_objective_moves_the_targets_away_from_their_folds(margin_design):
     r = ss.synthesize(

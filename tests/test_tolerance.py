@@ -81,6 +81,7 @@ def test_survival_on_the_shipped_spec_agrees_with_a_direct_loop(tmp_path):
         assert (out / name).is_file()
 
 
+@pytest.mark.xdist_group("two-state-design")  # shares a fixture computed once a worker
 @pytest.mark.slow
 def test_a_fragile_state_is_lost_in_the_fraction_a_direct_loop_finds(tmp_path, two_state_design):
     """The margin design of the synthesis guide, whose target 0 is 0.025 % of a free length from a fold:

@@ -66,6 +66,7 @@ def test_force_merges_and_keeps_the_users_files(tmp_path):
     assert run_cli("dof", str(FOUR), "--out", str(d)).exit_code == 2
 
 
+@pytest.mark.xdist_group("all-figures")  # shares a fixture computed once a worker
 @pytest.mark.slow
 def test_mechsyn_folder_is_replaced_whole(tmp_path, all_figures):
     d = tmp_path / "eq"
@@ -434,6 +435,7 @@ def test_figures_have_readable_fonts_labels_and_one_scale(tmp_path):
     assert [ax.get_ylabel() for ax in ts.axes] == ["x (m)", "y (m)", "phi (rad)", "E(t) - E(0) (J)"]
 
 
+@pytest.mark.xdist_group("all-figures")  # shares a fixture computed once a worker
 @pytest.mark.slow
 def test_output_files_are_zero_padded_and_reports_complete(tmp_path, all_figures):
     from mechsyn.report.figures import figure_name
