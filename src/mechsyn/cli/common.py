@@ -248,22 +248,20 @@ def _located(source: str | None, message: str):
     """The `Problem` of an AnalysisError whose message starts with a YAML path of the spec file `source`
     ("balance.parallelogram: missing: ..."), with the line and column of that path or of its nearest ancestor
     in the file; None for other messages, or when the spec came from stdin."""
-    import re
-
     from mechsyn.errors import Problem
     from mechsyn.schema.models import Spec
-    from mechsyn.schema.yaml_source import parse
+    from mechsyn.schema.yaml_source import parse, parse_path
 
-    m = re.fullmatch(r"([A-Za-z_]\w*(?:\.[A-Za-z_]\w*|\[\d+\])*): (.+)", message, re.S)
+    head, _, reason = message.partition(": ")
+    path = parse_path(head)
     top = {f.alias or name for name, f in Spec.model_fields.items()}
-    if m is None or source in (None, "-") or m.group(1).split(".")[0].split("[")[0] not in top:
+    if path is None or not reason or source in (None, "-") or path[0] not in top:
         return None
-    path = tuple(int(t[1:-1]) if t[0] == "[" else t for t in re.findall(r"\[\d+\]|[A-Za-z_]\w*", m.group(1)))
     try:
         mark = parse(Path(str(source)).read_bytes(), str(source)).line_of(path)
     except Exception:  # noqa: BLE001 - the file changed or went since it was loaded: no line, the message stands
         mark = None
-    return Problem(m.group(1), m.group(2), *(mark or (None, None)))
+    return Problem(head, reason, *(mark or (None, None)))
 
 
 def _attempt(fn: Callable[[], Any], source: str | None, then: Callable[[Any], T]) -> T:

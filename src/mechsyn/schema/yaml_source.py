@@ -74,6 +74,22 @@ class Located:
         return None
 
 
+_TOKEN = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)")
+
+
+def parse_path(text: str) -> PathT | None:
+    """``mechanism.base.anchors[1][1]`` -> ``('mechanism', 'base', 'anchors', 1, 1)``; None for text that is no
+    such path (the inverse of `format_path`)."""
+    path: list[str | int] = []
+    for part in text.split("."):
+        m = _TOKEN.fullmatch(part)
+        if not m:
+            return None
+        path.append(m.group(1))
+        path += [int(i) for i in re.findall(r"\[(\d+)\]", m.group(2))]
+    return tuple(path)
+
+
 def format_path(path: PathT) -> str:
     """``('mechanism', 'springs', 1, 'stiffness')`` -> ``mechanism.springs[1].stiffness``."""
     out = ""

@@ -10,7 +10,6 @@ import difflib
 import hashlib
 import json
 import math
-import re
 from dataclasses import dataclass
 from typing import Any
 
@@ -18,6 +17,7 @@ import numpy as np
 
 from mechsyn.errors import AnalysisError
 from mechsyn.limits import MAX_COORDINATE, MAX_SWEEP_DESIGNS
+from mechsyn.schema.yaml_source import format_path, parse_path
 from mechsyn.vocabulary import SweepAnalysis
 
 PathT = tuple[Any, ...]
@@ -28,29 +28,15 @@ class SweepError(AnalysisError):
     """A sweep that cannot start: a field that names no number, a bad range, too many designs."""
 
 
-_TOKEN = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)")
-
-
 def parse_field(text: str) -> PathT:
     """``mechanism.base.anchors[1][1]`` -> ``('mechanism', 'base', 'anchors', 1, 1)``."""
-    path: list[Any] = []
-    for part in text.split("."):
-        m = _TOKEN.fullmatch(part)
-        if not m:
-            raise SweepError(
-                f"{text!r}: not a field path (write it as in the error messages, e.g. "
-                "mechanism.springs.free_length or mechanism.base.anchors[1][1])"
-            )
-        path.append(m.group(1))
-        path += [int(i) for i in re.findall(r"\[(\d+)\]", m.group(2))]
-    return tuple(path)
-
-
-def format_field(path: PathT) -> str:
-    out = ""
-    for p in path:
-        out += f"[{p}]" if isinstance(p, int) else (f".{p}" if out else str(p))
-    return out
+    path = parse_path(text)
+    if path is None:
+        raise SweepError(
+            f"{text!r}: not a field path (write it as in the error messages, e.g. "
+            "mechanism.springs.free_length or mechanism.base.anchors[1][1])"
+        )
+    return path
 
 
 def numbers(data: Any, path: PathT = ()) -> list[PathT]:
@@ -133,7 +119,7 @@ def parse_vary(text: str, random: bool) -> Vary:
 def check_fields(data: Any, varies: list[Vary]) -> None:
     """Each field names a number of the base spec, once; else SweepError with the nearest names."""
     seen = set()
-    have = [format_field(p) for p in numbers(data)]
+    have = [format_path(p) for p in numbers(data)]
     for v in varies:
         if v.path in seen:
             raise SweepError(f"--vary {v.field}: given twice")
@@ -143,7 +129,7 @@ def check_fields(data: Any, varies: list[Vary]) -> None:
         except KeyError:
             value = None
         if value is None or isinstance(value, bool) or not isinstance(value, (int, float)):
-            close = difflib.get_close_matches(format_field(v.path), have, n=3, cutoff=0.5)
+            close = difflib.get_close_matches(format_path(v.path), have, n=3, cutoff=0.5)
             hint = f" (did you mean {', '.join(close)}?)" if close else ""
             kind = "is not a number" if value is not None else "is not in the spec"
             raise SweepError(f"--vary {v.field}: {kind}{hint}; a field must name a number the spec already holds")
@@ -165,7 +151,7 @@ class Plan:
 
     @property
     def fields(self) -> list[str]:
-        return [format_field(v.path) for v in self.varies]
+        return [format_path(v.path) for v in self.varies]
 
     def batches(self) -> list[tuple[int, int]]:
         n = len(self.values)
@@ -181,7 +167,7 @@ class Plan:
             "analysis": self.analysis,
             "kind": self.kind,
             "vary": [
-                {"field": format_field(v.path), "low": v.low, "high": v.high, "count": v.count} for v in self.varies
+                {"field": format_path(v.path), "low": v.low, "high": v.high, "count": v.count} for v in self.varies
             ],
             "seed": self.seed,
             "designs": len(self.values),

@@ -11,7 +11,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from mechsyn.sweep.designs import PathT, Plan, SweepError, Vary, format_field, lookup, parse_field
+from mechsyn.schema.yaml_source import format_path
+from mechsyn.sweep.designs import PathT, Plan, SweepError, Vary, lookup, parse_field
 
 if TYPE_CHECKING:
     from mechsyn.sweep.store import SweepTable
@@ -120,12 +121,12 @@ def draw(data: dict, scatters: list[Scatter], samples: int, seed: int, distribut
             )
         for p in found:
             if p in paths:
-                raise SweepError(f"--vary {sc.field}: {format_field(p)} is scattered twice")
+                raise SweepError(f"--vary {sc.field}: {format_path(p)} is scattered twice")
             v = float(lookup(data, p))
             s = sc.sigma * abs(v) / 100 if sc.percent else sc.sigma
             if s == 0:
                 raise SweepError(
-                    f"--vary {sc.field}: {format_field(p)} is 0, so a percentage scatters nothing; give "
+                    f"--vary {sc.field}: {format_path(p)} is 0, so a percentage scatters nothing; give "
                     "an absolute SIGMA"
                 )
             paths.append(p)
@@ -183,7 +184,7 @@ def plan(
     if not states:
         raise SweepError("the nominal design has no stable equilibrium to follow")
     varies = tuple(
-        Vary(format_field(p), p, float(lo), float(hi), None)
+        Vary(format_path(p), p, float(lo), float(hi), None)
         for p, lo, hi in zip(d.paths, d.values.min(0), d.values.max(0))
     )
     context = {
