@@ -17,6 +17,7 @@ from mechsyn.dynamics.simulate import DEFAULT_ATOL, DEFAULT_RTOL
 from mechsyn.schema.models import Spec
 from mechsyn.statics.equilibria import SearchSettings
 from mechsyn.statics.energy import equilibrium_near
+from mechsyn.statics.normalize import from_normal, normalized, to_normal
 
 JUMP = 1.01  # the held torque, as a multiple of the fold torque
 REST = 1e-3  # frame lengths per second: nearly at rest (then Newton must confirm a stable equilibrium)
@@ -196,6 +197,7 @@ class _Runner:
         stable: list[tuple[int, np.ndarray]],
     ):
         self.damped, self.settings, self.model, self.par_of, self.ell = damped, settings, model, par_of, ell
+        self.normal = normalized(model)  # (model, frame) of the released platform's gradient flow
         self.barrier = barrier  # J: the lowest saddle energy of V at zero torque
         self.stable = stable
         self.simulated = 0.0  # s of motion integrated, for the report
@@ -286,9 +288,8 @@ class _Runner:
         flow) from q0, until the normalised gradient is below 1e-6, polished by Newton; None unless it is one
         of the stable states."""
         from mechsyn.statics.barriers import flow
-        from mechsyn.statics.normalize import from_normal, normalized, to_normal
 
-        mn, fr = normalized(self.model)
+        mn, fr = self.normal
         path, _ = flow(mn, to_normal(fr, np.asarray(q0, float)[None])[0], 1e-8, 1e-10, 1e-6)
         qe = _newton(self.par_of(0), self.model, from_normal(fr, path[-1:])[0], 0.0)
         if qe is None or self._which(qe) is None:

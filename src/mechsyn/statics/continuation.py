@@ -102,12 +102,18 @@ class Parameter:
             V, g, H = derivatives(m, q)
             return float(V), g, H, self._spring_dF(m, q)
         V, g, H = self.fgh(model, q, p)
+        if self.kind == "load":  # its difference quotient starts from this F
+            return V, g, H, self._load_dF(model, q, p, max(1.0, abs(p)), g)
         return V, g, H, self.dF(model, q, p, scale)
 
-    def _load_dF(self, model: SpringRPRModel, q: np.ndarray, p: float, h: float) -> np.ndarray:
+    def _load_dF(
+        self, model: SpringRPRModel, q: np.ndarray, p: float, h: float, F: np.ndarray | None = None
+    ) -> np.ndarray:
         """dF/dp of a load: grad V is linear in it, so (F(p + h) - F(p)) / h is exact up to round-off (the
-        springs' terms are the same bits in both)."""
-        return (self.fgh(model, q, p + h)[1] - self.fgh(model, q, p)[1]) / h
+        springs' terms are the same bits in both); `F`, when given, is F(p)."""
+        if F is None:
+            F = self.fgh(model, q, p)[1]
+        return (self.fgh(model, q, p + h)[1] - F) / h
 
     def _spring_dF(self, m: SpringRPRModel, q: np.ndarray) -> np.ndarray:
         """dF/dp for a stiffness (e_i dl_i/dq) or a free length (-k_i dl_i/dq), summed over the legs it sets."""
