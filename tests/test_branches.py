@@ -156,6 +156,45 @@ def test_the_shipped_spec_labels_its_near_pitchforks_by_its_own_asymmetry():
     _symmetric_folds(r.events)
 
 
+@pytest.mark.parametrize("broken", [False, True], ids=["symmetric", "broken"])
+def test_the_natural_driver_loses_stability_at_the_tracers_events(broken):
+    """Each stable state, followed by the natural driver in the shared free length both ways until it stops
+    being stable, stops at an event the pseudo-arclength tracer locates on its own branches: the same kind
+    (LP or BP) and multiplicity, at the same value and pose. The exactly symmetric geometry gives pitchforks
+    (BP, one with a double zero eigenvalue); A1 moved by ~1e-6 of the frame length unfolds three into folds."""
+    from mechsyn.statics.branches import parameter_of
+    from mechsyn.statics.continuation import stability_limit
+    from mechsyn.statics.normalize import frame_of
+
+    text = EXACT.replace("[[0.0, 0.0], [2.0", "[[3e-6, 5e-6], [2.0") if broken else EXACT
+    spec = load_spec(text)
+    model = SpringRPRModel.from_spec(spec)
+    ell = frame_of(model).ell
+    par = parameter_of(spec, model, None, FREE)
+    lo, hi = 1.2, 8.0
+    traced = [e for e in branches(spec, parameter=FREE, value_range=(lo, hi)).events if e.kind != "NS"]
+    kinds = []
+    for state in (e for e in equilibria(model).equilibria if e.stable):
+        for end in (lo, hi):
+            loss = stability_limit(model, state.pose.array, par, end, ell)
+            if loss is None:
+                continue
+            assert loss.event is not None and (loss.value - par.nominal) * (end - par.nominal) > 0
+            gap = lambda e: (
+                abs(e.parameter - loss.value) / (hi - lo) + math.dist(e.pose.array[:2], loss.event.q[:2]) / ell
+            )
+            near = min(traced, key=gap)
+            assert abs(near.parameter - loss.value) <= 1e-7 * (hi - lo)
+            assert math.dist(near.pose.array[:2], loss.event.q[:2]) <= 1e-5 * ell
+            assert near.kind == loss.event.kind
+            assert (near.multiplicity or 1) == loss.event.multiplicity
+            kinds.append((loss.event.kind, loss.event.multiplicity))
+    if broken:
+        assert kinds.count(("LP", 1)) == 4 and kinds.count(("BP", 1)) == 1
+    else:
+        assert kinds.count(("BP", 1)) == 4 and kinds.count(("BP", 2)) == 1
+
+
 @pytest.mark.slow
 def test_a_double_zero_eigenvalue_is_a_branch_point_and_its_side_branches_are_traced():
     """On the exactly symmetric geometry the D3-symmetric centre has pitchforks at L = sqrt 3 and 5/sqrt 3 and

@@ -206,7 +206,8 @@ def _with_payload(F: float):
 def test_payload_capacity_is_where_the_equilibria_count_changes():
     """The shipped spec under a downward payload at the COM, three ways: `branches --parameter
     mechanism.loads.force[1]` (pseudo-arclength, its folds located on the extended system), `equilibria
-    --payload 0,-1` (natural continuation, the loss of stability bisected) and, independently, bisecting the
+    --payload 0,-1` (natural continuation, the loss of stability bisected and labelled by the same fold test)
+    and, independently, bisecting the
     count of the complete equilibrium sets between 0.98 and 1.02 x the capacity, which loses two equilibria
     per state folding there (the state and a saddle). The mirror states' capacities agree."""
     from mechsyn.statics.branches import branches
@@ -225,7 +226,7 @@ def test_payload_capacity_is_where_the_equilibria_count_changes():
         if p.capacity is None:  # carries more than the branches' range too
             assert c.capacity is None and c.ends is None
             continue
-        assert c.capacity == pytest.approx(p.capacity, rel=1e-7) and c.event == "LP"
+        assert c.capacity == pytest.approx(p.capacity, rel=1e-7) and c.event == p.event == "LP"
         assert math.dist(c.fold_pose[:2], p.fold_pose[:2]) < 1e-3 and math.dist(c.snaps_to[:2], p.snaps_to[:2]) < 1e-6
     for p in finite:
         lo, hi = 0.98 * p.capacity, 1.02 * p.capacity

@@ -134,7 +134,7 @@ def test_robustness_is_the_nearest_fold_of_the_complete_set(spec):
     is anywhere near where it was."""
     r = synthesize(spec, targets=[[1.5, 1.0, 0.0]], vary="springs", objective="margin")
     near = r.robustness[0].nearest
-    assert near is not None
+    assert near is not None and near.event == "LP"  # a fold: the state vanishes there
     data = yaml.safe_load(r.result_spec)
     path = parse_field("mechanism." + near.parameter)
     ell = frame_of(SpringRPRModel.from_spec(load_spec(r.result_spec))).ell

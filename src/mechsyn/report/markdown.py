@@ -375,7 +375,7 @@ def optimization_lines(result: CounterRotationResult | TrajectoryResult) -> list
 
 def synthesis_report(result: SynthesisResult, figures: list[tuple[str, str]]) -> str:
     """report.md of `mechsyn synthesize`: targets, the design, the whole equilibrium set, robustness."""
-    from mechsyn.report.synthesis import fold_text, objective_line
+    from mechsyn.report.synthesis import fold_text, loss_text, objective_line
 
     lines = [
         f"# Synthesis of {result.mechanism}: {result.status}",
@@ -431,15 +431,15 @@ def synthesis_report(result: SynthesisResult, figures: list[tuple[str, str]]) ->
         "The change of one parameter (the others held) at which each target state "
         "stops being stable (its nearest fold), relative to the parameter's value for a stiffness (searched "
         "from 0.1 x to 10 x) or free length (0.01 x to 10 x), and to the frame length for an anchor coordinate "
-        "(within one frame length).",
+        "(within one frame length), and what happens there: LP, a fold, where the state vanishes and the "
+        "platform snaps; BP, a branch point, where it turns unstable as other branches cross it.",
         "",
         "| target | parameter | value | relative to | decrease | increase |",
         "|---|---|---|---|---|---|",
     ]
     for r in result.robustness:
         for row in r.parameters:
-            dec = num(100 * row.decrease, "+.4g") + " %" if row.decrease is not None else "none"
-            inc = num(100 * row.increase, "+.4g") + " %" if row.increase is not None else "none"
+            dec, inc = loss_text(row.decrease, row.decrease_event), loss_text(row.increase, row.increase_event)
             lines.append(
                 f"| {r.target} | {row.parameter} | {num(row.value, '.6g')} | "
                 f"{num(row.relative_to, '.6g')} | {dec} | {inc} |"

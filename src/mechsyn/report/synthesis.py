@@ -12,13 +12,22 @@ if TYPE_CHECKING:  # the result types, for annotations: importing them would slo
 
 def fold_text(near: Fold | None) -> str:
     """A target's nearest fold: the parameter and its change (a percentage of the value for a stiffness or
-    free length; metres, and the percentage of the frame length, for an anchor coordinate)."""
+    free length; metres, and the percentage of the frame length, for an anchor coordinate), and its event (LP
+    a fold, BP a branch point)."""
     if not near:
         return "none within range"
     rel = num(100 * near.relative_change, "+.3g")
+    kind = f" ({near.event})" if near.event else ""
     if "anchors" in near.parameter:
-        return f"{near.parameter} {num(near.change, '+.3g')} m ({rel} % of l)"
-    return f"{near.parameter} {rel} %"
+        return f"{near.parameter} {num(near.change, '+.3g')} m ({rel} % of l){kind}"
+    return f"{near.parameter} {rel} %{kind}"
+
+
+def loss_text(change: float | None, event: str | None) -> str:
+    """One way of a robustness row: the relative change (a percentage) and its event, LP or BP."""
+    if change is None:
+        return "none"
+    return num(100 * change, "+.4g") + " %" + (f" ({event})" if event else "")
 
 
 def objective_line(obj: RobustSummary) -> str:

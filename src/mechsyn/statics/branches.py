@@ -17,7 +17,8 @@ from mechsyn.model.geometry import Pose
 from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.model.summary import SpringRPRSummary, model_summary
 from mechsyn.statics import symmetry
-from mechsyn.statics.continuation import ARCLENGTH, Parameter, Varied
+from mechsyn.statics.continuation import ARCLENGTH, Branch, End, Event, Parameter, Point, Scaled, Stop, Varied
+from mechsyn.statics.continuation import classified, double_zero
 from mechsyn import _core
 from mechsyn.statics.energy import derivatives, equilibrium_near, packed
 from mechsyn.statics.verify import distinct
@@ -135,57 +136,22 @@ def _load_parameter(
 # --- continuation --------------------------------------------------------------------------------
 
 
-@dataclass
-class Point:
-    p: float
-    q: np.ndarray
-    tangent: np.ndarray  # scaled
-    eig: np.ndarray  # Hessian eigenvalues (ascending)
-
-
-@dataclass
-class Branch:
-    points: list[Point] = field(default_factory=list)
-    end: str = ""
-    closed: bool = False
-    collapse: int | None = None  # the spring (0-based) whose collapse ends this direction
-
-
-@dataclass(frozen=True)
-class Event:
-    kind: str  # "LP" or "BP"
-    p: float
-    q: np.ndarray
-    branch: int
-    residual: float
-    test: float  # |v . dF/dp| in scaled units, v the unit null vector of the Hessian: 0 at a BP
-    bound: float  # the round-off bound of `test`
-    mirror: int | None = None  # the leg on the mirror line of the pitchfork this event is (or unfolds)
-    asymmetry: float | None = None  # that mirror's asymmetry of the geometry (dimensionless)
-    multiplicity: int = 1  # Hessian eigenvalues through zero at the event (2: a double zero, rank <= 2)
-    collapse: int | None = None  # NS events: the spring (0-based) that reaches zero length there
-
-
-class Tracer:
+class Tracer(Scaled):
     """The pseudo-arclength driver: follows the problem `Varied(model, par)` over the parameter range [lo, hi]
     through folds, in (q, p) scaled by `S` (the frame length, 1 rad, the range), with the `ARCLENGTH` steps; a
     branch's LP and BP events are located on it afterwards (`trace_all`)."""
 
+    problem: Varied
+
     def __init__(self, model: SpringRPRModel, par: Parameter, lo: float, hi: float):
-        self.model, self.par, self.lo, self.hi = model, par, lo, hi
         f = frame_of(model)
-        self.ell = f.ell
-        self.problem = Varied(model, par, f.ell)
-        self.k_ref = f.k_ref
-        span = hi - lo
-        self.P = span if span > 0 else 1.0
-        self.S = np.array([self.ell, self.ell, 1.0, self.P])  # Y = y / S
-        self.fscale = np.array([self.k_ref * self.ell, self.k_ref * self.ell, self.k_ref * self.ell**2])
+        super().__init__(Varied(model, par, f.ell), hi - lo, f.k_ref)
+        self.model, self.par, self.lo, self.hi = model, par, lo, hi
         self._cache: dict[bytes, tuple] = {}
         self.stopped = ""  # set when a budget ended the tracing
 
     def _eval(self, y: np.ndarray):
-        """(F scaled, J scaled, H) at y, remembered for the last few points (the corrector, the tangent and
+        """(F scaled, J scaled, H) at y in one pass, remembered for the last few points (the corrector, the tangent and
         the point's data all ask for the same ones)."""
         key = y.tobytes()
         hit = self._cache.get(key)
@@ -197,13 +163,6 @@ class Tracer:
                 self._cache.clear()
             self._cache[key] = hit
         return hit
-
-    def F(self, y: np.ndarray) -> np.ndarray:
-        return self._eval(y)[0]
-
-    def J(self, y: np.ndarray) -> np.ndarray:
-        """dF/dY (3, 4) in scaled units."""
-        return self._eval(y)[1]
 
     def tangent(self, y: np.ndarray, prev: np.ndarray | None) -> np.ndarray:
         _, _, Vt = np.linalg.svd(self.J(y))
@@ -259,8 +218,7 @@ class Tracer:
                 return self._trace(y0, direction)
         except np.linalg.LinAlgError:
             return Branch(
-                [self.info(y0, self.tangent(y0, None))] if np.all(np.isfinite(y0)) else [],
-                "a numerical failure (singular or non-finite Jacobian)",
+                [self.info(y0, self.tangent(y0, None))] if np.all(np.isfinite(y0)) else [], (Stop(End.NUMERICAL),)
             )
 
     def _trace(self, y0: np.ndarray, direction: float) -> Branch:
@@ -279,12 +237,12 @@ class Tracer:
             if y_new is None or np.linalg.norm((y_new - y_pred) / self.S) > 0.05 * h + 1e-9:
                 h /= 2
                 if h < hmin:
-                    br.end = "the corrector failed (the branch could not be continued)"
+                    br.stops = (Stop(End.FAILED),)
                     return br
                 continue
             tiny = tiny + 1 if h < 1e-5 else 0
             if tiny > 50:
-                br.end = "a degenerate point (the branch cannot be continued: a continuum of equilibria?)"
+                br.stops = (Stop(End.DEGENERATE),)
                 return br
             t_new = self.tangent(y_new, t)
             if t_new @ t < 0.9 and h > hmin * 4:  # a sharp turn: the step may have jumped to a nearby branch
@@ -302,12 +260,11 @@ class Tracer:
                 if h > hmin * 4:  # close in on the collapse, so the branch ends as near it as the steps allow
                     h /= 4
                     continue
-                br.end = f"spring {leg + 1} collapses (zero length)"
-                br.collapse = leg
+                br.stops = (Stop(End.COLLAPSE, leg),)
                 return br
             y, t = y_new, t_new
             if not self.lo <= y[3] <= self.hi:
-                br.end = "left the parameter range"
+                br.stops = (Stop(End.LEFT),)
                 br.points.append(self.info(y, t))
                 return br
             br.points.append(self.info(y, t))
@@ -315,11 +272,10 @@ class Tracer:
             back = (y - y0) / self.S
             back[2] = math.remainder(back[2], 2 * math.pi)  # phi modulo 2 pi: a branch may wind round in phi
             if travelled > 10 * h and np.linalg.norm(back) < 1.5 * h:
-                br.end = "closed on itself (a loop)"
-                br.closed = True
+                br.stops = (Stop(End.CLOSED),)
                 return br
             h = min(hmax, h * steps.grow) if its <= 3 else (h * 0.7 if its > 6 else h)
-        br.end = "point limit"
+        br.stops = (Stop(End.BUDGET),)
         return br
 
     def augmented_det(self, pt: Point) -> float:
@@ -329,36 +285,6 @@ class Tracer:
     def locate_fold(self, a: Point, b: Point) -> tuple[np.ndarray, float]:
         """Newton on (F = 0, H v = 0, v.v = 1) from the midpoint of a fold-bracketing step; ((q, p), residual)."""
         return self.refine_fold(np.append((a.q + b.q) / 2, (a.p + b.p) / 2))
-
-    def refine_fold(self, y: np.ndarray) -> tuple[np.ndarray, float]:
-        """Newton on (F = 0, H v = 0, v.v = 1) from (q, p) = y; ((q, p), residual)."""
-        _, _, H = self.problem.derivatives(y[3], y[:3])
-        w, V = np.linalg.eigh(H / self.fscale[:, None] * np.array([self.ell, self.ell, 1.0]))
-        v = V[:, np.argmin(np.abs(w))]
-        x = np.concatenate([y[:3] / self.S[:3], v, [y[3] / self.P]])
-
-        def G(x):
-            q = x[:3] * self.S[:3]
-            p = x[6] * self.P
-            _, g, H = self.problem.derivatives(p, q)
-            Hs = H * self.S[None, :3] / self.fscale[:, None]
-            return np.concatenate([g / self.fscale, Hs @ x[3:6], [x[3:6] @ x[3:6] - 1.0]])
-
-        for _ in range(40):
-            r = G(x)
-            if np.max(np.abs(r)) < 1e-14:
-                break
-            Jx = np.empty((7, 7))
-            for c in range(7):
-                e = np.zeros(7)
-                e[c] = 1e-7
-                Jx[:, c] = (G(x + e) - G(x - e)) / 2e-7
-            try:
-                x = x - np.linalg.solve(Jx, r)
-            except np.linalg.LinAlgError:
-                break
-        res = float(np.max(np.abs(G(x))))
-        return np.append(x[:3] * self.S[:3], x[6] * self.P), res
 
 
 MAX_RESTARTS = 3  # rounds of new starts from complete sets where the traced branches miss equilibria
@@ -452,7 +378,7 @@ def trace_all(
         """`b` cut at its first point on an already traced branch (that point kept, to join them)."""
         for k, pt in enumerate(b.points[1:], start=1):
             if covered(np.append(pt.q, pt.p)):
-                return Branch(b.points[: k + 1], "joins a branch traced before", False)
+                return Branch(b.points[: k + 1], (Stop(End.JOINED),))
         return b
 
     def run() -> None:
@@ -465,7 +391,7 @@ def trace_all(
                 if started(y0) or covered(y0):
                     continue
                 fwd = tr.trace(y0, +1.0)
-                back = tr.trace(y0, -1.0) if not fwd.closed else Branch([fwd.points[0]], "")
+                back = tr.trace(y0, -1.0) if not fwd.closed else Branch([fwd.points[0]])
                 if y0[3] != par.nominal:  # a restart: it ends where it meets a branch already traced
                     fwd, back = joined(fwd), joined(back)
             else:
@@ -475,7 +401,7 @@ def trace_all(
                 if corr is None or covered(corr):
                     continue
                 fwd = tr.trace(corr, +1.0)
-                back = tr.trace(corr, -1.0) if not fwd.closed else Branch([fwd.points[0]], "")
+                back = tr.trace(corr, -1.0) if not fwd.closed else Branch([fwd.points[0]])
             pts = list(reversed(back.points)) + fwd.points[1:]
             for end, pt in ((back, pts[0]), (fwd, pts[-1])):
                 if end.collapse is not None:  # V is not smooth there: the count changes by one
@@ -483,7 +409,7 @@ def trace_all(
                         Event("NS", float(pt.p), pt.q.copy(), len(branches), 0.0, 0.0, 0.0, collapse=end.collapse)
                     )
             mark_crossings(pts)
-            b = Branch(pts, end=fwd.end if fwd.closed else f"{back.end}; {fwd.end}", closed=fwd.closed)
+            b = Branch(pts, fwd.stops if fwd.closed else back.stops + fwd.stops)
             bid = len(branches)
             branches.append(b)
             if progress is not None:
@@ -493,10 +419,10 @@ def trace_all(
                     y, res = tr.locate_fold(a, c)
                     if np.max(np.abs(y[:3] - (a.q + c.q) / 2) / tr.S[:3]) < 0.5:
                         # a fold, or the branch turning at a branch point (a pitchfork's side branches)
-                        events.append(_classified(tr, y, res, bid, mirrors))
+                        events.append(classified(tr, y, res, bid, mirrors))
                 elif a.tangent @ c.tangent > 0.9 and tr.augmented_det(a) * tr.augmented_det(c) < 0:
                     y, res = _locate_bp(tr, a, c)
-                    ev = _classified(tr, y, res, bid, mirrors)
+                    ev = classified(tr, y, res, bid, mirrors)
                     if ev.kind == "LP" and ev.mirror is None:
                         continue  # [F_q F_p] keeps rank 3 and no symmetry is near: a jump of the tangent
                     events.append(ev)
@@ -515,21 +441,7 @@ def trace_all(
                     # two eigenvalues through zero at once (a symmetry's double eigenvalue: no fold, and det [J; t]
                     # keeps its sign): rank [F_q F_p] <= 2 there, a branch point whatever dF/dp is
                     y, res, W = _locate_double_zero(tr, a, c)
-                    J = tr.J(y)
-                    lam = np.linalg.eigvalsh(J[:, :3])
-                    bound = FOLD_TEST_ULPS * float(np.finfo(float).eps) * max(1.0, float(np.linalg.norm(J, 2)))
-                    events.append(
-                        Event(
-                            "BP",
-                            float(y[3]),
-                            y[:3].copy(),
-                            bid,
-                            res,
-                            float(np.sort(np.abs(lam))[1]),
-                            bound,
-                            multiplicity=2,
-                        )
-                    )
+                    events.append(double_zero(tr, y, res, bid))
                     for k in range(12):  # the branches born there leave within the null plane (p fixed to first order)
                         w = math.cos(k * math.pi / 6) * W[:, 0] + math.sin(k * math.pi / 6) * W[:, 1]
                         bp_seeds.append((y, np.append(w, 0.0)))
@@ -577,47 +489,6 @@ def _locate_double_zero(tr: Tracer, a: Point, c: Point) -> tuple[np.ndarray, flo
     lam, W = np.linalg.eigh(tr.J(best)[:, :3])
     near = np.argsort(np.abs(lam))[:2]
     return best, float(np.max(np.abs(tr.F(best)))), W[:, near]
-
-
-# The fold test |v . dF/dp| (scaled, v the unit null vector of the Hessian) is decided against this multiple of
-# eps times the scale of [F_q F_p]: below it the event is a branch point to round-off.
-FOLD_TEST_ULPS = 64
-
-
-def _classified(tr: Tracer, y: np.ndarray, residual: float, bid: int, mirrors: list[symmetry.Mirror]) -> Event:
-    """The event at the singular point y = (q, p), labelled with a stated margin (theory: branches.md).
-
-    - the fold test |v . dF/dp| within its round-off bound: a branch point;
-    - else, when y and v are mirror-symmetric and antisymmetric under a near-symmetry of the geometry (to
-      within what its asymmetry delta can unfold, ~ delta^(1/3) by the imperfect pitchfork's normal form):
-      a branch point when the geometry is symmetric to round-off (`symmetry.ROUNDOFF_ASYMMETRY`), otherwise
-      the fold that pitchfork unfolds into (refined as a fold), marked with the mirror and its asymmetry;
-    - else a fold."""
-    J = tr.J(y)
-    lam, W = np.linalg.eigh(J[:, :3])  # the scaled Hessian is symmetric
-    w = W[:, int(np.argmin(np.abs(lam)))]
-    test = float(abs(w @ J[:, 3]))
-    bound = FOLD_TEST_ULPS * float(np.finfo(float).eps) * max(1.0, float(np.linalg.norm(J, 2)))
-    if test <= bound:
-        return Event("BP", float(y[3]), y[:3].copy(), bid, residual, test, bound)
-    S3 = tr.S[:3]
-    for m in mirrors:
-        tol = min(0.05, 20.0 * max(m.asymmetry, symmetry.ROUNDOFF_ASYMMETRY) ** (1.0 / 3.0))
-        dq = (m.pose(y[:3]) - y[:3]) / S3
-        dq[2] = math.remainder(dq[2], 2 * math.pi)
-        anti = np.linalg.norm((m.jacobian(y[:3]) * S3[None, :] / S3[:, None]) @ w + w)
-        if np.linalg.norm(dq) > tol or anti > tol:
-            continue
-        if m.asymmetry <= symmetry.ROUNDOFF_ASYMMETRY:
-            return Event("BP", float(y[3]), y[:3].copy(), bid, residual, test, bound, m.leg, m.asymmetry)
-        yf, res = tr.refine_fold(y)
-        if np.linalg.norm((yf - y) / tr.S) > tol:  # Newton left the neighbourhood: keep the point found
-            yf, res = y, residual
-        Jf = tr.J(yf)
-        lam, W = np.linalg.eigh(Jf[:, :3])
-        tf = float(abs(W[:, int(np.argmin(np.abs(lam)))] @ Jf[:, 3]))
-        return Event("LP", float(yf[3]), yf[:3].copy(), bid, res, tf, bound, m.leg, m.asymmetry)
-    return Event("LP", float(y[3]), y[:3].copy(), bid, residual, test, bound)
 
 
 def _locate_bp(tr: Tracer, a: Point, c: Point) -> tuple[np.ndarray, float]:
@@ -829,7 +700,7 @@ def capacity_table(
     nominal value while it stays stable, the event (LP or BP) where it stops being stable gives how much the
     force component may change (N) before the state gives way, and the gradient flow just past it where the
     platform comes to rest. A branch that leaves the range still stable carries more than the range."""
-    from mechsyn.statics.payload import rest_from
+    from mechsyn.statics.payload import released
 
     out = []
     for sid, q0 in stable:
@@ -864,26 +735,21 @@ def capacity_table(
                     break
                 j, k = k, after(k)
             if k is None:  # the branch ends still stable
-                ends = br.end.split("; ")
-                end = ends[0] if step < 0 else ends[-1]
-                out.append(row if not end or "range" in end else replace(row, ends=end))
+                stop = (br.stops[0] if step < 0 else br.stops[-1]) if br.stops else None
+                out.append(row if stop is None or stop.end is End.LEFT else replace(row, ends=str(stop)))
                 continue
             e = _event_between(events, pts[j], pts[k], tr)
             if e is None:
                 out.append(replace(row, ends="it stops being stable between two branch points with no event located"))
                 continue
             beyond = par.model_at(model, e.p + sign * 1e-6 * max(abs(e.p - par.nominal), 1e-12))
-            start = e.q
-            if e.kind == "BP":  # the flow from the symmetric pose keeps its symmetry: start it off the mirror
-                w, V = np.linalg.eigh(derivatives(beyond, e.q)[2] * np.array([1.0, 1.0, 1.0 / tr.ell]))
-                start = e.q + 1e-4 * tr.S[:3] * V[:, 0]
             out.append(
                 replace(
                     row,
                     capacity=abs(e.p - par.nominal),
                     fold_pose=[float(v) for v in e.q],
                     event=e.kind,
-                    snaps_to=rest_from(beyond, start),
+                    snaps_to=released(beyond, e.q, e.kind, tr.ell),
                 )
             )
     return out

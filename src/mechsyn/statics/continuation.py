@@ -7,8 +7,9 @@ Theory: [theory/branches.md](../../../docs/theory/branches.md#one-problem-two-dr
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
-from dataclasses import dataclass, replace
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, replace
+from enum import Enum
 from typing import Any, Protocol
 
 import numpy as np
@@ -18,6 +19,7 @@ from mechsyn.model.spring_rpr import SpringRPRModel
 from mechsyn.statics import symmetry
 from mechsyn.statics.energy import derivatives, energy_gradient_hessian, equilibrium_near, leg_angle
 from mechsyn.statics.energy import length_derivatives
+from mechsyn.statics.normalize import frame_of
 
 # the test an equilibrium of the design passes to stay on the followed branch (e.g. stable)
 Keeps = Callable[[SpringRPRModel, np.ndarray], bool]
@@ -48,12 +50,7 @@ class Parameter:
         if self.kind == "load":
             if self.index[0] == 2:  # a moment changes sign under a reflection
                 return False
-            on_line = abs(float((np.asarray(self.point) - mirror.platform_point) @ mirror.platform_normal))
-            along = abs(float(mirror.base_normal[self.index[0]])) <= symmetry.ROUNDOFF_ASYMMETRY
-            return bool(
-                along
-                and on_line <= symmetry.ROUNDOFF_ASYMMETRY * max(1.0, float(np.max(np.abs(mirror.platform_point))))
-            )
+            return symmetry.keeps_force(mirror, np.eye(2)[self.index[0]], np.asarray(self.point))
         return self.kind in ("stiffness", "free_length") and self.index in ((0, 1, 2), (mirror.leg,))
 
     @property
@@ -158,8 +155,8 @@ def _min_eig(model: SpringRPRModel, q: np.ndarray, ell: float) -> float:
 
 class Problem(Protocol):
     """A one-parameter family of equilibrium problems grad V(q; p) = 0, what both drivers follow: the design at
-    the parameter value p (`model_at`), d(grad V)/dp at (p, q) (`slope`), and the length `ell` (m) that scales
-    their tolerances and steps."""
+    the parameter value p (`model_at`), (V, grad V, hess V) at (p, q) (`derivatives`), d(grad V)/dp there
+    (`slope`), and the length `ell` (m) that scales their tolerances and steps."""
 
     @property
     def ell(self) -> float: ...
@@ -167,6 +164,8 @@ class Problem(Protocol):
     def model_at(self, p: float) -> SpringRPRModel: ...
 
     def slope(self, p: float, q: np.ndarray) -> np.ndarray: ...
+
+    def derivatives(self, p: float, q: np.ndarray) -> tuple[Any, np.ndarray, np.ndarray]: ...
 
 
 @dataclass(frozen=True)
@@ -213,30 +212,255 @@ MAX_POINTS = 4000
 ARCLENGTH = Steps(0.02, 1.4, 1e-7, bisect=False, max_steps=MAX_POINTS, max_step=0.05)
 
 
-@dataclass(frozen=True)
-class Followed:
-    """How a continuation ended: `status` "reached" (the end value, at `p`, pose `q`), "lost" (the equilibrium
-    stops passing the test between `p`, where it still does at pose `q`, and `beyond`, bisected to adjacent
-    doubles when bisecting), "start" (the start fails the test), "failed" (steps below the smallest without
-    bisecting) or "budget" (the steps ran out)."""
+# --- the result both drivers return ----------------------------------------------------------------
 
-    status: str
+
+@dataclass
+class Point:
+    """One equilibrium of a branch: the parameter value p, the pose q (m, m, rad), the unit tangent in the
+    scaled coordinates Y = (x / ell, y / ell, phi, p / P) pointing the way the branch was followed, and the
+    Hessian's eigenvalues (ascending, SI)."""
+
     p: float
     q: np.ndarray
+    tangent: np.ndarray
+    eig: np.ndarray
+
+
+@dataclass(frozen=True)
+class Event:
+    """A singular point on a branch: a fold (LP), a branch point (BP), or a spring through zero length (NS)."""
+
+    kind: str  # "LP", "BP" or "NS"
+    p: float
+    q: np.ndarray
+    branch: int
+    residual: float
+    test: float  # |v . dF/dp| in scaled units, v the unit null vector of the Hessian: 0 at a BP
+    bound: float  # the round-off bound of `test`
+    mirror: int | None = None  # the leg on the mirror line of the pitchfork this event is (or unfolds)
+    asymmetry: float | None = None  # that mirror's asymmetry of the geometry (dimensionless)
+    multiplicity: int = 1  # Hessian eigenvalues through zero at the event (2: a double zero, rank <= 2)
+    collapse: int | None = None  # NS events: the spring (0-based) that reaches zero length there
+
+
+class End(str, Enum):
+    """Why a continuation stopped, in the words a branch's `end` gives."""
+
+    REACHED = "reached the end value"
+    LEFT = "left the parameter range"
+    LOST = "stopped passing its test"
+    START = "the start fails its test"
+    FAILED = "the corrector failed (the branch could not be continued)"
+    DEGENERATE = "a degenerate point (the branch cannot be continued: a continuum of equilibria?)"
+    COLLAPSE = "a spring collapses (zero length)"
+    CLOSED = "closed on itself (a loop)"
+    JOINED = "joins a branch traced before"
+    BUDGET = "point limit"
+    NUMERICAL = "a numerical failure (singular or non-finite Jacobian)"
+
+
+@dataclass(frozen=True)
+class Stop:
+    """Where one direction of a continuation stopped, and why; `spring` (0-based) for a collapse."""
+
+    end: End
+    spring: int | None = None
+
+    def __str__(self) -> str:
+        if self.end is End.COLLAPSE and self.spring is not None:
+            return f"spring {self.spring + 1} collapses (zero length)"
+        return self.end.value
+
+
+@dataclass
+class Branch:
+    """A followed branch, the result of both drivers: its points in order and why its ends stopped (`stops`:
+    one for a single direction, the backward then the forward one for a branch traced both ways). A natural
+    continuation that lost its test also gives the first value past the loss (`beyond`, bisected to adjacent
+    doubles) and the singular point there, labelled LP or BP with the tracer's fold test (`event`)."""
+
+    points: list[Point] = field(default_factory=list)
+    stops: tuple[Stop, ...] = ()
     beyond: float | None = None
+    event: Event | None = None
+
+    @property
+    def stop(self) -> Stop:
+        """The last stop: the forward direction's."""
+        return self.stops[-1]
+
+    @property
+    def closed(self) -> bool:
+        return bool(self.stops) and self.stops[-1].end is End.CLOSED
+
+    @property
+    def collapse(self) -> int | None:
+        """The spring (0-based) whose collapse ended the forward direction, or None."""
+        return self.stops[-1].spring if self.stops and self.stops[-1].end is End.COLLAPSE else None
+
+    @property
+    def end(self) -> str:
+        """Why the branch ends, in words ("; " between the backward and the forward direction)."""
+        return "; ".join(str(s) for s in self.stops)
 
 
-def natural(problem: Problem, keeps: Keeps, p0: float, end: float, q0: np.ndarray, steps: Steps) -> Followed:
+# --- the events, in the scaled coordinates both drivers share --------------------------------------------
+
+
+class Scaled:
+    """A `Problem` in the scaled coordinates Y = y / S, y = (x, y, phi, p), S = (ell, ell, 1 rad, P), with
+    grad V divided by `fscale` = (k ell, k ell, k ell^2) (k_ref the reference stiffness, N/m): where the
+    events are located and labelled, with their round-off bounds."""
+
+    def __init__(self, problem: Problem, P: float, k_ref: float):
+        self.problem = problem
+        self.ell = problem.ell
+        self.k_ref = k_ref
+        self.P = P if P > 0 else 1.0
+        self.S = np.array([self.ell, self.ell, 1.0, self.P])
+        self.fscale = np.array([k_ref * self.ell, k_ref * self.ell, k_ref * self.ell**2])
+
+    def _eval(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(F scaled, J = dF/dY scaled (3, 4), H) at y."""
+        _, g, H = self.problem.derivatives(y[3], y[:3])
+        dp = self.problem.slope(y[3], y[:3])
+        return g / self.fscale, np.column_stack([H, dp]) * self.S[None, :] / self.fscale[:, None], H
+
+    def F(self, y: np.ndarray) -> np.ndarray:
+        return self._eval(y)[0]
+
+    def J(self, y: np.ndarray) -> np.ndarray:
+        """dF/dY (3, 4) in scaled units."""
+        return self._eval(y)[1]
+
+    def refine_fold(self, y: np.ndarray) -> tuple[np.ndarray, float]:
+        """Newton on (F = 0, H v = 0, v.v = 1) from (q, p) = y; ((q, p), residual)."""
+        _, _, H = self.problem.derivatives(y[3], y[:3])
+        w, V = np.linalg.eigh(H / self.fscale[:, None] * np.array([self.ell, self.ell, 1.0]))
+        v = V[:, np.argmin(np.abs(w))]
+        x = np.concatenate([y[:3] / self.S[:3], v, [y[3] / self.P]])
+
+        def G(x):
+            q = x[:3] * self.S[:3]
+            p = x[6] * self.P
+            _, g, H = self.problem.derivatives(p, q)
+            Hs = H * self.S[None, :3] / self.fscale[:, None]
+            return np.concatenate([g / self.fscale, Hs @ x[3:6], [x[3:6] @ x[3:6] - 1.0]])
+
+        for _ in range(40):
+            r = G(x)
+            if np.max(np.abs(r)) < 1e-14:
+                break
+            Jx = np.empty((7, 7))
+            for c in range(7):
+                e = np.zeros(7)
+                e[c] = 1e-7
+                Jx[:, c] = (G(x + e) - G(x - e)) / 2e-7
+            try:
+                x = x - np.linalg.solve(Jx, r)
+            except np.linalg.LinAlgError:
+                break
+        res = float(np.max(np.abs(G(x))))
+        return np.append(x[:3] * self.S[:3], x[6] * self.P), res
+
+
+# The fold test |v . dF/dp| (scaled, v the unit null vector of the Hessian) is decided against this multiple of
+# eps times the scale of [F_q F_p]: below it the event is a branch point to round-off.
+FOLD_TEST_ULPS = 64
+
+
+def fold_bound(J: np.ndarray) -> float:
+    """The round-off bound of the fold test at the scaled Jacobian J (3, 4)."""
+    return FOLD_TEST_ULPS * float(np.finfo(float).eps) * max(1.0, float(np.linalg.norm(J, 2)))
+
+
+def classified(view: Scaled, y: np.ndarray, residual: float, bid: int, mirrors: Sequence[symmetry.Mirror]) -> Event:
+    """The event at the singular point y = (q, p), labelled with a stated margin (theory: branches.md).
+
+    - the fold test |v . dF/dp| within its round-off bound: a branch point;
+    - else, when y and v are mirror-symmetric and antisymmetric under a near-symmetry of the geometry (to
+      within what its asymmetry delta can unfold, ~ delta^(1/3) by the imperfect pitchfork's normal form):
+      a branch point when the geometry is symmetric to round-off (`symmetry.ROUNDOFF_ASYMMETRY`), otherwise
+      the fold that pitchfork unfolds into (refined as a fold), marked with the mirror and its asymmetry;
+    - else a fold."""
+    J = view.J(y)
+    lam, W = np.linalg.eigh(J[:, :3])  # the scaled Hessian is symmetric
+    w = W[:, int(np.argmin(np.abs(lam)))]
+    test = float(abs(w @ J[:, 3]))
+    bound = fold_bound(J)
+    if test <= bound:
+        return Event("BP", float(y[3]), y[:3].copy(), bid, residual, test, bound)
+    S3 = view.S[:3]
+    for m in mirrors:
+        tol = min(0.05, 20.0 * max(m.asymmetry, symmetry.ROUNDOFF_ASYMMETRY) ** (1.0 / 3.0))
+        dq = (m.pose(y[:3]) - y[:3]) / S3
+        dq[2] = math.remainder(dq[2], 2 * math.pi)
+        anti = np.linalg.norm((m.jacobian(y[:3]) * S3[None, :] / S3[:, None]) @ w + w)
+        if np.linalg.norm(dq) > tol or anti > tol:
+            continue
+        if m.asymmetry <= symmetry.ROUNDOFF_ASYMMETRY:
+            return Event("BP", float(y[3]), y[:3].copy(), bid, residual, test, bound, m.leg, m.asymmetry)
+        yf, res = view.refine_fold(y)
+        if np.linalg.norm((yf - y) / view.S) > tol:  # Newton left the neighbourhood: keep the point found
+            yf, res = y, residual
+        Jf = view.J(yf)
+        lam, W = np.linalg.eigh(Jf[:, :3])
+        tf = float(abs(W[:, int(np.argmin(np.abs(lam)))] @ Jf[:, 3]))
+        return Event("LP", float(yf[3]), yf[:3].copy(), bid, res, tf, bound, m.leg, m.asymmetry)
+    return Event("LP", float(y[3]), y[:3].copy(), bid, residual, test, bound)
+
+
+def double_zero(view: Scaled, y: np.ndarray, residual: float, bid: int) -> Event:
+    """The branch point at y = (q, p) where two Hessian eigenvalues pass through zero at once (a symmetry's
+    double eigenvalue: no fold, and det [J; t] keeps its sign): rank [F_q F_p] <= 2 there, a branch point
+    whatever dF/dp is. Its test is the second smallest |eigenvalue| of the scaled Hessian."""
+    J = view.J(y)
+    lam = np.linalg.eigvalsh(J[:, :3])
+    return Event(
+        "BP", float(y[3]), y[:3].copy(), bid, residual, float(np.sort(np.abs(lam))[1]), fold_bound(J), multiplicity=2
+    )
+
+
+# --- the natural driver ---------------------------------------------------------------------------------
+
+
+def natural(
+    problem: Problem,
+    keeps: Keeps,
+    p0: float,
+    end: float,
+    q0: np.ndarray,
+    steps: Steps,
+    mirrors: Sequence[symmetry.Mirror] = (),
+) -> Branch:
     """Natural-parameter continuation of the equilibrium near q0 from p0 towards `end`, while it passes the test
-    `keeps` (e.g. stable; a parameter that is a model field, not a torque): tangent dq/dp = -H^-1 d(grad V)/dp
-    predicts, Newton corrects, a step is refused when Newton fails, the pose jumps more than 0.05 ell or the
-    test fails (see `Steps` for the step control)."""
+    `keeps` (e.g. stable; a parameter that is a model field, not a torque).
+
+    The tangent dq/dp = -H^-1 d(grad V)/dp predicts, Newton corrects, and a step is refused when Newton fails,
+    the pose jumps more than 0.05 ell or the test fails (see `Steps` for the step control). The result's
+    stop is `End.REACHED` (its last point at `end`), `End.LOST` (the test fails past its last point; `beyond`
+    and `event` set when bisecting; the event is labelled with the geometry's `mirrors` that the parameter
+    keeps), `End.START` (no points: the start fails the test), `End.FAILED` (steps below the smallest,
+    without bisecting) or `End.BUDGET`."""
     ell = problem.ell
     model = problem.model_at(p0)  # the design at the current value p, built once a value
     q = _newton(model, np.asarray(q0, float), ell)
     if q is None or not keeps(model, q):
-        return Followed("start", p0, np.asarray(q0, float))
+        return Branch([], (Stop(End.START),))
     jump = 0.05 * ell
+    view = Scaled(problem, abs(end - p0), frame_of(model).k_ref)
+    way = 1.0 if end >= p0 else -1.0
+
+    def point(p: float, m: SpringRPRModel, q: np.ndarray) -> tuple[Point, np.ndarray | None]:
+        """The branch's point at (p, q) and dq/dp there (None where the Hessian is singular)."""
+        H = energy_gradient_hessian(m, q)[2]
+        try:
+            dq = -np.linalg.solve(H, problem.slope(p, q))
+            t = np.append(dq, 1.0) / view.S
+        except np.linalg.LinAlgError:
+            dq, t = None, np.array([0.0, 0.0, 0.0, 1.0])
+        return Point(p, q, way * t / np.linalg.norm(t), np.linalg.eigvalsh(H)), dq
 
     def at(value: float, guess: np.ndarray) -> tuple[SpringRPRModel, np.ndarray] | None:
         m = problem.model_at(value)
@@ -245,26 +469,28 @@ def natural(problem: Problem, keeps: Keeps, p0: float, end: float, q0: np.ndarra
             return None
         return m, qq
 
+    first, dq = point(p0, model, q)
+    out = Branch([first])
     p, h = p0, steps.first
     for _ in range(steps.max_steps):
         if (end - p) * np.sign(h) <= 0:
-            return Followed("reached", p, q)
+            out.stops = (Stop(End.REACHED),)
+            return out
         step = h if abs(h) < abs(end - p) else end - p
-        H = energy_gradient_hessian(model, q)[2]
-        try:
-            guess = q - step * np.linalg.solve(H, problem.slope(p, q))
-        except np.linalg.LinAlgError:  # a singular Hessian: no predictor, the corrector starts from q
-            guess = q
+        guess = q if dq is None else q + step * dq  # no predictor at a singular Hessian: the corrector starts at q
         nxt = at(p + step, guess)
         if nxt is not None:
             p, (model, q), h = p + step, nxt, steps.grow * step
+            pt, dq = point(p, model, q)
+            out.points.append(pt)
             continue
         if abs(step) > steps.min_step:
             h = step / 4
             continue
         if not steps.bisect:
-            return Followed("failed", p, q)
-        lo, hi, qlo = p, p + step, q  # passes at lo, not at hi: bisect to round-off
+            out.stops = (Stop(End.FAILED),)
+            return out
+        lo, hi, qlo, mlo = p, p + step, q, model  # passes at lo, not at hi: bisect to round-off
         for _ in range(200):
             mid = 0.5 * (lo + hi)
             if mid in (lo, hi):
@@ -273,29 +499,67 @@ def natural(problem: Problem, keeps: Keeps, p0: float, end: float, q0: np.ndarra
             if found is None:
                 hi = mid
             else:
-                lo, qlo = mid, found[1]
-        return Followed("lost", lo, qlo, hi)
-    return Followed("budget", p, q)
+                lo, (mlo, qlo) = mid, found
+        last = point(lo, mlo, qlo)[0] if lo != p else out.points[-1]
+        if lo != p:
+            out.points.append(last)
+        y = np.append(qlo, lo)
+        out.stops, out.beyond = (Stop(End.LOST),), hi
+        residual = float(np.max(np.abs(view.F(y))))
+        # the same branch a step past the loss (the first value that failed, far enough from it that the
+        # eigenvalues' signs are not round-off), when it goes on there (not at a fold)
+        mhi = problem.model_at(p + step)
+        past = _newton(mhi, qlo, ell)
+        index = None
+        if past is not None and np.hypot(*(past[:2] - qlo[:2])) <= jump:
+            index = int(np.sum(np.linalg.eigvalsh(energy_gradient_hessian(mhi, past)[2]) < 0))
+        if index is not None and abs(index - int(np.sum(last.eig < 0))) == 2:  # two eigenvalues through zero
+            out.event = double_zero(view, y, residual, 0)
+        else:
+            out.event = classified(view, y, residual, 0, mirrors)
+        return out
+    out.stops = (Stop(End.BUDGET),)
+    return out
 
 
 # --- the three continuations --------------------------------------------------------------------------
 
 
+@dataclass(frozen=True)
+class Loss:
+    """Where a stable equilibrium stops being stable as one parameter moves: the value (the parameter's unit)
+    and the singular point there (`event`: LP, the state folds away; BP, a branch point, where it turns
+    unstable and other branches cross it), or no event when the state is not stable to start with."""
+
+    value: float
+    event: Event | None = None
+
+
 def stability_limit(
-    model: SpringRPRModel, q0: np.ndarray, par: Parameter, target: float, ell: float, max_steps: int = 2000
-) -> float | None:
+    model: SpringRPRModel,
+    q0: np.ndarray,
+    par: Parameter,
+    target: float,
+    ell: float,
+    mirrors: Sequence[symmetry.Mirror] | None = None,
+    max_steps: int = 2000,
+) -> Loss | None:
     """The value of the model field `par` nearest its nominal one, towards the value `target`, at which the
-    stable equilibrium near q0 stops being stable; None when it stays stable up to `target`."""
+    stable equilibrium near q0 stops being stable, with the event there (labelled with those of the model's
+    `mirrors` that `par` keeps; `symmetry.mirrors(model)` when None); None when it stays stable up to
+    `target`."""
     p0 = par.nominal
     scale = ell if par.kind in ("base", "platform") else abs(p0)  # the smallest step before bisection: 1e-6 of it
     problem = Varied(model, par, ell)
     stable = lambda m, q: _min_eig(m, q, ell) > 0
-    out = natural(problem, stable, p0, target, q0, Steps((target - p0) / 50.0, 1.5, 1e-6 * scale, True, max_steps))
-    if out.status == "start":
-        return p0
-    if out.status == "lost":
+    kept = [m for m in (symmetry.mirrors(model) if mirrors is None else mirrors) if par.keeps(m)]
+    steps = Steps((target - p0) / 50.0, 1.5, 1e-6 * scale, True, max_steps)
+    out = natural(problem, stable, p0, target, q0, steps, kept)
+    if out.stop.end is End.START:
+        return Loss(p0)
+    if out.stop.end is End.LOST:
         assert out.beyond is not None
-        return 0.5 * (out.p + out.beyond)
+        return Loss(0.5 * (out.points[-1].p + out.beyond), out.event)
     return None
 
 
@@ -320,6 +584,9 @@ class Homotopy:
 
     def model_at(self, s: float) -> SpringRPRModel:
         return self.other if s >= 1.0 else _between(self.model, self.other, s)
+
+    def derivatives(self, s: float, q: np.ndarray) -> tuple[Any, np.ndarray, np.ndarray]:
+        return derivatives(self.model_at(s), q)
 
     def slope(self, s: float, q: np.ndarray) -> np.ndarray:
         d = 1e-6
@@ -352,4 +619,4 @@ def follow(
     problem = Homotopy(model, other, ell)
     keeps = lambda m, q: _index(m, q, ell) == index
     out = natural(problem, keeps, 0.0, 1.0, q0, Steps(1.0, 2.0, 4 * min_step, bisect=False, max_steps=100_000))
-    return out.q if out.status == "reached" else None
+    return out.points[-1].q if out.stop.end is End.REACHED else None

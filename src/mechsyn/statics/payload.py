@@ -6,12 +6,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
 from mechsyn.model.geometry import frozen
 from mechsyn.model.spring_rpr import SpringRPRModel
-from mechsyn.statics.energy import energy_gradient_hessian
+from mechsyn.statics import symmetry
+from mechsyn.statics.energy import derivatives, energy_gradient_hessian
 from mechsyn.statics.normalize import frame_of
 
 DOWN = (0.0, -1.0)
@@ -32,7 +34,7 @@ class Capacity:
     capacity: float | None = None
     fold_pose: list[float] | None = None
     snaps_to: list[float] | None = None
-    event: str | None = None  # with `mechsyn branches`: the event where it gives way, LP (a fold) or BP
+    event: str | None = None  # the event where it gives way: LP (a fold) or BP (a branch point)
     unit: str = "N"  # of `capacity` and `searched`: N for a force, m/s^2 for gravity
     ends: str | None = None  # when its branch ends inside the range still stable: why (a collapse, a failure)
 
@@ -57,6 +59,9 @@ class Along:
     def model_at(self, F: float) -> SpringRPRModel:
         return with_payload(self.model, F * self.direction)
 
+    def derivatives(self, F: float, q: np.ndarray) -> tuple[Any, np.ndarray, np.ndarray]:
+        return derivatives(self.model_at(F), q)
+
     def slope(self, F: float, q: np.ndarray) -> np.ndarray:
         # grad V is linear in F: d(grad V)/dF is what one more unit of payload adds to the core's gradient
         m = self.model_at(F)
@@ -73,7 +78,7 @@ def _stable(model: SpringRPRModel, q: np.ndarray, ell: float) -> bool:
 def capacity(model: SpringRPRModel, state: int, q0: np.ndarray, direction=DOWN, max_steps: int = 4000) -> Capacity:
     """The payload capacity of the stable equilibrium near q0 of `model` (the module's theory page): natural
     continuation (`mechsyn.statics.continuation.natural`) in the payload's magnitude."""
-    from mechsyn.statics.continuation import Steps, natural
+    from mechsyn.statics.continuation import End, Steps, natural
 
     d = np.asarray(direction, float)
     d = d / math.hypot(*d)
@@ -83,16 +88,26 @@ def capacity(model: SpringRPRModel, state: int, q0: np.ndarray, direction=DOWN, 
 
     stable = lambda m, q: _stable(m, q, ell)
     steps = Steps(top / 1000.0, 2.0, SMALLEST_STEP * top, True, max_steps)
-    r = natural(Along(model, d, ell), stable, 0.0, top, np.asarray(q0, float), steps)
-    if r.status != "lost":
+    mirrors = [m for m in symmetry.mirrors(model) if symmetry.keeps_force(m, d, model.com)]
+    r = natural(Along(model, d, ell), stable, 0.0, top, np.asarray(q0, float), steps, mirrors)
+    if r.stop.end is not End.LOST:
         return out
-    assert r.beyond is not None
-    return replace(out, capacity=r.p, fold_pose=r.q.tolist(), snaps_to=_snap(model, d, r.beyond, r.q))
+    assert r.beyond is not None and r.event is not None
+    last = r.points[-1]
+    snaps = released(with_payload(model, r.beyond * (1 + 1e-6) * d), last.q, r.event.kind, ell)
+    return replace(out, capacity=last.p, fold_pose=last.q.tolist(), snaps_to=snaps, event=r.event.kind)
 
 
-def _snap(model: SpringRPRModel, d: np.ndarray, F: float, q: np.ndarray) -> list[float] | None:
-    """Where the gradient flow from q under the payload F (1 + 1e-6) comes to rest."""
-    return rest_from(with_payload(model, F * (1 + 1e-6) * d), q)
+def released(model: SpringRPRModel, q: np.ndarray, kind: str, ell: float) -> list[float] | None:
+    """Where the platform comes to rest (m, m, rad) once the state at the pose q gives way: the gradient flow of
+    `model` (the design just past the event) from q, or from q moved 1e-4 ell along the softest direction of
+    S H S at a branch point (`kind` "BP"), since a flow from a mirror-symmetric pose keeps its symmetry."""
+    start = np.asarray(q, float)
+    if kind == "BP":
+        S = np.array([ell, ell, 1.0])
+        _, V = np.linalg.eigh(S[:, None] * derivatives(model, start)[2] * S[None, :])
+        start = start + 1e-4 * S * V[:, 0]
+    return rest_from(model, start)
 
 
 def rest_from(model: SpringRPRModel, q: np.ndarray) -> list[float] | None:

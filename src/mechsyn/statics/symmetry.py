@@ -82,6 +82,15 @@ def mirrors(model: SpringRPRModel) -> list[Mirror]:
     return out
 
 
+def keeps_force(mirror: Mirror, direction: np.ndarray, point: np.ndarray) -> bool:
+    """A force along `direction` (world frame) at `point` (m, platform frame) keeps `mirror`: it lies along the
+    base mirror line and acts at a point of the platform mirror line, both to round-off."""
+    d = np.asarray(direction, float)
+    along = abs(float(mirror.base_normal @ d)) <= ROUNDOFF_ASYMMETRY * float(np.max(np.abs(d)))
+    on_line = abs(float((np.asarray(point, float) - mirror.platform_point) @ mirror.platform_normal))
+    return bool(along and on_line <= ROUNDOFF_ASYMMETRY * max(1.0, float(np.max(np.abs(mirror.platform_point)))))
+
+
 def _load_asymmetry(model: SpringRPRModel, bn: np.ndarray, pp: np.ndarray, pn: np.ndarray) -> float:
     """How far the loads are from keeping a mirror (dimensionless, 0 without loads): each force's component
     across the base mirror line and its moment arm off the platform mirror line, the moment (which a

@@ -551,15 +551,21 @@ class Limit:
     relative_to: float
     decrease: float | None = None
     increase: float | None = None
+    # what the loss is each way: "LP" (a fold: the state vanishes) or "BP" (a branch point: it turns unstable
+    # where other branches cross it), decided by the fold test against its round-off bound
+    decrease_event: str | None = None
+    increase_event: str | None = None
 
 
 @dataclass(frozen=True)
 class Fold:
-    """The nearest fold: the parameter, its relative change and its change (in its unit)."""
+    """The nearest loss of stability: the parameter, its relative change, its change (in its unit) and the
+    event there ("LP" or "BP"; None when the state is not stable to start with)."""
 
     parameter: str
     relative_change: float
     change: float
+    event: str | None = None
 
 
 @dataclass(frozen=True)
@@ -599,8 +605,10 @@ def robustness(model: SpringRPRModel, q: np.ndarray, ell: float, target: int = 0
     sign) at which it stops being stable (`mechsyn.statics.continuation`), relative to the value for a
     stiffness (searched within a factor 10) or free length (down to 1 %, up to 10 x), and to the frame length
     ell for an anchor coordinate (within one frame length); the smallest of them."""
+    from mechsyn.statics import symmetry
     from mechsyn.statics.continuation import Parameter, stability_limit
 
+    mirrors = symmetry.mirrors(model)
     rows: list[Limit] = []
     nearest: Fold | None = None
     plan = [
@@ -623,12 +631,17 @@ def robustness(model: SpringRPRModel, q: np.ndarray, ell: float, target: int = 0
             scale = ell
             ends = (p0 - ell, p0 + ell)
         found: list[float | None] = []
+        kinds: list[str | None] = []
         for end in ends:
-            limit = stability_limit(model, q, par, end, ell)
-            found.append(None if limit is None else (limit - p0) / scale)
-            if limit is not None and (nearest is None or abs(limit - p0) / scale < abs(nearest.relative_change)):
-                nearest = Fold(par.name, (limit - p0) / scale, limit - p0)
-        rows.append(Limit(par.name, p0, scale, *found))
+            loss = stability_limit(model, q, par, end, ell, mirrors)
+            kind = None if loss is None or loss.event is None else loss.event.kind
+            found.append(None if loss is None else (loss.value - p0) / scale)
+            kinds.append(kind)
+            if loss is None:
+                continue
+            if nearest is None or abs(loss.value - p0) / scale < abs(nearest.relative_change):
+                nearest = Fold(par.name, (loss.value - p0) / scale, loss.value - p0, kind)
+        rows.append(Limit(par.name, p0, scale, found[0], found[1], kinds[0], kinds[1]))
     return Robustness(target, q.tolist(), rows, nearest)
 
 
