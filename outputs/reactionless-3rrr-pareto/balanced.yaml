@@ -33,11 +33,11 @@ mechanism:
     phi: 0.0
 balance:
   parallelogram:
-    m4: 1.2792043411574268
-    a1: 19.99999999999999
-    a2: 20.0
+    m4: 1.2792043411574026
+    a1: 19.99999999999998
+    a2: 19.9999999999999
   counterrotation:
-    gear_ratio: -1.0000000000000036
+    gear_ratio: -1.0
   trajectory:
     from:
     - 0.0
