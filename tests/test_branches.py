@@ -195,6 +195,68 @@ def test_the_natural_driver_loses_stability_at_the_tracers_events(broken):
         assert kinds.count(("BP", 1)) == 4 and kinds.count(("BP", 2)) == 1
 
 
+# a platform similar to the base and parallel to it (P_i = A_i / 2 + c), with three different springs
+SIMILAR = """name: similar
+mechanism:
+  type: spring-3rpr
+  base: {anchors: [[0.0, 0.0], [4.0, 0.0], [1.0, 3.0]]}
+  platform: {anchors: [[-0.5, -0.5], [1.5, -0.5], [0.0, 1.0]], mass: 1.0}
+  springs:
+  - {stiffness: 10.0, free_length: 2.0}
+  - {stiffness: 12.0, free_length: 2.5}
+  - {stiffness: 15.0, free_length: 3.0}
+"""
+
+
+def test_a_symmetry_no_mirror_describes_has_branch_points_the_complete_sets_confirm():
+    """A platform similar and parallel to the base has a symmetry that no leg-swap mirror describes:
+    (t, phi) -> (R(-2 theta) t, -phi), with s R(phi) - I = rho R(theta) and t = x + R(phi) c, keeps every
+    spring's length. Its pitchforks are branch points, though their points are located only to ~1e-5 off the
+    symmetric branch, where the fold test is no longer at round-off. Each event is checked by the complete
+    sets 1e-5 of the range either side: equilibria stay near a BP on both sides, while a fold (LP) has two
+    on one side and none on the other. The natural driver's losses of stability are events of the same kind."""
+    from mechsyn.statics.branches import parameter_of
+    from mechsyn.statics.continuation import stability_limit
+    from mechsyn.statics.normalize import frame_of
+
+    field, old = "mechanism.springs[1].free_length", "{stiffness: 12.0, free_length: 2.5}"
+    spec = load_spec(SIMILAR)
+    model = SpringRPRModel.from_spec(spec)
+    ell = frame_of(model).ell
+    lo, hi = 0.5, 6.0
+    events = [e for e in branches(spec, parameter=field, value_range=(lo, hi)).events if e.kind != "NS"]
+
+    def near(p: float, q: np.ndarray) -> int:
+        at = load_spec(SIMILAR.replace(old, old.replace("2.5", repr(p))))
+        return sum(
+            math.hypot(*(e.pose.array[:2] - q[:2]), ell * math.remainder(e.pose.array[2] - q[2], 2 * math.pi))
+            < 0.02 * ell
+            for e in equilibria(at).equilibria
+        )
+
+    for e in events:
+        below, above = (near(e.parameter + s * 1e-5 * (hi - lo), e.pose.array) for s in (-1, 1))
+        if e.kind == "BP":
+            assert below >= 1 and above >= 1, (e.parameter, below, above)
+        else:
+            assert sorted([below, above]) == [0, 2], (e.parameter, below, above)
+    assert {e.kind for e in events} == {"LP", "BP"} and any(e.crosses is not None for e in events)
+    par = parameter_of(spec, model, None, field)
+    losses = []
+    for state in (e for e in equilibria(model).equilibria if e.stable):
+        for end in (lo, hi):
+            loss = stability_limit(model, state.pose.array, par, end, ell)
+            if loss is None or loss.event is None:
+                continue
+            gap = lambda e: (
+                abs(e.parameter - loss.value) / (hi - lo) + math.dist(e.pose.array[:2], loss.event.q[:2]) / ell
+            )
+            match = min(events, key=gap)
+            assert gap(match) < 1e-5 and match.kind == loss.event.kind
+            losses.append(loss.event.kind)
+    assert sorted(set(losses)) == ["BP", "LP"]
+
+
 @pytest.mark.slow
 def test_a_double_zero_eigenvalue_is_a_branch_point_and_its_side_branches_are_traced():
     """On the exactly symmetric geometry the D3-symmetric centre has pitchforks at L = sqrt 3 and 5/sqrt 3 and

@@ -287,6 +287,11 @@ class Tracer(Scaled):
         return self.refine_fold(np.append((a.q + b.q) / 2, (a.p + b.p) / 2))
 
 
+# A fold located on the extended system lies within ~ residual^(1/3) ~ 1e-5 (scaled) of a pitchfork along its null
+# vector, and traced branches that only pass near each other (a pitchfork unfolded by an asymmetry delta) keep
+# ~ delta^(1/2) apart: another branch this close through a fold crosses it there
+CROSSING = 1e-4
+
 MAX_RESTARTS = 3  # rounds of new starts from complete sets where the traced branches miss equilibria
 PROBES = 9  # values of the parameter, besides the midpoints between events, where the count is compared
 
@@ -331,25 +336,42 @@ def trace_all(
 
     scaled: dict[int, tuple[int, np.ndarray]] = {}  # id(branch) -> (its points, their scaled (q, p) rows)
 
+    def nearest(y: np.ndarray, b: Branch) -> tuple[float, np.ndarray | None]:
+        """The scaled distance from y to the branch b's polyline and the unit direction of its nearest
+        segment (None for a single point)."""
+        Y = y / tr.S
+        hit = scaled.get(id(b))
+        if hit is None or hit[0] != len(b.points):
+            hit = (len(b.points), np.array([[*pt.q, pt.p] for pt in b.points]) / tr.S)
+            scaled[id(b)] = hit
+        P = hit[1].copy()
+        P[:, 2] = Y[2] + np.remainder(P[:, 2] - Y[2] + np.pi, 2 * np.pi) - np.pi  # phi modulo 2 pi
+        if len(P) == 1:
+            return float(np.linalg.norm(P[0] - Y)), None
+        A, C = P[:-1], P[1:]
+        d = C - A
+        s = np.clip(np.einsum("ij,ij->i", Y - A, d) / np.maximum(np.einsum("ij,ij->i", d, d), 1e-300), 0, 1)
+        gaps = np.linalg.norm(A + s[:, None] * d - Y, axis=1)
+        k = int(np.argmin(gaps))
+        return float(gaps[k]), d[k] / max(float(np.linalg.norm(d[k])), 1e-300)
+
     def covered(y: np.ndarray) -> bool:
         """y lies on a traced branch: within 1e-3 (scaled) of one of its segments."""
-        Y = y / tr.S
-        for b in branches:
-            hit = scaled.get(id(b))
-            if hit is None or hit[0] != len(b.points):
-                hit = (len(b.points), np.array([[*pt.q, pt.p] for pt in b.points]) / tr.S)
-                scaled[id(b)] = hit
-            P = hit[1].copy()
-            P[:, 2] = Y[2] + np.remainder(P[:, 2] - Y[2] + np.pi, 2 * np.pi) - np.pi  # phi modulo 2 pi
-            A, C = P[:-1], P[1:]
-            d = C - A
-            s = np.clip(np.einsum("ij,ij->i", Y - A, d) / np.maximum(np.einsum("ij,ij->i", d, d), 1e-300), 0, 1)
-            if len(P) == 1:
-                if np.linalg.norm(P[0] - Y) < 1e-3:
-                    return True
-            elif np.min(np.linalg.norm(A + s[:, None] * d - Y, axis=1)) < 1e-3:
-                return True
-        return False
+        return any(nearest(y, b)[0] < 1e-3 for b in branches)
+
+    def crossing(e: Event) -> int | None:
+        """Another traced branch that passes through the event's point (within CROSSING, scaled) across the
+        event's own branch there (their directions at more than 25 degrees): the branch point where they
+        meet."""
+        y = np.append(e.q, e.p)
+        _, own = nearest(y, branches[e.branch])
+        for k, b in enumerate(branches):
+            if k == e.branch:
+                continue
+            gap, other = nearest(y, b)
+            if gap < CROSSING and (own is None or other is None or abs(float(own @ other)) < 0.9):
+                return k
+        return None
 
     queue = [np.append(q, par.nominal) for q in starts]
     passed: list[np.ndarray] = []  # where traced branches cross the nominal value (exact equilibria there)
@@ -373,6 +395,7 @@ def trace_all(
         return any(_qdist(q, y[:3], tr) < 1e-6 for q in passed)
 
     bp_seeds: list[tuple[np.ndarray, np.ndarray]] = []
+    unknown: list[Event] = []  # index changes with no fold where the fold test found no branch point
 
     def joined(b: Branch) -> Branch:
         """`b` cut at its first point on an already traced branch (that point kept, to join them)."""
@@ -424,7 +447,10 @@ def trace_all(
                     y, res = _locate_bp(tr, a, c)
                     ev = classified(tr, y, res, bid, mirrors)
                     if ev.kind == "LP" and ev.mirror is None:
-                        continue  # [F_q F_p] keeps rank 3 and no symmetry is near: a jump of the tangent
+                        # [F_q F_p] keeps rank 3 to the fold test and no mirror is near: a jump of the tangent,
+                        # unless another branch crosses here (a symmetry the mirrors do not know), seen at the end
+                        unknown.append(ev)
+                        continue
                     events.append(ev)
                     if ev.kind == "LP":
                         continue  # the unfolding of a pitchfork: its fold, no second branch to follow
@@ -467,7 +493,17 @@ def trace_all(
         run()
         if len(branches) == before:  # the new starts were on traced branches after all: nothing more to find
             break
-    return branches, _dedupe(events, tr), tr
+    # a fold or an index change where another branch crosses is a branch point, whatever the fold test says:
+    # two branches meet only where [F_q F_p] loses rank (the point is located only to ~ sqrt(round-off) along
+    # the null vector there, so the test can miss a pitchfork of a symmetry the mirrors do not know)
+    final = []
+    for e in events + unknown:
+        meets = crossing(e) if e.kind == "LP" and e.mirror is None else None
+        if meets is not None:
+            final.append(replace(e, kind="BP", crossing=meets))
+        elif e.kind != "LP" or e.mirror is not None or all(u is not e for u in unknown):
+            final.append(e)
+    return branches, _dedupe(final, tr), tr
 
 
 def _locate_double_zero(tr: Tracer, a: Point, c: Point) -> tuple[np.ndarray, float, np.ndarray]:
@@ -522,9 +558,22 @@ def _qdist(a: np.ndarray, b: np.ndarray, tr: Tracer) -> float:
 
 
 def _dedupe(events: list[Event], tr: Tracer) -> list[Event]:
+    """Each event once: one of a kind at a point (within 1e-8 of the range and 1e-4 scaled), one crossing of two
+    branches, and no fold at a branch point, where a pitchfork's side branches turn."""
     out: list[Event] = []
-    for e in sorted(events, key=lambda e: (e.kind, e.p)):
-        if any(o.kind == e.kind and abs(o.p - e.p) <= 1e-8 * tr.P and _qdist(o.q, e.q, tr) < 1e-4 for o in out):
+
+    def pair(e: Event) -> set[int] | None:
+        return None if e.crossing is None else {e.branch, e.crossing}
+
+    for e in sorted(events, key=lambda e: (e.kind, e.p)):  # BP before LP
+        at = lambda o: abs(o.p - e.p) <= 1e-8 * tr.P and _qdist(o.q, e.q, tr) < 1e-4
+        # the crossing of the same two branches, seen from each (located to CROSSING along the null vector)
+        crossed = lambda o: (
+            pair(o) is not None
+            and pair(o) == pair(e)
+            and np.linalg.norm((np.append(o.q - e.q, o.p - e.p)) / tr.S) < CROSSING
+        )
+        if any((at(o) and (o.kind == e.kind or (e.kind, o.kind) == ("LP", "BP"))) or crossed(o) for o in out):
             continue
         out.append(e)
     return out
@@ -595,6 +644,7 @@ class EventRecord:
     fold_test: FoldTest | None = None
     pitchfork: Pitchfork | None = None
     multiplicity: int | None = None  # Hessian eigenvalues through zero, when more than one
+    crosses: int | None = None  # a BP where the traced branch with this id crosses the event's branch
 
 
 @dataclass(frozen=True)
@@ -792,7 +842,8 @@ def _event_between(events: list[Event], a: Point, c: Point, tr: Tracer) -> Event
 def _event_doc(e: Event) -> EventRecord:
     """One event for the result: for LP and BP the fold test and its bound, the pitchfork's mirror when there is
     one; for NS (a spring through zero length, where V is not smooth) the spring."""
-    where = (e.kind, e.p, Pose.of(e.q), [e.branch], e.residual)  # kind, parameter, pose, branches, residual
+    ids = [e.branch] if e.crossing is None else sorted({e.branch, e.crossing})
+    where = (e.kind, e.p, Pose.of(e.q), ids, e.residual)  # kind, parameter, pose, branches, residual
     if e.kind == "NS":
         return EventRecord(
             *where,
@@ -810,6 +861,7 @@ def _event_doc(e: Event) -> EventRecord:
         ),
         pitchfork=None if e.mirror is None else Pitchfork(e.mirror + 1, e.asymmetry, e.kind == "LP"),
         multiplicity=e.multiplicity if double else None,
+        crosses=e.crossing,
     )
 
 

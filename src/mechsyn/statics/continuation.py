@@ -242,6 +242,7 @@ class Event:
     asymmetry: float | None = None  # that mirror's asymmetry of the geometry (dimensionless)
     multiplicity: int = 1  # Hessian eigenvalues through zero at the event (2: a double zero, rank <= 2)
     collapse: int | None = None  # NS events: the spring (0-based) that reaches zero length there
+    crossing: int | None = None  # a BP found where another traced branch (its id) crosses this one
 
 
 class End(str, Enum):
@@ -510,10 +511,11 @@ def natural(
         # eigenvalues' signs are not round-off), when it goes on there (not at a fold)
         mhi = problem.model_at(p + step)
         past = _newton(mhi, qlo, ell)
-        index = None
-        if past is not None and np.hypot(*(past[:2] - qlo[:2])) <= jump:
+        turned = 0  # how many eigenvalues went through zero, when the branch goes on
+        if past is not None and np.hypot(*(past[:2] - qlo[:2])) <= 1e-3 * ell:
             index = int(np.sum(np.linalg.eigvalsh(energy_gradient_hessian(mhi, past)[2]) < 0))
-        if index is not None and abs(index - int(np.sum(last.eig < 0))) == 2:  # two eigenvalues through zero
+            turned = abs(index - int(np.sum(last.eig < 0)))
+        if turned == 2:
             out.event = double_zero(view, y, residual, 0)
         else:
             out.event = classified(view, y, residual, 0, mirrors)
