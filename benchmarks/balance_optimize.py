@@ -44,12 +44,13 @@ def main() -> None:
         t = time.perf_counter()
         _, opt = optimize(spec, "counterrotation", objective)
         dt = time.perf_counter() - t
-        c, d = opt["chosen"]["cost"], opt["default"]["cost"]
+        assert opt.default is not None
+        c, d = opt.chosen.cost, opt.default.cost
         print(
-            f"{objective:8s} {dt:6.2f} s, {opt['evaluations']} designs evaluated, front {len(opt['front'])}: "
-            f"added mass {c['added_mass']:.4g} kg (spec's {d['added_mass']:.4g}), added inertia "
-            f"{c['added_inertia']:.4g} kg m^2 ({d['added_inertia']:.4g}), peak torque {c['peak_torque']:.4g} N m "
-            f"({d['peak_torque']:.4g}), arm ratio {c['arm_ratio']:.3g} ({d['arm_ratio']:.3g})"
+            f"{objective:8s} {dt:6.2f} s, {opt.evaluations} designs evaluated, front {len(opt.front)}: "
+            f"added mass {c.added_mass:.4g} kg (spec's {d.added_mass:.4g}), added inertia "
+            f"{c.added_inertia:.4g} kg m^2 ({d.added_inertia:.4g}), peak torque {c.value('peak_torque'):.4g} N m "
+            f"({d.value('peak_torque'):.4g}), arm ratio {c.arm_ratio:.3g} ({d.arm_ratio:.3g})"
         )
 
 

@@ -58,8 +58,8 @@ def measure() -> None:
         kinds = [e.kind for e in r.events]
         print(
             f"{label:22s} {dt:5.2f} s: {len(r.branches)} branches, {sum(len(b.points) for b in r.branches)} points, "
-            f"{kinds.count('LP')} LP, {kinds.count('BP')} BP (range {r.parameter['range'][0]:.4g} to "
-            f"{r.parameter['range'][1]:.4g} {r.parameter['unit']})"
+            f"{kinds.count('LP')} LP, {kinds.count('BP')} BP (range {r.parameter.range[0]:.4g} to "
+            f"{r.parameter.range[1]:.4g} {r.parameter.unit})"
         )
 
     from mechsyn.dynamics.switching import switching

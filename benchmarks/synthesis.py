@@ -79,7 +79,7 @@ def main() -> None:
                 f"{label:28s} {name:9s} {dt:6.2f} s: {r.status}, objective {r.objective.status}, smallest barrier "
                 f"{min(barriers) if barriers else float('nan'):.3g} J, nearest fold "
                 f"{min(folds) if folds else float('nan'):.3g}, largest target miss "
-                f"{max(a['distance'] for a in r.achieved):.1e} m"
+                f"{max(a.distance for a in r.achieved):.1e} m"
             )
 
 

@@ -156,18 +156,20 @@ def test_the_shipped_spec_labels_its_near_pitchforks_by_its_own_asymmetry():
     _symmetric_folds(r.events)
 
 
-@pytest.mark.parametrize("broken", [False, True], ids=["symmetric", "broken"])
-def test_the_natural_driver_loses_stability_at_the_tracers_events(broken):
+@pytest.mark.parametrize("geometry", ["symmetric", "broken", "shipped"])
+def test_the_natural_driver_loses_stability_at_the_tracers_events(geometry):
     """Each stable state, followed by the natural driver in the shared free length both ways until it stops
     being stable, stops at an event the pseudo-arclength tracer locates on its own branches: the same kind
     (LP or BP) and multiplicity, at the same value and pose. The exactly symmetric geometry gives pitchforks
-    (BP, one with a double zero eigenvalue); A1 moved by ~1e-6 of the frame length unfolds three into folds."""
+    (BP, one with a double zero eigenvalue); A1 moved by ~1e-6 of the frame length unfolds three into folds;
+    the shipped spec, symmetric to ~2e-9, keeps one mirror's pitchfork and unfolds the others, and the double
+    zero into a fold of two small eigenvalues that the tracer passes through."""
     from mechsyn.statics.branches import parameter_of
     from mechsyn.statics.continuation import stability_limit
     from mechsyn.statics.normalize import frame_of
 
-    text = EXACT.replace("[[0.0, 0.0], [2.0", "[[3e-6, 5e-6], [2.0") if broken else EXACT
-    spec = load_spec(text)
+    text = {"symmetric": EXACT, "broken": EXACT.replace("[[0.0, 0.0], [2.0", "[[3e-6, 5e-6], [2.0"), "shipped": TEXT}
+    spec = load_spec(text[geometry])
     model = SpringRPRModel.from_spec(spec)
     ell = frame_of(model).ell
     par = parameter_of(spec, model, None, FREE)
@@ -189,10 +191,9 @@ def test_the_natural_driver_loses_stability_at_the_tracers_events(broken):
             assert near.kind == loss.event.kind
             assert (near.multiplicity or 1) == loss.event.multiplicity
             kinds.append((loss.event.kind, loss.event.multiplicity))
-    if broken:
-        assert kinds.count(("LP", 1)) == 4 and kinds.count(("BP", 1)) == 1
-    else:
-        assert kinds.count(("BP", 1)) == 4 and kinds.count(("BP", 2)) == 1
+    expected = {"symmetric": {("BP", 1): 4, ("BP", 2): 1}, "broken": {("LP", 1): 4, ("BP", 1): 1}}
+    expected["shipped"] = {("LP", 1): 3, ("BP", 1): 2}
+    assert {k: kinds.count(k) for k in set(kinds)} == expected[geometry]
 
 
 # a platform similar to the base and parallel to it (P_i = A_i / 2 + c), with three different springs

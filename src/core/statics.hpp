@@ -187,9 +187,14 @@ inline void branch_FJ(const Springs& m, const BranchParameter& par, const double
 
 // The pseudo-arclength corrector of a branch: Newton on (F(y) = 0, t . (y - y_pred) / S = 0) in the scaled
 // coordinates Y = y / S. Returns the iterations used, y in place; -1 where it failed (singular, not finite,
-// or not converged to |F| < 1e-11).
+// or not converged to |F| < 1e-11). Converged when a step is below 1e-13, or below STALLED and no smaller
+// than half the one before: Newton has reached the noise of F over [J; t]'s conditioning (near a fold of two
+// small eigenvalues 1e-13 is out of reach, and the step control would take every correction for a hard one).
+constexpr double STALLED = 1e-9;
+
 inline int branch_correct(const Springs& m, const BranchParameter& par, double y[4], const double y_pred[4],
                           const double t[4], const double S[4], const double fscale[3]) {
+    double before = std::numeric_limits<double>::infinity();
     for (int it = 0; it < 12; ++it) {
         double F[3], J[12];
         branch_FJ(m, par, y, S, fscale, F, J);
@@ -208,7 +213,8 @@ inline int branch_correct(const Springs& m, const BranchParameter& par, double y
             if (!std::isfinite(y[b])) return -1;
             big = std::max(big, std::fabs(dY[b]));
         }
-        if (big < 1e-13) return it;
+        if (big < 1e-13 || (big < STALLED && big > 0.5 * before)) return it;
+        before = big;
     }
     double F[3], J[12];
     branch_FJ(m, par, y, S, fscale, F, J);

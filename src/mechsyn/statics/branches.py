@@ -29,6 +29,7 @@ from mechsyn.statics.equilibria import EquilibriaResult, SearchSettings
 from mechsyn.schema.models import Spec, SpringRPR
 
 MAX_TOTAL_POINTS = 40_000  # over all branches: past it no further branch is started (the result says so)
+STALLED = 1e-9  # a corrector step below this and no smaller than half the one before: at the noise floor
 COLLAPSE = 1e-4  # frame lengths: a spring this short ends a branch (V is not smooth there)
 
 
@@ -186,7 +187,7 @@ class Tracer(Scaled):
                 self.fscale,
             )
             return (None, 12) if its < 0 else (y, its)
-        y = y_pred.copy()
+        y, before = y_pred.copy(), math.inf
         for it in range(12):
             r = np.append(self.F(y), t @ ((y - y_pred) / self.S))
             A = np.vstack([self.J(y), t])  # the last row acts on the scaled coordinates
@@ -197,8 +198,10 @@ class Tracer(Scaled):
             y = y + dY * self.S
             if not np.all(np.isfinite(y)):
                 return None, it
-            if np.max(np.abs(dY)) < 1e-13:
+            big = float(np.max(np.abs(dY)))
+            if big < 1e-13 or 0.5 * before < big < STALLED:  # converged, or at the noise floor (the core's rule)
                 return y, it
+            before = big
         return (y, 12) if np.max(np.abs(self.F(y))) < 1e-11 else (None, 12)
 
     def info(self, y: np.ndarray, t: np.ndarray) -> Point:
@@ -288,8 +291,7 @@ class Tracer(Scaled):
 
 
 # A fold located on the extended system lies within ~ residual^(1/3) ~ 1e-5 (scaled) of a pitchfork along its null
-# vector, and traced branches that only pass near each other (a pitchfork unfolded by an asymmetry delta) keep
-# ~ delta^(1/2) apart: another branch this close through a fold crosses it there
+# vector: another branch this close through a fold, changing its index there, crosses it there
 CROSSING = 1e-4
 
 MAX_RESTARTS = 3  # rounds of new starts from complete sets where the traced branches miss equilibria
@@ -334,15 +336,18 @@ def trace_all(
     events: list[Event] = []
     mirrors = [m for m in symmetry.mirrors(model) if par.keeps(m)]
 
-    scaled: dict[int, tuple[int, np.ndarray]] = {}  # id(branch) -> (its points, their scaled (q, p) rows)
+    # id(branch) -> (its points, their scaled (q, p) rows, their Morse indices)
+    scaled: dict[int, tuple[int, np.ndarray, np.ndarray]] = {}
 
-    def nearest(y: np.ndarray, b: Branch) -> tuple[float, np.ndarray | None]:
-        """The scaled distance from y to the branch b's polyline and the unit direction of its nearest
-        segment (None for a single point)."""
+    def nearest(y: np.ndarray, b: Branch, turning: bool = False) -> tuple[float, np.ndarray | None]:
+        """The scaled distance from y to the branch b's polyline (with `turning`, to its segments across which
+        the Morse index changes; inf when none) and the unit direction of its nearest segment (None for a
+        single point)."""
         Y = y / tr.S
         hit = scaled.get(id(b))
         if hit is None or hit[0] != len(b.points):
-            hit = (len(b.points), np.array([[*pt.q, pt.p] for pt in b.points]) / tr.S)
+            rows = np.array([[*pt.q, pt.p] for pt in b.points]) / tr.S
+            hit = (len(b.points), rows, np.array([int(np.sum(pt.eig < 0)) for pt in b.points]))
             scaled[id(b)] = hit
         P = hit[1].copy()
         P[:, 2] = Y[2] + np.remainder(P[:, 2] - Y[2] + np.pi, 2 * np.pi) - np.pi  # phi modulo 2 pi
@@ -352,6 +357,8 @@ def trace_all(
         d = C - A
         s = np.clip(np.einsum("ij,ij->i", Y - A, d) / np.maximum(np.einsum("ij,ij->i", d, d), 1e-300), 0, 1)
         gaps = np.linalg.norm(A + s[:, None] * d - Y, axis=1)
+        if turning:
+            gaps = np.where(hit[2][:-1] != hit[2][1:], gaps, math.inf)
         k = int(np.argmin(gaps))
         return float(gaps[k]), d[k] / max(float(np.linalg.norm(d[k])), 1e-300)
 
@@ -361,14 +368,15 @@ def trace_all(
 
     def crossing(e: Event) -> int | None:
         """Another traced branch that passes through the event's point (within CROSSING, scaled) across the
-        event's own branch there (their directions at more than 25 degrees): the branch point where they
-        meet."""
+        event's own branch there (their directions at more than 25 degrees), its Morse index changing there
+        too: the branch point where they meet. (A branch that a slightly broken symmetry only brings near, by
+        ~ asymmetry^(1/2), is smooth there: its index keeps.)"""
         y = np.append(e.q, e.p)
         _, own = nearest(y, branches[e.branch])
         for k, b in enumerate(branches):
             if k == e.branch:
                 continue
-            gap, other = nearest(y, b)
+            gap, other = nearest(y, b, turning=True)
             if gap < CROSSING and (own is None or other is None or abs(float(own @ other)) < 0.9):
                 return k
         return None
