@@ -802,9 +802,13 @@ def _distinct_colours(plt, n: int) -> list:
     return [plt.get_cmap("hsv")(k / n) for k in range(n)]
 
 
+# each event kind's marker and edge colour in the bifurcation diagram
+EVENT_MARKERS = {"LP": ("o", "black"), "BP": ("s", "#c0392b"), "NS": ("x", "0.45")}
+
+
 def bifurcation_figure(result: BranchesResult) -> Callable[[Path], None]:
-    """The parameter against the platform's x and y along every branch: stable solid, unstable dashed, LP and
-    BP marked and labelled."""
+    """The parameter against the platform's x and y along every branch: stable solid, unstable dashed, LP, BP
+    and NS marked and labelled."""
     par = result.parameter
 
     def write(path: Path) -> None:
@@ -828,25 +832,17 @@ def bifurcation_figure(result: BranchesResult) -> Callable[[Path], None]:
                         label=f"branch {b.id}" if ls == "-" and key == "x" else None,
                     )
             for e in result.events:
-                ax.plot(
-                    e.parameter,
-                    getattr(e.pose, key),
-                    "o" if e.kind == "LP" else "s",
-                    ms=6,
-                    mfc="white",
-                    mec="black" if e.kind == "LP" else "#c0392b",
-                    mew=1.2,
-                    zorder=5,
-                )
+                marker, edge = EVENT_MARKERS[e.kind]
+                ax.plot(e.parameter, getattr(e.pose, key), marker, ms=6, mfc="white", mec=edge, mew=1.2, zorder=5)
             ax.axvline(par.nominal, color="0.6", lw=0.6)
             ax.set_ylabel(f"platform {key} (m)")
             ax.grid(True, lw=0.3, alpha=0.5)
         axes[0].plot([], [], "k-", label="stable")
         axes[0].plot([], [], "k--", lw=1.0, label="unstable")
-        if "LP" in kinds:
-            axes[0].plot([], [], "o", mfc="white", mec="black", label="LP (fold)")
-        if "BP" in kinds:
-            axes[0].plot([], [], "s", mfc="white", mec="#c0392b", label="BP (branch point)")
+        for kind, label in (("LP", "LP (fold)"), ("BP", "BP (branch point)"), ("NS", "NS (a spring at zero length)")):
+            if kind in kinds:
+                marker, edge = EVENT_MARKERS[kind]
+                axes[0].plot([], [], marker, mfc="white", mec=edge, label=label)
         axes[0].plot([], [], color="0.6", lw=0.6, label="spec's value")
         axes[0].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
         axes[-1].set_xlabel(f"{par.name} ({par.unit})")
