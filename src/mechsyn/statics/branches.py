@@ -502,8 +502,8 @@ def trace_all(
         if len(branches) == before:  # the new starts were on traced branches after all: nothing more to find
             break
     # a fold or an index change where another branch crosses is a branch point, whatever the fold test says:
-    # two branches meet only where [F_q F_p] loses rank (the point is located only to ~ sqrt(round-off) along
-    # the null vector there, so the test can miss a pitchfork of a symmetry the mirrors do not know)
+    # two branches meet only where [F_q F_p] loses rank (a pitchfork's point is located only to about the cube
+    # root of round-off along its null vector, so the test can miss one of a symmetry the mirrors do not know)
     final = []
     for e in events + unknown:
         meets = crossing(e) if e.kind == "LP" and e.mirror is None else None
