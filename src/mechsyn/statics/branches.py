@@ -148,22 +148,12 @@ class Tracer(Scaled):
         f = frame_of(model)
         super().__init__(Varied(model, par, f.ell), hi - lo, f.k_ref)
         self.model, self.par, self.lo, self.hi = model, par, lo, hi
-        self._cache: dict[bytes, tuple] = {}
         self.stopped = ""  # set when a budget ended the tracing
 
-    def _eval(self, y: np.ndarray):
-        """(F scaled, J scaled, H) at y in one pass, remembered for the last few points (the corrector, the tangent and
-        the point's data all ask for the same ones)."""
-        key = y.tobytes()
-        hit = self._cache.get(key)
-        if hit is None:
-            _, g, H, dp = self.problem.everything(y[3], y[:3])
-            J = np.column_stack([H, dp]) * self.S[None, :] / self.fscale[:, None]
-            hit = (g / self.fscale, J, H)
-            if len(self._cache) > 16:
-                self._cache.clear()
-            self._cache[key] = hit
-        return hit
+    def _gradient(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(grad V, hess V, d(grad V)/dp) at y in one pass."""
+        _, g, H, dp = self.problem.everything(y[3], y[:3])
+        return g, H, dp
 
     def tangent(self, y: np.ndarray, prev: np.ndarray | None) -> np.ndarray:
         _, _, Vt = np.linalg.svd(self.J(y))
@@ -501,16 +491,17 @@ def trace_all(
         run()
         if len(branches) == before:  # the new starts were on traced branches after all: nothing more to find
             break
+
     # a fold or an index change where another branch crosses is a branch point, whatever the fold test says:
     # two branches meet only where [F_q F_p] loses rank (a pitchfork's point is located only to about the cube
     # root of round-off along its null vector, so the test can miss one of a symmetry the mirrors do not know)
-    final = []
-    for e in events + unknown:
+    def crossed(e: Event) -> Event | None:
+        """`e` as the branch point where another traced branch crosses it, or None."""
         meets = crossing(e) if e.kind == "LP" and e.mirror is None else None
-        if meets is not None:
-            final.append(replace(e, kind="BP", crossing=meets))
-        elif e.kind != "LP" or e.mirror is not None or all(u is not e for u in unknown):
-            final.append(e)
+        return None if meets is None else replace(e, kind="BP", crossing=meets)
+
+    final = [crossed(e) or e for e in events]
+    final += [c for c in map(crossed, unknown) if c is not None]  # an index change no branch crosses: a jump
     return branches, _dedupe(final, tr), tr
 
 

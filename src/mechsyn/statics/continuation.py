@@ -321,12 +321,25 @@ class Scaled:
         self.P = P if P > 0 else 1.0
         self.S = np.array([self.ell, self.ell, 1.0, self.P])
         self.fscale = np.array([k_ref * self.ell, k_ref * self.ell, k_ref * self.ell**2])
+        self._cache: dict[bytes, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+
+    def _gradient(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(grad V, hess V, d(grad V)/dp) at y, SI."""
+        _, g, H = self.problem.derivatives(y[3], y[:3])
+        return g, H, self.problem.slope(y[3], y[:3])
 
     def _eval(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(F scaled, J = dF/dY scaled (3, 4), H) at y."""
-        _, g, H = self.problem.derivatives(y[3], y[:3])
-        dp = self.problem.slope(y[3], y[:3])
-        return g / self.fscale, np.column_stack([H, dp]) * self.S[None, :] / self.fscale[:, None], H
+        """(F scaled, J = dF/dY scaled (3, 4), H) at y, remembered for the last few points (a corrector, a
+        tangent, a point's data and an event's label all ask for the same ones)."""
+        key = y.tobytes()
+        hit = self._cache.get(key)
+        if hit is None:
+            g, H, dp = self._gradient(y)
+            hit = (g / self.fscale, np.column_stack([H, dp]) * self.S[None, :] / self.fscale[:, None], H)
+            if len(self._cache) > 16:
+                self._cache.clear()
+            self._cache[key] = hit
+        return hit
 
     def F(self, y: np.ndarray) -> np.ndarray:
         return self._eval(y)[0]
@@ -376,6 +389,14 @@ def fold_bound(J: np.ndarray) -> float:
     return FOLD_TEST_ULPS * float(np.finfo(float).eps) * max(1.0, float(np.linalg.norm(J, 2)))
 
 
+def _fold_test(J: np.ndarray) -> tuple[float, np.ndarray]:
+    """(|v . dF/dp|, v) at the scaled Jacobian J (3, 4), v the unit eigenvector of the scaled Hessian J[:, :3]
+    (symmetric) whose eigenvalue is nearest zero."""
+    lam, W = np.linalg.eigh(J[:, :3])
+    w = W[:, int(np.argmin(np.abs(lam)))]
+    return float(abs(w @ J[:, 3])), w
+
+
 def classified(view: Scaled, y: np.ndarray, residual: float, bid: int, mirrors: Sequence[symmetry.Mirror]) -> Event:
     """The event at the singular point y = (q, p), labelled with a stated margin (theory: branches.md).
 
@@ -386,9 +407,7 @@ def classified(view: Scaled, y: np.ndarray, residual: float, bid: int, mirrors: 
       the fold that pitchfork unfolds into (refined as a fold), marked with the mirror and its asymmetry;
     - else a fold."""
     J = view.J(y)
-    lam, W = np.linalg.eigh(J[:, :3])  # the scaled Hessian is symmetric
-    w = W[:, int(np.argmin(np.abs(lam)))]
-    test = float(abs(w @ J[:, 3]))
+    test, w = _fold_test(J)
     bound = fold_bound(J)
     if test <= bound:
         return Event("BP", float(y[3]), y[:3].copy(), bid, residual, test, bound)
@@ -405,9 +424,7 @@ def classified(view: Scaled, y: np.ndarray, residual: float, bid: int, mirrors: 
         yf, res = view.refine_fold(y)
         if np.linalg.norm((yf - y) / view.S) > tol:  # Newton left the neighbourhood: keep the point found
             yf, res = y, residual
-        Jf = view.J(yf)
-        lam, W = np.linalg.eigh(Jf[:, :3])
-        tf = float(abs(W[:, int(np.argmin(np.abs(lam)))] @ Jf[:, 3]))
+        tf = _fold_test(view.J(yf))[0]
         return Event("LP", float(yf[3]), yf[:3].copy(), bid, res, tf, bound, m.leg, m.asymmetry)
     return Event("LP", float(y[3]), y[:3].copy(), bid, residual, test, bound)
 
@@ -501,9 +518,9 @@ def natural(
                 hi = mid
             else:
                 lo, (mlo, qlo) = mid, found
-        last = point(lo, mlo, qlo)[0] if lo != p else out.points[-1]
         if lo != p:
-            out.points.append(last)
+            out.points.append(point(lo, mlo, qlo)[0])
+        last = out.points[-1]
         y = np.append(qlo, lo)
         out.stops, out.beyond = (Stop(End.LOST),), hi
         residual = float(np.max(np.abs(view.F(y))))
