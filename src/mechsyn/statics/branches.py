@@ -341,8 +341,8 @@ def trace_all(
             scaled[id(b)] = hit
         P = hit[1].copy()
         P[:, 2] = Y[2] + np.remainder(P[:, 2] - Y[2] + np.pi, 2 * np.pi) - np.pi  # phi modulo 2 pi
-        if len(P) == 1:
-            return float(np.linalg.norm(P[0] - Y)), None
+        if len(P) == 1:  # no segment: no index change either
+            return (math.inf if turning else float(np.linalg.norm(P[0] - Y))), None
         A, C = P[:-1], P[1:]
         d = C - A
         s = np.clip(np.einsum("ij,ij->i", Y - A, d) / np.maximum(np.einsum("ij,ij->i", d, d), 1e-300), 0, 1)
