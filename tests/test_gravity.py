@@ -22,7 +22,7 @@ def setting():
     spec = load_spec(RRR)
     model, settings = inputs(spec, None)
     legs = designs(model, settings)
-    traj = trajectory_of(settings, model, 4001)
+    traj = trajectory_of(model, settings, 4001)
     return model, legs, traj, leg_motion(model, traj)
 
 

@@ -55,7 +55,7 @@ def setup():
     spec = load_spec(RRR)
     model, settings = inputs(spec, None)
     legs = designs(model, settings)
-    traj = trajectory_of(settings, model, 401)
+    traj = trajectory_of(model, settings, 401)
     motion = leg_motion(model, traj)
     return spec, model, legs, traj, motion
 

@@ -205,7 +205,7 @@ def rotors_for(leg: LegDesign, k: float) -> list[Rotor]:
     return [Rotor("rotor on proximal", -(A - D) / k, "proximal", k), Rotor("rotor on link 4", -D / k, "distal", k)]
 
 
-def trajectory_of(settings: BalanceSettings, model: ThreeRRRModel, samples: int) -> PoseTrajectory:
+def trajectory_of(model: ThreeRRRModel, settings: BalanceSettings, samples: int) -> PoseTrajectory:
     """The verification motion (the settings' trajectory) of `model`, `samples` samples in time."""
     tr = settings.trajectory
     if tr is None:
@@ -336,7 +336,7 @@ def counterrotation(
         A spec of another type, or a motion the legs cannot follow."""
     model, settings, legs = balanced(model, settings)
     rotors = [rotors_for(leg, settings.gear_ratio) for leg in legs]
-    traj = trajectory_of(settings, model, samples)
+    traj = trajectory_of(model, settings, samples)
     motion = leg_motion(model, traj)
     summary, series = verify(model, legs, rotors, traj, motion)
     costs, tau, tau0 = cost(model, legs, rotors, torque_basis(model, traj, motion))

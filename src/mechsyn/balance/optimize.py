@@ -97,7 +97,7 @@ def problem(spec: Spec, method: str, objective: str | None = None) -> Problem:
         names += ("gear_ratio",)
     basis = reference = None
     settings = BalanceSettings.of(spec)
-    traj = trajectory_of(settings, model, 401)  # AnalysisError when balance.trajectory is missing
+    traj = trajectory_of(model, settings, 401)  # AnalysisError when balance.trajectory is missing
     motion = leg_motion(model, traj)
     if method == "counterrotation":
         basis = torque_basis(model, traj, motion)

@@ -40,7 +40,7 @@ def motion(
 
         s = plan(model, settings, samples=samples).samples
         return np.asarray(s.t), np.column_stack([s.x, s.y, s.phi])
-    tr = trajectory_of(settings, model, samples)
+    tr = trajectory_of(model, settings, samples)
     return tr.t, tr.q
 
 
@@ -62,7 +62,7 @@ def feedforward(model: ThreeRRRModel, settings: BalanceSettings, design: str, sa
         t, q = np.asarray(planned.t, float), np.column_stack([planned.x, planned.y, planned.phi])
         torque, original = _per_sample(planned.torque), _per_sample(planned.torque_original)
     else:
-        tr = trajectory_of(settings, model, samples)
+        tr = trajectory_of(model, settings, samples)
         t, q = np.asarray(tr.t, float), tr.q
         if design == "counterrotation":
             verified = counterrotation(model, settings, samples=samples).samples
