@@ -246,6 +246,37 @@ def test_payload_capacity_is_where_the_equilibria_count_changes():
     assert any(abs(a - b) <= 1e-9 * a for a, b in zip(mirror, mirror[1:]))
 
 
+def test_a_state_that_gives_way_at_a_branch_point_rests_in_a_state_born_there():
+    """On the exactly symmetric geometry an upward payload ends a state on a mirror line at a pitchfork (BP):
+    just past it the state is a saddle whose unstable direction is nearly flat, and the release must not stop
+    there. Where it rests is a stable equilibrium of the complete set just past the capacity, off the mirror
+    line, and its mirror image is one too (the pair the pitchfork makes)."""
+    from mechsyn.statics import symmetry
+    from mechsyn.statics.payload import with_payload
+    from tests.test_branches import EXACT
+
+    spec = load_spec(EXACT)
+    model = SpringRPRModel.from_spec(spec)
+    ell = frame_of(model).ell
+
+    def dist(a, b) -> float:
+        return math.hypot(a[0] - b[0], a[1] - b[1], ell * math.remainder(a[2] - b[2], 2 * math.pi))
+
+    bps = [p for p in equilibria(spec, payload=(0.0, 1.0)).payload if p.event == "BP"]
+    assert bps
+    for p in bps:
+        assert p.capacity is not None and p.snaps_to is not None
+        past = with_payload(model, p.capacity * (1 + 1e-6) * np.array(p.direction))
+        stable = [e.pose.array for e in equilibria(past).equilibria if e.stable]
+        assert min(dist(p.snaps_to, s) for s in stable) < 1e-9 * ell
+        kept = [m for m in symmetry.mirrors(model) if symmetry.keeps_force(m, np.array(p.direction), model.com)]
+        assert kept
+        for m in kept:
+            image = m.pose(np.array(p.snaps_to))
+            assert dist(image, p.snaps_to) > 1e-6 * ell  # off the mirror line
+            assert min(dist(image, s) for s in stable) < 1e-6 * ell
+
+
 def test_a_load_parameter_is_exact_and_keeps_only_its_mirrors():
     """dF/dp of a load equals central differences of the core's gradient; a vertical force at the COM of the
     shipped (mirror-symmetric) spec keeps the mirror through leg 2, a horizontal one or a moment none."""

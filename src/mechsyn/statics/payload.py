@@ -19,6 +19,12 @@ from mechsyn.statics.normalize import frame_of
 DOWN = (0.0, -1.0)
 MAX_FACTOR = 10.0  # the search for a capacity goes up to this x k_sum ell (N)
 SMALLEST_STEP = 1e-9  # relative to the largest payload searched: below it the bracket is bisected
+# a rest is a stable equilibrium when the least eigenvalue of its normalised Hessian is above this (round-off is
+# ~1e-15 there); below it the flow has only slowed down near a saddle (just past a pitchfork its unstable
+# direction is nearly flat), and it is stepped off along that direction, ESCAPE (normalised) at a time
+STABLE_REST = 1e-9
+ESCAPE = 1e-3
+ESCAPES = 8
 
 
 @dataclass(frozen=True)
@@ -111,16 +117,26 @@ def released(model: SpringRPRModel, q: np.ndarray, kind: str, ell: float) -> lis
 
 
 def rest_from(model: SpringRPRModel, q: np.ndarray) -> list[float] | None:
-    """Where the gradient flow of `model` from the pose q comes to rest (m, m, rad), or None when the descent
-    finds no rest."""
+    """Where the gradient flow of `model` from the pose q comes to rest in a stable equilibrium (m, m, rad), or
+    None when the descent finds none: where the flow stops at a point that is not one (its Hessian's least
+    normalised eigenvalue at most STABLE_REST), it goes on from ESCAPE further along that eigenvector, the way
+    it was heading, up to ESCAPES times."""
     from mechsyn.statics.barriers import _descend
     from mechsyn.statics.normalize import from_normal, normalized, to_normal
 
     mn, fr = normalized(model)
-    path, ok = _descend(mn, to_normal(fr, np.asarray(q, float)[None])[0], quick=True)
-    if not ok:
-        return None
-    return from_normal(fr, path[-1:])[0].tolist()
+    x = to_normal(fr, np.asarray(q, float)[None])[0]
+    for _ in range(ESCAPES):
+        path, ok = _descend(mn, x, quick=True)
+        if not ok:
+            return None
+        end = path[-1]
+        w, V = np.linalg.eigh(derivatives(mn, end[None])[2][0])
+        if w[0] > STABLE_REST:
+            return from_normal(fr, end[None])[0].tolist()
+        v = V[:, 0] if V[:, 0] @ (end - x) >= 0 else -V[:, 0]
+        x = end + ESCAPE * v
+    return None
 
 
 def capacities(model: SpringRPRModel, stable: list[tuple[int, np.ndarray]], direction=DOWN) -> list[Capacity]:
